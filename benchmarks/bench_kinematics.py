@@ -137,7 +137,7 @@ def bench_robot_steps() -> list[dict]:
     import torch
 
     from lfd.kinematics.pmp import PMPParams, StepFunction
-    from lfd.placement.synthetic import synthetic_reference
+    from lfd.testing.placement import synthetic_reference
 
     robot, cost = _setup()
     params = PMPParams()
@@ -194,7 +194,7 @@ def bench_sweep() -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz (4 substeps + 3 s convergence)."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver
     from lfd.placement.problem import base_matrix
-    from lfd.placement.synthetic import synthetic_reference
+    from lfd.testing.placement import synthetic_reference
 
     robot, cost = _setup()
     ref = synthetic_reference(duration=25.0, rate=100.0)

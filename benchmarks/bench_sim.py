@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/bench_sim.py        # prints the entries
 
 Targets (issue 7): >= 20x real time per trial with control and logging; 30 trials < 60 s.
-The trial: the scripted box-in-box path (lfd.sim.replay.scripted_task, 20.8 s simulated at 1 kHz)
+The trial: the scripted box-in-box path (lfd.testing.replay.scripted_task, 20.8 s simulated at 1 kHz)
 with the joint-impedance controller, the torque-limit filter, payload compensation, F/T and box
 logging at 100 Hz. Peer: bare ``mj_step`` on the same model from the same start, replaying the
 trial's commanded torques open loop (a minimal Python loop: set ctrl, step).
@@ -19,9 +19,11 @@ import numpy as np
 
 def _plan(n_trials: int = 1, **replay):
     from lfd.kinematics.robot import RobotConfig
-    from lfd.sim.replay import ReplayConfig, ReplayPlan, scripted_task
-    from lfd.sim.scene import T_W_R
-    from lfd.task import TaskConfig
+    from lfd.sim.config import ReplayConfig
+    from lfd.sim.trial import ReplayPlan
+    from lfd.testing.replay import scripted_task
+    from lfd.world.scene import T_W_R
+    from lfd.world.task import TaskConfig
 
     task, robot = TaskConfig(), RobotConfig()
     pl, _ = scripted_task(task, robot)
@@ -34,16 +36,16 @@ def _plan(n_trials: int = 1, **replay):
 def bench_replay_trial_realtime() -> list[dict]:
     import mujoco
 
-    from lfd.sim import replay as R
+    from lfd.sim import pool as R
 
     plan = _plan(log_rate_hz=1000.0)
-    R._init_worker(plan)
+    R.init_worker(plan)
     W = R._WORKER
     m, d, idx = W["m"], W["d"], W["idx"]
     R._run_one((0, np.zeros(3)))  # warm-up, and the 1 kHz torque log for the peer
     r_full = R._run_one((0, np.zeros(3)))
     plan100 = _plan(log_rate_hz=100.0)
-    R._init_worker(plan100)
+    R.init_worker(plan100)
     m, d, idx = R._WORKER["m"], R._WORKER["d"], R._WORKER["idx"]
     ours = []
     for _ in range(3):
@@ -75,7 +77,8 @@ def bench_replay_trial_realtime() -> list[dict]:
 
 
 def bench_replay_30_trials() -> list[dict]:
-    from lfd.sim.replay import run_trials, sample_displacements
+    from lfd.sim.displacement import sample_displacements
+    from lfd.sim.pool import run_trials
 
     plan = _plan(n_trials=30)
     disp = sample_displacements(plan.replay.displacement, 30, np.random.default_rng(0))

@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.run -k stats
     .venv/bin/python benchmarks/bench_stats.py        # prints the entries
 
-Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.stats.synthetic, the gripper
+Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.testing.stats, the gripper
 pointing down), the same arrays for both sides. Targets (issue 5): fit K = 16 in < 3 s;
 mean + covariance at 2500 query times in < 20 ms.
 """
@@ -16,7 +16,7 @@ import numpy as np
 
 def _xi():
     from lfd.stats.dataset import build_demos
-    from lfd.stats.synthetic import synthetic_trajectories
+    from lfd.testing.stats import synthetic_trajectories
 
     demos = build_demos(synthetic_trajectories(4, 2500, rng=0))
     return demos.xi, demos.query_times(100.0)[:2500]

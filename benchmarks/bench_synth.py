@@ -15,9 +15,9 @@ import numpy as np
 
 
 def _parts():
-    from lfd.synth.layout import resolve_layout
+    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
-    from lfd.task import TaskConfig
+    from lfd.world.task import TaskConfig
 
     return TaskConfig(), resolve_layout(None), SyntheticParams()
 
@@ -47,7 +47,7 @@ def bench_physics_stepping() -> list[dict]:
     import mujoco
     from mujoco import rollout
 
-    from lfd.synth.world import SynthWorld
+    from lfd.synth.simulate import SynthWorld
 
     task, layout, params = _parts()
     world = SynthWorld(task, layout, params)

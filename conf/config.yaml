@@ -13,6 +13,7 @@ defaults:
   - calibration: joint_offsets
   - controller: joint_impedance
   - replay: default
+  - robot_error: default
   - analysis: default
   - _self_
 

@@ -6,8 +6,9 @@ Add one line per module that calls ``@register`` or ``register_section``.
 BUILTIN_MODULES = [
     "lfd.control.controllers",
     "lfd.calibration.methods",
-    "lfd.sim.replay",
-    "lfd.task",
+    "lfd.sim.config",
+    "lfd.world.task",
+    "lfd.world.robot_error",
     "lfd.synth.demos",
     "lfd.analysis.report",
     "lfd.kinematics.robot",
@@ -15,7 +16,7 @@ BUILTIN_MODULES = [
     "lfd.kinematics.pmp",
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
-    "lfd.mocap.layout",
+    "lfd.world.markers",
     "lfd.mocap.filters",
-    "lfd.mocap.readers",
+    "lfd.mocap.readers.sources",
 ]

@@ -48,8 +48,8 @@ STAGES: tuple[StageSpec, ...] = (
     StageSpec("filter", "lfd.mocap.stage:run_filter", ("filter", "markers"), ("demos",)),
     StageSpec("regressor", "lfd.stats.stage:run_regressor", ("regressor",), ("filter",)),
     StageSpec("placement", "lfd.placement.stage:run_placement", ("cost", "solver", "base_optimiser", "robot", "task"), ("regressor",)),
-    StageSpec("calibration", "lfd.calibration.stage:run_calibration", ("calibration", "robot", "task", "replay"), ("placement",)),
-    StageSpec("replay", "lfd.sim.stage:run_replay", ("controller", "robot", "task", "replay"), ("regressor", "placement", "calibration")),
+    StageSpec("calibration", "lfd.calibration.stage:run_calibration", ("calibration", "robot", "robot_error"), ("placement",)),
+    StageSpec("replay", "lfd.sim.stage:run_replay", ("controller", "robot", "task", "replay", "robot_error"), ("regressor", "placement", "calibration")),
     # analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
     StageSpec("analysis", "lfd.analysis.stage:run_analysis", ("analysis",), (), cache=False),
 )

@@ -7,11 +7,11 @@
 # methods over several robot draws, as here.
 replay:
   n_trials: 12
-  robot_error:
-    joint_offset_sigma_deg: 0.5
+robot_error:
+  joint_offset_sigma_deg: 0.5
 hydra:
   sweeper:
     params:
       calibration: none,joint_offsets
-      replay.robot_error.seed: 0,1,2,3,4
+      robot_error.seed: 0,1,2,3,4
       replay.displacement.scale: 0,1

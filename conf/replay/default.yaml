@@ -1,5 +1,5 @@
-# Replay trials in MuJoCo (lfd/sim/replay.py: ReplayConfig). The robot really stands at a slightly
-# wrong base with encoder offsets (robot_error, own seed: the same robot in every run).
+# Replay trials in MuJoCo (lfd/sim/config.py: ReplayConfig). The robot's own errors are the
+# robot_error section (conf/robot_error/default.yaml).
 n_trials: 30
 displacement:                   # box start pose, per trial, in {R}
   distribution: normal          # normal (sigma) | uniform (+-)
@@ -7,11 +7,6 @@ displacement:                   # box start pose, per trial, in {R}
   yaw_deg: 5.0
   scale: 1.0                    # multiplies both (0 = no displacement): lfd -m replay.displacement.scale=0,1
   seed: null                    # null: from the run's seed
-robot_error:
-  joint_offset_sigma_deg: 0.5
-  base_pos_sigma_mm: 2.0
-  base_rot_sigma_deg: 0.2
-  seed: 7
 success:                        # box seated at the end
   pos_tol_mm: 2.0               # |x|, |y| of {B} in {R}
   height_tol_mm: 2.0            # |z| of {B} in {R}

@@ -1,4 +1,4 @@
-# The box-in-box scene shared by the synthetic demonstrations and the replay (lfd/task.py).
+# The box-in-box scene shared by the synthetic demonstrations and the replay (lfd/world/task.py).
 # 50 mm box, 1 mm clearance per side, 25 mm deep receptacle with a 3 mm lead-in on the rim:
 # a box arriving more than ~4 mm off the hole's centre lands on the rim.
 table_height: 0.75

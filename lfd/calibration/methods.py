@@ -1,9 +1,7 @@
-"""Calibration implementations (registry kind ``calibration``) and the simulated robot's errors.
+"""Calibration implementations (registry kind ``calibration``).
 
-The simulated robot differs from the nominal model by joint offsets dq_true (encoders read
-q_true - dq_true) and a base placement error (T_R_S_true = exp(xi) T_R_S_nominal); both are drawn
-once from ``replay.robot_error`` with its own seed, so ``calibration=none`` and
-``calibration=joint_offsets`` face the same robot in a multirun.
+They estimate the simulated robot's joint offsets dq_true and base T_R_S_true, which
+``lfd.world.robot_error`` draws from the ``robot_error`` section.
 
 ``joint_offsets``: the base pose is re-estimated from markers on the base (point registration),
 then dq and a base correction are fitted by Levenberg-Marquardt to mocap measurements of markers
@@ -15,12 +13,14 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from lfd.calibration.core import fit_joint_offsets, register_points, tool_points
+from lfd.errors import ConfigError
 from lfd.registry import Params, register
 from lfd.types import Calibration
+from lfd.world.markers import DEFAULT_GRIPPER
 
 # markers on the robot's gripper, in {E}: the hand-held gripper's default layout ({E} = {G})
-DEFAULT_TOOL_MARKERS = {"G1": (0.030, 0.020, -0.100), "G2": (-0.030, 0.025, -0.120),
-                        "G3": (0.000, -0.035, -0.140), "G4": (0.010, 0.000, -0.180)}
+DEFAULT_TOOL_MARKERS = DEFAULT_GRIPPER
 # markers on the base link, in {S}: around the base cylinder (r = 0.05 m), asymmetric heights
 DEFAULT_BASE_MARKERS = {"S1": (0.060, 0.000, 0.040), "S2": (0.000, 0.060, 0.090),
                         "S3": (-0.060, 0.000, 0.060), "S4": (0.000, -0.060, 0.120), "S5": (0.045, 0.045, 0.140)}
@@ -36,17 +36,6 @@ def numpy_kinematics(model):
         return model.jacobian(np.atleast_2d(q)).detach().numpy()
 
     return fk, jac
-
-
-def robot_truth(err, T_R_S_nominal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(dq_true (7,), T_R_S_true) of the simulated robot from ``replay.robot_error``."""
-    from lfd.geometry import se3_exp
-
-    rng = np.random.default_rng(err.seed)
-    dq = rng.normal(0.0, np.deg2rad(err.joint_offset_sigma_deg), 7)
-    xi = np.concatenate([rng.normal(0.0, err.base_pos_sigma_mm * 1e-3, 3),
-                         rng.normal(0.0, np.deg2rad(err.base_rot_sigma_deg), 3)])
-    return dq, se3_exp(xi) @ np.asarray(T_R_S_nominal, float)
 
 
 class NoneParams(Params):
@@ -70,8 +59,8 @@ class JointOffsetsParams(Params):
     n_poses: int = Field(20, ge=3, description="joint configurations measured")
     pose_spread_deg: float = Field(25.0, ge=0, description="uniform spread of each joint around the task path, deg")
     marker_noise_mm: float = Field(0.2, ge=0, description="mocap noise per marker coordinate (1 sigma), mm")
-    tool_markers: dict[str, tuple[float, float, float]] = Field(DEFAULT_TOOL_MARKERS, description="markers in {E}, m")
-    base_markers: dict[str, tuple[float, float, float]] = Field(DEFAULT_BASE_MARKERS, description="markers in {S}, m")
+    tool_markers: dict[str, tuple[float, float, float]] = Field(default_factory=lambda: dict(DEFAULT_TOOL_MARKERS), description="markers in {E}, m")
+    base_markers: dict[str, tuple[float, float, float]] = Field(default_factory=lambda: dict(DEFAULT_BASE_MARKERS), description="markers in {S}, m")
     refine_base: bool = Field(True, description="refine the base jointly with dq (base + tool markers)")
     iterations: int = Field(30, ge=1)
 
@@ -81,14 +70,10 @@ class JointOffsets:
     def __init__(self, params: JointOffsetsParams):
         self.params = params
         if len(params.tool_markers) < 3 or len(params.base_markers) < 3:
-            from lfd.errors import ConfigError
-
             raise ConfigError("config error: calibration.tool_markers/base_markers: expected >= 3 markers each")
 
     def measure(self, model, q_task, truth, rng):
         """Simulated mocap session: measured joints, tool markers and base markers in {R}."""
-        from lfd.calibration.core import tool_points
-
         p = self.params
         dq_true, T_true = truth
         fk, _ = numpy_kinematics(model)
@@ -104,8 +89,6 @@ class JointOffsets:
         return q_m, X_tool, P_E, X_base, P_S
 
     def __call__(self, model, q_task, T_R_S_nominal, truth, rng) -> tuple[Calibration, dict]:
-        from lfd.calibration.core import fit_joint_offsets, register_points
-
         dq_true, T_true = truth
         q_m, X_tool, P_E, X_base, P_S = self.measure(model, np.asarray(q_task, float), truth, rng)
         T_base = register_points(P_S, X_base)  # base from its own markers

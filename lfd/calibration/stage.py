@@ -27,7 +27,7 @@ def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:
 
 def run_calibration(ctx, inputs):
     from lfd import registry
-    from lfd.calibration.methods import robot_truth
+    from lfd.world.robot_error import robot_truth
     from lfd.kinematics.robot import Gen3Model
     from lfd.pipeline import StageResult
 
@@ -35,7 +35,7 @@ def run_calibration(ctx, inputs):
 
     placement = require_feasible(inputs["placement"]["placement"], "calibration")
     model = Gen3Model(ctx.cfg.robot)
-    truth = robot_truth(ctx.cfg.replay.robot_error, placement.T_R_S)
+    truth = robot_truth(ctx.cfg.robot_error, placement.T_R_S)
     method = registry.build("calibration", ctx.cfg.calibration)
     cal, info = method(model, placement.q, placement.T_R_S, truth, ctx.rng("calibration"))
     summary = {**calibration_errors(cal, placement.T_R_S), **info}

@@ -3,7 +3,7 @@
     from lfd.control import TorqueLimitFilter, JointImpedance, CartesianImpedance
 
 Controllers compute a desired joint torque from the controller's own view of the robot (measured
-joints, model gravity, model Jacobian); the runner (``lfd.sim.replay``) always passes the result
+joints, model gravity, model Jacobian); the runner (``lfd.sim.trial``) always passes the result
 through a :class:`TorqueLimitFilter` before it reaches the motors.
 """
 from lfd.control.safety import TorqueLimitFilter

@@ -180,7 +180,7 @@ class StepFunction:
 
 
 def _solve(A, J, unrolled):
-    from lfd.kinematics.fused import spd_solve_logdet
+    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     return spd_solve_logdet(A, J, unrolled=unrolled)
 

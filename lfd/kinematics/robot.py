@@ -7,7 +7,7 @@ Frames: {S} robot base (``base_link``), {F} flange (``end_effector_link``), {E} 
 ``fk``/``jacobian`` go through pytorch-kinematics (a float64 SerialChain whose fixed transforms
 are re-set from a float64 parse of the URDF: the library parses numbers in float32), with the
 joint limits read by us (the library reports [0, 0] for continuous joints). The solver's hot path
-uses the hand-fused kernel in :mod:`lfd.kinematics.fused`, built from the same float64 numbers.
+uses the hand-fused kernel in :mod:`lfd.kinematics.chain_kernel`, built from the same float64 numbers.
 """
 from __future__ import annotations
 
@@ -194,7 +194,7 @@ class Gen3Model:
     @cached_property
     def kernel(self):
         """The hand-fused float64 kernel (FK, J, Hessian) built from the same numbers."""
-        from lfd.kinematics.fused import FusedKinematics
+        from lfd.kinematics.chain_kernel import FusedKinematics
 
         return FusedKinematics(self.joint_origins, self.T_last_F @ self.T_F_E)
 

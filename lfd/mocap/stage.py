@@ -51,7 +51,7 @@ def summarise(name: str, reports: list[dict], seconds: float) -> dict:
 def run_filter(ctx, inputs: dict) -> "StageResult":  # noqa: F821
     from lfd import registry
     from lfd.mocap import plots
-    from lfd.mocap.layout import MarkersConfig
+    from lfd.world.markers import MarkersConfig
     from lfd.pipeline import StageResult
 
     recs: list[MarkerRecording] = inputs["demos"]["recordings"]

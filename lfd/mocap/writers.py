@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lfd.mocap.readers import WRENCH, truth_path
+from lfd.mocap.readers.common import WRENCH, truth_path
 from lfd.types import MarkerRecording
 
 _UNIT = {"m": 1.0, "mm": 1e3, "cm": 1e2}

@@ -10,9 +10,9 @@ the URDF does not say:
 - arm link cylinders are visual only (no collisions; only the gripper touches the task);
 - a site ``tool`` at {E} on the flange and a site ``base`` at {S}.
 
-``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.sim.scene.build_scene``)
+``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.world.scene.build_scene``)
 at the base pose T_W_S, names prefixed ``robot/``, and mounts the task's parallel gripper (the
-same ``lfd.sim.scene.add_gripper`` the hand-held demonstrations use, so the same geometry, coupled
+same ``lfd.world.scene.add_gripper`` the hand-held demonstrations use, so the same geometry, coupled
 fingers, force-limited) with {G} at the tool frame {E}; no gravity compensation on it (the
 controller's bias term carries the gripper's weight like the arm's).
 """
@@ -72,7 +72,7 @@ def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, pref
     """Attach arm + gripper to the scene spec with the base at T_W_S; returns the GripperNames."""
     from lfd.geometry import matrix_to_quat
     from lfd.kinematics.robot import Gen3Model
-    from lfd.sim.scene import add_gripper
+    from lfd.world.scene import add_gripper
 
     model = Gen3Model(robot_cfg)
     child = robot_spec(robot_cfg)

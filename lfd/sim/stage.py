@@ -19,14 +19,15 @@ from lfd.types import Replay
 def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",)):
     """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section."""
     from lfd.calibration.core import retarget
-    from lfd.calibration.methods import numpy_kinematics, robot_truth
+    from lfd.calibration.methods import numpy_kinematics
     from lfd.kinematics.robot import Gen3Model
-    from lfd.sim.replay import ReplayPlan, grasp_box_start
-    from lfd.sim.scene import T_W_R
+    from lfd.sim.trial import ReplayPlan, grasp_box_start
+    from lfd.world.robot_error import robot_truth
+    from lfd.world.scene import T_W_R
 
     model = Gen3Model(cfg.robot)
     if cal.dq_true is None or cal.T_R_S_true is None:
-        dq_true, T_true = robot_truth(cfg.replay.robot_error, placement.T_R_S)
+        dq_true, T_true = robot_truth(cfg.robot_error, placement.T_R_S)
     else:
         dq_true, T_true = np.asarray(cal.dq_true, float), np.asarray(cal.T_R_S_true, float)
     q_hat = np.asarray(placement.q, float)
@@ -150,7 +151,8 @@ def run_replay(ctx, inputs):
     from lfd.calibration.stage import calibration_errors
     from lfd.pipeline import StageResult
     from lfd.placement import require_feasible
-    from lfd.sim.replay import run_trials, sample_displacements
+    from lfd.sim.displacement import sample_displacements
+    from lfd.sim.pool import run_trials
 
     cfg = ctx.cfg
     placement = require_feasible(inputs["placement"]["placement"], "replay")
@@ -181,7 +183,7 @@ def run_replay(ctx, inputs):
                                f"({k} seated, {cfg.controller.name}, calibration {cal.method})")
         figures.append(rel(p))
     if cfg.replay.render_frames > 0:
-        from lfd.sim.replay import render_trial
+        from lfd.sim.render import render_trial
 
         p = ctx.figure_path("replay_frames.png")
         try:
@@ -194,7 +196,7 @@ def run_replay(ctx, inputs):
 
 def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, methods=("joint_offsets", "none"),
                  controller: str = "joint_impedance", workers: int = 0, displacement_seed: int = 0) -> dict:
-    """Calibration methods over several simulated robots (replay.robot_error.seed), from a finished
+    """Calibration methods over several simulated robots (robot_error.seed), from a finished
     run's placement: each robot is calibrated by each method, then replays the same displaced trials.
 
     One robot draw is one robot; whether recalibration pays off depends on how far that robot's
@@ -204,10 +206,12 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
 
     from lfd import registry
     from lfd.artefacts import ArtefactStore
-    from lfd.calibration.methods import robot_truth
     from lfd.kinematics.robot import Gen3Model, RobotConfig
-    from lfd.sim.replay import ReplayConfig, RobotError, run_trials, sample_displacements
-    from lfd.task import TaskConfig
+    from lfd.sim.config import ReplayConfig
+    from lfd.sim.displacement import sample_displacements
+    from lfd.sim.pool import run_trials
+    from lfd.world.robot_error import RobotError, robot_truth
+    from lfd.world.task import TaskConfig
 
     store = ArtefactStore(run_dir)
     pl = store.load("placement")["placement"]
@@ -215,13 +219,14 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
     task = TaskConfig(**(cfg_json.get("task") or {}))
     robot = RobotConfig(**(cfg_json.get("robot") or {}))
     rcfg = ReplayConfig(**{**(cfg_json.get("replay") or {}), "n_trials": n_trials, "workers": workers})
-    cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg,
+    robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
+    cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
                           controller=registry.validate_section("controller", {"name": controller}))
     model = Gen3Model(robot)
     disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
     out: dict = {}
     for seed in seeds:
-        err = RobotError(**{**rcfg.robot_error.model_dump(), "seed": int(seed), "joint_offset_sigma_deg": sigma_deg})
+        err = RobotError(**{**robot_error.model_dump(), "seed": int(seed), "joint_offset_sigma_deg": sigma_deg})
         truth = robot_truth(err, pl.T_R_S)
         row = {}
         for method in methods:

@@ -56,7 +56,7 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
 
 
 def write_figures(ctx, res) -> list[str]:
-    from lfd.stats.figures import plot_regression, plot_wrench
+    from lfd.stats.plots import plot_regression, plot_wrench
     from lfd.stats.wrench import resample_wrench
 
     out = []

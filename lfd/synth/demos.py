@@ -76,7 +76,7 @@ def _valid_folder(folder: Path, key: str) -> dict | None:
 
 def receptacle_corners_W(task) -> np.ndarray:
     """(4, 3) corners of the receptacle's outer square at the {R} origin height, +x+y first (C3D force-plate order)."""
-    from lfd.sim.scene import T_W_R
+    from lfd.world.scene import T_W_R
 
     b = task.inner_half + task.wall_thickness
     c = np.array([[b, b, 0, 1], [-b, b, 0, 1], [-b, -b, 0, 1], [b, -b, 0, 1]], float)
@@ -87,7 +87,7 @@ def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, pro
     """Simulate and record every trial into ``folder`` (C3D + npz + manifest); returns the manifest."""
     from lfd.synth.c3dio import write_c3d
     from lfd.synth.record import record
-    from lfd.synth.world import SynthWorld
+    from lfd.synth.simulate import SynthWorld
 
     t0 = time.perf_counter()
     folder = Path(folder)
@@ -184,8 +184,8 @@ class SyntheticDemos:
         self.params = params
 
     def resolve(self, ctx) -> tuple[Any, Any, int, Path, str]:
-        from lfd.synth.layout import resolve_layout
-        from lfd.task import TaskConfig
+        from lfd.world.markers import resolve_layout
+        from lfd.world.task import TaskConfig
 
         layout = resolve_layout(getattr(ctx.cfg, "markers", None))
         check_names(self.params, layout)
@@ -210,7 +210,7 @@ class SyntheticDemos:
         figures = []
         run_dir = Path(ctx.run_dir)
         if p.plot:
-            from lfd.synth.figures import plot_trial
+            from lfd.synth.plots import plot_trial
 
             f = plot_trial(recs[0], layout, ctx.figure_path("demos_trial_00.png"))
             figures.append(str(f.relative_to(run_dir)))
@@ -242,7 +242,7 @@ class SyntheticDemos:
     def _render(folder: Path, rec, task, layout, out: Path) -> Path | None:
         """Two frames of trial 0 (box in the hand over the receptacle; the twist) from the overview camera."""
         from lfd.synth.render import render_frames
-        from lfd.synth.world import SynthWorld
+        from lfd.synth.simulate import SynthWorld
 
         tr = rec.truth
         names = list(tr["phase_names"])

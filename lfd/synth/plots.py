@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from lfd.plotting import pyplot, save_figure
-from lfd.synth.layout import Layout
+from lfd.world.markers import Layout
 from lfd.types import MarkerRecording
 
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 
 from lfd.geometry import interp_se3, se3_inv, transform_points
-from lfd.synth.layout import FINGER_MARKER_HEIGHT, Layout
+from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout
 from lfd.synth.params import SyntheticParams
-from lfd.synth.world import TrialSim
+from lfd.synth.simulate import TrialSim
 from lfd.types import MarkerRecording
 
 

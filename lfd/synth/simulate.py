@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lfd.geometry import rot_z, se3_inv
-from lfd.sim import scene as S
-from lfd.synth.layout import Layout
+from lfd.world import scene as S
+from lfd.world.markers import Layout
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Plan, Track, plan_phases, tremor
 

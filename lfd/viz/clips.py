@@ -7,7 +7,7 @@ Both only set positions (kinematics); nothing is simulated again.
 
 Replay (artefacts replay/replay, placement/placement, calibration/calibration; the ``task``,
 ``robot`` and ``replay`` sections from the replay stage's manifest): the scene of
-``lfd.sim.scene.build_scene`` with the arm attached by ``lfd.sim.robot.add_robot`` at the base the
+``lfd.world.scene.build_scene`` with the arm attached by ``lfd.sim.robot.add_robot`` at the base the
 replay simulated, i.e. the robot's *true* base ``Calibration.T_R_S_true`` (else
 ``lfd.calibration.methods.robot_truth`` of the placement's base, as ``lfd.sim.stage.prepare_plan``
 does). ``Replay.q`` holds the true joint angles, so arm, gripper and box agree. The Replay
@@ -15,7 +15,7 @@ artefact does not log the fingers: they follow the placement's finger distance d
 the box's width wherever the box lies between the pads.
 
 Demo (demos/recordings; the ``task`` and ``markers`` sections from the demos manifest): the scene
-with ``lfd.sim.scene.add_hand``; the gripper at the ground truth ``truth["T_W_G"]``, fingers from
+with ``lfd.world.scene.add_hand``; the gripper at the ground truth ``truth["T_W_G"]``, fingers from
 ``truth["d_G"]``, the box at ``truth["T_W_B"]``. Recordings without ground truth (a user's
 captures) use the filter's T_R_G mapped through the scene's {R} and d_G; the box is then estimated
 from the grasp (rigid in the closed gripper, left where it was released).
@@ -190,13 +190,12 @@ def _contact_width(T_W_G: np.ndarray, T_W_B: np.ndarray, task) -> float | None:
 def replay_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     import mujoco
 
-    from lfd.calibration.methods import robot_truth
     from lfd.geometry import quat_to_matrix
     from lfd.kinematics.robot import RobotConfig
-    from lfd.sim.replay import ReplayConfig
     from lfd.sim.robot import add_robot
-    from lfd.sim.scene import T_W_R, build_scene
-    from lfd.task import TaskConfig
+    from lfd.world.scene import T_W_R, build_scene
+    from lfd.world.robot_error import RobotError, robot_truth
+    from lfd.world.task import TaskConfig
 
     run = Run(run_dir)
     run.need("replay", "run the pipeline through the replay stage, or view a demonstration with --what demo")
@@ -207,15 +206,15 @@ def replay_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     placement = run.load("placement", "placement")
     task = run.section("replay", "task", TaskConfig)
     robot_cfg = run.section("replay", "robot", RobotConfig)
-    replay_cfg = run.section("replay", "replay", ReplayConfig)
+    robot_error = run.section("replay", "robot_error", RobotError)
     notes = []
     cal = run.load("calibration", "calibration") if run.store.manifest("calibration") is not None else None
     if cal is not None and cal.T_R_S_true is not None:
         T_R_S = np.asarray(cal.T_R_S_true, float)
         notes.append("robot at its true base (calibration.T_R_S_true), where the replay simulated it")
     else:
-        _, T_R_S = robot_truth(replay_cfg.robot_error, placement.T_R_S)
-        notes.append("robot at the base replay.robot_error puts it (no calibration truth in this run)")
+        _, T_R_S = robot_truth(robot_error, placement.T_R_S)
+        notes.append("robot at the base robot_error puts it (no calibration truth in this run)")
     T_WR = T_W_R(task)
     T_W_S = T_WR @ T_R_S
     spec = build_scene(task)
@@ -301,7 +300,7 @@ def _filtered_pose(run: Run, rec, trial: int, T_WR: np.ndarray) -> tuple[np.ndar
 def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) -> np.ndarray:
     """Box poses (K, 4, 4) when no truth exists: rigid in the closed gripper, resting otherwise."""
     from lfd.geometry import rot_z
-    from lfd.sim.scene import box_rest_z_R
+    from lfd.world.scene import box_rest_z_R
 
     T_G_B = _pose([0.0, 0.0, task.grasp_height], np.diag([1.0, -1.0, -1.0]))
     held = d_G < task.box_size + 0.004
@@ -321,9 +320,9 @@ def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) 
 def demo_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     import mujoco
 
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.sim.scene import T_W_R, add_hand, build_scene, hand_ctrl
-    from lfd.task import TaskConfig
+    from lfd.world.markers import MarkersConfig
+    from lfd.world.scene import T_W_R, add_hand, build_scene, hand_ctrl
+    from lfd.world.task import TaskConfig
 
     run = Run(run_dir)
     run.need("demos", "run the pipeline's demos stage first")

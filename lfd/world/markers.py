@@ -5,13 +5,18 @@
     receptacle: name -> [x, y, z] in {R} (m), >= 3 markers, not collinear
     weights:    optional name -> relative weight in the pose fit (default 1 for every marker)
 
-Defaults as in the team contract (conf/markers/default.yaml mirrors them).
+This is the one definition of the layout: the synthetic world, the scene, the filter and the
+calibration's tool markers all read it. ``resolve_layout`` gives the numpy view the simulation uses.
 """
 from __future__ import annotations
 
-import numpy as np
-from pydantic import Field, field_validator, model_validator
+from dataclasses import dataclass
 
+import numpy as np
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from lfd.config import format_validation_error, register_section
+from lfd.errors import ConfigError
 from lfd.registry import Params
 
 Vec3 = tuple[float, float, float]
@@ -106,10 +111,47 @@ class MarkersConfig(Params):
         return [*self.gripper, *self.fingers, *self.receptacle]
 
 
-def _register() -> None:
-    from lfd.config import register_section
+register_section("markers", MarkersConfig)
 
-    register_section("markers", MarkersConfig)
+# Finger markers sit this far above the grasp centre (along -z of {G}), on the pads' outer faces.
+FINGER_MARKER_HEIGHT = 0.004
 
 
-_register()
+@dataclass(frozen=True)
+class Layout:
+    """The layout as arrays, for the simulation (built by :func:`resolve_layout`)."""
+
+    gripper: dict[str, np.ndarray]  # name -> (3,) in {G}
+    fingers: tuple[str, str]  # F1 on the +x finger, F2 on the -x finger
+    finger_marker_offset: float  # each finger marker sits half of it outside its pad's inner face
+    receptacle: dict[str, np.ndarray]  # name -> (3,) in {R}
+
+    @property
+    def labels(self) -> list[str]:
+        """All labels in recording order: gripper body, fingers, receptacle."""
+        return [*self.gripper, *self.fingers, *self.receptacle]
+
+    @property
+    def gripper_points(self) -> np.ndarray:
+        return np.array([self.gripper[k] for k in self.gripper], dtype=float).reshape(-1, 3)
+
+    @property
+    def receptacle_points(self) -> np.ndarray:
+        return np.array([self.receptacle[k] for k in self.receptacle], dtype=float).reshape(-1, 3)
+
+
+def resolve_layout(markers: MarkersConfig | dict | None = None) -> Layout:
+    """The :class:`Layout` of the ``markers`` section (a model, a dict of the same shape, or None = defaults)."""
+    if markers is None:
+        markers = MarkersConfig()
+    elif isinstance(markers, dict):
+        try:
+            markers = MarkersConfig.model_validate(markers)
+        except ValidationError as e:
+            raise ConfigError(format_validation_error(e, prefix="markers", model=MarkersConfig)) from None
+    elif not isinstance(markers, MarkersConfig):
+        raise ConfigError(f"markers: expected a mapping with gripper/fingers/finger_marker_offset/receptacle, "
+                          f"got {type(markers).__name__}")
+    return Layout(gripper={k: np.asarray(v, float) for k, v in markers.gripper.items()},
+                  fingers=tuple(markers.fingers), finger_marker_offset=float(markers.finger_marker_offset),
+                  receptacle={k: np.asarray(v, float) for k, v in markers.receptacle.items()})

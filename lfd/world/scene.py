@@ -5,7 +5,7 @@
     names = add_gripper(spec, parent, task, markers, pos=..., quat=...)   # replay: on the robot's flange
     model = spec.compile()
 
-What is in it (frames: lfd/task.py):
+What is in it (frames: lfd/world/task.py):
 - ``receptacle``: a static body at T_W_R built from box primitives (meshes collide as their convex
   hulls): a floor plate below {R}, four walls, and on each wall's inner rim a 45-degree lead-in
   plate (``task.chamfer``). Its site ``R`` is {R}; the 6-axis F/T sensor is the pair of sensors
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from lfd.synth.layout import FINGER_MARKER_HEIGHT, Layout, resolve_layout
+from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
 TIMESTEP = 0.001
 SOLREF = (0.005, 1.0)

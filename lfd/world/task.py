@@ -9,7 +9,7 @@ Default geometry: a 50 mm square box (50 mm tall) goes into an open-top receptac
 clearance per side (a 52 mm square hole, 25 mm deep) whose rim has a 3 mm 45-degree lead-in. A box
 that arrives within about clearance + chamfer = 4 mm of the hole's centre is guided in by the
 compliant hand; one arriving further off lands on the rim. So a few millimetres of in-hand offset
-decide success. The geometry is built by ``lfd.sim.scene.build_scene``.
+decide success. The geometry is built by ``lfd.world.scene.build_scene``.
 """
 from __future__ import annotations
 

@@ -4,11 +4,11 @@ import pytest
 
 from lfd import registry
 from lfd.calibration.core import fit_joint_offsets, register_points, retarget, tool_points
-from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, numpy_kinematics, robot_truth
+from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, numpy_kinematics
 from lfd.calibration.stage import calibration_errors
 from lfd.geometry import random_rotation, se3_exp, se3_from_Rp, se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.replay import RobotError
+from lfd.world.robot_error import RobotError, robot_truth
 
 
 @pytest.fixture(scope="module")
@@ -104,12 +104,11 @@ def test_stage(model, task_path, tmp_path):
 
     from lfd.calibration.methods import JointOffsetsParams
     from lfd.calibration.stage import run_calibration
-    from lfd.sim.replay import ReplayConfig
     from lfd.types import Calibration
 
     pl = SimpleNamespace(q=task_path, feasible=np.array([True]), T_R_S=se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05]))
     cal_cfg = registry.get("calibration", "joint_offsets").params(**JointOffsetsParams(n_poses=10).model_dump())
-    ctx = stage_context(tmp_path, robot=model.cfg, replay=ReplayConfig(), calibration=cal_cfg)
+    ctx = stage_context(tmp_path, robot=model.cfg, robot_error=RobotError(), calibration=cal_cfg)
     res = run_calibration(ctx, {"placement": {"placement": pl}})
     cal = res.artefacts["calibration"]
     assert isinstance(cal, Calibration) and cal.method == "joint_offsets"

@@ -5,7 +5,7 @@ import torch
 from benchmarks.bench_kinematics import PinocchioStep, _targets
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams, StepFunction
-from lfd.placement.synthetic import synthetic_reference
+from lfd.testing.placement import synthetic_reference
 
 
 def test_peer_step_equals_batched_step(robot):

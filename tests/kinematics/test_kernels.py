@@ -57,7 +57,7 @@ def test_hessian_matches_finite_differences_and_pinocchio(robot, pin_model):
 
 @pytest.mark.parametrize("unrolled", [False, True])
 def test_spd_solve_logdet(robot, unrolled):
-    from lfd.kinematics.fused import spd_solve_logdet
+    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     q = torch.as_tensor(random_q(robot, 8, seed=6))
     J = _J(robot, q)
@@ -96,7 +96,7 @@ COSTS = [
 @pytest.mark.parametrize("section", COSTS, ids=lambda s: s["name"])
 def test_cost_gradient_matches_finite_differences(robot, section):
     from lfd.kinematics.costs import make_cost
-    from lfd.kinematics.fused import spd_solve_logdet
+    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     cost = make_cost(section, robot)
     k = robot.kernel
@@ -117,7 +117,7 @@ def test_cost_gradient_matches_finite_differences(robot, section):
 
 def test_manipulability_value_is_minus_det(robot):
     from lfd.kinematics.costs import make_cost
-    from lfd.kinematics.fused import spd_solve_logdet
+    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     cost = make_cost({"name": "manipulability", "weight": 1.0}, robot)
     q = torch.as_tensor(random_q(robot, 3, seed=8))

@@ -4,7 +4,7 @@ import pytest
 
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams, PMPSolver
-from lfd.placement.synthetic import synthetic_reference
+from lfd.testing.placement import synthetic_reference
 from lfd.types import Reference
 
 

@@ -17,8 +17,13 @@ import numpy as np
 import pytest
 
 from lfd.errors import InputError
-from lfd.mocap import c3dcheck, faults, readers, writers
-from lfd.mocap.c3dcheck import ChildFailed, check_c3d, run_bounded
+from lfd.mocap import c3dcheck, faults, writers
+from lfd.mocap.c3dcheck import check_c3d
+from lfd.mocap.readers.c3d import read_c3d, read_ezc3d
+from lfd.mocap.readers.common import WRENCH
+from lfd.mocap.readers.csv_export import read_csv
+from lfd.mocap.readers.npz import read_npz
+from lfd.sandbox import ChildFailed, can_fork, run_bounded
 from lfd.types import MarkerRecording
 
 DATA = Path(__file__).parent / "data"
@@ -27,7 +32,7 @@ REPRODUCERS = {
     "ezc3d_12GB.c3d": "description length -2",
     "ezc3d_hang.c3d": "60 dimensions",
 }
-needs_fork = pytest.mark.skipif(not c3dcheck.can_fork(), reason="ezc3d runs in a forked child only where fork exists")
+needs_fork = pytest.mark.skipif(not can_fork(), reason="ezc3d runs in a forked child only where fork exists")
 
 
 def _one_line(e: pytest.ExceptionInfo, path) -> str:
@@ -38,7 +43,7 @@ def _one_line(e: pytest.ExceptionInfo, path) -> str:
 
 @pytest.fixture
 def rec(markers):
-    from lfd.mocap.synthetic import make_recording
+    from lfd.testing.mocap import make_recording
 
     r = make_recording(markers, np.random.default_rng(0), duration=1.0, dropout=0.05)
     wt = np.arange(0, 1.0 + 1e-9, 1 / 600)
@@ -57,7 +62,7 @@ def test_reproducers_are_one_line_errors_before_ezc3d(name):
     path = DATA / name
     t0 = time.perf_counter()
     with pytest.raises(InputError) as e:
-        readers.read_c3d(path)
+        read_c3d(path)
     assert time.perf_counter() - t0 < 20  # no hang (ezc3d alone: > 150 s on ezc3d_hang.c3d)
     msg = _one_line(e, path)
     assert "not a readable C3D file" in msg and "expected" in msg
@@ -75,7 +80,7 @@ def test_ezc3d_itself_is_bounded_when_the_check_is_bypassed(monkeypatch):
         path = DATA / name
         layout = c3dcheck.C3dLayout("intel", 0, 0, 0, None, True, 0, 0, path.stat().st_size)
         with pytest.raises(InputError) as e:
-            readers._read_ezc3d(path, layout)
+            read_ezc3d(path, layout)
         msg = _one_line(e, path)
         assert "not a readable C3D file (ezc3d" in msg and what in msg, msg
 
@@ -183,7 +188,7 @@ def test_check_refuses_what_ezc3d_would_misread(clean_c3d, tmp_path, case):
     path = tmp_path / f"{case}.c3d"
     path.write_bytes(edit(clean_c3d))
     with pytest.raises(InputError) as e:
-        readers.read_c3d(path)
+        read_c3d(path)
     msg = _one_line(e, path)
     assert fragment in msg, msg
 
@@ -194,7 +199,7 @@ def test_labels_must_name_every_point(clean_c3d, tmp_path):
     path = tmp_path / "labels.c3d"
     path.write_bytes(raw)
     with pytest.raises(InputError, match="POINT:LABELS name 10 of the 11 points"):
-        readers.read_c3d(path)
+        read_c3d(path)
 
 
 def test_long_c3d_is_an_error_not_silently_cut(tmp_path):
@@ -206,7 +211,7 @@ def test_long_c3d_is_an_error_not_silently_cut(tmp_path):
     p = writers.write_c3d(rec, tmp_path / "long.c3d", units="m", truth=False)
     assert check_c3d(p).frames is None  # the count is not in the header
     with pytest.raises(InputError, match=r"long.c3d: long C3D \(>= 65535 frames\) holding at least 699\d\d frames, ezc3d reads only 65535;"):
-        readers.read_c3d(p)
+        read_c3d(p)
 
 
 # ------------------------------------------------------------------------------- bug 3: coordinates
@@ -231,7 +236,7 @@ def test_csv_inf_and_absurd_cells_are_missing_and_counted(rec, tmp_path):
     rows[5][head.index("G2_y")] = "inf"
     rows[9][head.index("R1_z")] = "-1e200"
     p.write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
-    back = readers.read_csv(p)
+    back = read_csv(p)
     j2, jr = back.labels.index("G2"), back.labels.index("R1")
     assert np.isnan(back.markers[5, j2]).all() and np.isnan(back.markers[9, jr]).all()
     assert np.isfinite(back.markers).sum() == np.isfinite(rec.markers).sum() - 6
@@ -272,17 +277,17 @@ def test_filter_boundary_counts_and_fits_survive_overflow(markers, clean_rec, po
 # ------------------------------------------------------------------------------- bug 4 and the wrench bound
 def test_all_nan_wrench_is_no_wrench_with_a_note(rec, tmp_path):
     nan = dataclasses.replace(rec, wrench=np.full_like(rec.wrench, np.nan))
-    c = readers.read_c3d(writers.write_c3d(nan, tmp_path / "nan.c3d", truth=False))
+    c = read_c3d(writers.write_c3d(nan, tmp_path / "nan.c3d", truth=False))
     assert c.wrench is None and c.wrench_t is None
     assert "force/torque channels hold no usable sample" in c.units_note and "no wrench" in c.units_note
-    w = readers.read_csv(writers.write_wide_csv(nan, tmp_path / "nan.csv", truth=False))
+    w = read_csv(writers.write_wide_csv(nan, tmp_path / "nan.csv", truth=False))
     assert w.wrench is None and "no usable sample" in w.units_note
-    z = readers.read_npz(writers.write_npz(nan, tmp_path / "nan.npz"))
+    z = read_npz(writers.write_npz(nan, tmp_path / "nan.npz"))
     assert z.wrench is None and "no usable sample" in z.units_note
     # one channel dead is the same: no sample has all six components
     mz = rec.wrench.copy()
     mz[:, 5] = np.nan
-    assert readers.read_csv(writers.write_wide_csv(dataclasses.replace(rec, wrench=mz), tmp_path / "mz.csv")).wrench is None
+    assert read_csv(writers.write_wide_csv(dataclasses.replace(rec, wrench=mz), tmp_path / "mz.csv")).wrench is None
 
 
 def test_wrench_statistics_none_without_usable_samples():
@@ -299,7 +304,7 @@ def test_wrench_glitches_dropped_corruption_refused(rec, tmp_path):
     w[[3, 40], 0] = [3.4e38, -2e4]  # two glitches beyond 1e4 N
     w[7, 4] = 5e3  # one beyond 1e3 N*m
     w[8, 2] = np.inf
-    back = readers.read_npz(writers.write_npz(dataclasses.replace(rec, wrench=w), tmp_path / "g.npz"))
+    back = read_npz(writers.write_npz(dataclasses.replace(rec, wrench=w), tmp_path / "g.npz"))
     assert back.wrench is not None and np.isfinite(back.wrench).all()
     assert np.abs(back.wrench[:, :3]).max() <= faults.MAX_FORCE_N and np.abs(back.wrench[:, 3:]).max() <= faults.MAX_MOMENT_NM
     assert "beyond |F| 10000 N / |M| 1000 N*m dropped" in back.units_note and "non-finite component dropped" in back.units_note
@@ -308,7 +313,7 @@ def test_wrench_glitches_dropped_corruption_refused(rec, tmp_path):
     junk[::3] = 1e30
     p = writers.write_c3d(dataclasses.replace(rec, wrench=junk), tmp_path / "junk.c3d", moment_unit="Nm", truth=False)
     with pytest.raises(InputError) as e:
-        readers.read_c3d(p)
+        read_c3d(p)
     msg = _one_line(e, p)
     assert "force/torque samples beyond |F| 10000 N or |M| 1000 N*m" in msg and "wrong units?" in msg
 
@@ -317,7 +322,7 @@ def test_tare_ignores_dropped_samples(rec, tmp_path):
     w = rec.wrench + 5.0
     w[0] = np.nan  # the first sample (inside the tare window) lost
     p = writers.write_c3d(dataclasses.replace(rec, wrench=w), tmp_path / "tare.c3d", moment_unit="Nm", truth=False)
-    back = readers.read_c3d(p, tare_s=0.05)
+    back = read_c3d(p, tare_s=0.05)
     assert np.isfinite(back.wrench).all()
 
 
@@ -325,7 +330,7 @@ def test_npz_text_arrays_are_input_errors(tmp_path):
     p = tmp_path / "text.npz"
     np.savez(p, t=np.arange(3) / 120, labels=np.array(["G1"]), markers=np.full((3, 1, 3), "abc"))
     with pytest.raises(InputError, match=r"text.npz: npz array 'markers' has dtype <U3; expected numbers"):
-        readers.read_npz(p)
+        read_npz(p)
 
 
 def test_other_writer_empty_analog_scale(tmp_path):
@@ -337,7 +342,7 @@ def test_other_writer_empty_analog_scale(tmp_path):
         w = c3d.Writer(point_rate=100.0, analog_rate=1000.0 if analog else 100.0, point_scale=-0.01)
         w.set_point_labels(["A", "B", "C"])
         if analog:
-            w.set_analog_labels(list(readers.WRENCH))
+            w.set_analog_labels(list(WRENCH))
         rng = np.random.default_rng(0)
         frames = []
         for _ in range(20):
@@ -350,9 +355,9 @@ def test_other_writer_empty_analog_scale(tmp_path):
             w.write(h)
         return path
 
-    ok = readers.read_c3d(write(0))
+    ok = read_c3d(write(0))
     assert ok.markers.shape == (20, 3, 3) and ok.labels == ["A", "B", "C"]
     p = write(6)
     with pytest.raises(InputError) as e:
-        readers.read_c3d(p)
+        read_c3d(p)
     assert "ANALOG:SCALE holds 0 value(s) for 6 channels" in _one_line(e, p)

@@ -4,7 +4,7 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
-from lfd.mocap.layout import MarkersConfig
+from lfd.world.markers import MarkersConfig
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "markers" / "default.yaml"
 

@@ -7,12 +7,16 @@ import pytest
 
 from lfd import registry
 from lfd.errors import InputError
-from lfd.mocap import readers, writers
+from lfd.mocap import writers
+from lfd.mocap.readers.c3d import read_c3d
+from lfd.mocap.readers.common import WRENCH
+from lfd.mocap.readers.csv_export import read_csv
+from lfd.mocap.readers.npz import read_npz
 
 
 @pytest.fixture
 def rec(markers):
-    from lfd.mocap.synthetic import make_recording
+    from lfd.testing.mocap import make_recording
 
     r = make_recording(markers, np.random.default_rng(0), duration=1.0, dropout=0.1)
     wt = np.arange(0, 1.0 + 1e-9, 1 / 1200)
@@ -29,7 +33,7 @@ def _same_markers(a, b, atol):
 
 def test_c3d_round_trip_mm_with_analog_wrench(rec, tmp_path):
     p = writers.write_c3d(rec, tmp_path / "take1.c3d", units="mm")
-    back = readers.read_c3d(p)
+    back = read_c3d(p)
     _same_markers(back, rec, 1e-6)
     assert back.trial == "take1" and back.source == str(p)
     assert "POINT:UNITS mm -> m" in back.units_note and "Nmm" not in back.units_note
@@ -38,32 +42,32 @@ def test_c3d_round_trip_mm_with_analog_wrench(rec, tmp_path):
     np.testing.assert_allclose(back.wrench, ref, atol=1e-4)  # moments were Nmm in the file
     np.testing.assert_allclose(back.truth["T_W_G"], rec.truth["T_W_G"])
     # explicit channel map, sign and tare
-    forces = {k: k for k in readers.WRENCH}
-    b2 = readers.read_c3d(p, forces=forces, wrench_sign=-1.0, tare_s=0.0)
+    forces = {k: k for k in WRENCH}
+    b2 = read_c3d(p, forces=forces, wrench_sign=-1.0, tare_s=0.0)
     np.testing.assert_allclose(b2.wrench, -back.wrench)
     with pytest.raises(InputError, match="'Fq' .*not in ANALOG:LABELS"):
-        readers.read_c3d(p, forces={**forces, "Fx": "Fq"})
+        read_c3d(p, forces={**forces, "Fx": "Fq"})
 
 
 def test_c3d_units_override_and_metres(rec, tmp_path):
     p = writers.write_c3d(dataclasses.replace(rec, wrench=None, wrench_t=None), tmp_path / "m.c3d", units="m")
-    back = readers.read_c3d(p)
+    back = read_c3d(p)
     _same_markers(back, rec, 1e-6)
     assert back.wrench is None and back.units_note.startswith("POINT:UNITS m")
-    forced = readers.read_c3d(p, units="mm")
+    forced = read_c3d(p, units="mm")
     np.testing.assert_allclose(forced.markers, rec.markers * 1e-3, atol=1e-9, equal_nan=True)
     assert "overridden" in forced.units_note
 
 
 def test_csv_wide_and_motive_round_trip(rec, tmp_path):
     p = writers.write_wide_csv(rec, tmp_path / "wide.csv", units="m")
-    back = readers.read_csv(p)
+    back = read_csv(p)
     _same_markers(back, rec, 1e-8)
     assert back.wrench.shape == (len(rec.t), 6)
-    back_mm = readers.read_csv(writers.write_wide_csv(rec, tmp_path / "wide_mm.csv", units="mm"), units="mm")
+    back_mm = read_csv(writers.write_wide_csv(rec, tmp_path / "wide_mm.csv", units="mm"), units="mm")
     _same_markers(back_mm, rec, 1e-8)
     q = writers.write_motive_csv(rec, tmp_path / "motive.csv", units="mm")
-    m = readers.read_csv(q)
+    m = read_csv(q)
     _same_markers(m, rec, 1e-8)  # mm -> m and Y-up -> z-up undone; "Gripper:G1" -> "G1"
     assert "Millimeters" in m.units_note and "Y-up -> z-up" in m.units_note
     assert sorted(m.truth) == sorted(rec.truth)
@@ -71,7 +75,7 @@ def test_csv_wide_and_motive_round_trip(rec, tmp_path):
 
 def test_npz_round_trip(rec, tmp_path):
     p = writers.write_npz(rec, tmp_path / "a.npz", units="mm")
-    back = readers.read_npz(p)
+    back = read_npz(p)
     _same_markers(back, rec, 1e-12)
     np.testing.assert_array_equal(back.wrench, rec.wrench)
     np.testing.assert_allclose(back.truth["T_R_G"], rec.truth["T_R_G"])
@@ -83,31 +87,31 @@ def test_bad_files_one_line_errors(rec, tmp_path):
     raw = c.read_bytes()
     (tmp_path / "trunc.c3d").write_bytes(raw[: len(raw) // 3])
     with pytest.raises(InputError, match=r"trunc.c3d: truncated C3D: the header promises 121 frames, the file holds \d+$") as e:
-        readers.read_c3d(tmp_path / "trunc.c3d")
+        read_c3d(tmp_path / "trunc.c3d")
     assert "\n" not in str(e.value)
     (tmp_path / "head.c3d").write_bytes(raw[:700])  # cut inside the parameter section
     with pytest.raises(InputError, match=r"head.c3d: (not a readable C3D file|truncated C3D)"):
-        readers.read_c3d(tmp_path / "head.c3d")
+        read_c3d(tmp_path / "head.c3d")
     (tmp_path / "junk.c3d").write_bytes(b"\x00\x01junk" * 50)
     with pytest.raises(InputError, match="junk.c3d: not a readable C3D file"):
-        readers.read_c3d(tmp_path / "junk.c3d")
+        read_c3d(tmp_path / "junk.c3d")
     w = writers.write_wide_csv(rec, tmp_path / "w.csv")
     lines = w.read_text().splitlines()
     (tmp_path / "cut.csv").write_text("\n".join(lines[:-1] + [lines[-1][: len(lines[-1]) // 2]]))
     with pytest.raises(InputError, match=r"cut.csv: last row \d+ has \d+ of \d+ columns \(truncated or corrupt file\)"):
-        readers.read_csv(tmp_path / "cut.csv")
+        read_csv(tmp_path / "cut.csv")
     (tmp_path / "text.csv").write_text(lines[0] + "\n" + lines[1].replace(lines[1].split(",")[2], "abc", 1) + "\n")
     with pytest.raises(InputError, match="'abc' is not a number"):
-        readers.read_csv(tmp_path / "text.csv")
+        read_csv(tmp_path / "text.csv")
     (tmp_path / "bin.csv").write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(InputError, match="bin.csv: not a text CSV file"):
-        readers.read_csv(tmp_path / "bin.csv")
+        read_csv(tmp_path / "bin.csv")
     (tmp_path / "x.npz").write_bytes(b"PK\x03\x04broken")
     with pytest.raises(InputError, match="x.npz: not a readable npz"):
-        readers.read_npz(tmp_path / "x.npz")
+        read_npz(tmp_path / "x.npz")
     np.savez(tmp_path / "y.npz", t=np.arange(3.0))
     with pytest.raises(InputError, match=r"y.npz: npz lacks \['labels', 'markers'\]"):
-        readers.read_npz(tmp_path / "y.npz")
+        read_npz(tmp_path / "y.npz")
 
 
 def test_registered_readers_glob_and_stage_result(rec, tmp_path):

@@ -8,7 +8,7 @@ import yaml
 
 from lfd import registry
 from lfd.mocap.stage import run_filter
-from lfd.mocap.synthetic import make_recording
+from lfd.testing.mocap import make_recording
 from tests.helpers import stage_context
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "filter"

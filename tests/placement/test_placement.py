@@ -9,7 +9,7 @@ import lfd.kinematics.pmp  # noqa: F401
 import lfd.placement.optimisers  # noqa: F401
 from lfd.placement.optimisers import CMAES, GridOptimiser, GridParams
 from lfd.placement.problem import PlacementProblem, base_matrix
-from lfd.placement.synthetic import synthetic_reference
+from lfd.testing.placement import synthetic_reference
 from lfd.types import Reference
 
 

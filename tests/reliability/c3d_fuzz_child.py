@@ -39,9 +39,9 @@ def corrupt(raw: bytes, mode: str, rng: np.random.Generator) -> bytes:
 def main(mode: str, n: int, folder: Path, seed: int = 2024) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
     from lfd.errors import InputError
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.mocap.readers import read_c3d
-    from lfd.mocap.synthetic import make_recording
+    from lfd.world.markers import MarkersConfig
+    from lfd.mocap.readers.c3d import read_c3d
+    from lfd.testing.mocap import make_recording
     from lfd.mocap.writers import write_c3d
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(0), duration=1.0, trial="x")

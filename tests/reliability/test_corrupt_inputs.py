@@ -85,7 +85,7 @@ C3D_CASES = {
 
 
 def _wide_csv(src: Path, dst: Path, *, units="m", edit=None) -> Path:
-    from lfd.mocap.readers import read_c3d
+    from lfd.mocap.readers.c3d import read_c3d
     from lfd.mocap.writers import write_wide_csv
 
     rec = read_c3d(src)
@@ -269,8 +269,8 @@ TOKENS = ["", "nan", "NaN", "inf", "-inf", "1e30", "-1e30", "0", "abc", "1,2", "
 @pytest.fixture(scope="module", params=["wide", "motive"])
 def small_csv(request, tmp_path_factory):
     """(lines, number of header lines) of a clean 1 s recording in either CSV layout."""
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.mocap.synthetic import make_recording
+    from lfd.world.markers import MarkersConfig
+    from lfd.testing.mocap import make_recording
     from lfd.mocap.writers import write_motive_csv, write_wide_csv
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(1), duration=1.0, trial="x", dropout=0.0)
@@ -294,8 +294,8 @@ def test_csv_fuzz_reader_and_filter_fail_only_with_input_error(small_csv, tmp_pa
     raise one InputError line naming the file; no other exception."""
     from lfd.errors import InputError
     from lfd.mocap.filters import Se3DlsFilter, Se3DlsParams
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.mocap.readers import read_csv
+    from lfd.world.markers import MarkersConfig
+    from lfd.mocap.readers.csv_export import read_csv
 
     lines, n_head = small_csv
     head = [ln.split(",") for ln in lines[:n_head]]
@@ -327,8 +327,8 @@ def test_csv_fuzz_reader_and_filter_fail_only_with_input_error(small_csv, tmp_pa
 
 def test_one_huge_coordinate_does_not_poison_the_trajectory():
     from lfd.mocap.filters import Se3DlsFilter, Se3DlsParams
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.mocap.synthetic import make_recording
+    from lfd.world.markers import MarkersConfig
+    from lfd.testing.mocap import make_recording
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(1), duration=1.0, trial="x", dropout=0.0)
     rec.markers[0, 0, 0] = 1e308  # one glitched sample of G1
@@ -363,8 +363,8 @@ def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t
     """npz files with odd shapes, dtypes, units, labels, fill values or corrupt bytes."""
     from lfd.errors import InputError
     from lfd.mocap.filters import KabschFilter, FilterParams
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.mocap.readers import read_npz
+    from lfd.world.markers import MarkersConfig
+    from lfd.mocap.readers.npz import read_npz
 
     lay = MarkersConfig()
     names = list(lay.all_names)[: max(m, 0)]
@@ -398,7 +398,7 @@ def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t
 
 def test_npz_with_text_markers_is_an_input_error(tmp_path):
     from lfd.errors import InputError
-    from lfd.mocap.readers import read_npz
+    from lfd.mocap.readers.npz import read_npz
 
     path = tmp_path / "text.npz"
     np.savez(path, t=np.arange(3) / 120, labels=np.array(["G1"]), markers=np.full((3, 1, 3), "abc"))

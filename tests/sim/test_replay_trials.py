@@ -5,10 +5,14 @@ import numpy as np
 import pytest
 
 from lfd.kinematics.robot import Gen3Model, RobotConfig
-from lfd.sim.replay import (ReplayConfig, ReplayPlan, run_trials, sample_displacements, scripted_task, seated_checks,
-                            SuccessCriteria, Displacement)
-from lfd.sim.scene import T_W_R
-from lfd.task import TaskConfig
+from lfd.sim.config import Displacement, ReplayConfig, SuccessCriteria
+from lfd.sim.displacement import sample_displacements
+from lfd.sim.pool import run_trials
+from lfd.sim.success import seated_checks
+from lfd.sim.trial import ReplayPlan
+from lfd.testing.replay import scripted_task
+from lfd.world.scene import T_W_R
+from lfd.world.task import TaskConfig
 from tests.helpers import stage_context
 
 TASK = TaskConfig()
@@ -33,7 +37,7 @@ def test_robot_model_matches_the_kinematics():
     import mujoco
 
     from lfd.sim.robot import RobotIndex, add_robot, robot_spec
-    from lfd.sim.scene import build_scene
+    from lfd.world.scene import build_scene
 
     cfg = RobotConfig(armature=0.2, damping=0.7)
     m = robot_spec(cfg).compile()
@@ -125,16 +129,16 @@ def test_seated_checks():
 
 def test_stage_with_worker_pool(scripted, tmp_path):
     from lfd import registry
-    from lfd.calibration.methods import robot_truth
     from lfd.sim.stage import run_replay
+    from lfd.world.robot_error import RobotError, robot_truth
     from lfd.types import Calibration, Replay
 
     placement, reference = scripted
     reference.wrench_mean = np.zeros((len(reference.t), 6))
     reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
-    rcfg = ReplayConfig(n_trials=3, workers=2, settle_s=0.5, displacement=Displacement(pos_mm=2.0, seed=1),
-                        robot_error={"joint_offset_sigma_deg": 0.0, "base_pos_sigma_mm": 0.0, "base_rot_sigma_deg": 0.0})
-    dq, T = robot_truth(rcfg.robot_error, placement.T_R_S)
+    rcfg = ReplayConfig(n_trials=3, workers=2, settle_s=0.5, displacement=Displacement(pos_mm=2.0, seed=1))
+    dq, T = robot_truth(RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0),
+                        placement.T_R_S)
     cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=dq, T_R_S_true=T, method="none")
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
     ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[])
@@ -153,7 +157,7 @@ def test_stage_with_worker_pool(scripted, tmp_path):
 
 
 def test_grasp_box_start_is_under_the_planned_grasp(scripted):
-    from lfd.sim.replay import grasp_box_start
+    from lfd.sim.trial import grasp_box_start
 
     placement, _ = scripted
     b = grasp_box_start(placement.t, placement.q, placement.d, placement.T_R_S, TASK, ROBOT)
@@ -163,7 +167,7 @@ def test_grasp_box_start_is_under_the_planned_grasp(scripted):
 
 def test_render_contact_sheet(scripted, tmp_path):
     mujoco = pytest.importorskip("mujoco")
-    from lfd.sim.replay import render_trial
+    from lfd.sim.render import render_trial
 
     try:
         mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()

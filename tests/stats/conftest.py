@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lfd.stats.synthetic import synthetic_trajectories
+from lfd.testing.stats import synthetic_trajectories
 
 
 @pytest.fixture(scope="session")

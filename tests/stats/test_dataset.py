@@ -7,7 +7,7 @@ import pytest
 from lfd.errors import InputError
 from lfd.geometry import so3_angle, so3_exp, so3_log
 from lfd.stats.dataset import FEATURES, build_demos, unwrap_rotvec
-from lfd.stats.synthetic import R_DOWN, synthetic_trajectories
+from lfd.testing.stats import R_DOWN, synthetic_trajectories
 
 
 def test_features_and_shapes(trials):

@@ -9,7 +9,7 @@ from lfd import registry
 from lfd.geometry import is_rotation, so3_angle, so3_exp, so3_log, so3_right_jacobian
 from lfd.stats.promp import ProMP
 from lfd.stats.reference import chart_cov_to_tangent, regress
-from lfd.stats.synthetic import R_DOWN, synthetic_trajectories
+from lfd.testing.stats import R_DOWN, synthetic_trajectories
 
 
 @pytest.fixture(scope="module")

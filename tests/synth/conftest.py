@@ -22,9 +22,9 @@ SHORT = {"name": "synthetic", "n_trials": 2, "duration": 10.0, "render": False, 
 
 def make_ctx(tmp: Path, demos: dict | None = None, seed: int = 0, markers=None, task=None):
     """A pipeline Context over a minimal config (task, markers, seed, cache) for the demos stage."""
-    from lfd.mocap.layout import MarkersConfig
+    from lfd.world.markers import MarkersConfig
     from lfd.pipeline import Context
-    from lfd.task import TaskConfig
+    from lfd.world.task import TaskConfig
 
     cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), seed=seed,
                           cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
@@ -49,11 +49,11 @@ def short_run(tmp_path_factory):
 @pytest.fixture(scope="session")
 def world_and_trial():
     """A SynthWorld (10 s trials) and one simulated trial with its lab recording."""
-    from lfd.synth.layout import resolve_layout
+    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
     from lfd.synth.record import record
-    from lfd.synth.world import SynthWorld
-    from lfd.task import TaskConfig
+    from lfd.synth.simulate import SynthWorld
+    from lfd.world.task import TaskConfig
 
     task = TaskConfig()
     layout = resolve_layout(None)

@@ -96,9 +96,9 @@ def test_second_call_reuses_the_cache_with_identical_recordings(short_run):
 
 
 def test_cache_key_changes_with_task_markers_and_seed(short_run, tmp_path):
-    from lfd.mocap.layout import MarkersConfig
+    from lfd.world.markers import MarkersConfig
     from lfd.synth.demos import SyntheticDemos
-    from lfd.task import TaskConfig
+    from lfd.world.task import TaskConfig
 
     ctx, res = short_run
     _discover()

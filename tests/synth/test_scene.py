@@ -5,8 +5,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from lfd.sim import scene as S
-from lfd.task import TaskConfig
+from lfd.world import scene as S
+from lfd.world.task import TaskConfig
 
 
 def _compile(task, hand=False):
@@ -121,7 +121,7 @@ def test_hand_ctrl_and_hand_pose_are_inverse_and_match_the_model():
 
 
 def test_marker_sites_follow_the_layout():
-    from lfd.mocap.layout import MarkersConfig
+    from lfd.world.markers import MarkersConfig
 
     task = TaskConfig()
     mk = MarkersConfig(receptacle={"A": (0.07, 0.0, 0.04), "B": (0.0, 0.08, 0.03), "C": (-0.07, -0.05, 0.02)},

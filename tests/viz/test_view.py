@@ -89,8 +89,8 @@ def test_replay_clip_puts_the_robot_where_the_replay_simulated_it(small_run):
     import mujoco
 
     from lfd.kinematics.robot import Gen3Model, RobotConfig
-    from lfd.sim.scene import T_W_R
-    from lfd.task import TaskConfig
+    from lfd.world.scene import T_W_R
+    from lfd.world.task import TaskConfig
 
     store = ArtefactStore(small_run)
     rep, cal = store.load("replay")["replay"], store.load("calibration")["calibration"]

@@ -1,0 +1,106 @@
+"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz (one trial per file)."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+
+from lfd.mocap.readers.c3d import read_c3d
+from lfd.mocap.readers.common import files_for
+from lfd.mocap.readers.csv_export import read_csv
+from lfd.mocap.readers.npz import read_npz
+from lfd.registry import Params, register
+from lfd.types import MarkerRecording
+
+
+class FileDemosParams(Params):
+    path: str = Field(..., description="glob of the recordings, one trial per file")
+
+
+class C3dParams(FileDemosParams):
+    path: str = "data/demos/*.c3d"
+    units: Literal["auto", "m", "cm", "mm"] = Field("auto", description="auto: POINT:UNITS")
+    forces: dict[str, str] | None = Field(None, description="{Fx: analog label, ..., Mz: label}; null: by label")
+    wrench_sign: Literal[1, -1] = Field(1, description="-1 if the sensor reports the reaction")
+    tare_s: float = Field(0.0, ge=0, description="subtract the mean wrench of the first seconds (0: off)")
+
+
+class CsvParams(FileDemosParams):
+    path: str = "data/demos/*.csv"
+    format: Literal["auto", "motive", "wide"] = "auto"
+    units: Literal["auto", "m", "cm", "mm"] = Field("auto", description="auto: Motive's Length Units, wide CSV m")
+    up_axis: Literal["auto", "y", "z"] = Field("auto", description="auto: y for Motive, z for wide CSV")
+
+
+class NpzParams(FileDemosParams):
+    path: str = "data/demos/*.npz"
+
+
+class _FileDemos:
+    kind = ""
+
+    def __init__(self, params):
+        self.params = params
+
+    def read(self, path: Path) -> MarkerRecording:
+        raise NotImplementedError
+
+    def recordings(self, progress=None) -> list[MarkerRecording]:
+        files = files_for(self.params.path, self.kind)
+        it = progress(files, desc=f"read {self.kind}") if progress else files
+        recs = [self.read(f) for f in it]
+        names = [r.trial for r in recs]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:  # same stem in different folders: qualify with the parent folder
+            for r in recs:
+                if r.trial in dup:
+                    r.trial = f"{Path(r.source).parent.name}/{r.trial}"
+        return recs
+
+    def __call__(self, ctx):
+        from lfd.pipeline import StageResult
+
+        t0 = time.perf_counter()
+        recs = self.recordings(getattr(ctx, "progress", None))
+        summary = {
+            "name": self.kind,
+            "path": self.params.path,
+            "trials": len(recs),
+            "files": [r.source for r in recs],
+            "frames": [int(r.t.size) for r in recs],
+            "duration_s": [float(r.t[-1] - r.t[0]) for r in recs],
+            "markers": sorted({lab for r in recs for lab in r.labels}),
+            "wrench": [r.wrench is not None for r in recs],
+            "truth": [bool(r.truth) for r in recs],
+            "units_note": [r.units_note for r in recs],
+            "seconds": time.perf_counter() - t0,
+        }
+        return StageResult(artefacts={"recordings": recs}, summary=summary)
+
+
+@register("demos", "c3d", params=C3dParams)
+class C3dDemos(_FileDemos):
+    kind = "c3d"
+
+    def read(self, path):
+        p = self.params
+        return read_c3d(path, p.units, p.forces, float(p.wrench_sign), p.tare_s)
+
+
+@register("demos", "csv", params=CsvParams)
+class CsvDemos(_FileDemos):
+    kind = "csv"
+
+    def read(self, path):
+        p = self.params
+        return read_csv(path, p.format, p.units, p.up_axis)
+
+
+@register("demos", "npz", params=NpzParams)
+class NpzDemos(_FileDemos):
+    kind = "npz"
+
+    def read(self, path):
+        return read_npz(path)

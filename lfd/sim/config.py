@@ -1,0 +1,54 @@
+"""Section ``replay`` (ReplayConfig): how the robot's trials are run and judged.
+
+The robot's own errors are the ``robot_error`` section (``lfd.world.robot_error``).
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from lfd.config import register_section
+from lfd.registry import Params
+
+
+class Displacement(Params):
+    """Per-trial displacement of the box's initial pose on the table (in {R})."""
+
+    distribution: Literal["normal", "uniform"] = Field("normal", description="normal: sigma = the values below; uniform: +- the values below")
+    pos_mm: float = Field(3.0, ge=0, description="x and y displacement scale, mm")
+    yaw_deg: float = Field(5.0, ge=0, description="yaw displacement scale, deg")
+    scale: float = Field(1.0, ge=0, description="multiplies pos_mm and yaw_deg (0 = no displacement; one sweep knob)")
+    seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay'))")
+
+
+class SuccessCriteria(Params):
+    """Box seated at the end: bottom-face centre near {R}'s origin, level, on the floor, released."""
+
+    pos_tol_mm: float = Field(2.0, gt=0, description="|x|, |y| of {B} in {R}")
+    height_tol_mm: float = Field(2.0, gt=0, description="|z| of {B} in {R}")
+    tilt_tol_deg: float = Field(3.0, gt=0, description="angle between z_B and z_R")
+    require_released: bool = Field(True, description="no gripper-box contact at the end")
+
+
+class ReplayConfig(Params):
+    n_trials: int = Field(30, ge=1)
+    displacement: Displacement = Displacement()
+    success: SuccessCriteria = SuccessCriteria()
+    workers: int = Field(0, ge=0, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
+    timestep: float = Field(0.001, gt=0, le=0.005, description="physics and control period, s")
+    log_rate_hz: float = Field(100.0, gt=0, description="rate q, tau, wrench and box pose are logged at")
+    settle_s: float = Field(1.0, ge=0, description="holding the last reference after the trajectory, s")
+    start_s: float = Field(0.3, ge=0, description="holding the first reference before it starts, s")
+    grasp_width_tol: float = Field(0.004, ge=0, description="d_ref below box width + this = grasping, m")
+    grip_squeeze: float = Field(0.05, ge=0, description="finger target this much below d_ref while grasping (the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
+    payload_ramp_s: float = Field(0.3, gt=0, description="payload compensation fades in/out over this time, s")
+    impratio: float = Field(10.0, ge=1)
+    render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
+                               "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
+    box_nominal: Literal["grasp", "task"] = Field("grasp", description="undisplaced box start: 'grasp' = under the planned grasp (where the "
+                                         "demonstrations grasped it, from q_hat at the first closed d_ref), "
+                                         "'task' = task.box_start")
+
+
+register_section("replay", ReplayConfig)

@@ -1,0 +1,68 @@
+"""Many replay trials in parallel: one process per core, each with its own compiled model.
+
+A worker is set up once (:func:`init_worker`: model, controller, references) and then runs trials;
+``workers=1`` runs them in this process.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+
+import numpy as np
+
+from lfd import registry
+from lfd.builtins import BUILTIN_MODULES
+from lfd.sim.robot import RobotIndex
+from lfd.sim.trial import ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule, run_trial
+
+_WORKER: dict = {}  # this process's worker state (set by init_worker)
+
+
+def init_worker(plan: ReplayPlan) -> None:
+    import mujoco
+
+    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
+    registry.discover(plan.plugin_dirs)  # a spawned worker sees only what it imports
+
+    m = build_model(plan)
+    ctrl = registry.build("controller", plan.controller)
+    idx = RobotIndex.of(m, plan.task)
+    t_ctrl, ref = control_reference(plan, ctrl.needs_tool)
+    travel = float(m.jnt_range[m.actuator_trnid[idx.gripper_act, 0], 1])
+    grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
+    _WORKER.update(plan=plan, m=m, d=mujoco.MjData(m), ctrl=ctrl, idx=idx, t_ctrl=t_ctrl, ref=ref,
+                   grip=grip, held=held, shadow=ShadowKinematics(plan.robot) if ctrl.needs_tool else None)
+
+
+def _run_one(args) -> TrialResult:
+    i, disp = args
+    return run_trial(i, np.asarray(disp, float), **_WORKER)
+
+
+def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None = None,
+               progress=None) -> list[TrialResult]:
+    """Run every trial, in parallel across processes (``replay.workers``; 1 = in this process)."""
+    n = len(displacements)
+    w = plan.replay.workers if workers is None else workers
+    outer = mp.get_start_method(allow_none=True)
+    foreign = outer not in (None, "fork", "spawn", "forkserver")  # inside a joblib/loky worker
+    if not w:  # 0 = all cores, but a launcher job (Hydra joblib) already shares them with its siblings
+        w = 1 if foreign else (os.cpu_count() or 1)
+    w = min(n, w)
+    jobs = [(i, displacements[i]) for i in range(n)]
+    wrap = progress or (lambda it, **kw: it)
+    if w <= 1:
+        init_worker(plan)
+        return [_run_one(j) for j in wrap(jobs, total=n)]
+    ctx = mp.get_context("spawn")  # no fork after torch/OpenMP threads
+    # a spawned child re-applies the parent's *global* start method; inside a joblib/loky worker
+    # (Hydra's joblib launcher) that is 'loky', which a fresh interpreter does not know
+    if foreign:
+        mp.set_start_method("spawn", force=True)
+    try:
+        with ctx.Pool(w, initializer=init_worker, initargs=(plan,)) as pool:
+            out = list(wrap(pool.imap(_run_one, jobs), total=n))
+    finally:
+        if foreign:
+            mp.set_start_method(outer, force=True)
+    return sorted(out, key=lambda r: r.index)
