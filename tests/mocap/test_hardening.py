@@ -19,6 +19,7 @@ import pytest
 from lfd.errors import InputError
 from lfd.mocap import c3dcheck, faults, writers
 from lfd.mocap.c3dcheck import check_c3d
+from lfd.mocap.readers import c3d as c3d_reader
 from lfd.mocap.readers.c3d import read_c3d, read_ezc3d
 from lfd.mocap.readers.common import WRENCH
 from lfd.mocap.readers.csv_export import read_csv
@@ -73,7 +74,7 @@ def test_reproducers_are_one_line_errors_before_ezc3d(name):
 def test_ezc3d_itself_is_bounded_when_the_check_is_bypassed(monkeypatch):
     """The second line of defence: the same files handed straight to ezc3d (no check) crash, blow
     the memory limit or time out in the child, never in the process; each is one InputError line."""
-    monkeypatch.setattr(readers, "C3D_TIMEOUT_S", 3.0)
+    monkeypatch.setattr(c3d_reader, "C3D_TIMEOUT_S", 3.0)
     expected = {"ezc3d_segfault_analog_offset.c3d": "crashed (SIGSEGV)", "ezc3d_12GB.c3d": "bad_alloc",
                 "ezc3d_hang.c3d": "did not finish within"}
     for name, what in expected.items():

@@ -48,7 +48,7 @@ def test_pure_python_reader_gives_the_same_markers_and_analogs(written):
 
 def test_own_reader_round_trips_in_si_units(written):
     path, rec, _ = written
-    back = project_read_c3d(path)
+    back = read_c3d(path)
     assert back.labels == rec.labels
     assert np.array_equal(np.isnan(back.markers), np.isnan(rec.markers))
     assert np.nanmax(np.abs(back.markers - rec.markers)) < 1e-7
@@ -74,7 +74,7 @@ def test_project_c3d_reader_agrees_when_present(written):
     from lfd.mocap.readers.c3d import read_c3d as project_read_c3d
 
     path, rec, _ = written
-    back = read_c3d(path)
+    back = project_read_c3d(path)
     assert back.labels == rec.labels
     assert np.array_equal(np.isnan(back.markers), np.isnan(rec.markers))
     assert np.nanmax(np.abs(back.markers - rec.markers)) < 1e-7
