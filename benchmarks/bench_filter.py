@@ -53,9 +53,9 @@ def bench_filter() -> list[dict]:
         {"name": "filter: 4 trials x 25 s, whole chain (s)", "ours": t_dls, "peer": t_kab, "peer_name": "kabsch (same chain, closed form, no smoothing)",
          "unit": "s", "higher_is_better": False, "notes": f"se3_dls: clean + warm-started damped GN + gap fill + smoothing; best of 3; {common}"},
         {"name": "filter: position error RMS vs truth", "ours": _pooled(rep_dls, "pos_err_mm_rms"), "peer": _pooled(rep_kab, "pos_err_mm_rms"),
-         "peer_name": "kabsch", "unit": "mm", "higher_is_better": False, "notes": f"issue 4 asks <= 0.3 mm; {common}"},
+         "peer_name": "kabsch", "unit": "mm", "higher_is_better": False, "notes": f"target <= 0.3 mm; {common}"},
         {"name": "filter: rotation error RMS vs truth", "ours": _pooled(rep_dls, "rot_err_deg_rms"), "peer": _pooled(rep_kab, "rot_err_deg_rms"),
-         "peer_name": "kabsch", "unit": "deg", "higher_is_better": False, "notes": f"issue 4 asks <= 0.3 deg; {common}"},
+         "peer_name": "kabsch", "unit": "deg", "higher_is_better": False, "notes": f"target <= 0.3 deg; {common}"},
         {"name": "filter: position error RMS vs truth, baseline on body markers only", "ours": _pooled(rep_dls, "pos_err_mm_rms"),
          "peer": _pooled(rep_body, "pos_err_mm_rms"), "peer_name": "kabsch, finger_midpoint=off", "unit": "mm",
          "higher_is_better": False, "notes": f"rotation: ours {_pooled(rep_dls, 'rot_err_deg_rms'):.3f} deg, "

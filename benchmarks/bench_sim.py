@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.run -k sim
     .venv/bin/python benchmarks/bench_sim.py        # prints the entries
 
-Targets (issue 7): >= 20x real time per trial with control and logging; 30 trials < 60 s.
+Targets: >= 20x real time per trial with control and logging; 30 trials < 60 s.
 The trial: the scripted box-in-box path (lfd.testing.replay.scripted_task, 20.8 s simulated at 1 kHz)
 with the joint-impedance controller, the torque-limit filter, payload compensation, F/T and box
 logging at 100 Hz. Peer: bare ``mj_step`` on the same model from the same start, replaying the

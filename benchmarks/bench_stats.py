@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/bench_stats.py        # prints the entries
 
 Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.testing.stats, the gripper
-pointing down), the same arrays for both sides. Targets (issue 5): fit K = 16 in < 3 s;
+pointing down), the same arrays for both sides. Targets: fit K = 16 in < 3 s;
 mean + covariance at 2500 query times in < 20 ms.
 """
 from __future__ import annotations

@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.run -k synth
     .venv/bin/python benchmarks/bench_synth.py        # prints the entries
 
-Target (issue 3): the default 4 trials of 25 s generated in under a minute on the 2-core machine.
+Target: the default 4 trials of 25 s generated in under a minute on the 2-core machine.
 """
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ Implementations:
   as one batch until each has converged (|delta| < 1e-10) or ``iterations`` is reached. Then a
   zero-phase Butterworth smoothing on SO(3) x R^3 (``lfd.mocap.smoothing``): ``smoothing.order``
   1 is the paper's first-order filter; the default is order 2 at 6 Hz: on the synthetic world
-  both are within 0.01 mm / 0.01 deg of each other (sweep in /work/notes/issue-4.md), and the
+  both are within 0.01 mm / 0.01 deg of each other, and the
   flatter pass band of order 2 keeps real motion better (amplitude lost at 1 Hz: 0.08 % against
   2.7 % for order 1).
 * ``kabsch`` -- the closed-form weighted SVD fit per frame (Kabsch/Umeyama), batched; no smoothing.

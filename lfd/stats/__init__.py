@@ -1,4 +1,4 @@
-"""Demonstration statistics: the trials' poses -> the reference the robot follows (issue 5).
+"""Demonstration statistics: the trials' poses -> the reference the robot follows.
 
     dataset.py     xi = [t, p, r, d] in {R}, r = log(R_ref^T R) unwrapped, valid samples only
     align.py       time alignment: none (time-indexed, default) | phase | dtw
@@ -8,6 +8,5 @@
     regressors.py  the registered regressors gmr | baseline | promp (kind "regressor")
     wrench.py      wrench on {R}: anti-aliased resampling, time-wise mean and covariance
     reference.py   regress(): dataset -> fit -> Reference (+ metrics); choose_k() by BIC
-    figures.py     the paper-style figures;  stage.py  run_regressor (artefacts documented there)
-    synthetic.py   PoseTrajectory lists for tests and benchmarks
+    plots.py       the paper-style figures;  stage.py  run_regressor (artefacts documented there)
 """

@@ -19,7 +19,7 @@ What is in it (frames: lfd/world/task.py):
   ``gripper.grip_force``, so commanding past the contact squeezes with that force); marker sites
   ``marker_<name>`` for ``markers.gripper`` (in {G}) and the two finger markers.
 
-Physics (NOTES.md, "MuJoCo replay"): timestep 1 ms, implicitfast, elliptic cones, impratio 10,
+Physics: timestep 1 ms, implicitfast, elliptic cones, impratio 10,
 geom solref 0.005, solimp 0.95 0.99 0.001, condim 4, margin 0.
 """
 from __future__ import annotations
@@ -109,7 +109,7 @@ def _set_inertia(body, mass: float, com, half_extents) -> None:
 
 
 def set_physics(spec) -> None:
-    """The solver settings that hold a 1 mm clearance insertion (NOTES.md)."""
+    """The solver settings that hold a 1 mm clearance insertion."""
     import mujoco
 
     spec.option.timestep = TIMESTEP

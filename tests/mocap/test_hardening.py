@@ -1,4 +1,4 @@
-"""Hardening of the mocap ingestion (reliability findings of issue 9, notes/bugs-issue9.md #2 #3 #4 #6):
+"""Hardening of the mocap ingestion against corrupt C3D, CSV and npz files:
 corrupt C3D parameter sections, ezc3d bounded in a child, implausible / non-finite coordinates and
 wrench samples, all-NaN force/torque channels.
 
@@ -57,7 +57,7 @@ def clean_c3d(rec, tmp_path) -> bytes:
     return writers.write_c3d(rec, tmp_path / "clean.c3d", truth=False).read_bytes()
 
 
-# ------------------------------------------------------------------------------- bug 2: C3D parameters
+# ------------------------------------------------------------------------------- C3D parameters
 @pytest.mark.parametrize("name", sorted(REPRODUCERS))
 def test_reproducers_are_one_line_errors_before_ezc3d(name):
     path = DATA / name
@@ -215,7 +215,7 @@ def test_long_c3d_is_an_error_not_silently_cut(tmp_path):
         read_c3d(p)
 
 
-# ------------------------------------------------------------------------------- bug 3: coordinates
+# ------------------------------------------------------------------------------- coordinates
 def test_missing_coordinates_bounds_and_counts():
     Y = np.zeros((4, 2, 3))
     Y[0, 0, 0] = np.inf
@@ -275,7 +275,7 @@ def test_filter_boundary_counts_and_fits_survive_overflow(markers, clean_rec, po
     assert np.isfinite(g.T).all() and np.isfinite(g.residual_rms[1:]).all()
 
 
-# ------------------------------------------------------------------------------- bug 4 and the wrench bound
+# ------------------------------------------------------------------------------- the wrench bound
 def test_all_nan_wrench_is_no_wrench_with_a_note(rec, tmp_path):
     nan = dataclasses.replace(rec, wrench=np.full_like(rec.wrench, np.nan))
     c = read_c3d(writers.write_c3d(nan, tmp_path / "nan.c3d", truth=False))

@@ -33,7 +33,7 @@ def test_conf_typo_is_an_error():
 
 @pytest.mark.slow
 def test_must_show_accuracy_02mm_noise_10pct_dropouts(markers, tmp_path):
-    """Issue 4: se3_dls <= 0.3 mm and <= 0.3 deg RMS at sigma 0.2 mm, 10 % dropouts; kabsch beside it."""
+    """Accuracy target: se3_dls <= 0.3 mm and <= 0.3 deg RMS at sigma 0.2 mm, 10 % dropouts; kabsch beside it."""
     rng = np.random.default_rng(42)
     recs = [make_recording(markers, rng, duration=25.0, noise=2e-4, dropout=0.1, trial=f"demo{i}", phase=i) for i in range(4)]
     section = yaml.safe_load((CONF / "se3_dls.yaml").read_text())

@@ -32,7 +32,7 @@ def test_gripper_pointing_down_is_near_the_chart_centre(trials):
 
 
 def test_naive_log_average_fails_near_pi_and_chart_does_not():
-    """The pitfall in NOTES.md: averaging log(R) of noisy rotations near 179 deg."""
+    """The known pitfall: averaging log(R) of noisy rotations near 179 deg."""
     rng = np.random.default_rng(0)
     R_true = so3_exp(np.array([np.deg2rad(179.0), 0, 0]))
     R = R_true @ so3_exp(np.deg2rad(2.0) * rng.standard_normal((400, 3)))
