@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import Field
 
+from lfd.errors import ConfigError, InputError
+from lfd.geometry.so3 import so3_exp, so3_log
 from lfd.registry import Params, register
 
 
@@ -83,8 +85,6 @@ def _interp_reference(t, p, R, substeps):
 
     Substep s of interval k starts at t_k + s/n (t_{k+1} - t_k); the last sample is held (twist 0).
     """
-    from lfd.geometry.so3 import so3_exp, so3_log
-
     T = len(t)
     n = substeps
     dt = np.diff(t)
@@ -190,8 +190,6 @@ class PMPSolver:
     def __init__(self, params: PMPParams):
         self.params = params
         if not isinstance(params.gains, (int, float)) and (len(params.gains) != 7 or min(params.gains) <= 0):
-            from lfd.errors import ConfigError
-
             raise ConfigError(f"config error: solver.gains={params.gains}: expected a number or 7 numbers > 0")
         self._steps: dict = {}
 
@@ -213,8 +211,6 @@ class PMPSolver:
         ``k_h_scale`` (B,) multiplies k_h per candidate (0 = the same run without the cost).
         """
         import torch
-
-        from lfd.errors import InputError
 
         P = self.params
         T_R_S = np.asarray(T_R_S, float)

@@ -18,8 +18,11 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, field_validator
 
-from lfd.config import register_section
+from lfd.config import format_validation_error, register_section
+from lfd.errors import ConfigError, InputError
+from lfd.kinematics import urdf as U
 from lfd.registry import Params
+
 
 # Kinova's "Home" posture (0, 15, 180, 230, 0, 55, 90) deg (joint 4 as the signed -130 deg) with the
 # wrist (joint 6) at -35 deg instead of 55 so that the tool points straight down (z_E = -z_S) at
@@ -73,9 +76,6 @@ class Gen3Model:
     """
 
     def __init__(self, cfg: RobotConfig | None = None):
-        from lfd.errors import InputError
-        from lfd.kinematics import urdf as U
-
         self.cfg = cfg = cfg or RobotConfig()
         path = Path(cfg.urdf).expanduser() if cfg.urdf else U.ASSET
         self.urdf_path = path
@@ -115,16 +115,12 @@ class Gen3Model:
         self.tau_max = np.array([j.effort for j in movable])
         self.home = np.asarray(cfg.home, float)
         if np.any(self.home < self.q_lower) or np.any(self.home > self.q_upper):
-            from lfd.errors import ConfigError
-
             raise ConfigError(f"config error: robot.home={list(cfg.home)}: outside the joint limits "
                              f"[{self.q_lower.round(3).tolist()}, {self.q_upper.round(3).tolist()}]")
 
     def urdf_with_tool(self) -> str:
         """URDF text whose ``tool_frame`` is this config's {E} (packaged Gen3: regenerated with
         robot.tool_xyz/tool_rpy/continuous_limit; a user URDF is returned unchanged)."""
-        from lfd.kinematics import urdf as U
-
         if self.cfg.urdf:
             return self.urdf_text
         return U.gen3_urdf(self.cfg.tool_xyz, self.cfg.tool_rpy, self.cfg.continuous_limit)
@@ -135,8 +131,6 @@ class Gen3Model:
         """pytorch-kinematics float64 SerialChain to the flange, fixed transforms in exact float64."""
         import torch
         import pytorch_kinematics as pk
-
-        from lfd.kinematics import urdf as U
 
         ch = pk.build_serial_chain_from_urdf(self.urdf_text, self.cfg.end_effector_link,
                                              root_link_name=self.root_link).to(dtype=torch.float64)
@@ -206,9 +200,6 @@ def load_robot(cfg: RobotConfig | dict | None = None) -> Gen3Model:
     """A ``Gen3Model`` from a validated section, a raw dict or the defaults."""
     if isinstance(cfg, dict):
         from pydantic import ValidationError
-
-        from lfd.config import format_validation_error
-        from lfd.errors import ConfigError
 
         try:
             cfg = RobotConfig.model_validate(cfg)

@@ -45,7 +45,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from lfd.geometry import se3_inv, so3_distance, transform_points
+from lfd.errors import InputError
+from lfd.geometry import interp_se3, se3_inv, so3_distance, transform_points
 from lfd.mocap import faults
 from lfd.mocap.fit import Fit, gauss_newton, kabsch
 from lfd.mocap.gaps import fill_poses, fill_scalar, runs
@@ -246,8 +247,6 @@ def _nanpct(x, q) -> float:
 def fit_receptacle(X, Y, w, thr: float, name: str, names) -> tuple[np.ndarray, dict]:
     """{R} in {W} from the receptacle's markers, assumed static: median position of each marker,
     then a robust (swap/outlier-aware) closed-form fit. Reports how much it moved during the trial."""
-    from lfd.errors import InputError
-
     seen = np.isfinite(Y).all(-1)
     with np.errstate(all="ignore"):
         med = np.nanmedian(np.where(seen[..., None], Y, np.nan), axis=0)  # (M, 3)
@@ -276,8 +275,6 @@ def truth_errors(rec: MarkerRecording, traj: PoseTrajectory) -> dict:
     T_true = np.asarray(tr["T_R_G"]) if "T_R_G" in tr else se3_inv(np.asarray(tr["T_W_R"])) @ np.asarray(tr["T_W_G"])
     t_true = np.asarray(tr.get("t", traj.t), float)
     if T_true.shape[0] != traj.t.size or not np.allclose(t_true, traj.t, atol=1e-9):
-        from lfd.geometry import interp_se3
-
         T_true = interp_se3(traj.t, t_true, T_true)
     v = traj.valid
     if not v.any():

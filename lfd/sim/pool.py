@@ -13,7 +13,8 @@ import numpy as np
 from lfd import registry
 from lfd.builtins import BUILTIN_MODULES
 from lfd.sim.robot import RobotIndex
-from lfd.sim.trial import ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule, run_trial
+from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
+                           run_trial)
 
 _WORKER: dict = {}  # this process's worker state (set by init_worker)
 

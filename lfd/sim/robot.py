@@ -22,6 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lfd.geometry import matrix_to_quat
+from lfd.kinematics.robot import Gen3Model
+from lfd.world.scene import add_gripper
+
 PREFIX = "robot/"
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
 GRIPPER_PREFIX = "rgrip"
@@ -38,9 +42,6 @@ def _urdf_for_mujoco(text: str) -> str:
 def robot_spec(robot_cfg=None):
     """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin."""
     import mujoco
-
-    from lfd.geometry import matrix_to_quat
-    from lfd.kinematics.robot import Gen3Model
 
     model = Gen3Model(robot_cfg)
     cfg = model.cfg
@@ -70,10 +71,6 @@ def robot_spec(robot_cfg=None):
 
 def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, prefix: str = PREFIX):
     """Attach arm + gripper to the scene spec with the base at T_W_S; returns the GripperNames."""
-    from lfd.geometry import matrix_to_quat
-    from lfd.kinematics.robot import Gen3Model
-    from lfd.world.scene import add_gripper
-
     model = Gen3Model(robot_cfg)
     child = robot_spec(robot_cfg)
     T = np.asarray(T_W_S, float)

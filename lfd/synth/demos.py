@@ -22,9 +22,18 @@ from typing import Any
 
 import numpy as np
 
+from lfd.config import config_hash
 from lfd.errors import ConfigError
 from lfd.registry import register
+from lfd.synth.c3dio import read_c3d, write_c3d
 from lfd.synth.params import SyntheticParams
+from lfd.synth.plots import plot_trial
+from lfd.synth.record import record
+from lfd.synth.render import render_frames
+from lfd.synth.simulate import SynthWorld
+from lfd.world.markers import resolve_layout
+from lfd.world.scene import T_W_R
+from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
@@ -46,8 +55,6 @@ def check_names(params: SyntheticParams, layout) -> None:
 
 
 def cache_key(params: SyntheticParams, task, layout, seed: int) -> str:
-    from lfd.config import config_hash
-
     p = {k: v for k, v in params.model_dump(mode="json").items() if k not in _NOT_HASHED}
     lay = {"gripper": {k: v.tolist() for k, v in layout.gripper.items()}, "fingers": list(layout.fingers),
            "finger_marker_offset": layout.finger_marker_offset,
@@ -76,8 +83,6 @@ def _valid_folder(folder: Path, key: str) -> dict | None:
 
 def receptacle_corners_W(task) -> np.ndarray:
     """(4, 3) corners of the receptacle's outer square at the {R} origin height, +x+y first (C3D force-plate order)."""
-    from lfd.world.scene import T_W_R
-
     b = task.inner_half + task.wall_thickness
     c = np.array([[b, b, 0, 1], [-b, b, 0, 1], [-b, -b, 0, 1], [b, -b, 0, 1]], float)
     return (T_W_R(task) @ c.T).T[:, :3]
@@ -85,10 +90,6 @@ def receptacle_corners_W(task) -> np.ndarray:
 
 def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, progress=None) -> dict:
     """Simulate and record every trial into ``folder`` (C3D + npz + manifest); returns the manifest."""
-    from lfd.synth.c3dio import write_c3d
-    from lfd.synth.record import record
-    from lfd.synth.simulate import SynthWorld
-
     t0 = time.perf_counter()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -156,8 +157,6 @@ def _generate_cached(params, task, layout, seed, folder: Path, key: str, progres
 
 def load_recordings(folder: Path, n_trials: int) -> list:
     """The recordings of a generated folder: markers and wrench from the C3D, ground truth from the npz."""
-    from lfd.synth.c3dio import read_c3d
-
     recs = []
     for i in range(n_trials):
         rec = read_c3d(folder / f"trial_{i:02d}.c3d", trial=f"trial_{i:02d}")
@@ -184,9 +183,6 @@ class SyntheticDemos:
         self.params = params
 
     def resolve(self, ctx) -> tuple[Any, Any, int, Path, str]:
-        from lfd.world.markers import resolve_layout
-        from lfd.world.task import TaskConfig
-
         layout = resolve_layout(getattr(ctx.cfg, "markers", None))
         check_names(self.params, layout)
         task = getattr(ctx.cfg, "task", None) or TaskConfig()
@@ -210,8 +206,6 @@ class SyntheticDemos:
         figures = []
         run_dir = Path(ctx.run_dir)
         if p.plot:
-            from lfd.synth.plots import plot_trial
-
             f = plot_trial(recs[0], layout, ctx.figure_path("demos_trial_00.png"))
             figures.append(str(f.relative_to(run_dir)))
         if p.render:
@@ -241,9 +235,6 @@ class SyntheticDemos:
     @staticmethod
     def _render(folder: Path, rec, task, layout, out: Path) -> Path | None:
         """Two frames of trial 0 (box in the hand over the receptacle; the twist) from the overview camera."""
-        from lfd.synth.render import render_frames
-        from lfd.synth.simulate import SynthWorld
-
         tr = rec.truth
         names = list(tr["phase_names"])
         frames = []

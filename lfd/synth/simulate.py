@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfd.geometry import rot_z, se3_inv
-from lfd.world import scene as S
-from lfd.world.markers import Layout
+from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Plan, Track, plan_phases, tremor
+from lfd.world import scene as S
+from lfd.world.markers import Layout
 
 LIFT_HEIGHT = 0.12  # m above the grasp
 HOVER = 0.025  # box bottom above the rim top at the end of the carry, m
@@ -49,8 +49,6 @@ def _pose(p, R=None) -> np.ndarray:
 
 
 def _quat_to_R(q: np.ndarray) -> np.ndarray:
-    from lfd.geometry import quat_to_matrix
-
     return quat_to_matrix(q, order="wxyz")
 
 
@@ -136,8 +134,6 @@ class SynthWorld:
 
     def qpos_from_truth(self, T_W_G: np.ndarray, T_W_B: np.ndarray, d_G: np.ndarray) -> np.ndarray:
         """(F, nq) model positions that show given true poses (for rendering a recorded trial)."""
-        from lfd.geometry import matrix_to_quat
-
         m = self.model
         T_W_G, T_W_B, d_G = np.atleast_3d(T_W_G), np.atleast_3d(T_W_B), np.atleast_1d(d_G)
         q = np.tile(m.qpos0, (len(d_G), 1))

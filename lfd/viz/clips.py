@@ -28,7 +28,15 @@ from typing import Any
 
 import numpy as np
 
+from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
+from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z
+from lfd.kinematics.robot import RobotConfig
+from lfd.sim.robot import RobotIndex, add_robot
+from lfd.world.markers import MarkersConfig
+from lfd.world.robot_error import RobotError, robot_truth
+from lfd.world.scene import T_W_R, add_hand, box_rest_z_R, build_scene, hand_ctrl
+from lfd.world.task import TaskConfig
 
 STAGES = ("demos", "filter", "regressor", "placement", "calibration", "replay", "analysis")
 
@@ -64,8 +72,6 @@ class Run:
     """Read-only access to a run directory's finished stages, with one-line errors."""
 
     def __init__(self, run_dir: str | Path):
-        from lfd.artefacts import ArtefactStore
-
         self.path = Path(run_dir)
         if not self.path.is_dir():
             raise ViewError(f"{self.path}: no such run directory")
@@ -160,8 +166,6 @@ def _dress(spec, T_W_S: np.ndarray | None = None) -> None:
 
 
 def _box_qpos(T_W_B: np.ndarray) -> np.ndarray:
-    from lfd.geometry import matrix_to_quat
-
     return np.concatenate([T_W_B[..., :3, 3], matrix_to_quat(T_W_B[..., :3, :3], order="wxyz")], -1)
 
 
@@ -190,13 +194,6 @@ def _contact_width(T_W_G: np.ndarray, T_W_B: np.ndarray, task) -> float | None:
 def replay_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     import mujoco
 
-    from lfd.geometry import quat_to_matrix
-    from lfd.kinematics.robot import RobotConfig
-    from lfd.sim.robot import add_robot
-    from lfd.world.scene import T_W_R, build_scene
-    from lfd.world.robot_error import RobotError, robot_truth
-    from lfd.world.task import TaskConfig
-
     run = Run(run_dir)
     run.need("replay", "run the pipeline through the replay stage, or view a demonstration with --what demo")
     rep = run.load("replay", "replay")
@@ -222,8 +219,6 @@ def replay_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     _dress(spec, T_W_S)
     m = spec.compile()
     d = mujoco.MjData(m)
-
-    from lfd.sim.robot import RobotIndex
 
     idx = RobotIndex.of(m, task)
     bq = int(m.jnt_qposadr[m.joint("box_free").id])
@@ -299,9 +294,6 @@ def _filtered_pose(run: Run, rec, trial: int, T_WR: np.ndarray) -> tuple[np.ndar
 
 def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) -> np.ndarray:
     """Box poses (K, 4, 4) when no truth exists: rigid in the closed gripper, resting otherwise."""
-    from lfd.geometry import rot_z
-    from lfd.world.scene import box_rest_z_R
-
     T_G_B = _pose([0.0, 0.0, task.grasp_height], np.diag([1.0, -1.0, -1.0]))
     held = d_G < task.box_size + 0.004
     bx, by, byaw = task.box_start
@@ -319,10 +311,6 @@ def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) 
 
 def demo_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     import mujoco
-
-    from lfd.world.markers import MarkersConfig
-    from lfd.world.scene import T_W_R, add_hand, build_scene, hand_ctrl
-    from lfd.world.task import TaskConfig
 
     run = Run(run_dir)
     run.need("demos", "run the pipeline's demos stage first")

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from lfd.geometry import matrix_to_quat, rot_x, rot_y, rot_z
 from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
 TIMESTEP = 0.001
@@ -226,8 +227,6 @@ def _quat_mul(a, b) -> list[float]:
 
 def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> list[float]:
     """Camera quaternion (wxyz): MuJoCo cameras look along -z with y up."""
-    from lfd.geometry import matrix_to_quat
-
     f = target - eye
     f = f / np.linalg.norm(f)
     z = -f
@@ -355,8 +354,6 @@ def add_hand(spec, task, markers: Any = None, *, p0=None, stiffness: float = 300
         a = spec.add_actuator(name=f"act_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.set_to_position(kp=stiffness if i < 3 else rot_stiffness, kv=damping if i < 3 else rot_damping)
         acts.append(a.name)
-    from lfd.geometry import matrix_to_quat
-
     q = [float(v) for v in matrix_to_quat(R_HAND_G, order="wxyz")]
     gnames = add_gripper(spec, hand, task, markers, prefix="gripper", quat=q)
     return HandNames(tuple(names), tuple(acts), p0, gnames)
@@ -375,8 +372,6 @@ def hand_ctrl(T_W_G: np.ndarray, p0) -> np.ndarray:
 
 def hand_pose(q6: np.ndarray, p0) -> np.ndarray:
     """Inverse of :func:`hand_ctrl`: (..., 6) -> T_W_G (..., 4, 4)."""
-    from lfd.geometry import rot_x, rot_y, rot_z
-
     q6 = np.asarray(q6, float)
     T = np.zeros(q6.shape[:-1] + (4, 4))
     T[..., :3, :3] = rot_z(q6[..., 3]) @ rot_y(q6[..., 4]) @ rot_x(q6[..., 5]) @ R_HAND_G
