@@ -27,12 +27,8 @@ from __future__ import annotations
 
 import math
 import os
-import pickle
 import re
-import select
-import signal
 import struct
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
