@@ -4,7 +4,7 @@ One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) 
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
 substep. Ours: the fused float64 torch step under torch.compile (inductor CPU), B = 100, 1 thread.
 Peer: a straightforward per-sample Pinocchio + NumPy implementation of the same step (Pinocchio FK
-and frame Jacobian, the NOTES Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
+and frame Jacobian, the analytic Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
 the candidates in Python. ``pinocchio_step`` is also checked against ours in
 tests/kinematics/test_bench_peer.py.
 
@@ -82,7 +82,7 @@ class PinocchioStep:
         M = data.oMf[self.fid]
         R, p = M.rotation, M.translation
         Jv, z = J[:3], J[3:]
-        # Hessian H[:, i, j] = dJ_i/dq_j (NOTES formula)
+        # Hessian H[:, i, j] = dJ_i/dq_j
         zi = np.repeat(z.T[:, None, :], 7, 1)  # [i, j] -> z_i
         zj = np.repeat(z.T[None, :, :], 7, 0)  # [i, j] -> z_j
         Jvi = np.repeat(Jv.T[:, None, :], 7, 1)

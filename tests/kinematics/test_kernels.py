@@ -50,7 +50,7 @@ def test_hessian_matches_finite_differences_and_pinocchio(robot, pin_model):
         pin.computeJointJacobians(pin_model, data, qp)
         pin.computeJointKinematicHessians(pin_model, data, qp)
         Hp = np.asarray(pin.getJointKinematicHessian(pin_model, data, 7, pin.LOCAL_WORLD_ALIGNED))
-        # the returned (6, 7, 7) array's memory holds [j, i, row] (NOTES: "Fortran order")
+        # the returned (6, 7, 7) array's memory holds [j, i, row] (Fortran order)
         Hp = Hp.ravel(order="K").reshape(7, 7, 6).transpose(2, 1, 0)  # -> [row, i, j] = dJ_i/dq_j
         np.testing.assert_allclose(H[b, 3:].numpy(), Hp[3:], atol=1e-10)
 
