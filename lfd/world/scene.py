@@ -5,7 +5,7 @@
     names = add_gripper(spec, parent, task, markers, pos=..., quat=...)   # replay: on the robot's flange
     model = spec.compile()
 
-What is in it (frames: lfd/task.py):
+What is in it (frames: lfd/world/task.py):
 - ``receptacle``: a static body at T_W_R built from box primitives (meshes collide as their convex
   hulls): a floor plate below {R}, four walls, and on each wall's inner rim a 45-degree lead-in
   plate (``task.chamfer``). Its site ``R`` is {R}; the 6-axis F/T sensor is the pair of sensors
@@ -19,7 +19,7 @@ What is in it (frames: lfd/task.py):
   ``gripper.grip_force``, so commanding past the contact squeezes with that force); marker sites
   ``marker_<name>`` for ``markers.gripper`` (in {G}) and the two finger markers.
 
-Physics (NOTES.md, "MuJoCo replay"): timestep 1 ms, implicitfast, elliptic cones, impratio 10,
+Physics: timestep 1 ms, implicitfast, elliptic cones, impratio 10,
 geom solref 0.005, solimp 0.95 0.99 0.001, condim 4, margin 0.
 """
 from __future__ import annotations
@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from lfd.synth.layout import FINGER_MARKER_HEIGHT, Layout, resolve_layout
+from lfd.geometry import matrix_to_quat, rot_x, rot_y, rot_z
+from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
 TIMESTEP = 0.001
 SOLREF = (0.005, 1.0)
@@ -109,7 +110,7 @@ def _set_inertia(body, mass: float, com, half_extents) -> None:
 
 
 def set_physics(spec) -> None:
-    """The solver settings that hold a 1 mm clearance insertion (NOTES.md)."""
+    """The solver settings that hold a 1 mm clearance insertion."""
     import mujoco
 
     spec.option.timestep = TIMESTEP
@@ -226,8 +227,6 @@ def _quat_mul(a, b) -> list[float]:
 
 def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> list[float]:
     """Camera quaternion (wxyz): MuJoCo cameras look along -z with y up."""
-    from lfd.geometry import matrix_to_quat
-
     f = target - eye
     f = f / np.linalg.norm(f)
     z = -f
@@ -355,8 +354,6 @@ def add_hand(spec, task, markers: Any = None, *, p0=None, stiffness: float = 300
         a = spec.add_actuator(name=f"act_{jn}", target=jn, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.set_to_position(kp=stiffness if i < 3 else rot_stiffness, kv=damping if i < 3 else rot_damping)
         acts.append(a.name)
-    from lfd.geometry import matrix_to_quat
-
     q = [float(v) for v in matrix_to_quat(R_HAND_G, order="wxyz")]
     gnames = add_gripper(spec, hand, task, markers, prefix="gripper", quat=q)
     return HandNames(tuple(names), tuple(acts), p0, gnames)
@@ -375,8 +372,6 @@ def hand_ctrl(T_W_G: np.ndarray, p0) -> np.ndarray:
 
 def hand_pose(q6: np.ndarray, p0) -> np.ndarray:
     """Inverse of :func:`hand_ctrl`: (..., 6) -> T_W_G (..., 4, 4)."""
-    from lfd.geometry import rot_x, rot_y, rot_z
-
     q6 = np.asarray(q6, float)
     T = np.zeros(q6.shape[:-1] + (4, 4))
     T[..., :3, :3] = rot_z(q6[..., 3]) @ rot_y(q6[..., 4]) @ rot_x(q6[..., 5]) @ R_HAND_G
