@@ -18,7 +18,7 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from lfd import registry
+from lfd import registry, rundir
 from lfd.config import validate
 from lfd.errors import ConfigError, LfdError
 
@@ -106,6 +106,8 @@ def compose_checked(overrides: list[str], config_name: str = "config"):
 
 def _unknown_option(group: str, name: str):
     where = f" (plugins searched in: {registry.searched()})" if group in registry.KINDS else ""
+    if group.startswith("hydra/"):  # e.g. hydra/launcher=ray: Hydra's plugins add their own options
+        where = f" (the option of a Hydra plugin exists only once that plugin is installed, e.g. hydra-{name}-launcher)"
     avail = ", ".join(_group_options(group)) or "none"
     raise ConfigError(f"config error: {group}={name}: unknown option; available: {avail}{where}")
 
@@ -132,23 +134,69 @@ def preflight(argv: list[str]) -> None:
         compose_checked(combo)
 
 
+def _preflight_one_line(argv: list[str]) -> None:
+    """``preflight`` and Hydra's own groups (``hydra/launcher=...``); what Hydra or OmegaConf raise
+    (an unparsable override, an unset ``${oc.env:...}``) becomes a one-line ConfigError."""
+    from hydra.errors import HydraException, OverrideParseException
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        preflight(argv)
+        groups = [a for a in argv if a.startswith("hydra/")]
+        if groups:
+            _compose(groups, hydra_node=True)
+    except OverrideParseException as e:
+        lines = str(e).splitlines()
+        raise ConfigError(f"config error: {': '.join(lines[:2])}; quote a value with brackets, globs or spaces "
+                          f"(e.g. 'key=\"value\"')") from None
+    except (HydraException, OmegaConfBaseException) as e:
+        key = getattr(e, "full_key", None)
+        msg = re.sub(r"^\w+ raised while resolving interpolation: ", "", str(e).splitlines()[0])
+        raise ConfigError(f"config error: {key + ': ' if key else ''}{msg}") from None
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
 
     from lfd.pipeline import run
 
+    typed = run_dir = None
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
         run_dir = _run_dir(typed, Path(HydraConfig.get().runtime.output_dir))
-        summary = run(typed, run_dir)
+        with rundir.claim(run_dir, _config_key(typed)):
+            summary = run(typed, run_dir)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
+    except KeyboardInterrupt:
+        done = rundir.finished_stages(run_dir, _stage_hashes(typed)) if run_dir and typed else []
+        print(f"lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}", file=sys.stderr)
+        sys.exit(130)
+    except OSError as e:
+        line = rundir.os_error_line(e)
+        if line is None:
+            raise
+        print(f"lfd: {line}", file=sys.stderr)
+        sys.exit(2)
     rate = summary.get("replay", {}).get("success_rate")
     return rate  # the multirun sweepers' objective
+
+
+def _stage_hashes(cfg) -> dict[str, str]:
+    from lfd.pipeline import stage_hashes
+
+    return {s: h for s, h in stage_hashes(cfg).items() if s in cfg.stages}
+
+
+def _config_key(cfg) -> str:
+    """The config a run directory's summary.json and report belong to (not where or how it ran)."""
+    from lfd.pipeline import EXECUTION_ONLY, _without
+
+    return rundir.config_key(_without(cfg.model_dump(mode="json"), (*EXECUTION_ONLY, "run_dir", "resume", "progress")))
 
 
 def _run_dir(cfg, hydra_dir: Path) -> Path:
@@ -156,13 +204,15 @@ def _run_dir(cfg, hydra_dir: Path) -> Path:
     if cfg.run_dir:
         return Path(cfg.run_dir).expanduser()
     if cfg.resume:
-        root = hydra_dir.parent.parent  # outputs/<date>/<time>
-        runs = sorted((p.parent for p in root.glob("*/*/summary.json")), key=lambda p: p.stat().st_mtime)
-        runs += sorted((p.parent for p in root.glob("*/*/artefacts")), key=lambda p: p.stat().st_mtime)
-        earlier = [p for p in runs if p.resolve() != hydra_dir.resolve()]
-        if not earlier:
-            raise ConfigError(f"config error: resume=true: no earlier run under {root}; pass run_dir=PATH")
-        return max(earlier, key=lambda p: p.stat().st_mtime)
+        root = hydra_dir.parent.parent  # the outputs root: Hydra's runs are <root>/<date>/<time>
+        earlier = rundir.latest_run(root, exclude=hydra_dir)
+        if earlier is None:
+            raise ConfigError(f"config error: resume=true: no earlier lfd run under {root}; pass run_dir=PATH")
+        if rundir.finished_with_other_config(earlier, _config_key(cfg), _stage_hashes(cfg)):
+            raise ConfigError(f"config error: resume=true: the latest run {earlier} finished with another config; "
+                              f"its summary and report stay as they are: run without resume=true for a new run, "
+                              f"or pass run_dir={earlier} to reuse its stages and rewrite its report")
+        return earlier
     return hydra_dir
 
 
@@ -176,7 +226,7 @@ def main() -> None:
         discover(_plugin_dirs_from_argv(argv))
         _store_registered_options()
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
-            preflight(argv)
+            _preflight_one_line(argv)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)

@@ -14,12 +14,16 @@ a half-written file under a real name.  A stage counts as done only if its manif
 ``config_hash`` matches and every listed file still has its recorded sha256; anything else is redone.
 Results of different configs live side by side, so a run into an existing run directory (which
 may fail halfway) never overwrites what an earlier run finished there.
+
+Reading never runs code named by the files: an artefact's ``type`` is looked up among the classes
+``lfd.types`` allows (``ARTEFACT_TYPES``), anything else is refused.  The sha256 in a manifest only
+detects damage; anyone who writes a run folder can write matching hashes.  Files are written with
+the user's umask (0644 by default), like any other file they create.
 """
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-import importlib
 import io
 import json
 import os
@@ -28,6 +32,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from lfd.errors import LfdError
+from lfd.types import ARTEFACT_TYPES
 
 MANIFEST = "stage.json"
 FORMAT_VERSION = 1
@@ -43,7 +50,24 @@ TYPE_META: dict[str, dict[str, Any]] = {
 }
 
 
+class ArtefactError(LfdError):
+    """A stored artefact that lfd will not read (an unknown type, fields that do not fit)."""
+
+    exit_code = 2
+
+
+def _read_umask() -> int:
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+# mkstemp creates files 0600; the store's files get the mode any file the user creates gets
+_FILE_MODE = 0o666 & ~_read_umask()
+
+
 def _atomic_write(path: Path, data: bytes) -> None:
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -51,9 +75,12 @@ def _atomic_write(path: Path, data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and not e.filename:  # name the file (a full disk says nothing else)
+            raise OSError(e.errno, e.strerror, str(path)) from e
         raise
 
 
@@ -92,13 +119,32 @@ def _encode(obj: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     return arrays, meta
 
 
-def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Any:
-    if meta["type"] == "dict":
+def _class_of(meta: Any, where: Path | str) -> type | None:
+    """The class an artefact's JSON names, only from ``ARTEFACT_TYPES``; None for a dict of arrays."""
+    t = meta.get("type") if isinstance(meta, dict) else None
+    if t == "dict":
+        return None
+    cls = ARTEFACT_TYPES.get(t) if isinstance(t, str) else None
+    if cls is None:
+        raise ArtefactError(f"{where}: artefact type {t!r} is not one of lfd's artefact types "
+                            f"({', '.join(sorted(ARTEFACT_TYPES))} or dict); refusing to read it")
+    return cls
+
+
+def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any], where: Path | str = "artefact") -> Any:
+    """Rebuild one artefact; its class only from ``ARTEFACT_TYPES`` (nothing is imported)."""
+    cls = _class_of(meta, where)
+    if cls is None:
         return arrays
-    mod, _, qual = meta["type"].rpartition(".")
-    cls = getattr(importlib.import_module(mod), qual)
+    t = meta["type"]
+    fields = meta.get("fields")
+    allowed = {f.name for f in dataclasses.fields(cls)}
+    names = set(fields if isinstance(fields, dict) else ()) | {a.split("/")[0] for a in arrays}
+    unknown = sorted(n for n in names if n not in allowed)
+    if not isinstance(fields, dict) or unknown:
+        raise ArtefactError(f"{where}: fields {unknown or fields!r} do not fit artefact type {t}")
     kw: dict[str, Any] = {}
-    for name, v in meta["fields"].items():
+    for name, v in fields.items():
         if isinstance(v, dict) and "__arrays__" in v:
             kw[name] = {k: arrays[f"{name}/{k}"] for k in v["__arrays__"]}
         else:
@@ -106,7 +152,10 @@ def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> Any:
     for name, v in arrays.items():
         if "/" not in name:
             kw[name] = v
-    return cls(**kw)
+    try:
+        return cls(**kw)
+    except (TypeError, ValueError) as e:
+        raise ArtefactError(f"{where}: cannot rebuild artefact type {t} ({e})") from None
 
 
 class ArtefactStore:
@@ -206,9 +255,10 @@ class ArtefactStore:
             objs = []
             for stem in stems:
                 meta = json.loads((d / f"{stem}.json").read_text())
+                _class_of(meta, d / f"{stem}.json")  # refuse an unknown type before reading further
                 with np.load(d / f"{stem}.npz", allow_pickle=False) as z:
                     arrays = {k.replace("__", "/"): z[k] for k in z.files}
-                objs.append(_decode(arrays, meta))
+                objs.append(_decode(arrays, meta, d / f"{stem}.json"))
             out[name] = objs[0] if lay["list"] is None else objs
         return out
 

@@ -4,6 +4,10 @@ Plain dataclasses of numpy arrays, SI units, frames in the names (``T_R_G`` = po
 Each can be written to and read from the artefact store unchanged (``lfd.artefacts``): array
 fields go to ``.npz``, the other fields (str, int, float, bool, list, dict of those) to JSON.
 Optional arrays may be ``None``.
+
+Only the classes marked ``@artefact_type`` are ever rebuilt from a stored artefact: the store reads
+a class name from JSON in a run folder that may come from anyone, so it looks that name up in
+``ARTEFACT_TYPES`` and never imports what the file names.
 """
 from __future__ import annotations
 
@@ -11,7 +15,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# stored type name ("module.qualname", as the store writes it) -> class
+ARTEFACT_TYPES: dict[str, type] = {}
 
+
+def artefact_type(cls: type) -> type:
+    """Allow the artefact store to read ``cls`` back (a plugin's own artefact dataclass too)."""
+    ARTEFACT_TYPES[f"{cls.__module__}.{cls.__qualname__}"] = cls
+    return cls
+
+
+@artefact_type
 @dataclass
 class MarkerRecording:
     """One trial as a capture system delivers it, in the mocap world {W}."""
@@ -28,6 +42,7 @@ class MarkerRecording:
     # "t", "T_W_G" (N,4,4), "T_W_R" (4,4), "T_R_G" (N,4,4), "d_G" (N,), "T_W_B" (N,4,4)
 
 
+@artefact_type
 @dataclass
 class PoseTrajectory:
     """The filtered gripper pose of one trial, in the receptacle frame {R}."""
@@ -46,6 +61,7 @@ class PoseTrajectory:
     wrench: np.ndarray | None = None  # (K, 6) on {R}, in {R}
 
 
+@artefact_type
 @dataclass
 class Reference:
     """What the robot follows: the regressed mean over time and its uncertainty, in {R}."""
@@ -60,6 +76,7 @@ class Reference:
     regressor: str = ""
 
 
+@artefact_type
 @dataclass
 class Placement:
     """Base-placement result: scores of every candidate and the joint solution at the chosen base."""
@@ -78,6 +95,7 @@ class Placement:
     err_rot: np.ndarray  # (T,) rad
 
 
+@artefact_type
 @dataclass
 class Calibration:
     """Recalibration of the robot: joint offsets and the base pose re-estimated in {R}."""
@@ -89,6 +107,7 @@ class Calibration:
     method: str = ""
 
 
+@artefact_type
 @dataclass
 class Replay:
     """All replay trials, batched trial-first."""

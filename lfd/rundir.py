@@ -1,0 +1,271 @@
+"""Whose folder is a run directory, and who is writing into it now.
+
+* ``.lfd-run.json``, the run marker, says a folder is an lfd run (written when lfd first claims a
+  folder; it records the config key of the run whose summary.json and report.* are there).  A run
+  directory from before the marker existed counts as lfd's if it holds a readable
+  ``artefacts/<stage>/<hash>/stage.json``; it gets its marker on the next claim.
+* lfd writes only into a folder that does not exist yet, an empty one, one Hydra just made for
+  this job (``.hydra/``, ``*.log``) or an lfd run; any other folder is refused.
+* ``.lfd-lock`` holds the pid, host and start time of the one process writing into the run; a
+  second process is refused while that one is alive; a lock whose process is gone (killed) is
+  taken over, so a killed run can be resumed.
+"""
+from __future__ import annotations
+
+import contextlib
+import errno
+import hashlib
+import json
+import os
+import socket
+import tempfile
+import time
+from pathlib import Path
+from typing import Iterator
+
+from lfd.artefacts import MANIFEST, ArtefactStore, _atomic_write
+from lfd.errors import ConfigError, LfdError
+
+MARKER = ".lfd-run.json"
+LOCK = ".lfd-lock"
+# what Hydra writes into a job's folder before lfd runs: not a user's files
+_HYDRA_OWN = (".hydra",)
+
+
+class RunDirError(LfdError):
+    """The run directory cannot be used (another process holds it, it is not writable, ...)."""
+
+    exit_code = 2
+
+
+# -- ownership -------------------------------------------------------------------------------------------
+
+
+def read_marker(run_dir: Path) -> dict | None:
+    try:
+        m = json.loads((Path(run_dir) / MARKER).read_text())
+    except (OSError, ValueError):
+        return None
+    return m if isinstance(m, dict) and m.get("lfd") == "run" else None
+
+
+def _has_stage_results(run_dir: Path) -> bool:
+    """A run directory written before the marker existed: a finished stage's manifest."""
+    for m in sorted(Path(run_dir).glob(f"artefacts/*/*/{MANIFEST}"))[:20]:
+        try:
+            d = json.loads(m.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(d, dict) and "config_hash" in d and "files" in d:
+            return True
+    return False
+
+
+def is_lfd_run(run_dir: Path) -> bool:
+    return read_marker(run_dir) is not None or _has_stage_results(run_dir)
+
+
+def foreign_entries(run_dir: Path) -> list[str]:
+    """Names in ``run_dir`` that are neither lfd's nor what Hydra writes for its job."""
+    return sorted(p.name for p in Path(run_dir).iterdir()
+                  if p.name not in _HYDRA_OWN and not (p.suffix == ".log" and p.is_file()))
+
+
+def check_run_dir(run_dir: Path) -> None:
+    """Refuse a run_dir that is a file or a folder of somebody else's files (ConfigError)."""
+    d = Path(run_dir)
+    if d.exists() and not d.is_dir():
+        raise ConfigError(f"config error: run_dir={d}: is a file, expected a folder (new, empty or an lfd run)")
+    for parent in d.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ConfigError(f"config error: run_dir={d}: {parent} is a file, not a folder")
+    if d.is_dir() and not is_lfd_run(d):
+        found = foreign_entries(d)
+        if found:
+            shown = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
+            raise ConfigError(f"config error: run_dir={d}: an existing folder that is not an lfd run (holds {shown}); "
+                              f"lfd writes only into a new or empty folder or an lfd run (with {MARKER})")
+
+
+def check_writable(run_dir: Path) -> None:
+    """Create ``run_dir`` and write a probe file there, before any stage computes."""
+    d = Path(run_dir)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=d, prefix=".lfd-probe.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise RunDirError(f"run_dir={d}: not writable ({e.strerror or e}); "
+                          f"choose a folder you can write (run_dir=PATH)") from None
+
+
+def write_marker(run_dir: Path, config_key: str | None) -> None:
+    """Mark ``run_dir`` as lfd's; ``config_key``: the config its top-level files now belong to."""
+    old = read_marker(run_dir) or {}
+    new = {"lfd": "run", "format": 1, "created": old.get("created") or _now(),
+           "config_key": config_key if config_key is not None else old.get("config_key")}
+    if new != old:
+        _atomic_write(Path(run_dir) / MARKER, json.dumps(new, indent=1).encode())
+
+
+def finished_with_other_config(run_dir: Path, key: str, hashes: dict[str, str]) -> bool:
+    """True if ``run_dir`` holds a finished run (summary.json) of a config other than ``key``.
+
+    A run from before the marker recorded config keys: the same config if the summary names the
+    same result (config hash) for every stage in ``hashes``.
+    """
+    p = Path(run_dir) / "summary.json"
+    if not p.is_file():
+        return False
+    recorded = (read_marker(run_dir) or {}).get("config_key")
+    if recorded is not None:
+        return recorded != key
+    try:
+        stages = json.loads(p.read_text())["stages"]
+        return any(stages[s]["config_hash"] != h for s, h in hashes.items())
+    except (OSError, ValueError, KeyError, TypeError):
+        return True
+
+
+def latest_run(root: Path, exclude: Path) -> Path | None:
+    """The newest lfd run directly at ``root/<date>/<time>`` (Hydra's layout), other than ``exclude``."""
+    root = Path(root)
+    runs = [p for p in root.glob("*/*") if p.is_dir() and p.resolve() != Path(exclude).resolve() and is_lfd_run(p)]
+    return max(runs, key=lambda p: p.stat().st_mtime) if runs else None
+
+
+# -- the lock --------------------------------------------------------------------------------------------
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def _proc_start(pid: int) -> str | None:
+    """The kernel's start time of ``pid`` (tells a live holder from a new process with its pid)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _alive(holder: dict) -> bool:
+    if holder.get("host") != socket.gethostname():
+        return True  # cannot look at another machine's processes
+    pid = holder.get("pid")
+    if not isinstance(pid, int) or pid <= 0 or pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    start = _proc_start(pid)
+    return start is None or holder.get("proc_start") in (None, start)
+
+
+def _read_lock(p: Path) -> dict | None:
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) else None
+
+
+def acquire(run_dir: Path) -> dict:
+    """Take ``run_dir``'s lock; RunDirError naming the holder if a live process has it."""
+    p = Path(run_dir) / LOCK
+    me = {"pid": os.getpid(), "host": socket.gethostname(), "started": _now(), "proc_start": _proc_start(os.getpid())}
+    for _ in range(5):
+        try:
+            fd = os.open(p, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+        except FileExistsError:
+            holder = _read_lock(p)
+            if holder is None:  # being written this instant, or garbage: garbage once it is old
+                if time.time() - _mtime(p) < 5.0:
+                    time.sleep(0.2)
+                    continue
+            elif _alive(holder):
+                raise RunDirError(f"run_dir={run_dir}: another lfd (pid {holder.get('pid')} on {holder.get('host')}, "
+                                  f"since {holder.get('started')}) is writing into it; wait for it to finish or "
+                                  f"use another run_dir (if that process is gone, delete {p})") from None
+            # stale: move it aside (only one taker wins the rename), then try again
+            aside = p.with_name(f"{LOCK}.stale-{os.getpid()}")
+            with contextlib.suppress(FileNotFoundError):
+                os.rename(p, aside)
+                if holder is not None and _read_lock(aside) != holder:  # a live taker's lock: give it back
+                    with contextlib.suppress(FileExistsError):
+                        os.link(aside, p)
+                aside.unlink(missing_ok=True)
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        return me
+    raise RunDirError(f"run_dir={run_dir}: could not take its lock {p}")
+
+
+def _mtime(p: Path) -> float:
+    try:
+        return p.stat().st_mtime
+    except OSError:
+        return 0.0
+
+
+def release(run_dir: Path, me: dict) -> None:
+    p = Path(run_dir) / LOCK
+    if _read_lock(p) == me:
+        p.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def claim(run_dir: Path, config_key: str | None) -> Iterator[Path]:
+    """Use ``run_dir`` for one run: refuse foreign folders, check it is writable, hold its lock.
+
+    On success the marker records ``config_key`` as the config its top-level files belong to.
+    """
+    d = Path(run_dir)
+    check_run_dir(d)
+    check_writable(d)
+    me = acquire(d)
+    try:
+        write_marker(d, None)
+        yield d
+        write_marker(d, config_key)
+    finally:
+        release(d, me)
+
+
+# -- one-line messages -----------------------------------------------------------------------------------
+
+_OS_ERRORS = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
+              errno.EROFS: "read-only file system", errno.EACCES: "permission denied", errno.EPERM: "not permitted"}
+
+
+def os_error_line(e: OSError) -> str | None:
+    """One line for the file-system errors a user fixes (full disk, permissions); None for others."""
+    if e.errno not in _OS_ERRORS:
+        return None
+    where = e.filename or "the run directory"
+    return (f"{where}: {_OS_ERRORS[e.errno]} while writing; finished stages are kept, "
+            f"free space or fix the permissions and run the same command again")
+
+
+def interrupted_line(run_dir: Path, finished: list[str], wanted: list[str]) -> str:
+    done = ", ".join(finished) or "none"
+    left = [s for s in wanted if s not in finished]
+    return (f"interrupted; finished stages: {done}; not finished: {', '.join(left) or 'none'}; "
+            f"resume with run_dir={run_dir} (finished stages are reused)")
+
+
+def config_key(dumped: dict) -> str:
+    """A digest of a run's whole config (as the caller dumped it, without where/how it runs)."""
+    return hashlib.sha256(json.dumps(dumped, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def finished_stages(run_dir: Path, hashes: dict[str, str]) -> list[str]:
+    """Which of the stages (name -> config hash) have a complete result in ``run_dir``."""
+    store = ArtefactStore(run_dir)
+    return [s for s, h in hashes.items() if store.is_done(s, h)]
