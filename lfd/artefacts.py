@@ -262,6 +262,17 @@ class ArtefactStore:
             out[name] = objs[0] if lay["list"] is None else objs
         return out
 
+    def check_types(self) -> None:
+        """Refuse (ArtefactError) a run folder holding an artefact of a type lfd does not read."""
+        for meta_file in sorted(self.root.glob("*/*/*.json")):
+            if meta_file.name == MANIFEST:
+                continue
+            try:
+                meta = json.loads(meta_file.read_text())
+            except (OSError, ValueError):
+                continue  # damaged: the manifest's sha256 check makes the stage redo it
+            _class_of(meta, meta_file)
+
     def publish_figures(self, stage: str, config_hash: str) -> list[str]:
         """Copy a finished stage's figures to <run_dir>/figures/ (atomically); their new paths."""
         m = self.manifest(stage, config_hash) or {}

@@ -2,7 +2,10 @@
 
 Each job folder of a Hydra multirun (``multirun/<date>/<time>/<n>/``) holds the job's
 ``summary.json`` and ``.hydra/overrides.yaml``; the table has one row per job, the swept overrides
-as its first columns and the chosen metrics after them.  Writes ``aggregate.csv``, ``aggregate.md``
+as its first columns and the chosen metrics after them.  A job that left no summary.json (it
+crashed or was killed) is a row with status "failed"; a summary or overrides file that cannot be
+read stops the command with one line naming the job.  A job folder holding an artefact of a type
+lfd does not read is refused (exit 2).  Writes ``aggregate.csv``, ``aggregate.md``
 and ``aggregate.png`` into DIR (or ``--out``).
 """
 from __future__ import annotations
@@ -10,11 +13,14 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
 from pathlib import Path
 
 import yaml
 
+from lfd.artefacts import ArtefactStore
+from lfd.errors import LfdError
 from lfd.plotting import pyplot, save_figure
 
 DEFAULT_METRICS = [
@@ -31,35 +37,79 @@ def _get(d, dotted):
     return d
 
 
+def _fail(job: Path, what: str):
+    raise LfdError(f"{job}: {what}")
+
+
+def _overrides(job: Path) -> dict[str, str]:
+    f = job / ".hydra" / "overrides.yaml"
+    if not f.exists():
+        return {}
+    try:
+        overrides = yaml.safe_load(f.read_text())
+    except (OSError, yaml.YAMLError) as e:
+        _fail(f, f"not readable YAML ({str(e).splitlines()[0]})")
+    if overrides is None:
+        return {}
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        _fail(f, "expected a list of override strings like 'key=value'")
+    return dict(o.split("=", 1) for o in overrides if "=" in o and not o.startswith("hydra"))
+
+
+def _summary(job: Path) -> dict | None:
+    f = job / "summary.json"
+    if not f.exists():
+        return None
+    try:
+        s = json.loads(f.read_text())
+    except (OSError, ValueError) as e:
+        _fail(f, f"not valid JSON ({e})")
+    if not isinstance(s, dict) or not isinstance(s.get("stages", {}), dict):
+        _fail(f, "expected a JSON object with a 'stages' object, as lfd writes it")
+    return s
+
+
 def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict]]:
     def natural(p: Path):  # job folders 0, 1, 2, ..., 10 in numeric order
         return [int(x) if x.isdigit() else x for x in p.relative_to(root).parts]
 
-    jobs = sorted(root.rglob("summary.json"), key=natural)
+    # a job: a folder with a summary.json, or one Hydra made for a job (.hydra/) that left none
+    found = {f.parent for f in root.rglob("summary.json")} | {f.parent.parent for f in root.rglob(".hydra/overrides.yaml")}
+    jobs = sorted(found, key=natural)
     if not jobs:
-        raise SystemExit(f"lfd-aggregate: {root}: no summary.json below this folder; expected a multirun directory")
+        raise LfdError(f"{root}: no summary.json below this folder; expected a multirun directory")
     rows, swept = [], []
-    for f in jobs:
-        try:
-            s = json.loads(f.read_text())
-        except ValueError as e:
-            raise SystemExit(f"lfd-aggregate: {f}: not valid JSON ({e})")
-        ov_file = f.parent / ".hydra" / "overrides.yaml"
-        overrides = yaml.safe_load(ov_file.read_text()) if ov_file.exists() else []
-        ov = dict(o.split("=", 1) for o in overrides if "=" in o and not o.startswith("hydra"))
+    for job in jobs:
+        ArtefactStore(job).check_types()
+        s = _summary(job)
+        ov = _overrides(job)
         for k in ov:
             if k not in swept:
                 swept.append(k)
-        row = {"job": str(f.parent.relative_to(root)) or ".", **ov}
-        row["seconds"] = round(sum((v.get("seconds") or 0) for v in s.get("stages", {}).values()), 2)
+        row = {"job": str(job.relative_to(root)) or ".", **ov}
+        if s is None:
+            row["status"] = "failed (no summary.json)"
+            rows.append(row)
+            continue
+        row["status"] = "ok"
+        row["seconds"] = round(sum((v.get("seconds") or 0) for v in s.get("stages", {}).values()
+                                   if isinstance(v, dict)), 2)
         for m in metrics:
             row[m] = _get(s, m)
         rows.append(row)
     # overrides that take one value in every job are the sweep's setting, not a column
     swept = [k for k in swept if len({str(r.get(k)) for r in rows}) > 1]
-    cols = list(dict.fromkeys(["job", *swept, *metrics, "seconds"]))  # a swept key may also be a metric
+    cols = list(dict.fromkeys(["job", *swept, *metrics, "seconds", "status"]))  # a swept key may also be a metric
     used = [c for c in cols if any(r.get(c) is not None for r in rows)]
     return used, rows
+
+
+_MD_SPECIAL = re.compile(r"([\\|`*_\[\]<>#])")
+
+
+def _md(text: str) -> str:
+    """A table cell's text with markdown's special characters escaped (a ``|`` would split the cell)."""
+    return _MD_SPECIAL.sub(r"\\\1", " ".join(str(text).split()))
 
 
 def _cell(v) -> str:
@@ -76,15 +126,16 @@ def write(root: Path, out: Path, cols: list[str], rows: list[dict], metric: str 
         w = csv.writer(fh)
         w.writerow(cols)
         w.writerows([[_cell(r.get(c)) for c in cols] for r in rows])
-    md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    md += ["| " + " | ".join(_cell(r.get(c)) for c in cols) + " |" for r in rows]
+    md = ["| " + " | ".join(_md(c) for c in cols) + " |", "|" + "---|" * len(cols)]
+    md += ["| " + " | ".join(_md(_cell(r.get(c))) for c in cols) + " |" for r in rows]
     (out / "aggregate.md").write_text("\n".join(md) + "\n")
     written = [out / "aggregate.csv", out / "aggregate.md"]
-    metric = metric or next((c for c in cols if c in DEFAULT_METRICS and isinstance(rows[0].get(c), (int, float))), None)
+    metric = metric or next((c for c in cols if c in DEFAULT_METRICS
+                             and any(isinstance(r.get(c), (int, float)) for r in rows)), None)
     if metric:
         plt = pyplot()
 
-        swept = [c for c in cols if c not in DEFAULT_METRICS and c not in ("job", "seconds", metric)]
+        swept = [c for c in cols if c not in DEFAULT_METRICS and c not in ("job", "seconds", "status", metric)]
         labels = [", ".join(f"{k}={r.get(k)}" for k in swept) or r["job"] for r in rows]
         vals = [r.get(metric) if isinstance(r.get(metric), (int, float)) else float("nan") for r in rows]
         fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(rows)), 3.5))
@@ -110,7 +161,11 @@ def main(argv: list[str] | None = None) -> int:
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
         return 2
-    cols, rows = collect(a.dir, a.metrics)
+    try:
+        cols, rows = collect(a.dir, a.metrics)
+    except LfdError as e:
+        print(f"lfd-aggregate: {e}", file=sys.stderr)
+        return 2
     for p in write(a.dir, a.out or a.dir, cols, rows, a.plot):
         print(p)
     print((a.out or a.dir).joinpath("aggregate.md").read_text())

@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lfd.errors import LfdError
+from lfd.rundir import os_error_line
 from lfd.viz.clips import Clip, ViewError, check_camera, demo_clip, replay_clip
 from lfd.viz.render import FRAME_GLOB, RenderError, frame_name, render_job
 
@@ -250,6 +252,18 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def writable_out(out: Path, default: bool) -> None:
+    """Create the frames folder and write a probe there before rendering anything (ViewError)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".lfd-probe.")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        hint = "the run directory is not writable: pass --out FOLDER" if default else "choose another --out"
+        raise ViewError(f"{out}: cannot write frames there ({e.strerror or e}); {hint}") from None
+
+
 def _neutral_gl() -> str | None:
     """Take MUJOCO_GL out of this process's environment before mujoco is imported; returns it.
 
@@ -285,6 +299,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"lfd-view: the viewer did not start ({type(e).__name__}: {e}); rendering offscreen instead",
                       file=sys.stderr)
         out = a.out if a.out is not None else Path(a.run_dir) / "view" / f"{a.what}_{a.trial}"
+        writable_out(out, a.out is None)
         frames, backend = render_clip(clip, out, fps=a.fps, speed=a.speed, width=a.width, height=a.height,
                                       start=a.start, end=a.end, max_frames=a.max_frames, camera=a.camera,
                                       shadows=not a.no_shadows, prefer=prefer)
@@ -294,12 +309,18 @@ def main(argv: list[str] | None = None) -> int:
             _, note = make_video(frames, out / f"{a.what}_{a.trial}", a.fps)
             print(f"lfd-view: {note}")
         return 0
-    except ViewError as e:
+    except LfdError as e:  # ViewError, or a stored artefact lfd refuses to read
         print(f"lfd-view: {e}", file=sys.stderr)
         return e.exit_code
     except RenderError as e:
         print(f"lfd-view: {e}", file=sys.stderr)
         return 1
+    except OSError as e:
+        line = os_error_line(e)
+        if line is None:
+            raise
+        print(f"lfd-view: {line}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
