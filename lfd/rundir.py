@@ -28,8 +28,8 @@ from lfd.errors import ConfigError, LfdError
 
 MARKER = ".lfd-run.json"
 LOCK = ".lfd-lock"
-# what Hydra writes into a job's folder before lfd runs: not a user's files
-_HYDRA_OWN = (".hydra",)
+# lfd's lock, and what Hydra writes into a job's folder before lfd runs: not a user's files
+_NOT_FOREIGN = (".hydra", LOCK)
 
 
 class RunDirError(LfdError):
@@ -68,7 +68,7 @@ def is_lfd_run(run_dir: Path) -> bool:
 def foreign_entries(run_dir: Path) -> list[str]:
     """Names in ``run_dir`` that are neither lfd's nor what Hydra writes for its job."""
     return sorted(p.name for p in Path(run_dir).iterdir()
-                  if p.name not in _HYDRA_OWN and not (p.suffix == ".log" and p.is_file()))
+                  if p.name not in _NOT_FOREIGN and not (p.suffix == ".log" and p.is_file()))
 
 
 def check_run_dir(run_dir: Path) -> None:
