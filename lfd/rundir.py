@@ -87,6 +87,37 @@ def check_run_dir(run_dir: Path) -> None:
                               f"lfd writes only into a new or empty folder or an lfd run (with {MARKER})")
 
 
+def owned_files(folder: Path, mark: str, manifest: str) -> set[str] | None:
+    """The names in ``folder`` that lfd wrote (None: not a folder lfd generated files into).
+
+    Ours: ``folder`` carries the file ``mark``, or (written before marks existed) an lfd manifest
+    (JSON with ``generator_version`` and ``files``); then the files the manifest lists, the manifest
+    and the mark are lfd's, nothing else.
+    """
+    try:
+        man = json.loads((Path(folder) / manifest).read_text())
+    except (OSError, ValueError):
+        man = None
+    listed = set(man["files"]) if isinstance(man, dict) and isinstance(man.get("files"), dict) else set()
+    if not ((Path(folder) / mark).is_file() or (isinstance(man, dict) and "generator_version" in man)):
+        return None
+    return {n for n in listed if Path(n).name == n} | {manifest, mark}
+
+
+def check_owned_folder(folder: Path, mark: str, manifest: str, setting: str) -> None:
+    """Refuse (ConfigError) to write into an existing ``folder`` holding files lfd did not write."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"config error: {setting}={folder}: is a file, expected a folder")
+    if not folder.is_dir():
+        return
+    foreign = sorted({p.name for p in folder.iterdir()} - (owned_files(folder, mark, manifest) or set()))
+    if foreign:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+        raise ConfigError(f"config error: {setting}={folder}: holds files lfd did not write ({shown}); "
+                          f"lfd writes there only if the folder is new, empty or one it made (with {mark})")
+
+
 def check_writable(run_dir: Path) -> None:
     """Create ``run_dir`` and write a probe file there, before any stage computes."""
     d = Path(run_dir)
@@ -249,11 +280,13 @@ def os_error_line(e: OSError) -> str | None:
     if e.errno not in _OS_ERRORS:
         return None
     where = e.filename or "the run directory"
-    return (f"{where}: {_OS_ERRORS[e.errno]} while writing; finished stages are kept, "
-            f"free space or fix the permissions and run the same command again")
+    return (f"{where}: {_OS_ERRORS[e.errno]}; finished stages are kept: "
+            f"free space or fix the permissions, then run the same command again")
 
 
-def interrupted_line(run_dir: Path, finished: list[str], wanted: list[str]) -> str:
+def interrupted_line(run_dir: Path | None, finished: list[str], wanted: list[str]) -> str:
+    if run_dir is None:
+        return "interrupted before any stage ran"
     done = ", ".join(finished) or "none"
     left = [s for s in wanted if s not in finished]
     return (f"interrupted; finished stages: {done}; not finished: {', '.join(left) or 'none'}; "

@@ -24,6 +24,7 @@ import numpy as np
 
 from lfd.errors import ConfigError
 from lfd.registry import register
+from lfd.rundir import check_owned_folder, owned_files
 from lfd.synth.params import SyntheticParams
 
 log = logging.getLogger("lfd")
@@ -119,43 +120,12 @@ def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, pro
     return man
 
 
-def _ours(folder: Path) -> set[str] | None:
-    """The files of ``folder`` that lfd wrote (None: not a folder lfd generated demos into).
-
-    Ours: the folder carries ``OWNER_MARK``, or (written before the mark existed) an lfd manifest;
-    then the manifest's files, the manifest and the mark are lfd's, nothing else.
-    """
-    try:
-        man = json.loads((folder / MANIFEST).read_text())
-    except (OSError, ValueError):
-        man = None
-    listed = set(man.get("files", {})) if isinstance(man, dict) and isinstance(man.get("files"), dict) else set()
-    legacy = isinstance(man, dict) and "generator_version" in man
-    if not ((folder / OWNER_MARK).is_file() or legacy):
-        return None
-    return listed | {MANIFEST, OWNER_MARK}
-
-
-def _check_writable_folder(folder: Path) -> None:
-    """Refuse to generate into an existing folder holding files lfd did not write there."""
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"config error: demos.output_dir={folder}: is a file, expected a folder")
-    if not folder.is_dir():
-        return
-    names = {p.name for p in folder.iterdir()}
-    foreign = sorted(names - (_ours(folder) or set()))
-    if foreign:
-        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-        raise ConfigError(f"config error: demos.output_dir={folder}: holds files lfd did not write ({shown}); "
-                          f"synthetic demos go only into a new or empty folder or one lfd generated ({OWNER_MARK})")
-
-
 def _generate_cached(params, task, layout, seed, folder: Path, key: str, progress=None) -> tuple[dict, bool]:
     """Reuse ``folder`` if its manifest matches ``key``; else generate into a temporary sibling and move it in."""
     man = _valid_folder(folder, key)
     if man is not None:
         return man, True
-    _check_writable_folder(folder)
+    check_owned_folder(folder, OWNER_MARK, MANIFEST, "demos.output_dir")
     tmp = folder.parent / f".{folder.name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     try:
@@ -174,13 +144,11 @@ def _generate_cached(params, task, layout, seed, folder: Path, key: str, progres
             shutil.rmtree(tmp, ignore_errors=True)
             return other, True
         # a stale folder of ours (another config in an explicit output_dir, or a broken one):
-        # replace the files lfd wrote there, and only those
-        _check_writable_folder(folder)
-        ours = _ours(folder) or set()
-        (folder / MANIFEST).unlink(missing_ok=True)
+        # replace the files lfd wrote there (checked above), and only those
+        ours = owned_files(folder, OWNER_MARK, MANIFEST) or set()
+        (folder / MANIFEST).unlink(missing_ok=True)  # the manifest first: the folder is not valid meanwhile
         for name in sorted(ours - {MANIFEST, OWNER_MARK}):
-            if Path(name).name == name:
-                (folder / name).unlink(missing_ok=True)
+            (folder / name).unlink(missing_ok=True)
         for f in sorted(tmp.iterdir(), key=lambda f: f.name == MANIFEST):  # the manifest last
             os.replace(f, folder / f.name)
         shutil.rmtree(tmp, ignore_errors=True)

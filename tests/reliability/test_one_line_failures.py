@@ -49,7 +49,7 @@ def test_full_disk_is_one_line_naming_the_file(finished_run, tmp_path):
     r = subprocess.run([sys.executable, "-c", child, *DEMOS, f"run_dir={run_dir}",
                         f"cache_dir={finished_run['cache_dir']}"], cwd=tmp_path, capture_output=True, text=True,
                        timeout=120)
-    line = one_line(r, "no space left", str(run_dir))
+    line = one_line(r, "no space left on the device", str(run_dir))
     assert not list(run_dir.rglob("*.tmp")) and not list(run_dir.rglob("stage.json")), line
 
 
