@@ -74,7 +74,8 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict]]:
         return [int(x) if x.isdigit() else x for x in p.relative_to(root).parts]
 
     # a job: a folder with a summary.json, or one Hydra made for a job (.hydra/) that left none
-    found = {f.parent for f in root.rglob("summary.json")} | {f.parent.parent for f in root.rglob(".hydra/overrides.yaml")}
+    found = {f.parent for f in root.rglob("summary.json")}
+    found |= {f.parent.parent for f in root.rglob(".hydra/overrides.yaml")}
     jobs = sorted(found, key=natural)
     if not jobs:
         raise LfdError(f"{root}: no summary.json below this folder; expected a multirun directory")

@@ -122,7 +122,8 @@ def test_resume_never_rewrites_a_finished_run_of_another_config(finished_run, tm
     assert all(f"[lfd] {s:<12} cached" in r.stdout for s in ("demos", "filter", "regressor"))
     assert f"run directory: {earlier}" in r.stdout
     after = snapshot(earlier)
-    assert {k: after[k] for k in before if k != "summary.json"} == {k: v for k, v in before.items() if k != "summary.json"}
+    kept = [k for k in before if k != "summary.json"]
+    assert {k: after[k] for k in kept} == {k: before[k] for k in kept}
 
 
 def _wait_for(proc: subprocess.Popen, text: str, timeout: float = 120) -> str:
