@@ -9,6 +9,8 @@
 * ``.lfd-lock`` holds the pid, host and start time of the one process writing into the run; a
   second process is refused while that one is alive; a lock whose process is gone (killed) is
   taken over, so a killed run can be resumed.
+* A folder lfd generates files into (synthetic demos) carries a mark file; lfd replaces there only
+  the files its manifest lists and refuses a folder holding anything else.
 """
 from __future__ import annotations
 
