@@ -18,6 +18,7 @@ from pydantic import BaseModel
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
+from lfd.limits import preflight
 
 
 
@@ -129,6 +130,7 @@ def _print(line: str) -> None:
 
 def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = STAGES, echo: Callable[[str], None] = _print) -> dict:
     """Run the configured stages; reuse every finished stage whose config hash matches."""
+    preflight(cfg)  # refuse a run that cannot fit in memory before anything is written
     run_dir = Path(run_dir)
     store = ArtefactStore(run_dir)
     wanted = [s for s in specs if s.name in cfg.stages]

@@ -67,13 +67,13 @@ class NoCalibration:
 
 
 class JointOffsetsParams(Params):
-    n_poses: int = Field(20, ge=3, description="joint configurations measured")
+    n_poses: int = Field(20, ge=3, le=10000, description="joint configurations measured (tens in practice)")
     pose_spread_deg: float = Field(25.0, ge=0, description="uniform spread of each joint around the task path, deg")
     marker_noise_mm: float = Field(0.2, ge=0, description="mocap noise per marker coordinate (1 sigma), mm")
     tool_markers: dict[str, tuple[float, float, float]] = Field(DEFAULT_TOOL_MARKERS, description="markers in {E}, m")
     base_markers: dict[str, tuple[float, float, float]] = Field(DEFAULT_BASE_MARKERS, description="markers in {S}, m")
     refine_base: bool = Field(True, description="refine the base jointly with dq (base + tool markers)")
-    iterations: int = Field(30, ge=1)
+    iterations: int = Field(30, ge=1, le=1000)
 
 
 @register("calibration", "joint_offsets", params=JointOffsetsParams)

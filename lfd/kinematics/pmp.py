@@ -42,13 +42,13 @@ class PMPParams(Params):
                               description="the cost term alone moves a joint at most this fraction of its limit")
     feedforward: bool = Field(True, description="add J^+ V_ref (reference twist); false = the paper's law")
     project_cost: bool = Field(True, description="project the cost term into the null space of J")
-    converge_s: float = Field(3.0, ge=0, description="initial convergence phase on the first pose, s")
+    converge_s: float = Field(3.0, ge=0, le=60, description="initial convergence phase on the first pose, s")
     converge_dt: float = Field(0.0025, gt=0, le=0.05, description="time step of the convergence phase, s")
     max_dt: float = Field(0.0025, gt=0, le=0.05,
                           description="largest Euler step: substeps = max(substeps, ceil(sample dt / max_dt))")
-    transient_s: float = Field(0.0, ge=0, description="tracking time excluded from error statistics, s")
+    transient_s: float = Field(0.0, ge=0, le=600, description="tracking time excluded from error statistics, s")
     compile: bool = Field(True, description="torch.compile the step (inductor CPU, cached on disk); false = eager")
-    threads: int = Field(1, ge=0, description="torch threads while solving (1 is fastest at B ~ 100 on a "
+    threads: int = Field(1, ge=0, le=256, description="torch threads while solving (1 is fastest at B ~ 100 on a "
                          "shared CPU); 0 = leave torch's setting")
 
 

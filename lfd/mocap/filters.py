@@ -56,7 +56,7 @@ from lfd.types import MarkerRecording, PoseTrajectory
 
 
 class FilterParams(Params):
-    max_gap_s: float = Field(0.3, ge=0, description="longest gap filled by SE(3) interpolation, s")
+    max_gap_s: float = Field(0.3, ge=0, le=60, description="longest gap filled by SE(3) interpolation, s (a minute unseen is no occlusion)")
     outlier_mm: float = Field(2.0, gt=0, description="marker residual above which it is an outlier/ghost, mm")
     fix_swaps: bool = Field(True, description="detect and undo swapped gripper-marker labels")
     timestamps: Literal["repair", "refuse"] = Field("repair", description="non-monotonic/duplicated timestamps")
@@ -69,7 +69,7 @@ class FilterParams(Params):
 
 class SmoothingParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-    cutoff_hz: float = Field(6.0, gt=0, description="Butterworth cutoff, Hz (forward-backward: -6 dB here)")
+    cutoff_hz: float = Field(6.0, gt=0, le=1000, description="Butterworth cutoff, Hz (forward-backward: -6 dB here)")
     order: int = Field(2, ge=1, le=8, description="1 = first-order low-pass (the paper)")
 
 

@@ -25,7 +25,7 @@ class GridParams(Params):
     x_range: tuple[float, float] = Field((-1.0, 1.0), description="base x in {R}, m")
     y_range: tuple[float, float] = Field((-1.0, 1.0), description="base y in {R}, m")
     yaw: Literal["face"] | float = Field("face", description="'face' (towards the task) or a fixed yaw in {R}, rad")
-    yaw_offsets: list[float] = Field([0.0], min_length=1, description="yaws tried per position, added to yaw, rad")
+    yaw_offsets: list[float] = Field([0.0], min_length=1, max_length=64, description="yaws tried per position, added to yaw, rad")
     keep_out_radius: float = Field(
         0.20, ge=0, description="min horizontal distance of the base centre from the receptacle, the box start "
         "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)")

@@ -42,18 +42,18 @@ class SuccessCriteria(Params):
 
 
 class ReplayConfig(Params):
-    n_trials: int = Field(30, ge=1)
+    n_trials: int = Field(30, ge=1, le=10000, description="simulated trials (10000: hours of simulation)")
     displacement: Displacement = Displacement()
     robot_error: RobotError = RobotError()
     success: SuccessCriteria = SuccessCriteria()
-    workers: int = Field(0, ge=0, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
-    timestep: float = Field(0.001, gt=0, le=0.005, description="physics and control period, s")
-    log_rate_hz: float = Field(100.0, gt=0, description="rate q, tau, wrench and box pose are logged at")
-    settle_s: float = Field(1.0, ge=0, description="holding the last reference after the trajectory, s")
-    start_s: float = Field(0.3, ge=0, description="holding the first reference before it starts, s")
+    workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
+    timestep: float = Field(0.001, ge=1e-5, le=0.005, description="physics and control period, s")
+    log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics rate)")
+    settle_s: float = Field(1.0, ge=0, le=60, description="holding the last reference after the trajectory, s")
+    start_s: float = Field(0.3, ge=0, le=60, description="holding the first reference before it starts, s")
     grasp_width_tol: float = Field(0.004, ge=0, description="d_ref below box width + this = grasping, m")
     grip_squeeze: float = Field(0.05, ge=0, description="finger target this much below d_ref while grasping (the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
-    payload_ramp_s: float = Field(0.3, gt=0, description="payload compensation fades in/out over this time, s")
+    payload_ramp_s: float = Field(0.3, gt=0, le=10, description="payload compensation fades in/out over this time, s")
     impratio: float = Field(10.0, ge=1)
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")

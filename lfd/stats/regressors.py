@@ -18,18 +18,19 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
 from lfd.stats.gmr import GaussianMixtureRegression
 
 
 class CommonParams(Params):
-    rate_hz: float = Field(100.0, gt=0, description="query rate of the reference over the common duration, Hz")
+    rate_hz: float = Field(100.0, gt=0, le=1000, description="query rate of the reference over the common duration, Hz (at most the 1 kHz control rate)")
     reference_rotation: Literal["karcher", "first", "identity"] = Field(
         "karcher", description="chart centre R_ref of r = log(R_ref^T R)")
     align: Literal["none", "phase", "dtw"] = Field(
         "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw")
-    dtw_max_points: int = Field(400, ge=10, description="DTW subsamples each trial to at most this many points")
+    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points (an n x n cost matrix per pair: 200 MB at 5000)")
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
 
@@ -61,13 +62,13 @@ class DemoRegressor:
 
 # ------------------------------------------------------------------------------------------------
 class GMRParams(CommonParams):
-    n_components: int = Field(16, ge=1, description="K, the number of Gaussians (the paper: 16)")
+    n_components: int = Field(16, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16); also at most samples / 9")
     reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    n_init: int = Field(1, ge=1, description="EM restarts (best likelihood kept); ignored for init=time")
+    n_init: int = Field(1, ge=1, le=100, description="EM restarts (best likelihood kept); ignored for init=time")
     init: Literal["kmeans", "k-means++", "random_from_data", "time"] = Field(
         "time", description="EM initialisation; time = K equal-count time bins (deterministic; on the "
         "synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
-    max_iter: int = Field(200, ge=1)
+    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
     tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
 
 
@@ -82,11 +83,7 @@ class GMRRegressor(DemoRegressor):
     def fit(self, demos: Demos, seed: int = 0) -> "GMRRegressor":
         p = self.params
         xi = demos.xi
-        if len(xi) < 2 * p.n_components:
-            from lfd.errors import InputError
-
-            raise InputError(f"filter.trajectories: {len(xi)} valid samples in all; expected at least "
-                             f"2 * regressor.n_components = {2 * p.n_components}")
+        check_samples_per_component(len(xi), p.n_components)
         self.R_ref = demos.R_ref
         self.gmr = GaussianMixtureRegression(
             n_components=p.n_components, reg_covar=p.reg_covar, n_init=p.n_init, init=p.init,
@@ -161,7 +158,7 @@ class BaselineRegressor(DemoRegressor):
 
 # ------------------------------------------------------------------------------------------------
 class ProMPParams(CommonParams):
-    n_basis: int = Field(30, ge=2, description="Gaussian basis functions per dimension")
+    n_basis: int = Field(30, ge=2, le=1000, description="Gaussian basis functions per dimension")
     width: float | None = Field(None, gt=0, description="basis width in phase units (default: centre spacing)")
     ridge: float = Field(1e-8, ge=0, description="ridge on the per-trial weight regression (x samples)")
     prior: float = Field(1e-10, ge=0, description="added to the weight covariance diagonal")

@@ -4,6 +4,7 @@ does before anything runs)."""
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 from hypothesis import given, settings
@@ -81,3 +82,44 @@ def test_float_fields_reject_nan_and_inf(defaults):
             except ConfigError as e:
                 assert "\n" not in str(e)
     assert accepted == []
+
+
+# count, rate, size and duration fields: a value no machine can hold is refused before anything runs
+SIZE_KEY = re.compile(r"(^|\.)(n_\w+|\w*_hz|threads|workers|iterations|max_iter|n[xy]|substeps|\w*frames|refine_rounds"
+                      r"|refine_popsize|\w*_points|n_basis|duration|\w*_s)$")
+
+
+def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
+    from lfd.app import compose_checked, discover
+    from lfd.errors import ConfigError
+
+    discover(["plugins"])
+    _, leaves = defaults
+    keys = [k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool)]
+    assert {"replay.n_trials", "calibration.n_poses", "solver.threads", "regressor.rate_hz", "regressor.n_components"} <= set(keys)
+    accepted = []
+    for k in keys:
+        for bad in ("1e9", "99999999999999999999"):
+            try:
+                compose_checked([f"{k}={bad}"])
+                accepted.append(f"{k}={bad}")
+            except ConfigError as e:
+                msg = str(e)
+                assert "\n" not in msg and msg.startswith(f"config error: {k}="), msg
+    assert accepted == []
+
+
+@settings(max_examples=30, deadline=None)
+@given(data=st.data())
+def test_random_huge_values_are_refused(defaults, data):
+    from lfd.app import compose_checked, discover
+    from lfd.errors import ConfigError
+
+    discover(["plugins"])
+    _, leaves = defaults
+    keys = sorted(k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool))
+    key = data.draw(st.sampled_from(keys))
+    value = data.draw(st.integers(min_value=10**6, max_value=10**30))
+    with pytest.raises(ConfigError) as e:
+        compose_checked([f"{key}={value}"])
+    assert "\n" not in str(e.value) and key in str(e.value)
