@@ -57,6 +57,7 @@ from pydantic import Field
 
 from lfd.errors import InputError
 from lfd.mocap import faults
+from lfd.mocap.clock import check_clock
 from lfd.registry import Params, register
 from lfd.types import MarkerRecording
 
@@ -475,6 +476,9 @@ def _check_time(t: np.ndarray, path) -> None:
 # ------------------------------------------------------------------------------------------ registered
 class FileDemosParams(Params):
     path: str = Field(..., description="glob of the recordings, one trial per file")
+    duration_s: tuple[float, float] = Field((1.0, 3600.0), description="plausible trial duration [min, max], s "
+                                            "(outside: a wrong clock unit or rate, refused)")
+    rate_hz: tuple[float, float] = Field((10.0, 10000.0), description="plausible marker frame rate [min, max], Hz")
 
 
 class C3dParams(FileDemosParams):
@@ -508,7 +512,7 @@ class _FileDemos:
     def recordings(self, progress=None) -> list[MarkerRecording]:
         files = files_for(self.params.path, self.kind)
         it = progress(files, desc=f"read {self.kind}") if progress else files
-        recs = [self.read(f) for f in it]
+        recs = [check_clock(self.read(f), self.params.duration_s, self.params.rate_hz) for f in it]
         names = [r.trial for r in recs]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:  # same stem in different folders: qualify with the parent folder
