@@ -47,7 +47,7 @@ def _run_demos(ctx: "Context", inputs: dict) -> StageResult:
 STAGES: tuple[StageSpec, ...] = (
     StageSpec("demos", "lfd.pipeline:_run_demos", ("demos", "task", "markers"), ()),
     StageSpec("filter", "lfd.mocap.stage:run_filter", ("filter", "markers"), ("demos",)),
-    StageSpec("regressor", "lfd.stats.stage:run_regressor", ("regressor",), ("filter",)),
+    StageSpec("regressor", "lfd.stats.stage:run_regressor", ("regressor", "task"), ("filter",)),
     StageSpec("placement", "lfd.placement.stage:run_placement", ("cost", "solver", "base_optimiser", "robot", "task"), ("regressor",)),
     StageSpec("calibration", "lfd.calibration.stage:run_calibration", ("calibration", "robot", "task", "replay"), ("placement",)),
     StageSpec("replay", "lfd.sim.stage:run_replay", ("controller", "robot", "task", "replay"), ("regressor", "placement", "calibration")),

@@ -11,3 +11,5 @@ align: none
 dtw_max_points: 400
 dtw_band: 0.25
 figures: true
+min_trials_observed: 2     # fewest trials that must see the gripper at a reference time (capped at the number of trials)
+max_unobserved_s: 0.5      # longest stretch seen by fewer trials that is bridged (s); longer: refused, or cut at the end

@@ -13,6 +13,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import Field
 
+from lfd.analysis.notes import notes_md
 from lfd.config import register_section
 from lfd.registry import Params
 
@@ -83,7 +84,7 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
     out = []
     if "md" in formats:
         md = ["# lfd run report", "", f"Run directory: `{run_dir}`  ", f"Config hash: `{summary.get('config_hash')}`", "",
-              "## Results", "", "```", table, "```", "", "## Figures", ""]
+              "## Results", "", "```", table, "```", ""] + notes_md(summary) + ["## Figures", ""]
         md += [f"### {Path(f).stem.replace('_', ' ')}\n\n![{Path(f).stem}]({f})\n" for f in figures] or ["(no figures)"]
         md += ["", "## Config", "", "```yaml", cfg_yaml.rstrip(), "```", "",
                "## summary.json", "", "```json", json.dumps(summary, indent=1, default=str)[:20000], "```", ""]
@@ -93,11 +94,13 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
     if "html" in formats:
         figs = "\n".join(f'<figure><img src="{html.escape(f)}" style="max-width:100%"><figcaption>{html.escape(f)}</figcaption></figure>'
                          for f in figures) or "<p>(no figures)</p>"
+        notes = "".join(f"<h2>{html.escape(line[3:])}</h2>" if line.startswith("## ") else f"<p>{html.escape(line)}</p>"
+                        for line in notes_md(summary) if line)
         page = f"""<!doctype html><html><head><meta charset="utf-8"><title>lfd run report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto}} pre{{background:#f4f4f4;padding:8px;overflow:auto}}</style>
 </head><body><h1>lfd run report</h1><p>Run directory <code>{html.escape(str(run_dir))}</code>, config hash
 <code>{html.escape(str(summary.get('config_hash')))}</code></p>
-<h2>Results</h2><pre>{html.escape(table)}</pre><h2>Figures</h2>{figs}
+<h2>Results</h2><pre>{html.escape(table)}</pre>{notes}<h2>Figures</h2>{figs}
 <h2>Config</h2><pre>{html.escape(cfg_yaml)}</pre></body></html>"""
         p = run_dir / "report.html"
         p.write_text(page)

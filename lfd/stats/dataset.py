@@ -56,11 +56,13 @@ class Demos:
     wrench_t: list[np.ndarray | None]  # (K_i,) s on the common clock (None: trial has no wrench)
     wrench: list[np.ndarray | None]  # (K_i, 6) on {R}, in {R}
     t_gaps: list[np.ndarray]  # (G_i, 2) [start, end] on the common clock of invalid stretches
+    t_end: list[float] | None = None  # each trial's last sample on the common clock, seen or not
 
     @property
     def duration(self) -> float:
-        """The demonstrations' common duration: every trial has data on [0, duration]."""
-        return float(min(t[-1] for t in self.t))
+        """The demonstrations' common duration: every trial was recording on [0, duration] (an
+        occlusion at a trial's end does not shorten it: lfd.stats.coverage counts who observed)."""
+        return float(min(self.t_end if self.t_end is not None else [t[-1] for t in self.t]))
 
     @property
     def xi(self) -> np.ndarray:
@@ -158,7 +160,8 @@ def build_demos(trajectories: list[PoseTrajectory], reference: str = "karcher", 
             keep = (wt >= t_old[0]) & (wt <= t_old[-1]) & np.all(np.isfinite(tr.wrench), axis=1)
             wts.append(np.interp(wt[keep], t_old, t_new))
             wrs.append(np.asarray(tr.wrench, np.float64)[keep])
-    return Demos([tr.trial for tr in trajectories], new_t, ys, R_ref, wts, wrs, gaps)
+    t_end = [float(tn[-1] + (float(tr.t[-1]) - s - to[-1])) for tr, s, to, tn in zip(trajectories, t0, ts, new_t)]
+    return Demos([tr.trial for tr in trajectories], new_t, ys, R_ref, wts, wrs, gaps, t_end)
 
 
 def chart_to_rotation(R_ref: np.ndarray, r: np.ndarray) -> np.ndarray:

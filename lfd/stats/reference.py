@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from lfd.geometry import karcher_mean_so3, so3_distance, so3_exp, so3_right_jacobian
+from lfd.stats.coverage import observed_times
 from lfd.stats.dataset import Demos, build_demos
 from lfd.stats.regressors import DemoRegressor
 from lfd.stats.wrench import wrench_statistics
@@ -78,7 +79,7 @@ def regress(regressor: DemoRegressor, trajectories: list[PoseTrajectory], seed: 
     """Build the dataset, fit, predict at the query times, add wrench statistics and metrics."""
     p = regressor.params
     demos = build_demos(trajectories, p.reference_rotation, p.align, p.dtw_max_points, p.dtw_band)
-    t = demos.query_times(p.rate_hz)
+    t, coverage = observed_times(demos, demos.query_times(p.rate_hz), p.min_trials_observed, p.max_unobserved_s)
     t0 = time.perf_counter()
     regressor.fit(demos, seed=seed)
     fit_s = time.perf_counter() - t0
@@ -108,6 +109,7 @@ def regress(regressor: DemoRegressor, trajectories: list[PoseTrajectory], seed: 
             "finger_mm": float(1e3 * np.sqrt(np.mean(ref.cov[:, 6, 6]))),
         },
         "has_wrench": w_mean is not None,
+        "coverage": coverage,
     }
     return Regression(ref, gmm, summary, demos, regressor, mean, cov)
 

@@ -33,6 +33,10 @@ class CommonParams(Params):
     dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points (an n x n cost matrix per pair: 200 MB at 5000)")
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
+    min_trials_observed: int = Field(2, ge=1, le=1000, description="fewest trials that must observe the gripper "
+                                     "at a reference time (capped at the number of trials): one trial alone is no mean")
+    max_unobserved_s: float = Field(0.5, ge=0, le=60, description="longest stretch observed by fewer trials that "
+                                    "the regression bridges, s; longer ones at the start or inside are refused")
 
 
 class DemoRegressor:

@@ -34,6 +34,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from lfd.stats.checks import demo_warnings, report_warnings
+from lfd.stats.coverage import coverage_warnings
+
 
 def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
     from lfd import registry
@@ -49,6 +52,8 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
     regressor = registry.build("regressor", ctx.cfg.regressor)
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
+    res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, ctx.cfg.task.box_size)
+                                              + coverage_warnings(res.summary["coverage"]))
     figures: list[str] = []
     if getattr(regressor.params, "figures", True):
         figures = write_figures(ctx, res)
