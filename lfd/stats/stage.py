@@ -36,6 +36,7 @@ from typing import Any
 
 from lfd.stats.checks import demo_warnings, report_warnings
 from lfd.stats.coverage import coverage_warnings
+from lfd.task import TaskConfig
 
 
 def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
@@ -52,7 +53,8 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
     regressor = registry.build("regressor", ctx.cfg.regressor)
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
-    res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, ctx.cfg.task.box_size)
+    task = getattr(ctx.cfg, "task", None) or TaskConfig()  # a stage called alone may pass only its own section
+    res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, task.box_size)
                                               + coverage_warnings(res.summary["coverage"]))
     figures: list[str] = []
     if getattr(regressor.params, "figures", True):
