@@ -39,7 +39,7 @@ def observed_times(demos, t: np.ndarray, min_trials: int, max_unobserved_s: floa
     if low.any():
         last_ok = np.flatnonzero(~low)
         keep = int(last_ok[-1]) + 1 if last_ok.size else 0
-        for a, b in spans(t[:keep], low[:keep]):
+        for a, b in spans(t[:keep], low[:keep]) if keep else spans(t, low):
             if b - a > max_unobserved_s or keep == 0:
                 unseen = [name for name, ok in zip(demos.trials, _observed_at(demos, 0.5 * (a + b))) if not ok]
                 raise InputError(f"regressor: from {a:.2f} s to {b:.2f} s only {int(counts[np.searchsorted(t, a)])} "
