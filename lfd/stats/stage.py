@@ -28,7 +28,10 @@ artefact name (``baseline``: t, mean, cov; ``promp``: mu_w, Sigma_w, Sigma_y, t_
 Summary section ``regressor``: name, n_components, fit_s, predict_s, rmse_vs_demos and
 rmse_vs_timewise_mean ({pos_mm, rot_deg, finger_mm}: RMSE of the mean against every resampled
 trial, and against the time-wise mean of the trials, rotations as geodesic angles), sigma_mean
-(RMS of the predicted standard deviations), counts and the alignment.
+(RMS of the predicted standard deviations), counts and the alignment; ``coverage`` (how many
+trials observe the gripper per reference time, :mod:`lfd.stats.coverage`: min_count, the spans below
+``regressor.min_trials_observed``, excluded_s, observed_fraction) and ``warnings`` (one line each,
+:mod:`lfd.stats.checks`, also printed to stderr as ``lfd: warning: regressor: ...``).
 """
 from __future__ import annotations
 
