@@ -28,11 +28,18 @@ artefact name (``baseline``: t, mean, cov; ``promp``: mu_w, Sigma_w, Sigma_y, t_
 Summary section ``regressor``: name, n_components, fit_s, predict_s, rmse_vs_demos and
 rmse_vs_timewise_mean ({pos_mm, rot_deg, finger_mm}: RMSE of the mean against every resampled
 trial, and against the time-wise mean of the trials, rotations as geodesic angles), sigma_mean
-(RMS of the predicted standard deviations), counts and the alignment.
+(RMS of the predicted standard deviations), counts and the alignment; ``coverage`` (how many
+trials observe the gripper per reference time, :mod:`lfd.stats.coverage`: min_count, the spans below
+``regressor.min_trials_observed``, excluded_s, observed_fraction) and ``warnings`` (one line each,
+:mod:`lfd.stats.checks`, also printed to stderr as ``lfd: warning: regressor: ...``).
 """
 from __future__ import annotations
 
 from typing import Any
+
+from lfd.stats.checks import demo_warnings, report_warnings
+from lfd.stats.coverage import coverage_warnings
+from lfd.task import TaskConfig
 
 
 def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
@@ -49,6 +56,9 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
     regressor = registry.build("regressor", ctx.cfg.regressor)
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
+    task = getattr(ctx.cfg, "task", None) or TaskConfig()  # a stage called alone may pass only its own section
+    res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, task.box_size)
+                                              + coverage_warnings(res.summary["coverage"]))
     figures: list[str] = []
     if getattr(regressor.params, "figures", True):
         figures = write_figures(ctx, res)

@@ -7,6 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
+from lfd.mocap.clock import check_clock
 from lfd.mocap.readers.c3d import read_c3d
 from lfd.mocap.readers.common import files_for
 from lfd.mocap.readers.csv_export import read_csv
@@ -17,6 +18,9 @@ from lfd.types import MarkerRecording
 
 class FileDemosParams(Params):
     path: str = Field(..., description="glob of the recordings, one trial per file")
+    duration_s: tuple[float, float] = Field((1.0, 3600.0), description="plausible trial duration [min, max], s "
+                                            "(outside: a wrong clock unit or rate, refused)")
+    rate_hz: tuple[float, float] = Field((10.0, 10000.0), description="plausible marker frame rate [min, max], Hz")
 
 
 class C3dParams(FileDemosParams):
@@ -50,7 +54,7 @@ class _FileDemos:
     def recordings(self, progress=None) -> list[MarkerRecording]:
         files = files_for(self.params.path, self.kind)
         it = progress(files, desc=f"read {self.kind}") if progress else files
-        recs = [self.read(f) for f in it]
+        recs = [check_clock(self.read(f), self.params.duration_s, self.params.rate_hz) for f in it]
         names = [r.trial for r in recs]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:  # same stem in different folders: qualify with the parent folder
