@@ -3,4 +3,4 @@
 hydra:
   sweeper:
     params:
-      regressor: gmr,baseline,promp
+      regressor: gmr,baseline,promp,dmp
