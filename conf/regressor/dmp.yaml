@@ -10,6 +10,7 @@ ridge: 1.0e-6           # on the weight fit, relative
 hold: 0.2               # the fit holds each trial at its goal for hold * tau after its end
 steps: 2500             # integration steps per tau
 reg: 0.0                # added to the covariance diagonal, SI units of [p, r, d]
+observation_noise: true # add the covariance of the trials' residuals about their rollouts
 rate_hz: 100.0
 reference_rotation: karcher
 align: none

@@ -256,10 +256,11 @@ def _bracket(t: np.ndarray, tq: float) -> tuple[int, float]:
 class PoseDMP:
     """[p, r, d] in the chart at R_ref (r = log(R_ref^T R), see :mod:`lfd.stats.dataset`): a DMP on
     p and d, a :class:`QuaternionDMP` on R = R_ref exp(r). ``predict(t)`` -> (mean (T, 7), cov (T, 7, 7))
-    in the chart, the covariance over the demonstrations' own rollouts (jointly over all 7)."""
+    in the chart: the covariance over the demonstrations' own rollouts (jointly over all 7), plus
+    ``reg`` * I, plus (``observation_noise``) the covariance of the trials' residuals about them."""
 
-    def __init__(self, reg: float = 0.0, **dmp_kw):
-        self.reg = reg
+    def __init__(self, reg: float = 0.0, observation_noise: bool = True, **dmp_kw):
+        self.reg, self.observation_noise = reg, observation_noise
         self.linear = DMP(**dmp_kw)
         self.orientation = QuaternionDMP(**dmp_kw)
 
@@ -268,6 +269,16 @@ class PoseDMP:
         ys = [np.asarray(y, np.float64) for y in ys]
         self.linear.fit(ts, [y[:, [0, 1, 2, 6]] for y in ys], duration)
         self.orientation.fit(ts, [self.R_ref @ so3_exp(y[:, 3:6]) for y in ys], self.linear.tau_)
+        # the trials' residuals about their own rollouts (what the smooth primitive does not follow)
+        lin, rot = self.linear, self.orientation
+        res = []
+        for i, (t, y) in enumerate(zip(ts, ys)):
+            t = np.asarray(t, np.float64)
+            pd = lin._roll(t, lin.starts_[i:i + 1], lin.goals_[i:i + 1], lin.weights_[i:i + 1])[0]
+            e = rot.dmp._roll(t, rot.dmp.starts_[i:i + 1], rot.dmp.goals_[i:i + 1], rot.dmp.weights_[i:i + 1])[0]
+            res.append(y - self._chart(pd, so3_exp(-e) @ rot.goals_[i]))
+        R = np.concatenate(res)
+        self.Sigma_y_ = R.T @ R / len(R)
         return self
 
     def _chart(self, p_d: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -281,4 +292,6 @@ class PoseDMP:
         mean = self._chart(self.linear.rollout(t), self.orientation.rollout(t))
         Y = self._chart(self.linear.rollouts(t), self.orientation.rollouts(t))
         cov = sample_cov(Y) + self.reg * np.eye(7)
+        if self.observation_noise:
+            cov = cov + self.Sigma_y_
         return mean, cov

@@ -204,6 +204,7 @@ class DMPParams(CommonParams):
     hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after its end")
     steps: int = Field(2500, ge=100, le=200_000, description="integration steps per tau (exact for a piecewise-linear forcing)")
     reg: float = Field(0.0, ge=0, description="added to the covariance diagonal (SI units of [p, r, d])")
+    observation_noise: bool = Field(True, description="add the covariance of the trials' residuals about their rollouts")
 
 
 @register("regressor", "dmp", params=DMPParams)
@@ -219,7 +220,7 @@ class DMPRegressor(DemoRegressor):
     def fit(self, demos: Demos, seed: int = 0) -> "DMPRegressor":
         p = self.params
         self.R_ref = demos.R_ref
-        self.dmp = self._model(reg=p.reg, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z, x_end=p.x_end,
+        self.dmp = self._model(reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z, x_end=p.x_end,
                            width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling,
                            ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
         return self
@@ -230,6 +231,6 @@ class DMPRegressor(DemoRegressor):
     def model_arrays(self) -> dict[str, np.ndarray]:
         lin, rot = self.dmp.linear, self.dmp.orientation
         return {"weights_pd": lin.weights_, "start_pd": lin.starts_, "goal_pd": lin.goals_,
-                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_,
+                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_, "Sigma_y": self.dmp.Sigma_y_,
                 "tau": np.array(lin.tau_), "alpha_z": np.array(lin.alpha_z), "beta_z": np.array(lin.beta_z),
                 "alpha_x": np.array(lin.alpha_x), "R_ref": self.R_ref, "features": np.array(FEATURES)}
