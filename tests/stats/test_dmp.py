@@ -101,18 +101,17 @@ def test_quaternion_dmp_matches_per_step_quaternion_integration():
     d = m.dmp
     q, z = _quat(m.R0_), np.zeros(3)
     g = _quat(m.G_)
-    dt, ts = 2e-4, np.arange(0, 1.5 * T, 2e-4)
+    dt, ts = 1e-3, np.arange(0, 1.5 * T, 1e-3)
+    forcing = np.exp(-d.alpha_x * ts / d.tau_)[:, None] * (phase_basis(ts / d.tau_, d.n_basis, d.width) @ d.w_)
     out = []
-    for tk in ts:
+    for f in forcing:
         out.append(q.copy())
         e = 2 * _qlog(_qmul(g, _qconj(q)))
-        x = np.exp(-d.alpha_x * tk / d.tau_)
-        f = x * (phase_basis(np.array([tk / d.tau_]), d.n_basis, d.width)[0] @ d.w_)
         z = z + dt / d.tau_ * (d.alpha_z * (d.beta_z * (0 - e) - z) + f)
         omega = -so3_right_jacobian(e) @ (z / d.tau_)
         q = _qmul(_qexp(omega * dt / 2), q)
         q /= np.linalg.norm(q)
-    idx = np.arange(0, len(ts), 250)
+    idx = np.arange(0, len(ts), 50)
     from lfd.geometry import quat_to_matrix
 
     got = m.rollout(ts[idx])
@@ -122,8 +121,10 @@ def test_quaternion_dmp_matches_per_step_quaternion_integration():
     # and the model reproduces the demonstration it came from
     err = np.rad2deg(so3_angle(np.swapaxes(m.rollout(t), 1, 2) @ R))
     assert err.max() < 0.5
-    assert np.allclose(m.rollout_quat(t[:1], "xyzw")[0][[3, 0, 1, 2]], _quat(m.R0_), atol=1e-9) or \
-        np.allclose(-m.rollout_quat(t[:1], "xyzw")[0][[3, 0, 1, 2]], _quat(m.R0_), atol=1e-9)
+    np.testing.assert_allclose(quat_to_matrix(m.rollout_quat(t, "xyzw"), "xyzw"), m.rollout(t), atol=1e-12)
+    # fitted from quaternions (scalar last) instead of matrices: the same model
+    m2 = QuaternionDMP(n_basis=25).fit([t], [_quat(R)[:, [1, 2, 3, 0]]], order="xyzw")
+    np.testing.assert_allclose(m2.rollout(t), m.rollout(t), atol=1e-9)
 
 
 # ------------------------------------------------------------------------------------------------
