@@ -224,18 +224,28 @@ class QuaternionDMP:
         G = np.stack([R[j] @ so3_exp(u * so3_log(R[j].T @ R[min(j + 1, len(R) - 1)]))
                       for t, R in zip(ts, Rs)
                       for j, u in [_bracket(t, tau)]])
-        es = [unwrap_rotvec(so3_log(Gi @ np.swapaxes(R, 1, 2))) for Gi, R in zip(G, Rs)]
+        es = [_error_to_goal(t, Gi, R, tau) for t, Gi, R in zip(ts, G, Rs)]
         self.dmp.fit(ts, es, tau, starts=np.stack([e[0] for e in es]), goals=np.zeros((len(es), 3)))
         self.goals_, self.starts_ = G, np.stack([R[0] for R in Rs])
-        self.G_, self.R0_ = karcher_mean_so3(G), karcher_mean_so3(self.starts_)
+        self.G_ = karcher_mean_so3(G)
         self.tau_ = tau
         return self
 
+    @property
+    def R0_(self) -> np.ndarray:
+        """The model's start: the mean error e0 over the trials, from the mean goal."""
+        return so3_exp(-self.dmp.y0_) @ self.G_
+
     def rollout(self, t: np.ndarray, R0: np.ndarray | None = None, goal: np.ndarray | None = None) -> np.ndarray:
-        """(T, 3, 3) from R0 to ``goal`` (default: the Karcher means of the trials' starts and goals)."""
-        R0 = self.R0_ if R0 is None else np.asarray(R0, np.float64)
+        """(T, 3, 3) from R0 to ``goal`` (default: the trials' mean start and the Karcher mean of their
+        goals). A given R0 turns towards the goal the way the demonstrations did (the branch of
+        log(G R0^T) nearest their mean error, which may be beyond pi)."""
         G = self.G_ if goal is None else np.asarray(goal, np.float64)
-        e = self.dmp.rollout(t, y0=so3_log(G @ R0.T), goal=np.zeros(3))
+        e0 = self.dmp.y0_
+        if R0 is not None or goal is not None:
+            R0 = self.R0_ if R0 is None else np.asarray(R0, np.float64)
+            e0 = _nearest_branch(so3_log(G @ R0.T), self.dmp.y0_)
+        e = self.dmp.rollout(t, y0=e0, goal=np.zeros(3))
         return so3_exp(-e) @ G
 
     def rollout_quat(self, t: np.ndarray, order: str = "wxyz", **kw) -> np.ndarray:
@@ -245,6 +255,25 @@ class QuaternionDMP:
         """(n, T, 3, 3): every demonstration's own start, goal and weights."""
         e = self.dmp.rollouts(t)
         return so3_exp(-e) @ self.goals_[:, None]
+
+
+def _error_to_goal(t: np.ndarray, G: np.ndarray, R: np.ndarray, tau: float) -> np.ndarray:
+    """e = log(G R^T) (N, 3), continuous in time and ~0 at tau: unwrapped away from tau both ways,
+    so a trial that turns by more than pi reaches its goal at e = 0 rather than at 2 pi."""
+    e = so3_log(G @ np.swapaxes(R, 1, 2))
+    j = int(np.clip(np.searchsorted(t, tau, side="right") - 1, 0, len(t) - 1))
+    back = unwrap_rotvec(e[: j + 1][::-1])[::-1]
+    return np.concatenate([back, unwrap_rotvec(e[j:])[1:]])
+
+
+def _nearest_branch(e: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """The rotation vector equal to e (mod 2 pi along its axis) nearest ref."""
+    th = np.linalg.norm(e)
+    if th < 1e-12:
+        return e
+    axis = e / th
+    cands = (th + 2 * np.pi * np.arange(-2, 3))[:, None] * axis
+    return cands[np.argmin(np.linalg.norm(cands - ref, axis=1))]
 
 
 def _bracket(t: np.ndarray, tq: float) -> tuple[int, float]:

@@ -277,3 +277,24 @@ def test_cli_regressor_dmp_writes_a_reference(tmp_path, lfd_cli):
     assert ref.regressor == "dmp" and len(ref.t) > 900 and np.all(np.isfinite(ref.cov))
     s = json.loads((run / "summary.json").read_text())["regressor"]
     assert s["name"] == "dmp" and s["rmse_vs_timewise_mean"]["pos_mm"] < 5
+
+
+def test_a_turn_beyond_pi_is_reproduced():
+    """270 deg about the vertical, pointing down: the error to the goal passes |e| = pi on the way."""
+    t = np.linspace(0, 6.0, 1201)
+    ang = np.deg2rad(270) * _min_jerk(t, 0, 6.0, np.zeros(1), np.ones(1))[:, 0]
+    R = rot_z(ang) @ R_DOWN
+    m = QuaternionDMP().fit([t], [R])
+    err = np.rad2deg(so3_angle(np.swapaxes(m.rollout(t), 1, 2) @ R))
+    assert err.max() < 0.5
+    mid = m.rollout(t[600:601])[0]
+    assert np.rad2deg(so3_angle(mid.T @ R[600])) < 0.5 and np.rad2deg(so3_angle(R[0].T @ R[600])) > 120
+    # the start given explicitly (log(G R0^T) is -90 deg): it still turns the demonstrated way round
+    np.testing.assert_allclose(m.rollout(t, R0=R[0]), m.rollout(t), atol=1e-9)
+
+
+def test_trials_with_an_invalid_stretch(trials):
+    gap = synthetic_trajectories(4, 600, duration=25.0, rng=1, invalid_gap=True)
+    res = regress(registry.build("regressor", {"name": "dmp"}), gap, seed=0)
+    assert np.all(np.isfinite(res.reference.cov)) and np.abs(res.reference.p).max() < 0.5  # the garbage is ignored
+    assert res.summary["rmse_vs_timewise_mean"]["pos_mm"] < 1.5
