@@ -32,6 +32,7 @@ covariance.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -70,12 +71,12 @@ class _Responses:
         Phi, P, Q = E[:2, :2], E[:2, 2], E[:2, 3] / self.h  # s+ = Phi s + P u_k + Q (u_{k+1} - u_k)
         self._den = np.array([1.0, -np.trace(Phi), np.linalg.det(Phi)])
         self._Phi, self._P, self._Q = Phi, P - Q, Q  # s+ = Phi s + (P - Q) u_k + Q u_{k+1}
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._grid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def grid(self, t_max: float):
-        """(t_grid (K,), a (K,), L (K, n_basis)) covering [0, t_max]."""
-        K = int(np.ceil(max(t_max, self.tau) / self.h - 1e-9)) + 2
-        if K not in self._cache:
+        """(t_grid (K,), a (K,), L (K, n_basis)) covering at least [0, t_max] (the longest one so far)."""
+        K = int(np.ceil(max(t_max, 2 * self.tau) / self.h - 1e-9)) + 2
+        if self._grid is None or len(self._grid[0]) < K:
             Phi, den = self._Phi, self._den
             tg = np.arange(K) * self.h
             # y - g from the initial state [1, 0]: C Phi^k e1, as a filter of an impulse
@@ -88,8 +89,8 @@ class _Responses:
             v2 = self._P[1] * F + self._Q[1] * np.vstack([F[1:], F[-1:]])
             # y_k = sum_{j<k} C Phi^(k-1-j) [v1_j, v2_j]: C adj(zI - Phi) / det(zI - Phi), delayed one step
             L = lfilter([0.0, 1.0, -Phi[1, 1]], den, v1, axis=0) + lfilter([0.0, 0.0, Phi[0, 1]], den, v2, axis=0)
-            self._cache = {K: (tg, a, L)}
-        return self._cache[K]
+            self._grid = (tg, a, L)
+        return self._grid
 
     def at(self, t: np.ndarray):
         """(a (T,), L (T, n_basis)) at arbitrary times t >= 0 (linear between grid times)."""
@@ -98,6 +99,12 @@ class _Responses:
         i = np.clip(np.floor(t / self.h).astype(int), 0, len(tg) - 2)
         u = np.clip(t / self.h - i, 0.0, 1.0)
         return a[i] * (1 - u) + a[i + 1] * u, L[i] * (1 - u)[:, None] + L[i + 1] * u[:, None]
+
+
+@lru_cache(maxsize=8)
+def _responses(*key) -> _Responses:
+    """Shared by the DMPs of one model (position and orientation have the same tau and basis)."""
+    return _Responses(*key)
 
 
 class DMP:
@@ -132,7 +139,7 @@ class DMP:
         self.tau_ = float(duration if duration is not None else min(t[-1] for t in ts))
         if not self.tau_ > 0:
             raise InputError(f"dmp: duration {self.tau_} s; expected > 0 (every trial needs samples after its start)")
-        self.R_ = _Responses(self.tau_, self.alpha_z, self.beta_z, self.alpha_x, self.n_basis, self.width, self.steps)
+        self.R_ = _responses(self.tau_, self.alpha_z, self.beta_z, self.alpha_x, self.n_basis, self.width, self.steps)
         y0 = np.stack([y[0] for y in ys]) if starts is None else np.asarray(starts, np.float64)
         g = np.stack([[np.interp(self.tau_, t, y[:, k]) for k in range(y.shape[1])] for t, y in zip(ts, ys)]) \
             if goals is None else np.asarray(goals, np.float64)
