@@ -298,3 +298,13 @@ def test_trials_with_an_invalid_stretch(trials):
     res = regress(registry.build("regressor", {"name": "dmp"}), gap, seed=0)
     assert np.all(np.isfinite(res.reference.cov)) and np.abs(res.reference.p).max() < 0.5  # the garbage is ignored
     assert res.summary["rmse_vs_timewise_mean"]["pos_mm"] < 1.5
+
+
+def test_the_documented_notebook_example_runs():
+    doc = (CONF.parents[1] / "docs" / "regressors.md").read_text()
+    code = doc.split("```python\n", 1)[1].split("```", 1)[0]
+    ns: dict = {}
+    exec(compile(code, "docs/regressors.md", "exec"), ns)
+    np.testing.assert_allclose(ns["dmp"].rollout(np.array([60.0]), goal=np.array([0.2, 0.0, 1.5]))[0], [0.2, 0.0, 1.5], atol=1e-6)
+    assert np.abs(ns["mean"] - ns["y"]).max() < 2e-3 and ns["cov"].shape == (501, 3, 3)
+    assert np.rad2deg(so3_angle(ns["R"][-1].T @ rot_z(1.5) @ R_DOWN)) < 0.5
