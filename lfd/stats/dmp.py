@@ -164,7 +164,7 @@ class DMP:
 
     def _amplitude(self, y0: np.ndarray, g: np.ndarray) -> np.ndarray:
         if self.scaling == "none":
-            return np.ones_like(np.broadcast_to(g - y0, np.broadcast_shapes(np.shape(g), np.shape(y0))))
+            return np.ones(np.broadcast_shapes(np.shape(g), np.shape(y0)))
         amp = g - y0
         if np.any(np.abs(amp) < 1e-9):
             k = np.argwhere(np.abs(amp) < 1e-9)[0]
@@ -189,10 +189,9 @@ class DMP:
 
     def rollouts(self, t: np.ndarray, y0: np.ndarray | None = None, goal: np.ndarray | None = None) -> np.ndarray:
         """(n, T, D): every demonstration's own weights, with its own start and goal unless given."""
-        n = len(self.weights_)
         y0 = self.starts_ if y0 is None else np.broadcast_to(np.asarray(y0, np.float64), self.starts_.shape)
         g = self.goals_ if goal is None else np.broadcast_to(np.asarray(goal, np.float64), self.goals_.shape)
-        return self._roll(t, y0[:n], g[:n], self.weights_)
+        return self._roll(t, y0, g, self.weights_)
 
     def predict(self, t: np.ndarray):
         mean = self.rollout(t)
@@ -300,7 +299,8 @@ class PoseDMP:
         self.linear = DMP(**dmp_kw)
         self.orientation = QuaternionDMP(**dmp_kw)
 
-    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], R_ref: np.ndarray, duration: float | None = None) -> "PoseDMP":
+    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], R_ref: np.ndarray,
+            duration: float | None = None) -> "PoseDMP":
         self.R_ref = np.asarray(R_ref, np.float64)
         ys = [np.asarray(y, np.float64) for y in ys]
         self.linear.fit(ts, [y[:, [0, 1, 2, 6]] for y in ys], duration)

@@ -194,15 +194,18 @@ class ProMPRegressor(DemoRegressor):
 # ------------------------------------------------------------------------------------------------
 class DMPParams(CommonParams):
     n_basis: int = Field(50, ge=2, le=1000, description="Gaussian basis functions of the forcing term per dimension")
-    width: float | None = Field(None, gt=0, le=1, description="basis width in phase units t / tau (default: centre spacing)")
-    alpha_z: float = Field(25.0, gt=0, le=1000, description="spring-damper gain of the transformation system, 1 per tau")
+    width: float | None = Field(None, gt=0, le=1,
+                                description="basis width in phase units t / tau (default: the centre spacing)")
+    alpha_z: float = Field(25.0, gt=0, le=1000, description="spring-damper gain of the transformation system, 1/tau")
     beta_z: float | None = Field(None, gt=0, le=1000, description="spring gain; default alpha_z / 4 (critically damped)")
     x_end: float = Field(0.01, gt=0, lt=1, description="canonical phase left at t = tau (alpha_x = -ln x_end)")
     scaling: Literal["none", "goal"] = Field(
-        "none", description="forcing amplitude: none, or goal - start (Ijspeert; fails where a dimension ends where it starts)")
+        "none", description="forcing amplitude: none, or goal - start (Ijspeert; refused where a dimension "
+        "ends where it starts)")
     ridge: float = Field(1e-6, ge=0, description="ridge on the weight fit, relative to the mean diagonal of B^T B")
-    hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after its end")
-    steps: int = Field(2500, ge=100, le=200_000, description="integration steps per tau (exact for a piecewise-linear forcing)")
+    hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after tau")
+    steps: int = Field(2500, ge=100, le=200_000,
+                       description="integration steps per tau (exact for a piecewise-linear forcing term)")
     reg: float = Field(0.0, ge=0, description="added to the covariance diagonal (SI units of [p, r, d])")
     observation_noise: bool = Field(True, description="add the covariance of the trials' residuals about their rollouts")
 
@@ -220,9 +223,10 @@ class DMPRegressor(DemoRegressor):
     def fit(self, demos: Demos, seed: int = 0) -> "DMPRegressor":
         p = self.params
         self.R_ref = demos.R_ref
-        self.dmp = self._model(reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z, x_end=p.x_end,
-                           width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling,
-                           ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
+        self.dmp = self._model(
+            reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z,
+            x_end=p.x_end, width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling,
+        ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
         return self
 
     def predict(self, t: np.ndarray):
@@ -231,6 +235,7 @@ class DMPRegressor(DemoRegressor):
     def model_arrays(self) -> dict[str, np.ndarray]:
         lin, rot = self.dmp.linear, self.dmp.orientation
         return {"weights_pd": lin.weights_, "start_pd": lin.starts_, "goal_pd": lin.goals_,
-                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_, "Sigma_y": self.dmp.Sigma_y_,
-                "tau": np.array(lin.tau_), "alpha_z": np.array(lin.alpha_z), "beta_z": np.array(lin.beta_z),
-                "alpha_x": np.array(lin.alpha_x), "R_ref": self.R_ref, "features": np.array(FEATURES)}
+                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_,
+                "Sigma_y": self.dmp.Sigma_y_, "tau": np.array(lin.tau_), "alpha_z": np.array(lin.alpha_z),
+                "beta_z": np.array(lin.beta_z), "alpha_x": np.array(lin.alpha_x), "R_ref": self.R_ref,
+                "features": np.array(FEATURES)}

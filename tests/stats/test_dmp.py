@@ -28,7 +28,8 @@ def _min_jerk(t, t0, t1, a, b):
 def _demo(t, goal=(0.3, -0.1, 0.05)):
     """A smooth reach starting and ending at rest: two minimum-jerk segments with a via point."""
     a, v, b = np.array([0.0, 0.1, 0.2]), np.array([0.15, 0.2, 0.25]), np.array(goal)
-    return np.where((t < 0.45 * t[-1])[:, None], _min_jerk(t, 0, 0.45 * t[-1], a, v), _min_jerk(t, 0.45 * t[-1], t[-1], v, b))
+    t1 = 0.45 * t[-1]
+    return np.where((t < t1)[:, None], _min_jerk(t, 0, t1, a, v), _min_jerk(t, t1, t[-1], v, b))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -305,6 +306,7 @@ def test_the_documented_notebook_example_runs():
     code = doc.split("```python\n", 1)[1].split("```", 1)[0]
     ns: dict = {}
     exec(compile(code, "docs/regressors.md", "exec"), ns)
-    np.testing.assert_allclose(ns["dmp"].rollout(np.array([60.0]), goal=np.array([0.2, 0.0, 1.5]))[0], [0.2, 0.0, 1.5], atol=1e-6)
+    goal = np.array([0.2, 0.0, 1.5])
+    np.testing.assert_allclose(ns["dmp"].rollout(np.array([60.0]), goal=goal)[0], goal, atol=1e-6)
     assert np.abs(ns["mean"] - ns["y"]).max() < 2e-3 and ns["cov"].shape == (501, 3, 3)
     assert np.rad2deg(so3_angle(ns["R"][-1].T @ rot_z(1.5) @ R_DOWN)) < 0.5
