@@ -6,7 +6,8 @@ alpha_z: 25.0           # spring-damper gain, 1 per tau
 beta_z: null            # null: alpha_z / 4 (critically damped)
 x_end: 0.01             # canonical phase left at the end (alpha_x = -ln x_end)
 scaling: none           # none | goal (forcing times goal - start, Ijspeert)
-ridge: 1.0e-6           # on the weight fit, relative
+fit: trajectory         # trajectory (least squares on the samples) | forcing (Ijspeert's, from derivatives)
+ridge: 1.0e-8           # on the weight fit, relative
 hold: 0.2               # the fit holds each trial at its goal for hold * tau after its end
 steps: 2500             # integration steps per tau
 reg: 0.0                # added to the covariance diagonal, SI units of [p, r, d]

@@ -24,7 +24,8 @@ hold, ``steps`` per tau) and run as a second-order IIR filter over all basis fun
 time. The weights of each demonstration are then the ridge least-squares fit of that linear map to
 its samples (``fit="trajectory"``: the position error itself is minimised, no numerical second
 derivatives of noisy data), with the demonstration held at its goal for ``hold`` * tau after its end
-so that the late weights keep the rollout there. The model's weights, start and goal are the means
+so that the late weights keep the rollout there (``fit="forcing"``: Ijspeert's fit of the forcing
+term tau^2 y'' - alpha_z (beta_z (g - y) - tau y') from numerical derivatives instead). The model's weights, start and goal are the means
 over the demonstrations (the Karcher mean for the orientation's start and goal); the covariance at
 time t is the sample covariance (ddof = 1) of the demonstrations' own rollouts (each with its own
 start, goal and weights), which for position is exactly the linear map applied to the parameters'
@@ -117,12 +118,15 @@ class DMP:
     """
 
     def __init__(self, n_basis: int = 50, alpha_z: float = 25.0, beta_z: float | None = None, x_end: float = 0.01,
-                 width: float | None = None, ridge: float = 1e-6, hold: float = 0.2, steps: int = 2500,
-                 scaling: Scaling = "none"):
+                 width: float | None = None, ridge: float = 1e-8, hold: float = 0.2, steps: int = 2500,
+                 scaling: Scaling = "none", fit: Literal["trajectory", "forcing"] = "trajectory"):
         if not 0 < x_end < 1:
             raise ValueError(f"x_end={x_end}; expected 0 < x_end < 1 (the phase left at t = tau)")
         if scaling not in ("none", "goal"):
             raise ValueError(f"scaling={scaling!r}; expected 'none' or 'goal'")
+        if fit not in ("trajectory", "forcing"):
+            raise ValueError(f"fit={fit!r}; expected 'trajectory' or 'forcing'")
+        self.fit_method = fit
         self.n_basis, self.alpha_z = int(n_basis), float(alpha_z)
         self.beta_z = float(beta_z) if beta_z is not None else self.alpha_z / 4.0  # critically damped
         self.alpha_x = -float(np.log(x_end))
@@ -152,8 +156,16 @@ class DMP:
             t_hold = self.tau_ * (1 + self.hold * np.arange(1, n_hold + 1) / max(n_hold, 1))
             tt = np.concatenate([t[inside], t_hold])
             yy = np.concatenate([y[inside], np.repeat(g[i][None], len(t_hold), 0)])
-            a, B = self.R_.at(tt)
-            target = (yy - g[i] - (y0[i] - g[i]) * a[:, None]) / amp[i]  # (N, D) = B w
+            if self.fit_method == "trajectory":
+                a, B = self.R_.at(tt)
+                target = (yy - g[i] - (y0[i] - g[i]) * a[:, None]) / amp[i]  # (N, D) = B w
+            else:  # Ijspeert's: the forcing term that makes the trial satisfy the ODE, from its derivatives
+                tau, az, bz = self.tau_, self.alpha_z, self.beta_z
+                yd = np.gradient(yy, tt, axis=0)
+                ydd = np.gradient(yd, tt, axis=0)
+                f = tau**2 * ydd - az * (bz * (g[i] - yy) - tau * yd)
+                B = phase_basis(tt / tau, self.n_basis, self.width) * np.exp(-self.alpha_x * tt / tau)[:, None]
+                target = f / amp[i]
             G = B.T @ B
             lam = self.ridge * np.trace(G) / self.n_basis
             W.append(np.linalg.solve(G + lam * np.eye(self.n_basis), B.T @ target))

@@ -202,7 +202,10 @@ class DMPParams(CommonParams):
     scaling: Literal["none", "goal"] = Field(
         "none", description="forcing amplitude: none, or goal - start (Ijspeert; refused where a dimension "
         "ends where it starts)")
-    ridge: float = Field(1e-6, ge=0, description="ridge on the weight fit, relative to the mean diagonal of B^T B")
+    fit: Literal["trajectory", "forcing"] = Field(
+        "trajectory", description="weights by least squares on the trials' samples (trajectory) or on the forcing "
+        "term from their numerical derivatives (forcing, Ijspeert's)")
+    ridge: float = Field(1e-8, ge=0, description="ridge on the weight fit, relative to the mean diagonal of B^T B")
     hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after tau")
     steps: int = Field(2500, ge=100, le=200_000,
                        description="integration steps per tau (exact for a piecewise-linear forcing term)")
@@ -225,7 +228,7 @@ class DMPRegressor(DemoRegressor):
         self.R_ref = demos.R_ref
         self.dmp = self._model(
             reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z,
-            x_end=p.x_end, width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling,
+            x_end=p.x_end, width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling, fit=p.fit,
         ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
         return self
 

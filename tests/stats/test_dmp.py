@@ -310,3 +310,15 @@ def test_the_documented_notebook_example_runs():
     np.testing.assert_allclose(ns["dmp"].rollout(np.array([60.0]), goal=goal)[0], goal, atol=1e-6)
     assert np.abs(ns["mean"] - ns["y"]).max() < 2e-3 and ns["cov"].shape == (501, 3, 3)
     assert np.rad2deg(so3_angle(ns["R"][-1].T @ rot_z(1.5) @ R_DOWN)) < 0.5
+
+
+def test_ijspeert_forcing_fit_reproduces_too_but_is_noisier_on_mocap_like_data(trials):
+    t = np.linspace(0, 3.0, 601)
+    y = _demo(t)
+    m = DMP(fit="forcing").fit([t], [y])
+    assert 1e3 * np.sqrt(np.mean(np.sum((m.rollout(t) - y) ** 2, 1))) < 1.0
+    np.testing.assert_allclose(m.rollout(np.array([9.0]))[0], y[-1], atol=1e-6)
+    err = {f: regress(registry.build("regressor", {"name": "dmp", "fit": f}), trials).summary["rmse_vs_timewise_mean"]
+           for f in ("trajectory", "forcing")}
+    # second derivatives of noisy samples: the forcing fit follows the trials' mean less closely
+    assert err["trajectory"]["pos_mm"] < err["forcing"]["pos_mm"] and err["trajectory"]["rot_deg"] < err["forcing"]["rot_deg"]
