@@ -139,7 +139,12 @@ class DMP:
         if not len(ts) or len(ts) != len(ys):
             raise InputError(f"dmp: {len(ts)} time arrays and {len(ys)} value arrays; expected the same, at least one")
         ts = [np.asarray(t, np.float64) for t in ts]
-        ys = [np.asarray(y, np.float64).reshape(len(t), -1) for t, y in zip(ts, ys)]
+        ys = [np.asarray(y, np.float64) for y in ys]
+        ys = [y[:, None] if y.ndim == 1 else y for y in ys]
+        for i, (t, y) in enumerate(zip(ts, ys)):
+            _check_trial(i, t, y)
+        if len({y.shape[1] for y in ys}) > 1:
+            raise InputError(f"dmp: trials have {sorted({y.shape[1] for y in ys})} dimensions; expected the same")
         self.tau_ = float(duration if duration is not None else min(t[-1] for t in ts))
         if not self.tau_ > 0:
             raise InputError(f"dmp: duration {self.tau_} s; expected > 0 (every trial needs samples after its start)")
@@ -210,6 +215,13 @@ class DMP:
         return mean, sample_cov(self.rollouts(t))
 
 
+def _check_trial(i: int, t: np.ndarray, y: np.ndarray) -> None:
+    if t.ndim != 1 or len(t) < 2 or y.ndim != 2 or len(y) != len(t):
+        raise InputError(f"dmp: trial {i}: times {t.shape} and values {y.shape}; expected (N,) and (N, D), N >= 2")
+    if np.any(np.diff(t) <= 0) or not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise InputError(f"dmp: trial {i}: expected strictly increasing, finite times and finite values")
+
+
 def sample_cov(Y: np.ndarray) -> np.ndarray:
     """(n, T, D) -> (T, D, D): ddof = 1 covariance over the first axis (zeros for n = 1)."""
     dev = Y - Y.mean(0)
@@ -237,6 +249,10 @@ class QuaternionDMP:
             order: str = "wxyz") -> "QuaternionDMP":
         ts = [np.asarray(t, np.float64) for t in ts]
         Rs = [_rotations(R, order) for R in rotations]
+        for i, (t, R) in enumerate(zip(ts, Rs)):
+            if R.shape != (len(t), 3, 3):
+                raise InputError(f"dmp: trial {i}: rotations {np.shape(rotations[i])} for {len(t)} times; "
+                                 f"expected ({len(t)}, 3, 3) matrices or ({len(t)}, 4) quaternions")
         tau = float(duration if duration is not None else min(t[-1] for t in ts))
         # each trial's goal: its rotation at tau, interpolated along the geodesic between samples
         G = np.stack([R[j] @ so3_exp(u * so3_log(R[j].T @ R[min(j + 1, len(R) - 1)]))

@@ -322,3 +322,14 @@ def test_ijspeert_forcing_fit_reproduces_too_but_is_noisier_on_mocap_like_data(t
            for f in ("trajectory", "forcing")}
     # second derivatives of noisy samples: the forcing fit follows the trials' mean less closely
     assert err["trajectory"]["pos_mm"] < err["forcing"]["pos_mm"] and err["trajectory"]["rot_deg"] < err["forcing"]["rot_deg"]
+
+
+def test_bad_arrays_are_one_line_input_errors():
+    t = np.linspace(0, 1, 50)
+    with pytest.raises(InputError, match=r"trial 1: times \(50,\) and values \(49, 3\)"):
+        DMP().fit([t, t], [np.zeros((50, 3)), np.zeros((49, 3))])
+    with pytest.raises(InputError, match="trial 0: expected strictly increasing"):
+        DMP().fit([t[::-1]], [np.zeros((50, 2))])
+    with pytest.raises(InputError, match=r"trial 0: rotations \(50, 3\)"):
+        QuaternionDMP().fit([t], [np.zeros((50, 3))])
+    np.testing.assert_allclose(DMP().fit([t], [np.sin(t)]).rollout(t)[:, 0], np.sin(t), atol=2e-3)  # 1-D values
