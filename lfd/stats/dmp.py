@@ -4,7 +4,7 @@
 Transformation and canonical systems (per output dimension, tau = the movement's duration in s):
 
     tau dz/dt = alpha_z (beta_z (g - y) - z) + f(t),   tau dy/dt = z,   tau dx/dt = -alpha_x x
-    f(t) = a * x(t) * sum_i psi_i w_i / sum_i psi_i
+    f(t) = a x(t) sum_i psi_i w_i / sum_i psi_i
 
 with x(0) = 1, alpha_x = -ln(x_end) so that x(tau) = x_end, psi_i Gaussians evenly spaced in the
 phase s = t / tau on [0, 1], and the amplitude a = 1 (``scaling="none"``, the default: demonstrations
@@ -20,16 +20,18 @@ along time, so a gripper 180 deg from {R}, or a demonstration turning beyond pi,
 Why closed form: for fixed start, goal and tau the rollout is linear in the weights. The system is
 discretised exactly for a forcing term that is piecewise linear between grid times (a first-order
 hold, ``steps`` per tau) and run as a second-order IIR filter over all basis functions at once
-(``scipy.signal.lfilter``), giving y(t) = g + (y0 - g) a(t) + L(t) (a * w) with no Python loop over
-time. The weights of each demonstration are then the ridge least-squares fit of that linear map to
-its samples (``fit="trajectory"``: the position error itself is minimised, no numerical second
-derivatives of noisy data), with the demonstration held at its goal for ``hold`` * tau after its end
-so that the late weights keep the rollout there (``fit="forcing"``: Ijspeert's fit of the forcing
-term tau^2 y'' - alpha_z (beta_z (g - y) - tau y') from numerical derivatives instead). The model's weights, start and goal are the means
-over the demonstrations (the Karcher mean for the orientation's start and goal); the covariance at
-time t is the sample covariance (ddof = 1) of the demonstrations' own rollouts (each with its own
-start, goal and weights), which for position is exactly the linear map applied to the parameters'
-covariance.
+(``scipy.signal.lfilter``), giving y(t) = g + (y0 - g) h(t) + L(t) (a * w) with no Python loop over
+time (h: the free response, L: one forced response per basis function).
+
+Fitting, per demonstration: ``fit="trajectory"`` (default) is the ridge least-squares fit of that
+linear map to the trial's samples, so the position error itself is minimised and no numerical
+second derivatives of noisy data are needed; the trial is held at its goal for ``hold`` * tau after
+its end, so that the late weights keep the rollout there. ``fit="forcing"`` is Ijspeert's fit of the
+forcing term tau^2 y'' - alpha_z (beta_z (g - y) - tau y') from numerical derivatives instead.
+The model's weights, start and goal are the means over the demonstrations (for the orientation: the
+Karcher mean of the goals, and the mean error e0 from them); the covariance at time t is the sample
+covariance (ddof = 1) of the demonstrations' own rollouts (each with its own start, goal and
+weights), for position exactly the linear map applied to the parameters' covariance.
 """
 from __future__ import annotations
 
