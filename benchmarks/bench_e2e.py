@@ -16,7 +16,6 @@ the default run's.
 """
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import resource
@@ -32,23 +31,10 @@ TARGET_CACHED_S = 90.0
 
 
 def _available_stages() -> tuple[list[str], list[str]]:
-    """(stages whose function imports and whose upstream stages are available, the missing ones)."""
-    from lfd.pipeline import STAGES
+    """(the pipeline's stages, the missing ones): every stage's function is imported with lfd.stages."""
+    from lfd.stages import NAMES
 
-    ok: list[str] = []
-    missing: list[str] = []
-    for s in STAGES:
-        mod, _, attr = s.func.partition(":")
-        try:
-            getattr(importlib.import_module(mod), attr)
-            importable = True
-        except (ImportError, AttributeError):
-            importable = False
-        if importable and all(u in ok for u in s.needs):
-            ok.append(s.name)
-        else:
-            missing.append(s.name)
-    return ok, missing
+    return list(NAMES), []
 
 
 def _run(cwd: Path, args: list[str]) -> tuple[float, dict, str]:

@@ -15,12 +15,18 @@ import sys
 from pathlib import Path
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
+from pydantic import BaseModel
 
-from lfd import registry
-from lfd.config import validate
+from lfd import config, registry
 from lfd.errors import ConfigError, LfdError
+from lfd.pipeline import run
+from lfd.stages import NAMES as STAGE_NAMES
 
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
 # elsewhere, e.g. a copy of conf/ beside a non-editable install.
@@ -28,10 +34,12 @@ CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().paren
 
 
 def discover(plugin_dirs) -> None:
-    from lfd.builtins import BUILTIN_MODULES
-
-    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
     registry.discover(list(plugin_dirs))
+
+
+def validate(raw: dict) -> BaseModel:
+    """The composed config (a plain dict) validated for this pipeline's stages."""
+    return config.validate(raw, STAGE_NAMES)
 
 
 def _store_registered_options() -> None:
@@ -55,8 +63,6 @@ def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
 
 def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
     """The concrete override lists a multirun would launch (at most ``limit``), for preflight."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     parsed = OverridesParser.create().parse_overrides(overrides)
     axes = []
     for o in parsed:
@@ -70,9 +76,6 @@ def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
 
 def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool = False):
     """Hydra's compose API; any composition mistake becomes a one-line ConfigError."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import ConfigCompositionException, MissingConfigException, OverrideParseException
-
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
@@ -134,10 +137,6 @@ def preflight(argv: list[str]) -> None:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> float | None:
-    from hydra.core.hydra_config import HydraConfig
-
-    from lfd.pipeline import run
-
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))

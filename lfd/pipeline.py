@@ -5,93 +5,22 @@ consumes, so changing the filter redoes the filter and everything downstream, no
 """
 from __future__ import annotations
 
-import importlib
+import copy
 import json
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 import numpy as np
 from pydantic import BaseModel
+from tqdm.auto import tqdm
 
+from lfd.analysis.report import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
-
-
-
-@dataclass
-class StageResult:
-    artefacts: dict[str, Any]
-    summary: dict = field(default_factory=dict)
-    figures: list[str] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class StageSpec:
-    name: str
-    func: str  # "module:function" or a callable's dotted path, imported lazily
-    reads: tuple[str, ...]  # config sections that change this stage's result
-    needs: tuple[str, ...]  # upstream stages whose artefacts it consumes
-    cache: bool = True  # False: always rerun (cheap stages that read everything, like analysis)
-
-
-def _run_demos(ctx: "Context", inputs: dict) -> StageResult:
-    from lfd import registry
-
-    return registry.build("demos", ctx.cfg.demos)(ctx)
-
-
-STAGES: tuple[StageSpec, ...] = (
-    StageSpec("demos", "lfd.pipeline:_run_demos", ("demos", "task", "markers"), ()),
-    StageSpec("filter", "lfd.mocap.stage:run_filter", ("filter", "markers"), ("demos",)),
-    StageSpec("regressor", "lfd.stats.stage:run_regressor", ("regressor",), ("filter",)),
-    StageSpec("placement", "lfd.placement.stage:run_placement", ("cost", "solver", "base_optimiser", "robot", "task"), ("regressor",)),
-    StageSpec("calibration", "lfd.calibration.stage:run_calibration", ("calibration", "robot", "task", "replay"), ("placement",)),
-    StageSpec("replay", "lfd.sim.stage:run_replay", ("controller", "robot", "task", "replay"), ("regressor", "placement", "calibration")),
-    # analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
-    StageSpec("analysis", "lfd.analysis.stage:run_analysis", ("analysis",), (), cache=False),
-)
-
-
-def _resolve(func: str) -> Callable:
-    mod, _, attr = func.partition(":")
-    return getattr(importlib.import_module(mod), attr)
-
-
-class Context:
-    """What a stage sees: the validated config, the run directory, seeded randomness, progress."""
-
-    def __init__(self, cfg: BaseModel, run_dir: Path, store: ArtefactStore, summary: dict | None = None):
-        self.cfg = cfg
-        self.run_dir = Path(run_dir)
-        self.store = store
-        self.cache_dir = Path(getattr(cfg, "cache_dir", "~/.cache/lfd")).expanduser()
-        self.summary = summary if summary is not None else {}  # sections of finished stages
-        self.stage: str | None = None  # the stage running now, and its config hash
-        self.stage_hash: str | None = None
-        self.figures: list[str] = []  # published figures (run_dir/figures/...), for the report
-
-    def rng(self, stage: str) -> np.random.Generator:
-        """A generator seeded from the config seed and the stage name (independent streams)."""
-        key = int.from_bytes(stage.encode(), "little") % (2**63)
-        return np.random.default_rng([int(self.cfg.seed), key])
-
-    def progress(self, iterable: Iterable, desc: str, total: int | None = None):
-        from tqdm.auto import tqdm
-
-        # disable=None: bars only on a terminal, so logs and captured output stay clean
-        return tqdm(iterable, desc=desc, total=total, leave=False, disable=None if self.cfg.progress else True, dynamic_ncols=True)
-
-    def figure_path(self, name: str) -> Path:
-        """Where the running stage saves figure ``name``: inside its own result folder, so a run
-        that fails later never overwrites an earlier run's figures; published to
-        ``run_dir/figures/`` when the run's stages have finished."""
-        base = self.store.stage_dir(self.stage, self.stage_hash) if self.stage else self.run_dir
-        p = base / "figures" / name
-        p.parent.mkdir(parents=True, exist_ok=True)
-        return p
+from lfd.stage import Context, StageResult, StageSpec
+from lfd.stages import SPECS
 
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
@@ -100,8 +29,6 @@ EXECUTION_ONLY = ("replay.workers",)
 
 
 def _without(dumped: dict, dotted: Iterable[str]) -> dict:
-    import copy
-
     out = copy.deepcopy(dumped)
     for key in dotted:
         *head, last = key.split(".")
@@ -113,7 +40,7 @@ def _without(dumped: dict, dotted: Iterable[str]) -> dict:
     return out
 
 
-def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = STAGES) -> dict[str, str]:
+def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = SPECS) -> dict[str, str]:
     dumped = _without(cfg.model_dump(mode="json"), EXECUTION_ONLY)
     hashes: dict[str, str] = {}
     for s in specs:
@@ -127,7 +54,7 @@ def _print(line: str) -> None:
     print(line, flush=True)  # stage lines arrive as they happen, also when stdout is a pipe
 
 
-def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = STAGES, echo: Callable[[str], None] = _print) -> dict:
+def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
     """Run the configured stages; reuse every finished stage whose config hash matches."""
     run_dir = Path(run_dir)
     store = ArtefactStore(run_dir)
@@ -158,8 +85,6 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         for up in by_name[name].needs:
             reused(up)
 
-    from tqdm.auto import tqdm
-
     bar = tqdm(total=len(wanted), desc="lfd", unit="stage", leave=False,
                disable=None if (cfg.progress and echo is _print) else True)
     if not bar.disable:
@@ -182,7 +107,7 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         t0 = time.perf_counter()
         ctx.stage, ctx.stage_hash = spec.name, h
         try:
-            result: StageResult = _resolve(spec.func)(ctx, inputs)
+            result: StageResult = spec.func(ctx, inputs)
         finally:
             ctx.stage = ctx.stage_hash = None
         seconds = time.perf_counter() - t0
@@ -196,8 +121,6 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
     bar.close()
     publish(ctx)
     write_summary(run_dir, summary)
-    from lfd.analysis.report import format_table
-
     echo("\n" + format_table(summary) + f"\n\nrun directory: {run_dir}")
     return summary
 
@@ -205,7 +128,7 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
 def publish(ctx: Context) -> None:
     """Copy the figures of every stage of this run to run_dir/figures/ (once all have finished)."""
     # reused inputs were added when loaded: list the stages in pipeline order
-    order = [s.name for s in STAGES]
+    order = [s.name for s in SPECS]
     ctx.summary["stages"] = dict(sorted(ctx.summary["stages"].items(),
                                         key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
     figures: list[str] = []

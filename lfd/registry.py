@@ -1,8 +1,12 @@
 """One registry for every swappable stage implementation.
 
 ``@register(kind, name, params=Model)`` records an implementation together with its pydantic
-parameter model.  The same table feeds Hydra's config groups (``lfd.config``) and the validation
-of the composed config, so registering is all it takes to make ``filter=NAME`` selectable.
+parameter model.  The same table feeds Hydra's config groups (``lfd.app``) and the validation of
+the composed config (``lfd.config``), so registering is all it takes to make ``filter=NAME``
+selectable.
+
+Each kind has an interface (``INTERFACES``): the methods the pipeline calls on it. A class missing
+one is refused when it registers, with one line naming it, so a plugin fails before anything runs.
 
 Implementations are constructed with ``build(kind, section)``: the validated parameter model is
 handed to the registered class (or factory) as its only argument.
@@ -12,19 +16,86 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 import importlib.util
+import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Callable, Literal, Protocol
 
-from pydantic import BaseModel, ConfigDict, create_model
+from pydantic import BaseModel, ConfigDict, ValidationError, create_model
 
 from lfd.errors import ConfigError
+from lfd.validation import format_validation_error
 
-KINDS = ("demos", "filter", "regressor", "cost", "solver", "base_optimiser", "calibration", "controller")
 ENTRY_POINT_GROUP = "lfd.plugins"
-# Built-in modules that register implementations; imported by ``discover``.
-BUILTIN_MODULES: list[str] = []
+# The modules whose import registers the built-in implementations and config sections.
+BUILTIN_MODULES = (
+    "lfd.control.controllers",
+    "lfd.calibration.methods",
+    "lfd.sim.replay",
+    "lfd.task",
+    "lfd.synth.demos",
+    "lfd.analysis.report",
+    "lfd.kinematics.robot",
+    "lfd.kinematics.costs",
+    "lfd.kinematics.pmp",
+    "lfd.placement.optimisers",
+    "lfd.stats.regressors",
+    "lfd.mocap.layout",
+    "lfd.mocap.filters",
+    "lfd.mocap.readers",
+)
+
+
+# The interface of each kind: what the stages call. Attributes read besides these (``params``,
+# ``needs_tool``, ...) are documented in docs/plugins.md; base classes in the modules named there
+# provide them.
+class Demos(Protocol):
+    def __call__(self, ctx) -> Any: ...  # -> StageResult with artefact "recordings"
+
+
+class Filter(Protocol):
+    def process(self, rec, markers) -> tuple[Any, dict]: ...  # -> (PoseTrajectory, report)
+
+
+class Regressor(Protocol):
+    def fit(self, demos, seed: int = 0) -> Any: ...
+    def predict(self, t) -> tuple[Any, Any]: ...  # -> (mean, cov)
+    def model_arrays(self) -> dict: ...
+
+
+class Cost(Protocol):
+    def bind(self, robot) -> Any: ...
+    def value_grad(self, q, J, H, K, logdet) -> tuple[Any, Any]: ...
+
+
+class Solver(Protocol):
+    def solve(self, robot, cost, T_R_S, reference, k_h_scale=None) -> Any: ...
+
+
+class BaseOptimiser(Protocol):
+    def optimise(self, problem, rng, log=None) -> Any: ...
+
+
+class CalibrationMethod(Protocol):
+    def __call__(self, model, q_task, T_R_S_nominal, truth, rng) -> tuple[Any, dict]: ...
+
+
+class Controller(Protocol):
+    def reset(self, ref) -> None: ...
+    def __call__(self, k: int, state) -> Any: ...  # -> joint torques (7,)
+
+
+INTERFACES: dict[str, type] = {
+    "demos": Demos, "filter": Filter, "regressor": Regressor, "cost": Cost, "solver": Solver,
+    "base_optimiser": BaseOptimiser, "calibration": CalibrationMethod, "controller": Controller,
+}
+KINDS = tuple(INTERFACES)
+
+
+def required_methods(kind: str) -> list[str]:
+    proto = INTERFACES[kind]
+    return [n for n, v in vars(proto).items() if callable(v) and (n == "__call__" or not n.startswith("_"))]
 
 
 class Params(BaseModel):
@@ -43,17 +114,49 @@ class Entry:
     origin: str  # "builtin", "entry point <dist>", or the plugin file
 
 
+class PluginError(ConfigError):
+    """A plugin that cannot be used (already a one-line message naming it)."""
+
+
 _REGISTRY: dict[str, dict[str, Entry]] = {k: {} for k in KINDS}
 _SEARCHED: list[str] = []  # where discovery looked, for error messages
 _current_origin = "builtin"
 
 
+def _missing(kind: str, obj: Any) -> list[str]:
+    """The interface methods ``obj`` (a class or an instance) does not define."""
+    cls = obj if inspect.isclass(obj) else type(obj)
+    return [m for m in required_methods(kind)
+            if not any(m in vars(k) for k in cls.__mro__ if k is not object)]
+
+
+def _where(impl) -> str:
+    if _current_origin != "builtin":
+        return _current_origin
+    try:
+        return inspect.getsourcefile(impl) or impl.__module__
+    except TypeError:
+        return getattr(impl, "__module__", "?")
+
+
+def _interface_error(kind: str, name: str, impl, missing: list[str], where: str) -> PluginError:
+    want = ", ".join(required_methods(kind))
+    return PluginError(f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}) lacks "
+                       f"{', '.join(missing)}; a {kind} implements {want}")
+
+
 def register(kind: str, name: str, params: type[BaseModel] = Params):
-    """Class/function decorator registering an implementation of ``kind`` under ``name``."""
+    """Class/function decorator registering an implementation of ``kind`` under ``name``.
+
+    A class is checked against the kind's interface here; what a factory function returns is
+    checked when it is built.
+    """
     if kind not in _REGISTRY:
         raise ValueError(f"unknown registry kind {kind!r}; kinds are {', '.join(KINDS)}")
 
     def deco(impl):
+        if inspect.isclass(impl) and (missing := _missing(kind, impl)):
+            raise _interface_error(kind, name, impl, missing, _where(impl))
         model = create_model(
             f"{kind}.{name}", __base__=params, name=(Literal[name], name)  # type: ignore[valid-type]
         )
@@ -68,6 +171,11 @@ def register(kind: str, name: str, params: type[BaseModel] = Params):
 
 def entries(kind: str) -> dict[str, Entry]:
     return dict(_REGISTRY[kind])
+
+
+def options(kind: str) -> list[str] | None:
+    """The registered names of a kind; None when ``kind`` is not a registry kind."""
+    return sorted(_REGISTRY[kind]) if kind in _REGISTRY else None
 
 
 def searched() -> str:
@@ -89,21 +197,21 @@ def build(kind: str, section: BaseModel | dict) -> Any:
     name = section["name"] if isinstance(section, dict) else section.name
     entry = get(kind, name)
     params = section if isinstance(section, entry.params) else validate_section(kind, section)
-    return entry.impl(params)
+    obj = entry.impl(params)
+    if not inspect.isclass(entry.impl) and (missing := _missing(kind, obj)):
+        raise _interface_error(kind, name, entry.impl, missing, entry.origin)
+    return obj
 
 
 def validate_section(kind: str, section: BaseModel | dict, path: str | None = None) -> BaseModel:
     """Validate one section (e.g. a nested cost term) against the registry, with a one-line error."""
-    from pydantic import ValidationError
-
-    from lfd.config import format_validation_error
-
     raw = section.model_dump() if isinstance(section, BaseModel) else dict(section)
     entry = get(kind, raw.get("name", "<missing name>"))
     try:
         return entry.params.model_validate(raw)
     except ValidationError as e:
-        raise ConfigError(format_validation_error(e, prefix=path or kind, raw=raw, model=entry.params)) from None
+        raise ConfigError(format_validation_error(e, prefix=path or kind, raw=raw, model=entry.params,
+                                                  options=options, searched=searched())) from None
 
 
 def _load_file(path: Path) -> None:
@@ -118,9 +226,16 @@ def _load_file(path: Path) -> None:
     _current_origin = str(path)
     try:
         spec.loader.exec_module(module)
+    except PluginError:
+        del sys.modules[modname]
+        raise
+    except SystemExit as e:  # would end the run with its code (often 0) before any stage ran
+        del sys.modules[modname]
+        raise PluginError(f"plugin {path}: called sys.exit({e.code!r}) while being imported; "
+                          f"a plugin module may only define and register implementations") from None
     except Exception as e:  # a broken plugin names itself
         del sys.modules[modname]
-        raise ConfigError(f"plugin {path}: failed to import: {type(e).__name__}: {e}") from e
+        raise PluginError(f"plugin {path}: failed to import: {type(e).__name__}: {e}") from e
     finally:
         _current_origin = "builtin"
 
@@ -138,8 +253,10 @@ def discover(plugin_dirs: list[str | Path] = ("plugins",)) -> None:
         _current_origin = f"entry point {ep.value}"
         try:
             ep.load()
-        except Exception as e:
-            raise ConfigError(f"plugin entry point {ep.name} ({ep.value}): failed to import: {e}") from e
+        except PluginError:
+            raise
+        except (Exception, SystemExit) as e:
+            raise PluginError(f"plugin entry point {ep.name} ({ep.value}): failed to import: {e}") from e
         finally:
             _current_origin = "builtin"
     for d in plugin_dirs:
@@ -149,6 +266,8 @@ def discover(plugin_dirs: list[str | Path] = ("plugins",)) -> None:
             for f in sorted(d.glob("*.py")):
                 if not f.name.startswith("_"):
                     _load_file(f)
+        elif d.exists():
+            raise ConfigError(f"plugin_dirs: {str(d)!r} is not a folder; expected folders of plugin *.py files")
         elif d != Path("plugins"):
             raise ConfigError(f"plugin_dirs: folder {str(d)!r} does not exist")
     _SEARCHED[:] = where

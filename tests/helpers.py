@@ -3,7 +3,7 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from lfd.artefacts import ArtefactStore
-from lfd.pipeline import Context
+from lfd.stage import Context
 
 
 def stage_context(run_dir, seed: int = 0, **sections) -> Context:

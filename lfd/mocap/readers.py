@@ -520,7 +520,7 @@ class _FileDemos:
     def __call__(self, ctx):
         import time
 
-        from lfd.pipeline import StageResult
+        from lfd.stage import StageResult
 
         t0 = time.perf_counter()
         recs = self.recordings(getattr(ctx, "progress", None))

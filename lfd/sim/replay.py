@@ -202,9 +202,7 @@ def _init_worker(plan: ReplayPlan) -> None:
     import mujoco
 
     from lfd import registry
-    from lfd.builtins import BUILTIN_MODULES
 
-    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
     registry.discover(plan.plugin_dirs)  # a spawned worker sees only what it imports
     from lfd.control import controllers  # noqa: F401  (registers the built-ins)
     from lfd.sim.robot import RobotIndex

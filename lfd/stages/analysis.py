@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from lfd.analysis.report import format_table, write_report
-from lfd.pipeline import StageResult
+from lfd.stage import StageResult, StageSpec
 
 
 def run_analysis(ctx, inputs) -> StageResult:
@@ -13,3 +13,7 @@ def run_analysis(ctx, inputs) -> StageResult:
         written = write_report(ctx.run_dir, ctx.summary, cfg, figures, ctx.cfg.analysis.formats)
     return StageResult({}, {"table": format_table(ctx.summary).splitlines(), "report": [p.name for p in written],
                             "figures": figures})
+
+
+# analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
+SPEC = StageSpec("analysis", ("analysis",), (), run_analysis, cache=False)

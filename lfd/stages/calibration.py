@@ -3,13 +3,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfd import registry
+from lfd.calibration.methods import robot_truth
+from lfd.geometry import se3_inv, so3_angle
+from lfd.kinematics.robot import Gen3Model
+from lfd.placement import require_feasible
+from lfd.stage import StageResult, StageSpec
 from lfd.types import Calibration
 
 
 def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:
     """Estimated vs true offsets and base, plain python (the summary's ``calibration`` section)."""
-    from lfd.geometry import se3_inv, so3_angle
-
     out: dict = {"method": cal.method, "dq_est_deg": np.rad2deg(cal.dq).tolist()}
     if cal.dq_true is not None:
         err = np.rad2deg(cal.dq - cal.dq_true)
@@ -25,14 +29,7 @@ def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:
     return out
 
 
-def run_calibration(ctx, inputs):
-    from lfd import registry
-    from lfd.calibration.methods import robot_truth
-    from lfd.kinematics.robot import Gen3Model
-    from lfd.pipeline import StageResult
-
-    from lfd.placement import require_feasible
-
+def run_calibration(ctx, inputs) -> StageResult:
     placement = require_feasible(inputs["placement"]["placement"], "calibration")
     model = Gen3Model(ctx.cfg.robot)
     truth = robot_truth(ctx.cfg.replay.robot_error, placement.T_R_S)
@@ -40,3 +37,6 @@ def run_calibration(ctx, inputs):
     cal, info = method(model, placement.q, placement.T_R_S, truth, ctx.rng("calibration"))
     summary = {**calibration_errors(cal, placement.T_R_S), **info}
     return StageResult(artefacts={"calibration": cal}, summary=summary)
+
+
+SPEC = StageSpec("calibration", ("calibration", "robot", "task", "replay"), ("placement",), run_calibration)

@@ -5,6 +5,11 @@ import time
 
 import numpy as np
 
+from lfd import registry
+from lfd.mocap import plots
+from lfd.mocap.filters import FilterParams, KabschFilter
+from lfd.mocap.layout import MarkersConfig
+from lfd.stage import StageResult, StageSpec
 from lfd.types import MarkerRecording, PoseTrajectory
 
 
@@ -48,12 +53,7 @@ def summarise(name: str, reports: list[dict], seconds: float) -> dict:
     return s
 
 
-def run_filter(ctx, inputs: dict) -> "StageResult":  # noqa: F821
-    from lfd import registry
-    from lfd.mocap import plots
-    from lfd.mocap.layout import MarkersConfig
-    from lfd.pipeline import StageResult
-
+def run_filter(ctx, inputs: dict) -> StageResult:
     recs: list[MarkerRecording] = inputs["demos"]["recordings"]
     markers = getattr(ctx.cfg, "markers", None) or MarkersConfig()
     filt = registry.build("filter", ctx.cfg.filter)
@@ -63,8 +63,6 @@ def run_filter(ctx, inputs: dict) -> "StageResult":  # noqa: F821
     summary = summarise(ctx.cfg.filter.name, reports, seconds)
     # the closed-form baseline beside it, whenever ground truth allows a comparison
     if "pos_err_mm_rms" in summary and ctx.cfg.filter.name != "kabsch":
-        from lfd.mocap.filters import FilterParams, KabschFilter
-
         common = {k: v for k, v in ctx.cfg.filter.model_dump().items() if k in FilterParams.model_fields}
         tb = time.perf_counter()
         _, brep = filter_recordings(KabschFilter(FilterParams(**common)), recs, markers)
@@ -98,3 +96,6 @@ def _plain(o):
 
 def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+
+
+SPEC = StageSpec("filter", ("filter", "markers"), ("demos",), run_filter)

@@ -10,6 +10,15 @@ import time
 
 import numpy as np
 
+from lfd import registry
+from lfd.errors import InputError
+from lfd.kinematics.costs import make_cost
+from lfd.kinematics.robot import load_robot
+from lfd.placement import plots
+from lfd.placement.problem import PlacementProblem, base_matrix
+from lfd.stage import StageResult, StageSpec
+from lfd.types import Placement, Reference
+
 log = logging.getLogger("lfd.placement")
 
 
@@ -35,12 +44,6 @@ def keep_out_points(task, ref_p: np.ndarray) -> np.ndarray:
 
 def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: None):
     """Everything but the figures; returns (Placement, summary dict, extras for plots)."""
-    from lfd import registry
-    from lfd.kinematics.costs import make_cost
-    from lfd.kinematics.robot import load_robot
-    from lfd.placement.problem import PlacementProblem, base_matrix
-    from lfd.types import Placement
-
     robot = load_robot(cfg.robot)
     cost = make_cost(cfg.cost, robot)
     solver = registry.build("solver", cfg.solver)
@@ -56,8 +59,6 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
 
     compile_s = 0.0
     if solver.params.compile:  # compile (or load from inductor's disk cache) outside the timed sweep
-        from lfd.types import Reference
-
         t0 = time.perf_counter()
         n = min(3, len(reference.t))
         warm = Reference(t=reference.t[:n], p=reference.p[:n], R=reference.R[:n], d=reference.d[:n],
@@ -147,8 +148,6 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
 
 
 def make_figures(ctx, placement, extras, reference) -> list[str]:
-    from lfd.placement import plots
-
     res, robot, final, task, P = extras["res"], extras["robot"], extras["final"], extras["task"], extras["P"]
     out = []
     best = placement.best if np.all(np.isfinite(placement.best)) else None
@@ -165,10 +164,7 @@ def make_figures(ctx, placement, extras, reference) -> list[str]:
     return [str(p.relative_to(ctx.run_dir)) for p in out]
 
 
-def run_placement(ctx, inputs):
-    from lfd.errors import InputError
-    from lfd.pipeline import StageResult
-
+def run_placement(ctx, inputs) -> StageResult:
     try:
         reference = inputs["regressor"]["reference"]
     except KeyError:
@@ -176,3 +172,6 @@ def run_placement(ctx, inputs):
     placement, summary, extras = solve_placement(ctx.cfg, reference, ctx.rng("placement"), echo=log.info)
     figures = make_figures(ctx, placement, extras, reference)
     return StageResult(artefacts={"placement": placement}, summary=summary, figures=figures)
+
+
+SPEC = StageSpec("placement", ("cost", "solver", "base_optimiser", "robot", "task"), ("regressor",), run_placement)

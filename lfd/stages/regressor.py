@@ -34,13 +34,15 @@ from __future__ import annotations
 
 from typing import Any
 
+from lfd import registry
+from lfd.errors import InputError
+from lfd.stage import StageResult, StageSpec
+from lfd.stats.figures import plot_regression, plot_wrench
+from lfd.stats.reference import regress
+from lfd.stats.wrench import resample_wrench
 
-def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
-    from lfd import registry
-    from lfd.errors import InputError
-    from lfd.pipeline import StageResult
-    from lfd.stats.reference import regress
 
+def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
     try:
         trajectories = inputs["filter"]["trajectories"]
     except KeyError:
@@ -56,9 +58,6 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]):
 
 
 def write_figures(ctx, res) -> list[str]:
-    from lfd.stats.figures import plot_regression, plot_wrench
-    from lfd.stats.wrench import resample_wrench
-
     out = []
     mixture = getattr(res.regressor, "mixture", None)
     ref = res.reference
@@ -69,3 +68,6 @@ def write_figures(ctx, res) -> list[str]:
         W = resample_wrench(res.demos.wrench_t, res.demos.wrench, ref.t, 1.0 / res.regressor.params.rate_hz)
         out.append(plot_wrench(ctx.figure_path("regressor_wrench.png"), ref.t, W, ref.wrench_mean, ref.wrench_cov))
     return [str(q.relative_to(ctx.run_dir)) for q in out]
+
+
+SPEC = StageSpec("regressor", ("regressor",), ("filter",), run_regressor)

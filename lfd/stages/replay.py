@@ -8,22 +8,31 @@ the controller knows only the calibration's estimates: q_hat is retargeted to th
 """
 from __future__ import annotations
 
+import json
+import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
+from lfd import registry
+from lfd.analysis.haptics import haptic_mismatch, plot_wrench_band, wilson_interval
+from lfd.artefacts import ArtefactStore
+from lfd.calibration.core import retarget
+from lfd.calibration.methods import numpy_kinematics, robot_truth
+from lfd.kinematics.robot import Gen3Model, RobotConfig
+from lfd.placement import require_feasible
 from lfd.plotting import pyplot, save_figure
+from lfd.sim.replay import ReplayConfig, ReplayPlan, RobotError, grasp_box_start, render_trial, run_trials, sample_displacements
+from lfd.sim.scene import T_W_R
+from lfd.stage import StageResult, StageSpec
+from lfd.stages.calibration import calibration_errors
+from lfd.task import TaskConfig
 from lfd.types import Replay
 
 
 def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",)):
     """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section."""
-    from lfd.calibration.core import retarget
-    from lfd.calibration.methods import numpy_kinematics, robot_truth
-    from lfd.kinematics.robot import Gen3Model
-    from lfd.sim.replay import ReplayPlan, grasp_box_start
-    from lfd.sim.scene import T_W_R
-
     model = Gen3Model(cfg.robot)
     if cal.dq_true is None or cal.T_R_S_true is None:
         dq_true, T_true = robot_truth(cfg.replay.robot_error, placement.T_R_S)
@@ -76,8 +85,6 @@ def success_vs_displacement(disp: np.ndarray, success: np.ndarray, n_bins: int =
 
 
 def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: dict, extra: dict) -> tuple[dict, dict]:
-    from lfd.analysis.haptics import haptic_mismatch, wilson_interval
-
     n = len(results)
     k = int(rep.success.sum())
     hm = None
@@ -145,13 +152,7 @@ def plot_displacement(path, disp, success) -> str:
     return str(path)
 
 
-def run_replay(ctx, inputs):
-    from lfd.analysis.haptics import plot_wrench_band
-    from lfd.calibration.stage import calibration_errors
-    from lfd.pipeline import StageResult
-    from lfd.placement import require_feasible
-    from lfd.sim.replay import run_trials, sample_displacements
-
+def run_replay(ctx, inputs) -> StageResult:
     cfg = ctx.cfg
     placement = require_feasible(inputs["placement"]["placement"], "replay")
     cal = inputs["calibration"]["calibration"]
@@ -181,8 +182,6 @@ def run_replay(ctx, inputs):
                                f"({k} seated, {cfg.controller.name}, calibration {cal.method})")
         figures.append(rel(p))
     if cfg.replay.render_frames > 0:
-        from lfd.sim.replay import render_trial
-
         p = ctx.figure_path("replay_frames.png")
         try:
             render_trial(plan, disp[0], cfg.replay.render_frames, p)
@@ -200,15 +199,6 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
     One robot draw is one robot; whether recalibration pays off depends on how far that robot's
     errors put the tool, so compare methods over many draws. Returns {seed: {method: successes}}.
     """
-    from types import SimpleNamespace
-
-    from lfd import registry
-    from lfd.artefacts import ArtefactStore
-    from lfd.calibration.methods import robot_truth
-    from lfd.kinematics.robot import Gen3Model, RobotConfig
-    from lfd.sim.replay import ReplayConfig, RobotError, run_trials, sample_displacements
-    from lfd.task import TaskConfig
-
     store = ArtefactStore(run_dir)
     pl = store.load("placement")["placement"]
     cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
@@ -235,16 +225,14 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
     return out
 
 
-if __name__ == "__main__":  # python -m lfd.sim.stage RUN_DIR [n_robots] [n_trials] [sigma_deg]
-    import json
-    import sys
+SPEC = StageSpec("replay", ("controller", "robot", "task", "replay"), ("regressor", "placement", "calibration"), run_replay)
 
-    from lfd.app import discover
 
-    discover([])
+if __name__ == "__main__":  # python -m lfd.stages.replay RUN_DIR [n_robots] [n_trials] [sigma_deg]
+    registry.discover([])
     args = sys.argv[1:]
     if not args:
-        sys.exit("usage: python -m lfd.sim.stage RUN_DIR [n_robots=10] [n_trials=12] [sigma_deg=0.5]")
+        sys.exit("usage: python -m lfd.stages.replay RUN_DIR [n_robots=10] [n_trials=12] [sigma_deg=0.5]")
     n_rob = int(args[1]) if len(args) > 1 else 10
     res = robots_study(args[0], range(n_rob), int(args[2]) if len(args) > 2 else 12,
                        float(args[3]) if len(args) > 3 else 0.5)

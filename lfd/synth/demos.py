@@ -197,7 +197,7 @@ class SyntheticDemos:
         return layout, task, seed, folder, key
 
     def __call__(self, ctx):
-        from lfd.pipeline import StageResult
+        from lfd.stage import StageResult
 
         p = self.params
         layout, task, seed, folder, key = self.resolve(ctx)  # validates names before any simulation

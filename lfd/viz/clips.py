@@ -29,8 +29,7 @@ from typing import Any
 import numpy as np
 
 from lfd.errors import LfdError
-
-STAGES = ("demos", "filter", "regressor", "placement", "calibration", "replay", "analysis")
+from lfd.stages import NAMES as STAGES
 
 
 class ViewError(LfdError):

@@ -5,7 +5,7 @@ import pytest
 from lfd import registry
 from lfd.calibration.core import fit_joint_offsets, register_points, retarget, tool_points
 from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, numpy_kinematics, robot_truth
-from lfd.calibration.stage import calibration_errors
+from lfd.stages.calibration import calibration_errors
 from lfd.geometry import random_rotation, se3_exp, se3_from_Rp, se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.replay import RobotError
@@ -103,7 +103,7 @@ def test_stage(model, task_path, tmp_path):
     from tests.helpers import stage_context
 
     from lfd.calibration.methods import JointOffsetsParams
-    from lfd.calibration.stage import run_calibration
+    from lfd.stages.calibration import run_calibration
     from lfd.sim.replay import ReplayConfig
     from lfd.types import Calibration
 

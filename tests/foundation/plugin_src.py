@@ -2,7 +2,7 @@
 
 TINY_DEMOS = '''
 import numpy as np
-from lfd.pipeline import StageResult
+from lfd.stage import StageResult
 from lfd.registry import Params, register
 from lfd.types import MarkerRecording
 from pydantic import Field
@@ -36,6 +36,14 @@ class EpParams(Params):
 
 @register("controller", "from_entry_point", EpParams)
 class FromEntryPoint:
+    needs_tool = False
+
     def __init__(self, params):
         self.params = params
+
+    def reset(self, ref):
+        self.ref = ref
+
+    def __call__(self, k, state):
+        return self.params.gain * (self.ref.q_t[k] - state.q)
 '''

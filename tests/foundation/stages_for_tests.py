@@ -1,7 +1,7 @@
 """Three small stages that count their calls, to test caching and resume in the runner."""
 import numpy as np
 
-from lfd.pipeline import StageResult
+from lfd.stage import StageResult
 
 CALLS: list[str] = []
 

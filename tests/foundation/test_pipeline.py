@@ -6,17 +6,19 @@ import pytest
 from lfd.artefacts import ArtefactStore
 from lfd.config import GlobalConfig
 from lfd.errors import LfdError
-from lfd.pipeline import StageSpec, run
+from lfd.pipeline import run
+from lfd.stage import StageSpec
 from tests.foundation import stages_for_tests as st
 
 SPECS = (
-    StageSpec("demos", "tests.foundation.stages_for_tests:make", ("demos",), ()),
-    StageSpec("filter", "tests.foundation.stages_for_tests:double", ("filter",), ("demos",)),
-    StageSpec("regressor", "tests.foundation.stages_for_tests:fail_once", ("regressor",), ("filter",)),
+    StageSpec("demos", ("demos",), (), st.make),
+    StageSpec("filter", ("filter",), ("demos",), st.double),
+    StageSpec("regressor", ("regressor",), ("filter",), st.fail_once),
 )
 
 
 class Cfg(GlobalConfig):
+    stages: list[str] = ["demos", "filter", "regressor"]
     demos: dict = {"scale": 1.0}
     filter: dict = {"k": 1}
     regressor: dict = {"crash": False}
@@ -112,7 +114,7 @@ def test_execution_only_settings_do_not_change_the_hashes():
 
     a = stage_hashes(C(replay={"workers": 0, "n_trials": 30}), SPECS)
     assert "replay.workers" in EXECUTION_ONLY
-    specs = (*SPECS, StageSpec("replay", "x:y", ("replay",), ("regressor",)))
+    specs = (*SPECS, StageSpec("replay", ("replay",), ("regressor",), st.make))
     h = lambda **kw: stage_hashes(C(**kw), specs)["replay"]  # noqa: E731
     assert h(replay={"workers": 0, "n_trials": 30}) == h(replay={"workers": 2, "n_trials": 30})
     assert h(replay={"workers": 0, "n_trials": 30}) != h(replay={"workers": 0, "n_trials": 10})

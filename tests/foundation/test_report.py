@@ -1,7 +1,9 @@
 import numpy as np
 
 from lfd.analysis.report import AnalysisConfig, format_table
-from lfd.pipeline import StageSpec, run
+from lfd.pipeline import run
+from lfd.stage import StageResult, StageSpec
+from lfd.stages import analysis
 from tests.foundation.test_pipeline import SPECS, Cfg
 
 
@@ -20,13 +22,13 @@ def _fig_stage(ctx, inputs):
     p = ctx.figure_path("line.png")
     fig.savefig(p)
     plt.close(fig)
-    return __import__("lfd.pipeline", fromlist=["StageResult"]).StageResult({}, {"n_trials": 3}, [str(p.relative_to(ctx.run_dir))])
+    return StageResult({}, {"n_trials": 3}, [str(p.relative_to(ctx.run_dir))])
 
 
 SPECS_A = (
-    StageSpec("demos", "tests.foundation.test_report:_fig_stage", ("demos",), ()),
+    StageSpec("demos", ("demos",), (), _fig_stage),
     *SPECS[1:0],
-    StageSpec("analysis", "lfd.analysis.stage:run_analysis", ("analysis",), (), cache=False),
+    analysis.SPEC,
 )
 
 

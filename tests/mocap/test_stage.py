@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from lfd import registry
-from lfd.mocap.stage import run_filter
+from lfd.stages.filter import run_filter
 from lfd.mocap.synthetic import make_recording
 from tests.helpers import stage_context
 

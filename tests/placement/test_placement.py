@@ -92,7 +92,7 @@ def test_grid_params_validation():
 
 def _ctx(tmp_path, overrides):
     from lfd.app import compose_checked
-    from lfd.pipeline import Context
+    from lfd.stage import Context
 
     cfg = compose_checked(["solver.compile=false", "solver.converge_s=2.0", "base_optimiser.nx=4",
                            "base_optimiser.ny=4", "base_optimiser.x_range=[-0.6,0.6]", "base_optimiser.y_range=[-0.6,0.6]",
@@ -102,7 +102,7 @@ def _ctx(tmp_path, overrides):
 
 @pytest.mark.slow
 def test_stage_end_to_end(tmp_path):
-    from lfd.placement.stage import run_placement
+    from lfd.stages.placement import run_placement
 
     ctx = _ctx(tmp_path, [])
     ref = short_ref(301)
@@ -132,7 +132,7 @@ def test_stage_end_to_end(tmp_path):
 
 
 def test_stage_unreachable_reference_reports_infeasible(tmp_path):
-    from lfd.placement.stage import run_placement
+    from lfd.stages.placement import run_placement
 
     ctx = _ctx(tmp_path, ["base_optimiser.nx=2", "base_optimiser.ny=2"])
     ref = short_ref(31, offset=(0.0, 0.0, 3.0))  # 3 m above the table: out of reach of every base

@@ -64,7 +64,7 @@ def _set(d: dict, dotted: str, value):
 def test_float_fields_reject_nan_and_inf(defaults):
     import copy
 
-    from lfd.config import validate
+    from lfd.app import validate
     from lfd.errors import ConfigError
 
     dumped, leaves = defaults

@@ -126,7 +126,7 @@ def test_seated_checks():
 def test_stage_with_worker_pool(scripted, tmp_path):
     from lfd import registry
     from lfd.calibration.methods import robot_truth
-    from lfd.sim.stage import run_replay
+    from lfd.stages.replay import run_replay
     from lfd.types import Calibration, Replay
 
     placement, reference = scripted

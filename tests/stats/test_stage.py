@@ -7,7 +7,7 @@ import yaml
 
 import lfd.stats.regressors  # noqa: F401
 from lfd import registry
-from lfd.stats.stage import run_regressor
+from lfd.stages.regressor import run_regressor
 from tests.helpers import stage_context
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "regressor"

@@ -23,7 +23,7 @@ SHORT = {"name": "synthetic", "n_trials": 2, "duration": 10.0, "render": False, 
 def make_ctx(tmp: Path, demos: dict | None = None, seed: int = 0, markers=None, task=None):
     """A pipeline Context over a minimal config (task, markers, seed, cache) for the demos stage."""
     from lfd.mocap.layout import MarkersConfig
-    from lfd.pipeline import Context
+    from lfd.stage import Context
     from lfd.task import TaskConfig
 
     cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), seed=seed,
