@@ -1,12 +1,16 @@
 # lfd: the whole paper on the built-in synthetic world.  One implementation per stage group;
 # override on the command line (`lfd regressor=promp controller.stiffness=200`), sweep with -m.
+# Every option's defaults come from its pydantic model (`lfd --cfg job` prints them all; each
+# field's description is in the model); conf/<group>/<name>.yaml exists only where a value must
+# differ from its model's.
 defaults:
+  - lfd_globals             # seed, stages, resume, run_dir, cache_dir, plugin_dirs, progress
   - demos: synthetic
   - markers: default
   - task: default
   - filter: se3_dls
   - regressor: gmr
-  - robot: gen3
+  - robot: default          # the Kinova Gen3 7-DoF
   - cost: manipulability
   - solver: pmp
   - base_optimiser: grid
@@ -15,14 +19,6 @@ defaults:
   - replay: default
   - analysis: default
   - _self_
-
-seed: 0                 # every random draw of every stage derives from it
-stages: [demos, filter, regressor, placement, calibration, replay, analysis]
-resume: false           # true: reuse the latest earlier run's finished stages
-run_dir: null           # or a run directory: reuse its finished stages, write there
-cache_dir: ~/.cache/lfd # synthetic demonstrations are generated once and kept here
-plugin_dirs: [plugins]  # folders whose *.py files register implementations
-progress: true
 
 hydra:
   run:

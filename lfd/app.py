@@ -33,8 +33,17 @@ from lfd.stages import NAMES as STAGE_NAMES
 CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().parent.parent / "conf")
 
 
+# The config nodes generated from the models: the top-level keys, and each plain section's under
+# this option name (``markers: default`` in conf/config.yaml).
+GLOBALS_NODE = "lfd_globals"
+SECTION_OPTION = "default"
+
+
 def discover(plugin_dirs) -> None:
+    """Register the built-ins and plugins, and make each one's config node (run it in every
+    process that composes a config: Hydra's workers see only what they import)."""
     registry.discover(list(plugin_dirs))
+    store_config_nodes()
 
 
 def validate(raw: dict) -> BaseModel:
@@ -42,14 +51,29 @@ def validate(raw: dict) -> BaseModel:
     return config.validate(raw, STAGE_NAMES)
 
 
-def _store_registered_options() -> None:
-    """Make every registered implementation without a yaml selectable as ``kind=name``."""
+def model_defaults(model: type[BaseModel]) -> dict:
+    """A model's defaults as plain config values (fields without a default are left out)."""
+    return model.model_construct().model_dump(mode="json")
+
+
+def global_defaults() -> dict:
+    """The top-level keys (seed, stages, ...) with their defaults."""
+    return {k: v for k, v in model_defaults(config.root_model(STAGE_NAMES)).items() if k in config.GlobalConfig.model_fields}
+
+
+def store_config_nodes() -> None:
+    """Every option's defaults, from its pydantic model, as a node in Hydra's ConfigStore: the
+    models are the one place defaults are written. A yaml in conf/<group>/ takes the place of the
+    generated node, for options whose model cannot give every value (``cost: sum``'s terms)."""
     cs = ConfigStore.instance()
+    cs.store(name=GLOBALS_NODE, node=global_defaults())
     for kind in registry.KINDS:
         for name, entry in registry.entries(kind).items():
             if not (CONF_DIR / kind / f"{name}.yaml").exists():
-                defaults = entry.params.model_construct().model_dump(mode="json")
-                cs.store(group=kind, name=name, node={**defaults, "name": name})
+                cs.store(group=kind, name=name, node=model_defaults(entry.params))
+    for section, model in config.sections().items():
+        if not (CONF_DIR / section / f"{SECTION_OPTION}.yaml").exists():
+            cs.store(group=section, name=SECTION_OPTION, node=model_defaults(model))
 
 
 def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
@@ -79,7 +103,7 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
+        if (key in registry.KINDS or key in config.sections() or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -115,6 +139,7 @@ def _unknown_option(group: str, name: str):
 
 def _group_options(group: str) -> list[str]:
     names = set(registry.entries(group)) if group in registry.KINDS else set()
+    names |= {SECTION_OPTION} if group in config.sections() else set()
     names |= {p.stem for p in (CONF_DIR / group).glob("*.yaml")} if (CONF_DIR / group).is_dir() else set()
     return sorted(names)
 
@@ -173,7 +198,6 @@ def main() -> None:
         sys.exit(2)
     try:
         discover(_plugin_dirs_from_argv(argv))
-        _store_registered_options()
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
             preflight(argv)
     except LfdError as e:

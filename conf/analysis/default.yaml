@@ -1,3 +1,0 @@
-# The final report (lfd/analysis/report.py).
-report: true
-formats: [md, html]

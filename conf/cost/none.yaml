@@ -1,2 +1,0 @@
-# no redundancy cost: the null-space motion is left to the attractor alone
-name: none
