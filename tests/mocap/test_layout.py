@@ -1,16 +1,12 @@
-from pathlib import Path
-
 import pytest
-import yaml
 from pydantic import ValidationError
 
 from lfd.mocap.layout import MarkersConfig
+from tests.helpers import composed
 
-CONF = Path(__file__).resolve().parents[2] / "conf" / "markers" / "default.yaml"
 
-
-def test_defaults_match_conf_file_and_contract():
-    m = MarkersConfig(**yaml.safe_load(CONF.read_text()))
+def test_defaults_match_composed_config_and_contract():
+    m = MarkersConfig(**composed("markers", "default"))
     assert m == MarkersConfig()
     assert m.gripper["G4"] == (0.010, 0.000, -0.180)
     assert m.receptacle["R4"] == (0.075, -0.045, 0.020)

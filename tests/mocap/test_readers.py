@@ -123,8 +123,8 @@ def test_registered_readers_glob_and_stage_result(rec, tmp_path):
 
 
 @pytest.mark.parametrize("conf", ["c3d", "csv", "npz"])
-def test_conf_files_validate(conf):
-    import yaml
+def test_composed_options_validate(conf):
+    from tests.helpers import composed
 
-    section = yaml.safe_load((Path(__file__).resolve().parents[2] / "conf" / "demos" / f"{conf}.yaml").read_text())
+    section = composed("demos", conf)
     assert registry.validate_section("demos", section).name == conf

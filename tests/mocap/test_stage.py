@@ -1,27 +1,22 @@
-"""run_filter through the stage API; the must-show accuracy on synthetic markers; conf files."""
+"""run_filter through the stage API; the must-show accuracy on synthetic markers; the composed options."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from lfd import registry
 from lfd.stages.filter import run_filter
 from lfd.mocap.synthetic import make_recording
-from tests.helpers import stage_context
-
-CONF = Path(__file__).resolve().parents[2] / "conf" / "filter"
+from tests.helpers import composed, stage_context
 
 
 def _ctx(section, markers, run_dir):
     return stage_context(run_dir, filter=registry.validate_section("filter", section), markers=markers)
 
 
-@pytest.mark.parametrize("conf", sorted(p.name for p in CONF.glob("*.yaml")))
-def test_conf_files_validate(conf):
-    section = yaml.safe_load((CONF / conf).read_text())
-    assert registry.validate_section("filter", section).name == conf.removesuffix(".yaml")
+@pytest.mark.parametrize("conf", ["kabsch", "se3_dls"])
+def test_composed_options_validate(conf):
+    assert registry.validate_section("filter", composed("filter", conf)).name == conf
 
 
 def test_conf_typo_is_an_error():
@@ -36,7 +31,7 @@ def test_must_show_accuracy_02mm_noise_10pct_dropouts(markers, tmp_path):
     """Issue 4: se3_dls <= 0.3 mm and <= 0.3 deg RMS at sigma 0.2 mm, 10 % dropouts; kabsch beside it."""
     rng = np.random.default_rng(42)
     recs = [make_recording(markers, rng, duration=25.0, noise=2e-4, dropout=0.1, trial=f"demo{i}", phase=i) for i in range(4)]
-    section = yaml.safe_load((CONF / "se3_dls.yaml").read_text())
+    section = composed("filter", "se3_dls")
     res = run_filter(_ctx(section, markers, tmp_path), {"demos": {"recordings": recs}})
     s = res.summary
     assert s["name"] == "se3_dls"

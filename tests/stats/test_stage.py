@@ -1,34 +1,28 @@
-"""run_regressor through the stage API, the conf/regressor files and the artefact store."""
-from pathlib import Path
-
+"""run_regressor through the stage API, the composed regressor options and the artefact store."""
 import numpy as np
 import pytest
-import yaml
 
 import lfd.stats.regressors  # noqa: F401
 from lfd import registry
 from lfd.stages.regressor import run_regressor
-from tests.helpers import stage_context
-
-CONF = Path(__file__).resolve().parents[2] / "conf" / "regressor"
+from tests.helpers import composed, stage_context
 
 
 def _ctx(section, run_dir):
     return stage_context(run_dir, regressor=registry.validate_section("regressor", section))
 
 
-@pytest.mark.parametrize("conf", sorted(p.name for p in CONF.glob("*.yaml")))
-def test_conf_files_validate(conf):
-    section = yaml.safe_load((CONF / conf).read_text())
-    model = registry.validate_section("regressor", section)
-    assert model.name == conf.removesuffix(".yaml")
+@pytest.mark.parametrize("conf", ["baseline", "gmr", "promp"])
+def test_composed_options_validate(conf):
+    model = registry.validate_section("regressor", composed("regressor", conf))
+    assert model.name == conf
 
 
 def test_run_regressor_stage(tmp_path, trials):
     from lfd.artefacts import ArtefactStore
     from lfd.types import Reference
 
-    section = yaml.safe_load((CONF / "gmr.yaml").read_text())
+    section = composed("regressor", "gmr")
     res = run_regressor(_ctx(section, tmp_path), {"filter": {"trajectories": trials}})
     assert set(res.artefacts) == {"reference", "gmm"}
     ref = res.artefacts["reference"]
