@@ -8,6 +8,6 @@
     regressors.py  the registered regressors gmr | baseline | promp (kind "regressor")
     wrench.py      wrench on {R}: anti-aliased resampling, time-wise mean and covariance
     reference.py   regress(): dataset -> fit -> Reference (+ metrics); choose_k() by BIC
-    figures.py     the paper-style figures;  stage.py  run_regressor (artefacts documented there)
+    figures.py     the paper-style figures (the stage itself, and its artefacts: lfd/stages/regressor.py)
     synthetic.py   PoseTrajectory lists for tests and benchmarks
 """
