@@ -35,13 +35,13 @@ class GlobalConfig(BaseModel):
     """Top-level keys that are not stage sections."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-    seed: int = Field(0, ge=0)
-    stages: list[str] = Field(description="the stages to run, in pipeline order (default: all)")
-    resume: bool = False
-    run_dir: str | None = None
-    cache_dir: str = "~/.cache/lfd"
-    plugin_dirs: list[str] = ["plugins"]
-    progress: bool = True
+    seed: int = Field(0, ge=0, description="every random draw of every stage derives from it")
+    stages: list[str] = Field(description="the stages to run (default: all); the others are read from run_dir when needed")
+    resume: bool = Field(False, description="true: reuse the latest earlier run's finished stages")
+    run_dir: str | None = Field(None, description="a run directory: reuse its finished stages, write there (null: a new outputs/... folder)")
+    cache_dir: str = Field("~/.cache/lfd", description="synthetic demonstrations are generated once and kept here")
+    plugin_dirs: list[str] = Field(["plugins"], description="folders whose *.py files register implementations")
+    progress: bool = Field(True, description="progress bars (on a terminal only)")
 
 
 def _union(kind: str):

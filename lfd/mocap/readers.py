@@ -487,7 +487,7 @@ class C3dParams(FileDemosParams):
 
 class CsvParams(FileDemosParams):
     path: str = "data/demos/*.csv"
-    format: Literal["auto", "motive", "wide"] = "auto"
+    format: Literal["auto", "motive", "wide"] = Field("auto", description="auto: told apart by the first cell; motive (OptiTrack export) | wide (time,<label>_x,...)")
     units: Literal["auto", "m", "cm", "mm"] = Field("auto", description="auto: Motive's Length Units, wide CSV m")
     up_axis: Literal["auto", "y", "z"] = Field("auto", description="auto: y for Motive, z for wide CSV")
 

@@ -43,9 +43,9 @@ class SuccessCriteria(Params):
 
 class ReplayConfig(Params):
     n_trials: int = Field(30, ge=1)
-    displacement: Displacement = Displacement()
+    displacement: Displacement = Field(Displacement(), description="box start pose, per trial, in {R}")
     robot_error: RobotError = RobotError()
-    success: SuccessCriteria = SuccessCriteria()
+    success: SuccessCriteria = Field(SuccessCriteria(), description="box seated at the end")
     workers: int = Field(0, ge=0, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, gt=0, le=0.005, description="physics and control period, s")
     log_rate_hz: float = Field(100.0, gt=0, description="rate q, tau, wrench and box pose are logged at")
