@@ -1,7 +1,8 @@
 """The ``lfd`` command: a Hydra app whose task function validates the config and runs the pipeline.
 
-Before Hydra starts, ``main`` discovers plugins (so every registered implementation is a config
-group option, even without a yaml) and composes + validates the requested config itself
+Before Hydra starts, ``main`` discovers plugins and stores every option's config node, generated
+from its pydantic model, in Hydra's ConfigStore (so every registered implementation is a config
+group option with its defaults), then composes + validates the requested config itself
 ("preflight"), so that every config mistake ends in one line and exit code 2 instead of a Hydra
 traceback.  The task function discovers plugins again: Hydra's joblib/submitit workers are fresh
 processes that see only what they import.
