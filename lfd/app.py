@@ -1,7 +1,8 @@
 """The ``lfd`` command: a Hydra app whose task function validates the config and runs the pipeline.
 
-Before Hydra starts, ``main`` discovers plugins (so every registered implementation is a config
-group option, even without a yaml) and composes + validates the requested config itself
+Before Hydra starts, ``main`` discovers plugins and stores every option's config node, generated
+from its pydantic model, in Hydra's ConfigStore (so every registered implementation is a config
+group option with its defaults), then composes + validates the requested config itself
 ("preflight"), so that every config mistake ends in one line and exit code 2 instead of a Hydra
 traceback.  The task function discovers plugins again: Hydra's joblib/submitit workers are fresh
 processes that see only what they import.
@@ -15,33 +16,66 @@ import sys
 from pathlib import Path
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+from pydantic import BaseModel
 
-from lfd import registry, rundir
-from lfd.config import validate
+from lfd import config, registry, rundir
 from lfd.errors import ConfigError, LfdError
+from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
+from lfd.stages import NAMES as STAGE_NAMES
 
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
 # elsewhere, e.g. a copy of conf/ beside a non-editable install.
 CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().parent.parent / "conf")
 
 
+# The config nodes generated from the models: the top-level keys, and each plain section's under
+# this option name (``markers: default`` in conf/config.yaml).
+GLOBALS_NODE = "lfd_globals"
+SECTION_OPTION = "default"
+
+
 def discover(plugin_dirs) -> None:
-    from lfd.builtins import BUILTIN_MODULES
-
-    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
+    """Register the built-ins and plugins, and make each one's config node (run it in every
+    process that composes a config: Hydra's workers see only what they import)."""
     registry.discover(list(plugin_dirs))
+    store_config_nodes()
 
 
-def _store_registered_options() -> None:
-    """Make every registered implementation without a yaml selectable as ``kind=name``."""
+def validate(raw: dict) -> BaseModel:
+    """The composed config (a plain dict) validated for this pipeline's stages."""
+    return config.validate(raw, STAGE_NAMES)
+
+
+def model_defaults(model: type[BaseModel]) -> dict:
+    """A model's defaults as plain config values (fields without a default are left out)."""
+    return model.model_construct().model_dump(mode="json")
+
+
+def global_defaults() -> dict:
+    """The top-level keys (seed, stages, ...) with their defaults."""
+    return {k: v for k, v in model_defaults(config.root_model(STAGE_NAMES)).items() if k in config.GlobalConfig.model_fields}
+
+
+def store_config_nodes() -> None:
+    """Every option's defaults, from its pydantic model, as a node in Hydra's ConfigStore: the
+    models are the one place defaults are written. A yaml in conf/<group>/ takes the place of the
+    generated node, for options whose model cannot give every value (``cost: sum``'s terms)."""
     cs = ConfigStore.instance()
+    cs.store(name=GLOBALS_NODE, node=global_defaults())
     for kind in registry.KINDS:
         for name, entry in registry.entries(kind).items():
             if not (CONF_DIR / kind / f"{name}.yaml").exists():
-                defaults = entry.params.model_construct().model_dump(mode="json")
-                cs.store(group=kind, name=name, node={**defaults, "name": name})
+                cs.store(group=kind, name=name, node=model_defaults(entry.params))
+    for section, model in config.sections().items():
+        if not (CONF_DIR / section / f"{SECTION_OPTION}.yaml").exists():
+            cs.store(group=section, name=SECTION_OPTION, node=model_defaults(model))
 
 
 def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
@@ -55,8 +89,6 @@ def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
 
 def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
     """The concrete override lists a multirun would launch (at most ``limit``), for preflight."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     parsed = OverridesParser.create().parse_overrides(overrides)
     axes = []
     for o in parsed:
@@ -70,13 +102,10 @@ def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
 
 def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool = False):
     """Hydra's compose API; any composition mistake becomes a one-line ConfigError."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import ConfigCompositionException, MissingConfigException, OverrideParseException
-
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
+        if (key in registry.KINDS or key in config.sections() or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -114,6 +143,7 @@ def _unknown_option(group: str, name: str):
 
 def _group_options(group: str) -> list[str]:
     names = set(registry.entries(group)) if group in registry.KINDS else set()
+    names |= {SECTION_OPTION} if group in config.sections() else set()
     names |= {p.stem for p in (CONF_DIR / group).glob("*.yaml")} if (CONF_DIR / group).is_dir() else set()
     return sorted(names)
 
@@ -137,9 +167,6 @@ def preflight(argv: list[str]) -> None:
 def _preflight_one_line(argv: list[str]) -> None:
     """``preflight`` and Hydra's own groups (``hydra/launcher=...``); what Hydra or OmegaConf raise
     (an unparsable override, an unset ``${oc.env:...}``) becomes a one-line ConfigError."""
-    from hydra.errors import HydraException, OverrideParseException
-    from omegaconf.errors import OmegaConfBaseException
-
     try:
         preflight(argv)
         groups = [a for a in argv if a.startswith("hydra/")]
@@ -157,10 +184,6 @@ def _preflight_one_line(argv: list[str]) -> None:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> float | None:
-    from hydra.core.hydra_config import HydraConfig
-
-    from lfd.pipeline import run
-
     typed = run_dir = None
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
@@ -187,15 +210,11 @@ def task(cfg: DictConfig) -> float | None:
 
 
 def _stage_hashes(cfg) -> dict[str, str]:
-    from lfd.pipeline import stage_hashes
-
     return {s: h for s, h in stage_hashes(cfg).items() if s in cfg.stages}
 
 
 def _config_key(cfg) -> str:
     """The config a run directory's summary.json and report belong to (not where or how it ran)."""
-    from lfd.pipeline import EXECUTION_ONLY, _without
-
     return rundir.config_key(_without(cfg.model_dump(mode="json"), (*EXECUTION_ONLY, "run_dir", "resume", "progress")))
 
 
@@ -224,7 +243,6 @@ def main() -> None:
         sys.exit(2)
     try:
         discover(_plugin_dirs_from_argv(argv))
-        _store_registered_options()
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
             _preflight_one_line(argv)
     except LfdError as e:

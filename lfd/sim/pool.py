@@ -11,7 +11,6 @@ import os
 import numpy as np
 
 from lfd import registry
-from lfd.builtins import BUILTIN_MODULES
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
                            run_trial)
@@ -22,7 +21,6 @@ _WORKER: dict = {}  # this process's worker state (set by init_worker)
 def init_worker(plan: ReplayPlan) -> None:
     import mujoco
 
-    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
     registry.discover(plan.plugin_dirs)  # a spawned worker sees only what it imports
 
     m = build_model(plan)

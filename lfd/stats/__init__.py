@@ -5,8 +5,9 @@
     gmr.py         Mixture, vectorised GMR (Conditioner / condition), GaussianMixtureRegression on
                    plain arrays, sklearn EM on standardised data, bic_scan
     promp.py       ProMP on plain arrays
-    regressors.py  the registered regressors gmr | baseline | promp (kind "regressor")
+    regressors.py  the registered regressors gmr | baseline | promp | dmp (kind "regressor")
+    dmp.py         discrete DMP and the quaternion DMP on plain arrays
     wrench.py      wrench on {R}: anti-aliased resampling, time-wise mean and covariance
     reference.py   regress(): dataset -> fit -> Reference (+ metrics); choose_k() by BIC
-    plots.py       the paper-style figures;  stage.py  run_regressor (artefacts documented there)
+    plots.py       the paper-style figures (the stage itself, and its artefacts: lfd/stages/regressor.py)
 """

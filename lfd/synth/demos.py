@@ -26,6 +26,7 @@ from lfd.config import config_hash
 from lfd.errors import ConfigError
 from lfd.registry import register
 from lfd.rundir import check_owned_folder, owned_files
+from lfd.stage import StageResult
 from lfd.synth.c3dio import read_c3d, write_c3d
 from lfd.synth.params import SyntheticParams
 from lfd.synth.plots import plot_trial
@@ -203,8 +204,6 @@ class SyntheticDemos:
         return layout, task, seed, folder, key
 
     def __call__(self, ctx):
-        from lfd.pipeline import StageResult
-
         p = self.params
         layout, task, seed, folder, key = self.resolve(ctx)  # validates names before any simulation
         t0 = time.perf_counter()

@@ -9,7 +9,7 @@ Replay (artefacts replay/replay, placement/placement, calibration/calibration; t
 ``robot`` and ``replay`` sections from the replay stage's manifest): the scene of
 ``lfd.world.scene.build_scene`` with the arm attached by ``lfd.sim.robot.add_robot`` at the base the
 replay simulated, i.e. the robot's *true* base ``Calibration.T_R_S_true`` (else
-``lfd.calibration.methods.robot_truth`` of the placement's base, as ``lfd.sim.stage.prepare_plan``
+``lfd.world.robot_error.robot_truth`` of the placement's base, as ``lfd.stages.replay.prepare_plan``
 does). ``Replay.q`` holds the true joint angles, so arm, gripper and box agree. The Replay
 artefact does not log the fingers: they follow the placement's finger distance d(t), stopped at
 the box's width wherever the box lies between the pads.
@@ -33,12 +33,11 @@ from lfd.errors import LfdError
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z
 from lfd.kinematics.robot import RobotConfig
 from lfd.sim.robot import RobotIndex, add_robot
+from lfd.stages import NAMES as STAGES
 from lfd.world.markers import MarkersConfig
 from lfd.world.robot_error import RobotError, robot_truth
 from lfd.world.scene import T_W_R, add_hand, box_rest_z_R, build_scene, hand_ctrl
 from lfd.world.task import TaskConfig
-
-STAGES = ("demos", "filter", "regressor", "placement", "calibration", "replay", "analysis")
 
 
 class ViewError(LfdError):

@@ -5,7 +5,7 @@ import pytest
 from lfd import registry
 from lfd.calibration.core import fit_joint_offsets, register_points, retarget, tool_points
 from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, numpy_kinematics
-from lfd.calibration.stage import calibration_errors
+from lfd.stages.calibration import calibration_errors
 from lfd.geometry import random_rotation, se3_exp, se3_from_Rp, se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
 from lfd.world.robot_error import RobotError, robot_truth
@@ -103,7 +103,7 @@ def test_stage(model, task_path, tmp_path):
     from tests.helpers import stage_context
 
     from lfd.calibration.methods import JointOffsetsParams
-    from lfd.calibration.stage import run_calibration
+    from lfd.stages.calibration import run_calibration
     from lfd.types import Calibration
 
     pl = SimpleNamespace(q=task_path, feasible=np.array([True]), T_R_S=se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05]))

@@ -15,7 +15,7 @@ from lfd.geometry import is_rotation, rot_x, rot_z, so3_angle, so3_exp, so3_righ
 from lfd.stats.dataset import build_demos
 from lfd.stats.dmp import DMP, PoseDMP, QuaternionDMP, phase_basis
 from lfd.stats.reference import regress
-from lfd.stats.synthetic import R_DOWN, synthetic_trajectories
+from lfd.testing.stats import R_DOWN, synthetic_trajectories
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "regressor"
 
@@ -233,7 +233,7 @@ def test_registered_dmp_gives_a_well_formed_reference(trials):
 
 def test_dmp_through_the_regressor_stage(tmp_path, trials):
     from lfd.artefacts import ArtefactStore
-    from lfd.stats.stage import run_regressor
+    from lfd.stages.regressor import run_regressor
     from lfd.types import Reference
     from tests.helpers import stage_context
 

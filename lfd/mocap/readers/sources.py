@@ -13,6 +13,7 @@ from lfd.mocap.readers.common import files_for
 from lfd.mocap.readers.csv_export import read_csv
 from lfd.mocap.readers.npz import read_npz
 from lfd.registry import Params, register
+from lfd.stage import StageResult
 from lfd.types import MarkerRecording
 
 
@@ -64,8 +65,6 @@ class _FileDemos:
         return recs
 
     def __call__(self, ctx):
-        from lfd.pipeline import StageResult
-
         t0 = time.perf_counter()
         recs = self.recordings(getattr(ctx, "progress", None))
         summary = {
