@@ -189,8 +189,9 @@ def task(cfg: DictConfig) -> float | None:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
-        run_dir = _run_dir(typed, Path(HydraConfig.get().runtime.output_dir))
-        with rundir.claim(run_dir, _config_key(typed)):
+        job_dir = Path(HydraConfig.get().runtime.output_dir)
+        run_dir = _run_dir(typed, job_dir)
+        with rundir.claim(run_dir, _config_key(typed), job_dir):
             summary = run(typed, run_dir)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)

@@ -67,13 +67,16 @@ def is_lfd_run(run_dir: Path) -> bool:
     return read_marker(run_dir) is not None or _has_stage_results(run_dir)
 
 
-def foreign_entries(run_dir: Path) -> list[str]:
-    """Names in ``run_dir`` that are neither lfd's nor what Hydra writes for its job."""
+def foreign_entries(run_dir: Path, job_dir: Path | None = None) -> list[str]:
+    """Names in ``run_dir`` that are neither lfd's nor what Hydra writes for its job (``job_dir``: the
+    folder Hydra made for this very job, when it lies inside ``run_dir``)."""
+    job = Path(job_dir).resolve() if job_dir is not None else None
     return sorted(p.name for p in Path(run_dir).iterdir()
-                  if p.name not in _NOT_FOREIGN and not (p.suffix == ".log" and p.is_file()))
+                  if p.name not in _NOT_FOREIGN and not (p.suffix == ".log" and p.is_file())
+                  and not (job is not None and (p.resolve() == job or p.resolve() in job.parents)))
 
 
-def check_run_dir(run_dir: Path) -> None:
+def check_run_dir(run_dir: Path, job_dir: Path | None = None) -> None:
     """Refuse a run_dir that is a file or a folder of somebody else's files (ConfigError)."""
     d = Path(run_dir)
     if d.exists() and not d.is_dir():
@@ -82,7 +85,7 @@ def check_run_dir(run_dir: Path) -> None:
         if parent.exists() and not parent.is_dir():
             raise ConfigError(f"config error: run_dir={d}: {parent} is a file, not a folder")
     if d.is_dir() and not is_lfd_run(d):
-        found = foreign_entries(d)
+        found = foreign_entries(d, job_dir)
         if found:
             shown = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
             raise ConfigError(f"config error: run_dir={d}: an existing folder that is not an lfd run (holds {shown}); "
@@ -254,13 +257,13 @@ def release(run_dir: Path, me: dict) -> None:
 
 
 @contextlib.contextmanager
-def claim(run_dir: Path, config_key: str | None) -> Iterator[Path]:
+def claim(run_dir: Path, config_key: str | None, job_dir: Path | None = None) -> Iterator[Path]:
     """Use ``run_dir`` for one run: refuse foreign folders, check it is writable, hold its lock.
 
     On success the marker records ``config_key`` as the config its top-level files belong to.
     """
     d = Path(run_dir)
-    check_run_dir(d)
+    check_run_dir(d, job_dir)
     check_writable(d)
     me = acquire(d)
     try:

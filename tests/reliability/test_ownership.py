@@ -19,6 +19,8 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
+
 from tests.reliability.conftest import LFD, SMALL, STAGES3, lfd, snapshot
 
 DEMOS = [*SMALL[:4], "progress=false", "stages=[demos]"]
@@ -164,3 +166,20 @@ def test_stale_lock_of_a_killed_process_is_taken_over(finished_run, tmp_path):
     r = lfd(tmp_path, *DEMOS, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (run_dir / "summary.json").is_file() and not (run_dir / ".lfd-lock").exists()
+
+
+def test_hydra_job_folder_inside_run_dir_is_not_foreign(tmp_path):
+    """``hydra.run.dir`` inside ``run_dir``: Hydra made that folder for this job before lfd looks; any
+    other folder there is still somebody else's."""
+    from lfd import rundir
+    from lfd.errors import ConfigError
+
+    run = tmp_path / "run"
+    job = run / "hydra"
+    (job / ".hydra").mkdir(parents=True)
+    rundir.check_run_dir(run, job_dir=job)  # accepted
+    with pytest.raises(ConfigError, match="not an lfd run"):
+        rundir.check_run_dir(run)  # the same folder from another job's point of view
+    (run / "notes").mkdir()
+    with pytest.raises(ConfigError, match="holds notes"):
+        rundir.check_run_dir(run, job_dir=job)
