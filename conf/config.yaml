@@ -19,6 +19,16 @@ defaults:
   - replay: default
   - robot_error: default
   - analysis: default
+  - scale: default          # a size preset: scale=smoke or scale=paper (conf/scale/)
+  # a preset's values for one implementation: conf/scale/<group>/<preset>_<implementation>.yaml
+  - optional scale/demos@demos: ${scale}_${demos}
+  - optional scale/filter@filter: ${scale}_${filter}
+  - optional scale/regressor@regressor: ${scale}_${regressor}
+  - optional scale/cost@cost: ${scale}_${cost}
+  - optional scale/solver@solver: ${scale}_${solver}
+  - optional scale/base_optimiser@base_optimiser: ${scale}_${base_optimiser}
+  - optional scale/calibration@calibration: ${scale}_${calibration}
+  - optional scale/controller@controller: ${scale}_${controller}
   - _self_
 
 hydra:

@@ -33,6 +33,11 @@ from lfd.stages import NAMES as STAGE_NAMES
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
 # elsewhere, e.g. a copy of conf/ beside a non-editable install.
 CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().parent.parent / "conf")
+# A project's own config folders, searched after CONF_DIR: ./conf of the current folder and
+# ``--config-dir DIR`` (set by ``use_config_dirs``; see ``project_config_dirs``).
+EXTRA_DIRS: list[Path] = []
+# Hydra's command-line flags that take a value (the value is not an override).
+_VALUE_FLAGS = ("--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp", "--experimental-rerun")
 
 
 # The config nodes generated from the models: the top-level keys, and each plain section's under
@@ -71,11 +76,70 @@ def store_config_nodes() -> None:
     cs.store(name=GLOBALS_NODE, node=global_defaults())
     for kind in registry.KINDS:
         for name, entry in registry.entries(kind).items():
-            if not (CONF_DIR / kind / f"{name}.yaml").exists():
+            if not any((d / kind / f"{name}.yaml").exists() for d in _conf_dirs()):
                 cs.store(group=kind, name=name, node=model_defaults(entry.params))
     for section, model in config.sections().items():
-        if not (CONF_DIR / section / f"{SECTION_OPTION}.yaml").exists():
+        if not any((d / section / f"{SECTION_OPTION}.yaml").exists() for d in _conf_dirs()):
             cs.store(group=section, name=SECTION_OPTION, node=model_defaults(model))
+
+
+def overrides_of(argv: list[str]) -> list[str]:
+    """The config overrides of a command line (``key=value``, ``+key=value``, ``~key``), without
+    Hydra's flags, their values and Hydra's own ``hydra.*`` settings."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in _VALUE_FLAGS:
+            skip = True
+        elif not a.startswith("-") and ("=" in a or a.startswith("~")) and not a.lstrip("~+").startswith("hydra"):
+            out.append(a)
+    return out
+
+
+def _flag_value(argv: list[str], *names: str) -> str | None:
+    for i, a in enumerate(argv):
+        for n in names:
+            if a == n and i + 1 < len(argv):
+                return argv[i + 1]
+            if a.startswith(n + "="):
+                return a[len(n) + 1:]
+    return None
+
+
+def project_config_dirs(argv: list[str], cwd: Path | None = None) -> list[Path]:
+    """The config folders searched after lfd's own: ``./conf`` of the current folder (when it is
+    not lfd's) and ``--config-dir DIR``. A name both define is refused: lfd's would silently win."""
+    dirs = []
+    here = (cwd or Path.cwd()) / "conf"
+    if here.is_dir() and here.resolve() != CONF_DIR.resolve():
+        dirs.append(here.resolve())
+    given = _flag_value(argv, "--config-dir", "-cd")
+    if given is not None:
+        d = Path(given).expanduser().resolve()
+        if not d.is_dir():
+            raise ConfigError(f"config error: --config-dir {given}: no such folder")
+        if d != CONF_DIR.resolve() and d not in dirs:
+            dirs.append(d)
+    for d in dirs:
+        for f in sorted(d.rglob("*.yaml")):
+            rel = f.relative_to(d)
+            if (CONF_DIR / rel).is_file():
+                raise ConfigError(f"config error: {f}: lfd's own conf/ has {rel} too (lfd's would be used); "
+                                  f"give yours another name, e.g. {rel.with_stem(rel.stem + '_mine')}")
+    return dirs
+
+
+def use_config_dirs(dirs: list[Path]) -> None:
+    EXTRA_DIRS[:] = [Path(d) for d in dirs]
+
+
+def _searchpath_override() -> list[str]:
+    return [f"hydra.searchpath=[{','.join('file://' + str(d) for d in EXTRA_DIRS)}]"] if EXTRA_DIRS else []
+
+
+def _conf_dirs() -> list[Path]:
+    return [CONF_DIR, *EXTRA_DIRS]
 
 
 def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
@@ -95,8 +159,10 @@ def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
         key = o.get_key_element()
         if o.is_sweep_override():
             axes.append([f"{key}={v}" for v in o.sweep_string_iterator()])
+        elif o.is_delete():  # ``~key`` or ``~key=value`` (deletes only when the value matches)
+            axes.append([key if o.value() is None else f"{key}={o.get_value_element_as_str()}"])
         else:
-            axes.append([f"{key}={o.get_value_element_as_str()}" if not o.is_delete() else f"~{key}"])
+            axes.append([f"{key}={o.get_value_element_as_str()}"])
     return [list(c) for c in itertools.islice(itertools.product(*axes), limit)]
 
 
@@ -105,13 +171,14 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or key in config.sections() or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
+        if (key in registry.KINDS or key in config.sections() or any((d / key).is_dir() for d in _conf_dirs())) and value not in ("null", "") and "/" not in key:
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         for _ in range(len(overrides) + 1):
             try:
-                return compose(config_name=config_name, overrides=overrides, return_hydra_config=hydra_node)
+                return compose(config_name=config_name, overrides=overrides + _searchpath_override(),
+                               return_hydra_config=hydra_node)
             except (ConfigCompositionException, MissingConfigException) as e:
                 msg = str(e)
                 m = re.search(r"Could not override '([^']+)'", msg)
@@ -144,7 +211,8 @@ def _unknown_option(group: str, name: str):
 def _group_options(group: str) -> list[str]:
     names = set(registry.entries(group)) if group in registry.KINDS else set()
     names |= {SECTION_OPTION} if group in config.sections() else set()
-    names |= {p.stem for p in (CONF_DIR / group).glob("*.yaml")} if (CONF_DIR / group).is_dir() else set()
+    for d in _conf_dirs():
+        names |= {p.stem for p in (d / group).glob("*.yaml")}
     return sorted(names)
 
 
@@ -154,7 +222,7 @@ def preflight(argv: list[str]) -> None:
     For a multirun that includes the sweeps an experiment file declares in
     ``hydra.sweeper.params`` (the command line wins for the same key).
     """
-    args = [a for a in argv if not a.startswith("-") and "=" in a and not a.startswith("hydra")]
+    args = overrides_of(argv)
     if "-m" in argv or "--multirun" in argv:
         first = _expand_sweeps(args, limit=1)[0]
         params = OmegaConf.select(_compose(first, hydra_node=True), "hydra.sweeper.params") or {}
@@ -243,6 +311,9 @@ def main() -> None:
               f"or set LFD_CONF_DIR to a copy of its conf/ folder", file=sys.stderr)
         sys.exit(2)
     try:
+        use_config_dirs(project_config_dirs(argv))
+        if EXTRA_DIRS and not any(a.startswith("hydra.searchpath=") for a in argv):
+            sys.argv.insert(1, _searchpath_override()[0])  # ./conf joins Hydra's search path too
         discover(_plugin_dirs_from_argv(argv))
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
             _preflight_one_line(argv)

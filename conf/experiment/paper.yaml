@@ -2,6 +2,7 @@
 # The paper's experiment, made explicit: 4 demonstrations, GMM with K = 16, PMP with the
 # manipulability cost on a 10 x 10 grid of bases over [-1, 1] m, joint impedance replay of 30 trials
 # with the box displaced.   lfd +experiment=paper
+# It fixes every stage's implementation; the command line still wins (+experiment=paper regressor=promp).
 defaults:
   - override /demos: synthetic
   - override /filter: se3_dls
@@ -11,9 +12,4 @@ defaults:
   - override /base_optimiser: grid
   - override /calibration: joint_offsets
   - override /controller: joint_impedance
-demos:
-  n_trials: 4
-regressor:
-  n_components: 16
-replay:
-  n_trials: 30
+  - override /scale: paper

@@ -1,0 +1,4 @@
+n_trials: 2
+duration: 10.0
+render: false
+plot: false
