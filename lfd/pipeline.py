@@ -15,6 +15,7 @@ import numpy as np
 from pydantic import BaseModel
 from tqdm.auto import tqdm
 
+from lfd import plugin_checks, registry
 from lfd.analysis.report import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
@@ -110,6 +111,15 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         ctx.stage, ctx.stage_hash = spec.name, h
         try:
             result: StageResult = spec.func(ctx, inputs)
+        except plugin_checks.PluginOutputError as e:
+            raise plugin_checks.PluginOutputError(f"stage {spec.name}: {e}") from None
+        except LfdError:
+            raise
+        except Exception as e:  # raised inside a plugin: one line naming it, its file, line and stage
+            line = plugin_checks.attribute(e, spec.name, registry.plugin_entries())
+            if line is None:
+                raise
+            raise line from e
         finally:
             ctx.stage = ctx.stage_hash = None
         seconds = time.perf_counter() - t0

@@ -24,6 +24,7 @@ from typing import Any, Callable, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, ValidationError, create_model
 
+from lfd import plugin_checks
 from lfd.errors import ConfigError
 from lfd.validation import format_validation_error
 
@@ -113,6 +114,7 @@ class Entry:
     impl: Callable[..., Any]
     params: type[BaseModel]  # the user's model plus a ``name: Literal[name]`` discriminator
     origin: str  # "builtin", "entry point <dist>", or the plugin file
+    file: str | None = None  # the source file of a plugin's implementation (None: built-in)
 
 
 class PluginError(ConfigError):
@@ -140,6 +142,18 @@ def _where(impl) -> str:
         return getattr(impl, "__module__", "?")
 
 
+def _source_file(impl) -> str | None:
+    try:
+        return inspect.getsourcefile(impl)
+    except TypeError:
+        return None
+
+
+def plugin_entries() -> list[Entry]:
+    """Every registered implementation that is not built-in."""
+    return [e for kind in _REGISTRY.values() for e in kind.values() if e.origin != "builtin"]
+
+
 def _interface_error(kind: str, name: str, impl, missing: list[str], where: str) -> PluginError:
     want = ", ".join(required_methods(kind))
     return PluginError(f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}) lacks "
@@ -164,7 +178,8 @@ def register(kind: str, name: str, params: type[BaseModel] = Params):
         old = _REGISTRY[kind].get(name)
         if old is not None and old.impl.__qualname__ != impl.__qualname__:
             raise ValueError(f"{kind} {name!r} registered twice: {old.origin} and {_current_origin}")
-        _REGISTRY[kind][name] = Entry(kind, name, impl, model, _current_origin)
+        file = None if _current_origin == "builtin" else _source_file(impl)
+        _REGISTRY[kind][name] = Entry(kind, name, impl, model, _current_origin, file)
         return impl
 
     return deco
@@ -201,7 +216,7 @@ def build(kind: str, section: BaseModel | dict) -> Any:
     obj = entry.impl(params)
     if not inspect.isclass(entry.impl) and (missing := _missing(kind, obj)):
         raise _interface_error(kind, name, entry.impl, missing, entry.origin)
-    return obj
+    return obj if entry.origin == "builtin" else plugin_checks.checked(entry, obj)
 
 
 def validate_section(kind: str, section: BaseModel | dict, path: str | None = None) -> BaseModel:
@@ -234,11 +249,20 @@ def _load_file(path: Path) -> None:
         del sys.modules[modname]
         raise PluginError(f"plugin {path}: called sys.exit({e.code!r}) while being imported; "
                           f"a plugin module may only define and register implementations") from None
-    except Exception as e:  # a broken plugin names itself
+    except Exception as e:  # a broken plugin names itself, and the line in it
         del sys.modules[modname]
-        raise PluginError(f"plugin {path}: failed to import: {type(e).__name__}: {e}") from e
+        raise PluginError(f"plugin {path}{_line_in(e, path)}: failed to import: {type(e).__name__}: {e}") from e
     finally:
         _current_origin = "builtin"
+
+
+def _line_in(e: BaseException, path: Path) -> str:
+    """``:LINE`` of the innermost frame of ``e`` inside ``path`` (a SyntaxError's own line)."""
+    if isinstance(e, SyntaxError) and e.lineno:
+        return f":{e.lineno}"
+    target = path.resolve()
+    lines = [ln for code, ln in plugin_checks._frames(e.__traceback__) if Path(code.co_filename).resolve() == target]
+    return f":{lines[-1]}" if lines else ""
 
 
 def discover(plugin_dirs: list[str | Path] = ("plugins",)) -> None:
