@@ -19,6 +19,7 @@ import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
@@ -28,6 +29,7 @@ from pydantic import BaseModel
 from lfd import config, registry, rundir
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
+from lfd.progress import job_prefix, set_job_prefix
 from lfd.stages import NAMES as STAGE_NAMES
 
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
@@ -257,22 +259,25 @@ def task(cfg: DictConfig) -> float | None:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
-        job_dir = Path(HydraConfig.get().runtime.output_dir)
+        hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN:
+            set_job_prefix(hc.job.num)  # the lines of parallel jobs interleave: each says whose it is
+        job_dir = Path(hc.runtime.output_dir)
         run_dir = _run_dir(typed, job_dir)
         with rundir.claim(run_dir, _config_key(typed), job_dir):
             summary = run(typed, run_dir)
     except LfdError as e:
-        print(f"lfd: {e}", file=sys.stderr)
+        print(f"{job_prefix()}lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
     except KeyboardInterrupt:
         done = rundir.finished_stages(run_dir, _stage_hashes(typed)) if run_dir and typed else []
-        print(f"lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}", file=sys.stderr)
+        print(f"{job_prefix()}lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}", file=sys.stderr)
         sys.exit(130)
     except OSError as e:
         line = rundir.os_error_line(e)
         if line is None:
             raise
-        print(f"lfd: {line}", file=sys.stderr)
+        print(f"{job_prefix()}lfd: {line}", file=sys.stderr)
         sys.exit(2)
     rate = summary.get("replay", {}).get("success_rate")
     return rate  # the multirun sweepers' objective

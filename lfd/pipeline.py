@@ -21,6 +21,7 @@ from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
 from lfd.limits import preflight
+from lfd.progress import job_prefix
 from lfd.stage import Context, StageResult, StageSpec
 from lfd.stages import SPECS
 
@@ -53,7 +54,8 @@ def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = SPECS) -> dict[str
 
 
 def _print(line: str) -> None:
-    print(line, flush=True)  # stage lines arrive as they happen, also when stdout is a pipe
+    # stage lines arrive as they happen, also when stdout is a pipe; a multirun job's carry its number
+    print("\n".join((job_prefix() + s).rstrip() for s in line.split("\n")), flush=True)
 
 
 def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
@@ -91,7 +93,7 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
     bar = tqdm(total=len(wanted), desc="lfd", unit="stage", leave=False,
                disable=None if (cfg.progress and echo is _print) else True)
     if not bar.disable:
-        echo = bar.write  # keep the stage lines above the bar
+        echo = lambda s: bar.write(job_prefix() + s)  # keep the stage lines above the bar
     for spec in wanted:
         bar.set_postfix_str(spec.name)
         bar.update(0)

@@ -16,6 +16,7 @@ from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import load_robot
 from lfd.placement import plots
 from lfd.placement.problem import PlacementProblem, base_matrix
+from lfd.progress import COMPILE_NOTICE, calls_progress
 from lfd.stage import StageResult, StageSpec
 from lfd.types import Placement, Reference
 
@@ -42,7 +43,7 @@ def keep_out_points(task, ref_p: np.ndarray) -> np.ndarray:
     return np.concatenate(pts)
 
 
-def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: None):
+def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: None, progress=None):
     """Everything but the figures; returns (Placement, summary dict, extras for plots)."""
     robot = load_robot(cfg.robot)
     cost = make_cost(cfg.cost, robot)
@@ -59,6 +60,7 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
 
     compile_s = 0.0
     if solver.params.compile:  # compile (or load from inductor's disk cache) outside the timed sweep
+        echo(COMPILE_NOTICE)
         t0 = time.perf_counter()
         n = min(3, len(reference.t))
         warm = Reference(t=reference.t[:n], p=reference.p[:n], R=reference.R[:n], d=reference.d[:n],
@@ -72,7 +74,8 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
         compile_s = time.perf_counter() - t0
         echo(f"placement: step compiled/loaded in {compile_s:.1f} s")
 
-    res = opt.optimise(problem, rng, log=echo)
+    with calls_progress(problem, "evaluate", progress, "placement rounds", 1 + (P.refine_rounds if getattr(P, "refine", "none") != "none" else 0)):
+        res = opt.optimise(problem, rng, log=echo)
     grid = res.grid
     all_ev = [grid] + list(res.rounds)
     bases_all = np.concatenate([e.bases for e in all_ev])
@@ -169,7 +172,7 @@ def run_placement(ctx, inputs) -> StageResult:
         reference = inputs["regressor"]["reference"]
     except KeyError:
         raise InputError("placement: inputs['regressor']['reference'] missing; expected the regressor stage's Reference") from None
-    placement, summary, extras = solve_placement(ctx.cfg, reference, ctx.rng("placement"), echo=log.info)
+    placement, summary, extras = solve_placement(ctx.cfg, reference, ctx.rng("placement"), echo=log.info, progress=ctx.progress)
     figures = make_figures(ctx, placement, extras, reference)
     return StageResult(artefacts={"placement": placement}, summary=summary, figures=figures)
 

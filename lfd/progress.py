@@ -1,0 +1,70 @@
+"""What a running job shows: the job's prefix in a parallel multirun, progress over repeated calls,
+the notice before a long one-time step.
+
+Lines of a parallel multirun interleave; ``set_job_prefix`` puts ``[job N]`` (Hydra's job number)
+before the pipeline's stage lines and before every logging line of that job process.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+from typing import Callable
+
+_PREFIX = [""]
+
+# the PMP step's compile, measured on a 2-core machine with an empty inductor cache; a warm cache
+# loads it in ~20 s
+COMPILE_NOTICE = ("placement: compiling the PMP step (first run on this machine only, ~90 s; "
+                  "later runs load it from torch's cache in ~20 s; solver.compile=false skips it) ...")
+
+
+def job_prefix() -> str:
+    return _PREFIX[0]
+
+
+def set_job_prefix(num: int | None) -> None:
+    """``[job N] `` before this process's stage and logging lines (None: no prefix)."""
+    _PREFIX[0] = "" if num is None else f"[job {num}] "
+    if num is None:
+        return
+    for handler in logging.getLogger().handlers:
+        fmt = handler.formatter
+        if fmt is not None and not getattr(fmt, "_lfd_job", False):
+            handler.setFormatter(_Prefixed(fmt, _PREFIX[0]))
+
+
+class _Prefixed(logging.Formatter):
+    _lfd_job = True
+
+    def __init__(self, inner: logging.Formatter, prefix: str):
+        super().__init__()
+        self.inner, self.prefix = inner, prefix
+
+    def format(self, record: logging.LogRecord) -> str:
+        return "\n".join(self.prefix + line for line in self.inner.format(record).splitlines())
+
+
+@contextlib.contextmanager
+def calls_progress(obj, method: str, progress: Callable | None, desc: str, total: int):
+    """A progress bar advanced by each call of ``obj.method`` inside the block (``progress`` as
+    ``Context.progress``; None: no bar)."""
+    if progress is None:
+        yield
+        return
+    bar = progress(None, desc=desc, total=total)
+    inner, own = getattr(obj, method), vars(obj).get(method)
+
+    def counted(*args, **kwargs):
+        out = inner(*args, **kwargs)
+        bar.update(1)
+        return out
+
+    object.__setattr__(obj, method, counted)
+    try:
+        yield
+    finally:
+        if own is None:
+            object.__delattr__(obj, method)  # the class's method again
+        else:
+            object.__setattr__(obj, method, own)
+        bar.close()
