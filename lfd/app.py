@@ -318,7 +318,9 @@ def main() -> None:
     try:
         use_config_dirs(project_config_dirs(argv))
         if EXTRA_DIRS and not any(a.startswith("hydra.searchpath=") for a in argv):
-            sys.argv.insert(1, _searchpath_override()[0])  # ./conf joins Hydra's search path too
+            # ./conf joins Hydra's search path too; beside the other overrides (argparse wants them together)
+            ov = overrides_of(sys.argv[1:])
+            sys.argv.insert(sys.argv.index(ov[0]) if ov else 1, _searchpath_override()[0])
         discover(_plugin_dirs_from_argv(argv))
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
             _preflight_one_line(argv)
