@@ -91,17 +91,16 @@ def _check_filter(entry, obj) -> None:
 
 
 def probe_cost(entry, cost, robot) -> None:
-    """Call a bound cost once on 2 home poses, with the solver's own J, H, K, log det."""
+    """Call a bound cost once on 2 home poses with J, H, K = (J J^T)^-1 J and log det(J J^T)."""
     import torch
-
-    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     n = len(robot.home)
     q = torch.as_tensor(np.stack([robot.home, robot.home]), dtype=torch.float64)
     kin = robot.kernel
     R_E, p_E, z, o = kin.fk(q)
     J = kin.jacobian(z, o, p_E)
-    K, logdet = spd_solve_logdet((J.unsqueeze(2) * J.unsqueeze(1)).sum(-1), J, unrolled=False)
+    A = J @ J.transpose(1, 2)  # the solver's pieces, for their shapes: K = (J J^T)^-1 J, log det(J J^T)
+    K, logdet = torch.linalg.solve(A, J), torch.logdet(A)
     H = kin.hessian(J) if getattr(cost, "needs_hessian", False) else None
     out = cost.value_grad(q, J, H, K, logdet)
     if not isinstance(out, tuple) or len(out) != 2:

@@ -10,7 +10,7 @@ PKG = ROOT / "lfd"
 # bottom to top; a module belongs to the longest prefix listed here
 LAYERS: dict[int, tuple[str, ...]] = {
     1: ("lfd", "lfd.types", "lfd.errors", "lfd.geometry", "lfd.artefacts", "lfd.plotting", "lfd.sandbox",
-        "lfd.rundir", "lfd.limits", "lfd.validation"),
+        "lfd.rundir", "lfd.limits", "lfd.validation", "lfd.plugin_checks", "lfd.progress"),
     2: ("lfd.registry", "lfd.config", "lfd.stage"),
     3: ("lfd.world",),
     4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
@@ -21,7 +21,9 @@ LAYERS: dict[int, tuple[str, ...]] = {
 
 # Known exceptions: none. A module or an edge added here must say why it cannot follow the plan.
 PENDING_UNITS: dict[str, int] = {}
-ALLOWED_EDGES: dict[tuple[str, str], str] = {}
+ALLOWED_EDGES: dict[tuple[str, str], str] = {
+    ("lfd", "lfd.api"): "the package re-exports the Python API on first use (module __getattr__), so import lfd stays light",
+}
 
 UNIT_OF = {name: layer for layer, names in LAYERS.items() for name in names} | PENDING_UNITS
 
