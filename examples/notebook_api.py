@@ -3,8 +3,8 @@
     python examples/notebook_api.py [RUN_DIR]
 
 Runs the first three stages at the smoke size, reads the run back, then uses the building blocks
-on plain arrays: a GMR of the demonstrated positions, the PMP solution from one base, the scores of
-a few bases, and one MuJoCo replay trial of the solution.
+on plain arrays: a GMR of the demonstrated positions, the scores of a few bases, the PMP solution
+from the best of them, and one MuJoCo replay trial of that solution.
 """
 import sys
 import tempfile
@@ -39,17 +39,20 @@ rms = np.sqrt(np.mean(np.sum((mean - p) ** 2, axis=1)))
 print("GMR of p(t): RMS vs the demonstrations [mm]:", round(float(rms * 1e3), 2),
       "| the stage's 8-D model:", round(summary["regressor"]["rmse_vs_demos"]["pos_mm"], 2))
 
-# 5. PMP from one base [x, y, yaw] in {R}, then the scores of three bases in one batch
+# 5. score a few bases [x, y, yaw] in {R} in one batch, each facing the reference's centre
 step = max(1, len(ref.t) // 200)  # every 5th sample keeps the example quick
 short = lfd.reference(ref.t[::step], ref.p[::step], ref.R[::step], ref.d[::step])
-base = [-0.6, 0.0, 0.0]
-sol = lfd.solve_pmp(short, base)
-print("PMP max tracking error [mm]:", round(float(sol.err_pos[0].max() * 1e3), 3))
-ev = lfd.place(short, [[-0.6, 0.0, 0.0], [-0.5, 0.2, 0.0], [0.0, 0.0, 0.0]])
+centre = ref.p[:, :2].mean(0)
+xy = np.array([[0.0, 0.6], [-0.6, 0.0], [0.0, 0.0]])
+bases = np.column_stack([xy, np.arctan2(centre[1] - xy[:, 1], centre[0] - xy[:, 0])])
+ev = lfd.place(short, bases)
 print("placement scores:", [None if np.isnan(s) else round(float(s), 4) for s in ev.score], "reasons:", ev.reason)
+best = bases[int(np.nanargmax(ev.score))]
 
-# 6. one replay trial of that joint solution in MuJoCo, the box where the task puts it
-trial = lfd.replay_trial(sol.t, sol.q[0], short.d, base)
+# 6. the PMP solution from the best of them, at the reference's full rate, and one MuJoCo trial of it
+sol = lfd.solve_pmp(ref, best)
+print("PMP max tracking error [mm]:", round(float(sol.err_pos[0].max() * 1e3), 3))
+trial = lfd.replay_trial(sol.t, sol.q[0], ref.d, best)
 print("replay trial: success", trial.success, "| steps logged", len(trial.t))
 
 # 7. plugins are selectable from Python after discover (the example plugin of plugins/)

@@ -23,7 +23,7 @@ def test_the_notebook_example_runs(tmp_path):
     assert 0 < rms < 30
     assert float(re.search(r"PMP max tracking error \[mm\]: ([\d.]+)", out).group(1)) < 1.0
     assert re.search(r"placement scores: \[[\d.]+, [\d.]+, None\] reasons: \['ok', 'ok', 'keep_out'\]", out), out
-    assert re.search(r"replay trial: success (True|False) \| steps logged \d+", out)
+    assert re.search(r"replay trial: success True \| steps logged \d+", out), out
     assert "moving_average" in out and "built: MovingAverageFilter window 9" in out
     back = lfd.load_run(run)
     assert isinstance(back.artefacts["regressor"]["reference"], Reference)
