@@ -30,18 +30,20 @@ def set_job_prefix(num: int | None) -> None:
     for handler in logging.getLogger().handlers:
         fmt = handler.formatter
         if fmt is not None and not getattr(fmt, "_lfd_job", False):
-            handler.setFormatter(_Prefixed(fmt, _PREFIX[0]))
+            handler.setFormatter(_Prefixed(fmt))
 
 
 class _Prefixed(logging.Formatter):
+    """A handler's own format with this job's prefix before each line."""
+
     _lfd_job = True
 
-    def __init__(self, inner: logging.Formatter, prefix: str):
+    def __init__(self, inner: logging.Formatter):
         super().__init__()
-        self.inner, self.prefix = inner, prefix
+        self.inner = inner
 
     def format(self, record: logging.LogRecord) -> str:
-        return "\n".join(self.prefix + line for line in self.inner.format(record).splitlines())
+        return "\n".join(_PREFIX[0] + line for line in self.inner.format(record).splitlines())
 
 
 @contextlib.contextmanager
