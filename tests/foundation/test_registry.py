@@ -47,7 +47,7 @@ def test_discovery_from_an_installed_entry_point(tmp_path, monkeypatch):
 def test_broken_plugin_names_its_file(tmp_path):
     bad = tmp_path / "broken.py"
     bad.write_text("import numpy as np\nraise RuntimeError('boom')\n")
-    with pytest.raises(ConfigError, match=rf"plugin {bad}: failed to import: RuntimeError: boom"):
+    with pytest.raises(ConfigError, match=rf"plugin {bad}:2: failed to import: RuntimeError: boom"):
         registry.discover([tmp_path])
 
 
@@ -60,7 +60,7 @@ def test_same_name_twice_from_different_code_is_refused(tmp_path):
     (tmp_path / "a.py").write_text(TINY_DEMOS)
     clash = TINY_DEMOS.replace("class Tiny:", "class Other:").replace('"tiny", TinyParams)\nclass Other', '"tiny", TinyParams)\nclass Other')
     (tmp_path / "b.py").write_text(textwrap.dedent(clash))
-    with pytest.raises(ConfigError, match=r"b\.py: failed to import: ValueError: demos 'tiny' registered twice: .*a\.py and .*b\.py"):
+    with pytest.raises(ConfigError, match=r"b\.py:\d+: failed to import: ValueError: demos 'tiny' registered twice: .*a\.py and .*b\.py"):
         registry.discover([tmp_path])
 
 
