@@ -1,8 +1,9 @@
 """The ``lfd`` command: a Hydra app whose task function validates the config and runs the pipeline.
 
-Before Hydra starts, ``main`` discovers plugins and stores every option's config node, generated
-from its pydantic model, in Hydra's ConfigStore (so every registered implementation is a config
-group option with its defaults), then composes + validates the requested config itself
+Before Hydra starts, ``main`` adds a project's own ``conf/`` (the current folder's, and
+``--config-dir``) to the search path after lfd's, discovers plugins and stores every option's
+config node, generated from its pydantic model, in Hydra's ConfigStore (so every registered
+implementation is a config group option with its defaults), then composes + validates the requested config itself
 ("preflight"), so that every config mistake ends in one line and exit code 2 instead of a Hydra
 traceback.  The task function discovers plugins again: Hydra's joblib/submitit workers are fresh
 processes that see only what they import.
@@ -19,9 +20,9 @@ import hydra
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
-from hydra.types import RunMode
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel
