@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel
 
-from lfd import config, registry, rundir
+from lfd import config, limits, registry, rundir
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
 from lfd.stages import NAMES as STAGE_NAMES
@@ -189,6 +189,7 @@ def task(cfg: DictConfig) -> float | None:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
+        limits.preflight(typed)  # refuse a run that cannot fit before its run folder is made
         job_dir = Path(HydraConfig.get().runtime.output_dir)
         run_dir = _run_dir(typed, job_dir)
         with rundir.claim(run_dir, _config_key(typed), job_dir):

@@ -12,7 +12,7 @@ from tests.reliability.conftest import SMALL, lfd
 
 
 def _rec(finished_run):
-    from lfd.mocap.readers import read_c3d
+    from lfd.mocap.readers.c3d import read_c3d
 
     rec = read_c3d(finished_run["c3d"][0])
     rec.truth = {}

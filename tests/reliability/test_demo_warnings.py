@@ -15,7 +15,7 @@ from tests.reliability.conftest import SMALL, lfd
 
 
 def _recs(finished_run):
-    from lfd.mocap.readers import read_c3d
+    from lfd.mocap.readers.c3d import read_c3d
 
     out = []
     for f in finished_run["c3d"]:
