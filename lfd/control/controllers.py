@@ -101,11 +101,6 @@ class JointImpedance:
         self.ref = ref
         self._qd_ff = ref.qd_t * self.ff
 
-    def torque(self, q_t, q, qd, bias, tau_payload, qd_ff=None) -> np.ndarray:
-        """The law on plain arrays (batched over leading dims)."""
-        v = qd if qd_ff is None else qd - qd_ff
-        return self.K * (q_t - q) - self.D * v + bias + tau_payload
-
     def __call__(self, k: int, s: ControlState) -> np.ndarray:
         return self.K * (self.ref.q_t[k] - s.q) - self.D * (s.qd - self._qd_ff[k]) + s.bias + s.tau_payload
 

@@ -13,7 +13,6 @@ from lfd.geometry.se3 import (
     se3_distance,
     se3_exp,
     se3_from_Rp,
-    se3_identity,
     se3_interp,
     se3_inv,
     se3_log,

@@ -19,6 +19,7 @@ from lfd.geometry.so3 import (
     slerp_so3,
     so3_exp,
     so3_left_jacobian,
+    so3_distance,
     so3_left_jacobian_inv,
     so3_log,
 )
@@ -39,11 +40,6 @@ def se3_from_Rp(R, p) -> np.ndarray:
 def se3_to_Rp(T) -> tuple[np.ndarray, np.ndarray]:
     T = _f64(T)
     return T[..., :3, :3], T[..., :3, 3]
-
-
-def se3_identity(shape=()) -> np.ndarray:
-    shape = (shape,) if np.isscalar(shape) else tuple(shape)
-    return np.broadcast_to(np.eye(4), shape + (4, 4)).copy()
 
 
 def se3_inv(T) -> np.ndarray:
@@ -110,8 +106,6 @@ def se3_interp(T0, T1, s, interp: str = "geodesic") -> np.ndarray:
 
 def se3_distance(T_a, T_b) -> tuple[np.ndarray, np.ndarray]:
     """(position distance m, rotation angle rad) between poses."""
-    from lfd.geometry.so3 import so3_distance
-
     T_a = _f64(T_a)
     T_b = _f64(T_b)
     dp = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
@@ -132,7 +126,6 @@ def se3_mean(T, weights=None) -> np.ndarray:
 __all__ = [
     "se3_from_Rp",
     "se3_to_Rp",
-    "se3_identity",
     "se3_inv",
     "se3_compose",
     "transform_points",

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lfd.errors import InputError
-from lfd.geometry import karcher_mean_so3, so3_exp, so3_log
+from lfd.geometry import karcher_mean_so3, so3_log
 from lfd.stats.align import align_times
 from lfd.types import PoseTrajectory
 
@@ -162,8 +162,3 @@ def build_demos(trajectories: list[PoseTrajectory], reference: str = "karcher", 
             wrs.append(np.asarray(tr.wrench, np.float64)[keep])
     t_end = [float(tn[-1] + (float(tr.t[-1]) - s - to[-1])) for tr, s, to, tn in zip(trajectories, t0, ts, new_t)]
     return Demos([tr.trial for tr in trajectories], new_t, ys, R_ref, wts, wrs, gaps, t_end)
-
-
-def chart_to_rotation(R_ref: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """R = R_ref exp(r) for (..., 3) rotation vectors in the chart."""
-    return R_ref @ so3_exp(r)

@@ -24,6 +24,8 @@ from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
 from lfd.stats.gmr import GaussianMixtureRegression
+from lfd.stats.promp import ProMP
+from lfd.stats.wrench import timewise_stats
 
 
 class CommonParams(Params):
@@ -126,8 +128,6 @@ class BaselineRegressor(DemoRegressor):
     params: BaselineParams
 
     def fit(self, demos: Demos, seed: int = 0) -> "BaselineRegressor":
-        from lfd.stats.wrench import timewise_stats
-
         D = demos.duration
         self.R_ref = demos.R_ref
         self.t_grid = demos.query_times(self.params.rate_hz)
@@ -176,8 +176,6 @@ class ProMPRegressor(DemoRegressor):
     params: ProMPParams
 
     def fit(self, demos: Demos, seed: int = 0) -> "ProMPRegressor":
-        from lfd.stats.promp import ProMP
-
         p = self.params
         self.R_ref = demos.R_ref
         self.promp = ProMP(p.n_basis, p.width, p.ridge, p.prior, p.observation_noise).fit(demos.t, demos.y)
@@ -220,7 +218,8 @@ class DMPRegressor(DemoRegressor):
 
     def __init__(self, params: DMPParams):
         super().__init__(params)
-        from lfd.stats.dmp import PoseDMP  # scipy.signal: imported when built, not on every start
+        # lfd.stats.dmp needs scipy.signal (about 2 s to import): loaded when a DMP is built, not on every start
+        from lfd.stats.dmp import PoseDMP
 
         self._model = PoseDMP
 
