@@ -1,4 +1,4 @@
-"""The artefacts that flow between stages (DESIGN.md, "The pipeline").
+"""The artefacts that flow between stages (the data flow is drawn in docs/concepts.md).
 
 Plain dataclasses of numpy arrays, SI units, frames in the names (``T_R_G`` = pose of {G} in {R}).
 Each can be written to and read from the artefact store unchanged (``lfd.artefacts``): array

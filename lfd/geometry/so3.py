@@ -1,6 +1,6 @@
 """Batched SO(3): hat/vee, exp/log, quaternions, projection, geodesic distance, slerp, Karcher mean.
 
-Conventions (DESIGN.md): rotations are ``(..., 3, 3)`` float64 matrices; rotation vectors
+Conventions (the same in all of lfd.geometry): rotations are ``(..., 3, 3)`` float64 matrices; rotation vectors
 ``(..., 3)`` (axis * angle, angle in [0, pi]); quaternions only at I/O, order named explicitly
 (``"wxyz"`` = scalar first, as MuJoCo; ``"xyzw"`` = scalar last, as scipy). Every function is
 batched over arbitrary leading dimensions and has no Python loop over samples.

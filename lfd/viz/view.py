@@ -246,8 +246,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=_positive(int), default=None, help="render at most this many frames")
     p.add_argument("--camera", default=None, help="a named camera of the model (e.g. overview); default: a free "
                    "camera fitted to the clip")
-    p.add_argument("--no-shadows", action="store_true", help="offscreen: no shadows (about 4x faster with "
-                   "software GL)")
+    p.add_argument("--no-shadows", action="store_true", help="offscreen: no shadows (faster with software "
+                   "GL; docs/viewer.md has the timings)")
     p.add_argument("--once", action="store_true", help="viewer: stop at the end instead of looping")
     return p
 

@@ -62,13 +62,6 @@ def test_log_matches_scipy_and_tiny_angles(rng):
     np.testing.assert_allclose(g.so3_log(g.so3_exp(tiny)), tiny, rtol=1e-6, atol=1e-20)
 
 
-def test_log_exactly_pi_is_valid():
-    for R in [np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]:
-        w = g.so3_log(R)
-        assert np.isclose(np.linalg.norm(w), np.pi)
-        np.testing.assert_allclose(g.so3_exp(w), R, atol=1e-14)
-
-
 def test_angle_and_distance(rng):
     rv = _rotvecs_all_regimes(rng)
     np.testing.assert_allclose(g.so3_angle(g.so3_exp(rv)), np.linalg.norm(rv, axis=1), atol=1e-12)

@@ -1,4 +1,5 @@
-"""One test per fault of issue 4, each asserting the outcome (pose within tolerance, or the error)."""
+"""One test per capture fault the filter must survive (gaps, ghosts, swaps, clocks, units, shapes),
+each asserting the outcome (pose within tolerance, or the error)."""
 import dataclasses
 import logging
 

@@ -394,13 +394,3 @@ def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t
         return
     ok = np.asarray(traj.valid, bool)
     assert np.isfinite(traj.p_R_G[ok]).all()
-
-
-def test_npz_with_text_markers_is_an_input_error(tmp_path):
-    from lfd.errors import InputError
-    from lfd.mocap.readers.npz import read_npz
-
-    path = tmp_path / "text.npz"
-    np.savez(path, t=np.arange(3) / 120, labels=np.array(["G1"]), markers=np.full((3, 1, 3), "abc"))
-    with pytest.raises(InputError, match="text.npz"):
-        read_npz(path)

@@ -3,7 +3,7 @@ Karcher mean and batched shapes, including the angles near 0 and near pi where f
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import array_shapes
 
@@ -72,12 +72,16 @@ def test_so3_log_near_pi(a, gap):
 
 
 @SETTINGS
-@given(a=axes())
-def test_so3_log_at_exactly_pi_is_a_valid_log(a):
-    R = G.so3_exp(a * np.pi)
+@given(a=axes(), exact=st.booleans())
+@example(a=np.array([1.0, 0, 0]), exact=True)
+@example(a=np.array([0, 1.0, 0]), exact=True)
+@example(a=np.array([0, 0, 1.0]), exact=True)
+def test_so3_log_at_exactly_pi_is_a_valid_log(a, exact):
+    # exact: the half-turn 2 a a^T - I, symmetric to the last bit (no sign in the antisymmetric part)
+    R = 2.0 * np.outer(a, a) - np.eye(3) if exact else G.so3_exp(a * np.pi)
     r = G.so3_log(R)
     assert abs(np.linalg.norm(r) - np.pi) < 1e-7
-    _close_rot(G.so3_exp(r), R, 1e-9)
+    _close_rot(G.so3_exp(r), R, 1e-14)
     assert min(np.linalg.norm(r - a * np.pi), np.linalg.norm(r + a * np.pi)) < 1e-6
 
 
