@@ -8,8 +8,6 @@ the controller knows only the calibration's estimates: q_hat is retargeted to th
 """
 from __future__ import annotations
 
-import json
-import sys
 import time
 from types import SimpleNamespace
 
@@ -232,15 +230,3 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
 
 
 SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error"), ("regressor", "placement", "calibration"), run_replay)
-
-
-if __name__ == "__main__":  # python -m lfd.stages.replay RUN_DIR [n_robots] [n_trials] [sigma_deg]
-    registry.discover([])
-    args = sys.argv[1:]
-    if not args:
-        sys.exit("usage: python -m lfd.stages.replay RUN_DIR [n_robots=10] [n_trials=12] [sigma_deg=0.5]")
-    n_rob = int(args[1]) if len(args) > 1 else 10
-    res = robots_study(args[0], range(n_rob), int(args[2]) if len(args) > 2 else 12,
-                       float(args[3]) if len(args) > 3 else 0.5)
-    tot = {m: sum(r[m] for r in res.values()) for m in next(iter(res.values()))}
-    print(json.dumps({"per_robot": res, "total": tot, "trials_per_method": n_rob * (int(args[2]) if len(args) > 2 else 12)}))
