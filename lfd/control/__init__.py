@@ -1,6 +1,7 @@
 """Joint-level controllers for the replay (kind ``controller``) and the torque-limit safety filter.
 
-    from lfd.control import TorqueLimitFilter, JointImpedance, CartesianImpedance
+    from lfd.control import TorqueLimitFilter
+    from lfd.control.controllers import JointImpedance, CartesianImpedance
 
 Controllers compute a desired joint torque from the controller's own view of the robot (measured
 joints, model gravity, model Jacobian); the runner (``lfd.sim.trial``) always passes the result

@@ -2,6 +2,8 @@
 
     dataset.py     xi = [t, p, r, d] in {R}, r = log(R_ref^T R) unwrapped, valid samples only
     align.py       time alignment: none (time-indexed, default) | phase | dtw
+    coverage.py    how many trials observe each reference time; refusing times too few observe
+    checks.py      warnings about the demonstrations (grasps far apart, a gripper never closing, odd durations)
     gmr.py         Mixture, vectorised GMR (Conditioner / condition), GaussianMixtureRegression on
                    plain arrays, sklearn EM on standardised data, bic_scan
     promp.py       ProMP on plain arrays
