@@ -237,8 +237,7 @@ def test_dmp_through_the_regressor_stage(tmp_path, trials):
     from lfd.types import Reference
     from tests.helpers import stage_context
 
-    section = yaml.safe_load((CONF / "dmp.yaml").read_text())
-    section["figures"] = False
+    section = {"name": "dmp", "figures": False}  # the option regressor=dmp: the model's defaults
     ctx = stage_context(tmp_path, regressor=registry.validate_section("regressor", section))
     res = run_regressor(ctx, {"filter": {"trajectories": trials}})
     ref = res.artefacts["reference"]
