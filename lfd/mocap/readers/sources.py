@@ -1,4 +1,4 @@
-"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz (one trial per file)."""
+"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per file or bag)."""
 from __future__ import annotations
 
 import time
@@ -12,9 +12,11 @@ from lfd.mocap.readers.c3d import read_c3d
 from lfd.mocap.readers.common import files_for
 from lfd.mocap.readers.csv_export import read_csv
 from lfd.mocap.readers.npz import read_npz
+from lfd.mocap.readers.rosbag import DISTROS, RosbagReader, bag_folders
 from lfd.registry import Params, register
 from lfd.stage import StageResult
 from lfd.types import MarkerRecording
+from lfd.world.markers import MarkersConfig
 
 
 class FileDemosParams(Params):
@@ -43,6 +45,28 @@ class NpzParams(FileDemosParams):
     path: str = "data/demos/*.npz"
 
 
+class RosbagTopics(Params):
+    markers: str | None = Field(None, description="visualization_msgs/msg/MarkerArray topic (labelled markers); "
+                                "null: rigid-body poses from gripper/receptacle/fingers")
+    gripper: str = Field("/mocap/gripper/pose", description="gripper pose: PoseStamped, TransformStamped or TFMessage")
+    gripper_frame: str = Field("gripper", description="child_frame_id of the gripper (TransformStamped / TFMessage)")
+    receptacle: str = Field("/mocap/receptacle/pose", description="receptacle pose, same types as gripper")
+    receptacle_frame: str = Field("receptacle", description="child_frame_id of the receptacle")
+    fingers: str = Field("/gripper/joint_states", description="sensor_msgs/msg/JointState with the finger distance")
+    finger_joint: str = Field("finger_distance", description="the joint whose position is the finger distance, m")
+    wrench: str | None = Field("/ft_sensor/wrench", description="geometry_msgs/msg/WrenchStamped on {R}; null: no F/T")
+
+
+class RosbagParams(FileDemosParams):
+    path: str = Field("data/bags/*", description="glob of rosbag2 folders (or of a file inside one), one trial per bag")
+    topics: RosbagTopics = Field(default_factory=RosbagTopics, description="which topic carries what")
+    marker_label: Literal["text", "ns", "id", "ns_id"] = Field(
+        "text", description="a MarkerArray marker's label: its text, ns, id, or ns/id")
+    ros_distro: Literal[DISTROS] = Field("humble", description="message types for bags without embedded definitions")
+    wrench_sign: Literal[1, -1] = Field(1, description="-1 if the sensor reports the reaction")
+    tare_s: float = Field(0.0, ge=0, description="subtract the mean wrench of the first seconds (0: off)")
+
+
 class _FileDemos:
     kind = ""
 
@@ -52,8 +76,11 @@ class _FileDemos:
     def read(self, path: Path) -> MarkerRecording:
         raise NotImplementedError
 
+    def inputs(self) -> list[Path]:
+        return files_for(self.params.path, self.kind)
+
     def recordings(self, progress=None) -> list[MarkerRecording]:
-        files = files_for(self.params.path, self.kind)
+        files = self.inputs()
         it = progress(files, desc=f"read {self.kind}") if progress else files
         recs = [check_clock(self.read(f), self.params.duration_s, self.params.rate_hz) for f in it]
         names = [r.trial for r in recs]
@@ -107,3 +134,19 @@ class NpzDemos(_FileDemos):
 
     def read(self, path):
         return read_npz(path)
+
+
+@register("demos", "rosbag", params=RosbagParams)
+class RosbagDemos(_FileDemos):
+    kind = "rosbag"
+    markers = MarkersConfig()  # rigid-body bags: virtual markers at this layout (the run's, see __call__)
+
+    def inputs(self):
+        return bag_folders(self.params.path)
+
+    def read(self, path):
+        return RosbagReader(self.params, self.markers).read(path)
+
+    def __call__(self, ctx):
+        self.markers = getattr(ctx.cfg, "markers", None) or MarkersConfig()
+        return super().__call__(ctx)
