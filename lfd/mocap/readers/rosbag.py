@@ -20,8 +20,8 @@ The F/T sensor is a ``geometry_msgs/msg/WrenchStamped`` topic (``wrench``, optio
 wrench on {R} in {R} after ``wrench_sign`` and ``tare_s`` (as for C3D).
 
 Clocks: every time is the message's ``header.stamp``, never the bag's receive stamp (which adds
-transport latency); ``std_msgs/msg/Float64`` has no header and is refused for the fingers. Times
-are seconds from the first mocap frame's stamp, the same origin for the wrench. ROS is SI (m, s,
+transport latency and reorders messages); samples are sorted by their header stamps.
+``std_msgs/msg/Float64`` has no header and is refused for the fingers. Times are seconds from the first mocap frame's stamp, the same origin for the wrench. ROS is SI (m, s,
 N, N*m): nothing is scaled. The ``frame_id`` of every topic is recorded in ``units_note``; mocap
 topics in different frames are refused. Messages are decoded with the definitions the bag carries,
 else with the ``ros_distro``'s standard types (``rosbags``' own type store, no ROS install).
@@ -156,6 +156,8 @@ class RosbagReader:
         else:
             stamps, labels, Y, frame = self._rigid_bodies(bag, notes)
         notes.insert(1, f"mocap frame {frame!r}")
+        order = np.argsort(stamps, kind="stable")  # receive order is transport order, not capture order
+        stamps, Y = stamps[order], Y[order]
         t0 = int(stamps[0])
         t = (stamps - t0) * 1e-9
         check_time(t, bag.path)
@@ -244,6 +246,8 @@ class RosbagReader:
         w = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
                        m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in msgs]) * float(self.p.wrench_sign)
         check_time(t, bag.path)
+        order = np.argsort(t, kind="stable")
+        t, w = t[order], w[order]
         if self.p.tare_s > 0:
             m = (t <= t[0] + self.p.tare_s) & np.isfinite(w).all(1)
             if m.any():
