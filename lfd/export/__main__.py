@@ -1,0 +1,5 @@
+import sys
+
+from lfd.export.cli import main
+
+sys.exit(main())

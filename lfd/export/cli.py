@@ -1,0 +1,44 @@
+"""lfd-export RUN_DIR --format mcap|csv --out PATH: the run's robot plan for a real Kinova Gen3."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from lfd.errors import LfdError
+from lfd.export.plan import load_plan
+from lfd.export.writers import write_csv, write_mcap
+
+WRITERS = {"mcap": write_mcap, "csv": write_csv}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="lfd-export", description=__doc__.splitlines()[0])
+    ap.add_argument("run_dir", type=Path, help="a finished lfd run (with a placement)")
+    ap.add_argument("--format", choices=sorted(WRITERS), required=True,
+                    help="mcap: a rosbag2 folder (mcap storage); csv: one CSV file")
+    ap.add_argument("--out", type=Path, required=True, help="the bag folder or CSV file to write (must not exist)")
+    ap.add_argument("--force", action="store_true", help="replace an earlier lfd-export output at --out")
+    ap.add_argument("--lead-in-s", type=float, default=5.0,
+                    help="time_from_start of the first point: the time to reach it from the arm's pose (s)")
+    a = ap.parse_args(argv)
+    if not a.lead_in_s >= 0:
+        print(f"lfd-export: --lead-in-s {a.lead_in_s}: expected a time >= 0 s", file=sys.stderr)
+        return 2
+    try:
+        plan = load_plan(a.run_dir, a.lead_in_s)
+        out = WRITERS[a.format](plan, a.out, a.force)
+    except LfdError as e:
+        print(f"lfd-export: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"lfd-export: {e.filename or a.out}: {e.strerror or e}", file=sys.stderr)
+        return 1
+    for n in plan.notes:
+        print(f"lfd-export: note: {n}", file=sys.stderr)
+    print(f"{out}: {len(plan.t)} points over {plan.t[-1] - plan.t[0]:.3f} s, joints {', '.join(plan.joint_names)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
