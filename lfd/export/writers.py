@@ -30,14 +30,16 @@ from lfd.errors import InputError
 from lfd.export.plan import RobotPlan
 
 MARK = "lfd-export"
+BAG_KEY = "lfd_export"  # the custom_data key in metadata.yaml
 FORMAT_VERSION = 1
 GRIPPER_JOINT = "robotiq_2f85_position"
 
 
 def _ours(path: Path) -> bool:
     try:
-        if path.is_dir():
-            return f"{MARK}" in (path / "metadata.yaml").read_text(errors="replace")
+        if path.is_dir():  # our bag, holding nothing but what the writer puts there
+            extra = [p.name for p in path.iterdir() if p.name != "metadata.yaml" and p.suffix != ".mcap"]
+            return not extra and f" {BAG_KEY}: " in (path / "metadata.yaml").read_text(errors="replace")
         with open(path, "rb") as f:
             return f.readline().startswith(f"# {MARK}".encode())
     except OSError:
@@ -137,7 +139,7 @@ def write_mcap(plan: RobotPlan, path: Path, force: bool = False) -> Path:
     bag = tmp / path.name
     try:
         with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-            w.set_custom_data("lfd_export", json.dumps(_meta(plan)))
+            w.set_custom_data(BAG_KEY, json.dumps(_meta(plan)))
             for topic, msg in (("/lfd/joint_trajectory", arm), ("/lfd/gripper_trajectory", grip),
                                ("/lfd/impedance_gains", gains), ("/lfd/joint_offsets", offsets)):
                 c = w.add_connection(topic, msg.__msgtype__, typestore=ts)
