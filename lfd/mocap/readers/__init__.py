@@ -4,7 +4,8 @@
     c3d.py          read_c3d (ezc3d in a bounded child)
     csv_export.py   read_csv: OptiTrack Motive exports and plain wide CSV
     npz.py          read_npz
-    sources.py      the registered ``demos`` sources c3d | csv | npz
+    rosbag.py       RosbagReader: ROS 2 bags (rosbag2, sqlite3 or mcap), marker arrays or rigid-body poses
+    sources.py      the registered ``demos`` sources c3d | csv | npz | rosbag
 
 Everything is converted to SI at this boundary (metres, seconds, N, N*m) and what was converted is
 recorded in ``MarkerRecording.units_note``. Missing samples become NaN: empty cells, ``nan``, ``inf``
@@ -43,6 +44,8 @@ CSV (``demos=csv``), two layouts, told apart by the first cell (``format: auto``
     * Plain wide CSV: header ``time,<label>_x,<label>_y,<label>_z,...`` (``t`` also accepted for the
       time column, any order of labels), optional ``Fx,Fy,Fz,Mx,My,Mz`` columns on the same clock;
       empty cells or ``nan`` = missing; z-up; units from ``units`` (default m).
+
+ROS 2 bags (``demos=rosbag``): see the docstring of ``rosbag.py`` and docs/formats.md.
 
 NPZ (``demos=npz``)
     Arrays ``t`` (N,), ``labels`` (M,) str, ``markers`` (N, M, 3), optional ``wrench_t`` (K,),
