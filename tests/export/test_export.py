@@ -144,3 +144,11 @@ def test_defaults_and_notes_without_calibration_or_joint_impedance(tmp_path):
     meta = {ln[2:].split(": ", 1)[0]: json.loads(ln[2:].split(": ", 1)[1]) for ln in out.read_text().splitlines()[1:]
             if ln.startswith("# ")}
     assert meta["joint_offsets"] == [0.0] * 7 and meta["stiffness"] == JointImpedanceParams().stiffness
+
+
+def test_the_stage_configs_it_reads_are_recorded_in_the_manifests():
+    """The export takes the URDF from the placement's config and the gains from the replay's."""
+    from lfd.stages import SPECS
+
+    reads = {s.name: s.reads for s in SPECS}
+    assert "robot" in reads["placement"] and "controller" in reads["replay"]

@@ -16,7 +16,8 @@ LAYERS: dict[int, tuple[str, ...]] = {
     4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
         "lfd.calibration", "lfd.analysis"),
     5: ("lfd.stages",),
-    6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.testing", "lfd.__main__", "lfd.api"),
+    6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.testing", "lfd.__main__", "lfd.api",
+        "lfd.export"),
 }
 
 # Known exceptions: none. A module or an edge added here must say why it cannot follow the plan.
