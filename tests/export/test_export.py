@@ -152,3 +152,13 @@ def test_the_stage_configs_it_reads_are_recorded_in_the_manifests():
 
     reads = {s.name: s.reads for s in SPECS}
     assert "robot" in reads["placement"] and "controller" in reads["replay"]
+
+
+def test_pyproject_declares_the_command_and_rosbags():
+    import importlib
+    import tomllib
+
+    proj = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())["project"]
+    mod, func = proj["scripts"]["lfd-export"].split(":")
+    assert callable(getattr(importlib.import_module(mod), func))
+    assert any(d.startswith("rosbags>=") and "<" in d for d in proj["dependencies"])

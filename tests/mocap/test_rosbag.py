@@ -231,3 +231,18 @@ def test_cli_demos_rosbag_runs_the_filter_and_fails_in_one_line(tmp_path, lfd_cl
     assert r.returncode != 0 and "Traceback" not in r.stderr
     err = [ln for ln in r.stderr.splitlines() if "'/ft_sensor/wrench'" in ln]
     assert len(err) == 1 and "bad/t0" in err[0], r.stderr
+
+
+def test_wrench_sign_and_tare(tmp_path):
+    truth = rigid_bag(tmp_path / "w", "sqlite3", n=200)
+    rec = RosbagReader(params(wrench_sign=-1, tare_s=0.5), MarkersConfig()).read(tmp_path / "w")
+    w = -truth["wrench"]
+    np.testing.assert_allclose(rec.wrench, w - w[:51].mean(0), atol=1e-12)  # 0 .. 0.5 s at 100 Hz: 51 samples
+
+
+def test_missing_wrench_topic_says_how_to_go_without(tmp_path):
+    rigid_bag(tmp_path / "noft", "mcap", n=20, drop="/ft_sensor/wrench")
+    with pytest.raises(InputError, match=r"noft: topic '/ft_sensor/wrench' .* demos.topics.wrench=null"):
+        RosbagReader(params(), MarkersConfig()).read(tmp_path / "noft")
+    rec = RosbagReader(params(topics={"wrench": None}), MarkersConfig()).read(tmp_path / "noft")
+    assert rec.wrench is None and rec.wrench_t is None

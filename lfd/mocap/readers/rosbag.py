@@ -73,7 +73,8 @@ class _Bag:
     def messages(self, topic: str, role: str, allowed: tuple[str, ...]):
         if topic not in self.types:
             have = ", ".join(sorted(self.types)) or "none"
-            raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) not in the bag; its topics: {have}")
+            hint = "; set demos.topics.wrench=null for a bag without F/T data" if role == "wrench" else ""
+            raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) not in the bag; its topics: {have}{hint}")
         msgtype = self.types[topic]
         if msgtype not in allowed:
             raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) is {msgtype}; expected "
