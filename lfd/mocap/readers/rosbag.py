@@ -32,6 +32,7 @@ import glob
 from pathlib import Path
 
 import numpy as np
+
 from lfd.errors import InputError
 from lfd.geometry import interp_se3, quat_to_matrix, transform_points
 from lfd.mocap.readers.common import check_time, clean_coordinates, clean_wrench
@@ -126,10 +127,10 @@ class RosbagReader:
     """Reads one bag into a MarkerRecording with the options of ``RosbagParams``."""
 
     def __init__(self, params, markers: MarkersConfig):
-        self.p = params
-        self.markers = markers
         from rosbags.typesys import Stores, get_typestore  # heavy (~1 s): only when bags are read
 
+        self.p = params
+        self.markers = markers
         self.typestore = get_typestore(getattr(Stores, f"ROS2_{params.ros_distro.upper()}"))
 
     def read(self, path) -> MarkerRecording:
@@ -168,7 +169,7 @@ class RosbagReader:
             wrench_t, wrench, wframe = self._wrench(bag, t0)
             notes.append(f"wrench frame {wframe!r} taken as {{R}}" + (" (sign flipped)" if self.p.wrench_sign < 0 else ""))
             wrench_t, wrench = clean_wrench(wrench_t, wrench, bag.path, notes)
-        notes.append(f"t = 0 at stamp {t0 * 1e-9:.9f} s")
+        notes.append(f"t = 0 at stamp {t0 // 10**9}.{t0 % 10**9:09d} s")
         return MarkerRecording(trial=bag.path.name, t=t, labels=labels, markers=Y, wrench_t=wrench_t, wrench=wrench,
                                source=str(bag.path), units_note="; ".join(notes))
 
