@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from lfd.errors import LfdError
-from lfd.export.plan import load_plan
+from lfd.export.plan import load_plan, resample
 from lfd.export.writers import write_csv, write_mcap
 
 WRITERS = {"mcap": write_mcap, "csv": write_csv}
@@ -21,12 +21,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--force", action="store_true", help="replace an earlier lfd-export output at --out")
     ap.add_argument("--lead-in-s", type=float, default=5.0,
                     help="time_from_start of the first point: the time to reach it from the arm's pose (s)")
+    ap.add_argument("--rate", type=float, default=None,
+                    help="resample to this control rate, Hz (e.g. 1000 for Kortex low-level servoing); "
+                         "default: the placement's own samples")
     a = ap.parse_args(argv)
     if not a.lead_in_s >= 0:
         print(f"lfd-export: --lead-in-s {a.lead_in_s}: expected a time >= 0 s", file=sys.stderr)
         return 2
+    if a.rate is not None and not 0 < a.rate <= 10000:
+        print(f"lfd-export: --rate {a.rate}: expected a rate in (0, 10000] Hz", file=sys.stderr)
+        return 2
     try:
         plan = load_plan(a.run_dir, a.lead_in_s)
+        if a.rate is not None:
+            plan = resample(plan, a.rate)
         out = WRITERS[a.format](plan, a.out, a.force)
     except LfdError as e:
         print(f"lfd-export: {e}", file=sys.stderr)

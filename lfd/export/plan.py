@@ -5,7 +5,8 @@ q_hat(t) at the chosen base minus the calibration's joint offsets (``Calibration
 q_true - q_measured, so the encoders read q_hat - dq when the true joints stand at q_hat). The
 velocities are the placement's qd(t) (offsets are constant). Times start at ``lead_in_s``: the
 first point is where the robot must be at that time, so a trajectory controller has the lead-in to
-move there from wherever the arm stands.
+move there from wherever the arm stands. ``resample`` puts the plan on a fixed control rate (e.g.
+the 1 kHz of Kortex low-level servoing) by linear interpolation, as the replay's control clock does.
 
 Gripper: the reference finger distance d(t) in metres and the Robotiq 2F-85 position command
 1 - d / 0.085 clipped to [0, 1] (0 = open at 85 mm, 1 = closed: the Kortex gripper convention).
@@ -16,7 +17,7 @@ a run replayed with another controller, or not replayed, gets the joint_impedanc
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,18 @@ class RobotPlan:
 def gripper_position(d: np.ndarray) -> np.ndarray:
     """Finger distance (m) -> Robotiq 2F-85 position command 0 (open) .. 1 (closed)."""
     return np.clip(1.0 - np.asarray(d, float) / ROBOTIQ_2F85_STROKE_M, 0.0, 1.0)
+
+
+def resample(plan: RobotPlan, rate_hz: float) -> RobotPlan:
+    """The plan on the clock t0 + k / rate_hz (k = 0 .. up to the last sample), linearly interpolated."""
+    n = int(np.floor((plan.t[-1] - plan.t[0]) * rate_hz + 1e-9)) + 1
+    t = plan.t[0] + np.arange(n) / rate_hz
+
+    def lerp(x):
+        return np.stack([np.interp(t, plan.t, x[:, j]) for j in range(x.shape[1])], 1)
+
+    d = np.interp(t, plan.t, plan.finger_distance)
+    return replace(plan, t=t, q=lerp(plan.q), qd=lerp(plan.qd), finger_distance=d, gripper_position=gripper_position(d))
 
 
 def urdf_joint_names(urdf: str | Path) -> list[str]:

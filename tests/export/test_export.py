@@ -162,3 +162,21 @@ def test_pyproject_declares_the_command_and_rosbags():
     mod, func = proj["scripts"]["lfd-export"].split(":")
     assert callable(getattr(importlib.import_module(mod), func))
     assert any(d.startswith("rosbags>=") and "<" in d for d in proj["dependencies"])
+
+
+def test_resampled_to_1khz_for_low_level_servoing(run, tmp_path):
+    out = tmp_path / "p.csv"
+    r = export(run, "--format", "csv", "--out", out, "--rate", "1000", "--lead-in-s", "0")
+    assert r.returncode == 0, r.stderr
+    lines = out.read_text().splitlines()
+    h = next(i for i, ln in enumerate(lines) if not ln.startswith("#"))
+    data = np.loadtxt(out, delimiter=",", skiprows=h + 1, ndmin=2)
+    p = placement()
+    dq = np.array([0.01, -0.02, 0.03, -0.04, 0.05, -0.06, 0.07])
+    assert len(data) == 3901  # 3.9 s at 1 kHz, both ends included
+    np.testing.assert_allclose(np.diff(data[:, 0]), 1e-3, atol=1e-12)
+    t = p.t - p.t[0]
+    for j in range(7):
+        np.testing.assert_allclose(data[:, 1 + j], np.interp(data[:, 0], t, p.q[:, j] - dq[j]), atol=1e-12)
+    np.testing.assert_allclose(data[::100, 1:8], p.q - dq, atol=1e-12)  # the plan's own samples are kept
+    assert export(run, "--format", "csv", "--out", tmp_path / "q.csv", "--rate", "0").returncode == 2
