@@ -246,3 +246,16 @@ def test_missing_wrench_topic_says_how_to_go_without(tmp_path):
         RosbagReader(params(), MarkersConfig()).read(tmp_path / "noft")
     rec = RosbagReader(params(topics={"wrench": None}), MarkersConfig()).read(tmp_path / "noft")
     assert rec.wrench is None and rec.wrench_t is None
+
+
+@pytest.mark.parametrize("damage", ["metadata", "truncated"])
+def test_damaged_bag_is_one_line(tmp_path, damage):
+    rigid_bag(tmp_path / "bad", "mcap", n=50)
+    if damage == "metadata":
+        (tmp_path / "bad" / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
+    else:
+        f = next((tmp_path / "bad").glob("*.mcap"))
+        f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    with pytest.raises(InputError) as e:
+        RosbagReader(params(), MarkersConfig()).read(tmp_path / "bad")
+    assert str(tmp_path / "bad") in str(e.value) and "\n" not in str(e.value)

@@ -60,6 +60,11 @@ def bag_folders(pattern: str) -> list[Path]:
     return list(found)
 
 
+def _one_line(e: Exception) -> str:
+    """A library's message (YAML errors span several lines) as one line."""
+    return f"{type(e).__name__}: " + " ".join(str(e).split())
+
+
 def _stamp_ns(header) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
@@ -84,7 +89,7 @@ class _Bag:
         try:
             out = [self.reader.deserialize(raw, c.msgtype) for c, _, raw in self.reader.messages(connections=conns)]
         except Exception as e:  # noqa: BLE001 - a corrupt chunk or a wrong definition: one line
-            raise InputError(f"{self.path}: topic {topic!r} unreadable ({type(e).__name__}: {e})") from None
+            raise InputError(f"{self.path}: topic {topic!r} unreadable ({_one_line(e)})") from None
         if not out:
             raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) has no messages; expected "
                              f"a {msgtype} stream")
@@ -141,7 +146,7 @@ class RosbagReader:
             reader = AnyReader([path], default_typestore=self.typestore)
             reader.open()
         except Exception as e:  # noqa: BLE001 - any reader failure is one line naming the bag
-            raise InputError(f"{path}: not a readable rosbag2 folder ({type(e).__name__}: {e})") from None
+            raise InputError(f"{path}: not a readable rosbag2 folder ({_one_line(e)})") from None
         try:
             bag = _Bag(reader, path)
             if reader.message_count == 0:
