@@ -17,7 +17,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.calibration", "lfd.analysis"),
     5: ("lfd.stages",),
     6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.analysis.robots_study", "lfd.testing",
-        "lfd.__main__", "lfd.api"),
+        "lfd.__main__", "lfd.api", "lfd.export"),
 }
 
 # Known exceptions: none. A module or an edge added here must say why it cannot follow the plan.
