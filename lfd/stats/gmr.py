@@ -3,8 +3,9 @@
 Nothing here knows about poses: a :class:`Mixture` is K weighted full-covariance Gaussians over
 D features, :func:`condition` gives, for many query points at once, the conditional mean and the
 *total* conditional covariance of the output features given the input features, and
-:class:`GaussianMixtureRegression` fits ``y(x)`` (e.g. any time-indexed signal: x = t) with
-scikit-learn's EM on standardised features and predicts through :func:`condition`.
+:class:`GaussianMixtureRegression` fits ``y(x)`` (e.g. any time-indexed signal: x = t) by EM on
+standardised features (:mod:`lfd.stats.em`, or scikit-learn's) and predicts through :func:`condition`;
+:func:`leave_one_out` scores EM starts (:class:`Candidate`) on held-out groups (demonstrations).
 
 GMR (Ghahramani & Jordan 1994; Calinon 2007). For component k with blocks I (input), O (output)::
 
@@ -24,6 +25,9 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from threadpoolctl import threadpool_limits
+
+from lfd.stats.em import EMError, fit_em, score_samples
 
 LOG_2PI = float(np.log(2.0 * np.pi))
 
@@ -197,6 +201,7 @@ def condition(mixture: Mixture, x: np.ndarray, in_idx: Sequence[int], out_idx: S
 # ------------------------------------------------------------------------------------------------
 # fitting
 INITS = ("kmeans", "k-means++", "random_from_data", "time")
+EMS = ("numpy", "sklearn")
 
 
 @dataclass
@@ -216,7 +221,7 @@ class Standardiser:
 
 
 def time_binned_init(Z: np.ndarray, K: int, reg_covar: float, col: int = 0):
-    """Initial (weights, means, precisions) from K equal-count bins of column ``col`` (time)."""
+    """Initial (weights, means, covariances) from K equal-count bins of column ``col`` (time)."""
     order = np.argsort(Z[:, col], kind="stable")
     bins = np.array_split(order, K)
     if min(len(b) for b in bins) < 2:
@@ -225,7 +230,17 @@ def time_binned_init(Z: np.ndarray, K: int, reg_covar: float, col: int = 0):
     means = np.stack([Z[b].mean(axis=0) for b in bins])
     covs = np.stack([np.cov(Z[b], rowvar=False).reshape(D, D) + reg_covar * np.eye(D) for b in bins])
     weights = np.array([len(b) for b in bins], dtype=np.float64) / len(Z)
-    return weights, means, np.linalg.inv(covs)
+    return weights, means, covs
+
+
+@dataclass
+class FitInfo:
+    """How EM ended: iterations, whether |change| < tol was reached, the last mean log-likelihood."""
+
+    n_iter: int
+    converged: bool
+    lower_bound: float
+    em: str
 
 
 def fit_mixture(
@@ -239,34 +254,47 @@ def fit_mixture(
     tol: float = 1e-4,
     random_state: int | None = 0,
     time_col: int = 0,
+    em: str = "numpy",
 ):
-    """EM (scikit-learn ``GaussianMixture``, full covariances) on already standardised data Z (N, D).
+    """EM with full covariances on already standardised data Z (N, D): ``em="numpy"``
+    (:mod:`lfd.stats.em`, vectorised) or ``"sklearn"`` (scikit-learn ``GaussianMixture``); both run
+    the same algorithm from the same initialisations.
 
-    Returns (Mixture in Z units, the fitted sklearn estimator). ``init="time"`` starts from K
-    equal-count time bins (deterministic, so ``n_init`` is then ignored).
+    Returns (Mixture in Z units, FitInfo). ``init="time"`` starts from K equal-count time bins
+    (deterministic, so ``n_init`` is then ignored).
     """
-    from sklearn.mixture import GaussianMixture
-
     if init not in INITS:
         raise ValueError(f"init={init!r}; expected one of {', '.join(INITS)}")
+    if em not in EMS:
+        raise ValueError(f"em={em!r}; expected one of {', '.join(EMS)}")
     Z = np.asarray(Z, dtype=np.float64)
     if Z.ndim != 2 or len(Z) < 2 * n_components:
         raise ValueError(f"fit_mixture: data shape {Z.shape}; expected (N, D) with N >= 2 K = {2 * n_components}")
-    kw = dict(n_components=n_components, covariance_type="full", reg_covar=reg_covar, max_iter=max_iter,
-              tol=tol, random_state=random_state)
-    if init == "time":
-        w, m, P = time_binned_init(Z, n_components, reg_covar, time_col)
-        gm = GaussianMixture(**kw, n_init=1, weights_init=w, means_init=m, precisions_init=P)
-    else:
-        gm = GaussianMixture(**kw, n_init=n_init, init_params=init)
+    start = time_binned_init(Z, n_components, reg_covar, time_col) if init == "time" else None
+    if em == "numpy":
+        # these products are small (N x 64 at most): one BLAS thread avoids the threads' start-up and,
+        # on a loaded machine, their contention
+        with threadpool_limits(1, user_api="blas"):
+            res = fit_em(Z, n_components, init=init, n_init=1 if start else n_init, reg_covar=reg_covar,
+                         max_iter=max_iter, tol=tol, random_state=random_state, start=start)
+        return Mixture(res.weights, res.means, res.covariances), FitInfo(res.n_iter, res.converged, res.lower_bound, em)
     import warnings
 
     from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
 
+    kw = dict(n_components=n_components, covariance_type="full", reg_covar=reg_covar, max_iter=max_iter,
+              tol=tol, random_state=random_state)
+    if start is not None:
+        w, m, C = start
+        gm = GaussianMixture(**kw, n_init=1, weights_init=w, means_init=m, precisions_init=np.linalg.inv(C))
+    else:
+        gm = GaussianMixture(**kw, n_init=n_init, init_params=init)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         gm.fit(Z)
-    return Mixture(gm.weights_, gm.means_, gm.covariances_), gm
+    return (Mixture(gm.weights_, gm.means_, gm.covariances_),
+            FitInfo(int(gm.n_iter_), bool(gm.converged_), float(gm.lower_bound_), em))
 
 
 class GaussianMixtureRegression:
@@ -278,26 +306,31 @@ class GaussianMixtureRegression:
     """
 
     def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, n_init: int = 1, init: str = "kmeans",
-                 max_iter: int = 200, tol: float = 1e-4, random_state: int | None = 0, min_scale: float = 1e-6):
+                 max_iter: int = 200, tol: float = 1e-4, random_state: int | None = 0, min_scale: float = 1e-6,
+                 em: str = "numpy"):
         self.n_components, self.reg_covar, self.n_init, self.init = n_components, reg_covar, n_init, init
         self.max_iter, self.tol, self.random_state, self.min_scale = max_iter, tol, random_state, min_scale
+        self.em = em
 
-    def fit(self, x: np.ndarray, y: np.ndarray) -> "GaussianMixtureRegression":
+    @staticmethod
+    def _features(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
         x = x[:, None] if x.ndim == 1 else x
         y = np.asarray(y, dtype=np.float64)
         y = y[:, None] if y.ndim == 1 else y
         if len(x) != len(y):
-            raise ValueError(f"GMR.fit: {len(x)} inputs but {len(y)} outputs")
-        X = np.concatenate([x, y], axis=1)
+            raise ValueError(f"GMR: {len(x)} inputs but {len(y)} outputs")
+        return np.concatenate([x, y], axis=1), x.shape[1]
+
+    def fit(self, x: np.ndarray, y: np.ndarray) -> "GaussianMixtureRegression":
+        X, self.n_in_ = self._features(x, y)
         if not np.all(np.isfinite(X)):
             raise ValueError("GMR.fit: data contain NaN or inf")
-        self.n_in_ = x.shape[1]
         self.scaler_ = Standardiser.fit(X, self.min_scale)
         Z = self.scaler_(X)
-        self.mixture_z_, self.estimator_ = fit_mixture(
+        self.mixture_z_, self.info_ = fit_mixture(
             Z, self.n_components, reg_covar=self.reg_covar, n_init=self.n_init, init=self.init,
-            max_iter=self.max_iter, tol=self.tol, random_state=self.random_state,
+            max_iter=self.max_iter, tol=self.tol, random_state=self.random_state, em=self.em,
         )
         self._cond = Conditioner(self.mixture_z_, range(self.n_in_))
         self._Z = Z  # kept for bic()
@@ -326,9 +359,23 @@ class GaussianMixtureRegression:
         zx = (x - self.scaler_.shift[: self.n_in_]) / self.scaler_.scale[: self.n_in_]
         return self._cond(zx, return_cov=False, return_h=True)[1]
 
+    def log_likelihood(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """log p(x, y) (N,) of samples under the fitted joint density, in the data's own units."""
+        X, _ = self._features(x, y)
+        m = self.mixture_z_
+        return score_samples(self.scaler_(X), m.weights, m.means, m.covariances) - np.sum(np.log(self.scaler_.scale))
+
+    def score(self) -> float:
+        """Mean log-likelihood per sample of the training data, standardised units (sklearn's score)."""
+        m = self.mixture_z_
+        return float(np.mean(score_samples(self._Z, m.weights, m.means, m.covariances)))
+
     def bic(self) -> float:
         """BIC of the fit on its (standardised) training data (lower is better)."""
-        return float(self.estimator_.bic(self._Z))
+        N, D = self._Z.shape
+        K = self.n_components
+        n_params = K - 1 + K * D + K * D * (D + 1) / 2
+        return float(-2.0 * self.score() * N + n_params * np.log(N))
 
 
 def bic_scan(x: np.ndarray, y: np.ndarray, ks: Sequence[int] = (2, 4, 6, 8, 10, 12, 16, 20, 24), **gmr_kw) -> dict:
@@ -340,3 +387,69 @@ def bic_scan(x: np.ndarray, y: np.ndarray, ks: Sequence[int] = (2, 4, 6, 8, 10, 
     ks = [int(k) for k in ks]
     bics = [GaussianMixtureRegression(n_components=k, **gmr_kw).fit(x, y).bic() for k in ks]
     return {"k": ks, "bic": bics, "best": ks[int(np.argmin(bics))]}
+
+
+# ------------------------------------------------------------------------------------------------
+# choosing the initialisation by held-out likelihood
+@dataclass(frozen=True)
+class Candidate:
+    """One EM start: an initialisation method and its random seed (None for the deterministic time bins)."""
+
+    init: str
+    seed: int | None = None
+
+    @property
+    def label(self) -> str:
+        return self.init if self.seed is None else f"{self.init}/{self.seed}"
+
+
+def candidates(inits: Sequence[str], restarts: int, seed: int = 0) -> list[Candidate]:
+    """``time`` once (deterministic), every other init with ``restarts`` seeds seed, seed + 1, ..."""
+    out: list[Candidate] = []
+    for init in dict.fromkeys(inits):
+        if init not in INITS:
+            raise ValueError(f"init={init!r}; expected one of {', '.join(INITS)}")
+        out += [Candidate(init)] if init == "time" else [Candidate(init, seed + j) for j in range(restarts)]
+    return out
+
+
+@dataclass
+class HeldOut:
+    """Leave-one-group-out scores of one candidate: per fold, the held-out mean log-likelihood
+    per sample (data units) and ``error(prediction, held-out outputs)`` (a dict of floats)."""
+
+    candidate: Candidate
+    loglik: list[float]
+    errors: list[dict]
+    failed: str | None = None
+
+    @property
+    def mean_loglik(self) -> float:
+        return float(np.mean(self.loglik)) if self.failed is None else -np.inf
+
+
+def leave_one_out(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], cands: Sequence[Candidate],
+                  error=None, **gmr_kw) -> list[HeldOut]:
+    """For every candidate and every group i: fit on all groups but i, score group i.
+
+    ``error(mean (N_i, Do), y_i (N_i, Do)) -> dict``: an extra held-out error of the GMR mean at the
+    held-out inputs. A candidate whose EM fails on a fold (a singular covariance) scores -inf.
+    """
+    if len(xs) < 2:
+        raise ValueError(f"leave-one-out: {len(xs)} group(s); expected at least 2")
+    out = []
+    for c in cands:
+        res = HeldOut(c, [], [])
+        for i in range(len(xs)):
+            x_tr = np.concatenate([x for j, x in enumerate(xs) if j != i])
+            y_tr = np.concatenate([y for j, y in enumerate(ys) if j != i])
+            try:
+                g = GaussianMixtureRegression(init=c.init, random_state=c.seed, n_init=1, **gmr_kw).fit(x_tr, y_tr)
+            except EMError as e:
+                res.failed = f"fold {i}: {e}"
+                break
+            res.loglik.append(float(np.mean(g.log_likelihood(xs[i], ys[i]))))
+            if error is not None:
+                res.errors.append(error(g.predict(xs[i], return_cov=False), np.asarray(ys[i], np.float64)))
+        out.append(res)
+    return out

@@ -109,6 +109,7 @@ def regress(regressor: DemoRegressor, trajectories: list[PoseTrajectory], seed: 
         },
         "has_wrench": w_mean is not None,
     }
+    summary.update(regressor.fit_report())
     return Regression(ref, gmm, summary, demos, regressor, mean, cov)
 
 

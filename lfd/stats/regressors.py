@@ -5,22 +5,28 @@ chart at R_ref) and answers ``predict(t) -> (mean (T, 7), cov (T, 7, 7))`` of [p
 chart; :mod:`lfd.stats.reference` turns this into a ``Reference``. Shared options (query rate,
 reference rotation, time alignment) are in :class:`CommonParams`.
 
-* ``gmr``: GMM over xi = [t, p, r, d] (scikit-learn EM on standardised features, full
-  covariances), then GMR of [p, r, d] given t (:mod:`lfd.stats.gmr`).
+* ``gmr``: GMM over xi = [t, p, r, d] (EM on standardised features, full covariances; the start
+  chosen by leave-one-demonstration-out held-out likelihood), then GMR of [p, r, d] given t
+  (:mod:`lfd.stats.gmr`, :mod:`lfd.stats.em`).
 * ``baseline``: each trial linearly time-normalised to the common duration, then the time-wise
   mean and the (ddof = 1) covariance across trials, linearly interpolated between grid times.
 * ``promp``: a probabilistic movement primitive (:mod:`lfd.stats.promp`) on the phase t / t_end.
 """
 from __future__ import annotations
 
+import time
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
+from lfd.errors import InputError
+from lfd.geometry import so3_distance, so3_exp
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
-from lfd.stats.gmr import GaussianMixtureRegression
+from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, candidates, leave_one_out
+
+MAX_CANDIDATES = 8  # EM starts compared by held-out likelihood (each: one fit per demonstration)
 
 
 class CommonParams(Params):
@@ -58,17 +64,53 @@ class DemoRegressor:
         """The model's parameters as arrays (the stage's ``gmm`` artefact, plus R_ref)."""
         return {}
 
+    def fit_report(self) -> dict:
+        """Facts about the last fit for the stage's summary (merged into its ``regressor`` section)."""
+        return {}
+
 
 # ------------------------------------------------------------------------------------------------
+GMR_INIT = Literal["kmeans", "k-means++", "random_from_data", "time"]
+
+
 class GMRParams(CommonParams):
     n_components: int = Field(16, ge=1, description="K, the number of Gaussians (the paper: 16)")
     reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    n_init: int = Field(1, ge=1, description="EM restarts (best likelihood kept); ignored for init=time")
-    init: Literal["kmeans", "k-means++", "random_from_data", "time"] = Field(
-        "time", description="EM initialisation; time = K equal-count time bins (deterministic; on the "
-        "synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
+    n_init: int = Field(1, ge=1, description="EM restarts (best likelihood kept); ignored for init=time "
+                        "and when select is on (each candidate is one start)")
+    init: GMR_INIT = Field(
+        "time", description="EM initialisation when select is off; time = K equal-count time bins "
+        "(deterministic; on the synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
     max_iter: int = Field(200, ge=1)
     tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
+    em: Literal["numpy", "sklearn"] = Field(
+        "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture); "
+        "the same algorithm, results equal to ~1e-10")
+    select: bool = Field(
+        True, description="choose the EM start among select_inits x select_restarts by the held-out "
+        "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations")
+    select_inits: list[GMR_INIT] = Field(["time", "kmeans"], min_length=1,
+                                         description="candidate initialisations (time counts once)")
+    select_restarts: int = Field(2, ge=1, description="seeds per random initialisation")
+
+    @field_validator("select_restarts")
+    @classmethod
+    def _bounded(cls, v: int, info):
+        inits = info.data.get("select_inits") or []
+        n = sum(1 if i == "time" else v for i in dict.fromkeys(inits))
+        if n > MAX_CANDIDATES:
+            raise ValueError(f"select_inits {list(dict.fromkeys(inits))} x select_restarts {v} gives {n} candidates; "
+                             f"expected at most {MAX_CANDIDATES} (each costs one EM fit per demonstration)")
+        return v
+
+
+def pose_errors(mean: np.ndarray, y: np.ndarray) -> dict[str, float]:
+    """RMSE of a predicted [p, r, d] (N, 7) against samples y (N, 7) in the same chart: position mm
+    (Euclidean), rotation deg (geodesic angle; the chart centre cancels), finger distance mm."""
+    rms = lambda e: float(np.sqrt(np.mean(e * e)))  # noqa: E731
+    return {"pos_mm": 1e3 * rms(np.linalg.norm(mean[:, :3] - y[:, :3], axis=1)),
+            "rot_deg": float(np.rad2deg(rms(so3_distance(so3_exp(mean[:, 3:6]), so3_exp(y[:, 3:6]))))),
+            "finger_mm": 1e3 * rms(mean[:, 6] - y[:, 6])}
 
 
 @register("regressor", "gmr", params=GMRParams)
@@ -83,27 +125,62 @@ class GMRRegressor(DemoRegressor):
         p = self.params
         xi = demos.xi
         if len(xi) < 2 * p.n_components:
-            from lfd.errors import InputError
-
             raise InputError(f"filter.trajectories: {len(xi)} valid samples in all; expected at least "
                              f"2 * regressor.n_components = {2 * p.n_components}")
         self.R_ref = demos.R_ref
-        self.gmr = GaussianMixtureRegression(
-            n_components=p.n_components, reg_covar=p.reg_covar, n_init=p.n_init, init=p.init,
-            max_iter=p.max_iter, tol=p.tol, random_state=seed,
-        ).fit(xi[:, 0], xi[:, 1:])
+        kw = dict(n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em)
+        init, random_state, n_init = p.init, seed, p.n_init
+        self.selection_: list[HeldOut] | None = None
+        self.select_s_ = 0.0
+        if p.select and len(demos.t) >= 2:
+            smallest = len(xi) - max(len(t) for t in demos.t)
+            if smallest < 2 * p.n_components:
+                raise InputError(f"regressor.select: leaving out one demonstration leaves {smallest} samples; "
+                                 f"expected at least 2 * regressor.n_components = {2 * p.n_components} "
+                                 "(or regressor.select=false)")
+            t0 = time.perf_counter()
+            self.selection_ = leave_one_out(demos.t, demos.y, candidates(p.select_inits, p.select_restarts, seed),
+                                            error=pose_errors, **kw)
+            self.select_s_ = time.perf_counter() - t0
+            best = max(self.selection_, key=lambda h: h.mean_loglik)
+            if best.failed:
+                raise InputError(f"regressor.select_inits: EM failed for every candidate ({best.failed}); "
+                                 "expected a larger regressor.reg_covar or fewer regressor.n_components")
+            self.chosen_ = best
+            init, random_state, n_init = best.candidate.init, best.candidate.seed, 1
+        self.gmr = GaussianMixtureRegression(init=init, random_state=random_state, n_init=n_init, **kw).fit(
+            xi[:, 0], xi[:, 1:])
         return self
 
     def predict(self, t: np.ndarray):
         return self.gmr.predict(t)
+
+    def fit_report(self) -> dict:
+        """EM and start-selection facts for the stage's summary."""
+        info = self.gmr.info_
+        out: dict = {"em": info.em, "init": self.gmr.init, "n_iter": info.n_iter, "converged": info.converged,
+                     "train_loglik_z": round(self.gmr.score(), 6)}
+        if self.selection_ is not None:
+            best = self.chosen_
+            n = len(best.errors)
+            out["selection"] = {
+                "by": "held-out log-likelihood per sample, leave one demonstration out (xi units)",
+                "chosen": best.candidate.label, "select_s": round(self.select_s_, 4),
+                "candidates": {h.candidate.label: (round(h.mean_loglik, 4) if h.failed is None else h.failed)
+                               for h in self.selection_},
+            }
+            out["held_out"] = {"loglik_per_sample": round(best.mean_loglik, 4),
+                               **{k: float(np.mean([e[k] for e in best.errors])) for k in best.errors[0]},
+                               "n_folds": n}
+        return out
 
     def model_arrays(self) -> dict[str, np.ndarray]:
         mix = self.gmr.mixture
         return {
             "weights": mix.weights, "means": mix.means, "covariances": mix.covariances,
             "R_ref": self.R_ref, "shift": self.gmr.scaler_.shift, "scale": self.gmr.scaler_.scale,
-            "features": np.array(FEATURES), "converged": np.array(bool(self.gmr.estimator_.converged_)),
-            "n_iter": np.array(int(self.gmr.estimator_.n_iter_)),
+            "features": np.array(FEATURES), "converged": np.array(bool(self.gmr.info_.converged)),
+            "n_iter": np.array(int(self.gmr.info_.n_iter)),
         }
 
     @property
