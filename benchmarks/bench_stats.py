@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/bench_stats.py        # prints the entries
 
 Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.stats.synthetic, the gripper
-pointing down), the same arrays for both sides. Targets (issue 5): fit K = 16 in < 3 s;
+pointing down), the same arrays for both sides. Targets: fit K = 16 >= 10x faster than the peer;
 mean + covariance at 2500 query times in < 20 ms.
 """
 from __future__ import annotations
@@ -31,33 +31,73 @@ def _best(f, repeat: int) -> float:
     return best
 
 
+def _median_interleaved(fs: dict, repeat: int) -> dict:
+    """Median seconds of each callable, calls interleaved (a b a b ...) so both see the same load."""
+    ts = {k: [] for k in fs}
+    for _ in range(repeat):
+        for k, f in fs.items():
+            t0 = time.perf_counter()
+            f()
+            ts[k].append(time.perf_counter() - t0)
+    return {k: float(np.median(v)) for k, v in ts.items()}
+
+
 def bench_gmm_fit() -> list[dict]:
-    """K = 16 on 4 x 2500 samples: ours (scikit-learn EM, standardised, time-binned init, tol 1e-3)
-    vs gmr.GMM.from_samples (its own EM, k-means++ init, 100 iterations max, same standardised data)."""
+    """K = 16 on 4 x 2500 samples: ours (EM on standardised data, time-binned init, tol 1e-3; the
+    vectorised NumPy EM and scikit-learn's) vs gmr.GMM.from_samples (its own EM, k-means++ init,
+    100 iterations max, same standardised data). Medians of interleaved repeats."""
     import gmr
 
     from lfd.stats.gmr import GaussianMixtureRegression, Standardiser
 
     xi, _ = _xi()
-    ours = GaussianMixtureRegression(16, init="time")
-    t_ours = _best(lambda: ours.fit(xi[:, 0], xi[:, 1:]), 3)
-    km = GaussianMixtureRegression(16, init="kmeans")
-    t_km = _best(lambda: km.fit(xi[:, 0], xi[:, 1:]), 3)
+    ours = GaussianMixtureRegression(16, init="time", tol=1e-3)
+    sk = GaussianMixtureRegression(16, init="time", tol=1e-3, em="sklearn")
+    km = GaussianMixtureRegression(16, init="kmeans", tol=1e-3)
     Z = Standardiser.fit(xi)(xi)
     peer = gmr.GMM(16, random_state=0)
-    t_peer = _best(lambda: peer.from_samples(Z, init_params="kmeans++", n_iter=100), 1)
-    ll_ours = float(ours.estimator_.score(ours._Z))
+    t = _median_interleaved({
+        "ours": lambda: ours.fit(xi[:, 0], xi[:, 1:]),
+        "sklearn": lambda: sk.fit(xi[:, 0], xi[:, 1:]),
+        "kmeans": lambda: km.fit(xi[:, 0], xi[:, 1:]),
+        "peer": lambda: peer.from_samples(Z, init_params="kmeans++", n_iter=100),
+    }, 5)
+    ll_ours, ll_sk = ours.score(), sk.score()
     ll_peer = float(np.mean(np.log(np.maximum(peer.to_probability_density(Z), 1e-300))))
+    dmu = float(np.abs(ours.mixture_z_.means - sk.mixture_z_.means).max())
     n = f"{len(xi)} samples x 8 features"
+    peer_name = "gmr 2.0.3 GMM.from_samples"
     return [
-        {"name": "gmm_fit_K16_4x2500", "ours": t_ours, "peer": t_peer, "peer_name": "gmr 2.0.3 GMM.from_samples",
+        {"name": "gmm_fit_K16_4x2500", "ours": t["ours"], "peer": t["peer"], "peer_name": peer_name,
          "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours sklearn EM init=time, {ours.estimator_.n_iter_} iter, mean log-lik {ll_ours:.3f} "
-                  f"(peer {ll_peer:.3f}, standardised units); target < 3 s; best of 3 (peer 1)"},
-        {"name": "gmm_fit_K16_4x2500_kmeans", "ours": t_km, "peer": t_peer, "peer_name": "gmr 2.0.3 GMM.from_samples",
+         "notes": f"{n}; ours NumPy EM init=time, {ours.info_.n_iter} iter, mean log-lik {ll_ours:.6f} "
+                  f"(peer {ll_peer:.3f}, standardised units); target >= 10x; medians of 5 interleaved"},
+        {"name": "gmm_fit_K16_4x2500_sklearn", "ours": t["sklearn"], "peer": t["peer"], "peer_name": peer_name,
          "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours sklearn EM init=kmeans, {km.estimator_.n_iter_} iter; best of 3"},
+         "notes": f"{n}; ours scikit-learn EM init=time (regressor.em=sklearn), {sk.info_.n_iter} iter, "
+                  f"log-lik {ll_sk:.6f} (NumPy EM - sklearn: {ll_ours - ll_sk:+.1e}; max |d mean| {dmu:.1e})"},
+        {"name": "gmm_fit_K16_4x2500_kmeans", "ours": t["kmeans"], "peer": t["peer"], "peer_name": peer_name,
+         "unit": "s", "higher_is_better": False,
+         "notes": f"{n}; ours NumPy EM init=kmeans, {km.info_.n_iter} iter"},
     ]
+
+
+def bench_gmm_select() -> list[dict]:
+    """The regressor's default fit: EM starts {time, kmeans/s, kmeans/s+1} chosen by leave-one-trial-out
+    held-out likelihood (3 candidates x 4 folds) and the refit, against one time-binned fit."""
+    from lfd.stats.dataset import build_demos
+    from lfd.stats.regressors import GMRParams, GMRRegressor
+    from lfd.stats.synthetic import synthetic_trajectories
+
+    demos = build_demos(synthetic_trajectories(4, 2500, rng=0))
+    sel = GMRRegressor(GMRParams(name="gmr"))
+    one = GMRRegressor(GMRParams(name="gmr", select=False))
+    t = _median_interleaved({"sel": lambda: sel.fit(demos, seed=0), "one": lambda: one.fit(demos, seed=0)}, 3)
+    rep = sel.fit_report()
+    return [{"name": "gmm_fit_K16_4x2500_select", "ours": t["sel"], "peer": t["one"],
+             "peer_name": "ours, one time-binned fit (select=false)", "unit": "s", "higher_is_better": False,
+             "notes": f"chosen {rep['selection']['chosen']}; held-out log-lik per sample "
+                      f"{rep['selection']['candidates']}; medians of 3"}]
 
 
 def bench_gmr_predict() -> list[dict]:
@@ -96,6 +136,6 @@ def bench_gmr_predict() -> list[dict]:
 if __name__ == "__main__":
     import json
 
-    for f in (bench_gmm_fit, bench_gmr_predict):
+    for f in (bench_gmm_fit, bench_gmm_select, bench_gmr_predict):
         for e in f():
             print(json.dumps(e))

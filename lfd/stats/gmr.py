@@ -241,6 +241,7 @@ class FitInfo:
     converged: bool
     lower_bound: float
     em: str
+    coarse_iter: int = 0  # iterations of the coarse stage on every ``coarse``-th sample (0: none)
 
 
 def fit_mixture(
@@ -255,13 +256,18 @@ def fit_mixture(
     random_state: int | None = 0,
     time_col: int = 0,
     em: str = "numpy",
+    coarse: int = 1,
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ):
     """EM with full covariances on already standardised data Z (N, D): ``em="numpy"``
     (:mod:`lfd.stats.em`, vectorised) or ``"sklearn"`` (scikit-learn ``GaussianMixture``); both run
     the same algorithm from the same initialisations.
 
     Returns (Mixture in Z units, FitInfo). ``init="time"`` starts from K equal-count time bins
-    (deterministic, so ``n_init`` is then ignored).
+    (deterministic, so ``n_init`` is then ignored). ``coarse`` > 1: EM first runs to convergence on
+    every ``coarse``-th sample (an iteration there costs 1 / coarse), and the full-data EM starts from
+    that result, which needs fewer full iterations. ``start`` = (weights, means, covariances)
+    overrides ``init``.
     """
     if init not in INITS:
         raise ValueError(f"init={init!r}; expected one of {', '.join(INITS)}")
@@ -270,14 +276,21 @@ def fit_mixture(
     Z = np.asarray(Z, dtype=np.float64)
     if Z.ndim != 2 or len(Z) < 2 * n_components:
         raise ValueError(f"fit_mixture: data shape {Z.shape}; expected (N, D) with N >= 2 K = {2 * n_components}")
-    start = time_binned_init(Z, n_components, reg_covar, time_col) if init == "time" else None
+    coarse_iter = 0
+    if start is None and coarse > 1 and len(Z) // coarse >= 2 * n_components:
+        mix, info = fit_mixture(Z[::coarse], n_components, reg_covar=reg_covar, n_init=n_init, init=init,
+                                max_iter=max_iter, tol=tol, random_state=random_state, time_col=time_col, em=em)
+        start, coarse_iter = (mix.weights, mix.means, mix.covariances), info.n_iter
+    if start is None and init == "time":
+        start = time_binned_init(Z, n_components, reg_covar, time_col)
     if em == "numpy":
         # these products are small (N x 64 at most): one BLAS thread avoids the threads' start-up and,
         # on a loaded machine, their contention
         with threadpool_limits(1, user_api="blas"):
             res = fit_em(Z, n_components, init=init, n_init=1 if start else n_init, reg_covar=reg_covar,
                          max_iter=max_iter, tol=tol, random_state=random_state, start=start)
-        return Mixture(res.weights, res.means, res.covariances), FitInfo(res.n_iter, res.converged, res.lower_bound, em)
+        return (Mixture(res.weights, res.means, res.covariances),
+                FitInfo(res.n_iter, res.converged, res.lower_bound, em, coarse_iter))
     import warnings
 
     from sklearn.exceptions import ConvergenceWarning
@@ -294,7 +307,7 @@ def fit_mixture(
         warnings.simplefilter("ignore", ConvergenceWarning)
         gm.fit(Z)
     return (Mixture(gm.weights_, gm.means_, gm.covariances_),
-            FitInfo(int(gm.n_iter_), bool(gm.converged_), float(gm.lower_bound_), em))
+            FitInfo(int(gm.n_iter_), bool(gm.converged_), float(gm.lower_bound_), em, coarse_iter))
 
 
 class GaussianMixtureRegression:
@@ -307,10 +320,10 @@ class GaussianMixtureRegression:
 
     def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, n_init: int = 1, init: str = "kmeans",
                  max_iter: int = 200, tol: float = 1e-4, random_state: int | None = 0, min_scale: float = 1e-6,
-                 em: str = "numpy"):
+                 em: str = "numpy", coarse: int = 1):
         self.n_components, self.reg_covar, self.n_init, self.init = n_components, reg_covar, n_init, init
         self.max_iter, self.tol, self.random_state, self.min_scale = max_iter, tol, random_state, min_scale
-        self.em = em
+        self.em, self.coarse = em, coarse
 
     @staticmethod
     def _features(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -330,7 +343,7 @@ class GaussianMixtureRegression:
         Z = self.scaler_(X)
         self.mixture_z_, self.info_ = fit_mixture(
             Z, self.n_components, reg_covar=self.reg_covar, n_init=self.n_init, init=self.init,
-            max_iter=self.max_iter, tol=self.tol, random_state=self.random_state, em=self.em,
+            max_iter=self.max_iter, tol=self.tol, random_state=self.random_state, em=self.em, coarse=self.coarse,
         )
         self._cond = Conditioner(self.mixture_z_, range(self.n_in_))
         self._Z = Z  # kept for bic()

@@ -86,6 +86,8 @@ class GMRParams(CommonParams):
     em: Literal["numpy", "sklearn"] = Field(
         "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture); "
         "the same algorithm, results equal to ~1e-10")
+    coarse: int = Field(1, ge=1, description="> 1: EM first runs on every coarse-th sample, the full-data "
+                        "EM starts from its result (fewer full iterations; 1 = off)")
     select: bool = Field(
         True, description="choose the EM start among select_inits x select_restarts by the held-out "
         "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations")
@@ -128,7 +130,8 @@ class GMRRegressor(DemoRegressor):
             raise InputError(f"filter.trajectories: {len(xi)} valid samples in all; expected at least "
                              f"2 * regressor.n_components = {2 * p.n_components}")
         self.R_ref = demos.R_ref
-        kw = dict(n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em)
+        kw = dict(n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em,
+                  coarse=p.coarse)
         init, random_state, n_init = p.init, seed, p.n_init
         self.selection_: list[HeldOut] | None = None
         self.select_s_ = 0.0
@@ -158,7 +161,8 @@ class GMRRegressor(DemoRegressor):
     def fit_report(self) -> dict:
         """EM and start-selection facts for the stage's summary."""
         info = self.gmr.info_
-        out: dict = {"em": info.em, "init": self.gmr.init, "n_iter": info.n_iter, "converged": info.converged,
+        out: dict = {"em": info.em, "init": self.gmr.init, "n_iter": info.n_iter, "coarse_iter": info.coarse_iter,
+                     "converged": info.converged,
                      "train_loglik_z": round(self.gmr.score(), 6)}
         if self.selection_ is not None:
             best = self.chosen_
