@@ -54,13 +54,21 @@ def bench_gmm_fit() -> list[dict]:
     ours = GaussianMixtureRegression(16, init="time", tol=1e-3)
     sk = GaussianMixtureRegression(16, init="time", tol=1e-3, em="sklearn")
     km = GaussianMixtureRegression(16, init="kmeans", tol=1e-3)
+    coarse = GaussianMixtureRegression(16, init="time", tol=1e-3, coarse=4)
     Z = Standardiser.fit(xi)(xi)
     peer = gmr.GMM(16, random_state=0)
+
+    def peer_fit():  # a new GMM each time: from_samples on a fitted one continues from its parameters
+        nonlocal peer
+        peer = gmr.GMM(16, random_state=0)
+        peer.from_samples(Z, init_params="kmeans++", n_iter=100)
+
     t = _median_interleaved({
         "ours": lambda: ours.fit(xi[:, 0], xi[:, 1:]),
         "sklearn": lambda: sk.fit(xi[:, 0], xi[:, 1:]),
         "kmeans": lambda: km.fit(xi[:, 0], xi[:, 1:]),
-        "peer": lambda: peer.from_samples(Z, init_params="kmeans++", n_iter=100),
+        "coarse": lambda: coarse.fit(xi[:, 0], xi[:, 1:]),
+        "peer": peer_fit,
     }, 5)
     ll_ours, ll_sk = ours.score(), sk.score()
     ll_peer = float(np.mean(np.log(np.maximum(peer.to_probability_density(Z), 1e-300))))
@@ -79,19 +87,24 @@ def bench_gmm_fit() -> list[dict]:
         {"name": "gmm_fit_K16_4x2500_kmeans", "ours": t["kmeans"], "peer": t["peer"], "peer_name": peer_name,
          "unit": "s", "higher_is_better": False,
          "notes": f"{n}; ours NumPy EM init=kmeans, {km.info_.n_iter} iter"},
+        {"name": "gmm_fit_K16_4x2500_coarse4", "ours": t["coarse"], "peer": t["peer"], "peer_name": peer_name,
+         "unit": "s", "higher_is_better": False,
+         "notes": f"{n}; ours NumPy EM init=time, coarse=4: {coarse.info_.coarse_iter} iter on every 4th sample, "
+                  f"then {coarse.info_.n_iter} on all; log-lik {coarse.score():.6f}"},
     ]
 
 
 def bench_gmm_select() -> list[dict]:
-    """The regressor's default fit: EM starts {time, kmeans/s, kmeans/s+1} chosen by leave-one-trial-out
-    held-out likelihood (3 candidates x 4 folds) and the refit, against one time-binned fit."""
+    """The regressor's default fit: EM starts {time, k-means++/s} chosen by leave-one-trial-out held-out
+    likelihood (2 candidates x 4 folds) and the refit, against one time-binned fit (both coarse=4)."""
+    import lfd.stats.regressors  # noqa: F401  (registers gmr)
+    from lfd import registry
     from lfd.stats.dataset import build_demos
-    from lfd.stats.regressors import GMRParams, GMRRegressor
     from lfd.stats.synthetic import synthetic_trajectories
 
     demos = build_demos(synthetic_trajectories(4, 2500, rng=0))
-    sel = GMRRegressor(GMRParams(name="gmr"))
-    one = GMRRegressor(GMRParams(name="gmr", select=False))
+    sel = registry.build("regressor", {"name": "gmr"})
+    one = registry.build("regressor", {"name": "gmr", "select": False})
     t = _median_interleaved({"sel": lambda: sel.fit(demos, seed=0), "one": lambda: one.fit(demos, seed=0)}, 3)
     rep = sel.fit_report()
     return [{"name": "gmm_fit_K16_4x2500_select", "ours": t["sel"], "peer": t["one"],

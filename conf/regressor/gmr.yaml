@@ -7,10 +7,10 @@ init: time              # time | kmeans | k-means++ | random_from_data (when sel
 max_iter: 200
 tol: 1.0e-3
 em: numpy               # numpy (vectorised) | sklearn (GaussianMixture): the same EM
-coarse: 1               # > 1: EM first on every coarse-th sample, then on all from there
+coarse: 4               # > 1: EM first on every coarse-th sample, then on all from there (1: off)
 select: true            # choose the EM start by leave-one-demonstration-out held-out likelihood
-select_inits: [time, kmeans]   # candidate starts (time once, each other init select_restarts times)
-select_restarts: 2      # seeds per random init; at most 8 candidates in all
+select_inits: [time, k-means++]   # candidate starts (time once, each other init select_restarts times)
+select_restarts: 1      # seeds per random init; at most 8 candidates in all
 rate_hz: 100.0          # query rate of the reference
 reference_rotation: karcher   # chart centre R_ref: karcher | first | identity
 align: none             # none (time-indexed) | phase | dtw
