@@ -124,16 +124,39 @@ def initial_resp(X: np.ndarray, K: int, init: str, random_state: np.random.Rando
         labels = KMeans(n_clusters=K, n_init=1, random_state=random_state).fit(X).labels_
         resp[np.arange(N), labels] = 1.0
     elif init == "k-means++":
-        from sklearn.cluster import kmeans_plusplus
-
-        _, idx = kmeans_plusplus(X, K, random_state=random_state)
-        resp[idx, np.arange(K)] = 1.0
+        resp[kmeans_plusplus(X, K, random_state), np.arange(K)] = 1.0
     elif init == "random_from_data":
         idx = random_state.choice(N, size=K, replace=False)
         resp[idx, np.arange(K)] = 1.0
     else:
         raise ValueError(f"init={init!r}; expected kmeans, k-means++ or random_from_data")
     return resp
+
+
+def kmeans_plusplus(X: np.ndarray, K: int, random_state: np.random.RandomState) -> np.ndarray:
+    """Indices of K seeds by greedy k-means++ (2 + log K local trials per seed), scikit-learn's
+    algorithm and random draws, so a seed gives the same start as ``sklearn.cluster.kmeans_plusplus``
+    (written here because importing scikit-learn costs more than a fit)."""
+    N = len(X)
+    x2 = np.einsum("nd,nd->n", X, X)
+    n_trials = 2 + int(np.log(K))
+
+    def dist2(C):  # squared distances (len(C), N), expanded like scikit-learn's
+        d = x2[None, :] - 2.0 * (C @ X.T) + np.einsum("cd,cd->c", C, C)[:, None]
+        return np.maximum(d, 0.0)
+
+    idx = np.empty(K, dtype=int)
+    idx[0] = random_state.choice(N, p=np.full(N, 1.0 / N))
+    closest = dist2(X[idx[:1]])[0]
+    pot = closest.sum()
+    for c in range(1, K):
+        r = random_state.uniform(size=n_trials) * pot
+        cand = np.minimum(np.searchsorted(np.cumsum(closest), r), N - 1)
+        d = np.minimum(closest, dist2(X[cand]))
+        pots = d.sum(axis=1)
+        best = int(np.argmin(pots))
+        pot, closest, idx[c] = pots[best], d[best], cand[best]
+    return idx
 
 
 def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, *,

@@ -145,3 +145,11 @@ def test_too_many_candidates_refused_in_one_line(lfd_cli, tmp_path):
     assert p.returncode == 2
     err = [ln for ln in p.stderr.strip().splitlines() if ln]
     assert len(err) == 1 and "regressor.select_restarts" in err[0] and "at most 8" in err[0], p.stderr
+
+
+def test_kmeans_plusplus_seeds_equal_sklearns(Z):
+    from sklearn.cluster import kmeans_plusplus
+
+    for seed in range(3):
+        _, ref = kmeans_plusplus(Z, 16, random_state=np.random.RandomState(seed))
+        np.testing.assert_array_equal(em.kmeans_plusplus(Z, 16, np.random.RandomState(seed)), ref)
