@@ -170,7 +170,7 @@ class GMRRegressor(DemoRegressor):
             n = len(best.errors)
             out["selection"] = {
                 "by": "held-out log-likelihood per sample, leave one demonstration out (xi units)",
-                "chosen": best.candidate.label, "select_s": round(self.select_s_, 4),
+                "chosen": best.candidate.label, "seconds": round(self.select_s_, 4),
                 "candidates": {h.candidate.label: (round(h.mean_loglik, 4) if h.failed is None else h.failed)
                                for h in self.selection_},
             }
