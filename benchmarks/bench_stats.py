@@ -3,7 +3,7 @@
     .venv/bin/python -m benchmarks.run -k stats
     .venv/bin/python benchmarks/bench_stats.py        # prints the entries
 
-Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.stats.synthetic, the gripper
+Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.testing.stats, the gripper
 pointing down), the same arrays for both sides. Targets: fit K = 16 >= 10x faster than the peer;
 mean + covariance at 2500 query times in < 20 ms.
 """
@@ -16,7 +16,7 @@ import numpy as np
 
 def _xi():
     from lfd.stats.dataset import build_demos
-    from lfd.stats.synthetic import synthetic_trajectories
+    from lfd.testing.stats import synthetic_trajectories
 
     demos = build_demos(synthetic_trajectories(4, 2500, rng=0))
     return demos.xi, demos.query_times(100.0)[:2500]
@@ -100,7 +100,7 @@ def bench_gmm_select() -> list[dict]:
     import lfd.stats.regressors  # noqa: F401  (registers gmr)
     from lfd import registry
     from lfd.stats.dataset import build_demos
-    from lfd.stats.synthetic import synthetic_trajectories
+    from lfd.testing.stats import synthetic_trajectories
 
     demos = build_demos(synthetic_trajectories(4, 2500, rng=0))
     sel = registry.build("regressor", {"name": "gmr"})

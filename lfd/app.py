@@ -1,7 +1,8 @@
 """The ``lfd`` command: a Hydra app whose task function validates the config and runs the pipeline.
 
-Before Hydra starts, ``main`` discovers plugins (so every registered implementation is a config
-group option, even without a yaml) and composes + validates the requested config itself
+Before Hydra starts, ``main`` discovers plugins and stores every option's config node, generated
+from its pydantic model, in Hydra's ConfigStore (so every registered implementation is a config
+group option with its defaults), then composes + validates the requested config itself
 ("preflight"), so that every config mistake ends in one line and exit code 2 instead of a Hydra
 traceback.  The task function discovers plugins again: Hydra's joblib/submitit workers are fresh
 processes that see only what they import.
@@ -15,33 +16,66 @@ import sys
 from pathlib import Path
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+from pydantic import BaseModel
 
-from lfd import registry
-from lfd.config import validate
+from lfd import config, registry, rundir
 from lfd.errors import ConfigError, LfdError
+from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
+from lfd.stages import NAMES as STAGE_NAMES
 
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
 # elsewhere, e.g. a copy of conf/ beside a non-editable install.
 CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().parent.parent / "conf")
 
 
+# The config nodes generated from the models: the top-level keys, and each plain section's under
+# this option name (``markers: default`` in conf/config.yaml).
+GLOBALS_NODE = "lfd_globals"
+SECTION_OPTION = "default"
+
+
 def discover(plugin_dirs) -> None:
-    from lfd.builtins import BUILTIN_MODULES
-
-    registry.BUILTIN_MODULES[:] = BUILTIN_MODULES
+    """Register the built-ins and plugins, and make each one's config node (run it in every
+    process that composes a config: Hydra's workers see only what they import)."""
     registry.discover(list(plugin_dirs))
+    store_config_nodes()
 
 
-def _store_registered_options() -> None:
-    """Make every registered implementation without a yaml selectable as ``kind=name``."""
+def validate(raw: dict) -> BaseModel:
+    """The composed config (a plain dict) validated for this pipeline's stages."""
+    return config.validate(raw, STAGE_NAMES)
+
+
+def model_defaults(model: type[BaseModel]) -> dict:
+    """A model's defaults as plain config values (fields without a default are left out)."""
+    return model.model_construct().model_dump(mode="json")
+
+
+def global_defaults() -> dict:
+    """The top-level keys (seed, stages, ...) with their defaults."""
+    return {k: v for k, v in model_defaults(config.root_model(STAGE_NAMES)).items() if k in config.GlobalConfig.model_fields}
+
+
+def store_config_nodes() -> None:
+    """Every option's defaults, from its pydantic model, as a node in Hydra's ConfigStore: the
+    models are the one place defaults are written. A yaml in conf/<group>/ takes the place of the
+    generated node, for options whose model cannot give every value (``cost: sum``'s terms)."""
     cs = ConfigStore.instance()
+    cs.store(name=GLOBALS_NODE, node=global_defaults())
     for kind in registry.KINDS:
         for name, entry in registry.entries(kind).items():
             if not (CONF_DIR / kind / f"{name}.yaml").exists():
-                defaults = entry.params.model_construct().model_dump(mode="json")
-                cs.store(group=kind, name=name, node={**defaults, "name": name})
+                cs.store(group=kind, name=name, node=model_defaults(entry.params))
+    for section, model in config.sections().items():
+        if not (CONF_DIR / section / f"{SECTION_OPTION}.yaml").exists():
+            cs.store(group=section, name=SECTION_OPTION, node=model_defaults(model))
 
 
 def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
@@ -55,8 +89,6 @@ def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
 
 def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
     """The concrete override lists a multirun would launch (at most ``limit``), for preflight."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     parsed = OverridesParser.create().parse_overrides(overrides)
     axes = []
     for o in parsed:
@@ -70,13 +102,10 @@ def _expand_sweeps(overrides: list[str], limit: int = 64) -> list[list[str]]:
 
 def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool = False):
     """Hydra's compose API; any composition mistake becomes a one-line ConfigError."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import ConfigCompositionException, MissingConfigException, OverrideParseException
-
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
+        if (key in registry.KINDS or key in config.sections() or (CONF_DIR / key).is_dir()) and value not in ("null", "") and "/" not in key:
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -106,12 +135,15 @@ def compose_checked(overrides: list[str], config_name: str = "config"):
 
 def _unknown_option(group: str, name: str):
     where = f" (plugins searched in: {registry.searched()})" if group in registry.KINDS else ""
+    if group.startswith("hydra/"):  # e.g. hydra/launcher=ray: Hydra's plugins add their own options
+        where = f" (the option of a Hydra plugin exists only once that plugin is installed, e.g. hydra-{name}-launcher)"
     avail = ", ".join(_group_options(group)) or "none"
     raise ConfigError(f"config error: {group}={name}: unknown option; available: {avail}{where}")
 
 
 def _group_options(group: str) -> list[str]:
     names = set(registry.entries(group)) if group in registry.KINDS else set()
+    names |= {SECTION_OPTION} if group in config.sections() else set()
     names |= {p.stem for p in (CONF_DIR / group).glob("*.yaml")} if (CONF_DIR / group).is_dir() else set()
     return sorted(names)
 
@@ -132,23 +164,59 @@ def preflight(argv: list[str]) -> None:
         compose_checked(combo)
 
 
+def _preflight_one_line(argv: list[str]) -> None:
+    """``preflight`` and Hydra's own groups (``hydra/launcher=...``); what Hydra or OmegaConf raise
+    (an unparsable override, an unset ``${oc.env:...}``) becomes a one-line ConfigError."""
+    try:
+        preflight(argv)
+        groups = [a for a in argv if a.startswith("hydra/")]
+        if groups:
+            _compose(groups, hydra_node=True)
+    except OverrideParseException as e:
+        lines = str(e).splitlines()
+        raise ConfigError(f"config error: {': '.join(lines[:2])}; quote a value with brackets, globs or spaces "
+                          f"(e.g. 'key=\"value\"')") from None
+    except (HydraException, OmegaConfBaseException) as e:
+        key = getattr(e, "full_key", None)
+        msg = re.sub(r"^\w+ raised while resolving interpolation: ", "", str(e).splitlines()[0])
+        raise ConfigError(f"config error: {key + ': ' if key else ''}{msg}") from None
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> float | None:
-    from hydra.core.hydra_config import HydraConfig
-
-    from lfd.pipeline import run
-
+    typed = run_dir = None
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
-        run_dir = _run_dir(typed, Path(HydraConfig.get().runtime.output_dir))
-        summary = run(typed, run_dir)
+        job_dir = Path(HydraConfig.get().runtime.output_dir)
+        run_dir = _run_dir(typed, job_dir)
+        with rundir.claim(run_dir, _config_key(typed), job_dir):
+            summary = run(typed, run_dir)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
+    except KeyboardInterrupt:
+        done = rundir.finished_stages(run_dir, _stage_hashes(typed)) if run_dir and typed else []
+        print(f"lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}", file=sys.stderr)
+        sys.exit(130)
+    except OSError as e:
+        line = rundir.os_error_line(e)
+        if line is None:
+            raise
+        print(f"lfd: {line}", file=sys.stderr)
+        sys.exit(2)
     rate = summary.get("replay", {}).get("success_rate")
     return rate  # the multirun sweepers' objective
+
+
+def _stage_hashes(cfg) -> dict[str, str]:
+    return {s: h for s, h in stage_hashes(cfg).items() if s in cfg.stages}
+
+
+def _config_key(cfg) -> str:
+    """The config a run directory's summary.json and report belong to (not where or how it ran)."""
+    return rundir.config_key(_without(cfg.model_dump(mode="json"), (*EXECUTION_ONLY, "run_dir", "resume", "progress")))
 
 
 def _run_dir(cfg, hydra_dir: Path) -> Path:
@@ -156,13 +224,15 @@ def _run_dir(cfg, hydra_dir: Path) -> Path:
     if cfg.run_dir:
         return Path(cfg.run_dir).expanduser()
     if cfg.resume:
-        root = hydra_dir.parent.parent  # outputs/<date>/<time>
-        runs = sorted((p.parent for p in root.glob("*/*/summary.json")), key=lambda p: p.stat().st_mtime)
-        runs += sorted((p.parent for p in root.glob("*/*/artefacts")), key=lambda p: p.stat().st_mtime)
-        earlier = [p for p in runs if p.resolve() != hydra_dir.resolve()]
-        if not earlier:
-            raise ConfigError(f"config error: resume=true: no earlier run under {root}; pass run_dir=PATH")
-        return max(earlier, key=lambda p: p.stat().st_mtime)
+        root = hydra_dir.parent.parent  # the outputs root: Hydra's runs are <root>/<date>/<time>
+        earlier = rundir.latest_run(root, exclude=hydra_dir)
+        if earlier is None:
+            raise ConfigError(f"config error: resume=true: no earlier lfd run under {root}; pass run_dir=PATH")
+        if rundir.finished_with_other_config(earlier, _config_key(cfg), _stage_hashes(cfg)):
+            raise ConfigError(f"config error: resume=true: the latest run {earlier} finished with another config; "
+                              f"its summary and report stay as they are: run without resume=true for a new run, "
+                              f"or pass run_dir={earlier} to reuse its stages and rewrite its report")
+        return earlier
     return hydra_dir
 
 
@@ -174,9 +244,8 @@ def main() -> None:
         sys.exit(2)
     try:
         discover(_plugin_dirs_from_argv(argv))
-        _store_registered_options()
         if not any(a in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c") or a.startswith("--info") for a in argv):
-            preflight(argv)
+            _preflight_one_line(argv)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import Field
 
+from lfd.errors import ConfigError, InputError
+from lfd.geometry.so3 import so3_exp, so3_log
 from lfd.registry import Params, register
 
 
@@ -42,13 +44,13 @@ class PMPParams(Params):
                               description="the cost term alone moves a joint at most this fraction of its limit")
     feedforward: bool = Field(True, description="add J^+ V_ref (reference twist); false = the paper's law")
     project_cost: bool = Field(True, description="project the cost term into the null space of J")
-    converge_s: float = Field(3.0, ge=0, description="initial convergence phase on the first pose, s")
+    converge_s: float = Field(3.0, ge=0, le=60, description="initial convergence phase on the first pose, s")
     converge_dt: float = Field(0.0025, gt=0, le=0.05, description="time step of the convergence phase, s")
     max_dt: float = Field(0.0025, gt=0, le=0.05,
                           description="largest Euler step: substeps = max(substeps, ceil(sample dt / max_dt))")
-    transient_s: float = Field(0.0, ge=0, description="tracking time excluded from error statistics, s")
+    transient_s: float = Field(0.0, ge=0, le=600, description="tracking time excluded from error statistics, s")
     compile: bool = Field(True, description="torch.compile the step (inductor CPU, cached on disk); false = eager")
-    threads: int = Field(1, ge=0, description="torch threads while solving (1 is fastest at B ~ 100 on a "
+    threads: int = Field(1, ge=0, le=256, description="torch threads while solving (1 is fastest at B ~ 100 on a "
                          "shared CPU); 0 = leave torch's setting")
 
 
@@ -83,8 +85,6 @@ def _interp_reference(t, p, R, substeps):
 
     Substep s of interval k starts at t_k + s/n (t_{k+1} - t_k); the last sample is held (twist 0).
     """
-    from lfd.geometry.so3 import so3_exp, so3_log
-
     T = len(t)
     n = substeps
     dt = np.diff(t)
@@ -180,7 +180,7 @@ class StepFunction:
 
 
 def _solve(A, J, unrolled):
-    from lfd.kinematics.fused import spd_solve_logdet
+    from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     return spd_solve_logdet(A, J, unrolled=unrolled)
 
@@ -190,8 +190,6 @@ class PMPSolver:
     def __init__(self, params: PMPParams):
         self.params = params
         if not isinstance(params.gains, (int, float)) and (len(params.gains) != 7 or min(params.gains) <= 0):
-            from lfd.errors import ConfigError
-
             raise ConfigError(f"config error: solver.gains={params.gains}: expected a number or 7 numbers > 0")
         self._steps: dict = {}
 
@@ -213,8 +211,6 @@ class PMPSolver:
         ``k_h_scale`` (B,) multiplies k_h per candidate (0 = the same run without the cost).
         """
         import torch
-
-        from lfd.errors import InputError
 
         P = self.params
         T_R_S = np.asarray(T_R_S, float)

@@ -31,7 +31,7 @@ Implementations:
   as one batch until each has converged (|delta| < 1e-10) or ``iterations`` is reached. Then a
   zero-phase Butterworth smoothing on SO(3) x R^3 (``lfd.mocap.smoothing``): ``smoothing.order``
   1 is the paper's first-order filter; the default is order 2 at 6 Hz: on the synthetic world
-  both are within 0.01 mm / 0.01 deg of each other (sweep in /work/notes/issue-4.md), and the
+  both are within 0.01 mm / 0.01 deg of each other, and the
   flatter pass band of order 2 keeps real motion better (amplitude lost at 1 Hz: 0.08 % against
   2.7 % for order 1).
 * ``kabsch`` -- the closed-form weighted SVD fit per frame (Kabsch/Umeyama), batched; no smoothing.
@@ -45,7 +45,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from lfd.geometry import se3_inv, so3_distance, transform_points
+from lfd.errors import InputError
+from lfd.geometry import interp_se3, se3_inv, so3_distance, transform_points
 from lfd.mocap import faults
 from lfd.mocap.fit import Fit, gauss_newton, kabsch
 from lfd.mocap.gaps import fill_poses, fill_scalar, runs
@@ -56,7 +57,7 @@ from lfd.types import MarkerRecording, PoseTrajectory
 
 
 class FilterParams(Params):
-    max_gap_s: float = Field(0.3, ge=0, description="longest gap filled by SE(3) interpolation, s")
+    max_gap_s: float = Field(0.3, ge=0, le=60, description="longest gap filled by SE(3) interpolation, s (a minute unseen is no occlusion)")
     outlier_mm: float = Field(2.0, gt=0, description="marker residual above which it is an outlier/ghost, mm")
     fix_swaps: bool = Field(True, description="detect and undo swapped gripper-marker labels")
     timestamps: Literal["repair", "refuse"] = Field("repair", description="non-monotonic/duplicated timestamps")
@@ -69,7 +70,7 @@ class FilterParams(Params):
 
 class SmoothingParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-    cutoff_hz: float = Field(6.0, gt=0, description="Butterworth cutoff, Hz (forward-backward: -6 dB here)")
+    cutoff_hz: float = Field(6.0, gt=0, le=1000, description="Butterworth cutoff, Hz (forward-backward: -6 dB here)")
     order: int = Field(2, ge=1, le=8, description="1 = first-order low-pass (the paper)")
 
 
@@ -246,8 +247,6 @@ def _nanpct(x, q) -> float:
 def fit_receptacle(X, Y, w, thr: float, name: str, names) -> tuple[np.ndarray, dict]:
     """{R} in {W} from the receptacle's markers, assumed static: median position of each marker,
     then a robust (swap/outlier-aware) closed-form fit. Reports how much it moved during the trial."""
-    from lfd.errors import InputError
-
     seen = np.isfinite(Y).all(-1)
     with np.errstate(all="ignore"):
         med = np.nanmedian(np.where(seen[..., None], Y, np.nan), axis=0)  # (M, 3)
@@ -276,8 +275,6 @@ def truth_errors(rec: MarkerRecording, traj: PoseTrajectory) -> dict:
     T_true = np.asarray(tr["T_R_G"]) if "T_R_G" in tr else se3_inv(np.asarray(tr["T_W_R"])) @ np.asarray(tr["T_W_G"])
     t_true = np.asarray(tr.get("t", traj.t), float)
     if T_true.shape[0] != traj.t.size or not np.allclose(t_true, traj.t, atol=1e-9):
-        from lfd.geometry import interp_se3
-
         T_true = interp_se3(traj.t, t_true, T_true)
     v = traj.valid
     if not v.any():

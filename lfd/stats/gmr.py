@@ -277,7 +277,7 @@ def fit_mixture(
     if Z.ndim != 2 or len(Z) < 2 * n_components:
         raise ValueError(f"fit_mixture: data shape {Z.shape}; expected (N, D) with N >= 2 K = {2 * n_components}")
     coarse_iter = 0
-    if start is None and coarse > 1 and len(Z) // coarse >= 2 * n_components:
+    if start is None and coarse > 1 and len(Z) // coarse >= (Z.shape[1] + 1) * n_components:
         mix, info = fit_mixture(Z[::coarse], n_components, reg_covar=reg_covar, n_init=n_init, init=init,
                                 max_iter=max_iter, tol=tol, random_state=random_state, time_col=time_col, em=em)
         start, coarse_iter = (mix.weights, mix.means, mix.covariances), info.n_iter

@@ -11,6 +11,8 @@ reference rotation, time alignment) are in :class:`CommonParams`.
 * ``baseline``: each trial linearly time-normalised to the common duration, then the time-wise
   mean and the (ddof = 1) covariance across trials, linearly interpolated between grid times.
 * ``promp``: a probabilistic movement primitive (:mod:`lfd.stats.promp`) on the phase t / t_end.
+* ``dmp``: discrete dynamic movement primitives (:mod:`lfd.stats.dmp`), the quaternion DMP for the
+  rotation; mean start, goal and weights over the trials, covariance over the trials' own rollouts.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from pydantic import Field, field_validator
 
 from lfd.errors import InputError
 from lfd.geometry import so3_distance, so3_exp
+from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
 from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, candidates, leave_one_out
@@ -30,14 +33,18 @@ MAX_CANDIDATES = 8  # EM starts compared by held-out likelihood (each: one fit p
 
 
 class CommonParams(Params):
-    rate_hz: float = Field(100.0, gt=0, description="query rate of the reference over the common duration, Hz")
+    rate_hz: float = Field(100.0, gt=0, le=1000, description="query rate of the reference over the common duration, Hz (at most the 1 kHz control rate)")
     reference_rotation: Literal["karcher", "first", "identity"] = Field(
         "karcher", description="chart centre R_ref of r = log(R_ref^T R)")
     align: Literal["none", "phase", "dtw"] = Field(
         "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw")
-    dtw_max_points: int = Field(400, ge=10, description="DTW subsamples each trial to at most this many points")
+    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points (an n x n cost matrix per pair: 200 MB at 5000)")
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
+    min_trials_observed: int = Field(2, ge=1, le=1000, description="fewest trials that must observe the gripper "
+                                     "at a reference time (capped at the number of trials): one trial alone is no mean")
+    max_unobserved_s: float = Field(0.5, ge=0, le=60, description="longest stretch observed by fewer trials that "
+                                    "the regression bridges, s; longer ones at the start or inside are refused")
 
 
 class DemoRegressor:
@@ -74,14 +81,14 @@ GMR_INIT = Literal["kmeans", "k-means++", "random_from_data", "time"]
 
 
 class GMRParams(CommonParams):
-    n_components: int = Field(16, ge=1, description="K, the number of Gaussians (the paper: 16)")
+    n_components: int = Field(16, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16); also at most samples / 9")
     reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    n_init: int = Field(1, ge=1, description="EM restarts (best likelihood kept); ignored for init=time "
+    n_init: int = Field(1, ge=1, le=100, description="EM restarts (best likelihood kept); ignored for init=time "
                         "and when select is on (each candidate is one start)")
     init: GMR_INIT = Field(
         "time", description="EM initialisation when select is off; time = K equal-count time bins "
         "(deterministic; on the synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
-    max_iter: int = Field(200, ge=1)
+    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
     tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
     em: Literal["numpy", "sklearn"] = Field(
         "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture); "
@@ -127,9 +134,7 @@ class GMRRegressor(DemoRegressor):
     def fit(self, demos: Demos, seed: int = 0) -> "GMRRegressor":
         p = self.params
         xi = demos.xi
-        if len(xi) < 2 * p.n_components:
-            raise InputError(f"filter.trajectories: {len(xi)} valid samples in all; expected at least "
-                             f"2 * regressor.n_components = {2 * p.n_components}")
+        check_samples_per_component(len(xi), p.n_components)
         self.R_ref = demos.R_ref
         kw = dict(n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em,
                   coarse=p.coarse)
@@ -137,11 +142,9 @@ class GMRRegressor(DemoRegressor):
         self.selection_: list[HeldOut] | None = None
         self.select_s_ = 0.0
         if p.select and len(demos.t) >= 2:
-            smallest = len(xi) - max(len(t) for t in demos.t)
-            if smallest < 2 * p.n_components:
-                raise InputError(f"regressor.select: leaving out one demonstration leaves {smallest} samples; "
-                                 f"expected at least 2 * regressor.n_components = {2 * p.n_components} "
-                                 "(or regressor.select=false)")
+            # every fold fits on all demonstrations but one
+            check_samples_per_component(len(xi) - max(len(t) for t in demos.t), p.n_components,
+                                        where="regressor.select: leaving one demonstration out, n_components")
             t0 = time.perf_counter()
             self.selection_ = leave_one_out(demos.t, demos.y, candidates(p.select_inits, p.select_restarts, seed),
                                             error=pose_errors, **kw)
@@ -243,7 +246,7 @@ class BaselineRegressor(DemoRegressor):
 
 # ------------------------------------------------------------------------------------------------
 class ProMPParams(CommonParams):
-    n_basis: int = Field(30, ge=2, description="Gaussian basis functions per dimension")
+    n_basis: int = Field(30, ge=2, le=1000, description="Gaussian basis functions per dimension")
     width: float | None = Field(None, gt=0, description="basis width in phase units (default: centre spacing)")
     ridge: float = Field(1e-8, ge=0, description="ridge on the per-trial weight regression (x samples)")
     prior: float = Field(1e-10, ge=0, description="added to the weight covariance diagonal")
@@ -269,3 +272,56 @@ class ProMPRegressor(DemoRegressor):
         m = self.promp
         return {"mu_w": m.mu_w_, "Sigma_w": m.Sigma_w_, "Sigma_y": m.Sigma_y_, "t_end": np.array(m.t_end_),
                 "R_ref": self.R_ref, "features": np.array(FEATURES)}
+
+
+# ------------------------------------------------------------------------------------------------
+class DMPParams(CommonParams):
+    n_basis: int = Field(50, ge=2, le=1000, description="Gaussian basis functions of the forcing term per dimension")
+    width: float | None = Field(None, gt=0, le=1,
+                                description="basis width in phase units t / tau (default: the centre spacing)")
+    alpha_z: float = Field(25.0, gt=0, le=1000, description="spring-damper gain of the transformation system, 1/tau")
+    beta_z: float | None = Field(None, gt=0, le=1000, description="spring gain; default alpha_z / 4 (critically damped)")
+    x_end: float = Field(0.01, gt=0, lt=1, description="canonical phase left at t = tau (alpha_x = -ln x_end)")
+    scaling: Literal["none", "goal"] = Field(
+        "none", description="forcing amplitude: none, or goal - start (Ijspeert; refused where a dimension "
+        "ends where it starts)")
+    fit: Literal["trajectory", "forcing"] = Field(
+        "trajectory", description="weights by least squares on the trials' samples (trajectory) or on the forcing "
+        "term from their numerical derivatives (forcing, Ijspeert's)")
+    ridge: float = Field(1e-8, ge=0, description="ridge on the weight fit, relative to the mean diagonal of B^T B")
+    hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after tau")
+    steps: int = Field(2500, ge=100, le=200_000,
+                       description="integration steps per tau (exact for a piecewise-linear forcing term)")
+    reg: float = Field(0.0, ge=0, description="added to the covariance diagonal (SI units of [p, r, d])")
+    observation_noise: bool = Field(True, description="add the covariance of the trials' residuals about their rollouts")
+
+
+@register("regressor", "dmp", params=DMPParams)
+class DMPRegressor(DemoRegressor):
+    params: DMPParams
+
+    def __init__(self, params: DMPParams):
+        super().__init__(params)
+        from lfd.stats.dmp import PoseDMP  # scipy.signal: imported when built, not on every start
+
+        self._model = PoseDMP
+
+    def fit(self, demos: Demos, seed: int = 0) -> "DMPRegressor":
+        p = self.params
+        self.R_ref = demos.R_ref
+        self.dmp = self._model(
+            reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z,
+            x_end=p.x_end, width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling, fit=p.fit,
+        ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
+        return self
+
+    def predict(self, t: np.ndarray):
+        return self.dmp.predict(t)
+
+    def model_arrays(self) -> dict[str, np.ndarray]:
+        lin, rot = self.dmp.linear, self.dmp.orientation
+        return {"weights_pd": lin.weights_, "start_pd": lin.starts_, "goal_pd": lin.goals_,
+                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_,
+                "Sigma_y": self.dmp.Sigma_y_, "tau": np.array(lin.tau_), "alpha_z": np.array(lin.alpha_z),
+                "beta_z": np.array(lin.beta_z), "alpha_x": np.array(lin.alpha_x), "R_ref": self.R_ref,
+                "features": np.array(FEATURES)}
