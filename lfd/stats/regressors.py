@@ -180,6 +180,8 @@ class GMRRegressor(DemoRegressor):
             out["held_out"] = {"loglik_per_sample": round(best.mean_loglik, 4),
                                **{k: float(np.mean([e[k] for e in best.errors])) for k in best.errors[0]},
                                "n_folds": n}
+        elif self.params.select:
+            out["selection"] = {"skipped": "one demonstration: none to leave out", "chosen": self.gmr.init}
         return out
 
     def model_arrays(self) -> dict[str, np.ndarray]:

@@ -153,3 +153,11 @@ def test_kmeans_plusplus_seeds_equal_sklearns(Z):
     for seed in range(3):
         _, ref = kmeans_plusplus(Z, 16, random_state=np.random.RandomState(seed))
         np.testing.assert_array_equal(em.kmeans_plusplus(Z, 16, np.random.RandomState(seed)), ref)
+
+
+def test_one_demonstration_skips_selection_and_says_so(trials):
+    from lfd import registry
+    from lfd.stats.reference import regress
+
+    s = regress(registry.build("regressor", {"name": "gmr", "n_components": 8}), trials[:1]).summary
+    assert "held_out" not in s and s["selection"]["chosen"] == "time" and "one demonstration" in s["selection"]["skipped"]
