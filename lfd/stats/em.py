@@ -1,16 +1,19 @@
 """Expectation-maximisation for full-covariance Gaussian mixtures, vectorised in NumPy (float64).
 
 The same algorithm as scikit-learn's ``GaussianMixture(covariance_type="full")`` (the same
-initialisations, the same M-step with ``reg_covar`` added to every covariance diagonal, the same
-stopping rule on the change of the mean log-likelihood), written so that one iteration is a few
-large array operations over all N samples and all K components at once:
+initialisations and random draws, the same M-step with ``reg_covar`` added to every covariance
+diagonal, the same stopping rule on the change of the mean log-likelihood), written so that one
+iteration is a few matrix products over all N samples and all K components at once. With the
+outer products x_n x_n^T computed once per fit as an (N, D^2) array XX:
 
-* E-step: with P_k the upper-triangular precision factor (P_k P_k^T = S_k^-1), the Mahalanobis
-  terms of every sample under every component come from one (N, D) @ (D, K D) product
-  [X P_1 - mu_1 P_1, ..., X P_K - mu_K P_K]; responsibilities by a log-sum-exp over k.
-* M-step: N_k, the means and the K scatter matrices sum_n r_nk x_n x_n^T from two products
-  (R^T X and X^T [r_1 X, ..., r_K X]); S_k = scatter / N_k - mu_k mu_k^T + reg I (the data are
-  standardised, |mu| ~ 1, so the centring costs ~1e-16 relative to reg_covar >= 1e-8).
+* E-step: the K Mahalanobis terms of every sample are x^T A_k x - 2 b_k^T x + c_k (A_k = S_k^-1 from
+  the Cholesky factor, b_k = A_k mu_k, c_k = mu_k^T b_k), i.e. (K, D^2) @ XX^T and (K, D) @ X^T;
+  log-determinants from the Cholesky diagonals; responsibilities by log-sum-exp over k. The
+  expansion is fine on standardised data (|x| ~ 1, precisions <= 1 / reg_covar): on the synthetic
+  task the mean log-likelihood agrees with scikit-learn's to ~1e-12. Scoring
+  (:func:`score_samples`) uses the unexpanded form (X - mu_k) P_k.
+* M-step: N_k, the means and the K scatter matrices are R 1, R X and R XX with R the (K, N)
+  responsibilities; S_k = scatter / N_k - mu_k mu_k^T + reg I.
 * K Choleskys of D x D and their inverses per iteration (batched LAPACK).
 """
 from __future__ import annotations
