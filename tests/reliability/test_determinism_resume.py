@@ -84,7 +84,7 @@ def _run_and_kill(cwd: Path, args: list[str], when: str, delay: float) -> tuple[
 
 
 @pytest.mark.parametrize("when, delay, finished", [
-    ("regressor", 0.3, ["demos", "filter"]),  # killed while the GMM is fitted
+    ("regressor", 0.05, ["demos", "filter"]),  # killed inside the regressor stage (~0.2 s with the NumPy EM)
     ("demos", 0.5, []),  # killed while the synthetic world generates (and caches) the trials
 ])
 def test_killed_run_resumes_to_the_same_result(finished_run, tmp_path, when, delay, finished):
