@@ -142,11 +142,14 @@ def _wait_for(proc: subprocess.Popen, text: str, timeout: float = 120) -> str:
 
 def test_second_lfd_into_a_held_run_dir_is_refused_naming_the_holder(finished_run, tmp_path):
     run_dir = tmp_path / "run"
-    first = subprocess.Popen([LFD, *SMALL, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}"],
+    # the first run holds the folder through placement (seconds; the regressor stage alone is over in
+    # less time than the second lfd takes to start)
+    first = subprocess.Popen([LFD, *SMALL, "stages=[demos,filter,regressor,placement]", f"run_dir={run_dir}",
+                              f"cache_dir={finished_run['cache_dir']}"],
                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:
-        _wait_for(first, "[lfd] regressor    running")
+        _wait_for(first, "[lfd] placement    running")
         r = lfd(tmp_path, *SMALL, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
         one_line(r, f"pid {first.pid}", str(run_dir))
         assert "[lfd]" not in r.stdout
