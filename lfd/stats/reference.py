@@ -112,6 +112,7 @@ def regress(regressor: DemoRegressor, trajectories: list[PoseTrajectory], seed: 
         "has_wrench": w_mean is not None,
         "coverage": coverage,
     }
+    summary.update(getattr(regressor, "fit_report", dict)())  # optional: plugins need not have it
     return Regression(ref, gmm, summary, demos, regressor, mean, cov)
 
 
