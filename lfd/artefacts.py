@@ -50,6 +50,14 @@ TYPE_META: dict[str, dict[str, Any]] = {
 }
 
 
+def _figure_files(png: Path) -> list[Path]:
+    """A listed figure and, when it was written, its vector twin (same stem, ``.pdf``)."""
+    if not png.is_file():
+        return []
+    twin = png.with_suffix(".pdf")
+    return [png] + ([twin] if twin != png and twin.is_file() else [])
+
+
 class ArtefactError(LfdError):
     """A stored artefact that lfd will not read (an unknown type, fields that do not fit)."""
 
@@ -212,9 +220,9 @@ class ArtefactStore:
                 self._save_one(d, name, obj, files, extra)
                 layout[name] = {"list": None}
         for f in figures or []:
-            p = (self.run_dir / f)
-            if p.is_file() and d in p.parents:
-                files[p.relative_to(d).as_posix()] = _sha(p.read_bytes())
+            for p in _figure_files(self.run_dir / f):
+                if d in p.parents:
+                    files[p.relative_to(d).as_posix()] = _sha(p.read_bytes())
         manifest = {
             "format": FORMAT_VERSION, "stage": stage, "config_hash": config_hash, "config": config,
             "summary": summary or {}, "seconds": seconds, "figures": figures or [],
@@ -278,9 +286,9 @@ class ArtefactStore:
         m = self.manifest(stage, config_hash) or {}
         out = []
         for f in m.get("figures", []):
-            src = self.run_dir / f
-            if src.is_file():
+            for i, src in enumerate(_figure_files(self.run_dir / f)):
                 dst = self.run_dir / "figures" / src.name
                 _atomic_write(dst, src.read_bytes())
-                out.append(dst.relative_to(self.run_dir).as_posix())
+                if i == 0:  # the listed figure; its vector twin travels with it
+                    out.append(dst.relative_to(self.run_dir).as_posix())
         return out

@@ -5,8 +5,18 @@ Each job folder of a Hydra multirun (``multirun/<date>/<time>/<n>/``) holds the 
 as its first columns and the chosen metrics after them.  A job that left no summary.json (it
 crashed or was killed) is a row with status "failed"; a summary or overrides file that cannot be
 read stops the command with one line naming the job.  A job folder holding an artefact of a type
-lfd does not read is refused (exit 2).  Writes ``aggregate.csv``, ``aggregate.md``
-and ``aggregate.png`` into DIR (or ``--out``).
+lfd does not read is refused (exit 2).
+
+Seeds are pooled per configuration: a configuration is the swept overrides other than the
+seed-like ones (``seed``, ``robot_error.seed``, ``demos.seed``, ``replay.displacement.seed``, any
+``*.seed``).  Rates (``replay.success_rate``) pool the trials of every job, k of n, with a Wilson
+95% interval; other figures are the mean over jobs with a Student-t 95% interval; each cell says
+its n and each configuration how many of its jobs failed.
+
+Writes into DIR (or ``--out``): ``aggregate.csv`` and ``aggregate.md`` (one row per job),
+``aggregate_pooled.csv`` (one row per configuration and metric) and ``aggregate_pooled.md``
+(one row per configuration), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
+labelled from ``lfd.analysis.units``).
 """
 from __future__ import annotations
 
@@ -17,11 +27,15 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
 import yaml
+from scipy import stats
 
+from lfd.analysis import units
+from lfd.analysis.haptics import wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
-from lfd.plotting import pyplot, save_figure
+from lfd.plotting import CYCLE, GREY, pyplot, save_figure
 
 DEFAULT_METRICS = [
     "replay.success_rate", "replay.ci95", "replay.haptic_mismatch.torque_rmse_Nm.z", "placement.best_score",
@@ -69,7 +83,8 @@ def _summary(job: Path) -> dict | None:
     return s
 
 
-def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict]]:
+def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list[str]]:
+    """(columns, one row per job, the swept overrides) of the multirun below ``root``."""
     def natural(p: Path):  # job folders 0, 1, 2, ..., 10 in numeric order
         return [int(x) if x.isdigit() else x for x in p.relative_to(root).parts]
 
@@ -79,6 +94,8 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict]]:
     jobs = sorted(found, key=natural)
     if not jobs:
         raise LfdError(f"{root}: no summary.json below this folder; expected a multirun directory")
+    # the trials behind a rate, so that pooling can weigh each job by them
+    extra = [units.RATE_TRIALS[m] for m in metrics if m in units.RATE_TRIALS and units.RATE_TRIALS[m] not in metrics]
     rows, swept = [], []
     for job in jobs:
         ArtefactStore(job).check_types()
@@ -95,14 +112,14 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict]]:
         row["status"] = "ok"
         row["seconds"] = round(sum((v.get("seconds") or 0) for v in s.get("stages", {}).values()
                                    if isinstance(v, dict)), 2)
-        for m in metrics:
+        for m in [*metrics, *extra]:
             row[m] = _get(s, m)
         rows.append(row)
     # overrides that take one value in every job are the sweep's setting, not a column
     swept = [k for k in swept if len({str(r.get(k)) for r in rows}) > 1]
-    cols = list(dict.fromkeys(["job", *swept, *metrics, "seconds", "status"]))  # a swept key may also be a metric
+    cols = list(dict.fromkeys(["job", *swept, *metrics, *extra, "seconds", "status"]))  # a swept key may also be a metric
     used = [c for c in cols if any(r.get(c) is not None for r in rows)]
-    return used, rows
+    return used, rows, swept
 
 
 _MD_SPECIAL = re.compile(r"([\\|`*_\[\]<>#])")
@@ -121,8 +138,75 @@ def _cell(v) -> str:
     return "" if v is None else str(v)
 
 
-def write(root: Path, out: Path, cols: list[str], rows: list[dict], metric: str | None) -> list[Path]:
+SEED_KEYS = ("seed", "robot_error.seed", "demos.seed", "replay.displacement.seed")
+
+
+def is_seed(key: str) -> bool:
+    """A seed-like override: repetitions of one configuration, pooled rather than told apart."""
+    return key in SEED_KEYS or key.endswith(".seed")
+
+
+def _number(v) -> float | None:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def t_interval(values: list[float], level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and Student-t interval of ``values``; the interval is NaN with fewer than two values."""
+    x = np.asarray(values, float)
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, float("nan"), float("nan")
+    half = float(stats.t.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return m, m - half, m + half
+
+
+def pool(swept: list[str], rows: list[dict], metrics: list[str]) -> tuple[list[str], list[dict]]:
+    """One record per (configuration, metric): the seed-like overrides are pooled.
+
+    A configuration is the values of the swept overrides other than seeds.  A rate (see
+    ``lfd.analysis.units``) pools the trials of its jobs, k successes of n, with a Wilson 95%
+    interval; any other number is the mean over jobs with a Student-t 95% interval (n = jobs).
+    ``jobs``/``failed`` count every job of the configuration and those that left no summary.
+    """
+    keys = [k for k in swept if not is_seed(k)]
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(tuple(str(r.get(k, "")) for k in keys), []).append(r)
+    out = []
+    for cfg, jobs in groups.items():
+        ok = [r for r in jobs if r.get("status") == "ok"]
+        base = {**dict(zip(keys, cfg)), "jobs": len(jobs), "failed": len(jobs) - len(ok)}
+        for m in [*metrics, "seconds"]:
+            vals = [(r, _number(r.get(m))) for r in ok]
+            vals = [(r, v) for r, v in vals if v is not None]
+            if not vals:
+                continue
+            rec = {**base, "metric": m, "label": units.label(m), "unit": units.unit(m)}
+            trials_key = units.RATE_TRIALS.get(m)
+            trials = [_number(r.get(trials_key)) if trials_key else None for r, _ in vals]
+            if units.is_rate(m) and all(t is not None and t > 0 for t in trials):
+                n = int(sum(trials))
+                k = int(round(sum(v * t for (_, v), t in zip(vals, trials))))
+                lo, hi = wilson_interval(k, n)
+                rec.update(n=n, mean=k / n, ci_lo=lo, ci_hi=hi, interval="Wilson 95%, n = trials")
+            else:
+                mean, lo, hi = t_interval([v for _, v in vals])
+                rec.update(n=len(vals), mean=mean, ci_lo=lo, ci_hi=hi, interval="t 95%, n = jobs")
+            out.append(rec)
+    return keys, out
+
+
+def _ci_text(r: dict) -> str:
+    if np.isnan(r["ci_lo"]):
+        return f"{r['mean']:.4g} (n={r['n']})"
+    return f"{r['mean']:.4g} [{r['ci_lo']:.4g}, {r['ci_hi']:.4g}] (n={r['n']})"
+
+
+def write(root: Path, out: Path, cols: list[str], rows: list[dict], swept: list[str],
+          metric: list[str] | str | None = None, metrics: list[str] | None = None) -> list[Path]:
+    """The tidy per-job table (csv, md), the pooled table (csv, md) and the pooled plot; their paths."""
     out.mkdir(parents=True, exist_ok=True)
+    metrics = [c for c in (metrics or DEFAULT_METRICS) if c in cols]
     with open(out / "aggregate.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
@@ -131,45 +215,107 @@ def write(root: Path, out: Path, cols: list[str], rows: list[dict], metric: str 
     md += ["| " + " | ".join(_md(_cell(r.get(c))) for c in cols) + " |" for r in rows]
     (out / "aggregate.md").write_text("\n".join(md) + "\n")
     written = [out / "aggregate.csv", out / "aggregate.md"]
-    metric = metric or next((c for c in cols if c in DEFAULT_METRICS
-                             and any(isinstance(r.get(c), (int, float)) for r in rows)), None)
-    if metric:
-        plt = pyplot()
 
-        swept = [c for c in cols if c not in DEFAULT_METRICS and c not in ("job", "seconds", "status", metric)]
-        labels = [", ".join(f"{k}={r.get(k)}" for k in swept) or r["job"] for r in rows]
-        vals = [r.get(metric) if isinstance(r.get(metric), (int, float)) else float("nan") for r in rows]
-        fig, ax = plt.subplots(figsize=(max(4, 1.2 * len(rows)), 3.5))
-        yerr = None
-        if metric == "replay.success_rate" and all(isinstance(r.get("replay.ci95"), list) for r in rows):
-            yerr = [[v - r["replay.ci95"][0] for v, r in zip(vals, rows)], [r["replay.ci95"][1] - v for v, r in zip(vals, rows)]]
-        ax.bar(range(len(rows)), vals, yerr=yerr, capsize=4, color="tab:blue")
-        ax.set_xticks(range(len(rows)), labels, rotation=30, ha="right", fontsize=8)
-        ax.set_ylabel(metric)
-        ax.set_title(f"{root.name}: {metric}" + (" (Wilson 95% CI)" if yerr else ""))
-        save_figure(fig, out / "aggregate.png", dpi=120)
-        written.append(out / "aggregate.png")
+    keys, pooled = pool(swept, rows, metrics)
+    pcols = [*keys, "jobs", "failed", "metric", "label", "unit", "n", "mean", "ci_lo", "ci_hi", "interval"]
+    with open(out / "aggregate_pooled.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(pcols)
+        w.writerows([[_cell(r.get(c)) for c in pcols] for r in pooled])
+    (out / "aggregate_pooled.md").write_text(pooled_md(keys, rows, pooled))
+    written += [out / "aggregate_pooled.csv", out / "aggregate_pooled.md"]
+
+    wanted = [metric] if isinstance(metric, str) else list(metric or [])
+    numeric = {r["metric"] for r in pooled}
+    shown = [m for m in wanted if m in numeric] or [m for m in metrics if m in numeric][:6]
+    if shown:
+        written.append(plot_pooled(out / "aggregate.png", root.name, keys, pooled, shown))
     return written
+
+
+def _config_name(keys: list[str], r: dict) -> str:
+    return ", ".join(f"{k}={r[k]}" for k in keys) or "all jobs"
+
+
+def pooled_md(keys: list[str], rows: list[dict], pooled: list[dict]) -> str:
+    """Configurations as rows, one column per metric: mean [95% CI] (n)."""
+    metrics = list(dict.fromkeys(r["metric"] for r in pooled))
+    configs: dict[str, dict] = {}
+    for r in pooled:
+        configs.setdefault(_config_name(keys, r), {"jobs": r["jobs"], "failed": r["failed"]})[r["metric"]] = r
+    for r in rows:  # a configuration whose every job failed has no numbers, but still a row
+        if r.get("status") != "ok":
+            name = _config_name(keys, {k: str(r.get(k, "")) for k in keys})
+            if name not in configs:
+                n = sum(1 for x in rows if _config_name(keys, {k: str(x.get(k, "")) for k in keys}) == name)
+                configs[name] = {"jobs": n, "failed": n}
+    head = ["configuration", "jobs", "failed", *(units.axis_label(m) for m in metrics)]
+    md = ["| " + " | ".join(_md(c) for c in head) + " |", "|" + "---|" * len(head)]
+    for name, c in configs.items():
+        cells = [name, str(c["jobs"]), str(c["failed"]), *(_ci_text(c[m]) if m in c else "" for m in metrics)]
+        md.append("| " + " | ".join(_md(x) for x in cells) + " |")
+    intervals = sorted({r["interval"] for r in pooled})
+    note = ("Mean [95% CI] (n) per configuration; seed-like overrides pooled. Intervals: "
+            + "; ".join(intervals) + "." if intervals else "No job finished.")
+    return "\n".join(md) + "\n\n" + note + "\n"
+
+
+def plot_pooled(path: Path, sweep: str, keys: list[str], pooled: list[dict], shown: list[str]) -> Path:
+    return save_figure(pooled_figure(sweep, keys, pooled, shown), path)
+
+
+def pooled_figure(sweep: str, keys: list[str], pooled: list[dict], shown: list[str]):
+    """One panel per metric: each configuration's mean with its 95% interval, n under the point;
+    titles and axis labels from ``lfd.analysis.units``."""
+    plt = pyplot()
+    names = list(dict.fromkeys(_config_name(keys, r) for r in pooled))
+    ncol = min(3, len(shown))
+    nrow = (len(shown) + ncol - 1) // ncol
+    fig, axs = plt.subplots(nrow, ncol, figsize=(max(3.6, 0.9 * len(names) + 1.6) * ncol, 3.4 * nrow),
+                            squeeze=False, layout="constrained")
+    for ax in axs.flat[len(shown):]:
+        ax.set_visible(False)
+    for ax, m in zip(axs.flat, shown):
+        recs = {_config_name(keys, r): r for r in pooled if r["metric"] == m}
+        xs = [i for i, n in enumerate(names) if n in recs]
+        rs = [recs[names[i]] for i in xs]
+        mean = np.array([r["mean"] for r in rs])
+        lo = np.array([r["ci_lo"] for r in rs])
+        hi = np.array([r["ci_hi"] for r in rs])
+        err = np.nan_to_num(np.stack([mean - lo, hi - mean]), nan=0.0)
+        ax.errorbar(xs, mean, yerr=err, fmt="o", color=CYCLE[0], ecolor=CYCLE[0], capsize=4, ms=5)
+        for x, r in zip(xs, rs):
+            ax.annotate(f"n={r['n']}" + (f", {r['failed']} failed" if r["failed"] else ""), (x, 0), xycoords=("data", "axes fraction"),
+                        xytext=(0, 3), textcoords="offset points", ha="center", fontsize=7, color=GREY)
+        ax.set_xticks(range(len(names)), names, rotation=25 if len(names) > 2 else 0, ha="right" if len(names) > 2 else "center")
+        ax.set_xlim(-0.6, len(names) - 0.4)
+        if units.is_rate(m):
+            ax.set_ylim(-0.05, 1.05)
+        ax.set_ylabel(units.axis_label(m))
+        ax.set_title(units.label(m) + (" (Wilson 95% CI)" if units.is_rate(m) else " (mean, t 95% CI)"))
+    fig.suptitle(f"{sweep}: seeds pooled per configuration")
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-aggregate", description=__doc__.splitlines()[0])
     ap.add_argument("dir", type=Path, help="a multirun directory (or any folder above summary.json files)")
     ap.add_argument("--metrics", nargs="+", default=DEFAULT_METRICS, help="dotted keys of summary.json")
-    ap.add_argument("--plot", default=None, help="metric to plot (default: the first numeric default metric)")
+    ap.add_argument("--plot", nargs="+", default=None,
+                    help="metrics to plot, one panel each (default: the numeric ones of --metrics, at most 6)")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: DIR)")
     a = ap.parse_args(argv)
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
         return 2
     try:
-        cols, rows = collect(a.dir, a.metrics)
+        cols, rows, swept = collect(a.dir, a.metrics)
     except LfdError as e:
         print(f"lfd-aggregate: {e}", file=sys.stderr)
         return 2
-    for p in write(a.dir, a.out or a.dir, cols, rows, a.plot):
+    for p in write(a.dir, a.out or a.dir, cols, rows, swept, a.plot, a.metrics):
         print(p)
-    print((a.out or a.dir).joinpath("aggregate.md").read_text())
+    print((a.out or a.dir).joinpath("aggregate_pooled.md").read_text())
     return 0
 
 

@@ -8,8 +8,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from matplotlib.lines import Line2D
 
-from lfd.plotting import pyplot, save_figure
+from lfd.plotting import FAILURE, SUCCESS, TRUTH, legend_below, pyplot, save_figure
 
 AXES = ("x", "y", "z")
 
@@ -81,28 +82,27 @@ def haptic_mismatch(t_demo, W_demo, t_rep, W_rep, success) -> dict:
 
 
 def plot_wrench_band(path, t_demo, W_mean, W_cov, t_rep, W_rep, success, title: str = "") -> str:
-    """The paper's figure: demonstration mean +- 2 sigma against every replay, coloured by outcome."""
+    """The paper's figure: demonstration mean +- 2 sigma against every replay, coloured by outcome
+    (seated: blue, solid; not seated: vermillion, dashed)."""
     plt = pyplot()
 
     names = ["$F_x$ [N]", "$F_y$ [N]", "$F_z$ [N]", "$M_x$ [N m]", "$M_y$ [N m]", "$M_z$ [N m]"]
-    fig, axs = plt.subplots(2, 3, figsize=(13, 6), sharex=True)
+    fig, axs = plt.subplots(2, 3, figsize=(13, 6.4), sharex=True, layout="constrained")
     sd = None if W_cov is None else np.sqrt(np.clip(np.diagonal(W_cov, axis1=-2, axis2=-1), 0, None))
     success = np.asarray(success, bool)
     for i, ax in enumerate(axs.flat):
         for n in range(len(W_rep)):
-            ax.plot(t_rep, W_rep[n, :, i], lw=0.6, alpha=0.5, color="tab:green" if success[n] else "tab:red")
-        ax.plot(t_demo, W_mean[:, i], color="k", lw=1.5)
+            ok = bool(success[n])
+            ax.plot(t_rep, W_rep[n, :, i], lw=0.7, alpha=0.7, color=SUCCESS if ok else FAILURE, ls="-" if ok else "--")
         if sd is not None:
-            ax.fill_between(t_demo, W_mean[:, i] - 2 * sd[:, i], W_mean[:, i] + 2 * sd[:, i], color="k", alpha=0.15, lw=0)
+            ax.fill_between(t_demo, W_mean[:, i] - 2 * sd[:, i], W_mean[:, i] + 2 * sd[:, i], color=TRUTH, alpha=0.15, lw=0)
+        ax.plot(t_demo, W_mean[:, i], color=TRUTH, lw=1.5)
         ax.set_ylabel(names[i])
     for ax in axs[1]:
         ax.set_xlabel("t [s]")
-    from matplotlib.lines import Line2D
-
-    axs[0, 0].legend(handles=[Line2D([], [], color="k", label="demonstration mean ±2σ"),
-                              Line2D([], [], color="tab:green", label=f"replay success ({success.sum()})"),
-                              Line2D([], [], color="tab:red", label=f"replay failure ({(~success).sum()})")],
-                     fontsize=7, loc="upper left")
+    legend_below(fig, [Line2D([], [], color=TRUTH, label="demonstration mean ±2σ (band)"),
+                       Line2D([], [], color=SUCCESS, label=f"replay seated ({success.sum()})"),
+                       Line2D([], [], color=FAILURE, ls="--", label=f"replay not seated ({(~success).sum()})")], ncol=3)
     fig.suptitle(title or "Wrench on {R}: demonstration vs replays")
-    save_figure(fig, path, dpi=120)
+    save_figure(fig, path)
     return str(path)

@@ -1,10 +1,13 @@
 """The end of a run: the compact table printed to the terminal and the self-contained report.
 
-The report (``report.md`` and ``report.html``) links every figure the stages wrote and embeds the
-exact validated config, so a run directory explains itself.
+The report (``report.md`` and ``report.html``) shows every figure the stages wrote, each with a
+title and caption (``FIGURES``), and the exact validated config, so a run directory explains
+itself.  ``report.html`` is one self-contained file: the PNGs are embedded as data URIs (with alt
+text), and each figure links its PDF twin beside it.
 """
 from __future__ import annotations
 
+import base64
 import html
 import json
 from pathlib import Path
@@ -77,6 +80,59 @@ def format_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+# What each figure shows, for its caption and its alt text: (file stem or stem prefix, title, caption).
+FIGURES: list[tuple[str, str, str]] = [
+    ("demos_scene", "Scene", "Offscreen render of the synthetic task scene: receptacle, box and gripper."),
+    ("demos_trial_", "Synthetic demonstration", "Marker heights in {W}, finger distance against the ground truth, and "
+     "the force and torque on the receptacle {R} over one trial; shaded bands mark alternate task phases."),
+    ("filter_pose_", "Filtered pose", "Filtered gripper position, rotation from the mean rotation and finger distance "
+     "in {R}; ground truth (wide grey) under the estimate; shaded: frames filled over gaps or invalid."),
+    ("filter_residuals", "Pose-fit residuals", "Per trial: RMS residual of the rigid-body marker fit and the number "
+     "of gripper markers used in each frame."),
+    ("filter_gaps", "Gaps per trial", "Frames fitted from markers, frames filled over a gap, and invalid frames, per trial."),
+    ("regressor_dims", "Regression", "Every dimension of the reference over time: demonstrations (grey), the "
+     "regressed mean with its ±2σ band (blue) and, for a GMM, its components as 2σ ellipses (orange outlines)."),
+    ("regressor_wrench", "Demonstration wrench", "Force and torque on {R} of each demonstration on the query "
+     "times, with their mean and ±2σ band."),
+    ("placement_heatmap", "Base placement", "Time-averaged manipulability over the grid of robot base positions in "
+     "{R}, the reasons cells were rejected, the reference path, and the chosen base with its heading."),
+    ("placement_q", "Joint solution", "Joint angles and velocities at the chosen base against their limits (dashed)."),
+    ("placement_manipulability", "Manipulability", "Manipulability along the task at the chosen base, with the "
+     "placement cost and without it."),
+    ("placement_tracking", "Tracking error", "Position error [mm] and rotation error [deg] of the joint solution at "
+     "the chosen base, each against the feasibility bound of the base optimiser (dotted)."),
+    ("replay_displacement", "Replay displacements", "Start offset of the box in each replay trial, seated (blue "
+     "circles) or not (vermillion crosses)."),
+    ("replay_wrench", "Replay wrench", "Wrench on {R} in every replay, by outcome, against the demonstration mean ±2σ."),
+    ("replay_frames", "Replay frames", "Offscreen frames of the first replay trial."),
+]
+
+
+def figure_text(path: str) -> tuple[str, str]:
+    """(title, caption) of a figure file, from ``FIGURES``; an unknown figure is named by its file."""
+    stem = Path(path).stem
+    for prefix, title, caption in FIGURES:
+        if stem == prefix or (prefix.endswith("_") and stem.startswith(prefix)):
+            suffix = stem[len(prefix):].replace("_", " ")
+            return (f"{title}: {suffix}" if suffix else title), caption
+    return stem.replace("_", " "), f"Figure {Path(path).name}."
+
+
+def _data_uri(path: Path) -> str:
+    kind = {".png": "image/png", ".svg": "image/svg+xml", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+    return f"data:{kind.get(path.suffix.lower(), 'image/png')};base64," + base64.b64encode(path.read_bytes()).decode()
+
+
+def _html_figure(run_dir: Path, f: str, n: int) -> str:
+    title, caption = figure_text(f)
+    p = run_dir / f
+    twin = p.with_suffix(".pdf")
+    link = f' <a href="{html.escape(twin.relative_to(run_dir).as_posix())}">PDF</a>' if twin.is_file() else ""
+    return (f'<figure id="fig-{n}"><img src="{_data_uri(p)}" alt="{html.escape(title + ". " + caption)}" '
+            f'data-file="{html.escape(f)}"><figcaption><b>Figure {n}. {html.escape(title)}.</b> '
+            f'{html.escape(caption)} <span class="file">({html.escape(Path(f).name)}{link})</span></figcaption></figure>')
+
+
 def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str], formats=("md", "html")) -> list[Path]:
     run_dir = Path(run_dir)
     table = format_table(summary)
@@ -85,19 +141,22 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
     if "md" in formats:
         md = ["# lfd run report", "", f"Run directory: `{run_dir}`  ", f"Config hash: `{summary.get('config_hash')}`", "",
               "## Results", "", "```", table, "```", ""] + notes_md(summary) + ["## Figures", ""]
-        md += [f"### {Path(f).stem.replace('_', ' ')}\n\n![{Path(f).stem}]({f})\n" for f in figures] or ["(no figures)"]
+        md += [f"### Figure {n}. {figure_text(f)[0]}\n\n![{figure_text(f)[0]}]({f})\n\n{figure_text(f)[1]}\n"
+               for n, f in enumerate(figures, 1)] or ["(no figures)"]
         md += ["", "## Config", "", "```yaml", cfg_yaml.rstrip(), "```", "",
                "## summary.json", "", "```json", json.dumps(summary, indent=1, default=str)[:20000], "```", ""]
         p = run_dir / "report.md"
         p.write_text("\n".join(md))
         out.append(p)
     if "html" in formats:
-        figs = "\n".join(f'<figure><img src="{html.escape(f)}" style="max-width:100%"><figcaption>{html.escape(f)}</figcaption></figure>'
-                         for f in figures) or "<p>(no figures)</p>"
+        # every image is embedded (a data URI): the page is one file that can be mailed or archived
+        figs = "\n".join(_html_figure(run_dir, f, n) for n, f in enumerate(figures, 1)) or "<p>(no figures)</p>"
         notes = "".join(f"<h2>{html.escape(line[3:])}</h2>" if line.startswith("## ") else f"<p>{html.escape(line)}</p>"
                         for line in notes_md(summary) if line)
         page = f"""<!doctype html><html><head><meta charset="utf-8"><title>lfd run report</title>
-<style>body{{font-family:sans-serif;max-width:1100px;margin:auto}} pre{{background:#f4f4f4;padding:8px;overflow:auto}}</style>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 12px}}
+pre{{background:#f4f4f4;padding:8px;overflow:auto}} figure{{margin:24px 0}} img{{max-width:100%;height:auto}}
+figcaption{{font-size:0.9em;color:#333;margin-top:4px}} .file{{color:#666}}</style>
 </head><body><h1>lfd run report</h1><p>Run directory <code>{html.escape(str(run_dir))}</code>, config hash
 <code>{html.escape(str(summary.get('config_hash')))}</code></p>
 <h2>Results</h2><pre>{html.escape(table)}</pre>{notes}<h2>Figures</h2>{figs}

@@ -6,7 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lfd.plotting import pyplot, save_figure
+from matplotlib.patches import Circle, Rectangle
+from matplotlib.transforms import Affine2D
+
+from lfd.plotting import CYCLE, GREY, LIMIT, OKABE_ITO, legend_below, pyplot, save_figure
 
 
 def _plt():
@@ -17,8 +20,6 @@ def heatmap(path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_ra
             title: str = "") -> Path:
     """Scores over the grid (first yaw offset if several: the best over yaws per cell)."""
     plt = _plt()
-    from matplotlib.patches import Circle, Rectangle
-
     n_yaw, ny, nx = shape
     S = np.asarray(grid.score).reshape(n_yaw, ny, nx)
     with np.errstate(all="ignore"):
@@ -32,8 +33,8 @@ def heatmap(path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_ra
     ext = [xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2]
     im = ax.imshow(np.ma.masked_invalid(Sbest), origin="lower", extent=ext, cmap="viridis", aspect="equal")
     fig.colorbar(im, ax=ax, shrink=0.75, label="time-averaged manipulability sqrt(det JJ^T)")
-    marks = {"keep_out": ("x", "tab:red", "keep-out"), "tracking": (".", "0.35", "tracking error / unreachable"),
-             "limits": ("s", "tab:orange", "joint limit hit")}
+    marks = {"keep_out": ("x", OKABE_ITO["vermillion"], "keep-out"), "tracking": (".", GREY, "tracking error / unreachable"),
+             "limits": ("s", OKABE_ITO["orange"], "joint limit hit")}
     for r, (mk, col, lab) in marks.items():
         m = (reasons == r).all(0) if n_yaw > 1 else reasons[0] == r
         if m.any():
@@ -41,32 +42,31 @@ def heatmap(path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_ra
                        facecolors="none" if mk == "s" else None)
     if rounds:
         R = np.concatenate([r.bases for r in rounds])
-        ax.scatter(R[:, 0], R[:, 1], s=5, color="tab:pink", alpha=0.7, label="CMA-ES candidates")
-    ax.plot(ref_p[:, 0], ref_p[:, 1], color="tab:cyan", lw=1.5, label="reference path (x, y)")
+        ax.scatter(R[:, 0], R[:, 1], s=5, color=OKABE_ITO["reddish_purple"], alpha=0.7, label="CMA-ES candidates")
+    ax.plot(ref_p[:, 0], ref_p[:, 1], color=OKABE_ITO["sky_blue"], lw=1.5, label="reference path (x, y)")
     if task is not None:
         outer = task.box_size + 2 * task.clearance + 2 * task.wall_thickness
         ax.add_patch(Rectangle((-outer / 2, -outer / 2), outer, outer, fill=False, ec="k", lw=1.5, label="receptacle {R}"))
         bx, by, byaw = task.box_start
-        from matplotlib.transforms import Affine2D
-
         rect = Rectangle((bx - task.box_size / 2, by - task.box_size / 2), task.box_size, task.box_size, fill=False,
-                         ec="tab:brown", lw=1.5, label="box start")
+                         ec=OKABE_ITO["orange"], lw=1.5, label="box start")
         rect.set_transform(Affine2D().rotate_around(bx, by, byaw) + ax.transData)
         ax.add_patch(rect)
     if keep_out_radius > 0:
-        ax.add_patch(Circle((0, 0), keep_out_radius, fill=False, ls="--", ec="tab:red", lw=0.8))
+        ax.add_patch(Circle((0, 0), keep_out_radius, fill=False, ls="--", ec=OKABE_ITO["vermillion"], lw=0.8))
     if best is not None and np.all(np.isfinite(best)):
-        ax.plot(best[0], best[1], marker="*", ms=16, color="tab:red", mec="k", label="chosen base")
+        ax.plot(best[0], best[1], marker="*", ms=16, color=OKABE_ITO["vermillion"], mec="k", label="chosen base")
         L = 0.15
         ax.annotate("", xy=(best[0] + L * np.cos(best[2]), best[1] + L * np.sin(best[2])), xytext=(best[0], best[1]),
-                    arrowprops=dict(arrowstyle="->", color="tab:red", lw=1.5))
+                    arrowprops=dict(arrowstyle="->", color=OKABE_ITO["vermillion"], lw=1.5))
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_xlabel("base x in {R} [m]")
     ax.set_ylabel("base y in {R} [m]")
     ax.set_title(title or "base placement: time-averaged manipulability")
+    ax.grid(False)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7, framealpha=0.9)
-    save_figure(fig, path, dpi=120)
+    save_figure(fig, path)
     return path
 
 
@@ -76,49 +76,56 @@ def joints(path: Path, t, q, lo, hi, qd=None, qd_max=None) -> Path:
     fig, axs = plt.subplots(n, 2 if qd is not None else 1, figsize=(9, 1.3 * n), sharex=True, squeeze=False)
     for i in range(n):
         ax = axs[i, 0]
-        ax.plot(t, q[:, i], lw=1)
+        ax.plot(t, q[:, i], lw=1, color=CYCLE[0])
         for v in (lo[i], hi[i]):
-            ax.axhline(v, color="tab:red", ls="--", lw=0.8)
+            ax.axhline(v, color=LIMIT, ls="--", lw=0.8)
         span = max(hi[i] - lo[i], 1e-9)
         ax.set_ylim(lo[i] - 0.05 * span, hi[i] + 0.05 * span)
         ax.set_ylabel(f"q{i + 1} [rad]", fontsize=7)
         if qd is not None:
             ax = axs[i, 1]
-            ax.plot(t, qd[:, i], lw=1, color="tab:green")
+            ax.plot(t, qd[:, i], lw=1, color=CYCLE[2])
             for v in (-qd_max[i], qd_max[i]):
-                ax.axhline(v, color="tab:red", ls="--", lw=0.8)
+                ax.axhline(v, color=LIMIT, ls="--", lw=0.8)
             ax.set_ylabel(f"dq{i + 1} [rad/s]", fontsize=7)
     axs[-1, 0].set_xlabel("t [s]")
     if qd is not None:
         axs[-1, 1].set_xlabel("t [s]")
+    axs[0, 0].set_title("joint angle q")
+    if qd is not None:
+        axs[0, 1].set_title("joint velocity dq/dt")
     fig.suptitle("joint solution at the chosen base against the limits (dashed)")
-    save_figure(fig, path, dpi=110)
+    save_figure(fig, path)
     return path
 
 
 def manipulability(path: Path, t, w, w_none=None, label: str = "with cost") -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3))
-    ax.plot(t, w, label=f"{label} (mean {np.mean(w):.4f})")
+    ax.plot(t, w, color=CYCLE[0], label=f"{label} (mean {np.mean(w):.4f})")
     if w_none is not None:
-        ax.plot(t, w_none, label=f"cost = none (mean {np.mean(w_none):.4f})", ls="--")
+        ax.plot(t, w_none, color=CYCLE[1], label=f"cost = none (mean {np.mean(w_none):.4f})", ls="--")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("sqrt(det J J^T)")
+    ax.set_ylabel(r"manipulability $\sqrt{\det J J^T}$")
     ax.set_title("manipulability along the task at the chosen base")
-    ax.legend()
-    save_figure(fig, path, dpi=110)
+    legend_below(ax, ncol=2)
+    save_figure(fig, path)
     return path
 
 
-def tracking(path: Path, t, err_pos, err_rot) -> Path:
+def tracking(path: Path, t, err_pos, err_rot, pos_max_mm: float = 1.0, rot_max_deg: float = 0.5) -> Path:
+    """Position [mm] and rotation [deg] error, each on its own log axis with its feasibility bound
+    (``err_pos_max_mm`` / ``err_rot_max_deg`` of the base optimiser)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
-    ax.semilogy(t, np.maximum(err_pos * 1e3, 1e-9), label="position [mm]")
-    ax.semilogy(t, np.maximum(np.degrees(err_rot), 1e-9), label="rotation [deg]")
-    ax.axhline(1.0, color="tab:red", ls=":", lw=0.8)
-    ax.axhline(0.5, color="tab:red", ls=":", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_title("tracking error at the chosen base")
-    ax.legend()
-    save_figure(fig, path, dpi=110)
+    fig, axs = plt.subplots(2, 1, figsize=(7, 4.6), sharex=True, layout="constrained")
+    for ax, err, lim, name, unit, col in (
+            (axs[0], np.asarray(err_pos) * 1e3, pos_max_mm, "position error", "mm", CYCLE[0]),
+            (axs[1], np.degrees(err_rot), rot_max_deg, "rotation error", "deg", CYCLE[1])):
+        ax.semilogy(t, np.maximum(err, 1e-9), color=col, lw=1.2, label=f"{name} (max {np.max(err):.2g} {unit})")
+        ax.axhline(lim, color=LIMIT, ls=":", lw=1.0, label=f"feasibility bound {lim:g} {unit}")
+        ax.set_ylabel(f"{name} [{unit}]")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    axs[1].set_xlabel("t [s]")
+    fig.suptitle("tracking error of the joint solution at the chosen base")
+    save_figure(fig, path)
     return path

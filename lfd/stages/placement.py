@@ -160,7 +160,8 @@ def make_figures(ctx, placement, extras, reference) -> list[str]:
                                 sol.qd[0], robot.qd_max))
         out.append(plots.manipulability(ctx.figure_path("placement_manipulability.png"), sol.t,
                                         sol.manipulability[0], sol.manipulability[1], label=f"cost = {ctx.cfg.cost.name}"))
-        out.append(plots.tracking(ctx.figure_path("placement_tracking.png"), sol.t, sol.err_pos[0], sol.err_rot[0]))
+        out.append(plots.tracking(ctx.figure_path("placement_tracking.png"), sol.t, sol.err_pos[0], sol.err_rot[0],
+                                  getattr(P, "err_pos_max_mm", 1.0), getattr(P, "err_rot_max_deg", 0.5)))
     return [str(p.relative_to(ctx.run_dir)) for p in out]
 
 

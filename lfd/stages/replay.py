@@ -22,9 +22,9 @@ from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.placement import require_feasible
-from lfd.plotting import pyplot, save_figure
 from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
+from lfd.sim.plots import plot_displacement
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.trial import ReplayPlan, grasp_box_start
@@ -138,23 +138,6 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
     if hm is None:
         summary["haptic_mismatch_note"] = "reference has no wrench statistics (demos without F/T data)"
     return summary, (hm or {})
-
-
-def plot_displacement(path, disp, success) -> str:
-    plt = pyplot()
-
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    c = np.where(success, "tab:green", "tab:red")
-    axs[0].scatter(disp[:, 0] * 1e3, disp[:, 1] * 1e3, c=c, s=30)
-    axs[0].set_xlabel("dx [mm] in {R} (finger-opening axis when the grasp yaw is 0)")
-    axs[0].set_ylabel("dy [mm]")
-    axs[0].set_aspect("equal")
-    axs[0].set_title("box start displacement, green = seated")
-    axs[1].scatter(np.rad2deg(disp[:, 2]), np.hypot(disp[:, 0], disp[:, 1]) * 1e3, c=c, s=30)
-    axs[1].set_xlabel("dyaw [deg]")
-    axs[1].set_ylabel("|dp| [mm]")
-    save_figure(fig, path, dpi=120)
-    return str(path)
 
 
 def run_replay(ctx, inputs) -> StageResult:

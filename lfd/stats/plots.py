@@ -8,7 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lfd.plotting import pyplot, save_figure
+from matplotlib.patches import Polygon
+
+from lfd.plotting import CYCLE, GREY, legend_below, pyplot, save_figure
+
+MEAN = CYCLE[0]       # blue: the regressed mean and its band
+COMPONENT = CYCLE[1]  # orange: GMM components, drawn as outlines so the band and demos stay visible
 
 _DIMS = [("p_x", 1e3, "mm"), ("p_y", 1e3, "mm"), ("p_z", 1e3, "mm"), ("r_x", np.rad2deg(1.0), "deg"),
          ("r_y", np.rad2deg(1.0), "deg"), ("r_z", np.rad2deg(1.0), "deg"), ("d", 1e3, "mm")]
@@ -26,28 +31,25 @@ def plot_regression(path: str | Path, demos, t, mean, cov, mixture=None, title: 
     """demos: lfd.stats.dataset.Demos; mean (T, 7), cov (T, 7, 7) in the R_ref chart;
     mixture: lfd.stats.gmr.Mixture over xi = [t, p, r, d] (or None)."""
     plt = pyplot()
-    from matplotlib.patches import Polygon
-
-    fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True)
+    fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True, layout="constrained")
     sd = np.sqrt(np.maximum(np.diagonal(cov, axis1=1, axis2=2), 0))
     for k, (ax, (lab, s, unit)) in enumerate(zip(axes, _DIMS)):
         for i, (td, yd) in enumerate(zip(demos.t, demos.y)):
-            ax.plot(td, yd[:, k] * s, lw=0.6, color="0.55", alpha=0.8, label="demonstrations" if i == 0 else None)
+            ax.plot(td, yd[:, k] * s, lw=0.6, color=GREY, alpha=0.9, label="demonstrations" if i == 0 else None)
         if mixture is not None:
             for j in range(mixture.n_components):
                 m2 = mixture.means[j, [0, k + 1]] * [1, s]
                 c2 = mixture.covariances[j][np.ix_([0, k + 1], [0, k + 1])] * np.outer([1, s], [1, s])
-                ax.add_patch(Polygon(_ellipse_xy(m2, c2), closed=True, fc="tab:orange", ec="tab:orange",
-                                     alpha=0.18, lw=0.8, label="components (2σ)" if j == 0 else None))
-        ax.fill_between(t, (mean[:, k] - 2 * sd[:, k]) * s, (mean[:, k] + 2 * sd[:, k]) * s, color="tab:blue",
-                        alpha=0.25, lw=0, label="±2σ")
-        ax.plot(t, mean[:, k] * s, color="tab:blue", lw=1.4, label="mean")
-        ax.set_ylabel(f"{lab} [{unit}]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+                ax.add_patch(Polygon(_ellipse_xy(m2, c2), closed=True, fill=False, ec=COMPONENT,
+                                     alpha=0.8, lw=0.7, label="GMM components (2σ)" if j == 0 else None))
+        ax.fill_between(t, (mean[:, k] - 2 * sd[:, k]) * s, (mean[:, k] + 2 * sd[:, k]) * s, color=MEAN,
+                        alpha=0.22, lw=0, label="regressed mean ±2σ")
+        ax.plot(t, mean[:, k] * s, color=MEAN, lw=1.4, label="regressed mean")
+        ax.set_ylabel(f"${lab}$ [{unit}]")
+    legend_below(fig, ncol=4)
     axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(title or "regression: [p, r = log(R_ref^T R), d] in {R}")
-    save_figure(fig, path, dpi=110)
+    fig.suptitle(title or r"regression in {R}: position p, rotation r = log($R_{ref}^T R$), finger distance d")
+    save_figure(fig, path)
     return path
 
 
@@ -55,18 +57,17 @@ def plot_wrench(path: str | Path, t, resampled, w_mean, w_cov, title: str = "") 
     """resampled: (n, T, 6) trials on the query times; w_mean (T, 6), w_cov (T, 6, 6)."""
     plt = pyplot()
 
-    fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True)
+    fig, axes = plt.subplots(6, 1, figsize=(9, 11), sharex=True, layout="constrained")
     sd = np.sqrt(np.maximum(np.diagonal(w_cov, axis1=1, axis2=2), 0))
     for k, (ax, (lab, unit)) in enumerate(zip(axes, _WRENCH)):
         for i in range(len(resampled)):
-            ax.plot(t, resampled[i, :, k], lw=0.5, color="0.55", label="demonstrations" if i == 0 else None)
-        ax.fill_between(t, w_mean[:, k] - 2 * sd[:, k], w_mean[:, k] + 2 * sd[:, k], color="tab:red", alpha=0.25,
-                        lw=0, label="±2σ")
-        ax.plot(t, w_mean[:, k], color="tab:red", lw=1.2, label="mean")
-        ax.set_ylabel(f"{lab} [{unit}]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+            ax.plot(t, resampled[i, :, k], lw=0.5, color=GREY, label="demonstrations" if i == 0 else None)
+        ax.fill_between(t, w_mean[:, k] - 2 * sd[:, k], w_mean[:, k] + 2 * sd[:, k], color=MEAN, alpha=0.22,
+                        lw=0, label="mean ±2σ")
+        ax.plot(t, w_mean[:, k], color=MEAN, lw=1.2, label="mean")
+        ax.set_ylabel(f"${lab}$ [{unit}]")
+    legend_below(fig, ncol=3)
     axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(title or "demonstration wrench on {R}")
-    save_figure(fig, path, dpi=110)
+    fig.suptitle(title or "demonstration wrench on {R}")
+    save_figure(fig, path)
     return path

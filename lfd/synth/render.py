@@ -18,15 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from lfd.plotting import DPI, pyplot, save_figure
+
 log = logging.getLogger("lfd")
 BACKENDS = ("egl", "osmesa")
 
 
 def _render(xml: str, frames: str, out: str, width: int = 640, height: int = 480) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.image as mpimg
     import mujoco
 
     m = mujoco.MjModel.from_xml_path(xml)
@@ -40,7 +38,13 @@ def _render(xml: str, frames: str, out: str, width: int = 640, height: int = 480
         r.update_scene(d, camera="overview")
         imgs.append(r.render().copy())
     r.close()
-    mpimg.imsave(out, np.concatenate(imgs, axis=1))
+    img = np.concatenate(imgs, axis=1)
+    plt = pyplot()
+    fig = plt.figure(figsize=(img.shape[1] / DPI, img.shape[0] / DPI))
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.imshow(img)
+    ax.set_axis_off()
+    save_figure(fig, out)  # one pixel of the render per pixel of the PNG, and its PDF twin
 
 
 def render_frames(xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 120.0) -> str | None:

@@ -2,6 +2,7 @@ import numpy as np
 
 from lfd.analysis.report import AnalysisConfig, format_table
 from lfd.pipeline import run
+from lfd.plotting import pyplot, save_figure
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis
 from tests.foundation.test_pipeline import SPECS, Cfg
@@ -12,16 +13,10 @@ class CfgA(Cfg):
 
 
 def _fig_stage(ctx, inputs):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots()
     ax.plot(np.arange(3))
-    p = ctx.figure_path("line.png")
-    fig.savefig(p)
-    plt.close(fig)
+    p = save_figure(fig, ctx.figure_path("line.png"))
     return StageResult({}, {"n_trials": 3}, [str(p.relative_to(ctx.run_dir))])
 
 
@@ -38,7 +33,9 @@ def test_report_links_every_figure_and_embeds_the_config(tmp_path):
     s = run(cfg, tmp_path, specs=SPECS_A, echo=out.append)
     md = (tmp_path / "report.md").read_text()
     html = (tmp_path / "report.html").read_text()
-    assert "![line](figures/line.png)" in md and 'src="figures/line.png"' in html
+    assert "![line](figures/line.png)" in md and 'data-file="figures/line.png"' in html
+    assert (tmp_path / "figures/line.pdf").is_file(), "the vector twin is published with the PNG"
+    assert '<img src="data:image/png;base64,' in html and 'src="figures' not in html, "the image is embedded"
     assert "seed: 7" in md and "seed: 7" in html
     assert s["analysis"]["figures"] == ["figures/line.png"]
     assert "trials 3" in out[-1] and "run directory" in out[-1], "the final table is printed"
