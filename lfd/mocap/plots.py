@@ -35,7 +35,7 @@ def plot_pose(traj: PoseTrajectory, path: Path, truth: dict | None = None) -> Pa
     for i, c in enumerate("xyz"):
         axs[0].plot(t, traj.p_R_G[:, i] * 1e3, color=CYCLE[i], lw=1.0)
         axs[1].plot(t, r[:, i], color=CYCLE[i], lw=1.0)
-    axs[2].plot(t, traj.d_G * 1e3, color=CYCLE[0], lw=1.0)
+    axs[2].plot(t, traj.d_G * 1e3, color=CYCLE[4], lw=1.0)  # not an x/y/z colour: d is its own quantity
     for ax in axs:
         _shade(ax, t, traj.filled & traj.valid, FILLED)
         _shade(ax, t, ~traj.valid, INVALID)

@@ -120,7 +120,7 @@ def tracking(path: Path, t, err_pos, err_rot, pos_max_mm: float = 1.0, rot_max_d
     fig, axs = plt.subplots(2, 1, figsize=(7, 4.6), sharex=True, layout="constrained")
     for ax, err, lim, name, unit, col in (
             (axs[0], np.asarray(err_pos) * 1e3, pos_max_mm, "position error", "mm", CYCLE[0]),
-            (axs[1], np.degrees(err_rot), rot_max_deg, "rotation error", "deg", CYCLE[1])):
+            (axs[1], np.degrees(err_rot), rot_max_deg, "rotation error", "deg", CYCLE[2])):
         ax.semilogy(t, np.maximum(err, 1e-9), color=col, lw=1.2, label=f"{name} (max {np.max(err):.2g} {unit})")
         ax.axhline(lim, color=LIMIT, ls=":", lw=1.0, label=f"feasibility bound {lim:g} {unit}")
         ax.set_ylabel(f"{name} [{unit}]")
