@@ -1,11 +1,14 @@
 """The whole pipeline through the real ``lfd`` command, in miniature (``+experiment=smoke``)."""
+import csv
 import json
 import re
 import subprocess
 
 import pytest
+from PIL import Image
 
 from tests.conftest import ROOT
+from tests.foundation.browser import images_in_browser, screenshot
 
 pytestmark = pytest.mark.slow
 
@@ -28,7 +31,14 @@ def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_pat
     assert len(figures) >= 8
     md, html = (run / "report.md").read_text(), (run / "report.html").read_text()
     for f in figures:
-        assert f"]({f})" in md and f'src="{f}"' in html, f"{f} is not in the report"
+        assert f"]({f})" in md and f'data-file="{f}"' in html, f"{f} is not in the report"
+        assert (run / f).with_suffix(".pdf").is_file(), f"{f} has no PDF twin"
+        assert min(Image.open(run / f).info["dpi"]) >= 199, f"{f} is below 200 dpi"
+    assert 'src="figures' not in html and html.count('<img src="data:image/png;base64,') == len(figures)
+    images = images_in_browser(run / "report.html")
+    assert len(images) == len(figures) and all(ok and width > 100 and alt for ok, width, alt in images), images
+    shot = screenshot(run / "report.html", tmp_path / "report_screenshot.png")
+    print(f"report screenshot: {shot}")
     assert "replay" in r.stdout and re.search(r"success \d+%", r.stdout), "the final table is printed"
 
 
@@ -42,4 +52,10 @@ def test_small_multirun_and_its_aggregated_table(lfd_cli, tmp_path):
     cal, rate = header.index("calibration"), header.index("replay.success_rate")
     assert sorted(r[cal] for r in rows) == ["joint_offsets", "none"]
     assert all(0.0 <= float(r[rate]) <= 1.0 for r in rows)
-    assert (tmp_path / "sweep/aggregate.png").stat().st_size > 1000
+    assert (tmp_path / "sweep/aggregate.png").stat().st_size > 1000 and (tmp_path / "sweep/aggregate.pdf").is_file()
+    with open(tmp_path / "sweep/aggregate_pooled.csv") as fh:
+        pooled = {(p["calibration"], p["metric"]): p for p in csv.DictReader(fh)}
+    for cal in ("none", "joint_offsets"):  # one job each: the rate's n is that job's 2 replay trials
+        p = pooled[(cal, "replay.success_rate")]
+        assert p["n"] == "2" and p["jobs"] == "1" and p["failed"] == "0" and p["label"] == "success rate"
+        assert float(p["ci_lo"]) <= float(p["mean"]) <= float(p["ci_hi"])
