@@ -35,7 +35,7 @@ from lfd.analysis import units
 from lfd.analysis.haptics import wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
-from lfd.plotting import CYCLE, GREY, pyplot, save_figure
+from lfd.plotting import CYCLE, pyplot, save_figure
 
 DEFAULT_METRICS = [
     "replay.success_rate", "replay.ci95", "replay.haptic_mismatch.torque_rmse_Nm.z", "placement.best_score",
@@ -229,7 +229,8 @@ def write(root: Path, out: Path, cols: list[str], rows: list[dict], swept: list[
     numeric = {r["metric"] for r in pooled}
     shown = [m for m in wanted if m in numeric] or [m for m in metrics if m in numeric][:6]
     if shown:
-        written.append(plot_pooled(out / "aggregate.png", root.name, keys, pooled, shown))
+        sweep = "/".join(root.resolve().parts[-2:])  # multirun/<date>/<time>: the date and time say which
+        written.append(plot_pooled(out / "aggregate.png", sweep, keys, pooled, shown))
     return written
 
 
@@ -265,10 +266,14 @@ def plot_pooled(path: Path, sweep: str, keys: list[str], pooled: list[dict], sho
 
 
 def pooled_figure(sweep: str, keys: list[str], pooled: list[dict], shown: list[str]):
-    """One panel per metric: each configuration's mean with its 95% interval, n under the point;
+    """One panel per metric: each configuration's mean with its 95% interval, n under its tick;
     titles and axis labels from ``lfd.analysis.units``."""
     plt = pyplot()
     names = list(dict.fromkeys(_config_name(keys, r) for r in pooled))
+    # ticks carry the values only (the swept keys are the axis label), one line per key
+    by_name = {_config_name(keys, r): "\n".join(str(r[k]) for k in keys) or "all jobs" for r in pooled}
+    ticks = [by_name[n] for n in names]
+    crowded = sum(len(max(t.split("\n"), key=len)) for t in ticks) > 40
     ncol = min(3, len(shown))
     nrow = (len(shown) + ncol - 1) // ncol
     fig, axs = plt.subplots(nrow, ncol, figsize=(max(3.6, 0.9 * len(names) + 1.6) * ncol, 3.4 * nrow),
@@ -284,16 +289,16 @@ def pooled_figure(sweep: str, keys: list[str], pooled: list[dict], shown: list[s
         hi = np.array([r["ci_hi"] for r in rs])
         err = np.nan_to_num(np.stack([mean - lo, hi - mean]), nan=0.0)
         ax.errorbar(xs, mean, yerr=err, fmt="o", color=CYCLE[0], ecolor=CYCLE[0], capsize=4, ms=5)
-        for x, r in zip(xs, rs):
-            ax.annotate(f"n={r['n']}" + (f", {r['failed']} failed" if r["failed"] else ""), (x, 0), xycoords=("data", "axes fraction"),
-                        xytext=(0, 3), textcoords="offset points", ha="center", fontsize=7, color=GREY)
-        ax.set_xticks(range(len(names)), names, rotation=25 if len(names) > 2 else 0, ha="right" if len(names) > 2 else "center")
+        ns = {x: f"n={r['n']}" + (f", {r['failed']} failed" if r["failed"] else "") for x, r in zip(xs, rs)}
+        labels = [f"{tick}\n({ns[i]})" if i in ns else tick for i, tick in enumerate(ticks)]
+        ax.set_xticks(range(len(names)), labels, rotation=30 if crowded else 0, ha="right" if crowded else "center")
+        ax.set_xlabel(" / ".join(keys) if keys else "")
         ax.set_xlim(-0.6, len(names) - 0.4)
         if units.is_rate(m):
             ax.set_ylim(-0.05, 1.05)
         ax.set_ylabel(units.axis_label(m))
         ax.set_title(units.label(m) + (" (Wilson 95% CI)" if units.is_rate(m) else " (mean, t 95% CI)"))
-    fig.suptitle(f"{sweep}: seeds pooled per configuration")
+    fig.suptitle(f"{sweep}: seeds pooled per configuration (mean, 95% interval, n)")
     return fig
 
 

@@ -83,9 +83,9 @@ def format_table(summary: dict) -> str:
 # What each figure shows, for its caption and its alt text: (file stem or stem prefix, title, caption).
 FIGURES: list[tuple[str, str, str]] = [
     ("demos_scene", "Scene", "Offscreen render of the synthetic task scene: receptacle, box and gripper."),
-    ("demos_trial_", "Synthetic demonstration", "Marker heights in {W}, finger distance against the ground truth, and "
+    ("demos_trial_", "Synthetic demonstration of trial", "Marker heights in {W}, finger distance against the ground truth, and "
      "the force and torque on the receptacle {R} over one trial; shaded bands mark alternate task phases."),
-    ("filter_pose_", "Filtered pose", "Filtered gripper position, rotation from the mean rotation and finger distance "
+    ("filter_pose_", "Filtered pose of", "Filtered gripper position, rotation from the mean rotation and finger distance "
      "in {R}; ground truth (wide grey) under the estimate; shaded: frames filled over gaps or invalid."),
     ("filter_residuals", "Pose-fit residuals", "Per trial: RMS residual of the rigid-body marker fit and the number "
      "of gripper markers used in each frame."),
@@ -114,7 +114,7 @@ def figure_text(path: str) -> tuple[str, str]:
     for prefix, title, caption in FIGURES:
         if stem == prefix or (prefix.endswith("_") and stem.startswith(prefix)):
             suffix = stem[len(prefix):].replace("_", " ")
-            return (f"{title}: {suffix}" if suffix else title), caption
+            return (f"{title} {suffix}" if suffix else title), caption
     return stem.replace("_", " "), f"Figure {Path(path).name}."
 
 

@@ -8,7 +8,7 @@ import pytest
 from PIL import Image
 
 from tests.conftest import ROOT
-from tests.foundation.browser import images_in_browser, screenshot
+from tests.foundation.browser import images_in_browser, keep, screenshot
 
 pytestmark = pytest.mark.slow
 
@@ -38,7 +38,7 @@ def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_pat
     images = images_in_browser(run / "report.html")
     assert len(images) == len(figures) and all(ok and width > 100 and alt for ok, width, alt in images), images
     shot = screenshot(run / "report.html", tmp_path / "report_screenshot.png")
-    print(f"report screenshot: {shot}")
+    keep(shot, "report_screenshot_smoke.png")
     assert "replay" in r.stdout and re.search(r"success \d+%", r.stdout), "the final table is printed"
 
 

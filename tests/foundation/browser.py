@@ -53,3 +53,12 @@ def screenshot(page: Path, out: Path, size: str = "1280,2400") -> Path:
     r = _run(chromium(), f"--screenshot={out}", f"--window-size={size}", page.resolve().as_uri())
     assert r.returncode == 0 and out.is_file() and out.stat().st_size > 10_000, f"no screenshot of {page}: {r.stderr[-2000:]}"
     return out
+
+
+def keep(shot: Path, name: str) -> Path:
+    """Copy a test's screenshot out of its tmp dir (which pytest rotates away) and say where it is."""
+    kept = Path(tempfile.gettempdir()) / "lfd-test-artefacts" / name
+    kept.parent.mkdir(exist_ok=True)
+    shutil.copy(shot, kept)
+    print(f"report screenshot: {kept}")
+    return kept

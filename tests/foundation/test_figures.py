@@ -3,8 +3,6 @@ report.html that is one self-contained file which a real browser renders with ev
 from __future__ import annotations
 
 import re
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +14,7 @@ from lfd.pipeline import run
 from lfd.sim.plots import plot_displacement
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis
-from tests.foundation.browser import images_in_browser, screenshot
+from tests.foundation.browser import images_in_browser, keep, screenshot
 from tests.foundation.test_pipeline import Cfg
 
 TAB_RED, TAB_GREEN = (214, 39, 40), (44, 160, 44)  # matplotlib's default red and green
@@ -96,8 +94,5 @@ def test_report_html_is_self_contained_and_every_image_loads_in_chromium(tmp_pat
     images = images_in_browser(page)
     assert len(images) == 2 and all(ok and width > 100 and alt for ok, width, alt in images), images
     shot = screenshot(page, tmp_path / "report_screenshot.png")
-    kept = Path(tempfile.gettempdir()) / "lfd-test-artefacts" / "report_screenshot.png"
-    kept.parent.mkdir(exist_ok=True)
-    shutil.copy(shot, kept)
-    print(f"report screenshot: {kept}")
+    keep(shot, "report_screenshot.png")
     assert len(_colours(shot)) > 50, "the page drew more than a blank canvas"

@@ -98,5 +98,5 @@ def test_plot_labels_come_from_the_units_table(finished_run, tmp_path):
     assert rate_ax.get_ylabel() == "success rate" and "Wilson" in rate_ax.get_title()
     assert rmse_ax.get_ylabel() == "mean vs demos [mm]" == units.axis_label(RMSE)
     assert all("." not in ax.get_ylabel() for ax in fig.axes), "no raw summary keys on an axis"
-    assert [t.get_text() for t in rmse_ax.get_xticklabels()] == ["regressor.n_components=4", "regressor.n_components=6"]
-    assert "n=3" in [t.get_text() for t in rmse_ax.texts], "each point says its n"
+    assert [t.get_text() for t in rmse_ax.get_xticklabels()] == ["4\n(n=3)", "6\n(n=1, 1 failed)"], "each point says its n"
+    assert rmse_ax.get_xlabel() == "regressor.n_components"
