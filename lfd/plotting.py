@@ -86,21 +86,22 @@ def legend_below(ax_or_fig, handles=None, ncol: int = 4, **kw):
                             borderaxespad=0.0, **kw)
 
 
-def save_figure(fig, path: str | Path, dpi: int = DPI) -> Path:
+def save_figure(fig, path: str | Path, dpi: int = DPI, fit: bool = True) -> Path:
     """Write ``fig`` as PNG at ``path`` (at least ``DPI``) and as PDF beside it, then close it.
 
     The bounding box is fitted to everything drawn (titles, legends below the axes), so nothing is
     clipped; figures made with ``layout="constrained"`` keep their layout, others get tight_layout.
+    ``fit=False`` keeps the figure's own size (a picture that fills it, pixel for pixel).
     """
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    if fig.get_layout_engine() is None:
+    if fit and fig.get_layout_engine() is None:
         with warnings.catch_warnings():  # a figure of bare images (add_axes) has nothing to lay out
             warnings.simplefilter("ignore", UserWarning)
             fig.tight_layout()
     # no creation date in the PDF: the same figure gives the same bytes
     for p, kw in ((path, {"dpi": max(dpi, DPI)}), (vector_twin(path), {"metadata": {"CreationDate": None}})):
-        fig.savefig(p, bbox_inches="tight", pad_inches=0.05, **kw)
+        fig.savefig(p, **({"bbox_inches": "tight", "pad_inches": 0.05} if fit else {}), **kw)
     plt.close(fig)
     return path

@@ -44,7 +44,7 @@ def _render(xml: str, frames: str, out: str, width: int = 640, height: int = 480
     ax = fig.add_axes((0, 0, 1, 1))
     ax.imshow(img)
     ax.set_axis_off()
-    save_figure(fig, out)  # one pixel of the render per pixel of the PNG, and its PDF twin
+    save_figure(fig, out, fit=False)  # one pixel of the render per pixel of the PNG, and its PDF twin
 
 
 def render_frames(xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 120.0) -> str | None:
