@@ -72,7 +72,8 @@ def vector_twin(path: str | Path) -> Path:
 
 
 def legend_below(ax_or_fig, handles=None, ncol: int = 4, **kw):
-    """A legend under the axes (or the whole figure), never over the data."""
+    """A legend under the axes, below its x label (or under the whole figure: ``layout="constrained"``
+    makes room for it), never over the data."""
     import matplotlib.figure
 
     if handles is None:
@@ -82,7 +83,7 @@ def legend_below(ax_or_fig, handles=None, ncol: int = 4, **kw):
         labels = [h.get_label() for h in handles]
     if isinstance(ax_or_fig, matplotlib.figure.Figure):
         return ax_or_fig.legend(handles, labels, loc="outside lower center", ncol=ncol, **kw)
-    return ax_or_fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=ncol,
+    return ax_or_fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=ncol,
                             borderaxespad=0.0, **kw)
 
 

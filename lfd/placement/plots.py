@@ -101,14 +101,14 @@ def joints(path: Path, t, q, lo, hi, qd=None, qd_max=None) -> Path:
 
 def manipulability(path: Path, t, w, w_none=None, label: str = "with cost") -> Path:
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
     ax.plot(t, w, color=CYCLE[0], label=f"{label} (mean {np.mean(w):.4f})")
     if w_none is not None:
         ax.plot(t, w_none, color=CYCLE[1], label=f"cost = none (mean {np.mean(w_none):.4f})", ls="--")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"manipulability $\sqrt{\det J J^T}$")
     ax.set_title("manipulability along the task at the chosen base")
-    legend_below(ax, ncol=2)
+    legend_below(fig, ncol=2)
     save_figure(fig, path)
     return path
 
