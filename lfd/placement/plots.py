@@ -32,7 +32,7 @@ def heatmap(path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_ra
     dy = (ys[1] - ys[0]) if ny > 1 else 0.2
     ext = [xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2]
     im = ax.imshow(np.ma.masked_invalid(Sbest), origin="lower", extent=ext, cmap="viridis", aspect="equal")
-    fig.colorbar(im, ax=ax, shrink=0.75, label="time-averaged manipulability sqrt(det JJ^T)")
+    fig.colorbar(im, ax=ax, shrink=0.75, label=r"time-averaged manipulability $\sqrt{\det J J^T}$")
     marks = {"keep_out": ("x", OKABE_ITO["vermillion"], "keep-out"), "tracking": (".", GREY, "tracking error / unreachable"),
              "limits": ("s", OKABE_ITO["orange"], "joint limit hit")}
     for r, (mk, col, lab) in marks.items():
