@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel
 
-from lfd import config, registry, rundir
+from lfd import config, limits, registry, rundir
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
 from lfd.progress import job_prefix, set_job_prefix
@@ -260,6 +260,7 @@ def task(cfg: DictConfig) -> float | None:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
+        limits.preflight(typed)  # refuse a run that cannot fit before its run folder is made
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
             set_job_prefix(hc.job.num)  # the lines of parallel jobs interleave: each says whose it is

@@ -8,8 +8,6 @@ the controller knows only the calibration's estimates: q_hat is retargeted to th
 """
 from __future__ import annotations
 
-import json
-import sys
 import time
 from types import SimpleNamespace
 
@@ -22,9 +20,9 @@ from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.placement import require_feasible
-from lfd.plotting import pyplot, save_figure
 from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
+from lfd.sim.plots import plot_displacement
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.trial import ReplayPlan, grasp_box_start
@@ -140,23 +138,6 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
     return summary, (hm or {})
 
 
-def plot_displacement(path, disp, success) -> str:
-    plt = pyplot()
-
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    c = np.where(success, "tab:green", "tab:red")
-    axs[0].scatter(disp[:, 0] * 1e3, disp[:, 1] * 1e3, c=c, s=30)
-    axs[0].set_xlabel("dx [mm] in {R} (finger-opening axis when the grasp yaw is 0)")
-    axs[0].set_ylabel("dy [mm]")
-    axs[0].set_aspect("equal")
-    axs[0].set_title("box start displacement, green = seated")
-    axs[1].scatter(np.rad2deg(disp[:, 2]), np.hypot(disp[:, 0], disp[:, 1]) * 1e3, c=c, s=30)
-    axs[1].set_xlabel("dyaw [deg]")
-    axs[1].set_ylabel("|dp| [mm]")
-    save_figure(fig, path, dpi=120)
-    return str(path)
-
-
 def run_replay(ctx, inputs) -> StageResult:
     cfg = ctx.cfg
     placement = require_feasible(inputs["placement"]["placement"], "replay")
@@ -232,15 +213,3 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
 
 
 SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error"), ("regressor", "placement", "calibration"), run_replay)
-
-
-if __name__ == "__main__":  # python -m lfd.stages.replay RUN_DIR [n_robots] [n_trials] [sigma_deg]
-    registry.discover([])
-    args = sys.argv[1:]
-    if not args:
-        sys.exit("usage: python -m lfd.stages.replay RUN_DIR [n_robots=10] [n_trials=12] [sigma_deg=0.5]")
-    n_rob = int(args[1]) if len(args) > 1 else 10
-    res = robots_study(args[0], range(n_rob), int(args[2]) if len(args) > 2 else 12,
-                       float(args[3]) if len(args) > 3 else 0.5)
-    tot = {m: sum(r[m] for r in res.values()) for m in next(iter(res.values()))}
-    print(json.dumps({"per_robot": res, "total": tot, "trials_per_method": n_rob * (int(args[2]) if len(args) > 2 else 12)}))

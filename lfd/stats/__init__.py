@@ -2,8 +2,11 @@
 
     dataset.py     xi = [t, p, r, d] in {R}, r = log(R_ref^T R) unwrapped, valid samples only
     align.py       time alignment: none (time-indexed, default) | phase | dtw
+    coverage.py    how many trials observe each reference time; refusing times too few observe
+    checks.py      warnings about the demonstrations (grasps far apart, a gripper never closing, odd durations)
     gmr.py         Mixture, vectorised GMR (Conditioner / condition), GaussianMixtureRegression on
-                   plain arrays, sklearn EM on standardised data, bic_scan
+                   plain arrays, EM on standardised data, bic_scan, leave_one_out (EM start choice)
+    em.py          vectorised NumPy EM for full-covariance mixtures (scikit-learn's algorithm)
     promp.py       ProMP on plain arrays
     regressors.py  the registered regressors gmr | baseline | promp | dmp (kind "regressor")
     dmp.py         discrete DMP and the quaternion DMP on plain arrays
