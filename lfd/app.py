@@ -191,6 +191,11 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
                 m = re.search(r"Could not find '([^']+)/([^']+)'", msg) or re.search(r"Could not load '([^']+)/([^']+)'", msg)
                 if m:
                     _unknown_option(m.group(1), m.group(2))
+                m = re.search(r"interpolation '\$\{scale\}_\$\{(\w+)\}'", msg)
+                if m:  # ``~regressor``: the group itself deleted
+                    g = m.group(1)
+                    raise ConfigError(f"config error: ~{g}: every run needs a {g}; pick one with {g}=NAME "
+                                      f"(available: {', '.join(_group_options(g))})") from None
                 raise ConfigError(f"config error: {msg.splitlines()[0]}") from None
             except OverrideParseException as e:
                 raise ConfigError(f"config error: {str(e).splitlines()[0]}") from None

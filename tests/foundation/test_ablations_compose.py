@@ -78,6 +78,9 @@ def test_deletions_pass_the_precheck_as_hydra_reads_them():
     preflight(["+experiment=smoke", "~replay.n_trials=2", "~replay.workers"])
     with pytest.raises(ConfigError, match="is 2 and not 3"):
         preflight(["+experiment=smoke", "~replay.n_trials=3"])
+    with pytest.raises(ConfigError, match=r"^config error: ~regressor: every run needs a regressor; pick one with "
+                                          r"regressor=NAME \(available: baseline, dmp, gmr, promp"):
+        preflight(["~regressor"])
 
 
 def test_deletions_through_the_cli(tmp_path):
