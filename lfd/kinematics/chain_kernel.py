@@ -1,8 +1,9 @@
 """Hand-fused batched kinematics of a 7-revolute serial chain (float64 torch).
 
 Everything is written as elementwise ops and small reductions over the chain's fixed transforms,
-so that ``torch.compile`` (inductor, CPU) fuses a whole solver step into a few loops; in eager
-mode the same functions run unchanged (slower).
+so that ``torch.compile`` (inductor, CPU) fuses a whole solver step into a few loops. The eager
+path uses the ``*_lean`` kernels instead: the same numbers from a few large ops (batched 4x4
+products, batched Cholesky, cumulative sums), since eager torch pays per op, not per element.
 
 Notation, for q (B, n):
   z (B, 3, n)  joint axes in {S};  o (B, 3, n)  joint origins in {S};  R_E (B, 3, 3), p_E (B, 3)
@@ -41,6 +42,12 @@ class FusedKinematics:
         self.E_p = E[:3, 3].contiguous()
         i = torch.arange(self.n)
         self.lower = (i[None, :] < i[:, None]).to(torch.float64)  # [i, j] = 1 where j < i
+        # O_i Rz(q_i) = cos(q_i) Oc_i + sin(q_i) Os_i + O1_i (4x4, homogeneous)
+        O = np.asarray(origins, float)
+        Sc, Ss, S1 = np.diag([1.0, 1, 0, 0]), np.zeros((4, 4)), np.diag([0.0, 0, 1, 1])
+        Ss[0, 1], Ss[1, 0] = -1.0, 1.0
+        self.Oc, self.Os, self.O1 = (torch.as_tensor(O @ M, dtype=torch.float64) for M in (Sc, Ss, S1))
+        self.E4 = E.contiguous()
 
     # ---------------------------------------------------------------------------- kernels
     def fk(self, q: torch.Tensor):
@@ -85,6 +92,32 @@ class FusedKinematics:
         Hv = _cross(a, b, 1)
         return torch.cat([Hv, Hw], 1)
 
+    # ------------------------------------------------------------------ eager (few large ops)
+    def fk_lean(self, q: torch.Tensor):
+        """(R_E, p_E, z, o) as :meth:`fk`, from 7 batched 4x4 products."""
+        c, s = torch.cos(q)[..., None, None], torch.sin(q)[..., None, None]
+        L = c * self.Oc + s * self.Os + self.O1  # (B, n, 4, 4) joint i-1 -> joint i, after its rotation
+        T = [L[:, 0]]
+        for i in range(1, self.n):
+            T.append(torch.matmul(T[-1], L[:, i]))
+        Ts = torch.stack(T, 2)  # (B, 4, n, 4): [row, joint, col]
+        T_E = torch.matmul(T[-1], self.E4)
+        return T_E[:, :3, :3], T_E[:, :3, 3], Ts[:, :3, :, 2], Ts[:, :3, :, 3]
+
+    @staticmethod
+    def jacobian_lean(z: torch.Tensor, o: torch.Tensor, p_E: torch.Tensor) -> torch.Tensor:
+        return torch.cat([torch.linalg.cross(z, p_E.unsqueeze(-1) - o, dim=1), z], 1)
+
+    @staticmethod
+    def hessian_contract(J: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
+        """<K, dJ_j>_F for every j (B, n) without forming H, by the triple product identity:
+        sum_i K_i . dJ_i/dq_j = z_j . sum_{i>j} (z_i x Kw_i + Jv_i x Kv_i) + Jv_j . sum_{i<=j} Kv_i x z_i."""
+        Jv, z, Kv, Kw = J[:, :3], J[:, 3:], K[:, :3], K[:, 3:]
+        X = torch.linalg.cross(z, Kw, dim=1) + torch.linalg.cross(Jv, Kv, dim=1)
+        after = X.sum(-1, keepdim=True) - X.cumsum(-1)  # sum over i > j
+        upto = torch.linalg.cross(Kv, z, dim=1).cumsum(-1)  # sum over i <= j
+        return (z * after + Jv * upto).sum(1)
+
     def fk_matrix(self, q: torch.Tensor) -> torch.Tensor:
         R_E, p_E, _, _ = self.fk(q)
         T = torch.zeros(q.shape[0], 4, 4, dtype=q.dtype, device=q.device)
@@ -92,6 +125,16 @@ class FusedKinematics:
         T[:, :3, 3] = p_E
         T[:, 3, 3] = 1.0
         return T
+
+
+class LazyHessian:
+    """Stands for H (B, 6, n, n) where only its contraction with K is needed (eager path)."""
+
+    def __init__(self, J: torch.Tensor):
+        self.J = J
+
+    def contract(self, K: torch.Tensor) -> torch.Tensor:
+        return FusedKinematics.hessian_contract(self.J, K)
 
 
 # -------------------------------------------------------------------------------- small SPD solve

@@ -1,7 +1,9 @@
 """Redundancy-resolution costs h(q) (registry kind ``cost``), minimised by the PMP solver.
 
 Every cost gives its value and analytic gradient for a batch, from pieces the solver computes once
-per step: q (B, n), J (B, 6, n) in {S}, H (B, 6, n, n) = dJ/dq (only when ``needs_hessian``),
+per step: q (B, n), J (B, 6, n) in {S}, H (B, 6, n, n) = dJ/dq (only when ``needs_hessian``; on the
+eager path a lazy stand-in whose ``contract(K)`` gives <K, dJ_j>_F; a cost that needs H itself sets
+``needs_full_hessian = True``),
 K = (J J^T)^-1 J (B, 6, n) and log det(J J^T) (B,).
 
 Every cost has a ``weight`` (its scale; the solver's k_h multiplies all of them):
@@ -25,6 +27,7 @@ from lfd.registry import Params, register
 
 class Cost:
     needs_hessian = False
+    needs_full_hessian = False
 
     def __init__(self, params: Params | None = None):
         self.params = params
@@ -38,7 +41,9 @@ class Cost:
 
 
 def _kh_contract(K, H):
-    """<K, dJ_j>_F for every j: (B, n)."""
+    """<K, dJ_j>_F for every j: (B, n). ``H`` is the Hessian tensor or a lazy one with ``contract``."""
+    if hasattr(H, "contract"):
+        return H.contract(K)
     return (K.unsqueeze(-1) * H).sum((1, 2))
 
 
@@ -135,6 +140,7 @@ class SumCost(Cost):
         super().__init__(params)
         self.terms = [build("cost", t) for t in params.terms]
         self.needs_hessian = any(c.needs_hessian for c in self.terms)
+        self.needs_full_hessian = any(c.needs_full_hessian for c in self.terms)
 
     def bind(self, robot):
         for c in self.terms:

@@ -12,19 +12,31 @@ mapped through J^+ = K^T, K = (J J^T)^-1 J, which the manipulability gradient ne
 removes the velocity lag of a pure attractor. ``project_cost: true`` projects the cost term into
 the null space of J (N = I - J^+ J) so that it cannot pull the tool off the reference.
 
-Integration: explicit Euler with ``substeps`` per reference sample; the target moves within a
+``law: gauss_newton`` (the default) replaces the attractor by a warm-started Gauss-Newton
+correction per reference sample, q_dot = J^+ (gn_gain e / dt + V_ref) + N (-k_h A grad h): the
+tool lands on each sample's pose to second order in one step, so one step per sample (and
+coarse convergence steps) suffice where the first-order law needs ``substeps`` small ones; the
+null-space cost term, its speed cap and every limit are the same. ``law: pmp`` is the paper's law.
+
+Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
 velocity vector is scaled down uniformly when any |q_dot_i| exceeds its limit; q is clamped to the
 position limits and a clamp marks the candidate ``limit_hit``.
 
 Initial posture q0: from ``robot.home`` the same law (no feedforward, cost on) converges on the
-first reference pose for ``converge_s`` seconds of simulated time at ``converge_dt``.
+first reference pose for ``converge_s`` seconds of simulated time at ``converge_dt``
+(``gn_converge_dt`` for gauss_newton).
 """
 from __future__ import annotations
 
+import functools
 import math
+import os
+import sys
 import time
 from dataclasses import dataclass, field
+
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -35,6 +47,9 @@ from lfd.registry import Params, register
 
 
 class PMPParams(Params):
+    law: Literal["gauss_newton", "pmp"] = Field(
+        "gauss_newton", description="'gauss_newton': one warm-started J^+ correction per reference sample "
+        "(cost gradient in the null space kept); 'pmp': the paper's first-order attractor law with substeps")
     k_l: float = Field(400.0, gt=0, description="position attractor gain (Pi = k_l (p_G - p))")
     k_r: float = Field(100.0, gt=0, description="orientation attractor gain")
     k_h: float = Field(1.0, ge=0, description="cost gradient gain (each cost also has its own weight)")
@@ -49,7 +64,12 @@ class PMPParams(Params):
     max_dt: float = Field(0.0025, gt=0, le=0.05,
                           description="largest Euler step: substeps = max(substeps, ceil(sample dt / max_dt))")
     transient_s: float = Field(0.0, ge=0, le=600, description="tracking time excluded from error statistics, s")
-    compile: bool = Field(True, description="torch.compile the step (inductor CPU, cached on disk); false = eager")
+    gn_gain: float = Field(1.0, gt=0, le=1.0, description="gauss_newton: fraction of the error corrected per step")
+    gn_max_dt: float = Field(0.02, gt=0, le=0.5, description="gauss_newton: largest step; more steps per sample "
+                             "when a sample interval is longer")
+    gn_converge_dt: float = Field(0.05, gt=0, le=0.5, description="gauss_newton: step of the convergence phase, s")
+    compile: bool = Field(False, description="torch.compile the step (inductor CPU, needs a C++ compiler, cached on "
+                          "disk; falls back to eager with one line); false = the eager step")
     threads: int = Field(1, ge=0, le=256, description="torch threads while solving (1 is fastest at B ~ 100 on a "
                          "shared CPU); 0 = leave torch's setting")
 
@@ -104,8 +124,42 @@ def _interp_reference(t, p, R, substeps):
     return P, Rs, TW, DT
 
 
+_SAID: set[str] = set()
+
+
+def _say_once(line: str) -> None:
+    if line not in _SAID:
+        _SAID.add(line)
+        print(line, file=sys.stderr, flush=True)
+
+
+def compile_unavailable() -> str | None:
+    """Why torch.compile cannot build the step on this machine, or None when it may."""
+    if os.environ.get("LFD_NO_COMPILE", "").strip() not in ("", "0"):
+        return "LFD_NO_COMPILE is set"
+    try:
+        from torch._inductor.cpp_builder import get_cpp_compiler
+
+        get_cpp_compiler()
+    except ImportError:
+        return None  # another torch layout: let the compile itself decide
+    except Exception as e:  # noqa: BLE001  (inductor raises its own types)
+        return f"no C++ compiler for torch inductor ({_first_line(e)})"
+    return None
+
+
+def _first_line(e: BaseException) -> str:
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    return f"{type(e).__name__}: {lines[0][:160]}" if lines else type(e).__name__
+
+
 class StepFunction:
-    """One PMP substep for a batch, optionally compiled. Pure function of tensors."""
+    """One solver step (law ``pmp`` or ``gauss_newton``) for a batch, compiled or eager.
+
+    Compiled: the hand-fused elementwise step under torch.compile; if no C++ compiler is found or
+    inductor fails, one line on stderr and the eager step (same law, same numbers to rounding).
+    Eager: the same step from a few large ops (``*_lean`` kernels).
+    """
 
     def __init__(self, robot, cost, params: PMPParams, compiled: bool):
         import torch
@@ -113,21 +167,57 @@ class StepFunction:
         self.kin = robot.kernel
         self.cost = cost
         self.p = params
+        self.gn = params.law == "gauss_newton"
         self.qd_max = torch.as_tensor(robot.qd_max, dtype=torch.float64)
         self.lo = torch.as_tensor(robot.q_lower, dtype=torch.float64)
         self.hi = torch.as_tensor(robot.q_upper, dtype=torch.float64)
         g = params.gains
         g = [float(g)] * robot.n if isinstance(g, (int, float)) else [float(x) for x in g]
         self.A = torch.as_tensor(g, dtype=torch.float64)
-        self.unrolled = compiled
-        self.compiled = compiled
-        self._fn = self._step
+        self.cost_cap = 1.0 / (params.cost_speed * self.qd_max)
+        self.compiled = False
+        self.unrolled = False
+        self._fn = self._step_lean
+        self._first = False
         if compiled:
-            self._fn = torch.compile(self._step, dynamic=True, fullgraph=True)
+            why = compile_unavailable()
+            if why:
+                self._fallback(why)
+            else:
+                self.compiled = self.unrolled = self._first = True
+                self._fn = torch.compile(self._step, dynamic=True, fullgraph=True)
+
+    def _fallback(self, why: str) -> None:
+        _say_once(f"lfd: solver.compile: {why}; running the solver step eagerly instead "
+                  "(same results to float rounding, only slower)")
+        self.compiled = self.unrolled = self._first = False
+        self._fn = self._step_lean
+
+    def _limit(self, q, qd_task, qd_null, dt):
+        """Cost-speed cap, velocity limits (shrink the cost term first, then scale uniformly), Euler
+        step and position clamp. Elementwise: the same on both paths."""
+        import torch
+
+        # the cost term alone moves no joint faster than cost_speed x its limit
+        c_ratio = (qd_null.abs() * self.cost_cap).amax(-1, keepdim=True)
+        qd_null = qd_null / torch.clamp(c_ratio, min=1.0)
+        # largest alpha in [0, 1] with |qd_task + alpha qd_null| <= qd_max per joint
+        room = torch.where(qd_null > 0, self.qd_max, -self.qd_max) - qd_task
+        a = torch.where(qd_null != 0, room / torch.where(qd_null != 0, qd_null, 1.0), 1e300)
+        alpha = torch.clamp(a.amin(-1, keepdim=True), 0.0, 1.0)
+        qd = qd_task + alpha * qd_null
+        ratio = (qd.abs() / self.qd_max).amax(-1, keepdim=True)
+        sat = ratio > 1.0 + 1e-9
+        qd = qd / torch.clamp(ratio, min=1.0)
+        qn = q + dt * qd
+        hit = ((qn < self.lo) | (qn > self.hi)).any(-1)
+        qn = torch.minimum(torch.maximum(qn, self.lo), self.hi)
+        return qn, qd, hit, sat.squeeze(-1)
 
     def _step(self, q, R_SR, t_SR, R_G, p_G, tw, dt, k_l, k_r, k_h, ff):
         """q (B,7); base R_SR (B,3,3), t_SR (B,3) = {R} in {S}; target in {R}: R_G (3,3), p_G (3,),
-        twist tw (6,) spatial in {R}; dt, k_l, k_r, ff 0-d tensors; k_h (B,) per candidate."""
+        twist tw (6,) spatial in {R}; dt, k_l, k_r, ff 0-d tensors; k_h (B,) per candidate.
+        The hand-fused elementwise form (fuses under torch.compile)."""
         import torch
 
         from lfd.geometry.torch_so3 import so3_log
@@ -146,36 +236,66 @@ class StepFunction:
         R_err = (R_E.unsqueeze(-1) * RG.unsqueeze(-2)).sum(-3)  # R_E^T RG
         r = so3_log(R_err)
         e_r = (R_E * r.unsqueeze(-2)).sum(-1)  # R_E r: the error in {S}
-        Pi = torch.cat([k_l * e_p, k_r * e_r], -1)  # (B,6)
-        qd_task = self.A * (J * Pi.unsqueeze(-1)).sum(1)
         v = torch.cat([(R_SR * tw[:3]).sum(-1), (R_SR * tw[3:]).sum(-1)], -1)  # twist in {S}
-        qd_task = qd_task + ff * (K * v.unsqueeze(-1)).sum(1)  # J^+ v = K^T v
+        if self.gn:  # J^+ (gain e / dt + v)
+            w = torch.cat([e_p, e_r], -1) * (self.p.gn_gain / torch.clamp(dt, min=1e-12)) + ff * v
+            qd_task = (K * w.unsqueeze(-1)).sum(1)
+        else:  # A J^T Pi + J^+ v
+            Pi = torch.cat([k_l * e_p, k_r * e_r], -1)  # (B,6)
+            qd_task = self.A * (J * Pi.unsqueeze(-1)).sum(1) + ff * (K * v.unsqueeze(-1)).sum(1)
         qd_null = -k_h.unsqueeze(-1) * (self.A * g)
         if self.p.project_cost:  # (I - J^+ J) A g
             qd_null = qd_null - (K * (J * qd_null.unsqueeze(1)).sum(-1, keepdim=True)).sum(1)
-        # the cost term alone moves no joint faster than cost_speed x its limit
-        c_ratio = (qd_null.abs() / (self.p.cost_speed * self.qd_max)).amax(-1, keepdim=True)
-        qd_null = qd_null / torch.clamp(c_ratio, min=1.0)
-        # velocity limits: shrink the cost term first (largest alpha in [0, 1] that fits), then
-        # scale the whole vector uniformly if the tracking term alone is too fast
-        room_hi = self.qd_max - qd_task
-        room_lo = -self.qd_max - qd_task
-        big = torch.full_like(qd_null, 1e300)
-        a_hi = torch.where(qd_null > 0, room_hi / torch.where(qd_null > 0, qd_null, 1.0), big)
-        a_lo = torch.where(qd_null < 0, room_lo / torch.where(qd_null < 0, qd_null, -1.0), big)
-        alpha = torch.clamp(torch.minimum(a_hi, a_lo).amin(-1, keepdim=True), 0.0, 1.0)
-        qd = qd_task + alpha * qd_null
-        ratio = (qd.abs() / self.qd_max).amax(-1, keepdim=True)
-        sat = ratio > 1.0 + 1e-9
-        qd = qd / torch.clamp(ratio, min=1.0)
-        qn = q + dt * qd
-        hit = ((qn < self.lo) | (qn > self.hi)).any(-1)
-        qn = torch.minimum(torch.maximum(qn, self.lo), self.hi)
+        qn, qd, hit, sat = self._limit(q, qd_task, qd_null, dt)
         ep = torch.sqrt((e_p * e_p).sum(-1))
         er = torch.sqrt((r * r).sum(-1))
-        return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat.squeeze(-1)
+        return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat
+
+    def _step_lean(self, q, R_SR, t_SR, R_G, p_G, tw, dt, k_l, k_r, k_h, ff):
+        """The same step as :meth:`_step` in few large ops (eager)."""
+        import torch
+
+        from lfd.kinematics.chain_kernel import LazyHessian
+
+        kin = self.kin
+        R_E, p_E, z, o = kin.fk_lean(q)
+        J = kin.jacobian_lean(z, o, p_E)
+        JT = J.transpose(1, 2)
+        L, _ = torch.linalg.cholesky_ex(torch.baddbmm(_lean_constants()[0], J, JT))
+        K = torch.cholesky_solve(J, L)  # (J J^T)^-1 J
+        logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
+        cost = self.cost
+        H = (kin.hessian(J) if cost.needs_full_hessian else LazyHessian(J)) if cost.needs_hessian else None
+        h, g = cost.value_grad(q, J, H, K, logdet)
+        e_p = torch.matmul(R_SR, p_G) + t_SR - p_E  # target in {S} minus the tool
+        R_err = torch.matmul(R_E.transpose(1, 2), torch.matmul(R_SR, R_G))
+        r = _log_lean(R_err)
+        e_r = torch.matmul(R_E, r.unsqueeze(-1)).squeeze(-1)
+        v = torch.matmul(R_SR.unsqueeze(1), tw.view(2, 3, 1)).reshape(-1, 6)  # twist in {S}
+        if self.gn:
+            w = torch.cat([e_p, e_r], -1) * (self.p.gn_gain / max(float(dt), 1e-12)) + ff * v
+            qd_task = torch.matmul(w.unsqueeze(1), K).squeeze(1)
+        else:
+            Pi = torch.cat([k_l * e_p, k_r * e_r], -1)
+            qd_task = self.A * torch.matmul(Pi.unsqueeze(1), J).squeeze(1) + ff * torch.matmul(v.unsqueeze(1), K).squeeze(1)
+        qd_null = (-k_h).unsqueeze(-1) * (self.A * g)
+        if self.p.project_cost:
+            u = torch.matmul(J, qd_null.unsqueeze(-1)).transpose(1, 2)  # (B,1,6)
+            qd_null = qd_null - torch.matmul(u, K).squeeze(1)
+        qn, qd, hit, sat = self._limit(q, qd_task, qd_null, dt)
+        ep = torch.linalg.vector_norm(e_p, dim=-1)
+        er = torch.linalg.vector_norm(r, dim=-1)
+        return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat
 
     def __call__(self, *args):
+        if self._first:
+            try:
+                out = self._fn(*args)
+            except Exception as e:  # noqa: BLE001  (a missing compiler or any inductor failure)
+                self._fallback(f"torch.compile failed ({_first_line(e)})")
+                out = self._fn(*args)
+            self._first = False
+            return out
         return self._fn(*args)
 
 
@@ -183,6 +303,36 @@ def _solve(A, J, unrolled):
     from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     return spd_solve_logdet(A, J, unrolled=unrolled)
+
+
+@functools.cache
+def _lean_constants():
+    """(eps I6, diagonal / vee indices into a flattened 3x3) for the eager step."""
+    import torch
+
+    return (1e-12 * torch.eye(6, dtype=torch.float64), torch.tensor([0, 4, 8]), torch.tensor([7, 2, 3]),
+            torch.tensor([5, 6, 1]))
+
+
+def _log_lean(R):
+    """so3_log in few ops; rotations near pi (rare: far from the target) go through the full one."""
+    import torch
+
+    from lfd.geometry.torch_so3 import so3_log
+
+    _, diag, va, vb = _lean_constants()
+    Rf = R.reshape(-1, 9)
+    cos = ((Rf[:, diag].sum(-1) - 1.0) * 0.5).clamp(-1.0, 1.0)
+    v = 0.5 * (Rf[:, va] - Rf[:, vb])  # sin(th) * axis
+    sin = torch.linalg.vector_norm(v, dim=-1) + 1e-300
+    th = torch.atan2(sin, cos)
+    small = th < 1e-6
+    f = torch.where(small, 1.0 + th * th / 6.0, th / sin)
+    r = f.unsqueeze(-1) * v
+    near_pi = th > 3.0
+    if bool(near_pi.any()):
+        r = torch.where(near_pi.unsqueeze(-1), so3_log(R), r)
+    return r
 
 
 @register("solver", "pmp", params=PMPParams)
@@ -202,6 +352,8 @@ class PMPSolver:
     def substeps_for(self, t: np.ndarray) -> int:
         """Substeps per sample: at least ``substeps``, more when a sample interval exceeds ``max_dt``."""
         dt_max = float(np.max(np.diff(t)))
+        if self.params.law == "gauss_newton":
+            return max(1, int(math.ceil(dt_max / self.params.gn_max_dt - 1e-9)))
         return max(self.params.substeps, int(math.ceil(dt_max / self.params.max_dt - 1e-9)))
 
     def solve(self, robot, cost, T_R_S: np.ndarray, reference, k_h_scale: np.ndarray | None = None,
@@ -257,36 +409,38 @@ class PMPSolver:
         t0 = time.perf_counter()
         with torch.no_grad():
             # convergence phase on the first pose
-            n_conv = int(math.ceil(P.converge_s / P.converge_dt)) if P.converge_s > 0 else 0
-            dtc = torch.tensor(P.converge_dt, dtype=f64)
-            out = None
+            conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
+            n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 else 0
+            dtc = torch.tensor(conv_dt, dtype=f64)
+            R0, P0 = Rt[0], Pt[0]
             for _ in range(n_conv):
-                out = step(q, R_SR, t_SR, Rt[0], Pt[0], tw0, dtc, k_l, k_r, kh, zero)
-                q = out[0]
+                q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh, zero)[0]
+            if P.law == "gauss_newton" and n_conv:
+                # coarse null-space steps leave a second-order task error: two pure corrections
+                kh0 = torch.zeros_like(kh)
+                for _ in range(2):
+                    q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh0, zero)[0]
+                n_conv += 2
             q0 = q.clone()
-            # tracking
+            # tracking: one row per reference sample (the first substep's state)
             T = len(t)
-            Q = torch.empty(B, T, 7, dtype=f64)
-            QD = torch.empty(B, T, 7, dtype=f64)
-            EP = torch.empty(B, T, dtype=f64)
-            ER = torch.empty(B, T, dtype=f64)
-            MN = torch.empty(B, T, dtype=f64)
-            HC = torch.empty(B, T, dtype=f64)
+            rows = []
             hit = torch.zeros(B, dtype=torch.bool)
             sat = torch.zeros(B, dtype=f64)
             m = 0
-            for k in range(T):
+            for _k in range(T):
                 for s in range(n):
                     qn, qd, ep, er, mn, h, hi_, sa = step(q, R_SR, t_SR, Rt[m], Pt[m], TWt[m], DTt[m], k_l, k_r, kh, ff)
                     if s == 0:
-                        Q[:, k], QD[:, k], EP[:, k], ER[:, k], MN[:, k], HC[:, k] = q, qd, ep, er, mn, h
+                        rows.append((q, qd, ep, er, mn, h))
                     hit |= hi_
                     sat += sa
                     q = qn
                     m += 1
+            Q, QD, EP, ER, MN, HC = (torch.stack(c, 1) for c in zip(*rows))
             solve_s = time.perf_counter() - t0
             if n_conv:
-                _, _, ep0, er0, *_ = step(q0, R_SR, t_SR, Rt[0], Pt[0], tw0, zero, k_l, k_r, kh, zero)
+                _, _, ep0, er0, *_ = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)
             else:
                 ep0, er0 = EP[:, 0], ER[:, 0]
         return SolveResult(

@@ -9,7 +9,7 @@ from lfd.testing.placement import synthetic_reference
 
 
 def test_peer_step_equals_batched_step(robot):
-    params = PMPParams(compile=False)
+    params = PMPParams(compile=False, law="pmp")  # the peer implements the paper's law
     cost = make_cost({"name": "manipulability"}, robot)
     ref = synthetic_reference(duration=1.0)
     bases = np.array([[-0.5, 0.0, 0.1], [-0.3, 0.4, -1.0], [0.5, 0.2, 2.9], [0.0, -0.6, 1.5]])

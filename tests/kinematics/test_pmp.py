@@ -100,9 +100,12 @@ def test_bad_reference_is_one_line_error(robot):
 
 
 def test_substeps_follow_max_dt():
-    s = solver(substeps=2, max_dt=0.0025)
+    s = solver(law="pmp", substeps=2, max_dt=0.0025)
     assert s.substeps_for(np.arange(10) * 0.01) == 4
     assert s.substeps_for(np.arange(10) * 0.002) == 2
+    g = solver(law="gauss_newton", gn_max_dt=0.02)  # one correction per sample up to 50 Hz
+    assert g.substeps_for(np.arange(10) * 0.01) == 1
+    assert g.substeps_for(np.arange(10) * 0.05) == 3
 
 
 @pytest.mark.slow
