@@ -4,8 +4,9 @@
 10 x 10 over [-1, 1] m), yaw facing the task (``yaw: face``: base x axis towards the reference path's
 centroid) or a fixed value, optionally several yaw offsets per position; all candidates are
 solved in one batch. Then an optional continuous refinement of (x, y, yaw) from the best grid
-point: ``refine: cmaes`` (a small (mu/mu_w, lambda) CMA-ES, one batch per generation) or
-``none``. The feasibility thresholds and the keep-out radius are this section's too.
+point: ``refine: cmaes`` (a small (mu/mu_w, lambda) CMA-ES started at the best grid point, one
+batch per generation; by default a single generation of 48, since the solver's cost per batch
+hardly depends on its size) or ``none``. The feasibility thresholds and the keep-out radius are this section's too.
 """
 from __future__ import annotations
 
@@ -32,8 +33,9 @@ class GridParams(Params):
     err_pos_max_mm: float = Field(1.0, gt=0, description="feasible: tracking error after the transient <= this, mm")
     err_rot_max_deg: float = Field(0.5, gt=0, description="feasible: rotation error after the transient <= this, deg")
     refine: Literal["none", "cmaes"] = Field("cmaes", description="continuous refinement from the best grid point")
-    refine_rounds: int = Field(6, ge=1, le=100, description="CMA-ES generations (one batch each)")
-    refine_popsize: int = Field(16, ge=4, le=512, description="CMA-ES candidates per generation")
+    refine_rounds: int = Field(1, ge=1, le=100, description="CMA-ES generations (one batch each; a batch costs "
+                               "about as much wall time at 16 candidates as at 100, so few large ones)")
+    refine_popsize: int = Field(48, ge=4, le=512, description="CMA-ES candidates per generation")
     refine_sigma_xy: float = Field(0.1, gt=0, description="initial CMA-ES step in x, y, m")
     refine_sigma_yaw: float = Field(0.3, gt=0, description="initial CMA-ES step in yaw, rad")
 

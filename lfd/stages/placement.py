@@ -13,6 +13,7 @@ import numpy as np
 from lfd import registry
 from lfd.errors import InputError
 from lfd.kinematics.costs import make_cost
+from lfd.kinematics.pmp import compile_unavailable
 from lfd.kinematics.robot import load_robot
 from lfd.placement import plots
 from lfd.placement.problem import PlacementProblem, base_matrix
@@ -58,7 +59,11 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
         transient_s=solver.params.transient_s)
 
     compile_s = 0.0
-    if solver.params.compile:  # compile (or load from inductor's disk cache) outside the timed sweep
+    if solver.params.compile and compile_unavailable() is None:
+        # compile (or load from inductor's disk cache) outside the timed sweep; say so first: on a new
+        # machine this takes a minute or more
+        echo("placement: compiling the solver step with torch.compile (inductor, C++; about 1-2 min on a new "
+             "machine, seconds once cached; solver.compile=false skips it) ...")
         t0 = time.perf_counter()
         n = min(3, len(reference.t))
         warm = Reference(t=reference.t[:n], p=reference.p[:n], R=reference.R[:n], d=reference.d[:n],
