@@ -2,7 +2,8 @@
 
 One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) + one PMP update
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
-substep. Ours: the fused float64 torch step under torch.compile (inductor CPU), B = 100, 1 thread.
+substep. Ours: the float64 torch step, eager (the default: few large ops) and under torch.compile
+(inductor CPU), B = 100 and 1000, 1 thread.
 Peer: a straightforward per-sample Pinocchio + NumPy implementation of the same step (Pinocchio FK
 and frame Jacobian, the analytic Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
 the candidates in Python. ``pinocchio_step`` is also checked against ours in
@@ -16,7 +17,6 @@ import time
 
 import numpy as np
 
-B = 100
 
 
 def _setup():
@@ -133,16 +133,10 @@ def _targets(robot, bases, ref):
     return T_R_S, T_S_R, T_S_G, v_R, v_S
 
 
-def bench_robot_steps() -> list[dict]:
+def _step_args(robot, bases, ref, params):
     import torch
 
-    from lfd.kinematics.pmp import PMPParams, StepFunction
-    from lfd.testing.placement import synthetic_reference
-
-    robot, cost = _setup()
-    params = PMPParams()
-    ref = synthetic_reference()
-    bases = _grid_bases(ref)
+    B = len(bases)
     T_R_S, T_S_R, T_S_G, v_R, v_S = _targets(robot, bases, ref)
     f64 = torch.float64
     q = torch.as_tensor(np.tile(robot.home, (B, 1)), dtype=f64)
@@ -150,48 +144,88 @@ def bench_robot_steps() -> list[dict]:
             torch.as_tensor(ref.R[0]), torch.as_tensor(ref.p[0]), torch.as_tensor(v_R),
             torch.tensor(0.0025, dtype=f64), torch.tensor(params.k_l, dtype=f64), torch.tensor(params.k_r, dtype=f64),
             torch.ones(B, dtype=f64), torch.tensor(1.0, dtype=f64))
-    out = {}
-    for mode, compiled in (("compiled", True), ("eager", False)):
-        step = StepFunction(robot, cost, params, compiled)
-        t0 = time.perf_counter()
-        with torch.no_grad():
-            for _ in range(3):
-                step(q, *args)
-        warm = time.perf_counter() - t0
-        n = 2000 if compiled else 300
-        best = 0.0
-        for _rep in range(3):  # best of 3 (the CPU is shared)
+    return q, args, T_S_G, v_S
+
+
+def _rate(fn, q, args, B, n, reps=5):
+    """Median robot-steps/s over ``reps`` runs of ``n`` steps (the CPU may be shared)."""
+    import torch
+
+    rates = []
+    with torch.no_grad():
+        for _rep in range(reps):
             qq = q
             t0 = time.perf_counter()
-            with torch.no_grad():
-                for _ in range(n):
-                    qq = step(qq, *args)[0]
-            best = max(best, B * n / (time.perf_counter() - t0))
-        out[mode] = (best, warm)
+            for _ in range(n):
+                qq = fn(qq, *args)[0]
+            rates.append(B * n / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
     peer = PinocchioStep(robot, params, weight=cost.params.weight)
     qn = np.tile(robot.home, (B, 1))
-    n = 5
-    best_peer = 0.0
-    for _rep in range(3):
+    rates = []
+    for _rep in range(reps):
         t0 = time.perf_counter()
         for _ in range(n):
             for b in range(B):
                 qn[b], _ = peer.step(qn[b], T_S_G[b], v_S[b], 0.0025, 1.0)
-        best_peer = max(best_peer, B * n / (time.perf_counter() - t0))
-    return [
-        {"name": "PMP robot-steps/s, B=100 (compiled torch vs per-sample Pinocchio+NumPy)", "ours": out["compiled"][0],
-         "peer": best_peer, "peer_name": "Pinocchio + NumPy, per sample", "unit": "robot-steps/s",
-         "higher_is_better": True,
-         "notes": f"float64, 1 thread, best of 3; ratio {out['compiled'][0] / best_peer:.1f}x; compile/cache load "
-                  f"{out['compiled'][1]:.1f} s; eager torch {out['eager'][0]:.0f} robot-steps/s"},
-        {"name": "PMP robot-steps/s, B=100 (compiled vs eager torch)", "ours": out["compiled"][0],
-         "peer": out["eager"][0], "peer_name": "same step, torch eager", "unit": "robot-steps/s",
-         "higher_is_better": True, "notes": "eager uses torch.linalg Cholesky; compiled the unrolled one"},
-    ]
+        rates.append(B * n / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def bench_robot_steps() -> list[dict]:
+    """One robot-step at B = 100 and B = 1000: our eager (default) and compiled steps against the
+    per-sample Pinocchio + NumPy peer, all in this process, interleaved, medians of 5."""
+    import torch
+
+    from lfd.kinematics.pmp import PMPParams, StepFunction
+    from lfd.testing.placement import synthetic_reference
+
+    robot, cost = _setup()
+    params = PMPParams(law="pmp")  # the peer's law; a gauss_newton step costs the same
+    ref = synthetic_reference()
+    grid = _grid_bases(ref)
+    eager = StepFunction(robot, cost, params, False)
+    compiled = StepFunction(robot, cost, params, True)
+    old_eager = StepFunction(robot, cost, params, False)
+    old_eager._fn = old_eager._step  # the hand-fused form run eagerly: the eager path before the lean step
+    out, warm = {}, 0.0
+    for B in (100, 1000):
+        bases = np.resize(grid, (B, 3))
+        q, args, T_S_G, v_S = _step_args(robot, bases, ref, params)
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            for _ in range(3):
+                compiled(q, *args)
+        warm = max(warm, time.perf_counter() - t0)
+        n = 300 if B == 100 else 40
+        out[B] = {"eager": _rate(eager, q, args, B, n), "compiled": _rate(compiled, q, args, B, n),
+                  "old_eager": _rate(old_eager, q, args, B, max(n // 3, 10))}
+        if B == 100:
+            peer = _peer_rate(robot, params, cost, T_S_G, v_S)
+    how = "compiled" if compiled.compiled else "compile fell back to eager"
+    rows = []
+    for B in (100, 1000):
+        o = out[B]
+        rows.append({
+            "name": f"PMP robot-steps/s, B={B} (eager torch, the default, vs per-sample Pinocchio+NumPy)",
+            "ours": o["eager"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample", "unit": "robot-steps/s",
+            "higher_is_better": True,
+            "notes": f"float64, 1 thread, medians of 5, same process; {how}: {o['compiled']:.0f}/s "
+                     f"({o['compiled'] / peer:.1f}x the peer); the eager step before the lean kernels "
+                     f"{o['old_eager']:.0f}/s; compile/cache load {warm:.1f} s"})
+    rows.append({"name": "PMP robot-steps/s, B=1000 (compiled torch vs per-sample Pinocchio+NumPy)",
+                 "ours": out[1000]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
+                 "unit": "robot-steps/s", "higher_is_better": True, "notes": f"{how}; medians of 5"})
+    return rows
 
 
 def bench_sweep() -> list[dict]:
-    """The paper's sweep: 100 bases x a 25 s reference at 100 Hz (4 substeps + 3 s convergence)."""
+    """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
+    (gauss_newton, eager); peer: the first-order PMP law as it ran eagerly before (4 substeps per
+    sample, 3 s convergence at 2.5 ms, the hand-fused step run eagerly)."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
@@ -200,25 +234,45 @@ def bench_sweep() -> list[dict]:
     ref = synthetic_reference(duration=25.0, rate=100.0)
     bases = _grid_bases(ref)
     T = base_matrix(bases, -0.05)
+    ours = PMPSolver(PMPParams())
+    peer = PMPSolver(PMPParams(law="pmp"))
+    peer.step_function(robot, cost)._fn = peer.step_function(robot, cost)._step
     res = {}
-    for mode, compiled in (("compiled", True), ("eager", False)):
-        s = PMPSolver(PMPParams(compile=compiled))
-        t0 = time.perf_counter()
-        s.solve(robot, cost, T[:2], synthetic_reference(duration=0.02))  # compile / load the cache
-        warm = time.perf_counter() - t0
+    for name, s in (("ours", ours), ("peer", peer)):
         t0 = time.perf_counter()
         r = s.solve(robot, cost, T, ref)
-        res[mode] = (time.perf_counter() - t0, r.robot_steps / r.solve_s, warm, r)
-    r = res["compiled"][3]
-    feas = int(np.sum((r.error_max()[0] <= 1e-3) & ~r.limit_hit))
-    return [{"name": "100-base sweep, 25 s reference at 100 Hz", "ours": res["compiled"][0], "peer": res["eager"][0],
-             "peer_name": "same solver, torch eager", "unit": "s", "higher_is_better": False,
-             "notes": f"{r.robot_steps} robot-steps ({res['compiled'][1]:.0f}/s incl. recording); "
-                      f"compile/cache load {res['compiled'][2]:.1f} s not included; {feas} bases tracked <= 1 mm"}]
+        res[name] = (time.perf_counter() - t0, r)
+    (t_o, r_o), (t_p, r_p) = res["ours"], res["peer"]
+    feas = [int(np.sum((r.error_max()[0] <= 1e-3) & ~r.limit_hit)) for r in (r_o, r_p)]
+    return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
+             "ours": t_o, "peer": t_p, "peer_name": "pmp law, 4 substeps, the eager step before", "unit": "s",
+             "higher_is_better": False,
+             "notes": f"gauss_newton {r_o.robot_steps} robot-steps, pmp {r_p.robot_steps}; no compilation on either "
+                      f"side; bases tracked <= 1 mm: {feas[0]} vs {feas[1]}"}]
+
+
+def bench_placement_stage() -> list[dict]:
+    """The whole placement (grid + refinement + the chosen base's final solve) against the grid alone,
+    default configuration, on the synthetic 25 s reference: the refinement's share."""
+    from lfd.app import compose_checked
+    from lfd.stages.placement import solve_placement
+    from lfd.testing.placement import synthetic_reference
+
+    cfg = compose_checked(["progress=false"])
+    ref = synthetic_reference(duration=25.0, rate=100.0)
+    t0 = time.perf_counter()
+    _, summary, _ = solve_placement(cfg, ref, np.random.default_rng(0))
+    total = time.perf_counter() - t0
+    return [{"name": "placement stage (grid + CMA-ES + final) vs the 100-base grid alone, default config",
+             "ours": total, "peer": summary["sweep_s"], "peer_name": "the grid sweep alone (same run)", "unit": "s",
+             "higher_is_better": True,
+             "notes": f"ratio = stage / grid (target <= 3); refine {summary['refine_s']:.1f} s in "
+                      f"{summary['refine_rounds']} round(s); compile {summary['compile_s']:.1f} s; chosen base "
+                      f"{summary['best']}, score {summary['best_score']:.5f}"}]
 
 
 if __name__ == "__main__":
     import json
 
-    for fn in (bench_robot_steps, bench_sweep):
+    for fn in (bench_robot_steps, bench_sweep, bench_placement_stage):
         print(json.dumps(fn(), indent=1))

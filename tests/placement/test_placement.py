@@ -141,3 +141,26 @@ def test_stage_unreachable_reference_reports_infeasible(tmp_path):
     assert res.summary["n_feasible"] == 0 and not res.artefacts["placement"].feasible.any()
     assert np.all(np.isnan(res.artefacts["placement"].best))
     json.dumps(res.summary)
+
+
+def test_compile_is_announced_before_it_starts(tmp_path, monkeypatch):
+    """With solver.compile=true a line says what is compiled before the (possibly minute-long) build."""
+    import torch
+
+    from lfd.kinematics import pmp
+    from lfd.stages.placement import solve_placement
+
+    calls = []
+
+    def fake_compile(fn, **kw):  # the build itself is another test's business: record when it happens
+        calls.append(len(lines))
+        return fn
+
+    lines = []
+    monkeypatch.setattr(torch, "compile", fake_compile)
+    monkeypatch.setattr(pmp, "compile_unavailable", lambda: None)
+    ctx = _ctx(tmp_path, ["solver.compile=true", "base_optimiser.nx=2", "base_optimiser.ny=1", "base_optimiser.refine=none"])
+    solve_placement(ctx.cfg, short_ref(21), np.random.default_rng(0), echo=lines.append)
+    assert lines[0].startswith("placement: compiling the solver step with torch.compile")
+    assert calls and calls[0] == 1  # announced, then built
+    assert lines[1].startswith("placement: step compiled/loaded in")
