@@ -254,10 +254,11 @@ def bench_sweep() -> list[dict]:
 def bench_placement_stage() -> list[dict]:
     """The whole placement (grid + refinement + the chosen base's final solve) against the grid alone,
     default configuration, on the synthetic 25 s reference: the refinement's share."""
-    from lfd.app import compose_checked
+    from lfd.app import compose_checked, discover
     from lfd.stages.placement import solve_placement
     from lfd.testing.placement import synthetic_reference
 
+    discover([])
     cfg = compose_checked(["progress=false"])
     ref = synthetic_reference(duration=25.0, rate=100.0)
     t0 = time.perf_counter()

@@ -211,7 +211,7 @@ class StepFunction:
         qd = qd / torch.clamp(ratio, min=1.0)
         qn = q + dt * qd
         hit = ((qn < self.lo) | (qn > self.hi)).any(-1)
-        qn = torch.minimum(torch.maximum(qn, self.lo), self.hi)
+        qn = torch.clamp(qn, self.lo, self.hi)
         return qn, qd, hit, sat.squeeze(-1)
 
     def _step(self, q, R_SR, t_SR, R_G, p_G, tw, dt, k_l, k_r, k_h, ff):
@@ -255,25 +255,31 @@ class StepFunction:
         """The same step as :meth:`_step` in few large ops (eager)."""
         import torch
 
+        pG = torch.matmul(R_SR, p_G) + t_SR
+        RG = torch.matmul(R_SR, R_G)
+        v = torch.matmul(R_SR.unsqueeze(1), tw.view(2, 3, 1)).reshape(-1, 6)  # twist in {S}
+        return self.step_S(q, pG, RG, v, float(dt), k_l, k_r, k_h, ff)
+
+    def step_S(self, q, pG, RG, v, dt: float, k_l, k_r, k_h, ff):
+        """Eager step with the target already in {S}: pG (B,3), RG (B,3,3), twist v (B,6); dt a float."""
+        import torch
+
         from lfd.kinematics.chain_kernel import LazyHessian
 
         kin = self.kin
         R_E, p_E, z, o = kin.fk_lean(q)
         J = kin.jacobian_lean(z, o, p_E)
-        JT = J.transpose(1, 2)
-        L, _ = torch.linalg.cholesky_ex(torch.baddbmm(_lean_constants()[0], J, JT))
+        L, _ = torch.linalg.cholesky_ex(torch.baddbmm(_lean_constants()[0], J, J.transpose(1, 2)))
         K = torch.cholesky_solve(J, L)  # (J J^T)^-1 J
         logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
         cost = self.cost
         H = (kin.hessian(J) if cost.needs_full_hessian else LazyHessian(J)) if cost.needs_hessian else None
         h, g = cost.value_grad(q, J, H, K, logdet)
-        e_p = torch.matmul(R_SR, p_G) + t_SR - p_E  # target in {S} minus the tool
-        R_err = torch.matmul(R_E.transpose(1, 2), torch.matmul(R_SR, R_G))
-        r = _log_lean(R_err)
+        e_p = pG - p_E
+        r = _log_lean(torch.matmul(R_E.transpose(1, 2), RG))
         e_r = torch.matmul(R_E, r.unsqueeze(-1)).squeeze(-1)
-        v = torch.matmul(R_SR.unsqueeze(1), tw.view(2, 3, 1)).reshape(-1, 6)  # twist in {S}
-        if self.gn:
-            w = torch.cat([e_p, e_r], -1) * (self.p.gn_gain / max(float(dt), 1e-12)) + ff * v
+        if self.gn:  # J^+ (gain e / dt + v)
+            w = torch.cat([e_p, e_r], -1) * (self.p.gn_gain / max(dt, 1e-12)) + ff * v
             qd_task = torch.matmul(w.unsqueeze(1), K).squeeze(1)
         else:
             Pi = torch.cat([k_l * e_p, k_r * e_r], -1)
@@ -297,6 +303,32 @@ class StepFunction:
             self._first = False
             return out
         return self._fn(*args)
+
+
+class _TargetsInS:
+    """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
+    one batched product each instead of three small ones per step."""
+
+    CHUNK = 256
+
+    def __init__(self, R_SR, t_SR, Pt, Rt, TWt):
+        self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
+        self.start, self.cache = -1, None
+
+    def __getitem__(self, m):
+        import torch
+
+        i = m - self.start
+        if self.cache is None or not 0 <= i < self.CHUNK:
+            self.start, i = m, 0
+            sl = slice(m, m + self.CHUNK)
+            M = len(self.Pt[sl])
+            pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+            RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
+            V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
+            self.cache = (pG, RG, V)
+        pG, RG, V = self.cache
+        return pG[i], RG[i], V[i]
 
 
 def _solve(A, J, unrolled):
@@ -428,9 +460,15 @@ class PMPSolver:
             hit = torch.zeros(B, dtype=torch.bool)
             sat = torch.zeros(B, dtype=f64)
             m = 0
+            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt) if not step.compiled else None
+            dts = DTt.tolist()
             for _k in range(T):
                 for s in range(n):
-                    qn, qd, ep, er, mn, h, hi_, sa = step(q, R_SR, t_SR, Rt[m], Pt[m], TWt[m], DTt[m], k_l, k_r, kh, ff)
+                    if targets is None:
+                        out = step(q, R_SR, t_SR, Rt[m], Pt[m], TWt[m], DTt[m], k_l, k_r, kh, ff)
+                    else:
+                        out = step.step_S(q, *targets[m], dts[m], k_l, k_r, kh, ff)
+                    qn, qd, ep, er, mn, h, hi_, sa = out
                     if s == 0:
                         rows.append((q, qd, ep, er, mn, h))
                     hit |= hi_
