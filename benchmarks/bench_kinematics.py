@@ -189,8 +189,7 @@ def bench_robot_steps() -> list[dict]:
     grid = _grid_bases(ref)
     eager = StepFunction(robot, cost, params, False)
     compiled = StepFunction(robot, cost, params, True)
-    old_eager = StepFunction(robot, cost, params, False)
-    old_eager._fn = old_eager._step  # the hand-fused form run eagerly: the eager path before the lean step
+    old_eager = StepFunction(robot, cost, params, False, fused_eager=True)  # the eager path before the lean step
     out, warm = {}, 0.0
     for B in (100, 1000):
         bases = np.resize(grid, (B, 3))
@@ -225,8 +224,9 @@ def bench_robot_steps() -> list[dict]:
 def bench_sweep() -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
     (gauss_newton, eager); peer: the first-order PMP law as it ran eagerly before (4 substeps per
-    sample, 3 s convergence at 2.5 ms, the hand-fused step run eagerly)."""
-    from lfd.kinematics.pmp import PMPParams, PMPSolver
+    sample, 3 s convergence at 2.5 ms, the hand-fused step run eagerly). Also the pmp law on the
+    lean eager step (the law's share of the gain)."""
+    from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
 
@@ -236,9 +236,10 @@ def bench_sweep() -> list[dict]:
     T = base_matrix(bases, -0.05)
     ours = PMPSolver(PMPParams())
     peer = PMPSolver(PMPParams(law="pmp"))
-    peer.step_function(robot, cost)._fn = peer.step_function(robot, cost)._step
+    peer._steps[(id(robot), id(cost))] = StepFunction(robot, cost, peer.params, False, fused_eager=True)
+    lean_pmp = PMPSolver(PMPParams(law="pmp"))
     res = {}
-    for name, s in (("ours", ours), ("peer", peer)):
+    for name, s in (("ours", ours), ("peer", peer), ("lean_pmp", lean_pmp)):
         t0 = time.perf_counter()
         r = s.solve(robot, cost, T, ref)
         res[name] = (time.perf_counter() - t0, r)
@@ -248,7 +249,8 @@ def bench_sweep() -> list[dict]:
              "ours": t_o, "peer": t_p, "peer_name": "pmp law, 4 substeps, the eager step before", "unit": "s",
              "higher_is_better": False,
              "notes": f"gauss_newton {r_o.robot_steps} robot-steps, pmp {r_p.robot_steps}; no compilation on either "
-                      f"side; bases tracked <= 1 mm: {feas[0]} vs {feas[1]}"}]
+                      f"side; pmp law on the lean eager step {res['lean_pmp'][0]:.1f} s; bases tracked <= 1 mm: "
+                      f"{feas[0]} vs {feas[1]}"}]
 
 
 def bench_placement_stage() -> list[dict]:

@@ -161,7 +161,9 @@ class StepFunction:
     Eager: the same step from a few large ops (``*_lean`` kernels).
     """
 
-    def __init__(self, robot, cost, params: PMPParams, compiled: bool):
+    def __init__(self, robot, cost, params: PMPParams, compiled: bool, fused_eager: bool = False):
+        """``fused_eager``: run the hand-fused form eagerly (the eager path of earlier versions;
+        benchmarks compare against it)."""
         import torch
 
         self.kin = robot.kernel
@@ -177,7 +179,8 @@ class StepFunction:
         self.cost_cap = 1.0 / (params.cost_speed * self.qd_max)
         self.compiled = False
         self.unrolled = False
-        self._fn = self._step_lean
+        self.lean = not fused_eager  # the solver loop feeds a lean step targets already in {S}
+        self._fn = self._step if fused_eager else self._step_lean
         self._first = False
         if compiled:
             why = compile_unavailable()
@@ -185,12 +188,14 @@ class StepFunction:
                 self._fallback(why)
             else:
                 self.compiled = self.unrolled = self._first = True
+                self.lean = False
                 self._fn = torch.compile(self._step, dynamic=True, fullgraph=True)
 
     def _fallback(self, why: str) -> None:
         _say_once(f"lfd: solver.compile: {why}; running the solver step eagerly instead "
                   "(same results to float rounding, only slower)")
         self.compiled = self.unrolled = self._first = False
+        self.lean = True
         self._fn = self._step_lean
 
     def _limit(self, q, qd_task, qd_null, dt):
@@ -460,7 +465,7 @@ class PMPSolver:
             hit = torch.zeros(B, dtype=torch.bool)
             sat = torch.zeros(B, dtype=f64)
             m = 0
-            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt) if not step.compiled else None
+            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt) if step.lean else None
             dts = DTt.tolist()
             for _k in range(T):
                 for s in range(n):
