@@ -64,6 +64,10 @@ class PMPParams(Params):
     max_dt: float = Field(0.0025, gt=0, le=0.05,
                           description="largest Euler step: substeps = max(substeps, ceil(sample dt / max_dt))")
     transient_s: float = Field(0.0, ge=0, le=600, description="tracking time excluded from error statistics, s")
+    hold_unreachable: float = Field(
+        0.05, ge=0, description="eager, transient_s = 0: a candidate still this far (m) from the first pose after "
+        "the convergence phase (infeasible whatever follows) is held at its posture instead of tracked; its errors "
+        "are those of holding still; 0 = track every candidate")
     gn_gain: float = Field(1.0, gt=0, le=1.0, description="gauss_newton: fraction of the error corrected per step")
     gn_max_dt: float = Field(0.02, gt=0, le=0.5, description="gauss_newton: largest step; more steps per sample "
                              "when a sample interval is longer")
@@ -437,7 +441,7 @@ class PMPSolver:
         finally:
             torch.set_num_threads(threads_before)
 
-    def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B):
+    def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged=False):
         import torch
 
         P = self.params
@@ -447,20 +451,26 @@ class PMPSolver:
         with torch.no_grad():
             # convergence phase on the first pose
             conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
-            n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 else 0
+            n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
             dtc = torch.tensor(conv_dt, dtype=f64)
             R0, P0 = Rt[0], Pt[0]
             for _ in range(n_conv):
                 q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh, zero)[0]
-            if P.law == "gauss_newton" and n_conv:
+            if P.law == "gauss_newton" and n_conv and not converged:
                 # coarse null-space steps leave a second-order task error: two pure corrections
                 kh0 = torch.zeros_like(kh)
                 for _ in range(2):
                     q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh0, zero)[0]
                 n_conv += 2
             q0 = q.clone()
-            # tracking: one row per reference sample (the first substep's state)
             T = len(t)
+            if step.lean and P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
+                ep_c = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)[2]
+                active = ep_c <= P.hold_unreachable
+                if not bool(active.all()):
+                    return self._run_held(step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one,
+                                          zero, t, n, B, n_conv, t0)
+            # tracking: one row per reference sample (the first substep's state)
             rows = []
             hit = torch.zeros(B, dtype=torch.bool)
             sat = torch.zeros(B, dtype=f64)
@@ -491,3 +501,49 @@ class PMPSolver:
             cost=HC.numpy(), limit_hit=hit.numpy(), vel_saturated=(sat / (T * n)).numpy(), q0=q0.numpy(),
             converge_err_pos=ep0.numpy(), converge_err_rot=er0.numpy(),
             robot_steps=B * (n_conv + T * n), solve_s=solve_s)
+
+    def _run_held(self, step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B,
+                  n_conv, t0):
+        """Track the ``active`` candidates only; the others hold q0 (errors of holding still, qd = 0)."""
+        import torch
+
+        P = self.params
+        f64 = torch.float64
+        T = len(t)
+        ia = torch.nonzero(active).squeeze(-1)
+        ih = torch.nonzero(~active).squeeze(-1)
+        out_q = torch.empty(B, T, 7, dtype=f64)
+        out_qd = torch.zeros(B, T, 7, dtype=f64)
+        out_ep, out_er, out_mn, out_h = (torch.empty(B, T, dtype=f64) for _ in range(4))
+        hit = torch.zeros(B, dtype=torch.bool)
+        sat = torch.zeros(B, dtype=f64)
+        if len(ia):
+            sub = self._run(step, q0[ia].clone(), R_SR[ia], t_SR[ia], Rt, Pt, TWt, DTt, k_l, k_r, kh[ia], ff, one,
+                            zero, t, n, len(ia), converged=True)
+            out_q[ia], out_qd[ia] = torch.as_tensor(sub.q), torch.as_tensor(sub.qd)
+            out_ep[ia], out_er[ia] = torch.as_tensor(sub.err_pos), torch.as_tensor(sub.err_rot)
+            out_mn[ia], out_h[ia] = torch.as_tensor(sub.manipulability), torch.as_tensor(sub.cost)
+            hit[ia], sat[ia] = torch.as_tensor(sub.limit_hit), torch.as_tensor(sub.vel_saturated) * (T * n)
+        # held: one evaluation at q0, then the error to every sample's target in batched chunks
+        qh = q0[ih]
+        tw0 = torch.zeros(6, dtype=f64)
+        _, _, _, _, mn, h, _, _ = step(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih], zero)
+        R_E, p_E, _, _ = step.kin.fk_lean(qh)
+        targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
+        eps, ers = [], []
+        for m0 in range(0, T, _TargetsInS.CHUNK):
+            targets[m0]
+            pG, RG, _ = targets.cache
+            eps.append(torch.linalg.vector_norm(pG - p_E, dim=-1))
+            r = _log_lean(torch.matmul(R_E.transpose(1, 2), RG).reshape(-1, 3, 3))
+            ers.append(torch.linalg.vector_norm(r, dim=-1).reshape(pG.shape[:2]))
+        out_q[ih] = qh.unsqueeze(1).expand(-1, T, -1)
+        out_ep[ih], out_er[ih] = torch.cat(eps).T, torch.cat(ers).T
+        out_mn[ih], out_h[ih] = mn.unsqueeze(1).expand(-1, T), h.unsqueeze(1).expand(-1, T)
+        ep0, er0 = out_ep[:, 0].clone(), out_er[:, 0].clone()
+        return SolveResult(
+            t=t, q=out_q.numpy(), qd=out_qd.numpy(), err_pos=out_ep.numpy(), err_rot=out_er.numpy(),
+            manipulability=out_mn.numpy(), cost=out_h.numpy(), limit_hit=hit.numpy(),
+            vel_saturated=(sat / (T * n)).numpy(), q0=q0.numpy(), converge_err_pos=ep0.numpy(),
+            converge_err_rot=er0.numpy(), robot_steps=B * n_conv + len(ia) * T * n,
+            solve_s=time.perf_counter() - t0, stats={"held": int(len(ih))})

@@ -75,7 +75,8 @@ def test_joint_position_and_velocity_limits_enforced():
     robot = load_robot({"continuous_limit": 3.3, "velocity_scale": 0.3})
     ref = static_reference([0.05, 0.45, 0.10], yaw=2.5, duration=1.0)
     bases = np.stack([base(-0.5, 0.0), base(-0.5, 0.0, yaw=2.0)])
-    r = solver(converge_s=0.5).solve(robot, make_cost({"name": "none"}, robot), bases, ref)
+    # hold_unreachable=0: track even though the first pose is not reached after the convergence phase
+    r = solver(converge_s=0.5, hold_unreachable=0.0).solve(robot, make_cost({"name": "none"}, robot), bases, ref)
     assert np.all(r.q >= robot.q_lower - 1e-12) and np.all(r.q <= robot.q_upper + 1e-12)
     assert np.all(np.abs(r.qd) <= robot.qd_max * (1 + 1e-9))
     assert r.vel_saturated.max() > 0  # far target: velocities were limited
@@ -88,6 +89,23 @@ def test_unreachable_reference_is_reported_not_a_crash(robot):
     r = solver(converge_s=1.0).solve(robot, make_cost({"name": "manipulability"}, robot), bases, ref)
     assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.err_pos))
     assert r.err_pos[0].min() > 0.5 and r.err_pos[1, -1] < 1e-4
+
+
+def test_unreachable_candidates_are_held_and_the_others_unchanged(robot):
+    ref = synthetic_reference(duration=25.0)
+    ref = Reference(t=ref.t[:101], p=ref.p[:101], R=ref.R[:101], d=ref.d[:101], cov=ref.cov[:101])
+    bases = np.stack([base(-0.5, 0.0), base(-2.5, 0.0), base(-0.4, 0.3, yaw=-0.6)])
+    cost = make_cost({"name": "manipulability"}, robot)
+    held = solver(converge_s=1.0).solve(robot, cost, bases, ref)
+    full = solver(converge_s=1.0, hold_unreachable=0.0).solve(robot, cost, bases, ref)
+    assert held.stats == {"held": 1} and held.robot_steps < full.robot_steps
+    for name in ("q", "qd", "err_pos", "err_rot", "manipulability", "cost"):  # tracked ones: the same numbers
+        np.testing.assert_allclose(getattr(held, name)[[0, 2]], getattr(full, name)[[0, 2]], rtol=1e-12, atol=1e-12)
+    assert np.all(held.q[1] == held.q0[1]) and np.all(held.qd[1] == 0)
+    # its errors are those of holding q0 (independent pk FK), far beyond any feasibility threshold
+    T_R_E = bases[1] @ robot.fk(held.q0[1:2]).numpy()[0]
+    np.testing.assert_allclose(held.err_pos[1], np.linalg.norm(ref.p - T_R_E[:3, 3], axis=1), rtol=1e-9)
+    assert held.error_max()[0][1] > 0.5 and full.error_max()[0][1] > 0.5
 
 
 def test_bad_reference_is_one_line_error(robot):
