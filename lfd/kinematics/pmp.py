@@ -318,11 +318,10 @@ class _TargetsInS:
     """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
     one batched product each instead of three small ones per step."""
 
-    CHUNK = 256
-
     def __init__(self, R_SR, t_SR, Pt, Rt, TWt):
         self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
         self.start, self.cache = -1, None
+        self.CHUNK = max(1, min(256, 1_000_000 // max(1, R_SR.shape[0])))  # <= ~150 MB of targets
 
     def __getitem__(self, m):
         import torch
@@ -471,13 +470,15 @@ class PMPSolver:
                     return self._run_held(step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one,
                                           zero, t, n, B, n_conv, t0)
             # tracking: one row per reference sample (the first substep's state)
-            rows = []
+            Q = torch.empty(B, T, 7, dtype=f64)
+            QD = torch.empty(B, T, 7, dtype=f64)
+            EP, ER, MN, HC = (torch.empty(B, T, dtype=f64) for _ in range(4))
             hit = torch.zeros(B, dtype=torch.bool)
             sat = torch.zeros(B, dtype=f64)
             m = 0
             targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt) if step.lean else None
             dts = DTt.tolist()
-            for _k in range(T):
+            for k in range(T):
                 for s in range(n):
                     if targets is None:
                         out = step(q, R_SR, t_SR, Rt[m], Pt[m], TWt[m], DTt[m], k_l, k_r, kh, ff)
@@ -485,12 +486,11 @@ class PMPSolver:
                         out = step.step_S(q, *targets[m], dts[m], k_l, k_r, kh, ff)
                     qn, qd, ep, er, mn, h, hi_, sa = out
                     if s == 0:
-                        rows.append((q, qd, ep, er, mn, h))
+                        Q[:, k], QD[:, k], EP[:, k], ER[:, k], MN[:, k], HC[:, k] = q, qd, ep, er, mn, h
                     hit |= hi_
                     sat += sa
                     q = qn
                     m += 1
-            Q, QD, EP, ER, MN, HC = (torch.stack(c, 1) for c in zip(*rows))
             solve_s = time.perf_counter() - t0
             if n_conv:
                 _, _, ep0, er0, *_ = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)
@@ -531,7 +531,7 @@ class PMPSolver:
         R_E, p_E, _, _ = step.kin.fk_lean(qh)
         targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
         eps, ers = [], []
-        for m0 in range(0, T, _TargetsInS.CHUNK):
+        for m0 in range(0, T, targets.CHUNK):
             targets[m0]
             pG, RG, _ = targets.cache
             eps.append(torch.linalg.vector_norm(pG - p_E, dim=-1))
