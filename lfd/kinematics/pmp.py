@@ -34,7 +34,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from typing import Literal
 
@@ -65,7 +65,7 @@ class PMPParams(Params):
                           description="largest Euler step: substeps = max(substeps, ceil(sample dt / max_dt))")
     transient_s: float = Field(0.0, ge=0, le=600, description="tracking time excluded from error statistics, s")
     hold_unreachable: float = Field(
-        0.05, ge=0, description="eager, transient_s = 0: a candidate still this far (m) from the first pose after "
+        0.05, ge=0, description="transient_s = 0: a candidate still this far (m) from the first pose after "
         "the convergence phase (infeasible whatever follows) is held at its posture instead of tracked; its errors "
         "are those of holding still; 0 = track every candidate")
     gn_gain: float = Field(1.0, gt=0, le=1.0, description="gauss_newton: fraction of the error corrected per step")
@@ -102,6 +102,10 @@ class SolveResult:
         """Per candidate max position (m) and rotation (rad) error after ``transient_s``."""
         keep = self.t - self.t[0] >= transient_s
         return self.err_pos[:, keep].max(1), self.err_rot[:, keep].max(1)
+
+
+_PER_CANDIDATE = ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "vel_saturated", "q0",
+                  "converge_err_pos", "converge_err_rot")
 
 
 def _interp_reference(t, p, R, substeps):
@@ -463,7 +467,7 @@ class PMPSolver:
                 n_conv += 2
             q0 = q.clone()
             T = len(t)
-            if step.lean and P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
+            if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
                 ep_c = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)[2]
                 active = ep_c <= P.hold_unreachable
                 if not bool(active.all()):
@@ -518,8 +522,11 @@ class PMPSolver:
         hit = torch.zeros(B, dtype=torch.bool)
         sat = torch.zeros(B, dtype=f64)
         if len(ia):
-            sub = self._run(step, q0[ia].clone(), R_SR[ia], t_SR[ia], Rt, Pt, TWt, DTt, k_l, k_r, kh[ia], ff, one,
-                            zero, t, n, len(ia), converged=True)
+            ib = ia.repeat(2) if step.compiled and len(ia) == 1 else ia  # compiled: keep batches >= 2
+            sub = self._run(step, q0[ib].clone(), R_SR[ib], t_SR[ib], Rt, Pt, TWt, DTt, k_l, k_r, kh[ib], ff, one,
+                            zero, t, n, len(ib), converged=True)
+            if len(ib) != len(ia):
+                sub = replace(sub, **{f: getattr(sub, f)[:1] for f in _PER_CANDIDATE})
             out_q[ia], out_qd[ia] = torch.as_tensor(sub.q), torch.as_tensor(sub.qd)
             out_ep[ia], out_er[ia] = torch.as_tensor(sub.err_pos), torch.as_tensor(sub.err_rot)
             out_mn[ia], out_h[ia] = torch.as_tensor(sub.manipulability), torch.as_tensor(sub.cost)
@@ -527,7 +534,9 @@ class PMPSolver:
         # held: one evaluation at q0, then the error to every sample's target in batched chunks
         qh = q0[ih]
         tw0 = torch.zeros(6, dtype=f64)
-        _, _, _, _, mn, h, _, _ = step(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih], zero)
+        # (the eager step on both paths: the same numbers whether or not the tracking was compiled)
+        _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih],
+                                                  zero)
         R_E, p_E, _, _ = step.kin.fk_lean(qh)
         targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
         eps, ers = [], []
