@@ -1,5 +1,4 @@
-"""What a running job shows: the job's prefix in a parallel multirun, progress over repeated calls,
-the notice before a long one-time step.
+"""What a running job shows: the job's prefix in a parallel multirun, progress over repeated calls.
 
 Lines of a parallel multirun interleave; ``set_job_prefix`` puts ``[job N]`` (Hydra's job number)
 before the pipeline's stage lines and before every logging line of that job process.
@@ -11,12 +10,6 @@ import logging
 from typing import Callable
 
 _PREFIX = [""]
-
-# the PMP step's compile, measured on a 2-core machine with an empty inductor cache; a warm cache
-# loads it in ~20 s
-COMPILE_NOTICE = ("placement: compiling the PMP step (first run on this machine only, ~90 s; "
-                  "later runs load it from torch's cache in ~20 s; solver.compile=false skips it) ...")
-
 
 def job_prefix() -> str:
     return _PREFIX[0]
