@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterable
@@ -55,7 +56,11 @@ def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = SPECS) -> dict[str
 
 def _print(line: str) -> None:
     # stage lines arrive as they happen, also when stdout is a pipe; a multirun job's carry its number
-    print("\n".join((job_prefix() + s).rstrip() for s in line.split("\n")), flush=True)
+    # one write per message: parallel jobs share the pipe, and an unbuffered stream (loky workers)
+    # would otherwise let another job's line in between a line and its newline
+    text = "\n".join((job_prefix() + s).rstrip() for s in line.split("\n")) + "\n"
+    sys.stdout.write(text)
+    sys.stdout.flush()
 
 
 def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
