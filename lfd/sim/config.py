@@ -57,6 +57,8 @@ class ReplayConfig(Params):
                                 "the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
     finger_speed: float = Field(0.025, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
                                 "2F-85 closes its gap at 20-150 mm/s)")
+    squeeze_s: float = Field(0.15, gt=0, le=5, description="after the pads reach the box the finger target goes on to 'closed' "
+                             "over this time, so the grip force builds up instead of stepping, s")
     randomise: Randomise = Randomise()
     payload_ramp_s: float = Field(0.3, gt=0, le=10, description="payload compensation fades in/out over this time, s")
     impratio: float = Field(10.0, ge=1)

@@ -142,12 +142,18 @@ def grasp_state(d: np.ndarray, close_below: float, open_above: float) -> np.ndar
     return out
 
 
-def slew_limit(x: np.ndarray, step: float) -> np.ndarray:
-    """x (n,) with each change limited to +-step per sample (starting at x[0])."""
-    out = np.empty(len(x))
-    v = float(x[0]) if len(x) else 0.0
-    for k, xk in enumerate(np.asarray(x, float).tolist()):
-        v += min(max(xk - v, -step), step)
+def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze_step: float) -> np.ndarray:
+    """target (n,) finger travel -> the command: it moves at most ``free_step`` per sample below the
+    travel ``contact`` where the pads meet the box (free motion at the gripper's speed) and at most
+    ``squeeze_step`` beyond it (the squeeze builds up over a short time instead of a force step)."""
+    out = np.empty(len(target))
+    v = float(target[0]) if len(target) else 0.0
+    for k, x in enumerate(np.asarray(target, float).tolist()):
+        step = squeeze_step if v >= contact else free_step
+        dv = min(max(x - v, -step), step)
+        if v < contact < v + dv:  # reaching the box: stop there, squeeze from the next sample on
+            dv = contact - v
+        v += dv
         out[k] = v
     return out
 
@@ -159,15 +165,18 @@ def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, tr
     is physical: d is limited to [0, open_width]; while grasping the finger target is the box width
     minus ``grip_squeeze`` (the force limit then sets the squeeze), whatever d does, and the grasp
     opens and closes with hysteresis (:func:`grasp_state`); each finger moves at most at
-    ``replay.finger_speed``.
+    ``replay.finger_speed`` until its pad reaches the box, then squeezes over ``replay.squeeze_s``.
     """
     r, task = plan.replay, plan.task
     d = np.clip(np.interp(t_ctrl, plan.t, plan.d), 0.0, open_width)
     grasp = grasp_state(d, task.box_size + r.grasp_width_tol, task.box_size + r.release_width_tol)
     d_cmd = np.where(grasp, task.box_size - r.grip_squeeze, d)
     target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
-    # the fingers move at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s)
-    ctrl = slew_limit(target, r.finger_speed * r.timestep)
+    # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
+    # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)
+    contact = (open_width - task.box_size) / 2
+    ctrl = finger_command(target, contact, r.finger_speed * r.timestep,
+                          max(travel - contact, 0.0) / r.squeeze_s * r.timestep)
     w = max(1, int(round(r.payload_ramp_s / r.timestep)))
     kernel = np.ones(w) / w
     held = np.convolve(np.pad(grasp.astype(float), (w - 1, 0), mode="edge"), kernel, mode="valid")
