@@ -82,7 +82,8 @@ def test_gripper_command_ignores_regression_overshoot_and_dips():
     np.testing.assert_allclose(c_gmr[(t < 0.99) | (t > 4.6)], 0.0, atol=1e-12)  # the overshoot cannot open past the width
     held = (t > 2.2) & (t < 3.4)
     np.testing.assert_array_equal(c_gmr[held], c_clean[held])  # the dip and wobble do not reach the fingers
-    assert np.all(c_gmr[held] == travel) and np.all(h_gmr[held] == 1.0)
+    np.testing.assert_allclose(c_gmr[held], travel, atol=1e-12)
+    np.testing.assert_allclose(h_gmr[held], 1.0, atol=1e-12)
     # the closing command moves at the gripper's speed until the pads meet the box
     step = np.abs(np.diff(c_gmr))
     contact = (ow - TASK.box_size) / 2
