@@ -151,7 +151,7 @@ def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze
     for k, x in enumerate(np.asarray(target, float).tolist()):
         step = squeeze_step if v >= contact else free_step
         dv = min(max(x - v, -step), step)
-        if v < contact < v + dv:  # reaching the box: stop there, squeeze from the next sample on
+        if v < contact < v + dv or v + dv < contact < v:  # crossing the box surface: stop there first
             dv = contact - v
         v += dv
         out[k] = v
