@@ -149,7 +149,7 @@ def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze
     out = np.empty(len(target))
     v = float(target[0]) if len(target) else 0.0
     for k, x in enumerate(np.asarray(target, float).tolist()):
-        step = squeeze_step if v >= contact else free_step
+        step = squeeze_step if v > contact or (v == contact and x > v) else free_step
         dv = min(max(x - v, -step), step)
         if v < contact < v + dv or v + dv < contact < v:  # crossing the box surface: stop there first
             dv = contact - v
