@@ -65,19 +65,23 @@ def pair_table() -> np.ndarray:
 
 
 class PenetrationTracker:
-    """Deepest penetration (m, >= 0) seen per pair type over the calls to :meth:`update`."""
+    """Deepest penetration (m, >= 0) seen per pair type over the calls to :meth:`update` (after every
+    physics step: a few microseconds, a plain loop over the handful of contacts)."""
 
     def __init__(self, classes: np.ndarray):
-        self.cls = np.asarray(classes, np.int64)
-        self.tab = pair_table()
-        self.depth = np.zeros(len(LABELS))
+        cls = np.asarray(classes, np.int64)
+        self.label = pair_table()[cls[:, None], cls[None, :]].tolist()  # geom x geom -> label index
+        self.depth = [0.0] * len(LABELS)
 
     def update(self, d) -> None:
         if not d.ncon:
             return
         con = d.contact
-        pair = self.tab[self.cls[con.geom1], self.cls[con.geom2]]
-        np.maximum.at(self.depth, pair, -con.dist)
+        depth, label = self.depth, self.label
+        for g1, g2, dist in zip(con.geom1.tolist(), con.geom2.tolist(), con.dist.tolist()):
+            k = label[g1][g2]
+            if -dist > depth[k]:
+                depth[k] = -dist
 
     def max_mm(self) -> dict[str, float]:
         return {lab: float(self.depth[i] * 1e3) for i, lab in enumerate(LABELS)}
