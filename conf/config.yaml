@@ -18,6 +18,7 @@ defaults:
   - controller: joint_impedance
   - replay: default
   - robot_error: default
+  - ft_sensor: default      # the one F/T sensor model of the demonstrations and the replay
   - analysis: default
   - _self_
 
