@@ -26,14 +26,14 @@ from lfd.registry import Params
 
 class FTSensorConfig(Params):
     rate_hz: float = Field(1000.0, gt=0, le=10000, description="sample rate, Hz")
-    filter_hz: float = Field(200.0, ge=0, description="anti-aliasing low-pass cut-off, Hz (0: none; at most half the physics rate)")
+    filter_hz: float = Field(200.0, ge=0, le=5000, description="anti-aliasing low-pass cut-off, Hz (0: none; at most half the physics rate)")
     filter_order: int = Field(2, ge=1, le=8, description="Butterworth order of the anti-aliasing filter")
     noise_force: float = Field(0.03, ge=0, description="white noise per force axis, N (1 sigma)")
     noise_torque: float = Field(0.0008, ge=0, description="white noise per torque axis, N*m")
     bias_force: float = Field(0.5, ge=0, description="per-trial offset per force axis, N (removed by the tare)")
     bias_torque: float = Field(0.01, ge=0, description="per-trial offset per torque axis, N*m")
-    drift_force_per_s: float = Field(0.0012, ge=0, description="drift of the offset, N/s (1 sigma; left after the tare)")
-    drift_torque_per_s: float = Field(2e-5, ge=0, description="drift of the offset, N*m/s")
+    drift_force_per_s: float = Field(0.0012, ge=0, le=10, description="drift of the offset, N/s (1 sigma; left after the tare)")
+    drift_torque_per_s: float = Field(2e-5, ge=0, le=1, description="drift of the offset, N*m/s")
     resolution_force: float = Field(1 / 64, ge=0, description="quantisation step, N (0: none)")
     resolution_torque: float = Field(1 / 4000, ge=0, description="quantisation step, N*m (0: none)")
     tare_s: float = Field(0.3, gt=0, le=0.6, description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)")
