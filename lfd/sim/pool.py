@@ -10,7 +10,8 @@ import os
 
 import numpy as np
 
-from lfd import registry
+from lfd import plugin_checks, registry
+from lfd.errors import LfdError
 from lfd.sim.contacts import geom_classes
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
@@ -37,7 +38,16 @@ def init_worker(plan: ReplayPlan) -> None:
 
 def _run_one(args) -> TrialResult:
     i, disp = args
-    return run_trial(i, np.asarray(disp, float), **_WORKER)
+    try:
+        return run_trial(i, np.asarray(disp, float), **_WORKER)
+    except LfdError:
+        raise
+    except Exception as e:
+        # from a worker process the parent gets the error without its traceback: name a plugin here
+        line = plugin_checks.attribute(e, "replay", registry.plugin_entries())
+        if line is None:
+            raise
+        raise line from None
 
 
 def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None = None,

@@ -201,3 +201,37 @@ def test_trial_pool_inside_a_joblib_worker(scripted):
                             T_R_S=placement.T_R_S)
     outs = Parallel(n_jobs=2, backend="loky")(delayed(_nested_job)(short) for _ in range(2))
     assert outs == [("loky", True)] * 2  # the trial ran; the worker's own start method is restored
+
+
+FLAKY = '''\
+from lfd.control.controllers import JointImpedance, JointImpedanceParams
+from lfd.registry import register
+
+
+@register("controller", "flaky", JointImpedanceParams)
+class Flaky(JointImpedance):
+    def __call__(self, k, s):
+        if k > 20:
+            raise ValueError("torque table exhausted")
+        return super().__call__(k, s)
+'''
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_plugin_controller_error_names_the_plugin_from_a_worker(scripted, tmp_path, workers):
+    """A plugin controller raising inside a trial: one line naming it, its file and line, whether the
+    trial ran here or in a spawned worker (whose traceback the parent never sees)."""
+    from lfd import registry
+    from lfd.errors import LfdError
+
+    (tmp_path / "flaky.py").write_text(FLAKY)
+    registry.discover([tmp_path])
+    placement, _ = scripted
+    plan = make_plan(placement, controller="flaky", replay=ReplayConfig(workers=workers, settle_s=0.5))
+    plan.plugin_dirs = [str(tmp_path)]
+    with pytest.raises(LfdError) as e:
+        run_trials(plan, np.zeros((2, 3)), workers=workers)
+    msg = str(e.value)
+    assert "\n" not in msg
+    assert "plugin controller 'flaky' raised ValueError: torque table exhausted" in msg
+    assert f"{tmp_path / 'flaky.py'}:9" in msg and "stage replay" in msg
