@@ -55,6 +55,13 @@ def _seven(name: str):
     return field_validator(name)(classmethod(check))
 
 
+def _spread(name: str):
+    """One number means the same value for every joint (``controller.stiffness=200``)."""
+    def spread(cls, v):
+        return [v] * 7 if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+    return field_validator(name, mode="before")(classmethod(spread))
+
+
 @dataclass
 class ControlReference:
     """Targets on the control clock (n steps of dt)."""
@@ -84,6 +91,8 @@ class JointImpedanceParams(ControllerParams):
     velocity_feedforward: bool = Field(False, description="damp towards the reference velocity instead of zero")
     _k = _seven("stiffness")
     _d = _seven("damping")
+    _k1 = _spread("stiffness")
+    _d1 = _spread("damping")
 
 
 @register("controller", "joint_impedance", params=JointImpedanceParams)
@@ -114,6 +123,8 @@ class CartesianImpedanceParams(ControllerParams):
     null_damping: list[float] = Field([2.0, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5], description="N*m*s/rad")
     _k = _seven("null_stiffness")
     _d = _seven("null_damping")
+    _k1 = _spread("null_stiffness")
+    _d1 = _spread("null_damping")
 
 
 @register("controller", "cartesian_impedance", params=CartesianImpedanceParams)

@@ -68,3 +68,14 @@ def test_cartesian_needs_targets():
     c = CartesianImpedance(CartesianImpedanceParams())
     with pytest.raises(ValueError, match="T_S_E"):
         c.reset(ControlReference(dt=1e-3, q_t=np.zeros((1, 7)), qd_t=np.zeros((1, 7))))
+
+
+def test_one_number_sets_every_joint_from_the_command_line():
+    """``lfd controller.stiffness=200`` (the README's example) means 200 on each of the 7 joints."""
+    from lfd.app import compose_checked
+
+    cfg = compose_checked(["controller.stiffness=200", "controller.damping=[1,1,1,1,2,2,2]"])
+    assert list(cfg.controller.stiffness) == [200.0] * 7
+    assert list(cfg.controller.damping) == [1.0] * 4 + [2.0] * 3
+    cfg = compose_checked(["controller=cartesian_impedance", "controller.null_stiffness=5"])
+    assert list(cfg.controller.null_stiffness) == [5.0] * 7
