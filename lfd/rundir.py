@@ -123,14 +123,19 @@ def check_owned_folder(folder: Path, mark: str, manifest: str, setting: str) -> 
                           f"lfd writes there only if the folder is new, empty or one it made (with {mark})")
 
 
+def probe_write(folder: Path) -> None:
+    """Create ``folder`` and write (and remove) a probe file there; OSError if it cannot be written."""
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, probe = tempfile.mkstemp(dir=folder, prefix=".lfd-probe.")
+    os.close(fd)
+    os.unlink(probe)
+
+
 def check_writable(run_dir: Path) -> None:
     """Create ``run_dir`` and write a probe file there, before any stage computes."""
     d = Path(run_dir)
     try:
-        d.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=d, prefix=".lfd-probe.")
-        os.close(fd)
-        os.unlink(probe)
+        probe_write(d)
     except OSError as e:
         raise RunDirError(f"run_dir={d}: not writable ({e.strerror or e}); "
                           f"choose a folder you can write (run_dir=PATH)") from None

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from lfd.errors import LfdError
-from lfd.rundir import os_error_line
+from lfd.rundir import os_error_line, probe_write
 from lfd.viz.clips import Clip, ViewError, check_camera, demo_clip, replay_clip
 from lfd.viz.render import FRAME_GLOB, RenderError, frame_name, render_job
 
@@ -255,10 +255,7 @@ def parser() -> argparse.ArgumentParser:
 def writable_out(out: Path, default: bool) -> None:
     """Create the frames folder and write a probe there before rendering anything (ViewError)."""
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=out, prefix=".lfd-probe.")
-        os.close(fd)
-        os.unlink(probe)
+        probe_write(out)
     except OSError as e:
         hint = "the run directory is not writable: pass --out FOLDER" if default else "choose another --out"
         raise ViewError(f"{out}: cannot write frames there ({e.strerror or e}); {hint}") from None
