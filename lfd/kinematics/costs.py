@@ -22,7 +22,8 @@ from typing import Any
 
 from pydantic import Field, field_validator
 
-from lfd.registry import Params, register
+from lfd.errors import ConfigError
+from lfd.registry import Params, build, entries, register, validate_section
 
 
 class Cost:
@@ -113,17 +114,12 @@ class SumParams(Params):
     @field_validator("terms")
     @classmethod
     def _terms_valid(cls, terms):
-        from lfd.registry import validate_section
-
         out = []
         for i, t in enumerate(terms):
             if not isinstance(t, dict) or "name" not in t:
                 raise ValueError(f"terms[{i}] must be a mapping with a 'name' (a cost)")
             if t["name"] == "sum":
                 raise ValueError(f"terms[{i}]: nested 'sum' is not supported")
-            from lfd.errors import ConfigError
-            from lfd.registry import entries
-
             if t["name"] not in entries("cost"):
                 avail = ", ".join(sorted(n for n in entries("cost") if n != "sum"))
                 raise ConfigError(f"config error: cost.terms[{i}].name={t['name']!r}: unknown cost; available: {avail}")
@@ -135,8 +131,6 @@ class SumParams(Params):
 @register("cost", "sum", params=SumParams)
 class SumCost(Cost):
     def __init__(self, params: SumParams):
-        from lfd.registry import build
-
         super().__init__(params)
         self.terms = [build("cost", t) for t in params.terms]
         self.needs_hessian = any(c.needs_hessian for c in self.terms)
@@ -158,6 +152,4 @@ class SumCost(Cost):
 
 def make_cost(section, robot) -> Cost:
     """Build a cost from its (validated or raw) section and bind it to the robot."""
-    from lfd.registry import build
-
     return build("cost", section).bind(robot)

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lfd.errors import InputError
+
 PI = math.pi
 HALF_PI = math.pi / 2
 ASSET = Path(__file__).parent / "assets" / "gen3.urdf"
@@ -206,8 +208,6 @@ def _floats(s: str | None, n: int, default, where: str) -> tuple:
 
 def parse_serial_chain(urdf_text: str, tip_link: str, source: str = "<urdf>") -> tuple[str, list[JointSpec]]:
     """(root link, joints from the root to ``tip_link`` in order), every number in float64."""
-    from lfd.errors import InputError
-
     try:
         root = ET.fromstring(urdf_text)
     except ET.ParseError as e:
