@@ -31,7 +31,7 @@ from typing import Any, Sequence
 import numpy as np
 from pydantic import BaseModel
 
-from lfd import app, registry, rundir
+from lfd import app, registry
 from lfd.artefacts import ArtefactStore
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics.costs import make_cost
@@ -78,7 +78,7 @@ def run(config: BaseModel | Sequence[str], run_dir: str | Path) -> dict:
     if not isinstance(config, BaseModel):
         config = compose(config)
     run_dir = Path(run_dir).expanduser()
-    with rundir.claim(run_dir, app._config_key(config)):
+    with app.claim_run(config, run_dir):
         return _run_pipeline(config, run_dir)
 
 

@@ -265,13 +265,12 @@ def task(cfg: DictConfig) -> float | None:
         raw = OmegaConf.to_container(cfg, resolve=True)
         discover(raw.get("plugin_dirs", ["plugins"]))
         typed = validate(raw)
-        limits.preflight(typed)  # refuse a run that cannot fit before its run folder is made
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
             set_job_prefix(hc.job.num)  # the lines of parallel jobs interleave: each says whose it is
         job_dir = Path(hc.runtime.output_dir)
         run_dir = _run_dir(typed, job_dir)
-        with rundir.claim(run_dir, _config_key(typed), job_dir):
+        with claim_run(typed, run_dir, job_dir):
             summary = run(typed, run_dir)
     except LfdError as e:
         print(f"{job_prefix()}lfd: {e}", file=sys.stderr)
@@ -292,6 +291,13 @@ def task(cfg: DictConfig) -> float | None:
 
 def _stage_hashes(cfg) -> dict[str, str]:
     return {s: h for s, h in stage_hashes(cfg).items() if s in cfg.stages}
+
+
+def claim_run(cfg, run_dir: Path, job_dir: Path | None = None):
+    """The run folder for one run of ``cfg`` (the CLI's and the Python API's): refuse a run that cannot
+    fit in memory before the folder is made, then claim it (ownership, writability, the lock)."""
+    limits.preflight(cfg)
+    return rundir.claim(run_dir, _config_key(cfg), job_dir)
 
 
 def _config_key(cfg) -> str:

@@ -21,7 +21,6 @@ from lfd.analysis.report import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
-from lfd.limits import preflight
 from lfd.progress import job_prefix
 from lfd.stage import Context, StageResult, StageSpec
 from lfd.stages import SPECS
@@ -65,7 +64,6 @@ def _print(line: str) -> None:
 
 def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
     """Run the configured stages; reuse every finished stage whose config hash matches."""
-    preflight(cfg)  # refuse a run that cannot fit in memory before anything is written
     run_dir = Path(run_dir)
     store = ArtefactStore(run_dir)
     wanted = [s for s in specs if s.name in cfg.stages]
