@@ -18,6 +18,7 @@ defaults:
   - controller: joint_impedance
   - replay: default
   - robot_error: default
+  - ft_sensor: default      # the one F/T sensor model of the demonstrations and the replay
   - analysis: default
   - scale: default          # a size preset: scale=smoke or scale=paper (conf/scale/)
   # a preset's values for one implementation: conf/scale/<group>/<preset>_<implementation>.yaml

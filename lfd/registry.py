@@ -36,6 +36,7 @@ BUILTIN_MODULES = (
     "lfd.sim.config",
     "lfd.world.task",
     "lfd.world.robot_error",
+    "lfd.world.ft_sensor",
     "lfd.world.markers",
     "lfd.synth.demos",
     "lfd.analysis.report",

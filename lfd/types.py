@@ -120,4 +120,4 @@ class Replay:
     displacement: np.ndarray  # (N, 3) [dx m, dy m, dyaw rad] of the box's initial pose
     success: np.ndarray  # (N,) bool
     interventions: np.ndarray  # (N,) int, torque-filter interventions per trial
-    penetration_mm: np.ndarray  # (N,) max contact penetration
+    penetration_mm: np.ndarray  # (N,) deepest box-receptacle contact penetration, mm

@@ -1,7 +1,12 @@
 """Replay metrics: success-rate interval and the haptic mismatch between demonstration and replay.
 
 Wrenches are [Fx Fy Fz Mx My Mz] applied *on* {R}, expressed in {R} (N, N*m), the convention of
-Reference.wrench_mean and Replay.wrench.
+Reference.wrench_mean and Replay.wrench. Both come out of the same measurement chain before they
+meet here: the F/T sensor model of ``lfd.world.ft_sensor`` (anti-aliasing filter, 1 kHz, bias,
+drift, noise, quantisation), the tare over the first ``ft_sensor.tare_s``, and the box average
+(``ft_sensor.box_average``) onto a 100 Hz clock (the reference's query times for the
+demonstrations, the log clock for the replay); :func:`haptic_mismatch` then only interpolates the
+replay's filtered signal onto the reference's times.
 """
 from __future__ import annotations
 

@@ -47,6 +47,9 @@ class RobotConfig(Params):
         None, description="base height in {R}, m; null = on the table (task.table_height - task.p_W_R z)")
     armature: float = Field(0.1, ge=0, description="replay: joint armature, kg m^2 (Kinova publishes none)")
     damping: float = Field(0.5, ge=0, description="replay: joint damping, N m s/rad")
+    frictionloss: tuple[float, float] = Field(
+        (0.2, 0.1), description="replay: joint Coulomb friction of the large (J1-4) and small (J5-7) actuators, "
+                                "N m (assumed: the friction left under the Gen3's joint-torque loop)")
 
     @field_validator("urdf")
     @classmethod

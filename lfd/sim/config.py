@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from lfd.config import register_section
 from lfd.registry import Params
@@ -31,17 +31,35 @@ class SuccessCriteria(Params):
     require_released: bool = Field(True, description="no gripper-box contact at the end")
 
 
+class Randomise(Params):
+    """Per-trial physics draws (off by default), seeded from the trial's seed: each contact geom's
+    friction and each contact's softness (the solref time constant) are scaled by a log-normal factor."""
+
+    friction_rel: float = Field(0.0, ge=0, le=1, description="relative sigma of the friction coefficients (0 = off)")
+    softness_rel: float = Field(0.0, ge=0, le=1, description="relative sigma of the contact time constant (0 = off; never "
+                                                           "below two physics steps, the stable minimum)")
+
+
 class ReplayConfig(Params):
     n_trials: int = Field(30, ge=1, le=10000, description="simulated trials (10000: hours of simulation)")
     displacement: Displacement = Displacement()
     success: SuccessCriteria = SuccessCriteria()
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, ge=1e-5, le=0.005, description="physics and control period, s")
-    log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics rate)")
+    log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
+                               "rate); the wrench is the F/T sensor model's output (ft_sensor) box-averaged onto this clock")
     settle_s: float = Field(1.0, ge=0, le=60, description="holding the last reference after the trajectory, s")
     start_s: float = Field(0.3, ge=0, le=60, description="holding the first reference before it starts, s")
-    grasp_width_tol: float = Field(0.004, ge=0, description="d_ref below box width + this = grasping, m")
-    grip_squeeze: float = Field(0.05, ge=0, description="finger target this much below d_ref while grasping (the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
+    grasp_width_tol: float = Field(0.004, ge=0, description="d_ref below box width + this = grasp (close), m")
+    release_width_tol: float = Field(0.008, ge=0, description="d_ref above box width + this = release (open); "
+                                     "between the two the gripper keeps its state (hysteresis), m")
+    grip_squeeze: float = Field(0.05, ge=0, description="while grasping the finger target is the box width minus this (not d_ref: "
+                                "the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
+    finger_speed: float = Field(0.025, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
+                                "2F-85 closes its gap at 20-150 mm/s)")
+    squeeze_s: float = Field(0.15, gt=0, le=5, description="after the pads reach the box the finger target goes on to 'closed' "
+                             "over this time, so the grip force builds up instead of stepping, s")
+    randomise: Randomise = Randomise()
     payload_ramp_s: float = Field(0.3, gt=0, le=10, description="payload compensation fades in/out over this time, s")
     impratio: float = Field(10.0, ge=1)
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
@@ -49,6 +67,12 @@ class ReplayConfig(Params):
     box_nominal: Literal["grasp", "task"] = Field("grasp", description="undisplaced box start: 'grasp' = under the planned grasp (where the "
                                          "demonstrations grasped it, from q_hat at the first closed d_ref), "
                                          "'task' = task.box_start")
+
+    @model_validator(mode="after")
+    def _hysteresis(self):
+        if self.release_width_tol < self.grasp_width_tol:
+            raise ValueError(f"release_width_tol={self.release_width_tol} must be >= grasp_width_tol={self.grasp_width_tol}")
+        return self
 
 
 register_section("replay", ReplayConfig)

@@ -12,6 +12,7 @@ import numpy as np
 
 from lfd import plugin_checks, registry
 from lfd.errors import LfdError
+from lfd.sim.contacts import geom_classes
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
                            run_trial)
@@ -31,7 +32,8 @@ def init_worker(plan: ReplayPlan) -> None:
     travel = float(m.jnt_range[m.actuator_trnid[idx.gripper_act, 0], 1])
     grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
     _WORKER.update(plan=plan, m=m, d=mujoco.MjData(m), ctrl=ctrl, idx=idx, t_ctrl=t_ctrl, ref=ref,
-                   grip=grip, held=held, shadow=ShadowKinematics(plan.robot) if ctrl.needs_tool else None)
+                   grip=grip, held=held, shadow=ShadowKinematics(plan.robot) if ctrl.needs_tool else None,
+                   physics0=(m.geom_friction.copy(), m.geom_solref.copy()), classes=geom_classes(m, idx.gripper_geoms))
 
 
 def _run_one(args) -> TrialResult:

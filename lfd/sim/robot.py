@@ -4,10 +4,16 @@
 ``robot.urdf`` names another) with its fixed links kept, then adds what a simulation needs and
 the URDF does not say:
 
-- joint armature and damping: ``robot.armature`` (default 0.1 kg m^2) and ``robot.damping``
-  (default 0.5 N m s/rad) on every arm joint (Kinova publishes no rotor inertia);
+- joint armature, viscous damping and Coulomb friction: ``robot.armature`` (default 0.1 kg m^2),
+  ``robot.damping`` (0.5 N m s/rad) on every arm joint and ``robot.frictionloss`` (0.2 N m on
+  the large actuators J1-4, 0.1 N m on the small J5-7). Kinova publishes none of them: they are
+  assumed (see docs/concepts.md);
 - one torque motor per arm joint, ``ctrlrange`` = the URDF effort limits (39 / 9 N m);
-- arm link cylinders are visual only (no collisions; only the gripper touches the task);
+- arm link collision: each URDF collision cylinder becomes a capsule of the same radius and axis
+  (the hemispherical ends stand for the actuator housings at the joints; the bracelet's ends at its
+  joint only, so it does not reach into the tool), in the collision group ``ARM`` of
+  ``lfd.world.scene``: it touches the table, the receptacle and the box, neither other links nor the
+  gripper. The base link is fixed to the world and collides with nothing;
 - a site ``tool`` at {E} on the flange and a site ``base`` at {S}.
 
 ``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.world.scene.build_scene``)
@@ -24,7 +30,7 @@ import numpy as np
 
 from lfd.geometry import matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
-from lfd.world.scene import add_gripper
+from lfd.world.scene import ARM, add_gripper
 
 PREFIX = "robot/"
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
@@ -39,6 +45,28 @@ def _urdf_for_mujoco(text: str) -> str:
     return text[:i] + "\n" + ext + text[i:]
 
 
+def _capsule(geom, tool_end: bool) -> None:
+    """A URDF collision cylinder -> capsule on the same axis; ``tool_end``: keep the flange-side end flat
+    (the capsule is shortened by its radius there, so it does not poke into the tool)."""
+    import mujoco
+
+    r, h = float(geom.size[0]), float(geom.size[1])
+    geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    if tool_end and h > r / 2:
+        # the cylinder's local +z end points away from the joint it hangs on? find it from pos: the
+        # link frame origin is at the joint, the centre sits at pos, so the far end is the one away from 0
+        q = np.asarray(geom.quat, float)
+        w, x, y, z = q / np.linalg.norm(q)
+        axis = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+        pos = np.asarray(geom.pos, float)
+        far = 1.0 if axis @ pos >= 0 else -1.0
+        shrink = r / 2
+        geom.size = [r, h - shrink, 0.0]
+        geom.pos = list(pos - far * axis * shrink)
+    else:
+        geom.size = [r, h, 0.0]
+
+
 def robot_spec(robot_cfg=None):
     """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin."""
     import mujoco
@@ -48,14 +76,22 @@ def robot_spec(robot_cfg=None):
     spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(model.urdf_text))
     spec.modelname = "gen3"
     spec.compiler.degree = False
+    large, small = cfg.frictionloss
     for j in spec.joints:
         if j.name in model.joint_names:
             j.armature = cfg.armature
             j.damping = [cfg.damping, 0.0, 0.0]  # mujoco 4: damping polynomial
-    for geom in spec.geoms:  # link cylinders: visible, not colliding
-        geom.contype = 0
-        geom.conaffinity = 0
-        geom.group = 1
+            j.frictionloss = large if model.joint_names.index(j.name) < 4 else small
+    for geom in list(spec.geoms):
+        if geom.group != 0 or geom.contype == 0 or geom.parent.name == model.root_link:
+            geom.contype = 0  # visual copies and the fixed base: no collisions
+            geom.conaffinity = 0
+            geom.group = 1
+            continue
+        _capsule(geom, tool_end=geom.parent.name == cfg.end_effector_link or geom.parent.name == "bracelet_link")
+        geom.contype, geom.conaffinity = ARM
+        geom.group = 3
+        geom.rgba = [0.6, 0.6, 0.65, 0.0]  # invisible: the visual cylinder shows the link
     for name, tau in zip(model.joint_names, model.tau_max):
         a = spec.add_actuator(name=f"motor_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.gainprm[0] = 1.0

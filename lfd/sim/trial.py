@@ -2,6 +2,12 @@
 
 ``ReplayPlan`` holds what a trial needs (picklable); :func:`run_trial` runs one displaced trial on a
 compiled model; ``lfd.sim.pool`` runs many in parallel. mujoco is imported inside functions.
+
+The F/T signal: the physics' support reaction on the receptacle is logged at every physics step,
+then passes through the F/T sensor model the demonstrations were recorded with
+(``lfd.world.ft_sensor``: anti-aliasing filter, 1 kHz sampling, bias, drift, noise, quantisation,
+tare) and is box-averaged onto the log clock, the processing the demonstrations' reference gets.
+Trial ``i`` draws its sensor noise and its physics randomisation from ``default_rng([seed, i])``.
 """
 from __future__ import annotations
 
@@ -16,8 +22,10 @@ from lfd.control.safety import TorqueLimitFilter
 from lfd.geometry import interp_se3, matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
+from lfd.sim.contacts import PenetrationTracker, geom_classes
 from lfd.sim.robot import add_robot, robot_spec
 from lfd.sim.success import seated_checks
+from lfd.world import ft_sensor as FT
 from lfd.world.scene import GRAVITY, T_W_R, box_rest_z_R, build_scene
 
 
@@ -38,6 +46,8 @@ class ReplayPlan:
     qd_hat: np.ndarray  # (T, 7)
     d: np.ndarray  # (T,) finger distance reference, m
     box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
+    ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
+    seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
 
     @property
     def n_steps(self) -> int:
@@ -58,11 +68,13 @@ class TrialResult:
     checks: dict
     interventions: int
     filter: dict
-    penetration_mm: float  # deepest contact not involving the gripper (box in receptacle, on table)
+    penetration_mm: float  # deepest box-receptacle contact
     grip_penetration_mm: float  # deepest pad-box contact (the squeeze)
     wall_s: float
     sim_s: float
     tau_abs_max: np.ndarray = field(default_factory=lambda: np.zeros(7))  # over every control step
+    penetration_by_pair_mm: dict = field(default_factory=dict)  # deepest penetration per pair type (lfd.sim.contacts)
+    randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)
 
 
 def build_model(plan: ReplayPlan):
@@ -115,25 +127,103 @@ def control_reference(plan: ReplayPlan, needs_tool: bool, robot_model=None):
     return t_ctrl, ControlReference(dt=r.timestep, q_t=q - plan.dq_est, qd_t=qd, T_S_E=T_S_E)
 
 
+def grasp_state(d: np.ndarray, close_below: float, open_above: float) -> np.ndarray:
+    """(n,) bool: the gripper is closed. It closes when d falls below ``close_below`` and opens when d
+    rises above ``open_above``, and keeps its state in between (a reference that wobbles around
+    one threshold does not make it chatter)."""
+    out = np.zeros(len(d), bool)
+    closed = False
+    for k, v in enumerate(np.asarray(d, float).tolist()):
+        if closed and v > open_above:
+            closed = False
+        elif not closed and v < close_below:
+            closed = True
+        out[k] = closed
+    return out
+
+
+def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze_step: float) -> np.ndarray:
+    """target (n,) finger travel -> the command: it moves at most ``free_step`` per sample below the
+    travel ``contact`` where the pads meet the box (free motion at the gripper's speed) and at most
+    ``squeeze_step`` beyond it (the squeeze builds up over a short time instead of a force step)."""
+    out = np.empty(len(target))
+    v = float(target[0]) if len(target) else 0.0
+    for k, x in enumerate(np.asarray(target, float).tolist()):
+        step = squeeze_step if v > contact or (v == contact and x > v) else free_step
+        dv = min(max(x - v, -step), step)
+        if v < contact < v + dv or v + dv < contact < v:  # crossing the box surface: stop there first
+            dv = contact - v
+        v += dv
+        out[k] = v
+    return out
+
+
 def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, travel: float):
-    """(grip ctrl (n,), payload weight in [0, 1] (n,)) from the reference finger distance."""
+    """(grip ctrl (n,), payload weight in [0, 1] (n,)) from the reference finger distance.
+
+    d(t) is a regression (GMR): it can dip below the box width or overshoot the opening. The command
+    is physical: d is limited to [0, open_width]; while grasping the finger target is the box width
+    minus ``grip_squeeze`` (the force limit then sets the squeeze), whatever d does, and the grasp
+    opens and closes with hysteresis (:func:`grasp_state`); each finger moves at most at
+    ``replay.finger_speed`` until its pad reaches the box, then squeezes over ``replay.squeeze_s``.
+    """
     r, task = plan.replay, plan.task
-    d = np.interp(t_ctrl, plan.t, plan.d)
-    grasp = d < task.box_size + r.grasp_width_tol
-    d_cmd = np.where(grasp, d - r.grip_squeeze, d)
-    ctrl = np.clip((open_width - d_cmd) / 2, 0.0, travel)
+    d = np.clip(np.interp(t_ctrl, plan.t, plan.d), 0.0, open_width)
+    grasp = grasp_state(d, task.box_size + r.grasp_width_tol, task.box_size + r.release_width_tol)
+    d_cmd = np.where(grasp, task.box_size - r.grip_squeeze, d)
+    target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
+    # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
+    # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)
+    contact = (open_width - task.box_size) / 2
+    ctrl = finger_command(target, contact, r.finger_speed * r.timestep,
+                          max(travel - contact, 0.0) / r.squeeze_s * r.timestep)
     w = max(1, int(round(r.payload_ramp_s / r.timestep)))
     kernel = np.ones(w) / w
     held = np.convolve(np.pad(grasp.astype(float), (w - 1, 0), mode="edge"), kernel, mode="valid")
     return ctrl, held
 
 
+def contact_geoms(m) -> np.ndarray:
+    """Geoms that take part in contacts (the ones the per-trial randomisation scales)."""
+    return np.flatnonzero((m.geom_contype != 0) | (m.geom_conaffinity != 0))
+
+
+def randomise_physics(m, base: tuple[np.ndarray, np.ndarray], cfg, rng: np.random.Generator) -> dict:
+    """Scale the contact geoms' friction and contact time constant by log-normal factors (one per geom);
+    ``base`` = (geom_friction, geom_solref) of the unrandomised model, restored first."""
+    m.geom_friction[:] = base[0]
+    m.geom_solref[:] = base[1]
+    out = {}
+    g = contact_geoms(m)
+    if cfg.friction_rel > 0:
+        f = np.exp(cfg.friction_rel * rng.standard_normal(len(g)))
+        m.geom_friction[g, 0] *= f
+        out["friction_scale_range"] = [float(f.min()), float(f.max())]
+    if cfg.softness_rel > 0:
+        f = np.exp(cfg.softness_rel * rng.standard_normal(len(g)))
+        m.geom_solref[g, 0] = np.maximum(m.geom_solref[g, 0] * f, 2 * m.opt.timestep)
+        out["softness_scale_range"] = [float(f.min()), float(f.max())]
+    return out
+
+
 def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, shadow, on_frame=None,
-              frame_every: int = 0) -> TrialResult:
-    """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2."""
+              frame_every: int = 0, physics0=None, classes=None) -> TrialResult:
+    """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2.
+
+    ``physics0``: (geom_friction, geom_solref) of the unrandomised model (needed when
+    ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type.
+    """
     import mujoco
 
     r, task = plan.replay, plan.task
+    rng = np.random.default_rng([int(plan.seed), int(index)])
+    rz = r.randomise
+    randomised = {}
+    if rz.friction_rel > 0 or rz.softness_rel > 0:
+        if physics0 is None:
+            raise ValueError("run_trial: replay.randomise needs physics0 (the unrandomised friction and solref)")
+        randomised = randomise_physics(m, physics0, rz, rng)
+    sensor_cfg = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
     p = ctrl.params
     limits = np.asarray(p.effort_limits if p.effort_limits is not None else Gen3Model(plan.robot).tau_max, float)
     filt = TorqueLimitFilter(limits, p.torque_rate_limit, r.timestep)
@@ -161,7 +251,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     s_f = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")]
     s_t = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")]
     sensor = np.r_[s_f:s_f + 3, s_t:s_t + 3]
-    rest = d.sensordata[sensor].copy()
+    contiguous = s_t == s_f + 3
 
     state = ControlState(7, tool=shadow)
     tau0 = d.qfrc_bias[vs].copy()
@@ -171,13 +261,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     dq_true, dq_est = plan.dq_true, plan.dq_est
     L_q = np.zeros((n_log, 7))
     L_tau = np.zeros((n_log, 7))
-    L_w = np.zeros((n_log, 6))
     L_bp = np.zeros((n_log, 3))
     L_bR = np.zeros((n_log, 3, 3))
+    L_raw = np.zeros((n, 6))  # the support reaction on the receptacle at every physics step
     tau_abs_max = np.zeros(7)
-    pen = pen_grip = 0.0  # deepest penetration: box/robot vs environment, and gripper pads vs box
-    is_grip = np.zeros(m.ngeom, bool)
-    is_grip[idx.gripper_geoms] = True
+    track = PenetrationTracker(classes if classes is not None else geom_classes(m, idx.gripper_geoms))
+    update_pen = track.update
     step1, step2, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite
     qpos, qvel, bias, ctrl_arr, sdata = d.qpos, d.qvel, d.qfrc_bias, d.ctrl, d.sensordata
     ga, ts = idx.gripper_act, idx.tool_site
@@ -204,27 +293,25 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         ctrl_arr[ms] = tau
         ctrl_arr[ga] = grip_l[k]
         step2(m, d)
+        L_raw[k] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+        update_pen(d)
         if k % log_every == 0:
             j = k // log_every
             L_q[j] = qpos[qs]
             L_tau[j] = tau
-            L_w[j] = sdata[sensor]
             L_bp[j] = d.xpos[box_b]
             L_bR[j] = d.xmat[box_b].reshape(3, 3)
             np.maximum(tau_abs_max, np.abs(tau), out=tau_abs_max)
             if on_frame is not None and k % frame_every == 0:
                 on_frame(d, k)
-            if d.ncon:
-                con = d.contact
-                dist = con.dist
-                grip_c = is_grip[con.geom1] | is_grip[con.geom2]
-                if (~grip_c).any():
-                    pen = max(pen, float(-dist[~grip_c].min()))
-                if grip_c.any():
-                    pen_grip = max(pen_grip, float(-dist[grip_c].min()))
     wall = time.perf_counter() - wall0
-    # final state checks
-    wrench = -(L_w - rest)
+    t_log = t_ctrl[::log_every][:n_log]
+    # the F/T sensor: the same model and processing as the demonstrations'
+    ts = FT.sample_times(t_ctrl[-1] - t_ctrl[0], sensor_cfg, t_ctrl[0])
+    raw, _ = FT.sense(t_ctrl, L_raw, ts, sensor_cfg, rng)
+    w_s, _ = FT.tare(ts, raw, sensor_cfg.tare_s)
+    wrench = FT.box_average(ts, w_s, t_log, 1.0 / r.log_rate_hz if log_every > 1 else None)
+    pen_pairs = track.max_mm()
     T_RW = np.linalg.inv(T_WR)
     p_RB = L_bp @ T_RW[:3, :3].T + T_RW[:3, 3]
     R_RB = T_RW[:3, :3] @ L_bR
@@ -233,12 +320,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     touching = any((c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
                    for c in (d.contact[i] for i in range(d.ncon)))
     checks = seated_checks(p_RB[-1], R_RB[-1], touching, r.success)
-    t_log = t_ctrl[::log_every][:n_log]
     return TrialResult(index=index, displacement=np.asarray(disp, float), t=t_log, q=L_q, tau=L_tau, wrench=wrench,
                        box_pose=box_pose, success=bool(checks["success"]), checks=checks,
-                       interventions=int(filt.interventions), filter=filt.summary(), penetration_mm=pen * 1e3,
-                       grip_penetration_mm=pen_grip * 1e3,
-                       wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max)
+                       interventions=int(filt.interventions), filter=filt.summary(),
+                       penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
+                       wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
+                       randomised=randomised)
 
 
 def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, grasp_width_tol: float = 0.004) -> np.ndarray | None:

@@ -10,4 +10,4 @@ def run_demos(ctx, inputs: dict) -> StageResult:
     return registry.build("demos", ctx.cfg.demos)(ctx)
 
 
-SPEC = StageSpec("demos", ("demos", "task", "markers"), (), run_demos)
+SPEC = StageSpec("demos", ("demos", "task", "markers", "ft_sensor"), (), run_demos)

@@ -29,13 +29,15 @@ from lfd.sim.trial import ReplayPlan, grasp_box_start
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
+from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.robot_error import RobotError, robot_truth
-from lfd.world.scene import T_W_R
+from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R
 from lfd.world.task import TaskConfig
 
 
-def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",)):
-    """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section."""
+def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0):
+    """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section; ``seed``: the trials'
+    sensor noise and physics draws (trial i: default_rng([seed, i]))."""
     model = Gen3Model(cfg.robot)
     if cal.dq_true is None or cal.T_R_S_true is None:
         dq_true, T_true = robot_truth(cfg.robot_error, placement.T_R_S)
@@ -55,7 +57,8 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",)):
     plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=cfg.replay, controller=cfg.controller.model_dump(),
                       plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
-                      qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start)
+                      qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
+                      ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed))
     return plan, retarget_err
 
 
@@ -101,7 +104,10 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "success": bool(r.success), "peak_tau_z_Nm": float(peak_tz[i]),
              "final": {kk: v for kk, v in r.checks.items() if kk != "success"},
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
-             "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s)}
+             "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
+             "penetration_by_pair_mm": r.penetration_by_pair_mm}
+        if r.randomised:
+            d["randomised"] = r.randomised
         if hm is not None:
             d["wrench_rmse"] = {"force_N": hm["rmse"][i, :3].tolist(), "torque_Nm": hm["rmse"][i, 3:].tolist()}
         trials.append(d)
@@ -130,6 +136,9 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
         "sim_s_per_trial": float(results[0].sim_s),
         "penetration_mm_max": float(rep.penetration_mm.max()),
         "grip_penetration_mm_max": float(max(r.grip_penetration_mm for r in results)),
+        # deepest contact of each kind of pair, max over the trials (mm)
+        "penetration_by_pair_mm": {lab: float(max(r.penetration_by_pair_mm.get(lab, 0.0) for r in results))
+                                   for lab in results[0].penetration_by_pair_mm},
         "calibration": cal_summary,
         **extra,
     }
@@ -138,12 +147,39 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
     return summary, (hm or {})
 
 
+def ft_sensor_sides(cfg, sensor) -> dict:
+    """The F/T sensor model of each side of the haptic comparison."""
+    demos = getattr(cfg, "demos", None)
+    name = getattr(demos, "name", None)
+    rep = {**describe(sensor), "processing": "tare over the first tare_s, box average onto the log clock "
+                                             f"({cfg.replay.log_rate_hz:g} Hz)"}
+    if name == "synthetic":
+        dem = {**describe(sensor), "processing": "tare over the first tare_s, C3D analog channels, box average onto "
+                                                 "the reference clock (regressor rate)"}
+    else:
+        dem = {"model": f"recorded by the lab's sensor (demos={name}); its processing: the reader's tare, box average "
+                        "onto the reference clock"}
+    return {"demos": dem, "replay": rep, "same_model": name == "synthetic"}
+
+
+def physics_summary(plan) -> dict:
+    """The contact and joint model the trials ran with."""
+    r, rb = plan.replay, plan.robot
+    return {"timestep_s": r.timestep, "integrator": "implicitfast", "cone": "elliptic", "impratio": r.impratio,
+            "solver": "Newton", "solref": list(SOLREF), "solimp": list(SOLIMP[:3]), "condim": CONDIM,
+            "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
+            "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
+            "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},
+            "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump()}
+
+
 def run_replay(ctx, inputs) -> StageResult:
     cfg = ctx.cfg
     placement = require_feasible(inputs["placement"]["placement"], "replay")
     cal = inputs["calibration"]["calibration"]
     reference = inputs.get("regressor", {}).get("reference")
-    plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]))
+    plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
+                                      seed=int(ctx.rng("replay-world").integers(2**31)))
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
@@ -154,6 +190,8 @@ def run_replay(ctx, inputs) -> StageResult:
                              "x_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[0] * 1e3),
                              "y_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[1] * 1e3),
                              "yaw_deg": float(np.rad2deg((plan.box_start if plan.box_start is not None else cfg.task.box_start)[2]))}}
+    extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
+    extra["physics"] = physics_summary(plan)
     summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra)
     figures = []
     rel = lambda p: str(p.relative_to(ctx.run_dir))  # noqa: E731
@@ -193,6 +231,7 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
     rcfg = ReplayConfig(**{**(cfg_json.get("replay") or {}), "n_trials": n_trials, "workers": workers})
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
     cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
+                          ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
                           controller=registry.validate_section("controller", {"name": controller}))
     model = Gen3Model(robot)
     disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
@@ -204,7 +243,7 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
         for method in methods:
             cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, truth,
                                                                       np.random.default_rng(int(seed)))
-            plan, _ = prepare_plan(cfg, pl, cal, [])
+            plan, _ = prepare_plan(cfg, pl, cal, [], seed=int(seed))
             res = run_trials(plan, disp)
             row[method] = int(sum(r.success for r in res))
         out[int(seed)] = row
@@ -212,4 +251,4 @@ def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, met
     return out
 
 
-SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error"), ("regressor", "placement", "calibration"), run_replay)
+SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)

@@ -10,19 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfd.world.ft_sensor import box_average
+
 
 def box_resample(t: np.ndarray, y: np.ndarray, tq: np.ndarray, window: float | None) -> np.ndarray:
-    """y (N, F) sampled at increasing t -> (T, F) at tq: mean over |t - tq| <= window/2 where that
-    holds samples (prefix sums, vectorised), linear interpolation elsewhere / when window is None."""
-    out = np.stack([np.interp(tq, t, y[:, k]) for k in range(y.shape[1])], axis=1)
-    if window:
-        lo = np.searchsorted(t, tq - 0.5 * window, side="left")
-        hi = np.searchsorted(t, tq + 0.5 * window, side="right")
-        n = hi - lo
-        c = np.concatenate([np.zeros((1, y.shape[1])), np.cumsum(y, axis=0)])
-        has = n > 0
-        out[has] = (c[hi[has]] - c[lo[has]]) / n[has, None]
-    return out
+    """y (N, F) sampled at increasing t -> (T, F) at tq: the F/T processing both sides share
+    (``lfd.world.ft_sensor.box_average``: box mean over +-window/2, else linear interpolation)."""
+    return box_average(t, y, tq, window)
 
 
 def resample_wrench(wrench_t: list[np.ndarray | None], wrench: list[np.ndarray | None], tq: np.ndarray,

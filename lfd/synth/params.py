@@ -17,10 +17,9 @@ class SyntheticParams(Params):
     seed: int | None = Field(None, ge=0, description="None: derived from the run's seed")
     output_dir: str | None = Field(None, description="folder for the C3D + npz files; None: <cache_dir>/synthetic/<config hash>")
     # recording -----------------------------------------------------------------------------------
-    mocap_hz: float = Field(120.0, gt=0, le=1000.0, description="marker frame rate")
-    ft_hz: float = Field(960.0, gt=0, le=1000.0,
-                         description="F/T sample rate; an integer multiple of mocap_hz (C3D stores an integer "
-                                     "number of analog samples per frame), at most the 1 kHz physics rate")
+    mocap_hz: float = Field(125.0, gt=0, le=1000.0,
+                            description="marker frame rate; ft_sensor.rate_hz must be a whole multiple of it (a C3D stores "
+                                        "a whole number of analog samples per frame: 125 Hz x 8 = the sensor's 1 kHz)")
     marker_noise: float = Field(0.00015, ge=0, le=0.01, description="marker position noise per axis, m")
     dropout_frac: float = Field(0.02, ge=0, lt=0.5, description="fraction of marker samples lost in occlusion gaps")
     gap_frames: tuple[int, int] = Field((3, 30), description="occlusion gap length range [min, max], frames")
@@ -28,15 +27,7 @@ class SyntheticParams(Params):
     swap_label: bool = Field(False, description="one label swap per trial: two gripper markers exchange labels for a while")
     swap_markers: tuple[str, str] | None = Field(None, description="the two labels to swap; None: two random gripper markers")
     swap_frames: tuple[int, int] = Field((20, 60), description="swap duration range, frames")
-    ft_noise_force: float = Field(0.03, ge=0, description="F/T force noise, N")
-    ft_noise_torque: float = Field(0.0008, ge=0, description="F/T torque noise, N*m")
-    ft_bias_force: float = Field(0.5, ge=0, description="per-trial sensor offset, N (removed by the tare)")
-    ft_bias_torque: float = Field(0.01, ge=0, description="per-trial sensor offset, N*m")
-    ft_drift_force: float = Field(0.03, ge=0, description="bias drift over a trial (left after the tare), N")
-    ft_drift_torque: float = Field(0.0005, ge=0, description="bias drift over a trial, N*m")
-    ft_resolution_force: float = Field(1 / 64, ge=0, description="quantisation step, N (0: none)")
-    ft_resolution_torque: float = Field(1 / 4000, ge=0, description="quantisation step, N*m (0: none)")
-    tare_s: float = Field(0.5, gt=0, le=0.6, description="the tare averages the first tare_s seconds (the initial 0.8 s rest)")
+    # the F/T sensor: section ft_sensor (one model for the demonstrations and the replay)
     # the person ----------------------------------------------------------------------------------
     stiffness: float = Field(300.0, gt=0, description="arm translational stiffness, N/m")
     damping: float = Field(22.0, ge=0, description="N*s/m")
@@ -63,10 +54,6 @@ class SyntheticParams(Params):
 
     @model_validator(mode="after")
     def _consistent(self):
-        ratio = self.ft_hz / self.mocap_hz
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(f"ft_hz={self.ft_hz} must be an integer multiple of mocap_hz={self.mocap_hz} "
-                             "(C3D stores an integer number of analog samples per frame), e.g. 960 with 120")
         for name in ("gap_frames", "swap_frames"):
             lo, hi = getattr(self, name)
             if not 1 <= lo <= hi:

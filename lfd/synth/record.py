@@ -4,22 +4,26 @@ Markers (at ``mocap_hz``): the true marker positions of the rigid layout, linear
 the 1 kHz physics to the frame times, plus white noise (``marker_noise`` per axis), occlusion gaps
 (``dropout_frac`` of the samples lost, in gaps of ``gap_frames``) and optionally one label swap.
 
-F/T (at ``ft_hz``, sampled from the physics signal): the sensor's output is the support reaction
-on the receptacle (its weight included) + a per-trial bias + a slow drift + noise, quantised to the
-sensor's resolution. Before the trial the lab tares it: the mean of the first ``tare_s`` seconds is
-subtracted. The recorded wrench is the wrench the box puts on {R}, in {R}: -(output - tare).
+F/T: the F/T sensor model the replay uses too (``lfd.world.ft_sensor``, section ``ft_sensor``):
+the support reaction on the receptacle (its weight included) through the anti-aliasing filter,
+sampled at ``rate_hz``, with a per-trial bias, drift, noise and quantisation; the lab tares it (the
+mean of the first ``tare_s`` seconds). The recorded wrench is the wrench the box puts on {R}, in
+{R}: -(output - tare).
 
-Both clocks start at t = 0 (frame k at k / mocap_hz, analog sample j at j / ft_hz).
+Both clocks start at t = 0 (frame k at k / mocap_hz, analog sample j at j / rate_hz); the C3D
+stores rate_hz / mocap_hz analog samples per frame, so that ratio must be whole (1 kHz with the
+default 125 Hz mocap: 8).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from lfd.geometry import interp_se3, se3_inv, transform_points
-from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout
 from lfd.synth.params import SyntheticParams
 from lfd.synth.simulate import TrialSim
 from lfd.types import MarkerRecording
+from lfd.world import ft_sensor as FT
+from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout
 
 
 def true_markers(sim: TrialSim, layout: Layout, T_W_R: np.ndarray, open_width: float) -> np.ndarray:
@@ -55,20 +59,27 @@ def occlusion_mask(rng: np.random.Generator, n_frames: int, columns: np.ndarray,
     return mask
 
 
-def _quantise(x: np.ndarray, step: float) -> np.ndarray:
-    return np.round(x / step) * step if step > 0 else x
+def analog_ratio(mocap_hz: float, sensor: FT.FTSensorConfig) -> int:
+    """Analog samples per marker frame; ValueError if the rates give no whole number."""
+    ratio = sensor.rate_hz / mocap_hz
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(f"ft_sensor.rate_hz={sensor.rate_hz:g} is not a whole multiple of demos.mocap_hz={mocap_hz:g} "
+                         "(a C3D stores a whole number of analog samples per marker frame); e.g. mocap_hz 100, 125, "
+                         "200 or 250 with a 1 kHz sensor")
+    return int(round(ratio))
 
 
 def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.ndarray, open_width: float,
-           rng: np.random.Generator, trial: str) -> MarkerRecording:
+           rng: np.random.Generator, trial: str, sensor: FT.FTSensorConfig | None = None) -> MarkerRecording:
     """The lab's view of one simulated trial (markers in {W}, wrench on {R}), with its ground truth."""
     p = params
+    sensor = sensor or FT.FTSensorConfig()
     labels = layout.labels
     M = len(labels)
     n_frames = int(np.floor(p.duration * p.mocap_hz + 1e-9))
     t = np.arange(n_frames) / p.mocap_hz
-    ratio = int(round(p.ft_hz / p.mocap_hz))
-    wt = np.arange(n_frames * ratio) / p.ft_hz
+    ratio = analog_ratio(p.mocap_hz, sensor)
+    wt = np.arange(n_frames * ratio) / sensor.rate_hz
 
     # --- markers ------------------------------------------------------------------------------
     P = true_markers(sim, layout, T_W_R, open_width)  # (N, M, 3)
@@ -95,16 +106,14 @@ def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.nda
     markers[mask] = np.nan
 
     # --- F/T ----------------------------------------------------------------------------------
-    reading = np.stack([np.interp(wt, sim.t, sim.ft_reading[:, k]) for k in range(6)], 1)
-    sig = np.array([p.ft_noise_force] * 3 + [p.ft_noise_torque] * 3)
-    bias = np.array([p.ft_bias_force] * 3 + [p.ft_bias_torque] * 3) * rng.standard_normal(6)
-    drift = np.array([p.ft_drift_force] * 3 + [p.ft_drift_torque] * 3) * rng.standard_normal(6)
-    raw = reading + bias + drift * (wt / p.duration)[:, None] + sig * rng.standard_normal(reading.shape)
-    res = np.array([p.ft_resolution_force] * 3 + [p.ft_resolution_torque] * 3)
-    raw = np.stack([_quantise(raw[:, k], res[k]) for k in range(6)], 1)
-    tare = raw[wt < p.tare_s].mean(0)
-    wrench = -(raw - tare)
+    # the physics starts at rest at t = 0 (sim.t is the end of each step)
+    t_phys = np.r_[0.0, sim.t]
+    phys = np.vstack([sim.ft_rest, sim.ft_reading])
+    raw, drawn = FT.sense(t_phys, phys, wt, sensor, rng)
+    wrench, tare = FT.tare(wt, raw, sensor.tare_s)
+    reading = np.stack([np.interp(wt, t_phys, phys[:, k]) for k in range(6)], 1)
     wrench_true = -(reading - sim.ft_rest)
+    bias = drawn["bias"]
 
     # --- ground truth at the frame times --------------------------------------------------------
     T_W_G = interp_se3(t, sim.t, sim.T_W_G)

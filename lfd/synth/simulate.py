@@ -38,6 +38,7 @@ class TrialSim:
     box_start_R: np.ndarray  # (3,) [x, y, yaw] of the box's initial pose in {R}
     seated: np.ndarray  # (N,) bool: box seated in the receptacle
     inserted: bool  # seated at the end of the trial (after the gripper let go)
+    penetration_by_pair_mm: dict  # deepest penetration of each kind of contact pair over the trial, mm
 
 
 def _pose(p, R=None) -> np.ndarray:
@@ -72,6 +73,15 @@ class SynthWorld:
             spec.add_sensor(name=name, type=typ, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=obj)
         for j in g.finger_joints:
             spec.add_sensor(name=f"q_{j}", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=j)
+        # signed distances of the pairs whose penetration is reported (negative = penetrating)
+        B, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
+        for name, (t1, o1), (t2, o2) in (("box-receptacle", (B, "box"), (B, "receptacle")),
+                                          ("box-table", (G, "box_geom"), (G, "table")),
+                                          ("pad-box", (G, f"{g.body}_pad1"), (G, "box_geom")),
+                                          ("pad-box", (G, f"{g.body}_pad2"), (G, "box_geom"))):
+            spec.add_sensor(name=f"dist_{name}_{o1}", type=mujoco.mjtSensor.mjSENS_GEOMDIST, objtype=t1, objname=o1,
+                            reftype=t2, refname=o2, cutoff=0.001)
+        self.penetration_pairs = ("box-receptacle", "box-table", "pad-box", "pad-box")
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -102,6 +112,13 @@ class SynthWorld:
         T_W_B[:, :3, 3] = sens[:, 13:16]
         T_W_B[:, :3, :3] = _quat_to_R(sens[:, 16:20])
         return ft, T_W_G, T_W_B, sens[:, 20:22]
+
+    def _penetration(self, sens: np.ndarray) -> dict:
+        dist = sens[:, 22:22 + len(self.penetration_pairs)]
+        out: dict = {}
+        for k, name in enumerate(self.penetration_pairs):
+            out[name] = max(out.get(name, 0.0), float(max(0.0, -dist[:, k].min()) * 1e3))
+        return out
 
     def _rollout(self, ctrl: np.ndarray) -> np.ndarray:
         import mujoco
@@ -279,4 +296,5 @@ class SynthWorld:
         seated = self.seated(T_W_B)
         return TrialSim(t=ts, ft_reading=ft, ft_rest=self.ft_rest.copy(), T_W_G=T_W_G, T_W_B=T_W_B, d_G=d_G, finger_q=fq,
                         q_target=np.concatenate(qt_parts), grip=np.concatenate(g_parts), plan=plan,
-                        box_start_R=box_R, seated=seated, inserted=bool(seated[-50:].all()))
+                        box_start_R=box_R, seated=seated, inserted=bool(seated[-50:].all()),
+                        penetration_by_pair_mm=self._penetration(sens))

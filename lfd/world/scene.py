@@ -19,8 +19,16 @@ What is in it (frames: lfd/world/task.py):
   ``gripper.grip_force``, so commanding past the contact squeezes with that force); marker sites
   ``marker_<name>`` for ``markers.gripper`` (in {G}) and the two finger markers.
 
-Physics: timestep 1 ms, implicitfast, elliptic cones, impratio 10,
-geom solref 0.005, solimp 0.95 0.99 0.001, condim 4, margin 0.
+Physics: timestep 1 ms, implicitfast, elliptic cones, impratio 10, Newton solver; geom solref
+(0.002, 1) (the stiffest a 1 ms step integrates stably: time constant 2 steps), solimp
+(0.99, 0.999, 0.0005), condim 4, margin 0. A soft contact penetrates in proportion to the force it
+carries and inversely to the effective mass; these settings keep the box in the receptacle within
+~0.1 mm and the squeezing pads within ~0.5 mm (the replay and demos summaries report the measured
+values per contact pair).
+
+Collision groups (contype / conaffinity bits): the environment (floor, table, receptacle, box)
+``ENV``; the gripper ``GRIPPER`` (touches the environment, not the arm it hangs on); the arm links
+``ARM`` (touch the environment only: neither each other nor the gripper).
 """
 from __future__ import annotations
 
@@ -33,9 +41,13 @@ from lfd.geometry import matrix_to_quat, rot_x, rot_y, rot_z
 from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
 TIMESTEP = 0.001
-SOLREF = (0.005, 1.0)
-SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+SOLREF = (0.002, 1.0)
+SOLIMP = (0.99, 0.999, 0.0005, 0.5, 2.0)
 CONDIM = 4
+# (contype, conaffinity): a pair collides if a.contype & b.conaffinity or b.contype & a.conaffinity
+ENV = (1, 3)
+GRIPPER = (1, 1)
+ARM = (2, 0)
 GRAVITY = 9.81
 
 # collision groups: 1 = everything solid; visual-only geoms use contype = conaffinity = 0
@@ -70,9 +82,8 @@ def box_rest_z_R(task) -> float:
     return task.table_height - task.p_W_R[2]
 
 
-def _solid(geom, friction: float, rgba) -> None:
-    geom.contype = 1
-    geom.conaffinity = 1
+def _solid(geom, friction: float, rgba, group: tuple[int, int] = ENV) -> None:
+    geom.contype, geom.conaffinity = group
     geom.condim = CONDIM
     geom.solref = SOLREF
     geom.solimp = SOLIMP
@@ -261,7 +272,7 @@ def add_gripper(spec, parent, task, markers: Any = None, *, prefix: str = "gripp
     body.add_site(name=f"{prefix}_G", pos=[0, 0, 0], size=[0.003, 0, 0], rgba=(0, 0, 1, 0.5))
     half_x = g.open_width / 2 + g.pad_thickness + 0.006
     palm = _box(body, f"{prefix}_palm", [0, 0, -(g.palm_gap + 0.01)], [half_x, 0.02, 0.01])
-    _solid(palm, g.friction, _RGBA["gripper"])
+    _solid(palm, g.friction, _RGBA["gripper"], GRIPPER)
     top = g.palm_gap + 0.02
     length = 0.20 - top
     handle = body.add_geom(name=f"{prefix}_handle", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -287,11 +298,11 @@ def add_gripper(spec, parent, task, markers: Any = None, *, prefix: str = "gripp
         joints.append(j.name)
         pad = _box(fb, f"{prefix}_pad{k}", [sign * g.pad_thickness / 2, 0, 0],
                    [g.pad_thickness / 2, g.pad_width / 2, g.pad_height / 2])
-        _solid(pad, g.friction, _RGBA["pad"])
+        _solid(pad, g.friction, _RGBA["pad"], GRIPPER)
         link_h = (g.palm_gap - g.pad_height / 2) / 2
         link = _box(fb, f"{prefix}_link{k}", [sign * (g.pad_thickness / 2 + 0.001), 0, -(g.pad_height / 2 + link_h)],
                     [g.pad_thickness / 2, g.pad_width / 2 * 0.8, link_h])
-        _solid(link, g.friction, _RGBA["gripper"])
+        _solid(link, g.friction, _RGBA["gripper"], GRIPPER)
         _set_inertia(fb, g.finger_mass, [sign * g.pad_thickness / 2, 0, -g.palm_gap / 3],
                      [g.pad_thickness / 2, g.pad_width / 2, g.palm_gap / 2])
         if marker_sites:

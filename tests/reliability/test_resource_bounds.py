@@ -49,10 +49,10 @@ def test_preflight_estimate_against_given_memory():
 
 
 def test_too_many_components_for_the_samples_is_one_line(finished_run, tmp_path):
-    # 2 trials x 10 s x 120 Hz = 2400 samples: 1000 components are 2.4 samples each
+    # 2 trials x 10 s x 125 Hz = 2500 samples: 1000 components are 2.5 samples each
     run_dir = tmp_path / "run"
     r = lfd(tmp_path, *SMALL, "regressor.n_components=1000", STAGES3, f"run_dir={run_dir}",
             f"cache_dir={finished_run['cache_dir']}")
     assert r.returncode != 0
     line = _one_line(r, "regressor.n_components=1000", "per component", "at most")
-    assert "2.4 per component" in line, line
+    assert "2.5 per component" in line, line

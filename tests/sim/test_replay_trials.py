@@ -74,10 +74,14 @@ def test_nominal_trial_seats_the_box(scripted):
     assert r.success, r.checks
     assert r.checks["released"]
     assert r.interventions == 0
-    assert r.penetration_mm < 0.5
-    np.testing.assert_allclose(r.wrench[0], 0.0, atol=1e-9)  # tared at rest
+    # stiff contacts: the box sinks <= 0.1 mm into the receptacle, the pads <= 0.5 mm into the box
+    assert r.penetration_by_pair_mm["box-receptacle"] <= 0.1 and r.penetration_by_pair_mm["pad-box"] <= 0.5
+    assert r.penetration_mm == r.penetration_by_pair_mm["box-receptacle"]
+    assert r.penetration_by_pair_mm["arm-environment"] == 0.0  # the nominal path touches nothing with the arm
+    # the F/T sensor model: tared at rest, so the first samples are noise only (box mean of 10 samples)
+    np.testing.assert_allclose(r.wrench[0, :3], 0.0, atol=0.06)
     # seated and released: the box's weight rests on {R}
-    np.testing.assert_allclose(r.wrench[-1, :3], [0, 0, -TASK.box_mass * 9.81], atol=0.05)
+    np.testing.assert_allclose(r.wrench[-1, :3], [0, 0, -TASK.box_mass * 9.81], atol=0.1)
     assert r.q.shape == r.tau.shape == (len(r.t), 7) and r.box_pose.shape == (len(r.t), 7)
 
 

@@ -24,7 +24,7 @@ def test_pure_python_reader_gives_the_same_markers_and_analogs(written):
     path, rec, _ = written
     with open(path, "rb") as f:
         r = pyc3d.Reader(f)
-        assert r.point_rate == pytest.approx(120.0) and r.analog_rate == pytest.approx(960.0)
+        assert r.point_rate == pytest.approx(125.0) and r.analog_rate == pytest.approx(1000.0)
         assert [s.strip() for s in r.point_labels] == rec.labels
         assert [s.strip() for s in r.analog_labels] == list(ANALOG_LABELS)
         assert r.get("POINT:UNITS").string_value.strip() == "mm"

@@ -13,9 +13,9 @@ from tests.synth.conftest import SHORT, _discover, make_ctx, run_demos
 @pytest.mark.parametrize("override,match", [
     ("demos.n_trials=0", "demos.n_trials"),
     ("demos.marker_noise=-0.001", "demos.marker_noise"),
-    ("demos.ft_noise_force=-1", "demos.ft_noise_force"),
+    ("ft_sensor.noise_force=-1", "ft_sensor.noise_force"),
+    ("ft_sensor.rate_hz=0", "ft_sensor.rate_hz"),
     ("demos.dropout_frac=0.7", "demos.dropout_frac"),
-    ("demos.ft_hz=1000", "integer multiple"),
     ("task.clearance=-0.001", "task.clearance"),
     ("+demos.stifness=3", "unknown key"),
 ])
@@ -34,7 +34,7 @@ def test_default_config_composes_to_the_paper_setup():
     _discover()
     cfg = compose_checked(["demos=synthetic"])
     assert cfg.demos.name == "synthetic" and cfg.demos.n_trials == 4 and cfg.demos.duration == 25.0
-    assert cfg.demos.mocap_hz == 120 and cfg.task.clearance == 0.001
+    assert cfg.demos.mocap_hz == 125 and cfg.ft_sensor.rate_hz == 1000 and cfg.task.clearance == 0.001
 
 
 def test_unknown_marker_names_fail_before_anything_is_simulated(tmp_path, monkeypatch):
@@ -51,12 +51,28 @@ def test_unknown_marker_names_fail_before_anything_is_simulated(tmp_path, monkey
     assert not (tmp_path / "cache").exists()
 
 
+def test_a_sensor_rate_that_is_not_a_whole_multiple_of_the_mocap_rate_fails_before_simulating(tmp_path, monkeypatch):
+    import lfd.synth.demos as D
+
+    def boom(*a, **k):
+        raise AssertionError("simulated although the rates do not fit a C3D")
+
+    monkeypatch.setattr(D, "generate", boom)
+    with pytest.raises(ConfigError, match=r"ft_sensor.rate_hz=1000 is not a whole multiple of demos.mocap_hz=120") as e:
+        run_demos(make_ctx(tmp_path), {**SHORT, "mocap_hz": 120.0})
+    assert "\n" not in str(e.value)
+
+
 def test_stage_result_summary_and_artefacts(short_run):
     ctx, res = short_run
     s = res.summary
     for key in ("n_trials", "duration_s", "mocap_hz", "ft_hz", "dropout_frac", "all_inserted", "tau_z_peak_Nm", "files"):
         assert key in s
-    assert s["n_trials"] == 2 and s["duration_s"] == 10.0 and s["mocap_hz"] == 120.0 and s["ft_hz"] == 960.0
+    assert s["n_trials"] == 2 and s["duration_s"] == 10.0 and s["mocap_hz"] == 125.0 and s["ft_hz"] == 1000.0
+    # the demonstration world's contacts are stiff: the measured penetration per pair is in the summary
+    pen = s["penetration_by_pair_mm"]
+    assert pen["box-receptacle"] <= 0.1 and pen["pad-box"] <= 0.5 and pen["box-table"] > 0
+    assert "1000 Hz" in s["ft_sensor"]["model"]
     assert s["all_inserted"] is True and len(s["tau_z_peak_Nm"]) == 2 and min(s["tau_z_peak_Nm"]) > 0.15
     assert 0.02 <= s["dropout_frac"] < 0.04
     json.dumps(s)  # plain python types only
@@ -172,4 +188,4 @@ def test_full_default_four_trials(tmp_path):
     s = res.summary
     assert s["n_trials"] == 4 and s["duration_s"] == 25.0 and s["all_inserted"] is True
     assert all(t > 0.15 for t in s["tau_z_peak_Nm"])
-    assert all(len(r.t) == 3000 and len(r.wrench_t) == 24000 for r in res.artefacts["recordings"])
+    assert all(len(r.t) == 3125 and len(r.wrench_t) == 25000 for r in res.artefacts["recordings"])

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from lfd.geometry import transform_points
+from lfd.world.ft_sensor import FTSensorConfig
 
 
 def _runs(mask_col: np.ndarray) -> list[int]:
@@ -48,25 +49,31 @@ def test_noise_gaps_and_one_swap(world_and_trial):
 
 def test_one_clock_and_rates(world_and_trial):
     _, _, rec, p = world_and_trial
-    ratio = int(p.ft_hz / p.mocap_hz)
+    s = FTSensorConfig()
+    ratio = int(s.rate_hz / p.mocap_hz)
+    assert ratio == 8, "the default 125 Hz mocap stores the 1 kHz sensor samples unchanged, 8 a frame"
     assert len(rec.t) == int(p.duration * p.mocap_hz) and len(rec.wrench_t) == ratio * len(rec.t)
     assert rec.t[0] == 0 and rec.wrench_t[0] == 0
     assert np.allclose(rec.wrench_t[::ratio], rec.t)
-    assert np.allclose(np.diff(rec.wrench_t), 1 / p.ft_hz)
+    assert np.allclose(np.diff(rec.wrench_t), 1 / s.rate_hz)
 
 
 def test_ft_tare_noise_and_quantisation(world_and_trial):
     _, sim, rec, p = world_and_trial
+    s = FTSensorConfig()
     w, tr = rec.wrench, rec.truth
-    rest = rec.wrench_t < p.tare_s
+    rest = rec.wrench_t < s.tare_s
     assert np.abs(w[rest].mean(0)).max() < 1e-12, "tared over the first tare_s"
     # the bias is large before the tare and gone after it
-    assert np.abs(tr["ft_bias"][:3]).max() > 3 * p.ft_noise_force
-    err = w - tr["wrench"]
-    assert err[:, :3].std() == pytest.approx(np.hypot(p.ft_noise_force, p.ft_resolution_force / np.sqrt(12)), rel=0.15)
-    assert err[:, 3:].std() == pytest.approx(np.hypot(p.ft_noise_torque, p.ft_resolution_torque / np.sqrt(12)), rel=0.15)
+    assert np.abs(tr["ft_bias"][:3]).max() > 3 * s.noise_force
+    # before any contact (the first 2 s) the filter passes a constant: the error is noise + quantisation
+    quiet = rec.wrench_t < 2.0
+    err = (w - tr["wrench"])[quiet]
+    err -= err.mean(0)
+    assert err[:, :3].std() == pytest.approx(np.hypot(s.noise_force, s.resolution_force / np.sqrt(12)), rel=0.15)
+    assert err[:, 3:].std() == pytest.approx(np.hypot(s.noise_torque, s.resolution_torque / np.sqrt(12)), rel=0.15)
     # quantised output: every sample differs from the first by a whole number of steps
-    for k, step in ((2, p.ft_resolution_force), (5, p.ft_resolution_torque)):
+    for k, step in ((2, s.resolution_force), (5, s.resolution_torque)):
         n = (w[:, k] - w[0, k]) / step
         assert np.allclose(n, np.round(n), atol=1e-6)
     # the true wrench is the tared, sign-flipped support reaction; it is zero before any contact

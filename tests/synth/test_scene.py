@@ -24,7 +24,7 @@ def test_physics_settings_are_the_ones_that_hold_a_tight_insertion():
     rec = [g for g in range(m.ngeom) if m.geom(g).name.startswith("rec_")]
     assert all(m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in rec), "receptacle from box primitives"
     assert np.all(m.geom_margin[rec] == 0) and np.all(m.geom_condim[rec] == 4)
-    assert np.allclose(m.geom_solref[rec], [0.005, 1]) and np.allclose(m.geom_solimp[rec, :3], [0.95, 0.99, 0.001])
+    assert np.allclose(m.geom_solref[rec], [0.002, 1]) and np.allclose(m.geom_solimp[rec, :3], [0.99, 0.999, 0.0005])
 
 
 @pytest.mark.parametrize("clearance", [0.0005, 0.001, 0.002])

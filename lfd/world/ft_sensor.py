@@ -1,0 +1,123 @@
+"""The 6-axis F/T sensor under the receptacle, one model for the demonstrations and the replay
+(section ``ft_sensor``).
+
+The physics gives the support reaction on the receptacle in {R} at the physics rate (its own weight
+included). The sensor sees it through, in this order:
+
+1. an anti-aliasing low-pass (Butterworth, ``filter_hz``, causal: the sensor's electronics run
+   forward in time, so it also delays the signal by a millisecond or two), at the physics rate;
+2. sampling at ``rate_hz`` (1 kHz, the rate of small lab sensors);
+3. a per-trial offset (``bias_*``, 1 sigma), a linear drift of that offset (``drift_*_per_s``),
+   white noise (``noise_*``) and quantisation to the resolution (``resolution_*``).
+
+The lab then tares it: the mean of the first ``tare_s`` seconds (the robot or the person is
+still then) is subtracted, and the wrench the box puts on {R} is -(output - tare)
+(:func:`tare`). Both sides run :func:`sense` then :func:`tare` with the same section, so a
+demonstration and a replay wrench differ only by what happened, not by how it was measured.
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from lfd.config import register_section
+from lfd.registry import Params
+
+
+class FTSensorConfig(Params):
+    rate_hz: float = Field(1000.0, gt=0, le=10000, description="sample rate, Hz")
+    filter_hz: float = Field(200.0, ge=0, le=5000, description="anti-aliasing low-pass cut-off, Hz (0: none; at most half the physics rate)")
+    filter_order: int = Field(2, ge=1, le=8, description="Butterworth order of the anti-aliasing filter")
+    noise_force: float = Field(0.03, ge=0, description="white noise per force axis, N (1 sigma)")
+    noise_torque: float = Field(0.0008, ge=0, description="white noise per torque axis, N*m")
+    bias_force: float = Field(0.5, ge=0, description="per-trial offset per force axis, N (removed by the tare)")
+    bias_torque: float = Field(0.01, ge=0, description="per-trial offset per torque axis, N*m")
+    drift_force_per_s: float = Field(0.0012, ge=0, le=10, description="drift of the offset, N/s (1 sigma; left after the tare)")
+    drift_torque_per_s: float = Field(2e-5, ge=0, le=1, description="drift of the offset, N*m/s")
+    resolution_force: float = Field(1 / 64, ge=0, description="quantisation step, N (0: none)")
+    resolution_torque: float = Field(1 / 4000, ge=0, description="quantisation step, N*m (0: none)")
+    tare_s: float = Field(0.3, gt=0, le=0.6, description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)")
+
+
+register_section("ft_sensor", FTSensorConfig)
+
+
+def _per_axis(force: float, torque: float) -> np.ndarray:
+    return np.array([force] * 3 + [torque] * 3)
+
+
+def lowpass(t: np.ndarray, x: np.ndarray, cfg: FTSensorConfig) -> np.ndarray:
+    """The anti-aliasing filter on the physics signal x (N, 6) sampled at the uniform times t."""
+    from scipy.signal import butter, lfilter, lfilter_zi
+
+    x = np.asarray(x, float)
+    if cfg.filter_hz <= 0 or len(t) < 2:
+        return x.copy()
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if cfg.filter_hz >= fs / 2:
+        raise ValueError(f"ft_sensor.filter_hz={cfg.filter_hz} must be below half the physics rate ({fs / 2:g} Hz)")
+    b, a = butter(cfg.filter_order, cfg.filter_hz, fs=fs)
+    zi = lfilter_zi(b, a)[:, None] * x[:1]  # start at rest on the first sample
+    y, _ = lfilter(b, a, x, axis=0, zi=zi)
+    return y
+
+
+def sample_times(duration: float, cfg: FTSensorConfig, t0: float = 0.0) -> np.ndarray:
+    """The sensor clock over ``duration`` s from t0: t0 + j / rate_hz."""
+    return t0 + np.arange(int(np.floor(duration * cfg.rate_hz + 1e-9)) + 1) / cfg.rate_hz
+
+
+def sense(t: np.ndarray, reading: np.ndarray, ts: np.ndarray, cfg: FTSensorConfig,
+          rng: np.random.Generator) -> tuple[np.ndarray, dict]:
+    """The sensor's output at the times ts from the physics reading (N, 6) at t.
+
+    Returns (raw (len(ts), 6), truth: {"bias", "drift_per_s"}). Draws from ``rng`` in a fixed order:
+    bias (6), drift (6), noise (len(ts), 6).
+    """
+    t = np.asarray(t, float)
+    y = lowpass(t, reading, cfg)
+    out = np.stack([np.interp(ts, t, y[:, k]) for k in range(6)], 1)
+    bias = _per_axis(cfg.bias_force, cfg.bias_torque) * rng.standard_normal(6)
+    drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
+    noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((len(ts), 6))
+    out = out + bias + drift * (ts - ts[0])[:, None] + noise
+    res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
+    for k in range(6):
+        if res[k] > 0:
+            out[:, k] = np.round(out[:, k] / res[k]) * res[k]
+    return out, {"bias": bias, "drift_per_s": drift}
+
+
+def tare(ts: np.ndarray, raw: np.ndarray, tare_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(wrench on {R} by what touches it = -(raw - tare), tare (6,)): the tare is the mean of the
+    first tare_s seconds."""
+    sel = ts < ts[0] + tare_s
+    if not sel.any():
+        sel = np.zeros(len(ts), bool)
+        sel[0] = True
+    zero = raw[sel].mean(0)
+    return -(raw - zero), zero
+
+
+def box_average(t: np.ndarray, y: np.ndarray, tq: np.ndarray, window: float | None) -> np.ndarray:
+    """y (N, F) sampled at increasing t -> (T, F) at tq: the mean over |t - tq| <= window/2 where that
+    holds samples (a box anti-aliasing filter before resampling a 1 kHz wrench to a 100 Hz clock),
+    linear interpolation elsewhere / when window is None. The one resampling both sides' wrenches get."""
+    out = np.stack([np.interp(tq, t, y[:, k]) for k in range(y.shape[1])], axis=1)
+    if window:
+        lo = np.searchsorted(t, tq - 0.5 * window, side="left")
+        hi = np.searchsorted(t, tq + 0.5 * window, side="right")
+        n = hi - lo
+        c = np.concatenate([np.zeros((1, y.shape[1])), np.cumsum(y, axis=0)])
+        has = n > 0
+        out[has] = (c[hi[has]] - c[lo[has]]) / n[has, None]
+    return out
+
+
+def describe(cfg: FTSensorConfig) -> dict:
+    """The sensor model in one line and its parameters (for summaries)."""
+    f = "no filter" if cfg.filter_hz <= 0 else f"Butterworth order {cfg.filter_order} at {cfg.filter_hz:g} Hz"
+    return {"model": f"6-axis F/T at {cfg.rate_hz:g} Hz, {f}, noise {cfg.noise_force:g} N / {cfg.noise_torque:g} N*m, "
+                     f"bias {cfg.bias_force:g} N, drift {cfg.drift_force_per_s:g} N/s, resolution "
+                     f"{cfg.resolution_force:g} N, tare {cfg.tare_s:g} s",
+            **cfg.model_dump(mode="json")}
