@@ -77,13 +77,18 @@ class TrialResult:
     randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)
 
 
-def build_model(plan: ReplayPlan):
-    """Compiled scene + robot at its true base."""
+def build_spec(plan: ReplayPlan):
+    """MjSpec of the scene + robot at its true base (an engine may add actuators and sensors before compiling)."""
     spec = build_scene(plan.task)
     add_robot(spec, plan.task, plan.T_W_S_true, plan.robot)
     spec.option.timestep = plan.replay.timestep
     spec.option.impratio = plan.replay.impratio
-    return spec.compile()
+    return spec
+
+
+def build_model(plan: ReplayPlan):
+    """Compiled scene + robot at its true base."""
+    return build_spec(plan).compile()
 
 
 class ShadowKinematics:
@@ -206,6 +211,66 @@ def randomise_physics(m, base: tuple[np.ndarray, np.ndarray], cfg, rng: np.rando
     return out
 
 
+def start_trial(m, d, plan: ReplayPlan, idx, disp, q0: np.ndarray, grip0: float):
+    """Reset ``d`` to a trial's start: the box displaced by ``disp`` from its nominal start, the arm at the
+    measured-joint target ``q0`` (true angles q0 + dq_true), the fingers at ``grip0``; mj_forward.
+    Returns (box body id, set of the box's geoms)."""
+    import mujoco
+
+    task = plan.task
+    mujoco.mj_resetData(m, d)
+    T_WR = T_W_R(task)
+    box_j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "box_free")
+    box_b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "box")
+    box_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == box_b}
+    bq = m.jnt_qposadr[box_j]
+    bx, by, byaw = task.box_start if plan.box_start is None else plan.box_start
+    p_R = np.array([bx + disp[0], by + disp[1], box_rest_z_R(task)])
+    yaw = byaw + disp[2]
+    d.qpos[bq:bq + 3] = T_WR[:3, :3] @ p_R + T_WR[:3, 3]
+    d.qpos[bq + 3:bq + 7] = [np.cos((yaw + task.yaw_W_R) / 2), 0, 0, np.sin((yaw + task.yaw_W_R) / 2)]
+    d.qpos[idx.qpos] = q0 + plan.dq_true
+    d.qpos[idx.finger_qpos] = grip0
+    d.ctrl[idx.gripper_act] = grip0
+    mujoco.mj_forward(m, d)
+    return box_b, box_geoms
+
+
+def ft_columns(m) -> np.ndarray:
+    """(6,) sensordata columns of the support reaction on the receptacle: force then torque."""
+    import mujoco
+
+    s_f = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")]
+    s_t = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")]
+    return np.r_[s_f:s_f + 3, s_t:s_t + 3]
+
+
+def sensed_wrench(plan: ReplayPlan, t_ctrl, t_log, raw_steps, sensor_cfg, rng) -> np.ndarray:
+    """The F/T sensor's output on the log clock from the raw support reaction at every physics step:
+    the same sensor model and processing as the demonstrations'."""
+    r = plan.replay
+    log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
+    ts = FT.sample_times(t_ctrl[-1] - t_ctrl[0], sensor_cfg, t_ctrl[0])
+    raw, _ = FT.sense(t_ctrl, raw_steps, ts, sensor_cfg, rng)
+    w_s, _ = FT.tare(ts, raw, sensor_cfg.tare_s)
+    return FT.box_average(ts, w_s, t_log, 1.0 / r.log_rate_hz if log_every > 1 else None)
+
+
+def box_pose_R(T_WR, p_WB, R_WB):
+    """World box positions (L,3) and rotations (L,3,3) -> (pose (L,7) xyz+wxyz in {R}, p_RB, R_RB)."""
+    T_RW = np.linalg.inv(T_WR)
+    p_RB = p_WB @ T_RW[:3, :3].T + T_RW[:3, 3]
+    R_RB = T_RW[:3, :3] @ R_WB
+    return np.concatenate([p_RB, matrix_to_quat(R_RB, "wxyz")], 1), p_RB, R_RB
+
+
+def gripper_touches_box(d, idx, box_geoms) -> bool:
+    """Any contact between a gripper geom and the box in ``d``'s contact list."""
+    gg = set(idx.gripper_geoms.tolist())
+    return any((c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
+               for c in (d.contact[i] for i in range(d.ncon)))
+
+
 def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, shadow, on_frame=None,
               frame_every: int = 0, physics0=None, classes=None) -> TrialResult:
     """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2.
@@ -232,26 +297,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
     n_log = (n + log_every - 1) // log_every
 
-    mujoco.mj_resetData(m, d)
     T_WR = T_W_R(task)
-    box_j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "box_free")
-    box_b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "box")
-    box_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == box_b}
-    bq = m.jnt_qposadr[box_j]
-    bx, by, byaw = task.box_start if plan.box_start is None else plan.box_start
-    p_R = np.array([bx + disp[0], by + disp[1], box_rest_z_R(task)])
-    yaw = byaw + disp[2]
-    d.qpos[bq:bq + 3] = T_WR[:3, :3] @ p_R + T_WR[:3, 3]
-    d.qpos[bq + 3:bq + 7] = [np.cos((yaw + task.yaw_W_R) / 2), 0, 0, np.sin((yaw + task.yaw_W_R) / 2)]
+    box_b, box_geoms = start_trial(m, d, plan, idx, disp, ref.q_t[0], grip[0])
     qs, vs, ms = idx.qpos, idx.qvel, idx.motors
-    d.qpos[qs] = ref.q_t[0] + plan.dq_true
-    d.qpos[idx.finger_qpos] = grip[0]
-    d.ctrl[idx.gripper_act] = grip[0]
-    mujoco.mj_forward(m, d)
-    s_f = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")]
-    s_t = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")]
-    sensor = np.r_[s_f:s_f + 3, s_t:s_t + 3]
-    contiguous = s_t == s_f + 3
+    sensor = ft_columns(m)
+    s_f = int(sensor[0])
+    contiguous = bool(np.all(np.diff(sensor) == 1))
 
     state = ControlState(7, tool=shadow)
     tau0 = d.qfrc_bias[vs].copy()
@@ -306,20 +357,10 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                 on_frame(d, k)
     wall = time.perf_counter() - wall0
     t_log = t_ctrl[::log_every][:n_log]
-    # the F/T sensor: the same model and processing as the demonstrations'
-    ts = FT.sample_times(t_ctrl[-1] - t_ctrl[0], sensor_cfg, t_ctrl[0])
-    raw, _ = FT.sense(t_ctrl, L_raw, ts, sensor_cfg, rng)
-    w_s, _ = FT.tare(ts, raw, sensor_cfg.tare_s)
-    wrench = FT.box_average(ts, w_s, t_log, 1.0 / r.log_rate_hz if log_every > 1 else None)
+    wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw, sensor_cfg, rng)
     pen_pairs = track.max_mm()
-    T_RW = np.linalg.inv(T_WR)
-    p_RB = L_bp @ T_RW[:3, :3].T + T_RW[:3, 3]
-    R_RB = T_RW[:3, :3] @ L_bR
-    box_pose = np.concatenate([p_RB, matrix_to_quat(R_RB, "wxyz")], 1)
-    gg = set(idx.gripper_geoms.tolist())
-    touching = any((c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
-                   for c in (d.contact[i] for i in range(d.ncon)))
-    checks = seated_checks(p_RB[-1], R_RB[-1], touching, r.success)
+    box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp, L_bR)
+    checks = seated_checks(p_RB[-1], R_RB[-1], gripper_touches_box(d, idx, box_geoms), r.success)
     return TrialResult(index=index, displacement=np.asarray(disp, float), t=t_log, q=L_q, tau=L_tau, wrench=wrench,
                        box_pose=box_pose, success=bool(checks["success"]), checks=checks,
                        interventions=int(filt.interventions), filter=filt.summary(),
