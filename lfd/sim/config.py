@@ -62,6 +62,13 @@ class ReplayConfig(Params):
     randomise: Randomise = Randomise()
     payload_ramp_s: float = Field(0.3, gt=0, le=10, description="payload compensation fades in/out over this time, s")
     impratio: float = Field(10.0, ge=1)
+    engine: Literal["python", "native"] = Field("python", description="'python': the controller and the torque filter "
+                                                "run in a 1 kHz Python loop around mj_step1/mj_step2; 'native': the "
+                                                "joint impedance law and the torque limits are MuJoCo actuators and the "
+                                                "trials are stepped in C on replay.workers threads, Python touching them "
+                                                "every chunk_s (lfd.sim.native: what it does not reproduce)")
+    chunk_s: float = Field(0.01, gt=0, le=1, description="native engine: physics time stepped in C between two Python "
+                                                        "calls (the chunk hook's period; rounded to whole steps), s")
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
     box_nominal: Literal["grasp", "task"] = Field("grasp", description="undisplaced box start: 'grasp' = under the planned grasp (where the "

@@ -13,6 +13,7 @@ import numpy as np
 from lfd import plugin_checks, registry
 from lfd.errors import LfdError
 from lfd.sim.contacts import geom_classes
+from lfd.sim.native import run_trials_native
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
                            run_trial)
@@ -51,8 +52,10 @@ def _run_one(args) -> TrialResult:
 
 
 def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None = None,
-               progress=None) -> list[TrialResult]:
-    """Run every trial, in parallel across processes (``replay.workers``; 1 = in this process)."""
+               progress=None, on_chunk=None) -> list[TrialResult]:
+    """Run every trial, in parallel across processes (``replay.workers``; 1 = in this process), or with
+    ``replay.engine=native`` on as many threads of this process (``lfd.sim.native``; ``on_chunk``: its
+    chunk hook)."""
     n = len(displacements)
     w = plan.replay.workers if workers is None else workers
     outer = mp.get_start_method(allow_none=True)
@@ -60,6 +63,11 @@ def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None 
     if not w:  # 0 = all cores, but a launcher job (Hydra joblib) already shares them with its siblings
         w = 1 if foreign else (os.cpu_count() or 1)
     w = min(n, w)
+    if plan.replay.engine == "native":
+        return run_trials_native(plan, displacements, w, progress=progress, on_chunk=on_chunk)
+    if on_chunk is not None:
+        raise LfdError("run_trials: a chunk hook needs replay.engine=native (the python engine steps one control "
+                       "period at a time)")
     jobs = [(i, displacements[i]) for i in range(n)]
     wrap = progress or (lambda it, **kw: it)
     if w <= 1:

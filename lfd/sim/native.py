@@ -1,0 +1,323 @@
+"""Replay engine ``native`` (``replay.engine=native``): the controller as MuJoCo actuators, the trials stepped in C.
+
+The python engine (``lfd.sim.trial.run_trial``) runs the controller and the torque filter in a 1 kHz Python
+loop around mj_step1/mj_step2. Here the joint impedance law (``controller=joint_impedance``) becomes part
+of the model, and ``mujoco.batch.Batch.rollout`` steps a batch of trials on ``replay.workers`` threads
+(one MjData per trial: the solver's warm start carries over from chunk to chunk, which the one-shot
+``mujoco.rollout`` does not do). Python touches the trials once every ``replay.chunk_s`` (a *chunk*): it
+hands over the chunk's targets, reads back what the chunk recorded, and calls the chunk hook.
+
+What is native, per arm joint j (q true angle, q_m = q - dq_true the encoder's view):
+
+- the law: a general actuator with force ``K_j (ctrl - q) - D_j qd``, ctrl = the true-joint target
+  q_t + dq_true (+ D_j / K_j qd_t with ``velocity_feedforward``) = ``K (q_t - q_m) - D (qd - ff qd_t)``;
+- gravity compensation: ``gravcomp`` on every robot body, applied through the arm joints' actuators
+  (``actuatorgravcomp``), as the python law's bias term;
+- payload compensation: a site actuator at the tool pushing up along world z with ctrl = h m g, whose
+  joint torques are the python law's J_z^T h m g;
+- the torque limits: the joints' actuator force range (``actuatorfrcrange``) clamps the sum of the three,
+  as the filter's final clip does.
+
+Not reproduced (the agreement tests bound the effect on the trials):
+
+- the torque-rate limit (``controller.torque_rate_limit``): not applied; ``filter["rate_exceeded_per_joint"]``
+  counts the steps on which the applied torque changed faster than it allows (zero on the default trials);
+- the Coriolis and centrifugal part of the python law's bias term (gravcomp cancels gravity only);
+- the damping term is integrated implicitly (implicitfast includes actuator velocity terms); the python
+  engine applies it explicitly from the step's velocity;
+- the fingers' own weight along their slides is compensated too (passive gravcomp on the finger joints);
+- the non-finite-command guard (no Python law runs, so none can arise).
+
+Logged as in the python engine: q, the applied torque (the joints' actuator force: law + gravity + payload,
+after the clamp), the box pose at ``log_rate_hz``; the support reaction on the receptacle at every physics
+step (sensordata), then the same F/T sensor model; the deepest penetration per pair type from MuJoCo contact
+sensors (the least contact distance of each pair of bodies, every step). A trial's ``wall_s`` is its share
+of the batch's threads (batch wall time x threads / trials).
+
+The chunk hook ``on_chunk(chunk: Chunk)`` is called before every chunk with the batch's state and the
+previous chunk's raw wrench; it may rewrite the chunk's targets in place (where an online adaptation
+policy plugs in).
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from lfd import registry
+from lfd.errors import LfdError
+from lfd.kinematics.robot import Gen3Model
+from lfd.sim.contacts import LABELS, geom_classes, pair_table
+from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
+from lfd.sim.success import seated_checks
+from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, control_reference, ft_columns,
+                           gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench, start_trial)
+from lfd.world import ft_sensor as FT
+from lfd.world.scene import GRAVITY, T_W_R
+
+SUPPORTED = ("joint_impedance",)
+PAYLOAD = "lfd_payload"  # the payload-compensation actuator
+REF_SITE = "lfd_world"  # world-aligned site: the payload force's frame
+CONTACT = "lfd_contact_"  # contact sensors, one per pair of bodies (or geoms) that can touch
+GROUP = 64  # trials stepped together (bounds the per-step wrench kept in memory)
+
+
+@dataclass
+class Chunk:
+    """What the chunk hook sees before steps k0..k1-1 of the trials ``trials`` (N of them)."""
+
+    k0: int
+    k1: int
+    t: np.ndarray  # (c,) control clock of the chunk's steps (reference time), s
+    trials: np.ndarray  # (N,) trial indices
+    q: np.ndarray  # (N, 7) measured joint angles (encoders) now
+    qd: np.ndarray  # (N, 7) joint velocities now
+    wrench_raw: np.ndarray | None  # (N, c_prev, 6) support reaction on the receptacle over the previous chunk
+    q_target: np.ndarray  # (N, c, 7) measured-joint targets of this chunk: writable
+    grip: np.ndarray  # (N, c) finger commands of this chunk, m: writable
+
+
+def contact_pairs(m, classes) -> list[tuple[int, int, int, int, int]]:
+    """(label, objtype1, id1, objtype2, id2) covering every geom pair that can touch: one entry per pair of
+    bodies whose geom pairs share a pair type, else per geom (objtype 1 = body, 5 = geom)."""
+    import mujoco
+
+    BODY, GEOM = int(mujoco.mjtObj.mjOBJ_BODY), int(mujoco.mjtObj.mjOBJ_GEOM)
+    tab = pair_table()
+    geoms = np.flatnonzero((m.geom_contype != 0) | (m.geom_conaffinity != 0)).tolist()
+    by_body: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
+    for i, g1 in enumerate(geoms):
+        for g2 in geoms[i + 1:]:
+            b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+            if m.body_weldid[b1] == m.body_weldid[b2]:  # one rigid piece (or both static): never in contact
+                continue
+            if not (m.geom_contype[g1] & m.geom_conaffinity[g2] or m.geom_contype[g2] & m.geom_conaffinity[g1]):
+                continue
+            if b1 > b2:
+                b1, b2, g1, g2 = b2, b1, g2, g1
+            by_body.setdefault((b1, b2), []).append((g1, g2, int(tab[classes[g1], classes[g2]])))
+    out = []
+    for (b1, b2), pairs in by_body.items():
+        if len({p[2] for p in pairs}) == 1:
+            out.append((pairs[0][2], BODY, b1, BODY, b2))
+            continue
+        for g1 in sorted({p[0] for p in pairs}):
+            sub = [p for p in pairs if p[0] == g1]
+            if len({p[2] for p in sub}) == 1:
+                out.append((sub[0][2], GEOM, g1, BODY, b2))
+            else:
+                out += [(p[2], GEOM, g1, GEOM, p[1]) for p in sub]
+    return out
+
+
+@dataclass
+class NativeModel:
+    m: object  # MjModel with the native controller
+    idx: RobotIndex
+    payload_act: int
+    ft_cols: np.ndarray  # (6,) sensordata columns of the support reaction
+    contact_cols: np.ndarray  # (S,) sensordata columns of the contact distances
+    contact_label: np.ndarray  # (S,) index into LABELS
+    limits: np.ndarray  # (7,) torque limits, N*m
+
+
+def native_model(plan: ReplayPlan, params) -> NativeModel:
+    """The replay model with the joint impedance law, gravity and payload compensation and the torque
+    limits as actuators, plus contact sensors for the penetration per pair type."""
+    import mujoco
+
+    K = np.asarray(params.stiffness, float)
+    D = np.asarray(params.damping, float)
+    limits = np.asarray(params.effort_limits if params.effort_limits is not None else Gen3Model(plan.robot).tau_max,
+                        float)
+    if params.velocity_feedforward and np.any(K <= 0):
+        raise LfdError(f"replay.engine=native: controller.velocity_feedforward needs stiffness > 0 on every joint, "
+                       f"got {K.tolist()}; use replay.engine=python")
+    spec = build_spec(plan)
+    plain = spec.compile()
+    idx0 = RobotIndex.of(plain, plan.task)
+    pairs = contact_pairs(plain, geom_classes(plain, idx0.gripper_geoms))
+    on = mujoco.mjtLimited.mjLIMITED_TRUE
+    for j, name in enumerate(ARM_JOINTS):
+        a = spec.actuator(PREFIX + "motor_" + name)
+        a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        a.gainprm = [K[j]] + [0.0] * 9
+        a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        a.biasprm = [0.0, -K[j], -D[j]] + [0.0] * 7
+        a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        jt = spec.joint(PREFIX + name)
+        jt.actfrclimited = on
+        jt.actfrcrange = [-limits[j], limits[j]]
+        jt.actgravcomp = True
+    for b in spec.bodies:
+        if b.name.startswith(PREFIX) or b.name.startswith(GRIPPER_PREFIX):
+            b.gravcomp = 1.0
+    spec.worldbody.add_site(name=REF_SITE)
+    pa = spec.add_actuator(name=PAYLOAD, target=PREFIX + "tool", trntype=mujoco.mjtTrn.mjTRN_SITE, refsite=REF_SITE)
+    pa.gear = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    dist_only = 1 << int(mujoco.mjtConDataField.mjCONDATA_DIST)
+    for s, (_, t1, i1, t2, i2) in enumerate(pairs):
+        n1, n2 = mujoco.mj_id2name(plain, t1, i1), mujoco.mj_id2name(plain, t2, i2)
+        if n1 is None or n2 is None:
+            raise LfdError(f"replay.engine=native: a contact sensor needs named geoms; geom {i1 if n1 is None else i2} "
+                           f"of the replay model has no name")
+        spec.add_sensor(name=f"{CONTACT}{s}", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj(t1),
+                        objname=n1, reftype=mujoco.mjtObj(t2), refname=n2, intprm=[dist_only, 1, 1])  # mindist, 1
+    m = spec.compile()
+    cols = np.array([m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{CONTACT}{s}")]
+                     for s in range(len(pairs))], np.int64)
+    return NativeModel(m=m, idx=RobotIndex.of(m, plan.task),
+                       payload_act=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, PAYLOAD), ft_cols=ft_columns(m),
+                       contact_cols=cols, contact_label=np.array([p[0] for p in pairs], np.int64), limits=limits)
+
+
+def check_native(plan: ReplayPlan) -> None:
+    """One line if the plan's controller cannot run natively."""
+    name = (plan.controller or {}).get("name")
+    if name not in SUPPORTED:
+        raise LfdError(f"replay.engine=native: controller={name} is not available natively (supported: "
+                       f"{', '.join(SUPPORTED)}); use replay.engine=python")
+
+
+def chunk_steps(replay) -> int:
+    """Physics steps per chunk (``chunk_s`` rounded to whole steps, at least one)."""
+    return max(1, int(round(replay.chunk_s / replay.timestep)))
+
+
+def run_trials_native(plan: ReplayPlan, displacements: np.ndarray, threads: int, progress=None,
+                      on_chunk=None) -> list[TrialResult]:
+    """Every trial of ``displacements`` (n, 3) on the native engine, ``threads`` threads; results by index."""
+    check_native(plan)
+    ctrl = registry.build("controller", plan.controller)
+    p = ctrl.params
+    nm = native_model(plan, p)
+    n_trials = len(displacements)
+    wrap = progress or (lambda it, **kw: it)
+
+    def results():
+        for g0 in range(0, n_trials, GROUP):
+            yield from _run_group(plan, p, nm, displacements, np.arange(g0, min(n_trials, g0 + GROUP)), threads,
+                                  on_chunk)
+
+    return list(wrap(results(), total=n_trials))
+
+
+def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
+    import mujoco
+    from mujoco.batch import Batch
+
+    r, task = plan.replay, plan.task
+    m, idx = nm.m, nm.idx
+    qs, vs, ms, ga = idx.qpos, idx.qvel, idx.motors, idx.gripper_act
+    t_ctrl, ref = control_reference(plan, False)
+    travel = float(m.jnt_range[m.actuator_trnid[ga, 0], 1])
+    grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
+    n, G, c = len(t_ctrl), len(ids), chunk_steps(r)
+    K = np.asarray(p.stiffness, float)
+    ff = (np.asarray(p.damping, float) / np.where(K > 0, K, 1.0)) if p.velocity_feedforward else np.zeros(7)
+    # the controls of every step, the same for every trial unless the hook rewrites them
+    u0 = np.zeros((n, m.nu))
+    u0[:, ms] = ref.q_t + plan.dq_true + ff * ref.qd_t
+    u0[:, ga] = grip
+    u0[:, nm.payload_act] = np.asarray(held) * (task.box_mass * GRAVITY if p.payload_compensation else 0.0)
+    log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
+    n_log = (n + log_every - 1) // log_every
+    sensor_cfg = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
+    rz = r.randomise
+    physics0 = (m.geom_friction.copy(), m.geom_solref.copy())
+
+    batch = Batch(m, nsim=G, nthread=threads, persistent=True)
+    rngs, randomised, models = [], [], []
+    d = mujoco.MjData(m)
+    tau_prev = np.zeros((G, 7))
+    box_b = box_geoms = None
+    for j, i in enumerate(ids):
+        rng = np.random.default_rng([int(plan.seed), int(i)])
+        mi, rand = m, {}
+        if rz.friction_rel > 0 or rz.softness_rel > 0:
+            mi = copy.copy(m)
+            rand = randomise_physics(mi, physics0, rz, rng)
+        rngs.append(rng)
+        randomised.append(rand)
+        models.append(mi)
+        box_b, box_geoms = start_trial(mi, d, plan, idx, np.asarray(displacements[i], float), ref.q_t[0], grip[0])
+        tau_prev[j] = np.clip(d.qfrc_bias[vs], -nm.limits, nm.limits)  # the python filter's start
+        mujoco.mj_getState(mi, d, batch.state[j], mujoco.mjtState.mjSTATE_INTEGRATION)
+    if any(mi is not m for mi in models):
+        batch.set_models(models)
+
+    L_q = np.zeros((G, n_log, 7))
+    L_tau = np.zeros((G, n_log, 7))
+    L_bp = np.zeros((G, n_log, 3))
+    L_bR = np.zeros((G, n_log, 3, 3))
+    L_raw = np.zeros((G, n, 6))
+    tau_abs_max = np.zeros((G, 7))
+    clip = np.zeros((G, 7), np.int64)
+    rate = np.zeros((G, 7), np.int64)
+    clipped_steps = np.zeros(G, np.int64)
+    step_max = p.torque_rate_limit * r.timestep
+    pen = np.zeros((G, len(nm.contact_cols)))
+    near = nm.limits * (1.0 - 1e-9)
+    record = ("sensordata", "qpos", "qvel", "qfrc_actuator", "xpos", "xmat")
+    wall = 0.0
+    raw_prev = None
+    for k0 in range(0, n, c):
+        k1 = min(n, k0 + c)
+        u = np.broadcast_to(u0[k0:k1], (G, k1 - k0, m.nu)).copy()
+        if on_chunk is not None:
+            q_now = batch.bind("qpos")[:, qs] - plan.dq_true
+            qd_now = batch.bind("qvel")[:, vs].copy()
+            q_target = np.broadcast_to(ref.q_t[k0:k1], (G, k1 - k0, 7)).copy()
+            on_chunk(Chunk(k0=k0, k1=k1, t=t_ctrl[k0:k1], trials=np.asarray(ids), q=q_now, qd=qd_now,
+                           wrench_raw=raw_prev, q_target=q_target, grip=u[:, :, ga]))
+            u[:, :, ms] = q_target + plan.dq_true + ff * ref.qd_t[k0:k1]
+        w0 = time.perf_counter()
+        try:
+            out = batch.rollout(k1 - k0, control=u, record=record)
+        except RuntimeError as e:
+            raise LfdError(f"replay.engine=native: MuJoCo failed in steps {k0}-{k1}: {e}") from None
+        wall += time.perf_counter() - w0
+        sd = out["sensordata"]
+        L_raw[:, k0:k1] = sd[:, :, nm.ft_cols]
+        raw_prev = L_raw[:, k0:k1]
+        if len(nm.contact_cols):
+            np.maximum(pen, -sd[:, :, nm.contact_cols].min(axis=1), out=pen)
+        tau = out["qfrc_actuator"][:, :, vs]
+        np.maximum(tau_abs_max, np.abs(tau).max(axis=1), out=tau_abs_max)
+        sat = np.abs(tau) >= near
+        clip += sat.sum(axis=1)
+        clipped_steps += sat.any(axis=2).sum(axis=1)
+        dtau = np.diff(np.concatenate([tau_prev[:, None], tau], 1), axis=1)
+        rate += (np.abs(dtau) > step_max + 1e-9).sum(axis=1)
+        tau_prev = tau[:, -1]
+        ks = np.arange(k0, k1)
+        sel = ks % log_every == 0
+        if sel.any():
+            li = ks[sel] // log_every
+            L_q[:, li] = out["qpos"][:, sel][:, :, qs]
+            L_tau[:, li] = tau[:, sel]
+            L_bp[:, li] = out["xpos"][:, sel, box_b]
+            L_bR[:, li] = out["xmat"][:, sel, box_b].reshape(G, -1, 3, 3)
+
+    T_WR = T_W_R(task)
+    t_log = t_ctrl[::log_every][:n_log]
+    labels = [np.flatnonzero(nm.contact_label == k) for k in range(len(LABELS))]
+    zeros7 = [0] * 7
+    for j, i in enumerate(ids):
+        wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw[j], sensor_cfg, rngs[j])
+        box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp[j], L_bR[j])
+        dj = batch.get_data(j)
+        checks = seated_checks(p_RB[-1], R_RB[-1], gripper_touches_box(dj, idx, box_geoms), r.success)
+        pen_pairs = {lab: float(pen[j, labels[k]].max() * 1e3) + 0.0 if len(labels[k]) else 0.0  # + 0: no -0.0
+                     for k, lab in enumerate(LABELS)}
+        filt = {"interventions": int(clipped_steps[j]), "steps": n, "nonfinite_per_joint": zeros7,
+                "rate_per_joint": zeros7, "clip_per_joint": clip[j].tolist(),
+                "rate_exceeded_per_joint": rate[j].tolist()}
+        yield TrialResult(index=int(i), displacement=np.asarray(displacements[i], float), t=t_log, q=L_q[j],
+                          tau=L_tau[j], wrench=wrench, box_pose=box_pose, success=bool(checks["success"]),
+                          checks=checks, interventions=int(clipped_steps[j]), filter=filt,
+                          penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
+                          wall_s=wall * max(1, threads) / G, sim_s=n * r.timestep, tau_abs_max=tau_abs_max[j],
+                          penetration_by_pair_mm=pen_pairs, randomised=randomised[j])
