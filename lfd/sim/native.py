@@ -91,8 +91,12 @@ def contact_pairs(m, classes) -> list[tuple[int, int, int, int, int]]:
     for i, g1 in enumerate(geoms):
         for g2 in geoms[i + 1:]:
             b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-            if m.body_weldid[b1] == m.body_weldid[b2]:  # one rigid piece (or both static): never in contact
+            w1, w2 = int(m.body_weldid[b1]), int(m.body_weldid[b2])
+            if w1 == w2:  # one rigid piece (or both static): never in contact
                 continue
+            if (not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT and w1 and w2
+                    and (m.body_weldid[m.body_parentid[w1]] == w2 or m.body_weldid[m.body_parentid[w2]] == w1)):
+                continue  # parent and child: MuJoCo filters the pair
             if not (m.geom_contype[g1] & m.geom_conaffinity[g2] or m.geom_contype[g2] & m.geom_conaffinity[g1]):
                 continue
             if b1 > b2:
@@ -118,6 +122,7 @@ class NativeModel:
     idx: RobotIndex
     payload_act: int
     ft_cols: np.ndarray  # (6,) sensordata columns of the support reaction
+    ft_contiguous: bool
     contact_cols: np.ndarray  # (S,) sensordata columns of the contact distances
     contact_label: np.ndarray  # (S,) index into LABELS
     limits: np.ndarray  # (7,) torque limits, N*m
@@ -170,6 +175,7 @@ def native_model(plan: ReplayPlan, params) -> NativeModel:
                      for s in range(len(pairs))], np.int64)
     return NativeModel(m=m, idx=RobotIndex.of(m, plan.task),
                        payload_act=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, PAYLOAD), ft_cols=ft_columns(m),
+                       ft_contiguous=bool(np.all(np.diff(ft_columns(m)) == 1)),
                        contact_cols=cols, contact_label=np.array([p[0] for p in pairs], np.int64), limits=limits)
 
 
@@ -260,12 +266,17 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     step_max = p.torque_rate_limit * r.timestep
     pen = np.zeros((G, len(nm.contact_cols)))
     near = nm.limits * (1.0 - 1e-9)
-    record = ("sensordata", "qpos", "qvel", "qfrc_actuator", "xpos", "xmat")
+    cc = nm.contact_cols  # a slice where the sensors are contiguous (they are added in one block)
+    if len(cc) and np.all(np.diff(cc) == 1):
+        cc = slice(int(cc[0]), int(cc[-1]) + 1)
+    record = ("sensordata", "qpos", "qfrc_actuator", "xpos", "xmat")
+    bufs: dict[int, dict] = {}  # chunk length -> record arrays, reused from chunk to chunk
     wall = 0.0
     raw_prev = None
     for k0 in range(0, n, c):
         k1 = min(n, k0 + c)
-        u = np.broadcast_to(u0[k0:k1], (G, k1 - k0, m.nu)).copy()
+        u = np.empty((G, k1 - k0, m.nu))
+        u[:] = u0[k0:k1]
         if on_chunk is not None:
             q_now = batch.bind("qpos")[:, qs] - plan.dq_true
             qd_now = batch.bind("qvel")[:, vs].copy()
@@ -275,23 +286,24 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             u[:, :, ms] = q_target + plan.dq_true + ff * ref.qd_t[k0:k1]
         w0 = time.perf_counter()
         try:
-            out = batch.rollout(k1 - k0, control=u, record=record)
+            out = batch.rollout(k1 - k0, control=u, record=record, out=bufs.get(k1 - k0))
+            bufs[k1 - k0] = out
         except RuntimeError as e:
             raise LfdError(f"replay.engine=native: MuJoCo failed in steps {k0}-{k1}: {e}") from None
         wall += time.perf_counter() - w0
         sd = out["sensordata"]
-        L_raw[:, k0:k1] = sd[:, :, nm.ft_cols]
+        L_raw[:, k0:k1] = sd[:, :, nm.ft_cols[0]:nm.ft_cols[0] + 6] if nm.ft_contiguous else sd[:, :, nm.ft_cols]
         raw_prev = L_raw[:, k0:k1]
         if len(nm.contact_cols):
-            np.maximum(pen, -sd[:, :, nm.contact_cols].min(axis=1), out=pen)
+            np.maximum(pen, -sd[:, :, cc].min(axis=1), out=pen)
         tau = out["qfrc_actuator"][:, :, vs]
         np.maximum(tau_abs_max, np.abs(tau).max(axis=1), out=tau_abs_max)
         sat = np.abs(tau) >= near
         clip += sat.sum(axis=1)
         clipped_steps += sat.any(axis=2).sum(axis=1)
-        dtau = np.diff(np.concatenate([tau_prev[:, None], tau], 1), axis=1)
-        rate += (np.abs(dtau) > step_max + 1e-9).sum(axis=1)
-        tau_prev = tau[:, -1]
+        rate += (np.abs(tau[:, 0] - tau_prev) > step_max + 1e-9)
+        rate += (np.abs(tau[:, 1:] - tau[:, :-1]) > step_max + 1e-9).sum(axis=1)
+        tau_prev = tau[:, -1].copy()
         ks = np.arange(k0, k1)
         sel = ks % log_every == 0
         if sel.any():
