@@ -4,11 +4,15 @@ import subprocess
 import numpy as np
 import pytest
 
+from lfd import registry
 from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.config import ReplayConfig
+from lfd.sim.config import Displacement, Randomise, ReplayConfig
 from lfd.sim.pool import run_trials
+from lfd.stages.replay import run_replay
 from lfd.testing.replay import scripted_task
+from lfd.types import Calibration
+from tests.helpers import stage_context
 from tests.sim.test_replay_trials import ROBOT, TASK, make_plan
 
 # seated, seated, landed on the rim (both engines)
@@ -111,3 +115,34 @@ def test_bad_engine_name_is_a_one_line_config_error(lfd_cli, tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "replay.engine=\"fast\": Input should be 'python' or 'native'" in lines[0]
     assert not (tmp_path / "outputs").exists()
+
+
+def test_native_draws_the_same_physics_per_trial(scripted):
+    placement, _ = scripted
+    out = {}
+    for engine in ("python", "native"):
+        plan = _short_plan(placement, randomise=Randomise(friction_rel=0.2, softness_rel=0.2))
+        plan.replay = plan.replay.model_copy(update={"engine": engine})
+        out[engine] = run_trials(plan, np.zeros((2, 3)), workers=1)
+    py, nat = out["python"], out["native"]
+    assert [r.randomised for r in nat] == [r.randomised for r in py] and nat[0].randomised != nat[1].randomised
+    for a, b in zip(py, nat):  # the same sensor noise draws after the physics draws: the same wrench at rest
+        np.testing.assert_allclose(b.wrench[:5], a.wrench[:5], atol=0.02)
+
+
+def test_replay_stage_on_the_native_engine(scripted, tmp_path):
+    placement, reference = scripted
+    reference.wrench_mean = np.zeros((len(reference.t), 6))
+    reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
+    rcfg = ReplayConfig(n_trials=2, workers=2, settle_s=0.5, engine="native",
+                        displacement=Displacement(pos_mm=1.0, seed=1))
+    cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=np.zeros(7), T_R_S_true=placement.T_R_S,
+                      method="none")
+    ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
+    ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[])
+    res = run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
+                           "regressor": {"reference": reference}})
+    s = res.summary
+    assert s["n_trials"] == 2 and s["successes"] == 2 and len(s["trials"]) == 2
+    assert s["penetration_mm_max"] <= 0.1 and s["filter_interventions"] == 0
+    assert all((tmp_path / f).exists() for f in res.figures)
