@@ -241,7 +241,7 @@ def replay_trial(t, q, d, base, *, displacement=(0.0, 0.0, 0.0), base_z: float |
     ctrl = registry.validate_section("controller", ctrl).model_dump()
     box_start = None  # as the replay stage: the box nominally where this plan closes the gripper
     if rep.box_nominal == "grasp":
-        box_start = grasp_box_start(t, q, d, T_R_S, task_cfg, robot_cfg, rep.grasp_width_tol)
+        box_start = grasp_box_start(t, q, d, T_R_S, task_cfg, robot_cfg, rep)
     plan = ReplayPlan(task=task_cfg, robot=robot_cfg, replay=rep, controller=ctrl, plugin_dirs=[],
                       T_W_S_true=T_W_R(task_cfg) @ T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7), t=t, q_hat=q,
                       qd_hat=np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q), d=d, box_start=box_start)

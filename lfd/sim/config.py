@@ -50,13 +50,18 @@ class ReplayConfig(Params):
                                "rate); the wrench is the F/T sensor model's output (ft_sensor) box-averaged onto this clock")
     settle_s: float = Field(1.0, ge=0, le=60, description="holding the last reference after the trajectory, s")
     start_s: float = Field(0.3, ge=0, le=60, description="holding the first reference before it starts, s")
-    grasp_width_tol: float = Field(0.004, ge=0, description="d_ref below box width + this = grasp (close), m")
-    release_width_tol: float = Field(0.008, ge=0, description="d_ref above box width + this = release (open); "
-                                     "between the two the gripper keeps its state (hysteresis), m")
+    grasp_level: float = Field(0.5, gt=0, lt=1, description="the grasp closes when d_ref falls below box width + this "
+                               "fraction of (open width - box width); 0.5 = half closed: the regression's mean of the "
+                               "demonstrations' quick closings crosses half way at their median closing time, while a level "
+                               "near the box width is reached only once the slowest demonstration has closed (late by the "
+                               "closings' spread plus the regression's smoothing)")
+    release_level: float = Field(0.6, gt=0, lt=1, description="the grasp opens when d_ref rises above box width + this fraction "
+                                 "of (open width - box width); between the two levels the gripper keeps its state (hysteresis)")
     grip_squeeze: float = Field(0.05, ge=0, description="while grasping the finger target is the box width minus this (not d_ref: "
                                 "the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
-    finger_speed: float = Field(0.025, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
-                                "2F-85 closes its gap at 20-150 mm/s)")
+    finger_speed: float = Field(0.075, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
+                                "2F-85 closes its gap at 20-150 mm/s, i.e. 10-75 mm/s a finger; the default, its top speed, "
+                                "closes on the box in ~0.23 s, as fast as the demonstrator's ~0.25 s)")
     squeeze_s: float = Field(0.15, gt=0, le=5, description="after the pads reach the box the finger target goes on to 'closed' "
                              "over this time, so the grip force builds up instead of stepping, s")
     randomise: Randomise = Randomise()
@@ -65,13 +70,13 @@ class ReplayConfig(Params):
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
     box_nominal: Literal["grasp", "task"] = Field("grasp", description="undisplaced box start: 'grasp' = under the planned grasp (where the "
-                                         "demonstrations grasped it, from q_hat at the first closed d_ref), "
+                                         "demonstrations grasped it, from q_hat where d_ref crosses the grasp level), "
                                          "'task' = task.box_start")
 
     @model_validator(mode="after")
     def _hysteresis(self):
-        if self.release_width_tol < self.grasp_width_tol:
-            raise ValueError(f"release_width_tol={self.release_width_tol} must be >= grasp_width_tol={self.grasp_width_tol}")
+        if self.release_level < self.grasp_level:
+            raise ValueError(f"release_level={self.release_level} must be >= grasp_level={self.grasp_level}")
         return self
 
 

@@ -158,23 +158,35 @@ def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze
     return out
 
 
+def grasp_levels(box: float, open_width: float, cfg: ReplayConfig) -> tuple[float, float]:
+    """(close below, open above) finger distances of the grasp hysteresis (``replay.grasp_level`` /
+    ``release_level`` of the way from the box width to the open width)."""
+    return box + cfg.grasp_level * (open_width - box), box + cfg.release_level * (open_width - box)
+
+
 def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, travel: float):
     """(grip ctrl (n,), payload weight in [0, 1] (n,)) from the reference finger distance.
 
-    d(t) is a regression (GMR): it can dip below the box width or overshoot the opening. The command
-    is physical: d is limited to [0, open_width]; while grasping the finger target is the box width
-    minus ``grip_squeeze`` (the force limit then sets the squeeze), whatever d does, and the grasp
-    opens and closes with hysteresis (:func:`grasp_state`); each finger moves at most at
-    ``replay.finger_speed`` until its pad reaches the box, then squeezes over ``replay.squeeze_s``.
+    d(t) is a regression (GMR): it can dip below the box width, overshoot the opening, and it smooths
+    the demonstrations' quick closing into a slow ramp. The command is physical: d is limited to
+    [0, open_width]; the grasp closes when d crosses ``replay.grasp_level`` of the way to the box (half
+    way by default: the demonstrations' median closing time) and opens with hysteresis
+    (:func:`grasp_state`); while grasping the finger target is the box width minus ``grip_squeeze``
+    whatever d does. Each finger moves at most at ``replay.finger_speed`` until its pad reaches the
+    box, then squeezes over ``replay.squeeze_s``; the command starts early by the time the fingers
+    need for half their way to the box, so the fingers are half closed when the reference is.
     """
     r, task = plan.replay, plan.task
     d = np.clip(np.interp(t_ctrl, plan.t, plan.d), 0.0, open_width)
-    grasp = grasp_state(d, task.box_size + r.grasp_width_tol, task.box_size + r.release_width_tol)
+    grasp = grasp_state(d, *grasp_levels(task.box_size, open_width, r))
+    contact = (open_width - task.box_size) / 2
+    lead = min(int(round(contact / 2 / r.finger_speed / r.timestep)), len(grasp) - 1)
+    if lead > 0:
+        grasp = np.r_[grasp[lead:], np.repeat(grasp[-1:], lead)]
     d_cmd = np.where(grasp, task.box_size - r.grip_squeeze, d)
     target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
     # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
     # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)
-    contact = (open_width - task.box_size) / 2
     ctrl = finger_command(target, contact, r.finger_speed * r.timestep,
                           max(travel - contact, 0.0) / r.squeeze_s * r.timestep)
     w = max(1, int(round(r.payload_ramp_s / r.timestep)))
@@ -328,10 +340,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                        randomised=randomised)
 
 
-def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, grasp_width_tol: float = 0.004) -> np.ndarray | None:
+def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
     """[x, y, yaw] in {R} of a box under the planned grasp: the tool pose T_R_S FK(q_hat) when d(t)
-    first falls below box_size + tol (None if the path never closes). yaw folded into (-45, 45] deg."""
-    closed = np.flatnonzero(np.asarray(d) < task.box_size + grasp_width_tol)
+    first falls below the grasp level (:func:`grasp_levels`; None if the path never closes). yaw
+    folded into (-45, 45] deg."""
+    close_below, _ = grasp_levels(task.box_size, task.gripper.open_width, replay_cfg or ReplayConfig())
+    closed = np.flatnonzero(np.asarray(d) < close_below)
     if closed.size == 0:
         return None
     T = np.asarray(T_R_S, float) @ Gen3Model(robot_cfg).fk(np.asarray(q_hat)[closed[:1]]).detach().numpy()[0]

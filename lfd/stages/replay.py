@@ -53,7 +53,7 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0):
     box_start = None
     if cfg.replay.box_nominal == "grasp":
         box_start = grasp_box_start(placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot,
-                                    cfg.replay.grasp_width_tol)
+                                    cfg.replay)
     plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=cfg.replay, controller=cfg.controller.model_dump(),
                       plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,

@@ -83,7 +83,9 @@ GMR_INIT = Literal["kmeans", "k-means++", "random_from_data", "time"]
 
 
 class GMRParams(CommonParams):
-    n_components: int = Field(16, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16); also at most samples / 9")
+    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16, kept by +experiment=paper / "
+                              "scale=paper; with 16 the regression undershoots the grasp height by ~16 mm, see docs/concepts.md); "
+                              "also at most samples / 9")
     reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
     n_init: int = Field(1, ge=1, le=100, description="EM restarts (best likelihood kept); ignored for init=time "
                         "and when select is on (each candidate is one start)")

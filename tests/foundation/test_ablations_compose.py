@@ -58,14 +58,18 @@ def test_smoke_sizes_reach_every_regressor_and_stay_off_others():
         cfg = compose_checked(["+experiment=smoke", f"regressor={reg}"])
         assert cfg.regressor.name == reg and cfg.regressor.figures is False
         assert (cfg.demos.n_trials, cfg.base_optimiser.nx, cfg.solver.compile, cfg.replay.n_trials) == (2, 3, False, 2)
-    assert compose_checked(["+experiment=smoke"]).regressor.n_components == 16
+    # the smoke size leaves K alone (the default, not the paper's 16)
+    assert compose_checked(["+experiment=smoke"]).regressor.n_components == compose_checked([]).regressor.n_components
 
 
 def test_scale_and_study_are_separate_choices():
     cfg = compose_checked(["+experiment=calibration", "scale=smoke"])
     # the study's own value wins over the preset's, the preset sizes the rest
     assert cfg.replay.n_trials == 12 and cfg.demos.n_trials == 2 and cfg.base_optimiser.nx == 3
-    assert compose_checked(["scale=paper"]).model_dump() == compose_checked([]).model_dump()
+    # the paper's sizes are the default's but for K (16 against 32, docs/regressors.md)
+    paper, default = compose_checked(["scale=paper"]).model_dump(), compose_checked([]).model_dump()
+    assert (paper["regressor"].pop("n_components"), default["regressor"].pop("n_components")) == (16, 32)
+    assert paper == default
     # every job of the study's sweep, at the smoke size
     preflight(["-m", "+experiment=regressors", "scale=smoke"])
     with pytest.raises(ConfigError, match="scale=huge: unknown option; available: default, paper, smoke"):

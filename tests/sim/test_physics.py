@@ -94,8 +94,23 @@ def test_gripper_command_ignores_regression_overshoot_and_dips():
 def test_grasp_hysteresis():
     d = np.array([0.08, 0.053, 0.055, 0.057, 0.059, 0.055, 0.06, 0.05])
     np.testing.assert_array_equal(grasp_state(d, 0.054, 0.058), [0, 1, 1, 1, 0, 0, 0, 1])
-    with pytest.raises(ValueError, match="release_width_tol"):
-        ReplayConfig(grasp_width_tol=0.004, release_width_tol=0.002)
+    with pytest.raises(ValueError, match="release_level"):
+        ReplayConfig(grasp_level=0.6, release_level=0.5)
+
+
+def test_grasp_fires_at_the_median_of_quick_closings():
+    """The mean of step-like closings at different times crosses the half-way level at their median
+    time; the command leads it by the fingers' half travel, so they are half closed then."""
+    from lfd.sim.trial import grasp_levels
+    ow, box = TASK.gripper.open_width, TASK.box_size
+    t = np.arange(0.0, 4.0, 0.001)
+    closings = np.array([1.8, 2.0, 2.1, 2.3])  # each demonstration closes in 0.2 s at its own time
+    d = np.mean([np.interp(t, [c - 0.1, c + 0.1], [ow, box]) for c in closings], axis=0)
+    close_below, open_above = grasp_levels(box, ow, ReplayConfig())
+    t_mid = t[np.flatnonzero(d < close_below)[0]]
+    assert abs(t_mid - np.median(closings)) < 0.03
+    old = t[np.flatnonzero(d < box + 0.004)[0]]  # a level near the box fires with the last closing
+    assert old > closings.max()
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,7 @@ from lfd import registry
 from lfd.geometry import is_rotation, so3_angle, so3_exp, so3_log, so3_right_jacobian
 from lfd.stats.promp import ProMP
 from lfd.stats.reference import chart_cov_to_tangent, regress
+from lfd.stats.regressors import GMRParams
 from lfd.testing.stats import R_DOWN, synthetic_trajectories
 
 
@@ -41,11 +42,12 @@ def test_reference_is_well_formed(results, name):
     assert s["rmse_vs_demos"]["rot_deg"] < 2.0
 
 
-def test_gmr_uses_paper_defaults_and_exports_the_mixture(results):
+def test_gmr_uses_its_default_k_and_exports_the_mixture(results):
     res = results["gmr"]
     g = res.gmm
-    assert res.summary["n_components"] == 16
-    assert g["weights"].shape == (16,) and g["means"].shape == (16, 8) and g["covariances"].shape == (16, 8, 8)
+    K = GMRParams().n_components
+    assert res.summary["n_components"] == K == 32
+    assert g["weights"].shape == (K,) and g["means"].shape == (K, 8) and g["covariances"].shape == (K, 8, 8)
     np.testing.assert_allclose(g["weights"].sum(), 1.0)
     assert list(g["features"]) == ["t", "px", "py", "pz", "rx", "ry", "rz", "d"]
     # the mixture is in xi units: its time means span the demonstration, positions are metres

@@ -30,7 +30,7 @@ def test_run_regressor_stage(tmp_path, trials):
     s = res.summary
     for k in ("name", "n_components", "fit_s", "predict_s"):
         assert k in s
-    assert s["n_components"] == 16
+    assert s["n_components"] == 32
     assert set(s["rmse_vs_demos"]) == set(s["rmse_vs_timewise_mean"]) == {"pos_mm", "rot_deg", "finger_mm"}
     assert res.figures == ["figures/regressor_dims.png", "figures/regressor_wrench.png"]
     for f in res.figures:
