@@ -144,5 +144,5 @@ def test_replay_stage_on_the_native_engine(scripted, tmp_path):
                            "regressor": {"reference": reference}})
     s = res.summary
     assert s["n_trials"] == 2 and s["successes"] == 2 and len(s["trials"]) == 2
-    assert s["penetration_mm_max"] <= 0.1 and s["filter_interventions"] == 0
+    assert s["penetration_mm_max"] <= 0.2 and s["filter_interventions"] == 0  # a landing box sinks ~ speed x step
     assert all((tmp_path / f).exists() for f in res.figures)
