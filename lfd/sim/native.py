@@ -3,9 +3,10 @@
 The python engine (``lfd.sim.trial.run_trial``) runs the controller and the torque filter in a 1 kHz Python
 loop around mj_step1/mj_step2. Here the joint impedance law (``controller=joint_impedance``) becomes part
 of the model, and ``mujoco.batch.Batch.rollout`` steps a batch of trials on ``replay.workers`` threads
-(one MjData per trial: the solver's warm start carries over from chunk to chunk, which the one-shot
-``mujoco.rollout`` does not do). Python touches the trials once every ``replay.chunk_s`` (a *chunk*): it
-hands over the chunk's targets, reads back what the chunk recorded, and calls the chunk hook.
+(one MjData per trial: the solver's warm start carries over from chunk to chunk; the one-shot
+``mujoco.rollout`` takes a warm start but does not hand the last one back). Python touches the trials
+once every ``replay.chunk_s`` (a *chunk*): it hands over the chunk's targets, reads back what the chunk
+recorded, and calls the chunk hook.
 
 What is native, per arm joint j (q true angle, q_m = q - dq_true the encoder's view):
 
@@ -331,5 +332,5 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
                           tau=L_tau[j], wrench=wrench, box_pose=box_pose, success=bool(checks["success"]),
                           checks=checks, interventions=int(clipped_steps[j]), filter=filt,
                           penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
-                          wall_s=wall * max(1, threads) / G, sim_s=n * r.timestep, tau_abs_max=tau_abs_max[j],
+                          wall_s=wall * max(1, min(threads, G)) / G, sim_s=n * r.timestep, tau_abs_max=tau_abs_max[j],
                           penetration_by_pair_mm=pen_pairs, randomised=randomised[j])
