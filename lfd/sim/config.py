@@ -45,7 +45,11 @@ class ReplayConfig(Params):
     displacement: Displacement = Displacement()
     success: SuccessCriteria = SuccessCriteria()
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
-    timestep: float = Field(0.001, ge=1e-5, le=0.005, description="physics and control period, s")
+    timestep: float = Field(0.001, ge=1e-5, le=0.005, description="control period, s (the Gen3's low-level loop: 1 kHz)")
+    physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the torque is held between "
+                                  "them). The contacts' time constant is two physics steps (the stiffest that integrates "
+                                  "stably), so a landing sinks ~ speed x one step: 2 (0.5 ms) keeps the box-receptacle "
+                                  "penetration of the default trials near 0.1 mm where 1 gives ~0.35 mm (docs/concepts.md)")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
                                "rate); the wrench is the F/T sensor model's output (ft_sensor) box-averaged onto this clock")
     settle_s: float = Field(1.0, ge=0, le=60, description="holding the last reference after the trajectory, s")

@@ -26,7 +26,7 @@ from lfd.sim.contacts import PenetrationTracker, geom_classes
 from lfd.sim.robot import add_robot, robot_spec
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
-from lfd.world.scene import GRAVITY, T_W_R, box_rest_z_R, build_scene
+from lfd.world.scene import GRAVITY, TIMESTEP, T_W_R, box_rest_z_R, build_scene
 
 
 @dataclass
@@ -81,9 +81,12 @@ def build_model(plan: ReplayPlan):
     """Compiled scene + robot at its true base."""
     spec = build_scene(plan.task)
     add_robot(spec, plan.task, plan.T_W_S_true, plan.robot)
-    spec.option.timestep = plan.replay.timestep
+    spec.option.timestep = plan.replay.timestep / plan.replay.physics_substeps
     spec.option.impratio = plan.replay.impratio
-    return spec.compile()
+    m = spec.compile()
+    # the contacts' time constant stays two physics steps (the scene's SOLREF is for TIMESTEP)
+    m.geom_solref[contact_geoms(m), 0] *= m.opt.timestep / TIMESTEP
+    return m
 
 
 class ShadowKinematics:
@@ -220,7 +223,8 @@ def randomise_physics(m, base: tuple[np.ndarray, np.ndarray], cfg, rng: np.rando
 
 def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, shadow, on_frame=None,
               frame_every: int = 0, physics0=None, classes=None) -> TrialResult:
-    """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2.
+    """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2 (then
+    ``replay.physics_substeps - 1`` more physics steps with the torque held).
 
     ``physics0``: (geom_friction, geom_solref) of the unrandomised model (needed when
     ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type.
@@ -275,11 +279,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     L_tau = np.zeros((n_log, 7))
     L_bp = np.zeros((n_log, 3))
     L_bR = np.zeros((n_log, 3, 3))
-    L_raw = np.zeros((n, 6))  # the support reaction on the receptacle at every physics step
+    sub = int(r.physics_substeps)
+    L_raw = np.zeros((n * sub, 6))  # the support reaction on the receptacle at every physics step
     tau_abs_max = np.zeros(7)
     track = PenetrationTracker(classes if classes is not None else geom_classes(m, idx.gripper_geoms))
     update_pen = track.update
-    step1, step2, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_jacSite
+    step1, step2, step, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
     qpos, qvel, bias, ctrl_arr, sdata = d.qpos, d.qvel, d.qfrc_bias, d.ctrl, d.sensordata
     ga, ts = idx.gripper_act, idx.tool_site
     # plain python floats in the loop (numpy scalars compare slower); payload weight 0 if disabled
@@ -305,8 +310,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         ctrl_arr[ms] = tau
         ctrl_arr[ga] = grip_l[k]
         step2(m, d)
-        L_raw[k] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+        L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
         update_pen(d)
+        for j in range(1, sub):  # the torque held until the next control step
+            step(m, d)
+            L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+            update_pen(d)
         if k % log_every == 0:
             j = k // log_every
             L_q[j] = qpos[qs]
@@ -320,7 +329,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     t_log = t_ctrl[::log_every][:n_log]
     # the F/T sensor: the same model and processing as the demonstrations'
     ts = FT.sample_times(t_ctrl[-1] - t_ctrl[0], sensor_cfg, t_ctrl[0])
-    raw, _ = FT.sense(t_ctrl, L_raw, ts, sensor_cfg, rng)
+    t_phys = t_ctrl[0] + np.arange(n * sub) * (r.timestep / sub)
+    raw, _ = FT.sense(t_phys, L_raw, ts, sensor_cfg, rng)
     w_s, _ = FT.tare(ts, raw, sensor_cfg.tare_s)
     wrench = FT.box_average(ts, w_s, t_log, 1.0 / r.log_rate_hz if log_every > 1 else None)
     pen_pairs = track.max_mm()

@@ -31,7 +31,7 @@ from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
 from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.robot_error import RobotError, robot_truth
-from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R
+from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R, TIMESTEP
 from lfd.world.task import TaskConfig
 
 
@@ -165,8 +165,9 @@ def ft_sensor_sides(cfg, sensor) -> dict:
 def physics_summary(plan) -> dict:
     """The contact and joint model the trials ran with."""
     r, rb = plan.replay, plan.robot
-    return {"timestep_s": r.timestep, "integrator": "implicitfast", "cone": "elliptic", "impratio": r.impratio,
-            "solver": "Newton", "solref": list(SOLREF), "solimp": list(SOLIMP[:3]), "condim": CONDIM,
+    dt = r.timestep / r.physics_substeps
+    return {"control_period_s": r.timestep, "timestep_s": dt, "integrator": "implicitfast", "cone": "elliptic",
+            "impratio": r.impratio, "solver": "Newton", "solref": [SOLREF[0] * dt / TIMESTEP, SOLREF[1]], "solimp": list(SOLIMP[:3]), "condim": CONDIM,
             "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
             "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
             "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},

@@ -41,7 +41,7 @@ from lfd.geometry import matrix_to_quat, rot_x, rot_y, rot_z
 from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
 TIMESTEP = 0.001
-SOLREF = (0.002, 1.0)
+SOLREF = (0.002, 1.0)  # 2 physics steps of TIMESTEP: the stiffest that integrates stably
 SOLIMP = (0.99, 0.999, 0.0005, 0.5, 2.0)
 CONDIM = 4
 # (contype, conaffinity): a pair collides if a.contype & b.conaffinity or b.contype & a.conaffinity
