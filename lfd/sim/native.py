@@ -22,7 +22,10 @@ What is native, per arm joint j (q true angle, q_m = q - dq_true the encoder's v
 Not reproduced (the agreement tests bound the effect on the trials):
 
 - the torque-rate limit (``controller.torque_rate_limit``): not applied; ``filter["rate_exceeded_per_joint"]``
-  counts the steps on which the applied torque changed faster than it allows (zero on the default trials);
+  counts the physics steps on which the applied torque changed faster than it allows (zero on the default
+  trials);
+- the zero-order hold: the law acts at every physics step (``replay.physics_substeps`` per control period)
+  where the python engine holds each period's torque; the targets are held over the period as there;
 - the Coriolis and centrifugal part of the python law's bias term (gravcomp cancels gravity only);
 - the damping term is integrated implicitly (implicitfast includes actuator velocity terms); the python
   engine applies it explicitly from the step's velocity;
@@ -53,8 +56,9 @@ from lfd.kinematics.robot import Gen3Model
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, control_reference, ft_columns,
-                           gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench, start_trial)
+from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, compile_replay, control_reference,
+                           ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
+                           start_trial)
 from lfd.world import ft_sensor as FT
 from lfd.world.scene import GRAVITY, T_W_R
 
@@ -67,15 +71,16 @@ GROUP = 64  # trials stepped together (bounds the per-step wrench kept in memory
 
 @dataclass
 class Chunk:
-    """What the chunk hook sees before steps k0..k1-1 of the trials ``trials`` (N of them)."""
+    """What the chunk hook sees before control periods k0..k1-1 of the trials ``trials`` (N of them)."""
 
     k0: int
     k1: int
-    t: np.ndarray  # (c,) control clock of the chunk's steps (reference time), s
+    t: np.ndarray  # (c,) control clock of the chunk's periods (reference time), s
     trials: np.ndarray  # (N,) trial indices
     q: np.ndarray  # (N, 7) measured joint angles (encoders) now
     qd: np.ndarray  # (N, 7) joint velocities now
-    wrench_raw: np.ndarray | None  # (N, c_prev, 6) support reaction on the receptacle over the previous chunk
+    wrench_raw: np.ndarray | None  # (N, c_prev * substeps, 6) support reaction on the receptacle, every physics
+    # step of the previous chunk
     q_target: np.ndarray  # (N, c, 7) measured-joint targets of this chunk: writable
     grip: np.ndarray  # (N, c) finger commands of this chunk, m: writable
 
@@ -171,7 +176,7 @@ def native_model(plan: ReplayPlan, params) -> NativeModel:
                            f"of the replay model has no name")
         spec.add_sensor(name=f"{CONTACT}{s}", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj(t1),
                         objname=n1, reftype=mujoco.mjtObj(t2), refname=n2, intprm=[dist_only, 1, 1])  # mindist, 1
-    m = spec.compile()
+    m = compile_replay(spec)
     cols = np.array([m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{CONTACT}{s}")]
                      for s in range(len(pairs))], np.int64)
     return NativeModel(m=m, idx=RobotIndex.of(m, plan.task),
@@ -189,7 +194,7 @@ def check_native(plan: ReplayPlan) -> None:
 
 
 def chunk_steps(replay) -> int:
-    """Physics steps per chunk (``chunk_s`` rounded to whole steps, at least one)."""
+    """Control periods per chunk (``chunk_s`` rounded to whole periods, at least one)."""
     return max(1, int(round(replay.chunk_s / replay.timestep)))
 
 
@@ -221,7 +226,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     t_ctrl, ref = control_reference(plan, False)
     travel = float(m.jnt_range[m.actuator_trnid[ga, 0], 1])
     grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
-    n, G, c = len(t_ctrl), len(ids), chunk_steps(r)
+    n, G, c, sub = len(t_ctrl), len(ids), chunk_steps(r), int(r.physics_substeps)
     K = np.asarray(p.stiffness, float)
     ff = (np.asarray(p.damping, float) / np.where(K > 0, K, 1.0)) if p.velocity_feedforward else np.zeros(7)
     # the controls of every step, the same for every trial unless the hook rewrites them
@@ -259,12 +264,12 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     L_tau = np.zeros((G, n_log, 7))
     L_bp = np.zeros((G, n_log, 3))
     L_bR = np.zeros((G, n_log, 3, 3))
-    L_raw = np.zeros((G, n, 6))
+    L_raw = np.zeros((G, n * sub, 6))
     tau_abs_max = np.zeros((G, 7))
     clip = np.zeros((G, 7), np.int64)
     rate = np.zeros((G, 7), np.int64)
     clipped_steps = np.zeros(G, np.int64)
-    step_max = p.torque_rate_limit * r.timestep
+    step_max = p.torque_rate_limit * r.timestep / sub  # per physics step
     pen = np.zeros((G, len(nm.contact_cols)))
     near = nm.limits * (1.0 - 1e-9)
     cc = nm.contact_cols  # a slice where the sensors are contiguous (they are added in one block)
@@ -278,6 +283,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
         k1 = min(n, k0 + c)
         u = np.empty((G, k1 - k0, m.nu))
         u[:] = u0[k0:k1]
+        ns = (k1 - k0) * sub  # physics steps of the chunk
         if on_chunk is not None:
             q_now = batch.bind("qpos")[:, qs] - plan.dq_true
             qd_now = batch.bind("qvel")[:, vs].copy()
@@ -285,21 +291,23 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             on_chunk(Chunk(k0=k0, k1=k1, t=t_ctrl[k0:k1], trials=np.asarray(ids), q=q_now, qd=qd_now,
                            wrench_raw=raw_prev, q_target=q_target, grip=u[:, :, ga]))
             u[:, :, ms] = q_target + plan.dq_true + ff * ref.qd_t[k0:k1]
+        if sub > 1:  # the targets held over the control period's physics steps
+            u = np.repeat(u, sub, axis=1)
         w0 = time.perf_counter()
         try:
-            out = batch.rollout(k1 - k0, control=u, record=record, out=bufs.get(k1 - k0))
-            bufs[k1 - k0] = out
+            out = batch.rollout(ns, control=u, record=record, out=bufs.get(ns))
+            bufs[ns] = out
         except RuntimeError as e:
             raise LfdError(f"replay.engine=native: MuJoCo failed in steps {k0}-{k1}: {e}") from None
         wall += time.perf_counter() - w0
         sd = out["sensordata"]
-        L_raw[:, k0:k1] = sd[:, :, nm.ft_cols[0]:nm.ft_cols[0] + 6] if nm.ft_contiguous else sd[:, :, nm.ft_cols]
-        raw_prev = L_raw[:, k0:k1]
+        raw_prev = L_raw[:, k0 * sub:k1 * sub]
+        raw_prev[:] = sd[:, :, nm.ft_cols[0]:nm.ft_cols[0] + 6] if nm.ft_contiguous else sd[:, :, nm.ft_cols]
         if len(nm.contact_cols):
             np.maximum(pen, -sd[:, :, cc].min(axis=1), out=pen)
         tau = out["qfrc_actuator"][:, :, vs]
         np.maximum(tau_abs_max, np.abs(tau).max(axis=1), out=tau_abs_max)
-        sat = np.abs(tau) >= near
+        sat = (np.abs(tau) >= near).reshape(G, k1 - k0, sub, 7).any(axis=2)  # per control period
         clip += sat.sum(axis=1)
         clipped_steps += sat.any(axis=2).sum(axis=1)
         rate += (np.abs(tau[:, 0] - tau_prev) > step_max + 1e-9)
@@ -309,10 +317,11 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
         sel = ks % log_every == 0
         if sel.any():
             li = ks[sel] // log_every
-            L_q[:, li] = out["qpos"][:, sel][:, :, qs]
-            L_tau[:, li] = tau[:, sel]
-            L_bp[:, li] = out["xpos"][:, sel, box_b]
-            L_bR[:, li] = out["xmat"][:, sel, box_b].reshape(G, -1, 3, 3)
+            end = (ks[sel] - k0) * sub + sub - 1  # the control period's last physics step, as the python log
+            L_q[:, li] = out["qpos"][:, end][:, :, qs]
+            L_tau[:, li] = tau[:, end - sub + 1]  # the torque at the period's start (the python command)
+            L_bp[:, li] = out["xpos"][:, end, box_b]
+            L_bR[:, li] = out["xmat"][:, end, box_b].reshape(G, -1, 3, 3)
 
     T_WR = T_W_R(task)
     t_log = t_ctrl[::log_every][:n_log]

@@ -73,7 +73,8 @@ def test_chunk_hook_is_called_every_chunk_and_steers_the_trials(scripted):
     (r0, r1) = run_trials(plan, np.zeros((2, 3)), workers=1, on_chunk=lambda c: calls.append(c))
     assert [c.k0 for c in calls] == list(range(0, n, 5)) and all(c.k1 - c.k0 == 5 for c in calls[:-1])
     np.testing.assert_allclose(np.diff([c.t[0] for c in calls]), 0.005, atol=1e-12)
-    assert calls[0].wrench_raw is None and calls[1].wrench_raw.shape == (2, 5, 6)
+    sub = plan.replay.physics_substeps  # the raw wrench of every physics step
+    assert calls[0].wrench_raw is None and calls[1].wrench_raw.shape == (2, 5 * sub, 6)
     assert calls[0].q_target.shape == (2, 5, 7) and calls[0].grip.shape == (2, 5)
     np.testing.assert_allclose(calls[0].q, plan.q_hat[:1].repeat(2, 0), atol=1e-12)  # start on the reference
 
