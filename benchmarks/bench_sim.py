@@ -68,8 +68,9 @@ def bench_replay_trial_realtime() -> list[dict]:
         for k in range(n):
             d.ctrl[idx.motors] = tau[k]
             d.ctrl[idx.gripper_act] = grip[k]
-            mujoco.mj_step(m, d)
-        peer.append(n * m.opt.timestep / (time.perf_counter() - t0))
+            for _ in range(plan100.replay.physics_substeps):  # every physics step of the control period
+                mujoco.mj_step(m, d)
+        peer.append(n * plan100.replay.timestep / (time.perf_counter() - t0))
     return [{
         "name": "replay: one closed-loop trial (1 kHz joint impedance + torque filter + logging), real-time factor",
         "ours": round(float(np.median(ours)), 2), "peer": round(float(np.median(peer)), 2),
@@ -115,7 +116,8 @@ def _bare_init(plan, tau, grip) -> None:
 
 
 def _bare_trial(disp) -> float:
-    """One trial's length of bare mj_step from the trial's start, the logged torques open loop; loop seconds."""
+    """One trial's length of bare mj_step from the trial's start (every physics step), the logged torques open
+    loop; loop seconds."""
     import mujoco
 
     from lfd.sim.trial import start_trial
@@ -124,11 +126,13 @@ def _bare_trial(disp) -> float:
     m, d, idx, tau, grip = W["m"], W["d"], W["idx"], W["tau"], W["grip"]
     start_trial(m, d, W["plan"], idx, np.asarray(disp, float), W["q0"], grip[0])
     ms, ga, ctrl, step = idx.motors, idx.gripper_act, d.ctrl, mujoco.mj_step
+    sub = range(int(W["plan"].replay.physics_substeps))  # physics steps per control period
     t0 = time.perf_counter()
     for k in range(len(tau)):
         ctrl[ms] = tau[k]
         ctrl[ga] = grip[k]
-        step(m, d)
+        for _ in sub:
+            step(m, d)
     return time.perf_counter() - t0
 
 
