@@ -24,6 +24,7 @@ import numpy as np
 
 from lfd.config import config_hash
 from lfd.errors import ConfigError
+from lfd.geometry import se3_inv, transform_points
 from lfd.registry import register
 from lfd.rundir import check_owned_folder, owned_files
 from lfd.stage import StageResult
@@ -33,6 +34,7 @@ from lfd.synth.plots import plot_trial
 from lfd.synth.record import analog_ratio, record
 from lfd.synth.render import render_frames
 from lfd.synth.simulate import SynthWorld
+from lfd.synth.situations import draw_situation, situation_rng
 from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.markers import resolve_layout
 from lfd.world.scene import T_W_R
@@ -45,6 +47,7 @@ MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)
 _NOT_HASHED = ("render", "plot", "output_dir", "name")
+_SPREADS = ("box_spread", "receptacle_spread")
 
 
 def check_names(params: SyntheticParams, layout) -> None:
@@ -63,6 +66,11 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
     lay = {"gripper": {k: v.tolist() for k, v in layout.gripper.items()}, "fingers": list(layout.fingers),
            "finger_marker_offset": layout.finger_marker_offset,
            "receptacle": {k: v.tolist() for k, v in layout.receptacle.items()}}
+    if layout.box:
+        lay["box"] = {k: v.tolist() for k, v in layout.box.items()}
+    for k in _SPREADS:  # left out at their default (off), so the key of a run without them stays the same
+        if p.get(k) == list(SyntheticParams.model_fields[k].default):
+            p.pop(k)
     sensor = sensor or FTSensorConfig()
     return config_hash({"version": GENERATOR_VERSION, "demos": p, "task": task.model_dump(mode="json"),
                         "markers": lay, "seed": int(seed), "ft_sensor": sensor.model_dump(mode="json")})
@@ -101,6 +109,7 @@ def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, pro
     folder.mkdir(parents=True, exist_ok=True)
     world = SynthWorld(task, layout, params)
     corners = receptacle_corners_W(task)
+    T_R_W0 = se3_inv(world.T_W_R0)
     trials = range(params.n_trials)
     if progress is not None:
         trials = progress(trials, desc="synthetic demos", total=params.n_trials)
@@ -108,10 +117,12 @@ def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, pro
     inserted, penetration = [], []
     for i in trials:
         rng = np.random.default_rng([int(seed), i])
-        sim = world.simulate(rng)
+        situation = draw_situation(params.box_spread, params.receptacle_spread, situation_rng(seed, i))
+        sim = world.simulate(rng, situation)
         rec = record(sim, layout, params, world.T_W_R, task.gripper.open_width, rng, f"trial_{i:02d}", sensor)
         penetration.append(sim.penetration_by_pair_mm)
-        c3d = write_c3d(folder / f"trial_{i:02d}.c3d", rec, corners_W=corners)
+        c3d = write_c3d(folder / f"trial_{i:02d}.c3d", rec, corners_W=corners if situation is None
+                        else transform_points(world.T_W_R @ T_R_W0, corners))
         npz = folder / f"trial_{i:02d}.truth.npz"
         with open(npz, "wb") as f:
             np.savez_compressed(f, **rec.truth)

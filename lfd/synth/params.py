@@ -45,6 +45,12 @@ class SyntheticParams(Params):
     tremor_band: tuple[float, float] = Field((8.0, 12.0), description="tremor frequency band, Hz")
     box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.box_start, m")
     box_deg: float = Field(5.0, ge=0, le=30, description="box initial yaw around task.box_start, deg")
+    box_spread: tuple[float, float] = Field(
+        (0.0, 0.0), description="[m, deg]: the box start also drawn per trial uniformly within +-m in x and y and "
+        "+-deg in yaw around task.box_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])")
+    receptacle_spread: tuple[float, float] = Field(
+        (0.0, 0.0), description="[m, deg]: the receptacle's pose drawn per trial uniformly within +-m in x and y "
+        "and +-deg in yaw about its origin, around task.p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])")
     twist_deg: float = Field(6.0, ge=0, le=20, description="twist about the vertical while seated, deg")
     twist_jitter_deg: float = Field(0.5, ge=0, le=5, description="deg")
     push_force: float = Field(2.0, ge=0, le=20, description="downward press while seated, N")
@@ -61,6 +67,10 @@ class SyntheticParams(Params):
         lo, hi = self.tremor_band
         if not 0 < lo <= hi:
             raise ValueError(f"tremor_band={[lo, hi]}: expected 0 < low <= high Hz")
+        for name in ("box_spread", "receptacle_spread"):
+            m, deg = getattr(self, name)
+            if not (0 <= m <= 0.3 and 0 <= deg <= 180):
+                raise ValueError(f"{name}={[m, deg]}: expected [0 <= m <= 0.3, 0 <= deg <= 180]")
         if self.swap_markers is not None and self.swap_markers[0] == self.swap_markers[1]:
             raise ValueError(f"swap_markers={list(self.swap_markers)}: expected two different labels")
         return self

@@ -38,7 +38,10 @@ def true_markers(sim: TrialSim, layout: Layout, T_W_R: np.ndarray, open_width: f
     f2[:, 0] = -(open_width / 2 - sim.finger_q[:, 1] + h)
     pf = transform_points(sim.T_W_G[:, None], np.stack([f1, f2], 1))  # (N, 2, 3)
     pr = np.broadcast_to(transform_points(T_W_R, layout.receptacle_points), (n, len(layout.receptacle), 3))
-    return np.concatenate([pg, pf, pr], 1)
+    parts = [pg, pf, pr]
+    if layout.box:  # markers on the box move with it
+        parts.append(transform_points(sim.T_W_B[:, None], layout.box_points[None]))
+    return np.concatenate(parts, 1)
 
 
 def occlusion_mask(rng: np.random.Generator, n_frames: int, columns: np.ndarray, n_markers: int, frac: float,

@@ -13,6 +13,7 @@ import numpy as np
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Plan, Track, plan_phases, tremor
+from lfd.synth.situations import Situation
 from lfd.world import scene as S
 from lfd.world.markers import Layout
 
@@ -86,7 +87,9 @@ class SynthWorld:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self.T_W_R = S.T_W_R(task)
+        self.T_W_R = self.T_W_R0 = S.T_W_R(task)  # T_W_R: this trial's (a Situation may move the receptacle)
+        self._rec_id = m.body("receptacle").id
+        self._rec_pose0 = (m.body_pos[self._rec_id].copy(), m.body_quat[self._rec_id].copy())
         self._qadr_hand = np.array([m.jnt_qposadr[m.joint(j).id] for j in self.hand.joints])
         self._qadr_box = m.jnt_qposadr[m.joint("box_free").id]
         self._act_hand = np.array([m.actuator(a).id for a in self.hand.actuators])
@@ -161,11 +164,24 @@ class SynthWorld:
             q[:, m.jnt_qposadr[m.joint(j).id]] = (self.task.gripper.open_width - d_G) / 2
         return q
 
+    def place(self, situation: Situation | None) -> None:
+        """Put the (static) receptacle body where the situation says (None: where the task has it)."""
+        m, i = self.model, self._rec_id
+        if situation is None:
+            self.T_W_R = self.T_W_R0
+            m.body_pos[i], m.body_quat[i] = self._rec_pose0
+        else:
+            self.T_W_R = situation.T_W_R(self.T_W_R0)
+            m.body_pos[i] = self.T_W_R[:3, 3]
+            m.body_quat[i] = matrix_to_quat(self.T_W_R[:3, :3], order="wxyz")
+
     # -- one trial ---------------------------------------------------------------------------------
-    def simulate(self, rng: np.random.Generator) -> TrialSim:
+    def simulate(self, rng: np.random.Generator, situation: Situation | None = None) -> TrialSim:
+        """One trial; ``situation`` moves the box start and the receptacle (None: the task's own)."""
         import mujoco
 
         p, task, m, d = self.p, self.task, self.model, self.data
+        self.place(situation)
         H = task.wall_height
         plan = plan_phases(rng, p.duration, p.timing_jitter)
         n = int(round(p.duration / self.dt))
@@ -179,7 +195,12 @@ class SynthWorld:
         bx, by, byaw = task.box_start
         box_R = np.array([bx + p.box_offset * rng.standard_normal(), by + p.box_offset * rng.standard_normal(),
                           byaw + np.radians(p.box_deg) * rng.standard_normal()])
-        T_W_B0 = self.T_W_R @ _pose([box_R[0], box_R[1], S.box_rest_z_R(task)], rot_z(box_R[2]))
+        if situation is not None:
+            box_R = box_R + np.asarray(situation.box)
+        T_W_B0 = self.T_W_R0 @ _pose([box_R[0], box_R[1], S.box_rest_z_R(task)], rot_z(box_R[2]))
+        if situation is not None:  # the start as seen from this trial's receptacle
+            T_R_B0 = se3_inv(self.T_W_R) @ T_W_B0
+            box_R = np.array([T_R_B0[0, 3], T_R_B0[1, 3], _yaw(T_R_B0[:3, :3])])
         # grasp on the box: above its centre, with the person's via-point offsets
         deg = np.radians(p.via_deg)
         T_B_Ggrasp = _pose(
@@ -201,7 +222,8 @@ class SynthWorld:
         d.qpos[self._qadr_hand] = q_start + trem[0]
         qb = d.qpos[self._qadr_box:self._qadr_box + 7]
         qb[:3] = T_W_B0[:3, 3]
-        qb[3:] = [np.cos((box_R[2] + task.yaw_W_R) / 2), 0, 0, np.sin((box_R[2] + task.yaw_W_R) / 2)]
+        qb[3:] = matrix_to_quat(T_W_B0[:3, :3], order="wxyz") if situation is not None else \
+            [np.cos((box_R[2] + task.yaw_W_R) / 2), 0, 0, np.sin((box_R[2] + task.yaw_W_R) / 2)]
         mujoco.mj_forward(m, d)
 
         tr = Track()

@@ -3,6 +3,8 @@
     gripper:    name -> [x, y, z] in {G} (m), >= 4 markers, not coplanar
     fingers:    [F1, F2], one marker per finger tip; d_G = |F1 - F2| - finger_marker_offset
     receptacle: name -> [x, y, z] in {R} (m), >= 3 markers, not collinear
+    box:        name -> [x, y, z] in {B} (m), none (default) or >= 3 markers, not collinear: with them
+                the filter recovers the box's start pose {B0} (``markers=box``: conf/markers/box.yaml)
     weights:    optional name -> relative weight in the pose fit (default 1 for every marker)
 
 This is the one definition of the layout: the synthetic world, the scene, the filter and the
@@ -10,7 +12,7 @@ calibration's tool markers all read it. ``resolve_layout`` gives the numpy view 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
@@ -48,6 +50,8 @@ class MarkersConfig(Params):
     fingers: tuple[str, str] = Field(("F1", "F2"), description="finger-tip marker labels")
     finger_marker_offset: float = Field(0.012, ge=0, description="|F1-F2| minus the finger distance, m")
     receptacle: dict[str, Vec3] = Field(default_factory=lambda: dict(DEFAULT_RECEPTACLE), description="{R} coords, m")
+    box: dict[str, Vec3] = Field(default_factory=dict, description="{B} coords, m (box bottom centre, z up); "
+                                 "empty: the box carries no markers")
     weights: dict[str, float] = Field(default_factory=dict, description="per-marker fit weight, default 1")
 
     @field_validator("gripper")
@@ -73,12 +77,25 @@ class MarkersConfig(Params):
                              "expected >= 3 non-collinear markers")
         return v
 
+    @field_validator("box")
+    @classmethod
+    def _box_ok(cls, v):
+        if not v:
+            return v
+        if len(v) < 3:
+            raise ValueError(f"needs none or >= 3 box markers, got {len(v)} ({', '.join(v)})")
+        s = _spread(np.asarray(list(v.values()), float))
+        if s[1] < _MIN_SPREAD:
+            raise ValueError(f"box markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); "
+                             "expected >= 3 non-collinear markers")
+        return v
+
     @model_validator(mode="after")
     def _unique(self):
-        names = [*self.gripper, *self.fingers, *self.receptacle]
+        names = [*self.gripper, *self.fingers, *self.receptacle, *self.box]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"marker names must be unique across gripper, fingers and receptacle; repeated: {', '.join(dup)}")
+            raise ValueError(f"marker names must be unique across gripper, fingers, receptacle and box; repeated: {', '.join(dup)}")
         unknown = sorted(set(self.weights) - set(names))
         if unknown:
             raise ValueError(f"weights name unknown markers {', '.join(unknown)}; known: {', '.join(names)}")
@@ -103,12 +120,20 @@ class MarkersConfig(Params):
     def receptacle_points(self) -> np.ndarray:
         return np.asarray(list(self.receptacle.values()), float)
 
+    @property
+    def box_names(self) -> list[str]:
+        return list(self.box)
+
+    def box_points(self) -> np.ndarray:
+        """(M, 3) box marker positions in {B}, in ``box_names`` order ((0, 3) without box markers)."""
+        return np.asarray(list(self.box.values()), float).reshape(-1, 3)
+
     def weight_of(self, names) -> np.ndarray:
         return np.asarray([self.weights.get(n, 1.0) for n in names], float)
 
     @property
     def all_names(self) -> list[str]:
-        return [*self.gripper, *self.fingers, *self.receptacle]
+        return [*self.gripper, *self.fingers, *self.receptacle, *self.box]
 
 
 register_section("markers", MarkersConfig)
@@ -125,11 +150,12 @@ class Layout:
     fingers: tuple[str, str]  # F1 on the +x finger, F2 on the -x finger
     finger_marker_offset: float  # each finger marker sits half of it outside its pad's inner face
     receptacle: dict[str, np.ndarray]  # name -> (3,) in {R}
+    box: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (3,) in {B}; empty: no box markers
 
     @property
     def labels(self) -> list[str]:
-        """All labels in recording order: gripper body, fingers, receptacle."""
-        return [*self.gripper, *self.fingers, *self.receptacle]
+        """All labels in recording order: gripper body, fingers, receptacle, box."""
+        return [*self.gripper, *self.fingers, *self.receptacle, *self.box]
 
     @property
     def gripper_points(self) -> np.ndarray:
@@ -138,6 +164,10 @@ class Layout:
     @property
     def receptacle_points(self) -> np.ndarray:
         return np.array([self.receptacle[k] for k in self.receptacle], dtype=float).reshape(-1, 3)
+
+    @property
+    def box_points(self) -> np.ndarray:
+        return np.array([self.box[k] for k in self.box], dtype=float).reshape(-1, 3)
 
 
 def resolve_layout(markers: MarkersConfig | dict | None = None) -> Layout:
@@ -154,4 +184,5 @@ def resolve_layout(markers: MarkersConfig | dict | None = None) -> Layout:
                           f"got {type(markers).__name__}")
     return Layout(gripper={k: np.asarray(v, float) for k, v in markers.gripper.items()},
                   fingers=tuple(markers.fingers), finger_marker_offset=float(markers.finger_marker_offset),
-                  receptacle={k: np.asarray(v, float) for k, v in markers.receptacle.items()})
+                  receptacle={k: np.asarray(v, float) for k, v in markers.receptacle.items()},
+                  box={k: np.asarray(v, float) for k, v in markers.box.items()})

@@ -1,0 +1,43 @@
+"""Per-trial task situations: where the box starts and where the receptacle stands.
+
+A :class:`Situation` moves the box start around ``task.box_start`` (in the nominal {R}) and the
+receptacle around ``task.p_W_R`` / ``yaw_W_R`` (in {W}, about its own origin). The demonstrations
+draw one per trial from ``demos.box_spread`` / ``demos.receptacle_spread`` (uniform within the
+half-widths) on a random stream of their own, so that a run without spreads draws nothing and
+stays bit-identical.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lfd.geometry import rot_z
+
+
+@dataclass(frozen=True)
+class Situation:
+    box: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [dx m, dy m, dyaw rad] of the box start, nominal {R}
+    receptacle: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [dx m, dy m, dyaw rad] of {R} in {W}
+
+    def T_W_R(self, T_W_R_nominal: np.ndarray) -> np.ndarray:
+        """The receptacle's pose in {W}: shifted in {W}, turned about its own (vertical) axis."""
+        T = np.array(T_W_R_nominal, float, copy=True)
+        T[:2, 3] += self.receptacle[:2]
+        T[:3, :3] = rot_z(self.receptacle[2]) @ T[:3, :3]
+        return T
+
+
+def draw_situation(box_spread, receptacle_spread, rng: np.random.Generator) -> Situation | None:
+    """Uniform draws within +-[m, m, deg] of each spread; None when both are zero (nothing drawn)."""
+    (bm, bdeg), (rm, rdeg) = box_spread, receptacle_spread
+    if not (bm or bdeg or rm or rdeg):
+        return None
+    u = rng.uniform(-1.0, 1.0, size=6)
+    return Situation(box=(bm * u[0], bm * u[1], float(np.radians(bdeg) * u[2])),
+                     receptacle=(rm * u[3], rm * u[4], float(np.radians(rdeg) * u[5])))
+
+
+def situation_rng(seed: int, trial: int) -> np.random.Generator:
+    """The situations' own stream for trial ``trial`` (the trial's main stream is default_rng([seed, i]))."""
+    return np.random.default_rng([int(seed), int(trial), 7919])
