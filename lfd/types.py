@@ -63,6 +63,21 @@ class PoseTrajectory:
 
 @artefact_type
 @dataclass
+class TaskFrames:
+    """The task frames of one trial, recovered from its markers (``lfd.mocap.frames``): {B0} the box at
+    rest before the grasp (when the box carries markers) and {R} the receptacle."""
+
+    trial: str
+    names: list[str]  # F frame names, e.g. ["B0", "R"]
+    T: np.ndarray  # (F, 4, 4) pose of each frame in {R}, the frame of the trajectories ({R} itself: identity)
+    T_W: np.ndarray  # (F, 4, 4) pose in {W}
+    cov: np.ndarray  # (F, 6, 6) covariance of xi = [rho m, theta rad], T_true = T exp(xi) (the frame's own axes)
+    window: np.ndarray  # (F, 2) s, first and last time of the frames fitted
+    residual_rms: np.ndarray  # (F,) m, marker residuals about the fitted pose
+
+
+@artefact_type
+@dataclass
 class Reference:
     """What the robot follows: the regressed mean over time and its uncertainty, in {R}."""
 

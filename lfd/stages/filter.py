@@ -1,4 +1,5 @@
-"""The filter stage: every trial's MarkerRecording -> PoseTrajectory in {R}, quality and figures."""
+"""The filter stage: every trial's MarkerRecording -> PoseTrajectory in {R}, quality and figures;
+and its task frames (``task_frames``, lfd.mocap.frames: {B0} with box markers, and {R}) with their covariance."""
 from __future__ import annotations
 
 import time
@@ -8,6 +9,7 @@ import numpy as np
 from lfd import registry
 from lfd.mocap import plots
 from lfd.mocap.filters import FilterParams, KabschFilter
+from lfd.mocap.frames import frames_summary, task_frames
 from lfd.stage import StageResult, StageSpec
 from lfd.types import MarkerRecording, PoseTrajectory
 from lfd.world.markers import MarkersConfig
@@ -68,17 +70,20 @@ def run_filter(ctx, inputs: dict) -> StageResult:
         _, brep = filter_recordings(KabschFilter(FilterParams(**common)), recs, markers)
         b = summarise("kabsch", brep, time.perf_counter() - tb)
         summary["baseline"] = {k: b[k] for k in ("name", "pos_err_mm_rms", "rot_err_deg_rms", "seconds") if k in b}
+    frames = [task_frames(rec, tr, markers, getattr(ctx.cfg.filter, "units_check", "error"))
+              for rec, tr in zip(recs, trajs)]
+    summary["task_frames"] = frames_summary(frames)
     summary["trials"] = reports
     summary = _plain(summary)
     figures = []
     if not ctx.cfg.filter.figures:
-        return StageResult(artefacts={"trajectories": trajs}, summary=summary, figures=figures)
+        return StageResult(artefacts={"trajectories": trajs, "task_frames": frames}, summary=summary, figures=figures)
     for tr, rec in zip(trajs, recs):
         p = plots.plot_pose(tr, ctx.figure_path(f"filter_pose_{_safe(tr.trial)}.png"), rec.truth)
         figures.append(str(p.relative_to(ctx.run_dir)))
     figures.append(str(plots.plot_residuals(trajs, ctx.figure_path("filter_residuals.png")).relative_to(ctx.run_dir)))
     figures.append(str(plots.plot_gaps(trajs, ctx.figure_path("filter_gaps.png")).relative_to(ctx.run_dir)))
-    return StageResult(artefacts={"trajectories": trajs}, summary=summary, figures=figures)
+    return StageResult(artefacts={"trajectories": trajs, "task_frames": frames}, summary=summary, figures=figures)
 
 
 def _plain(o):
