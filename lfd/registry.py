@@ -45,6 +45,7 @@ BUILTIN_MODULES = (
     "lfd.kinematics.pmp",
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
+    "lfd.stats.tpgmm",
     "lfd.mocap.filters",
     "lfd.mocap.readers.sources",
 )

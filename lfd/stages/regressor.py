@@ -1,6 +1,8 @@
 """Stage ``regressor``: all trials' ``PoseTrajectory`` -> the ``Reference`` the robot follows.
 
-Inputs: ``inputs["filter"]["trajectories"]`` (list of PoseTrajectory in {R}).
+Inputs: ``inputs["filter"]["trajectories"]`` (list of PoseTrajectory in {R}); a regressor with
+``needs_task_frames`` (``tpgmm``) also gets ``inputs["filter"]["task_frames"]`` and the task's own
+frames (the box at ``task.box_start``, {R}) as the frames of the reference.
 
 Artefacts
 ---------
@@ -22,8 +24,10 @@ after the time alignment):
 xi (not standardised); ``R_ref`` (3, 3) the chart centre (r = log(R_ref^T R_R_G)); ``shift`` (8,),
 ``scale`` (8,) the standardisation used for EM (z = (xi - shift) / scale; the reg_covar was added
 in z units); ``converged``, ``n_iter``. Other regressors store their own parameters under the same
-artefact name (``baseline``: t, mean, cov; ``promp``: mu_w, Sigma_w, Sigma_y, t_end), always with
-``R_ref`` and ``features``.
+artefact name (``baseline``: t, mean, cov; ``promp``: mu_w, Sigma_w, Sigma_y, t_end; ``tpgmm``:
+weights, means_z, covariances_z (standardised, block-diagonal over the frames), shift, scale,
+chart_centres, frames, demo_frames, query_frames -- enough for ``lfd.stats.tpgmm.regenerate``),
+always with ``R_ref`` and ``features``.
 
 Summary section ``regressor``: name, n_components, fit_s, predict_s, rmse_vs_demos and
 rmse_vs_timewise_mean ({pos_mm, rot_deg, finger_mm}: RMSE of the mean against every resampled
@@ -44,6 +48,7 @@ from lfd.stats.checks import demo_warnings, report_warnings
 from lfd.stats.coverage import coverage_warnings
 from lfd.stats.plots import plot_regression, plot_wrench
 from lfd.stats.reference import regress
+from lfd.stats.tpgmm import nominal_frames
 from lfd.stats.wrench import resample_wrench
 from lfd.world.task import TaskConfig
 
@@ -55,9 +60,12 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
         raise InputError("regressor: inputs['filter']['trajectories'] missing; expected the filter stage's "
                          "list of PoseTrajectory") from None
     regressor = registry.build("regressor", ctx.cfg.regressor)
+    task = getattr(ctx.cfg, "task", None) or TaskConfig()  # a stage called alone may pass only its own section
+    if getattr(regressor, "needs_task_frames", False):  # task-parameterised: the frames of every trial, the task's own
+        regressor.task_frames = inputs["filter"].get("task_frames")
+        regressor.query_frames = nominal_frames(task)
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
-    task = getattr(ctx.cfg, "task", None) or TaskConfig()  # a stage called alone may pass only its own section
     res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, task.box_size)
                                               + coverage_warnings(res.summary["coverage"]))
     figures: list[str] = []

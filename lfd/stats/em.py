@@ -163,8 +163,13 @@ def kmeans_plusplus(X: np.ndarray, K: int, random_state: np.random.RandomState) 
 
 
 def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, *,
-           reg_covar: float = 1e-6, max_iter: int = 100, tol: float = 1e-3) -> EMResult:
-    """EM from the given parameters until |change of the mean log-likelihood| < tol or max_iter."""
+           reg_covar: float = 1e-6, max_iter: int = 100, tol: float = 1e-3,
+           mask: np.ndarray | None = None) -> EMResult:
+    """EM from the given parameters until |change of the mean log-likelihood| < tol or max_iter.
+
+    ``mask`` (D, D) of 0/1: covariance entries outside it are held at zero, e.g. a block-diagonal
+    mask makes each component a product of independent Gaussians over the blocks (the M-step under
+    that constraint is the full M-step's blocks: each block's likelihood is maximised on its own)."""
     X = np.asarray(X, np.float64)
     w, mu, P = np.asarray(weights, np.float64), np.asarray(means, np.float64), precision_cholesky(covariances)
     cov = np.asarray(covariances, np.float64)
@@ -175,6 +180,8 @@ def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: n
         prev = lb
         resp, lb = e_step(X, XX, w, mu, P)
         nk, mu, cov = m_step(X, XX, resp, reg_covar)
+        if mask is not None:
+            cov *= mask
         w = nk / nk.sum()
         P = precision_cholesky(cov)
         hist.append(lb)

@@ -89,6 +89,9 @@ def regress(regressor: DemoRegressor, trajectories: list[PoseTrajectory], seed: 
     predict_s = time.perf_counter() - t0
     w_mean, w_cov = wrench_statistics(demos.wrench_t, demos.wrench, t, window=1.0 / p.rate_hz)
     ref = to_reference(t, mean, cov, demos.R_ref, w_mean, w_cov, regressor.name)
+    pose = getattr(regressor, "pose_reference", None)  # a regressor that predicts poses (tpgmm): no chart on the way
+    if pose is not None:
+        ref.p, ref.R, ref.d, ref.cov = pose(t)
     p_bar, R_bar, d_bar, Y = timewise_mean(demos, t)
     gmm = regressor.model_arrays()
     gmm.setdefault("R_ref", demos.R_ref)

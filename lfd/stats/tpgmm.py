@@ -1,0 +1,410 @@
+"""Task-parameterised GMM (Calinon 2016): the skill seen from several task frames at once.
+
+Every sample of trial i is expressed in each task frame j of that trial (pose A_ij, b_ij in {R}, the
+frame of the trajectories): p_j = A^T (p - b), R_j = A^T R, d unchanged. The rotation goes to a
+local tangent chart of the frame, r_j = log(C_j^T R_j), centred at the Karcher mean C_j of that
+frame's local rotations (so r_j stays far from |r| = pi whatever the frame's own orientation), and
+unwrapped along time. One GMM over the stacked xi = [t, p_1, r_1, d, t, p_2, r_2, d, ...] with
+block-diagonal covariances (one 8x8 block per frame) is fitted by EM over all trials together:
+each component is the product of its frame-wise Gaussians, with shared weights and
+responsibilities (:func:`lfd.stats.em.run_em` with a block mask; standardised features, started
+from K equal-count time bins).
+
+Reproduction for new frames: GMR of each frame's block given t (in the frame's local coordinates,
+independent of the new frames, so computed once per query grid), each frame's Gaussian moved into
+{R} by its new (A_j, b_j) -- the rotation block becomes a right perturbation at the frame's mean
+rotation R_j(t) = A_j C_j exp(r_j(t)) through J_r -- and the product of the frame-wise Gaussians per
+time step: in the tangent space at the current estimate x(t), e_j = log(x^T R_j) and the
+covariance carried by J_r^-1(e_j); precisions add, x <- x exp(mean), a few iterations. The
+result is a mean pose and a covariance in the tangent space at it (a ``Reference``'s convention),
+well defined for any orientation of the frames (180 deg included).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator
+from threadpoolctl import threadpool_limits
+
+from lfd.errors import InputError
+from lfd.geometry import karcher_mean_so3, rot_z, so3_exp, so3_log, so3_right_jacobian, so3_right_jacobian_inv
+from lfd.limits import check_samples_per_component
+from lfd.registry import register
+from lfd.stats.dataset import FEATURES, Demos, unwrap_rotvec
+from lfd.stats.em import EMError, run_em
+from lfd.stats.gmr import Conditioner, Mixture, Standardiser, time_binned_init
+from lfd.stats.regressors import CommonParams, DemoRegressor
+from lfd.types import Reference
+from lfd.world.scene import box_rest_z_R
+
+BLOCK = 8  # [t, p (3), r (3), d] per frame
+PRODUCT_ITERS = 10  # Gauss-Newton steps of the product on SO(3) at most (2-3 are typical)
+LIN, ROT = [0, 1, 2, 6], [3, 4, 5]  # [p, d] and r within [p, r, d]
+BACK = [0, 1, 2, 4, 5, 6, 3]  # [LIN, ROT] order -> [p, r, d]
+PRODUCT_TOL = 1e-5  # rad: the last rotation update (the error left is about its square)
+
+
+@dataclass
+class FrameGaussians:
+    """Per frame and query time, a Gaussian pose: mean p (P, T, 3), R (P, T, 3, 3), d (P, T) and the
+    covariance (P, T, 7, 7) of [p, delta, d] with R_true = R exp(delta), and its inverse ``prec``.
+    In the frames' local coordinates (:meth:`TPGMM.local_gmr`) or moved into {R} (:func:`move`)."""
+
+    p: np.ndarray
+    R: np.ndarray
+    d: np.ndarray
+    cov: np.ndarray | None
+    prec: np.ndarray
+
+
+def move(local: FrameGaussians, frames: np.ndarray, with_cov: bool = False) -> FrameGaussians:
+    """The local Gaussians in {R} for frames (P, 4, 4): p = A p + b, R = A R, the position rows and
+    columns of the precision (and, with ``with_cov``, the covariance) turned by A (a right perturbation
+    of R is unchanged; the product needs only the precisions)."""
+    A, b = frames[:, :3, :3], frames[:, :3, 3]
+    Ab = A[:, None]
+    p = np.einsum("pij,ptj->pti", A, local.p) + b[:, None]
+
+    def turn(S):
+        S = S.copy()
+        S[..., :3, :] = Ab @ S[..., :3, :]
+        S[..., :, :3] = S[..., :, :3] @ np.swapaxes(Ab, -1, -2)
+        return S
+
+    return FrameGaussians(p, Ab @ local.R, local.d, turn(local.cov) if with_cov else None, turn(local.prec))
+
+
+def log_near_identity(M: np.ndarray) -> np.ndarray:
+    """log of rotations (..., 3, 3) through atan2(|s|, c) (s = vee(M - M^T) / 2, c = (tr M - 1) / 2): a few
+    element-wise operations, exact below 90 deg; the general so3_log takes the rest (near 180 deg)."""
+    s = 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], -1)
+    c = 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
+    sn = np.linalg.norm(s, axis=-1)
+    theta = np.arctan2(sn, c)
+    f = np.where(sn > 1e-8, theta / np.maximum(sn, 1e-300), 1.0 + sn * sn / 6.0)
+    r = s * f[..., None]
+    far = c < 0.0
+    if far.any():
+        r[far] = so3_log(M[far])
+    return r
+
+
+def local_data(T_R_G: np.ndarray, d: np.ndarray, T_R_F: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One trial seen from frame F: local p (N, 3), local R (N, 3, 3), d (N,)."""
+    A, b = T_R_F[:3, :3], T_R_F[:3, 3]
+    p = (T_R_G[:, :3, 3] - b) @ A  # A^T (p - b)
+    R = A.T @ T_R_G[:, :3, :3]
+    return p, R, d
+
+
+def block_mask(n_frames: int) -> np.ndarray:
+    D = BLOCK * n_frames
+    m = np.zeros((D, D))
+    for j in range(n_frames):
+        m[BLOCK * j:BLOCK * (j + 1), BLOCK * j:BLOCK * (j + 1)] = 1.0
+    return m
+
+
+class TPGMM:
+    """TP-GMM over P task frames on plain arrays: ``fit``, ``local_gmr``, ``predict`` (:func:`move`, :func:`product`)."""
+
+    def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, max_iter: int = 200, tol: float = 1e-3,
+                 coarse: int = 4):
+        self.n_components, self.reg_covar, self.max_iter, self.tol, self.coarse = (
+            n_components, reg_covar, max_iter, tol, coarse)
+
+    # ---------------------------------------------------------------------------------- fitting
+    def fit(self, t: list[np.ndarray], T_R_G: list[np.ndarray], d: list[np.ndarray],
+            frames: list[np.ndarray]) -> "TPGMM":
+        """t[i] (N_i,), T_R_G[i] (N_i, 4, 4), d[i] (N_i,), frames[i] (P, 4, 4): trial i's frames in {R}."""
+        P = len(frames[0])
+        self.n_frames = P
+        local = [[local_data(T, di, F[j]) for T, di, F in zip(T_R_G, d, frames)] for j in range(P)]
+        # each frame's chart centre: the Karcher mean of its local rotations over all trials
+        self.C = np.stack([karcher_mean_so3(np.concatenate([R for _, R, _ in local[j]])) for j in range(P)])
+        cols = []
+        for j in range(P):
+            rows = [np.column_stack([ti, p, unwrap_rotvec(so3_log(self.C[j].T @ R)), di])
+                    for ti, (p, R, di) in zip(t, local[j])]
+            cols.append(np.concatenate(rows))
+        X = np.concatenate(cols, axis=1)  # (N, 8 P)
+        self.scaler_ = Standardiser.fit(X)
+        Z = self.scaler_(X)
+        mask = block_mask(P)
+        K = self.n_components
+        kw = dict(reg_covar=self.reg_covar, max_iter=self.max_iter, tol=self.tol, mask=mask)
+        with threadpool_limits(1, user_api="blas"):
+            start = None
+            self.coarse_iter_ = 0
+            if self.coarse > 1 and len(Z) // self.coarse >= (BLOCK + 1) * K:
+                Zc = Z[::self.coarse]
+                w, mu, S = time_binned_init(Zc, K, self.reg_covar)
+                res = run_em(Zc, w, mu, S * mask, **kw)
+                start, self.coarse_iter_ = (res.weights, res.means, res.covariances), res.n_iter
+            if start is None:
+                w, mu, S = time_binned_init(Z, K, self.reg_covar)
+                start = (w, mu, S * mask)
+            self.em_ = run_em(Z, *start, **kw)
+        self.mixture_z_ = Mixture(self.em_.weights, self.em_.means, self.em_.covariances)
+        self._build_conditioners()
+        return self
+
+    def _build_conditioners(self) -> None:
+        m = self.mixture_z_
+        self._cond = []
+        for j in range(self.n_frames):
+            blk = slice(BLOCK * j, BLOCK * (j + 1))
+            mj = Mixture(m.weights, m.means[:, blk], m.covariances[:, blk, blk])
+            self._cond.append(Conditioner(mj, [0]))
+
+    # ---------------------------------------------------------------------------- reproduction
+    def local_gmr(self, t: np.ndarray) -> FrameGaussians:
+        """GMR of every frame's block given t, as pose Gaussians in the frame's local coordinates
+        (R = C_j exp(r_j), the chart covariance carried to a right perturbation by J_r(r_j)): what
+        does not depend on where the frames are, so new frames cost only :func:`move` and the product."""
+        t = np.asarray(t, np.float64)
+        sh, sc = self.scaler_.shift, self.scaler_.scale
+        means, covs = [], []
+        for j, cond in enumerate(self._cond):
+            o = BLOCK * j
+            mz, cz = cond(((t - sh[o]) / sc[o])[:, None])
+            so = sc[o + 1:o + BLOCK]
+            means.append(mz * so + sh[o + 1:o + BLOCK])
+            covs.append(cz * so[:, None] * so[None, :])
+        m, S = np.stack(means), np.stack(covs)
+        M = np.zeros(S.shape)
+        M[..., :3, :3] = np.eye(3)
+        M[..., 3:6, 3:6] = so3_right_jacobian(m[..., 3:6])
+        M[..., 6, 6] = 1.0
+        cov = M @ S @ np.swapaxes(M, -1, -2)
+        cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+        return FrameGaussians(m[..., :3].copy(), self.C[:, None] @ so3_exp(m[..., 3:6]), m[..., 6].copy(), cov,
+                              np.linalg.inv(cov))
+
+    def predict(self, t: np.ndarray, frames: np.ndarray, local: FrameGaussians | None = None):
+        """Mean p (T, 3), R (T, 3, 3), d (T,) and cov (T, 7, 7) (right perturbation at R) for frames (P, 4, 4)."""
+        # tiny matrices in batches: one BLAS thread (threads only contend here)
+        with threadpool_limits(1, user_api="blas"):
+            return product(move(self.local_gmr(t) if local is None else local, np.asarray(frames, np.float64)))
+
+    # ------------------------------------------------------------------------------- storage
+    def arrays(self) -> dict[str, np.ndarray]:
+        m = self.mixture_z_
+        return {"weights": m.weights, "means_z": m.means, "covariances_z": m.covariances,
+                "shift": self.scaler_.shift, "scale": self.scaler_.scale, "chart_centres": self.C,
+                "converged": np.array(bool(self.em_.converged)), "n_iter": np.array(int(self.em_.n_iter))}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> "TPGMM":
+        """The fitted model back from :meth:`arrays` (e.g. the regressor stage's ``gmm`` artefact)."""
+        self = cls(n_components=len(a["weights"]))
+        self.mixture_z_ = Mixture(a["weights"], a["means_z"], a["covariances_z"])
+        self.scaler_ = Standardiser(np.asarray(a["shift"], float), np.asarray(a["scale"], float))
+        self.C = np.asarray(a["chart_centres"], float)
+        self.n_frames = len(self.C)
+        self._build_conditioners()
+        return self
+
+
+def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Product of the frame-wise Gaussians per time step (see the module doc): p, R, d, cov.
+
+    Frame j's Gaussian, seen in the tangent space at x: mean [p_j, e_j = log(x^T R_j), d_j] and
+    covariance G S_j G^T with G = blockdiag(I, J_r^-1(e_j), 1) (R_j exp(delta) = x exp(e_j + J_r^-1(e_j) delta)),
+    so its precision is H^T S_j^-1 H with H = G^-1 = blockdiag(I, J_r(e_j), 1)."""
+    P, T = g.d.shape
+    # [p, d] (LIN) are linear; only the rotation (ROT) is re-linearised: precisions split into blocks
+    S = g.prec
+    S_ll, S_lr, S_rr = S[..., LIN, :][..., LIN], S[..., LIN, :][..., ROT], S[..., ROT, :][..., ROT]
+    m_l = np.concatenate([g.p, g.d[..., None]], -1)[..., None]  # (P, T, 4, 1)
+    Lam = np.empty((T, 7, 7))  # in the order [LIN, ROT]
+    Lam[:, :4, :4] = S_ll.sum(0)
+    eta_ll = (S_ll @ m_l).sum(0)[..., 0]  # (T, 4)
+    rl_m = np.swapaxes(S_lr, -1, -2) @ m_l  # (P, T, 3, 1)
+    eta = np.empty((T, 7))
+    x = g.R[0].copy()
+    for _ in range(PRODUCT_ITERS):
+        e = log_near_identity(np.swapaxes(x, -1, -2)[None] @ g.R)[..., None]  # (P, T, 3, 1): frame means seen from x
+        Jr = so3_right_jacobian(e[..., 0])
+        JrT = np.swapaxes(Jr, -1, -2)
+        lrJ = S_lr @ Jr  # (P, T, 4, 3)
+        rrJ = S_rr @ Jr
+        Lam[:, :4, 4:] = lrJ.sum(0)
+        Lam[:, 4:, :4] = np.swapaxes(Lam[:, :4, 4:], -1, -2)
+        Lam[:, 4:, 4:] = (JrT @ rrJ).sum(0)
+        eta[:, :4] = eta_ll + (lrJ @ e).sum(0)[..., 0]
+        eta[:, 4:] = (JrT @ (rl_m + rrJ @ e)).sum(0)[..., 0]
+        mu = np.linalg.solve(Lam, eta[..., None])[..., 0]
+        x = x @ so3_exp(mu[:, 4:])
+        if np.max(np.abs(mu[:, 4:])) < PRODUCT_TOL:
+            break
+    C = np.linalg.inv(Lam)[:, BACK][:, :, BACK]  # back to [p, r, d]
+    return mu[:, :3].copy(), x, mu[:, 3].copy(), 0.5 * (C + np.swapaxes(C, -1, -2))
+
+
+# ------------------------------------------------------------------------------------------------
+# the registered regressor
+class TPGMMParams(CommonParams):
+    n_components: int = Field(16, ge=1, le=1024, description="K, the number of Gaussians (each a product over the frames)")
+    frames: list[str] = Field(["B0", "R"], min_length=1, description="task frames the skill is seen from (names of the "
+                              "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
+                              "markers=box), R = the receptacle)")
+    query: Literal["task", "mean"] = Field(
+        "task", description="frames of the stage's reference: the task's own (the box at task.box_start, {R}) or the "
+        "mean of the demonstrated frames")
+    reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
+    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
+    tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
+    coarse: int = Field(4, ge=1, description="> 1: EM first on every coarse-th sample, the full EM starts from it (1 = off)")
+
+    @field_validator("frames")
+    @classmethod
+    def _unique(cls, v: list[str]):
+        if len(set(v)) != len(v):
+            raise ValueError(f"frames {v}: expected distinct names")
+        return v
+
+
+def nominal_frames(task) -> dict[str, np.ndarray]:
+    """The task's own frames in {R}: B0 = the box resting at ``task.box_start``, R = identity."""
+    bx, by, yaw = task.box_start
+    B0 = np.eye(4)
+    B0[:3, :3] = rot_z(yaw)
+    B0[:3, 3] = [bx, by, box_rest_z_R(task)]
+    return {"B0": B0, "R": np.eye(4)}
+
+
+def mean_frames(T: np.ndarray) -> np.ndarray:
+    """(P, 4, 4) mean of (n, P, 4, 4) frames: mean position, Karcher mean rotation."""
+    out = np.tile(np.eye(4), (T.shape[1], 1, 1))
+    out[:, :3, 3] = T[:, :, :3, 3].mean(0)
+    out[:, :3, :3] = karcher_mean_so3(np.swapaxes(T[:, :, :3, :3], 0, 1))
+    return out
+
+
+def pose_to_chart(p, R, d, cov, R_ref):
+    """A pose Gaussian (right perturbation at R) -> [p, r, d] in the chart at R_ref and its covariance."""
+    r = unwrap_rotvec(so3_log(R_ref.T @ R))
+    J = np.broadcast_to(np.eye(7), cov.shape).copy()
+    J[:, 3:6, 3:6] = so3_right_jacobian_inv(r)
+    c = J @ cov @ np.swapaxes(J, 1, 2)
+    return np.column_stack([p, r, d]), 0.5 * (c + np.swapaxes(c, 1, 2))
+
+
+@register("regressor", "tpgmm", params=TPGMMParams)
+class TPGMMRegressor(DemoRegressor):
+    """The regressor stage hands it the filter's ``task_frames`` (``needs_task_frames``) and the
+    task's nominal frames (``query_frames``) before ``fit``; ``reference_for`` regenerates a
+    ``Reference`` for any other frames."""
+
+    params: TPGMMParams
+    needs_task_frames = True
+
+    def __init__(self, params: TPGMMParams):
+        super().__init__(params)
+        self.task_frames: list | None = None
+        self.query_frames: dict[str, np.ndarray] | None = None
+        self._local: tuple | None = None
+
+    @property
+    def n_components(self) -> int:
+        return self.params.n_components
+
+    def trial_frames(self, trials: list[str]) -> np.ndarray:
+        """(n, P, 4, 4) the configured frames of these trials, from the filter's task frames."""
+        names = self.params.frames
+        if not self.task_frames:
+            raise InputError("regressor=tpgmm: no task frames; expected the filter stage's task_frames artefact "
+                             "(inputs['filter']['task_frames'])")
+        by_trial = {f.trial: f for f in self.task_frames}
+        out = []
+        for tr in trials:
+            f = by_trial.get(tr)
+            if f is None:
+                raise InputError(f"regressor=tpgmm: trial {tr} has no task frames; the filter stage gave them for "
+                                 f"{', '.join(sorted(by_trial))}")
+            missing = [n for n in names if n not in f.names]
+            if missing:
+                hint = " (B0 needs markers on the box: markers=box)" if "B0" in missing else ""
+                raise InputError(f"regressor.frames: {', '.join(missing)} not among trial {tr}'s task frames "
+                                 f"({', '.join(f.names)}){hint}")
+            out.append(np.stack([np.asarray(f.T[list(f.names).index(n)], float) for n in names]))
+        return np.stack(out)
+
+    def fit(self, demos: Demos, seed: int = 0) -> "TPGMMRegressor":
+        p = self.params
+        self.R_ref = demos.R_ref
+        frames = self.trial_frames(list(demos.trials))
+        check_samples_per_component(int(sum(len(t) for t in demos.t)), p.n_components, dim=BLOCK)
+        T_R_G = []
+        for y in demos.y:
+            T = np.tile(np.eye(4), (len(y), 1, 1))
+            T[:, :3, 3] = y[:, :3]
+            T[:, :3, :3] = demos.R_ref @ so3_exp(y[:, 3:6])
+            T_R_G.append(T)
+        self.demo_frames = frames
+        try:
+            self.model = TPGMM(p.n_components, p.reg_covar, p.max_iter, p.tol, p.coarse).fit(
+                demos.t, T_R_G, [y[:, 6] for y in demos.y], list(frames))
+        except EMError as e:
+            raise InputError(f"regressor=tpgmm: {e}") from None
+        self._local = None
+        if p.query == "mean" or self.query_frames is None:
+            self.query = mean_frames(frames)
+        else:
+            self.query = self.frames_array(self.query_frames)
+        return self
+
+    def frames_array(self, frames: dict[str, np.ndarray]) -> np.ndarray:
+        """(P, 4, 4) in the order of ``params.frames`` from frames by name (poses in {R})."""
+        missing = [n for n in self.params.frames if n not in frames]
+        if missing:
+            raise InputError(f"regressor=tpgmm: frames {', '.join(missing)} not given; expected poses of "
+                             f"{', '.join(self.params.frames)}")
+        return np.stack([np.asarray(frames[n], float) for n in self.params.frames])
+
+    def predict_pose(self, t: np.ndarray, frames: np.ndarray | None = None):
+        """p (T, 3), R (T, 3, 3), d (T,), cov (T, 7, 7) for frames (P, 4, 4) (default: the query frames);
+        the frames' local GMR is kept for the last t, so new frames cost only the product."""
+        t = np.asarray(t, np.float64)
+        if self._local is None or not np.array_equal(self._local[0], t):
+            self._local = (t.copy(), self.model.local_gmr(t))
+        return self.model.predict(t, self.query if frames is None else frames, self._local[1])
+
+    def predict(self, t: np.ndarray):
+        return pose_to_chart(*self.predict_pose(t), self.R_ref)
+
+    def pose_reference(self, t: np.ndarray):
+        """(p, R, d, cov) straight from the product (no chart at R_ref on the way: any orientation)."""
+        return self.predict_pose(t)
+
+    def reference_for(self, frames: dict[str, np.ndarray], t: np.ndarray, like: Reference | None = None) -> Reference:
+        """The Reference for new frames (by name, poses in {R}); wrench statistics copied from ``like``."""
+        p, R, d, cov = self.predict_pose(t, self.frames_array(frames))
+        return Reference(t=np.asarray(t, np.float64).copy(), p=p, R=R, d=d, cov=cov,
+                         wrench_mean=None if like is None else like.wrench_mean,
+                         wrench_cov=None if like is None else like.wrench_cov, regressor=self.name)
+
+    def fit_report(self) -> dict:
+        em = self.model.em_
+        q = self.query
+        return {"em": "numpy", "init": "time", "n_iter": int(em.n_iter), "coarse_iter": int(self.model.coarse_iter_),
+                "converged": bool(em.converged), "frames": list(self.params.frames), "query": self.params.query,
+                "query_frames": {n: {"xyz_mm": (1e3 * q[j, :3, 3]).round(3).tolist(),
+                                     "yaw_deg": round(float(np.degrees(np.arctan2(q[j, 1, 0], q[j, 0, 0]))), 4)}
+                                 for j, n in enumerate(self.params.frames)}}
+
+    def model_arrays(self) -> dict[str, np.ndarray]:
+        return {**self.model.arrays(), "frames": np.array(self.params.frames), "demo_frames": self.demo_frames,
+                "query_frames": self.query, "R_ref": self.R_ref, "features": np.array(FEATURES)}
+
+
+def regenerate(gmm: dict[str, np.ndarray], frames: dict[str, np.ndarray], t: np.ndarray) -> tuple:
+    """(p, R, d, cov) from the stage's stored ``gmm`` artefact alone, for frames by name (poses in {R})."""
+    names = [str(n) for n in gmm["frames"]]
+    missing = [n for n in names if n not in frames]
+    if missing:
+        raise InputError(f"tpgmm: frames {', '.join(missing)} not given; the model was fitted in {', '.join(names)}")
+    return TPGMM.from_arrays(gmm).predict(t, np.stack([np.asarray(frames[n], float) for n in names]))
