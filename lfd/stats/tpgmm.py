@@ -40,10 +40,11 @@ from lfd.types import Reference
 from lfd.world.scene import box_rest_z_R
 
 BLOCK = 8  # [t, p (3), r (3), d] per frame
-PRODUCT_ITERS = 10  # Gauss-Newton steps of the product on SO(3) at most (2-3 are typical)
+PRODUCT_ITERS = 50  # steps of the product on SO(3) at most: 2-4 for frames like the demonstrated ones, tens
+# where far-extrapolated frames disagree by degrees (each step then gains about a factor 2)
 LIN, ROT = [0, 1, 2, 6], [3, 4, 5]  # [p, d] and r within [p, r, d]
 BACK = [0, 1, 2, 4, 5, 6, 3]  # [LIN, ROT] order -> [p, r, d]
-PRODUCT_TOL = 1e-5  # rad: the last rotation update (the error left is about its square)
+PRODUCT_TOL = 1e-6  # rad: the last rotation update (the error left is of its order)
 
 
 @dataclass
@@ -160,10 +161,9 @@ class TPGMM:
             self._cond.append(Conditioner(mj, [0]))
 
     # ---------------------------------------------------------------------------- reproduction
-    def local_gmr(self, t: np.ndarray) -> FrameGaussians:
-        """GMR of every frame's block given t, as pose Gaussians in the frame's local coordinates
-        (R = C_j exp(r_j), the chart covariance carried to a right perturbation by J_r(r_j)): what
-        does not depend on where the frames are, so new frames cost only :func:`move` and the product."""
+    def local_chart(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """GMR of every frame's block given t in the frame's chart: mean (P, T, 7), cov (P, T, 7, 7) of
+        [p_j, r_j, d] (R_j = C_j exp(r_j))."""
         t = np.asarray(t, np.float64)
         sh, sc = self.scaler_.shift, self.scaler_.scale
         means, covs = [], []
@@ -173,7 +173,13 @@ class TPGMM:
             so = sc[o + 1:o + BLOCK]
             means.append(mz * so + sh[o + 1:o + BLOCK])
             covs.append(cz * so[:, None] * so[None, :])
-        m, S = np.stack(means), np.stack(covs)
+        return np.stack(means), np.stack(covs)
+
+    def local_gmr(self, t: np.ndarray) -> FrameGaussians:
+        """:meth:`local_chart` as pose Gaussians in the frames' local coordinates (R = C_j exp(r_j), the
+        chart covariance carried to a right perturbation by J_r(r_j)): what does not depend on where the
+        frames are, so new frames cost only :func:`move` and the product."""
+        m, S = self.local_chart(t)
         M = np.zeros(S.shape)
         M[..., :3, :3] = np.eye(3)
         M[..., 3:6, 3:6] = so3_right_jacobian(m[..., 3:6])
