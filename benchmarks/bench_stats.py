@@ -5,7 +5,8 @@
 
 Data: 4 synthetic trials x 2500 samples of xi = [t, p, r, d] (lfd.testing.stats, the gripper
 pointing down), the same arrays for both sides. Targets: fit K = 16 >= 10x faster than the peer;
-mean + covariance at 2500 query times in < 20 ms.
+mean + covariance at 2500 query times in < 20 ms. TP-GMM (trials whose box start moves,
+lfd.testing.frames): fit <= 3 s, a reference for new frames <= 20 ms.
 """
 from __future__ import annotations
 
@@ -146,9 +147,70 @@ def bench_gmr_predict() -> list[dict]:
     ]
 
 
+def _tpgmm_fitted():
+    import lfd.stats.tpgmm  # noqa: F401  (registers tpgmm)
+    from lfd import registry
+    from lfd.stats.dataset import build_demos
+    from lfd.stats.tpgmm import nominal_frames
+    from lfd.testing.frames import framed_trajectories
+    from lfd.world.task import TaskConfig
+
+    trajs, frames = framed_trajectories(4, 2500, rng=0)
+    demos = build_demos(trajs)
+    reg = registry.build("regressor", {"name": "tpgmm", "figures": False})
+    reg.task_frames, reg.query_frames = frames, nominal_frames(TaskConfig())
+    return reg, demos
+
+
+def bench_tpgmm_fit() -> list[dict]:
+    """TP-GMM, K = 16 over {B0} and {R} (16 features, block-diagonal EM, coarse=4) on 4 x 2500 samples
+    of trials whose box start moves (lfd.testing.frames), beside one GMR fit of the same trials
+    (K = 16, time-binned, coarse=4, select=false). Target: <= 3 s."""
+    from lfd import registry
+
+    reg, demos = _tpgmm_fitted()
+    gmr = registry.build("regressor", {"name": "gmr", "select": False})
+    t = _median_interleaved({"ours": lambda: reg.fit(demos, seed=0), "gmr": lambda: gmr.fit(demos, seed=0)}, 3)
+    rep = reg.fit_report()
+    return [{"name": "tpgmm_fit_K16_2frames_4x2500", "ours": t["ours"], "peer": t["gmr"],
+             "peer_name": "ours, gmr on the same trials (select=false)", "unit": "s", "higher_is_better": False,
+             "notes": f"{rep['n_iter']} EM iterations after {rep['coarse_iter']} on every 4th sample; target <= 3 s; "
+                      "medians of 3 interleaved"}]
+
+
+def bench_tpgmm_regenerate() -> list[dict]:
+    """A reference for new frames ({B0} moved 30 mm / 20 deg) at 2500 query times: the frames' GMR given t
+    is kept per query grid, so new frames cost moving each frame's Gaussians and their product on SO(3);
+    beside the same call with the GMR redone (a new query grid). Target: <= 20 ms."""
+    import time as _time
+
+    from lfd.testing.frames import BOX_NOMINAL, box_frame
+
+    reg, demos = _tpgmm_fitted()
+    reg.fit(demos, seed=0)
+    t = demos.query_times(100.0)[:2500]
+    rng = np.random.default_rng(0)
+    news = [{"B0": box_frame(BOX_NOMINAL[0] + 0.03 * rng.uniform(-1, 1), BOX_NOMINAL[1] + 0.03 * rng.uniform(-1, 1),
+                             np.radians(20.0) * rng.uniform(-1, 1)), "R": np.eye(4)} for _ in range(20)]
+    reg.reference_for(news[0], t)  # the grid's GMR, once
+    it = iter(news * 2)
+    cpu0 = _time.process_time()
+    warm = _best(lambda: reg.reference_for(next(it), t), 20)
+    cpu = (_time.process_time() - cpu0) / 20
+
+    def cold():
+        reg._local = None
+        reg.reference_for(news[1], t)
+
+    t_cold = _best(cold, 5)
+    return [{"name": "tpgmm_regenerate_2500", "ours": warm * 1e3, "peer": t_cold * 1e3,
+             "peer_name": "ours, with the frames' GMR redone", "unit": "ms", "higher_is_better": False,
+             "notes": f"2 frames, 7 outputs; best of 20 new frames (mean CPU {cpu * 1e3:.1f} ms a call); target <= 20 ms"}]
+
+
 if __name__ == "__main__":
     import json
 
-    for f in (bench_gmm_fit, bench_gmm_select, bench_gmr_predict):
+    for f in (bench_gmm_fit, bench_gmm_select, bench_gmr_predict, bench_tpgmm_fit, bench_tpgmm_regenerate):
         for e in f():
             print(json.dumps(e))

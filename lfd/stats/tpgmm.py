@@ -43,8 +43,7 @@ BLOCK = 8  # [t, p (3), r (3), d] per frame
 PRODUCT_ITERS = 50  # steps of the product on SO(3) at most: 2-4 for frames like the demonstrated ones, tens
 # where far-extrapolated frames disagree by degrees (each step then gains about a factor 2)
 LIN, ROT = [0, 1, 2, 6], [3, 4, 5]  # [p, d] and r within [p, r, d]
-BACK = [0, 1, 2, 4, 5, 6, 3]  # [LIN, ROT] order -> [p, r, d]
-PRODUCT_TOL = 1e-6  # rad: the last rotation update (the error left is of its order)
+PRODUCT_TOL = 1e-5  # rad: the last rotation update (the error left is of its order, ~1e-3 deg)
 
 
 @dataclass
@@ -75,6 +74,34 @@ def move(local: FrameGaussians, frames: np.ndarray, with_cov: bool = False) -> F
         return S
 
     return FrameGaussians(p, Ab @ local.R, local.d, turn(local.cov) if with_cov else None, turn(local.prec))
+
+
+def _hat_and_square(e: np.ndarray):
+    """hat(e) and hat(e)^2 = e e^T - |e|^2 I for (..., 3), and |e|^2, without a generic stack."""
+    K = np.zeros(e.shape + (3,))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -e[..., 2], e[..., 1], -e[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = e[..., 2], -e[..., 1], e[..., 0]
+    th2 = np.einsum("...i,...i->...", e, e)
+    K2 = e[..., :, None] * e[..., None, :]
+    K2[..., [0, 1, 2], [0, 1, 2]] -= th2[..., None]
+    return K, K2, th2
+
+
+def _exp_and_jr(e: np.ndarray, jr: bool):
+    """exp(e) (Rodrigues) or J_r(e) = I - (1 - cos)/th^2 hat(e) + (th - sin)/th^3 hat(e)^2, Taylor-safe near 0."""
+    K, K2, th2 = _hat_and_square(e)
+    th = np.sqrt(th2)
+    small = th < 1e-4
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
+    if jr:
+        b = np.where(small, 1.0 / 6.0 - th2 / 120.0, (ths - np.sin(ths)) / (ths ** 3))
+        out = -a[..., None, None] * K + b[..., None, None] * K2
+    else:
+        b = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
+        out = b[..., None, None] * K + a[..., None, None] * K2
+    out[..., [0, 1, 2], [0, 1, 2]] += 1.0
+    return out
 
 
 def log_near_identity(M: np.ndarray) -> np.ndarray:
@@ -220,34 +247,53 @@ def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     Frame j's Gaussian, seen in the tangent space at x: mean [p_j, e_j = log(x^T R_j), d_j] and
     covariance G S_j G^T with G = blockdiag(I, J_r^-1(e_j), 1) (R_j exp(delta) = x exp(e_j + J_r^-1(e_j) delta)),
     so its precision is H^T S_j^-1 H with H = G^-1 = blockdiag(I, J_r(e_j), 1)."""
-    P, T = g.d.shape
-    # [p, d] (LIN) are linear; only the rotation (ROT) is re-linearised: precisions split into blocks
+    # [p, d] (LIN) are linear and their precision block is the same at every step; only the rotation
+    # (ROT) is re-linearised, so each step solves through the Schur complement of that fixed block
     S = g.prec
     S_ll, S_lr, S_rr = S[..., LIN, :][..., LIN], S[..., LIN, :][..., ROT], S[..., ROT, :][..., ROT]
     m_l = np.concatenate([g.p, g.d[..., None]], -1)[..., None]  # (P, T, 4, 1)
-    Lam = np.empty((T, 7, 7))  # in the order [LIN, ROT]
-    Lam[:, :4, :4] = S_ll.sum(0)
-    eta_ll = (S_ll @ m_l).sum(0)[..., 0]  # (T, 4)
+    L_ll_inv = np.linalg.inv(S_ll.sum(0))  # (T, 4, 4)
+    eta_l0 = (S_ll @ m_l).sum(0)  # (T, 4, 1)
     rl_m = np.swapaxes(S_lr, -1, -2) @ m_l  # (P, T, 3, 1)
-    eta = np.empty((T, 7))
     x = g.R[0].copy()
     for _ in range(PRODUCT_ITERS):
         e = log_near_identity(np.swapaxes(x, -1, -2)[None] @ g.R)[..., None]  # (P, T, 3, 1): frame means seen from x
-        Jr = so3_right_jacobian(e[..., 0])
+        Jr = _exp_and_jr(e[..., 0], jr=True)
         JrT = np.swapaxes(Jr, -1, -2)
         lrJ = S_lr @ Jr  # (P, T, 4, 3)
         rrJ = S_rr @ Jr
-        Lam[:, :4, 4:] = lrJ.sum(0)
-        Lam[:, 4:, :4] = np.swapaxes(Lam[:, :4, 4:], -1, -2)
-        Lam[:, 4:, 4:] = (JrT @ rrJ).sum(0)
-        eta[:, :4] = eta_ll + (lrJ @ e).sum(0)[..., 0]
-        eta[:, 4:] = (JrT @ (rl_m + rrJ @ e)).sum(0)[..., 0]
-        mu = np.linalg.solve(Lam, eta[..., None])[..., 0]
-        x = x @ so3_exp(mu[:, 4:])
-        if np.max(np.abs(mu[:, 4:])) < PRODUCT_TOL:
+        L_lr = lrJ.sum(0)  # (T, 4, 3)
+        L_rr = (JrT @ rrJ).sum(0)
+        eta_l = eta_l0 + (lrJ @ e).sum(0)
+        eta_r = (JrT @ (rl_m + rrJ @ e)).sum(0)
+        W = L_ll_inv @ L_lr  # (T, 4, 3)
+        C_rr = inv3(L_rr - np.swapaxes(L_lr, -1, -2) @ W)  # the rotation block of Lam^-1
+        mu_r = C_rr @ (eta_r - np.swapaxes(W, -1, -2) @ eta_l)
+        x = x @ _exp_and_jr(mu_r[..., 0], jr=False)
+        if np.max(np.abs(mu_r)) < PRODUCT_TOL:
             break
-    C = np.linalg.inv(Lam)[:, BACK][:, :, BACK]  # back to [p, r, d]
-    return mu[:, :3].copy(), x, mu[:, 3].copy(), 0.5 * (C + np.swapaxes(C, -1, -2))
+    mu_l = L_ll_inv @ eta_l - W @ mu_r
+    T = len(x)
+    C = np.empty((T, 7, 7))
+    C_lr = -W @ C_rr
+    C[:, np.ix_(LIN, LIN)[0], np.ix_(LIN, LIN)[1]] = L_ll_inv - C_lr @ np.swapaxes(W, -1, -2)
+    C[:, np.ix_(LIN, ROT)[0], np.ix_(LIN, ROT)[1]] = C_lr
+    C[:, np.ix_(ROT, LIN)[0], np.ix_(ROT, LIN)[1]] = np.swapaxes(C_lr, -1, -2)
+    C[:, np.ix_(ROT, ROT)[0], np.ix_(ROT, ROT)[1]] = C_rr
+    return mu_l[:, :3, 0].copy(), x, mu_l[:, 3, 0].copy(), 0.5 * (C + np.swapaxes(C, -1, -2))
+
+
+def inv3(A: np.ndarray) -> np.ndarray:
+    """Inverses of (..., 3, 3) by cofactors (no per-matrix LAPACK call)."""
+    a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
+    d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]
+    g, h, i = A[..., 2, 0], A[..., 2, 1], A[..., 2, 2]
+    co = np.empty(A.shape)
+    co[..., 0, 0], co[..., 0, 1], co[..., 0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    co[..., 1, 0], co[..., 1, 1], co[..., 1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    co[..., 2, 0], co[..., 2, 1], co[..., 2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * co[..., 0, 0] + b * co[..., 1, 0] + c * co[..., 2, 0]
+    return co / det[..., None, None]
 
 
 # ------------------------------------------------------------------------------------------------

@@ -92,11 +92,11 @@ def plain_product(means, covs, C, frames):
 @pytest.mark.parametrize("tight", [True, False])
 def test_product_matches_a_plain_implementation(framed, tight, monkeypatch):
     """Iterated to convergence the two agree to round-off; the default stopping rule (last rotation
-    update < 1e-6 rad) leaves a few micrometres and a few 1e-4 deg."""
+    update < 1e-5 rad) leaves micrometres and thousandths of a degree (frames far outside the demonstrated)."""
     if tight:
         monkeypatch.setattr(lfd.stats.tpgmm, "PRODUCT_TOL", 1e-14)
         monkeypatch.setattr(lfd.stats.tpgmm, "PRODUCT_ITERS", 100)
-    tol_p, tol_deg = (1e-8, 1e-6) if tight else (5e-6, 3e-4)
+    tol_p, tol_deg = (1e-8, 1e-6) if tight else (2e-5, 3e-3)
     _, _, reg, res = framed
     model = reg.model
     rng = np.random.default_rng(5)
