@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field, field_validator
 from threadpoolctl import threadpool_limits
 
-from lfd.errors import InputError
+from lfd.errors import ConfigError, InputError
 from lfd.geometry import karcher_mean_so3, rot_z, so3_exp, so3_log, so3_right_jacobian, so3_right_jacobian_inv
 from lfd.limits import check_samples_per_component
 from lfd.registry import register
@@ -380,7 +380,7 @@ class TPGMMRegressor(DemoRegressor):
             missing = [n for n in names if n not in f.names]
             if missing:
                 hint = " (B0 needs markers on the box: markers=box)" if "B0" in missing else ""
-                raise InputError(f"regressor.frames: {', '.join(missing)} not among trial {tr}'s task frames "
+                raise ConfigError(f"config error: regressor.frames: {', '.join(missing)} not among trial {tr}'s task frames "
                                  f"({', '.join(f.names)}){hint}")
             out.append(np.stack([np.asarray(f.T[list(f.names).index(n)], float) for n in names]))
         return np.stack(out)

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 import lfd.stats.tpgmm  # noqa: F401  (registers tpgmm)
 from lfd import registry
-from lfd.errors import InputError
+from lfd.errors import ConfigError, InputError
 from lfd.geometry import rot_x, rot_z, se3_inv, so3_angle, so3_exp, so3_log
 from lfd.stats.reference import regress
 from lfd.stats.tpgmm import FrameGaussians, move, nominal_frames, product, regenerate
@@ -202,7 +202,7 @@ def test_trials_without_a_box_frame_are_refused_in_one_line():
     trajs, frames = framed_trajectories(2, 400, rng=1)
     only_R = [dataclasses.replace(f, names=["R"], T=f.T[1:], T_W=f.T_W[1:], cov=f.cov[1:], window=f.window[1:],
                                   residual_rms=f.residual_rms[1:]) for f in frames]
-    with pytest.raises(InputError, match=r"regressor.frames: B0 not among trial trial00's task frames \(R\).*markers=box"):
+    with pytest.raises(ConfigError, match=r"config error: regressor.frames: B0 not among trial trial00's task frames \(R\).*markers=box"):
         regress(_tpgmm(only_R), trajs)
     with pytest.raises(InputError, match="no task frames"):
         regress(_tpgmm(None), trajs)

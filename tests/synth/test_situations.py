@@ -148,3 +148,35 @@ def test_a_box_that_never_rests_is_refused(spread_run, box_markers):
     moving = dataclasses.replace(rec, markers=Y)
     with pytest.raises(InputError, match="trial_00.*box is at rest for 0 frames"):
         task_frames(moving, filt.artefacts["trajectories"][0], box_markers)
+
+
+@pytest.mark.slow
+def test_cli_varying_frames_to_a_tpgmm_reference(lfd_cli, tmp_path):
+    """The user's command line: box markers, spreads, regressor=tpgmm; the artefacts read back from the run."""
+    import json
+    import subprocess
+
+    from lfd.artefacts import ArtefactStore
+    from lfd.types import Reference, TaskFrames
+
+    common = ["scale=smoke", "stages=[demos,filter,regressor]", f"cache_dir={tmp_path / 'cache'}",
+              f"hydra.run.dir={tmp_path / 'hydra'}"]
+    run = tmp_path / "run"
+    r = subprocess.run([lfd_cli, "markers=box", "demos.box_spread=[0.05,30]", "demos.receptacle_spread=[0.1,45]",
+                        "demos.n_trials=4", "regressor=tpgmm", f"run_dir={run}", *common],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((run / "summary.json").read_text())
+    assert s["regressor"]["name"] == "tpgmm" and s["regressor"]["frames"] == ["B0", "R"]
+    assert s["filter"]["task_frames"]["B0"]["yaw_range_deg"] > 1.0
+    store = ArtefactStore(run)
+    frames = store.load("filter")["task_frames"]
+    assert len(frames) == 4 and all(isinstance(f, TaskFrames) and f.names == ["B0", "R"] for f in frames)
+    out = store.load("regressor")
+    assert isinstance(out["reference"], Reference) and list(out["gmm"]["frames"]) == ["B0", "R"]
+    # without box markers: one line naming what is missing, exit 2 (a config error)
+    r = subprocess.run([lfd_cli, "regressor=tpgmm", f"run_dir={tmp_path / 'run2'}", *common],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "config error: regressor.frames: B0 not among trial trial_00's task frames (R) (B0 needs markers on the box: markers=box)" \
+        in r.stderr
