@@ -29,7 +29,7 @@ from pydantic import Field, field_validator
 from threadpoolctl import threadpool_limits
 
 from lfd.errors import ConfigError, InputError
-from lfd.geometry import karcher_mean_so3, rot_z, so3_exp, so3_log, so3_right_jacobian, so3_right_jacobian_inv
+from lfd.geometry import karcher_mean_so3, rot_z, so3_angle, so3_exp, so3_log, so3_right_jacobian, so3_right_jacobian_inv
 from lfd.limits import check_samples_per_component
 from lfd.registry import register
 from lfd.stats.dataset import FEATURES, Demos, unwrap_rotvec
@@ -397,6 +397,7 @@ class TPGMMRegressor(DemoRegressor):
             T[:, :3, :3] = demos.R_ref @ so3_exp(y[:, 3:6])
             T_R_G.append(T)
         self.demo_frames = frames
+        self._demos = demos
         try:
             self.model = TPGMM(p.n_components, p.reg_covar, p.max_iter, p.tol, p.coarse).fit(
                 demos.t, T_R_G, [y[:, 6] for y in demos.y], list(frames))
@@ -439,10 +440,26 @@ class TPGMMRegressor(DemoRegressor):
                          wrench_mean=None if like is None else like.wrench_mean,
                          wrench_cov=None if like is None else like.wrench_cov, regressor=self.name)
 
+    def own_frames_rmse(self, t: np.ndarray) -> dict[str, float]:
+        """RMSE of each trial against the reference for that trial's own frames (the skill, not the
+        spread of the frames): position mm, rotation deg (geodesic), finger distance mm."""
+        Y = self._demos.resample(t)  # (n, T, 7) in the R_ref chart, NaN where unobserved
+        e_p, e_r, e_d = [], [], []
+        for y, F in zip(Y, self.demo_frames):
+            p, R, d, _ = self.predict_pose(t, F)
+            ok = np.all(np.isfinite(y), axis=1)
+            e_p.append(np.linalg.norm(p[ok] - y[ok, :3], axis=1))
+            e_r.append(so3_angle(np.swapaxes(R[ok], 1, 2) @ self.R_ref @ so3_exp(y[ok, 3:6])))
+            e_d.append(d[ok] - y[ok, 6])
+        rms = lambda e: float(np.sqrt(np.mean(np.concatenate(e) ** 2)))  # noqa: E731
+        return {"pos_mm": round(1e3 * rms(e_p), 4), "rot_deg": round(float(np.degrees(rms(e_r))), 4),
+                "finger_mm": round(1e3 * rms(e_d), 4)}
+
     def fit_report(self) -> dict:
         em = self.model.em_
         q = self.query
-        return {"em": "numpy", "init": "time", "n_iter": int(em.n_iter), "coarse_iter": int(self.model.coarse_iter_),
+        own = {} if self._local is None else {"rmse_vs_demos_own_frames": self.own_frames_rmse(self._local[0])}
+        return {**own, "em": "numpy", "init": "time", "n_iter": int(em.n_iter), "coarse_iter": int(self.model.coarse_iter_),
                 "converged": bool(em.converged), "frames": list(self.params.frames), "query": self.params.query,
                 "query_frames": {n: {"xyz_mm": (1e3 * q[j, :3, 3]).round(3).tolist(),
                                      "yaw_deg": round(float(np.degrees(np.arctan2(q[j, 1, 0], q[j, 0, 0]))), 4)}

@@ -196,6 +196,10 @@ def test_reference_follows_a_new_box_start(framed):
     np.testing.assert_allclose(res.gmm["query_frames"][0], q["B0"])
     np.testing.assert_allclose(res.reference.p, reg.reference_for(q, t).p, atol=1e-12)
     assert res.summary["frames"] == ["B0", "R"] and res.summary["converged"]
+    # each trial, reproduced for its own frames, is close; the task's own frames are not any trial's
+    own = res.summary["rmse_vs_demos_own_frames"]
+    assert own["pos_mm"] < 5.0 and own["rot_deg"] < 1.0, own
+    assert res.summary["rmse_vs_demos"]["pos_mm"] > 3 * own["pos_mm"]
 
 
 def test_trials_without_a_box_frame_are_refused_in_one_line():
