@@ -63,9 +63,8 @@ def fit_static(X: np.ndarray, Y: np.ndarray, name: str) -> tuple[np.ndarray, np.
     return f.T[0], cov, rms
 
 
-def rest_window(t: np.ndarray, Y: np.ndarray, name: str) -> tuple[int, int]:
-    """[k0, k1) frames where the body in Y (N, M, 3) rests at the start (see the module doc)."""
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+def rest_window(dt: float, Y: np.ndarray, name: str) -> tuple[int, int]:
+    """[k0, k1) frames where the body in Y (N, M, 3) rests at the start (see the module doc); dt the frame period."""
     n_ref = max(int(round(REST_REF_S / dt)), 1)
     with np.errstate(all="ignore"):
         ref = np.nanmedian(Y[:n_ref], axis=0)  # (M, 3)
@@ -103,7 +102,10 @@ def task_frames(rec: MarkerRecording, traj: PoseTrajectory, markers, units_check
     names, T_R, T_W, cov, window, rms = ["R"], [np.eye(4)], [T_W_R], [cov_R], [[t[0], t[-1]]], [rms_R]
     if bn:
         Yb = Y[:, [col[n] for n in bn]]
-        k0, k1 = rest_window(t, Yb, f"{where}: box markers {', '.join(bn)}")
+        # the frame period from the filter's clock (it repaired the timestamps, if it had to)
+        tt = np.asarray(traj.t, float)
+        dt = float(np.median(np.diff(tt))) if len(tt) > 1 else 1.0
+        k0, k1 = rest_window(dt, Yb, f"{where}: box markers {', '.join(bn)}")
         T_W_B0, cov_B0, rms_B0 = fit_static(Xb, Yb[k0:k1], f"{where}: box at rest")
         T_R_B0 = se3_inv(T_W_R) @ T_W_B0
         # the receptacle's own uncertainty, seen from {B0}: T_R_B0 = exp(-eta) ... = T_R_B0 exp(-Ad(T_B0_R) eta)
@@ -112,7 +114,7 @@ def task_frames(rec: MarkerRecording, traj: PoseTrajectory, markers, units_check
         T_R.insert(0, T_R_B0)
         T_W.insert(0, T_W_B0)
         cov.insert(0, cov_B0 + Ad @ cov_R @ Ad.T)
-        window.insert(0, [t[k0], t[max(k1 - 1, 0)]])
+        window.insert(0, [t[0] + k0 * dt, t[0] + max(k1 - 1, 0) * dt])
         rms.insert(0, rms_B0)
     return TaskFrames(trial=rec.trial, names=names, T=np.stack(T_R), T_W=np.stack(T_W), cov=np.stack(cov),
                       window=np.asarray(window, float), residual_rms=np.asarray(rms, float))
