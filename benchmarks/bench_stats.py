@@ -163,16 +163,16 @@ def _tpgmm_fitted():
 
 
 def bench_tpgmm_fit() -> list[dict]:
-    """TP-GMM, K = 16 over {B0} and {R} (16 features, block-diagonal EM, coarse=4) on 4 x 2500 samples
-    of trials whose box start moves (lfd.testing.frames), beside one GMR fit of the same trials
-    (K = 16, time-binned, coarse=4, select=false). Target: <= 3 s."""
+    """TP-GMM, K = 32 (the default) over {B0} and {R} (16 features, block-diagonal EM, coarse=4) on
+    4 x 2500 samples of trials whose box start moves (lfd.testing.frames), beside one GMR fit of the
+    same trials (K = 32, time-binned, coarse=4, select=false). Target: <= 3 s."""
     from lfd import registry
 
     reg, demos = _tpgmm_fitted()
     gmr = registry.build("regressor", {"name": "gmr", "select": False})
     t = _median_interleaved({"ours": lambda: reg.fit(demos, seed=0), "gmr": lambda: gmr.fit(demos, seed=0)}, 3)
     rep = reg.fit_report()
-    return [{"name": "tpgmm_fit_K16_2frames_4x2500", "ours": t["ours"], "peer": t["gmr"],
+    return [{"name": "tpgmm_fit_K32_2frames_4x2500", "ours": t["ours"], "peer": t["gmr"],
              "peer_name": "ours, gmr on the same trials (select=false)", "unit": "s", "higher_is_better": False,
              "notes": f"{rep['n_iter']} EM iterations after {rep['coarse_iter']} on every 4th sample; target <= 3 s; "
                       "medians of 3 interleaved"}]

@@ -299,7 +299,9 @@ def inv3(A: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------------------------
 # the registered regressor
 class TPGMMParams(CommonParams):
-    n_components: int = Field(16, ge=1, le=1024, description="K, the number of Gaussians (each a product over the frames)")
+    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians (each a product over the "
+                              "frames); 32 like gmr's (on the default demonstrations each trial reproduced for its own "
+                              "frames within 5.6 mm RMS, against 8.5 mm with 16)")
     frames: list[str] = Field(["B0", "R"], min_length=1, description="task frames the skill is seen from (names of the "
                               "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
                               "markers=box), R = the receptacle)")
