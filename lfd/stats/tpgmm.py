@@ -249,23 +249,24 @@ def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     so its precision is H^T S_j^-1 H with H = G^-1 = blockdiag(I, J_r(e_j), 1)."""
     # [p, d] (LIN) are linear and their precision block is the same at every step; only the rotation
     # (ROT) is re-linearised, so each step solves through the Schur complement of that fixed block
-    S = g.prec
-    S_ll, S_lr, S_rr = S[..., LIN, :][..., LIN], S[..., LIN, :][..., ROT], S[..., ROT, :][..., ROT]
+    S = g.prec[..., LIN + ROT, :]  # rows in the order [LIN, ROT]
+    S_ll = S[..., :4, LIN]
+    S_xr = S[..., ROT]  # (P, T, 7, 3): the [LIN, ROT] rows of the rotation columns
     m_l = np.concatenate([g.p, g.d[..., None]], -1)[..., None]  # (P, T, 4, 1)
-    L_ll_inv = np.linalg.inv(S_ll.sum(0))  # (T, 4, 4)
+    L_ll_inv = inv4_sym(S_ll.sum(0))  # (T, 4, 4)
     eta_l0 = (S_ll @ m_l).sum(0)  # (T, 4, 1)
-    rl_m = np.swapaxes(S_lr, -1, -2) @ m_l  # (P, T, 3, 1)
+    rl_m = np.swapaxes(S_xr[..., :4, :], -1, -2) @ m_l  # (P, T, 3, 1)
     x = g.R[0].copy()
     for _ in range(PRODUCT_ITERS):
         e = log_near_identity(np.swapaxes(x, -1, -2)[None] @ g.R)[..., None]  # (P, T, 3, 1): frame means seen from x
         Jr = _exp_and_jr(e[..., 0], jr=True)
         JrT = np.swapaxes(Jr, -1, -2)
-        lrJ = S_lr @ Jr  # (P, T, 4, 3)
-        rrJ = S_rr @ Jr
-        L_lr = lrJ.sum(0)  # (T, 4, 3)
-        L_rr = (JrT @ rrJ).sum(0)
-        eta_l = eta_l0 + (lrJ @ e).sum(0)
-        eta_r = (JrT @ (rl_m + rrJ @ e)).sum(0)
+        xrJ = S_xr @ Jr  # (P, T, 7, 3): [S_lr J; S_rr J]
+        xrJe = xrJ @ e
+        L_lr = xrJ[..., :4, :].sum(0)  # (T, 4, 3)
+        L_rr = (JrT @ xrJ[..., 4:, :]).sum(0)
+        eta_l = eta_l0 + xrJe[..., :4, :].sum(0)
+        eta_r = (JrT @ (rl_m + xrJe[..., 4:, :])).sum(0)
         W = L_ll_inv @ L_lr  # (T, 4, 3)
         C_rr = inv3(L_rr - np.swapaxes(L_lr, -1, -2) @ W)  # the rotation block of Lam^-1
         mu_r = C_rr @ (eta_r - np.swapaxes(W, -1, -2) @ eta_l)
@@ -281,6 +282,20 @@ def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     C[:, np.ix_(ROT, LIN)[0], np.ix_(ROT, LIN)[1]] = np.swapaxes(C_lr, -1, -2)
     C[:, np.ix_(ROT, ROT)[0], np.ix_(ROT, ROT)[1]] = C_rr
     return mu_l[:, :3, 0].copy(), x, mu_l[:, 3, 0].copy(), 0.5 * (C + np.swapaxes(C, -1, -2))
+
+
+def inv4_sym(M: np.ndarray) -> np.ndarray:
+    """Inverses of symmetric (..., 4, 4) [[A, b], [b^T, c]] through inv3(A) and the Schur complement."""
+    Ai = inv3(M[..., :3, :3])
+    b = M[..., :3, 3:]
+    Aib = Ai @ b  # (..., 3, 1)
+    s = M[..., 3:, 3:] - np.swapaxes(b, -1, -2) @ Aib  # (..., 1, 1)
+    out = np.empty(M.shape)
+    out[..., :3, :3] = Ai + (Aib @ np.swapaxes(Aib, -1, -2)) / s
+    out[..., :3, 3:] = -Aib / s
+    out[..., 3:, :3] = np.swapaxes(out[..., :3, 3:], -1, -2)
+    out[..., 3:, 3:] = 1.0 / s
+    return out
 
 
 def inv3(A: np.ndarray) -> np.ndarray:
