@@ -257,24 +257,31 @@ def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     eta_l0 = (S_ll @ m_l).sum(0)  # (T, 4, 1)
     rl_m = np.swapaxes(S_xr[..., :4, :], -1, -2) @ m_l  # (P, T, 3, 1)
     x = g.R[0].copy()
+    T = len(x)
+    W, C_rr = np.empty((T, 4, 3)), np.empty((T, 3, 3))
+    eta_l, mu_r = np.empty((T, 4, 1)), np.empty((T, 3, 1))
+    act = np.arange(T)  # the time steps still moving: most settle a step before the last few
     for _ in range(PRODUCT_ITERS):
-        e = log_near_identity(np.swapaxes(x, -1, -2)[None] @ g.R)[..., None]  # (P, T, 3, 1): frame means seen from x
+        k = slice(None) if len(act) == T else act
+        xk = x[k]
+        e = log_near_identity(np.swapaxes(xk, -1, -2)[None] @ g.R[:, k])[..., None]  # (P, n, 3, 1): frame means seen from x
         Jr = _exp_and_jr(e[..., 0], jr=True)
         JrT = np.swapaxes(Jr, -1, -2)
-        xrJ = S_xr @ Jr  # (P, T, 7, 3): [S_lr J; S_rr J]
+        xrJ = S_xr[:, k] @ Jr  # (P, n, 7, 3): [S_lr J; S_rr J]
         xrJe = xrJ @ e
-        L_lr = xrJ[..., :4, :].sum(0)  # (T, 4, 3)
+        L_lr = xrJ[..., :4, :].sum(0)  # (n, 4, 3)
         L_rr = (JrT @ xrJ[..., 4:, :]).sum(0)
-        eta_l = eta_l0 + xrJe[..., :4, :].sum(0)
-        eta_r = (JrT @ (rl_m + xrJe[..., 4:, :])).sum(0)
-        W = L_ll_inv @ L_lr  # (T, 4, 3)
-        C_rr = inv3(L_rr - np.swapaxes(L_lr, -1, -2) @ W)  # the rotation block of Lam^-1
-        mu_r = C_rr @ (eta_r - np.swapaxes(W, -1, -2) @ eta_l)
-        x = x @ _exp_and_jr(mu_r[..., 0], jr=False)
-        if np.max(np.abs(mu_r)) < PRODUCT_TOL:
+        eta_l[k] = eta_l0[k] + xrJe[..., :4, :].sum(0)
+        eta_r = (JrT @ (rl_m[:, k] + xrJe[..., 4:, :])).sum(0)
+        W[k] = L_ll_inv[k] @ L_lr
+        C_rr[k] = inv3(L_rr - np.swapaxes(L_lr, -1, -2) @ W[k])  # the rotation block of Lam^-1
+        m = C_rr[k] @ (eta_r - np.swapaxes(W[k], -1, -2) @ eta_l[k])
+        mu_r[k] = m
+        x[k] = xk @ _exp_and_jr(m[..., 0], jr=False)
+        act = act[np.abs(m[..., 0]).max(-1) >= PRODUCT_TOL]
+        if not act.size:
             break
     mu_l = L_ll_inv @ eta_l - W @ mu_r
-    T = len(x)
     C = np.empty((T, 7, 7))
     C_lr = -W @ C_rr
     C[:, np.ix_(LIN, LIN)[0], np.ix_(LIN, LIN)[1]] = L_ll_inv - C_lr @ np.swapaxes(W, -1, -2)
