@@ -179,3 +179,130 @@ def spd_solve_logdet(A: torch.Tensor, Bm: torch.Tensor, unrolled: bool = False, 
         x[i] = t / L[i][i].unsqueeze(-1)
     logdet = 2.0 * sum(torch.log(L[i][i]) for i in range(m))
     return torch.stack(x, 1), logdet
+
+
+# --------------------------------------------------------------- batch-last (compiled step)
+# The compiled step keeps the batch as the LAST (contiguous) axis: (3, B), (3, 3, B), (6, n, B).
+# Inductor then vectorises every fused loop across candidates; with the batch first it vectorises
+# across the 3..7 entries of a small axis with masked tails instead, and runs the batch as a scalar
+# outer loop. Cumulative sums are unrolled over the n joints (inductor's CPU cumsum does not fuse).
+
+def _cross0(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return _cross(a, b, 0)
+
+
+def fk_batch_last(kin: FusedKinematics, qT: torch.Tensor):
+    """qT (n, B) -> R_E (3, 3, B), p_E (3, B), z (3, n, B), o (3, n, B); the same products as
+    :meth:`FusedKinematics.fk`."""
+    B = qT.shape[1]
+    c, s = torch.cos(qT), torch.sin(qT)
+    R = p = None
+    zs, os_ = [], []
+    for i in range(kin.n):
+        Oi, Pi = kin.O_R[i], kin.O_p[i]
+        if R is None:  # base: identity
+            p = Pi[:, None].expand(3, B)
+            x, y, z = (Oi[:, k, None].expand(3, B) for k in range(3))
+        else:
+            p = p + (R * Pi[None, :, None]).sum(1)
+            M = (R.unsqueeze(2) * Oi[None, :, :, None]).sum(1)  # R @ O_i  (3, 3, B)
+            x, y, z = M[:, 0], M[:, 1], M[:, 2]
+        ci, si = c[i], s[i]
+        x, y = ci * x + si * y, ci * y - si * x  # R Rz(q_i)
+        R = torch.stack([x, y, z], 1)
+        zs.append(z)
+        os_.append(p)
+    p_E = p + (R * kin.E_p[None, :, None]).sum(1)
+    R_E = (R.unsqueeze(2) * kin.E_R[None, :, :, None]).sum(1)
+    return R_E, p_E, torch.stack(zs, 1), torch.stack(os_, 1)
+
+
+def jacobian_batch_last(z: torch.Tensor, o: torch.Tensor, p_E: torch.Tensor) -> torch.Tensor:
+    """J (6, n, B), rows [v; w]."""
+    return torch.cat([_cross0(z, p_E.unsqueeze(1) - o), z], 0)
+
+
+def hessian_contract_batch_last(J: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
+    """<K, dJ_j>_F (n, B): :meth:`FusedKinematics.hessian_contract` with the batch last."""
+    Jv, z, Kv, Kw = J[:3], J[3:], K[:3], K[3:]
+    n = J.shape[1]
+    X = _cross0(z, Kw) + _cross0(Jv, Kv)  # (3, n, B)
+    Y = _cross0(Kv, z)
+    after, upto = [None] * n, [None] * n
+    acc = torch.zeros_like(X[:, 0])
+    for j in reversed(range(n)):  # sum over i > j
+        after[j] = acc
+        acc = acc + X[:, j]
+    acc = None
+    for j in range(n):  # sum over i <= j
+        acc = Y[:, j] if acc is None else acc + Y[:, j]
+        upto[j] = acc
+    return (z * torch.stack(after, 1) + Jv * torch.stack(upto, 1)).sum(0)
+
+
+class LazyHessianBatchLast:
+    """Stands for H where a cost only contracts it with K; holds the batch-last J and K, and hands
+    the cost batch-first views (B, n)."""
+
+    def __init__(self, J: torch.Tensor, K: torch.Tensor):
+        self.J, self.K = J, K
+        self.K_first = K.permute(2, 0, 1)
+
+    def contract(self, K: torch.Tensor) -> torch.Tensor:
+        Kb = self.K if K is self.K_first else K.permute(1, 2, 0)
+        return hessian_contract_batch_last(self.J, Kb).transpose(0, 1)
+
+
+def spd_solve_logdet_batch_last(A: torch.Tensor, Bm: torch.Tensor, eps: float = 1e-12):
+    """X = A^-1 Bm and log det A for SPD A (m, m, B); Bm (m, k, B): the unrolled Cholesky of
+    :func:`spd_solve_logdet` with the batch last."""
+    m = A.shape[0]
+    L = [[None] * m for _ in range(m)]
+    for j in range(m):
+        s = A[j, j] + eps
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        d = torch.sqrt(torch.clamp(s, min=1e-300))
+        L[j][j] = d
+        inv = 1.0 / d
+        for i in range(j + 1, m):
+            t = A[i, j]
+            for k in range(j):
+                t = t - L[i][k] * L[j][k]
+            L[i][j] = t * inv
+    y = []
+    for i in range(m):
+        t = Bm[i]
+        for k in range(i):
+            t = t - L[i][k] * y[k]
+        y.append(t / L[i][i])
+    x = [None] * m
+    for i in reversed(range(m)):
+        t = y[i]
+        for k in range(i + 1, m):
+            t = t - L[k][i] * x[k]
+        x[i] = t / L[i][i]
+    logdet = 2.0 * sum(torch.log(L[i][i]) for i in range(m))
+    return torch.stack(x, 0), logdet
+
+
+def so3_log_batch_last(R: torch.Tensor) -> torch.Tensor:
+    """(3, 3, B) -> rotation vectors (3, B): lfd.geometry.torch_so3.so3_log with the batch last."""
+    cos = ((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5).clamp(-1.0, 1.0)
+    v = 0.5 * torch.stack([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]], 0)  # sin(th) axis
+    sin = torch.sqrt((v * v).sum(0) + 1e-300)
+    th = torch.atan2(sin, cos)
+    small = th < 1e-6
+    f = torch.where(small, 1.0 + th * th / 6.0, th / torch.where(small, 1.0, sin))
+    r_gen = f * v
+    # near pi: axis from the column k of S = (R + R^T)/2 - cos I with the largest diagonal
+    d0, d1, d2 = R[0, 0] - cos, R[1, 1] - cos, R[2, 2] - cos
+    k0 = (d0 >= d1) & (d0 >= d2)
+    k1 = ~k0 & (d1 >= d2)
+    S = 0.5 * (R + R.transpose(0, 1))
+    col = torch.where(k0, S[:, 0], torch.where(k1, S[:, 1], S[:, 2]))
+    e = torch.stack([k0, k1, ~k0 & ~k1], 0).to(R.dtype)
+    col = col - cos * e
+    a = col / torch.sqrt((col * col).sum(0) + 1e-300)
+    sgn = torch.where((a * v).sum(0) < 0, -1.0, 1.0)
+    return torch.where(th > 3.0, (sgn * th) * a, r_gen)

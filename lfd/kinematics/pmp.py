@@ -187,6 +187,8 @@ class StepFunction:
         self.cost_cap = 1.0 / (params.cost_speed * self.qd_max)
         self.compiled = False
         self.unrolled = False
+        self.batch_last = False
+        self._bl_cache: dict = {}
         self.lean = not fused_eager  # the solver loop feeds a lean step targets already in {S}
         self._fn = self._step if fused_eager else self._step_lean
         self._first = False
@@ -197,12 +199,16 @@ class StepFunction:
             else:
                 self.compiled = self.unrolled = self._first = True
                 self.lean = False
-                self._fn = torch.compile(self._step, dynamic=True, fullgraph=True)
+                # batch-last form (vectorised across candidates); a cost that needs the full
+                # Hessian tensor keeps the batch-first form
+                self.batch_last = not cost.needs_full_hessian
+                fn = self._step_batch_last if self.batch_last else self._step
+                self._fn = torch.compile(fn, dynamic=True, fullgraph=True)
 
     def _fallback(self, why: str) -> None:
         _say_once(f"lfd: solver.compile: {why}; running the solver step eagerly instead "
                   "(same results to float rounding, only slower)")
-        self.compiled = self.unrolled = self._first = False
+        self.compiled = self.unrolled = self._first = self.batch_last = False
         self.lean = True
         self._fn = self._step_lean
 
@@ -264,6 +270,62 @@ class StepFunction:
         er = torch.sqrt((r * r).sum(-1))
         return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat
 
+    def _step_batch_last(self, q, R_SR, t_SR, R_G, p_G, tw, dt, k_l, k_r, k_h, ff):
+        """:meth:`_step` with the candidates on the last axis inside (the compiled form); the same
+        arguments and results (batch first)."""
+        import torch
+
+        from lfd.kinematics import chain_kernel as ck
+
+        kin = self.kin
+        R_E, p_E, z, o = ck.fk_batch_last(kin, q.transpose(0, 1))
+        J = ck.jacobian_batch_last(z, o, p_E)  # (6, n, B)
+        A = (J.unsqueeze(1) * J.unsqueeze(0)).sum(2)  # J J^T (6, 6, B)
+        K, logdet = ck.spd_solve_logdet_batch_last(A, J)
+        H = ck.LazyHessianBatchLast(J, K) if self.cost.needs_hessian else None
+        Kf = H.K_first if H is not None else K.permute(2, 0, 1)
+        h, g = self.cost.value_grad(q, J.permute(2, 0, 1), H, Kf, logdet)
+        Rs = R_SR.permute(1, 2, 0)  # (3, 3, B)
+        pG = (Rs * p_G[None, :, None]).sum(1) + t_SR.transpose(0, 1)
+        RG = (Rs.unsqueeze(2) * R_G[None, :, :, None]).sum(1)  # R_SR @ R_G
+        e_p = pG - p_E
+        r = ck.so3_log_batch_last((R_E.unsqueeze(2) * RG.unsqueeze(1)).sum(0))  # log(R_E^T RG)
+        e_r = (R_E * r.unsqueeze(0)).sum(1)  # R_E r: the error in {S}
+        v = torch.cat([(Rs * tw[:3][None, :, None]).sum(1), (Rs * tw[3:][None, :, None]).sum(1)], 0)
+        if self.gn:
+            w = torch.cat([e_p, e_r], 0) * (self.p.gn_gain / torch.clamp(dt, min=1e-12)) + ff * v
+            qd_task = (K * w.unsqueeze(1)).sum(0)
+        else:
+            Pi = torch.cat([k_l * e_p, k_r * e_r], 0)
+            qd_task = self.A[:, None] * (J * Pi.unsqueeze(1)).sum(0) + ff * (K * v.unsqueeze(1)).sum(0)
+        qd_null = -k_h * (self.A[:, None] * g.transpose(0, 1))
+        if self.p.project_cost:
+            qd_null = qd_null - (K * (J * qd_null.unsqueeze(0)).sum(1, keepdim=True)).sum(0)
+        qn, qd, hit, sat = self._limit_batch_last(q.transpose(0, 1), qd_task, qd_null, dt)
+        ep = torch.sqrt((e_p * e_p).sum(0))
+        er = torch.sqrt((r * r).sum(0))
+        # q in and out stays batch-last in memory (see __call__): no transposing copies per step
+        return qn.transpose(0, 1), qd.transpose(0, 1), ep, er, torch.exp(0.5 * logdet), h, hit, sat
+
+    def _limit_batch_last(self, q, qd_task, qd_null, dt):
+        """:meth:`_limit` on (n, B) tensors."""
+        import torch
+
+        qd_max, cap = self.qd_max[:, None], self.cost_cap[:, None]
+        c_ratio = (qd_null.abs() * cap).amax(0)
+        qd_null = qd_null / torch.clamp(c_ratio, min=1.0)
+        room = torch.where(qd_null > 0, qd_max, -qd_max) - qd_task
+        a = torch.where(qd_null != 0, room / torch.where(qd_null != 0, qd_null, 1.0), 1e300)
+        alpha = torch.clamp(a.amin(0), 0.0, 1.0)
+        qd = qd_task + alpha * qd_null
+        ratio = (qd.abs() / qd_max).amax(0)
+        sat = ratio > 1.0 + 1e-9
+        qd = qd / torch.clamp(ratio, min=1.0)
+        qn = q + dt * qd
+        lo, hi = self.lo[:, None], self.hi[:, None]
+        hit = ((qn < lo) | (qn > hi)).any(0)
+        return torch.clamp(qn, lo, hi), qd, hit, sat
+
     def _step_lean(self, q, R_SR, t_SR, R_G, p_G, tw, dt, k_l, k_r, k_h, ff):
         """The same step as :meth:`_step` in few large ops (eager)."""
         import torch
@@ -306,7 +368,24 @@ class StepFunction:
         er = torch.linalg.vector_norm(r, dim=-1)
         return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat
 
+    def _batch_last_args(self, args):
+        """q, R_SR, t_SR with the same shapes but the candidates contiguous in memory (the layout
+        the batch-last step reads and returns); the per-base constants are converted once."""
+        q, R_SR, t_SR = args[:3]
+        if q.stride(0) != 1:
+            q = q.t().contiguous().t()
+        key = (R_SR.data_ptr(), t_SR.data_ptr(), tuple(R_SR.shape))
+        if key not in self._bl_cache:
+            if len(self._bl_cache) > 4:
+                self._bl_cache.clear()
+            self._bl_cache[key] = (R_SR.permute(1, 2, 0).contiguous().permute(2, 0, 1), t_SR.t().contiguous().t(),
+                                   R_SR, t_SR)  # (the originals keep their memory, so the key stays theirs)
+        R_bl, t_bl = self._bl_cache[key][:2]
+        return (q, R_bl, t_bl) + tuple(args[3:])
+
     def __call__(self, *args):
+        if self.batch_last:
+            args = self._batch_last_args(args)
         if self._first:
             try:
                 out = self._fn(*args)
