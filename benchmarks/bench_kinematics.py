@@ -3,7 +3,7 @@
 One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) + one PMP update
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
 substep. Ours: the float64 torch step, eager (the default: few large ops) and under torch.compile
-(inductor CPU), B = 100 and 1000, 1 thread.
+(inductor CPU, candidates on the last axis), B = 100 and 1000 (compiled also 4096), 1 thread.
 Peer: a straightforward per-sample Pinocchio + NumPy implementation of the same step (Pinocchio FK
 and frame Jacobian, the analytic Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
 the candidates in Python. ``pinocchio_step`` is also checked against ours in
@@ -189,9 +189,13 @@ def bench_robot_steps() -> list[dict]:
     grid = _grid_bases(ref)
     eager = StepFunction(robot, cost, params, False)
     compiled = StepFunction(robot, cost, params, True)
+    first = StepFunction(robot, cost, params, True)  # the compiled step before: candidates on the first axis
+    if first.compiled:
+        first.batch_last = False
+        first._fn = torch.compile(first._step, dynamic=True, fullgraph=True)
     old_eager = StepFunction(robot, cost, params, False, fused_eager=True)  # the eager path before the lean step
     out, warm = {}, 0.0
-    for B in (100, 1000):
+    for B in (100, 1000, 4096):
         bases = np.resize(grid, (B, 3))
         q, args, T_S_G, v_S = _step_args(robot, bases, ref, params)
         t0 = time.perf_counter()
@@ -199,9 +203,12 @@ def bench_robot_steps() -> list[dict]:
             for _ in range(3):
                 compiled(q, *args)
         warm = max(warm, time.perf_counter() - t0)
-        n = 300 if B == 100 else 40
-        out[B] = {"eager": _rate(eager, q, args, B, n), "compiled": _rate(compiled, q, args, B, n),
-                  "old_eager": _rate(old_eager, q, args, B, max(n // 3, 10))}
+        with torch.no_grad():
+            first(q, *args)
+        n = {100: 300, 1000: 40, 4096: 10}[B]
+        out[B] = {"compiled": _rate(compiled, q, args, B, n), "first": _rate(first, q, args, B, n)}
+        if B < 4096:
+            out[B].update(eager=_rate(eager, q, args, B, n), old_eager=_rate(old_eager, q, args, B, max(n // 3, 10)))
         if B == 100:
             peer = _peer_rate(robot, params, cost, T_S_G, v_S)
     how = "compiled" if compiled.compiled else "compile fell back to eager"
@@ -215,9 +222,13 @@ def bench_robot_steps() -> list[dict]:
             "notes": f"float64, 1 thread, medians of 5, same process; {how}: {o['compiled']:.0f}/s "
                      f"({o['compiled'] / peer:.1f}x the peer); the eager step before the lean kernels "
                      f"{o['old_eager']:.0f}/s; compile/cache load {warm:.1f} s"})
-    rows.append({"name": "PMP robot-steps/s, B=1000 (compiled torch vs per-sample Pinocchio+NumPy)",
-                 "ours": out[1000]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
-                 "unit": "robot-steps/s", "higher_is_better": True, "notes": f"{how}; medians of 5"})
+    for B in (1000, 4096):
+        rows.append({"name": f"PMP robot-steps/s, B={B} (compiled torch vs per-sample Pinocchio+NumPy)",
+                     "ours": out[B]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
+                     "unit": "robot-steps/s", "higher_is_better": True,
+                     "notes": f"{how}, candidates on the last axis (vectorised across them); the compiled step with "
+                              f"the candidates first (before) {out[B]['first']:.0f}/s; float64, 1 thread; target "
+                              f">= 1 M/s and >= 100x; medians of 5"})
     return rows
 
 
