@@ -147,32 +147,46 @@ def _step_args(robot, bases, ref, params):
     return q, args, T_S_G, v_S
 
 
-def _rate(fn, q, args, B, n, reps=5):
-    """Median robot-steps/s over ``reps`` runs of ``n`` steps (the CPU may be shared)."""
+def _rates(fn, q, args, B, n, reps=5):
+    """Median robot-steps per wall second and per CPU second of this thread over ``reps`` runs of
+    ``n`` steps (the CPU may be shared: the CPU-time rate is what a core of its own would give,
+    cache sharing aside)."""
     import torch
 
-    rates = []
+    wall, cpu = [], []
     with torch.no_grad():
         for _rep in range(reps):
             qq = q
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             for _ in range(n):
                 qq = fn(qq, *args)[0]
-            rates.append(B * n / (time.perf_counter() - t0))
-    return float(np.median(rates))
+            wall.append(B * n / (time.perf_counter() - t0))
+            cpu.append(B * n / max(time.thread_time() - c0, 1e-9))
+    return float(np.median(wall)), float(np.median(cpu))
 
 
-def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+def _rate(fn, q, args, B, n, reps=5):
+    """Median robot-steps/s over ``reps`` runs of ``n`` steps (the CPU may be shared)."""
+    return _rates(fn, q, args, B, n, reps)[0]
+
+
+def _peer_rates(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+    """The peer's (wall, CPU-time) robot-steps/s, as :func:`_rates`."""
     peer = PinocchioStep(robot, params, weight=cost.params.weight)
     qn = np.tile(robot.home, (B, 1))
-    rates = []
+    wall, cpu = [], []
     for _rep in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(n):
             for b in range(B):
                 qn[b], _ = peer.step(qn[b], T_S_G[b], v_S[b], 0.0025, 1.0)
-        rates.append(B * n / (time.perf_counter() - t0))
-    return float(np.median(rates))
+        wall.append(B * n / (time.perf_counter() - t0))
+        cpu.append(B * n / max(time.thread_time() - c0, 1e-9))
+    return float(np.median(wall)), float(np.median(cpu))
+
+
+def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+    return _peer_rates(robot, params, cost, T_S_G, v_S, reps, n, B)[0]
 
 
 def bench_robot_steps() -> list[dict]:
@@ -206,11 +220,12 @@ def bench_robot_steps() -> list[dict]:
         with torch.no_grad():
             first(q, *args)
         n = {100: 300, 1000: 40, 4096: 10}[B]
-        out[B] = {"compiled": _rate(compiled, q, args, B, n), "first": _rate(first, q, args, B, n)}
+        (c_wall, c_cpu), (f_wall, f_cpu) = _rates(compiled, q, args, B, n), _rates(first, q, args, B, n)
+        out[B] = {"compiled": c_wall, "compiled_cpu": c_cpu, "first": f_wall, "first_cpu": f_cpu}
         if B < 4096:
             out[B].update(eager=_rate(eager, q, args, B, n), old_eager=_rate(old_eager, q, args, B, max(n // 3, 10)))
         if B == 100:
-            peer = _peer_rate(robot, params, cost, T_S_G, v_S)
+            peer, peer_cpu = _peer_rates(robot, params, cost, T_S_G, v_S)
     how = "compiled" if compiled.compiled else "compile fell back to eager"
     rows = []
     for B in (100, 1000):
@@ -227,8 +242,11 @@ def bench_robot_steps() -> list[dict]:
                      "ours": out[B]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
                      "unit": "robot-steps/s", "higher_is_better": True,
                      "notes": f"{how}, candidates on the last axis (vectorised across them); the compiled step with "
-                              f"the candidates first (before) {out[B]['first']:.0f}/s; float64, 1 thread; target "
-                              f">= 1 M/s and >= 100x; medians of 5"})
+                              f"the candidates first (before) {out[B]['first']:.0f}/s; per CPU second of the "
+                              f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, before "
+                              f"{out[B]['first_cpu']:.0f}, peer {peer_cpu:.0f} "
+                              f"({out[B]['compiled_cpu'] / peer_cpu:.1f}x); float64, 1 thread; target >= 1 M/s "
+                              f"and >= 100x; medians of 5"})
     return rows
 
 
