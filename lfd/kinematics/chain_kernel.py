@@ -48,6 +48,9 @@ class FusedKinematics:
         Ss[0, 1], Ss[1, 0] = -1.0, 1.0
         self.Oc, self.Os, self.O1 = (torch.as_tensor(O @ M, dtype=torch.float64) for M in (Sc, Ss, S1))
         self.E4 = E.contiguous()
+        # the fixed transforms' nonzero entries, per column (the batch-last FK skips the rest)
+        self.sparse = ([_sparse(O[i, :3, :3]) for i in range(self.n)], [_sparse(O[i, :3, 3:])[0] for i in range(self.n)],
+                       _sparse(E[:3, :3].numpy()), _sparse(E[:3, 3:].numpy())[0])
 
     # ---------------------------------------------------------------------------- kernels
     def fk(self, q: torch.Tensor):
@@ -191,29 +194,56 @@ def _cross0(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return _cross(a, b, 0)
 
 
+def _lin(terms, cols):
+    """sum_k a_k cols[k] over the (k, a_k) in ``terms``, without multiplying by 1 or adding 0."""
+    out = None
+    for k, a in terms:
+        t = cols[k] if a == 1.0 else -cols[k] if a == -1.0 else a * cols[k]
+        out = t if out is None else out + t
+    return out
+
+
+def _sparse(M: np.ndarray, tol: float = 1e-15) -> list[list[tuple[int, float]]]:
+    """Per column c of M (3, m): its nonzero (row, value) pairs. Entries within ``tol`` of 0 or of
+    +-1 (the URDF's cos(pi/2) ~ 6e-17 and 1 - 1e-16) count as 0 or +-1: the chain's fixed rotations are
+    signed permutations here, so R @ O_i is a few sign flips instead of 27 products."""
+    out = []
+    for c in range(M.shape[1]):
+        col = []
+        for k in range(M.shape[0]):
+            v = float(M[k, c])
+            if abs(v) <= tol:
+                continue
+            col.append((k, 1.0 if abs(v - 1) <= tol else -1.0 if abs(v + 1) <= tol else v))
+        out.append(col)
+    return out
+
+
 def fk_batch_last(kin: FusedKinematics, qT: torch.Tensor):
-    """qT (n, B) -> R_E (3, 3, B), p_E (3, B), z (3, n, B), o (3, n, B); the same products as
-    :meth:`FusedKinematics.fk`."""
+    """qT (n, B) -> R_E (3, 3, B), p_E (3, B), z (3, n, B), o (3, n, B): the products of
+    :meth:`FusedKinematics.fk` on columns (3, B) of R, with the fixed transforms' zeros and ones
+    left out (equal to the dense products to ~1e-16)."""
+    O_R, O_p, E_R, E_p = kin.sparse
     B = qT.shape[1]
     c, s = torch.cos(qT), torch.sin(qT)
-    R = p = None
+    cols = p = None
     zs, os_ = [], []
     for i in range(kin.n):
-        Oi, Pi = kin.O_R[i], kin.O_p[i]
-        if R is None:  # base: identity
-            p = Pi[:, None].expand(3, B)
-            x, y, z = (Oi[:, k, None].expand(3, B) for k in range(3))
+        if cols is None:  # base: identity
+            p = kin.O_p[0][:, None].expand(3, B)
+            x, y, z = (kin.O_R[0][:, k, None].expand(3, B) for k in range(3))
         else:
-            p = p + (R * Pi[None, :, None]).sum(1)
-            M = (R.unsqueeze(2) * Oi[None, :, :, None]).sum(1)  # R @ O_i  (3, 3, B)
-            x, y, z = M[:, 0], M[:, 1], M[:, 2]
+            dp = _lin(O_p[i], cols)
+            p = p if dp is None else p + dp
+            x, y, z = (_lin(O_R[i][k], cols) for k in range(3))  # columns of R @ O_i
         ci, si = c[i], s[i]
         x, y = ci * x + si * y, ci * y - si * x  # R Rz(q_i)
-        R = torch.stack([x, y, z], 1)
+        cols = (x, y, z)
         zs.append(z)
         os_.append(p)
-    p_E = p + (R * kin.E_p[None, :, None]).sum(1)
-    R_E = (R.unsqueeze(2) * kin.E_R[None, :, :, None]).sum(1)
+    dp = _lin(E_p, cols)
+    p_E = p if dp is None else p + dp
+    R_E = torch.stack([_lin(E_R[k], cols) for k in range(3)], 1)
     return R_E, p_E, torch.stack(zs, 1), torch.stack(os_, 1)
 
 
@@ -253,20 +283,21 @@ class LazyHessianBatchLast:
         return hessian_contract_batch_last(self.J, Kb).transpose(0, 1)
 
 
-def spd_solve_logdet_batch_last(A: torch.Tensor, Bm: torch.Tensor, eps: float = 1e-12):
-    """X = A^-1 Bm and log det A for SPD A (m, m, B); Bm (m, k, B): the unrolled Cholesky of
+def spd_solve_logdet_batch_last(A, Bm: torch.Tensor, eps: float = 1e-12):
+    """X = A^-1 Bm and log det A for SPD A (m, m, B), or its lower triangle as nested lists of (B,)
+    (``A[i][j]``, j <= i: all it reads); Bm (m, k, B): the unrolled Cholesky of
     :func:`spd_solve_logdet` with the batch last."""
-    m = A.shape[0]
+    m = len(A)
     L = [[None] * m for _ in range(m)]
     for j in range(m):
-        s = A[j, j] + eps
+        s = A[j][j] + eps
         for k in range(j):
             s = s - L[j][k] * L[j][k]
         d = torch.sqrt(torch.clamp(s, min=1e-300))
         L[j][j] = d
         inv = 1.0 / d
         for i in range(j + 1, m):
-            t = A[i, j]
+            t = A[i][j]
             for k in range(j):
                 t = t - L[i][k] * L[j][k]
             L[i][j] = t * inv

@@ -280,7 +280,7 @@ class StepFunction:
         kin = self.kin
         R_E, p_E, z, o = ck.fk_batch_last(kin, q.transpose(0, 1))
         J = ck.jacobian_batch_last(z, o, p_E)  # (6, n, B)
-        A = (J.unsqueeze(1) * J.unsqueeze(0)).sum(2)  # J J^T (6, 6, B)
+        A = [[(J[i] * J[j]).sum(0) for j in range(i + 1)] for i in range(6)]  # lower triangle of J J^T
         K, logdet = ck.spd_solve_logdet_batch_last(A, J)
         H = ck.LazyHessianBatchLast(J, K) if self.cost.needs_hessian else None
         Kf = H.K_first if H is not None else K.permute(2, 0, 1)
