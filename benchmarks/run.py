@@ -129,8 +129,8 @@ def main(argv: list[str] | None = None) -> int:
     for t in targets:
         print(f"[bench] {t} ...", flush=True)
         env = {**os.environ, "LFD_BENCH_QUICK": "1" if a.quick else ""}
-        p = subprocess.run([sys.executable, "-m", "benchmarks.run", "--one", t], cwd=ROOT, capture_output=True, text=True,
-                           env=env)
+        p = subprocess.run([sys.executable, "-m", "benchmarks.run", "--one", t], cwd=ROOT, capture_output=True,
+                           text=True, env=env)
         line = next((ln for ln in p.stdout.splitlines() if ln.startswith("@@RESULT@@")), None)
         if p.returncode or line is None:
             err = (p.stderr.strip().splitlines() or ["no output"])[-1]

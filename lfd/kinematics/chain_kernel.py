@@ -49,7 +49,8 @@ class FusedKinematics:
         self.Oc, self.Os, self.O1 = (torch.as_tensor(O @ M, dtype=torch.float64) for M in (Sc, Ss, S1))
         self.E4 = E.contiguous()
         # the fixed transforms' nonzero entries, per column (the batch-last FK skips the rest)
-        self.sparse = ([_sparse(O[i, :3, :3]) for i in range(self.n)], [_sparse(O[i, :3, 3:])[0] for i in range(self.n)],
+        self.sparse = ([_sparse(O[i, :3, :3]) for i in range(self.n)],
+                       [_sparse(O[i, :3, 3:])[0] for i in range(self.n)],
                        _sparse(E[:3, :3].numpy()), _sparse(E[:3, 3:].numpy())[0])
 
     # ---------------------------------------------------------------------------- kernels

@@ -57,8 +57,8 @@ def test_step_batch_last_equals_batch_first_step(robot, law, cost_name):
     t_SR = torch.as_tensor(rng.normal(scale=0.3, size=(B, 3)))
     args = (R_SR, t_SR, torch.as_tensor(so3_exp(np.array([3.0, 0.1, 0.0]))), torch.tensor([0.4, 0.1, 0.3], dtype=f64),
             torch.tensor([0.05, 0, 0, 0, 0, 0.2], dtype=f64), torch.tensor(0.01, dtype=f64),
-            torch.tensor(400.0, dtype=f64), torch.tensor(100.0, dtype=f64), torch.tensor([1.0, 0, 2, 1, 1, 3], dtype=f64),
-            torch.tensor(1.0, dtype=f64))
+            torch.tensor(400.0, dtype=f64), torch.tensor(100.0, dtype=f64),
+            torch.tensor([1.0, 0, 2, 1, 1, 3], dtype=f64), torch.tensor(1.0, dtype=f64))
     with torch.no_grad():
         a = step._step(q, *args)
         b = step._step_batch_last(q, *args)
