@@ -3,7 +3,7 @@
 One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) + one PMP update
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
 substep. Ours: the float64 torch step, eager (the default: few large ops) and under torch.compile
-(inductor CPU), B = 100 and 1000, 1 thread.
+(inductor CPU, candidates on the last axis), B = 100 and 1000 (compiled also 4096), 1 thread.
 Peer: a straightforward per-sample Pinocchio + NumPy implementation of the same step (Pinocchio FK
 and frame Jacobian, the analytic Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
 the candidates in Python. ``pinocchio_step`` is also checked against ours in
@@ -147,32 +147,46 @@ def _step_args(robot, bases, ref, params):
     return q, args, T_S_G, v_S
 
 
-def _rate(fn, q, args, B, n, reps=5):
-    """Median robot-steps/s over ``reps`` runs of ``n`` steps (the CPU may be shared)."""
+def _rates(fn, q, args, B, n, reps=5):
+    """Median robot-steps per wall second and per CPU second of this thread over ``reps`` runs of
+    ``n`` steps (the CPU may be shared: the CPU-time rate is what a core of its own would give,
+    cache sharing aside)."""
     import torch
 
-    rates = []
+    wall, cpu = [], []
     with torch.no_grad():
         for _rep in range(reps):
             qq = q
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             for _ in range(n):
                 qq = fn(qq, *args)[0]
-            rates.append(B * n / (time.perf_counter() - t0))
-    return float(np.median(rates))
+            wall.append(B * n / (time.perf_counter() - t0))
+            cpu.append(B * n / max(time.thread_time() - c0, 1e-9))
+    return float(np.median(wall)), float(np.median(cpu))
 
 
-def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+def _rate(fn, q, args, B, n, reps=5):
+    """Median robot-steps/s over ``reps`` runs of ``n`` steps (the CPU may be shared)."""
+    return _rates(fn, q, args, B, n, reps)[0]
+
+
+def _peer_rates(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+    """The peer's (wall, CPU-time) robot-steps/s, as :func:`_rates`."""
     peer = PinocchioStep(robot, params, weight=cost.params.weight)
     qn = np.tile(robot.home, (B, 1))
-    rates = []
+    wall, cpu = [], []
     for _rep in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(n):
             for b in range(B):
                 qn[b], _ = peer.step(qn[b], T_S_G[b], v_S[b], 0.0025, 1.0)
-        rates.append(B * n / (time.perf_counter() - t0))
-    return float(np.median(rates))
+        wall.append(B * n / (time.perf_counter() - t0))
+        cpu.append(B * n / max(time.thread_time() - c0, 1e-9))
+    return float(np.median(wall)), float(np.median(cpu))
+
+
+def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
+    return _peer_rates(robot, params, cost, T_S_G, v_S, reps, n, B)[0]
 
 
 def bench_robot_steps() -> list[dict]:
@@ -189,9 +203,13 @@ def bench_robot_steps() -> list[dict]:
     grid = _grid_bases(ref)
     eager = StepFunction(robot, cost, params, False)
     compiled = StepFunction(robot, cost, params, True)
+    first = StepFunction(robot, cost, params, True)  # the compiled step before: candidates on the first axis
+    if first.compiled:
+        first.batch_last = False
+        first._fn = torch.compile(first._step, dynamic=True, fullgraph=True)
     old_eager = StepFunction(robot, cost, params, False, fused_eager=True)  # the eager path before the lean step
     out, warm = {}, 0.0
-    for B in (100, 1000):
+    for B in (100, 1000, 4096):
         bases = np.resize(grid, (B, 3))
         q, args, T_S_G, v_S = _step_args(robot, bases, ref, params)
         t0 = time.perf_counter()
@@ -199,11 +217,15 @@ def bench_robot_steps() -> list[dict]:
             for _ in range(3):
                 compiled(q, *args)
         warm = max(warm, time.perf_counter() - t0)
-        n = 300 if B == 100 else 40
-        out[B] = {"eager": _rate(eager, q, args, B, n), "compiled": _rate(compiled, q, args, B, n),
-                  "old_eager": _rate(old_eager, q, args, B, max(n // 3, 10))}
+        with torch.no_grad():
+            first(q, *args)
+        n = {100: 300, 1000: 40, 4096: 10}[B]
+        (c_wall, c_cpu), (f_wall, f_cpu) = _rates(compiled, q, args, B, n), _rates(first, q, args, B, n)
+        out[B] = {"compiled": c_wall, "compiled_cpu": c_cpu, "first": f_wall, "first_cpu": f_cpu}
+        if B < 4096:
+            out[B].update(eager=_rate(eager, q, args, B, n), old_eager=_rate(old_eager, q, args, B, max(n // 3, 10)))
         if B == 100:
-            peer = _peer_rate(robot, params, cost, T_S_G, v_S)
+            peer, peer_cpu = _peer_rates(robot, params, cost, T_S_G, v_S)
     how = "compiled" if compiled.compiled else "compile fell back to eager"
     rows = []
     for B in (100, 1000):
@@ -215,9 +237,16 @@ def bench_robot_steps() -> list[dict]:
             "notes": f"float64, 1 thread, medians of 5, same process; {how}: {o['compiled']:.0f}/s "
                      f"({o['compiled'] / peer:.1f}x the peer); the eager step before the lean kernels "
                      f"{o['old_eager']:.0f}/s; compile/cache load {warm:.1f} s"})
-    rows.append({"name": "PMP robot-steps/s, B=1000 (compiled torch vs per-sample Pinocchio+NumPy)",
-                 "ours": out[1000]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
-                 "unit": "robot-steps/s", "higher_is_better": True, "notes": f"{how}; medians of 5"})
+    for B in (1000, 4096):
+        rows.append({"name": f"PMP robot-steps/s, B={B} (compiled torch vs per-sample Pinocchio+NumPy)",
+                     "ours": out[B]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
+                     "unit": "robot-steps/s", "higher_is_better": True,
+                     "notes": f"{how}, candidates on the last axis (vectorised across them); the compiled step with "
+                              f"the candidates first (before) {out[B]['first']:.0f}/s; per CPU second of the "
+                              f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, before "
+                              f"{out[B]['first_cpu']:.0f}, peer {peer_cpu:.0f} "
+                              f"({out[B]['compiled_cpu'] / peer_cpu:.1f}x); float64, 1 thread; target >= 1 M/s "
+                              f"and >= 100x; medians of 5"})
     return rows
 
 
