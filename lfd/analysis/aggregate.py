@@ -15,7 +15,8 @@ its n and each configuration how many of its jobs failed.
 
 Writes into DIR (or ``--out``): ``aggregate.csv`` and ``aggregate.md`` (one row per job),
 ``aggregate_pooled.csv`` (one row per configuration and metric) and ``aggregate_pooled.md``
-(one row per configuration), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
+(one row per configuration), ``aggregate_outcomes.json`` and ``.md`` (the replay's outcome statistics
+over the pooled trials of each configuration, ``lfd.analysis.pooled_outcomes``), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
 labelled from ``lfd.analysis.units``).
 """
 from __future__ import annotations
@@ -33,6 +34,7 @@ from scipy import stats
 
 from lfd.analysis import units
 from lfd.analysis.haptics import wilson_interval
+from lfd.analysis.pooled_outcomes import write_pooled_outcomes
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
 from lfd.plotting import CYCLE, pyplot, save_figure
@@ -114,6 +116,10 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list
                                    if isinstance(v, dict)), 2)
         for m in [*metrics, *extra]:
             row[m] = _get(s, m)
+        # the per-trial table of the analysis stage, for the pooled outcome statistics (not a column)
+        for key, path in (("_per_trial", "analysis.per_trial"), ("_scales", "analysis.scales"),
+                          ("_windows", "analysis.windows")):
+            row[key] = _get(s, path)
         rows.append(row)
     # overrides that take one value in every job are the sweep's setting, not a column
     swept = [k for k in swept if len({str(r.get(k)) for r in rows}) > 1]
@@ -224,6 +230,7 @@ def write(root: Path, out: Path, cols: list[str], rows: list[dict], swept: list[
         w.writerows([[_cell(r.get(c)) for c in pcols] for r in pooled])
     (out / "aggregate_pooled.md").write_text(pooled_md(keys, rows, pooled))
     written += [out / "aggregate_pooled.csv", out / "aggregate_pooled.md"]
+    written += write_pooled_outcomes(out, keys, rows)
 
     wanted = [metric] if isinstance(metric, str) else list(metric or [])
     numeric = {r["metric"] for r in pooled}

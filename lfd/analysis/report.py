@@ -17,6 +17,7 @@ import yaml
 from pydantic import Field
 
 from lfd.analysis.notes import notes_md
+from lfd.analysis.outcomes_md import section_md
 from lfd.config import register_section
 from lfd.registry import Params
 
@@ -140,7 +141,8 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
     out = []
     if "md" in formats:
         md = ["# lfd run report", "", f"Run directory: `{run_dir}`  ", f"Config hash: `{summary.get('config_hash')}`", "",
-              "## Results", "", "```", table, "```", ""] + notes_md(summary) + ["## Figures", ""]
+              "## Results", "", "```", table, "```", ""] + notes_md(summary) + section_md(summary.get("analysis") or {}) + [
+                  "## Figures", ""]
         md += [f"### Figure {n}. {figure_text(f)[0]}\n\n![{figure_text(f)[0]}]({f})\n\n{figure_text(f)[1]}\n"
                for n, f in enumerate(figures, 1)] or ["(no figures)"]
         md += ["", "## Config", "", "```yaml", cfg_yaml.rstrip(), "```", "",
@@ -153,6 +155,9 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
         figs = "\n".join(_html_figure(run_dir, f, n) for n, f in enumerate(figures, 1)) or "<p>(no figures)</p>"
         notes = "".join(f"<h2>{html.escape(line[3:])}</h2>" if line.startswith("## ") else f"<p>{html.escape(line)}</p>"
                         for line in notes_md(summary) if line)
+        outcomes = section_md(summary.get("analysis") or {})
+        if outcomes:  # its tables as markdown text: the same words as report.md
+            notes += f"<h2>{html.escape(outcomes[0][3:])}</h2><pre>{html.escape(chr(10).join(outcomes[2:]))}</pre>"
         page = f"""<!doctype html><html><head><meta charset="utf-8"><title>lfd run report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 12px}}
 pre{{background:#f4f4f4;padding:8px;overflow:auto}} figure{{margin:24px 0}} img{{max-width:100%;height:auto}}

@@ -15,7 +15,11 @@ from lfd.registry import Params
 class Displacement(Params):
     """Per-trial displacement of the box's initial pose on the table (in {R})."""
 
-    distribution: Literal["normal", "uniform"] = Field("normal", description="normal: sigma = the values below; uniform: +- the values below")
+    distribution: Literal["normal", "uniform", "sweep"] = Field(
+        "normal", description="normal: sigma = the values below; uniform: +- the values below; sweep: deterministic, "
+        "trial i displaces one axis block (x, y, yaw, then all three together) at one of `levels` evenly spaced "
+        "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it)")
+    levels: int = Field(5, ge=2, le=101, description="sweep: values per axis block")
     pos_mm: float = Field(3.0, ge=0, description="x and y displacement scale, mm")
     yaw_deg: float = Field(5.0, ge=0, description="yaw displacement scale, deg")
     scale: float = Field(1.0, ge=0, description="multiplies pos_mm and yaw_deg (0 = no displacement; one sweep knob)")

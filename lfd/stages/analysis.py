@@ -1,18 +1,120 @@
-"""The analysis stage: the final table and the report of everything that ran before it."""
+"""The analysis stage: the final table, the replay's outcome statistics and the report of
+everything that ran before it.
+
+When a replay ran, the summary section ``analysis`` carries (see docs/analysis.md): ``per_trial``
+(the table every statistic is made of, ``lfd.analysis.outcomes``), ``outcomes`` (success vs
+displacement, the attribution, the final box position, the tau_z and landing signatures with
+bootstrap CIs), ``phase_aligned`` (demonstration vs replay wrench per task phase, on the clock and
+after DTW), ``seating_bias`` (the reference at the seating moment against the true receptacle),
+``demo_signatures`` and ``notes`` (what could not be computed, and why).
+"""
 from __future__ import annotations
 
+import numpy as np
+
+from lfd.analysis.alignment import phase_aligned_comparison
+from lfd.analysis.outcomes import outcome_statistics, to_table
+from lfd.analysis.phases import demo_phases, span
 from lfd.analysis.report import format_table, write_report
+from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
+from lfd.analysis.signatures import demo_signatures, signature_columns
+from lfd.geometry import quat_to_matrix
+from lfd.kinematics.robot import Gen3Model
+from lfd.sim.displacement import sweep_axes
 from lfd.stage import StageResult, StageSpec
+from lfd.world.robot_error import robot_truth
+
+
+def _artefact(ctx, stage: str, name: str):
+    info = ctx.summary.get("stages", {}).get(stage)
+    if not info:
+        return None
+    try:
+        return ctx.store.load(stage, info.get("config_hash")).get(name)
+    except FileNotFoundError:
+        return None
+
+
+def _pose(x: np.ndarray) -> np.ndarray:
+    """(N, 7) [x y z qw qx qy qz] -> (N, 4, 4)."""
+    T = np.tile(np.eye(4), (len(x), 1, 1))
+    T[:, :3, :3] = quat_to_matrix(x[:, 3:], "wxyz")
+    T[:, :3, 3] = x[:, :3]
+    return T
+
+
+def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
+    """The box's offset in the robot's hand at the carry moment of each trial (NaN: never lifted)."""
+    cal = _artefact(ctx, "calibration", "calibration")
+    pl = _artefact(ctx, "placement", "placement")
+    cfg = ctx.cfg
+    if cal is None or pl is None or not hasattr(cfg, "robot"):
+        return None
+    T_R_S = cal.T_R_S_true if cal.T_R_S_true is not None else robot_truth(cfg.robot_error, pl.T_R_S)[1]
+    k = carry_index(rep.box_pose[..., 2])
+    rows = np.arange(len(k))
+    kk = np.maximum(k, 0)
+    T_R_E = np.asarray(T_R_S, float)[None] @ Gen3Model(cfg.robot).fk(rep.q[rows, kk]).detach().numpy()
+    off = in_hand_offsets(T_R_E, _pose(rep.box_pose[rows, kk]), T_G_B_demo)
+    return {key: np.where(k >= 0, v, np.nan) for key, v in off.items()}
+
+
+def replay_outcomes(ctx) -> dict | None:
+    """The replay's outcome statistics (the module doc), or None when no replay ran."""
+    rep = _artefact(ctx, "replay", "replay")
+    if rep is None:
+        return None
+    cfg = ctx.cfg
+    notes = []
+    recs = _artefact(ctx, "demos", "recordings") or []
+    ref = _artefact(ctx, "regressor", "reference")
+    align = getattr(getattr(cfg, "regressor", None), "align", "none")
+    phases = demo_phases(recs, align)
+    if phases is None:
+        notes.append("the demonstrations carry no phase boundaries (recorded data): no phase windows")
+    elif "twist" not in phases:
+        notes.append("the demonstrations have no twist phase: the tau_z statistics are whole-trial only")
+    if align == "dtw" and phases is not None:
+        notes.append("regressor.align=dtw: the phase windows are the demonstrations' mean boundaries, not warped")
+    bias = seating_bias(recs, ref)
+    if bias is None:
+        notes.append("no ground truth in the demonstrations: no seating bias")
+    n = len(rep.success)
+    disp = np.asarray(rep.displacement, float)
+    dcfg = cfg.replay.displacement
+    cols = {"success": np.asarray(rep.success, bool).tolist(), "dx_mm": disp[:, 0] * 1e3, "dy_mm": disp[:, 1] * 1e3,
+            "dyaw_deg": np.rad2deg(disp[:, 2]),
+            "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
+            "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
+    hand = in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    if hand is None:
+        notes.append("no calibration/placement artefacts: no in-hand offsets")
+    else:
+        cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
+    cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
+    table = to_table(cols)
+    scales = {"dx_mm": dcfg.pos_mm * dcfg.scale, "dy_mm": dcfg.pos_mm * dcfg.scale, "dyaw_deg": dcfg.yaw_deg * dcfg.scale}
+    windows = {"twist": span(phases, "twist"),
+               "landing": span(phases, "insert", "settle" if phases and "settle" in phases else "insert")}
+    wm = None if ref is None else ref.wrench_mean
+    return {"per_trial": table, "scales": scales, "windows": windows,
+            "outcomes": outcome_statistics(table, scales, windows),
+            "phase_aligned": phase_aligned_comparison(None if ref is None else ref.t, wm, rep.t, rep.wrench, phases),
+            "seating_bias": bias,
+            "demo_signatures": None if ref is None else demo_signatures(ref.t, wm, phases),
+            "demo_phases": phases, "notes": notes}
 
 
 def run_analysis(ctx, inputs) -> StageResult:
     figures = [f for f in ctx.figures if (ctx.run_dir / f).exists()]  # published by the runner
+    section = replay_outcomes(ctx) or {}
     written = []
     if ctx.cfg.analysis.report:
         cfg = ctx.cfg.model_dump(mode="json")
-        written = write_report(ctx.run_dir, ctx.summary, cfg, figures, ctx.cfg.analysis.formats)
-    return StageResult({}, {"table": format_table(ctx.summary).splitlines(), "report": [p.name for p in written],
-                            "figures": figures})
+        written = write_report(ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures,
+                               ctx.cfg.analysis.formats)
+    return StageResult({}, {**section, "table": format_table(ctx.summary).splitlines(),
+                            "report": [p.name for p in written], "figures": figures})
 
 
 # analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
