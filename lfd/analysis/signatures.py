@@ -2,7 +2,8 @@
 bootstrap 95% CI (``lfd.analysis.bootstrap``). Wrench on {R}, in {R} (N, N*m); windows from the
 task's phases on the reference clock (``lfd.analysis.phases``).
 
-* ``tau_z``: does a seated box twist {R} harder? Per trial, in the demonstrations' twist window:
+* ``tau_z``: does a seated box twist {R} harder? Per trial, in the demonstrations' twist window (a
+  task without a twist: the same moments, from the settle to the end of the opening):
   the mean |M_z| (``twist_mean_abs_Mz``) and the peak |M_z| (``twist_peak_abs_Mz``); and without the
   twist: the peak |M_z| over the whole trial (``trial_peak_abs_Mz``, the whole-trial claim) and
   over the trial outside the twist window (``outside_twist_peak_abs_Mz``). Each: the mean of
@@ -43,12 +44,18 @@ def group_statistic(values, success, seed: int = 0) -> dict:
             "difference": bootstrap_diff_ci(v[s], v[~s], seed=seed), "auc_seated": bootstrap_auc(v, s, seed=seed)}
 
 
+def twist_window(phases) -> tuple[float, float] | None:
+    """The twist phase, or for a task without a twist the same moments (settle to the end of opening:
+    the box seated in the hand), so the statistic is defined with and without the twist."""
+    return span(phases, "twist") or span(phases, "settle", "open")
+
+
 def signature_columns(t, W, box_pose, phases) -> dict[str, np.ndarray | None]:
     """The per-trial values every statistic here is made of (N,) each; None where a window is missing."""
     t = np.asarray(t, float)
     W = np.asarray(W, float)
     Mz = np.abs(W[..., 5])
-    tw = span(phases, "twist")
+    tw = twist_window(phases)
     m = window_mask(t, tw)
     cols: dict[str, np.ndarray | None] = {
         "twist_mean_abs_Mz": _masked(Mz, m, np.nanmean) if tw else None,
@@ -77,7 +84,7 @@ def tau_z_statistics(cols: dict, success, twist_window=None) -> dict:
         v = cols.get(k)
         out[k] = None if v is None else group_statistic(v, success)
     if cols.get("twist_mean_abs_Mz") is None:
-        out["note"] = "no twist phase in the demonstrations: only the whole-trial statistics"
+        out["note"] = "no twist or seated-hold phases in the demonstrations: only the whole-trial statistics"
     return out
 
 
@@ -113,7 +120,7 @@ def demo_signatures(t, W_mean, phases) -> dict | None:
     t = np.asarray(t, float)
     W = np.asarray(W_mean, float)[None]
     out = {}
-    tw = span(phases, "twist")
+    tw = twist_window(phases)
     if tw is not None:
         m = window_mask(t, tw)
         out["twist_mean_abs_Mz"] = float(np.nanmean(np.abs(W[0, m, 5])))

@@ -17,7 +17,7 @@ from lfd.analysis.outcomes import outcome_statistics, to_table
 from lfd.analysis.phases import demo_phases, span
 from lfd.analysis.report import format_table, write_report
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
-from lfd.analysis.signatures import demo_signatures, signature_columns
+from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.displacement import sweep_axes
@@ -73,7 +73,7 @@ def replay_outcomes(ctx) -> dict | None:
     if phases is None:
         notes.append("the demonstrations carry no phase boundaries (recorded data): no phase windows")
     elif "twist" not in phases:
-        notes.append("the demonstrations have no twist phase: the tau_z statistics are whole-trial only")
+        notes.append("the demonstrations have no twist phase: the tau_z window is the seated hold (settle to open)")
     if align == "dtw" and phases is not None:
         notes.append("regressor.align=dtw: the phase windows are the demonstrations' mean boundaries, not warped")
     bias = seating_bias(recs, ref)
@@ -94,7 +94,7 @@ def replay_outcomes(ctx) -> dict | None:
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
     scales = {"dx_mm": dcfg.pos_mm * dcfg.scale, "dy_mm": dcfg.pos_mm * dcfg.scale, "dyaw_deg": dcfg.yaw_deg * dcfg.scale}
-    windows = {"twist": span(phases, "twist"),
+    windows = {"twist": twist_window(phases), "twist_in_demos": bool(phases and "twist" in phases),
                "landing": span(phases, "insert", "settle" if phases and "settle" in phases else "insert")}
     wm = None if ref is None else ref.wrench_mean
     return {"per_trial": table, "scales": scales, "windows": windows,

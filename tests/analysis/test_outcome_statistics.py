@@ -125,7 +125,11 @@ def test_signatures_are_defined_statistics_with_intervals():
     assert land["failures_at_or_below_-10N"]["estimate"] == 1.0
     side = land["mx_gives_side_y"]["failures"]  # M_x = y F_z: at -12 N far above the noise
     assert side["estimate"] == 1.0 and side["n"] == 20 and land["mx_gives_side_y"]["all"]["estimate"] > 0.9
-    # no twist phase (a demonstrator who does not twist): whole-trial statistics only, said so
+    # no twist phase (a demonstrator who does not twist): the same moments (settle to open) stand in
+    held = signature_columns(t, W, box, {"insert": (3.0, 4.5), "settle": (4.5, 6.0), "open": (6.0, 8.0)})
+    assert tau_z_statistics(held, success)["twist_mean_abs_Mz"]["auc_seated"]["estimate"] == 1.0
+    assert np.allclose(held["twist_peak_abs_Mz"][success], cols["twist_peak_abs_Mz"][success])
+    # and without any such phases only the whole-trial statistics, said so
     no_tw = tau_z_statistics(signature_columns(t, W, box, {"insert": (3.0, 4.5)}), success)
     assert no_tw["twist_mean_abs_Mz"] is None and no_tw["trial_peak_abs_Mz"]["seated"]["n"] == 20 and no_tw["note"]
 
