@@ -27,9 +27,16 @@ def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_pat
     assert set(s["stages"]) == {"demos", "filter", "regressor", "placement", "calibration", "replay", "analysis"}
     assert s["demos"]["all_inserted"] is True and s["replay"]["n_trials"] == 2
     assert 0.0 <= s["replay"]["success_rate"] <= 1.0 and s["placement"]["best_feasible"] is True
+    a = s["analysis"]  # what decides success and the haptic signatures, from the run's own artefacts
+    assert len(a["per_trial"]["success"]) == 2 == len(a["per_trial"]["landing_Fz"])
+    assert set(a["outcomes"]["attribution"]["components"]) >= {"dx_mm", "dy_mm", "dyaw_deg"}
+    assert {"x", "y", "yaw", "combined"} <= set(a["outcomes"]["success_vs_displacement"])
+    assert a["outcomes"]["tau_z"]["twist_mean_abs_Mz"] is not None and a["outcomes"]["landing"] is not None
+    assert "insert" in a["phase_aligned"]["dtw"] and a["seating_bias"]["n_demos"] == s["demos"]["n_trials"]
     figures = sorted(p.relative_to(run).as_posix() for p in (run / "figures").glob("*.png"))
     assert len(figures) >= 8
     md, html = (run / "report.md").read_text(), (run / "report.html").read_text()
+    assert "## What decides success" in md and "## Haptic signatures" in md and "What decides success" in html
     for f in figures:
         assert f"]({f})" in md and f'data-file="{f}"' in html, f"{f} is not in the report"
         assert (run / f).with_suffix(".pdf").is_file(), f"{f} has no PDF twin"
