@@ -10,6 +10,8 @@ after DTW), ``seating_bias`` (the reference at the seating moment against the tr
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from lfd.analysis.alignment import phase_aligned_comparison
@@ -19,10 +21,10 @@ from lfd.analysis.report import format_table, write_report
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
-from lfd.kinematics.robot import Gen3Model
 from lfd.sim.displacement import sweep_axes
+from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
-from lfd.world.robot_error import robot_truth
+from lfd.stages.replay import prepare_plan
 
 
 def _artefact(ctx, stage: str, name: str):
@@ -44,18 +46,19 @@ def _pose(x: np.ndarray) -> np.ndarray:
 
 
 def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
-    """The box's offset in the robot's hand at the carry moment of each trial (NaN: never lifted)."""
+    """The box's offset in the robot's hand at the carry moment of each trial (NaN: never lifted), with
+    the tool pose from the replay's own model of the simulated robot (its true base and errors)."""
     cal = _artefact(ctx, "calibration", "calibration")
     pl = _artefact(ctx, "placement", "placement")
-    cfg = ctx.cfg
-    if cal is None or pl is None or not hasattr(cfg, "robot"):
+    if cal is None or pl is None or not hasattr(ctx.cfg, "robot"):
         return None
-    T_R_S = cal.T_R_S_true if cal.T_R_S_true is not None else robot_truth(cfg.robot_error, pl.T_R_S)[1]
+    # only the simulated robot is needed, not the trajectory (retargeting all of it takes seconds)
+    short = replace(pl, t=pl.t[:2], q=pl.q[:2], qd=pl.qd[:2], d=pl.d[:2])
+    plan, _ = prepare_plan(ctx.cfg, short, cal, [])
     k = carry_index(rep.box_pose[..., 2])
     rows = np.arange(len(k))
     kk = np.maximum(k, 0)
-    T_R_E = np.asarray(T_R_S, float)[None] @ Gen3Model(cfg.robot).fk(rep.q[rows, kk]).detach().numpy()
-    off = in_hand_offsets(T_R_E, _pose(rep.box_pose[rows, kk]), T_G_B_demo)
+    off = in_hand_offsets(tool_poses_R(plan, rep.q[rows, kk]), _pose(rep.box_pose[rows, kk]), T_G_B_demo)
     return {key: np.where(k >= 0, v, np.nan) for key, v in off.items()}
 
 

@@ -16,7 +16,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
     4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
         "lfd.calibration", "lfd.analysis", "lfd.analysis.bootstrap", "lfd.analysis.attribution",
         "lfd.analysis.signatures", "lfd.analysis.alignment", "lfd.analysis.phases", "lfd.analysis.seating",
-        "lfd.analysis.outcomes", "lfd.analysis.outcomes_md", "lfd.analysis.pooled_outcomes"),
+        "lfd.analysis.outcomes", "lfd.analysis.outcomes_md", "lfd.analysis.pooled_outcomes", "lfd.sim.tool_pose"),
     5: ("lfd.stages",),
     6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.analysis.robots_study", "lfd.testing",
         "lfd.__main__", "lfd.api", "lfd.export"),
