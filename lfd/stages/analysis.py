@@ -116,7 +116,7 @@ def run_analysis(ctx, inputs) -> StageResult:
         cfg = ctx.cfg.model_dump(mode="json")
         written = write_report(ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures,
                                ctx.cfg.analysis.formats)
-    return StageResult({}, {**section, "table": format_table(ctx.summary).splitlines(),
+    return StageResult({}, {**section, "table": format_table({**ctx.summary, "analysis": section}).splitlines(),
                             "report": [p.name for p in written], "figures": figures})
 
 
