@@ -76,7 +76,9 @@ def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
     if tz.get("note"):
         md += ["", tz["note"] + "."]
     if land:
-        md += ["", f"Landing (window {land['window_s'][0]:.2f}-{land['window_s'][1]:.2f} s): share of failures with "
+        w = land.get("window_s")
+        where = f"window {w[0]:.2f}-{w[1]:.2f} s" if w else "each job's own window"
+        md += ["", f"Landing ({where}): share of failures with "
                f"F_z <= -10 N {ci_text(land['failures_at_or_below_-10N'], '{:.2f}')}; sign(M_x) = -sign(box y) in "
                f"{ci_text(land['mx_gives_side_y']['all'], '{:.2f}')} of trials in contact "
                f"(failures {ci_text(land['mx_gives_side_y']['failures'], '{:.2f}')}); sign(M_y) = sign(box x) in "

@@ -23,7 +23,8 @@ def pool_outcomes(keys: list[str], rows: list[dict]) -> list[dict]:
     for cfg, jobs in groups.items():
         table = concat_tables([j["_per_trial"] for j in jobs])
         scales = jobs[0].get("_scales")
-        windows = jobs[0].get("_windows")
+        # each job's columns were cut with its own phase windows; one window is shown only if they agree
+        windows = jobs[0].get("_windows") if all(j.get("_windows") == jobs[0].get("_windows") for j in jobs) else None
         out.append({"configuration": dict(zip(keys, cfg)), "jobs": [j["job"] for j in jobs],
                     "n_trials": len(table["success"]), "outcomes": outcome_statistics(table, scales, windows)})
     return out
