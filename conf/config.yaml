@@ -21,6 +21,7 @@ defaults:
   - ft_sensor: default      # the one F/T sensor model of the demonstrations and the replay
   - analysis: default
   - scale: default          # a size preset: scale=smoke or scale=paper (conf/scale/)
+  - mode: project           # the formulas: project (the models' defaults) or paper (conf/mode/)
   # a preset's values for one implementation: conf/scale/<group>/<preset>_<implementation>.yaml
   - optional scale/demos@demos: ${scale}_${demos}
   - optional scale/filter@filter: ${scale}_${filter}
@@ -30,6 +31,9 @@ defaults:
   - optional scale/base_optimiser@base_optimiser: ${scale}_${base_optimiser}
   - optional scale/calibration@calibration: ${scale}_${calibration}
   - optional scale/controller@controller: ${scale}_${controller}
+  # a mode's values for one implementation: conf/mode/<group>/<mode>_<implementation>.yaml
+  - optional mode/filter@filter: ${mode}_${filter}
+  - optional mode/regressor@regressor: ${mode}_${regressor}
   - _self_
 
 hydra:

@@ -206,10 +206,12 @@ def solve_pmp(reference: Reference, base, *, base_z: float | None = None, cost: 
 
 def place(reference: Reference, bases, *, base_z: float | None = None, cost: str | dict = "manipulability",
           solver: dict | None = None, robot: dict | BaseModel | None = None, task: dict | BaseModel | None = None,
-          err_pos_max_mm: float = 1.0, err_rot_max_deg: float = 0.5, keep_out_radius: float | None = None):
+          err_pos_max_mm: float = 1.0, err_rot_max_deg: float = 0.5, keep_out_radius: float | None = None,
+          score: str = "sqrt_det"):
     """Score the given bases (N, 3) [x, y, yaw] in {R} for ``reference`` in one batch, as the
     placement stage does: an ``Evaluation`` with score (time-averaged manipulability, NaN where
-    infeasible), feasible, reason and the maximum tracking errors."""
+    infeasible), feasible, reason and the maximum tracking errors. ``score``: ``sqrt_det`` (the
+    default) or ``det`` (the paper's: the average of det(J J^T))."""
     robot_cfg, task_cfg = _robot_and_task(robot, task)
     model = load_robot(robot_cfg)
     s = _solver(solver)
@@ -218,7 +220,7 @@ def place(reference: Reference, bases, *, base_z: float | None = None, cost: str
         robot=model, cost=make_cost(cost if isinstance(cost, dict) else {"name": cost}, model), solver=s,
         reference=reference, base_z=_default_z(robot_cfg, task_cfg) if base_z is None else float(base_z),
         keep_out_xy=keep_out_points(task_cfg, np.asarray(reference.p)), keep_out_radius=radius,
-        err_pos_max=err_pos_max_mm * 1e-3, err_rot_max=np.radians(err_rot_max_deg), transient_s=s.params.transient_s)
+        err_pos_max=err_pos_max_mm * 1e-3, err_rot_max=np.radians(err_rot_max_deg), transient_s=s.params.transient_s, score_measure=score)
     return problem.evaluate(_bases(bases))
 
 

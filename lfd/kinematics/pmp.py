@@ -11,12 +11,16 @@ the solver evaluates the right-hand form (same number, no extra rotation of J).
 mapped through J^+ = K^T, K = (J J^T)^-1 J, which the manipulability gradient needs anyway; it
 removes the velocity lag of a pure attractor. ``project_cost: true`` projects the cost term into
 the null space of J (N = I - J^+ J) so that it cannot pull the tool off the reference.
+``cost_limit: true`` caps the cost term's joint speed (``cost_speed``) and, where a velocity limit
+binds, shrinks the cost term before the task term. The paper's law is ``law: pmp`` with all three
+off: q_dot = A (J_b^T Pi - k_h grad h(q)), scaled as one vector at a velocity limit
+(``+experiment=paper``; docs/concepts.md lists what each addition changes).
 
 ``law: gauss_newton`` (the default) replaces the attractor by a warm-started Gauss-Newton
 correction per reference sample, q_dot = J^+ (gn_gain e / dt + V_ref) + N (-k_h A grad h): the
 tool lands on each sample's pose to second order in one step, so one step per sample (and
 coarse convergence steps) suffice where the first-order law needs ``substeps`` small ones; the
-null-space cost term, its speed cap and every limit are the same. ``law: pmp`` is the paper's law.
+null-space cost term, its speed cap and every limit are the same.
 
 Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
@@ -49,7 +53,8 @@ from lfd.registry import Params, register
 class PMPParams(Params):
     law: Literal["gauss_newton", "pmp"] = Field(
         "gauss_newton", description="'gauss_newton': one warm-started J^+ correction per reference sample "
-        "(cost gradient in the null space kept); 'pmp': the paper's first-order attractor law with substeps")
+        "(cost gradient in the null space kept); 'pmp': the first-order attractor law with substeps (the paper's with feedforward, project_cost "
+        "and cost_limit false)")
     k_l: float = Field(400.0, gt=0, description="position attractor gain (Pi = k_l (p_G - p))")
     k_r: float = Field(100.0, gt=0, description="orientation attractor gain")
     k_h: float = Field(1.0, ge=0, description="cost gradient gain (each cost also has its own weight)")
@@ -59,6 +64,8 @@ class PMPParams(Params):
                               description="the cost term alone moves a joint at most this fraction of its limit")
     feedforward: bool = Field(True, description="add J^+ V_ref (reference twist); false = the paper's law")
     project_cost: bool = Field(True, description="project the cost term into the null space of J")
+    cost_limit: bool = Field(True, description="cap the cost term's joint speed at cost_speed and shrink it first "
+                             "when a velocity limit binds; false = the paper's sum, only scaled uniformly at a limit")
     converge_s: float = Field(3.0, ge=0, le=60, description="initial convergence phase on the first pose, s")
     converge_dt: float = Field(0.0025, gt=0, le=0.05, description="time step of the convergence phase, s")
     max_dt: float = Field(0.0025, gt=0, le=0.05,
@@ -211,6 +218,8 @@ class StepFunction:
         step and position clamp. Elementwise: the same on both paths."""
         import torch
 
+        if not self.p.cost_limit:  # the paper's q_dot as one vector: scaled uniformly at a velocity limit
+            return self._clamp(q, qd_task + qd_null, dt)
         # the cost term alone moves no joint faster than cost_speed x its limit
         c_ratio = (qd_null.abs() * self.cost_cap).amax(-1, keepdim=True)
         qd_null = qd_null / torch.clamp(c_ratio, min=1.0)
@@ -218,7 +227,12 @@ class StepFunction:
         room = torch.where(qd_null > 0, self.qd_max, -self.qd_max) - qd_task
         a = torch.where(qd_null != 0, room / torch.where(qd_null != 0, qd_null, 1.0), 1e300)
         alpha = torch.clamp(a.amin(-1, keepdim=True), 0.0, 1.0)
-        qd = qd_task + alpha * qd_null
+        return self._clamp(q, qd_task + alpha * qd_null, dt)
+
+    def _clamp(self, q, qd, dt):
+        """Uniform velocity scaling, Euler step and position clamp."""
+        import torch
+
         ratio = (qd.abs() / self.qd_max).amax(-1, keepdim=True)
         sat = ratio > 1.0 + 1e-9
         qd = qd / torch.clamp(ratio, min=1.0)

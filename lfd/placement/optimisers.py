@@ -6,7 +6,8 @@ centroid) or a fixed value, optionally several yaw offsets per position; all can
 solved in one batch. Then an optional continuous refinement of (x, y, yaw) from the best grid
 point: ``refine: cmaes`` (a small (mu/mu_w, lambda) CMA-ES started at the best grid point, one
 batch per generation; by default a single generation of 48, since the solver's cost per batch
-hardly depends on its size) or ``none``. The feasibility thresholds and the keep-out radius are this section's too.
+hardly depends on its size) or ``none`` (the paper). ``score`` is the measure averaged over the task
+(``sqrt_det``, or the paper's ``det``). The feasibility thresholds and the keep-out radius are this section's too.
 """
 from __future__ import annotations
 
@@ -32,6 +33,9 @@ class GridParams(Params):
         "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)")
     err_pos_max_mm: float = Field(1.0, gt=0, description="feasible: tracking error after the transient <= this, mm")
     err_rot_max_deg: float = Field(0.5, gt=0, description="feasible: rotation error after the transient <= this, deg")
+    score: Literal["sqrt_det", "det"] = Field(
+        "sqrt_det", description="the score averaged over the task: sqrt_det = sqrt(det(J J^T)) (Yoshikawa's "
+        "manipulability), det = det(J J^T) (the paper's)")
     refine: Literal["none", "cmaes"] = Field("cmaes", description="continuous refinement from the best grid point")
     refine_rounds: int = Field(1, ge=1, le=100, description="CMA-ES generations (one batch each; a batch costs "
                                "about as much wall time at 16 candidates as at 100, so few large ones)")

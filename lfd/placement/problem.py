@@ -1,8 +1,9 @@
 """Scoring candidate base poses: one batched PMP solve per round of candidates.
 
 A candidate is [x, y, yaw] of the robot base {S} in {R}, at the fixed height ``base_z`` (the base
-stands on the table). Its score is the time-averaged manipulability sqrt(det(J J^T)) along the
-solution; it is infeasible (score NaN) when
+stands on the table). Its score is the time average along the solution of the manipulability
+measure ``score_measure``: ``sqrt_det`` = sqrt(det(J J^T)) (Yoshikawa's w, the default) or ``det`` =
+det(J J^T) (the paper's); it is infeasible (score NaN) when
 - ``keep_out``: the base centre is closer than ``keep_out_radius`` (horizontally) to the task:
   the receptacle, the box start or any reference sample's (x, y) (the carried box's path);
 - ``tracking``: the tracking error after the solver's transient exceeds err_pos_max / err_rot_max
@@ -16,7 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lfd.errors import ConfigError
+
 REASONS = ("ok", "keep_out", "tracking", "limits")
+SCORE_MEASURES = ("sqrt_det", "det")
 
 
 def base_matrix(bases: np.ndarray, z: float) -> np.ndarray:
@@ -35,8 +39,8 @@ class Evaluation:
     """Result of one batch of candidates."""
 
     bases: np.ndarray  # (N, 3)
-    score: np.ndarray  # (N,) time-averaged manipulability, NaN where infeasible
-    raw_score: np.ndarray  # (N,) time-averaged manipulability regardless of feasibility
+    score: np.ndarray  # (N,) time-averaged score measure, NaN where infeasible
+    raw_score: np.ndarray  # (N,) time-averaged score measure regardless of feasibility
     feasible: np.ndarray  # (N,) bool
     reason: list[str]  # (N,) one of REASONS
     err_pos_max: np.ndarray  # (N,) m after the transient
@@ -57,6 +61,7 @@ class PlacementProblem:
     err_pos_max: float  # m
     err_rot_max: float  # rad
     transient_s: float
+    score_measure: str = "sqrt_det"  # one of SCORE_MEASURES
     n_evaluated: int = 0
     robot_steps: int = 0
     solve_s: float = 0.0
@@ -83,7 +88,10 @@ class PlacementProblem:
         if pad:
             sol = _take(sol, slice(0, 1))
         e_p, e_r = sol.error_max(self.transient_s)
-        raw = sol.manipulability.mean(1)
+        w = sol.manipulability  # sqrt(det(J J^T)) per sample
+        if self.score_measure not in SCORE_MEASURES:
+            raise ConfigError(f"config error: score measure {self.score_measure!r}: expected one of {SCORE_MEASURES}")
+        raw = (w * w if self.score_measure == "det" else w).mean(1)
         ko = self.keep_out(bases)
         bad_track = ~((e_p <= self.err_pos_max) & (e_r <= self.err_rot_max) & np.isfinite(raw))
         reason = np.where(ko, "keep_out", np.where(bad_track, "tracking", np.where(sol.limit_hit, "limits", "ok")))

@@ -57,7 +57,7 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
         robot=robot, cost=cost, solver=solver, reference=reference, base_z=z,
         keep_out_xy=keep_out_points(task, np.asarray(reference.p)), keep_out_radius=P.keep_out_radius,
         err_pos_max=P.err_pos_max_mm * 1e-3, err_rot_max=np.radians(P.err_rot_max_deg),
-        transient_s=solver.params.transient_s)
+        transient_s=solver.params.transient_s, score_measure=getattr(P, "score", "sqrt_det"))
 
     compile_s = 0.0
     if solver.params.compile and compile_unavailable() is None:
@@ -107,6 +107,7 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
         "refine_rounds": len(res.rounds),
         "best_from": res.best_from,
         "cost": cfg.cost.name,
+        "score_measure": problem.score_measure,
     }
     if grid.feasible.any():
         i = int(np.nanargmax(grid.score))

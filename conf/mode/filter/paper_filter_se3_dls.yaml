@@ -1,0 +1,2 @@
+smoothing:
+  order: 1

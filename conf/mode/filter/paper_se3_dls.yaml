@@ -1,0 +1,2 @@
+defaults:
+  - paper_filter_se3_dls

@@ -1,0 +1,3 @@
+select: false
+init: kmeans
+coarse: 1
