@@ -191,7 +191,7 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
                 m = re.search(r"Could not find '([^']+)/([^']+)'", msg) or re.search(r"Could not load '([^']+)/([^']+)'", msg)
                 if m:
                     _unknown_option(m.group(1), m.group(2))
-                m = re.search(r"interpolation '\$\{scale\}_\$\{(\w+)\}'", msg)
+                m = re.search(r"interpolation '\$\{(?:scale|mode)\}_\$\{(\w+)\}'", msg)
                 if m:  # ``~regressor``: the group itself deleted
                     g = m.group(1)
                     raise ConfigError(f"config error: ~{g}: every run needs a {g}; pick one with {g}=NAME "
