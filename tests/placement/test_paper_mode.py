@@ -129,7 +129,7 @@ def test_paper_mode_sets_the_paper_formulas_and_composes_with_other_implementati
     assert (s.law, s.feedforward, s.project_cost, s.cost_limit) == ("pmp", False, False, False)
     assert (cfg.cost.name, cfg.base_optimiser.score, cfg.base_optimiser.refine) == ("manipulability", "det", "none")
     assert (cfg.regressor.select, cfg.regressor.init, cfg.regressor.coarse, cfg.filter.smoothing.order) == (
-        False, "kmeans", 1, 1)
+        False, "time", 1, 1)
     assert (cfg.base_optimiser.nx, cfg.replay.n_trials) == (10, 30)  # and the paper's sizes
     # the first-order law is stable at its stiffer gains: k dt as at the project's gains
     d = PMPParams()

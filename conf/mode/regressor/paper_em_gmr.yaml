@@ -1,3 +1,2 @@
 select: false
-init: kmeans
 coarse: 1
