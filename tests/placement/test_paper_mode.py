@@ -134,6 +134,7 @@ def test_paper_mode_sets_the_paper_formulas_and_composes_with_other_implementati
     # the first-order law is stable at its stiffer gains: k dt as at the project's gains
     d = PMPParams()
     assert s.k_l * s.max_dt == pytest.approx(d.k_l * d.max_dt) and s.k_r * s.converge_dt == pytest.approx(d.k_r * d.converge_dt)
+    assert s.k_l > d.k_l and s.k_h < d.k_h
     # the project's defaults are the other side of every difference
     dflt = compose_checked([])
     assert (dflt.solver.law, dflt.solver.feedforward, dflt.solver.project_cost, dflt.solver.cost_limit) == (

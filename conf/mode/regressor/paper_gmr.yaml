@@ -1,2 +1,3 @@
 defaults:
   - paper_em_gmr
+  - paper_k16_gmr

@@ -1,0 +1,1 @@
+n_components: 16
