@@ -11,4 +11,4 @@ replay:
 hydra:
   sweeper:
     params:
-      mode: project,paper,paper_score,pmp,paper_law_stiff,paper_em,paper_k16,paper_filter
+      mode: project,paper_score,pmp,paper_em,paper_k16,paper_filter,paper
