@@ -1,0 +1,2 @@
+select: false
+coarse: 1
