@@ -37,14 +37,24 @@ class SyntheticParams(Params):
     via_offset: float = Field(0.0015, ge=0, le=0.01, description="grasp via-point offset on the box, m")
     via_deg: float = Field(1.5, ge=0, le=10, description="grasp yaw / tilt offset, deg")
     carry_offset: float = Field(0.008, ge=0, le=0.05, description="lateral detour of the carry path, m")
-    align_offset: float = Field(0.0004, ge=0, le=0.003, description="perceptual error when aligning over the hole, m")
-    align_deg: float = Field(0.4, ge=0, le=2, description="perceptual yaw error when aligning, deg")
+    visual_error: float = Field(0.0015, ge=0, le=0.01,
+                                description="error of the person's visual estimate of the box-to-hole offset, per axis, m "
+                                            "(the person aims with what they see, not the true box pose)")
+    visual_deg: float = Field(1.0, ge=0, le=5, description="error of the visual estimate of the box-to-hole yaw, deg")
+    reaction_delay: tuple[float, float] = Field((0.15, 0.3), description="visual reaction time [min, max], s: the "
+                                                "correction starts this long after the look (uniform per trial)")
     aim_bias: tuple[float, float] = Field((0.0, 0.0), description="systematic aiming error [x, y] in {R} when "
                                           "aligning over the hole, m (0: none; for studies of the clearance)")
+    haptic_retries: int = Field(3, ge=0, le=10, description="how often the person lifts off and tries again after "
+                                "feeling the box land on the rim (0: they only push)")
+    retry_step: float = Field(0.003, ge=0, le=0.02, description="sideways move away from the felt contact per retry, m")
+    haptic_delay: float = Field(0.1, ge=0, le=1.0, description="reaction time to a felt contact, s")
     tremor: float = Field(0.0001, ge=0, le=0.001, description="tremor RMS per axis at the gripper, m")
     tremor_band: tuple[float, float] = Field((8.0, 12.0), description="tremor frequency band, Hz")
     box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.box_start, m")
     box_deg: float = Field(5.0, ge=0, le=30, description="box initial yaw around task.box_start, deg")
+    twist: bool = Field(True, description="the task includes a twist about the vertical after seating (false: "
+                                          "no phase 'twist' at all)")
     twist_deg: float = Field(6.0, ge=0, le=20, description="twist about the vertical while seated, deg")
     twist_jitter_deg: float = Field(0.5, ge=0, le=5, description="deg")
     push_force: float = Field(2.0, ge=0, le=20, description="downward press while seated, N")
@@ -58,6 +68,9 @@ class SyntheticParams(Params):
             lo, hi = getattr(self, name)
             if not 1 <= lo <= hi:
                 raise ValueError(f"{name}={[lo, hi]}: expected 1 <= min <= max")
+        lo, hi = self.reaction_delay
+        if not 0 <= lo <= hi <= 1.0:
+            raise ValueError(f"reaction_delay={[lo, hi]}: expected 0 <= min <= max <= 1 s")
         lo, hi = self.tremor_band
         if not 0 < lo <= hi:
             raise ValueError(f"tremor_band={[lo, hi]}: expected 0 < low <= high Hz")

@@ -53,18 +53,35 @@ class Plan:
     def end(self, name: str) -> float:
         return float(self.t1[self.names.index(name)])
 
+    def stretch(self, name: str, dt: float) -> None:
+        """Phase ``name`` lasts ``dt`` longer; the later phases shift, the final rest shrinks.
 
-def plan_phases(rng: np.random.Generator, duration: float, timing_jitter: float) -> Plan:
+        ValueError if the final rest would get shorter than 0.1 s.
+        """
+        k = self.names.index(name)
+        if self.t1[-2] + dt > self.duration - 0.1:
+            raise ValueError(f"phase {name!r} + {dt:.2f} s does not fit the trial duration {self.duration} s")
+        self.t1[k:-1] += dt
+        self.t0[k + 1:] += dt
+
+
+def plan_phases(rng: np.random.Generator, duration: float, timing_jitter: float, *, twist: bool = True,
+                extra: dict[str, float] | None = None) -> Plan:
     """Phase timing: nominal (scaled to ``duration``), each x (1 + jitter N(0,1)) (clipped at 3 sigma).
 
-    The first rest stays 0.8 s (the tare window); the final rest absorbs the jitter.
+    The first rest stays 0.8 s (the tare window); the final rest absorbs the jitter. ``twist=False``
+    leaves the phase "twist" out (the final rest gets its time); ``extra`` adds seconds to named
+    phases after the jitter (a reaction time does not scale with the trial's pace).
     """
-    rest0 = PHASES[0][1]
+    phases = [(n, v) for n, v in PHASES if twist or n != "twist"]
+    rest0 = phases[0][1]
     scale = (duration - rest0) / (NOMINAL_DURATION - rest0)
-    d = np.array([v for _, v in PHASES]) * scale
+    d = np.array([v for _, v in phases]) * scale
     d[0] = rest0
     d = d * (1 + timing_jitter * np.clip(rng.standard_normal(len(d)), -3, 3))
-    names = [n for n, _ in PHASES] + ["rest_end"]
+    names = [n for n, _ in phases] + ["rest_end"]
+    for n, v in (extra or {}).items():
+        d[names.index(n)] += v
     t1 = np.cumsum(d)
     tail = duration - t1[-1]
     if tail < 0.2 * scale:
@@ -88,6 +105,13 @@ class Track:
         self.q.append(np.asarray(q, float).copy())
         self.g.append(float(g))
         self.arc.append(np.zeros(6) if arc is None else np.asarray(arc, float))
+
+    def cut(self, t: float) -> None:
+        """Forget the keys after ``t`` and hold the target where it is at ``t`` (a change of plan)."""
+        q, g = self.sample(np.array([float(t)]))
+        keep = [i for i, tk in enumerate(self.t) if tk < t]
+        self.t, self.q, self.g, self.arc = ([x[i] for i in keep] for x in (self.t, self.q, self.g, self.arc))
+        self.key(t, q[0], g[0])
 
     def sample(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 6) q and (N,) g at times ``ts`` (held before the first and after the last key)."""

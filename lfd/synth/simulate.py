@@ -19,6 +19,14 @@ from lfd.world.markers import Layout
 LIFT_HEIGHT = 0.12  # m above the grasp
 HOVER = 0.025  # box bottom above the rim top at the end of the carry, m
 NEAR = 0.006  # box bottom above the rim top before the insertion, m
+# feeling the landing
+FEEL_S = 0.02  # how often the person's touch is checked, s
+STUCK_S = 0.15  # touching and not going down for this long = resting on the rim
+STUCK_DESCENT = 0.0002  # m: less descent than this over STUCK_S is "not going down"
+STUCK_ABOVE_FLOOR = 0.002  # m: the box's bottom this far above the floor is not seated
+RETRY_HOVER = 0.002  # box bottom above the rim top after lifting off for another try, m
+RETRY_LIFT_S = 0.3  # lifting off and moving aside, s
+RETRY_DOWN_S = 1.0  # pressing down again, s
 
 
 @dataclass
@@ -39,6 +47,11 @@ class TrialSim:
     seated: np.ndarray  # (N,) bool: box seated in the receptacle
     inserted: bool  # seated at the end of the trial (after the gripper let go)
     penetration_by_pair_mm: dict  # deepest penetration of each kind of contact pair over the trial, mm
+    reaction_delay: float  # s from the last look to the start of the correction
+    aim_R: np.ndarray  # (3,) [x, y, yaw] in {R} the person aimed the box at (their visual error; m, m, rad)
+    align_R: np.ndarray  # (3,) [x, y, yaw] of the box in {R} when the insertion starts (after the correction)
+    landing_t: float  # s, first box-receptacle contact (NaN: none)
+    haptic_retries: int  # felt landings on the rim the person corrected (lift, move aside, press again)
 
 
 def _pose(p, R=None) -> np.ndarray:
@@ -161,13 +174,84 @@ class SynthWorld:
             q[:, m.jnt_qposadr[m.joint(j).id]] = (self.task.gripper.open_width - d_G) / 2
         return q
 
+    def _visual_error(self, rng: np.random.Generator) -> np.ndarray:
+        """[x, y, yaw] the person aims the box at in {R}: the hole's centre as they see it (m, m, rad)."""
+        p = self.p
+        e = np.array([p.visual_error * rng.standard_normal(), p.visual_error * rng.standard_normal(),
+                      np.radians(p.visual_deg) * rng.standard_normal()])
+        e[:2] += p.aim_bias
+        return e
+
+    def _box_R(self, T_W_B: np.ndarray) -> np.ndarray:
+        """[x, y, yaw] of the box in {R} (m, m, rad)."""
+        T = se3_inv(self.T_W_R) @ T_W_B
+        return np.array([T[0, 3], T[1, 3], _yaw(T[:3, :3])])
+
+    def _insert(self, tr: Track, plan: Plan, run, sens_parts: list, i0: int, q_near: np.ndarray, q_seat: np.ndarray,
+                g: float) -> tuple[float, int, np.ndarray]:
+        """Lower the box into the hole, feeling for the landing; a felt landing on the rim makes the person
+        lift a little, move away from the side they feel it rest on and try again (at most ``haptic_retries``).
+
+        What the person feels is the contact's centre of pressure on the receptacle (the side the box
+        rests on) and that the box stops going down while the hand still pushes. Returns the first
+        contact's time (NaN: none), the number of retries and the hand's lateral shift (2,) in {W}.
+        """
+        p, task = self.p, self.task
+        chunk = max(1, int(round(FEEL_S / self.dt)))
+        n_still = max(1, int(round(STUCK_S / self.dt)))
+        landing, retries, shift = float("nan"), 0, np.zeros(2)
+        i, z_hist, t_hist, calm = i0, [], [], 0.0
+        while i < int(round(plan.end("insert") / self.dt)):
+            j = min(i + chunk, int(round(plan.end("insert") / self.dt)))
+            run(i, j)
+            sens = sens_parts[-1]
+            ft, _, Tb, _ = self._unpack(sens)
+            touch = sens[:, 22] < 1e-4  # box-receptacle signed distance
+            if np.isnan(landing) and touch.any():
+                landing = float((np.argmax(touch) + i + 1) * self.dt)
+            z = (se3_inv(self.T_W_R) @ Tb)[:, 2, 3]
+            z_hist.extend(z)
+            t_hist.extend(touch)
+            i = j
+            if (retries >= p.haptic_retries or i * self.dt < calm or len(z_hist) < n_still
+                    or not all(t_hist[-n_still:])):
+                continue
+            # stuck: touching, not going down, not at the floor
+            zz = np.asarray(z_hist[-n_still:])
+            if zz[-1] < STUCK_ABOVE_FLOOR or zz[0] - zz[-1] > STUCK_DESCENT:
+                continue
+            w = -(ft[-chunk:] - self.ft_rest).mean(0)  # on {R} by the box
+            cop_R = np.array([-w[4] / w[2], w[3] / w[2]]) if w[2] < -0.2 else np.zeros(2)
+            away = -cop_R / max(np.linalg.norm(cop_R), 1e-9)
+            u_W = (self.T_W_R[:2, :2] @ away) * p.retry_step
+            t_r = i * self.dt + p.haptic_delay
+            t_up = t_r + RETRY_LIFT_S
+            t_down = t_up + RETRY_DOWN_S
+            try:
+                plan.stretch("insert", t_down - plan.end("insert"))
+            except ValueError:  # no time left in the trial for another try
+                continue
+            retries += 1
+            shift = shift + u_W
+            tr.cut(t_r)
+            q_up = q_near.copy()
+            q_up[:2] += shift
+            q_up[2] -= NEAR - RETRY_HOVER
+            q_down = q_seat.copy()
+            q_down[:2] += shift
+            tr.key(t_up, q_up, g)
+            tr.key(t_down, q_down, g)
+            z_hist, t_hist, calm = [], [], t_up  # judge the new try only once the box is off the rim
+        return landing, retries, shift
+
     # -- one trial ---------------------------------------------------------------------------------
     def simulate(self, rng: np.random.Generator) -> TrialSim:
         import mujoco
 
         p, task, m, d = self.p, self.task, self.model, self.data
         H = task.wall_height
-        plan = plan_phases(rng, p.duration, p.timing_jitter)
+        delay = float(rng.uniform(*p.reaction_delay))
+        plan = plan_phases(rng, p.duration, p.timing_jitter, twist=p.twist, extra={"align": delay})
         n = int(round(p.duration / self.dt))
         ts = (np.arange(n) + 1) * self.dt  # time at the end of each step
         trem = np.zeros((n, 6))
@@ -233,9 +317,7 @@ class SynthWorld:
         _, Tg, Tb, _ = self._unpack(sens_parts[-1][-1:])
         T_G_B = se3_inv(Tg[0]) @ Tb[0]
         ff = q_lift - S.hand_ctrl(Tg[0], self.hand.p0)  # what the springs carry (box weight, tilt)
-        e = np.array([p.align_offset * rng.standard_normal(), p.align_offset * rng.standard_normal(),
-                      np.radians(p.align_deg) * rng.standard_normal()])
-        e[:2] += p.aim_bias
+        e = self._visual_error(rng)
 
         def q_for_box(T_R_B: np.ndarray) -> np.ndarray:
             T_W_G = self.T_W_R @ T_R_B @ se3_inv(T_G_B)
@@ -249,17 +331,16 @@ class SynthWorld:
         arc[2] = 0.04
         arc[:2] = p.carry_offset * rng.standard_normal(2)
         tr.key(plan.end("carry"), q_hover, g_close, arc)
-        t_look = plan.start("align") + 0.6 * (plan.end("align") - plan.start("align"))
+        t_look = plan.start("align") + 0.6 * (plan.end("align") - delay - plan.start("align"))
         tr.key(t_look, q_near, g_close)
         iB = int(round(t_look / self.dt))
         run(iA, iB)
 
-        # stage C: look again, correct the remaining error, insert, twist, let go, retreat
+        # stage C: look again, correct what is seen after the reaction delay, insert feeling for the
+        # landing (retry from a felt landing on the rim), twist, let go, retreat
         _, Tg, Tb, _ = self._unpack(sens_parts[-1][-1:])
         T_R_Bact = se3_inv(self.T_W_R) @ Tb[0]
-        e2 = np.array([p.align_offset * rng.standard_normal(), p.align_offset * rng.standard_normal(),
-                       np.radians(p.align_deg) * rng.standard_normal()])
-        e2[:2] += p.aim_bias
+        e2 = self._visual_error(rng)
         T_R_Bdes = _pose([e2[0], e2[1], T_R_Bact[2, 3]], rot_z(e2[2]))
         C_R = T_R_Bdes @ se3_inv(_pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3]))))  # yaw + translation only
         C_W = self.T_W_R @ C_R @ se3_inv(self.T_W_R)
@@ -267,20 +348,29 @@ class SynthWorld:
         T_near = S.hand_pose(q_near - ff, self.hand.p0)
         q_near_c = S.hand_ctrl(C_W @ T_near, self.hand.p0) + ff
         q_near_c[3] = q_near[3] + np.angle(np.exp(1j * (q_near_c[3] - q_near[3])))
+        tr.key(t_look + delay, q_near, g_close)  # what was seen is acted on only after the reaction time
         tr.key(plan.end("align"), q_near_c, g_close)
         push = p.push_force / p.stiffness
         q_seat = q_near_c.copy()
         q_seat[2] += -(H + NEAR) - ff[2] - push
         q_seat[4:] -= ff[4:]  # seated: the receptacle carries the box, the wrist relaxes
         tr.key(plan.end("insert"), q_seat, g_close)
+        i_ins = int(round(plan.start("insert") / self.dt))
+        run(iB, i_ins)
+        align_R = self._box_R(self._unpack(sens_parts[-1][-1:])[2][0])
+        landing_t, retries, shift = self._insert(tr, plan, run, sens_parts, i_ins, q_near_c, q_seat, g_close)
+        q_seat = q_seat.copy()
+        q_seat[:2] += shift
+        i_done = int(round(plan.end("insert") / self.dt))
         tr.key(plan.end("settle"), q_seat, g_close)
-        twist = np.radians(p.twist_deg + p.twist_jitter_deg * rng.standard_normal())
-        t0, t1 = plan.start("twist"), plan.end("twist")
-        q_tw = q_seat.copy()
-        q_tw[3] += twist
-        tr.key(t0 + (t1 - t0) / 3, q_tw, g_close)
-        tr.key(t0 + 2 * (t1 - t0) / 3, q_tw, g_close)
-        tr.key(t1, q_seat, g_close)
+        if p.twist:
+            twist = np.radians(p.twist_deg + p.twist_jitter_deg * rng.standard_normal())
+            t0, t1 = plan.start("twist"), plan.end("twist")
+            q_tw = q_seat.copy()
+            q_tw[3] += twist
+            tr.key(t0 + (t1 - t0) / 3, q_tw, g_close)
+            tr.key(t0 + 2 * (t1 - t0) / 3, q_tw, g_close)
+            tr.key(t1, q_seat, g_close)
         q_open = q_seat.copy()
         q_open[2] += push
         tr.key(plan.end("open"), q_open, 0.0)
@@ -288,7 +378,7 @@ class SynthWorld:
         q_up[2] += LIFT_HEIGHT
         tr.key(plan.end("retreat"), q_up, 0.0)
         tr.key(p.duration, q_up, 0.0)
-        run(iB, n)
+        run(i_done, n)
 
         sens = np.concatenate(sens_parts)
         ft, T_W_G, T_W_B, fq = self._unpack(sens)
@@ -297,4 +387,5 @@ class SynthWorld:
         return TrialSim(t=ts, ft_reading=ft, ft_rest=self.ft_rest.copy(), T_W_G=T_W_G, T_W_B=T_W_B, d_G=d_G, finger_q=fq,
                         q_target=np.concatenate(qt_parts), grip=np.concatenate(g_parts), plan=plan,
                         box_start_R=box_R, seated=seated, inserted=bool(seated[-50:].all()),
-                        penetration_by_pair_mm=self._penetration(sens))
+                        penetration_by_pair_mm=self._penetration(sens), reaction_delay=delay, aim_R=e2,
+                        align_R=align_R, landing_t=landing_t, haptic_retries=retries)

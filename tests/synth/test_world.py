@@ -58,7 +58,7 @@ def test_a_few_millimetres_of_aiming_error_decide_success(bias, ok):
     from lfd.synth.simulate import SynthWorld
     from lfd.world.task import TaskConfig
 
-    p = SyntheticParams(duration=8.0, aim_bias=(bias, 0.0), align_offset=0.0)
+    p = SyntheticParams(duration=8.0, aim_bias=(bias, 0.0), visual_error=0.0, visual_deg=0.0, haptic_retries=0)
     sim = SynthWorld(TaskConfig(), resolve_layout(None), p).simulate(np.random.default_rng(3))
     assert sim.inserted is ok
 
