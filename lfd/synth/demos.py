@@ -40,7 +40,7 @@ from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
-GENERATOR_VERSION = "2"
+GENERATOR_VERSION = "3"
 MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)
@@ -185,12 +185,47 @@ def load_recordings(folder: Path, n_trials: int) -> list:
 
 
 def tau_z_peak(rec) -> float:
-    """Peak |Mz| (N*m) of the recorded wrench during the twist phase."""
+    """Peak |Mz| (N*m) of the recorded wrench during the twist phase (a task without a twist: while the
+    box sits seated in the hand, from the settle to the end of the opening, the same moments)."""
     names = list(rec.truth["phase_names"])
-    k = names.index("twist")
-    t0, t1 = rec.truth["phase_t0"][k], rec.truth["phase_t1"][k]
+    first, last = ("twist", "twist") if "twist" in names else ("settle", "open")
+    t0, t1 = rec.truth["phase_t0"][names.index(first)], rec.truth["phase_t1"][names.index(last)]
     sel = (rec.wrench_t >= t0) & (rec.wrench_t <= t1)
     return float(np.abs(rec.wrench[sel, 5]).max())
+
+
+def phase_means(recs) -> dict[str, list[float]]:
+    """{phase: [mean start, mean end]} over the trials, s on the demonstration clock (the reference's)."""
+    names = [str(n) for n in recs[0].truth["phase_names"]]
+    t0 = np.mean([r.truth["phase_t0"] for r in recs], 0)
+    t1 = np.mean([r.truth["phase_t1"] for r in recs], 0)
+    return {n: [round(float(a), 3), round(float(b), 3)] for n, a, b in zip(names, t0, t1)}
+
+
+def landing_offset_mm(rec) -> float:
+    """|x, y| of the box centre from the hole's centre at the first box-receptacle contact, mm (NaN: none)."""
+    t_land = float(rec.truth["landing_t"])
+    if not np.isfinite(t_land):
+        return float("nan")
+    k = min(int(np.searchsorted(rec.truth["t"], t_land)), len(rec.truth["t"]) - 1)
+    return float(np.hypot(*rec.truth["T_R_B"][k, :2, 3]) * 1e3)
+
+
+def person_summary(recs) -> dict:
+    """What the simulated person did: insertion rate, felt corrections, aim and landing errors."""
+    inserted = [bool(r.truth["inserted"]) for r in recs]
+    retries = [int(r.truth["haptic_retries"]) for r in recs]
+    land = [landing_offset_mm(r) for r in recs]
+    return {
+        "insertion_rate": round(float(np.mean(inserted)), 4),
+        "haptic_corrections": int(sum(k > 0 for k in retries)),  # demos that needed a felt retry
+        "haptic_retries": retries,
+        "reaction_delay_s": [round(float(r.truth["reaction_delay"]), 3) for r in recs],
+        # the box's offset from the hole when the insertion begins (the visual correction's result) and
+        # at the first contact
+        "align_error_mm": [round(float(np.hypot(*r.truth["align_R"][:2]) * 1e3), 3) for r in recs],
+        "landing_offset_mm": [round(v, 3) if np.isfinite(v) else None for v in land],
+    }
 
 
 @register("demos", "synthetic", params=SyntheticParams)
@@ -251,6 +286,9 @@ class SyntheticDemos:
             "all_inserted": bool(all(inserted)),
             "inserted": inserted,
             "tau_z_peak_Nm": [round(tau_z_peak(r), 4) for r in recs],
+            "twist": bool(p.twist),
+            **person_summary(recs),
+            "phases": phase_means(recs),
             "files": [str(folder / f"trial_{i:02d}.c3d") for i in range(p.n_trials)],
             "truth_files": [str(folder / f"trial_{i:02d}.truth.npz") for i in range(p.n_trials)],
             "folder": str(folder),
@@ -268,7 +306,7 @@ class SyntheticDemos:
         tr = rec.truth
         names = list(tr["phase_names"])
         frames = []
-        for ph, frac in (("carry", 0.8), ("twist", 0.5)):
+        for ph, frac in (("carry", 0.8), ("twist" if "twist" in names else "settle", 0.5)):
             k = names.index(ph)
             tq = tr["phase_t0"][k] + frac * (tr["phase_t1"][k] - tr["phase_t0"][k])
             frames.append(int(np.searchsorted(tr["t"], tq)))
