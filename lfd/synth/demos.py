@@ -204,11 +204,9 @@ def phase_means(recs) -> dict[str, list[float]]:
 
 def landing_offset_mm(rec) -> float:
     """|x, y| of the box centre from the hole's centre at the first box-receptacle contact, mm (NaN: none)."""
-    t_land = float(rec.truth["landing_t"])
-    if not np.isfinite(t_land):
+    if not np.isfinite(float(rec.truth["landing_t"])):
         return float("nan")
-    k = min(int(np.searchsorted(rec.truth["t"], t_land)), len(rec.truth["t"]) - 1)
-    return float(np.hypot(*rec.truth["T_R_B"][k, :2, 3]) * 1e3)
+    return float(np.hypot(*rec.truth["align_R"][:2]) * 1e3)
 
 
 def person_summary(recs) -> dict:
@@ -221,9 +219,7 @@ def person_summary(recs) -> dict:
         "haptic_corrections": int(sum(k > 0 for k in retries)),  # demos that needed a felt retry
         "haptic_retries": retries,
         "reaction_delay_s": [round(float(r.truth["reaction_delay"]), 3) for r in recs],
-        # the box's offset from the hole when the insertion begins (the visual correction's result) and
-        # at the first contact
-        "align_error_mm": [round(float(np.hypot(*r.truth["align_R"][:2]) * 1e3), 3) for r in recs],
+        # the box's offset from the hole's centre at the first contact (the visual correction's result)
         "landing_offset_mm": [round(v, 3) if np.isfinite(v) else None for v in land],
     }
 

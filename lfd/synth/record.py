@@ -127,7 +127,7 @@ def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.nda
         "wrench_t": wt, "wrench": wrench_true, "ft_bias": bias, "ft_tare": tare,
         "phase_names": np.array(sim.plan.names), "phase_t0": sim.plan.t0.copy(), "phase_t1": sim.plan.t1.copy(),
         "hand_target": np.stack([np.interp(t, sim.t, sim.q_target[:, k]) for k in range(6)], 1),
-        # the person: where they aimed (their visual error), the box when the insertion began, the first
+        # the person: where they aimed (their visual error), the box at the landing, the first
         # contact, the felt landings they corrected, their reaction time
         "aim_R": sim.aim_R.copy(), "align_R": sim.align_R.copy(), "landing_t": np.array(sim.landing_t),
         "haptic_retries": np.array(sim.haptic_retries), "reaction_delay": np.array(sim.reaction_delay),

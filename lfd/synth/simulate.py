@@ -21,12 +21,13 @@ HOVER = 0.025  # box bottom above the rim top at the end of the carry, m
 NEAR = 0.006  # box bottom above the rim top before the insertion, m
 # feeling the landing
 FEEL_S = 0.02  # how often the person's touch is checked, s
-STUCK_S = 0.15  # touching and not going down for this long = resting on the rim
-STUCK_DESCENT = 0.0002  # m: less descent than this over STUCK_S is "not going down"
+STUCK_S = 0.2  # touching and not going down for this long = resting on the rim
+STUCK_DESCENT = 0.0005  # m: less descent than this over STUCK_S is "not going down"
+STUCK_TOUCH = 0.8  # fraction of STUCK_S in contact (a box resting on the rim chatters)
 STUCK_ABOVE_FLOOR = 0.002  # m: the box's bottom this far above the floor is not seated
 RETRY_HOVER = 0.002  # box bottom above the rim top after lifting off for another try, m
-RETRY_LIFT_S = 0.3  # lifting off and moving aside, s
-RETRY_DOWN_S = 1.0  # pressing down again, s
+RETRY_LIFT = 0.1  # lifting off and moving aside, in units of the planned insertion's duration
+RETRY_DOWN = 0.33  # pressing down again, same units (a 25 s trial: 0.3 s and 1 s)
 
 
 @dataclass
@@ -49,7 +50,7 @@ class TrialSim:
     penetration_by_pair_mm: dict  # deepest penetration of each kind of contact pair over the trial, mm
     reaction_delay: float  # s from the last look to the start of the correction
     aim_R: np.ndarray  # (3,) [x, y, yaw] in {R} the person aimed the box at (their visual error; m, m, rad)
-    align_R: np.ndarray  # (3,) [x, y, yaw] of the box in {R} when the insertion starts (after the correction)
+    align_R: np.ndarray  # (3,) [x, y, yaw] of the box in {R} at the landing (first contact), after the correction
     landing_t: float  # s, first box-receptacle contact (NaN: none)
     haptic_retries: int  # felt landings on the rim the person corrected (lift, move aside, press again)
 
@@ -188,33 +189,37 @@ class SynthWorld:
         return np.array([T[0, 3], T[1, 3], _yaw(T[:3, :3])])
 
     def _insert(self, tr: Track, plan: Plan, run, sens_parts: list, i0: int, q_near: np.ndarray, q_seat: np.ndarray,
-                g: float) -> tuple[float, int, np.ndarray]:
+                g: float) -> tuple[float, np.ndarray, int, np.ndarray]:
         """Lower the box into the hole, feeling for the landing; a felt landing on the rim makes the person
         lift a little, move away from the side they feel it rest on and try again (at most ``haptic_retries``).
 
         What the person feels is the contact's centre of pressure on the receptacle (the side the box
         rests on) and that the box stops going down while the hand still pushes. Returns the first
-        contact's time (NaN: none), the number of retries and the hand's lateral shift (2,) in {W}.
+        contact's time (NaN: none), the box's [x, y, yaw] in {R} then (none: at the end), the number of
+        retries and the hand's lateral shift (2,) in {W}.
         """
-        p, task = self.p, self.task
+        p = self.p
         chunk = max(1, int(round(FEEL_S / self.dt)))
         n_still = max(1, int(round(STUCK_S / self.dt)))
-        landing, retries, shift = float("nan"), 0, np.zeros(2)
+        landing, align, retries, shift = float("nan"), None, 0, np.zeros(2)
         i, z_hist, t_hist, calm = i0, [], [], 0.0
-        while i < int(round(plan.end("insert") / self.dt)):
-            j = min(i + chunk, int(round(plan.end("insert") / self.dt)))
+        pace = plan.end("insert") - plan.start("insert")
+        while i < int(round(plan.end("settle") / self.dt)):  # pressing until the settle ends
+            j = min(i + chunk, int(round(plan.end("settle") / self.dt)))
             run(i, j)
             sens = sens_parts[-1]
             ft, _, Tb, _ = self._unpack(sens)
             touch = sens[:, 22] < 1e-4  # box-receptacle signed distance
             if np.isnan(landing) and touch.any():
-                landing = float((np.argmax(touch) + i + 1) * self.dt)
+                k = int(np.argmax(touch))
+                landing = float((k + i + 1) * self.dt)
+                align = self._box_R(Tb[max(k - 1, 0)])
             z = (se3_inv(self.T_W_R) @ Tb)[:, 2, 3]
             z_hist.extend(z)
             t_hist.extend(touch)
             i = j
             if (retries >= p.haptic_retries or i * self.dt < calm or len(z_hist) < n_still
-                    or not all(t_hist[-n_still:])):
+                    or np.mean(t_hist[-n_still:]) < STUCK_TOUCH):
                 continue
             # stuck: touching, not going down, not at the floor
             zz = np.asarray(z_hist[-n_still:])
@@ -225,8 +230,8 @@ class SynthWorld:
             away = -cop_R / max(np.linalg.norm(cop_R), 1e-9)
             u_W = (self.T_W_R[:2, :2] @ away) * p.retry_step
             t_r = i * self.dt + p.haptic_delay
-            t_up = t_r + RETRY_LIFT_S
-            t_down = t_up + RETRY_DOWN_S
+            t_up = t_r + RETRY_LIFT * pace
+            t_down = max(t_up + RETRY_DOWN * pace, plan.end("insert"))
             try:
                 plan.stretch("insert", t_down - plan.end("insert"))
             except ValueError:  # no time left in the trial for another try
@@ -242,7 +247,9 @@ class SynthWorld:
             tr.key(t_up, q_up, g)
             tr.key(t_down, q_down, g)
             z_hist, t_hist, calm = [], [], t_up  # judge the new try only once the box is off the rim
-        return landing, retries, shift
+        if align is None:
+            align = self._box_R(self._unpack(sens_parts[-1][-1:])[2][0])
+        return landing, align, retries, shift
 
     # -- one trial ---------------------------------------------------------------------------------
     def simulate(self, rng: np.random.Generator) -> TrialSim:
@@ -357,11 +364,10 @@ class SynthWorld:
         tr.key(plan.end("insert"), q_seat, g_close)
         i_ins = int(round(plan.start("insert") / self.dt))
         run(iB, i_ins)
-        align_R = self._box_R(self._unpack(sens_parts[-1][-1:])[2][0])
-        landing_t, retries, shift = self._insert(tr, plan, run, sens_parts, i_ins, q_near_c, q_seat, g_close)
+        landing_t, align_R, retries, shift = self._insert(tr, plan, run, sens_parts, i_ins, q_near_c, q_seat, g_close)
         q_seat = q_seat.copy()
         q_seat[:2] += shift
-        i_done = int(round(plan.end("insert") / self.dt))
+        i_done = int(round(plan.end("settle") / self.dt))
         tr.key(plan.end("settle"), q_seat, g_close)
         if p.twist:
             twist = np.radians(p.twist_deg + p.twist_jitter_deg * rng.standard_normal())

@@ -1,0 +1,128 @@
+"""The simulated person aims with what they see, reacts late, feels the landing; the twist is optional."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.synth.conftest import SHORT, make_ctx, run_demos
+
+
+def _world(**kw):
+    from lfd.synth.params import SyntheticParams
+    from lfd.synth.simulate import SynthWorld
+    from lfd.world.markers import resolve_layout
+    from lfd.world.task import TaskConfig
+
+    return SynthWorld(TaskConfig(), resolve_layout(None), SyntheticParams(duration=8.0, **kw))
+
+
+def _phase(sim, name):
+    i = sim.plan.names.index(name)
+    return (sim.t >= sim.plan.t0[i]) & (sim.t < sim.plan.t1[i])
+
+
+def test_a_larger_visual_error_moves_the_alignment_at_landing_by_that_much():
+    """Same trial (same draws), visual error 1 mm vs 3 mm per axis: the box's offset from the hole when
+    it lands on the receptacle moves by the difference of the two aims, i.e. by 2 mm x the drawn deviate."""
+    seed = [11, 2]
+    a = _world(visual_error=0.001, visual_deg=0.0).simulate(np.random.default_rng(seed))
+    b = _world(visual_error=0.003, visual_deg=0.0).simulate(np.random.default_rng(seed))
+    z = a.aim_R[:2] / 0.001  # the drawn deviates
+    assert b.aim_R[:2] == pytest.approx(3 * a.aim_R[:2], abs=1e-12)
+    moved = b.align_R[:2] - a.align_R[:2]
+    expected = (0.003 - 0.001) * z
+    assert np.linalg.norm(expected) > 0.001, "a draw with a visible difference"
+    assert np.abs(moved - expected).max() < 0.3e-3
+    # each lands where the person aimed, up to the hand's execution error (not at the true hole centre)
+    for s in (a, b):
+        assert np.abs(s.align_R[:2] - s.aim_R[:2]).max() < 0.4e-3
+
+
+def _onset(sim, t_from: float) -> float:
+    """First time after ``t_from`` the hand target moves sideways (it is held still until the correction)."""
+    sel = sim.t >= t_from
+    xy = sim.q_target[sel, :2]
+    moved = np.linalg.norm(xy - xy[0], axis=1) > 1e-7
+    return float(sim.t[sel][np.argmax(moved)])
+
+
+def test_the_reaction_delay_shifts_the_corrections_onset():
+    seed = [11, 5]
+    fast = _world(reaction_delay=(0.1, 0.1), tremor=0.0, visual_error=0.002).simulate(np.random.default_rng(seed))
+    slow = _world(reaction_delay=(0.3, 0.3), tremor=0.0, visual_error=0.002).simulate(np.random.default_rng(seed))
+    assert fast.reaction_delay == 0.1 and slow.reaction_delay == 0.3
+    t_look = fast.plan.start("align") + 0.6 * (fast.plan.end("align") - 0.1 - fast.plan.start("align"))
+    assert slow.plan.start("align") == pytest.approx(fast.plan.start("align"))
+    on_fast, on_slow = _onset(fast, t_look + 1e-3), _onset(slow, t_look + 1e-3)
+    assert on_fast == pytest.approx(t_look + 0.1, abs=0.005)
+    assert on_slow - on_fast == pytest.approx(0.2, abs=0.005)
+    # the later correction still lands the box where it was aimed
+    assert np.abs(slow.align_R[:2] - slow.aim_R[:2]).max() < 0.4e-3
+
+
+def test_without_the_twist_there_is_no_phase_and_no_z_torque_signature():
+    seed = [5, 0]
+    with_tw = _world(twist=True).simulate(np.random.default_rng(seed))
+    without = _world(twist=False).simulate(np.random.default_rng(seed))
+    assert "twist" in with_tw.plan.names and "twist" not in without.plan.names
+    assert with_tw.inserted and without.inserted
+
+    def seated_hold_peak(sim):  # settle to the end of the opening: where the twist would be
+        w = -(sim.ft_reading - sim.ft_rest)
+        sel = (sim.t >= sim.plan.start("settle")) & (sim.t < sim.plan.end("open"))
+        return np.abs(w[sel, 5]).max()
+
+    assert seated_hold_peak(with_tw) > 0.3
+    assert seated_hold_peak(without) < 0.1
+    # the time the twist took goes to the final rest: the trial still lasts the same
+    assert without.plan.t1[-1] == with_tw.plan.t1[-1] == 8.0
+
+
+def test_a_felt_landing_on_the_rim_makes_the_person_retry_and_insert():
+    """Aimed 6 mm off (beyond clearance + lead-in): without touch the box stays on the rim; feeling it
+    rest there, the person lifts off, moves away from the felt contact and gets it in."""
+    kw = dict(aim_bias=(0.006, 0.0), visual_error=0.0, visual_deg=0.0)
+    blind = _world(haptic_retries=0, **kw).simulate(np.random.default_rng(3))
+    feel = _world(**kw).simulate(np.random.default_rng(3))
+    assert not blind.inserted and blind.haptic_retries == 0
+    assert feel.inserted and feel.haptic_retries >= 1
+    assert feel.plan.end("insert") > blind.plan.end("insert"), "the retries take time"
+    assert 4.0 < feel.landing_t < blind.plan.end("insert")
+
+
+def test_default_person_inserts_every_trial_over_seeds():
+    world = _world()
+    sims = [world.simulate(np.random.default_rng([21, k])) for k in range(5)]
+    assert all(s.inserted for s in sims)
+    # the visual error is real: the box is not put on the hole's centre
+    assert max(np.abs(s.align_R[:2]).max() for s in sims) > 0.8e-3
+    assert all(0.15 <= s.reaction_delay <= 0.3 for s in sims)
+
+
+def test_the_demos_summary_reports_the_person_and_the_phases(tmp_path):
+    res = run_demos(make_ctx(tmp_path), {**SHORT, "twist": False})
+    s = res.summary
+    assert s["twist"] is False and "twist" not in s["phases"] and s["insertion_rate"] == 1.0
+    assert s["haptic_corrections"] == sum(k > 0 for k in s["haptic_retries"]) and len(s["haptic_retries"]) == 2
+    assert all(v is not None and 0 <= v < 5 for v in s["landing_offset_mm"])
+    rec = res.artefacts["recordings"][0]
+    names = list(rec.truth["phase_names"])
+    assert s["phases"]["insert"][0] == pytest.approx(
+        np.mean([r.truth["phase_t0"][names.index("insert")] for r in res.artefacts["recordings"]]), abs=1e-3)
+    assert all(t < 0.1 for t in s["tau_z_peak_Nm"])  # the seated hold, no twist
+
+
+@pytest.mark.parametrize("override,match", [
+    ("demos.reaction_delay=[0.3,0.1]", "reaction_delay"),
+    ("demos.visual_error=-0.001", "demos.visual_error"),
+    ("demos.twist=maybe", "demos.twist"),
+])
+def test_bad_person_values_fail_config_validation(override, match):
+    from lfd.app import compose_checked
+    from lfd.errors import ConfigError
+    from tests.synth.conftest import _discover
+
+    _discover()
+    with pytest.raises(ConfigError, match=match) as e:
+        compose_checked(["demos=synthetic", override])
+    assert "\n" not in str(e.value)
