@@ -48,7 +48,9 @@ class SyntheticParams(Params):
     haptic_retries: int = Field(3, ge=0, le=10, description="how often the person lifts off and tries again after "
                                 "feeling the box land on the rim (0: they only push)")
     retry_step: float = Field(0.003, ge=0, le=0.02, description="sideways move away from the felt contact per retry, m")
+    retry_deg: float = Field(1.5, ge=0, le=10, description="turn per retry when the box rests all round (a yaw jam), deg")
     haptic_delay: float = Field(0.1, ge=0, le=1.0, description="reaction time to a felt contact, s")
+    aim_bias_deg: float = Field(0.0, ge=-10, le=10, description="systematic yaw aiming error, deg (0: none)")
     tremor: float = Field(0.0001, ge=0, le=0.001, description="tremor RMS per axis at the gripper, m")
     tremor_band: tuple[float, float] = Field((8.0, 12.0), description="tremor frequency band, Hz")
     box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.box_start, m")

@@ -25,6 +25,7 @@ STUCK_S = 0.2  # touching and not going down for this long = resting on the rim
 STUCK_DESCENT = 0.0005  # m: less descent than this over STUCK_S is "not going down"
 STUCK_TOUCH = 0.8  # fraction of STUCK_S in contact (a box resting on the rim chatters)
 STUCK_ABOVE_FLOOR = 0.002  # m: the box's bottom this far above the floor is not seated
+MZ_JAM = 0.02  # N*m about the vertical felt while stuck: the box is turned against the lead-in (rim landings: < 0.01)
 RETRY_HOVER = 0.002  # box bottom above the rim top after lifting off for another try, m
 RETRY_LIFT = 0.1  # lifting off and moving aside, in units of the planned insertion's duration
 RETRY_DOWN = 0.33  # pressing down again, same units (a 25 s trial: 0.3 s and 1 s)
@@ -180,7 +181,7 @@ class SynthWorld:
         p = self.p
         e = np.array([p.visual_error * rng.standard_normal(), p.visual_error * rng.standard_normal(),
                       np.radians(p.visual_deg) * rng.standard_normal()])
-        e[:2] += p.aim_bias
+        e += [*p.aim_bias, np.radians(p.aim_bias_deg)]
         return e
 
     def _box_R(self, T_W_B: np.ndarray) -> np.ndarray:
@@ -190,22 +191,26 @@ class SynthWorld:
 
     def _insert(self, tr: Track, plan: Plan, run, sens_parts: list, i0: int, q_near: np.ndarray, q_seat: np.ndarray,
                 g: float) -> tuple[float, np.ndarray, int, np.ndarray]:
-        """Lower the box into the hole, feeling for the landing; a felt landing on the rim makes the person
-        lift a little, move away from the side they feel it rest on and try again (at most ``haptic_retries``).
+        """Lower the box into the hole, feeling for the landing; a box that rests on the rim or the lead-in
+        and does not go down makes the person lift a little, move it away from the side they feel it rest
+        on (or turn it the way it pushes back, when it rests all round: a yaw jam) and press again (at
+        most ``haptic_retries`` times; not if it starts going in while they react).
 
         What the person feels is the contact's centre of pressure on the receptacle (the side the box
-        rests on) and that the box stops going down while the hand still pushes. Returns the first
-        contact's time (NaN: none), the box's [x, y, yaw] in {R} then (none: at the end), the number of
-        retries and the hand's lateral shift (2,) in {W}.
+        rests on), its torque about the vertical, and that the box stops going down while the hand still
+        pushes. Returns the first contact's time (NaN: none), the box's [x, y, yaw] in {R} then (no
+        contact: at the end), the number of retries and the hand's change [dx, dy] in {W}, dyaw (3,).
         """
         p = self.p
         chunk = max(1, int(round(FEEL_S / self.dt)))
         n_still = max(1, int(round(STUCK_S / self.dt)))
-        landing, align, retries, shift = float("nan"), None, 0, np.zeros(2)
-        i, z_hist, t_hist, calm = i0, [], [], 0.0
+        landing, align, retries, shift = float("nan"), None, 0, np.zeros(3)
+        i, z_hist, t_hist, calm, pending = i0, [], [], 0.0, None
         pace = plan.end("insert") - plan.start("insert")
         while i < int(round(plan.end("settle") / self.dt)):  # pressing until the settle ends
             j = min(i + chunk, int(round(plan.end("settle") / self.dt)))
+            if pending is not None:
+                j = min(j, int(round(pending[0] / self.dt)))
             run(i, j)
             sens = sens_parts[-1]
             ft, _, Tb, _ = self._unpack(sens)
@@ -218,38 +223,54 @@ class SynthWorld:
             z_hist.extend(z)
             t_hist.extend(touch)
             i = j
-            if (retries >= p.haptic_retries or i * self.dt < calm or len(z_hist) < n_still
+            if pending is not None and i * self.dt >= pending[0] - 1e-9:
+                t_r, step, z_felt = pending
+                pending = None
+                if z_felt - z_hist[-1] > STUCK_DESCENT:  # it went in while the person reacted
+                    continue
+                t_up = t_r + RETRY_LIFT * pace
+                t_down = max(t_up + RETRY_DOWN * pace, plan.end("insert"))
+                try:
+                    plan.stretch("insert", t_down - plan.end("insert"))
+                except ValueError:  # no time left in the trial for another try
+                    continue
+                retries += 1
+                shift = shift + step
+                tr.cut(t_r)
+                q_up = q_near.copy()
+                q_up[[0, 1, 3]] += shift
+                q_up[2] -= NEAR - RETRY_HOVER
+                q_down = q_seat.copy()
+                q_down[[0, 1, 3]] += shift
+                tr.key(t_up, q_up, g)
+                tr.key(t_down, q_down, g)
+                z_hist, t_hist, calm = [], [], t_up  # judge the new try only once the box is off the rim
+                continue
+            if (pending is not None or retries >= p.haptic_retries or i * self.dt < calm or len(z_hist) < n_still
                     or np.mean(t_hist[-n_still:]) < STUCK_TOUCH):
                 continue
             # stuck: touching, not going down, not at the floor
             zz = np.asarray(z_hist[-n_still:])
             if zz[-1] < STUCK_ABOVE_FLOOR or zz[0] - zz[-1] > STUCK_DESCENT:
                 continue
-            w = -(ft[-chunk:] - self.ft_rest).mean(0)  # on {R} by the box
-            cop_R = np.array([-w[4] / w[2], w[3] / w[2]]) if w[2] < -0.2 else np.zeros(2)
-            away = -cop_R / max(np.linalg.norm(cop_R), 1e-9)
-            u_W = (self.T_W_R[:2, :2] @ away) * p.retry_step
-            t_r = i * self.dt + p.haptic_delay
-            t_up = t_r + RETRY_LIFT * pace
-            t_down = max(t_up + RETRY_DOWN * pace, plan.end("insert"))
-            try:
-                plan.stretch("insert", t_down - plan.end("insert"))
-            except ValueError:  # no time left in the trial for another try
-                continue
-            retries += 1
-            shift = shift + u_W
-            tr.cut(t_r)
-            q_up = q_near.copy()
-            q_up[:2] += shift
-            q_up[2] -= NEAR - RETRY_HOVER
-            q_down = q_seat.copy()
-            q_down[:2] += shift
-            tr.key(t_up, q_up, g)
-            tr.key(t_down, q_down, g)
-            z_hist, t_hist, calm = [], [], t_up  # judge the new try only once the box is off the rim
+            pending = (i * self.dt + p.haptic_delay, self._felt_step(ft[-chunk:]), float(zz[-1]))
         if align is None:
             align = self._box_R(self._unpack(sens_parts[-1][-1:])[2][0])
         return landing, align, retries, shift
+
+    def _felt_step(self, ft: np.ndarray) -> np.ndarray:
+        """The person's move [dx, dy] in {W}, dyaw from what they feel (the reaction ``ft`` (K, 6) on {R}):
+        a box that pushes back about the vertical is turned in the lead-in (a yaw jam): turn it the way it
+        pushes; otherwise it rests on one side of the rim: move away from the contact's centre of pressure."""
+        p = self.p
+        w = -(ft - self.ft_rest).mean(0)  # on {R} by the box
+        if w[2] > -0.2:  # hardly pressing: nothing to go by
+            return np.zeros(3)
+        if abs(w[5]) > MZ_JAM:
+            return np.array([0.0, 0.0, -np.sign(w[5]) * np.radians(p.retry_deg)])
+        cop_R = np.array([-w[4] / w[2], w[3] / w[2]])
+        away = -cop_R / max(np.linalg.norm(cop_R), 1e-9)
+        return np.r_[(self.T_W_R[:2, :2] @ away) * p.retry_step, 0.0]
 
     # -- one trial ---------------------------------------------------------------------------------
     def simulate(self, rng: np.random.Generator) -> TrialSim:
@@ -366,7 +387,7 @@ class SynthWorld:
         run(iB, i_ins)
         landing_t, align_R, retries, shift = self._insert(tr, plan, run, sens_parts, i_ins, q_near_c, q_seat, g_close)
         q_seat = q_seat.copy()
-        q_seat[:2] += shift
+        q_seat[[0, 1, 3]] += shift
         i_done = int(round(plan.end("settle") / self.dt))
         tr.key(plan.end("settle"), q_seat, g_close)
         if p.twist:

@@ -126,3 +126,24 @@ def test_bad_person_values_fail_config_validation(override, match):
     with pytest.raises(ConfigError, match=match) as e:
         compose_checked(["demos=synthetic", override])
     assert "\n" not in str(e.value)
+
+
+def test_what_the_person_feels_decides_the_retry():
+    """Resting on the +x rim (pressure centre at the rim, no torque about z): move toward -x; turned in
+    the lead-in (the box pushes back about z): turn against that torque, no sideways move."""
+    world = _world(retry_step=0.003, retry_deg=1.5)
+
+    def felt(w_on_R):  # the sensor's reaction for a wrench the box puts on {R}
+        return np.tile(world.ft_rest - np.asarray(w_on_R, float), (20, 1))
+
+    x_rim = world.task.clearance + world.task.box_size / 2 + 0.002
+    step = world._felt_step(felt([0, 0, -5.0, 0, x_rim * 5.0, 0.0]))  # M = r x F, F = (0, 0, -5 N) at x_rim
+    assert step == pytest.approx([-0.003, 0.0, 0.0], abs=1e-9)
+    step = world._felt_step(felt([0, 0, -5.0, 0.004 * -5.0, 0, 0.0]))  # pressing at y = +4 mm
+    assert step[1] < -0.0029 and step[2] == 0
+    step = world._felt_step(felt([0, 0, -5.0, 0, 0, 0.05]))
+    assert step == pytest.approx([0.0, 0.0, -np.radians(1.5)])
+    assert not world._felt_step(felt([0, 0, -0.05, 0, 0, 0.05])).any(), "too light a touch to go by"
+    # a systematic yaw aiming error shifts the aim by that much
+    aim = _world(aim_bias_deg=2.0, visual_deg=0.0)._visual_error(np.random.default_rng(0))
+    assert np.degrees(aim[2]) == pytest.approx(2.0)
