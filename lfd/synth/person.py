@@ -5,7 +5,8 @@ hand servos (``lfd.world.scene.add_hand``), plus the grip command. Segments betw
 minimum-jerk profiles (how people move point to point). The person looks at what they do: the
 plan is made in three stages, each from the simulated state at its start (the box where it lies,
 the box as it sits in the hand after the lift, the box as it hovers over the receptacle), with a
-small perceptual error each time.
+visual error each time and, for the last look, a reaction time before the correction; then they
+feel the landing (``lfd.synth.simulate``).
 """
 from __future__ import annotations
 
