@@ -1,30 +1,119 @@
-"""Calibration methods over many simulated robots, from a finished run's placement.
+"""Calibration methods over many simulated robots, paired trial by trial, from a finished run's placement.
 
-    python -m lfd.analysis.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG=0.5]
+    python -m lfd.analysis.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG]
+                                        [--methods joint_offsets none] [--out study.json]
 
-Robot draws ``robot_error.seed = 0 .. N_ROBOTS-1`` with joint offsets of SIGMA_DEG are each
-calibrated by every method and replay the same N_TRIALS displaced trials
-(:func:`lfd.stages.replay.robots_study`). Prints one line per robot while it runs, then one JSON
-object: successes per robot and method, their totals and the trials per method.
+Robot draws ``robot_error.seed = 0 .. N_ROBOTS-1`` (the run's ``robot_error`` section otherwise,
+SIGMA_DEG overriding its joint-offset sigma) are each calibrated by every method and replay the
+same N_TRIALS displaced trials: the displacements (``displacement_seed``), the robot's errors and
+each trial's noise draws are the same in every arm, so a trial is a pair of outcomes. Reported per
+method: successes with a Wilson 95% interval, the mean tool, in-hand and seat errors at the
+release (``lfd.sim.accuracy``); per pair of methods: the 2x2 table and the exact McNemar test on
+the discordant trials (``lfd.analysis.proportions``), and the mean paired error difference with a
+t interval over robots (trials of one robot share its errors, so the robot is the unit there).
+Prints one line per robot while it runs, then one JSON object.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from itertools import combinations
 from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
 
 from lfd import registry
+from lfd.analysis.aggregate import t_interval
+from lfd.analysis.proportions import paired_outcomes, wilson_interval
+from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
-from lfd.stages.replay import robots_study
+from lfd.kinematics.robot import Gen3Model, RobotConfig
+from lfd.sim.accuracy import release_errors
+from lfd.sim.config import ReplayConfig
+from lfd.sim.displacement import sample_displacements
+from lfd.sim.pool import run_trials
+from lfd.sim.true_arm import TrueArm, draw_sim_robot
+from lfd.stages.replay import prepare_plan
+from lfd.world.ft_sensor import FTSensorConfig
+from lfd.world.robot_error import RobotError
+from lfd.world.task import TaskConfig
+
+ERRORS = ("tool_mm", "in_hand_mm", "seat_mm")
+
+
+def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
+          methods=("joint_offsets", "none"), controller: str = "joint_impedance", workers: int = 1,
+          displacement_seed: int = 0, log=print) -> dict:
+    """{seed: {method: {"success": [bool]*n, "tool_mm": [...], "in_hand_mm": [...], "seat_mm": [...]}}}.
+
+    Robot ``seed`` is ``robot_error`` of the run with that seed (and ``sigma_deg`` if given); the
+    calibration of robot ``seed`` draws its mocap session from ``default_rng(seed)`` in every method."""
+    store = ArtefactStore(run_dir)
+    pl = store.load("placement")["placement"]
+    cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
+    task = TaskConfig(**(cfg_json.get("task") or {}))
+    robot = RobotConfig(**(cfg_json.get("robot") or {}))
+    rcfg = ReplayConfig(**{**(cfg_json.get("replay") or {}), "n_trials": n_trials, "workers": workers})
+    robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
+    cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
+                          ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
+                          controller=registry.validate_section("controller", {"name": controller}))
+    model = Gen3Model(robot)
+    disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
+    out: dict = {}
+    for seed in seeds:
+        over = {"seed": int(seed)} | ({} if sigma_deg is None else {"joint_offset_sigma_deg": sigma_deg})
+        truth = draw_sim_robot(RobotError(**{**robot_error.model_dump(), **over}), pl.T_R_S, robot)
+        arm = TrueArm(truth, robot, task)
+        row = {}
+        for method in methods:
+            cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, arm,
+                                                                      np.random.default_rng(int(seed)))
+            plan, _ = prepare_plan(cfg, pl, cal, [], seed=int(seed), truth=truth)
+            res = run_trials(plan, disp)
+            acc = release_errors(plan, pl, res, arm)
+            row[method] = {"success": [bool(r.success) for r in res],
+                           **{k: [a[k] for a in acc.get("trials", [])] for k in ERRORS}}
+        out[int(seed)] = row
+        log(seed, {m: sum(v["success"]) for m, v in row.items()}, flush=True)
+    return out
+
+
+def summarise(per_robot: dict, methods) -> dict:
+    """Totals per method and the paired comparison of every pair of methods (see the module doc)."""
+    seeds = list(per_robot)
+    flat = {m: {k: np.concatenate([np.asarray(per_robot[s][m][k], float) for s in seeds])
+                for k in ("success", *ERRORS)} for m in methods}
+    res: dict = {"robots": len(seeds), "trials_per_method": int(len(flat[methods[0]]["success"])), "methods": {}}
+    for m in methods:
+        ok = flat[m]["success"].astype(bool)
+        k, n = int(ok.sum()), len(ok)
+        res["methods"][m] = {"successes": k, "n": n, "rate": k / n, "ci95": list(wilson_interval(k, n)),
+                             **{f"{e}_mean": float(np.mean(flat[m][e])) for e in ERRORS if len(flat[m][e])}}
+    res["paired"] = []
+    for a, b in combinations(methods, 2):
+        p = paired_outcomes(flat[a]["success"].astype(bool), flat[b]["success"].astype(bool))
+        p.update(a_method=a, b_method=b)
+        for e in ERRORS:
+            per_seed = [np.mean(per_robot[s][a][e]) - np.mean(per_robot[s][b][e]) for s in seeds if per_robot[s][a][e]]
+            if per_seed:
+                mean, lo, hi = t_interval(per_seed)
+                p[f"{e}_difference"] = {"mean": mean, "ci95": [lo, hi], "n_robots": len(per_seed)}
+        res["paired"].append(p)
+    return res
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m lfd.analysis.robots_study", description=__doc__.splitlines()[0])
-    ap.add_argument("run_dir", type=Path, help="a run folder with finished placement and calibration stages")
+    ap.add_argument("run_dir", type=Path, help="a run folder with a finished placement stage")
     ap.add_argument("n_robots", type=int, nargs="?", default=10, help="robot draws (seeds 0 .. n-1)")
     ap.add_argument("n_trials", type=int, nargs="?", default=12, help="displaced trials per robot and method")
-    ap.add_argument("sigma_deg", type=float, nargs="?", default=0.5, help="joint offset sigma of each draw, deg")
+    ap.add_argument("sigma_deg", type=float, nargs="?", default=None,
+                    help="joint offset sigma of each draw, deg (default: the run's robot_error)")
+    ap.add_argument("--methods", nargs="+", default=["joint_offsets", "none"], help="calibration methods compared")
+    ap.add_argument("--out", type=Path, default=None, help="also write the JSON result to this file")
     a = ap.parse_args(argv)
     if not a.run_dir.is_dir():
         print(f"robots_study: {a.run_dir}: not a folder", file=sys.stderr)
@@ -32,14 +121,28 @@ def main(argv: list[str] | None = None) -> int:
     if a.n_robots < 1 or a.n_trials < 1:
         print(f"robots_study: n_robots={a.n_robots}, n_trials={a.n_trials}; expected at least 1 each", file=sys.stderr)
         return 2
+    if a.sigma_deg is not None and a.sigma_deg < 0:
+        print(f"robots_study: sigma_deg={a.sigma_deg}; expected >= 0", file=sys.stderr)
+        return 2
     registry.discover([])
+    unknown = [m for m in a.methods if m not in registry.options("calibration")]
+    if unknown or len(set(a.methods)) < 2:
+        print(f"robots_study: --methods {' '.join(a.methods)}: expected two or more distinct calibration methods of "
+              f"{sorted(registry.options('calibration'))}", file=sys.stderr)
+        return 2
     try:
-        res = robots_study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg)
+        per_robot = study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg, tuple(a.methods))
     except (LfdError, FileNotFoundError) as e:
         print(f"robots_study: {e}", file=sys.stderr)
         return 2
-    total = {m: sum(r[m] for r in res.values()) for m in next(iter(res.values()))}
-    print(json.dumps({"per_robot": res, "total": total, "trials_per_method": a.n_robots * a.n_trials}))
+    out = {"per_robot": per_robot, **summarise(per_robot, tuple(a.methods))}
+    # the old short form: successes per robot and method, and their totals
+    out["successes"] = {s: {m: int(sum(v["success"])) for m, v in row.items()} for s, row in per_robot.items()}
+    out["total"] = {m: r["successes"] for m, r in out["methods"].items()}
+    text = json.dumps(out)
+    if a.out is not None:
+        a.out.write_text(text + "\n")
+    print(text)
     return 0
 
 

@@ -14,7 +14,10 @@ the URDF does not say:
   joint only, so it does not reach into the tool), in the collision group ``ARM`` of
   ``lfd.world.scene``: it touches the table, the receptacle and the box, neither other links nor the
   gripper. The base link is fixed to the world and collides with nothing;
-- a site ``tool`` at {E} on the flange and a site ``base`` at {S}.
+- a site ``tool`` at {E} on the flange and a site ``base`` at {S};
+- ``link_dp``: the simulated robot's link-length errors (``lfd.world.robot_error``), added to the
+  position of every body of the chain from the base to the flange (each URDF joint origin); the
+  controller's own model (``robot_spec`` without them) stays nominal.
 
 ``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.world.scene.build_scene``)
 at the base pose T_W_S, names prefixed ``robot/``, and mounts the task's parallel gripper (the
@@ -30,6 +33,7 @@ import numpy as np
 
 from lfd.geometry import matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
+from lfd.kinematics.urdf import parse_serial_chain
 from lfd.world.scene import ARM, add_gripper
 
 PREFIX = "robot/"
@@ -67,13 +71,29 @@ def _capsule(geom, tool_end: bool) -> None:
         geom.size = [r, h, 0.0]
 
 
-def robot_spec(robot_cfg=None):
-    """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin."""
+def chain_links(model: Gen3Model) -> list[str]:
+    """Child links of every joint from the base to the flange, base first (their origins are the
+    link lengths ``link_dp`` perturbs)."""
+    _, chain = parse_serial_chain(model.urdf_text, model.cfg.end_effector_link, source=str(model.urdf_path))
+    return [j.child for j in chain]
+
+
+def robot_spec(robot_cfg=None, link_dp=None):
+    """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin; ``link_dp``
+    (n, 3) m moves the n joint origins of :func:`chain_links` (None = the nominal robot)."""
     import mujoco
 
     model = Gen3Model(robot_cfg)
     cfg = model.cfg
     spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(model.urdf_text))
+    if link_dp is not None:
+        links = chain_links(model)
+        dp = np.asarray(link_dp, float)
+        if dp.shape != (len(links), 3):
+            raise ValueError(f"link_dp: expected ({len(links)}, 3) for the chain {links}, got {dp.shape}")
+        for name, d in zip(links, dp):
+            body = spec.body(name)
+            body.pos = list(np.asarray(body.pos, float) + d)
     spec.modelname = "gen3"
     spec.compiler.degree = False
     large, small = cfg.frictionloss
@@ -105,10 +125,10 @@ def robot_spec(robot_cfg=None):
     return spec
 
 
-def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, prefix: str = PREFIX):
+def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, prefix: str = PREFIX, link_dp=None):
     """Attach arm + gripper to the scene spec with the base at T_W_S; returns the GripperNames."""
     model = Gen3Model(robot_cfg)
-    child = robot_spec(robot_cfg)
+    child = robot_spec(robot_cfg, link_dp)
     T = np.asarray(T_W_S, float)
     frame = scene.worldbody.add_frame(pos=list(T[:3, 3]), quat=list(matrix_to_quat(T[:3, :3], "wxyz")))
     scene.attach(child, prefix=prefix, frame=frame)

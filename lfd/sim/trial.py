@@ -48,6 +48,9 @@ class ReplayPlan:
     box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
     ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
     seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
+    link_dp: np.ndarray | None = None  # (n, 3) the simulated robot's link-length errors (lfd.world.robot_error)
+    stiffness: np.ndarray | None = None  # (7,) N m/rad of its elastic joints (None or inf = rigid)
+    encoder_noise: float = 0.0  # rad, 1 sigma on every joint reading (trial i: default_rng([seed, i, 1]))
 
     @property
     def n_steps(self) -> int:
@@ -80,7 +83,7 @@ class TrialResult:
 def build_model(plan: ReplayPlan):
     """Compiled scene + robot at its true base."""
     spec = build_scene(plan.task)
-    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot)
+    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot, link_dp=plan.link_dp)
     spec.option.timestep = plan.replay.timestep
     spec.option.impratio = plan.replay.impratio
     return spec.compile()
@@ -274,10 +277,22 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     held_l = (np.asarray(held) * (1.0 if p.payload_compensation else 0.0)).tolist()
     grip_l = np.asarray(grip).tolist()
     h_prev = 1.0
+    # the encoders: motor side of an elastic joint (link angle + tau/k of the torque applied) + noise
+    inv_k = None
+    if plan.stiffness is not None and np.any(np.isfinite(plan.stiffness)):
+        inv_k = 1.0 / np.asarray(plan.stiffness, float)
+    tau_applied = tau0.copy()
+    noise = None
+    if plan.encoder_noise > 0:
+        noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, plan.encoder_noise, (n, 7))
     wall0 = time.perf_counter()
     for k in range(n):
         step1(m, d)
         np.subtract(qpos[qs], dq_true, out=state.q)
+        if inv_k is not None:
+            state.q += tau_applied * inv_k
+        if noise is not None:
+            state.q += noise[k]
         state.qd[:] = qvel[vs]
         state.bias[:] = bias[vs]
         if shadow is not None:
@@ -291,6 +306,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         h_prev = h
         tau = filt(ctrl(k, state))
         ctrl_arr[ms] = tau
+        if inv_k is not None:
+            tau_applied[:] = tau
         ctrl_arr[ga] = grip_l[k]
         step2(m, d)
         L_raw[k] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]

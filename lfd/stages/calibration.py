@@ -1,4 +1,8 @@
-"""Stage ``calibration``: joint offsets and base pose of the simulated robot (see methods.py)."""
+"""Stage ``calibration``: joint offsets and base pose of the simulated robot (see methods.py).
+
+The method measures the simulated robot (``lfd.sim.true_arm.TrueArm``: its link-length errors, elastic
+joints and encoder noise included; the task's gripper on its flange), so the stage reads ``task`` too.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -9,7 +13,7 @@ from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.stage import StageResult, StageSpec
 from lfd.types import Calibration
-from lfd.world.robot_error import robot_truth
+from lfd.sim.true_arm import TrueArm, draw_sim_robot
 
 
 def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:
@@ -32,11 +36,12 @@ def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:
 def run_calibration(ctx, inputs) -> StageResult:
     placement = require_feasible(inputs["placement"]["placement"], "calibration")
     model = Gen3Model(ctx.cfg.robot)
-    truth = robot_truth(ctx.cfg.robot_error, placement.T_R_S)
+    truth = draw_sim_robot(ctx.cfg.robot_error, placement.T_R_S, ctx.cfg.robot)
     method = registry.build("calibration", ctx.cfg.calibration)
-    cal, info = method(model, placement.q, placement.T_R_S, truth, ctx.rng("calibration"))
+    cal, info = method(model, placement.q, placement.T_R_S, TrueArm(truth, ctx.cfg.robot, ctx.cfg.task),
+                       ctx.rng("calibration"))
     summary = {**calibration_errors(cal, placement.T_R_S), **info}
     return StageResult(artefacts={"calibration": cal}, summary=summary)
 
 
-SPEC = StageSpec("calibration", ("calibration", "robot", "robot_error"), ("placement",), run_calibration)
+SPEC = StageSpec("calibration", ("calibration", "robot", "robot_error", "task"), ("placement",), run_calibration)

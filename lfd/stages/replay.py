@@ -9,38 +9,37 @@ the controller knows only the calibration's estimates: q_hat is retargeted to th
 from __future__ import annotations
 
 import time
-from types import SimpleNamespace
 
 import numpy as np
 
-from lfd import registry
 from lfd.analysis.haptics import haptic_mismatch, plot_wrench_band, wilson_interval
-from lfd.artefacts import ArtefactStore
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
-from lfd.kinematics.robot import Gen3Model, RobotConfig
+from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
 from lfd.sim.plots import plot_displacement
+from lfd.sim.accuracy import release_errors
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.trial import ReplayPlan, grasp_box_start
+from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
 from lfd.world.ft_sensor import FTSensorConfig, describe
-from lfd.world.robot_error import RobotError, robot_truth
 from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R
-from lfd.world.task import TaskConfig
 
 
-def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0):
+def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, truth=None):
     """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section; ``seed``: the trials'
-    sensor noise and physics draws (trial i: default_rng([seed, i]))."""
+    sensor noise and physics draws (trial i: default_rng([seed, i])); ``truth``: the simulated robot
+    (a ``RobotTruth``; None = drawn from ``cfg.robot_error``)."""
     model = Gen3Model(cfg.robot)
+    truth = truth if truth is not None else draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
     if cal.dq_true is None or cal.T_R_S_true is None:
-        dq_true, T_true = robot_truth(cfg.robot_error, placement.T_R_S)
+        dq_true, T_true = truth.dq, truth.T_R_S
     else:
         dq_true, T_true = np.asarray(cal.dq_true, float), np.asarray(cal.T_R_S_true, float)
     q_hat = np.asarray(placement.q, float)
@@ -58,7 +57,8 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0):
                       plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
                       qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
-                      ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed))
+                      ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed),
+                      link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise)
     return plan, retarget_err
 
 
@@ -178,8 +178,9 @@ def run_replay(ctx, inputs) -> StageResult:
     placement = require_feasible(inputs["placement"]["placement"], "replay")
     cal = inputs["calibration"]["calibration"]
     reference = inputs.get("regressor", {}).get("reference")
+    truth = draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
     plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
-                                      seed=int(ctx.rng("replay-world").integers(2**31)))
+                                      seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
@@ -193,6 +194,11 @@ def run_replay(ctx, inputs) -> StageResult:
     extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
     extra["physics"] = physics_summary(plan)
     summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra)
+    acc = release_errors(plan, placement, results, TrueArm(truth, cfg.robot, cfg.task))
+    if acc:  # how far the true robot put the tool and the box at the release (calibration's effect)
+        for trial, a in zip(summary["trials"], acc.pop("trials")):
+            trial["release"] = a
+        summary["release"] = acc
     figures = []
     rel = lambda p: str(p.relative_to(ctx.run_dir))  # noqa: E731
     p = ctx.figure_path("replay_displacement.png")
@@ -213,42 +219,6 @@ def run_replay(ctx, inputs) -> StageResult:
         except Exception as e:  # no GL context on this machine: the numbers do not depend on it
             summary["render_error"] = f"{type(e).__name__}: {e}"
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
-
-
-def robots_study(run_dir, seeds, n_trials: int = 12, sigma_deg: float = 0.5, methods=("joint_offsets", "none"),
-                 controller: str = "joint_impedance", workers: int = 0, displacement_seed: int = 0) -> dict:
-    """Calibration methods over several simulated robots (robot_error.seed), from a finished
-    run's placement: each robot is calibrated by each method, then replays the same displaced trials.
-
-    One robot draw is one robot; whether recalibration pays off depends on how far that robot's
-    errors put the tool, so compare methods over many draws. Returns {seed: {method: successes}}.
-    """
-    store = ArtefactStore(run_dir)
-    pl = store.load("placement")["placement"]
-    cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
-    task = TaskConfig(**(cfg_json.get("task") or {}))
-    robot = RobotConfig(**(cfg_json.get("robot") or {}))
-    rcfg = ReplayConfig(**{**(cfg_json.get("replay") or {}), "n_trials": n_trials, "workers": workers})
-    robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
-    cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
-                          ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
-                          controller=registry.validate_section("controller", {"name": controller}))
-    model = Gen3Model(robot)
-    disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
-    out: dict = {}
-    for seed in seeds:
-        err = RobotError(**{**robot_error.model_dump(), "seed": int(seed), "joint_offset_sigma_deg": sigma_deg})
-        truth = robot_truth(err, pl.T_R_S)
-        row = {}
-        for method in methods:
-            cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, truth,
-                                                                      np.random.default_rng(int(seed)))
-            plan, _ = prepare_plan(cfg, pl, cal, [], seed=int(seed))
-            res = run_trials(plan, disp)
-            row[method] = int(sum(r.success for r in res))
-        out[int(seed)] = row
-        print(seed, row, flush=True)
-    return out
 
 
 SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)

@@ -49,32 +49,61 @@ def test_offsets_recovered_exactly_without_noise(model, task_path):
     assert fit.rms_after_m < 1e-9 < fit.rms_before_m
 
 
-def test_joint_offsets_method_beats_nominal(model, task_path):
+def _arm(err: RobotError, T_nom):
+    from lfd.sim.true_arm import TrueArm, draw_sim_robot
+    from lfd.world.task import TaskConfig
+
+    return TrueArm(draw_sim_robot(err, T_nom), None, TaskConfig())
+
+
+RIGID_EXACT = dict(link_sigma_mm=0.0, joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+
+
+def test_noisy_markers_still_recover_the_offsets(model, task_path):
+    # a robot with offsets and a base error only (what the fit models); the mocap adds 0.2 mm noise
     T_nom = se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05])
-    truth = robot_truth(RobotError(), T_nom)
     m = registry.build("calibration", {"name": "joint_offsets"})
-    cal, info = m(model, task_path, T_nom, truth, np.random.default_rng(0))
-    err = calibration_errors(cal, T_nom)
-    assert err["dq_error_max_deg"] < 0.25  # from 0.5 deg sigma offsets, 0.2 mm marker noise
-    assert err["base_error_mm"] < 0.5 * err["base_error_nominal_mm"]
-    assert info["residual_rms_mm_after"] < 0.3 < info["residual_rms_mm_before"]
+    for seed in range(3):
+        arm = _arm(RobotError(seed=seed, **RIGID_EXACT), T_nom)
+        cal, info = m(model, task_path, T_nom, arm, np.random.default_rng(seed))
+        err = calibration_errors(cal, T_nom)
+        # stated tolerance: 0.25 deg per joint (J1 is the weakest: it trades against the base yaw)
+        assert err["dq_error_max_deg"] < 0.25 and err["dq_error_rms_deg"] < 0.12
+        assert err["base_error_mm"] < 0.5 * err["base_error_nominal_mm"]
+        # the residual is the marker noise, not the model: about 0.2 mm per coordinate
+        assert 0.15 < info["residual_rms_mm_after"] < 0.25 < info["residual_rms_mm_before"]
+    # noise-free markers: the fit is exact, so the tolerance above is the noise's doing
+    exact = registry.build("calibration", {"name": "joint_offsets", "marker_noise_mm": 0.0})
+    cal, _ = exact(model, task_path, T_nom, arm, np.random.default_rng(0))
+    assert calibration_errors(cal, T_nom)["dq_error_max_deg"] < 1e-6
+
+
+def test_joint_offsets_method_beats_nominal_on_a_robot_it_cannot_model(model, task_path):
+    # link-length errors, elastic joints and encoder noise: the fit cannot reach the marker noise
+    T_nom = se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05])
+    arm = _arm(RobotError(seed=1), T_nom)
+    cal, info = registry.build("calibration", {"name": "joint_offsets"})(model, task_path, T_nom, arm,
+                                                                        np.random.default_rng(0))
+    _, rigid = registry.build("calibration", {"name": "joint_offsets"})(
+        model, task_path, T_nom, _arm(RobotError(seed=1, **RIGID_EXACT), T_nom), np.random.default_rng(0))
+    assert info["residual_rms_mm_after"] > rigid["residual_rms_mm_after"] + 0.05
     # what matters: the tool on the task path (true robot vs what the controller believes)
     fk, _ = numpy_kinematics(model)
-    dq_true, T_true = truth
-    p_true = (T_true @ fk(task_path))[:, :3, 3]
-    p_cal = (cal.T_R_S @ fk(task_path - dq_true + cal.dq))[:, :3, 3]
-    p_nom = (T_nom @ fk(task_path - dq_true))[:, :3, 3]
+    q_m = arm.encoders(task_path, None)  # what the encoders read there at rest
+    p_true = arm.tool_in_R(task_path)[:, :3, 3]
+    p_cal = (cal.T_R_S @ fk(q_m + cal.dq))[:, :3, 3]
+    p_nom = (T_nom @ fk(q_m))[:, :3, 3]
     e_cal = np.linalg.norm(p_cal - p_true, axis=1).max()
     e_nom = np.linalg.norm(p_nom - p_true, axis=1).max()
-    assert e_cal < 0.5e-3 and e_nom > 3e-3
+    assert e_cal < 1e-3 and e_nom > 5e-3
 
 
 def test_none_method_is_nominal(model, task_path):
     T_nom = se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05])
-    truth = robot_truth(RobotError(), T_nom)
-    cal, _ = registry.build("calibration", {"name": "none"})(model, task_path, T_nom, truth, None)
+    arm = _arm(RobotError(), T_nom)
+    cal, _ = registry.build("calibration", {"name": "none"})(model, task_path, T_nom, arm, None)
     assert np.all(cal.dq == 0) and np.array_equal(cal.T_R_S, T_nom)
-    np.testing.assert_array_equal(cal.dq_true, truth[0])
+    np.testing.assert_array_equal(cal.dq_true, robot_truth(RobotError(), T_nom)[0])
 
 
 def test_truth_is_seeded_and_scaled():
@@ -108,7 +137,9 @@ def test_stage(model, task_path, tmp_path):
 
     pl = SimpleNamespace(q=task_path, feasible=np.array([True]), T_R_S=se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05]))
     cal_cfg = registry.get("calibration", "joint_offsets").params(**JointOffsetsParams(n_poses=10).model_dump())
-    ctx = stage_context(tmp_path, robot=model.cfg, robot_error=RobotError(), calibration=cal_cfg)
+    from lfd.world.task import TaskConfig
+
+    ctx = stage_context(tmp_path, robot=model.cfg, robot_error=RobotError(), calibration=cal_cfg, task=TaskConfig())
     res = run_calibration(ctx, {"placement": {"placement": pl}})
     cal = res.artefacts["calibration"]
     assert isinstance(cal, Calibration) and cal.method == "joint_offsets"
