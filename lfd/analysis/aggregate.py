@@ -17,6 +17,14 @@ Writes into DIR (or ``--out``): ``aggregate.csv`` and ``aggregate.md`` (one row 
 ``aggregate_pooled.csv`` (one row per configuration and metric) and ``aggregate_pooled.md``
 (one row per configuration), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
 labelled from ``lfd.analysis.units``).
+
+``--paired KEY`` (say ``--paired calibration``) compares the values of one swept override trial by
+trial: jobs that differ only in KEY ran the same trials (same seeds, so the same robot and the
+same displacements, which is checked), so each trial is a pair of outcomes. Per pair of values and
+configuration of the other non-seed overrides, pooled over the seeds: both success rates with
+Wilson intervals, the discordant counts and the exact McNemar p-value
+(``lfd.analysis.proportions``), and the mean paired difference of the seat error with a t interval
+over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.json``.
 """
 from __future__ import annotations
 
@@ -33,6 +41,7 @@ from scipy import stats
 
 from lfd.analysis import units
 from lfd.analysis.haptics import wilson_interval
+from lfd.analysis.proportions import paired_outcomes
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
 from lfd.plotting import CYCLE, pyplot, save_figure
@@ -114,12 +123,94 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list
                                    if isinstance(v, dict)), 2)
         for m in [*metrics, *extra]:
             row[m] = _get(s, m)
+        row["_trials"] = _trials(s)  # for --paired; not a column
         rows.append(row)
     # overrides that take one value in every job are the sweep's setting, not a column
     swept = [k for k in swept if len({str(r.get(k)) for r in rows}) > 1]
     cols = list(dict.fromkeys(["job", *swept, *metrics, *extra, "seconds", "status"]))  # a swept key may also be a metric
     used = [c for c in cols if any(r.get(c) is not None for r in rows)]
     return used, rows, swept
+
+
+def _trials(s: dict) -> list[tuple[bool, tuple, float | None]]:
+    """(success, displacement, seat error mm) of each replay trial in a summary."""
+    out = []
+    for t in _get(s, "replay.trials") or []:
+        if not isinstance(t, dict):
+            continue
+        d = t.get("displacement") or {}
+        xy = _get(t, "final.xy_mm")
+        seat = _get(t, "release.seat_mm")
+        if seat is None and isinstance(xy, list) and len(xy) == 2:
+            seat = float(np.hypot(*xy))
+        out.append((bool(t.get("success")), tuple(round(float(v), 9) for v in d.values()), seat))
+    return out
+
+
+def paired(swept: list[str], rows: list[dict], key: str) -> list[dict]:
+    """Trial-by-trial comparison of the values of ``key`` (see the module doc); one record per pair of
+    values and configuration of the other non-seed overrides."""
+    if key not in swept:
+        raise LfdError(f"--paired {key}: not a swept override of this multirun (swept: {', '.join(swept) or 'none'})")
+    others = [k for k in swept if k != key]
+    groups: dict[tuple, dict[str, dict]] = {}
+    for r in rows:
+        if r.get("status") == "ok" and r.get("_trials"):
+            groups.setdefault(tuple(str(r.get(k, "")) for k in others), {})[str(r.get(key))] = r
+    values = list(dict.fromkeys(str(r.get(key)) for r in rows))
+    cfg_keys = [k for k in others if not is_seed(k)]
+    out = []
+    for i, a in enumerate(values):
+        for b in values[i + 1:]:
+            by_cfg: dict[tuple, dict] = {}
+            for g, jobs in groups.items():
+                cfg = tuple(v for k, v in zip(others, g) if not is_seed(k))
+                rec = by_cfg.setdefault(cfg, {"a": [], "b": [], "seat": [], "pairs": 0, "unpaired": 0})
+                if a not in jobs or b not in jobs:
+                    rec["unpaired"] += 1
+                    continue
+                ta, tb = jobs[a]["_trials"], jobs[b]["_trials"]
+                if len(ta) != len(tb) or any(x[1] != y[1] for x, y in zip(ta, tb)):
+                    rec["unpaired"] += 1  # not the same trials: no pairing
+                    continue
+                rec["pairs"] += 1
+                rec["a"] += [x[0] for x in ta]
+                rec["b"] += [y[0] for y in tb]
+                if all(x[2] is not None and y[2] is not None for x, y in zip(ta, tb)):
+                    rec["seat"].append(float(np.mean([x[2] - y[2] for x, y in zip(ta, tb)])))
+            for cfg, rec in by_cfg.items():
+                if not rec["pairs"]:
+                    continue
+                p = paired_outcomes(rec["a"], rec["b"])
+                res = {**dict(zip(cfg_keys, cfg)), "key": key, "a_value": a, "b_value": b, "job_pairs": rec["pairs"],
+                       "unpaired_jobs": rec["unpaired"], **p}
+                if rec["seat"]:
+                    mean, lo, hi = t_interval(rec["seat"])
+                    res["seat_mm_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec["seat"])}
+                out.append(res)
+    return out
+
+
+def paired_md(records: list[dict]) -> str:
+    head = ["configuration", "A", "B", "pairs (jobs)", "trials", "A success [95% CI]", "B success [95% CI]",
+            "A only", "B only", "McNemar p (exact)", "seat error A - B, mm [95% CI]"]
+    md = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    skip = {"key", "a_value", "b_value", "job_pairs", "unpaired_jobs", "n", "a", "b", "both", "a_only", "b_only",
+            "neither", "rate_difference", "mcnemar_p", "seat_mm_difference"}
+    for r in records:
+        cfg = ", ".join(f"{k}={v}" for k, v in r.items() if k not in skip) or "all jobs"
+        rate = lambda x: f"{x['rate']:.3f} [{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]"  # noqa: E731
+        sd = r.get("seat_mm_difference")
+        seat = "" if sd is None else (f"{sd['mean']:+.3f} (n={sd['n']})" if np.isnan(sd["ci95"][0])
+                                      else f"{sd['mean']:+.3f} [{sd['ci95'][0]:+.3f}, {sd['ci95'][1]:+.3f}] (n={sd['n']})")
+        cells = [cfg, f"{r['key']}={r['a_value']}", f"{r['key']}={r['b_value']}",
+                 f"{r['job_pairs']}" + (f" ({r['unpaired_jobs']} unpaired)" if r["unpaired_jobs"] else ""),
+                 str(r["n"]), rate(r["a"]), rate(r["b"]), str(r["a_only"]), str(r["b_only"]), f"{r['mcnemar_p']:.4g}", seat]
+        md.append("| " + " | ".join(_md(c) for c in cells) + " |")
+    note = ("Jobs that differ only in the paired key ran the same trials (same seeds, displacements checked); "
+            "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "
+            "for rates, t 95% over job pairs for the seat error.")
+    return "\n".join(md) + "\n\n" + note + "\n"
 
 
 _MD_SPECIAL = re.compile(r"([\\|`*_\[\]<>#])")
@@ -309,6 +400,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plot", nargs="+", default=None,
                     help="metrics to plot, one panel each (default: the numeric ones of --metrics, at most 6)")
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: DIR)")
+    ap.add_argument("--paired", default=None, metavar="KEY",
+                    help="compare the values of this swept override trial by trial (say 'calibration'): McNemar")
     a = ap.parse_args(argv)
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
@@ -321,6 +414,17 @@ def main(argv: list[str] | None = None) -> int:
     for p in write(a.dir, a.out or a.dir, cols, rows, swept, a.plot, a.metrics):
         print(p)
     print((a.out or a.dir).joinpath("aggregate_pooled.md").read_text())
+    if a.paired is not None:
+        try:
+            records = paired(swept, rows, a.paired)
+        except LfdError as e:
+            print(f"lfd-aggregate: {e}", file=sys.stderr)
+            return 2
+        out = a.out or a.dir
+        (out / "aggregate_paired.json").write_text(json.dumps(records, indent=1) + "\n")
+        (out / "aggregate_paired.md").write_text(paired_md(records))
+        print(out / "aggregate_paired.json")
+        print(paired_md(records))
     return 0
 
 

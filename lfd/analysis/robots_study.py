@@ -7,10 +7,11 @@ Robot draws ``robot_error.seed = 0 .. N_ROBOTS-1`` (the run's ``robot_error`` se
 SIGMA_DEG overriding its joint-offset sigma) are each calibrated by every method and replay the
 same N_TRIALS displaced trials: the displacements (``displacement_seed``), the robot's errors and
 each trial's noise draws are the same in every arm, so a trial is a pair of outcomes. Reported per
-method: successes with a Wilson 95% interval, the mean tool, in-hand and seat errors at the
-release (``lfd.sim.accuracy``); per pair of methods: the 2x2 table and the exact McNemar test on
-the discordant trials (``lfd.analysis.proportions``), and the mean paired error difference with a
-t interval over robots (trials of one robot share its errors, so the robot is the unit there).
+method: successes with a Wilson 95% interval, the mean tool errors at the grasp and the release,
+the in-hand and the seat errors (``lfd.sim.accuracy``); per pair of methods: the 2x2 table and the
+exact McNemar test on the discordant trials (``lfd.analysis.proportions``), and the mean paired
+error difference with a t interval over robots (trials of one robot share its errors, so the robot
+is the unit there).
 Prints one line per robot while it runs, then one JSON object.
 """
 from __future__ import annotations
@@ -30,7 +31,7 @@ from lfd.analysis.proportions import paired_outcomes, wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model, RobotConfig
-from lfd.sim.accuracy import release_errors
+from lfd.sim.accuracy import ERRORS, release_errors
 from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
 from lfd.sim.pool import run_trials
@@ -40,7 +41,6 @@ from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError
 from lfd.world.task import TaskConfig
 
-ERRORS = ("tool_mm", "in_hand_mm", "seat_mm")
 
 
 def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
@@ -75,6 +75,7 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
             res = run_trials(plan, disp)
             acc = release_errors(plan, pl, res, arm)
             row[method] = {"success": [bool(r.success) for r in res],
+                           "displacement": [np.asarray(r.displacement, float).tolist() for r in res],
                            **{k: [a[k] for a in acc.get("trials", [])] for k in ERRORS}}
         out[int(seed)] = row
         log(seed, {m: sum(v["success"]) for m, v in row.items()}, flush=True)

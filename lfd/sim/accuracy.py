@@ -1,10 +1,13 @@
-"""Where the simulated robot really put the tool and the box, at the moment the grasp opens.
+"""Where the simulated robot really put the tool and the box, at the grasp and at the release.
 
-Calibration is judged here, beside the success test: at the release (the last reference sample
-the gripper is closed) the true tool of the simulated robot (``lfd.sim.true_arm.TrueArm`` of the
-trial's logged link angles) against the tool the plan asked for in {R} (the placement's base and
-q_hat through the nominal model), the box in the true tool frame (the in-hand offset) and the
-box's final position in the receptacle (the seat error).
+Calibration is judged here, beside the success test. The true tool of the simulated robot
+(``lfd.sim.true_arm.TrueArm`` of the trial's logged link angles) against the tool the plan asked
+for in {R} (the placement's base and q_hat through the nominal model): at the grasp (the first
+reference sample the gripper closes; the tool is still in free space, so this is the robot's
+positioning error) and, sideways only, at the release (the last closed sample; the box is in the
+receptacle by then, so the contact holds the tool and its height says little). Also at the
+release: the box in the true tool frame (the in-hand offset) and, at the end, the box's position
+in the receptacle (the seat error).
 """
 from __future__ import annotations
 
@@ -15,12 +18,12 @@ from lfd.kinematics.robot import Gen3Model
 from lfd.sim.trial import grasp_state
 
 
-def release_time(plan) -> float | None:
-    """Reference time of the last closed sample of the grasp (None if the reference never closes)."""
+def grasp_times(plan) -> tuple[float, float] | None:
+    """Reference times of the first and the last closed sample of the grasp (None if it never closes)."""
     r, task = plan.replay, plan.task
     d = np.clip(np.asarray(plan.d, float), 0.0, None)
     closed = np.flatnonzero(grasp_state(d, task.box_size + r.grasp_width_tol, task.box_size + r.release_width_tol))
-    return None if closed.size == 0 else float(plan.t[closed[-1]])
+    return None if closed.size == 0 else (float(plan.t[closed[0]]), float(plan.t[closed[-1]]))
 
 
 def planned_tool(placement, t: float, robot_cfg=None) -> np.ndarray:
@@ -29,28 +32,33 @@ def planned_tool(placement, t: float, robot_cfg=None) -> np.ndarray:
     return np.asarray(placement.T_R_S, float) @ Gen3Model(robot_cfg).fk(q[None]).detach().numpy()[0]
 
 
-def release_errors(plan, placement, results, arm) -> dict:
-    """Per-trial errors at the release and the plan's own seat bias; plain python, mm.
+ERRORS = ("tool_grasp_mm", "tool_release_xy_mm", "in_hand_mm", "seat_mm")
 
-    ``tool_mm``: |true tool - planned tool| (position); ``in_hand_mm``: the box origin's lateral
-    (x, y) offset in the true tool frame; ``seat_mm``: |final box (x, y)| in {R}. ``plan_xy_mm``: the
-    planned tool's (x, y) in {R} at the release, the bias the reference itself brings to the seat
-    (the undisplaced box is grasped centred under the planned grasp)."""
-    t_rel = release_time(plan)
-    if t_rel is None:
+
+def release_errors(plan, placement, results, arm) -> dict:
+    """Per-trial errors at the grasp and the release, and the plan's own seat bias; plain python, mm.
+
+    ``tool_grasp_mm``: |true tool - planned tool| at the grasp; ``tool_release_xy_mm``: the same in
+    (x, y) of {R} at the release; ``in_hand_mm``: the box origin's lateral (x, y) offset in the true
+    tool frame at the release; ``seat_mm``: |final box (x, y)| in {R}. ``plan_xy_mm``: the planned
+    tool's (x, y) in {R} at the release, the bias the reference itself brings to the seat (the
+    undisplaced box is grasped centred under the planned grasp)."""
+    times = grasp_times(plan)
+    if times is None:
         return {}
-    T_plan = planned_tool(placement, t_rel, plan.robot)
+    T_grasp, T_rel = (planned_tool(placement, t, plan.robot) for t in times)
     per = []
     for r in results:
-        j = int(np.argmin(np.abs(r.t - t_rel)))
-        T_true = arm.tool_in_R(r.q[j][None])[0]
+        jg, jr = (int(np.argmin(np.abs(r.t - t))) for t in times)
+        Tg, Tr = arm.tool_in_R(np.stack([r.q[jg], r.q[jr]]))
         T_box = np.eye(4)
-        T_box[:3, :3] = quat_to_matrix(r.box_pose[j, 3:], "wxyz")
-        T_box[:3, 3] = r.box_pose[j, :3]
-        in_hand = np.linalg.inv(T_true) @ T_box
-        per.append({"tool_mm": float(np.linalg.norm(T_true[:3, 3] - T_plan[:3, 3]) * 1e3),
-                    "tool_dxyz_mm": ((T_true[:3, 3] - T_plan[:3, 3]) * 1e3).tolist(),
+        T_box[:3, :3] = quat_to_matrix(r.box_pose[jr, 3:], "wxyz")
+        T_box[:3, 3] = r.box_pose[jr, :3]
+        in_hand = np.linalg.inv(Tr) @ T_box
+        per.append({"tool_grasp_mm": float(np.linalg.norm(Tg[:3, 3] - T_grasp[:3, 3]) * 1e3),
+                    "tool_grasp_dxyz_mm": ((Tg[:3, 3] - T_grasp[:3, 3]) * 1e3).tolist(),
+                    "tool_release_xy_mm": float(np.linalg.norm(Tr[:2, 3] - T_rel[:2, 3]) * 1e3),
                     "in_hand_mm": float(np.hypot(*in_hand[:2, 3]) * 1e3),
                     "seat_mm": float(np.hypot(*r.checks["xy_mm"]))})
-    return {"release_t_s": t_rel, "plan_xy_mm": (T_plan[:2, 3] * 1e3).tolist(), "trials": per,
-            **{f"{k}_mean": float(np.mean([p[k] for p in per])) for k in ("tool_mm", "in_hand_mm", "seat_mm")}}
+    return {"grasp_t_s": times[0], "release_t_s": times[1], "plan_xy_mm": (T_rel[:2, 3] * 1e3).tolist(),
+            "trials": per, **{f"{k}_mean": float(np.mean([p[k] for p in per])) for k in ERRORS}}
