@@ -41,7 +41,7 @@ from lfd.placement.optimisers import GridParams
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
-from lfd.sim.trial import ReplayPlan, grasp_box_start
+from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages.placement import base_height, keep_out_points
 from lfd.stats.gmr import GaussianMixtureRegression
@@ -239,9 +239,7 @@ def replay_trial(t, q, d, base, *, displacement=(0.0, 0.0, 0.0), base_z: float |
     rep = replay if isinstance(replay, BaseModel) else ReplayConfig(**(replay or {}))
     ctrl = controller if isinstance(controller, dict) else {"name": controller}
     ctrl = registry.validate_section("controller", ctrl).model_dump()
-    box_start = None  # as the replay stage: the box nominally where this plan closes the gripper
-    if rep.box_nominal == "grasp":
-        box_start = grasp_box_start(t, q, d, T_R_S, task_cfg, robot_cfg, rep.grasp_width_tol)
+    box_start = nominal_box_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
     plan = ReplayPlan(task=task_cfg, robot=robot_cfg, replay=rep, controller=ctrl, plugin_dirs=[],
                       T_W_S_true=T_W_R(task_cfg) @ T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7), t=t, q_hat=q,
                       qd_hat=np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q), d=d, box_start=box_start)

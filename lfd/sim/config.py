@@ -64,9 +64,11 @@ class ReplayConfig(Params):
     impratio: float = Field(10.0, ge=1)
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
-    box_nominal: Literal["grasp", "task"] = Field("grasp", description="undisplaced box start: 'grasp' = under the planned grasp (where the "
-                                         "demonstrations grasped it, from q_hat at the first closed d_ref), "
-                                         "'task' = task.box_start")
+    box_nominal: Literal["seat", "grasp", "task"] = Field(
+        "seat", description="undisplaced box start: 'seat' = where the planned path seats it exactly (the planned grasp "
+                            "times the inverse of the planned release: the demonstrations' in-hand offset kept), "
+                            "'grasp' = centred under the planned grasp (seated off by the demonstrations' mean "
+                            "in-hand offset), 'task' = task.box_start")
 
     @model_validator(mode="after")
     def _hysteresis(self):

@@ -23,7 +23,7 @@ from lfd.sim.plots import plot_displacement
 from lfd.sim.accuracy import release_errors
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
-from lfd.sim.trial import ReplayPlan, grasp_box_start
+from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
@@ -49,10 +49,8 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
         q_hat, err = retarget(fk, jac, q_hat, placement.T_R_S, cal.T_R_S)
         retarget_err = float(err.max())
     qd_hat = np.gradient(q_hat, placement.t, axis=0) if len(placement.t) > 1 else np.zeros_like(q_hat)
-    box_start = None
-    if cfg.replay.box_nominal == "grasp":
-        box_start = grasp_box_start(placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot,
-                                    cfg.replay.grasp_width_tol)
+    box_start = nominal_box_start(cfg.replay, placement.t, placement.q, placement.d, placement.T_R_S, cfg.task,
+                                  cfg.robot)
     plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=cfg.replay, controller=cfg.controller.model_dump(),
                       plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
