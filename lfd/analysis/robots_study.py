@@ -24,11 +24,13 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+from pydantic import ValidationError
 
 from lfd import registry
 from lfd.analysis.aggregate import t_interval
 from lfd.analysis.proportions import paired_outcomes, wilson_interval
 from lfd.artefacts import ArtefactStore
+from lfd.config import format_validation_error
 from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.sim.accuracy import ERRORS, release_errors
@@ -43,19 +45,43 @@ from lfd.world.task import TaskConfig
 
 
 
+def _nested(items: list[str]) -> dict:
+    """['a.b=1', 'c=x'] -> {'a': {'b': '1'}, 'c': 'x'} (values as strings; pydantic converts them)."""
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise LfdError(f"--replay {item!r}: expected KEY=VALUE, e.g. box_nominal=grasp")
+        d = out
+        *head, last = key.split(".")
+        for k in head:
+            d = d.setdefault(k, {})
+        d[last] = value
+    return out
+
+
+def _merge(a: dict, b: dict) -> dict:
+    return {**a, **{k: _merge(a.get(k) or {}, v) if isinstance(v, dict) else v for k, v in b.items()}}
+
+
 def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
           methods=("joint_offsets", "none"), controller: str = "joint_impedance", workers: int = 1,
-          displacement_seed: int = 0, log=print) -> dict:
+          displacement_seed: int = 0, log=print, replay: dict | None = None) -> dict:
     """{seed: {method: {"success": [bool]*n, "tool_mm": [...], "in_hand_mm": [...], "seat_mm": [...]}}}.
 
     Robot ``seed`` is ``robot_error`` of the run with that seed (and ``sigma_deg`` if given); the
-    calibration of robot ``seed`` draws its mocap session from ``default_rng(seed)`` in every method."""
+    calibration of robot ``seed`` draws its mocap session from ``default_rng(seed)`` in every method.
+    ``replay``: overrides of the run's ``replay`` section (nested dict)."""
     store = ArtefactStore(run_dir)
     pl = store.load("placement")["placement"]
     cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
     task = TaskConfig(**(cfg_json.get("task") or {}))
     robot = RobotConfig(**(cfg_json.get("robot") or {}))
-    rcfg = ReplayConfig(**{**(cfg_json.get("replay") or {}), "n_trials": n_trials, "workers": workers})
+    try:
+        rcfg = ReplayConfig(**_merge(cfg_json.get("replay") or {}, {**(replay or {}), "n_trials": n_trials,
+                                                                     "workers": workers}))
+    except ValidationError as e:
+        raise LfdError(format_validation_error(e, prefix="replay", model=ReplayConfig)) from None
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
     cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
                           ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
@@ -115,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="joint offset sigma of each draw, deg (default: the run's robot_error)")
     ap.add_argument("--methods", nargs="+", default=["joint_offsets", "none"], help="calibration methods compared")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON result to this file")
+    ap.add_argument("--replay", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="override the run's replay section, e.g. box_nominal=grasp displacement.scale=0.5")
     a = ap.parse_args(argv)
     if not a.run_dir.is_dir():
         print(f"robots_study: {a.run_dir}: not a folder", file=sys.stderr)
@@ -132,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{sorted(registry.options('calibration'))}", file=sys.stderr)
         return 2
     try:
-        per_robot = study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg, tuple(a.methods))
+        per_robot = study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg, tuple(a.methods),
+                          replay=_nested(a.replay))
     except (LfdError, FileNotFoundError) as e:
         print(f"robots_study: {e}", file=sys.stderr)
         return 2

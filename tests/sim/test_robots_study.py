@@ -55,3 +55,14 @@ def test_study_refuses_a_folder_without_a_run(tmp_path):
     r = study(tmp_path)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
     assert "no finished 'placement' stage" in r.stderr and "RuntimeWarning" not in r.stderr
+
+
+def test_study_refuses_a_bad_replay_override_in_one_line(tmp_path):
+    placement, _ = scripted_task(TaskConfig(), RobotConfig(), time_scale=0.5, rate=50.0)
+    ArtefactStore(tmp_path).save("placement", {"placement": placement}, config={}, config_hash="p0")
+    for args, words in ((["--replay", "box_nominal=middle"], ["replay.box_nominal", "middle", "'seat'"]),
+                        (["--replay", "box_nominal"], ["expected KEY=VALUE"]),
+                        (["--methods", "none"], ["two or more distinct calibration methods"])):
+        r = study(tmp_path, 1, 1, *args)
+        assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+        assert all(w in r.stderr for w in words), r.stderr
