@@ -141,11 +141,13 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     reference.wrench_mean = np.zeros((len(reference.t), 6))
     reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
     rcfg = ReplayConfig(n_trials=3, workers=2, settle_s=0.5, displacement=Displacement(pos_mm=2.0, seed=1))
-    dq, T = robot_truth(RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0),
-                        placement.T_R_S)
+    exact = RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
+                       joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+    dq, T = robot_truth(exact, placement.T_R_S)
     cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=dq, T_R_S_true=T, method="none")
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
-    ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[])
+    ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[],
+                        robot_error=exact)
     res = run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
                            "regressor": {"reference": reference}})
     rep = res.artefacts["replay"]
@@ -158,6 +160,8 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     assert set(s["haptic_mismatch"]["torque_rmse_Nm"]) == {"x", "y", "z"}
     assert "wrench_rmse" in s["trials"][0] and "peak_tau_z_Nm" in s["trials"][0]
     assert all((tmp_path / f).exists() for f in res.figures) and len(res.figures) == 2
+    # a robot without errors puts the tool where the plan says at the grasp (tracking lag only)
+    assert s["release"]["tool_grasp_mm_mean"] < 1.0 and s["trials"][0]["release"]["seat_mm"] >= 0
 
 
 def test_grasp_box_start_is_under_the_planned_grasp(scripted):
