@@ -66,12 +66,13 @@ def _merge(a: dict, b: dict) -> dict:
 
 def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
           methods=("joint_offsets", "none"), controller: str = "joint_impedance", workers: int = 1,
-          displacement_seed: int = 0, log=print, replay: dict | None = None) -> dict:
+          displacement_seed: int = 0, log=print, replay: dict | None = None, on_robot=None) -> dict:
     """{seed: {method: {"success": [bool]*n, "tool_mm": [...], "in_hand_mm": [...], "seat_mm": [...]}}}.
 
     Robot ``seed`` is ``robot_error`` of the run with that seed (and ``sigma_deg`` if given); the
     calibration of robot ``seed`` draws its mocap session from ``default_rng(seed)`` in every method.
-    ``replay``: overrides of the run's ``replay`` section (nested dict)."""
+    ``replay``: overrides of the run's ``replay`` section (nested dict); ``on_robot(out)`` is called after
+    each robot with the results so far."""
     store = ArtefactStore(run_dir)
     pl = store.load("placement")["placement"]
     cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
@@ -105,6 +106,16 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
                            **{k: [a[k] for a in acc.get("trials", [])] for k in ERRORS}}
         out[int(seed)] = row
         log(seed, {m: sum(v["success"]) for m, v in row.items()}, flush=True)
+        if on_robot is not None:
+            on_robot(out)
+    return out
+
+
+def result(per_robot: dict, methods) -> dict:
+    """The printed JSON object: per robot, the summary, and the short form (successes per robot)."""
+    out = {"per_robot": per_robot, **summarise(per_robot, tuple(methods))}
+    out["successes"] = {s: {m: int(sum(v["success"])) for m, v in row.items()} for s, row in per_robot.items()}
+    out["total"] = {m: r["successes"] for m, r in out["methods"].items()}
     return out
 
 
@@ -159,20 +170,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"robots_study: --methods {' '.join(a.methods)}: expected two or more distinct calibration methods of "
               f"{sorted(registry.options('calibration'))}", file=sys.stderr)
         return 2
+    def save(per_robot):  # after every robot, so that a long study leaves what it has
+        if a.out is not None:
+            a.out.write_text(json.dumps(result(per_robot, a.methods)) + "\n")
+
     try:
         per_robot = study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg, tuple(a.methods),
-                          replay=_nested(a.replay))
+                          replay=_nested(a.replay), on_robot=save)
     except (LfdError, FileNotFoundError) as e:
         print(f"robots_study: {e}", file=sys.stderr)
         return 2
-    out = {"per_robot": per_robot, **summarise(per_robot, tuple(a.methods))}
-    # the old short form: successes per robot and method, and their totals
-    out["successes"] = {s: {m: int(sum(v["success"])) for m, v in row.items()} for s, row in per_robot.items()}
-    out["total"] = {m: r["successes"] for m, r in out["methods"].items()}
-    text = json.dumps(out)
-    if a.out is not None:
-        a.out.write_text(text + "\n")
-    print(text)
+    print(json.dumps(result(per_robot, a.methods)))
     return 0
 
 
