@@ -15,14 +15,14 @@ import numpy as np
 
 from lfd.geometry import quat_to_matrix
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.trial import grasp_state
+from lfd.sim.trial import grasp_levels, grasp_state
 
 
 def grasp_times(plan) -> tuple[float, float] | None:
     """Reference times of the first and the last closed sample of the grasp (None if it never closes)."""
-    r, task = plan.replay, plan.task
-    d = np.clip(np.asarray(plan.d, float), 0.0, None)
-    closed = np.flatnonzero(grasp_state(d, task.box_size + r.grasp_width_tol, task.box_size + r.release_width_tol))
+    task = plan.task
+    d = np.clip(np.asarray(plan.d, float), 0.0, task.gripper.open_width)
+    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.box_size, task.gripper.open_width, plan.replay)))
     return None if closed.size == 0 else (float(plan.t[closed[0]]), float(plan.t[closed[-1]]))
 
 
