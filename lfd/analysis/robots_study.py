@@ -129,7 +129,9 @@ def summarise(per_robot: dict, methods) -> dict:
         ok = flat[m]["success"].astype(bool)
         k, n = int(ok.sum()), len(ok)
         res["methods"][m] = {"successes": k, "n": n, "rate": k / n, "ci95": list(wilson_interval(k, n)),
-                             **{f"{e}_mean": float(np.mean(flat[m][e])) for e in ERRORS if len(flat[m][e])}}
+                             **{f"{e}_mean": float(np.mean(flat[m][e])) for e in ERRORS if len(flat[m][e])},
+                             # a dropped box is 250 mm off: the median says what a typical trial did
+                             **{f"{e}_median": float(np.median(flat[m][e])) for e in ERRORS if len(flat[m][e])}}
     res["paired"] = []
     for a, b in combinations(methods, 2):
         p = paired_outcomes(flat[a]["success"].astype(bool), flat[b]["success"].astype(bool))
