@@ -48,6 +48,9 @@ class ReplayPlan:
     box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
     ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
     seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
+    link_dp: np.ndarray | None = None  # (n, 3) the simulated robot's link-length errors (lfd.world.robot_error)
+    stiffness: np.ndarray | None = None  # (7,) N m/rad of its elastic joints (None or inf = rigid)
+    encoder_noise: float = 0.0  # rad, 1 sigma on every joint reading (trial i: default_rng([seed, i, 1]))
 
     @property
     def n_steps(self) -> int:
@@ -80,7 +83,7 @@ class TrialResult:
 def build_spec(plan: ReplayPlan):
     """MjSpec of the scene + robot at its true base (an engine may add actuators and sensors before compiling)."""
     spec = build_scene(plan.task)
-    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot)
+    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot, link_dp=plan.link_dp)
     spec.option.timestep = plan.replay.timestep / plan.replay.physics_substeps
     spec.option.impratio = plan.replay.impratio
     return spec
@@ -350,10 +353,22 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     held_l = (np.asarray(held) * (1.0 if p.payload_compensation else 0.0)).tolist()
     grip_l = np.asarray(grip).tolist()
     h_prev = 1.0
+    # the encoders: motor side of an elastic joint (link angle + tau/k of the torque applied) + noise
+    inv_k = None
+    if plan.stiffness is not None and np.any(np.isfinite(plan.stiffness)):
+        inv_k = 1.0 / np.asarray(plan.stiffness, float)
+    tau_applied = tau0.copy()
+    noise = None
+    if plan.encoder_noise > 0:
+        noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, plan.encoder_noise, (n, 7))
     wall0 = time.perf_counter()
     for k in range(n):
         step1(m, d)
         np.subtract(qpos[qs], dq_true, out=state.q)
+        if inv_k is not None:
+            state.q += tau_applied * inv_k
+        if noise is not None:
+            state.q += noise[k]
         state.qd[:] = qvel[vs]
         state.bias[:] = bias[vs]
         if shadow is not None:
@@ -367,6 +382,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         h_prev = h
         tau = filt(ctrl(k, state))
         ctrl_arr[ms] = tau
+        if inv_k is not None:
+            tau_applied[:] = tau
         ctrl_arr[ga] = grip_l[k]
         step2(m, d)
         L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
@@ -410,3 +427,33 @@ def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: Replay
     yaw = float(np.arctan2(T[1, 0], T[0, 0]))  # R_R_G = Rz(yaw) diag(1, -1, -1)
     yaw = (yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4  # the square box looks the same every 90 deg
     return np.array([T[0, 3], T[1, 3], yaw])
+
+
+def seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
+    """[x, y, yaw] in {R} of a box the planned path seats exactly: the planned grasp pose times the
+    inverse of the planned release pose (the last closed sample), the box frame at {R} when seated.
+
+    The demonstrator does not grasp the box centred: the reference's release pose carries the
+    demonstrations' mean in-hand offset (their boxes sat in the receptacle, the hand around them
+    off centre). A box centred under the planned grasp (:func:`grasp_box_start`) is seated off by
+    that offset; this start is where the demonstrations' boxes were, as the reference implies it.
+    The grasp and the release: the first and last closed samples of the grasp levels
+    (:func:`grasp_levels`). None if the path never closes."""
+    levels = grasp_levels(task.box_size, task.gripper.open_width, replay_cfg or ReplayConfig())
+    closed = np.flatnonzero(grasp_state(np.clip(np.asarray(d, float), 0.0, task.gripper.open_width), *levels))
+    if closed.size == 0:
+        return None
+    T_g, T_r = np.asarray(T_R_S, float) @ Gen3Model(robot_cfg).fk(np.asarray(q_hat)[closed[[0, -1]]]).detach().numpy()
+    T = T_g @ np.linalg.inv(T_r)
+    yaw = float(np.arctan2(T[1, 0], T[0, 0]))
+    yaw = (yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4  # the square box looks the same every 90 deg
+    return np.array([T[0, 3], T[1, 3], yaw])
+
+
+def nominal_box_start(replay, t, q_hat, d, T_R_S, task, robot_cfg=None) -> np.ndarray | None:
+    """The undisplaced box start of ``replay.box_nominal`` ('seat', 'grasp'; None = 'task': task.box_start)."""
+    if replay.box_nominal == "seat":
+        return seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
+    if replay.box_nominal == "grasp":
+        return grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
+    return None
