@@ -191,6 +191,12 @@ def check_native(plan: ReplayPlan) -> None:
     if name not in SUPPORTED:
         raise LfdError(f"replay.engine=native: controller={name} is not available natively (supported: "
                        f"{', '.join(SUPPORTED)}); use replay.engine=python")
+    # the encoders' noise and the elastic joints' deflection enter the python engine's feedback law;
+    # the native actuators see the true joint angle, so they would silently leave those errors out
+    if plan.encoder_noise > 0 or (plan.stiffness is not None and np.any(np.isfinite(plan.stiffness) & (plan.stiffness > 0))):
+        raise LfdError("replay.engine=native: the robot's encoder noise and elastic joints are modelled only by the python "
+                       "engine; set robot_error.encoder_noise_deg=0 robot_error.joint_stiffness_Nm_rad=[0,0] "
+                       "(rigid, noiseless encoders) or use replay.engine=python")
 
 
 def chunk_steps(replay) -> int:
