@@ -11,6 +11,8 @@ from typing import Callable
 import numpy as np
 from scipy.stats import rankdata
 
+from lfd.analysis.haptics import auc
+
 N_BOOT = 2000
 LEVEL = 0.95
 
@@ -71,17 +73,6 @@ def bootstrap_diff_ci(a, b, stat: Callable = np.mean, n_boot: int = N_BOOT, leve
     return {"estimate": est, "ci95": [lo, hi], "n": [len(a), len(b)]}
 
 
-def auc_matrix(scores: np.ndarray, positive: np.ndarray) -> float:
-    """AUC (Mann-Whitney U / n1 n0) of ``scores`` for the ``positive`` class; NaN if a class is empty."""
-    s = np.asarray(scores, float)
-    pos = np.asarray(positive, bool)
-    n1, n0 = int(pos.sum()), int((~pos).sum())
-    if n1 == 0 or n0 == 0:
-        return float("nan")
-    diff = s[pos][:, None] - s[~pos][None, :]
-    return float(((diff > 0).sum() + 0.5 * (diff == 0).sum()) / (n1 * n0))
-
-
 def _rank_auc(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """AUC of each row pair (B, n1) vs (B, n0) from mid-ranks (ties count one half), O(n log n) a row."""
     n1, n0 = P.shape[1], Q.shape[1]
@@ -100,7 +91,7 @@ def bootstrap_auc(scores, positive, n_boot: int = N_BOOT, level: float = LEVEL, 
     n = [len(p), len(q)]
     if not p.size or not q.size:
         return {"estimate": None, "ci95": [None, None], "n": n}
-    est = auc_matrix(s, pos)
+    est = auc(s, pos)
     if len(p) < 2 and len(q) < 2:
         return {"estimate": est, "ci95": [None, None], "n": n}
     rng = _rng(seed)

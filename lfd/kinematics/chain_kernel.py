@@ -156,33 +156,9 @@ def spd_solve_logdet(A: torch.Tensor, Bm: torch.Tensor, unrolled: bool = False, 
         X = torch.cholesky_solve(Bm, L)
         logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
         return X, logdet
-    L = [[None] * m for _ in range(m)]
-    for j in range(m):
-        s = A[:, j, j] + eps
-        for k in range(j):
-            s = s - L[j][k] * L[j][k]
-        d = torch.sqrt(torch.clamp(s, min=1e-300))
-        L[j][j] = d
-        inv = 1.0 / d
-        for i in range(j + 1, m):
-            t = A[:, i, j]
-            for k in range(j):
-                t = t - L[i][k] * L[j][k]
-            L[i][j] = t * inv
-    y = []
-    for i in range(m):
-        t = Bm[:, i]
-        for k in range(i):
-            t = t - L[i][k].unsqueeze(-1) * y[k]
-        y.append(t / L[i][i].unsqueeze(-1))
-    x = [None] * m
-    for i in reversed(range(m)):
-        t = y[i]
-        for k in range(i + 1, m):
-            t = t - L[k][i].unsqueeze(-1) * x[k]
-        x[i] = t / L[i][i].unsqueeze(-1)
-    logdet = 2.0 * sum(torch.log(L[i][i]) for i in range(m))
-    return torch.stack(x, 1), logdet
+    # the same unrolled Cholesky as the batch-last kernel, on views with the batch moved last
+    X, logdet = spd_solve_logdet_batch_last(A.permute(1, 2, 0), Bm.permute(1, 2, 0), eps)
+    return X.permute(2, 0, 1), logdet
 
 
 # --------------------------------------------------------------- batch-last (compiled step)
