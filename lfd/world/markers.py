@@ -45,6 +45,17 @@ def _spread(pts: np.ndarray) -> np.ndarray:
     return np.linalg.svd(pts - pts.mean(0), compute_uv=False)
 
 
+def _rigid_set(v: dict, what: str, expected: str) -> dict:
+    """``v`` (name -> position) if it is >= 3 markers that are not collinear (a rigid body's pose needs them)."""
+    if len(v) < 3:
+        raise ValueError(f"needs {expected} {what} markers, got {len(v)} ({', '.join(v)})")
+    s = _spread(np.asarray(list(v.values()), float))
+    if s[1] < _MIN_SPREAD:
+        raise ValueError(f"{what} markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); "
+                         "expected >= 3 non-collinear markers")
+    return v
+
+
 class MarkersConfig(Params):
     gripper: dict[str, Vec3] = Field(default_factory=lambda: dict(DEFAULT_GRIPPER), description="{G} coords, m")
     fingers: tuple[str, str] = Field(("F1", "F2"), description="finger-tip marker labels")
@@ -69,26 +80,12 @@ class MarkersConfig(Params):
     @field_validator("receptacle")
     @classmethod
     def _receptacle_ok(cls, v):
-        if len(v) < 3:
-            raise ValueError(f"needs >= 3 receptacle markers, got {len(v)} ({', '.join(v)})")
-        s = _spread(np.asarray(list(v.values()), float))
-        if s[1] < _MIN_SPREAD:
-            raise ValueError(f"receptacle markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); "
-                             "expected >= 3 non-collinear markers")
-        return v
+        return _rigid_set(v, "receptacle", ">= 3")
 
     @field_validator("box")
     @classmethod
     def _box_ok(cls, v):
-        if not v:
-            return v
-        if len(v) < 3:
-            raise ValueError(f"needs none or >= 3 box markers, got {len(v)} ({', '.join(v)})")
-        s = _spread(np.asarray(list(v.values()), float))
-        if s[1] < _MIN_SPREAD:
-            raise ValueError(f"box markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); "
-                             "expected >= 3 non-collinear markers")
-        return v
+        return _rigid_set(v, "box", "none or >= 3") if v else v
 
     @model_validator(mode="after")
     def _unique(self):
