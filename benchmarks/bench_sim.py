@@ -76,7 +76,7 @@ def bench_replay_trial_realtime() -> list[dict]:
         "ours": round(float(np.median(ours)), 2), "peer": round(float(np.median(peer)), 2),
         "peer_name": "bare mj_step on the same model (logged torques, open loop)", "unit": "x real time",
         "higher_is_better": True,
-        "notes": f"{r.sim_s:.1f} s simulated, 1 ms step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
+        "notes": f"{r.sim_s:.1f} s simulated, 1 ms control period, {plan100.replay.timestep / plan100.replay.physics_substeps * 1e3:g} ms physics step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
                  f"median of 3 (ours {np.round(ours, 1).tolist()}, peer {np.round(peer, 1).tolist()}); shared CPU",
     }]
 
