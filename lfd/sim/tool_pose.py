@@ -6,6 +6,7 @@ import numpy as np
 
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import ReplayPlan, build_model
+from lfd.sim.true_arm import tool_poses_in_R
 from lfd.world.scene import T_W_R
 
 
@@ -14,13 +15,4 @@ def tool_poses_R(plan: ReplayPlan, q: np.ndarray) -> np.ndarray:
     import mujoco
 
     m = build_model(plan)
-    d = mujoco.MjData(m)
-    idx = RobotIndex.of(m, plan.task)
-    T_RW = np.linalg.inv(T_W_R(plan.task))
-    out = np.tile(np.eye(4), (len(q), 1, 1))
-    for i, qi in enumerate(np.asarray(q, float)):
-        d.qpos[idx.qpos] = qi
-        mujoco.mj_kinematics(m, d)
-        out[i, :3, :3] = d.site_xmat[idx.tool_site].reshape(3, 3)
-        out[i, :3, 3] = d.site_xpos[idx.tool_site]
-    return T_RW[None] @ out
+    return tool_poses_in_R(m, mujoco.MjData(m), RobotIndex.of(m, plan.task), T_W_R(plan.task), q)

@@ -15,6 +15,19 @@ from lfd.world.robot_error import RobotError, RobotTruth, draw_robot
 from lfd.world.scene import T_W_R, build_scene
 
 
+def tool_poses_in_R(m, d, idx: RobotIndex, T_W_R_: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) T_R_E of the robot in the compiled model m (data d) at joint angles q (N, 7)."""
+    import mujoco
+
+    out = np.tile(np.eye(4), (len(np.atleast_2d(q)), 1, 1))
+    for i, qi in enumerate(np.atleast_2d(np.asarray(q, float))):
+        d.qpos[idx.qpos] = qi
+        mujoco.mj_kinematics(m, d)
+        out[i, :3, :3] = d.site_xmat[idx.tool_site].reshape(3, 3)
+        out[i, :3, 3] = d.site_xpos[idx.tool_site]
+    return np.linalg.inv(T_W_R_)[None] @ out
+
+
 def draw_sim_robot(err: RobotError, T_R_S_nominal: np.ndarray, robot_cfg=None) -> RobotTruth:
     """:func:`lfd.world.robot_error.draw_robot` with one link error per joint origin of this robot's chain."""
     return draw_robot(err, T_R_S_nominal, len(chain_links(Gen3Model(robot_cfg))))
@@ -44,15 +57,7 @@ class TrueArm:
 
     def tool_in_R(self, q_link: np.ndarray) -> np.ndarray:
         """(N, 4, 4) true tool poses {E} in {R} at link angles q_link (N, 7)."""
-        T_RW = np.linalg.inv(self.T_W_R)
-        out = np.empty((len(q_link), 4, 4))
-        for i, q in enumerate(np.atleast_2d(q_link)):
-            self._at(q)
-            T = np.eye(4)
-            T[:3, :3] = self.d.site_xmat[self.idx.tool_site].reshape(3, 3)
-            T[:3, 3] = self.d.site_xpos[self.idx.tool_site]
-            out[i] = T_RW @ T
-        return out
+        return tool_poses_in_R(self.m, self.d, self.idx, self.T_W_R, q_link)
 
     def load_torques(self, q_link: np.ndarray) -> np.ndarray:
         """(N, 7) joint torques that hold the arm and gripper still at q_link (gravity)."""
