@@ -16,6 +16,7 @@ defaults:
   - base_optimiser: grid
   - calibration: joint_offsets
   - controller: joint_impedance
+  - adaptation: none        # online correction from the sensed wrench (lfd.control.adaptation)
   - replay: default
   - robot_error: default
   - ft_sensor: default      # the one F/T sensor model of the demonstrations and the replay

@@ -32,6 +32,7 @@ ENTRY_POINT_GROUP = "lfd.plugins"
 # The modules whose import registers the built-in implementations and config sections.
 BUILTIN_MODULES = (
     "lfd.control.controllers",
+    "lfd.control.adaptation",
     "lfd.calibration.methods",
     "lfd.sim.config",
     "lfd.world.task",
@@ -90,9 +91,15 @@ class Controller(Protocol):
     def __call__(self, k: int, state) -> Any: ...  # -> joint torques (7,)
 
 
+class Adaptation(Protocol):
+    def reset(self, ctx) -> None: ...  # AdaptContext, before each trial
+    def __call__(self, obs) -> Any: ...  # Observation -> Command
+
+
 INTERFACES: dict[str, type] = {
     "demos": Demos, "filter": Filter, "regressor": Regressor, "cost": Cost, "solver": Solver,
     "base_optimiser": BaseOptimiser, "calibration": CalibrationMethod, "controller": Controller,
+    "adaptation": Adaptation,
 }
 KINDS = tuple(INTERFACES)
 

@@ -136,3 +136,6 @@ class Replay:
     success: np.ndarray  # (N,) bool
     interventions: np.ndarray  # (N,) int, torque-filter interventions per trial
     penetration_mm: np.ndarray  # (N,) deepest box-receptacle contact penetration, mm
+    adapt_t: np.ndarray | None = None  # (M,) control clock of the online adaptation's calls (None: adaptation=none)
+    adapt_tau: np.ndarray | None = None  # (N, M) where each trial's reference clock was then, s
+    adapt_offset: np.ndarray | None = None  # (N, M, 6) the correction in {R} in force then: m, rad

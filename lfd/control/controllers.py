@@ -108,10 +108,10 @@ class JointImpedance:
 
     def reset(self, ref: ControlReference) -> None:
         self.ref = ref
-        self._qd_ff = ref.qd_t * self.ff
 
     def __call__(self, k: int, s: ControlState) -> np.ndarray:
-        return self.K * (self.ref.q_t[k] - s.q) - self.D * (s.qd - self._qd_ff[k]) + s.bias + s.tau_payload
+        # the targets are read at every step: an online adaptation rewrites them ahead of the controller
+        return self.K * (self.ref.q_t[k] - s.q) - self.D * (s.qd - self.ref.qd_t[k] * self.ff) + s.bias + s.tau_payload
 
 
 class CartesianImpedanceParams(ControllerParams):

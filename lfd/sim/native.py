@@ -53,10 +53,11 @@ import numpy as np
 from lfd import registry
 from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
+from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, compile_replay, control_reference,
+from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, box_pose_R, build_spec, compile_replay, control_reference,
                            ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
                            start_trial)
 from lfd.world import ft_sensor as FT
@@ -246,6 +247,9 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     rz = r.randomise
     physics0 = (m.geom_friction.copy(), m.geom_solref.copy())
 
+    ctx_adapt = plan_context(plan) if adaptation_active(plan) else None
+    shadow = ShadowKinematics(plan.robot) if ctx_adapt is not None else None
+    adapters, targets = [], []
     batch = Batch(m, nsim=G, nthread=threads, persistent=True)
     rngs, randomised, models = [], [], []
     d = mujoco.MjData(m)
@@ -258,6 +262,12 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             mi = copy.copy(m)
             rand = randomise_physics(mi, physics0, rz, rng)
         rngs.append(rng)
+        if ctx_adapt is not None:  # each trial's own targets, rewritten one period ahead by its policy
+            tg = {"q_t": ref.q_t.copy(), "qd_t": ref.qd_t.copy(), "grip": np.asarray(grip, float).copy(),
+                  "held": np.asarray(held, float).copy(), "T_S_E": None}
+            targets.append(tg)
+            adapters.append(Adapter(plan, ctx_adapt, t_ctrl, {k: (None if v is None else v.copy()) for k, v in tg.items()},
+                                    rng, shadow))
         randomised.append(rand)
         models.append(mi)
         box_b, box_geoms = start_trial(mi, d, plan, idx, np.asarray(displacements[i], float), ref.q_t[0], grip[0])
@@ -285,11 +295,21 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     bufs: dict[int, dict] = {}  # chunk length -> record arrays, reused from chunk to chunk
     wall = 0.0
     raw_prev = None
+    if adapters:
+        c = adapters[0].c  # the chunk is the policy's period
+        w_pay = task.box_mass * GRAVITY if p.payload_compensation else 0.0
     for k0 in range(0, n, c):
         k1 = min(n, k0 + c)
         u = np.empty((G, k1 - k0, m.nu))
         u[:] = u0[k0:k1]
         ns = (k1 - k0) * sub  # physics steps of the chunk
+        if adapters:
+            q_now = batch.bind("qpos")[:, qs] - plan.dq_true
+            for j, (a, tg) in enumerate(zip(adapters, targets)):
+                a.step(k0, k1, q_now[j], raw_prev[j] if raw_prev is not None else np.zeros((0, 6)), tg)
+                u[j][:, ms] = tg["q_t"][k0:k1] + plan.dq_true + ff * tg["qd_t"][k0:k1]
+                u[j, :, ga] = tg["grip"][k0:k1]
+                u[j, :, nm.payload_act] = tg["held"][k0:k1] * w_pay
         if on_chunk is not None:
             q_now = batch.bind("qpos")[:, qs] - plan.dq_true
             qd_now = batch.bind("qvel")[:, vs].copy()
@@ -348,4 +368,5 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
                           checks=checks, interventions=int(clipped_steps[j]), filter=filt,
                           penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                           wall_s=wall * max(1, min(threads, G)) / G, sim_s=n * r.timestep, tau_abs_max=tau_abs_max[j],
-                          penetration_by_pair_mm=pen_pairs, randomised=randomised[j])
+                          penetration_by_pair_mm=pen_pairs, randomised=randomised[j],
+                          adaptation=adapters[j].record() if adapters else None)

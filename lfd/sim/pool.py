@@ -13,6 +13,7 @@ import numpy as np
 from lfd import plugin_checks, registry
 from lfd.errors import LfdError
 from lfd.sim.contacts import geom_classes
+from lfd.sim.adapter import adapter_factory
 from lfd.sim.native import run_trials_native
 from lfd.sim.robot import RobotIndex
 from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
@@ -34,7 +35,8 @@ def init_worker(plan: ReplayPlan) -> None:
     grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
     _WORKER.update(plan=plan, m=m, d=mujoco.MjData(m), ctrl=ctrl, idx=idx, t_ctrl=t_ctrl, ref=ref,
                    grip=grip, held=held, shadow=ShadowKinematics(plan.robot) if ctrl.needs_tool else None,
-                   physics0=(m.geom_friction.copy(), m.geom_solref.copy()), classes=geom_classes(m, idx.gripper_geoms))
+                   physics0=(m.geom_friction.copy(), m.geom_solref.copy()), classes=geom_classes(m, idx.gripper_geoms),
+                   adapt=adapter_factory(plan))
 
 
 def _run_one(args) -> TrialResult:

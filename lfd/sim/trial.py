@@ -51,6 +51,9 @@ class ReplayPlan:
     link_dp: np.ndarray | None = None  # (n, 3) the simulated robot's link-length errors (lfd.world.robot_error)
     stiffness: np.ndarray | None = None  # (7,) N m/rad of its elastic joints (None or inf = rigid)
     encoder_noise: float = 0.0  # rad, 1 sigma on every joint reading (trial i: default_rng([seed, i, 1]))
+    adaptation: dict | None = None  # the adaptation section, dumped (None / name 'none': nothing installed)
+    T_R_S_est: np.ndarray | None = None  # (4,4) the base the controller believes in (calibration's estimate)
+    demo_wrench: dict | None = None  # the demonstrations' wrench statistics: t (W,), mean (W, 6), cov (W, 6, 6)
 
     @property
     def n_steps(self) -> int:
@@ -78,6 +81,7 @@ class TrialResult:
     tau_abs_max: np.ndarray = field(default_factory=lambda: np.zeros(7))  # over every control step
     penetration_by_pair_mm: dict = field(default_factory=dict)  # deepest penetration per pair type (lfd.sim.contacts)
     randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)
+    adaptation: dict | None = None  # the online policy's log (lfd.sim.adapter.Adapter.record)
 
 
 def build_spec(plan: ReplayPlan):
@@ -298,12 +302,14 @@ def gripper_touches_box(d, idx, box_geoms) -> bool:
 
 
 def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, shadow, on_frame=None,
-              frame_every: int = 0, physics0=None, classes=None) -> TrialResult:
+              frame_every: int = 0, physics0=None, classes=None, adapt=None) -> TrialResult:
     """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2 (then
     ``replay.physics_substeps - 1`` more physics steps with the torque held).
 
     ``physics0``: (geom_friction, geom_solref) of the unrandomised model (needed when
-    ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type.
+    ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type;
+    ``adapt``: ``adapt(t_ctrl, targets, rng)`` -> an online adaptation runner (``lfd.sim.adapter``) that
+    rewrites the trial's own copy of the targets one period ahead (None: the targets as planned).
     """
     import mujoco
 
@@ -319,6 +325,14 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     p = ctrl.params
     limits = np.asarray(p.effort_limits if p.effort_limits is not None else Gen3Model(plan.robot).tau_max, float)
     filt = TorqueLimitFilter(limits, p.torque_rate_limit, r.timestep)
+    adapter = None
+    if adapt is not None:  # the trial's own targets, rewritten as the policy commands
+        ref = ControlReference(dt=ref.dt, q_t=ref.q_t.copy(), qd_t=ref.qd_t.copy(),
+                               T_S_E=None if ref.T_S_E is None else ref.T_S_E.copy())
+        targets = {"q_t": ref.q_t, "qd_t": ref.qd_t, "grip": np.array(grip, float), "held": np.array(held, float),
+                   "T_S_E": ref.T_S_E}
+        adapter = adapt(t_ctrl, targets, rng)
+        grip, held = targets["grip"], targets["held"]
     ctrl.reset(ref)
     n = len(t_ctrl)
     log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
@@ -350,8 +364,10 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     qpos, qvel, bias, ctrl_arr, sdata = d.qpos, d.qvel, d.qfrc_bias, d.ctrl, d.sensordata
     ga, ts = idx.gripper_act, idx.tool_site
     # plain python floats in the loop (numpy scalars compare slower); payload weight 0 if disabled
-    held_l = (np.asarray(held) * (1.0 if p.payload_compensation else 0.0)).tolist()
+    w_pay = 1.0 if p.payload_compensation else 0.0
+    held_l = (np.asarray(held) * w_pay).tolist()
     grip_l = np.asarray(grip).tolist()
+    every = adapter.c if adapter is not None else 0
     h_prev = 1.0
     # the encoders: motor side of an elastic joint (link angle + tau/k of the torque applied) + noise
     inv_k = None
@@ -371,6 +387,12 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
             state.q += noise[k]
         state.qd[:] = qvel[vs]
         state.bias[:] = bias[vs]
+        if every and k % every == 0:  # the policy commands the next period's targets
+            k1 = min(n, k + every)
+            adapter.step(k, k1, state.q, L_raw[adapter.consumed:k * sub], targets)
+            adapter.consumed = k * sub
+            held_l[k:k1] = (targets["held"][k:k1] * w_pay).tolist()
+            grip_l[k:k1] = targets["grip"][k:k1].tolist()
         if shadow is not None:
             np.add(state.q, dq_est, out=shadow.q)
         h = held_l[k]
@@ -412,7 +434,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                        interventions=int(filt.interventions), filter=filt.summary(),
                        penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                        wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
-                       randomised=randomised)
+                       randomised=randomised, adaptation=None if adapter is None else adapter.record())
 
 
 def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:

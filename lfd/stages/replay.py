@@ -32,10 +32,11 @@ from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R, TIMESTEP
 
 
-def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, truth=None):
-    """ReplayPlan from the artefacts: truth, retargeted q_hat, controller section; ``seed``: the trials'
-    sensor noise and physics draws (trial i: default_rng([seed, i])); ``truth``: the simulated robot
-    (a ``RobotTruth``; None = drawn from ``cfg.robot_error``)."""
+def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, truth=None, reference=None):
+    """ReplayPlan from the artefacts: truth, retargeted q_hat, controller and adaptation sections; ``seed``:
+    the trials' sensor noise and physics draws (trial i: default_rng([seed, i])); ``truth``: the simulated
+    robot (a ``RobotTruth``; None = drawn from ``cfg.robot_error``); ``reference``: the regressor's (its
+    wrench statistics go to an adaptation policy)."""
     model = Gen3Model(cfg.robot)
     truth = truth if truth is not None else draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
     if cal.dq_true is None or cal.T_R_S_true is None:
@@ -51,16 +52,31 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
     qd_hat = np.gradient(q_hat, placement.t, axis=0) if len(placement.t) > 1 else np.zeros_like(q_hat)
     box_start = nominal_box_start(cfg.replay, placement.t, placement.q, placement.d, placement.T_R_S, cfg.task,
                                   cfg.robot)
-    plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=cfg.replay, controller=cfg.controller.model_dump(),
+    replay = cfg.replay
+    adaptation = getattr(cfg, "adaptation", None)
+    if adaptation is not None and adaptation.name != "none":  # room for a policy that holds the clock
+        replay = replay.model_copy(update={"settle_s": replay.settle_s + adaptation.extra_s})
+    w = None
+    if reference is not None and getattr(reference, "wrench_mean", None) is not None:
+        w = {"t": np.asarray(reference.t, float), "mean": np.asarray(reference.wrench_mean, float),
+             "cov": None if reference.wrench_cov is None else np.asarray(reference.wrench_cov, float)}
+    plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=replay, controller=cfg.controller.model_dump(),
                       plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
                       qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
                       ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed),
-                      link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise)
+                      link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise,
+                      adaptation=None if adaptation is None else adaptation.model_dump(),
+                      T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w)
     return plan, retarget_err
 
 
 def collect(results) -> Replay:
+    a = [r.adaptation for r in results]
+    adapt = {}
+    if all(x is not None for x in a) and a:
+        adapt = {"adapt_t": a[0]["t"], "adapt_tau": np.stack([x["tau"] for x in a]),
+                 "adapt_offset": np.stack([x["offset"] for x in a])}
     return Replay(
         t=results[0].t,
         q=np.stack([r.q for r in results]),
@@ -71,6 +87,7 @@ def collect(results) -> Replay:
         success=np.array([r.success for r in results]),
         interventions=np.array([r.interventions for r in results], dtype=np.int64),
         penetration_mm=np.array([r.penetration_mm for r in results]),
+        **adapt,
     )
 
 
@@ -86,6 +103,21 @@ def success_vs_displacement(disp: np.ndarray, success: np.ndarray, n_bins: int =
         out.append({"pos_mm_from": float(edges[i]), "pos_mm_to": float(edges[i + 1]), "n": int(m.sum()),
                     "successes": int(success[m].sum())})
     return out
+
+
+def adaptation_trial_summary(log: dict) -> dict:
+    """One trial's online adaptation in the summary: its events, the largest and the final correction,
+    how long the reference's clock was held back."""
+    off = np.asarray(log["offset"], float).reshape(-1, 6)
+    mm = np.linalg.norm(off[:, :3], axis=1) * 1e3
+    deg = np.rad2deg(np.linalg.norm(off[:, 3:], axis=1))
+    lag = float(log["t"][-1] - log["tau"][-1]) if len(log["t"]) else 0.0
+    return {"policy": log["policy"], "calls": int(len(log["t"])),
+            "corrections": int(np.count_nonzero(np.any(np.diff(off, axis=0) != 0, axis=1))) if len(off) > 1 else 0,
+            "offset_mm_max": float(mm.max()) if len(mm) else 0.0, "offset_deg_max": float(deg.max()) if len(deg) else 0.0,
+            "final_offset_mm": (off[-1, :3] * 1e3).round(3).tolist() if len(off) else [0.0, 0.0, 0.0],
+            "clock_held_s": round(lag, 4), "final_state": log["state"][-1] if log["state"] else None,
+            "events": log["events"]}
 
 
 def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: dict, extra: dict) -> tuple[dict, dict]:
@@ -106,6 +138,8 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "penetration_by_pair_mm": r.penetration_by_pair_mm}
         if r.randomised:
             d["randomised"] = r.randomised
+        if r.adaptation is not None:
+            d["adaptation"] = adaptation_trial_summary(r.adaptation)
         if hm is not None:
             d["wrench_rmse"] = {"force_N": hm["rmse"][i, :3].tolist(), "torque_Nm": hm["rmse"][i, 3:].tolist()}
         trials.append(d)
@@ -179,13 +213,18 @@ def run_replay(ctx, inputs) -> StageResult:
     reference = inputs.get("regressor", {}).get("reference")
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
     plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
-                                      seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth)
+                                      seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth,
+                                      reference=reference)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
+    adaptation = getattr(cfg, "adaptation", None)
     extra = {"retarget_error_max": retarget_err, "controller": cfg.controller.name,
+             "adaptation": {"policy": "none"} if adaptation is None or adaptation.name == "none" else {
+                 "policy": adaptation.name, "params": adaptation.model_dump(),
+                 "trials_with_events": int(sum(bool(r.adaptation and r.adaptation["events"]) for r in results))},
              "box_nominal": {"source": cfg.replay.box_nominal,
                              "x_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[0] * 1e3),
                              "y_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[1] * 1e3),
@@ -220,4 +259,4 @@ def run_replay(ctx, inputs) -> StageResult:
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
 
 
-SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)
+SPEC = StageSpec("replay", ("controller", "adaptation", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)

@@ -121,3 +121,74 @@ def describe(cfg: FTSensorConfig) -> dict:
                      f"bias {cfg.bias_force:g} N, drift {cfg.drift_force_per_s:g} N/s, resolution "
                      f"{cfg.resolution_force:g} N, tare {cfg.tare_s:g} s",
             **cfg.model_dump(mode="json")}
+
+
+class Stream:
+    """:func:`sense` then :func:`tare`, online: the physics reading arrives in chunks and the sensor's
+    tared samples come out as soon as they exist, the numbers :func:`sense` + :func:`tare` give on the
+    whole trial (same filter state carried over the chunks; ``rng`` is drawn in :func:`sense`'s order,
+    so pass a copy of the generator the offline call gets). Before ``tare_s`` has passed nothing comes
+    out (the tare is not known yet)."""
+
+    def __init__(self, t0: float, duration: float, dt_phys: float, cfg: FTSensorConfig, rng: np.random.Generator):
+        from scipy.signal import butter, lfilter_zi
+
+        self.cfg, self.dt = cfg, float(dt_phys)
+        self.t0 = float(t0)
+        self.ts = sample_times(duration, cfg, t0)
+        m = len(self.ts)
+        self.bias = _per_axis(cfg.bias_force, cfg.bias_torque) * rng.standard_normal(6)
+        self.drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
+        self.noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((m, 6))
+        self.res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
+        self.ba = None
+        if cfg.filter_hz > 0:
+            fs = 1.0 / self.dt
+            if cfg.filter_hz >= fs / 2:
+                raise ValueError(f"ft_sensor.filter_hz={cfg.filter_hz} must be below half the physics rate ({fs / 2:g} Hz)")
+            self.ba = butter(cfg.filter_order, cfg.filter_hz, fs=fs)
+            self._zi0 = lfilter_zi(*self.ba)[:, None]
+        self.zi = None
+        self.n_phys = 0  # physics samples seen
+        self.last = None  # (t, y) of the last filtered physics sample (for samples between chunks)
+        self.j = 0  # next sensor sample to produce
+        self.raw = np.zeros((m, 6))
+        self.zero = None
+        self.n_tare = int(np.count_nonzero(self.ts < self.ts[0] + cfg.tare_s)) or 1
+
+    def push(self, reading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The physics reading of the next physics steps (k, 6) -> (times, wrench on {R}) of the sensor
+        samples they complete (tared; empty until the tare is known)."""
+        from scipy.signal import lfilter
+
+        x = np.asarray(reading, float)
+        if not len(x):
+            return self.ts[:0], np.zeros((0, 6))
+        t = self.t0 + (self.n_phys + np.arange(len(x))) * self.dt
+        if self.ba is None:
+            y = x
+        else:
+            if self.zi is None:
+                self.zi = self._zi0 * x[:1]
+            y, self.zi = lfilter(*self.ba, x, axis=0, zi=self.zi)
+        self.n_phys += len(x)
+        if self.last is not None:
+            t, y = np.r_[self.last[0], t], np.vstack([self.last[1], y])
+        self.last = (t[-1:], y[-1:])
+        j0 = self.j
+        j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
+        if j1 > j0:
+            ts = self.ts[j0:j1]
+            out = np.stack([np.interp(ts, t, y[:, k]) for k in range(6)], 1)
+            out += self.bias + self.drift * (ts - self.ts[0])[:, None] + self.noise[j0:j1]
+            for k in range(6):
+                if self.res[k] > 0:
+                    out[:, k] = np.round(out[:, k] / self.res[k]) * self.res[k]
+            self.raw[j0:j1] = out
+            self.j = j1
+        if self.zero is None:
+            if self.j < self.n_tare:
+                return self.ts[:0], np.zeros((0, 6))
+            self.zero = self.raw[:self.n_tare].mean(0)
+            j0 = 0
+        return self.ts[j0:self.j], -(self.raw[j0:self.j] - self.zero)

@@ -1,0 +1,121 @@
+"""Online adaptation of the replay (registry kind ``adaptation``): the robot corrects its reference from
+the wrench it feels.
+
+A policy is called every ``period_s`` during a trial with an :class:`Observation` (the F/T sensor's
+tared samples at {R} since the last call, through the same sensor model as the demonstrations' and
+``latency_s`` late; the measured joints and the tool pose they imply; where the reference is) and
+returns a :class:`Command`:
+
+- ``offset`` (6,): a rigid correction of the reference tool pose in {R}, [dx, dy, dz] m and a rotation
+  vector [rx, ry, rz] rad, applied about the tool point: T_R_E' = (offset) T_R_E;
+- ``rate``: how fast the reference's clock runs now, in [0, 1] (0 holds the reference where it is:
+  the gripper's schedule and the payload compensation follow the same clock, so a hold before the
+  release keeps the box in the hand).
+
+The runner (``lfd.sim.adapter``) turns the command into joint targets for the controller, which stays
+in charge with the torque-limit filter after it: the offset is clipped to ``max_offset_mm`` /
+``max_offset_deg`` and the rate to [0, 1] whatever a policy returns, and the offset's change per call
+to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation runs ``extra_s`` longer than without
+(room for a held clock); ``adaptation=none`` installs nothing (the replay is the same to the bit).
+
+Every command is logged per trial (time, reference clock, offset, rate) with the policy's ``state``
+string and its ``events`` list (dicts: what it detected and did), in the replay summary.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import Field
+
+from lfd.registry import Params, register
+
+
+class AdaptationParams(Params):
+    """What every policy shares: its rate, the sensor's latency and the runner's bounds."""
+
+    period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
+    latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
+    extra_s: float = Field(3.0, ge=0, le=30, description="a trial runs this much longer than without adaptation (a held clock's room), s")
+    max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
+    max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
+    max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")
+    max_step_deg: float = Field(0.5, gt=0, le=10, description="the rotation changes at most this much per call, deg")
+
+
+@dataclass
+class AdaptContext:
+    """What a policy knows about a trial before it starts (:meth:`reset`)."""
+
+    t_ref: np.ndarray  # (T,) the reference clock, s
+    T_R_E_ref: np.ndarray  # (T, 4, 4) the reference tool poses in {R} (the controller's model)
+    d_ref: np.ndarray  # (T,) the reference finger distance, m
+    t_grasp: float | None  # reference time the grasp closes (None: the path never closes), s
+    t_release: float | None  # reference time it opens again, s
+    wrench_t: np.ndarray | None  # (W,) clock of the demonstrations' wrench statistics (None: demos without F/T)
+    wrench_mean: np.ndarray | None  # (W, 6) on {R}
+    wrench_cov: np.ndarray | None  # (W, 6, 6)
+    task: object  # TaskConfig: box and receptacle geometry (the hole's side is box_size + 2 clearance)
+    period_s: float  # the call period, s
+    sensor_rate_hz: float
+
+    def ref_pose(self, tau: float) -> np.ndarray:
+        """(4, 4) reference tool pose at reference time tau (the nearest sample)."""
+        return self.T_R_E_ref[int(np.clip(np.searchsorted(self.t_ref, tau), 0, len(self.t_ref) - 1))]
+
+    def demo_wrench(self, tau: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(mean (6,), cov (6, 6)) of the demonstrations' wrench at reference time tau, or None."""
+        if self.wrench_mean is None:
+            return None
+        i = int(np.clip(np.searchsorted(self.wrench_t, tau), 0, len(self.wrench_t) - 1))
+        return self.wrench_mean[i], (None if self.wrench_cov is None else self.wrench_cov[i])
+
+
+@dataclass
+class Observation:
+    """What a policy sees at one call."""
+
+    t: float  # the trial's control clock (reference time of a trial that never held), s
+    tau: float  # where the reference's clock is, s
+    ts: np.ndarray  # (m,) times of the F/T samples that arrived since the last call, s
+    wrench: np.ndarray  # (m, 6) their wrench on {R} in {R} (tared), N and N*m
+    q: np.ndarray  # (7,) measured joints
+    T_R_E: np.ndarray  # (4, 4) the tool pose the measured joints imply (the controller's model and base)
+    T_R_E_ref: np.ndarray  # (4, 4) the reference tool pose at tau, before the correction
+    offset: np.ndarray  # (6,) the correction applied now
+    grasped: bool  # the reference holds the gripper closed at tau
+
+
+@dataclass
+class Command:
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(6))  # (6,) [m, m, m, rad, rad, rad] in {R}
+    rate: float = 1.0  # reference clock speed in [0, 1]
+
+
+class Adaptation:
+    """Base of the policies: ``active`` False installs nothing (``none``); ``state`` and ``events`` are logged."""
+
+    active = True
+
+    def __init__(self, params: AdaptationParams):
+        self.params = params
+        self.state = "idle"
+        self.events: list[dict] = []
+
+    def reset(self, ctx: AdaptContext) -> None:
+        self.ctx = ctx
+        self.state = "idle"
+        self.events = []
+
+    def __call__(self, obs: Observation) -> Command:
+        return Command(offset=obs.offset.copy())
+
+    def event(self, obs: Observation, what: str, **info) -> None:
+        self.events.append({"t": round(float(obs.t), 4), "tau": round(float(obs.tau), 4), "event": what, **info})
+
+
+@register("adaptation", "none", params=AdaptationParams)
+class NoAdaptation(Adaptation):
+    """The replay as planned: no hook is installed."""
+
+    active = False

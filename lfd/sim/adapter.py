@@ -1,0 +1,203 @@
+"""The runner of an online adaptation policy (``lfd.control.adaptation``) inside a replay trial.
+
+Both engines call :meth:`Adapter.step` before every ``adaptation.period_s`` of control periods with
+the measured joints and the support reaction of the physics steps since the last call. The adapter
+passes the reaction through the trial's F/T sensor (:class:`lfd.world.ft_sensor.Stream`: the numbers
+the trial's log gets, ``latency_s`` late), asks the policy for a :class:`Command`, bounds it, and
+writes the next period's targets: the reference read at its own clock ``tau`` (which the policy may
+slow or hold), the joints moved by the correction through the controller model's Jacobian (two
+damped Gauss-Newton steps on the tool pose in {S}), the gripper command and the payload
+compensation read at the same clock.
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+from lfd import registry
+from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
+from lfd.errors import ConfigError
+from lfd.geometry import so3_exp, so3_log
+from lfd.kinematics.robot import Gen3Model
+from lfd.sim.trial import ReplayPlan, ShadowKinematics, grasp_levels, grasp_state
+from lfd.world import ft_sensor as FT
+
+DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities
+
+
+def adaptation_active(plan: ReplayPlan) -> bool:
+    return bool(plan.adaptation) and plan.adaptation.get("name", "none") != "none"
+
+
+def adapt_context(plan: ReplayPlan, period_s: float) -> AdaptContext:
+    """What every trial's policy knows before it starts (the plan's reference, the demonstrations' wrench)."""
+    task, r = plan.task, plan.replay
+    T_R_S = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
+    T_R_E = T_R_S @ Gen3Model(plan.robot).fk(plan.q_hat).detach().numpy()
+    closed = np.flatnonzero(grasp_state(np.clip(plan.d, 0.0, task.gripper.open_width),
+                                        *grasp_levels(task.box_size, task.gripper.open_width, r)))
+    w = plan.demo_wrench or {}
+    sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
+    return AdaptContext(t_ref=plan.t, T_R_E_ref=T_R_E, d_ref=plan.d,
+                        t_grasp=float(plan.t[closed[0]]) if closed.size else None,
+                        t_release=float(plan.t[closed[-1]]) if closed.size else None,
+                        wrench_t=w.get("t"), wrench_mean=w.get("mean"), wrench_cov=w.get("cov"), task=task,
+                        period_s=period_s, sensor_rate_hz=sensor.rate_hz)
+
+
+def period_steps(plan: ReplayPlan, params) -> int:
+    return max(1, int(round(params.period_s / plan.replay.timestep)))
+
+
+class Adapter:
+    """One trial's policy, sensor stream and reference clock; writes the targets it commands in place.
+
+    ``q_t``, ``qd_t`` (n, 7), ``grip``, ``held`` (n,) and optionally ``T_S_E`` (n, 4, 4): the trial's
+    own copies of the control-clock targets, overwritten one period ahead."""
+
+    def __init__(self, plan: ReplayPlan, ctx: AdaptContext, t_ctrl: np.ndarray, base: dict, sensor_rng,
+                 shadow: ShadowKinematics | None = None):
+        self.policy = registry.build("adaptation", plan.adaptation)
+        p = self.p = self.policy.params
+        self.policy.reset(ctx)
+        self.ctx, self.plan, self.t_ctrl = ctx, plan, t_ctrl
+        self.dt = plan.replay.timestep
+        self.base = base  # unadapted targets: q_t, qd_t, grip, held, T_S_E (or None)
+        self.n = len(t_ctrl)
+        self.c = period_steps(plan, p)
+        sub = int(plan.replay.physics_substeps)
+        sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
+        self.stream = FT.Stream(t_ctrl[0], t_ctrl[-1] - t_ctrl[0], self.dt / sub, sensor, copy.deepcopy(sensor_rng))
+        self.pending_t, self.pending_w = np.zeros(0), np.zeros((0, 6))
+        self.shadow = shadow or ShadowKinematics(plan.robot)
+        T = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
+        self.R_S_R = T[:3, :3].T
+        self.T_R_S = T
+        self.consumed = 0  # physics rows of the trial's support reaction handed to the sensor so far
+        self.s = 0.0  # the reference clock, in control periods from t_ctrl[0]
+        self.offset = np.zeros(6)
+        self.lim = np.array([p.max_offset_mm * 1e-3, math.radians(p.max_offset_deg)])
+        self.step_lim = np.array([p.max_step_mm * 1e-3, math.radians(p.max_step_deg)])
+        self.log_t, self.log_tau, self.log_off, self.log_rate, self.log_state = [], [], [], [], []
+
+    # -- the policy's view --------------------------------------------------------------------------
+    def _tool(self, q_true: np.ndarray):
+        self.shadow.q[:] = q_true
+        T, J = self.shadow()
+        return T.copy(), J.copy()
+
+    def _sense(self, raw_new: np.ndarray, t_now: float):
+        ts, w = self.stream.push(raw_new)
+        if len(ts):
+            self.pending_t = np.r_[self.pending_t, ts]
+            self.pending_w = np.vstack([self.pending_w, w])
+        k = int(np.searchsorted(self.pending_t, t_now - self.p.latency_s + 1e-12, side="right"))
+        out = self.pending_t[:k], self.pending_w[:k]
+        self.pending_t, self.pending_w = self.pending_t[k:], self.pending_w[k:]
+        return out
+
+    def _bound(self, cmd: Command) -> tuple[np.ndarray, float]:
+        off = np.asarray(cmd.offset, float).reshape(6)
+        if not np.all(np.isfinite(off)):
+            off = self.offset.copy()
+        d = off - self.offset
+        for sl, lim in ((slice(0, 3), self.step_lim[0]), (slice(3, 6), self.step_lim[1])):
+            n = np.linalg.norm(d[sl])
+            if n > lim:
+                d[sl] *= lim / n
+        off = self.offset + d
+        for sl, lim in ((slice(0, 3), self.lim[0]), (slice(3, 6), self.lim[1])):
+            n = np.linalg.norm(off[sl])
+            if n > lim:
+                off[sl] *= lim / n
+        rate = float(cmd.rate) if math.isfinite(float(cmd.rate)) else 1.0
+        return off, min(1.0, max(0.0, rate))
+
+    # -- the targets -------------------------------------------------------------------------------
+    def _read(self, arr: np.ndarray, s: np.ndarray) -> np.ndarray:
+        i = np.clip(np.floor(s).astype(np.int64), 0, self.n - 1)
+        j = np.minimum(i + 1, self.n - 1)
+        f = (s - i).reshape((-1,) + (1,) * (arr.ndim - 1))
+        return arr[i] * (1.0 - f) + arr[j] * f
+
+    def _joint_correction(self, q_meas_t: np.ndarray) -> np.ndarray:
+        """dq (7,) that moves the controller model's tool by the offset (in {S}) from q_meas_t + dq_est."""
+        q0 = q_meas_t + self.plan.dq_est
+        T0, J = self._tool(q0)
+        dp = self.R_S_R @ self.offset[:3]
+        R_goal = so3_exp(self.R_S_R @ self.offset[3:]) @ T0[:3, :3]
+        p_goal = T0[:3, 3] + dp
+        dq = np.zeros(7)
+        for _ in range(2):
+            if _:
+                T, J = self._tool(q0 + dq)
+            else:
+                T = T0
+            e = np.r_[p_goal - T[:3, 3], so3_log(R_goal @ T[:3, :3].T)]
+            dq += J.T @ np.linalg.solve(J @ J.T + DLS * np.eye(6), e)
+        return dq
+
+    def step(self, k0: int, k1: int, q_meas: np.ndarray, raw_new: np.ndarray, out: dict) -> None:
+        """Before control periods k0..k1-1: observe, ask the policy, write out[name][k0:k1] for q_t, qd_t,
+        grip, held (and T_S_E where present)."""
+        t_now = float(self.t_ctrl[k0])
+        ts, w = self._sense(raw_new, t_now)
+        tau = float(self.t_ctrl[0] + self.s * self.dt)
+        T_S_E, _ = self._tool(np.asarray(q_meas, float) + self.plan.dq_est)
+        grasped = bool(self._read(self.base["held"], np.array([self.s]))[0] > 0.5)
+        obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=np.asarray(q_meas, float).copy(),
+                          T_R_E=self.T_R_S @ T_S_E, T_R_E_ref=self.ctx.ref_pose(tau), offset=self.offset.copy(),
+                          grasped=grasped)
+        self.offset, rate = self._bound(self.policy(obs))
+        s = self.s + rate * np.arange(k1 - k0)
+        self.s = float(min(self.s + rate * (k1 - k0), self.n - 1))
+        s = np.minimum(s, self.n - 1)
+        q_t = self._read(self.base["q_t"], s)
+        if np.any(self.offset):
+            q_t = q_t + self._joint_correction(q_t[(k1 - k0) // 2])
+        out["q_t"][k0:k1] = q_t
+        out["qd_t"][k0:k1] = self._read(self.base["qd_t"], s) * rate
+        out["grip"][k0:k1] = self._read(self.base["grip"], s)
+        out["held"][k0:k1] = self._read(self.base["held"], s)
+        if self.base.get("T_S_E") is not None:
+            i = np.clip(np.rint(s).astype(np.int64), 0, self.n - 1)
+            T = self.base["T_S_E"][i].copy()
+            if np.any(self.offset):
+                T[:, :3, :3] = so3_exp(self.R_S_R @ self.offset[3:]) @ T[:, :3, :3]
+                T[:, :3, 3] += self.R_S_R @ self.offset[:3]
+            out["T_S_E"][k0:k1] = T
+        self.log_t.append(t_now)
+        self.log_tau.append(tau)
+        self.log_off.append(self.offset.copy())
+        self.log_rate.append(rate)
+        self.log_state.append(str(self.policy.state))
+
+    def record(self) -> dict:
+        """The trial's adaptation log: every call's time, reference clock, offset, rate and state, and the
+        policy's events."""
+        off = np.array(self.log_off).reshape(-1, 6)
+        return {"policy": self.plan.adaptation.get("name"), "t": np.array(self.log_t), "tau": np.array(self.log_tau),
+                "offset": off, "rate": np.array(self.log_rate), "state": list(self.log_state),
+                "events": list(self.policy.events)}
+
+
+def plan_context(plan: ReplayPlan) -> AdaptContext:
+    """The context of the plan's adaptation (its call period rounded to whole control periods)."""
+    params = registry.build("adaptation", plan.adaptation).params
+    if not isinstance(params, AdaptationParams):
+        raise ConfigError(f"adaptation {plan.adaptation.get('name')!r}: its params model must extend "
+                          f"lfd.control.adaptation.AdaptationParams (period, latency, bounds), got {type(params).__name__}")
+    return adapt_context(plan, period_steps(plan, params) * plan.replay.timestep)
+
+
+def adapter_factory(plan: ReplayPlan):
+    """``adapt(t_ctrl, targets, rng) -> Adapter`` for :func:`lfd.sim.trial.run_trial` (None without an active
+    adaptation); the context and the kinematics model are built once per worker."""
+    if not adaptation_active(plan):
+        return None
+    ctx = plan_context(plan)
+    shadow = ShadowKinematics(plan.robot)
+    return lambda t_ctrl, targets, rng: Adapter(plan, ctx, t_ctrl, {k: (None if v is None else v.copy())
+                                                                    for k, v in targets.items()}, rng, shadow)
