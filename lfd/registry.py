@@ -33,6 +33,7 @@ ENTRY_POINT_GROUP = "lfd.plugins"
 BUILTIN_MODULES = (
     "lfd.control.controllers",
     "lfd.control.adaptation",
+    "lfd.control.wrench_servo",
     "lfd.calibration.methods",
     "lfd.sim.config",
     "lfd.world.task",
