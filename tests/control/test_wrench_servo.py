@@ -1,0 +1,87 @@
+"""The ``wrench_servo`` adaptation: its law on observations, and a rim landing it turns into a seat."""
+import numpy as np
+import pytest
+
+from lfd import api, registry
+from lfd.control.adaptation import AdaptContext, Observation
+from lfd.errors import ConfigError
+from lfd.sim.config import ReplayConfig
+from lfd.sim.pool import run_trials
+from lfd.testing.replay import scripted_task
+from lfd.world.task import TaskConfig
+from tests.sim.test_replay_trials import ROBOT, TASK, make_plan
+
+T = np.linspace(0.0, 10.0, 1001)
+SD = np.array([0.2, 0.2, 0.2, 0.01, 0.01, 0.01])  # the demonstrations' spread on each axis
+
+
+def ctx(mean=None, cov=True):
+    mean = np.zeros((len(T), 6)) if mean is None else mean
+    return AdaptContext(t_ref=T, T_R_E_ref=np.tile(np.eye(4), (len(T), 1, 1)), d_ref=np.zeros(len(T)), t_grasp=1.0,
+                        t_release=9.0, wrench_t=T, wrench_mean=mean,
+                        wrench_cov=np.tile(np.diag(SD**2), (len(T), 1, 1)) if cov else None, task=TaskConfig(),
+                        period_s=0.01, sensor_rate_hz=1000.0)
+
+
+def servo(context=None, **params):
+    pol = registry.build("adaptation", {"name": "wrench_servo", **params})
+    pol.reset(context or ctx())
+    return pol
+
+
+def obs(wrench, t=5.0, tau=5.0, grasped=True, offset=None):
+    w = np.tile(np.asarray(wrench, float), (10, 1))
+    return Observation(t=t, tau=tau, ts=t - 0.01 + np.arange(10) * 1e-3, wrench=w, q=np.zeros(7), T_R_E=np.eye(4),
+                       T_R_E_ref=np.eye(4), offset=np.zeros(6) if offset is None else offset, grasped=grasped)
+
+
+def test_a_moment_moves_the_tool_toward_the_side_that_cancels_it():
+    pol = servo()
+    # the box bears on the rim at -y (M_x = y F_z > 0 with F_z < 0): the tool moves +y, clock held
+    c = pol(obs([0, 0, -6.0, 0.15, 0, 0]))
+    assert c.offset[1] > 0 and abs(c.offset[0]) < 1e-12 and c.rate == 0.0
+    assert c.offset[2] > 0  # pressing 6 N harder than the demonstrations: lift
+    # bearing at +x (M_y = -x F_z > 0): the tool moves -x
+    c = servo()(obs([0, 0, 0.0, 0, 0.15, 0]))
+    assert c.offset[0] < 0 and abs(c.offset[1]) < 1e-12 and c.rate == 1.0  # no press: the clock runs
+    assert [e["event"] for e in pol.events] == ["excess", "hold"]
+
+
+def test_the_dead_band_and_the_demonstrations_mean_decide_what_is_an_error():
+    # the demonstrations press 3 N here: the same press is no error, none inside the dead band either
+    mean = np.zeros((len(T), 6))
+    mean[:, 2] = -3.0
+    assert not np.any(servo(ctx(mean))(obs([0, 0, -3.0, 0, 0, 0])).offset)
+    assert not np.any(servo()(obs([0.15, -0.15, 0.15, 0.007, -0.007, 0.007])).offset)  # within 2 sigma (Mahalanobis)
+    # a lighter press than the demonstrations pushes the tool down; the clock keeps running
+    c = servo(ctx(mean))(obs([0, 0, -1.0, 0, 0, 0]))
+    assert c.offset[2] < 0 and c.rate == 1.0
+    # the lift is bounded so that the lateral share of the runner's bound stays
+    off = np.zeros(6)
+    pol = servo(max_lift_mm=2.0)
+    for _ in range(100):
+        off = pol(obs([0, 0, -20.0, 0, 0, 0], offset=off)).offset
+    assert off[2] == pytest.approx(0.002)
+
+
+def test_nothing_acts_without_the_box_in_hand_or_without_demonstration_wrenches():
+    press = [0, 0, -10.0, 0.3, 0.3, 0]
+    c = servo()(obs(press, grasped=False))
+    assert not np.any(c.offset) and c.rate == 1.0
+    c = servo(ctx(cov=False))(obs(press))  # a mean without covariance: the floor is the spread
+    assert c.offset[1] > 0 and c.rate == 0.0
+    no = ctx()
+    no.wrench_mean = no.wrench_t = None
+    c = servo(no)(obs(press))
+    assert not np.any(c.offset) and c.rate == 1.0
+
+
+def test_the_hold_ends_before_the_trials_room_is_spent():
+    pol = servo(extra_s=1.0, hold_margin_s=0.25)
+    assert pol(obs([0, 0, -10.0, 0, 0, 0], t=5.7, tau=5.0)).rate == 0.0
+    assert pol(obs([0, 0, -10.0, 0, 0, 0], t=5.8, tau=5.0)).rate == 1.0
+
+
+def test_bad_gains_are_refused_in_one_line():
+    with pytest.raises(ConfigError, match="gain_moment"):
+        api.compose(["adaptation=wrench_servo", "adaptation.gain_moment=-1"])
