@@ -19,12 +19,21 @@ import numpy as np
 from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
 from lfd.errors import ConfigError
-from lfd.geometry import so3_exp, so3_log
+from lfd.geometry import so3_exp
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.trial import ReplayPlan, ShadowKinematics, grasp_levels, grasp_state
 from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities
+
+
+def _rotvec_small(M: np.ndarray) -> np.ndarray:
+    """Rotation vector of a rotation M (3, 3) within pi/2 of the identity (the correction's residual):
+    so3_log's first regime, for one matrix without the batch machinery (called every period)."""
+    v = 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+    s = math.sqrt(v @ v)
+    th = math.atan2(s, 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
+    return v * (1.0 + th * th / 6.0 + 7.0 * th**4 / 360.0 if th < 1e-4 else th / s)
 
 
 def adaptation_active(plan: ReplayPlan) -> bool:
@@ -116,18 +125,22 @@ class Adapter:
         return off, min(1.0, max(0.0, rate))
 
     # -- the targets -------------------------------------------------------------------------------
-    def _read(self, arr: np.ndarray, s: np.ndarray) -> np.ndarray:
-        i = np.clip(np.floor(s).astype(np.int64), 0, self.n - 1)
-        j = np.minimum(i + 1, self.n - 1)
-        f = (s - i).reshape((-1,) + (1,) * (arr.ndim - 1))
+    def _read(self, arr: np.ndarray, s: np.ndarray, at=None) -> np.ndarray:
+        i, j, f = at if at is not None else self._at(s)
+        f = f.reshape((-1,) + (1,) * (arr.ndim - 1))
         return arr[i] * (1.0 - f) + arr[j] * f
+
+    def _at(self, s: np.ndarray):
+        """The samples and weights of the linear read at clock positions s (shared by every array)."""
+        i = np.clip(np.floor(s).astype(np.int64), 0, self.n - 1)
+        return i, np.minimum(i + 1, self.n - 1), s - i
 
     def _joint_correction(self, q_meas_t: np.ndarray) -> np.ndarray:
         """dq (7,) that moves the controller model's tool by the offset (in {S}) from q_meas_t + dq_est."""
         q0 = q_meas_t + self.plan.dq_est
         T0, J = self._tool(q0)
         dp = self.R_S_R @ self.offset[:3]
-        R_goal = so3_exp(self.R_S_R @ self.offset[3:]) @ T0[:3, :3]
+        R_goal = so3_exp(self.R_S_R @ self.offset[3:]) @ T0[:3, :3] if np.any(self.offset[3:]) else T0[:3, :3].copy()
         p_goal = T0[:3, 3] + dp
         dq = np.zeros(7)
         for _ in range(2):
@@ -135,7 +148,7 @@ class Adapter:
                 T, J = self._tool(q0 + dq)
             else:
                 T = T0
-            e = np.r_[p_goal - T[:3, 3], so3_log(R_goal @ T[:3, :3].T)]
+            e = np.r_[p_goal - T[:3, 3], _rotvec_small(R_goal @ T[:3, :3].T)]
             dq += J.T @ np.linalg.solve(J @ J.T + DLS * np.eye(6), e)
         return dq
 
@@ -154,13 +167,14 @@ class Adapter:
         s = self.s + rate * np.arange(k1 - k0)
         self.s = float(min(self.s + rate * (k1 - k0), self.n - 1))
         s = np.minimum(s, self.n - 1)
-        q_t = self._read(self.base["q_t"], s)
+        at = self._at(s)
+        q_t = self._read(self.base["q_t"], s, at)
         if np.any(self.offset):
             q_t = q_t + self._joint_correction(q_t[(k1 - k0) // 2])
         out["q_t"][k0:k1] = q_t
-        out["qd_t"][k0:k1] = self._read(self.base["qd_t"], s) * rate
-        out["grip"][k0:k1] = self._read(self.base["grip"], s)
-        out["held"][k0:k1] = self._read(self.base["held"], s)
+        out["qd_t"][k0:k1] = self._read(self.base["qd_t"], s, at) * rate
+        out["grip"][k0:k1] = self._read(self.base["grip"], s, at)
+        out["held"][k0:k1] = self._read(self.base["held"], s, at)
         if self.base.get("T_S_E") is not None:
             i = np.clip(np.rint(s).astype(np.int64), 0, self.n - 1)
             T = self.base["T_S_E"][i].copy()

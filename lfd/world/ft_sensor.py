@@ -123,6 +123,18 @@ def describe(cfg: FTSensorConfig) -> dict:
             **cfg.model_dump(mode="json")}
 
 
+def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """np.interp of every column of fp (n, k) at once (its formula, held at the ends)."""
+    if len(xp) == 1:
+        return np.repeat(fp, len(x), axis=0)
+    j = np.clip(np.searchsorted(xp, x, side="right") - 1, 0, len(xp) - 2)
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])[:, None]
+    out = slope * (x - xp[j])[:, None] + fp[j]
+    out[x <= xp[0]] = fp[0]
+    out[x >= xp[-1]] = fp[-1]
+    return out
+
+
 class Stream:
     """:func:`sense` then :func:`tare`, online: the physics reading arrives in chunks and the sensor's
     tared samples come out as soon as they exist, the numbers :func:`sense` + :func:`tare` give on the
@@ -173,17 +185,19 @@ class Stream:
             y, self.zi = lfilter(*self.ba, x, axis=0, zi=self.zi)
         self.n_phys += len(x)
         if self.last is not None:
-            t, y = np.r_[self.last[0], t], np.vstack([self.last[1], y])
+            t, y = np.concatenate((self.last[0], t)), np.concatenate((self.last[1], y))
         self.last = (t[-1:], y[-1:])
         j0 = self.j
         j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
         if j1 > j0:
             ts = self.ts[j0:j1]
-            out = np.stack([np.interp(ts, t, y[:, k]) for k in range(6)], 1)
+            out = _interp_rows(ts, t, y)
             out += self.bias + self.drift * (ts - self.ts[0])[:, None] + self.noise[j0:j1]
-            for k in range(6):
-                if self.res[k] > 0:
-                    out[:, k] = np.round(out[:, k] / self.res[k]) * self.res[k]
+            q = self.res > 0
+            if q.all():
+                out = np.round(out / self.res) * self.res
+            elif q.any():
+                out[:, q] = np.round(out[:, q] / self.res[q]) * self.res[q]
             self.raw[j0:j1] = out
             self.j = j1
         if self.zero is None:
