@@ -7,10 +7,12 @@ a floor (the sensor's noise; the demonstrations barely vary in free air). Inside
 (``d <= dead_band``) it does nothing; beyond, it acts on the excess only, ``x = e (1 - dead_band / d)``,
 and moves the tool (velocities in {R}, integrated into the runner's offset):
 
-- laterally against the moment error: a box that bears on one side of the hole presses the rim at
-  ``y`` with ``F_z < 0`` and so shows ``M_x = y F_z - z F_y`` (``M_y = z F_x - x F_z``):
-  ``v_y = +k_m x[Mx]``, ``v_x = -k_m x[My]`` move the tool toward the hole's centre; a box pushed
-  against a wall of the hole shows the moment of that force, of the sign that moves it back off;
+- laterally against the moment error about the rim's centre (0, 0, wall_height) of {R}: a box that
+  bears on one side of the hole presses the rim at ``y`` with ``F_z < 0`` and so shows
+  ``M'_x = M_x + h F_y = y F_z`` (``M'_y = M_y - h F_x = -x F_z``), whatever friction the rim adds in
+  its plane while the box slides: ``v_y = +k_m x[M'x]``, ``v_x = -k_m x[M'y]`` move the tool toward
+  the hole's centre (a box pushed against a wall of the hole shows the moment of that force, of the
+  sign that moves it back off);
 - vertically so that the press follows the demonstrated ``F_z``: ``v_z = -k_f x[Fz]`` (pressing harder
   than the demonstrations lifts, a lighter press than theirs pushes down), within ``max_lift_mm`` /
   ``max_press_mm`` so that the vertical part never eats the lateral part's share of the runner's bound;
@@ -33,9 +35,9 @@ from lfd.registry import register
 class WrenchServoParams(AdaptationParams):
     """The admittance's gains, dead band and hold; the runner's bounds come from AdaptationParams."""
 
-    gain_moment: float = Field(300.0, ge=0, description="lateral tool speed per N*m of moment excess, mm/s/(N*m)")
+    gain_moment: float = Field(600.0, ge=0, description="lateral tool speed per N*m of moment excess, mm/s/(N*m)")
     gain_force: float = Field(3.0, ge=0, description="vertical tool speed per N of F_z excess, mm/s/N")
-    gain_twist: float = Field(0.0, ge=0, description="rotation speed about z per N*m of M_z excess, deg/s/(N*m)")
+    gain_twist: float = Field(30.0, ge=0, description="rotation speed about z per N*m of M_z excess, deg/s/(N*m)")
     dead_band: float = Field(2.0, ge=0, description="Mahalanobis distance from the demonstrations' wrench ignored, sigma")
     floor_force_N: float = Field(0.1, gt=0, description="standard deviation floor of each force axis (sensor noise, drift), N")
     floor_torque_Nm: float = Field(0.005, gt=0, description="standard deviation floor of each torque axis, N*m")
@@ -44,6 +46,8 @@ class WrenchServoParams(AdaptationParams):
     max_press_mm: float = Field(3.0, ge=0, description="the vertical correction pushes the tool down at most this much, mm")
     hold_press_N: float = Field(2.0, gt=0, description="the reference's clock stops once the box presses this much "
                                                        "harder than the demonstrations (beyond the dead band), N")
+    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most (the in-hand "
+                                                                "offsets of a 6 mm displacement reach 10 mm), mm")
     hold_margin_s: float = Field(0.5, ge=0, description="the clock runs again once the trial's extra room is this close "
                                                         "to spent, s")
 
@@ -64,6 +68,7 @@ class WrenchServo(Adaptation):
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)
         self.k = np.array([p.gain_moment, p.gain_force, np.deg2rad(p.gain_twist)])
+        self.h = float(getattr(ctx.task, "wall_height", 0.0))
         self.excess_seen = False
         self.holding = False
 
@@ -81,11 +86,12 @@ class WrenchServo(Adaptation):
             self.holding = False
             return Command(offset=off)
         x = e * (1.0 - p.dead_band / d)
+        mx, my = x[3] + self.h * x[1], x[4] - self.h * x[0]  # about the rim's centre
         if not self.excess_seen:
             self.excess_seen = True
             self.event(obs, "excess", sigma=round(d, 2), wrench_error=np.round(e, 3).tolist())
         km, kf, kr = self.k
-        v = 1e-3 * np.array([-km * x[4], km * x[3], -kf * x[2]])  # m/s in {R}
+        v = 1e-3 * np.array([-km * my, km * mx, -kf * x[2]])  # m/s in {R}
         off[:3] += v * dt
         off[2] = min(max(off[2], -1e-3 * p.max_press_mm), 1e-3 * p.max_lift_mm)
         off[5] += -kr * x[5] * dt
