@@ -85,3 +85,45 @@ def test_the_hold_ends_before_the_trials_room_is_spent():
 def test_bad_gains_are_refused_in_one_line():
     with pytest.raises(ConfigError, match="gain_moment"):
         api.compose(["adaptation=wrench_servo", "adaptation.gain_moment=-1"])
+
+
+def test_friction_in_the_rims_plane_is_no_offset():
+    # the rim drags a sliding box along -y at the rim's height h: M_x = -h F_y, no bearing moment
+    h = TaskConfig().wall_height
+    c = servo()(obs([0, 1.0, -0.0, -h * 1.0, 0, 0]))
+    assert abs(c.offset[1]) < 1e-9
+    c = servo()(obs([0, 1.0, -6.0, -h * 1.0 + 0.15, 0, 0]))  # the same drag on a box bearing at -y
+    assert c.offset[1] > 0
+
+
+@pytest.fixture(scope="module")
+def scripted():
+    return scripted_task(TASK, ROBOT, time_scale=0.5, rate=50.0)
+
+
+def _plan(placement, adaptation=None, demo=None):
+    plan = make_plan(placement, replay=ReplayConfig(workers=1, settle_s=0.5 + (1.0 if adaptation else 0.0)))
+    plan.adaptation, plan.T_R_S_est, plan.demo_wrench = adaptation, placement.T_R_S, demo
+    return plan
+
+
+def test_in_the_simulation_a_press_the_demonstrations_never_made_holds_the_clock_and_lifts(scripted):
+    placement, _ = scripted
+    # demonstrations that never pressed: any press of the scripted insertion is an excess
+    demo = {"t": placement.t, "mean": np.zeros((len(placement.t), 6)),
+            "cov": np.tile(np.diag([0.3, 0.3, 0.3, 0.02, 0.02, 0.02]) ** 2, (len(placement.t), 1, 1))}
+    none = run_trials(_plan(placement), np.zeros((1, 3)), workers=1)[0]
+    ws = run_trials(_plan(placement, {"name": "wrench_servo", "extra_s": 1.0}, demo), np.zeros((1, 3)), workers=1)[0]
+    log = ws.adaptation
+    events = [e["event"] for e in log["events"]]
+    assert events[:2] == ["excess", "hold"]
+    # the excess comes once the box touches the receptacle, not in free air
+    t_touch = none.t[np.argmax(np.abs(none.wrench[:, 2]) > 1.0)]
+    assert log["events"][0]["t"] >= t_touch - 0.05
+    held = log["t"] - log["tau"]
+    assert 0.1 < held.max() <= 1.0 - 0.5 + 0.011  # the hold ends with room left (hold_margin_s)
+    assert 0.0005 < log["offset"][:, 2].max() <= 0.003 + 1e-12  # it lifts, max_lift_mm at most
+    # after the landing's impact it presses the receptacle far less than the plan does
+    w = (none.t > t_touch + 0.2) & (none.t < t_touch + 2.5)
+    assert np.abs(ws.wrench[:len(w)][w, 2]).mean() < 0.5 * np.abs(none.wrench[w, 2]).mean()
+    assert ws.success and none.success
