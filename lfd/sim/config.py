@@ -54,6 +54,13 @@ class ReplayConfig(Params):
                                   "them). The contacts' time constant is two physics steps (the stiffest that integrates "
                                   "stably), so a landing sinks ~ speed x one step: 2 (0.5 ms) keeps the box-receptacle "
                                   "penetration of the default trials near 0.1 mm where 1 gives ~0.35 mm (docs/concepts.md)")
+    landing_refine: int = Field(4, ge=1, le=8, description="after the gripper opens, while the box's fastest point moves "
+                                "faster than landing_speed, each physics step is split into this many (the contacts' time "
+                                "constant shortened with it): a landing sinks by about its speed x the step, so the released "
+                                "box's landings stay near 0.05 mm where the plain step gives up to 0.16 mm (1 = off; "
+                                "lfd.sim.landing; the python engine only)")
+    landing_speed: float = Field(0.02, ge=0, le=10, description="box speed (centre + angular x half diagonal) above which "
+                                 "landing_refine applies, m/s")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
                                "rate); the wrench is the F/T sensor model's output (ft_sensor) box-averaged onto this clock")
     settle_s: float = Field(1.0, ge=0, le=60, description="holding the last reference after the trajectory, s")

@@ -23,6 +23,7 @@ from lfd.geometry import interp_se3, matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
 from lfd.sim.contacts import PenetrationTracker, geom_classes
+from lfd.sim.landing import LandingRefiner, landing_steps, release_step
 from lfd.sim.robot import add_robot, robot_spec
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
@@ -82,6 +83,7 @@ class TrialResult:
     penetration_by_pair_mm: dict = field(default_factory=dict)  # deepest penetration per pair type (lfd.sim.contacts)
     randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)
     adaptation: dict | None = None  # the online policy's log (lfd.sim.adapter.Adapter.record)
+    landing_refined_s: float = 0.0  # trial time run at the finer landing step (lfd.sim.landing)
 
 
 def build_spec(plan: ReplayPlan):
@@ -377,8 +379,10 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     noise = None
     if plan.encoder_noise > 0:
         noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, plan.encoder_noise, (n, 7))
+    refine = LandingRefiner(m, r, box_b, task, release_step(grip), contact_geoms(m))
     wall0 = time.perf_counter()
     for k in range(n):
+        refine.update(k, d)
         step1(m, d)
         np.subtract(qpos[qs], dq_true, out=state.q)
         if inv_k is not None:
@@ -407,13 +411,16 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         if inv_k is not None:
             tau_applied[:] = tau
         ctrl_arr[ga] = grip_l[k]
-        step2(m, d)
-        L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
-        update_pen(d)
-        for j in range(1, sub):  # the torque held until the next control step
-            step(m, d)
-            L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+        if refine.fine > 1:  # the released box moves: finer steps, each physics slot logs their mean
+            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen)
+        else:
+            step2(m, d)
+            L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
             update_pen(d)
+            for j in range(1, sub):  # the torque held until the next control step
+                step(m, d)
+                L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+                update_pen(d)
         if k % log_every == 0:
             j = k // log_every
             L_q[j] = qpos[qs]
@@ -424,6 +431,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
             if on_frame is not None and k % frame_every == 0:
                 on_frame(d, k)
     wall = time.perf_counter() - wall0
+    refine.restore()
     t_log = t_ctrl[::log_every][:n_log]
     wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw, sensor_cfg, rng)
     pen_pairs = track.max_mm()
@@ -434,7 +442,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                        interventions=int(filt.interventions), filter=filt.summary(),
                        penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                        wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
-                       randomised=randomised, adaptation=None if adapter is None else adapter.record())
+                       randomised=randomised, adaptation=None if adapter is None else adapter.record(),
+                       landing_refined_s=refine.refined_steps * r.timestep)
 
 
 def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:

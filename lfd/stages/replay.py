@@ -135,7 +135,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "final": {kk: v for kk, v in r.checks.items() if kk != "success"},
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
-             "penetration_by_pair_mm": r.penetration_by_pair_mm}
+             "penetration_by_pair_mm": r.penetration_by_pair_mm, "landing_refined_s": float(r.landing_refined_s)}
         if r.randomised:
             d["randomised"] = r.randomised
         if r.adaptation is not None:
@@ -203,7 +203,9 @@ def physics_summary(plan) -> dict:
             "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
             "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
             "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},
-            "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump()}
+            "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump(),
+            # after the release, while the box moves: the step and the contacts' time constant / landing_refine
+            "landing_refine": r.landing_refine if r.engine == "python" else 1, "landing_speed_m_s": r.landing_speed}
 
 
 def run_replay(ctx, inputs) -> StageResult:
