@@ -57,8 +57,8 @@ class ReplayConfig(Params):
     landing_refine: int = Field(4, ge=1, le=8, description="after the gripper opens, while the box's fastest point moves "
                                 "faster than landing_speed, each physics step is split into this many (the contacts' time "
                                 "constant shortened with it): a landing sinks by about its speed x the step, so the released "
-                                "box's landings stay near 0.05 mm where the plain step gives up to 0.16 mm (1 = off; "
-                                "lfd.sim.landing; the python engine only)")
+                                "box's landings in the default run stay within 0.07 mm where the plain step gives up to 0.16 mm (1 = "
+                                "off: the plain step throughout; lfd.sim.landing; the python engine only)")
     landing_speed: float = Field(0.02, ge=0, le=10, description="box speed (centre + angular x half diagonal) above which "
                                  "landing_refine applies, m/s")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
