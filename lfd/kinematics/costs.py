@@ -29,6 +29,7 @@ from lfd.registry import Params, build, entries, register, validate_section
 class Cost:
     needs_hessian = False
     needs_full_hessian = False
+    value_needs_K = True  # :meth:`value` reads K (false: the solver may pass None)
 
     def __init__(self, params: Params | None = None):
         self.params = params
@@ -39,6 +40,19 @@ class Cost:
 
     def value_grad(self, q, J, H, K, logdet):
         raise NotImplementedError
+
+    def value(self, q, J, H, K, logdet):
+        """h(q) alone (the same arguments as :meth:`value_grad`)."""
+        return self.value_grad(q, J, H, K, logdet)[0]
+
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        """:meth:`value_grad` on NumPy arrays (the NumPy solver step; ``H.contract_numpy(K)`` gives
+        <K, dJ_j>_F). This fallback runs the torch one on zero-copy views."""
+        import torch
+
+        h, g = self.value_grad(torch.from_numpy(q), torch.from_numpy(J), H, torch.from_numpy(K),
+                               torch.from_numpy(logdet))
+        return h.numpy(), g.numpy()
 
 
 def _kh_contract(K, H):
@@ -55,12 +69,24 @@ class ManipulabilityParams(Params):
 @register("cost", "manipulability", params=ManipulabilityParams)
 class Manipulability(Cost):
     needs_hessian = True
+    value_needs_K = False
 
     def value_grad(self, q, J, H, K, logdet):
         import torch
 
         wdet = self.params.weight * torch.exp(logdet)
         return -wdet, (-2.0 * wdet).unsqueeze(-1) * _kh_contract(K, H)
+
+    def value(self, q, J, H, K, logdet):
+        import torch
+
+        return -self.params.weight * torch.exp(logdet)
+
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        import numpy as np
+
+        wdet = self.params.weight * np.exp(logdet)
+        return -wdet, (-2.0 * wdet)[:, None] * H.contract_numpy(K)
 
 
 class LogManipulabilityParams(Params):
@@ -70,10 +96,18 @@ class LogManipulabilityParams(Params):
 @register("cost", "log_manipulability", params=LogManipulabilityParams)
 class LogManipulability(Cost):
     needs_hessian = True
+    value_needs_K = False
 
     def value_grad(self, q, J, H, K, logdet):
         w = self.params.weight
         return -w * logdet, (-2.0 * w) * _kh_contract(K, H)
+
+    def value(self, q, J, H, K, logdet):
+        return -self.params.weight * logdet
+
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        w = self.params.weight
+        return -w * logdet, (-2.0 * w) * H.contract_numpy(K)
 
 
 class JointLimitsParams(Params):
@@ -82,6 +116,7 @@ class JointLimitsParams(Params):
 
 @register("cost", "joint_limits", params=JointLimitsParams)
 class JointLimits(Cost):
+    value_needs_K = False
     def bind(self, robot):
         import torch
 
@@ -98,13 +133,25 @@ class JointLimits(Cost):
         h = (d * d / self.range2).sum(-1) * (w / (2 * self.n))
         return h, d * (w / self.n) / self.range2
 
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        w = self.params.weight
+        d = q - self.mid.numpy()
+        r2 = self.range2.numpy()
+        return (d * d / r2).sum(-1) * (w / (2 * self.n)), d * (w / self.n) / r2
+
 
 @register("cost", "none")
 class NoCost(Cost):
+    value_needs_K = False
     def value_grad(self, q, J, H, K, logdet):
         import torch
 
         return torch.zeros_like(q[:, 0]), torch.zeros_like(q)
+
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        import numpy as np
+
+        return np.zeros(q.shape[0]), np.zeros_like(q)
 
 
 class SumParams(Params):
@@ -135,6 +182,7 @@ class SumCost(Cost):
         self.terms = [build("cost", t) for t in params.terms]
         self.needs_hessian = any(c.needs_hessian for c in self.terms)
         self.needs_full_hessian = any(c.needs_full_hessian for c in self.terms)
+        self.value_needs_K = any(c.value_needs_K for c in self.terms)
 
     def bind(self, robot):
         for c in self.terms:
@@ -145,6 +193,17 @@ class SumCost(Cost):
         h_tot, g_tot = None, None
         for c in self.terms:
             h, g = c.value_grad(q, J, H, K, logdet)
+            h_tot = h if h_tot is None else h_tot + h
+            g_tot = g if g_tot is None else g_tot + g
+        return h_tot, g_tot
+
+    def value(self, q, J, H, K, logdet):
+        return sum(c.value(q, J, H, K, logdet) for c in self.terms)
+
+    def value_grad_numpy(self, q, J, H, K, logdet):
+        h_tot, g_tot = None, None
+        for c in self.terms:
+            h, g = c.value_grad_numpy(q, J, H, K, logdet)
             h_tot = h if h_tot is None else h_tot + h
             g_tot = g if g_tot is None else g_tot + g
         return h_tot, g_tot

@@ -78,6 +78,10 @@ class PMPParams(Params):
     gn_gain: float = Field(1.0, gt=0, le=1.0, description="gauss_newton: fraction of the error corrected per step")
     gn_max_dt: float = Field(0.02, gt=0, le=0.5, description="gauss_newton: largest step; more steps per sample "
                              "when a sample interval is longer")
+    gn_stride: int = Field(2, ge=1, le=50, description="gauss_newton: one step per this many reference samples "
+                           "(steps at most gn_max_dt apart); the samples in between get the joint-space interpolation "
+                           "of the two steps' postures, their errors and manipulability evaluated in one batch; 1 = a "
+                           "step at every sample")
     gn_converge_dt: float = Field(0.05, gt=0, le=0.5, description="gauss_newton: step of the convergence phase, s")
     compile: bool = Field(False, description="torch.compile the step (inductor CPU, needs a C++ compiler, cached on "
                           "disk; falls back to eager with one line); false = the eager step")
@@ -176,10 +180,15 @@ class StepFunction:
     Eager: the same step from a few large ops (``*_lean`` kernels).
     """
 
-    def __init__(self, robot, cost, params: PMPParams, compiled: bool, fused_eager: bool = False):
+    def __init__(self, robot, cost, params: PMPParams, compiled: bool, fused_eager: bool = False,
+                 numpy_eager: bool = True):
         """``fused_eager``: run the hand-fused form eagerly (the eager path of earlier versions;
-        benchmarks compare against it)."""
+        benchmarks compare against it). ``numpy_eager``: the solver loop runs the eager step in
+        NumPy (:class:`lfd.kinematics.numpy_step.NumpyStep`, the default); false: the torch
+        ``*_lean`` step (the reference it is tested against)."""
         import torch
+
+        from lfd.kinematics.numpy_step import NumpyStep
 
         self.kin = robot.kernel
         self.cost = cost
@@ -199,13 +208,16 @@ class StepFunction:
         self.lean = not fused_eager  # the solver loop feeds a lean step targets already in {S}
         self._fn = self._step if fused_eager else self._step_lean
         self._first = False
+        self.numpy_eager = numpy_eager and not fused_eager
+        self.fast = self.numpy_eager  # the solver loop calls ``np_step`` (NumPy arrays) instead
+        self.np_step = NumpyStep(robot.kernel, cost, params, robot.qd_max, robot.q_lower, robot.q_upper, g)
         if compiled:
             why = compile_unavailable()
             if why:
                 self._fallback(why)
             else:
                 self.compiled = self.unrolled = self._first = True
-                self.lean = False
+                self.lean = self.fast = False
                 # batch-last form (vectorised across candidates); a cost that needs the full
                 # Hessian tensor keeps the batch-first form
                 self.batch_last = not cost.needs_full_hessian
@@ -217,6 +229,7 @@ class StepFunction:
                   "(same results to float rounding, only slower)")
         self.compiled = self.unrolled = self._first = self.batch_last = False
         self.lean = True
+        self.fast = self.numpy_eager  # from the next solve on
         self._fn = self._step_lean
 
     def _limit(self, q, qd_task, qd_null, dt):
@@ -415,8 +428,9 @@ class _TargetsInS:
     """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
     one batched product each instead of three small ones per step."""
 
-    def __init__(self, R_SR, t_SR, Pt, Rt, TWt):
+    def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False):
         self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
+        self.as_numpy = as_numpy
         self.start, self.cache = -1, None
         self.CHUNK = max(1, min(256, 1_000_000 // max(1, R_SR.shape[0])))  # <= ~150 MB of targets
 
@@ -431,7 +445,7 @@ class _TargetsInS:
             pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
             RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
             V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
-            self.cache = (pG, RG, V)
+            self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
         pG, RG, V = self.cache
         return pG[i], RG[i], V[i]
 
@@ -513,8 +527,11 @@ class PMPSolver:
             if np.shape(arr) != shape or not np.all(np.isfinite(arr)):
                 raise InputError(f"reference.{name}: expected finite array of shape {shape}, got {np.shape(arr)}")
         step = self.step_function(robot, cost)
-        n = self.substeps_for(t)
-        Pm, Rm, TWm, DTm = _interp_reference(t, np.asarray(reference.p, float), np.asarray(reference.R, float), n)
+        idx = self.step_samples(t)
+        ts = t[idx]
+        n = self.substeps_for(ts)
+        Pm, Rm, TWm, DTm = _interp_reference(ts, np.asarray(reference.p, float)[idx],
+                                             np.asarray(reference.R, float)[idx], n)
         f64 = torch.float64
         T_S_R = np.linalg.inv(T_R_S)
         R_SR = torch.as_tensor(T_S_R[:, :3, :3].copy(), dtype=f64)
@@ -533,18 +550,104 @@ class PMPSolver:
         if P.threads:
             torch.set_num_threads(P.threads)
         try:
-            return self._run(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B)
+            res = self._run(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, ts, n, B)
+            if len(idx) < len(t):
+                res = self._fill_between(step, res, idx, t, reference, T_S_R, kh.numpy())
+            return res
         finally:
             torch.set_num_threads(threads_before)
+
+    def step_samples(self, t: np.ndarray) -> np.ndarray:
+        """Indices of the reference samples the solver steps at: every one, or with ``gn_stride``
+        every gn_stride-th (no two more than gn_max_dt apart) and the last."""
+        P = self.params
+        if P.law != "gauss_newton" or P.gn_stride == 1 or len(t) < 3:
+            return np.arange(len(t))
+        stride = max(1, min(P.gn_stride, int(math.floor(P.gn_max_dt / float(np.max(np.diff(t))) + 1e-9))))
+        idx = np.arange(0, len(t), stride)
+        return idx if idx[-1] == len(t) - 1 else np.append(idx, len(t) - 1)
+
+    def _fill_between(self, step, res: SolveResult, idx, t, reference, T_S_R, kh) -> SolveResult:
+        """The full-rate solution from the one at the step samples ``idx``: postures in between
+        interpolated linearly in time between the two steps', the velocity the step's; errors,
+        manipulability and cost evaluated at the interpolated postures in large batches (the eager
+        torch kernels: the numbers of the reference step). Held candidates (a constant posture)
+        take their manipulability and cost from the step samples."""
+        import torch
+
+        from lfd.kinematics.chain_kernel import LazyHessian
+
+        T, B = len(t), res.q.shape[0]
+        seg = np.minimum(np.searchsorted(idx, np.arange(T), side="right") - 1, len(idx) - 2)
+        a = (t - t[idx[seg]]) / (t[idx[seg + 1]] - t[idx[seg]])  # 0 at a step sample, 1 at the next
+        mid = np.setdiff1d(np.arange(T), idx)
+        out = {name: np.empty((B, T) + getattr(res, name).shape[2:]) for name in
+               ("q", "qd", "err_pos", "err_rot", "manipulability", "cost")}
+        for name in out:
+            out[name][:, idx] = getattr(res, name)
+        sm = seg[mid]
+        qa, qb, am = res.q[:, sm], res.q[:, sm + 1], a[mid][None, :, None]
+        out["q"][:, mid] = qa + am * (qb - qa)
+        out["qd"][:, mid] = res.qd[:, sm]
+        held = np.all(res.q == res.q[:, :1], axis=(1, 2)) & np.all(res.qd == 0.0, axis=(1, 2))
+        out["manipulability"][:, mid] = res.manipulability[:, sm]  # (held; the others are overwritten)
+        out["cost"][:, mid] = res.cost[:, sm]
+        f64 = torch.float64
+        R_SR, t_SR = torch.as_tensor(T_S_R[:, :3, :3], dtype=f64), torch.as_tensor(T_S_R[:, :3, 3], dtype=f64)
+        p_ref = torch.as_tensor(np.asarray(reference.p, float)[mid], dtype=f64)
+        R_ref = torch.as_tensor(np.asarray(reference.R, float)[mid], dtype=f64)
+        kin, cost = step.kin, step.cost
+        eps = _lean_constants()[0]
+        chunk = 4096
+        with torch.inference_mode():
+            for rows, full in ((np.nonzero(~held)[0], True), (np.nonzero(held)[0], False)):
+                if not len(rows):
+                    continue
+                ri = torch.as_tensor(rows)
+                pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
+                RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
+                qm = torch.as_tensor(out["q"][rows][:, mid].reshape(-1, 7))
+                if not full:  # one posture per candidate: FK once
+                    R_E, p_E, _, _ = kin.fk_lean(torch.as_tensor(res.q[rows, 0]))
+                    M = len(mid)
+                    R_E, p_E = R_E.repeat_interleave(M, 0), p_E.repeat_interleave(M, 0)
+                ep, er, mn, h = [], [], [], []
+                for c0 in range(0, len(qm), chunk):
+                    sl = slice(c0, c0 + chunk)
+                    if full:
+                        R_Ec, p_Ec, z, o = kin.fk_lean(qm[sl])
+                        J = kin.jacobian_lean(z, o, p_Ec)
+                        L, _ = torch.linalg.cholesky_ex(torch.baddbmm(eps, J, J.transpose(1, 2)))
+                        logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
+                        H = LazyHessian(J) if cost.needs_hessian and not cost.needs_full_hessian else (
+                            kin.hessian(J) if cost.needs_hessian else None)
+                        h.append(cost.value(qm[sl], J, H, torch.cholesky_solve(J, L) if cost.value_needs_K else None, logdet))
+                        mn.append(torch.exp(0.5 * logdet))
+                    else:
+                        R_Ec, p_Ec = R_E[sl], p_E[sl]
+                    ep.append(torch.linalg.vector_norm(pG[sl] - p_Ec, dim=-1))
+                    er.append(torch.linalg.vector_norm(_log_lean(torch.matmul(R_Ec.transpose(1, 2), RG[sl])), dim=-1))
+                shape = (len(rows), len(mid))
+                cols = np.ix_(rows, mid)
+                out["err_pos"][cols] = torch.cat(ep).reshape(shape).numpy()
+                out["err_rot"][cols] = torch.cat(er).reshape(shape).numpy()
+                if full:
+                    out["manipulability"][cols] = torch.cat(mn).reshape(shape).numpy()
+                    out["cost"][cols] = torch.cat(h).reshape(shape).numpy()
+        stats = dict(res.stats, step_samples=int(len(idx)))
+        return replace(res, t=t, stats=stats, **out)
 
     def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged=False):
         import torch
 
+        if step.fast:
+            return self._run_numpy(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B,
+                                   converged)
         P = self.params
         f64 = torch.float64
         tw0 = torch.zeros(6, dtype=f64)
         t0 = time.perf_counter()
-        with torch.no_grad():
+        with torch.inference_mode():
             # convergence phase on the first pose
             conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
@@ -597,6 +700,68 @@ class PMPSolver:
             t=t, q=Q.numpy(), qd=QD.numpy(), err_pos=EP.numpy(), err_rot=ER.numpy(), manipulability=MN.numpy(),
             cost=HC.numpy(), limit_hit=hit.numpy(), vel_saturated=(sat / (T * n)).numpy(), q0=q0.numpy(),
             converge_err_pos=ep0.numpy(), converge_err_rot=er0.numpy(),
+            robot_steps=B * (n_conv + T * n), solve_s=solve_s)
+
+    def _run_numpy(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged):
+        """:meth:`_run` with the NumPy step: the same phases and results; per-sample rows are
+        collected in lists and stacked once."""
+        import torch
+
+        P = self.params
+        f = step.np_step
+        t0 = time.perf_counter()
+        with torch.inference_mode():
+            R_SR_n, t_SR_n = R_SR.numpy(), t_SR.numpy()
+            pG0 = R_SR_n @ Pt[0].numpy() + t_SR_n
+            RG0 = R_SR_n @ Rt[0].numpy()
+            v0 = np.zeros((B, 6))
+            nkA = -kh.numpy()[:, None] * f.A
+            ffv = float(ff)
+            q = q.numpy().copy()
+            conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
+            n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
+            for _ in range(n_conv):
+                q = f(q, pG0, RG0, v0, conv_dt, nkA, 0.0)[0]
+            if P.law == "gauss_newton" and n_conv and not converged:
+                # coarse null-space steps leave a second-order task error: two pure corrections
+                zero_kA = np.zeros_like(nkA)
+                for _ in range(2):
+                    q = f(q, pG0, RG0, v0, conv_dt, zero_kA, 0.0)[0]
+                n_conv += 2
+            q0 = q.copy()
+            T = len(t)
+            if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
+                ep_c = np.linalg.norm(pG0 - f.fk(q0)[1], axis=-1)
+                active = ep_c <= P.hold_unreachable
+                if not bool(active.all()):
+                    return self._run_held(step, torch.from_numpy(q0), torch.from_numpy(active), R_SR, t_SR, Rt, Pt,
+                                          TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, n_conv, t0)
+            rows = ([], [], [], [], [], [])  # q, qd, err_pos, err_rot, manipulability, cost per sample
+            hits, sats = [], []
+            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt, as_numpy=True)
+            dts = DTt.tolist()
+            m = 0
+            for k in range(T):
+                for s in range(n):
+                    qn, qd, ep, er, mn, h, hi_, sa = f(q, *targets[m], dts[m], nkA, ffv)
+                    if s == 0:
+                        for row, x in zip(rows, (q, qd, ep, er, mn, h)):
+                            row.append(x)
+                    hits.append(hi_)
+                    sats.append(sa)
+                    q = qn
+                    m += 1
+            solve_s = time.perf_counter() - t0
+            Q, QD, EP, ER, MN, HC = (np.stack(r, 1) for r in rows)
+            hit = np.logical_or.reduce(np.stack(hits), 0)
+            sat = np.add.reduce(np.stack(sats), 0, dtype=float)
+            if n_conv:
+                _, _, ep0, er0, *_ = f(q0, pG0, RG0, v0, 0.0, nkA, 0.0)
+            else:
+                ep0, er0 = EP[:, 0], ER[:, 0]
+        return SolveResult(
+            t=t, q=Q, qd=QD, err_pos=EP, err_rot=ER, manipulability=MN, cost=HC, limit_hit=hit,
+            vel_saturated=sat / (T * n), q0=q0, converge_err_pos=ep0, converge_err_rot=er0,
             robot_steps=B * (n_conv + T * n), solve_s=solve_s)
 
     def _run_held(self, step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B,
