@@ -634,12 +634,14 @@ class PMPSolver:
                 if full:
                     out["manipulability"][cols] = torch.cat(mn).reshape(shape).numpy()
                     out["cost"][cols] = torch.cat(h).reshape(shape).numpy()
-        stats = dict(res.stats, step_samples=int(len(idx)))
-        return replace(res, t=t, stats=stats, **out)
+        return replace(res, t=t, **out)
 
     def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged=False):
         import torch
 
+        if step._first:  # compile now (or fall back to eager) so that the whole solve runs on one path
+            with torch.no_grad():
+                step(q, R_SR, t_SR, Rt[0], Pt[0], torch.zeros(6, dtype=q.dtype), DTt[0], k_l, k_r, kh, zero)
         if step.fast:
             return self._run_numpy(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B,
                                    converged)
@@ -647,7 +649,7 @@ class PMPSolver:
         f64 = torch.float64
         tw0 = torch.zeros(6, dtype=f64)
         t0 = time.perf_counter()
-        with torch.inference_mode():
+        with torch.no_grad():
             # convergence phase on the first pose
             conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0

@@ -30,18 +30,23 @@ def solver(**kw):
     return PMPSolver(PMPParams(**kw))
 
 
-def test_converges_on_reachable_static_targets(robot):
+@pytest.mark.parametrize("stride", [1, 2])
+def test_converges_on_reachable_static_targets(robot, stride):
     ref = static_reference([0.05, -0.03, 0.12])
     bases = np.stack([base(-0.5, 0.0), base(-0.3, 0.4, yaw=-0.9), base(0.45, 0.1, yaw=np.pi)])
+    # the cost's null-space motion (still at its speed cap here) leaves a task error second order
+    # in the step: 4x with a step every 2nd sample (the default)
+    tol = 1e-5 * stride ** 2
     for ff in (True, False):  # with and without the feedforward extension (static: identical law)
-        r = solver(feedforward=ff).solve(robot, make_cost({"name": "manipulability"}, robot), bases, ref)
+        r = solver(feedforward=ff, gn_stride=stride).solve(robot, make_cost({"name": "manipulability"}, robot), bases,
+                                                           ref)
         assert np.all(r.converge_err_pos < 1e-4) and np.all(r.converge_err_rot < 1e-4)
-        assert np.all(r.err_pos[:, -1] < 1e-5) and not r.limit_hit.any()
+        assert np.all(r.err_pos[:, -1] < tol) and not r.limit_hit.any()
         # the solution really reaches the target: check with the independent pk path
         T_R_G = np.eye(4)
         T_R_G[:3, :3], T_R_G[:3, 3] = ref.R[0], ref.p[0]
         T_S_E = robot.fk(r.q[:, -1]).numpy()
-        np.testing.assert_allclose(bases @ T_S_E, np.broadcast_to(T_R_G, (3, 4, 4)), atol=1e-5)
+        np.testing.assert_allclose(bases @ T_S_E, np.broadcast_to(T_R_G, (3, 4, 4)), atol=tol)
 
 
 def test_tracks_moving_reference_within_limits(robot):

@@ -1,0 +1,112 @@
+"""The fast eager path (the NumPy step, a step every gn_stride-th sample) agrees with the torch
+reference step (one step per sample), the path of earlier versions."""
+import numpy as np
+import pytest
+import torch
+
+from lfd.geometry.so3 import so3_exp, so3_log
+from lfd.kinematics.costs import make_cost
+from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
+from lfd.placement.optimisers import GridOptimiser, GridParams
+from lfd.placement.problem import base_matrix
+from lfd.testing.placement import synthetic_reference
+from lfd.types import Reference
+
+COSTS = [{"name": "manipulability"}, {"name": "log_manipulability"}, {"name": "joint_limits"}, {"name": "none"},
+         {"name": "sum", "terms": [{"name": "manipulability"}, {"name": "joint_limits", "weight": 3.0}]}]
+
+
+def _ref(n):
+    r = synthetic_reference(duration=25.0)
+    return Reference(t=r.t[:n], p=r.p[:n], R=r.R[:n], d=r.d[:n], cov=r.cov[:n])
+
+
+def _state(robot, B, rng):
+    q = torch.as_tensor(np.asarray(robot.home) + 0.3 * rng.standard_normal((B, 7)))
+    R_E, p_E, _, _ = robot.kernel.fk_lean(q)
+    pG = p_E + 0.01 * torch.as_tensor(rng.standard_normal((B, 3)))
+    RG = torch.as_tensor(so3_exp(0.05 * rng.standard_normal((B, 3)))) @ R_E
+    RG[0] = torch.as_tensor(so3_exp(np.array([0.0, 3.1, 0.0]))) @ R_E[0]  # near pi: the full log
+    return q, pG, RG, 0.1 * torch.as_tensor(rng.standard_normal((B, 6)))
+
+
+@pytest.mark.parametrize("cost_section", COSTS, ids=lambda c: c["name"])
+@pytest.mark.parametrize("options", [{}, {"law": "pmp"}, {"project_cost": False, "cost_limit": False},
+                                     {"law": "pmp", "feedforward": False}])
+def test_one_step_equals_the_torch_step(robot, cost_section, options):
+    rng = np.random.default_rng(3)
+    P = PMPParams(**options)
+    cost = make_cost(cost_section, robot)
+    ref = StepFunction(robot, cost, P, False, numpy_eager=False)
+    fast = StepFunction(robot, cost, P, False).np_step
+    q, pG, RG, v = _state(robot, 24, rng)
+    kh = torch.as_tensor(rng.uniform(0.0, 2.0, 24))
+    ff = 1.0 if P.feedforward else 0.0
+    with torch.no_grad():
+        want = ref.step_S(q, pG, RG, v, 0.01, torch.tensor(P.k_l), torch.tensor(P.k_r), kh, torch.tensor(ff))
+    got = fast(q.numpy(), pG.numpy(), RG.numpy(), v.numpy(), 0.01, -kh.numpy()[:, None] * ref.A.numpy(), ff)
+    assert torch.as_tensor(got[3][0]).item() > 3.0  # the near-pi candidate took the other branch
+    for name, w, g in zip(("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "saturated"),
+                          want, got):
+        np.testing.assert_allclose(np.asarray(g, float), w.numpy().astype(float), rtol=1e-11, atol=1e-12,
+                                   err_msg=name)
+
+
+def test_every_sample_solve_equals_the_reference_path(robot):
+    ref = _ref(201)
+    # reachable, reachable, and one held (too far from the first pose)
+    T = base_matrix(np.array([[-0.45, -0.2, 0.4], [0.33, -0.56, 2.04], [-1.9, 0.0, 0.0]]), -0.05)
+    cost = make_cost({"name": "manipulability"}, robot)
+    fast = PMPSolver(PMPParams(gn_stride=1))
+    slow = PMPSolver(PMPParams(gn_stride=1))
+    slow._steps[(id(robot), id(cost))] = StepFunction(robot, cost, slow.params, False, numpy_eager=False)
+    a, b = fast.solve(robot, cost, T, ref), slow.solve(robot, cost, T, ref)
+    assert a.stats == b.stats == {"held": 1} and a.robot_steps == b.robot_steps
+    for name in ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "q0", "vel_saturated"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11, err_msg=name)
+    np.testing.assert_array_equal(a.limit_hit, b.limit_hit)
+
+
+def test_stride_two_agrees_with_a_step_per_sample(robot):
+    ref = _ref(401)
+    # three reachable bases and one held (too far from the first pose)
+    T = base_matrix(np.array([[-0.45, -0.2, 0.4], [-0.4, 0.2, -0.4], [0.33, -0.56, 2.04], [-1.9, 0.0, 0.0]]), -0.05)
+    cost = make_cost({"name": "manipulability"}, robot)
+    one = PMPSolver(PMPParams(gn_stride=1)).solve(robot, cost, T, ref)
+    two = PMPSolver(PMPParams(gn_stride=2)).solve(robot, cost, T, ref)
+    assert two.q.shape == one.q.shape and two.err_pos.shape == one.err_pos.shape
+    assert two.stats == one.stats == {"held": 1} and two.robot_steps < 0.6 * one.robot_steps
+    for r in (one, two):
+        e_p, e_r = r.error_max()
+        assert np.all(e_p[:3] <= 1e-4) and np.all(np.degrees(e_r[:3]) <= 0.05) and not r.limit_hit.any()
+    assert np.abs(two.q - one.q).max() < 0.02
+    np.testing.assert_allclose(two.manipulability.mean(1), one.manipulability.mean(1), rtol=2e-3)
+    np.testing.assert_array_equal(two.q[3], one.q[3])  # held: the same posture throughout
+    np.testing.assert_allclose(two.err_pos[3], one.err_pos[3], atol=1e-12)
+    # the samples in between: the posture halfway between the steps', their errors those of that
+    # posture (checked through the independent pk forward kinematics)
+    np.testing.assert_allclose(two.q[:, 1:-1:2], 0.5 * (two.q[:, 0:-2:2] + two.q[:, 2::2]), atol=1e-15)
+    T_S_E = robot.fk(two.q[:, 1:-1:2].reshape(-1, 7)).numpy().reshape(4, -1, 4, 4)
+    T_R_E = T[:, None] @ T_S_E
+    np.testing.assert_allclose(two.err_pos[:, 1:-1:2], np.linalg.norm(T_R_E[..., :3, 3] - ref.p[1:-1:2], axis=-1),
+                               atol=1e-12)
+    R_err = np.swapaxes(T_R_E[..., :3, :3], -1, -2) @ ref.R[1:-1:2]
+    np.testing.assert_allclose(two.err_rot[:, 1:-1:2], np.linalg.norm(so3_log(R_err.reshape(-1, 3, 3)), axis=-1)
+                               .reshape(4, -1), atol=1e-9)
+
+
+def test_stride_two_picks_the_same_grid_base(robot):
+    ref = _ref(301)
+    bases, _ = GridOptimiser(GridParams()).grid_bases(ref.p[:, :2].mean(0))
+    T = base_matrix(bases, -0.05)
+    cost = make_cost({"name": "manipulability"}, robot)
+    d = np.linalg.norm(bases[:, None, :2] - np.concatenate([np.zeros((1, 2)), ref.p[:, :2]])[None], axis=-1).min(1)
+    scores = []
+    for stride in (1, 2):
+        r = PMPSolver(PMPParams(gn_stride=stride)).solve(robot, cost, T, ref)
+        e_p, e_r = r.error_max()
+        ok = (e_p <= 1e-3) & (np.degrees(e_r) <= 0.5) & ~r.limit_hit & (d >= 0.2)
+        scores.append(np.where(ok, r.manipulability.mean(1), np.nan))
+    assert np.array_equal(np.isnan(scores[0]), np.isnan(scores[1]))
+    assert int(np.nanargmax(scores[0])) == int(np.nanargmax(scores[1]))
+    np.testing.assert_allclose(scores[1], scores[0], rtol=2e-3)
