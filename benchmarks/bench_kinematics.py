@@ -250,11 +250,13 @@ def bench_robot_steps() -> list[dict]:
     return rows
 
 
-def bench_sweep() -> list[dict]:
+def bench_sweep(rounds: int = 3) -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
-    (gauss_newton, eager); peer: the first-order PMP law as it ran eagerly before (4 substeps per
-    sample, 3 s convergence at 2.5 ms, the hand-fused step run eagerly). Also the pmp law on the
-    lean eager step (the law's share of the gain)."""
+    (gauss_newton, a step every 2nd sample, the NumPy eager step); peer: the first-order PMP law as
+    it ran eagerly before (4 substeps per sample, 3 s convergence at 2.5 ms, the hand-fused step run
+    eagerly). Also: gauss_newton with a step per sample on the NumPy step and on the torch step
+    (the default before), and the pmp law on the NumPy step. Medians of ``rounds`` interleaved
+    rounds, same process."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
@@ -263,23 +265,46 @@ def bench_sweep() -> list[dict]:
     ref = synthetic_reference(duration=25.0, rate=100.0)
     bases = _grid_bases(ref)
     T = base_matrix(bases, -0.05)
-    ours = PMPSolver(PMPParams())
-    peer = PMPSolver(PMPParams(law="pmp"))
-    peer._steps[(id(robot), id(cost))] = StepFunction(robot, cost, peer.params, False, fused_eager=True)
-    lean_pmp = PMPSolver(PMPParams(law="pmp"))
-    res = {}
-    for name, s in (("ours", ours), ("peer", peer), ("lean_pmp", lean_pmp)):
-        t0 = time.perf_counter()
-        r = s.solve(robot, cost, T, ref)
-        res[name] = (time.perf_counter() - t0, r)
-    (t_o, r_o), (t_p, r_p) = res["ours"], res["peer"]
-    feas = [int(np.sum((r.error_max()[0] <= 1e-3) & ~r.limit_hit)) for r in (r_o, r_p)]
+
+    def with_step(params, **kw):
+        s = PMPSolver(params)
+        s._steps[(id(robot), id(cost))] = StepFunction(robot, cost, params, False, **kw)
+        return s
+
+    solvers = {"ours": PMPSolver(PMPParams()), "every": PMPSolver(PMPParams(gn_stride=1)),
+               "torch_every": with_step(PMPParams(gn_stride=1), numpy_eager=False),
+               "peer": with_step(PMPParams(law="pmp"), fused_eager=True), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
+    times, res = {k: [] for k in solvers}, {}
+    for r in range(rounds):
+        for name, s in solvers.items():
+            if name == "pmp_numpy" and r:
+                continue
+            t0 = time.perf_counter()
+            res[name] = s.solve(robot, cost, T, ref)
+            times[name].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    r_o, r_p, r_e = res["ours"], res["peer"], res["torch_every"]
+    ko = np.linalg.norm(bases[:, None, :2] - np.concatenate([np.zeros((1, 2)), ref.p[:, :2]])[None], axis=-1).min(1)
+    feas = {k: (r.error_max()[0] <= 1e-3) & ~r.limit_hit & (ko >= 0.2) for k, r in res.items()}
+    best = {k: int(np.nanargmax(np.where(f, res[k].manipulability.mean(1), np.nan))) for k, f in feas.items()}
+    both = feas["ours"] & feas["torch_every"]
+    dq = np.abs(r_o.q - r_e.q)[both].max()
+    dq_every = np.abs(res["every"].q - r_e.q)[both].max()
+    ds = np.max(np.abs(r_o.manipulability.mean(1) - r_e.manipulability.mean(1))[both] / r_e.manipulability.mean(1)[both])
+    rounds_s = ", ".join(f"{k} {[round(x, 2) for x in v]}" for k, v in times.items())
     return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
-             "ours": t_o, "peer": t_p, "peer_name": "pmp law, 4 substeps, the eager step before", "unit": "s",
-             "higher_is_better": False,
-             "notes": f"gauss_newton {r_o.robot_steps} robot-steps, pmp {r_p.robot_steps}; no compilation on either "
-                      f"side; pmp law on the lean eager step {res['lean_pmp'][0]:.1f} s; bases tracked <= 1 mm: "
-                      f"{feas[0]} vs {feas[1]}"}]
+             "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, the eager step before",
+             "unit": "s", "higher_is_better": False,
+             "notes": f"default: gauss_newton, a step every 2nd sample (gn_stride=2), NumPy eager step, "
+                      f"{r_o.robot_steps} robot-steps; peer {r_p.robot_steps}; no compilation on either side; "
+                      f"gauss_newton a step per sample: NumPy step {med['every']:.2f} s "
+                      f"({med['peer'] / med['every']:.1f}x), the torch step (the default before) "
+                      f"{med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x); pmp law on the NumPy "
+                      f"step {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out applied): "
+                      f"{int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (before), the same best base: "
+                      f"{best['ours'] == best['torch_every']}; vs the torch step per sample on the feasible bases: "
+                      f"max |dq| {dq:.2g} rad (a step per sample on the NumPy step: {dq_every:.1g}), score "
+                      f"{ds:.1e} relative; medians of {rounds} interleaved rounds ({rounds_s})"}]
 
 
 def bench_placement_stage() -> list[dict]:

@@ -20,7 +20,15 @@ off: q_dot = A (J_b^T Pi - k_h grad h(q)), scaled as one vector at a velocity li
 correction per reference sample, q_dot = J^+ (gn_gain e / dt + V_ref) + N (-k_h A grad h): the
 tool lands on each sample's pose to second order in one step, so one step per sample (and
 coarse convergence steps) suffice where the first-order law needs ``substeps`` small ones; the
-null-space cost term, its speed cap and every limit are the same.
+null-space cost term, its speed cap and every limit are the same. With ``gn_stride`` (2 by default)
+it steps only at every gn_stride-th sample (steps at most ``gn_max_dt`` apart): the postures at the
+samples in between are interpolated linearly in time between the two steps' and their errors,
+manipulability and cost evaluated in large batches after the loop; the tracking error this leaves is
+second order in the step (a few um on the default reference); ``gn_stride: 1`` steps at every sample.
+
+Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: a stacked
+small product or elementwise op costs a fraction of torch's at placement's batch sizes); the torch
+``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
 
 Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
