@@ -120,7 +120,7 @@ class NumpyStep:
         for i in range(1, n):
             np.matmul(F[:, i - 1], L[:, i], out=F[:, i])
         T = F[:, -1] @ self.E4
-        return T[:, :3, :3], T[:, :3, 3], F.copy()
+        return T[:, :3, :3], T[:, :3, 3], F  # (F is a buffer: valid until the next call)
 
     def __call__(self, q, pG, RG, v, dt: float, nkA, ff: float):
         R_E, p_E, F = self.fk(q)

@@ -152,6 +152,9 @@ def _interp_reference(t, p, R, substeps):
 
 
 _SAID: set[str] = set()
+# the NumPy step up to this many candidates, the torch step above (measured: NumPy ~2x faster per
+# candidate at B = 36, even at ~300, ~2.5x slower at 1000 and more, where the per-call price no longer dominates)
+NUMPY_MAX_B = 384
 
 
 def _say_once(line: str) -> None:
@@ -608,40 +611,46 @@ class PMPSolver:
         eps = _lean_constants()[0]
         chunk = 4096
         with torch.inference_mode():
-            for rows, full in ((np.nonzero(~held)[0], True), (np.nonzero(held)[0], False)):
-                if not len(rows):
-                    continue
+            rows = np.nonzero(~held)[0]
+            if len(rows):
                 ri = torch.as_tensor(rows)
                 pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
                 RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
-                qm = torch.as_tensor(out["q"][rows][:, mid].reshape(-1, 7))
-                if not full:  # one posture per candidate: FK once
-                    R_E, p_E, _, _ = kin.fk_lean(torch.as_tensor(res.q[rows, 0]))
-                    M = len(mid)
-                    R_E, p_E = R_E.repeat_interleave(M, 0), p_E.repeat_interleave(M, 0)
+                qm = torch.as_tensor(out["q"][np.ix_(rows, mid)].reshape(-1, 7))
                 ep, er, mn, h = [], [], [], []
                 for c0 in range(0, len(qm), chunk):
                     sl = slice(c0, c0 + chunk)
-                    if full:
-                        R_Ec, p_Ec, z, o = kin.fk_lean(qm[sl])
-                        J = kin.jacobian_lean(z, o, p_Ec)
-                        L, _ = torch.linalg.cholesky_ex(torch.baddbmm(eps, J, J.transpose(1, 2)))
-                        logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
-                        H = LazyHessian(J) if cost.needs_hessian and not cost.needs_full_hessian else (
-                            kin.hessian(J) if cost.needs_hessian else None)
-                        h.append(cost.value(qm[sl], J, H, torch.cholesky_solve(J, L) if cost.value_needs_K else None, logdet))
-                        mn.append(torch.exp(0.5 * logdet))
-                    else:
-                        R_Ec, p_Ec = R_E[sl], p_E[sl]
-                    ep.append(torch.linalg.vector_norm(pG[sl] - p_Ec, dim=-1))
-                    er.append(torch.linalg.vector_norm(_log_lean(torch.matmul(R_Ec.transpose(1, 2), RG[sl])), dim=-1))
-                shape = (len(rows), len(mid))
-                cols = np.ix_(rows, mid)
+                    R_E, p_E, z, o = kin.fk_lean(qm[sl])
+                    J = kin.jacobian_lean(z, o, p_E)
+                    L, _ = torch.linalg.cholesky_ex(torch.baddbmm(eps, J, J.transpose(1, 2)))
+                    logdet = 2.0 * torch.log(torch.diagonal(L, dim1=-2, dim2=-1)).sum(-1)
+                    H = LazyHessian(J) if cost.needs_hessian and not cost.needs_full_hessian else (
+                        kin.hessian(J) if cost.needs_hessian else None)
+                    h.append(cost.value(qm[sl], J, H, torch.cholesky_solve(J, L) if cost.value_needs_K else None,
+                                        logdet))
+                    mn.append(torch.exp(0.5 * logdet))
+                    ep.append(torch.linalg.vector_norm(pG[sl] - p_E, dim=-1))
+                    er.append(torch.linalg.vector_norm(_log_lean(torch.matmul(R_E.transpose(1, 2), RG[sl])), dim=-1))
+                shape, cols = (len(rows), len(mid)), np.ix_(rows, mid)
                 out["err_pos"][cols] = torch.cat(ep).reshape(shape).numpy()
                 out["err_rot"][cols] = torch.cat(er).reshape(shape).numpy()
-                if full:
-                    out["manipulability"][cols] = torch.cat(mn).reshape(shape).numpy()
-                    out["cost"][cols] = torch.cat(h).reshape(shape).numpy()
+                out["manipulability"][cols] = torch.cat(mn).reshape(shape).numpy()
+                out["cost"][cols] = torch.cat(h).reshape(shape).numpy()
+            rows = np.nonzero(held)[0]
+            if len(rows):  # one posture each: the tool pose in {R} once, then products with the reference
+                R_E, p_E, _, _ = kin.fk_lean(torch.as_tensor(res.q[rows, 0]))
+                T_R_S = np.linalg.inv(T_S_R[rows])
+                RE_R = T_R_S[:, :3, :3] @ R_E.numpy()  # (H, 3, 3)
+                pE_R = np.einsum("bij,bj->bi", T_R_S[:, :3, :3], p_E.numpy()) + T_R_S[:, :3, 3]
+                Pr, Rr = np.asarray(reference.p, float)[mid], np.asarray(reference.R, float)[mid]
+                cols = np.ix_(rows, mid)
+                out["err_pos"][cols] = np.linalg.norm(Pr[None] - pE_R[:, None], axis=-1)
+                # the angle of RE_R^T R_ref: cos from the trace, sin from the skew part (both linear in R_ref)
+                M = np.einsum("bki,mkj->bmij", RE_R, Rr)
+                cos = np.clip((np.trace(M, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
+                sv = 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
+                                     M[..., 1, 0] - M[..., 0, 1]], -1)
+                out["err_rot"][cols] = np.arctan2(np.linalg.norm(sv, axis=-1), cos)
         return replace(res, t=t, **out)
 
     def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged=False):
@@ -650,7 +659,7 @@ class PMPSolver:
         if step._first:  # compile now (or fall back to eager) so that the whole solve runs on one path
             with torch.no_grad():
                 step(q, R_SR, t_SR, Rt[0], Pt[0], torch.zeros(6, dtype=q.dtype), DTt[0], k_l, k_r, kh, zero)
-        if step.fast:
+        if step.fast and B <= NUMPY_MAX_B:
             return self._run_numpy(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B,
                                    converged)
         P = self.params
