@@ -110,3 +110,20 @@ def test_stride_two_picks_the_same_grid_base(robot):
     assert np.array_equal(np.isnan(scores[0]), np.isnan(scores[1]))
     assert int(np.nanargmax(scores[0])) == int(np.nanargmax(scores[1]))
     np.testing.assert_allclose(scores[1], scores[0], rtol=2e-3)
+
+
+def test_large_batches_take_the_torch_step_with_the_same_results(robot, monkeypatch):
+    from lfd.kinematics import pmp
+
+    ref = _ref(101)
+    T = base_matrix(np.array([[-0.45, -0.2, 0.4], [0.33, -0.56, 2.04], [-1.9, 0.0, 0.0]]), -0.05)
+    cost = make_cost({"name": "manipulability"}, robot)
+    small = PMPSolver(PMPParams()).solve(robot, cost, T, ref)
+    calls = []
+    monkeypatch.setattr(pmp, "NUMPY_MAX_B", 1)  # every batch here counts as a large one now
+    monkeypatch.setattr(pmp.StepFunction, "step_S", lambda self, *a, _f=pmp.StepFunction.step_S: calls.append(1)
+                        or _f(self, *a))
+    large = PMPSolver(PMPParams()).solve(robot, cost, T, ref)
+    assert calls  # the torch step ran
+    for name in ("q", "err_pos", "err_rot", "manipulability", "cost"):
+        np.testing.assert_allclose(getattr(large, name), getattr(small, name), rtol=1e-9, atol=1e-11, err_msg=name)
