@@ -122,22 +122,6 @@ class FusedKinematics:
         upto = torch.linalg.cross(Kv, z, dim=1).cumsum(-1)  # sum over i <= j
         return (z * after + Jv * upto).sum(1)
 
-    def fk_scan(self, q: torch.Tensor):
-        """(R_E (B,3,3), p_E (B,3), ZO (B,n,3,2)): joint axes ZO[..., 0] and origins ZO[..., 1] in
-        {S}, joints first. The chain's n + 1 products (the tool's included) as a prefix scan: three
-        batched 4x4 products instead of n + 1 (eager torch pays per op, not per element)."""
-        c = torch.cos(q)[..., None, None]
-        s = torch.sin(q)[..., None, None]
-        L = torch.addcmul(torch.addcmul(self.O1, c, self.Oc), s, self.Os)  # (B, n, 4, 4)
-        P = torch.cat([L, self.E4.expand(q.shape[0], 1, 4, 4)], 1)  # (B, n+1, 4, 4)
-        d = 1
-        while d < P.shape[1]:  # P[i] = X_0 ... X_i (Hillis-Steele)
-            P = torch.cat([P[:, :d], torch.matmul(P[:, :-d], P[:, d:])], 1)
-            d *= 2
-        T_E = P[:, -1]
-        # joint i's axis and origin: columns 2, 3 of its frame (a rotation about z leaves them)
-        return T_E[:, :3, :3], T_E[:, :3, 3], P[:, :-1, :3, 2:]
-
     def fk_matrix(self, q: torch.Tensor) -> torch.Tensor:
         R_E, p_E, _, _ = self.fk(q)
         T = torch.zeros(q.shape[0], 4, 4, dtype=q.dtype, device=q.device)
@@ -145,28 +129,6 @@ class FusedKinematics:
         T[:, :3, 3] = p_E
         T[:, 3, 3] = 1.0
         return T
-
-
-def hessian_contract_rows(Jt4: torch.Tensor, Kt4: torch.Tensor) -> torch.Tensor:
-    """:meth:`FusedKinematics.hessian_contract` from joint-first views Jt4 = J^T, Kt4 = K^T as
-    (B, n, 2, 3) ([v, w] halves): one cumulative sum for both partial sums."""
-    Jv, z = Jt4[:, :, 0], Jt4[:, :, 1]
-    negX = torch.linalg.cross(Kt4, Jt4, dim=-1).sum(2)  # -(z x Kw + Jv x Kv)
-    Y = torch.linalg.cross(Kt4[:, :, 0], z, dim=-1)  # Kv x z
-    C = torch.cat([Y, negX], -1).cumsum(1)  # [sum_{i<=j} Y_i, -sum_{i<=j} X_i]
-    # sum_{i>j} X_i = X_total - sum_{i<=j} X_i
-    return (Jt4.flatten(2) * C).sum(-1) - (z * C[:, -1:, 3:]).sum(-1)
-
-
-class LazyHessianRows:
-    """Stands for H where a cost only contracts it with K (the fast eager step)."""
-
-    def __init__(self, Jt4: torch.Tensor, Kt4: torch.Tensor, K: torch.Tensor):
-        self.Jt4, self.Kt4, self.K = Jt4, Kt4, K
-
-    def contract(self, K: torch.Tensor) -> torch.Tensor:
-        Kt4 = self.Kt4 if K is self.K else K.transpose(1, 2).reshape(self.Jt4.shape)
-        return hessian_contract_rows(self.Jt4, Kt4)
 
 
 class LazyHessian:

@@ -1,12 +1,13 @@
 """The solver step in NumPy, for the eager (uncompiled) path.
 
-At placement's batch sizes (tens to a few hundred candidates) an eager step costs the fixed price
-of each array call, not its arithmetic: NumPy's small calls cost a fraction of torch's (a stacked
-4x4 product about 3x less, an elementwise op about 2x), so the same step written with NumPy arrays
-and few calls runs several times faster than torch eager. Only the 6x6 solve goes through torch
-(its batched LAPACK call beats NumPy's), on zero-copy views. The law, the limits and the costs
-(called with torch views of the arrays) are those of lfd.kinematics.pmp.StepFunction; the numbers
-agree with its torch step to float rounding.
+At placement's batch sizes (tens to a few hundred candidates) an eager step costs mostly the fixed
+price of each array call: NumPy's small calls cost a fraction of torch's (a stacked 4x4 product
+about 3x less, an elementwise op about 2x), so the same step written with NumPy arrays runs about
+2x faster than the torch eager step at B ~ 36 (and slower above a few hundred candidates: the
+solver switches at lfd.kinematics.pmp.NUMPY_MAX_B). Only the 6x6 solve goes through torch (its
+batched LAPACK call beats NumPy's), on zero-copy views. The law and the limits are those of
+lfd.kinematics.pmp.StepFunction, the costs give their NumPy form (``value_grad_numpy``); the numbers
+agree with the torch step to float rounding (tests/kinematics/test_numpy_step.py).
 """
 from __future__ import annotations
 
