@@ -22,7 +22,7 @@ tool lands on each sample's pose to second order in one step, so one step per sa
 coarse convergence steps) suffice where the first-order law needs ``substeps`` small ones; the
 null-space cost term, its speed cap and every limit are the same. With ``gn_stride`` (2 by default)
 it steps only at every gn_stride-th sample (steps at most ``gn_max_dt`` apart): the postures at the
-samples in between are interpolated linearly in time between the two steps' and their errors,
+samples in between are interpolated in time (a cubic through the 4 nearest steps') and their errors,
 manipulability and cost evaluated in large batches after the loop; the tracking error this leaves is
 second order in the step (a few um on the default reference); ``gn_stride: 1`` steps at every sample.
 
@@ -580,7 +580,8 @@ class PMPSolver:
 
     def _fill_between(self, step, res: SolveResult, idx, t, reference, T_S_R, kh) -> SolveResult:
         """The full-rate solution from the one at the step samples ``idx``: postures in between
-        interpolated linearly in time between the two steps', the velocity the step's; errors,
+        interpolated in time (a cubic through the 4 nearest step samples, clamped to the joint limits;
+        linear with fewer than 4), the velocity the step's; errors,
         manipulability and cost evaluated at the interpolated postures in large batches (the eager
         torch kernels: the numbers of the reference step). Held candidates (a constant posture)
         take their manipulability and cost from the step samples."""
@@ -597,10 +598,23 @@ class PMPSolver:
         for name in out:
             out[name][:, idx] = getattr(res, name)
         sm = seg[mid]
-        qa, qb, am = res.q[:, sm], res.q[:, sm + 1], a[mid][None, :, None]
-        out["q"][:, mid] = qa + am * (qb - qa)
+        if len(idx) >= 4:  # cubic through the 4 nearest step samples (Lagrange; one-sided at the ends)
+            w0 = np.clip(sm - 1, 0, len(idx) - 4)
+            win = w0[:, None] + np.arange(4)  # (M, 4) step-sample indices
+            tw, tm = t[idx[win]], t[mid][:, None]
+            wts = np.ones(win.shape)
+            for i in range(4):
+                for k in range(4):
+                    if k != i:
+                        wts[:, i] *= (tm[:, 0] - tw[:, k]) / (tw[:, i] - tw[:, k])
+            qm = np.einsum("mi,bmij->bmj", wts, res.q[:, win])
+            out["q"][:, mid] = np.clip(qm, step.np_step.lo, step.np_step.hi)
+        else:
+            qa, qb, am = res.q[:, sm], res.q[:, sm + 1], a[mid][None, :, None]
+            out["q"][:, mid] = qa + am * (qb - qa)
         out["qd"][:, mid] = res.qd[:, sm]
         held = np.all(res.q == res.q[:, :1], axis=(1, 2)) & np.all(res.qd == 0.0, axis=(1, 2))
+        out["q"][held] = res.q[held, :1]  # exactly their posture (the cubic's weights sum to 1 only to rounding)
         out["manipulability"][:, mid] = res.manipulability[:, sm]  # (held; the others are overwritten)
         out["cost"][:, mid] = res.cost[:, sm]
         f64 = torch.float64

@@ -83,9 +83,14 @@ def test_stride_two_agrees_with_a_step_per_sample(robot):
     np.testing.assert_allclose(two.manipulability.mean(1), one.manipulability.mean(1), rtol=2e-3)
     np.testing.assert_array_equal(two.q[3], one.q[3])  # held: the same posture throughout
     np.testing.assert_allclose(two.err_pos[3], one.err_pos[3], atol=1e-12)
-    # the samples in between: the posture halfway between the steps', their errors those of that
-    # posture (checked through the independent pk forward kinematics)
-    np.testing.assert_allclose(two.q[:, 1:-1:2], 0.5 * (two.q[:, 0:-2:2] + two.q[:, 2::2]), atol=1e-15)
+    # the samples in between: a cubic through the 4 nearest steps' postures, tracked as well as the
+    # step samples; their errors those of that posture (checked through the independent pk
+    # forward kinematics)
+    w = np.array([-1.0, 9.0, 9.0, -1.0]) / 16  # the cubic's midpoint weights on a uniform grid
+    j = np.arange(5, 396, 2)  # samples in between with two steps on either side
+    want = sum(wi * two.q[:, j + d] for wi, d in zip(w, (-3, -1, 1, 3)))
+    np.testing.assert_allclose(two.q[:, j], want, atol=1e-12)
+    assert two.err_pos[:3, 1::2].max() <= 1.5 * two.err_pos[:3, ::2].max()
     T_S_E = robot.fk(two.q[:, 1:-1:2].reshape(-1, 7)).numpy().reshape(4, -1, 4, 4)
     T_R_E = T[:, None] @ T_S_E
     np.testing.assert_allclose(two.err_pos[:, 1:-1:2], np.linalg.norm(T_R_E[..., :3, 3] - ref.p[1:-1:2], axis=-1),
