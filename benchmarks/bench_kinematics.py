@@ -252,10 +252,10 @@ def bench_robot_steps() -> list[dict]:
 
 def bench_sweep(rounds: int = 3) -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
-    (gauss_newton, a step every 2nd sample, the NumPy eager step); peer: the first-order PMP law as
-    it ran eagerly before (4 substeps per sample, 3 s convergence at 2.5 ms, the hand-fused step run
-    eagerly). Also: gauss_newton with a step per sample on the NumPy step and on the torch step
-    (the default before), and the pmp law on the NumPy step. Medians of ``rounds`` interleaved
+    (gauss_newton, a step per sample, the NumPy eager step); peer: the first-order PMP law as it ran
+    eagerly before (4 substeps per sample, 3 s convergence at 2.5 ms, the hand-fused step run
+    eagerly). Also: gauss_newton on the torch eager step (the default before), with gn_stride=2, and
+    the pmp law on the NumPy step. Medians of ``rounds`` interleaved
     rounds, same process."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
     from lfd.placement.problem import base_matrix
@@ -271,7 +271,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
         s._steps[(id(robot), id(cost))] = StepFunction(robot, cost, params, False, **kw)
         return s
 
-    solvers = {"ours": PMPSolver(PMPParams()), "every": PMPSolver(PMPParams(gn_stride=1)),
+    solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
                "torch_every": with_step(PMPParams(gn_stride=1), numpy_eager=False),
                "peer": with_step(PMPParams(law="pmp"), fused_eager=True), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
     times, res = {k: [] for k in solvers}, {}
@@ -289,22 +289,22 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     best = {k: int(np.nanargmax(np.where(f, res[k].manipulability.mean(1), np.nan))) for k, f in feas.items()}
     both = feas["ours"] & feas["torch_every"]
     dq = np.abs(r_o.q - r_e.q)[both].max()
-    dq_every = np.abs(res["every"].q - r_e.q)[both].max()
-    ds = np.max(np.abs(r_o.manipulability.mean(1) - r_e.manipulability.mean(1))[both] / r_e.manipulability.mean(1)[both])
+    dq2 = np.abs(res["stride2"].q - r_e.q)[feas["stride2"] & both].max()
+    m_e = r_e.manipulability.mean(1)[both]
+    ds2 = np.max(np.abs(res["stride2"].manipulability.mean(1)[both] - m_e) / m_e)
     rounds_s = ", ".join(f"{k} {[round(x, 2) for x in v]}" for k, v in times.items())
     return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
              "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, the eager step before",
              "unit": "s", "higher_is_better": False,
-             "notes": f"default: gauss_newton, a step every 2nd sample (gn_stride=2), NumPy eager step, "
-                      f"{r_o.robot_steps} robot-steps; peer {r_p.robot_steps}; no compilation on either side; "
-                      f"gauss_newton a step per sample: NumPy step {med['every']:.2f} s "
-                      f"({med['peer'] / med['every']:.1f}x), the torch step (the default before) "
-                      f"{med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x); pmp law on the NumPy "
-                      f"step {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out applied): "
-                      f"{int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (before), the same best base: "
-                      f"{best['ours'] == best['torch_every']}; vs the torch step per sample on the feasible bases: "
-                      f"max |dq| {dq:.2g} rad (a step per sample on the NumPy step: {dq_every:.1g}), score "
-                      f"{ds:.1e} relative; medians of {rounds} interleaved rounds ({rounds_s})"}]
+             "notes": f"default: gauss_newton, a step per sample, the NumPy eager step, {r_o.robot_steps} "
+                      f"robot-steps; peer {r_p.robot_steps}; no compilation on either side; the torch eager step "
+                      f"(the default before) {med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x), "
+                      f"max |dq| to it on the feasible bases {dq:.1g} rad; gn_stride=2 {med['stride2']:.2f} s "
+                      f"({med['peer'] / med['stride2']:.1f}x; max |dq| {dq2:.2g} rad, score {ds2:.1e} relative); "
+                      f"pmp law on the NumPy step {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
+                      f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (before), the same "
+                      f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; target >= 20x; medians "
+                      f"of {rounds} interleaved rounds ({rounds_s})"}]
 
 
 def bench_placement_stage() -> list[dict]:

@@ -20,11 +20,13 @@ off: q_dot = A (J_b^T Pi - k_h grad h(q)), scaled as one vector at a velocity li
 correction per reference sample, q_dot = J^+ (gn_gain e / dt + V_ref) + N (-k_h A grad h): the
 tool lands on each sample's pose to second order in one step, so one step per sample (and
 coarse convergence steps) suffice where the first-order law needs ``substeps`` small ones; the
-null-space cost term, its speed cap and every limit are the same. With ``gn_stride`` (2 by default)
+null-space cost term, its speed cap and every limit are the same. With ``gn_stride`` > 1 (default 1)
 it steps only at every gn_stride-th sample (steps at most ``gn_max_dt`` apart): the postures at the
 samples in between are interpolated in time (a cubic through the 4 nearest steps') and their errors,
 manipulability and cost evaluated in large batches after the loop; the tracking error this leaves is
-second order in the step (a few um on the default reference); ``gn_stride: 1`` steps at every sample.
+second order in the step (4x at a stride of 2: ~16 um instead of ~4 um on the synthetic reference).
+At placement's batch sizes the batched evaluation costs about what the skipped steps saved, so the
+default steps at every sample.
 
 Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: a stacked
 small product or elementwise op costs a fraction of torch's at placement's batch sizes); the torch
@@ -86,7 +88,7 @@ class PMPParams(Params):
     gn_gain: float = Field(1.0, gt=0, le=1.0, description="gauss_newton: fraction of the error corrected per step")
     gn_max_dt: float = Field(0.02, gt=0, le=0.5, description="gauss_newton: largest step; more steps per sample "
                              "when a sample interval is longer")
-    gn_stride: int = Field(2, ge=1, le=50, description="gauss_newton: one step per this many reference samples "
+    gn_stride: int = Field(1, ge=1, le=50, description="gauss_newton: one step per this many reference samples "
                            "(steps at most gn_max_dt apart); the samples in between get the joint-space interpolation "
                            "of the two steps' postures, their errors and manipulability evaluated in one batch; 1 = a "
                            "step at every sample")

@@ -35,7 +35,7 @@ def test_converges_on_reachable_static_targets(robot, stride):
     ref = static_reference([0.05, -0.03, 0.12])
     bases = np.stack([base(-0.5, 0.0), base(-0.3, 0.4, yaw=-0.9), base(0.45, 0.1, yaw=np.pi)])
     # the cost's null-space motion (still at its speed cap here) leaves a task error second order
-    # in the step: 4x with a step every 2nd sample (the default)
+    # in the step: 4x with a step every 2nd sample
     tol = 1e-5 * stride ** 2
     for ff in (True, False):  # with and without the feedforward extension (static: identical law)
         r = solver(feedforward=ff, gn_stride=stride).solve(robot, make_cost({"name": "manipulability"}, robot), bases,
