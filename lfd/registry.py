@@ -33,6 +33,8 @@ ENTRY_POINT_GROUP = "lfd.plugins"
 BUILTIN_MODULES = (
     "lfd.control.controllers",
     "lfd.control.adaptation",
+    "lfd.control.rim_recovery",
+    "lfd.control.search",
     "lfd.calibration.methods",
     "lfd.sim.config",
     "lfd.world.task",

@@ -1,0 +1,134 @@
+"""``rim_recovery``: a box that lands on the rim is lifted, shifted toward the hole and pressed again.
+
+The landing (:mod:`lfd.control.landing`) holds the reference's clock, so the gripper stays closed and
+the reference stays where the box met the rim. The centre of pressure of the landing's force says
+which rim edge carries the box (the one the box overhangs): the policy lifts the tool ``lift_mm``
+above where it stands, moves it away from that edge by ``step_mm`` along each axis of {R} whose
+edge carries the box, comes down again and lets the clock run. A second landing on the same edge
+steps on by the same amount; one on the opposite edge means the step overshot and comes back half
+of it. After ``max_retries`` landings the reference simply runs on.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field
+
+from lfd.control.adaptation import Adaptation, Command, Observation
+from lfd.control.landing import LandingDetector, LandingParams
+from lfd.registry import register
+
+
+class RimRecoveryParams(LandingParams):
+    step_mm: float = Field(5.0, gt=0, le=20, description="first lateral step away from the loaded rim edge, mm (the hole captures about clearance + chamfer = 4 mm either way)")
+    lift_mm: float = Field(3.0, gt=0, le=10, description="lift above where the tool stood at the landing before shifting, mm")
+    lower_mm_s: float = Field(20.0, gt=0, description="speed of coming back down onto the reference, mm/s")
+    settle_s: float = Field(0.1, ge=0, description="pause after the lift and after the shift (the controller catches up), s")
+    jam_frac: float = Field(0.7, gt=0, lt=1, description="a centre of pressure within this fraction of the hole's half-width means pressed all round (a yawed box on the chamfer), not on one edge")
+    turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a box pressed all round, deg")
+    max_retries: int = Field(4, ge=0, le=20, description="landings recovered at most; then the reference runs on")
+
+
+@register("adaptation", "rim_recovery", params=RimRecoveryParams)
+class RimRecovery(Adaptation):
+    """Lift, shift by the step the rim's centre of pressure indicates, press again; bounded retries."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        self.det = LandingDetector(self.params, ctx)
+        self.retries = 0
+        self.target = np.zeros(6)  # the offset the policy steers toward
+        self.last_step = np.zeros(2)  # the previous lateral step per axis, m
+        self.last_turn = 0.0  # the previous turn about z, rad
+        self.phase_t = 0.0
+        self.state = "watch"
+        self.was_in = False
+
+    def _retry(self, obs: Observation) -> None:
+        p, det = self.params, self.det
+        cop = det.cop()
+        w = np.mean(det.window, axis=0) if det.window else det.wrench
+        step, turn = np.zeros(2), 0.0
+        if np.abs(cop).max() < p.jam_frac * self.ctx.task.inner_half:
+            # pressed all round: a box yawed in the hand rests its corners on the chamfer; the chamfer's
+            # push on them turns {R} the way the box is yawed (m_z), so the tool turns back
+            away = -np.sign(w[5]) if w[5] else 1.0
+            prev = self.last_turn
+            turn = away * (math.radians(p.turn_deg) if prev == 0.0 else abs(prev) / (1 if np.sign(prev) == away else 2))
+            self.last_turn = turn
+        else:
+            # the edge the box overhangs carries the press: the axis the centre of pressure is furthest
+            # along (along the edge itself it wanders with the box's roll and yaw)
+            a = int(np.argmax(np.abs(cop)))
+            away = -np.sign(cop[a])
+            prev = self.last_step[a]
+            if prev == 0.0:
+                step[a] = away * p.step_mm * 1e-3
+            elif np.sign(prev) == away:  # the same edge again: the step was short
+                step[a] = away * abs(prev)
+            else:  # the opposite edge: the step overshot
+                step[a] = away * abs(prev) / 2
+            self.last_step[a] = step[a]
+        self.retries += 1
+        self.target = obs.offset.copy()
+        self.target[:2] += step
+        self.target[5] += turn
+        # lift from where the tool stands (the reference has gone on below it while it pressed)
+        z_lag = float(obs.T_R_E[2, 3] - obs.T_R_E_ref[2, 3])
+        self.target[2] = max(obs.offset[2], z_lag) + p.lift_mm * 1e-3
+        self.lift_to = float(obs.T_R_E[2, 3]) + 0.7 * p.lift_mm * 1e-3
+        self.event(obs, "rim", retry=self.retries, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
+                   fz_N=round(float(det.wrench[2]), 2), step_mm=[round(float(s) * 1e3, 2) for s in step],
+                   turn_deg=round(math.degrees(turn), 2), mz_Nm=round(float(w[5]), 4),
+                   height_mm=round(det.height(obs) * 1e3, 2))
+        self.state, self.phase_t = "lift", obs.t
+        det.reset()
+
+    def __call__(self, obs: Observation) -> Command:
+        p, det = self.params, self.det
+        if self.state in ("watch", "press", "gave_up"):
+            landed = det.update(obs) and obs.tau < (self.ctx.t_release or np.inf)
+            if self.retries and not self.was_in and obs.grasped and det.inside(obs):
+                self.was_in = True
+                self.event(obs, "in", retries=self.retries)
+            if landed and self.state != "gave_up":
+                if self.retries >= p.max_retries:
+                    self.state = "gave_up"
+                    self.event(obs, "gave_up", retries=self.retries)
+                else:
+                    self._retry(obs)
+                    return Command(offset=self._lifting(obs), rate=0.0)
+            return Command(offset=self.target.copy(), rate=1.0)
+        if self.state == "lift":
+            off = self._lifting(obs)
+            if obs.T_R_E[2, 3] >= self.lift_to or obs.t - self.phase_t > 0.5:
+                if obs.t - self.phase_t >= p.settle_s:
+                    self.state, self.phase_t = "shift", obs.t
+            return Command(offset=off, rate=0.0)
+        if self.state == "shift":
+            off = obs.offset.copy()
+            off[:2] = self.target[:2]
+            off[3:] = self.target[3:]
+            moved = np.linalg.norm(obs.offset[:2] - self.target[:2]) < 1e-5 and abs(obs.offset[5] - self.target[5]) < 1e-5
+            if moved and obs.t - self.phase_t >= p.settle_s:
+                self.state, self.phase_t = "lower", obs.t
+            return Command(offset=off, rate=0.0)
+        # lower: back onto the held reference, then let it run
+        off = obs.offset.copy()
+        off[2] = max(0.0, off[2] - p.lower_mm_s * 1e-3 * self.ctx.period_s)
+        self.target[2] = off[2]
+        if off[2] <= 0.0:
+            self.state = "press"
+            self.target = off.copy()
+            return Command(offset=off, rate=1.0)
+        # a landing while coming down (the rim again): retried at once from here
+        if det.update(obs) and self.retries < p.max_retries:
+            self._retry(obs)
+            return Command(offset=self._lifting(obs), rate=0.0)
+        return Command(offset=off, rate=0.0)
+
+    def _lifting(self, obs: Observation) -> np.ndarray:
+        off = obs.offset.copy()
+        off[2] = self.target[2]
+        return off
