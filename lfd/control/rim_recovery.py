@@ -44,6 +44,7 @@ class RimRecovery(Adaptation):
         self.phase_t = 0.0
         self.state = "watch"
         self.was_in = False
+        self.h_rim = float(ctx.task.wall_height) - 1.5e-3  # the tool's height with the box on the rim's top, m
 
     def _retry(self, obs: Observation) -> None:
         p, det = self.params, self.det
@@ -63,20 +64,30 @@ class RimRecovery(Adaptation):
             a = int(np.argmax(np.abs(cop)))
             away = -np.sign(cop[a])
             prev = self.last_step[a]
-            if prev == 0.0:
-                step[a] = away * p.step_mm * 1e-3
+            depth = self.h_rim - det.height(obs)
+            if depth > 1e-3:  # the edge sits down the chamfer: the box is off by about what is left of it
+                size = max(0.5e-3, self.ctx.task.clearance + self.ctx.task.chamfer - depth)
+            elif prev == 0.0:
+                size = p.step_mm * 1e-3
             elif np.sign(prev) == away:  # the same edge again: the step was short
-                step[a] = away * abs(prev)
+                size = abs(prev)
             else:  # the opposite edge: the step overshot
-                step[a] = away * abs(prev) / 2
+                size = abs(prev) / 2
+            step[a] = away * size
             self.last_step[a] = step[a]
         self.retries += 1
+        self.h_rim = max(self.h_rim, det.height(obs))
         self.target = obs.offset.copy()
-        self.target[:2] += step
-        self.target[5] += turn
         # lift from where the tool stands (the reference has gone on below it while it pressed)
         z_lag = float(obs.T_R_E[2, 3] - obs.T_R_E_ref[2, 3])
         self.target[2] = max(obs.offset[2], z_lag) + p.lift_mm * 1e-3
+        # the runner bounds |offset|: the lateral target keeps within what the lift leaves
+        xy = self.target[:2] + step
+        room = math.sqrt(max(0.0, (p.max_offset_mm * 1e-3) ** 2 - self.target[2] ** 2)) - 1e-6
+        n = float(np.linalg.norm(xy))
+        self.target[:2] = xy if n <= room else xy * room / n
+        turn = float(np.clip(self.target[5] + turn, -math.radians(p.max_offset_deg), math.radians(p.max_offset_deg))) - self.target[5]
+        self.target[5] += turn
         self.lift_to = float(obs.T_R_E[2, 3]) + 0.7 * p.lift_mm * 1e-3
         self.event(obs, "rim", retry=self.retries, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
                    fz_N=round(float(det.wrench[2]), 2), step_mm=[round(float(s) * 1e3, 2) for s in step],
@@ -111,7 +122,7 @@ class RimRecovery(Adaptation):
             off[:2] = self.target[:2]
             off[3:] = self.target[3:]
             moved = np.linalg.norm(obs.offset[:2] - self.target[:2]) < 1e-5 and abs(obs.offset[5] - self.target[5]) < 1e-5
-            if moved and obs.t - self.phase_t >= p.settle_s:
+            if (moved and obs.t - self.phase_t >= p.settle_s) or obs.t - self.phase_t > 0.5:
                 self.state, self.phase_t = "lower", obs.t
             return Command(offset=off, rate=0.0)
         # lower: back onto the held reference, then let it run

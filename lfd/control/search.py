@@ -4,7 +4,8 @@ On the same landing detection as ``rim_recovery`` the reference's clock is held 
 an Archimedean spiral r = pitch * theta / (2 pi) about where it landed, in the receptacle's plane, at
 ``speed_mm_s`` along the path, while an admittance on z keeps a light press of ``press_N`` on the
 rim. The wrench only says *that* the box sits on the rim, not where the hole is: the spiral tries
-every direction until the box drops (the tool ``drop_mm`` below where it landed), then the clock runs
+every direction while the box presses on the rim (it stands still while the press is lost: over the hole) until it
+drops (the tool ``drop_mm`` below where it landed), then the clock runs
 on with the lateral offset kept. The spiral ends at ``max_radius_mm`` (the runner's bound of the
 correction is 10 mm) or after ``max_time_s``; then the reference runs on.
 """
@@ -21,13 +22,14 @@ from lfd.registry import register
 
 
 class SearchParams(LandingParams):
-    pitch_mm: float = Field(2.0, gt=0, le=10, description="the spiral's radius grows this much per turn (below the hole's capture of ~4 mm), mm")
-    speed_mm_s: float = Field(20.0, gt=0, le=100, description="speed along the spiral, mm/s")
+    pitch_mm: float = Field(2.5, gt=0, le=10, description="the spiral's radius grows this much per turn (below the hole's capture of ~4 mm), mm")
+    speed_mm_s: float = Field(15.0, gt=0, le=100, description="speed along the spiral, mm/s")
     max_radius_mm: float = Field(9.0, gt=0, le=50, description="the spiral's last radius, mm")
-    press_N: float = Field(3.0, gt=0, description="the light press held on the rim while searching, N")
-    admittance_mm_per_N_s: float = Field(2.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press")
+    press_N: float = Field(2.0, gt=0, description="the light press held on the rim while searching, N")
+    admittance_mm_per_N_s: float = Field(5.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press")
     drop_mm: float = Field(3.0, gt=0, description="the box has dropped in once the tool is this much below where it landed, mm")
-    max_time_s: float = Field(2.5, gt=0, description="longest search, s")
+    max_time_s: float = Field(4.5, gt=0, description="longest search, s")
+    extra_s: float = Field(5.0, ge=0, le=30, description="a trial runs this much longer than without adaptation (room for the longest search), s")
 
 
 @register("adaptation", "search", params=SearchParams)
@@ -45,6 +47,7 @@ class Search(Adaptation):
     def _start(self, obs: Observation) -> None:
         self.searches += 1
         self.centre = obs.offset[:2].copy()
+        self.xy = self.centre.copy()
         self.theta = 0.0
         self.t0 = obs.t
         self.z_land = float(obs.T_R_E[2, 3])
@@ -94,6 +97,8 @@ class Search(Adaptation):
         # light press: lift while pressing harder than press_N, come down while lighter
         self.z_off += p.admittance_mm_per_N_s * 1e-3 * self.ctx.period_s * (-fz - p.press_N)
         off = obs.offset.copy()
-        off[:2] = self._spiral()
+        if -fz > 0.5 * p.press_N:  # on the rim: search on; off it (over the hole?) stand and let it come down
+            self.xy = self._spiral()
+        off[:2] = self.xy
         off[2] = self.z_off
         return Command(offset=off, rate=0.0)
