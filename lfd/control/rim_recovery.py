@@ -27,6 +27,8 @@ class RimRecoveryParams(LandingParams):
     settle_s: float = Field(0.1, ge=0, description="pause after the lift and after the shift (the controller catches up), s")
     jam_frac: float = Field(0.7, gt=0, lt=1, description="a centre of pressure within this fraction of the hole's half-width means pressed all round (a yawed box on the chamfer), not on one edge")
     turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a box pressed all round, deg")
+    reach_mm: float = Field(10.0, gt=0, le=50, description="the lateral correction at most, mm")
+    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most, mm: the lateral reach and the lift above a reference that ran on below the tool (about 5 mm at a landing)")
     max_retries: int = Field(4, ge=0, le=20, description="landings recovered at most; then the reference runs on")
 
 
@@ -83,7 +85,7 @@ class RimRecovery(Adaptation):
         self.target[2] = max(obs.offset[2], z_lag) + p.lift_mm * 1e-3
         # the runner bounds |offset|: the lateral target keeps within what the lift leaves
         xy = self.target[:2] + step
-        room = math.sqrt(max(0.0, (p.max_offset_mm * 1e-3) ** 2 - self.target[2] ** 2)) - 1e-6
+        room = min(p.reach_mm * 1e-3, math.sqrt(max(0.0, (p.max_offset_mm * 1e-3) ** 2 - self.target[2] ** 2)) - 1e-6)
         n = float(np.linalg.norm(xy))
         self.target[:2] = xy if n <= room else xy * room / n
         turn = float(np.clip(self.target[5] + turn, -math.radians(p.max_offset_deg), math.radians(p.max_offset_deg))) - self.target[5]
@@ -92,7 +94,8 @@ class RimRecovery(Adaptation):
         self.event(obs, "rim", retry=self.retries, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
                    fz_N=round(float(det.wrench[2]), 2), step_mm=[round(float(s) * 1e3, 2) for s in step],
                    turn_deg=round(math.degrees(turn), 2), mz_Nm=round(float(w[5]), 4),
-                   height_mm=round(det.height(obs) * 1e3, 2))
+                   height_mm=round(det.height(obs) * 1e3, 2), lag_mm=round(z_lag * 1e3, 2),
+                   target_mm=[round(float(v) * 1e3, 2) for v in self.target[:3]])
         self.state, self.phase_t = "lift", obs.t
         det.reset()
 
