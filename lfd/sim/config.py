@@ -44,9 +44,37 @@ class Randomise(Params):
                                                            "below two physics steps, the stable minimum)")
 
 
+class Situations(Params):
+    """New task situations per trial (off by default): the box start moved from its nominal start and the
+    receptacle moved on the table, observed by the mocap, the reference regenerated for the observed
+    frames and PMP re-solved at the robot's fixed base (``lfd.sim.situations``)."""
+
+    enabled: bool = Field(False, description="draw a situation per trial (false: every trial in the nominal one)")
+    box_mm: float = Field(0.0, ge=0, le=300, description="box start moved this far (x, y) from its nominal start, "
+                          "in a direction drawn per trial, mm")
+    box_yaw_deg: float = Field(0.0, ge=0, le=180, description="box start turned by this, sign drawn per trial, deg")
+    receptacle_mm: float = Field(0.0, ge=0, le=300, description="receptacle moved this far on the table (x, y in "
+                                 "{W}), in a direction drawn per trial, mm")
+    receptacle_yaw_deg: float = Field(0.0, ge=0, le=180, description="receptacle turned about its vertical by this, "
+                                      "sign drawn per trial, deg")
+    reference: Literal["regressor", "oracle"] = Field(
+        "regressor", description="'regressor': the regressor's reference for the observed frames (tpgmm regenerates "
+        "it; any other keeps its one reference in {R}); 'oracle': the demonstrated mean moved rigidly with the "
+        "observed box until the grasp, blended back into {R} over the first half of the carry")
+    observe: bool = Field(True, description="the frames the reference and the base are computed for are the mocap's "
+                          "estimates (box and receptacle markers at rest with noise, one rigid fit each); false = the "
+                          "true frames")
+    observe_s: float = Field(0.5, gt=0, le=60, description="how long the mocap sees the frames at rest, s")
+    marker_noise: float | None = Field(None, ge=0, le=0.01, description="marker noise per axis, m (null: "
+                                       "demos.marker_noise of the synthetic demonstrations, else 0.00015)")
+    mocap_hz: float | None = Field(None, gt=0, le=1000, description="mocap rate, Hz (null: demos.mocap_hz, else 125)")
+    seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay-situations'))")
+
+
 class ReplayConfig(Params):
     n_trials: int = Field(30, ge=1, le=10000, description="simulated trials (10000: hours of simulation)")
     displacement: Displacement = Displacement()
+    situations: Situations = Situations()
     success: SuccessCriteria = SuccessCriteria()
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, ge=1e-5, le=0.005, description="control period, s (the Gen3's low-level loop: 1 kHz)")

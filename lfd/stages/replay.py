@@ -15,6 +15,7 @@ import numpy as np
 from lfd.analysis.haptics import haptic_mismatch, plot_wrench_band, wilson_interval
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
+from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.sim.config import ReplayConfig
@@ -23,6 +24,7 @@ from lfd.sim.plots import plot_displacement
 from lfd.sim.accuracy import release_errors
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
+from lfd.sim.situations import run_situations
 from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
@@ -182,6 +184,8 @@ def run_replay(ctx, inputs) -> StageResult:
                                       seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
+    if cfg.replay.situations.enabled:
+        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0)
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
@@ -218,6 +222,26 @@ def run_replay(ctx, inputs) -> StageResult:
         except Exception as e:  # no GL context on this machine: the numbers do not depend on it
             summary["render_error"] = f"{type(e).__name__}: {e}"
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
+
+
+def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0) -> StageResult:
+    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations)."""
+    sc = cfg.replay.situations
+    seed = sc.seed if sc.seed is not None else int(ctx.rng("replay-situations").integers(2**31))
+    results, sit = run_situations(cfg, plan, placement, cal, reference, inputs["regressor"].get("gmm"), truth, disp,
+                                  np.random.default_rng(seed),
+                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
+    if not results:
+        raise LfdError(f"replay: all {sit['n_drawn']} situations infeasible ({sit['infeasible_reasons']}); expected "
+                       "frames within the robot's reach at its base (smaller replay.situations magnitudes)")
+    rep = collect(results)
+    extra = {"controller": cfg.controller.name, "situations": sit, "physics": physics_summary(plan),
+             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor)}
+    summary, _ = summarize(results, rep, reference, time.perf_counter() - t0, calibration_errors(cal, placement.T_R_S),
+                           extra)
+    p = ctx.figure_path("replay_displacement.png")
+    plot_displacement(p, rep.displacement, rep.success)
+    return StageResult(artefacts={"replay": rep}, summary=summary, figures=[str(p.relative_to(ctx.run_dir))])
 
 
 SPEC = StageSpec("replay", ("controller", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)

@@ -1,0 +1,311 @@
+"""Replay trials in new situations (section ``replay.situations``): the box elsewhere, the receptacle moved.
+
+Per trial a :class:`lfd.synth.situations.Situation` is drawn: the box start moved by ``box_mm`` in a
+random direction and turned by +-``box_yaw_deg`` from its nominal start (in the nominal {R}), the
+receptacle moved by ``receptacle_mm`` on the table and turned by +-``receptacle_yaw_deg`` (in {W}).
+Everything in lfd is expressed in {R}, and the scene's receptacle stays where the task has it: a moved
+receptacle is the robot base and the table-fixed box moved rigidly by the inverse move relative to
+{R} (the same physics; the simulated robot stands at T_R_S_true' = M^-1 T_R_S_true, M = the move).
+
+The mocap sees the frames at rest: the box and receptacle markers (``markers`` section) for
+``observe_s`` with white noise (the demonstrations' ``marker_noise``), one rigid fit each over all
+observations (:func:`lfd.mocap.frames.fit_static`, what the filter does for the demonstrations'
+{B0}). The controller then knows the observed {B0} in the observed {R} and its base in it (the
+calibrated base moved by the observed receptacle move). For those frames:
+
+- the reference: ``tpgmm`` regenerates it (:func:`lfd.stats.tpgmm.regenerate`); any other regressor
+  keeps its one reference in {R} (it cannot follow the box); ``reference: oracle`` moves the
+  demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
+  first half of the carry (:func:`oracle_reference`);
+- PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
+  posture; a solution off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg``
+  after the transient) or clamped at a joint limit makes the trial **infeasible**: reported apart,
+  not run, not a failure of the skill.
+
+Each feasible trial runs with its own plan (q_hat, d, box start, base) and the trial index's own
+sensor noise stream, so a trial is the same whichever others run beside it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import os
+from types import SimpleNamespace
+
+import numpy as np
+
+from lfd import registry
+from lfd.errors import ConfigError
+from lfd.geometry import rot_z, se3_inv, so3_exp, so3_log
+from lfd.kinematics.costs import make_cost
+from lfd.kinematics.robot import load_robot
+from lfd.mocap.frames import fit_static
+from lfd.sim import pool
+from lfd.sim.accuracy import release_errors
+from lfd.sim.config import Situations
+from lfd.sim.trial import grasp_levels, grasp_state
+from lfd.sim.true_arm import TrueArm
+from lfd.stats.tpgmm import regenerate
+from lfd.synth.situations import Situation
+from lfd.types import Reference
+from lfd.world.scene import T_W_R, box_rest_z_R
+
+DEFAULT_MARKER_NOISE = 0.00015  # m, the synthetic demonstrations' default
+DEFAULT_MOCAP_HZ = 125.0
+
+
+def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:
+    """n situations at the configured magnitudes: directions uniform, yaw signs +-1 (4 draws per trial)."""
+    u = rng.uniform(0.0, 1.0, (n, 4))
+    out = []
+    for a, sa, b, sb in u:
+        yb = np.radians(cfg.box_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
+        yr = np.radians(cfg.receptacle_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
+        ang_b, ang_r = 2 * np.pi * a, 2 * np.pi * b
+        out.append(Situation(box=(cfg.box_mm * 1e-3 * np.cos(ang_b), cfg.box_mm * 1e-3 * np.sin(ang_b), float(yb)),
+                             receptacle=(cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
+                                         cfg.receptacle_mm * 1e-3 * np.sin(ang_r), float(yr))))
+    return out
+
+
+def box_frame(task, xy_yaw) -> np.ndarray:
+    """(4, 4) the box at rest at [x, y, yaw] in {R}."""
+    T = np.eye(4)
+    T[:3, :3] = rot_z(float(xy_yaw[2]))
+    T[:3, 3] = [xy_yaw[0], xy_yaw[1], box_rest_z_R(task)]
+    return T
+
+
+def planar(T: np.ndarray) -> np.ndarray:
+    """[x, y, yaw] of a pose whose z axis is vertical."""
+    return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+
+
+def observe(X: np.ndarray, T_W: np.ndarray, n_frames: int, noise: float, rng: np.random.Generator, name: str):
+    """The mocap's estimate of a body at rest at T_W: layout X (M, 3) seen n_frames times with white noise."""
+    Y = X @ T_W[:3, :3].T + T_W[:3, 3]
+    Y = Y[None] + noise * rng.standard_normal((n_frames,) + Y.shape)
+    return fit_static(X, Y, name)[0]
+
+
+@dataclasses.dataclass
+class TrialSituation:
+    """One trial's situation, truth and observation, all in the trial's {R} (the moved receptacle's)."""
+
+    situation: Situation
+    box_start: np.ndarray  # (3,) true undisplaced box start [x, y, yaw] (the trial's displacement adds to it)
+    B0_true: np.ndarray  # (4, 4) the true box at rest (displacement included)
+    B0_obs: np.ndarray  # (4, 4) the mocap's estimate of it, in the observed {R}
+    T_R_S_true: np.ndarray  # (4, 4) the simulated robot's base
+    T_R_S_est: np.ndarray  # (4, 4) the controller's estimate
+
+
+def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarray,
+               rng: np.random.Generator) -> TrialSituation:
+    """Truth and mocap estimate of one trial's frames (see the module doc)."""
+    sc = cfg.replay.situations
+    task = plan.task
+    T_WR0 = T_W_R(task)
+    T_WR1 = sit.T_W_R(T_WR0)
+    M = se3_inv(T_WR0) @ T_WR1  # the receptacle's move, in the nominal {R}
+    nominal = np.asarray(task.box_start if plan.box_start is None else plan.box_start, float)
+    start_R0 = nominal + np.asarray(sit.box, float)
+    T_R1_B = se3_inv(M) @ box_frame(task, start_R0)  # the table-fixed box, seen from the moved receptacle
+    box_start = planar(T_R1_B)
+    B0_true = box_frame(task, box_start + np.asarray(disp, float))
+    T_R_S_true = se3_inv(M) @ se3_inv(T_WR0) @ plan.T_W_S_true
+    if not sc.observe:
+        return TrialSituation(sit, box_start, B0_true, B0_true, T_R_S_true, se3_inv(M) @ cal_T_R_S)
+    demos = getattr(cfg, "demos", None)
+    noise = sc.marker_noise if sc.marker_noise is not None else getattr(demos, "marker_noise", DEFAULT_MARKER_NOISE)
+    hz = sc.mocap_hz if sc.mocap_hz is not None else getattr(demos, "mocap_hz", DEFAULT_MOCAP_HZ)
+    n = max(int(round(sc.observe_s * hz)), 1)
+    mk = cfg.markers
+    T_WR1_obs = observe(mk.receptacle_points(), T_WR1, n, noise, rng, "replay.situations: receptacle")
+    B0_obs = B0_true
+    if mk.box_names:
+        T_WB_obs = observe(mk.box_points(), T_WR1 @ B0_true, n, noise, rng, "replay.situations: box at rest")
+        B0_obs = se3_inv(T_WR1_obs) @ T_WB_obs
+    M_obs = se3_inv(T_WR0) @ T_WR1_obs
+    return TrialSituation(sit, box_start, B0_true, B0_obs, T_R_S_true, se3_inv(M_obs) @ cal_T_R_S)
+
+
+def _power(D: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(T, 4, 4) the rigid move D scaled by w in [0, 1] (rotation exp(w log), translation w b)."""
+    out = np.tile(np.eye(4), (len(w), 1, 1))
+    out[:, :3, :3] = so3_exp(w[:, None] * so3_log(D[:3, :3])[None])
+    out[:, :3, 3] = w[:, None] * D[:3, 3][None]
+    return out
+
+
+def carry_window(reference, task, replay) -> tuple[float, float] | None:
+    """(grasp, release) times of the reference's finger distance (the replay's hysteresis levels)."""
+    d = np.clip(np.asarray(reference.d, float), 0.0, task.gripper.open_width)
+    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.box_size, task.gripper.open_width, replay)))
+    return None if closed.size == 0 else (float(reference.t[closed[0]]), float(reference.t[closed[-1]]))
+
+
+def oracle_reference(reference: Reference, D: np.ndarray, task, replay) -> Reference:
+    """The mean moved by D (the observed box's move from its nominal start) until the grasp, by a weight
+    falling smoothly from 1 to 0 over the first half of the carry, unmoved in {R} from then on."""
+    t = np.asarray(reference.t, float)
+    win = carry_window(reference, task, replay)
+    if win is None:
+        w = np.ones(len(t))
+    else:
+        t0, t1 = win[0], win[0] + 0.5 * (win[1] - win[0])
+        s = np.clip((t - t0) / max(t1 - t0, 1e-9), 0.0, 1.0)
+        w = 1.0 - s * s * (3.0 - 2.0 * s)
+    Dw = _power(D, w)
+    p = np.einsum("tij,tj->ti", Dw[:, :3, :3], reference.p) + Dw[:, :3, 3]
+    R = Dw[:, :3, :3] @ reference.R
+    cov = np.array(reference.cov, float, copy=True)
+    A = Dw[:, :3, :3]
+    cov[:, :3, :] = A @ cov[:, :3, :]
+    cov[:, :, :3] = cov[:, :, :3] @ np.swapaxes(A, 1, 2)
+    return dataclasses.replace(reference, p=p, R=R, cov=cov, regressor="oracle")
+
+
+def reference_for(cfg, reference: Reference, gmm: dict | None, ts: TrialSituation, nominal_B0: np.ndarray):
+    """The reference the trial follows for its observed frames (see the module doc)."""
+    sc = cfg.replay.situations
+    if sc.reference == "oracle":
+        return oracle_reference(reference, ts.B0_obs @ se3_inv(nominal_B0), cfg.task, cfg.replay)
+    if reference.regressor == "tpgmm":
+        p, R, d, cov = regenerate(gmm, {"B0": ts.B0_obs, "R": np.eye(4)}, reference.t)
+        return dataclasses.replace(reference, p=p, R=R, d=d, cov=cov)
+    return reference
+
+
+class Resolver:
+    """PMP at one base per call, warm-started; feasibility as the placement stage judges a base."""
+
+    def __init__(self, cfg, q_init: np.ndarray):
+        self.robot = load_robot(cfg.robot)
+        self.cost = make_cost(cfg.cost, self.robot)
+        self.solver = registry.build("solver", cfg.solver)
+        P = registry.build("base_optimiser", cfg.base_optimiser).params
+        self.err_pos_max = getattr(P, "err_pos_max_mm", 1.0) * 1e-3
+        self.err_rot_max = np.radians(getattr(P, "err_rot_max_deg", 0.5))
+        self.q_init = np.asarray(q_init, float)
+
+    def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
+        """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
+        B = 2 if self.solver.params.compile else 1  # a compiled step specialises B = 1
+        sol = self.solver.solve(self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference,
+                                q_init=self.q_init)
+        e_p, e_r = sol.error_max(self.solver.params.transient_s)
+        ok_track = bool(np.isfinite(e_p[0]) and e_p[0] <= self.err_pos_max and e_r[0] <= self.err_rot_max)
+        reason = "ok" if ok_track and not sol.limit_hit[0] else ("tracking" if not ok_track else "limits")
+        return sol.q[0], reason, {"track_err_mm_max": float(e_p[0] * 1e3), "track_err_deg_max": float(np.degrees(e_r[0]))}
+
+
+def _run_job(args):
+    plan, i, disp = args
+    pool.init_worker(plan)
+    return pool._run_one((i, disp))
+
+
+def run_plans(plans: list, indices: list[int], disps: np.ndarray, workers: int, progress=None) -> list:
+    """One trial per plan (trial index i: its own noise stream), in parallel processes like lfd.sim.pool."""
+    jobs = [(p, int(i), np.asarray(d, float)) for p, i, d in zip(plans, indices, disps)]
+    wrap = progress or (lambda it, **kw: it)
+    outer = mp.get_start_method(allow_none=True)
+    foreign = outer not in (None, "fork", "spawn", "forkserver")
+    w = workers or (1 if foreign else (os.cpu_count() or 1))
+    w = min(len(jobs), w)
+    if w <= 1:
+        return [_run_job(j) for j in wrap(jobs, total=len(jobs))]
+    if foreign:
+        mp.set_start_method("spawn", force=True)
+    try:
+        with mp.get_context("spawn").Pool(w) as p:
+            out = list(wrap(p.imap(_run_job, jobs), total=len(jobs)))
+    finally:
+        if foreign:
+            mp.set_start_method(outer, force=True)
+    return sorted(out, key=lambda r: r.index)
+
+
+def within_spread(cfg, sit: Situation) -> bool | None:
+    """The situation inside the demonstrations' spread (demos.box_spread / receptacle_spread, per axis);
+    None when the demonstrations say nothing about their spread."""
+    demos = getattr(cfg, "demos", None)
+    bs, rs = getattr(demos, "box_spread", None), getattr(demos, "receptacle_spread", None)
+    if bs is None or rs is None:
+        return None
+    tol = 1e-9
+    b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
+    return bool(np.all(np.abs(b[:2]) <= bs[0] + tol) and abs(np.degrees(b[2])) <= bs[1] + tol
+                and np.all(np.abs(r[:2]) <= rs[0] + tol) and abs(np.degrees(r[2])) <= rs[1] + tol)
+
+
+def check(cfg, reference) -> None:
+    sc = cfg.replay.situations
+    if cfg.replay.engine != "python":
+        raise ConfigError(f"config error: replay.situations.enabled=true with replay.engine={cfg.replay.engine}: "
+                          "expected replay.engine=python (each trial runs its own plan)")
+    needs_box = sc.reference == "oracle" or reference.regressor == "tpgmm"
+    if sc.observe and needs_box and not cfg.markers.box_names:
+        raise ConfigError("config error: replay.situations: the box frame is observed by markers on the box; "
+                          "expected markers=box (or replay.situations.observe=false)")
+
+
+def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.ndarray, rng: np.random.Generator,
+                   progress=None):
+    """Draw, observe, regenerate, re-solve and run every trial. Returns (results of the feasible trials,
+    the summary section ``situations``)."""
+    check(cfg, reference)
+    sc = cfg.replay.situations
+    n = len(disp)
+    sits = draw_situations(sc, n, rng)
+    cal_T = np.asarray(cal.T_R_S, float)
+    nominal = np.asarray(cfg.task.box_start if plan.box_start is None else plan.box_start, float)
+    nominal_B0 = box_frame(cfg.task, nominal)
+    resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
+    plans, idx, per, extra = [], [], [], []
+    for i, sit in enumerate(sits):
+        ts = frames_for(cfg, plan, cal_T, sit, disp[i], rng)
+        ref = reference_for(cfg, reference, gmm, ts, nominal_B0)
+        q, reason, err = resolve(ref, ts.T_R_S_est)
+        e_obs = se3_inv(ts.B0_true) @ ts.B0_obs
+        rec = {"trial": i, "box_mm": [float(1e3 * v) for v in sit.box[:2]], "box_yaw_deg": float(np.degrees(sit.box[2])),
+               "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
+               "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])), "within_demonstrated": within_spread(cfg, sit),
+               "box_obs_err_mm": float(1e3 * np.linalg.norm(e_obs[:3, 3])),
+               "box_obs_err_deg": float(np.degrees(np.linalg.norm(so3_log(e_obs[:3, :3])))),
+               "feasible": reason == "ok", "reason": reason, **err}
+        per.append(rec)
+        if reason != "ok":
+            continue
+        t = np.asarray(ref.t, float)
+        qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
+        T_WR0 = T_W_R(cfg.task)
+        plans.append(dataclasses.replace(plan, T_W_S_true=T_WR0 @ ts.T_R_S_true, t=t, q_hat=q, qd_hat=qd,
+                                         d=np.asarray(ref.d, float), box_start=ts.box_start))
+        idx.append(i)
+        extra.append((ts, SimpleNamespace(t=t, q=q, T_R_S=ts.T_R_S_est)))
+    results = run_plans(plans, idx, disp[idx], cfg.replay.workers, progress) if plans else []
+    for r, p, (ts, planned) in zip(results, plans, extra):
+        arm = TrueArm(dataclasses.replace(truth, T_R_S=ts.T_R_S_true), cfg.robot, cfg.task)
+        acc = release_errors(p, planned, [r], arm)
+        rec = per[r.index]
+        rec["success"] = bool(r.success)
+        if acc:
+            rec.update({k: acc["trials"][0][k] for k in ("tool_grasp_mm", "in_hand_mm", "seat_mm")})
+    feas = [p for p in per if p["feasible"]]
+    k = sum(bool(p.get("success")) for p in feas)
+    hands = [p["in_hand_mm"] for p in feas if "in_hand_mm" in p]
+    inside = [p["within_demonstrated"] for p in per]
+    summary = {
+        **{kk: v for kk, v in sc.model_dump().items() if kk != "enabled"},
+        "regressor": reference.regressor if sc.reference == "regressor" else "oracle",
+        "n_drawn": n, "n_feasible": len(feas), "n_infeasible": n - len(feas),
+        "infeasible_reasons": {r: sum(p["reason"] == r for p in per) for r in ("tracking", "limits")},
+        "successes": k, "success_rate": (k / len(feas)) if feas else None,
+        "within_demonstrated": inside[0] if inside and all(v == inside[0] for v in inside) else None,
+        "in_hand_mm_mean": float(np.mean(hands)) if hands else None,
+        "box_obs_err_mm_mean": float(np.mean([p["box_obs_err_mm"] for p in per])) if per else None,
+        "trials": per,
+    }
+    return results, summary
