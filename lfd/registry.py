@@ -46,6 +46,7 @@ BUILTIN_MODULES = (
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
     "lfd.stats.tpgmm",
+    "lfd.stats.oracle",
     "lfd.mocap.filters",
     "lfd.mocap.readers.sources",
 )

@@ -50,17 +50,13 @@ class Situations(Params):
     frames and PMP re-solved at the robot's fixed base (``lfd.sim.situations``)."""
 
     enabled: bool = Field(False, description="draw a situation per trial (false: every trial in the nominal one)")
-    box_mm: float = Field(0.0, ge=0, le=300, description="box start moved this far (x, y) from its nominal start, "
+    box_mm: float = Field(0.0, ge=0, le=1000, description="box start moved this far (x, y) from its nominal start, "
                           "in a direction drawn per trial, mm")
     box_yaw_deg: float = Field(0.0, ge=0, le=180, description="box start turned by this, sign drawn per trial, deg")
-    receptacle_mm: float = Field(0.0, ge=0, le=300, description="receptacle moved this far on the table (x, y in "
+    receptacle_mm: float = Field(0.0, ge=0, le=1000, description="receptacle moved this far on the table (x, y in "
                                  "{W}), in a direction drawn per trial, mm")
     receptacle_yaw_deg: float = Field(0.0, ge=0, le=180, description="receptacle turned about its vertical by this, "
                                       "sign drawn per trial, deg")
-    reference: Literal["regressor", "oracle"] = Field(
-        "regressor", description="'regressor': the regressor's reference for the observed frames (tpgmm regenerates "
-        "it; any other keeps its one reference in {R}); 'oracle': the demonstrated mean moved rigidly with the "
-        "observed box until the grasp, blended back into {R} over the first half of the carry")
     observe: bool = Field(True, description="the frames the reference and the base are computed for are the mocap's "
                           "estimates (box and receptacle markers at rest with noise, one rigid fit each); false = the "
                           "true frames")

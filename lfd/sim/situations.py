@@ -14,8 +14,8 @@ observations (:func:`lfd.mocap.frames.fit_static`, what the filter does for the 
 calibrated base moved by the observed receptacle move). For those frames:
 
 - the reference: ``tpgmm`` regenerates it (:func:`lfd.stats.tpgmm.regenerate`); any other regressor
-  keeps its one reference in {R} (it cannot follow the box); ``reference: oracle`` moves the
-  demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
+  keeps its one reference in {R} (it cannot follow the box); ``regressor=oracle`` (gmr's fit) moves
+  the demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
   first half of the carry (:func:`oracle_reference`);
 - PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
   posture; a solution off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg``
@@ -168,8 +168,7 @@ def oracle_reference(reference: Reference, D: np.ndarray, task, replay) -> Refer
 
 def reference_for(cfg, reference: Reference, gmm: dict | None, ts: TrialSituation, nominal_B0: np.ndarray):
     """The reference the trial follows for its observed frames (see the module doc)."""
-    sc = cfg.replay.situations
-    if sc.reference == "oracle":
+    if reference.regressor == "oracle":
         return oracle_reference(reference, ts.B0_obs @ se3_inv(nominal_B0), cfg.task, cfg.replay)
     if reference.regressor == "tpgmm":
         p, R, d, cov = regenerate(gmm, {"B0": ts.B0_obs, "R": np.eye(4)}, reference.t)
@@ -245,7 +244,7 @@ def check(cfg, reference) -> None:
     if cfg.replay.engine != "python":
         raise ConfigError(f"config error: replay.situations.enabled=true with replay.engine={cfg.replay.engine}: "
                           "expected replay.engine=python (each trial runs its own plan)")
-    needs_box = sc.reference == "oracle" or reference.regressor == "tpgmm"
+    needs_box = reference.regressor in ("oracle", "tpgmm")
     if sc.observe and needs_box and not cfg.markers.box_names:
         raise ConfigError("config error: replay.situations: the box frame is observed by markers on the box; "
                           "expected markers=box (or replay.situations.observe=false)")
@@ -299,7 +298,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     inside = [p["within_demonstrated"] for p in per]
     summary = {
         **{kk: v for kk, v in sc.model_dump().items() if kk != "enabled"},
-        "regressor": reference.regressor if sc.reference == "regressor" else "oracle",
+        "regressor": reference.regressor,
         "n_drawn": n, "n_feasible": len(feas), "n_infeasible": n - len(feas),
         "infeasible_reasons": {r: sum(p["reason"] == r for p in per) for r in ("tracking", "limits")},
         "successes": k, "success_rate": (k / len(feas)) if feas else None,

@@ -1,0 +1,157 @@
+"""Replays in new situations: the frames drawn, observed and moved; the reference moved with the box;
+infeasible situations reported apart; real MuJoCo trials on a scripted task."""
+import dataclasses
+import json
+import subprocess
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from lfd import registry
+from lfd.errors import ConfigError
+from lfd.geometry import se3_inv, so3_log
+from lfd.kinematics.robot import RobotConfig
+from lfd.sim.config import ReplayConfig, Situations
+from lfd.sim.situations import box_frame, draw_situations, frames_for, oracle_reference, run_situations
+from lfd.sim.trial import ReplayPlan
+from lfd.testing.replay import scripted_task
+from lfd.world.markers import MarkersConfig
+from lfd.world.robot_error import RobotTruth
+from lfd.world.scene import T_W_R
+from lfd.world.task import TaskConfig
+from tests.helpers import composed
+
+TASK = TaskConfig()
+ROBOT = RobotConfig()
+
+
+@pytest.fixture(scope="module")
+def scripted():
+    return scripted_task(TASK, ROBOT, time_scale=0.5, rate=50.0)
+
+
+def make_cfg(n=2, **situations):
+    replay = ReplayConfig(n_trials=n, workers=1, settle_s=0.5, box_nominal="task",
+                          situations=Situations(enabled=True, **situations))
+    return SimpleNamespace(
+        task=TASK, robot=ROBOT, replay=replay, markers=MarkersConfig.model_validate(composed("markers", "box")),
+        cost=registry.validate_section("cost", {"name": "manipulability"}),
+        solver=registry.validate_section("solver", {"name": "pmp"}),
+        base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}))
+
+
+def make_plan(placement, replay):
+    return ReplayPlan(task=TASK, robot=ROBOT, replay=replay, controller={"name": "joint_impedance"}, plugin_dirs=[],
+                      T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
+                      t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)
+
+
+def exact_truth(placement):
+    return RobotTruth(dq=np.zeros(7), T_R_S=np.asarray(placement.T_R_S, float), link_dp=np.zeros((8, 3)),
+                      stiffness=np.full(7, np.inf), encoder_noise=0.0)
+
+
+def test_draws_have_the_level_magnitude_in_varied_directions():
+    sits = draw_situations(Situations(box_mm=20, box_yaw_deg=15, receptacle_mm=50), 40, np.random.default_rng(0))
+    b = np.array([s.box for s in sits])
+    r = np.array([s.receptacle for s in sits])
+    np.testing.assert_allclose(np.hypot(b[:, 0], b[:, 1]), 0.02)
+    np.testing.assert_allclose(np.abs(np.degrees(b[:, 2])), 15.0)
+    np.testing.assert_allclose(np.hypot(r[:, 0], r[:, 1]), 0.05)
+    assert (b[:, 2] > 0).any() and (b[:, 2] < 0).any() and np.ptp(np.arctan2(b[:, 1], b[:, 0])) > 4.0
+
+
+def test_a_moved_receptacle_moves_the_base_and_the_table_box_relative_to_R(scripted):
+    placement, _ = scripted
+    cfg = make_cfg(receptacle_mm=100, receptacle_yaw_deg=10, observe=False)
+    plan = make_plan(placement, cfg.replay)
+    sit = draw_situations(cfg.replay.situations, 1, np.random.default_rng(1))[0]
+    ts = frames_for(cfg, plan, placement.T_R_S, sit, np.zeros(3), np.random.default_rng(0))
+    T_WR1 = sit.T_W_R(T_W_R(TASK))
+    # the robot and the box stay where they are on the table ({W}); only {R} moved
+    np.testing.assert_allclose(T_WR1 @ ts.T_R_S_true, plan.T_W_S_true, atol=1e-12)
+    np.testing.assert_allclose(T_WR1 @ ts.B0_true, T_W_R(TASK) @ box_frame(TASK, TASK.box_start), atol=1e-12)
+    np.testing.assert_allclose(ts.T_R_S_est, ts.T_R_S_true, atol=1e-12)  # exact calibration, exact observation
+    assert np.hypot(*(ts.T_R_S_true[:2, 3] - placement.T_R_S[:2, 3])) > 0.05
+    # observed by the mocap: near the truth (marker noise), not equal to it
+    cfg = make_cfg(receptacle_mm=100, box_mm=20)
+    ts = frames_for(cfg, plan, placement.T_R_S, sit, np.zeros(3), np.random.default_rng(0))
+    e = se3_inv(ts.B0_true) @ ts.B0_obs
+    assert 1e-6 < np.linalg.norm(e[:3, 3]) < 5e-4 and np.linalg.norm(so3_log(e[:3, :3])) < np.radians(0.5)
+
+
+def test_oracle_moves_the_approach_with_the_box_and_keeps_the_insertion(scripted):
+    _, ref = scripted
+    D = box_frame(TASK, [0.02, -0.01, np.radians(15)]) @ se3_inv(box_frame(TASK, [0.0, 0.0, 0.0]))
+    moved = oracle_reference(ref, D, TASK, ReplayConfig())
+    np.testing.assert_allclose(moved.p[0], D[:3, :3] @ ref.p[0] + D[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(moved.p[-1], ref.p[-1], atol=1e-12)
+    np.testing.assert_allclose(moved.R[-1], ref.R[-1], atol=1e-12)
+    assert moved.regressor == "oracle"
+
+
+@pytest.mark.parametrize("regressor, seated", [("oracle", True), ("gmr", False)])
+def test_box_moved_20mm_is_seated_by_the_moved_reference_and_missed_by_the_rigid_one(scripted, regressor, seated):
+    """Real MuJoCo trials: the box 20 mm / 15 deg away; the reference that follows the observed box seats it, the
+    reference kept in {R} misses it."""
+    placement, ref = scripted
+    cfg = make_cfg(n=1, box_mm=20, box_yaw_deg=15)
+    plan = make_plan(placement, cfg.replay)
+    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
+                                dataclasses.replace(ref, regressor=regressor), None, exact_truth(placement),
+                                np.zeros((1, 3)), np.random.default_rng(0))
+    assert s["n_feasible"] == 1 and len(results) == 1
+    assert results[0].success is seated and s["trials"][0]["success"] is seated
+    if seated:
+        assert s["trials"][0]["in_hand_mm"] < 3.0
+
+
+def test_an_unreachable_box_is_reported_infeasible_and_not_run(scripted):
+    placement, ref = scripted
+    cfg = make_cfg(n=2, box_mm=700)
+    plan = make_plan(placement, cfg.replay)
+    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
+                                dataclasses.replace(ref, regressor="oracle"), None, exact_truth(placement),
+                                np.zeros((2, 3)), np.random.default_rng(0))
+    assert results == [] and s["n_infeasible"] == 2 and s["n_feasible"] == 0 and s["success_rate"] is None
+    assert {t["reason"] for t in s["trials"]} <= {"tracking", "limits"}
+    assert all(t["track_err_mm_max"] > 1.0 or t["reason"] == "limits" for t in s["trials"])
+
+
+def test_situations_need_box_markers_and_the_python_engine(scripted):
+    placement, ref = scripted
+    cfg = make_cfg()
+    cfg.markers = MarkersConfig()
+    plan = make_plan(placement, cfg.replay)
+    args = (placement, SimpleNamespace(T_R_S=placement.T_R_S), dataclasses.replace(ref, regressor="tpgmm"), None,
+            exact_truth(placement), np.zeros((2, 3)), np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="expected markers=box"):
+        run_situations(cfg, plan, *args)
+    cfg = make_cfg()
+    cfg.replay = cfg.replay.model_copy(update={"engine": "native"})
+    with pytest.raises(ConfigError, match="expected replay.engine=python"):
+        run_situations(cfg, plan, *args)
+
+
+def test_default_replay_has_no_situations():
+    assert ReplayConfig().situations.enabled is False
+    assert "situations" not in ReplayConfig().model_dump(exclude_defaults=True)
+
+
+@pytest.mark.slow
+def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
+    """The user's command: demonstrations in varying frames, replays with the box 20 mm / 15 deg away."""
+    common = ["markers=box", "demos.box_spread=[0.025,20]", "demos.receptacle_spread=[0.1,15]", "demos.n_trials=8",
+              "replay.n_trials=2", "replay.workers=1", "replay.situations.enabled=true", "replay.situations.box_mm=20",
+              "replay.situations.box_yaw_deg=15", "regressor.figures=false", "filter.figures=false",
+              f"cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'hydra'}"]
+    out = {}
+    for reg in ("tpgmm", "gmr"):
+        run = tmp_path / reg
+        r = subprocess.run([lfd_cli, f"regressor={reg}", f"run_dir={run}", *common], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=900)
+        assert r.returncode == 0, r.stderr
+        out[reg] = json.loads((run / "summary.json").read_text())["replay"]
+    assert out["tpgmm"]["situations"]["regressor"] == "tpgmm" and out["tpgmm"]["situations"]["n_feasible"] == 2
+    assert out["tpgmm"]["successes"] == 2 and out["gmr"]["successes"] == 0
