@@ -1,0 +1,147 @@
+"""``python -m lfd.analysis.generalisation DIR``: success per situation level and regressor, from a multirun.
+
+Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
+``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
+receptacle_mm, receptacle_yaw_deg), split into trials inside the demonstrations' spread and beyond it
+(extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
+Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
+the release, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
+Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
+displacement, one line per regressor, one panel per yaw and receptacle level) into DIR.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from lfd.analysis.haptics import wilson_interval
+from lfd.errors import LfdError
+from lfd.plotting import legend_below, pyplot, save_figure
+
+LEVEL = ("box_mm", "box_yaw_deg", "receptacle_mm", "receptacle_yaw_deg")
+
+
+def rows(root: Path) -> list[dict]:
+    """One row per (regressor, level, inside/beyond), trials pooled over the jobs."""
+    pooled: dict = defaultdict(lambda: {"k": 0, "n": 0, "infeasible": 0, "hand": [], "tau_z": [], "jobs": 0})
+    found = 0
+    for f in sorted(Path(root).rglob("summary.json")):
+        try:
+            rep = json.loads(f.read_text()).get("replay") or {}
+        except (OSError, ValueError) as e:
+            raise LfdError(f"{f}: not readable ({e}); expected a run's summary.json") from None
+        sit = rep.get("situations")
+        if not sit:
+            continue
+        found += 1
+        tau = ((rep.get("haptic_mismatch") or {}).get("torque_rmse_Nm") or {}).get("z")
+        seen = set()
+        for t in sit["trials"]:
+            where = {True: "inside", False: "beyond", None: "unknown"}[t.get("within_demonstrated")]
+            key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where)
+            r = pooled[key]
+            if key not in seen:
+                seen.add(key)
+                r["jobs"] += 1
+                if tau is not None:
+                    r["tau_z"].append(float(tau))
+            if not t["feasible"]:
+                r["infeasible"] += 1
+                continue
+            r["n"] += 1
+            r["k"] += int(bool(t.get("success")))
+            if "in_hand_mm" in t:
+                r["hand"].append(float(t["in_hand_mm"]))
+    if not found:
+        raise LfdError(f"{root}: no summary.json with replay.situations below this folder; expected a multirun of "
+                       "+experiment=generalisation")
+    out = []
+    for key in sorted(pooled, key=lambda k: (k[-1], k[0], *k[1:-1])):
+        r = pooled[key]
+        lo, hi = wilson_interval(r["k"], r["n"])
+        out.append({"regressor": key[0], **dict(zip(LEVEL, key[1:5])), "where": key[5], "successes": r["k"],
+                    "n": r["n"], "success_rate": r["k"] / r["n"] if r["n"] else None, "ci95": [lo, hi],
+                    "infeasible": r["infeasible"], "jobs": r["jobs"],
+                    "in_hand_mm_mean": float(np.mean(r["hand"])) if r["hand"] else None,
+                    "torque_rmse_z_Nm": float(np.mean(r["tau_z"])) if r["tau_z"] else None})
+    return out
+
+
+def markdown(table: list[dict]) -> str:
+    f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
+    lines = []
+    for where, title in (("inside", "Inside the demonstrated spread"), ("beyond", "Beyond it (extrapolation)"),
+                         ("unknown", "Demonstrated spread unknown")):
+        sel = [r for r in table if r["where"] == where]
+        if not sel:
+            continue
+        lines += [f"### {title}", "",
+                  "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | seated | rate | 95% CI | "
+                  "infeasible | in-hand mm | tau_z RMSE N m |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in sel:
+            lines.append(f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
+                         f"{r['receptacle_yaw_deg']:g} | {r['successes']}/{r['n']} | {f(r['success_rate'], '.0%')} | "
+                         f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
+                         f"{f(r['in_hand_mm_mean'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def figure(table: list[dict], path: Path) -> Path:
+    """Success vs box displacement per regressor; one panel per (box yaw, receptacle move)."""
+    plt = pyplot()
+    panels = sorted({(r["box_yaw_deg"], r["receptacle_mm"]) for r in table})
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True,
+                             layout="constrained")
+    handles = {}
+    for ax, (yaw, rec) in zip(axes[0], panels):
+        for reg in sorted({r["regressor"] for r in table}):
+            pts: dict = defaultdict(lambda: [0, 0])
+            for r in table:
+                if r["regressor"] == reg and r["box_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
+                    pts[r["box_mm"]][0] += r["successes"]
+                    pts[r["box_mm"]][1] += r["n"]
+            if not pts:
+                continue
+            x = np.array(sorted(pts))
+            k = np.array([pts[v][0] for v in x])
+            n = np.array([pts[v][1] for v in x])
+            ci = np.array([wilson_interval(int(a), int(b)) for a, b in zip(k, n)])
+            (h,) = ax.plot(x, k / n, "o-", label=reg)
+            ax.fill_between(x, ci[:, 0], ci[:, 1], color=h.get_color(), alpha=0.15, lw=0)
+            handles[reg] = h
+        ax.set_title(f"box yaw {yaw:g} deg, receptacle {rec:g} mm", fontsize=9)
+        ax.set_xlabel("box start moved, mm")
+        ax.set_ylim(-0.03, 1.03)
+    axes[0, 0].set_ylabel("seated (feasible trials)")
+    legend_below(fig, list(handles.values()), ncol=len(handles))
+    return save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1 or not Path(argv[0]).is_dir():
+        print("usage: python -m lfd.analysis.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
+              file=sys.stderr)
+        return 2
+    root = Path(argv[0])
+    try:
+        table = rows(root)
+    except LfdError as e:
+        print(f"lfd.analysis.generalisation: {e}", file=sys.stderr)
+        return 2
+    (root / "generalisation.json").write_text(json.dumps(table, indent=1) + "\n")
+    md = markdown(table)
+    (root / "generalisation.md").write_text(md)
+    print(figure(table, root / "generalisation.png"))
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
