@@ -3,6 +3,7 @@ infeasible situations reported apart; real MuJoCo trials on a scripted task."""
 import dataclasses
 import json
 import subprocess
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -155,3 +156,19 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
         out[reg] = json.loads((run / "summary.json").read_text())["replay"]
     assert out["tpgmm"]["situations"]["regressor"] == "tpgmm" and out["tpgmm"]["situations"]["n_feasible"] == 2
     assert out["tpgmm"]["successes"] == 2 and out["gmr"]["successes"] == 0
+    # the level table over both runs: one row per regressor, the trials pooled, the figure written
+    r = subprocess.run([sys.executable, "-m", "lfd.analysis.generalisation", str(tmp_path)], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
+    assert table["tpgmm"]["successes"] == 2 and table["tpgmm"]["n"] == 2 and table["gmr"]["successes"] == 0
+    assert table["tpgmm"]["box_mm"] == 20 and table["tpgmm"]["where"] == "inside"
+    assert (tmp_path / "generalisation.png").stat().st_size > 0 and "| tpgmm | 20 | 15 |" in r.stdout
+
+
+def test_generalisation_table_refuses_a_folder_without_situated_runs(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "lfd.analysis.generalisation", str(tmp_path)], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip() == (f"lfd.analysis.generalisation: {tmp_path}: no summary.json with replay.situations "
+                                "below this folder; expected a multirun of +experiment=generalisation")
