@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing as mp
 import os
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -265,8 +266,11 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     plans, idx, per, extra = [], [], [], []
     for i, sit in enumerate(sits):
         ts = frames_for(cfg, plan, cal_T, sit, disp[i], rng)
+        c0 = time.perf_counter()
         ref = reference_for(cfg, reference, gmm, ts, nominal_B0)
+        c1 = time.perf_counter()
         q, reason, err = resolve(ref, ts.T_R_S_est)
+        err.update(regenerate_s=round(c1 - c0, 4), resolve_s=round(time.perf_counter() - c1, 4))
         e_obs = se3_inv(ts.B0_true) @ ts.B0_obs
         rec = {"trial": i, "box_mm": [float(1e3 * v) for v in sit.box[:2]], "box_yaw_deg": float(np.degrees(sit.box[2])),
                "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
