@@ -13,7 +13,7 @@ observations (:func:`lfd.mocap.frames.fit_static`, what the filter does for the 
 {B0}). The controller then knows the observed {B0} in the observed {R} and its base in it (the
 calibrated base moved by the observed receptacle move). For those frames:
 
-- the reference: ``tpgmm`` regenerates it (:func:`lfd.stats.tpgmm.regenerate`); any other regressor
+- the reference: ``tpgmm`` regenerates it from the stored ``gmm`` (:class:`Regenerator`); any other regressor
   keeps its one reference in {R} (it cannot follow the box); ``regressor=oracle`` (gmr's fit) moves
   the demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
   first half of the carry (:func:`oracle_reference`);
@@ -36,7 +36,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from lfd import registry
-from lfd.errors import ConfigError
+from lfd.errors import ConfigError, InputError
 from lfd.geometry import rot_z, se3_inv, so3_exp, so3_log
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import load_robot
@@ -46,7 +46,7 @@ from lfd.sim.accuracy import release_errors
 from lfd.sim.config import Situations
 from lfd.sim.trial import grasp_levels, grasp_state
 from lfd.sim.true_arm import TrueArm
-from lfd.stats.tpgmm import regenerate
+from lfd.stats.tpgmm import TPGMM
 from lfd.synth.situations import Situation
 from lfd.types import Reference
 from lfd.world.scene import T_W_R, box_rest_z_R
@@ -167,12 +167,30 @@ def oracle_reference(reference: Reference, D: np.ndarray, task, replay) -> Refer
     return dataclasses.replace(reference, p=p, R=R, cov=cov, regressor="oracle")
 
 
-def reference_for(cfg, reference: Reference, gmm: dict | None, ts: TrialSituation, nominal_B0: np.ndarray):
+class Regenerator:
+    """:func:`lfd.stats.tpgmm.regenerate` for many frames on one time grid: the model and its frame-wise
+    GMR (which do not depend on the frames) built once, each call only moves them and takes the product."""
+
+    def __init__(self, gmm: dict, t: np.ndarray):
+        self.names = [str(n) for n in gmm["frames"]]
+        self.model = TPGMM.from_arrays(gmm)
+        self.t = np.asarray(t, np.float64)
+        self.local = self.model.local_gmr(self.t)
+
+    def __call__(self, frames: dict[str, np.ndarray]):
+        missing = [n for n in self.names if n not in frames]
+        if missing:
+            raise InputError(f"tpgmm: frames {', '.join(missing)} not given; the model was fitted in "
+                             f"{', '.join(self.names)}")
+        return self.model.predict(self.t, np.stack([np.asarray(frames[n], float) for n in self.names]), self.local)
+
+
+def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: TrialSituation, nominal_B0: np.ndarray):
     """The reference the trial follows for its observed frames (see the module doc)."""
     if reference.regressor == "oracle":
         return oracle_reference(reference, ts.B0_obs @ se3_inv(nominal_B0), cfg.task, cfg.replay)
     if reference.regressor == "tpgmm":
-        p, R, d, cov = regenerate(gmm, {"B0": ts.B0_obs, "R": np.eye(4)}, reference.t)
+        p, R, d, cov = regen({"B0": ts.B0_obs, "R": np.eye(4)})
         return dataclasses.replace(reference, p=p, R=R, d=d, cov=cov)
     return reference
 
@@ -263,11 +281,15 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     nominal = np.asarray(cfg.task.box_start if plan.box_start is None else plan.box_start, float)
     nominal_B0 = box_frame(cfg.task, nominal)
     resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
+    if reference.regressor == "tpgmm" and gmm is None:
+        raise InputError("replay: regressor=tpgmm in new situations needs the regressor stage's gmm artefact "
+                         "(inputs['regressor']['gmm'])")
+    regen = Regenerator(gmm, reference.t) if reference.regressor == "tpgmm" else None
     plans, idx, per, extra = [], [], [], []
     for i, sit in enumerate(sits):
         ts = frames_for(cfg, plan, cal_T, sit, disp[i], rng)
         c0 = time.perf_counter()
-        ref = reference_for(cfg, reference, gmm, ts, nominal_B0)
+        ref = reference_for(cfg, reference, regen, ts, nominal_B0)
         c1 = time.perf_counter()
         q, reason, err = resolve(ref, ts.T_R_S_est)
         err.update(regenerate_s=round(c1 - c0, 4), resolve_s=round(time.perf_counter() - c1, 4))

@@ -172,3 +172,23 @@ def test_generalisation_table_refuses_a_folder_without_situated_runs(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip() == (f"lfd.analysis.generalisation: {tmp_path}: no summary.json with replay.situations "
                                 "below this folder; expected a multirun of +experiment=generalisation")
+
+
+def test_regenerator_gives_the_stored_models_reference_for_every_frame():
+    """The situated replay's regeneration (model and frame-wise GMR built once) is regenerate()'s, bit for bit."""
+    from lfd.sim.situations import Regenerator
+    from lfd.stats.reference import regress
+    from lfd.stats.tpgmm import nominal_frames, regenerate
+    from lfd.testing.frames import framed_trajectories
+
+    trajs, frames = framed_trajectories(5, 600, rng=2)
+    reg = registry.build("regressor", {"name": "tpgmm", "figures": False, "n_components": 12})
+    reg.task_frames, reg.query_frames = frames, nominal_frames(TASK)
+    res = regress(reg, trajs, seed=0)
+    regen = Regenerator(res.gmm, res.reference.t)
+    for dx, yaw in ((0.0, 0.0), (0.02, 15.0), (-0.04, -30.0)):
+        B0 = box_frame(TASK, np.asarray(TASK.box_start) + [dx, -dx / 2, np.radians(yaw)])
+        got = regen({"B0": B0, "R": np.eye(4)})
+        want = regenerate(res.gmm, {"B0": B0, "R": np.eye(4)}, res.reference.t)
+        for a, b in zip(got, want):
+            np.testing.assert_array_equal(a, b)
