@@ -11,6 +11,7 @@
 #       replay.situations.receptacle_mm=0,50,100
 # Levels beyond demos.box_spread / receptacle_spread are extrapolation (each trial says which).
 defaults:
+  - override /demos: synthetic   # the spreads are the synthetic world's
   - override /markers: box
 demos:
   n_trials: 8

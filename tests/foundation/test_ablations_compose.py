@@ -37,8 +37,13 @@ def test_a_preset_sets_only_keys_every_implementation_has(path):
     sweeps = (raw.pop("hydra", None) or {}).get("sweeper", {}).get("params", {}) or {}
     keys = [(k, sub) for k, v in raw.items() if k in registry.KINDS for sub in (v or {})]
     keys += [tuple(k.split(".", 1)) for k in sweeps if "." in k and k.split(".")[0] in registry.KINDS]
+    # a preset that pins a group's implementation (``override /demos: synthetic``) composes with that one only
+    pinned = {k.split("/", 1)[1]: v for d in (yaml.safe_load(path.read_text()) or {}).get("defaults") or []
+              if isinstance(d, dict)
+              for k, v in d.items() if k.startswith("override /")}
     not_common = [f"{kind}.{sub} (not in {kind}={name})" for kind, sub in keys
-                  for name in registry.entries(kind) if sub not in _fields(kind, name)]
+                  for name in ([pinned[kind]] if kind in pinned else registry.entries(kind))
+                  if sub not in _fields(kind, name)]
     assert not_common == []
 
 
@@ -83,7 +88,7 @@ def test_deletions_pass_the_precheck_as_hydra_reads_them():
     with pytest.raises(ConfigError, match="is 2 and not 3"):
         preflight(["+experiment=smoke", "~replay.n_trials=3"])
     with pytest.raises(ConfigError, match=r"^config error: ~regressor: every run needs a regressor; pick one with "
-                                          r"regressor=NAME \(available: baseline, dmp, gmr, promp"):
+                                          r"regressor=NAME \(available: baseline, dmp, gmr, oracle, promp"):
         preflight(["~regressor"])
 
 
