@@ -5,7 +5,7 @@ Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``r
 receptacle_mm, receptacle_yaw_deg), split into trials inside the demonstrations' spread and beyond it
 (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
-the release, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
+the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
 displacement, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """
@@ -54,7 +54,7 @@ def rows(root: Path) -> list[dict]:
                 continue
             r["n"] += 1
             r["k"] += int(bool(t.get("success")))
-            if "in_hand_mm" in t:
+            if "in_hand_mm" in t and t.get("success"):  # a missed box is not in the hand
                 r["hand"].append(float(t["in_hand_mm"]))
     if not found:
         raise LfdError(f"{root}: no summary.json with replay.situations below this folder; expected a multirun of "
@@ -66,7 +66,7 @@ def rows(root: Path) -> list[dict]:
         out.append({"regressor": key[0], **dict(zip(LEVEL, key[1:5])), "where": key[5], "successes": r["k"],
                     "n": r["n"], "success_rate": r["k"] / r["n"] if r["n"] else None, "ci95": [lo, hi],
                     "infeasible": r["infeasible"], "jobs": r["jobs"],
-                    "in_hand_mm_mean": float(np.mean(r["hand"])) if r["hand"] else None,
+                    "in_hand_mm_seated": float(np.mean(r["hand"])) if r["hand"] else None,
                     "torque_rmse_z_Nm": float(np.mean(r["tau_z"])) if r["tau_z"] else None})
     return out
 
@@ -81,13 +81,13 @@ def markdown(table: list[dict]) -> str:
             continue
         lines += [f"### {title}", "",
                   "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | seated | rate | 95% CI | "
-                  "infeasible | in-hand mm | tau_z RMSE N m |",
+                  "infeasible | in-hand mm (seated) | tau_z RMSE N m |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sel:
             lines.append(f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
                          f"{r['receptacle_yaw_deg']:g} | {r['successes']}/{r['n']} | {f(r['success_rate'], '.0%')} | "
                          f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
-                         f"{f(r['in_hand_mm_mean'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |")
+                         f"{f(r['in_hand_mm_seated'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |")
         lines.append("")
     return "\n".join(lines)
 

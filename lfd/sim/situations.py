@@ -320,7 +320,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
             rec.update({k: acc["trials"][0][k] for k in ("tool_grasp_mm", "in_hand_mm", "seat_mm")})
     feas = [p for p in per if p["feasible"]]
     k = sum(bool(p.get("success")) for p in feas)
-    hands = [p["in_hand_mm"] for p in feas if "in_hand_mm" in p]
+    hands = [p["in_hand_mm"] for p in feas if "in_hand_mm" in p and p.get("success")]  # a missed box is not in hand
     inside = [p["within_demonstrated"] for p in per]
     summary = {
         **{kk: v for kk, v in sc.model_dump().items() if kk != "enabled"},
@@ -329,7 +329,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
         "infeasible_reasons": {r: sum(p["reason"] == r for p in per) for r in ("tracking", "limits")},
         "successes": k, "success_rate": (k / len(feas)) if feas else None,
         "within_demonstrated": inside[0] if inside and all(v == inside[0] for v in inside) else None,
-        "in_hand_mm_mean": float(np.mean(hands)) if hands else None,
+        "in_hand_mm_mean_seated": float(np.mean(hands)) if hands else None,
         "box_obs_err_mm_mean": float(np.mean([p["box_obs_err_mm"] for p in per])) if per else None,
         "trials": per,
     }
