@@ -89,8 +89,12 @@ def replay_outcomes(ctx) -> dict | None:
             "dyaw_deg": np.rad2deg(disp[:, 2]),
             "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
             "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
-    hand = in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
-    if hand is None:
+    sit = getattr(cfg.replay, "situations", None)
+    moved = sit is not None and sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
+    hand = None if moved else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
+        notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
+    elif hand is None:
         notes.append("no calibration/placement artefacts: no in-hand offsets")
     else:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
