@@ -7,7 +7,7 @@ receptacle_mm, receptacle_yaw_deg), split into trials inside the demonstrations'
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
 the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
-displacement, one line per regressor, one panel per yaw and receptacle level) into DIR.
+displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """
 from __future__ import annotations
 
@@ -99,8 +99,11 @@ def figure(table: list[dict], path: Path) -> Path:
     fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True,
                              layout="constrained")
     handles = {}
+    regs = sorted({r["regressor"] for r in table})
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    style = {reg: (colours[i % len(colours)], "osD^v"[i % 5], 0.6 * (i - (len(regs) - 1) / 2)) for i, reg in enumerate(regs)}
     for ax, (yaw, rec) in zip(axes[0], panels):
-        for reg in sorted({r["regressor"] for r in table}):
+        for reg in regs:
             pts: dict = defaultdict(lambda: [0, 0])
             for r in table:
                 if r["regressor"] == reg and r["box_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
@@ -112,14 +115,15 @@ def figure(table: list[dict], path: Path) -> Path:
             k = np.array([pts[v][0] for v in x])
             n = np.array([pts[v][1] for v in x])
             ci = np.array([wilson_interval(int(a), int(b)) for a, b in zip(k, n)])
-            (h,) = ax.plot(x, k / n, "o-", label=reg)
-            ax.fill_between(x, ci[:, 0], ci[:, 1], color=h.get_color(), alpha=0.15, lw=0)
+            c, mk, dx = style[reg]  # one colour and marker per regressor in every panel, nudged apart in x
+            (h,) = ax.plot(x + dx, k / n, marker=mk, ls="-", color=c, label=reg)
+            ax.errorbar(x + dx, k / n, yerr=[k / n - ci[:, 0], ci[:, 1] - k / n], fmt="none", ecolor=c, capsize=3)
             handles[reg] = h
         ax.set_title(f"box yaw {yaw:g} deg, receptacle {rec:g} mm", fontsize=9)
         ax.set_xlabel("box start moved, mm")
         ax.set_ylim(-0.03, 1.03)
     axes[0, 0].set_ylabel("seated (feasible trials)")
-    legend_below(fig, list(handles.values()), ncol=len(handles))
+    legend_below(fig, [handles[r] for r in regs if r in handles], ncol=len(handles))
     return save_figure(fig, path)
 
 
