@@ -306,8 +306,8 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
         t = np.asarray(ref.t, float)
         qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
         T_WR0 = T_W_R(cfg.task)
-        plans.append(dataclasses.replace(plan, T_W_S_true=T_WR0 @ ts.T_R_S_true, t=t, q_hat=q, qd_hat=qd,
-                                         d=np.asarray(ref.d, float), box_start=ts.box_start))
+        plans.append(dataclasses.replace(plan, T_W_S_true=T_WR0 @ ts.T_R_S_true, T_R_S_est=ts.T_R_S_est, t=t, q_hat=q,
+                                         qd_hat=qd, d=np.asarray(ref.d, float), box_start=ts.box_start))
         idx.append(i)
         extra.append((ts, SimpleNamespace(t=t, q=q, T_R_S=ts.T_R_S_est)))
     results = run_plans(plans, idx, disp[idx], cfg.replay.workers, progress) if plans else []
