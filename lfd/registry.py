@@ -34,6 +34,8 @@ BUILTIN_MODULES = (
     "lfd.control.controllers",
     "lfd.control.adaptation",
     "lfd.control.wrench_servo",
+    "lfd.control.rim_recovery",
+    "lfd.control.search",
     "lfd.calibration.methods",
     "lfd.sim.config",
     "lfd.world.task",
@@ -48,6 +50,7 @@ BUILTIN_MODULES = (
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
     "lfd.stats.tpgmm",
+    "lfd.stats.oracle",
     "lfd.mocap.filters",
     "lfd.mocap.readers.sources",
 )
