@@ -19,12 +19,26 @@ import numpy as np
 from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
 from lfd.errors import ConfigError
-from lfd.geometry import so3_exp
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.trial import ReplayPlan, ShadowKinematics, grasp_levels, grasp_state
 from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities
+_DLS6 = DLS * np.eye(6)
+_NO_WRENCH = np.zeros((0, 6))
+_NO_WRENCH.flags.writeable = False
+
+
+def _rotmat(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of one rotation vector (Rodrigues; so3_exp without the batch machinery, called
+    every period)."""
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    th2 = x * x + y * y + z * z
+    if th2 < 1e-16:
+        return np.eye(3) + K
+    th = math.sqrt(th2)
+    return np.eye(3) + (math.sin(th) / th) * K + ((1.0 - math.cos(th)) / th2) * (K @ K)
 
 
 def _rotvec_small(M: np.ndarray) -> np.ndarray:
@@ -79,7 +93,7 @@ class Adapter:
         sub = int(plan.replay.physics_substeps)
         sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
         self.stream = FT.Stream(t_ctrl[0], t_ctrl[-1] - t_ctrl[0], self.dt / sub, sensor, copy.deepcopy(sensor_rng))
-        self.pending_t, self.pending_w = np.zeros(0), np.zeros((0, 6))
+        self.released = 0  # sensor samples handed to the policy so far
         self.shadow = shadow or ShadowKinematics(plan.robot)
         T = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
         self.R_S_R = T[:3, :3].T
@@ -87,6 +101,7 @@ class Adapter:
         self.consumed = 0  # physics rows of the trial's support reaction handed to the sensor so far
         self.s = 0.0  # the reference clock, in control periods from t_ctrl[0]
         self.offset = np.zeros(6)
+        self._moved = False  # the last period's targets carried a correction (the next must rewrite them)
         self.lim = np.array([p.max_offset_mm * 1e-3, math.radians(p.max_offset_deg)])
         self.step_lim = np.array([p.max_step_mm * 1e-3, math.radians(p.max_step_deg)])
         self.log_t, self.log_tau, self.log_off, self.log_rate, self.log_state = [], [], [], [], []
@@ -98,17 +113,22 @@ class Adapter:
         return T.copy(), J.copy()
 
     def _sense(self, raw_new: np.ndarray, t_now: float):
-        ts, w = self.stream.push(raw_new)
-        if len(ts):
-            self.pending_t = np.r_[self.pending_t, ts]
-            self.pending_w = np.vstack([self.pending_w, w])
-        k = int(np.searchsorted(self.pending_t, t_now - self.p.latency_s + 1e-12, side="right"))
-        out = self.pending_t[:k], self.pending_w[:k]
-        self.pending_t, self.pending_w = self.pending_t[k:], self.pending_w[k:]
-        return out
+        """The tared samples not handed over yet that are ``latency_s`` old by now."""
+        st = self.stream
+        st.feed(raw_new)
+        if st.zero is None:
+            return st.ts[:0], _NO_WRENCH
+        j0 = self.released
+        j1 = j0 + int(np.searchsorted(st.ts[j0:st.j], t_now - self.p.latency_s + 1e-12, side="right"))
+        self.released = j1
+        return st.ts[j0:j1], st.tared(j0, j1)
 
     def _bound(self, cmd: Command) -> tuple[np.ndarray, float]:
+        rate = float(cmd.rate) if math.isfinite(float(cmd.rate)) else 1.0
+        rate = min(1.0, max(0.0, rate))
         off = np.asarray(cmd.offset, float).reshape(6)
+        if np.array_equal(off, self.offset):  # unchanged: already within the bounds
+            return self.offset.copy(), rate
         if not np.all(np.isfinite(off)):
             off = self.offset.copy()
         d = off - self.offset
@@ -121,8 +141,7 @@ class Adapter:
             n = np.linalg.norm(off[sl])
             if n > lim:
                 off[sl] *= lim / n
-        rate = float(cmd.rate) if math.isfinite(float(cmd.rate)) else 1.0
-        return off, min(1.0, max(0.0, rate))
+        return off, rate
 
     # -- the targets -------------------------------------------------------------------------------
     def _read(self, arr: np.ndarray, s: np.ndarray, at=None) -> np.ndarray:
@@ -140,16 +159,17 @@ class Adapter:
         q0 = q_meas_t + self.plan.dq_est
         T0, J = self._tool(q0)
         dp = self.R_S_R @ self.offset[:3]
-        R_goal = so3_exp(self.R_S_R @ self.offset[3:]) @ T0[:3, :3] if np.any(self.offset[3:]) else T0[:3, :3].copy()
+        R_goal = _rotmat(self.R_S_R @ self.offset[3:]) @ T0[:3, :3] if self.offset[3:].any() else T0[:3, :3]
         p_goal = T0[:3, 3] + dp
         dq = np.zeros(7)
-        for _ in range(2):
-            if _:
+        e = np.empty(6)
+        T = T0
+        for it in range(2):
+            if it:
                 T, J = self._tool(q0 + dq)
-            else:
-                T = T0
-            e = np.r_[p_goal - T[:3, 3], _rotvec_small(R_goal @ T[:3, :3].T)]
-            dq += J.T @ np.linalg.solve(J @ J.T + DLS * np.eye(6), e)
+            e[:3] = p_goal - T[:3, 3]
+            e[3:] = _rotvec_small(R_goal @ T[:3, :3].T)
+            dq += J.T @ np.linalg.solve(J @ J.T + _DLS6, e)
         return dq
 
     def step(self, k0: int, k1: int, q_meas: np.ndarray, raw_new: np.ndarray, out: dict) -> None:
@@ -159,29 +179,47 @@ class Adapter:
         ts, w = self._sense(raw_new, t_now)
         tau = float(self.t_ctrl[0] + self.s * self.dt)
         T_S_E, _ = self._tool(np.asarray(q_meas, float) + self.plan.dq_est)
-        grasped = bool(self._read(self.base["held"], np.array([self.s]))[0] > 0.5)
+        grasped = bool(self.base["held"][min(int(round(self.s)), self.n - 1)] > 0.5)
         obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=np.asarray(q_meas, float).copy(),
                           T_R_E=self.T_R_S @ T_S_E, T_R_E_ref=self.ctx.ref_pose(tau), offset=self.offset.copy(),
                           grasped=grasped)
         self.offset, rate = self._bound(self.policy(obs))
-        s = self.s + rate * np.arange(k1 - k0)
-        self.s = float(min(self.s + rate * (k1 - k0), self.n - 1))
-        s = np.minimum(s, self.n - 1)
-        at = self._at(s)
-        q_t = self._read(self.base["q_t"], s, at)
-        if np.any(self.offset):
+        s0 = self.s
+        self.s = float(min(s0 + rate * (k1 - k0), self.n - 1))
+        moved = bool(self.offset.any())
+        if rate == 1.0 and s0 == k0 and not moved and not self._moved:
+            # the clock never held and nothing is corrected: the targets are the plan's (already in out)
+            self._log(t_now, tau, rate)
+            return
+        self._moved = moved
+        if rate == 1.0 and s0 == int(s0) and int(s0) + (k1 - k0) <= self.n:  # whole samples: slices
+            i = int(s0)
+            rows = slice(i, i + (k1 - k0))
+            q_t, qd_t = self.base["q_t"][rows], self.base["qd_t"][rows]
+            grip, held = self.base["grip"][rows], self.base["held"][rows]
+            s = np.arange(i, i + (k1 - k0), dtype=float)
+        else:
+            s = np.minimum(s0 + rate * np.arange(k1 - k0), self.n - 1)
+            at = self._at(s)
+            q_t = self._read(self.base["q_t"], s, at)
+            qd_t = self._read(self.base["qd_t"], s, at) * rate
+            grip, held = self._read(self.base["grip"], s, at), self._read(self.base["held"], s, at)
+        if moved:
             q_t = q_t + self._joint_correction(q_t[(k1 - k0) // 2])
         out["q_t"][k0:k1] = q_t
-        out["qd_t"][k0:k1] = self._read(self.base["qd_t"], s, at) * rate
-        out["grip"][k0:k1] = self._read(self.base["grip"], s, at)
-        out["held"][k0:k1] = self._read(self.base["held"], s, at)
+        out["qd_t"][k0:k1] = qd_t
+        out["grip"][k0:k1] = grip
+        out["held"][k0:k1] = held
         if self.base.get("T_S_E") is not None:
             i = np.clip(np.rint(s).astype(np.int64), 0, self.n - 1)
             T = self.base["T_S_E"][i].copy()
             if np.any(self.offset):
-                T[:, :3, :3] = so3_exp(self.R_S_R @ self.offset[3:]) @ T[:, :3, :3]
+                T[:, :3, :3] = _rotmat(self.R_S_R @ self.offset[3:]) @ T[:, :3, :3]
                 T[:, :3, 3] += self.R_S_R @ self.offset[:3]
             out["T_S_E"][k0:k1] = T
+        self._log(t_now, tau, rate)
+
+    def _log(self, t_now: float, tau: float, rate: float) -> None:
         self.log_t.append(t_now)
         self.log_tau.append(tau)
         self.log_off.append(self.offset.copy())

@@ -1,6 +1,6 @@
 """Replay trials in new situations (section ``replay.situations``): the box elsewhere, the receptacle moved.
 
-Per trial a :class:`lfd.synth.situations.Situation` is drawn: the box start moved by ``box_mm`` in a
+Per trial a :class:`lfd.world.situations.Situation` is drawn: the box start moved by ``box_mm`` in a
 random direction and turned by +-``box_yaw_deg`` from its nominal start (in the nominal {R}), the
 receptacle moved by ``receptacle_mm`` on the table and turned by +-``receptacle_yaw_deg`` (in {W}).
 Everything in lfd is expressed in {R}, and the scene's receptacle stays where the task has it: a moved
@@ -47,7 +47,7 @@ from lfd.sim.config import Situations
 from lfd.sim.trial import grasp_levels, grasp_state
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
-from lfd.synth.situations import Situation
+from lfd.world.situations import Situation
 from lfd.types import Reference
 from lfd.world.scene import T_W_R, box_rest_z_R
 

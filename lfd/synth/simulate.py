@@ -13,7 +13,7 @@ import numpy as np
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Plan, Track, plan_phases, tremor
-from lfd.synth.situations import Situation
+from lfd.world.situations import Situation
 from lfd.world import scene as S
 from lfd.world.markers import Layout
 

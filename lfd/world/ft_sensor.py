@@ -153,6 +153,10 @@ class Stream:
         self.drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
         self.noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((m, 6))
         self.res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
+        self.add = self.bias + self.drift * (self.ts - self.ts[0])[:, None] + self.noise  # what sense() adds
+        # the sensor's clock on every stride-th physics sample (1 kHz on 2 kHz physics): a pick, no interpolation
+        ratio = 1.0 / (cfg.rate_hz * self.dt)
+        self.stride = int(round(ratio)) if ratio >= 1 and abs(ratio - round(ratio)) < 1e-9 else 0
         self.ba = None
         if cfg.filter_hz > 0:
             fs = 1.0 / self.dt
@@ -171,28 +175,45 @@ class Stream:
     def push(self, reading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The physics reading of the next physics steps (k, 6) -> (times, wrench on {R}) of the sensor
         samples they complete (tared; empty until the tare is known)."""
+        j0 = self.j if self.zero is not None else 0
+        self.feed(reading)
+        if self.zero is None:
+            return self.ts[:0], np.zeros((0, 6))
+        return self.ts[j0:self.j], self.tared(j0, self.j)
+
+    def tared(self, j0: int, j1: int) -> np.ndarray:
+        """The wrench on {R} of samples j0..j1-1 (produced and tared)."""
+        return -(self.raw[j0:j1] - self.zero)
+
+    def feed(self, reading: np.ndarray) -> None:
+        """The physics reading of the next physics steps (k, 6): produces the sensor samples they complete
+        (``self.j`` of them so far; the tare ``self.zero`` once tare_s has passed)."""
         from scipy.signal import lfilter
 
         x = np.asarray(reading, float)
         if not len(x):
-            return self.ts[:0], np.zeros((0, 6))
-        t = self.t0 + (self.n_phys + np.arange(len(x))) * self.dt
+            return
+        t = None if self.stride else self.t0 + (self.n_phys + np.arange(len(x))) * self.dt
         if self.ba is None:
             y = x
         else:
             if self.zi is None:
                 self.zi = self._zi0 * x[:1]
             y, self.zi = lfilter(*self.ba, x, axis=0, zi=self.zi)
+        n0 = self.n_phys
         self.n_phys += len(x)
-        if self.last is not None:
-            t, y = np.concatenate((self.last[0], t)), np.concatenate((self.last[1], y))
-        self.last = (t[-1:], y[-1:])
         j0 = self.j
-        j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
+        if self.stride:
+            j1 = min(len(self.ts), (self.n_phys - 1) // self.stride + 1)
+            out = y[j0 * self.stride - n0:(j1 - 1) * self.stride - n0 + 1:self.stride] if j1 > j0 else None
+        else:
+            if self.last is not None:
+                t, y = np.concatenate((self.last[0], t)), np.concatenate((self.last[1], y))
+            self.last = (t[-1:], y[-1:])
+            j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
+            out = _interp_rows(self.ts[j0:j1], t, y) if j1 > j0 else None
         if j1 > j0:
-            ts = self.ts[j0:j1]
-            out = _interp_rows(ts, t, y)
-            out += self.bias + self.drift * (ts - self.ts[0])[:, None] + self.noise[j0:j1]
+            out = out + self.add[j0:j1]
             q = self.res > 0
             if q.all():
                 out = np.round(out / self.res) * self.res
@@ -200,9 +221,5 @@ class Stream:
                 out[:, q] = np.round(out[:, q] / self.res[q]) * self.res[q]
             self.raw[j0:j1] = out
             self.j = j1
-        if self.zero is None:
-            if self.j < self.n_tare:
-                return self.ts[:0], np.zeros((0, 6))
+        if self.zero is None and self.j >= self.n_tare:
             self.zero = self.raw[:self.n_tare].mean(0)
-            j0 = 0
-        return self.ts[j0:self.j], -(self.raw[j0:self.j] - self.zero)

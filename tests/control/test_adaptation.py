@@ -77,8 +77,9 @@ def _plan(placement, adaptation=None, engine="python", extra_s=0.0):
     return plan
 
 
-def test_stream_gives_the_offline_sensor_numbers():
-    cfg = FT.FTSensorConfig()
+@pytest.mark.parametrize("rate_hz", [1000.0, 960.0])  # on every other physics sample; between them
+def test_stream_gives_the_offline_sensor_numbers(rate_hz):
+    cfg = FT.FTSensorConfig(rate_hz=rate_hz)
     dt, n = 0.0005, 4000
     t = np.arange(n) * dt
     x = np.random.default_rng(1).normal(size=(n, 6)) + 5 * np.sin(20 * t)[:, None]

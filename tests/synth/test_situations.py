@@ -9,7 +9,7 @@ from lfd.geometry import se3_inv, so3_angle, so3_log
 from lfd.stages.filter import run_filter
 from lfd.synth.demos import cache_key
 from lfd.synth.params import SyntheticParams
-from lfd.synth.situations import draw_situation, situation_rng
+from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.markers import MarkersConfig, resolve_layout
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
