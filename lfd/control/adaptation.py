@@ -18,11 +18,15 @@ in charge with the torque-limit filter after it: the offset is clipped to ``max_
 to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation runs ``extra_s`` longer than without
 (room for a held clock); ``adaptation=none`` installs nothing (the replay is the same to the bit).
 
+A policy that only acts in part of the trial says so with :meth:`Adaptation.window` (the span of the
+reference clock it is called in); outside it the runner costs almost nothing.
+
 Every command is logged per trial (time, reference clock, offset, rate) with the policy's ``state``
 string and its ``events`` list (dicts: what it detected and did), in the replay summary.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,6 +113,19 @@ class Adaptation:
 
     def __call__(self, obs: Observation) -> Command:
         return Command(offset=obs.offset.copy())
+
+    def window(self) -> tuple[float, float]:
+        """The span of the reference clock (s) in which the policy is called (after :meth:`reset`). Outside
+        it the runner keeps the last offset, runs the clock at full rate and calls nothing; the first
+        call after it hands over every F/T sample since the last one. Default: the whole trial."""
+        return -math.inf, math.inf
+
+    def grasp_window(self, after_release_s: float = 0.5) -> tuple[float, float]:
+        """From the grasp to ``after_release_s`` after the release (a policy for the carried box)."""
+        c = self.ctx
+        if c.t_grasp is None:
+            return -math.inf, math.inf
+        return c.t_grasp, (c.t_release if c.t_release is not None else math.inf) + after_release_s
 
     def event(self, obs: Observation, what: str, **info) -> None:
         self.events.append({"t": round(float(obs.t), 4), "tau": round(float(obs.tau), 4), "event": what, **info})

@@ -36,6 +36,9 @@ class RimRecoveryParams(LandingParams):
 class RimRecovery(Adaptation):
     """Lift, shift by the step the rim's centre of pressure indicates, press again; bounded retries."""
 
+    def window(self):
+        return self.grasp_window()  # it acts on the carried box only
+
     def reset(self, ctx):
         super().reset(ctx)
         self.det = LandingDetector(self.params, ctx)

@@ -36,6 +36,9 @@ class SearchParams(LandingParams):
 class Search(Adaptation):
     """Hold the clock, spiral in the receptacle plane under a light press until the box drops in."""
 
+    def window(self):
+        return self.grasp_window()  # it acts on the carried box only
+
     def reset(self, ctx):
         super().reset(ctx)
         self.det = LandingDetector(self.params, ctx)

@@ -56,6 +56,9 @@ class WrenchServoParams(AdaptationParams):
 class WrenchServo(Adaptation):
     """Admittance toward the demonstrations' phase-aligned wrench statistics (see the module doc)."""
 
+    def window(self):
+        return self.grasp_window()  # it acts on the carried box only
+
     def reset(self, ctx) -> None:
         super().reset(ctx)
         p = self.params

@@ -94,6 +94,8 @@ class Adapter:
         sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
         self.stream = FT.Stream(t_ctrl[0], t_ctrl[-1] - t_ctrl[0], self.dt / sub, sensor, copy.deepcopy(sensor_rng))
         self.released = 0  # sensor samples handed to the policy so far
+        self.unfed: list[np.ndarray] = []  # physics rows not fed to the sensor yet (outside the window)
+        self.lo, self.hi = self.policy.window()
         self.shadow = shadow or ShadowKinematics(plan.robot)
         T = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
         self.R_S_R = T[:3, :3].T
@@ -172,25 +174,37 @@ class Adapter:
             dq += J.T @ np.linalg.solve(J @ J.T + _DLS6, e)
         return dq
 
-    def step(self, k0: int, k1: int, q_meas: np.ndarray, raw_new: np.ndarray, out: dict) -> None:
+    def step(self, k0: int, k1: int, q_meas: np.ndarray, raw_new: np.ndarray, out: dict) -> bool:
         """Before control periods k0..k1-1: observe, ask the policy, write out[name][k0:k1] for q_t, qd_t,
-        grip, held (and T_S_E where present)."""
+        grip, held (and T_S_E where present). False: nothing written (the plan's own targets)."""
         t_now = float(self.t_ctrl[k0])
-        ts, w = self._sense(raw_new, t_now)
         tau = float(self.t_ctrl[0] + self.s * self.dt)
+        if not self.lo <= tau <= self.hi:  # outside the policy's window: the sensor is fed when it wakes
+            if len(raw_new):
+                self.unfed.append(raw_new)
+            return self._advance(k0, k1, t_now, tau, 1.0, out)
+        if self.unfed:
+            self.stream.feed(np.concatenate(self.unfed))
+            self.unfed = []
+        ts, w = self._sense(raw_new, t_now)
         T_S_E, _ = self._tool(np.asarray(q_meas, float) + self.plan.dq_est)
         grasped = bool(self.base["held"][min(int(round(self.s)), self.n - 1)] > 0.5)
         obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=np.asarray(q_meas, float).copy(),
                           T_R_E=self.T_R_S @ T_S_E, T_R_E_ref=self.ctx.ref_pose(tau), offset=self.offset.copy(),
                           grasped=grasped)
         self.offset, rate = self._bound(self.policy(obs))
+        return self._advance(k0, k1, t_now, tau, rate, out)
+
+    def _advance(self, k0: int, k1: int, t_now: float, tau: float, rate: float, out: dict) -> bool:
+        """Run the reference clock at ``rate`` over periods k0..k1-1 and write their targets with the offset
+        in force; False if they are the plan's own (nothing written)."""
         s0 = self.s
         self.s = float(min(s0 + rate * (k1 - k0), self.n - 1))
         moved = bool(self.offset.any())
         if rate == 1.0 and s0 == k0 and not moved and not self._moved:
             # the clock never held and nothing is corrected: the targets are the plan's (already in out)
             self._log(t_now, tau, rate)
-            return
+            return False
         self._moved = moved
         if rate == 1.0 and s0 == int(s0) and int(s0) + (k1 - k0) <= self.n:  # whole samples: slices
             i = int(s0)
@@ -218,6 +232,7 @@ class Adapter:
                 T[:, :3, 3] += self.R_S_R @ self.offset[:3]
             out["T_S_E"][k0:k1] = T
         self._log(t_now, tau, rate)
+        return True
 
     def _log(self, t_now: float, tau: float, rate: float) -> None:
         self.log_t.append(t_now)

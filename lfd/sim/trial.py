@@ -393,10 +393,10 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         state.bias[:] = bias[vs]
         if every and k % every == 0:  # the policy commands the next period's targets
             k1 = min(n, k + every)
-            adapter.step(k, k1, state.q, L_raw[adapter.consumed:k * sub], targets)
+            if adapter.step(k, k1, state.q, L_raw[adapter.consumed:k * sub], targets):
+                held_l[k:k1] = (targets["held"][k:k1] * w_pay).tolist()
+                grip_l[k:k1] = targets["grip"][k:k1].tolist()
             adapter.consumed = k * sub
-            held_l[k:k1] = (targets["held"][k:k1] * w_pay).tolist()
-            grip_l[k:k1] = targets["grip"][k:k1].tolist()
         if shadow is not None:
             np.add(state.q, dq_est, out=shadow.q)
         h = held_l[k]
