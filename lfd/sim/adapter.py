@@ -31,18 +31,24 @@ def adaptation_active(plan: ReplayPlan) -> bool:
     return bool(plan.adaptation) and plan.adaptation.get("name", "none") != "none"
 
 
+def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
+    """(close, open) reference times of the gripper schedule's grasp (None, None: it never closes), s."""
+    task = plan.task
+    closed = np.flatnonzero(grasp_state(np.clip(plan.d, 0.0, task.gripper.open_width),
+                                        *grasp_levels(task.box_size, task.gripper.open_width, plan.replay)))
+    return (float(plan.t[closed[0]]), float(plan.t[closed[-1]])) if closed.size else (None, None)
+
+
 def adapt_context(plan: ReplayPlan, period_s: float) -> AdaptContext:
     """What every trial's policy knows before it starts (the plan's reference, the demonstrations' wrench)."""
-    task, r = plan.task, plan.replay
+    task = plan.task
     T_R_S = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
     T_R_E = T_R_S @ Gen3Model(plan.robot).fk(plan.q_hat).detach().numpy()
-    closed = np.flatnonzero(grasp_state(np.clip(plan.d, 0.0, task.gripper.open_width),
-                                        *grasp_levels(task.box_size, task.gripper.open_width, r)))
+    t_grasp, t_release = grasp_window(plan)
     w = plan.demo_wrench or {}
     sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
     return AdaptContext(t_ref=plan.t, T_R_E_ref=T_R_E, d_ref=plan.d,
-                        t_grasp=float(plan.t[closed[0]]) if closed.size else None,
-                        t_release=float(plan.t[closed[-1]]) if closed.size else None,
+                        t_grasp=t_grasp, t_release=t_release,
                         wrench_t=w.get("t"), wrench_mean=w.get("mean"), wrench_cov=w.get("cov"), task=task,
                         period_s=period_s, sensor_rate_hz=sensor.rate_hz)
 

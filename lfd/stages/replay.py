@@ -12,7 +12,9 @@ import time
 
 import numpy as np
 
+from lfd.analysis.adaptation_plots import plot_correction_path
 from lfd.analysis.haptics import haptic_mismatch, plot_wrench_band, wilson_interval
+from lfd.analysis.insertion import insertion_metrics
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
 from lfd.kinematics.robot import Gen3Model
@@ -21,6 +23,7 @@ from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
 from lfd.sim.plots import plot_displacement
 from lfd.sim.accuracy import release_errors
+from lfd.sim.adapter import grasp_window
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.trial import ReplayPlan, nominal_box_start
@@ -120,13 +123,22 @@ def adaptation_trial_summary(log: dict) -> dict:
             "events": log["events"]}
 
 
-def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: dict, extra: dict) -> tuple[dict, dict]:
+def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: dict, extra: dict, crit=None,
+              t_release: float | None = None) -> tuple[dict, dict]:
+    """The replay's summary section and the haptic mismatch; with the success criteria ``crit``, each
+    trial's insertion metrics too (``lfd.analysis.insertion``; ``t_release``: the reference's release)."""
     n = len(results)
     k = int(rep.success.sum())
     hm = None
     if reference is not None and reference.wrench_mean is not None:
         hm = haptic_mismatch(reference.t, reference.wrench_mean, rep.t, rep.wrench, rep.success)
     peak_tz = np.max(np.abs(rep.wrench[..., 5]), axis=1)
+    ins_trials, insertion = [{}] * n, None
+    if crit is not None:
+        has_w = reference is not None and reference.wrench_mean is not None
+        ins_trials, insertion = insertion_metrics(rep.t, rep.box_pose, rep.wrench, rep.success, rep.interventions,
+                                                  crit, t_release, reference.t if has_w else None,
+                                                  reference.wrench_mean if has_w else None)
     trials = []
     for i, r in enumerate(results):
         d = {"displacement": {"dx_mm": float(r.displacement[0] * 1e3), "dy_mm": float(r.displacement[1] * 1e3),
@@ -135,7 +147,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "final": {kk: v for kk, v in r.checks.items() if kk != "success"},
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
-             "penetration_by_pair_mm": r.penetration_by_pair_mm}
+             "penetration_by_pair_mm": r.penetration_by_pair_mm, **ins_trials[i]}
         if r.randomised:
             d["randomised"] = r.randomised
         if r.adaptation is not None:
@@ -159,6 +171,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
             # 1: successes twist {R} harder than every failure; 0: the reverse; 0.5: no separation
             "auc_peak_tau_z": None if np.isnan(hm["auc_peak_tau_z"]) else hm["auc_peak_tau_z"],
         },
+        "insertion": insertion,
         "filter_interventions": int(rep.interventions.sum()),
         "filter_interventions_per_trial": rep.interventions.tolist(),
         "tau_abs_max_Nm": np.max([r.tau_abs_max for r in results], axis=0).tolist(),
@@ -231,7 +244,8 @@ def run_replay(ctx, inputs) -> StageResult:
                              "yaw_deg": float(np.rad2deg((plan.box_start if plan.box_start is not None else cfg.task.box_start)[2]))}}
     extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
     extra["physics"] = physics_summary(plan)
-    summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra)
+    summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra,
+                           crit=cfg.replay.success, t_release=grasp_window(plan)[1])
     acc = release_errors(plan, placement, results, TrueArm(truth, cfg.robot, cfg.task))
     if acc:  # how far the true robot put the tool and the box at the release (calibration's effect)
         for trial, a in zip(summary["trials"], acc.pop("trials")):
@@ -248,6 +262,13 @@ def run_replay(ctx, inputs) -> StageResult:
         plot_wrench_band(p, reference.t, reference.wrench_mean, reference.wrench_cov, rep.t, rep.wrench, rep.success,
                          title=f"Wrench on {{R}}: demonstration mean ±2σ vs {len(results)} replays "
                                f"({k} seated, {cfg.controller.name}, calibration {cal.method})")
+        figures.append(rel(p))
+    if rep.adapt_offset is not None:
+        p = ctx.figure_path("replay_adaptation_path.png")
+        plot_correction_path(p, rep.adapt_t, rep.adapt_offset, rep.success, [r.adaptation["events"] for r in results],
+                             clearance_mm=cfg.task.clearance * 1e3,
+                             title=f"adaptation={adaptation.name}: correction of the tool in the receptacle's plane, "
+                                   f"{int(rep.success.sum())} of {len(results)} seated")
         figures.append(rel(p))
     if cfg.replay.render_frames > 0:
         p = ctx.figure_path("replay_frames.png")
