@@ -25,7 +25,14 @@ same displacements, which is checked), so each trial is a pair of outcomes. Per 
 configuration of the other non-seed overrides, pooled over the seeds: both success rates with
 Wilson intervals, the discordant counts and the exact McNemar p-value
 (``lfd.analysis.proportions``), and the mean paired difference of the seat error with a t interval
-over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.json``.
+over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.json``. The same for
+the replay's insertion metrics where the summaries have them (``lfd.analysis.insertion``): the
+paired difference of the peak contact force, the torque-filter interventions, the DTW-aligned
+wrench RMSE and (over the trials both arms seated) the time to seat. ``--baseline VALUE`` (say
+``--paired adaptation --baseline none``) compares every other value against that one only, as A
+against B = the baseline, and draws one trial's wrench in both arms per comparison
+(``aggregate_paired_wrench_<i>.png``, ``lfd.analysis.adaptation_plots``: the first trial whose
+outcome differs).
 """
 from __future__ import annotations
 
@@ -41,6 +48,7 @@ import yaml
 from scipy import stats
 
 from lfd.analysis import units
+from lfd.analysis.adaptation_plots import wrench_pair_from_runs
 from lfd.analysis.haptics import wilson_interval
 from lfd.analysis.pooled_outcomes import write_pooled_outcomes
 from lfd.analysis.proportions import paired_outcomes
@@ -51,7 +59,13 @@ from lfd.plotting import CYCLE, pyplot, save_figure
 DEFAULT_METRICS = [
     "replay.success_rate", "replay.ci95", "replay.haptic_mismatch.torque_rmse_Nm.z", "placement.best_score",
     "placement.manipulability_mean", "regressor.rmse_vs_demos.pos_mm", "filter.pos_err_mm_rms",
+    "replay.insertion.time_to_seat_s.estimate", "replay.insertion.peak_force_N.estimate",
+    "replay.insertion.wrench_rmse_dtw_force_N.estimate", "replay.insertion.interventions.estimate",
 ]
+# per-trial numbers of a replay summary compared trial by trial under --paired: (name, key in a trial)
+PAIRED_TRIAL_METRICS = (("peak_force_N", "peak_force_N"), ("interventions", "interventions"),
+                        ("wrench_rmse_dtw_force_N", "wrench_rmse_dtw.force_norm_N"),
+                        ("time_to_seat_s", "time_to_seat_s"))
 
 
 def _get(d, dotted):
@@ -138,8 +152,9 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list
     return used, rows, swept
 
 
-def _trials(s: dict) -> list[tuple[bool, tuple, float | None]]:
-    """(success, displacement, seat error mm) of each replay trial in a summary."""
+def _trials(s: dict) -> list[tuple[bool, tuple, float | None, dict]]:
+    """(success, displacement, seat error mm, {paired metric: value or None}) of each replay trial in a
+    summary."""
     out = []
     for t in _get(s, "replay.trials") or []:
         if not isinstance(t, dict):
@@ -149,13 +164,22 @@ def _trials(s: dict) -> list[tuple[bool, tuple, float | None]]:
         seat = _get(t, "release.seat_mm")
         if seat is None and isinstance(xy, list) and len(xy) == 2:
             seat = float(np.hypot(*xy))
-        out.append((bool(t.get("success")), tuple(round(float(v), 9) for v in d.values()), seat))
+        extra = {name: _number(_get(t, key)) for name, key in PAIRED_TRIAL_METRICS}
+        out.append((bool(t.get("success")), tuple(round(float(v), 9) for v in d.values()), seat, extra))
     return out
 
 
-def paired(swept: list[str], rows: list[dict], key: str) -> list[dict]:
+def _pairs_of(values: list[str], key: str, baseline: str | None) -> list[tuple[str, str]]:
+    if baseline is None:
+        return [(a, b) for i, a in enumerate(values) for b in values[i + 1:]]
+    if baseline not in values:
+        raise LfdError(f"--baseline {baseline}: not a value of {key} in this multirun (values: {', '.join(values)})")
+    return [(v, baseline) for v in values if v != baseline]
+
+
+def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = None) -> list[dict]:
     """Trial-by-trial comparison of the values of ``key`` (see the module doc); one record per pair of
-    values and configuration of the other non-seed overrides."""
+    values and configuration of the other non-seed overrides (``baseline``: each value against it only)."""
     if key not in swept:
         raise LfdError(f"--paired {key}: not a swept override of this multirun (swept: {', '.join(swept) or 'none'})")
     others = [k for k in swept if k != key]
@@ -166,56 +190,80 @@ def paired(swept: list[str], rows: list[dict], key: str) -> list[dict]:
     values = list(dict.fromkeys(str(r.get(key)) for r in rows))
     cfg_keys = [k for k in others if not is_seed(k)]
     out = []
-    for i, a in enumerate(values):
-        for b in values[i + 1:]:
-            by_cfg: dict[tuple, dict] = {}
-            for g, jobs in groups.items():
-                cfg = tuple(v for k, v in zip(others, g) if not is_seed(k))
-                rec = by_cfg.setdefault(cfg, {"a": [], "b": [], "seat": [], "pairs": 0, "unpaired": 0})
-                if a not in jobs or b not in jobs:
-                    rec["unpaired"] += 1
-                    continue
-                ta, tb = jobs[a]["_trials"], jobs[b]["_trials"]
-                if len(ta) != len(tb) or any(x[1] != y[1] for x, y in zip(ta, tb)):
-                    rec["unpaired"] += 1  # not the same trials: no pairing
-                    continue
-                rec["pairs"] += 1
-                rec["a"] += [x[0] for x in ta]
-                rec["b"] += [y[0] for y in tb]
-                if all(x[2] is not None and y[2] is not None for x, y in zip(ta, tb)):
-                    rec["seat"].append(float(np.mean([x[2] - y[2] for x, y in zip(ta, tb)])))
-            for cfg, rec in by_cfg.items():
-                if not rec["pairs"]:
-                    continue
-                p = paired_outcomes(rec["a"], rec["b"])
-                res = {**dict(zip(cfg_keys, cfg)), "key": key, "a_value": a, "b_value": b, "job_pairs": rec["pairs"],
-                       "unpaired_jobs": rec["unpaired"], **p}
-                if rec["seat"]:
-                    mean, lo, hi = t_interval(rec["seat"])
-                    res["seat_mm_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec["seat"])}
-                out.append(res)
+    for a, b in _pairs_of(values, key, baseline):
+        by_cfg: dict[tuple, dict] = {}
+        for g, jobs in groups.items():
+            cfg = tuple(v for k, v in zip(others, g) if not is_seed(k))
+            rec = by_cfg.setdefault(cfg, {"a": [], "b": [], "seat": [], "pairs": 0, "unpaired": 0, "jobs": None,
+                                          **{name: [] for name, _ in PAIRED_TRIAL_METRICS}})
+            if a not in jobs or b not in jobs:
+                rec["unpaired"] += 1
+                continue
+            ta, tb = jobs[a]["_trials"], jobs[b]["_trials"]
+            if len(ta) != len(tb) or any(x[1] != y[1] for x, y in zip(ta, tb)):
+                rec["unpaired"] += 1  # not the same trials: no pairing
+                continue
+            rec["pairs"] += 1
+            rec["jobs"] = rec["jobs"] or [jobs[a]["job"], jobs[b]["job"]]
+            for name, _ in PAIRED_TRIAL_METRICS:  # the job pair's mean difference over the trials both have
+                d = [x[3][name] - y[3][name] for x, y in zip(ta, tb)
+                     if x[3][name] is not None and y[3][name] is not None]
+                if d:
+                    rec[name].append(float(np.mean(d)))
+            rec["a"] += [x[0] for x in ta]
+            rec["b"] += [y[0] for y in tb]
+            if all(x[2] is not None and y[2] is not None for x, y in zip(ta, tb)):
+                rec["seat"].append(float(np.mean([x[2] - y[2] for x, y in zip(ta, tb)])))
+        for cfg, rec in by_cfg.items():
+            if not rec["pairs"]:
+                continue
+            p = paired_outcomes(rec["a"], rec["b"])
+            res = {**dict(zip(cfg_keys, cfg)), "key": key, "a_value": a, "b_value": b, "job_pairs": rec["pairs"],
+                   "unpaired_jobs": rec["unpaired"], **p}
+            if rec["seat"]:
+                mean, lo, hi = t_interval(rec["seat"])
+                res["seat_mm_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec["seat"])}
+            for name, _ in PAIRED_TRIAL_METRICS:
+                if rec[name]:
+                    mean, lo, hi = t_interval(rec[name])
+                    res[f"{name}_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec[name])}
+            res["example_jobs"] = rec["jobs"]
+            out.append(res)
     return out
 
 
+PAIRED_HEADS = {"peak_force_N": "peak force A - B, N", "interventions": "filter interventions A - B",
+                "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N", "time_to_seat_s": "time to seat A - B, s"}
+
+
+def _diff_text(sd: dict | None) -> str:
+    if sd is None:
+        return ""
+    if np.isnan(sd["ci95"][0]):
+        return f"{sd['mean']:+.3f} (n={sd['n']})"
+    return f"{sd['mean']:+.3f} [{sd['ci95'][0]:+.3f}, {sd['ci95'][1]:+.3f}] (n={sd['n']})"
+
+
 def paired_md(records: list[dict]) -> str:
+    extra = [name for name, _ in PAIRED_TRIAL_METRICS if any(f"{name}_difference" in r for r in records)]
     head = ["configuration", "A", "B", "pairs (jobs)", "trials", "A success [95% CI]", "B success [95% CI]",
-            "A only", "B only", "McNemar p (exact)", "seat error A - B, mm [95% CI]"]
+            "A only", "B only", "McNemar p (exact)", "seat error A - B, mm [95% CI]", *(PAIRED_HEADS[n] for n in extra)]
     md = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     skip = {"key", "a_value", "b_value", "job_pairs", "unpaired_jobs", "n", "a", "b", "both", "a_only", "b_only",
-            "neither", "rate_difference", "mcnemar_p", "seat_mm_difference"}
+            "neither", "rate_difference", "mcnemar_p", "seat_mm_difference", "example_jobs", "wrench_figure",
+            *(f"{n}_difference" for n, _ in PAIRED_TRIAL_METRICS)}
     for r in records:
         cfg = ", ".join(f"{k}={v}" for k, v in r.items() if k not in skip) or "all jobs"
         rate = lambda x: f"{x['rate']:.3f} [{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]"  # noqa: E731
-        sd = r.get("seat_mm_difference")
-        seat = "" if sd is None else (f"{sd['mean']:+.3f} (n={sd['n']})" if np.isnan(sd["ci95"][0])
-                                      else f"{sd['mean']:+.3f} [{sd['ci95'][0]:+.3f}, {sd['ci95'][1]:+.3f}] (n={sd['n']})")
         cells = [cfg, f"{r['key']}={r['a_value']}", f"{r['key']}={r['b_value']}",
                  f"{r['job_pairs']}" + (f" ({r['unpaired_jobs']} unpaired)" if r["unpaired_jobs"] else ""),
-                 str(r["n"]), rate(r["a"]), rate(r["b"]), str(r["a_only"]), str(r["b_only"]), f"{r['mcnemar_p']:.4g}", seat]
+                 str(r["n"]), rate(r["a"]), rate(r["b"]), str(r["a_only"]), str(r["b_only"]), f"{r['mcnemar_p']:.4g}",
+                 _diff_text(r.get("seat_mm_difference")), *(_diff_text(r.get(f"{n}_difference")) for n in extra)]
         md.append("| " + " | ".join(_md(c) for c in cells) + " |")
     note = ("Jobs that differ only in the paired key ran the same trials (same seeds, displacements checked); "
             "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "
-            "for rates, t 95% over job pairs for the seat error.")
+            "for rates, t 95% over job pairs for the differences (each job pair's mean over its trials; the time "
+            "to seat over the trials both arms seated).")
     return "\n".join(md) + "\n\n" + note + "\n"
 
 
@@ -409,6 +457,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: DIR)")
     ap.add_argument("--paired", default=None, metavar="KEY",
                     help="compare the values of this swept override trial by trial (say 'calibration'): McNemar")
+    ap.add_argument("--baseline", default=None, metavar="VALUE",
+                    help="with --paired: compare each other value against this one only (say 'none'), with a wrench figure each")
     a = ap.parse_args(argv)
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
@@ -421,13 +471,25 @@ def main(argv: list[str] | None = None) -> int:
     for p in write(a.dir, a.out or a.dir, cols, rows, swept, a.plot, a.metrics):
         print(p)
     print((a.out or a.dir).joinpath("aggregate_pooled.md").read_text())
+    if a.baseline is not None and a.paired is None:
+        print("lfd-aggregate: --baseline needs --paired KEY", file=sys.stderr)
+        return 2
     if a.paired is not None:
         try:
-            records = paired(swept, rows, a.paired)
+            records = paired(swept, rows, a.paired, a.baseline)
         except LfdError as e:
             print(f"lfd-aggregate: {e}", file=sys.stderr)
             return 2
         out = a.out or a.dir
+        if a.baseline is not None:
+            for i, rec in enumerate(records):
+                try:
+                    rec["wrench_figure"] = Path(wrench_pair_from_runs(
+                        *(a.dir / j for j in rec["example_jobs"]), out / f"aggregate_paired_wrench_{i}.png")).name
+                    print(out / rec["wrench_figure"])
+                except LfdError as e:  # a job without the replay's artefacts: the table stands without it
+                    rec["wrench_figure"] = None
+                    print(f"lfd-aggregate: no wrench figure for {rec['a_value']} vs {rec['b_value']}: {e}", file=sys.stderr)
         (out / "aggregate_paired.json").write_text(json.dumps(records, indent=1) + "\n")
         (out / "aggregate_paired.md").write_text(paired_md(records))
         print(out / "aggregate_paired.json")
