@@ -264,7 +264,11 @@ def paired_md(records: list[dict]) -> str:
             "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "
             "for rates, t 95% over job pairs for the differences (each job pair's mean over its trials; the time "
             "to seat over the trials both arms seated).")
-    return "\n".join(md) + "\n\n" + note + "\n"
+    figs = [f"- {r['wrench_figure']}: {r['key']}={r['a_value']} vs {r['b_value']}, "
+            f"{', '.join(f'{k}={v}' for k, v in r.items() if k not in skip) or 'all jobs'} ({r['example_jobs'][0]} vs "
+            f"{r['example_jobs'][1]})" for r in records if r.get("wrench_figure")]
+    figs = ["", "One trial's wrench in both arms (the first whose outcome differs):", *figs] if figs else []
+    return "\n".join(md) + "\n\n" + note + "\n" + "".join(f + "\n" for f in figs)
 
 
 _MD_SPECIAL = re.compile(r"([\\|`*_\[\]<>#])")
