@@ -117,7 +117,7 @@ def test_a_projects_own_conf_is_searched_from_its_folder(tmp_path):
     assert s["demos"]["n_trials"] == 1
     # elsewhere the experiment does not exist: one line listing what does
     r = lfd(tmp_path, "+experiment=one_demo", "stages=[demos]")
-    assert r.returncode == 2 and "experiment=one_demo: unknown option; available: calibration" in r.stderr
+    assert r.returncode == 2 and "experiment=one_demo: unknown option; available: " in r.stderr and "calibration," in r.stderr
 
 
 def test_config_dir_is_honoured_by_the_precheck(tmp_path):
