@@ -28,7 +28,8 @@ Wilson intervals, the discordant counts and the exact McNemar p-value
 over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.json``. The same for
 the replay's insertion metrics where the summaries have them (``lfd.analysis.insertion``): the
 paired difference of the peak contact force, the torque-filter interventions, the DTW-aligned
-wrench RMSE and (over the trials both arms seated) the time to seat. ``--baseline VALUE`` (say
+wrench RMSE and (over the trials both arms seated) the time to seat, and the ratio of the trials' wall
+time (what the policy costs). ``--baseline VALUE`` (say
 ``--paired adaptation --baseline none``) compares every other value against that one only, as A
 against B = the baseline, and draws one trial's wrench in both arms per comparison
 (``aggregate_paired_wrench_<i>.png``, ``lfd.analysis.adaptation_plots``: the first trial whose
@@ -65,7 +66,8 @@ DEFAULT_METRICS = [
 # per-trial numbers of a replay summary compared trial by trial under --paired: (name, key in a trial)
 PAIRED_TRIAL_METRICS = (("peak_force_N", "peak_force_N"), ("interventions", "interventions"),
                         ("wrench_rmse_dtw_force_N", "wrench_rmse_dtw.force_norm_N"),
-                        ("time_to_seat_s", "time_to_seat_s"))
+                        ("time_to_seat_s", "time_to_seat_s"), ("wall_s", "wall_s"))
+RATIOS = {"wall_s"}  # compared as A's total over B's (what the policy costs), not as a difference
 
 
 def _get(d, dotted):
@@ -206,10 +208,12 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
             rec["pairs"] += 1
             rec["jobs"] = rec["jobs"] or [jobs[a]["job"], jobs[b]["job"]]
             for name, _ in PAIRED_TRIAL_METRICS:  # the job pair's mean difference over the trials both have
-                d = [x[3][name] - y[3][name] for x, y in zip(ta, tb)
-                     if x[3][name] is not None and y[3][name] is not None]
-                if d:
-                    rec[name].append(float(np.mean(d)))
+                both = [(x[3][name], y[3][name]) for x, y in zip(ta, tb)
+                        if x[3][name] is not None and y[3][name] is not None]
+                if both and name in RATIOS:  # a cost: A's total over B's
+                    rec[name].append(float(sum(u for u, _ in both) / sum(v for _, v in both)))
+                elif both:
+                    rec[name].append(float(np.mean([u - v for u, v in both])))
             rec["a"] += [x[0] for x in ta]
             rec["b"] += [y[0] for y in tb]
             if all(x[2] is not None and y[2] is not None for x, y in zip(ta, tb)):
@@ -226,39 +230,45 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
             for name, _ in PAIRED_TRIAL_METRICS:
                 if rec[name]:
                     mean, lo, hi = t_interval(rec[name])
-                    res[f"{name}_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec[name])}
+                    res[_paired_key(name)] = {"mean": mean, "ci95": [lo, hi], "n": len(rec[name])}
             res["example_jobs"] = rec["jobs"]
             out.append(res)
     return out
 
 
 PAIRED_HEADS = {"peak_force_N": "peak force A - B, N", "interventions": "filter interventions A - B",
-                "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N", "time_to_seat_s": "time to seat A - B, s"}
+                "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N", "time_to_seat_s": "time to seat A - B, s",
+                "wall_s": "trial wall time A / B"}
 
 
-def _diff_text(sd: dict | None) -> str:
+def _paired_key(name: str) -> str:
+    return f"{name}_ratio" if name in RATIOS else f"{name}_difference"
+
+
+def _diff_text(sd: dict | None, ratio: bool = False) -> str:
     if sd is None:
         return ""
+    f = "{:.3f}" if ratio else "{:+.3f}"
     if np.isnan(sd["ci95"][0]):
-        return f"{sd['mean']:+.3f} (n={sd['n']})"
-    return f"{sd['mean']:+.3f} [{sd['ci95'][0]:+.3f}, {sd['ci95'][1]:+.3f}] (n={sd['n']})"
+        return f"{f.format(sd['mean'])} (n={sd['n']})"
+    return f"{f.format(sd['mean'])} [{f.format(sd['ci95'][0])}, {f.format(sd['ci95'][1])}] (n={sd['n']})"
 
 
 def paired_md(records: list[dict]) -> str:
-    extra = [name for name, _ in PAIRED_TRIAL_METRICS if any(f"{name}_difference" in r for r in records)]
+    extra = [name for name, _ in PAIRED_TRIAL_METRICS if any(_paired_key(name) in r for r in records)]
     head = ["configuration", "A", "B", "pairs (jobs)", "trials", "A success [95% CI]", "B success [95% CI]",
             "A only", "B only", "McNemar p (exact)", "seat error A - B, mm [95% CI]", *(PAIRED_HEADS[n] for n in extra)]
     md = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     skip = {"key", "a_value", "b_value", "job_pairs", "unpaired_jobs", "n", "a", "b", "both", "a_only", "b_only",
             "neither", "rate_difference", "mcnemar_p", "seat_mm_difference", "example_jobs", "wrench_figure",
-            *(f"{n}_difference" for n, _ in PAIRED_TRIAL_METRICS)}
+            *(_paired_key(n) for n, _ in PAIRED_TRIAL_METRICS)}
     for r in records:
         cfg = ", ".join(f"{k}={v}" for k, v in r.items() if k not in skip) or "all jobs"
         rate = lambda x: f"{x['rate']:.3f} [{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]"  # noqa: E731
         cells = [cfg, f"{r['key']}={r['a_value']}", f"{r['key']}={r['b_value']}",
                  f"{r['job_pairs']}" + (f" ({r['unpaired_jobs']} unpaired)" if r["unpaired_jobs"] else ""),
                  str(r["n"]), rate(r["a"]), rate(r["b"]), str(r["a_only"]), str(r["b_only"]), f"{r['mcnemar_p']:.4g}",
-                 _diff_text(r.get("seat_mm_difference")), *(_diff_text(r.get(f"{n}_difference")) for n in extra)]
+                 _diff_text(r.get("seat_mm_difference")), *(_diff_text(r.get(_paired_key(n)), n in RATIOS) for n in extra)]
         md.append("| " + " | ".join(_md(c) for c in cells) + " |")
     note = ("Jobs that differ only in the paired key ran the same trials (same seeds, displacements checked); "
             "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "

@@ -147,6 +147,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "final": {kk: v for kk, v in r.checks.items() if kk != "success"},
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
+             "wall_s": float(r.wall_s),
              "penetration_by_pair_mm": r.penetration_by_pair_mm, **ins_trials[i]}
         if r.randomised:
             d["randomised"] = r.randomised
