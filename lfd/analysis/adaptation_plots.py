@@ -53,7 +53,7 @@ def plot_correction_path(path, adapt_t, adapt_offset, success, events_per_trial=
         ok = bool(success[i])
         col, ls = (SUCCESS, "-") if ok else (FAILURE, "--")
         ax.plot(off[i, :, 0], off[i, :, 1], color=col, ls=ls, lw=0.9, alpha=0.8)
-        ax.plot(off[i, -1, 0], off[i, -1, 1], ls="", marker="o" if ok else "X", color=col, ms=5)
+        ax.plot(off[i, -1, 0], off[i, -1, 1], ls="", marker="o" if ok else "X", color=col, ms=5, zorder=4)  # over events
         for e in events_per_trial[i] or []:
             k = int(np.clip(np.searchsorted(t, float(e.get("t", t[0])), side="right") - 1, 0, len(t) - 1))
             mk, ec = styles[e.get("event", "?")]
