@@ -29,7 +29,7 @@ over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.js
 the replay's insertion metrics where the summaries have them (``lfd.analysis.insertion``): the
 paired difference of the peak contact force, the torque-filter interventions, the DTW-aligned
 wrench RMSE and (over the trials both arms seated) the time to seat, and the ratio of the trials' wall
-time (what the policy costs). ``--baseline VALUE`` (say
+time and of the wall time per simulated second (what the policy costs; A's trials may run longer). ``--baseline VALUE`` (say
 ``--paired adaptation --baseline none``) compares every other value against that one only, as A
 against B = the baseline, and draws one trial's wrench in both arms per comparison
 (``aggregate_paired_wrench_<i>.png``, ``lfd.analysis.adaptation_plots``: the first trial whose
@@ -66,8 +66,9 @@ DEFAULT_METRICS = [
 # per-trial numbers of a replay summary compared trial by trial under --paired: (name, key in a trial)
 PAIRED_TRIAL_METRICS = (("peak_force_N", "peak_force_N"), ("interventions", "interventions"),
                         ("wrench_rmse_dtw_force_N", "wrench_rmse_dtw.force_norm_N"),
-                        ("time_to_seat_s", "time_to_seat_s"), ("wall_s", "wall_s"))
-RATIOS = {"wall_s"}  # compared as A's total over B's (what the policy costs), not as a difference
+                        ("time_to_seat_s", "time_to_seat_s"), ("wall_s", "wall_s"),
+                        ("wall_per_sim_s", None))  # the last: 1 / realtime_factor
+RATIOS = {"wall_s", "wall_per_sim_s"}  # compared as A's total over B's (what the policy costs), not as a difference
 
 
 def _get(d, dotted):
@@ -166,7 +167,9 @@ def _trials(s: dict) -> list[tuple[bool, tuple, float | None, dict]]:
         seat = _get(t, "release.seat_mm")
         if seat is None and isinstance(xy, list) and len(xy) == 2:
             seat = float(np.hypot(*xy))
-        extra = {name: _number(_get(t, key)) for name, key in PAIRED_TRIAL_METRICS}
+        extra = {name: _number(_get(t, key)) for name, key in PAIRED_TRIAL_METRICS if key}
+        rtf = _number(t.get("realtime_factor"))
+        extra["wall_per_sim_s"] = 1.0 / rtf if rtf else None  # compute per simulated second
         out.append((bool(t.get("success")), tuple(round(float(v), 9) for v in d.values()), seat, extra))
     return out
 
@@ -238,7 +241,7 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
 
 PAIRED_HEADS = {"peak_force_N": "peak force A - B, N", "interventions": "filter interventions A - B",
                 "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N", "time_to_seat_s": "time to seat A - B, s",
-                "wall_s": "trial wall time A / B"}
+                "wall_s": "trial wall time A / B", "wall_per_sim_s": "wall time per simulated s A / B"}
 
 
 def _paired_key(name: str) -> str:

@@ -18,7 +18,8 @@ def _job(sweep: Path, n: int, overrides: list[str], success, peak, seat_s, wall=
     (job / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
     trials = [{"displacement": {"dx_mm": float(i), "dy_mm": 0.0, "dyaw_deg": 0.0}, "success": s,
                "final": {"xy_mm": [0.1, 0.0]}, "peak_force_N": p, "interventions": 0, "time_to_seat_s": t,
-               "wrench_rmse_dtw": {"force_norm_N": p / 10}, "wall_s": wall}
+               "wrench_rmse_dtw": {"force_norm_N": p / 10}, "wall_s": wall,
+               "realtime_factor": 2.0 / wall}
               for i, (s, p, t) in enumerate(zip(success, peak, seat_s))]
     summary = {"stages": {"replay": {"seconds": 1.0}},
                "replay": {"n_trials": len(trials), "success_rate": sum(success) / len(trials), "trials": trials,
@@ -62,6 +63,7 @@ def test_each_policy_against_the_baseline_with_paired_differences(tmp_path):
     assert push["wrench_rmse_dtw_force_N_difference"]["mean"] == pytest.approx(-0.7625)
     # what the policy costs: its trials' wall time over none's, per robot 1.1 and 1.2
     assert push["wall_s_ratio"]["mean"] == pytest.approx(1.15) and "wall_s_difference" not in push
+    assert push["wall_per_sim_s_ratio"]["mean"] == pytest.approx(1.15)
     assert wait["a_only"] == wait["b_only"] == 0 and wait["mcnemar_p"] == 1.0
     assert wait["time_to_seat_s_difference"]["mean"] == pytest.approx(0.5)
     md = (sweep / "aggregate_paired.md").read_text()
