@@ -33,6 +33,7 @@ ENTRY_POINT_GROUP = "lfd.plugins"
 BUILTIN_MODULES = (
     "lfd.control.controllers",
     "lfd.control.adaptation",
+    "lfd.control.wrench_servo",
     "lfd.control.rim_recovery",
     "lfd.control.search",
     "lfd.calibration.methods",
@@ -49,6 +50,7 @@ BUILTIN_MODULES = (
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
     "lfd.stats.tpgmm",
+    "lfd.stats.oracle",
     "lfd.mocap.filters",
     "lfd.mocap.readers.sources",
 )

@@ -17,6 +17,7 @@ from lfd.analysis.haptics import haptic_mismatch, plot_wrench_band, wilson_inter
 from lfd.analysis.insertion import insertion_metrics
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
+from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.sim.config import ReplayConfig
@@ -26,6 +27,7 @@ from lfd.sim.accuracy import release_errors
 from lfd.sim.adapter import grasp_window
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
+from lfd.sim.situations import run_situations
 from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
@@ -148,7 +150,8 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
              "wall_s": float(r.wall_s),
-             "penetration_by_pair_mm": r.penetration_by_pair_mm, **ins_trials[i]}
+             "penetration_by_pair_mm": r.penetration_by_pair_mm, "landing_refined_s": float(r.landing_refined_s),
+             **ins_trials[i]}
         if r.randomised:
             d["randomised"] = r.randomised
         if r.adaptation is not None:
@@ -217,7 +220,9 @@ def physics_summary(plan) -> dict:
             "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
             "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
             "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},
-            "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump()}
+            "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump(),
+            # after the release, while the box moves: the step and the contacts' time constant / landing_refine
+            "landing_refine": r.landing_refine if r.engine == "python" else 1, "landing_speed_m_s": r.landing_speed}
 
 
 def run_replay(ctx, inputs) -> StageResult:
@@ -231,6 +236,8 @@ def run_replay(ctx, inputs) -> StageResult:
                                       reference=reference)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
+    if cfg.replay.situations.enabled:
+        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0)
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
@@ -279,6 +286,27 @@ def run_replay(ctx, inputs) -> StageResult:
         except Exception as e:  # no GL context on this machine: the numbers do not depend on it
             summary["render_error"] = f"{type(e).__name__}: {e}"
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
+
+
+def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0) -> StageResult:
+    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations)."""
+    sc = cfg.replay.situations
+    seed = sc.seed if sc.seed is not None else int(ctx.rng("replay-situations").integers(2**31))
+    results, sit = run_situations(cfg, plan, placement, cal, reference, inputs["regressor"].get("gmm"), truth, disp,
+                                  np.random.default_rng(seed),
+                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
+    if not results:
+        raise LfdError(f"replay: all {sit['n_drawn']} situations infeasible ({sit['infeasible_reasons']}); expected "
+                       "frames within the robot's reach at its base (smaller replay.situations magnitudes)")
+    rep = collect(results)
+    extra = {"controller": cfg.controller.name, "situations": sit, "physics": physics_summary(plan),
+             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor)}
+    # each situation re-plans its reference, so there is no one release time: seat times on the trial's clock only
+    summary, _ = summarize(results, rep, reference, time.perf_counter() - t0, calibration_errors(cal, placement.T_R_S),
+                           extra, crit=cfg.replay.success)
+    p = ctx.figure_path("replay_displacement.png")
+    plot_displacement(p, rep.displacement, rep.success)
+    return StageResult(artefacts={"replay": rep}, summary=summary, figures=[str(p.relative_to(ctx.run_dir))])
 
 
 SPEC = StageSpec("replay", ("controller", "adaptation", "robot", "task", "replay", "robot_error", "ft_sensor"), ("regressor", "placement", "calibration"), run_replay)
