@@ -136,3 +136,11 @@ class NoAdaptation(Adaptation):
     """The replay as planned: no hook is installed."""
 
     active = False
+
+
+class CarriedBoxPolicy(Adaptation):
+    """Base of the policies that act on the carried box only: called from the grasp to 0.5 s after the
+    release (:meth:`Adaptation.grasp_window`)."""
+
+    def window(self) -> tuple[float, float]:
+        return self.grasp_window()

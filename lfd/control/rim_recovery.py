@@ -15,7 +15,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import Adaptation, Command, Observation
+from lfd.control.adaptation import CarriedBoxPolicy, Command, Observation
 from lfd.control.landing import LandingDetector, LandingParams
 from lfd.registry import register
 
@@ -33,11 +33,8 @@ class RimRecoveryParams(LandingParams):
 
 
 @register("adaptation", "rim_recovery", params=RimRecoveryParams)
-class RimRecovery(Adaptation):
+class RimRecovery(CarriedBoxPolicy):
     """Lift, shift by the step the rim's centre of pressure indicates, press again; bounded retries."""
-
-    def window(self):
-        return self.grasp_window()  # it acts on the carried box only
 
     def reset(self, ctx):
         super().reset(ctx)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import Adaptation, Command, Observation
+from lfd.control.adaptation import CarriedBoxPolicy, Command, Observation
 from lfd.control.landing import LandingDetector, LandingParams
 from lfd.registry import register
 
@@ -33,11 +33,8 @@ class SearchParams(LandingParams):
 
 
 @register("adaptation", "search", params=SearchParams)
-class Search(Adaptation):
+class Search(CarriedBoxPolicy):
     """Hold the clock, spiral in the receptacle plane under a light press until the box drops in."""
-
-    def window(self):
-        return self.grasp_window()  # it acts on the carried box only
 
     def reset(self, ctx):
         super().reset(ctx)

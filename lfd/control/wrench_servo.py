@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import Adaptation, AdaptationParams, Command
+from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command
 from lfd.registry import register
 
 
@@ -53,11 +53,8 @@ class WrenchServoParams(AdaptationParams):
 
 
 @register("adaptation", "wrench_servo", params=WrenchServoParams)
-class WrenchServo(Adaptation):
+class WrenchServo(CarriedBoxPolicy):
     """Admittance toward the demonstrations' phase-aligned wrench statistics (see the module doc)."""
-
-    def window(self):
-        return self.grasp_window()  # it acts on the carried box only
 
     def reset(self, ctx) -> None:
         super().reset(ctx)

@@ -190,25 +190,24 @@ class SumCost(Cost):
         return self
 
     def value_grad(self, q, J, H, K, logdet):
-        h_tot, g_tot = None, None
-        for c in self.terms:
-            h, g = c.value_grad(q, J, H, K, logdet)
-            h_tot = h if h_tot is None else h_tot + h
-            g_tot = g if g_tot is None else g_tot + g
-        return h_tot, g_tot
+        return _total(c.value_grad(q, J, H, K, logdet) for c in self.terms)
 
     def value(self, q, J, H, K, logdet):
         return sum(c.value(q, J, H, K, logdet) for c in self.terms)
 
     def value_grad_numpy(self, q, J, H, K, logdet):
-        h_tot, g_tot = None, None
-        for c in self.terms:
-            h, g = c.value_grad_numpy(q, J, H, K, logdet)
-            h_tot = h if h_tot is None else h_tot + h
-            g_tot = g if g_tot is None else g_tot + g
-        return h_tot, g_tot
+        return _total(c.value_grad_numpy(q, J, H, K, logdet) for c in self.terms)
 
 
 def make_cost(section, robot) -> Cost:
     """Build a cost from its (validated or raw) section and bind it to the robot."""
     return build("cost", section).bind(robot)
+
+
+def _total(terms):
+    """(sum of h, sum of dh/dq) over the terms' (h, g) pairs, in their order (the same additions as a loop)."""
+    h_tot = g_tot = None
+    for h, g in terms:
+        h_tot = h if h_tot is None else h_tot + h
+        g_tot = g if g_tot is None else g_tot + g
+    return h_tot, g_tot
