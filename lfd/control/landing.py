@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, AdaptContext, Observation
+from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedBoxPolicy, Observation
 
 
 class LandingParams(AdaptationParams):
@@ -82,3 +82,25 @@ class LandingDetector:
 
     def reset(self) -> None:
         self.since, self.window = None, []
+
+
+class LandingPolicy(CarriedBoxPolicy):
+    """Base of the policies that act on a landing on the rim (``rim_recovery``, ``search``): the detector,
+    the count of landings acted on (``attempts``) and the box going in after one."""
+
+    def reset(self, ctx):
+        super().reset(ctx)
+        self.det = LandingDetector(self.params, ctx)
+        self.state = "watch"
+        self.target = np.zeros(6)  # the offset the policy steers toward
+        self.attempts = 0  # landings acted on so far
+        self.was_in = False
+
+    def watch(self, obs: Observation, count_name: str) -> bool:
+        """Feed the detector and, the first time the box is in after an attempt, log an "in" event (the count
+        under ``count_name``); True on a landing before the release."""
+        landed = self.det.update(obs) and obs.tau < (self.ctx.t_release or np.inf)
+        if self.attempts and not self.was_in and obs.grasped and self.det.inside(obs):
+            self.was_in = True
+            self.event(obs, "in", **{count_name: self.attempts})
+        return landed

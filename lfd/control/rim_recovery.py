@@ -15,8 +15,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import CarriedBoxPolicy, Command, Observation
-from lfd.control.landing import LandingDetector, LandingParams
+from lfd.control.adaptation import Command, Observation
+from lfd.control.landing import LandingParams, LandingPolicy
 from lfd.registry import register
 
 
@@ -33,19 +33,14 @@ class RimRecoveryParams(LandingParams):
 
 
 @register("adaptation", "rim_recovery", params=RimRecoveryParams)
-class RimRecovery(CarriedBoxPolicy):
+class RimRecovery(LandingPolicy):
     """Lift, shift by the step the rim's centre of pressure indicates, press again; bounded retries."""
 
     def reset(self, ctx):
         super().reset(ctx)
-        self.det = LandingDetector(self.params, ctx)
-        self.retries = 0
-        self.target = np.zeros(6)  # the offset the policy steers toward
         self.last_step = np.zeros(2)  # the previous lateral step per axis, m
         self.last_turn = 0.0  # the previous turn about z, rad
         self.phase_t = 0.0
-        self.state = "watch"
-        self.was_in = False
         self.h_rim = float(ctx.task.wall_height) - 1.5e-3  # the tool's height with the box on the rim's top, m
 
     def _retry(self, obs: Observation) -> None:
@@ -77,7 +72,7 @@ class RimRecovery(CarriedBoxPolicy):
                 size = abs(prev) / 2
             step[a] = away * size
             self.last_step[a] = step[a]
-        self.retries += 1
+        self.attempts += 1
         self.h_rim = max(self.h_rim, det.height(obs))
         self.target = obs.offset.copy()
         # lift from where the tool stands (the reference has gone on below it while it pressed)
@@ -91,7 +86,7 @@ class RimRecovery(CarriedBoxPolicy):
         turn = float(np.clip(self.target[5] + turn, -math.radians(p.max_offset_deg), math.radians(p.max_offset_deg))) - self.target[5]
         self.target[5] += turn
         self.lift_to = float(obs.T_R_E[2, 3]) + 0.7 * p.lift_mm * 1e-3
-        self.event(obs, "rim", retry=self.retries, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
+        self.event(obs, "rim", retry=self.attempts, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
                    fz_N=round(float(det.wrench[2]), 2), step_mm=[round(float(s) * 1e3, 2) for s in step],
                    turn_deg=round(math.degrees(turn), 2), mz_Nm=round(float(w[5]), 4),
                    height_mm=round(det.height(obs) * 1e3, 2), lag_mm=round(z_lag * 1e3, 2),
@@ -102,14 +97,11 @@ class RimRecovery(CarriedBoxPolicy):
     def __call__(self, obs: Observation) -> Command:
         p, det = self.params, self.det
         if self.state in ("watch", "press", "gave_up"):
-            landed = det.update(obs) and obs.tau < (self.ctx.t_release or np.inf)
-            if self.retries and not self.was_in and obs.grasped and det.inside(obs):
-                self.was_in = True
-                self.event(obs, "in", retries=self.retries)
+            landed = self.watch(obs, "retries")
             if landed and self.state != "gave_up":
-                if self.retries >= p.max_retries:
+                if self.attempts >= p.max_retries:
                     self.state = "gave_up"
-                    self.event(obs, "gave_up", retries=self.retries)
+                    self.event(obs, "gave_up", retries=self.attempts)
                 else:
                     self._retry(obs)
                     return Command(offset=self._lifting(obs), rate=0.0)
@@ -137,7 +129,7 @@ class RimRecovery(CarriedBoxPolicy):
             self.target = off.copy()
             return Command(offset=off, rate=1.0)
         # a landing while coming down (the rim again): retried at once from here
-        if det.update(obs) and self.retries < p.max_retries:
+        if det.update(obs) and self.attempts < p.max_retries:
             self._retry(obs)
             return Command(offset=self._lifting(obs), rate=0.0)
         return Command(offset=off, rate=0.0)

@@ -16,8 +16,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import CarriedBoxPolicy, Command, Observation
-from lfd.control.landing import LandingDetector, LandingParams
+from lfd.control.adaptation import Command, Observation
+from lfd.control.landing import LandingParams, LandingPolicy
 from lfd.registry import register
 
 
@@ -33,19 +33,14 @@ class SearchParams(LandingParams):
 
 
 @register("adaptation", "search", params=SearchParams)
-class Search(CarriedBoxPolicy):
+class Search(LandingPolicy):
     """Hold the clock, spiral in the receptacle plane under a light press until the box drops in."""
 
     def reset(self, ctx):
         super().reset(ctx)
-        self.det = LandingDetector(self.params, ctx)
-        self.state = "watch"
-        self.target = np.zeros(6)
-        self.searches = 0
-        self.was_in = False
 
     def _start(self, obs: Observation) -> None:
-        self.searches += 1
+        self.attempts += 1
         self.centre = obs.offset[:2].copy()
         self.xy = self.centre.copy()
         self.theta = 0.0
@@ -55,7 +50,7 @@ class Search(CarriedBoxPolicy):
         # start the press from where the tool stands (the reference has gone on below it)
         self.z_off = max(self.z_off, float(obs.T_R_E[2, 3] - obs.T_R_E_ref[2, 3]))
         self.state = "search"
-        self.event(obs, "rim", search=self.searches, fz_N=round(float(self.det.wrench[2]), 2),
+        self.event(obs, "rim", search=self.attempts, fz_N=round(float(self.det.wrench[2]), 2),
                    height_mm=round(self.det.height(obs) * 1e3, 2))
         self.det.reset()
 
@@ -71,10 +66,7 @@ class Search(CarriedBoxPolicy):
     def __call__(self, obs: Observation) -> Command:
         p, det = self.params, self.det
         if self.state != "search":
-            landed = det.update(obs) and obs.tau < (self.ctx.t_release or np.inf)
-            if self.searches and not self.was_in and obs.grasped and det.inside(obs):
-                self.was_in = True
-                self.event(obs, "in", searches=self.searches)
+            landed = self.watch(obs, "searches")
             if landed and self.state == "watch":
                 self._start(obs)
             else:

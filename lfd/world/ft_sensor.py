@@ -46,17 +46,41 @@ def _per_axis(force: float, torque: float) -> np.ndarray:
     return np.array([force] * 3 + [torque] * 3)
 
 
+def _butter(cfg: FTSensorConfig, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(b, a) of the anti-aliasing Butterworth at the physics rate fs (cfg.filter_hz > 0)."""
+    from scipy.signal import butter
+
+    if cfg.filter_hz >= fs / 2:
+        raise ValueError(f"ft_sensor.filter_hz={cfg.filter_hz} must be below half the physics rate ({fs / 2:g} Hz)")
+    return butter(cfg.filter_order, cfg.filter_hz, fs=fs)
+
+
+def _draws(cfg: FTSensorConfig, rng: np.random.Generator, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bias (6,), drift (6,), noise (m, 6)), drawn from ``rng`` in this order."""
+    bias = _per_axis(cfg.bias_force, cfg.bias_torque) * rng.standard_normal(6)
+    drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
+    noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((m, 6))
+    return bias, drift, noise
+
+
+def _quantise(out: np.ndarray, res: np.ndarray) -> np.ndarray:
+    """out (m, 6) rounded to the resolution of each axis that has one (res > 0)."""
+    q = res > 0
+    if q.all():
+        return np.round(out / res) * res
+    if q.any():
+        out[:, q] = np.round(out[:, q] / res[q]) * res[q]
+    return out
+
+
 def lowpass(t: np.ndarray, x: np.ndarray, cfg: FTSensorConfig) -> np.ndarray:
     """The anti-aliasing filter on the physics signal x (N, 6) sampled at the uniform times t."""
-    from scipy.signal import butter, lfilter, lfilter_zi
+    from scipy.signal import lfilter, lfilter_zi
 
     x = np.asarray(x, float)
     if cfg.filter_hz <= 0 or len(t) < 2:
         return x.copy()
-    fs = 1.0 / float(np.median(np.diff(t)))
-    if cfg.filter_hz >= fs / 2:
-        raise ValueError(f"ft_sensor.filter_hz={cfg.filter_hz} must be below half the physics rate ({fs / 2:g} Hz)")
-    b, a = butter(cfg.filter_order, cfg.filter_hz, fs=fs)
+    b, a = _butter(cfg, 1.0 / float(np.median(np.diff(t))))
     zi = lfilter_zi(b, a)[:, None] * x[:1]  # start at rest on the first sample
     y, _ = lfilter(b, a, x, axis=0, zi=zi)
     return y
@@ -77,14 +101,9 @@ def sense(t: np.ndarray, reading: np.ndarray, ts: np.ndarray, cfg: FTSensorConfi
     t = np.asarray(t, float)
     y = lowpass(t, reading, cfg)
     out = np.stack([np.interp(ts, t, y[:, k]) for k in range(6)], 1)
-    bias = _per_axis(cfg.bias_force, cfg.bias_torque) * rng.standard_normal(6)
-    drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
-    noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((len(ts), 6))
+    bias, drift, noise = _draws(cfg, rng, len(ts))
     out = out + bias + drift * (ts - ts[0])[:, None] + noise
-    res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
-    for k in range(6):
-        if res[k] > 0:
-            out[:, k] = np.round(out[:, k] / res[k]) * res[k]
+    out = _quantise(out, _per_axis(cfg.resolution_force, cfg.resolution_torque))
     return out, {"bias": bias, "drift_per_s": drift}
 
 
@@ -143,26 +162,21 @@ class Stream:
     out (the tare is not known yet)."""
 
     def __init__(self, t0: float, duration: float, dt_phys: float, cfg: FTSensorConfig, rng: np.random.Generator):
-        from scipy.signal import butter, lfilter_zi
+        from scipy.signal import lfilter_zi
 
         self.cfg, self.dt = cfg, float(dt_phys)
         self.t0 = float(t0)
         self.ts = sample_times(duration, cfg, t0)
         m = len(self.ts)
-        self.bias = _per_axis(cfg.bias_force, cfg.bias_torque) * rng.standard_normal(6)
-        self.drift = _per_axis(cfg.drift_force_per_s, cfg.drift_torque_per_s) * rng.standard_normal(6)
-        self.noise = _per_axis(cfg.noise_force, cfg.noise_torque) * rng.standard_normal((m, 6))
+        bias, drift, noise = _draws(cfg, rng, m)
         self.res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
-        self.add = self.bias + self.drift * (self.ts - self.ts[0])[:, None] + self.noise  # what sense() adds
+        self.add = bias + drift * (self.ts - self.ts[0])[:, None] + noise  # what sense() adds
         # the sensor's clock on every stride-th physics sample (1 kHz on 2 kHz physics): a pick, no interpolation
         ratio = 1.0 / (cfg.rate_hz * self.dt)
         self.stride = int(round(ratio)) if ratio >= 1 and abs(ratio - round(ratio)) < 1e-9 else 0
         self.ba = None
         if cfg.filter_hz > 0:
-            fs = 1.0 / self.dt
-            if cfg.filter_hz >= fs / 2:
-                raise ValueError(f"ft_sensor.filter_hz={cfg.filter_hz} must be below half the physics rate ({fs / 2:g} Hz)")
-            self.ba = butter(cfg.filter_order, cfg.filter_hz, fs=fs)
+            self.ba = _butter(cfg, 1.0 / self.dt)
             self._zi0 = lfilter_zi(*self.ba)[:, None]
         self.zi = None
         self.n_phys = 0  # physics samples seen
@@ -213,13 +227,7 @@ class Stream:
             j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
             out = _interp_rows(self.ts[j0:j1], t, y) if j1 > j0 else None
         if j1 > j0:
-            out = out + self.add[j0:j1]
-            q = self.res > 0
-            if q.all():
-                out = np.round(out / self.res) * self.res
-            elif q.any():
-                out[:, q] = np.round(out[:, q] / self.res[q]) * self.res[q]
-            self.raw[j0:j1] = out
+            self.raw[j0:j1] = _quantise(out + self.add[j0:j1], self.res)
             self.j = j1
         if self.zero is None and self.j >= self.n_tare:
             self.zero = self.raw[:self.n_tare].mean(0)
