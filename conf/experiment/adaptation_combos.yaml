@@ -5,6 +5,10 @@
 # policy with none within every regressor and calibration:
 #   lfd -m hydra/launcher=parallel +experiment=adaptation_combos
 #   lfd-aggregate multirun/<date>/<time> --paired adaptation --baseline none
+# Markers on the box in every job: tpgmm's frame {B0} is observed by them (the demonstrations differ
+# from the default run's, the same for both regressors).
+defaults:
+  - override /markers: box
 replay:
   n_trials: 6
 hydra:

@@ -50,6 +50,9 @@ def test_the_experiments_sweep_the_policies_robots_scales_and_combinations():
     c = OmegaConf.select(_compose(["+experiment=adaptation_combos"], hydra_node=True), "hydra.sweeper.params")
     assert c["adaptation"] == p["adaptation"] and c["regressor"] == "gmr,tpgmm"
     assert c["calibration"] == "none,joint_offsets" and len(str(c["robot_error.seed"]).split(",")) >= 3
+    # every regressor of the sweep gets what it needs: tpgmm's box frame comes from markers on the box
+    for reg in c["regressor"].split(","):
+        assert _compose(["+experiment=adaptation_combos", f"regressor={reg}"]).markers.box, reg
 
 
 def test_the_wrench_pair_refuses_a_folder_without_a_replay(tmp_path):
