@@ -437,13 +437,25 @@ class StepFunction:
         return self._fn(*args)
 
 
+def _per_candidate(Pt) -> bool:
+    """Substep targets in {R}: one reference for all candidates (Pt (M, 3)), or one each (M, B, 3)."""
+    return Pt.dim() == 3
+
+
+def _take(X, i, per: bool):
+    """The substep targets of the candidates i: their own (axis 1) when per candidate, else the shared ones."""
+    return X[:, i] if per else X
+
+
 class _TargetsInS:
     """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
-    one batched product each instead of three small ones per step."""
+    one batched product each instead of three small ones per step. Targets in {R} are one reference's
+    (Pt (M, 3), Rt (M, 3, 3), TWt (M, 6)) or one per candidate (Pt (M, B, 3), Rt (M, B, 3, 3), TWt (M, B, 6))."""
 
     def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False):
         self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
         self.as_numpy = as_numpy
+        self.per = _per_candidate(Pt)
         self.start, self.cache = -1, None
         self.CHUNK = max(1, min(256, 1_000_000 // max(1, R_SR.shape[0])))  # <= ~150 MB of targets
 
@@ -455,9 +467,14 @@ class _TargetsInS:
             self.start, i = m, 0
             sl = slice(m, m + self.CHUNK)
             M = len(self.Pt[sl])
-            pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
-            RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
-            V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
+            if self.per:
+                pG = torch.einsum("bij,mbj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+                RG = torch.einsum("bij,mbjk->mbik", self.R_SR, self.Rt[sl])
+                V = torch.einsum("bij,mbkj->mbki", self.R_SR, self.TWt[sl].reshape(M, -1, 2, 3)).reshape(M, -1, 6)
+            else:
+                pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+                RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
+                V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
             self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
         pG, RG, V = self.cache
         return pG[i], RG[i], V[i]
@@ -524,7 +541,9 @@ class PMPSolver:
               q_init: np.ndarray | None = None) -> SolveResult:
         """Track ``reference`` (a lfd.types.Reference in {R}) from every base T_R_S (B, 4, 4).
 
-        ``k_h_scale`` (B,) multiplies k_h per candidate (0 = the same run without the cost).
+        ``reference`` may also be a list of B references on one time grid, candidate b tracking its own
+        (the same bases and law; eager steps only). ``k_h_scale`` (B,) multiplies k_h per candidate
+        (0 = the same run without the cost); ``q_init`` (7,) or (B, 7).
         """
         import torch
 
@@ -533,18 +552,33 @@ class PMPSolver:
         if T_R_S.ndim == 2:
             T_R_S = T_R_S[None]
         B = T_R_S.shape[0]
-        t = np.asarray(reference.t, float)
+        per = isinstance(reference, (list, tuple))
+        refs = list(reference) if per else [reference]
+        if per and len(refs) != B:
+            raise InputError(f"solver: {len(refs)} references for {B} candidate bases; expected one each")
+        t = np.asarray(refs[0].t, float)
         if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
             raise InputError(f"reference.t: expected >= 2 strictly increasing times, got shape {t.shape}")
-        for name, arr, shape in (("p", reference.p, (len(t), 3)), ("R", reference.R, (len(t), 3, 3))):
-            if np.shape(arr) != shape or not np.all(np.isfinite(arr)):
-                raise InputError(f"reference.{name}: expected finite array of shape {shape}, got {np.shape(arr)}")
+        for b, ref in enumerate(refs):
+            where = f"reference[{b}]" if per else "reference"
+            if b and not np.array_equal(np.asarray(ref.t, float), t):
+                raise InputError(f"{where}.t: expected the time grid of reference[0] (one grid for the batch)")
+            for name, arr, shape in (("p", ref.p, (len(t), 3)), ("R", ref.R, (len(t), 3, 3))):
+                if np.shape(arr) != shape or not np.all(np.isfinite(arr)):
+                    raise InputError(f"{where}.{name}: expected finite array of shape {shape}, got {np.shape(arr)}")
         step = self.step_function(robot, cost)
+        if per and not (step.lean or step.fast):
+            raise ConfigError("config error: solver.compile=true with one reference per candidate; expected "
+                              "solver.compile=false (the compiled step takes one reference for the batch)")
         idx = self.step_samples(t)
         ts = t[idx]
         n = self.substeps_for(ts)
-        Pm, Rm, TWm, DTm = _interp_reference(ts, np.asarray(reference.p, float)[idx],
-                                             np.asarray(reference.R, float)[idx], n)
+        interp = [_interp_reference(ts, np.asarray(r.p, float)[idx], np.asarray(r.R, float)[idx], n) for r in refs]
+        if per:  # (M, B, ...): the substeps' targets of every candidate's own reference
+            Pm, Rm, TWm = (np.stack([x[k] for x in interp], 1) for k in range(3))
+            DTm = interp[0][3]
+        else:
+            Pm, Rm, TWm, DTm = interp[0]
         f64 = torch.float64
         T_S_R = np.linalg.inv(T_R_S)
         R_SR = torch.as_tensor(T_S_R[:, :3, :3].copy(), dtype=f64)
@@ -565,7 +599,7 @@ class PMPSolver:
         try:
             res = self._run(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, ts, n, B)
             if len(idx) < len(t):
-                res = self._fill_between(step, res, idx, t, reference, T_S_R, kh.numpy())
+                res = self._fill_between(step, res, idx, t, refs if per else reference, T_S_R, kh.numpy())
             return res
         finally:
             torch.set_num_threads(threads_before)
@@ -592,6 +626,7 @@ class PMPSolver:
         from lfd.kinematics.chain_kernel import LazyHessian
 
         T, B = len(t), res.q.shape[0]
+        per = isinstance(reference, (list, tuple))  # one reference per candidate
         seg = np.minimum(np.searchsorted(idx, np.arange(T), side="right") - 1, len(idx) - 2)
         a = (t - t[idx[seg]]) / (t[idx[seg + 1]] - t[idx[seg]])  # 0 at a step sample, 1 at the next
         mid = np.setdiff1d(np.arange(T), idx)
@@ -621,8 +656,12 @@ class PMPSolver:
         out["cost"][:, mid] = res.cost[:, sm]
         f64 = torch.float64
         R_SR, t_SR = torch.as_tensor(T_S_R[:, :3, :3], dtype=f64), torch.as_tensor(T_S_R[:, :3, 3], dtype=f64)
-        p_ref = torch.as_tensor(np.asarray(reference.p, float)[mid], dtype=f64)
-        R_ref = torch.as_tensor(np.asarray(reference.R, float)[mid], dtype=f64)
+        if per:  # (B, M, ...)
+            Pr_all = np.stack([np.asarray(r.p, float)[mid] for r in reference])
+            Rr_all = np.stack([np.asarray(r.R, float)[mid] for r in reference])
+        else:
+            Pr_all, Rr_all = np.asarray(reference.p, float)[mid], np.asarray(reference.R, float)[mid]
+        p_ref, R_ref = torch.as_tensor(Pr_all, dtype=f64), torch.as_tensor(Rr_all, dtype=f64)
         kin, cost = step.kin, step.cost
         eps = _lean_constants()[0]
         chunk = 4096
@@ -630,8 +669,12 @@ class PMPSolver:
             rows = np.nonzero(~held)[0]
             if len(rows):
                 ri = torch.as_tensor(rows)
-                pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
-                RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
+                if per:
+                    pG = (torch.einsum("bij,bmj->bmi", R_SR[ri], p_ref[ri]) + t_SR[ri, None]).reshape(-1, 3)
+                    RG = torch.matmul(R_SR[ri, None], R_ref[ri]).reshape(-1, 3, 3)
+                else:
+                    pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
+                    RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
                 qm = torch.as_tensor(out["q"][np.ix_(rows, mid)].reshape(-1, 7))
                 ep, er, mn, h = [], [], [], []
                 for c0 in range(0, len(qm), chunk):
@@ -658,11 +701,12 @@ class PMPSolver:
                 T_R_S = np.linalg.inv(T_S_R[rows])
                 RE_R = T_R_S[:, :3, :3] @ R_E.numpy()  # (H, 3, 3)
                 pE_R = np.einsum("bij,bj->bi", T_R_S[:, :3, :3], p_E.numpy()) + T_R_S[:, :3, 3]
-                Pr, Rr = np.asarray(reference.p, float)[mid], np.asarray(reference.R, float)[mid]
+                Pr = Pr_all[rows] if per else Pr_all[None]
                 cols = np.ix_(rows, mid)
-                out["err_pos"][cols] = np.linalg.norm(Pr[None] - pE_R[:, None], axis=-1)
+                out["err_pos"][cols] = np.linalg.norm(Pr - pE_R[:, None], axis=-1)
                 # the angle of RE_R^T R_ref: cos from the trace, sin from the skew part (both linear in R_ref)
-                M = np.einsum("bki,mkj->bmij", RE_R, Rr)
+                M = (np.einsum("bki,bmkj->bmij", RE_R, Rr_all[rows]) if per
+                     else np.einsum("bki,mkj->bmij", RE_R, Rr_all))
                 cos = np.clip((np.trace(M, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
                 sv = 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
                                      M[..., 1, 0] - M[..., 0, 1]], -1)
@@ -688,18 +732,27 @@ class PMPSolver:
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
             dtc = torch.tensor(conv_dt, dtype=f64)
             R0, P0 = Rt[0], Pt[0]
+            if _per_candidate(Pt):  # each candidate's own first pose, in its {S}
+                pG0, RG0, _ = _TargetsInS(R_SR, t_SR, Pt[:1], Rt[:1], TWt[:1])[0]
+                v0 = torch.zeros(B, 6, dtype=f64)
+
+                def first(q, dt, kh):
+                    return step.step_S(q, pG0, RG0, v0, float(dt), k_l, k_r, kh, zero)
+            else:
+                def first(q, dt, kh):
+                    return step(q, R_SR, t_SR, R0, P0, tw0, dt, k_l, k_r, kh, zero)
             for _ in range(n_conv):
-                q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh, zero)[0]
+                q = first(q, dtc, kh)[0]
             if P.law == "gauss_newton" and n_conv and not converged:
                 # coarse null-space steps leave a second-order task error: two pure corrections
                 kh0 = torch.zeros_like(kh)
                 for _ in range(2):
-                    q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh0, zero)[0]
+                    q = first(q, dtc, kh0)[0]
                 n_conv += 2
             q0 = q.clone()
             T = len(t)
             if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
-                ep_c = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)[2]
+                ep_c = first(q0, zero, kh)[2]
                 active = ep_c <= P.hold_unreachable
                 if not bool(active.all()):
                     return self._run_held(step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one,
@@ -728,7 +781,7 @@ class PMPSolver:
                     m += 1
             solve_s = time.perf_counter() - t0
             if n_conv:
-                _, _, ep0, er0, *_ = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)
+                _, _, ep0, er0, *_ = first(q0, zero, kh)
             else:
                 ep0, er0 = EP[:, 0], ER[:, 0]
         return SolveResult(
@@ -747,8 +800,11 @@ class PMPSolver:
         t0 = time.perf_counter()
         with torch.inference_mode():
             R_SR_n, t_SR_n = R_SR.numpy(), t_SR.numpy()
-            pG0 = R_SR_n @ Pt[0].numpy() + t_SR_n
-            RG0 = R_SR_n @ Rt[0].numpy()
+            if _per_candidate(Pt):  # each candidate's own first pose
+                pG0, RG0, _ = _TargetsInS(R_SR, t_SR, Pt[:1], Rt[:1], TWt[:1], as_numpy=True)[0]
+            else:
+                pG0 = R_SR_n @ Pt[0].numpy() + t_SR_n
+                RG0 = R_SR_n @ Rt[0].numpy()
             v0 = np.zeros((B, 6))
             nkA = -kh.numpy()[:, None] * f.A
             ffv = float(ff)
@@ -814,10 +870,11 @@ class PMPSolver:
         out_ep, out_er, out_mn, out_h = (torch.empty(B, T, dtype=f64) for _ in range(4))
         hit = torch.zeros(B, dtype=torch.bool)
         sat = torch.zeros(B, dtype=f64)
+        per = _per_candidate(Pt)
         if len(ia):
             ib = ia.repeat(2) if step.compiled and len(ia) == 1 else ia  # compiled: keep batches >= 2
-            sub = self._run(step, q0[ib].clone(), R_SR[ib], t_SR[ib], Rt, Pt, TWt, DTt, k_l, k_r, kh[ib], ff, one,
-                            zero, t, n, len(ib), converged=True)
+            sub = self._run(step, q0[ib].clone(), R_SR[ib], t_SR[ib], _take(Rt, ib, per), _take(Pt, ib, per),
+                            _take(TWt, ib, per), DTt, k_l, k_r, kh[ib], ff, one, zero, t, n, len(ib), converged=True)
             if len(ib) != len(ia):
                 sub = replace(sub, **{f: getattr(sub, f)[:1] for f in _PER_CANDIDATE})
             out_q[ia], out_qd[ia] = torch.as_tensor(sub.q), torch.as_tensor(sub.qd)
@@ -828,10 +885,11 @@ class PMPSolver:
         qh = q0[ih]
         tw0 = torch.zeros(6, dtype=f64)
         # (the eager step on both paths: the same numbers whether or not the tracking was compiled)
-        _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih],
-                                                  zero)
+        R0, P0 = (Rt[0, 0], Pt[0, 0]) if per else (Rt[0], Pt[0])  # (manipulability and cost depend on q only)
+        _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], R0, P0, tw0, zero, k_l, k_r, kh[ih], zero)
         R_E, p_E, _, _ = step.kin.fk_lean(qh)
-        targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
+        targets = _TargetsInS(R_SR[ih], t_SR[ih], _take(Pt, ih, per)[::n], _take(Rt, ih, per)[::n],
+                              _take(TWt, ih, per)[::n])
         eps, ers = [], []
         for m0 in range(0, T, targets.CHUNK):
             targets[m0]

@@ -18,7 +18,7 @@ calibrated base moved by the observed receptacle move). For those frames:
   the demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
   first half of the carry (:func:`oracle_reference`);
 - PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
-  posture; a solution off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg``
+  posture, all trials in one batched solve (candidate i: trial i's base and reference); a solution off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg``
   after the transient) or clamped at a joint limit makes the trial **infeasible**: reported apart,
   not run, not a failure of the skill.
 
@@ -196,7 +196,9 @@ def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: Tria
 
 
 class Resolver:
-    """PMP at one base per call, warm-started; feasibility as the placement stage judges a base."""
+    """PMP at the trials' bases, warm-started; feasibility as the placement stage judges a base.
+    :meth:`many` re-solves every trial in one batched solve (candidate i: trial i's base and reference),
+    the price of a small sweep instead of one solve per trial."""
 
     def __init__(self, cfg, q_init: np.ndarray):
         self.robot = load_robot(cfg.robot)
@@ -207,15 +209,27 @@ class Resolver:
         self.err_rot_max = np.radians(getattr(P, "err_rot_max_deg", 0.5))
         self.q_init = np.asarray(q_init, float)
 
+    def _verdict(self, sol, b: int) -> tuple[np.ndarray, str, dict]:
+        e_p, e_r = sol.error_max(self.solver.params.transient_s)
+        ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
+        reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
+        return sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3), "track_err_deg_max": float(np.degrees(e_r[b]))}
+
     def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
         """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
         B = 2 if self.solver.params.compile else 1  # a compiled step specialises B = 1
         sol = self.solver.solve(self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference,
                                 q_init=self.q_init)
-        e_p, e_r = sol.error_max(self.solver.params.transient_s)
-        ok_track = bool(np.isfinite(e_p[0]) and e_p[0] <= self.err_pos_max and e_r[0] <= self.err_rot_max)
-        reason = "ok" if ok_track and not sol.limit_hit[0] else ("tracking" if not ok_track else "limits")
-        return sol.q[0], reason, {"track_err_mm_max": float(e_p[0] * 1e3), "track_err_deg_max": float(np.degrees(e_r[0]))}
+        return self._verdict(sol, 0)
+
+    def many(self, references: list, bases: list) -> list[tuple[np.ndarray, str, dict]]:
+        """:meth:`__call__` for every (reference, base) pair, in one solve; one per pair where the step is
+        compiled (it takes one reference for its batch)."""
+        if self.solver.params.compile or len(bases) == 1:
+            return [self(r, T) for r, T in zip(references, bases)]
+        sol = self.solver.solve(self.robot, self.cost, np.stack([np.asarray(T, float) for T in bases]),
+                                list(references), q_init=self.q_init)
+        return [self._verdict(sol, b) for b in range(len(bases))]
 
 
 def _run_job(args):
@@ -285,14 +299,18 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
         raise InputError("replay: regressor=tpgmm in new situations needs the regressor stage's gmm artefact "
                          "(inputs['regressor']['gmm'])")
     regen = Regenerator(gmm, reference.t) if reference.regressor == "tpgmm" else None
-    plans, idx, per, extra = [], [], [], []
+    frames, refs, regen_s = [], [], []
     for i, sit in enumerate(sits):
-        ts = frames_for(cfg, plan, cal_T, sit, disp[i], rng)
+        frames.append(frames_for(cfg, plan, cal_T, sit, disp[i], rng))
         c0 = time.perf_counter()
-        ref = reference_for(cfg, reference, regen, ts, nominal_B0)
-        c1 = time.perf_counter()
-        q, reason, err = resolve(ref, ts.T_R_S_est)
-        err.update(regenerate_s=round(c1 - c0, 4), resolve_s=round(time.perf_counter() - c1, 4))
+        refs.append(reference_for(cfg, reference, regen, frames[-1], nominal_B0))
+        regen_s.append(time.perf_counter() - c0)
+    c0 = time.perf_counter()
+    solved = resolve.many(refs, [ts.T_R_S_est for ts in frames]) if n else []
+    resolve_s = time.perf_counter() - c0
+    plans, idx, per, extra = [], [], [], []
+    for i, (sit, ts, ref, (q, reason, err)) in enumerate(zip(sits, frames, refs, solved)):
+        err.update(regenerate_s=round(regen_s[i], 4))
         e_obs = se3_inv(ts.B0_true) @ ts.B0_obs
         rec = {"trial": i, "box_mm": [float(1e3 * v) for v in sit.box[:2]], "box_yaw_deg": float(np.degrees(sit.box[2])),
                "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
@@ -331,6 +349,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
         "within_demonstrated": inside[0] if inside and all(v == inside[0] for v in inside) else None,
         "in_hand_mm_mean_seated": float(np.mean(hands)) if hands else None,
         "box_obs_err_mm_mean": float(np.mean([p["box_obs_err_mm"] for p in per])) if per else None,
+        "resolve_s": round(resolve_s, 3), "resolve_s_per_trial": round(resolve_s / n, 4) if n else None,
         "trials": per,
     }
     return results, summary

@@ -192,3 +192,33 @@ def test_regenerator_gives_the_stored_models_reference_for_every_frame():
         want = regenerate(res.gmm, {"B0": B0, "R": np.eye(4)}, res.reference.t)
         for a, b in zip(got, want):
             np.testing.assert_array_equal(a, b)
+
+
+def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripted):
+    """All trials' situations re-solved in one batch (trial i: its base and its reference) give what
+    one solve per trial gives: postures to 1e-9 rad, the tracking error to 1e-7 mm, the same verdicts."""
+    from lfd.sim.situations import Resolver
+
+    placement, ref = scripted
+    cfg = make_cfg(n=4, box_mm=20, box_yaw_deg=15, receptacle_mm=50)
+    plan = make_plan(placement, cfg.replay)
+    rng = np.random.default_rng(3)
+    sits = draw_situations(cfg.replay.situations, 3, rng)
+    frames = [frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng) for s in sits]
+    nominal = box_frame(TASK, TASK.box_start)
+    refs = [oracle_reference(ref, ts.B0_obs @ se3_inv(nominal), TASK, cfg.replay) for ts in frames]
+    bases = [ts.T_R_S_est for ts in frames]
+    # and a box out of reach: infeasible either way
+    refs.append(oracle_reference(ref, box_frame(TASK, np.asarray(TASK.box_start) + [0.7, 0.0, 0.0]) @ se3_inv(nominal),
+                                 TASK, cfg.replay))
+    bases.append(bases[0])
+    resolve = Resolver(cfg, placement.q[0])
+    batched = resolve.many(refs, bases)
+    separate = [resolve(r, T) for r, T in zip(refs, bases)]
+    assert [b[1] for b in batched] == [s[1] for s in separate]
+    assert [b[1] for b in batched] == ["ok"] * 3 + ["tracking"]
+    for (qb, _, eb), (qs, _, es) in zip(batched, separate):
+        np.testing.assert_allclose(qb, qs, atol=1e-9, rtol=0)
+        assert abs(eb["track_err_mm_max"] - es["track_err_mm_max"]) < 1e-7
+    # trial i's solution tracks trial i's reference, not trial 0's
+    assert not np.allclose(batched[1][0], batched[0][0], atol=1e-3)
