@@ -1,4 +1,5 @@
-"""Kinematics / placement benchmarks: the batched PMP robot-step and the 100-base sweep.
+"""Kinematics / placement benchmarks: the batched PMP robot-step, the 100-base sweep, the situated replay's
+re-solve.
 
 One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) + one PMP update
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
@@ -328,8 +329,70 @@ def bench_placement_stage() -> list[dict]:
                       f"{summary['best']}, score {summary['best_score']:.5f}"}]
 
 
+def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> list[dict]:
+    """The situated replay's re-solve (``replay.situations``): n trials, each its own base (the receptacle
+    moved 100 mm, the base with it) and its own reference (the scripted box-in-box path moved with a box
+    20 mm / 15 deg away, as ``oracle`` does), warm-started from the nominal first posture. Ours: all n in
+    one batched solve (lfd.sim.situations.Resolver.many); peer: one solve per trial (what ran before), on
+    n_alone of them. Seconds per trial, medians of ``rounds`` interleaved rounds, same process."""
+    from types import SimpleNamespace
+
+    from lfd import registry
+    from lfd.app import discover
+    from lfd.geometry import se3_inv
+    from lfd.kinematics.robot import RobotConfig
+    from lfd.sim.config import ReplayConfig, Situations
+    from lfd.sim.situations import Resolver, box_frame, draw_situations, frames_for, oracle_reference
+    from lfd.sim.trial import ReplayPlan
+    from lfd.testing.replay import scripted_task
+    from lfd.world.markers import MarkersConfig
+    from lfd.world.scene import T_W_R
+    from lfd.world.task import TaskConfig
+
+    discover([])
+    task, robot_cfg = TaskConfig(), RobotConfig()
+    placement, ref = scripted_task(task, robot_cfg)
+    replay = ReplayConfig(situations=Situations(enabled=True, box_mm=20, box_yaw_deg=15, receptacle_mm=100,
+                                                observe=False))
+    cfg = SimpleNamespace(task=task, robot=robot_cfg, replay=replay, markers=MarkersConfig(),
+                          cost=registry.validate_section("cost", {"name": "manipulability"}),
+                          solver=registry.validate_section("solver", {"name": "pmp"}),
+                          base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}))
+    plan = ReplayPlan(task=task, robot=robot_cfg, replay=replay, controller={"name": "joint_impedance"},
+                      plugin_dirs=[], T_W_S_true=T_W_R(task) @ placement.T_R_S, dq_true=np.zeros(7),
+                      dq_est=np.zeros(7), t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)
+    rng = np.random.default_rng(0)
+    frames = [frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng)
+              for s in draw_situations(replay.situations, n, rng)]
+    nominal = box_frame(task, task.box_start)
+    refs = [oracle_reference(ref, ts.B0_obs @ se3_inv(nominal), task, replay) for ts in frames]
+    bases = [ts.T_R_S_est for ts in frames]
+    resolve = Resolver(cfg, placement.q[0])
+    resolve(refs[0], bases[0])  # warm
+    t_many, t_one, many, alone = [], [], None, []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        many = resolve.many(refs, bases)
+        t_many.append((time.perf_counter() - t0) / n)
+        t0 = time.perf_counter()
+        alone = [resolve(r, T) for r, T in zip(refs[:n_alone], bases[:n_alone])]
+        t_one.append((time.perf_counter() - t0) / n_alone)
+    dq = max(float(np.abs(a[0] - b[0]).max()) for a, b in zip(alone, many))
+    de = max(abs(a[2]["track_err_mm_max"] - b[2]["track_err_mm_max"]) for a, b in zip(alone, many))
+    same = all(a[1] == b[1] for a, b in zip(alone, many))
+    ok = sum(m[1] == "ok" for m in many)
+    return [{"name": f"situated replay re-solve, {n} trials at one base each ({len(ref.t)} samples): one batch "
+                     "vs one solve per trial",
+             "ours": float(np.median(t_many)), "peer": float(np.median(t_one)),
+             "peer_name": "one solve per trial (before)", "unit": "s per trial", "higher_is_better": False,
+             "notes": f"{ok}/{n} feasible; largest joint difference to the separate solves {dq:.1g} rad, in the tracking error "
+                      f"{de:.1g} mm, the same verdicts: {same}; peer on {n_alone} of the trials; medians of "
+                      f"{rounds} interleaved rounds (batch {[round(x, 3) for x in t_many]}, alone "
+                      f"{[round(x, 3) for x in t_one]})"}]
+
+
 if __name__ == "__main__":
     import json
 
-    for fn in (bench_robot_steps, bench_sweep, bench_placement_stage):
+    for fn in (bench_robot_steps, bench_sweep, bench_placement_stage, bench_situations_resolve):
         print(json.dumps(fn(), indent=1))
