@@ -385,9 +385,9 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
                      "vs one solve per trial",
              "ours": float(np.median(t_many)), "peer": float(np.median(t_one)),
              "peer_name": "one solve per trial (before)", "unit": "s per trial", "higher_is_better": False,
-             "notes": f"{ok}/{n} feasible; largest joint difference to the separate solves {dq:.1g} rad, in the tracking error "
-                      f"{de:.1g} mm, the same verdicts: {same}; peer on {n_alone} of the trials; medians of "
-                      f"{rounds} interleaved rounds (batch {[round(x, 3) for x in t_many]}, alone "
+             "notes": f"{ok}/{n} feasible; largest joint difference to the separate solves {dq:.1g} rad, in the "
+                      f"tracking error {de:.1g} mm, the same verdicts: {same}; peer on {n_alone} of the trials; "
+                      f"medians of {rounds} interleaved rounds (batch {[round(x, 3) for x in t_many]}, alone "
                       f"{[round(x, 3) for x in t_one]})"}]
 
 

@@ -18,8 +18,9 @@ calibrated base moved by the observed receptacle move). For those frames:
   the demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
   first half of the carry (:func:`oracle_reference`);
 - PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
-  posture, all trials in one batched solve (candidate i: trial i's base and reference); a solution off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg``
-  after the transient) or clamped at a joint limit makes the trial **infeasible**: reported apart,
+  posture, all trials in one batched solve (candidate i: trial i's base and reference); a solution
+  off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg`` after the
+  transient) or clamped at a joint limit makes the trial **infeasible**: reported apart,
   not run, not a failure of the skill.
 
 Each feasible trial runs with its own plan (q_hat, d, box start, base) and the trial index's own
@@ -213,7 +214,8 @@ class Resolver:
         e_p, e_r = sol.error_max(self.solver.params.transient_s)
         ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
         reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
-        return sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3), "track_err_deg_max": float(np.degrees(e_r[b]))}
+        return sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3),
+                                  "track_err_deg_max": float(np.degrees(e_r[b]))}
 
     def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
         """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
