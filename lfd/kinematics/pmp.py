@@ -32,6 +32,10 @@ Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy
 small product or elementwise op costs a fraction of torch's at placement's batch sizes); the torch
 ``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
 
+``solve`` also takes a list of B references on one time grid, candidate b tracking its own from its
+base (eager steps; the situated replay re-solves all its trials so, in one batch): the same numbers as
+B separate solves, to float rounding.
+
 Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
 velocity vector is scaled down uniformly when any |q_dot_i| exceeds its limit; q is clamped to the
