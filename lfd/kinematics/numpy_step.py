@@ -1,13 +1,17 @@
 """The solver step in NumPy, for the eager (uncompiled) path.
 
 At placement's batch sizes (tens to a few hundred candidates) an eager step costs mostly the fixed
-price of each array call: NumPy's small calls cost a fraction of torch's (a stacked 4x4 product
-about 3x less, an elementwise op about 2x), so the same step written with NumPy arrays runs about
-2x faster than the torch eager step at B ~ 36 (and slower above a few hundred candidates: the
-solver switches at lfd.kinematics.pmp.NUMPY_MAX_B). Only the 6x6 solve goes through torch (its
-batched LAPACK call beats NumPy's), on zero-copy views. The law and the limits are those of
-lfd.kinematics.pmp.StepFunction, the costs give their NumPy form (``value_grad_numpy``); the numbers
-agree with the torch step to float rounding (tests/kinematics/test_numpy_step.py).
+price of each array call, so the step is written to make few calls, each on whole arrays: the
+candidates on the last (contiguous) axis ("batch-last": q (n, B), J (6, n, B)), where an
+elementwise op or a reduction over joints runs one long inner loop (batch-first, each of them loops
+over rows of 3 to 7 and costs several times more); cross products, the rotation log's inputs and
+the Jacobian as one product with a constant matrix each; the joint-wise prefix and suffix sums of
+the manipulability gradient as one stacked product with triangular matrices. Only the chain's 4x4
+products, J J^T and the 6x6 solve are per candidate: batched matrix products (NumPy), and the solve
+through torch (its batched LAPACK call beats NumPy's) on zero-copy views. The law and the limits
+are those of lfd.kinematics.pmp.StepFunction, the costs give their NumPy form
+(``value_grad_numpy``, batch-first views); the numbers agree with the torch step to float rounding
+(tests/kinematics/test_numpy_step.py).
 """
 from __future__ import annotations
 
@@ -16,55 +20,77 @@ import torch
 
 _EPS = 1e-12  # on the diagonal of J J^T, as the torch step
 _add, _mul, _max, _min = np.add.reduce, np.multiply.reduce, np.maximum.reduce, np.minimum.reduce
-_VA, _VB = (np.array([2, 0, 1]), np.array([1, 2, 0])), (np.array([1, 2, 0]), np.array([2, 0, 1]))
+_or = np.logical_or.reduce
 
 
-def _skew_map(k: int) -> np.ndarray:
-    """G (3k, 9k): x (..., 3k) @ G = [[x_0]_x, ..., [x_k-1]_x] (..., 3, 3k) flattened: the k skew
-    matrices side by side, so that [x]_x times the stacked y (..., 1, 3k), summed over the last
-    axis, is sum_i x_i cross y_i."""
-    G = np.zeros((3, 3, 3))
-    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # [x]_x[b, c] = -x_a, [x]_x[c, b] = x_a
-        G[a, b, c], G[a, c, b] = -1.0, 1.0
-    out = np.zeros((3 * k, 3, 3 * k))
-    for i in range(k):
-        out[3 * i:3 * i + 3, :, 3 * i:3 * i + 3] = G
-    return out.reshape(3 * k, 9 * k)
+def _jacobian_map() -> np.ndarray:
+    """M (6, 12): J[:, i] = M @ (z_i (x) [p_E - o_i, 1]) flattened (a-major): Jv = z x (p_E - o),
+    Jw = z."""
+    M = np.zeros((6, 12))
+    for r, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):  # (z x d)_r = z_a d_b - z_b d_a
+        M[r, 4 * a + b], M[r, 4 * b + a] = 1.0, -1.0
+        M[3 + r, 4 * r + 3] = 1.0
+    return M
 
 
-_SKEW1, _SKEW2 = _skew_map(1), _skew_map(2)
+def _rotation_map() -> np.ndarray:
+    """Mr (4, 27): with P[i, j, k] = RG[i, k] R_E[j, k] (so M = RG R_E^T = sum_k P), Mr @ P
+    flattened = [sin(th) axis (the vee of M's skew part), trace(M) / 2]."""
+    Mr = np.zeros((4, 3, 3))
+    for r, (a, b) in enumerate(((2, 1), (0, 2), (1, 0))):
+        Mr[r, a, b], Mr[r, b, a] = 0.5, -0.5
+    for i in range(3):
+        Mr[3, i, i] = 0.5
+    return np.repeat(Mr[..., None], 3, -1).reshape(4, 27)
 
 
-def _sum_last(x):
-    """x.sum(-1) for a short last axis as adds of its slices (NumPy's reduce costs ~20 ns per
-    output there, several times these adds)."""
-    out = x[..., 0] + x[..., 1]
-    for i in range(2, x.shape[-1]):
-        out += x[..., i]
-    return out
+def _gradient_maps(n: int):
+    """The pair products and maps of <K, dJ_j>_F = z_j . sum_{i>j} X_i + Jv_j . sum_{i<=j} Y_i,
+    X = Jv x Kv + z x Kw, Y = Kv x z (J rows [Jv; z], K rows [Kv; Kw]): row indices IA into J and
+    IB into K (18 products), S (6, 18) with C = S @ products = [Y; X], and the triangular maps
+    Tri (6, n, n): rows 0-2 the prefix sums (i <= j), rows 3-5 the suffix sums (i > j)."""
+    pairs = {  # output row: [(J row, K row, sign), ...]
+        0: [(5, 1, 1), (4, 2, -1)], 1: [(3, 2, 1), (5, 0, -1)], 2: [(4, 0, 1), (3, 1, -1)],  # Kv x z
+        3: [(1, 2, 1), (2, 1, -1), (4, 5, 1), (5, 4, -1)],  # Jv x Kv + z x Kw
+        4: [(2, 0, 1), (0, 2, -1), (5, 3, 1), (3, 5, -1)],
+        5: [(0, 1, 1), (1, 0, -1), (3, 4, 1), (4, 3, -1)]}
+    IA, IB, S = [], [], np.zeros((6, 18))
+    for r, terms in pairs.items():
+        for a, b, s in terms:
+            S[r, len(IA)] = s
+            IA.append(a)
+            IB.append(b)
+    i = np.arange(n)
+    lower, upper = (i[None, :] <= i[:, None]).astype(float), (i[None, :] > i[:, None]).astype(float)
+    Tri = np.stack([lower] * 3 + [upper] * 3)
+    return np.array(IA), np.array(IB), S, Tri
+
+
+_MJ, _MR = _jacobian_map(), _rotation_map()
+_IA, _IB, _SG, _TRI = _gradient_maps(7)
+_IAB = np.concatenate([_IA, _IB + 6])
 
 
 class _Hessian:
     """Stands for H where a cost only contracts it with K: <K, dJ_j>_F per joint (see
-    lfd.kinematics.chain_kernel.FusedKinematics.hessian_contract), NumPy, joints first, the
-    cross products as products with skew matrices."""
+    lfd.kinematics.chain_kernel.FusedKinematics.hessian_contract), batch-last inside, batch-first
+    (B, n) views out."""
 
-    def __init__(self, Jt, Sz, K, K_t):
-        self.Jt, self.Sz, self.K, self.K_t = Jt, Sz, K, K_t
+    def __init__(self, JK, K_bf, K_t):
+        self.JK, self.K_bf, self.K_t = JK, K_bf, K_t  # JK = [J; K] (12, n, B); K_bf (B, 6, n)
 
     def contract(self, K):
         """torch in and out (a cost without a NumPy form)."""
-        return torch.from_numpy(self.contract_numpy(self.K if K is self.K_t else K.numpy()))
+        return torch.from_numpy(self.contract_numpy(self.K_bf if K is self.K_t else K.numpy()))
 
     def contract_numpy(self, K):
-        Jt, Sz = self.Jt, self.Sz
-        B, n = Jt.shape[:2]
-        Kt = K.transpose(0, 2, 1)[:, :, None, :]  # (B, n, 1, 6): [Kv, Kw]
-        X = _sum_last((Jt @ _SKEW2).reshape(B, n, 3, 6) * Kt)  # Jv x Kv + z x Kw
-        negY = _sum_last(Sz * Kt[..., :3])  # z x Kv = -(Kv x z)
-        Xc = np.cumsum(X, 1)
-        # z_j . sum_{i>j} X_i + Jv_j . sum_{i<=j} Y_i
-        return _sum_last(Jt[..., 3:] * (Xc[:, -1:] - Xc) - Jt[..., :3] * np.cumsum(negY, 1))
+        JK = self.JK
+        if K is not self.K_bf:
+            JK = np.concatenate([JK[:6], K.transpose(1, 2, 0)])
+        _, n, B = JK.shape
+        JKp = np.take(JK, _IAB, 0)  # the 18 (J row, K row) pairs' factors, (36, n, B)
+        C = (_SG @ (JKp[:18] * JKp[18:]).reshape(18, n * B)).reshape(6, n, B)  # [Y; X] per joint
+        return _add(JK[:6] * (_TRI[:, :n, :n] @ C), 0).T  # (B, n) view
 
 
 class NumpyStep:
@@ -72,7 +98,8 @@ class NumpyStep:
 
     ``__call__(q, pG, RG, v, dt, nkA, ff)``: q (B, n), targets pG (B, 3), RG (B, 3, 3), twist
     v (B, 6) in {S}, dt and ff floats, nkA (B, n) = -k_h A per candidate. Returns (q_next, qd,
-    err_pos, err_rot, manipulability, cost, limit_hit, saturated) as arrays.
+    err_pos, err_rot, manipulability, cost, limit_hit, saturated) as arrays. :meth:`step_T` is
+    the same step batch-last (the solver loop's form).
     """
 
     def __init__(self, kin, cost, params, qd_max, q_lower, q_upper, gains):
@@ -80,116 +107,155 @@ class NumpyStep:
         self.Oc, self.Os, self.O1 = (np.ascontiguousarray(M.numpy()) for M in (kin.Oc, kin.Os, kin.O1))
         self.E4 = np.ascontiguousarray(kin.E4.numpy())
         self.cost = cost
-        self.needs_hessian = cost.needs_hessian
         self.full_hessian = cost.needs_full_hessian
         self.kin = kin
         self.gn = params.law == "gauss_newton"
         self.gn_gain = params.gn_gain
         self.k_l, self.k_r = params.k_l, params.k_r
+        self.k_lr = np.repeat([params.k_l, params.k_r], 3)[:, None]
         self.project = params.project_cost
         self.cost_limit = params.cost_limit
         self.qd_max = np.asarray(qd_max, float)
-        self.inv_qd_max = 1.0 / self.qd_max
-        self.cap = 1.0 / (params.cost_speed * self.qd_max)
         self.lo, self.hi = np.asarray(q_lower, float), np.asarray(q_upper, float)
         self.A = np.asarray(gains, float)
+        # batch-last (n, 1) columns
+        self.qd_max_c, self.inv_qd_max_c = self.qd_max[:, None], (1.0 / self.qd_max)[:, None]
+        self.cap_c = (1.0 / (params.cost_speed * self.qd_max))[:, None]
+        self.lo_c, self.hi_c, self.A_c = self.lo[:, None], self.hi[:, None], self.A[:, None]
         self.eps_I = _EPS * np.eye(6)
+        self.e3 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
         n = self.n
-        W = np.zeros((2 * n + 1, n, 16))
-        for i in range(n):
-            W[i, i], W[n + i, i] = self.Oc[i].ravel(), self.Os[i].ravel()
-        W[2 * n] = self.O1.reshape(n, 16)
-        self.W = W.reshape(2 * n + 1, n * 16)
+        O = self.Oc + self.O1  # the fixed transforms (joint i-1 -> joint i, before the rotation)
+        self.O = [np.ascontiguousarray(O[i]) for i in range(n)]
+        self.O0c = np.ascontiguousarray(O[0, :, :2]).view(np.complex128)[:, 0]  # columns 0, 1 as x + iy
         self._buf = None
 
     def _buffers(self, B):
-        if self._buf is None or self._buf[0].shape[0] != B:
-            cs1 = np.empty((B, 2 * self.n + 1))
-            cs1[:, -1] = 1.0
-            self._buf = (cs1, np.empty((B, self.n, 4, 4)))
+        if self._buf is None or self._buf["B"] != B:
+            n = self.n
+            F = np.empty((n, B, 4, 4))
+            F[0] = self.O[0]  # columns 2, 3 of joint 0's frame are constant (set once)
+            self._buf = {"B": B, "F": F, "F2": [F[i].reshape(4 * B, 4) for i in range(n)],
+                         "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
+                         "e": np.empty((6, B)), "W2": np.empty((6, 2, B)), "JK": np.empty((12, n, B)),
+                         "eq": np.empty((n, B, 1), np.complex128), "diag": np.arange(6)[:, None] * 7 + 36 * np.arange(B)}
         return self._buf
 
-    def fk(self, q):
-        """(R_E (B,3,3), p_E (B,3), joint frames F (B,n,4,4)) in {S}: column 2 of F[:, i] is joint
-        i's axis, column 3 its origin (a rotation about z leaves both)."""
-        n = self.n
-        cs1, F = self._buffers(q.shape[0])
-        np.cos(q, out=cs1[:, :n])
-        np.sin(q, out=cs1[:, n:2 * n])
-        L = (cs1 @ self.W).reshape(-1, n, 4, 4)  # cos Oc + sin Os + O1: joint i-1 -> joint i, rotated
-        F[:, 0] = L[:, 0]
+    def _chain(self, qT):
+        """Joint frames F (n, B, 4, 4) and the tool pose T (B, 4, 4) in {S} for q (n, B): column 2
+        of F[i] is joint i's axis, column 3 its origin (a rotation about z leaves both). Each link
+        is one product with the fixed transform for all candidates at once (a (4B, 4) x (4, 4)
+        matrix product), then the rotation about z on columns 0 and 1 read as complex numbers
+        x + iy: (x + iy) e^{-iq} = (cos q x + sin q y) + i (cos q y - sin q x)."""
+        n, B = qT.shape
+        b = self._buffers(B)
+        F2, Fc = b["F2"], b["Fc"]
+        eq = b["eq"]  # e^{-iq} (n, B, 1)
+        np.cos(qT, out=eq.real[..., 0])
+        np.sin(np.negative(qT), out=eq.imag[..., 0])
+        np.multiply(self.O0c, eq[0], out=Fc[0])
         for i in range(1, n):
-            np.matmul(F[:, i - 1], L[:, i], out=F[:, i])
-        T = F[:, -1] @ self.E4
-        return T[:, :3, :3], T[:, :3, 3], F  # (F is a buffer: valid until the next call)
+            np.matmul(F2[i - 1], self.O[i], out=F2[i])
+            Fc[i] *= eq[i]
+        return b["F"], (F2[-1] @ self.E4).reshape(B, 4, 4)  # (F is a buffer: valid until the next call)
+
+    def fk(self, q):
+        """(R_E (B,3,3), p_E (B,3), joint frames F (B,n,4,4)) in {S} for q (B, n)."""
+        F, T = self._chain(q.T)
+        return T[:, :3, :3], T[:, :3, 3], F
 
     def __call__(self, q, pG, RG, v, dt: float, nkA, ff: float):
-        R_E, p_E, F = self.fk(q)
-        B, n = q.shape
-        z = F[:, :, :3, 2]
-        Sz = (z @ _SKEW1).reshape(B, n, 3, 3)  # [z_i]_x
-        Jv = _sum_last(Sz * (p_E[:, None, :] - F[:, :, :3, 3])[:, :, None, :])  # z x (p_E - o)
-        Jt = np.concatenate([Jv, z], -1)  # (B, n, 6) = J^T
-        J = Jt.transpose(0, 2, 1)
-        A = J @ Jt
+        with np.errstate(divide="ignore"):
+            out = self.step_T(np.ascontiguousarray(q.T), np.ascontiguousarray(pG.T),
+                              np.ascontiguousarray(RG.transpose(1, 2, 0)), np.ascontiguousarray(v.T), dt,
+                              np.ascontiguousarray(nkA.T), ff)
+        return (out[0].T, out[1].T) + out[2:]
+
+    def step_T(self, q, pG, RG, v, dt: float, nkA, ff: float, out=None):
+        """The step batch-last: q (n, B), pG (3, B), RG (3, 3, B), v (6, B), nkA (n, B); returns
+        q_next, qd (n, B) and the rest (B,), written into ``out`` (8 arrays of those shapes) when
+        given (q_next's may be q's own). The caller ignores divisions by zero
+        (``np.errstate(divide="ignore")``: a joint without cost term has no speed bound from it)."""
+        o = out or (None,) * 8
+        n, B = q.shape
+        F, T = self._chain(q)
+        buf = self._buffers(B)
+        e, W2, JK = buf["e"], buf["W2"], buf["JK"]
+        Zo = np.ascontiguousarray(F[..., 2:4].transpose(3, 2, 0, 1))  # (2, 4, n, B): [z; 0], [o; 1]
+        Tl = np.ascontiguousarray(T.transpose(1, 2, 0))  # (4, 4, B)
+        R_E, p_E = Tl[:3, :3], Tl[:3, 3]
+        d1 = (Tl[:, 3] + self.e3)[:, None] - Zo[1]  # [p_E - o, 1] (4, n, B)
+        J, K = JK[:6], JK[6:]
+        np.matmul(_MJ, (Zo[0, :3, None] * d1[None]).reshape(12, n * B), out=J.reshape(6, n * B))
+        Jbf = J.transpose(2, 0, 1)  # (B, 6, n) view
+        A = np.matmul(Jbf, Jbf.transpose(0, 2, 1))
         A += self.eps_I
         LU, piv, _ = torch.linalg.lu_factor_ex(torch.from_numpy(A))
-        K_t = torch.linalg.lu_solve(LU, piv, torch.from_numpy(J))  # (J J^T)^-1 J
-        K = K_t.numpy()
-        det = np.abs(_mul(np.diagonal(LU.numpy(), 0, -2, -1), -1))  # det(J J^T) (SPD: > 0)
-        w = np.sqrt(det)
-        logdet = np.log(det)
+        K_t = torch.linalg.lu_solve(LU, piv, torch.from_numpy(Jbf))  # (J J^T)^-1 J (B, 6, n)
+        K_bf = K_t.numpy()
+        np.copyto(K, K_bf.transpose(1, 2, 0))  # (6, n, B)
+        det = np.abs(_mul(LU.numpy().take(buf["diag"]), 0))  # det(J J^T) (SPD: > 0)
         cost = self.cost
         if cost.needs_hessian:
-            H = self.kin.hessian(torch.from_numpy(J)) if self.full_hessian else _Hessian(Jt, Sz, K, K_t)
+            H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JK, K_bf, K_t)
         else:
             H = None
-        h, g = cost.value_grad_numpy(q, J, H, K, logdet)
-        # errors: position, and rotation log(R_E^T RG) (angle th; axis from the skew part)
-        e_p = pG - p_E
-        Re = R_E.transpose(0, 2, 1) @ RG
-        cos = np.minimum(np.maximum((np.trace(Re, 0, 1, 2) - 1.0) * 0.5, -1.0), 1.0)
-        sv = 0.5 * (Re[:, _VA[0], _VA[1]] - Re[:, _VB[0], _VB[1]])  # sin(th) axis
-        sin = np.sqrt(_sum_last(sv * sv))
-        th = np.arctan2(sin, cos)
-        r = (th / (sin + 1e-300))[:, None] * sv
+        h, g = cost.value_grad_numpy(q.T, Jbf, H, K_bf, np.log(det))
+        # errors: position, and rotation log(RG R_E^T) = R_E log(R_E^T RG), the error in {S}
+        e_p = np.subtract(pG, p_E, out=e[:3])
+        V = _MR @ (RG[:, None] * R_E[None]).reshape(27, B)  # [sin(th) axis; trace / 2]
+        sv = V[:3]
+        cos = np.minimum(np.maximum(V[3] - 0.5, -1.0), 1.0)
+        sin = np.sqrt(_add(sv * sv, 0))
+        th = np.arctan2(sin, cos, out=o[3])
+        np.multiply(th / (sin + 1e-300), sv, out=e[3:])
         if _max(th) > 3.0:  # near pi (far off the target): the full log
             from lfd.geometry.so3 import so3_log
 
             far = th > 3.0
-            r[far] = so3_log(Re[far])
-            th = np.where(far, np.sqrt(_add(r * r, -1)), th)
-        e_r = (R_E @ r[..., None])[..., 0]  # the error in {S}
-        e = np.concatenate([e_p, e_r], -1)
+            r = so3_log(np.einsum("ikb,jkb->bij", RG[..., far], R_E[..., far]))
+            e[3:, far] = r.T
+            th[far] = np.sqrt(_add(r * r, -1))
+        # the products with K: [gain e / dt + ff v (gauss_newton) or ff v (pmp); J qd_null (project)]
+        kw = W2[:, 0]
         if self.gn:  # J^+ (gain e / dt + v)
-            wv = e * (self.gn_gain / max(dt, 1e-12))
+            np.multiply(e, self.gn_gain / max(dt, 1e-12), out=kw)
             if ff:
-                wv = wv + ff * v
-            qd_task = (wv[:, None] @ K)[:, 0]
-        else:  # A J^T Pi + J^+ v
-            Pi = e * np.repeat([self.k_l, self.k_r], 3)
-            qd_task = self.A * (Pi[:, None] @ J)[:, 0]
-            if ff:
-                qd_task = qd_task + ff * (v[:, None] @ K)[:, 0]
-        qd_null = nkA * g
+                kw += ff * v
+        elif ff:
+            np.multiply(v, ff, out=kw)
+        qd_null = nkA * g.T
+        rows = (self.gn or bool(ff)) + self.project
         if self.project:  # (I - J^+ J) qd_null
-            qd_null = qd_null - ((J @ qd_null[..., None]).transpose(0, 2, 1) @ K)[:, 0]
-        qd_max = self.qd_max
+            _add(J * qd_null, 1, out=W2[:, rows - 1])
+        if rows:
+            KW = _add(K[:, None] * W2[:, :rows, None], 0)  # (rows, n, B)
+        if self.gn:
+            qd_task = KW[0]
+        else:  # A J^T Pi + J^+ v
+            qd_task = self.A_c * _add(J * (e * self.k_lr)[:, None], 0)
+            if ff:
+                qd_task += KW[0]
+        if self.project:
+            qd_null -= KW[rows - 1]
+        qd_max = self.qd_max_c
         if self.cost_limit:
             # the cost term alone moves no joint faster than cost_speed x its limit
-            qd_null = qd_null / np.maximum(_max(np.abs(qd_null) * self.cap, -1), 1.0)[:, None]
+            qd_null /= np.maximum(_max(np.abs(qd_null) * self.cap_c, 0), 1.0)
             # largest alpha in [0, 1] with |qd_task + alpha qd_null| <= qd_max per joint
-            room = np.where(qd_null > 0, qd_max, -qd_max) - qd_task
-            a = np.divide(room, qd_null, out=np.full_like(room, 1e300), where=qd_null != 0)
-            alpha = np.minimum(np.maximum(_min(a, -1), 0.0), 1.0)
-            qd = qd_task + alpha[:, None] * qd_null
+            a = (qd_max - np.sign(qd_null) * qd_task) / np.abs(qd_null)  # +inf where qd_null = 0
+            alpha = np.minimum(np.maximum(_min(a, 0), 0.0), 1.0)
+            qd = qd_task + alpha * qd_null
         else:
             qd = qd_task + qd_null
-        ratio = _max(np.abs(qd) * self.inv_qd_max, -1)
-        sat = ratio > 1.0 + 1e-9
-        qd = qd / np.maximum(ratio, 1.0)[:, None]
+        ratio = _max(np.abs(qd) * self.inv_qd_max_c, 0)
+        sat = np.greater(ratio, 1.0 + 1e-9, out=o[7])
+        qd = np.divide(qd, np.maximum(ratio, 1.0), out=o[1])
         qn = q + dt * qd
-        qc = np.minimum(np.maximum(qn, self.lo), self.hi)
-        hit = np.logical_or.reduce((qn < self.lo) | (qn > self.hi), -1)
-        ep = np.sqrt(_sum_last(e_p * e_p))
-        return qc, qd, ep, th, w, h, hit, sat
+        qc = np.minimum(np.maximum(qn, self.lo_c), self.hi_c, out=o[0])
+        hit = _or(qc != qn, 0, out=o[6])
+        ep = np.sqrt(_add(e_p * e_p, 0), out=o[2])
+        if o[5] is not None:
+            o[5][...] = h
+            h = o[5]
+        return qc, qd, ep, th, np.sqrt(det, out=o[4]), h, hit, sat

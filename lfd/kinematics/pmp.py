@@ -439,13 +439,29 @@ class StepFunction:
 
 class _TargetsInS:
     """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
-    one batched product each instead of three small ones per step."""
+    one batched product each instead of three small ones per step; ``batch_last``: NumPy arrays
+    (3, B), (3, 3, B), (6, B) per substep (the NumPy step's layout)."""
 
-    def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False):
+    def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False, batch_last: bool = False):
         self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
-        self.as_numpy = as_numpy
+        self.as_numpy = as_numpy or batch_last
+        self.batch_last = batch_last
         self.start, self.cache = -1, None
-        self.CHUNK = max(1, min(256, 1_000_000 // max(1, R_SR.shape[0])))  # <= ~150 MB of targets
+        B = max(1, R_SR.shape[0])
+        # <= ~150 MB of targets; batch-last (NumPy, small batches): chunks that stay in the cache
+        self.CHUNK = max(8, 2304 // B) if batch_last else max(1, min(256, 1_000_000 // B))
+
+    def _batch_last(self, sl):
+        """pG (M, 3, B), RG (M, 3, 3, B), twist (M, 6, B) for the samples ``sl``: one matrix
+        product each with the stacked rotations R_SR (3B, 3)."""
+        R = self.R_SR.numpy().reshape(-1, 3).T  # (3, 3B): [j; b, i]
+        B = R.shape[1] // 3
+        P, Rm, TW = self.Pt[sl].numpy(), self.Rt[sl].numpy(), self.TWt[sl].numpy()
+        M = len(P)
+        pG = np.ascontiguousarray((P @ R).reshape(M, B, 3).transpose(0, 2, 1) + self.t_SR.numpy().T)
+        RG = np.ascontiguousarray((Rm.transpose(0, 2, 1).reshape(3 * M, 3) @ R).reshape(M, 3, B, 3).transpose(0, 3, 1, 2))
+        V = np.ascontiguousarray((TW.reshape(2 * M, 3) @ R).reshape(M, 2, B, 3).transpose(0, 1, 3, 2)).reshape(M, 6, B)
+        return pG, RG, V
 
     def __getitem__(self, m):
         import torch
@@ -455,10 +471,13 @@ class _TargetsInS:
             self.start, i = m, 0
             sl = slice(m, m + self.CHUNK)
             M = len(self.Pt[sl])
-            pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
-            RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
-            V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
-            self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
+            if self.batch_last:
+                self.cache = self._batch_last(sl)
+            else:
+                pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+                RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
+                V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
+                self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
         pG, RG, V = self.cache
         return pG[i], RG[i], V[i]
 
@@ -467,6 +486,27 @@ def _solve(A, J, unrolled):
     from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     return spd_solve_logdet(A, J, unrolled=unrolled)
+
+
+def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
+    """Position and rotation errors (H, T) of H fixed tool poses (RE_R (H, 3, 3), pE_R (H, 3), in
+    {R}) to T reference poses (Pr (T, 3), Rr (T, 3, 3)): the angle of RE_R^T Rr from its trace
+    (cos) and skew part (sin axis), both linear in Rr: one matrix product per chunk of poses."""
+    H, T = len(RE_R), len(Rr)
+    ep, er = np.empty((H, T)), np.empty((H, T))
+    Rf = Rr.reshape(T, 9).T  # (9, T), entry (k, j) of Rr at 3k + j
+    for r0 in range(0, H, rows):
+        E = RE_R[r0:r0 + rows]
+        C = np.zeros((len(E), 4, 3, 3))  # coefficients on Rr[k, j]: 2 vee(M) and trace(M), M = E^T Rr
+        for a, (i, j) in enumerate(((2, 1), (0, 2), (1, 0))):  # vee_a = (M_ij - M_ji) / 2
+            C[:, a, :, j] += 0.5 * E[:, :, i]
+            C[:, a, :, i] -= 0.5 * E[:, :, j]
+        C[:, 3] = E
+        V = (C.reshape(-1, 9) @ Rf).reshape(len(E), 4, T)
+        cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
+        er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
+        ep[r0:r0 + rows] = np.linalg.norm(Pr[None] - pE_R[r0:r0 + rows, None], axis=-1)
+    return ep, er
 
 
 @functools.cache
@@ -738,60 +778,61 @@ class PMPSolver:
             robot_steps=B * (n_conv + T * n), solve_s=solve_s)
 
     def _run_numpy(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged):
-        """:meth:`_run` with the NumPy step: the same phases and results; per-sample rows are
-        collected in lists and stacked once."""
+        """:meth:`_run` with the NumPy step, batch-last (candidates on the last axis): the same
+        phases and results; per-sample rows are collected in lists and stacked once."""
         import torch
 
         P = self.params
         f = step.np_step
         t0 = time.perf_counter()
-        with torch.inference_mode():
+        with torch.inference_mode(), np.errstate(divide="ignore"):
             R_SR_n, t_SR_n = R_SR.numpy(), t_SR.numpy()
-            pG0 = R_SR_n @ Pt[0].numpy() + t_SR_n
-            RG0 = R_SR_n @ Rt[0].numpy()
-            v0 = np.zeros((B, 6))
-            nkA = -kh.numpy()[:, None] * f.A
+            pG0 = np.ascontiguousarray((R_SR_n @ Pt[0].numpy() + t_SR_n).T)  # (3, B)
+            RG0 = np.ascontiguousarray((R_SR_n @ Rt[0].numpy()).transpose(1, 2, 0))  # (3, 3, B)
+            v0 = np.zeros((6, B))
+            nkA = np.ascontiguousarray((-kh.numpy()[:, None] * f.A).T)  # (n, B)
             ffv = float(ff)
-            q = q.numpy().copy()
+            q = np.ascontiguousarray(q.numpy().T)
             conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
             for _ in range(n_conv):
-                q = f(q, pG0, RG0, v0, conv_dt, nkA, 0.0)[0]
+                q = f.step_T(q, pG0, RG0, v0, conv_dt, nkA, 0.0)[0]
             if P.law == "gauss_newton" and n_conv and not converged:
                 # coarse null-space steps leave a second-order task error: two pure corrections
                 zero_kA = np.zeros_like(nkA)
                 for _ in range(2):
-                    q = f(q, pG0, RG0, v0, conv_dt, zero_kA, 0.0)[0]
+                    q = f.step_T(q, pG0, RG0, v0, conv_dt, zero_kA, 0.0)[0]
                 n_conv += 2
-            q0 = q.copy()
+            q0 = np.ascontiguousarray(q.T)
             T = len(t)
             if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
-                ep_c = np.linalg.norm(pG0 - f.fk(q0)[1], axis=-1)
+                ep_c = np.linalg.norm(pG0.T - f.fk(q0)[1], axis=-1)
                 active = ep_c <= P.hold_unreachable
                 if not bool(active.all()):
                     return self._run_held(step, torch.from_numpy(q0), torch.from_numpy(active), R_SR, t_SR, Rt, Pt,
                                           TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, n_conv, t0)
-            rows = ([], [], [], [], [], [])  # q, qd, err_pos, err_rot, manipulability, cost per sample
-            hits, sats = [], []
-            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt, as_numpy=True)
+            # per sample (the first substep's state): q (one row more: the next step's input), qd,
+            # err_pos, err_rot, manipulability, cost; limit hit and saturation per substep
+            Qb, QD = np.empty((T + 1,) + q.shape), np.empty((T,) + q.shape)
+            EP, ER, MN, HC = (np.empty((T, B)) for _ in range(4))
+            HIT, SAT = np.empty((T * n, B), bool), np.empty((T * n, B), bool)
+            scratch = (np.empty(q.shape), np.empty(B), np.empty(B), np.empty(B), np.empty(B))
+            Qb[0] = q
+            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt, batch_last=True)
             dts = DTt.tolist()
             m = 0
             for k in range(T):
                 for s in range(n):
-                    qn, qd, ep, er, mn, h, hi_, sa = f(q, *targets[m], dts[m], nkA, ffv)
-                    if s == 0:
-                        for row, x in zip(rows, (q, qd, ep, er, mn, h)):
-                            row.append(x)
-                    hits.append(hi_)
-                    sats.append(sa)
-                    q = qn
+                    rows = (QD[k], EP[k], ER[k], MN[k], HC[k]) if s == 0 else scratch
+                    f.step_T(Qb[k + (s > 0)], *targets[m], dts[m], nkA, ffv, (Qb[k + 1],) + rows + (HIT[m], SAT[m]))
                     m += 1
             solve_s = time.perf_counter() - t0
-            Q, QD, EP, ER, MN, HC = (np.stack(r, 1) for r in rows)
-            hit = np.logical_or.reduce(np.stack(hits), 0)
-            sat = np.add.reduce(np.stack(sats), 0, dtype=float)
+            Q, QD = (np.ascontiguousarray(X.transpose(2, 0, 1)) for X in (Qb[:T], QD))  # (B, T, n)
+            EP, ER, MN, HC = (np.ascontiguousarray(X.T) for X in (EP, ER, MN, HC))  # (B, T)
+            hit = np.logical_or.reduce(HIT, 0)
+            sat = np.add.reduce(SAT, 0, dtype=float)
             if n_conv:
-                _, _, ep0, er0, *_ = f(q0, pG0, RG0, v0, 0.0, nkA, 0.0)
+                _, _, ep0, er0, *_ = f.step_T(np.ascontiguousarray(q0.T), pG0, RG0, v0, 0.0, nkA, 0.0)
             else:
                 ep0, er0 = EP[:, 0], ER[:, 0]
         return SolveResult(
@@ -824,23 +865,19 @@ class PMPSolver:
             out_ep[ia], out_er[ia] = torch.as_tensor(sub.err_pos), torch.as_tensor(sub.err_rot)
             out_mn[ia], out_h[ia] = torch.as_tensor(sub.manipulability), torch.as_tensor(sub.cost)
             hit[ia], sat[ia] = torch.as_tensor(sub.limit_hit), torch.as_tensor(sub.vel_saturated) * (T * n)
-        # held: one evaluation at q0, then the error to every sample's target in batched chunks
+        # held: one evaluation at q0, then the error to every sample's target (linear in the target)
         qh = q0[ih]
         tw0 = torch.zeros(6, dtype=f64)
         # (the eager step on both paths: the same numbers whether or not the tracking was compiled)
         _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih],
                                                   zero)
         R_E, p_E, _, _ = step.kin.fk_lean(qh)
-        targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
-        eps, ers = [], []
-        for m0 in range(0, T, targets.CHUNK):
-            targets[m0]
-            pG, RG, _ = targets.cache
-            eps.append(torch.linalg.vector_norm(pG - p_E, dim=-1))
-            r = _log_lean(torch.matmul(R_E.transpose(1, 2), RG).reshape(-1, 3, 3))
-            ers.append(torch.linalg.vector_norm(r, dim=-1).reshape(pG.shape[:2]))
+        R_SRh, t_SRh = R_SR[ih].numpy(), t_SR[ih].numpy()
+        RE_R = np.swapaxes(R_SRh, 1, 2) @ R_E.numpy()  # the tool in {R}
+        pE_R = np.einsum("bji,bj->bi", R_SRh, p_E.numpy() - t_SRh)
+        ep_h, er_h = _held_errors(RE_R, pE_R, Pt[::n].numpy(), Rt[::n].numpy())
         out_q[ih] = qh.unsqueeze(1).expand(-1, T, -1)
-        out_ep[ih], out_er[ih] = torch.cat(eps).T, torch.cat(ers).T
+        out_ep[ih], out_er[ih] = torch.from_numpy(ep_h), torch.from_numpy(er_h)
         out_mn[ih], out_h[ih] = mn.unsqueeze(1).expand(-1, T), h.unsqueeze(1).expand(-1, T)
         ep0, er0 = out_ep[:, 0].clone(), out_er[:, 0].clone()
         return SolveResult(
