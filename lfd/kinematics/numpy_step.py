@@ -68,7 +68,7 @@ def _gradient_maps(n: int):
 
 _MJ, _MR = _jacobian_map(), _rotation_map()
 _IA, _IB, _SG, _TRI = _gradient_maps(7)
-_IAB = np.concatenate([_IA, _IB + 6])
+_MJJ = np.concatenate([_MJ, _MJ[_IA]])  # J and the J factors of the 18 pairs in one product
 
 
 class _Hessian:
@@ -76,21 +76,19 @@ class _Hessian:
     lfd.kinematics.chain_kernel.FusedKinematics.hessian_contract), batch-last inside, batch-first
     (B, n) views out."""
 
-    def __init__(self, JK, K_bf, K_t):
-        self.JK, self.K_bf, self.K_t = JK, K_bf, K_t  # JK = [J; K] (12, n, B); K_bf (B, 6, n)
+    def __init__(self, JJ, K_bf, K_t):
+        self.JJ, self.K_bf, self.K_t = JJ, K_bf, K_t  # JJ = [J; J[IA]] (24, n, B); K_bf (B, 6, n)
 
     def contract(self, K):
         """torch in and out (a cost without a NumPy form)."""
         return torch.from_numpy(self.contract_numpy(self.K_bf if K is self.K_t else K.numpy()))
 
     def contract_numpy(self, K):
-        JK = self.JK
-        if K is not self.K_bf:
-            JK = np.concatenate([JK[:6], K.transpose(1, 2, 0)])
-        _, n, B = JK.shape
-        JKp = np.take(JK, _IAB, 0)  # the 18 (J row, K row) pairs' factors, (36, n, B)
-        C = (_SG @ (JKp[:18] * JKp[18:]).reshape(18, n * B)).reshape(6, n, B)  # [Y; X] per joint
-        return _add(JK[:6] * (_TRI[:, :n, :n] @ C), 0).T  # (B, n) view
+        JJ = self.JJ
+        _, n, B = JJ.shape
+        P = JJ[6:] * np.take(K.transpose(1, 2, 0), _IB, 0)  # the 18 (J row, K row) pairs' products
+        C = (_SG @ P.reshape(18, n * B)).reshape(6, n, B)  # [Y; X] per joint
+        return np.einsum("anb,anb->nb", JJ[:6], _TRI[:, :n, :n] @ C).T  # (B, n) view
 
 
 class NumpyStep:
@@ -137,7 +135,7 @@ class NumpyStep:
             F[0] = self.O[0]  # columns 2, 3 of joint 0's frame are constant (set once)
             self._buf = {"B": B, "F": F, "F2": [F[i].reshape(4 * B, 4) for i in range(n)],
                          "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
-                         "e": np.empty((6, B)), "W2": np.empty((6, 2, B)), "JK": np.empty((12, n, B)),
+                         "e": np.empty((6, B)), "W2": np.empty((B, 2, 6)), "JJ": np.empty((24, n, B)),
                          "eq": np.empty((n, B, 1), np.complex128), "diag": np.arange(6)[:, None] * 7 + 36 * np.arange(B)}
         return self._buf
 
@@ -180,24 +178,24 @@ class NumpyStep:
         n, B = q.shape
         F, T = self._chain(q)
         buf = self._buffers(B)
-        e, W2, JK = buf["e"], buf["W2"], buf["JK"]
+        e, W2, JJ = buf["e"], buf["W2"], buf["JJ"]
         Zo = np.ascontiguousarray(F[..., 2:4].transpose(3, 2, 0, 1))  # (2, 4, n, B): [z; 0], [o; 1]
         Tl = np.ascontiguousarray(T.transpose(1, 2, 0))  # (4, 4, B)
         R_E, p_E = Tl[:3, :3], Tl[:3, 3]
         d1 = (Tl[:, 3] + self.e3)[:, None] - Zo[1]  # [p_E - o, 1] (4, n, B)
-        J, K = JK[:6], JK[6:]
-        np.matmul(_MJ, (Zo[0, :3, None] * d1[None]).reshape(12, n * B), out=J.reshape(6, n * B))
-        Jbf = J.transpose(2, 0, 1)  # (B, 6, n) view
-        A = np.matmul(Jbf, Jbf.transpose(0, 2, 1))
+        J = JJ[:6]
+        np.matmul(_MJJ, (Zo[0, :3, None] * d1[None]).reshape(12, n * B), out=JJ.reshape(24, n * B))
+        Jt = np.ascontiguousarray(J.transpose(2, 1, 0))  # (B, n, 6): J per candidate column-major (LAPACK's)
+        A = np.matmul(Jt.transpose(0, 2, 1), Jt)
         A += self.eps_I
-        LU, piv, _ = torch.linalg.lu_factor_ex(torch.from_numpy(A))
-        K_t = torch.linalg.lu_solve(LU, piv, torch.from_numpy(Jbf))  # (J J^T)^-1 J (B, 6, n)
+        LU, piv, _ = torch.linalg.lu_factor_ex(torch.from_numpy(A).mT)  # (symmetric: its transpose)
+        K_t = torch.linalg.lu_solve(LU, piv, torch.from_numpy(Jt).mT)  # (J J^T)^-1 J (B, 6, n)
         K_bf = K_t.numpy()
-        np.copyto(K, K_bf.transpose(1, 2, 0))  # (6, n, B)
+        Jbf = Jt.transpose(0, 2, 1)  # (B, 6, n) view
         det = np.abs(_mul(LU.numpy().take(buf["diag"]), 0))  # det(J J^T) (SPD: > 0)
         cost = self.cost
         if cost.needs_hessian:
-            H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JK, K_bf, K_t)
+            H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JJ, K_bf, K_t)
         else:
             H = None
         h, g = cost.value_grad_numpy(q.T, Jbf, H, K_bf, np.log(det))
@@ -205,9 +203,8 @@ class NumpyStep:
         e_p = np.subtract(pG, p_E, out=e[:3])
         V = _MR @ (RG[:, None] * R_E[None]).reshape(27, B)  # [sin(th) axis; trace / 2]
         sv = V[:3]
-        cos = np.minimum(np.maximum(V[3] - 0.5, -1.0), 1.0)
         sin = np.sqrt(_add(sv * sv, 0))
-        th = np.arctan2(sin, cos, out=o[3])
+        th = np.arctan2(sin, V[3] - 0.5, out=o[3])  # (cos = trace / 2 - 1/2 needs no clamp here)
         np.multiply(th / (sin + 1e-300), sv, out=e[3:])
         if _max(th) > 3.0:  # near pi (far off the target): the full log
             from lfd.geometry.so3 import so3_log
@@ -217,7 +214,7 @@ class NumpyStep:
             e[3:, far] = r.T
             th[far] = np.sqrt(_add(r * r, -1))
         # the products with K: [gain e / dt + ff v (gauss_newton) or ff v (pmp); J qd_null (project)]
-        kw = W2[:, 0]
+        kw = W2[:, 0].T  # (6, B) views of the rows (B, 2, 6) that multiply K (B, 6, n)
         if self.gn:  # J^+ (gain e / dt + v)
             np.multiply(e, self.gn_gain / max(dt, 1e-12), out=kw)
             if ff:
@@ -227,13 +224,13 @@ class NumpyStep:
         qd_null = nkA * g.T
         rows = (self.gn or bool(ff)) + self.project
         if self.project:  # (I - J^+ J) qd_null
-            _add(J * qd_null, 1, out=W2[:, rows - 1])
+            np.einsum("anb,nb->ab", J, qd_null, out=W2[:, rows - 1].T)
         if rows:
-            KW = _add(K[:, None] * W2[:, :rows, None], 0)  # (rows, n, B)
+            KW = np.matmul(W2[:, :rows], K_bf).transpose(1, 2, 0)  # (rows, n, B) view
         if self.gn:
             qd_task = KW[0]
         else:  # A J^T Pi + J^+ v
-            qd_task = self.A_c * _add(J * (e * self.k_lr)[:, None], 0)
+            qd_task = self.A_c * np.einsum("anb,ab->nb", J, e * self.k_lr)
             if ff:
                 qd_task += KW[0]
         if self.project:

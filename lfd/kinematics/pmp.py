@@ -505,7 +505,8 @@ def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
         V = (C.reshape(-1, 9) @ Rf).reshape(len(E), 4, T)
         cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
         er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
-        ep[r0:r0 + rows] = np.linalg.norm(Pr[None] - pE_R[r0:r0 + rows, None], axis=-1)
+        d2 = sum((Pr[:, k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
+        ep[r0:r0 + rows] = np.sqrt(d2)
     return ep, er
 
 
@@ -851,7 +852,8 @@ class PMPSolver:
         ia = torch.nonzero(active).squeeze(-1)
         ih = torch.nonzero(~active).squeeze(-1)
         out_q = torch.empty(B, T, 7, dtype=f64)
-        out_qd = torch.zeros(B, T, 7, dtype=f64)
+        out_qd = torch.empty(B, T, 7, dtype=f64)
+        out_qd[ih] = 0.0  # (the tracked rows are written below)
         out_ep, out_er, out_mn, out_h = (torch.empty(B, T, dtype=f64) for _ in range(4))
         hit = torch.zeros(B, dtype=torch.bool)
         sat = torch.zeros(B, dtype=f64)
