@@ -86,7 +86,7 @@ class _Hessian:
     def contract_numpy(self, K):
         JJ = self.JJ
         _, n, B = JJ.shape
-        P = JJ[6:] * np.take(K.transpose(1, 2, 0), _IB, 0)  # the 18 (J row, K row) pairs' products
+        P = JJ[6:] * K.transpose(1, 2, 0).take(_IB, 0)  # the 18 (J row, K row) pairs' products
         C = (_SG @ P.reshape(18, n * B)).reshape(6, n, B)  # [Y; X] per joint
         return np.einsum("anb,anb->nb", JJ[:6], _TRI[:, :n, :n] @ C).T  # (B, n) view
 
@@ -136,7 +136,7 @@ class NumpyStep:
             self._buf = {"B": B, "F": F, "F2": [F[i].reshape(4 * B, 4) for i in range(n)],
                          "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
                          "e": np.empty((6, B)), "W2": np.empty((B, 2, 6)), "JJ": np.empty((24, n, B)),
-                         "eq": np.empty((n, B, 1), np.complex128), "diag": np.arange(6)[:, None] * 7 + 36 * np.arange(B)}
+                         "eq": np.empty((n, B, 1), np.complex128)}
         return self._buf
 
     def _chain(self, qT):
@@ -186,13 +186,13 @@ class NumpyStep:
         J = JJ[:6]
         np.matmul(_MJJ, (Zo[0, :3, None] * d1[None]).reshape(12, n * B), out=JJ.reshape(24, n * B))
         Jt = np.ascontiguousarray(J.transpose(2, 1, 0))  # (B, n, 6): J per candidate column-major (LAPACK's)
-        A = np.matmul(Jt.transpose(0, 2, 1), Jt)
+        A = np.einsum("anb,cnb->bac", J, J)  # J J^T (B, 6, 6)
         A += self.eps_I
         LU, piv, _ = torch.linalg.lu_factor_ex(torch.from_numpy(A).mT)  # (symmetric: its transpose)
         K_t = torch.linalg.lu_solve(LU, piv, torch.from_numpy(Jt).mT)  # (J J^T)^-1 J (B, 6, n)
         K_bf = K_t.numpy()
         Jbf = Jt.transpose(0, 2, 1)  # (B, 6, n) view
-        det = np.abs(_mul(LU.numpy().take(buf["diag"]), 0))  # det(J J^T) (SPD: > 0)
+        det = np.abs(_mul(LU.numpy().diagonal(0, 1, 2).T, 0))  # det(J J^T) (SPD: > 0)
         cost = self.cost
         if cost.needs_hessian:
             H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JJ, K_bf, K_t)
