@@ -132,3 +132,21 @@ def test_large_batches_take_the_torch_step_with_the_same_results(robot, monkeypa
     assert calls  # the torch step ran
     for name in ("q", "err_pos", "err_rot", "manipulability", "cost"):
         np.testing.assert_allclose(getattr(large, name), getattr(small, name), rtol=1e-9, atol=1e-11, err_msg=name)
+
+
+def test_held_candidates_errors_are_those_of_their_posture(robot):
+    """A held candidate (too far from the first pose) keeps its posture; its errors at every sample are
+    those of that posture's tool pose to the sample's target (the independent pk forward kinematics
+    and the SO(3) log of the error rotation)."""
+    ref = _ref(201)
+    T = base_matrix(np.array([[-0.45, -0.2, 0.4], [-1.9, 0.0, 0.0], [1.2, 1.5, -2.0]]), -0.05)
+    cost = make_cost({"name": "manipulability"}, robot)
+    r = PMPSolver(PMPParams()).solve(robot, cost, T, ref)
+    assert r.stats == {"held": 2}
+    for b in (1, 2):
+        np.testing.assert_array_equal(r.q[b], np.broadcast_to(r.q0[b], r.q[b].shape))
+        T_R_E = T[b] @ robot.fk(r.q0[b][None]).numpy()[0]
+        np.testing.assert_allclose(r.err_pos[b], np.linalg.norm(ref.p - T_R_E[:3, 3], axis=-1), rtol=1e-12, atol=1e-14)
+        want = np.linalg.norm(so3_log(np.swapaxes(T_R_E[:3, :3], 0, 1)[None] @ ref.R), axis=-1)
+        np.testing.assert_allclose(r.err_rot[b], want, rtol=1e-9, atol=1e-12)
+        assert r.err_pos[b].min() > 0.05  # (held because it is far off)
