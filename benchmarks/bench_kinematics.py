@@ -13,6 +13,7 @@ tests/kinematics/test_bench_peer.py.
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -271,6 +272,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
         s._steps[(id(robot), id(cost))] = StepFunction(robot, cost, params, False, **kw)
         return s
 
+    load0 = os.getloadavg()[0]
     solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
                "torch_every": with_step(PMPParams(gn_stride=1), numpy_eager=False),
                "peer": with_step(PMPParams(law="pmp"), fused_eager=True), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
@@ -293,6 +295,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     m_e = r_e.manipulability.mean(1)[both]
     ds2 = np.max(np.abs(res["stride2"].manipulability.mean(1)[both] - m_e) / m_e)
     rounds_s = ", ".join(f"{k} {[round(x, 2) for x in v]}" for k, v in times.items())
+    load = f"1-min load average {load0:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
              "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, the eager step before",
              "unit": "s", "higher_is_better": False,
@@ -304,7 +307,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
                       f"pmp law on the NumPy step {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
                       f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (before), the same "
                       f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; target >= 20x; medians "
-                      f"of {rounds} interleaved rounds ({rounds_s})"}]
+                      f"of {rounds} interleaved rounds ({rounds_s}); {load}"}]
 
 
 def bench_placement_stage() -> list[dict]:

@@ -4,13 +4,14 @@ At placement's batch sizes (tens to a few hundred candidates) an eager step cost
 price of each array call, so the step is written to make few calls, each on whole arrays: the
 candidates on the last (contiguous) axis ("batch-last": q (n, B), J (6, n, B)), where an
 elementwise op or a reduction over joints runs one long inner loop (batch-first, each of them loops
-over rows of 3 to 7 and costs several times more); cross products, the rotation log's inputs and
-the Jacobian as one product with a constant matrix each; the joint-wise prefix and suffix sums of
-the manipulability gradient as one stacked product with triangular matrices. Only the chain's 4x4
-products, J J^T and the 6x6 solve are per candidate: batched matrix products (NumPy), and the solve
-through torch (its batched LAPACK call beats NumPy's) on zero-copy views. The law and the limits
-are those of lfd.kinematics.pmp.StepFunction, the costs give their NumPy form
-(``value_grad_numpy``, batch-first views); the numbers agree with the torch step to float rounding
+over rows of 3 to 7 and costs several times more). Each link of the chain is one (4B, 4) x (4, 4)
+product for all candidates and the joint's rotation a complex multiply; the Jacobian, the cross
+products of the manipulability gradient and the rotation log's inputs are one product with a
+constant matrix each, the gradient's joint-wise prefix and suffix sums one stacked product with
+triangular matrices. J J^T and the products with K are batched products, the 6x6 solve a batched
+torch LAPACK call (it beats NumPy's) on zero-copy column-major views. The law and the limits are
+those of lfd.kinematics.pmp.StepFunction, the costs give their NumPy form (``value_grad_numpy``,
+batch-first views); the numbers agree with the torch step to float rounding
 (tests/kinematics/test_numpy_step.py).
 """
 from __future__ import annotations
@@ -44,11 +45,10 @@ def _rotation_map() -> np.ndarray:
     return np.repeat(Mr[..., None], 3, -1).reshape(4, 27)
 
 
-def _gradient_maps(n: int):
-    """The pair products and maps of <K, dJ_j>_F = z_j . sum_{i>j} X_i + Jv_j . sum_{i<=j} Y_i,
+def _pair_maps():
+    """The pair products of <K, dJ_j>_F = z_j . sum_{i>j} X_i + Jv_j . sum_{i<=j} Y_i,
     X = Jv x Kv + z x Kw, Y = Kv x z (J rows [Jv; z], K rows [Kv; Kw]): row indices IA into J and
-    IB into K (18 products), S (6, 18) with C = S @ products = [Y; X], and the triangular maps
-    Tri (6, n, n): rows 0-2 the prefix sums (i <= j), rows 3-5 the suffix sums (i > j)."""
+    IB into K (18 products), S (6, 18) with C = S @ products = [Y; X] per joint."""
     pairs = {  # output row: [(J row, K row, sign), ...]
         0: [(5, 1, 1), (4, 2, -1)], 1: [(3, 2, 1), (5, 0, -1)], 2: [(4, 0, 1), (3, 1, -1)],  # Kv x z
         3: [(1, 2, 1), (2, 1, -1), (4, 5, 1), (5, 4, -1)],  # Jv x Kv + z x Kw
@@ -60,14 +60,19 @@ def _gradient_maps(n: int):
             S[r, len(IA)] = s
             IA.append(a)
             IB.append(b)
+    return np.array(IA), np.array(IB), S
+
+
+def _triangles(n: int) -> np.ndarray:
+    """Tri (6, n, n) for C = [Y; X]: rows 0-2 the prefix sums over joints (i <= j), rows 3-5 the
+    suffix sums (i > j)."""
     i = np.arange(n)
     lower, upper = (i[None, :] <= i[:, None]).astype(float), (i[None, :] > i[:, None]).astype(float)
-    Tri = np.stack([lower] * 3 + [upper] * 3)
-    return np.array(IA), np.array(IB), S, Tri
+    return np.stack([lower] * 3 + [upper] * 3)
 
 
 _MJ, _MR = _jacobian_map(), _rotation_map()
-_IA, _IB, _SG, _TRI = _gradient_maps(7)
+_IA, _IB, _SG = _pair_maps()
 _MJJ = np.concatenate([_MJ, _MJ[_IA]])  # J and the J factors of the 18 pairs in one product
 
 
@@ -76,8 +81,8 @@ class _Hessian:
     lfd.kinematics.chain_kernel.FusedKinematics.hessian_contract), batch-last inside, batch-first
     (B, n) views out."""
 
-    def __init__(self, JJ, K_bf, K_t):
-        self.JJ, self.K_bf, self.K_t = JJ, K_bf, K_t  # JJ = [J; J[IA]] (24, n, B); K_bf (B, 6, n)
+    def __init__(self, JJ, K_bf, K_t, tri):
+        self.JJ, self.K_bf, self.K_t, self.tri = JJ, K_bf, K_t, tri  # JJ = [J; J[IA]] (24, n, B); K_bf (B, 6, n)
 
     def contract(self, K):
         """torch in and out (a cost without a NumPy form)."""
@@ -88,7 +93,7 @@ class _Hessian:
         _, n, B = JJ.shape
         P = JJ[6:] * K.transpose(1, 2, 0).take(_IB, 0)  # the 18 (J row, K row) pairs' products
         C = (_SG @ P.reshape(18, n * B)).reshape(6, n, B)  # [Y; X] per joint
-        return np.einsum("anb,anb->nb", JJ[:6], _TRI[:, :n, :n] @ C).T  # (B, n) view
+        return np.einsum("anb,anb->nb", JJ[:6], self.tri @ C).T  # (B, n) view
 
 
 class NumpyStep:
@@ -101,15 +106,14 @@ class NumpyStep:
     """
 
     def __init__(self, kin, cost, params, qd_max, q_lower, q_upper, gains):
-        self.n = kin.n
-        self.Oc, self.Os, self.O1 = (np.ascontiguousarray(M.numpy()) for M in (kin.Oc, kin.Os, kin.O1))
+        self.n = n = kin.n
         self.E4 = np.ascontiguousarray(kin.E4.numpy())
+        self.tri = _triangles(n)
         self.cost = cost
         self.full_hessian = cost.needs_full_hessian
         self.kin = kin
         self.gn = params.law == "gauss_newton"
         self.gn_gain = params.gn_gain
-        self.k_l, self.k_r = params.k_l, params.k_r
         self.k_lr = np.repeat([params.k_l, params.k_r], 3)[:, None]
         self.project = params.project_cost
         self.cost_limit = params.cost_limit
@@ -122,8 +126,7 @@ class NumpyStep:
         self.lo_c, self.hi_c, self.A_c = self.lo[:, None], self.hi[:, None], self.A[:, None]
         self.eps_I = _EPS * np.eye(6)
         self.e3 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
-        n = self.n
-        O = self.Oc + self.O1  # the fixed transforms (joint i-1 -> joint i, before the rotation)
+        O = (kin.Oc + kin.O1).numpy()  # the fixed transforms (joint i-1 -> joint i, before the rotation)
         self.O = [np.ascontiguousarray(O[i]) for i in range(n)]
         self.O0c = np.ascontiguousarray(O[0, :, :2]).view(np.complex128)[:, 0]  # columns 0, 1 as x + iy
         self._buf = None
@@ -158,7 +161,7 @@ class NumpyStep:
         return b["F"], (F2[-1] @ self.E4).reshape(B, 4, 4)  # (F is a buffer: valid until the next call)
 
     def fk(self, q):
-        """(R_E (B,3,3), p_E (B,3), joint frames F (B,n,4,4)) in {S} for q (B, n)."""
+        """(R_E (B,3,3), p_E (B,3), joint frames F (n,B,4,4)) in {S} for q (B, n)."""
         F, T = self._chain(q.T)
         return T[:, :3, :3], T[:, :3, 3], F
 
@@ -195,7 +198,7 @@ class NumpyStep:
         det = np.abs(_mul(LU.numpy().diagonal(0, 1, 2).T, 0))  # det(J J^T) (SPD: > 0)
         cost = self.cost
         if cost.needs_hessian:
-            H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JJ, K_bf, K_t)
+            H = self.kin.hessian(torch.from_numpy(Jbf)) if self.full_hessian else _Hessian(JJ, K_bf, K_t, self.tri)
         else:
             H = None
         h, g = cost.value_grad_numpy(q.T, Jbf, H, K_bf, np.log(det))

@@ -28,9 +28,10 @@ second order in the step (4x at a stride of 2: ~16 um instead of ~4 um on the sy
 At placement's batch sizes the batched evaluation costs about what the skipped steps saved, so the
 default steps at every sample.
 
-Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: a stacked
-small product or elementwise op costs a fraction of torch's at placement's batch sizes); the torch
-``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
+Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: few
+whole-array calls with the candidates on the last axis; at placement's batch sizes an array call
+costs a fraction of torch's); the solver loop writes each sample's row into preallocated arrays.
+The torch ``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
 
 Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
