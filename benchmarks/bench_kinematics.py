@@ -256,8 +256,8 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     (gauss_newton, a step per sample, the NumPy eager step); peer: the first-order PMP law as it ran
     eagerly before (4 substeps per sample, 3 s convergence at 2.5 ms, the hand-fused step run
     eagerly). Also: gauss_newton on the torch eager step (the default before), with gn_stride=2, and
-    the pmp law on the NumPy step. Medians of ``rounds`` interleaved
-    rounds, same process."""
+    the pmp law on the NumPy step. Medians of ``rounds`` interleaved rounds, same process, of the
+    wall time and of the solving thread's CPU time (what a core of its own would give)."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
@@ -276,15 +276,17 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
                "torch_every": with_step(PMPParams(gn_stride=1), numpy_eager=False),
                "peer": with_step(PMPParams(law="pmp"), fused_eager=True), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
-    times, res = {k: [] for k in solvers}, {}
+    times, cpu, res = {k: [] for k in solvers}, {k: [] for k in solvers}, {}
     for r in range(rounds):
         for name, s in solvers.items():
             if name == "pmp_numpy" and r:
                 continue
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             res[name] = s.solve(robot, cost, T, ref)
             times[name].append(time.perf_counter() - t0)
+            cpu[name].append(time.thread_time() - c0)
     med = {k: float(np.median(v)) for k, v in times.items()}
+    mcpu = {k: float(np.median(v)) for k, v in cpu.items()}
     r_o, r_p, r_e = res["ours"], res["peer"], res["torch_every"]
     ko = np.linalg.norm(bases[:, None, :2] - np.concatenate([np.zeros((1, 2)), ref.p[:, :2]])[None], axis=-1).min(1)
     feas = {k: (r.error_max()[0] <= 1e-3) & ~r.limit_hit & (ko >= 0.2) for k, r in res.items()}
@@ -295,7 +297,9 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     m_e = r_e.manipulability.mean(1)[both]
     ds2 = np.max(np.abs(res["stride2"].manipulability.mean(1)[both] - m_e) / m_e)
     rounds_s = ", ".join(f"{k} {[round(x, 2) for x in v]}" for k, v in times.items())
-    load = f"1-min load average {load0:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    load = (f"per CPU second of the solving thread (load-independent): ours {mcpu['ours']:.3f} s, peer "
+            f"{mcpu['peer']:.2f} s ({mcpu['peer'] / mcpu['ours']:.1f}x); 1-min load average {load0:.1f} -> "
+            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
              "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, the eager step before",
              "unit": "s", "higher_is_better": False,

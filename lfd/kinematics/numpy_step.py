@@ -125,27 +125,29 @@ class NumpyStep:
         self.cap_c = (1.0 / (params.cost_speed * self.qd_max))[:, None]
         self.lo_c, self.hi_c, self.A_c = self.lo[:, None], self.hi[:, None], self.A[:, None]
         self.eps_I = _EPS * np.eye(6)
-        self.e3 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
         O = (kin.Oc + kin.O1).numpy()  # the fixed transforms (joint i-1 -> joint i, before the rotation)
         self.O = [np.ascontiguousarray(O[i]) for i in range(n)]
-        self.O0c = np.ascontiguousarray(O[0, :, :2]).view(np.complex128)[:, 0]  # columns 0, 1 as x + iy
+        self.O0c = np.ascontiguousarray(O[0, :3, :2]).view(np.complex128)[:, 0]  # columns 0, 1 as x + iy
         self._buf = None
 
     def _buffers(self, B):
         if self._buf is None or self._buf["B"] != B:
             n = self.n
-            F = np.empty((n, B, 4, 4))
-            F[0] = self.O[0]  # columns 2, 3 of joint 0's frame are constant (set once)
-            self._buf = {"B": B, "F": F, "F2": [F[i].reshape(4 * B, 4) for i in range(n)],
+            F = np.empty((n, B, 3, 4))  # the top 3 rows of the homogeneous frames ([0 0 0 1] below)
+            F[0] = self.O[0][:3]  # columns 2, 3 of joint 0's frame are constant (set once)
+            D1 = np.empty((4, n, B))
+            D1[3] = 1.0
+            self._buf = {"B": B, "F": F, "F2": [F[i].reshape(3 * B, 4) for i in range(n)], "D1": D1,
                          "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
                          "e": np.empty((6, B)), "W2": np.empty((B, 2, 6)), "JJ": np.empty((24, n, B)),
                          "eq": np.empty((n, B, 1), np.complex128)}
         return self._buf
 
     def _chain(self, qT):
-        """Joint frames F (n, B, 4, 4) and the tool pose T (B, 4, 4) in {S} for q (n, B): column 2
-        of F[i] is joint i's axis, column 3 its origin (a rotation about z leaves both). Each link
-        is one product with the fixed transform for all candidates at once (a (4B, 4) x (4, 4)
+        """Joint frames F (n, B, 3, 4) and the tool pose T (B, 3, 4) in {S} for q (n, B) (the
+        homogeneous matrices' top rows): column 2 of F[i] is joint i's axis, column 3 its origin (a
+        rotation about z leaves both). Each link is one product with the fixed transform for all
+        candidates at once (a (3B, 4) x (4, 4)
         matrix product), then the rotation about z on columns 0 and 1 read as complex numbers
         x + iy: (x + iy) e^{-iq} = (cos q x + sin q y) + i (cos q y - sin q x)."""
         n, B = qT.shape
@@ -158,10 +160,10 @@ class NumpyStep:
         for i in range(1, n):
             np.matmul(F2[i - 1], self.O[i], out=F2[i])
             Fc[i] *= eq[i]
-        return b["F"], (F2[-1] @ self.E4).reshape(B, 4, 4)  # (F is a buffer: valid until the next call)
+        return b["F"], (F2[-1] @ self.E4).reshape(B, 3, 4)  # (F is a buffer: valid until the next call)
 
     def fk(self, q):
-        """(R_E (B,3,3), p_E (B,3), joint frames F (n,B,4,4)) in {S} for q (B, n)."""
+        """(R_E (B,3,3), p_E (B,3), joint frames F (n,B,3,4)) in {S} for q (B, n)."""
         F, T = self._chain(q.T)
         return T[:, :3, :3], T[:, :3, 3], F
 
@@ -182,12 +184,13 @@ class NumpyStep:
         F, T = self._chain(q)
         buf = self._buffers(B)
         e, W2, JJ = buf["e"], buf["W2"], buf["JJ"]
-        Zo = np.ascontiguousarray(F[..., 2:4].transpose(3, 2, 0, 1))  # (2, 4, n, B): [z; 0], [o; 1]
-        Tl = np.ascontiguousarray(T.transpose(1, 2, 0))  # (4, 4, B)
-        R_E, p_E = Tl[:3, :3], Tl[:3, 3]
-        d1 = (Tl[:, 3] + self.e3)[:, None] - Zo[1]  # [p_E - o, 1] (4, n, B)
+        Zo = np.ascontiguousarray(F[..., 2:4].transpose(3, 2, 0, 1))  # (2, 3, n, B): z, o
+        Tl = np.ascontiguousarray(T.transpose(1, 2, 0))  # (3, 4, B)
+        R_E, p_E = Tl[:, :3], Tl[:, 3]
+        d1 = buf["D1"]  # [p_E - o, 1] (4, n, B)
+        np.subtract(p_E[:, None], Zo[1], out=d1[:3])
         J = JJ[:6]
-        np.matmul(_MJJ, (Zo[0, :3, None] * d1[None]).reshape(12, n * B), out=JJ.reshape(24, n * B))
+        np.matmul(_MJJ, (Zo[0, :, None] * d1[None]).reshape(12, n * B), out=JJ.reshape(24, n * B))
         Jt = np.ascontiguousarray(J.transpose(2, 1, 0))  # (B, n, 6): J per candidate column-major (LAPACK's)
         A = np.einsum("anb,cnb->bac", J, J)  # J J^T (B, 6, 6)
         A += self.eps_I
