@@ -460,7 +460,8 @@ class _TargetsInS:
         P, Rm, TW = self.Pt[sl].numpy(), self.Rt[sl].numpy(), self.TWt[sl].numpy()
         M = len(P)
         pG = np.ascontiguousarray((P @ R).reshape(M, B, 3).transpose(0, 2, 1) + self.t_SR.numpy().T)
-        RG = np.ascontiguousarray((Rm.transpose(0, 2, 1).reshape(3 * M, 3) @ R).reshape(M, 3, B, 3).transpose(0, 3, 1, 2))
+        RG = (Rm.transpose(0, 2, 1).reshape(3 * M, 3) @ R).reshape(M, 3, B, 3)
+        RG = np.ascontiguousarray(RG.transpose(0, 3, 1, 2))
         V = np.ascontiguousarray((TW.reshape(2 * M, 3) @ R).reshape(M, 2, B, 3).transpose(0, 1, 3, 2)).reshape(M, 6, B)
         return pG, RG, V
 
@@ -492,7 +493,7 @@ def _solve(A, J, unrolled):
 def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
     """Position and rotation errors (H, T) of H fixed tool poses (RE_R (H, 3, 3), pE_R (H, 3), in
     {R}) to T reference poses (Pr (T, 3), Rr (T, 3, 3)): the angle of RE_R^T Rr from its trace
-    (cos) and skew part (sin axis), both linear in Rr: one matrix product per chunk of poses."""
+    (cos) and skew part (sin axis), both linear in Rr: one product per chunk of poses."""
     H, T = len(RE_R), len(Rr)
     ep, er = np.empty((H, T)), np.empty((H, T))
     Rf = Rr.reshape(T, 9).T  # (9, T), entry (k, j) of Rr at 3k + j
@@ -503,7 +504,8 @@ def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
             C[:, a, :, j] += 0.5 * E[:, :, i]
             C[:, a, :, i] -= 0.5 * E[:, :, j]
         C[:, 3] = E
-        V = np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf)  # (no threaded BLAS for this one)
+        # (einsum, not a BLAS product: on a shared CPU its threads cost more than they save here)
+        V = np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf)
         cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
         er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
         d2 = sum((Pr[:, k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
@@ -781,7 +783,7 @@ class PMPSolver:
 
     def _run_numpy(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged):
         """:meth:`_run` with the NumPy step, batch-last (candidates on the last axis): the same
-        phases and results; per-sample rows are collected in lists and stacked once."""
+        phases and results; each step writes its sample's row into preallocated arrays."""
         import torch
 
         P = self.params
