@@ -196,7 +196,8 @@ def test_regenerator_gives_the_stored_models_reference_for_every_frame():
 
 def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripted):
     """All trials' situations re-solved in one batch (trial i: its base and its reference) give what
-    one solve per trial gives: postures to 1e-9 rad, the tracking error to 1e-7 mm, the same verdicts."""
+    one solve per trial gives: postures to 1e-8 rad (float rounding of differently shaped products, carried
+    through ~2000 steps: ~3e-9 rad), the tracking error to 1e-7 mm, the same verdicts."""
     from lfd.sim.situations import Resolver
 
     placement, ref = scripted
@@ -218,7 +219,7 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
     assert [b[1] for b in batched] == [s[1] for s in separate]
     assert [b[1] for b in batched] == ["ok"] * 3 + ["tracking"]
     for (qb, _, eb), (qs, _, es) in zip(batched, separate):
-        np.testing.assert_allclose(qb, qs, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(qb, qs, atol=1e-8, rtol=0)
         assert abs(eb["track_err_mm_max"] - es["track_err_mm_max"]) < 1e-7
     # trial i's solution tracks trial i's reference, not trial 0's
     assert not np.allclose(batched[1][0], batched[0][0], atol=1e-3)
