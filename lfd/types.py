@@ -139,3 +139,5 @@ class Replay:
     adapt_t: np.ndarray | None = None  # (M,) control clock of the online adaptation's calls (None: adaptation=none)
     adapt_tau: np.ndarray | None = None  # (N, M) where each trial's reference clock was then, s
     adapt_offset: np.ndarray | None = None  # (N, M, 6) the correction in {R} in force then: m, rad
+    t_end: np.ndarray | None = None  # (N,) s, each trial's last log time: an adapted trial ends once it has run the
+    # room its held clock used; past its end its rows repeat its last one (and its clock runs on at full rate)

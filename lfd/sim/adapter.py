@@ -7,7 +7,9 @@ the trial's log gets, ``latency_s`` late), asks the policy for a :class:`Command
 writes the next period's targets: the reference read at its own clock ``tau`` (which the policy may
 slow or hold), the joints moved by the correction through the controller model's Jacobian (two
 damped Gauss-Newton steps on the tool pose in {S}), the gripper command and the payload
-compensation read at the same clock.
+compensation read at the same clock. Once the clock has run through the plain trial (``plan.adapt_room_s``
+shorter than the targets) past the policy's window, the trial is done (``stop``): a trial runs only the
+room its held clock used.
 """
 from __future__ import annotations
 
@@ -94,7 +96,12 @@ class Adapter:
         self.ctx, self.plan, self.t_ctrl = ctx, plan, t_ctrl
         self.dt = plan.replay.timestep
         self.base = base  # unadapted targets: q_t, qd_t, grip, held, T_S_E (or None)
+        # the same four side by side: one linear read for all of them (the same numbers as four)
+        self.stacked = np.column_stack([base["q_t"], base["qd_t"], base["grip"], base["held"]])
         self.n = len(t_ctrl)
+        # the plain trial's periods: the clock is done with the reference at n_plain (the rest is room)
+        self.n_plain = self.n - int(round(float(getattr(plan, "adapt_room_s", 0.0) or 0.0) / self.dt))
+        self.stop = self.n  # the trial runs periods 0..stop-1
         self.c = period_steps(plan, p)
         sub = int(plan.replay.physics_substeps)
         sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
@@ -110,6 +117,7 @@ class Adapter:
         self.s = 0.0  # the reference clock, in control periods from t_ctrl[0]
         self.offset = np.zeros(6)
         self._moved = False  # the last period's targets carried a correction (the next must rewrite them)
+        self._ik = None  # (q, offset, dq) of the last joint correction: the same inputs give the same dq
         self.lim = np.array([p.max_offset_mm * 1e-3, math.radians(p.max_offset_deg)])
         self.step_lim = np.array([p.max_step_mm * 1e-3, math.radians(p.max_step_deg)])
         self.log_t, self.log_tau, self.log_off, self.log_rate, self.log_state = [], [], [], [], []
@@ -163,7 +171,16 @@ class Adapter:
         return i, np.minimum(i + 1, self.n - 1), s - i
 
     def _joint_correction(self, q_meas_t: np.ndarray) -> np.ndarray:
-        """dq (7,) that moves the controller model's tool by the offset (in {S}) from q_meas_t + dq_est."""
+        """dq (7,) that moves the controller model's tool by the offset (in {S}) from q_meas_t + dq_est (the
+        last one again where both are the same: a held clock, the reference's end)."""
+        ik = self._ik
+        if ik is not None and np.array_equal(ik[0], q_meas_t) and np.array_equal(ik[1], self.offset):
+            return ik[2]
+        dq = self._gauss_newton(q_meas_t)
+        self._ik = (q_meas_t.copy(), self.offset.copy(), dq)
+        return dq
+
+    def _gauss_newton(self, q_meas_t: np.ndarray) -> np.ndarray:
         q0 = q_meas_t + self.plan.dq_est
         T0, J = self._tool(q0)
         dp = self.R_S_R @ self.offset[:3]
@@ -206,6 +223,7 @@ class Adapter:
         in force; False if they are the plan's own (nothing written)."""
         s0 = self.s
         self.s = float(min(s0 + rate * (k1 - k0), self.n - 1))
+        self._done(k1)
         moved = bool(self.offset.any())
         if rate == 1.0 and s0 == k0 and not moved and not self._moved:
             # the clock never held and nothing is corrected: the targets are the plan's (already in out)
@@ -220,10 +238,13 @@ class Adapter:
             s = np.arange(i, i + (k1 - k0), dtype=float)
         else:
             s = np.minimum(s0 + rate * np.arange(k1 - k0), self.n - 1)
-            at = self._at(s)
-            q_t = self._read(self.base["q_t"], s, at)
-            qd_t = self._read(self.base["qd_t"], s, at) * rate
-            grip, held = self._read(self.base["grip"], s, at), self._read(self.base["held"], s, at)
+            if rate == 0.0:  # a held clock: every period reads the same sample
+                v = self._read(self.stacked, s[:1])
+                v = np.broadcast_to(v, (k1 - k0, v.shape[1]))
+            else:
+                v = self._read(self.stacked, s)
+            q_t, qd_t = v[:, :7], v[:, 7:14] * rate
+            grip, held = v[:, 14], v[:, 15]
         if moved:
             q_t = q_t + self._joint_correction(q_t[(k1 - k0) // 2])
         out["q_t"][k0:k1] = q_t
@@ -239,6 +260,11 @@ class Adapter:
             out["T_S_E"][k0:k1] = T
         self._log(t_now, tau, rate)
         return True
+
+    def _done(self, k1: int) -> None:
+        """The trial ends at k1 once the clock has run through the plain trial, past the policy's window."""
+        if self.s >= self.n_plain and self.t_ctrl[0] + self.s * self.dt > self.hi:
+            self.stop = k1
 
     def _log(self, t_now: float, tau: float, rate: float) -> None:
         self.log_t.append(t_now)

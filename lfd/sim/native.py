@@ -298,7 +298,15 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     if adapters:
         c = adapters[0].c  # the chunk is the policy's period
         w_pay = task.box_mass * GRAVITY if p.payload_compensation else 0.0
+    ends: dict[int, tuple] = {}  # an adapted trial done before the batch: what it had at its end
     for k0 in range(0, n, c):
+        if adapters:
+            for j, a in enumerate(adapters):
+                if a.stop <= k0 and j not in ends:
+                    ends[j] = (gripper_touches_box(batch.get_data(j), idx, box_geoms), int(clipped_steps[j]),
+                               clip[j].copy(), rate[j].copy(), pen[j].copy(), tau_abs_max[j].copy())
+            if len(ends) == G:
+                break
         k1 = min(n, k0 + c)
         u = np.empty((G, k1 - k0, m.nu))
         u[:] = u0[k0:k1]
@@ -306,6 +314,8 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
         if adapters:
             q_now = batch.bind("qpos")[:, qs] - plan.dq_true
             for j, (a, tg) in enumerate(zip(adapters, targets)):
+                if j in ends:  # done: stepped on with the batch, nothing of it kept
+                    continue
                 a.step(k0, k1, q_now[j], raw_prev[j] if raw_prev is not None else np.zeros((0, 6)), tg)
                 u[j][:, ms] = tg["q_t"][k0:k1] + plan.dq_true + ff * tg["qd_t"][k0:k1]
                 u[j, :, ga] = tg["grip"][k0:k1]
@@ -354,19 +364,24 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     labels = [np.flatnonzero(nm.contact_label == k) for k in range(len(LABELS))]
     zeros7 = [0] * 7
     for j, i in enumerate(ids):
-        wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw[j], sensor_cfg, rngs[j])
-        box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp[j], L_bR[j])
-        dj = batch.get_data(j)
-        checks = seated_checks(p_RB[-1], R_RB[-1], gripper_touches_box(dj, idx, box_geoms), r.success)
+        nj = adapters[j].stop if adapters else n  # the periods trial j ran (an adapted one may end early)
+        lj = (nj + log_every - 1) // log_every
+        wrench = sensed_wrench(plan, t_ctrl[:nj], t_log[:lj], L_raw[j, :nj * sub], sensor_cfg, rngs[j])
+        box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp[j, :lj], L_bR[j, :lj])
+        if j in ends:
+            touches, clipped_steps[j], clip[j], rate[j], pen[j], tau_abs_max[j] = ends[j]
+        else:
+            touches = gripper_touches_box(batch.get_data(j), idx, box_geoms)
+        checks = seated_checks(p_RB[-1], R_RB[-1], touches, r.success)
         pen_pairs = {lab: float(pen[j, labels[k]].max() * 1e3) + 0.0 if len(labels[k]) else 0.0  # + 0: no -0.0
                      for k, lab in enumerate(LABELS)}
-        filt = {"interventions": int(clipped_steps[j]), "steps": n, "nonfinite_per_joint": zeros7,
+        filt = {"interventions": int(clipped_steps[j]), "steps": nj, "nonfinite_per_joint": zeros7,
                 "rate_per_joint": zeros7, "clip_per_joint": clip[j].tolist(),
                 "rate_exceeded_per_joint": rate[j].tolist()}
-        yield TrialResult(index=int(i), displacement=np.asarray(displacements[i], float), t=t_log, q=L_q[j],
-                          tau=L_tau[j], wrench=wrench, box_pose=box_pose, success=bool(checks["success"]),
+        yield TrialResult(index=int(i), displacement=np.asarray(displacements[i], float), t=t_log[:lj], q=L_q[j, :lj],
+                          tau=L_tau[j, :lj], wrench=wrench, box_pose=box_pose, success=bool(checks["success"]),
                           checks=checks, interventions=int(clipped_steps[j]), filter=filt,
                           penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
-                          wall_s=wall * max(1, min(threads, G)) / G, sim_s=n * r.timestep, tau_abs_max=tau_abs_max[j],
+                          wall_s=wall * max(1, min(threads, G)) / G, sim_s=nj * r.timestep, tau_abs_max=tau_abs_max[j],
                           penetration_by_pair_mm=pen_pairs, randomised=randomised[j],
                           adaptation=adapters[j].record() if adapters else None)

@@ -55,6 +55,8 @@ class ReplayPlan:
     adaptation: dict | None = None  # the adaptation section, dumped (None / name 'none': nothing installed)
     T_R_S_est: np.ndarray | None = None  # (4,4) the base the controller believes in (calibration's estimate)
     demo_wrench: dict | None = None  # the demonstrations' wrench statistics: t (W,), mean (W, 6), cov (W, 6, 6)
+    adapt_room_s: float = 0.0  # the part of replay.settle_s that is an adaptation's room for a held clock (extra_s):
+    # an adapted trial ends once its clock has run through the plain trial, so it runs only the room it used
 
     @property
     def n_steps(self) -> int:
@@ -311,7 +313,9 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     ``physics0``: (geom_friction, geom_solref) of the unrandomised model (needed when
     ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type;
     ``adapt``: ``adapt(t_ctrl, targets, rng)`` -> an online adaptation runner (``lfd.sim.adapter``) that
-    rewrites the trial's own copy of the targets one period ahead (None: the targets as planned).
+    rewrites the trial's own copy of the targets one period ahead (None: the targets as planned); it also
+    says when the trial is done (``stop``: the clock has run through the plain trial and the policy's
+    window is over), so the logs of an adapted trial may be shorter than ``t_ctrl``.
     """
     import mujoco
 
@@ -380,8 +384,11 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     if plan.encoder_noise > 0:
         noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, plan.encoder_noise, (n, 7))
     refine = LandingRefiner(m, r, box_b, task, release_step(grip), contact_geoms(m))
+    stop = n  # the adapter ends an adapted trial early once it has used what it needs of the room
     wall0 = time.perf_counter()
     for k in range(n):
+        if k == stop:
+            break
         refine.update(k, d)
         step1(m, d)
         np.subtract(qpos[qs], dq_true, out=state.q)
@@ -397,6 +404,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                 held_l[k:k1] = (targets["held"][k:k1] * w_pay).tolist()
                 grip_l[k:k1] = targets["grip"][k:k1].tolist()
             adapter.consumed = k * sub
+            stop = adapter.stop
         if shadow is not None:
             np.add(state.q, dq_est, out=shadow.q)
         h = held_l[k]
@@ -432,6 +440,9 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                 on_frame(d, k)
     wall = time.perf_counter() - wall0
     refine.restore()
+    if stop < n:  # the periods run
+        n, n_log = stop, (stop + log_every - 1) // log_every
+        t_ctrl, L_raw, L_q, L_tau, L_bp, L_bR = t_ctrl[:n], L_raw[:n * sub], L_q[:n_log], L_tau[:n_log], L_bp[:n_log], L_bR[:n_log]
     t_log = t_ctrl[::log_every][:n_log]
     wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw, sensor_cfg, rng)
     pen_pairs = track.max_mm()

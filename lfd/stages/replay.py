@@ -59,8 +59,10 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
                                   cfg.robot)
     replay = cfg.replay
     adaptation = getattr(cfg, "adaptation", None)
+    room = 0.0
     if adaptation is not None and adaptation.name != "none":  # room for a policy that holds the clock
-        replay = replay.model_copy(update={"settle_s": replay.settle_s + adaptation.extra_s})
+        room = float(adaptation.extra_s)
+        replay = replay.model_copy(update={"settle_s": replay.settle_s + room})
     w = None
     if reference is not None and getattr(reference, "wrench_mean", None) is not None:
         w = {"t": np.asarray(reference.t, float), "mean": np.asarray(reference.wrench_mean, float),
@@ -72,26 +74,39 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
                       ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed),
                       link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise,
                       adaptation=None if adaptation is None else adaptation.model_dump(),
-                      T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w)
+                      T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w, adapt_room_s=room)
     return plan, retarget_err
 
 
+def _held(rows: np.ndarray, n: int) -> np.ndarray:
+    """rows (L, ...) to (n, ...) by repeating the last row (a trial that ended before the longest)."""
+    return rows if len(rows) == n else np.concatenate([rows, np.repeat(rows[-1:], n - len(rows), axis=0)])
+
+
 def collect(results) -> Replay:
+    """The trials batched on the longest trial's clock (an adapted trial that ended earlier holds its last
+    sample; its adaptation log runs on as the runner does outside the policy's window: full rate, offset kept)."""
+    longest = max(results, key=lambda r: len(r.t))
+    L = len(longest.t)
     a = [r.adaptation for r in results]
     adapt = {}
     if all(x is not None for x in a) and a:
-        adapt = {"adapt_t": a[0]["t"], "adapt_tau": np.stack([x["tau"] for x in a]),
-                 "adapt_offset": np.stack([x["offset"] for x in a])}
+        t_a = max((x["t"] for x in a), key=len)
+        adapt = {"adapt_t": t_a,
+                 "adapt_tau": np.stack([np.r_[x["tau"], x["tau"][-1] + (t_a[len(x["t"]):] - x["t"][-1])]
+                                        if len(x["t"]) < len(t_a) else x["tau"] for x in a]),
+                 "adapt_offset": np.stack([_held(x["offset"], len(t_a)) for x in a])}
     return Replay(
-        t=results[0].t,
-        q=np.stack([r.q for r in results]),
-        tau=np.stack([r.tau for r in results]),
-        wrench=np.stack([r.wrench for r in results]),
-        box_pose=np.stack([r.box_pose for r in results]),
+        t=longest.t,
+        q=np.stack([_held(r.q, L) for r in results]),
+        tau=np.stack([_held(r.tau, L) for r in results]),
+        wrench=np.stack([_held(r.wrench, L) for r in results]),
+        box_pose=np.stack([_held(r.box_pose, L) for r in results]),
         displacement=np.stack([r.displacement for r in results]),
         success=np.array([r.success for r in results]),
         interventions=np.array([r.interventions for r in results], dtype=np.int64),
         penetration_mm=np.array([r.penetration_mm for r in results]),
+        t_end=np.array([r.t[-1] for r in results]) if adapt else None,
         **adapt,
     )
 
@@ -149,7 +164,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "final": {kk: v for kk, v in r.checks.items() if kk != "success"},
              "interventions": int(r.interventions), "penetration_mm": float(r.penetration_mm),
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
-             "wall_s": float(r.wall_s),
+             "wall_s": float(r.wall_s), "sim_s": float(r.sim_s),
              "penetration_by_pair_mm": r.penetration_by_pair_mm, "landing_refined_s": float(r.landing_refined_s),
              **ins_trials[i]}
         if r.randomised:
@@ -182,7 +197,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
         "realtime_factor": float(np.mean(rtf)),
         "realtime_factor_min": float(np.min(rtf)),
         "wall_s": float(wall_total),
-        "sim_s_per_trial": float(results[0].sim_s),
+        "sim_s_per_trial": float(np.mean([r.sim_s for r in results])),
         "penetration_mm_max": float(rep.penetration_mm.max()),
         "grip_penetration_mm_max": float(max(r.grip_penetration_mm for r in results)),
         # deepest contact of each kind of pair, max over the trials (mm)
