@@ -47,6 +47,12 @@ class AdaptationParams(Params):
     max_step_deg: float = Field(0.5, gt=0, le=10, description="the rotation changes at most this much per call, deg")
 
 
+def nearest_index(t: np.ndarray, x: float) -> int:
+    """The sample of the increasing clock t that a reading at x takes: the first at or after x, the last
+    one past the end (a plain min: called every period, np.clip on a scalar costs more than the search)."""
+    return min(int(np.searchsorted(t, x)), len(t) - 1)
+
+
 @dataclass
 class AdaptContext:
     """What a policy knows about a trial before it starts (:meth:`reset`)."""
@@ -65,13 +71,13 @@ class AdaptContext:
 
     def ref_pose(self, tau: float) -> np.ndarray:
         """(4, 4) reference tool pose at reference time tau (the nearest sample)."""
-        return self.T_R_E_ref[int(np.clip(np.searchsorted(self.t_ref, tau), 0, len(self.t_ref) - 1))]
+        return self.T_R_E_ref[nearest_index(self.t_ref, tau)]
 
     def demo_wrench(self, tau: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(mean (6,), cov (6, 6)) of the demonstrations' wrench at reference time tau, or None."""
         if self.wrench_mean is None:
             return None
-        i = int(np.clip(np.searchsorted(self.wrench_t, tau), 0, len(self.wrench_t) - 1))
+        i = nearest_index(self.wrench_t, tau)
         return self.wrench_mean[i], (None if self.wrench_cov is None else self.wrench_cov[i])
 
 

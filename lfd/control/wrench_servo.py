@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command
+from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command, nearest_index
 from lfd.registry import register
 
 
@@ -78,7 +78,7 @@ class WrenchServo(CarriedBoxPolicy):
             self.state = "idle" if obs.grasped or not self.excess_seen else "released"
             return Command(offset=off)
         p, dt = self.params, self.ctx.period_s
-        i = int(np.clip(np.searchsorted(self.wt, obs.tau), 0, len(self.wt) - 1))
+        i = nearest_index(self.wt, obs.tau)
         e = obs.wrench.mean(axis=0) - self.mean[i]
         d = float(np.sqrt(max(e @ self.S_inv[i] @ e, 0.0)))
         if d <= p.dead_band:

@@ -210,9 +210,11 @@ class Adapter:
             self.stream.feed(np.concatenate(self.unfed))
             self.unfed = []
         ts, w = self._sense(raw_new, t_now)
-        T_S_E, _ = self._tool(np.asarray(q_meas, float) + self.plan.dq_est)
+        q = np.array(q_meas, float)
+        np.add(q, self.plan.dq_est, out=self.shadow.q)
+        T_S_E = self.shadow.pose()
         grasped = bool(self.base["held"][min(int(round(self.s)), self.n - 1)] > 0.5)
-        obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=np.asarray(q_meas, float).copy(),
+        obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=q,
                           T_R_E=self.T_R_S @ T_S_E, T_R_E_ref=self.ctx.ref_pose(tau), offset=self.offset.copy(),
                           grasped=grasped)
         self.offset, rate = self._bound(self.policy(obs))

@@ -134,6 +134,15 @@ class ShadowKinematics:
         self.T[:3, 3] = d.site_xpos[self.site]
         return self.T, self.jac[:, :7]
 
+    def pose(self):
+        """The tool pose alone (4, 4) in {S} (the Jacobian's terms skipped), the same numbers as the call's."""
+        d = self.d
+        d.qpos[:7] = self.q
+        self.mj.mj_kinematics(self.m, d)
+        self.T[:3, :3] = d.site_xmat[self.site].reshape(3, 3)
+        self.T[:3, 3] = d.site_xpos[self.site]
+        return self.T
+
 
 def control_reference(plan: ReplayPlan, needs_tool: bool, robot_model=None):
     """Targets on the control clock: q_t = q_hat - dq_est (measured-joint targets), qd_t, T_S_E."""
