@@ -9,7 +9,9 @@ from lfd.errors import ConfigError
 from lfd.control.adaptation import Adaptation, AdaptationParams, Command
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
+from lfd.sim import adapter as adapter_mod
 from lfd.sim.pool import run_trials
+from lfd.stages.replay import collect
 from lfd.testing.replay import scripted_task
 from lfd.world import ft_sensor as FT
 from tests.sim.test_replay_trials import ROBOT, TASK, make_plan
@@ -46,13 +48,27 @@ class Hold(Adaptation):
         return Command(offset=obs.offset, rate=0.0 if hold else 1.0)
 
 
+class HoldEarly(Hold):
+    """The same hold, called only in the first 2 s of the reference (a finite window)."""
+
+    def window(self):
+        return -np.inf, self.ctx.t_ref[0] + 2.0
+
+
+class ShiftEarly(Shift):
+    def window(self):
+        return -np.inf, self.ctx.t_ref[0] + 2.0
+
+
 @pytest.fixture
 def policies():
     """Test policies registered for the test only (the registry is global)."""
     registry.register("adaptation", "shift", params=ShiftParams)(Shift)
     registry.register("adaptation", "hold", params=AdaptationParams)(Hold)
+    registry.register("adaptation", "hold_early", params=AdaptationParams)(HoldEarly)
+    registry.register("adaptation", "shift_early", params=ShiftParams)(ShiftEarly)
     yield
-    for name in ("shift", "hold"):
+    for name in ("shift", "hold", "hold_early", "shift_early"):
         registry._REGISTRY["adaptation"].pop(name)
 
 
@@ -70,10 +86,12 @@ def test_a_policy_without_the_shared_params_is_refused_in_one_line(scripted):
         registry._REGISTRY["adaptation"].pop("bare")
 
 
-def _plan(placement, adaptation=None, engine="python", extra_s=0.0):
+def _plan(placement, adaptation=None, engine="python", extra_s=0.0, room_s=0.0):
+    """extra_s: the room added to the settle; room_s: how much of it the trial may leave unused."""
     plan = make_plan(placement, replay=ReplayConfig(workers=1, settle_s=0.5 + extra_s, engine=engine))
     plan.adaptation = adaptation
     plan.T_R_S_est = placement.T_R_S
+    plan.adapt_room_s = room_s
     return plan
 
 
@@ -164,3 +182,60 @@ def test_a_held_clock_delays_the_release_and_the_trial_still_seats(scripted, pol
     # the whole motion comes 0.5 s later: the joints at t + 0.5 are where the plain run's were at t
     k = np.searchsorted(base.t, placement.t[0] + 3.0)
     np.testing.assert_allclose(held.q[k + 50], base.q[k], atol=2e-3)
+
+
+@pytest.mark.parametrize("engine", ["python", "native"])
+def test_an_adapted_trial_runs_only_the_room_its_held_clock_used(scripted, policies, engine):
+    placement, _ = scripted
+    base = run_trials(_plan(placement, engine=engine), SEATED, workers=1)[0]
+    full = run_trials(_plan(placement, {"name": "hold_early"}, engine, extra_s=1.0), SEATED, workers=1)[0]
+    held = run_trials(_plan(placement, {"name": "hold_early"}, engine, extra_s=1.0, room_s=1.0), SEATED, workers=1)[0]
+    dt = held.sim_s / len(held.adaptation["t"]) / 10  # ten control periods a call
+    assert full.sim_s == pytest.approx(base.sim_s + 1.0, abs=1e-9)  # no room to give back: the whole extra
+    # the plain trial plus the 0.5 s hold, to the call: the clock ran through the plain trial's settle
+    assert held.sim_s == pytest.approx(base.sim_s + 0.5, abs=10 * dt + 1e-9)
+    log = held.adaptation
+    assert log["t"][-1] - log["tau"][-1] == pytest.approx(0.5, abs=0.011) and held.success
+    # ending early only cuts the trial: what it ran is the longer trial's, to the bit
+    n = len(held.t)
+    assert n < len(full.t)
+    np.testing.assert_array_equal(held.q, full.q[:n])
+    np.testing.assert_array_equal(held.box_pose, full.box_pose[:n])
+    np.testing.assert_array_equal(held.wrench[:-1], full.wrench[:n - 1])  # the last sample's box average is cut
+    np.testing.assert_array_equal(log["offset"], full.adaptation["offset"][:len(log["t"])])
+    assert held.success == full.success  # judged 0.5 s earlier: the box sat still by then
+    # a policy that never holds: the plain trial's length; one called to the end: the whole room
+    shifted = run_trials(_plan(placement, {"name": "shift_early", "dx_mm": 1.0}, engine, extra_s=1.0, room_s=1.0),
+                         SEATED, workers=1)[0]
+    assert shifted.sim_s == pytest.approx(base.sim_s, abs=1e-9)
+    if engine == "python":
+        open_ = run_trials(_plan(placement, {"name": "hold"}, engine, extra_s=1.0, room_s=1.0), SEATED, workers=1)[0]
+        assert open_.sim_s == pytest.approx(base.sim_s + 1.0, abs=1e-9)
+        # the batch: the shorter trial holds its last row to the longer's clock, its clock runs on at full rate
+        rep = collect([held, shifted])
+        k = len(shifted.t)
+        assert rep.q.shape[1] == n and np.all(rep.q[1, k:] == shifted.q[-1]) and np.all(rep.wrench[1, k:] == shifted.wrench[-1])
+        np.testing.assert_array_equal(rep.q[0], held.q)
+        np.testing.assert_array_equal(rep.t_end, [held.t[-1], shifted.t[-1]])
+        m = len(shifted.adaptation["t"])
+        np.testing.assert_allclose(np.diff(rep.adapt_tau[1, m - 1:]), np.diff(rep.adapt_t[m - 1:]), atol=1e-9)
+        assert np.all(rep.adapt_offset[1, m:] == shifted.adaptation["offset"][-1])
+
+
+def test_the_same_correction_is_reused_only_for_the_same_inputs(scripted, policies, monkeypatch):
+    placement, _ = scripted
+    orig = adapter_mod.Adapter._joint_correction
+    calls = {"reused": 0, "all": 0}
+
+    def checked(self, q):
+        had = self._ik
+        dq = orig(self, q)
+        calls["all"] += 1
+        calls["reused"] += had is not None and dq is had[2]
+        np.testing.assert_array_equal(dq, self._gauss_newton(q))  # what recomputing gives, every call
+        return dq
+
+    monkeypatch.setattr(adapter_mod.Adapter, "_joint_correction", checked)
+    r = run_trials(_plan(placement, {"name": "shift", "dx_mm": 2.0}), SEATED, workers=1)[0]
+    # the reference stands still before it starts and after it ends: those calls reuse; the rest recompute
+    assert 0 < calls["reused"] < calls["all"] and r.success
