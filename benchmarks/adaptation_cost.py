@@ -2,11 +2,13 @@
 
     python -m benchmarks.adaptation_cost RUN_DIR [--trials 0,4,6,7] [--policies rim_recovery,wrench_servo,search]
 
-RUN_DIR is a finished default run (its placement, calibration and reference are reused; trial i gets that
-run's displacement i). Each trial runs once per policy and ``none``, in turn, ``--repeats`` times; the
-CPU time of each is the median over the repeats. Prints the ratio to ``none`` per trial (a policy's
-trials simulate ``extra_s`` longer) and per simulated second (median over the trials). Not part of
-``make bench``: it needs a finished run.
+RUN_DIR is a finished default run (its placement, calibration and reference are reused; trial i is that
+run's trial i: its displacement and its draws). Each policy and ``none`` gets one replay worker (the
+model, the controller, the policy's context: what a run builds once per worker, timed apart as
+``setup``); then each trial runs once per policy and ``none``, in turn, ``--repeats`` times, and the CPU
+time of each is the median over the repeats. Prints the ratio to ``none`` per trial (a policy's trial
+simulates the room its held clock used on top) and per simulated second, medians over the trials. Not
+part of ``make bench``: it needs a finished run.
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ import numpy as np
 
 from lfd import api
 from lfd.errors import LfdError
-from lfd.sim.pool import run_trials
+from lfd.sim import pool
 from lfd.sim.true_arm import draw_sim_robot
 from lfd.stages.replay import prepare_plan
 
@@ -48,25 +50,32 @@ def main(argv=None) -> int:
     disp = np.array([[r["displacement"]["dx_mm"] / 1e3, r["displacement"]["dy_mm"] / 1e3,
                       np.deg2rad(r["displacement"]["dyaw_deg"])] for r in rows])
     policies = ["none"] + [p for p in a.policies.split(",") if p and p != "none"]
-    plans = {}
+    workers, setup = {}, {}
     for pol in policies:
         cfg = api.compose([f"adaptation={pol}", "replay.workers=1"])
-        plans[pol], _ = prepare_plan(cfg, pl, cal, [], seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot),
-                                     reference=ref)
+        plan, _ = prepare_plan(cfg, pl, cal, [], seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot),
+                               reference=ref)
+        t0 = time.process_time()
+        pool.init_worker(plan)
+        setup[pol] = time.process_time() - t0
+        workers[pol] = dict(pool._WORKER)
     cpu = {p: {i: [] for i in trials} for p in policies}
-    sim = {}
+    sim = {p: {} for p in policies}
     for _ in range(a.repeats):
         for pol in policies:
             for i in trials:
                 t0 = time.process_time()
-                r = run_trials(plans[pol], disp[i:i + 1], workers=1)[0]
+                r = pool.run_trial(i, disp[i], **workers[pol])
                 cpu[pol][i].append(time.process_time() - t0)
-                sim[pol] = r.sim_s
+                sim[pol][i] = r.sim_s
     base = np.array([np.median(cpu["none"][i]) for i in trials])
+    base_sim = np.array([sim["none"][i] for i in trials])
     for pol in policies:
         c = np.array([np.median(cpu[pol][i]) for i in trials])
-        print(f"{pol:14s} CPU s per trial {np.round(c, 2).tolist()}  ratio to none {np.median(c / base):.3f} per trial, "
-              f"{np.median(c / base) * sim['none'] / sim[pol]:.3f} per simulated second")
+        s = np.array([sim[pol][i] for i in trials])
+        print(f"{pol:14s} CPU s per trial {np.round(c, 2).tolist()} (simulated s {np.round(s, 2).tolist()}; setup "
+              f"{setup[pol]:.2f} s)  ratio to none {np.median(c / base):.3f} per trial, "
+              f"{np.median((c / s) / (base / base_sim)):.3f} per simulated second")
     return 0
 
 

@@ -144,9 +144,37 @@ class NoAdaptation(Adaptation):
     active = False
 
 
+def seated_height(ctx: AdaptContext) -> float:
+    """z in {R} of the reference's tool where the grasp opens (the seated pose), m."""
+    if ctx.t_release is None:
+        return float(ctx.T_R_E_ref[:, 2, 3].min())
+    return float(ctx.ref_pose(ctx.t_release)[2, 3])
+
+
+def approach_time(ctx: AdaptContext, margin: float) -> float:
+    """The first reference time from the grasp on at which the carried box can touch the receptacle: the
+    reference tool less than the wall's height above its seated height and within the receptacle's outer
+    footprint widened by half the box, both with ``margin`` (m) to spare; the grasp's time where the
+    reference never comes that close (or has no release)."""
+    if ctx.t_grasp is None or ctx.t_release is None:
+        return -math.inf if ctx.t_grasp is None else ctx.t_grasp
+    task = ctx.task
+    d = ctx.T_R_E_ref[:, :3, 3] - ctx.ref_pose(ctx.t_release)[:3, 3]
+    reach = task.inner_half + task.wall_thickness + 0.5 * task.box_size + margin
+    near = ((ctx.t_ref >= ctx.t_grasp) & (d[:, 2] < task.wall_height + margin)
+            & (np.abs(d[:, 0]) < reach) & (np.abs(d[:, 1]) < reach))
+    k = np.flatnonzero(near)
+    return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp
+
+
 class CarriedBoxPolicy(Adaptation):
-    """Base of the policies that act on the carried box only: called from the grasp to 0.5 s after the
-    release (:meth:`Adaptation.grasp_window`)."""
+    """Base of the policies that act on the carried box where it can touch the receptacle: called from the
+    reference's approach (:func:`approach_time`, ``APPROACH_MARGIN`` to spare) to 0.5 s after the release
+    (:meth:`Adaptation.grasp_window`). Before the approach nothing touches {R} (the sensor sees its noise),
+    so nothing is missed; the first call gets every sample since the tare."""
+
+    APPROACH_MARGIN = 0.02  # m: the in-hand offsets, the tracking lag and the calibration's residual, with room
 
     def window(self) -> tuple[float, float]:
-        return self.grasp_window()
+        lo, hi = self.grasp_window()
+        return max(lo, approach_time(self.ctx, self.APPROACH_MARGIN)), hi

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedBoxPolicy, Observation
+from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedBoxPolicy, Observation, seated_height
 
 
 class LandingParams(AdaptationParams):
@@ -23,13 +23,6 @@ class LandingParams(AdaptationParams):
     confirm_s: float = Field(0.02, ge=0, description="for at least this long, s")
     rim_height_mm: float = Field(10.0, gt=0, description="with the tool at least this much above the reference's seated height (the wall is 25 mm), mm")
     in_height_mm: float = Field(6.0, gt=0, description="the box is in once the tool is less than this above the seated height, mm")
-
-
-def seated_height(ctx: AdaptContext) -> float:
-    """z in {R} of the reference's tool where the grasp opens (the seated pose), m."""
-    if ctx.t_release is None:
-        return float(ctx.T_R_E_ref[:, 2, 3].min())
-    return float(ctx.ref_pose(ctx.t_release)[2, 3])
 
 
 def centre_of_pressure(f: np.ndarray, m: np.ndarray, h: float) -> np.ndarray:
