@@ -154,8 +154,8 @@ def seated_height(ctx: AdaptContext) -> float:
 def approach_time(ctx: AdaptContext, margin: float) -> float:
     """The first reference time from the grasp on at which the carried box can touch the receptacle: the
     reference tool less than the wall's height above its seated height and within the receptacle's outer
-    footprint widened by half the box, both with ``margin`` (m) to spare; the grasp's time where the
-    reference never comes that close (or has no release)."""
+    footprint widened by half the box, both with ``margin`` (m) to spare (at the latest the release); the
+    grasp's time without a release."""
     if ctx.t_grasp is None or ctx.t_release is None:
         return -math.inf if ctx.t_grasp is None else ctx.t_grasp
     task = ctx.task
@@ -164,7 +164,7 @@ def approach_time(ctx: AdaptContext, margin: float) -> float:
     near = ((ctx.t_ref >= ctx.t_grasp) & (d[:, 2] < task.wall_height + margin)
             & (np.abs(d[:, 0]) < reach) & (np.abs(d[:, 1]) < reach))
     k = np.flatnonzero(near)
-    return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp
+    return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp  # none: a release before the grasp
 
 
 class CarriedBoxPolicy(Adaptation):

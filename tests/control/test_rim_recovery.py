@@ -155,3 +155,44 @@ def test_search_finds_the_hole_on_the_spiral(scripted):
     assert abs(ang[-1] - ang[0]) > 2 * np.pi  # more than one turn
     rad = np.linalg.norm(xy, axis=1)
     assert rad[-1] > rad[len(rad) // 4]
+
+
+def test_the_carried_box_policies_wake_where_the_box_can_reach_the_receptacle():
+    task = TaskConfig()
+    t = np.arange(0, 10, PERIOD)
+    T = np.tile(np.eye(4), (len(t), 1, 1))
+    # picked up 0.3 m away at the seated height, carried over at 0.1 m, lowered from t = 6 s to the seat at 8 s
+    T[:, 0, 3] = np.interp(t, [0, 2, 4], [-0.3, -0.3, 0.0])
+    T[:, 2, 3] = Z_SEAT + np.interp(t, [0, 2, 3, 6, 8], [0.0, 0.0, 0.1, 0.1, 0.0])
+    ctx = AdaptContext(t_ref=t, T_R_E_ref=T, d_ref=np.full(len(t), task.box_size), t_grasp=1.0, t_release=9.0,
+                       wrench_t=None, wrench_mean=None, wrench_cov=None, task=task, period_s=PERIOD,
+                       sensor_rate_hz=1000.0)
+    for name in ("rim_recovery", "search", "wrench_servo"):
+        policy = registry.build("adaptation", {"name": name})
+        policy.reset(ctx)
+        lo, hi = policy.window()
+        # 45 mm above the seat (the wall's 25 + 20): 55 mm down from 0.1 m at 50 mm/s, 1.1 s after 6 s
+        assert lo == pytest.approx(7.1, abs=PERIOD) and hi == pytest.approx(9.5)
+    no_release = AdaptContext(**{**ctx.__dict__, "t_release": None})  # no seated pose to approach: from the grasp
+    policy.reset(no_release)
+    assert policy.window() == (1.0, np.inf)
+
+
+def test_a_late_window_gives_the_same_trial_as_one_from_the_grasp(scripted, monkeypatch):
+    from lfd.control.adaptation import Adaptation, CarriedBoxPolicy
+
+    placement, _ = scripted
+    r = _trial(placement, {"name": "rim_recovery"}, 6.0)
+    seen = {}
+    orig = CarriedBoxPolicy.window
+
+    def grasp_only(self):
+        seen["late"], seen["grasp"] = orig(self)[0], Adaptation.grasp_window(self)[0]
+        return Adaptation.grasp_window(self)
+
+    monkeypatch.setattr(CarriedBoxPolicy, "window", grasp_only)
+    g = _trial(placement, {"name": "rim_recovery"}, 6.0)
+    assert seen["late"] > seen["grasp"] + 1.0  # the approach comes well after the grasp here
+    assert r.adaptation["events"] == g.adaptation["events"] and r.success and g.success
+    np.testing.assert_array_equal(r.q, g.q)
+    np.testing.assert_array_equal(r.adaptation["offset"], g.adaptation["offset"])
