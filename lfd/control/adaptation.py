@@ -15,8 +15,9 @@ returns a :class:`Command`:
 The runner (``lfd.sim.adapter``) turns the command into joint targets for the controller, which stays
 in charge with the torque-limit filter after it: the offset is clipped to ``max_offset_mm`` /
 ``max_offset_deg`` and the rate to [0, 1] whatever a policy returns, and the offset's change per call
-to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation runs ``extra_s`` longer than without
-(room for a held clock); ``adaptation=none`` installs nothing (the replay is the same to the bit).
+to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation has room for ``extra_s`` more than
+without (for a held clock) and ends once its clock has run through the plain trial past the policy's
+window; ``adaptation=none`` installs nothing (the replay is the same to the bit).
 
 A policy that only acts in part of the trial says so with :meth:`Adaptation.window` (the span of the
 reference clock it is called in); outside it the runner costs almost nothing.
@@ -40,7 +41,7 @@ class AdaptationParams(Params):
 
     period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
     latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
-    extra_s: float = Field(3.0, ge=0, le=30, description="a trial runs this much longer than without adaptation (a held clock's room), s")
+    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without adaptation (it ends once its clock has run through the plain trial), s")
     max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
     max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
     max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")
