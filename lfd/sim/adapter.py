@@ -100,7 +100,7 @@ class Adapter:
         self.stacked = np.column_stack([base["q_t"], base["qd_t"], base["grip"], base["held"]])
         self.n = len(t_ctrl)
         # the plain trial's periods: the clock is done with the reference at n_plain (the rest is room)
-        self.n_plain = self.n - int(round(float(getattr(plan, "adapt_room_s", 0.0) or 0.0) / self.dt))
+        self.n_plain = self.n - int(round(float(plan.adapt_room_s) / self.dt))
         self.stop = self.n  # the trial runs periods 0..stop-1
         self.c = period_steps(plan, p)
         sub = int(plan.replay.physics_substeps)
