@@ -28,9 +28,14 @@ second order in the step (4x at a stride of 2: ~16 um instead of ~4 um on the sy
 At placement's batch sizes the batched evaluation costs about what the skipped steps saved, so the
 default steps at every sample.
 
-Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: a stacked
-small product or elementwise op costs a fraction of torch's at placement's batch sizes); the torch
-``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
+Eager steps (``compile: false``, the default) run in NumPy (lfd.kinematics.numpy_step: few
+whole-array calls with the candidates on the last axis; at placement's batch sizes an array call
+costs a fraction of torch's); the solver loop writes each sample's row into preallocated arrays.
+The torch ``*_lean`` step is the reference it is tested against (``StepFunction(numpy_eager=False)``).
+
+``solve`` also takes a list of B references on one time grid, candidate b tracking its own from its
+base (eager steps; the situated replay re-solves all its trials so, in one batch): the same numbers as
+B separate solves, to float rounding.
 
 Integration (pmp): explicit Euler with ``substeps`` per reference sample; the target moves within a
 sample interval by linear (position) / geodesic (rotation) interpolation. Limits: the joint
@@ -437,15 +442,50 @@ class StepFunction:
         return self._fn(*args)
 
 
+def _per_candidate(Pt) -> bool:
+    """Substep targets in {R}: one reference for all candidates (Pt (M, 3)), or one each (M, B, 3)."""
+    return Pt.dim() == 3
+
+
+def _take(X, i, per: bool):
+    """The substep targets of the candidates i: their own (axis 1) when per candidate, else the shared ones."""
+    return X[:, i] if per else X
+
+
 class _TargetsInS:
     """Substep targets in every candidate's {S} (pG, RG, twist), computed in chunks of samples with
-    one batched product each instead of three small ones per step."""
+    one batched product each instead of three small ones per step. Targets in {R} are one reference's
+    (Pt (M, 3), Rt (M, 3, 3), TWt (M, 6)) or one per candidate (Pt (M, B, 3), Rt (M, B, 3, 3), TWt (M, B, 6));
+    ``batch_last``: NumPy arrays (3, B), (3, 3, B), (6, B) per substep (the NumPy step's layout)."""
 
-    def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False):
+    def __init__(self, R_SR, t_SR, Pt, Rt, TWt, as_numpy: bool = False, batch_last: bool = False):
         self.R_SR, self.t_SR, self.Pt, self.Rt, self.TWt = R_SR, t_SR, Pt, Rt, TWt
-        self.as_numpy = as_numpy
+        self.as_numpy = as_numpy or batch_last
+        self.batch_last = batch_last
+        self.per = _per_candidate(Pt)
         self.start, self.cache = -1, None
-        self.CHUNK = max(1, min(256, 1_000_000 // max(1, R_SR.shape[0])))  # <= ~150 MB of targets
+        B = max(1, R_SR.shape[0])
+        # <= ~150 MB of targets; batch-last (NumPy, small batches): chunks that stay in the cache
+        self.CHUNK = max(8, 2304 // B) if batch_last else max(1, min(256, 1_000_000 // B))
+
+    def _batch_last(self, sl):
+        """pG (M, 3, B), RG (M, 3, 3, B), twist (M, 6, B) for the samples ``sl``: one matrix
+        product each with the stacked rotations R_SR (3B, 3)."""
+        P, Rm, TW = self.Pt[sl].numpy(), self.Rt[sl].numpy(), self.TWt[sl].numpy()
+        M = len(P)
+        if self.per:  # each candidate its own targets: one einsum each
+            R_SR, t_SR = self.R_SR.numpy(), self.t_SR.numpy()
+            pG = np.ascontiguousarray(np.einsum("bij,mbj->mib", R_SR, P) + t_SR.T)
+            RG = np.ascontiguousarray(np.einsum("bij,mbjk->mikb", R_SR, Rm))
+            V = np.ascontiguousarray(np.einsum("bij,mbkj->mkib", R_SR, TW.reshape(M, -1, 2, 3))).reshape(M, 6, -1)
+            return pG, RG, V
+        R = self.R_SR.numpy().reshape(-1, 3).T  # (3, 3B): [j; b, i]
+        B = R.shape[1] // 3
+        pG = np.ascontiguousarray((P @ R).reshape(M, B, 3).transpose(0, 2, 1) + self.t_SR.numpy().T)
+        RG = (Rm.transpose(0, 2, 1).reshape(3 * M, 3) @ R).reshape(M, 3, B, 3)
+        RG = np.ascontiguousarray(RG.transpose(0, 3, 1, 2))
+        V = np.ascontiguousarray((TW.reshape(2 * M, 3) @ R).reshape(M, 2, B, 3).transpose(0, 1, 3, 2)).reshape(M, 6, B)
+        return pG, RG, V
 
     def __getitem__(self, m):
         import torch
@@ -455,10 +495,18 @@ class _TargetsInS:
             self.start, i = m, 0
             sl = slice(m, m + self.CHUNK)
             M = len(self.Pt[sl])
-            pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
-            RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
-            V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
-            self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
+            if self.batch_last:
+                self.cache = self._batch_last(sl)
+            else:
+                if self.per:
+                    pG = torch.einsum("bij,mbj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+                    RG = torch.einsum("bij,mbjk->mbik", self.R_SR, self.Rt[sl])
+                    V = torch.einsum("bij,mbkj->mbki", self.R_SR, self.TWt[sl].reshape(M, -1, 2, 3)).reshape(M, -1, 6)
+                else:
+                    pG = torch.einsum("bij,mj->mbi", self.R_SR, self.Pt[sl]) + self.t_SR
+                    RG = torch.einsum("bij,mjk->mbik", self.R_SR, self.Rt[sl])
+                    V = torch.einsum("bij,mkj->mbki", self.R_SR, self.TWt[sl].reshape(M, 2, 3)).reshape(M, -1, 6)
+                self.cache = (pG.numpy(), RG.numpy(), V.numpy()) if self.as_numpy else (pG, RG, V)
         pG, RG, V = self.cache
         return pG[i], RG[i], V[i]
 
@@ -467,6 +515,29 @@ def _solve(A, J, unrolled):
     from lfd.kinematics.chain_kernel import spd_solve_logdet
 
     return spd_solve_logdet(A, J, unrolled=unrolled)
+
+
+def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
+    """Position and rotation errors (H, T) of H fixed tool poses (RE_R (H, 3, 3), pE_R (H, 3), in
+    {R}) to T reference poses (Pr (T, 3), Rr (T, 3, 3)): the angle of RE_R^T Rr from its trace
+    (cos) and skew part (sin axis), both linear in Rr: one product per chunk of poses."""
+    H, T = len(RE_R), len(Rr)
+    ep, er = np.empty((H, T)), np.empty((H, T))
+    Rf = Rr.reshape(T, 9).T  # (9, T), entry (k, j) of Rr at 3k + j
+    for r0 in range(0, H, rows):
+        E = RE_R[r0:r0 + rows]
+        C = np.zeros((len(E), 4, 3, 3))  # coefficients on Rr[k, j]: 2 vee(M) and trace(M), M = E^T Rr
+        for a, (i, j) in enumerate(((2, 1), (0, 2), (1, 0))):  # vee_a = (M_ij - M_ji) / 2
+            C[:, a, :, j] += 0.5 * E[:, :, i]
+            C[:, a, :, i] -= 0.5 * E[:, :, j]
+        C[:, 3] = E
+        # (einsum, not a BLAS product: on a shared CPU its threads cost more than they save here)
+        V = np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf)
+        cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
+        er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
+        d2 = sum((Pr[:, k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
+        ep[r0:r0 + rows] = np.sqrt(d2)
+    return ep, er
 
 
 @functools.cache
@@ -524,7 +595,9 @@ class PMPSolver:
               q_init: np.ndarray | None = None) -> SolveResult:
         """Track ``reference`` (a lfd.types.Reference in {R}) from every base T_R_S (B, 4, 4).
 
-        ``k_h_scale`` (B,) multiplies k_h per candidate (0 = the same run without the cost).
+        ``reference`` may also be a list of B references on one time grid, candidate b tracking its own
+        (the same bases and law; eager steps only). ``k_h_scale`` (B,) multiplies k_h per candidate
+        (0 = the same run without the cost); ``q_init`` (7,) or (B, 7).
         """
         import torch
 
@@ -533,18 +606,33 @@ class PMPSolver:
         if T_R_S.ndim == 2:
             T_R_S = T_R_S[None]
         B = T_R_S.shape[0]
-        t = np.asarray(reference.t, float)
+        per = isinstance(reference, (list, tuple))
+        refs = list(reference) if per else [reference]
+        if per and len(refs) != B:
+            raise InputError(f"solver: {len(refs)} references for {B} candidate bases; expected one each")
+        t = np.asarray(refs[0].t, float)
         if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
             raise InputError(f"reference.t: expected >= 2 strictly increasing times, got shape {t.shape}")
-        for name, arr, shape in (("p", reference.p, (len(t), 3)), ("R", reference.R, (len(t), 3, 3))):
-            if np.shape(arr) != shape or not np.all(np.isfinite(arr)):
-                raise InputError(f"reference.{name}: expected finite array of shape {shape}, got {np.shape(arr)}")
+        for b, ref in enumerate(refs):
+            where = f"reference[{b}]" if per else "reference"
+            if b and not np.array_equal(np.asarray(ref.t, float), t):
+                raise InputError(f"{where}.t: expected the time grid of reference[0] (one grid for the batch)")
+            for name, arr, shape in (("p", ref.p, (len(t), 3)), ("R", ref.R, (len(t), 3, 3))):
+                if np.shape(arr) != shape or not np.all(np.isfinite(arr)):
+                    raise InputError(f"{where}.{name}: expected finite array of shape {shape}, got {np.shape(arr)}")
         step = self.step_function(robot, cost)
+        if per and not (step.lean or step.fast):
+            raise ConfigError("config error: solver.compile=true with one reference per candidate; expected "
+                              "solver.compile=false (the compiled step takes one reference for the batch)")
         idx = self.step_samples(t)
         ts = t[idx]
         n = self.substeps_for(ts)
-        Pm, Rm, TWm, DTm = _interp_reference(ts, np.asarray(reference.p, float)[idx],
-                                             np.asarray(reference.R, float)[idx], n)
+        interp = [_interp_reference(ts, np.asarray(r.p, float)[idx], np.asarray(r.R, float)[idx], n) for r in refs]
+        if per:  # (M, B, ...): the substeps' targets of every candidate's own reference
+            Pm, Rm, TWm = (np.stack([x[k] for x in interp], 1) for k in range(3))
+            DTm = interp[0][3]
+        else:
+            Pm, Rm, TWm, DTm = interp[0]
         f64 = torch.float64
         T_S_R = np.linalg.inv(T_R_S)
         R_SR = torch.as_tensor(T_S_R[:, :3, :3].copy(), dtype=f64)
@@ -565,7 +653,7 @@ class PMPSolver:
         try:
             res = self._run(step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, ts, n, B)
             if len(idx) < len(t):
-                res = self._fill_between(step, res, idx, t, reference, T_S_R, kh.numpy())
+                res = self._fill_between(step, res, idx, t, refs if per else reference, T_S_R, kh.numpy())
             return res
         finally:
             torch.set_num_threads(threads_before)
@@ -592,6 +680,7 @@ class PMPSolver:
         from lfd.kinematics.chain_kernel import LazyHessian
 
         T, B = len(t), res.q.shape[0]
+        per = isinstance(reference, (list, tuple))  # one reference per candidate
         seg = np.minimum(np.searchsorted(idx, np.arange(T), side="right") - 1, len(idx) - 2)
         a = (t - t[idx[seg]]) / (t[idx[seg + 1]] - t[idx[seg]])  # 0 at a step sample, 1 at the next
         mid = np.setdiff1d(np.arange(T), idx)
@@ -621,8 +710,12 @@ class PMPSolver:
         out["cost"][:, mid] = res.cost[:, sm]
         f64 = torch.float64
         R_SR, t_SR = torch.as_tensor(T_S_R[:, :3, :3], dtype=f64), torch.as_tensor(T_S_R[:, :3, 3], dtype=f64)
-        p_ref = torch.as_tensor(np.asarray(reference.p, float)[mid], dtype=f64)
-        R_ref = torch.as_tensor(np.asarray(reference.R, float)[mid], dtype=f64)
+        if per:  # (B, M, ...)
+            Pr_all = np.stack([np.asarray(r.p, float)[mid] for r in reference])
+            Rr_all = np.stack([np.asarray(r.R, float)[mid] for r in reference])
+        else:
+            Pr_all, Rr_all = np.asarray(reference.p, float)[mid], np.asarray(reference.R, float)[mid]
+        p_ref, R_ref = torch.as_tensor(Pr_all, dtype=f64), torch.as_tensor(Rr_all, dtype=f64)
         kin, cost = step.kin, step.cost
         eps = _lean_constants()[0]
         chunk = 4096
@@ -630,8 +723,12 @@ class PMPSolver:
             rows = np.nonzero(~held)[0]
             if len(rows):
                 ri = torch.as_tensor(rows)
-                pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
-                RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
+                if per:
+                    pG = (torch.einsum("bij,bmj->bmi", R_SR[ri], p_ref[ri]) + t_SR[ri, None]).reshape(-1, 3)
+                    RG = torch.matmul(R_SR[ri, None], R_ref[ri]).reshape(-1, 3, 3)
+                else:
+                    pG = (torch.einsum("bij,mj->bmi", R_SR[ri], p_ref) + t_SR[ri, None]).reshape(-1, 3)
+                    RG = torch.matmul(R_SR[ri, None], R_ref[None]).reshape(-1, 3, 3)
                 qm = torch.as_tensor(out["q"][np.ix_(rows, mid)].reshape(-1, 7))
                 ep, er, mn, h = [], [], [], []
                 for c0 in range(0, len(qm), chunk):
@@ -658,11 +755,12 @@ class PMPSolver:
                 T_R_S = np.linalg.inv(T_S_R[rows])
                 RE_R = T_R_S[:, :3, :3] @ R_E.numpy()  # (H, 3, 3)
                 pE_R = np.einsum("bij,bj->bi", T_R_S[:, :3, :3], p_E.numpy()) + T_R_S[:, :3, 3]
-                Pr, Rr = np.asarray(reference.p, float)[mid], np.asarray(reference.R, float)[mid]
+                Pr = Pr_all[rows] if per else Pr_all[None]
                 cols = np.ix_(rows, mid)
-                out["err_pos"][cols] = np.linalg.norm(Pr[None] - pE_R[:, None], axis=-1)
+                out["err_pos"][cols] = np.linalg.norm(Pr - pE_R[:, None], axis=-1)
                 # the angle of RE_R^T R_ref: cos from the trace, sin from the skew part (both linear in R_ref)
-                M = np.einsum("bki,mkj->bmij", RE_R, Rr)
+                M = (np.einsum("bki,bmkj->bmij", RE_R, Rr_all[rows]) if per
+                     else np.einsum("bki,mkj->bmij", RE_R, Rr_all))
                 cos = np.clip((np.trace(M, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
                 sv = 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
                                      M[..., 1, 0] - M[..., 0, 1]], -1)
@@ -688,18 +786,27 @@ class PMPSolver:
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
             dtc = torch.tensor(conv_dt, dtype=f64)
             R0, P0 = Rt[0], Pt[0]
+            if _per_candidate(Pt):  # each candidate's own first pose, in its {S}
+                pG0, RG0, _ = _TargetsInS(R_SR, t_SR, Pt[:1], Rt[:1], TWt[:1])[0]
+                v0 = torch.zeros(B, 6, dtype=f64)
+
+                def first(q, dt, kh):
+                    return step.step_S(q, pG0, RG0, v0, float(dt), k_l, k_r, kh, zero)
+            else:
+                def first(q, dt, kh):
+                    return step(q, R_SR, t_SR, R0, P0, tw0, dt, k_l, k_r, kh, zero)
             for _ in range(n_conv):
-                q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh, zero)[0]
+                q = first(q, dtc, kh)[0]
             if P.law == "gauss_newton" and n_conv and not converged:
                 # coarse null-space steps leave a second-order task error: two pure corrections
                 kh0 = torch.zeros_like(kh)
                 for _ in range(2):
-                    q = step(q, R_SR, t_SR, R0, P0, tw0, dtc, k_l, k_r, kh0, zero)[0]
+                    q = first(q, dtc, kh0)[0]
                 n_conv += 2
             q0 = q.clone()
             T = len(t)
             if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
-                ep_c = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)[2]
+                ep_c = first(q0, zero, kh)[2]
                 active = ep_c <= P.hold_unreachable
                 if not bool(active.all()):
                     return self._run_held(step, q0, active, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one,
@@ -728,7 +835,7 @@ class PMPSolver:
                     m += 1
             solve_s = time.perf_counter() - t0
             if n_conv:
-                _, _, ep0, er0, *_ = step(q0, R_SR, t_SR, R0, P0, tw0, zero, k_l, k_r, kh, zero)
+                _, _, ep0, er0, *_ = first(q0, zero, kh)
             else:
                 ep0, er0 = EP[:, 0], ER[:, 0]
         return SolveResult(
@@ -738,60 +845,64 @@ class PMPSolver:
             robot_steps=B * (n_conv + T * n), solve_s=solve_s)
 
     def _run_numpy(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged):
-        """:meth:`_run` with the NumPy step: the same phases and results; per-sample rows are
-        collected in lists and stacked once."""
+        """:meth:`_run` with the NumPy step, batch-last (candidates on the last axis): the same
+        phases and results; each step writes its sample's row into preallocated arrays."""
         import torch
 
         P = self.params
         f = step.np_step
         t0 = time.perf_counter()
-        with torch.inference_mode():
+        with torch.inference_mode(), np.errstate(divide="ignore"):
             R_SR_n, t_SR_n = R_SR.numpy(), t_SR.numpy()
-            pG0 = R_SR_n @ Pt[0].numpy() + t_SR_n
-            RG0 = R_SR_n @ Rt[0].numpy()
-            v0 = np.zeros((B, 6))
-            nkA = -kh.numpy()[:, None] * f.A
+            if _per_candidate(Pt):  # each candidate's own first pose
+                pG0, RG0, _ = _TargetsInS(R_SR, t_SR, Pt[:1], Rt[:1], TWt[:1], batch_last=True)[0]
+            else:
+                pG0 = np.ascontiguousarray((R_SR_n @ Pt[0].numpy() + t_SR_n).T)  # (3, B)
+                RG0 = np.ascontiguousarray((R_SR_n @ Rt[0].numpy()).transpose(1, 2, 0))  # (3, 3, B)
+            v0 = np.zeros((6, B))
+            nkA = np.ascontiguousarray((-kh.numpy()[:, None] * f.A).T)  # (n, B)
             ffv = float(ff)
-            q = q.numpy().copy()
+            q = np.ascontiguousarray(q.numpy().T)
             conv_dt = P.gn_converge_dt if P.law == "gauss_newton" else P.converge_dt
             n_conv = int(math.ceil(P.converge_s / conv_dt - 1e-9)) if P.converge_s > 0 and not converged else 0
             for _ in range(n_conv):
-                q = f(q, pG0, RG0, v0, conv_dt, nkA, 0.0)[0]
+                q = f.step_T(q, pG0, RG0, v0, conv_dt, nkA, 0.0)[0]
             if P.law == "gauss_newton" and n_conv and not converged:
                 # coarse null-space steps leave a second-order task error: two pure corrections
                 zero_kA = np.zeros_like(nkA)
                 for _ in range(2):
-                    q = f(q, pG0, RG0, v0, conv_dt, zero_kA, 0.0)[0]
+                    q = f.step_T(q, pG0, RG0, v0, conv_dt, zero_kA, 0.0)[0]
                 n_conv += 2
-            q0 = q.copy()
+            q0 = np.ascontiguousarray(q.T)
             T = len(t)
             if P.hold_unreachable > 0 and P.transient_s == 0 and n_conv and not converged:
-                ep_c = np.linalg.norm(pG0 - f.fk(q0)[1], axis=-1)
+                ep_c = np.linalg.norm(pG0.T - f.fk(q0)[1], axis=-1)
                 active = ep_c <= P.hold_unreachable
                 if not bool(active.all()):
                     return self._run_held(step, torch.from_numpy(q0), torch.from_numpy(active), R_SR, t_SR, Rt, Pt,
                                           TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, n_conv, t0)
-            rows = ([], [], [], [], [], [])  # q, qd, err_pos, err_rot, manipulability, cost per sample
-            hits, sats = [], []
-            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt, as_numpy=True)
+            # per sample (the first substep's state): q (one row more: the next step's input), qd,
+            # err_pos, err_rot, manipulability, cost; limit hit and saturation per substep
+            Qb, QD = np.empty((T + 1,) + q.shape), np.empty((T,) + q.shape)
+            EP, ER, MN, HC = (np.empty((T, B)) for _ in range(4))
+            HIT, SAT = np.empty((T * n, B), bool), np.empty((T * n, B), bool)
+            scratch = (np.empty(q.shape), np.empty(B), np.empty(B), np.empty(B), np.empty(B))
+            Qb[0] = q
+            targets = _TargetsInS(R_SR, t_SR, Pt, Rt, TWt, batch_last=True)
             dts = DTt.tolist()
             m = 0
             for k in range(T):
                 for s in range(n):
-                    qn, qd, ep, er, mn, h, hi_, sa = f(q, *targets[m], dts[m], nkA, ffv)
-                    if s == 0:
-                        for row, x in zip(rows, (q, qd, ep, er, mn, h)):
-                            row.append(x)
-                    hits.append(hi_)
-                    sats.append(sa)
-                    q = qn
+                    rows = (QD[k], EP[k], ER[k], MN[k], HC[k]) if s == 0 else scratch
+                    f.step_T(Qb[k + (s > 0)], *targets[m], dts[m], nkA, ffv, (Qb[k + 1],) + rows + (HIT[m], SAT[m]))
                     m += 1
             solve_s = time.perf_counter() - t0
-            Q, QD, EP, ER, MN, HC = (np.stack(r, 1) for r in rows)
-            hit = np.logical_or.reduce(np.stack(hits), 0)
-            sat = np.add.reduce(np.stack(sats), 0, dtype=float)
+            Q, QD = (np.ascontiguousarray(X.transpose(2, 0, 1)) for X in (Qb[:T], QD))  # (B, T, n)
+            EP, ER, MN, HC = (np.ascontiguousarray(X.T) for X in (EP, ER, MN, HC))  # (B, T)
+            hit = np.logical_or.reduce(HIT, 0)
+            sat = np.add.reduce(SAT, 0, dtype=float)
             if n_conv:
-                _, _, ep0, er0, *_ = f(q0, pG0, RG0, v0, 0.0, nkA, 0.0)
+                _, _, ep0, er0, *_ = f.step_T(np.ascontiguousarray(q0.T), pG0, RG0, v0, 0.0, nkA, 0.0)
             else:
                 ep0, er0 = EP[:, 0], ER[:, 0]
         return SolveResult(
@@ -810,37 +921,41 @@ class PMPSolver:
         ia = torch.nonzero(active).squeeze(-1)
         ih = torch.nonzero(~active).squeeze(-1)
         out_q = torch.empty(B, T, 7, dtype=f64)
-        out_qd = torch.zeros(B, T, 7, dtype=f64)
+        out_qd = torch.empty(B, T, 7, dtype=f64)
+        out_qd[ih] = 0.0  # (the tracked rows are written below)
         out_ep, out_er, out_mn, out_h = (torch.empty(B, T, dtype=f64) for _ in range(4))
         hit = torch.zeros(B, dtype=torch.bool)
         sat = torch.zeros(B, dtype=f64)
+        per = _per_candidate(Pt)
         if len(ia):
             ib = ia.repeat(2) if step.compiled and len(ia) == 1 else ia  # compiled: keep batches >= 2
-            sub = self._run(step, q0[ib].clone(), R_SR[ib], t_SR[ib], Rt, Pt, TWt, DTt, k_l, k_r, kh[ib], ff, one,
-                            zero, t, n, len(ib), converged=True)
+            sub = self._run(step, q0[ib].clone(), R_SR[ib], t_SR[ib], _take(Rt, ib, per), _take(Pt, ib, per),
+                            _take(TWt, ib, per), DTt, k_l, k_r, kh[ib], ff, one, zero, t, n, len(ib), converged=True)
             if len(ib) != len(ia):
                 sub = replace(sub, **{f: getattr(sub, f)[:1] for f in _PER_CANDIDATE})
             out_q[ia], out_qd[ia] = torch.as_tensor(sub.q), torch.as_tensor(sub.qd)
             out_ep[ia], out_er[ia] = torch.as_tensor(sub.err_pos), torch.as_tensor(sub.err_rot)
             out_mn[ia], out_h[ia] = torch.as_tensor(sub.manipulability), torch.as_tensor(sub.cost)
             hit[ia], sat[ia] = torch.as_tensor(sub.limit_hit), torch.as_tensor(sub.vel_saturated) * (T * n)
-        # held: one evaluation at q0, then the error to every sample's target in batched chunks
+        # held: one evaluation at q0, then the error to every sample's target (linear in the target)
         qh = q0[ih]
         tw0 = torch.zeros(6, dtype=f64)
         # (the eager step on both paths: the same numbers whether or not the tracking was compiled)
-        _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], Rt[0], Pt[0], tw0, zero, k_l, k_r, kh[ih],
-                                                  zero)
+        R0, P0 = (Rt[0, 0], Pt[0, 0]) if per else (Rt[0], Pt[0])  # (manipulability and cost depend on q only)
+        _, _, _, _, mn, h, _, _ = step._step_lean(qh, R_SR[ih], t_SR[ih], R0, P0, tw0, zero, k_l, k_r, kh[ih], zero)
         R_E, p_E, _, _ = step.kin.fk_lean(qh)
-        targets = _TargetsInS(R_SR[ih], t_SR[ih], Pt[::n], Rt[::n], TWt[::n])
-        eps, ers = [], []
-        for m0 in range(0, T, targets.CHUNK):
-            targets[m0]
-            pG, RG, _ = targets.cache
-            eps.append(torch.linalg.vector_norm(pG - p_E, dim=-1))
-            r = _log_lean(torch.matmul(R_E.transpose(1, 2), RG).reshape(-1, 3, 3))
-            ers.append(torch.linalg.vector_norm(r, dim=-1).reshape(pG.shape[:2]))
+        R_SRh, t_SRh = R_SR[ih].numpy(), t_SR[ih].numpy()
+        RE_R = np.swapaxes(R_SRh, 1, 2) @ R_E.numpy()  # the tool in {R}
+        pE_R = np.einsum("bji,bj->bi", R_SRh, p_E.numpy() - t_SRh)
+        if per:  # each held candidate against its own reference
+            errs = [_held_errors(RE_R[h:h + 1], pE_R[h:h + 1], Pt[::n, int(c)].numpy(), Rt[::n, int(c)].numpy())
+                    for h, c in enumerate(ih)]
+            ep_h = np.concatenate([e[0] for e in errs]) if errs else np.empty((0, T))
+            er_h = np.concatenate([e[1] for e in errs]) if errs else np.empty((0, T))
+        else:
+            ep_h, er_h = _held_errors(RE_R, pE_R, Pt[::n].numpy(), Rt[::n].numpy())
         out_q[ih] = qh.unsqueeze(1).expand(-1, T, -1)
-        out_ep[ih], out_er[ih] = torch.cat(eps).T, torch.cat(ers).T
+        out_ep[ih], out_er[ih] = torch.from_numpy(ep_h), torch.from_numpy(er_h)
         out_mn[ih], out_h[ih] = mn.unsqueeze(1).expand(-1, T), h.unsqueeze(1).expand(-1, T)
         ep0, er0 = out_ep[:, 0].clone(), out_er[:, 0].clone()
         return SolveResult(
