@@ -15,8 +15,9 @@ returns a :class:`Command`:
 The runner (``lfd.sim.adapter``) turns the command into joint targets for the controller, which stays
 in charge with the torque-limit filter after it: the offset is clipped to ``max_offset_mm`` /
 ``max_offset_deg`` and the rate to [0, 1] whatever a policy returns, and the offset's change per call
-to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation runs ``extra_s`` longer than without
-(room for a held clock); ``adaptation=none`` installs nothing (the replay is the same to the bit).
+to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation has room for ``extra_s`` more than
+without (for a held clock) and ends once its clock has run through the plain trial past the policy's
+window; ``adaptation=none`` installs nothing (the replay is the same to the bit).
 
 A policy that only acts in part of the trial says so with :meth:`Adaptation.window` (the span of the
 reference clock it is called in); outside it the runner costs almost nothing.
@@ -40,11 +41,17 @@ class AdaptationParams(Params):
 
     period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
     latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
-    extra_s: float = Field(3.0, ge=0, le=30, description="a trial runs this much longer than without adaptation (a held clock's room), s")
+    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without adaptation (it ends once its clock has run through the plain trial), s")
     max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
     max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
     max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")
     max_step_deg: float = Field(0.5, gt=0, le=10, description="the rotation changes at most this much per call, deg")
+
+
+def nearest_index(t: np.ndarray, x: float) -> int:
+    """The sample of the increasing clock t that a reading at x takes: the first at or after x, the last
+    one past the end (a plain min: called every period, np.clip on a scalar costs more than the search)."""
+    return min(int(np.searchsorted(t, x)), len(t) - 1)
 
 
 @dataclass
@@ -65,13 +72,13 @@ class AdaptContext:
 
     def ref_pose(self, tau: float) -> np.ndarray:
         """(4, 4) reference tool pose at reference time tau (the nearest sample)."""
-        return self.T_R_E_ref[int(np.clip(np.searchsorted(self.t_ref, tau), 0, len(self.t_ref) - 1))]
+        return self.T_R_E_ref[nearest_index(self.t_ref, tau)]
 
     def demo_wrench(self, tau: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(mean (6,), cov (6, 6)) of the demonstrations' wrench at reference time tau, or None."""
         if self.wrench_mean is None:
             return None
-        i = int(np.clip(np.searchsorted(self.wrench_t, tau), 0, len(self.wrench_t) - 1))
+        i = nearest_index(self.wrench_t, tau)
         return self.wrench_mean[i], (None if self.wrench_cov is None else self.wrench_cov[i])
 
 
@@ -138,9 +145,37 @@ class NoAdaptation(Adaptation):
     active = False
 
 
+def seated_height(ctx: AdaptContext) -> float:
+    """z in {R} of the reference's tool where the grasp opens (the seated pose), m."""
+    if ctx.t_release is None:
+        return float(ctx.T_R_E_ref[:, 2, 3].min())
+    return float(ctx.ref_pose(ctx.t_release)[2, 3])
+
+
+def approach_time(ctx: AdaptContext, margin: float) -> float:
+    """The first reference time from the grasp on at which the carried box can touch the receptacle: the
+    reference tool less than the wall's height above its seated height and within the receptacle's outer
+    footprint widened by half the box, both with ``margin`` (m) to spare (at the latest the release); the
+    grasp's time without a release."""
+    if ctx.t_grasp is None or ctx.t_release is None:
+        return -math.inf if ctx.t_grasp is None else ctx.t_grasp
+    task = ctx.task
+    d = ctx.T_R_E_ref[:, :3, 3] - ctx.ref_pose(ctx.t_release)[:3, 3]
+    reach = task.inner_half + task.wall_thickness + 0.5 * task.box_size + margin
+    near = ((ctx.t_ref >= ctx.t_grasp) & (d[:, 2] < task.wall_height + margin)
+            & (np.abs(d[:, 0]) < reach) & (np.abs(d[:, 1]) < reach))
+    k = np.flatnonzero(near)
+    return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp  # none: a release before the grasp
+
+
 class CarriedBoxPolicy(Adaptation):
-    """Base of the policies that act on the carried box only: called from the grasp to 0.5 s after the
-    release (:meth:`Adaptation.grasp_window`)."""
+    """Base of the policies that act on the carried box where it can touch the receptacle: called from the
+    reference's approach (:func:`approach_time`, ``APPROACH_MARGIN`` to spare) to 0.5 s after the release
+    (:meth:`Adaptation.grasp_window`). Before the approach nothing touches {R} (the sensor sees its noise),
+    so nothing is missed; the first call gets every sample since the tare."""
+
+    APPROACH_MARGIN = 0.02  # m: the in-hand offsets, the tracking lag and the calibration's residual, with room
 
     def window(self) -> tuple[float, float]:
-        return self.grasp_window()
+        lo, hi = self.grasp_window()
+        return max(lo, approach_time(self.ctx, self.APPROACH_MARGIN)), hi
