@@ -56,7 +56,7 @@ def _peer_seconds_per_step(robot, params, cost, bases, ref, n_cand: int, n_steps
 
 
 def bench_scaling_placement() -> list[dict]:
-    """The placement sweep (the default solver, gauss_newton on the eager step, on B candidate bases
+    """The placement sweep (the default solver, gauss_newton on the eager steps, on B candidate bases
     tracking the synthetic reference) against the per-sample Pinocchio + NumPy step doing the same
     number of robot-steps. The peer is timed on min(B, 16) candidates x 20 steps and scaled by the
     robot-steps (a Python loop over candidates and steps: linear in both)."""
@@ -93,7 +93,7 @@ def bench_scaling_placement() -> list[dict]:
         what = f"{L0:g} s reference at 100 Hz" if slug == "placement_bases" else f"{B0} bases, 100 Hz"
         out.append(_curve(
             f"placement sweep time vs {label}", slug, label, xs, "s", [p[0] for p in pts], [p[2] for p in pts],
-            "lfd solver (gauss_newton, eager torch, 1 thread)",
+            "lfd solver (gauss_newton, eager: the NumPy step up to 384 candidates, the torch step above; 1 thread)",
             "Pinocchio + NumPy per sample, same robot-steps (timed on a subset, scaled)",
             [p[1] for p in pts], None,
             f"{what}; robot-steps per point {steps}; bases beyond the 100-base grid repeat it; the peer's memory "
