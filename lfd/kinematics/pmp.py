@@ -519,11 +519,14 @@ def _solve(A, J, unrolled):
 
 def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
     """Position and rotation errors (H, T) of H fixed tool poses (RE_R (H, 3, 3), pE_R (H, 3), in
-    {R}) to T reference poses (Pr (T, 3), Rr (T, 3, 3)): the angle of RE_R^T Rr from its trace
-    (cos) and skew part (sin axis), both linear in Rr: one product per chunk of poses."""
-    H, T = len(RE_R), len(Rr)
+    {R}) to T reference poses, shared (Pr (T, 3), Rr (T, 3, 3)) or one reference each (Pr (H, T, 3),
+    Rr (H, T, 3, 3)): the angle of RE_R^T Rr from its trace (cos) and skew part (sin axis), both
+    linear in Rr: one product per chunk of poses."""
+    H, T = len(RE_R), Rr.shape[-3]
+    per = Rr.ndim == 4
     ep, er = np.empty((H, T)), np.empty((H, T))
-    Rf = Rr.reshape(T, 9).T  # (9, T), entry (k, j) of Rr at 3k + j
+    # entry (k, j) of Rr at 3k + j: (9, T), or (H, 9, T) per pose
+    Rf = np.swapaxes(Rr.reshape(H, T, 9), 1, 2) if per else Rr.reshape(T, 9).T
     for r0 in range(0, H, rows):
         E = RE_R[r0:r0 + rows]
         C = np.zeros((len(E), 4, 3, 3))  # coefficients on Rr[k, j]: 2 vee(M) and trace(M), M = E^T Rr
@@ -532,10 +535,12 @@ def _held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
             C[:, a, :, i] -= 0.5 * E[:, :, j]
         C[:, 3] = E
         # (einsum, not a BLAS product: on a shared CPU its threads cost more than they save here)
-        V = np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf)
+        V = (np.einsum("bak,bkt->bat", C.reshape(len(E), 4, 9), Rf[r0:r0 + rows]) if per
+             else np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf))
         cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
         er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
-        d2 = sum((Pr[:, k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
+        P = Pr[r0:r0 + rows] if per else Pr[None]
+        d2 = sum((P[..., k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
         ep[r0:r0 + rows] = np.sqrt(d2)
     return ep, er
 
@@ -755,16 +760,9 @@ class PMPSolver:
                 T_R_S = np.linalg.inv(T_S_R[rows])
                 RE_R = T_R_S[:, :3, :3] @ R_E.numpy()  # (H, 3, 3)
                 pE_R = np.einsum("bij,bj->bi", T_R_S[:, :3, :3], p_E.numpy()) + T_R_S[:, :3, 3]
-                Pr = Pr_all[rows] if per else Pr_all[None]
                 cols = np.ix_(rows, mid)
-                out["err_pos"][cols] = np.linalg.norm(Pr - pE_R[:, None], axis=-1)
-                # the angle of RE_R^T R_ref: cos from the trace, sin from the skew part (both linear in R_ref)
-                M = (np.einsum("bki,bmkj->bmij", RE_R, Rr_all[rows]) if per
-                     else np.einsum("bki,mkj->bmij", RE_R, Rr_all))
-                cos = np.clip((np.trace(M, axis1=-2, axis2=-1) - 1.0) * 0.5, -1.0, 1.0)
-                sv = 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0],
-                                     M[..., 1, 0] - M[..., 0, 1]], -1)
-                out["err_rot"][cols] = np.arctan2(np.linalg.norm(sv, axis=-1), cos)
+                out["err_pos"][cols], out["err_rot"][cols] = _held_errors(
+                    RE_R, pE_R, Pr_all[rows] if per else Pr_all, Rr_all[rows] if per else Rr_all)
         return replace(res, t=t, **out)
 
     def _run(self, step, q, R_SR, t_SR, Rt, Pt, TWt, DTt, k_l, k_r, kh, ff, one, zero, t, n, B, converged=False):
@@ -947,13 +945,10 @@ class PMPSolver:
         R_SRh, t_SRh = R_SR[ih].numpy(), t_SR[ih].numpy()
         RE_R = np.swapaxes(R_SRh, 1, 2) @ R_E.numpy()  # the tool in {R}
         pE_R = np.einsum("bji,bj->bi", R_SRh, p_E.numpy() - t_SRh)
-        if per:  # each held candidate against its own reference
-            errs = [_held_errors(RE_R[h:h + 1], pE_R[h:h + 1], Pt[::n, int(c)].numpy(), Rt[::n, int(c)].numpy())
-                    for h, c in enumerate(ih)]
-            ep_h = np.concatenate([e[0] for e in errs]) if errs else np.empty((0, T))
-            er_h = np.concatenate([e[1] for e in errs]) if errs else np.empty((0, T))
-        else:
-            ep_h, er_h = _held_errors(RE_R, pE_R, Pt[::n].numpy(), Rt[::n].numpy())
+        # each held candidate against its own reference ((T, H, ...) -> (H, T, ...)) or the shared one
+        Pr, Rr = (np.swapaxes(Pt[::n, ih].numpy(), 0, 1), np.swapaxes(Rt[::n, ih].numpy(), 0, 1)) if per \
+            else (Pt[::n].numpy(), Rt[::n].numpy())
+        ep_h, er_h = _held_errors(RE_R, pE_R, Pr, Rr)
         out_q[ih] = qh.unsqueeze(1).expand(-1, T, -1)
         out_ep[ih], out_er[ih] = torch.from_numpy(ep_h), torch.from_numpy(er_h)
         out_mn[ih], out_h[ih] = mn.unsqueeze(1).expand(-1, T), h.unsqueeze(1).expand(-1, T)
