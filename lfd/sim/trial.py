@@ -125,17 +125,14 @@ class ShadowKinematics:
         self.T = np.eye(4)
 
     def __call__(self):
-        mj, m, d = self.mj, self.m, self.d
-        d.qpos[:7] = self.q
-        mj.mj_kinematics(m, d)
-        mj.mj_comPos(m, d)
-        mj.mj_jacSite(m, d, self.jac[:3], self.jac[3:], self.site)
-        self.T[:3, :3] = d.site_xmat[self.site].reshape(3, 3)
-        self.T[:3, 3] = d.site_xpos[self.site]
-        return self.T, self.jac[:, :7]
+        """(tool pose (4, 4), Jacobian (6, 7)) in {S} at ``q``."""
+        T = self.pose()
+        self.mj.mj_comPos(self.m, self.d)  # (the Jacobian's terms; the pose does not depend on them)
+        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], self.jac[3:], self.site)
+        return T, self.jac[:, :7]
 
     def pose(self):
-        """The tool pose alone (4, 4) in {S} (the Jacobian's terms skipped), the same numbers as the call's."""
+        """The tool pose alone (4, 4) in {S} at ``q`` (the Jacobian's terms skipped)."""
         d = self.d
         d.qpos[:7] = self.q
         self.mj.mj_kinematics(self.m, d)
