@@ -210,19 +210,23 @@ class Resolver:
         self.err_rot_max = np.radians(getattr(P, "err_rot_max_deg", 0.5))
         self.q_init = np.asarray(q_init, float)
 
-    def _verdict(self, sol, b: int) -> tuple[np.ndarray, str, dict]:
+    def _verdicts(self, sol, n: int) -> list[tuple[np.ndarray, str, dict]]:
+        """(q, reason, errors) of the solution's first n candidates."""
         e_p, e_r = sol.error_max(self.solver.params.transient_s)
-        ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
-        reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
-        return sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3),
-                                  "track_err_deg_max": float(np.degrees(e_r[b]))}
+        out = []
+        for b in range(n):
+            ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
+            reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
+            out.append((sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3),
+                                           "track_err_deg_max": float(np.degrees(e_r[b]))}))
+        return out
 
     def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
         """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
         B = 2 if self.solver.params.compile else 1  # a compiled step specialises B = 1
         sol = self.solver.solve(self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference,
                                 q_init=self.q_init)
-        return self._verdict(sol, 0)
+        return self._verdicts(sol, 1)[0]
 
     def many(self, references: list, bases: list) -> list[tuple[np.ndarray, str, dict]]:
         """:meth:`__call__` for every (reference, base) pair, in one solve; one per pair where the step is
@@ -231,7 +235,7 @@ class Resolver:
             return [self(r, T) for r, T in zip(references, bases)]
         sol = self.solver.solve(self.robot, self.cost, np.stack([np.asarray(T, float) for T in bases]),
                                 list(references), q_init=self.q_init)
-        return [self._verdict(sol, b) for b in range(len(bases))]
+        return self._verdicts(sol, len(bases))
 
 
 def _run_job(args):
