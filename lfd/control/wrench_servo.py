@@ -7,12 +7,16 @@ a floor (the sensor's noise; the demonstrations barely vary in free air). Inside
 (``d <= dead_band``) it does nothing; beyond, it acts on the excess only, ``x = e (1 - dead_band / d)``,
 and moves the tool (velocities in {R}, integrated into the runner's offset):
 
-- laterally against the moment error about the rim's centre (0, 0, wall_height) of {R}: a box that
-  bears on one side of the hole presses the rim at ``y`` with ``F_z < 0`` and so shows
+- laterally, above the hole, against the moment error about the rim's centre (0, 0, wall_height) of
+  {R}: a box that bears on one side of the hole presses the rim at ``y`` with ``F_z < 0`` and so shows
   ``M'_x = M_x + h F_y = y F_z`` (``M'_y = M_y - h F_x = -x F_z``), whatever friction the rim adds in
   its plane while the box slides: ``v_y = +k_m x[M'x]``, ``v_x = -k_m x[M'y]`` move the tool toward
-  the hole's centre (a box pushed against a wall of the hole shows the moment of that force, of the
-  sign that moves it back off);
+  the hole's centre;
+- laterally, once the tool is less than ``inside_mm`` above the reference's seated height (the box
+  inside the hole's walls, which fix where it is to the clearance), along the force excess:
+  ``v_xy = -k_w x[F_xy]``. A box pushed against a wall at height ``z_c`` below the rim shows
+  ``M'_x = (h - z_c) F_y``, of the sign of the push, so the rim's law would move the tool further into
+  that wall; the wall's own force says which way to give;
 - vertically so that the press follows the demonstrated ``F_z``: ``v_z = -k_f x[Fz]`` (pressing harder
   than the demonstrations lifts, a lighter press than theirs pushes down), within ``max_lift_mm`` /
   ``max_press_mm`` so that the vertical part never eats the lateral part's share of the runner's bound;
@@ -28,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command, nearest_index
+from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command, nearest_index, seated_height
 from lfd.registry import register
 
 
@@ -37,6 +41,10 @@ class WrenchServoParams(AdaptationParams):
 
     gain_moment: float = Field(600.0, ge=0, description="lateral tool speed per N*m of moment excess, mm/s/(N*m)")
     gain_force: float = Field(3.0, ge=0, description="vertical tool speed per N of F_z excess, mm/s/N")
+    gain_wall: float = Field(4.0, ge=0, description="lateral tool speed per N of lateral force excess once the box is "
+                                                     "inside the hole, mm/s/N")
+    inside_mm: float = Field(12.0, gt=0, description="the box is inside the hole's walls once the tool is less than this "
+                                                     "above the reference's seated height (the wall is 25 mm), mm")
     gain_twist: float = Field(30.0, ge=0, description="rotation speed about z per N*m of M_z excess, deg/s/(N*m)")
     dead_band: float = Field(2.0, ge=0, description="Mahalanobis distance from the demonstrations' wrench ignored, sigma")
     floor_force_N: float = Field(0.1, gt=0, description="standard deviation floor of each force axis (sensor noise, drift), N")
@@ -68,6 +76,7 @@ class WrenchServo(CarriedBoxPolicy):
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)
         self.k = np.array([p.gain_moment, p.gain_force, np.deg2rad(p.gain_twist)])
+        self.z_inside = seated_height(ctx) + 1e-3 * p.inside_mm
         self.h = float(getattr(ctx.task, "wall_height", 0.0))
         self.excess_seen = False
         self.holding = False
@@ -91,7 +100,10 @@ class WrenchServo(CarriedBoxPolicy):
             self.excess_seen = True
             self.event(obs, "excess", sigma=round(d, 2), wrench_error=np.round(e, 3).tolist())
         km, kf, kr = self.k
-        v = 1e-3 * np.array([-km * my, km * mx, -kf * x[2]])  # m/s in {R}
+        if obs.T_R_E[2, 3] < self.z_inside:  # inside the walls: give way to their push
+            v = 1e-3 * np.array([-p.gain_wall * x[0], -p.gain_wall * x[1], -kf * x[2]])  # m/s in {R}
+        else:
+            v = 1e-3 * np.array([-km * my, km * mx, -kf * x[2]])
         off[:3] += v * dt
         off[2] = min(max(off[2], -1e-3 * p.max_press_mm), 1e-3 * p.max_lift_mm)
         off[5] += -kr * x[5] * dt

@@ -29,9 +29,14 @@ def servo(context=None, **params):
     return pol
 
 
-def obs(wrench, t=5.0, tau=5.0, grasped=True, offset=None):
+RIM = TaskConfig().wall_height  # the tool this high above the reference's seated height (z = 0): the box on the rim
+
+
+def obs(wrench, t=5.0, tau=5.0, grasped=True, offset=None, z=RIM):
     w = np.tile(np.asarray(wrench, float), (10, 1))
-    return Observation(t=t, tau=tau, ts=t - 0.01 + np.arange(10) * 1e-3, wrench=w, q=np.zeros(7), T_R_E=np.eye(4),
+    T = np.eye(4)
+    T[2, 3] = z
+    return Observation(t=t, tau=tau, ts=t - 0.01 + np.arange(10) * 1e-3, wrench=w, q=np.zeros(7), T_R_E=T,
                        T_R_E_ref=np.eye(4), offset=np.zeros(6) if offset is None else offset, grasped=grasped)
 
 
@@ -45,6 +50,21 @@ def test_a_moment_moves_the_tool_toward_the_side_that_cancels_it():
     c = servo()(obs([0, 0, 0.0, 0, 0.15, 0]))
     assert c.offset[0] < 0 and abs(c.offset[1]) < 1e-12 and c.rate == 1.0  # no press: the clock runs
     assert [e["event"] for e in pol.events] == ["excess", "hold"]
+
+
+def test_inside_the_hole_the_tool_gives_way_to_the_walls_push():
+    # a box pushed against the +y wall at z_c = 5 mm: F_y > 0 on {R}, M_x = -z_c F_y, so the moment about
+    # the rim's centre is (h - z_c) F_y > 0, which the rim's law answers by moving further +y
+    f = 3.0
+    wall = [0, f, 0, -0.005 * f, 0, 0]
+    assert servo()(obs(wall)).offset[1] > 0  # the rim's law, were the box above the hole
+    c = servo()(obs(wall, z=0.005))
+    assert c.offset[1] < 0 and abs(c.offset[0]) < 1e-12
+    c = servo()(obs([-f, 0, 0, 0, -0.005 * f, 0], z=0.005))  # the -x wall: the tool moves +x
+    assert c.offset[0] > 0 and abs(c.offset[1]) < 1e-12
+    # where the inside begins is the parameter's: 12 mm by default
+    assert servo()(obs(wall, z=0.013)).offset[1] > 0
+    assert servo(inside_mm=14.0)(obs(wall, z=0.013)).offset[1] < 0
 
 
 def test_the_dead_band_and_the_demonstrations_mean_decide_what_is_an_error():
