@@ -5,8 +5,8 @@ the measured joints and the support reaction of the physics steps since the last
 passes the reaction through the trial's F/T sensor (:class:`lfd.world.ft_sensor.Stream`: the numbers
 the trial's log gets, ``latency_s`` late), asks the policy for a :class:`Command`, bounds it, and
 writes the next period's targets: the reference read at its own clock ``tau`` (which the policy may
-slow or hold), the joints moved by the correction through the controller model's Jacobian (two
-damped Gauss-Newton steps on the tool pose in {S}), the gripper command and the payload
+slow or hold), the joints moved by the correction through the controller model's Jacobian (damped
+Gauss-Newton on the tool pose in {S}, one step from the last call's correction), the gripper command and the payload
 compensation read at the same clock. Once the clock has run through the plain trial (``plan.adapt_room_s``
 shorter than the targets) past the policy's window, the trial is done (``stop``): a trial runs only the
 room its held clock used.
@@ -128,6 +128,10 @@ class Adapter:
         T, J = self.shadow()
         return T.copy(), J.copy()
 
+    def _pose(self, q_true: np.ndarray) -> np.ndarray:
+        self.shadow.q[:] = q_true
+        return self.shadow.pose().copy()
+
     def _sense(self, raw_new: np.ndarray, t_now: float):
         """The tared samples not handed over yet that are ``latency_s`` old by now."""
         st = self.stream
@@ -176,22 +180,22 @@ class Adapter:
         ik = self._ik
         if ik is not None and np.array_equal(ik[0], q_meas_t) and np.array_equal(ik[1], self.offset):
             return ik[2]
-        dq = self._gauss_newton(q_meas_t)
+        dq = self._gauss_newton(q_meas_t, None if ik is None else ik[2])
         self._ik = (q_meas_t.copy(), self.offset.copy(), dq)
         return dq
 
-    def _gauss_newton(self, q_meas_t: np.ndarray) -> np.ndarray:
+    def _gauss_newton(self, q_meas_t: np.ndarray, dq_last: np.ndarray | None) -> np.ndarray:
+        """Damped Gauss-Newton on the offset's goal: one step from the last call's correction (the offset and
+        the posture change little between calls: residuals of a few um), two from zero on the first call."""
         q0 = q_meas_t + self.plan.dq_est
-        T0, J = self._tool(q0)
+        T0 = self._pose(q0)
         dp = self.R_S_R @ self.offset[:3]
         R_goal = _rotmat(self.R_S_R @ self.offset[3:]) @ T0[:3, :3] if self.offset[3:].any() else T0[:3, :3]
         p_goal = T0[:3, 3] + dp
-        dq = np.zeros(7)
+        dq = np.zeros(7) if dq_last is None else dq_last.copy()
         e = np.empty(6)
-        T = T0
-        for it in range(2):
-            if it:
-                T, J = self._tool(q0 + dq)
+        for _ in range(2 if dq_last is None else 1):
+            T, J = self._tool(q0 + dq)
             e[:3] = p_goal - T[:3, 3]
             e[3:] = _rotvec_small(R_goal @ T[:3, :3].T)
             dq += J.T @ np.linalg.solve(J @ J.T + _DLS6, e)

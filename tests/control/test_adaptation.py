@@ -232,7 +232,13 @@ def test_the_same_correction_is_reused_only_for_the_same_inputs(scripted, polici
         dq = orig(self, q)
         calls["all"] += 1
         calls["reused"] += had is not None and dq is had[2]
-        np.testing.assert_array_equal(dq, self._gauss_newton(q))  # what recomputing gives, every call
+        if had is None or dq is not had[2]:  # recomputed: one step from the last correction (two from zero at first)
+            np.testing.assert_array_equal(dq, self._gauss_newton(q, None if had is None else had[2]))
+        # reused or warm-started, it puts the model's tool where the offset asks, to a few micrometres
+        q0 = q + self.plan.dq_est
+        T0, T = self._pose(q0), self._pose(q0 + dq)
+        np.testing.assert_allclose(T[:3, 3], T0[:3, 3] + self.R_S_R @ self.offset[:3], atol=3e-6)
+        np.testing.assert_allclose(T[:3, :3], T0[:3, :3], atol=1e-5)  # the policy asks no rotation
         return dq
 
     monkeypatch.setattr(adapter_mod.Adapter, "_joint_correction", checked)
