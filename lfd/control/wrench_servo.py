@@ -12,8 +12,10 @@ and moves the tool (velocities in {R}, integrated into the runner's offset):
   ``M'_x = M_x + h F_y = y F_z`` (``M'_y = M_y - h F_x = -x F_z``), whatever friction the rim adds in
   its plane while the box slides: ``v_y = +k_m x[M'x]``, ``v_x = -k_m x[M'y]`` move the tool toward
   the hole's centre;
-- laterally, once the tool is less than ``inside_mm`` above the reference's seated height (the box
-  inside the hole's walls, which fix where it is to the clearance), along the force excess:
+- laterally, once the tool is ``inside_depth_mm`` below the chamfer's foot (``wall_height - chamfer``
+  above the reference's seated height, 12 mm above it for the default task; at least half way down
+  from the foot): the box inside the hole's walls, which fix where it is to the clearance; along the
+  force excess:
   ``v_xy = -k_w x[F_xy]``. A box pushed against a wall at height ``z_c`` below the rim shows
   ``M'_x = (h - z_c) F_y``, of the sign of the push, so the rim's law would move the tool further into
   that wall; the wall's own force says which way to give;
@@ -43,8 +45,10 @@ class WrenchServoParams(AdaptationParams):
     gain_force: float = Field(3.0, ge=0, description="vertical tool speed per N of F_z excess, mm/s/N")
     gain_wall: float = Field(4.0, ge=0, description="lateral tool speed per N of lateral force excess once the box is "
                                                      "inside the hole, mm/s/N")
-    inside_mm: float = Field(12.0, gt=0, description="the box is inside the hole's walls once the tool is less than this "
-                                                     "above the reference's seated height (the wall is 25 mm), mm")
+    inside_depth_mm: float = Field(10.0, ge=0, description="the box is inside the hole's walls once the tool is this much "
+                                                           "below the chamfer's foot (the wall's height less the chamfer "
+                                                           "above the reference's seated height; at least half way down "
+                                                           "from there), mm")
     gain_twist: float = Field(30.0, ge=0, description="rotation speed about z per N*m of M_z excess, deg/s/(N*m)")
     dead_band: float = Field(2.0, ge=0, description="Mahalanobis distance from the demonstrations' wrench ignored, sigma")
     floor_force_N: float = Field(0.1, gt=0, description="standard deviation floor of each force axis (sensor noise, drift), N")
@@ -76,7 +80,8 @@ class WrenchServo(CarriedBoxPolicy):
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)
         self.k = np.array([p.gain_moment, p.gain_force, np.deg2rad(p.gain_twist)])
-        self.z_inside = seated_height(ctx) + 1e-3 * p.inside_mm
+        foot = float(ctx.task.wall_height - ctx.task.chamfer)  # the chamfer's foot above the floor
+        self.z_inside = seated_height(ctx) + max(foot - 1e-3 * p.inside_depth_mm, 0.5 * foot)
         self.h = float(getattr(ctx.task, "wall_height", 0.0))
         self.excess_seen = False
         self.holding = False

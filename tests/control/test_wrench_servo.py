@@ -62,9 +62,13 @@ def test_inside_the_hole_the_tool_gives_way_to_the_walls_push():
     assert c.offset[1] < 0 and abs(c.offset[0]) < 1e-12
     c = servo()(obs([-f, 0, 0, 0, -0.005 * f, 0], z=0.005))  # the -x wall: the tool moves +x
     assert c.offset[0] > 0 and abs(c.offset[1]) < 1e-12
-    # where the inside begins is the parameter's: 12 mm by default
-    assert servo()(obs(wall, z=0.013)).offset[1] > 0
-    assert servo(inside_mm=14.0)(obs(wall, z=0.013)).offset[1] < 0
+    # the inside begins inside_depth_mm below the chamfer's foot: 25 - 3 - 10 = 12 mm by default
+    assert servo()(obs(wall, z=0.0125)).offset[1] > 0 and servo()(obs(wall, z=0.0115)).offset[1] < 0
+    assert servo(inside_depth_mm=7.0)(obs(wall, z=0.0145)).offset[1] < 0
+    # it follows the task: with a 10 mm wall it is half way down from the foot (3.5 mm), not 12 mm up
+    low = ctx()
+    low.task = TaskConfig(wall_height=0.010)
+    assert servo(low)(obs(wall, z=0.005)).offset[1] > 0 and servo(low)(obs(wall, z=0.003)).offset[1] < 0
 
 
 def test_the_dead_band_and_the_demonstrations_mean_decide_what_is_an_error():
