@@ -80,9 +80,9 @@ class WrenchServo(CarriedBoxPolicy):
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)
         self.k = np.array([p.gain_moment, p.gain_force, np.deg2rad(p.gain_twist)])
-        foot = float(ctx.task.wall_height - ctx.task.chamfer)  # the chamfer's foot above the floor
+        self.h = float(ctx.task.wall_height)
+        foot = self.h - float(ctx.task.chamfer)  # the chamfer's foot above the floor
         self.z_inside = seated_height(ctx) + max(foot - 1e-3 * p.inside_depth_mm, 0.5 * foot)
-        self.h = float(getattr(ctx.task, "wall_height", 0.0))
         self.excess_seen = False
         self.holding = False
 
