@@ -27,6 +27,7 @@ from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities
 _DLS6 = DLS * np.eye(6)
+_WARM_RAD = 0.02  # the last correction seeds the next one when the posture moved less than this (rad, any joint)
 _NO_WRENCH = np.zeros((0, 6))
 _NO_WRENCH.flags.writeable = False
 
@@ -180,7 +181,8 @@ class Adapter:
         ik = self._ik
         if ik is not None and np.array_equal(ik[0], q_meas_t) and np.array_equal(ik[1], self.offset):
             return ik[2]
-        dq = self._gauss_newton(q_meas_t, None if ik is None else ik[2])
+        near = ik is not None and float(np.abs(ik[0] - q_meas_t).max()) < _WARM_RAD  # else from zero (a gap, a jump)
+        dq = self._gauss_newton(q_meas_t, ik[2] if near else None)
         self._ik = (q_meas_t.copy(), self.offset.copy(), dq)
         return dq
 

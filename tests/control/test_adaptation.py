@@ -55,6 +55,14 @@ class HoldEarly(Hold):
         return -np.inf, self.ctx.t_ref[0] + 2.0
 
 
+class Blink(Shift):
+    """The correction in odd seconds of the trial only: the posture moves on between corrections."""
+
+    def __call__(self, obs):
+        on = int(obs.t) % 2 == 1
+        return Command(offset=np.array([self.params.dx_mm * 1e-3 if on else 0.0, 0, 0, 0, 0, 0]))
+
+
 class ShiftEarly(Shift):
     def window(self):
         return -np.inf, self.ctx.t_ref[0] + 2.0
@@ -67,8 +75,9 @@ def policies():
     registry.register("adaptation", "hold", params=AdaptationParams)(Hold)
     registry.register("adaptation", "hold_early", params=AdaptationParams)(HoldEarly)
     registry.register("adaptation", "shift_early", params=ShiftParams)(ShiftEarly)
+    registry.register("adaptation", "blink", params=ShiftParams)(Blink)
     yield
-    for name in ("shift", "hold", "hold_early", "shift_early"):
+    for name in ("shift", "hold", "hold_early", "shift_early", "blink"):
         registry._REGISTRY["adaptation"].pop(name)
 
 
@@ -225,7 +234,7 @@ def test_an_adapted_trial_runs_only_the_room_its_held_clock_used(scripted, polic
 def test_the_same_correction_is_reused_only_for_the_same_inputs(scripted, policies, monkeypatch):
     placement, _ = scripted
     orig = adapter_mod.Adapter._joint_correction
-    calls = {"reused": 0, "all": 0}
+    calls = {"reused": 0, "all": 0, "cold": 0}
 
     def checked(self, q):
         had = self._ik
@@ -233,7 +242,9 @@ def test_the_same_correction_is_reused_only_for_the_same_inputs(scripted, polici
         calls["all"] += 1
         calls["reused"] += had is not None and dq is had[2]
         if had is None or dq is not had[2]:  # recomputed: one step from the last correction (two from zero at first)
-            np.testing.assert_array_equal(dq, self._gauss_newton(q, None if had is None else had[2]))
+            near = had is not None and np.abs(had[0] - q).max() < adapter_mod._WARM_RAD
+            calls["cold"] += had is not None and not near
+            np.testing.assert_array_equal(dq, self._gauss_newton(q, had[2] if near else None))
         # reused or warm-started, it puts the model's tool where the offset asks, to a few micrometres
         q0 = q + self.plan.dq_est
         T0, T = self._pose(q0), self._pose(q0 + dq)
@@ -244,4 +255,7 @@ def test_the_same_correction_is_reused_only_for_the_same_inputs(scripted, polici
     monkeypatch.setattr(adapter_mod.Adapter, "_joint_correction", checked)
     r = run_trials(_plan(placement, {"name": "shift", "dx_mm": 2.0}), SEATED, workers=1)[0]
     # the reference stands still before it starts and after it ends: those calls reuse; the rest recompute
-    assert 0 < calls["reused"] < calls["all"] and r.success
+    assert 0 < calls["reused"] < calls["all"] and r.success and calls["cold"] == 0
+    # a correction after a gap in which the arm moved on starts from zero again, and lands as well
+    run_trials(_plan(placement, {"name": "blink", "dx_mm": 2.0}), SEATED, workers=1)
+    assert calls["cold"] > 0
