@@ -41,7 +41,7 @@ class RimRecovery(LandingPolicy):
         self.last_step = np.zeros(2)  # the previous lateral step per axis, m
         self.last_turn = 0.0  # the previous turn about z, rad
         self.phase_t = 0.0
-        self.h_rim = float(ctx.task.wall_height) - 1.5e-3  # the tool's height with the box on the rim's top, m
+        self.h_rim = None  # the tool's height at the first landing (the box on the rim), m: the depth's zero
 
     def _retry(self, obs: Observation) -> None:
         p, det = self.params, self.det
@@ -61,7 +61,9 @@ class RimRecovery(LandingPolicy):
             a = int(np.argmax(np.abs(cop)))
             away = -np.sign(cop[a])
             prev = self.last_step[a]
-            depth = self.h_rim - det.height(obs)
+            # how far down the chamfer the edge sits, from where the first landing stood: the tool's height
+            # above the reference's seated height is off by what the reference and the robot's model are
+            depth = 0.0 if self.h_rim is None else self.h_rim - det.height(obs)
             if depth > 1e-3:  # the edge sits down the chamfer: the box is off by about what is left of it
                 size = max(0.5e-3, self.ctx.task.clearance + self.ctx.task.chamfer - depth)
             elif prev == 0.0:
@@ -73,7 +75,7 @@ class RimRecovery(LandingPolicy):
             step[a] = away * size
             self.last_step[a] = step[a]
         self.attempts += 1
-        self.h_rim = max(self.h_rim, det.height(obs))
+        self.h_rim = det.height(obs) if self.h_rim is None else max(self.h_rim, det.height(obs))
         self.target = obs.offset.copy()
         # lift from where the tool stands (the reference has gone on below it while it pressed)
         z_lag = float(obs.T_R_E[2, 3] - obs.T_R_E_ref[2, 3])

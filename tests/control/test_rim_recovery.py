@@ -39,7 +39,7 @@ def obs_at(t, tau, z, wrench, offset, grasped=True):
                        T_R_E_ref=context().ref_pose(tau), offset=offset, grasped=grasped)
 
 
-def fake_rim(name, in_hand_mm: float, capture_mm: float, seconds: float = 4.0, **params):
+def fake_rim(name, in_hand_mm: float, capture_mm: float, seconds: float = 4.0, rim_mm: float = H_RIM * 1e3, **params):
     """Runs policy ``name`` against a rim that carries the box while it is more than capture_mm off the hole
     along y (the tool follows the offset exactly; the box drops in once within the capture). Returns the
     policy, whether the box went in, and the rate of every call."""
@@ -49,7 +49,7 @@ def fake_rim(name, in_hand_mm: float, capture_mm: float, seconds: float = 4.0, *
     offset, tau, t, inside, rates = np.zeros(6), 1.5, 1.5, False, []
     for _ in range(int(seconds / PERIOD)):
         e = in_hand_mm * 1e-3 + offset[1]
-        z = Z_SEAT + H_RIM + max(0.0, offset[2])  # the rim stops the tool from coming lower
+        z = Z_SEAT + rim_mm * 1e-3 + max(0.0, offset[2])  # the rim stops the tool from coming lower
         if abs(e) < capture_mm * 1e-3 or inside:
             inside, w, z = True, np.r_[0, 0, -1.0, 0, 0, 0], Z_SEAT + 0.002
         elif offset[2] >= 5e-4:
@@ -93,6 +93,14 @@ def test_rim_recovery_steps_away_from_the_loaded_edge_and_comes_back_half_an_ove
     assert rates[-1] == 1.0 and rates.min() == 0.0  # the clock was held during the retry and runs again
     policy, inside, _ = fake_rim("rim_recovery", in_hand_mm=3.0, capture_mm=1.5)
     assert inside and [e["step_mm"][1] for e in policy.events if e["event"] == "rim"] == [-5.0, 2.5]
+
+
+def test_the_first_landing_is_the_rims_height_wherever_the_reference_puts_the_seat():
+    # the reference's seated height 4 mm off (its regressor, an uncalibrated robot): the box lands on the flat
+    # rim 21.5 mm above it instead of 25.5; that is no edge 2 mm down the chamfer, so the first step is full
+    policy, inside, _ = fake_rim("rim_recovery", in_hand_mm=7.0, capture_mm=3.0, rim_mm=21.5)
+    rims = [e for e in policy.events if e["event"] == "rim"]
+    assert inside and rims[0]["step_mm"] == [0.0, -5.0] and rims[0]["height_mm"] == pytest.approx(21.5, abs=0.01)
 
 
 def test_rim_recovery_gives_up_after_its_retries():
