@@ -15,7 +15,9 @@ import sys
 
 import numpy as np
 
+from lfd import api
 from lfd.analysis.insertion import dtw_rmse
+from lfd.errors import InputError, LfdError
 from lfd.stats.wrench import resample_wrench, timewise_stats
 
 
@@ -36,10 +38,7 @@ def leave_one_out_rmse(t: np.ndarray, W: np.ndarray) -> np.ndarray:
 
 
 def run_floor(run_dir: str) -> tuple[np.ndarray, list[str]]:
-    """(rows, trial numbers) of :func:`leave_one_out_rmse` for a run's demonstrations (those with a wrench)."""
-    from lfd import api
-    from lfd.errors import InputError
-
+    """(rows, trial names) of :func:`leave_one_out_rmse` for a run's demonstrations (those with a wrench)."""
     run = api.load_run(run_dir)
     try:
         trajectories = run.artefacts["filter"]["trajectories"]
@@ -56,8 +55,6 @@ def run_floor(run_dir: str) -> tuple[np.ndarray, list[str]]:
 
 
 def main(argv=None) -> int:
-    from lfd.errors import LfdError
-
     ap = argparse.ArgumentParser(prog="python -m lfd.analysis.haptic_floor", description=__doc__.split("\n")[0])
     ap.add_argument("run_dir")
     a = ap.parse_args(argv)

@@ -63,11 +63,14 @@ def _draws(cfg: FTSensorConfig, rng: np.random.Generator, m: int) -> tuple[np.nd
     return bias, drift, noise
 
 
-def _quantise(out: np.ndarray, res: np.ndarray) -> np.ndarray:
-    """out (m, 6) rounded to the resolution of each axis that has one (res > 0)."""
-    q = res > 0
-    if q.all():
+def _quantise(out: np.ndarray, res: np.ndarray, every: bool | None = None) -> np.ndarray:
+    """out (m, 6) rounded to the resolution of each axis that has one (res > 0); ``every``: whether all
+    have one, where the caller knows it already (a stream's call every period)."""
+    if every is None:
+        every = bool(np.all(res > 0))
+    if every:
         return np.round(out / res) * res
+    q = res > 0
     if q.any():
         out[:, q] = np.round(out[:, q] / res[q]) * res[q]
     return out
@@ -170,7 +173,7 @@ class Stream:
         m = len(self.ts)
         bias, drift, noise = _draws(cfg, rng, m)
         self.res = _per_axis(cfg.resolution_force, cfg.resolution_torque)
-        self.q_all = bool(np.all(self.res > 0))  # every axis quantised: _quantise's first branch, inline
+        self.q_all = bool(np.all(self.res > 0))  # every axis quantised (_quantise's test, once)
         self.add = bias + drift * (self.ts - self.ts[0])[:, None] + noise  # what sense() adds
         # the sensor's clock on every stride-th physics sample (1 kHz on 2 kHz physics): a pick, no interpolation
         ratio = 1.0 / (cfg.rate_hz * self.dt)
@@ -228,8 +231,7 @@ class Stream:
             j1 = int(np.searchsorted(self.ts, t[-1] + 1e-12, side="right"))
             out = _interp_rows(self.ts[j0:j1], t, y) if j1 > j0 else None
         if j1 > j0:
-            out = out + self.add[j0:j1]
-            self.raw[j0:j1] = np.round(out / self.res) * self.res if self.q_all else _quantise(out, self.res)
+            self.raw[j0:j1] = _quantise(out + self.add[j0:j1], self.res, self.q_all)
             self.j = j1
         if self.zero is None and self.j >= self.n_tare:
             self.zero = self.raw[:self.n_tare].mean(0)
