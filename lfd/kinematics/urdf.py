@@ -93,7 +93,10 @@ def _cylinder_origin(a, b) -> tuple[tuple, tuple, float]:
     roll = math.atan2(-u[1], math.hypot(u[0], u[2]))
     pitch = math.atan2(u[0], u[2])
     mid = (a + b) / 2
-    return tuple(mid), (roll, pitch, 0.0), length
+    # rounded to 1e-10 (m, rad): libm's atan2/hypot differ in the last bits between CPUs, and the
+    # generated asset must be the same text on every machine
+    r10 = lambda x: round(float(x), 10)  # noqa: E731
+    return tuple(r10(x) for x in mid), (r10(roll), r10(pitch), 0.0), r10(length)
 
 
 def gen3_urdf(

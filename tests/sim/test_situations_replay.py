@@ -175,7 +175,9 @@ def test_generalisation_table_refuses_a_folder_without_situated_runs(tmp_path):
 
 
 def test_regenerator_gives_the_stored_models_reference_for_every_frame():
-    """The situated replay's regeneration (model and frame-wise GMR built once) is regenerate()'s, bit for bit."""
+    """The situated replay's regeneration (model and frame-wise GMR built once) is regenerate()'s: the same
+    formulas on differently batched products, equal to 1e-12 (bit-identical on one CPU, not across CPUs:
+    an AMD EPYC gives 4e-15 differences in 6 of 7503 elements)."""
     from lfd.sim.situations import Regenerator
     from lfd.stats.reference import regress
     from lfd.stats.tpgmm import nominal_frames, regenerate
@@ -191,7 +193,7 @@ def test_regenerator_gives_the_stored_models_reference_for_every_frame():
         got = regen({"B0": B0, "R": np.eye(4)})
         want = regenerate(res.gmm, {"B0": B0, "R": np.eye(4)}, res.reference.t)
         for a, b in zip(got, want):
-            np.testing.assert_array_equal(a, b)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
 
 
 def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripted):

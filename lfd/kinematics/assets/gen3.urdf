@@ -28,13 +28,13 @@
       <inertia ixx="0.00457" ixy="1e-06" ixz="2e-06" iyy="0.004831" iyz="0.000448" izz="0.001409"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 0.0026875 -0.06419" rpy="-0.0418434541985516 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.05" length="0.12849247069381148"/></geometry>
+      <origin xyz="0.0 0.0026875 -0.06419" rpy="-0.0418434542 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1284924707"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0026875 -0.06419" rpy="-0.0418434541985516 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.05" length="0.12849247069381148"/></geometry>
+      <origin xyz="0.0 0.0026875 -0.06419" rpy="-0.0418434542 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.05" length="0.1284924707"/></geometry>
     </collision>
   </link>
   <joint name="joint_1" type="continuous">
@@ -51,13 +51,13 @@
       <inertia ixx="0.011088" ixy="5e-06" ixz="0.0" iyy="0.001072" iyz="-0.000691" izz="0.011255"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 -0.10519 -0.0031875" rpy="1.5405032864129125 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.21047656645099472"/></geometry>
+      <origin xyz="0.0 -0.10519 -0.0031875" rpy="1.5405032864 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2104765665"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 -0.10519 -0.0031875" rpy="1.5405032864129125 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.21047656645099472"/></geometry>
+      <origin xyz="0.0 -0.10519 -0.0031875" rpy="1.5405032864 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2104765665"/></geometry>
     </collision>
   </link>
   <joint name="joint_2" type="revolute">
@@ -74,13 +74,13 @@
       <inertia ixx="0.010932" ixy="0.0" ixz="-7e-06" iyy="0.011127" iyz="0.000606" izz="0.001043"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 0.0031875 -0.10519" rpy="-0.030293040381984104 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.21047656645099475"/></geometry>
+      <origin xyz="0.0 0.0031875 -0.10519" rpy="-0.0302930404 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2104765665"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0031875 -0.10519" rpy="-0.030293040381984104 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.21047656645099475"/></geometry>
+      <origin xyz="0.0 0.0031875 -0.10519" rpy="-0.0302930404 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2104765665"/></geometry>
     </collision>
   </link>
   <joint name="joint_3" type="continuous">
@@ -97,13 +97,13 @@
       <inertia ixx="0.008147" ixy="-1e-06" ixz="0.0" iyy="0.000631" iyz="-0.0005" izz="0.008316"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 -0.104215 -0.0031875" rpy="1.540220050849582 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.2085274694734485"/></geometry>
+      <origin xyz="0.0 -0.104215 -0.0031875" rpy="1.5402200508 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2085274695"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 -0.104215 -0.0031875" rpy="1.540220050849582 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.045" length="0.2085274694734485"/></geometry>
+      <origin xyz="0.0 -0.104215 -0.0031875" rpy="1.5402200508 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.045" length="0.2085274695"/></geometry>
     </collision>
   </link>
   <joint name="joint_4" type="revolute">
@@ -120,13 +120,13 @@
       <inertia ixx="0.001596" ixy="0.0" ixz="0.0" iyy="0.001607" iyz="0.000256" izz="0.000399"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 8.7525e-05 -0.052965" rpy="-0.0016525048679260365 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.04" length="0.10593014463552147"/></geometry>
+      <origin xyz="0.0 8.7525e-05 -0.052965" rpy="-0.0016525049 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.1059301446"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 8.7525e-05 -0.052965" rpy="-0.0016525048679260365 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.04" length="0.10593014463552147"/></geometry>
+      <origin xyz="0.0 8.7525e-05 -0.052965" rpy="-0.0016525049 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.1059301446"/></geometry>
     </collision>
   </link>
   <joint name="joint_5" type="continuous">
@@ -143,13 +143,13 @@
       <inertia ixx="0.001641" ixy="0.0" ixz="0.0" iyy="0.00041" iyz="-0.000278" izz="0.001641"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 -0.052965 -8.7525e-05" rpy="1.5691438219269707 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.04" length="0.10593014463552147"/></geometry>
+      <origin xyz="0.0 -0.052965 -8.7525e-05" rpy="1.5691438219 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.1059301446"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 -0.052965 -8.7525e-05" rpy="1.5691438219269707 3.141592653589793 0.0"/>
-      <geometry><cylinder radius="0.04" length="0.10593014463552147"/></geometry>
+      <origin xyz="0.0 -0.052965 -8.7525e-05" rpy="1.5691438219 3.1415926536 0.0"/>
+      <geometry><cylinder radius="0.04" length="0.1059301446"/></geometry>
     </collision>
   </link>
   <joint name="joint_6" type="revolute">
@@ -166,12 +166,12 @@
       <inertia ixx="0.000214" ixy="0.0" ixz="1e-06" iyy="0.000223" iyz="-2e-06" izz="0.00024"/>
     </inertial>
     <visual>
-      <origin xyz="0.0 0.0 -0.0307625" rpy="-0.0 3.141592653589793 0.0"/>
+      <origin xyz="0.0 0.0 -0.0307625" rpy="-0.0 3.1415926536 0.0"/>
       <geometry><cylinder radius="0.04" length="0.061525"/></geometry>
       <material name="gen3_grey"><color rgba="0.75 0.75 0.78 1"/></material>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.0307625" rpy="-0.0 3.141592653589793 0.0"/>
+      <origin xyz="0.0 0.0 -0.0307625" rpy="-0.0 3.1415926536 0.0"/>
       <geometry><cylinder radius="0.04" length="0.061525"/></geometry>
     </collision>
   </link>
