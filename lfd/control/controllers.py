@@ -4,9 +4,9 @@ Both compute a desired joint torque from the controller's own view of the robot,
 :class:`ControlState` filled in place by the runner each control step:
 
 - ``q``    measured joint angles (encoders: the true angle minus the unknown offset), rad
-- ``qd``   joint velocities, rad/s
-- ``bias`` model gravity + Coriolis torque of arm and gripper, N*m
-- ``tau_payload``  J^T m g of the held box (zero when nothing is held), N*m
+- ``qd``   joint velocities estimated from the encoders (``lfd.control.estimation``), rad/s
+- ``bias`` gravity + Coriolis torque of arm and gripper from the controller's own nominal model, N*m
+- ``tau_payload``  J^T m g of the held box, its nominal mass (zero when nothing is held), N*m
 - ``tool()``  the controller model's tool pose T_S_E (4,4) and Jacobian (6,7) [linear; angular]
   in {S}, evaluated at ``q + dq_est`` (only for controllers with ``needs_tool = True``)
 
@@ -36,6 +36,9 @@ from lfd.registry import Params, register
 class ControllerParams(Params):
     payload_compensation: bool = Field(True, description="add J^T m g of the held box")
     torque_rate_limit: float = Field(2000.0, gt=0, description="safety filter rate limit, N*m/s per joint")
+    velocity_filter_hz: float = Field(50.0, gt=0, le=500, description="cutoff of the first-order low-pass on the "
+                                      "encoders' backward difference that gives the joint velocities, Hz "
+                                      "(lfd.control.estimation)")
     effort_limits: list[float] | None = Field(
         None, description="safety filter limits per joint, N*m; null = the URDF effort limits (39/9)")
 

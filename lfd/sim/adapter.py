@@ -22,7 +22,8 @@ from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.trial import ReplayPlan, ShadowKinematics, grasp_levels, grasp_state
+from lfd.sim.own_model import OwnModel
+from lfd.sim.trial import ReplayPlan, grasp_levels, grasp_state, own_model
 from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities
@@ -90,7 +91,7 @@ class Adapter:
     own copies of the control-clock targets, overwritten one period ahead."""
 
     def __init__(self, plan: ReplayPlan, ctx: AdaptContext, t_ctrl: np.ndarray, base: dict, sensor_rng,
-                 shadow: ShadowKinematics | None = None):
+                 shadow: OwnModel | None = None):
         self.policy = registry.build("adaptation", plan.adaptation)
         p = self.p = self.policy.params
         self.policy.reset(ctx)
@@ -110,7 +111,7 @@ class Adapter:
         self.released = 0  # sensor samples handed to the policy so far
         self.unfed: list[np.ndarray] = []  # physics rows not fed to the sensor yet (outside the window)
         self.lo, self.hi = self.policy.window()
-        self.shadow = shadow or ShadowKinematics(plan.robot)
+        self.shadow = shadow or own_model(plan)
         T = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
         self.R_S_R = T[:3, :3].T
         self.T_R_S = T
@@ -305,6 +306,6 @@ def adapter_factory(plan: ReplayPlan):
     if not adaptation_active(plan):
         return None
     ctx = plan_context(plan)
-    shadow = ShadowKinematics(plan.robot)
+    shadow = own_model(plan)
     return lambda t_ctrl, targets, rng: Adapter(plan, ctx, t_ctrl, {k: (None if v is None else v.copy())
                                                                     for k, v in targets.items()}, rng, shadow)

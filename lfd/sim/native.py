@@ -57,7 +57,7 @@ from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, box_pose_R, build_spec, compile_replay, control_reference,
+from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, compile_replay, control_reference, own_model,
                            ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
                            start_trial)
 from lfd.world import ft_sensor as FT
@@ -192,12 +192,36 @@ def check_native(plan: ReplayPlan) -> None:
     if name not in SUPPORTED:
         raise LfdError(f"replay.engine=native: controller={name} is not available natively (supported: "
                        f"{', '.join(SUPPORTED)}); use replay.engine=python")
-    # the encoders' noise and the elastic joints' deflection enter the python engine's feedback law;
-    # the native actuators see the true joint angle, so they would silently leave those errors out
-    if plan.encoder_noise > 0 or (plan.stiffness is not None and np.any(np.isfinite(plan.stiffness) & (plan.stiffness > 0))):
-        raise LfdError("replay.engine=native: the robot's encoder noise and elastic joints are modelled only by the python "
-                       "engine; set robot_error.encoder_noise_deg=0 robot_error.joint_stiffness_Nm_rad=[0,0] "
-                       "(rigid, noiseless encoders) or use replay.engine=python")
+    # the native actuators see the true joint angle and velocity and compensate the true arm's gravity
+    # (gravcomp): they would silently leave out every error the controller must not know
+    bad = privileged_errors(plan.truth)
+    if bad:
+        raise LfdError(f"replay.engine=native: the robot's {', '.join(bad)} are modelled only by the python engine "
+                       f"(the native actuators read the true state); set {' '.join(IDEAL_ROBOT)} or use "
+                       "replay.engine=python")
+
+
+# the robot_error overrides that leave only what the native engine can honour (kinematic errors, friction)
+IDEAL_ROBOT = ("robot_error.encoder_noise_deg=0", "robot_error.encoder_resolution_deg=0",
+               "robot_error.joint_stiffness_Nm_rad=[0,0]", "robot_error.mass_rel=0", "robot_error.com_mm=0",
+               "robot_error.payload_mass_rel=0", "robot_error.torque_delay_s=0", "robot_error.torque_bandwidth_hz=1e5")
+
+
+def privileged_errors(truth) -> list[str]:
+    """The errors of a drawn robot that the native engine cannot model (empty: it can run it)."""
+    if truth is None:
+        return []
+    out = []
+    if truth.encoder_noise > 0 or truth.encoder_resolution > 0:
+        out.append("encoder noise and quantisation")
+    if np.any(np.isfinite(truth.stiffness) & (truth.stiffness > 0)):
+        out.append("elastic joints")
+    if (truth.mass_scale is not None and np.any(truth.mass_scale != 1.0)) or (
+            truth.com_dp is not None and np.any(truth.com_dp != 0.0)) or truth.payload_scale != 1.0:
+        out.append("mass, centre-of-mass and payload errors")
+    if truth.torque_delay_s > 0 or truth.torque_bandwidth_hz < 1e5:
+        out.append("actuator delay and lag")
+    return out
 
 
 def chunk_steps(replay) -> int:
@@ -248,7 +272,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     physics0 = (m.geom_friction.copy(), m.geom_solref.copy())
 
     ctx_adapt = plan_context(plan) if adaptation_active(plan) else None
-    shadow = ShadowKinematics(plan.robot) if ctx_adapt is not None else None
+    shadow = own_model(plan) if ctx_adapt is not None else None
     adapters, targets = [], []
     batch = Batch(m, nsim=G, nthread=threads, persistent=True)
     rngs, randomised, models = [], [], []

@@ -16,7 +16,7 @@ from lfd.sim.contacts import geom_classes
 from lfd.sim.adapter import adapter_factory
 from lfd.sim.native import run_trials_native
 from lfd.sim.robot import RobotIndex
-from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
+from lfd.sim.trial import (ReplayPlan, TrialResult, build_model, control_reference, gripper_schedule, own_model,
                            run_trial)
 
 _WORKER: dict = {}  # this process's worker state (set by init_worker)
@@ -34,7 +34,7 @@ def init_worker(plan: ReplayPlan) -> None:
     travel = float(m.jnt_range[m.actuator_trnid[idx.gripper_act, 0], 1])
     grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
     _WORKER.update(plan=plan, m=m, d=mujoco.MjData(m), ctrl=ctrl, idx=idx, t_ctrl=t_ctrl, ref=ref,
-                   grip=grip, held=held, shadow=ShadowKinematics(plan.robot) if ctrl.needs_tool else None,
+                   grip=grip, held=held, own=own_model(plan),
                    physics0=(m.geom_friction.copy(), m.geom_solref.copy()), classes=geom_classes(m, idx.gripper_geoms),
                    adapt=adapter_factory(plan))
 

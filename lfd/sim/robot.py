@@ -15,9 +15,11 @@ the URDF does not say:
   ``lfd.world.scene``: it touches the table, the receptacle and the box, neither other links nor the
   gripper. The base link is fixed to the world and collides with nothing;
 - a site ``tool`` at {E} on the flange and a site ``base`` at {S};
-- ``link_dp``: the simulated robot's link-length errors (``lfd.world.robot_error``), added to the
-  position of every body of the chain from the base to the flange (each URDF joint origin); the
-  controller's own model (``robot_spec`` without them) stays nominal.
+- ``truth`` (a ``lfd.world.robot_error.RobotTruth``): the simulated robot's errors. Its link-length
+  errors are added to the position of every body of the chain from the base to the flange (each URDF
+  joint origin), its friction and damping factors scale each joint's; in :func:`add_robot` its mass
+  and centre-of-mass errors apply to every robot body with mass (arm links, then the gripper's bodies,
+  in model order: :func:`dynamic_bodies`). The controller's own model (``truth=None``) stays nominal.
 
 ``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.world.scene.build_scene``)
 at the base pose T_W_S, names prefixed ``robot/``, and mounts the task's parallel gripper (the
@@ -78,14 +80,16 @@ def chain_links(model: Gen3Model) -> list[str]:
     return [j.child for j in chain]
 
 
-def robot_spec(robot_cfg=None, link_dp=None):
-    """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin; ``link_dp``
-    (n, 3) m moves the n joint origins of :func:`chain_links` (None = the nominal robot)."""
+def robot_spec(robot_cfg=None, truth=None):
+    """MjSpec of the Gen3 arm alone (no gripper), base_link at the world origin; ``truth``: the simulated
+    robot's errors (its ``link_dp`` (n, 3) m moves the n joint origins of :func:`chain_links`; its friction
+    and damping factors scale the joints'); None = the nominal robot."""
     import mujoco
 
     model = Gen3Model(robot_cfg)
     cfg = model.cfg
     spec = mujoco.MjSpec.from_string(_urdf_for_mujoco(model.urdf_text))
+    link_dp = None if truth is None else truth.link_dp
     if link_dp is not None:
         links = chain_links(model)
         dp = np.asarray(link_dp, float)
@@ -97,11 +101,14 @@ def robot_spec(robot_cfg=None, link_dp=None):
     spec.modelname = "gen3"
     spec.compiler.degree = False
     large, small = cfg.frictionloss
+    f_scale = np.ones(7) if truth is None or truth.friction_scale is None else truth.friction_scale
+    d_scale = np.ones(7) if truth is None or truth.damping_scale is None else truth.damping_scale
     for j in spec.joints:
         if j.name in model.joint_names:
+            i = model.joint_names.index(j.name)
             j.armature = cfg.armature
-            j.damping = [cfg.damping, 0.0, 0.0]  # mujoco 4: damping polynomial
-            j.frictionloss = large if model.joint_names.index(j.name) < 4 else small
+            j.damping = [cfg.damping * float(d_scale[i]), 0.0, 0.0]  # mujoco 4: damping polynomial
+            j.frictionloss = (large if i < 4 else small) * float(f_scale[i])
     for geom in list(spec.geoms):
         if geom.group != 0 or geom.contype == 0 or geom.parent.name == model.root_link:
             geom.contype = 0  # visual copies and the fixed base: no collisions
@@ -125,17 +132,47 @@ def robot_spec(robot_cfg=None, link_dp=None):
     return spec
 
 
-def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, prefix: str = PREFIX, link_dp=None):
-    """Attach arm + gripper to the scene spec with the base at T_W_S; returns the GripperNames."""
+def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, prefix: str = PREFIX, truth=None):
+    """Attach arm + gripper to the scene spec with the base at T_W_S (``truth``: the simulated robot's
+    errors, None = nominal); returns the GripperNames."""
     model = Gen3Model(robot_cfg)
-    child = robot_spec(robot_cfg, link_dp)
+    child = robot_spec(robot_cfg, truth)
     T = np.asarray(T_W_S, float)
     frame = scene.worldbody.add_frame(pos=list(T[:3, 3]), quat=list(matrix_to_quat(T[:3, :3], "wxyz")))
     scene.attach(child, prefix=prefix, frame=frame)
     flange = scene.body(prefix + model.cfg.end_effector_link)
     T_F_E = model.T_F_E
-    return add_gripper(scene, flange, task, markers, prefix=GRIPPER_PREFIX, pos=tuple(T_F_E[:3, 3]),
-                       quat=tuple(matrix_to_quat(T_F_E[:3, :3], "wxyz")), gravcomp=False, marker_sites=False)
+    names = add_gripper(scene, flange, task, markers, prefix=GRIPPER_PREFIX, pos=tuple(T_F_E[:3, 3]),
+                        quat=tuple(matrix_to_quat(T_F_E[:3, :3], "wxyz")), gravcomp=False, marker_sites=False)
+    if truth is not None and truth.mass_scale is not None:
+        bodies = dynamic_bodies(scene, prefix)
+        if len(bodies) > len(truth.mass_scale):
+            raise ValueError(f"robot_error: inertial errors drawn for {len(truth.mass_scale)} bodies, the robot has "
+                             f"{len(bodies)}")
+        for body, f, dc in zip(bodies, truth.mass_scale, truth.com_dp):
+            body.mass = body.mass * float(f)
+            body.ipos = list(np.asarray(body.ipos, float) + dc)
+            if np.isfinite(body.fullinertia[0]):
+                body.fullinertia = list(np.asarray(body.fullinertia, float) * float(f))
+            else:
+                body.inertia = list(np.asarray(body.inertia, float) * float(f))
+    return names
+
+
+def dynamic_bodies(scene, prefix: str = PREFIX, gprefix: str = GRIPPER_PREFIX) -> list:
+    """The robot's bodies with mass that move (arm links below the fixed base, then the gripper's), in
+    model order: the bodies a ``RobotTruth``'s mass and centre-of-mass errors apply to, one each."""
+    return [b for b in scene.bodies if (b.name.startswith(prefix) or b.name.startswith(gprefix)) and b.mass > 0
+            and not _is_fixed_root(b)]
+
+
+def _is_fixed_root(body) -> bool:
+    """A body welded to the world (no joint between it and the world): its mass never loads a joint."""
+    while body is not None and body.name != "world":
+        if len(body.joints):
+            return False
+        body = body.parent
+    return True
 
 
 @dataclass

@@ -3,6 +3,14 @@
 ``ReplayPlan`` holds what a trial needs (picklable); :func:`run_trial` runs one displaced trial on a
 compiled model; ``lfd.sim.pool`` runs many in parallel. mujoco is imported inside functions.
 
+What the controller reads (and nothing else of the simulation): the encoders (the true joint angle
+minus the unknown offsets, plus the elastic deflection tau / k of the applied torque, noise,
+quantised to the resolution: ``lfd.world.robot_error``), a velocity estimated from them
+(``lfd.control.estimation``), the gripper's finger positions, and the F/T sensor (to an adaptation
+policy). Its gravity, Coriolis and payload terms come from its own nominal model
+(``lfd.sim.own_model``) at those readings. Its torque reaches the joints through the actuators'
+delay and lag (``lfd.sim.actuators``).
+
 The F/T signal: the physics' support reaction on the receptacle is logged at every physics step,
 then passes through the F/T sensor model the demonstrations were recorded with
 (``lfd.world.ft_sensor``: anti-aliasing filter, 1 kHz sampling, bias, drift, noise, quantisation,
@@ -18,13 +26,16 @@ from typing import Any
 import numpy as np
 
 from lfd.control.controllers import ControlReference, ControlState
+from lfd.control.estimation import VelocityEstimator
 from lfd.control.safety import TorqueLimitFilter
 from lfd.geometry import interp_se3, matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
 from lfd.sim.contacts import PenetrationTracker, geom_classes
+from lfd.sim.actuators import ActuatorLag
 from lfd.sim.landing import LandingRefiner, landing_steps, release_step
-from lfd.sim.robot import add_robot, robot_spec
+from lfd.sim.own_model import OwnModel
+from lfd.sim.robot import add_robot
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
 from lfd.world.scene import GRAVITY, TIMESTEP, T_W_R, box_rest_z_R, build_scene
@@ -49,9 +60,8 @@ class ReplayPlan:
     box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
     ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
     seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
-    link_dp: np.ndarray | None = None  # (n, 3) the simulated robot's link-length errors (lfd.world.robot_error)
-    stiffness: np.ndarray | None = None  # (7,) N m/rad of its elastic joints (None or inf = rigid)
-    encoder_noise: float = 0.0  # rad, 1 sigma on every joint reading (trial i: default_rng([seed, i, 1]))
+    truth: Any = None  # RobotTruth: the simulated robot's errors (lfd.world.robot_error); None = the nominal robot
+    # (encoder noise of trial i from default_rng([seed, i, 1]))
     adaptation: dict | None = None  # the adaptation section, dumped (None / name 'none': nothing installed)
     T_R_S_est: np.ndarray | None = None  # (4,4) the base the controller believes in (calibration's estimate)
     demo_wrench: dict | None = None  # the demonstrations' wrench statistics: t (W,), mean (W, 6), cov (W, 6, 6)
@@ -91,7 +101,11 @@ class TrialResult:
 def build_spec(plan: ReplayPlan):
     """MjSpec of the scene + robot at its true base (an engine may add actuators and sensors before compiling)."""
     spec = build_scene(plan.task)
-    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot, link_dp=plan.link_dp)
+    add_robot(spec, plan.task, plan.T_W_S_true, plan.robot, truth=plan.truth)
+    if plan.truth is not None and plan.truth.payload_scale != 1.0:  # the box is not what the controller believes
+        box = spec.body("box")
+        box.mass = box.mass * plan.truth.payload_scale
+        box.inertia = list(np.asarray(box.inertia, float) * plan.truth.payload_scale)
     spec.option.timestep = plan.replay.timestep / plan.replay.physics_substeps
     spec.option.impratio = plan.replay.impratio
     return spec
@@ -110,35 +124,11 @@ def build_model(plan: ReplayPlan):
     return compile_replay(build_spec(plan))
 
 
-class ShadowKinematics:
-    """The controller's own model (arm alone, base at the origin): tool pose and Jacobian in {S}."""
-
-    def __init__(self, robot_cfg):
-        import mujoco
-
-        self.mj = mujoco
-        self.m = robot_spec(robot_cfg).compile()
-        self.d = mujoco.MjData(self.m)
-        self.site = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_SITE, "tool")
-        self.q = np.zeros(7)
-        self.jac = np.zeros((6, self.m.nv))
-        self.T = np.eye(4)
-
-    def __call__(self):
-        """(tool pose (4, 4), Jacobian (6, 7)) in {S} at ``q``."""
-        T = self.pose()
-        self.mj.mj_comPos(self.m, self.d)  # (the Jacobian's terms; the pose does not depend on them)
-        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], self.jac[3:], self.site)
-        return T, self.jac[:, :7]
-
-    def pose(self):
-        """The tool pose alone (4, 4) in {S} at ``q`` (the Jacobian's terms skipped)."""
-        d = self.d
-        d.qpos[:7] = self.q
-        self.mj.mj_kinematics(self.m, d)
-        self.T[:3, :3] = d.site_xmat[self.site].reshape(3, 3)
-        self.T[:3, 3] = d.site_xpos[self.site]
-        return self.T
+def own_model(plan: ReplayPlan) -> OwnModel:
+    """The controller's own model for a plan: nominal robot and gripper, gravity from the base it believes in."""
+    # only the base's tilt matters (gravity in {S}); without an estimate it is upright, as placements are
+    R_W_S = T_W_R(plan.task)[:3, :3] @ np.asarray(plan.T_R_S_est, float)[:3, :3] if plan.T_R_S_est is not None else None
+    return OwnModel(plan.robot, plan.task, R_W_S)
 
 
 def control_reference(plan: ReplayPlan, needs_tool: bool, robot_model=None):
@@ -311,12 +301,13 @@ def gripper_touches_box(d, idx, box_geoms) -> bool:
                for c in (d.contact[i] for i in range(d.ncon)))
 
 
-def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, shadow, on_frame=None,
+def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, own, on_frame=None,
               frame_every: int = 0, physics0=None, classes=None, adapt=None) -> TrialResult:
     """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2 (then
     ``replay.physics_substeps - 1`` more physics steps with the torque held).
 
-    ``physics0``: (geom_friction, geom_solref) of the unrandomised model (needed when
+    ``own``: the controller's own model (:func:`own_model`); ``physics0``: (geom_friction, geom_solref) of the
+    unrandomised model (needed when
     ``replay.randomise`` is on); ``classes``: geom classes for the penetration per pair type;
     ``adapt``: ``adapt(t_ctrl, targets, rng)`` -> an online adaptation runner (``lfd.sim.adapter``) that
     rewrites the trial's own copy of the targets one period ahead (None: the targets as planned); it also
@@ -357,38 +348,50 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
     s_f = int(sensor[0])
     contiguous = bool(np.all(np.diff(sensor) == 1))
 
-    state = ControlState(7, tool=shadow)
-    tau0 = d.qfrc_bias[vs].copy()
-    filt.reset(tau0)
-    jacp = np.zeros((3, m.nv))
-    mg = task.box_mass * GRAVITY
+    truth = plan.truth
+    qpos = d.qpos
+    state = ControlState(7, tool=own)
     dq_true, dq_est = plan.dq_true, plan.dq_est
+    fingers = idx.finger_qpos
+    # the encoders: motor side of an elastic joint (link angle + tau/k of the torque applied) + noise, quantised
+    inv_k = None
+    if truth is not None and np.any(np.isfinite(truth.stiffness)):
+        inv_k = 1.0 / np.asarray(truth.stiffness, float)
+    noise = None
+    if truth is not None and truth.encoder_noise > 0:
+        noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, truth.encoder_noise, (n, 7))
+    res = truth.encoder_resolution if truth is not None else 0.0
+    # the first command holds the arm where it stands: the own model's gravity at the first reading
+    np.subtract(qpos[qs], dq_true, out=state.q)
+    np.add(state.q, dq_est, out=own.q)
+    tau0 = own.bias(np.zeros(7), qpos[fingers], np.zeros(7))
+    filt.reset(tau0)
+    sub = int(r.physics_substeps)
+    delay = 0 if truth is None else int(round(truth.torque_delay_s / r.timestep))
+    acts = ActuatorLag(7, delay, float("inf") if truth is None else truth.torque_bandwidth_hz, r.timestep / sub, tau0)
+    est = VelocityEstimator(7, r.timestep, p.velocity_filter_hz)
+    first = True
     L_q = np.zeros((n_log, 7))
     L_tau = np.zeros((n_log, 7))
     L_bp = np.zeros((n_log, 3))
     L_bR = np.zeros((n_log, 3, 3))
-    sub = int(r.physics_substeps)
     L_raw = np.zeros((n * sub, 6))  # the support reaction on the receptacle at every physics step
     tau_abs_max = np.zeros(7)
     track = PenetrationTracker(classes if classes is not None else geom_classes(m, idx.gripper_geoms))
     update_pen = track.update
-    step1, step2, step, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
-    qpos, qvel, bias, ctrl_arr, sdata = d.qpos, d.qvel, d.qfrc_bias, d.ctrl, d.sensordata
-    ga, ts = idx.gripper_act, idx.tool_site
+    step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
+    ctrl_arr, sdata = d.ctrl, d.sensordata
+    ga = idx.gripper_act
     # plain python floats in the loop (numpy scalars compare slower); payload weight 0 if disabled
     w_pay = 1.0 if p.payload_compensation else 0.0
     held_l = (np.asarray(held) * w_pay).tolist()
     grip_l = np.asarray(grip).tolist()
     every = adapter.c if adapter is not None else 0
     h_prev = 1.0
-    # the encoders: motor side of an elastic joint (link angle + tau/k of the torque applied) + noise
-    inv_k = None
-    if plan.stiffness is not None and np.any(np.isfinite(plan.stiffness)):
-        inv_k = 1.0 / np.asarray(plan.stiffness, float)
-    tau_applied = tau0.copy()
-    noise = None
-    if plan.encoder_noise > 0:
-        noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, plan.encoder_noise, (n, 7))
+    u = acts.u  # the torque the joints apply (updated in place every physics step)
+
+    def actuate():
+        ctrl_arr[ms] = acts.advance()
     refine = LandingRefiner(m, r, box_b, task, release_step(grip), contact_geoms(m))
     stop = n  # the adapter ends an adapted trial early once it has used what it needs of the room
     wall0 = time.perf_counter()
@@ -399,11 +402,18 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
         step1(m, d)
         np.subtract(qpos[qs], dq_true, out=state.q)
         if inv_k is not None:
-            state.q += tau_applied * inv_k
+            state.q += u * inv_k
         if noise is not None:
             state.q += noise[k]
-        state.qd[:] = qvel[vs]
-        state.bias[:] = bias[vs]
+        if res > 0:
+            np.round(state.q / res, out=state.q)
+            state.q *= res
+        if first:
+            est.reset(state.q)
+            first = False
+        state.qd[:] = est(state.q)
+        np.add(state.q, dq_est, out=own.q)
+        own.bias(state.qd, qpos[fingers], state.bias)
         if every and k % every == 0:  # the policy commands the next period's targets
             k1 = min(n, k + every)
             if adapter.step(k, k1, state.q, L_raw[adapter.consumed:k * sub], targets):
@@ -411,27 +421,24 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, sh
                 grip_l[k:k1] = targets["grip"][k:k1].tolist()
             adapter.consumed = k * sub
             stop = adapter.stop
-        if shadow is not None:
-            np.add(state.q, dq_est, out=shadow.q)
         h = held_l[k]
         if h > 0.0:
-            jac_site(m, d, jacp, None, ts)
-            np.multiply(jacp[2, vs], h * mg, out=state.tau_payload)
+            own.payload(h, state.tau_payload)
         elif h_prev > 0.0:
             state.tau_payload[:] = 0.0
         h_prev = h
         tau = filt(ctrl(k, state))
-        ctrl_arr[ms] = tau
-        if inv_k is not None:
-            tau_applied[:] = tau
+        acts.command(tau)
         ctrl_arr[ga] = grip_l[k]
         if refine.fine > 1:  # the released box moves: finer steps, each physics slot logs their mean
-            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen)
+            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen, actuate)
         else:
+            ctrl_arr[ms] = acts.advance()
             step2(m, d)
             L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
             update_pen(d)
-            for j in range(1, sub):  # the torque held until the next control step
+            for j in range(1, sub):  # the command held until the next control step, the actuators lagging it
+                ctrl_arr[ms] = acts.advance()
                 step(m, d)
                 L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
                 update_pen(d)

@@ -43,7 +43,7 @@ class TrueArm:
         self.truth = truth
         self.T_W_R = T_W_R(task)
         spec = build_scene(task, box=False)
-        add_robot(spec, task, self.T_W_R @ truth.T_R_S, robot_cfg, link_dp=truth.link_dp)
+        add_robot(spec, task, self.T_W_R @ truth.T_R_S, robot_cfg, truth=truth)
         self.m = spec.compile()
         self.d = mujoco.MjData(self.m)
         self.idx = RobotIndex.of(self.m, task)

@@ -72,7 +72,7 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
                       qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
                       ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed),
-                      link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise,
+                      truth=truth,
                       adaptation=None if adaptation is None else adaptation.model_dump(),
                       T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w, adapt_room_s=room)
     return plan, retarget_err

@@ -5,7 +5,7 @@ import numpy as np
 
 from lfd.geometry import rot_z, se3_from_Rp, se3_inv, so3_log
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.trial import ShadowKinematics
+from lfd.sim.own_model import OwnModel
 from lfd.types import Placement, Reference
 from lfd.world.scene import box_rest_z_R
 
@@ -80,7 +80,7 @@ def ik_path(T_S_E: np.ndarray, q0: np.ndarray, robot_cfg=None, iters_first: int 
     Damped least squares on MuJoCo's kinematics of the arm alone (fast per sample), with a small
     null-space pull towards q0 to keep the redundancy continuous.
     """
-    kin = ShadowKinematics(robot_cfg)
+    kin = OwnModel(robot_cfg)
     q = np.asarray(q0, float).copy()
     out = np.zeros((len(T_S_E), 7))
     for i, Tt in enumerate(T_S_E):

@@ -11,12 +11,21 @@ more than that, so that a calibration is judged on a robot it cannot model exact
 - joint elasticity: the encoder sits on the motor side of a joint of stiffness k, so under a
   load torque tau it reads the link angle + tau / k (Kinova publishes no joint stiffness: the
   values are assumed, of the order of a harmonic drive plus a joint torque sensor);
-- encoder noise: white noise on every reading of the joints (the replay's control loop and the
-  calibration's poses).
+- encoder noise and quantisation: white noise on every reading of the joints (the replay's control
+  loop and the calibration's poses), then rounded to the encoder's resolution;
+- what a nominal dynamic model gets wrong (the replay's controller compensates gravity with its own
+  nominal model, ``lfd.sim.own_model``): each robot body's mass scaled and its centre of mass moved
+  (arm links and the gripper's bodies), the held box's mass off by up to +-``payload_mass_rel``,
+  and each joint's Coulomb friction and viscous damping scaled (log-normal) from the robot section's
+  nominal values;
+- the actuators: the applied torque is the command delayed by ``torque_delay_s`` through a first-order
+  lag of ``torque_bandwidth_hz`` (the Gen3's low-level loop: 1 kHz command, current loop behind it).
 
 Everything is drawn once from ``seed`` (same robot in every run of a multirun, whichever
 calibration method runs, whatever the replay's trials are). The draws keep their order (offsets,
-base, then link origins), so adding the link errors did not change a seed's offsets and base.
+base, then link origins), so adding the link errors did not change a seed's offsets and base; the
+dynamic errors come from a second stream of the same seed, so they did not change those either.
+Where each value comes from: docs/concepts.md, "The simulated robot".
 """
 from __future__ import annotations
 
@@ -43,6 +52,20 @@ class RobotError(Params):
         (1.0e4, 4.0e3), description="joint stiffness of the large (J1-4) and small (J5-7) actuators, N m/rad; the "
                                     "encoders read link angle + tau/k (assumed: Kinova publishes none); 0 = rigid")
     encoder_noise_deg: float = Field(0.005, ge=0, description="white noise on every joint reading, 1 sigma (assumed)")
+    encoder_resolution_deg: float = Field(0.001, ge=0, le=1, description="the encoders' quantisation step, deg "
+                                          "(0 = continuous)")
+    mass_rel: float = Field(0.05, ge=0, le=0.5, description="each robot body's mass scaled by 1 + this x N(0, 1) "
+                            "(arm links and gripper bodies; inertia scaled with it)")
+    com_mm: float = Field(5.0, ge=0, le=50, description="each robot body's centre of mass moved by this, 1 sigma "
+                          "per axis, mm")
+    payload_mass_rel: float = Field(0.2, ge=0, le=0.9, description="the box's true mass is the task's x (1 + U(-this, "
+                                    "this)); the controller compensates the task's")
+    friction_rel: float = Field(0.3, ge=0, le=2, description="each joint's Coulomb friction and viscous damping scaled "
+                                "by exp(this x N(0, 1)) from robot.frictionloss / robot.damping")
+    torque_delay_s: float = Field(0.001, ge=0, le=0.05, description="the applied torque is the command of this long "
+                                  "ago (whole control periods), s")
+    torque_bandwidth_hz: float = Field(500.0, gt=0, le=1e5, description="first-order lag of the applied torque "
+                                       "behind the delayed command, Hz")
     seed: int = Field(7, ge=0)
 
     @field_validator("joint_stiffness_Nm_rad")
@@ -65,13 +88,29 @@ class RobotTruth:
     link_dp: np.ndarray  # (n_origins, 3) m, added to each joint origin of the chain, in its parent link
     stiffness: np.ndarray  # (7,) N m/rad; inf = rigid
     encoder_noise: float  # rad, 1 sigma per reading
+    encoder_resolution: float = 0.0  # rad, quantisation step (0 = continuous)
+    mass_scale: np.ndarray | None = None  # (N_BODIES,) robot bodies' mass factors, in lfd.sim.robot's body order
+    com_dp: np.ndarray | None = None  # (N_BODIES, 3) m, moves each robot body's centre of mass (body frame)
+    payload_scale: float = 1.0  # the box's true mass / the task's
+    friction_scale: np.ndarray | None = None  # (7,) factors on each joint's Coulomb friction
+    damping_scale: np.ndarray | None = None  # (7,) factors on each joint's viscous damping
+    torque_delay_s: float = 0.0  # the applied torque lags the command by this (whole control periods)
+    torque_bandwidth_hz: float = float("inf")  # first-order lag behind the delayed command (inf = none)
+
+    def quantise(self, q: np.ndarray) -> np.ndarray:
+        """Readings rounded to the encoder's resolution."""
+        r = self.encoder_resolution
+        return np.round(q / r) * r if r > 0 else q
 
     def encoders(self, q_link: np.ndarray, tau: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """What the encoders read at link angles ``q_link`` under joint torques ``tau`` (same shape)."""
         q = np.asarray(q_link, float) - self.dq + np.asarray(tau, float) / self.stiffness
         if rng is not None and self.encoder_noise > 0:
             q = q + rng.normal(0.0, self.encoder_noise, q.shape)
-        return q
+        return self.quantise(q)
+
+
+N_BODIES = 32  # inertial errors drawn for this many robot bodies (any arm of the project fits), used in order
 
 
 def draw_robot(err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8) -> RobotTruth:
@@ -84,8 +123,15 @@ def draw_robot(err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8) -
     large, small = err.joint_stiffness_Nm_rad
     k = np.array([large] * 4 + [small] * 3, float)
     k = np.where(k > 0, k, np.inf)
+    dyn = np.random.default_rng([err.seed, 1])  # a second stream: the kinematic draws above stay as they were
+    mass_scale = np.clip(1.0 + err.mass_rel * dyn.standard_normal(N_BODIES), 0.5, 1.5)
+    com_dp = dyn.normal(0.0, err.com_mm * 1e-3, (N_BODIES, 3))
+    payload = 1.0 + dyn.uniform(-err.payload_mass_rel, err.payload_mass_rel)
+    fric = np.exp(err.friction_rel * dyn.standard_normal((2, 7)))
     return RobotTruth(dq, se3_exp(xi) @ np.asarray(T_R_S_nominal, float), link_dp, k,
-                      float(np.deg2rad(err.encoder_noise_deg)))
+                      float(np.deg2rad(err.encoder_noise_deg)), float(np.deg2rad(err.encoder_resolution_deg)),
+                      mass_scale, com_dp, float(payload), fric[0], fric[1], float(err.torque_delay_s),
+                      float(err.torque_bandwidth_hz))
 
 
 def robot_truth(err: RobotError, T_R_S_nominal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,99 @@
+"""The controller's own model of the robot: what a Gen3 controller computes from its nominal description.
+
+The replay's controller never reads the simulated arm's state. It has the project's URDF with its
+published inertials and the task's gripper on the flange (no link, mass, friction or payload errors:
+those are the simulated robot's, ``lfd.world.robot_error``), its base where the calibration believes it
+(only the base's tilt matters: it sets gravity's direction in {S}), and what its sensors give:
+the encoders' joint angles, a velocity estimated from them (``lfd.control.estimation``) and the
+gripper's reported finger positions.
+
+    own = OwnModel(robot_cfg, task, R_W_S_est)
+    own.q[:] = q_believed                  # measured joints + the calibration's offsets
+    T_S_E, J = own()                       # tool pose and Jacobian in {S} (cartesian control, adaptation)
+    T_S_E = own.pose()                     # the pose alone
+    own.bias(qd_est, fingers, out)         # gravity + Coriolis of arm and gripper at q, N m
+    own.payload(weight, out)               # J_p^T (weight x m_box g up) at the tool: the held box's weight
+
+Gravity is the model's gravity in {S}; the bias comes from ``mj_rne`` with zero acceleration after
+``mj_kinematics`` / ``mj_comPos`` / ``mj_comVel``, the terms of MuJoCo's own ``qfrc_bias`` (the two agree
+to rounding when the model is the truth: tests/sim/test_own_model.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from lfd.world.scene import GRAVITY
+
+_SITE = "robot/tool"
+
+
+class OwnModel:
+    """The nominal arm + gripper with the base at the origin of {S}; ``q`` (7,) is the joint angle it is
+    evaluated at (the caller writes it)."""
+
+    def __init__(self, robot_cfg=None, task=None, R_W_S: np.ndarray | None = None):
+        import mujoco
+
+        from lfd.sim.robot import RobotIndex, add_robot
+        from lfd.world.task import TaskConfig
+
+        self.mj = mujoco
+        task = task if task is not None else TaskConfig()
+        spec = mujoco.MjSpec()
+        spec.compiler.degree = False
+        R_S_W = np.eye(3) if R_W_S is None else np.asarray(R_W_S, float)[:3, :3].T
+        self.up_S = R_S_W @ np.array([0.0, 0.0, 1.0])  # world up seen in {S}
+        spec.option.gravity = list(-GRAVITY * self.up_S)
+        add_robot(spec, task, np.eye(4), robot_cfg)
+        self.m = spec.compile()
+        self.d = mujoco.MjData(self.m)
+        self.idx = RobotIndex.of(self.m, task)
+        self.site = self.idx.tool_site
+        self.box_weight = float(task.box_mass) * GRAVITY  # what the controller believes the box weighs
+        self.q = np.zeros(7)
+        self.jac = np.zeros((6, self.m.nv))
+        self.T = np.eye(4)
+        self._rne = np.zeros(self.m.nv)
+        self._f = self.box_weight * self.up_S
+
+    def _kinematics(self) -> None:
+        d = self.d
+        d.qpos[self.idx.qpos] = self.q
+        self.mj.mj_kinematics(self.m, d)
+
+    def __call__(self):
+        """(tool pose (4, 4), Jacobian (6, 7)) in {S} at ``q``."""
+        T = self.pose()
+        self.mj.mj_comPos(self.m, self.d)  # (the Jacobian's terms; the pose does not depend on them)
+        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], self.jac[3:], self.site)
+        return T, self.jac[:, self.idx.qvel]
+
+    def pose(self):
+        """The tool pose alone (4, 4) in {S} at ``q`` (the Jacobian's terms skipped)."""
+        self._kinematics()
+        d = self.d
+        self.T[:3, :3] = d.site_xmat[self.site].reshape(3, 3)
+        self.T[:3, 3] = d.site_xpos[self.site]
+        return self.T
+
+    def bias(self, qd: np.ndarray, fingers: np.ndarray | None, out: np.ndarray) -> np.ndarray:
+        """Gravity + Coriolis/centrifugal torque (7,) of arm and gripper at ``q`` moving at ``qd`` (the
+        fingers at their reported travel ``fingers`` (2,), m; None: where they were), into ``out``;
+        leaves the model's kinematics at ``q`` for :meth:`payload`."""
+        d, mj = self.d, self.mj
+        if fingers is not None:
+            d.qpos[self.idx.finger_qpos] = fingers
+        d.qvel[self.idx.qvel] = qd
+        self._kinematics()
+        mj.mj_comPos(self.m, d)
+        mj.mj_comVel(self.m, d)
+        mj.mj_rne(self.m, d, 0, self._rne)
+        out[:] = self._rne[self.idx.qvel]
+        return out
+
+    def payload(self, weight: float, out: np.ndarray) -> np.ndarray:
+        """J_p^T f (7,) at the tool for the held box, f = ``weight`` (0..1, the grasp's fade) x the box's
+        nominal weight, upwards; uses the kinematics of the last :meth:`bias` or :meth:`__call__`."""
+        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], None, self.site)
+        np.dot(self._f * weight, self.jac[:3, self.idx.qvel], out=out)
+        return out
