@@ -36,7 +36,7 @@ from lfd.registry import Params, register
 class ControllerParams(Params):
     payload_compensation: bool = Field(True, description="add J^T m g of the held box")
     torque_rate_limit: float = Field(2000.0, gt=0, description="safety filter rate limit, N*m/s per joint")
-    velocity_filter_hz: float = Field(50.0, gt=0, le=500, description="cutoff of the first-order low-pass on the "
+    velocity_filter_hz: float = Field(25.0, gt=0, le=500, description="cutoff of the first-order low-pass on the "
                                       "encoders' backward difference that gives the joint velocities, Hz "
                                       "(lfd.control.estimation)")
     effort_limits: list[float] | None = Field(

@@ -10,6 +10,7 @@ from pydantic import Field, model_validator
 
 from lfd.config import register_section
 from lfd.registry import Params
+from lfd.world.scene import CONTACT_TIMECONST
 
 
 class Displacement(Params):
@@ -74,15 +75,13 @@ class ReplayConfig(Params):
     success: SuccessCriteria = SuccessCriteria()
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, ge=1e-5, le=0.005, description="control period, s (the Gen3's low-level loop: 1 kHz)")
-    physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the torque is held between "
-                                  "them). The contacts' time constant is two physics steps (the stiffest that integrates "
-                                  "stably), so a landing sinks ~ speed x one step: 2 (0.5 ms) keeps the box-receptacle "
-                                  "penetration of the default trials near 0.1 mm where 1 gives ~0.35 mm (docs/concepts.md)")
+    physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the command is held "
+                                  "between them); the physics step timestep / physics_substeps must be at most half the "
+                                  "contacts' time constant (lfd.world.scene: 0.5 ms), the demonstrations' step")
     landing_refine: int = Field(4, ge=1, le=8, description="after the gripper opens, while the box's fastest point moves "
-                                "faster than landing_speed, each physics step is split into this many (the contacts' time "
-                                "constant shortened with it): a landing sinks by about its speed x the step, so the released "
-                                "box's landings in the default run stay within 0.07 mm where the plain step gives up to 0.16 mm (1 = "
-                                "off: the plain step throughout; lfd.sim.landing; the python engine only)")
+                                "faster than landing_speed, each physics step is split into this many (the contacts "
+                                "unchanged; a landing sinks by about its speed x the step before they act; 1 = off; "
+                                "lfd.sim.landing; the python engine only)")
     landing_speed: float = Field(0.02, ge=0, le=10, description="box speed (centre + angular x half diagonal) above which "
                                  "landing_refine applies, m/s")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
@@ -125,6 +124,10 @@ class ReplayConfig(Params):
     def _hysteresis(self):
         if self.release_level < self.grasp_level:
             raise ValueError(f"release_level={self.release_level} must be >= grasp_level={self.grasp_level}")
+        dt = self.timestep / self.physics_substeps
+        if dt > CONTACT_TIMECONST / 2 * (1 + 1e-9):
+            raise ValueError(f"timestep / physics_substeps = {dt * 1e3:g} ms: expected <= {CONTACT_TIMECONST / 2 * 1e3:g} "
+                             "ms, half the contacts' time constant (a coarser step would soften the contacts)")
         return self
 
 

@@ -8,6 +8,11 @@ task, so the deepest penetration of every kind of pair is measured and reported.
     track = PenetrationTracker(cls)
     track.update(d)                               # after a step: deepest penetration so far, per pair
     track.max_mm()                                # {"box-receptacle": 0.07, "pad-box": 0.31, ...}
+    track.touch_steps()                           # {"gripper-receptacle": 0, ...}: steps with such a contact
+
+The F/T sensor under the receptacle reads everything that touches it: a finger on the receptacle's
+rim adds its push to the box's. ``gripper-receptacle`` contacts are counted per trial so that a
+trial whose wrench is not the box's alone is reported as such.
 """
 from __future__ import annotations
 
@@ -20,10 +25,10 @@ PAIRS = {
     ("box", "table"): "box-table",
     ("box", "pad"): "pad-box",
     ("box", "gripper"): "gripper-box",
-    ("pad", "receptacle"): "gripper-environment",
-    ("pad", "table"): "gripper-environment",
-    ("gripper", "receptacle"): "gripper-environment",
-    ("gripper", "table"): "gripper-environment",
+    ("pad", "receptacle"): "gripper-receptacle",
+    ("gripper", "receptacle"): "gripper-receptacle",
+    ("pad", "table"): "gripper-table",
+    ("gripper", "table"): "gripper-table",
     ("arm", "table"): "arm-environment",
     ("arm", "receptacle"): "arm-environment",
     ("arm", "box"): "arm-environment",
@@ -72,16 +77,25 @@ class PenetrationTracker:
         cls = np.asarray(classes, np.int64)
         self.label = pair_table()[cls[:, None], cls[None, :]].tolist()  # geom x geom -> label index
         self.depth = [0.0] * len(LABELS)
+        self.steps = [0] * len(LABELS)
 
     def update(self, d) -> None:
         if not d.ncon:
             return
         con = d.contact
         depth, label = self.depth, self.label
+        seen = set()
         for g1, g2, dist in zip(con.geom1.tolist(), con.geom2.tolist(), con.dist.tolist()):
             k = label[g1][g2]
+            seen.add(k)
             if -dist > depth[k]:
                 depth[k] = -dist
+        for k in seen:
+            self.steps[k] += 1
+
+    def touch_steps(self) -> dict[str, int]:
+        """Physics steps on which a pair type had at least one contact."""
+        return {lab: int(self.steps[i]) for i, lab in enumerate(LABELS)}
 
     def max_mm(self) -> dict[str, float]:
         return {lab: float(self.depth[i] * 1e3) for i, lab in enumerate(LABELS)}

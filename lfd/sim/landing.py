@@ -4,15 +4,16 @@ A contact is found only once the solids overlap, so a corner that lands at speed
 v x the physics step before the contact pushes back (a box tumbling off the rim lands a corner at
 ~0.3 m/s: 0.15 mm at 0.5 ms). Halving the step everywhere doubles the cost of a trial; the box
 lands only after the gripper opens, so from then on, while the box's fastest point moves faster than
-``replay.landing_speed``, each physics step is split into ``replay.landing_refine`` steps and the
-contacts' time constant shortened with it (two of the finer steps, as everywhere else). The window
+``replay.landing_speed``, each physics step is split into ``replay.landing_refine`` steps. The
+contacts stay the same material (their time constant is physical, ``lfd.world.scene``): only the
+detection lag (speed x step) shrinks. The window
 opens at the planned release (the finger command before the trial; an online adaptation policy
 that opens the gripper earlier lands that box at the plain step).
 
-    ref = LandingRefiner(m, cfg.replay, box_body, cfg.task, k_open, contact_geoms)
+    ref = LandingRefiner(m, cfg.replay, box_body, cfg.task, k_open)
     ref.update(k, d)      # at the start of control period k: switches the step if needed
     ref.fine              # 1, or replay.landing_refine while refined
-    ref.restore()         # after the trial: the model's own step and time constants
+    ref.restore()         # after the trial: the model's own step
 """
 from __future__ import annotations
 
@@ -33,11 +34,11 @@ def release_step(grip: np.ndarray) -> int:
 
 
 class LandingRefiner:
-    """Switches ``m.opt.timestep`` and the contact geoms' solref time constant between the trial's values
-    and ``1 / replay.landing_refine`` of them, from control step ``k_open`` on, by the box's speed (the
+    """Switches ``m.opt.timestep`` between the trial's step and ``1 / replay.landing_refine`` of it, from
+    control step ``k_open`` on, by the box's speed (the
     speed of its centre + its angular speed x the distance from the centre to a corner)."""
 
-    def __init__(self, m, replay, box_body: int, task, k_open: int, contact_geoms: np.ndarray):
+    def __init__(self, m, replay, box_body: int, task, k_open: int):
         import mujoco
 
         self.m = m
@@ -49,9 +50,7 @@ class LandingRefiner:
         self.dof = int(m.jnt_dofadr[jnt])
         self.radius = float(np.hypot(task.box_size / np.sqrt(2), task.box_height))  # {B} is the bottom face's centre
         self.k_open = int(k_open) if self.factor > 1 else 1 << 62
-        self.geoms = np.asarray(contact_geoms, int)
         self.dt0 = replay.timestep / replay.physics_substeps
-        self.solref0 = m.geom_solref[self.geoms, 0].copy()  # after the trial's randomisation
         self.fine = 1
         self.refined_steps = 0  # control periods run at the finer step
 
@@ -67,8 +66,7 @@ class LandingRefiner:
             self.refined_steps += 1
 
     def _set(self, f: int) -> None:
-        self.m.opt.timestep = self.dt0 / f
-        self.m.geom_solref[self.geoms, 0] = self.solref0 / f
+        self.m.opt.timestep = self.dt0 / f  # the contacts stay what they are: only their integration is finer
         self.fine = f
 
     def restore(self) -> None:

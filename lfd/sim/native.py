@@ -408,4 +408,6 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
                           penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                           wall_s=wall * max(1, min(threads, G)) / G, sim_s=nj * r.timestep, tau_abs_max=tau_abs_max[j],
                           penetration_by_pair_mm=pen_pairs, randomised=randomised[j],
-                          adaptation=adapters[j].record() if adapters else None)
+                          adaptation=adapters[j].record() if adapters else None,
+                          # the contact sensors keep the deepest contact, not a count: 1 = touched at least once
+                          contact_steps={lab: int(v > 0) for lab, v in pen_pairs.items()})

@@ -38,7 +38,7 @@ from lfd.sim.own_model import OwnModel
 from lfd.sim.robot import add_robot
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
-from lfd.world.scene import GRAVITY, TIMESTEP, T_W_R, box_rest_z_R, build_scene
+from lfd.world.scene import T_W_R, box_rest_z_R, build_scene, check_step
 
 
 @dataclass
@@ -96,6 +96,7 @@ class TrialResult:
     randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)
     adaptation: dict | None = None  # the online policy's log (lfd.sim.adapter.Adapter.record)
     landing_refined_s: float = 0.0  # trial time run at the finer landing step (lfd.sim.landing)
+    contact_steps: dict = field(default_factory=dict)  # physics steps with a contact, per pair type (lfd.sim.contacts)
 
 
 def build_spec(plan: ReplayPlan):
@@ -112,11 +113,10 @@ def build_spec(plan: ReplayPlan):
 
 
 def compile_replay(spec):
-    """Compile a replay spec; the contacts' time constant stays two physics steps (the scene's SOLREF is
-    for TIMESTEP)."""
-    m = spec.compile()
-    m.geom_solref[contact_geoms(m), 0] *= m.opt.timestep / TIMESTEP
-    return m
+    """Compile a replay spec: the scene's contacts as they are (one contact world with the demonstrations),
+    refused in one line if the physics step would soften them."""
+    check_step(spec.option.timestep, "replay.timestep / replay.physics_substeps")
+    return spec.compile()
 
 
 def build_model(plan: ReplayPlan):
@@ -233,7 +233,7 @@ def randomise_physics(m, base: tuple[np.ndarray, np.ndarray], cfg, rng: np.rando
         out["friction_scale_range"] = [float(f.min()), float(f.max())]
     if cfg.softness_rel > 0:
         f = np.exp(cfg.softness_rel * rng.standard_normal(len(g)))
-        m.geom_solref[g, 0] = np.maximum(m.geom_solref[g, 0] * f, 2 * m.opt.timestep)
+        m.geom_solref[g, 0] = np.maximum(m.geom_solref[g, 0] * f, 2 * m.opt.timestep)  # MuJoCo's own floor, said
         out["softness_scale_range"] = [float(f.min()), float(f.max())]
     return out
 
@@ -392,7 +392,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
 
     def actuate():
         ctrl_arr[ms] = acts.advance()
-    refine = LandingRefiner(m, r, box_b, task, release_step(grip), contact_geoms(m))
+    refine = LandingRefiner(m, r, box_b, task, release_step(grip))
     stop = n  # the adapter ends an adapted trial early once it has used what it needs of the room
     wall0 = time.perf_counter()
     for k in range(n):
@@ -467,7 +467,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
                        penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                        wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
                        randomised=randomised, adaptation=None if adapter is None else adapter.record(),
-                       landing_refined_s=refine.refined_steps * r.timestep)
+                       landing_refined_s=refine.refined_steps * r.timestep, contact_steps=track.touch_steps())
 
 
 def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:

@@ -34,7 +34,7 @@ from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
 from lfd.world.ft_sensor import FTSensorConfig, describe
-from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R, TIMESTEP
+from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R
 
 
 def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, truth=None, reference=None):
@@ -166,6 +166,8 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
              "wall_s": float(r.wall_s), "sim_s": float(r.sim_s),
              "penetration_by_pair_mm": r.penetration_by_pair_mm, "landing_refined_s": float(r.landing_refined_s),
+             # a finger on the receptacle: the F/T sensor then reads its push too, not only the box's
+             "gripper_touched_receptacle": bool(r.contact_steps.get("gripper-receptacle", 0) > 0),
              **ins_trials[i]}
         if r.randomised:
             d["randomised"] = r.randomised
@@ -203,6 +205,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
         # deepest contact of each kind of pair, max over the trials (mm)
         "penetration_by_pair_mm": {lab: float(max(r.penetration_by_pair_mm.get(lab, 0.0) for r in results))
                                    for lab in results[0].penetration_by_pair_mm},
+        "gripper_touched_receptacle_trials": int(sum(t["gripper_touched_receptacle"] for t in trials)),
         "calibration": cal_summary,
         **extra,
     }
@@ -231,12 +234,12 @@ def physics_summary(plan) -> dict:
     r, rb = plan.replay, plan.robot
     dt = r.timestep / r.physics_substeps
     return {"control_period_s": r.timestep, "timestep_s": dt, "integrator": "implicitfast", "cone": "elliptic",
-            "impratio": r.impratio, "solver": "Newton", "solref": [SOLREF[0] * dt / TIMESTEP, SOLREF[1]], "solimp": list(SOLIMP[:3]), "condim": CONDIM,
+            "impratio": r.impratio, "solver": "Newton", "solref": list(SOLREF), "solimp": list(SOLIMP[:3]), "condim": CONDIM,
             "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
             "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
             "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},
             "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump(),
-            # after the release, while the box moves: the step and the contacts' time constant / landing_refine
+            # after the release, while the box moves: the step / landing_refine (the contacts unchanged)
             "landing_refine": r.landing_refine if r.engine == "python" else 1, "landing_speed_m_s": r.landing_speed}
 
 

@@ -19,12 +19,15 @@ What is in it (frames: lfd/world/task.py):
   ``gripper.grip_force``, so commanding past the contact squeezes with that force); marker sites
   ``marker_<name>`` for ``markers.gripper`` (in {G}) and the two finger markers.
 
-Physics: timestep 1 ms, implicitfast, elliptic cones, impratio 10, Newton solver; geom solref
-(0.002, 1) (the stiffest a 1 ms step integrates stably: time constant 2 steps), solimp
-(0.99, 0.999, 0.0005), condim 4, margin 0. A soft contact penetrates in proportion to the force it
-carries and inversely to the effective mass; these settings keep the box in the receptacle within
-~0.1 mm and the squeezing pads within ~0.5 mm (the replay and demos summaries report the measured
-values per contact pair).
+Physics: one contact world for the demonstrations and the replay. The contacts are a material:
+geom solref (CONTACT_TIMECONST = 1 ms, damping ratio 1), solimp (0.99, 0.999, 0.0005), condim 4,
+margin 0, the same whatever step integrates them (MuJoCo keeps a time-constant solref as given while
+the step is at most half of it; a coarser step is refused, ``check_step``). Both worlds step at
+TIMESTEP = 0.5 ms (the demonstrations' synthetic person and the replay's physics), implicitfast,
+elliptic cones, impratio 10, Newton solver. A soft contact penetrates in proportion to the force it
+carries and inversely to the effective mass, and a landing sinks by about its speed x the step
+before the contact acts: the replay and demos summaries report the measured penetration per
+contact pair (docs/concepts.md, "One contact world").
 
 Collision groups (contype / conaffinity bits): the environment (floor, table, receptacle, box)
 ``ENV``; the gripper ``GRIPPER`` (touches the environment, not the arm it hangs on); the arm links
@@ -40,8 +43,9 @@ import numpy as np
 from lfd.geometry import matrix_to_quat, rot_x, rot_y, rot_z
 from lfd.world.markers import FINGER_MARKER_HEIGHT, Layout, resolve_layout
 
-TIMESTEP = 0.001
-SOLREF = (0.002, 1.0)  # 2 physics steps of TIMESTEP: the stiffest that integrates stably
+CONTACT_TIMECONST = 0.001  # s: the contacts' stiffness and damping (solref's time constant), physical
+SOLREF = (CONTACT_TIMECONST, 1.0)
+TIMESTEP = CONTACT_TIMECONST / 2  # the physics step of both worlds: the coarsest that keeps SOLREF as given
 SOLIMP = (0.99, 0.999, 0.0005, 0.5, 2.0)
 CONDIM = 4
 # (contype, conaffinity): a pair collides if a.contype & b.conaffinity or b.contype & a.conaffinity
@@ -118,6 +122,17 @@ def _set_inertia(body, mass: float, com, half_extents) -> None:
     body.mass = float(mass)
     body.ipos = list(map(float, com))
     body.inertia = [mass * (b + c) / 12, mass * (a + c) / 12, mass * (a + b) / 12]
+
+
+def check_step(dt: float, where: str) -> None:
+    """One line if a physics step ``dt`` would change the contact material (MuJoCo stiffens nothing but
+    softens a time constant below two steps to two steps)."""
+    if dt > CONTACT_TIMECONST / 2 * (1 + 1e-9):
+        from lfd.errors import InputError
+
+        raise InputError(f"{where}: physics step {dt * 1e3:g} ms is coarser than half the contacts' time constant "
+                         f"({CONTACT_TIMECONST * 1e3:g} ms): the contacts would be softer than the demonstrations'; "
+                         f"use a step <= {CONTACT_TIMECONST / 2 * 1e3:g} ms")
 
 
 def set_physics(spec) -> None:

@@ -136,7 +136,7 @@ def test_the_controller_reads_no_simulator_state_but_what_a_gen3_measures(script
     (a,) = run_trials(plan, np.array([[0.001, -0.001, 0.01]]), workers=1)
     _poisoned(monkeypatch)
     (b,) = run_trials(plan, np.array([[0.001, -0.001, 0.01]]), workers=1)
-    assert b.filter["counts"]["nonfinite"] == 0 if "counts" in b.filter else True
+    assert sum(b.filter["nonfinite_per_joint"]) == 0  # no NaN ever reached the filter
     np.testing.assert_array_equal(a.tau, b.tau)  # the torques the controller sent, to the bit
     np.testing.assert_array_equal(a.q, b.q)
     assert a.interventions == b.interventions
@@ -171,3 +171,44 @@ def test_the_poison_catches_a_controller_that_reads_the_true_velocity(scripted, 
     _poisoned(monkeypatch)
     (b,) = run_trials(plan, np.zeros((1, 3)), workers=1)
     assert not np.array_equal(a.tau, b.tau)
+
+
+def test_one_contact_world_whatever_the_step(scripted):
+    """Halving the physics step integrates the same contacts: the same outcome, the box where it was to a
+    fraction of a millimetre, and the same contact loads (RMS of |F| and |M| over the contact phase within
+    10 %). Sample by sample the two trials differ (stick-slip on the chamfer is chaotic: a micrometre moves
+    its events), so the comparison is of the loads, as the haptic mismatch is."""
+    from lfd.sim.config import ReplayConfig
+
+    placement, _ = scripted
+    runs = []
+    for sub in (2, 4):
+        plan = make_plan(placement, replay=ReplayConfig(workers=1, settle_s=0.5, physics_substeps=sub))
+        plan.truth = draw_sim_robot(RobotError(seed=2), placement.T_R_S)
+        (r,) = run_trials(plan, np.array([[0.001, -0.001, 0.01]]), workers=1)
+        runs.append(r)
+    a, b = runs
+    assert a.success and b.success
+    np.testing.assert_allclose(a.box_pose[-1, :3], b.box_pose[-1, :3], atol=2e-4)
+    # the contact phase: the box loads the receptacle by more than its weight
+    w = (np.abs(a.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2])) | (np.abs(b.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2]))
+    assert w.sum() > 50
+    for cols in (slice(0, 3), slice(3, 6)):
+        ra, rb = (np.sqrt(np.mean(np.sum(x.wrench[w, cols] ** 2, axis=1))) for x in (a, b))
+        assert abs(ra - rb) < 0.1 * ra, (cols, ra, rb)
+
+
+def test_a_step_that_would_soften_the_contacts_is_refused(scripted):
+    from pydantic import ValidationError
+
+    from lfd.sim.config import ReplayConfig
+    from lfd.sim.trial import build_model, contact_geoms
+    from lfd.world.scene import SOLREF
+
+    with pytest.raises(ValidationError, match="half the contacts' time constant"):
+        ReplayConfig(physics_substeps=1)
+    # a finer step keeps the material: the contacts' time constant is the scene's, not scaled with the step
+    for sub in (2, 4, 8):
+        m = build_model(make_plan(scripted[0], replay=ReplayConfig(physics_substeps=sub)))
+        assert m.opt.timestep == pytest.approx(0.001 / sub)
+        np.testing.assert_array_equal(m.geom_solref[contact_geoms(m), 0], SOLREF[0])
