@@ -36,7 +36,7 @@ import numpy as np
 from lfd.geometry import matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.kinematics.urdf import parse_serial_chain
-from lfd.world.scene import ARM, add_gripper
+from lfd.world.scene import ARM, SOLIMP, SOLREF, add_gripper
 
 PREFIX = "robot/"
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))
@@ -117,6 +117,7 @@ def robot_spec(robot_cfg=None, truth=None):
             continue
         _capsule(geom, tool_end=geom.parent.name == cfg.end_effector_link or geom.parent.name == "bracelet_link")
         geom.contype, geom.conaffinity = ARM
+        geom.solref, geom.solimp = SOLREF, SOLIMP  # the one contact material of the scene
         geom.group = 3
         geom.rgba = [0.6, 0.6, 0.65, 0.0]  # invisible: the visual cylinder shows the link
     for name, tau in zip(model.joint_names, model.tau_max):
