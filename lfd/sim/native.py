@@ -61,6 +61,7 @@ from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, comp
                            ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
                            start_trial)
 from lfd.world import ft_sensor as FT
+from lfd.world.robot_error import IDEAL_DYNAMICS
 from lfd.world.scene import GRAVITY, T_W_R
 
 SUPPORTED = ("joint_impedance",)
@@ -202,9 +203,8 @@ def check_native(plan: ReplayPlan) -> None:
 
 
 # the robot_error overrides that leave only what the native engine can honour (kinematic errors, friction)
-IDEAL_ROBOT = ("robot_error.encoder_noise_deg=0", "robot_error.encoder_resolution_deg=0",
-               "robot_error.joint_stiffness_Nm_rad=[0,0]", "robot_error.mass_rel=0", "robot_error.com_mm=0",
-               "robot_error.payload_mass_rel=0", "robot_error.torque_delay_s=0", "robot_error.torque_bandwidth_hz=1e5")
+IDEAL_ROBOT = tuple(f"robot_error.{k}={list(v) if isinstance(v, tuple) else v}".replace(" ", "")
+                    for k, v in IDEAL_DYNAMICS.items())
 
 
 def privileged_errors(truth) -> list[str]:

@@ -37,12 +37,12 @@ from lfd.synth.simulate import SynthWorld
 from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.markers import resolve_layout
-from lfd.world.scene import T_W_R
+from lfd.world.scene import SOLIMP, SOLREF, T_W_R, TIMESTEP
 from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
-GENERATOR_VERSION = "3"
+GENERATOR_VERSION = "4"  # 4: one contact world with the replay (lfd.world.scene: 1 ms contacts at 0.5 ms steps)
 MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)
@@ -72,8 +72,11 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
         if p.get(k) == list(SyntheticParams.model_fields[k].default):
             p.pop(k)
     sensor = sensor or FTSensorConfig()
+    # the scene's physics is code, not config: hashed too, so a change of the contact world is a new key
+    physics = {"timestep": TIMESTEP, "solref": list(SOLREF), "solimp": list(SOLIMP)}
     return config_hash({"version": GENERATOR_VERSION, "demos": p, "task": task.model_dump(mode="json"),
-                        "markers": lay, "seed": int(seed), "ft_sensor": sensor.model_dump(mode="json")})
+                        "markers": lay, "seed": int(seed), "ft_sensor": sensor.model_dump(mode="json"),
+                        "physics": physics})
 
 
 def _sha(path: Path) -> str:

@@ -39,6 +39,13 @@ from lfd.geometry import se3_exp
 from lfd.registry import Params
 
 
+# the dynamic errors a controller with a nominal model cannot know, all off: a robot whose dynamics are its
+# model's (``RobotError(**IDEAL_DYNAMICS)``; what the native engine can run, tests of exact physics)
+IDEAL_DYNAMICS = {"encoder_noise_deg": 0.0, "encoder_resolution_deg": 0.0, "joint_stiffness_Nm_rad": (0.0, 0.0),
+                  "mass_rel": 0.0, "com_mm": 0.0, "payload_mass_rel": 0.0, "torque_delay_s": 0.0,
+                  "torque_bandwidth_hz": 1e5}
+
+
 class RobotError(Params):
     """The simulated robot's unknown errors, drawn once with their own seed (same robot in every run)."""
 

@@ -8,7 +8,7 @@ from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, 
 from lfd.stages.calibration import calibration_errors
 from lfd.geometry import random_rotation, se3_exp, se3_from_Rp, se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
-from lfd.world.robot_error import RobotError, robot_truth
+from lfd.world.robot_error import IDEAL_DYNAMICS, RobotError, robot_truth
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,7 @@ def _arm(err: RobotError, T_nom):
     return TrueArm(draw_sim_robot(err, T_nom), None, TaskConfig())
 
 
-RIGID_EXACT = dict(link_sigma_mm=0.0, joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+RIGID_EXACT = dict(link_sigma_mm=0.0, **IDEAL_DYNAMICS)  # rigid, noiseless, continuous encoders
 
 
 def test_noisy_markers_still_recover_the_offsets(model, task_path):

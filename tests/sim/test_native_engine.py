@@ -12,7 +12,7 @@ from lfd.sim.pool import run_trials
 from lfd.stages.replay import run_replay
 from lfd.testing.replay import scripted_task
 from lfd.types import Calibration
-from lfd.world.robot_error import RobotError
+from lfd.world.robot_error import IDEAL_DYNAMICS, RobotError
 from tests.helpers import stage_context
 from tests.sim.test_replay_trials import ROBOT, TASK, make_plan
 
@@ -142,16 +142,17 @@ def test_replay_stage_on_the_native_engine(scripted, tmp_path):
                       method="none")
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
     rigid = RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-                       joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+                       **IDEAL_DYNAMICS)
     ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[], robot_error=rigid)
     res = run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
                            "regressor": {"reference": reference}})
     s = res.summary
     assert s["n_trials"] == 2 and s["successes"] == 2 and len(s["trials"]) == 2
-    # the default robot (noisy encoders, elastic joints) is refused natively, not run without them
+    # the default robot (noisy encoders, elastic joints, mass errors, lagging actuators) is refused natively,
+    # not run without them
     ctx = stage_context(tmp_path / "default", task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[],
                         robot_error=RobotError())
-    with pytest.raises(LfdError, match="encoder noise and elastic joints"):
+    with pytest.raises(LfdError, match="encoder noise and quantisation, elastic joints, mass.*actuator delay"):
         run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
                          "regressor": {"reference": reference}})
     assert s["penetration_mm_max"] <= 0.2 and s["filter_interventions"] == 0  # a landing box sinks ~ speed x step

@@ -134,7 +134,7 @@ def test_seated_checks():
 def test_stage_with_worker_pool(scripted, tmp_path):
     from lfd import registry
     from lfd.stages.replay import run_replay
-    from lfd.world.robot_error import RobotError, robot_truth
+    from lfd.world.robot_error import IDEAL_DYNAMICS, RobotError, robot_truth
     from lfd.types import Calibration, Replay
 
     placement, reference = scripted
@@ -142,7 +142,7 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
     rcfg = ReplayConfig(n_trials=3, workers=2, settle_s=0.5, displacement=Displacement(pos_mm=2.0, seed=1))
     exact = RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-                       joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+                       friction_rel=0.0, **IDEAL_DYNAMICS)
     dq, T = robot_truth(exact, placement.T_R_S)
     cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=dq, T_R_S_true=T, method="none")
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})

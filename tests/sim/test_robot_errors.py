@@ -6,17 +6,18 @@ import pytest
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import chain_links
-from lfd.sim.trial import ShadowKinematics, build_model, control_reference
+from lfd.sim.own_model import OwnModel
+from lfd.sim.trial import build_model, control_reference
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.types import Calibration
-from lfd.world.robot_error import RobotError
+from lfd.world.robot_error import IDEAL_DYNAMICS, RobotError
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
 from tests.sim.test_replay_trials import make_plan
 
 TASK = TaskConfig()
 EXACT = dict(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-             joint_stiffness_Nm_rad=(0.0, 0.0), encoder_noise_deg=0.0)
+             friction_rel=0.0, **IDEAL_DYNAMICS)
 
 
 def _Rx(a):
@@ -51,7 +52,7 @@ def test_a_link_length_error_moves_the_tool_by_that_vector():
 
 
 def test_only_the_simulated_robot_has_the_link_errors():
-    # the replay's model carries them; the controller's own model (ShadowKinematics) stays nominal
+    # the replay's model carries them; the controller's own model (OwnModel) stays nominal
     import mujoco
 
     from lfd.sim.robot import RobotIndex
@@ -59,7 +60,7 @@ def test_only_the_simulated_robot_has_the_link_errors():
 
     placement, _ = scripted_task(TASK, RobotConfig(), time_scale=0.5, rate=50.0)
     plan = make_plan(placement)
-    plan.link_dp = draw_sim_robot(RobotError(link_sigma_mm=1.0), placement.T_R_S).link_dp
+    plan.truth = draw_sim_robot(RobotError(link_sigma_mm=1.0), placement.T_R_S)
     m = build_model(plan)
     d = mujoco.MjData(m)
     idx = RobotIndex.of(m, TASK)
@@ -67,7 +68,7 @@ def test_only_the_simulated_robot_has_the_link_errors():
     d.qpos[idx.qpos] = q
     mujoco.mj_kinematics(m, d)
     p_sim = np.linalg.inv(plan.T_W_S_true) @ np.r_[d.site_xpos[idx.tool_site], 1.0]
-    shadow = ShadowKinematics(plan.robot)
+    shadow = OwnModel(plan.robot)
     shadow.q[:] = q
     T_ctrl, _ = shadow()
     T_nom = Gen3Model().fk(q[None]).numpy()[0]
@@ -82,14 +83,17 @@ def test_elastic_joints_sag_by_tau_over_k():
     placement, _ = scripted_task(TASK, RobotConfig(), time_scale=0.5, rate=50.0)
     rigid = make_plan(placement)
     elastic = make_plan(placement)
-    elastic.stiffness = np.full(7, 2000.0)  # soft, so the sag stands out of the friction's ~0.5 mrad
+    # soft, so the sag stands out of the friction's ~0.5 mrad (and not so soft that the velocity estimate's
+    # loop through tau/k rings: a D / (k dt) of 0.7 at the 25 Hz filter; lfd.control.estimation)
+    elastic.truth = draw_sim_robot(RobotError(**{**EXACT, "joint_stiffness_Nm_rad": (4000.0, 4000.0)}), placement.T_R_S)
     (a,) = run_trials(rigid, np.zeros((1, 3)), workers=1)
     (b,) = run_trials(elastic, np.zeros((1, 3)), workers=1)
     assert a.success and b.success
     # at rest the encoders (motor side) reach the target; the links lag by tau/k under gravity
     sag = b.q[-1] - a.q[-1]
-    expected = -b.tau[-1] / 2000.0
-    assert np.abs(expected[1]) > 4e-3  # the shoulder carries the arm: ~12 N m
+    expected = -b.tau[-1] / 4000.0
+    assert np.abs(expected[1]) > 2e-3  # the shoulder carries the arm: ~12 N m
+    assert b.interventions == 0
     np.testing.assert_allclose(sag, expected, atol=3e-4)
 
 
@@ -100,7 +104,10 @@ def test_encoders_read_offsets_sag_and_noise():
     q = np.tile(Gen3Model().home, (400, 1))
     tau = arm.load_torques(q[:1])[0]
     exact = arm.encoders(q[:1], None)[0]
-    np.testing.assert_allclose(exact, q[0] - truth.dq + tau / truth.stiffness, atol=1e-15)
+    res = truth.encoder_resolution
+    assert res == pytest.approx(np.deg2rad(0.001))  # the default quantisation step
+    np.testing.assert_allclose(exact, q[0] - truth.dq + tau / truth.stiffness, atol=res / 2 + 1e-15)
+    np.testing.assert_allclose(exact / res, np.round(exact / res), atol=1e-6)  # whole counts
     assert np.abs(tau[1]) > 1.0  # gravity on the shoulder
     noisy = arm.encoders(q, np.random.default_rng(0))
     assert np.std(noisy - exact, axis=0) == pytest.approx(np.full(7, np.deg2rad(0.01)), rel=0.15)
@@ -127,8 +134,11 @@ def test_every_calibration_arm_faces_the_same_robot():
         assert isinstance(cal, Calibration)
         plans.append(prepare_plan(cfg, placement, cal, [], seed=5)[0])
     a, b = plans
-    for key in ("dq_true", "T_W_S_true", "link_dp", "stiffness"):
+    for key in ("dq_true", "T_W_S_true"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
-    assert a.encoder_noise == b.encoder_noise > 0 and a.seed == b.seed
+    for key in ("link_dp", "stiffness", "mass_scale", "com_dp", "friction_scale"):
+        np.testing.assert_array_equal(getattr(a.truth, key), getattr(b.truth, key))
+    assert a.truth.encoder_noise == b.truth.encoder_noise > 0 and a.seed == b.seed
+    assert a.truth.payload_scale == b.truth.payload_scale != 1.0
     np.testing.assert_allclose(a.T_W_S_true, T_W_R(TASK) @ truth.T_R_S)
     assert not np.array_equal(a.dq_est, b.dq_est)  # what differs: the estimates
