@@ -10,10 +10,9 @@ replay's filtered signal onto the reference's times.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from matplotlib.lines import Line2D
+from scipy import stats
 
 from lfd.plotting import FAILURE, SUCCESS, TRUTH, legend_below, pyplot, save_figure
 
@@ -21,18 +20,14 @@ AXES = ("x", "y", "z")
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval for a binomial proportion k/n (95% by default)."""
+    """Wilson score interval for a binomial proportion k/n (95% by default; ``z``: the normal quantile of
+    the level): ``scipy.stats.binomtest(k, n).proportion_ci(method="wilson")``; n <= 0 gives (0, 1)."""
     if n <= 0:
         return (0.0, 1.0)
     if not 0 <= k <= n:
         raise ValueError(f"wilson_interval: successes k={k} must lie in [0, n={n}]")
-    p = k / n
-    den = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / den
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    lo = 0.0 if k == 0 else max(0.0, centre - half)
-    hi = 1.0 if k == n else min(1.0, centre + half)
-    return (lo, hi)
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=2 * stats.norm.cdf(z) - 1, method="wilson")
+    return (float(ci.low), float(ci.high))
 
 
 def resample(t_src: np.ndarray, x: np.ndarray, t_dst: np.ndarray) -> np.ndarray:

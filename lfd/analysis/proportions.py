@@ -17,14 +17,15 @@ __all__ = ["wilson_interval", "mcnemar_exact", "paired_outcomes"]
 
 
 def mcnemar_exact(b: int, c: int) -> float:
-    """Two-sided exact McNemar p-value from the discordant counts b (A only) and c (B only):
-    min(1, 2 P[X <= min(b, c)]) for X ~ Binomial(b + c, 1/2); 1.0 without discordant pairs."""
+    """Two-sided exact McNemar p-value from the discordant counts b (A only) and c (B only): the binomial
+    test of b against Binomial(b + c, 1/2) (``scipy.stats.binomtest``, = min(1, 2 P[X <= min(b, c)]));
+    1.0 without discordant pairs."""
     if b < 0 or c < 0 or int(b) != b or int(c) != c:
         raise ValueError(f"mcnemar_exact: b={b}, c={c}; expected counts >= 0")
     n = int(b + c)
     if n == 0:
         return 1.0
-    return float(min(1.0, 2.0 * stats.binom.cdf(min(b, c), n, 0.5)))
+    return float(stats.binomtest(int(b), n, 0.5).pvalue)
 
 
 def paired_outcomes(a, b) -> dict:
