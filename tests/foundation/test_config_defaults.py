@@ -8,8 +8,10 @@ from omegaconf import OmegaConf
 
 from lfd import app, config, registry
 
-# experiment/ and scale/ are presets: a preset states its values on purpose (scale=paper pins the paper's); mode/ too (mode=paper pins the paper's formulas)
-GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir() if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra"))
+# experiment/ and scale/ are presets: a preset states its values on purpose (scale=paper pins the paper's); mode/ too (mode=paper pins the paper's formulas);
+# evaluation/ holds lfd-eval's tables, not a config group
+GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir()
+                    if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra", "evaluation"))
 
 
 def _composed(overrides):

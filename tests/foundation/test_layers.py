@@ -20,7 +20,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.analysis.insertion", "lfd.analysis.adaptation_plots"),
     5: ("lfd.stages",),
     6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.analysis.robots_study", "lfd.testing",
-        "lfd.__main__", "lfd.api", "lfd.export", "lfd.analysis.haptic_floor"),
+        "lfd.__main__", "lfd.api", "lfd.export", "lfd.analysis.haptic_floor", "lfd.studies"),
 }
 
 # Known exceptions: none. A module or an edge added here must say why it cannot follow the plan.

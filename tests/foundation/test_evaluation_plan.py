@@ -1,0 +1,84 @@
+"""lfd-eval's protocol without running jobs: the seeds each split gives, the refusals, the shipped table."""
+import subprocess
+import sys
+
+import pytest
+
+from lfd.errors import ConfigError
+from lfd.studies import evaluation as ev
+from tests.conftest import ROOT
+
+
+def _table(**kw):
+    return ev.Table.model_validate({"rows": [{"name": "a", "overrides": ["adaptation=none"]},
+                                            {"name": "b", "overrides": ["calibration=none"], "demo_sets": 1}],
+                                    "comparisons": [["a", "b"]], **kw})
+
+
+def _seeds(job):
+    return dict(o.split("=", 1) for o in job.overrides if "=" in o and not o.startswith("+"))
+
+
+@pytest.mark.parametrize("split,robot0,demo0,offset", [("development", 0, 0, 0), ("evaluation", 1000, 1000, 10000)])
+def test_each_split_draws_its_own_seeds(split, robot0, demo0, offset):
+    t = _table(robots=10, demo_sets=3, trials=30)
+    jobs = ev.plan_jobs(t, split, "full", 10, 3, 30, [], jobs=1)
+    assert len(jobs) == 10 * 3 + 10 * 1  # row b asked for one demonstration set
+    for j in jobs:
+        s = _seeds(j)
+        assert int(s["robot_error.seed"]) == j.robot_seed and int(s["replay.displacement.seed"]) == offset + j.robot_seed
+        assert int(s["demos.seed"]) == int(s["seed"]) == j.demo_seed and s["replay.n_trials"] == "30"
+        lo, hi = ev.SPLITS[split].robots
+        assert lo <= j.robot_seed <= hi
+    assert {j.robot_seed for j in jobs} == set(range(robot0, robot0 + 10))
+    assert {j.demo_seed for j in jobs if j.row == "a"} == {demo0, demo0 + 1, demo0 + 2}
+    assert {j.demo_seed for j in jobs if j.row == "b"} == {demo0}
+    # the protocol's seeds come after the row's overrides, so a row cannot set its own draws
+    o = list(jobs[0].overrides)
+    assert o.index("adaptation=none") < o.index(f"robot_error.seed={robot0}")
+
+
+def test_development_and_evaluation_draws_never_meet():
+    d, e = ev.SPLITS["development"], ev.SPLITS["evaluation"]
+    assert d.robots[1] < e.robots[0] and d.demos[1] < e.demos[0]
+    dev_disp = {d.displacement_offset + r for r in range(d.robots[0], d.robots[1] + 1)}
+    eval_disp = {e.displacement_offset + r for r in range(e.robots[0], e.robots[1] + 1)}
+    assert not dev_disp & eval_disp
+
+
+def test_evaluation_split_refusals():
+    t = _table(robots=10, demo_sets=3, trials=30)
+    ev.check_split(t, "evaluation", 10, 3, 30, "full", True)  # as registered: fine
+    with pytest.raises(ConfigError, match="as registered"):
+        ev.check_split(t, "evaluation", 2, 3, 30, "full", True)
+    with pytest.raises(ConfigError, match=">= 10 robots"):
+        ev.check_split(_table(robots=5), "evaluation", 5, 3, 30, "full", True)
+    thin = ev.Table.model_validate({"rows": [{"name": "a", "demo_sets": 2}], "robots": 10})
+    with pytest.raises(ConfigError, match="row a has 2 demonstration sets"):
+        ev.check_split(thin, "evaluation", 10, 3, 30, "full", True)
+    with pytest.raises(ConfigError, match="pass --split evaluation"):
+        ev.check_split(_table(split="evaluation"), "development", 10, 3, 30, "full", False)
+    with pytest.raises(ValueError, match="sets robot_error.seed"):
+        ev.Table.model_validate({"rows": [{"name": "a", "overrides": ["+robot_error.seed=3"]}]})
+
+
+def test_the_shipped_table_is_a_valid_evaluation_table():
+    t, path = ev.load_table("default")
+    assert path.name == "default.yaml" and t.robots >= 10 and t.trials >= 30
+    ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
+    names = [r.name for r in t.rows]
+    assert ["none", "calibration_none"] in [list(c) for c in t.comparisons] and "none_randomised" in names
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_cli_refuses_a_foreign_out_and_an_unflagged_evaluation(tmp_path):
+    (tmp_path / "mine.txt").write_text("not lfd's")
+    r = _cli("--size", "smoke", "--out", str(tmp_path))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "did not write" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+    r = _cli("--split", "evaluation", "--robots", "2", "--out", str(tmp_path / "e"))
+    assert r.returncode == 2 and "as registered" in r.stderr and not (tmp_path / "e").exists()
