@@ -18,8 +18,19 @@ import warnings
 import numpy as np
 from scipy import stats
 
-__all__ = ["LEVEL", "N_BOOT", "wilson_bounds", "cluster_ratio_ci", "clustered_rate", "clustered_mean",
-           "paired_ratio_of_means", "paired_rate_difference", "cluster_sign_flip_test", "clustered_mcnemar", "holm"]
+__all__ = [
+    "LEVEL",
+    "N_BOOT",
+    "cluster_ratio_ci",
+    "cluster_sign_flip_test",
+    "clustered_mcnemar",
+    "clustered_mean",
+    "clustered_rate",
+    "holm",
+    "paired_rate_difference",
+    "paired_ratio_of_means",
+    "wilson_bounds",
+]
 
 LEVEL = 0.95
 N_BOOT = 4000
@@ -61,7 +72,7 @@ def cluster_ratio_ci(num, den, cluster, *, n_boot: int = N_BOOT, level: float = 
     inv, C = _clusters(cluster, len(num))
     S_num, S_den = np.bincount(inv, num, C), np.bincount(inv, den, C)
     out = {"estimate": float(S_num.sum() / S_den.sum()) if S_den.sum() else float("nan"),
-           "ci95": [float("nan"), float("nan")], "n": int(len(num)), "n_clusters": int(C), "method": method}
+           "ci95": [float("nan"), float("nan")], "n": len(num), "n_clusters": int(C), "method": method}
     if C < 2 or not np.isfinite(out["estimate"]):
         return out
     with np.errstate(invalid="ignore", divide="ignore"):

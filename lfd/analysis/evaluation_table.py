@@ -11,11 +11,15 @@ from __future__ import annotations
 
 import csv
 import io
+import json
+from pathlib import Path
 
 import numpy as np
 
 from lfd.analysis import clustered as cl
+from lfd.analysis.insertion import peak_force
 from lfd.analysis.proportions import mcnemar_exact
+from lfd.artefacts import _atomic_write
 
 # per-trial metrics: record key -> (label, unit)
 METRICS = {"dtw_force_N": ("DTW force mismatch", "N"), "dtw_torque_Nm": ("DTW torque mismatch", "N m"),
@@ -24,6 +28,27 @@ TRIAL_FIELDS = ["row", "split", "demo_seed", "robot_seed", "displacement_seed", 
                 "success", "dtw_force_N", "dtw_torque_Nm", "peak_force_N", "interventions", "penetration_mm",
                 "grip_penetration_mm"]
 PAIR_KEY = ("demo_seed", "robot_seed", "trial")
+
+
+def trial_records(rep, per_trial: list[dict]) -> list[dict]:
+    """Per-trial outcomes of one replay: success, displacement, interventions, penetration and the peak |F|
+    from the ``Replay`` artefact ``rep``; the DTW mismatch (norm over the axes of the per-axis RMSE after
+    warping) and the pads' penetration from the replay summary's ``trials`` (``per_trial``)."""
+    if len(per_trial) != len(rep.success):
+        raise ValueError(f"the replay summary has {len(per_trial)} trials, its artefact {len(rep.success)}")
+    peak = peak_force(rep.wrench)
+    out = []
+    for i, t in enumerate(per_trial):
+        dtw = t.get("wrench_rmse_dtw") or {}
+        out.append({"trial": i, "dx_mm": float(rep.displacement[i, 0] * 1e3),
+                    "dy_mm": float(rep.displacement[i, 1] * 1e3), "dyaw_deg": float(np.rad2deg(rep.displacement[i, 2])),
+                    "success": bool(rep.success[i]),
+                    "dtw_force_N": float(np.linalg.norm(dtw["force_N"])) if "force_N" in dtw else None,
+                    "dtw_torque_Nm": float(np.linalg.norm(dtw["torque_Nm"])) if "torque_Nm" in dtw else None,
+                    "peak_force_N": float(peak[i]), "interventions": int(rep.interventions[i]),
+                    "penetration_mm": float(rep.penetration_mm[i]),
+                    "grip_penetration_mm": float(t.get("grip_penetration_mm", np.nan))})
+    return out
 
 
 def _col(trials: list[dict], key: str, dtype=float) -> np.ndarray:
@@ -37,7 +62,7 @@ def row_statistics(trials: list[dict], seed: int = 0) -> dict:
     rate = cl.clustered_rate(success, robots, seed=seed)
     demos = _col(trials, "demo_seed", int)
     per_demo = {int(d): float(success[demos == d].mean()) for d in np.unique(demos)}
-    out = {"n_trials": len(trials), "n_robots": int(len(np.unique(robots))), "n_demo_sets": len(per_demo),
+    out = {"n_trials": len(trials), "n_robots": len(np.unique(robots)), "n_demo_sets": len(per_demo),
            "successes": rate["successes"], "rate": rate["estimate"], "rate_ci95": rate["ci95"],
            "rate_wilson_pooled": rate["wilson_pooled"], "min_robot_wilson_lo": rate["min_cluster_wilson_lo"],
            "per_robot": rate["per_cluster"], "rate_per_demo_set": per_demo}
@@ -65,8 +90,9 @@ def comparison_statistics(trials_a: list[dict], trials_b: list[dict], seed: int 
     robots = _col(pa, "robot_seed", int)
     sa, sb = _col(pa, "success", bool), _col(pb, "success", bool)
     flip = cl.cluster_sign_flip_test(sa, sb, robots, seed=seed)
-    out = {"n_pairs": len(pa), "n_robots": int(len(np.unique(robots))),
-           "rate_a": float(sa.mean()) if len(pa) else float("nan"), "rate_b": float(sb.mean()) if len(pa) else float("nan"),
+    out = {"n_pairs": len(pa), "n_robots": len(np.unique(robots)),
+           "rate_a": float(sa.mean()) if len(pa) else float("nan"),
+           "rate_b": float(sb.mean()) if len(pa) else float("nan"),
            "a_only": flip["a_only"], "b_only": flip["b_only"], "p": flip["p"], "p_exact": flip["exact"],
            "d_per_robot": flip["d_per_cluster"],
            "p_mcnemar_pooled": mcnemar_exact(flip["a_only"], flip["b_only"]),
@@ -103,7 +129,7 @@ def _f(x, fmt: str = ".3g") -> str:
 def rows_csv(result: dict, split: str, overrides: dict[str, list[str]]) -> str:
     """evaluation.csv: one line per row, every number with the split it came from."""
     head = ["row", "split", "overrides", "n_robots", "n_demo_sets", "n_trials", "successes", "rate", "rate_ci_lo",
-            "rate_ci_hi", "min_robot_wilson_lo"]
+            "rate_ci_hi", "min_robot_wilson_lo", "rate_demo_set_min", "rate_demo_set_max"]
     for key in METRICS:
         head += [key, f"{key}_ci_lo", f"{key}_ci_hi"]
     head += ["peak_force_N_max", "penetration_mm_max", "interventions_mean"]
@@ -112,7 +138,8 @@ def rows_csv(result: dict, split: str, overrides: dict[str, list[str]]) -> str:
     w.writerow(head)
     for name, r in result["rows"].items():
         line = [name, split, " ".join(overrides.get(name, [])), r["n_robots"], r["n_demo_sets"], r["n_trials"],
-                r["successes"], r["rate"], *r["rate_ci95"], r["min_robot_wilson_lo"]]
+                r["successes"], r["rate"], *r["rate_ci95"], r["min_robot_wilson_lo"],
+                min(r["rate_per_demo_set"].values()), max(r["rate_per_demo_set"].values())]
         for key in METRICS:
             line += [r[key]["mean"], *r[key]["ci95"]]
         w.writerow(line + [r["peak_force_N_max"], r["penetration_mm_max"], r["interventions_mean"]])
@@ -150,24 +177,28 @@ def trials_csv(trials: list[dict]) -> str:
 
 
 def _ci(ci, fmt=".3g") -> str:
-    return f"[{_f(ci[0], fmt)}, {_f(ci[1], fmt)}]"
+    return "[-]" if not any(np.isfinite(ci)) else f"[{_f(ci[0], fmt)}, {_f(ci[1], fmt)}]"
 
 
 def markdown(result: dict, header: list[str]) -> str:
     """evaluation.md: the header lines (table, split, seeds, command), the rows and the comparisons."""
-    lines = [*header, "", "| row | rate | robot-clustered 95 % CI | min per-robot Wilson lo | robots x demo sets, "
-             "trials | DTW force N [CI] | DTW torque N m [CI] | peak abs F N, mean [CI] (max) | penetration max mm |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [*header, "", ("| row | rate | robot-clustered 95 % CI | min per-robot Wilson lo | rate per demo set, "
+                           "min-max | robots x demo sets, trials | DTW force N [CI] | DTW torque N m [CI] | "
+                           "peak abs F N, mean [CI] (max) | penetration max mm |"),
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in result["rows"].items():
+        per_demo = r["rate_per_demo_set"].values()
         lines.append(f"| {name} | {r['successes']}/{r['n_trials']} = {_f(r['rate'])} | {_ci(r['rate_ci95'])} | "
-                     f"{_f(r['min_robot_wilson_lo'])} | {r['n_robots']} x {r['n_demo_sets']}, {r['n_trials']} | "
+                     f"{_f(r['min_robot_wilson_lo'])} | {_f(min(per_demo))}-{_f(max(per_demo))} | "
+                     f"{r['n_robots']} x {r['n_demo_sets']}, {r['n_trials']} | "
                      f"{_f(r['dtw_force_N']['mean'])} {_ci(r['dtw_force_N']['ci95'])} | "
                      f"{_f(r['dtw_torque_Nm']['mean'])} {_ci(r['dtw_torque_Nm']['ci95'])} | "
-                     f"{_f(r['peak_force_N']['mean'])} {_ci(r['peak_force_N']['ci95'])} ({_f(r['peak_force_N_max'])}) | "
+                     f"{_f(r['peak_force_N']['mean'])} {_ci(r['peak_force_N']['ci95'])} "
+                     f"({_f(r['peak_force_N_max'])}) | "
                      f"{_f(r['penetration_mm_max'])} |")
     if result["comparisons"]:
-        lines += ["", "| A vs B | pairs (robots) | rate A / B | A only / B only | p (sign-flip) | p Holm | "
-                  "rate A - B [CI] | DTW force A/B [CI] (seated) | DTW torque A/B [CI] (seated) |",
+        lines += ["", ("| A vs B | pairs (robots) | rate A / B | A only / B only | p (sign-flip) | p Holm | "
+                       "rate A - B [CI] | DTW force A/B [CI] (seated) | DTW torque A/B [CI] (seated) |"),
                   "|---|---|---|---|---|---|---|---|---|"]
         for c in result["comparisons"]:
             ff, ft = c["ratio_dtw_force_N"], c["ratio_dtw_torque_Nm"]
@@ -179,3 +210,36 @@ def markdown(result: dict, header: list[str]) -> str:
                          f"({_f(fs['estimate'])} {_ci(fs['ci95'])}) | {_f(ft['estimate'])} {_ci(ft['ci95'])} "
                          f"({_f(ts['estimate'])} {_ci(ts['ci95'])}) |")
     return "\n".join(lines) + "\n"
+
+
+STATISTICS = {"interval": "cluster bootstrap over robots, BCa, 4000 resamples, seed 0; a rate's never narrower than "
+                          "the pooled Wilson", "robot_bound": "Wilson 95 % of each robot's own trials",
+              "test": "sign-flip over robots (exact up to 20 robots with a difference)",
+              "multiplicity": "Holm over this table's comparisons"}
+
+
+def write(out: Path, trials: list[dict], overrides: dict[str, list[str]], comparisons: list[tuple[str, str]],
+          protocol: dict) -> dict:
+    """evaluation.md, .csv, .json, comparisons.csv and trials.csv into ``out``; ``protocol``: the split,
+    seeds, command and table it came from (``split``, ``table``, ``size``, ``trials``, ``command``,
+    ``robot_seeds``, ``demo_seeds``, ``description`` are shown in the markdown header)."""
+    result = table(trials, list(overrides), comparisons)
+    split = protocol["split"]
+    doc = {"protocol": {**protocol, "statistics": STATISTICS},
+           "rows": {n: {"split": split, "overrides": overrides[n], **r} for n, r in result["rows"].items()},
+           "comparisons": [{"split": split, **c} for c in result["comparisons"]]}
+    p = protocol
+    header = [f"# Evaluation table `{p['table']}` ({split} split)", "", p.get("description", ""), "",
+              (f"Command: `{p['command']}`; size {p['size']}; robots (robot_error.seed) {p['robot_seeds']}; "
+               f"demonstration sets (demos.seed = seed) {p['demo_seeds']}; displacements: "
+               f"replay.displacement.seed = {p['seed_ranges']['replay.displacement.seed']}; {p['trials']} trials per "
+               f"robot. Every number below comes from the {split} split."), "",
+              ("Intervals: robot-clustered 95 % (cluster bootstrap, BCa); p: sign-flip test stratified by robot, "
+               "Holm-adjusted within this table (docs/evaluation.md).")]
+    files = {"evaluation.json": json.dumps(doc, indent=1, default=float),
+             "evaluation.csv": rows_csv(result, split, overrides),
+             "comparisons.csv": comparisons_csv(result, split), "trials.csv": trials_csv(trials),
+             "evaluation.md": markdown(result, header)}
+    for name, text in files.items():
+        _atomic_write(Path(out) / name, text.encode())
+    return doc

@@ -29,12 +29,10 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Literal
 
-import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from lfd.analysis import evaluation_table as et
-from lfd.analysis.insertion import peak_force
 from lfd.app import CONF_DIR
 from lfd.artefacts import _atomic_write
 from lfd.errors import ConfigError, LfdError
@@ -110,7 +108,8 @@ class Table(BaseModel):
 def check_override(o: str, where: str) -> None:
     key = re.split(r"[=]", o.lstrip("+~"), maxsplit=1)[0].strip()
     if key in OWNED:
-        raise ValueError(f"{where}: override {o!r} sets {key}, which the protocol sets per job (see docs/evaluation.md)")
+        raise ValueError(f"{where}: override {o!r} sets {key}, which the protocol sets per job "
+                         "(see docs/evaluation.md)")
 
 
 def load_table(name_or_path: str) -> tuple[Table, Path]:
@@ -160,7 +159,7 @@ def plan_jobs(table: Table, split: str, size: str, robots: int, demo_sets: int, 
                 own = [f"seed={d}", f"demos.seed={d}", f"robot_error.seed={r}",
                        f"replay.displacement.seed={s.displacement_offset + r}", f"replay.n_trials={trials}",
                        "progress=false"] + (["replay.workers=1"] if jobs > 1 else [])
-                out.append(Job(row.name, d, r, tuple([*SIZES[size], *table.overrides, *row.overrides, *extra, *own])))
+                out.append(Job(row.name, d, r, (*SIZES[size], *table.overrides, *row.overrides, *extra, *own)))
     return out
 
 
@@ -235,26 +234,13 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
 
 
 def trial_records(run_dir: Path, summary: dict) -> list[dict]:
-    """Per-trial outcomes of the run's replay: success, interventions, penetration and the peak |F| from
-    the replay artefact; the DTW mismatch (norm over the axes of the per-axis RMSE) from the stage's summary."""
+    """The per-trial outcomes of the run's current replay (``lfd.analysis.evaluation_table.trial_records``)."""
     import lfd
 
-    rep = lfd.load_run(run_dir).artefacts["replay"]["replay"]
-    per = summary["replay"]["trials"]
-    if len(per) != len(rep.success):
-        raise LfdError(f"{run_dir}: the replay summary has {len(per)} trials, its artefact {len(rep.success)}")
-    peak = peak_force(rep.wrench)
-    out = []
-    for i, t in enumerate(per):
-        dtw = t.get("wrench_rmse_dtw") or {}
-        out.append({"trial": i, "dx_mm": float(rep.displacement[i, 0] * 1e3), "dy_mm": float(rep.displacement[i, 1] * 1e3),
-                    "dyaw_deg": float(np.rad2deg(rep.displacement[i, 2])), "success": bool(rep.success[i]),
-                    "dtw_force_N": float(np.linalg.norm(dtw["force_N"])) if "force_N" in dtw else None,
-                    "dtw_torque_Nm": float(np.linalg.norm(dtw["torque_Nm"])) if "torque_Nm" in dtw else None,
-                    "peak_force_N": float(peak[i]), "interventions": int(rep.interventions[i]),
-                    "penetration_mm": float(rep.penetration_mm[i]),
-                    "grip_penetration_mm": float(t.get("grip_penetration_mm", np.nan))})
-    return out
+    try:
+        return et.trial_records(lfd.load_run(run_dir).artefacts["replay"]["replay"], summary["replay"]["trials"])
+    except ValueError as e:
+        raise LfdError(f"{run_dir}: {e}") from None
 
 
 def _call(fn, *args):
@@ -266,21 +252,18 @@ def _call(fn, *args):
 
 
 def _map(fn, tasks: list[tuple], jobs: int, label: str) -> None:
-    errors = []
-    t0 = time.perf_counter()
-    if jobs <= 1:
-        results = (_call(fn, *t) for t in tasks)
+    """Run ``fn(*task)`` for every task (in ``jobs`` spawned processes when > 1), one line as each ends."""
+    errors, t0 = [], time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        if jobs <= 1:
+            results = (_call(fn, *t) for t in tasks)
+        else:
+            pool = stack.enter_context(ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")))
+            results = (f.result() for f in [pool.submit(_call, fn, *t) for t in tasks])
         for i, (_, err) in enumerate(results, 1):
             errors += [err] if err else []
-            print(f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s){' failed: ' + err if err else ''}", flush=True)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_call, fn, *t) for t in tasks]
-            for i, f in enumerate(futures, 1):
-                _, err = f.result()
-                errors += [err] if err else []
-                print(f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s)"
-                      f"{' failed: ' + err if err else ''}", flush=True)
+            print(f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s)"
+                  f"{' failed: ' + err if err else ''}", flush=True)
     if errors:
         raise LfdError(f"{len(errors)} of {len(tasks)} {label} tasks failed (first: {errors[0]}); "
                        f"fix it and rerun with --resume")
@@ -325,10 +308,12 @@ def claim_out(out: Path, key: dict, resume: bool) -> None:
             raise ConfigError(f"config error: --out {out}: an existing folder lfd-eval did not write; choose a new one")
         old = json.loads(mark.read_text())
         if not resume:
-            raise ConfigError(f"config error: --out {out}: holds an lfd-eval table; pass --resume to finish it or choose a new --out")
+            raise ConfigError(f"config error: --out {out}: holds an lfd-eval table; pass --resume to finish it or "
+                              "choose a new --out")
         if old.get("key") != key:
-            raise ConfigError(f"config error: --out {out}: holds another table or split ({old.get('key', {}).get('table')}, "
-                              f"{old.get('key', {}).get('split')}); choose a new --out")
+            was = old.get("key", {})
+            raise ConfigError(f"config error: --out {out}: holds another table, split or size ({was.get('table')}, "
+                              f"{was.get('split')}, {was.get('size')}); choose a new --out")
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write(mark, json.dumps({"lfd": "evaluation", "key": key}, indent=1).encode())
 
@@ -344,40 +329,22 @@ def collect(all_jobs: list[Job], out: Path, split: str) -> list[dict]:
     return trials
 
 
-def write_outputs(out: Path, table: Table, path: Path, trials: list[dict], key: dict, command: str) -> dict:
-    result = et.table(trials, [r.name for r in table.rows], list(table.comparisons))
-    split = key["split"]
-    s = SPLITS[split]
+def write_outputs(out: Path, table: Table, path: Path, trials: list[dict], key: dict, command: str) -> None:
+    """The table's five files, with the protocol that made them."""
+    s = SPLITS[key["split"]]
     robots = sorted({t["robot_seed"] for t in trials})
-    demos = sorted({t["demo_seed"] for t in trials})
-    protocol = {**key, "table_file": str(path), "command": command, "robot_seeds": robots, "demo_seeds": demos,
+    protocol = {**key, "table_file": str(path), "command": command, "description": table.description.strip(),
+                "robot_seeds": robots, "demo_seeds": sorted({t["demo_seed"] for t in trials}),
                 "displacement_seeds": [s.displacement_offset + r for r in robots],
                 "seed_ranges": {"robot_error.seed": list(s.robots), "demos.seed": list(s.demos),
-                                "replay.displacement.seed": f"{s.displacement_offset} + robot seed", "seed": "= demos.seed"},
-                "statistics": {"interval": "cluster bootstrap over robots, BCa, 4000 resamples, seed 0; a rate's never "
-                                           "narrower than the pooled Wilson", "test": "sign-flip over robots (exact to "
-                                           "20 robots)", "multiplicity": "Holm over this table's comparisons"}}
-    doc = {"protocol": protocol, "rows": {n: {"split": split, "overrides": r.overrides, **result["rows"][n]}
-                                          for n, r in zip(result["rows"], table.rows)},
-           "comparisons": [{"split": split, **c} for c in result["comparisons"]]}
-    overrides = {r.name: r.overrides for r in table.rows}
-    _atomic_write(out / "evaluation.json", json.dumps(doc, indent=1, default=float).encode())
-    _atomic_write(out / "evaluation.csv", et.rows_csv(result, split, overrides).encode())
-    _atomic_write(out / "comparisons.csv", et.comparisons_csv(result, split).encode())
-    _atomic_write(out / "trials.csv", et.trials_csv(trials).encode())
-    header = [f"# Evaluation table `{key['table']}` ({split} split)", "",
-              f"{table.description.strip()}" if table.description else "",
-              f"Command: `{command}`; size {key['size']}; robots (robot_error.seed) {robots}; demonstration sets "
-              f"(demos.seed = seed) {demos}; displacements: replay.displacement.seed = {s.displacement_offset} + robot "
-              f"seed; {key['trials']} trials per robot. Every number below comes from the {split} split.",
-              "Intervals: robot-clustered 95 % (cluster bootstrap, BCa); p: sign-flip test stratified by robot, "
-              "Holm-adjusted within this table (docs/evaluation.md)."]
-    _atomic_write(out / "evaluation.md", et.markdown(result, header).encode())
-    return doc
+                                "replay.displacement.seed": f"{s.displacement_offset} + robot seed",
+                                "seed": "= demos.seed"}}
+    et.write(out, trials, {r.name: r.overrides for r in table.rows}, list(table.comparisons), protocol)
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lfd-eval", description="Run a pre-registered evaluation table (docs/evaluation.md).")
+    p = argparse.ArgumentParser(prog="lfd-eval",
+                                description="Run a pre-registered evaluation table (docs/evaluation.md).")
     p.add_argument("--table", default="default", help="conf/evaluation/<name>.yaml or a path (default: default)")
     p.add_argument("--split", choices=sorted(SPLITS), default=None, help="development (default) or evaluation")
     p.add_argument("--size", choices=sorted(SIZES), default="full", help="smoke: +experiment=smoke on every job "

@@ -39,7 +39,8 @@ def test_one_trial_per_cluster_is_scipys_ordinary_bootstrap():
         ours = cl.cluster_ratio_ci(x, np.ones(25), np.arange(25), n_boot=999, method=method, seed=5)
         ref = stats.bootstrap((x,), np.mean, n_resamples=999, method=method, rng=np.random.default_rng(5))
         assert ours["estimate"] == pytest.approx(x.mean(), abs=1e-14)
-        np.testing.assert_allclose(ours["ci95"], [ref.confidence_interval.low, ref.confidence_interval.high], atol=1e-12)
+        ci = ref.confidence_interval
+        np.testing.assert_allclose(ours["ci95"], [ci.low, ci.high], atol=1e-12)
 
 
 def test_a_cluster_counts_once_however_many_trials_it_has():

@@ -28,9 +28,8 @@ comparisons:
 
 
 def _eval(*args, timeout=900):
-    r = subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], cwd=ROOT, capture_output=True,
-                       text=True, timeout=timeout)
-    return r
+    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], check=False, cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def _csv(path):

@@ -26,7 +26,8 @@ def test_each_split_draws_its_own_seeds(split, robot0, demo0, offset):
     assert len(jobs) == 10 * 3 + 10 * 1  # row b asked for one demonstration set
     for j in jobs:
         s = _seeds(j)
-        assert int(s["robot_error.seed"]) == j.robot_seed and int(s["replay.displacement.seed"]) == offset + j.robot_seed
+        assert int(s["robot_error.seed"]) == j.robot_seed
+        assert int(s["replay.displacement.seed"]) == offset + j.robot_seed
         assert int(s["demos.seed"]) == int(s["seed"]) == j.demo_seed and s["replay.n_trials"] == "30"
         lo, hi = ev.SPLITS[split].robots
         assert lo <= j.robot_seed <= hi
@@ -71,8 +72,8 @@ def test_the_shipped_table_is_a_valid_evaluation_table():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], check=False, cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
 
 
 def test_cli_refuses_a_foreign_out_and_an_unflagged_evaluation(tmp_path):

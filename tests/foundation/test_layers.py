@@ -17,7 +17,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.calibration", "lfd.analysis", "lfd.analysis.bootstrap", "lfd.analysis.attribution",
         "lfd.analysis.signatures", "lfd.analysis.alignment", "lfd.analysis.phases", "lfd.analysis.seating",
         "lfd.analysis.outcomes", "lfd.analysis.outcomes_md", "lfd.analysis.pooled_outcomes", "lfd.sim.tool_pose",
-        "lfd.analysis.insertion", "lfd.analysis.adaptation_plots"),
+        "lfd.analysis.insertion", "lfd.analysis.adaptation_plots", "lfd.analysis.evaluation_table"),
     5: ("lfd.stages",),
     6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.analysis.robots_study", "lfd.testing",
         "lfd.__main__", "lfd.api", "lfd.export", "lfd.analysis.haptic_floor", "lfd.studies"),
