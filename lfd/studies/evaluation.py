@@ -32,15 +32,18 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+import lfd
 from lfd.analysis import evaluation_table as et
 from lfd.app import CONF_DIR
 from lfd.artefacts import _atomic_write
 from lfd.errors import ConfigError, LfdError
+from lfd.pipeline import stage_hashes
 
 MARK = ".lfd-eval.json"
 UPSTREAM = ["demos", "filter", "regressor", "placement"]
 STAGES = [*UPSTREAM, "calibration", "replay"]
 EVAL_MIN_ROBOTS, EVAL_MIN_DEMO_SETS, EVAL_MIN_TRIALS = 10, 3, 30
+EVAL_SET_KEYS = ("cache_dir", "plugin_dirs")  # where things are kept, not what runs
 
 
 @dataclass(frozen=True)
@@ -163,12 +166,23 @@ def plan_jobs(table: Table, split: str, size: str, robots: int, demo_sets: int, 
     return out
 
 
-def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: int, size: str, given: bool) -> None:
-    """The evaluation split is run only when asked for by name, at its full registered size."""
+def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: int, size: str, given: bool,
+                sets: list[str] = ()) -> None:
+    """The evaluation split is run only when asked for by name, as registered (``given``: --split was passed;
+    ``sets``: the --set overrides, on the evaluation split only those of ``EVAL_SET_KEYS``)."""
+    for o in sets:
+        try:
+            check_override(o, "--set")
+        except ValueError as e:
+            raise ConfigError(f"config error: {e}") from None
     if table.split == "evaluation" and not given:
         raise ConfigError("config error: this table is registered for the evaluation split; pass --split evaluation")
     if split != "evaluation":
         return
+    for o in sets:
+        if o.lstrip("+").split("=", 1)[0] not in EVAL_SET_KEYS:
+            raise ConfigError(f"config error: --split evaluation: --set {o} would change the registered rows; "
+                              f"allowed there: {', '.join(EVAL_SET_KEYS)}")
     if size != "full" or robots != table.robots or demo_sets != table.demo_sets or trials != table.trials:
         raise ConfigError("config error: --split evaluation runs the table as registered (no --size, --robots, "
                           "--demo-sets or --trials)")
@@ -185,22 +199,12 @@ def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: i
 # -- running -----------------------------------------------------------------------------------------
 
 
-def _compose(overrides):
-    import lfd
-
-    return lfd.compose(list(overrides))
-
-
 def upstream_key(job: Job) -> str:
     """The hash of the placement result this job needs (it covers demos .. placement and the seed)."""
-    from lfd.pipeline import stage_hashes
-
-    return stage_hashes(_compose(job.overrides))["placement"]
+    return stage_hashes(lfd.compose(job.overrides))["placement"]
 
 
 def _quiet_run(cfg, run_dir: Path) -> dict:
-    import lfd
-
     run_dir.mkdir(parents=True, exist_ok=True)
     with open(run_dir / "lfd-eval.log", "a") as log, contextlib.redirect_stdout(log):
         return lfd.run(cfg, run_dir)
@@ -208,7 +212,7 @@ def _quiet_run(cfg, run_dir: Path) -> dict:
 
 def run_upstream(overrides: tuple[str, ...], base: Path) -> None:
     """The upstream stages of one demonstration set and upstream config, into ``base``."""
-    _quiet_run(_compose([*overrides, f"stages=[{','.join(UPSTREAM)}]"]), base)
+    _quiet_run(lfd.compose([*overrides, f"stages=[{','.join(UPSTREAM)}]"]), base)
 
 
 def _link_copy(src: Path, dst: Path) -> None:
@@ -226,7 +230,7 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
     if not (cell / "artefacts").is_dir():
         _link_copy(base / "artefacts", cell / "artefacts")
     for job in jobs:
-        summary = _quiet_run(_compose([*job.overrides, f"stages=[{','.join(STAGES)}]"]), cell)
+        summary = _quiet_run(lfd.compose([*job.overrides, f"stages=[{','.join(STAGES)}]"]), cell)
         rec = {"job": job.id, "overrides": list(job.overrides), "run_dir": str(cell),
                "replay_config_hash": summary["stages"]["replay"]["config_hash"], "trials": trial_records(cell, summary)}
         _atomic_write(records / f"{job.id}.json", json.dumps(rec, indent=1).encode())
@@ -235,8 +239,6 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
 
 def trial_records(run_dir: Path, summary: dict) -> list[dict]:
     """The per-trial outcomes of the run's current replay (``lfd.analysis.evaluation_table.trial_records``)."""
-    import lfd
-
     try:
         return et.trial_records(lfd.load_run(run_dir).artefacts["replay"]["replay"], summary["replay"]["trials"])
     except ValueError as e:
@@ -353,7 +355,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--demo-sets", type=int, help="development only: demonstration sets (default: the table's)")
     p.add_argument("--trials", type=int, help="development only: trials per robot (default: the table's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="an override for every job (e.g. cache_dir=...); recorded in the output")
+                   help="an override for every job (e.g. cache_dir=...; on the evaluation split only cache_dir and "
+                        "plugin_dirs); recorded in the output")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--resume", action="store_true", help="continue an --out: finished jobs are skipped")
     p.add_argument("--out", default=None, help="output folder (default: outputs/evaluation/<table>-<split>)")
@@ -370,12 +373,7 @@ def main(argv: list[str] | None = None) -> None:
         robots = a.robots or (min(2, table.robots) if smoke else table.robots)
         demo_sets = a.demo_sets or (1 if smoke else table.demo_sets)
         trials = a.trials or (2 if smoke else table.trials)
-        check_split(table, split, robots, demo_sets, trials, a.size, a.split == "evaluation")
-        for o in a.set:
-            try:
-                check_override(o, "--set")
-            except ValueError as e:
-                raise ConfigError(f"config error: {e}") from None
+        check_split(table, split, robots, demo_sets, trials, a.size, a.split is not None, a.set)
         if a.jobs < 1 or min(robots, demo_sets, trials) < 1:
             raise ConfigError("config error: --jobs, --robots, --demo-sets and --trials must be >= 1")
         out = Path(a.out or f"outputs/evaluation/{Path(a.table).stem}-{split}").expanduser()

@@ -59,6 +59,12 @@ def test_evaluation_split_refusals():
         ev.check_split(thin, "evaluation", 10, 3, 30, "full", True)
     with pytest.raises(ConfigError, match="pass --split evaluation"):
         ev.check_split(_table(split="evaluation"), "development", 10, 3, 30, "full", False)
+    ev.check_split(_table(split="evaluation"), "development", 10, 3, 30, "full", True)  # asked for by name
+    ev.check_split(t, "evaluation", 10, 3, 30, "full", True, ["cache_dir=/tmp/c"])
+    with pytest.raises(ConfigError, match="would change the registered rows"):
+        ev.check_split(t, "evaluation", 10, 3, 30, "full", True, ["adaptation=wrench_servo"])
+    with pytest.raises(ConfigError, match="sets replay.displacement.seed"):
+        ev.check_split(t, "development", 10, 3, 30, "full", False, ["replay.displacement.seed=3"])
     with pytest.raises(ValueError, match="sets robot_error.seed"):
         ev.Table.model_validate({"rows": [{"name": "a", "overrides": ["+robot_error.seed=3"]}]})
 
