@@ -176,6 +176,11 @@ def trials_csv(trials: list[dict]) -> str:
     return buf.getvalue()
 
 
+def _span(values) -> str:
+    lo, hi = _f(min(values)), _f(max(values))
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
 def _ci(ci, fmt=".3g") -> str:
     return "[-]" if not any(np.isfinite(ci)) else f"[{_f(ci[0], fmt)}, {_f(ci[1], fmt)}]"
 
@@ -189,7 +194,7 @@ def markdown(result: dict, header: list[str]) -> str:
     for name, r in result["rows"].items():
         per_demo = r["rate_per_demo_set"].values()
         lines.append(f"| {name} | {r['successes']}/{r['n_trials']} = {_f(r['rate'])} | {_ci(r['rate_ci95'])} | "
-                     f"{_f(r['min_robot_wilson_lo'])} | {_f(min(per_demo))}-{_f(max(per_demo))} | "
+                     f"{_f(r['min_robot_wilson_lo'])} | {_span(per_demo)} | "
                      f"{r['n_robots']} x {r['n_demo_sets']}, {r['n_trials']} | "
                      f"{_f(r['dtw_force_N']['mean'])} {_ci(r['dtw_force_N']['ci95'])} | "
                      f"{_f(r['dtw_torque_Nm']['mean'])} {_ci(r['dtw_torque_Nm']['ci95'])} | "
