@@ -249,9 +249,12 @@ def run_replay(ctx, inputs) -> StageResult:
     cal = inputs["calibration"]["calibration"]
     reference = inputs.get("regressor", {}).get("reference")
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
+    # the trials' sensor noise and physics draws follow the robot too: two robots of one run seed (an
+    # evaluation's clusters) do not share them
+    world_seed = int(np.random.default_rng([int(ctx.rng("replay-world").integers(2**31)),
+                                            int(cfg.robot_error.seed)]).integers(2**31))
     plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
-                                      seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth,
-                                      reference=reference)
+                                      seed=world_seed, truth=truth, reference=reference)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
     t0 = time.perf_counter()
     if cfg.replay.situations.enabled:
