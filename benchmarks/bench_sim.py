@@ -37,18 +37,32 @@ def _plan(n_trials: int = 1, **replay):
                       t=pl.t, q_hat=pl.q, qd_hat=pl.qd, d=pl.d)
 
 
+def T_W_R_task():
+    from lfd.world.scene import T_W_R
+    from lfd.world.task import TaskConfig
+
+    return T_W_R(TaskConfig())
+
+
 def bench_replay_trial_realtime() -> list[dict]:
     import mujoco
 
     from lfd.sim import pool as R
 
+    from lfd.sim.true_arm import draw_sim_robot
+    from lfd.world.robot_error import RobotError
+
     plan = _plan(log_rate_hz=1000.0)
+    # the default drawn robot: the controller with its own model, estimated velocity, lagging actuators
+    truth = draw_sim_robot(RobotError(), np.linalg.inv(T_W_R_task()) @ plan.T_W_S_true)
+    plan.truth = truth
     R.init_worker(plan)
     W = R._WORKER
     m, d, idx = W["m"], W["d"], W["idx"]
     R._run_one((0, np.zeros(3)))  # warm-up, and the 1 kHz torque log for the peer
     r_full = R._run_one((0, np.zeros(3)))
     plan100 = _plan(log_rate_hz=100.0)
+    plan100.truth = truth
     R.init_worker(plan100)
     m, d, idx = R._WORKER["m"], R._WORKER["d"], R._WORKER["idx"]
     ours = []
@@ -73,6 +87,7 @@ def bench_replay_trial_realtime() -> list[dict]:
         peer.append(n * plan100.replay.timestep / (time.perf_counter() - t0))
     return [{
         "name": "replay: one closed-loop trial (1 kHz joint impedance + torque filter + logging), real-time factor",
+        # since 2026-12-25 the controller's own model is in the loop (the earlier row: 0.52x the bare loop)
         "ours": round(float(np.median(ours)), 2), "peer": round(float(np.median(peer)), 2),
         "peer_name": "bare mj_step on the same model (logged torques, open loop)", "unit": "x real time",
         "higher_is_better": True,

@@ -2,12 +2,14 @@
 
 A Gen3 low-level client sends torque commands at 1 kHz; the actuator's current loop applies them
 after the link's latency and through its own bandwidth. Modelled as a delay of whole control
-periods and a first-order lag per physics step (``robot_error.torque_delay_s`` /
-``torque_bandwidth_hz``; with zero delay and an infinite bandwidth the command is applied as sent):
+periods (:class:`CommandDelay`, in the runner) and a first-order lag of ``torque_bandwidth_hz``
+integrated by MuJoCo at every physics step (:func:`add_lag`: the motor's activation filters its
+control exactly, ``dyntype filterexact``); ``robot_error.torque_delay_s`` / ``torque_bandwidth_hz``.
+With zero delay and no lag the command is applied as sent.
 
-    acts = ActuatorLag(n, delay_steps, bandwidth_hz, dt_physics, tau0)
-    acts.command(tau)          # once per control period
-    u = acts.advance()         # before every physics step: the torque the joints apply
+    delay = CommandDelay(n, delay_steps, tau0)
+    delay.command(tau)         # once per control period
+    d.ctrl[motors] = delay.target      # the command the joints are moving to
 """
 from __future__ import annotations
 
@@ -15,33 +17,33 @@ import math
 
 import numpy as np
 
+NO_LAG_HZ = 1e5  # a bandwidth at or above this is no lag (the config's upper bound)
 
-class ActuatorLag:
-    def __init__(self, n: int, delay_steps: int, bandwidth_hz: float, dt_physics: float, tau0: np.ndarray):
-        if delay_steps < 0 or not bandwidth_hz > 0:
-            raise ValueError(f"ActuatorLag: delay_steps={delay_steps}, bandwidth_hz={bandwidth_hz}: expected a delay "
-                             ">= 0 and a positive bandwidth")
-        self.beta = 1.0 if math.isinf(bandwidth_hz) else 1.0 - math.exp(-2.0 * math.pi * bandwidth_hz * dt_physics)
-        self.queue = np.tile(np.asarray(tau0, float), (int(delay_steps) + 1, 1))  # oldest first
+
+def add_lag(actuator, bandwidth_hz: float) -> None:
+    """Make a torque motor (MjSpec actuator, gain 1) apply its control through a first-order lag."""
+    import mujoco
+
+    if not bandwidth_hz > 0:
+        raise ValueError(f"actuator lag: bandwidth_hz={bandwidth_hz}: expected a positive value")
+    if bandwidth_hz >= NO_LAG_HZ or math.isinf(bandwidth_hz):
+        return
+    actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+    actuator.dynprm[0] = 1.0 / (2.0 * math.pi * bandwidth_hz)  # time constant, s
+
+
+class CommandDelay:
+    """The last ``delay_steps`` + 1 commands; ``target`` is the one sent ``delay_steps`` periods ago."""
+
+    def __init__(self, n: int, delay_steps: int, tau0: np.ndarray):
+        if delay_steps < 0:
+            raise ValueError(f"CommandDelay: delay_steps={delay_steps}: expected >= 0")
+        self.slots = list(np.tile(np.asarray(tau0, float), (int(delay_steps) + 1, 1)))  # a ring of rows
         self.k = 0
-        self.u = np.asarray(tau0, float).copy()
-        self._du = np.zeros(n)
-
-    @property
-    def target(self) -> np.ndarray:
-        """The command the joints are moving to (the one sent ``delay_steps`` periods ago)."""
-        return self.queue[self.k]
+        self.target = self.slots[0]
 
     def command(self, tau: np.ndarray) -> None:
-        # a ring: the slot of the oldest command takes the newest, the next slot is then the oldest
-        self.queue[self.k] = tau
-        self.k = (self.k + 1) % len(self.queue)
-
-    def advance(self) -> np.ndarray:
-        if self.beta == 1.0:
-            self.u[:] = self.target
-        else:
-            np.subtract(self.target, self.u, out=self._du)
-            self._du *= self.beta
-            self.u += self._du
-        return self.u
+        # the slot of the oldest command takes the newest, the next slot is then the oldest
+        self.slots[self.k][:] = tau
+        self.k = (self.k + 1) % len(self.slots)
+        self.target = self.slots[self.k]

@@ -74,16 +74,15 @@ class LandingRefiner:
             self._set(1)
 
 
-def landing_steps(m, d, f: int, rows: np.ndarray, sensor: np.ndarray, update_pen, actuate) -> None:
+def landing_steps(m, d, f: int, rows: np.ndarray, sensor: np.ndarray, update_pen) -> None:
     """The physics of one control period at ``f`` x its steps (``mj_step1`` done): ``rows`` (sub, 6) get
     the mean support reaction of each group of ``f`` steps (one physics slot of the F/T signal), the
-    penetration tracker sees every step; ``actuate()`` sets the joints' torque once per physics slot."""
+    penetration tracker sees every step."""
     import mujoco
 
     acc = np.zeros(6)
     for j in range(len(rows)):
         acc[:] = 0.0
-        actuate()
         for i in range(f):
             if j == 0 and i == 0:
                 mujoco.mj_step2(m, d)

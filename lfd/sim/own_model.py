@@ -55,11 +55,18 @@ class OwnModel:
         self.T = np.eye(4)
         self._rne = np.zeros(self.m.nv)
         self._f = self.box_weight * self.up_S
+        # views made once (this runs at 1 kHz: a view per call costs as much as the dynamics)
+        d, ix = self.d, self.idx
+        self._qpos, self._qvel, self._rne_arm = d.qpos[ix.qpos], d.qvel[ix.qvel], self._rne[ix.qvel]
+        f = ix.finger_qpos
+        contiguous = len(f) == 2 and f[1] == f[0] + 1
+        self._fingers = d.qpos[int(f[0]):int(f[0]) + 2] if contiguous else None
+        self._jacp, self._jacp_arm = self.jac[:3], self.jac[:3, ix.qvel]
+        self._tmp = np.zeros(7)
 
     def _kinematics(self) -> None:
-        d = self.d
-        d.qpos[self.idx.qpos] = self.q
-        self.mj.mj_kinematics(self.m, d)
+        self._qpos[:] = self.q
+        self.mj.mj_kinematics(self.m, self.d)
 
     def __call__(self):
         """(tool pose (4, 4), Jacobian (6, 7)) in {S} at ``q``."""
@@ -80,20 +87,25 @@ class OwnModel:
         """Gravity + Coriolis/centrifugal torque (7,) of arm and gripper at ``q`` moving at ``qd`` (the
         fingers at their reported travel ``fingers`` (2,), m; None: where they were), into ``out``;
         leaves the model's kinematics at ``q`` for :meth:`payload`."""
-        d, mj = self.d, self.mj
+        m, d, mj = self.m, self.d, self.mj
         if fingers is not None:
-            d.qpos[self.idx.finger_qpos] = fingers
-        d.qvel[self.idx.qvel] = qd
-        self._kinematics()
-        mj.mj_comPos(self.m, d)
-        mj.mj_comVel(self.m, d)
-        mj.mj_rne(self.m, d, 0, self._rne)
-        out[:] = self._rne[self.idx.qvel]
+            if self._fingers is not None:
+                self._fingers[:] = fingers
+            else:
+                d.qpos[self.idx.finger_qpos] = fingers
+        self._qvel[:] = qd
+        self._qpos[:] = self.q
+        mj.mj_kinematics(m, d)
+        mj.mj_comPos(m, d)
+        mj.mj_comVel(m, d)
+        mj.mj_rne(m, d, 0, self._rne)
+        out[:] = self._rne_arm
         return out
 
     def payload(self, weight: float, out: np.ndarray) -> np.ndarray:
         """J_p^T f (7,) at the tool for the held box, f = ``weight`` (0..1, the grasp's fade) x the box's
         nominal weight, upwards; uses the kinematics of the last :meth:`bias` or :meth:`__call__`."""
-        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], None, self.site)
-        np.dot(self._f * weight, self.jac[:3, self.idx.qvel], out=out)
+        self.mj.mj_jacSite(self.m, self.d, self._jacp, None, self.site)
+        np.dot(self._f, self._jacp_arm, out=self._tmp)
+        np.multiply(self._tmp, weight, out=out)
         return out

@@ -36,6 +36,7 @@ import numpy as np
 from lfd.geometry import matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.kinematics.urdf import parse_serial_chain
+from lfd.sim.actuators import add_lag
 from lfd.world.scene import ARM, SOLIMP, SOLREF, add_gripper
 
 PREFIX = "robot/"
@@ -125,6 +126,8 @@ def robot_spec(robot_cfg=None, truth=None):
         a.gainprm[0] = 1.0
         a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         a.ctrlrange = [-float(tau), float(tau)]
+        if truth is not None:  # the simulated actuators' current loop (lfd.sim.actuators)
+            add_lag(a, truth.torque_bandwidth_hz)
     spec.body(model.root_link).add_site(name="base", pos=[0, 0, 0], size=[0.005, 0, 0])
     T_F_E = model.T_F_E
     spec.body(cfg.end_effector_link).add_site(

@@ -32,7 +32,7 @@ from lfd.geometry import interp_se3, matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
 from lfd.sim.contacts import PenetrationTracker, geom_classes
-from lfd.sim.actuators import ActuatorLag
+from lfd.sim.actuators import CommandDelay
 from lfd.sim.landing import LandingRefiner, landing_steps, release_step
 from lfd.sim.own_model import OwnModel
 from lfd.sim.robot import add_robot
@@ -361,14 +361,18 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
     if truth is not None and truth.encoder_noise > 0:
         noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, truth.encoder_noise, (n, 7))
     res = truth.encoder_resolution if truth is not None else 0.0
+    inv_res = 1.0 / res if res > 0 else 0.0
     # the first command holds the arm where it stands: the own model's gravity at the first reading
     np.subtract(qpos[qs], dq_true, out=state.q)
     np.add(state.q, dq_est, out=own.q)
     tau0 = own.bias(np.zeros(7), qpos[fingers], np.zeros(7))
     filt.reset(tau0)
     sub = int(r.physics_substeps)
-    delay = 0 if truth is None else int(round(truth.torque_delay_s / r.timestep))
-    acts = ActuatorLag(7, delay, float("inf") if truth is None else truth.torque_bandwidth_hz, r.timestep / sub, tau0)
+    delay = CommandDelay(7, 0 if truth is None else int(round(truth.torque_delay_s / r.timestep)), tau0)
+    if m.na:  # lagging motors (MuJoCo integrates the lag): they start applying tau0
+        d.act[m.actuator_actadr[ms]] = tau0
+    d.ctrl[ms] = tau0
+    mujoco.mj_forward(m, d)  # the arm stands held by tau0: the first reading carries its deflection
     est = VelocityEstimator(7, r.timestep, p.velocity_filter_hz)
     first = True
     L_q = np.zeros((n_log, 7))
@@ -388,10 +392,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
     grip_l = np.asarray(grip).tolist()
     every = adapter.c if adapter is not None else 0
     h_prev = 1.0
-    u = acts.u  # the torque the joints apply (updated in place every physics step)
-
-    def actuate():
-        ctrl_arr[ms] = acts.advance()
+    u = d.actuator_force[ms]  # the torque the joints apply (a view: the last physics step's)
     refine = LandingRefiner(m, r, box_b, task, release_step(grip))
     stop = n  # the adapter ends an adapted trial early once it has used what it needs of the room
     wall0 = time.perf_counter()
@@ -406,7 +407,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
         if noise is not None:
             state.q += noise[k]
         if res > 0:
-            np.round(state.q / res, out=state.q)
+            state.q *= inv_res
+            np.round(state.q, out=state.q)
             state.q *= res
         if first:
             est.reset(state.q)
@@ -428,17 +430,16 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
             state.tau_payload[:] = 0.0
         h_prev = h
         tau = filt(ctrl(k, state))
-        acts.command(tau)
+        delay.command(tau)
+        ctrl_arr[ms] = delay.target  # held until the next control step (the motors' lag acts on it)
         ctrl_arr[ga] = grip_l[k]
         if refine.fine > 1:  # the released box moves: finer steps, each physics slot logs their mean
-            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen, actuate)
+            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen)
         else:
-            ctrl_arr[ms] = acts.advance()
             step2(m, d)
             L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
             update_pen(d)
-            for j in range(1, sub):  # the command held until the next control step, the actuators lagging it
-                ctrl_arr[ms] = acts.advance()
+            for j in range(1, sub):  # the command held until the next control step
                 step(m, d)
                 L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
                 update_pen(d)
