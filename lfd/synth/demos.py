@@ -42,7 +42,7 @@ from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
-GENERATOR_VERSION = "3"
+GENERATOR_VERSION = "4"  # 4: the person perceives the box and its grip (lfd.synth.person.Perception)
 MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)

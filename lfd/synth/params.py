@@ -41,6 +41,16 @@ class SyntheticParams(Params):
                                 description="error of the person's visual estimate of the box-to-hole offset, per axis, m "
                                             "(the person aims with what they see, not the true box pose)")
     visual_deg: float = Field(1.0, ge=0, le=5, description="error of the visual estimate of the box-to-hole yaw, deg")
+    vision_error: float = Field(0.0015, ge=0, le=0.02,
+                                description="error of the person's visual estimate of the box at rest (the pose their "
+                                            "grasp aims at), per axis x, y, z of the box, m; drawn once per "
+                                            "demonstration (docs/concepts.md: the person's perception)")
+    vision_deg: float = Field(1.5, ge=0, le=10, description="error of that estimate about the vertical, deg")
+    felt_error: float = Field(0.001, ge=0, le=0.02,
+                              description="error of the person's felt estimate of where the box sits in the hand after "
+                                          "the lift (the carry is planned with it), per axis of the box, m; drawn once "
+                                          "per demonstration")
+    felt_deg: float = Field(1.0, ge=0, le=10, description="error of the felt in-hand yaw, deg")
     reaction_delay: tuple[float, float] = Field((0.15, 0.3), description="visual reaction time [min, max], s: the "
                                                 "correction starts this long after the look (uniform per trial)")
     aim_bias: tuple[float, float] = Field((0.0, 0.0), description="systematic aiming error [x, y] in {R} when "

@@ -7,6 +7,10 @@ plan is made in three stages, each from the simulated state at its start (the bo
 the box as it sits in the hand after the lift, the box as it hovers over the receptacle), with a
 visual error each time and, for the last look, a reaction time before the correction; then they
 feel the landing (``lfd.synth.simulate``).
+
+The person never reads the true box pose or the true in-hand transform: :class:`Perception` (drawn
+once per demonstration) is what they see of the box at rest (the pose their grasp aims at) and what
+they feel of the box's pose in the hand (the transform the carry is planned with).
 """
 from __future__ import annotations
 
@@ -37,6 +41,41 @@ TAIL_NOMINAL = NOMINAL_DURATION - sum(d for _, d in PHASES)  # final rest
 def min_jerk(s: np.ndarray) -> np.ndarray:
     s = np.clip(s, 0.0, 1.0)
     return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def planar_pose(x: float, y: float, z: float, yaw: float) -> np.ndarray:
+    """(4, 4) a pose translated by (x, y, z) and turned by yaw about its z axis."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+@dataclass(frozen=True)
+class Perception:
+    """One demonstration's perception errors, each [dx, dy, dz m, dyaw rad] in the perceived body's own
+    frame: ``seen`` of the box at rest (vision), ``felt`` of the box in the hand after the lift (touch).
+    The box lies flat on the table and is squeezed upright between the pads, so tilt is not misperceived."""
+
+    seen: np.ndarray  # (4,)
+    felt: np.ndarray  # (4,)
+
+    @staticmethod
+    def draw(rng: np.random.Generator, vision: float, vision_deg: float, felt: float, felt_deg: float) -> "Perception":
+        """Normal errors of the given 1-sigma sizes (m per axis, deg about the vertical), 8 draws from ``rng``."""
+        z = rng.standard_normal(8)
+        s = np.array([vision, vision, vision, np.radians(vision_deg), felt, felt, felt, np.radians(felt_deg)])
+        e = z * s
+        return Perception(seen=e[:4], felt=e[4:])
+
+    def box_seen(self, T_W_B: np.ndarray) -> np.ndarray:
+        """The box's pose as the person sees it (the truth composed with the vision error)."""
+        return np.asarray(T_W_B, float) @ planar_pose(*self.seen)
+
+    def in_hand_felt(self, T_G_B: np.ndarray) -> np.ndarray:
+        """The box's pose in the hand as the person feels it (the truth composed with the touch error)."""
+        return np.asarray(T_G_B, float) @ planar_pose(*self.felt)
 
 
 @dataclass

@@ -134,6 +134,8 @@ def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.nda
         # contact, the felt landings they corrected, their reaction time
         "aim_R": sim.aim_R.copy(), "align_R": sim.align_R.copy(), "landing_t": np.array(sim.landing_t),
         "haptic_retries": np.array(sim.haptic_retries), "reaction_delay": np.array(sim.reaction_delay),
+        # their perception errors [dx, dy, dz m, dyaw rad] in the box's frame: the box at rest as seen, in the hand as felt
+        "seen_box_error": sim.perception.seen.copy(), "felt_in_hand_error": sim.perception.felt.copy(),
     }
     return MarkerRecording(trial=trial, t=t, labels=list(labels), markers=markers, wrench_t=wt, wrench=wrench,
                            truth=truth)

@@ -12,7 +12,7 @@ import numpy as np
 
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
-from lfd.synth.person import Plan, Track, plan_phases, tremor
+from lfd.synth.person import Perception, Plan, Track, plan_phases, planar_pose, tremor
 from lfd.world.situations import Situation
 from lfd.world import scene as S
 from lfd.world.markers import Layout
@@ -52,6 +52,7 @@ class TrialSim:
     penetration_by_pair_mm: dict  # deepest penetration of each kind of contact pair over the trial, mm
     reaction_delay: float  # s from the last look to the start of the correction
     aim_R: np.ndarray  # (3,) [x, y, yaw] in {R} the person aimed the box at (their visual error; m, m, rad)
+    perception: Perception  # what the person saw of the box at rest and felt of it in the hand (their errors)
     align_R: np.ndarray  # (3,) [x, y, yaw] of the box in {R} at the landing (first contact), after the correction
     landing_t: float  # s, first box-receptacle contact (NaN: none)
     haptic_retries: int  # felt landings on the rim the person corrected (lift, move aside, press again)
@@ -190,13 +191,15 @@ class SynthWorld:
             m.body_pos[i] = self.T_W_R[:3, 3]
             m.body_quat[i] = matrix_to_quat(self.T_W_R[:3, :3], order="wxyz")
 
-    def _visual_error(self, rng: np.random.Generator) -> np.ndarray:
-        """[x, y, yaw] the person aims the box at in {R}: the hole's centre as they see it (m, m, rad)."""
+    def _look_error(self, rng: np.random.Generator) -> np.ndarray:
+        """[x, y, yaw] error of one look at the box relative to the hole (m, m, rad; visual_error, visual_deg)."""
         p = self.p
-        e = np.array([p.visual_error * rng.standard_normal(), p.visual_error * rng.standard_normal(),
-                      np.radians(p.visual_deg) * rng.standard_normal()])
-        e += [*p.aim_bias, np.radians(p.aim_bias_deg)]
-        return e
+        return np.array([p.visual_error * rng.standard_normal(), p.visual_error * rng.standard_normal(),
+                         np.radians(p.visual_deg) * rng.standard_normal()])
+
+    def _aim_bias(self) -> np.ndarray:
+        """[x, y, yaw] of the person's systematic aim in {R} (aim_bias, aim_bias_deg)."""
+        return np.array([*self.p.aim_bias, np.radians(self.p.aim_bias_deg)])
 
     def _box_R(self, T_W_B: np.ndarray) -> np.ndarray:
         """[x, y, yaw] of the box in {R} (m, m, rad)."""
@@ -293,6 +296,9 @@ class SynthWorld:
 
         p, task, m, d = self.p, self.task, self.model, self.data
         self.place(situation)
+        # the person's perception of this demonstration, from a child of its generator (the trial's own
+        # draws below stay what they were without it)
+        seen = Perception.draw(rng.spawn(1)[0], p.vision_error, p.vision_deg, p.felt_error, p.felt_deg)
         H = task.wall_height
         delay = float(rng.uniform(*p.reaction_delay))
         plan = plan_phases(rng, p.duration, p.timing_jitter, twist=p.twist, extra={"align": delay})
@@ -313,13 +319,13 @@ class SynthWorld:
         if situation is not None:  # the start as seen from this trial's receptacle
             T_R_B0 = se3_inv(self.T_W_R) @ T_W_B0
             box_R = np.array([T_R_B0[0, 3], T_R_B0[1, 3], _yaw(T_R_B0[:3, :3])])
-        # grasp on the box: above its centre, with the person's via-point offsets
+        # grasp on the box as the person sees it: above its centre, with the person's via-point offsets
         deg = np.radians(p.via_deg)
         T_B_Ggrasp = _pose(
             [p.via_offset * rng.standard_normal(), p.via_offset * rng.standard_normal(),
              task.grasp_height + p.via_offset * rng.standard_normal()],
             rot_z(deg * rng.standard_normal()) @ S.R_HAND_G)
-        T_W_Ggrasp = T_W_B0 @ T_B_Ggrasp
+        T_W_Ggrasp = seen.box_seen(T_W_B0) @ T_B_Ggrasp
         # a small tilt of the hand while grasping
         q_grasp = S.hand_ctrl(T_W_Ggrasp, self.hand.p0)
         q_grasp[4:] += 0.3 * deg * rng.standard_normal(2)
@@ -363,11 +369,11 @@ class SynthWorld:
         iA = int(round(plan.end("lift") / self.dt))
         run(0, iA)
 
-        # stage B: the box as it sits in the hand -> carry it over the receptacle
+        # stage B: the box as the person feels it sit in the hand -> carry it over the receptacle
         _, Tg, Tb, _ = self._unpack(sens_parts[-1][-1:])
-        T_G_B = se3_inv(Tg[0]) @ Tb[0]
+        T_G_B = seen.in_hand_felt(se3_inv(Tg[0]) @ Tb[0])
         ff = q_lift - S.hand_ctrl(Tg[0], self.hand.p0)  # what the springs carry (box weight, tilt)
-        e = self._visual_error(rng)
+        e = self._look_error(rng) + self._aim_bias()
 
         def q_for_box(T_R_B: np.ndarray) -> np.ndarray:
             T_W_G = self.T_W_R @ T_R_B @ se3_inv(T_G_B)
@@ -390,9 +396,13 @@ class SynthWorld:
         # landing (retry from a felt landing on the rim), twist, let go, retreat
         _, Tg, Tb, _ = self._unpack(sens_parts[-1][-1:])
         T_R_Bact = se3_inv(self.T_W_R) @ Tb[0]
-        e2 = self._visual_error(rng)
-        T_R_Bdes = _pose([e2[0], e2[1], T_R_Bact[2, 3]], rot_z(e2[2]))
-        C_R = T_R_Bdes @ se3_inv(_pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3]))))  # yaw + translation only
+        n2, b2 = self._look_error(rng), self._aim_bias()
+        # what they see of the box over the hole (yaw + translation), off by the look's error in the box's frame
+        T_R_Bseen = _pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3]))) @ se3_inv(planar_pose(n2[0], n2[1], 0.0, n2[2]))
+        T_R_Bdes = _pose([b2[0], b2[1], T_R_Bact[2, 3]], rot_z(b2[2]))  # the hole's centre, their aim bias added
+        C_R = T_R_Bdes @ se3_inv(T_R_Bseen)
+        T_aim = C_R @ _pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3])))  # where the correction puts the box
+        e2 = np.array([T_aim[0, 3], T_aim[1, 3], _yaw(T_aim[:3, :3])])
         C_W = self.T_W_R @ C_R @ se3_inv(self.T_W_R)
         C_W[2, 3] = 0.0  # keep the height
         T_near = S.hand_pose(q_near - ff, self.hand.p0)
@@ -436,5 +446,5 @@ class SynthWorld:
         return TrialSim(t=ts, ft_reading=ft, ft_rest=self.ft_rest.copy(), T_W_G=T_W_G, T_W_B=T_W_B, d_G=d_G, finger_q=fq,
                         q_target=np.concatenate(qt_parts), grip=np.concatenate(g_parts), plan=plan,
                         box_start_R=box_R, seated=seated, inserted=bool(seated[-50:].all()),
-                        penetration_by_pair_mm=self._penetration(sens), reaction_delay=delay, aim_R=e2,
+                        penetration_by_pair_mm=self._penetration(sens), reaction_delay=delay, aim_R=e2, perception=seen,
                         align_R=align_R, landing_t=landing_t, haptic_retries=retries)

@@ -145,5 +145,53 @@ def test_what_the_person_feels_decides_the_retry():
     assert step == pytest.approx([0.0, 0.0, -np.radians(1.5)])
     assert not world._felt_step(felt([0, 0, -0.05, 0, 0, 0.05])).any(), "too light a touch to go by"
     # a systematic yaw aiming error shifts the aim by that much
-    aim = _world(aim_bias_deg=2.0, visual_deg=0.0)._visual_error(np.random.default_rng(0))
+    w = _world(aim_bias_deg=2.0, visual_deg=0.0)
+    aim = w._look_error(np.random.default_rng(0)) + w._aim_bias()
     assert np.degrees(aim[2]) == pytest.approx(2.0)
+
+
+def _index(sim, t: float) -> int:
+    """The sample whose step ends at ``t``."""
+    return int(np.argmin(np.abs(sim.t - t)))
+
+
+def test_the_person_aims_the_grasp_at_the_box_they_see_and_carries_with_the_grip_they_feel():
+    """Same trial, perfect perception vs a large one (5 mm, 4 deg): the box lies at the same true pose and
+    every other draw is the same, the drawn errors come from the demonstration's generator (reproducible),
+    the grasp's hand target is the perfect one moved by exactly the seen error (in the box's frame), and the
+    carry's hover target is planned with the felt in-hand transform (the true one composed with its error)."""
+    from lfd.synth.person import planar_pose
+    from lfd.world.scene import hand_ctrl, hand_pose
+
+    kw = dict(tremor=0.0, via_deg=0.0)
+    seed = [5, 1]
+    exact = _world(vision_error=0.0, vision_deg=0.0, felt_error=0.0, felt_deg=0.0, **kw)
+    noisy = _world(vision_error=0.005, vision_deg=4.0, felt_error=0.005, felt_deg=4.0, **kw)
+    a, b = exact.simulate(np.random.default_rng(seed)), noisy.simulate(np.random.default_rng(seed))
+    again = noisy.simulate(np.random.default_rng(seed))
+    np.testing.assert_array_equal(b.perception.seen, again.perception.seen)
+    np.testing.assert_array_equal(b.perception.felt, again.perception.felt)
+    assert not a.perception.seen.any() and not a.perception.felt.any()
+    assert np.linalg.norm(b.perception.seen[:2]) > 1e-3 and np.linalg.norm(b.perception.felt[:2]) > 1e-3
+    np.testing.assert_array_equal(a.box_start_R, b.box_start_R)  # the truth does not move
+    assert a.reaction_delay == b.reaction_delay and np.array_equal(a.plan.t0[:4], b.plan.t0[:4])
+    p0 = exact.hand.p0
+    # the grasp: held from the end of the descent through the close
+    k = _index(a, 0.5 * (a.plan.start("close") + a.plan.end("close")))
+    T_W_B0 = a.T_W_B[0]
+    G_a, G_b = hand_pose(a.q_target[k], p0), hand_pose(b.q_target[k], p0)
+    moved = T_W_B0 @ planar_pose(*b.perception.seen) @ np.linalg.inv(T_W_B0) @ G_a
+    np.testing.assert_allclose(G_b, moved, atol=1e-9)
+    # the carry: the hover target places the box, as felt in the hand, where the person aims it
+    def hover_box(sim, world, felt):
+        i = _index(sim, sim.plan.end("lift"))
+        ff = sim.q_target[i] - hand_ctrl(sim.T_W_G[i], p0)
+        T_G_B = np.linalg.inv(sim.T_W_G[i]) @ sim.T_W_B[i] @ planar_pose(*felt)
+        j = _index(sim, sim.plan.end("carry"))
+        return hand_pose(sim.q_target[j] - ff, p0) @ T_G_B  # the box where the person believes it goes
+    ha, hb = hover_box(a, exact, a.perception.felt), hover_box(b, noisy, b.perception.felt)
+    hb_true = hover_box(b, noisy, np.zeros(4))  # the box's true in-hand pose used instead
+    # both aim the felt box at the same spot (the same look error drawn) ...
+    np.testing.assert_allclose(hb[:3, 3], ha[:3, 3], atol=2e-4)
+    # ... which is not where the true in-hand transform would have put it
+    assert np.linalg.norm(hb_true[:2, 3] - hb[:2, 3]) > 1e-3
