@@ -15,10 +15,13 @@ from lfd.registry import Params
 class Displacement(Params):
     """Per-trial displacement of the box's initial pose on the table (in {R})."""
 
-    distribution: Literal["normal", "uniform", "sweep"] = Field(
+    distribution: Literal["normal", "uniform", "sweep", "demonstrated"] = Field(
         "normal", description="normal: sigma = the values below; uniform: +- the values below; sweep: deterministic, "
         "trial i displaces one axis block (x, y, yaw, then all three together) at one of `levels` evenly spaced "
-        "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it)")
+        "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it); "
+        "demonstrated: drawn as the synthetic demonstrations draw their box starts around task.box_start (normal with "
+        "demos.box_offset, demos.box_deg, plus uniform within demos.box_spread; pos_mm and yaw_deg unused, scale "
+        "applies; needs demos=synthetic)")
     levels: int = Field(5, ge=2, le=101, description="sweep: values per axis block")
     pos_mm: float = Field(3.0, ge=0, description="x and y displacement scale, mm")
     yaw_deg: float = Field(5.0, ge=0, description="yaw displacement scale, deg")
@@ -60,6 +63,9 @@ class Situations(Params):
     observe: bool = Field(True, description="the frames the reference and the base are computed for are the mocap's "
                           "estimates (box and receptacle markers at rest with noise, one rigid fit each); false = the "
                           "true frames")
+    observe_displacement: bool = Field(False, description="the box the mocap sees includes the trial's displacement "
+                                       "(replay.displacement); false = it sees the box at the situation's own start "
+                                       "and the displacement is a perturbation the robot does not know of")
     observe_s: float = Field(0.5, gt=0, le=60, description="how long the mocap sees the frames at rest, s")
     marker_noise: float | None = Field(None, ge=0, le=0.01, description="marker noise per axis, m (null: "
                                        "demos.marker_noise of the synthetic demonstrations, else 0.00015)")
@@ -115,11 +121,20 @@ class ReplayConfig(Params):
                                                         "calls (the chunk hook's period; rounded to whole steps), s")
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
-    box_nominal: Literal["seat", "grasp", "task"] = Field(
-        "seat", description="undisplaced box start: 'seat' = where the planned path seats it exactly (the planned grasp "
-                            "times the inverse of the planned release: the demonstrations' in-hand offset kept), "
-                            "'grasp' = centred under the planned grasp (where d_ref crosses the grasp level; seated off by the demonstrations' mean "
-                            "in-hand offset), 'task' = task.box_start")
+    box_nominal: Literal["task", "seat", "grasp"] = Field(
+        "task", description="undisplaced box start: 'task' = task.box_start, where the lab puts it (the point the "
+                            "demonstrations' starts are spread around); the plan-defined (privileged) scenarios: "
+                            "'seat' = where the planned path seats it exactly (the planned grasp times the inverse of "
+                            "the planned release: the demonstrations' in-hand offset kept), 'grasp' = centred under the "
+                            "planned grasp (where d_ref crosses the grasp level)")
+    perception: Literal["blind", "mocap"] = Field(
+        "blind", description="what the robot perceives of the box: 'blind' = nothing, the plan as fitted; 'mocap' = the "
+                             "box at rest seen by the mocap at each trial's start (markers with noise, one rigid fit; "
+                             "needs markers=box), the displacement included, and the reference adapted to it: tpgmm "
+                             "regenerated for the observed {B0}, any other regressor's grasp moved rigidly by the "
+                             "observed box's offset from the box its plan grasps (lfd.sim.situations; PMP re-solved "
+                             "per trial). In replay.situations, 'mocap' makes every regressor follow the observed box "
+                             "(blind: tpgmm and oracle only)")
 
     @model_validator(mode="after")
     def _hysteresis(self):

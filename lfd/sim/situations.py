@@ -10,13 +10,16 @@ receptacle is the robot base and the table-fixed box moved rigidly by the invers
 The mocap sees the frames at rest: the box and receptacle markers (``markers`` section) for
 ``observe_s`` with white noise (the demonstrations' ``marker_noise``), one rigid fit each over all
 observations (:func:`lfd.mocap.frames.fit_static`, what the filter does for the demonstrations'
-{B0}). The controller then knows the observed {B0} in the observed {R} and its base in it (the
+{B0}). The box it sees is the situation's own start: the trial's displacement (``replay.displacement``)
+is a perturbation the robot does not know of, unless ``observe_displacement`` (then it sees the box
+where it lies). The controller then knows the observed {B0} in the observed {R} and its base in it (the
 calibrated base moved by the observed receptacle move). For those frames:
 
-- the reference: ``tpgmm`` regenerates it from the stored ``gmm`` (:class:`Regenerator`); any other regressor
-  keeps its one reference in {R} (it cannot follow the box); ``regressor=oracle`` (gmr's fit) moves
-  the demonstrated mean rigidly with the observed box until the grasp and blends back into {R} over the
-  first half of the carry (:func:`oracle_reference`);
+- the reference: ``tpgmm`` regenerates it from the stored ``gmm`` (:class:`Regenerator`); ``regressor=oracle``
+  (gmr's fit), and with ``replay.perception=mocap`` every other regressor, moves the reference rigidly by
+  the observed box's offset from the box the nominal plan grasps (:func:`expected_box`) until the grasp
+  and blends back into {R} over the first half of the carry (:func:`oracle_reference`); without
+  perception any other regressor keeps its one reference in {R} (it does not use the box);
 - PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
   posture, all trials in one batched solve (candidate i: trial i's base and reference); a solution
   off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg`` after the
@@ -25,6 +28,9 @@ calibrated base moved by the observed receptacle move). For those frames:
 
 Each feasible trial runs with its own plan (q_hat, d, box start, base) and the trial index's own
 sensor noise stream, so a trial is the same whichever others run beside it.
+
+``replay.perception=mocap`` without situations is this machinery with zero moves and the
+displacement observed (:func:`perceiving`): the plain replay with the box's pose seen at each trial's start.
 """
 from __future__ import annotations
 
@@ -45,7 +51,7 @@ from lfd.mocap.frames import fit_static
 from lfd.sim import pool
 from lfd.sim.accuracy import release_errors
 from lfd.sim.config import Situations
-from lfd.sim.trial import grasp_levels, grasp_state
+from lfd.sim.trial import grasp_box_start, grasp_levels, grasp_state, seat_box_start
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
 from lfd.world.situations import Situation
@@ -54,6 +60,46 @@ from lfd.world.scene import T_W_R, box_rest_z_R
 
 DEFAULT_MARKER_NOISE = 0.00015  # m, the synthetic demonstrations' default
 DEFAULT_MOCAP_HZ = 125.0
+
+
+def perceiving(sc: Situations) -> Situations:
+    """The situations section of the plain replay with ``replay.perception=mocap``: no moves, the box and the
+    receptacle seen at rest by the mocap (``sc``'s observation settings), the trial's displacement included."""
+    return sc.model_copy(update={"enabled": True, "box_mm": 0.0, "box_yaw_deg": 0.0, "receptacle_mm": 0.0,
+                                 "receptacle_yaw_deg": 0.0, "observe": True, "observe_displacement": True})
+
+
+def follows_box(regressor: str, perception: str) -> str | None:
+    """How a regressor's reference uses the observed box: 'regenerated' (tpgmm), 'moved' (oracle; any with
+    perception=mocap), None (it does not use the box)."""
+    if regressor == "tpgmm":
+        return "regenerated"
+    return "moved" if regressor == "oracle" or perception == "mocap" else None
+
+
+def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
+    """What the robot perceived in a replay and what the reference did with it (the summary's ``perception``).
+    ``sc``: the situations section the replay ran with (None: the plain, blind replay)."""
+    if sc is None or not sc.enabled:
+        ref = ("regenerated for the task's nominal {B0} (task.box_start), not observed" if regressor == "tpgmm"
+               else "the plan as fitted, in {R}")
+        return {"mode": perception, "situated": False, "box": "not observed", "displacement_observed": False,
+                "receptacle": "not observed (the calibrated base)", "reference": ref}
+    how = "mocap at rest (markers with noise, one rigid fit)" if sc.observe else "the true frame (observe=false)"
+    f = follows_box(regressor, perception)
+    ref = {"regenerated": "tpgmm regenerated for the observed {B0} and {R}",
+           "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
+           None: "fixed in {R} (does not use the box); re-solved at the observed base"}[f]
+    moved = bool(sc.box_mm or sc.box_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
+    return {"mode": perception, "situated": moved, "box": how, "displacement_observed": bool(sc.observe_displacement),
+            "receptacle": how, "reference": ref}
+
+
+def observes_label(o: dict) -> str:
+    """One short phrase for a table cell: what the robot observed of the box."""
+    if o["box"] == "not observed":
+        return "blind"
+    return "box + displacement" if o["displacement_observed"] else "box (displacement unobserved)"
 
 
 def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:
@@ -103,9 +149,10 @@ class TrialSituation:
 
 
 def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarray,
-               rng: np.random.Generator) -> TrialSituation:
-    """Truth and mocap estimate of one trial's frames (see the module doc)."""
-    sc = cfg.replay.situations
+               rng: np.random.Generator, sc: Situations | None = None) -> TrialSituation:
+    """Truth and mocap estimate of one trial's frames (see the module doc); ``sc``: the situations section
+    (None: cfg.replay.situations)."""
+    sc = sc or cfg.replay.situations
     task = plan.task
     T_WR0 = T_W_R(task)
     T_WR1 = sit.T_W_R(T_WR0)
@@ -115,18 +162,19 @@ def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarra
     T_R1_B = se3_inv(M) @ box_frame(task, start_R0)  # the table-fixed box, seen from the moved receptacle
     box_start = planar(T_R1_B)
     B0_true = box_frame(task, box_start + np.asarray(disp, float))
+    B0_seen = B0_true if sc.observe_displacement else box_frame(task, box_start)  # what is in front of the mocap
     T_R_S_true = se3_inv(M) @ se3_inv(T_WR0) @ plan.T_W_S_true
     if not sc.observe:
-        return TrialSituation(sit, box_start, B0_true, B0_true, T_R_S_true, se3_inv(M) @ cal_T_R_S)
+        return TrialSituation(sit, box_start, B0_true, B0_seen, T_R_S_true, se3_inv(M) @ cal_T_R_S)
     demos = getattr(cfg, "demos", None)
     noise = sc.marker_noise if sc.marker_noise is not None else getattr(demos, "marker_noise", DEFAULT_MARKER_NOISE)
     hz = sc.mocap_hz if sc.mocap_hz is not None else getattr(demos, "mocap_hz", DEFAULT_MOCAP_HZ)
     n = max(int(round(sc.observe_s * hz)), 1)
     mk = cfg.markers
     T_WR1_obs = observe(mk.receptacle_points(), T_WR1, n, noise, rng, "replay.situations: receptacle")
-    B0_obs = B0_true
+    B0_obs = B0_seen
     if mk.box_names:
-        T_WB_obs = observe(mk.box_points(), T_WR1 @ B0_true, n, noise, rng, "replay.situations: box at rest")
+        T_WB_obs = observe(mk.box_points(), T_WR1 @ B0_seen, n, noise, rng, "replay.situations: box at rest")
         B0_obs = se3_inv(T_WR1_obs) @ T_WB_obs
     M_obs = se3_inv(T_WR0) @ T_WR1_obs
     return TrialSituation(sit, box_start, B0_true, B0_obs, T_R_S_true, se3_inv(M_obs) @ cal_T_R_S)
@@ -165,7 +213,7 @@ def oracle_reference(reference: Reference, D: np.ndarray, task, replay) -> Refer
     A = Dw[:, :3, :3]
     cov[:, :3, :] = A @ cov[:, :3, :]
     cov[:, :, :3] = cov[:, :, :3] @ np.swapaxes(A, 1, 2)
-    return dataclasses.replace(reference, p=p, R=R, cov=cov, regressor="oracle")
+    return dataclasses.replace(reference, p=p, R=R, cov=cov)
 
 
 class Regenerator:
@@ -186,13 +234,26 @@ class Regenerator:
         return self.model.predict(self.t, np.stack([np.asarray(frames[n], float) for n in self.names]), self.local)
 
 
-def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: TrialSituation, nominal_B0: np.ndarray):
-    """The reference the trial follows for its observed frames (see the module doc)."""
-    if reference.regressor == "oracle":
-        return oracle_reference(reference, ts.B0_obs @ se3_inv(nominal_B0), cfg.task, cfg.replay)
-    if reference.regressor == "tpgmm":
+def expected_box(cfg, placement, fallback: np.ndarray) -> np.ndarray:
+    """(4, 4) the box the nominal plan grasps: the start its planned grasp and release seat exactly
+    (:func:`lfd.sim.trial.seat_box_start`; the robot's own plan, no truth), else centred under the planned
+    grasp, else ``fallback`` [x, y, yaw] (a plan that never closes)."""
+    args = (placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot)
+    start = seat_box_start(*args, cfg.replay)
+    if start is None:
+        start = grasp_box_start(*args, cfg.replay)
+    return box_frame(cfg.task, fallback if start is None else start)
+
+
+def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: TrialSituation, expected_B0: np.ndarray,
+                  follow: str | None):
+    """The reference the trial follows for its observed frames (see the module doc); ``follow``:
+    :func:`follows_box`; ``expected_B0``: :func:`expected_box`."""
+    if follow == "regenerated":
         p, R, d, cov = regen({"B0": ts.B0_obs, "R": np.eye(4)})
         return dataclasses.replace(reference, p=p, R=R, d=d, cov=cov)
+    if follow == "moved":
+        return oracle_reference(reference, ts.B0_obs @ se3_inv(expected_B0), cfg.task, cfg.replay)
     return reference
 
 
@@ -278,28 +339,28 @@ def within_spread(cfg, sit: Situation) -> bool | None:
                 and np.all(np.abs(r[:2]) <= rs[0] + tol) and abs(np.degrees(r[2])) <= rs[1] + tol)
 
 
-def check(cfg, reference) -> None:
-    sc = cfg.replay.situations
+def check(cfg, reference, sc: Situations, follow: str | None) -> None:
+    what = "replay.situations.enabled=true" if cfg.replay.situations.enabled else "replay.perception=mocap"
     if cfg.replay.engine != "python":
-        raise ConfigError(f"config error: replay.situations.enabled=true with replay.engine={cfg.replay.engine}: "
+        raise ConfigError(f"config error: {what} with replay.engine={cfg.replay.engine}: "
                           "expected replay.engine=python (each trial runs its own plan)")
-    needs_box = reference.regressor in ("oracle", "tpgmm")
-    if sc.observe and needs_box and not cfg.markers.box_names:
-        raise ConfigError("config error: replay.situations: the box frame is observed by markers on the box; "
+    if sc.observe and follow is not None and not cfg.markers.box_names:
+        raise ConfigError(f"config error: {what}: the box frame is observed by markers on the box; "
                           "expected markers=box (or replay.situations.observe=false)")
 
 
 def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.ndarray, rng: np.random.Generator,
-                   progress=None):
+                   progress=None, sc: Situations | None = None):
     """Draw, observe, regenerate, re-solve and run every trial. Returns (results of the feasible trials,
-    the summary section ``situations``)."""
-    check(cfg, reference)
-    sc = cfg.replay.situations
+    the summary section ``situations``); ``sc``: the situations section (None: cfg.replay.situations)."""
+    sc = sc or cfg.replay.situations
+    follow = follows_box(reference.regressor, cfg.replay.perception)
+    check(cfg, reference, sc, follow)
     n = len(disp)
     sits = draw_situations(sc, n, rng)
     cal_T = np.asarray(cal.T_R_S, float)
     nominal = np.asarray(cfg.task.box_start if plan.box_start is None else plan.box_start, float)
-    nominal_B0 = box_frame(cfg.task, nominal)
+    expected_B0 = expected_box(cfg, placement, nominal)
     resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
     if reference.regressor == "tpgmm" and gmm is None:
         raise InputError("replay: regressor=tpgmm in new situations needs the regressor stage's gmm artefact "
@@ -307,9 +368,9 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     regen = Regenerator(gmm, reference.t) if reference.regressor == "tpgmm" else None
     frames, refs, regen_s = [], [], []
     for i, sit in enumerate(sits):
-        frames.append(frames_for(cfg, plan, cal_T, sit, disp[i], rng))
+        frames.append(frames_for(cfg, plan, cal_T, sit, disp[i], rng, sc))
         c0 = time.perf_counter()
-        refs.append(reference_for(cfg, reference, regen, frames[-1], nominal_B0))
+        refs.append(reference_for(cfg, reference, regen, frames[-1], expected_B0, follow))
         regen_s.append(time.perf_counter() - c0)
     c0 = time.perf_counter()
     solved = resolve.many(refs, [ts.T_R_S_est for ts in frames]) if n else []
@@ -317,7 +378,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     plans, idx, per, extra = [], [], [], []
     for i, (sit, ts, ref, (q, reason, err)) in enumerate(zip(sits, frames, refs, solved)):
         err.update(regenerate_s=round(regen_s[i], 4))
-        e_obs = se3_inv(ts.B0_true) @ ts.B0_obs
+        e_obs = se3_inv(ts.B0_true) @ ts.B0_obs  # the mocap's error, plus the displacement when it is unobserved
         rec = {"trial": i, "box_mm": [float(1e3 * v) for v in sit.box[:2]], "box_yaw_deg": float(np.degrees(sit.box[2])),
                "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
                "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])), "within_demonstrated": within_spread(cfg, sit),
@@ -349,6 +410,7 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     summary = {
         **{kk: v for kk, v in sc.model_dump().items() if kk != "enabled"},
         "regressor": reference.regressor,
+        "perception": observes(reference.regressor, cfg.replay.perception, sc),
         "n_drawn": n, "n_feasible": len(feas), "n_infeasible": n - len(feas),
         "infeasible_reasons": {r: sum(p["reason"] == r for p in per) for r in ("tracking", "limits")},
         "successes": k, "success_rate": (k / len(feas)) if feas else None,

@@ -21,7 +21,7 @@ from lfd.analysis.report import format_table, write_report
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
-from lfd.sim.displacement import sweep_axes
+from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sweep_axes
 from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.replay import prepare_plan
@@ -100,7 +100,9 @@ def replay_outcomes(ctx) -> dict | None:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
-    scales = {"dx_mm": dcfg.pos_mm * dcfg.scale, "dy_mm": dcfg.pos_mm * dcfg.scale, "dyaw_deg": dcfg.yaw_deg * dcfg.scale}
+    mm, deg = displacement_sigma(dcfg, demonstrated_spread(getattr(cfg, "demos", None))
+                                 if dcfg.distribution == "demonstrated" else None)
+    scales = {"dx_mm": mm, "dy_mm": mm, "dyaw_deg": deg}
     windows = {"twist": twist_window(phases), "twist_in_demos": bool(phases and "twist" in phases),
                "landing": span(phases, "insert", "settle" if phases and "settle" in phases else "insert")}
     wm = None if ref is None else ref.wrench_mean

@@ -21,13 +21,13 @@ from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.sim.config import ReplayConfig
-from lfd.sim.displacement import sample_displacements
+from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sample_displacements
 from lfd.sim.plots import plot_displacement
 from lfd.sim.accuracy import release_errors
 from lfd.sim.adapter import grasp_window
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
-from lfd.sim.situations import run_situations
+from lfd.sim.situations import observes, perceiving, run_situations
 from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
@@ -240,6 +240,24 @@ def physics_summary(plan) -> dict:
             "landing_refine": r.landing_refine if r.engine == "python" else 1, "landing_speed_m_s": r.landing_speed}
 
 
+def displacement_summary(dcfg, spread) -> dict:
+    """The displacement the trials were drawn with: its distribution and its 1-sigma (or half-width) scale."""
+    mm, deg = displacement_sigma(dcfg, spread)
+    out = {"distribution": dcfg.distribution, "pos_mm": float(mm), "yaw_deg": float(deg),
+           "scale_is": "+- half-width" if dcfg.distribution in ("uniform", "sweep") else "1 sigma"}
+    if spread is not None:
+        out["demonstrated"] = {"box_offset_mm": 1e3 * spread.sigma_m, "box_deg": spread.sigma_deg,
+                               "box_spread_mm": 1e3 * spread.spread_m, "box_spread_deg": spread.spread_deg}
+    return out
+
+
+def box_nominal_summary(cfg, plan) -> dict:
+    """Where the undisplaced box started (replay.box_nominal)."""
+    start = plan.box_start if plan.box_start is not None else cfg.task.box_start
+    return {"source": cfg.replay.box_nominal, "x_mm": float(start[0] * 1e3), "y_mm": float(start[1] * 1e3),
+            "yaw_deg": float(np.rad2deg(start[2]))}
+
+
 def run_replay(ctx, inputs) -> StageResult:
     cfg = ctx.cfg
     placement = require_feasible(inputs["placement"]["placement"], "replay")
@@ -249,10 +267,12 @@ def run_replay(ctx, inputs) -> StageResult:
     plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
                                       seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth,
                                       reference=reference)
-    disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
+    dcfg = cfg.replay.displacement
+    spread = demonstrated_spread(getattr(cfg, "demos", None)) if dcfg.distribution == "demonstrated" else None
+    disp = sample_displacements(dcfg, cfg.replay.n_trials, ctx.rng("replay"), spread)
     t0 = time.perf_counter()
-    if cfg.replay.situations.enabled:
-        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0)
+    if cfg.replay.situations.enabled or cfg.replay.perception == "mocap":
+        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread)
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
@@ -261,10 +281,10 @@ def run_replay(ctx, inputs) -> StageResult:
              "adaptation": {"policy": "none"} if adaptation is None or adaptation.name == "none" else {
                  "policy": adaptation.name, "params": adaptation.model_dump(),
                  "trials_with_events": int(sum(bool(r.adaptation and r.adaptation["events"]) for r in results))},
-             "box_nominal": {"source": cfg.replay.box_nominal,
-                             "x_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[0] * 1e3),
-                             "y_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[1] * 1e3),
-                             "yaw_deg": float(np.rad2deg((plan.box_start if plan.box_start is not None else cfg.task.box_start)[2]))}}
+             "box_nominal": box_nominal_summary(cfg, plan),
+             "perception": observes(getattr(reference, "regressor", None)
+                                   or getattr(getattr(cfg, "regressor", None), "name", None), "blind", None),
+             "displacement": displacement_summary(dcfg, spread)}
     extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
     extra["physics"] = physics_summary(plan)
     summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra,
@@ -303,19 +323,21 @@ def run_replay(ctx, inputs) -> StageResult:
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
 
 
-def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0) -> StageResult:
-    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations)."""
-    sc = cfg.replay.situations
+def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread=None) -> StageResult:
+    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations), or, with
+    ``replay.perception=mocap`` and no situations, every trial with the box seen where it lies."""
+    sc = cfg.replay.situations if cfg.replay.situations.enabled else perceiving(cfg.replay.situations)
     seed = sc.seed if sc.seed is not None else int(ctx.rng("replay-situations").integers(2**31))
     results, sit = run_situations(cfg, plan, placement, cal, reference, inputs["regressor"].get("gmm"), truth, disp,
                                   np.random.default_rng(seed),
-                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
+                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total), sc=sc)
     if not results:
         raise LfdError(f"replay: all {sit['n_drawn']} situations infeasible ({sit['infeasible_reasons']}); expected "
                        "frames within the robot's reach at its base (smaller replay.situations magnitudes)")
     rep = collect(results)
     extra = {"controller": cfg.controller.name, "situations": sit, "physics": physics_summary(plan),
-             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor)}
+             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor), "perception": sit["perception"],
+             "box_nominal": box_nominal_summary(cfg, plan), "displacement": displacement_summary(cfg.replay.displacement, spread)}
     # each situation re-plans its reference, so there is no one release time: seat times on the trial's clock only
     summary, _ = summarize(results, rep, reference, time.perf_counter() - t0, calibration_errors(cal, placement.T_R_S),
                            extra, crit=cfg.replay.success)

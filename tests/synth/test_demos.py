@@ -69,9 +69,10 @@ def test_stage_result_summary_and_artefacts(short_run):
     for key in ("n_trials", "duration_s", "mocap_hz", "ft_hz", "dropout_frac", "all_inserted", "tau_z_peak_Nm", "files"):
         assert key in s
     assert s["n_trials"] == 2 and s["duration_s"] == 10.0 and s["mocap_hz"] == 125.0 and s["ft_hz"] == 1000.0
-    # the demonstration world's contacts are stiff: the measured penetration per pair is in the summary
+    # the demonstration world's contacts are stiff: the measured penetration per pair is in the summary (the
+    # pads' deepest on a box grasped turned by the person's perception error, a corner pressed into a pad)
     pen = s["penetration_by_pair_mm"]
-    assert pen["box-receptacle"] <= 0.1 and pen["pad-box"] <= 0.5 and pen["box-table"] > 0
+    assert pen["box-receptacle"] <= 0.1 and pen["pad-box"] <= 0.6 and pen["box-table"] > 0
     assert "1000 Hz" in s["ft_sensor"]["model"]
     assert s["all_inserted"] is True and len(s["tau_z_peak_Nm"]) == 2 and min(s["tau_z_peak_Nm"]) > 0.15
     assert 0.02 <= s["dropout_frac"] < 0.04

@@ -32,7 +32,16 @@ def test_box_ends_seated_and_wrench_shows_insertion_and_twist(world_and_trial):
     end = _phase(sim, "rest_end")
     assert w[end, 2] == pytest.approx(np.full(end.sum(), -task.box_mass * 9.81), abs=0.02)
     # the grasp: closed on the box width, open at the end
-    assert sim.d_G[_phase(sim, "carry")] == pytest.approx(task.box_size, abs=0.5e-3)
+    # (the pads hold the square box across its faces; a box the person grasped turned by their perception error
+    # stays turned by theta between the pads, which then stand w (cos theta + sin theta) apart, less what the
+    # corners sink into the pads)
+    carry = _phase(sim, "carry")
+    T_G_B = np.linalg.inv(sim.T_W_G[carry]) @ sim.T_W_B[carry]
+    theta = np.abs(np.arctan2(T_G_B[:, 1, 0], T_G_B[:, 0, 0]))
+    theta = np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2))
+    across = task.box_size * (np.cos(theta) + np.sin(theta))
+    sink = 2e-3 * sim.penetration_by_pair_mm["pad-box"]
+    assert np.all(sim.d_G[carry] <= across + 0.1e-3) and np.all(sim.d_G[carry] >= across - sink - 0.1e-3)
     assert sim.d_G[-1] == pytest.approx(task.gripper.open_width, abs=1e-3)
 
 
