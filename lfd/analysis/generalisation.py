@@ -2,7 +2,7 @@
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
 ``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
-receptacle_mm, receptacle_yaw_deg), split into trials inside the demonstrations' spread and beyond it
+receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and beyond it
 (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
 the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
@@ -42,7 +42,9 @@ def rows(root: Path) -> list[dict]:
         seen = set()
         for t in sit["trials"]:
             where = {True: "inside", False: "beyond", None: "unknown"}[t.get("within_demonstrated")]
-            key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where)
+            # summaries before replay.situations.observe_displacement: the mocap saw the displacement too
+            seen = (sit.get("perception") or {}).get("label", "box + displacement; uses it (older summary)")
+            key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where, seen)
             r = pooled[key]
             if key not in seen:
                 seen.add(key)
@@ -60,10 +62,11 @@ def rows(root: Path) -> list[dict]:
         raise LfdError(f"{root}: no summary.json with replay.situations below this folder; expected a multirun of "
                        "+experiment=generalisation")
     out = []
-    for key in sorted(pooled, key=lambda k: (k[-1], k[0], *k[1:-1])):
+    for key in sorted(pooled, key=lambda k: (k[5], k[0], *k[1:5], k[6])):
         r = pooled[key]
         lo, hi = wilson_interval(r["k"], r["n"])
-        out.append({"regressor": key[0], **dict(zip(LEVEL, key[1:5])), "where": key[5], "successes": r["k"],
+        out.append({"regressor": key[0], **dict(zip(LEVEL, key[1:5])), "where": key[5], "observes": key[6],
+                    "successes": r["k"],
                     "n": r["n"], "success_rate": r["k"] / r["n"] if r["n"] else None, "ci95": [lo, hi],
                     "infeasible": r["infeasible"], "jobs": r["jobs"],
                     "in_hand_mm_seated": float(np.mean(r["hand"])) if r["hand"] else None,
@@ -80,12 +83,12 @@ def markdown(table: list[dict]) -> str:
         if not sel:
             continue
         lines += [f"### {title}", "",
-                  "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | seated | rate | 95% CI | "
-                  "infeasible | in-hand mm (seated) | tau_z RMSE N m |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
+                  "95% CI | infeasible | in-hand mm (seated) | tau_z RMSE N m |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sel:
             lines.append(f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
-                         f"{r['receptacle_yaw_deg']:g} | {r['successes']}/{r['n']} | {f(r['success_rate'], '.0%')} | "
+                         f"{r['receptacle_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | {f(r['success_rate'], '.0%')} | "
                          f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
                          f"{f(r['in_hand_mm_seated'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |")
         lines.append("")

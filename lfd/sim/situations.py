@@ -84,22 +84,17 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
         ref = ("regenerated for the task's nominal {B0} (task.box_start), not observed" if regressor == "tpgmm"
                else "the plan as fitted, in {R}")
         return {"mode": perception, "situated": False, "box": "not observed", "displacement_observed": False,
-                "receptacle": "not observed (the calibrated base)", "reference": ref}
+                "receptacle": "not observed (the calibrated base)", "reference": ref, "label": "blind"}
     how = "mocap at rest (markers with noise, one rigid fit)" if sc.observe else "the true frame (observe=false)"
     f = follows_box(regressor, perception)
     ref = {"regenerated": "tpgmm regenerated for the observed {B0} and {R}",
            "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
            None: "fixed in {R} (does not use the box); re-solved at the observed base"}[f]
     moved = bool(sc.box_mm or sc.box_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
+    seen = "box + displacement" if sc.observe_displacement else "box, not the displacement"
     return {"mode": perception, "situated": moved, "box": how, "displacement_observed": bool(sc.observe_displacement),
-            "receptacle": how, "reference": ref}
-
-
-def observes_label(o: dict) -> str:
-    """One short phrase for a table cell: what the robot observed of the box."""
-    if o["box"] == "not observed":
-        return "blind"
-    return "box + displacement" if o["displacement_observed"] else "box (displacement unobserved)"
+            "receptacle": how, "reference": ref,
+            "label": f"{seen}; {'uses it' if f else 'does not use the box'}"}  # a table's cell
 
 
 def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:

@@ -1,5 +1,6 @@
 """The undisplaced box start: 'seat' keeps the demonstrations' in-hand offset, 'grasp' centres the box."""
 import numpy as np
+import pytest
 
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.sim.config import ReplayConfig
@@ -39,7 +40,27 @@ def test_seat_start_is_where_the_planned_release_seats_the_box():
     seated = T_r @ np.linalg.inv(T_g) @ box  # the box carried rigidly from the grasp to the release
     np.testing.assert_allclose(seated[:2, 3], [0.0, 0.0], atol=2e-5)
     assert np.linalg.norm(g2[:2] - grasp[:2]) > 0.9e-3  # 'grasp' follows the shifted plan
-    # the dispatcher: 'task' leaves the start to task.box_start
+    # the dispatcher: 'task' (the default) leaves the start to task.box_start; 'seat' and 'grasp' are the plan's
     assert nominal_box_start(ReplayConfig(box_nominal="task"), t, q, d, T, TASK) is None
-    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(), t, q, d, T, TASK), seat)
+    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(box_nominal="seat"), t, q, d, T, TASK), seat)
     np.testing.assert_array_equal(nominal_box_start(ReplayConfig(box_nominal="grasp"), t, q, d, T, TASK), grasp)
+
+
+def test_by_default_the_box_starts_where_the_lab_puts_it_whatever_the_plan():
+    """The default scenario is not computed from the plan: a plan shifted by 2 mm moves the 'seat' and 'grasp'
+    starts, not the default one, and a real trial's box lies at task.box_start plus the trial's displacement."""
+    from lfd.api import replay_trial
+
+    placement, _ = scripted_task(TASK, RobotConfig(), time_scale=0.5, rate=50.0)
+    t, q, d, T = placement.t, placement.q, placement.d, placement.T_R_S
+    off = np.eye(4)
+    off[:3, 3] = [2e-3, -1e-3, 0.0]
+    assert ReplayConfig().box_nominal == "task"
+    assert nominal_box_start(ReplayConfig(), t, q, d, off @ T, TASK) is None
+    assert np.linalg.norm(seat_box_start(t, q, d, off @ T, TASK)[:2] - np.asarray(TASK.box_start[:2])) > 1.5e-3
+    disp = np.array([1e-3, -2e-3, np.radians(2.0)])
+    base = [T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])]
+    r = replay_trial(t[:5], q[:5], d[:5], base, displacement=disp, base_z=T[2, 3], replay={"settle_s": 0.0})
+    x, y, _, qw, _, _, qz = r.box_pose[0]
+    np.testing.assert_allclose([x, y], np.asarray(TASK.box_start[:2]) + disp[:2], atol=1e-5)
+    assert 2 * np.arctan2(qz, qw) == pytest.approx(TASK.box_start[2] + disp[2], abs=1e-4)

@@ -124,6 +124,35 @@ def test_displacements_seeded():
     assert np.all(sample_displacements(Displacement(scale=0), 3, np.random.default_rng(0)) == 0)
 
 
+def test_demonstrated_displacements_have_the_spread_of_the_demonstrations_box_starts():
+    """distribution=demonstrated draws as the synthetic demonstrations draw their box starts (normal box_offset /
+    box_deg around task.box_start, plus uniform box_spread), pos_mm / yaw_deg unused; scale applies."""
+    from types import SimpleNamespace
+
+    from lfd.errors import ConfigError
+    from lfd.sim.displacement import demonstrated_spread, displacement_sigma
+    from lfd.synth.params import SyntheticParams
+
+    demos = SyntheticParams()
+    spread = demonstrated_spread(demos)
+    assert spread.sigma_m == demos.box_offset and spread.sigma_deg == demos.box_deg
+    cfg = Displacement(distribution="demonstrated", pos_mm=0.0, yaw_deg=0.0)
+    d = sample_displacements(cfg, 4000, np.random.default_rng(0), spread)
+    assert np.std(d[:, :2]) == pytest.approx(demos.box_offset, rel=0.05)
+    assert np.degrees(np.std(d[:, 2])) == pytest.approx(demos.box_deg, rel=0.05)
+    half = sample_displacements(cfg.model_copy(update={"scale": 0.5}), 4000, np.random.default_rng(0), spread)
+    np.testing.assert_allclose(half, 0.5 * d, atol=1e-15)
+    assert displacement_sigma(cfg, spread) == pytest.approx((1e3 * demos.box_offset, demos.box_deg))
+    # with a uniform spread of the starts too: its variance adds
+    wide = demonstrated_spread(SyntheticParams(box_spread=(0.03, 0.0)))
+    w = sample_displacements(cfg, 4000, np.random.default_rng(0), wide)
+    assert np.std(w[:, :2]) == pytest.approx(np.hypot(demos.box_offset, 0.03 / np.sqrt(3)), rel=0.05)
+    with pytest.raises(ConfigError, match="expected demos=synthetic"):
+        demonstrated_spread(SimpleNamespace(name="c3d"))
+    with pytest.raises(ConfigError, match="distribution=demonstrated"):
+        sample_displacements(cfg, 3, np.random.default_rng(0))
+
+
 def test_seated_checks():
     c = SuccessCriteria()
     assert seated_checks(np.array([0.001, -0.001, 0.0005]), np.eye(3), False, c)["success"]
@@ -162,6 +191,10 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     assert all((tmp_path / f).exists() for f in res.figures) and len(res.figures) == 2
     # a robot without errors puts the tool where the plan says at the grasp (tracking lag only)
     assert s["release"]["tool_grasp_mm_mean"] < 1.0 and s["trials"][0]["release"]["seat_mm"] >= 0
+    # the summary says what the robot perceived: the default replay is blind, its box at task.box_start
+    assert s["perception"]["mode"] == "blind" and s["perception"]["box"] == "not observed"
+    assert s["box_nominal"]["source"] == "task" and s["box_nominal"]["x_mm"] == pytest.approx(1e3 * TASK.box_start[0])
+    assert s["displacement"]["distribution"] == "normal" and s["displacement"]["pos_mm"] == 2.0
 
 
 def test_grasp_box_start_is_under_the_planned_grasp(scripted):

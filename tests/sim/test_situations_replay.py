@@ -14,7 +14,8 @@ from lfd.errors import ConfigError
 from lfd.geometry import se3_inv, so3_log
 from lfd.kinematics.robot import RobotConfig
 from lfd.sim.config import ReplayConfig, Situations
-from lfd.sim.situations import box_frame, draw_situations, frames_for, oracle_reference, run_situations
+from lfd.sim.situations import (box_frame, draw_situations, expected_box, follows_box, frames_for, observes,
+                                 oracle_reference, perceiving, reference_for, run_situations)
 from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.markers import MarkersConfig
@@ -32,8 +33,8 @@ def scripted():
     return scripted_task(TASK, ROBOT, time_scale=0.5, rate=50.0)
 
 
-def make_cfg(n=2, **situations):
-    replay = ReplayConfig(n_trials=n, workers=1, settle_s=0.5, box_nominal="task",
+def make_cfg(n=2, perception="blind", **situations):
+    replay = ReplayConfig(n_trials=n, workers=1, settle_s=0.5, box_nominal="task", perception=perception,
                           situations=Situations(enabled=True, **situations))
     return SimpleNamespace(
         task=TASK, robot=ROBOT, replay=replay, markers=MarkersConfig.model_validate(composed("markers", "box")),
@@ -89,7 +90,7 @@ def test_oracle_moves_the_approach_with_the_box_and_keeps_the_insertion(scripted
     np.testing.assert_allclose(moved.p[0], D[:3, :3] @ ref.p[0] + D[:3, 3], atol=1e-12)
     np.testing.assert_allclose(moved.p[-1], ref.p[-1], atol=1e-12)
     np.testing.assert_allclose(moved.R[-1], ref.R[-1], atol=1e-12)
-    assert moved.regressor == "oracle"
+    assert moved.regressor == ref.regressor
 
 
 @pytest.mark.parametrize("regressor, seated", [("oracle", True), ("gmr", False)])
@@ -142,10 +143,11 @@ def test_default_replay_has_no_situations():
 
 @pytest.mark.slow
 def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
-    """The user's command: demonstrations in varying frames, replays with the box 20 mm / 15 deg away."""
+    """The user's command: demonstrations in varying frames, replays with the box 20 mm / 15 deg away (and the
+    trial's own displacement observed too: what this compares is following the box, not perception)."""
     common = ["markers=box", "demos.box_spread=[0.025,20]", "demos.receptacle_spread=[0.1,15]", "demos.n_trials=8",
               "replay.n_trials=2", "replay.workers=1", "replay.situations.enabled=true", "replay.situations.box_mm=20",
-              "replay.situations.box_yaw_deg=15", "regressor.figures=false", "filter.figures=false",
+              "replay.situations.box_yaw_deg=15", "replay.situations.observe_displacement=true", "regressor.figures=false", "filter.figures=false",
               f"cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'hydra'}"]
     out = {}
     for reg in ("tpgmm", "gmr"):
@@ -225,3 +227,68 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
         assert abs(eb["track_err_mm_max"] - es["track_err_mm_max"]) < 1e-7
     # trial i's solution tracks trial i's reference, not trial 0's
     assert not np.allclose(batched[1][0], batched[0][0], atol=1e-3)
+
+
+@pytest.mark.parametrize("observe", [True, False])
+def test_the_trials_displacement_is_unobserved_unless_asked(scripted, observe):
+    """The mocap sees the box at the situation's own start; the trial's displacement is in the truth only,
+    unless replay.situations.observe_displacement=true."""
+    placement, _ = scripted
+    disp = np.array([0.006, -0.004, np.radians(4.0)])
+    tol = 5e-4 if observe else 1e-12  # the mocap's noise, or the exact frame
+    seen = {}
+    for flag in (False, True):
+        cfg = make_cfg(box_mm=20, observe=observe, observe_displacement=flag)
+        plan = make_plan(placement, cfg.replay)
+        sit = draw_situations(cfg.replay.situations, 1, np.random.default_rng(1))[0]
+        ts = frames_for(cfg, plan, placement.T_R_S, sit, disp, np.random.default_rng(0))
+        np.testing.assert_allclose(ts.B0_true, box_frame(TASK, ts.box_start + disp), atol=1e-12)
+        seen[flag] = ts
+    nominal = box_frame(TASK, seen[False].box_start)
+    assert np.abs(seen[False].B0_obs[:3, 3] - nominal[:3, 3]).max() < tol  # the displacement is not in it
+    assert np.linalg.norm(seen[False].B0_obs[:2, 3] - seen[False].B0_true[:2, 3]) > 6e-3
+    assert np.abs(seen[True].B0_obs[:3, 3] - seen[True].B0_true[:3, 3]).max() < tol  # it is
+
+
+def test_perceiving_and_blind_select_different_references(scripted):
+    """gmr's reference: blind, fixed in {R}; perceiving (replay.perception=mocap), moved by the observed box's
+    offset from the box the plan grasps. tpgmm regenerates either way; oracle moves either way."""
+    placement, ref = scripted
+    assert follows_box("gmr", "blind") is None and follows_box("gmr", "mocap") == "moved"
+    assert follows_box("tpgmm", "blind") == "regenerated" and follows_box("oracle", "blind") == "moved"
+    cfg = make_cfg(perception="mocap")
+    sc = perceiving(cfg.replay.situations)
+    assert sc.enabled and sc.observe_displacement and not (sc.box_mm or sc.receptacle_mm)
+    plan = make_plan(placement, cfg.replay)
+    disp = np.array([0.008, 0.003, np.radians(3.0)])
+    sit = draw_situations(sc, 1, np.random.default_rng(0))[0]
+    ts = frames_for(cfg, plan, placement.T_R_S, sit, disp, np.random.default_rng(0), sc)
+    B = expected_box(cfg, placement, np.asarray(TASK.box_start))
+    gmr = dataclasses.replace(ref, regressor="gmr")
+    blind = reference_for(cfg, gmr, None, ts, B, follows_box("gmr", "blind"))
+    seen = reference_for(cfg, gmr, None, ts, B, follows_box("gmr", "mocap"))
+    assert blind is gmr
+    D = ts.B0_obs @ se3_inv(B)
+    np.testing.assert_allclose(seen.p[0], D[:3, :3] @ ref.p[0] + D[:3, 3], atol=1e-12)
+    assert np.linalg.norm(seen.p[0] - ref.p[0]) > 7e-3  # the displacement, seen
+    # the summary says which ran
+    assert observes("gmr", "blind", None)["box"] == "not observed"
+    o = observes("gmr", "mocap", sc)
+    assert o["mode"] == "mocap" and o["displacement_observed"] and "moved" in o["reference"] and not o["situated"]
+
+
+def test_a_perceiving_robot_grasps_a_displaced_box_a_blind_one_misses(scripted):
+    """Real MuJoCo trials, the box displaced 15 mm: replay.perception=mocap seats it, the blind plan does not."""
+    from lfd.sim.pool import run_trials
+
+    placement, ref = scripted
+    disp = np.array([[0.0, 0.015, 0.0]])
+    cfg = make_cfg(n=1, perception="mocap")
+    plan = make_plan(placement, cfg.replay)
+    sc = perceiving(cfg.replay.situations)
+    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
+                                dataclasses.replace(ref, regressor="gmr"), None, exact_truth(placement), disp,
+                                np.random.default_rng(0), sc=sc)
+    assert s["perception"]["displacement_observed"] and results[0].success
+    (blind,) = run_trials(plan, disp, workers=1)
+    assert not blind.success
