@@ -91,9 +91,13 @@ def replay_outcomes(ctx) -> dict | None:
             "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
     sit = getattr(cfg.replay, "situations", None)
     moved = sit is not None and sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
-    hand = None if moved else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    perceived = getattr(cfg.replay, "perception", "blind") == "mocap"  # each trial re-planned for the box it saw
+    hand = None if moved or perceived else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
         notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
+    elif perceived:
+        notes.append("replay.perception=mocap re-plans each trial: no in-hand offsets against the nominal plan here "
+                     "(replay.situations.trials)")
     elif hand is None:
         notes.append("no calibration/placement artefacts: no in-hand offsets")
     else:

@@ -47,8 +47,8 @@ def test_seat_start_is_where_the_planned_release_seats_the_box():
 
 
 def test_by_default_the_box_starts_where_the_lab_puts_it_whatever_the_plan():
-    """The default scenario is not computed from the plan: a plan shifted by 2 mm moves the 'seat' and 'grasp'
-    starts, not the default one, and a real trial's box lies at task.box_start plus the trial's displacement."""
+    """The default scenario is not computed from the plan: a plan shifted by 2 mm moves the 'grasp' start,
+    not the default one, and a real trial's box lies at task.box_start plus the trial's displacement."""
     from lfd.api import replay_trial
 
     placement, _ = scripted_task(TASK, RobotConfig(), time_scale=0.5, rate=50.0)
@@ -57,7 +57,7 @@ def test_by_default_the_box_starts_where_the_lab_puts_it_whatever_the_plan():
     off[:3, 3] = [2e-3, -1e-3, 0.0]
     assert ReplayConfig().box_nominal == "task"
     assert nominal_box_start(ReplayConfig(), t, q, d, off @ T, TASK) is None
-    assert np.linalg.norm(seat_box_start(t, q, d, off @ T, TASK)[:2] - np.asarray(TASK.box_start[:2])) > 1.5e-3
+    assert np.linalg.norm(grasp_box_start(t, q, d, off @ T, TASK)[:2] - np.asarray(TASK.box_start[:2])) > 1.5e-3
     disp = np.array([1e-3, -2e-3, np.radians(2.0)])
     base = [T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])]
     r = replay_trial(t[:5], q[:5], d[:5], base, displacement=disp, base_z=T[2, 3], replay={"settle_s": 0.0})
