@@ -10,6 +10,9 @@
 #   lfd -m +experiment=generalisation replay.situations.box_mm=0 replay.situations.box_yaw_deg=0 \
 #       replay.situations.receptacle_mm=0,50,100
 # Levels beyond demos.box_spread / receptacle_spread are extrapolation (each trial says which).
+# The trial's own displacement (replay.displacement) is unobserved; replay.situations.observe_displacement=true
+# shows it to the mocap too, replay.perception=mocap makes gmr follow the observed box as well (the table's
+# `observes` column says what each regressor saw).
 defaults:
   - override /demos: synthetic   # the spreads are the synthetic world's
   - override /markers: box

@@ -96,20 +96,23 @@ def markdown(table: list[dict]) -> str:
 
 
 def figure(table: list[dict], path: Path) -> Path:
-    """Success vs box displacement per regressor; one panel per (box yaw, receptacle move)."""
+    """Success vs box displacement per regressor (and what it observed, where the runs differ in it); one panel
+    per (box yaw, receptacle move)."""
     plt = pyplot()
     panels = sorted({(r["box_yaw_deg"], r["receptacle_mm"]) for r in table})
     fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True,
                              layout="constrained")
     handles = {}
-    regs = sorted({r["regressor"] for r in table})
+    one_view = len({r["observes"] for r in table}) == 1
+    line = (lambda r: r["regressor"]) if one_view else (lambda r: f"{r['regressor']} ({r['observes']})")  # noqa: E731
+    regs = sorted({line(r) for r in table})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     style = {reg: (colours[i % len(colours)], "osD^v"[i % 5], 0.6 * (i - (len(regs) - 1) / 2)) for i, reg in enumerate(regs)}
     for ax, (yaw, rec) in zip(axes[0], panels):
         for reg in regs:
             pts: dict = defaultdict(lambda: [0, 0])
             for r in table:
-                if r["regressor"] == reg and r["box_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
+                if line(r) == reg and r["box_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
                     pts[r["box_mm"]][0] += r["successes"]
                     pts[r["box_mm"]][1] += r["n"]
             if not pts:

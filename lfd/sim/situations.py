@@ -64,9 +64,10 @@ DEFAULT_MOCAP_HZ = 125.0
 
 def perceiving(sc: Situations) -> Situations:
     """The situations section of the plain replay with ``replay.perception=mocap``: no moves, the box and the
-    receptacle seen at rest by the mocap (``sc``'s observation settings), the trial's displacement included."""
+    receptacle seen at rest by the mocap (``sc``'s observation settings: ``observe=false`` gives the true
+    frames instead), the trial's displacement included."""
     return sc.model_copy(update={"enabled": True, "box_mm": 0.0, "box_yaw_deg": 0.0, "receptacle_mm": 0.0,
-                                 "receptacle_yaw_deg": 0.0, "observe": True, "observe_displacement": True})
+                                 "receptacle_yaw_deg": 0.0, "observe_displacement": True})
 
 
 def follows_box(regressor: str, perception: str) -> str | None:

@@ -165,6 +165,10 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
     assert table["tpgmm"]["successes"] == 2 and table["tpgmm"]["n"] == 2 and table["gmr"]["successes"] == 0
     assert table["tpgmm"]["box_mm"] == 20 and table["tpgmm"]["where"] == "inside"
+    # what each regressor observed, in the table: the box (and here the displacement); gmr does not use it
+    assert table["tpgmm"]["observes"] == "box + displacement; uses it"
+    assert table["gmr"]["observes"] == "box + displacement; does not use the box"
+    assert out["gmr"]["perception"]["mode"] == "blind" and out["gmr"]["perception"]["displacement_observed"]
     assert (tmp_path / "generalisation.png").stat().st_size > 0 and "| tpgmm | 20 | 15 |" in r.stdout
 
 
