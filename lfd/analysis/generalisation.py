@@ -104,7 +104,7 @@ def figure(table: list[dict], path: Path) -> Path:
                              layout="constrained")
     handles = {}
     one_view = len({r["observes"] for r in table}) == 1
-    line = (lambda r: r["regressor"]) if one_view else (lambda r: f"{r['regressor']} ({r['observes']})")  # noqa: E731
+    line = (lambda r: r["regressor"]) if one_view else (lambda r: f"{r['regressor']} ({r['observes']})")
     regs = sorted({line(r) for r in table})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     style = {reg: (colours[i % len(colours)], "osD^v"[i % 5], 0.6 * (i - (len(regs) - 1) / 2)) for i, reg in enumerate(regs)}

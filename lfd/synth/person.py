@@ -62,7 +62,7 @@ class Perception:
     felt: np.ndarray  # (4,)
 
     @staticmethod
-    def draw(rng: np.random.Generator, vision: float, vision_deg: float, felt: float, felt_deg: float) -> "Perception":
+    def draw(rng: np.random.Generator, vision: float, vision_deg: float, felt: float, felt_deg: float) -> Perception:
         """Normal errors of the given 1-sigma sizes (m per axis, deg about the vertical), 8 draws from ``rng``."""
         z = rng.standard_normal(8)
         s = np.array([vision, vision, vision, np.radians(vision_deg), felt, felt, felt, np.radians(felt_deg)])

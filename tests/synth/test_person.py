@@ -163,7 +163,7 @@ def test_the_person_aims_the_grasp_at_the_box_they_see_and_carries_with_the_grip
     from lfd.synth.person import planar_pose
     from lfd.world.scene import hand_ctrl, hand_pose
 
-    kw = dict(tremor=0.0, via_deg=0.0)
+    kw = {"tremor": 0.0, "via_deg": 0.0}
     seed = [5, 1]
     exact = _world(vision_error=0.0, vision_deg=0.0, felt_error=0.0, felt_deg=0.0, **kw)
     noisy = _world(vision_error=0.005, vision_deg=4.0, felt_error=0.005, felt_deg=4.0, **kw)
