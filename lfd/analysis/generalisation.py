@@ -43,8 +43,8 @@ def rows(root: Path) -> list[dict]:
         for t in sit["trials"]:
             where = {True: "inside", False: "beyond", None: "unknown"}[t.get("within_demonstrated")]
             # summaries before replay.situations.observe_displacement: the mocap saw the displacement too
-            seen = (sit.get("perception") or {}).get("label", "box + displacement; uses it (older summary)")
-            key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where, seen)
+            observed = (sit.get("perception") or {}).get("label", "box + displacement; uses it (older summary)")
+            key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where, observed)
             r = pooled[key]
             if key not in seen:
                 seen.add(key)
