@@ -83,6 +83,11 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
                                                                      "workers": workers}))
     except ValidationError as e:
         raise LfdError(format_validation_error(e, prefix="replay", model=ReplayConfig)) from None
+    if rcfg.perception != "blind" or rcfg.situations.enabled or rcfg.displacement.distribution == "demonstrated":
+        raise LfdError(f"--replay: replay.perception={rcfg.perception}, situations.enabled={rcfg.situations.enabled}, "
+                       f"displacement.distribution={rcfg.displacement.distribution}: expected the plain blind replay "
+                       "with its own displacement scale (this study replays the run's one plan; run the replay stage "
+                       "for the others)")
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
     cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
                           ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),

@@ -62,6 +62,7 @@ def test_study_refuses_a_bad_replay_override_in_one_line(tmp_path):
     ArtefactStore(tmp_path).save("placement", {"placement": placement}, config={}, config_hash="p0")
     for args, words in ((["--replay", "box_nominal=middle"], ["replay.box_nominal", "middle", "'seat'"]),
                         (["--replay", "box_nominal"], ["expected KEY=VALUE"]),
+                        (["--replay", "perception=mocap"], ["replay.perception=mocap", "expected the plain blind replay"]),
                         (["--methods", "none"], ["two or more distinct calibration methods"])):
         r = study(tmp_path, 1, 1, *args)
         assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
