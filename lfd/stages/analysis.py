@@ -21,7 +21,7 @@ from lfd.analysis.report import format_table, write_report
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
-from lfd.sim.displacement import sweep_axes
+from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sweep_axes
 from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.replay import prepare_plan
@@ -91,16 +91,22 @@ def replay_outcomes(ctx) -> dict | None:
             "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
     sit = getattr(cfg.replay, "situations", None)
     moved = sit is not None and sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
-    hand = None if moved else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    perceived = getattr(cfg.replay, "perception", "blind") == "mocap"  # each trial re-planned for the box it saw
+    hand = None if moved or perceived else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
         notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
+    elif perceived:
+        notes.append("replay.perception=mocap re-plans each trial: no in-hand offsets against the nominal plan here "
+                     "(replay.situations.trials)")
     elif hand is None:
         notes.append("no calibration/placement artefacts: no in-hand offsets")
     else:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
-    scales = {"dx_mm": dcfg.pos_mm * dcfg.scale, "dy_mm": dcfg.pos_mm * dcfg.scale, "dyaw_deg": dcfg.yaw_deg * dcfg.scale}
+    mm, deg = displacement_sigma(dcfg, demonstrated_spread(getattr(cfg, "demos", None))
+                                 if dcfg.distribution == "demonstrated" else None)
+    scales = {"dx_mm": mm, "dy_mm": mm, "dyaw_deg": deg}
     windows = {"twist": twist_window(phases), "twist_in_demos": bool(phases and "twist" in phases),
                "landing": span(phases, "insert", "settle" if phases and "settle" in phases else "insert")}
     wm = None if ref is None else ref.wrench_mean

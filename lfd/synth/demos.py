@@ -42,7 +42,8 @@ from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
-GENERATOR_VERSION = "4"  # 4: one contact world with the replay (lfd.world.scene: 1 ms contacts at 0.5 ms steps)
+GENERATOR_VERSION = "5"  # 5: one contact world with the replay (1 ms contacts at 0.5 ms steps) and the
+# person's perception of the box and its grip (lfd.synth.person.Perception)
 MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)
