@@ -1,10 +1,15 @@
 """Redundancy-resolution costs h(q) (registry kind ``cost``), minimised by the PMP solver.
 
 Every cost gives its value and analytic gradient for a batch, from pieces the solver computes once
-per step: q (B, n), J (B, 6, n) in {S}, H (B, 6, n, n) = dJ/dq (only when ``needs_hessian``; on the
-eager path a lazy stand-in whose ``contract(K)`` gives <K, dJ_j>_F; a cost that needs H itself sets
-``needs_full_hessian = True``),
+per step: q (B, n), J (B, 6, n) in {S}, H (B, 6, n, n) = dJ/dq (only when ``needs_hessian``; a lazy
+stand-in whose ``contract(K)`` gives <K, dJ_j>_F unless the cost sets ``needs_full_hessian = True``),
 K = (J J^T)^-1 J (B, 6, n) and log det(J J^T) (B,).
+
+One ``value_grad`` serves every solver backend: its arguments are all NumPy arrays or all torch
+tensors, and ``arrays`` says which the cost takes. The built-ins are written once for both (through
+:func:`array_module`); a cost that sets ``arrays = ("torch",)`` (the default, what a plugin written
+for torch gets) runs on the torch backends only, ``("numpy",)`` on the NumPy one only: the solver
+picks its backend from what the cost takes and never converts arrays per step.
 
 Every cost has a ``weight`` (its scale; the solver's k_h multiplies all of them):
 - ``manipulability``: h = -w det(J J^T). Trace identity:
@@ -20,16 +25,26 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from pydantic import Field, field_validator
 
 from lfd.errors import ConfigError
 from lfd.registry import Params, build, entries, register, validate_section
 
 
+def array_module(x):
+    """numpy or torch, whichever ``x`` belongs to (the costs' one implementation for both)."""
+    if type(x).__module__.startswith("torch"):
+        import torch
+
+        return torch
+    return np
+
+
 class Cost:
     needs_hessian = False
     needs_full_hessian = False
-    value_needs_K = True  # :meth:`value` reads K (false: the solver may pass None)
+    arrays: tuple[str, ...] = ("torch",)  # the array families value_grad takes: "numpy", "torch"
 
     def __init__(self, params: Params | None = None):
         self.params = params
@@ -39,27 +54,15 @@ class Cost:
         return self
 
     def value_grad(self, q, J, H, K, logdet):
+        """(h (B,), dh/dq (B, n)) on arrays of one of the families in ``arrays``."""
         raise NotImplementedError
-
-    def value(self, q, J, H, K, logdet):
-        """h(q) alone (the same arguments as :meth:`value_grad`)."""
-        return self.value_grad(q, J, H, K, logdet)[0]
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        """:meth:`value_grad` on NumPy arrays (the NumPy solver step; ``H.contract_numpy(K)`` gives
-        <K, dJ_j>_F). This fallback runs the torch one on zero-copy views."""
-        import torch
-
-        h, g = self.value_grad(torch.from_numpy(q), torch.from_numpy(J), H, torch.from_numpy(K),
-                               torch.from_numpy(logdet))
-        return h.numpy(), g.numpy()
 
 
 def _kh_contract(K, H):
     """<K, dJ_j>_F for every j: (B, n). ``H`` is the Hessian tensor or a lazy one with ``contract``."""
     if hasattr(H, "contract"):
         return H.contract(K)
-    return (K.unsqueeze(-1) * H).sum((1, 2))
+    return (K[..., None] * H).sum((1, 2))
 
 
 class ManipulabilityParams(Params):
@@ -69,24 +72,11 @@ class ManipulabilityParams(Params):
 @register("cost", "manipulability", params=ManipulabilityParams)
 class Manipulability(Cost):
     needs_hessian = True
-    value_needs_K = False
+    arrays = ("numpy", "torch")
 
     def value_grad(self, q, J, H, K, logdet):
-        import torch
-
-        wdet = self.params.weight * torch.exp(logdet)
-        return -wdet, (-2.0 * wdet).unsqueeze(-1) * _kh_contract(K, H)
-
-    def value(self, q, J, H, K, logdet):
-        import torch
-
-        return -self.params.weight * torch.exp(logdet)
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        import numpy as np
-
-        wdet = self.params.weight * np.exp(logdet)
-        return -wdet, (-2.0 * wdet)[:, None] * H.contract_numpy(K)
+        wdet = self.params.weight * array_module(logdet).exp(logdet)
+        return -wdet, (-2.0 * wdet)[:, None] * _kh_contract(K, H)
 
 
 class LogManipulabilityParams(Params):
@@ -96,18 +86,11 @@ class LogManipulabilityParams(Params):
 @register("cost", "log_manipulability", params=LogManipulabilityParams)
 class LogManipulability(Cost):
     needs_hessian = True
-    value_needs_K = False
+    arrays = ("numpy", "torch")
 
     def value_grad(self, q, J, H, K, logdet):
         w = self.params.weight
         return -w * logdet, (-2.0 * w) * _kh_contract(K, H)
-
-    def value(self, q, J, H, K, logdet):
-        return -self.params.weight * logdet
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        w = self.params.weight
-        return -w * logdet, (-2.0 * w) * H.contract_numpy(K)
 
 
 class JointLimitsParams(Params):
@@ -116,42 +99,36 @@ class JointLimitsParams(Params):
 
 @register("cost", "joint_limits", params=JointLimitsParams)
 class JointLimits(Cost):
-    value_needs_K = False
-    def bind(self, robot):
-        import torch
+    arrays = ("numpy", "torch")
 
-        lo = torch.as_tensor(robot.q_lower, dtype=torch.float64)
-        hi = torch.as_tensor(robot.q_upper, dtype=torch.float64)
-        self.mid = (lo + hi) / 2
-        self.range2 = (hi - lo) ** 2
+    def bind(self, robot):
+        lo, hi = np.asarray(robot.q_lower, float), np.asarray(robot.q_upper, float)
+        self._mid, self._range2 = (lo + hi) / 2, (hi - lo) ** 2
+        self._as = {}  # the constants in each array family, converted once
         self.n = lo.shape[0]
         return self
 
+    def _constants(self, q):
+        xp = array_module(q)
+        if xp not in self._as:
+            self._as[xp] = (self._mid, self._range2) if xp is np else (xp.as_tensor(self._mid), xp.as_tensor(self._range2))
+        return self._as[xp]
+
     def value_grad(self, q, J, H, K, logdet):
         w = self.params.weight
-        d = q - self.mid
-        h = (d * d / self.range2).sum(-1) * (w / (2 * self.n))
-        return h, d * (w / self.n) / self.range2
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        w = self.params.weight
-        d = q - self.mid.numpy()
-        r2 = self.range2.numpy()
-        return (d * d / r2).sum(-1) * (w / (2 * self.n)), d * (w / self.n) / r2
+        mid, range2 = self._constants(q)
+        d = q - mid
+        h = (d * d / range2).sum(-1) * (w / (2 * self.n))
+        return h, d * (w / self.n) / range2
 
 
 @register("cost", "none")
 class NoCost(Cost):
-    value_needs_K = False
+    arrays = ("numpy", "torch")
+
     def value_grad(self, q, J, H, K, logdet):
-        import torch
-
-        return torch.zeros_like(q[:, 0]), torch.zeros_like(q)
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        import numpy as np
-
-        return np.zeros(q.shape[0]), np.zeros_like(q)
+        xp = array_module(q)
+        return xp.zeros_like(q[:, 0]), xp.zeros_like(q)
 
 
 class SumParams(Params):
@@ -182,7 +159,7 @@ class SumCost(Cost):
         self.terms = [build("cost", t) for t in params.terms]
         self.needs_hessian = any(c.needs_hessian for c in self.terms)
         self.needs_full_hessian = any(c.needs_full_hessian for c in self.terms)
-        self.value_needs_K = any(c.value_needs_K for c in self.terms)
+        self.arrays = tuple(a for a in ("numpy", "torch") if all(a in c.arrays for c in self.terms))
 
     def bind(self, robot):
         for c in self.terms:
@@ -191,12 +168,6 @@ class SumCost(Cost):
 
     def value_grad(self, q, J, H, K, logdet):
         return _total(c.value_grad(q, J, H, K, logdet) for c in self.terms)
-
-    def value(self, q, J, H, K, logdet):
-        return sum(c.value(q, J, H, K, logdet) for c in self.terms)
-
-    def value_grad_numpy(self, q, J, H, K, logdet):
-        return _total(c.value_grad_numpy(q, J, H, K, logdet) for c in self.terms)
 
 
 def make_cost(section, robot) -> Cost:

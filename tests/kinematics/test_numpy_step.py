@@ -1,55 +1,19 @@
-"""The fast eager path (the NumPy step, a step every gn_stride-th sample) agrees with the torch
-reference step (one step per sample), the path of earlier versions."""
+"""The default solve (the NumPy backend; with gn_stride a step every gn_stride-th sample) agrees with
+the torch eager backend's solve (one step per sample)."""
 import numpy as np
-import pytest
-import torch
 
-from lfd.geometry.so3 import so3_exp, so3_log
+from lfd.geometry.so3 import so3_log
 from lfd.kinematics.costs import make_cost
-from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
+from lfd.kinematics.backend_torch import TorchEager
+from lfd.kinematics.pmp import PMPParams, PMPSolver
 from lfd.placement.optimisers import GridOptimiser, GridParams
 from lfd.placement.problem import base_matrix
 from lfd.testing.placement import synthetic_reference
 from lfd.types import Reference
 
-COSTS = [{"name": "manipulability"}, {"name": "log_manipulability"}, {"name": "joint_limits"}, {"name": "none"},
-         {"name": "sum", "terms": [{"name": "manipulability"}, {"name": "joint_limits", "weight": 3.0}]}]
-
-
 def _ref(n):
     r = synthetic_reference(duration=25.0)
     return Reference(t=r.t[:n], p=r.p[:n], R=r.R[:n], d=r.d[:n], cov=r.cov[:n])
-
-
-def _state(robot, B, rng):
-    q = torch.as_tensor(np.asarray(robot.home) + 0.3 * rng.standard_normal((B, 7)))
-    R_E, p_E, _, _ = robot.kernel.fk_lean(q)
-    pG = p_E + 0.01 * torch.as_tensor(rng.standard_normal((B, 3)))
-    RG = torch.as_tensor(so3_exp(0.05 * rng.standard_normal((B, 3)))) @ R_E
-    RG[0] = torch.as_tensor(so3_exp(np.array([0.0, 3.1, 0.0]))) @ R_E[0]  # near pi: the full log
-    return q, pG, RG, 0.1 * torch.as_tensor(rng.standard_normal((B, 6)))
-
-
-@pytest.mark.parametrize("cost_section", COSTS, ids=lambda c: c["name"])
-@pytest.mark.parametrize("options", [{}, {"law": "pmp"}, {"project_cost": False, "cost_limit": False},
-                                     {"law": "pmp", "feedforward": False}])
-def test_one_step_equals_the_torch_step(robot, cost_section, options):
-    rng = np.random.default_rng(3)
-    P = PMPParams(**options)
-    cost = make_cost(cost_section, robot)
-    ref = StepFunction(robot, cost, P, False, numpy_eager=False)
-    fast = StepFunction(robot, cost, P, False).np_step
-    q, pG, RG, v = _state(robot, 24, rng)
-    kh = torch.as_tensor(rng.uniform(0.0, 2.0, 24))
-    ff = 1.0 if P.feedforward else 0.0
-    with torch.no_grad():
-        want = ref.step_S(q, pG, RG, v, 0.01, torch.tensor(P.k_l), torch.tensor(P.k_r), kh, torch.tensor(ff))
-    got = fast(q.numpy(), pG.numpy(), RG.numpy(), v.numpy(), 0.01, -kh.numpy()[:, None] * ref.A.numpy(), ff)
-    assert torch.as_tensor(got[3][0]).item() > 3.0  # the near-pi candidate took the other branch
-    for name, w, g in zip(("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "saturated"),
-                          want, got):
-        np.testing.assert_allclose(np.asarray(g, float), w.numpy().astype(float), rtol=1e-11, atol=1e-12,
-                                   err_msg=name)
 
 
 def test_every_sample_solve_equals_the_reference_path(robot):
@@ -58,8 +22,7 @@ def test_every_sample_solve_equals_the_reference_path(robot):
     T = base_matrix(np.array([[-0.45, -0.2, 0.4], [0.33, -0.56, 2.04], [-1.9, 0.0, 0.0]]), -0.05)
     cost = make_cost({"name": "manipulability"}, robot)
     fast = PMPSolver(PMPParams(gn_stride=1))
-    slow = PMPSolver(PMPParams(gn_stride=1))
-    slow._steps[(id(robot), id(cost))] = StepFunction(robot, cost, slow.params, False, numpy_eager=False)
+    slow = PMPSolver(PMPParams(gn_stride=1)).with_backend("torch")
     a, b = fast.solve(robot, cost, T, ref), slow.solve(robot, cost, T, ref)
     assert a.stats == b.stats == {"held": 1} and a.robot_steps == b.robot_steps
     for name in ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "q0", "vel_saturated"):
@@ -126,8 +89,7 @@ def test_large_batches_take_the_torch_step_with_the_same_results(robot, monkeypa
     small = PMPSolver(PMPParams()).solve(robot, cost, T, ref)
     calls = []
     monkeypatch.setattr(pmp, "NUMPY_MAX_B", 1)  # every batch here counts as a large one now
-    monkeypatch.setattr(pmp.StepFunction, "step_S", lambda self, *a, _f=pmp.StepFunction.step_S: calls.append(1)
-                        or _f(self, *a))
+    monkeypatch.setattr(TorchEager, "step", lambda self, *a, _f=TorchEager.step: calls.append(1) or _f(self, *a))
     large = PMPSolver(PMPParams()).solve(robot, cost, T, ref)
     assert calls  # the torch step ran
     for name in ("q", "err_pos", "err_rot", "manipulability", "cost"):

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lfd.errors import ConfigError, InputError
+from lfd.errors import InputError
 from lfd.geometry.so3 import rot_z
 from lfd.kinematics import pmp
 from lfd.kinematics.costs import make_cost
@@ -97,11 +97,14 @@ def test_per_candidate_references_must_match_the_batch(robot, batch):
         s.solve(robot, cost, bases[:2], [refs[0], bad])
 
 
-def test_the_compiled_step_refuses_per_candidate_references(robot, batch):
+@pytest.mark.slow
+def test_the_compiled_step_takes_per_candidate_references(robot, batch):
+    """The compiled step reads targets in {S} as the eager ones do: one reference per candidate too."""
     refs, bases = batch
     s = PMPSolver(PMPParams(compile=True, converge_s=0.2))
-    cost = make_cost({"name": "none"}, robot)
-    if not s.step_function(robot, cost).compiled:
-        pytest.skip("no torch.compile on this machine (the step falls back to eager, which takes them)")
-    with pytest.raises(ConfigError, match="expected solver.compile=false"):
-        s.solve(robot, cost, bases[:2], refs[:2])
+    cost = make_cost({"name": "manipulability"}, robot)
+    if s.picker(robot, cost)(2).name != "compiled":
+        pytest.skip("no torch.compile on this machine (the step falls back to eager)")
+    a = s.solve(robot, cost, bases[:2], refs[:2])
+    b = solver(converge_s=0.2).solve(robot, cost, bases[:2], refs[:2])
+    np.testing.assert_allclose(a.q, b.q, atol=1e-9)

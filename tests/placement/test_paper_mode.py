@@ -18,7 +18,7 @@ from lfd import app, registry
 from lfd.app import compose_checked
 from lfd.geometry.so3 import so3_log
 from lfd.kinematics.costs import make_cost
-from lfd.kinematics.pmp import PMPParams, StepFunction
+from lfd.kinematics.pmp import PMPParams
 from lfd.kinematics.robot import load_robot
 from lfd.placement.problem import PlacementProblem
 from lfd.testing.placement import synthetic_reference
@@ -81,31 +81,41 @@ def _state(robot, seed):
     return q, T[:3, 3] + rng.normal(0, 0.002, 3), so3_exp(rng.normal(0, 0.003, 3)) @ T[:3, :3]
 
 
-def _run_step(robot, P, q, pG, RG, dt, fused):
+def _run_step(robot, P, q, pG, RG, dt, backend):
+    """One step of the solver's ``backend`` from q to the target (pG, RG) in {S}."""
+    from lfd.kinematics.backend_numpy import NumpyBackend
+    from lfd.kinematics.backend_torch import TorchEager
+
     cost = make_cost({"name": "manipulability"}, robot)
-    step = StepFunction(robot, cost, P, compiled=False, fused_eager=fused)
+    ff = 1.0 if P.feedforward else 0.0
+    if backend == "numpy":
+        b = NumpyBackend(robot, cost, P)
+        with np.errstate(divide="ignore"):
+            out = b.step(b.state(q[None]), pG[:, None].copy(), np.asarray(RG)[..., None].copy(), np.zeros((6, 1)),
+                         dt, b.gains(np.array([P.k_h])), ff)
+        return out[0][:, 0]
     t64 = lambda x: torch.as_tensor(np.asarray(x, float))  # noqa: E731
-    args = (t64(q[None]), t64(np.eye(3)[None]), t64(np.zeros((1, 3))), t64(RG), t64(pG), t64(np.zeros(6)),
-            t64(dt), t64(P.k_l), t64(P.k_r), t64([P.k_h]), t64(0.0 if not P.feedforward else 1.0))
-    return step(*args)[0].numpy()[0]
+    b = TorchEager(robot, cost, P)
+    return b.step(t64(q[None]), t64(pG[None]), t64(RG[None]), t64(np.zeros((1, 6))), dt, b.gains(np.array([P.k_h])),
+                  ff)[0].numpy()[0]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("fused", [False, True], ids=["lean", "fused"])
-def test_paper_law_step_is_the_formula(robot, seed, fused):
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_paper_law_step_is_the_formula(robot, seed, backend):
     # k_h small enough that no velocity limit binds (at k_h = 1 the cost term alone moves a joint at
     # ~25 rad/s here: see the next test for the step at a limit)
     P = PMPParams(**PAPER_LAW, k_h=0.02)
     weight = make_cost({"name": "manipulability"}, robot).params.weight
     q, pG, RG = _state(robot, seed)
     dt = 1e-4  # and no position limit
-    got = _run_step(robot, P, q, pG, RG, dt, fused)
+    got = _run_step(robot, P, q, pG, RG, dt, backend)
     want = _paper_step(robot, q, pG, RG, dt, P, weight)
     assert np.all(np.abs((want - q) / dt) < 0.9 * robot.qd_max)  # the limits stayed out of it
     np.testing.assert_allclose(got - q, want - q, rtol=1e-6, atol=1e-12)
     # the project's additions change the step on the same state: each one is really switched off
     for extra in ({"project_cost": True}, {"cost_limit": True, "cost_speed": 0.01}):
-        other = _run_step(robot, P.model_copy(update=extra), q, pG, RG, dt, fused)
+        other = _run_step(robot, P.model_copy(update=extra), q, pG, RG, dt, backend)
         assert np.abs(other - got).max() > 1e-3 * np.abs(got - q).max(), extra
 
 
@@ -116,7 +126,7 @@ def test_paper_law_at_a_velocity_limit_scales_the_whole_vector(robot):
     q, pG, RG = _state(robot, 0)  # the cost term alone asks for ~25 rad/s here
     dt = 1e-5
     want = (_paper_step(robot, q, pG, RG, dt, P, weight) - q) / dt
-    got = (_run_step(robot, P, q, pG, RG, dt, False) - q) / dt
+    got = (_run_step(robot, P, q, pG, RG, dt, "numpy") - q) / dt
     ratio = np.abs(want / robot.qd_max).max()
     assert ratio > 1.5  # the limit binds
     np.testing.assert_allclose(got, want / ratio, rtol=1e-6, atol=1e-9)
