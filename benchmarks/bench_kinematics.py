@@ -3,8 +3,10 @@ re-solve.
 
 One robot-step = FK + J + Hessian + cost gradient (-det(J J^T), trace identity) + one PMP update
 (attractor, feedforward, null-space projection, velocity/position limits) for one candidate at one
-substep. Ours: the float64 torch step, eager (the default: few large ops) and under torch.compile
-(inductor CPU, candidates on the last axis), B = 100 and 1000 (compiled also 4096), 1 thread.
+substep, the target already in the candidate's {S} (the solver computes the targets in chunks).
+Ours: the backend the default solve picks at that batch size (no compiler: NumPy batch-last up to
+384 candidates, eager torch above) and the compiled torch step (inductor CPU, candidates on the last
+axis), B = 100 and 1000 (compiled also 4096), 1 thread, float64.
 Peer: a straightforward per-sample Pinocchio + NumPy implementation of the same step (Pinocchio FK
 and frame Jacobian, the analytic Hessian formula in NumPy, np.linalg.solve, pin.log3), looping over
 the candidates in Python. ``pinocchio_step`` is also checked against ours in
@@ -44,7 +46,7 @@ def _grid_bases(ref):
 
 # ------------------------------------------------------------------------------------------ peer
 class PinocchioStep:
-    """Per-sample Pinocchio + NumPy PMP step, the same law as lfd.kinematics.pmp.StepFunction."""
+    """Per-sample Pinocchio + NumPy PMP step, the same law as lfd.kinematics.pmp_law."""
 
     def __init__(self, robot, params, weight: float):
         import pinocchio as pin
@@ -135,18 +137,21 @@ def _targets(robot, bases, ref):
     return T_R_S, T_S_R, T_S_G, v_R, v_S
 
 
-def _step_args(robot, bases, ref, params):
+def _step_args(backend, robot, bases, ref, params):
+    """q and the step's other arguments (targets in {S}, dt, -k_h A, ff) in ``backend``'s layout."""
     import torch
 
     B = len(bases)
     T_R_S, T_S_R, T_S_G, v_R, v_S = _targets(robot, bases, ref)
-    f64 = torch.float64
-    q = torch.as_tensor(np.tile(robot.home, (B, 1)), dtype=f64)
-    args = (torch.as_tensor(T_S_R[:, :3, :3].copy()), torch.as_tensor(T_S_R[:, :3, 3].copy()),
-            torch.as_tensor(ref.R[0]), torch.as_tensor(ref.p[0]), torch.as_tensor(v_R),
-            torch.tensor(0.0025, dtype=f64), torch.tensor(params.k_l, dtype=f64), torch.tensor(params.k_r, dtype=f64),
-            torch.ones(B, dtype=f64), torch.tensor(1.0, dtype=f64))
-    return q, args, T_S_G, v_S
+    q = backend.state(np.tile(robot.home, (B, 1)))
+    pG, RG = T_S_G[:, :3, 3], T_S_G[:, :3, :3]
+    if backend.batch_last:
+        pG, RG, v = pG.T.copy(), RG.transpose(1, 2, 0).copy(), v_S.T.copy()
+    else:
+        v = v_S
+    if backend.name != "numpy":
+        pG, RG, v = (torch.as_tensor(x) for x in (pG, RG, v))
+    return q, (pG, RG, v, 0.0025, backend.gains(np.ones(B)), 1.0), T_S_G, v_S
 
 
 def _rates(fn, q, args, B, n, reps=5):
@@ -156,7 +161,7 @@ def _rates(fn, q, args, B, n, reps=5):
     import torch
 
     wall, cpu = [], []
-    with torch.no_grad():
+    with torch.no_grad(), np.errstate(divide="ignore"):
         for _rep in range(reps):
             qq = q
             t0, c0 = time.perf_counter(), time.thread_time()
@@ -192,61 +197,60 @@ def _peer_rate(robot, params, cost, T_S_G, v_S, reps=5, n=3, B=100):
 
 
 def bench_robot_steps() -> list[dict]:
-    """One robot-step at B = 100 and B = 1000: our eager (default) and compiled steps against the
-    per-sample Pinocchio + NumPy peer, all in this process, interleaved, medians of 5."""
+    """One robot-step at B = 100 and B = 1000: the backend the default solve picks (no compiler), the
+    other eager one, and the compiled step, against the per-sample Pinocchio + NumPy peer, all in this
+    process, interleaved, medians of 5."""
     import torch
 
-    from lfd.kinematics.pmp import PMPParams, StepFunction
+    from lfd.kinematics.pmp import PMPParams, PMPSolver, choose_backend
     from lfd.testing.placement import synthetic_reference
 
     robot, cost = _setup()
     params = PMPParams(law="pmp")  # the peer's law; a gauss_newton step costs the same
     ref = synthetic_reference()
     grid = _grid_bases(ref)
-    eager = StepFunction(robot, cost, params, False)
-    compiled = StepFunction(robot, cost, params, True)
-    first = StepFunction(robot, cost, params, True)  # the compiled step before: candidates on the first axis
-    if first.compiled:
-        first.batch_last = False
-        first._fn = torch.compile(first._step, dynamic=True, fullgraph=True)
-    old_eager = StepFunction(robot, cost, params, False, fused_eager=True)  # the eager path before the lean step
+    solver = PMPSolver(params.model_copy(update={"compile": True}))
+    compiled_ok = solver._compiled_ok(robot, cost)
+    eager = {name: solver.backend(robot, cost, name) for name in ("numpy", "torch")}
+    compiled = solver.backend(robot, cost, "compiled" if compiled_ok else "torch")
     out, warm = {}, 0.0
     for B in (100, 1000, 4096):
         bases = np.resize(grid, (B, 3))
-        q, args, T_S_G, v_S = _step_args(robot, bases, ref, params)
+        q, args, T_S_G, v_S = _step_args(compiled, robot, bases, ref, params)
         t0 = time.perf_counter()
         with torch.no_grad():
             for _ in range(3):
-                compiled(q, *args)
+                compiled.step(q, *args)
         warm = max(warm, time.perf_counter() - t0)
-        with torch.no_grad():
-            first(q, *args)
         n = {100: 300, 1000: 40, 4096: 10}[B]
-        (c_wall, c_cpu), (f_wall, f_cpu) = _rates(compiled, q, args, B, n), _rates(first, q, args, B, n)
-        out[B] = {"compiled": c_wall, "compiled_cpu": c_cpu, "first": f_wall, "first_cpu": f_cpu}
+        c_wall, c_cpu = _rates(compiled.step, q, args, B, n)
+        out[B] = {"compiled": c_wall, "compiled_cpu": c_cpu}
         if B < 4096:
-            out[B].update(eager=_rate(eager, q, args, B, n), old_eager=_rate(old_eager, q, args, B, max(n // 3, 10)))
+            for name, b in eager.items():
+                qe, ae, _, _ = _step_args(b, robot, bases, ref, params)
+                out[B][name], out[B][name + "_cpu"] = _rates(b.step, qe, ae, B, n)
         if B == 100:
             peer, peer_cpu = _peer_rates(robot, params, cost, T_S_G, v_S)
-    how = "compiled" if compiled.compiled else "compile fell back to eager"
+    how = "compiled" if compiled_ok else "compile fell back to eager"
     rows = []
     for B in (100, 1000):
         o = out[B]
+        default = choose_backend(cost, params, B, False)
+        other = "torch" if default == "numpy" else "numpy"
         rows.append({
-            "name": f"PMP robot-steps/s, B={B} (eager torch, the default, vs per-sample Pinocchio+NumPy)",
-            "ours": o["eager"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample", "unit": "robot-steps/s",
+            "name": f"PMP robot-steps/s, B={B} (the default eager backend vs per-sample Pinocchio+NumPy)",
+            "ours": o[default], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample", "unit": "robot-steps/s",
             "higher_is_better": True,
-            "notes": f"float64, 1 thread, medians of 5, same process; {how}: {o['compiled']:.0f}/s "
-                     f"({o['compiled'] / peer:.1f}x the peer); the eager step before the lean kernels "
-                     f"{o['old_eager']:.0f}/s; compile/cache load {warm:.1f} s"})
+            "notes": f"default backend at B={B}: {default}; float64, 1 thread, medians of 5, same process; per CPU "
+                     f"second of the thread: ours {o[default + '_cpu']:.0f}, peer {peer_cpu:.0f} "
+                     f"({o[default + '_cpu'] / peer_cpu:.1f}x); the {other} backend {o[other]:.0f}/s; {how}: "
+                     f"{o['compiled']:.0f}/s ({o['compiled'] / peer:.1f}x the peer); compile/cache load {warm:.1f} s"})
     for B in (1000, 4096):
         rows.append({"name": f"PMP robot-steps/s, B={B} (compiled torch vs per-sample Pinocchio+NumPy)",
                      "ours": out[B]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
                      "unit": "robot-steps/s", "higher_is_better": True,
-                     "notes": f"{how}, candidates on the last axis (vectorised across them); the compiled step with "
-                              f"the candidates first (before) {out[B]['first']:.0f}/s; per CPU second of the "
-                              f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, before "
-                              f"{out[B]['first_cpu']:.0f}, peer {peer_cpu:.0f} "
+                     "notes": f"{how}, candidates on the last axis (vectorised across them); per CPU second of the "
+                              f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, peer {peer_cpu:.0f} "
                               f"({out[B]['compiled_cpu'] / peer_cpu:.1f}x); float64, 1 thread; target >= 1 M/s "
                               f"and >= 100x; medians of 5"})
     return rows
@@ -254,12 +258,11 @@ def bench_robot_steps() -> list[dict]:
 
 def bench_sweep(rounds: int = 3) -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
-    (gauss_newton, a step per sample, the NumPy eager step); peer: the first-order PMP law as it ran
-    eagerly before (4 substeps per sample, 3 s convergence at 2.5 ms, the hand-fused step run
-    eagerly). Also: gauss_newton on the torch eager step (the default before), with gn_stride=2, and
-    the pmp law on the NumPy step. Medians of ``rounds`` interleaved rounds, same process, of the
+    (gauss_newton, a step per sample, the NumPy backend); peer: the first-order PMP law on the torch
+    eager backend (4 substeps per sample, 3 s convergence at 2.5 ms). Also: gauss_newton on the torch
+    eager backend, with gn_stride=2, and the pmp law on the NumPy backend. Medians of ``rounds`` interleaved rounds, same process, of the
     wall time and of the solving thread's CPU time (what a core of its own would give)."""
-    from lfd.kinematics.pmp import PMPParams, PMPSolver, StepFunction
+    from lfd.kinematics.pmp import PMPParams, PMPSolver
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
 
@@ -268,15 +271,10 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     bases = _grid_bases(ref)
     T = base_matrix(bases, -0.05)
 
-    def with_step(params, **kw):
-        s = PMPSolver(params)
-        s._steps[(id(robot), id(cost))] = StepFunction(robot, cost, params, False, **kw)
-        return s
-
     load0 = os.getloadavg()[0]
     solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
-               "torch_every": with_step(PMPParams(gn_stride=1), numpy_eager=False),
-               "peer": with_step(PMPParams(law="pmp"), fused_eager=True), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
+               "torch_every": PMPSolver(PMPParams(gn_stride=1)).with_backend("torch"),
+               "peer": PMPSolver(PMPParams(law="pmp")).with_backend("torch"), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
     times, cpu, res = {k: [] for k in solvers}, {k: [] for k in solvers}, {}
     for r in range(rounds):
         for name, s in solvers.items():
@@ -302,15 +300,15 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
             f"{mcpu['peer']:.2f} s ({mcpu['peer'] / mcpu['ours']:.1f}x); 1-min load average {load0:.1f} -> "
             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
-             "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, the eager step before",
+             "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, torch eager backend",
              "unit": "s", "higher_is_better": False,
-             "notes": f"default: gauss_newton, a step per sample, the NumPy eager step, {r_o.robot_steps} "
-                      f"robot-steps; peer {r_p.robot_steps}; no compilation on either side; the torch eager step "
-                      f"(the default before) {med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x), "
+             "notes": f"default: gauss_newton, a step per sample, the NumPy backend, {r_o.robot_steps} "
+                      f"robot-steps; peer {r_p.robot_steps}; no compilation on either side; gauss_newton on the "
+                      f"torch eager backend {med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x), "
                       f"max |dq| to it on the feasible bases {dq:.1g} rad; gn_stride=2 {med['stride2']:.2f} s "
                       f"({med['peer'] / med['stride2']:.1f}x; max |dq| {dq2:.2g} rad, score {ds2:.1e} relative); "
-                      f"pmp law on the NumPy step {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
-                      f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (before), the same "
+                      f"pmp law on the NumPy backend {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
+                      f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (torch), the same "
                       f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; target >= 20x; medians "
                       f"of {rounds} interleaved rounds ({rounds_s}); {load}"}]
 

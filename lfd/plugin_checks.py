@@ -91,7 +91,8 @@ def _check_filter(entry, obj) -> None:
 
 
 def probe_cost(entry, cost, robot) -> None:
-    """Call a bound cost once on 2 home poses with J, H, K = (J J^T)^-1 J and log det(J J^T)."""
+    """Call a bound cost once on 2 home poses with J, H, K = (J J^T)^-1 J and log det(J J^T), in the
+    first array family it declares (``cost.arrays``: torch unless it says numpy only)."""
     import torch
 
     n = len(robot.home)
@@ -102,7 +103,10 @@ def probe_cost(entry, cost, robot) -> None:
     A = J @ J.transpose(1, 2)  # the solver's pieces, for their shapes: K = (J J^T)^-1 J, log det(J J^T)
     K, logdet = torch.linalg.solve(A, J), torch.logdet(A)
     H = kin.hessian(J) if getattr(cost, "needs_hessian", False) else None
-    out = cost.value_grad(q, J, H, K, logdet)
+    args = (q, J, H, K, logdet)
+    if "torch" not in tuple(getattr(cost, "arrays", ("torch",))):
+        args = tuple(None if x is None else x.numpy() for x in args)
+    out = cost.value_grad(*args)
     if not isinstance(out, tuple) or len(out) != 2:
         raise PluginOutputError(f"plugin {entry.origin}: cost {entry.name!r}: value_grad returned "
                                 f"{type(out).__name__}; expected a tuple (h (B,), dh/dq (B, {n}))")
