@@ -260,8 +260,9 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
     (gauss_newton, a step per sample, the NumPy backend); peer: the first-order PMP law on the torch
     eager backend (4 substeps per sample, 3 s convergence at 2.5 ms). Also: gauss_newton on the torch
-    eager backend, with gn_stride=2, and the pmp law on the NumPy backend. Medians of ``rounds`` interleaved rounds, same process, of the
-    wall time and of the solving thread's CPU time (what a core of its own would give)."""
+    eager backend, with gn_stride=2, and the pmp law on the NumPy backend. Medians of ``rounds`` interleaved
+    rounds, same process, of the wall time and of the solving thread's CPU time (what a core of its own
+    would give)."""
     from lfd.kinematics.pmp import PMPParams, PMPSolver
     from lfd.placement.problem import base_matrix
     from lfd.testing.placement import synthetic_reference
@@ -274,7 +275,8 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     load0 = os.getloadavg()[0]
     solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
                "torch_every": PMPSolver(PMPParams(gn_stride=1)).with_backend("torch"),
-               "peer": PMPSolver(PMPParams(law="pmp")).with_backend("torch"), "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
+               "peer": PMPSolver(PMPParams(law="pmp")).with_backend("torch"),
+               "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
     times, cpu, res = {k: [] for k in solvers}, {k: [] for k in solvers}, {}
     for r in range(rounds):
         for name, s in solvers.items():

@@ -111,7 +111,8 @@ class JointLimits(Cost):
     def _constants(self, q):
         xp = array_module(q)
         if xp not in self._as:
-            self._as[xp] = (self._mid, self._range2) if xp is np else (xp.as_tensor(self._mid), xp.as_tensor(self._range2))
+            self._as[xp] = (self._mid, self._range2) if xp is np else (xp.as_tensor(self._mid),
+                                                                      xp.as_tensor(self._range2))
         return self._as[xp]
 
     def value_grad(self, q, J, H, K, logdet):

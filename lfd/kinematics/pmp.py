@@ -125,7 +125,8 @@ class PMPSolver:
             return max(1, int(math.ceil(dt_max / self.params.gn_max_dt - 1e-9)))
         return max(self.params.substeps, int(math.ceil(dt_max / self.params.max_dt - 1e-9)))
 
-    def inputs(self, robot, T_R_S: np.ndarray, reference, k_h_scale=None, q_init=None) -> tuple[SolveInputs, np.ndarray]:
+    def inputs(self, robot, T_R_S: np.ndarray, reference, k_h_scale=None,
+               q_init=None) -> tuple[SolveInputs, np.ndarray]:
         """The solve's inputs at its step samples, checked (one line naming the field), and those samples' indices."""
         P = self.params
         B = T_R_S.shape[0]

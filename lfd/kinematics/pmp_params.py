@@ -15,8 +15,8 @@ from lfd.registry import Params
 class PMPParams(Params):
     law: Literal["gauss_newton", "pmp"] = Field(
         "gauss_newton", description="'gauss_newton': one warm-started J^+ correction per reference sample "
-        "(cost gradient in the null space kept); 'pmp': the first-order attractor law with substeps (the paper's with feedforward, project_cost "
-        "and cost_limit false)")
+        "(cost gradient in the null space kept); 'pmp': the first-order attractor law with substeps (the paper's "
+        "with feedforward, project_cost and cost_limit false)")
     k_l: float = Field(400.0, gt=0, description="position attractor gain (Pi = k_l (p_G - p))")
     k_r: float = Field(100.0, gt=0, description="orientation attractor gain")
     k_h: float = Field(1.0, ge=0, description="cost gradient gain (each cost also has its own weight)")

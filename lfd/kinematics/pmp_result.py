@@ -31,6 +31,3 @@ class SolveResult:
         keep = self.t - self.t[0] >= transient_s
         return self.err_pos[:, keep].max(1), self.err_rot[:, keep].max(1)
 
-
-PER_CANDIDATE = ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "vel_saturated", "q0",
-                  "converge_err_pos", "converge_err_rot")
