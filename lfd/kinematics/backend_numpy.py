@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from lfd.kinematics.pmp_inputs import TargetsInS, first_target
 from lfd.kinematics.pmp_law import LawConstants, joint_velocity, limit_and_step
 
 _EPS = 1e-12  # on the diagonal of J J^T, as the torch backends
@@ -159,10 +160,11 @@ class NumpyOps:
 
 
 class NumpyBackend:
-    """The step of :mod:`lfd.kinematics.pmp_law` batch-last in NumPy (the interface: lfd.kinematics.backend)."""
+    """The law of :mod:`lfd.kinematics.pmp_law` batch-last in NumPy (:class:`lfd.kinematics.backend.Backend`)."""
 
     name = "numpy"
     batch_last = True
+    in_place = True
 
     def __init__(self, robot, cost, params):
         kin = robot.kernel
@@ -199,20 +201,12 @@ class NumpyBackend:
         """-k_h A per candidate, (n, B)."""
         return np.ascontiguousarray((-k_h[:, None] * self.law.A[:, 0]).T)
 
-    def first_target(self, inp):
-        """The first reference pose in {S}, zero twist: the convergence phase's target."""
-        from lfd.kinematics.pmp_inputs import TargetsInS
+    @staticmethod
+    def first_target(inp):
+        return first_target(inp, batch_last=True)
 
-        if inp.per_candidate:
-            pG0, RG0, _ = TargetsInS(inp, batch_last=True, stop=1)[0]
-        else:
-            pG0 = np.ascontiguousarray((inp.R_SR @ inp.P[0] + inp.t_SR).T)  # (3, B)
-            RG0 = np.ascontiguousarray((inp.R_SR @ inp.R[0]).transpose(1, 2, 0))  # (3, 3, B)
-        return pG0, RG0, np.zeros((6, inp.B))
-
-    def targets(self, inp):
-        from lfd.kinematics.pmp_inputs import TargetsInS
-
+    @staticmethod
+    def targets(inp):
         return TargetsInS(inp, batch_last=True)
 
     def hold_error(self, q, target, nkA):

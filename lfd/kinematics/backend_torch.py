@@ -16,7 +16,7 @@ import torch
 
 from lfd.kinematics import chain_kernel as ck
 from lfd.kinematics.chain_kernel import LazyHessian
-from lfd.kinematics.pmp_inputs import TargetsInS
+from lfd.kinematics.pmp_inputs import TargetsInS, first_target
 from lfd.kinematics.pmp_law import LawConstants, joint_velocity, limit_and_step
 
 f64 = torch.float64
@@ -189,10 +189,11 @@ class LastOps(_TorchOps):
 
 
 class TorchEager:
-    """The law on torch tensors, candidates first (the interface: lfd.kinematics.backend)."""
+    """The law on torch tensors, candidates first (:class:`lfd.kinematics.backend.Backend`)."""
 
     name = "torch"
     batch_last = False
+    in_place = False
 
     def __init__(self, robot, cost, params):
         self.kin, self.cost, self.n = robot.kernel, cost, robot.n
@@ -215,16 +216,12 @@ class TorchEager:
     def gains(self, k_h):
         return _t(-k_h[:, None] * self.law.A.numpy())
 
-    def first_target(self, inp):
-        if inp.per_candidate:
-            pG0, RG0, _ = TargetsInS(inp, batch_last=False, stop=1)[0]
-        else:
-            R_SR, t_SR = torch.from_numpy(inp.R_SR), torch.from_numpy(inp.t_SR)
-            pG0 = torch.matmul(R_SR, torch.from_numpy(inp.P[0])) + t_SR
-            RG0 = torch.matmul(R_SR, torch.from_numpy(inp.R[0]))
-        return pG0, RG0, torch.zeros(inp.B, 6, dtype=f64)
+    @staticmethod
+    def first_target(inp):
+        return first_target(inp, batch_last=False)
 
-    def targets(self, inp):
+    @staticmethod
+    def targets(inp):
         return TargetsInS(inp, batch_last=False)
 
     def hold_error(self, q, target, nkA):
@@ -303,20 +300,24 @@ class TorchCompiled(TorchEager):
         er = torch.sqrt((r * r).sum(0))
         return qn, qd, ep, er, torch.exp(0.5 * logdet), h, hit, sat
 
-    state = staticmethod(lambda q: torch.from_numpy(np.ascontiguousarray(np.asarray(q, float).T)))
-    numpy_q = staticmethod(lambda q: np.ascontiguousarray(q.numpy().T))
+    @staticmethod
+    def state(q):
+        return torch.from_numpy(np.ascontiguousarray(np.asarray(q, float).T))
+
+    @staticmethod
+    def numpy_q(q):
+        return np.ascontiguousarray(q.numpy().T)
 
     def gains(self, k_h):
         return torch.from_numpy(np.ascontiguousarray((-k_h[:, None] * self.law.A.numpy()).T))
 
-    def first_target(self, inp):
-        from lfd.kinematics.backend_numpy import NumpyBackend
+    @staticmethod
+    def first_target(inp):
+        return tuple(torch.from_numpy(x) for x in first_target(inp, batch_last=True))
 
-        return tuple(torch.from_numpy(x) for x in NumpyBackend.first_target(self, inp))
-
-    def targets(self, inp):
-        tg = TargetsInS(inp, batch_last=True)
-        return _AsTorch(tg)
+    @staticmethod
+    def targets(inp):
+        return _AsTorch(TargetsInS(inp, batch_last=True))
 
     def step(self, q, pG, RG, v, dt: float, nkA, ff: float, out=None):
         return self._fn(q, pG, RG, v, torch.tensor(dt, dtype=f64), nkA, float(ff))

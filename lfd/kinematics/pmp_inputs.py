@@ -70,6 +70,24 @@ def interp_reference(t, p, R, substeps):
     return P, Rs, TW, DT
 
 
+def first_target(inp: SolveInputs, batch_last: bool):
+    """The first reference pose in every {S} and a zero twist (the convergence phase's target), in the
+    layout of :class:`TargetsInS` (a shared reference: three small products, once)."""
+    if inp.per_candidate:
+        pG0, RG0, _ = TargetsInS(inp, batch_last, stop=1)[0]
+    elif batch_last:
+        pG0 = np.ascontiguousarray((inp.R_SR @ inp.P[0] + inp.t_SR).T)  # (3, B)
+        RG0 = np.ascontiguousarray((inp.R_SR @ inp.R[0]).transpose(1, 2, 0))  # (3, 3, B)
+    else:
+        import torch
+
+        R_SR, t_SR = torch.from_numpy(inp.R_SR), torch.from_numpy(inp.t_SR)
+        pG0 = torch.matmul(R_SR, torch.from_numpy(inp.P[0])) + t_SR
+        RG0 = torch.matmul(R_SR, torch.from_numpy(inp.R[0]))
+        return pG0, RG0, torch.zeros(inp.B, 6, dtype=torch.float64)
+    return pG0, RG0, np.zeros((6, inp.B))
+
+
 class TargetsInS:
     """Substep m's target in every candidate's {S} (pG, RG, twist), computed in chunks of samples
     with one batched product each (three small products per step cost more than the step's share).

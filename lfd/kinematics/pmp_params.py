@@ -47,5 +47,5 @@ class PMPParams(Params):
     gn_converge_dt: float = Field(0.05, gt=0, le=0.5, description="gauss_newton: step of the convergence phase, s")
     compile: bool = Field(False, description="torch.compile the step (inductor CPU, needs a C++ compiler, cached on "
                           "disk; falls back to eager with one line); false = the eager step")
-    threads: int = Field(1, ge=0, le=256, description="torch threads while solving (1 is fastest at B ~ 100 on a "
-                         "shared CPU); 0 = leave torch's setting")
+    threads: int = Field(1, ge=0, le=256, description="torch threads while solving (docs/scaling.md: why 1); "
+                         "0 = leave torch's setting")

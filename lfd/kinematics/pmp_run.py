@@ -17,7 +17,7 @@ class _Recorder:
     row more (the next step's input); the others' rows are copied."""
 
     def __init__(self, backend, T: int, n: int, q):
-        self.backend, self.in_place = backend, backend.name == "numpy"
+        self.backend, self.in_place = backend, backend.in_place
         shape = tuple(q.shape)
         B = shape[-1] if backend.batch_last else shape[0]
         self.Q, self.QD = np.empty((T + 1,) + shape), np.empty((T,) + shape)
