@@ -311,7 +311,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
                       f"({med['peer'] / med['stride2']:.1f}x; max |dq| {dq2:.2g} rad, score {ds2:.1e} relative); "
                       f"pmp law on the NumPy backend {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
                       f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (torch), the same "
-                      f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; target >= 20x; medians "
+                      f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; medians "
                       f"of {rounds} interleaved rounds ({rounds_s}); {load}"}]
 
 
