@@ -277,6 +277,7 @@ class TorchCompiled(TorchEager):
                                            task=lambda x: _t(x)[:, None])
         self.ops_last = LastOps()
         self._fn = torch.compile(self._step_last, dynamic=True, fullgraph=True)
+        self.warmed = False
 
     def _step_last(self, q, pG, RG, v, dt, nkA, ff: float):
         kin = self.kin
@@ -323,7 +324,9 @@ class TorchCompiled(TorchEager):
         return self._fn(q, pG, RG, v, torch.tensor(dt, dtype=f64), nkA, float(ff))
 
     def warm(self, B: int) -> None:
-        """Compile now (raises what inductor raises): a step on B candidates at home."""
+        """Compile now, once (raises what inductor raises): a step on B candidates."""
+        if self.warmed:
+            return
         q = torch.zeros(self.n, B, dtype=f64)
         pG = torch.zeros(3, B, dtype=f64)
         RG = torch.eye(3, dtype=f64)[..., None].expand(3, 3, B).contiguous()
@@ -331,6 +334,7 @@ class TorchCompiled(TorchEager):
         with torch.no_grad():
             for ff in (0.0, 1.0):
                 self.step(q, pG, RG, z6, 0.01, zn, ff)
+        self.warmed = True
 
 
 class _AsTorch:

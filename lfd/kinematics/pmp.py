@@ -94,11 +94,8 @@ class PMPSolver:
         why = compile_unavailable()
         if why is None:
             b = self.backend(robot, cost, "compiled")
-            if getattr(b, "_warm", False):
-                return True
             try:
                 b.warm(2)
-                b._warm = True
                 return True
             except Exception as e:  # noqa: BLE001  (a missing compiler or any inductor failure)
                 why = f"torch.compile failed ({first_line(e)})"
