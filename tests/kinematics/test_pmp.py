@@ -122,6 +122,15 @@ def test_bad_reference_is_one_line_error(robot):
         solver().solve(robot, make_cost({"name": "none"}, robot), base(-0.5, 0)[None], ref)
 
 
+def test_k_h_scale_of_the_wrong_length_is_one_line_error(robot):
+    from lfd.errors import InputError
+
+    bases = np.stack([base(-0.5, 0.0), base(-0.4, 0.3)])
+    with pytest.raises(InputError, match=r"k_h_scale has shape \(3,\); expected \(2,\), one per base"):
+        solver().solve(robot, make_cost({"name": "none"}, robot), bases, static_reference([0.0, 0.0, 0.1]),
+                       k_h_scale=np.ones(3))
+
+
 def test_substeps_follow_max_dt():
     s = solver(law="pmp", substeps=2, max_dt=0.0025)
     assert s.substeps_for(np.arange(10) * 0.01) == 4
