@@ -41,7 +41,8 @@ from lfd.placement.optimisers import GridParams
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
-from lfd.sim.trial import ReplayPlan, nominal_box_start
+from lfd.sim.trial import ReplayPlan
+from lfd.sim.box_start import nominal_box_start
 from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages.placement import base_height, keep_out_points
 from lfd.stats.gmr import GaussianMixtureRegression

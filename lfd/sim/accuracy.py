@@ -15,7 +15,7 @@ import numpy as np
 
 from lfd.geometry import quat_to_matrix
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.trial import grasp_levels, grasp_state
+from lfd.sim.gripper_command import grasp_levels, grasp_state
 
 
 def grasp_times(plan) -> tuple[float, float] | None:

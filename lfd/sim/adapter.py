@@ -23,7 +23,8 @@ from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Obse
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.own_model import OwnModel
-from lfd.sim.trial import ReplayPlan, grasp_levels, grasp_state, own_model
+from lfd.sim.trial import ReplayPlan, own_model
+from lfd.sim.gripper_command import grasp_levels, grasp_state
 from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities

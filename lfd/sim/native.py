@@ -57,9 +57,9 @@ from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import (ReplayPlan, TrialResult, box_pose_R, build_spec, compile_replay, control_reference, own_model,
-                           ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
-                           start_trial)
+from lfd.sim.trial import ReplayPlan, TrialResult, build_spec, compile_replay, control_reference, own_model, randomise_physics, start_trial
+from lfd.sim.gripper_command import gripper_schedule
+from lfd.sim.sensing import box_pose_R, ft_columns, gripper_touches_box, sensed_wrench
 from lfd.world import ft_sensor as FT
 from lfd.world.robot_error import IDEAL_DYNAMICS
 from lfd.world.scene import GRAVITY, T_W_R

@@ -51,7 +51,8 @@ from lfd.mocap.frames import fit_static
 from lfd.sim import pool
 from lfd.sim.accuracy import release_errors
 from lfd.sim.config import Situations
-from lfd.sim.trial import grasp_box_start, grasp_levels, grasp_state, seat_box_start
+from lfd.sim.gripper_command import grasp_levels, grasp_state
+from lfd.sim.box_start import grasp_box_start, seat_box_start
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
 from lfd.world.situations import Situation

@@ -28,13 +28,14 @@ import numpy as np
 from lfd.control.controllers import ControlReference, ControlState
 from lfd.control.estimation import VelocityEstimator
 from lfd.control.safety import TorqueLimitFilter
-from lfd.geometry import interp_se3, matrix_to_quat
+from lfd.geometry import interp_se3
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.config import ReplayConfig
 from lfd.sim.contacts import PenetrationTracker, geom_classes
 from lfd.sim.actuators import CommandDelay
 from lfd.sim.landing import LandingRefiner, landing_steps, release_step
 from lfd.sim.own_model import OwnModel
+from lfd.sim.sensing import box_pose_R, ft_columns, gripper_touches_box, sensed_wrench
 from lfd.sim.robot import add_robot
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
@@ -147,74 +148,6 @@ def control_reference(plan: ReplayPlan, needs_tool: bool, robot_model=None):
     return t_ctrl, ControlReference(dt=r.timestep, q_t=q - plan.dq_est, qd_t=qd, T_S_E=T_S_E)
 
 
-def grasp_state(d: np.ndarray, close_below: float, open_above: float) -> np.ndarray:
-    """(n,) bool: the gripper is closed. It closes when d falls below ``close_below`` and opens when d
-    rises above ``open_above``, and keeps its state in between (a reference that wobbles around
-    one threshold does not make it chatter)."""
-    out = np.zeros(len(d), bool)
-    closed = False
-    for k, v in enumerate(np.asarray(d, float).tolist()):
-        if closed and v > open_above:
-            closed = False
-        elif not closed and v < close_below:
-            closed = True
-        out[k] = closed
-    return out
-
-
-def finger_command(target: np.ndarray, contact: float, free_step: float, squeeze_step: float) -> np.ndarray:
-    """target (n,) finger travel -> the command: it moves at most ``free_step`` per sample below the
-    travel ``contact`` where the pads meet the box (free motion at the gripper's speed) and at most
-    ``squeeze_step`` beyond it (the squeeze builds up over a short time instead of a force step)."""
-    out = np.empty(len(target))
-    v = float(target[0]) if len(target) else 0.0
-    for k, x in enumerate(np.asarray(target, float).tolist()):
-        step = squeeze_step if v > contact or (v == contact and x > v) else free_step
-        dv = min(max(x - v, -step), step)
-        if v < contact < v + dv or v + dv < contact < v:  # crossing the box surface: stop there first
-            dv = contact - v
-        v += dv
-        out[k] = v
-    return out
-
-
-def grasp_levels(box: float, open_width: float, cfg: ReplayConfig) -> tuple[float, float]:
-    """(close below, open above) finger distances of the grasp hysteresis (``replay.grasp_level`` /
-    ``release_level`` of the way from the box width to the open width)."""
-    return box + cfg.grasp_level * (open_width - box), box + cfg.release_level * (open_width - box)
-
-
-def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, travel: float):
-    """(grip ctrl (n,), payload weight in [0, 1] (n,)) from the reference finger distance.
-
-    d(t) is a regression (GMR): it can dip below the box width, overshoot the opening, and it smooths
-    the demonstrations' quick closing into a slow ramp. The command is physical: d is limited to
-    [0, open_width]; the grasp closes when d crosses ``replay.grasp_level`` of the way to the box (half
-    way by default: the demonstrations' median closing time) and opens with hysteresis
-    (:func:`grasp_state`); while grasping the finger target is the box width minus ``grip_squeeze``
-    whatever d does. Each finger moves at most at ``replay.finger_speed`` until its pad reaches the
-    box, then squeezes over ``replay.squeeze_s``; the command starts early by the time the fingers
-    need for half their way to the box, so the fingers are half closed when the reference is.
-    """
-    r, task = plan.replay, plan.task
-    d = np.clip(np.interp(t_ctrl, plan.t, plan.d), 0.0, open_width)
-    grasp = grasp_state(d, *grasp_levels(task.box_size, open_width, r))
-    contact = (open_width - task.box_size) / 2
-    lead = min(int(round(contact / 2 / r.finger_speed / r.timestep)), len(grasp) - 1)
-    if lead > 0:
-        grasp = np.r_[grasp[lead:], np.repeat(grasp[-1:], lead)]
-    d_cmd = np.where(grasp, task.box_size - r.grip_squeeze, d)
-    target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
-    # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
-    # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)
-    ctrl = finger_command(target, contact, r.finger_speed * r.timestep,
-                          max(travel - contact, 0.0) / r.squeeze_s * r.timestep)
-    w = max(1, int(round(r.payload_ramp_s / r.timestep)))
-    kernel = np.ones(w) / w
-    held = np.convolve(np.pad(grasp.astype(float), (w - 1, 0), mode="edge"), kernel, mode="valid")
-    return ctrl, held
-
-
 def contact_geoms(m) -> np.ndarray:
     """Geoms that take part in contacts (the ones the per-trial randomisation scales)."""
     return np.flatnonzero((m.geom_contype != 0) | (m.geom_conaffinity != 0))
@@ -261,44 +194,6 @@ def start_trial(m, d, plan: ReplayPlan, idx, disp, q0: np.ndarray, grip0: float)
     d.ctrl[idx.gripper_act] = grip0
     mujoco.mj_forward(m, d)
     return box_b, box_geoms
-
-
-def ft_columns(m) -> np.ndarray:
-    """(6,) sensordata columns of the support reaction on the receptacle: force then torque."""
-    import mujoco
-
-    s_f = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")]
-    s_t = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")]
-    return np.r_[s_f:s_f + 3, s_t:s_t + 3]
-
-
-def sensed_wrench(plan: ReplayPlan, t_ctrl, t_log, raw_steps, sensor_cfg, rng) -> np.ndarray:
-    """The F/T sensor's output on the log clock from the raw support reaction at every physics step
-    (``len(t_ctrl) * replay.physics_substeps`` rows): the same sensor model and processing as the
-    demonstrations'."""
-    r = plan.replay
-    log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
-    sub = int(r.physics_substeps)
-    ts = FT.sample_times(t_ctrl[-1] - t_ctrl[0], sensor_cfg, t_ctrl[0])
-    t_phys = t_ctrl[0] + np.arange(len(t_ctrl) * sub) * (r.timestep / sub)
-    raw, _ = FT.sense(t_phys, raw_steps, ts, sensor_cfg, rng)
-    w_s, _ = FT.tare(ts, raw, sensor_cfg.tare_s)
-    return FT.box_average(ts, w_s, t_log, 1.0 / r.log_rate_hz if log_every > 1 else None)
-
-
-def box_pose_R(T_WR, p_WB, R_WB):
-    """World box positions (L,3) and rotations (L,3,3) -> (pose (L,7) xyz+wxyz in {R}, p_RB, R_RB)."""
-    T_RW = np.linalg.inv(T_WR)
-    p_RB = p_WB @ T_RW[:3, :3].T + T_RW[:3, 3]
-    R_RB = T_RW[:3, :3] @ R_WB
-    return np.concatenate([p_RB, matrix_to_quat(R_RB, "wxyz")], 1), p_RB, R_RB
-
-
-def gripper_touches_box(d, idx, box_geoms) -> bool:
-    """Any contact between a gripper geom and the box in ``d``'s contact list."""
-    gg = set(idx.gripper_geoms.tolist())
-    return any((c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
-               for c in (d.contact[i] for i in range(d.ncon)))
 
 
 def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, own, on_frame=None,
@@ -469,47 +364,3 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
                        wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
                        randomised=randomised, adaptation=None if adapter is None else adapter.record(),
                        landing_refined_s=refine.refined_steps * r.timestep, contact_steps=track.touch_steps())
-
-
-def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
-    """[x, y, yaw] in {R} of a box under the planned grasp: the tool pose T_R_S FK(q_hat) when d(t)
-    first falls below the grasp level (:func:`grasp_levels`; None if the path never closes). yaw
-    folded into (-45, 45] deg."""
-    close_below, _ = grasp_levels(task.box_size, task.gripper.open_width, replay_cfg or ReplayConfig())
-    closed = np.flatnonzero(np.asarray(d) < close_below)
-    if closed.size == 0:
-        return None
-    T = np.asarray(T_R_S, float) @ Gen3Model(robot_cfg).fk(np.asarray(q_hat)[closed[:1]]).detach().numpy()[0]
-    yaw = float(np.arctan2(T[1, 0], T[0, 0]))  # R_R_G = Rz(yaw) diag(1, -1, -1)
-    yaw = (yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4  # the square box looks the same every 90 deg
-    return np.array([T[0, 3], T[1, 3], yaw])
-
-
-def seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
-    """[x, y, yaw] in {R} of a box the planned path seats exactly: the planned grasp pose times the
-    inverse of the planned release pose (the last closed sample), the box frame at {R} when seated.
-
-    The demonstrator does not grasp the box centred: the reference's release pose carries the
-    demonstrations' mean in-hand offset (their boxes sat in the receptacle, the hand around them
-    off centre). A box centred under the planned grasp (:func:`grasp_box_start`) is seated off by
-    that offset; this start is where the demonstrations' boxes were, as the reference implies it.
-    The grasp and the release: the first and last closed samples of the grasp levels
-    (:func:`grasp_levels`). None if the path never closes."""
-    levels = grasp_levels(task.box_size, task.gripper.open_width, replay_cfg or ReplayConfig())
-    closed = np.flatnonzero(grasp_state(np.clip(np.asarray(d, float), 0.0, task.gripper.open_width), *levels))
-    if closed.size == 0:
-        return None
-    T_g, T_r = np.asarray(T_R_S, float) @ Gen3Model(robot_cfg).fk(np.asarray(q_hat)[closed[[0, -1]]]).detach().numpy()
-    T = T_g @ np.linalg.inv(T_r)
-    yaw = float(np.arctan2(T[1, 0], T[0, 0]))
-    yaw = (yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4  # the square box looks the same every 90 deg
-    return np.array([T[0, 3], T[1, 3], yaw])
-
-
-def nominal_box_start(replay, t, q_hat, d, T_R_S, task, robot_cfg=None) -> np.ndarray | None:
-    """The undisplaced box start of ``replay.box_nominal`` ('seat', 'grasp'; None = 'task': task.box_start)."""
-    if replay.box_nominal == "seat":
-        return seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
-    if replay.box_nominal == "grasp":
-        return grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
-    return None

@@ -4,7 +4,7 @@ import pytest
 
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.sim.config import ReplayConfig
-from lfd.sim.trial import grasp_box_start, nominal_box_start, seat_box_start
+from lfd.sim.box_start import grasp_box_start, nominal_box_start, seat_box_start
 from lfd.testing.replay import scripted_task
 from lfd.world.task import TaskConfig
 

@@ -8,7 +8,8 @@ from lfd.sim.config import Randomise, ReplayConfig
 from lfd.sim.contacts import CLASSES, PenetrationTracker, geom_classes
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import RobotIndex, add_robot
-from lfd.sim.trial import ReplayPlan, grasp_state, gripper_schedule
+from lfd.sim.trial import ReplayPlan
+from lfd.sim.gripper_command import grasp_state, gripper_schedule
 from lfd.testing.replay import scripted_task
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.scene import T_W_R, build_scene
@@ -101,7 +102,7 @@ def test_grasp_hysteresis():
 def test_grasp_fires_at_the_median_of_quick_closings():
     """The mean of step-like closings at different times crosses the half-way level at their median
     time; the command leads it by the fingers' half travel, so they are half closed then."""
-    from lfd.sim.trial import grasp_levels
+    from lfd.sim.gripper_command import grasp_levels
     ow, box = TASK.gripper.open_width, TASK.box_size
     t = np.arange(0.0, 4.0, 0.001)
     closings = np.array([1.8, 2.0, 2.1, 2.3])  # each demonstration closes in 0.2 s at its own time

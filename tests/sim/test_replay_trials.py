@@ -198,7 +198,7 @@ def test_stage_with_worker_pool(scripted, tmp_path):
 
 
 def test_grasp_box_start_is_under_the_planned_grasp(scripted):
-    from lfd.sim.trial import grasp_box_start
+    from lfd.sim.box_start import grasp_box_start
 
     placement, _ = scripted
     b = grasp_box_start(placement.t, placement.q, placement.d, placement.T_R_S, TASK, ROBOT)
