@@ -43,6 +43,7 @@ from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
 from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.stages import NAMES as STAGE_NAMES
+from lfd.stages import SPECS
 from lfd.stages.placement import base_height, keep_out_points
 from lfd.stats.gmr import GaussianMixtureRegression
 from lfd.types import Reference
@@ -79,7 +80,7 @@ def run(config: BaseModel | Sequence[str], run_dir: str | Path) -> dict:
         config = compose(config)
     run_dir = Path(run_dir).expanduser()
     with app.claim_run(config, run_dir):
-        return _run_pipeline(config, run_dir)
+        return _run_pipeline(config, run_dir, SPECS)
 
 
 @dataclass

@@ -32,6 +32,7 @@ from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
 from lfd.progress import job_prefix, set_job_prefix
 from lfd.stages import NAMES as STAGE_NAMES
+from lfd.stages import SPECS
 
 # The configs live in the repository's conf/ (the README installs lfd editable); LFD_CONF_DIR points
 # elsewhere, e.g. a copy of conf/ beside a non-editable install.
@@ -271,7 +272,7 @@ def task(cfg: DictConfig) -> float | None:
         job_dir = Path(hc.runtime.output_dir)
         run_dir = _run_dir(typed, job_dir)
         with claim_run(typed, run_dir, job_dir):
-            summary = run(typed, run_dir)
+            summary = run(typed, run_dir, SPECS)
     except LfdError as e:
         print(f"{job_prefix()}lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
@@ -290,7 +291,7 @@ def task(cfg: DictConfig) -> float | None:
 
 
 def _stage_hashes(cfg) -> dict[str, str]:
-    return {s: h for s, h in stage_hashes(cfg).items() if s in cfg.stages}
+    return {s: h for s, h in stage_hashes(cfg, SPECS).items() if s in cfg.stages}
 
 
 def claim_run(cfg, run_dir: Path, job_dir: Path | None = None):

@@ -1,5 +1,8 @@
 """The pipeline runner: stages in order, each cached in the artefact store by its config hash.
 
+The runner knows the stage contract (``lfd.stage``) only: its caller hands it the stage specs
+(``lfd.stages.SPECS`` for the ``lfd`` command and the API, a test's own stages in tests).
+
 A stage's hash covers the config sections it reads, the seed and the hashes of the stages it
 consumes, so changing the filter redoes the filter and everything downstream, nothing upstream.
 """
@@ -17,13 +20,12 @@ from pydantic import BaseModel
 from tqdm.auto import tqdm
 
 from lfd import plugin_checks, registry
-from lfd.analysis.report import format_table
+from lfd.summary_table import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
 from lfd.progress import job_prefix
 from lfd.stage import Context, StageResult, StageSpec
-from lfd.stages import SPECS
 
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
@@ -43,7 +45,8 @@ def _without(dumped: dict, dotted: Iterable[str]) -> dict:
     return out
 
 
-def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = SPECS) -> dict[str, str]:
+def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
+    """Each stage's config hash: the sections it reads, the seed and the hashes of the stages it needs."""
     dumped = _without(cfg.model_dump(mode="json"), EXECUTION_ONLY)
     hashes: dict[str, str] = {}
     for s in specs:
@@ -62,8 +65,9 @@ def _print(line: str) -> None:
     sys.stdout.flush()
 
 
-def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
-    """Run the configured stages; reuse every finished stage whose config hash matches."""
+def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, echo: Callable[[str], None] = _print) -> dict:
+    """Run the configured stages of ``specs`` (in their order); reuse every finished stage whose config
+    hash matches."""
     run_dir = Path(run_dir)
     store = ArtefactStore(run_dir)
     wanted = [s for s in specs if s.name in cfg.stages]
@@ -102,7 +106,7 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         bar.update(0)
         h = hashes[spec.name]
         if not spec.cache:  # the report stage: everything before it has finished, publish it first
-            publish(ctx)
+            publish(ctx, specs)
         if spec.cache and store.is_done(spec.name, h):
             m = store.manifest(spec.name, h)
             summary["stages"][spec.name] = {"seconds": m["seconds"], "cached": True, "config_hash": h}
@@ -136,16 +140,16 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         echo(f"[lfd] {spec.name:<12} done in {seconds:.2f} s")
         bar.update(1)
     bar.close()
-    publish(ctx)
+    publish(ctx, specs)
     write_summary(run_dir, summary)
     echo("\n" + format_table(summary) + f"\n\nrun directory: {run_dir}")
     return summary
 
 
-def publish(ctx: Context) -> None:
+def publish(ctx: Context, specs: Iterable[StageSpec]) -> None:
     """Copy the figures of every stage of this run to run_dir/figures/ (once all have finished)."""
     # reused inputs were added when loaded: list the stages in pipeline order
-    order = [s.name for s in SPECS]
+    order = [s.name for s in specs]
     ctx.summary["stages"] = dict(sorted(ctx.summary["stages"].items(),
                                         key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
     figures: list[str] = []

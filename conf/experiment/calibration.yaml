@@ -6,7 +6,7 @@
 #   lfd -m hydra/launcher=parallel +experiment=calibration
 #   lfd-aggregate multirun/<date>/<time> --paired calibration     (exact McNemar, Wilson CIs)
 # Cheaper, from one finished run's placement (no demos, filter, regressor or placement per job):
-#   python -m lfd.analysis.robots_study RUN_DIR 10 12
+#   python -m lfd.studies.robots_study RUN_DIR 10 12
 replay:
   n_trials: 12
 hydra:

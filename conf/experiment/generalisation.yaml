@@ -5,7 +5,7 @@
 # mocap, the reference regenerated (tpgmm) or kept (gmr) or moved with the box (oracle), PMP
 # re-solved at the fixed base (lfd.sim.situations). 45 jobs (5 x 3 levels x 3 regressors):
 #   lfd -m hydra/launcher=parallel +experiment=generalisation
-#   python -m lfd.analysis.generalisation multirun/<date>/<time>     (table and figure per level)
+#   python -m lfd.studies.generalisation multirun/<date>/<time>     (table and figure per level)
 # The receptacle moved on the table instead (9 jobs):
 #   lfd -m +experiment=generalisation replay.situations.box_mm=0 replay.situations.box_yaw_deg=0 \
 #       replay.situations.receptacle_mm=0,50,100

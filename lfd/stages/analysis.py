@@ -17,7 +17,8 @@ import numpy as np
 from lfd.analysis.alignment import phase_aligned_comparison
 from lfd.analysis.outcomes import outcome_statistics, to_table
 from lfd.analysis.phases import demo_phases, span
-from lfd.analysis.report import format_table, write_report
+from lfd.analysis.report import write_report
+from lfd.summary_table import format_table
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix

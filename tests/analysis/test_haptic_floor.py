@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from lfd.analysis.haptic_floor import leave_one_out_rmse
+from lfd.studies.haptic_floor import leave_one_out_rmse
 
 T = np.linspace(0.0, 10.0, 501)
 

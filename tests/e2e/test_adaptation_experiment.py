@@ -56,7 +56,7 @@ def test_the_experiments_sweep_the_policies_robots_scales_and_combinations():
 
 
 def test_the_wrench_pair_refuses_a_folder_without_a_replay(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "lfd.analysis.adaptation_plots", str(tmp_path), str(tmp_path)],
+    r = subprocess.run([sys.executable, "-m", "lfd.studies.adaptation_plots", str(tmp_path), str(tmp_path)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "no finished replay stage here" in r.stderr
     assert r.stderr.strip().count("\n") == 0, r.stderr

@@ -1,5 +1,9 @@
-"""The house plan: every module of lfd sits in a layer and imports only its own layer or lower
-ones, with no import cycle between packages. Computed from the source (ast), nothing is imported."""
+"""The house plan: every package of lfd sits in a layer and imports only its own layer or lower
+ones, and the package import graph has no cycle. Computed from the source (ast), nothing is imported.
+
+A unit is a package (``lfd.analysis``, every module under it) or a top-level module (``lfd.config``);
+imports inside functions count like those at the top.
+"""
 import ast
 from collections import defaultdict
 from pathlib import Path
@@ -7,29 +11,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PKG = ROOT / "lfd"
 
-# bottom to top; a module belongs to the longest prefix listed here
+# bottom to top (docs/concepts.md, "Map of the code", shows the same table)
 LAYERS: dict[int, tuple[str, ...]] = {
-    1: ("lfd", "lfd.types", "lfd.errors", "lfd.geometry", "lfd.artefacts", "lfd.plotting", "lfd.sandbox",
-        "lfd.rundir", "lfd.limits", "lfd.validation", "lfd.plugin_checks", "lfd.progress"),
-    2: ("lfd.registry", "lfd.config", "lfd.stage"),
+    1: ("lfd.types", "lfd.errors", "lfd.geometry", "lfd.artefacts", "lfd.plotting", "lfd.sandbox", "lfd.rundir",
+        "lfd.limits", "lfd.validation", "lfd.plugin_checks", "lfd.progress", "lfd.summary_table"),
+    2: ("lfd.registry", "lfd.builtins", "lfd.config", "lfd.stage", "lfd.pipeline"),
     3: ("lfd.world",),
     4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
-        "lfd.calibration", "lfd.analysis", "lfd.analysis.bootstrap", "lfd.analysis.attribution",
-        "lfd.analysis.signatures", "lfd.analysis.alignment", "lfd.analysis.phases", "lfd.analysis.seating",
-        "lfd.analysis.outcomes", "lfd.analysis.outcomes_md", "lfd.analysis.pooled_outcomes", "lfd.sim.tool_pose",
-        "lfd.analysis.insertion", "lfd.analysis.adaptation_plots"),
+        "lfd.calibration", "lfd.analysis"),
     5: ("lfd.stages",),
-    6: ("lfd.pipeline", "lfd.app", "lfd.viz", "lfd.analysis.aggregate", "lfd.analysis.robots_study", "lfd.testing",
-        "lfd.__main__", "lfd.api", "lfd.export", "lfd.analysis.haptic_floor"),
+    # the root package re-exports the Python API (lfd.compose, ...) on first use: it is the API's facade
+    6: ("lfd", "lfd.api", "lfd.app", "lfd.__main__", "lfd.viz", "lfd.export", "lfd.studies", "lfd.testing"),
 }
 
-# Known exceptions: none. A module or an edge added here must say why it cannot follow the plan.
-PENDING_UNITS: dict[str, int] = {}
-ALLOWED_EDGES: dict[tuple[str, str], str] = {
-    ("lfd", "lfd.api"): "the package re-exports the Python API on first use (module __getattr__), so import lfd stays light",
-}
-
-UNIT_OF = {name: layer for layer, names in LAYERS.items() for name in names} | PENDING_UNITS
+UNIT_OF = {name: layer for layer, names in LAYERS.items() for name in names}
 
 
 def modules() -> dict[str, Path]:
@@ -42,13 +37,10 @@ def modules() -> dict[str, Path]:
     return out
 
 
-def unit(mod: str) -> str | None:
-    """The table entry a module belongs to: the longest listed prefix (the root ``lfd`` only for itself)."""
-    parts = mod.split(".")
-    for i in range(len(parts), 1, -1):
-        if ".".join(parts[:i]) in UNIT_OF:
-            return ".".join(parts[:i])
-    return "lfd" if mod == "lfd" else None
+def unit(mod: str) -> str:
+    """The package a module belongs to (``lfd.analysis.haptics`` -> ``lfd.analysis``), or the top-level
+    module itself (``lfd.config``, the root ``lfd``)."""
+    return ".".join(mod.split(".")[:2])
 
 
 def imports(mod: str, path: Path, known: set[str]) -> set[str]:
@@ -77,15 +69,15 @@ def graph():
     for mod, path in mods.items():
         for target in imports(mod, path, set(mods)):
             a, b = unit(mod), unit(target)
-            if a and b and a != b:
+            if a != b:
                 edges[(a, b)].append(f"{mod} -> {target}")
     return mods, edges
 
 
 def test_every_module_has_a_layer():
     mods, _ = graph()
-    unplaced = [m for m in mods if unit(m) is None]
-    assert unplaced == [], "modules in no layer (add their package to LAYERS): " + ", ".join(unplaced)
+    unplaced = sorted({unit(m) for m in mods} - set(UNIT_OF))
+    assert unplaced == [], "packages in no layer (add them to LAYERS): " + ", ".join(unplaced)
 
 
 def test_no_module_imports_a_higher_layer():
@@ -93,7 +85,7 @@ def test_no_module_imports_a_higher_layer():
     bad = []
     for (a, b), where in sorted(edges.items()):
         la, lb = UNIT_OF[a], UNIT_OF[b]
-        if lb > la and (a, b) not in ALLOWED_EDGES:
+        if lb > la:
             bad.append(f"{a} (layer {la}) imports {b} (layer {lb}): {', '.join(sorted(where))}")
     assert bad == [], "\n".join(bad)
 
@@ -102,8 +94,7 @@ def _cycles(edges) -> list[list[str]]:
     """Strongly connected components with more than one unit (Tarjan)."""
     adj = defaultdict(set)
     for (a, b) in edges:
-        if (a, b) not in ALLOWED_EDGES:
-            adj[a].add(b)
+        adj[a].add(b)
     index, low, stack, on, out = {}, {}, [], set(), []
 
     def visit(v):
@@ -139,3 +130,11 @@ def test_no_import_cycle_between_packages():
     detail = [" <-> ".join(c) + ": " + "; ".join(w for (a, b), ws in edges.items() if a in c and b in c for w in ws)
               for c in cycles]
     assert cycles == [], "\n".join(detail)
+
+
+def test_the_checks_see_a_cycle_and_an_upward_import():
+    """The graph is read right: a study importing the stages is an edge up from layer 6 to 5 (allowed),
+    a stage module importing the metrics one down; a made-up back edge closes a cycle."""
+    _, edges = graph()
+    assert ("lfd.studies", "lfd.stages") in edges and ("lfd.stages", "lfd.analysis") in edges
+    assert _cycles({**edges, ("lfd.analysis", "lfd.studies"): ["made up"]}) != []

@@ -1,6 +1,7 @@
 import numpy as np
 
-from lfd.analysis.report import AnalysisConfig, format_table
+from lfd.analysis.report import AnalysisConfig
+from lfd.summary_table import format_table
 from lfd.pipeline import run
 from lfd.plotting import pyplot, save_figure
 from lfd.stage import StageResult, StageSpec

@@ -13,7 +13,7 @@ import numpy as np
 from PIL import Image
 from scipy import stats
 
-from lfd.analysis import aggregate, units
+from lfd.studies import aggregate, units
 from lfd.analysis.haptics import wilson_interval
 from tests.reliability.conftest import LFD
 

@@ -1,15 +1,15 @@
-"""``python -m lfd.analysis.haptic_floor`` on a real run, and its one-line refusals."""
+"""``python -m lfd.studies.haptic_floor`` on a real run, and its one-line refusals."""
 import re
 import subprocess
 import sys
 
 import numpy as np
 
-from lfd.analysis.haptic_floor import run_floor
+from lfd.studies.haptic_floor import run_floor
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.analysis.haptic_floor", *map(str, args)], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "lfd.studies.haptic_floor", *map(str, args)], capture_output=True,
                           text=True, timeout=120)
 
 

@@ -1,4 +1,4 @@
-"""``python -m lfd.analysis.robots_study``: calibration methods over robot draws, from a run folder."""
+"""``python -m lfd.studies.robots_study``: calibration methods over robot draws, from a run folder."""
 import json
 import subprocess
 import sys
@@ -13,7 +13,7 @@ from lfd.world.task import TaskConfig
 
 
 def study(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "lfd.analysis.robots_study", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "lfd.studies.robots_study", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
 

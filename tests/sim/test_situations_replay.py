@@ -157,7 +157,7 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     assert out["tpgmm"]["situations"]["regressor"] == "tpgmm" and out["tpgmm"]["situations"]["n_feasible"] == 2
     assert out["tpgmm"]["successes"] == 2 and out["gmr"]["successes"] == 0
     # the level table over both runs: one row per regressor, the trials pooled, the figure written
-    r = subprocess.run([sys.executable, "-m", "lfd.analysis.generalisation", str(tmp_path)], cwd=tmp_path,
+    r = subprocess.run([sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)], cwd=tmp_path,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
@@ -167,10 +167,10 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
 
 
 def test_generalisation_table_refuses_a_folder_without_situated_runs(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "lfd.analysis.generalisation", str(tmp_path)], cwd=tmp_path,
+    r = subprocess.run([sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr.strip() == (f"lfd.analysis.generalisation: {tmp_path}: no summary.json with replay.situations "
+    assert r.stderr.strip() == (f"lfd.studies.generalisation: {tmp_path}: no summary.json with replay.situations "
                                 "below this folder; expected a multirun of +experiment=generalisation")
 
 

@@ -10,6 +10,7 @@ from lfd.app import compose_checked
 from lfd.calibration.methods import JointOffsetsParams
 from lfd.errors import ConfigError
 from lfd.pipeline import stage_hashes
+from lfd.stages import SPECS
 from lfd.world.markers import MarkersConfig, resolve_layout
 from lfd.world.robot_error import RobotError, robot_truth
 
@@ -74,9 +75,9 @@ def test_robot_error_is_its_own_section():
 
 
 def test_calibration_hash_ignores_the_replay_section():
-    base = stage_hashes(compose_checked(["+experiment=smoke"]))
-    trials = stage_hashes(compose_checked(["+experiment=smoke", "replay.n_trials=5"]))
+    base = stage_hashes(compose_checked(["+experiment=smoke"]), SPECS)
+    trials = stage_hashes(compose_checked(["+experiment=smoke", "replay.n_trials=5"]), SPECS)
     assert trials["calibration"] == base["calibration"] and trials["placement"] == base["placement"]
     assert trials["replay"] != base["replay"]
-    robot = stage_hashes(compose_checked(["+experiment=smoke", "robot_error.seed=8"]))
+    robot = stage_hashes(compose_checked(["+experiment=smoke", "robot_error.seed=8"]), SPECS)
     assert robot["calibration"] != base["calibration"] and robot["replay"] != base["replay"]

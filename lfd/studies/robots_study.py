@@ -1,6 +1,6 @@
 """Calibration methods over many simulated robots, paired trial by trial, from a finished run's placement.
 
-    python -m lfd.analysis.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG]
+    python -m lfd.studies.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG]
                                         [--methods joint_offsets none] [--out study.json]
 
 Robot draws ``robot_error.seed = 0 .. N_ROBOTS-1`` (the run's ``robot_error`` section otherwise,
@@ -27,7 +27,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from lfd import registry
-from lfd.analysis.aggregate import t_interval
+from lfd.studies.aggregate import t_interval
 from lfd.analysis.proportions import paired_outcomes, wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
@@ -146,7 +146,7 @@ def summarise(per_robot: dict, methods) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m lfd.analysis.robots_study", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m lfd.studies.robots_study", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a run folder with a finished placement stage")
     ap.add_argument("n_robots", type=int, nargs="?", default=10, help="robot draws (seeds 0 .. n-1)")
     ap.add_argument("n_trials", type=int, nargs="?", default=12, help="displaced trials per robot and method")

@@ -16,8 +16,8 @@ its n and each configuration how many of its jobs failed.
 Writes into DIR (or ``--out``): ``aggregate.csv`` and ``aggregate.md`` (one row per job),
 ``aggregate_pooled.csv`` (one row per configuration and metric) and ``aggregate_pooled.md``
 (one row per configuration), ``aggregate_outcomes.json`` and ``.md`` (the replay's outcome statistics
-over the pooled trials of each configuration, ``lfd.analysis.pooled_outcomes``), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
-labelled from ``lfd.analysis.units``).
+over the pooled trials of each configuration, ``lfd.studies.pooled_outcomes``), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
+labelled from ``lfd.studies.units``).
 
 ``--paired KEY`` (say ``--paired calibration``) compares the values of one swept override trial by
 trial: jobs that differ only in KEY ran the same trials (same seeds, so the same robot and the
@@ -32,7 +32,7 @@ wrench RMSE and (over the trials both arms seated) the time to seat, and the rat
 time and of the wall time per simulated second (what the policy costs; A's trials may run longer). ``--baseline VALUE`` (say
 ``--paired adaptation --baseline none``) compares every other value against that one only, as A
 against B = the baseline, and draws one trial's wrench in both arms per comparison
-(``aggregate_paired_wrench_<i>.png``, ``lfd.analysis.adaptation_plots``: the first trial whose
+(``aggregate_paired_wrench_<i>.png``, ``lfd.studies.adaptation_plots``: the first trial whose
 outcome differs).
 """
 from __future__ import annotations
@@ -48,10 +48,10 @@ import numpy as np
 import yaml
 from scipy import stats
 
-from lfd.analysis import units
-from lfd.analysis.adaptation_plots import wrench_pair_from_runs
+from lfd.studies import units
+from lfd.studies.adaptation_plots import wrench_pair_from_runs
 from lfd.analysis.haptics import wilson_interval
-from lfd.analysis.pooled_outcomes import write_pooled_outcomes
+from lfd.studies.pooled_outcomes import write_pooled_outcomes
 from lfd.analysis.proportions import paired_outcomes
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
@@ -326,7 +326,7 @@ def pool(swept: list[str], rows: list[dict], metrics: list[str]) -> tuple[list[s
     """One record per (configuration, metric): the seed-like overrides are pooled.
 
     A configuration is the values of the swept overrides other than seeds.  A rate (see
-    ``lfd.analysis.units``) pools the trials of its jobs, k successes of n, with a Wilson 95%
+    ``lfd.studies.units``) pools the trials of its jobs, k successes of n, with a Wilson 95%
     interval; any other number is the mean over jobs with a Student-t 95% interval (n = jobs).
     ``jobs``/``failed`` count every job of the configuration and those that left no summary.
     """
@@ -430,7 +430,7 @@ def plot_pooled(path: Path, sweep: str, keys: list[str], pooled: list[dict], sho
 
 def pooled_figure(sweep: str, keys: list[str], pooled: list[dict], shown: list[str]):
     """One panel per metric: each configuration's mean with its 95% interval, n under its tick;
-    titles and axis labels from ``lfd.analysis.units``."""
+    titles and axis labels from ``lfd.studies.units``."""
     plt = pyplot()
     names = list(dict.fromkeys(_config_name(keys, r) for r in pooled))
     # ticks carry the values only (the swept keys are the axis label), one line per key

@@ -1,4 +1,4 @@
-"""``python -m lfd.analysis.generalisation DIR``: success per situation level and regressor, from a multirun.
+"""``python -m lfd.studies.generalisation DIR``: success per situation level and regressor, from a multirun.
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
 ``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
@@ -130,14 +130,14 @@ def figure(table: list[dict], path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or not Path(argv[0]).is_dir():
-        print("usage: python -m lfd.analysis.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
+        print("usage: python -m lfd.studies.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
               file=sys.stderr)
         return 2
     root = Path(argv[0])
     try:
         table = rows(root)
     except LfdError as e:
-        print(f"lfd.analysis.generalisation: {e}", file=sys.stderr)
+        print(f"lfd.studies.generalisation: {e}", file=sys.stderr)
         return 2
     (root / "generalisation.json").write_text(json.dumps(table, indent=1) + "\n")
     md = markdown(table)

@@ -6,7 +6,7 @@ another. This scores each demonstration by the same metric against the mean of t
 (leave one out: against a mean it is part of, it would partly be compared with itself), its wrench
 resampled onto the reference clock as the regressor's statistics are (``lfd.stats.wrench``).
 
-    python -m lfd.analysis.haptic_floor RUN_DIR      # a run past its regressor stage
+    python -m lfd.studies.haptic_floor RUN_DIR      # a run past its regressor stage
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def run_floor(run_dir: str) -> tuple[np.ndarray, list[str]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m lfd.analysis.haptic_floor", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m lfd.studies.haptic_floor", description=__doc__.split("\n")[0])
     ap.add_argument("run_dir")
     a = ap.parse_args(argv)
     try:
