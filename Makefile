@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+LINT_PATHS := lfd tests benchmarks plugins examples
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -10,11 +11,14 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install -q -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
-.PHONY: install run test test-fast bench
+.PHONY: install run lint test test-fast bench
 install: $(STAMP)
 
 run: $(STAMP)            ## the whole paper on the synthetic world: make run ARGS="regressor=promp"
 	$(BIN)/lfd $(ARGS)
+
+lint: $(STAMP)           ## ruff's lint rules (pyproject.toml [tool.ruff]); CI runs it before the tests
+	$(BIN)/ruff check $(LINT_PATHS)
 
 test: $(STAMP)           ## the full suite, slow tests included (what CI runs)
 	$(BIN)/python -m pytest -n 2 $(ARGS)

@@ -10,8 +10,8 @@ import numpy as np
 
 
 def _recordings(n=4, duration=25.0):
-    from lfd.world.markers import MarkersConfig
     from lfd.testing.mocap import make_recording
+    from lfd.world.markers import MarkersConfig
 
     m = MarkersConfig()
     rng = np.random.default_rng(7)

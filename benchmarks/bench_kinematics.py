@@ -20,7 +20,6 @@ import time
 import numpy as np
 
 
-
 def _setup():
     import torch
 

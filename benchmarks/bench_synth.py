@@ -15,8 +15,8 @@ import numpy as np
 
 
 def _parts():
-    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
+    from lfd.world.markers import resolve_layout
     from lfd.world.task import TaskConfig
 
     return TaskConfig(), resolve_layout(None), SyntheticParams()

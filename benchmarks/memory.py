@@ -55,7 +55,7 @@ class PeakRSS:
             total = _status_kb(me, "VmRSS") + sum(_status_kb(c, "VmRSS") for c in _descendants(me))
             self._tree_kb = max(self._tree_kb, total)
 
-    def __enter__(self) -> "PeakRSS":
+    def __enter__(self) -> PeakRSS:
         if not self._ok:
             return self
         try:  # "5": reset this process's peak RSS (VmHWM) to its current RSS

@@ -58,10 +58,9 @@ def machine() -> dict:
                 break
     except OSError:
         pass
+    import mujoco
     import numpy
     import torch
-
-    import mujoco
 
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
             "numpy": numpy.__version__, "torch": torch.__version__, "mujoco": mujoco.__version__,

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Annotated, Any, Literal, Sequence, Union
+from collections.abc import Sequence
+from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
@@ -50,7 +51,7 @@ def _union(kind: str):
         return None
     if len(models) == 1:
         return models[0]
-    return Annotated[Union[tuple(models)], Field(discriminator="name")]
+    return Annotated[Union[tuple(models)], Field(discriminator="name")]  # noqa: UP007 (a union of a runtime tuple)
 
 
 def root_model(stages: Sequence[str]) -> type[BaseModel]:

@@ -12,21 +12,21 @@ import copy
 import json
 import sys
 import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
 from tqdm.auto import tqdm
 
 from lfd import plugin_checks, registry
-from lfd.summary_table import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
 from lfd.progress import job_prefix
 from lfd.stage import Context, StageResult, StageSpec
-
+from lfd.summary_table import format_table
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
 # e.g. ``replay.workers=1`` reuses a result computed with 2 workers (checked bit-identical).
@@ -100,7 +100,9 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
     bar = tqdm(total=len(wanted), desc="lfd", unit="stage", leave=False,
                disable=None if (cfg.progress and echo is _print) else True)
     if not bar.disable:
-        echo = lambda s: bar.write(job_prefix() + s)  # keep the stage lines above the bar
+        def echo(s: str) -> None:  # keep the stage lines above the bar
+            bar.write(job_prefix() + s)
+
     for spec in wanted:
         bar.set_postfix_str(spec.name)
         bar.update(0)

@@ -22,8 +22,8 @@ import os
 import socket
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from lfd.artefacts import MANIFEST, ArtefactStore, _atomic_write
 from lfd.errors import ConfigError, LfdError

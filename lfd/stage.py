@@ -7,9 +7,10 @@ hashes of ``needs``, so a stage reruns exactly when something it depends on chan
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
@@ -30,7 +31,7 @@ class StageSpec:
     name: str
     reads: tuple[str, ...]  # config sections that change this stage's result
     needs: tuple[str, ...]  # upstream stages whose artefacts it consumes
-    func: Callable[["Context", dict], StageResult]
+    func: Callable[[Context, dict], StageResult]
     cache: bool = True  # False: always rerun (cheap stages that read everything, like analysis)
 
 

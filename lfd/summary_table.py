@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-
 # The figures of merit each stage contributes to the final table: (label, key path, format).
 HEADLINES: dict[str, list[tuple[str, str, str]]] = {
     "demos": [("source", "name", "{}"), ("trials", "n_trials", "{}"), ("trials", "trials", "{}"),

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import json
 import typing
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from pydantic import BaseModel, ValidationError
 

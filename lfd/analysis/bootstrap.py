@@ -6,7 +6,7 @@ group) the interval is NaN: one trial says nothing about the spread.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from scipy.stats import rankdata

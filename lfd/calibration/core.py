@@ -11,8 +11,8 @@ batched over the first axis, so the solver has no loop over poses.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -98,7 +98,7 @@ def fit_joint_offsets(
     rms0 = float(np.sqrt(np.mean(r_tool**2)))
     lam = 1e-3
     it = 0
-    for it in range(1, iters + 1):
+    for it in range(1, iters + 1):  # noqa: B007 (the count is reported after the loop)
         q = q_m + dq
         T_S_E = fk(q)
         J = jac(q)  # (N, 6, 7) in {S}

@@ -24,8 +24,8 @@ The runner always passes the result through :class:`lfd.control.TorqueLimitFilte
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from pydantic import Field, field_validator

@@ -17,9 +17,9 @@ from lfd.geometry.so3 import (
     karcher_mean_so3,
     rotvec_relative,
     slerp_so3,
+    so3_distance,
     so3_exp,
     so3_left_jacobian,
-    so3_distance,
     so3_left_jacobian_inv,
     so3_log,
 )

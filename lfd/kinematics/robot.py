@@ -23,7 +23,6 @@ from lfd.errors import ConfigError, InputError
 from lfd.kinematics import urdf as U
 from lfd.registry import Params
 
-
 # Kinova's "Home" posture (0, 15, 180, 230, 0, 55, 90) deg (joint 4 as the signed -130 deg) with the
 # wrist (joint 6) at -35 deg instead of 55 so that the tool points straight down (z_E = -z_S) at
 # about (0.29, 0, 0.15) m in {S}: the tasks here grasp from above.
@@ -132,8 +131,8 @@ class Gen3Model:
     @cached_property
     def chain(self):
         """pytorch-kinematics float64 SerialChain to the flange, fixed transforms in exact float64."""
-        import torch
         import pytorch_kinematics as pk
+        import torch
 
         ch = pk.build_serial_chain_from_urdf(self.urdf_text, self.cfg.end_effector_link,
                                              root_link_name=self.root_link).to(dtype=torch.float64)

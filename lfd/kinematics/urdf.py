@@ -225,7 +225,9 @@ def parse_serial_chain(urdf_text: str, tip_link: str, source: str = "<urdf>") ->
         a = j.find("axis")
         axis = _floats(a.get("xyz") if a is not None else None, 3, (1, 0, 0), where + " axis")
         lim = j.find("limit")
-        g = (lambda k: float(lim.get(k)) if lim is not None and lim.get(k) is not None else None)
+        def g(k, lim=lim):
+            return float(lim.get(k)) if lim is not None and lim.get(k) is not None else None
+
         parent, child = j.find("parent"), j.find("child")
         if parent is None or child is None:
             raise InputError(f"{where}: missing <parent> or <child>; expected both link names")

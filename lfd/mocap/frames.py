@@ -75,7 +75,7 @@ def rest_window(dt: float, Y: np.ndarray, name: str) -> tuple[int, int]:
         pad = np.pad(dmax, 2, mode="edge")
         dmax = np.median(np.lib.stride_tricks.sliding_window_view(pad, 5), axis=1)
     moved = np.flatnonzero(dmax > REST_MOVE)
-    k1 = int(moved[0]) if moved.size else len(t)
+    k1 = int(moved[0]) if moved.size else len(Y)
     k1 = max(k1 - int(round(REST_MARGIN_S / dt)), 0)
     if int(np.isfinite(Y[:k1]).all(-1).any(-1).sum()) < MIN_REST_FRAMES:
         raise InputError(f"{name}: the box is at rest for {k1} frames at the start ({k1 * dt:.2f} s) with its "

@@ -32,7 +32,7 @@ def plot_pose(traj: PoseTrajectory, path: Path, truth: dict | None = None) -> Pa
         T = np.asarray(truth["T_R_G"])
         axs[0].plot(t, T[:, :3, 3] * 1e3, color=GREY, lw=3.2, alpha=0.45, solid_capstyle="butt")
         axs[1].plot(t, np.degrees(rotvec_relative(R0, T[:, :3, :3])), color=GREY, lw=3.2, alpha=0.45)
-    for i, c in enumerate("xyz"):
+    for i in range(3):  # x, y, z
         axs[0].plot(t, traj.p_R_G[:, i] * 1e3, color=CYCLE[i], lw=1.0)
         axs[1].plot(t, r[:, i], color=CYCLE[i], lw=1.0)
     axs[2].plot(t, traj.d_G * 1e3, color=CYCLE[4], lw=1.0)  # not an x/y/z colour: d is its own quantity

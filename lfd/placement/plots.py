@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from matplotlib.patches import Circle, Rectangle
 from matplotlib.transforms import Affine2D
 

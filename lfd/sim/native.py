@@ -57,9 +57,21 @@ from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, box_pose_R, build_spec, compile_replay, control_reference,
-                           ft_columns, gripper_schedule, gripper_touches_box, randomise_physics, sensed_wrench,
-                           start_trial)
+from lfd.sim.trial import (
+    ReplayPlan,
+    ShadowKinematics,
+    TrialResult,
+    box_pose_R,
+    build_spec,
+    compile_replay,
+    control_reference,
+    ft_columns,
+    gripper_schedule,
+    gripper_touches_box,
+    randomise_physics,
+    sensed_wrench,
+    start_trial,
+)
 from lfd.world import ft_sensor as FT
 from lfd.world.scene import GRAVITY, T_W_R
 

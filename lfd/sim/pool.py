@@ -12,12 +12,19 @@ import numpy as np
 
 from lfd import plugin_checks, registry
 from lfd.errors import LfdError
-from lfd.sim.contacts import geom_classes
 from lfd.sim.adapter import adapter_factory
+from lfd.sim.contacts import geom_classes
 from lfd.sim.native import run_trials_native
 from lfd.sim.robot import RobotIndex
-from lfd.sim.trial import (ReplayPlan, ShadowKinematics, TrialResult, build_model, control_reference, gripper_schedule,
-                           run_trial)
+from lfd.sim.trial import (
+    ReplayPlan,
+    ShadowKinematics,
+    TrialResult,
+    build_model,
+    control_reference,
+    gripper_schedule,
+    run_trial,
+)
 
 _WORKER: dict = {}  # this process's worker state (set by init_worker)
 

@@ -48,9 +48,9 @@ from lfd.sim.config import Situations
 from lfd.sim.trial import grasp_levels, grasp_state
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
-from lfd.world.situations import Situation
 from lfd.types import Reference
 from lfd.world.scene import T_W_R, box_rest_z_R
+from lfd.world.situations import Situation
 
 DEFAULT_MARKER_NOISE = 0.00015  # m, the synthetic demonstrations' default
 DEFAULT_MOCAP_HZ = 125.0

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfd.sim.robot import RobotIndex, add_robot, chain_links
 from lfd.kinematics.robot import Gen3Model
+from lfd.sim.robot import RobotIndex, add_robot, chain_links
 from lfd.world.robot_error import RobotError, RobotTruth, draw_robot
 from lfd.world.scene import T_W_R, build_scene
 

@@ -18,7 +18,6 @@ from lfd.analysis.alignment import phase_aligned_comparison
 from lfd.analysis.outcomes import outcome_statistics, to_table
 from lfd.analysis.phases import demo_phases, span
 from lfd.analysis.report import write_report
-from lfd.summary_table import format_table
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
@@ -26,6 +25,7 @@ from lfd.sim.displacement import sweep_axes
 from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.replay import prepare_plan
+from lfd.summary_table import format_table
 
 
 def _artefact(ctx, stage: str, name: str):

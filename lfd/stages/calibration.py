@@ -11,9 +11,9 @@ from lfd import registry
 from lfd.geometry import se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
+from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.types import Calibration
-from lfd.sim.true_arm import TrueArm, draw_sim_robot
 
 
 def calibration_errors(cal: Calibration, T_R_S_nominal: np.ndarray) -> dict:

@@ -20,11 +20,10 @@ from lfd.calibration.methods import numpy_kinematics
 from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
-from lfd.sim.config import ReplayConfig
-from lfd.sim.displacement import sample_displacements
-from lfd.sim.plots import plot_displacement
 from lfd.sim.accuracy import release_errors
 from lfd.sim.adapter import grasp_window
+from lfd.sim.displacement import sample_displacements
+from lfd.sim.plots import plot_displacement
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.situations import run_situations

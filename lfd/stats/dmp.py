@@ -136,7 +136,7 @@ class DMP:
 
     # ---------------------------------------------------------------------------------------------
     def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], duration: float | None = None,
-            starts: np.ndarray | None = None, goals: np.ndarray | None = None) -> "DMP":
+            starts: np.ndarray | None = None, goals: np.ndarray | None = None) -> DMP:
         """``starts`` / ``goals`` (n, D) replace each trial's first value / its value at tau."""
         if not len(ts) or len(ts) != len(ys):
             raise InputError(f"dmp: {len(ts)} time arrays and {len(ys)} value arrays; expected the same, at least one")
@@ -248,7 +248,7 @@ class QuaternionDMP:
         self.dmp = DMP(**dmp_kw)
 
     def fit(self, ts: list[np.ndarray], rotations: list[np.ndarray], duration: float | None = None,
-            order: str = "wxyz") -> "QuaternionDMP":
+            order: str = "wxyz") -> QuaternionDMP:
         ts = [np.asarray(t, np.float64) for t in ts]
         Rs = [_rotations(R, order) for R in rotations]
         for i, (t, R) in enumerate(zip(ts, Rs)):
@@ -330,7 +330,7 @@ class PoseDMP:
         self.orientation = QuaternionDMP(**dmp_kw)
 
     def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], R_ref: np.ndarray,
-            duration: float | None = None) -> "PoseDMP":
+            duration: float | None = None) -> PoseDMP:
         self.R_ref = np.asarray(R_ref, np.float64)
         ys = [np.asarray(y, np.float64) for y in ys]
         self.linear.fit(ts, [y[:, [0, 1, 2, 6]] for y in ys], duration)

@@ -176,7 +176,7 @@ def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: n
     XX = _moments(X)
     lb, hist, converged = -np.inf, [], False
     it = 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is reported after the loop)
         prev = lb
         resp, lb = e_step(X, XX, w, mu, P)
         nk, mu, cov = m_step(X, XX, resp, reg_covar)

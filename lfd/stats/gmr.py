@@ -21,8 +21,8 @@ the per-component factorisations are computed once and cached (:class:`Condition
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -59,7 +59,7 @@ class Mixture:
     def n_features(self) -> int:
         return self.means.shape[1]
 
-    def affine(self, shift: np.ndarray, scale: np.ndarray) -> "Mixture":
+    def affine(self, shift: np.ndarray, scale: np.ndarray) -> Mixture:
         """The mixture of ``x * scale + shift`` (per-feature scaling, e.g. un-standardising)."""
         scale = np.asarray(scale, dtype=np.float64)
         return Mixture(
@@ -212,7 +212,7 @@ class Standardiser:
     scale: np.ndarray
 
     @classmethod
-    def fit(cls, X: np.ndarray, min_scale: float = 1e-6) -> "Standardiser":
+    def fit(cls, X: np.ndarray, min_scale: float = 1e-6) -> Standardiser:
         X = np.asarray(X, dtype=np.float64)
         return cls(X.mean(axis=0), np.maximum(X.std(axis=0), min_scale))
 
@@ -335,7 +335,7 @@ class GaussianMixtureRegression:
             raise ValueError(f"GMR: {len(x)} inputs but {len(y)} outputs")
         return np.concatenate([x, y], axis=1), x.shape[1]
 
-    def fit(self, x: np.ndarray, y: np.ndarray) -> "GaussianMixtureRegression":
+    def fit(self, x: np.ndarray, y: np.ndarray) -> GaussianMixtureRegression:
         X, self.n_in_ = self._features(x, y)
         if not np.all(np.isfinite(X)):
             raise ValueError("GMR.fit: data contain NaN or inf")

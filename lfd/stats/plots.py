@@ -7,7 +7,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from matplotlib.patches import Polygon
 
 from lfd.plotting import CYCLE, GREY, legend_below, pyplot, save_figure

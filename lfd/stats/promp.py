@@ -25,7 +25,7 @@ class ProMP:
         self.n_basis, self.width, self.ridge, self.prior = n_basis, width, ridge, prior
         self.observation_noise = observation_noise
 
-    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], t_end: float | None = None) -> "ProMP":
+    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], t_end: float | None = None) -> ProMP:
         """ts: per-trial times (N_i,); ys: per-trial outputs (N_i, D). Phase s = t / t_end."""
         self.t_end_ = float(t_end if t_end is not None else max(t[-1] for t in ts))
         D = ys[0].shape[1]

@@ -63,7 +63,7 @@ class DemoRegressor:
     def n_components(self) -> int:
         return 0
 
-    def fit(self, demos: Demos, seed: int = 0) -> "DemoRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> DemoRegressor:
         raise NotImplementedError
 
     def predict(self, t: np.ndarray):
@@ -135,7 +135,7 @@ class GMRRegressor(DemoRegressor):
     def n_components(self) -> int:
         return self.params.n_components
 
-    def fit(self, demos: Demos, seed: int = 0) -> "GMRRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> GMRRegressor:
         p = self.params
         xi = demos.xi
         check_samples_per_component(len(xi), p.n_components)
@@ -213,7 +213,7 @@ class BaselineRegressor(DemoRegressor):
 
     params: BaselineParams
 
-    def fit(self, demos: Demos, seed: int = 0) -> "BaselineRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> BaselineRegressor:
         D = demos.duration
         self.R_ref = demos.R_ref
         self.t_grid = demos.query_times(self.params.rate_hz)
@@ -261,7 +261,7 @@ class ProMPParams(CommonParams):
 class ProMPRegressor(DemoRegressor):
     params: ProMPParams
 
-    def fit(self, demos: Demos, seed: int = 0) -> "ProMPRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> ProMPRegressor:
         p = self.params
         self.R_ref = demos.R_ref
         self.promp = ProMP(p.n_basis, p.width, p.ridge, p.prior, p.observation_noise).fit(demos.t, demos.y)
@@ -309,7 +309,7 @@ class DMPRegressor(DemoRegressor):
 
         self._model = PoseDMP
 
-    def fit(self, demos: Demos, seed: int = 0) -> "DMPRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> DMPRegressor:
         p = self.params
         self.R_ref = demos.R_ref
         self.dmp = self._model(

@@ -29,7 +29,15 @@ from pydantic import Field, field_validator
 from threadpoolctl import threadpool_limits
 
 from lfd.errors import ConfigError, InputError
-from lfd.geometry import karcher_mean_so3, rot_z, so3_angle, so3_exp, so3_log, so3_right_jacobian, so3_right_jacobian_inv
+from lfd.geometry import (
+    karcher_mean_so3,
+    rot_z,
+    so3_angle,
+    so3_exp,
+    so3_log,
+    so3_right_jacobian,
+    so3_right_jacobian_inv,
+)
 from lfd.limits import check_samples_per_component
 from lfd.registry import register
 from lfd.stats.dataset import FEATURES, Demos, unwrap_rotvec
@@ -145,7 +153,7 @@ class TPGMM:
 
     # ---------------------------------------------------------------------------------- fitting
     def fit(self, t: list[np.ndarray], T_R_G: list[np.ndarray], d: list[np.ndarray],
-            frames: list[np.ndarray]) -> "TPGMM":
+            frames: list[np.ndarray]) -> TPGMM:
         """t[i] (N_i,), T_R_G[i] (N_i, 4, 4), d[i] (N_i,), frames[i] (P, 4, 4): trial i's frames in {R}."""
         P = len(frames[0])
         self.n_frames = P
@@ -230,7 +238,7 @@ class TPGMM:
                 "converged": np.array(bool(self.em_.converged)), "n_iter": np.array(int(self.em_.n_iter))}
 
     @classmethod
-    def from_arrays(cls, a: dict[str, np.ndarray]) -> "TPGMM":
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> TPGMM:
         """The fitted model back from :meth:`arrays` (e.g. the regressor stage's ``gmm`` artefact)."""
         self = cls(n_components=len(a["weights"]))
         self.mixture_z_ = Mixture(a["weights"], a["means_z"], a["covariances_z"])
@@ -409,7 +417,7 @@ class TPGMMRegressor(DemoRegressor):
             out.append(np.stack([np.asarray(f.T[list(f.names).index(n)], float) for n in names]))
         return np.stack(out)
 
-    def fit(self, demos: Demos, seed: int = 0) -> "TPGMMRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> TPGMMRegressor:
         p = self.params
         self.R_ref = demos.R_ref
         frames = self.trial_frames(list(demos.trials))

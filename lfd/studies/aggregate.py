@@ -48,14 +48,14 @@ import numpy as np
 import yaml
 from scipy import stats
 
-from lfd.studies import units
-from lfd.studies.adaptation_plots import wrench_pair_from_runs
 from lfd.analysis.haptics import wilson_interval
-from lfd.studies.pooled_outcomes import write_pooled_outcomes
 from lfd.analysis.proportions import paired_outcomes
 from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
 from lfd.plotting import CYCLE, pyplot, save_figure
+from lfd.studies import units
+from lfd.studies.adaptation_plots import wrench_pair_from_runs
+from lfd.studies.pooled_outcomes import write_pooled_outcomes
 
 DEFAULT_METRICS = [
     "replay.success_rate", "replay.ci95", "replay.haptic_mismatch.torque_rmse_Nm.z", "placement.best_score",

@@ -27,7 +27,6 @@ import numpy as np
 from pydantic import ValidationError
 
 from lfd import registry
-from lfd.studies.aggregate import t_interval
 from lfd.analysis.proportions import paired_outcomes, wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
@@ -39,10 +38,10 @@ from lfd.sim.displacement import sample_displacements
 from lfd.sim.pool import run_trials
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stages.replay import prepare_plan
+from lfd.studies.aggregate import t_interval
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError
 from lfd.world.task import TaskConfig
-
 
 
 def _nested(items: list[str]) -> dict:

@@ -34,10 +34,10 @@ from lfd.synth.plots import plot_trial
 from lfd.synth.record import analog_ratio, record
 from lfd.synth.render import render_frames
 from lfd.synth.simulate import SynthWorld
-from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.markers import resolve_layout
 from lfd.world.scene import T_W_R
+from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from lfd.plotting import CYCLE, TRUTH, pyplot, save_figure
-from lfd.world.markers import Layout
 from lfd.types import MarkerRecording
+from lfd.world.markers import Layout
 
 
 def plot_trial(rec: MarkerRecording, layout: Layout, path: Path) -> Path:

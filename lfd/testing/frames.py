@@ -45,7 +45,7 @@ def framed_trajectories(n_trials: int, n_samples: int = 1000, rng: int = 0, spre
     """``n_trials`` trials with the box start drawn uniformly within +-spread (m, deg) around the nominal one."""
     g = np.random.default_rng(rng)
     trajs, frames = [], []
-    for i, tr in enumerate(synthetic_trajectories(n_trials, n_samples, rng=rng, **kw)):
+    for tr in synthetic_trajectories(n_trials, n_samples, rng=rng, **kw):
         u = g.uniform(-1, 1, 3)
         B0 = box_frame(BOX_NOMINAL[0] + spread[0] * u[0], BOX_NOMINAL[1] + spread[0] * u[1],
                        BOX_NOMINAL[2] + np.radians(spread[1]) * u[2])

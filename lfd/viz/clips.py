@@ -109,7 +109,7 @@ class Run:
                             f"({str(e).splitlines()[0]})") from None
 
 
-def check_camera(clip: "Clip", camera: str | None) -> None:
+def check_camera(clip: Clip, camera: str | None) -> None:
     if camera is None:
         return
     import mujoco
@@ -309,7 +309,6 @@ def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) 
 
 
 def demo_clip(run_dir: str | Path, trial: int = 0) -> Clip:
-    import mujoco
 
     run = Run(run_dir)
     run.need("demos", "run the pipeline's demos stage first")

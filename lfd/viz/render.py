@@ -118,7 +118,7 @@ def render_job(job_dir: Path, out_dir: Path, n_frames: int, timeout: float | Non
             import threading
 
             err_lines: list[str] = []
-            t_err = threading.Thread(target=lambda: err_lines.extend(p.stderr), daemon=True)
+            t_err = threading.Thread(target=err_lines.extend, args=(p.stderr,), daemon=True)
             t_err.start()
             for line in p.stdout:
                 if line.startswith("rendered ") and progress is not None:

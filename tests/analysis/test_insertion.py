@@ -92,8 +92,8 @@ def test_metrics_are_relative_to_the_reference_release():
 
 @pytest.fixture(scope="module")
 def scripted():
-    from tests.sim.test_replay_trials import ROBOT, TASK
     from lfd.testing.replay import scripted_task
+    from tests.sim.test_replay_trials import ROBOT, TASK
 
     return scripted_task(TASK, ROBOT, time_scale=0.5, rate=50.0)
 

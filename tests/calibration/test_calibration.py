@@ -5,9 +5,9 @@ import pytest
 from lfd import registry
 from lfd.calibration.core import fit_joint_offsets, register_points, retarget, tool_points
 from lfd.calibration.methods import DEFAULT_BASE_MARKERS, DEFAULT_TOOL_MARKERS, numpy_kinematics
-from lfd.stages.calibration import calibration_errors
 from lfd.geometry import random_rotation, se3_exp, se3_from_Rp, se3_inv, so3_angle
 from lfd.kinematics.robot import Gen3Model
+from lfd.stages.calibration import calibration_errors
 from lfd.world.robot_error import RobotError, robot_truth
 
 
@@ -129,11 +129,10 @@ def test_retarget_keeps_the_tool_path(model, task_path):
 def test_stage(model, task_path, tmp_path):
     from types import SimpleNamespace
 
-    from tests.helpers import stage_context
-
     from lfd.calibration.methods import JointOffsetsParams
     from lfd.stages.calibration import run_calibration
     from lfd.types import Calibration
+    from tests.helpers import stage_context
 
     pl = SimpleNamespace(q=task_path, feasible=np.array([True]), T_R_S=se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05]))
     cal_cfg = registry.get("calibration", "joint_offsets").params(**JointOffsetsParams(n_poses=10).model_dump())

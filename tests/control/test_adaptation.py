@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from lfd import registry
-from lfd.errors import ConfigError
 from lfd.control.adaptation import Adaptation, AdaptationParams, Command
+from lfd.errors import ConfigError
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.config import ReplayConfig
 from lfd.sim import adapter as adapter_mod
+from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
 from lfd.stages.replay import collect
 from lfd.testing.replay import scripted_task

@@ -3,8 +3,14 @@ import numpy as np
 import pytest
 
 from lfd import registry
-from lfd.control.controllers import (CartesianImpedance, CartesianImpedanceParams, ControlReference, ControlState,
-                                     JointImpedance, JointImpedanceParams)
+from lfd.control.controllers import (
+    CartesianImpedance,
+    CartesianImpedanceParams,
+    ControlReference,
+    ControlState,
+    JointImpedance,
+    JointImpedanceParams,
+)
 from lfd.errors import ConfigError
 
 

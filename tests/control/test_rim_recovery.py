@@ -15,8 +15,9 @@ from tests.sim.test_replay_trials import ROBOT, TASK, make_plan
 Z_SEAT, H_RIM, PERIOD = 0.038, 0.0255, 0.01
 
 
-def context(task=TaskConfig()) -> AdaptContext:
+def context(task: TaskConfig | None = None) -> AdaptContext:
     """A reference that holds the tool 25.5 mm above its seated height (the box on the rim) until it releases."""
+    task = task or TaskConfig()
     t = np.arange(0, 10, PERIOD)
     T = np.tile(np.eye(4), (len(t), 1, 1))
     T[:, 2, 3] = np.where(t >= 5.0, Z_SEAT, Z_SEAT + H_RIM)

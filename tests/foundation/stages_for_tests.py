@@ -1,5 +1,4 @@
 """Three small stages that count their calls, to test caching and resume in the runner."""
-import numpy as np
 
 from lfd.stage import StageResult
 

@@ -1,5 +1,4 @@
 """Every ready experiment composes and validates, every job of its sweep included."""
-from pathlib import Path
 
 import pytest
 

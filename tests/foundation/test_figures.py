@@ -9,8 +9,8 @@ import numpy as np
 from PIL import Image
 
 from lfd.analysis.report import AnalysisConfig
-from lfd.plotting import CYCLE, FAILURE, OKABE_ITO, SUCCESS, DPI, pyplot, save_figure
 from lfd.pipeline import run
+from lfd.plotting import CYCLE, DPI, FAILURE, OKABE_ITO, SUCCESS, pyplot, save_figure
 from lfd.sim.plots import plot_displacement
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis

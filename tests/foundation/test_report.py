@@ -1,11 +1,11 @@
 import numpy as np
 
 from lfd.analysis.report import AnalysisConfig
-from lfd.summary_table import format_table
 from lfd.pipeline import run
 from lfd.plotting import pyplot, save_figure
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis
+from lfd.summary_table import format_table
 from tests.foundation.test_pipeline import SPECS, Cfg
 
 

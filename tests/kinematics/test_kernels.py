@@ -95,8 +95,8 @@ COSTS = [
 
 @pytest.mark.parametrize("section", COSTS, ids=lambda s: s["name"])
 def test_cost_gradient_matches_finite_differences(robot, section):
-    from lfd.kinematics.costs import make_cost
     from lfd.kinematics.chain_kernel import spd_solve_logdet
+    from lfd.kinematics.costs import make_cost
 
     cost = make_cost(section, robot)
     k = robot.kernel
@@ -116,8 +116,8 @@ def test_cost_gradient_matches_finite_differences(robot, section):
 
 
 def test_manipulability_value_is_minus_det(robot):
-    from lfd.kinematics.costs import make_cost
     from lfd.kinematics.chain_kernel import spd_solve_logdet
+    from lfd.kinematics.costs import make_cost
 
     cost = make_cost({"name": "manipulability", "weight": 1.0}, robot)
     q = torch.as_tensor(random_q(robot, 3, seed=8))
@@ -128,10 +128,9 @@ def test_manipulability_value_is_minus_det(robot):
 
 
 def test_sum_terms_validated_through_registry():
+    import lfd.kinematics.costs  # noqa: F401
     from lfd import registry
     from lfd.errors import ConfigError
-
-    import lfd.kinematics.costs  # noqa: F401
 
     with pytest.raises(ConfigError, match=r"cost\.terms\[1\]\.name='manip'"):
         registry.validate_section("cost", {"name": "sum", "terms": [{"name": "none"}, {"name": "manip"}]})

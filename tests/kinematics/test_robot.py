@@ -20,7 +20,7 @@ def test_urdf_validates_with_yourdfpy_and_has_limits():
     u = yourdfpy.URDF.load(str(ASSET), load_meshes=False)
     assert u.validate()
     assert u.actuated_joint_names == [f"joint_{i}" for i in range(1, 8)]
-    for name, j in u.joint_map.items():
+    for j in u.joint_map.values():
         if j.type == "fixed":
             continue
         assert j.limit.effort in (39.0, 9.0) and j.limit.velocity in (1.3963, 1.2218)
@@ -80,8 +80,10 @@ def test_fk_jacobian_match_pinocchio(robot, pin_model):
 
 
 def test_configurable_tool_frame_matches_yourdfpy():
+    import os
+    import tempfile
+
     import yourdfpy
-    import tempfile, os
 
     from lfd.kinematics.robot import load_robot
     from lfd.kinematics.urdf import gen3_urdf

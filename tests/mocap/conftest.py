@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from lfd.world.markers import MarkersConfig
 from lfd.testing.mocap import make_recording
+from lfd.world.markers import MarkersConfig
 
 
 @pytest.fixture

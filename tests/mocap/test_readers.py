@@ -1,6 +1,5 @@
 """Readers: round trips through every format, SI conversion, wrench channels, truth, bad files."""
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -39,10 +39,10 @@ def corrupt(raw: bytes, mode: str, rng: np.random.Generator) -> bytes:
 def main(mode: str, n: int, folder: Path, seed: int = 2024) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
     from lfd.errors import InputError
-    from lfd.world.markers import MarkersConfig
     from lfd.mocap.readers.c3d import read_c3d
-    from lfd.testing.mocap import make_recording
     from lfd.mocap.writers import write_c3d
+    from lfd.testing.mocap import make_recording
+    from lfd.world.markers import MarkersConfig
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(0), duration=1.0, trial="x")
     rec.wrench_t = np.arange(0, 1.0, 1 / 960)

@@ -13,8 +13,8 @@ import numpy as np
 from PIL import Image
 from scipy import stats
 
-from lfd.studies import aggregate, units
 from lfd.analysis.haptics import wilson_interval
+from lfd.studies import aggregate, units
 from tests.reliability.conftest import LFD
 
 RMSE = "regressor.rmse_vs_demos.pos_mm"

@@ -269,9 +269,9 @@ TOKENS = ["", "nan", "NaN", "inf", "-inf", "1e30", "-1e30", "0", "abc", "1,2", "
 @pytest.fixture(scope="module", params=["wide", "motive"])
 def small_csv(request, tmp_path_factory):
     """(lines, number of header lines) of a clean 1 s recording in either CSV layout."""
-    from lfd.world.markers import MarkersConfig
-    from lfd.testing.mocap import make_recording
     from lfd.mocap.writers import write_motive_csv, write_wide_csv
+    from lfd.testing.mocap import make_recording
+    from lfd.world.markers import MarkersConfig
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(1), duration=1.0, trial="x", dropout=0.0)
     write = write_wide_csv if request.param == "wide" else write_motive_csv
@@ -294,8 +294,8 @@ def test_csv_fuzz_reader_and_filter_fail_only_with_input_error(small_csv, tmp_pa
     raise one InputError line naming the file; no other exception."""
     from lfd.errors import InputError
     from lfd.mocap.filters import Se3DlsFilter, Se3DlsParams
-    from lfd.world.markers import MarkersConfig
     from lfd.mocap.readers.csv_export import read_csv
+    from lfd.world.markers import MarkersConfig
 
     lines, n_head = small_csv
     head = [ln.split(",") for ln in lines[:n_head]]
@@ -327,8 +327,8 @@ def test_csv_fuzz_reader_and_filter_fail_only_with_input_error(small_csv, tmp_pa
 
 def test_one_huge_coordinate_does_not_poison_the_trajectory():
     from lfd.mocap.filters import Se3DlsFilter, Se3DlsParams
-    from lfd.world.markers import MarkersConfig
     from lfd.testing.mocap import make_recording
+    from lfd.world.markers import MarkersConfig
 
     rec = make_recording(MarkersConfig(), np.random.default_rng(1), duration=1.0, trial="x", dropout=0.0)
     rec.markers[0, 0, 0] = 1e308  # one glitched sample of G1
@@ -362,9 +362,9 @@ def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t
                                                                 labels, fill, corrupt):
     """npz files with odd shapes, dtypes, units, labels, fill values or corrupt bytes."""
     from lfd.errors import InputError
-    from lfd.mocap.filters import KabschFilter, FilterParams
-    from lfd.world.markers import MarkersConfig
+    from lfd.mocap.filters import FilterParams, KabschFilter
     from lfd.mocap.readers.npz import read_npz
+    from lfd.world.markers import MarkersConfig
 
     lay = MarkersConfig()
     names = list(lay.all_names)[: max(m, 0)]

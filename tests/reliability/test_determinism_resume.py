@@ -17,7 +17,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.reliability.conftest import LFD, SMALL, STAGES3, artefact, assert_arrays_identical, lfd, load_arrays, normalise
+from tests.reliability.conftest import (
+    LFD,
+    SMALL,
+    STAGES3,
+    artefact,
+    assert_arrays_identical,
+    lfd,
+    load_arrays,
+    normalise,
+)
 
 
 def _summary(run_dir: Path, cache_dir: Path) -> dict:

@@ -59,7 +59,7 @@ def test_torque_filter_never_exceeds_effort_or_rate(case):
 
 
 # ---------------------------------------------------------------------------- PMP joint limits
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _robot(tight: bool):
     from lfd.kinematics.robot import load_robot
 

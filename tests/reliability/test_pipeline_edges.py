@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import shutil
 
-import pytest
-
 from tests.reliability.conftest import SMALL, lfd
 
 # a 1-candidate grid right on the receptacle (inside the keep-out radius), a 10 Hz reference and

@@ -134,8 +134,8 @@ def test_seated_checks():
 def test_stage_with_worker_pool(scripted, tmp_path):
     from lfd import registry
     from lfd.stages.replay import run_replay
-    from lfd.world.robot_error import RobotError, robot_truth
     from lfd.types import Calibration, Replay
+    from lfd.world.robot_error import RobotError, robot_truth
 
     placement, reference = scripted
     reference.wrench_mean = np.zeros((len(reference.t), 6))

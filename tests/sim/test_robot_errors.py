@@ -6,7 +6,7 @@ import pytest
 from lfd.kinematics.robot import Gen3Model, RobotConfig
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import chain_links
-from lfd.sim.trial import ShadowKinematics, build_model, control_reference
+from lfd.sim.trial import ShadowKinematics, build_model
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.types import Calibration
 from lfd.world.robot_error import RobotError

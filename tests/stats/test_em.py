@@ -7,8 +7,15 @@ import pytest
 from sklearn.mixture import GaussianMixture
 
 from lfd.stats import em
-from lfd.stats.gmr import (Candidate, GaussianMixtureRegression, Standardiser, candidates, fit_mixture,
-                           leave_one_out, time_binned_init)
+from lfd.stats.gmr import (
+    Candidate,
+    GaussianMixtureRegression,
+    Standardiser,
+    candidates,
+    fit_mixture,
+    leave_one_out,
+    time_binned_init,
+)
 
 
 @pytest.fixture(scope="module")

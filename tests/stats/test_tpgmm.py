@@ -72,7 +72,7 @@ def plain_product(means, covs, C, frames):
     for _ in range(30):
         info, vec = np.zeros((7, 7)), np.zeros(7)
         for pj, Rj, dj, Sj in gs:
-            def seen_from_x(u, Rj=Rj):  # delta at Rj -> the tangent at x
+            def seen_from_x(u, Rj=Rj, x=x):  # delta at Rj -> the tangent at x
                 return _log(x.T @ Rj @ _exp(u))
 
             G = np.eye(7)

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+
 def _discover():
     """Register the built-ins (idempotent). Runs at collection, before the root conftest snapshots the
     registry for each test: registrations made inside a test are rolled back after it."""
@@ -49,10 +50,10 @@ def short_run(tmp_path_factory):
 @pytest.fixture(scope="session")
 def world_and_trial():
     """A SynthWorld (10 s trials) and one simulated trial with its lab recording."""
-    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
     from lfd.synth.record import record
     from lfd.synth.simulate import SynthWorld
+    from lfd.world.markers import resolve_layout
     from lfd.world.task import TaskConfig
 
     task = TaskConfig()

@@ -112,8 +112,8 @@ def test_second_call_reuses_the_cache_with_identical_recordings(short_run):
 
 
 def test_cache_key_changes_with_task_markers_and_seed(short_run, tmp_path):
-    from lfd.world.markers import MarkersConfig
     from lfd.synth.demos import SyntheticDemos
+    from lfd.world.markers import MarkersConfig
     from lfd.world.task import TaskConfig
 
     ctx, res = short_run
@@ -135,7 +135,7 @@ def test_cache_key_changes_with_task_markers_and_seed(short_run, tmp_path):
 def test_same_seed_identical_files_and_trials_independent_of_n_trials(tmp_path):
     a = run_demos(make_ctx(tmp_path), {**SHORT, "seed": 5, "output_dir": str(tmp_path / "a")})
     b = run_demos(make_ctx(tmp_path), {**SHORT, "seed": 5, "output_dir": str(tmp_path / "b")})
-    c = run_demos(make_ctx(tmp_path), {**SHORT, "seed": 5, "n_trials": 1, "output_dir": str(tmp_path / "c")})
+    run_demos(make_ctx(tmp_path), {**SHORT, "seed": 5, "n_trials": 1, "output_dir": str(tmp_path / "c")})
     d = run_demos(make_ctx(tmp_path), {**SHORT, "seed": 6, "n_trials": 1, "output_dir": str(tmp_path / "d")})
     for name in ("trial_00.c3d", "trial_00.truth.npz", "trial_01.c3d", "trial_01.truth.npz"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name

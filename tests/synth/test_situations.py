@@ -5,13 +5,13 @@ import pytest
 
 from lfd import registry
 from lfd.errors import ConfigError, InputError
-from lfd.geometry import se3_inv, so3_angle, so3_log
+from lfd.geometry import se3_inv, so3_log
 from lfd.stages.filter import run_filter
 from lfd.synth.demos import cache_key
 from lfd.synth.params import SyntheticParams
-from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.markers import MarkersConfig, resolve_layout
 from lfd.world.scene import T_W_R
+from lfd.world.situations import draw_situation, situation_rng
 from lfd.world.task import TaskConfig
 from tests.helpers import composed, stage_context
 from tests.synth.conftest import SHORT, make_ctx, run_demos
@@ -104,7 +104,7 @@ def test_tpgmm_regressor_stage_on_the_recovered_frames(spread_run, tmp_path):
     t_close = np.mean([t["phase_t1"][list(t["phase_names"]).index("close")] for t in tr])
     k = int(np.searchsorted(ref.t, t_close))  # the fingers have closed on the box
     off_mm = [1e3 * np.linalg.norm((se3_inv(B0) @ np.r_[r.artefacts["reference"].p[k], 1.0])[:2]) for r in (res, gmr)]
-    print("grasp off the box centre, mm: tpgmm %.2f, gmr %.2f" % tuple(off_mm))
+    print(f"grasp off the box centre, mm: tpgmm {off_mm[0]:.2f}, gmr {off_mm[1]:.2f}")
     assert off_mm[0] < 5.0 and off_mm[1] > 2 * off_mm[0]
 
 

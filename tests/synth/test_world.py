@@ -37,9 +37,9 @@ def test_box_ends_seated_and_wrench_shows_insertion_and_twist(world_and_trial):
 
 
 def test_every_trial_inserted_with_a_twist_torque_over_seeds():
-    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
     from lfd.synth.simulate import SynthWorld
+    from lfd.world.markers import resolve_layout
     from lfd.world.task import TaskConfig
 
     world = SynthWorld(TaskConfig(), resolve_layout(None), SyntheticParams(duration=8.0))
@@ -53,9 +53,9 @@ def test_every_trial_inserted_with_a_twist_torque_over_seeds():
 @pytest.mark.parametrize("bias,ok", [(0.002, True), (0.006, False)])
 def test_a_few_millimetres_of_aiming_error_decide_success(bias, ok):
     """Default clearance 1 mm/side + 3 mm lead-in: 2 mm off still slides in, 6 mm off lands on the rim."""
-    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
     from lfd.synth.simulate import SynthWorld
+    from lfd.world.markers import resolve_layout
     from lfd.world.task import TaskConfig
 
     p = SyntheticParams(duration=8.0, aim_bias=(bias, 0.0), visual_error=0.0, visual_deg=0.0, haptic_retries=0)

@@ -8,8 +8,15 @@ from pathlib import Path
 import numpy as np
 
 from lfd.errors import InputError
-from lfd.mocap.readers.common import (WRENCH, Y_UP_TO_Z_UP, check_time, clean_coordinates, clean_wrench, length_scale,
-                                      load_truth)
+from lfd.mocap.readers.common import (
+    WRENCH,
+    Y_UP_TO_Z_UP,
+    check_time,
+    clean_coordinates,
+    clean_wrench,
+    length_scale,
+    load_truth,
+)
 from lfd.types import MarkerRecording
 
 
