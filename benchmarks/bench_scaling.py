@@ -187,7 +187,7 @@ def bench_scaling_gmr() -> list[dict]:
     def point(n, K):
         xi = build_demos(synthetic_trajectories(4, n, rng=0)).xi
         Z = Standardiser.fit(xi)(xi)
-        o = [_timed(lambda: GaussianMixtureRegression(K, init="time", tol=1e-3).fit(xi[:, 0], xi[:, 1:]))
+        o = [_timed(lambda: GaussianMixtureRegression(K, init="time", tol=1e-3, coarse=1).fit(xi[:, 0], xi[:, 1:]))
              for _ in range(reps)]
         p = [_timed(lambda: gmr.GMM(K, random_state=0).from_samples(Z, init_params="kmeans++", n_iter=100))
              for _ in range(reps)]

@@ -52,9 +52,9 @@ def bench_gmm_fit() -> list[dict]:
     from lfd.stats.gmr import GaussianMixtureRegression, Standardiser
 
     xi, _ = _xi()
-    ours = GaussianMixtureRegression(16, init="time", tol=1e-3)
-    sk = GaussianMixtureRegression(16, init="time", tol=1e-3, em="sklearn")
-    km = GaussianMixtureRegression(16, init="kmeans", tol=1e-3)
+    ours = GaussianMixtureRegression(16, init="time", tol=1e-3, coarse=1)
+    sk = GaussianMixtureRegression(16, init="time", tol=1e-3, em="sklearn", coarse=1)
+    km = GaussianMixtureRegression(16, init="kmeans", tol=1e-3, coarse=1)
     coarse = GaussianMixtureRegression(16, init="time", tol=1e-3, coarse=4)
     Z = Standardiser.fit(xi)(xi)
     peer = gmr.GMM(16, random_state=0)
@@ -121,7 +121,7 @@ def bench_gmr_predict() -> list[dict]:
     from lfd.stats.gmr import Conditioner, GaussianMixtureRegression
 
     xi, tq = _xi()
-    g = GaussianMixtureRegression(16, init="time").fit(xi[:, 0], xi[:, 1:])
+    g = GaussianMixtureRegression(16, init="time", coarse=1, tol=1e-4).fit(xi[:, 0], xi[:, 1:])
     t_ours = _best(lambda: g.predict(tq), 20)
     mix = g.mixture
     t_cold = _best(lambda: Conditioner(mix, [0])(tq[:, None]), 20)  # incl. the per-mixture factorisations

@@ -30,10 +30,11 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
 from lfd import app, registry
 from lfd.artefacts import ArtefactStore
+from lfd.config import format_validation_error
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import RobotConfig, load_robot
@@ -46,7 +47,7 @@ from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages import SPECS
 from lfd.stages.placement import base_height, keep_out_points
-from lfd.stats.gmr import GaussianMixtureRegression
+from lfd.stats.gmr import FIT, GaussianMixtureRegression, MixtureFit
 from lfd.types import Reference
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
@@ -161,13 +162,18 @@ def reference(t, p, R, d=None, cov=None) -> Reference:
     return Reference(t=t, p=p, R=R, d=d, cov=cov)
 
 
-def fit_gmr(x, y, n_components: int = 16, *, reg_covar: float = 1e-5, n_init: int = 1, init: str = "kmeans",
-            seed: int = 0):
+def fit_gmr(x, y, n_components: int = FIT.n_components, *, seed: int = 0, **fit):
     """Gaussian mixture regression of y (N, Do) on x (N,) or (N, Di): the fitted model, whose
     ``predict(x_query) -> (mean, cov)`` and ``mixture`` (weights, means, covariances) are in the
-    data's units. EM runs on standardised features (see ``lfd.stats.gmr``)."""
-    return GaussianMixtureRegression(n_components=n_components, reg_covar=reg_covar, n_init=n_init, init=init,
-                                     random_state=seed).fit(x, y)
+    data's units. EM runs on standardised features (see ``lfd.stats.gmr``); ``fit`` takes the other
+    fields of ``MixtureFit`` (``init``, ``tol``, ``reg_covar`` ...), whose defaults are
+    ``regressor=gmr``'s, so the same call fits the pipeline's model."""
+    try:
+        params = MixtureFit(n_components=n_components, **fit)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(e, prefix="fit_gmr", raw={"n_components": n_components, **fit},
+                                                  model=MixtureFit)) from None
+    return GaussianMixtureRegression(**params.model_dump(), random_state=seed).fit(x, y)
 
 
 def _robot_and_task(robot, task):

@@ -75,14 +75,12 @@ class ReplayConfig(Params):
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, ge=1e-5, le=0.005, description="control period, s (the Gen3's low-level loop: 1 kHz)")
     physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the torque is held between "
-                                  "them). The contacts' time constant is two physics steps (the stiffest that integrates "
-                                  "stably), so a landing sinks ~ speed x one step: 2 (0.5 ms) keeps the box-receptacle "
-                                  "penetration of the default trials near 0.1 mm where 1 gives ~0.35 mm (docs/concepts.md)")
+                                  "them); the contacts' time constant is two physics steps, so a landing sinks by about "
+                                  "its speed x one step (docs/concepts.md, the contact model)")
     landing_refine: int = Field(4, ge=1, le=8, description="after the gripper opens, while the box's fastest point moves "
                                 "faster than landing_speed, each physics step is split into this many (the contacts' time "
-                                "constant shortened with it): a landing sinks by about its speed x the step, so the released "
-                                "box's landings in the default run stay within 0.07 mm where the plain step gives up to 0.16 mm (1 = "
-                                "off: the plain step throughout; lfd.sim.landing; the python engine only)")
+                                "constant shortened with it; 1 = off: the plain step throughout; lfd.sim.landing; the "
+                                "python engine only)")
     landing_speed: float = Field(0.02, ge=0, le=10, description="box speed (centre + angular x half diagonal) above which "
                                  "landing_refine applies, m/s")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
@@ -99,8 +97,7 @@ class ReplayConfig(Params):
     grip_squeeze: float = Field(0.05, ge=0, description="while grasping the finger target is the box width minus this (not d_ref: "
                                 "the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
     finger_speed: float = Field(0.075, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
-                                "2F-85 closes its gap at 20-150 mm/s, i.e. 10-75 mm/s a finger; the default, its top speed, "
-                                "closes on the box in ~0.23 s, as fast as the demonstrator's ~0.25 s)")
+                                "2F-85 closes its gap at 20-150 mm/s, i.e. 10-75 mm/s a finger)")
     squeeze_s: float = Field(0.15, gt=0, le=5, description="after the pads reach the box the finger target goes on to 'closed' "
                              "over this time, so the grip force builds up instead of stepping, s")
     randomise: Randomise = Randomise()

@@ -23,10 +23,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 from threadpoolctl import threadpool_limits
 
+from lfd.registry import Params
 from lfd.stats.em import EMError, fit_em, score_samples
 
 LOG_2PI = float(np.log(2.0 * np.pi))
@@ -201,6 +204,28 @@ def condition(mixture: Mixture, x: np.ndarray, in_idx: Sequence[int], out_idx: S
 # ------------------------------------------------------------------------------------------------
 # fitting
 INITS = ("kmeans", "k-means++", "random_from_data", "time")
+Init = Literal["kmeans", "k-means++", "random_from_data", "time"]
+
+
+class MixtureFit(Params):
+    """How a Gaussian mixture is fitted by EM. The one place its defaults are written: ``fit_mixture``,
+    ``GaussianMixtureRegression``, ``lfd.fit_gmr`` and ``regressor=gmr`` (``GMRParams``) take theirs from here."""
+
+    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians")
+    reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
+    n_init: int = Field(1, ge=1, le=100, description="EM restarts (the best likelihood kept); ignored for init=time")
+    init: Init = Field("time", description="EM initialisation: time = K equal-count bins of the first input "
+                       "(deterministic), or scikit-learn's kmeans, k-means++, random_from_data")
+    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
+    tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
+    em: Literal["numpy", "sklearn"] = Field(
+        "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture), "
+        "the same algorithm")
+    coarse: int = Field(4, ge=1, description="> 1: EM first runs on every coarse-th sample and the full-data EM "
+                        "starts from its result; 1 = off")
+
+
+FIT = MixtureFit()  # the defaults, for the functions' signatures
 EMS = ("numpy", "sklearn")
 
 
@@ -246,17 +271,17 @@ class FitInfo:
 
 def fit_mixture(
     Z: np.ndarray,
-    n_components: int = 16,
+    n_components: int = FIT.n_components,
     *,
-    reg_covar: float = 1e-5,
-    n_init: int = 1,
-    init: str = "kmeans",
-    max_iter: int = 200,
-    tol: float = 1e-4,
+    reg_covar: float = FIT.reg_covar,
+    n_init: int = FIT.n_init,
+    init: str = FIT.init,
+    max_iter: int = FIT.max_iter,
+    tol: float = FIT.tol,
     random_state: int | None = 0,
     time_col: int = 0,
-    em: str = "numpy",
-    coarse: int = 1,
+    em: str = FIT.em,
+    coarse: int = FIT.coarse,
     start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ):
     """EM with full covariances on already standardised data Z (N, D): ``em="numpy"``
@@ -318,9 +343,9 @@ class GaussianMixtureRegression:
     the data's own units; prediction is done in standardised units and mapped back.
     """
 
-    def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, n_init: int = 1, init: str = "kmeans",
-                 max_iter: int = 200, tol: float = 1e-4, random_state: int | None = 0, min_scale: float = 1e-6,
-                 em: str = "numpy", coarse: int = 1):
+    def __init__(self, n_components: int = FIT.n_components, reg_covar: float = FIT.reg_covar,
+                 n_init: int = FIT.n_init, init: str = FIT.init, max_iter: int = FIT.max_iter, tol: float = FIT.tol,
+                 random_state: int | None = 0, min_scale: float = 1e-6, em: str = FIT.em, coarse: int = FIT.coarse):
         self.n_components, self.reg_covar, self.n_init, self.init = n_components, reg_covar, n_init, init
         self.max_iter, self.tol, self.random_state, self.min_scale = max_iter, tol, random_state, min_scale
         self.em, self.coarse = em, coarse

@@ -27,7 +27,7 @@ from lfd.geometry import so3_distance, so3_exp
 from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
-from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, candidates, leave_one_out
+from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, Init, MixtureFit, candidates, leave_one_out
 from lfd.stats.promp import ProMP
 from lfd.stats.wrench import timewise_stats
 
@@ -79,32 +79,20 @@ class DemoRegressor:
 
 
 # ------------------------------------------------------------------------------------------------
-GMR_INIT = Literal["kmeans", "k-means++", "random_from_data", "time"]
 
 
-class GMRParams(CommonParams):
-    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16, kept by +experiment=paper / "
-                              "scale=paper; with 16 the regression undershoots the grasp height by ~16 mm, see docs/concepts.md); "
-                              "also at most samples / 9")
-    reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    n_init: int = Field(1, ge=1, le=100, description="EM restarts (best likelihood kept); ignored for init=time "
-                        "and when select is on (each candidate is one start)")
-    init: GMR_INIT = Field(
-        "time", description="EM initialisation when select is off; time = K equal-count time bins "
-        "(deterministic; on the synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
-    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
-    tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
-    em: Literal["numpy", "sklearn"] = Field(
-        "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture); "
-        "the same algorithm, results equal to ~1e-10")
-    coarse: int = Field(4, ge=1, description="> 1: EM first runs on every coarse-th sample, the full-data "
-                        "EM starts from its result (about 3x fewer full-data iterations on the synthetic task, "
-                        "the same held-out likelihood; 1 = off)")
+class GMRParams(MixtureFit, CommonParams):
+    """``regressor=gmr``: the EM fit (``MixtureFit``: K, initialisation, tolerance ...) and the choice of its start.
+
+    ``n_components`` is at most samples / 9 (the paper's 16 is kept by ``+experiment=paper`` and
+    ``scale=paper``); ``init`` and ``n_init`` apply when ``select`` is off (each candidate is one start).
+    """
+
     select: bool = Field(
         True, description="choose the EM start among select_inits x select_restarts by the held-out "
         "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations")
-    select_inits: list[GMR_INIT] = Field(["time", "k-means++"], min_length=1,
-                                         description="candidate initialisations (time counts once)")
+    select_inits: list[Init] = Field(["time", "k-means++"], min_length=1,
+                                     description="candidate initialisations (time counts once)")
     select_restarts: int = Field(1, ge=1, description="seeds per random initialisation")
 
     @field_validator("select_restarts")

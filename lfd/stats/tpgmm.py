@@ -42,7 +42,7 @@ from lfd.limits import check_samples_per_component
 from lfd.registry import register
 from lfd.stats.dataset import FEATURES, Demos, unwrap_rotvec
 from lfd.stats.em import EMError, run_em
-from lfd.stats.gmr import Conditioner, Mixture, Standardiser, time_binned_init
+from lfd.stats.gmr import FIT, Conditioner, Mixture, MixtureFit, Standardiser, time_binned_init
 from lfd.stats.regressors import CommonParams, DemoRegressor
 from lfd.types import Reference
 from lfd.world.scene import box_rest_z_R
@@ -329,19 +329,18 @@ def inv3(A: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------------------------
 # the registered regressor
 class TPGMMParams(CommonParams):
-    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians (each a product over the "
-                              "frames); 32 like gmr's (on the default demonstrations each trial reproduced for its own "
-                              "frames within 5.6 mm RMS, against 8.5 mm with 16)")
+    n_components: int = Field(FIT.n_components, ge=1, le=1024, description="K, the number of Gaussians (each a "
+                              "product over the frames); gmr's default (docs/regressors.md, tpgmm)")
     frames: list[str] = Field(["B0", "R"], min_length=1, description="task frames the skill is seen from (names of the "
                               "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
                               "markers=box), R = the receptacle)")
     query: Literal["task", "mean"] = Field(
         "task", description="frames of the stage's reference: the task's own (the box at task.box_start, {R}) or the "
         "mean of the demonstrated frames")
-    reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
-    tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
-    coarse: int = Field(4, ge=1, description="> 1: EM first on every coarse-th sample, the full EM starts from it (1 = off)")
+    reg_covar: float = Field(FIT.reg_covar, gt=0, description=MixtureFit.model_fields["reg_covar"].description)
+    max_iter: int = Field(FIT.max_iter, ge=1, le=100000, description=MixtureFit.model_fields["max_iter"].description)
+    tol: float = Field(FIT.tol, gt=0, description=MixtureFit.model_fields["tol"].description)
+    coarse: int = Field(FIT.coarse, ge=1, description=MixtureFit.model_fields["coarse"].description)
 
     @field_validator("frames")
     @classmethod

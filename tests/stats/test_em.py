@@ -53,8 +53,8 @@ def test_em_matches_sklearn_from_the_same_start(Z, K):
 @pytest.mark.parametrize("init", ["kmeans", "k-means++", "random_from_data"])
 def test_fit_mixture_numpy_equals_sklearn_for_random_inits(Z, init):
     """The same seed gives the same initialisation in both, so the same mixture."""
-    a, ia = fit_mixture(Z, 6, init=init, n_init=2, random_state=3, tol=1e-4, em="numpy")
-    b, ib = fit_mixture(Z, 6, init=init, n_init=2, random_state=3, tol=1e-4, em="sklearn")
+    a, ia = fit_mixture(Z, 6, init=init, n_init=2, random_state=3, tol=1e-4, em="numpy", coarse=1)
+    b, ib = fit_mixture(Z, 6, init=init, n_init=2, random_state=3, tol=1e-4, em="sklearn", coarse=1)
     assert ia.n_iter == ib.n_iter
     assert abs(ia.lower_bound - ib.lower_bound) < 1e-6
     np.testing.assert_allclose(a.means, b.means, atol=1e-6)
@@ -92,7 +92,7 @@ def test_coarse_start_needs_fewer_full_iterations(trials):
     from lfd.stats.dataset import build_demos
 
     xi = build_demos(trials).xi
-    direct = GaussianMixtureRegression(16, init="time", tol=1e-3).fit(xi[:, 0], xi[:, 1:])
+    direct = GaussianMixtureRegression(16, init="time", tol=1e-3, coarse=1).fit(xi[:, 0], xi[:, 1:])
     coarse = GaussianMixtureRegression(16, init="time", tol=1e-3, coarse=4).fit(xi[:, 0], xi[:, 1:])
     assert coarse.info_.coarse_iter > 0 and direct.info_.coarse_iter == 0
     assert coarse.info_.n_iter < direct.info_.n_iter
@@ -112,7 +112,7 @@ def _bimodal_groups(n_groups=3, n=400, seed=0):
 def test_held_out_selection_picks_the_better_start():
     xs, ys = _bimodal_groups()
     cands = [Candidate("time"), Candidate("kmeans", 0)]
-    res = leave_one_out(xs, ys, cands, n_components=2, tol=1e-6)
+    res = leave_one_out(xs, ys, cands, n_components=2, tol=1e-6, coarse=1)
     by = {h.candidate.label: h for h in res}
     assert len(by["time"].loglik) == 3 and by["time"].failed is None
     # the separated modes: each component's y spread is the noise (0.05), not the modes' (3)

@@ -35,7 +35,7 @@ def test_fitted_time_mixture_matches_gmr_package(trials):
 
     demos = build_demos(trials)
     xi = demos.xi
-    g = GaussianMixtureRegression(16, init="time").fit(xi[:, 0], xi[:, 1:])
+    g = GaussianMixtureRegression(16, init="time", coarse=1, tol=1e-4).fit(xi[:, 0], xi[:, 1:])
     tq = np.linspace(0, 25, 37)
     mean, cov = g.predict(tq)
     peer = _peer(g.mixture)
@@ -80,7 +80,7 @@ def test_regression_on_plain_arrays_two_inputs():
     rng = np.random.default_rng(0)
     X = rng.uniform(-3, 3, (4000, 2))
     Y = np.stack([np.sin(X[:, 0]) + 0.3 * X[:, 1], np.cos(X[:, 0])], 1) + 0.01 * rng.standard_normal((4000, 2))
-    g = GaussianMixtureRegression(12, n_init=2, init="kmeans").fit(X, Y)
+    g = GaussianMixtureRegression(12, n_init=2, init="kmeans", coarse=1, tol=1e-4).fit(X, Y)
     Xq = rng.uniform(-2.5, 2.5, (200, 2))
     m, c = g.predict(Xq)
     truth = np.stack([np.sin(Xq[:, 0]) + 0.3 * Xq[:, 1], np.cos(Xq[:, 0])], 1)
@@ -94,7 +94,7 @@ def test_standardised_prediction_equals_conditioning_in_data_units():
     rng = np.random.default_rng(1)
     t = np.tile(np.linspace(0, 10, 500), 3)
     Y = np.stack([1e-3 * np.sin(t), 50 + 20 * np.cos(t)], 1) + rng.standard_normal((1500, 2)) * [1e-5, 0.1]
-    g = GaussianMixtureRegression(8, init="time").fit(t, Y)
+    g = GaussianMixtureRegression(8, init="time", coarse=1, tol=1e-4).fit(t, Y)
     tq = np.linspace(0, 10, 50)
     m, c = g.predict(tq)
     m2, c2 = condition(g.mixture, tq, [0])
@@ -107,7 +107,7 @@ def test_constant_output_does_not_break_fit():
     """A constant dimension (finger closed): zero spread, standardised with a floor, finite fit."""
     t = np.tile(np.linspace(0, 5, 400), 4)
     Y = np.stack([np.sin(t), np.full_like(t, 0.05)], 1)
-    g = GaussianMixtureRegression(10, init="kmeans").fit(t, Y)
+    g = GaussianMixtureRegression(10, init="kmeans", coarse=1, tol=1e-4).fit(t, Y)
     m, c = g.predict(np.linspace(0, 5, 30))
     np.testing.assert_allclose(m[:, 1], 0.05, atol=1e-9)
     assert np.all(np.isfinite(c)) and np.all(c[:, 1, 1] >= 0) and np.all(c[:, 1, 1] < 1e-12)
@@ -127,8 +127,8 @@ def test_time_init_is_deterministic(trials):
     from lfd.stats.dataset import build_demos
 
     xi = build_demos(trials).xi
-    a = GaussianMixtureRegression(6, init="time", random_state=1).fit(xi[:, 0], xi[:, 1:]).mixture
-    b = GaussianMixtureRegression(6, init="time", random_state=2).fit(xi[:, 0], xi[:, 1:]).mixture
+    a = GaussianMixtureRegression(6, init="time", random_state=1, coarse=1, tol=1e-4).fit(xi[:, 0], xi[:, 1:]).mixture
+    b = GaussianMixtureRegression(6, init="time", random_state=2, coarse=1, tol=1e-4).fit(xi[:, 0], xi[:, 1:]).mixture
     np.testing.assert_allclose(a.means, b.means)
 
 
@@ -138,7 +138,7 @@ def test_covariance_accurate_with_large_offsets():
     rng = np.random.default_rng(0)
     t = np.tile(np.linspace(1000, 1010, 500), 3)
     Y = np.stack([1e6 + np.sin(t) * 1e-2, 5 + t * 1e-3], 1) + rng.standard_normal((1500, 2)) * 1e-4
-    mix = GaussianMixtureRegression(8, init="time").fit(t, Y).mixture
+    mix = GaussianMixtureRegression(8, init="time", coarse=1, tol=1e-4).fit(t, Y).mixture
     tq = np.linspace(1000, 1010, 20)
     cond = Conditioner(mix, [0])
     _, cov, h = cond(tq, return_h=True)
@@ -147,3 +147,27 @@ def test_covariance_accurate_with_large_offsets():
     dm = mk - mean[:, None]
     exact = np.einsum("tk,kij->tij", h, cond.C) + np.einsum("tk,tki,tkj->tij", h, dm, dm)
     assert np.abs(cov - exact).max() < 1e-6 * np.abs(exact).max()
+
+
+def test_the_library_the_api_and_the_pipeline_share_one_set_of_fit_defaults():
+    """fit_mixture, GaussianMixtureRegression, lfd.fit_gmr and regressor=gmr default to MixtureFit's values, so the
+    same call fits the same model (a default written twice would drift: K = 16 against 32 did)."""
+    import inspect
+
+    import lfd
+    from lfd.stats.gmr import MixtureFit, fit_mixture
+    from lfd.stats.regressors import GMRParams
+    from lfd.stats.tpgmm import TPGMMParams
+
+    fit = MixtureFit()
+    for fn in (fit_mixture, GaussianMixtureRegression):
+        params = inspect.signature(fn).parameters
+        assert {k: params[k].default for k in MixtureFit.model_fields} == fit.model_dump(), fn
+    assert inspect.signature(lfd.fit_gmr).parameters["n_components"].default == fit.n_components
+    assert {k: getattr(GMRParams(), k) for k in MixtureFit.model_fields} == fit.model_dump()
+    shared = set(TPGMMParams.model_fields) & set(MixtureFit.model_fields)
+    assert shared and {k: getattr(TPGMMParams(), k) for k in shared} == {k: getattr(fit, k) for k in shared}
+    t = np.linspace(0.0, 1.0, 300)
+    y = np.c_[np.sin(3 * t), np.cos(2 * t)]
+    a, b = lfd.fit_gmr(t, y).mixture, GaussianMixtureRegression(**fit.model_dump()).fit(t, y).mixture
+    assert a.weights.shape == (32,) and np.array_equal(a.means, b.means)
