@@ -1,6 +1,6 @@
-# weighted sum: each term is a cost section validated through the registry (its own weight).
-# A yaml because the model has no default terms.
+# weighted sum: each term is a cost section validated through the registry (its own weight, from
+# its model unless the term sets one). A yaml because the model has no default terms.
 name: sum
 terms:
-  - {name: manipulability, weight: 5000.0}
-  - {name: joint_limits, weight: 1.0}
+  - {name: manipulability}
+  - {name: joint_limits}

@@ -72,7 +72,10 @@ def test_scale_and_study_are_separate_choices():
     # the study's own value wins over the preset's, the preset sizes the rest
     assert cfg.replay.n_trials == 12 and cfg.demos.n_trials == 2 and cfg.base_optimiser.nx == 3
     # the paper's sizes are the default's but for K (16 against 32, docs/regressors.md)
-    paper, default = compose_checked(["scale=paper"]).model_dump(), compose_checked([]).model_dump()
+    cfg = compose_checked(["scale=paper"])  # the paper's sizes, most of them the models' defaults
+    assert (cfg.demos.n_trials, cfg.regressor.n_components, cfg.base_optimiser.nx, cfg.base_optimiser.ny,
+            cfg.replay.n_trials) == (4, 16, 10, 10, 30)
+    paper, default = cfg.model_dump(), compose_checked([]).model_dump()
     assert (paper["regressor"].pop("n_components"), default["regressor"].pop("n_components")) == (16, 32)
     assert paper == default
     # every job of the study's sweep, at the smoke size

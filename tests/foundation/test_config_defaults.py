@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 
 from lfd import app, config, registry
 
-# experiment/ and scale/ are presets: a preset states its values on purpose (scale=paper pins the paper's); mode/ too (mode=paper pins the paper's formulas)
+# experiment/, scale/ and mode/ are presets (checked by composing them, below); the others are option groups
 GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir() if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra"))
 
 
@@ -57,6 +57,62 @@ def _at(node, path):
     return node
 
 
+def _restated_in_sections(where: str, kind: str, value) -> list[str]:
+    """A list of sections of ``kind`` (cost: sum's terms): the fields each item sets to its own model's default."""
+    if not (isinstance(value, list) and value and all(isinstance(v, dict) and "name" in v for v in value)):
+        return []
+    out = []
+    for i, item in enumerate(value):
+        own = app.model_defaults(registry.get(kind, item["name"]).params)
+        out += [f"{where}[{i}].{k}={v!r}" for k, v in item.items() if k != "name" and own.get(k) == v]
+    return out
+
+
+def _presets():
+    """(file, its package, the overrides that select it) for every yaml under scale/, mode/ and experiment/:
+    ``scale/paper.yaml`` is ``scale=paper``, ``scale/regressor/paper_gmr.yaml`` is ``scale=paper regressor=gmr``."""
+    for top in ("scale", "mode", "experiment"):
+        tops = sorted((p.stem for p in (app.CONF_DIR / top).glob("*.yaml")), key=len, reverse=True)
+        for f in sorted((app.CONF_DIR / top).rglob("*.yaml")):
+            rel = f.relative_to(app.CONF_DIR / top)
+            if len(rel.parts) == 1:
+                yield f, (), [f"+experiment={f.stem}"] if top == "experiment" else [f"{top}={f.stem}"]
+                continue
+            group = rel.parts[0]
+            preset = next(n for n in tops if f.stem.startswith(n + "_") and f.stem[len(n) + 1:] in registry.entries(group))
+            yield f, (group,), [f"{top}={preset}", f"{group}={f.stem[len(preset) + 1:]}"]
+
+
+def test_no_preset_restates_a_default():
+    """A size preset, a mode or an experiment sets only what differs from the models: each value it writes is
+    compared with the default of the implementation it composes to (a restated default would hide a changed model)."""
+    app.discover(["plugins"])
+    restated, seen = [], 0
+    for f, package, overrides in _presets():
+        raw = yaml.safe_load(f.read_text()) or {}
+        raw.pop("defaults", None)
+        raw.pop("hydra", None)  # an experiment's sweeps
+        composed = _composed(overrides)
+        seen += 1
+        for path, value in _leaves(raw, package):
+            if not path or path[1:] == ("name",) or (isinstance(value, str) and "${" in value):
+                continue
+            where = f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}"
+            section = path[0]
+            if len(path) == 1:
+                if section in config.GlobalConfig.model_fields and app.global_defaults()[section] == value:
+                    restated.append(f"{where}={value!r}")
+                continue
+            if section in registry.KINDS:
+                model = registry.get(section, composed[section]["name"]).params
+            else:
+                model = config.sections()[section]
+            if _at(app.model_defaults(model), path[1:]) == value:
+                restated.append(f"{where}={value!r}")
+            restated += _restated_in_sections(where, section, value)
+    assert seen > 20 and restated == []
+
+
 def test_no_yaml_repeats_a_value_of_its_model():
     """The drift test: a yaml that restated a default would silently win over a changed model."""
     app.discover(["plugins"])
@@ -71,6 +127,7 @@ def test_no_yaml_repeats_a_value_of_its_model():
             for path, value in _leaves(raw):
                 if path != ("name",) and _at(defaults, path) == value:
                     repeated.append(f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}={value!r}")
+                repeated += _restated_in_sections(f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}", d.name, value)
     top = yaml.safe_load((app.CONF_DIR / "config.yaml").read_text())
     repeated += [f"config.yaml: {k}" for k in top if k not in ("defaults", "hydra")]
     assert repeated == []
