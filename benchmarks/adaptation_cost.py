@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     workers, setup = {}, {}
     for pol in policies:
         cfg = api.compose([f"adaptation={pol}", "replay.workers=1"])
-        plan, _ = prepare_plan(cfg, pl, cal, [], seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot),
+        plan, _ = prepare_plan(cfg, pl, cal, seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot),
                                reference=ref)
         t0 = time.process_time()
         pool.init_worker(plan)

@@ -363,7 +363,8 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     cfg = SimpleNamespace(task=task, robot=robot_cfg, replay=replay, markers=MarkersConfig(),
                           cost=registry.validate_section("cost", {"name": "manipulability"}),
                           solver=registry.validate_section("solver", {"name": "pmp"}),
-                          base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}))
+                          base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
+                          demos=registry.validate_section("demos", {"name": "synthetic"}))
     plan = ReplayPlan(task=task, robot=robot_cfg, replay=replay, controller={"name": "joint_impedance"},
                       plugin_dirs=[], T_W_S_true=T_W_R(task) @ placement.T_R_S, dq_true=np.zeros(7),
                       dq_est=np.zeros(7), t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)

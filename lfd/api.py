@@ -21,7 +21,6 @@ Building blocks (no config needed; defaults are the models' defaults)::
 """
 from __future__ import annotations
 
-import importlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -39,7 +38,7 @@ from lfd.errors import ConfigError, InputError
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import RobotConfig, load_robot
 from lfd.pipeline import run as _run_pipeline
-from lfd.placement.optimisers import GridParams
+from lfd.placement.optimisers import CRITERIA, PlacementCriteria
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
@@ -56,7 +55,7 @@ __all__ = ["discover", "compose", "run", "load_run", "RunResult", "build", "opti
            "fit_gmr", "solve_pmp", "place", "replay_trial"]
 
 
-def discover(plugin_dirs: Sequence[str | Path] = ("plugins",)) -> None:
+def discover(plugin_dirs: Sequence[str | Path] = (registry.DEFAULT_PLUGIN_DIR,)) -> None:
     """Register the built-ins, installed entry points and the ``*.py`` plugins in ``plugin_dirs``
     (idempotent), so that every one is selectable by ``compose`` and ``build``."""
     app.discover(list(plugin_dirs))
@@ -98,6 +97,7 @@ class RunResult:
 
     @property
     def stages(self) -> list[str]:
+        """The stages whose results the run directory holds, in pipeline order."""
         return list(self.artefacts)
 
 
@@ -124,24 +124,18 @@ def load_run(run_dir: str | Path) -> RunResult:
     return out
 
 
-def _builtins() -> None:
-    """The built-in implementations registered (plugins need ``discover``)."""
-    for mod in registry.BUILTIN_MODULES:
-        importlib.import_module(mod)
-
-
 def build(kind: str, name: str, **params) -> Any:
     """An implementation of ``kind`` (``filter``, ``regressor``, ``cost``, ...) with validated
     parameters, e.g. ``build("regressor", "promp", n_basis=20)``."""
     if kind not in registry.KINDS:
         raise ConfigError(f"config error: {kind}: not a kind; kinds are {', '.join(registry.KINDS)}")
-    _builtins()
+    registry.load_builtins()  # plugins need discover
     return registry.build(kind, {"name": name, **params})
 
 
 def options(kind: str) -> list[str]:
     """The registered implementations of ``kind`` (after ``discover`` for plugins)."""
-    _builtins()
+    registry.load_builtins()  # plugins need discover
     names = registry.options(kind)
     if names is None:
         raise ConfigError(f"config error: {kind}: not a kind; kinds are {', '.join(registry.KINDS)}")
@@ -177,7 +171,7 @@ def fit_gmr(x, y, n_components: int = FIT.n_components, *, seed: int = 0, **fit)
 
 
 def _robot_and_task(robot, task):
-    _builtins()
+    registry.load_builtins()  # plugins need discover
     return (robot if isinstance(robot, BaseModel) else RobotConfig(**(robot or {})),
             task if isinstance(task, BaseModel) else TaskConfig(**(task or {})))
 
@@ -214,8 +208,8 @@ def solve_pmp(reference: Reference, base, *, base_z: float | None = None, cost: 
 
 def place(reference: Reference, bases, *, base_z: float | None = None, cost: str | dict = "manipulability",
           solver: dict | None = None, robot: dict | BaseModel | None = None, task: dict | BaseModel | None = None,
-          err_pos_max_mm: float = 1.0, err_rot_max_deg: float = 0.5, keep_out_radius: float | None = None,
-          score: str = "sqrt_det"):
+          err_pos_max_mm: float = CRITERIA.err_pos_max_mm, err_rot_max_deg: float = CRITERIA.err_rot_max_deg,
+          keep_out_radius: float = CRITERIA.keep_out_radius, score: str = CRITERIA.score):
     """Score the given bases (N, 3) [x, y, yaw] in {R} for ``reference`` in one batch, as the
     placement stage does: an ``Evaluation`` with score (time-averaged manipulability, NaN where
     infeasible), feasible, reason and the maximum tracking errors. ``score``: ``sqrt_det`` (the
@@ -223,12 +217,18 @@ def place(reference: Reference, bases, *, base_z: float | None = None, cost: str
     robot_cfg, task_cfg = _robot_and_task(robot, task)
     model = load_robot(robot_cfg)
     s = _solver(solver)
-    radius = GridParams().keep_out_radius if keep_out_radius is None else float(keep_out_radius)
+    given = {"err_pos_max_mm": err_pos_max_mm, "err_rot_max_deg": err_rot_max_deg, "keep_out_radius": keep_out_radius,
+             "score": score}
+    try:
+        crit = PlacementCriteria(**given)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(e, prefix="place", raw=given, model=PlacementCriteria)) from None
     problem = PlacementProblem(
         robot=model, cost=make_cost(cost if isinstance(cost, dict) else {"name": cost}, model), solver=s,
         reference=reference, base_z=_default_z(robot_cfg, task_cfg) if base_z is None else float(base_z),
-        keep_out_xy=keep_out_points(task_cfg, np.asarray(reference.p)), keep_out_radius=radius,
-        err_pos_max=err_pos_max_mm * 1e-3, err_rot_max=np.radians(err_rot_max_deg), transient_s=s.params.transient_s, score_measure=score)
+        keep_out_xy=keep_out_points(task_cfg, np.asarray(reference.p)), keep_out_radius=crit.keep_out_radius,
+        err_pos_max=crit.err_pos_max, err_rot_max=crit.err_rot_max, transient_s=s.params.transient_s,
+        score_measure=crit.score)
     return problem.evaluate(_bases(bases))
 
 

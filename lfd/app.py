@@ -82,7 +82,7 @@ def store_config_nodes() -> None:
         for name, entry in registry.entries(kind).items():
             if not any((d / kind / f"{name}.yaml").exists() for d in _conf_dirs()):
                 cs.store(group=kind, name=name, node=model_defaults(entry.params))
-    for section, model in config.sections().items():
+    for section, model in registry.sections().items():
         if not any((d / section / f"{SECTION_OPTION}.yaml").exists() for d in _conf_dirs()):
             cs.store(group=section, name=SECTION_OPTION, node=model_defaults(model))
 
@@ -147,7 +147,9 @@ def _conf_dirs() -> list[Path]:
 
 
 def _plugin_dirs_from_argv(argv: list[str]) -> list[str]:
-    dirs = ["plugins"]
+    """The ``plugin_dirs=[...]`` of a command line (the config's default when it has none): plugins are
+    discovered before Hydra composes, so their options exist when it does."""
+    dirs = [registry.DEFAULT_PLUGIN_DIR]
     for a in argv:
         m = re.fullmatch(r"\+{0,2}plugin_dirs=\[?(.*?)\]?", a)
         if m:
@@ -175,7 +177,7 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or key in config.sections() or any((d / key).is_dir() for d in _conf_dirs())) and value not in ("null", "") and "/" not in key:
+        if (key in registry.KINDS or key in registry.sections() or any((d / key).is_dir() for d in _conf_dirs())) and value not in ("null", "") and "/" not in key:
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -219,7 +221,7 @@ def _unknown_option(group: str, name: str):
 
 def _group_options(group: str) -> list[str]:
     names = set(registry.entries(group)) if group in registry.KINDS else set()
-    names |= {SECTION_OPTION} if group in config.sections() else set()
+    names |= {SECTION_OPTION} if group in registry.sections() else set()
     for d in _conf_dirs():
         names |= {p.stem for p in (d / group).glob("*.yaml")}
     return sorted(names)
@@ -264,7 +266,8 @@ def task(cfg: DictConfig) -> float | None:
     typed = run_dir = None
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
-        discover(raw.get("plugin_dirs", ["plugins"]))
+        # the plugins make the kinds' models, so they come before validation (the model's default when deleted)
+        discover(raw["plugin_dirs"] if "plugin_dirs" in raw else config.GlobalConfig.model_fields["plugin_dirs"].default)
         typed = validate(raw)
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:

@@ -2,7 +2,7 @@
 
 Hydra composes ``conf/``; the resulting plain dict is validated here before any stage runs.
 Every registry kind becomes a discriminated union on ``name``; plain sections (``task``,
-``robot``, ...) register their model with ``register_section``.  Errors come out as one line:
+``robot``, ...) register their model with ``registry.register_section``.  Errors come out as one line:
 the dotted path, the bad value and what is allowed.
 """
 from __future__ import annotations
@@ -18,19 +18,6 @@ from lfd import registry
 from lfd.errors import ConfigError
 from lfd.validation import format_validation_error as _format
 
-_SECTIONS: dict[str, type[BaseModel]] = {}
-
-
-def register_section(name: str, model: type[BaseModel]) -> type[BaseModel]:
-    """Register a plain (non-registry) config section, e.g. ``task`` -> TaskConfig."""
-    _SECTIONS[name] = model
-    return model
-
-
-def sections() -> dict[str, type[BaseModel]]:
-    """The registered plain sections, name -> model."""
-    return dict(_SECTIONS)
-
 
 class GlobalConfig(BaseModel):
     """Top-level keys that are not stage sections."""
@@ -41,7 +28,7 @@ class GlobalConfig(BaseModel):
     resume: bool = Field(False, description="true: reuse the latest earlier run's finished stages")
     run_dir: str | None = Field(None, description="a run directory: reuse its finished stages, write there (null: a new outputs/... folder)")
     cache_dir: str = Field("~/.cache/lfd", description="synthetic demonstrations are generated once and kept here")
-    plugin_dirs: list[str] = Field(["plugins"], description="folders whose *.py files register implementations")
+    plugin_dirs: list[str] = Field([registry.DEFAULT_PLUGIN_DIR], description="folders whose *.py files register implementations")
     progress: bool = Field(True, description="progress bars (on a terminal only)")
 
 
@@ -64,7 +51,7 @@ def root_model(stages: Sequence[str]) -> type[BaseModel]:
         u = _union(kind)
         if u is not None:
             fields[kind] = (u, ...)
-    for name, model in _SECTIONS.items():
+    for name, model in registry.sections().items():
         fields[name] = (model, model())  # sections have defaults for every field
     return create_model("LfdConfig", __base__=GlobalConfig, **fields)
 

@@ -19,6 +19,9 @@ F64 = 8
 # file demonstrations are only read by the demos stage; before that their length is unknown and
 # this typical length stands in (the synthetic source states its own duration)
 FILE_DEMO_DURATION_S = 60.0
+FILE_DEMO_TRIALS = 4  # and this typical count of trials
+# a (plugin) regressor without a query rate: a typical one, so that the estimate errs small
+TYPICAL_RATE_HZ = 100.0
 # a run may use at most this fraction of the memory available when it starts
 MEMORY_FRACTION = 0.8
 # the 8 features of the GMM (t, p, r, d)
@@ -40,40 +43,38 @@ def available_memory_bytes() -> int | None:
         return None
 
 
-def _get(cfg: Any, dotted: str, default=None):
-    node = cfg
-    for part in dotted.split("."):
-        node = node.get(part) if isinstance(node, dict) else getattr(node, part, None)
-        if node is None:
-            return default
-    return node
+def _field(section: Any, name: str, otherwise):
+    """``section.name`` where the chosen implementation has that field, else what the estimate assumes
+    (a file source states no duration; a regressor without K is one component)."""
+    return getattr(section, name) if name in type(section).model_fields else otherwise
 
 
 def estimates(cfg: Any) -> dict[str, tuple[float, str]]:
-    """Stage -> (estimated peak bytes of its largest arrays, what dominates) for the configured stages."""
-    stages = set(_get(cfg, "stages", ()) or ())
-    duration = float(_get(cfg, "demos.duration", FILE_DEMO_DURATION_S))
-    n_demos = int(_get(cfg, "demos.n_trials", 4))
-    rate = float(_get(cfg, "regressor.rate_hz", 100.0))
+    """Stage -> (estimated peak bytes of its largest arrays, what dominates) for the configured stages of a
+    validated config."""
+    stages = set(cfg.stages)
+    duration = float(_field(cfg.demos, "duration", FILE_DEMO_DURATION_S))
+    n_demos = int(_field(cfg.demos, "n_trials", FILE_DEMO_TRIALS))
+    rate = float(_field(cfg.regressor, "rate_hz", TYPICAL_RATE_HZ))
     T = duration * rate + 1  # reference samples
     out: dict[str, tuple[float, str]] = {}
     if "regressor" in stages:
-        K = int(_get(cfg, "regressor.n_components", 1) or 1)
+        K = int(_field(cfg.regressor, "n_components", 1))
         # GMR: per query time and component a conditional mean and covariance; the reference's
         # (T, 7, 7) covariance; the resampled trials and their rotations (n, T, 7 + 2 x 9)
         per_t = K * (GMM_DIM * GMM_DIM + GMM_DIM) + 4 * 7 * 7 + n_demos * (7 + 18)
         out["regressor"] = (T * per_t * F64, f"{T:.3g} reference samples (regressor.rate_hz x duration) x K={K}")
     if "placement" in stages:
-        B = (int(_get(cfg, "base_optimiser.nx", 1) or 1) * int(_get(cfg, "base_optimiser.ny", 1) or 1)
-             * len(_get(cfg, "base_optimiser.yaw_offsets", [0.0]) or [0.0]))
+        P = cfg.base_optimiser
+        B = int(_field(P, "nx", 1)) * int(_field(P, "ny", 1)) * len(_field(P, "yaw_offsets", [0.0]))
         # PMP keeps q, qd (7 each) and 4 scalars per candidate base and reference sample
         out["placement"] = (B * T * 18 * F64, f"{B} candidate bases (base_optimiser.nx x ny x yaw_offsets) x {T:.3g} reference samples")
     if "replay" in stages:
-        n = int(_get(cfg, "replay.n_trials", 1) or 1)
-        log_hz = float(_get(cfg, "replay.log_rate_hz", 100.0))
-        span = duration + float(_get(cfg, "replay.settle_s", 0.0)) + float(_get(cfg, "replay.start_s", 0.0))
+        r = cfg.replay
+        span = duration + float(r.settle_s) + float(r.start_s)
         # per trial and logged sample: q, qd, tau (7 each), wrench 6, box pose 7, reference 7
-        out["replay"] = (n * span * log_hz * 48 * F64, f"{n} trials (replay.n_trials) x {span * log_hz:.3g} logged samples")
+        out["replay"] = (r.n_trials * span * r.log_rate_hz * 48 * F64,
+                         f"{r.n_trials} trials (replay.n_trials) x {span * r.log_rate_hz:.3g} logged samples")
     return out
 
 

@@ -52,7 +52,7 @@ def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
     for s in specs:
         own = {k: dumped.get(k) for k in s.reads}
         hashes[s.name] = config_hash({"stage": s.name, "seed": dumped["seed"], "config": own,
-                                      "upstream": {u: hashes.get(u) for u in s.needs}})
+                                      "upstream": {u: hashes.get(u) for u in (*s.needs, *s.uses)}})
     return hashes
 
 
@@ -117,6 +117,7 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
             bar.update(1)
             continue
         inputs = {u: artefacts_of(u) for u in spec.needs}
+        inputs |= {u: artefacts_of(u) for u in spec.uses if u in summary["stages"]}  # those that ran or were reused
         echo(f"[lfd] {spec.name:<12} running ...")
         t0 = time.perf_counter()
         ctx.stage, ctx.stage_hash = spec.name, h
@@ -161,6 +162,7 @@ def publish(ctx: Context, specs: Iterable[StageSpec]) -> None:
 
 
 def write_summary(run_dir: Path, summary: dict) -> Path:
+    """run_dir/summary.json, written atomically (numpy values as plain JSON)."""
     p = Path(run_dir) / "summary.json"
     _atomic_write(p, json.dumps(summary, indent=1, default=_json_default).encode())
     return p

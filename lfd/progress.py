@@ -40,7 +40,7 @@ class _Prefixed(logging.Formatter):
 
 
 @contextlib.contextmanager
-def calls_progress(obj, method: str, progress: Callable | None, desc: str, total: int):
+def calls_progress(obj, method: str, progress: Callable | None, desc: str, total: int | None):
     """A progress bar advanced by each call of ``obj.method`` inside the block (``progress`` as
     ``Context.progress``; None: no bar)."""
     if progress is None:

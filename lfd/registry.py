@@ -1,9 +1,14 @@
-"""One registry for every swappable stage implementation.
+"""One registry for every swappable stage implementation and every plain config section.
 
 ``@register(kind, name, params=Model)`` records an implementation together with its pydantic
-parameter model.  The same table feeds Hydra's config groups (``lfd.app``) and the validation of
-the composed config (``lfd.config``), so registering is all it takes to make ``filter=NAME``
-selectable.
+parameter model; ``register_section(name, Model)`` records a plain section (``task``, ``robot`` ...).
+The same tables feed Hydra's config groups (``lfd.app``) and the validation of the composed config
+(``lfd.config``), so registering is all it takes to make ``filter=NAME`` selectable.
+
+The built-ins are the modules of ``BUILTIN_MODULES`` (the one list; ``load_builtins`` imports them).
+Where an implementation comes from (its ``origin``) is read from the module that defines it: lfd's
+own and any in-process code are built-in, a plugin file's module names its file, a module of an
+installed ``lfd.plugins`` entry point names that entry point.
 
 Each kind has an interface (``INTERFACES``): the methods the pipeline calls on it. A class missing
 one is refused when it registers, with one line naming it, so a plugin fails before anything runs.
@@ -30,7 +35,10 @@ from lfd.errors import ConfigError
 from lfd.validation import format_validation_error
 
 ENTRY_POINT_GROUP = "lfd.plugins"
-# The modules whose import registers the built-in implementations and config sections.
+DEFAULT_PLUGIN_DIR = "plugins"  # the config's default plugin_dirs (GlobalConfig); may be missing without an error
+PLUGIN_MODULE_PREFIX = "lfd_plugin_"  # the module name a plugin file is imported under
+PLUGIN_FILE_ATTR = "__lfd_plugin_file__"  # the plugin file as the config names it, on its module
+# The modules whose import registers the built-in implementations and config sections (the one list).
 BUILTIN_MODULES = (
     "lfd.control.controllers",
     "lfd.control.adaptation",
@@ -61,44 +69,99 @@ BUILTIN_MODULES = (
 # ``needs_tool``, ...) are documented in docs/plugins.md; base classes in the modules named there
 # provide them.
 class Demos(Protocol):
-    def __call__(self, ctx) -> Any: ...  # -> StageResult with artefact "recordings"
+    """A source of demonstrations (kind ``demos``): synthetic, C3D, CSV, npz ..."""
+
+    def __call__(self, ctx) -> Any:
+        """The demos stage: a ``StageResult`` whose artefact ``recordings`` is a list of ``MarkerRecording``."""
+        ...
 
 
 class Filter(Protocol):
-    def process(self, rec, markers) -> tuple[Any, dict]: ...  # -> (PoseTrajectory, report)
+    """Marker trajectories to gripper poses (kind ``filter``; base class ``lfd.mocap.filters.PoseFilter``)."""
+
+    def process(self, rec, markers) -> tuple[Any, dict]:
+        """One trial's ``MarkerRecording`` and the marker layout -> (``PoseTrajectory`` in {R}, report dict)."""
+        ...
 
 
 class Regressor(Protocol):
-    def fit(self, demos, seed: int = 0) -> Any: ...
-    def predict(self, t) -> tuple[Any, Any]: ...  # -> (mean, cov)
-    def model_arrays(self) -> dict: ...
+    """Demonstrations to a reference (kind ``regressor``; base class ``lfd.stats.regressors.DemoRegressor``)."""
+
+    def fit(self, demos, seed: int = 0) -> Any:
+        """Fit on the dataset ``demos`` (``lfd.stats.dataset.Demos``: [p, r, d] over time); returns self."""
+        ...
+
+    def predict(self, t) -> tuple[Any, Any]:
+        """(mean (T, 7), cov (T, 7, 7)) of [p, r, d] at the times t (T,) s, r in the dataset's chart."""
+        ...
+
+    def model_arrays(self) -> dict:
+        """The fitted model as named arrays (the stage's ``gmm`` artefact)."""
+        ...
 
 
 class Cost(Protocol):
-    def bind(self, robot) -> Any: ...
-    def value_grad(self, q, J, H, K, logdet) -> tuple[Any, Any]: ...
+    """The redundancy cost h(q) the PMP solver descends (kind ``cost``; base class ``lfd.kinematics.costs.Cost``)."""
+
+    def bind(self, robot) -> Any:
+        """The cost for this robot model (its joint limits ...); returns the bound cost."""
+        ...
+
+    def value_grad(self, q, J, H, K, logdet) -> tuple[Any, Any]:
+        """(h (B,), dh/dq (B, 7)) at joint angles q (B, 7) rad, with the Jacobian J, the Hessian H (when the
+        cost ``needs_hessian``), K = J J^T and log det K of each candidate."""
+        ...
 
 
 class Solver(Protocol):
-    def solve(self, robot, cost, T_R_S, reference, k_h_scale=None) -> Any: ...
+    """Joint trajectories that track a reference from candidate bases (kind ``solver``)."""
+
+    def solve(self, robot, cost, T_R_S, reference, k_h_scale=None) -> Any:
+        """The solution for every base T_R_S (B, 4, 4) in {R} at once: q (B, T, 7) rad, errors, manipulability."""
+        ...
 
 
 class BaseOptimiser(Protocol):
-    def optimise(self, problem, rng, log=None) -> Any: ...
+    """Where the robot stands (kind ``base_optimiser``; its parameters extend
+    ``lfd.placement.optimisers.PlacementCriteria``)."""
+
+    def optimise(self, problem, rng, log=None) -> Any:
+        """Candidate bases scored by ``problem.evaluate`` (a ``PlacementProblem``) -> ``OptimiseResult``."""
+        ...
 
 
 class CalibrationMethod(Protocol):
-    def __call__(self, model, q_task, T_R_S_nominal, truth, rng) -> tuple[Any, dict]: ...
+    """Joint offsets and the base pose estimated from measurements (kind ``calibration``)."""
+
+    def __call__(self, model, q_task, T_R_S_nominal, truth, rng) -> tuple[Any, dict]:
+        """(``Calibration``, info dict) for the robot model, the task's joint path q_task (T, 7) rad, the
+        nominal base T_R_S, the simulated robot ``truth`` it measures and a seeded generator."""
+        ...
 
 
 class Controller(Protocol):
-    def reset(self, ref) -> None: ...
-    def __call__(self, k: int, state) -> Any: ...  # -> joint torques (7,)
+    """The replay's torque law at 1 kHz (kind ``controller``)."""
+
+    def reset(self, ref) -> None:
+        """Before each trial: the ``ControlReference`` (joint targets, and tool targets when ``needs_tool``)."""
+        ...
+
+    def __call__(self, k: int, state) -> Any:
+        """Joint torques (7,) N m at control step k for the ``ControlState`` (q, qd, bias, payload)."""
+        ...
 
 
 class Adaptation(Protocol):
-    def reset(self, ctx) -> None: ...  # AdaptContext, before each trial
-    def __call__(self, obs) -> Any: ...  # Observation -> Command
+    """An online correction of the replay from the sensed wrench (kind ``adaptation``; base class
+    ``lfd.control.adaptation.Adaptation``)."""
+
+    def reset(self, ctx) -> None:
+        """Before each trial: the ``AdaptContext`` (reference, grasp and release times, task, sensor rate)."""
+        ...
+
+    def __call__(self, obs) -> Any:
+        """One ``Observation`` (time, F/T samples, tool pose) -> a ``Command`` (tool offset in {R}, clock rate)."""
+        ...
 
 
 INTERFACES: dict[str, type] = {
@@ -136,8 +199,8 @@ class PluginError(ConfigError):
 
 
 _REGISTRY: dict[str, dict[str, Entry]] = {k: {} for k in KINDS}
+_SECTIONS: dict[str, type[BaseModel]] = {}  # plain config sections: name -> model
 _SEARCHED: list[str] = []  # where discovery looked, for error messages
-_current_origin = "builtin"
 
 
 def _missing(kind: str, obj: Any) -> list[str]:
@@ -147,9 +210,24 @@ def _missing(kind: str, obj: Any) -> list[str]:
             if not any(m in vars(k) for k in cls.__mro__ if k is not object)]
 
 
+def _origin(impl) -> str:
+    """``builtin``, the plugin file, or ``entry point <value>``: read from the module defining ``impl``."""
+    mod = getattr(impl, "__module__", None) or ""
+    if mod == "lfd" or mod.startswith("lfd."):
+        return "builtin"
+    if mod.startswith(PLUGIN_MODULE_PREFIX):
+        return str(getattr(sys.modules.get(mod), PLUGIN_FILE_ATTR, mod))
+    top = mod.split(".")[0]
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.module.split(".")[0] == top:
+            return f"entry point {ep.value}"
+    return "builtin"  # registered in-process (a notebook, a test)
+
+
 def _where(impl) -> str:
-    if _current_origin != "builtin":
-        return _current_origin
+    origin = _origin(impl)
+    if origin != "builtin":
+        return origin
     try:
         return inspect.getsourcefile(impl) or impl.__module__
     except TypeError:
@@ -189,14 +267,33 @@ def register(kind: str, name: str, params: type[BaseModel] = Params):
         model = create_model(
             f"{kind}.{name}", __base__=params, name=(Literal[name], name)  # type: ignore[valid-type]
         )
+        origin = _origin(impl)
         old = _REGISTRY[kind].get(name)
         if old is not None and old.impl.__qualname__ != impl.__qualname__:
-            raise ValueError(f"{kind} {name!r} registered twice: {old.origin} and {_current_origin}")
-        file = None if _current_origin == "builtin" else _source_file(impl)
-        _REGISTRY[kind][name] = Entry(kind, name, impl, model, _current_origin, file)
+            raise ValueError(f"{kind} {name!r} registered twice: {old.origin} and {origin}")
+        file = None if origin == "builtin" else _source_file(impl)
+        _REGISTRY[kind][name] = Entry(kind, name, impl, model, origin, file)
         return impl
 
     return deco
+
+
+def register_section(name: str, model: type[BaseModel]) -> type[BaseModel]:
+    """Register a plain (non-kind) config section, e.g. ``task`` -> TaskConfig: its model gives every
+    default, and the root config validates the section against it."""
+    if name in _REGISTRY:
+        raise ValueError(f"section {name!r}: a registry kind of that name exists; pick another name")
+    old = _SECTIONS.get(name)
+    if old is not None and old.__qualname__ != model.__qualname__:
+        raise ValueError(f"section {name!r} registered twice: {old.__module__}.{old.__qualname__} and "
+                         f"{model.__module__}.{model.__qualname__}")
+    _SECTIONS[name] = model
+    return model
+
+
+def sections() -> dict[str, type[BaseModel]]:
+    """The registered plain sections, name -> model."""
+    return dict(_SECTIONS)
 
 
 def entries(kind: str) -> dict[str, Entry]:
@@ -245,15 +342,14 @@ def validate_section(kind: str, section: BaseModel | dict, path: str | None = No
 
 
 def _load_file(path: Path) -> None:
-    global _current_origin
-    modname = f"lfd_plugin_{path.stem}_{abs(hash(str(path.resolve()))) % 10**8}"
+    modname = f"{PLUGIN_MODULE_PREFIX}{path.stem}_{abs(hash(str(path.resolve()))) % 10**8}"
     if modname in sys.modules:
         return
     spec = importlib.util.spec_from_file_location(modname, path)
     assert spec and spec.loader
     module = importlib.util.module_from_spec(spec)
+    setattr(module, PLUGIN_FILE_ATTR, str(path))
     sys.modules[modname] = module
-    _current_origin = str(path)
     try:
         spec.loader.exec_module(module)
     except PluginError:
@@ -266,8 +362,6 @@ def _load_file(path: Path) -> None:
     except Exception as e:  # a broken plugin names itself, and the line in it
         del sys.modules[modname]
         raise PluginError(f"plugin {path}{_line_in(e, path)}: failed to import: {type(e).__name__}: {e}") from e
-    finally:
-        _current_origin = "builtin"
 
 
 def _line_in(e: BaseException, path: Path) -> str:
@@ -279,25 +373,27 @@ def _line_in(e: BaseException, path: Path) -> str:
     return f":{lines[-1]}" if lines else ""
 
 
-def discover(plugin_dirs: list[str | Path] = ("plugins",)) -> None:
-    """Import built-ins, installed ``lfd.plugins`` entry points and ``*.py`` in ``plugin_dirs``.
+def load_builtins() -> None:
+    """Import the built-in modules (idempotent): every built-in implementation and section registered."""
+    for mod in BUILTIN_MODULES:
+        importlib.import_module(mod)
+
+
+def discover(plugin_dirs: list[str | Path]) -> None:
+    """Import built-ins, installed ``lfd.plugins`` entry points and ``*.py`` in ``plugin_dirs``
+    (the config's ``plugin_dirs``; its default is ``GlobalConfig``'s).
 
     Idempotent; safe to call in every (Hydra/joblib) worker process.
     """
-    global _current_origin
-    for mod in BUILTIN_MODULES:
-        importlib.import_module(mod)
+    load_builtins()
     where = ["built-ins", f"entry points '{ENTRY_POINT_GROUP}'"]
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        _current_origin = f"entry point {ep.value}"
         try:
             ep.load()
         except PluginError:
             raise
         except (Exception, SystemExit) as e:
             raise PluginError(f"plugin entry point {ep.name} ({ep.value}): failed to import: {e}") from e
-        finally:
-            _current_origin = "builtin"
     for d in plugin_dirs:
         d = Path(d).expanduser()
         where.append(f"{d}/")
@@ -307,6 +403,6 @@ def discover(plugin_dirs: list[str | Path] = ("plugins",)) -> None:
                     _load_file(f)
         elif d.exists():
             raise ConfigError(f"plugin_dirs: {str(d)!r} is not a folder; expected folders of plugin *.py files")
-        elif d != Path("plugins"):
+        elif d != Path(DEFAULT_PLUGIN_DIR):
             raise ConfigError(f"plugin_dirs: folder {str(d)!r} does not exist")
     _SEARCHED[:] = where

@@ -2,8 +2,10 @@
 declares about itself (``StageSpec``).
 
 A stage is ``func(ctx, inputs) -> StageResult``: ``inputs`` maps each stage named in ``needs`` to
-its artefacts. The runner (``lfd.pipeline``) hashes the config sections in ``reads`` with the
-hashes of ``needs``, so a stage reruns exactly when something it depends on changed.
+its artefacts, and each stage named in ``uses`` that finished in this run (or was reused by it) to
+its artefacts too. The runner (``lfd.pipeline``) hashes the config sections in ``reads`` with the
+hashes of ``needs`` and ``uses``, so a stage reruns exactly when something it depends on changed.
+A stage reads its upstream artefacts from ``inputs`` only, never from the store by name.
 """
 from __future__ import annotations
 
@@ -21,6 +23,8 @@ from lfd.artefacts import ArtefactStore
 
 @dataclass
 class StageResult:
+    """What a stage returns: its artefacts (saved in the store), its summary section and its figures."""
+
     artefacts: dict[str, Any]
     summary: dict = field(default_factory=dict)
     figures: list[str] = field(default_factory=list)
@@ -28,11 +32,15 @@ class StageResult:
 
 @dataclass(frozen=True)
 class StageSpec:
+    """What a stage declares about itself: its name, the config sections and upstream artefacts it reads,
+    its function."""
+
     name: str
     reads: tuple[str, ...]  # config sections that change this stage's result
-    needs: tuple[str, ...]  # upstream stages whose artefacts it consumes
+    needs: tuple[str, ...]  # upstream stages whose artefacts it consumes (each must have finished)
     func: Callable[[Context, dict], StageResult]
     cache: bool = True  # False: always rerun (cheap stages that read everything, like analysis)
+    uses: tuple[str, ...] = ()  # upstream stages whose artefacts it reads when they ran (none required)
 
 
 class Context:
@@ -42,7 +50,7 @@ class Context:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.store = store
-        self.cache_dir = Path(getattr(cfg, "cache_dir", "~/.cache/lfd")).expanduser()
+        self.cache_dir = Path(cfg.cache_dir).expanduser()
         self.summary = summary if summary is not None else {}  # sections of finished stages
         self.stage: str | None = None  # the stage running now, and its config hash
         self.stage_hash: str | None = None
@@ -54,6 +62,7 @@ class Context:
         return np.random.default_rng([int(self.cfg.seed), key])
 
     def progress(self, iterable: Iterable, desc: str, total: int | None = None):
+        """``iterable`` with a progress bar (on a terminal only, when the config's ``progress`` is on)."""
         # disable=None: bars only on a terminal, so logs and captured output stay clean
         return tqdm(iterable, desc=desc, total=total, leave=False, disable=None if self.cfg.progress else True, dynamic_ncols=True)
 

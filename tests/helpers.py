@@ -6,11 +6,23 @@ from lfd.artefacts import ArtefactStore
 from lfd.stage import Context
 
 
+def default_sections() -> dict:
+    """Every plain section (task, markers, robot, replay, ...) at its model's defaults, the default
+    demos and no adaptation: what a stage reads besides its own sections, as a composed config has it."""
+    from lfd import registry
+
+    registry.load_builtins()
+    return {**{name: model() for name, model in registry.sections().items()},
+            "demos": registry.validate_section("demos", {"name": "synthetic"}),
+            "adaptation": registry.validate_section("adaptation", {"name": "none"})}
+
+
 def stage_context(run_dir, seed: int = 0, **sections) -> Context:
-    """A real pipeline Context for calling one stage function directly, with only the config
-    sections that stage reads (validated sections or plain objects), no progress bars."""
+    """A real pipeline Context for calling one stage function directly: the config sections given
+    (validated sections or plain objects) over ``default_sections()``, no plugins, no progress bars."""
     run_dir = Path(run_dir)
-    cfg = SimpleNamespace(seed=seed, progress=False, cache_dir=str(run_dir / "cache"), **sections)
+    cfg = SimpleNamespace(**{**default_sections(), "seed": seed, "progress": False, "cache_dir": str(run_dir / "cache"),
+                             "plugin_dirs": [], **sections})
     return Context(cfg, run_dir, ArtefactStore(run_dir))
 
 

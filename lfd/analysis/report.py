@@ -18,8 +18,7 @@ from pydantic import Field
 
 from lfd.analysis.notes import notes_md
 from lfd.analysis.outcomes_md import section_md
-from lfd.config import register_section
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 from lfd.summary_table import format_table
 
 

@@ -114,11 +114,14 @@ class Adaptation:
         self.events: list[dict] = []
 
     def reset(self, ctx: AdaptContext) -> None:
+        """Before each trial: keep the trial's context (reference, grasp and release times, task); state idle,
+        no events."""
         self.ctx = ctx
         self.state = "idle"
         self.events = []
 
     def __call__(self, obs: Observation) -> Command:
+        """The correction for this observation; the base keeps the current offset at the full clock rate."""
         return Command(offset=obs.offset.copy())
 
     def window(self) -> tuple[float, float]:
@@ -135,6 +138,7 @@ class Adaptation:
         return c.t_grasp, (c.t_release if c.t_release is not None else math.inf) + after_release_s
 
     def event(self, obs: Observation, what: str, **info) -> None:
+        """Log an event ``what`` at the observation's time (the trial's summary lists them)."""
         self.events.append({"t": round(float(obs.t), 4), "tau": round(float(obs.tau), 4), "event": what, **info})
 
 
@@ -177,5 +181,6 @@ class CarriedBoxPolicy(Adaptation):
     APPROACH_MARGIN = 0.02  # m: the in-hand offsets, the tracking lag and the calibration's residual, with room
 
     def window(self) -> tuple[float, float]:
+        """From when the carried box can first touch the receptacle to just after the release."""
         lo, hi = self.grasp_window()
         return max(lo, approach_time(self.ctx, self.APPROACH_MARGIN)), hi

@@ -34,6 +34,8 @@ from lfd.registry import Params, register
 
 
 class ControllerParams(Params):
+    """What every controller shares: the payload compensation and the torque safety filter's limits."""
+
     payload_compensation: bool = Field(True, description="add J^T m g of the held box")
     torque_rate_limit: float = Field(2000.0, gt=0, description="safety filter rate limit, N*m/s per joint")
     effort_limits: list[float] | None = Field(
@@ -86,6 +88,8 @@ class ControlState:
 
 
 class JointImpedanceParams(ControllerParams):
+    """``controller=joint_impedance``: tau = K (q_ref - q) - D (qd - ff qd_ref) + bias + payload."""
+
     stiffness: list[float] = Field([300.0, 300.0, 300.0, 300.0, 100.0, 100.0, 100.0], description="K, N*m/rad")
     damping: list[float] = Field([20.0, 20.0, 20.0, 20.0, 4.0, 4.0, 4.0], description="D, N*m*s/rad")
     velocity_feedforward: bool = Field(False, description="damp towards the reference velocity instead of zero")
@@ -97,6 +101,8 @@ class JointImpedanceParams(ControllerParams):
 
 @register("controller", "joint_impedance", params=JointImpedanceParams)
 class JointImpedance:
+    """The paper's joint impedance law on the measured joints (the controller's own model only)."""
+
     needs_tool = False
 
     def __init__(self, params: JointImpedanceParams):
@@ -107,14 +113,18 @@ class JointImpedance:
         self.ref: ControlReference | None = None
 
     def reset(self, ref: ControlReference) -> None:
+        """Before each trial: the joint targets q_t, qd_t over the control steps."""
         self.ref = ref
 
     def __call__(self, k: int, s: ControlState) -> np.ndarray:
+        """Joint torques (7,) N m at control step k."""
         # the targets are read at every step: an online adaptation rewrites them ahead of the controller
         return self.K * (self.ref.q_t[k] - s.q) - self.D * (s.qd - self.ref.qd_t[k] * self.ff) + s.bias + s.tau_payload
 
 
 class CartesianImpedanceParams(ControllerParams):
+    """``controller=cartesian_impedance``: a spring-damper at the tool point, a joint posture in its null space."""
+
     pos_stiffness: float = Field(3000.0, ge=0, description="N/m at the tool point")
     rot_stiffness: float = Field(60.0, ge=0, description="N*m/rad")
     pos_damping: float = Field(80.0, ge=0, description="N*s/m")
@@ -129,6 +139,8 @@ class CartesianImpedanceParams(ControllerParams):
 
 @register("controller", "cartesian_impedance", params=CartesianImpedanceParams)
 class CartesianImpedance:
+    """Cartesian impedance at the tool point in {S}, mapped through J^T, with a null-space posture term."""
+
     needs_tool = True
 
     def __init__(self, params: CartesianImpedanceParams):
@@ -143,6 +155,7 @@ class CartesianImpedance:
         self._JJt_inv = None
 
     def reset(self, ref: ControlReference) -> None:
+        """Before each trial: the tool targets T_S_E over the control steps (and the joint ones for the posture)."""
         if ref.T_S_E is None:
             raise ValueError("cartesian_impedance needs ControlReference.T_S_E (tool targets in {S})")
         self.ref = ref
@@ -156,6 +169,7 @@ class CartesianImpedance:
         return self.Kx * e - self.Dx * (J @ qd)
 
     def __call__(self, k: int, s: ControlState) -> np.ndarray:
+        """Joint torques (7,) N m at control step k."""
         T, J = s.tool()
         F = self.wrench(self.ref.T_S_E[k], T, J, s.qd)
         # null space of the task: tau_n - J^T (J J^T)^-1 J tau_n; (J J^T)^-1 refreshed every

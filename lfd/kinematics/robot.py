@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, field_validator
 
-from lfd.config import format_validation_error, register_section
+from lfd.config import format_validation_error
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics import urdf as U
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 # Kinova's "Home" posture (0, 15, 180, 230, 0, 55, 90) deg (joint 4 as the signed -130 deg) with the
 # wrist (joint 6) at -35 deg instead of 55 so that the tool points straight down (z_E = -z_S) at

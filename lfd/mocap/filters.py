@@ -96,9 +96,11 @@ class PoseFilter:
         raise NotImplementedError
 
     def smooth(self, t: np.ndarray, T: np.ndarray, segments: list[tuple[int, int]]) -> np.ndarray:
+        """Poses T (N, 4, 4) at times t (N,) s smoothed within each [start, stop) segment; default: as they are."""
         return T
 
     def smooth_scalar(self, t: np.ndarray, x: np.ndarray, segments: list[tuple[int, int]]) -> np.ndarray:
+        """A scalar signal x (N,) (the finger distance, m) smoothed like :meth:`smooth`; default: as it is."""
         return x
 
     # --- the chain ---------------------------------------------------------------------------

@@ -21,13 +21,10 @@ from pydantic import Field, model_validator
 from lfd.registry import Params, register
 
 
-class GridParams(Params):
-    nx: int = Field(10, ge=1, le=200)
-    ny: int = Field(10, ge=1, le=200)
-    x_range: tuple[float, float] = Field((-1.0, 1.0), description="base x in {R}, m")
-    y_range: tuple[float, float] = Field((-1.0, 1.0), description="base y in {R}, m")
-    yaw: Literal["face"] | float = Field("face", description="'face' (towards the task) or a fixed yaw in {R}, rad")
-    yaw_offsets: list[float] = Field([0.0], min_length=1, max_length=64, description="yaws tried per position, added to yaw, rad")
+class PlacementCriteria(Params):
+    """What makes a base feasible and how it scores: every base optimiser's parameters extend this (the
+    placement stage, ``lfd.place`` and the replay's re-solves judge a base by it)."""
+
     keep_out_radius: float = Field(
         0.20, ge=0, description="min horizontal distance of the base centre from the receptacle, the box start "
         "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)")
@@ -36,12 +33,44 @@ class GridParams(Params):
     score: Literal["sqrt_det", "det"] = Field(
         "sqrt_det", description="the score averaged over the task: sqrt_det = sqrt(det(J J^T)) (Yoshikawa's "
         "manipulability), det = det(J J^T) (the paper's)")
+
+    @property
+    def err_pos_max(self) -> float:
+        """The tracking-error bound in m."""
+        return self.err_pos_max_mm * 1e-3
+
+    @property
+    def err_rot_max(self) -> float:
+        """The rotation-error bound in rad."""
+        return float(np.radians(self.err_rot_max_deg))
+
+    @property
+    def rounds(self) -> int | None:
+        """Batches of candidates one ``optimise`` evaluates, for its progress bar (None: not known ahead)."""
+        return None
+
+
+CRITERIA = PlacementCriteria()  # the defaults, for lfd.place's signature
+
+
+class GridParams(PlacementCriteria):
+    nx: int = Field(10, ge=1, le=200)
+    ny: int = Field(10, ge=1, le=200)
+    x_range: tuple[float, float] = Field((-1.0, 1.0), description="base x in {R}, m")
+    y_range: tuple[float, float] = Field((-1.0, 1.0), description="base y in {R}, m")
+    yaw: Literal["face"] | float = Field("face", description="'face' (towards the task) or a fixed yaw in {R}, rad")
+    yaw_offsets: list[float] = Field([0.0], min_length=1, max_length=64, description="yaws tried per position, added to yaw, rad")
     refine: Literal["none", "cmaes"] = Field("cmaes", description="continuous refinement from the best grid point")
     refine_rounds: int = Field(1, ge=1, le=100, description="CMA-ES generations (one batch each; a batch costs "
                                "about as much wall time at 16 candidates as at 100, so few large ones)")
     refine_popsize: int = Field(48, ge=4, le=512, description="CMA-ES candidates per generation")
     refine_sigma_xy: float = Field(0.1, gt=0, description="initial CMA-ES step in x, y, m")
     refine_sigma_yaw: float = Field(0.3, gt=0, description="initial CMA-ES step in yaw, rad")
+
+    @property
+    def rounds(self) -> int:
+        """The grid, then one batch per CMA-ES generation."""
+        return 1 + (self.refine_rounds if self.refine != "none" else 0)
 
     @model_validator(mode="after")
     def _ranges(self):

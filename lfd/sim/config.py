@@ -8,8 +8,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from lfd.config import register_section
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 
 class Displacement(Params):
@@ -62,8 +61,9 @@ class Situations(Params):
                           "true frames")
     observe_s: float = Field(0.5, gt=0, le=60, description="how long the mocap sees the frames at rest, s")
     marker_noise: float | None = Field(None, ge=0, le=0.01, description="marker noise per axis, m (null: "
-                                       "demos.marker_noise of the synthetic demonstrations, else 0.00015)")
-    mocap_hz: float | None = Field(None, gt=0, le=1000, description="mocap rate, Hz (null: demos.mocap_hz, else 125)")
+                                       "demos.marker_noise of the synthetic demonstrations; recorded ones: its default)")
+    mocap_hz: float | None = Field(None, gt=0, le=1000, description="mocap rate, Hz (null: demos.mocap_hz of the "
+                                   "synthetic demonstrations; recorded ones: its default)")
     seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay-situations'))")
 
 

@@ -48,12 +48,12 @@ from lfd.sim.config import Situations
 from lfd.sim.trial import grasp_levels, grasp_state
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
+from lfd.synth.params import SyntheticParams
 from lfd.types import Reference
 from lfd.world.scene import T_W_R, box_rest_z_R
 from lfd.world.situations import Situation
 
-DEFAULT_MARKER_NOISE = 0.00015  # m, the synthetic demonstrations' default
-DEFAULT_MOCAP_HZ = 125.0
+SYNTHETIC = SyntheticParams()  # the mocap of the synthetic demonstrations, for recorded ones too
 
 
 def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:
@@ -118,9 +118,10 @@ def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarra
     T_R_S_true = se3_inv(M) @ se3_inv(T_WR0) @ plan.T_W_S_true
     if not sc.observe:
         return TrialSituation(sit, box_start, B0_true, B0_true, T_R_S_true, se3_inv(M) @ cal_T_R_S)
-    demos = getattr(cfg, "demos", None)
-    noise = sc.marker_noise if sc.marker_noise is not None else getattr(demos, "marker_noise", DEFAULT_MARKER_NOISE)
-    hz = sc.mocap_hz if sc.mocap_hz is not None else getattr(demos, "mocap_hz", DEFAULT_MOCAP_HZ)
+    # the synthetic demonstrations' mocap, else (recorded demonstrations) its model's defaults
+    mocap = cfg.demos if isinstance(cfg.demos, SyntheticParams) else SYNTHETIC
+    noise = sc.marker_noise if sc.marker_noise is not None else mocap.marker_noise
+    hz = sc.mocap_hz if sc.mocap_hz is not None else mocap.mocap_hz
     n = max(int(round(sc.observe_s * hz)), 1)
     mk = cfg.markers
     T_WR1_obs = observe(mk.receptacle_points(), T_WR1, n, noise, rng, "replay.situations: receptacle")
@@ -206,8 +207,7 @@ class Resolver:
         self.cost = make_cost(cfg.cost, self.robot)
         self.solver = registry.build("solver", cfg.solver)
         P = registry.build("base_optimiser", cfg.base_optimiser).params
-        self.err_pos_max = getattr(P, "err_pos_max_mm", 1.0) * 1e-3
-        self.err_rot_max = np.radians(getattr(P, "err_rot_max_deg", 0.5))
+        self.err_pos_max, self.err_rot_max = P.err_pos_max, P.err_rot_max
         self.q_init = np.asarray(q_init, float)
 
     def _verdicts(self, sol, n: int) -> list[tuple[np.ndarray, str, dict]]:
@@ -268,10 +268,9 @@ def run_plans(plans: list, indices: list[int], disps: np.ndarray, workers: int, 
 def within_spread(cfg, sit: Situation) -> bool | None:
     """The situation inside the demonstrations' spread (demos.box_spread / receptacle_spread, per axis);
     None when the demonstrations say nothing about their spread."""
-    demos = getattr(cfg, "demos", None)
-    bs, rs = getattr(demos, "box_spread", None), getattr(demos, "receptacle_spread", None)
-    if bs is None or rs is None:
+    if not isinstance(cfg.demos, SyntheticParams):
         return None
+    bs, rs = cfg.demos.box_spread, cfg.demos.receptacle_spread
     tol = 1e-9
     b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
     return bool(np.all(np.abs(b[:2]) <= bs[0] + tol) and abs(np.degrees(b[2])) <= bs[1] + tol

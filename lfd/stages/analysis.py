@@ -28,14 +28,9 @@ from lfd.stages.replay import prepare_plan
 from lfd.summary_table import format_table
 
 
-def _artefact(ctx, stage: str, name: str):
-    info = ctx.summary.get("stages", {}).get(stage)
-    if not info:
-        return None
-    try:
-        return ctx.store.load(stage, info.get("config_hash")).get(name)
-    except FileNotFoundError:
-        return None
+def _artefact(inputs: dict, stage: str, name: str):
+    """Artefact ``name`` of ``stage`` when that stage ran in this run (or was reused by it), else None."""
+    return (inputs.get(stage) or {}).get(name)
 
 
 def _pose(x: np.ndarray) -> np.ndarray:
@@ -46,16 +41,16 @@ def _pose(x: np.ndarray) -> np.ndarray:
     return T
 
 
-def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
+def in_hand(ctx, inputs, rep, T_G_B_demo) -> dict | None:
     """The box's offset in the robot's hand at the carry moment of each trial (NaN: never lifted), with
     the tool pose from the replay's own model of the simulated robot (its true base and errors)."""
-    cal = _artefact(ctx, "calibration", "calibration")
-    pl = _artefact(ctx, "placement", "placement")
-    if cal is None or pl is None or not hasattr(ctx.cfg, "robot"):
+    cal = _artefact(inputs, "calibration", "calibration")
+    pl = _artefact(inputs, "placement", "placement")
+    if cal is None or pl is None:
         return None
     # only the simulated robot is needed, not the trajectory (retargeting all of it takes seconds)
     short = replace(pl, t=pl.t[:2], q=pl.q[:2], qd=pl.qd[:2], d=pl.d[:2])
-    plan, _ = prepare_plan(ctx.cfg, short, cal, [])
+    plan, _ = prepare_plan(ctx.cfg, short, cal)  # not run: no worker discovers plugins
     k = carry_index(rep.box_pose[..., 2])
     rows = np.arange(len(k))
     kk = np.maximum(k, 0)
@@ -63,16 +58,16 @@ def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
     return {key: np.where(k >= 0, v, np.nan) for key, v in off.items()}
 
 
-def replay_outcomes(ctx) -> dict | None:
+def replay_outcomes(ctx, inputs) -> dict | None:
     """The replay's outcome statistics (the module doc), or None when no replay ran."""
-    rep = _artefact(ctx, "replay", "replay")
+    rep = _artefact(inputs, "replay", "replay")
     if rep is None:
         return None
     cfg = ctx.cfg
     notes = []
-    recs = _artefact(ctx, "demos", "recordings") or []
-    ref = _artefact(ctx, "regressor", "reference")
-    align = getattr(getattr(cfg, "regressor", None), "align", "none")
+    recs = _artefact(inputs, "demos", "recordings") or []
+    ref = _artefact(inputs, "regressor", "reference")
+    align = cfg.regressor.align
     phases = demo_phases(recs, align)
     if phases is None:
         notes.append("the demonstrations carry no phase boundaries (recorded data): no phase windows")
@@ -90,9 +85,9 @@ def replay_outcomes(ctx) -> dict | None:
             "dyaw_deg": np.rad2deg(disp[:, 2]),
             "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
             "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
-    sit = getattr(cfg.replay, "situations", None)
-    moved = sit is not None and sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
-    hand = None if moved else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    sit = cfg.replay.situations
+    moved = sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
+    hand = None if moved else in_hand(ctx, inputs, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
         notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
     elif hand is None:
@@ -115,7 +110,7 @@ def replay_outcomes(ctx) -> dict | None:
 
 def run_analysis(ctx, inputs) -> StageResult:
     figures = [f for f in ctx.figures if (ctx.run_dir / f).exists()]  # published by the runner
-    section = replay_outcomes(ctx) or {}
+    section = replay_outcomes(ctx, inputs) or {}
     written = []
     if ctx.cfg.analysis.report:
         cfg = ctx.cfg.model_dump(mode="json")
@@ -125,5 +120,9 @@ def run_analysis(ctx, inputs) -> StageResult:
                             "report": [p.name for p in written], "figures": figures})
 
 
-# analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
-SPEC = StageSpec("analysis", ("analysis",), (), run_analysis, cache=False)
+# The artefacts of whatever ran before it, none required. Its statistics read the sections below (the
+# replay's simulated robot is rebuilt for the in-hand offsets); the report embeds the whole config,
+# which is why it is never cached.
+SPEC = StageSpec("analysis", ("analysis", "regressor", "replay", "robot", "robot_error", "task", "controller", "ft_sensor",
+                              "adaptation", "demos"), (), run_analysis, cache=False,
+                 uses=("demos", "regressor", "placement", "calibration", "replay"))

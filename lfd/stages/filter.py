@@ -12,7 +12,6 @@ from lfd.mocap.filters import FilterParams, KabschFilter
 from lfd.mocap.frames import frames_summary, task_frames
 from lfd.stage import StageResult, StageSpec
 from lfd.types import MarkerRecording, PoseTrajectory
-from lfd.world.markers import MarkersConfig
 
 
 def _pooled_rms(reports: list[dict], key: str) -> float | None:
@@ -57,10 +56,10 @@ def summarise(name: str, reports: list[dict], seconds: float) -> dict:
 
 def run_filter(ctx, inputs: dict) -> StageResult:
     recs: list[MarkerRecording] = inputs["demos"]["recordings"]
-    markers = getattr(ctx.cfg, "markers", None) or MarkersConfig()
+    markers = ctx.cfg.markers
     filt = registry.build("filter", ctx.cfg.filter)
     t0 = time.perf_counter()
-    trajs, reports = filter_recordings(filt, recs, markers, getattr(ctx, "progress", None))
+    trajs, reports = filter_recordings(filt, recs, markers, ctx.progress)
     seconds = time.perf_counter() - t0
     summary = summarise(ctx.cfg.filter.name, reports, seconds)
     # the closed-form baseline beside it, whenever ground truth allows a comparison
@@ -70,8 +69,10 @@ def run_filter(ctx, inputs: dict) -> StageResult:
         _, brep = filter_recordings(KabschFilter(FilterParams(**common)), recs, markers)
         b = summarise("kabsch", brep, time.perf_counter() - tb)
         summary["baseline"] = {k: b[k] for k in ("name", "pos_err_mm_rms", "rot_err_deg_rms", "seconds") if k in b}
-    frames = [task_frames(rec, tr, markers, getattr(ctx.cfg.filter, "units_check", "error"))
-              for rec, tr in zip(recs, trajs)]
+    # a plugin filter whose parameters are not FilterParams: the built-ins' default check
+    f = ctx.cfg.filter
+    units = f.units_check if isinstance(f, FilterParams) else FilterParams.model_fields["units_check"].default
+    frames = [task_frames(rec, tr, markers, units) for rec, tr in zip(recs, trajs)]
     summary["task_frames"] = frames_summary(frames)
     summary["trials"] = reports
     summary = _plain(summary)

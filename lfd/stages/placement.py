@@ -52,12 +52,12 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
     opt = registry.build("base_optimiser", cfg.base_optimiser)
     P = opt.params
     z = base_height(cfg)
-    task = getattr(cfg, "task", None)
+    task = cfg.task
     problem = PlacementProblem(
         robot=robot, cost=cost, solver=solver, reference=reference, base_z=z,
         keep_out_xy=keep_out_points(task, np.asarray(reference.p)), keep_out_radius=P.keep_out_radius,
-        err_pos_max=P.err_pos_max_mm * 1e-3, err_rot_max=np.radians(P.err_rot_max_deg),
-        transient_s=solver.params.transient_s, score_measure=getattr(P, "score", "sqrt_det"))
+        err_pos_max=P.err_pos_max, err_rot_max=P.err_rot_max, transient_s=solver.params.transient_s,
+        score_measure=P.score)
 
     compile_s = 0.0
     if solver.params.compile and compile_unavailable() is None:
@@ -78,7 +78,7 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
         compile_s = time.perf_counter() - t0
         echo(f"placement: step compiled/loaded in {compile_s:.1f} s")
 
-    with calls_progress(problem, "evaluate", progress, "placement rounds", 1 + (P.refine_rounds if getattr(P, "refine", "none") != "none" else 0)):
+    with calls_progress(problem, "evaluate", progress, "placement rounds", P.rounds):
         res = opt.optimise(problem, rng, log=echo)
     grid = res.grid
     all_ev = [grid] + list(res.rounds)
@@ -169,7 +169,7 @@ def make_figures(ctx, placement, extras, reference) -> list[str]:
         out.append(plots.manipulability(ctx.figure_path("placement_manipulability.png"), sol.t,
                                         sol.manipulability[0], sol.manipulability[1], label=f"cost = {ctx.cfg.cost.name}"))
         out.append(plots.tracking(ctx.figure_path("placement_tracking.png"), sol.t, sol.err_pos[0], sol.err_rot[0],
-                                  getattr(P, "err_pos_max_mm", 1.0), getattr(P, "err_rot_max_deg", 0.5)))
+                                  P.err_pos_max_mm, P.err_rot_max_deg))
     return [str(p.relative_to(ctx.run_dir)) for p in out]
 
 

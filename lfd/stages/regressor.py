@@ -50,7 +50,6 @@ from lfd.stats.plots import plot_regression, plot_wrench
 from lfd.stats.reference import regress
 from lfd.stats.tpgmm import nominal_frames
 from lfd.stats.wrench import resample_wrench
-from lfd.world.task import TaskConfig
 
 
 def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
@@ -60,7 +59,7 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
         raise InputError("regressor: inputs['filter']['trajectories'] missing; expected the filter stage's "
                          "list of PoseTrajectory") from None
     regressor = registry.build("regressor", ctx.cfg.regressor)
-    task = getattr(ctx.cfg, "task", None) or TaskConfig()  # a stage called alone may pass only its own section
+    task = ctx.cfg.task
     if getattr(regressor, "needs_task_frames", False):  # task-parameterised: the frames of every trial, the task's own
         regressor.task_frames = inputs["filter"].get("task_frames")
         regressor.query_frames = nominal_frames(task)

@@ -32,12 +32,13 @@ from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
-from lfd.world.ft_sensor import FTSensorConfig, describe
+from lfd.world.ft_sensor import describe
 from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R, TIMESTEP
 
 
-def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, truth=None, reference=None):
-    """ReplayPlan from the artefacts: truth, retargeted q_hat, controller and adaptation sections; ``seed``:
+def prepare_plan(cfg, placement, cal, seed: int = 0, truth=None, reference=None):
+    """ReplayPlan from the validated config and the artefacts: truth, retargeted q_hat, the controller and
+    adaptation sections, the plugin folders the workers discover (``cfg.plugin_dirs``); ``seed``:
     the trials' sensor noise and physics draws (trial i: default_rng([seed, i])); ``truth``: the simulated
     robot (a ``RobotTruth``; None = drawn from ``cfg.robot_error``); ``reference``: the regressor's (its
     wrench statistics go to an adaptation policy)."""
@@ -57,22 +58,22 @@ def prepare_plan(cfg, placement, cal, plugin_dirs=("plugins",), seed: int = 0, t
     box_start = nominal_box_start(cfg.replay, placement.t, placement.q, placement.d, placement.T_R_S, cfg.task,
                                   cfg.robot)
     replay = cfg.replay
-    adaptation = getattr(cfg, "adaptation", None)
+    adaptation = cfg.adaptation
     room = 0.0
-    if adaptation is not None and adaptation.name != "none":  # room for a policy that holds the clock
+    if adaptation.name != "none":  # room for a policy that holds the clock
         room = float(adaptation.extra_s)
         replay = replay.model_copy(update={"settle_s": replay.settle_s + room})
     w = None
-    if reference is not None and getattr(reference, "wrench_mean", None) is not None:
+    if reference is not None and reference.wrench_mean is not None:
         w = {"t": np.asarray(reference.t, float), "mean": np.asarray(reference.wrench_mean, float),
              "cov": None if reference.wrench_cov is None else np.asarray(reference.wrench_cov, float)}
     plan = ReplayPlan(task=cfg.task, robot=cfg.robot, replay=replay, controller=cfg.controller.model_dump(),
-                      plugin_dirs=list(plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
+                      plugin_dirs=list(cfg.plugin_dirs), T_W_S_true=T_W_R(cfg.task) @ T_true, dq_true=dq_true,
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
                       qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
-                      ft_sensor=getattr(cfg, "ft_sensor", None) or FTSensorConfig(), seed=int(seed),
+                      ft_sensor=cfg.ft_sensor, seed=int(seed),
                       link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise,
-                      adaptation=None if adaptation is None else adaptation.model_dump(),
+                      adaptation=adaptation.model_dump(),
                       T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w, adapt_room_s=room)
     return plan, retarget_err
 
@@ -212,8 +213,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
 
 def ft_sensor_sides(cfg, sensor) -> dict:
     """The F/T sensor model of each side of the haptic comparison."""
-    demos = getattr(cfg, "demos", None)
-    name = getattr(demos, "name", None)
+    name = cfg.demos.name
     rep = {**describe(sensor), "processing": "tare over the first tare_s, box average onto the log clock "
                                              f"({cfg.replay.log_rate_hz:g} Hz)"}
     if name == "synthetic":
@@ -245,7 +245,7 @@ def run_replay(ctx, inputs) -> StageResult:
     cal = inputs["calibration"]["calibration"]
     reference = inputs.get("regressor", {}).get("reference")
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
-    plan, retarget_err = prepare_plan(cfg, placement, cal, getattr(cfg, "plugin_dirs", ["plugins"]),
+    plan, retarget_err = prepare_plan(cfg, placement, cal,
                                       seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth,
                                       reference=reference)
     disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
@@ -255,9 +255,9 @@ def run_replay(ctx, inputs) -> StageResult:
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
-    adaptation = getattr(cfg, "adaptation", None)
+    adaptation = cfg.adaptation
     extra = {"retarget_error_max": retarget_err, "controller": cfg.controller.name,
-             "adaptation": {"policy": "none"} if adaptation is None or adaptation.name == "none" else {
+             "adaptation": {"policy": "none"} if adaptation.name == "none" else {
                  "policy": adaptation.name, "params": adaptation.model_dump(),
                  "trials_with_events": int(sum(bool(r.adaptation and r.adaptation["events"]) for r in results))},
              "box_nominal": {"source": cfg.replay.box_nominal,

@@ -57,16 +57,20 @@ class DemoRegressor:
 
     @property
     def name(self) -> str:
+        """The registered name (``regressor=NAME``)."""
         return self.params.name  # type: ignore[attr-defined]
 
     @property
     def n_components(self) -> int:
+        """K of a mixture model (0: not a mixture), for the run's summary."""
         return 0
 
     def fit(self, demos: Demos, seed: int = 0) -> DemoRegressor:
+        """Fit on the dataset (every trial's [p, r, d] over time in the chart at R_ref); returns self."""
         raise NotImplementedError
 
     def predict(self, t: np.ndarray):
+        """(mean (T, 7), cov (T, 7, 7)) of [p, r, d] at the times t (T,) s."""
         raise NotImplementedError
 
     def model_arrays(self) -> dict[str, np.ndarray]:

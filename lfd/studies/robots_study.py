@@ -85,7 +85,8 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
     cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
                           ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
-                          controller=registry.validate_section("controller", {"name": controller}))
+                          controller=registry.validate_section("controller", {"name": controller}),
+                          adaptation=registry.validate_section("adaptation", {"name": "none"}), plugin_dirs=[])
     model = Gen3Model(robot)
     disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
     out: dict = {}
@@ -97,7 +98,7 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
         for method in methods:
             cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, arm,
                                                                       np.random.default_rng(int(seed)))
-            plan, _ = prepare_plan(cfg, pl, cal, [], seed=int(seed), truth=truth)
+            plan, _ = prepare_plan(cfg, pl, cal, seed=int(seed), truth=truth)
             res = run_trials(plan, disp)
             acc = release_errors(plan, pl, res, arm)
             row[method] = {"success": [bool(r.success) for r in res],

@@ -38,7 +38,6 @@ from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.markers import resolve_layout
 from lfd.world.scene import T_W_R
 from lfd.world.situations import draw_situation, situation_rng
-from lfd.world.task import TaskConfig
 
 log = logging.getLogger("lfd")
 
@@ -243,9 +242,9 @@ class SyntheticDemos:
         self.params = params
 
     def resolve(self, ctx) -> tuple[Any, Any, int, Path, str]:
-        layout = resolve_layout(getattr(ctx.cfg, "markers", None))
+        layout = resolve_layout(ctx.cfg.markers)
         check_names(self.params, layout)
-        task = getattr(ctx.cfg, "task", None) or TaskConfig()
+        task = ctx.cfg.task
         p = self.params
         seed = p.seed if p.seed is not None else int(ctx.rng("demos").integers(2**31))
         sensor = self.sensor(ctx)
@@ -259,14 +258,14 @@ class SyntheticDemos:
 
     @staticmethod
     def sensor(ctx) -> FTSensorConfig:
-        return getattr(ctx.cfg, "ft_sensor", None) or FTSensorConfig()
+        return ctx.cfg.ft_sensor
 
     def __call__(self, ctx):
         p = self.params
         layout, task, seed, folder, key = self.resolve(ctx)  # validates names before any simulation
         sensor = self.sensor(ctx)
         t0 = time.perf_counter()
-        progress = getattr(ctx, "progress", None)
+        progress = ctx.progress
         man, cached = _generate_cached(p, task, layout, seed, folder, key, progress, sensor)
         recs = load_recordings(folder, p.n_trials)
         seconds = time.perf_counter() - t0

@@ -20,8 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.config import register_section
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 
 class FTSensorConfig(Params):

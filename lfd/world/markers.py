@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from lfd.config import format_validation_error, register_section
+from lfd.config import format_validation_error
 from lfd.errors import ConfigError
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 Vec3 = tuple[float, float, float]
 

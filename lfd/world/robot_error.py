@@ -25,9 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
-from lfd.config import register_section
 from lfd.geometry import se3_exp
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 
 class RobotError(Params):

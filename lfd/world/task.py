@@ -15,8 +15,7 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from lfd.config import register_section
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 
 
 class GripperGeometry(Params):

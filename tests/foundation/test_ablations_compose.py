@@ -50,7 +50,7 @@ def test_a_preset_sets_only_keys_every_implementation_has(path):
 def test_implementation_values_of_a_preset_name_a_real_implementation():
     app.discover(["plugins"])
     files = sorted((CONF_DIR / "scale").glob("*/*.yaml"))
-    assert {f.parent.name for f in files} >= {"demos", "base_optimiser", "solver"}
+    assert {f.parent.name for f in files} >= {"demos", "base_optimiser", "regressor"}
     for f in files:
         preset, _, impl = f.stem.partition("_")
         assert preset in SCALES, f

@@ -29,14 +29,25 @@ def test_default_run_composes_exactly_the_model_defaults():
     # every key is in the composed config, with the value the validated model holds
     assert raw == app.validate(raw).model_dump(mode="json")
     assert {k: raw[k] for k in config.GlobalConfig.model_fields} == app.global_defaults()
-    for section, model in config.sections().items():
+    for section, model in registry.sections().items():
         assert raw[section] == model().model_dump(mode="json"), section
+
+
+def _within(a, b) -> bool:
+    """Every value of ``a`` is ``b``'s (dicts: the same keys; sections listed inside, like cost: sum's
+    terms, may leave their own defaults out)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return set(a) <= set(b) and all(_within(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_within(x, y) for x, y in zip(a, b))
+    return a == b
 
 
 @pytest.mark.parametrize("kind,name", _options())
 def test_every_option_composes_to_its_model(kind, name):
     section = _composed([f"{kind}={name}"])[kind]
-    assert section == registry.validate_section(kind, section).model_dump(mode="json")
+    dumped = registry.validate_section(kind, section).model_dump(mode="json")
+    assert set(section) == set(dumped) and _within(section, dumped)
     defaults = app.model_defaults(registry.get(kind, name).params)
     assert {k: section[k] for k in defaults} == defaults
 
@@ -106,7 +117,7 @@ def test_no_preset_restates_a_default():
             if section in registry.KINDS:
                 model = registry.get(section, composed[section]["name"]).params
             else:
-                model = config.sections()[section]
+                model = registry.sections()[section]
             if _at(app.model_defaults(model), path[1:]) == value:
                 restated.append(f"{where}={value!r}")
             restated += _restated_in_sections(where, section, value)
@@ -118,11 +129,11 @@ def test_no_yaml_repeats_a_value_of_its_model():
     app.discover(["plugins"])
     repeated = []
     for d in GROUP_DIRS:
-        assert d.name in registry.KINDS or d.name in config.sections(), f"{d}: not a registry kind or a section"
+        assert d.name in registry.KINDS or d.name in registry.sections(), f"{d}: not a registry kind or a section"
         for f in d.glob("*.yaml"):
             raw = yaml.safe_load(f.read_text()) or {}
             raw.pop("defaults", None)
-            model = registry.get(d.name, f.stem).params if d.name in registry.KINDS else config.sections()[d.name]
+            model = registry.get(d.name, f.stem).params if d.name in registry.KINDS else registry.sections()[d.name]
             defaults = app.model_defaults(model)
             for path, value in _leaves(raw):
                 if path != ("name",) and _at(defaults, path) == value:

@@ -9,6 +9,7 @@ from lfd.sim.robot import chain_links
 from lfd.sim.trial import ShadowKinematics, build_model
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.types import Calibration
+from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
@@ -117,7 +118,9 @@ def test_every_calibration_arm_faces_the_same_robot():
 
     placement, _ = scripted_task(TASK, RobotConfig(), time_scale=0.5, rate=50.0)
     cfg = SimpleNamespace(task=TASK, robot=RobotConfig(), replay=ReplayConfig(), robot_error=RobotError(seed=4),
-                          controller=registry.validate_section("controller", {"name": "joint_impedance"}))
+                          controller=registry.validate_section("controller", {"name": "joint_impedance"}),
+                          adaptation=registry.validate_section("adaptation", {"name": "none"}), ft_sensor=FTSensorConfig(),
+                          plugin_dirs=[])
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S)
     arm = TrueArm(truth, None, TASK)
     plans = []
@@ -125,7 +128,7 @@ def test_every_calibration_arm_faces_the_same_robot():
         cal, _ = registry.build("calibration", {"name": name})(Gen3Model(), placement.q, placement.T_R_S, arm,
                                                                np.random.default_rng(0))
         assert isinstance(cal, Calibration)
-        plans.append(prepare_plan(cfg, placement, cal, [], seed=5)[0])
+        plans.append(prepare_plan(cfg, placement, cal, seed=5)[0])
     a, b = plans
     for key in ("dq_true", "T_W_S_true", "link_dp", "stiffness"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))

@@ -39,7 +39,8 @@ def make_cfg(n=2, **situations):
         task=TASK, robot=ROBOT, replay=replay, markers=MarkersConfig.model_validate(composed("markers", "box")),
         cost=registry.validate_section("cost", {"name": "manipulability"}),
         solver=registry.validate_section("solver", {"name": "pmp"}),
-        base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}))
+        base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
+        demos=registry.validate_section("demos", {"name": "synthetic"}))
 
 
 def make_plan(placement, replay):

@@ -24,11 +24,12 @@ SHORT = {"name": "synthetic", "n_trials": 2, "duration": 10.0, "render": False, 
 def make_ctx(tmp: Path, demos: dict | None = None, seed: int = 0, markers=None, task=None):
     """A pipeline Context over a minimal config (task, markers, seed, cache) for the demos stage."""
     from lfd.stage import Context
+    from lfd.world.ft_sensor import FTSensorConfig
     from lfd.world.markers import MarkersConfig
     from lfd.world.task import TaskConfig
 
-    cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), seed=seed,
-                          cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
+    cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), ft_sensor=FTSensorConfig(),
+                          seed=seed, cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
     return Context(cfg, tmp / "run", None)
 
 

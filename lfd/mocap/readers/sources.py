@@ -93,7 +93,7 @@ class _FileDemos:
 
     def __call__(self, ctx):
         t0 = time.perf_counter()
-        recs = self.recordings(getattr(ctx, "progress", None))
+        recs = self.recordings(ctx.progress)
         summary = {
             "name": self.kind,
             "path": self.params.path,
@@ -148,5 +148,5 @@ class RosbagDemos(_FileDemos):
         return RosbagReader(self.params, self.markers).read(path)
 
     def __call__(self, ctx):
-        self.markers = getattr(ctx.cfg, "markers", None) or MarkersConfig()
+        self.markers = ctx.cfg.markers
         return super().__call__(ctx)
