@@ -1,6 +1,7 @@
 """The pipeline's stages, one module per stage, named as the user types it in ``stages=[...]``.
 
-Each module exports ``SPEC`` (name, config sections it reads, stages it needs, its function).
+Each module exports ``SPEC`` (name, config sections it reads, stages it needs, stages whose artefacts it
+uses when they ran, its function).
 ``SPECS`` is the one ordered stage list of the code: the runner, the config's ``stages`` check
 and the viewer all take it from here.
 """

@@ -1,1 +1,1 @@
-"""Studies: the command-line tools that read finished runs (and run the stages or the API) to compare, pool and plot them."""
+"""Studies: the command-line tools that read finished runs to compare, pool and plot them."""
