@@ -84,7 +84,8 @@ def bench_e2e() -> list[dict]:
          "notes": f"fresh cache_dir; stages: {_stage_times(s_gen)}; {common}{rate(s_gen)}"},
         {"name": "end-to-end default run, demos cached (s)", "ours": t_cached, "peer": TARGET_CACHED_S,
          "peer_name": "target", "unit": "s", "higher_is_better": False,
-         "notes": f"second run, new run dir, same cache_dir; stages: {_stage_times(s_cached)}; {common}{rate(s_cached)}"},
+         "notes": "second run, new run dir, same cache_dir; stages: "
+                  f"{_stage_times(s_cached)}; {common}{rate(s_cached)}"},
     ]
 
 

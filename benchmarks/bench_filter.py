@@ -48,7 +48,8 @@ def bench_filter() -> list[dict]:
     t_kab, rep_kab = _best_of(lambda: _run(kab, m, recs))
     rep_body = _run(KabschFilter(FilterParams(finger_midpoint="off")), m, recs)
     frames = sum(len(r.t) for r in recs)
-    common = f"4 trials x 25 s at 120 Hz ({frames} frames), 4 gripper + 2 finger + 4 receptacle markers, sigma 0.2 mm, 10% dropouts"
+    common = (f"4 trials x 25 s at 120 Hz ({frames} frames), 4 gripper + 2 "
+              "finger + 4 receptacle markers, sigma 0.2 mm, 10% dropouts")
     return [
         {"name": "filter: 4 trials x 25 s, whole chain (s)", "ours": t_dls, "peer": t_kab, "peer_name": "kabsch (same chain, closed form, no smoothing)",
          "unit": "s", "higher_is_better": False, "notes": f"se3_dls: clean + warm-started damped GN + gap fill + smoothing; best of 3; {common}"},

@@ -76,7 +76,9 @@ def bench_replay_trial_realtime() -> list[dict]:
         "ours": round(float(np.median(ours)), 2), "peer": round(float(np.median(peer)), 2),
         "peer_name": "bare mj_step on the same model (logged torques, open loop)", "unit": "x real time",
         "higher_is_better": True,
-        "notes": f"{r.sim_s:.1f} s simulated, 1 ms control period, {plan100.replay.timestep / plan100.replay.physics_substeps * 1e3:g} ms physics step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
+        "notes": f"{r.sim_s:.1f} s simulated, 1 ms control period, "
+                 f"{plan100.replay.timestep / plan100.replay.physics_substeps * 1e3:g} "
+                 f"ms physics step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
                  f"median of 3 (ours {np.round(ours, 1).tolist()}, peer {np.round(peer, 1).tolist()}); shared CPU",
     }]
 
@@ -185,7 +187,8 @@ def bench_replay_engines_30_trials(repeats: int = 3) -> list[dict]:
               f"rounds (bare {np.round(rtf['bare'], 1).tolist()}, python {np.round(rtf['python'], 1).tolist()}, "
               f"native {np.round(rtf['native'], 1).tolist()}); shared CPU")
     return [{
-        "name": "replay: 30 trials, native engine (actuators + mujoco.batch) vs bare Python mj_step loop, aggregate "
+        "name": "replay: 30 trials, native engine (actuators + "
+                "mujoco.batch) vs bare Python mj_step loop, aggregate "
                 "real-time factor",
         "ours": round(med["native"], 2), "peer": round(med["bare"], 2),
         "peer_name": "bare mj_step loop on the same model (logged torques, open loop), same workers",
@@ -195,7 +198,8 @@ def bench_replay_engines_30_trials(repeats: int = 3) -> list[dict]:
         "name": "replay: 30 trials, native engine vs python engine (1 kHz Python loop), aggregate real-time factor",
         "ours": round(med["native"], 2), "peer": round(med["python"], 2),
         "peer_name": "replay.engine=python, same workers", "unit": "x real time", "higher_is_better": True,
-        "notes": f"median ratio {ratio_py:.2f}x; python engine / bare loop {med['python'] / med['bare']:.2f}x; seated "
+        "notes": f"median ratio {ratio_py:.2f}x; python engine / bare "
+                 f"loop {med['python'] / med['bare']:.2f}x; seated "
                  f"python {sum(r.success for r in py)}/30, native {sum(r.success for r in nat)}/30, same outcome "
                  f"{same}/30; max |q_python - q_native| {dq * 1e3:.2f} mrad; {common}",
     }]

@@ -205,7 +205,8 @@ def bench_tpgmm_regenerate() -> list[dict]:
     t_cold = _best(cold, 5)
     return [{"name": "tpgmm_regenerate_2500", "ours": warm * 1e3, "peer": t_cold * 1e3,
              "peer_name": "ours, with the frames' GMR redone", "unit": "ms", "higher_is_better": False,
-             "notes": f"2 frames, 7 outputs; best of 20 new frames (mean CPU {cpu * 1e3:.1f} ms a call); target <= 20 ms"}]
+             "notes": "2 frames, 7 outputs; best of 20 new frames (mean "
+                      f"CPU {cpu * 1e3:.1f} ms a call); target <= 20 ms"}]
 
 
 if __name__ == "__main__":

@@ -37,7 +37,8 @@ def bench_generate_default() -> list[dict]:
         "name": "synthetic demos: default 4 trials x 25 s (sim + record + C3D)",
         "ours": round(seconds, 3), "peer": demo_s, "peer_name": "real time of the demonstrations",
         "unit": "s", "higher_is_better": False,
-        "notes": f"{demo_s / seconds:.0f}x faster than real time; all inserted: {all(man['inserted'])}; target < 60 s",
+        "notes": f"{demo_s / seconds:.0f}x faster than real time; all "
+                 f"inserted: {all(man['inserted'])}; target < 60 s",
     }]
 
 

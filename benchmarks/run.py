@@ -83,7 +83,8 @@ def write_markdown(results: list[dict], info: dict, path: Path, figures: dict | 
         f"Machine: {info['machine']['cpu']}, {info['machine']['cores']} cores, Python {info['machine']['python']}, "
         f"numpy {info['machine']['numpy']}, torch {info['machine']['torch']}, mujoco {info['machine']['mujoco']}.",
         "Each figure is measured beside its peer in the same process and run; the ratio is ours/peer "
-        "(peer/ours where lower is better), so > 1 means lfd is ahead. Peak memory is the maximum RSS of the benchmark's "
+        "(peer/ours where lower is better), so > 1 means lfd is "
+        "ahead. Peak memory is the maximum RSS of the benchmark's "
         "process or of the largest child process it ran (an `lfd` run, a trial pool worker).",
         "", "| figure | ours | peer | peer is | ratio | unit | peak MB | notes |", "|---|---|---|---|---|---|---|---|",
     ]

@@ -82,7 +82,8 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
         if name not in loaded:
             if not store.is_done(name, hashes[name]):
                 raise LfdError(f"stage '{name}' is needed but {store.root / name} holds no finished result "
-                               f"for this config (hash {hashes[name]}); add '{name}' to stages or point run_dir at a run that has it")
+                               f"for this config (hash {hashes[name]}); add '{name}' "
+                               "to stages or point run_dir at a run that has it")
             loaded[name] = store.load(name, hashes[name])
             reused(name)
         return loaded[name]

@@ -56,7 +56,8 @@ FIGURES: list[tuple[str, str, str]] = [
     ("replay_frames", "Replay frames", "Offscreen frames of the first replay trial."),
     ("replay_adaptation_path", "Correction path", "The online adaptation's correction of the tool in the "
      "receptacle's plane over each trial, from no correction (+) to its end, by outcome (seated: blue, solid; not "
-     "seated: vermillion, dashed), with the policy's events marked where they happened; dotted: the hole's clearance."),
+     "seated: vermillion, dashed), with the policy's events "
+     "marked where they happened; dotted: the hole's clearance."),
 ]
 
 

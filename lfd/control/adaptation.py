@@ -41,7 +41,8 @@ class AdaptationParams(Params):
 
     period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
     latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
-    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without adaptation (it ends once its clock has run through the plain trial), s")
+    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without "
+                                                         "adaptation (it ends once its clock has run through the plain trial), s")
     max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
     max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
     max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")

@@ -21,14 +21,17 @@ from lfd.registry import register
 
 
 class RimRecoveryParams(LandingParams):
-    step_mm: float = Field(5.0, gt=0, le=20, description="first lateral step away from the loaded rim edge, mm (the hole captures about clearance + chamfer = 4 mm either way)")
+    step_mm: float = Field(5.0, gt=0, le=20, description="first lateral step away from the loaded rim edge, mm (the "
+                                                         "hole captures about clearance + chamfer = 4 mm either way)")
     lift_mm: float = Field(3.0, gt=0, le=10, description="lift above where the tool stood at the landing before shifting, mm")
     lower_mm_s: float = Field(20.0, gt=0, description="speed of coming back down onto the reference, mm/s")
     settle_s: float = Field(0.1, ge=0, description="pause after the lift and after the shift (the controller catches up), s")
-    jam_frac: float = Field(0.7, gt=0, lt=1, description="a centre of pressure within this fraction of the hole's half-width means pressed all round (a yawed box on the chamfer), not on one edge")
+    jam_frac: float = Field(0.7, gt=0, lt=1, description="a centre of pressure within this fraction of the hole's half-width "
+                                                         "means pressed all round (a yawed box on the chamfer), not on one edge")
     turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a box pressed all round, deg")
     reach_mm: float = Field(10.0, gt=0, le=50, description="the lateral correction at most, mm")
-    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most, mm: the lateral reach and the lift above a reference that ran on below the tool (about 5 mm at a landing)")
+    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most, mm: the lateral reach and the lift "
+                                                                "above a reference that ran on below the tool (about 5 mm at a landing)")
     max_retries: int = Field(4, ge=0, le=20, description="landings recovered at most; then the reference runs on")
 
 

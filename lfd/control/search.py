@@ -29,7 +29,8 @@ class SearchParams(LandingParams):
     admittance_mm_per_N_s: float = Field(5.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press")
     drop_mm: float = Field(3.0, gt=0, description="the box has dropped in once the tool is this much below where it landed, mm")
     max_time_s: float = Field(4.5, gt=0, description="longest search, s")
-    extra_s: float = Field(5.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without adaptation (the longest search), s")
+    extra_s: float = Field(5.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much "
+                                                         "longer than without adaptation (the longest search), s")
 
 
 @register("adaptation", "search", params=SearchParams)

@@ -202,7 +202,8 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
             d0 = q + 2 + nd
             d1 = d0 + count * TYPE_BYTES[typ]
             if d1 + 1 > end:
-                bad(f"parameter {name}: dimensions {list(dims)} need {d1 - d0} bytes at byte {d0 + 1}, past the parameter "
+                bad(f"parameter {name}: dimensions {list(dims)} need "
+                    f"{d1 - d0} bytes at byte {d0 + 1}, past the parameter "
                     f"section (ends at byte {end})", "dimensions that fit the section")
             dl = _int8(head[d1])
             if dl < 0:

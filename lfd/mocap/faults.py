@@ -208,7 +208,8 @@ def check_units(rec: MarkerRecording, bodies: dict[str, tuple[list[str], np.ndar
         for factor, unit_read, unit_real in ((1000.0, "m", "mm"), (1e-3, "mm", "m"), (100.0, "m", "cm"), (0.01, "cm", "m")):
             if 0.8 <= s / factor <= 1.25:
                 if policy == "fix":
-                    note = f"{body} rigid body {_fmt_ratio(s)}x its configured size: coordinates rescaled by 1/{factor:g} ({unit_real} read as {unit_read})"
+                    note = (f"{body} rigid body {_fmt_ratio(s)}x its configured size: coordinates "
+                            f"rescaled by 1/{factor:g} ({unit_real} read as {unit_read})")
                     log.warning("%s: %s", where(rec), note)
                     m = Y / factor
                     units_note = "; ".join(x for x in (rec.units_note, note) if x)

@@ -115,7 +115,8 @@ class ReplayConfig(Params):
     box_nominal: Literal["seat", "grasp", "task"] = Field(
         "seat", description="undisplaced box start: 'seat' = where the planned path seats it exactly (the planned grasp "
                             "times the inverse of the planned release: the demonstrations' in-hand offset kept), "
-                            "'grasp' = centred under the planned grasp (where d_ref crosses the grasp level; seated off by the demonstrations' mean "
+                            "'grasp' = centred under the planned grasp (where d_ref crosses "
+                            "the grasp level; seated off by the demonstrations' mean "
                             "in-hand offset), 'task' = task.box_start")
 
     @model_validator(mode="after")

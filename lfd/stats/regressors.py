@@ -40,7 +40,8 @@ class CommonParams(Params):
         "karcher", description="chart centre R_ref of r = log(R_ref^T R)")
     align: Literal["none", "phase", "dtw"] = Field(
         "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw")
-    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points (an n x n cost matrix per pair: 200 MB at 5000)")
+    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points "
+                                                                 "(an n x n cost matrix per pair: 200 MB at 5000)")
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
     min_trials_observed: int = Field(2, ge=1, le=1000, description="fewest trials that must observe the gripper "

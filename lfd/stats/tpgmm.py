@@ -144,7 +144,8 @@ def block_mask(n_frames: int) -> np.ndarray:
 
 
 class TPGMM:
-    """TP-GMM over P task frames on plain arrays: ``fit``, ``local_gmr``, ``predict`` (:func:`move`, :func:`product`)."""
+    """TP-GMM over P task frames on plain arrays: ``fit``, ``local_gmr``, ``predict``
+    (:func:`move`, :func:`product`)."""
 
     def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, max_iter: int = 200, tol: float = 1e-3,
                  coarse: int = 4):

@@ -16,8 +16,8 @@ its n and each configuration how many of its jobs failed.
 Writes into DIR (or ``--out``): ``aggregate.csv`` and ``aggregate.md`` (one row per job),
 ``aggregate_pooled.csv`` (one row per configuration and metric) and ``aggregate_pooled.md``
 (one row per configuration), ``aggregate_outcomes.json`` and ``.md`` (the replay's outcome statistics
-over the pooled trials of each configuration, ``lfd.studies.pooled_outcomes``), and ``aggregate.png`` / ``aggregate.pdf`` (one panel per metric,
-labelled from ``lfd.studies.units``).
+over the pooled trials of each configuration, ``lfd.studies.pooled_outcomes``), and ``aggregate.png`` /
+``aggregate.pdf`` (one panel per metric, labelled from ``lfd.studies.units``).
 
 ``--paired KEY`` (say ``--paired calibration``) compares the values of one swept override trial by
 trial: jobs that differ only in KEY ran the same trials (same seeds, so the same robot and the
@@ -29,8 +29,9 @@ over the job pairs; written to ``aggregate_paired.md`` and ``aggregate_paired.js
 the replay's insertion metrics where the summaries have them (``lfd.analysis.insertion``): the
 paired difference of the peak contact force, the torque-filter interventions, the DTW-aligned
 wrench RMSE and (over the trials both arms seated) the time to seat, and the ratio of the trials' wall
-time and of the wall time per simulated second (what the policy costs; A's trials may run longer). ``--baseline VALUE`` (say
-``--paired adaptation --baseline none``) compares every other value against that one only, as A
+time and of the wall time per simulated second (what the policy costs; A's trials may run longer).
+``--baseline VALUE`` (say ``--paired adaptation --baseline none``) compares every other value against that one
+only, as A
 against B = the baseline, and draws one trial's wrench in both arms per comparison
 (``aggregate_paired_wrench_<i>.png``, ``lfd.studies.adaptation_plots``: the first trial whose
 outcome differs).

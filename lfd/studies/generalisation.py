@@ -5,7 +5,8 @@ Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``r
 receptacle_mm, receptacle_yaw_deg), split into trials inside the demonstrations' spread and beyond it
 (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
-the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
+the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean
+over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
 displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """

@@ -35,7 +35,8 @@ class FTSensorConfig(Params):
     drift_torque_per_s: float = Field(2e-5, ge=0, le=1, description="drift of the offset, N*m/s")
     resolution_force: float = Field(1 / 64, ge=0, description="quantisation step, N (0: none)")
     resolution_torque: float = Field(1 / 4000, ge=0, description="quantisation step, N*m (0: none)")
-    tare_s: float = Field(0.3, gt=0, le=0.6, description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)")
+    tare_s: float = Field(0.3, gt=0, le=0.6, description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the "
+                                                         "demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)")
 
 
 register_section("ft_sensor", FTSensorConfig)

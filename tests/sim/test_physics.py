@@ -145,7 +145,8 @@ def test_an_ideal_sensor_is_exactly_the_tared_physics(scripted):
     placement, _ = scripted
     ideal = FTSensorConfig(filter_hz=0, noise_force=0, noise_torque=0, bias_force=0, bias_torque=0, drift_force_per_s=0,
                            drift_torque_per_s=0, resolution_force=0, resolution_torque=0)
-    mk = lambda s: ReplayPlan(task=TASK, robot=ROBOT, replay=ReplayConfig(workers=1, settle_s=0.5),  # noqa: E731
+    mk = lambda s: ReplayPlan(  # noqa: E731 (one plan per sensor model, inline)
+        task=TASK, robot=ROBOT, replay=ReplayConfig(workers=1, settle_s=0.5),
                               controller={"name": "joint_impedance"}, plugin_dirs=[],
                               T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
                               t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d, ft_sensor=s)

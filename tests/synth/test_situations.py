@@ -178,5 +178,5 @@ def test_cli_varying_frames_to_a_tpgmm_reference(lfd_cli, tmp_path):
     r = subprocess.run([lfd_cli, "regressor=tpgmm", f"run_dir={tmp_path / 'run2'}", *common],
                        cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "config error: regressor.frames: B0 not among trial trial_00's task frames (R) (B0 needs markers on the box: markers=box)" \
-        in r.stderr
+    assert ("config error: regressor.frames: B0 not among trial trial_00's "
+            "task frames (R) (B0 needs markers on the box: markers=box)") in r.stderr

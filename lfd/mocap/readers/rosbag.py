@@ -21,10 +21,10 @@ wrench on {R} in {R} after ``wrench_sign`` and ``tare_s`` (as for C3D).
 
 Clocks: every time is the message's ``header.stamp``, never the bag's receive stamp (which adds
 transport latency and reorders messages); samples are sorted by their header stamps.
-``std_msgs/msg/Float64`` has no header and is refused for the fingers. Times are seconds from the first mocap frame's stamp, the same origin for the wrench. ROS is SI (m, s,
-N, N*m): nothing is scaled. The ``frame_id`` of every topic is recorded in ``units_note``; mocap
-topics in different frames are refused. Messages are decoded with the definitions the bag carries,
-else with the ``ros_distro``'s standard types (``rosbags``' own type store, no ROS install).
+``std_msgs/msg/Float64`` has no header and is refused for the fingers. Times are seconds from the first mocap
+frame's stamp, the same origin for the wrench. ROS is SI (m, s, N, N*m): nothing is scaled. The ``frame_id``
+of every topic is recorded in ``units_note``; mocap topics in different frames are refused. Messages are
+decoded with the definitions the bag carries, else with the ``ros_distro``'s standard types (``rosbags``' own type store, no ROS install).
 """
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per file or bag)."""
+"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per
+file or bag)."""
 from __future__ import annotations
 
 import time
