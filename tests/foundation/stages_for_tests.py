@@ -20,3 +20,9 @@ def fail_once(ctx, inputs):
     if ctx.cfg.regressor.get("crash"):
         raise KeyboardInterrupt("killed mid-stage")
     return StageResult({"z": {"v": inputs["filter"]["y"]["v"] + 1}}, {"max": float((inputs["filter"]["y"]["v"] + 1).max())})
+
+
+def report_inputs(ctx, inputs):
+    """A stage that only says which upstream artefacts it was handed (``uses``: none required)."""
+    CALLS.append("report")
+    return StageResult({}, {"inputs": sorted(inputs)})

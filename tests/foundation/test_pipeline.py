@@ -119,3 +119,17 @@ def test_execution_only_settings_do_not_change_the_hashes():
     assert h(replay={"workers": 0, "n_trials": 30}) == h(replay={"workers": 2, "n_trials": 30})
     assert h(replay={"workers": 0, "n_trials": 30}) != h(replay={"workers": 0, "n_trials": 10})
     assert a["demos"] == stage_hashes(C(replay={"workers": 5, "n_trials": 1}), SPECS)["demos"]
+
+
+def test_a_stage_is_handed_the_artefacts_it_uses_of_the_stages_that_ran(tmp_path):
+    """``uses``: the artefacts of whatever ran before (or was reused), none required; a stage reads its inputs,
+    never the store by name."""
+    specs = (*SPECS, StageSpec("report", ("report",), (), st.report_inputs, cache=False, uses=("demos", "filter")))
+
+    class C(Cfg):
+        report: dict = {}
+
+    full = run(C(stages=["demos", "filter", "report"], progress=False), tmp_path / "a", specs=specs, echo=lambda s: None)
+    assert full["report"] == {"inputs": ["demos", "filter"]}
+    alone = run(C(stages=["demos", "report"], progress=False), tmp_path / "b", specs=specs, echo=lambda s: None)
+    assert alone["report"] == {"inputs": ["demos"]}
