@@ -48,12 +48,9 @@ from lfd.sim.config import Situations
 from lfd.sim.trial import grasp_levels, grasp_state
 from lfd.sim.true_arm import TrueArm
 from lfd.stats.tpgmm import TPGMM
-from lfd.synth.params import SyntheticParams
 from lfd.types import Reference
 from lfd.world.scene import T_W_R, box_rest_z_R
 from lfd.world.situations import Situation
-
-SYNTHETIC = SyntheticParams()  # the mocap of the synthetic demonstrations, for recorded ones too
 
 
 def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:
@@ -118,8 +115,8 @@ def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarra
     T_R_S_true = se3_inv(M) @ se3_inv(T_WR0) @ plan.T_W_S_true
     if not sc.observe:
         return TrialSituation(sit, box_start, B0_true, B0_true, T_R_S_true, se3_inv(M) @ cal_T_R_S)
-    # the synthetic demonstrations' mocap, else (recorded demonstrations) its model's defaults
-    mocap = cfg.demos if isinstance(cfg.demos, SyntheticParams) else SYNTHETIC
+    # the synthetic demonstrations' mocap, else (recorded demonstrations) that model's defaults
+    mocap = cfg.demos if cfg.demos.name == "synthetic" else registry.get("demos", "synthetic").params.model_construct()
     noise = sc.marker_noise if sc.marker_noise is not None else mocap.marker_noise
     hz = sc.mocap_hz if sc.mocap_hz is not None else mocap.mocap_hz
     n = max(int(round(sc.observe_s * hz)), 1)
@@ -268,7 +265,7 @@ def run_plans(plans: list, indices: list[int], disps: np.ndarray, workers: int, 
 def within_spread(cfg, sit: Situation) -> bool | None:
     """The situation inside the demonstrations' spread (demos.box_spread / receptacle_spread, per axis);
     None when the demonstrations say nothing about their spread."""
-    if not isinstance(cfg.demos, SyntheticParams):
+    if cfg.demos.name != "synthetic":
         return None
     bs, rs = cfg.demos.box_spread, cfg.demos.receptacle_spread
     tol = 1e-9

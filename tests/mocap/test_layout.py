@@ -15,7 +15,7 @@ def test_defaults_match_composed_config_and_contract():
 
 
 def test_section_registered():
-    from lfd.config import sections
+    from lfd.registry import sections
 
     assert sections()["markers"] is MarkersConfig
 

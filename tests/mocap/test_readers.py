@@ -11,6 +11,7 @@ from lfd.mocap.readers.c3d import read_c3d
 from lfd.mocap.readers.common import WRENCH
 from lfd.mocap.readers.csv_export import read_csv
 from lfd.mocap.readers.npz import read_npz
+from tests.helpers import stage_context
 
 
 @pytest.fixture
@@ -117,12 +118,13 @@ def test_registered_readers_glob_and_stage_result(rec, tmp_path):
     for i in range(3):
         writers.write_c3d(dataclasses.replace(rec, trial=f"t{i}"), tmp_path / f"take{i}.c3d")
     section = registry.validate_section("demos", {"name": "c3d", "path": str(tmp_path / "*.c3d")})
-    res = registry.build("demos", section)(ctx=None)
+    ctx = stage_context(tmp_path / "run", demos=section)
+    res = registry.build("demos", section)(ctx)
     recs = res.artefacts["recordings"]
     assert [r.trial for r in recs] == ["take0", "take1", "take2"]
     assert res.summary["trials"] == 3 and res.summary["truth"] == [True] * 3 and res.summary["name"] == "c3d"
     with pytest.raises(InputError, match=r"demos.path='.*nothing\*.csv': no csv files match"):
-        registry.build("demos", {"name": "csv", "path": str(tmp_path / "nothing*.csv")})(None)
+        registry.build("demos", {"name": "csv", "path": str(tmp_path / "nothing*.csv")})(ctx)
 
 
 @pytest.mark.parametrize("conf", ["c3d", "csv", "npz"])

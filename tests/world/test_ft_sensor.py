@@ -56,7 +56,7 @@ def test_box_average_is_the_mean_over_the_window():
 
 
 def test_the_section_is_registered_and_described():
-    from lfd.config import sections
+    from lfd.registry import sections
 
     assert sections()["ft_sensor"] is FT.FTSensorConfig
     d = FT.describe(FT.FTSensorConfig())
