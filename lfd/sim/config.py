@@ -9,15 +9,19 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from lfd.registry import Params, register_section
+from lfd.world.scene import CONTACT_TIMECONST
 
 
 class Displacement(Params):
     """Per-trial displacement of the box's initial pose on the table (in {R})."""
 
-    distribution: Literal["normal", "uniform", "sweep"] = Field(
+    distribution: Literal["normal", "uniform", "sweep", "demonstrated"] = Field(
         "normal", description="normal: sigma = the values below; uniform: +- the values below; sweep: deterministic, "
         "trial i displaces one axis block (x, y, yaw, then all three together) at one of `levels` evenly spaced "
-        "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it)")
+        "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it); "
+        "demonstrated: drawn as the synthetic demonstrations draw their box starts around task.box_start (normal with "
+        "demos.box_offset, demos.box_deg, plus uniform within demos.box_spread; pos_mm and yaw_deg unused, scale "
+        "applies; needs demos=synthetic)")
     levels: int = Field(5, ge=2, le=101, description="sweep: values per axis block")
     pos_mm: float = Field(3.0, ge=0, description="x and y displacement scale, mm")
     yaw_deg: float = Field(5.0, ge=0, description="yaw displacement scale, deg")
@@ -59,6 +63,9 @@ class Situations(Params):
     observe: bool = Field(True, description="the frames the reference and the base are computed for are the mocap's "
                           "estimates (box and receptacle markers at rest with noise, one rigid fit each); false = the "
                           "true frames")
+    observe_displacement: bool = Field(False, description="the box the mocap sees includes the trial's displacement "
+                                       "(replay.displacement); false = it sees the box at the situation's own start "
+                                       "and the displacement is a perturbation the robot does not know of")
     observe_s: float = Field(0.5, gt=0, le=60, description="how long the mocap sees the frames at rest, s")
     marker_noise: float | None = Field(None, ge=0, le=0.01, description="marker noise per axis, m (null: "
                                        "demos.marker_noise of the synthetic demonstrations; recorded ones: its default)")
@@ -74,13 +81,13 @@ class ReplayConfig(Params):
     success: SuccessCriteria = SuccessCriteria()
     workers: int = Field(0, ge=0, le=256, description="parallel processes; 0 = all cores (1 inside a Hydra joblib job)")
     timestep: float = Field(0.001, ge=1e-5, le=0.005, description="control period, s (the Gen3's low-level loop: 1 kHz)")
-    physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the torque is held between "
-                                  "them); the contacts' time constant is two physics steps, so a landing sinks by about "
-                                  "its speed x one step (docs/concepts.md, the contact model)")
+    physics_substeps: int = Field(2, ge=1, le=20, description="physics steps per control period (the command is held "
+                                  "between them); the physics step timestep / physics_substeps must be at most half the "
+                                  "contacts' time constant (lfd.world.scene: 0.5 ms), the demonstrations' step")
     landing_refine: int = Field(4, ge=1, le=8, description="after the gripper opens, while the box's fastest point moves "
-                                "faster than landing_speed, each physics step is split into this many (the contacts' time "
-                                "constant shortened with it; 1 = off: the plain step throughout; lfd.sim.landing; the "
-                                "python engine only)")
+                                "faster than landing_speed, each physics step is split into this many (the contacts "
+                                "unchanged; a landing sinks by about its speed x the step before they act; 1 = off; "
+                                "lfd.sim.landing; the python engine only)")
     landing_speed: float = Field(0.02, ge=0, le=10, description="box speed (centre + angular x half diagonal) above which "
                                  "landing_refine applies, m/s")
     log_rate_hz: float = Field(100.0, gt=0, le=10000, description="rate q, tau, wrench and box pose are logged at (at most the physics "
@@ -112,17 +119,29 @@ class ReplayConfig(Params):
                                                         "calls (the chunk hook's period; rounded to whole steps), s")
     render_frames: int = Field(0, ge=0, le=64, description="offscreen frames of trial 0 in one contact sheet "
                                "(0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)")
-    box_nominal: Literal["seat", "grasp", "task"] = Field(
-        "seat", description="undisplaced box start: 'seat' = where the planned path seats it exactly (the planned grasp "
-                            "times the inverse of the planned release: the demonstrations' in-hand offset kept), "
-                            "'grasp' = centred under the planned grasp (where d_ref crosses "
-                            "the grasp level; seated off by the demonstrations' mean "
-                            "in-hand offset), 'task' = task.box_start")
+    box_nominal: Literal["task", "seat", "grasp"] = Field(
+        "task", description="undisplaced box start: 'task' = task.box_start, where the lab puts it (the point the "
+                            "demonstrations' starts are spread around); the plan-defined (privileged) scenarios: "
+                            "'seat' = where the planned path seats it exactly (the planned grasp times the inverse of "
+                            "the planned release: the demonstrations' in-hand offset kept), 'grasp' = centred under the "
+                            "planned grasp (where d_ref crosses the grasp level)")
+    perception: Literal["blind", "mocap"] = Field(
+        "blind", description="what the robot perceives of the box: 'blind' = nothing, the plan as fitted; 'mocap' = the "
+                             "box at rest seen by the mocap at each trial's start (markers with noise, one rigid fit; "
+                             "needs markers=box), the displacement included, and the reference adapted to it: tpgmm "
+                             "regenerated for the observed {B0}, any other regressor's grasp moved rigidly by the "
+                             "observed box's offset from the box its plan grasps (lfd.sim.situations; PMP re-solved "
+                             "per trial). In replay.situations, 'mocap' makes every regressor follow the observed box "
+                             "(blind: tpgmm and oracle only)")
 
     @model_validator(mode="after")
     def _hysteresis(self):
         if self.release_level < self.grasp_level:
             raise ValueError(f"release_level={self.release_level} must be >= grasp_level={self.grasp_level}")
+        dt = self.timestep / self.physics_substeps
+        if dt > CONTACT_TIMECONST / 2 * (1 + 1e-9):
+            raise ValueError(f"timestep / physics_substeps = {dt * 1e3:g} ms: expected <= {CONTACT_TIMECONST / 2 * 1e3:g} "
+                             "ms, half the contacts' time constant (a coarser step would soften the contacts)")
         return self
 
 

@@ -59,7 +59,6 @@ from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.success import seated_checks
 from lfd.sim.trial import (
     ReplayPlan,
-    ShadowKinematics,
     TrialResult,
     box_pose_R,
     build_spec,
@@ -68,11 +67,13 @@ from lfd.sim.trial import (
     ft_columns,
     gripper_schedule,
     gripper_touches_box,
+    own_model,
     randomise_physics,
     sensed_wrench,
     start_trial,
 )
 from lfd.world import ft_sensor as FT
+from lfd.world.robot_error import IDEAL_DYNAMICS
 from lfd.world.scene import GRAVITY, T_W_R
 
 SUPPORTED = ("joint_impedance",)
@@ -204,12 +205,35 @@ def check_native(plan: ReplayPlan) -> None:
     if name not in SUPPORTED:
         raise LfdError(f"replay.engine=native: controller={name} is not available natively (supported: "
                        f"{', '.join(SUPPORTED)}); use replay.engine=python")
-    # the encoders' noise and the elastic joints' deflection enter the python engine's feedback law;
-    # the native actuators see the true joint angle, so they would silently leave those errors out
-    if plan.encoder_noise > 0 or (plan.stiffness is not None and np.any(np.isfinite(plan.stiffness) & (plan.stiffness > 0))):
-        raise LfdError("replay.engine=native: the robot's encoder noise and elastic joints are modelled only by the python "
-                       "engine; set robot_error.encoder_noise_deg=0 robot_error.joint_stiffness_Nm_rad=[0,0] "
-                       "(rigid, noiseless encoders) or use replay.engine=python")
+    # the native actuators see the true joint angle and velocity and compensate the true arm's gravity
+    # (gravcomp): they would silently leave out every error the controller must not know
+    bad = privileged_errors(plan.truth)
+    if bad:
+        raise LfdError(f"replay.engine=native: the robot's {', '.join(bad)} are modelled only by the python engine "
+                       f"(the native actuators read the true state); set {' '.join(IDEAL_ROBOT)} or use "
+                       "replay.engine=python")
+
+
+# the robot_error overrides that leave only what the native engine can honour (kinematic errors, friction)
+IDEAL_ROBOT = tuple(f"robot_error.{k}={list(v) if isinstance(v, tuple) else v}".replace(" ", "")
+                    for k, v in IDEAL_DYNAMICS.items())
+
+
+def privileged_errors(truth) -> list[str]:
+    """The errors of a drawn robot that the native engine cannot model (empty: it can run it)."""
+    if truth is None:
+        return []
+    out = []
+    if truth.encoder_noise > 0 or truth.encoder_resolution > 0:
+        out.append("encoder noise and quantisation")
+    if np.any(np.isfinite(truth.stiffness) & (truth.stiffness > 0)):
+        out.append("elastic joints")
+    if (truth.mass_scale is not None and np.any(truth.mass_scale != 1.0)) or (
+            truth.com_dp is not None and np.any(truth.com_dp != 0.0)) or truth.payload_scale != 1.0:
+        out.append("mass, centre-of-mass and payload errors")
+    if truth.torque_delay_s > 0 or truth.torque_bandwidth_hz < 1e5:
+        out.append("actuator delay and lag")
+    return out
 
 
 def chunk_steps(replay) -> int:
@@ -260,7 +284,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     physics0 = (m.geom_friction.copy(), m.geom_solref.copy())
 
     ctx_adapt = plan_context(plan) if adaptation_active(plan) else None
-    shadow = ShadowKinematics(plan.robot) if ctx_adapt is not None else None
+    shadow = own_model(plan) if ctx_adapt is not None else None
     adapters, targets = [], []
     batch = Batch(m, nsim=G, nthread=threads, persistent=True)
     rngs, randomised, models = [], [], []
@@ -396,4 +420,6 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
                           penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
                           wall_s=wall * max(1, min(threads, G)) / G, sim_s=nj * r.timestep, tau_abs_max=tau_abs_max[j],
                           penetration_by_pair_mm=pen_pairs, randomised=randomised[j],
-                          adaptation=adapters[j].record() if adapters else None)
+                          adaptation=adapters[j].record() if adapters else None,
+                          # the contact sensors keep the deepest contact, not a count: 1 = touched at least once
+                          contact_steps={lab: int(v > 0) for lab, v in pen_pairs.items()})

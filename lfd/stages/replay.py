@@ -22,18 +22,18 @@ from lfd.kinematics.robot import Gen3Model
 from lfd.placement import require_feasible
 from lfd.sim.accuracy import release_errors
 from lfd.sim.adapter import grasp_window
-from lfd.sim.displacement import sample_displacements
+from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sample_displacements
 from lfd.sim.plots import plot_displacement
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
-from lfd.sim.situations import run_situations
+from lfd.sim.situations import observes, perceiving, run_situations
 from lfd.sim.trial import ReplayPlan, nominal_box_start
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.types import Replay
 from lfd.world.ft_sensor import describe
-from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R, TIMESTEP
+from lfd.world.scene import CONDIM, SOLIMP, SOLREF, T_W_R
 
 
 def prepare_plan(cfg, placement, cal, seed: int = 0, truth=None, reference=None):
@@ -72,7 +72,7 @@ def prepare_plan(cfg, placement, cal, seed: int = 0, truth=None, reference=None)
                       dq_est=np.asarray(cal.dq, float), t=np.asarray(placement.t, float), q_hat=q_hat,
                       qd_hat=qd_hat, d=np.asarray(placement.d, float), box_start=box_start,
                       ft_sensor=cfg.ft_sensor, seed=int(seed),
-                      link_dp=truth.link_dp, stiffness=truth.stiffness, encoder_noise=truth.encoder_noise,
+                      truth=truth,
                       adaptation=adaptation.model_dump(),
                       T_R_S_est=np.asarray(cal.T_R_S, float), demo_wrench=w, adapt_room_s=room)
     return plan, retarget_err
@@ -166,6 +166,8 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
              "grip_penetration_mm": float(r.grip_penetration_mm), "realtime_factor": float(r.sim_s / r.wall_s),
              "wall_s": float(r.wall_s), "sim_s": float(r.sim_s),
              "penetration_by_pair_mm": r.penetration_by_pair_mm, "landing_refined_s": float(r.landing_refined_s),
+             # a finger on the receptacle: the F/T sensor then reads its push too, not only the box's
+             "gripper_touched_receptacle": bool(r.contact_steps.get("gripper-receptacle", 0) > 0),
              **ins_trials[i]}
         if r.randomised:
             d["randomised"] = r.randomised
@@ -203,6 +205,7 @@ def summarize(results, rep: Replay, reference, wall_total: float, cal_summary: d
         # deepest contact of each kind of pair, max over the trials (mm)
         "penetration_by_pair_mm": {lab: float(max(r.penetration_by_pair_mm.get(lab, 0.0) for r in results))
                                    for lab in results[0].penetration_by_pair_mm},
+        "gripper_touched_receptacle_trials": int(sum(t["gripper_touched_receptacle"] for t in trials)),
         "calibration": cal_summary,
         **extra,
     }
@@ -230,13 +233,31 @@ def physics_summary(plan) -> dict:
     r, rb = plan.replay, plan.robot
     dt = r.timestep / r.physics_substeps
     return {"control_period_s": r.timestep, "timestep_s": dt, "integrator": "implicitfast", "cone": "elliptic",
-            "impratio": r.impratio, "solver": "Newton", "solref": [SOLREF[0] * dt / TIMESTEP, SOLREF[1]], "solimp": list(SOLIMP[:3]), "condim": CONDIM,
+            "impratio": r.impratio, "solver": "Newton", "solref": list(SOLREF), "solimp": list(SOLIMP[:3]), "condim": CONDIM,
             "arm_collision": "capsules from the URDF collision cylinders vs table, receptacle, box",
             "joint_armature_kgm2": rb.armature, "joint_damping_Nms": rb.damping,
             "joint_frictionloss_Nm": {"J1-4": rb.frictionloss[0], "J5-7": rb.frictionloss[1]},
             "finger_speed_m_s": r.finger_speed, "randomise": r.randomise.model_dump(),
-            # after the release, while the box moves: the step and the contacts' time constant / landing_refine
+            # after the release, while the box moves: the step / landing_refine (the contacts unchanged)
             "landing_refine": r.landing_refine if r.engine == "python" else 1, "landing_speed_m_s": r.landing_speed}
+
+
+def displacement_summary(dcfg, spread) -> dict:
+    """The displacement the trials were drawn with: its distribution and its 1-sigma (or half-width) scale."""
+    mm, deg = displacement_sigma(dcfg, spread)
+    out = {"distribution": dcfg.distribution, "pos_mm": float(mm), "yaw_deg": float(deg),
+           "scale_is": "+- half-width" if dcfg.distribution in ("uniform", "sweep") else "1 sigma"}
+    if spread is not None:
+        out["demonstrated"] = {"box_offset_mm": 1e3 * spread.sigma_m, "box_deg": spread.sigma_deg,
+                               "box_spread_mm": 1e3 * spread.spread_m, "box_spread_deg": spread.spread_deg}
+    return out
+
+
+def box_nominal_summary(cfg, plan) -> dict:
+    """Where the undisplaced box started (replay.box_nominal)."""
+    start = plan.box_start if plan.box_start is not None else cfg.task.box_start
+    return {"source": cfg.replay.box_nominal, "x_mm": float(start[0] * 1e3), "y_mm": float(start[1] * 1e3),
+            "yaw_deg": float(np.rad2deg(start[2]))}
 
 
 def run_replay(ctx, inputs) -> StageResult:
@@ -245,13 +266,17 @@ def run_replay(ctx, inputs) -> StageResult:
     cal = inputs["calibration"]["calibration"]
     reference = inputs.get("regressor", {}).get("reference")
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S, cfg.robot)
-    plan, retarget_err = prepare_plan(cfg, placement, cal,
-                                      seed=int(ctx.rng("replay-world").integers(2**31)), truth=truth,
-                                      reference=reference)
-    disp = sample_displacements(cfg.replay.displacement, cfg.replay.n_trials, ctx.rng("replay"))
+    # the trials' sensor noise and physics draws follow the robot too: two robots of one run seed (an
+    # evaluation's clusters) do not share them
+    world_seed = int(np.random.default_rng([int(ctx.rng("replay-world").integers(2**31)),
+                                            int(cfg.robot_error.seed)]).integers(2**31))
+    plan, retarget_err = prepare_plan(cfg, placement, cal, seed=world_seed, truth=truth, reference=reference)
+    dcfg = cfg.replay.displacement
+    spread = demonstrated_spread(cfg.demos) if dcfg.distribution == "demonstrated" else None
+    disp = sample_displacements(dcfg, cfg.replay.n_trials, ctx.rng("replay"), spread)
     t0 = time.perf_counter()
-    if cfg.replay.situations.enabled:
-        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0)
+    if cfg.replay.situations.enabled or cfg.replay.perception == "mocap":
+        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread)
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
@@ -260,10 +285,10 @@ def run_replay(ctx, inputs) -> StageResult:
              "adaptation": {"policy": "none"} if adaptation.name == "none" else {
                  "policy": adaptation.name, "params": adaptation.model_dump(),
                  "trials_with_events": int(sum(bool(r.adaptation and r.adaptation["events"]) for r in results))},
-             "box_nominal": {"source": cfg.replay.box_nominal,
-                             "x_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[0] * 1e3),
-                             "y_mm": float((plan.box_start if plan.box_start is not None else cfg.task.box_start)[1] * 1e3),
-                             "yaw_deg": float(np.rad2deg((plan.box_start if plan.box_start is not None else cfg.task.box_start)[2]))}}
+             "box_nominal": box_nominal_summary(cfg, plan),
+             "perception": observes((reference.regressor if reference is not None else "") or cfg.regressor.name,
+                                    "blind", None),
+             "displacement": displacement_summary(dcfg, spread)}
     extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
     extra["physics"] = physics_summary(plan)
     summary, _ = summarize(results, rep, reference, wall, calibration_errors(cal, placement.T_R_S), extra,
@@ -302,19 +327,21 @@ def run_replay(ctx, inputs) -> StageResult:
     return StageResult(artefacts={"replay": rep}, summary=summary, figures=figures)
 
 
-def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0) -> StageResult:
-    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations)."""
-    sc = cfg.replay.situations
+def run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread=None) -> StageResult:
+    """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations), or, with
+    ``replay.perception=mocap`` and no situations, every trial with the box seen where it lies."""
+    sc = cfg.replay.situations if cfg.replay.situations.enabled else perceiving(cfg.replay.situations)
     seed = sc.seed if sc.seed is not None else int(ctx.rng("replay-situations").integers(2**31))
     results, sit = run_situations(cfg, plan, placement, cal, reference, inputs["regressor"].get("gmm"), truth, disp,
                                   np.random.default_rng(seed),
-                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
+                                  progress=lambda it, total: ctx.progress(it, desc="replay", total=total), sc=sc)
     if not results:
         raise LfdError(f"replay: all {sit['n_drawn']} situations infeasible ({sit['infeasible_reasons']}); expected "
                        "frames within the robot's reach at its base (smaller replay.situations magnitudes)")
     rep = collect(results)
     extra = {"controller": cfg.controller.name, "situations": sit, "physics": physics_summary(plan),
-             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor)}
+             "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor), "perception": sit["perception"],
+             "box_nominal": box_nominal_summary(cfg, plan), "displacement": displacement_summary(cfg.replay.displacement, spread)}
     # each situation re-plans its reference, so there is no one release time: seat times on the trial's clock only
     summary, _ = summarize(results, rep, reference, time.perf_counter() - t0, calibration_errors(cal, placement.T_R_S),
                            extra, crit=cfg.replay.success)

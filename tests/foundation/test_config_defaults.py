@@ -8,8 +8,10 @@ from omegaconf import OmegaConf
 
 from lfd import app, config, registry
 
-# experiment/, scale/ and mode/ are presets (checked by composing them, below); the others are option groups
-GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir() if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra"))
+# experiment/, scale/ and mode/ are presets (checked by composing them, below); evaluation/ holds lfd-eval's
+# tables, not a config group; the others are option groups
+GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir()
+                    if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra", "evaluation"))
 
 
 def _composed(overrides):
