@@ -49,7 +49,7 @@ class Cost:
     def __init__(self, params: Params | None = None):
         self.params = params
 
-    def bind(self, robot) -> "Cost":
+    def bind(self, robot) -> Cost:
         """Give the cost the robot's constants (limits); returns self."""
         return self
 

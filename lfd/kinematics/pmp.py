@@ -69,7 +69,7 @@ class PMPSolver:
         self._compile_failed = False
         self.backend_name: str | None = None  # force one backend (tests and benchmarks); None = choose_backend
 
-    def with_backend(self, name: str | None) -> "PMPSolver":
+    def with_backend(self, name: str | None) -> PMPSolver:
         """This solver with every batch on the backend ``name`` (``numpy``, ``torch``, ``compiled``)."""
         self.backend_name = name
         return self

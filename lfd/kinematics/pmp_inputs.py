@@ -38,7 +38,7 @@ class SolveInputs:
     def per_candidate(self) -> bool:
         return self.P.ndim == 3
 
-    def take(self, i: np.ndarray, q: np.ndarray) -> "SolveInputs":
+    def take(self, i: np.ndarray, q: np.ndarray) -> SolveInputs:
         """The candidates ``i`` only, starting converged from ``q``."""
         per = self.per_candidate
         sel = (lambda X: X[:, i]) if per else (lambda X: X)

@@ -52,7 +52,7 @@ class LawConstants:
     hi: Any
 
     @classmethod
-    def build(cls, params, robot, column, task) -> "LawConstants":
+    def build(cls, params, robot, column, task) -> LawConstants:
         """``column`` shapes a joint vector (n,) and ``task`` a task vector (6,) for the backend."""
         g = params.gains
         A = np.full(robot.n, float(g)) if isinstance(g, (int, float)) else np.asarray(g, float)

@@ -9,7 +9,6 @@ from lfd.kinematics import chain_kernel as ck
 from tests.kinematics.conftest import random_q
 
 
-
 def test_fk_jacobian_contract_solve_match_batch_first(robot):
     kin = robot.kernel
     q = torch.as_tensor(random_q(robot, 9, seed=3))

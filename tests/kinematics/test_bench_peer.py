@@ -2,8 +2,8 @@
 import numpy as np
 
 from benchmarks.bench_kinematics import PinocchioStep, _targets
-from lfd.kinematics.costs import make_cost
 from lfd.kinematics.backend_numpy import NumpyBackend
+from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams
 from lfd.testing.placement import synthetic_reference
 

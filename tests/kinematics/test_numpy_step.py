@@ -3,13 +3,14 @@ the torch eager backend's solve (one step per sample)."""
 import numpy as np
 
 from lfd.geometry.so3 import so3_log
-from lfd.kinematics.costs import make_cost
 from lfd.kinematics.backend_torch import TorchEager
+from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams, PMPSolver
 from lfd.placement.optimisers import GridOptimiser, GridParams
 from lfd.placement.problem import base_matrix
 from lfd.testing.placement import synthetic_reference
 from lfd.types import Reference
+
 
 def _ref(n):
     r = synthetic_reference(duration=25.0)
