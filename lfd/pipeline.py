@@ -1,5 +1,8 @@
 """The pipeline runner: stages in order, each cached in the artefact store by its config hash.
 
+The runner knows the stage contract (``lfd.stage``) only: its caller hands it the stage specs
+(``lfd.stages.SPECS`` for the ``lfd`` command and the API, a test's own stages in tests).
+
 A stage's hash covers the config sections it reads, the seed and the hashes of the stages it
 consumes, so changing the filter redoes the filter and everything downstream, nothing upstream.
 """
@@ -9,22 +12,21 @@ import copy
 import json
 import sys
 import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
 from tqdm.auto import tqdm
 
 from lfd import plugin_checks, registry
-from lfd.analysis.report import format_table
 from lfd.artefacts import ArtefactStore, _atomic_write
 from lfd.config import config_hash
 from lfd.errors import LfdError
 from lfd.progress import job_prefix
 from lfd.stage import Context, StageResult, StageSpec
-from lfd.stages import SPECS
-
+from lfd.summary_table import format_table
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
 # e.g. ``replay.workers=1`` reuses a result computed with 2 workers (checked bit-identical).
@@ -43,13 +45,14 @@ def _without(dumped: dict, dotted: Iterable[str]) -> dict:
     return out
 
 
-def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec] = SPECS) -> dict[str, str]:
+def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
+    """Each stage's config hash: the sections it reads, the seed and the hashes of the stages it needs."""
     dumped = _without(cfg.model_dump(mode="json"), EXECUTION_ONLY)
     hashes: dict[str, str] = {}
     for s in specs:
         own = {k: dumped.get(k) for k in s.reads}
         hashes[s.name] = config_hash({"stage": s.name, "seed": dumped["seed"], "config": own,
-                                      "upstream": {u: hashes.get(u) for u in s.needs}})
+                                      "upstream": {u: hashes.get(u) for u in (*s.needs, *s.uses)}})
     return hashes
 
 
@@ -62,8 +65,9 @@ def _print(line: str) -> None:
     sys.stdout.flush()
 
 
-def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = SPECS, echo: Callable[[str], None] = _print) -> dict:
-    """Run the configured stages; reuse every finished stage whose config hash matches."""
+def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, echo: Callable[[str], None] = _print) -> dict:
+    """Run the configured stages of ``specs`` (in their order); reuse every finished stage whose config
+    hash matches."""
     run_dir = Path(run_dir)
     store = ArtefactStore(run_dir)
     wanted = [s for s in specs if s.name in cfg.stages]
@@ -78,7 +82,8 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         if name not in loaded:
             if not store.is_done(name, hashes[name]):
                 raise LfdError(f"stage '{name}' is needed but {store.root / name} holds no finished result "
-                               f"for this config (hash {hashes[name]}); add '{name}' to stages or point run_dir at a run that has it")
+                               f"for this config (hash {hashes[name]}); add '{name}' "
+                               "to stages or point run_dir at a run that has it")
             loaded[name] = store.load(name, hashes[name])
             reused(name)
         return loaded[name]
@@ -96,13 +101,15 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
     bar = tqdm(total=len(wanted), desc="lfd", unit="stage", leave=False,
                disable=None if (cfg.progress and echo is _print) else True)
     if not bar.disable:
-        echo = lambda s: bar.write(job_prefix() + s)  # keep the stage lines above the bar
+        def echo(s: str) -> None:  # keep the stage lines above the bar
+            bar.write(job_prefix() + s)
+
     for spec in wanted:
         bar.set_postfix_str(spec.name)
         bar.update(0)
         h = hashes[spec.name]
         if not spec.cache:  # the report stage: everything before it has finished, publish it first
-            publish(ctx)
+            publish(ctx, specs)
         if spec.cache and store.is_done(spec.name, h):
             m = store.manifest(spec.name, h)
             summary["stages"][spec.name] = {"seconds": m["seconds"], "cached": True, "config_hash": h}
@@ -111,6 +118,7 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
             bar.update(1)
             continue
         inputs = {u: artefacts_of(u) for u in spec.needs}
+        inputs |= {u: artefacts_of(u) for u in spec.uses if u in summary["stages"]}  # those that ran or were reused
         echo(f"[lfd] {spec.name:<12} running ...")
         t0 = time.perf_counter()
         ctx.stage, ctx.stage_hash = spec.name, h
@@ -136,16 +144,16 @@ def run(cfg: BaseModel, run_dir: str | Path, *, specs: tuple[StageSpec, ...] = S
         echo(f"[lfd] {spec.name:<12} done in {seconds:.2f} s")
         bar.update(1)
     bar.close()
-    publish(ctx)
+    publish(ctx, specs)
     write_summary(run_dir, summary)
     echo("\n" + format_table(summary) + f"\n\nrun directory: {run_dir}")
     return summary
 
 
-def publish(ctx: Context) -> None:
+def publish(ctx: Context, specs: Iterable[StageSpec]) -> None:
     """Copy the figures of every stage of this run to run_dir/figures/ (once all have finished)."""
     # reused inputs were added when loaded: list the stages in pipeline order
-    order = [s.name for s in SPECS]
+    order = [s.name for s in specs]
     ctx.summary["stages"] = dict(sorted(ctx.summary["stages"].items(),
                                         key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
     figures: list[str] = []
@@ -155,6 +163,7 @@ def publish(ctx: Context) -> None:
 
 
 def write_summary(run_dir: Path, summary: dict) -> Path:
+    """run_dir/summary.json, written atomically (numpy values as plain JSON)."""
     p = Path(run_dir) / "summary.json"
     _atomic_write(p, json.dumps(summary, indent=1, default=_json_default).encode())
     return p

@@ -41,7 +41,8 @@ class AdaptationParams(Params):
 
     period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
     latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
-    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without adaptation (it ends once its clock has run through the plain trial), s")
+    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without "
+                                                         "adaptation (it ends once its clock has run through the plain trial), s")
     max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
     max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
     max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")
@@ -114,11 +115,14 @@ class Adaptation:
         self.events: list[dict] = []
 
     def reset(self, ctx: AdaptContext) -> None:
+        """Before each trial: keep the trial's context (reference, grasp and release times, task); state idle,
+        no events."""
         self.ctx = ctx
         self.state = "idle"
         self.events = []
 
     def __call__(self, obs: Observation) -> Command:
+        """The correction for this observation; the base keeps the current offset at the full clock rate."""
         return Command(offset=obs.offset.copy())
 
     def window(self) -> tuple[float, float]:
@@ -135,6 +139,7 @@ class Adaptation:
         return c.t_grasp, (c.t_release if c.t_release is not None else math.inf) + after_release_s
 
     def event(self, obs: Observation, what: str, **info) -> None:
+        """Log an event ``what`` at the observation's time (the trial's summary lists them)."""
         self.events.append({"t": round(float(obs.t), 4), "tau": round(float(obs.tau), 4), "event": what, **info})
 
 
@@ -177,5 +182,6 @@ class CarriedBoxPolicy(Adaptation):
     APPROACH_MARGIN = 0.02  # m: the in-hand offsets, the tracking lag and the calibration's residual, with room
 
     def window(self) -> tuple[float, float]:
+        """From when the carried box can first touch the receptacle to just after the release."""
         lo, hi = self.grasp_window()
         return max(lo, approach_time(self.ctx, self.APPROACH_MARGIN)), hi

@@ -8,8 +8,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from lfd.config import register_section
-from lfd.registry import Params
+from lfd.registry import Params, register_section
 from lfd.world.scene import CONTACT_TIMECONST
 
 
@@ -69,8 +68,9 @@ class Situations(Params):
                                        "and the displacement is a perturbation the robot does not know of")
     observe_s: float = Field(0.5, gt=0, le=60, description="how long the mocap sees the frames at rest, s")
     marker_noise: float | None = Field(None, ge=0, le=0.01, description="marker noise per axis, m (null: "
-                                       "demos.marker_noise of the synthetic demonstrations, else 0.00015)")
-    mocap_hz: float | None = Field(None, gt=0, le=1000, description="mocap rate, Hz (null: demos.mocap_hz, else 125)")
+                                       "demos.marker_noise of the synthetic demonstrations; recorded ones: its default)")
+    mocap_hz: float | None = Field(None, gt=0, le=1000, description="mocap rate, Hz (null: demos.mocap_hz of the "
+                                   "synthetic demonstrations; recorded ones: its default)")
     seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay-situations'))")
 
 
@@ -104,8 +104,7 @@ class ReplayConfig(Params):
     grip_squeeze: float = Field(0.05, ge=0, description="while grasping the finger target is the box width minus this (not d_ref: "
                                 "the default closes fully, squeezing with task.gripper.grip_force, as the demonstrator did), m")
     finger_speed: float = Field(0.075, gt=0, le=1, description="the most speed of each finger's command, m/s (a Robotiq "
-                                "2F-85 closes its gap at 20-150 mm/s, i.e. 10-75 mm/s a finger; the default, its top speed, "
-                                "closes on the box in ~0.23 s, as fast as the demonstrator's ~0.25 s)")
+                                "2F-85 closes its gap at 20-150 mm/s, i.e. 10-75 mm/s a finger)")
     squeeze_s: float = Field(0.15, gt=0, le=5, description="after the pads reach the box the finger target goes on to 'closed' "
                              "over this time, so the grip force builds up instead of stepping, s")
     randomise: Randomise = Randomise()

@@ -21,12 +21,12 @@ class DemoSpread(NamedTuple):
 def demonstrated_spread(demos) -> DemoSpread:
     """The spread of the synthetic demonstrations' box starts (``demos.box_offset``, ``box_deg``, ``box_spread``;
     lfd.synth.simulate draws them so). ConfigError for a source that does not say how it spread them."""
-    if getattr(demos, "box_offset", None) is None or getattr(demos, "box_deg", None) is None:
+    if demos.name != "synthetic":
         raise ConfigError(f"config error: replay.displacement.distribution=demonstrated with "
-                          f"demos={getattr(demos, 'name', None)}: expected demos=synthetic (the spread of the "
+                          f"demos={demos.name}: expected demos=synthetic (the spread of the "
                           "demonstrations' box starts); for recorded demonstrations give distribution=normal with "
                           "pos_mm and yaw_deg")
-    m, deg = getattr(demos, "box_spread", None) or (0.0, 0.0)
+    m, deg = demos.box_spread
     return DemoSpread(float(demos.box_offset), float(demos.box_deg), float(m), float(deg))
 
 

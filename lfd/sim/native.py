@@ -55,11 +55,20 @@ from lfd.errors import LfdError
 from lfd.kinematics.robot import Gen3Model
 from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS, geom_classes, pair_table
-from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
-from lfd.sim.success import seated_checks
-from lfd.sim.trial import ReplayPlan, TrialResult, build_spec, compile_replay, control_reference, own_model, randomise_physics, start_trial
 from lfd.sim.gripper_command import gripper_schedule
+from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.sensing import box_pose_R, ft_columns, gripper_touches_box, sensed_wrench
+from lfd.sim.success import seated_checks
+from lfd.sim.trial import (
+    ReplayPlan,
+    TrialResult,
+    build_spec,
+    compile_replay,
+    control_reference,
+    own_model,
+    randomise_physics,
+    start_trial,
+)
 from lfd.world import ft_sensor as FT
 from lfd.world.robot_error import IDEAL_DYNAMICS
 from lfd.world.scene import GRAVITY, T_W_R

@@ -194,7 +194,7 @@ class RobotIndex:
     open_width: float
 
     @classmethod
-    def of(cls, m, task, prefix: str = PREFIX, gprefix: str = GRIPPER_PREFIX) -> "RobotIndex":
+    def of(cls, m, task, prefix: str = PREFIX, gprefix: str = GRIPPER_PREFIX) -> RobotIndex:
         import mujoco
 
         def nid(kind, name):

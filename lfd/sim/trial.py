@@ -30,13 +30,13 @@ from lfd.control.estimation import VelocityEstimator
 from lfd.control.safety import TorqueLimitFilter
 from lfd.geometry import interp_se3
 from lfd.kinematics.robot import Gen3Model
+from lfd.sim.actuators import CommandDelay
 from lfd.sim.config import ReplayConfig
 from lfd.sim.contacts import PenetrationTracker, geom_classes
-from lfd.sim.actuators import CommandDelay
 from lfd.sim.landing import LandingRefiner, landing_steps, release_step
 from lfd.sim.own_model import OwnModel
-from lfd.sim.sensing import box_pose_R, ft_columns, gripper_touches_box, sensed_wrench
 from lfd.sim.robot import add_robot
+from lfd.sim.sensing import box_pose_R, ft_columns, gripper_touches_box, sensed_wrench
 from lfd.sim.success import seated_checks
 from lfd.world import ft_sensor as FT
 from lfd.world.scene import T_W_R, box_rest_z_R, build_scene, check_step
@@ -238,7 +238,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
 
     T_WR = T_W_R(task)
     box_b, box_geoms = start_trial(m, d, plan, idx, disp, ref.q_t[0], grip[0])
-    qs, vs, ms = idx.qpos, idx.qvel, idx.motors
+    qs, ms = idx.qpos, idx.motors
     sensor = ft_columns(m)
     s_f = int(sensor[0])
     contiguous = bool(np.all(np.diff(sensor) == 1))

@@ -17,7 +17,7 @@ import numpy as np
 from lfd.analysis.alignment import phase_aligned_comparison
 from lfd.analysis.outcomes import outcome_statistics, to_table
 from lfd.analysis.phases import demo_phases, span
-from lfd.analysis.report import format_table, write_report
+from lfd.analysis.report import write_report
 from lfd.analysis.seating import carry_index, in_hand_offsets, seating_bias
 from lfd.analysis.signatures import demo_signatures, signature_columns, twist_window
 from lfd.geometry import quat_to_matrix
@@ -25,16 +25,12 @@ from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sweep_
 from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.replay import prepare_plan
+from lfd.summary_table import format_table
 
 
-def _artefact(ctx, stage: str, name: str):
-    info = ctx.summary.get("stages", {}).get(stage)
-    if not info:
-        return None
-    try:
-        return ctx.store.load(stage, info.get("config_hash")).get(name)
-    except FileNotFoundError:
-        return None
+def _artefact(inputs: dict, stage: str, name: str):
+    """Artefact ``name`` of ``stage`` when that stage ran in this run (or was reused by it), else None."""
+    return (inputs.get(stage) or {}).get(name)
 
 
 def _pose(x: np.ndarray) -> np.ndarray:
@@ -45,16 +41,16 @@ def _pose(x: np.ndarray) -> np.ndarray:
     return T
 
 
-def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
+def in_hand(ctx, inputs, rep, T_G_B_demo) -> dict | None:
     """The box's offset in the robot's hand at the carry moment of each trial (NaN: never lifted), with
     the tool pose from the replay's own model of the simulated robot (its true base and errors)."""
-    cal = _artefact(ctx, "calibration", "calibration")
-    pl = _artefact(ctx, "placement", "placement")
-    if cal is None or pl is None or not hasattr(ctx.cfg, "robot"):
+    cal = _artefact(inputs, "calibration", "calibration")
+    pl = _artefact(inputs, "placement", "placement")
+    if cal is None or pl is None:
         return None
     # only the simulated robot is needed, not the trajectory (retargeting all of it takes seconds)
     short = replace(pl, t=pl.t[:2], q=pl.q[:2], qd=pl.qd[:2], d=pl.d[:2])
-    plan, _ = prepare_plan(ctx.cfg, short, cal, [])
+    plan, _ = prepare_plan(ctx.cfg, short, cal)  # not run: no worker discovers plugins
     k = carry_index(rep.box_pose[..., 2])
     rows = np.arange(len(k))
     kk = np.maximum(k, 0)
@@ -62,16 +58,16 @@ def in_hand(ctx, rep, T_G_B_demo) -> dict | None:
     return {key: np.where(k >= 0, v, np.nan) for key, v in off.items()}
 
 
-def replay_outcomes(ctx) -> dict | None:
+def replay_outcomes(ctx, inputs) -> dict | None:
     """The replay's outcome statistics (the module doc), or None when no replay ran."""
-    rep = _artefact(ctx, "replay", "replay")
+    rep = _artefact(inputs, "replay", "replay")
     if rep is None:
         return None
     cfg = ctx.cfg
     notes = []
-    recs = _artefact(ctx, "demos", "recordings") or []
-    ref = _artefact(ctx, "regressor", "reference")
-    align = getattr(getattr(cfg, "regressor", None), "align", "none")
+    recs = _artefact(inputs, "demos", "recordings") or []
+    ref = _artefact(inputs, "regressor", "reference")
+    align = cfg.regressor.align
     phases = demo_phases(recs, align)
     if phases is None:
         notes.append("the demonstrations carry no phase boundaries (recorded data): no phase windows")
@@ -89,10 +85,10 @@ def replay_outcomes(ctx) -> dict | None:
             "dyaw_deg": np.rad2deg(disp[:, 2]),
             "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
             "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
-    sit = getattr(cfg.replay, "situations", None)
-    moved = sit is not None and sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
-    perceived = getattr(cfg.replay, "perception", "blind") == "mocap"  # each trial re-planned for the box it saw
-    hand = None if moved or perceived else in_hand(ctx, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    sit = cfg.replay.situations
+    moved = sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
+    perceived = cfg.replay.perception == "mocap"  # each trial re-planned for the box it saw
+    hand = None if moved or perceived else in_hand(ctx, inputs, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
         notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
     elif perceived:
@@ -104,7 +100,7 @@ def replay_outcomes(ctx) -> dict | None:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
-    mm, deg = displacement_sigma(dcfg, demonstrated_spread(getattr(cfg, "demos", None))
+    mm, deg = displacement_sigma(dcfg, demonstrated_spread(cfg.demos)
                                  if dcfg.distribution == "demonstrated" else None)
     scales = {"dx_mm": mm, "dy_mm": mm, "dyaw_deg": deg}
     windows = {"twist": twist_window(phases), "twist_in_demos": bool(phases and "twist" in phases),
@@ -120,7 +116,7 @@ def replay_outcomes(ctx) -> dict | None:
 
 def run_analysis(ctx, inputs) -> StageResult:
     figures = [f for f in ctx.figures if (ctx.run_dir / f).exists()]  # published by the runner
-    section = replay_outcomes(ctx) or {}
+    section = replay_outcomes(ctx, inputs) or {}
     written = []
     if ctx.cfg.analysis.report:
         cfg = ctx.cfg.model_dump(mode="json")
@@ -130,5 +126,9 @@ def run_analysis(ctx, inputs) -> StageResult:
                             "report": [p.name for p in written], "figures": figures})
 
 
-# analysis reads whatever ran from ctx.summary and ctx.store, so it needs no stage
-SPEC = StageSpec("analysis", ("analysis",), (), run_analysis, cache=False)
+# The artefacts of whatever ran before it, none required. Its statistics read the sections below (the
+# replay's simulated robot is rebuilt for the in-hand offsets); the report embeds the whole config,
+# which is why it is never cached.
+SPEC = StageSpec("analysis", ("analysis", "regressor", "replay", "robot", "robot_error", "task", "controller", "ft_sensor",
+                              "adaptation", "demos"), (), run_analysis, cache=False,
+                 uses=("demos", "regressor", "placement", "calibration", "replay"))

@@ -27,7 +27,7 @@ from lfd.geometry import so3_distance, so3_exp
 from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
-from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, candidates, leave_one_out
+from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, Init, MixtureFit, candidates, leave_one_out
 from lfd.stats.promp import ProMP
 from lfd.stats.wrench import timewise_stats
 
@@ -40,7 +40,8 @@ class CommonParams(Params):
         "karcher", description="chart centre R_ref of r = log(R_ref^T R)")
     align: Literal["none", "phase", "dtw"] = Field(
         "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw")
-    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points (an n x n cost matrix per pair: 200 MB at 5000)")
+    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points "
+                                                                 "(an n x n cost matrix per pair: 200 MB at 5000)")
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
     min_trials_observed: int = Field(2, ge=1, le=1000, description="fewest trials that must observe the gripper "
@@ -57,16 +58,20 @@ class DemoRegressor:
 
     @property
     def name(self) -> str:
+        """The registered name (``regressor=NAME``)."""
         return self.params.name  # type: ignore[attr-defined]
 
     @property
     def n_components(self) -> int:
+        """K of a mixture model (0: not a mixture), for the run's summary."""
         return 0
 
-    def fit(self, demos: Demos, seed: int = 0) -> "DemoRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> DemoRegressor:
+        """Fit on the dataset (every trial's [p, r, d] over time in the chart at R_ref); returns self."""
         raise NotImplementedError
 
     def predict(self, t: np.ndarray):
+        """(mean (T, 7), cov (T, 7, 7)) of [p, r, d] at the times t (T,) s."""
         raise NotImplementedError
 
     def model_arrays(self) -> dict[str, np.ndarray]:
@@ -79,32 +84,20 @@ class DemoRegressor:
 
 
 # ------------------------------------------------------------------------------------------------
-GMR_INIT = Literal["kmeans", "k-means++", "random_from_data", "time"]
 
 
-class GMRParams(CommonParams):
-    n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians (the paper: 16, kept by +experiment=paper / "
-                              "scale=paper; with 16 the regression undershoots the grasp height by ~16 mm, see docs/concepts.md); "
-                              "also at most samples / 9")
-    reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
-    n_init: int = Field(1, ge=1, le=100, description="EM restarts (best likelihood kept); ignored for init=time "
-                        "and when select is on (each candidate is one start)")
-    init: GMR_INIT = Field(
-        "time", description="EM initialisation when select is off; time = K equal-count time bins "
-        "(deterministic; on the synthetic task 3.7 mm RMSE to the time-wise mean against 11.6 mm for k-means)")
-    max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
-    tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
-    em: Literal["numpy", "sklearn"] = Field(
-        "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture); "
-        "the same algorithm, results equal to ~1e-10")
-    coarse: int = Field(4, ge=1, description="> 1: EM first runs on every coarse-th sample, the full-data "
-                        "EM starts from its result (about 3x fewer full-data iterations on the synthetic task, "
-                        "the same held-out likelihood; 1 = off)")
+class GMRParams(MixtureFit, CommonParams):
+    """``regressor=gmr``: the EM fit (``MixtureFit``: K, initialisation, tolerance ...) and the choice of its start.
+
+    ``n_components`` is at most samples / 9 (the paper's 16 is kept by ``+experiment=paper`` and
+    ``scale=paper``); ``init`` and ``n_init`` apply when ``select`` is off (each candidate is one start).
+    """
+
     select: bool = Field(
         True, description="choose the EM start among select_inits x select_restarts by the held-out "
         "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations")
-    select_inits: list[GMR_INIT] = Field(["time", "k-means++"], min_length=1,
-                                         description="candidate initialisations (time counts once)")
+    select_inits: list[Init] = Field(["time", "k-means++"], min_length=1,
+                                     description="candidate initialisations (time counts once)")
     select_restarts: int = Field(1, ge=1, description="seeds per random initialisation")
 
     @field_validator("select_restarts")
@@ -135,7 +128,7 @@ class GMRRegressor(DemoRegressor):
     def n_components(self) -> int:
         return self.params.n_components
 
-    def fit(self, demos: Demos, seed: int = 0) -> "GMRRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> GMRRegressor:
         p = self.params
         xi = demos.xi
         check_samples_per_component(len(xi), p.n_components)
@@ -213,7 +206,7 @@ class BaselineRegressor(DemoRegressor):
 
     params: BaselineParams
 
-    def fit(self, demos: Demos, seed: int = 0) -> "BaselineRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> BaselineRegressor:
         D = demos.duration
         self.R_ref = demos.R_ref
         self.t_grid = demos.query_times(self.params.rate_hz)
@@ -261,7 +254,7 @@ class ProMPParams(CommonParams):
 class ProMPRegressor(DemoRegressor):
     params: ProMPParams
 
-    def fit(self, demos: Demos, seed: int = 0) -> "ProMPRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> ProMPRegressor:
         p = self.params
         self.R_ref = demos.R_ref
         self.promp = ProMP(p.n_basis, p.width, p.ridge, p.prior, p.observation_noise).fit(demos.t, demos.y)
@@ -309,7 +302,7 @@ class DMPRegressor(DemoRegressor):
 
         self._model = PoseDMP
 
-    def fit(self, demos: Demos, seed: int = 0) -> "DMPRegressor":
+    def fit(self, demos: Demos, seed: int = 0) -> DMPRegressor:
         p = self.params
         self.R_ref = demos.R_ref
         self.dmp = self._model(

@@ -1,1 +1,1 @@
-"""Command-line studies that sit on top of the stages and the Python API (lfd-eval, ...)."""
+"""Studies: the command-line tools that read finished runs to compare, pool and plot them."""

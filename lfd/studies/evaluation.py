@@ -38,6 +38,7 @@ from lfd.app import CONF_DIR
 from lfd.artefacts import _atomic_write
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import stage_hashes
+from lfd.stages import SPECS
 
 MARK = ".lfd-eval.json"
 UPSTREAM = ["demos", "filter", "regressor", "placement"]
@@ -201,7 +202,7 @@ def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: i
 
 def upstream_key(job: Job) -> str:
     """The hash of the placement result this job needs (it covers demos .. placement and the seed)."""
-    return stage_hashes(lfd.compose(job.overrides))["placement"]
+    return stage_hashes(lfd.compose(job.overrides), SPECS)["placement"]
 
 
 def _quiet_run(cfg, run_dir: Path) -> dict:

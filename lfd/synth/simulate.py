@@ -13,9 +13,9 @@ import numpy as np
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Perception, Plan, Track, plan_phases, planar_pose, tremor
-from lfd.world.situations import Situation
 from lfd.world import scene as S
 from lfd.world.markers import Layout
+from lfd.world.situations import Situation
 
 LIFT_HEIGHT = 0.12  # m above the grasp
 HOVER = 0.025  # box bottom above the rim top at the end of the carry, m

@@ -34,10 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
-from lfd.config import register_section
 from lfd.geometry import se3_exp
-from lfd.registry import Params
-
+from lfd.registry import Params, register_section
 
 # the dynamic errors a controller with a nominal model cannot know, all off: a robot whose dynamics are its
 # model's (``RobotError(**IDEAL_DYNAMICS)``; what the native engine can run, tests of exact physics)

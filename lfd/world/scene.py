@@ -192,7 +192,7 @@ def build_scene(task, markers: Any = None, *, box: bool = True):
     outer = b + wt
     _solid(_box(rec, "rec_floor", [0, 0, -ft / 2], [outer, outer, ft / 2]), task.friction_box, _RGBA["receptacle"])
     hw = (H - ch) / 2  # wall below the lead-in
-    for i, (name, ang) in enumerate((("px", 0.0), ("py", np.pi / 2), ("nx", np.pi), ("ny", -np.pi / 2))):
+    for name, ang in (("px", 0.0), ("py", np.pi / 2), ("nx", np.pi), ("ny", -np.pi / 2)):
         ca, sa = np.cos(ang), np.sin(ang)
         rot = np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]])
         q_wall = _quat_yaw(ang)

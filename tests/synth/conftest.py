@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+
 def _discover():
     """Register the built-ins (idempotent). Runs at collection, before the root conftest snapshots the
     registry for each test: registrations made inside a test are rolled back after it."""
@@ -23,11 +24,12 @@ SHORT = {"name": "synthetic", "n_trials": 2, "duration": 10.0, "render": False, 
 def make_ctx(tmp: Path, demos: dict | None = None, seed: int = 0, markers=None, task=None):
     """A pipeline Context over a minimal config (task, markers, seed, cache) for the demos stage."""
     from lfd.stage import Context
+    from lfd.world.ft_sensor import FTSensorConfig
     from lfd.world.markers import MarkersConfig
     from lfd.world.task import TaskConfig
 
-    cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), seed=seed,
-                          cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
+    cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), ft_sensor=FTSensorConfig(),
+                          seed=seed, cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
     return Context(cfg, tmp / "run", None)
 
 
@@ -49,10 +51,10 @@ def short_run(tmp_path_factory):
 @pytest.fixture(scope="session")
 def world_and_trial():
     """A SynthWorld (10 s trials) and one simulated trial with its lab recording."""
-    from lfd.world.markers import resolve_layout
     from lfd.synth.params import SyntheticParams
     from lfd.synth.record import record
     from lfd.synth.simulate import SynthWorld
+    from lfd.world.markers import resolve_layout
     from lfd.world.task import TaskConfig
 
     task = TaskConfig()

@@ -1,4 +1,5 @@
-"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per file or bag)."""
+"""The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per
+file or bag)."""
 from __future__ import annotations
 
 import time
@@ -93,7 +94,7 @@ class _FileDemos:
 
     def __call__(self, ctx):
         t0 = time.perf_counter()
-        recs = self.recordings(getattr(ctx, "progress", None))
+        recs = self.recordings(ctx.progress)
         summary = {
             "name": self.kind,
             "path": self.params.path,
@@ -148,5 +149,5 @@ class RosbagDemos(_FileDemos):
         return RosbagReader(self.params, self.markers).read(path)
 
     def __call__(self, ctx):
-        self.markers = getattr(ctx.cfg, "markers", None) or MarkersConfig()
+        self.markers = ctx.cfg.markers
         return super().__call__(ctx)

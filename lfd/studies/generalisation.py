@@ -1,11 +1,12 @@
-"""``python -m lfd.analysis.generalisation DIR``: success per situation level and regressor, from a multirun.
+"""``python -m lfd.studies.generalisation DIR``: success per situation level and regressor, from a multirun.
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
 ``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
 receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and beyond it
 (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
-the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean over the jobs).
+the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean
+over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
 displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """
@@ -136,14 +137,14 @@ def figure(table: list[dict], path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or not Path(argv[0]).is_dir():
-        print("usage: python -m lfd.analysis.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
+        print("usage: python -m lfd.studies.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
               file=sys.stderr)
         return 2
     root = Path(argv[0])
     try:
         table = rows(root)
     except LfdError as e:
-        print(f"lfd.analysis.generalisation: {e}", file=sys.stderr)
+        print(f"lfd.studies.generalisation: {e}", file=sys.stderr)
         return 2
     (root / "generalisation.json").write_text(json.dumps(table, indent=1) + "\n")
     md = markdown(table)

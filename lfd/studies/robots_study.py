@@ -1,6 +1,6 @@
 """Calibration methods over many simulated robots, paired trial by trial, from a finished run's placement.
 
-    python -m lfd.analysis.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG]
+    python -m lfd.studies.robots_study RUN_DIR [N_ROBOTS=10] [N_TRIALS=12] [SIGMA_DEG]
                                         [--methods joint_offsets none] [--out study.json]
 
 Robot draws ``robot_error.seed = 0 .. N_ROBOTS-1`` (the run's ``robot_error`` section otherwise,
@@ -27,7 +27,6 @@ import numpy as np
 from pydantic import ValidationError
 
 from lfd import registry
-from lfd.analysis.aggregate import t_interval
 from lfd.analysis.proportions import paired_outcomes, wilson_interval
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
@@ -39,10 +38,10 @@ from lfd.sim.displacement import sample_displacements
 from lfd.sim.pool import run_trials
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stages.replay import prepare_plan
+from lfd.studies.aggregate import t_interval
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError
 from lfd.world.task import TaskConfig
-
 
 
 def _nested(items: list[str]) -> dict:
@@ -91,7 +90,8 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
     cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
                           ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
-                          controller=registry.validate_section("controller", {"name": controller}))
+                          controller=registry.validate_section("controller", {"name": controller}),
+                          adaptation=registry.validate_section("adaptation", {"name": "none"}), plugin_dirs=[])
     model = Gen3Model(robot)
     disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
     out: dict = {}
@@ -103,7 +103,7 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
         for method in methods:
             cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, arm,
                                                                       np.random.default_rng(int(seed)))
-            plan, _ = prepare_plan(cfg, pl, cal, [], seed=int(seed), truth=truth)
+            plan, _ = prepare_plan(cfg, pl, cal, seed=int(seed), truth=truth)
             res = run_trials(plan, disp)
             acc = release_errors(plan, pl, res, arm)
             row[method] = {"success": [bool(r.success) for r in res],
@@ -151,7 +151,7 @@ def summarise(per_robot: dict, methods) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m lfd.analysis.robots_study", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m lfd.studies.robots_study", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a run folder with a finished placement stage")
     ap.add_argument("n_robots", type=int, nargs="?", default=10, help="robot draws (seeds 0 .. n-1)")
     ap.add_argument("n_trials", type=int, nargs="?", default=12, help="displaced trials per robot and method")
