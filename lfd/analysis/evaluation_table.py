@@ -234,7 +234,10 @@ def write(out: Path, trials: list[dict], overrides: dict[str, list[str]], compar
            "rows": {n: {"split": split, "overrides": overrides[n], **r} for n, r in result["rows"].items()},
            "comparisons": [{"split": split, **c} for c in result["comparisons"]]}
     p = protocol
-    header = [f"# Evaluation table `{p['table']}` ({split} split)", "", p.get("description", ""), "",
+    title = f"# Evaluation table `{p['table']}` ({split} split)"
+    if p.get("interim"):  # a table still running: say how much of it this is, in the title
+        title += f": interim, {p['interim']}"
+    header = [title, "", p.get("description", ""), "",
               (f"Command: `{p['command']}`; size {p['size']}; robots (robot_error.seed) {p['robot_seeds']}; "
                f"demonstration sets (demos.seed = seed) {p['demo_seeds']}; displacements: "
                f"replay.displacement.seed = {p['seed_ranges']['replay.displacement.seed']}; {p['trials']} trials per "

@@ -36,7 +36,7 @@ import lfd
 from lfd.analysis import evaluation_table as et
 from lfd.app import CONF_DIR
 from lfd.artefacts import _atomic_write
-from lfd.errors import ConfigError, LfdError
+from lfd.errors import ConfigError, InputError, LfdError
 from lfd.pipeline import stage_hashes
 from lfd.stages import SPECS
 
@@ -361,6 +361,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--resume", action="store_true", help="continue an --out: finished jobs are skipped")
     p.add_argument("--out", default=None, help="output folder (default: outputs/evaluation/<table>-<split>)")
+    p.add_argument("--interim", action="store_true", help="run nothing: write the table of the jobs finished so far "
+                   "in --out into <out>/interim/ (its header says how many of the jobs it holds)")
     return p
 
 
@@ -382,11 +384,21 @@ def main(argv: list[str] | None = None) -> None:
         key = {"table": Path(a.table).stem, "table_sha256": digest, "split": split, "size": a.size, "robots": robots,
                "demo_sets": demo_sets, "trials": trials, "set": list(a.set)}
         all_jobs = plan_jobs(table, split, a.size, robots, demo_sets, trials, list(a.set), a.jobs)
-        claim_out(out, key, a.resume)
+        claim_out(out, key, a.resume or a.interim)
+        command = "lfd-eval " + " ".join(argv)
+        if a.interim:  # a long table's state so far: only whole jobs, the same statistics
+            done = [j for j in all_jobs if (out / "records" / f"{j.id}.json").is_file()]
+            if not done:
+                raise InputError(f"{out}: no finished job to report (--interim)")
+            (out / "interim").mkdir(exist_ok=True)
+            write_outputs(out / "interim", table, path, collect(done, out, split),
+                          {**key, "interim": f"{len(done)} of {len(all_jobs)} jobs finished"}, command)
+            print(f"[lfd-eval] wrote the interim table of {len(done)} of {len(all_jobs)} jobs: {out / 'interim'}")
+            return
         print(f"[lfd-eval] table {key['table']}, {split} split: {len(table.rows)} rows, {len(all_jobs)} jobs -> {out}",
               flush=True)
         run_jobs(all_jobs, out, a.jobs)
-        write_outputs(out, table, path, collect(all_jobs, out, split), key, "lfd-eval " + " ".join(argv))
+        write_outputs(out, table, path, collect(all_jobs, out, split), key, command)
         print(f"[lfd-eval] wrote {out / 'evaluation.md'}, evaluation.csv, evaluation.json, comparisons.csv, trials.csv")
     except LfdError as e:
         print(f"lfd-eval: {e}", file=sys.stderr)

@@ -100,3 +100,12 @@ def test_tiny_table_end_to_end(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     assert {p: p.stat().st_mtime_ns for p in records} == before
     assert {r["row"]: r for r in _csv(out / "evaluation.csv")} == rows
+
+    # --interim reports the finished jobs only, runs nothing, and says so in its title
+    records[0].unlink()
+    r = _eval(*args, "--interim")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert not records[0].exists()
+    interim = _csv(out / "interim" / "trials.csv")
+    assert len(interim) == len(trials) - 2  # one job (2 trials) missing
+    assert "interim, 3 of 4 jobs finished" in (out / "interim" / "evaluation.md").read_text()
