@@ -36,16 +36,17 @@ def test_release_step_is_where_the_fingers_start_to_open():
     assert release_step(np.r_[np.zeros(3), np.ones(4)]) == 7  # never opens
 
 
-def test_a_box_tumbling_off_the_rim_lands_within_a_tenth_of_a_millimetre(scripted):
+def test_a_box_tumbling_off_the_rim_lands_shallower_at_the_finer_step(scripted):
     placement, _ = scripted
     jam, seat = run_trials(_plan(placement), np.array([JAM, SEAT]), workers=1)
     (plain,) = run_trials(_plan(placement, landing_refine=1), np.array([JAM]), workers=1)
     # the same outcome: jammed tilted on the rim either way
     assert not jam.success and not plain.success
     assert jam.checks["tilt_deg"] > 20 and plain.checks["tilt_deg"] > 20
-    # at the plain 0.5 ms step its corner lands ~0.19 mm deep, at the finer step within 0.1 mm
-    assert plain.penetration_by_pair_mm["box-receptacle"] > 0.12
-    assert jam.penetration_by_pair_mm["box-receptacle"] <= 0.1
+    # the same contact material at both steps (one contact world): the finer step only shortens the
+    # detection lag, so the corner lands shallower, but not within 0.1 mm (~0.12 mm; docs/concepts.md)
+    assert jam.penetration_by_pair_mm["box-receptacle"] < plain.penetration_by_pair_mm["box-receptacle"]
+    assert jam.penetration_by_pair_mm["box-receptacle"] <= 0.15
     assert jam.penetration_by_pair_mm["pad-box"] <= 0.5
     # only the landing runs at the finer step (the trial is 10.5 s, the box tumbles for < 1 s)
     assert 0.1 < jam.landing_refined_s < 1.5 and plain.landing_refined_s == 0.0

@@ -18,13 +18,13 @@ def _compile(task, hand=False):
 
 def test_physics_settings_are_the_ones_that_hold_a_tight_insertion():
     m, _, _ = _compile(TaskConfig())
-    assert m.opt.timestep == pytest.approx(0.001)
+    assert m.opt.timestep == pytest.approx(0.0005)  # one contact world: half the contacts' time constant
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and m.opt.impratio == pytest.approx(10)
     rec = [g for g in range(m.ngeom) if m.geom(g).name.startswith("rec_")]
     assert all(m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX for g in rec), "receptacle from box primitives"
     assert np.all(m.geom_margin[rec] == 0) and np.all(m.geom_condim[rec] == 4)
-    assert np.allclose(m.geom_solref[rec], [0.002, 1]) and np.allclose(m.geom_solimp[rec, :3], [0.99, 0.999, 0.0005])
+    assert np.allclose(m.geom_solref[rec], [0.001, 1]) and np.allclose(m.geom_solimp[rec, :3], [0.99, 0.999, 0.0005])
 
 
 @pytest.mark.parametrize("clearance", [0.0005, 0.001, 0.002])

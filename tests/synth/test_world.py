@@ -41,7 +41,9 @@ def test_box_ends_seated_and_wrench_shows_insertion_and_twist(world_and_trial):
     theta = np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2))
     across = task.box_size * (np.cos(theta) + np.sin(theta))
     sink = 2e-3 * sim.penetration_by_pair_mm["pad-box"]
-    assert np.all(sim.d_G[carry] <= across + 0.1e-3) and np.all(sim.d_G[carry] >= across - sink - 0.1e-3)
+    # (between the box's width and its turned width: how far a corner reaches across a pad varies with theta
+    # and the pad's size, so the lower bound is the width itself)
+    assert np.all(sim.d_G[carry] <= across + 0.1e-3) and np.all(sim.d_G[carry] >= task.box_size - sink - 0.1e-3)
     assert sim.d_G[-1] == pytest.approx(task.gripper.open_width, abs=1e-3)
 
 

@@ -13,9 +13,10 @@ from lfd.viz.clips import Clip, ViewError, demo_clip, replay_clip
 from tests.conftest import ROOT
 
 # The smoke experiment cut down further (one candidate base at the one smoke picks, one replay
-# trial, 8 s demonstrations): about 20 s for the whole pipeline.
+# trial): about 25 s for the whole pipeline. (8 s demonstrations, once used here, are too hurried
+# for any base of the smoke grid since the demonstrator perceives the box with its own error.)
 SMALL_RUN = ["+experiment=smoke", "base_optimiser.nx=1", "base_optimiser.ny=1", "base_optimiser.x_range=[-0.01,0.01]",
-             "base_optimiser.y_range=[0.59,0.61]", "replay.n_trials=1", "demos.duration=8"]
+             "base_optimiser.y_range=[0.59,0.61]", "replay.n_trials=1"]
 
 
 @pytest.fixture(scope="session")
