@@ -14,7 +14,7 @@ from PIL import Image
 from scipy import stats
 
 from lfd.analysis.haptics import wilson_interval
-from lfd.studies import aggregate, units
+from lfd.studies import aggregate, aggregate_pooled, units
 from tests.reliability.conftest import LFD
 
 RMSE = "regressor.rmse_vs_demos.pos_mm"
@@ -91,9 +91,9 @@ def test_seeds_are_pooled_with_wilson_and_t_intervals(finished_run, tmp_path):
 def test_plot_labels_come_from_the_units_table(finished_run, tmp_path):
     sweep = _sweep(finished_run, tmp_path)
     cols, rows, swept = aggregate.collect(sweep, aggregate.DEFAULT_METRICS)
-    keys, pooled = aggregate.pool(swept, rows, aggregate.DEFAULT_METRICS)
+    keys, pooled = aggregate_pooled.pool(swept, rows, aggregate.DEFAULT_METRICS)
     assert keys == ["regressor.n_components"]
-    fig = aggregate.pooled_figure(sweep.name, keys, pooled, [RATE, RMSE])
+    fig = aggregate_pooled.pooled_figure(sweep.name, keys, pooled, [RATE, RMSE])
     rate_ax, rmse_ax = fig.axes[:2]
     assert rate_ax.get_ylabel() == "success rate" and "Wilson" in rate_ax.get_title()
     assert rmse_ax.get_ylabel() == "mean vs demos [mm]" == units.axis_label(RMSE)
