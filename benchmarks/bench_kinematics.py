@@ -339,7 +339,7 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     """The situated replay's re-solve (``replay.situations``): n trials, each its own base (the receptacle
     moved 100 mm, the base with it) and its own reference (the scripted box-in-box path moved with a box
     20 mm / 15 deg away, as ``oracle`` does), warm-started from the nominal first posture. Ours: all n in
-    one batched solve (lfd.sim.situations.Resolver.many); peer: one solve per trial (what ran before), on
+    one batched solve (lfd.sim.situation_references.Resolver.many); peer: one solve per trial (what ran before), on
     n_alone of them. Seconds per trial, medians of ``rounds`` interleaved rounds, same process."""
     from types import SimpleNamespace
 
@@ -348,7 +348,8 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     from lfd.geometry import se3_inv
     from lfd.kinematics.robot import RobotConfig
     from lfd.sim.config import ReplayConfig, Situations
-    from lfd.sim.situations import Resolver, box_frame, draw_situations, frames_for, oracle_reference
+    from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
+    from lfd.sim.situation_references import Resolver, oracle_reference
     from lfd.sim.trial import ReplayPlan
     from lfd.testing.replay import scripted_task
     from lfd.world.markers import MarkersConfig

@@ -31,6 +31,9 @@ sensor noise stream, so a trial is the same whichever others run beside it.
 
 ``replay.perception=mocap`` without situations is this machinery with zero moves and the
 displacement observed (:func:`perceiving`): the plain replay with the box's pose seen at each trial's start.
+
+The situations are drawn and observed in :mod:`lfd.sim.situation_frames`, the references built in
+:mod:`lfd.sim.situation_references`; this module runs the trials.
 """
 from __future__ import annotations
 
@@ -42,21 +45,15 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from lfd import registry
 from lfd.errors import ConfigError, InputError
-from lfd.geometry import rot_z, se3_inv, so3_exp, so3_log
-from lfd.kinematics.costs import make_cost
-from lfd.kinematics.robot import load_robot
-from lfd.mocap.frames import fit_static
+from lfd.geometry import se3_inv, so3_log
 from lfd.sim import pool
 from lfd.sim.accuracy import release_errors
-from lfd.sim.box_start import grasp_box_start, seat_box_start
 from lfd.sim.config import Situations
-from lfd.sim.gripper_command import grasp_levels, grasp_state
+from lfd.sim.situation_frames import draw_situations, frames_for
+from lfd.sim.situation_references import Regenerator, Resolver, expected_box, reference_for
 from lfd.sim.true_arm import TrueArm
-from lfd.stats.tpgmm import TPGMM
-from lfd.types import Reference
-from lfd.world.scene import T_W_R, box_rest_z_R
+from lfd.world.scene import T_W_R
 from lfd.world.situations import Situation
 
 
@@ -94,203 +91,6 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
     return {"mode": perception, "situated": moved, "box": how, "displacement_observed": bool(sc.observe_displacement),
             "receptacle": how, "reference": ref,
             "label": f"{seen}; {'uses it' if f else 'does not use the box'}"}  # a table's cell
-
-
-def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[Situation]:
-    """n situations at the configured magnitudes: directions uniform, yaw signs +-1 (4 draws per trial)."""
-    u = rng.uniform(0.0, 1.0, (n, 4))
-    out = []
-    for a, sa, b, sb in u:
-        yb = np.radians(cfg.box_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
-        yr = np.radians(cfg.receptacle_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
-        ang_b, ang_r = 2 * np.pi * a, 2 * np.pi * b
-        out.append(Situation(box=(cfg.box_mm * 1e-3 * np.cos(ang_b), cfg.box_mm * 1e-3 * np.sin(ang_b), float(yb)),
-                             receptacle=(cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
-                                         cfg.receptacle_mm * 1e-3 * np.sin(ang_r), float(yr))))
-    return out
-
-
-def box_frame(task, xy_yaw) -> np.ndarray:
-    """(4, 4) the box at rest at [x, y, yaw] in {R}."""
-    T = np.eye(4)
-    T[:3, :3] = rot_z(float(xy_yaw[2]))
-    T[:3, 3] = [xy_yaw[0], xy_yaw[1], box_rest_z_R(task)]
-    return T
-
-
-def planar(T: np.ndarray) -> np.ndarray:
-    """[x, y, yaw] of a pose whose z axis is vertical."""
-    return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
-
-
-def observe(X: np.ndarray, T_W: np.ndarray, n_frames: int, noise: float, rng: np.random.Generator, name: str):
-    """The mocap's estimate of a body at rest at T_W: layout X (M, 3) seen n_frames times with white noise."""
-    Y = X @ T_W[:3, :3].T + T_W[:3, 3]
-    Y = Y[None] + noise * rng.standard_normal((n_frames,) + Y.shape)
-    return fit_static(X, Y, name)[0]
-
-
-@dataclasses.dataclass
-class TrialSituation:
-    """One trial's situation, truth and observation, all in the trial's {R} (the moved receptacle's)."""
-
-    situation: Situation
-    box_start: np.ndarray  # (3,) true undisplaced box start [x, y, yaw] (the trial's displacement adds to it)
-    B0_true: np.ndarray  # (4, 4) the true box at rest (displacement included)
-    B0_obs: np.ndarray  # (4, 4) the mocap's estimate of it, in the observed {R}
-    T_R_S_true: np.ndarray  # (4, 4) the simulated robot's base
-    T_R_S_est: np.ndarray  # (4, 4) the controller's estimate
-
-
-def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarray,
-               rng: np.random.Generator, sc: Situations | None = None) -> TrialSituation:
-    """Truth and mocap estimate of one trial's frames (see the module doc); ``sc``: the situations section
-    (None: cfg.replay.situations)."""
-    sc = sc or cfg.replay.situations
-    task = plan.task
-    T_WR0 = T_W_R(task)
-    T_WR1 = sit.T_W_R(T_WR0)
-    M = se3_inv(T_WR0) @ T_WR1  # the receptacle's move, in the nominal {R}
-    nominal = np.asarray(task.box_start if plan.box_start is None else plan.box_start, float)
-    start_R0 = nominal + np.asarray(sit.box, float)
-    T_R1_B = se3_inv(M) @ box_frame(task, start_R0)  # the table-fixed box, seen from the moved receptacle
-    box_start = planar(T_R1_B)
-    B0_true = box_frame(task, box_start + np.asarray(disp, float))
-    B0_seen = B0_true if sc.observe_displacement else box_frame(task, box_start)  # what is in front of the mocap
-    T_R_S_true = se3_inv(M) @ se3_inv(T_WR0) @ plan.T_W_S_true
-    if not sc.observe:
-        return TrialSituation(sit, box_start, B0_true, B0_seen, T_R_S_true, se3_inv(M) @ cal_T_R_S)
-    # the synthetic demonstrations' mocap, else (recorded demonstrations) that model's defaults
-    mocap = cfg.demos if cfg.demos.name == "synthetic" else registry.get("demos", "synthetic").params.model_construct()
-    noise = sc.marker_noise if sc.marker_noise is not None else mocap.marker_noise
-    hz = sc.mocap_hz if sc.mocap_hz is not None else mocap.mocap_hz
-    n = max(int(round(sc.observe_s * hz)), 1)
-    mk = cfg.markers
-    T_WR1_obs = observe(mk.receptacle_points(), T_WR1, n, noise, rng, "replay.situations: receptacle")
-    B0_obs = B0_seen
-    if mk.box_names:
-        T_WB_obs = observe(mk.box_points(), T_WR1 @ B0_seen, n, noise, rng, "replay.situations: box at rest")
-        B0_obs = se3_inv(T_WR1_obs) @ T_WB_obs
-    M_obs = se3_inv(T_WR0) @ T_WR1_obs
-    return TrialSituation(sit, box_start, B0_true, B0_obs, T_R_S_true, se3_inv(M_obs) @ cal_T_R_S)
-
-
-def _power(D: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """(T, 4, 4) the rigid move D scaled by w in [0, 1] (rotation exp(w log), translation w b)."""
-    out = np.tile(np.eye(4), (len(w), 1, 1))
-    out[:, :3, :3] = so3_exp(w[:, None] * so3_log(D[:3, :3])[None])
-    out[:, :3, 3] = w[:, None] * D[:3, 3][None]
-    return out
-
-
-def carry_window(reference, task, replay) -> tuple[float, float] | None:
-    """(grasp, release) times of the reference's finger distance (the replay's hysteresis levels)."""
-    d = np.clip(np.asarray(reference.d, float), 0.0, task.gripper.open_width)
-    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.box_size, task.gripper.open_width, replay)))
-    return None if closed.size == 0 else (float(reference.t[closed[0]]), float(reference.t[closed[-1]]))
-
-
-def oracle_reference(reference: Reference, D: np.ndarray, task, replay) -> Reference:
-    """The mean moved by D (the observed box's move from its nominal start) until the grasp, by a weight
-    falling smoothly from 1 to 0 over the first half of the carry, unmoved in {R} from then on."""
-    t = np.asarray(reference.t, float)
-    win = carry_window(reference, task, replay)
-    if win is None:
-        w = np.ones(len(t))
-    else:
-        t0, t1 = win[0], win[0] + 0.5 * (win[1] - win[0])
-        s = np.clip((t - t0) / max(t1 - t0, 1e-9), 0.0, 1.0)
-        w = 1.0 - s * s * (3.0 - 2.0 * s)
-    Dw = _power(D, w)
-    p = np.einsum("tij,tj->ti", Dw[:, :3, :3], reference.p) + Dw[:, :3, 3]
-    R = Dw[:, :3, :3] @ reference.R
-    cov = np.array(reference.cov, float, copy=True)
-    A = Dw[:, :3, :3]
-    cov[:, :3, :] = A @ cov[:, :3, :]
-    cov[:, :, :3] = cov[:, :, :3] @ np.swapaxes(A, 1, 2)
-    return dataclasses.replace(reference, p=p, R=R, cov=cov)
-
-
-class Regenerator:
-    """:func:`lfd.stats.tpgmm.regenerate` for many frames on one time grid: the model and its frame-wise
-    GMR (which do not depend on the frames) built once, each call only moves them and takes the product."""
-
-    def __init__(self, gmm: dict, t: np.ndarray):
-        self.names = [str(n) for n in gmm["frames"]]
-        self.model = TPGMM.from_arrays(gmm)
-        self.t = np.asarray(t, np.float64)
-        self.local = self.model.local_gmr(self.t)
-
-    def __call__(self, frames: dict[str, np.ndarray]):
-        missing = [n for n in self.names if n not in frames]
-        if missing:
-            raise InputError(f"tpgmm: frames {', '.join(missing)} not given; the model was fitted in "
-                             f"{', '.join(self.names)}")
-        return self.model.predict(self.t, np.stack([np.asarray(frames[n], float) for n in self.names]), self.local)
-
-
-def expected_box(cfg, placement, fallback: np.ndarray) -> np.ndarray:
-    """(4, 4) the box the nominal plan grasps: the start its planned grasp and release seat exactly
-    (:func:`lfd.sim.trial.seat_box_start`; the robot's own plan, no truth), else centred under the planned
-    grasp, else ``fallback`` [x, y, yaw] (a plan that never closes)."""
-    args = (placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot)
-    start = seat_box_start(*args, cfg.replay)
-    if start is None:
-        start = grasp_box_start(*args, cfg.replay)
-    return box_frame(cfg.task, fallback if start is None else start)
-
-
-def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: TrialSituation, expected_B0: np.ndarray,
-                  follow: str | None):
-    """The reference the trial follows for its observed frames (see the module doc); ``follow``:
-    :func:`follows_box`; ``expected_B0``: :func:`expected_box`."""
-    if follow == "regenerated":
-        p, R, d, cov = regen({"B0": ts.B0_obs, "R": np.eye(4)})
-        return dataclasses.replace(reference, p=p, R=R, d=d, cov=cov)
-    if follow == "moved":
-        return oracle_reference(reference, ts.B0_obs @ se3_inv(expected_B0), cfg.task, cfg.replay)
-    return reference
-
-
-class Resolver:
-    """PMP at the trials' bases, warm-started; feasibility as the placement stage judges a base.
-    :meth:`many` re-solves every trial in one batched solve (candidate i: trial i's base and reference),
-    the price of a small sweep instead of one solve per trial."""
-
-    def __init__(self, cfg, q_init: np.ndarray):
-        self.robot = load_robot(cfg.robot)
-        self.cost = make_cost(cfg.cost, self.robot)
-        self.solver = registry.build("solver", cfg.solver)
-        P = registry.build("base_optimiser", cfg.base_optimiser).params
-        self.err_pos_max, self.err_rot_max = P.err_pos_max, P.err_rot_max
-        self.q_init = np.asarray(q_init, float)
-
-    def _verdicts(self, sol, n: int) -> list[tuple[np.ndarray, str, dict]]:
-        """(q, reason, errors) of the solution's first n candidates."""
-        e_p, e_r = sol.error_max(self.solver.params.transient_s)
-        out = []
-        for b in range(n):
-            ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
-            reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
-            out.append((sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3),
-                                           "track_err_deg_max": float(np.degrees(e_r[b]))}))
-        return out
-
-    def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
-        """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
-        B = 2 if self.solver.params.compile else 1  # a compiled step specialises B = 1
-        sol = self.solver.solve(self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference,
-                                q_init=self.q_init)
-        return self._verdicts(sol, 1)[0]
-
-    def many(self, references: list, bases: list) -> list[tuple[np.ndarray, str, dict]]:
-        """:meth:`__call__` for every (reference, base) pair, in one solve; one per pair where the step is
-        compiled (it takes one reference for its batch)."""
-        if self.solver.params.compile or len(bases) == 1:
-            return [self(r, T) for r, T in zip(references, bases)]
-        sol = self.solver.solve(self.robot, self.cost, np.stack([np.asarray(T, float) for T in bases]),
-                                list(references), q_init=self.q_init)
-        return self._verdicts(sol, len(bases))
 
 
 def _run_job(args):

@@ -2,7 +2,7 @@
 
 In the nominal situation it is ``gmr`` (same fit, same reference). With ``replay.situations`` on,
 the replay moves its mean rigidly with the mocap's estimate of the box until the grasp and blends
-it back into {R} over the first half of the carry (``lfd.sim.situations.oracle_reference``): the
+it back into {R} over the first half of the carry (``lfd.sim.situation_references.oracle_reference``): the
 rigid-transform baseline a task-parameterised model is measured against.
 """
 from __future__ import annotations

@@ -5,7 +5,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from lfd.kinematics.robot import Gen3Model
-from lfd.sim.situations import draw_situations, frames_for, run_situations
+from lfd.sim.situation_frames import draw_situations, frames_for
+from lfd.sim.situations import run_situations
 from tests.control.test_adaptation import policies  # noqa: F401  (the test policies 'shift' and 'hold')
 from tests.sim.test_situations_replay import ROBOT, exact_truth, make_cfg, make_plan, scripted  # noqa: F401
 

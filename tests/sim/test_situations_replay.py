@@ -14,18 +14,9 @@ from lfd.errors import ConfigError
 from lfd.geometry import se3_inv, so3_log
 from lfd.kinematics.robot import RobotConfig
 from lfd.sim.config import ReplayConfig, Situations
-from lfd.sim.situations import (
-    box_frame,
-    draw_situations,
-    expected_box,
-    follows_box,
-    frames_for,
-    observes,
-    oracle_reference,
-    perceiving,
-    reference_for,
-    run_situations,
-)
+from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
+from lfd.sim.situation_references import expected_box, oracle_reference, reference_for
+from lfd.sim.situations import follows_box, observes, perceiving, run_situations
 from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.markers import MarkersConfig
@@ -195,7 +186,7 @@ def test_regenerator_gives_the_stored_models_reference_for_every_frame():
     """The situated replay's regeneration (model and frame-wise GMR built once) is regenerate()'s: the same
     formulas on differently batched products, equal to 1e-12 (bit-identical on one CPU, not across CPUs:
     an AMD EPYC gives 4e-15 differences in 6 of 7503 elements)."""
-    from lfd.sim.situations import Regenerator
+    from lfd.sim.situation_references import Regenerator
     from lfd.stats.reference import regress
     from lfd.stats.tpgmm import nominal_frames, regenerate
     from lfd.testing.frames import framed_trajectories
@@ -217,7 +208,7 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
     """All trials' situations re-solved in one batch (trial i: its base and its reference) give what
     one solve per trial gives: postures to 1e-8 rad (float rounding of differently shaped products, carried
     through ~2000 steps: ~3e-9 rad), the tracking error to 1e-7 mm, the same verdicts."""
-    from lfd.sim.situations import Resolver
+    from lfd.sim.situation_references import Resolver
 
     placement, ref = scripted
     cfg = make_cfg(n=4, box_mm=20, box_yaw_deg=15, receptacle_mm=50)
