@@ -7,11 +7,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import lfd.stats.tpgmm  # noqa: F401  (registers tpgmm)
+import lfd.stats.tpgmm_product
 from lfd import registry
 from lfd.errors import ConfigError, InputError
 from lfd.geometry import rot_x, rot_z, se3_inv, so3_angle, so3_exp, so3_log
 from lfd.stats.reference import regress
-from lfd.stats.tpgmm import FrameGaussians, move, nominal_frames, product, regenerate
+from lfd.stats.tpgmm import nominal_frames, regenerate
+from lfd.stats.tpgmm_product import FrameGaussians, move, product
 from lfd.testing.frames import BOX_NOMINAL, box_frame, framed_trajectories
 from lfd.testing.stats import synthetic_trajectories
 from lfd.types import TaskFrames
@@ -94,8 +96,8 @@ def test_product_matches_a_plain_implementation(framed, tight, monkeypatch):
     """Iterated to convergence the two agree to round-off; the default stopping rule (last rotation
     update < 1e-5 rad) leaves micrometres and thousandths of a degree (frames far outside the demonstrated)."""
     if tight:
-        monkeypatch.setattr(lfd.stats.tpgmm, "PRODUCT_TOL", 1e-14)
-        monkeypatch.setattr(lfd.stats.tpgmm, "PRODUCT_ITERS", 100)
+        monkeypatch.setattr(lfd.stats.tpgmm_product, "PRODUCT_TOL", 1e-14)
+        monkeypatch.setattr(lfd.stats.tpgmm_product, "PRODUCT_ITERS", 100)
     tol_p, tol_deg = (1e-8, 1e-6) if tight else (2e-5, 3e-3)
     _, _, reg, res = framed
     model = reg.model
