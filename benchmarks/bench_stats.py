@@ -118,7 +118,8 @@ def bench_gmr_predict() -> list[dict]:
     """Mean + total covariance at 2500 query times (K = 16, 7 outputs given t), on one mixture."""
     import gmr
 
-    from lfd.stats.gmr import Conditioner, GaussianMixtureRegression
+    from lfd.stats.gmr import GaussianMixtureRegression
+    from lfd.stats.mixture import Conditioner
 
     xi, tq = _xi()
     g = GaussianMixtureRegression(16, init="time", coarse=1, tol=1e-4).fit(xi[:, 0], xi[:, 1:])

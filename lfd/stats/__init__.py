@@ -4,8 +4,9 @@
     align.py       time alignment: none (time-indexed, default) | phase | dtw
     coverage.py    how many trials observe each reference time; refusing times too few observe
     checks.py      warnings about the demonstrations (grasps far apart, a gripper never closing, odd durations)
-    gmr.py         Mixture, vectorised GMR (Conditioner / condition), GaussianMixtureRegression on
-                   plain arrays, EM on standardised data, bic_scan, leave_one_out (EM start choice)
+    mixture.py     Mixture, vectorised GMR (Conditioner / condition)
+    gmr.py         GaussianMixtureRegression on plain arrays, EM on standardised data
+    gmr_selection.py  bic_scan (K by BIC), leave_one_out (EM start choice)
     em.py          vectorised NumPy EM for full-covariance mixtures (scikit-learn's algorithm)
     promp.py       ProMP on plain arrays
     regressors.py  the registered regressors gmr | baseline | promp | dmp (kind "regressor")

@@ -28,7 +28,7 @@ def _ellipse_xy(mean2, cov2, nsig=2.0, n=60):
 
 def plot_regression(path: str | Path, demos, t, mean, cov, mixture=None, title: str = "") -> Path:
     """demos: lfd.stats.dataset.Demos; mean (T, 7), cov (T, 7, 7) in the R_ref chart;
-    mixture: lfd.stats.gmr.Mixture over xi = [t, p, r, d] (or None)."""
+    mixture: lfd.stats.mixture.Mixture over xi = [t, p, r, d] (or None)."""
     plt = pyplot()
     fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True, layout="constrained")
     sd = np.sqrt(np.maximum(np.diagonal(cov, axis1=1, axis2=2), 0))

@@ -17,7 +17,7 @@ import numpy as np
 from lfd.geometry import karcher_mean_so3, so3_distance, so3_exp, so3_right_jacobian
 from lfd.stats.coverage import observed_times
 from lfd.stats.dataset import Demos, build_demos
-from lfd.stats.gmr import bic_scan
+from lfd.stats.gmr_selection import bic_scan
 from lfd.stats.regressors import DemoRegressor
 from lfd.stats.wrench import wrench_statistics
 from lfd.types import PoseTrajectory, Reference
@@ -129,7 +129,7 @@ def _rmse_vs_mean(ref: Reference, p_bar, R_bar, d_bar) -> dict[str, float]:
 
 def choose_k(trajectories: list[PoseTrajectory], ks=(4, 8, 12, 16, 20, 24, 32), reference_rotation: str = "karcher",
              align: str = "none", **gmr_kw) -> dict:
-    """BIC over K for the GMM of xi = [t, p, r, d] of these trials (lfd.stats.gmr.bic_scan):
+    """BIC over K for the GMM of xi = [t, p, r, d] of these trials (lfd.stats.gmr_selection.bic_scan):
     {"k": [...], "bic": [...], "best": K}. ``gmr_kw``: init, reg_covar, n_init, ... (init=time default)."""
     xi = build_demos(trajectories, reference_rotation, align).xi
     gmr_kw.setdefault("init", "time")

@@ -7,7 +7,7 @@ reference rotation, time alignment) are in :class:`CommonParams`.
 
 * ``gmr``: GMM over xi = [t, p, r, d] (EM on standardised features, full covariances; the start
   chosen by leave-one-demonstration-out held-out likelihood), then GMR of [p, r, d] given t
-  (:mod:`lfd.stats.gmr`, :mod:`lfd.stats.em`).
+  (:mod:`lfd.stats.gmr`, :mod:`lfd.stats.gmr_selection`, :mod:`lfd.stats.em`).
 * ``baseline``: each trial linearly time-normalised to the common duration, then the time-wise
   mean and the (ddof = 1) covariance across trials, linearly interpolated between grid times.
 * ``promp``: a probabilistic movement primitive (:mod:`lfd.stats.promp`) on the phase t / t_end.
@@ -27,7 +27,8 @@ from lfd.geometry import so3_distance, so3_exp
 from lfd.limits import check_samples_per_component
 from lfd.registry import Params, register
 from lfd.stats.dataset import FEATURES, Demos
-from lfd.stats.gmr import GaussianMixtureRegression, HeldOut, Init, MixtureFit, candidates, leave_one_out
+from lfd.stats.gmr import GaussianMixtureRegression, Init, MixtureFit
+from lfd.stats.gmr_selection import HeldOut, candidates, leave_one_out
 from lfd.stats.promp import ProMP
 from lfd.stats.wrench import timewise_stats
 

@@ -42,7 +42,8 @@ from lfd.limits import check_samples_per_component
 from lfd.registry import register
 from lfd.stats.dataset import FEATURES, Demos, unwrap_rotvec
 from lfd.stats.em import EMError, run_em
-from lfd.stats.gmr import FIT, Conditioner, Mixture, MixtureFit, Standardiser, time_binned_init
+from lfd.stats.gmr import FIT, MixtureFit, Standardiser, time_binned_init
+from lfd.stats.mixture import Conditioner, Mixture
 from lfd.stats.regressors import CommonParams, DemoRegressor
 from lfd.stats.tpgmm_product import FrameGaussians, move, product
 from lfd.types import Reference

@@ -12,7 +12,7 @@ def trials():
 
 @pytest.fixture(scope="session")
 def random_mixture():
-    from lfd.stats.gmr import Mixture
+    from lfd.stats.mixture import Mixture
 
     rng = np.random.default_rng(3)
     K, D = 5, 4

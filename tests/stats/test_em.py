@@ -7,15 +7,8 @@ import pytest
 from sklearn.mixture import GaussianMixture
 
 from lfd.stats import em
-from lfd.stats.gmr import (
-    Candidate,
-    GaussianMixtureRegression,
-    Standardiser,
-    candidates,
-    fit_mixture,
-    leave_one_out,
-    time_binned_init,
-)
+from lfd.stats.gmr import GaussianMixtureRegression, Standardiser, fit_mixture, time_binned_init
+from lfd.stats.gmr_selection import Candidate, candidates, leave_one_out
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,9 @@ import gmr
 import numpy as np
 import pytest
 
-from lfd.stats.gmr import Conditioner, GaussianMixtureRegression, Mixture, Standardiser, bic_scan, condition
+from lfd.stats.gmr import GaussianMixtureRegression, Standardiser
+from lfd.stats.gmr_selection import bic_scan
+from lfd.stats.mixture import Conditioner, Mixture, condition
 
 
 def _peer(mix: Mixture) -> gmr.GMM:
