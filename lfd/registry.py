@@ -10,7 +10,7 @@ Where an implementation comes from (its ``origin``) is read from the module that
 own and any in-process code are built-in, a plugin file's module names its file, a module of an
 installed ``lfd.plugins`` entry point names that entry point.
 
-Each kind has an interface (``INTERFACES``): the methods the pipeline calls on it. A class missing
+Each kind has an interface (``INTERFACES``, defined in ``lfd.kinds``): the methods the pipeline calls on it. A class missing
 one is refused when it registers, with one line naming it, so a plugin fails before anything runs.
 
 Implementations are constructed with ``build(kind, section)``: the validated parameter model is
@@ -26,12 +26,14 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, ValidationError, create_model
 
 from lfd import plugin_checks
 from lfd.errors import ConfigError
+from lfd.kinds import INTERFACES as INTERFACES  # documented here (docs/plugins.md)
+from lfd.kinds import KINDS, required_methods
 from lfd.validation import format_validation_error
 
 ENTRY_POINT_GROUP = "lfd.plugins"
@@ -63,118 +65,6 @@ BUILTIN_MODULES = (
     "lfd.mocap.filters",
     "lfd.mocap.readers.sources",
 )
-
-
-# The interface of each kind: what the stages call. Attributes read besides these (``params``,
-# ``needs_tool``, ...) are documented in docs/plugins.md; base classes in the modules named there
-# provide them.
-class Demos(Protocol):
-    """A source of demonstrations (kind ``demos``): synthetic, C3D, CSV, npz ..."""
-
-    def __call__(self, ctx) -> Any:
-        """The demos stage: a ``StageResult`` whose artefact ``recordings`` is a list of ``MarkerRecording``."""
-        ...
-
-
-class Filter(Protocol):
-    """Marker trajectories to gripper poses (kind ``filter``; base class ``lfd.mocap.filters.PoseFilter``)."""
-
-    def process(self, rec, markers) -> tuple[Any, dict]:
-        """One trial's ``MarkerRecording`` and the marker layout -> (``PoseTrajectory`` in {R}, report dict)."""
-        ...
-
-
-class Regressor(Protocol):
-    """Demonstrations to a reference (kind ``regressor``; base class ``lfd.stats.regressors.DemoRegressor``)."""
-
-    def fit(self, demos, seed: int = 0) -> Any:
-        """Fit on the dataset ``demos`` (``lfd.stats.dataset.Demos``: [p, r, d] over time); returns self."""
-        ...
-
-    def predict(self, t) -> tuple[Any, Any]:
-        """(mean (T, 7), cov (T, 7, 7)) of [p, r, d] at the times t (T,) s, r in the dataset's chart."""
-        ...
-
-    def model_arrays(self) -> dict:
-        """The fitted model as named arrays (the stage's ``gmm`` artefact)."""
-        ...
-
-
-class Cost(Protocol):
-    """The redundancy cost h(q) the PMP solver descends (kind ``cost``; base class ``lfd.kinematics.costs.Cost``)."""
-
-    def bind(self, robot) -> Any:
-        """The cost for this robot model (its joint limits ...); returns the bound cost."""
-        ...
-
-    def value_grad(self, q, J, H, K, logdet) -> tuple[Any, Any]:
-        """(h (B,), dh/dq (B, 7)) at joint angles q (B, 7) rad, with the Jacobian J, the Hessian H (when the
-        cost ``needs_hessian``), K = J J^T and log det K of each candidate."""
-        ...
-
-
-class Solver(Protocol):
-    """Joint trajectories that track a reference from candidate bases (kind ``solver``)."""
-
-    def solve(self, robot, cost, T_R_S, reference, k_h_scale=None) -> Any:
-        """The solution for every base T_R_S (B, 4, 4) in {R} at once: q (B, T, 7) rad, errors, manipulability."""
-        ...
-
-
-class BaseOptimiser(Protocol):
-    """Where the robot stands (kind ``base_optimiser``; its parameters extend
-    ``lfd.placement.optimisers.PlacementCriteria``)."""
-
-    def optimise(self, problem, rng, log=None) -> Any:
-        """Candidate bases scored by ``problem.evaluate`` (a ``PlacementProblem``) -> ``OptimiseResult``."""
-        ...
-
-
-class CalibrationMethod(Protocol):
-    """Joint offsets and the base pose estimated from measurements (kind ``calibration``)."""
-
-    def __call__(self, model, q_task, T_R_S_nominal, truth, rng) -> tuple[Any, dict]:
-        """(``Calibration``, info dict) for the robot model, the task's joint path q_task (T, 7) rad, the
-        nominal base T_R_S, the simulated robot ``truth`` it measures and a seeded generator."""
-        ...
-
-
-class Controller(Protocol):
-    """The replay's torque law at 1 kHz (kind ``controller``)."""
-
-    def reset(self, ref) -> None:
-        """Before each trial: the ``ControlReference`` (joint targets, and tool targets when ``needs_tool``)."""
-        ...
-
-    def __call__(self, k: int, state) -> Any:
-        """Joint torques (7,) N m at control step k for the ``ControlState`` (q, qd, bias, payload)."""
-        ...
-
-
-class Adaptation(Protocol):
-    """An online correction of the replay from the sensed wrench (kind ``adaptation``; base class
-    ``lfd.control.adaptation.Adaptation``)."""
-
-    def reset(self, ctx) -> None:
-        """Before each trial: the ``AdaptContext`` (reference, grasp and release times, task, sensor rate)."""
-        ...
-
-    def __call__(self, obs) -> Any:
-        """One ``Observation`` (time, F/T samples, tool pose) -> a ``Command`` (tool offset in {R}, clock rate)."""
-        ...
-
-
-INTERFACES: dict[str, type] = {
-    "demos": Demos, "filter": Filter, "regressor": Regressor, "cost": Cost, "solver": Solver,
-    "base_optimiser": BaseOptimiser, "calibration": CalibrationMethod, "controller": Controller,
-    "adaptation": Adaptation,
-}
-KINDS = tuple(INTERFACES)
-
-
-def required_methods(kind: str) -> list[str]:
-    proto = INTERFACES[kind]
-    return [n for n, v in vars(proto).items() if callable(v) and (n == "__call__" or not n.startswith("_"))]
 
 
 class Params(BaseModel):

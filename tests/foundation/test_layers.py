@@ -15,7 +15,7 @@ PKG = ROOT / "lfd"
 LAYERS: dict[int, tuple[str, ...]] = {
     1: ("lfd.types", "lfd.errors", "lfd.geometry", "lfd.artefacts", "lfd.plotting", "lfd.sandbox", "lfd.rundir",
         "lfd.limits", "lfd.validation", "lfd.plugin_checks", "lfd.progress", "lfd.summary_table"),
-    2: ("lfd.registry", "lfd.config", "lfd.stage", "lfd.pipeline"),
+    2: ("lfd.registry", "lfd.kinds", "lfd.config", "lfd.stage", "lfd.pipeline"),
     3: ("lfd.world",),
     4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
         "lfd.calibration", "lfd.analysis"),
