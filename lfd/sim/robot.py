@@ -23,7 +23,7 @@ the URDF does not say:
 
 ``add_robot(scene, task, T_W_S)`` attaches it to the task scene (``lfd.world.scene.build_scene``)
 at the base pose T_W_S, names prefixed ``robot/``, and mounts the task's parallel gripper (the
-same ``lfd.world.scene.add_gripper`` the hand-held demonstrations use, so the same geometry, coupled
+same ``lfd.world.hand_held.add_gripper`` the hand-held demonstrations use, so the same geometry, coupled
 fingers, force-limited) with {G} at the tool frame {E}; no gravity compensation on it (the
 controller's bias term carries the gripper's weight like the arm's).
 """
@@ -37,7 +37,8 @@ from lfd.geometry import matrix_to_quat
 from lfd.kinematics.robot import Gen3Model
 from lfd.kinematics.urdf import parse_serial_chain
 from lfd.sim.actuators import add_lag
-from lfd.world.scene import ARM, SOLIMP, SOLREF, add_gripper
+from lfd.world.hand_held import add_gripper
+from lfd.world.scene import ARM, SOLIMP, SOLREF
 
 PREFIX = "robot/"
 ARM_JOINTS = tuple(f"joint_{i}" for i in range(1, 8))

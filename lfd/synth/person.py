@@ -1,7 +1,7 @@
 """The simulated person: a metronome-paced hand path for one trial, with a person's variability.
 
 The hand target is a 6-vector per physics step, [x y z yaw pitch roll] in the coordinates of the
-hand servos (``lfd.world.scene.add_hand``), plus the grip command. Segments between keyframes follow
+hand servos (``lfd.world.hand_held.add_hand``), plus the grip command. Segments between keyframes follow
 minimum-jerk profiles (how people move point to point). The person looks at what they do: the
 plan is made in three stages, each from the simulated state at its start (the box where it lies,
 the box as it sits in the hand after the lift, the box as it hovers over the receptacle), with a

@@ -13,6 +13,7 @@ import numpy as np
 from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z, se3_inv
 from lfd.synth.params import SyntheticParams
 from lfd.synth.person import Perception, Plan, Track, plan_phases, planar_pose, tremor
+from lfd.world import hand_held
 from lfd.world import scene as S
 from lfd.world.markers import Layout
 from lfd.world.situations import Situation
@@ -80,7 +81,7 @@ class SynthWorld:
 
         self.task, self.layout, self.p = task, layout, params
         spec = S.build_scene(task, layout)
-        self.hand = S.add_hand(spec, task, layout, stiffness=params.stiffness, damping=params.damping,
+        self.hand = hand_held.add_hand(spec, task, layout, stiffness=params.stiffness, damping=params.damping,
                                rot_stiffness=params.rot_stiffness, rot_damping=params.rot_damping)
         g = self.hand.gripper
         for name, typ, obj in (("G_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, g.site),
@@ -173,7 +174,7 @@ class SynthWorld:
         m = self.model
         T_W_G, T_W_B, d_G = np.atleast_3d(T_W_G), np.atleast_3d(T_W_B), np.atleast_1d(d_G)
         q = np.tile(m.qpos0, (len(d_G), 1))
-        q[:, self._qadr_hand] = S.hand_ctrl(T_W_G, self.hand.p0)
+        q[:, self._qadr_hand] = hand_held.hand_ctrl(T_W_G, self.hand.p0)
         q[:, self._qadr_box:self._qadr_box + 3] = T_W_B[:, :3, 3]
         q[:, self._qadr_box + 3:self._qadr_box + 7] = matrix_to_quat(T_W_B[:, :3, :3], order="wxyz")
         for j in self.hand.gripper.finger_joints:
@@ -324,10 +325,10 @@ class SynthWorld:
         T_B_Ggrasp = _pose(
             [p.via_offset * rng.standard_normal(), p.via_offset * rng.standard_normal(),
              task.grasp_height + p.via_offset * rng.standard_normal()],
-            rot_z(deg * rng.standard_normal()) @ S.R_HAND_G)
+            rot_z(deg * rng.standard_normal()) @ hand_held.R_HAND_G)
         T_W_Ggrasp = seen.box_seen(T_W_B0) @ T_B_Ggrasp
         # a small tilt of the hand while grasping
-        q_grasp = S.hand_ctrl(T_W_Ggrasp, self.hand.p0)
+        q_grasp = hand_held.hand_ctrl(T_W_Ggrasp, self.hand.p0)
         q_grasp[4:] += 0.3 * deg * rng.standard_normal(2)
         q_start = np.zeros(6)
         q_start[:3] = 0.01 * rng.standard_normal(3)
@@ -372,12 +373,12 @@ class SynthWorld:
         # stage B: the box as the person feels it sit in the hand -> carry it over the receptacle
         _, Tg, Tb, _ = self._unpack(sens_parts[-1][-1:])
         T_G_B = seen.in_hand_felt(se3_inv(Tg[0]) @ Tb[0])
-        ff = q_lift - S.hand_ctrl(Tg[0], self.hand.p0)  # what the springs carry (box weight, tilt)
+        ff = q_lift - hand_held.hand_ctrl(Tg[0], self.hand.p0)  # what the springs carry (box weight, tilt)
         e = self._look_error(rng) + self._aim_bias()
 
         def q_for_box(T_R_B: np.ndarray) -> np.ndarray:
             T_W_G = self.T_W_R @ T_R_B @ se3_inv(T_G_B)
-            q = S.hand_ctrl(T_W_G, self.hand.p0) + ff
+            q = hand_held.hand_ctrl(T_W_G, self.hand.p0) + ff
             q[3] = q_lift[3] + np.angle(np.exp(1j * (q[3] - q_lift[3])))  # no 2 pi jumps
             return q
 
@@ -405,8 +406,8 @@ class SynthWorld:
         e2 = np.array([T_aim[0, 3], T_aim[1, 3], _yaw(T_aim[:3, :3])])
         C_W = self.T_W_R @ C_R @ se3_inv(self.T_W_R)
         C_W[2, 3] = 0.0  # keep the height
-        T_near = S.hand_pose(q_near - ff, self.hand.p0)
-        q_near_c = S.hand_ctrl(C_W @ T_near, self.hand.p0) + ff
+        T_near = hand_held.hand_pose(q_near - ff, self.hand.p0)
+        q_near_c = hand_held.hand_ctrl(C_W @ T_near, self.hand.p0) + ff
         q_near_c[3] = q_near[3] + np.angle(np.exp(1j * (q_near_c[3] - q_near[3])))
         tr.key(t_look + delay, q_near, g_close)  # what was seen is acted on only after the reaction time
         tr.key(plan.end("align"), q_near_c, g_close)

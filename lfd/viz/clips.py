@@ -15,7 +15,7 @@ artefact does not log the fingers: they follow the placement's finger distance d
 the box's width wherever the box lies between the pads.
 
 Demo (demos/recordings; the ``task`` and ``markers`` sections from the demos manifest): the scene
-with ``lfd.world.scene.add_hand``; the gripper at the ground truth ``truth["T_W_G"]``, fingers from
+with ``lfd.world.hand_held.add_hand``; the gripper at the ground truth ``truth["T_W_G"]``, fingers from
 ``truth["d_G"]``, the box at ``truth["T_W_B"]``. Recordings without ground truth (a user's
 captures) use the filter's T_R_G mapped through the scene's {R} and d_G; the box is then estimated
 from the grasp (rigid in the closed gripper, left where it was released).
@@ -34,9 +34,10 @@ from lfd.geometry import matrix_to_quat, quat_to_matrix, rot_z
 from lfd.kinematics.robot import RobotConfig
 from lfd.sim.robot import RobotIndex, add_robot
 from lfd.stages import NAMES as STAGES
+from lfd.world.hand_held import add_hand, hand_ctrl
 from lfd.world.markers import MarkersConfig
 from lfd.world.robot_error import RobotError, robot_truth
-from lfd.world.scene import T_W_R, add_hand, box_rest_z_R, build_scene, hand_ctrl
+from lfd.world.scene import T_W_R, box_rest_z_R, build_scene
 from lfd.world.task import TaskConfig
 
 

@@ -161,7 +161,7 @@ def test_the_person_aims_the_grasp_at_the_box_they_see_and_carries_with_the_grip
     the grasp's hand target is the perfect one moved by exactly the seen error (in the box's frame), and the
     carry's hover target is planned with the felt in-hand transform (the true one composed with its error)."""
     from lfd.synth.person import planar_pose
-    from lfd.world.scene import hand_ctrl, hand_pose
+    from lfd.world.hand_held import hand_ctrl, hand_pose
 
     kw = {"tremor": 0.0, "via_deg": 0.0}
     seed = [5, 1]

@@ -5,13 +5,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from lfd.world import hand_held
 from lfd.world import scene as S
 from lfd.world.task import TaskConfig
 
 
 def _compile(task, hand=False):
     spec = S.build_scene(task)
-    names = S.add_hand(spec, task) if hand else None
+    names = hand_held.add_hand(spec, task) if hand else None
     m = spec.compile()
     return m, mujoco.MjData(m), names
 
@@ -85,7 +86,7 @@ def test_coupled_fingers_move_together_and_close_on_the_box_width():
     task = TaskConfig()
     spec = S.build_scene(task)
     base = spec.worldbody.add_body(name="mount", pos=[0.0, 0.0, 1.2])
-    names = S.add_gripper(spec, base, task, quat=(0, 1, 0, 0))
+    names = hand_held.add_gripper(spec, base, task, quat=(0, 1, 0, 0))
     m = spec.compile()
     d = mujoco.MjData(m)
     j1, j2 = (m.jnt_qposadr[m.joint(j).id] for j in names.finger_joints)
@@ -112,12 +113,12 @@ def test_hand_ctrl_and_hand_pose_are_inverse_and_match_the_model():
     d.qpos[adr] = q6
     mujoco.mj_forward(m, d)
     G = m.site(names.gripper.site).id
-    T = S.hand_pose(q6, names.p0)
+    T = hand_held.hand_pose(q6, names.p0)
     assert np.allclose(T[:3, 3], d.site_xpos[G], atol=1e-12)
     assert np.allclose(T[:3, :3], d.site_xmat[G].reshape(3, 3), atol=1e-12)
-    assert np.allclose(S.hand_ctrl(T, names.p0), q6, atol=1e-12)
+    assert np.allclose(hand_held.hand_ctrl(T, names.p0), q6, atol=1e-12)
     # at zero the gripper points straight down: R_W_G = diag(1, -1, -1)
-    assert np.allclose(S.hand_pose(np.zeros(6), names.p0)[:3, :3], np.diag([1.0, -1, -1]))
+    assert np.allclose(hand_held.hand_pose(np.zeros(6), names.p0)[:3, :3], np.diag([1.0, -1, -1]))
 
 
 def test_marker_sites_follow_the_layout():
@@ -128,7 +129,7 @@ def test_marker_sites_follow_the_layout():
                        gripper={"P": (0.03, 0.0, -0.1), "Q": (0.0, 0.03, -0.12), "S": (-0.03, 0.0, -0.15), "U": (0.0, -0.02, -0.19)},
                        fingers=("FA", "FB"))
     spec = S.build_scene(task, mk)
-    S.add_hand(spec, task, mk)
+    hand_held.add_hand(spec, task, mk)
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
