@@ -37,23 +37,17 @@ def _plan(n_trials: int = 1, **replay):
                       t=pl.t, q_hat=pl.q, qd_hat=pl.qd, d=pl.d)
 
 
-def T_W_R_task():
-    from lfd.world.scene import T_W_R
-    from lfd.world.task import TaskConfig
-
-    return T_W_R(TaskConfig())
-
-
 def bench_replay_trial_realtime() -> list[dict]:
     import mujoco
 
     from lfd.sim import pool as R
     from lfd.sim.true_arm import draw_sim_robot
     from lfd.world.robot_error import RobotError
+    from lfd.world.scene import T_W_R
 
     plan = _plan(log_rate_hz=1000.0)
     # the default drawn robot: the controller with its own model, estimated velocity, lagging actuators
-    truth = draw_sim_robot(RobotError(), np.linalg.inv(T_W_R_task()) @ plan.T_W_S_true)
+    truth = draw_sim_robot(RobotError(), np.linalg.inv(T_W_R(plan.task)) @ plan.T_W_S_true)
     plan.truth = truth
     R.init_worker(plan)
     W = R._WORKER

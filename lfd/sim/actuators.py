@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-NO_LAG_HZ = 1e5  # a bandwidth at or above this is no lag (the config's upper bound)
+from lfd.world.robot_error import NO_LAG_HZ
 
 
 def add_lag(actuator, bandwidth_hz: float) -> None:

@@ -15,7 +15,7 @@ from lfd.sim.contacts import geom_classes, pair_table
 from lfd.sim.robot import ARM_JOINTS, GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.sensing import ft_columns
 from lfd.sim.trial import ReplayPlan, build_spec, compile_replay
-from lfd.world.robot_error import IDEAL_DYNAMICS
+from lfd.world.robot_error import IDEAL_DYNAMICS, NO_LAG_HZ
 
 SUPPORTED = ("joint_impedance",)
 PAYLOAD = "lfd_payload"  # the payload-compensation actuator
@@ -155,6 +155,6 @@ def privileged_errors(truth) -> list[str]:
     if (truth.mass_scale is not None and np.any(truth.mass_scale != 1.0)) or (
             truth.com_dp is not None and np.any(truth.com_dp != 0.0)) or truth.payload_scale != 1.0:
         out.append("mass, centre-of-mass and payload errors")
-    if truth.torque_delay_s > 0 or truth.torque_bandwidth_hz < 1e5:
+    if truth.torque_delay_s > 0 or truth.torque_bandwidth_hz < NO_LAG_HZ:
         out.append("actuator delay and lag")
     return out

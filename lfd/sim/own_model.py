@@ -94,8 +94,7 @@ class OwnModel:
             else:
                 d.qpos[self.idx.finger_qpos] = fingers
         self._qvel[:] = qd
-        self._qpos[:] = self.q
-        mj.mj_kinematics(m, d)
+        self._kinematics()
         mj.mj_comPos(m, d)
         mj.mj_comVel(m, d)
         mj.mj_rne(m, d, 0, self._rne)

@@ -166,7 +166,7 @@ def randomise_physics(m, base: tuple[np.ndarray, np.ndarray], cfg, rng: np.rando
         out["friction_scale_range"] = [float(f.min()), float(f.max())]
     if cfg.softness_rel > 0:
         f = np.exp(cfg.softness_rel * rng.standard_normal(len(g)))
-        m.geom_solref[g, 0] = np.maximum(m.geom_solref[g, 0] * f, 2 * m.opt.timestep)  # MuJoCo's own floor, said
+        m.geom_solref[g, 0] = np.maximum(m.geom_solref[g, 0] * f, 2 * m.opt.timestep)  # MuJoCo's floor, made explicit
         out["softness_scale_range"] = [float(f.min()), float(f.max())]
     return out
 
@@ -255,8 +255,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
     noise = None
     if truth is not None and truth.encoder_noise > 0:
         noise = np.random.default_rng([int(plan.seed), int(index), 1]).normal(0.0, truth.encoder_noise, (n, 7))
-    res = truth.encoder_resolution if truth is not None else 0.0
-    inv_res = 1.0 / res if res > 0 else 0.0
+    quantised = truth is not None and truth.encoder_resolution > 0
     # the first command holds the arm where it stands: the own model's gravity at the first reading
     np.subtract(qpos[qs], dq_true, out=state.q)
     np.add(state.q, dq_est, out=own.q)
@@ -301,10 +300,8 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
             state.q += u * inv_k
         if noise is not None:
             state.q += noise[k]
-        if res > 0:
-            state.q *= inv_res
-            np.round(state.q, out=state.q)
-            state.q *= res
+        if quantised:
+            truth.quantise(state.q, out=state.q)
         if first:
             est.reset(state.q)
             first = False

@@ -37,11 +37,13 @@ from pydantic import Field, field_validator
 from lfd.geometry import se3_exp
 from lfd.registry import Params, register_section
 
+NO_LAG_HZ = 1e5  # an actuator bandwidth at or above this is no lag (the config's upper bound)
+
 # the dynamic errors a controller with a nominal model cannot know, all off: a robot whose dynamics are its
 # model's (``RobotError(**IDEAL_DYNAMICS)``; what the native engine can run, tests of exact physics)
 IDEAL_DYNAMICS = {"encoder_noise_deg": 0.0, "encoder_resolution_deg": 0.0, "joint_stiffness_Nm_rad": (0.0, 0.0),
                   "mass_rel": 0.0, "com_mm": 0.0, "payload_mass_rel": 0.0, "torque_delay_s": 0.0,
-                  "torque_bandwidth_hz": 1e5}
+                  "torque_bandwidth_hz": NO_LAG_HZ}
 
 
 class RobotError(Params):
@@ -69,7 +71,7 @@ class RobotError(Params):
                                 "by exp(this x N(0, 1)) from robot.frictionloss / robot.damping")
     torque_delay_s: float = Field(0.001, ge=0, le=0.05, description="the applied torque is the command of this long "
                                   "ago (whole control periods), s")
-    torque_bandwidth_hz: float = Field(500.0, gt=0, le=1e5, description="first-order lag of the applied torque "
+    torque_bandwidth_hz: float = Field(500.0, gt=0, le=NO_LAG_HZ, description="first-order lag of the applied torque "
                                        "behind the delayed command, Hz")
     seed: int = Field(7, ge=0)
 
@@ -102,10 +104,18 @@ class RobotTruth:
     torque_delay_s: float = 0.0  # the applied torque lags the command by this (whole control periods)
     torque_bandwidth_hz: float = float("inf")  # first-order lag behind the delayed command (inf = none)
 
-    def quantise(self, q: np.ndarray) -> np.ndarray:
-        """Readings rounded to the encoder's resolution."""
+    def quantise(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Readings rounded to the encoder's resolution (into ``out`` when given: the control loop's in-place
+        reading; ``out`` may be ``q``)."""
         r = self.encoder_resolution
-        return np.round(q / r) * r if r > 0 else q
+        if r <= 0:
+            if out is not None and out is not q:
+                out[:] = q
+            return q if out is None else out
+        out = np.divide(q, r, out=out)
+        np.round(out, out=out)
+        out *= r
+        return out
 
     def encoders(self, q_link: np.ndarray, tau: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """What the encoders read at link angles ``q_link`` under joint torques ``tau`` (same shape)."""
