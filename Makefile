@@ -17,8 +17,9 @@ install: $(STAMP)
 run: $(STAMP)            ## the whole paper on the synthetic world: make run ARGS="regressor=promp"
 	$(BIN)/lfd $(ARGS)
 
-lint: $(STAMP)           ## ruff's lint rules (pyproject.toml [tool.ruff]); CI runs it before the tests
+lint: $(STAMP)           ## ruff's lint rules and its format (pyproject.toml [tool.ruff]); CI runs it before the tests
 	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/ruff format --check $(LINT_PATHS)
 
 test: $(STAMP)           ## the full suite, slow tests included (what CI runs)
 	$(BIN)/python -m pytest -n 2 $(ARGS)

@@ -10,6 +10,7 @@ time of each is the median over the repeats. Prints the ratio to ``none`` per tr
 simulates the room its held clock used on top) and per simulated second, medians over the trials. Not
 part of ``make bench``: it needs a finished run.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,14 +48,23 @@ def main(argv=None) -> int:
     if any(not 0 <= i < len(rows) for i in trials):
         print(f"--trials {a.trials}: the run has trials 0..{len(rows) - 1}", file=sys.stderr)
         return 2
-    disp = np.array([[r["displacement"]["dx_mm"] / 1e3, r["displacement"]["dy_mm"] / 1e3,
-                      np.deg2rad(r["displacement"]["dyaw_deg"])] for r in rows])
+    disp = np.array(
+        [
+            [
+                r["displacement"]["dx_mm"] / 1e3,
+                r["displacement"]["dy_mm"] / 1e3,
+                np.deg2rad(r["displacement"]["dyaw_deg"]),
+            ]
+            for r in rows
+        ]
+    )
     policies = ["none"] + [p for p in a.policies.split(",") if p and p != "none"]
     workers, setup = {}, {}
     for pol in policies:
         cfg = api.compose([f"adaptation={pol}", "replay.workers=1"])
-        plan, _ = prepare_plan(cfg, pl, cal, seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot),
-                               reference=ref)
+        plan, _ = prepare_plan(
+            cfg, pl, cal, seed=0, truth=draw_sim_robot(cfg.robot_error, pl.T_R_S, cfg.robot), reference=ref
+        )
         t0 = time.process_time()
         pool.init_worker(plan)
         setup[pol] = time.process_time() - t0
@@ -73,9 +83,11 @@ def main(argv=None) -> int:
     for pol in policies:
         c = np.array([np.median(cpu[pol][i]) for i in trials])
         s = np.array([sim[pol][i] for i in trials])
-        print(f"{pol:14s} CPU s per trial {np.round(c, 2).tolist()} (simulated s {np.round(s, 2).tolist()}; setup "
-              f"{setup[pol]:.2f} s)  ratio to none {np.median(c / base):.3f} per trial, "
-              f"{np.median((c / s) / (base / base_sim)):.3f} per simulated second")
+        print(
+            f"{pol:14s} CPU s per trial {np.round(c, 2).tolist()} (simulated s {np.round(s, 2).tolist()}; setup "
+            f"{setup[pol]:.2f} s)  ratio to none {np.median(c / base):.3f} per trial, "
+            f"{np.median((c / s) / (base / base_sim)):.3f} per simulated second"
+        )
     return 0
 
 

@@ -14,6 +14,7 @@ the default run's.
 
     python -m benchmarks.run -k e2e
 """
+
 from __future__ import annotations
 
 import json
@@ -52,8 +53,9 @@ def _run(cwd: Path, args: list[str]) -> tuple[float, dict, str]:
 
 
 def _stage_times(summary: dict) -> str:
-    return ", ".join(f"{k} {v['seconds']:.1f}{' (cached)' if v.get('cached') else ''}"
-                     for k, v in summary.get("stages", {}).items())
+    return ", ".join(
+        f"{k} {v['seconds']:.1f}{' (cached)' if v.get('cached') else ''}" for k, v in summary.get("stages", {}).items()
+    )
 
 
 def bench_e2e() -> list[dict]:
@@ -70,22 +72,37 @@ def bench_e2e() -> list[dict]:
         peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     if not s_cached.get("demos", {}).get("cached", False) and "demos" in s_cached.get("stages", {}):
         raise RuntimeError("the second run regenerated the demos: the cache was not used")
-    what = "default config" + (f" restricted to stages {stages} ({', '.join(missing)} not available yet)" if missing else "")
+    what = "default config" + (
+        f" restricted to stages {stages} ({', '.join(missing)} not available yet)" if missing else ""
+    )
     if extra:
         what += f" + overrides {' '.join(extra)} (NOT the default run)"
+
     def rate(s):
         r = s.get("replay", {}).get("success_rate")
         return f"; replay success rate {r:.3f}" if isinstance(r, (int, float)) else ""
 
     common = f"`lfd` {what}, wall time of the process incl. start-up; peak RSS of the lfd process {peak_mb:.0f} MB"
     return [
-        {"name": "end-to-end default run, demos generated (s)", "ours": t_gen, "peer": TARGET_GENERATED_S,
-         "peer_name": "target", "unit": "s", "higher_is_better": False,
-         "notes": f"fresh cache_dir; stages: {_stage_times(s_gen)}; {common}{rate(s_gen)}"},
-        {"name": "end-to-end default run, demos cached (s)", "ours": t_cached, "peer": TARGET_CACHED_S,
-         "peer_name": "target", "unit": "s", "higher_is_better": False,
-         "notes": "second run, new run dir, same cache_dir; stages: "
-                  f"{_stage_times(s_cached)}; {common}{rate(s_cached)}"},
+        {
+            "name": "end-to-end default run, demos generated (s)",
+            "ours": t_gen,
+            "peer": TARGET_GENERATED_S,
+            "peer_name": "target",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"fresh cache_dir; stages: {_stage_times(s_gen)}; {common}{rate(s_gen)}",
+        },
+        {
+            "name": "end-to-end default run, demos cached (s)",
+            "ours": t_cached,
+            "peer": TARGET_CACHED_S,
+            "peer_name": "target",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": "second run, new run dir, same cache_dir; stages: "
+            f"{_stage_times(s_cached)}; {common}{rate(s_cached)}",
+        },
     ]
 
 

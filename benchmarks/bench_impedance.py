@@ -9,6 +9,7 @@ feedforward on a demonstrated press of 3 N over the last third of the path and a
 the middle third (so its schedule, tank and feedforward all act). Target: <= 1.1x joint impedance's
 CPU per simulated second.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,7 +30,7 @@ def _demo(plan) -> None:
     T_R_E = T_R_S @ RobotModel(plan.robot).fk(plan.q_hat).detach().numpy()
     third = (t > t[0] + (t[-1] - t[0]) / 3) & (t < t[0] + 2 * (t[-1] - t[0]) / 3)
     sd = np.where(third, 10e-3, 0.5e-3)
-    cov = np.eye(7)[None] * (sd ** 2)[:, None, None]
+    cov = np.eye(7)[None] * (sd**2)[:, None, None]
     w = np.zeros((len(t), 6))
     w[t > t[0] + 2 * (t[-1] - t[0]) / 3, 2] = -3.0
     plan.demo_pose = {"t": t, "R": T_R_E[:, :3, :3], "cov": cov}
@@ -59,14 +60,20 @@ def bench_variable_impedance_cpu() -> list[dict]:
             cpu[name].append(r.wall_s / r.sim_s)
             info[name] = (r.success, r.interventions)
     ours, peer = float(np.median(cpu["variable_impedance"])), float(np.median(cpu["joint_impedance"]))
-    return [{
-        "name": "replay: variable_impedance (schedule + tank + feedforward, own-model Jacobian), CPU per simulated s",
-        "ours": round(ours, 4), "peer": round(peer, 4), "peer_name": "joint_impedance, same trial", "unit": "s/s",
-        "higher_is_better": False,
-        "notes": f"ratio {ours / peer:.2f}x (target <= 1.1x); median of 3 alternating runs (ours "
-                 f"{np.round(cpu['variable_impedance'], 3).tolist()}, peer {np.round(cpu['joint_impedance'], 3).tolist()}); "
-                 f"seated / filter interventions: {info}; shared CPU",
-    }]
+    return [
+        {
+            "name": "replay: variable_impedance (schedule + tank + feedforward, own-model Jacobian), "
+            "CPU per simulated s",
+            "ours": round(ours, 4),
+            "peer": round(peer, 4),
+            "peer_name": "joint_impedance, same trial",
+            "unit": "s/s",
+            "higher_is_better": False,
+            "notes": f"ratio {ours / peer:.2f}x (target <= 1.1x); median of 3 alternating runs (ours "
+            f"{np.round(cpu['variable_impedance'], 3).tolist()}, peer {np.round(cpu['joint_impedance'], 3).tolist()}); "
+            f"seated / filter interventions: {info}; shared CPU",
+        }
+    ]
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ Both sides use one thread. Before timing, ours is checked against Pinocchio on t
 
     python -m benchmarks.run -k jacobian
 """
+
 from __future__ import annotations
 
 import time
@@ -115,22 +116,56 @@ def bench_jacobian() -> list[dict]:
         r["H_c"] = _best_rate(cH, B)
     peer_J = _best_rate(pin_J, B, reps=3)
     peer_H = _best_rate(pin_H, B, reps=3)
-    common = f"B={B} random q in the limits, float64, 1 thread, best of 5 (peer 3); checked equal to Pinocchio " \
-             f"(J {dJ:.0e}, H angular block {dH:.0e})"
+    common = (
+        f"B={B} random q in the limits, float64, 1 thread, best of 5 (peer 3); checked equal to Pinocchio "
+        f"(J {dJ:.0e}, H angular block {dH:.0e})"
+    )
     pin_j = "Pinocchio computeJointJacobians + getFrameJacobian, per-sample loop"
-    pin_h = "Pinocchio computeJointJacobians + computeJointKinematicHessians + getJointKinematicHessian, per-sample loop"
+    pin_h = (
+        "Pinocchio computeJointJacobians + computeJointKinematicHessians + getJointKinematicHessian, per-sample loop"
+    )
     e = dict(unit="samples/s", higher_is_better=True)
     return [
-        {"name": "Jacobian (FK + J of {E}), B=100, fused torch eager", "ours": r["J"], "peer": peer_J, "peer_name": pin_j,
-         "notes": f"one batched call; {common}", **e},
-        {"name": "Jacobian (FK + J of {E}), B=100, fused torch compiled", "ours": r["J_c"], "peer": peer_J, "peer_name": pin_j,
-         "notes": f"torch.compile (inductor CPU) {compile_s:.1f} s for J and H together, not included; same samples", **e},
-        {"name": "Jacobian (FK + J), B=100, pytorch-kinematics (RobotModel.jacobian)", "ours": r["J_pk"], "peer": peer_J,
-         "peer_name": pin_j, "notes": "the library path the fused kernel replaces in the solver; same samples", **e},
-        {"name": "kinematic Hessian (FK + J + H), B=100, fused torch eager", "ours": r["H"], "peer": peer_H, "peer_name": pin_h,
-         "notes": f"analytic H (6x7x7 per sample) from J; {common}", **e},
-        {"name": "kinematic Hessian (FK + J + H), B=100, fused torch compiled", "ours": r["H_c"], "peer": peer_H,
-         "peer_name": pin_h, "notes": f"torch.compile {compile_s:.1f} s (with J) not included; same samples", **e},
+        {
+            "name": "Jacobian (FK + J of {E}), B=100, fused torch eager",
+            "ours": r["J"],
+            "peer": peer_J,
+            "peer_name": pin_j,
+            "notes": f"one batched call; {common}",
+            **e,
+        },
+        {
+            "name": "Jacobian (FK + J of {E}), B=100, fused torch compiled",
+            "ours": r["J_c"],
+            "peer": peer_J,
+            "peer_name": pin_j,
+            "notes": f"torch.compile (inductor CPU) {compile_s:.1f} s for J and H together, not included; same samples",
+            **e,
+        },
+        {
+            "name": "Jacobian (FK + J), B=100, pytorch-kinematics (RobotModel.jacobian)",
+            "ours": r["J_pk"],
+            "peer": peer_J,
+            "peer_name": pin_j,
+            "notes": "the library path the fused kernel replaces in the solver; same samples",
+            **e,
+        },
+        {
+            "name": "kinematic Hessian (FK + J + H), B=100, fused torch eager",
+            "ours": r["H"],
+            "peer": peer_H,
+            "peer_name": pin_h,
+            "notes": f"analytic H (6x7x7 per sample) from J; {common}",
+            **e,
+        },
+        {
+            "name": "kinematic Hessian (FK + J + H), B=100, fused torch compiled",
+            "ours": r["H_c"],
+            "peer": peer_H,
+            "peer_name": pin_h,
+            "notes": f"torch.compile {compile_s:.1f} s (with J) not included; same samples",
+            **e,
+        },
     ]
 
 

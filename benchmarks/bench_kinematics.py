@@ -14,6 +14,7 @@ tests/kinematics/test_bench_peer.py.
 
     python -m benchmarks.run -k kinematics
 """
+
 from __future__ import annotations
 
 import os
@@ -56,8 +57,9 @@ class PinocchioStep:
         fl = self.model.getFrameId(robot.cfg.tool_link)
         f = self.model.frames[fl]
         T_F_E = pin.SE3(robot.T_F_E[:3, :3].copy(), robot.T_F_E[:3, 3].copy())
-        self.fid = self.model.addFrame(pin.Frame("lfd_tool", f.parentJoint, fl, f.placement * T_F_E,
-                                                 pin.FrameType.OP_FRAME))
+        self.fid = self.model.addFrame(
+            pin.Frame("lfd_tool", f.parentJoint, fl, f.placement * T_F_E, pin.FrameType.OP_FRAME)
+        )
         self.data = self.model.createData()
         self.p = params
         self.w = weight
@@ -236,22 +238,35 @@ def bench_robot_steps() -> list[dict]:
         o = out[B]
         default = choose_backend(cost, params, B, False)
         other = "torch" if default == "numpy" else "numpy"
-        rows.append({
-            "name": f"PMP robot-steps/s, B={B} (the default eager backend vs per-sample Pinocchio+NumPy)",
-            "ours": o[default], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample", "unit": "robot-steps/s",
-            "higher_is_better": True,
-            "notes": f"default backend at B={B}: {default}; float64, 1 thread, medians of 5, same process; per CPU "
-                     f"second of the thread: ours {o[default + '_cpu']:.0f}, peer {peer_cpu:.0f} "
-                     f"({o[default + '_cpu'] / peer_cpu:.1f}x); the {other} backend {o[other]:.0f}/s; {how}: "
-                     f"{o['compiled']:.0f}/s ({o['compiled'] / peer:.1f}x the peer); compile/cache load {warm:.1f} s"})
+        rows.append(
+            {
+                "name": f"PMP robot-steps/s, B={B} (the default eager backend vs per-sample Pinocchio+NumPy)",
+                "ours": o[default],
+                "peer": peer,
+                "peer_name": "Pinocchio + NumPy, per sample",
+                "unit": "robot-steps/s",
+                "higher_is_better": True,
+                "notes": f"default backend at B={B}: {default}; float64, 1 thread, medians of 5, same process; per CPU "
+                f"second of the thread: ours {o[default + '_cpu']:.0f}, peer {peer_cpu:.0f} "
+                f"({o[default + '_cpu'] / peer_cpu:.1f}x); the {other} backend {o[other]:.0f}/s; {how}: "
+                f"{o['compiled']:.0f}/s ({o['compiled'] / peer:.1f}x the peer); compile/cache load {warm:.1f} s",
+            }
+        )
     for B in (1000, 4096):
-        rows.append({"name": f"PMP robot-steps/s, B={B} (compiled torch vs per-sample Pinocchio+NumPy)",
-                     "ours": out[B]["compiled"], "peer": peer, "peer_name": "Pinocchio + NumPy, per sample (B=100)",
-                     "unit": "robot-steps/s", "higher_is_better": True,
-                     "notes": f"{how}, candidates on the last axis (vectorised across them); per CPU second of the "
-                              f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, peer {peer_cpu:.0f} "
-                              f"({out[B]['compiled_cpu'] / peer_cpu:.1f}x); float64, 1 thread; target >= 1 M/s "
-                              f"and >= 100x; medians of 5"})
+        rows.append(
+            {
+                "name": f"PMP robot-steps/s, B={B} (compiled torch vs per-sample Pinocchio+NumPy)",
+                "ours": out[B]["compiled"],
+                "peer": peer,
+                "peer_name": "Pinocchio + NumPy, per sample (B=100)",
+                "unit": "robot-steps/s",
+                "higher_is_better": True,
+                "notes": f"{how}, candidates on the last axis (vectorised across them); per CPU second of the "
+                f"thread (load-independent): ours {out[B]['compiled_cpu']:.0f}, peer {peer_cpu:.0f} "
+                f"({out[B]['compiled_cpu'] / peer_cpu:.1f}x); float64, 1 thread; target >= 1 M/s "
+                f"and >= 100x; medians of 5",
+            }
+        )
     return rows
 
 
@@ -272,10 +287,13 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     T = base_matrix(bases, -0.05)
 
     load0 = os.getloadavg()[0]
-    solvers = {"ours": PMPSolver(PMPParams()), "stride2": PMPSolver(PMPParams(gn_stride=2)),
-               "torch_every": PMPSolver(PMPParams(gn_stride=1)).with_backend("torch"),
-               "peer": PMPSolver(PMPParams(law="pmp")).with_backend("torch"),
-               "pmp_numpy": PMPSolver(PMPParams(law="pmp"))}
+    solvers = {
+        "ours": PMPSolver(PMPParams()),
+        "stride2": PMPSolver(PMPParams(gn_stride=2)),
+        "torch_every": PMPSolver(PMPParams(gn_stride=1)).with_backend("torch"),
+        "peer": PMPSolver(PMPParams(law="pmp")).with_backend("torch"),
+        "pmp_numpy": PMPSolver(PMPParams(law="pmp")),
+    }
     times, cpu, res = {k: [] for k in solvers}, {k: [] for k in solvers}, {}
     for r in range(rounds):
         for name, s in solvers.items():
@@ -297,21 +315,30 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
     m_e = r_e.manipulability.mean(1)[both]
     ds2 = np.max(np.abs(res["stride2"].manipulability.mean(1)[both] - m_e) / m_e)
     rounds_s = ", ".join(f"{k} {[round(x, 2) for x in v]}" for k, v in times.items())
-    load = (f"per CPU second of the solving thread (load-independent): ours {mcpu['ours']:.3f} s, peer "
-            f"{mcpu['peer']:.2f} s ({mcpu['peer'] / mcpu['ours']:.1f}x); 1-min load average {load0:.1f} -> "
-            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    return [{"name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
-             "ours": med["ours"], "peer": med["peer"], "peer_name": "pmp law, 4 substeps, torch eager backend",
-             "unit": "s", "higher_is_better": False,
-             "notes": f"default: gauss_newton, a step per sample, the NumPy backend, {r_o.robot_steps} "
-                      f"robot-steps; peer {r_p.robot_steps}; no compilation on either side; gauss_newton on the "
-                      f"torch eager backend {med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x), "
-                      f"max |dq| to it on the feasible bases {dq:.1g} rad; gn_stride=2 {med['stride2']:.2f} s "
-                      f"({med['peer'] / med['stride2']:.1f}x; max |dq| {dq2:.2g} rad, score {ds2:.1e} relative); "
-                      f"pmp law on the NumPy backend {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
-                      f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (torch), the same "
-                      f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; medians "
-                      f"of {rounds} interleaved rounds ({rounds_s}); {load}"}]
+    load = (
+        f"per CPU second of the solving thread (load-independent): ours {mcpu['ours']:.3f} s, peer "
+        f"{mcpu['peer']:.2f} s ({mcpu['peer'] / mcpu['ours']:.1f}x); 1-min load average {load0:.1f} -> "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    )
+    return [
+        {
+            "name": "100-base sweep, 25 s reference at 100 Hz (default solver vs the first-order law, eager)",
+            "ours": med["ours"],
+            "peer": med["peer"],
+            "peer_name": "pmp law, 4 substeps, torch eager backend",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"default: gauss_newton, a step per sample, the NumPy backend, {r_o.robot_steps} "
+            f"robot-steps; peer {r_p.robot_steps}; no compilation on either side; gauss_newton on the "
+            f"torch eager backend {med['torch_every']:.2f} s ({med['peer'] / med['torch_every']:.1f}x), "
+            f"max |dq| to it on the feasible bases {dq:.1g} rad; gn_stride=2 {med['stride2']:.2f} s "
+            f"({med['peer'] / med['stride2']:.1f}x; max |dq| {dq2:.2g} rad, score {ds2:.1e} relative); "
+            f"pmp law on the NumPy backend {med['pmp_numpy']:.1f} s; bases tracked <= 1 mm (keep-out "
+            f"applied): {int(feas['ours'].sum())} vs {int(feas['torch_every'].sum())} (torch), the same "
+            f"best base: {best['ours'] == best['torch_every'] == best['stride2']}; medians "
+            f"of {rounds} interleaved rounds ({rounds_s}); {load}",
+        }
+    ]
 
 
 def bench_placement_stage() -> list[dict]:
@@ -327,12 +354,19 @@ def bench_placement_stage() -> list[dict]:
     t0 = time.perf_counter()
     _, summary, _ = solve_placement(cfg, ref, np.random.default_rng(0))
     total = time.perf_counter() - t0
-    return [{"name": "placement stage (grid + CMA-ES + final) vs the 100-base grid alone, default config",
-             "ours": total, "peer": summary["sweep_s"], "peer_name": "the grid sweep alone (same run)", "unit": "s",
-             "higher_is_better": True,
-             "notes": f"ratio = stage / grid (target <= 3); refine {summary['refine_s']:.1f} s in "
-                      f"{summary['refine_rounds']} round(s); compile {summary['compile_s']:.1f} s; chosen base "
-                      f"{summary['best']}, score {summary['best_score']:.5f}"}]
+    return [
+        {
+            "name": "placement stage (grid + CMA-ES + final) vs the 100-base grid alone, default config",
+            "ours": total,
+            "peer": summary["sweep_s"],
+            "peer_name": "the grid sweep alone (same run)",
+            "unit": "s",
+            "higher_is_better": True,
+            "notes": f"ratio = stage / grid (target <= 3); refine {summary['refine_s']:.1f} s in "
+            f"{summary['refine_rounds']} round(s); compile {summary['compile_s']:.1f} s; chosen base "
+            f"{summary['best']}, score {summary['best_score']:.5f}",
+        }
+    ]
 
 
 def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> list[dict]:
@@ -359,19 +393,37 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     discover([])
     task, robot_cfg = TaskConfig(), robot_config()
     placement, ref = scripted_task(task, robot_cfg)
-    replay = ReplayConfig(situations=Situations(enabled=True, box_mm=20, box_yaw_deg=15, receptacle_mm=100,
-                                                observe=False))
-    cfg = SimpleNamespace(task=task, robot=robot_cfg, replay=replay, markers=MarkersConfig(),
-                          cost=registry.validate_section("cost", {"name": "manipulability"}),
-                          solver=registry.validate_section("solver", {"name": "pmp"}),
-                          base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
-                          demos=registry.validate_section("demos", {"name": "synthetic"}))
-    plan = ReplayPlan(task=task, robot=robot_cfg, replay=replay, controller={"name": "joint_impedance"},
-                      plugin_dirs=[], T_W_S_true=T_W_R(task) @ placement.T_R_S, dq_true=np.zeros(7),
-                      dq_est=np.zeros(7), t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)
+    replay = ReplayConfig(
+        situations=Situations(enabled=True, box_mm=20, box_yaw_deg=15, receptacle_mm=100, observe=False)
+    )
+    cfg = SimpleNamespace(
+        task=task,
+        robot=robot_cfg,
+        replay=replay,
+        markers=MarkersConfig(),
+        cost=registry.validate_section("cost", {"name": "manipulability"}),
+        solver=registry.validate_section("solver", {"name": "pmp"}),
+        base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
+        demos=registry.validate_section("demos", {"name": "synthetic"}),
+    )
+    plan = ReplayPlan(
+        task=task,
+        robot=robot_cfg,
+        replay=replay,
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+    )
     rng = np.random.default_rng(0)
-    frames = [frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng)
-              for s in draw_situations(replay.situations, n, rng)]
+    frames = [
+        frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng) for s in draw_situations(replay.situations, n, rng)
+    ]
     nominal = box_frame(task, task.box_start)
     refs = [oracle_reference(ref, ts.B0_obs @ se3_inv(nominal), task, replay) for ts in frames]
     bases = [ts.T_R_S_est for ts in frames]
@@ -389,14 +441,21 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     de = max(abs(a[2]["track_err_mm_max"] - b[2]["track_err_mm_max"]) for a, b in zip(alone, many))
     same = all(a[1] == b[1] for a, b in zip(alone, many))
     ok = sum(m[1] == "ok" for m in many)
-    return [{"name": f"situated replay re-solve, {n} trials at one base each ({len(ref.t)} samples): one batch "
-                     "vs one solve per trial",
-             "ours": float(np.median(t_many)), "peer": float(np.median(t_one)),
-             "peer_name": "one solve per trial (before)", "unit": "s per trial", "higher_is_better": False,
-             "notes": f"{ok}/{n} feasible; largest joint difference to the separate solves {dq:.1g} rad, in the "
-                      f"tracking error {de:.1g} mm, the same verdicts: {same}; peer on {n_alone} of the trials; "
-                      f"medians of {rounds} interleaved rounds (batch {[round(x, 3) for x in t_many]}, alone "
-                      f"{[round(x, 3) for x in t_one]})"}]
+    return [
+        {
+            "name": f"situated replay re-solve, {n} trials at one base each ({len(ref.t)} samples): one batch "
+            "vs one solve per trial",
+            "ours": float(np.median(t_many)),
+            "peer": float(np.median(t_one)),
+            "peer_name": "one solve per trial (before)",
+            "unit": "s per trial",
+            "higher_is_better": False,
+            "notes": f"{ok}/{n} feasible; largest joint difference to the separate solves {dq:.1g} rad, in the "
+            f"tracking error {de:.1g} mm, the same verdicts: {same}; peer on {n_alone} of the trials; "
+            f"medians of {rounds} interleaved rounds (batch {[round(x, 3) for x in t_many]}, alone "
+            f"{[round(x, 3) for x in t_one]})",
+        }
+    ]
 
 
 if __name__ == "__main__":

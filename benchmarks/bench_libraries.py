@@ -7,6 +7,7 @@ size (two standardised 6-axis signals of 300 points, band 0.1), the same paths a
 generations each needs to bring a 3-D function below 1e-8 from the same start and step (the placement
 refinement's dimension), over 20 seeds each, medians.
 """
+
 from __future__ import annotations
 
 import time
@@ -37,10 +38,17 @@ def bench_dtw(pairs: int = 20) -> list[dict]:
         ours.append(1e3 * (t1 - t0))
         peer.append(1e3 * (t2 - t1))
         same += p_lib.shape == p_own.shape and bool((p_lib == p_own).all())
-    return [{"name": "DTW path, 2 x 300 points x 6 axes, band 0.1 (dtaidistance vs the former own NumPy DP)",
-             "ours": float(np.median(ours)), "peer": float(np.median(peer)), "peer_name": "own anti-diagonal NumPy DP",
-             "unit": "ms", "higher_is_better": False,
-             "notes": f"the same path in {same} of {pairs} pairs; medians over the pairs, interleaved"}]
+    return [
+        {
+            "name": "DTW path, 2 x 300 points x 6 axes, band 0.1 (dtaidistance vs the former own NumPy DP)",
+            "ours": float(np.median(ours)),
+            "peer": float(np.median(peer)),
+            "peer_name": "own anti-diagonal NumPy DP",
+            "unit": "ms",
+            "higher_is_better": False,
+            "notes": f"the same path in {same} of {pairs} pairs; medians over the pairs, interleaved",
+        }
+    ]
 
 
 def _generations_lib(f, x0, sigma, popsize, seed, tol=1e-8, cap=400) -> int:
@@ -71,18 +79,27 @@ def _generations_own(f, x0, sigma, popsize, seed, tol=1e-8, cap=400) -> int:
 
 def bench_cmaes(seeds: int = 20, popsize: int = 12) -> list[dict]:
     R = np.linalg.qr(np.random.default_rng(7).standard_normal((3, 3)))[0]
-    funcs = {"rotated ellipsoid (cond 1e4)": lambda X: ((X @ R.T) ** 2 * np.array([1, 1e2, 1e4])).sum(1),
-             "Rosenbrock": lambda X: (100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2).sum(1)}
+    funcs = {
+        "rotated ellipsoid (cond 1e4)": lambda X: ((X @ R.T) ** 2 * np.array([1, 1e2, 1e4])).sum(1),
+        "Rosenbrock": lambda X: (100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2).sum(1),
+    }
     x0, sigma = np.array([-1.0, 1.5, 0.5]), 0.5
     out = []
     for name, f in funcs.items():
         gl = [_generations_lib(f, x0, sigma, popsize, s) for s in range(seeds)]
         go = [_generations_own(f, x0, sigma, popsize, s) for s in range(seeds)]
-        out.append({"name": f"CMA-ES generations to f < 1e-8, 3-D {name}, lambda={popsize} (cmaes vs former own)",
-                    "ours": float(np.median(gl)), "peer": float(np.median(go)), "peer_name": "own (mu/mu_w, lambda)-CMA-ES",
-                    "unit": "generations", "higher_is_better": False,
-                    "notes": f"{seeds} seeds, start {x0.tolist()}, sigma {sigma}; ranges ours [{min(gl)}, {max(gl)}], "
-                             f"own [{min(go)}, {max(go)}]"})
+        out.append(
+            {
+                "name": f"CMA-ES generations to f < 1e-8, 3-D {name}, lambda={popsize} (cmaes vs former own)",
+                "ours": float(np.median(gl)),
+                "peer": float(np.median(go)),
+                "peer_name": "own (mu/mu_w, lambda)-CMA-ES",
+                "unit": "generations",
+                "higher_is_better": False,
+                "notes": f"{seeds} seeds, start {x0.tolist()}, sigma {sigma}; ranges ours [{min(gl)}, {max(gl)}], "
+                f"own [{min(go)}, {max(go)}]",
+            }
+        )
     return out
 
 

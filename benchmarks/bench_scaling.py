@@ -9,6 +9,7 @@ table per curve in BENCHMARKS.md and plots it (time and peak memory against the 
 Peak memory of a point: the peak RSS above the process's RSS when the point started, worker
 processes included (benchmarks.memory.PeakRSS).
 """
+
 from __future__ import annotations
 
 import os
@@ -34,9 +35,23 @@ def _timed(fn):
 
 
 def _curve(name, slug, x_name, x, unit, ours, peer, ours_name, peer_name, ours_mb, peer_mb, notes, log_x=True):
-    return {"name": name, "slug": slug, "curve": {
-        "x_name": x_name, "x": list(x), "unit": unit, "ours": ours, "peer": peer, "ours_name": ours_name,
-        "peer_name": peer_name, "ours_mb": ours_mb, "peer_mb": peer_mb, "notes": notes, "log_x": log_x}}
+    return {
+        "name": name,
+        "slug": slug,
+        "curve": {
+            "x_name": x_name,
+            "x": list(x),
+            "unit": unit,
+            "ours": ours,
+            "peer": peer,
+            "ours_name": ours_name,
+            "peer_name": peer_name,
+            "ours_mb": ours_mb,
+            "peer_mb": peer_mb,
+            "notes": notes,
+            "log_x": log_x,
+        },
+    }
 
 
 # ------------------------------------------------------------------------------------ placement
@@ -86,18 +101,30 @@ def bench_scaling_placement() -> list[dict]:
 
     point(2, 0.3)  # warm-up (first-call allocations), not reported
     out = []
-    for label, slug, xs, args in (("number of bases", "placement_bases", Bs, lambda x: (x, L0)),
-                                  ("reference length (s)", "placement_length", Ls, lambda x: (B0, x))):
+    for label, slug, xs, args in (
+        ("number of bases", "placement_bases", Bs, lambda x: (x, L0)),
+        ("reference length (s)", "placement_length", Ls, lambda x: (B0, x)),
+    ):
         pts = [point(*args(x)) for x in xs]
         steps = [p[3] for p in pts]
         what = f"{L0:g} s reference at 100 Hz" if slug == "placement_bases" else f"{B0} bases, 100 Hz"
-        out.append(_curve(
-            f"placement sweep time vs {label}", slug, label, xs, "s", [p[0] for p in pts], [p[2] for p in pts],
-            "lfd solver (gauss_newton, eager: the NumPy step up to 384 candidates, the torch step above; 1 thread)",
-            "Pinocchio + NumPy per sample, same robot-steps (timed on a subset, scaled)",
-            [p[1] for p in pts], None,
-            f"{what}; robot-steps per point {steps}; bases beyond the 100-base grid repeat it; the peer's memory "
-            f"is not measured at scale (it is timed on a subset)"))
+        out.append(
+            _curve(
+                f"placement sweep time vs {label}",
+                slug,
+                label,
+                xs,
+                "s",
+                [p[0] for p in pts],
+                [p[2] for p in pts],
+                "lfd solver (gauss_newton, eager: the NumPy step up to 384 candidates, the torch step above; 1 thread)",
+                "Pinocchio + NumPy per sample, same robot-steps (timed on a subset, scaled)",
+                [p[1] for p in pts],
+                None,
+                f"{what}; robot-steps per point {steps}; bases beyond the 100-base grid repeat it; the peer's memory "
+                f"is not measured at scale (it is timed on a subset)",
+            )
+        )
     return out
 
 
@@ -153,18 +180,33 @@ def bench_scaling_replay() -> list[dict]:
 
     out = []
     for label, slug, xs, args, what in (
-            ("trials", "replay_trials", Ns, lambda x: (x, W0), f"{W0} worker(s)"),
-            ("workers", "replay_workers", Ws, lambda x: (N0, x), f"{N0} trials")):
+        ("trials", "replay_trials", Ns, lambda x: (x, W0), f"{W0} worker(s)"),
+        ("workers", "replay_workers", Ws, lambda x: (N0, x), f"{N0} trials"),
+    ):
         pts = [point(*args(x)) for x in xs]
         peer = [p[2] for p in pts]
-        out.append(_curve(
-            f"replay wall time vs {label}", slug, label, xs, "s", [p[0] for p in pts],
-            None if all(v is None for v in peer) else peer, "run_trials (the default engine)",
-            "bare Python mj_step loop, logged torques, same workers", [p[1] for p in pts],
-            None if all(v is None for v in peer) else [p[3] for p in pts],
-            f"{what}; {cores} cores; simulated s per point {[round(p[5], 1) for p in pts]}; seated "
-            f"{[p[4] for p in pts]}" + ("" if any(v is not None for v in peer)
-                                        else "; peer missing: this bench_sim has no pooled bare loop (_bare_trials)")))
+        out.append(
+            _curve(
+                f"replay wall time vs {label}",
+                slug,
+                label,
+                xs,
+                "s",
+                [p[0] for p in pts],
+                None if all(v is None for v in peer) else peer,
+                "run_trials (the default engine)",
+                "bare Python mj_step loop, logged torques, same workers",
+                [p[1] for p in pts],
+                None if all(v is None for v in peer) else [p[3] for p in pts],
+                f"{what}; {cores} cores; simulated s per point {[round(p[5], 1) for p in pts]}; seated "
+                f"{[p[4] for p in pts]}"
+                + (
+                    ""
+                    if any(v is not None for v in peer)
+                    else "; peer missing: this bench_sim has no pooled bare loop (_bare_trials)"
+                ),
+            )
+        )
     return out
 
 
@@ -187,24 +229,45 @@ def bench_scaling_gmr() -> list[dict]:
     def point(n, K):
         xi = build_demos(synthetic_trajectories(4, n, rng=0)).xi
         Z = Standardiser.fit(xi)(xi)
-        o = [_timed(lambda: GaussianMixtureRegression(K, init="time", tol=1e-3, coarse=1).fit(xi[:, 0], xi[:, 1:]))
-             for _ in range(reps)]
-        p = [_timed(lambda: gmr.GMM(K, random_state=0).from_samples(Z, init_params="kmeans++", n_iter=100))
-             for _ in range(reps)]
-        return (float(np.median([a[0] for a in o])), max(a[1] or 0 for a in o),
-                float(np.median([a[0] for a in p])), max(a[1] or 0 for a in p), len(xi))
+        o = [
+            _timed(lambda: GaussianMixtureRegression(K, init="time", tol=1e-3, coarse=1).fit(xi[:, 0], xi[:, 1:]))
+            for _ in range(reps)
+        ]
+        p = [
+            _timed(lambda: gmr.GMM(K, random_state=0).from_samples(Z, init_params="kmeans++", n_iter=100))
+            for _ in range(reps)
+        ]
+        return (
+            float(np.median([a[0] for a in o])),
+            max(a[1] or 0 for a in o),
+            float(np.median([a[0] for a in p])),
+            max(a[1] or 0 for a in p),
+            len(xi),
+        )
 
     point(50, 2)  # warm-up, not reported
     out = []
     for label, slug, xs, args, what in (
-            ("samples per trial (4 trials)", "gmr_samples", Ns, lambda x: (x, K0), f"K = {K0}"),
-            ("components K", "gmr_components", Ks, lambda x: (N0, x), f"4 x {N0} samples")):
+        ("samples per trial (4 trials)", "gmr_samples", Ns, lambda x: (x, K0), f"K = {K0}"),
+        ("components K", "gmr_components", Ks, lambda x: (N0, x), f"4 x {N0} samples"),
+    ):
         pts = [point(*args(x)) for x in xs]
-        out.append(_curve(
-            f"GMM fit time vs {label}", slug, label, xs, "s", [p[0] for p in pts], [p[2] for p in pts],
-            "lfd GaussianMixtureRegression (NumPy EM, init=time)", "gmr GMM.from_samples",
-            [p[1] for p in pts], [p[3] for p in pts],
-            f"{what}; 8 features; median of {reps}; samples per point {[p[4] for p in pts]}"))
+        out.append(
+            _curve(
+                f"GMM fit time vs {label}",
+                slug,
+                label,
+                xs,
+                "s",
+                [p[0] for p in pts],
+                [p[2] for p in pts],
+                "lfd GaussianMixtureRegression (NumPy EM, init=time)",
+                "gmr GMM.from_samples",
+                [p[1] for p in pts],
+                [p[3] for p in pts],
+                f"{what}; 8 features; median of {reps}; samples per point {[p[4] for p in pts]}",
+            )
+        )
     return out
 
 

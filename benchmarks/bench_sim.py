@@ -10,6 +10,7 @@ with the joint-impedance controller, the torque-limit filter, payload compensati
 logging at 100 Hz. Peer: bare ``mj_step`` on the same model from the same start, replaying the
 trial's commanded torques open loop (a minimal Python loop: set ctrl, step).
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -32,9 +33,20 @@ def _plan(n_trials: int = 1, **replay):
     task, robot = TaskConfig(), robot_config()
     pl, _ = scripted_task(task, robot)
     rcfg = ReplayConfig(n_trials=n_trials, **replay)
-    return ReplayPlan(task=task, robot=robot, replay=rcfg, controller={"name": "joint_impedance"}, plugin_dirs=[],
-                      T_W_S_true=T_W_R(task) @ pl.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                      t=pl.t, q_hat=pl.q, qd_hat=pl.qd, d=pl.d)
+    return ReplayPlan(
+        task=task,
+        robot=robot,
+        replay=rcfg,
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ pl.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=pl.t,
+        q_hat=pl.q,
+        qd_hat=pl.qd,
+        d=pl.d,
+    )
 
 
 def bench_replay_trial_realtime() -> list[dict]:
@@ -78,17 +90,21 @@ def bench_replay_trial_realtime() -> list[dict]:
             for _ in range(plan100.replay.physics_substeps):  # every physics step of the control period
                 mujoco.mj_step(m, d)
         peer.append(n * plan100.replay.timestep / (time.perf_counter() - t0))
-    return [{
-        "name": "replay: one closed-loop trial (1 kHz joint impedance + torque filter + logging), real-time factor",
-        # since 2026-12-25 the controller's own model is in the loop (the earlier row: 0.52x the bare loop)
-        "ours": round(float(np.median(ours)), 2), "peer": round(float(np.median(peer)), 2),
-        "peer_name": "bare mj_step on the same model (logged torques, open loop)", "unit": "x real time",
-        "higher_is_better": True,
-        "notes": f"{r.sim_s:.1f} s simulated, 1 ms control period, "
-                 f"{plan100.replay.timestep / plan100.replay.physics_substeps * 1e3:g} "
-                 f"ms physics step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
-                 f"median of 3 (ours {np.round(ours, 1).tolist()}, peer {np.round(peer, 1).tolist()}); shared CPU",
-    }]
+    return [
+        {
+            "name": "replay: one closed-loop trial (1 kHz joint impedance + torque filter + logging), real-time factor",
+            # since 2026-12-25 the controller's own model is in the loop (the earlier row: 0.52x the bare loop)
+            "ours": round(float(np.median(ours)), 2),
+            "peer": round(float(np.median(peer)), 2),
+            "peer_name": "bare mj_step on the same model (logged torques, open loop)",
+            "unit": "x real time",
+            "higher_is_better": True,
+            "notes": f"{r.sim_s:.1f} s simulated, 1 ms control period, "
+            f"{plan100.replay.timestep / plan100.replay.physics_substeps * 1e3:g} "
+            f"ms physics step, implicitfast/elliptic; seated: {r.success}; target >= 20x; "
+            f"median of 3 (ours {np.round(ours, 1).tolist()}, peer {np.round(peer, 1).tolist()}); shared CPU",
+        }
+    ]
 
 
 def bench_replay_30_trials() -> list[dict]:
@@ -104,14 +120,19 @@ def bench_replay_30_trials() -> list[dict]:
     rtf = [r.sim_s / r.wall_s for r in res]
     workers = min(30, os.cpu_count() or 1)
     sim_total = sum(r.sim_s for r in res)
-    return [{
-        "name": "replay: 30 displaced trials in parallel (process pool), wall time",
-        "ours": round(wall, 2), "peer": round(sim_total, 1), "peer_name": "real time of the 30 trials",
-        "unit": "s", "higher_is_better": False,
-        "notes": f"{workers} worker processes (spawn, incl. start-up); per-trial real-time factor "
-                 f"{np.min(rtf):.1f}-{np.max(rtf):.1f}x; {k}/30 seated at the default displacement "
-                 f"(no calibration errors); target < 60 s",
-    }]
+    return [
+        {
+            "name": "replay: 30 displaced trials in parallel (process pool), wall time",
+            "ours": round(wall, 2),
+            "peer": round(sim_total, 1),
+            "peer_name": "real time of the 30 trials",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{workers} worker processes (spawn, incl. start-up); per-trial real-time factor "
+            f"{np.min(rtf):.1f}-{np.max(rtf):.1f}x; {k}/30 seated at the default displacement "
+            f"(no calibration errors); target < 60 s",
+        }
+    ]
 
 
 def _bare_init(plan, tau, grip) -> None:
@@ -190,27 +211,37 @@ def bench_replay_engines_30_trials(repeats: int = 3) -> list[dict]:
     py, nat = res["python"], res["native"]
     same = sum(a.success == b.success for a, b in zip(py, nat))
     dq = max(float(np.abs(a.q - b.q).max()) for a, b in zip(py, nat))
-    common = (f"{workers} workers (processes for bare and python, threads of one process for native; start-up "
-              f"included); 30 x {len(tau) * plan.replay.timestep:.1f} s simulated; median of {repeats} back-to-back "
-              f"rounds (bare {np.round(rtf['bare'], 1).tolist()}, python {np.round(rtf['python'], 1).tolist()}, "
-              f"native {np.round(rtf['native'], 1).tolist()}); shared CPU")
-    return [{
-        "name": "replay: 30 trials, native engine (actuators + "
-                "mujoco.batch) vs bare Python mj_step loop, aggregate "
-                "real-time factor",
-        "ours": round(med["native"], 2), "peer": round(med["bare"], 2),
-        "peer_name": "bare mj_step loop on the same model (logged torques, open loop), same workers",
-        "unit": "x real time", "higher_is_better": True,
-        "notes": f"target >= 2x; median ratio {ratio_bare:.2f}x; {common}",
-    }, {
-        "name": "replay: 30 trials, native engine vs python engine (1 kHz Python loop), aggregate real-time factor",
-        "ours": round(med["native"], 2), "peer": round(med["python"], 2),
-        "peer_name": "replay.engine=python, same workers", "unit": "x real time", "higher_is_better": True,
-        "notes": f"median ratio {ratio_py:.2f}x; python engine / bare "
-                 f"loop {med['python'] / med['bare']:.2f}x; seated "
-                 f"python {sum(r.success for r in py)}/30, native {sum(r.success for r in nat)}/30, same outcome "
-                 f"{same}/30; max |q_python - q_native| {dq * 1e3:.2f} mrad; {common}",
-    }]
+    common = (
+        f"{workers} workers (processes for bare and python, threads of one process for native; start-up "
+        f"included); 30 x {len(tau) * plan.replay.timestep:.1f} s simulated; median of {repeats} back-to-back "
+        f"rounds (bare {np.round(rtf['bare'], 1).tolist()}, python {np.round(rtf['python'], 1).tolist()}, "
+        f"native {np.round(rtf['native'], 1).tolist()}); shared CPU"
+    )
+    return [
+        {
+            "name": "replay: 30 trials, native engine (actuators + "
+            "mujoco.batch) vs bare Python mj_step loop, aggregate "
+            "real-time factor",
+            "ours": round(med["native"], 2),
+            "peer": round(med["bare"], 2),
+            "peer_name": "bare mj_step loop on the same model (logged torques, open loop), same workers",
+            "unit": "x real time",
+            "higher_is_better": True,
+            "notes": f"target >= 2x; median ratio {ratio_bare:.2f}x; {common}",
+        },
+        {
+            "name": "replay: 30 trials, native engine vs python engine (1 kHz Python loop), aggregate real-time factor",
+            "ours": round(med["native"], 2),
+            "peer": round(med["python"], 2),
+            "peer_name": "replay.engine=python, same workers",
+            "unit": "x real time",
+            "higher_is_better": True,
+            "notes": f"median ratio {ratio_py:.2f}x; python engine / bare "
+            f"loop {med['python'] / med['bare']:.2f}x; seated "
+            f"python {sum(r.success for r in py)}/30, native {sum(r.success for r in nat)}/30, same outcome "
+            f"{same}/30; max |q_python - q_native| {dq * 1e3:.2f} mrad; {common}",
+        },
+    ]
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ pointing down), the same arrays for both sides. Targets: fit K = 16 >= 10x faste
 mean + covariance at 2500 query times in < 20 ms. TP-GMM (trials whose box start moves,
 lfd.testing.frames): fit <= 3 s, a reference for new frames <= 20 ms.
 """
+
 from __future__ import annotations
 
 import time
@@ -64,34 +65,61 @@ def bench_gmm_fit() -> list[dict]:
         peer = gmr.GMM(16, random_state=0)
         peer.from_samples(Z, init_params="kmeans++", n_iter=100)
 
-    t = _median_interleaved({
-        "ours": lambda: ours.fit(xi[:, 0], xi[:, 1:]),
-        "sklearn": lambda: sk.fit(xi[:, 0], xi[:, 1:]),
-        "kmeans": lambda: km.fit(xi[:, 0], xi[:, 1:]),
-        "coarse": lambda: coarse.fit(xi[:, 0], xi[:, 1:]),
-        "peer": peer_fit,
-    }, 5)
+    t = _median_interleaved(
+        {
+            "ours": lambda: ours.fit(xi[:, 0], xi[:, 1:]),
+            "sklearn": lambda: sk.fit(xi[:, 0], xi[:, 1:]),
+            "kmeans": lambda: km.fit(xi[:, 0], xi[:, 1:]),
+            "coarse": lambda: coarse.fit(xi[:, 0], xi[:, 1:]),
+            "peer": peer_fit,
+        },
+        5,
+    )
     ll_ours, ll_sk = ours.score(), sk.score()
     ll_peer = float(np.mean(np.log(np.maximum(peer.to_probability_density(Z), 1e-300))))
     dmu = float(np.abs(ours.mixture_z_.means - sk.mixture_z_.means).max())
     n = f"{len(xi)} samples x 8 features"
     peer_name = "gmr 2.0.3 GMM.from_samples"
     return [
-        {"name": "gmm_fit_K16_4x2500", "ours": t["ours"], "peer": t["peer"], "peer_name": peer_name,
-         "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours NumPy EM init=time, {ours.info_.n_iter} iter, mean log-lik {ll_ours:.6f} "
-                  f"(peer {ll_peer:.3f}, standardised units); target >= 10x; medians of 5 interleaved"},
-        {"name": "gmm_fit_K16_4x2500_sklearn", "ours": t["sklearn"], "peer": t["peer"], "peer_name": peer_name,
-         "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours scikit-learn EM init=time (regressor.em=sklearn), {sk.info_.n_iter} iter, "
-                  f"log-lik {ll_sk:.6f} (NumPy EM - sklearn: {ll_ours - ll_sk:+.1e}; max |d mean| {dmu:.1e})"},
-        {"name": "gmm_fit_K16_4x2500_kmeans", "ours": t["kmeans"], "peer": t["peer"], "peer_name": peer_name,
-         "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours NumPy EM init=kmeans, {km.info_.n_iter} iter"},
-        {"name": "gmm_fit_K16_4x2500_coarse4", "ours": t["coarse"], "peer": t["peer"], "peer_name": peer_name,
-         "unit": "s", "higher_is_better": False,
-         "notes": f"{n}; ours NumPy EM init=time, coarse=4: {coarse.info_.coarse_iter} iter on every 4th sample, "
-                  f"then {coarse.info_.n_iter} on all; log-lik {coarse.score():.6f}"},
+        {
+            "name": "gmm_fit_K16_4x2500",
+            "ours": t["ours"],
+            "peer": t["peer"],
+            "peer_name": peer_name,
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{n}; ours NumPy EM init=time, {ours.info_.n_iter} iter, mean log-lik {ll_ours:.6f} "
+            f"(peer {ll_peer:.3f}, standardised units); target >= 10x; medians of 5 interleaved",
+        },
+        {
+            "name": "gmm_fit_K16_4x2500_sklearn",
+            "ours": t["sklearn"],
+            "peer": t["peer"],
+            "peer_name": peer_name,
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{n}; ours scikit-learn EM init=time (regressor.em=sklearn), {sk.info_.n_iter} iter, "
+            f"log-lik {ll_sk:.6f} (NumPy EM - sklearn: {ll_ours - ll_sk:+.1e}; max |d mean| {dmu:.1e})",
+        },
+        {
+            "name": "gmm_fit_K16_4x2500_kmeans",
+            "ours": t["kmeans"],
+            "peer": t["peer"],
+            "peer_name": peer_name,
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{n}; ours NumPy EM init=kmeans, {km.info_.n_iter} iter",
+        },
+        {
+            "name": "gmm_fit_K16_4x2500_coarse4",
+            "ours": t["coarse"],
+            "peer": t["peer"],
+            "peer_name": peer_name,
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{n}; ours NumPy EM init=time, coarse=4: {coarse.info_.coarse_iter} iter on every 4th sample, "
+            f"then {coarse.info_.n_iter} on all; log-lik {coarse.score():.6f}",
+        },
     ]
 
 
@@ -108,10 +136,18 @@ def bench_gmm_select() -> list[dict]:
     one = registry.build("regressor", {"name": "gmr", "select": False})
     t = _median_interleaved({"sel": lambda: sel.fit(demos, seed=0), "one": lambda: one.fit(demos, seed=0)}, 3)
     rep = sel.fit_report()
-    return [{"name": "gmm_fit_K16_4x2500_select", "ours": t["sel"], "peer": t["one"],
-             "peer_name": "ours, one time-binned fit (select=false)", "unit": "s", "higher_is_better": False,
-             "notes": f"chosen {rep['selection']['chosen']}; held-out log-lik per sample "
-                      f"{rep['selection']['candidates']}; medians of 3"}]
+    return [
+        {
+            "name": "gmm_fit_K16_4x2500_select",
+            "ours": t["sel"],
+            "peer": t["one"],
+            "peer_name": "ours, one time-binned fit (select=false)",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"chosen {rep['selection']['chosen']}; held-out log-lik per sample "
+            f"{rep['selection']['candidates']}; medians of 3",
+        }
+    ]
 
 
 def bench_gmr_predict() -> list[dict]:
@@ -129,7 +165,7 @@ def bench_gmr_predict() -> list[dict]:
     peer = gmr.GMM(16, priors=mix.weights, means=mix.means, covariances=mix.covariances)
 
     def peer_full():
-        return [peer.condition([0], tq[i:i + 1]).to_mvn() for i in range(len(tq))]
+        return [peer.condition([0], tq[i : i + 1]).to_mvn() for i in range(len(tq))]
 
     t_peer = _best(peer_full, 1)
     t_peer_mean = _best(lambda: peer.predict([0], tq[:, None]), 5)
@@ -138,13 +174,25 @@ def bench_gmr_predict() -> list[dict]:
     err_m = max(np.abs(m.mean - mean[i]).max() for i, m in enumerate(mv))
     err_c = max(np.abs(m.covariance - cov[i]).max() for i, m in enumerate(mv))
     return [
-        {"name": "gmr_mean_cov_2500", "ours": t_ours * 1e3, "peer": t_peer * 1e3,
-         "peer_name": "gmr 2.0.3 condition().to_mvn() per sample", "unit": "ms", "higher_is_better": False,
-         "notes": f"K=16, 7 outputs; max |diff| mean {err_m:.1e}, cov {err_c:.1e} (xi units); target < 20 ms; "
-                  f"ours best of 20 (cached factorisation; {t_cold * 1e3:.1f} ms including it)"},
-        {"name": "gmr_mean_only_2500", "ours": _best(lambda: g.predict(tq, return_cov=False), 20) * 1e3,
-         "peer": t_peer_mean * 1e3, "peer_name": "gmr 2.0.3 GMM.predict (mean only)", "unit": "ms",
-         "higher_is_better": False, "notes": "conditional mean only, best of 20 / 5"},
+        {
+            "name": "gmr_mean_cov_2500",
+            "ours": t_ours * 1e3,
+            "peer": t_peer * 1e3,
+            "peer_name": "gmr 2.0.3 condition().to_mvn() per sample",
+            "unit": "ms",
+            "higher_is_better": False,
+            "notes": f"K=16, 7 outputs; max |diff| mean {err_m:.1e}, cov {err_c:.1e} (xi units); target < 20 ms; "
+            f"ours best of 20 (cached factorisation; {t_cold * 1e3:.1f} ms including it)",
+        },
+        {
+            "name": "gmr_mean_only_2500",
+            "ours": _best(lambda: g.predict(tq, return_cov=False), 20) * 1e3,
+            "peer": t_peer_mean * 1e3,
+            "peer_name": "gmr 2.0.3 GMM.predict (mean only)",
+            "unit": "ms",
+            "higher_is_better": False,
+            "notes": "conditional mean only, best of 20 / 5",
+        },
     ]
 
 
@@ -173,10 +221,18 @@ def bench_tpgmm_fit() -> list[dict]:
     gmr = registry.build("regressor", {"name": "gmr", "select": False})
     t = _median_interleaved({"ours": lambda: reg.fit(demos, seed=0), "gmr": lambda: gmr.fit(demos, seed=0)}, 3)
     rep = reg.fit_report()
-    return [{"name": "tpgmm_fit_K32_2frames_4x2500", "ours": t["ours"], "peer": t["gmr"],
-             "peer_name": "ours, gmr on the same trials (select=false)", "unit": "s", "higher_is_better": False,
-             "notes": f"{rep['n_iter']} EM iterations after {rep['coarse_iter']} on every 4th sample; target <= 3 s; "
-                      "medians of 3 interleaved"}]
+    return [
+        {
+            "name": "tpgmm_fit_K32_2frames_4x2500",
+            "ours": t["ours"],
+            "peer": t["gmr"],
+            "peer_name": "ours, gmr on the same trials (select=false)",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{rep['n_iter']} EM iterations after {rep['coarse_iter']} on every 4th sample; target <= 3 s; "
+            "medians of 3 interleaved",
+        }
+    ]
 
 
 def bench_tpgmm_regenerate() -> list[dict]:
@@ -191,8 +247,17 @@ def bench_tpgmm_regenerate() -> list[dict]:
     reg.fit(demos, seed=0)
     t = demos.query_times(100.0)[:2500]
     rng = np.random.default_rng(0)
-    news = [{"B0": box_frame(BOX_NOMINAL[0] + 0.03 * rng.uniform(-1, 1), BOX_NOMINAL[1] + 0.03 * rng.uniform(-1, 1),
-                             np.radians(20.0) * rng.uniform(-1, 1)), "R": np.eye(4)} for _ in range(20)]
+    news = [
+        {
+            "B0": box_frame(
+                BOX_NOMINAL[0] + 0.03 * rng.uniform(-1, 1),
+                BOX_NOMINAL[1] + 0.03 * rng.uniform(-1, 1),
+                np.radians(20.0) * rng.uniform(-1, 1),
+            ),
+            "R": np.eye(4),
+        }
+        for _ in range(20)
+    ]
     reg.reference_for(news[0], t)  # the grid's GMR, once
     it = iter(news * 2)
     cpu0 = _time.process_time()
@@ -204,10 +269,18 @@ def bench_tpgmm_regenerate() -> list[dict]:
         reg.reference_for(news[1], t)
 
     t_cold = _best(cold, 5)
-    return [{"name": "tpgmm_regenerate_2500", "ours": warm * 1e3, "peer": t_cold * 1e3,
-             "peer_name": "ours, with the frames' GMR redone", "unit": "ms", "higher_is_better": False,
-             "notes": "2 frames, 7 outputs; best of 20 new frames (mean "
-                      f"CPU {cpu * 1e3:.1f} ms a call); target <= 20 ms"}]
+    return [
+        {
+            "name": "tpgmm_regenerate_2500",
+            "ours": warm * 1e3,
+            "peer": t_cold * 1e3,
+            "peer_name": "ours, with the frames' GMR redone",
+            "unit": "ms",
+            "higher_is_better": False,
+            "notes": "2 frames, 7 outputs; best of 20 new frames (mean "
+            f"CPU {cpu * 1e3:.1f} ms a call); target <= 20 ms",
+        }
+    ]
 
 
 if __name__ == "__main__":

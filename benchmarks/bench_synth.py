@@ -5,6 +5,7 @@
 
 Target: the default 4 trials of 25 s generated in under a minute on the 2-core machine.
 """
+
 from __future__ import annotations
 
 import tempfile
@@ -33,13 +34,18 @@ def bench_generate_default() -> list[dict]:
         man = generate(params, task, layout, seed=0, folder=Path(tmp))
         seconds = time.perf_counter() - t0
     demo_s = params.n_trials * params.duration
-    return [{
-        "name": "synthetic demos: default 4 trials x 25 s (sim + record + C3D)",
-        "ours": round(seconds, 3), "peer": demo_s, "peer_name": "real time of the demonstrations",
-        "unit": "s", "higher_is_better": False,
-        "notes": f"{demo_s / seconds:.0f}x faster than real time; all "
-                 f"inserted: {all(man['inserted'])}; target < 60 s",
-    }]
+    return [
+        {
+            "name": "synthetic demos: default 4 trials x 25 s (sim + record + C3D)",
+            "ours": round(seconds, 3),
+            "peer": demo_s,
+            "peer_name": "real time of the demonstrations",
+            "unit": "s",
+            "higher_is_better": False,
+            "notes": f"{demo_s / seconds:.0f}x faster than real time; all "
+            f"inserted: {all(man['inserted'])}; target < 60 s",
+        }
+    ]
 
 
 def bench_physics_stepping() -> list[dict]:
@@ -61,10 +67,10 @@ def bench_physics_stepping() -> list[dict]:
     mujoco.mj_resetData(m, d)
     d.qpos[world._qadr_hand] = sim.q_target[0]
     adr = world._qadr_box
-    d.qpos[adr:adr + 3] = sim.T_W_B[0, :3, 3]
+    d.qpos[adr : adr + 3] = sim.T_W_B[0, :3, 3]
     from lfd.geometry import matrix_to_quat
 
-    d.qpos[adr + 3:adr + 7] = matrix_to_quat(sim.T_W_B[0, :3, :3], order="wxyz")
+    d.qpos[adr + 3 : adr + 7] = matrix_to_quat(sim.T_W_B[0, :3, :3], order="wxyz")
     mujoco.mj_forward(m, d)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     s0 = np.empty(mujoco.mj_stateSize(m, spec))
@@ -84,12 +90,17 @@ def bench_physics_stepping() -> list[dict]:
     t_loop = time.perf_counter() - t0
     n = len(ctrl)
     same = bool(np.allclose(out[:, 13:16], sens[0, :, 13:16], atol=1e-6))
-    return [{
-        "name": "physics: one 25 s trial stepped at 1 kHz",
-        "ours": round(n / t_roll), "peer": round(n / t_loop), "peer_name": "Python mj_step loop",
-        "unit": "steps/s", "higher_is_better": True,
-        "notes": f"mujoco.rollout vs per-step Python; same box trajectory: {same}",
-    }]
+    return [
+        {
+            "name": "physics: one 25 s trial stepped at 1 kHz",
+            "ours": round(n / t_roll),
+            "peer": round(n / t_loop),
+            "peer_name": "Python mj_step loop",
+            "unit": "steps/s",
+            "higher_is_better": True,
+            "notes": f"mujoco.rollout vs per-step Python; same box trajectory: {same}",
+        }
+    ]
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """Scaling curves in BENCHMARKS.md: one table and one figure (time and peak memory vs the swept size,
 ours beside the peer) per curve entry ``{"name", "slug", "curve": {...}}`` (benchmarks.bench_scaling)."""
+
 from __future__ import annotations
 
 import os
@@ -63,18 +64,27 @@ def markdown(results: list[dict], figures: dict[str, Path], md_path: Path) -> li
     entries = curve_entries(results)
     if not entries:
         return []
-    lines = ["", "## Scaling curves", "",
-             "Time and peak memory (RSS above the process's RSS when the point started, worker processes "
-             "included) against one swept size, ours beside the peer in the same process and run; "
-             "ratio = peer / ours (> 1: lfd is faster).", ""]
+    lines = [
+        "",
+        "## Scaling curves",
+        "",
+        "Time and peak memory (RSS above the process's RSS when the point started, worker processes "
+        "included) against one swept size, ours beside the peer in the same process and run; "
+        "ratio = peer / ours (> 1: lfd is faster).",
+        "",
+    ]
     for e in entries:
         c = e["curve"]
         peer, ours = c.get("peer") or [None] * len(c["x"]), c["ours"]
         omb, pmb = c.get("ours_mb") or [None] * len(c["x"]), c.get("peer_mb") or [None] * len(c["x"])
-        lines += [f"### {e['name']}", "",
-                  f"ours: {c['ours_name']}; peer: {c['peer_name']}.", "",
-                  f"| {c['x_name']} | ours ({c['unit']}) | peer ({c['unit']}) | ratio | ours peak MB | peer peak MB |",
-                  "|---|---|---|---|---|---|"]
+        lines += [
+            f"### {e['name']}",
+            "",
+            f"ours: {c['ours_name']}; peer: {c['peer_name']}.",
+            "",
+            f"| {c['x_name']} | ours ({c['unit']}) | peer ({c['unit']}) | ratio | ours peak MB | peer peak MB |",
+            "|---|---|---|---|---|---|",
+        ]
         for x, o, p, om, pm in zip(c["x"], ours, peer, omb, pmb):
             ratio = f"{p / o:.1f}x" if o and p else "-"
             lines.append(f"| {x:g} | {_num(o)} | {_num(p)} | {ratio} | {_num(om, 3)} | {_num(pm, 3)} |")

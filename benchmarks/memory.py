@@ -9,6 +9,7 @@ child processes (trial pools) are sampled every ``interval`` s and added to this
 the same instant, so a child's spike shorter than the interval can be missed. Without /proc (not
 Linux) the figure is None.
 """
+
 from __future__ import annotations
 
 import os

@@ -1,6 +1,7 @@
 """The project's former hand-written CMA-ES and DTW, kept only as the peers of benchmarks.bench_libraries
 (issue 26, move 6: a library replaces own code unless a benchmark row beside it shows the own code better).
 """
+
 from __future__ import annotations
 
 import math
@@ -40,7 +41,6 @@ def own_dtw_path(a: np.ndarray, b: np.ndarray, band: float | None = None) -> np.
     return np.array(path[::-1])
 
 
-
 class OwnCMAES:
     """Minimal (mu/mu_w, lambda)-CMA-ES (Hansen's tutorial defaults) in coordinates scaled by ``scale``."""
 
@@ -52,7 +52,7 @@ class OwnCMAES:
         self.mu = popsize // 2
         w = math.log(self.mu + 0.5) - np.log(np.arange(1, self.mu + 1))
         self.w = w / w.sum()
-        self.mueff = 1.0 / (self.w ** 2).sum()
+        self.mueff = 1.0 / (self.w**2).sum()
         self.cc = (4 + self.mueff / n) / (n + 4 + 2 * self.mueff / n)
         self.cs = (self.mueff + 2) / (n + self.mueff + 5)
         self.c1 = 2 / ((n + 1.3) ** 2 + self.mueff)
@@ -82,8 +82,13 @@ class OwnCMAES:
         self.gen += 1
         Cinv_sqrt = self._B @ np.diag(1 / self._D) @ self._B.T
         self.ps = (1 - self.cs) * self.ps + math.sqrt(self.cs * (2 - self.cs) * self.mueff) * (Cinv_sqrt @ yw)
-        hsig = np.linalg.norm(self.ps) / math.sqrt(1 - (1 - self.cs) ** (2 * self.gen)) / self.chin < 1.4 + 2 / (self.n + 1)
+        hsig = np.linalg.norm(self.ps) / math.sqrt(1 - (1 - self.cs) ** (2 * self.gen)) / self.chin < 1.4 + 2 / (
+            self.n + 1
+        )
         self.pc = (1 - self.cc) * self.pc + hsig * math.sqrt(self.cc * (2 - self.cc) * self.mueff) * yw
-        self.C = ((1 - self.c1 - self.cmu) * self.C + self.c1 * (np.outer(self.pc, self.pc)
-                  + (1 - hsig) * self.cc * (2 - self.cc) * self.C) + self.cmu * (y.T * self.w) @ y)
+        self.C = (
+            (1 - self.c1 - self.cmu) * self.C
+            + self.c1 * (np.outer(self.pc, self.pc) + (1 - hsig) * self.cc * (2 - self.cc) * self.C)
+            + self.cmu * (y.T * self.w) @ y
+        )
         self.sigma *= math.exp((self.cs / self.damps) * (np.linalg.norm(self.ps) / self.chin - 1))

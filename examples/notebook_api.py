@@ -6,6 +6,7 @@ Runs the first three stages at the smoke size, reads the run back, then uses the
 on plain arrays: a GMR of the demonstrated positions, the scores of a few bases, the PMP solution
 from the best of them, and one MuJoCo replay trial of that solution.
 """
+
 import sys
 import tempfile
 from pathlib import Path
@@ -36,8 +37,12 @@ p = np.concatenate([tr.p_R_G[tr.valid] for tr in trajectories])
 gmr = lfd.fit_gmr(t, p, n_components=16)
 mean, cov = gmr.predict(t)  # (N, 3) and (N, 3, 3)
 rms = np.sqrt(np.mean(np.sum((mean - p) ** 2, axis=1)))
-print("GMR of p(t): RMS vs the demonstrations [mm]:", round(float(rms * 1e3), 2),
-      "| the stage's 8-D model:", round(summary["regressor"]["rmse_vs_demos"]["pos_mm"], 2))
+print(
+    "GMR of p(t): RMS vs the demonstrations [mm]:",
+    round(float(rms * 1e3), 2),
+    "| the stage's 8-D model:",
+    round(summary["regressor"]["rmse_vs_demos"]["pos_mm"], 2),
+)
 
 # 5. score a few bases [x, y, yaw] in {R} in one batch, each facing the reference's centre
 step = max(1, len(ref.t) // 200)  # every 5th sample keeps the example quick

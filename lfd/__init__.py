@@ -6,8 +6,20 @@ The Python API (``lfd.compose``, ``lfd.run``, ``lfd.load_run``, the building blo
 
 __version__ = "0.1.0"
 
-_API = ("discover", "compose", "run", "load_run", "RunResult", "build", "options", "reference",
-        "fit_gmr", "solve_pmp", "place", "replay_trial")
+_API = (
+    "discover",
+    "compose",
+    "run",
+    "load_run",
+    "RunResult",
+    "build",
+    "options",
+    "reference",
+    "fit_gmr",
+    "solve_pmp",
+    "place",
+    "replay_trial",
+)
 
 
 def __getattr__(name: str):

@@ -4,21 +4,24 @@ command, and the pipeline's building blocks on plain arrays.
 Whole runs::
 
     import lfd
-    cfg = lfd.compose(["+experiment=smoke", "regressor=promp"])   # validated, as `lfd ...` would run it
-    summary = lfd.run(cfg, "outputs/notebook")                    # the stages, cached in the folder
-    run = lfd.load_run("outputs/notebook")                         # typed artefacts + summary
-    run.artefacts["regressor"]["reference"].p                      # (T, 3) in {R}, m
+
+    cfg = lfd.compose(["+experiment=smoke", "regressor=promp"])  # validated, as `lfd ...` would run it
+    summary = lfd.run(cfg, "outputs/notebook")  # the stages, cached in the folder
+    run = lfd.load_run("outputs/notebook")  # typed artefacts + summary
+    run.artefacts["regressor"]["reference"].p  # (T, 3) in {R}, m
 
 Building blocks (no config needed; defaults are the models' defaults)::
 
-    model = lfd.fit_gmr(t, y, n_components=8); mean, cov = model.predict(t_query)
-    sol = lfd.solve_pmp(reference, base=[-0.5, 0.0, 0.0])          # one base [x, y, yaw] in {R}
-    ev = lfd.place(reference, bases)                               # score given bases (N, 3)
-    trial = lfd.replay_trial(sol.t, sol.q[0], reference.d, base)   # one MuJoCo trial
+    model = lfd.fit_gmr(t, y, n_components=8)
+    mean, cov = model.predict(t_query)
+    sol = lfd.solve_pmp(reference, base=[-0.5, 0.0, 0.0])  # one base [x, y, yaw] in {R}
+    ev = lfd.place(reference, bases)  # score given bases (N, 3)
+    trial = lfd.replay_trial(sol.t, sol.q[0], reference.d, base)  # one MuJoCo trial
 
 ``lfd.discover(plugin_dirs)`` registers plugins; then ``lfd.compose(["filter=my_filter"])`` and
 ``lfd.build("filter", "my_filter", window=9)`` select them like the built-ins.
 """
+
 from __future__ import annotations
 
 import json
@@ -54,8 +57,20 @@ from lfd.types import Reference
 from lfd.world.scene import T_W_R
 from lfd.world.task import task_config
 
-__all__ = ["discover", "compose", "run", "load_run", "RunResult", "build", "options", "reference",
-           "fit_gmr", "solve_pmp", "place", "replay_trial"]
+__all__ = [
+    "discover",
+    "compose",
+    "run",
+    "load_run",
+    "RunResult",
+    "build",
+    "options",
+    "reference",
+    "fit_gmr",
+    "solve_pmp",
+    "place",
+    "replay_trial",
+]
 
 
 def discover(plugin_dirs: Sequence[str | Path] = (registry.DEFAULT_PLUGIN_DIR,)) -> None:
@@ -166,8 +181,10 @@ def reference(t, p, R, d=None, cov=None) -> Reference:
         if arr.shape != shape:
             raise InputError(f"reference: {name} has shape {arr.shape}; expected {shape} for {T} times")
         if not np.isfinite(arr).all():
-            raise InputError(f"reference: {name} holds {arr.size - np.count_nonzero(np.isfinite(arr))} NaN or inf values; "
-                             f"expected finite numbers")
+            raise InputError(
+                f"reference: {name} holds {arr.size - np.count_nonzero(np.isfinite(arr))} NaN or inf values; "
+                f"expected finite numbers"
+            )
     return Reference(t=t, p=p, R=R, d=d, cov=cov)
 
 
@@ -180,15 +197,15 @@ def fit_gmr(x, y, n_components: int = FIT.n_components, *, seed: int = 0, **fit)
     try:
         params = MixtureFit(n_components=n_components, **fit)
     except ValidationError as e:
-        raise ConfigError(format_validation_error(e, prefix="fit_gmr", raw={"n_components": n_components, **fit},
-                                                  model=MixtureFit)) from None
+        raise ConfigError(
+            format_validation_error(e, prefix="fit_gmr", raw={"n_components": n_components, **fit}, model=MixtureFit)
+        ) from None
     return GaussianMixtureRegression(**params.model_dump(), random_state=seed).fit(x, y)
 
 
 def _robot_and_task(robot, task):
     registry.load_builtins()  # plugins need discover
-    return (robot_config(robot),
-            task if isinstance(task, BaseModel) else task_config(task))
+    return (robot_config(robot), task if isinstance(task, BaseModel) else task_config(task))
 
 
 def _default_z(robot_cfg, task_cfg) -> float:
@@ -202,15 +219,19 @@ def _solver(solver):
 
 def _is_reference(ref, who: str) -> None:
     if not isinstance(ref, Reference):
-        raise InputError(f"{who}: reference is a {type(ref).__name__}; expected an lfd.types.Reference "
-                         f"(lfd.reference(t, p, R, d) makes one)")
+        raise InputError(
+            f"{who}: reference is a {type(ref).__name__}; expected an lfd.types.Reference "
+            f"(lfd.reference(t, p, R, d) makes one)"
+        )
 
 
 def _bases(bases) -> np.ndarray:
     b = np.atleast_2d(np.asarray(bases, float))
     if b.ndim != 2 or b.shape[1] != 3 or not 1 <= len(b) <= MAX_BASES:
-        raise InputError(f"bases: shape {np.shape(bases)}; expected (3,) or (N, 3) [x m, y m, yaw rad] in {{R}} with "
-                         f"1 <= N <= {MAX_BASES} (score more in batches)")
+        raise InputError(
+            f"bases: shape {np.shape(bases)}; expected (3,) or (N, 3) [x m, y m, yaw rad] in {{R}} with "
+            f"1 <= N <= {MAX_BASES} (score more in batches)"
+        )
     if not np.isfinite(b).all():
         raise InputError("bases: NaN or inf in [x, y, yaw]; expected finite numbers")
     return b
@@ -219,8 +240,16 @@ def _bases(bases) -> np.ndarray:
 MAX_BASES = 4096  # bases one place() call scores (a batch the placement stage's grid also stays under)
 
 
-def solve_pmp(reference: Reference, base, *, base_z: float | None = None, cost: str | dict = "manipulability",
-              solver: dict | None = None, robot: dict | BaseModel | None = None, task: dict | BaseModel | None = None):
+def solve_pmp(
+    reference: Reference,
+    base,
+    *,
+    base_z: float | None = None,
+    cost: str | dict = "manipulability",
+    solver: dict | None = None,
+    robot: dict | BaseModel | None = None,
+    task: dict | BaseModel | None = None,
+):
     """The PMP solution tracking ``reference`` from one base [x, y, yaw] in {R} (``base_z`` default:
     on the table): a ``SolveResult`` with q (1, T, 7), errors and manipulability over time."""
     _is_reference(reference, "solve_pmp")
@@ -234,10 +263,20 @@ def solve_pmp(reference: Reference, base, *, base_z: float | None = None, cost: 
     return _solver(solver).solve(model, c, base_matrix(b, z), reference)
 
 
-def place(reference: Reference, bases, *, base_z: float | None = None, cost: str | dict = "manipulability",
-          solver: dict | None = None, robot: dict | BaseModel | None = None, task: dict | BaseModel | None = None,
-          err_pos_max_mm: float = CRITERIA.err_pos_max_mm, err_rot_max_deg: float = CRITERIA.err_rot_max_deg,
-          keep_out_radius: float = CRITERIA.keep_out_radius, score: str = CRITERIA.score):
+def place(
+    reference: Reference,
+    bases,
+    *,
+    base_z: float | None = None,
+    cost: str | dict = "manipulability",
+    solver: dict | None = None,
+    robot: dict | BaseModel | None = None,
+    task: dict | BaseModel | None = None,
+    err_pos_max_mm: float = CRITERIA.err_pos_max_mm,
+    err_rot_max_deg: float = CRITERIA.err_rot_max_deg,
+    keep_out_radius: float = CRITERIA.keep_out_radius,
+    score: str = CRITERIA.score,
+):
     """Score the given bases (N, 3) [x, y, yaw] in {R} for ``reference`` in one batch, as the
     placement stage does: an ``Evaluation`` with score (time-averaged manipulability, NaN where
     infeasible), feasible, reason and the maximum tracking errors. ``score``: ``sqrt_det`` (the
@@ -247,24 +286,45 @@ def place(reference: Reference, bases, *, base_z: float | None = None, cost: str
     robot_cfg, task_cfg = _robot_and_task(robot, task)
     model = load_robot(robot_cfg)
     s = _solver(solver)
-    given = {"err_pos_max_mm": err_pos_max_mm, "err_rot_max_deg": err_rot_max_deg, "keep_out_radius": keep_out_radius,
-             "score": score}
+    given = {
+        "err_pos_max_mm": err_pos_max_mm,
+        "err_rot_max_deg": err_rot_max_deg,
+        "keep_out_radius": keep_out_radius,
+        "score": score,
+    }
     try:
         crit = PlacementCriteria(**given)
     except ValidationError as e:
         raise ConfigError(format_validation_error(e, prefix="place", raw=given, model=PlacementCriteria)) from None
     problem = PlacementProblem(
-        robot=model, cost=make_cost(cost if isinstance(cost, dict) else {"name": cost}, model), solver=s,
-        reference=reference, base_z=_default_z(robot_cfg, task_cfg) if base_z is None else float(base_z),
-        keep_out_xy=keep_out_points(task_cfg, np.asarray(reference.p)), keep_out_radius=crit.keep_out_radius,
-        err_pos_max=crit.err_pos_max, err_rot_max=crit.err_rot_max, transient_s=s.params.transient_s,
-        score_measure=crit.score)
+        robot=model,
+        cost=make_cost(cost if isinstance(cost, dict) else {"name": cost}, model),
+        solver=s,
+        reference=reference,
+        base_z=_default_z(robot_cfg, task_cfg) if base_z is None else float(base_z),
+        keep_out_xy=keep_out_points(task_cfg, np.asarray(reference.p)),
+        keep_out_radius=crit.keep_out_radius,
+        err_pos_max=crit.err_pos_max,
+        err_rot_max=crit.err_rot_max,
+        transient_s=s.params.transient_s,
+        score_measure=crit.score,
+    )
     return problem.evaluate(_bases(bases))
 
 
-def replay_trial(t, q, d, base, *, displacement=(0.0, 0.0, 0.0), base_z: float | None = None,
-                 controller: str | dict = "joint_impedance", replay: dict | BaseModel | None = None,
-                 robot: dict | BaseModel | None = None, task: dict | BaseModel | None = None):
+def replay_trial(
+    t,
+    q,
+    d,
+    base,
+    *,
+    displacement=(0.0, 0.0, 0.0),
+    base_z: float | None = None,
+    controller: str | dict = "joint_impedance",
+    replay: dict | BaseModel | None = None,
+    robot: dict | BaseModel | None = None,
+    task: dict | BaseModel | None = None,
+):
     """One MuJoCo replay trial of a joint trajectory q (T, 7) rad at times t (T,) s with finger
     distance d (T,) m, the robot standing at ``base`` [x, y, yaw] in {R} (exactly: no base or
     encoder error), the box nominally at task.box_start (``replay.box_nominal``) and displaced
@@ -282,7 +342,19 @@ def replay_trial(t, q, d, base, *, displacement=(0.0, 0.0, 0.0), base_z: float |
     ctrl = controller if isinstance(controller, dict) else {"name": controller}
     ctrl = registry.validate_section("controller", ctrl)
     box_start = nominal_box_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
-    plan = ReplayPlan(task=task_cfg, robot=robot_cfg, replay=rep, controller=ctrl, plugin_dirs=[],
-                      T_W_S_true=T_W_R(task_cfg) @ T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7), t=t, q_hat=q,
-                      qd_hat=np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q), d=d, box_start=box_start)
+    plan = ReplayPlan(
+        task=task_cfg,
+        robot=robot_cfg,
+        replay=rep,
+        controller=ctrl,
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task_cfg) @ T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=t,
+        q_hat=q,
+        qd_hat=np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q),
+        d=d,
+        box_start=box_start,
+    )
     return run_trials(plan, np.asarray(displacement, float)[None], workers=1)[0]

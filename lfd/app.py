@@ -8,6 +8,7 @@ implementation is a config group option with its defaults), then composes + vali
 traceback.  The task function discovers plugins again: Hydra's joblib/submitit workers are fresh
 processes that see only what they import.
 """
+
 from __future__ import annotations
 
 import os
@@ -41,7 +42,6 @@ CONF_DIR = Path(os.environ.get("LFD_CONF_DIR") or Path(__file__).resolve().paren
 EXTRA_DIRS: list[Path] = []
 
 
-
 # The config nodes generated from the models: the top-level keys, and each plain section's under
 # this option name (``markers: default`` in conf/config.yaml).
 GLOBALS_NODE = "lfd_globals"
@@ -67,7 +67,11 @@ def model_defaults(model: type[BaseModel]) -> dict:
 
 def global_defaults() -> dict:
     """The top-level keys (seed, stages, ...) with their defaults."""
-    return {k: v for k, v in model_defaults(config.root_model(_stages().NAMES)).items() if k in config.GlobalConfig.model_fields}
+    return {
+        k: v
+        for k, v in model_defaults(config.root_model(_stages().NAMES)).items()
+        if k in config.GlobalConfig.model_fields
+    }
 
 
 def store_config_nodes() -> None:
@@ -111,8 +115,10 @@ def project_config_dirs(argv: list[str], cwd: Path | None = None) -> list[Path]:
         for f in sorted(d.rglob("*.yaml")):
             rel = f.relative_to(d)
             if (CONF_DIR / rel).is_file():
-                raise ConfigError(f"config error: {f}: lfd's own conf/ has {rel} too (lfd's would be used); "
-                                  f"give yours another name, e.g. {rel.with_stem(rel.stem + '_mine')}")
+                raise ConfigError(
+                    f"config error: {f}: lfd's own conf/ has {rel} too (lfd's would be used); "
+                    f"give yours another name, e.g. {rel.with_stem(rel.stem + '_mine')}"
+                )
     return dirs
 
 
@@ -144,28 +150,39 @@ def _compose(overrides: list[str], config_name: str = "config", hydra_node: bool
     overrides = list(overrides)
     for o in overrides:  # group choices first: our message lists registered plugins as well as yamls
         key, _, value = o.lstrip("+").partition("=")
-        if (key in registry.KINDS or key in registry.sections() or any((d / key).is_dir() for d in _conf_dirs())) and value not in ("null", "") and "/" not in key:
+        if (
+            (key in registry.KINDS or key in registry.sections() or any((d / key).is_dir() for d in _conf_dirs()))
+            and value not in ("null", "")
+            and "/" not in key
+        ):
             if value not in _group_options(key):
                 _unknown_option(key, value)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         for _ in range(len(overrides) + 1):
             try:
-                return compose(config_name=config_name, overrides=overrides + _searchpath_override(),
-                               return_hydra_config=hydra_node)
+                return compose(
+                    config_name=config_name,
+                    overrides=overrides + _searchpath_override(),
+                    return_hydra_config=hydra_node,
+                )
             except (ConfigCompositionException, MissingConfigException) as e:
                 msg = str(e)
                 m = re.search(r"Could not override '([^']+)'", msg)
                 if m:  # a key that does not exist: add it so pydantic names it with the allowed keys
                     overrides = [("+" + o if o.split("=")[0] == m.group(1) else o) for o in overrides]
                     continue
-                m = re.search(r"Could not find '([^']+)/([^']+)'", msg) or re.search(r"Could not load '([^']+)/([^']+)'", msg)
+                m = re.search(r"Could not find '([^']+)/([^']+)'", msg) or re.search(
+                    r"Could not load '([^']+)/([^']+)'", msg
+                )
                 if m:
                     _unknown_option(m.group(1), m.group(2))
                 m = re.search(r"interpolation '\$\{(?:scale|mode)\}_\$\{(\w+)\}'", msg)
                 if m:  # ``~regressor``: the group itself deleted
                     g = m.group(1)
-                    raise ConfigError(f"config error: ~{g}: every run needs a {g}; pick one with {g}=NAME "
-                                      f"(available: {', '.join(_group_options(g))})") from None
+                    raise ConfigError(
+                        f"config error: ~{g}: every run needs a {g}; pick one with {g}=NAME "
+                        f"(available: {', '.join(_group_options(g))})"
+                    ) from None
                 raise ConfigError(f"config error: {msg.splitlines()[0]}") from None
             except OverrideParseException as e:
                 raise ConfigError(f"config error: {str(e).splitlines()[0]}") from None
@@ -235,8 +252,9 @@ def _preflight_one_line(argv: list[str], check_code: bool = True) -> list[BaseMo
         return cfgs
     except OverrideParseException as e:
         lines = str(e).splitlines()
-        raise ConfigError(f"config error: {': '.join(lines[:2])}; quote a value with brackets, globs or spaces "
-                          f"(e.g. 'key=\"value\"')") from None
+        raise ConfigError(
+            f"config error: {': '.join(lines[:2])}; quote a value with brackets, globs or spaces (e.g. 'key=\"value\"')"
+        ) from None
     except (HydraException, OmegaConfBaseException) as e:
         raise _omegaconf_error(e) from None
 
@@ -247,7 +265,9 @@ def task(cfg: DictConfig) -> float | None:
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
         # the plugins make the kinds' models, so they come before validation (the model's default when deleted)
-        discover(raw["plugin_dirs"] if "plugin_dirs" in raw else config.GlobalConfig.model_fields["plugin_dirs"].default)
+        discover(
+            raw["plugin_dirs"] if "plugin_dirs" in raw else config.GlobalConfig.model_fields["plugin_dirs"].default
+        )
         typed = validate(raw)
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
@@ -261,7 +281,10 @@ def task(cfg: DictConfig) -> float | None:
         sys.exit(e.exit_code)
     except KeyboardInterrupt:
         done = rundir.finished_stages(run_dir, _stage_hashes(typed)) if run_dir and typed else []
-        print(f"{job_prefix()}lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}", file=sys.stderr)
+        print(
+            f"{job_prefix()}lfd: {rundir.interrupted_line(run_dir, done, list(typed.stages) if typed else [])}",
+            file=sys.stderr,
+        )
         sys.exit(130)
     except OSError as e:
         line = rundir.os_error_line(e)
@@ -287,7 +310,9 @@ def claim_run(cfg, run_dir: Path, job_dir: Path | None = None):
 def _config_key(cfg) -> str:
     """The config a run directory's summary.json and report belong to (not where or how it ran, nor which
     of its stages this command runs: resuming with more stages is the same run)."""
-    return rundir.config_key(_without(cfg.model_dump(mode="json"), (*EXECUTION_ONLY, "run_dir", "resume", "progress", "stages")))
+    return rundir.config_key(
+        _without(cfg.model_dump(mode="json"), (*EXECUTION_ONLY, "run_dir", "resume", "progress", "stages"))
+    )
 
 
 def _run_dir(cfg, hydra_dir: Path) -> Path:
@@ -296,16 +321,20 @@ def _run_dir(cfg, hydra_dir: Path) -> Path:
         return Path(cfg.run_dir).expanduser()
     if cfg.resume:
         if any(o.startswith("hydra.run.dir=") for o in HydraConfig.get().overrides.hydra):
-            raise ConfigError("config error: resume=true looks for the latest run only in lfd's outputs/<date>/<time>; "
-                              "with hydra.run.dir given, pass run_dir=PATH of the run to resume")
+            raise ConfigError(
+                "config error: resume=true looks for the latest run only in lfd's outputs/<date>/<time>; "
+                "with hydra.run.dir given, pass run_dir=PATH of the run to resume"
+            )
         root = hydra_dir.parent.parent  # the outputs root: Hydra's runs are <root>/<date>/<time>
         earlier = rundir.latest_run(root, exclude=hydra_dir)
         if earlier is None:
             raise ConfigError(f"config error: resume=true: no earlier lfd run under {root}; pass run_dir=PATH")
         if rundir.finished_with_other_config(earlier, _config_key(cfg), _stage_hashes(cfg)):
-            raise ConfigError(f"config error: resume=true: the latest run {earlier} finished with another config; "
-                              f"its summary and report stay as they are: run without resume=true for a new run, "
-                              f"or pass run_dir={earlier} to reuse its stages and rewrite its report")
+            raise ConfigError(
+                f"config error: resume=true: the latest run {earlier} finished with another config; "
+                f"its summary and report stay as they are: run without resume=true for a new run, "
+                f"or pass run_dir={earlier} to reuse its stages and rewrite its report"
+            )
         return earlier
     return hydra_dir
 
@@ -316,7 +345,7 @@ def _help_or_describe(argv: list[str]) -> bool:
         i = argv.index("--describe")
         if i + 1 >= len(argv):
             raise ConfigError("--describe: expected a key, e.g. lfd --describe controller.stiffness")
-        rest = overrides_of(argv[:i] + argv[i + 2:])
+        rest = overrides_of(argv[:i] + argv[i + 2 :])
         discover(_plugin_dirs_from_argv(argv))
         print(cli_help.describe(argv[i + 1], rest, CONF_DIR))
         return True
@@ -339,8 +368,11 @@ def main() -> None:
     check_code = not config_code.take_allow_flag(sys.argv)
     argv = sys.argv[1:]
     if not (CONF_DIR / "config.yaml").is_file():
-        print(f"lfd: {CONF_DIR}: no config.yaml; install lfd editable from its repository (pip install -e .) "
-              f"or set LFD_CONF_DIR to a copy of its conf/ folder", file=sys.stderr)
+        print(
+            f"lfd: {CONF_DIR}: no config.yaml; install lfd editable from its repository (pip install -e .) "
+            f"or set LFD_CONF_DIR to a copy of its conf/ folder",
+            file=sys.stderr,
+        )
         sys.exit(2)
     try:
         if _help_or_describe(argv):
@@ -380,7 +412,11 @@ def _leave_plugin_threads(code: int) -> None:
     """A thread a plugin started and left running would keep the process alive after the run: exit."""
     left = [t.name for t in threading.enumerate() if not t.daemon and registry.started_by_plugin(t)]
     if left:
-        print(f"lfd: exiting without waiting for threads still running ({', '.join(left)}; a plugin's)", file=sys.stderr, flush=True)
+        print(
+            f"lfd: exiting without waiting for threads still running ({', '.join(left)}; a plugin's)",
+            file=sys.stderr,
+            flush=True,
+        )
         sys.stdout.flush()
         os._exit(code)
 

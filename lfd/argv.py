@@ -3,6 +3,7 @@
 Pure functions of the argument list (nothing composed, nothing imported of the pipeline): the command
 (``lfd.app``) and its fast paths (``lfd.cli_help``) read the command line through them.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -33,7 +34,7 @@ def flag_value(argv: list[str], *names: str) -> str | None:
             if a == n and i + 1 < len(argv):
                 return argv[i + 1]
             if a.startswith(n + "="):
-                return a[len(n) + 1:]
+                return a[len(n) + 1 :]
     return None
 
 

@@ -20,6 +20,7 @@ Reading never runs code named by the files: an artefact's ``type`` is looked up 
 detects damage; anyone who writes a run folder can write matching hashes.  Files are written with
 the user's umask (0644 by default), like any other file they create.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -42,12 +43,27 @@ FORMAT_VERSION = 1
 
 # Units and frames of the artefact types, recorded in each artefact's JSON (docs/artefacts.md).
 TYPE_META: dict[str, dict[str, Any]] = {
-    "MarkerRecording": {"units": {"t": "s", "markers": "m", "wrench": "N, N*m"}, "frames": {"markers": "W", "wrench": "R"}},
-    "PoseTrajectory": {"units": {"t": "s", "p_R_G": "m", "d_G": "m", "residual_rms": "m"}, "frames": {"p_R_G": "R", "R_R_G": "R"}},
-    "Reference": {"units": {"t": "s", "p": "m", "d": "m", "cov": "SI of [p m, r rad, d m]"}, "frames": {"p": "R", "R": "R"}},
-    "Placement": {"units": {"bases": "m, m, rad", "q": "rad", "qd": "rad/s", "err_pos": "m", "err_rot": "rad"}, "frames": {"bases": "R", "T_R_S": "R"}},
+    "MarkerRecording": {
+        "units": {"t": "s", "markers": "m", "wrench": "N, N*m"},
+        "frames": {"markers": "W", "wrench": "R"},
+    },
+    "PoseTrajectory": {
+        "units": {"t": "s", "p_R_G": "m", "d_G": "m", "residual_rms": "m"},
+        "frames": {"p_R_G": "R", "R_R_G": "R"},
+    },
+    "Reference": {
+        "units": {"t": "s", "p": "m", "d": "m", "cov": "SI of [p m, r rad, d m]"},
+        "frames": {"p": "R", "R": "R"},
+    },
+    "Placement": {
+        "units": {"bases": "m, m, rad", "q": "rad", "qd": "rad/s", "err_pos": "m", "err_rot": "rad"},
+        "frames": {"bases": "R", "T_R_S": "R"},
+    },
     "Calibration": {"units": {"dq": "rad", "T_R_S": "m"}, "frames": {"T_R_S": "R"}},
-    "Replay": {"units": {"t": "s", "q": "rad", "tau": "N*m", "wrench": "N, N*m", "box_pose": "m, quat wxyz"}, "frames": {"wrench": "R", "box_pose": "R"}},
+    "Replay": {
+        "units": {"t": "s", "q": "rad", "tau": "N*m", "wrench": "N, N*m", "box_pose": "m, quat wxyz"},
+        "frames": {"wrench": "R", "box_pose": "R"},
+    },
 }
 
 
@@ -98,8 +114,10 @@ def _class_of(meta: Any, where: Path | str) -> type | None:
         return None
     cls = ARTEFACT_TYPES.get(t) if isinstance(t, str) else None
     if cls is None:
-        raise ArtefactError(f"{where}: artefact type {t!r} is not one of lfd's artefact types "
-                            f"({', '.join(sorted(ARTEFACT_TYPES))} or dict); refusing to read it")
+        raise ArtefactError(
+            f"{where}: artefact type {t!r} is not one of lfd's artefact types "
+            f"({', '.join(sorted(ARTEFACT_TYPES))} or dict); refusing to read it"
+        )
     return cls
 
 
@@ -152,16 +170,23 @@ def check_manifest(m: Any, where: Path) -> dict:
             raise _manifest_error(where, f"files[{name!r}] is not a sha256 string")
     for name, lay in m["artefacts"].items():
         n = lay.get("list") if isinstance(lay, dict) else "missing"
-        if not isinstance(name, str) or not (n is None or (type(n) is int and 0 <= n <= min(_MAX_LIST, len(m["files"])))):
+        if not isinstance(name, str) or not (
+            n is None or (type(n) is int and 0 <= n <= min(_MAX_LIST, len(m["files"])))
+        ):
             raise _manifest_error(where, f"artefacts[{name!r}].list={n!r}, expected null or a count of listed files")
     return m
 
 
 # what the built-in stages store under each name: a run folder claiming otherwise is refused on reading
-EXPECTED_TYPES = {("demos", "recordings"): "MarkerRecording", ("filter", "trajectories"): "PoseTrajectory",
-                  ("filter", "task_frames"): "TaskFrames", ("regressor", "reference"): "Reference",
-                  ("placement", "placement"): "Placement", ("calibration", "calibration"): "Calibration",
-                  ("replay", "replay"): "Replay"}
+EXPECTED_TYPES = {
+    ("demos", "recordings"): "MarkerRecording",
+    ("filter", "trajectories"): "PoseTrajectory",
+    ("filter", "task_frames"): "TaskFrames",
+    ("regressor", "reference"): "Reference",
+    ("placement", "placement"): "Placement",
+    ("calibration", "calibration"): "Calibration",
+    ("replay", "replay"): "Replay",
+}
 _LISTED = ("MarkerRecording", "PoseTrajectory", "TaskFrames")  # one per trial
 
 
@@ -172,8 +197,10 @@ class ArtefactStore:
 
     def _rel(self, stage: str, config_hash: str) -> str:
         if not isinstance(config_hash, str) or not (_HASH.fullmatch(config_hash) or config_hash == "<none>"):
-            raise ArtefactError(f"{self.run_dir}: stage '{stage}' config hash {config_hash!r} is not a hash lfd made; "
-                                f"refusing to read outside artefacts/{stage}/")
+            raise ArtefactError(
+                f"{self.run_dir}: stage '{stage}' config hash {config_hash!r} is not a hash lfd made; "
+                f"refusing to read outside artefacts/{stage}/"
+            )
         return f"artefacts/{stage}/{config_hash}"
 
     def stage_dir(self, stage: str, config_hash: str | None = None) -> Path:
@@ -185,15 +212,25 @@ class ArtefactStore:
         """The hash the run's summary.json names for ``stage``, else the newest finished result."""
         try:
             h = json.loads(read_bytes(self.run_dir, "summary.json", _MAX_JSON))["stages"][stage]["config_hash"]
-            if isinstance(h, str) and _HASH.fullmatch(h) and inside(self.run_dir, f"{self._rel(stage, h)}/{MANIFEST}").is_file():
+            if (
+                isinstance(h, str)
+                and _HASH.fullmatch(h)
+                and inside(self.run_dir, f"{self._rel(stage, h)}/{MANIFEST}").is_file()
+            ):
                 return h
         except (OSError, ValueError, KeyError, TypeError, LfdError):
             pass
         base = self.root / stage
         if not base.is_dir() or base.is_symlink() or self.root.is_symlink():
             return None
-        found = sorted((p for p in base.glob(f"*/{MANIFEST}") if _HASH.fullmatch(p.parent.name)
-                        and not p.parent.is_symlink() and not p.is_symlink()), key=lambda p: p.stat().st_mtime)
+        found = sorted(
+            (
+                p
+                for p in base.glob(f"*/{MANIFEST}")
+                if _HASH.fullmatch(p.parent.name) and not p.parent.is_symlink() and not p.is_symlink()
+            ),
+            key=lambda p: p.stat().st_mtime,
+        )
         return found[-1].parent.name if found else None
 
     def _write(self, rel: str, name: str, data: bytes, files: dict[str, str]) -> None:
@@ -214,10 +251,12 @@ class ArtefactStore:
         prefix = f"{self._rel(stage, config_hash)}/figures/"
         out = []
         for f in figures if isinstance(figures, list) else [figures]:
-            name = f[len(prefix):] if isinstance(f, str) and f.startswith(prefix) else None
+            name = f[len(prefix) :] if isinstance(f, str) and f.startswith(prefix) else None
             if not name or "/" in name or name in (".", ".."):
-                raise ArtefactError(f"{self.run_dir / prefix[:-9]}/{MANIFEST}: figure {f!r} is not a figure of this "
-                                    f"stage result ({prefix}NAME); refusing to read or copy it")
+                raise ArtefactError(
+                    f"{self.run_dir / prefix[:-9]}/{MANIFEST}: figure {f!r} is not a figure of this "
+                    f"stage result ({prefix}NAME); refusing to read or copy it"
+                )
             out.append(name)
         return out
 
@@ -229,8 +268,17 @@ class ArtefactStore:
         twin = str(Path(name).with_suffix(".pdf"))
         return [name] + ([twin] if twin != name and inside(d, f"figures/{twin}").is_file() else [])
 
-    def save(self, stage: str, artefacts: dict[str, Any], *, config: Any, config_hash: str,
-             summary: dict | None = None, seconds: float | None = None, figures: list[str] | None = None) -> None:
+    def save(
+        self,
+        stage: str,
+        artefacts: dict[str, Any],
+        *,
+        config: Any,
+        config_hash: str,
+        summary: dict | None = None,
+        seconds: float | None = None,
+        figures: list[str] | None = None,
+    ) -> None:
         """Write a stage's artefacts, then its manifest (the commit point).
 
         ``figures``: paths relative to the run directory of figures the stage wrote (under
@@ -255,9 +303,15 @@ class ArtefactStore:
             for f in self._figure_files(rel, name):
                 files[f"figures/{f}"] = _sha(read_bytes(d, f"figures/{f}"))
         manifest = {
-            "format": FORMAT_VERSION, "stage": stage, "config_hash": config_hash, "config": config,
-            "summary": summary or {}, "seconds": seconds, "figures": figures or [],
-            "artefacts": layout, "files": files,
+            "format": FORMAT_VERSION,
+            "stage": stage,
+            "config_hash": config_hash,
+            "config": config,
+            "summary": summary or {},
+            "seconds": seconds,
+            "figures": figures or [],
+            "artefacts": layout,
+            "files": files,
         }
         write_bytes(self.run_dir, f"{rel}/{MANIFEST}", json.dumps(manifest, indent=1, default=str).encode())
 
@@ -301,8 +355,10 @@ class ArtefactStore:
             want = EXPECTED_TYPES.get((stage, name))
             wrong = [type(o).__name__ for o in objs if want is not None and type(o).__name__ != want]
             if wrong or (want is not None and (lay["list"] is None) != (want not in _LISTED)):
-                raise ArtefactError(f"{d}/{name}: the '{stage}' stage stores {name} as {want}"
-                                    f"{' (a list)' if want in _LISTED else ''}; this one is {wrong[0] if wrong else 'listed otherwise'}")
+                raise ArtefactError(
+                    f"{d}/{name}: the '{stage}' stage stores {name} as {want}"
+                    f"{' (a list)' if want in _LISTED else ''}; this one is {wrong[0] if wrong else 'listed otherwise'}"
+                )
             out[name] = objs[0] if lay["list"] is None else objs
         return out
 
@@ -316,7 +372,9 @@ class ArtefactStore:
         except LfdError:
             raise
         except Exception as e:  # noqa: BLE001 - a damaged or crafted file: name it and what was wrong
-            raise ArtefactError(f"{d / stem}.{{json,npz}}: not an artefact lfd wrote ({type(e).__name__}: {e})") from None
+            raise ArtefactError(
+                f"{d / stem}.{{json,npz}}: not an artefact lfd wrote ({type(e).__name__}: {e})"
+            ) from None
         return _decode(arrays, meta, where)
 
     def check_types(self) -> None:

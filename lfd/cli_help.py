@@ -7,6 +7,7 @@ folders, parsed, not imported) and from the config folders' ``<group>/*.yaml``; 
 ``conf/config.yaml``. ``--describe`` imports the implementations (it needs their parameter models) and
 prints one key's type, default, description and unit.
 """
+
 from __future__ import annotations
 
 import ast
@@ -37,7 +38,9 @@ def _registered_in(path: Path) -> dict[str, set[str]]:
         return out  # a broken plugin is reported when it is imported, not by --help
     for node in ast.walk(tree):
         fn = getattr(node.func, "id", getattr(node.func, "attr", None)) if isinstance(node, ast.Call) else None
-        args = [a.value for a in node.args[:2] if isinstance(a, ast.Constant) and isinstance(a.value, str)] if fn else []
+        args = (
+            [a.value for a in node.args[:2] if isinstance(a, ast.Constant) and isinstance(a.value, str)] if fn else []
+        )
         if fn == "register" and len(args) == 2:
             out.setdefault(args[0], set()).add(args[1])
         elif fn == "register_task" and args:  # lfd.world.task: a task model is the kind's implementation
@@ -64,8 +67,12 @@ def group_options(conf_dirs: list[Path], overrides: list[str]) -> dict[str, list
     """group -> its options, from the sources and the config folders (nothing imported)."""
     found: dict[str, set[str]] = {k: set() for k in registry.KINDS}
     files = [_module_file(m) for m in registry.BUILTIN_MODULES]
-    files += [f for p in files if p.name == "__init__.py" for f in sorted(p.parent.glob("*.py")) if f != p]  # a package's
-    files += [f for d in _plugin_dirs(overrides) if d.is_dir() for f in sorted(d.glob("*.py")) if not f.name.startswith("_")]
+    files += [
+        f for p in files if p.name == "__init__.py" for f in sorted(p.parent.glob("*.py")) if f != p
+    ]  # a package's
+    files += [
+        f for d in _plugin_dirs(overrides) if d.is_dir() for f in sorted(d.glob("*.py")) if not f.name.startswith("_")
+    ]
     for f in files:
         for kind, names in _registered_in(f).items():
             found.setdefault(kind, set()).update(names)
@@ -81,7 +88,7 @@ def defaults(conf_dir: Path) -> dict[str, str]:
     out = {}
     for d in raw.get("defaults", []):
         if isinstance(d, dict):
-            (k, v), = d.items()
+            ((k, v),) = d.items()
             if not k.startswith("optional ") and isinstance(v, str):
                 out[k] = v
     return out
@@ -90,11 +97,15 @@ def defaults(conf_dir: Path) -> dict[str, str]:
 def help_text(conf_dirs: list[Path], overrides: list[str]) -> str:
     chosen = defaults(conf_dirs[0])
     groups = group_options(conf_dirs, overrides)
-    lines = ["lfd: learning from demonstration, from the mocap'd demonstrations to the replay on the robot",
-             "", "usage: lfd [GROUP=OPTION ...] [KEY=VALUE ...]      one run (outputs/<date>/<time>/, or run_dir=PATH)",
-             "       lfd -m KEY=A,B [...]                       a multirun: one job per combination (multirun/...)",
-             "       lfd +experiment=NAME                       a study from conf/experiment/",
-             "", "groups (GROUP=OPTION; * the default):"]
+    lines = [
+        "lfd: learning from demonstration, from the mocap'd demonstrations to the replay on the robot",
+        "",
+        "usage: lfd [GROUP=OPTION ...] [KEY=VALUE ...]      one run (outputs/<date>/<time>/, or run_dir=PATH)",
+        "       lfd -m KEY=A,B [...]                       a multirun: one job per combination (multirun/...)",
+        "       lfd +experiment=NAME                       a study from conf/experiment/",
+        "",
+        "groups (GROUP=OPTION; * the default):",
+    ]
     width = max(map(len, groups)) if groups else 0
     for g, opts in groups.items():
         marked = [o + ("*" if chosen.get(g) == o else "") for o in opts]
@@ -102,11 +113,15 @@ def help_text(conf_dirs: list[Path], overrides: list[str]) -> str:
     lines += ["", "top-level keys:"]
     for k, f in config.GlobalConfig.model_fields.items():
         lines.append(f"  {k:<{width}}  {f.description}")
-    lines += ["", "more:",
-              "  lfd --describe KEY              a key's type, default, description and unit (lfd --describe controller.stiffness)",
-              "  lfd --cfg job [OVERRIDES]       the composed config with every default",
-              "  lfd --hydra-help                Hydra's own flags (launchers, sweepers, --multirun, ...)",
-              "  docs/configs.md, docs/plugins.md"]
+    lines += [
+        "",
+        "more:",
+        "  lfd --describe KEY              a key's type, default, description and unit",
+        "                                  (lfd --describe controller.stiffness)",
+        "  lfd --cfg job [OVERRIDES]       the composed config with every default",
+        "  lfd --hydra-help                Hydra's own flags (launchers, sweepers, --multirun, ...)",
+        "  docs/configs.md, docs/plugins.md",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -127,7 +142,10 @@ def describe(key: str, overrides: list[str], conf_dir: Path) -> str:
     """One line per key: ``controller.stiffness (controller=joint_impedance): list[float] = [...]; K [N*m/rad]``.
     Call after ``registry.discover``."""
     head, *rest = key.split(".")
-    chosen = {**defaults(conf_dir), **dict(o.split("=", 1) for o in overrides if "=" in o and "." not in o.split("=")[0])}
+    chosen = {
+        **defaults(conf_dir),
+        **dict(o.split("=", 1) for o in overrides if "=" in o and "." not in o.split("=")[0]),
+    }
     if head in registry.KINDS:
         name = chosen.get(head)
         model, where = registry.get(head, name).params, f" ({head}={name})"
@@ -145,20 +163,23 @@ def describe(key: str, overrides: list[str], conf_dir: Path) -> str:
         fields = model.model_fields
         if part not in fields:
             path = ".".join([head, *rest[:i]])
-            raise ConfigError(f"--describe {key}: {path} has no key {part!r}{_close(part, fields)}; "
-                              f"keys: {', '.join(k for k in fields if k != 'name')}")
+            raise ConfigError(
+                f"--describe {key}: {path} has no key {part!r}{_close(part, fields)}; "
+                f"keys: {', '.join(k for k in fields if k != 'name')}"
+            )
         f = fields[part]
         sub = f.annotation
         if i < len(rest) - 1:
             if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
-                raise ConfigError(f"--describe {key}: {'.'.join([head, *rest[:i + 1]])} is a value, not a section")
+                raise ConfigError(f"--describe {key}: {'.'.join([head, *rest[: i + 1]])} is a value, not a section")
             model = sub
     ann = getattr(f.annotation, "__name__", None) if isinstance(f.annotation, type) else None
     typ = ann or str(f.annotation).replace("typing.", "")
     default = "(required)" if f.is_required() else repr(f.get_default(call_default_factory=True))
     unit = unit_of(f.description)
-    return (f"{key}{where}: {typ} = {default}; {f.description or 'no description'}"
-            + (f" [unit: {unit}]" if unit else ""))
+    return f"{key}{where}: {typ} = {default}; {f.description or 'no description'}" + (
+        f" [unit: {unit}]" if unit else ""
+    )
 
 
 def command_line_mistakes(argv: list[str], overrides: list[str]) -> None:
@@ -167,12 +188,17 @@ def command_line_mistakes(argv: list[str], overrides: list[str]) -> None:
     multirun = "-m" in argv or "--multirun" in argv
     shown = [a for a in argv if a in ("--cfg", "-c", "--info", "-i") or a.startswith("--info=")]
     if multirun and shown:
-        raise ConfigError(f"config error: -m and {shown[0]}: Hydra does one of a multirun, --cfg and --info; "
-                          f"drop -m to print one job's config (the first value of each sweep)")
+        raise ConfigError(
+            f"config error: -m and {shown[0]}: Hydra does one of a multirun, --cfg and --info; "
+            f"drop -m to print one job's config (the first value of each sweep)"
+        )
     for a in overrides:
         if a.startswith("experiment="):
-            raise ConfigError(f"config error: {a}: an experiment is added to the defaults, not overridden: "
-                              f"+{a} (conf/experiment/)")
+            raise ConfigError(
+                f"config error: {a}: an experiment is added to the defaults, not overridden: +{a} (conf/experiment/)"
+            )
     if multirun and "hydra/launcher=slurm" in argv and shutil.which("sbatch") is None:
-        raise ConfigError("config error: hydra/launcher=slurm: no SLURM here (sbatch is not on PATH); on this "
-                          "machine use hydra/launcher=parallel (joblib) or hydra/launcher=local (submitit)")
+        raise ConfigError(
+            "config error: hydra/launcher=slurm: no SLURM here (sbatch is not on PATH); on this "
+            "machine use hydra/launcher=parallel (joblib) or hydra/launcher=local (submitit)"
+        )

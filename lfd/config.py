@@ -5,6 +5,7 @@ Every registry kind becomes a discriminated union on ``name``; plain sections (`
 ``robot``, ...) register their model with ``registry.register_section``.  Errors come out as one line:
 the dotted path, the bad value and what is allowed.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -24,11 +25,17 @@ class GlobalConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
     seed: int = Field(0, ge=0, description="every random draw of every stage derives from it")
-    stages: list[str] = Field(description="the stages to run (default: all); the others are read from run_dir when needed")
+    stages: list[str] = Field(
+        description="the stages to run (default: all); the others are read from run_dir when needed"
+    )
     resume: bool = Field(False, description="true: reuse the latest earlier run's finished stages")
-    run_dir: str | None = Field(None, description="a run directory: reuse its finished stages, write there (null: a new outputs/... folder)")
+    run_dir: str | None = Field(
+        None, description="a run directory: reuse its finished stages, write there (null: a new outputs/... folder)"
+    )
     cache_dir: str = Field("~/.cache/lfd", description="synthetic demonstrations are generated once and kept here")
-    plugin_dirs: list[str] = Field([registry.DEFAULT_PLUGIN_DIR], description="folders whose *.py files register implementations")
+    plugin_dirs: list[str] = Field(
+        [registry.DEFAULT_PLUGIN_DIR], description="folders whose *.py files register implementations"
+    )
     progress: bool = Field(True, description="progress bars (on a terminal only)")
 
 
@@ -45,7 +52,10 @@ def root_model(stages: Sequence[str]) -> type[BaseModel]:
     """The root model for the current registry (call after ``registry.discover``) and a pipeline
     of the stages named ``stages`` (the default runs them all)."""
     fields: dict[str, Any] = {
-        "stages": (list[Literal[tuple(stages)]], Field(list(stages), description=GlobalConfig.model_fields["stages"].description)),  # type: ignore[valid-type]
+        "stages": (
+            list[Literal[tuple(stages)]],
+            Field(list(stages), description=GlobalConfig.model_fields["stages"].description),
+        ),  # type: ignore[valid-type]
     }
     for kind in registry.KINDS:
         u = _union(kind)
@@ -56,8 +66,9 @@ def root_model(stages: Sequence[str]) -> type[BaseModel]:
     return create_model("LfdConfig", __base__=GlobalConfig, **fields)
 
 
-def format_validation_error(e: ValidationError, prefix: str = "", raw: dict | None = None,
-                            model: type[BaseModel] | None = None) -> str:
+def format_validation_error(
+    e: ValidationError, prefix: str = "", raw: dict | None = None, model: type[BaseModel] | None = None
+) -> str:
     """One line: ``config error: <path>=<value>: <problem>`` for the first error (+ how many more).
 
     ``model`` is the model that was validated, used to list allowed keys.

@@ -14,6 +14,7 @@ shell). lfd itself instantiates no ``_target_``. So, before Hydra starts:
 ``--allow-config-code`` on the command line (docs/safety.md) turns these checks off for a config the
 user wrote and trusts.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -73,13 +74,18 @@ def check_composed(cfg: dict) -> None:
     """The composed config (with its ``hydra`` node, resolved or not): no callbacks, no foreign targets."""
     hydra = cfg.get("hydra") or {}
     if hydra.get("callbacks"):
-        raise ConfigError(f"config error: hydra.callbacks: {', '.join(map(str, hydra['callbacks']))}: "
-                          f"Hydra would run their code; {_HINT}")
+        raise ConfigError(
+            f"config error: hydra.callbacks: {', '.join(map(str, hydra['callbacks']))}: "
+            f"Hydra would run their code; {_HINT}"
+        )
     for path, v in _walk(cfg):
         if path[-1] != "_target_":
             continue
-        hydras_own = path[:2] in (("hydra", "launcher"), ("hydra", "sweeper")) and isinstance(v, str) \
+        hydras_own = (
+            path[:2] in (("hydra", "launcher"), ("hydra", "sweeper"))
+            and isinstance(v, str)
             and v.startswith(_HYDRA_PLUGIN_PREFIXES)
+        )
         if not hydras_own:
             raise ConfigError(f"config error: {'.'.join(path)}={v}: names code for Hydra to run; {_HINT}")
 

@@ -2,6 +2,7 @@
 kind naming the methods the pipeline calls on an implementation, the table ``INTERFACES`` of them,
 the kinds ``KINDS`` and the methods a kind requires (what registration checks a plugin for).
 """
+
 from __future__ import annotations
 
 from typing import Any, Protocol
@@ -136,9 +137,17 @@ class Task(Protocol):
 
 
 INTERFACES: dict[str, type] = {
-    "demos": Demos, "filter": Filter, "regressor": Regressor, "cost": Cost, "solver": Solver,
-    "base_optimiser": BaseOptimiser, "calibration": CalibrationMethod, "controller": Controller,
-    "adaptation": Adaptation, "task": Task, "robot": Robot,
+    "demos": Demos,
+    "filter": Filter,
+    "regressor": Regressor,
+    "cost": Cost,
+    "solver": Solver,
+    "base_optimiser": BaseOptimiser,
+    "calibration": CalibrationMethod,
+    "controller": Controller,
+    "adaptation": Adaptation,
+    "task": Task,
+    "robot": Robot,
 }
 KINDS = tuple(INTERFACES)
 

@@ -7,6 +7,7 @@ refuses, in one line, a run whose estimate exceeds the memory available now. The
 deliberately rough (the dominant arrays only, float64); they err on the small side so that no run
 that fits is refused.
 """
+
 from __future__ import annotations
 
 import math
@@ -68,13 +69,18 @@ def estimates(cfg: Any) -> dict[str, tuple[float, str]]:
         P = cfg.base_optimiser
         B = int(_field(P, "nx", 1)) * int(_field(P, "ny", 1)) * len(_field(P, "yaw_offsets", [0.0]))
         # PMP keeps q, qd (7 each) and 4 scalars per candidate base and reference sample
-        out["placement"] = (B * T * 18 * F64, f"{B} candidate bases (base_optimiser.nx x ny x yaw_offsets) x {T:.3g} reference samples")
+        out["placement"] = (
+            B * T * 18 * F64,
+            f"{B} candidate bases (base_optimiser.nx x ny x yaw_offsets) x {T:.3g} reference samples",
+        )
     if "replay" in stages:
         r = cfg.replay
         span = duration + float(r.settle_s) + float(r.start_s)
         # per trial and logged sample: q, qd, tau (7 each), wrench 6, box pose 7, reference 7
-        out["replay"] = (r.n_trials * span * r.log_rate_hz * 48 * F64,
-                         f"{r.n_trials} trials (replay.n_trials) x {span * r.log_rate_hz:.3g} logged samples")
+        out["replay"] = (
+            r.n_trials * span * r.log_rate_hz * 48 * F64,
+            f"{r.n_trials} trials (replay.n_trials) x {span * r.log_rate_hz:.3g} logged samples",
+        )
     return out
 
 
@@ -93,17 +99,22 @@ def preflight(cfg: Any, available: int | None = None) -> dict[str, float]:
         budget = MEMORY_FRACTION * avail
         for stage, (b, why) in est.items():
             if not math.isfinite(b) or b > budget:
-                raise ConfigError(f"config error: {stage} would need about {_gb(b)} of memory for {why}; "
-                                  f"{_gb(avail)} are available: lower these settings")
+                raise ConfigError(
+                    f"config error: {stage} would need about {_gb(b)} of memory for {why}; "
+                    f"{_gb(avail)} are available: lower these settings"
+                )
     return {k: v[0] for k, v in est.items()}
 
 
-def check_samples_per_component(n_samples: int, n_components: int, dim: int = GMM_DIM,
-                                where: str = "regressor.n_components") -> None:
+def check_samples_per_component(
+    n_samples: int, n_components: int, dim: int = GMM_DIM, where: str = "regressor.n_components"
+) -> None:
     """A full covariance in ``dim`` dimensions needs at least dim + 1 samples per component;
     fewer fit noise (or a singular matrix) and EM on many components takes hours. One line."""
     need = dim + 1
     if n_samples < need * n_components:
-        raise InputError(f"{where}={n_components}: {n_samples} valid samples are "
-                          f"{n_samples / max(n_components, 1):.1f} per component; expected at least {need} per "
-                          f"component (full {dim}x{dim} covariances): use at most {max(n_samples // need, 1)} components")
+        raise InputError(
+            f"{where}={n_components}: {n_samples} valid samples are "
+            f"{n_samples / max(n_components, 1):.1f} per component; expected at least {need} per "
+            f"component (full {dim}x{dim} covariances): use at most {max(n_samples // need, 1)} components"
+        )

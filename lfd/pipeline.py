@@ -6,6 +6,7 @@ The runner knows the stage contract (``lfd.stage``) only: its caller hands it th
 A stage's hash covers the config sections it reads, the seed and the hashes of the stages it
 consumes, so changing the filter redoes the filter and everything downstream, nothing upstream.
 """
+
 from __future__ import annotations
 
 import copy
@@ -52,8 +53,14 @@ def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
     hashes: dict[str, str] = {}
     for s in specs:
         own = {k: dumped.get(k) for k in s.reads}
-        hashes[s.name] = config_hash({"stage": s.name, "seed": dumped["seed"], "config": own,
-                                      "upstream": {u: hashes.get(u) for u in (*s.needs, *s.uses)}})
+        hashes[s.name] = config_hash(
+            {
+                "stage": s.name,
+                "seed": dumped["seed"],
+                "config": own,
+                "upstream": {u: hashes.get(u) for u in (*s.needs, *s.uses)},
+            }
+        )
     return hashes
 
 
@@ -67,7 +74,9 @@ def _print(line: str) -> None:
     to_log_files(line)
 
 
-def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, echo: Callable[[str], None] = _print) -> dict:
+def run(
+    cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, echo: Callable[[str], None] = _print
+) -> dict:
     """Run the configured stages of ``specs`` (in their order); reuse every finished stage whose config
     hash matches."""
     run_dir = Path(run_dir)
@@ -83,9 +92,11 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
     def artefacts_of(name: str) -> dict[str, Any]:
         if name not in loaded:
             if not store.is_done(name, hashes[name]):
-                raise LfdError(f"stage '{name}' is needed but {store.root / name} holds no finished result "
-                               f"for this config (hash {hashes[name]}); add '{name}' "
-                               "to stages or point run_dir at a run that has it")
+                raise LfdError(
+                    f"stage '{name}' is needed but {store.root / name} holds no finished result "
+                    f"for this config (hash {hashes[name]}); add '{name}' "
+                    "to stages or point run_dir at a run that has it"
+                )
             loaded[name] = store.load(name, hashes[name])
             reused(name)
         return loaded[name]
@@ -100,9 +111,15 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
         for up in by_name[name].needs:
             reused(up)
 
-    bar = tqdm(total=len(wanted), desc="lfd", unit="stage", leave=False,
-               disable=None if (cfg.progress and echo is _print) else True)
+    bar = tqdm(
+        total=len(wanted),
+        desc="lfd",
+        unit="stage",
+        leave=False,
+        disable=None if (cfg.progress and echo is _print) else True,
+    )
     if not bar.disable:
+
         def echo(s: str) -> None:  # keep the stage lines above the bar
             bar.write(job_prefix() + s)
             to_log_files(s)
@@ -132,8 +149,10 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
         except LfdError:
             raise
         except SystemExit as e:  # sys.exit in a stage (a plugin's): the stage did not finish, nothing is stored
-            raise LfdError(f"stage {spec.name}: sys.exit({e.code!r}) was called inside the stage (by a plugin?); "
-                           f"the stage did not finish and nothing was stored") from None
+            raise LfdError(
+                f"stage {spec.name}: sys.exit({e.code!r}) was called inside the stage (by a plugin?); "
+                f"the stage did not finish and nothing was stored"
+            ) from None
         except Exception as e:  # raised inside a plugin: one line naming it, its file, line and stage
             line = plugin_checks.attribute(e, spec.name, registry.plugin_entries())
             if line is None:
@@ -142,8 +161,15 @@ def run(cfg: BaseModel, run_dir: str | Path, specs: tuple[StageSpec, ...], *, ec
         finally:
             ctx.stage = ctx.stage_hash = None
         seconds = time.perf_counter() - t0
-        store.save(spec.name, result.artefacts, config={k: dumped.get(k) for k in spec.reads}, config_hash=h,
-                   summary=result.summary, seconds=seconds, figures=result.figures)
+        store.save(
+            spec.name,
+            result.artefacts,
+            config={k: dumped.get(k) for k in spec.reads},
+            config_hash=h,
+            summary=result.summary,
+            seconds=seconds,
+            figures=result.figures,
+        )
         loaded[spec.name] = result.artefacts
         summary["stages"][spec.name] = {"seconds": round(seconds, 3), "cached": False, "config_hash": h}
         summary[spec.name] = result.summary
@@ -160,8 +186,9 @@ def publish(ctx: Context, specs: Iterable[StageSpec]) -> None:
     """Copy the figures of every stage of this run to run_dir/figures/ (once all have finished)."""
     # reused inputs were added when loaded: list the stages in pipeline order
     order = [s.name for s in specs]
-    ctx.summary["stages"] = dict(sorted(ctx.summary["stages"].items(),
-                                        key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
+    ctx.summary["stages"] = dict(
+        sorted(ctx.summary["stages"].items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order))
+    )
     figures: list[str] = []
     for stage, info in ctx.summary["stages"].items():
         figures += ctx.store.publish_figures(stage, info["config_hash"])

@@ -6,6 +6,7 @@ which stays distinguishable with the common colour-vision deficiencies; the name
 (``OUTCOME``, ``ESTIMATE``, ...) keep one meaning per colour across all figures.  Units are written
 in square brackets after the quantity: ``p_x [mm]``.
 """
+
 from __future__ import annotations
 
 import io
@@ -20,13 +21,21 @@ VECTOR_SUFFIX = ".pdf"
 
 # Okabe & Ito (2008), "Color Universal Design": black first, then the seven hues.
 OKABE_ITO = {
-    "black": "#000000", "orange": "#E69F00", "sky_blue": "#56B4E9", "bluish_green": "#009E73",
-    "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish_purple": "#CC79A7",
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky_blue": "#56B4E9",
+    "bluish_green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "reddish_purple": "#CC79A7",
 }
 # the order lines take when a figure does not name a colour (yellow is last: weak on white)
-CYCLE = [OKABE_ITO[k] for k in ("blue", "orange", "bluish_green", "vermillion", "reddish_purple", "sky_blue",
-                                 "yellow", "black")]
-GREY = "#8C8C8C"          # demonstrations and other context drawn behind the result
+CYCLE = [
+    OKABE_ITO[k]
+    for k in ("blue", "orange", "bluish_green", "vermillion", "reddish_purple", "sky_blue", "yellow", "black")
+]
+GREY = "#8C8C8C"  # demonstrations and other context drawn behind the result
 SUCCESS = OKABE_ITO["blue"]
 FAILURE = OKABE_ITO["vermillion"]
 ESTIMATE = OKABE_ITO["blue"]
@@ -80,14 +89,16 @@ def legend_below(ax_or_fig, handles=None, ncol: int = 4, **kw):
     import matplotlib.figure
 
     if handles is None:
-        handles, labels = (ax_or_fig.axes[0] if isinstance(ax_or_fig, matplotlib.figure.Figure)
-                           else ax_or_fig).get_legend_handles_labels()
+        handles, labels = (
+            ax_or_fig.axes[0] if isinstance(ax_or_fig, matplotlib.figure.Figure) else ax_or_fig
+        ).get_legend_handles_labels()
     else:
         labels = [h.get_label() for h in handles]
     if isinstance(ax_or_fig, matplotlib.figure.Figure):
         return ax_or_fig.legend(handles, labels, loc="outside lower center", ncol=ncol, **kw)
-    return ax_or_fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=ncol,
-                            borderaxespad=0.0, **kw)
+    return ax_or_fig.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=ncol, borderaxespad=0.0, **kw
+    )
 
 
 def save_figure(fig, path: str | Path, dpi: int = DPI, fit: bool = True) -> Path:
@@ -108,7 +119,12 @@ def save_figure(fig, path: str | Path, dpi: int = DPI, fit: bool = True) -> Path
     # into memory, then renamed into place: a planted symlink at the name is replaced, never written through
     for p, kw in ((path, {"dpi": max(dpi, DPI)}), (vector_twin(path), {"metadata": {"CreationDate": None}})):
         buf = io.BytesIO()
-        fig.savefig(buf, format=p.suffix.lstrip(".") or "png", **({"bbox_inches": "tight", "pad_inches": 0.05} if fit else {}), **kw)
+        fig.savefig(
+            buf,
+            format=p.suffix.lstrip(".") or "png",
+            **({"bbox_inches": "tight", "pad_inches": 0.05} if fit else {}),
+            **kw,
+        )
         atomic_write(p, buf.getvalue())
     plt.close(fig)
     return path

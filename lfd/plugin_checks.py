@@ -17,6 +17,7 @@ IndexError deep inside a later stage:
 
 Built-in implementations are not wrapped (no cost, results unchanged).
 """
+
 from __future__ import annotations
 
 import functools
@@ -51,16 +52,20 @@ def _fmt(s) -> str:
 
 
 def _refuse(entry, method: str, what: str, expected, received) -> PluginOutputError:
-    return PluginOutputError(f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned {what} of shape "
-                             f"{_fmt(received)}; expected {_fmt(expected)}")
+    return PluginOutputError(
+        f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned {what} of shape "
+        f"{_fmt(received)}; expected {_fmt(expected)}"
+    )
 
 
 def _finite(entry, method: str, what: str, value) -> None:
     """Refuse NaN or inf of the right shape: it would be stored (and cached) as a finished result."""
     bad = int(np.size(value) - np.count_nonzero(np.isfinite(np.asarray(value, float))))
     if bad:
-        raise PluginOutputError(f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned {what} with "
-                                f"{bad} non-finite values (NaN or inf) of {np.size(value)}; expected finite numbers")
+        raise PluginOutputError(
+            f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned {what} with "
+            f"{bad} non-finite values (NaN or inf) of {np.size(value)}; expected finite numbers"
+        )
 
 
 def _check_regressor(entry, obj) -> None:
@@ -70,8 +75,10 @@ def _check_regressor(entry, obj) -> None:
     def checked_predict(t, *args, **kwargs):
         out = predict(t, *args, **kwargs)
         if not isinstance(out, tuple) or len(out) != 2:
-            raise PluginOutputError(f"plugin {entry.origin}: regressor {entry.name!r}: predict returned "
-                                    f"{type(out).__name__}; expected a tuple (mean (T, 7), cov (T, 7, 7))")
+            raise PluginOutputError(
+                f"plugin {entry.origin}: regressor {entry.name!r}: predict returned "
+                f"{type(out).__name__}; expected a tuple (mean (T, 7), cov (T, 7, 7))"
+            )
         T = len(np.atleast_1d(t))
         for what, value, want in (("mean", out[0], (T, CHART_DIM)), ("cov", out[1], (T, CHART_DIM, CHART_DIM))):
             if _shape(value) != want:
@@ -89,8 +96,10 @@ def _check_filter(entry, obj) -> None:
     def checked_process(rec, markers, *args, **kwargs):
         out = process(rec, markers, *args, **kwargs)
         if not isinstance(out, tuple) or len(out) != 2 or not isinstance(out[1], dict):
-            raise PluginOutputError(f"plugin {entry.origin}: filter {entry.name!r}: process returned "
-                                    f"{type(out).__name__}; expected a tuple (PoseTrajectory, report dict)")
+            raise PluginOutputError(
+                f"plugin {entry.origin}: filter {entry.name!r}: process returned "
+                f"{type(out).__name__}; expected a tuple (PoseTrajectory, report dict)"
+            )
         traj = out[0]
         t = getattr(traj, "t", None)
         if t is None or np.ndim(t) != 1:
@@ -124,8 +133,10 @@ def probe_cost(entry, cost, robot) -> None:
         args = tuple(None if x is None else x.numpy() for x in args)
     out = cost.value_grad(*args)
     if not isinstance(out, tuple) or len(out) != 2:
-        raise PluginOutputError(f"plugin {entry.origin}: cost {entry.name!r}: value_grad returned "
-                                f"{type(out).__name__}; expected a tuple (h (B,), dh/dq (B, {n}))")
+        raise PluginOutputError(
+            f"plugin {entry.origin}: cost {entry.name!r}: value_grad returned "
+            f"{type(out).__name__}; expected a tuple (h (B,), dh/dq (B, {n}))"
+        )
     for what, value, want in (("h", out[0], (2,)), ("dh/dq", out[1], (2, n))):
         if _shape(value) != want:
             raise _refuse(entry, "value_grad (on a batch of B = 2)", what, want, _shape(value))
@@ -144,8 +155,10 @@ def _check_cost(entry, obj) -> None:
 
 
 def _wrong(entry, method: str, out, expected: str) -> PluginOutputError:
-    return PluginOutputError(f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned "
-                             f"{type(out).__name__}; expected {expected}")
+    return PluginOutputError(
+        f"plugin {entry.origin}: {entry.kind} {entry.name!r}: {method} returned "
+        f"{type(out).__name__}; expected {expected}"
+    )
 
 
 def _on_call(obj, check):
@@ -157,14 +170,16 @@ def _on_call(obj, check):
         @functools.wraps(fn)
         def checked_fn(*args, **kwargs):
             return check(fn(*args, **kwargs), args)
+
         return checked_fn
     cls = type(obj)
 
     def __call__(self, *args, **kwargs):
         return check(cls.__call__(self, *args, **kwargs), args)
 
-    obj.__class__ = type(cls.__name__, (cls,), {"__call__": __call__, "__module__": cls.__module__,
-                                                "__qualname__": cls.__qualname__})
+    obj.__class__ = type(
+        cls.__name__, (cls,), {"__call__": __call__, "__module__": cls.__module__, "__qualname__": cls.__qualname__}
+    )
     return obj
 
 
@@ -175,6 +190,7 @@ def _check_adaptation(entry, obj):
         if _shape(out.offset) != (6,):
             raise _refuse(entry, "__call__(obs)", "Command.offset", (6,), _shape(out.offset))
         return out
+
     return _on_call(obj, check)
 
 
@@ -184,14 +200,18 @@ def _check_controller(entry, obj):
         if _shape(out) != want:
             raise _refuse(entry, "__call__(k, state)", "torques", want, _shape(out))
         return out
+
     return _on_call(obj, check)
 
 
 def _check_calibration(entry, obj):
     def check(out, args):
-        if not (isinstance(out, tuple) and len(out) == 2 and isinstance(out[0], Calibration) and isinstance(out[1], dict)):
+        if not (
+            isinstance(out, tuple) and len(out) == 2 and isinstance(out[0], Calibration) and isinstance(out[1], dict)
+        ):
             raise _wrong(entry, "__call__", out, "a tuple (lfd.types.Calibration, info dict)")
         return out
+
     return _on_call(obj, check)
 
 
@@ -209,9 +229,15 @@ def _check_base_optimiser(entry, obj):
     return obj
 
 
-_CHECKS = {"regressor": _check_regressor, "filter": _check_filter, "cost": _check_cost,
-           "adaptation": _check_adaptation, "controller": _check_controller, "calibration": _check_calibration,
-           "base_optimiser": _check_base_optimiser}
+_CHECKS = {
+    "regressor": _check_regressor,
+    "filter": _check_filter,
+    "cost": _check_cost,
+    "adaptation": _check_adaptation,
+    "controller": _check_controller,
+    "calibration": _check_calibration,
+    "base_optimiser": _check_base_optimiser,
+}
 
 
 def checked(entry, obj: Any) -> Any:
@@ -267,5 +293,7 @@ def attribute(exc: Exception, stage: str, entries) -> LfdError | None:
         traceback.print_exception(exc)
     msg = str(exc).splitlines()[0] if str(exc) else ""
     hint = "" if debug() else "; LFD_DEBUG=1 prints the traceback"
-    return LfdError(f"stage {stage}: plugin {entry.kind} {entry.name!r} raised {type(exc).__name__}"
-                    f"{': ' + msg if msg else ''} at {file}:{line} (in {func}){hint}")
+    return LfdError(
+        f"stage {stage}: plugin {entry.kind} {entry.name!r} raised {type(exc).__name__}"
+        f"{': ' + msg if msg else ''} at {file}:{line} (in {func}){hint}"
+    )

@@ -3,6 +3,7 @@
 Lines of a parallel multirun interleave; ``set_job_prefix`` puts ``[job N]`` (Hydra's job number)
 before the pipeline's stage lines and before every logging line of that job process.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -10,6 +11,7 @@ import logging
 from collections.abc import Callable
 
 _PREFIX = [""]
+
 
 def job_prefix() -> str:
     return _PREFIX[0]

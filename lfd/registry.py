@@ -10,12 +10,13 @@ Where an implementation comes from (its ``origin``) is read from the module that
 own and any in-process code are built-in, a plugin file's module names its file, a module of an
 installed ``lfd.plugins`` entry point names that entry point.
 
-Each kind has an interface (``INTERFACES``, defined in ``lfd.kinds``): the methods the pipeline calls on it. A class missing
-one is refused when it registers, with one line naming it, so a plugin fails before anything runs.
+Each kind has an interface (``INTERFACES``, defined in ``lfd.kinds``): the methods the pipeline calls on it. A class
+missing one is refused when it registers, with one line naming it, so a plugin fails before anything runs.
 
 Implementations are constructed with ``build(kind, section)``: the validated parameter model is
 handed to the registered class (or factory) as its only argument.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -101,8 +102,7 @@ _SEARCHED: list[str] = []  # where discovery looked, for error messages
 def _missing(kind: str, obj: Any) -> list[str]:
     """The interface methods ``obj`` (a class or an instance) does not define."""
     cls = obj if inspect.isclass(obj) else type(obj)
-    return [m for m in required_methods(kind)
-            if not any(m in vars(k) for k in cls.__mro__ if k is not object)]
+    return [m for m in required_methods(kind) if not any(m in vars(k) for k in cls.__mro__ if k is not object)]
 
 
 def _origin(impl) -> str:
@@ -143,8 +143,10 @@ def plugin_entries() -> list[Entry]:
 
 def _interface_error(kind: str, name: str, impl, missing: list[str], where: str) -> PluginError:
     want = ", ".join(required_methods(kind))
-    return PluginError(f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}) lacks "
-                       f"{', '.join(missing)}; a {kind} implements {want}")
+    return PluginError(
+        f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}) lacks "
+        f"{', '.join(missing)}; a {kind} implements {want}"
+    )
 
 
 def params_base(kind: str) -> type[BaseModel]:
@@ -161,8 +163,10 @@ def _params_error(kind: str, name: str, impl, params, where: str) -> PluginError
         return None
     got = getattr(params, "__qualname__", repr(params))
     why = f" ({PARAMS_BASES[kind][1]})" if kind in PARAMS_BASES else " (unknown keys and nan refused)"
-    return PluginError(f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}): its params {got} "
-                       f"must extend {base.__module__}.{base.__qualname__}{why}")
+    return PluginError(
+        f"plugin {where}: {kind} {name!r} ({getattr(impl, '__qualname__', impl)}): its params {got} "
+        f"must extend {base.__module__}.{base.__qualname__}{why}"
+    )
 
 
 def register(kind: str, name: str, params: type[BaseModel] = Params):
@@ -180,15 +184,18 @@ def register(kind: str, name: str, params: type[BaseModel] = Params):
         if (bad := _params_error(kind, name, impl, params, _where(impl))) is not None:
             raise bad
         model = create_model(
-            f"{kind}.{name}", __base__=params, name=(Literal[name], name)  # type: ignore[valid-type]
+            f"{kind}.{name}",
+            __base__=params,
+            name=(Literal[name], name),  # type: ignore[valid-type]
         )
         origin = _origin(impl)
         model.__reduce__ = _reduce_params  # picklable although made here: a worker gets the typed section
         old = _REGISTRY[kind].get(name)
         file = None if origin == "builtin" else _source_file(impl)
         # the same name from anywhere else (a copied __qualname__ too) would replace it and share its cache hash
-        if old is not None and (old.impl.__qualname__ != impl.__qualname__ or old.origin != origin or old.file != file
-                                or _IMPORTING):  # a plugin file being imported replaces nothing, whatever it claims to be
+        if old is not None and (
+            old.impl.__qualname__ != impl.__qualname__ or old.origin != origin or old.file != file or _IMPORTING
+        ):  # a plugin file being imported replaces nothing, whatever it claims to be
             who = "a built-in" if old.origin == "builtin" else old.origin
             raise ValueError(f"{kind} {name!r} registered twice: {who} and {origin}; give yours another name")
         _REGISTRY[kind][name] = Entry(kind, name, impl, model, origin, file)
@@ -205,8 +212,11 @@ def _reduce_params(section: BaseModel):
     entry = next((e for k in _REGISTRY.values() for e in k.values() if e.params is type(section)), None)
     if entry is None:  # its registration was undone (a test's isolated registry): no name to send it by
         raise pickle.PicklingError(f"{type(section).__name__}: a section whose kind and name are no longer registered")
-    return _registered_section, (entry.kind, entry.name, entry.file if entry.origin != "builtin" else None), \
-        section.__getstate__()
+    return (
+        _registered_section,
+        (entry.kind, entry.name, entry.file if entry.origin != "builtin" else None),
+        section.__getstate__(),
+    )
 
 
 def _registered_section(kind: str, name: str, plugin_file: str | None) -> BaseModel:
@@ -225,8 +235,10 @@ def register_section(name: str, model: type[BaseModel]) -> type[BaseModel]:
         raise ValueError(f"section {name!r}: a registry kind of that name exists; pick another name")
     old = _SECTIONS.get(name)
     if old is not None and old.__qualname__ != model.__qualname__:
-        raise ValueError(f"section {name!r} registered twice: {old.__module__}.{old.__qualname__} and "
-                         f"{model.__module__}.{model.__qualname__}")
+        raise ValueError(
+            f"section {name!r} registered twice: {old.__module__}.{old.__qualname__} and "
+            f"{model.__module__}.{model.__qualname__}"
+        )
     _SECTIONS[name] = model
     return model
 
@@ -277,8 +289,11 @@ def validate_section(kind: str, section: BaseModel | dict, path: str | None = No
     try:
         return entry.params.model_validate(raw)
     except ValidationError as e:
-        raise ConfigError(format_validation_error(e, prefix=path or kind, raw=raw, model=entry.params,
-                                                  options=options, searched=searched())) from None
+        raise ConfigError(
+            format_validation_error(
+                e, prefix=path or kind, raw=raw, model=entry.params, options=options, searched=searched()
+            )
+        ) from None
 
 
 def started_by_plugin(thread) -> bool:
@@ -307,9 +322,13 @@ def _load_file(path: Path) -> None:
         raise
     except SystemExit as e:  # would end the run with its code (often 0) before any stage ran
         del sys.modules[modname]
-        raise PluginError(f"plugin {path}: called sys.exit({e.code!r}) while being imported; "
-                          f"a plugin module may only define and register implementations") from None
-    except BaseException as e:  # a broken plugin names itself, and the line in it (KeyboardInterrupt, its own BaseException)
+        raise PluginError(
+            f"plugin {path}: called sys.exit({e.code!r}) while being imported; "
+            f"a plugin module may only define and register implementations"
+        ) from None
+    except (
+        BaseException
+    ) as e:  # a broken plugin names itself, and the line in it (KeyboardInterrupt, its own BaseException)
         del sys.modules[modname]
         raise PluginError(f"plugin {path}{_line_in(e, path)}: failed to import: {type(e).__name__}: {e}") from e
     finally:

@@ -12,6 +12,7 @@
 * A folder lfd generates files into (synthetic demos) carries a mark file; lfd replaces there only
   the files its manifest lists and refuses a folder holding anything else.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -74,9 +75,13 @@ def foreign_entries(run_dir: Path, job_dir: Path | None = None) -> list[str]:
     """Names in ``run_dir`` that are neither lfd's nor what Hydra writes for its job (``job_dir``: the
     folder Hydra made for this very job, when it lies inside ``run_dir``)."""
     job = Path(job_dir).resolve() if job_dir is not None else None
-    return sorted(p.name for p in Path(run_dir).iterdir()
-                  if p.name not in _NOT_FOREIGN and not (p.suffix == ".log" and p.is_file())
-                  and not (job is not None and (p.resolve() == job or p.resolve() in job.parents)))
+    return sorted(
+        p.name
+        for p in Path(run_dir).iterdir()
+        if p.name not in _NOT_FOREIGN
+        and not (p.suffix == ".log" and p.is_file())
+        and not (job is not None and (p.resolve() == job or p.resolve() in job.parents))
+    )
 
 
 def check_run_dir(run_dir: Path, job_dir: Path | None = None) -> None:
@@ -91,8 +96,10 @@ def check_run_dir(run_dir: Path, job_dir: Path | None = None) -> None:
         found = foreign_entries(d, job_dir)
         if found:
             shown = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
-            raise ConfigError(f"config error: run_dir={d}: an existing folder that is not an lfd run (holds {shown}); "
-                              f"lfd writes only into a new or empty folder or an lfd run (with {MARKER})")
+            raise ConfigError(
+                f"config error: run_dir={d}: an existing folder that is not an lfd run (holds {shown}); "
+                f"lfd writes only into a new or empty folder or an lfd run (with {MARKER})"
+            )
 
 
 def check_before_hydra(d: Path, setting: str) -> None:
@@ -100,11 +107,15 @@ def check_before_hydra(d: Path, setting: str) -> None:
     d = Path(d).expanduser()
     if d.exists() and not d.is_dir():
         raise ConfigError(f"config error: {setting}={d}: is a file, expected a folder (new, empty or an lfd run)")
-    found = sorted(p.name for p in d.iterdir() if not p.name.startswith(LOCK)) if d.is_dir() and not is_lfd_run(d) else []
+    found = (
+        sorted(p.name for p in d.iterdir() if not p.name.startswith(LOCK)) if d.is_dir() and not is_lfd_run(d) else []
+    )
     if found:
         shown = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
-        raise ConfigError(f"config error: {setting}={d}: an existing folder that is not an lfd run (holds {shown}); "
-                          f"Hydra would write its .hydra/ and log there: use a new or empty folder or an lfd run")
+        raise ConfigError(
+            f"config error: {setting}={d}: an existing folder that is not an lfd run (holds {shown}); "
+            f"Hydra would write its .hydra/ and log there: use a new or empty folder or an lfd run"
+        )
 
 
 def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path | None:
@@ -115,9 +126,11 @@ def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path 
     if multirun:
         dirs = [str(Path(d).expanduser().resolve()) for d in run_dirs if d]
         if len(set(dirs)) < len(dirs) or (dirs and len(dirs) < len(run_dirs)):
-            raise ConfigError(f"config error: run_dir={run_dirs[0]}: a multirun of {len(run_dirs)} jobs would write "
-                              f"one folder; leave run_dir out (each job gets its own under hydra.sweep.dir) "
-                              f"or sweep it too (run_dir=A,B,...)")
+            raise ConfigError(
+                f"config error: run_dir={run_dirs[0]}: a multirun of {len(run_dirs)} jobs would write "
+                f"one folder; leave run_dir out (each job gets its own under hydra.sweep.dir) "
+                f"or sweep it too (run_dir=A,B,...)"
+            )
         return None
     if "hydra.run.dir" in given:
         check_before_hydra(Path(given["hydra.run.dir"]), "hydra.run.dir")
@@ -153,8 +166,12 @@ def owned_files(folder: Path, mark: str, manifest: str, damaged_too: bool = Fals
     out = {}
     for name, sha in listed.items():
         try:
-            if isinstance(name, str) and Path(name).name == name and isinstance(sha, str) and (
-                    damaged_too or sha256(read_bytes(folder, name)) == sha):
+            if (
+                isinstance(name, str)
+                and Path(name).name == name
+                and isinstance(sha, str)
+                and (damaged_too or sha256(read_bytes(folder, name)) == sha)
+            ):
                 out[name] = sha
         except (OSError, LfdError):
             continue
@@ -171,8 +188,10 @@ def check_owned_folder(folder: Path, mark: str, manifest: str, setting: str, dam
     foreign = sorted({p.name for p in folder.iterdir()} - set(owned_files(folder, mark, manifest, damaged_too) or {}))
     if foreign:
         shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-        raise ConfigError(f"config error: {setting}={folder}: holds files lfd did not write ({shown}); "
-                          f"lfd writes there only if the folder is new, empty or one it made (with {mark})")
+        raise ConfigError(
+            f"config error: {setting}={folder}: holds files lfd did not write ({shown}); "
+            f"lfd writes there only if the folder is new, empty or one it made (with {mark})"
+        )
 
 
 def probe_write(folder: Path) -> None:
@@ -189,15 +208,20 @@ def check_writable(run_dir: Path) -> None:
     try:
         probe_write(d)
     except OSError as e:
-        raise RunDirError(f"run_dir={d}: not writable ({e.strerror or e}); "
-                          f"choose a folder you can write (run_dir=PATH)") from None
+        raise RunDirError(
+            f"run_dir={d}: not writable ({e.strerror or e}); choose a folder you can write (run_dir=PATH)"
+        ) from None
 
 
 def write_marker(run_dir: Path, config_key: str | None) -> None:
     """Mark ``run_dir`` as lfd's; ``config_key``: the config its top-level files now belong to."""
     old = read_marker(run_dir) or {}
-    new = {"lfd": "run", "format": 1, "created": old.get("created") or _now(),
-           "config_key": config_key if config_key is not None else old.get("config_key")}
+    new = {
+        "lfd": "run",
+        "format": 1,
+        "created": old.get("created") or _now(),
+        "config_key": config_key if config_key is not None else old.get("config_key"),
+    }
     if new != old:
         write_bytes(run_dir, MARKER, json.dumps(new, indent=1).encode())
 
@@ -225,8 +249,15 @@ def latest_run(root: Path, exclude: Path) -> Path | None:
     """The newest lfd run directly at ``root/<date>/<time>`` (Hydra's layout), other than ``exclude``;
     ``root`` is lfd's default outputs folder (the caller never passes a folder the user named)."""
     root = Path(root)
-    runs = [p for p in root.glob("*/*") if p.is_dir() and not p.is_symlink() and p.resolve() != Path(exclude).resolve()
-            and _DATE_TIME.fullmatch(f"{p.parent.name}/{p.name}") and is_lfd_run(p)]
+    runs = [
+        p
+        for p in root.glob("*/*")
+        if p.is_dir()
+        and not p.is_symlink()
+        and p.resolve() != Path(exclude).resolve()
+        and _DATE_TIME.fullmatch(f"{p.parent.name}/{p.name}")
+        and is_lfd_run(p)
+    ]
     return max(runs, key=lambda p: p.stat().st_mtime) if runs else None
 
 
@@ -284,9 +315,11 @@ def acquire(run_dir: Path) -> dict:
                     time.sleep(0.2)
                     continue
             elif _alive(holder):
-                raise RunDirError(f"run_dir={run_dir}: another lfd (pid {holder.get('pid')} on {holder.get('host')}, "
-                                  f"since {holder.get('started')}) is writing into it; wait for it to finish or "
-                                  f"use another run_dir (if that process is gone, delete {p})") from None
+                raise RunDirError(
+                    f"run_dir={run_dir}: another lfd (pid {holder.get('pid')} on {holder.get('host')}, "
+                    f"since {holder.get('started')}) is writing into it; wait for it to finish or "
+                    f"use another run_dir (if that process is gone, delete {p})"
+                ) from None
             # stale: move it aside (only one taker wins the rename), then try again
             aside = p.with_name(f"{LOCK}.stale-{os.getpid()}")
             with contextlib.suppress(FileNotFoundError):
@@ -335,9 +368,15 @@ def claim(run_dir: Path, config_key: str | None, job_dir: Path | None = None) ->
 
 # -- one-line messages -----------------------------------------------------------------------------------
 
-_OS_ERRORS = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
-              errno.EROFS: "read-only file system", errno.EACCES: "permission denied", errno.EPERM: "not permitted",
-              errno.ENOTDIR: "a part of the path is a file, not a folder", errno.EISDIR: "is a folder, not a file"}
+_OS_ERRORS = {
+    errno.ENOSPC: "no space left on the device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EROFS: "read-only file system",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "not permitted",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.EISDIR: "is a folder, not a file",
+}
 
 
 def os_error_line(e: OSError) -> str | None:
@@ -345,8 +384,10 @@ def os_error_line(e: OSError) -> str | None:
     if e.errno not in _OS_ERRORS:
         return None
     where = e.filename or "the run directory"
-    return (f"{where}: {_OS_ERRORS[e.errno]}; finished stages are kept: "
-            f"free space or fix the permissions, then run the same command again")
+    return (
+        f"{where}: {_OS_ERRORS[e.errno]}; finished stages are kept: "
+        f"free space or fix the permissions, then run the same command again"
+    )
 
 
 def interrupted_line(run_dir: Path | None, finished: list[str], wanted: list[str]) -> str:
@@ -354,8 +395,10 @@ def interrupted_line(run_dir: Path | None, finished: list[str], wanted: list[str
         return "interrupted before any stage ran"
     done = ", ".join(finished) or "none"
     left = [s for s in wanted if s not in finished]
-    return (f"interrupted; finished stages: {done}; not finished: {', '.join(left) or 'none'}; "
-            f"resume with run_dir={run_dir} (finished stages are reused)")
+    return (
+        f"interrupted; finished stages: {done}; not finished: {', '.join(left) or 'none'}; "
+        f"resume with run_dir={run_dir} (finished stages are reused)"
+    )
 
 
 def config_key(dumped: dict) -> str:

@@ -15,6 +15,7 @@ an ``--out`` folder), so that nothing planted in that folder can turn a write or
 The checks look at the folder when a file is opened; a second process racing to plant a symlink in
 between is outside what they guard against (docs/safety.md).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -55,14 +56,17 @@ def inside(root: str | Path, name: str | os.PathLike, what: str = "file") -> Pat
         raise UnsafePathError(f"{root}: {what} name {name!r} is not a name inside the folder")
     rel = PurePosixPath(text.replace(os.sep, "/"))
     if rel.is_absolute() or any(p in ("..", ".", "") for p in text.replace(os.sep, "/").split("/")):
-        raise UnsafePathError(f"{root}: {what} {text!r} is not a name inside the folder (absolute or with '..'); "
-                              f"refusing to use it")
+        raise UnsafePathError(
+            f"{root}: {what} {text!r} is not a name inside the folder (absolute or with '..'); refusing to use it"
+        )
     p = Path(root)
     for part in rel.parts:
         p = p / part
         if p.is_symlink():
-            raise UnsafePathError(f"{p}: is a symlink (to {os.readlink(p)}); lfd reads and writes only real files "
-                                  f"inside {root}, remove the link")
+            raise UnsafePathError(
+                f"{p}: is a symlink (to {os.readlink(p)}); lfd reads and writes only real files "
+                f"inside {root}, remove the link"
+            )
     return p
 
 
@@ -158,7 +162,9 @@ class OutFolder:
             led = json.loads(read_bytes(self.root, LEDGER, limit=1 << 22)) if (self.root / LEDGER).exists() else {}
         except (OSError, ValueError, UnsafePathError):
             led = {}
-        self.ledger: dict[str, str] = {k: v for k, v in led.items() if isinstance(v, str)} if isinstance(led, dict) else {}
+        self.ledger: dict[str, str] = (
+            {k: v for k, v in led.items() if isinstance(v, str)} if isinstance(led, dict) else {}
+        )
 
     def check(self, name: str) -> Path:
         """``root/name`` if lfd may write it: new, or holding the bytes lfd wrote there last."""
@@ -166,8 +172,10 @@ class OutFolder:
         if p.exists():
             ours = p.is_file() and self.ledger.get(name) == sha256(p.read_bytes())
             if not ours:
-                raise InputError(f"{self.setting} {self.root}: {name} exists and lfd did not write it (or it was "
-                                 f"changed since); refusing to overwrite it: move it or choose another {self.setting}")
+                raise InputError(
+                    f"{self.setting} {self.root}: {name} exists and lfd did not write it (or it was "
+                    f"changed since); refusing to overwrite it: move it or choose another {self.setting}"
+                )
         return p
 
     def check_all(self, names, patterns=()) -> None:

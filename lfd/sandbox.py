@@ -4,6 +4,7 @@ For native code that may crash, hang or allocate without bound on bad input (ezc
 C3D file): whatever happens in the child comes back as one :class:`ChildFailed` line, never a crash
 of this process. POSIX only (``can_fork``).
 """
+
 from __future__ import annotations
 
 import os
@@ -80,7 +81,7 @@ def run_bounded(fn, args: tuple, timeout_s: float, extra_memory: int):
                 data = pickle.dumps(("error", f"{type(e).__name__} while returning the result"))
             view = memoryview(data)
             while view:
-                view = view[os.write(w, view):]
+                view = view[os.write(w, view) :]
         except BaseException:  # noqa: BLE001
             code = 1
         finally:

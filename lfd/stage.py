@@ -7,6 +7,7 @@ its artefacts too. The runner (``lfd.pipeline``) hashes the config sections in `
 hashes of ``needs`` and ``uses``, so a stage reruns exactly when something it depends on changed.
 A stage reads its upstream artefacts from ``inputs`` only, never from the store by name.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
@@ -65,10 +66,17 @@ class Context:
     def progress(self, iterable: Iterable, desc: str, total: int | None = None):
         """``iterable`` with a progress bar (on a terminal only, when the config's ``progress`` is on)."""
         # disable=None: bars only on a terminal, so logs and captured output stay clean
-        return tqdm(iterable, desc=desc, total=total, leave=False, disable=None if self.cfg.progress else True, dynamic_ncols=True)
+        return tqdm(
+            iterable,
+            desc=desc,
+            total=total,
+            leave=False,
+            disable=None if self.cfg.progress else True,
+            dynamic_ncols=True,
+        )
 
     def result_dir(self, stage: str) -> Path | None:
-        """The folder of this run's result of an earlier ``stage`` (its stage.json, figures/), None if it did not run."""
+        """The folder of this run's result of an earlier ``stage`` (stage.json, figures/), None if it did not run."""
         h = self.summary.get("stages", {}).get(stage, {}).get("config_hash")
         return self.store.stage_dir(stage, h) if h else None
 

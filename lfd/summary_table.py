@@ -1,26 +1,49 @@
 """The compact table a run prints at its end (and the analysis stage keeps in its summary): one row
 per stage that ran, its time and its figures of merit, read from ``summary.json``'s sections."""
+
 from __future__ import annotations
 
 from typing import Any
 
 # The figures of merit each stage contributes to the final table: (label, key path, format).
 HEADLINES: dict[str, list[tuple[str, str, str]]] = {
-    "demos": [("source", "name", "{}"), ("trials", "n_trials", "{}"), ("trials", "trials", "{}"),
-              ("all inserted", "all_inserted", "{}")],
-    "filter": [("pose err", "pos_err_mm_rms", "{:.3f} mm"), ("rot err", "rot_err_deg_rms", "{:.3f} deg"),
-               ("frames filled", "frames_filled", "{}")],
-    "regressor": [("method", "name", "{}"), ("K", "n_components", "{}"),
-                  ("mean vs demos", "rmse_vs_demos.pos_mm", "{:.2f} mm")],
-    "placement": [("base x", "best.x", "{:+.2f} m"), ("base y", "best.y", "{:+.2f} m"),
-                  ("score", "best_score", "{:.4f}"), ("track err", "tracking_err_mm_max", "{:.3f} mm")],
-    "calibration": [("method", "method", "{}"), ("dq err max", "dq_error_max_deg", "{:.3f} deg"),
-                    ("base err", "base_error_mm", "{:.2f} mm")],
-    "replay": [("success", "success_rate", "{:.0%}"), ("95% CI", "ci95", "[{0[0]:.2f}, {0[1]:.2f}]"),
-               ("torque rmse z", "haptic_mismatch.torque_rmse_Nm.z", "{:.3f} N*m"),
-               ("largest peak |F|", "insertion.peak_force_N_max", "{:.1f} N")],
-    "analysis": [("decisive", "outcomes.attribution.decisive", "{}"),
-                 ("box bias at seating y", "seating_bias.box_bias.y_mm.estimate", "{:+.2f} mm")],
+    "demos": [
+        ("source", "name", "{}"),
+        ("trials", "n_trials", "{}"),
+        ("trials", "trials", "{}"),
+        ("all inserted", "all_inserted", "{}"),
+    ],
+    "filter": [
+        ("pose err", "pos_err_mm_rms", "{:.3f} mm"),
+        ("rot err", "rot_err_deg_rms", "{:.3f} deg"),
+        ("frames filled", "frames_filled", "{}"),
+    ],
+    "regressor": [
+        ("method", "name", "{}"),
+        ("K", "n_components", "{}"),
+        ("mean vs demos", "rmse_vs_demos.pos_mm", "{:.2f} mm"),
+    ],
+    "placement": [
+        ("base x", "best.x", "{:+.2f} m"),
+        ("base y", "best.y", "{:+.2f} m"),
+        ("score", "best_score", "{:.4f}"),
+        ("track err", "tracking_err_mm_max", "{:.3f} mm"),
+    ],
+    "calibration": [
+        ("method", "method", "{}"),
+        ("dq err max", "dq_error_max_deg", "{:.3f} deg"),
+        ("base err", "base_error_mm", "{:.2f} mm"),
+    ],
+    "replay": [
+        ("success", "success_rate", "{:.0%}"),
+        ("95% CI", "ci95", "[{0[0]:.2f}, {0[1]:.2f}]"),
+        ("torque rmse z", "haptic_mismatch.torque_rmse_Nm.z", "{:.3f} N*m"),
+        ("largest peak |F|", "insertion.peak_force_N_max", "{:.1f} N"),
+    ],
+    "analysis": [
+        ("decisive", "outcomes.attribution.decisive", "{}"),
+        ("box bias at seating y", "seating_bias.box_bias.y_mm.estimate", "{:+.2f} mm"),
+    ],
 }
 
 

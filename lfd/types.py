@@ -9,6 +9,7 @@ Only the classes marked ``@artefact_type`` are ever rebuilt from a stored artefa
 a class name from JSON in a run folder that may come from anyone, so it looks that name up in
 ``ARTEFACT_TYPES`` and never imports what the file names.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -4,6 +4,7 @@ Shared by the registry (one implementation's section) and the config (the whole 
 what the registry knows (the implementations of a kind, where plugins were searched) is passed in,
 so this module depends on neither.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -54,10 +55,14 @@ def _lookup(raw: Any, loc: tuple) -> Any:
     return node
 
 
-def format_validation_error(e: ValidationError, prefix: str = "", raw: dict | None = None,
-                            model: type[BaseModel] | None = None,
-                            options: Callable[[str], list[str] | None] = lambda kind: None,
-                            searched: str = "") -> str:
+def format_validation_error(
+    e: ValidationError,
+    prefix: str = "",
+    raw: dict | None = None,
+    model: type[BaseModel] | None = None,
+    options: Callable[[str], list[str] | None] = lambda kind: None,
+    searched: str = "",
+) -> str:
     """One line for the first error (+ how many more).
 
     ``model`` is the model that was validated, used to name the allowed keys; ``options(kind)``

@@ -21,6 +21,7 @@ centred moving average over ``window`` frames inside each contiguous valid segme
 averaged, rotations by the chordal L2 mean (the average of the matrices projected back onto SO(3),
 close to the Karcher mean for the small spread inside a window).
 """
+
 from __future__ import annotations
 
 import numpy as np

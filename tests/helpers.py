@@ -1,4 +1,5 @@
 """Shared test helpers."""
+
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -12,18 +13,28 @@ def default_sections() -> dict:
     from lfd import registry
 
     registry.load_builtins()
-    return {**{name: model() for name, model in registry.sections().items()},
-            "task": registry.validate_section("task", {"name": "box_in_box"}),
-            "demos": registry.validate_section("demos", {"name": "synthetic"}),
-            "adaptation": registry.validate_section("adaptation", {"name": "none"})}
+    return {
+        **{name: model() for name, model in registry.sections().items()},
+        "task": registry.validate_section("task", {"name": "box_in_box"}),
+        "demos": registry.validate_section("demos", {"name": "synthetic"}),
+        "adaptation": registry.validate_section("adaptation", {"name": "none"}),
+    }
 
 
 def stage_context(run_dir, seed: int = 0, **sections) -> Context:
     """A real pipeline Context for calling one stage function directly: the config sections given
     (validated sections or plain objects) over ``default_sections()``, no plugins, no progress bars."""
     run_dir = Path(run_dir)
-    cfg = SimpleNamespace(**{**default_sections(), "seed": seed, "progress": False, "cache_dir": str(run_dir / "cache"),
-                             "plugin_dirs": [], **sections})
+    cfg = SimpleNamespace(
+        **{
+            **default_sections(),
+            "seed": seed,
+            "progress": False,
+            "cache_dir": str(run_dir / "cache"),
+            "plugin_dirs": [],
+            **sections,
+        }
+    )
     return Context(cfg, run_dir, ArtefactStore(run_dir))
 
 

@@ -11,6 +11,7 @@ and one trial's wrench with and without the adaptation.
 
 ``python -m lfd.studies.adaptation_plots RUN_A RUN_B`` draws the pair from two finished run folders.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,9 @@ def _event_styles(events_per_trial) -> dict[str, tuple[str, str]]:
     return {n: (MARKERS[i % len(MARKERS)], CYCLE[(i + 1) % len(CYCLE)]) for i, n in enumerate(names)}
 
 
-def plot_correction_path(path, adapt_t, adapt_offset, success, events_per_trial=None, clearance_mm: float | None = None,
-                         title: str = "") -> str:
+def plot_correction_path(
+    path, adapt_t, adapt_offset, success, events_per_trial=None, clearance_mm: float | None = None, title: str = ""
+) -> str:
     """adapt_t (M,), adapt_offset (N, M, 6) in {R} (m, rad), success (N,), events_per_trial: N lists of
     the policy's event dicts (``t``, ``event``); see the module doc."""
     plt = pyplot()
@@ -45,7 +47,9 @@ def plot_correction_path(path, adapt_t, adapt_offset, success, events_per_trial=
         ok = bool(success[i])
         col, ls = (SUCCESS, "-") if ok else (FAILURE, "--")
         ax.plot(off[i, :, 0], off[i, :, 1], color=col, ls=ls, lw=0.9, alpha=0.8)
-        ax.plot(off[i, -1, 0], off[i, -1, 1], ls="", marker="o" if ok else "X", color=col, ms=5, zorder=4)  # over events
+        ax.plot(
+            off[i, -1, 0], off[i, -1, 1], ls="", marker="o" if ok else "X", color=col, ms=5, zorder=4
+        )  # over events
         for e in events_per_trial[i] or []:
             k = int(np.clip(np.searchsorted(t, float(e.get("t", t[0])), side="right") - 1, 0, len(t) - 1))
             mk, ec = styles[e.get("event", "?")]
@@ -54,9 +58,11 @@ def plot_correction_path(path, adapt_t, adapt_offset, success, events_per_trial=
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("correction dx in {R} [mm]")
     ax.set_ylabel("correction dy in {R} [mm]")
-    handles = [Line2D([], [], color=SUCCESS, marker="o", label=f"seated ({success.sum()}): path, end"),
-               Line2D([], [], color=FAILURE, ls="--", marker="X", label=f"not seated ({(~success).sum()})"),
-               Line2D([], [], ls="", marker="+", color=TRUTH, label="no correction")]
+    handles = [
+        Line2D([], [], color=SUCCESS, marker="o", label=f"seated ({success.sum()}): path, end"),
+        Line2D([], [], color=FAILURE, ls="--", marker="X", label=f"not seated ({(~success).sum()})"),
+        Line2D([], [], ls="", marker="+", color=TRUTH, label="no correction"),
+    ]
     if clearance_mm:
         handles.append(Line2D([], [], color=GREY, ls=":", label=f"hole clearance ±{clearance_mm:g} mm"))
     handles += [Line2D([], [], ls="", marker=mk, color=ec, mec=TRUTH, label=name) for name, (mk, ec) in styles.items()]
@@ -66,8 +72,20 @@ def plot_correction_path(path, adapt_t, adapt_offset, success, events_per_trial=
     return str(path)
 
 
-def plot_wrench_pair(path, t_a, W_a, t_b, W_b, label_a: str, label_b: str, t_demo=None, W_mean=None, W_cov=None,
-                     events=None, title: str = "") -> str:
+def plot_wrench_pair(
+    path,
+    t_a,
+    W_a,
+    t_b,
+    W_b,
+    label_a: str,
+    label_b: str,
+    t_demo=None,
+    W_mean=None,
+    W_cov=None,
+    events=None,
+    title: str = "",
+) -> str:
     """The wrench (T, 6) of one trial in two runs (A solid, B dashed) over the demonstrations' band;
     ``events``: run A's policy events (vertical lines at their ``t``)."""
     plt = pyplot()
@@ -77,7 +95,9 @@ def plot_wrench_pair(path, t_a, W_a, t_b, W_b, label_a: str, label_b: str, t_dem
     for i, ax in enumerate(axs.flat):
         if W_mean is not None:
             if sd is not None:
-                ax.fill_between(t_demo, W_mean[:, i] - 2 * sd[:, i], W_mean[:, i] + 2 * sd[:, i], color=GREY, alpha=0.2, lw=0)
+                ax.fill_between(
+                    t_demo, W_mean[:, i] - 2 * sd[:, i], W_mean[:, i] + 2 * sd[:, i], color=GREY, alpha=0.2, lw=0
+                )
             ax.plot(t_demo, W_mean[:, i], color=TRUTH, lw=1.0)
         ax.plot(t_b, W_b[:, i], color=CYCLE[1], lw=0.9, ls="--")
         ax.plot(t_a, W_a[:, i], color=CYCLE[0], lw=0.9)

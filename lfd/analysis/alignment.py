@@ -11,6 +11,7 @@ comparisons, both windowed by the task's phases (``lfd.analysis.phases``):
 
 Per phase: the RMSE of each axis over the phase window, mean over the trials, for each comparison.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,9 @@ AXES6 = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 BAND = 0.1  # fraction of the trial a DTW match may move: a few seconds, not a reordering of phases
 
 
-def dtw_onto(t_ref: np.ndarray, W_ref: np.ndarray, t: np.ndarray, W: np.ndarray, band: float = BAND,
-             max_points: int = 300) -> np.ndarray:
+def dtw_onto(
+    t_ref: np.ndarray, W_ref: np.ndarray, t: np.ndarray, W: np.ndarray, band: float = BAND, max_points: int = 300
+) -> np.ndarray:
     """W (T, 6) sampled at t, warped onto the clock t_ref of W_ref (T_ref, 6): (T_ref, 6)."""
     ok = np.all(np.isfinite(W_ref), axis=1)
     t_ref, W_ref = np.asarray(t_ref, float)[ok], np.asarray(W_ref, float)[ok]
@@ -62,8 +64,12 @@ def phase_aligned_comparison(t_demo, W_demo, t_rep, W_rep, phases: dict | None, 
     W_demo = np.asarray(W_demo, float)
     W_rep = np.asarray(W_rep, float)
     on_clock = resample(np.asarray(t_rep, float), W_rep, t_demo)
-    out = {"phases": {k: [float(a), float(b)] for k, (a, b) in phases.items()},
-           "clock": windowed_rmse(t_demo, on_clock, W_demo, phases), "dtw": None, "dtw_band": BAND}
+    out = {
+        "phases": {k: [float(a), float(b)] for k, (a, b) in phases.items()},
+        "clock": windowed_rmse(t_demo, on_clock, W_demo, phases),
+        "dtw": None,
+        "dtw_band": BAND,
+    }
     if dtw:
         warped = np.stack([dtw_onto(t_demo, W_demo, t_rep, w) for w in W_rep])
         out["dtw"] = windowed_rmse(t_demo, warped, W_demo, phases)

@@ -13,6 +13,7 @@ For each component c (dx, dy in mm, dyaw in deg, and the in-hand offset when it 
 the components' weights can be compared. ``success_by_level`` tabulates the success rate with a
 Wilson interval per value (a deterministic sweep) or per quantile bin (random displacements).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -61,13 +62,22 @@ def component_attribution(c, success, seed: int = 0) -> dict:
     s = np.asarray(success, bool)
     ok = np.isfinite(c)
     c, s = c[ok], s[ok]
-    out = {"n": int(len(c)), "auc_abs": bootstrap_auc(np.abs(c), ~s, seed=seed),
-           "auc_signed": bootstrap_auc(c, ~s, seed=seed), "logistic": None}
+    out = {
+        "n": int(len(c)),
+        "auc_abs": bootstrap_auc(np.abs(c), ~s, seed=seed),
+        "auc_signed": bootstrap_auc(c, ~s, seed=seed),
+        "logistic": None,
+    }
     if len(c) >= 3 and 0 < s.sum() < len(s):
         fit = logistic_fit(np.abs(c)[:, None], s)
         b0, b1 = fit["intercept"], fit["coef"][0]
-        out["logistic"] = {"b0": b0, "b1_per_unit": b1, "c50": (-b0 / b1) if b1 < 0 else None,
-                           "separated": fit["separated"], "log_lik": fit["log_lik"]}
+        out["logistic"] = {
+            "b0": b0,
+            "b1_per_unit": b1,
+            "c50": (-b0 / b1) if b1 < 0 else None,
+            "separated": fit["separated"],
+            "log_lik": fit["log_lik"],
+        }
     return out
 
 
@@ -83,17 +93,25 @@ def attribution(components: dict[str, np.ndarray], success, seed: int = 0) -> di
         X = np.abs(np.column_stack([np.asarray(components[k], float) for k in names]))
         sd = X.std(0)
         fit = logistic_fit(X, s)
-        joint = {"per_sd": {k: float(b * d) for k, b, d in zip(names, fit["coef"], sd)},
-                 "separated": fit["separated"], "n": fit["n"]}
-    return {"components": comps, "joint_logistic": joint,
-            "decisive": max(aucs, key=aucs.get) if aucs else None}
+        joint = {
+            "per_sd": {k: float(b * d) for k, b, d in zip(names, fit["coef"], sd)},
+            "separated": fit["separated"],
+            "n": fit["n"],
+        }
+    return {"components": comps, "joint_logistic": joint, "decisive": max(aucs, key=aucs.get) if aucs else None}
 
 
 def _row(label_from, label_to, m, success) -> dict:
     k, n = int(success[m].sum()), int(m.sum())
     lo, hi = wilson_interval(k, n)
-    return {"from": label_from, "to": label_to, "n": n, "successes": k, "rate": (k / n) if n else None,
-            "ci95": [lo, hi]}
+    return {
+        "from": label_from,
+        "to": label_to,
+        "n": n,
+        "successes": k,
+        "rate": (k / n) if n else None,
+        "ci95": [lo, hi],
+    }
 
 
 def success_by_level(values, success, n_bins: int = 5, max_levels: int = 12) -> list[dict]:

@@ -4,6 +4,7 @@ Every interval is drawn from a fixed-seed generator, so a run's summary is repro
 resamples are vectorised (``n_boot`` x n indices at once). With fewer than two values (or an empty
 group) the interval is NaN: one trial says nothing about the spread.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -32,11 +33,13 @@ def _percentiles(boot: np.ndarray, level: float) -> tuple[float, float]:
 
 def _vector_stat(stat: Callable) -> Callable:
     """``stat`` applied along the last axis (np.mean, np.median, ... accept ``axis``)."""
+
     def f(x):
         try:
             return stat(x, axis=-1)
         except TypeError:
             return np.apply_along_axis(stat, -1, x)
+
     return f
 
 

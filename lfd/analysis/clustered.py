@@ -11,6 +11,7 @@ A statistic is a ratio of cluster totals: a rate is sum(successes) / sum(trials)
 paired ratio of two arms' means sum(a) / sum(b) over their common trials. The bootstrap resamples the
 cluster index and sums the per-cluster totals of the drawn clusters, so one resample costs O(clusters).
 """
+
 from __future__ import annotations
 
 import warnings
@@ -58,8 +59,9 @@ def wilson_bounds(k, n, level: float = LEVEL) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def cluster_ratio_ci(num, den, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa",
-                     seed: int = 0) -> dict:
+def cluster_ratio_ci(
+    num, den, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa", seed: int = 0
+) -> dict:
     """sum(num) / sum(den) over trials and its cluster-bootstrap interval: clusters drawn with replacement,
     each bringing all its trials (BCa by default, ``method="percentile"`` as scipy names it).
 
@@ -71,8 +73,13 @@ def cluster_ratio_ci(num, den, cluster, *, n_boot: int = N_BOOT, level: float = 
         raise ValueError(f"num {num.shape} and den {den.shape}: expected two (n,) arrays")
     inv, C = _clusters(cluster, len(num))
     S_num, S_den = np.bincount(inv, num, C), np.bincount(inv, den, C)
-    out = {"estimate": float(S_num.sum() / S_den.sum()) if S_den.sum() else float("nan"),
-           "ci95": [float("nan"), float("nan")], "n": len(num), "n_clusters": int(C), "method": method}
+    out = {
+        "estimate": float(S_num.sum() / S_den.sum()) if S_den.sum() else float("nan"),
+        "ci95": [float("nan"), float("nan")],
+        "n": len(num),
+        "n_clusters": int(C),
+        "method": method,
+    }
     if C < 2 or not np.isfinite(out["estimate"]):
         return out
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -88,14 +95,22 @@ def cluster_ratio_ci(num, den, cluster, *, n_boot: int = N_BOOT, level: float = 
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", stats.DegenerateDataWarning)
-        res = stats.bootstrap((np.arange(C),), ratio, n_resamples=n_boot, vectorized=True, confidence_level=level,
-                              method=method, rng=np.random.default_rng(seed))
+        res = stats.bootstrap(
+            (np.arange(C),),
+            ratio,
+            n_resamples=n_boot,
+            vectorized=True,
+            confidence_level=level,
+            method=method,
+            rng=np.random.default_rng(seed),
+        )
     out["ci95"] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
     return out
 
 
-def clustered_rate(success, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa",
-                   seed: int = 0) -> dict:
+def clustered_rate(
+    success, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa", seed: int = 0
+) -> dict:
     """A success rate over clustered trials: ``{"estimate", "ci95", "successes", "n", "n_clusters",
     "wilson_pooled", "per_cluster": {label: {"successes", "n", "wilson"}}, "min_cluster_wilson_lo"}``.
 
@@ -104,8 +119,9 @@ def clustered_rate(success, cluster, *, n_boot: int = N_BOOT, level: float = LEV
     credible here), and at 0 % or 100 % the bootstrap distribution is a single point."""
     s = np.asarray(success, bool)
     labels = np.asarray(cluster)
-    out = cluster_ratio_ci(s.astype(float), np.ones(len(s)), labels, n_boot=n_boot, level=level, method=method,
-                           seed=seed)
+    out = cluster_ratio_ci(
+        s.astype(float), np.ones(len(s)), labels, n_boot=n_boot, level=level, method=method, seed=seed
+    )
     k, n = int(s.sum()), len(s)
     w_lo, w_hi = wilson_bounds(k, n, level)
     lo, hi = out["ci95"]
@@ -114,10 +130,15 @@ def clustered_rate(success, cluster, *, n_boot: int = N_BOOT, level: float = LEV
     codes, inv = np.unique(labels, return_inverse=True)
     kc, nc = np.bincount(inv, s, len(codes)).astype(int), np.bincount(inv, minlength=len(codes))
     c_lo, c_hi = wilson_bounds(kc, nc, level)
-    out.update(successes=k, wilson_pooled=[float(w_lo), float(w_hi)],
-               per_cluster={_key(c): {"successes": int(a), "n": int(b), "wilson": [float(x), float(y)]}
-                            for c, a, b, x, y in zip(codes, kc, nc, c_lo, c_hi)},
-               min_cluster_wilson_lo=float(c_lo.min()) if len(codes) else float("nan"))
+    out.update(
+        successes=k,
+        wilson_pooled=[float(w_lo), float(w_hi)],
+        per_cluster={
+            _key(c): {"successes": int(a), "n": int(b), "wilson": [float(x), float(y)]}
+            for c, a, b, x, y in zip(codes, kc, nc, c_lo, c_hi)
+        },
+        min_cluster_wilson_lo=float(c_lo.min()) if len(codes) else float("nan"),
+    )
     return out
 
 
@@ -125,29 +146,32 @@ def _key(label):
     return label.item() if isinstance(label, np.generic) else label
 
 
-def clustered_mean(x, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa",
-                   seed: int = 0) -> dict:
+def clustered_mean(
+    x, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa", seed: int = 0
+) -> dict:
     """The mean of x over its finite trials with a cluster-bootstrap interval (``cluster_ratio_ci``)."""
     x = np.asarray(x, float)
     ok = np.isfinite(x)
-    return cluster_ratio_ci(x[ok], np.ones(int(ok.sum())), np.asarray(cluster)[ok], n_boot=n_boot, level=level,
-                            method=method, seed=seed)
+    return cluster_ratio_ci(
+        x[ok], np.ones(int(ok.sum())), np.asarray(cluster)[ok], n_boot=n_boot, level=level, method=method, seed=seed
+    )
 
 
-def paired_ratio_of_means(a, b, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa",
-                          seed: int = 0) -> dict:
+def paired_ratio_of_means(
+    a, b, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa", seed: int = 0
+) -> dict:
     """mean(a) / mean(b) over the paired trials where both are finite (a[i], b[i]: the same trial under
     two arms), with a cluster-bootstrap interval that draws robots with all their pairs."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     if a.shape != b.shape:
         raise ValueError(f"paired_ratio_of_means: a {a.shape} and b {b.shape}: expected the same trials")
     ok = np.isfinite(a) & np.isfinite(b)
-    return cluster_ratio_ci(a[ok], b[ok], np.asarray(cluster)[ok], n_boot=n_boot, level=level, method=method,
-                            seed=seed)
+    return cluster_ratio_ci(a[ok], b[ok], np.asarray(cluster)[ok], n_boot=n_boot, level=level, method=method, seed=seed)
 
 
-def paired_rate_difference(a, b, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa",
-                           seed: int = 0) -> dict:
+def paired_rate_difference(
+    a, b, cluster, *, n_boot: int = N_BOOT, level: float = LEVEL, method: str = "BCa", seed: int = 0
+) -> dict:
     """rate(a) - rate(b) over paired binary outcomes, with a cluster-bootstrap interval."""
     d = np.asarray(a, float) - np.asarray(b, float)
     return cluster_ratio_ci(d, np.ones(len(d)), cluster, n_boot=n_boot, level=level, method=method, seed=seed)
@@ -167,8 +191,12 @@ def cluster_sign_flip_test(a, b, cluster, *, n_draws: int = 200_000, seed: int =
         raise ValueError(f"cluster_sign_flip_test: a {a.shape} and b {b.shape}: expected two equal (n,) arrays")
     inv, C = _clusters(cluster, len(a))
     d = np.bincount(inv, (a & ~b).astype(float) - (~a & b), C)
-    out = {"a_only": int((a & ~b).sum()), "b_only": int((~a & b).sum()), "d_per_cluster": d.astype(int).tolist(),
-           "n_clusters": int(C)}
+    out = {
+        "a_only": int((a & ~b).sum()),
+        "b_only": int((~a & b).sum()),
+        "d_per_cluster": d.astype(int).tolist(),
+        "n_clusters": int(C),
+    }
     dn = d[d != 0]
     T = abs(dn.sum())
     if T == 0:

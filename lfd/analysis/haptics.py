@@ -8,6 +8,7 @@ drift, noise, quantisation), the tare over the first ``ft_sensor.tare_s``, and t
 demonstrations, the log clock for the replay); :func:`haptic_mismatch` then only interpolates the
 replay's filtered signal onto the reference's times.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -92,7 +93,6 @@ def plot_wrench_band(path, t_demo, W_mean, W_cov, t_rep, W_rep, success, title: 
     return str(path)
 
 
-
 def wrench_band_figure(t_demo, W_mean, W_cov, t_rep, W_rep, success, title: str = ""):
     """The figure of ``plot_wrench_band``. The band is drawn over the replays (a light fill with dotted
     edges), so many replay lines cannot hide it; the mean is drawn on top of everything."""
@@ -105,8 +105,15 @@ def wrench_band_figure(t_demo, W_mean, W_cov, t_rep, W_rep, success, title: str 
     for i, ax in enumerate(axs.flat):
         for n in range(len(W_rep)):
             ok = bool(success[n])
-            ax.plot(t_rep, W_rep[n, :, i], lw=0.7, alpha=0.7, color=SUCCESS if ok else FAILURE, ls="-" if ok else "--",
-                    zorder=1)
+            ax.plot(
+                t_rep,
+                W_rep[n, :, i],
+                lw=0.7,
+                alpha=0.7,
+                color=SUCCESS if ok else FAILURE,
+                ls="-" if ok else "--",
+                zorder=1,
+            )
         if sd is not None:
             lo, hi = W_mean[:, i] - 2 * sd[:, i], W_mean[:, i] + 2 * sd[:, i]
             ax.fill_between(t_demo, lo, hi, color=BAND, alpha=BAND_ALPHA, lw=0, zorder=2)
@@ -116,9 +123,15 @@ def wrench_band_figure(t_demo, W_mean, W_cov, t_rep, W_rep, success, title: str 
         ax.set_ylabel(names[i])
     for ax in axs[1]:
         ax.set_xlabel("t [s]")
-    legend_below(fig, [Line2D([], [], color=TRUTH, label="demonstration mean"),
-                       Patch(facecolor=BAND, alpha=BAND_ALPHA, edgecolor=TRUTH, ls=":", label="demonstration ±2σ"),
-                       Line2D([], [], color=SUCCESS, label=f"replay seated ({success.sum()})"),
-                       Line2D([], [], color=FAILURE, ls="--", label=f"replay not seated ({(~success).sum()})")], ncol=4)
+    legend_below(
+        fig,
+        [
+            Line2D([], [], color=TRUTH, label="demonstration mean"),
+            Patch(facecolor=BAND, alpha=BAND_ALPHA, edgecolor=TRUTH, ls=":", label="demonstration ±2σ"),
+            Line2D([], [], color=SUCCESS, label=f"replay seated ({success.sum()})"),
+            Line2D([], [], color=FAILURE, ls="--", label=f"replay not seated ({(~success).sum()})"),
+        ],
+        ncol=4,
+    )
     fig.suptitle(title or "Wrench on {R}: demonstration vs replays")
     return fig

@@ -17,6 +17,7 @@ Per trial, from the replay's own log (the same for every engine and adaptation p
 The summary gives each one's mean (and the seated trials' median time) with a bootstrap 95% CI
 (``lfd.analysis.bootstrap``).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -31,8 +32,9 @@ def seat_index(box_pose: np.ndarray, crit) -> np.ndarray:
     """(N, T, 7) box poses [x y z qw qx qy qz] in {R} -> (N,) the first log sample from which every later
     one is seated (the pose criteria), -1 where the last one is not."""
     bp = np.asarray(box_pose, float)
-    ok = seated_poses(bp[..., :3], quat_to_matrix(bp[..., 3:].reshape(-1, 4), "wxyz").reshape(bp.shape[:-1] + (3, 3)),
-                      crit)
+    ok = seated_poses(
+        bp[..., :3], quat_to_matrix(bp[..., 3:].reshape(-1, 4), "wxyz").reshape(bp.shape[:-1] + (3, 3)), crit
+    )
     T = ok.shape[1]
     # the last unseated sample + 1; a trial seated throughout starts at 0
     last_bad = np.where(~ok.all(axis=1), T - 1 - np.argmax(~ok[:, ::-1], axis=1), -1)
@@ -66,8 +68,9 @@ def _num(x) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def insertion_metrics(t, box_pose, wrench, success, interventions, crit, t_release: float | None,
-                      t_demo=None, W_demo=None) -> tuple[list[dict], dict]:
+def insertion_metrics(
+    t, box_pose, wrench, success, interventions, crit, t_release: float | None, t_demo=None, W_demo=None
+) -> tuple[list[dict], dict]:
     """(per-trial records, summary over the trials): see the module doc. ``t_release``: the reference's
     release time (None: the reference never closes the gripper); ``t_demo``, ``W_demo``: the
     demonstrations' mean wrench (None: no haptic comparison)."""
@@ -79,8 +82,11 @@ def insertion_metrics(t, box_pose, wrench, success, interventions, crit, t_relea
     for i in range(len(seated)):
         d = {"seated_at_s": _num(seated[i]), "time_to_seat_s": _num(after[i]), "peak_force_N": float(peak[i])}
         if rmse is not None:
-            d["wrench_rmse_dtw"] = {"force_N": rmse[i, :3].tolist(), "torque_Nm": rmse[i, 3:].tolist(),
-                                    "force_norm_N": float(np.linalg.norm(rmse[i, :3]))}
+            d["wrench_rmse_dtw"] = {
+                "force_N": rmse[i, :3].tolist(),
+                "torque_Nm": rmse[i, 3:].tolist(),
+                "force_norm_N": float(np.linalg.norm(rmse[i, :3])),
+            }
         trials.append(d)
     ok = np.isfinite(seated)
     summary = {
@@ -95,8 +101,8 @@ def insertion_metrics(t, box_pose, wrench, success, interventions, crit, t_relea
         "wrench_rmse_dtw_force_N": None if rmse is None else bootstrap_ci(np.linalg.norm(rmse[:, :3], axis=1)),
         "wrench_rmse_dtw_torque_Nm": None if rmse is None else bootstrap_ci(np.linalg.norm(rmse[:, 3:], axis=1)),
         "criteria": "time to seat: box pose within the success test's position, height and tilt tolerances "
-                    "from then to the end, after the reference's release; peak force: max |F| at {R}; "
-                    "wrench RMSE: per trial after DTW onto the demonstrations' mean, norm over the axes; "
-                    "intervals: bootstrap 95% over trials",
+        "from then to the end, after the reference's release; peak force: max |F| at {R}; "
+        "wrench RMSE: per trial after DTW onto the demonstrations' mean, norm over the axes; "
+        "intervals: bootstrap 95% over trials",
     }
     return trials, summary

@@ -1,4 +1,5 @@
 """The report's notes: every stage's ``warnings`` and the demonstrations' coverage, as markdown lines."""
+
 from __future__ import annotations
 
 
@@ -16,8 +17,10 @@ def coverage_text(summary: dict) -> str | None:
     cov = (summary.get("regressor") or {}).get("coverage") if isinstance(summary.get("regressor"), dict) else None
     if not isinstance(cov, dict):
         return None
-    s = (f"{cov['n_trials']} trials; at least {cov['min_count']} observe the gripper at every reference time "
-         f"(required {cov['min_trials_observed']}); {100 * cov['observed_fraction']:.1f}% of trial-times observed")
+    s = (
+        f"{cov['n_trials']} trials; at least {cov['min_count']} observe the gripper at every reference time "
+        f"(required {cov['min_trials_observed']}); {100 * cov['observed_fraction']:.1f}% of trial-times observed"
+    )
     if cov.get("spans_not_all_observed"):
         s += "; not all trials observe: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in cov["spans_not_all_observed"])
     if cov.get("excluded_s"):

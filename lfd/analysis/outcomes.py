@@ -7,6 +7,7 @@ missing value: ``success``, the displacement ``dx_mm``, ``dy_mm``, ``dyaw_deg`` 
 ``hand_y_mm``, ``hand_yaw_deg`` (``lfd.analysis.seating``), the final box position ``final_x_mm``,
 ``final_y_mm``, and the signature columns of ``lfd.analysis.signatures``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -96,9 +97,12 @@ def outcome_statistics(table: dict, scales: dict | None = None, windows: dict | 
         v = cols.get(k)
         if v is not None:
             final[k] = {"all": bootstrap_ci(v), "seated": bootstrap_ci(v[s]), "not_seated": bootstrap_ci(v[~s])}
-    return {"n_trials": int(len(s)), "successes": int(s.sum()),
-            "success_vs_displacement": displacement_levels(table, scales),
-            "attribution": attribution(comps, s),
-            "final_position": final,
-            "tau_z": tau_z_statistics(cols, s, windows.get("twist")),
-            "landing": landing_statistics(cols, s, windows.get("landing"))}
+    return {
+        "n_trials": int(len(s)),
+        "successes": int(s.sum()),
+        "success_vs_displacement": displacement_levels(table, scales),
+        "attribution": attribution(comps, s),
+        "final_position": final,
+        "tau_z": tau_z_statistics(cols, s, windows.get("twist")),
+        "landing": landing_statistics(cols, s, windows.get("landing")),
+    }

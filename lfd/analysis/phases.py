@@ -8,6 +8,7 @@ demonstrations (time-indexed demonstrations: ``regressor.align=none``, the defau
 runs on the same clock, so the windows apply to it too. Recorded demonstrations carry no phases:
 then there are no windows and the phase-windowed statistics say so.
 """
+
 from __future__ import annotations
 
 import numpy as np

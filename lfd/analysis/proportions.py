@@ -6,6 +6,7 @@ discordant pairs tell the arms apart: ``b`` trials where only arm A succeeded, `
 did. Under "no difference" each discordant pair is a fair coin, so the exact McNemar test is the
 two-sided binomial test of b against Binomial(b + c, 1/2).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,7 +40,14 @@ def paired_outcomes(a, b) -> dict:
     n = len(a)
     ka, kb = int(a.sum()), int(b.sum())
     a_only, b_only = int((a & ~b).sum()), int((~a & b).sum())
-    return {"n": n, "a": {"successes": ka, "rate": ka / n if n else float("nan"), "ci95": list(wilson_interval(ka, n))},
-            "b": {"successes": kb, "rate": kb / n if n else float("nan"), "ci95": list(wilson_interval(kb, n))},
-            "both": int((a & b).sum()), "a_only": a_only, "b_only": b_only, "neither": int((~a & ~b).sum()),
-            "rate_difference": (ka - kb) / n if n else float("nan"), "mcnemar_p": mcnemar_exact(a_only, b_only)}
+    return {
+        "n": n,
+        "a": {"successes": ka, "rate": ka / n if n else float("nan"), "ci95": list(wilson_interval(ka, n))},
+        "b": {"successes": kb, "rate": kb / n if n else float("nan"), "ci95": list(wilson_interval(kb, n))},
+        "both": int((a & b).sum()),
+        "a_only": a_only,
+        "b_only": b_only,
+        "neither": int((~a & ~b).sum()),
+        "rate_difference": (ka - kb) / n if n else float("nan"),
+        "mcnemar_p": mcnemar_exact(a_only, b_only),
+    }

@@ -7,6 +7,7 @@ text), each figure links its PDF twin beside it, and the markdown sections (note
 success", "Haptic signatures") are rendered to HTML headings, lists and tables by Python-Markdown,
 from the same lines as report.md.
 """
+
 from __future__ import annotations
 
 import base64
@@ -35,37 +36,90 @@ register_section("analysis", AnalysisConfig)
 
 # What each figure shows, for its caption and its alt text: (file stem or stem prefix, title, caption).
 FIGURES: list[tuple[str, str, str]] = [
-    ("demos_scene", "Scene", "Offscreen render of trial 0 of the synthetic demonstrations, (a) carrying the box and "
-     "(b) twisting it in the receptacle (or settling it): receptacle (blue), box (orange), the whole gripper in view."),
-    ("demos_trial_", "Synthetic demonstration of trial", "Marker heights in {W}, finger distance against the ground truth, and "
-     "the force and torque on the receptacle {R} over one trial; shaded bands mark alternate task phases."),
-    ("filter_pose_", "Filtered pose of", "Filtered gripper position, rotation from the mean rotation and finger distance "
-     "in {R}; ground truth (wide grey) under the estimate; shaded: frames filled over gaps or invalid."),
-    ("filter_residuals", "Pose-fit residuals", "Per trial: RMS residual of the rigid-body marker fit and the number "
-     "of gripper markers used in each frame."),
-    ("filter_gaps", "Gaps per trial", "Frames fitted from markers, frames filled over a gap, and invalid frames, per trial."),
-    ("regressor_dims", "Regression", "Every dimension of the reference over time: demonstrations (grey), the "
-     "regressed mean with its ±2σ band (blue) and, for a GMM, its components as 2σ ellipses (orange outlines)."),
-    ("regressor_wrench", "Demonstration wrench", "Force and torque on {R} of each demonstration on the query "
-     "times, with their mean and ±2σ band."),
-    ("placement_heatmap", "Base placement", "Time-averaged manipulability over the grid of robot base positions in "
-     "{R}, the reasons cells were rejected, the reference path, and the chosen base (star) with its heading "
-     "(arrow: the direction of the base's x axis, the yaw the optimiser chose)."),
-    ("placement_q", "Joint solution", "Joint angles and velocities at the chosen base against their limits (dashed); "
-     "the continuous joints (1, 3, 5, 7 of the Gen3) turn without a position limit and are scaled to their motion."),
-    ("placement_manipulability", "Manipulability", "Manipulability along the task at the chosen base, with the "
-     "placement cost and without it."),
-    ("placement_tracking", "Tracking error", "Position error [mm] and rotation error [deg] of the joint solution at "
-     "the chosen base, each against the feasibility bound of the base optimiser (dotted)."),
-    ("replay_displacement", "Replay displacements", "Start offset of the box in each replay trial, seated (blue "
-     "circles) or not (vermillion crosses)."),
-    ("replay_wrench", "Replay wrench", "Wrench on {R} in every replay, by outcome (seated: blue, solid; not seated: "
-     "vermillion, dashed), against the demonstration mean (black) and its ±2σ band (yellow, dotted edges)."),
+    (
+        "demos_scene",
+        "Scene",
+        "Offscreen render of trial 0 of the synthetic demonstrations, (a) carrying the box and "
+        "(b) twisting it in the receptacle (or settling it): receptacle (blue), box (orange), "
+        "the whole gripper in view.",
+    ),
+    (
+        "demos_trial_",
+        "Synthetic demonstration of trial",
+        "Marker heights in {W}, finger distance against the ground truth, and "
+        "the force and torque on the receptacle {R} over one trial; shaded bands mark alternate task phases.",
+    ),
+    (
+        "filter_pose_",
+        "Filtered pose of",
+        "Filtered gripper position, rotation from the mean rotation and finger distance "
+        "in {R}; ground truth (wide grey) under the estimate; shaded: frames filled over gaps or invalid.",
+    ),
+    (
+        "filter_residuals",
+        "Pose-fit residuals",
+        "Per trial: RMS residual of the rigid-body marker fit and the number of gripper markers used in each frame.",
+    ),
+    (
+        "filter_gaps",
+        "Gaps per trial",
+        "Frames fitted from markers, frames filled over a gap, and invalid frames, per trial.",
+    ),
+    (
+        "regressor_dims",
+        "Regression",
+        "Every dimension of the reference over time: demonstrations (grey), the "
+        "regressed mean with its ±2σ band (blue) and, for a GMM, its components as 2σ ellipses (orange outlines).",
+    ),
+    (
+        "regressor_wrench",
+        "Demonstration wrench",
+        "Force and torque on {R} of each demonstration on the query times, with their mean and ±2σ band.",
+    ),
+    (
+        "placement_heatmap",
+        "Base placement",
+        "Time-averaged manipulability over the grid of robot base positions in "
+        "{R}, the reasons cells were rejected, the reference path, and the chosen base (star) with its heading "
+        "(arrow: the direction of the base's x axis, the yaw the optimiser chose).",
+    ),
+    (
+        "placement_q",
+        "Joint solution",
+        "Joint angles and velocities at the chosen base against their limits (dashed); "
+        "the continuous joints (1, 3, 5, 7 of the Gen3) turn without a position limit and are scaled to their motion.",
+    ),
+    (
+        "placement_manipulability",
+        "Manipulability",
+        "Manipulability along the task at the chosen base, with the placement cost and without it.",
+    ),
+    (
+        "placement_tracking",
+        "Tracking error",
+        "Position error [mm] and rotation error [deg] of the joint solution at "
+        "the chosen base, each against the feasibility bound of the base optimiser (dotted).",
+    ),
+    (
+        "replay_displacement",
+        "Replay displacements",
+        "Start offset of the box in each replay trial, seated (blue circles) or not (vermillion crosses).",
+    ),
+    (
+        "replay_wrench",
+        "Replay wrench",
+        "Wrench on {R} in every replay, by outcome (seated: blue, solid; not seated: "
+        "vermillion, dashed), against the demonstration mean (black) and its ±2σ band (yellow, dotted edges).",
+    ),
     ("replay_frames", "Replay frames", "Offscreen frames of the first replay trial."),
-    ("replay_adaptation_path", "Correction path", "The online adaptation's correction of the tool in the "
-     "receptacle's plane over each trial, from no correction (+) to its end, by outcome (seated: blue, solid; not "
-     "seated: vermillion, dashed), with the policy's events "
-     "marked where they happened; dotted: the hole's clearance."),
+    (
+        "replay_adaptation_path",
+        "Correction path",
+        "The online adaptation's correction of the tool in the "
+        "receptacle's plane over each trial, from no correction (+) to its end, by outcome (seated: blue, solid; not "
+        "seated: vermillion, dashed), with the policy's events "
+        "marked where they happened; dotted: the hole's clearance.",
+    ),
 ]
 
 
@@ -74,7 +128,7 @@ def figure_text(path: str) -> tuple[str, str]:
     stem = Path(path).stem
     for prefix, title, caption in FIGURES:
         if stem == prefix or (prefix.endswith("_") and stem.startswith(prefix)):
-            suffix = stem[len(prefix):].replace("_", " ")
+            suffix = stem[len(prefix) :].replace("_", " ")
             return (f"{title} {suffix}" if suffix else title), caption
     return stem.replace("_", " "), f"Figure {Path(path).name}."
 
@@ -89,9 +143,11 @@ def _html_figure(run_dir: Path, f: str, n: int) -> str:
     p = inside(run_dir, f, "figure")
     twin = p.with_suffix(".pdf")
     link = f' <a href="{html.escape(twin.relative_to(run_dir).as_posix())}">PDF</a>' if twin.is_file() else ""
-    return (f'<figure id="fig-{n}"><img src="{_data_uri(p)}" alt="{html.escape(title + ". " + caption)}" '
-            f'data-file="{html.escape(f)}"><figcaption><b>Figure {n}. {html.escape(title)}.</b> '
-            f'{html.escape(caption)} <span class="file">({html.escape(Path(f).name)}{link})</span></figcaption></figure>')
+    return (
+        f'<figure id="fig-{n}"><img src="{_data_uri(p)}" alt="{html.escape(title + ". " + caption)}" '
+        f'data-file="{html.escape(f)}"><figcaption><b>Figure {n}. {html.escape(title)}.</b> '
+        f'{html.escape(caption)} <span class="file">({html.escape(Path(f).name)}{link})</span></figcaption></figure>'
+    )
 
 
 def markdown_html(lines: list[str]) -> str:
@@ -108,13 +164,43 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
     summary_json = json.dumps(summary, indent=1, default=str)[:20000]
     out = []
     if "md" in formats:
-        md = ["# lfd run report", "", f"Run directory: `{run_dir}`  ", f"Config hash: `{summary.get('config_hash')}`", "",
-              "## Results", "", "```", table, "```", ""] + notes_md(summary) + section_md(summary.get("analysis") or {}) + [
-                  "## Figures", ""]
-        md += [f"### Figure {n}. {figure_text(f)[0]}\n\n![{figure_text(f)[0]}]({f})\n\n{figure_text(f)[1]}\n"
-               for n, f in enumerate(figures, 1)] or ["(no figures)"]
-        md += ["", "## Config", "", "```yaml", cfg_yaml.rstrip(), "```", "",
-               "## summary.json", "", "```json", summary_json, "```", ""]
+        md = (
+            [
+                "# lfd run report",
+                "",
+                f"Run directory: `{run_dir}`  ",
+                f"Config hash: `{summary.get('config_hash')}`",
+                "",
+                "## Results",
+                "",
+                "```",
+                table,
+                "```",
+                "",
+            ]
+            + notes_md(summary)
+            + section_md(summary.get("analysis") or {})
+            + ["## Figures", ""]
+        )
+        md += [
+            f"### Figure {n}. {figure_text(f)[0]}\n\n![{figure_text(f)[0]}]({f})\n\n{figure_text(f)[1]}\n"
+            for n, f in enumerate(figures, 1)
+        ] or ["(no figures)"]
+        md += [
+            "",
+            "## Config",
+            "",
+            "```yaml",
+            cfg_yaml.rstrip(),
+            "```",
+            "",
+            "## summary.json",
+            "",
+            "```json",
+            summary_json,
+            "```",
+            "",
+        ]
         out.append(write_text(run_dir, "report.md", "\n".join(md)))
     if "html" in formats:
         # every image is embedded (a data URI): the page is one file that can be mailed or archived
@@ -124,10 +210,11 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 12px}}
 pre{{background:#f4f4f4;padding:8px;overflow:auto}}
 table{{border-collapse:collapse;margin:8px 0;font-size:0.85em;display:block;overflow-x:auto}}
-th,td{{border:1px solid #ccc;padding:3px 6px;text-align:left;vertical-align:top}} th{{background:#f4f4f4}} figure{{margin:24px 0}} img{{max-width:100%;height:auto}}
+th,td{{border:1px solid #ccc;padding:3px 6px;text-align:left;vertical-align:top}} th{{background:#f4f4f4}}
+figure{{margin:24px 0}} img{{max-width:100%;height:auto}}
 figcaption{{font-size:0.9em;color:#333;margin-top:4px}} .file{{color:#666}}</style>
 </head><body><h1>lfd run report</h1><p>Run directory <code>{html.escape(str(run_dir))}</code>, config hash
-<code>{html.escape(str(summary.get('config_hash')))}</code></p>
+<code>{html.escape(str(summary.get("config_hash")))}</code></p>
 <h2>Results</h2><pre>{html.escape(table)}</pre>{notes}<h2>Figures</h2>{figs}
 <h2>Config</h2><pre>{html.escape(cfg_yaml)}</pre>
 <h2>summary.json</h2><details><summary>every number of the run (as in report.md)</summary>

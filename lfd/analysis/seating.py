@@ -14,6 +14,7 @@ the reference clock, the mean over the demonstrations (``lfd.analysis.phases``).
 Positions in mm (x, y, z of {R}), yaw in deg folded into (-45, 45] (the square box looks the same
 every 90 deg); each a mean over the demonstrations with a bootstrap 95% CI.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,8 +47,11 @@ def seat_time(rec) -> float | None:
 
 def seating_bias(recordings, reference) -> dict | None:
     """The three poses at the seating moment (see the module doc), or None without ground truth."""
-    recs = [r for r in recordings if {"T_R_G", "T_W_B", "T_W_R", "t"} <= set(getattr(r, "truth", {}) or {})
-            and seat_time(r) is not None]
+    recs = [
+        r
+        for r in recordings
+        if {"T_R_G", "T_W_B", "T_W_R", "t"} <= set(getattr(r, "truth", {}) or {}) and seat_time(r) is not None
+    ]
     if not recs or reference is None:
         return None
     ts = np.array([seat_time(r) for r in recs])
@@ -71,11 +75,15 @@ def seating_bias(recordings, reference) -> dict | None:
     G, B, H = np.array(G), np.array(B), np.array(H)
     pred = T_ref[None] @ H  # the box where the reference's gripper would hold it
     dG_yaw = fold_yaw_deg(np.swapaxes(G[:, :3, :3], -1, -2) @ T_ref[None, :3, :3])
-    return {"t_seat_s": t_seat, "t_seat_demos_s": ts.tolist(), "n_demos": len(recs),
-            "gripper_bias": _pose_stats(T_ref[None, :3, 3] - G[:, :3, 3], dG_yaw),
-            "box_bias": _pose_stats(pred[:, :3, 3], fold_yaw_deg(pred[:, :3, :3])),
-            "demos_box": _pose_stats(B[:, :3, 3], fold_yaw_deg(B[:, :3, :3])),
-            "in_hand_T_G_B": H.mean(0).tolist()}
+    return {
+        "t_seat_s": t_seat,
+        "t_seat_demos_s": ts.tolist(),
+        "n_demos": len(recs),
+        "gripper_bias": _pose_stats(T_ref[None, :3, 3] - G[:, :3, 3], dG_yaw),
+        "box_bias": _pose_stats(pred[:, :3, 3], fold_yaw_deg(pred[:, :3, :3])),
+        "demos_box": _pose_stats(B[:, :3, 3], fold_yaw_deg(B[:, :3, :3])),
+        "in_hand_T_G_B": H.mean(0).tolist(),
+    }
 
 
 def carry_index(box_z: np.ndarray, lifted_m: float = 0.01) -> np.ndarray:

@@ -17,6 +17,7 @@ task's phases on the reference clock (``lfd.analysis.phases``).
   ``my_gives_side_x`` are the share of trials in contact (F_z below -``CONTACT_N``) where the sign
   agrees, with the box's y (x) in {R} at that sample.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -40,8 +41,12 @@ def group_statistic(values, success, seed: int = 0) -> dict:
     difference (seated - not), the AUC of seated vs not, each with a bootstrap 95% CI."""
     v = np.asarray(values, float)
     s = np.asarray(success, bool)
-    return {"seated": bootstrap_ci(v[s], seed=seed), "not_seated": bootstrap_ci(v[~s], seed=seed),
-            "difference": bootstrap_diff_ci(v[s], v[~s], seed=seed), "auc_seated": bootstrap_auc(v, s, seed=seed)}
+    return {
+        "seated": bootstrap_ci(v[s], seed=seed),
+        "not_seated": bootstrap_ci(v[~s], seed=seed),
+        "difference": bootstrap_diff_ci(v[s], v[~s], seed=seed),
+        "auc_seated": bootstrap_auc(v, s, seed=seed),
+    }
 
 
 def twist_window(phases) -> tuple[float, float] | None:
@@ -61,7 +66,8 @@ def signature_columns(t, W, box_pose, phases) -> dict[str, np.ndarray | None]:
         "twist_mean_abs_Mz": _masked(Mz, m, np.nanmean) if tw else None,
         "twist_peak_abs_Mz": _masked(Mz, m, np.nanmax) if tw else None,
         "trial_peak_abs_Mz": np.nanmax(Mz, axis=1),
-        "outside_twist_peak_abs_Mz": _masked(Mz, ~m, np.nanmax)}
+        "outside_twist_peak_abs_Mz": _masked(Mz, ~m, np.nanmax),
+    }
     lw = span(phases, "insert", "settle" if phases and "settle" in phases else "insert")
     lm = window_mask(t, lw)
     for k in ("landing_Fz", "landing_Mx", "landing_My", "landing_box_x_mm", "landing_box_y_mm"):
@@ -72,8 +78,13 @@ def signature_columns(t, W, box_pose, phases) -> dict[str, np.ndarray | None]:
         k = idx[np.argmin(np.where(np.isfinite(Fz), Fz, np.inf), axis=1)]  # each trial's landing sample
         rows = np.arange(len(W))
         bp = np.asarray(box_pose, float)
-        cols.update(landing_Fz=W[rows, k, 2], landing_Mx=W[rows, k, 3], landing_My=W[rows, k, 4],
-                    landing_box_x_mm=bp[rows, k, 0] * 1e3, landing_box_y_mm=bp[rows, k, 1] * 1e3)
+        cols.update(
+            landing_Fz=W[rows, k, 2],
+            landing_Mx=W[rows, k, 3],
+            landing_My=W[rows, k, 4],
+            landing_box_x_mm=bp[rows, k, 0] * 1e3,
+            landing_box_y_mm=bp[rows, k, 1] * 1e3,
+        )
     return cols
 
 
@@ -104,13 +115,20 @@ def landing_statistics(cols: dict, success, landing_window=None) -> dict | None:
     bx, by = np.asarray(cols["landing_box_x_mm"], float), np.asarray(cols["landing_box_y_mm"], float)
     contact = fz < -CONTACT_N
     jam = (fz[~s] <= -JAM_N).astype(float)
-    return {"window_s": list(landing_window) if landing_window else None, "unit": "N (F_z), N m (M_x, M_y)",
-            "landing_min_Fz": group_statistic(fz, s),
-            "failures_at_or_below_-10N": bootstrap_ci(jam),
-            "mx_gives_side_y": {"all": _sign_agreement(mx, by, -1.0, contact),
-                                "failures": _sign_agreement(mx, by, -1.0, contact & ~s)},
-            "my_gives_side_x": {"all": _sign_agreement(my, bx, 1.0, contact),
-                                "failures": _sign_agreement(my, bx, 1.0, contact & ~s)}}
+    return {
+        "window_s": list(landing_window) if landing_window else None,
+        "unit": "N (F_z), N m (M_x, M_y)",
+        "landing_min_Fz": group_statistic(fz, s),
+        "failures_at_or_below_-10N": bootstrap_ci(jam),
+        "mx_gives_side_y": {
+            "all": _sign_agreement(mx, by, -1.0, contact),
+            "failures": _sign_agreement(mx, by, -1.0, contact & ~s),
+        },
+        "my_gives_side_x": {
+            "all": _sign_agreement(my, bx, 1.0, contact),
+            "failures": _sign_agreement(my, bx, 1.0, contact & ~s),
+        },
+    }
 
 
 def demo_signatures(t, W_mean, phases) -> dict | None:

@@ -9,6 +9,7 @@ Kinematics are injected: ``fk(q) -> (N,4,4)`` tool poses in {S} and ``jac(q) -> 
 geometric Jacobian at the tool point in {S}, linear rows first (lfd.kinematics' convention), both
 batched over the first axis, so the solver has no loop over poses.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable

@@ -14,6 +14,7 @@ link-length errors, its elastic joints under gravity, its encoder noise and the 
 noise are in them, so the fit is least squares against a model that cannot match exactly.
 ``none``: nominal values (dq = 0, the placement's base).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -54,17 +55,25 @@ class NoCalibration:
 
     def __call__(self, model, q_task, T_R_S_nominal, robot, rng) -> tuple[Calibration, dict]:
         t = robot.truth
-        return Calibration(dq=np.zeros(model.n), T_R_S=np.asarray(T_R_S_nominal, float).copy(), dq_true=t.dq,
-                           T_R_S_true=t.T_R_S, method="none"), {}
+        return Calibration(
+            dq=np.zeros(model.n),
+            T_R_S=np.asarray(T_R_S_nominal, float).copy(),
+            dq_true=t.dq,
+            T_R_S_true=t.T_R_S,
+            method="none",
+        ), {}
 
 
 class JointOffsetsParams(Params):
     n_poses: int = Field(20, ge=3, le=10000, description="joint configurations measured (tens in practice)")
     pose_spread_deg: float = Field(25.0, ge=0, description="uniform spread of each joint around the task path, deg")
     marker_noise_mm: float = Field(0.2, ge=0, description="mocap noise per marker coordinate (1 sigma), mm")
-    tool_markers: dict[str, tuple[float, float, float]] = Field(default_factory=lambda: dict(DEFAULT_TOOL_MARKERS), description="markers in {E}, m")
+    tool_markers: dict[str, tuple[float, float, float]] = Field(
+        default_factory=lambda: dict(DEFAULT_TOOL_MARKERS), description="markers in {E}, m"
+    )
     base_markers: dict[str, tuple[float, float, float]] | None = Field(
-        None, description="markers in {S}, m; null = the robot's (robot.base_markers)")
+        None, description="markers in {S}, m; null = the robot's (robot.base_markers)"
+    )
     refine_base: bool = Field(True, description="refine the base jointly with dq (base + tool markers)")
     iterations: int = Field(30, ge=1, le=1000)
 
@@ -100,10 +109,24 @@ class JointOffsets:
         q_m, X_tool, P_E, X_base, P_S = self.measure(model, np.asarray(q_task, float), robot, rng)
         T_base = register_points(P_S, X_base)  # base from its own markers
         fk, jac = numpy_kinematics(model)
-        fit = fit_joint_offsets(fk, jac, q_m, X_tool, P_E, T_base, P_S, X_base,
-                                refine_base=self.params.refine_base, iters=self.params.iterations,
-                                joints=model.calibrate_joints)
+        fit = fit_joint_offsets(
+            fk,
+            jac,
+            q_m,
+            X_tool,
+            P_E,
+            T_base,
+            P_S,
+            X_base,
+            refine_base=self.params.refine_base,
+            iters=self.params.iterations,
+            joints=model.calibrate_joints,
+        )
         cal = Calibration(dq=fit.dq, T_R_S=fit.T_R_S, dq_true=dq_true, T_R_S_true=T_true, method="joint_offsets")
-        return cal, {"residual_rms_mm_before": fit.rms_before_m * 1e3, "residual_rms_mm_after": fit.rms_after_m * 1e3,
-                     "iterations": fit.iterations, "dq_std_deg": np.rad2deg(fit.dq_std).tolist(),
-                     "n_poses": self.params.n_poses}
+        return cal, {
+            "residual_rms_mm_before": fit.rms_before_m * 1e3,
+            "residual_rms_mm_after": fit.rms_after_m * 1e3,
+            "iterations": fit.iterations,
+            "dq_std_deg": np.rad2deg(fit.dq_std).tolist(),
+            "n_poses": self.params.n_poses,
+        }

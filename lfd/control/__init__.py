@@ -7,6 +7,7 @@ Controllers compute a desired joint torque from the controller's own view of the
 joints, model gravity, model Jacobian); the runner (``lfd.sim.trial``) always passes the result
 through a :class:`TorqueLimitFilter` before it reaches the motors.
 """
+
 from lfd.control.safety import TorqueLimitFilter
 
 __all__ = ["TorqueLimitFilter"]

@@ -25,6 +25,7 @@ reference clock it is called in); outside it the runner costs almost nothing.
 Every command is logged per trial (time, reference clock, offset, rate) with the policy's ``state``
 string and its ``events`` list (dicts: what it detected and did), in the replay summary.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,10 +40,19 @@ from lfd.registry import Params, register
 class AdaptationParams(Params):
     """What every policy shares: its rate, the sensor's latency and the runner's bounds."""
 
-    period_s: float = Field(0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s")
-    latency_s: float = Field(0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s")
-    extra_s: float = Field(3.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much longer than without "
-                                                         "adaptation (it ends once its clock has run through the plain trial), s")
+    period_s: float = Field(
+        0.01, ge=0.001, le=0.1, description="the policy runs every period_s (rounded to whole control periods), s"
+    )
+    latency_s: float = Field(
+        0.002, ge=0, le=0.1, description="the F/T samples reach the policy this late (transport), s"
+    )
+    extra_s: float = Field(
+        3.0,
+        ge=0,
+        le=30,
+        description="room for a held clock: a trial runs at most this much longer than without "
+        "adaptation (it ends once its clock has run through the plain trial), s",
+    )
     max_offset_mm: float = Field(10.0, ge=0, le=50, description="|translation| of the correction at most, mm")
     max_offset_deg: float = Field(5.0, ge=0, le=30, description="|rotation| of the correction at most, deg")
     max_step_mm: float = Field(0.5, gt=0, le=10, description="the translation changes at most this much per call, mm")
@@ -167,8 +177,12 @@ def approach_time(ctx: AdaptContext, margin: float) -> float:
     task = ctx.task
     d = ctx.T_R_E_ref[:, :3, 3] - ctx.ref_pose(ctx.t_release)[:3, 3]
     reach = task.inner_half + task.wall_thickness + 0.5 * task.box_size + margin
-    near = ((ctx.t_ref >= ctx.t_grasp) & (d[:, 2] < task.wall_height + margin)
-            & (np.abs(d[:, 0]) < reach) & (np.abs(d[:, 1]) < reach))
+    near = (
+        (ctx.t_ref >= ctx.t_grasp)
+        & (d[:, 2] < task.wall_height + margin)
+        & (np.abs(d[:, 0]) < reach)
+        & (np.abs(d[:, 1]) < reach)
+    )
     k = np.flatnonzero(near)
     return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp  # none: a release before the grasp
 

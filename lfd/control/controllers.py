@@ -21,6 +21,7 @@ The runner always passes the result through :class:`lfd.control.TorqueLimitFilte
                        (dynamically inconsistent) null-space projector I - J^T (J J^T)^-1 J,
                        its inverse refreshed every 10 control steps.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,11 +40,17 @@ class ControllerParams(Params):
 
     payload_compensation: bool = Field(True, description="add J^T m g of the held box")
     torque_rate_limit: float = Field(2000.0, gt=0, description="safety filter rate limit, N*m/s per joint")
-    velocity_filter_hz: float = Field(25.0, gt=0, le=500, description="cutoff of the first-order low-pass on the "
-                                      "encoders' backward difference that gives the joint velocities, Hz "
-                                      "(lfd.control.estimation)")
+    velocity_filter_hz: float = Field(
+        25.0,
+        gt=0,
+        le=500,
+        description="cutoff of the first-order low-pass on the "
+        "encoders' backward difference that gives the joint velocities, Hz "
+        "(lfd.control.estimation)",
+    )
     effort_limits: list[float] | None = Field(
-        None, description="safety filter limits per joint, N*m; null = the robot's torque limits (robot.tau_max)")
+        None, description="safety filter limits per joint, N*m; null = the robot's torque limits (robot.tau_max)"
+    )
 
     @field_validator("effort_limits")
     @classmethod
@@ -55,17 +62,21 @@ class ControllerParams(Params):
 
 def _seven(name: str):
     """Per-joint values: non-negative (their count is checked against the robot: ``with_robot_gains``)."""
+
     def check(cls, v):
         if v is not None and (not v or any(x < 0 for x in v)):
             raise ValueError(f"{name}: expected non-negative values, one per joint, got {v}")
         return v
+
     return field_validator(name)(classmethod(check))
 
 
 def _spread(name: str):
     """One number means the same value for every joint (``controller.stiffness=200``)."""
+
     def spread(cls, v):
         return [v] if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
     return field_validator(name, mode="before")(classmethod(spread))
 
 
@@ -78,7 +89,8 @@ def needs_robot_gains(section) -> bool:
     (``with_robot_gains`` fills and spreads them)."""
     vals = [getattr(section, k, None) for k in PER_JOINT]
     return any(getattr(section, k, 0) is None for k in ROBOT_GAINS) or any(
-        isinstance(v, (list, tuple)) and len(v) == 1 for v in vals)
+        isinstance(v, (list, tuple)) and len(v) == 1 for v in vals
+    )
 
 
 def with_robot_gains(controller: dict, robot) -> dict:
@@ -99,8 +111,10 @@ def with_robot_gains(controller: dict, robot) -> dict:
         if v is not None and len(v) == 1:
             v = list(v) * robot.n
         if v is not None and len(v) != robot.n:
-            raise ConfigError(f"config error: controller.{key}={list(v)}: {len(v)} values; the robot "
-                              f"({robot.cfg.name}) has {robot.n} joints ({', '.join(robot.joint_names)})")
+            raise ConfigError(
+                f"config error: controller.{key}={list(v)}: {len(v)} values; the robot "
+                f"({robot.cfg.name}) has {robot.n} joints ({', '.join(robot.joint_names)})"
+            )
         out[key] = v
     return out
 
@@ -134,9 +148,11 @@ class JointImpedanceParams(ControllerParams):
     """``controller=joint_impedance``: tau = K (q_ref - q) - D (qd - ff qd_ref) + bias + payload."""
 
     stiffness: list[float] | None = Field(
-        None, description="K per joint (null = the robot's nominal gains, robot.stiffness), N*m/rad")
+        None, description="K per joint (null = the robot's nominal gains, robot.stiffness), N*m/rad"
+    )
     damping: list[float] | None = Field(
-        None, description="D per joint (null = the robot's nominal gains, robot.impedance_damping), N*m*s/rad")
+        None, description="D per joint (null = the robot's nominal gains, robot.impedance_damping), N*m*s/rad"
+    )
     velocity_feedforward: bool = Field(False, description="damp towards the reference velocity instead of zero")
     _k = _seven("stiffness")
     _d = _seven("damping")
@@ -174,7 +190,9 @@ class CartesianImpedanceParams(ControllerParams):
     rot_stiffness: float = Field(60.0, ge=0, description="N*m/rad")
     pos_damping: float = Field(80.0, ge=0, description="N*s/m")
     rot_damping: float = Field(2.0, ge=0, description="N*m*s/rad")
-    null_stiffness: list[float] = Field([10.0], description="null-space pull to q_hat, N*m/rad (one value: every joint)")
+    null_stiffness: list[float] = Field(
+        [10.0], description="null-space pull to q_hat, N*m/rad (one value: every joint)"
+    )
     null_damping: list[float] = Field([2.0, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5], description="N*m*s/rad")
     _k = _seven("null_stiffness")
     _d = _seven("null_damping")

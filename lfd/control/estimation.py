@@ -13,6 +13,7 @@ Near 1 that loop rings at the control rate (a 150 Hz cutoff with D = 20 N m s/ra
 limit-cycled, held only by the torque-rate limit). The cutoff (``controller.velocity_filter_hz``) was
 chosen on development robots (docs/concepts.md, "The simulated robot").
 """
+
 from __future__ import annotations
 
 import math

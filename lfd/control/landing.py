@@ -8,6 +8,7 @@ than ``rim_height_mm``, and the force on {R} pressing down harder than ``land_fo
 ``confirm_s``. Where that force acts (its centre of pressure on the rim's plane) says which rim edge
 carries the box, i.e. which way the box is off the hole.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,10 +20,18 @@ from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedBoxPol
 class LandingParams(AdaptationParams):
     """The landing detector's thresholds (shared by ``rim_recovery`` and ``search``)."""
 
-    land_force_N: float = Field(4.0, gt=0, description="a landing presses {R} down harder than this (the box's weight is ~1 N), N")
+    land_force_N: float = Field(
+        4.0, gt=0, description="a landing presses {R} down harder than this (the box's weight is ~1 N), N"
+    )
     confirm_s: float = Field(0.02, ge=0, description="for at least this long, s")
-    rim_height_mm: float = Field(10.0, gt=0, description="with the tool at least this much above the reference's seated height (the wall is 25 mm), mm")
-    in_height_mm: float = Field(6.0, gt=0, description="the box is in once the tool is less than this above the seated height, mm")
+    rim_height_mm: float = Field(
+        10.0,
+        gt=0,
+        description="with the tool at least this much above the reference's seated height (the wall is 25 mm), mm",
+    )
+    in_height_mm: float = Field(
+        6.0, gt=0, description="the box is in once the tool is less than this above the seated height, mm"
+    )
 
 
 def centre_of_pressure(f: np.ndarray, m: np.ndarray, h: float) -> np.ndarray:

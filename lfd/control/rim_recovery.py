@@ -8,6 +8,7 @@ edge carries the box, comes down again and lets the clock run. A second landing 
 steps on by the same amount; one on the opposite edge means the step overshot and comes back half
 of it. After ``max_retries`` landings the reference simply runs on.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,17 +22,36 @@ from lfd.registry import register
 
 
 class RimRecoveryParams(LandingParams):
-    step_mm: float = Field(5.0, gt=0, le=20, description="first lateral step away from the loaded rim edge, mm (the "
-                                                         "hole captures about clearance + chamfer = 4 mm either way)")
-    lift_mm: float = Field(3.0, gt=0, le=10, description="lift above where the tool stood at the landing before shifting, mm")
+    step_mm: float = Field(
+        5.0,
+        gt=0,
+        le=20,
+        description="first lateral step away from the loaded rim edge, mm (the "
+        "hole captures about clearance + chamfer = 4 mm either way)",
+    )
+    lift_mm: float = Field(
+        3.0, gt=0, le=10, description="lift above where the tool stood at the landing before shifting, mm"
+    )
     lower_mm_s: float = Field(20.0, gt=0, description="speed of coming back down onto the reference, mm/s")
-    settle_s: float = Field(0.1, ge=0, description="pause after the lift and after the shift (the controller catches up), s")
-    jam_frac: float = Field(0.7, gt=0, lt=1, description="a centre of pressure within this fraction of the hole's half-width "
-                                                         "means pressed all round (a yawed box on the chamfer), not on one edge")
+    settle_s: float = Field(
+        0.1, ge=0, description="pause after the lift and after the shift (the controller catches up), s"
+    )
+    jam_frac: float = Field(
+        0.7,
+        gt=0,
+        lt=1,
+        description="a centre of pressure within this fraction of the hole's half-width "
+        "means pressed all round (a yawed box on the chamfer), not on one edge",
+    )
     turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a box pressed all round, deg")
     reach_mm: float = Field(10.0, gt=0, le=50, description="the lateral correction at most, mm")
-    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most, mm: the lateral reach and the lift "
-                                                                "above a reference that ran on below the tool (about 5 mm at a landing)")
+    max_offset_mm: float = Field(
+        15.0,
+        ge=0,
+        le=50,
+        description="|translation| of the correction at most, mm: the lateral reach and the lift "
+        "above a reference that ran on below the tool (about 5 mm at a landing)",
+    )
     max_retries: int = Field(4, ge=0, le=20, description="landings recovered at most; then the reference runs on")
 
 
@@ -88,14 +108,25 @@ class RimRecovery(LandingPolicy):
         room = min(p.reach_mm * 1e-3, math.sqrt(max(0.0, (p.max_offset_mm * 1e-3) ** 2 - self.target[2] ** 2)) - 1e-6)
         n = float(np.linalg.norm(xy))
         self.target[:2] = xy if n <= room else xy * room / n
-        turn = float(np.clip(self.target[5] + turn, -math.radians(p.max_offset_deg), math.radians(p.max_offset_deg))) - self.target[5]
+        turn = (
+            float(np.clip(self.target[5] + turn, -math.radians(p.max_offset_deg), math.radians(p.max_offset_deg)))
+            - self.target[5]
+        )
         self.target[5] += turn
         self.lift_to = float(obs.T_R_E[2, 3]) + 0.7 * p.lift_mm * 1e-3
-        self.event(obs, "rim", retry=self.attempts, cop_mm=[round(float(c) * 1e3, 2) for c in cop],
-                   fz_N=round(float(det.wrench[2]), 2), step_mm=[round(float(s) * 1e3, 2) for s in step],
-                   turn_deg=round(math.degrees(turn), 2), mz_Nm=round(float(w[5]), 4),
-                   height_mm=round(det.height(obs) * 1e3, 2), lag_mm=round(z_lag * 1e3, 2),
-                   target_mm=[round(float(v) * 1e3, 2) for v in self.target[:3]])
+        self.event(
+            obs,
+            "rim",
+            retry=self.attempts,
+            cop_mm=[round(float(c) * 1e3, 2) for c in cop],
+            fz_N=round(float(det.wrench[2]), 2),
+            step_mm=[round(float(s) * 1e3, 2) for s in step],
+            turn_deg=round(math.degrees(turn), 2),
+            mz_Nm=round(float(w[5]), 4),
+            height_mm=round(det.height(obs) * 1e3, 2),
+            lag_mm=round(z_lag * 1e3, 2),
+            target_mm=[round(float(v) * 1e3, 2) for v in self.target[:3]],
+        )
         self.state, self.phase_t = "lift", obs.t
         det.reset()
 
@@ -121,7 +152,9 @@ class RimRecovery(LandingPolicy):
             off = obs.offset.copy()
             off[:2] = self.target[:2]
             off[3:] = self.target[3:]
-            moved = np.linalg.norm(obs.offset[:2] - self.target[:2]) < 1e-5 and abs(obs.offset[5] - self.target[5]) < 1e-5
+            moved = (
+                np.linalg.norm(obs.offset[:2] - self.target[:2]) < 1e-5 and abs(obs.offset[5] - self.target[5]) < 1e-5
+            )
             if (moved and obs.t - self.phase_t >= p.settle_s) or obs.t - self.phase_t > 0.5:
                 self.state, self.phase_t = "lower", obs.t
             return Command(offset=off, rate=0.0)

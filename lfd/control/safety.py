@@ -11,6 +11,7 @@ An *intervention* is a control step on which the output differs from the request
 Counts are kept per joint and per reason; the first ``log_max`` interventions are logged in
 ``events`` as (step, joint, reason, requested, applied).
 """
+
 from __future__ import annotations
 
 import numpy as np

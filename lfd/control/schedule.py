@@ -13,6 +13,7 @@
 The helpers :func:`dilate` and :func:`erode` bound a schedule's rate: a dilation rises before and falls
 after what it bounds (never below it), an erosion the reverse (never above it).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,8 +47,9 @@ def tool_frame_cov(R_R_G: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return A @ cov[:, :6, :6] @ np.swapaxes(A, 1, 2)
 
 
-def demo_schedule(t_ctrl: np.ndarray, pose: dict, wrench: dict | None, T_S_E: np.ndarray,
-                  T_S_R: np.ndarray) -> DemoSchedule:
+def demo_schedule(
+    t_ctrl: np.ndarray, pose: dict, wrench: dict | None, T_S_E: np.ndarray, T_S_R: np.ndarray
+) -> DemoSchedule:
     """``pose`` = {t (T,), R (T, 3, 3) R_R_G, cov (T, 7, 7)} (the regressor's reference), ``wrench`` = {t (W,),
     mean (W, 6)} or None, ``T_S_E`` (n, 4, 4) the tool targets on the control clock, ``T_S_R`` (4, 4)
     the receptacle in the base the controller believes in."""

@@ -9,6 +9,7 @@ drops (the tool ``drop_mm`` below where it landed), then the clock runs
 on with the lateral offset kept. The spiral ends at ``max_radius_mm`` (the runner's bound of the
 correction is 10 mm) or after ``max_time_s``; then the reference runs on.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,15 +23,29 @@ from lfd.registry import register
 
 
 class SearchParams(LandingParams):
-    pitch_mm: float = Field(2.5, gt=0, le=10, description="the spiral's radius grows this much per turn (below the hole's capture of ~4 mm), mm")
+    pitch_mm: float = Field(
+        2.5,
+        gt=0,
+        le=10,
+        description="the spiral's radius grows this much per turn (below the hole's capture of ~4 mm), mm",
+    )
     speed_mm_s: float = Field(15.0, gt=0, le=100, description="speed along the spiral, mm/s")
     max_radius_mm: float = Field(9.0, gt=0, le=50, description="the spiral's last radius, mm")
     press_N: float = Field(2.0, gt=0, description="the light press held on the rim while searching, N")
-    admittance_mm_per_N_s: float = Field(5.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press")
-    drop_mm: float = Field(3.0, gt=0, description="the box has dropped in once the tool is this much below where it landed, mm")
+    admittance_mm_per_N_s: float = Field(
+        5.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press"
+    )
+    drop_mm: float = Field(
+        3.0, gt=0, description="the box has dropped in once the tool is this much below where it landed, mm"
+    )
     max_time_s: float = Field(4.5, gt=0, description="longest search, s")
-    extra_s: float = Field(5.0, ge=0, le=30, description="room for a held clock: a trial runs at most this much "
-                                                         "longer than without adaptation (the longest search), s")
+    extra_s: float = Field(
+        5.0,
+        ge=0,
+        le=30,
+        description="room for a held clock: a trial runs at most this much "
+        "longer than without adaptation (the longest search), s",
+    )
 
 
 @register("adaptation", "search", params=SearchParams)
@@ -51,8 +66,13 @@ class Search(LandingPolicy):
         # start the press from where the tool stands (the reference has gone on below it)
         self.z_off = max(self.z_off, float(obs.T_R_E[2, 3] - obs.T_R_E_ref[2, 3]))
         self.state = "search"
-        self.event(obs, "rim", search=self.attempts, fz_N=round(float(self.det.wrench[2]), 2),
-                   height_mm=round(self.det.height(obs) * 1e3, 2))
+        self.event(
+            obs,
+            "rim",
+            search=self.attempts,
+            fz_N=round(float(self.det.wrench[2]), 2),
+            height_mm=round(self.det.height(obs) * 1e3, 2),
+        )
         self.det.reset()
 
     def _spiral(self) -> np.ndarray:
@@ -78,8 +98,12 @@ class Search(LandingPolicy):
             self.state = "watch"
             self.target = obs.offset.copy()
             self.target[2] = 0.0
-            self.event(obs, "dropped", after_s=round(obs.t - self.t0, 3),
-                       offset_mm=[round(float(v) * 1e3, 2) for v in obs.offset[:2]])
+            self.event(
+                obs,
+                "dropped",
+                after_s=round(obs.t - self.t0, 3),
+                offset_mm=[round(float(v) * 1e3, 2) for v in obs.offset[:2]],
+            )
             return Command(offset=self.target.copy(), rate=1.0)
         if obs.t - self.t0 > p.max_time_s or np.linalg.norm(obs.offset[:2] - self.centre) > p.max_radius_mm * 1e-3:
             self.state = "gave_up"

@@ -26,6 +26,7 @@ its null space (``lfd.control.controllers.NullSpace``):
 
 The runner's torque-limit filter acts after this law, as after every controller.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,11 +52,18 @@ class VariableImpedanceParams(ControllerParams):
     pos_stiffness_max: float = Field(1000.0, gt=0, description="K_max at the tool point, N/m")
     rot_stiffness_min: float = Field(5.0, gt=0, description="K_min in rotation, N*m/rad")
     rot_stiffness_max: float = Field(30.0, gt=0, description="K_max in rotation, N*m/rad")
-    pos_sigma: float = Field(0.002, gt=0, description="demonstrations' standard deviation along a tool axis at "
-                             "which the stiffness is half way between K_min and K_max, m")
+    pos_sigma: float = Field(
+        0.002,
+        gt=0,
+        description="demonstrations' standard deviation along a tool axis at "
+        "which the stiffness is half way between K_min and K_max, m",
+    )
     rot_sigma: float = Field(0.02, gt=0, description="the same for a rotation axis, rad")
-    stiffness_rate: float = Field(2.0, gt=0, description="bound on |dK/dt| as a fraction of (K_max - K_min) per "
-                                  "second (2: the whole range in 0.5 s)")
+    stiffness_rate: float = Field(
+        2.0,
+        gt=0,
+        description="bound on |dK/dt| as a fraction of (K_max - K_min) per second (2: the whole range in 0.5 s)",
+    )
     damping_ratio: float = Field(0.7, gt=0, description="zeta of D = 2 zeta sqrt(K m)")
     apparent_mass: float = Field(1.0, gt=0, description="m of the damping law at the tool point, kg")
     apparent_inertia: float = Field(0.03, gt=0, description="m of the damping law in rotation, kg*m^2")
@@ -66,8 +74,12 @@ class VariableImpedanceParams(ControllerParams):
     tank_min: float = Field(0.01, ge=0, description="the tank never pays below this, J")
     feedforward: bool = Field(False, description="apply the demonstrations' mean wrench at the tool (J^T w)")
     feedforward_gain: float = Field(1.0, ge=0, le=1, description="share of the demonstrated wrench applied")
-    contact_force: float = Field(1.0, gt=0, description="the demonstrations are in contact where their mean |F| "
-                                 "on {R} is above this, N (the feedforward's window)")
+    contact_force: float = Field(
+        1.0,
+        gt=0,
+        description="the demonstrations are in contact where their mean |F| "
+        "on {R} is above this, N (the feedforward's window)",
+    )
     feedforward_ramp_s: float = Field(0.1, gt=0, description="the window's ramps in and out, s")
     _k = _seven("null_stiffness")
     _d = _seven("null_damping")
@@ -81,15 +93,17 @@ class VariableImpedanceParams(ControllerParams):
             if lo > hi:
                 raise ValueError(f"{a}_stiffness_min {lo} > {a}_stiffness_max {hi}; expected min <= max")
         if not self.tank_min <= self.tank_initial <= self.tank_max:
-            raise ValueError(f"tank_initial {self.tank_initial}: expected tank_min ({self.tank_min}) <= "
-                             f"tank_initial <= tank_max ({self.tank_max}), J")
+            raise ValueError(
+                f"tank_initial {self.tank_initial}: expected tank_min ({self.tank_min}) <= "
+                f"tank_initial <= tank_max ({self.tank_max}), J"
+            )
         return self
 
 
 def stiffness_schedule(p: VariableImpedanceParams, cov_E: np.ndarray, dt: float) -> np.ndarray:
     """(n, 6) stiffness per tool axis [N/m x3, N*m/rad x3] from the variances on the diagonal of cov_E."""
     var = np.clip(np.diagonal(cov_E, axis1=1, axis2=2), 0.0, None)
-    s2 = np.array([p.pos_sigma ** 2] * 3 + [p.rot_sigma ** 2] * 3)
+    s2 = np.array([p.pos_sigma**2] * 3 + [p.rot_sigma**2] * 3)
     lo = np.array([p.pos_stiffness_min] * 3 + [p.rot_stiffness_min] * 3)
     hi = np.array([p.pos_stiffness_max] * 3 + [p.rot_stiffness_max] * 3)
     k = lo + (hi - lo) * (s2 / (s2 + var))
@@ -119,8 +133,10 @@ class VariableImpedance:
         """Before each trial: the schedules of K, D and the feedforward on the control clock; the tank filled."""
         p = self.params
         if ref.T_S_E is None or ref.demo is None:
-            raise ValueError("variable_impedance needs ControlReference.T_S_E and .demo (the regressor's "
-                             "covariance on the control clock: lfd.control.schedule.demo_schedule)")
+            raise ValueError(
+                "variable_impedance needs ControlReference.T_S_E and .demo (the regressor's "
+                "covariance on the control clock: lfd.control.schedule.demo_schedule)"
+            )
         self.ref = ref
         n = len(ref.q_t)
         self.k_E = stiffness_schedule(p, ref.demo.cov_E, ref.dt)  # (n, 6) per tool axis
@@ -177,6 +193,10 @@ class VariableImpedance:
 
     def record(self) -> dict:
         """The trial's tank: final and lowest energy (J), what it paid (J), the refused stiffness changes."""
-        return {"tank_final_J": self.tank, "tank_min_J": self.tank_low, "tank_paid_J": self.paid,
-                "refused_steps": int(self.refused),
-                "feedforward_s": float(np.count_nonzero(self.gate > 0) * self.ref.dt) if self.ref else 0.0}
+        return {
+            "tank_final_J": self.tank,
+            "tank_min_J": self.tank_low,
+            "tank_paid_J": self.paid,
+            "refused_steps": int(self.refused),
+            "feedforward_s": float(np.count_nonzero(self.gate > 0) * self.ref.dt) if self.ref else 0.0,
+        }

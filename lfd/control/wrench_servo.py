@@ -29,6 +29,7 @@ band) the reference's clock slows to a hold, so the release never comes while th
 the hold is bounded by the room the trial has (``extra_s``). The policy acts only while the gripper
 holds the box; its corrections are logged as events (first excess, each hold).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -43,31 +44,60 @@ class WrenchServoParams(AdaptationParams):
 
     gain_moment: float = Field(600.0, ge=0, description="lateral tool speed per N*m of moment excess, mm/s/(N*m)")
     gain_force: float = Field(3.0, ge=0, description="vertical tool speed per N of F_z excess, mm/s/N")
-    gain_wall: float = Field(4.0, ge=0, description="lateral tool speed per N of lateral force excess once the box is "
-                                                     "inside the hole, mm/s/N")
-    inside_depth_mm: float = Field(10.0, ge=0, description="the box is inside the hole's walls once the tool is this much "
-                                                           "below the chamfer's foot (the wall's height less the chamfer "
-                                                           "above the reference's seated height; at least half way down "
-                                                           "from there), mm")
+    gain_wall: float = Field(
+        4.0,
+        ge=0,
+        description="lateral tool speed per N of lateral force excess once the box is inside the hole, mm/s/N",
+    )
+    inside_depth_mm: float = Field(
+        10.0,
+        ge=0,
+        description="the box is inside the hole's walls once the tool is this much "
+        "below the chamfer's foot (the wall's height less the chamfer "
+        "above the reference's seated height; at least half way down "
+        "from there), mm",
+    )
     gain_twist: float = Field(30.0, ge=0, description="rotation speed about z per N*m of M_z excess, deg/s/(N*m)")
-    dead_band: float = Field(2.0, ge=0, description="Mahalanobis distance from the demonstrations' wrench ignored, sigma")
-    floor_force_N: float = Field(0.1, gt=0, description="standard deviation floor of each force axis (sensor noise, drift), N")
+    dead_band: float = Field(
+        2.0, ge=0, description="Mahalanobis distance from the demonstrations' wrench ignored, sigma"
+    )
+    floor_force_N: float = Field(
+        0.1, gt=0, description="standard deviation floor of each force axis (sensor noise, drift), N"
+    )
     floor_torque_Nm: float = Field(0.005, gt=0, description="standard deviation floor of each torque axis, N*m")
-    max_lift_mm: float = Field(3.0, ge=0, description="the vertical correction lifts the tool at most this much (the rest "
-                                                      "of max_offset_mm stays for the lateral one), mm")
-    max_press_mm: float = Field(3.0, ge=0, description="the vertical correction pushes the tool down at most this much, mm")
-    hold_press_N: float = Field(2.0, gt=0, description="the reference's clock stops once the box presses this much "
-                                                       "harder than the demonstrations (beyond the dead band), N")
-    max_offset_mm: float = Field(15.0, ge=0, le=50, description="|translation| of the correction at most (the in-hand "
-                                                                "offsets of a 6 mm displacement reach 10 mm), mm")
-    hold_margin_s: float = Field(0.5, ge=0, description="the clock runs again once the trial's extra room is this close "
-                                                        "to spent, s")
+    max_lift_mm: float = Field(
+        3.0,
+        ge=0,
+        description="the vertical correction lifts the tool at most this much (the rest "
+        "of max_offset_mm stays for the lateral one), mm",
+    )
+    max_press_mm: float = Field(
+        3.0, ge=0, description="the vertical correction pushes the tool down at most this much, mm"
+    )
+    hold_press_N: float = Field(
+        2.0,
+        gt=0,
+        description="the reference's clock stops once the box presses this much "
+        "harder than the demonstrations (beyond the dead band), N",
+    )
+    max_offset_mm: float = Field(
+        15.0,
+        ge=0,
+        le=50,
+        description="|translation| of the correction at most (the in-hand "
+        "offsets of a 6 mm displacement reach 10 mm), mm",
+    )
+    hold_margin_s: float = Field(
+        0.5, ge=0, description="the clock runs again once the trial's extra room is this close to spent, s"
+    )
 
     def composition_error(self, cfg) -> str | None:
         """A twist law needs a part whose turn about the vertical the walls resist (lfd.config.validate)."""
         if self.gain_twist > 0 and not cfg.task.twist_ok:
-            return (f"gain_twist={self.gain_twist:g}: turning the part against M_z cannot work for task "
-                    f"{cfg.task.name} (a round part: its M_z is friction only); set adaptation.gain_twist=0")
+            return (
+                f"gain_twist={self.gain_twist:g}: turning the part against M_z cannot work for task "
+                f"{cfg.task.name} (a round part: its M_z is friction only); set adaptation.gain_twist=0"
+            )
         return None
 
 
@@ -80,9 +110,12 @@ class WrenchServo(CarriedBoxPolicy):
         p = self.params
         self.S_inv = None
         if ctx.wrench_mean is not None:
-            floor = np.r_[np.full(3, p.floor_force_N ** 2), np.full(3, p.floor_torque_Nm ** 2)]
-            cov = (np.zeros((len(ctx.wrench_t), 6, 6)) if ctx.wrench_cov is None
-                   else np.nan_to_num(np.asarray(ctx.wrench_cov, float)))
+            floor = np.r_[np.full(3, p.floor_force_N**2), np.full(3, p.floor_torque_Nm**2)]
+            cov = (
+                np.zeros((len(ctx.wrench_t), 6, 6))
+                if ctx.wrench_cov is None
+                else np.nan_to_num(np.asarray(ctx.wrench_cov, float))
+            )
             self.S_inv = np.linalg.inv(cov + np.diag(floor))
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)

@@ -1,4 +1,8 @@
-"""lfd-export RUN_DIR --format mcap|csv|lerobot --out PATH: the run's plan for a real Kinova Gen3, or its demonstrations as a LeRobot dataset."""
+"""lfd-export RUN_DIR --format mcap|csv|lerobot --out PATH.
+
+The run's plan for a real Kinova Gen3, or its demonstrations as a LeRobot dataset.
+"""
+
 from __future__ import annotations
 
 import argparse
@@ -23,26 +27,51 @@ def _floats(text: str) -> list[float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-export", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a finished lfd run (with a placement)")
-    ap.add_argument("--format", choices=sorted([*WRITERS, "lerobot"]), required=True,
-                    help="mcap: a rosbag2 folder (mcap storage); csv: one CSV file; lerobot: the filtered "
-                         "demonstrations as a LeRobot v3.0 dataset folder (docs/formats.md)")
+    ap.add_argument(
+        "--format",
+        choices=sorted([*WRITERS, "lerobot"]),
+        required=True,
+        help="mcap: a rosbag2 folder (mcap storage); csv: one CSV file; lerobot: the filtered "
+        "demonstrations as a LeRobot v3.0 dataset folder (docs/formats.md)",
+    )
     ap.add_argument("--replays", action="store_true", help="lerobot: the replay trials as episodes too")
     ap.add_argument("--out", type=Path, required=True, help="the bag folder or CSV file to write (must not exist)")
     ap.add_argument("--force", action="store_true", help="replace an earlier lfd-export output at --out")
-    ap.add_argument("--lead-in-s", type=float, default=5.0,
-                    help="time to move from --start-q, at rest, to the plan's first point (s, > 0)")
-    ap.add_argument("--start-q", type=_floats, default=None, metavar="Q1,...,Q7",
-                    help="the arm's current measured joints, rad (default: the plan's first posture)")
-    ap.add_argument("--lead-out-s", type=float, default=2.0, help="time to bring the arm to rest after the plan (s, > 0)")
-    ap.add_argument("--time-scale", type=float, default=1.0,
-                    help="slow the plan down by this factor (>= 1) where it exceeds the Gen3's joint limits")
-    ap.add_argument("--rate", type=float, default=None,
-                    help="resample to this control rate, Hz (e.g. 1000 for Kortex low-level servoing); "
-                         "default: the placement's own samples")
+    ap.add_argument(
+        "--lead-in-s",
+        type=float,
+        default=5.0,
+        help="time to move from --start-q, at rest, to the plan's first point (s, > 0)",
+    )
+    ap.add_argument(
+        "--start-q",
+        type=_floats,
+        default=None,
+        metavar="Q1,...,Q7",
+        help="the arm's current measured joints, rad (default: the plan's first posture)",
+    )
+    ap.add_argument(
+        "--lead-out-s", type=float, default=2.0, help="time to bring the arm to rest after the plan (s, > 0)"
+    )
+    ap.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="slow the plan down by this factor (>= 1) where it exceeds the Gen3's joint limits",
+    )
+    ap.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        help="resample to this control rate, Hz (e.g. 1000 for Kortex low-level servoing); "
+        "default: the placement's own samples",
+    )
     a = ap.parse_args(argv)
-    for flag, v, ok, want in (("--lead-in-s", a.lead_in_s, a.lead_in_s > 0, "a time > 0 s (the arm starts at rest)"),
-                              ("--lead-out-s", a.lead_out_s, a.lead_out_s > 0, "a time > 0 s (the arm ends at rest)"),
-                              ("--time-scale", a.time_scale, 1 <= a.time_scale <= 100, "a factor in [1, 100]")):
+    for flag, v, ok, want in (
+        ("--lead-in-s", a.lead_in_s, a.lead_in_s > 0, "a time > 0 s (the arm starts at rest)"),
+        ("--lead-out-s", a.lead_out_s, a.lead_out_s > 0, "a time > 0 s (the arm ends at rest)"),
+        ("--time-scale", a.time_scale, 1 <= a.time_scale <= 100, "a factor in [1, 100]"),
+    ):
         if not ok:
             print(f"lfd-export: {flag} {v}: expected {want}", file=sys.stderr)
             return 2

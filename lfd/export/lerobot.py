@@ -27,6 +27,7 @@ Features (float32; frames {G} and {R} as in docs/concepts.md):
 A replay episode's state is the tool pose {E} in {R} by the nominal model's forward kinematics of
 its joints at the chosen base, with the commanded finger distance; its task says so.
 """
+
 from __future__ import annotations
 
 import json
@@ -92,18 +93,29 @@ def _frames(t0: float, t1: float, fps: int) -> np.ndarray:
 
 def demo_episodes(store: ArtefactStore, fps: int | None) -> tuple[list[dict], int]:
     if store.manifest("filter") is None:
-        raise InputError(f"{store.root}: no finished filter stage; --format lerobot writes the filtered "
-                         "demonstrations (run lfd with stages including filter)")
+        raise InputError(
+            f"{store.root}: no finished filter stage; --format lerobot writes the filtered "
+            "demonstrations (run lfd with stages including filter)"
+        )
     trajs = store.load("filter")["trajectories"]
     if fps is None:
         fps = int(round(1.0 / float(np.median(np.diff(trajs[0].t)))))
     out = []
     for tr in trajs:
         t = _frames(tr.t[0], tr.t[-1], fps)
-        wrench = (np.zeros((len(t), 6)) if tr.wrench is None else _on_clock(tr.wrench_t, tr.wrench, t))
+        wrench = np.zeros((len(t), 6)) if tr.wrench is None else _on_clock(tr.wrench_t, tr.wrench, t)
         valid = np.interp(t, tr.t, np.asarray(tr.valid, float)) > 0.999
-        out.append({"t": t - t[0], "state": _state(tr.t, tr.p_R_G, tr.R_R_G, tr.d_G, t), "wrench": wrench,
-                    "valid": valid, "task": DEMO_TASK, "source": f"demonstration {tr.trial}", "success": True})
+        out.append(
+            {
+                "t": t - t[0],
+                "state": _state(tr.t, tr.p_R_G, tr.R_R_G, tr.d_G, t),
+                "wrench": wrench,
+                "valid": valid,
+                "task": DEMO_TASK,
+                "source": f"demonstration {tr.trial}",
+                "success": True,
+            }
+        )
     return out, fps
 
 
@@ -119,22 +131,45 @@ def replay_episodes(store: ArtefactStore, fps: int) -> list[dict]:
     T_S_E = robot.fk(rep.q.reshape(-1, 7)).numpy().reshape(n, T, 4, 4)
     T_R_E = np.asarray(plan.T_R_S, float) @ T_S_E
     d = np.interp(rep.t, plan.t, plan.d)
-    return [{"t": t - t[0], "state": _state(rep.t, T_R_E[i, :, :3, 3], T_R_E[i, :, :3, :3], d, t),
-             "wrench": _on_clock(rep.t, rep.wrench[i], t), "valid": np.ones(len(t), bool), "task": REPLAY_TASK,
-             "source": f"replay trial {i}", "success": bool(rep.success[i])} for i in range(n)]
+    return [
+        {
+            "t": t - t[0],
+            "state": _state(rep.t, T_R_E[i, :, :3, 3], T_R_E[i, :, :3, :3], d, t),
+            "wrench": _on_clock(rep.t, rep.wrench[i], t),
+            "valid": np.ones(len(t), bool),
+            "task": REPLAY_TASK,
+            "source": f"replay trial {i}",
+            "success": bool(rep.success[i]),
+        }
+        for i in range(n)
+    ]
 
 
 def _stats(x: np.ndarray) -> dict[str, list]:
-    return {"min": x.min(0).tolist(), "max": x.max(0).tolist(), "mean": x.mean(0).tolist(), "std": x.std(0).tolist(),
-            "count": [int(len(x))]}
+    return {
+        "min": x.min(0).tolist(),
+        "max": x.max(0).tolist(),
+        "mean": x.mean(0).tolist(),
+        "std": x.std(0).tolist(),
+        "count": [int(len(x))],
+    }
 
 
 def _pandas_index_metadata(index: str, column: str) -> bytes:
     """The schema metadata pandas writes for a frame indexed by ``index`` (so pd.read_parquet restores it)."""
-    cols = [{"name": column, "field_name": column, "pandas_type": "int64", "numpy_type": "int64", "metadata": None},
-            {"name": index, "field_name": index, "pandas_type": "unicode", "numpy_type": "object", "metadata": None}]
-    return json.dumps({"index_columns": [index], "column_indexes": [], "columns": cols, "creator":
-                       {"library": "pyarrow"}, "pandas_version": "2.2.0"}).encode()
+    cols = [
+        {"name": column, "field_name": column, "pandas_type": "int64", "numpy_type": "int64", "metadata": None},
+        {"name": index, "field_name": index, "pandas_type": "unicode", "numpy_type": "object", "metadata": None},
+    ]
+    return json.dumps(
+        {
+            "index_columns": [index],
+            "column_indexes": [],
+            "columns": cols,
+            "creator": {"library": "pyarrow"},
+            "pandas_version": "2.2.0",
+        }
+    ).encode()
 
 
 def write_lerobot(run_dir: Path, path: Path, force: bool = False, replays: bool = False) -> Path:
@@ -157,7 +192,11 @@ def write_lerobot(run_dir: Path, path: Path, force: bool = False, replays: bool 
     for i, e in enumerate(episodes):
         F = len(e["t"])
         action = np.concatenate([e["state"][1:], e["state"][-1:]])
-        for key, v in (("observation.state", e["state"]), ("observation.environment_state", e["wrench"]), ("action", action)):
+        for key, v in (
+            ("observation.state", e["state"]),
+            ("observation.environment_state", e["wrench"]),
+            ("action", action),
+        ):
             cols[key].append(v.astype(np.float32))
         cols["pose_valid"].append(e["valid"][:, None])
         cols["timestamp"].append((np.arange(F) / fps).astype(np.float32))
@@ -165,9 +204,19 @@ def write_lerobot(run_dir: Path, path: Path, force: bool = False, replays: bool 
         cols["episode_index"].append(np.full(F, i))
         cols["index"].append(start + np.arange(F))
         cols["task_index"].append(np.full(F, tasks.index(e["task"])))
-        row = {"episode_index": i, "tasks": [e["task"]], "length": F, "data/chunk_index": 0, "data/file_index": 0,
-               "dataset_from_index": start, "dataset_to_index": start + F, "meta/episodes/chunk_index": 0,
-               "meta/episodes/file_index": 0, "lfd/source": e["source"], "lfd/success": e["success"]}
+        row = {
+            "episode_index": i,
+            "tasks": [e["task"]],
+            "length": F,
+            "data/chunk_index": 0,
+            "data/file_index": 0,
+            "dataset_from_index": start,
+            "dataset_to_index": start + F,
+            "meta/episodes/chunk_index": 0,
+            "meta/episodes/file_index": 0,
+            "lfd/source": e["source"],
+            "lfd/success": e["success"],
+        }
         for key in NUMERIC:
             for stat, v in _stats(cols[key][-1].astype(float)).items():
                 row[f"stats/{key}/{stat}"] = v
@@ -184,14 +233,37 @@ def write_lerobot(run_dir: Path, path: Path, force: bool = False, replays: bool 
     stats = {k: _stats(arrays[k].astype(float)) for k in NUMERIC}
     for k in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
         stats[k] = _stats(arrays[k].reshape(-1, 1).astype(float))
-    info = {"codebase_version": CODEBASE_VERSION, "robot_type": "lfd_handheld_gripper", "total_episodes": len(episodes),
-            "total_frames": int(start), "total_tasks": len(tasks), "chunks_size": 1000, "data_files_size_in_mb": 100,
-            "video_files_size_in_mb": 200, "fps": int(fps), "splits": {"train": f"0:{len(episodes)}"},
-            "data_path": DATA_PATH, "video_path": None, "features": FEATURES}
-    mark = {"format": 1, "run_dir": str(run_dir.resolve()), "stages": {s: store.current_hash(s) for s in
-            ("filter", "placement", "replay") if store.manifest(s) is not None}, "frames": "{G} (demonstrations) or "
-            "{E} (replays) in {R}", "units": {"position": "m", "quaternion": "wxyz", "finger_distance": "m",
-                                              "force": "N", "torque": "N*m", "timestamp": "s"}}
+    info = {
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": "lfd_handheld_gripper",
+        "total_episodes": len(episodes),
+        "total_frames": int(start),
+        "total_tasks": len(tasks),
+        "chunks_size": 1000,
+        "data_files_size_in_mb": 100,
+        "video_files_size_in_mb": 200,
+        "fps": int(fps),
+        "splits": {"train": f"0:{len(episodes)}"},
+        "data_path": DATA_PATH,
+        "video_path": None,
+        "features": FEATURES,
+    }
+    mark = {
+        "format": 1,
+        "run_dir": str(run_dir.resolve()),
+        "stages": {
+            s: store.current_hash(s) for s in ("filter", "placement", "replay") if store.manifest(s) is not None
+        },
+        "frames": "{G} (demonstrations) or {E} (replays) in {R}",
+        "units": {
+            "position": "m",
+            "quaternion": "wxyz",
+            "finger_distance": "m",
+            "force": "N",
+            "torque": "N*m",
+            "timestamp": "s",
+        },
+    }
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     root = tmp / path.name
     try:
@@ -200,8 +272,9 @@ def write_lerobot(run_dir: Path, path: Path, force: bool = False, replays: bool 
         pq.write_table(pa.table(table), root / DATA_PATH.format(chunk_index=0, file_index=0))
         pq.write_table(pa.Table.from_pylist(rows), root / EPISODES_PATH)
         t_tab = pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()), "task": pa.array(tasks)})
-        pq.write_table(t_tab.replace_schema_metadata({b"pandas": _pandas_index_metadata("task", "task_index")}),
-                       root / TASKS_PATH)
+        pq.write_table(
+            t_tab.replace_schema_metadata({b"pandas": _pandas_index_metadata("task", "task_index")}), root / TASKS_PATH
+        )
         (root / "meta/info.json").write_text(json.dumps(info, indent=2))
         (root / "meta/stats.json").write_text(json.dumps(stats, indent=2))
         (root / MARK_FILE).write_text(json.dumps(mark, indent=2))

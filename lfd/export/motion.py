@@ -15,6 +15,7 @@ driver publishes, e.g. ros2_kortex's joint_limits.yaml for the Gen3; a robot wit
 acceleration check, said in the plan's notes). A plan over them is refused in one line that names
 the joint, the time and the slow-down (``time_scale``) or lead-in that would fit.
 """
+
 from __future__ import annotations
 
 import math
@@ -58,12 +59,18 @@ def at_rest_motion(t, q, qd, q_start, lead_in_s: float, lead_out_s: float):
     qo[-1], qdo[-1], qddo[-1] = q_rest, zero, zero  # exactly at rest, not within round-off
     T_end = lead_in_s + t[-1]
     seg = np.concatenate([np.zeros(len(t_in), int), np.ones(len(t), int), np.full(len(t_out), 2)])
-    return (np.concatenate([t_in, lead_in_s + t, T_end + t_out]), np.concatenate([qi, q, qo]),
-            np.concatenate([qdi, qd, qdo]), np.concatenate([qddi, qdd, qddo]), seg)
+    return (
+        np.concatenate([t_in, lead_in_s + t, T_end + t_out]),
+        np.concatenate([qi, q, qo]),
+        np.concatenate([qdi, qd, qdo]),
+        np.concatenate([qddi, qdd, qddo]),
+        seg,
+    )
 
 
-def check_limits(t, qd, qdd, segment, qd_max, qdd_max, joint_names, lead_in_s: float, lead_out_s: float,
-                 time_scale: float) -> None:
+def check_limits(
+    t, qd, qdd, segment, qd_max, qdd_max, joint_names, lead_in_s: float, lead_out_s: float, time_scale: float
+) -> None:
     """Refuse (one line) a motion whose |qd| or |qdd| exceeds the robot's limits anywhere (``qdd_max``
     None: no acceleration check): the run's plan first (only a slow-down fixes it: the lead segments
     must meet its velocities), then the lead-in and the lead-out (a longer one fixes them)."""
@@ -84,9 +91,13 @@ def check_limits(t, qd, qdd, segment, qd_max, qdd_max, joint_names, lead_in_s: f
         i, j = np.unravel_index(int(np.argmax(ratios[first])), ratios[first].shape)
         k = rows[i]
         up = lambda v: math.ceil(v * 100) / 100  # noqa: E731  (rounded up: the value it names fits)
-        fix = {1: f"slow the plan down with --time-scale {up(time_scale * need):.2f} or more",
-               0: f"give a longer --lead-in-s (at least {up(lead_in_s * need):.2f} s)",
-               2: f"give a longer --lead-out-s (at least {up(lead_out_s * need):.2f} s)"}[part]
-        raise InputError(f"joint {what} over the robot's limit: {joint_names[j]} reaches {abs(x[k, j]):.3g} {unit} "
-                         f"at t = {t[k]:.2f} s ({('lead-in', 'plan', 'lead-out')[part]}; limit {lim[j]:.4g} {unit}); "
-                         f"{fix}")
+        fix = {
+            1: f"slow the plan down with --time-scale {up(time_scale * need):.2f} or more",
+            0: f"give a longer --lead-in-s (at least {up(lead_in_s * need):.2f} s)",
+            2: f"give a longer --lead-out-s (at least {up(lead_out_s * need):.2f} s)",
+        }[part]
+        raise InputError(
+            f"joint {what} over the robot's limit: {joint_names[j]} reaches {abs(x[k, j]):.3g} {unit} "
+            f"at t = {t[k]:.2f} s ({('lead-in', 'plan', 'lead-out')[part]}; limit {lim[j]:.4g} {unit}); "
+            f"{fix}"
+        )

@@ -28,6 +28,7 @@ CSV columns: t_s, <joint>_rad..., <joint>_rad_s..., <joint>_rad_s2..., finger_di
 gripper_position, gripper_knuckle_rad; the gains, offsets, joint names and the base pose in ``#``
 comment lines above the header.
 """
+
 from __future__ import annotations
 
 import json
@@ -73,9 +74,13 @@ def check_target(path: Path, force: bool) -> None:
             raise InputError(f"--out {path}: folder {path.parent} does not exist")
         return
     if not force:
-        raise InputError(f"--out {path}: exists; refusing to overwrite (pass --force to replace an earlier lfd-export output)")
+        raise InputError(
+            f"--out {path}: exists; refusing to overwrite (pass --force to replace an earlier lfd-export output)"
+        )
     if path.is_symlink() or not _ours(path):
-        raise InputError(f"--out {path}: exists and was not written by lfd-export; refusing to replace it, even with --force")
+        raise InputError(
+            f"--out {path}: exists and was not written by lfd-export; refusing to replace it, even with --force"
+        )
 
 
 def _put_in_place(tmp: Path, path: Path) -> None:
@@ -90,14 +95,29 @@ def _put_in_place(tmp: Path, path: Path) -> None:
 
 
 def _meta(plan: RobotPlan) -> dict:
-    return {"format": FORMAT_VERSION, "joint_names": plan.joint_names, "controller": plan.controller, "units": {
-        "t": "s", "q": "rad", "qd": "rad/s", "finger_distance": "m", "gripper_position": "0 open .. 1 closed",
-        "stiffness": "N*m/rad", "damping": "N*m*s/rad", "joint_offsets": "rad"},
-        "stiffness": plan.stiffness.tolist(), "damping": plan.damping.tolist(),
-        "joint_offsets": plan.joint_offsets.tolist(), "joints": "measured-joint targets: q_hat - joint_offsets",
+    return {
+        "format": FORMAT_VERSION,
+        "joint_names": plan.joint_names,
+        "controller": plan.controller,
+        "units": {
+            "t": "s",
+            "q": "rad",
+            "qd": "rad/s",
+            "finger_distance": "m",
+            "gripper_position": "0 open .. 1 closed",
+            "stiffness": "N*m/rad",
+            "damping": "N*m*s/rad",
+            "joint_offsets": "rad",
+        },
+        "stiffness": plan.stiffness.tolist(),
+        "damping": plan.damping.tolist(),
+        "joint_offsets": plan.joint_offsets.tolist(),
+        "joints": "measured-joint targets: q_hat - joint_offsets",
         "T_R_S": plan.T_R_S.tolist(),
         "T_R_S_calibrated": None if plan.T_R_S_calibrated is None else plan.T_R_S_calibrated.tolist(),
-        "source": plan.source, "notes": plan.notes}
+        "source": plan.source,
+        "notes": plan.notes,
+    }
 
 
 def write_csv(plan: RobotPlan, path: Path, force: bool = False) -> Path:
@@ -105,12 +125,41 @@ def write_csv(plan: RobotPlan, path: Path, force: bool = False) -> Path:
     check_target(path, force)
     meta = _meta(plan)
     head = [f"# {MARK} {json.dumps({'format': FORMAT_VERSION})}"]
-    head += [f"# {k}: {json.dumps(meta[k])}" for k in ("joint_names", "stiffness", "damping", "joint_offsets", "joints",
-                                                        "T_R_S", "T_R_S_calibrated", "source", "notes", "units")]
-    cols = ["t_s", *[f"{j}_rad" for j in plan.joint_names], *[f"{j}_rad_s" for j in plan.joint_names],
-            *[f"{j}_rad_s2" for j in plan.joint_names], "finger_distance_m", "gripper_position", "gripper_knuckle_rad"]
-    data = np.column_stack([plan.t, plan.q, plan.qd, plan.qdd, plan.finger_distance, plan.gripper_position,
-                            knuckle_position(plan.gripper_position)])
+    head += [
+        f"# {k}: {json.dumps(meta[k])}"
+        for k in (
+            "joint_names",
+            "stiffness",
+            "damping",
+            "joint_offsets",
+            "joints",
+            "T_R_S",
+            "T_R_S_calibrated",
+            "source",
+            "notes",
+            "units",
+        )
+    ]
+    cols = [
+        "t_s",
+        *[f"{j}_rad" for j in plan.joint_names],
+        *[f"{j}_rad_s" for j in plan.joint_names],
+        *[f"{j}_rad_s2" for j in plan.joint_names],
+        "finger_distance_m",
+        "gripper_position",
+        "gripper_knuckle_rad",
+    ]
+    data = np.column_stack(
+        [
+            plan.t,
+            plan.q,
+            plan.qd,
+            plan.qdd,
+            plan.finger_distance,
+            plan.gripper_position,
+            knuckle_position(plan.gripper_position),
+        ]
+    )
     lines = [*head, ",".join(cols), *(",".join(repr(float(x)) for x in row) for row in data)]
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -153,15 +202,24 @@ def humble_metadata(text: str) -> str:
     """rosbags' version-8 ``metadata.yaml`` rewritten as version 5, the format Humble writes and reads."""
     info = yaml.safe_load(text)["rosbag2_bagfile_information"]
     # version 8's QoS text is Humble's (numeric policies); the keys Humble does not know are dropped
-    topics = [{"topic_metadata": {k: tm["topic_metadata"][k] for k in ("name", "type", "serialization_format",
-                                                                       "offered_qos_profiles")},
-               "message_count": tm["message_count"]} for tm in info["topics_with_message_count"]]
-    out = {"version": BAG_VERSION, **{k: info[k] for k in ("storage_identifier", "duration", "starting_time",
-                                                          "message_count")},
-           "topics_with_message_count": topics,
-           **{k: info.get(k, "") for k in ("compression_format", "compression_mode")},
-           "relative_file_paths": info["relative_file_paths"], "files": info["files"],
-           "custom_data": info.get("custom_data") or {}}  # read by Iron and later; Humble passes over it
+    topics = [
+        {
+            "topic_metadata": {
+                k: tm["topic_metadata"][k] for k in ("name", "type", "serialization_format", "offered_qos_profiles")
+            },
+            "message_count": tm["message_count"],
+        }
+        for tm in info["topics_with_message_count"]
+    ]
+    out = {
+        "version": BAG_VERSION,
+        **{k: info[k] for k in ("storage_identifier", "duration", "starting_time", "message_count")},
+        "topics_with_message_count": topics,
+        **{k: info.get(k, "") for k in ("compression_format", "compression_mode")},
+        "relative_file_paths": info["relative_file_paths"],
+        "files": info["files"],
+        "custom_data": info.get("custom_data") or {},
+    }  # read by Iron and later; Humble passes over it
     return yaml.safe_dump({"rosbag2_bagfile_information": out}, sort_keys=False)
 
 
@@ -178,26 +236,60 @@ def write_mcap(plan: RobotPlan, path: Path, force: bool = False, start_ns: int |
     ts.register(get_types_from_msg(GRIPPER_COMMAND_MSG, "control_msgs/msg/GripperCommand"))
     T = ts.types
     JT, JTP = T["trajectory_msgs/msg/JointTrajectory"], T["trajectory_msgs/msg/JointTrajectoryPoint"]
-    F64A, Lay, Dim = (T["std_msgs/msg/Float64MultiArray"], T["std_msgs/msg/MultiArrayLayout"],
-                      T["std_msgs/msg/MultiArrayDimension"])
+    F64A, Lay, Dim = (
+        T["std_msgs/msg/Float64MultiArray"],
+        T["std_msgs/msg/MultiArrayLayout"],
+        T["std_msgs/msg/MultiArrayDimension"],
+    )
     header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id="")
     empty = np.zeros(0)
-    arm = JT(header=header, joint_names=list(plan.joint_names), points=[
-        JTP(positions=q.copy(), velocities=qd.copy(), accelerations=qdd.copy(), effort=empty,
-            time_from_start=_duration(T, t)) for t, q, qd, qdd in zip(plan.t, plan.q, plan.qd, plan.qdd)])
-    gains = F64A(layout=Lay(dim=[Dim(label="stiffness_damping", size=2, stride=14), Dim(label="joint", size=7, stride=7)],
-                            data_offset=0), data=np.concatenate([plan.stiffness, plan.damping]))
-    offsets = F64A(layout=Lay(dim=[Dim(label="joint", size=7, stride=7)], data_offset=0), data=plan.joint_offsets.copy())
+    arm = JT(
+        header=header,
+        joint_names=list(plan.joint_names),
+        points=[
+            JTP(
+                positions=q.copy(),
+                velocities=qd.copy(),
+                accelerations=qdd.copy(),
+                effort=empty,
+                time_from_start=_duration(T, t),
+            )
+            for t, q, qd, qdd in zip(plan.t, plan.q, plan.qd, plan.qdd)
+        ],
+    )
+    gains = F64A(
+        layout=Lay(
+            dim=[Dim(label="stiffness_damping", size=2, stride=14), Dim(label="joint", size=7, stride=7)], data_offset=0
+        ),
+        data=np.concatenate([plan.stiffness, plan.damping]),
+    )
+    offsets = F64A(
+        layout=Lay(dim=[Dim(label="joint", size=7, stride=7)], data_offset=0), data=plan.joint_offsets.copy()
+    )
     GC = T["control_msgs/msg/GripperCommand"]
-    messages = [("/lfd/joint_trajectory", start_ns, arm), ("/lfd/impedance_gains", start_ns, gains),
-                ("/lfd/joint_offsets", start_ns, offsets)]
-    messages += [(GRIPPER_TOPIC, start_ns + int(round(t * 1e9)), GC(position=float(k), max_effort=GRIPPER_MAX_EFFORT))
-                 for t, k in zip(*gripper_commands(plan))]
+    messages = [
+        ("/lfd/joint_trajectory", start_ns, arm),
+        ("/lfd/impedance_gains", start_ns, gains),
+        ("/lfd/joint_offsets", start_ns, offsets),
+    ]
+    messages += [
+        (GRIPPER_TOPIC, start_ns + int(round(t * 1e9)), GC(position=float(k), max_effort=GRIPPER_MAX_EFFORT))
+        for t, k in zip(*gripper_commands(plan))
+    ]
     # reliable, volatile, keep last 10, no deadline/lifespan: what a publisher of commands offers; written
     # with numeric policies (in metadata.yaml and in the mcap channels) as Humble reads them
     unset = QosTime(sec=0, nsec=0)
-    qos = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, unset, unset,
-              QosLiveliness.AUTOMATIC, unset, False)
+    qos = Qos(
+        QosHistory.KEEP_LAST,
+        10,
+        QosReliability.RELIABLE,
+        QosDurability.VOLATILE,
+        unset,
+        unset,
+        QosLiveliness.AUTOMATIC,
+        unset,
+        False,
+    )
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     bag = tmp / path.name
     try:

@@ -6,6 +6,7 @@ quaternions only at I/O with the order named (``"wxyz"`` MuJoCo, ``"xyzw"`` scip
 
     from lfd.geometry import so3_exp, so3_log, se3_inv, karcher_mean_so3, quat_to_matrix
 """
+
 from lfd.geometry.interp import interp_se3, interp_so3
 from lfd.geometry.se3 import (
     se3_adjoint,

@@ -1,4 +1,5 @@
 """Interpolating sampled rotation / pose time series (piecewise geodesic), batched over queries."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -7,6 +7,7 @@ Two interpolations are offered: ``interp="geodesic"`` (screw motion, T0 exp(s lo
 ``interp="decoupled"`` (slerp on rotation, straight line on position; the usual choice for filling
 capture gaps because the position path does not depend on where the origin of {G} is).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -8,6 +8,7 @@ batched over arbitrary leading dimensions and has no Python loop over samples.
 Numerics: ``so3_log`` is accurate near 0 (Taylor series) and near pi (axis from the symmetric part
 of R, sign from the antisymmetric part); the angle comes from ``atan2`` rather than ``arccos``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,17 +25,13 @@ def hat(w) -> np.ndarray:
     w = _f64(w)
     z = np.zeros(w.shape[:-1])
     x, y, zz = w[..., 0], w[..., 1], w[..., 2]
-    return np.stack(
-        [np.stack([z, -zz, y], -1), np.stack([zz, z, -x], -1), np.stack([-y, x, z], -1)], -2
-    )
+    return np.stack([np.stack([z, -zz, y], -1), np.stack([zz, z, -x], -1), np.stack([-y, x, z], -1)], -2)
 
 
 def vee(W) -> np.ndarray:
     """(..., 3, 3) -> (..., 3); inverse of ``hat`` (uses the antisymmetric part)."""
     W = _f64(W)
-    return 0.5 * np.stack(
-        [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], -1
-    )
+    return 0.5 * np.stack([W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], -1)
 
 
 def _coeffs_AB(theta):
@@ -236,9 +233,15 @@ def matrix_to_quat(R, order: str = "wxyz", canonical: bool = True) -> np.ndarray
     tr = m00 + m11 + m22
     # four candidate (unnormalised) quaternions wxyz, each well conditioned for one case
     c0 = np.stack([1 + tr, R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    c1 = np.stack([R[..., 2, 1] - R[..., 1, 2], 1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1)
-    c2 = np.stack([R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0], 1 - m00 + m11 - m22, R[..., 1, 2] + R[..., 2, 1]], -1)
-    c3 = np.stack([R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 - m00 - m11 + m22], -1)
+    c1 = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], 1 + m00 - m11 - m22, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0]], -1
+    )
+    c2 = np.stack(
+        [R[..., 0, 2] - R[..., 2, 0], R[..., 0, 1] + R[..., 1, 0], 1 - m00 + m11 - m22, R[..., 1, 2] + R[..., 2, 1]], -1
+    )
+    c3 = np.stack(
+        [R[..., 1, 0] - R[..., 0, 1], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 - m00 - m11 + m22], -1
+    )
     cands = np.stack([c0, c1, c2, c3], -2)  # (..., 4, 4)
     k = np.argmax(np.stack([tr, m00, m11, m22], -1), axis=-1)
     q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]

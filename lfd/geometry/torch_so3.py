@@ -4,6 +4,7 @@ lfd.geometry.so3 is the numpy reference; these follow the same conventions (rota
 angle in [0, pi]) and are written with elementwise ops and ``torch.where`` only, so that
 ``torch.compile`` fuses them (no data-dependent Python branches).
 """
+
 from __future__ import annotations
 
 import torch
@@ -16,11 +17,14 @@ def vee(W: torch.Tensor) -> torch.Tensor:
 def hat(w: torch.Tensor) -> torch.Tensor:
     z = torch.zeros_like(w[..., 0])
     x, y, zz = w[..., 0], w[..., 1], w[..., 2]
-    return torch.stack([
-        torch.stack([z, -zz, y], -1),
-        torch.stack([zz, z, -x], -1),
-        torch.stack([-y, x, z], -1),
-    ], -2)
+    return torch.stack(
+        [
+            torch.stack([z, -zz, y], -1),
+            torch.stack([zz, z, -x], -1),
+            torch.stack([-y, x, z], -1),
+        ],
+        -2,
+    )
 
 
 def so3_exp(w: torch.Tensor) -> torch.Tensor:
@@ -39,8 +43,9 @@ def so3_log(R: torch.Tensor) -> torch.Tensor:
     """(..., 3, 3) -> rotation vectors (..., 3), angle in [0, pi]; robust near 0 and near pi."""
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     cos = ((tr - 1.0) * 0.5).clamp(-1.0, 1.0)
-    v = 0.5 * torch.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                           R[..., 1, 0] - R[..., 0, 1]], -1)  # sin(th) * axis
+    v = 0.5 * torch.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
+    )  # sin(th) * axis
     sin = torch.sqrt((v * v).sum(-1) + 1e-300)
     th = torch.atan2(sin, cos)
     # generic / small angle: r = th / sin(th) * v

@@ -5,6 +5,7 @@ once, from its size, ``solver.compile`` and the arrays the cost takes (lfd.kinem
 ``q`` below is the backend's own state array (NumPy or torch, candidates first or last); targets
 come from the backend in the same layout.
 """
+
 from __future__ import annotations
 
 from typing import Any, Protocol

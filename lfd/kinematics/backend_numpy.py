@@ -10,6 +10,7 @@ log's inputs are one product with a constant matrix each, the gradient's joint-w
 sums one stacked product with triangular matrices. The 6x6 solve is a batched torch LAPACK call on
 zero-copy column-major views (it beats NumPy's batched solve at these sizes).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,6 +22,8 @@ from lfd.kinematics.pmp_law import LawConstants, joint_velocity, limit_and_step
 _EPS = 1e-12  # on the diagonal of J J^T, as the torch backends
 _add, _mul, _max, _min = np.add.reduce, np.multiply.reduce, np.maximum.reduce, np.minimum.reduce
 _or = np.logical_or.reduce
+
+
 def _jacobian_map() -> np.ndarray:
     """M (6, 12): J[:, i] = M @ (z_i (x) [p_E - o_i, 1]) flattened (a-major): Jv = z x (p_E - o),
     Jw = z."""
@@ -47,10 +50,13 @@ def _pair_maps():
     X = Jv x Kv + z x Kw, Y = Kv x z (J rows [Jv; z], K rows [Kv; Kw]): row indices IA into J and
     IB into K (18 products), S (6, 18) with C = S @ products = [Y; X] per joint."""
     pairs = {  # output row: [(J row, K row, sign), ...]
-        0: [(5, 1, 1), (4, 2, -1)], 1: [(3, 2, 1), (5, 0, -1)], 2: [(4, 0, 1), (3, 1, -1)],  # Kv x z
+        0: [(5, 1, 1), (4, 2, -1)],
+        1: [(3, 2, 1), (5, 0, -1)],
+        2: [(4, 0, 1), (3, 1, -1)],  # Kv x z
         3: [(1, 2, 1), (2, 1, -1), (4, 5, 1), (5, 4, -1)],  # Jv x Kv + z x Kw
         4: [(2, 0, 1), (0, 2, -1), (5, 3, 1), (3, 5, -1)],
-        5: [(0, 1, 1), (1, 0, -1), (3, 4, 1), (4, 3, -1)]}
+        5: [(0, 1, 1), (1, 0, -1), (3, 4, 1), (4, 3, -1)],
+    }
     IA, IB, S = [], [], np.zeros((6, 18))
     for r, terms in pairs.items():
         for a, b, s in terms:
@@ -121,7 +127,7 @@ class NumpyOps:
     def K_mul(self, K, rows):
         if not rows:
             return []
-        KW = np.matmul(self.W2[:, :len(rows)], K).transpose(1, 2, 0)  # (rows, n, B) view
+        KW = np.matmul(self.W2[:, : len(rows)], K).transpose(1, 2, 0)  # (rows, n, B) view
         return list(KW)
 
     @staticmethod
@@ -221,10 +227,17 @@ class NumpyBackend:
             F[0] = self.O[0][:3]  # columns 2, 3 of joint 0's frame are constant (set once)
             D1 = np.empty((4, n, B))
             D1[3] = 1.0
-            self._buf = {"B": B, "F": F, "F2": [F[i].reshape(3 * B, 4) for i in range(n)], "D1": D1,
-                         "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
-                         "e": np.empty((6, B)), "W2": np.empty((B, 2, 6)), "JJ": np.empty((24, n, B)),
-                         "eq": np.empty((n, B, 1), np.complex128)}
+            self._buf = {
+                "B": B,
+                "F": F,
+                "F2": [F[i].reshape(3 * B, 4) for i in range(n)],
+                "D1": D1,
+                "Fc": [F[i].view(np.complex128)[:, :, 0] for i in range(n)],
+                "e": np.empty((6, B)),
+                "W2": np.empty((B, 2, 6)),
+                "JJ": np.empty((24, n, B)),
+                "eq": np.empty((n, B, 1), np.complex128),
+            }
         return self._buf
 
     def _chain(self, qT):
@@ -314,8 +327,14 @@ class NumpyBackend:
             for c0 in range(0, len(q), chunk):
                 sl = slice(c0, c0 + chunk)
                 N = len(q[sl])
-                r = self.step(self.state(q[sl]), np.ascontiguousarray(pG[sl].T),
-                              np.ascontiguousarray(RG[sl].transpose(1, 2, 0)), np.zeros((6, N)), 0.0,
-                              np.zeros((self.n, N)), 0.0)
+                r = self.step(
+                    self.state(q[sl]),
+                    np.ascontiguousarray(pG[sl].T),
+                    np.ascontiguousarray(RG[sl].transpose(1, 2, 0)),
+                    np.zeros((6, N)),
+                    0.0,
+                    np.zeros((self.n, N)),
+                    0.0,
+                )
                 outs.append([np.array(x) for x in r[2:6]])
         return tuple(np.concatenate([o[k] for o in outs]) for k in range(4))

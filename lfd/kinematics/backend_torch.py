@@ -5,6 +5,7 @@ Eager torch pays per op, not per element: it wins over the NumPy backend from a 
 candidates on. Under torch.compile the batch-last form lets inductor vectorise every fused loop
 across the candidates (with the batch first it vectorises across 3..7 entries with masked tails).
 """
+
 from __future__ import annotations
 
 import functools
@@ -254,8 +255,16 @@ class TorchEager:
         for c0 in range(0, len(q), chunk):
             sl = slice(c0, c0 + chunk)
             N = len(q[sl])
-            r = TorchEager.step(self, _t(q[sl]), _t(pG[sl]), _t(RG[sl]), torch.zeros(N, 6, dtype=f64), 0.0,
-                          torch.zeros(N, self.n, dtype=f64), 0.0)
+            r = TorchEager.step(
+                self,
+                _t(q[sl]),
+                _t(pG[sl]),
+                _t(RG[sl]),
+                torch.zeros(N, 6, dtype=f64),
+                0.0,
+                torch.zeros(N, self.n, dtype=f64),
+                0.0,
+            )
             outs.append([x.numpy() for x in r[2:6]])
         return tuple(np.concatenate([o[k] for o in outs]) for k in range(4))
 
@@ -273,8 +282,9 @@ class TorchCompiled(TorchEager):
 
     def __init__(self, robot, cost, params):
         super().__init__(robot, cost, params)
-        self.law_last = LawConstants.build(params, robot, column=lambda x: _t(x)[:, None],
-                                           task=lambda x: _t(x)[:, None])
+        self.law_last = LawConstants.build(
+            params, robot, column=lambda x: _t(x)[:, None], task=lambda x: _t(x)[:, None]
+        )
         self.ops_last = LastOps()
         self._fn = torch.compile(self._step_last, dynamic=True, fullgraph=True)
         self.warmed = False

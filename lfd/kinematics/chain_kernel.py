@@ -12,6 +12,7 @@ Notation, for q (B, n):
   H (B, 6, n, n) kinematic Hessian, H[:, :, i, j] = dJ_i / dq_j:
                dJw_i/dq_j = z_j x z_i (j < i, else 0),  dJv_i/dq_j = z_min(i,j) x Jv_max(i,j)
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -49,9 +50,12 @@ class FusedKinematics:
         self.Oc, self.Os, self.O1 = (torch.as_tensor(O @ M, dtype=torch.float64) for M in (Sc, Ss, S1))
         self.E4 = E.contiguous()
         # the fixed transforms' nonzero entries, per column (the batch-last FK skips the rest)
-        self.sparse = ([_sparse(O[i, :3, :3]) for i in range(self.n)],
-                       [_sparse(O[i, :3, 3:])[0] for i in range(self.n)],
-                       _sparse(E[:3, :3].numpy()), _sparse(E[:3, 3:].numpy())[0])
+        self.sparse = (
+            [_sparse(O[i, :3, :3]) for i in range(self.n)],
+            [_sparse(O[i, :3, 3:])[0] for i in range(self.n)],
+            _sparse(E[:3, :3].numpy()),
+            _sparse(E[:3, 3:].numpy())[0],
+        )
 
     # ---------------------------------------------------------------------------- kernels
     def fk(self, q: torch.Tensor):
@@ -70,7 +74,7 @@ class FusedKinematics:
                 p = p + (R * Pi).sum(-1)
                 M = (R.unsqueeze(-1) * Oi).sum(-2)  # R @ O_i
                 x, y, z = M[..., 0], M[..., 1], M[..., 2]
-            ci, si = c[:, i:i + 1], s[:, i:i + 1]
+            ci, si = c[:, i : i + 1], s[:, i : i + 1]
             x, y = ci * x + si * y, ci * y - si * x  # R Rz(q_i)
             R = torch.stack([x, y, z], -1)
             zs.append(z)
@@ -166,6 +170,7 @@ def spd_solve_logdet(A: torch.Tensor, Bm: torch.Tensor, unrolled: bool = False, 
 # Inductor then vectorises every fused loop across candidates; with the batch first it vectorises
 # across the 3..7 entries of a small axis with masked tails instead, and runs the batch as a scalar
 # outer loop. Cumulative sums are unrolled over the n joints (inductor's CPU cumsum does not fuse).
+
 
 def _cross0(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return _cross(a, b, 0)

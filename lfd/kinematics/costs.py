@@ -21,6 +21,7 @@ Every cost has a ``weight`` (its scale; the solver's k_h multiplies all of them)
 
 The manipulability measure reported everywhere is w = sqrt(det(J J^T)).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -111,8 +112,9 @@ class JointLimits(Cost):
     def _constants(self, q):
         xp = array_module(q)
         if xp not in self._as:
-            self._as[xp] = (self._mid, self._range2) if xp is np else (xp.as_tensor(self._mid),
-                                                                      xp.as_tensor(self._range2))
+            self._as[xp] = (
+                (self._mid, self._range2) if xp is np else (xp.as_tensor(self._mid), xp.as_tensor(self._range2))
+            )
         return self._as[xp]
 
     def value_grad(self, q, J, H, K, logdet):
@@ -134,7 +136,8 @@ class NoCost(Cost):
 
 class SumParams(Params):
     terms: list[dict[str, Any]] = Field(
-        ..., min_length=1, description="cost sections ({name: <cost>, weight: ..., ...}); h = sum of theirs")
+        ..., min_length=1, description="cost sections ({name: <cost>, weight: ..., ...}); h = sum of theirs"
+    )
 
     @field_validator("terms")
     @classmethod

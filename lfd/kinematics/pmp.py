@@ -23,6 +23,7 @@ Initial posture q0: from ``robot.home`` the same law (no feedforward, cost on) c
 first reference pose for ``converge_s`` seconds of simulated time at ``converge_dt``
 (``gn_converge_dt`` for gauss_newton); a candidate still ``hold_unreachable`` away from it is held.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,15 @@ from lfd.kinematics.pmp_params import PMPParams
 from lfd.kinematics.pmp_result import SolveResult
 from lfd.registry import register
 
-__all__ = ["PMPParams", "PMPSolver", "SolveResult", "SolveInputs", "choose_backend", "compile_unavailable",
-           "NUMPY_MAX_B"]
+__all__ = [
+    "PMPParams",
+    "PMPSolver",
+    "SolveResult",
+    "SolveInputs",
+    "choose_backend",
+    "compile_unavailable",
+    "NUMPY_MAX_B",
+]
 
 # the NumPy backend up to this many candidates, eager torch above (BENCHMARKS.md, "scaling": where
 # NumPy's per-call price stops dominating the step)
@@ -55,8 +63,10 @@ def choose_backend(cost, params: PMPParams, B: int, compiled_ok: bool) -> str:
         return "numpy"
     if "torch" in arrays:
         return "torch"
-    raise ConfigError(f"config error: cost {type(cost).__name__}: arrays={arrays!r}; expected 'numpy' and/or "
-                      "'torch' (the array family its value_grad takes)")
+    raise ConfigError(
+        f"config error: cost {type(cost).__name__}: arrays={arrays!r}; expected 'numpy' and/or "
+        "'torch' (the array family its value_grad takes)"
+    )
 
 
 @register("solver", "pmp", params=PMPParams)
@@ -64,7 +74,9 @@ class PMPSolver:
     def __init__(self, params: PMPParams):
         self.params = params
         if not isinstance(params.gains, (int, float)) and (not params.gains or min(params.gains) <= 0):
-            raise ConfigError(f"config error: solver.gains={params.gains}: expected a number or one number > 0 per joint")
+            raise ConfigError(
+                f"config error: solver.gains={params.gains}: expected a number or one number > 0 per joint"
+            )
         self._backends: dict = {}
         self._compile_failed = False
         self.backend_name: str | None = None  # force one backend (tests and benchmarks); None = choose_backend
@@ -100,8 +112,10 @@ class PMPSolver:
             except Exception as e:  # noqa: BLE001  (a missing compiler or any inductor failure)
                 why = f"torch.compile failed ({first_line(e)})"
         self._compile_failed = True
-        say_once(f"lfd: solver.compile: {why}; running the solver step eagerly instead "
-                 "(same results to float rounding, only slower)")
+        say_once(
+            f"lfd: solver.compile: {why}; running the solver step eagerly instead "
+            "(same results to float rounding, only slower)"
+        )
         return False
 
     def picker(self, robot, cost):
@@ -122,8 +136,9 @@ class PMPSolver:
             return max(1, int(math.ceil(dt_max / self.params.gn_max_dt - 1e-9)))
         return max(self.params.substeps, int(math.ceil(dt_max / self.params.max_dt - 1e-9)))
 
-    def inputs(self, robot, T_R_S: np.ndarray, reference, k_h_scale=None,
-               q_init=None) -> tuple[SolveInputs, np.ndarray]:
+    def inputs(
+        self, robot, T_R_S: np.ndarray, reference, k_h_scale=None, q_init=None
+    ) -> tuple[SolveInputs, np.ndarray]:
         """The solve's inputs at its step samples, checked (one line naming the field), and those samples' indices."""
         P = self.params
         B = T_R_S.shape[0]
@@ -155,12 +170,29 @@ class PMPSolver:
             Pm, Rm, TWm, DTm = interp[0]
         T_S_R = np.linalg.inv(T_R_S)
         q = np.broadcast_to(robot.home if q_init is None else q_init, (B, robot.n)).astype(float)
-        inp = SolveInputs(t=ts, substeps=n, P=Pm, R=Rm, TW=TWm, DT=DTm, R_SR=T_S_R[:, :3, :3].copy(),
-                          t_SR=T_S_R[:, :3, 3].copy(), k_h=kh, q=q)
+        inp = SolveInputs(
+            t=ts,
+            substeps=n,
+            P=Pm,
+            R=Rm,
+            TW=TWm,
+            DT=DTm,
+            R_SR=T_S_R[:, :3, :3].copy(),
+            t_SR=T_S_R[:, :3, 3].copy(),
+            k_h=kh,
+            q=q,
+        )
         return inp, idx
 
-    def solve(self, robot, cost, T_R_S: np.ndarray, reference, k_h_scale: np.ndarray | None = None,
-              q_init: np.ndarray | None = None) -> SolveResult:
+    def solve(
+        self,
+        robot,
+        cost,
+        T_R_S: np.ndarray,
+        reference,
+        k_h_scale: np.ndarray | None = None,
+        q_init: np.ndarray | None = None,
+    ) -> SolveResult:
         """Track ``reference`` (a lfd.types.Reference in {R}) from every base T_R_S (B, 4, 4).
 
         ``reference`` may also be a list of B references on one time grid, candidate b tracking its own

@@ -1,4 +1,5 @@
 """The solver's results between its step samples (``gn_stride`` > 1), and the errors of held postures."""
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -22,8 +23,10 @@ def fill_between(evaluator, lo, hi, res: SolveResult, idx, t, reference, T_S_R) 
     seg = np.minimum(np.searchsorted(idx, np.arange(T), side="right") - 1, len(idx) - 2)
     a = (t - t[idx[seg]]) / (t[idx[seg + 1]] - t[idx[seg]])  # 0 at a step sample, 1 at the next
     mid = np.setdiff1d(np.arange(T), idx)
-    out = {name: np.empty((B, T) + getattr(res, name).shape[2:]) for name in
-           ("q", "qd", "err_pos", "err_rot", "manipulability", "cost")}
+    out = {
+        name: np.empty((B, T) + getattr(res, name).shape[2:])
+        for name in ("q", "qd", "err_pos", "err_rot", "manipulability", "cost")
+    }
     for name in out:
         out[name][:, idx] = getattr(res, name)
     sm = seg[mid]
@@ -77,7 +80,8 @@ def fill_between(evaluator, lo, hi, res: SolveResult, idx, t, reference, T_S_R) 
             pE_R = np.einsum("bij,bj->bi", T_R_S[:, :3, :3], p_E) + T_R_S[:, :3, 3]
             cols = np.ix_(rows, mid)
             out["err_pos"][cols], out["err_rot"][cols] = held_errors(
-                RE_R, pE_R, Pr_all[rows] if per else Pr_all, Rr_all[rows] if per else Rr_all)
+                RE_R, pE_R, Pr_all[rows] if per else Pr_all, Rr_all[rows] if per else Rr_all
+            )
     return replace(res, t=t, **out)
 
 
@@ -92,20 +96,21 @@ def held_errors(RE_R, pE_R, Pr, Rr, rows: int = 256):
     # entry (k, j) of Rr at 3k + j: (9, T), or (H, 9, T) per pose
     Rf = np.swapaxes(Rr.reshape(H, T, 9), 1, 2) if per else Rr.reshape(T, 9).T
     for r0 in range(0, H, rows):
-        E = RE_R[r0:r0 + rows]
+        E = RE_R[r0 : r0 + rows]
         C = np.zeros((len(E), 4, 3, 3))  # coefficients on Rr[k, j]: 2 vee(M) and trace(M), M = E^T Rr
         for a, (i, j) in enumerate(((2, 1), (0, 2), (1, 0))):  # vee_a = (M_ij - M_ji) / 2
             C[:, a, :, j] += 0.5 * E[:, :, i]
             C[:, a, :, i] -= 0.5 * E[:, :, j]
         C[:, 3] = E
         # (einsum, not a BLAS product: on a shared CPU its threads cost more than they save here)
-        V = (np.einsum("bak,bkt->bat", C.reshape(len(E), 4, 9), Rf[r0:r0 + rows]) if per
-             else np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf))
+        V = (
+            np.einsum("bak,bkt->bat", C.reshape(len(E), 4, 9), Rf[r0 : r0 + rows])
+            if per
+            else np.einsum("bak,kt->bat", C.reshape(len(E), 4, 9), Rf)
+        )
         cos = np.clip((V[:, 3] - 1.0) * 0.5, -1.0, 1.0)
-        er[r0:r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
-        P = Pr[r0:r0 + rows] if per else Pr[None]
-        d2 = sum((P[..., k] - pE_R[r0:r0 + rows, k, None]) ** 2 for k in range(3))
-        ep[r0:r0 + rows] = np.sqrt(d2)
+        er[r0 : r0 + rows] = np.arctan2(np.sqrt(np.einsum("bat,bat->bt", V[:, :3], V[:, :3])), cos)
+        P = Pr[r0 : r0 + rows] if per else Pr[None]
+        d2 = sum((P[..., k] - pE_R[r0 : r0 + rows, k, None]) ** 2 for k in range(3))
+        ep[r0 : r0 + rows] = np.sqrt(d2)
     return ep, er
-
-

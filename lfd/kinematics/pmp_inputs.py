@@ -1,4 +1,5 @@
 """One solve's inputs as one typed object, and the substep targets in every candidate's {S}."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -42,8 +43,17 @@ class SolveInputs:
         """The candidates ``i`` only, starting converged from ``q``."""
         per = self.per_candidate
         sel = (lambda X: X[:, i]) if per else (lambda X: X)
-        return replace(self, P=sel(self.P), R=sel(self.R), TW=sel(self.TW), R_SR=self.R_SR[i], t_SR=self.t_SR[i],
-                       k_h=self.k_h[i], q=q, converged=True)
+        return replace(
+            self,
+            P=sel(self.P),
+            R=sel(self.R),
+            TW=sel(self.TW),
+            R_SR=self.R_SR[i],
+            t_SR=self.t_SR[i],
+            k_h=self.k_h[i],
+            q=q,
+            converged=True,
+        )
 
 
 def interp_reference(t, p, R, substeps):

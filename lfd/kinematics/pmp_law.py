@@ -26,6 +26,7 @@ The law reads the backend's arrays only through ``ops`` (:class:`lfd.kinematics.
 products with J and K and the reductions over joints, whose layout (candidates first or last) and
 array library the backend chooses. Constants come shaped for that layout (:class:`LawConstants`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -61,11 +62,19 @@ class LawConstants:
         if A.shape != (robot.n,):
             raise ConfigError(f"config error: solver.gains={list(g)}: {A.size} values; the robot has {robot.n} joints")
         qd_max = np.asarray(robot.qd_max, float)
-        return cls(gauss_newton=params.law == "gauss_newton", gn_gain=params.gn_gain,
-                   project_cost=params.project_cost, cost_limit=params.cost_limit, A=column(A),
-                   k_lr=task(np.repeat([params.k_l, params.k_r], 3)), qd_max=column(qd_max),
-                   inv_qd_max=column(1.0 / qd_max), cap=column(1.0 / (params.cost_speed * qd_max)),
-                   lo=column(np.asarray(robot.q_lower, float)), hi=column(np.asarray(robot.q_upper, float)))
+        return cls(
+            gauss_newton=params.law == "gauss_newton",
+            gn_gain=params.gn_gain,
+            project_cost=params.project_cost,
+            cost_limit=params.cost_limit,
+            A=column(A),
+            k_lr=task(np.repeat([params.k_l, params.k_r], 3)),
+            qd_max=column(qd_max),
+            inv_qd_max=column(1.0 / qd_max),
+            cap=column(1.0 / (params.cost_speed * qd_max)),
+            lo=column(np.asarray(robot.q_lower, float)),
+            hi=column(np.asarray(robot.q_upper, float)),
+        )
 
 
 def joint_velocity(c: LawConstants, ops, J, K, e, v, g, nkA, dt, ff: float):

@@ -1,4 +1,5 @@
 """The solver's batched result."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -30,4 +31,3 @@ class SolveResult:
         """Per candidate max position (m) and rotation (rad) error after ``transient_s``."""
         keep = self.t - self.t[0] >= transient_s
         return self.err_pos[:, keep].max(1), self.err_rot[:, keep].max(1)
-

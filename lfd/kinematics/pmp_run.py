@@ -1,5 +1,6 @@
 """The solver's loop, written once for every backend: the convergence phase on the first pose,
 holding the unreachable candidates, and the tracking with one recorded row per reference sample."""
+
 from __future__ import annotations
 
 import math
@@ -97,13 +98,27 @@ def run(pick, evaluator, inp: SolveInputs, P) -> SolveResult:
         solve_s = time.perf_counter() - t0
         Q, QD, (EP, ER, MN, HC), hit, sat = rec.arrays(T)
         if n_conv:
-            ep0, er0 = (np.array(backend.numpy_rows(x)) for x in backend.step(backend.state(q0), *tgt0, 0.0, nkA,
-                                                                              0.0)[2:4])
+            ep0, er0 = (
+                np.array(backend.numpy_rows(x)) for x in backend.step(backend.state(q0), *tgt0, 0.0, nkA, 0.0)[2:4]
+            )
         else:
             ep0, er0 = EP[:, 0], ER[:, 0]
-    return SolveResult(t=inp.t, q=Q, qd=QD, err_pos=EP, err_rot=ER, manipulability=MN, cost=HC, limit_hit=hit,
-                       vel_saturated=sat / (T * n), q0=q0, converge_err_pos=ep0, converge_err_rot=er0,
-                       robot_steps=B * (n_conv + T * n), solve_s=solve_s)
+    return SolveResult(
+        t=inp.t,
+        q=Q,
+        qd=QD,
+        err_pos=EP,
+        err_rot=ER,
+        manipulability=MN,
+        cost=HC,
+        limit_hit=hit,
+        vel_saturated=sat / (T * n),
+        q0=q0,
+        converge_err_pos=ep0,
+        converge_err_rot=er0,
+        robot_steps=B * (n_conv + T * n),
+        solve_s=solve_s,
+    )
 
 
 def run_held(pick, evaluator, inp: SolveInputs, P, q0, active, n_conv: int, t0: float) -> SolveResult:
@@ -120,8 +135,8 @@ def run_held(pick, evaluator, inp: SolveInputs, P, q0, active, n_conv: int, t0: 
         ib = ia.repeat(2) if pick(len(ia)).name == "compiled" and len(ia) == 1 else ia  # compiled: batches >= 2
         sub = run(pick, evaluator, inp.take(ib, q0[ib].copy()), P)
         for name in out:
-            out[name][ia] = getattr(sub, name)[:len(ia)]
-        hit[ia], sat[ia] = sub.limit_hit[:len(ia)], sub.vel_saturated[:len(ia)] * (T * n)
+            out[name][ia] = getattr(sub, name)[: len(ia)]
+        hit[ia], sat[ia] = sub.limit_hit[: len(ia)], sub.vel_saturated[: len(ia)] * (T * n)
     # held: one evaluation at q0 (manipulability and cost depend on q only), then the error to every
     # sample's target (linear in the target)
     qh = q0[ih]
@@ -140,8 +155,15 @@ def run_held(pick, evaluator, inp: SolveInputs, P, q0, active, n_conv: int, t0: 
     out["err_pos"][ih], out["err_rot"][ih] = held_errors(RE_R, pE_R, Pr, Rr)
     out["q"][ih] = qh[:, None]
     out["manipulability"][ih], out["cost"][ih] = mn[:, None], h[:, None]
-    return SolveResult(t=inp.t, **out, limit_hit=hit, vel_saturated=sat / (T * n), q0=q0,
-                       converge_err_pos=out["err_pos"][:, 0].copy(), converge_err_rot=out["err_rot"][:, 0].copy(),
-                       robot_steps=B * n_conv + len(ia) * T * n, solve_s=time.perf_counter() - t0,
-                       stats={"held": int(len(ih))})
-
+    return SolveResult(
+        t=inp.t,
+        **out,
+        limit_hit=hit,
+        vel_saturated=sat / (T * n),
+        q0=q0,
+        converge_err_pos=out["err_pos"][:, 0].copy(),
+        converge_err_rot=out["err_rot"][:, 0].copy(),
+        robot_steps=B * n_conv + len(ia) * T * n,
+        solve_s=time.perf_counter() - t0,
+        stats={"held": int(len(ih))},
+    )

@@ -16,6 +16,7 @@ joint limits read by us (the library reports [0, 0] for continuous joints). The 
 uses the hand-fused kernel in :mod:`lfd.kinematics.chain_kernel`, built from the same float64 numbers
 (a joint axis other than +z is folded into the fixed transforms around it).
 """
+
 from __future__ import annotations
 
 import math
@@ -51,41 +52,57 @@ class RobotConfig(Params):
     tool_xyz: tuple[float, float, float] = Field((0.0, 0.0, 0.120), description="{E} origin in {F}, m")
     tool_rpy: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="{E} orientation in {F}, rad")
     continuous_limit: float = Field(
-        2 * math.pi, gt=0, le=100.0,
-        description="|q| limit given to continuous joints, rad; 2 pi = a cable-managed arm")
+        2 * math.pi, gt=0, le=100.0, description="|q| limit given to continuous joints, rad; 2 pi = a cable-managed arm"
+    )
     velocity_scale: float = Field(1.0, gt=0, le=1.0, description="fraction of the velocity limits used")
     q_lower: list[float] | None = Field(None, description="joint lower limits, rad; null = the URDF's")
     q_upper: list[float] | None = Field(None, description="joint upper limits, rad; null = the URDF's")
     qd_max: list[float] | None = Field(None, description="joint velocity limits, rad/s; null = the URDF's")
     tau_max: list[float] | None = Field(None, description="joint torque limits, N m; null = the URDF's effort")
     qdd_max: list[float] | None = Field(
-        None, description="joint acceleration limits the export checks, rad/s^2; null = none published (unchecked)")
+        None, description="joint acceleration limits the export checks, rad/s^2; null = none published (unchecked)"
+    )
     home: list[float] | None = Field(
-        None, description="home posture, rad (the solver's start before converging to the task); "
-                          "null = the middle of each joint's range")
+        None,
+        description="home posture, rad (the solver's start before converging to the task); "
+        "null = the middle of each joint's range",
+    )
     base_z: float | None = Field(
-        None, description="base height in {R}, m; null = on the table (task.table_height - task.p_W_R z)")
+        None, description="base height in {R}, m; null = on the table (task.table_height - task.p_W_R z)"
+    )
     armature: float = Field(0.1, ge=0, description="replay: joint armature, kg m^2")
     damping: float = Field(0.5, ge=0, description="replay: joint viscous damping, N m s/rad")
     frictionloss: list[float] = Field([0.1], description="replay: joint Coulomb friction, N m")
     stiffness: list[float] | None = Field(
-        None, description="nominal joint impedance K, N m/rad (the controllers' default); "
-                          "null = 7.69 x the torque limit per rad (a Gen3-like ratio)")
+        None,
+        description="nominal joint impedance K, N m/rad (the controllers' default); "
+        "null = 7.69 x the torque limit per rad (a Gen3-like ratio)",
+    )
     impedance_damping: list[float] | None = Field(
-        None, description="nominal joint impedance D, N m s/rad; null = 2 sqrt(K x 0.33 kg m^2)")
+        None, description="nominal joint impedance D, N m s/rad; null = 2 sqrt(K x 0.33 kg m^2)"
+    )
     control_rate_hz: float = Field(1000.0, gt=0, le=10000, description="the controller's rate on the real arm, Hz")
     base_markers: dict[str, tuple[float, float, float]] = Field(
-        {"S1": (0.070, 0.000, 0.040), "S2": (0.000, 0.070, 0.090), "S3": (-0.070, 0.000, 0.060),
-         "S4": (0.000, -0.070, 0.120), "S5": (0.050, 0.050, 0.140)},
-        description="calibration: markers on the base link in {S}, m (>= 3, not collinear)")
+        {
+            "S1": (0.070, 0.000, 0.040),
+            "S2": (0.000, 0.070, 0.090),
+            "S3": (-0.070, 0.000, 0.060),
+            "S4": (0.000, -0.070, 0.120),
+            "S5": (0.050, 0.050, 0.140),
+        },
+        description="calibration: markers on the base link in {S}, m (>= 3, not collinear)",
+    )
     calibrate_joints: list[bool] | None = Field(
-        None, description="calibration: which joint offsets are identified (null = all)")
+        None, description="calibration: which joint offsets are identified (null = all)"
+    )
     export_joint_names: list[str] | None = Field(
-        None, description="export: the real controller's joint names (null = the URDF's)")
+        None, description="export: the real controller's joint names (null = the URDF's)"
+    )
     export_controller: str = Field("joint_trajectory_controller", description="export: the real arm's controller")
 
     _fl = field_validator("frictionloss", "stiffness", "impedance_damping", mode="before")(
-        classmethod(lambda cls, v: _spread(v)))
+        classmethod(lambda cls, v: _spread(v))
+    )
 
     @field_validator("urdf")
     @classmethod
@@ -113,8 +130,10 @@ def _per_joint(cfg: RobotConfig, key: str, n: int, default):
         return np.asarray(default, float)
     v = np.asarray(v if len(v) != 1 else v * n, float)
     if v.shape != (n,):
-        raise ConfigError(f"config error: robot.{key}={list(getattr(cfg, key))}: {len(v)} values; expected {n} "
-                          f"(one per joint of the arm) or one")
+        raise ConfigError(
+            f"config error: robot.{key}={list(getattr(cfg, key))}: {len(v)} values; expected {n} "
+            f"(one per joint of the arm) or one"
+        )
     return v
 
 
@@ -161,23 +180,34 @@ class RobotModel:
         except OSError as e:
             raise InputError(f"{path}: unreadable URDF ({e})") from None
         if not cfg.tool_link:
-            raise ConfigError(f"config error: robot.tool_link='': expected the flange link of {path} the gripper "
-                              "is mounted on (robot.tool_link=LINK)")
+            raise ConfigError(
+                f"config error: robot.tool_link='': expected the flange link of {path} the gripper "
+                "is mounted on (robot.tool_link=LINK)"
+            )
         tool = cfg.tool_link
         root, chain = U.parse_serial_chain(self.urdf_text, tool, source=src, base_link=cfg.base_link or None)
         self.root_link, self.chain_joints = root, chain
         movable = [j for j in chain if j.type != "fixed"]
         for j in movable:
             if j.type not in ("revolute", "continuous"):
-                raise InputError(f"{src}: joint {j.name} is {j.type}; expected revolute or continuous joints "
-                                 f"between {root} and {tool}")
-            if j.type == "revolute" and (j.lower is None or j.upper is None) and (cfg.q_lower is None
-                                                                                 or cfg.q_upper is None):
-                raise InputError(f"{src}: joint {j.name} (revolute) has no <limit lower= upper=>; expected "
-                                 "position limits (or robot.q_lower/q_upper)")
+                raise InputError(
+                    f"{src}: joint {j.name} is {j.type}; expected revolute or continuous joints "
+                    f"between {root} and {tool}"
+                )
+            if (
+                j.type == "revolute"
+                and (j.lower is None or j.upper is None)
+                and (cfg.q_lower is None or cfg.q_upper is None)
+            ):
+                raise InputError(
+                    f"{src}: joint {j.name} (revolute) has no <limit lower= upper=>; expected "
+                    "position limits (or robot.q_lower/q_upper)"
+                )
             if (j.velocity is None and cfg.qd_max is None) or (j.effort is None and cfg.tau_max is None):
-                raise InputError(f"{src}: joint {j.name} has no velocity/effort limit; expected <limit velocity= "
-                                 "effort=> (or robot.qd_max/tau_max)")
+                raise InputError(
+                    f"{src}: joint {j.name} has no velocity/effort limit; expected <limit velocity= "
+                    "effort=> (or robot.qd_max/tau_max)"
+                )
             if not np.any(np.asarray(j.axis, float)):
                 raise InputError(f"{src}: joint {j.name} axis {j.axis}; expected a nonzero axis")
         self.n = len(movable)
@@ -187,8 +217,10 @@ class RobotModel:
         for j in chain:
             m = masses.get(j.child)
             if j.type != "fixed" and (m is None or m <= 0):
-                raise InputError(f"{src}: link {j.child} (below joint {j.name}) has no inertial mass; the replay "
-                                 "needs <inertial> with a positive <mass> on every moving link")
+                raise InputError(
+                    f"{src}: link {j.child} (below joint {j.name}) has no inertial mass; the replay "
+                    "needs <inertial> with a positive <mass> on every moving link"
+                )
         self.joint_names = [j.name for j in movable]
         self.joint_specs = movable
         # fixed transform before each movable joint (fixed joints in between are folded in; an axis
@@ -209,8 +241,10 @@ class RobotModel:
         self.q_lower = _per_joint(cfg, "q_lower", n, [j.lower if j.type == "revolute" else -cl for j in movable])
         self.q_upper = _per_joint(cfg, "q_upper", n, [j.upper if j.type == "revolute" else cl for j in movable])
         if np.any(self.q_lower >= self.q_upper):
-            raise ConfigError(f"config error: robot.q_lower/q_upper: lower >= upper on joint "
-                              f"{self.joint_names[int(np.argmax(self.q_lower >= self.q_upper))]}")
+            raise ConfigError(
+                f"config error: robot.q_lower/q_upper: lower >= upper on joint "
+                f"{self.joint_names[int(np.argmax(self.q_lower >= self.q_upper))]}"
+            )
         self.qd_max = _per_joint(cfg, "qd_max", n, [j.velocity for j in movable]) * cfg.velocity_scale
         self.tau_max = _per_joint(cfg, "tau_max", n, [j.effort for j in movable])
         self.qdd_max = None if cfg.qdd_max is None else _per_joint(cfg, "qdd_max", n, None)
@@ -220,13 +254,17 @@ class RobotModel:
         self.calibrate_joints = _per_joint(cfg, "calibrate_joints", n, np.ones(n)).astype(bool)
         self.export_joint_names = list(cfg.export_joint_names or self.joint_names)
         if len(self.export_joint_names) != n:
-            raise ConfigError(f"config error: robot.export_joint_names: {len(self.export_joint_names)} names; "
-                              f"expected {n} ({', '.join(self.joint_names)})")
+            raise ConfigError(
+                f"config error: robot.export_joint_names: {len(self.export_joint_names)} names; "
+                f"expected {n} ({', '.join(self.joint_names)})"
+            )
         mid = np.where(self.continuous, 0.0, (self.q_lower + self.q_upper) / 2)
         self.home = _per_joint(cfg, "home", n, mid)
         if np.any(self.home < self.q_lower) or np.any(self.home > self.q_upper):
-            raise ConfigError(f"config error: robot.home={self.home.tolist()}: outside the joint limits "
-                              f"[{self.q_lower.round(3).tolist()}, {self.q_upper.round(3).tolist()}]")
+            raise ConfigError(
+                f"config error: robot.home={self.home.tolist()}: outside the joint limits "
+                f"[{self.q_lower.round(3).tolist()}, {self.q_upper.round(3).tolist()}]"
+            )
 
     def urdf_with_tool(self) -> str:
         """URDF text whose ``tool_frame`` is this config's {E} (a built-in's regenerated with robot.tool_xyz/
@@ -240,8 +278,9 @@ class RobotModel:
         import pytorch_kinematics as pk
         import torch
 
-        ch = pk.build_serial_chain_from_urdf(self.urdf_text, self.chain_joints[-1].child,
-                                             root_link_name=self.root_link).to(dtype=torch.float64)
+        ch = pk.build_serial_chain_from_urdf(
+            self.urdf_text, self.chain_joints[-1].child, root_link_name=self.root_link
+        ).to(dtype=torch.float64)
         by_child = {j.child: j for j in self.chain_joints}
         offs = ch._static_offsets.clone()
         for idx, name in ch.idx_to_frame.items():
@@ -312,6 +351,7 @@ def robot_config(raw: dict | RobotConfig | None = None, where: str = "robot") ->
     if isinstance(raw, RobotConfig):
         return raw
     import lfd.kinematics.robots  # noqa: F401  (the built-in robots register; not every built-in: lfd-export stays light)
+
     raw = dict(raw or {})
     raw.setdefault("name", DEFAULT_ROBOT)
     return registry.validate_section("robot", raw, path=where)

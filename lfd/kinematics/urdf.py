@@ -16,6 +16,7 @@ robots of :mod:`lfd.kinematics.robots`: their numbers live in their own modules)
 ``parse_serial_chain(text, tip, base)`` reads the joints from a base link to a tip link, with one-line
 errors naming the link or joint where the URDF is not a serial chain between them.
 """
+
 from __future__ import annotations
 
 import math
@@ -77,11 +78,15 @@ def _cylinder_origin(a, b) -> tuple[tuple, tuple, float]:
 
 def write_urdf(arm: ArmSpec, tool_xyz, tool_rpy, continuous_limit: float, first_line: str) -> str:
     """The URDF text of ``arm`` with the tool frame {E} and the continuous joints' limits."""
-    out = ['<?xml version="1.0"?>', f"<!-- {first_line}", *arm.header,
-           f"     limits +/-{continuous_limit:.6f} rad (cable-managed option; readers may ignore them).",
-           f"     tool_frame {{E}}: xyz {_v(tool_xyz)} rpy {_v(tool_rpy)} in {arm.flange_link}",
-           "     (z = approach, x = finger opening). Do not edit: regenerate. -->",
-           f'<robot name="{arm.name}">']
+    out = [
+        '<?xml version="1.0"?>',
+        f"<!-- {first_line}",
+        *arm.header,
+        f"     limits +/-{continuous_limit:.6f} rad (cable-managed option; readers may ignore them).",
+        f"     tool_frame {{E}}: xyz {_v(tool_xyz)} rpy {_v(tool_rpy)} in {arm.flange_link}",
+        "     (z = approach, x = finger opening). Do not edit: regenerate. -->",
+        f'<robot name="{arm.name}">',
+    ]
     mat, rgba = arm.material
 
     def link(name):
@@ -91,8 +96,10 @@ def write_urdf(arm: ArmSpec, tool_xyz, tool_rpy, continuous_limit: float, first_
             out.append("    <inertial>")
             out.append(f'      <origin xyz="{_v(c)}" rpy="{_v(rot[0]) if rot else "0 0 0"}"/>')
             out.append(f'      <mass value="{_f(m)}"/>')
-            out.append(f'      <inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" iyy="{_f(iyy)}" '
-                       f'iyz="{_f(iyz)}" izz="{_f(izz)}"/>')
+            out.append(
+                f'      <inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" iyy="{_f(iyy)}" '
+                f'iyz="{_f(iyz)}" izz="{_f(izz)}"/>'
+            )
             out.append("    </inertial>")
         if name in arm.geometry:
             r, a, b = arm.geometry[name]
@@ -155,11 +162,13 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def origin_matrix(xyz, rpy) -> np.ndarray:
@@ -188,8 +197,9 @@ def _root(urdf_text: str, source: str):
         raise InputError(f"{source}: not valid XML ({e}); expected a URDF file") from None
 
 
-def parse_serial_chain(urdf_text: str, tip_link: str, source: str = "<urdf>",
-                       base_link: str | None = None) -> tuple[str, list[JointSpec]]:
+def parse_serial_chain(
+    urdf_text: str, tip_link: str, source: str = "<urdf>", base_link: str | None = None
+) -> tuple[str, list[JointSpec]]:
     """(base link, joints from it to ``tip_link`` in order), every number in float64; ``base_link``
     None = the tree's root above ``tip_link``."""
     root = _root(urdf_text, source)
@@ -211,11 +221,24 @@ def parse_serial_chain(urdf_text: str, tip_link: str, source: str = "<urdf>",
         parent, child = j.find("parent"), j.find("child")
         if parent is None or child is None:
             raise InputError(f"{where}: missing <parent> or <child>; expected both link names")
-        spec = JointSpec(name, j.get("type", "fixed"), parent.get("link"), child.get("link"), xyz, rpy, axis,
-                         g("lower"), g("upper"), g("effort"), g("velocity"))
+        spec = JointSpec(
+            name,
+            j.get("type", "fixed"),
+            parent.get("link"),
+            child.get("link"),
+            xyz,
+            rpy,
+            axis,
+            g("lower"),
+            g("upper"),
+            g("effort"),
+            g("velocity"),
+        )
         if spec.child in by_child:
-            raise InputError(f"{source}: link {spec.child!r} is the child of two joints ({by_child[spec.child].name}, "
-                             f"{name}); expected a tree (a serial chain from the base to the tool link)")
+            raise InputError(
+                f"{source}: link {spec.child!r} is the child of two joints ({by_child[spec.child].name}, "
+                f"{name}); expected a tree (a serial chain from the base to the tool link)"
+            )
         by_child[spec.child] = spec
     links = {ln.get("name") for ln in root.findall("link")}
     for what, ln in (("tool", tip_link), ("base", base_link)):
@@ -227,8 +250,10 @@ def parse_serial_chain(urdf_text: str, tip_link: str, source: str = "<urdf>",
         chain.append(by_child[cur])
         cur = by_child[cur].parent
     if base_link is not None and cur != base_link:
-        raise InputError(f"{source}: link {tip_link!r} does not hang below base link {base_link!r} (its chain "
-                         f"reaches the root {cur!r}); expected a serial chain of joints from the base to the tool link")
+        raise InputError(
+            f"{source}: link {tip_link!r} does not hang below base link {base_link!r} (its chain "
+            f"reaches the root {cur!r}); expected a serial chain of joints from the base to the tool link"
+        )
     chain.reverse()
     return cur, chain
 
@@ -238,6 +263,7 @@ def link_masses(urdf_text: str, source: str = "<urdf>") -> dict[str, float | Non
     out = {}
     for ln in _root(urdf_text, source).findall("link"):
         m = ln.find("inertial/mass")
-        out[ln.get("name")] = None if m is None else _floats(m.get("value"), 1, (0,), f"{source}: link "
-                                                                                    f"{ln.get('name')} mass")[0]
+        out[ln.get("name")] = (
+            None if m is None else _floats(m.get("value"), 1, (0,), f"{source}: link {ln.get('name')} mass")[0]
+        )
     return out

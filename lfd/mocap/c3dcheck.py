@@ -23,6 +23,7 @@ What passes is read by ezc3d in a forked child (``lfd.sandbox.run_bounded``) wit
 address-space limit (RLIMIT_AS), so that what the check cannot foresee (ROTATION groups,
 an ezc3d bug) is still one InputError line and never a crash or a hang of the process.
 """
+
 from __future__ import annotations
 
 import math
@@ -56,14 +57,14 @@ class Param:
         if self.type == 2:
             return [float(v) for v in struct.unpack(f"<{n}h", self.data)]
         if self.type == 4:
-            return [_float32(self.data[4 * i: 4 * i + 4], self.dec) for i in range(n)]
+            return [_float32(self.data[4 * i : 4 * i + 4], self.dec) for i in range(n)]
         raise TypeError("text parameter")
 
     def strings(self) -> list[str]:
         if not self.dims or self.dims[0] == 0:
             return []
         k = self.dims[0]
-        return [self.data[i: i + k].decode("latin-1").rstrip(" \x00") for i in range(0, len(self.data), k)]
+        return [self.data[i : i + k].decode("latin-1").rstrip(" \x00") for i in range(0, len(self.data), k)]
 
 
 @dataclass
@@ -134,7 +135,7 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
         truncated(f"the parameter section (block {pb}) lies beyond the end of the file ({size} bytes)")
     if s + 4 > len(head):
         bad(f"parameter block pointer {pb}", "the parameter section within the first 256 blocks")
-    ps, pkey, nblocks, proc = head[s: s + 4]
+    ps, pkey, nblocks, proc = head[s : s + 4]
     if ps == 0 and pkey == 0:  # Qualisys writes zeros here; ezc3d accepts it
         ps = 1
     elif pkey != 0x50:
@@ -144,12 +145,14 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
     if proc not in (84, 85):
         bad(f"processor type byte {proc} at byte {s + 4}", "84 (Intel) or 85 (DEC)")
     dec = proc == 85
-    u16 = lambda i: int.from_bytes(head[i: i + 2], "little")  # noqa: E731 - header words (Intel/DEC)
+    u16 = lambda i: int.from_bytes(head[i : i + 2], "little")  # noqa: E731 - header words (Intel/DEC)
     w_points, w_analog, w_first, w_last = u16(2), u16(4), u16(6), u16(8)
     w_scale = _float32(head[12:16], dec)
     w_data, w_per_frame = u16(16), u16(18)
     if w_data <= pb:
-        bad(f"data start block {w_data} (header word 9) not after the parameter block {pb}", "data after the parameters")
+        bad(
+            f"data start block {w_data} (header word 9) not after the parameter block {pb}", "data after the parameters"
+        )
     data_offset = 512 * (w_data - 1)
     end = min(size, data_offset, len(head))
     if end < data_offset and size < data_offset:
@@ -162,22 +165,30 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
     params: list[Param] = []
     pos = s + 3 + ps
     if not s + 4 <= pos < end:
-        bad(f"first parameter at byte {pos} (byte 1 of the parameter section is {head[s]})", "the parameters after the section header")
+        bad(
+            f"first parameter at byte {pos} (byte 1 of the parameter section is {head[s]})",
+            "the parameters after the section header",
+        )
     while True:
         if pos + 2 > end:
-            bad(f"the parameter section runs into the data block at byte {end} without an end marker",
-                "a last entry with a zero offset or a zero name length")
+            bad(
+                f"the parameter section runs into the data block at byte {end} without an end marker",
+                "a last entry with a zero offset or a zero name length",
+            )
         nchar = _int8(head[pos])
         if nchar == 0:
             break
         gid = _int8(head[pos + 1])
         k = abs(nchar)
-        name_b = bytes(head[pos + 2: pos + 2 + k])
+        name_b = bytes(head[pos + 2 : pos + 2 + k])
         q = pos + 4 + k
         if q > end:
             bad(f"entry at byte {pos + 1} runs past the parameter section", "entries inside the section")
         if gid == 0 or not _NAME.fullmatch(name_b):
-            bad(f"entry at byte {pos + 1}: name {name_b!r}, group id {gid}", "names of letters, digits and _ with a nonzero group id")
+            bad(
+                f"entry at byte {pos + 1}: name {name_b!r}, group id {gid}",
+                "names of letters, digits and _ with a nonzero group id",
+            )
         name = name_b.decode("ascii")
         off = u16(pos + 2 + k)
         if gid < 0:
@@ -197,14 +208,17 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
                 bad(f"parameter {name}: {nd} dimensions", "0..7 (text: 1..7)")
             if q + 2 + nd > end:
                 bad(f"parameter {name} runs past the parameter section", "entries inside the section")
-            dims = tuple(head[q + 2: q + 2 + nd])
+            dims = tuple(head[q + 2 : q + 2 + nd])
             count = math.prod(dims) if nd else 1
             d0 = q + 2 + nd
             d1 = d0 + count * TYPE_BYTES[typ]
             if d1 + 1 > end:
-                bad(f"parameter {name}: dimensions {list(dims)} need "
+                bad(
+                    f"parameter {name}: dimensions {list(dims)} need "
                     f"{d1 - d0} bytes at byte {d0 + 1}, past the parameter "
-                    f"section (ends at byte {end})", "dimensions that fit the section")
+                    f"section (ends at byte {end})",
+                    "dimensions that fit the section",
+                )
             dl = _int8(head[d1])
             if dl < 0:
                 bad(f"parameter {name}: description length {dl}", "0..127")
@@ -218,8 +232,11 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
             break
         nxt = pos + 2 + k + off
         if nxt != entry_end:
-            bad(f"entry {name}: the pointer to the next entry (byte {nxt + 1}) is not where the entry ends "
-                f"(byte {entry_end + 1})", "consecutive entries")
+            bad(
+                f"entry {name}: the pointer to the next entry (byte {nxt + 1}) is not where the entry ends "
+                f"(byte {entry_end + 1})",
+                "consecutive entries",
+            )
         pos = nxt
 
     G: dict[str, dict[str, Param]] = {}
@@ -238,8 +255,8 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
         v = p.numbers()
         if len(v) < need:
             bad(f"{group}:{name} holds {len(v)} value(s)", f"at least {need}")
-        if not all(math.isfinite(x) for x in v[:max(need, 1)]):
-            bad(f"{group}:{name} = {v[:max(need, 1)]}", "finite numbers")
+        if not all(math.isfinite(x) for x in v[: max(need, 1)]):
+            bad(f"{group}:{name} = {v[: max(need, 1)]}", "finite numbers")
         return v
 
     if "POINT" not in G:
@@ -261,13 +278,18 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
     per_frame = w_per_frame
     if channels > 0 or w_analog > 0:
         if per_frame < 1 or channels * per_frame != w_analog:
-            bad(f"ANALOG:USED = {channels} with {per_frame} samples per frame (header word 10) but the header "
-                f"says {w_analog} analog values per frame", "USED x samples per frame = header word 3")
+            bad(
+                f"ANALOG:USED = {channels} with {per_frame} samples per frame (header word 10) but the header "
+                f"says {w_analog} analog values per frame",
+                "USED x samples per frame = header word 3",
+            )
         pr = p_rate[0] if p_rate is not None else 0.0
         ar = a_rate[0] if a_rate is not None else 0.0
         if int(pr) != 0 and int(ar / pr) != per_frame:  # ezc3d derives the samples per frame from the rates
-            bad(f"ANALOG:RATE / POINT:RATE = {ar:g} / {pr:g} but the header says {per_frame} analog samples per frame",
-                "ANALOG:RATE = samples per frame x POINT:RATE")
+            bad(
+                f"ANALOG:RATE / POINT:RATE = {ar:g} / {pr:g} but the header says {per_frame} analog samples per frame",
+                "ANALOG:RATE = samples per frame x POINT:RATE",
+            )
         for what in ("SCALE", "OFFSET"):
             first = num("ANALOG", what, 0) or []
             total, i = list(first), 2
@@ -275,7 +297,10 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
                 total += num("ANALOG", f"{what}{i}", 0)
                 i += 1
             if len(first) < min(channels, 255) or len(total) < channels:
-                bad(f"ANALOG:{what} holds {len(total)} value(s) for {channels} channels", f"one ANALOG:{what} per channel")
+                bad(
+                    f"ANALOG:{what} holds {len(total)} value(s) for {channels} channels",
+                    f"one ANALOG:{what} per channel",
+                )
     if points > 0:
         labels, i = 0, 1
         while (lab := G["POINT"].get("LABELS" if i == 1 else f"LABELS{i}")) is not None:
@@ -306,5 +331,6 @@ def check_c3d(path, head: bytes | None = None, size: int | None = None) -> C3dLa
     avail = size - data_offset
     if frame_bytes and frames is not None and frames * frame_bytes > avail:
         truncated(f"the header promises {frames} frames, the file holds {avail // frame_bytes}")
-    return C3dLayout("dec" if dec else "intel", points, channels, per_frame, frames, float_format, data_offset,
-                     frame_bytes, size, G)
+    return C3dLayout(
+        "dec" if dec else "intel", points, channels, per_frame, frames, float_format, data_offset, frame_bytes, size, G
+    )

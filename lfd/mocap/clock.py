@@ -6,6 +6,7 @@ whose POINT:RATE is 1e6 makes it 1.2 ms long; two takes concatenated into one fi
 clock half-way, which sorting the timestamps would interleave into one nonsense trial. Each is
 refused here with one line naming the file, the value and the configured range.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,8 +30,10 @@ def check_clock(rec, duration_s: tuple[float, float], rate_hz: tuple[float, floa
     back = np.flatnonzero(d < -RESTART_FRAMES * dt)
     if back.size:
         i = int(back[0])
-        raise InputError(f"{name}: clock restarts at frame {i + 1} (t={t[i]:.6g} s then {t[i + 1]:.6g} s): two takes "
-                         "in one file?; expected one trial per file with one increasing clock (split the file)")
+        raise InputError(
+            f"{name}: clock restarts at frame {i + 1} (t={t[i]:.6g} s then {t[i + 1]:.6g} s): two takes "
+            "in one file?; expected one trial per file with one increasing clock (split the file)"
+        )
     rate = 1.0 / dt
     duration = float(t.max() - t.min())
     lo, hi = rate_hz
@@ -39,6 +42,7 @@ def check_clock(rec, duration_s: tuple[float, float], rate_hz: tuple[float, floa
         raise InputError(f"{name}: frame rate {rate:.6g} Hz{hint}; expected demos.rate_hz in [{lo:g}, {hi:g}] Hz")
     lo, hi = duration_s
     if not lo <= duration <= hi:
-        raise InputError(f"{name}: duration {duration:.6g} s at {rate:.6g} Hz; expected demos.duration_s in "
-                         f"[{lo:g}, {hi:g}] s")
+        raise InputError(
+            f"{name}: duration {duration:.6g} s at {rate:.6g} Hz; expected demos.duration_s in [{lo:g}, {hi:g}] s"
+        )
     return rec

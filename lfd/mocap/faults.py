@@ -3,6 +3,7 @@
 Each problem either is repaired with a note (returned, and logged as a warning) or raises
 ``InputError`` with one line naming the file (or trial) and what is wrong.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -88,14 +89,18 @@ def clean_wrench(wrench_t, wrench, name: str) -> tuple[np.ndarray | None, np.nda
     n, n_nf, n_big = len(w), int((~fin).sum()), int(big.sum())
     if n_big > max(MAX_BAD_WRENCH_FRACTION * n, MAX_BAD_WRENCH_SAMPLES):
         worst = float(a[big].max())
-        raise InputError(f"{name}: {n_big} of {n} force/torque samples beyond |F| {MAX_FORCE_N:g} N or |M| "
-                         f"{MAX_MOMENT_NM:g} N*m (up to {worst:.3g}; corrupt data or wrong units?); expected a "
-                         "plausible wrench in N and N*m")
+        raise InputError(
+            f"{name}: {n_big} of {n} force/torque samples beyond |F| {MAX_FORCE_N:g} N or |M| "
+            f"{MAX_MOMENT_NM:g} N*m (up to {worst:.3g}; corrupt data or wrong units?); expected a "
+            "plausible wrench in N and N*m"
+        )
     keep = fin & ~big
     notes = []
     if keep.sum() < 2:
-        notes.append(f"force/torque channels hold no usable sample ({n_nf} of {n} non-finite, {n_big} implausible): "
-                     "trial treated as having no wrench")
+        notes.append(
+            f"force/torque channels hold no usable sample ({n_nf} of {n} non-finite, {n_big} implausible): "
+            "trial treated as having no wrench"
+        )
         log.warning("%s: %s", name, notes[-1])
         return None, None, notes
     if n_nf:
@@ -114,12 +119,16 @@ def where(rec: MarkerRecording) -> str:
 def check_shapes(rec: MarkerRecording) -> None:
     t, Y = np.asarray(rec.t), np.asarray(rec.markers)
     if t.ndim != 1 or Y.ndim != 3 or Y.shape[2] != 3 or Y.shape[0] != t.shape[0] or Y.shape[1] != len(rec.labels):
-        raise InputError(f"{where(rec)}: markers shape {Y.shape} / t shape {t.shape} / {len(rec.labels)} labels "
-                         "do not agree; expected t (N,), markers (N, M, 3) with M labels")
+        raise InputError(
+            f"{where(rec)}: markers shape {Y.shape} / t shape {t.shape} / {len(rec.labels)} labels "
+            "do not agree; expected t (N,), markers (N, M, 3) with M labels"
+        )
     if t.size < 2:
         raise InputError(f"{where(rec)}: {t.size} frame(s); expected at least 2")
     if not np.all(np.isfinite(t)):
-        raise InputError(f"{where(rec)}: {int((~np.isfinite(t)).sum())} non-finite timestamps; expected finite times in s")
+        raise InputError(
+            f"{where(rec)}: {int((~np.isfinite(t)).sum())} non-finite timestamps; expected finite times in s"
+        )
     if len(set(rec.labels)) != len(rec.labels):
         dup = sorted({n for n in rec.labels if rec.labels.count(n) > 1})
         raise InputError(f"{where(rec)}: marker labels repeated: {', '.join(dup)}; expected unique labels")
@@ -128,13 +137,17 @@ def check_shapes(rec: MarkerRecording) -> None:
 def check_labels(rec: MarkerRecording, required: list[str]) -> None:
     missing = [n for n in required if n not in rec.labels]
     if missing:
-        raise InputError(f"{where(rec)}: configured marker(s) {', '.join(missing)} not in the recording; "
-                         f"it has {', '.join(rec.labels) or 'no labels'} (check markers.* or the export)")
+        raise InputError(
+            f"{where(rec)}: configured marker(s) {', '.join(missing)} not in the recording; "
+            f"it has {', '.join(rec.labels) or 'no labels'} (check markers.* or the export)"
+        )
     Y = np.asarray(rec.markers)
     never = [n for n in required if not np.isfinite(Y[:, rec.labels.index(n)]).any()]
     if never:
-        raise InputError(f"{where(rec)}: configured marker(s) {', '.join(never)} never seen (no finite sample); "
-                         "expected at least some frames with them")
+        raise InputError(
+            f"{where(rec)}: configured marker(s) {', '.join(never)} never seen (no finite sample); "
+            "expected at least some frames with them"
+        )
 
 
 def _repair_clock(t: np.ndarray, what: str, name: str, policy: str) -> tuple[np.ndarray | None, str]:
@@ -145,9 +158,11 @@ def _repair_clock(t: np.ndarray, what: str, name: str, policy: str) -> tuple[np.
     n_back, n_dup = int((d < 0).sum()), int((d == 0).sum())
     if policy == "refuse":
         i = int(np.flatnonzero(d <= 0)[0])
-        raise InputError(f"{name}: {what} not strictly increasing at sample {i + 1} "
-                         f"(t={t[i]:.6g} then {t[i + 1]:.6g}; {n_back} backward, {n_dup} duplicated); "
-                         "expected increasing timestamps (or set filter.timestamps=repair)")
+        raise InputError(
+            f"{name}: {what} not strictly increasing at sample {i + 1} "
+            f"(t={t[i]:.6g} then {t[i + 1]:.6g}; {n_back} backward, {n_dup} duplicated); "
+            "expected increasing timestamps (or set filter.timestamps=repair)"
+        )
     order = np.argsort(t, kind="stable")
     ts = t[order]
     keep = np.concatenate([[True], np.diff(ts) > 0])  # first of each duplicated timestamp
@@ -189,8 +204,9 @@ def _fmt_ratio(s: float) -> str:
     return f"{s:.0f}" if s >= 10 else f"{s:.3g}"
 
 
-def check_units(rec: MarkerRecording, bodies: dict[str, tuple[list[str], np.ndarray]], policy: str = "error"
-                ) -> tuple[MarkerRecording, list[str]]:
+def check_units(
+    rec: MarkerRecording, bodies: dict[str, tuple[list[str], np.ndarray]], policy: str = "error"
+) -> tuple[MarkerRecording, list[str]]:
     """Compare each rigid body's observed size with its configured size.
 
     A ratio near 1000 means millimetres were read as metres; near 1/1000 the reverse. ``policy``:
@@ -205,19 +221,30 @@ def check_units(rec: MarkerRecording, bodies: dict[str, tuple[list[str], np.ndar
         s = size_ratio(Y[:, cols], X)
         if not np.isfinite(s) or 0.8 <= s <= 1.25:
             continue
-        for factor, unit_read, unit_real in ((1000.0, "m", "mm"), (1e-3, "mm", "m"), (100.0, "m", "cm"), (0.01, "cm", "m")):
+        for factor, unit_read, unit_real in (
+            (1000.0, "m", "mm"),
+            (1e-3, "mm", "m"),
+            (100.0, "m", "cm"),
+            (0.01, "cm", "m"),
+        ):
             if 0.8 <= s / factor <= 1.25:
                 if policy == "fix":
-                    note = (f"{body} rigid body {_fmt_ratio(s)}x its configured size: coordinates "
-                            f"rescaled by 1/{factor:g} ({unit_real} read as {unit_read})")
+                    note = (
+                        f"{body} rigid body {_fmt_ratio(s)}x its configured size: coordinates "
+                        f"rescaled by 1/{factor:g} ({unit_real} read as {unit_read})"
+                    )
                     log.warning("%s: %s", where(rec), note)
                     m = Y / factor
                     units_note = "; ".join(x for x in (rec.units_note, note) if x)
                     rec2, more = check_units(dataclasses.replace(rec, markers=m, units_note=units_note), bodies, policy)
                     return rec2, [note, *more]
-                raise InputError(f"{where(rec)}: {body} markers are {_fmt_ratio(s)}x the configured rigid body: "
-                                 f"looks like {unit_real} read as {unit_read} ({rec.units_note or 'no unit conversion noted'}); "
-                                 "fix the reader's units or set filter.units_check=fix")
-        raise InputError(f"{where(rec)}: {body} markers ({', '.join(names)}) are {_fmt_ratio(s)}x the configured rigid body; "
-                         "expected ~1 (check markers.* positions or the recording's units)")
+                raise InputError(
+                    f"{where(rec)}: {body} markers are {_fmt_ratio(s)}x the configured rigid body: "
+                    f"looks like {unit_real} read as {unit_read} ({rec.units_note or 'no unit conversion noted'}); "
+                    "fix the reader's units or set filter.units_check=fix"
+                )
+        raise InputError(
+            f"{where(rec)}: {body} markers ({', '.join(names)}) are {_fmt_ratio(s)}x the configured rigid body; "
+            "expected ~1 (check markers.* positions or the recording's units)"
+        )
     return rec, []

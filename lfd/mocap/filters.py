@@ -36,6 +36,7 @@ Implementations:
   2.7 % for order 1).
 * ``kabsch`` -- the closed-form weighted SVD fit per frame (Kabsch/Umeyama), batched; no smoothing.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,14 +58,17 @@ from lfd.types import MarkerRecording, PoseTrajectory
 
 
 class FilterParams(Params):
-    max_gap_s: float = Field(0.3, ge=0, le=60, description="longest gap filled by SE(3) interpolation, s (a minute unseen is no occlusion)")
+    max_gap_s: float = Field(
+        0.3, ge=0, le=60, description="longest gap filled by SE(3) interpolation, s (a minute unseen is no occlusion)"
+    )
     outlier_mm: float = Field(2.0, gt=0, description="marker residual above which it is an outlier/ghost, mm")
     fix_swaps: bool = Field(True, description="detect and undo swapped gripper-marker labels")
     timestamps: Literal["repair", "refuse"] = Field("repair", description="non-monotonic/duplicated timestamps")
     units_check: Literal["error", "fix", "off"] = Field("error", description="rigid body 1000x/0.001x its size")
     interp: Literal["decoupled", "geodesic"] = Field("decoupled", description="SE(3) gap interpolation")
     finger_midpoint: Literal["auto", "off"] = Field(
-        "auto", description="auto: use the finger markers' midpoint as a 5th body point when it is rigid in {G}")
+        "auto", description="auto: use the finger markers' midpoint as a 5th body point when it is rigid in {G}"
+    )
     figures: bool = Field(True, description="write the stage's figures")
 
 
@@ -127,7 +131,9 @@ class PoseFilter:
         Y = np.asarray(rec.markers, float)
         col = {n: i for i, n in enumerate(rec.labels)}
 
-        T_W_R, rec_info = fit_receptacle(Xr, Y[:, [col[n] for n in rn]], markers.weight_of(rn), thr, faults.where(rec), rn)
+        T_W_R, rec_info = fit_receptacle(
+            Xr, Y[:, [col[n] for n in rn]], markers.weight_of(rn), thr, faults.where(rec), rn
+        )
 
         wg = markers.weight_of(gn)
         Yg, crep, closed = clean_markers(Xg, Y[:, [col[n] for n in gn]], wg, thr, p.fix_swaps, gn)
@@ -165,10 +171,18 @@ class PoseFilter:
         T_R_G = se3_inv(T_W_R) @ T_W_G
         valid_all = valid & d_valid & np.isfinite(T_R_G).all(axis=(1, 2))
         traj = PoseTrajectory(
-            trial=rec.trial, t=t, p_R_G=T_R_G[:, :3, 3].copy(), R_R_G=T_R_G[:, :3, :3].copy(), d_G=d_G,
+            trial=rec.trial,
+            t=t,
+            p_R_G=T_R_G[:, :3, 3].copy(),
+            R_R_G=T_R_G[:, :3, :3].copy(),
+            d_G=d_G,
             n_markers=np.isfinite(Yg[:, : len(gn)]).all(-1).sum(-1).astype(np.int64),  # body markers only
             residual_rms=fit.residual_rms,
-            filled=filled, valid=valid_all, T_W_R=T_W_R, wrench_t=rec.wrench_t, wrench=rec.wrench,
+            filled=filled,
+            valid=valid_all,
+            T_W_R=T_W_R,
+            wrench_t=rec.wrench_t,
+            wrench=rec.wrench,
         )
         report = {
             "trial": rec.trial,
@@ -227,8 +241,13 @@ def finger_midpoint(closed: Fit, F: np.ndarray, thr: float) -> tuple[np.ndarray 
     A = np.stack([np.ones_like(d), d - d.mean()], 1)
     coef, *_ = np.linalg.lstsq(A, M_G, rcond=None)
     follow = float(np.max(np.abs(coef[1])) * (np.percentile(d, 95) - np.percentile(d, 5)))
-    info.update({"m_G_mm": (med * 1e3).round(3).tolist(), "sigma_mm": (sig * 1e3).round(3).tolist(),
-                 "follows_opening_mm": round(follow * 1e3, 3)})
+    info.update(
+        {
+            "m_G_mm": (med * 1e3).round(3).tolist(),
+            "sigma_mm": (sig * 1e3).round(3).tolist(),
+            "follows_opening_mm": round(follow * 1e3, 3),
+        }
+    )
     if follow > thr / 4 or np.max(sig) > thr / 2:
         info["why_not"] = "midpoint moves in {G} (fingers not symmetric?)"
         return None, info
@@ -254,8 +273,10 @@ def fit_receptacle(X, Y, w, thr: float, name: str, names) -> tuple[np.ndarray, d
         med = np.nanmedian(np.where(seen[..., None], Y, np.nan), axis=0)  # (M, 3)
     Ym, rep, f = clean_markers(X, med[None], w, thr, True, names)
     if not f.ok[0]:
-        raise InputError(f"{name}: receptacle pose not recoverable from markers {', '.join(names)} "
-                         f"(need >= 3 consistent non-collinear markers; residuals {np.round(f.residual[0] * 1e3, 2).tolist()} mm)")
+        raise InputError(
+            f"{name}: receptacle pose not recoverable from markers {', '.join(names)} "
+            f"(need >= 3 consistent non-collinear markers; residuals {np.round(f.residual[0] * 1e3, 2).tolist()} mm)"
+        )
     T = f.T[0]
     # how static was it: each (kept) marker's distance from its median position
     keep = np.isfinite(Ym[0]).all(-1)
@@ -321,8 +342,15 @@ class Se3DlsFilter(PoseFilter):
         near = (prev >= 0) & (t - t[np.maximum(prev, 0)] <= 0.1)  # after a long gap: own closed form
         start = np.where(near, prev, idx)
         T0 = closed.T[start]
-        return gauss_newton(X, Y, T0, w, iterations=p.iterations, damping=p.damping,
-                            huber=None if p.huber_mm is None else p.huber_mm * 1e-3)
+        return gauss_newton(
+            X,
+            Y,
+            T0,
+            w,
+            iterations=p.iterations,
+            damping=p.damping,
+            huber=None if p.huber_mm is None else p.huber_mm * 1e-3,
+        )
 
     def smooth(self, t, T, segments):
         s = self.params.smoothing

@@ -10,6 +10,7 @@ has >= 3 weighted markers that are not collinear (``min_width`` m across the lin
   times optional Huber weights (IRLS), batched over frames; it starts from any initial poses
   (the filter passes the previous frame's pose: a warm start).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -130,8 +131,18 @@ def kabsch(X, Y, w=None, min_width: float = 0.005) -> Fit:
     return _summarise(T, ok, w, X, Y)
 
 
-def gauss_newton(X, Y, T0, w=None, *, iterations: int = 10, damping: float = 1e-6, huber: float | None = None,
-                 tol: float = 1e-10, min_width: float = 0.005) -> Fit:
+def gauss_newton(
+    X,
+    Y,
+    T0,
+    w=None,
+    *,
+    iterations: int = 10,
+    damping: float = 1e-6,
+    huber: float | None = None,
+    tol: float = 1e-10,
+    min_width: float = 0.005,
+) -> Fit:
     """Damped Gauss-Newton on SE(3), batched over frames, from initial poses ``T0`` (N, 4, 4).
 
     Minimises sum_m w_m rho(|T x_m - y_m|) with rho quadratic, or Huber with threshold ``huber`` (m)

@@ -14,6 +14,7 @@ median, so a noise spike does not end it); the fit uses the frames until ``REST_
 from the residuals of all its markers' observations about that pose. In {R} coordinates {R} is the
 identity, and the covariance of {B0} in {R} adds {R}'s, carried by the adjoint.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,8 +58,10 @@ def fit_static(X: np.ndarray, Y: np.ndarray, name: str) -> tuple[np.ndarray, np.
     k, m = np.nonzero(seen)
     f = kabsch(X[m], Y[k, m][None])
     if len(k) < 3 or not f.ok[0] or not np.isfinite(f.T[0]).all():
-        raise InputError(f"{name}: pose not recoverable from its markers ({len(k)} observations; "
-                         "expected >= 3 non-collinear markers seen)")
+        raise InputError(
+            f"{name}: pose not recoverable from its markers ({len(k)} observations; "
+            "expected >= 3 non-collinear markers seen)"
+        )
     cov, rms, _ = static_pose_cov(X, f.T[0], Y)
     return f.T[0], cov, rms
 
@@ -78,8 +81,10 @@ def rest_window(dt: float, Y: np.ndarray, name: str) -> tuple[int, int]:
     k1 = int(moved[0]) if moved.size else len(Y)
     k1 = max(k1 - int(round(REST_MARGIN_S / dt)), 0)
     if int(np.isfinite(Y[:k1]).all(-1).any(-1).sum()) < MIN_REST_FRAMES:
-        raise InputError(f"{name}: the box is at rest for {k1} frames at the start ({k1 * dt:.2f} s) with its "
-                         f"markers seen; expected >= {MIN_REST_FRAMES} frames before it moves (> {REST_MOVE * 1e3:g} mm)")
+        raise InputError(
+            f"{name}: the box is at rest for {k1} frames at the start ({k1 * dt:.2f} s) with its "
+            f"markers seen; expected >= {MIN_REST_FRAMES} frames before it moves (> {REST_MOVE * 1e3:g} mm)"
+        )
     return 0, k1
 
 
@@ -116,8 +121,15 @@ def task_frames(rec: MarkerRecording, traj: PoseTrajectory, markers, units_check
         cov.insert(0, cov_B0 + Ad @ cov_R @ Ad.T)
         window.insert(0, [t[0] + k0 * dt, t[0] + max(k1 - 1, 0) * dt])
         rms.insert(0, rms_B0)
-    return TaskFrames(trial=rec.trial, names=names, T=np.stack(T_R), T_W=np.stack(T_W), cov=np.stack(cov),
-                      window=np.asarray(window, float), residual_rms=np.asarray(rms, float))
+    return TaskFrames(
+        trial=rec.trial,
+        names=names,
+        T=np.stack(T_R),
+        T_W=np.stack(T_W),
+        cov=np.stack(cov),
+        window=np.asarray(window, float),
+        residual_rms=np.asarray(rms, float),
+    )
 
 
 def frames_summary(frames: list[TaskFrames]) -> dict:

@@ -6,6 +6,7 @@ trial: from the trial's first/last sample to the nearest pose). Gaps up to ``max
 filled (``filled``); longer ones are still given finite values (interpolated or held, so arrays
 stay finite) but flagged ``valid = False`` and excluded downstream. Vectorised, no loop over gaps.
 """
+
 from __future__ import annotations
 
 import numpy as np

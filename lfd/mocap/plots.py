@@ -1,4 +1,5 @@
 """Figures of the filter stage: pose per trial, residuals, gaps (matplotlib, Agg)."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -9,6 +9,7 @@ re-examined with every candidate explanation at once (batched Kabsch over frames
    fitting subset wins; with >= 5 markers also leave-two-out;
 3. nothing fits -> every marker of the frame is rejected (the frame becomes a gap).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -64,8 +65,7 @@ def _worst(res: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return r.max(-1) if r.shape[-1] else np.full(r.shape[:-1], -1.0)
 
 
-def clean_markers(X, Y, w=None, threshold: float = 0.002, fix_swaps: bool = True, names=None,
-                  min_width: float = 0.005):
+def clean_markers(X, Y, w=None, threshold: float = 0.002, fix_swaps: bool = True, names=None, min_width: float = 0.005):
     """Return (Y_clean, CleanReport, Fit). ``Y_clean`` has swaps undone and rejected markers NaN;
     the Fit is the closed-form (Kabsch) fit of ``Y_clean`` (reused by the filters)."""
     X = np.asarray(X, float)

@@ -13,6 +13,7 @@ first order, so the result equals filtering on the group up to terms of second o
 (small) residuals. Runs per contiguous segment; segments too short for the filter's edge padding
 are left as they are. Vectorised over samples.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,13 +45,13 @@ def lowpass(x: np.ndarray, fs: float, cutoff_hz: float, order: int = 1) -> np.nd
     line = x[:1] + s * (x[-1:] - x[:1])
     r = x - line
     k = _pad_len(n, fs, cutoff_hz)
-    rp = np.concatenate([-r[k:0:-1], r, -r[-2:-k - 2:-1]], axis=0)
+    rp = np.concatenate([-r[k:0:-1], r, -r[-2 : -k - 2 : -1]], axis=0)
     rp = np.concatenate([rp, rp[::-1]], axis=0)
     L = rp.shape[0]
     f = np.fft.rfftfreq(L, d=1.0 / fs)
     H = 1.0 / (1.0 + (f / cutoff_hz) ** (2 * order))
     y = np.fft.irfft(np.fft.rfft(rp, axis=0) * H.reshape(shape), n=L, axis=0)
-    return y[k:k + n] + line
+    return y[k : k + n] + line
 
 
 def continuous_quat(R: np.ndarray) -> np.ndarray:
@@ -78,7 +79,9 @@ def smooth_segment(t: np.ndarray, T: np.ndarray, cutoff_hz: float, order: int = 
     return out
 
 
-def smooth_poses(t: np.ndarray, T: np.ndarray, segments: list[tuple[int, int]], cutoff_hz: float, order: int = 1) -> np.ndarray:
+def smooth_poses(
+    t: np.ndarray, T: np.ndarray, segments: list[tuple[int, int]], cutoff_hz: float, order: int = 1
+) -> np.ndarray:
     out = np.array(T, float, copy=True)
     for a, b in segments:
         out[a:b] = smooth_segment(t[a:b], T[a:b], cutoff_hz, order)

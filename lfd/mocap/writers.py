@@ -3,6 +3,7 @@
 Each writes one ``MarkerRecording``; ``write_truth`` puts its ground truth beside it as
 ``<stem>.truth.npz``, which every reader loads into ``MarkerRecording.truth``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,8 +25,9 @@ def write_truth(rec: MarkerRecording, path) -> Path | None:
     return tp
 
 
-def write_c3d(rec: MarkerRecording, path, units: str = "mm", analog_labels=WRENCH, moment_unit: str = "Nmm",
-              truth: bool = True) -> Path:
+def write_c3d(
+    rec: MarkerRecording, path, units: str = "mm", analog_labels=WRENCH, moment_unit: str = "Nmm", truth: bool = True
+) -> Path:
     """C3D with POINT data in ``units`` and, if the recording has a wrench, six ANALOG channels.
 
     The analog clock must be an integer multiple of the point clock (C3D's constraint): the wrench
@@ -81,9 +83,24 @@ def write_motive_csv(rec: MarkerRecording, path, units: str = "mm", truth: bool 
     """An OptiTrack-Motive-style export (format 1.23, Y-up, markers named ``<asset>:<label>``)."""
     path = Path(path)
     rate = (len(rec.t) - 1) / (rec.t[-1] - rec.t[0])
-    meta = ["Format Version", "1.23", "Take Name", rec.trial, "Capture Frame Rate", f"{rate:.6f}",
-            "Export Frame Rate", f"{rate:.6f}", "Total Exported Frames", str(len(rec.t)), "Rotation Type",
-            "Quaternion", "Length Units", _MOTIVE_UNIT[units], "Coordinate Space", "Global"]
+    meta = [
+        "Format Version",
+        "1.23",
+        "Take Name",
+        rec.trial,
+        "Capture Frame Rate",
+        f"{rate:.6f}",
+        "Export Frame Rate",
+        f"{rate:.6f}",
+        "Total Exported Frames",
+        str(len(rec.t)),
+        "Rotation Type",
+        "Quaternion",
+        "Length Units",
+        _MOTIVE_UNIT[units],
+        "Coordinate Space",
+        "Global",
+    ]
     M = len(rec.labels)
     typ = ["", "Type"] + ["Marker"] * (3 * M)
     name = ["", "Name"] + [f"{asset}:{lab}" for lab in rec.labels for _ in range(3)]

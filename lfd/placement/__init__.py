@@ -1,4 +1,5 @@
 """Optimal robot base placement: candidate bases scored by the batched PMP solution."""
+
 from pathlib import Path
 
 import numpy as np
@@ -15,11 +16,22 @@ def require_feasible(placement, consumer: str, stage_dir: Path | None = None):
     here writes no summary.json and publishes no figures)."""
     if not (np.asarray(placement.feasible).any() and np.isfinite(placement.q).all()):
         n = int(np.asarray(placement.feasible).size)
-        files = [] if stage_dir is None else [
-            f"{p}{note}" for p, note in ((Path(stage_dir) / MANIFEST, " (summary.infeasible_reasons)"),
-                                         (Path(stage_dir) / "figures" / HEATMAP, "")) if p.exists()]
+        files = (
+            []
+            if stage_dir is None
+            else [
+                f"{p}{note}"
+                for p, note in (
+                    (Path(stage_dir) / MANIFEST, " (summary.infeasible_reasons)"),
+                    (Path(stage_dir) / "figures" / HEATMAP, ""),
+                )
+                if p.exists()
+            ]
+        )
         see = f"see {' and '.join(files)}" if files else "see the placement stage's infeasible_reasons"
-        raise InputError(f"placement: none of the {n} candidate bases is feasible ({see}); {consumer} needs one: "
-                         f"widen base_optimiser.x_range/y_range, relax err_pos_max_mm/keep_out_radius, or check "
-                         f"the reference")
+        raise InputError(
+            f"placement: none of the {n} candidate bases is feasible ({see}); {consumer} needs one: "
+            f"widen base_optimiser.x_range/y_range, relax err_pos_max_mm/keep_out_radius, or check "
+            f"the reference"
+        )
     return placement

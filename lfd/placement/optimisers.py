@@ -9,6 +9,7 @@ batch per generation; by default a single generation of 48, since the solver's c
 hardly depends on its size) or ``none`` (the paper). ``score`` is the measure averaged over the task
 (``sqrt_det``, or the paper's ``det``). The feasibility thresholds and the keep-out radius are this section's too.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -25,13 +26,18 @@ class PlacementCriteria(Params):
     placement stage, ``lfd.place`` and the replay's re-solves judge a base by it)."""
 
     keep_out_radius: float = Field(
-        0.20, ge=0, description="min horizontal distance of the base centre from the receptacle, the box start "
-        "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)")
+        0.20,
+        ge=0,
+        description="min horizontal distance of the base centre from the receptacle, the box start "
+        "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)",
+    )
     err_pos_max_mm: float = Field(1.0, gt=0, description="feasible: tracking error after the transient <= this, mm")
     err_rot_max_deg: float = Field(0.5, gt=0, description="feasible: rotation error after the transient <= this, deg")
     score: Literal["sqrt_det", "det"] = Field(
-        "sqrt_det", description="the score averaged over the task: sqrt_det = sqrt(det(J J^T)) (Yoshikawa's "
-        "manipulability), det = det(J J^T) (the paper's)")
+        "sqrt_det",
+        description="the score averaged over the task: sqrt_det = sqrt(det(J J^T)) (Yoshikawa's "
+        "manipulability), det = det(J J^T) (the paper's)",
+    )
 
     @property
     def err_pos_max(self) -> float:
@@ -58,10 +64,17 @@ class GridParams(PlacementCriteria):
     x_range: tuple[float, float] = Field((-1.0, 1.0), description="base x in {R}, m")
     y_range: tuple[float, float] = Field((-1.0, 1.0), description="base y in {R}, m")
     yaw: Literal["face"] | float = Field("face", description="'face' (towards the task) or a fixed yaw in {R}, rad")
-    yaw_offsets: list[float] = Field([0.0], min_length=1, max_length=64, description="yaws tried per position, added to yaw, rad")
+    yaw_offsets: list[float] = Field(
+        [0.0], min_length=1, max_length=64, description="yaws tried per position, added to yaw, rad"
+    )
     refine: Literal["none", "cmaes"] = Field("cmaes", description="continuous refinement from the best grid point")
-    refine_rounds: int = Field(1, ge=1, le=100, description="CMA-ES generations (one batch each; a batch costs "
-                               "about as much wall time at 16 candidates as at 100, so few large ones)")
+    refine_rounds: int = Field(
+        1,
+        ge=1,
+        le=100,
+        description="CMA-ES generations (one batch each; a batch costs "
+        "about as much wall time at 16 candidates as at 100, so few large ones)",
+    )
     refine_popsize: int = Field(48, ge=4, le=512, description="CMA-ES candidates per generation")
     refine_sigma_xy: float = Field(0.1, gt=0, description="initial CMA-ES step in x, y, m")
     refine_sigma_yaw: float = Field(0.3, gt=0, description="initial CMA-ES step in yaw, rad")
@@ -159,5 +172,10 @@ def _cma(x0, scale, lo, hi, popsize, rng):
 
     wide = 1e6  # yaw has no bound; the library wants finite ones
     bounds = np.array([[lo[0], hi[0]], [lo[1], hi[1]], [-wide, wide]]) / scale[:, None]
-    return CMA(mean=np.asarray(x0, float) / scale, sigma=1.0, bounds=bounds, population_size=popsize,
-               seed=int(rng.integers(2**31 - 1)))
+    return CMA(
+        mean=np.asarray(x0, float) / scale,
+        sigma=1.0,
+        bounds=bounds,
+        population_size=popsize,
+        seed=int(rng.integers(2**31 - 1)),
+    )

@@ -1,5 +1,6 @@
 """Placement figures: score heatmap with the task (the paper's Fig. 5a), q(t) against limits,
 manipulability and tracking error over time."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,8 +16,9 @@ def _plt():
     return pyplot()
 
 
-def heatmap(path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_radius: float = 0.0,
-            title: str = "") -> Path:
+def heatmap(
+    path: Path, grid, shape, rounds, best, ref_p, task=None, keep_out_radius: float = 0.0, title: str = ""
+) -> Path:
     """Scores over the grid (first yaw offset if several: the best over yaws per cell)."""
     return save_figure(heatmap_figure(grid, shape, rounds, best, ref_p, task, keep_out_radius, title), path)
 
@@ -36,23 +38,42 @@ def heatmap_figure(grid, shape, rounds, best, ref_p, task=None, keep_out_radius:
     ext = [xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2]
     im = ax.imshow(np.ma.masked_invalid(Sbest), origin="lower", extent=ext, cmap="viridis", aspect="equal")
     fig.colorbar(im, ax=ax, shrink=0.75, label=r"time-averaged manipulability $\sqrt{\det J J^T}$")
-    marks = {"keep_out": ("x", OKABE_ITO["vermillion"], "keep-out"), "tracking": (".", GREY, "tracking error / unreachable"),
-             "limits": ("s", OKABE_ITO["orange"], "joint limit hit")}
+    marks = {
+        "keep_out": ("x", OKABE_ITO["vermillion"], "keep-out"),
+        "tracking": (".", GREY, "tracking error / unreachable"),
+        "limits": ("s", OKABE_ITO["orange"], "joint limit hit"),
+    }
     for r, (mk, col, lab) in marks.items():
         m = (reasons == r).all(0) if n_yaw > 1 else reasons[0] == r
         if m.any():
-            ax.scatter(B[0][..., 0][m], B[0][..., 1][m], marker=mk, color=col, s=18, label=lab,
-                       facecolors="none" if mk == "s" else None)
+            ax.scatter(
+                B[0][..., 0][m],
+                B[0][..., 1][m],
+                marker=mk,
+                color=col,
+                s=18,
+                label=lab,
+                facecolors="none" if mk == "s" else None,
+            )
     if rounds:
         R = np.concatenate([r.bases for r in rounds])
         ax.scatter(R[:, 0], R[:, 1], s=5, color=OKABE_ITO["reddish_purple"], alpha=0.7, label="CMA-ES candidates")
     ax.plot(ref_p[:, 0], ref_p[:, 1], color=OKABE_ITO["sky_blue"], lw=1.5, label="reference path (x, y)")
     if task is not None:
         outer = task.box_size + 2 * task.clearance + 2 * task.wall_thickness
-        ax.add_patch(Rectangle((-outer / 2, -outer / 2), outer, outer, fill=False, ec="k", lw=1.5, label="receptacle {R}"))
+        ax.add_patch(
+            Rectangle((-outer / 2, -outer / 2), outer, outer, fill=False, ec="k", lw=1.5, label="receptacle {R}")
+        )
         bx, by, byaw = task.box_start
-        rect = Rectangle((bx - task.box_size / 2, by - task.box_size / 2), task.box_size, task.box_size, fill=False,
-                         ec=OKABE_ITO["orange"], lw=1.5, label="box start")
+        rect = Rectangle(
+            (bx - task.box_size / 2, by - task.box_size / 2),
+            task.box_size,
+            task.box_size,
+            fill=False,
+            ec=OKABE_ITO["orange"],
+            lw=1.5,
+            label="box start",
+        )
         rect.set_transform(Affine2D().rotate_around(bx, by, byaw) + ax.transData)
         ax.add_patch(rect)
     if keep_out_radius > 0:
@@ -60,10 +81,21 @@ def heatmap_figure(grid, shape, rounds, best, ref_p, task=None, keep_out_radius:
     if best is not None and np.all(np.isfinite(best)):
         ax.plot(best[0], best[1], marker="*", ms=16, color=OKABE_ITO["vermillion"], mec="k", label="chosen base")
         L = 0.15  # the base's heading: where its x axis points (the yaw the optimiser chose)
-        ax.annotate("", xy=(best[0] + L * np.cos(best[2]), best[1] + L * np.sin(best[2])), xytext=(best[0], best[1]),
-                    arrowprops=dict(arrowstyle="->", color=OKABE_ITO["vermillion"], lw=1.5))
-        ax.plot([], [], ls="none", marker=r"$\rightarrow$", ms=14, color=OKABE_ITO["vermillion"],
-                label=f"base heading: its x axis, yaw {np.rad2deg(best[2]):+.0f}°")
+        ax.annotate(
+            "",
+            xy=(best[0] + L * np.cos(best[2]), best[1] + L * np.sin(best[2])),
+            xytext=(best[0], best[1]),
+            arrowprops=dict(arrowstyle="->", color=OKABE_ITO["vermillion"], lw=1.5),
+        )
+        ax.plot(
+            [],
+            [],
+            ls="none",
+            marker=r"$\rightarrow$",
+            ms=14,
+            color=OKABE_ITO["vermillion"],
+            label=f"base heading: its x axis, yaw {np.rad2deg(best[2]):+.0f}°",
+        )
     ax.set_xlim(ext[0], ext[1])
     ax.set_ylim(ext[2], ext[3])
     ax.set_xlabel("base x in {R} [m]")
@@ -92,8 +124,9 @@ def joints_figure(t, q, lo, hi, qd=None, qd_max=None, continuous=None):
             lo_i, hi_i = float(np.min(q[:, i])), float(np.max(q[:, i]))
             pad = max(0.1 * (hi_i - lo_i), 0.05)
             ax.set_ylim(lo_i - pad, hi_i + pad)
-            ax.text(0.99, 0.92, "continuous: no limit", transform=ax.transAxes, ha="right", va="top", fontsize=6,
-                    color=GREY)
+            ax.text(
+                0.99, 0.92, "continuous: no limit", transform=ax.transAxes, ha="right", va="top", fontsize=6, color=GREY
+            )
         else:
             for v in (lo[i], hi[i]):
                 ax.axhline(v, color=LIMIT, ls="--", lw=0.8)
@@ -136,8 +169,9 @@ def tracking(path: Path, t, err_pos, err_rot, pos_max_mm: float = 1.0, rot_max_d
     plt = _plt()
     fig, axs = plt.subplots(2, 1, figsize=(7, 4.6), sharex=True, layout="constrained")
     for ax, err, lim, name, unit, col in (
-            (axs[0], np.asarray(err_pos) * 1e3, pos_max_mm, "position error", "mm", CYCLE[0]),
-            (axs[1], np.degrees(err_rot), rot_max_deg, "rotation error", "deg", CYCLE[2])):
+        (axs[0], np.asarray(err_pos) * 1e3, pos_max_mm, "position error", "mm", CYCLE[0]),
+        (axs[1], np.degrees(err_rot), rot_max_deg, "rotation error", "deg", CYCLE[2]),
+    ):
         ax.semilogy(t, np.maximum(err, 1e-9), color=col, lw=1.2, label=f"{name} (max {np.max(err):.2g} {unit})")
         ax.axhline(lim, color=LIMIT, ls=":", lw=1.0, label=f"feasibility bound {lim:g} {unit}")
         ax.set_ylabel(f"{name} [{unit}]")

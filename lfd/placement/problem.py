@@ -10,6 +10,7 @@ det(J J^T) (the paper's); it is infeasible (score NaN) when
   (this also catches unreachable bases);
 - ``limits``: a joint position limit was hit (clamped) while tracking.
 """
+
 from __future__ import annotations
 
 import time
@@ -96,8 +97,17 @@ class PlacementProblem:
         bad_track = ~((e_p <= self.err_pos_max) & (e_r <= self.err_rot_max) & np.isfinite(raw))
         reason = np.where(ko, "keep_out", np.where(bad_track, "tracking", np.where(sol.limit_hit, "limits", "ok")))
         feasible = reason == "ok"
-        ev = Evaluation(bases=bases, score=np.where(feasible, raw, np.nan), raw_score=raw, feasible=feasible,
-                        reason=reason.tolist(), err_pos_max=e_p, err_rot_max=e_r, solve=sol, seconds=seconds)
+        ev = Evaluation(
+            bases=bases,
+            score=np.where(feasible, raw, np.nan),
+            raw_score=raw,
+            feasible=feasible,
+            reason=reason.tolist(),
+            err_pos_max=e_p,
+            err_rot_max=e_r,
+            solve=sol,
+            seconds=seconds,
+        )
         self.n_evaluated += n
         self.robot_steps += sol.robot_steps
         self.solve_s += sol.solve_s
@@ -111,7 +121,18 @@ def _take(sol, idx):
     from dataclasses import replace
 
     kw = {}
-    for name in ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "vel_saturated", "q0",
-                 "converge_err_pos", "converge_err_rot"):
+    for name in (
+        "q",
+        "qd",
+        "err_pos",
+        "err_rot",
+        "manipulability",
+        "cost",
+        "limit_hit",
+        "vel_saturated",
+        "q0",
+        "converge_err_pos",
+        "converge_err_rot",
+    ):
         kw[name] = getattr(sol, name)[idx]
     return replace(sol, **kw)

@@ -9,6 +9,7 @@ receptacle by then, so the contact holds the tool and its height says little). A
 release: the box in the true tool frame (the in-hand offset) and, at the end, the box's position
 in the receptacle (the seat error).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,10 +56,19 @@ def release_errors(plan, placement, results, arm) -> dict:
         T_box[:3, :3] = quat_to_matrix(r.box_pose[jr, 3:], "wxyz")
         T_box[:3, 3] = r.box_pose[jr, :3]
         in_hand = np.linalg.inv(Tr) @ T_box
-        per.append({"tool_grasp_mm": float(np.linalg.norm(Tg[:3, 3] - T_grasp[:3, 3]) * 1e3),
-                    "tool_grasp_dxyz_mm": ((Tg[:3, 3] - T_grasp[:3, 3]) * 1e3).tolist(),
-                    "tool_release_xy_mm": float(np.linalg.norm(Tr[:2, 3] - T_rel[:2, 3]) * 1e3),
-                    "in_hand_mm": float(np.hypot(*in_hand[:2, 3]) * 1e3),
-                    "seat_mm": float(np.hypot(*r.checks["xy_mm"]))})
-    return {"grasp_t_s": times[0], "release_t_s": times[1], "plan_xy_mm": (T_rel[:2, 3] * 1e3).tolist(),
-            "trials": per, **{f"{k}_mean": float(np.mean([p[k] for p in per])) for k in ERRORS}}
+        per.append(
+            {
+                "tool_grasp_mm": float(np.linalg.norm(Tg[:3, 3] - T_grasp[:3, 3]) * 1e3),
+                "tool_grasp_dxyz_mm": ((Tg[:3, 3] - T_grasp[:3, 3]) * 1e3).tolist(),
+                "tool_release_xy_mm": float(np.linalg.norm(Tr[:2, 3] - T_rel[:2, 3]) * 1e3),
+                "in_hand_mm": float(np.hypot(*in_hand[:2, 3]) * 1e3),
+                "seat_mm": float(np.hypot(*r.checks["xy_mm"])),
+            }
+        )
+    return {
+        "grasp_t_s": times[0],
+        "release_t_s": times[1],
+        "plan_xy_mm": (T_rel[:2, 3] * 1e3).tolist(),
+        "trials": per,
+        **{f"{k}_mean": float(np.mean([p[k] for p in per])) for k in ERRORS},
+    }

@@ -11,6 +11,7 @@ With zero delay and no lag the command is applied as sent.
     delay.command(tau)         # once per control period
     d.ctrl[motors] = delay.target      # the command the joints are moving to
 """
+
 from __future__ import annotations
 
 import math

@@ -11,6 +11,7 @@ compensation read at the same clock. Once the clock has run through the plain tr
 shorter than the targets) past the policy's window, the trial is done (``stop``): a trial runs only the
 room its held clock used.
 """
+
 from __future__ import annotations
 
 import copy
@@ -62,8 +63,12 @@ def adaptation_active(plan: ReplayPlan) -> bool:
 def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
     """(close, open) reference times of the gripper schedule's grasp (None, None: it never closes), s."""
     task = plan.task
-    closed = np.flatnonzero(grasp_state(np.clip(plan.d, 0.0, task.gripper.open_width),
-                                        *grasp_levels(task.box_size, task.gripper.open_width, plan.replay)))
+    closed = np.flatnonzero(
+        grasp_state(
+            np.clip(plan.d, 0.0, task.gripper.open_width),
+            *grasp_levels(task.box_size, task.gripper.open_width, plan.replay),
+        )
+    )
     return (float(plan.t[closed[0]]), float(plan.t[closed[-1]])) if closed.size else (None, None)
 
 
@@ -75,10 +80,19 @@ def adapt_context(plan: ReplayPlan, period_s: float) -> AdaptContext:
     t_grasp, t_release = grasp_window(plan)
     w = plan.demo_wrench or {}
     sensor = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
-    return AdaptContext(t_ref=plan.t, T_R_E_ref=T_R_E, d_ref=plan.d,
-                        t_grasp=t_grasp, t_release=t_release,
-                        wrench_t=w.get("t"), wrench_mean=w.get("mean"), wrench_cov=w.get("cov"), task=task,
-                        period_s=period_s, sensor_rate_hz=sensor.rate_hz)
+    return AdaptContext(
+        t_ref=plan.t,
+        T_R_E_ref=T_R_E,
+        d_ref=plan.d,
+        t_grasp=t_grasp,
+        t_release=t_release,
+        wrench_t=w.get("t"),
+        wrench_mean=w.get("mean"),
+        wrench_cov=w.get("cov"),
+        task=task,
+        period_s=period_s,
+        sensor_rate_hz=sensor.rate_hz,
+    )
 
 
 def period_steps(plan: ReplayPlan, params) -> int:
@@ -91,8 +105,15 @@ class Adapter:
     ``q_t``, ``qd_t`` (n, 7), ``grip``, ``held`` (n,) and optionally ``T_S_E`` (n, 4, 4): the trial's
     own copies of the control-clock targets, overwritten one period ahead."""
 
-    def __init__(self, plan: ReplayPlan, ctx: AdaptContext, t_ctrl: np.ndarray, base: dict, sensor_rng,
-                 shadow: OwnModel | None = None):
+    def __init__(
+        self,
+        plan: ReplayPlan,
+        ctx: AdaptContext,
+        t_ctrl: np.ndarray,
+        base: dict,
+        sensor_rng,
+        shadow: OwnModel | None = None,
+    ):
         self.policy = registry.build("adaptation", plan.adaptation)
         p = self.p = self.policy.params
         self.policy.reset(ctx)
@@ -142,7 +163,7 @@ class Adapter:
         if st.zero is None:
             return st.ts[:0], _NO_WRENCH
         j0 = self.released
-        j1 = j0 + int(np.searchsorted(st.ts[j0:st.j], t_now - self.p.latency_s + 1e-12, side="right"))
+        j1 = j0 + int(np.searchsorted(st.ts[j0 : st.j], t_now - self.p.latency_s + 1e-12, side="right"))
         self.released = j1
         return st.ts[j0:j1], st.tared(j0, j1)
 
@@ -222,9 +243,17 @@ class Adapter:
         np.add(q, self.plan.dq_est, out=self.shadow.q)
         T_S_E = self.shadow.pose()
         grasped = bool(self.base["held"][min(int(round(self.s)), self.n - 1)] > 0.5)
-        obs = Observation(t=t_now, tau=tau, ts=ts, wrench=w, q=q,
-                          T_R_E=self.T_R_S @ T_S_E, T_R_E_ref=self.ctx.ref_pose(tau), offset=self.offset.copy(),
-                          grasped=grasped)
+        obs = Observation(
+            t=t_now,
+            tau=tau,
+            ts=ts,
+            wrench=w,
+            q=q,
+            T_R_E=self.T_R_S @ T_S_E,
+            T_R_E_ref=self.ctx.ref_pose(tau),
+            offset=self.offset.copy(),
+            grasped=grasped,
+        )
         self.offset, rate = self._bound(self.policy(obs))
         return self._advance(k0, k1, t_now, tau, rate, out)
 
@@ -254,7 +283,7 @@ class Adapter:
             else:
                 v = self._read(self.stacked, s)
             nj = (v.shape[1] - 2) // 2  # [q_t, qd_t, grip, held]
-            q_t, qd_t = v[:, :nj], v[:, nj:2 * nj] * rate
+            q_t, qd_t = v[:, :nj], v[:, nj : 2 * nj] * rate
             grip, held = v[:, 2 * nj], v[:, 2 * nj + 1]
         if moved:
             q_t = q_t + self._joint_correction(q_t[(k1 - k0) // 2])
@@ -288,17 +317,25 @@ class Adapter:
         """The trial's adaptation log: every call's time, reference clock, offset, rate and state, and the
         policy's events."""
         off = np.array(self.log_off).reshape(-1, 6)
-        return {"policy": self.plan.adaptation.name, "t": np.array(self.log_t), "tau": np.array(self.log_tau),
-                "offset": off, "rate": np.array(self.log_rate), "state": list(self.log_state),
-                "events": list(self.policy.events)}
+        return {
+            "policy": self.plan.adaptation.name,
+            "t": np.array(self.log_t),
+            "tau": np.array(self.log_tau),
+            "offset": off,
+            "rate": np.array(self.log_rate),
+            "state": list(self.log_state),
+            "events": list(self.policy.events),
+        }
 
 
 def plan_context(plan: ReplayPlan) -> AdaptContext:
     """The context of the plan's adaptation (its call period rounded to whole control periods)."""
     params = registry.build("adaptation", plan.adaptation).params
     if not isinstance(params, AdaptationParams):
-        raise ConfigError(f"adaptation {plan.adaptation.name!r}: its params model must extend "
-                          f"lfd.control.adaptation.AdaptationParams (period, latency, bounds), got {type(params).__name__}")
+        raise ConfigError(
+            f"adaptation {plan.adaptation.name!r}: its params model must extend "
+            f"lfd.control.adaptation.AdaptationParams (period, latency, bounds), got {type(params).__name__}"
+        )
     return adapt_context(plan, period_steps(plan, params) * plan.replay.timestep)
 
 
@@ -309,5 +346,6 @@ def adapter_factory(plan: ReplayPlan):
         return None
     ctx = plan_context(plan)
     shadow = own_model(plan)
-    return lambda t_ctrl, targets, rng: Adapter(plan, ctx, t_ctrl, {k: (None if v is None else v.copy())
-                                                                    for k, v in targets.items()}, rng, shadow)
+    return lambda t_ctrl, targets, rng: Adapter(
+        plan, ctx, t_ctrl, {k: (None if v is None else v.copy()) for k, v in targets.items()}, rng, shadow
+    )

@@ -1,5 +1,6 @@
 """Where the undisplaced box starts (``replay.box_nominal``): the task's start, or a start computed from the
 plan (under its grasp, or where it seats the box exactly: privileged scenarios, defined by the plan)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,7 +15,9 @@ def _fold(yaw: float, period: float) -> float:
     return float((yaw + period / 2) % period - period / 2)
 
 
-def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
+def grasp_box_start(
+    t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None
+) -> np.ndarray | None:
     """[x, y, yaw] in {R} of a box under the planned grasp: the tool pose T_R_S FK(q_hat) when d(t)
     first falls below the grasp level (:func:`grasp_levels`; None if the path never closes). yaw
     folded by the part's symmetry (``task.yaw_period``)."""
@@ -28,7 +31,9 @@ def grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: Replay
     return np.array([T[0, 3], T[1, 3], yaw])
 
 
-def seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None) -> np.ndarray | None:
+def seat_box_start(
+    t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None
+) -> np.ndarray | None:
     """[x, y, yaw] in {R} of a box the planned path seats exactly: the planned grasp pose times the
     inverse of the planned release pose (the last closed sample), the box frame at {R} when seated.
 

@@ -14,6 +14,7 @@ The F/T sensor under the receptacle reads everything that touches it: a finger o
 rim adds its push to the box's. ``gripper-receptacle`` contacts are counted per trial so that a
 trial whose wrench is not the box's alone is reported as such.
 """
+
 from __future__ import annotations
 
 import numpy as np

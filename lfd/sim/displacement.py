@@ -1,4 +1,5 @@
 """Per-trial displacements of the box's start pose (section ``replay.displacement``)."""
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -22,10 +23,12 @@ def demonstrated_spread(demos) -> DemoSpread:
     """The spread of the synthetic demonstrations' box starts (``demos.box_offset``, ``box_deg``, ``box_spread``;
     lfd.synth.simulate draws them so). ConfigError for a source that does not say how it spread them."""
     if demos.name != "synthetic":
-        raise ConfigError(f"config error: replay.displacement.distribution=demonstrated with "
-                          f"demos={demos.name}: expected demos=synthetic (the spread of the "
-                          "demonstrations' box starts); for recorded demonstrations give distribution=normal with "
-                          "pos_mm and yaw_deg")
+        raise ConfigError(
+            f"config error: replay.displacement.distribution=demonstrated with "
+            f"demos={demos.name}: expected demos=synthetic (the spread of the "
+            "demonstrations' box starts); for recorded demonstrations give distribution=normal with "
+            "pos_mm and yaw_deg"
+        )
     m, deg = demos.box_spread
     return DemoSpread(float(demos.box_offset), float(demos.box_deg), float(m), float(deg))
 
@@ -37,14 +40,23 @@ def displacement_sigma(cfg: Displacement, demonstrated: DemoSpread | None = None
         return cfg.pos_mm * cfg.scale, cfg.yaw_deg * cfg.scale
     d = demonstrated
     if d is None:
-        raise ConfigError("config error: replay.displacement.distribution=demonstrated: the demonstrations' spread "
-                          "is not known here (expected demos=synthetic)")
-    return (1e3 * np.hypot(d.sigma_m, d.spread_m / np.sqrt(3.0)) * cfg.scale,
-            float(np.hypot(d.sigma_deg, d.spread_deg / np.sqrt(3.0))) * cfg.scale)
+        raise ConfigError(
+            "config error: replay.displacement.distribution=demonstrated: the demonstrations' spread "
+            "is not known here (expected demos=synthetic)"
+        )
+    return (
+        1e3 * np.hypot(d.sigma_m, d.spread_m / np.sqrt(3.0)) * cfg.scale,
+        float(np.hypot(d.sigma_deg, d.spread_deg / np.sqrt(3.0))) * cfg.scale,
+    )
+
 
 # the blocks of the deterministic sweep: which of [dx, dy, dyaw] each one moves
 SWEEP_BLOCKS: tuple[tuple[str, tuple[float, float, float]], ...] = (
-    ("x", (1.0, 0.0, 0.0)), ("y", (0.0, 1.0, 0.0)), ("yaw", (0.0, 0.0, 1.0)), ("xyz", (1.0, 1.0, 1.0)))
+    ("x", (1.0, 0.0, 0.0)),
+    ("y", (0.0, 1.0, 0.0)),
+    ("yaw", (0.0, 0.0, 1.0)),
+    ("xyz", (1.0, 1.0, 1.0)),
+)
 
 
 def sweep_axes(cfg: Displacement, n: int) -> list[str]:
@@ -52,13 +64,16 @@ def sweep_axes(cfg: Displacement, n: int) -> list[str]:
     return [SWEEP_BLOCKS[(i // cfg.levels) % len(SWEEP_BLOCKS)][0] for i in range(n)]
 
 
-def sample_displacements(cfg: Displacement, n: int, rng: np.random.Generator,
-                         demonstrated: DemoSpread | None = None) -> np.ndarray:
+def sample_displacements(
+    cfg: Displacement, n: int, rng: np.random.Generator, demonstrated: DemoSpread | None = None
+) -> np.ndarray:
     """(n, 3) [dx m, dy m, dyaw rad]; 'demonstrated' needs the demonstrations' spread."""
     if cfg.distribution == "demonstrated":
         if demonstrated is None:
-            raise ConfigError("config error: replay.displacement.distribution=demonstrated: the demonstrations' "
-                              "spread is not known here (expected demos=synthetic)")
+            raise ConfigError(
+                "config error: replay.displacement.distribution=demonstrated: the demonstrations' "
+                "spread is not known here (expected demos=synthetic)"
+            )
         if cfg.seed is not None:
             rng = np.random.default_rng(cfg.seed)
         d = demonstrated

@@ -1,5 +1,6 @@
 """The replay's gripper command from the reference finger distance d(t): when the grasp closes and opens
 (a hysteresis on d), how fast the fingers move, how the squeeze builds up, and the payload weight's fade."""
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -72,8 +73,9 @@ def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, tr
     target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
     # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
     # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)
-    ctrl = finger_command(target, contact, r.finger_speed * r.timestep,
-                          max(travel - contact, 0.0) / r.squeeze_s * r.timestep)
+    ctrl = finger_command(
+        target, contact, r.finger_speed * r.timestep, max(travel - contact, 0.0) / r.squeeze_s * r.timestep
+    )
     w = max(1, int(round(r.payload_ramp_s / r.timestep)))
     kernel = np.ones(w) / w
     held = np.convolve(np.pad(grasp.astype(float), (w - 1, 0), mode="edge"), kernel, mode="valid")

@@ -15,6 +15,7 @@ that opens the gripper earlier lands that box at the plain step).
     ref.fine              # 1, or replay.landing_refine while refined
     ref.restore()         # after the trial: the model's own step
 """
+
 from __future__ import annotations
 
 import math
@@ -57,8 +58,10 @@ class LandingRefiner:
     def update(self, k: int, d) -> None:
         if k < self.k_open:
             return
-        v = d.qvel[self.dof:self.dof + 6]
-        s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + self.radius * math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
+        v = d.qvel[self.dof : self.dof + 6]
+        s = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + self.radius * math.sqrt(
+            v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
+        )
         want = self.factor if s > self.speed else 1
         if want != self.fine:
             self._set(want)

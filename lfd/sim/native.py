@@ -44,6 +44,7 @@ policy plugs in).
 
 The model (actuators, contact sensors) and the checks of what can run natively: :mod:`lfd.sim.native_model`.
 """
+
 from __future__ import annotations
 
 import copy
@@ -88,8 +89,9 @@ def chunk_steps(replay) -> int:
     return max(1, int(round(replay.chunk_s / replay.timestep)))
 
 
-def run_trials_native(plan: ReplayPlan, displacements: np.ndarray, threads: int, progress=None,
-                      on_chunk=None) -> list[TrialResult]:
+def run_trials_native(
+    plan: ReplayPlan, displacements: np.ndarray, threads: int, progress=None, on_chunk=None
+) -> list[TrialResult]:
     """Every trial of ``displacements`` (n, 3) on the native engine, ``threads`` threads; results by index."""
     check_native(plan)
     ctrl = registry.build("controller", plan.controller)
@@ -100,8 +102,9 @@ def run_trials_native(plan: ReplayPlan, displacements: np.ndarray, threads: int,
 
     def results():
         for g0 in range(0, n_trials, GROUP):
-            yield from _run_group(plan, p, nm, displacements, np.arange(g0, min(n_trials, g0 + GROUP)), threads,
-                                  on_chunk)
+            yield from _run_group(
+                plan, p, nm, displacements, np.arange(g0, min(n_trials, g0 + GROUP)), threads, on_chunk
+            )
 
     return list(wrap(results(), total=n_trials))
 
@@ -147,11 +150,19 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             rand = randomise_physics(mi, physics0, rz, rng)
         rngs.append(rng)
         if ctx_adapt is not None:  # each trial's own targets, rewritten one period ahead by its policy
-            tg = {"q_t": ref.q_t.copy(), "qd_t": ref.qd_t.copy(), "grip": np.asarray(grip, float).copy(),
-                  "held": np.asarray(held, float).copy(), "T_S_E": None}
+            tg = {
+                "q_t": ref.q_t.copy(),
+                "qd_t": ref.qd_t.copy(),
+                "grip": np.asarray(grip, float).copy(),
+                "held": np.asarray(held, float).copy(),
+                "T_S_E": None,
+            }
             targets.append(tg)
-            adapters.append(Adapter(plan, ctx_adapt, t_ctrl, {k: (None if v is None else v.copy()) for k, v in tg.items()},
-                                    rng, shadow))
+            adapters.append(
+                Adapter(
+                    plan, ctx_adapt, t_ctrl, {k: (None if v is None else v.copy()) for k, v in tg.items()}, rng, shadow
+                )
+            )
         randomised.append(rand)
         models.append(mi)
         box_b, box_geoms = start_trial(mi, d, plan, idx, np.asarray(displacements[i], float), ref.q_t[0], grip[0])
@@ -187,8 +198,14 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
         if adapters:
             for j, a in enumerate(adapters):
                 if a.stop <= k0 and j not in ends:
-                    ends[j] = (gripper_touches_box(batch.get_data(j), idx, box_geoms), int(clipped_steps[j]),
-                               clip[j].copy(), rate[j].copy(), pen[j].copy(), tau_abs_max[j].copy())
+                    ends[j] = (
+                        gripper_touches_box(batch.get_data(j), idx, box_geoms),
+                        int(clipped_steps[j]),
+                        clip[j].copy(),
+                        rate[j].copy(),
+                        pen[j].copy(),
+                        tau_abs_max[j].copy(),
+                    )
             if len(ends) == G:
                 break
         k1 = min(n, k0 + c)
@@ -208,8 +225,19 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             q_now = batch.bind("qpos")[:, qs] - plan.dq_true
             qd_now = batch.bind("qvel")[:, vs].copy()
             q_target = np.broadcast_to(ref.q_t[k0:k1], (G, k1 - k0, nq)).copy()
-            on_chunk(Chunk(k0=k0, k1=k1, t=t_ctrl[k0:k1], trials=np.asarray(ids), q=q_now, qd=qd_now,
-                           wrench_raw=raw_prev, q_target=q_target, grip=u[:, :, ga]))
+            on_chunk(
+                Chunk(
+                    k0=k0,
+                    k1=k1,
+                    t=t_ctrl[k0:k1],
+                    trials=np.asarray(ids),
+                    q=q_now,
+                    qd=qd_now,
+                    wrench_raw=raw_prev,
+                    q_target=q_target,
+                    grip=u[:, :, ga],
+                )
+            )
             u[:, :, ms] = q_target + plan.dq_true + ff * ref.qd_t[k0:k1]
         if sub > 1:  # the targets held over the control period's physics steps
             u = np.repeat(u, sub, axis=1)
@@ -221,8 +249,8 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
             raise LfdError(f"replay.engine=native: MuJoCo failed in steps {k0}-{k1}: {e}") from None
         wall += time.perf_counter() - w0
         sd = out["sensordata"]
-        raw_prev = L_raw[:, k0 * sub:k1 * sub]
-        raw_prev[:] = sd[:, :, nm.ft_cols[0]:nm.ft_cols[0] + 6] if nm.ft_contiguous else sd[:, :, nm.ft_cols]
+        raw_prev = L_raw[:, k0 * sub : k1 * sub]
+        raw_prev[:] = sd[:, :, nm.ft_cols[0] : nm.ft_cols[0] + 6] if nm.ft_contiguous else sd[:, :, nm.ft_cols]
         if len(nm.contact_cols):
             np.maximum(pen, -sd[:, :, cc].min(axis=1), out=pen)
         tau = out["qfrc_actuator"][:, :, vs]
@@ -230,7 +258,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
         sat = (np.abs(tau) >= near).reshape(G, k1 - k0, sub, nq).any(axis=2)  # per control period
         clip += sat.sum(axis=1)
         clipped_steps += sat.any(axis=2).sum(axis=1)
-        rate += (np.abs(tau[:, 0] - tau_prev) > step_max + 1e-9)
+        rate += np.abs(tau[:, 0] - tau_prev) > step_max + 1e-9
         rate += (np.abs(tau[:, 1:] - tau[:, :-1]) > step_max + 1e-9).sum(axis=1)
         tau_prev = tau[:, -1].copy()
         ks = np.arange(k0, k1)
@@ -250,24 +278,45 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     for j, i in enumerate(ids):
         nj = adapters[j].stop if adapters else n  # the periods trial j ran (an adapted one may end early)
         lj = (nj + log_every - 1) // log_every
-        wrench = sensed_wrench(plan, t_ctrl[:nj], t_log[:lj], L_raw[j, :nj * sub], sensor_cfg, rngs[j])
+        wrench = sensed_wrench(plan, t_ctrl[:nj], t_log[:lj], L_raw[j, : nj * sub], sensor_cfg, rngs[j])
         box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp[j, :lj], L_bR[j, :lj])
         if j in ends:
             touches, clipped_steps[j], clip[j], rate[j], pen[j], tau_abs_max[j] = ends[j]
         else:
             touches = gripper_touches_box(batch.get_data(j), idx, box_geoms)
         checks = seated_checks(p_RB[-1], R_RB[-1], touches, task)
-        pen_pairs = {lab: float(pen[j, labels[k]].max() * 1e3) + 0.0 if len(labels[k]) else 0.0  # + 0: no -0.0
-                     for k, lab in enumerate(LABELS)}
-        filt = {"interventions": int(clipped_steps[j]), "steps": nj, "nonfinite_per_joint": zeros7,
-                "rate_per_joint": zeros7, "clip_per_joint": clip[j].tolist(),
-                "rate_exceeded_per_joint": rate[j].tolist()}
-        yield TrialResult(index=int(i), displacement=np.asarray(displacements[i], float), t=t_log[:lj], q=L_q[j, :lj],
-                          tau=L_tau[j, :lj], wrench=wrench, box_pose=box_pose, success=bool(checks["success"]),
-                          checks=checks, interventions=int(clipped_steps[j]), filter=filt,
-                          penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
-                          wall_s=wall * max(1, min(threads, G)) / G, sim_s=nj * r.timestep, tau_abs_max=tau_abs_max[j],
-                          penetration_by_pair_mm=pen_pairs, randomised=randomised[j],
-                          adaptation=adapters[j].record() if adapters else None,
-                          # the contact sensors keep the deepest contact, not a count: 1 = touched at least once
-                          contact_steps={lab: int(v > 0) for lab, v in pen_pairs.items()})
+        pen_pairs = {
+            lab: float(pen[j, labels[k]].max() * 1e3) + 0.0 if len(labels[k]) else 0.0  # + 0: no -0.0
+            for k, lab in enumerate(LABELS)
+        }
+        filt = {
+            "interventions": int(clipped_steps[j]),
+            "steps": nj,
+            "nonfinite_per_joint": zeros7,
+            "rate_per_joint": zeros7,
+            "clip_per_joint": clip[j].tolist(),
+            "rate_exceeded_per_joint": rate[j].tolist(),
+        }
+        yield TrialResult(
+            index=int(i),
+            displacement=np.asarray(displacements[i], float),
+            t=t_log[:lj],
+            q=L_q[j, :lj],
+            tau=L_tau[j, :lj],
+            wrench=wrench,
+            box_pose=box_pose,
+            success=bool(checks["success"]),
+            checks=checks,
+            interventions=int(clipped_steps[j]),
+            filter=filt,
+            penetration_mm=pen_pairs["box-receptacle"],
+            grip_penetration_mm=pen_pairs["pad-box"],
+            wall_s=wall * max(1, min(threads, G)) / G,
+            sim_s=nj * r.timestep,
+            tau_abs_max=tau_abs_max[j],
+            penetration_by_pair_mm=pen_pairs,
+            randomised=randomised[j],
+            adaptation=adapters[j].record() if adapters else None,
+            # the contact sensors keep the deepest contact, not a count: 1 = touched at least once
+            contact_steps={lab: int(v > 0) for lab, v in pen_pairs.items()},
+        )

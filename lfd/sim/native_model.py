@@ -3,6 +3,7 @@ joint impedance law, gravity and payload compensation and the torque limits as a
 sensor per pair of bodies that can touch, and the checks that a plan's controller and drawn robot
 errors can run natively at all.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,13 +34,17 @@ def contact_pairs(m, classes) -> list[tuple[int, int, int, int, int]]:
     geoms = np.flatnonzero((m.geom_contype != 0) | (m.geom_conaffinity != 0)).tolist()
     by_body: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
     for i, g1 in enumerate(geoms):
-        for g2 in geoms[i + 1:]:
+        for g2 in geoms[i + 1 :]:
             b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
             w1, w2 = int(m.body_weldid[b1]), int(m.body_weldid[b2])
             if w1 == w2:  # one rigid piece (or both static): never in contact
                 continue
-            if (not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT and w1 and w2
-                    and (m.body_weldid[m.body_parentid[w1]] == w2 or m.body_weldid[m.body_parentid[w2]] == w1)):
+            if (
+                not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+                and w1
+                and w2
+                and (m.body_weldid[m.body_parentid[w1]] == w2 or m.body_weldid[m.body_parentid[w2]] == w1)
+            ):
                 continue  # parent and child: MuJoCo filters the pair
             if not (m.geom_contype[g1] & m.geom_conaffinity[g2] or m.geom_contype[g2] & m.geom_conaffinity[g1]):
                 continue
@@ -82,8 +87,10 @@ def native_model(plan: ReplayPlan, params) -> NativeModel:
     robot = RobotModel(plan.robot)
     limits = np.asarray(params.effort_limits if params.effort_limits is not None else robot.tau_max, float)
     if params.velocity_feedforward and np.any(K <= 0):
-        raise LfdError(f"replay.engine=native: controller.velocity_feedforward needs stiffness > 0 on every joint, "
-                       f"got {K.tolist()}; use replay.engine=python")
+        raise LfdError(
+            f"replay.engine=native: controller.velocity_feedforward needs stiffness > 0 on every joint, "
+            f"got {K.tolist()}; use replay.engine=python"
+        )
     spec = build_spec(plan)
     plain = spec.compile()
     idx0 = RobotIndex.of(plain, plan.task)
@@ -110,37 +117,59 @@ def native_model(plan: ReplayPlan, params) -> NativeModel:
     for s, (_, t1, i1, t2, i2) in enumerate(pairs):
         n1, n2 = mujoco.mj_id2name(plain, t1, i1), mujoco.mj_id2name(plain, t2, i2)
         if n1 is None or n2 is None:
-            raise LfdError(f"replay.engine=native: a contact sensor needs named geoms; geom {i1 if n1 is None else i2} "
-                           f"of the replay model has no name")
-        spec.add_sensor(name=f"{CONTACT}{s}", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj(t1),
-                        objname=n1, reftype=mujoco.mjtObj(t2), refname=n2, intprm=[dist_only, 1, 1])  # mindist, 1
+            raise LfdError(
+                f"replay.engine=native: a contact sensor needs named geoms; geom {i1 if n1 is None else i2} "
+                f"of the replay model has no name"
+            )
+        spec.add_sensor(
+            name=f"{CONTACT}{s}",
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj(t1),
+            objname=n1,
+            reftype=mujoco.mjtObj(t2),
+            refname=n2,
+            intprm=[dist_only, 1, 1],
+        )  # mindist, 1
     m = compile_replay(spec)
-    cols = np.array([m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{CONTACT}{s}")]
-                     for s in range(len(pairs))], np.int64)
-    return NativeModel(m=m, idx=RobotIndex.of(m, plan.task),
-                       payload_act=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, PAYLOAD), ft_cols=ft_columns(m),
-                       ft_contiguous=bool(np.all(np.diff(ft_columns(m)) == 1)),
-                       contact_cols=cols, contact_label=np.array([p[0] for p in pairs], np.int64), limits=limits)
+    cols = np.array(
+        [m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{CONTACT}{s}")] for s in range(len(pairs))],
+        np.int64,
+    )
+    return NativeModel(
+        m=m,
+        idx=RobotIndex.of(m, plan.task),
+        payload_act=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, PAYLOAD),
+        ft_cols=ft_columns(m),
+        ft_contiguous=bool(np.all(np.diff(ft_columns(m)) == 1)),
+        contact_cols=cols,
+        contact_label=np.array([p[0] for p in pairs], np.int64),
+        limits=limits,
+    )
 
 
 def check_native(plan: ReplayPlan) -> None:
     """One line if the plan's controller cannot run natively."""
     name = plan.controller.name
     if name not in SUPPORTED:
-        raise LfdError(f"replay.engine=native: controller={name} is not available natively (supported: "
-                       f"{', '.join(SUPPORTED)}); use replay.engine=python")
+        raise LfdError(
+            f"replay.engine=native: controller={name} is not available natively (supported: "
+            f"{', '.join(SUPPORTED)}); use replay.engine=python"
+        )
     # the native actuators see the true joint angle and velocity and compensate the true arm's gravity
     # (gravcomp): they would silently leave out every error the controller must not know
     bad = privileged_errors(plan.truth)
     if bad:
-        raise LfdError(f"replay.engine=native: the robot's {', '.join(bad)} are modelled only by the python engine "
-                       f"(the native actuators read the true state); set {' '.join(IDEAL_ROBOT)} or use "
-                       "replay.engine=python")
+        raise LfdError(
+            f"replay.engine=native: the robot's {', '.join(bad)} are modelled only by the python engine "
+            f"(the native actuators read the true state); set {' '.join(IDEAL_ROBOT)} or use "
+            "replay.engine=python"
+        )
 
 
 # the robot_error overrides that leave only what the native engine can honour (kinematic errors, friction)
-IDEAL_ROBOT = tuple(f"robot_error.{k}={list(v) if isinstance(v, tuple) else v}".replace(" ", "")
-                    for k, v in IDEAL_DYNAMICS.items())
+IDEAL_ROBOT = tuple(
+    f"robot_error.{k}={list(v) if isinstance(v, tuple) else v}".replace(" ", "") for k, v in IDEAL_DYNAMICS.items()
+)
 
 
 def privileged_errors(truth) -> list[str]:
@@ -152,8 +181,11 @@ def privileged_errors(truth) -> list[str]:
         out.append("encoder noise and quantisation")
     if np.any(np.isfinite(truth.stiffness) & (truth.stiffness > 0)):
         out.append("elastic joints")
-    if (truth.mass_scale is not None and np.any(truth.mass_scale != 1.0)) or (
-            truth.com_dp is not None and np.any(truth.com_dp != 0.0)) or truth.payload_scale != 1.0:
+    if (
+        (truth.mass_scale is not None and np.any(truth.mass_scale != 1.0))
+        or (truth.com_dp is not None and np.any(truth.com_dp != 0.0))
+        or truth.payload_scale != 1.0
+    ):
         out.append("mass, centre-of-mass and payload errors")
     if truth.torque_delay_s > 0 or truth.torque_bandwidth_hz < NO_LAG_HZ:
         out.append("actuator delay and lag")

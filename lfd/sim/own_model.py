@@ -18,6 +18,7 @@ Gravity is the model's gravity in {S}; the bias comes from ``mj_rne`` with zero 
 ``mj_kinematics`` / ``mj_comPos`` / ``mj_comVel``, the terms of MuJoCo's own ``qfrc_bias`` (the two agree
 to rounding when the model is the truth: tests/sim/test_own_model.py).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -60,7 +61,7 @@ class OwnModel:
         self._qpos, self._qvel, self._rne_arm = d.qpos[ix.qpos], d.qvel[ix.qvel], self._rne[ix.qvel]
         f = ix.finger_qpos
         contiguous = len(f) == 2 and f[1] == f[0] + 1
-        self._fingers = d.qpos[int(f[0]):int(f[0]) + 2] if contiguous else None
+        self._fingers = d.qpos[int(f[0]) : int(f[0]) + 2] if contiguous else None
         self._jacp, self._jacp_arm = self.jac[:3], self.jac[:3, ix.qvel]
         self._tmp = np.zeros(len(self.q))
         self._com_q = np.full(len(self.q), np.nan)  # q of the last mj_comPos (NaN: none yet)

@@ -3,6 +3,7 @@
 A worker is set up once (:func:`init_worker`: model, controller, references) and then runs trials;
 ``workers=1`` runs them in this process.
 """
+
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -33,10 +34,21 @@ def init_worker(plan: ReplayPlan) -> None:
     t_ctrl, ref = control_reference(plan, ctrl.needs_tool, needs_demo=getattr(ctrl, "needs_demo", False))
     travel = float(m.jnt_range[m.actuator_trnid[idx.gripper_act, 0], 1])
     grip, held = gripper_schedule(plan, t_ctrl, idx.open_width, travel)
-    _WORKER.update(plan=plan, m=m, d=mujoco.MjData(m), ctrl=ctrl, idx=idx, t_ctrl=t_ctrl, ref=ref,
-                   grip=grip, held=held, own=own_model(plan),
-                   physics0=(m.geom_friction.copy(), m.geom_solref.copy()), classes=geom_classes(m, idx.gripper_geoms),
-                   adapt=adapter_factory(plan))
+    _WORKER.update(
+        plan=plan,
+        m=m,
+        d=mujoco.MjData(m),
+        ctrl=ctrl,
+        idx=idx,
+        t_ctrl=t_ctrl,
+        ref=ref,
+        grip=grip,
+        held=held,
+        own=own_model(plan),
+        physics0=(m.geom_friction.copy(), m.geom_solref.copy()),
+        classes=geom_classes(m, idx.gripper_geoms),
+        adapt=adapter_factory(plan),
+    )
 
 
 def _run_one(args) -> TrialResult:
@@ -53,8 +65,9 @@ def _run_one(args) -> TrialResult:
         raise line from None
 
 
-def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None = None,
-               progress=None, on_chunk=None) -> list[TrialResult]:
+def run_trials(
+    plan: ReplayPlan, displacements: np.ndarray, workers: int | None = None, progress=None, on_chunk=None
+) -> list[TrialResult]:
     """Run every trial, in parallel across processes (``replay.workers``; 1 = in this process), or with
     ``replay.engine=native`` on as many threads of this process (``lfd.sim.native``; ``on_chunk``: its
     chunk hook)."""
@@ -68,8 +81,9 @@ def run_trials(plan: ReplayPlan, displacements: np.ndarray, workers: int | None 
     if plan.replay.engine == "native":
         return run_trials_native(plan, displacements, w, progress=progress, on_chunk=on_chunk)
     if on_chunk is not None:
-        raise LfdError("run_trials: a chunk hook needs replay.engine=native (the python engine steps one control "
-                       "period at a time)")
+        raise LfdError(
+            "run_trials: a chunk hook needs replay.engine=native (the python engine steps one control period at a time)"
+        )
     jobs = [(i, displacements[i]) for i in range(n)]
     wrap = progress or (lambda it, **kw: it)
     if w <= 1:

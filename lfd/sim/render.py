@@ -1,4 +1,5 @@
 """Offscreen frames of one replay trial as a contact sheet (``replay.render_frames``; needs EGL or OSMesa)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,8 +10,14 @@ from lfd.sim.pool import init_worker
 from lfd.sim.trial import ReplayPlan, run_trial
 
 
-def render_trial(plan: ReplayPlan, disp: np.ndarray, n_frames: int, path, camera: str = "overview",
-                 size: tuple[int, int] = (360, 480)) -> str:
+def render_trial(
+    plan: ReplayPlan,
+    disp: np.ndarray,
+    n_frames: int,
+    path,
+    camera: str = "overview",
+    size: tuple[int, int] = (360, 480),
+) -> str:
     """Re-run one trial in this process and save ``n_frames`` offscreen frames as one contact sheet."""
     import mujoco
 

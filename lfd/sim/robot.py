@@ -25,6 +25,7 @@ same ``lfd.world.hand_held.add_gripper`` the hand-held demonstrations use, so th
 fingers, force-limited) with {G} at the tool frame {E}; no gravity compensation on it (the
 controller's bias term carries the gripper's weight like the arm's).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -129,8 +130,12 @@ def robot_spec(robot_cfg=None, truth=None):
     spec.body(model.root_link).add_site(name="base", pos=[0, 0, 0], size=[0.005, 0, 0])
     T_F_E = model.T_F_E
     spec.body(cfg.tool_link).add_site(
-        name="tool", pos=list(T_F_E[:3, 3]), quat=list(matrix_to_quat(T_F_E[:3, :3], "wxyz")),
-        size=[0.004, 0, 0], rgba=[1, 0, 0, 1])
+        name="tool",
+        pos=list(T_F_E[:3, 3]),
+        quat=list(matrix_to_quat(T_F_E[:3, :3], "wxyz")),
+        size=[0.004, 0, 0],
+        rgba=[1, 0, 0, 1],
+    )
     return spec
 
 
@@ -144,13 +149,23 @@ def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, pref
     scene.attach(child, prefix=prefix, frame=frame)
     flange = scene.body(prefix + model.cfg.tool_link)
     T_F_E = model.T_F_E
-    names = add_gripper(scene, flange, task, markers, prefix=GRIPPER_PREFIX, pos=tuple(T_F_E[:3, 3]),
-                        quat=tuple(matrix_to_quat(T_F_E[:3, :3], "wxyz")), gravcomp=False, marker_sites=False)
+    names = add_gripper(
+        scene,
+        flange,
+        task,
+        markers,
+        prefix=GRIPPER_PREFIX,
+        pos=tuple(T_F_E[:3, 3]),
+        quat=tuple(matrix_to_quat(T_F_E[:3, :3], "wxyz")),
+        gravcomp=False,
+        marker_sites=False,
+    )
     if truth is not None and truth.mass_scale is not None:
         bodies = dynamic_bodies(scene, prefix)
         if len(bodies) > len(truth.mass_scale):
-            raise ValueError(f"robot_error: inertial errors drawn for {len(truth.mass_scale)} bodies, the robot has "
-                             f"{len(bodies)}")
+            raise ValueError(
+                f"robot_error: inertial errors drawn for {len(truth.mass_scale)} bodies, the robot has {len(bodies)}"
+            )
         for body, f, dc in zip(bodies, truth.mass_scale, truth.com_dp):
             body.mass = body.mass * float(f)
             body.ipos = list(np.asarray(body.ipos, float) + dc)
@@ -164,8 +179,11 @@ def add_robot(scene, task, T_W_S: np.ndarray, robot_cfg=None, markers=None, pref
 def dynamic_bodies(scene, prefix: str = PREFIX, gprefix: str = GRIPPER_PREFIX) -> list:
     """The robot's bodies with mass that move (arm links below the fixed base, then the gripper's), in
     model order: the bodies a ``RobotTruth``'s mass and centre-of-mass errors apply to, one each."""
-    return [b for b in scene.bodies if (b.name.startswith(prefix) or b.name.startswith(gprefix)) and b.mass > 0
-            and not _is_fixed_root(b)]
+    return [
+        b
+        for b in scene.bodies
+        if (b.name.startswith(prefix) or b.name.startswith(gprefix)) and b.mass > 0 and not _is_fixed_root(b)
+    ]
 
 
 def _is_fixed_root(body) -> bool:
@@ -203,10 +221,12 @@ class RobotIndex:
 
         J = mujoco.mjtObj.mjOBJ_JOINT
         motor = prefix + "motor_"  # one motor per arm joint (robot_spec), in chain order
-        aid = [a for a in range(m.nu) if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or "").startswith(motor)]
+        aid = [
+            a for a in range(m.nu) if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) or "").startswith(motor)
+        ]
         if not aid:
             raise ValueError(f"model has no actuator {motor}*")
-        jid = [nid(J, prefix + mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)[len(motor):]) for a in aid]
+        jid = [nid(J, prefix + mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)[len(motor) :]) for a in aid]
         qadr, vadr = m.jnt_qposadr[jid], m.jnt_dofadr[jid]
         n = len(aid)
         if not (np.all(np.diff(qadr) == 1) and np.all(np.diff(vadr) == 1) and np.all(np.diff(aid) == 1)):

@@ -1,5 +1,6 @@
 """What a replay trial logs and senses: the F/T sensor's output from the physics' support reaction, the box
 pose in {R}, and whether the gripper still touches the box."""
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -19,7 +20,7 @@ def ft_columns(m) -> np.ndarray:
 
     s_f = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force")]
     s_t = m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque")]
-    return np.r_[s_f:s_f + 3, s_t:s_t + 3]
+    return np.r_[s_f : s_f + 3, s_t : s_t + 3]
 
 
 def sensed_wrench(plan: ReplayPlan, t_ctrl, t_log, raw_steps, sensor_cfg, rng) -> np.ndarray:
@@ -47,5 +48,7 @@ def box_pose_R(T_WR, p_WB, R_WB):
 def gripper_touches_box(d, idx, box_geoms) -> bool:
     """Any contact between a gripper geom and the box in ``d``'s contact list."""
     gg = set(idx.gripper_geoms.tolist())
-    return any((c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
-               for c in (d.contact[i] for i in range(d.ncon)))
+    return any(
+        (c.geom1 in gg and c.geom2 in box_geoms) or (c.geom2 in gg and c.geom1 in box_geoms)
+        for c in (d.contact[i] for i in range(d.ncon))
+    )

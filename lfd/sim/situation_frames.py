@@ -2,6 +2,7 @@
 receptacle moves drawn per trial, the box at rest as a frame in {R}, and each trial's true and
 mocap-observed frames (markers with noise, one rigid fit) in the trial's {R}.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,9 +25,16 @@ def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[S
         yb = np.radians(cfg.box_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
         yr = np.radians(cfg.receptacle_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
         ang_b, ang_r = 2 * np.pi * a, 2 * np.pi * b
-        out.append(Situation(box=(cfg.box_mm * 1e-3 * np.cos(ang_b), cfg.box_mm * 1e-3 * np.sin(ang_b), float(yb)),
-                             receptacle=(cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
-                                         cfg.receptacle_mm * 1e-3 * np.sin(ang_r), float(yr))))
+        out.append(
+            Situation(
+                box=(cfg.box_mm * 1e-3 * np.cos(ang_b), cfg.box_mm * 1e-3 * np.sin(ang_b), float(yb)),
+                receptacle=(
+                    cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
+                    cfg.receptacle_mm * 1e-3 * np.sin(ang_r),
+                    float(yr),
+                ),
+            )
+        )
     return out
 
 
@@ -62,8 +70,15 @@ class TrialSituation:
     T_R_S_est: np.ndarray  # (4, 4) the controller's estimate
 
 
-def frames_for(cfg, plan, cal_T_R_S: np.ndarray, sit: Situation, disp: np.ndarray,
-               rng: np.random.Generator, sc: Situations | None = None) -> TrialSituation:
+def frames_for(
+    cfg,
+    plan,
+    cal_T_R_S: np.ndarray,
+    sit: Situation,
+    disp: np.ndarray,
+    rng: np.random.Generator,
+    sc: Situations | None = None,
+) -> TrialSituation:
     """Truth and mocap estimate of one trial's frames (see the module doc); ``sc``: the situations section
     (None: cfg.replay.situations)."""
     sc = sc or cfg.replay.situations

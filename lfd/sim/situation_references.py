@@ -2,6 +2,7 @@
 rigidly by the box's offset over the carry, a TP-GMM regenerated for the observed frames, the box the
 plan expects, and the joint reference re-solved per trial at the calibrated base (``Resolver``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -69,8 +70,9 @@ class Regenerator:
     def __call__(self, frames: dict[str, np.ndarray]):
         missing = [n for n in self.names if n not in frames]
         if missing:
-            raise InputError(f"tpgmm: frames {', '.join(missing)} not given; the model was fitted in "
-                             f"{', '.join(self.names)}")
+            raise InputError(
+                f"tpgmm: frames {', '.join(missing)} not given; the model was fitted in {', '.join(self.names)}"
+            )
         return self.model.predict(self.t, np.stack([np.asarray(frames[n], float) for n in self.names]), self.local)
 
 
@@ -85,8 +87,14 @@ def expected_box(cfg, placement, fallback: np.ndarray) -> np.ndarray:
     return box_frame(cfg.task, fallback if start is None else start)
 
 
-def reference_for(cfg, reference: Reference, regen: Regenerator | None, ts: TrialSituation, expected_B0: np.ndarray,
-                  follow: str | None):
+def reference_for(
+    cfg,
+    reference: Reference,
+    regen: Regenerator | None,
+    ts: TrialSituation,
+    expected_B0: np.ndarray,
+    follow: str | None,
+):
     """The reference the trial follows for its observed frames (see the module doc); ``follow``:
     :func:`follows_box`; ``expected_B0``: :func:`expected_box`."""
     if follow == "regenerated":
@@ -117,15 +125,21 @@ class Resolver:
         for b in range(n):
             ok_track = bool(np.isfinite(e_p[b]) and e_p[b] <= self.err_pos_max and e_r[b] <= self.err_rot_max)
             reason = "ok" if ok_track and not sol.limit_hit[b] else ("tracking" if not ok_track else "limits")
-            out.append((sol.q[b], reason, {"track_err_mm_max": float(e_p[b] * 1e3),
-                                           "track_err_deg_max": float(np.degrees(e_r[b]))}))
+            out.append(
+                (
+                    sol.q[b],
+                    reason,
+                    {"track_err_mm_max": float(e_p[b] * 1e3), "track_err_deg_max": float(np.degrees(e_r[b]))},
+                )
+            )
         return out
 
     def __call__(self, reference, T_R_S: np.ndarray) -> tuple[np.ndarray, str, dict]:
         """(q (T, 7), reason 'ok' / 'tracking' / 'limits', errors)."""
         B = 2 if self.solver.params.compile else 1  # a compiled step specialises B = 1
-        sol = self.solver.solve(self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference,
-                                q_init=self.q_init)
+        sol = self.solver.solve(
+            self.robot, self.cost, np.repeat(np.asarray(T_R_S, float)[None], B, 0), reference, q_init=self.q_init
+        )
         return self._verdicts(sol, 1)[0]
 
     def many(self, references: list, bases: list) -> list[tuple[np.ndarray, str, dict]]:
@@ -133,6 +147,7 @@ class Resolver:
         compiled (it takes one reference for its batch)."""
         if self.solver.params.compile or len(bases) == 1:
             return [self(r, T) for r, T in zip(references, bases)]
-        sol = self.solver.solve(self.robot, self.cost, np.stack([np.asarray(T, float) for T in bases]),
-                                list(references), q_init=self.q_init)
+        sol = self.solver.solve(
+            self.robot, self.cost, np.stack([np.asarray(T, float) for T in bases]), list(references), q_init=self.q_init
+        )
         return self._verdicts(sol, len(bases))

@@ -35,6 +35,7 @@ displacement observed (:func:`perceiving`): the plain replay with the box's pose
 The situations are drawn and observed in :mod:`lfd.sim.situation_frames`, the references built in
 :mod:`lfd.sim.situation_references`; this module runs the trials.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -61,8 +62,16 @@ def perceiving(sc: Situations) -> Situations:
     """The situations section of the plain replay with ``replay.perception=mocap``: no moves, the box and the
     receptacle seen at rest by the mocap (``sc``'s observation settings: ``observe=false`` gives the true
     frames instead), the trial's displacement included."""
-    return sc.model_copy(update={"enabled": True, "box_mm": 0.0, "box_yaw_deg": 0.0, "receptacle_mm": 0.0,
-                                 "receptacle_yaw_deg": 0.0, "observe_displacement": True})
+    return sc.model_copy(
+        update={
+            "enabled": True,
+            "box_mm": 0.0,
+            "box_yaw_deg": 0.0,
+            "receptacle_mm": 0.0,
+            "receptacle_yaw_deg": 0.0,
+            "observe_displacement": True,
+        }
+    )
 
 
 def follows_box(regressor: str, perception: str) -> str | None:
@@ -77,20 +86,38 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
     """What the robot perceived in a replay and what the reference did with it (the summary's ``perception``).
     ``sc``: the situations section the replay ran with (None: the plain, blind replay)."""
     if sc is None or not sc.enabled:
-        ref = ("regenerated for the task's nominal {B0} (task.box_start), not observed" if regressor == "tpgmm"
-               else "the plan as fitted, in {R}")
-        return {"mode": perception, "situated": False, "box": "not observed", "displacement_observed": False,
-                "receptacle": "not observed (the calibrated base)", "reference": ref, "label": "blind"}
+        ref = (
+            "regenerated for the task's nominal {B0} (task.box_start), not observed"
+            if regressor == "tpgmm"
+            else "the plan as fitted, in {R}"
+        )
+        return {
+            "mode": perception,
+            "situated": False,
+            "box": "not observed",
+            "displacement_observed": False,
+            "receptacle": "not observed (the calibrated base)",
+            "reference": ref,
+            "label": "blind",
+        }
     how = "mocap at rest (markers with noise, one rigid fit)" if sc.observe else "the true frame (observe=false)"
     f = follows_box(regressor, perception)
-    ref = {"regenerated": "tpgmm regenerated for the observed {B0} and {R}",
-           "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
-           None: "fixed in {R} (does not use the box); re-solved at the observed base"}[f]
+    ref = {
+        "regenerated": "tpgmm regenerated for the observed {B0} and {R}",
+        "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
+        None: "fixed in {R} (does not use the box); re-solved at the observed base",
+    }[f]
     moved = bool(sc.box_mm or sc.box_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
     seen = "box + displacement" if sc.observe_displacement else "box, not the displacement"
-    return {"mode": perception, "situated": moved, "box": how, "displacement_observed": bool(sc.observe_displacement),
-            "receptacle": how, "reference": ref,
-            "label": f"{seen}; {'uses it' if f else 'does not use the box'}"}  # a table's cell
+    return {
+        "mode": perception,
+        "situated": moved,
+        "box": how,
+        "displacement_observed": bool(sc.observe_displacement),
+        "receptacle": how,
+        "reference": ref,
+        "label": f"{seen}; {'uses it' if f else 'does not use the box'}",
+    }  # a table's cell
 
 
 def _run_job(args):
@@ -128,22 +155,41 @@ def within_spread(cfg, sit: Situation) -> bool | None:
     bs, rs = cfg.demos.box_spread, cfg.demos.receptacle_spread
     tol = 1e-9
     b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
-    return bool(np.all(np.abs(b[:2]) <= bs[0] + tol) and abs(np.degrees(b[2])) <= bs[1] + tol
-                and np.all(np.abs(r[:2]) <= rs[0] + tol) and abs(np.degrees(r[2])) <= rs[1] + tol)
+    return bool(
+        np.all(np.abs(b[:2]) <= bs[0] + tol)
+        and abs(np.degrees(b[2])) <= bs[1] + tol
+        and np.all(np.abs(r[:2]) <= rs[0] + tol)
+        and abs(np.degrees(r[2])) <= rs[1] + tol
+    )
 
 
 def check(cfg, reference, sc: Situations, follow: str | None) -> None:
     what = "replay.situations.enabled=true" if cfg.replay.situations.enabled else "replay.perception=mocap"
     if cfg.replay.engine != "python":
-        raise ConfigError(f"config error: {what} with replay.engine={cfg.replay.engine}: "
-                          "expected replay.engine=python (each trial runs its own plan)")
+        raise ConfigError(
+            f"config error: {what} with replay.engine={cfg.replay.engine}: "
+            "expected replay.engine=python (each trial runs its own plan)"
+        )
     if sc.observe and follow is not None and not cfg.markers.box_names:
-        raise ConfigError(f"config error: {what}: the box frame is observed by markers on the box; "
-                          "expected markers=box (or replay.situations.observe=false)")
+        raise ConfigError(
+            f"config error: {what}: the box frame is observed by markers on the box; "
+            "expected markers=box (or replay.situations.observe=false)"
+        )
 
 
-def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.ndarray, rng: np.random.Generator,
-                   progress=None, sc: Situations | None = None):
+def run_situations(
+    cfg,
+    plan,
+    placement,
+    cal,
+    reference,
+    gmm,
+    truth,
+    disp: np.ndarray,
+    rng: np.random.Generator,
+    progress=None,
+    sc: Situations | None = None,
+):
     """Draw, observe, regenerate, re-solve and run every trial. Returns (results of the feasible trials,
     the summary section ``situations``); ``sc``: the situations section (None: cfg.replay.situations)."""
     sc = sc or cfg.replay.situations
@@ -156,8 +202,10 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     expected_B0 = expected_box(cfg, placement, nominal)
     resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
     if reference.regressor == "tpgmm" and gmm is None:
-        raise InputError("replay: regressor=tpgmm in new situations needs the regressor stage's gmm artefact "
-                         "(inputs['regressor']['gmm'])")
+        raise InputError(
+            "replay: regressor=tpgmm in new situations needs the regressor stage's gmm artefact "
+            "(inputs['regressor']['gmm'])"
+        )
     regen = Regenerator(gmm, reference.t) if reference.regressor == "tpgmm" else None
     frames, refs, regen_s = [], [], []
     for i, sit in enumerate(sits):
@@ -172,20 +220,37 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
     for i, (sit, ts, ref, (q, reason, err)) in enumerate(zip(sits, frames, refs, solved)):
         err.update(regenerate_s=round(regen_s[i], 4))
         e_obs = se3_inv(ts.B0_true) @ ts.B0_obs  # the mocap's error, plus the displacement when it is unobserved
-        rec = {"trial": i, "box_mm": [float(1e3 * v) for v in sit.box[:2]], "box_yaw_deg": float(np.degrees(sit.box[2])),
-               "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
-               "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])), "within_demonstrated": within_spread(cfg, sit),
-               "box_obs_err_mm": float(1e3 * np.linalg.norm(e_obs[:3, 3])),
-               "box_obs_err_deg": float(np.degrees(np.linalg.norm(so3_log(e_obs[:3, :3])))),
-               "feasible": reason == "ok", "reason": reason, **err}
+        rec = {
+            "trial": i,
+            "box_mm": [float(1e3 * v) for v in sit.box[:2]],
+            "box_yaw_deg": float(np.degrees(sit.box[2])),
+            "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
+            "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])),
+            "within_demonstrated": within_spread(cfg, sit),
+            "box_obs_err_mm": float(1e3 * np.linalg.norm(e_obs[:3, 3])),
+            "box_obs_err_deg": float(np.degrees(np.linalg.norm(so3_log(e_obs[:3, :3])))),
+            "feasible": reason == "ok",
+            "reason": reason,
+            **err,
+        }
         per.append(rec)
         if reason != "ok":
             continue
         t = np.asarray(ref.t, float)
         qd = np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q)
         T_WR0 = T_W_R(cfg.task)
-        plans.append(dataclasses.replace(plan, T_W_S_true=T_WR0 @ ts.T_R_S_true, T_R_S_est=ts.T_R_S_est, t=t, q_hat=q,
-                                         qd_hat=qd, d=np.asarray(ref.d, float), box_start=ts.box_start))
+        plans.append(
+            dataclasses.replace(
+                plan,
+                T_W_S_true=T_WR0 @ ts.T_R_S_true,
+                T_R_S_est=ts.T_R_S_est,
+                t=t,
+                q_hat=q,
+                qd_hat=qd,
+                d=np.asarray(ref.d, float),
+                box_start=ts.box_start,
+            )
+        )
         idx.append(i)
         extra.append((ts, SimpleNamespace(t=t, q=q, T_R_S=ts.T_R_S_est)))
     results = run_plans(plans, idx, disp[idx], cfg.replay.workers, progress) if plans else []
@@ -204,13 +269,17 @@ def run_situations(cfg, plan, placement, cal, reference, gmm, truth, disp: np.nd
         **{kk: v for kk, v in sc.model_dump().items() if kk != "enabled"},
         "regressor": reference.regressor,
         "perception": observes(reference.regressor, cfg.replay.perception, sc),
-        "n_drawn": n, "n_feasible": len(feas), "n_infeasible": n - len(feas),
+        "n_drawn": n,
+        "n_feasible": len(feas),
+        "n_infeasible": n - len(feas),
         "infeasible_reasons": {r: sum(p["reason"] == r for p in per) for r in ("tracking", "limits")},
-        "successes": k, "success_rate": (k / len(feas)) if feas else None,
+        "successes": k,
+        "success_rate": (k / len(feas)) if feas else None,
         "within_demonstrated": inside[0] if inside and all(v == inside[0] for v in inside) else None,
         "in_hand_mm_mean_seated": float(np.mean(hands)) if hands else None,
         "box_obs_err_mm_mean": float(np.mean([p["box_obs_err_mm"] for p in per])) if per else None,
-        "resolve_s": round(resolve_s, 3), "resolve_s_per_trial": round(resolve_s / n, 4) if n else None,
+        "resolve_s": round(resolve_s, 3),
+        "resolve_s_per_trial": round(resolve_s / n, 4) if n else None,
         "trials": per,
     }
     return results, summary

@@ -1,5 +1,6 @@
 """The replay's success test: the task's registered predicate on the held part's final pose in {R}
 (``task.success`` with ``task.tolerance``; lfd.world.task)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,5 +1,6 @@
 """The simulated robot's tool pose {E} at logged joint angles, from the replay's own MuJoCo model
 (the true base, and whatever else the simulated robot has that the controller's model lacks)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -17,6 +17,7 @@ then passes through the F/T sensor model the demonstrations were recorded with
 tare) and is box-averaged onto the log clock, the processing the demonstrations' reference gets.
 Trial ``i`` draws its sensor noise and its physics randomisation from ``default_rng([seed, i])``.
 """
+
 from __future__ import annotations
 
 import time
@@ -114,7 +115,9 @@ class TrialResult:
     adaptation: dict | None = None  # the online policy's log (lfd.sim.adapter.Adapter.record)
     landing_refined_s: float = 0.0  # trial time run at the finer landing step (lfd.sim.landing)
     contact_steps: dict = field(default_factory=dict)  # physics steps with a contact, per pair type (lfd.sim.contacts)
-    controller: dict | None = None  # the controller's own log of the trial (``record()``, e.g. variable_impedance's tank)
+    controller: dict | None = (
+        None  # the controller's own log of the trial (``record()``, e.g. variable_impedance's tank)
+    )
 
 
 def build_spec(plan: ReplayPlan):
@@ -166,10 +169,16 @@ def control_reference(plan: ReplayPlan, needs_tool: bool, robot_model=None, need
     demo = None
     if needs_demo:
         if plan.demo_pose is None:
-            raise LfdError(f"controller={plan.controller.get('name')}: needs the regressor's reference (its "
-                           "covariance) in the replay plan; expected the replay stage to run after the regressor")
-        T_S_R = np.linalg.inv(np.asarray(plan.T_R_S_est if plan.T_R_S_est is not None else
-                                         np.linalg.inv(T_W_R(plan.task)) @ plan.T_W_S_true, float))
+            raise LfdError(
+                f"controller={plan.controller.get('name')}: needs the regressor's reference (its "
+                "covariance) in the replay plan; expected the replay stage to run after the regressor"
+            )
+        T_S_R = np.linalg.inv(
+            np.asarray(
+                plan.T_R_S_est if plan.T_R_S_est is not None else np.linalg.inv(T_W_R(plan.task)) @ plan.T_W_S_true,
+                float,
+            )
+        )
         demo = demo_schedule(t_ctrl, plan.demo_pose, plan.demo_wrench, T_S_E, T_S_R)
     return t_ctrl, ControlReference(dt=r.timestep, q_t=q - plan.dq_est, qd_t=qd, T_S_E=T_S_E, demo=demo)
 
@@ -213,8 +222,8 @@ def start_trial(m, d, plan: ReplayPlan, idx, disp, q0: np.ndarray, grip0: float)
     bx, by, byaw = task.box_start if plan.box_start is None else plan.box_start
     p_R = np.array([bx + disp[0], by + disp[1], box_rest_z_R(task)])
     yaw = byaw + disp[2]
-    d.qpos[bq:bq + 3] = T_WR[:3, :3] @ p_R + T_WR[:3, 3]
-    d.qpos[bq + 3:bq + 7] = [np.cos((yaw + task.yaw_W_R) / 2), 0, 0, np.sin((yaw + task.yaw_W_R) / 2)]
+    d.qpos[bq : bq + 3] = T_WR[:3, :3] @ p_R + T_WR[:3, 3]
+    d.qpos[bq + 3 : bq + 7] = [np.cos((yaw + task.yaw_W_R) / 2), 0, 0, np.sin((yaw + task.yaw_W_R) / 2)]
     d.qpos[idx.qpos] = q0 + plan.dq_true
     d.qpos[idx.finger_qpos] = grip0
     d.ctrl[idx.gripper_act] = grip0
@@ -222,8 +231,26 @@ def start_trial(m, d, plan: ReplayPlan, idx, disp, q0: np.ndarray, grip0: float)
     return box_b, box_geoms
 
 
-def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, own, on_frame=None,
-              frame_every: int = 0, physics0=None, classes=None, adapt=None) -> TrialResult:
+def run_trial(
+    index,
+    disp,
+    *,
+    plan,
+    m,
+    d,
+    ctrl,
+    idx,
+    t_ctrl,
+    ref,
+    grip,
+    held,
+    own,
+    on_frame=None,
+    frame_every: int = 0,
+    physics0=None,
+    classes=None,
+    adapt=None,
+) -> TrialResult:
     """One closed-loop trial: 1 kHz Python control loop around mj_step1/mj_step2 (then
     ``replay.physics_substeps - 1`` more physics steps with the torque held).
 
@@ -251,10 +278,20 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
     filt = TorqueLimitFilter(limits, p.torque_rate_limit, r.timestep)
     adapter = None
     if adapt is not None:  # the trial's own targets, rewritten as the policy commands
-        ref = ControlReference(dt=ref.dt, q_t=ref.q_t.copy(), qd_t=ref.qd_t.copy(),
-                               T_S_E=None if ref.T_S_E is None else ref.T_S_E.copy(), demo=ref.demo)
-        targets = {"q_t": ref.q_t, "qd_t": ref.qd_t, "grip": np.array(grip, float), "held": np.array(held, float),
-                   "T_S_E": ref.T_S_E}
+        ref = ControlReference(
+            dt=ref.dt,
+            q_t=ref.q_t.copy(),
+            qd_t=ref.qd_t.copy(),
+            T_S_E=None if ref.T_S_E is None else ref.T_S_E.copy(),
+            demo=ref.demo,
+        )
+        targets = {
+            "q_t": ref.q_t,
+            "qd_t": ref.qd_t,
+            "grip": np.array(grip, float),
+            "held": np.array(held, float),
+            "T_S_E": ref.T_S_E,
+        }
         adapter = adapt(t_ctrl, targets, rng)
         grip, held = targets["grip"], targets["held"]
     ctrl.reset(ref)
@@ -337,7 +374,7 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
         own.bias(state.qd, qpos[fingers], state.bias)
         if every and k % every == 0:  # the policy commands the next period's targets
             k1 = min(n, k + every)
-            if adapter.step(k, k1, state.q, L_raw[adapter.consumed:k * sub], targets):
+            if adapter.step(k, k1, state.q, L_raw[adapter.consumed : k * sub], targets):
                 held_l[k:k1] = (targets["held"][k:k1] * w_pay).tolist()
                 grip_l[k:k1] = targets["grip"][k:k1].tolist()
             adapter.consumed = k * sub
@@ -353,14 +390,14 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
         ctrl_arr[ms] = delay.target  # held until the next control step (the motors' lag acts on it)
         ctrl_arr[ga] = grip_l[k]
         if refine.fine > 1:  # the released box moves: finer steps, each physics slot logs their mean
-            landing_steps(m, d, refine.fine, L_raw[k * sub:(k + 1) * sub], sensor, update_pen)
+            landing_steps(m, d, refine.fine, L_raw[k * sub : (k + 1) * sub], sensor, update_pen)
         else:
             step2(m, d)
-            L_raw[k * sub] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+            L_raw[k * sub] = sdata[s_f : s_f + 6] if contiguous else sdata[sensor]
             update_pen(d)
             for j in range(1, sub):  # the command held until the next control step
                 step(m, d)
-                L_raw[k * sub + j] = sdata[s_f:s_f + 6] if contiguous else sdata[sensor]
+                L_raw[k * sub + j] = sdata[s_f : s_f + 6] if contiguous else sdata[sensor]
                 update_pen(d)
         if k % log_every == 0:
             j = k // log_every
@@ -375,17 +412,40 @@ def run_trial(index, disp, *, plan, m, d, ctrl, idx, t_ctrl, ref, grip, held, ow
     refine.restore()
     if stop < n:  # the periods run
         n, n_log = stop, (stop + log_every - 1) // log_every
-        t_ctrl, L_raw, L_q, L_tau, L_bp, L_bR = t_ctrl[:n], L_raw[:n * sub], L_q[:n_log], L_tau[:n_log], L_bp[:n_log], L_bR[:n_log]
+        t_ctrl, L_raw, L_q, L_tau, L_bp, L_bR = (
+            t_ctrl[:n],
+            L_raw[: n * sub],
+            L_q[:n_log],
+            L_tau[:n_log],
+            L_bp[:n_log],
+            L_bR[:n_log],
+        )
     t_log = t_ctrl[::log_every][:n_log]
     wrench = sensed_wrench(plan, t_ctrl, t_log, L_raw, sensor_cfg, rng)
     pen_pairs = track.max_mm()
     box_pose, p_RB, R_RB = box_pose_R(T_WR, L_bp, L_bR)
     checks = seated_checks(p_RB[-1], R_RB[-1], gripper_touches_box(d, idx, box_geoms), task)
-    return TrialResult(index=index, displacement=np.asarray(disp, float), t=t_log, q=L_q, tau=L_tau, wrench=wrench,
-                       box_pose=box_pose, success=bool(checks["success"]), checks=checks,
-                       interventions=int(filt.interventions), filter=filt.summary(),
-                       penetration_mm=pen_pairs["box-receptacle"], grip_penetration_mm=pen_pairs["pad-box"],
-                       wall_s=wall, sim_s=n * r.timestep, tau_abs_max=tau_abs_max, penetration_by_pair_mm=pen_pairs,
-                       randomised=randomised, adaptation=None if adapter is None else adapter.record(),
-                       landing_refined_s=refine.refined_steps * r.timestep, contact_steps=track.touch_steps(),
-                       controller=ctrl.record() if hasattr(ctrl, "record") else None)
+    return TrialResult(
+        index=index,
+        displacement=np.asarray(disp, float),
+        t=t_log,
+        q=L_q,
+        tau=L_tau,
+        wrench=wrench,
+        box_pose=box_pose,
+        success=bool(checks["success"]),
+        checks=checks,
+        interventions=int(filt.interventions),
+        filter=filt.summary(),
+        penetration_mm=pen_pairs["box-receptacle"],
+        grip_penetration_mm=pen_pairs["pad-box"],
+        wall_s=wall,
+        sim_s=n * r.timestep,
+        tau_abs_max=tau_abs_max,
+        penetration_by_pair_mm=pen_pairs,
+        randomised=randomised,
+        adaptation=None if adapter is None else adapter.record(),
+        landing_refined_s=refine.refined_steps * r.timestep,
+        contact_steps=track.touch_steps(),
+        controller=ctrl.record() if hasattr(ctrl, "record") else None,
+    )

@@ -5,6 +5,7 @@ task's gripper on the flange) without the box. At a static pose the joints carry
 torques of the arm and the gripper, so its elastic joints deflect and the encoders read
 ``lfd.world.robot_error.RobotTruth.encoders`` of them; the mocap sees the true tool.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -5,10 +5,13 @@ uses when they ran, its function).
 ``SPECS`` is the one ordered stage list of the code: the runner, the config's ``stages`` check
 and the viewer all take it from here.
 """
+
 from __future__ import annotations
 
 from lfd.stage import StageSpec
 from lfd.stages import analysis, calibration, demos, filter, placement, regressor, replay
 
-SPECS: tuple[StageSpec, ...] = tuple(m.SPEC for m in (demos, filter, regressor, placement, calibration, replay, analysis))
+SPECS: tuple[StageSpec, ...] = tuple(
+    m.SPEC for m in (demos, filter, regressor, placement, calibration, replay, analysis)
+)
 NAMES: tuple[str, ...] = tuple(s.name for s in SPECS)

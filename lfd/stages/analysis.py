@@ -8,6 +8,7 @@ bootstrap CIs), ``phase_aligned`` (demonstration vs replay wrench per task phase
 after DTW), ``seating_bias`` (the reference at the seating moment against the true receptacle),
 ``demo_signatures`` and ``notes`` (what could not be computed, and why).
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -81,39 +82,56 @@ def replay_outcomes(ctx, inputs) -> dict | None:
     n = len(rep.success)
     disp = np.asarray(rep.displacement, float)
     dcfg = cfg.replay.displacement
-    cols = {"success": np.asarray(rep.success, bool).tolist(), "dx_mm": disp[:, 0] * 1e3, "dy_mm": disp[:, 1] * 1e3,
-            "dyaw_deg": np.rad2deg(disp[:, 2]),
-            "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
-            "final_x_mm": rep.box_pose[:, -1, 0] * 1e3, "final_y_mm": rep.box_pose[:, -1, 1] * 1e3}
+    cols = {
+        "success": np.asarray(rep.success, bool).tolist(),
+        "dx_mm": disp[:, 0] * 1e3,
+        "dy_mm": disp[:, 1] * 1e3,
+        "dyaw_deg": np.rad2deg(disp[:, 2]),
+        "axis": sweep_axes(dcfg, n) if dcfg.distribution == "sweep" else [None] * n,
+        "final_x_mm": rep.box_pose[:, -1, 0] * 1e3,
+        "final_y_mm": rep.box_pose[:, -1, 1] * 1e3,
+    }
     sit = cfg.replay.situations
     moved = sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
     perceived = cfg.replay.perception == "mocap"  # each trial re-planned for the box it saw
-    hand = None if moved or perceived else in_hand(ctx, inputs, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    hand = (
+        None
+        if moved or perceived
+        else in_hand(ctx, inputs, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
+    )
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
         notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
     elif perceived:
-        notes.append("replay.perception=mocap re-plans each trial: no in-hand offsets against the nominal plan here "
-                     "(replay.situations.trials)")
+        notes.append(
+            "replay.perception=mocap re-plans each trial: no in-hand offsets against the nominal plan here "
+            "(replay.situations.trials)"
+        )
     elif hand is None:
         notes.append("no calibration/placement artefacts: no in-hand offsets")
     else:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
-    mm, deg = displacement_sigma(dcfg, demonstrated_spread(cfg.demos)
-                                 if dcfg.distribution == "demonstrated" else None)
+    mm, deg = displacement_sigma(dcfg, demonstrated_spread(cfg.demos) if dcfg.distribution == "demonstrated" else None)
     scales = {"dx_mm": mm, "dy_mm": mm, "dyaw_deg": deg}
     roles = cfg.task.phases  # the task's analysis windows, as (first, last) demonstration phase
-    windows = {"twist": span(phases, *roles["seated_hold"]) or twist_window(phases),
-               "twist_in_demos": bool(phases and "twist" in phases),
-               "landing": span(phases, *roles["landing"]) or span(phases, "insert")}
+    windows = {
+        "twist": span(phases, *roles["seated_hold"]) or twist_window(phases),
+        "twist_in_demos": bool(phases and "twist" in phases),
+        "landing": span(phases, *roles["landing"]) or span(phases, "insert"),
+    }
     wm = None if ref is None else ref.wrench_mean
-    return {"per_trial": table, "scales": scales, "windows": windows,
-            "outcomes": outcome_statistics(table, scales, windows),
-            "phase_aligned": phase_aligned_comparison(None if ref is None else ref.t, wm, rep.t, rep.wrench, phases),
-            "seating_bias": bias,
-            "demo_signatures": None if ref is None else demo_signatures(ref.t, wm, phases),
-            "demo_phases": phases, "notes": notes}
+    return {
+        "per_trial": table,
+        "scales": scales,
+        "windows": windows,
+        "outcomes": outcome_statistics(table, scales, windows),
+        "phase_aligned": phase_aligned_comparison(None if ref is None else ref.t, wm, rep.t, rep.wrench, phases),
+        "seating_bias": bias,
+        "demo_signatures": None if ref is None else demo_signatures(ref.t, wm, phases),
+        "demo_phases": phases,
+        "notes": notes,
+    }
 
 
 def run_analysis(ctx, inputs) -> StageResult:
@@ -122,15 +140,39 @@ def run_analysis(ctx, inputs) -> StageResult:
     written = []
     if ctx.cfg.analysis.report:
         cfg = ctx.cfg.model_dump(mode="json")
-        written = write_report(ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures,
-                               ctx.cfg.analysis.formats)
-    return StageResult({}, {**section, "table": format_table({**ctx.summary, "analysis": section}).splitlines(),
-                            "report": [p.name for p in written], "figures": figures})
+        written = write_report(
+            ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures, ctx.cfg.analysis.formats
+        )
+    return StageResult(
+        {},
+        {
+            **section,
+            "table": format_table({**ctx.summary, "analysis": section}).splitlines(),
+            "report": [p.name for p in written],
+            "figures": figures,
+        },
+    )
 
 
 # The artefacts of whatever ran before it, none required. Its statistics read the sections below (the
 # replay's simulated robot is rebuilt for the in-hand offsets); the report embeds the whole config,
 # which is why it is never cached.
-SPEC = StageSpec("analysis", ("analysis", "regressor", "replay", "robot", "robot_error", "task", "controller", "ft_sensor",
-                              "adaptation", "demos"), (), run_analysis, cache=False,
-                 uses=("demos", "regressor", "placement", "calibration", "replay"))
+SPEC = StageSpec(
+    "analysis",
+    (
+        "analysis",
+        "regressor",
+        "replay",
+        "robot",
+        "robot_error",
+        "task",
+        "controller",
+        "ft_sensor",
+        "adaptation",
+        "demos",
+    ),
+    (),
+    run_analysis,
+    cache=False,
+    uses=("demos", "regressor", "placement", "calibration", "replay"),
+)

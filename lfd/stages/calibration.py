@@ -3,6 +3,7 @@
 The method measures the simulated robot (``lfd.sim.true_arm.TrueArm``: its link-length errors, elastic
 joints and encoder noise included; the task's gripper on its flange), so the stage reads ``task`` too.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,8 +39,9 @@ def run_calibration(ctx, inputs) -> StageResult:
     model = RobotModel(ctx.cfg.robot)
     truth = draw_sim_robot(ctx.cfg.robot_error, placement.T_R_S, ctx.cfg.robot)
     method = registry.build("calibration", ctx.cfg.calibration)
-    cal, info = method(model, placement.q, placement.T_R_S, TrueArm(truth, ctx.cfg.robot, ctx.cfg.task),
-                       ctx.rng("calibration"))
+    cal, info = method(
+        model, placement.q, placement.T_R_S, TrueArm(truth, ctx.cfg.robot, ctx.cfg.task), ctx.rng("calibration")
+    )
     summary = {**calibration_errors(cal, placement.T_R_S), **info}
     return StageResult(artefacts={"calibration": cal}, summary=summary)
 

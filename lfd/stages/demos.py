@@ -1,5 +1,6 @@
 """Stage ``demos``: the demonstrations, from the chosen ``demos`` implementation (synthetic, c3d,
 csv, npz or a plugin) -> artefacts ``{"recordings": [MarkerRecording, ...]}``."""
+
 from __future__ import annotations
 
 from lfd import registry

@@ -1,5 +1,6 @@
 """The filter stage: every trial's MarkerRecording -> PoseTrajectory in {R}, quality and figures;
 and its task frames (``task_frames``, lfd.mocap.frames: {B0} with box markers, and {R}) with their covariance."""
+
 from __future__ import annotations
 
 import time
@@ -22,7 +23,9 @@ def _pooled_rms(reports: list[dict], key: str) -> float | None:
     return float(np.sqrt(sum(v * v * w for v, w in vals) / max(n, 1)))
 
 
-def filter_recordings(filt, recs: list[MarkerRecording], markers, progress=None) -> tuple[list[PoseTrajectory], list[dict]]:
+def filter_recordings(
+    filt, recs: list[MarkerRecording], markers, progress=None
+) -> tuple[list[PoseTrajectory], list[dict]]:
     trajs, reports = [], []
     it = progress(recs, desc="filter") if progress else recs
     for rec in it:

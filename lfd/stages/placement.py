@@ -3,6 +3,7 @@
 inputs["regressor"]["reference"] (a Reference in {R}) -> artefacts {"placement": Placement}.
 Reads config sections robot, cost, solver, base_optimiser, task.
 """
+
 from __future__ import annotations
 
 import logging
@@ -54,21 +55,32 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
     z = base_height(cfg)
     task = cfg.task
     problem = PlacementProblem(
-        robot=robot, cost=cost, solver=solver, reference=reference, base_z=z,
-        keep_out_xy=keep_out_points(task, np.asarray(reference.p)), keep_out_radius=P.keep_out_radius,
-        err_pos_max=P.err_pos_max, err_rot_max=P.err_rot_max, transient_s=solver.params.transient_s,
-        score_measure=P.score)
+        robot=robot,
+        cost=cost,
+        solver=solver,
+        reference=reference,
+        base_z=z,
+        keep_out_xy=keep_out_points(task, np.asarray(reference.p)),
+        keep_out_radius=P.keep_out_radius,
+        err_pos_max=P.err_pos_max,
+        err_rot_max=P.err_rot_max,
+        transient_s=solver.params.transient_s,
+        score_measure=P.score,
+    )
 
     compile_s = 0.0
     if solver.params.compile and compile_unavailable() is None:
         # compile (or load from inductor's disk cache) outside the timed sweep; say so first: on a new
         # machine this takes a minute or more
-        echo("placement: compiling the solver step with torch.compile (inductor, C++; about 1-2 min on a new "
-             "machine, seconds once cached; solver.compile=false skips it) ...")
+        echo(
+            "placement: compiling the solver step with torch.compile (inductor, C++; about 1-2 min on a new "
+            "machine, seconds once cached; solver.compile=false skips it) ..."
+        )
         t0 = time.perf_counter()
         n = min(3, len(reference.t))
-        warm = Reference(t=reference.t[:n], p=reference.p[:n], R=reference.R[:n], d=reference.d[:n],
-                         cov=reference.cov[:n])
+        warm = Reference(
+            t=reference.t[:n], p=reference.p[:n], R=reference.R[:n], d=reference.d[:n], cov=reference.cov[:n]
+        )
         cp = solver.params
         solver.params = cp.model_copy(update={"converge_s": cp.converge_dt})
         try:
@@ -87,9 +99,12 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
     feas_all = np.concatenate([e.feasible for e in all_ev])
     reasons = {r: int(np.sum(np.asarray(grid.reason) == r)) for r in ("ok", "keep_out", "tracking", "limits")}
     grid_summary = {
-        "x": grid.bases[:, 0].round(6).tolist(), "y": grid.bases[:, 1].round(6).tolist(),
-        "yaw": grid.bases[:, 2].round(6).tolist(), "score": [_f(s) for s in grid.score],
-        "feasible": [bool(f) for f in grid.feasible], "reason": list(grid.reason),
+        "x": grid.bases[:, 0].round(6).tolist(),
+        "y": grid.bases[:, 1].round(6).tolist(),
+        "yaw": grid.bases[:, 2].round(6).tolist(),
+        "score": [_f(s) for s in grid.score],
+        "feasible": [bool(f) for f in grid.feasible],
+        "reason": list(grid.reason),
     }
     steps_per_s = grid.solve.robot_steps / grid.solve.solve_s if grid.solve.solve_s > 0 else float("nan")
     T = len(reference.t)
@@ -111,47 +126,83 @@ def solve_placement(cfg, reference, rng: np.random.Generator, echo=lambda s: Non
     }
     if grid.feasible.any():
         i = int(np.nanargmax(grid.score))
-        summary["best_grid"] = {"x": float(grid.bases[i, 0]), "y": float(grid.bases[i, 1]),
-                                "yaw": float(grid.bases[i, 2]), "score": float(grid.score[i])}
+        summary["best_grid"] = {
+            "x": float(grid.bases[i, 0]),
+            "y": float(grid.bases[i, 1]),
+            "yaw": float(grid.bases[i, 2]),
+            "score": float(grid.score[i]),
+        }
     nanT = np.full(T, np.nan)
     if res.best is None:
         echo("placement: no feasible base (every candidate is unreachable, off the reference or keep-out)")
         e_best = np.nanargmin(grid.err_pos_max) if np.isfinite(grid.err_pos_max).any() else 0
-        summary.update({
-            "status": "infeasible", "best": None, "best_score": None, "tracking_err_mm_max": None,
-            "tracking_err_deg_max": None, "manipulability_mean": None, "manipulability_mean_no_cost": None,
-            "closest_candidate": {"x": float(grid.bases[e_best, 0]), "y": float(grid.bases[e_best, 1]),
-                                  "err_mm": _f(grid.err_pos_max[e_best] * 1e3)},
-        })
+        summary.update(
+            {
+                "status": "infeasible",
+                "best": None,
+                "best_score": None,
+                "tracking_err_mm_max": None,
+                "tracking_err_deg_max": None,
+                "manipulability_mean": None,
+                "manipulability_mean_no_cost": None,
+                "closest_candidate": {
+                    "x": float(grid.bases[e_best, 0]),
+                    "y": float(grid.bases[e_best, 1]),
+                    "err_mm": _f(grid.err_pos_max[e_best] * 1e3),
+                },
+            }
+        )
         placement = Placement(
-            bases=bases_all, score=score_all, feasible=feas_all, best=np.full(3, np.nan), T_R_S=np.full((4, 4), np.nan),
-            t=np.asarray(reference.t), q=np.full((T, robot.n), np.nan), qd=np.full((T, robot.n), np.nan),
-            d=np.asarray(reference.d), manipulability=nanT, err_pos=nanT, err_rot=nanT)
+            bases=bases_all,
+            score=score_all,
+            feasible=feas_all,
+            best=np.full(3, np.nan),
+            T_R_S=np.full((4, 4), np.nan),
+            t=np.asarray(reference.t),
+            q=np.full((T, robot.n), np.nan),
+            qd=np.full((T, robot.n), np.nan),
+            d=np.asarray(reference.d),
+            manipulability=nanT,
+            err_pos=nanT,
+            err_rot=nanT,
+        )
         return placement, summary, {"res": res, "robot": robot, "final": None, "task": task, "P": P}
 
     # the chosen base, with the cost and (same run, same batch) with k_h = 0, i.e. cost = none
     final = problem.evaluate(np.stack([res.best, res.best]), k_h_scale=np.array([1.0, 0.0]), keep=False)
     sol = final.solve
     keep = sol.t - sol.t[0] >= solver.params.transient_s
-    summary.update({
-        "status": "ok",
-        "best": {"x": float(res.best[0]), "y": float(res.best[1]), "yaw": float(res.best[2])},
-        "best_score": float(final.raw_score[0]),
-        "best_feasible": bool(final.feasible[0]),
-        "tracking_err_mm_max": float(sol.err_pos[0, keep].max() * 1e3),
-        "tracking_err_deg_max": float(np.degrees(sol.err_rot[0, keep].max())),
-        "tracking_err_mm_rms": float(np.sqrt(np.mean(sol.err_pos[0, keep] ** 2)) * 1e3),
-        "manipulability_mean": float(sol.manipulability[0].mean()),
-        "manipulability_mean_no_cost": float(sol.manipulability[1].mean()),
-        "no_cost_tracking_err_mm_max": float(sol.err_pos[1, keep].max() * 1e3),
-        "vel_saturated_frac": float(sol.vel_saturated[0]),
-        "limit_hit": bool(sol.limit_hit[0]),
-        "q0": sol.q0[0].round(6).tolist(),
-    })
+    summary.update(
+        {
+            "status": "ok",
+            "best": {"x": float(res.best[0]), "y": float(res.best[1]), "yaw": float(res.best[2])},
+            "best_score": float(final.raw_score[0]),
+            "best_feasible": bool(final.feasible[0]),
+            "tracking_err_mm_max": float(sol.err_pos[0, keep].max() * 1e3),
+            "tracking_err_deg_max": float(np.degrees(sol.err_rot[0, keep].max())),
+            "tracking_err_mm_rms": float(np.sqrt(np.mean(sol.err_pos[0, keep] ** 2)) * 1e3),
+            "manipulability_mean": float(sol.manipulability[0].mean()),
+            "manipulability_mean_no_cost": float(sol.manipulability[1].mean()),
+            "no_cost_tracking_err_mm_max": float(sol.err_pos[1, keep].max() * 1e3),
+            "vel_saturated_frac": float(sol.vel_saturated[0]),
+            "limit_hit": bool(sol.limit_hit[0]),
+            "q0": sol.q0[0].round(6).tolist(),
+        }
+    )
     placement = Placement(
-        bases=bases_all, score=score_all, feasible=feas_all, best=res.best.copy(),
-        T_R_S=base_matrix(res.best[None], z)[0], t=np.asarray(reference.t), q=sol.q[0], qd=sol.qd[0],
-        d=np.asarray(reference.d), manipulability=sol.manipulability[0], err_pos=sol.err_pos[0], err_rot=sol.err_rot[0])
+        bases=bases_all,
+        score=score_all,
+        feasible=feas_all,
+        best=res.best.copy(),
+        T_R_S=base_matrix(res.best[None], z)[0],
+        t=np.asarray(reference.t),
+        q=sol.q[0],
+        qd=sol.qd[0],
+        d=np.asarray(reference.d),
+        manipulability=sol.manipulability[0],
+        err_pos=sol.err_pos[0],
+        err_rot=sol.err_rot[0],
+    )
     return placement, summary, {"res": res, "robot": robot, "final": final, "task": task, "P": P}
 
 
@@ -159,17 +210,50 @@ def make_figures(ctx, placement, extras, reference) -> list[str]:
     res, robot, final, task, P = extras["res"], extras["robot"], extras["final"], extras["task"], extras["P"]
     out = []
     best = placement.best if np.all(np.isfinite(placement.best)) else None
-    p = plots.heatmap(ctx.figure_path(HEATMAP), res.grid, res.grid_shape, res.rounds, best,
-                      np.asarray(reference.p), task=task, keep_out_radius=0.0)
+    p = plots.heatmap(
+        ctx.figure_path(HEATMAP),
+        res.grid,
+        res.grid_shape,
+        res.rounds,
+        best,
+        np.asarray(reference.p),
+        task=task,
+        keep_out_radius=0.0,
+    )
     out.append(p)
     if final is not None:
         sol = final.solve
-        out.append(plots.joints(ctx.figure_path("placement_q.png"), sol.t, sol.q[0], robot.q_lower, robot.q_upper,
-                                sol.qd[0], robot.qd_max, getattr(robot, "continuous", None)))
-        out.append(plots.manipulability(ctx.figure_path("placement_manipulability.png"), sol.t,
-                                        sol.manipulability[0], sol.manipulability[1], label=f"cost = {ctx.cfg.cost.name}"))
-        out.append(plots.tracking(ctx.figure_path("placement_tracking.png"), sol.t, sol.err_pos[0], sol.err_rot[0],
-                                  P.err_pos_max_mm, P.err_rot_max_deg))
+        out.append(
+            plots.joints(
+                ctx.figure_path("placement_q.png"),
+                sol.t,
+                sol.q[0],
+                robot.q_lower,
+                robot.q_upper,
+                sol.qd[0],
+                robot.qd_max,
+                getattr(robot, "continuous", None),
+            )
+        )
+        out.append(
+            plots.manipulability(
+                ctx.figure_path("placement_manipulability.png"),
+                sol.t,
+                sol.manipulability[0],
+                sol.manipulability[1],
+                label=f"cost = {ctx.cfg.cost.name}",
+            )
+        )
+        out.append(
+            plots.tracking(
+                ctx.figure_path("placement_tracking.png"),
+                sol.t,
+                sol.err_pos[0],
+                sol.err_rot[0],
+                P.err_pos_max_mm,
+                P.err_rot_max_deg,
+            )
+        )
     return [str(p.relative_to(ctx.run_dir)) for p in out]
 
 
@@ -177,8 +261,12 @@ def run_placement(ctx, inputs) -> StageResult:
     try:
         reference = inputs["regressor"]["reference"]
     except KeyError:
-        raise InputError("placement: inputs['regressor']['reference'] missing; expected the regressor stage's Reference") from None
-    placement, summary, extras = solve_placement(ctx.cfg, reference, ctx.rng("placement"), echo=log.info, progress=ctx.progress)
+        raise InputError(
+            "placement: inputs['regressor']['reference'] missing; expected the regressor stage's Reference"
+        ) from None
+    placement, summary, extras = solve_placement(
+        ctx.cfg, reference, ctx.rng("placement"), echo=log.info, progress=ctx.progress
+    )
     figures = make_figures(ctx, placement, extras, reference)
     return StageResult(artefacts={"placement": placement}, summary=summary, figures=figures)
 

@@ -37,6 +37,7 @@ trials observe the gripper per reference time, :mod:`lfd.stats.coverage`: min_co
 ``regressor.min_trials_observed``, excluded_s, observed_fraction) and ``warnings`` (one line each,
 :mod:`lfd.stats.checks`, also printed to stderr as ``lfd: warning: regressor: ...``).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -56,8 +57,9 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
     try:
         trajectories = inputs["filter"]["trajectories"]
     except KeyError:
-        raise InputError("regressor: inputs['filter']['trajectories'] missing; expected the filter stage's "
-                         "list of PoseTrajectory") from None
+        raise InputError(
+            "regressor: inputs['filter']['trajectories'] missing; expected the filter stage's list of PoseTrajectory"
+        ) from None
     regressor = registry.build("regressor", ctx.cfg.regressor)
     task = ctx.cfg.task
     if getattr(regressor, "needs_task_frames", False):  # task-parameterised: the frames of every trial, the task's own
@@ -65,8 +67,9 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
         regressor.query_frames = nominal_frames(task)
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
-    res.summary["warnings"] = report_warnings("regressor", demo_warnings(trajectories, task.box_size)
-                                              + coverage_warnings(res.summary["coverage"]))
+    res.summary["warnings"] = report_warnings(
+        "regressor", demo_warnings(trajectories, task.box_size) + coverage_warnings(res.summary["coverage"])
+    )
     figures: list[str] = []
     if getattr(regressor.params, "figures", True):
         figures = write_figures(ctx, res)
@@ -77,8 +80,15 @@ def write_figures(ctx, res) -> list[str]:
     out = []
     mixture = getattr(res.regressor, "mixture", None)
     ref = res.reference
-    p = plot_regression(ctx.figure_path("regressor_dims.png"), res.demos, ref.t, res.chart_mean, res.chart_cov,
-                        mixture, title=f"{res.regressor.name}: [p, r = log(R_ref^T R), d] in {{R}}, mean ±2σ")
+    p = plot_regression(
+        ctx.figure_path("regressor_dims.png"),
+        res.demos,
+        ref.t,
+        res.chart_mean,
+        res.chart_cov,
+        mixture,
+        title=f"{res.regressor.name}: [p, r = log(R_ref^T R), d] in {{R}}, mean ±2σ",
+    )
     out.append(p)
     if ref.wrench_mean is not None:
         W = resample_wrench(res.demos.wrench_t, res.demos.wrench, ref.t, 1.0 / res.regressor.params.rate_hz)

@@ -8,6 +8,7 @@
 
 All functions return, per trial, a monotone map as sample times on the new clock.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -33,8 +34,9 @@ def dtw_path(a: np.ndarray, b: np.ndarray, band: float | None = None) -> np.ndar
     return np.array(dtw.best_path(paths), dtype=np.int64).reshape(-1, 2)
 
 
-def dtw_time_map(t_a: np.ndarray, Y_a: np.ndarray, t_b: np.ndarray, Y_b: np.ndarray,
-                 max_points: int = 400, band: float | None = 0.25) -> np.ndarray:
+def dtw_time_map(
+    t_a: np.ndarray, Y_a: np.ndarray, t_b: np.ndarray, Y_b: np.ndarray, max_points: int = 400, band: float | None = 0.25
+) -> np.ndarray:
     """New times for trial a's samples on trial b's clock (monotone non-decreasing), via DTW.
 
     Both sequences are subsampled to the same number of points (at most ``max_points``), so the band is
@@ -53,8 +55,9 @@ def dtw_time_map(t_a: np.ndarray, Y_a: np.ndarray, t_b: np.ndarray, Y_b: np.ndar
     return np.interp(t_a, ua, tb_mean)
 
 
-def align_times(ts: list[np.ndarray], Ys: list[np.ndarray], method: str = "none",
-                max_points: int = 400, band: float | None = 0.25) -> list[np.ndarray]:
+def align_times(
+    ts: list[np.ndarray], Ys: list[np.ndarray], method: str = "none", max_points: int = 400, band: float | None = 0.25
+) -> list[np.ndarray]:
     """Per trial, its sample times on the common clock (each trial's t already starts at 0)."""
     if method not in ALIGNMENTS:
         raise ValueError(f"align={method!r}; expected one of {', '.join(ALIGNMENTS)}")

@@ -8,6 +8,7 @@
 
 Each is one line; the regressor stage puts them in its summary's ``warnings`` and on stderr.
 """
+
 from __future__ import annotations
 
 import sys
@@ -28,25 +29,33 @@ def orientation_warnings(trials: list[str], rotations: list[np.ndarray]) -> list
         for j in range(i + 1, len(means)):
             deg = float(np.rad2deg(so3_distance(means[i], means[j])))
             if deg > MAX_ORIENTATION_DEG:
-                out.append(f"trials {trials[i]} and {trials[j]} hold the gripper {deg:.0f} deg apart (mean orientations); "
-                           f"expected within {MAX_ORIENTATION_DEG:.0f} deg: a mislabelled marker or another grasp?")
+                out.append(
+                    f"trials {trials[i]} and {trials[j]} hold the gripper {deg:.0f} deg apart (mean orientations); "
+                    f"expected within {MAX_ORIENTATION_DEG:.0f} deg: a mislabelled marker or another grasp?"
+                )
     return out
 
 
 def grasp_warnings(trials: list[str], finger: list[np.ndarray], box_width: float) -> list[str]:
     limit = box_width + GRASP_TOL_M
-    return [f"trial {name}: the gripper never closes (finger distance >= {1e3 * float(np.min(d)):.1f} mm, "
-            f"grasping is below {1e3 * limit:.1f} mm = task.box_size + {1e3 * GRASP_TOL_M:.0f} mm)"
-            for name, d in zip(trials, finger) if len(d) and float(np.min(d)) >= limit]
+    return [
+        f"trial {name}: the gripper never closes (finger distance >= {1e3 * float(np.min(d)):.1f} mm, "
+        f"grasping is below {1e3 * limit:.1f} mm = task.box_size + {1e3 * GRASP_TOL_M:.0f} mm)"
+        for name, d in zip(trials, finger)
+        if len(d) and float(np.min(d)) >= limit
+    ]
 
 
 def duration_warnings(trials: list[str], durations: list[float]) -> list[str]:
     med = float(np.median(durations))
     if len(durations) < 2 or med <= 0:
         return []
-    return [f"trial {name} lasts {d:.1f} s, {d / med:.2f}x the median {med:.1f} s (expected within "
-            f"{DURATION_RATIO:g}x): an aborted or a paused take?"
-            for name, d in zip(trials, durations) if not med / DURATION_RATIO <= d <= med * DURATION_RATIO]
+    return [
+        f"trial {name} lasts {d:.1f} s, {d / med:.2f}x the median {med:.1f} s (expected within "
+        f"{DURATION_RATIO:g}x): an aborted or a paused take?"
+        for name, d in zip(trials, durations)
+        if not med / DURATION_RATIO <= d <= med * DURATION_RATIO
+    ]
 
 
 def demo_warnings(trajectories, box_width: float) -> list[str]:
@@ -56,7 +65,11 @@ def demo_warnings(trajectories, box_width: float) -> list[str]:
     rots = [np.asarray(tr.R_R_G, float)[v] for tr, v in zip(trajectories, valid)]
     fingers = [np.asarray(tr.d_G, float)[v] for tr, v in zip(trajectories, valid)]
     durations = [float(np.asarray(tr.t)[-1] - np.asarray(tr.t)[0]) for tr in trajectories]
-    return orientation_warnings(names, rots) + grasp_warnings(names, fingers, box_width) + duration_warnings(names, durations)
+    return (
+        orientation_warnings(names, rots)
+        + grasp_warnings(names, fingers, box_width)
+        + duration_warnings(names, durations)
+    )
 
 
 def report_warnings(stage: str, warnings: list[str]) -> list[str]:

@@ -10,6 +10,7 @@ the number of trials), the regression there rests on too few demonstrations to b
 
 Runs where every trial is seen throughout give the same query times as before, bit for bit.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,9 +43,11 @@ def observed_times(demos, t: np.ndarray, min_trials: int, max_unobserved_s: floa
         for a, b in spans(t[:keep], low[:keep]) if keep else spans(t, low):
             if b - a > max_unobserved_s or keep == 0:
                 unseen = [name for name, ok in zip(demos.trials, _observed_at(demos, 0.5 * (a + b))) if not ok]
-                raise InputError(f"regressor: from {a:.2f} s to {b:.2f} s only {int(counts[np.searchsorted(t, a)])} "
-                                 f"of {n} trials observe the gripper (unseen: {', '.join(unseen)}); expected at least "
-                                 f"regressor.min_trials_observed={need} (lower it, or leave those trials out)")
+                raise InputError(
+                    f"regressor: from {a:.2f} s to {b:.2f} s only {int(counts[np.searchsorted(t, a)])} "
+                    f"of {n} trials observe the gripper (unseen: {', '.join(unseen)}); expected at least "
+                    f"regressor.min_trials_observed={need} (lower it, or leave those trials out)"
+                )
     total = counts.size * n
     summary = {
         "min_trials_observed": need,
@@ -65,6 +68,7 @@ def _observed_at(demos, tq: float) -> np.ndarray:
 def coverage_warnings(cov: dict) -> list[str]:
     if not cov["excluded_s"]:
         return []
-    return [f"the last {cov['excluded_s']:.2f} s of the demonstrations are excluded from the reference: fewer than "
-            f"regressor.min_trials_observed={cov['min_trials_observed']} trials observe the gripper there"]
-
+    return [
+        f"the last {cov['excluded_s']:.2f} s of the demonstrations are excluded from the reference: fewer than "
+        f"regressor.min_trials_observed={cov['min_trials_observed']} trials observe the gripper there"
+    ]

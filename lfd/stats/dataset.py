@@ -9,6 +9,7 @@
   (:func:`unwrap_rotvec`), so a trial that does rotate beyond pi from R_ref stays continuous.
 * Samples with ``valid == False`` are dropped.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -131,8 +132,13 @@ def reference_rotation(Rs: list[np.ndarray], how: str = "karcher") -> np.ndarray
     raise ValueError(f"reference_rotation={how!r}; expected one of {', '.join(REFERENCE_ROTATIONS)}")
 
 
-def build_demos(trajectories: list[PoseTrajectory], reference: str = "karcher", align: str = "none",
-                dtw_max_points: int = 400, dtw_band: float | None = 0.25) -> Demos:
+def build_demos(
+    trajectories: list[PoseTrajectory],
+    reference: str = "karcher",
+    align: str = "none",
+    dtw_max_points: int = 400,
+    dtw_band: float | None = 0.25,
+) -> Demos:
     """Trials -> :class:`Demos` (valid samples, common clock, rotations in the R_ref chart)."""
     if not trajectories:
         raise InputError("filter.trajectories: empty list; expected at least one PoseTrajectory")
@@ -146,7 +152,9 @@ def build_demos(trajectories: list[PoseTrajectory], reference: str = "karcher", 
     ys = []
     for tr, v, R in zip(trajectories, valid, Rs):
         r = unwrap_rotvec(so3_log(R_ref.T @ R))
-        ys.append(np.concatenate([np.asarray(tr.p_R_G, np.float64)[v], r, np.asarray(tr.d_G, np.float64)[v, None]], axis=1))
+        ys.append(
+            np.concatenate([np.asarray(tr.p_R_G, np.float64)[v], r, np.asarray(tr.d_G, np.float64)[v, None]], axis=1)
+        )
     new_t = align_times(ts, ys, align, dtw_max_points, dtw_band)
     gaps, wts, wrs = [], [], []
     for tr, v, s, t_old, t_new in zip(trajectories, valid, t0, ts, new_t):

@@ -33,6 +33,7 @@ Karcher mean of the goals, and the mean error e0 from them); the covariance at t
 covariance (ddof = 1) of the demonstrations' own rollouts (each with its own start, goal and
 weights), for position exactly the linear map applied to the parameters' covariance.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -61,8 +62,9 @@ class _Responses:
     """The DMP's free response a(t) and forced responses L(t) (one column per basis) on a uniform
     grid, for tau, alpha_z, beta_z, alpha_x and the basis; cached per grid length."""
 
-    def __init__(self, tau: float, alpha_z: float, beta_z: float, alpha_x: float, n_basis: int,
-                 width: float | None, steps: int):
+    def __init__(
+        self, tau: float, alpha_z: float, beta_z: float, alpha_x: float, n_basis: int, width: float | None, steps: int
+    ):
         self.tau, self.alpha_z, self.beta_z, self.alpha_x = tau, alpha_z, beta_z, alpha_x
         self.n_basis, self.width = n_basis, width
         self.h = tau / steps
@@ -119,9 +121,19 @@ class DMP:
     parameters; ``predict(t)``: (mean (T, D), cov (T, D, D)).
     """
 
-    def __init__(self, n_basis: int = 50, alpha_z: float = 25.0, beta_z: float | None = None, x_end: float = 0.01,
-                 width: float | None = None, ridge: float = 1e-8, hold: float = 0.2, steps: int = 2500,
-                 scaling: Scaling = "none", fit: Literal["trajectory", "forcing"] = "trajectory"):
+    def __init__(
+        self,
+        n_basis: int = 50,
+        alpha_z: float = 25.0,
+        beta_z: float | None = None,
+        x_end: float = 0.01,
+        width: float | None = None,
+        ridge: float = 1e-8,
+        hold: float = 0.2,
+        steps: int = 2500,
+        scaling: Scaling = "none",
+        fit: Literal["trajectory", "forcing"] = "trajectory",
+    ):
         if not 0 < x_end < 1:
             raise ValueError(f"x_end={x_end}; expected 0 < x_end < 1 (the phase left at t = tau)")
         if scaling not in ("none", "goal"):
@@ -135,8 +147,14 @@ class DMP:
         self.width, self.ridge, self.hold, self.steps, self.scaling = width, ridge, hold, int(steps), scaling
 
     # ---------------------------------------------------------------------------------------------
-    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], duration: float | None = None,
-            starts: np.ndarray | None = None, goals: np.ndarray | None = None) -> DMP:
+    def fit(
+        self,
+        ts: list[np.ndarray],
+        ys: list[np.ndarray],
+        duration: float | None = None,
+        starts: np.ndarray | None = None,
+        goals: np.ndarray | None = None,
+    ) -> DMP:
         """``starts`` / ``goals`` (n, D) replace each trial's first value / its value at tau."""
         if not len(ts) or len(ts) != len(ys):
             raise InputError(f"dmp: {len(ts)} time arrays and {len(ys)} value arrays; expected the same, at least one")
@@ -152,8 +170,11 @@ class DMP:
             raise InputError(f"dmp: duration {self.tau_} s; expected > 0 (every trial needs samples after its start)")
         self.R_ = _responses(self.tau_, self.alpha_z, self.beta_z, self.alpha_x, self.n_basis, self.width, self.steps)
         y0 = np.stack([y[0] for y in ys]) if starts is None else np.asarray(starts, np.float64)
-        g = np.stack([[np.interp(self.tau_, t, y[:, k]) for k in range(y.shape[1])] for t, y in zip(ts, ys)]) \
-            if goals is None else np.asarray(goals, np.float64)
+        g = (
+            np.stack([[np.interp(self.tau_, t, y[:, k]) for k in range(y.shape[1])] for t, y in zip(ts, ys)])
+            if goals is None
+            else np.asarray(goals, np.float64)
+        )
         amp = self._amplitude(y0, g)
         W = []
         for i, (t, y) in enumerate(zip(ts, ys)):
@@ -187,8 +208,10 @@ class DMP:
         amp = g - y0
         if np.any(np.abs(amp) < 1e-9):
             k = np.argwhere(np.abs(amp) < 1e-9)[0]
-            raise InputError(f"dmp.scaling=goal: goal - start = {amp[tuple(k)]:.3g} in dimension {k[-1]}; "
-                             "expected nonzero (use scaling=none for movements that end where they start)")
+            raise InputError(
+                f"dmp.scaling=goal: goal - start = {amp[tuple(k)]:.3g} in dimension {k[-1]}; "
+                "expected nonzero (use scaling=none for movements that end where they start)"
+            )
         return amp
 
     # ---------------------------------------------------------------------------------------------
@@ -198,8 +221,13 @@ class DMP:
         amp = self._amplitude(y0, g)
         return g[:, None] + (y0 - g)[:, None] * a[None, :, None] + amp[:, None] * np.einsum("tb,nbd->ntd", L, w)
 
-    def rollout(self, t: np.ndarray, y0: np.ndarray | None = None, goal: np.ndarray | None = None,
-                weights: np.ndarray | None = None) -> np.ndarray:
+    def rollout(
+        self,
+        t: np.ndarray,
+        y0: np.ndarray | None = None,
+        goal: np.ndarray | None = None,
+        weights: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(T, D): the model from ``y0`` to ``goal`` (default: the demonstrations' mean start and goal)."""
         y0 = self.y0_ if y0 is None else np.asarray(y0, np.float64)
         g = self.g_ if goal is None else np.asarray(goal, np.float64)
@@ -247,19 +275,26 @@ class QuaternionDMP:
     def __init__(self, **dmp_kw):
         self.dmp = DMP(**dmp_kw)
 
-    def fit(self, ts: list[np.ndarray], rotations: list[np.ndarray], duration: float | None = None,
-            order: str = "wxyz") -> QuaternionDMP:
+    def fit(
+        self, ts: list[np.ndarray], rotations: list[np.ndarray], duration: float | None = None, order: str = "wxyz"
+    ) -> QuaternionDMP:
         ts = [np.asarray(t, np.float64) for t in ts]
         Rs = [_rotations(R, order) for R in rotations]
         for i, (t, R) in enumerate(zip(ts, Rs)):
             if R.shape != (len(t), 3, 3):
-                raise InputError(f"dmp: trial {i}: rotations {np.shape(rotations[i])} for {len(t)} times; "
-                                 f"expected ({len(t)}, 3, 3) matrices or ({len(t)}, 4) quaternions")
+                raise InputError(
+                    f"dmp: trial {i}: rotations {np.shape(rotations[i])} for {len(t)} times; "
+                    f"expected ({len(t)}, 3, 3) matrices or ({len(t)}, 4) quaternions"
+                )
         tau = float(duration if duration is not None else min(t[-1] for t in ts))
         # each trial's goal: its rotation at tau, interpolated along the geodesic between samples
-        G = np.stack([R[j] @ so3_exp(u * so3_log(R[j].T @ R[min(j + 1, len(R) - 1)]))
-                      for t, R in zip(ts, Rs)
-                      for j, u in [_bracket(t, tau)]])
+        G = np.stack(
+            [
+                R[j] @ so3_exp(u * so3_log(R[j].T @ R[min(j + 1, len(R) - 1)]))
+                for t, R in zip(ts, Rs)
+                for j, u in [_bracket(t, tau)]
+            ]
+        )
         es = [_error_to_goal(t, Gi, R, tau) for t, Gi, R in zip(ts, G, Rs)]
         self.dmp.fit(ts, es, tau, starts=np.stack([e[0] for e in es]), goals=np.zeros((len(es), 3)))
         self.goals_, self.starts_ = G, np.stack([R[0] for R in Rs])
@@ -329,8 +364,9 @@ class PoseDMP:
         self.linear = DMP(**dmp_kw)
         self.orientation = QuaternionDMP(**dmp_kw)
 
-    def fit(self, ts: list[np.ndarray], ys: list[np.ndarray], R_ref: np.ndarray,
-            duration: float | None = None) -> PoseDMP:
+    def fit(
+        self, ts: list[np.ndarray], ys: list[np.ndarray], R_ref: np.ndarray, duration: float | None = None
+    ) -> PoseDMP:
         self.R_ref = np.asarray(R_ref, np.float64)
         ys = [np.asarray(y, np.float64) for y in ys]
         self.linear.fit(ts, [y[:, [0, 1, 2, 6]] for y in ys], duration)
@@ -340,8 +376,8 @@ class PoseDMP:
         res = []
         for i, (t, y) in enumerate(zip(ts, ys)):
             t = np.asarray(t, np.float64)
-            pd = lin._roll(t, lin.starts_[i:i + 1], lin.goals_[i:i + 1], lin.weights_[i:i + 1])[0]
-            e = rot.dmp._roll(t, rot.dmp.starts_[i:i + 1], rot.dmp.goals_[i:i + 1], rot.dmp.weights_[i:i + 1])[0]
+            pd = lin._roll(t, lin.starts_[i : i + 1], lin.goals_[i : i + 1], lin.weights_[i : i + 1])[0]
+            e = rot.dmp._roll(t, rot.dmp.starts_[i : i + 1], rot.dmp.goals_[i : i + 1], rot.dmp.weights_[i : i + 1])[0]
             res.append(y - self._chart(pd, so3_exp(-e) @ rot.goals_[i]))
         R = np.concatenate(res)
         self.Sigma_y_ = R.T @ R / len(R)

@@ -16,6 +16,7 @@ outer products x_n x_n^T computed once per fit as an (N, D^2) array XX:
   responsibilities; S_k = scatter / N_k - mu_k mu_k^T + reg I.
 * K Choleskys of D x D and their inverses per iteration (batched LAPACK).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -50,8 +51,9 @@ def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
     try:
         L = np.linalg.cholesky(covariances)
     except np.linalg.LinAlgError:
-        raise EMError("EM: a component's covariance is not positive definite; increase reg_covar or "
-                      "decrease n_components") from None
+        raise EMError(
+            "EM: a component's covariance is not positive definite; increase reg_covar or decrease n_components"
+        ) from None
     return np.swapaxes(np.linalg.inv(L), -1, -2)
 
 
@@ -162,9 +164,17 @@ def kmeans_plusplus(X: np.ndarray, K: int, random_state: np.random.RandomState) 
     return idx
 
 
-def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, *,
-           reg_covar: float = 1e-6, max_iter: int = 100, tol: float = 1e-3,
-           mask: np.ndarray | None = None) -> EMResult:
+def run_em(
+    X: np.ndarray,
+    weights: np.ndarray,
+    means: np.ndarray,
+    covariances: np.ndarray,
+    *,
+    reg_covar: float = 1e-6,
+    max_iter: int = 100,
+    tol: float = 1e-3,
+    mask: np.ndarray | None = None,
+) -> EMResult:
     """EM from the given parameters until |change of the mean log-likelihood| < tol or max_iter.
 
     ``mask`` (D, D) of 0/1: covariance entries outside it are held at zero, e.g. a block-diagonal
@@ -191,9 +201,18 @@ def run_em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: n
     return EMResult(w, mu, cov, it, converged, lb, hist)
 
 
-def fit_em(X: np.ndarray, K: int, *, init: str = "kmeans", n_init: int = 1, reg_covar: float = 1e-6,
-           max_iter: int = 100, tol: float = 1e-3, random_state: int | None = 0,
-           start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> EMResult:
+def fit_em(
+    X: np.ndarray,
+    K: int,
+    *,
+    init: str = "kmeans",
+    n_init: int = 1,
+    reg_covar: float = 1e-6,
+    max_iter: int = 100,
+    tol: float = 1e-3,
+    random_state: int | None = 0,
+    start: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> EMResult:
     """EM from ``start`` = (weights, means, covariances), or from ``n_init`` random initialisations
     (``init``) keeping the one with the highest final lower bound, as scikit-learn does."""
     X = np.asarray(X, np.float64)

@@ -7,6 +7,7 @@ predicts through :func:`lfd.stats.mixture.condition` (for many query points at o
 mean and the *total* conditional covariance of the outputs given the inputs);
 :mod:`lfd.stats.gmr_selection` chooses K by BIC and scores EM starts on held-out groups (demonstrations).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,15 +34,23 @@ class MixtureFit(Params):
     n_components: int = Field(32, ge=1, le=1024, description="K, the number of Gaussians")
     reg_covar: float = Field(1e-5, gt=0, description="added to covariance diagonals, in standardised units")
     n_init: int = Field(1, ge=1, le=100, description="EM restarts (the best likelihood kept); ignored for init=time")
-    init: Init = Field("time", description="EM initialisation: time = K equal-count bins of the first input "
-                       "(deterministic), or scikit-learn's kmeans, k-means++, random_from_data")
+    init: Init = Field(
+        "time",
+        description="EM initialisation: time = K equal-count bins of the first input "
+        "(deterministic), or scikit-learn's kmeans, k-means++, random_from_data",
+    )
     max_iter: int = Field(200, ge=1, le=100000, description="EM iterations at most")
     tol: float = Field(1e-3, gt=0, description="EM stops when the per-sample log-likelihood gain is below this")
     em: Literal["numpy", "sklearn"] = Field(
-        "numpy", description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture), "
-        "the same algorithm")
-    coarse: int = Field(4, ge=1, description="> 1: EM first runs on every coarse-th sample and the full-data EM "
-                        "starts from its result; 1 = off")
+        "numpy",
+        description="EM implementation: numpy (vectorised, lfd.stats.em) or sklearn (GaussianMixture), "
+        "the same algorithm",
+    )
+    coarse: int = Field(
+        4,
+        ge=1,
+        description="> 1: EM first runs on every coarse-th sample and the full-data EM starts from its result; 1 = off",
+    )
 
 
 FIT = MixtureFit()  # the defaults, for the functions' signatures
@@ -122,8 +131,18 @@ def fit_mixture(
         raise ValueError(f"fit_mixture: data shape {Z.shape}; expected (N, D) with N >= 2 K = {2 * n_components}")
     coarse_iter = 0
     if start is None and coarse > 1 and len(Z) // coarse >= (Z.shape[1] + 1) * n_components:
-        mix, info = fit_mixture(Z[::coarse], n_components, reg_covar=reg_covar, n_init=n_init, init=init,
-                                max_iter=max_iter, tol=tol, random_state=random_state, time_col=time_col, em=em)
+        mix, info = fit_mixture(
+            Z[::coarse],
+            n_components,
+            reg_covar=reg_covar,
+            n_init=n_init,
+            init=init,
+            max_iter=max_iter,
+            tol=tol,
+            random_state=random_state,
+            time_col=time_col,
+            em=em,
+        )
         start, coarse_iter = (mix.weights, mix.means, mix.covariances), info.n_iter
     if start is None and init == "time":
         start = time_binned_init(Z, n_components, reg_covar, time_col)
@@ -131,17 +150,34 @@ def fit_mixture(
         # these products are small (N x 64 at most): one BLAS thread avoids the threads' start-up and,
         # on a loaded machine, their contention
         with threadpool_limits(1, user_api="blas"):
-            res = fit_em(Z, n_components, init=init, n_init=1 if start else n_init, reg_covar=reg_covar,
-                         max_iter=max_iter, tol=tol, random_state=random_state, start=start)
-        return (Mixture(res.weights, res.means, res.covariances),
-                FitInfo(res.n_iter, res.converged, res.lower_bound, em, coarse_iter))
+            res = fit_em(
+                Z,
+                n_components,
+                init=init,
+                n_init=1 if start else n_init,
+                reg_covar=reg_covar,
+                max_iter=max_iter,
+                tol=tol,
+                random_state=random_state,
+                start=start,
+            )
+        return (
+            Mixture(res.weights, res.means, res.covariances),
+            FitInfo(res.n_iter, res.converged, res.lower_bound, em, coarse_iter),
+        )
     import warnings
 
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.mixture import GaussianMixture
 
-    kw = dict(n_components=n_components, covariance_type="full", reg_covar=reg_covar, max_iter=max_iter,
-              tol=tol, random_state=random_state)
+    kw = dict(
+        n_components=n_components,
+        covariance_type="full",
+        reg_covar=reg_covar,
+        max_iter=max_iter,
+        tol=tol,
+        random_state=random_state,
+    )
     if start is not None:
         w, m, C = start
         gm = GaussianMixture(**kw, n_init=1, weights_init=w, means_init=m, precisions_init=np.linalg.inv(C))
@@ -150,8 +186,10 @@ def fit_mixture(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         gm.fit(Z)
-    return (Mixture(gm.weights_, gm.means_, gm.covariances_),
-            FitInfo(int(gm.n_iter_), bool(gm.converged_), float(gm.lower_bound_), em, coarse_iter))
+    return (
+        Mixture(gm.weights_, gm.means_, gm.covariances_),
+        FitInfo(int(gm.n_iter_), bool(gm.converged_), float(gm.lower_bound_), em, coarse_iter),
+    )
 
 
 class GaussianMixtureRegression:
@@ -162,9 +200,19 @@ class GaussianMixtureRegression:
     the data's own units; prediction is done in standardised units and mapped back.
     """
 
-    def __init__(self, n_components: int = FIT.n_components, reg_covar: float = FIT.reg_covar,
-                 n_init: int = FIT.n_init, init: str = FIT.init, max_iter: int = FIT.max_iter, tol: float = FIT.tol,
-                 random_state: int | None = 0, min_scale: float = 1e-6, em: str = FIT.em, coarse: int = FIT.coarse):
+    def __init__(
+        self,
+        n_components: int = FIT.n_components,
+        reg_covar: float = FIT.reg_covar,
+        n_init: int = FIT.n_init,
+        init: str = FIT.init,
+        max_iter: int = FIT.max_iter,
+        tol: float = FIT.tol,
+        random_state: int | None = 0,
+        min_scale: float = 1e-6,
+        em: str = FIT.em,
+        coarse: int = FIT.coarse,
+    ):
         self.n_components, self.reg_covar, self.n_init, self.init = n_components, reg_covar, n_init, init
         self.max_iter, self.tol, self.random_state, self.min_scale = max_iter, tol, random_state, min_scale
         self.em, self.coarse = em, coarse
@@ -186,8 +234,16 @@ class GaussianMixtureRegression:
         self.scaler_ = Standardiser.fit(X, self.min_scale)
         Z = self.scaler_(X)
         self.mixture_z_, self.info_ = fit_mixture(
-            Z, self.n_components, reg_covar=self.reg_covar, n_init=self.n_init, init=self.init,
-            max_iter=self.max_iter, tol=self.tol, random_state=self.random_state, em=self.em, coarse=self.coarse,
+            Z,
+            self.n_components,
+            reg_covar=self.reg_covar,
+            n_init=self.n_init,
+            init=self.init,
+            max_iter=self.max_iter,
+            tol=self.tol,
+            random_state=self.random_state,
+            em=self.em,
+            coarse=self.coarse,
         )
         self._cond = Conditioner(self.mixture_z_, range(self.n_in_))
         self._Z = Z  # kept for bic()
@@ -203,12 +259,12 @@ class GaussianMixtureRegression:
         x = x[:, None] if x.ndim == 1 else x
         s = self.scaler_
         zx = (x - s.shift[: self.n_in_]) / s.scale[: self.n_in_]
-        so = s.scale[self.n_in_:]
+        so = s.scale[self.n_in_ :]
         if not return_cov:
             mz = self._cond(zx, return_cov=False)
-            return mz * so + s.shift[self.n_in_:]
+            return mz * so + s.shift[self.n_in_ :]
         mz, cz = self._cond(zx)
-        return mz * so + s.shift[self.n_in_:], cz * so[:, None] * so[None, :]
+        return mz * so + s.shift[self.n_in_ :], cz * so[:, None] * so[None, :]
 
     def responsibilities(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)

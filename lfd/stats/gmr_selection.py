@@ -1,6 +1,7 @@
 """Choosing a GMR's size and EM start: the BIC over a list of component counts (``bic_scan``), and the
 leave-one-group-out held-out likelihood (and optional error) of each initialisation candidate.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -62,8 +63,9 @@ class HeldOut:
         return float(np.mean(self.loglik)) if self.failed is None else -np.inf
 
 
-def leave_one_out(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], cands: Sequence[Candidate],
-                  error=None, **gmr_kw) -> list[HeldOut]:
+def leave_one_out(
+    xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], cands: Sequence[Candidate], error=None, **gmr_kw
+) -> list[HeldOut]:
     """For every candidate and every group i: fit on all groups but i, score group i.
 
     ``error(mean (N_i, Do), y_i (N_i, Do)) -> dict``: an extra held-out error of the GMR mean at the

@@ -14,6 +14,7 @@ GMR (Ghahramani & Jordan 1994; Calinon 2007). For component k with blocks I (inp
 Everything is batched over the T query points and the K components (no Python loop over either);
 the per-component factorisations are computed once and cached (:class:`Conditioner`).
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -66,7 +67,9 @@ class Mixture:
 
         X = np.atleast_2d(np.asarray(X, dtype=np.float64))
         idx = np.arange(self.n_features)
-        return logsumexp(np.log(self.weights) + _log_gauss(X, self.means, np.linalg.cholesky(self.covariances), idx), axis=1)
+        return logsumexp(
+            np.log(self.weights) + _log_gauss(X, self.means, np.linalg.cholesky(self.covariances), idx), axis=1
+        )
 
 
 def _log_gauss(X: np.ndarray, means: np.ndarray, chol: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -123,7 +126,9 @@ class Conditioner:
             outer = lambda u, v: (u[:, :, None] * v[:, None, :]).reshape(K, -1)  # noqa: E731
             # sum_k h_k (C_k + m_k m_k^T) = H (C + b b^T) + t H (a b^T + b a^T) + t^2 H a a^T: one
             # (T, K) @ (K, 2 Do + 3 Do^2) product gives the mean and these (small GEMMs are overhead-bound)
-            self._W1 = np.concatenate([b, a, self._C_flat + outer(b, b), outer(a, b) + outer(b, a), outer(a, a)], axis=1)
+            self._W1 = np.concatenate(
+                [b, a, self._C_flat + outer(b, b), outer(a, b) + outer(b, a), outer(a, a)], axis=1
+            )
 
     def __call__(self, x: np.ndarray, return_cov: bool = True, return_h: bool = False):
         x = np.asarray(x, dtype=np.float64)
@@ -171,12 +176,12 @@ class Conditioner:
             mean = hab[:, :Do] + tc * hab[:, Do:] + self._c_O
             return (mean, h) if return_h else mean
         G = h @ self._W1
-        mean = G[:, :Do] + tc * G[:, Do:2 * Do]  # centred
+        mean = G[:, :Do] + tc * G[:, Do : 2 * Do]  # centred
         out = [mean + self._c_O]
         if return_cov:
             T, q = len(t), Do * Do
             o = 2 * Do
-            second = G[:, o:o + q] + tc * G[:, o + q:o + 2 * q] + (tc * tc) * G[:, o + 2 * q:]
+            second = G[:, o : o + q] + tc * G[:, o + q : o + 2 * q] + (tc * tc) * G[:, o + 2 * q :]
             cov = second.reshape(T, Do, Do) - mean[:, :, None] * mean[:, None, :]
             out.append(0.5 * (cov + np.swapaxes(cov, 1, 2)))
         if return_h:
@@ -184,7 +189,12 @@ class Conditioner:
         return tuple(out) if len(out) > 1 else out[0]
 
 
-def condition(mixture: Mixture, x: np.ndarray, in_idx: Sequence[int], out_idx: Sequence[int] | None = None,
-              return_cov: bool = True):
+def condition(
+    mixture: Mixture,
+    x: np.ndarray,
+    in_idx: Sequence[int],
+    out_idx: Sequence[int] | None = None,
+    return_cov: bool = True,
+):
     """One-shot GMR: conditional mean (T, Do) and total covariance (T, Do, Do) of ``out_idx`` given x."""
     return Conditioner(mixture, in_idx, out_idx)(x, return_cov=return_cov)

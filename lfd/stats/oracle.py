@@ -5,6 +5,7 @@ the replay moves its mean rigidly with the mocap's estimate of the box until the
 it back into {R} over the first half of the carry (``lfd.sim.situation_references.oracle_reference``): the
 rigid-transform baseline a task-parameterised model is measured against.
 """
+
 from __future__ import annotations
 
 from lfd.registry import register

@@ -2,6 +2,7 @@
 the regressed mean with a +-2 sigma band, and (for a GMM) the components as 2-sigma ellipses in
 each time-dimension projection. Rotations are shown as r = log(R_ref^T R) in degrees.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,11 +12,18 @@ from matplotlib.patches import Polygon
 
 from lfd.plotting import CYCLE, GREY, legend_below, pyplot, save_figure
 
-MEAN = CYCLE[0]       # blue: the regressed mean and its band
+MEAN = CYCLE[0]  # blue: the regressed mean and its band
 COMPONENT = CYCLE[1]  # orange: GMM components, drawn as outlines so the band and demos stay visible
 
-_DIMS = [("p_x", 1e3, "mm"), ("p_y", 1e3, "mm"), ("p_z", 1e3, "mm"), ("r_x", np.rad2deg(1.0), "deg"),
-         ("r_y", np.rad2deg(1.0), "deg"), ("r_z", np.rad2deg(1.0), "deg"), ("d", 1e3, "mm")]
+_DIMS = [
+    ("p_x", 1e3, "mm"),
+    ("p_y", 1e3, "mm"),
+    ("p_z", 1e3, "mm"),
+    ("r_x", np.rad2deg(1.0), "deg"),
+    ("r_y", np.rad2deg(1.0), "deg"),
+    ("r_z", np.rad2deg(1.0), "deg"),
+    ("d", 1e3, "mm"),
+]
 _WRENCH = [("F_x", "N"), ("F_y", "N"), ("F_z", "N"), ("M_x", "N m"), ("M_y", "N m"), ("M_z", "N m")]
 
 
@@ -39,10 +47,26 @@ def plot_regression(path: str | Path, demos, t, mean, cov, mixture=None, title: 
             for j in range(mixture.n_components):
                 m2 = mixture.means[j, [0, k + 1]] * [1, s]
                 c2 = mixture.covariances[j][np.ix_([0, k + 1], [0, k + 1])] * np.outer([1, s], [1, s])
-                ax.add_patch(Polygon(_ellipse_xy(m2, c2), closed=True, fill=False, ec=COMPONENT,
-                                     alpha=0.8, lw=0.7, label="GMM components (2σ)" if j == 0 else None))
-        ax.fill_between(t, (mean[:, k] - 2 * sd[:, k]) * s, (mean[:, k] + 2 * sd[:, k]) * s, color=MEAN,
-                        alpha=0.22, lw=0, label="regressed mean ±2σ")
+                ax.add_patch(
+                    Polygon(
+                        _ellipse_xy(m2, c2),
+                        closed=True,
+                        fill=False,
+                        ec=COMPONENT,
+                        alpha=0.8,
+                        lw=0.7,
+                        label="GMM components (2σ)" if j == 0 else None,
+                    )
+                )
+        ax.fill_between(
+            t,
+            (mean[:, k] - 2 * sd[:, k]) * s,
+            (mean[:, k] + 2 * sd[:, k]) * s,
+            color=MEAN,
+            alpha=0.22,
+            lw=0,
+            label="regressed mean ±2σ",
+        )
         ax.plot(t, mean[:, k] * s, color=MEAN, lw=1.4, label="regressed mean")
         ax.set_ylabel(f"${lab}$ [{unit}]")
     legend_below(fig, ncol=4)
@@ -61,8 +85,9 @@ def plot_wrench(path: str | Path, t, resampled, w_mean, w_cov, title: str = "") 
     for k, (ax, (lab, unit)) in enumerate(zip(axes, _WRENCH)):
         for i in range(len(resampled)):
             ax.plot(t, resampled[i, :, k], lw=0.5, color=GREY, label="demonstrations" if i == 0 else None)
-        ax.fill_between(t, w_mean[:, k] - 2 * sd[:, k], w_mean[:, k] + 2 * sd[:, k], color=MEAN, alpha=0.22,
-                        lw=0, label="mean ±2σ")
+        ax.fill_between(
+            t, w_mean[:, k] - 2 * sd[:, k], w_mean[:, k] + 2 * sd[:, k], color=MEAN, alpha=0.22, lw=0, label="mean ±2σ"
+        )
         ax.plot(t, w_mean[:, k], color=MEAN, lw=1.2, label="mean")
         ax.set_ylabel(f"${lab}$ [{unit}]")
     legend_below(fig, ncol=3)

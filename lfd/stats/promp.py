@@ -6,6 +6,7 @@ each trial come from ridge regression; w ~ N(mu_w, Sigma_w) across trials, with 
 covariance plus ``prior * I`` (few trials: the sample covariance alone is rank deficient).
 Prediction: mean(t) = Psi(t) mu_w, cov(t) = Psi(t) Sigma_w Psi(t)^T + Sigma_y (optional).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,14 @@ def rbf_basis(s: np.ndarray, n_basis: int, width: float | None = None) -> np.nda
 
 
 class ProMP:
-    def __init__(self, n_basis: int = 25, width: float | None = None, ridge: float = 1e-8, prior: float = 1e-10,
-                 observation_noise: bool = True):
+    def __init__(
+        self,
+        n_basis: int = 25,
+        width: float | None = None,
+        ridge: float = 1e-8,
+        prior: float = 1e-10,
+        observation_noise: bool = True,
+    ):
         self.n_basis, self.width, self.ridge, self.prior = n_basis, width, ridge, prior
         self.observation_noise = observation_noise
 

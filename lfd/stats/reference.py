@@ -6,6 +6,7 @@ delta in {G}-at-R(t) coordinates. The regressors work in the chart at R_ref (R =
 with R(t) = R_ref exp(r_hat(t)), exp(r_hat + e) ~ exp(r_hat) exp(J_r(r_hat) e), so
 delta = J_r(r_hat) e and cov = J cov_chart J^T with J = blockdiag(I_3, J_r(r_hat), 1).
 """
+
 from __future__ import annotations
 
 import time
@@ -33,8 +34,14 @@ def chart_cov_to_tangent(r_hat: np.ndarray, cov: np.ndarray) -> np.ndarray:
 
 def to_reference(t, mean, cov, R_ref, wrench_mean=None, wrench_cov=None, name: str = "") -> Reference:
     return Reference(
-        t=np.asarray(t, np.float64), p=mean[:, :3].copy(), R=R_ref @ so3_exp(mean[:, 3:6]), d=mean[:, 6].copy(),
-        cov=chart_cov_to_tangent(mean[:, 3:6], cov), wrench_mean=wrench_mean, wrench_cov=wrench_cov, regressor=name,
+        t=np.asarray(t, np.float64),
+        p=mean[:, :3].copy(),
+        R=R_ref @ so3_exp(mean[:, 3:6]),
+        d=mean[:, 6].copy(),
+        cov=chart_cov_to_tangent(mean[:, 3:6], cov),
+        wrench_mean=wrench_mean,
+        wrench_cov=wrench_cov,
+        regressor=name,
     )
 
 
@@ -127,8 +134,13 @@ def _rmse_vs_mean(ref: Reference, p_bar, R_bar, d_bar) -> dict[str, float]:
     return {"pos_mm": 1e3 * rms(e_p), "rot_deg": float(np.rad2deg(rms(e_r))), "finger_mm": 1e3 * rms(e_d)}
 
 
-def choose_k(trajectories: list[PoseTrajectory], ks=(4, 8, 12, 16, 20, 24, 32), reference_rotation: str = "karcher",
-             align: str = "none", **gmr_kw) -> dict:
+def choose_k(
+    trajectories: list[PoseTrajectory],
+    ks=(4, 8, 12, 16, 20, 24, 32),
+    reference_rotation: str = "karcher",
+    align: str = "none",
+    **gmr_kw,
+) -> dict:
     """BIC over K for the GMM of xi = [t, p, r, d] of these trials (lfd.stats.gmr_selection.bic_scan):
     {"k": [...], "bic": [...], "best": K}. ``gmr_kw``: init, reg_covar, n_init, ... (init=time default)."""
     xi = build_demos(trajectories, reference_rotation, align).xi

@@ -14,6 +14,7 @@ reference rotation, time alignment) are in :class:`CommonParams`.
 * ``dmp``: discrete dynamic movement primitives (:mod:`lfd.stats.dmp`), the quaternion DMP for the
   rotation; mean start, goal and weights over the trials, covariance over the trials' own rollouts.
 """
+
 from __future__ import annotations
 
 import time
@@ -36,19 +37,41 @@ MAX_CANDIDATES = 8  # EM starts compared by held-out likelihood (each: one fit p
 
 
 class CommonParams(Params):
-    rate_hz: float = Field(100.0, gt=0, le=1000, description="query rate of the reference over the common duration, Hz (at most the 1 kHz control rate)")
+    rate_hz: float = Field(
+        100.0,
+        gt=0,
+        le=1000,
+        description="query rate of the reference over the common duration, Hz (at most the 1 kHz control rate)",
+    )
     reference_rotation: Literal["karcher", "first", "identity"] = Field(
-        "karcher", description="chart centre R_ref of r = log(R_ref^T R)")
+        "karcher", description="chart centre R_ref of r = log(R_ref^T R)"
+    )
     align: Literal["none", "phase", "dtw"] = Field(
-        "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw")
-    dtw_max_points: int = Field(400, ge=10, le=5000, description="DTW subsamples each trial to at most this many points "
-                                                                 "(an n x n cost matrix per pair: 200 MB at 5000)")
+        "none", description="time alignment: none (time-indexed, the paper's), phase (linear), dtw"
+    )
+    dtw_max_points: int = Field(
+        400,
+        ge=10,
+        le=5000,
+        description="DTW subsamples each trial to at most this many points "
+        "(an n x n cost matrix per pair: 200 MB at 5000)",
+    )
     dtw_band: float | None = Field(0.25, gt=0, le=1, description="Sakoe-Chiba band as a fraction of the duration")
     figures: bool = Field(True, description="write the regression figures")
-    min_trials_observed: int = Field(2, ge=1, le=1000, description="fewest trials that must observe the gripper "
-                                     "at a reference time (capped at the number of trials): one trial alone is no mean")
-    max_unobserved_s: float = Field(0.5, ge=0, le=60, description="longest stretch observed by fewer trials that "
-                                    "the regression bridges, s; longer ones at the start or inside are refused")
+    min_trials_observed: int = Field(
+        2,
+        ge=1,
+        le=1000,
+        description="fewest trials that must observe the gripper "
+        "at a reference time (capped at the number of trials): one trial alone is no mean",
+    )
+    max_unobserved_s: float = Field(
+        0.5,
+        ge=0,
+        le=60,
+        description="longest stretch observed by fewer trials that "
+        "the regression bridges, s; longer ones at the start or inside are refused",
+    )
 
 
 class DemoRegressor:
@@ -95,10 +118,13 @@ class GMRParams(MixtureFit, CommonParams):
     """
 
     select: bool = Field(
-        True, description="choose the EM start among select_inits x select_restarts by the held-out "
-        "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations")
-    select_inits: list[Init] = Field(["time", "k-means++"], min_length=1,
-                                     description="candidate initialisations (time counts once)")
+        True,
+        description="choose the EM start among select_inits x select_restarts by the held-out "
+        "log-likelihood, leaving out one demonstration at a time, then refit on all demonstrations",
+    )
+    select_inits: list[Init] = Field(
+        ["time", "k-means++"], min_length=1, description="candidate initialisations (time counts once)"
+    )
     select_restarts: int = Field(1, ge=1, description="seeds per random initialisation")
 
     @field_validator("select_restarts")
@@ -107,8 +133,10 @@ class GMRParams(MixtureFit, CommonParams):
         inits = info.data.get("select_inits") or []
         n = sum(1 if i == "time" else v for i in dict.fromkeys(inits))
         if n > MAX_CANDIDATES:
-            raise ValueError(f"select_inits {list(dict.fromkeys(inits))} x select_restarts {v} gives {n} candidates; "
-                             f"expected at most {MAX_CANDIDATES} (each costs one EM fit per demonstration)")
+            raise ValueError(
+                f"select_inits {list(dict.fromkeys(inits))} x select_restarts {v} gives {n} candidates; "
+                f"expected at most {MAX_CANDIDATES} (each costs one EM fit per demonstration)"
+            )
         return v
 
 
@@ -116,9 +144,11 @@ def pose_errors(mean: np.ndarray, y: np.ndarray) -> dict[str, float]:
     """RMSE of a predicted [p, r, d] (N, 7) against samples y (N, 7) in the same chart: position mm
     (Euclidean), rotation deg (geodesic angle; the chart centre cancels), finger distance mm."""
     rms = lambda e: float(np.sqrt(np.mean(e * e)))  # noqa: E731
-    return {"pos_mm": 1e3 * rms(np.linalg.norm(mean[:, :3] - y[:, :3], axis=1)),
-            "rot_deg": float(np.rad2deg(rms(so3_distance(so3_exp(mean[:, 3:6]), so3_exp(y[:, 3:6]))))),
-            "finger_mm": 1e3 * rms(mean[:, 6] - y[:, 6])}
+    return {
+        "pos_mm": 1e3 * rms(np.linalg.norm(mean[:, :3] - y[:, :3], axis=1)),
+        "rot_deg": float(np.rad2deg(rms(so3_distance(so3_exp(mean[:, 3:6]), so3_exp(y[:, 3:6]))))),
+        "finger_mm": 1e3 * rms(mean[:, 6] - y[:, 6]),
+    }
 
 
 @register("regressor", "gmr", params=GMRParams)
@@ -134,27 +164,35 @@ class GMRRegressor(DemoRegressor):
         xi = demos.xi
         check_samples_per_component(len(xi), p.n_components)
         self.R_ref = demos.R_ref
-        kw = dict(n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em,
-                  coarse=p.coarse)
+        kw = dict(
+            n_components=p.n_components, reg_covar=p.reg_covar, max_iter=p.max_iter, tol=p.tol, em=p.em, coarse=p.coarse
+        )
         init, random_state, n_init = p.init, seed, p.n_init
         self.selection_: list[HeldOut] | None = None
         self.select_s_ = 0.0
         if p.select and len(demos.t) >= 2:
             # every fold fits on all demonstrations but one
-            check_samples_per_component(len(xi) - max(len(t) for t in demos.t), p.n_components,
-                                        where="regressor.select: leaving one demonstration out, n_components")
+            check_samples_per_component(
+                len(xi) - max(len(t) for t in demos.t),
+                p.n_components,
+                where="regressor.select: leaving one demonstration out, n_components",
+            )
             t0 = time.perf_counter()
-            self.selection_ = leave_one_out(demos.t, demos.y, candidates(p.select_inits, p.select_restarts, seed),
-                                            error=pose_errors, **kw)
+            self.selection_ = leave_one_out(
+                demos.t, demos.y, candidates(p.select_inits, p.select_restarts, seed), error=pose_errors, **kw
+            )
             self.select_s_ = time.perf_counter() - t0
             best = max(self.selection_, key=lambda h: h.mean_loglik)
             if best.failed:
-                raise InputError(f"regressor.select_inits: EM failed for every candidate ({best.failed}); "
-                                 "expected a larger regressor.reg_covar or fewer regressor.n_components")
+                raise InputError(
+                    f"regressor.select_inits: EM failed for every candidate ({best.failed}); "
+                    "expected a larger regressor.reg_covar or fewer regressor.n_components"
+                )
             self.chosen_ = best
             init, random_state, n_init = best.candidate.init, best.candidate.seed, 1
         self.gmr = GaussianMixtureRegression(init=init, random_state=random_state, n_init=n_init, **kw).fit(
-            xi[:, 0], xi[:, 1:])
+            xi[:, 0], xi[:, 1:]
+        )
         return self
 
     def predict(self, t: np.ndarray):
@@ -163,21 +201,31 @@ class GMRRegressor(DemoRegressor):
     def fit_report(self) -> dict:
         """EM and start-selection facts for the stage's summary."""
         info = self.gmr.info_
-        out: dict = {"em": info.em, "init": self.gmr.init, "n_iter": info.n_iter, "coarse_iter": info.coarse_iter,
-                     "converged": info.converged,
-                     "train_loglik_z": round(self.gmr.score(), 6)}
+        out: dict = {
+            "em": info.em,
+            "init": self.gmr.init,
+            "n_iter": info.n_iter,
+            "coarse_iter": info.coarse_iter,
+            "converged": info.converged,
+            "train_loglik_z": round(self.gmr.score(), 6),
+        }
         if self.selection_ is not None:
             best = self.chosen_
             n = len(best.errors)
             out["selection"] = {
                 "by": "held-out log-likelihood per sample, leave one demonstration out (xi units)",
-                "chosen": best.candidate.label, "seconds": round(self.select_s_, 4),
-                "candidates": {h.candidate.label: (round(h.mean_loglik, 4) if h.failed is None else h.failed)
-                               for h in self.selection_},
+                "chosen": best.candidate.label,
+                "seconds": round(self.select_s_, 4),
+                "candidates": {
+                    h.candidate.label: (round(h.mean_loglik, 4) if h.failed is None else h.failed)
+                    for h in self.selection_
+                },
             }
-            out["held_out"] = {"loglik_per_sample": round(best.mean_loglik, 4),
-                               **{k: float(np.mean([e[k] for e in best.errors])) for k in best.errors[0]},
-                               "n_folds": n}
+            out["held_out"] = {
+                "loglik_per_sample": round(best.mean_loglik, 4),
+                **{k: float(np.mean([e[k] for e in best.errors])) for k in best.errors[0]},
+                "n_folds": n,
+            }
         elif self.params.select:
             out["selection"] = {"skipped": "one demonstration: none to leave out", "chosen": self.gmr.init}
         return out
@@ -185,9 +233,14 @@ class GMRRegressor(DemoRegressor):
     def model_arrays(self) -> dict[str, np.ndarray]:
         mix = self.gmr.mixture
         return {
-            "weights": mix.weights, "means": mix.means, "covariances": mix.covariances,
-            "R_ref": self.R_ref, "shift": self.gmr.scaler_.shift, "scale": self.gmr.scaler_.scale,
-            "features": np.array(FEATURES), "converged": np.array(bool(self.gmr.info_.converged)),
+            "weights": mix.weights,
+            "means": mix.means,
+            "covariances": mix.covariances,
+            "R_ref": self.R_ref,
+            "shift": self.gmr.scaler_.shift,
+            "scale": self.gmr.scaler_.scale,
+            "features": np.array(FEATURES),
+            "converged": np.array(bool(self.gmr.info_.converged)),
             "n_iter": np.array(int(self.gmr.info_.n_iter)),
         }
 
@@ -212,8 +265,15 @@ class BaselineRegressor(DemoRegressor):
         self.R_ref = demos.R_ref
         self.t_grid = demos.query_times(self.params.rate_hz)
         # every trial stretched (linear phase) onto [0, D]
-        stretched = Demos(demos.trials, [t * (D / t[-1]) for t in demos.t], demos.y, demos.R_ref,
-                          demos.wrench_t, demos.wrench, [g * (D / t[-1]) for g, t in zip(demos.t_gaps, demos.t)])
+        stretched = Demos(
+            demos.trials,
+            [t * (D / t[-1]) for t in demos.t],
+            demos.y,
+            demos.R_ref,
+            demos.wrench_t,
+            demos.wrench,
+            [g * (D / t[-1]) for g, t in zip(demos.t_gaps, demos.t)],
+        )
         mean, cov = timewise_stats(stretched.resample(self.t_grid))
         # fill times where no trial had data (inside every trial's gap) by interpolation
         ok = np.all(np.isfinite(mean), axis=1)
@@ -238,8 +298,13 @@ class BaselineRegressor(DemoRegressor):
         return mean, cov
 
     def model_arrays(self) -> dict[str, np.ndarray]:
-        return {"t": self.t_grid, "mean": self.mean, "cov": self.cov, "R_ref": self.R_ref,
-                "features": np.array(FEATURES)}
+        return {
+            "t": self.t_grid,
+            "mean": self.mean,
+            "cov": self.cov,
+            "R_ref": self.R_ref,
+            "features": np.array(FEATURES),
+        }
 
 
 # ------------------------------------------------------------------------------------------------
@@ -266,30 +331,46 @@ class ProMPRegressor(DemoRegressor):
 
     def model_arrays(self) -> dict[str, np.ndarray]:
         m = self.promp
-        return {"mu_w": m.mu_w_, "Sigma_w": m.Sigma_w_, "Sigma_y": m.Sigma_y_, "t_end": np.array(m.t_end_),
-                "R_ref": self.R_ref, "features": np.array(FEATURES)}
+        return {
+            "mu_w": m.mu_w_,
+            "Sigma_w": m.Sigma_w_,
+            "Sigma_y": m.Sigma_y_,
+            "t_end": np.array(m.t_end_),
+            "R_ref": self.R_ref,
+            "features": np.array(FEATURES),
+        }
 
 
 # ------------------------------------------------------------------------------------------------
 class DMPParams(CommonParams):
     n_basis: int = Field(50, ge=2, le=1000, description="Gaussian basis functions of the forcing term per dimension")
-    width: float | None = Field(None, gt=0, le=1,
-                                description="basis width in phase units t / tau (default: the centre spacing)")
+    width: float | None = Field(
+        None, gt=0, le=1, description="basis width in phase units t / tau (default: the centre spacing)"
+    )
     alpha_z: float = Field(25.0, gt=0, le=1000, description="spring-damper gain of the transformation system, 1/tau")
-    beta_z: float | None = Field(None, gt=0, le=1000, description="spring gain; default alpha_z / 4 (critically damped)")
+    beta_z: float | None = Field(
+        None, gt=0, le=1000, description="spring gain; default alpha_z / 4 (critically damped)"
+    )
     x_end: float = Field(0.01, gt=0, lt=1, description="canonical phase left at t = tau (alpha_x = -ln x_end)")
     scaling: Literal["none", "goal"] = Field(
-        "none", description="forcing amplitude: none, or goal - start (Ijspeert; refused where a dimension "
-        "ends where it starts)")
+        "none",
+        description="forcing amplitude: none, or goal - start (Ijspeert; refused where a dimension "
+        "ends where it starts)",
+    )
     fit: Literal["trajectory", "forcing"] = Field(
-        "trajectory", description="weights by least squares on the trials' samples (trajectory) or on the forcing "
-        "term from their numerical derivatives (forcing, Ijspeert's)")
+        "trajectory",
+        description="weights by least squares on the trials' samples (trajectory) or on the forcing "
+        "term from their numerical derivatives (forcing, Ijspeert's)",
+    )
     ridge: float = Field(1e-8, ge=0, description="ridge on the weight fit, relative to the mean diagonal of B^T B")
     hold: float = Field(0.2, ge=0, le=5, description="the fit holds each trial at its goal for hold * tau after tau")
-    steps: int = Field(2500, ge=100, le=200_000,
-                       description="integration steps per tau (exact for a piecewise-linear forcing term)")
+    steps: int = Field(
+        2500, ge=100, le=200_000, description="integration steps per tau (exact for a piecewise-linear forcing term)"
+    )
     reg: float = Field(0.0, ge=0, description="added to the covariance diagonal (SI units of [p, r, d])")
-    observation_noise: bool = Field(True, description="add the covariance of the trials' residuals about their rollouts")
+    observation_noise: bool = Field(
+        True, description="add the covariance of the trials' residuals about their rollouts"
+    )
 
 
 @register("regressor", "dmp", params=DMPParams)
@@ -307,8 +388,18 @@ class DMPRegressor(DemoRegressor):
         p = self.params
         self.R_ref = demos.R_ref
         self.dmp = self._model(
-            reg=p.reg, observation_noise=p.observation_noise, n_basis=p.n_basis, alpha_z=p.alpha_z, beta_z=p.beta_z,
-            x_end=p.x_end, width=p.width, ridge=p.ridge, hold=p.hold, steps=p.steps, scaling=p.scaling, fit=p.fit,
+            reg=p.reg,
+            observation_noise=p.observation_noise,
+            n_basis=p.n_basis,
+            alpha_z=p.alpha_z,
+            beta_z=p.beta_z,
+            x_end=p.x_end,
+            width=p.width,
+            ridge=p.ridge,
+            hold=p.hold,
+            steps=p.steps,
+            scaling=p.scaling,
+            fit=p.fit,
         ).fit(demos.t, demos.y, demos.R_ref, demos.duration)
         return self
 
@@ -317,8 +408,18 @@ class DMPRegressor(DemoRegressor):
 
     def model_arrays(self) -> dict[str, np.ndarray]:
         lin, rot = self.dmp.linear, self.dmp.orientation
-        return {"weights_pd": lin.weights_, "start_pd": lin.starts_, "goal_pd": lin.goals_,
-                "weights_rot": rot.dmp.weights_, "start_R": rot.starts_, "goal_R": rot.goals_,
-                "Sigma_y": self.dmp.Sigma_y_, "tau": np.array(lin.tau_), "alpha_z": np.array(lin.alpha_z),
-                "beta_z": np.array(lin.beta_z), "alpha_x": np.array(lin.alpha_x), "R_ref": self.R_ref,
-                "features": np.array(FEATURES)}
+        return {
+            "weights_pd": lin.weights_,
+            "start_pd": lin.starts_,
+            "goal_pd": lin.goals_,
+            "weights_rot": rot.dmp.weights_,
+            "start_R": rot.starts_,
+            "goal_R": rot.goals_,
+            "Sigma_y": self.dmp.Sigma_y_,
+            "tau": np.array(lin.tau_),
+            "alpha_z": np.array(lin.alpha_z),
+            "beta_z": np.array(lin.beta_z),
+            "alpha_x": np.array(lin.alpha_x),
+            "R_ref": self.R_ref,
+            "features": np.array(FEATURES),
+        }

@@ -4,6 +4,7 @@
 has come back from its last extreme by more than ``threshold`` (so noise below it never counts).
 Used to compare a regressor's mean with the demonstrations' time-wise mean (docs/regressors.md).
 """
+
 from __future__ import annotations
 
 import numpy as np

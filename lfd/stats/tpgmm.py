@@ -20,6 +20,7 @@ result is a mean pose and a covariance in the tangent space at it (a ``Reference
 well defined for any orientation of the frames (180 deg included).
 The reproduction's move and product live in :mod:`lfd.stats.tpgmm_product`.
 """
+
 from __future__ import annotations
 
 from typing import Literal
@@ -64,7 +65,7 @@ def block_mask(n_frames: int) -> np.ndarray:
     D = BLOCK * n_frames
     m = np.zeros((D, D))
     for j in range(n_frames):
-        m[BLOCK * j:BLOCK * (j + 1), BLOCK * j:BLOCK * (j + 1)] = 1.0
+        m[BLOCK * j : BLOCK * (j + 1), BLOCK * j : BLOCK * (j + 1)] = 1.0
     return m
 
 
@@ -72,14 +73,19 @@ class TPGMM:
     """TP-GMM over P task frames on plain arrays: ``fit``, ``local_gmr``, ``predict``
     (:func:`move`, :func:`product`)."""
 
-    def __init__(self, n_components: int = 16, reg_covar: float = 1e-5, max_iter: int = 200, tol: float = 1e-3,
-                 coarse: int = 4):
+    def __init__(
+        self, n_components: int = 16, reg_covar: float = 1e-5, max_iter: int = 200, tol: float = 1e-3, coarse: int = 4
+    ):
         self.n_components, self.reg_covar, self.max_iter, self.tol, self.coarse = (
-            n_components, reg_covar, max_iter, tol, coarse)
+            n_components,
+            reg_covar,
+            max_iter,
+            tol,
+            coarse,
+        )
 
     # ---------------------------------------------------------------------------------- fitting
-    def fit(self, t: list[np.ndarray], T_R_G: list[np.ndarray], d: list[np.ndarray],
-            frames: list[np.ndarray]) -> TPGMM:
+    def fit(self, t: list[np.ndarray], T_R_G: list[np.ndarray], d: list[np.ndarray], frames: list[np.ndarray]) -> TPGMM:
         """t[i] (N_i,), T_R_G[i] (N_i, 4, 4), d[i] (N_i,), frames[i] (P, 4, 4): trial i's frames in {R}."""
         P = len(frames[0])
         self.n_frames = P
@@ -88,8 +94,10 @@ class TPGMM:
         self.C = np.stack([karcher_mean_so3(np.concatenate([R for _, R, _ in local[j]])) for j in range(P)])
         cols = []
         for j in range(P):
-            rows = [np.column_stack([ti, p, unwrap_rotvec(so3_log(self.C[j].T @ R)), di])
-                    for ti, (p, R, di) in zip(t, local[j])]
+            rows = [
+                np.column_stack([ti, p, unwrap_rotvec(so3_log(self.C[j].T @ R)), di])
+                for ti, (p, R, di) in zip(t, local[j])
+            ]
             cols.append(np.concatenate(rows))
         X = np.concatenate(cols, axis=1)  # (N, 8 P)
         self.scaler_ = Standardiser.fit(X)
@@ -101,7 +109,7 @@ class TPGMM:
             start = None
             self.coarse_iter_ = 0
             if self.coarse > 1 and len(Z) // self.coarse >= (BLOCK + 1) * K:
-                Zc = Z[::self.coarse]
+                Zc = Z[:: self.coarse]
                 w, mu, S = time_binned_init(Zc, K, self.reg_covar)
                 res = run_em(Zc, w, mu, S * mask, **kw)
                 start, self.coarse_iter_ = (res.weights, res.means, res.covariances), res.n_iter
@@ -131,8 +139,8 @@ class TPGMM:
         for j, cond in enumerate(self._cond):
             o = BLOCK * j
             mz, cz = cond(((t - sh[o]) / sc[o])[:, None])
-            so = sc[o + 1:o + BLOCK]
-            means.append(mz * so + sh[o + 1:o + BLOCK])
+            so = sc[o + 1 : o + BLOCK]
+            means.append(mz * so + sh[o + 1 : o + BLOCK])
             covs.append(cz * so[:, None] * so[None, :])
         return np.stack(means), np.stack(covs)
 
@@ -147,8 +155,9 @@ class TPGMM:
         M[..., 6, 6] = 1.0
         cov = M @ S @ np.swapaxes(M, -1, -2)
         cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
-        return FrameGaussians(m[..., :3].copy(), self.C[:, None] @ so3_exp(m[..., 3:6]), m[..., 6].copy(), cov,
-                              np.linalg.inv(cov))
+        return FrameGaussians(
+            m[..., :3].copy(), self.C[:, None] @ so3_exp(m[..., 3:6]), m[..., 6].copy(), cov, np.linalg.inv(cov)
+        )
 
     def predict(self, t: np.ndarray, frames: np.ndarray, local: FrameGaussians | None = None):
         """Mean p (T, 3), R (T, 3, 3), d (T,) and cov (T, 7, 7) (right perturbation at R) for frames (P, 4, 4)."""
@@ -159,9 +168,16 @@ class TPGMM:
     # ------------------------------------------------------------------------------- storage
     def arrays(self) -> dict[str, np.ndarray]:
         m = self.mixture_z_
-        return {"weights": m.weights, "means_z": m.means, "covariances_z": m.covariances,
-                "shift": self.scaler_.shift, "scale": self.scaler_.scale, "chart_centres": self.C,
-                "converged": np.array(bool(self.em_.converged)), "n_iter": np.array(int(self.em_.n_iter))}
+        return {
+            "weights": m.weights,
+            "means_z": m.means,
+            "covariances_z": m.covariances,
+            "shift": self.scaler_.shift,
+            "scale": self.scaler_.scale,
+            "chart_centres": self.C,
+            "converged": np.array(bool(self.em_.converged)),
+            "n_iter": np.array(int(self.em_.n_iter)),
+        }
 
     @classmethod
     def from_arrays(cls, a: dict[str, np.ndarray]) -> TPGMM:
@@ -178,14 +194,25 @@ class TPGMM:
 # ------------------------------------------------------------------------------------------------
 # the registered regressor
 class TPGMMParams(CommonParams):
-    n_components: int = Field(FIT.n_components, ge=1, le=1024, description="K, the number of Gaussians (each a "
-                              "product over the frames); gmr's default (docs/regressors.md, tpgmm)")
-    frames: list[str] = Field(["B0", "R"], min_length=1, description="task frames the skill is seen from (names of the "
-                              "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
-                              "markers=box), R = the receptacle)")
+    n_components: int = Field(
+        FIT.n_components,
+        ge=1,
+        le=1024,
+        description="K, the number of Gaussians (each a "
+        "product over the frames); gmr's default (docs/regressors.md, tpgmm)",
+    )
+    frames: list[str] = Field(
+        ["B0", "R"],
+        min_length=1,
+        description="task frames the skill is seen from (names of the "
+        "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
+        "markers=box), R = the receptacle)",
+    )
     query: Literal["task", "mean"] = Field(
-        "task", description="frames of the stage's reference: the task's own (the box at task.box_start, {R}) or the "
-        "mean of the demonstrated frames")
+        "task",
+        description="frames of the stage's reference: the task's own (the box at task.box_start, {R}) or the "
+        "mean of the demonstrated frames",
+    )
     reg_covar: float = Field(FIT.reg_covar, gt=0, description=MixtureFit.model_fields["reg_covar"].description)
     max_iter: int = Field(FIT.max_iter, ge=1, le=100000, description=MixtureFit.model_fields["max_iter"].description)
     tol: float = Field(FIT.tol, gt=0, description=MixtureFit.model_fields["tol"].description)
@@ -248,20 +275,26 @@ class TPGMMRegressor(DemoRegressor):
         """(n, P, 4, 4) the configured frames of these trials, from the filter's task frames."""
         names = self.params.frames
         if not self.task_frames:
-            raise InputError("regressor=tpgmm: no task frames; expected the filter stage's task_frames artefact "
-                             "(inputs['filter']['task_frames'])")
+            raise InputError(
+                "regressor=tpgmm: no task frames; expected the filter stage's task_frames artefact "
+                "(inputs['filter']['task_frames'])"
+            )
         by_trial = {f.trial: f for f in self.task_frames}
         out = []
         for tr in trials:
             f = by_trial.get(tr)
             if f is None:
-                raise InputError(f"regressor=tpgmm: trial {tr} has no task frames; the filter stage gave them for "
-                                 f"{', '.join(sorted(by_trial))}")
+                raise InputError(
+                    f"regressor=tpgmm: trial {tr} has no task frames; the filter stage gave them for "
+                    f"{', '.join(sorted(by_trial))}"
+                )
             missing = [n for n in names if n not in f.names]
             if missing:
                 hint = " (B0 needs markers on the box: markers=box)" if "B0" in missing else ""
-                raise ConfigError(f"config error: regressor.frames: {', '.join(missing)} not among trial {tr}'s task frames "
-                                 f"({', '.join(f.names)}){hint}")
+                raise ConfigError(
+                    f"config error: regressor.frames: {', '.join(missing)} not among trial {tr}'s task frames "
+                    f"({', '.join(f.names)}){hint}"
+                )
             out.append(np.stack([np.asarray(f.T[list(f.names).index(n)], float) for n in names]))
         return np.stack(out)
 
@@ -280,7 +313,8 @@ class TPGMMRegressor(DemoRegressor):
         self._demos = demos
         try:
             self.model = TPGMM(p.n_components, p.reg_covar, p.max_iter, p.tol, p.coarse).fit(
-                demos.t, T_R_G, [y[:, 6] for y in demos.y], list(frames))
+                demos.t, T_R_G, [y[:, 6] for y in demos.y], list(frames)
+            )
         except EMError as e:
             raise InputError(f"regressor=tpgmm: {e}") from None
         self._local = None
@@ -294,8 +328,10 @@ class TPGMMRegressor(DemoRegressor):
         """(P, 4, 4) in the order of ``params.frames`` from frames by name (poses in {R})."""
         missing = [n for n in self.params.frames if n not in frames]
         if missing:
-            raise InputError(f"regressor=tpgmm: frames {', '.join(missing)} not given; expected poses of "
-                             f"{', '.join(self.params.frames)}")
+            raise InputError(
+                f"regressor=tpgmm: frames {', '.join(missing)} not given; expected poses of "
+                f"{', '.join(self.params.frames)}"
+            )
         return np.stack([np.asarray(frames[n], float) for n in self.params.frames])
 
     def predict_pose(self, t: np.ndarray, frames: np.ndarray | None = None):
@@ -316,9 +352,16 @@ class TPGMMRegressor(DemoRegressor):
     def reference_for(self, frames: dict[str, np.ndarray], t: np.ndarray, like: Reference | None = None) -> Reference:
         """The Reference for new frames (by name, poses in {R}); wrench statistics copied from ``like``."""
         p, R, d, cov = self.predict_pose(t, self.frames_array(frames))
-        return Reference(t=np.asarray(t, np.float64).copy(), p=p, R=R, d=d, cov=cov,
-                         wrench_mean=None if like is None else like.wrench_mean,
-                         wrench_cov=None if like is None else like.wrench_cov, regressor=self.name)
+        return Reference(
+            t=np.asarray(t, np.float64).copy(),
+            p=p,
+            R=R,
+            d=d,
+            cov=cov,
+            wrench_mean=None if like is None else like.wrench_mean,
+            wrench_cov=None if like is None else like.wrench_cov,
+            regressor=self.name,
+        )
 
     def own_frames_rmse(self, t: np.ndarray) -> dict[str, float]:
         """RMSE of each trial against the reference for that trial's own frames (the skill, not the
@@ -332,22 +375,43 @@ class TPGMMRegressor(DemoRegressor):
             e_r.append(so3_angle(np.swapaxes(R[ok], 1, 2) @ self.R_ref @ so3_exp(y[ok, 3:6])))
             e_d.append(d[ok] - y[ok, 6])
         rms = lambda e: float(np.sqrt(np.mean(np.concatenate(e) ** 2)))  # noqa: E731
-        return {"pos_mm": round(1e3 * rms(e_p), 4), "rot_deg": round(float(np.degrees(rms(e_r))), 4),
-                "finger_mm": round(1e3 * rms(e_d), 4)}
+        return {
+            "pos_mm": round(1e3 * rms(e_p), 4),
+            "rot_deg": round(float(np.degrees(rms(e_r))), 4),
+            "finger_mm": round(1e3 * rms(e_d), 4),
+        }
 
     def fit_report(self) -> dict:
         em = self.model.em_
         q = self.query
         own = {} if self._local is None else {"rmse_vs_demos_own_frames": self.own_frames_rmse(self._local[0])}
-        return {**own, "em": "numpy", "init": "time", "n_iter": int(em.n_iter), "coarse_iter": int(self.model.coarse_iter_),
-                "converged": bool(em.converged), "frames": list(self.params.frames), "query": self.params.query,
-                "query_frames": {n: {"xyz_mm": (1e3 * q[j, :3, 3]).round(3).tolist(),
-                                     "yaw_deg": round(float(np.degrees(np.arctan2(q[j, 1, 0], q[j, 0, 0]))), 4)}
-                                 for j, n in enumerate(self.params.frames)}}
+        return {
+            **own,
+            "em": "numpy",
+            "init": "time",
+            "n_iter": int(em.n_iter),
+            "coarse_iter": int(self.model.coarse_iter_),
+            "converged": bool(em.converged),
+            "frames": list(self.params.frames),
+            "query": self.params.query,
+            "query_frames": {
+                n: {
+                    "xyz_mm": (1e3 * q[j, :3, 3]).round(3).tolist(),
+                    "yaw_deg": round(float(np.degrees(np.arctan2(q[j, 1, 0], q[j, 0, 0]))), 4),
+                }
+                for j, n in enumerate(self.params.frames)
+            },
+        }
 
     def model_arrays(self) -> dict[str, np.ndarray]:
-        return {**self.model.arrays(), "frames": np.array(self.params.frames), "demo_frames": self.demo_frames,
-                "query_frames": self.query, "R_ref": self.R_ref, "features": np.array(FEATURES)}
+        return {
+            **self.model.arrays(),
+            "frames": np.array(self.params.frames),
+            "demo_frames": self.demo_frames,
+            "query_frames": self.query,
+            "R_ref": self.R_ref,
+            "features": np.array(FEATURES),
+        }
 
 
 def regenerate(gmm: dict[str, np.ndarray], frames: dict[str, np.ndarray], t: np.ndarray) -> tuple:

@@ -3,6 +3,7 @@ its new frame (the rotation block as a right perturbation through J_r), and the 
 frame-wise Gaussians per time step in the tangent space at the current estimate, with the small
 batched 3x3 / 4x4 inverses and SO(3) helpers it needs.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -66,7 +67,7 @@ def _exp_and_jr(e: np.ndarray, jr: bool):
     ths = np.where(small, 1.0, th)
     a = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
     if jr:
-        b = np.where(small, 1.0 / 6.0 - th2 / 120.0, (ths - np.sin(ths)) / (ths ** 3))
+        b = np.where(small, 1.0 / 6.0 - th2 / 120.0, (ths - np.sin(ths)) / (ths**3))
         out = -a[..., None, None] * K + b[..., None, None] * K2
     else:
         b = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
@@ -113,7 +114,9 @@ def product(g: FrameGaussians) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     for _ in range(PRODUCT_ITERS):
         k = slice(None) if len(act) == T else act
         xk = x[k]
-        e = log_near_identity(np.swapaxes(xk, -1, -2)[None] @ g.R[:, k])[..., None]  # (P, n, 3, 1): frame means seen from x
+        e = log_near_identity(np.swapaxes(xk, -1, -2)[None] @ g.R[:, k])[
+            ..., None
+        ]  # (P, n, 3, 1): frame means seen from x
         Jr = _exp_and_jr(e[..., 0], jr=True)
         JrT = np.swapaxes(Jr, -1, -2)
         xrJ = S_xr[:, k] @ Jr  # (P, n, 7, 3): [S_lr J; S_rr J]

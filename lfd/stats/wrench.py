@@ -6,6 +6,7 @@ the mean of the F/T samples within +-window/2 of each query time (a box anti-ali
 sensor runs at ~1 kHz, the reference at 100 Hz), else linear interpolation; the statistics are the
 time-wise mean and the unbiased (ddof = 1) covariance over the trials that cover each time.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,8 +20,9 @@ def box_resample(t: np.ndarray, y: np.ndarray, tq: np.ndarray, window: float | N
     return box_average(t, y, tq, window)
 
 
-def resample_wrench(wrench_t: list[np.ndarray | None], wrench: list[np.ndarray | None], tq: np.ndarray,
-                    window: float | None = None) -> np.ndarray:
+def resample_wrench(
+    wrench_t: list[np.ndarray | None], wrench: list[np.ndarray | None], tq: np.ndarray, window: float | None = None
+) -> np.ndarray:
     """(n_trials, T, 6), NaN where a trial has no wrench or tq is outside its wrench clock."""
     out = np.full((len(wrench), len(tq), 6), np.nan)
     for i, (t, w) in enumerate(zip(wrench_t, wrench)):

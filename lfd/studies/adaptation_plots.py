@@ -4,6 +4,7 @@ the same trial (same seeds: same robot, same box displacement) in two finished r
 vertical lines (the first trial whose outcome differs, by default; drawn by
 ``lfd.analysis.adaptation_plots.plot_wrench_pair``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,17 +56,31 @@ def wrench_pair_from_runs(run_a, run_b, path, trial: int | None = None) -> str:
     if not 0 <= trial < n:
         raise InputError(f"--trial {trial}: the runs have {n} trials in common (0 to {n - 1})")
     if not np.allclose(rep_a.displacement[trial], rep_b.displacement[trial], atol=1e-12):
-        raise InputError(f"{run_a} and {run_b}: trial {trial} started the box at different displacements; "
-                         "expected two runs of the same trials (same seed and robot_error.seed)")
+        raise InputError(
+            f"{run_a} and {run_b}: trial {trial} started the box at different displacements; "
+            "expected two runs of the same trials (same seed and robot_error.seed)"
+        )
     ok = lambda rep: "seated" if rep.success[trial] else "not seated"  # noqa: E731
-    events = (((s_a.get("replay") or {}).get("trials") or [{}] * (trial + 1))[trial].get("adaptation") or {}).get("events")
+    events = (((s_a.get("replay") or {}).get("trials") or [{}] * (trial + 1))[trial].get("adaptation") or {}).get(
+        "events"
+    )
     la, lb = _label(s_a, Path(run_a)), _label(s_b, Path(run_b))
     d = rep_a.displacement[trial]
-    return plot_wrench_pair(path, rep_a.t, rep_a.wrench[trial], rep_b.t, rep_b.wrench[trial], f"A {la} ({ok(rep_a)})",
-                            f"B {lb} ({ok(rep_b)})", None if ref is None else ref.t,
-                            None if ref is None else ref.wrench_mean, None if ref is None else ref.wrench_cov, events,
-                            title=f"Wrench on {{R}}, trial {trial} (box off by dx {d[0] * 1e3:+.1f} mm, dy {d[1] * 1e3:+.1f} mm, "
-                                  f"dyaw {np.rad2deg(d[2]):+.1f} deg): {la} vs {lb}")
+    return plot_wrench_pair(
+        path,
+        rep_a.t,
+        rep_a.wrench[trial],
+        rep_b.t,
+        rep_b.wrench[trial],
+        f"A {la} ({ok(rep_a)})",
+        f"B {lb} ({ok(rep_b)})",
+        None if ref is None else ref.t,
+        None if ref is None else ref.wrench_mean,
+        None if ref is None else ref.wrench_cov,
+        events,
+        title=f"Wrench on {{R}}, trial {trial} (box off by dx {d[0] * 1e3:+.1f} mm, dy {d[1] * 1e3:+.1f} mm, "
+        f"dyaw {np.rad2deg(d[2]):+.1f} deg): {la} vs {lb}",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,6 +36,7 @@ against B = the baseline, and draws one trial's wrench in both arms per comparis
 (``aggregate_paired_wrench_<i>.png``, ``lfd.studies.adaptation_plots``: the first trial whose
 outcome differs).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,10 +60,17 @@ from lfd.studies.aggregate_pooled import plot_pooled, pool, pooled_md
 from lfd.studies.pooled_outcomes import write_pooled_outcomes
 
 DEFAULT_METRICS = [
-    "replay.success_rate", "replay.ci95", "replay.haptic_mismatch.torque_rmse_Nm.z", "placement.best_score",
-    "placement.manipulability_mean", "regressor.rmse_vs_demos.pos_mm", "filter.pos_err_mm_rms",
-    "replay.insertion.time_to_seat_s.estimate", "replay.insertion.peak_force_N.estimate",
-    "replay.insertion.wrench_rmse_dtw_force_N.estimate", "replay.insertion.interventions.estimate",
+    "replay.success_rate",
+    "replay.ci95",
+    "replay.haptic_mismatch.torque_rmse_Nm.z",
+    "placement.best_score",
+    "placement.manipulability_mean",
+    "regressor.rmse_vs_demos.pos_mm",
+    "filter.pos_err_mm_rms",
+    "replay.insertion.time_to_seat_s.estimate",
+    "replay.insertion.peak_force_N.estimate",
+    "replay.insertion.wrench_rmse_dtw_force_N.estimate",
+    "replay.insertion.interventions.estimate",
 ]
 
 
@@ -100,6 +108,7 @@ def _summary(job: Path) -> dict | None:
 
 def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list[str]]:
     """(columns, one row per job, the swept overrides) of the multirun below ``root``."""
+
     def natural(p: Path):  # job folders 0, 1, 2, ..., 10 in numeric order
         return [int(x) if x.isdigit() else x for x in p.relative_to(root).parts]
 
@@ -125,19 +134,25 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list
             rows.append(row)
             continue
         row["status"] = "ok"
-        row["seconds"] = round(sum((v.get("seconds") or 0) for v in s.get("stages", {}).values()
-                                   if isinstance(v, dict)), 2)
+        row["seconds"] = round(
+            sum((v.get("seconds") or 0) for v in s.get("stages", {}).values() if isinstance(v, dict)), 2
+        )
         for m in [*metrics, *extra]:
             row[m] = _get(s, m)
         # the per-trial table of the analysis stage, for the pooled outcome statistics (not a column)
-        for key, path in (("_per_trial", "analysis.per_trial"), ("_scales", "analysis.scales"),
-                          ("_windows", "analysis.windows")):
+        for key, path in (
+            ("_per_trial", "analysis.per_trial"),
+            ("_scales", "analysis.scales"),
+            ("_windows", "analysis.windows"),
+        ):
             row[key] = _get(s, path)
         row["_trials"] = _trials(s)  # for --paired; not a column
         rows.append(row)
     # overrides that take one value in every job are the sweep's setting, not a column
     swept = [k for k in swept if len({str(r.get(k)) for r in rows}) > 1]
-    cols = list(dict.fromkeys(["job", *swept, *metrics, *extra, "seconds", "status"]))  # a swept key may also be a metric
+    cols = list(
+        dict.fromkeys(["job", *swept, *metrics, *extra, "seconds", "status"])
+    )  # a swept key may also be a metric
     used = [c for c in cols if any(r.get(c) is not None for r in rows)]
     return used, rows, swept
 
@@ -152,8 +167,15 @@ def _shown(col: str, v) -> str:
     return _cell(v)
 
 
-def write(root: Path, out: Path, cols: list[str], rows: list[dict], swept: list[str],
-          metric: list[str] | str | None = None, metrics: list[str] | None = None) -> list[Path]:
+def write(
+    root: Path,
+    out: Path,
+    cols: list[str],
+    rows: list[dict],
+    swept: list[str],
+    metric: list[str] | str | None = None,
+    metrics: list[str] | None = None,
+) -> list[Path]:
     """The tidy per-job table (csv, md), the pooled table (csv, md) and the pooled plot; their paths."""
     out.mkdir(parents=True, exist_ok=True)
     metrics = [c for c in (metrics or DEFAULT_METRICS) if c in cols]
@@ -188,21 +210,46 @@ def _csv(cols: list[str], rows: list[list]) -> str:
 
 
 # what lfd-aggregate writes into its output folder: refused up front where a file it did not write is there
-OUTPUTS = [f"aggregate{s}" for s in (".csv", ".md", "_pooled.csv", "_pooled.md", "_outcomes.json", "_outcomes.md",
-                                     ".png", ".pdf", "_paired.json", "_paired.md")]
+OUTPUTS = [
+    f"aggregate{s}"
+    for s in (
+        ".csv",
+        ".md",
+        "_pooled.csv",
+        "_pooled.md",
+        "_outcomes.json",
+        "_outcomes.md",
+        ".png",
+        ".pdf",
+        "_paired.json",
+        "_paired.md",
+    )
+]
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-aggregate", description=__doc__.splitlines()[0])
     ap.add_argument("dir", type=Path, help="a multirun directory (or any folder above summary.json files)")
     ap.add_argument("--metrics", nargs="+", default=DEFAULT_METRICS, help="dotted keys of summary.json")
-    ap.add_argument("--plot", nargs="+", default=None,
-                    help="metrics to plot, one panel each (default: the numeric ones of --metrics, at most 6)")
+    ap.add_argument(
+        "--plot",
+        nargs="+",
+        default=None,
+        help="metrics to plot, one panel each (default: the numeric ones of --metrics, at most 6)",
+    )
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: DIR)")
-    ap.add_argument("--paired", default=None, metavar="KEY",
-                    help="compare the values of this swept override trial by trial (say 'calibration'): McNemar")
-    ap.add_argument("--baseline", default=None, metavar="VALUE",
-                    help="with --paired: compare each other value against this one only (say 'none'), with a wrench figure each")
+    ap.add_argument(
+        "--paired",
+        default=None,
+        metavar="KEY",
+        help="compare the values of this swept override trial by trial (say 'calibration'): McNemar",
+    )
+    ap.add_argument(
+        "--baseline",
+        default=None,
+        metavar="VALUE",
+        help="with --paired: compare each other value against this one only (say 'none'), with a wrench figure each",
+    )
     a = ap.parse_args(argv)
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
@@ -239,14 +286,25 @@ def main(argv: list[str] | None = None) -> int:
         if a.baseline is not None:
             for i, rec in enumerate(records):
                 try:
-                    rec["wrench_figure"] = Path(wrench_pair_from_runs(
-                        *(a.dir / j for j in rec["example_jobs"]), out / f"aggregate_paired_wrench_{i}.png")).name
+                    rec["wrench_figure"] = Path(
+                        wrench_pair_from_runs(
+                            *(a.dir / j for j in rec["example_jobs"]), out / f"aggregate_paired_wrench_{i}.png"
+                        )
+                    ).name
                     print(out / rec["wrench_figure"])
                 except LfdError as e:  # a job without the replay's artefacts: the table stands without it
                     rec["wrench_figure"] = None
-                    print(f"lfd-aggregate: no wrench figure for {rec['a_value']} vs {rec['b_value']}: {e}", file=sys.stderr)
-        guard.adopt([p for i in range(len(records)) for p in
-                     (out / f"aggregate_paired_wrench_{i}.png", out / f"aggregate_paired_wrench_{i}.pdf")])
+                    print(
+                        f"lfd-aggregate: no wrench figure for {rec['a_value']} vs {rec['b_value']}: {e}",
+                        file=sys.stderr,
+                    )
+        guard.adopt(
+            [
+                p
+                for i in range(len(records))
+                for p in (out / f"aggregate_paired_wrench_{i}.png", out / f"aggregate_paired_wrench_{i}.pdf")
+            ]
+        )
         guard.write_text("aggregate_paired.json", json.dumps(records, indent=1) + "\n")
         guard.write_text("aggregate_paired.md", paired_md(records))
         print(out / "aggregate_paired.json")

@@ -2,6 +2,7 @@
 tables): dotted look-ups in a summary, seed-like override keys, the Student-t interval, and the escaping
 and formatting of markdown table cells.
 """
+
 from __future__ import annotations
 
 import math
@@ -60,8 +61,9 @@ def t_interval(values: list[float], level: float = 0.95) -> tuple[float, float, 
 MIN_T_N = 3  # below this a t interval says next to nothing (t_0.975 = 12.7 at n = 2): none is given
 
 
-def supported_interval(values: list[float], support: tuple[float, float],
-                       level: float = 0.95) -> tuple[float, float, float, str]:
+def supported_interval(
+    values: list[float], support: tuple[float, float], level: float = 0.95
+) -> tuple[float, float, float, str]:
     """Mean, Student-t interval cut to the quantity's ``support`` (the mean lies there, so the cut keeps
     the coverage) and a note naming the interval; no interval (NaN) with fewer than ``MIN_T_N`` values."""
     if len(values) < MIN_T_N:
@@ -69,5 +71,9 @@ def supported_interval(values: list[float], support: tuple[float, float],
     m, lo, hi = t_interval(values, level)
     cut = lo < support[0] or hi > support[1]
     lo, hi = max(lo, support[0]), min(hi, support[1])
-    span = ("(-inf" if math.isinf(support[0]) else f"[{support[0]:g}") + ", " + ("inf)" if math.isinf(support[1]) else f"{support[1]:g}]")
+    span = (
+        ("(-inf" if math.isinf(support[0]) else f"[{support[0]:g}")
+        + ", "
+        + ("inf)" if math.isinf(support[1]) else f"{support[1]:g}]")
+    )
     return m, lo, hi, f"t {level:.0%}, n = jobs" + (f", cut to the quantity's range {span}" if cut else "")

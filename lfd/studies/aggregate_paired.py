@@ -2,6 +2,7 @@
 compared trial by trial (McNemar on the outcomes, t intervals on the per-pair differences or ratios of
 the per-trial metrics), and its markdown table.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,10 +12,14 @@ from lfd.errors import LfdError
 from lfd.studies.aggregate_common import _get, _md, _number, is_seed, t_interval
 
 # per-trial numbers of a replay summary compared trial by trial under --paired: (name, key in a trial)
-PAIRED_TRIAL_METRICS = (("peak_force_N", "peak_force_N"), ("interventions", "interventions"),
-                        ("wrench_rmse_dtw_force_N", "wrench_rmse_dtw.force_norm_N"),
-                        ("time_to_seat_s", "time_to_seat_s"), ("wall_s", "wall_s"),
-                        ("wall_per_sim_s", None))  # the last: 1 / realtime_factor
+PAIRED_TRIAL_METRICS = (
+    ("peak_force_N", "peak_force_N"),
+    ("interventions", "interventions"),
+    ("wrench_rmse_dtw_force_N", "wrench_rmse_dtw.force_norm_N"),
+    ("time_to_seat_s", "time_to_seat_s"),
+    ("wall_s", "wall_s"),
+    ("wall_per_sim_s", None),
+)  # the last: 1 / realtime_factor
 
 
 RATIOS = {"wall_s", "wall_per_sim_s"}  # compared as A's total over B's (what the policy costs), not as a difference
@@ -41,7 +46,7 @@ def _trials(s: dict) -> list[tuple[bool, tuple, float | None, dict]]:
 
 def _pairs_of(values: list[str], key: str, baseline: str | None) -> list[tuple[str, str]]:
     if baseline is None:
-        return [(a, b) for i, a in enumerate(values) for b in values[i + 1:]]
+        return [(a, b) for i, a in enumerate(values) for b in values[i + 1 :]]
     if baseline not in values:
         raise LfdError(f"--baseline {baseline}: not a value of {key} in this multirun (values: {', '.join(values)})")
     return [(v, baseline) for v in values if v != baseline]
@@ -64,8 +69,18 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
         by_cfg: dict[tuple, dict] = {}
         for g, jobs in groups.items():
             cfg = tuple(v for k, v in zip(others, g) if not is_seed(k))
-            rec = by_cfg.setdefault(cfg, {"a": [], "b": [], "seat": [], "pairs": 0, "unpaired": 0, "jobs": None,
-                                          **{name: [] for name, _ in PAIRED_TRIAL_METRICS}})
+            rec = by_cfg.setdefault(
+                cfg,
+                {
+                    "a": [],
+                    "b": [],
+                    "seat": [],
+                    "pairs": 0,
+                    "unpaired": 0,
+                    "jobs": None,
+                    **{name: [] for name, _ in PAIRED_TRIAL_METRICS},
+                },
+            )
             if a not in jobs or b not in jobs:
                 rec["unpaired"] += 1
                 continue
@@ -76,8 +91,11 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
             rec["pairs"] += 1
             rec["jobs"] = rec["jobs"] or [jobs[a]["job"], jobs[b]["job"]]
             for name, _ in PAIRED_TRIAL_METRICS:  # the job pair's mean difference over the trials both have
-                both = [(x[3][name], y[3][name]) for x, y in zip(ta, tb)
-                        if x[3][name] is not None and y[3][name] is not None]
+                both = [
+                    (x[3][name], y[3][name])
+                    for x, y in zip(ta, tb)
+                    if x[3][name] is not None and y[3][name] is not None
+                ]
                 if both and name in RATIOS:  # a cost: A's total over B's
                     rec[name].append(float(sum(u for u, _ in both) / sum(v for _, v in both)))
                 elif both:
@@ -90,8 +108,15 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
             if not rec["pairs"]:
                 continue
             p = paired_outcomes(rec["a"], rec["b"])
-            res = {**dict(zip(cfg_keys, cfg)), "key": key, "a_value": a, "b_value": b, "job_pairs": rec["pairs"],
-                   "unpaired_jobs": rec["unpaired"], **p}
+            res = {
+                **dict(zip(cfg_keys, cfg)),
+                "key": key,
+                "a_value": a,
+                "b_value": b,
+                "job_pairs": rec["pairs"],
+                "unpaired_jobs": rec["unpaired"],
+                **p,
+            }
             if rec["seat"]:
                 mean, lo, hi = t_interval(rec["seat"])
                 res["seat_mm_difference"] = {"mean": mean, "ci95": [lo, hi], "n": len(rec["seat"])}
@@ -104,9 +129,14 @@ def paired(swept: list[str], rows: list[dict], key: str, baseline: str | None = 
     return out
 
 
-PAIRED_HEADS = {"peak_force_N": "peak force A - B, N", "interventions": "filter interventions A - B",
-                "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N", "time_to_seat_s": "time to seat A - B, s",
-                "wall_s": "trial wall time A / B", "wall_per_sim_s": "wall time per simulated s A / B"}
+PAIRED_HEADS = {
+    "peak_force_N": "peak force A - B, N",
+    "interventions": "filter interventions A - B",
+    "wrench_rmse_dtw_force_N": "wrench RMSE (DTW) A - B, N",
+    "time_to_seat_s": "time to seat A - B, s",
+    "wall_s": "trial wall time A / B",
+    "wall_per_sim_s": "wall time per simulated s A / B",
+}
 
 
 def _paired_key(name: str) -> str:
@@ -124,26 +154,71 @@ def _diff_text(sd: dict | None, ratio: bool = False) -> str:
 
 def paired_md(records: list[dict]) -> str:
     extra = [name for name, _ in PAIRED_TRIAL_METRICS if any(_paired_key(name) in r for r in records)]
-    head = ["configuration", "A", "B", "pairs (jobs)", "trials", "A success [95% CI]", "B success [95% CI]",
-            "A only", "B only", "McNemar p (exact)", "seat error A - B, mm [95% CI]", *(PAIRED_HEADS[n] for n in extra)]
+    head = [
+        "configuration",
+        "A",
+        "B",
+        "pairs (jobs)",
+        "trials",
+        "A success [95% CI]",
+        "B success [95% CI]",
+        "A only",
+        "B only",
+        "McNemar p (exact)",
+        "seat error A - B, mm [95% CI]",
+        *(PAIRED_HEADS[n] for n in extra),
+    ]
     md = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    skip = {"key", "a_value", "b_value", "job_pairs", "unpaired_jobs", "n", "a", "b", "both", "a_only", "b_only",
-            "neither", "rate_difference", "mcnemar_p", "seat_mm_difference", "example_jobs", "wrench_figure",
-            *(_paired_key(n) for n, _ in PAIRED_TRIAL_METRICS)}
+    skip = {
+        "key",
+        "a_value",
+        "b_value",
+        "job_pairs",
+        "unpaired_jobs",
+        "n",
+        "a",
+        "b",
+        "both",
+        "a_only",
+        "b_only",
+        "neither",
+        "rate_difference",
+        "mcnemar_p",
+        "seat_mm_difference",
+        "example_jobs",
+        "wrench_figure",
+        *(_paired_key(n) for n, _ in PAIRED_TRIAL_METRICS),
+    }
     for r in records:
         cfg = ", ".join(f"{k}={v}" for k, v in r.items() if k not in skip) or "all jobs"
         rate = lambda x: f"{x['rate']:.3f} [{x['ci95'][0]:.3f}, {x['ci95'][1]:.3f}]"  # noqa: E731
-        cells = [cfg, f"{r['key']}={r['a_value']}", f"{r['key']}={r['b_value']}",
-                 f"{r['job_pairs']}" + (f" ({r['unpaired_jobs']} unpaired)" if r["unpaired_jobs"] else ""),
-                 str(r["n"]), rate(r["a"]), rate(r["b"]), str(r["a_only"]), str(r["b_only"]), f"{r['mcnemar_p']:.4g}",
-                 _diff_text(r.get("seat_mm_difference")), *(_diff_text(r.get(_paired_key(n)), n in RATIOS) for n in extra)]
+        cells = [
+            cfg,
+            f"{r['key']}={r['a_value']}",
+            f"{r['key']}={r['b_value']}",
+            f"{r['job_pairs']}" + (f" ({r['unpaired_jobs']} unpaired)" if r["unpaired_jobs"] else ""),
+            str(r["n"]),
+            rate(r["a"]),
+            rate(r["b"]),
+            str(r["a_only"]),
+            str(r["b_only"]),
+            f"{r['mcnemar_p']:.4g}",
+            _diff_text(r.get("seat_mm_difference")),
+            *(_diff_text(r.get(_paired_key(n)), n in RATIOS) for n in extra),
+        ]
         md.append("| " + " | ".join(_md(c) for c in cells) + " |")
-    note = ("Jobs that differ only in the paired key ran the same trials (same seeds, displacements checked); "
-            "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "
-            "for rates, t 95% over job pairs for the differences (each job pair's mean over its trials; the time "
-            "to seat over the trials both arms seated).")
-    figs = [f"- {r['wrench_figure']}: {r['key']}={r['a_value']} vs {r['b_value']}, "
-            f"{', '.join(f'{k}={v}' for k, v in r.items() if k not in skip) or 'all jobs'} ({r['example_jobs'][0]} vs "
-            f"{r['example_jobs'][1]})" for r in records if r.get("wrench_figure")]
+    note = (
+        "Jobs that differ only in the paired key ran the same trials (same seeds, displacements checked); "
+        "McNemar: two-sided exact binomial test of the discordant trials; intervals: Wilson 95% over trials "
+        "for rates, t 95% over job pairs for the differences (each job pair's mean over its trials; the time "
+        "to seat over the trials both arms seated)."
+    )
+    figs = [
+        f"- {r['wrench_figure']}: {r['key']}={r['a_value']} vs {r['b_value']}, "
+        f"{', '.join(f'{k}={v}' for k, v in r.items() if k not in skip) or 'all jobs'} ({r['example_jobs'][0]} vs "
+        f"{r['example_jobs'][1]})"
+        for r in records
+        if r.get("wrench_figure")
+    ]
     figs = ["", "One trial's wrench in both arms (the first whose outcome differs):", *figs] if figs else []
     return "\n".join(md) + "\n\n" + note + "\n" + "".join(f + "\n" for f in figs)

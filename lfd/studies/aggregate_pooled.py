@@ -2,6 +2,7 @@
 seed-like overrides pooled (Wilson interval for rates, Student-t otherwise), its markdown table and its
 one-panel-per-metric figure.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -81,8 +82,11 @@ def pooled_md(keys: list[str], rows: list[dict], pooled: list[dict]) -> str:
         cells = [name, str(c["jobs"]), str(c["failed"]), *(_ci_text(c[m]) if m in c else "" for m in metrics)]
         md.append("| " + " | ".join(_md(x) for x in cells) + " |")
     intervals = sorted({r["interval"] for r in pooled})
-    note = ("Mean [95% CI] (n) per configuration; seed-like overrides pooled. Intervals: "
-            + "; ".join(intervals) + "." if intervals else "No job finished.")
+    note = (
+        "Mean [95% CI] (n) per configuration; seed-like overrides pooled. Intervals: " + "; ".join(intervals) + "."
+        if intervals
+        else "No job finished."
+    )
     return "\n".join(md) + "\n\n" + note + "\n"
 
 
@@ -93,14 +97,22 @@ def plot_pooled(path: Path, sweep: str, keys: list[str], pooled: list[dict], sho
 def distinct_panels(keys: list[str], pooled: list[dict], shown: list[str]) -> list[list[str]]:
     """``shown`` grouped so that metrics with the same values in every configuration share one panel
     (the placement score is the mean manipulability when it scores sqrt det): [[first, its twins], ...]."""
+
     def values(m):
         return {_config_name(keys, r): r["mean"] for r in pooled if r["metric"] == m}
 
     groups: list[list[str]] = []
     for m in dict.fromkeys(shown):
         v = values(m)
-        twin = next((g for g in groups if values(g[0]).keys() == v.keys()
-                     and np.allclose([values(g[0])[k] for k in v], list(v.values()), rtol=1e-12, atol=0)), None)
+        twin = next(
+            (
+                g
+                for g in groups
+                if values(g[0]).keys() == v.keys()
+                and np.allclose([values(g[0])[k] for k in v], list(v.values()), rtol=1e-12, atol=0)
+            ),
+            None,
+        )
         if twin is None:
             groups.append([m])
         else:
@@ -124,9 +136,10 @@ def pooled_figure(sweep: str, keys: list[str], pooled: list[dict], shown: list[s
     crowded = sum(len(max(t.split("\n"), key=len)) for t in ticks) > 40
     ncol = min(3, len(shown))
     nrow = (len(shown) + ncol - 1) // ncol
-    fig, axs = plt.subplots(nrow, ncol, figsize=(max(3.6, 0.9 * len(names) + 1.6) * ncol, 3.4 * nrow),
-                            squeeze=False, layout="constrained")
-    for ax in axs.flat[len(shown):]:
+    fig, axs = plt.subplots(
+        nrow, ncol, figsize=(max(3.6, 0.9 * len(names) + 1.6) * ncol, 3.4 * nrow), squeeze=False, layout="constrained"
+    )
+    for ax in axs.flat[len(shown) :]:
         ax.set_visible(False)
     for ax, group in zip(axs.flat, panels):
         m = group[0]

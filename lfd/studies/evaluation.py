@@ -12,6 +12,7 @@ so the rows of one robot rerun only what they change (calibration, replay).
     lfd-eval --split evaluation --jobs 8       # the held-out draws (an explicit flag)
     lfd-eval --size smoke --robots 2 --out /tmp/e   # a miniature, for tests
 """
+
 from __future__ import annotations
 
 import argparse
@@ -57,11 +58,21 @@ class Split:
     displacement_offset: int
 
 
-SPLITS = {"development": Split(robots=(0, 99), demos=(0, 99), displacement_offset=0),
-          "evaluation": Split(robots=(1000, 1999), demos=(1000, 1999), displacement_offset=10000)}
+SPLITS = {
+    "development": Split(robots=(0, 99), demos=(0, 99), displacement_offset=0),
+    "evaluation": Split(robots=(1000, 1999), demos=(1000, 1999), displacement_offset=10000),
+}
 # the protocol's keys: a row or --set that wrote them would choose its own draws
-OWNED = ("seed", "robot_error.seed", "demos.seed", "replay.displacement.seed", "replay.n_trials", "stages",
-         "run_dir", "resume")
+OWNED = (
+    "seed",
+    "robot_error.seed",
+    "demos.seed",
+    "replay.displacement.seed",
+    "replay.n_trials",
+    "stages",
+    "run_dir",
+    "resume",
+)
 SIZES = {"full": [], "smoke": ["+experiment=smoke"]}
 
 
@@ -69,8 +80,13 @@ class Row(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="the row's label (file names, tables)")
     overrides: list[str] = Field([], description="Hydra overrides of this configuration, after the table's")
-    demo_sets: int | None = Field(None, ge=1, le=100, description="demonstration sets (null: the table's); 1 only "
-                                  "for a row that does not depend on the fit, said explicitly")
+    demo_sets: int | None = Field(
+        None,
+        ge=1,
+        le=100,
+        description="demonstration sets (null: the table's); 1 only "
+        "for a row that does not depend on the fit, said explicitly",
+    )
     description: str = ""
 
 
@@ -80,7 +96,8 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid")
     description: str = ""
     split: Literal["development", "evaluation"] = Field(
-        "development", description="the split the table is registered for (evaluation also needs --split evaluation)")
+        "development", description="the split the table is registered for (evaluation also needs --split evaluation)"
+    )
     robots: int = Field(10, ge=1, le=1000, description="simulated robots (robot_error.seed) per row")
     demo_sets: int = Field(3, ge=1, le=100, description="demonstration sets (demos.seed) per row")
     trials: int = Field(30, ge=1, le=10000, description="trials per robot: its own displacements (replay.n_trials)")
@@ -112,8 +129,9 @@ class Table(BaseModel):
 def check_override(o: str, where: str) -> None:
     key = re.split(r"[=]", o.lstrip("+~"), maxsplit=1)[0].strip()
     if key in OWNED:
-        raise ValueError(f"{where}: override {o!r} sets {key}, which the protocol sets per job "
-                         "(see docs/evaluation.md)")
+        raise ValueError(
+            f"{where}: override {o!r} sets {key}, which the protocol sets per job (see docs/evaluation.md)"
+        )
 
 
 def load_table(name_or_path: str) -> tuple[Table, Path]:
@@ -148,8 +166,9 @@ class Job:
         return f"{self.row}__d{self.demo_seed}__r{self.robot_seed}"
 
 
-def plan_jobs(table: Table, split: str, size: str, robots: int, demo_sets: int, trials: int, extra: list[str],
-              jobs: int) -> list[Job]:
+def plan_jobs(
+    table: Table, split: str, size: str, robots: int, demo_sets: int, trials: int, extra: list[str], jobs: int
+) -> list[Job]:
     """Every job of the table with the split's seeds (``SPLITS``)."""
     s = SPLITS[split]
     for n, (lo, hi), what in ((robots, s.robots, "robots"), (demo_sets, s.demos, "demonstration sets")):
@@ -160,15 +179,21 @@ def plan_jobs(table: Table, split: str, size: str, robots: int, demo_sets: int, 
         n_demo = min(row.demo_sets or demo_sets, demo_sets)
         for d in range(s.demos[0], s.demos[0] + n_demo):
             for r in range(s.robots[0], s.robots[0] + robots):
-                own = [f"seed={d}", f"demos.seed={d}", f"robot_error.seed={r}",
-                       f"replay.displacement.seed={s.displacement_offset + r}", f"replay.n_trials={trials}",
-                       "progress=false"] + (["replay.workers=1"] if jobs > 1 else [])
+                own = [
+                    f"seed={d}",
+                    f"demos.seed={d}",
+                    f"robot_error.seed={r}",
+                    f"replay.displacement.seed={s.displacement_offset + r}",
+                    f"replay.n_trials={trials}",
+                    "progress=false",
+                ] + (["replay.workers=1"] if jobs > 1 else [])
                 out.append(Job(row.name, d, r, (*SIZES[size], *table.overrides, *row.overrides, *extra, *own)))
     return out
 
 
-def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: int, size: str, given: bool,
-                sets: list[str] = ()) -> None:
+def check_split(
+    table: Table, split: str, robots: int, demo_sets: int, trials: int, size: str, given: bool, sets: list[str] = ()
+) -> None:
     """The evaluation split is run only when asked for by name, as registered (``given``: --split was passed;
     ``sets``: the --set overrides, on the evaluation split only those of ``EVAL_SET_KEYS``)."""
     for o in sets:
@@ -182,19 +207,27 @@ def check_split(table: Table, split: str, robots: int, demo_sets: int, trials: i
         return
     for o in sets:
         if o.lstrip("+").split("=", 1)[0] not in EVAL_SET_KEYS:
-            raise ConfigError(f"config error: --split evaluation: --set {o} would change the registered rows; "
-                              f"allowed there: {', '.join(EVAL_SET_KEYS)}")
+            raise ConfigError(
+                f"config error: --split evaluation: --set {o} would change the registered rows; "
+                f"allowed there: {', '.join(EVAL_SET_KEYS)}"
+            )
     if size != "full" or robots != table.robots or demo_sets != table.demo_sets or trials != table.trials:
-        raise ConfigError("config error: --split evaluation runs the table as registered (no --size, --robots, "
-                          "--demo-sets or --trials)")
+        raise ConfigError(
+            "config error: --split evaluation runs the table as registered (no --size, --robots, "
+            "--demo-sets or --trials)"
+        )
     if robots < EVAL_MIN_ROBOTS or trials < EVAL_MIN_TRIALS:
-        raise ConfigError(f"config error: evaluation: robots={robots}, trials={trials}; expected >= "
-                          f"{EVAL_MIN_ROBOTS} robots with >= {EVAL_MIN_TRIALS} trials each")
+        raise ConfigError(
+            f"config error: evaluation: robots={robots}, trials={trials}; expected >= "
+            f"{EVAL_MIN_ROBOTS} robots with >= {EVAL_MIN_TRIALS} trials each"
+        )
     for row in table.rows:
         n = row.demo_sets or table.demo_sets
         if n < EVAL_MIN_DEMO_SETS and row.demo_sets != 1:
-            raise ConfigError(f"config error: evaluation: row {row.name} has {n} demonstration sets; expected >= "
-                              f"{EVAL_MIN_DEMO_SETS} (or demo_sets: 1 on a row that does not depend on the fit)")
+            raise ConfigError(
+                f"config error: evaluation: row {row.name} has {n} demonstration sets; expected >= "
+                f"{EVAL_MIN_DEMO_SETS} (or demo_sets: 1 on a row that does not depend on the fit)"
+            )
 
 
 # -- running -----------------------------------------------------------------------------------------
@@ -218,11 +251,13 @@ def run_upstream(overrides: tuple[str, ...], base: Path) -> None:
 
 def _link_copy(src: Path, dst: Path) -> None:
     """``cp -r`` by hard links (the store replaces files, never writes into them), copying where links fail."""
+
     def link(s, d):
         try:
             os.link(s, d)
         except OSError:
             shutil.copy2(s, d)
+
     shutil.copytree(src, dst, copy_function=link, dirs_exist_ok=True)
 
 
@@ -232,8 +267,13 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
         _link_copy(base / "artefacts", cell / "artefacts")
     for job in jobs:
         summary = _quiet_run(lfd.compose([*job.overrides, f"stages=[{','.join(STAGES)}]"]), cell)
-        rec = {"job": job.id, "overrides": list(job.overrides), "run_dir": str(cell),
-               "replay_config_hash": summary["stages"]["replay"]["config_hash"], "trials": trial_records(cell, summary)}
+        rec = {
+            "job": job.id,
+            "overrides": list(job.overrides),
+            "run_dir": str(cell),
+            "replay_config_hash": summary["stages"]["replay"]["config_hash"],
+            "trials": trial_records(cell, summary),
+        }
         _atomic_write(records / f"{job.id}.json", json.dumps(rec, indent=1).encode())
     return [j.id for j in jobs]
 
@@ -265,11 +305,15 @@ def _map(fn, tasks: list[tuple], jobs: int, label: str) -> None:
             results = (f.result() for f in [pool.submit(_call, fn, *t) for t in tasks])
         for i, (_, err) in enumerate(results, 1):
             errors += [err] if err else []
-            print(f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s)"
-                  f"{' failed: ' + err if err else ''}", flush=True)
+            print(
+                f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s)"
+                f"{' failed: ' + err if err else ''}",
+                flush=True,
+            )
     if errors:
-        raise LfdError(f"{len(errors)} of {len(tasks)} {label} tasks failed (first: {errors[0]}); "
-                       f"fix it and rerun with --resume")
+        raise LfdError(
+            f"{len(errors)} of {len(tasks)} {label} tasks failed (first: {errors[0]}); fix it and rerun with --resume"
+        )
 
 
 def run_jobs(all_jobs: list[Job], out: Path, jobs: int) -> None:
@@ -294,8 +338,12 @@ def run_jobs(all_jobs: list[Job], out: Path, jobs: int) -> None:
     cells: dict[tuple[str, int], list[Job]] = {}
     for j in todo:
         cells.setdefault((keys[j], j.robot_seed), []).append(j)
-    _map(run_cell, [(js, out / "runs" / k / "upstream", out / "runs" / k / f"robot-{r}", records)
-                    for (k, r), js in cells.items()], jobs, "robot")
+    _map(
+        run_cell,
+        [(js, out / "runs" / k / "upstream", out / "runs" / k / f"robot-{r}", records) for (k, r), js in cells.items()],
+        jobs,
+        "robot",
+    )
 
 
 # -- the command -------------------------------------------------------------------------------------
@@ -311,12 +359,15 @@ def claim_out(out: Path, key: dict, resume: bool) -> None:
             raise ConfigError(f"config error: --out {out}: an existing folder lfd-eval did not write; choose a new one")
         old = json.loads(mark.read_text())
         if not resume:
-            raise ConfigError(f"config error: --out {out}: holds an lfd-eval table; pass --resume to finish it or "
-                              "choose a new --out")
+            raise ConfigError(
+                f"config error: --out {out}: holds an lfd-eval table; pass --resume to finish it or choose a new --out"
+            )
         if old.get("key") != key:
             was = old.get("key", {})
-            raise ConfigError(f"config error: --out {out}: holds another table, split or size ({was.get('table')}, "
-                              f"{was.get('split')}, {was.get('size')}); choose a new --out")
+            raise ConfigError(
+                f"config error: --out {out}: holds another table, split or size ({was.get('table')}, "
+                f"{was.get('split')}, {was.get('size')}); choose a new --out"
+            )
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write(mark, json.dumps({"lfd": "evaluation", "key": key}, indent=1).encode())
 
@@ -327,8 +378,16 @@ def collect(all_jobs: list[Job], out: Path, split: str) -> list[dict]:
         rec = json.loads((out / "records" / f"{j.id}.json").read_text())
         s = SPLITS[split]
         for t in rec["trials"]:
-            trials.append({"row": j.row, "split": split, "demo_seed": j.demo_seed, "robot_seed": j.robot_seed,
-                           "displacement_seed": s.displacement_offset + j.robot_seed, **t})
+            trials.append(
+                {
+                    "row": j.row,
+                    "split": split,
+                    "demo_seed": j.demo_seed,
+                    "robot_seed": j.robot_seed,
+                    "displacement_seed": s.displacement_offset + j.robot_seed,
+                    **t,
+                }
+            )
     return trials
 
 
@@ -336,33 +395,56 @@ def write_outputs(out: Path, table: Table, path: Path, trials: list[dict], key: 
     """The table's five files, with the protocol that made them."""
     s = SPLITS[key["split"]]
     robots = sorted({t["robot_seed"] for t in trials})
-    protocol = {**key, "table_file": str(path), "command": command, "description": table.description.strip(),
-                "robot_seeds": robots, "demo_seeds": sorted({t["demo_seed"] for t in trials}),
-                "displacement_seeds": [s.displacement_offset + r for r in robots],
-                "seed_ranges": {"robot_error.seed": list(s.robots), "demos.seed": list(s.demos),
-                                "replay.displacement.seed": f"{s.displacement_offset} + robot seed",
-                                "seed": "= demos.seed"}}
+    protocol = {
+        **key,
+        "table_file": str(path),
+        "command": command,
+        "description": table.description.strip(),
+        "robot_seeds": robots,
+        "demo_seeds": sorted({t["demo_seed"] for t in trials}),
+        "displacement_seeds": [s.displacement_offset + r for r in robots],
+        "seed_ranges": {
+            "robot_error.seed": list(s.robots),
+            "demos.seed": list(s.demos),
+            "replay.displacement.seed": f"{s.displacement_offset} + robot seed",
+            "seed": "= demos.seed",
+        },
+    }
     et.write(out, trials, {r.name: r.overrides for r in table.rows}, list(table.comparisons), protocol)
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lfd-eval",
-                                description="Run a pre-registered evaluation table (docs/evaluation.md).")
+    p = argparse.ArgumentParser(
+        prog="lfd-eval", description="Run a pre-registered evaluation table (docs/evaluation.md)."
+    )
     p.add_argument("--table", default="default", help="conf/evaluation/<name>.yaml or a path (default: default)")
     p.add_argument("--split", choices=sorted(SPLITS), default=None, help="development (default) or evaluation")
-    p.add_argument("--size", choices=sorted(SIZES), default="full", help="smoke: +experiment=smoke on every job "
-                   "(2 trials, 1 demonstration set unless given; development only)")
+    p.add_argument(
+        "--size",
+        choices=sorted(SIZES),
+        default="full",
+        help="smoke: +experiment=smoke on every job (2 trials, 1 demonstration set unless given; development only)",
+    )
     p.add_argument("--robots", type=int, help="development only: robots per row (default: the table's)")
     p.add_argument("--demo-sets", type=int, help="development only: demonstration sets (default: the table's)")
     p.add_argument("--trials", type=int, help="development only: trials per robot (default: the table's)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="an override for every job (e.g. cache_dir=...; on the evaluation split only cache_dir and "
-                        "plugin_dirs); recorded in the output")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an override for every job (e.g. cache_dir=...; on the evaluation split only cache_dir and "
+        "plugin_dirs); recorded in the output",
+    )
     p.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     p.add_argument("--resume", action="store_true", help="continue an --out: finished jobs are skipped")
     p.add_argument("--out", default=None, help="output folder (default: outputs/evaluation/<table>-<split>)")
-    p.add_argument("--interim", action="store_true", help="run nothing: write the table of the jobs finished so far "
-                   "in --out into <out>/interim/ (its header says how many of the jobs it holds)")
+    p.add_argument(
+        "--interim",
+        action="store_true",
+        help="run nothing: write the table of the jobs finished so far "
+        "in --out into <out>/interim/ (its header says how many of the jobs it holds)",
+    )
     return p
 
 
@@ -381,8 +463,16 @@ def main(argv: list[str] | None = None) -> None:
             raise ConfigError("config error: --jobs, --robots, --demo-sets and --trials must be >= 1")
         out = Path(a.out or f"outputs/evaluation/{Path(a.table).stem}-{split}").expanduser()
         digest = hashlib.sha256(json.dumps(table.model_dump(), sort_keys=True).encode()).hexdigest()[:16]
-        key = {"table": Path(a.table).stem, "table_sha256": digest, "split": split, "size": a.size, "robots": robots,
-               "demo_sets": demo_sets, "trials": trials, "set": list(a.set)}
+        key = {
+            "table": Path(a.table).stem,
+            "table_sha256": digest,
+            "split": split,
+            "size": a.size,
+            "robots": robots,
+            "demo_sets": demo_sets,
+            "trials": trials,
+            "set": list(a.set),
+        }
         all_jobs = plan_jobs(table, split, a.size, robots, demo_sets, trials, list(a.set), a.jobs)
         claim_out(out, key, a.resume or a.interim)
         command = "lfd-eval " + " ".join(argv)
@@ -391,12 +481,20 @@ def main(argv: list[str] | None = None) -> None:
             if not done:
                 raise InputError(f"{out}: no finished job to report (--interim)")
             (out / "interim").mkdir(exist_ok=True)
-            write_outputs(out / "interim", table, path, collect(done, out, split),
-                          {**key, "interim": f"{len(done)} of {len(all_jobs)} jobs finished"}, command)
+            write_outputs(
+                out / "interim",
+                table,
+                path,
+                collect(done, out, split),
+                {**key, "interim": f"{len(done)} of {len(all_jobs)} jobs finished"},
+                command,
+            )
             print(f"[lfd-eval] wrote the interim table of {len(done)} of {len(all_jobs)} jobs: {out / 'interim'}")
             return
-        print(f"[lfd-eval] table {key['table']}, {split} split: {len(table.rows)} rows, {len(all_jobs)} jobs -> {out}",
-              flush=True)
+        print(
+            f"[lfd-eval] table {key['table']}, {split} split: {len(table.rows)} rows, {len(all_jobs)} jobs -> {out}",
+            flush=True,
+        )
         run_jobs(all_jobs, out, a.jobs)
         write_outputs(out, table, path, collect(all_jobs, out, split), key, command)
         print(f"[lfd-eval] wrote {out / 'evaluation.md'}, evaluation.csv, evaluation.json, comparisons.csv, trials.csv")

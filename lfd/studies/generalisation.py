@@ -2,14 +2,15 @@
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
 ``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
-receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and beyond it
-(extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
+receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and
+beyond it (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
 the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean
 over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
 displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """
+
 from __future__ import annotations
 
 import json
@@ -60,38 +61,59 @@ def rows(root: Path) -> list[dict]:
             if "in_hand_mm" in t and t.get("success"):  # a missed box is not in the hand
                 r["hand"].append(float(t["in_hand_mm"]))
     if not found:
-        raise LfdError(f"{root}: no summary.json with replay.situations below this folder; expected a multirun of "
-                       "+experiment=generalisation")
+        raise LfdError(
+            f"{root}: no summary.json with replay.situations below this folder; expected a multirun of "
+            "+experiment=generalisation"
+        )
     out = []
     for key in sorted(pooled, key=lambda k: (k[5], k[0], *k[1:5], k[6])):
         r = pooled[key]
         lo, hi = wilson_interval(r["k"], r["n"])
-        out.append({"regressor": key[0], **dict(zip(LEVEL, key[1:5])), "where": key[5], "observes": key[6],
-                    "successes": r["k"],
-                    "n": r["n"], "success_rate": r["k"] / r["n"] if r["n"] else None, "ci95": [lo, hi],
-                    "infeasible": r["infeasible"], "jobs": r["jobs"],
-                    "in_hand_mm_seated": float(np.mean(r["hand"])) if r["hand"] else None,
-                    "torque_rmse_z_Nm": float(np.mean(r["tau_z"])) if r["tau_z"] else None})
+        out.append(
+            {
+                "regressor": key[0],
+                **dict(zip(LEVEL, key[1:5])),
+                "where": key[5],
+                "observes": key[6],
+                "successes": r["k"],
+                "n": r["n"],
+                "success_rate": r["k"] / r["n"] if r["n"] else None,
+                "ci95": [lo, hi],
+                "infeasible": r["infeasible"],
+                "jobs": r["jobs"],
+                "in_hand_mm_seated": float(np.mean(r["hand"])) if r["hand"] else None,
+                "torque_rmse_z_Nm": float(np.mean(r["tau_z"])) if r["tau_z"] else None,
+            }
+        )
     return out
 
 
 def markdown(table: list[dict]) -> str:
     f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
     lines = []
-    for where, title in (("inside", "Inside the demonstrated spread"), ("beyond", "Beyond it (extrapolation)"),
-                         ("unknown", "Demonstrated spread unknown")):
+    for where, title in (
+        ("inside", "Inside the demonstrated spread"),
+        ("beyond", "Beyond it (extrapolation)"),
+        ("unknown", "Demonstrated spread unknown"),
+    ):
         sel = [r for r in table if r["where"] == where]
         if not sel:
             continue
-        lines += [f"### {title}", "",
-                  "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
-                  "95% CI | infeasible | in-hand mm (seated) | tau_z RMSE N m |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"### {title}",
+            "",
+            "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
+            "95% CI | infeasible | in-hand mm (seated) | tau_z RMSE N m |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for r in sel:
-            lines.append(f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
-                         f"{r['receptacle_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | {f(r['success_rate'], '.0%')} | "
-                         f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
-                         f"{f(r['in_hand_mm_seated'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |")
+            lines.append(
+                f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
+                f"{r['receptacle_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | "
+                f"{f(r['success_rate'], '.0%')} | "
+                f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
+                f"{f(r['in_hand_mm_seated'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |"
+            )
         lines.append("")
     return "\n".join(lines)
 
@@ -101,14 +123,17 @@ def figure(table: list[dict], path: Path) -> Path:
     per (box yaw, receptacle move)."""
     plt = pyplot()
     panels = sorted({(r["box_yaw_deg"], r["receptacle_mm"]) for r in table})
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True,
-                             layout="constrained")
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True, layout="constrained"
+    )
     handles = {}
     one_view = len({r["observes"] for r in table}) == 1
     line = (lambda r: r["regressor"]) if one_view else (lambda r: f"{r['regressor']} ({r['observes']})")
     regs = sorted({line(r) for r in table})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    style = {reg: (colours[i % len(colours)], "osD^v"[i % 5], 0.6 * (i - (len(regs) - 1) / 2)) for i, reg in enumerate(regs)}
+    style = {
+        reg: (colours[i % len(colours)], "osD^v"[i % 5], 0.6 * (i - (len(regs) - 1) / 2)) for i, reg in enumerate(regs)
+    }
     for ax, (yaw, rec) in zip(axes[0], panels):
         for reg in regs:
             pts: dict = defaultdict(lambda: [0, 0])
@@ -137,8 +162,10 @@ def figure(table: list[dict], path: Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or not Path(argv[0]).is_dir():
-        print("usage: python -m lfd.studies.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
-              file=sys.stderr)
+        print(
+            "usage: python -m lfd.studies.generalisation DIR  (DIR: a multirun of +experiment=generalisation)",
+            file=sys.stderr,
+        )
         return 2
     root = Path(argv[0])
     try:

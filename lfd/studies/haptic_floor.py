@@ -8,6 +8,7 @@ resampled onto the reference clock as the regressor's statistics are (``lfd.stat
 
     python -m lfd.studies.haptic_floor RUN_DIR      # a run past its regressor stage
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,7 +45,9 @@ def run_floor(run_dir: str) -> tuple[np.ndarray, list[str]]:
         trajectories = run.artefacts["filter"]["trajectories"]
         ref = run.artefacts["regressor"]["reference"]
     except KeyError as e:
-        raise InputError(f"{run_dir}: no {e.args[0]} stage in this run; expected a run past its regressor stage") from None
+        raise InputError(
+            f"{run_dir}: no {e.args[0]} stage in this run; expected a run past its regressor stage"
+        ) from None
     has = [k for k, x in enumerate(trajectories) if x.wrench is not None and len(x.wrench) >= 2]
     if len(has) < 2:
         raise InputError(f"{run_dir}: {len(has)} demonstration(s) with a wrench; the floor needs at least 2")
@@ -65,10 +68,14 @@ def main(argv=None) -> int:
         return 2
     F, M = np.linalg.norm(R[:, :3], axis=1), np.linalg.norm(R[:, 3:], axis=1)
     for k, r, f, m in zip(trials, R, F, M):
-        print(f"demonstration {k}: force {' / '.join(f'{v:.3f}' for v in r[:3])} N (norm {f:.3f}), "
-              f"torque {' / '.join(f'{v:.4f}' for v in r[3:])} N*m (norm {m:.4f})")
-    print(f"leave-one-out DTW RMSE over {len(R)} demonstrations: force {np.nanmin(F):.3f}-{np.nanmax(F):.3f} N "
-          f"(mean {np.nanmean(F):.3f}), torque {np.nanmin(M):.4f}-{np.nanmax(M):.4f} N*m (mean {np.nanmean(M):.4f})")
+        print(
+            f"demonstration {k}: force {' / '.join(f'{v:.3f}' for v in r[:3])} N (norm {f:.3f}), "
+            f"torque {' / '.join(f'{v:.4f}' for v in r[3:])} N*m (norm {m:.4f})"
+        )
+    print(
+        f"leave-one-out DTW RMSE over {len(R)} demonstrations: force {np.nanmin(F):.3f}-{np.nanmax(F):.3f} N "
+        f"(mean {np.nanmean(F):.3f}), torque {np.nanmin(M):.4f}-{np.nanmax(M):.4f} N*m (mean {np.nanmean(M):.4f})"
+    )
     return 0
 
 

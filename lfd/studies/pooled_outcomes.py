@@ -3,6 +3,7 @@ per-trial tables (``analysis.per_trial`` of each summary.json) are joined, trial
 summarised by the same code as one run (``lfd.analysis.outcomes``), so every bootstrap CI is over
 the pooled trials. Written by ``lfd-aggregate`` as ``aggregate_outcomes.json`` and ``.md``.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,8 +27,14 @@ def pool_outcomes(keys: list[str], rows: list[dict]) -> list[dict]:
         scales = jobs[0].get("_scales")
         # each job's columns were cut with its own phase windows; one window is shown only if they agree
         windows = jobs[0].get("_windows") if all(j.get("_windows") == jobs[0].get("_windows") for j in jobs) else None
-        out.append({"configuration": dict(zip(keys, cfg)), "jobs": [j["job"] for j in jobs],
-                    "n_trials": len(table["success"]), "outcomes": outcome_statistics(table, scales, windows)})
+        out.append(
+            {
+                "configuration": dict(zip(keys, cfg)),
+                "jobs": [j["job"] for j in jobs],
+                "n_trials": len(table["success"]),
+                "outcomes": outcome_statistics(table, scales, windows),
+            }
+        )
     return out
 
 

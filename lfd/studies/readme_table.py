@@ -11,6 +11,7 @@ README's table is what this command prints from that file, and that the hashes a
 committed config (tests/e2e/test_readme_table.py), so a change of a default shows as a test to
 regenerate, not as a README that drifts.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,14 +56,17 @@ def readme_block(summary: dict) -> str:
 def block_in(text: str) -> str | None:
     """The generated block of a README's text (markers included), or None."""
     a, b = text.find(BEGIN), text.find(END)
-    return None if a < 0 or b < a else text[a:b + len(END)]
+    return None if a < 0 or b < a else text[a : b + len(END)]
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m lfd.studies.readme_table", description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a finished run of the committed default config (its summary.json)")
-    ap.add_argument("--write", action="store_true", help=f"write the table into {README.name} and its source "
-                                                         f"into {SOURCE.relative_to(ROOT)}")
+    ap.add_argument(
+        "--write",
+        action="store_true",
+        help=f"write the table into {README.name} and its source into {SOURCE.relative_to(ROOT)}",
+    )
     a = ap.parse_args(argv)
     path = a.run_dir / "summary.json"
     try:

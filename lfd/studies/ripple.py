@@ -8,6 +8,7 @@ Prints, for the time-wise mean and for ``regressor=gmr`` with its defaults and w
 r_x, r_y, r_z (> 0.05 deg; chart coordinates) of the mean on a 100 Hz grid, and the RMSE of the mean
 position against every demonstration (mm, the regressor stage's ``rmse_vs_demos.pos_mm``).
 """
+
 from __future__ import annotations
 
 import json

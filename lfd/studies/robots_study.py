@@ -14,6 +14,7 @@ error difference with a t interval over robots (trials of one robot share its er
 is the unit there).
 Prints one line per robot while it runs, then one JSON object.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -63,9 +64,19 @@ def _merge(a: dict, b: dict) -> dict:
     return {**a, **{k: _merge(a.get(k) or {}, v) if isinstance(v, dict) else v for k, v in b.items()}}
 
 
-def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
-          methods=("joint_offsets", "none"), controller: str = "joint_impedance", workers: int = 1,
-          displacement_seed: int = 0, log=print, replay: dict | None = None, on_robot=None) -> dict:
+def study(
+    run_dir,
+    seeds,
+    n_trials: int = 12,
+    sigma_deg: float | None = None,
+    methods=("joint_offsets", "none"),
+    controller: str = "joint_impedance",
+    workers: int = 1,
+    displacement_seed: int = 0,
+    log=print,
+    replay: dict | None = None,
+    on_robot=None,
+) -> dict:
     """{seed: {method: {"success": [bool]*n, "tool_mm": [...], "in_hand_mm": [...], "seat_mm": [...]}}}.
 
     Robot ``seed`` is ``robot_error`` of the run with that seed (and ``sigma_deg`` if given); the
@@ -78,20 +89,29 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
     task = task_config(cfg_json.get("task") or {})
     robot = robot_config(cfg_json.get("robot") or {})
     try:
-        rcfg = ReplayConfig(**_merge(cfg_json.get("replay") or {}, {**(replay or {}), "n_trials": n_trials,
-                                                                     "workers": workers}))
+        rcfg = ReplayConfig(
+            **_merge(cfg_json.get("replay") or {}, {**(replay or {}), "n_trials": n_trials, "workers": workers})
+        )
     except ValidationError as e:
         raise LfdError(format_validation_error(e, prefix="replay", model=ReplayConfig)) from None
     if rcfg.perception != "blind" or rcfg.situations.enabled or rcfg.displacement.distribution == "demonstrated":
-        raise LfdError(f"--replay: replay.perception={rcfg.perception}, situations.enabled={rcfg.situations.enabled}, "
-                       f"displacement.distribution={rcfg.displacement.distribution}: expected the plain blind replay "
-                       "with its own displacement scale (this study replays the run's one plan; run the replay stage "
-                       "for the others)")
+        raise LfdError(
+            f"--replay: replay.perception={rcfg.perception}, situations.enabled={rcfg.situations.enabled}, "
+            f"displacement.distribution={rcfg.displacement.distribution}: expected the plain blind replay "
+            "with its own displacement scale (this study replays the run's one plan; run the replay stage "
+            "for the others)"
+        )
     robot_error = RobotError(**(cfg_json.get("robot_error") or {}))
-    cfg = SimpleNamespace(task=task, robot=robot, replay=rcfg, robot_error=robot_error,
-                          ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
-                          controller=registry.validate_section("controller", {"name": controller}),
-                          adaptation=registry.validate_section("adaptation", {"name": "none"}), plugin_dirs=[])
+    cfg = SimpleNamespace(
+        task=task,
+        robot=robot,
+        replay=rcfg,
+        robot_error=robot_error,
+        ft_sensor=FTSensorConfig(**(cfg_json.get("ft_sensor") or {})),
+        controller=registry.validate_section("controller", {"name": controller}),
+        adaptation=registry.validate_section("adaptation", {"name": "none"}),
+        plugin_dirs=[],
+    )
     model = RobotModel(robot)
     disp = sample_displacements(rcfg.displacement, n_trials, np.random.default_rng(displacement_seed))
     out: dict = {}
@@ -101,14 +121,17 @@ def study(run_dir, seeds, n_trials: int = 12, sigma_deg: float | None = None,
         arm = TrueArm(truth, robot, task)
         row = {}
         for method in methods:
-            cal, _ = registry.build("calibration", {"name": method})(model, pl.q, pl.T_R_S, arm,
-                                                                      np.random.default_rng(int(seed)))
+            cal, _ = registry.build("calibration", {"name": method})(
+                model, pl.q, pl.T_R_S, arm, np.random.default_rng(int(seed))
+            )
             plan, _ = prepare_plan(cfg, pl, cal, seed=int(seed), truth=truth)
             res = run_trials(plan, disp)
             acc = release_errors(plan, pl, res, arm)
-            row[method] = {"success": [bool(r.success) for r in res],
-                           "displacement": [np.asarray(r.displacement, float).tolist() for r in res],
-                           **{k: [a[k] for a in acc.get("trials", [])] for k in ERRORS}}
+            row[method] = {
+                "success": [bool(r.success) for r in res],
+                "displacement": [np.asarray(r.displacement, float).tolist() for r in res],
+                **{k: [a[k] for a in acc.get("trials", [])] for k in ERRORS},
+            }
         out[int(seed)] = row
         log(seed, {m: sum(v["success"]) for m, v in row.items()}, flush=True)
         if on_robot is not None:
@@ -127,16 +150,23 @@ def result(per_robot: dict, methods) -> dict:
 def summarise(per_robot: dict, methods) -> dict:
     """Totals per method and the paired comparison of every pair of methods (see the module doc)."""
     seeds = list(per_robot)
-    flat = {m: {k: np.concatenate([np.asarray(per_robot[s][m][k], float) for s in seeds])
-                for k in ("success", *ERRORS)} for m in methods}
+    flat = {
+        m: {k: np.concatenate([np.asarray(per_robot[s][m][k], float) for s in seeds]) for k in ("success", *ERRORS)}
+        for m in methods
+    }
     res: dict = {"robots": len(seeds), "trials_per_method": int(len(flat[methods[0]]["success"])), "methods": {}}
     for m in methods:
         ok = flat[m]["success"].astype(bool)
         k, n = int(ok.sum()), len(ok)
-        res["methods"][m] = {"successes": k, "n": n, "rate": k / n, "ci95": list(wilson_interval(k, n)),
-                             **{f"{e}_mean": float(np.mean(flat[m][e])) for e in ERRORS if len(flat[m][e])},
-                             # a dropped box is 250 mm off: the median says what a typical trial did
-                             **{f"{e}_median": float(np.median(flat[m][e])) for e in ERRORS if len(flat[m][e])}}
+        res["methods"][m] = {
+            "successes": k,
+            "n": n,
+            "rate": k / n,
+            "ci95": list(wilson_interval(k, n)),
+            **{f"{e}_mean": float(np.mean(flat[m][e])) for e in ERRORS if len(flat[m][e])},
+            # a dropped box is 250 mm off: the median says what a typical trial did
+            **{f"{e}_median": float(np.median(flat[m][e])) for e in ERRORS if len(flat[m][e])},
+        }
     res["paired"] = []
     for a, b in combinations(methods, 2):
         p = paired_outcomes(flat[a]["success"].astype(bool), flat[b]["success"].astype(bool))
@@ -155,12 +185,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run_dir", type=Path, help="a run folder with a finished placement stage")
     ap.add_argument("n_robots", type=int, nargs="?", default=10, help="robot draws (seeds 0 .. n-1)")
     ap.add_argument("n_trials", type=int, nargs="?", default=12, help="displaced trials per robot and method")
-    ap.add_argument("sigma_deg", type=float, nargs="?", default=None,
-                    help="joint offset sigma of each draw, deg (default: the run's robot_error)")
+    ap.add_argument(
+        "sigma_deg",
+        type=float,
+        nargs="?",
+        default=None,
+        help="joint offset sigma of each draw, deg (default: the run's robot_error)",
+    )
     ap.add_argument("--methods", nargs="+", default=["joint_offsets", "none"], help="calibration methods compared")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON result to this file")
-    ap.add_argument("--replay", nargs="+", default=[], metavar="KEY=VALUE",
-                    help="override the run's replay section, e.g. box_nominal=grasp displacement.scale=0.5")
+    ap.add_argument(
+        "--replay",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override the run's replay section, e.g. box_nominal=grasp displacement.scale=0.5",
+    )
     a = ap.parse_args(argv)
     if not a.run_dir.is_dir():
         print(f"robots_study: {a.run_dir}: not a folder", file=sys.stderr)
@@ -174,16 +214,27 @@ def main(argv: list[str] | None = None) -> int:
     registry.discover([])
     unknown = [m for m in a.methods if m not in registry.options("calibration")]
     if unknown or len(set(a.methods)) < 2:
-        print(f"robots_study: --methods {' '.join(a.methods)}: expected two or more distinct calibration methods of "
-              f"{sorted(registry.options('calibration'))}", file=sys.stderr)
+        print(
+            f"robots_study: --methods {' '.join(a.methods)}: expected two or more distinct calibration methods of "
+            f"{sorted(registry.options('calibration'))}",
+            file=sys.stderr,
+        )
         return 2
+
     def save(per_robot):  # after every robot, so that a long study leaves what it has
         if a.out is not None:
             a.out.write_text(json.dumps(result(per_robot, a.methods)) + "\n")
 
     try:
-        per_robot = study(a.run_dir, range(a.n_robots), a.n_trials, a.sigma_deg, tuple(a.methods),
-                          replay=_nested(a.replay), on_robot=save)
+        per_robot = study(
+            a.run_dir,
+            range(a.n_robots),
+            a.n_trials,
+            a.sigma_deg,
+            tuple(a.methods),
+            replay=_nested(a.replay),
+            on_robot=save,
+        )
     except (LfdError, FileNotFoundError) as e:
         print(f"robots_study: {e}", file=sys.stderr)
         return 2

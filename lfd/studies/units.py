@@ -7,6 +7,7 @@ its own name (a plugin's metric still gets a plot) and is taken to be any real n
 quantity has one definition: the mean of the trials' peak contact forces and the largest of them
 are two keys with two names.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,11 +37,17 @@ METRICS: dict[str, Metric] = {
     "replay.haptic_mismatch.auc_peak_tau_z": _M("AUC of peak |M_z| (success vs failure)", "", "value", UNIT),
     "analysis.outcomes.attribution.components.dx_mm.auc_abs.estimate": _M("AUC of |dx| for failure", "", "value", UNIT),
     "analysis.outcomes.attribution.components.dy_mm.auc_abs.estimate": _M("AUC of |dy| for failure", "", "value", UNIT),
-    "analysis.outcomes.attribution.components.dyaw_deg.auc_abs.estimate": _M("AUC of |dyaw| for failure", "", "value", UNIT),
-    "analysis.outcomes.attribution.components.hand_y_mm.auc_abs.estimate": _M("AUC of |in-hand y| for failure", "", "value", UNIT),
+    "analysis.outcomes.attribution.components.dyaw_deg.auc_abs.estimate": _M(
+        "AUC of |dyaw| for failure", "", "value", UNIT
+    ),
+    "analysis.outcomes.attribution.components.hand_y_mm.auc_abs.estimate": _M(
+        "AUC of |in-hand y| for failure", "", "value", UNIT
+    ),
     "analysis.seating_bias.box_bias.x_mm.estimate": _M("box bias of the reference at seating, x", "mm", "value", REAL),
     "analysis.seating_bias.box_bias.y_mm.estimate": _M("box bias of the reference at seating, y", "mm", "value", REAL),
-    "analysis.outcomes.tau_z.twist_mean_abs_Mz.auc_seated.estimate": _M("AUC of twist-window mean |M_z| (seated)", "", "value", UNIT),
+    "analysis.outcomes.tau_z.twist_mean_abs_Mz.auc_seated.estimate": _M(
+        "AUC of twist-window mean |M_z| (seated)", "", "value", UNIT
+    ),
     "analysis.outcomes.landing.landing_min_Fz.not_seated.estimate": _M("landing F_z of failures", "N", "value", REAL),
     "replay.insertion.time_to_seat_s.estimate": _M("time to seat after the release (seated trials)", "s", "value"),
     "replay.insertion.peak_force_N.estimate": _M("peak contact force |F| at {R}, mean over trials", "N", "value"),

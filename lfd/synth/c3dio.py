@@ -12,6 +12,7 @@ File layout (one trial per file):
   ORIGIN is 0 (the moments are about the sensor site).
 - MANUFACTURER: COMPANY "lfd", SOFTWARE "lfd.synth (synthetic world)".
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -47,12 +48,15 @@ def write_c3d(path: str | Path, rec: MarkerRecording, *, corners_W: np.ndarray |
         ft_rate = float(np.round(1.0 / float(np.median(np.diff(rec.wrench_t))), 6))
         ratio = ft_rate / rate
         if abs(ratio - round(ratio)) > 1e-6 or K != n * round(ratio):
-            raise InputError(f"{path}: analog rate {ft_rate} Hz with {K} samples does not fit {n} frames at {rate} Hz; "
-                             "expected an integer number of analog samples per frame")
+            raise InputError(
+                f"{path}: analog rate {ft_rate} Hz with {K} samples does not fit {n} frames at {rate} Hz; "
+                "expected an integer number of analog samples per frame"
+            )
         P["ANALOG"]["RATE"]["value"] = [ft_rate]
         P["ANALOG"]["LABELS"]["value"] = ANALOG_LABELS
         P["ANALOG"]["DESCRIPTIONS"]["value"] = tuple(
-            f"{lab} on the receptacle by the box, in R (F/T site), tared" for lab in ANALOG_LABELS)
+            f"{lab} on the receptacle by the box, in R (F/T site), tared" for lab in ANALOG_LABELS
+        )
         P["ANALOG"]["UNITS"]["value"] = ANALOG_UNITS
         P["ANALOG"]["SCALE"]["value"] = [1.0] * 6
         P["ANALOG"]["OFFSET"]["value"] = [0] * 6
@@ -124,5 +128,13 @@ def read_c3d(path: str | Path, trial: str | None = None) -> MarkerRecording:
             cols.append(data[:, i] * table[u])
         wrench = np.stack(cols, 1)
         wt = np.arange(len(wrench)) / arate
-    return MarkerRecording(trial=trial or path.stem, t=t, labels=labels, markers=markers, wrench_t=wt, wrench=wrench,
-                           source=str(path), units_note=f"POINT:UNITS {unit} -> m; ANALOG moments {aunits[3] if an.size else '-'} -> N*m")
+    return MarkerRecording(
+        trial=trial or path.stem,
+        t=t,
+        labels=labels,
+        markers=markers,
+        wrench_t=wt,
+        wrench=wrench,
+        source=str(path),
+        units_note=f"POINT:UNITS {unit} -> m; ANALOG moments {aunits[3] if an.size else '-'} -> N*m",
+    )

@@ -9,6 +9,7 @@ A folder whose manifest matches and whose files are intact is reused; the record
 back from the C3D files, so a fresh and a cached run hand identical arrays downstream. Trial ``i``
 draws from ``default_rng([seed, i])``: it does not change when ``n_trials`` does.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -58,15 +59,20 @@ def check_names(params: SyntheticParams, layout) -> None:
         names = getattr(params, field)
         for n in names or ():
             if n not in labels:
-                raise ConfigError(f"config error: demos.{field}: unknown marker name {n!r}; "
-                                  f"the markers section has {', '.join(labels)}")
+                raise ConfigError(
+                    f"config error: demos.{field}: unknown marker name {n!r}; "
+                    f"the markers section has {', '.join(labels)}"
+                )
 
 
 def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensorConfig | None = None) -> str:
     p = {k: v for k, v in params.model_dump(mode="json").items() if k not in _NOT_HASHED}
-    lay = {"gripper": {k: v.tolist() for k, v in layout.gripper.items()}, "fingers": list(layout.fingers),
-           "finger_marker_offset": layout.finger_marker_offset,
-           "receptacle": {k: v.tolist() for k, v in layout.receptacle.items()}}
+    lay = {
+        "gripper": {k: v.tolist() for k, v in layout.gripper.items()},
+        "fingers": list(layout.fingers),
+        "finger_marker_offset": layout.finger_marker_offset,
+        "receptacle": {k: v.tolist() for k, v in layout.receptacle.items()},
+    }
     if layout.box:
         lay["box"] = {k: v.tolist() for k, v in layout.box.items()}
     for k in _SPREADS:  # left out at their default (off), so the key of a run without them stays the same
@@ -75,9 +81,17 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
     sensor = sensor or FTSensorConfig()
     # the scene's physics is code, not config: hashed too, so a change of the contact world is a new key
     physics = {"timestep": TIMESTEP, "solref": list(SOLREF), "solimp": list(SOLIMP)}
-    return config_hash({"version": GENERATOR_VERSION, "demos": p, "task": task.model_dump(mode="json"),
-                        "markers": lay, "seed": int(seed), "ft_sensor": sensor.model_dump(mode="json"),
-                        "physics": physics})
+    return config_hash(
+        {
+            "version": GENERATOR_VERSION,
+            "demos": p,
+            "task": task.model_dump(mode="json"),
+            "markers": lay,
+            "seed": int(seed),
+            "ft_sensor": sensor.model_dump(mode="json"),
+            "physics": physics,
+        }
+    )
 
 
 def _sha(path: Path) -> str:
@@ -105,8 +119,9 @@ def receptacle_corners_W(task) -> np.ndarray:
     return (T_W_R(task) @ c.T).T[:, :3]
 
 
-def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, progress=None,
-             sensor: FTSensorConfig | None = None) -> dict:
+def generate(
+    params: SyntheticParams, task, layout, seed: int, folder: Path, progress=None, sensor: FTSensorConfig | None = None
+) -> dict:
     """Simulate and record every trial into ``folder`` (C3D + npz + manifest); returns the manifest."""
     t0 = time.perf_counter()
     folder = Path(folder)
@@ -125,25 +140,44 @@ def generate(params: SyntheticParams, task, layout, seed: int, folder: Path, pro
         sim = world.simulate(rng, situation)
         rec = record(sim, layout, params, world.T_W_R, task.gripper.open_width, rng, f"trial_{i:02d}", sensor)
         penetration.append(sim.penetration_by_pair_mm)
-        c3d = write_c3d(folder / f"trial_{i:02d}.c3d", rec, corners_W=corners if situation is None
-                        else transform_points(world.T_W_R @ T_R_W0, corners))
+        c3d = write_c3d(
+            folder / f"trial_{i:02d}.c3d",
+            rec,
+            corners_W=corners if situation is None else transform_points(world.T_W_R @ T_R_W0, corners),
+        )
         npz = folder / f"trial_{i:02d}.truth.npz"
         with open(npz, "wb") as f:
             np.savez_compressed(f, **rec.truth)
         files[c3d.name] = _sha(c3d)
         files[npz.name] = _sha(npz)
         inserted.append(bool(sim.inserted))
-    man = {"key": None, "generator_version": GENERATOR_VERSION, "seed": int(seed), "n_trials": params.n_trials,
-           "files": files, "inserted": inserted, "penetration_by_pair_mm": penetration,
-           "seconds": round(time.perf_counter() - t0, 3),
-           "xml": "scene.xml"}
+    man = {
+        "key": None,
+        "generator_version": GENERATOR_VERSION,
+        "seed": int(seed),
+        "n_trials": params.n_trials,
+        "files": files,
+        "inserted": inserted,
+        "penetration_by_pair_mm": penetration,
+        "seconds": round(time.perf_counter() - t0, 3),
+        "xml": "scene.xml",
+    }
     (folder / "scene.xml").write_text(world.spec.to_xml())
     files["scene.xml"] = _sha(folder / "scene.xml")
     return man
 
 
-def _generate_cached(params, task, layout, seed, folder: Path, key: str, progress=None,
-                     sensor: FTSensorConfig | None = None, in_cache: bool = False) -> tuple[dict, bool]:
+def _generate_cached(
+    params,
+    task,
+    layout,
+    seed,
+    folder: Path,
+    key: str,
+    progress=None,
+    sensor: FTSensorConfig | None = None,
+    in_cache: bool = False,
+) -> tuple[dict, bool]:
     """Reuse ``folder`` if its manifest matches ``key``; else generate into a temporary sibling and move it in."""
     man = _valid_folder(folder, key)
     if man is not None:
@@ -158,8 +192,11 @@ def _generate_cached(params, task, layout, seed, folder: Path, key: str, progres
         raise
     (tmp / OWNER_MARK).write_text("synthetic demonstrations generated by lfd; it may replace the files here\n")
     man["key"] = key
-    man["config"] = {"demos": params.model_dump(mode="json"), "task": task.model_dump(mode="json"),
-                     "ft_sensor": (sensor or FTSensorConfig()).model_dump(mode="json")}
+    man["config"] = {
+        "demos": params.model_dump(mode="json"),
+        "task": task.model_dump(mode="json"),
+        "ft_sensor": (sensor or FTSensorConfig()).model_dump(mode="json"),
+    }
     (tmp / MANIFEST).write_text(json.dumps(man, indent=1))
     folder.parent.mkdir(parents=True, exist_ok=True)
     if folder.exists():
@@ -296,8 +333,10 @@ class SyntheticDemos:
             "ft_hz": float(sensor.rate_hz),
             "ft_sensor": describe(sensor),
             # deepest contact of each kind of pair over the trials, mm (the demonstration world's physics)
-            "penetration_by_pair_mm": {lab: max(pp.get(lab, 0.0) for pp in man.get("penetration_by_pair_mm") or [{}])
-                                       for lab in ("box-receptacle", "box-table", "pad-box")},
+            "penetration_by_pair_mm": {
+                lab: max(pp.get(lab, 0.0) for pp in man.get("penetration_by_pair_mm") or [{}])
+                for lab in ("box-receptacle", "box-table", "pad-box")
+            },
             "dropout_frac": float(np.mean([np.isnan(r.markers).any(-1).mean() for r in recs])),
             "all_inserted": bool(all(inserted)),
             "inserted": inserted,

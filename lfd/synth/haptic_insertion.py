@@ -3,6 +3,7 @@ data, step ``dt`` and receptacle pose it uses): lower the box into the hole feel
 and when it rests on the rim or jams in the lead-in, lift a little, move or turn it by what the hand
 feels and press again, at most ``haptic_retries`` times.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,9 @@ class HapticInsertion:
     """The insertion of one trial (``_insert``) and the move the person makes from a felt wrench
     (``_felt_step``); methods of ``SynthWorld``."""
 
-    def _insert(self, tr: Track, plan: Plan, run, sens_parts: list, i0: int, q_near: np.ndarray, q_seat: np.ndarray,
-                g: float) -> tuple[float, np.ndarray, int, np.ndarray]:
+    def _insert(
+        self, tr: Track, plan: Plan, run, sens_parts: list, i0: int, q_near: np.ndarray, q_seat: np.ndarray, g: float
+    ) -> tuple[float, np.ndarray, int, np.ndarray]:
         """Lower the box into the hole, feeling for the landing; a box that rests on the rim or the lead-in
         and does not go down makes the person lift a little, move it away from the side they feel it rest
         on (or turn it the way it pushes back, when it rests all round: a yaw jam) and press again (at
@@ -84,8 +86,13 @@ class HapticInsertion:
                 tr.key(t_down, q_down, g)
                 z_hist, t_hist, calm = [], [], t_up  # judge the new try only once the box is off the rim
                 continue
-            if (pending is not None or retries >= p.haptic_retries or i * self.dt < calm or len(z_hist) < n_still
-                    or np.mean(t_hist[-n_still:]) < STUCK_TOUCH):
+            if (
+                pending is not None
+                or retries >= p.haptic_retries
+                or i * self.dt < calm
+                or len(z_hist) < n_still
+                or np.mean(t_hist[-n_still:]) < STUCK_TOUCH
+            ):
                 continue
             # stuck: touching, not going down, not at the floor
             zz = np.asarray(z_hist[-n_still:])

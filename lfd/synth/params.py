@@ -3,6 +3,7 @@
 Lengths in m, forces in N, torques in N*m, times in s, rates in Hz; angles in degrees where the
 name says ``_deg``. Variability entries are standard deviations (1 sigma) unless named otherwise.
 """
+
 from __future__ import annotations
 
 from pydantic import Field, model_validator
@@ -15,17 +16,27 @@ class SyntheticParams(Params):
     n_trials: int = Field(4, ge=1, le=1000, description="number of demonstrations (the paper: 4)")
     duration: float = Field(25.0, ge=8.0, le=600.0, description="length of one trial, s")
     seed: int | None = Field(None, ge=0, description="None: derived from the run's seed")
-    output_dir: str | None = Field(None, description="folder for the C3D + npz files; None: <cache_dir>/synthetic/<config hash>")
+    output_dir: str | None = Field(
+        None, description="folder for the C3D + npz files; None: <cache_dir>/synthetic/<config hash>"
+    )
     # recording -----------------------------------------------------------------------------------
-    mocap_hz: float = Field(125.0, gt=0, le=1000.0,
-                            description="marker frame rate; ft_sensor.rate_hz must be a whole multiple of it (a C3D stores "
-                                        "a whole number of analog samples per frame: 125 Hz x 8 = the sensor's 1 kHz)")
+    mocap_hz: float = Field(
+        125.0,
+        gt=0,
+        le=1000.0,
+        description="marker frame rate; ft_sensor.rate_hz must be a whole multiple of it (a C3D stores "
+        "a whole number of analog samples per frame: 125 Hz x 8 = the sensor's 1 kHz)",
+    )
     marker_noise: float = Field(0.00015, ge=0, le=0.01, description="marker position noise per axis, m")
     dropout_frac: float = Field(0.02, ge=0, lt=0.5, description="fraction of marker samples lost in occlusion gaps")
     gap_frames: tuple[int, int] = Field((3, 30), description="occlusion gap length range [min, max], frames")
     occluded_markers: list[str] | None = Field(None, description="labels that can be occluded; None: all")
-    swap_label: bool = Field(False, description="one label swap per trial: two gripper markers exchange labels for a while")
-    swap_markers: tuple[str, str] | None = Field(None, description="the two labels to swap; None: two random gripper markers")
+    swap_label: bool = Field(
+        False, description="one label swap per trial: two gripper markers exchange labels for a while"
+    )
+    swap_markers: tuple[str, str] | None = Field(
+        None, description="the two labels to swap; None: two random gripper markers"
+    )
     swap_frames: tuple[int, int] = Field((20, 60), description="swap duration range, frames")
     # the F/T sensor: section ft_sensor (one model for the demonstrations and the replay)
     # the person ----------------------------------------------------------------------------------
@@ -37,28 +48,53 @@ class SyntheticParams(Params):
     via_offset: float = Field(0.0015, ge=0, le=0.01, description="grasp via-point offset on the box, m")
     via_deg: float = Field(1.5, ge=0, le=10, description="grasp yaw / tilt offset, deg")
     carry_offset: float = Field(0.008, ge=0, le=0.05, description="lateral detour of the carry path, m")
-    visual_error: float = Field(0.0015, ge=0, le=0.01,
-                                description="error of the person's visual estimate of the box-to-hole offset, per axis, m "
-                                            "(the person aims with what they see, not the true box pose)")
+    visual_error: float = Field(
+        0.0015,
+        ge=0,
+        le=0.01,
+        description="error of the person's visual estimate of the box-to-hole offset, per axis, m "
+        "(the person aims with what they see, not the true box pose)",
+    )
     visual_deg: float = Field(1.0, ge=0, le=5, description="error of the visual estimate of the box-to-hole yaw, deg")
-    vision_error: float = Field(0.0015, ge=0, le=0.02,
-                                description="error of the person's visual estimate of the box at rest (the pose their "
-                                            "grasp aims at), per axis x, y, z of the box, m; drawn once per "
-                                            "demonstration (docs/concepts.md: the person's perception)")
+    vision_error: float = Field(
+        0.0015,
+        ge=0,
+        le=0.02,
+        description="error of the person's visual estimate of the box at rest (the pose their "
+        "grasp aims at), per axis x, y, z of the box, m; drawn once per "
+        "demonstration (docs/concepts.md: the person's perception)",
+    )
     vision_deg: float = Field(1.5, ge=0, le=10, description="error of that estimate about the vertical, deg")
-    felt_error: float = Field(0.001, ge=0, le=0.02,
-                              description="error of the person's felt estimate of where the box sits in the hand after "
-                                          "the lift (the carry is planned with it), per axis of the box, m; drawn once "
-                                          "per demonstration")
+    felt_error: float = Field(
+        0.001,
+        ge=0,
+        le=0.02,
+        description="error of the person's felt estimate of where the box sits in the hand after "
+        "the lift (the carry is planned with it), per axis of the box, m; drawn once "
+        "per demonstration",
+    )
     felt_deg: float = Field(1.0, ge=0, le=10, description="error of the felt in-hand yaw, deg")
-    reaction_delay: tuple[float, float] = Field((0.15, 0.3), description="visual reaction time [min, max], s: the "
-                                                "correction starts this long after the look (uniform per trial)")
-    aim_bias: tuple[float, float] = Field((0.0, 0.0), description="systematic aiming error [x, y] in {R} when "
-                                          "aligning over the hole, m (0: none; for studies of the clearance)")
-    haptic_retries: int = Field(3, ge=0, le=10, description="how often the person lifts off and tries again after "
-                                "feeling the box land on the rim (0: they only push)")
+    reaction_delay: tuple[float, float] = Field(
+        (0.15, 0.3),
+        description="visual reaction time [min, max], s: the "
+        "correction starts this long after the look (uniform per trial)",
+    )
+    aim_bias: tuple[float, float] = Field(
+        (0.0, 0.0),
+        description="systematic aiming error [x, y] in {R} when "
+        "aligning over the hole, m (0: none; for studies of the clearance)",
+    )
+    haptic_retries: int = Field(
+        3,
+        ge=0,
+        le=10,
+        description="how often the person lifts off and tries again after "
+        "feeling the box land on the rim (0: they only push)",
+    )
     retry_step: float = Field(0.003, ge=0, le=0.02, description="sideways move away from the felt contact per retry, m")
-    retry_deg: float = Field(1.5, ge=0, le=10, description="turn per retry when the box rests all round (a yaw jam), deg")
+    retry_deg: float = Field(
+        1.5, ge=0, le=10, description="turn per retry when the box rests all round (a yaw jam), deg"
+    )
     haptic_delay: float = Field(0.1, ge=0, le=1.0, description="reaction time to a felt contact, s")
     aim_bias_deg: float = Field(0.0, ge=-10, le=10, description="systematic yaw aiming error, deg (0: none)")
     tremor: float = Field(0.0001, ge=0, le=0.001, description="tremor RMS per axis at the gripper, m")
@@ -66,13 +102,18 @@ class SyntheticParams(Params):
     box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.part_start, m")
     box_deg: float = Field(5.0, ge=0, le=30, description="box initial yaw around task.part_start, deg")
     box_spread: tuple[float, float] = Field(
-        (0.0, 0.0), description="[m, deg]: the box start also drawn per trial uniformly within +-m in x and y and "
-        "+-deg in yaw around task.part_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])")
+        (0.0, 0.0),
+        description="[m, deg]: the box start also drawn per trial uniformly within +-m in x and y and "
+        "+-deg in yaw around task.part_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])",
+    )
     receptacle_spread: tuple[float, float] = Field(
-        (0.0, 0.0), description="[m, deg]: the receptacle's pose drawn per trial uniformly within +-m in x and y "
-        "and +-deg in yaw about its origin, around task.p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])")
-    twist: bool = Field(True, description="the task includes a twist about the vertical after seating (false: "
-                                          "no phase 'twist' at all)")
+        (0.0, 0.0),
+        description="[m, deg]: the receptacle's pose drawn per trial uniformly within +-m in x and y "
+        "and +-deg in yaw about its origin, around task.p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])",
+    )
+    twist: bool = Field(
+        True, description="the task includes a twist about the vertical after seating (false: no phase 'twist' at all)"
+    )
     twist_deg: float = Field(6.0, ge=0, le=20, description="twist about the vertical while seated, deg")
     twist_jitter_deg: float = Field(0.5, ge=0, le=5, description="deg")
     push_force: float = Field(2.0, ge=0, le=20, description="downward press while seated, N")

@@ -12,6 +12,7 @@ The person never reads the true box pose or the true in-hand transform: :class:`
 once per demonstration) is what they see of the box at rest (the pose their grasp aims at) and what
 they feel of the box's pose in the hand (the transform the carry is planned with).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -21,16 +22,16 @@ import numpy as np
 # Nominal phase durations (s) for a 25 s trial; all but the first rest are scaled to the trial's
 # duration and every one is jittered per trial.
 PHASES: tuple[tuple[str, float], ...] = (
-    ("rest", 0.8),      # still: the F/T sensor is tared here
+    ("rest", 0.8),  # still: the F/T sensor is tared here
     ("approach", 2.5),  # to 6 cm above the box
-    ("descend", 1.3),   # down to the grasp
-    ("close", 0.8),     # squeeze
+    ("descend", 1.3),  # down to the grasp
+    ("close", 0.8),  # squeeze
     ("lift", 1.5),
-    ("carry", 4.0),     # arc over to above the receptacle
-    ("align", 1.2),     # fine alignment just above the rim
-    ("insert", 3.0),    # down into the hole, pressing at the end
+    ("carry", 4.0),  # arc over to above the receptacle
+    ("align", 1.2),  # fine alignment just above the rim
+    ("insert", 3.0),  # down into the hole, pressing at the end
     ("settle", 0.5),
-    ("twist", 3.6),     # a few degrees about the vertical and back, seated (the z-torque signature)
+    ("twist", 3.6),  # a few degrees about the vertical and back, seated (the z-torque signature)
     ("open", 0.8),
     ("retreat", 2.0),
 )
@@ -102,11 +103,17 @@ class Plan:
         if self.t1[-2] + dt > self.duration - 0.1:
             raise ValueError(f"phase {name!r} + {dt:.2f} s does not fit the trial duration {self.duration} s")
         self.t1[k:-1] += dt
-        self.t0[k + 1:] += dt
+        self.t0[k + 1 :] += dt
 
 
-def plan_phases(rng: np.random.Generator, duration: float, timing_jitter: float, *, twist: bool = True,
-                extra: dict[str, float] | None = None) -> Plan:
+def plan_phases(
+    rng: np.random.Generator,
+    duration: float,
+    timing_jitter: float,
+    *,
+    twist: bool = True,
+    extra: dict[str, float] | None = None,
+) -> Plan:
     """Phase timing: nominal (scaled to ``duration``), each x (1 + jitter N(0,1)) (clipped at 3 sigma).
 
     The first rest stays 0.8 s (the tare window); the final rest absorbs the jitter. ``twist=False``
@@ -178,7 +185,7 @@ def tremor(rng: np.random.Generator, ts: np.ndarray, rms: np.ndarray, band=(8.0,
     f = rng.uniform(*band, size=(n, D))
     ph = rng.uniform(0, 2 * np.pi, size=(n, D))
     a = rng.uniform(0.5, 1.0, size=(n, D))
-    a *= (rms * np.sqrt(2) / np.sqrt((a**2).sum(0)))  # RMS of a sum of sinusoids
+    a *= rms * np.sqrt(2) / np.sqrt((a**2).sum(0))  # RMS of a sum of sinusoids
     # slowly varying envelope (tremor waxes and wanes)
     env = 1 + 0.3 * np.sin(2 * np.pi * rng.uniform(0.1, 0.3, D) * ts[:, None] + rng.uniform(0, 2 * np.pi, D))
     return env * np.einsum("kd,nkd->nd", a, np.sin(2 * np.pi * f[None] * ts[:, None, None] + ph[None]))

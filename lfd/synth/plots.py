@@ -1,4 +1,5 @@
 """Pictures of the synthetic world: the rendered scene and one trial's markers, finger distance and wrench."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,8 +16,9 @@ def plot_trial(rec: MarkerRecording, layout: Layout, path: Path) -> Path:
     plt = pyplot()
 
     t, wt = rec.t, rec.wrench_t
-    fig, ax = plt.subplots(4, 1, figsize=(11, 10), sharex=True, gridspec_kw={"height_ratios": [1.3, 0.8, 1, 1]},
-                           layout="constrained")
+    fig, ax = plt.subplots(
+        4, 1, figsize=(11, 10), sharex=True, gridspec_kw={"height_ratios": [1.3, 0.8, 1, 1]}, layout="constrained"
+    )
 
     def legend_right(a, **kw):  # beside the axes, never over the traces
         a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
@@ -29,8 +31,16 @@ def plot_trial(rec: MarkerRecording, layout: Layout, path: Path) -> Path:
                 if k % 2:
                     a.axvspan(s, e, color="0.93", lw=0, zorder=0)
         for s, e, n in zip(t0, t1, names):
-            ax[0].text((s + e) / 2, 1.01, str(n), transform=ax[0].get_xaxis_transform(), ha="center", va="bottom",
-                       fontsize=7, rotation=30)
+            ax[0].text(
+                (s + e) / 2,
+                1.01,
+                str(n),
+                transform=ax[0].get_xaxis_transform(),
+                ha="center",
+                va="bottom",
+                fontsize=7,
+                rotation=30,
+            )
     for k, name in enumerate([*layout.gripper, *layout.fingers]):
         i = rec.labels.index(name)
         ax[0].plot(t, rec.markers[:, i, 2] * 1000, lw=0.8, label=name, color=CYCLE[k % len(CYCLE)])
@@ -54,7 +64,9 @@ def plot_trial(rec: MarkerRecording, layout: Layout, path: Path) -> Path:
     ax[3].set_ylabel("torque on {R} [N m]")
     ax[3].set_xlabel("t [s]")
     ax[3].set_xlim(t[0], t[-1])
-    fig.suptitle(f"synthetic demonstration {rec.trial}: markers, finger distance, wrench at the receptacle\n"
-                 "(shaded: alternate task phases)")
+    fig.suptitle(
+        f"synthetic demonstration {rec.trial}: markers, finger distance, wrench at the receptacle\n"
+        "(shaded: alternate task phases)"
+    )
     save_figure(fig, path)
     return Path(path)

@@ -14,6 +14,7 @@ Both clocks start at t = 0 (frame k at k / mocap_hz, analog sample j at j / rate
 stores rate_hz / mocap_hz analog samples per frame, so that ratio must be whole (1 kHz with the
 default 125 Hz mocap: 8).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,8 +45,9 @@ def true_markers(sim: TrialSim, layout: Layout, T_W_R: np.ndarray, open_width: f
     return np.concatenate(parts, 1)
 
 
-def occlusion_mask(rng: np.random.Generator, n_frames: int, columns: np.ndarray, n_markers: int, frac: float,
-                   gap: tuple[int, int]) -> np.ndarray:
+def occlusion_mask(
+    rng: np.random.Generator, n_frames: int, columns: np.ndarray, n_markers: int, frac: float, gap: tuple[int, int]
+) -> np.ndarray:
     """(n_frames, n_markers) bool, True = not seen: random gaps in ``columns`` until ``frac`` of them is lost."""
     mask = np.zeros((n_frames, n_markers), bool)
     if frac <= 0 or len(columns) == 0:
@@ -58,7 +60,7 @@ def occlusion_mask(rng: np.random.Generator, n_frames: int, columns: np.ndarray,
         c = columns[rng.integers(len(columns))]
         length = int(rng.integers(lo, hi + 1))
         s = int(rng.integers(0, n_frames - length + 1))
-        mask[s:s + length, c] = True
+        mask[s : s + length, c] = True
     return mask
 
 
@@ -66,14 +68,24 @@ def analog_ratio(mocap_hz: float, sensor: FT.FTSensorConfig) -> int:
     """Analog samples per marker frame; ValueError if the rates give no whole number."""
     ratio = sensor.rate_hz / mocap_hz
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ValueError(f"ft_sensor.rate_hz={sensor.rate_hz:g} is not a whole multiple of demos.mocap_hz={mocap_hz:g} "
-                         "(a C3D stores a whole number of analog samples per marker frame); e.g. mocap_hz 100, 125, "
-                         "200 or 250 with a 1 kHz sensor")
+        raise ValueError(
+            f"ft_sensor.rate_hz={sensor.rate_hz:g} is not a whole multiple of demos.mocap_hz={mocap_hz:g} "
+            "(a C3D stores a whole number of analog samples per marker frame); e.g. mocap_hz 100, 125, "
+            "200 or 250 with a 1 kHz sensor"
+        )
     return int(round(ratio))
 
 
-def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.ndarray, open_width: float,
-           rng: np.random.Generator, trial: str, sensor: FT.FTSensorConfig | None = None) -> MarkerRecording:
+def record(
+    sim: TrialSim,
+    layout: Layout,
+    params: SyntheticParams,
+    T_W_R: np.ndarray,
+    open_width: float,
+    rng: np.random.Generator,
+    trial: str,
+    sensor: FT.FTSensorConfig | None = None,
+) -> MarkerRecording:
     """The lab's view of one simulated trial (markers in {W}, wrench on {R}), with its ground truth."""
     p = params
     sensor = sensor or FT.FTSensorConfig()
@@ -94,8 +106,11 @@ def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.nda
     mask = occlusion_mask(rng, n_frames, cols, M, p.dropout_frac, p.gap_frames)
     swap = np.zeros(0, int)
     if p.swap_label:
-        a, b = (p.swap_markers if p.swap_markers is not None
-                else tuple(rng.choice(list(layout.gripper), size=2, replace=False)))
+        a, b = (
+            p.swap_markers
+            if p.swap_markers is not None
+            else tuple(rng.choice(list(layout.gripper), size=2, replace=False))
+        )
         ia, ib = labels.index(a), labels.index(b)
         length = int(rng.integers(p.swap_frames[0], p.swap_frames[1] + 1))
         # during the motion (after the first rest, before the retreat ends)
@@ -124,18 +139,39 @@ def record(sim: TrialSim, layout: Layout, params: SyntheticParams, T_W_R: np.nda
     T_R_W = se3_inv(T_W_R)
     seated = np.interp(t, sim.t, sim.seated.astype(float)) > 0.5
     truth = {
-        "t": t, "T_W_G": T_W_G, "T_W_R": T_W_R.copy(), "T_R_G": T_R_W @ T_W_G, "d_G": np.interp(t, sim.t, sim.d_G),
-        "T_W_B": T_W_B, "T_R_B": T_R_W @ T_W_B, "markers": truth_markers, "occluded": mask, "swap": swap,
-        "seated": seated, "inserted": np.array(sim.inserted), "box_start_R": sim.box_start_R.copy(),
-        "wrench_t": wt, "wrench": wrench_true, "ft_bias": bias, "ft_tare": tare,
-        "phase_names": np.array(sim.plan.names), "phase_t0": sim.plan.t0.copy(), "phase_t1": sim.plan.t1.copy(),
+        "t": t,
+        "T_W_G": T_W_G,
+        "T_W_R": T_W_R.copy(),
+        "T_R_G": T_R_W @ T_W_G,
+        "d_G": np.interp(t, sim.t, sim.d_G),
+        "T_W_B": T_W_B,
+        "T_R_B": T_R_W @ T_W_B,
+        "markers": truth_markers,
+        "occluded": mask,
+        "swap": swap,
+        "seated": seated,
+        "inserted": np.array(sim.inserted),
+        "box_start_R": sim.box_start_R.copy(),
+        "wrench_t": wt,
+        "wrench": wrench_true,
+        "ft_bias": bias,
+        "ft_tare": tare,
+        "phase_names": np.array(sim.plan.names),
+        "phase_t0": sim.plan.t0.copy(),
+        "phase_t1": sim.plan.t1.copy(),
         "hand_target": np.stack([np.interp(t, sim.t, sim.q_target[:, k]) for k in range(6)], 1),
         # the person: where they aimed (their visual error), the box at the landing, the first
         # contact, the felt landings they corrected, their reaction time
-        "aim_R": sim.aim_R.copy(), "align_R": sim.align_R.copy(), "landing_t": np.array(sim.landing_t),
-        "haptic_retries": np.array(sim.haptic_retries), "reaction_delay": np.array(sim.reaction_delay),
-        # their perception errors [dx, dy, dz m, dyaw rad] in the box's frame: the box at rest as seen, in the hand as felt
-        "seen_box_error": sim.perception.seen.copy(), "felt_in_hand_error": sim.perception.felt.copy(),
+        "aim_R": sim.aim_R.copy(),
+        "align_R": sim.align_R.copy(),
+        "landing_t": np.array(sim.landing_t),
+        "haptic_retries": np.array(sim.haptic_retries),
+        "reaction_delay": np.array(sim.reaction_delay),
+        # their perception errors [dx, dy, dz m, dyaw rad] in the box's frame: the box at rest as seen, in the
+        # hand as felt
+        "seen_box_error": sim.perception.seen.copy(),
+        "felt_in_hand_error": sim.perception.felt.copy(),
     }
-    return MarkerRecording(trial=trial, t=t, labels=list(labels), markers=markers, wrench_t=wt, wrench=wrench,
-                           truth=truth)
+    return MarkerRecording(
+        trial=trial, t=t, labels=list(labels), markers=markers, wrench_t=wt, wrench=wrench, truth=truth
+    )

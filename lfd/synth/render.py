@@ -9,6 +9,7 @@ down, so the picture is rendered in a fresh interpreter: first with ``MUJOCO_GL=
         the way camera "overview" looks and framed so that the receptacle, the box and the whole gripper
         are in view
 """
+
 from __future__ import annotations
 
 import logging
@@ -33,8 +34,9 @@ def framed_geoms(m) -> np.ndarray:
     """Ids of the geoms the scene figure keeps whole in view: every body's but the world's, bar the large ones."""
     import mujoco
 
-    return np.flatnonzero((m.geom_bodyid > 0) & (m.geom_type != mujoco.mjtGeom.mjGEOM_PLANE)
-                          & (m.geom_rbound < FRAMED_MAX_RADIUS_M))
+    return np.flatnonzero(
+        (m.geom_bodyid > 0) & (m.geom_type != mujoco.mjtGeom.mjGEOM_PLANE) & (m.geom_rbound < FRAMED_MAX_RADIUS_M)
+    )
 
 
 def _framing(m, d, qpos) -> tuple[np.ndarray, float, float, float]:
@@ -87,13 +89,23 @@ def _render(xml: str, frames: str, out: str, width: int = 640, height: int = 480
         ax.imshow(img)
         ax.set_axis_off()
         if label:  # the panel's letter and what it shows, on a box so it reads on any background
-            ax.text(0.02, 0.97, f"({chr(97 + i)}) {label}", transform=ax.transAxes, ha="left", va="top", fontsize=9,
-                    color="white", bbox=dict(facecolor="black", alpha=0.6, lw=0, pad=3))
+            ax.text(
+                0.02,
+                0.97,
+                f"({chr(97 + i)}) {label}",
+                transform=ax.transAxes,
+                ha="left",
+                va="top",
+                fontsize=9,
+                color="white",
+                bbox=dict(facecolor="black", alpha=0.6, lw=0, pad=3),
+            )
     save_figure(fig, out, fit=False)  # one pixel of the render per pixel of the PNG, and its PDF twin
 
 
-def render_frames(xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 120.0,
-                  labels: list[str] | None = None) -> str | None:
+def render_frames(
+    xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 120.0, labels: list[str] | None = None
+) -> str | None:
     """Render ``qpos`` (F, nq) of the model ``xml_text`` into ``out`` (PNG, the frames side by side, each
     labelled "(a) <labels[0]>" ...); returns the GL backend or None."""
     out = Path(out)
@@ -110,8 +122,13 @@ def render_frames(xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 1
         for backend in order:
             env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
             try:
-                p = subprocess.run([sys.executable, "-m", "lfd.synth.render", str(xml), str(frames), str(out)],
-                                   env=env, capture_output=True, text=True, timeout=timeout)
+                p = subprocess.run(
+                    [sys.executable, "-m", "lfd.synth.render", str(xml), str(frames), str(out)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout,
+                )
             except subprocess.TimeoutExpired:
                 errors.append(f"{backend}: timed out")
                 continue
@@ -119,8 +136,10 @@ def render_frames(xml_text: str, qpos: np.ndarray, out: Path, timeout: float = 1
                 return backend
             tail = (p.stderr or p.stdout).strip().splitlines()
             errors.append(f"{backend}: {tail[-1] if tail else 'exit ' + str(p.returncode)}")
-    log.warning("scene render skipped: no offscreen GL worked (%s); install EGL (libegl1) or OSMesa (libosmesa6)",
-                "; ".join(errors))
+    log.warning(
+        "scene render skipped: no offscreen GL worked (%s); install EGL (libegl1) or OSMesa (libosmesa6)",
+        "; ".join(errors),
+    )
     return None
 
 

@@ -4,6 +4,7 @@
 at the 1 kHz physics rate and returns the true signals (no sensor noise yet: ``lfd.synth.record``
 adds the lab). How the person feels for the landing and retries: ``lfd.synth.haptic_insertion``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -71,24 +72,44 @@ class SynthWorld(HapticInsertion):
 
         self.task, self.layout, self.p = task, layout, params
         spec = S.build_scene(task, layout)
-        self.hand = hand_held.add_hand(spec, task, layout, stiffness=params.stiffness, damping=params.damping,
-                               rot_stiffness=params.rot_stiffness, rot_damping=params.rot_damping)
+        self.hand = hand_held.add_hand(
+            spec,
+            task,
+            layout,
+            stiffness=params.stiffness,
+            damping=params.damping,
+            rot_stiffness=params.rot_stiffness,
+            rot_damping=params.rot_damping,
+        )
         g = self.hand.gripper
-        for name, typ, obj in (("G_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, g.site),
-                               ("G_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT, g.site),
-                               ("B_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, "B"),
-                               ("B_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT, "B")):
+        for name, typ, obj in (
+            ("G_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, g.site),
+            ("G_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT, g.site),
+            ("B_pos", mujoco.mjtSensor.mjSENS_FRAMEPOS, "B"),
+            ("B_quat", mujoco.mjtSensor.mjSENS_FRAMEQUAT, "B"),
+        ):
             spec.add_sensor(name=name, type=typ, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=obj)
         for j in g.finger_joints:
-            spec.add_sensor(name=f"q_{j}", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=j)
+            spec.add_sensor(
+                name=f"q_{j}", type=mujoco.mjtSensor.mjSENS_JOINTPOS, objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=j
+            )
         # signed distances of the pairs whose penetration is reported (negative = penetrating)
         B, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
-        for name, (t1, o1), (t2, o2) in (("box-receptacle", (B, "box"), (B, "receptacle")),
-                                          ("box-table", (G, "box_geom"), (G, "table")),
-                                          ("pad-box", (G, f"{g.body}_pad1"), (G, "box_geom")),
-                                          ("pad-box", (G, f"{g.body}_pad2"), (G, "box_geom"))):
-            spec.add_sensor(name=f"dist_{name}_{o1}", type=mujoco.mjtSensor.mjSENS_GEOMDIST, objtype=t1, objname=o1,
-                            reftype=t2, refname=o2, cutoff=0.001)
+        for name, (t1, o1), (t2, o2) in (
+            ("box-receptacle", (B, "box"), (B, "receptacle")),
+            ("box-table", (G, "box_geom"), (G, "table")),
+            ("pad-box", (G, f"{g.body}_pad1"), (G, "box_geom")),
+            ("pad-box", (G, f"{g.body}_pad2"), (G, "box_geom")),
+        ):
+            spec.add_sensor(
+                name=f"dist_{name}_{o1}",
+                type=mujoco.mjtSensor.mjSENS_GEOMDIST,
+                objtype=t1,
+                objname=o1,
+                reftype=t2,
+                refname=o2,
+                cutoff=0.001,
+            )
         self.penetration_pairs = ("box-receptacle", "box-table", "pad-box", "pad-box")
         self.spec = spec
         self.model = spec.compile()
@@ -124,7 +145,7 @@ class SynthWorld(HapticInsertion):
         return ft, T_W_G, T_W_B, sens[:, 20:22]
 
     def _penetration(self, sens: np.ndarray) -> dict:
-        dist = sens[:, 22:22 + len(self.penetration_pairs)]
+        dist = sens[:, 22 : 22 + len(self.penetration_pairs)]
         out: dict = {}
         for k, name in enumerate(self.penetration_pairs):
             out[name] = max(out.get(name, 0.0), float(max(0.0, -dist[:, k].min()) * 1e3))
@@ -165,8 +186,8 @@ class SynthWorld(HapticInsertion):
         T_W_G, T_W_B, d_G = np.atleast_3d(T_W_G), np.atleast_3d(T_W_B), np.atleast_1d(d_G)
         q = np.tile(m.qpos0, (len(d_G), 1))
         q[:, self._qadr_hand] = hand_held.hand_ctrl(T_W_G, self.hand.p0)
-        q[:, self._qadr_box:self._qadr_box + 3] = T_W_B[:, :3, 3]
-        q[:, self._qadr_box + 3:self._qadr_box + 7] = matrix_to_quat(T_W_B[:, :3, :3], order="wxyz")
+        q[:, self._qadr_box : self._qadr_box + 3] = T_W_B[:, :3, 3]
+        q[:, self._qadr_box + 3 : self._qadr_box + 7] = matrix_to_quat(T_W_B[:, :3, :3], order="wxyz")
         for j in self.hand.gripper.finger_joints:
             q[:, m.jnt_qposadr[m.joint(j).id]] = (self.task.gripper.open_width - d_G) / 2
         return q
@@ -185,8 +206,13 @@ class SynthWorld(HapticInsertion):
     def _look_error(self, rng: np.random.Generator) -> np.ndarray:
         """[x, y, yaw] error of one look at the box relative to the hole (m, m, rad; visual_error, visual_deg)."""
         p = self.p
-        return np.array([p.visual_error * rng.standard_normal(), p.visual_error * rng.standard_normal(),
-                         np.radians(p.visual_deg) * rng.standard_normal()])
+        return np.array(
+            [
+                p.visual_error * rng.standard_normal(),
+                p.visual_error * rng.standard_normal(),
+                np.radians(p.visual_deg) * rng.standard_normal(),
+            ]
+        )
 
     def _aim_bias(self) -> np.ndarray:
         """[x, y, yaw] of the person's systematic aim in {R} (aim_bias, aim_bias_deg)."""
@@ -220,8 +246,13 @@ class SynthWorld(HapticInsertion):
 
         # box initial placement (the person sees where it lies)
         bx, by, byaw = task.part_start
-        box_R = np.array([bx + p.box_offset * rng.standard_normal(), by + p.box_offset * rng.standard_normal(),
-                          byaw + np.radians(p.box_deg) * rng.standard_normal()])
+        box_R = np.array(
+            [
+                bx + p.box_offset * rng.standard_normal(),
+                by + p.box_offset * rng.standard_normal(),
+                byaw + np.radians(p.box_deg) * rng.standard_normal(),
+            ]
+        )
         if situation is not None:
             box_R = box_R + np.asarray(situation.box)
         T_W_B0 = self.T_W_R0 @ _pose([box_R[0], box_R[1], S.box_rest_z_R(task)], rot_z(box_R[2]))
@@ -231,9 +262,13 @@ class SynthWorld(HapticInsertion):
         # grasp on the box as the person sees it: above its centre, with the person's via-point offsets
         deg = np.radians(p.via_deg)
         T_B_Ggrasp = _pose(
-            [p.via_offset * rng.standard_normal(), p.via_offset * rng.standard_normal(),
-             task.grasp_height + p.via_offset * rng.standard_normal()],
-            rot_z(deg * rng.standard_normal()) @ hand_held.R_HAND_G)
+            [
+                p.via_offset * rng.standard_normal(),
+                p.via_offset * rng.standard_normal(),
+                task.grasp_height + p.via_offset * rng.standard_normal(),
+            ],
+            rot_z(deg * rng.standard_normal()) @ hand_held.R_HAND_G,
+        )
         T_W_Ggrasp = seen.box_seen(T_W_B0) @ T_B_Ggrasp
         # a small tilt of the hand while grasping
         q_grasp = hand_held.hand_ctrl(T_W_Ggrasp, self.hand.p0)
@@ -247,10 +282,13 @@ class SynthWorld(HapticInsertion):
 
         mujoco.mj_resetData(m, d)
         d.qpos[self._qadr_hand] = q_start + trem[0]
-        qb = d.qpos[self._qadr_box:self._qadr_box + 7]
+        qb = d.qpos[self._qadr_box : self._qadr_box + 7]
         qb[:3] = T_W_B0[:3, 3]
-        qb[3:] = matrix_to_quat(T_W_B0[:3, :3], order="wxyz") if situation is not None else \
-            [np.cos((box_R[2] + task.yaw_W_R) / 2), 0, 0, np.sin((box_R[2] + task.yaw_W_R) / 2)]
+        qb[3:] = (
+            matrix_to_quat(T_W_B0[:3, :3], order="wxyz")
+            if situation is not None
+            else [np.cos((box_R[2] + task.yaw_W_R) / 2), 0, 0, np.sin((box_R[2] + task.yaw_W_R) / 2)]
+        )
         mujoco.mj_forward(m, d)
 
         tr = Track()
@@ -307,7 +345,9 @@ class SynthWorld(HapticInsertion):
         T_R_Bact = se3_inv(self.T_W_R) @ Tb[0]
         n2, b2 = self._look_error(rng), self._aim_bias()
         # what they see of the box over the hole (yaw + translation), off by the look's error in the box's frame
-        T_R_Bseen = _pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3]))) @ se3_inv(planar_pose(n2[0], n2[1], 0.0, n2[2]))
+        T_R_Bseen = _pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3]))) @ se3_inv(
+            planar_pose(n2[0], n2[1], 0.0, n2[2])
+        )
         T_R_Bdes = _pose([b2[0], b2[1], T_R_Bact[2, 3]], rot_z(b2[2]))  # the hole's centre, their aim bias added
         C_R = T_R_Bdes @ se3_inv(T_R_Bseen)
         T_aim = C_R @ _pose(T_R_Bact[:3, 3], rot_z(_yaw(T_R_Bact[:3, :3])))  # where the correction puts the box
@@ -352,8 +392,25 @@ class SynthWorld(HapticInsertion):
         ft, T_W_G, T_W_B, fq = self._unpack(sens)
         d_G = self.task.gripper.open_width - fq.sum(1)
         seated = self.seated(T_W_B)
-        return TrialSim(t=ts, ft_reading=ft, ft_rest=self.ft_rest.copy(), T_W_G=T_W_G, T_W_B=T_W_B, d_G=d_G, finger_q=fq,
-                        q_target=np.concatenate(qt_parts), grip=np.concatenate(g_parts), plan=plan,
-                        box_start_R=box_R, seated=seated, inserted=bool(seated[-50:].all()),
-                        penetration_by_pair_mm=self._penetration(sens), reaction_delay=delay, aim_R=e2, perception=seen,
-                        align_R=align_R, landing_t=landing_t, haptic_retries=retries)
+        return TrialSim(
+            t=ts,
+            ft_reading=ft,
+            ft_rest=self.ft_rest.copy(),
+            T_W_G=T_W_G,
+            T_W_B=T_W_B,
+            d_G=d_G,
+            finger_q=fq,
+            q_target=np.concatenate(qt_parts),
+            grip=np.concatenate(g_parts),
+            plan=plan,
+            box_start_R=box_R,
+            seated=seated,
+            inserted=bool(seated[-50:].all()),
+            penetration_by_pair_mm=self._penetration(sens),
+            reaction_delay=delay,
+            aim_R=e2,
+            perception=seen,
+            align_R=align_R,
+            landing_t=landing_t,
+            haptic_retries=retries,
+        )

@@ -5,6 +5,7 @@ yaw 0 in {R}) is carried rigidly with the trial's box start {B0} until the lift,
 the end of the carry, and blends between the two during the carry: the structure a TP-GMM over
 {B0} and {R} should find. The frames come as ``TaskFrames`` like the filter stage's.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -40,18 +41,30 @@ def carry(traj: PoseTrajectory, T_R_B0: np.ndarray, moved: bool = True) -> PoseT
     return dataclasses.replace(traj, p_R_G=p, R_R_G=R)
 
 
-def framed_trajectories(n_trials: int, n_samples: int = 1000, rng: int = 0, spread: tuple[float, float] = (0.05, 30.0),
-                        **kw) -> tuple[list[PoseTrajectory], list[TaskFrames]]:
+def framed_trajectories(
+    n_trials: int, n_samples: int = 1000, rng: int = 0, spread: tuple[float, float] = (0.05, 30.0), **kw
+) -> tuple[list[PoseTrajectory], list[TaskFrames]]:
     """``n_trials`` trials with the box start drawn uniformly within +-spread (m, deg) around the nominal one."""
     g = np.random.default_rng(rng)
     trajs, frames = [], []
     for tr in synthetic_trajectories(n_trials, n_samples, rng=rng, **kw):
         u = g.uniform(-1, 1, 3)
-        B0 = box_frame(BOX_NOMINAL[0] + spread[0] * u[0], BOX_NOMINAL[1] + spread[0] * u[1],
-                       BOX_NOMINAL[2] + np.radians(spread[1]) * u[2])
+        B0 = box_frame(
+            BOX_NOMINAL[0] + spread[0] * u[0],
+            BOX_NOMINAL[1] + spread[0] * u[1],
+            BOX_NOMINAL[2] + np.radians(spread[1]) * u[2],
+        )
         trajs.append(carry(tr, B0))
         cov = np.diag([1e-10] * 3 + [1e-8] * 3)
-        frames.append(TaskFrames(trial=tr.trial, names=["B0", "R"], T=np.stack([B0, np.eye(4)]),
-                                 T_W=np.stack([B0, np.eye(4)]), cov=np.stack([cov, cov]),
-                                 window=np.zeros((2, 2)), residual_rms=np.zeros(2)))
+        frames.append(
+            TaskFrames(
+                trial=tr.trial,
+                names=["B0", "R"],
+                T=np.stack([B0, np.eye(4)]),
+                T_W=np.stack([B0, np.eye(4)]),
+                cov=np.stack([cov, cov]),
+                window=np.zeros((2, 2)),
+                residual_rms=np.zeros(2),
+            )
+        )
     return trajs, frames

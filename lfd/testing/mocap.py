@@ -6,6 +6,7 @@ Gaussian noise and dropouts (independent or in bursts). Ground truth goes into
 ``MarkerRecording.truth`` with the keys the synthetic world uses (t, T_W_G, T_W_R, T_R_G, d_G).
 The full synthetic world (scene, contacts, wrench) is ``lfd.synth``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,10 +24,18 @@ def demo_motion(t: np.ndarray, phase: float = 0.0):
     """(T_R_G (N,4,4), d_G (N,)) for times t in [0, t_end]: a pick-and-insert."""
     dur = t[-1] - t[0] if t[-1] > t[0] else 1.0
     u = (t - t[0]) / dur
-    way = np.array([
-        [-0.25, 0.10, 0.15], [-0.25, 0.10, 0.025], [-0.25, 0.10, 0.025], [-0.25, 0.10, 0.16],
-        [0.0, 0.0, 0.16], [0.0, 0.0, 0.03], [0.0, 0.0, 0.03], [0.0, 0.0, 0.15],
-    ])
+    way = np.array(
+        [
+            [-0.25, 0.10, 0.15],
+            [-0.25, 0.10, 0.025],
+            [-0.25, 0.10, 0.025],
+            [-0.25, 0.10, 0.16],
+            [0.0, 0.0, 0.16],
+            [0.0, 0.0, 0.03],
+            [0.0, 0.0, 0.03],
+            [0.0, 0.0, 0.15],
+        ]
+    )
     knots = np.array([0.0, 0.12, 0.2, 0.32, 0.58, 0.78, 0.86, 1.0])
     p = np.repeat(way[:1], t.size, 0).astype(float)
     for k in range(1, len(knots)):
@@ -65,9 +74,19 @@ def dropout_mask(rng: np.random.Generator, shape, rate: float, burst: float = 1.
     return out
 
 
-def make_recording(markers, rng: np.random.Generator, *, duration: float = 25.0, rate: float = 120.0,
-                   noise: float = 2e-4, dropout: float = 0.1, burst: float = 1.0, trial: str = "trial_000",
-                   T_W_R: np.ndarray | None = None, phase: float = 0.0) -> MarkerRecording:
+def make_recording(
+    markers,
+    rng: np.random.Generator,
+    *,
+    duration: float = 25.0,
+    rate: float = 120.0,
+    noise: float = 2e-4,
+    dropout: float = 0.1,
+    burst: float = 1.0,
+    trial: str = "trial_000",
+    T_W_R: np.ndarray | None = None,
+    phase: float = 0.0,
+) -> MarkerRecording:
     """One trial of labelled markers in {W} with ground truth (``markers``: a MarkersConfig)."""
     t = np.arange(int(round(duration * rate)) + 1) / rate
     if T_W_R is None:
@@ -83,8 +102,9 @@ def make_recording(markers, rng: np.random.Generator, *, duration: float = 25.0,
     Y[dropout_mask(rng, Y.shape[:2], dropout, burst)] = np.nan
     labels = [*markers.gripper, *markers.fingers, *markers.receptacle]
     truth = {"t": t, "T_W_G": T_W_G, "T_W_R": T_W_R, "T_R_G": T_R_G, "d_G": d}
-    return MarkerRecording(trial=trial, t=t, labels=labels, markers=Y, source="", units_note="synthetic (m)",
-                           truth=truth)
+    return MarkerRecording(
+        trial=trial, t=t, labels=labels, markers=Y, source="", units_note="synthetic (m)", truth=truth
+    )
 
 
 __all__ = ["demo_motion", "make_recording", "dropout_mask", "finger_points"]

@@ -1,4 +1,5 @@
 """A synthetic Reference for tests and benchmarks (no upstream stages needed)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,8 +8,15 @@ from lfd.geometry.so3 import rot_z
 from lfd.types import Reference
 
 
-def synthetic_reference(duration: float = 25.0, rate: float = 100.0, radius: float = 0.12,
-                        z0: float = 0.10, z_amp: float = 0.08, yaw_amp: float = 0.6, offset=(0.0, 0.0, 0.0)):
+def synthetic_reference(
+    duration: float = 25.0,
+    rate: float = 100.0,
+    radius: float = 0.12,
+    z0: float = 0.10,
+    z_amp: float = 0.08,
+    yaw_amp: float = 0.6,
+    offset=(0.0, 0.0, 0.0),
+):
     """A smooth closed path above {R} (box-in-box-like: descend, move, rise) with the gripper
     pointing down, R = Rz(yaw(t)) diag(1, -1, -1). Speeds up to about 0.1 m/s."""
     t = np.arange(int(round(duration * rate)) + 1) / rate

@@ -1,4 +1,5 @@
 """A hand-scripted task for the replay: tests and benchmarks run it without the upstream stages."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -10,8 +11,15 @@ from lfd.types import Placement, Reference
 from lfd.world.scene import box_rest_z_R
 
 
-def scripted_task(task, robot_cfg=None, T_R_S: np.ndarray | None = None, time_scale: float = 1.0,
-                  rate: float = 100.0, press: float = 0.002, twist_deg: float = 2.0):
+def scripted_task(
+    task,
+    robot_cfg=None,
+    T_R_S: np.ndarray | None = None,
+    time_scale: float = 1.0,
+    rate: float = 100.0,
+    press: float = 0.002,
+    twist_deg: float = 2.0,
+):
     """(Placement, Reference) of a hand-scripted box-in-box path solved by IK at base T_R_S.
 
     Phases as the synthetic person's (lfd.synth.person): hold, descend, close, lift, carry, align,
@@ -66,15 +74,35 @@ def scripted_task(task, robot_cfg=None, T_R_S: np.ndarray | None = None, time_sc
     man = np.sqrt(np.abs(np.linalg.det(J @ np.swapaxes(J, 1, 2))))
     yaw = float(np.arctan2(T_R_S[1, 0], T_R_S[0, 0]))
     best = np.array([T_R_S[0, 3], T_R_S[1, 3], yaw])
-    placement = Placement(bases=best[None], score=np.array([man.mean()]), feasible=np.array([True]), best=best,
-                          T_R_S=T_R_S, t=t, q=q, qd=qd, d=x[:, 4], manipulability=man, err_pos=err_p, err_rot=err_r)
+    placement = Placement(
+        bases=best[None],
+        score=np.array([man.mean()]),
+        feasible=np.array([True]),
+        best=best,
+        T_R_S=T_R_S,
+        t=t,
+        q=q,
+        qd=qd,
+        d=x[:, 4],
+        manipulability=man,
+        err_pos=err_p,
+        err_rot=err_r,
+    )
     cov = np.tile(np.eye(7) * 1e-8, (len(t), 1, 1))
     reference = Reference(t=t, p=x[:, :3], R=R, d=x[:, 4], cov=cov, regressor="scripted")
     return placement, reference
 
 
-def ik_path(T_S_E: np.ndarray, q0: np.ndarray, robot_cfg=None, iters_first: int = 300, iters: int = 8,
-            q_lower=None, q_upper=None, null_gain: float = 0.05) -> np.ndarray:
+def ik_path(
+    T_S_E: np.ndarray,
+    q0: np.ndarray,
+    robot_cfg=None,
+    iters_first: int = 300,
+    iters: int = 8,
+    q_lower=None,
+    q_upper=None,
+    null_gain: float = 0.05,
+) -> np.ndarray:
     """Joint path (T, 7) reaching the tool poses T_S_E (T, 4, 4), each warm-started from the previous.
 
     Damped least squares on MuJoCo's kinematics of the arm alone (fast per sample), with a small

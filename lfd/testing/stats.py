@@ -4,6 +4,7 @@ Not the project's synthetic world (that one simulates markers, lfd demos): this 
 ``PoseTrajectory`` lists directly, smooth minimum-jerk segments between keyframes plus mocap-like
 noise, with the gripper pointing straight down (R_R_G ~ diag(1, -1, -1), 180 deg from {R}).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,18 +15,20 @@ from lfd.types import PoseTrajectory
 R_DOWN = np.diag([1.0, -1.0, -1.0])  # {G} z pointing down in a z-up {R}
 
 # keyframes (phase in [0, 1], p m, yaw rad, finger distance m): approach, grasp, lift, carry, insert, release
-_KEYS = np.array([
-    # s      x      y      z     yaw   d
-    [0.00, -0.25, 0.10, 0.15, 0.00, 0.070],
-    [0.15, -0.25, 0.10, 0.15, 0.00, 0.070],
-    [0.25, -0.25, 0.10, 0.025, 0.30, 0.070],
-    [0.32, -0.25, 0.10, 0.025, 0.30, 0.050],
-    [0.42, -0.25, 0.10, 0.15, 0.30, 0.050],
-    [0.62, 0.00, 0.00, 0.12, 0.00, 0.050],
-    [0.80, 0.00, 0.00, 0.025, 0.00, 0.050],
-    [0.86, 0.00, 0.00, 0.025, 0.00, 0.070],
-    [1.00, 0.00, 0.00, 0.15, 0.00, 0.070],
-])
+_KEYS = np.array(
+    [
+        # s      x      y      z     yaw   d
+        [0.00, -0.25, 0.10, 0.15, 0.00, 0.070],
+        [0.15, -0.25, 0.10, 0.15, 0.00, 0.070],
+        [0.25, -0.25, 0.10, 0.025, 0.30, 0.070],
+        [0.32, -0.25, 0.10, 0.025, 0.30, 0.050],
+        [0.42, -0.25, 0.10, 0.15, 0.30, 0.050],
+        [0.62, 0.00, 0.00, 0.12, 0.00, 0.050],
+        [0.80, 0.00, 0.00, 0.025, 0.00, 0.050],
+        [0.86, 0.00, 0.00, 0.025, 0.00, 0.070],
+        [1.00, 0.00, 0.00, 0.15, 0.00, 0.070],
+    ]
+)
 
 
 def _min_jerk(s: np.ndarray, keys: np.ndarray) -> np.ndarray:
@@ -78,7 +81,11 @@ def synthetic_trajectories(
         w[:, 2] = yaw
         w[:, :2] = tilt
         R = R_DOWN @ so3_exp(w + rot_noise * rng.standard_normal((n_samples, 3)))
-        d = v[:, 4] + 1e-4 * rng.standard_normal(n_samples) if constant_finger is None else np.full(n_samples, constant_finger)
+        d = (
+            v[:, 4] + 1e-4 * rng.standard_normal(n_samples)
+            if constant_finger is None
+            else np.full(n_samples, constant_finger)
+        )
         valid = np.ones(n_samples, bool)
         if invalid_gap and i == 0:
             g = slice(n_samples // 2, n_samples // 2 + 40)
@@ -96,9 +103,20 @@ def synthetic_trajectories(
             wr[:, 0] = 0.8 * push * rng.standard_normal()
             wr[:, 4] = 0.05 * push * rng.standard_normal()
             wr += 0.02 * rng.standard_normal(wr.shape)
-        out.append(PoseTrajectory(
-            trial=f"trial{i:02d}", t=t, p_R_G=p, R_R_G=R, d_G=d,
-            n_markers=np.full(n_samples, 4), residual_rms=np.full(n_samples, 2e-4),
-            filled=np.zeros(n_samples, bool), valid=valid, T_W_R=np.eye(4), wrench_t=wt, wrench=wr,
-        ))
+        out.append(
+            PoseTrajectory(
+                trial=f"trial{i:02d}",
+                t=t,
+                p_R_G=p,
+                R_R_G=R,
+                d_G=d,
+                n_markers=np.full(n_samples, 4),
+                residual_rms=np.full(n_samples, 2e-4),
+                filled=np.zeros(n_samples, bool),
+                valid=valid,
+                T_W_R=np.eye(4),
+                wrench_t=wt,
+                wrench=wr,
+            )
+        )
     return out

@@ -20,6 +20,7 @@ with ``lfd.world.hand_held.add_hand``; the gripper at the ground truth ``truth["
 captures) use the filter's T_R_G mapped through the scene's {R} and d_G; the box is then estimated
 from the grasp (rigid in the closed gripper, left where it was released).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -77,8 +78,9 @@ class Run:
             raise ViewError(f"{self.path}: no such run directory")
         self.store = ArtefactStore(self.path)
         if not (self.path / "artefacts").is_dir():
-            raise ViewError(f"{self.path}: not a run directory (no artefacts/ folder); "
-                            f"expected the run_dir of an lfd run")
+            raise ViewError(
+                f"{self.path}: not a run directory (no artefacts/ folder); expected the run_dir of an lfd run"
+            )
 
     def finished(self) -> list[str]:
         return [s for s in STAGES if self.store.manifest(s) is not None]
@@ -86,8 +88,10 @@ class Run:
     def need(self, stage: str, hint: str = "") -> None:
         if self.store.manifest(stage) is None:
             have = ", ".join(self.finished()) or "none"
-            raise ViewError(f"{self.path / 'artefacts' / stage}: no finished '{stage}' stage "
-                            f"(finished stages here: {have}){'; ' + hint if hint else ''}")
+            raise ViewError(
+                f"{self.path / 'artefacts' / stage}: no finished '{stage}' stage "
+                f"(finished stages here: {have}){'; ' + hint if hint else ''}"
+            )
 
     def load(self, stage: str, name: str) -> Any:
         self.need(stage)
@@ -108,8 +112,9 @@ class Run:
                 return model(raw)
             return model() if raw is None else model.model_validate(raw)
         except Exception as e:  # pydantic ValidationError: a run of another version
-            raise ViewError(f"{self.path / 'artefacts' / stage}: its '{name}' config does not validate "
-                            f"({str(e).splitlines()[0]})") from None
+            raise ViewError(
+                f"{self.path / 'artefacts' / stage}: its '{name}' config does not validate ({str(e).splitlines()[0]})"
+            ) from None
 
 
 def check_camera(clip: Clip, camera: str | None) -> None:
@@ -119,8 +124,10 @@ def check_camera(clip: Clip, camera: str | None) -> None:
 
     if mujoco.mj_name2id(clip.model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
         names = [clip.model.camera(i).name for i in range(clip.model.ncam)]
-        raise ViewError(f"--camera {camera!r}: the {clip.what} model has no such camera (has {names}; "
-                        f"leave it out for the fitted free camera)")
+        raise ViewError(
+            f"--camera {camera!r}: the {clip.what} model has no such camera (has {names}; "
+            f"leave it out for the fitted free camera)"
+        )
 
 
 def _check_trial(trial: int, n: int, what: str, where: Path) -> None:
@@ -156,12 +163,23 @@ def _dress(spec, T_W_S: np.ndarray | None = None) -> None:
     """Viewer-only additions (visual, no collisions): a sky, and a pedestal from the floor to the robot base."""
     import mujoco
 
-    spec.add_texture(name="viz_sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                     rgb1=[0.62, 0.72, 0.86], rgb2=[0.18, 0.2, 0.26], width=256, height=256)
+    spec.add_texture(
+        name="viz_sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.62, 0.72, 0.86],
+        rgb2=[0.18, 0.2, 0.26],
+        width=256,
+        height=256,
+    )
     if T_W_S is not None and T_W_S[2, 3] > 0.01:
         z = float(T_W_S[2, 3])
-        g = spec.worldbody.add_geom(name="viz_pedestal", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                                    pos=[float(T_W_S[0, 3]), float(T_W_S[1, 3]), z / 2], size=[0.07, z / 2, 0])
+        g = spec.worldbody.add_geom(
+            name="viz_pedestal",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            pos=[float(T_W_S[0, 3]), float(T_W_S[1, 3]), z / 2],
+            size=[0.07, z / 2, 0],
+        )
         g.contype = g.conaffinity = 0
         g.group = 1
         g.rgba = [0.35, 0.36, 0.4, 1]
@@ -241,7 +259,7 @@ def replay_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     tool = np.zeros((len(t), 3))
     for k in range(len(t)):
         qpos[k, idx.qpos] = q[k]
-        qpos[k, bq:bq + 7] = _box_qpos(T_W_B[k])
+        qpos[k, bq : bq + 7] = _box_qpos(T_W_B[k])
         d.qpos[:] = qpos[k]
         mujoco.mj_kinematics(m, d)
         T_W_G = _pose(d.site_xpos[site], d.site_xmat[site].reshape(3, 3))
@@ -280,8 +298,10 @@ def _filtered_pose(run: Run, rec, trial: int, T_WR: np.ndarray) -> tuple[np.ndar
     elif trial < len(trajs):
         tr = trajs[trial]
     else:
-        raise ViewError(f"{run.path / 'artefacts' / 'filter'}: no trajectory for recording {trial} ('{rec.trial}'); "
-                        f"it has {len(trajs)}: {[x.trial for x in trajs]}")
+        raise ViewError(
+            f"{run.path / 'artefacts' / 'filter'}: no trajectory for recording {trial} ('{rec.trial}'); "
+            f"it has {len(trajs)}: {[x.trial for x in trajs]}"
+        )
     valid = np.asarray(tr.valid, bool)
     if not valid.any():
         raise ViewError(f"{run.path / 'artefacts' / 'filter'}: trajectory '{tr.trial}' has no valid pose")
@@ -336,12 +356,16 @@ def demo_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     else:
         t, T_W_G, d_G = _filtered_pose(run, rec, trial, T_WR)
         T_W_B = _box_from_grasp(T_W_G, d_G, task, T_WR)
-        notes += ["gripper from the filtered T_R_G mapped through the scene's {R} (no ground truth)",
-                  "box estimated from the grasp (rigid in the closed gripper)"]
+        notes += [
+            "gripper from the filtered T_R_G mapped through the scene's {R} (no ground truth)",
+            "box estimated from the grasp (rigid in the closed gripper)",
+        ]
         source = "filtered"
     if not (len(t) == len(T_W_G) == len(d_G) == len(T_W_B)):
-        raise ViewError(f"recording {trial} ('{rec.trial}'): t, T_W_G, d_G and the box pose differ in length "
-                        f"({len(t)}, {len(T_W_G)}, {len(d_G)}, {len(T_W_B)})")
+        raise ViewError(
+            f"recording {trial} ('{rec.trial}'): t, T_W_G, d_G and the box pose differ in length "
+            f"({len(t)}, {len(T_W_G)}, {len(d_G)}, {len(T_W_B)})"
+        )
     spec = build_scene(task, markers)
     hand = add_hand(spec, task, markers)
     _dress(spec)
@@ -350,7 +374,7 @@ def demo_clip(run_dir: str | Path, trial: int = 0) -> Clip:
     bq = int(m.jnt_qposadr[m.joint("box_free").id])
     qpos = np.tile(m.qpos0, (len(t), 1))
     qpos[:, qadr] = hand_ctrl(T_W_G, hand.p0)
-    qpos[:, bq:bq + 7] = _box_qpos(T_W_B)
+    qpos[:, bq : bq + 7] = _box_qpos(T_W_B)
     for j in hand.gripper.finger_joints:
         adr, travel = _finger_travel(m, j)
         qpos[:, adr] = np.clip((task.gripper.open_width - d_G) / 2, 0.0, travel)

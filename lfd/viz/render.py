@@ -11,6 +11,7 @@ The job folder holds ``model.mjb`` (the compiled model, binary: no paths to reso
 either ``camera`` (a named camera) or ``lookat`` (3,), ``distance``, ``azimuth``, ``elevation``
 (a free camera, degrees).
 """
+
 from __future__ import annotations
 
 import functools
@@ -95,8 +96,9 @@ def _child(job: str, out: str) -> None:
     r.close()
 
 
-def render_job(job_dir: Path, out_dir: Path, n_frames: int, timeout: float | None = None,
-               progress=None, prefer: str | None = None) -> str:
+def render_job(
+    job_dir: Path, out_dir: Path, n_frames: int, timeout: float | None = None, progress=None, prefer: str | None = None
+) -> str:
     """Render a prepared job into ``out_dir``; returns the GL backend that worked.
 
     ``prefer``: the backend to try first (default ``MUJOCO_GL`` if it names one of BACKENDS).
@@ -112,8 +114,13 @@ def render_job(job_dir: Path, out_dir: Path, n_frames: int, timeout: float | Non
         for f in out_dir.glob(FRAME_GLOB):
             f.unlink()
         env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
-        p = subprocess.Popen([sys.executable, "-m", "lfd.viz.render", str(job_dir), str(out_dir)], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p = subprocess.Popen(
+            [sys.executable, "-m", "lfd.viz.render", str(job_dir), str(out_dir)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         try:
             import threading
 
@@ -134,8 +141,11 @@ def render_job(job_dir: Path, out_dir: Path, n_frames: int, timeout: float | Non
             return backend
         tail = [s.strip() for s in err_lines if s.strip()]
         errors.append(f"{backend}: {tail[-1] if tail else 'exit ' + str(p.returncode)}")
-    raise RenderError("no offscreen GL backend worked (" + "; ".join(errors)
-                      + "); install EGL (apt-get install libegl1 libgl1-mesa-dri) or OSMesa (libosmesa6)")
+    raise RenderError(
+        "no offscreen GL backend worked ("
+        + "; ".join(errors)
+        + "); install EGL (apt-get install libegl1 libgl1-mesa-dri) or OSMesa (libosmesa6)"
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover - exercised through render_job

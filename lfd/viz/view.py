@@ -17,6 +17,7 @@ else an animated GIF (Pillow).
 What is shown: :mod:`lfd.viz.clips`. Errors (no such run, a missing stage, a trial out of range)
 are one line on stderr, exit code 2.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -70,26 +71,46 @@ def _window(t: np.ndarray, start: float | None, end: float | None) -> tuple[floa
 MAX_FRAMES = 100_000  # frames one lfd-view call renders (an hour at 30 fps)
 
 
-def frame_times(t: np.ndarray, fps: float, speed: float, start: float | None = None, end: float | None = None,
-                max_frames: int | None = None) -> np.ndarray:
+def frame_times(
+    t: np.ndarray,
+    fps: float,
+    speed: float,
+    start: float | None = None,
+    end: float | None = None,
+    max_frames: int | None = None,
+) -> np.ndarray:
     """Artefact times of the video frames: every speed / fps seconds across [start, end]."""
     t0, t1 = _window(t, start, end)
     n = float(np.floor((t1 - t0) * fps / speed + 1e-9)) + 1
     if max_frames is not None:
         n = min(n, max_frames)
     if not np.isfinite(n) or n > MAX_FRAMES:  # counted before anything is allocated
-        raise ViewError(f"--fps {fps:g} --speed {speed:g}: {n:.3g} frames for {t1 - t0:.2f} s of the clip, more than "
-                        f"{MAX_FRAMES}; lower --fps, raise --speed or pass --max-frames")
+        raise ViewError(
+            f"--fps {fps:g} --speed {speed:g}: {n:.3g} frames for {t1 - t0:.2f} s of the clip, more than "
+            f"{MAX_FRAMES}; lower --fps, raise --speed or pass --max-frames"
+        )
     return t0 + np.arange(int(n)) * speed / fps
 
 
 # -- offscreen -------------------------------------------------------------------------------------------
 
 
-def render_clip(clip: Clip, out: Path, *, fps: float = 30.0, speed: float = 1.0, width: int = 640, height: int = 480,
-                start: float | None = None, end: float | None = None, max_frames: int | None = None,
-                camera: str | None = None, shadows: bool = True, progress: bool = True,
-                prefer: str | None = None) -> tuple[list[Path], str]:
+def render_clip(
+    clip: Clip,
+    out: Path,
+    *,
+    fps: float = 30.0,
+    speed: float = 1.0,
+    width: int = 640,
+    height: int = 480,
+    start: float | None = None,
+    end: float | None = None,
+    max_frames: int | None = None,
+    camera: str | None = None,
+    shadows: bool = True,
+    progress: bool = True,
+    prefer: str | None = None,
+) -> tuple[list[Path], str]:
     """Render the clip's frames as PNGs into ``out``; (frame paths, GL backend)."""
     import mujoco
 
@@ -101,14 +122,22 @@ def render_clip(clip: Clip, out: Path, *, fps: float = 30.0, speed: float = 1.0,
         job = Path(tmp)
         mujoco.mj_saveModel(clip.model, str(job / "model.mjb"), None)
         cam = {"camera": np.array(camera)} if camera else {k: np.asarray(v, float) for k, v in clip.camera.items()}
-        np.savez(job / "job.npz", qpos=clip.qpos[idx], captions=np.array([clip.caption(k) for k in idx]),
-                 width=width, height=height, shadows=shadows, **cam)
+        np.savez(
+            job / "job.npz",
+            qpos=clip.qpos[idx],
+            captions=np.array([clip.caption(k) for k in idx]),
+            width=width,
+            height=height,
+            shadows=shadows,
+            **cam,
+        )
         bar = None
         if progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=len(idx), desc=f"rendering {clip.what} {clip.trial}", unit="frame", leave=False,
-                       disable=None)
+            bar = tqdm(
+                total=len(idx), desc=f"rendering {clip.what} {clip.trial}", unit="frame", leave=False, disable=None
+            )
 
         def tick(done: int) -> None:
             if bar is not None:
@@ -139,9 +168,25 @@ def make_video(frames: list[Path], path_stem: Path, fps: float) -> tuple[Path, s
     exe = ffmpeg_exe()
     if exe:
         mp4 = path_stem.with_suffix(".mp4")
-        cmd = [exe, "-y", "-loglevel", "error", "-framerate", f"{fps:g}", "-i", str(frames[0].parent / "frame_%05d.png"),
-               "-frames:v", str(len(frames)), "-c:v", "libx264", "-pix_fmt", "yuv420p",
-               "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", str(mp4)]
+        cmd = [
+            exe,
+            "-y",
+            "-loglevel",
+            "error",
+            "-framerate",
+            f"{fps:g}",
+            "-i",
+            str(frames[0].parent / "frame_%05d.png"),
+            "-frames:v",
+            str(len(frames)),
+            "-c:v",
+            "libx264",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            str(mp4),
+        ]
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode == 0 and mp4.is_file():
             return mp4, f"video (ffmpeg {exe}): {mp4}"
@@ -160,8 +205,17 @@ def make_video(frames: list[Path], path_stem: Path, fps: float) -> tuple[Path, s
 # -- on screen -------------------------------------------------------------------------------------------
 
 
-def play(clip: Clip, *, speed: float = 1.0, start: float | None = None, end: float | None = None,
-         loop: bool = True, camera: str | None = None, refresh_hz: float = 60.0, viewer=None) -> int:
+def play(
+    clip: Clip,
+    *,
+    speed: float = 1.0,
+    start: float | None = None,
+    end: float | None = None,
+    loop: bool = True,
+    camera: str | None = None,
+    refresh_hz: float = 60.0,
+    viewer=None,
+) -> int:
     """Play the clip in ``mujoco.viewer.launch_passive`` until the window closes; returns frames shown.
 
     ``viewer``: the module providing ``launch_passive`` (tests pass a stand-in).
@@ -210,8 +264,14 @@ def play(clip: Clip, *, speed: float = 1.0, start: float | None = None, end: flo
                 d.qpos[:] = clip.qpos[k]
                 mujoco.mj_forward(m, d)
             if hasattr(v, "set_texts"):  # not under v.lock(): set_texts takes the viewer's lock itself
-                v.set_texts((None, mujoco.mjtGridPos.mjGRID_BOTTOMLEFT, clip.caption(k),
-                             "paused (space)" if state["paused"] else f"x{speed:g} (space: pause)"))
+                v.set_texts(
+                    (
+                        None,
+                        mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
+                        clip.caption(k),
+                        "paused (space)" if state["paused"] else f"x{speed:g} (space: pause)",
+                    )
+                )
             v.sync()
             shown += 1
             time.sleep(max(0.0, 1.0 / refresh_hz - (time.perf_counter() - now)))
@@ -231,19 +291,28 @@ def _positive(kind):
         if not v > 0:
             raise argparse.ArgumentTypeError(f"{s!r}: expected a number > 0")
         return v
+
     return parse
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="lfd-view", description="Play a saved replay or demonstration of an lfd run in MuJoCo's viewer; "
-        "without a display (or with --out/--video) render PNG frames and optionally a video.")
+        prog="lfd-view",
+        description="Play a saved replay or demonstration of an lfd run in MuJoCo's viewer; "
+        "without a display (or with --out/--video) render PNG frames and optionally a video.",
+    )
     p.add_argument("run_dir", metavar="RUN_DIR", help="an lfd run directory (the run_dir= of `lfd`)")
-    p.add_argument("--what", choices=("replay", "demo"), default="replay", help="replay trial or demonstration (default replay)")
+    p.add_argument(
+        "--what", choices=("replay", "demo"), default="replay", help="replay trial or demonstration (default replay)"
+    )
     p.add_argument("--trial", type=int, default=0, help="trial index in the artefact (default 0)")
     p.add_argument("--speed", type=_positive(float), default=1.0, help="playback speed, x real time (default 1)")
-    p.add_argument("--out", type=Path, default=None, help="folder for the frames (default RUN_DIR/view/<what>_<trial>/); "
-                   "implies offscreen rendering")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the frames (default RUN_DIR/view/<what>_<trial>/); implies offscreen rendering",
+    )
     p.add_argument("--video", action="store_true", help="also write <what>_<trial>.mp4 (ffmpeg) or .gif")
     p.add_argument("--fps", type=_positive(float), default=30.0, help="frames per second of video (default 30)")
     p.add_argument("--width", type=_positive(int), default=640)
@@ -251,10 +320,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=float, default=None, help="start at this time of the artefact's clock, s")
     p.add_argument("--end", type=float, default=None, help="stop at this time of the artefact's clock, s")
     p.add_argument("--max-frames", type=_positive(int), default=None, help="render at most this many frames")
-    p.add_argument("--camera", default=None, help="a named camera of the model (e.g. overview); default: a free "
-                   "camera fitted to the clip")
-    p.add_argument("--no-shadows", action="store_true", help="offscreen: no shadows (faster with software "
-                   "GL; docs/viewer.md has the timings)")
+    p.add_argument(
+        "--camera",
+        default=None,
+        help="a named camera of the model (e.g. overview); default: a free camera fitted to the clip",
+    )
+    p.add_argument(
+        "--no-shadows",
+        action="store_true",
+        help="offscreen: no shadows (faster with software GL; docs/viewer.md has the timings)",
+    )
     p.add_argument("--once", action="store_true", help="viewer: stop at the end instead of looping")
     return p
 
@@ -300,23 +375,41 @@ def main(argv: list[str] | None = None) -> int:
             except ViewError:
                 raise
             except Exception as e:  # no usable GL on this display: render instead
-                print(f"lfd-view: the viewer did not start ({type(e).__name__}: {e}); rendering offscreen instead",
-                      file=sys.stderr)
+                print(
+                    f"lfd-view: the viewer did not start ({type(e).__name__}: {e}); rendering offscreen instead",
+                    file=sys.stderr,
+                )
         if not np.isfinite(clip.qpos).all():
-            raise ViewError(f"{a.run_dir}: the {a.what} of trial {a.trial} holds non-finite joint positions; "
-                            f"nothing to show (the stored artefact is damaged or the run failed)")
+            raise ViewError(
+                f"{a.run_dir}: the {a.what} of trial {a.trial} holds non-finite joint positions; "
+                f"nothing to show (the stored artefact is damaged or the run failed)"
+            )
         out = a.out if a.out is not None else Path(a.run_dir) / "view" / f"{a.what}_{a.trial}"
         writable_out(out, a.out is None)
         guard = OutFolder(out, "--out")  # nothing the user put there is overwritten or deleted
         n = len(frame_times(clip.t, a.fps, a.speed, a.start, a.end, a.max_frames))
         stem = f"{a.what}_{a.trial}"
-        guard.check_all([frame_name(i) for i in range(n)] + ([f"{stem}.mp4", f"{stem}.gif"] if a.video else []),
-                        [FRAME_GLOB])
-        frames, backend = render_clip(clip, out, fps=a.fps, speed=a.speed, width=a.width, height=a.height,
-                                      start=a.start, end=a.end, max_frames=a.max_frames, camera=a.camera,
-                                      shadows=not a.no_shadows, prefer=prefer)
-        print(f"lfd-view: {len(frames)} frames ({a.width}x{a.height}, {backend}) of {clip.title} -> {out}/"
-              f"{FRAME_GLOB.replace('*', '#####')}")
+        guard.check_all(
+            [frame_name(i) for i in range(n)] + ([f"{stem}.mp4", f"{stem}.gif"] if a.video else []), [FRAME_GLOB]
+        )
+        frames, backend = render_clip(
+            clip,
+            out,
+            fps=a.fps,
+            speed=a.speed,
+            width=a.width,
+            height=a.height,
+            start=a.start,
+            end=a.end,
+            max_frames=a.max_frames,
+            camera=a.camera,
+            shadows=not a.no_shadows,
+            prefer=prefer,
+        )
+        print(
+            f"lfd-view: {len(frames)} frames ({a.width}x{a.height}, {backend}) of {clip.title} -> {out}/"
+            f"{FRAME_GLOB.replace('*', '#####')}"
+        )
         guard.adopt(frames)
         if a.video:
             video, note = make_video(frames, out / stem, a.fps)

@@ -15,6 +15,7 @@ still then) is subtracted, and the wrench the box puts on {R} is -(output - tare
 (:func:`tare`). Both sides run :func:`sense` then :func:`tare` with the same section, so a
 demonstration and a replay wrench differ only by what happened, not by how it was measured.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,18 +26,27 @@ from lfd.registry import Params, register_section
 
 class FTSensorConfig(Params):
     rate_hz: float = Field(1000.0, gt=0, le=10000, description="sample rate, Hz")
-    filter_hz: float = Field(200.0, ge=0, le=5000, description="anti-aliasing low-pass cut-off, Hz (0: none; at most half the physics rate)")
+    filter_hz: float = Field(
+        200.0, ge=0, le=5000, description="anti-aliasing low-pass cut-off, Hz (0: none; at most half the physics rate)"
+    )
     filter_order: int = Field(2, ge=1, le=8, description="Butterworth order of the anti-aliasing filter")
     noise_force: float = Field(0.03, ge=0, description="white noise per force axis, N (1 sigma)")
     noise_torque: float = Field(0.0008, ge=0, description="white noise per torque axis, N*m")
     bias_force: float = Field(0.5, ge=0, description="per-trial offset per force axis, N (removed by the tare)")
     bias_torque: float = Field(0.01, ge=0, description="per-trial offset per torque axis, N*m")
-    drift_force_per_s: float = Field(0.0012, ge=0, le=10, description="drift of the offset, N/s (1 sigma; left after the tare)")
+    drift_force_per_s: float = Field(
+        0.0012, ge=0, le=10, description="drift of the offset, N/s (1 sigma; left after the tare)"
+    )
     drift_torque_per_s: float = Field(2e-5, ge=0, le=1, description="drift of the offset, N*m/s")
     resolution_force: float = Field(1 / 64, ge=0, description="quantisation step, N (0: none)")
     resolution_torque: float = Field(1 / 4000, ge=0, description="quantisation step, N*m (0: none)")
-    tare_s: float = Field(0.3, gt=0, le=0.6, description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the "
-                                                         "demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)")
+    tare_s: float = Field(
+        0.3,
+        gt=0,
+        le=0.6,
+        description="the tare averages the first tare_s seconds (nothing touches the receptacle then: the "
+        "demonstrations rest 0.8 s, the replay holds replay.start_s and then moves far from it)",
+    )
 
 
 register_section("ft_sensor", FTSensorConfig)
@@ -94,8 +104,9 @@ def sample_times(duration: float, cfg: FTSensorConfig, t0: float = 0.0) -> np.nd
     return t0 + np.arange(int(np.floor(duration * cfg.rate_hz + 1e-9)) + 1) / cfg.rate_hz
 
 
-def sense(t: np.ndarray, reading: np.ndarray, ts: np.ndarray, cfg: FTSensorConfig,
-          rng: np.random.Generator) -> tuple[np.ndarray, dict]:
+def sense(
+    t: np.ndarray, reading: np.ndarray, ts: np.ndarray, cfg: FTSensorConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, dict]:
     """The sensor's output at the times ts from the physics reading (N, 6) at t.
 
     Returns (raw (len(ts), 6), truth: {"bias", "drift_per_s"}). Draws from ``rng`` in a fixed order:
@@ -139,10 +150,12 @@ def box_average(t: np.ndarray, y: np.ndarray, tq: np.ndarray, window: float | No
 def describe(cfg: FTSensorConfig) -> dict:
     """The sensor model in one line and its parameters (for summaries)."""
     f = "no filter" if cfg.filter_hz <= 0 else f"Butterworth order {cfg.filter_order} at {cfg.filter_hz:g} Hz"
-    return {"model": f"6-axis F/T at {cfg.rate_hz:g} Hz, {f}, noise {cfg.noise_force:g} N / {cfg.noise_torque:g} N*m, "
-                     f"bias {cfg.bias_force:g} N, drift {cfg.drift_force_per_s:g} N/s, resolution "
-                     f"{cfg.resolution_force:g} N, tare {cfg.tare_s:g} s",
-            **cfg.model_dump(mode="json")}
+    return {
+        "model": f"6-axis F/T at {cfg.rate_hz:g} Hz, {f}, noise {cfg.noise_force:g} N / {cfg.noise_torque:g} N*m, "
+        f"bias {cfg.bias_force:g} N, drift {cfg.drift_force_per_s:g} N/s, resolution "
+        f"{cfg.resolution_force:g} N, tare {cfg.tare_s:g} s",
+        **cfg.model_dump(mode="json"),
+    }
 
 
 def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
@@ -197,7 +210,7 @@ class Stream:
         self.feed(reading)
         if self.zero is None:
             return self.ts[:0], np.zeros((0, 6))
-        return self.ts[j0:self.j], self.tared(j0, self.j)
+        return self.ts[j0 : self.j], self.tared(j0, self.j)
 
     def tared(self, j0: int, j1: int) -> np.ndarray:
         """The wrench on {R} of samples j0..j1-1 (produced and tared)."""
@@ -223,7 +236,7 @@ class Stream:
         j0 = self.j
         if self.stride:
             j1 = min(len(self.ts), (self.n_phys - 1) // self.stride + 1)
-            out = y[j0 * self.stride - n0:(j1 - 1) * self.stride - n0 + 1:self.stride] if j1 > j0 else None
+            out = y[j0 * self.stride - n0 : (j1 - 1) * self.stride - n0 + 1 : self.stride] if j1 > j0 else None
         else:
             if self.last is not None:
                 t, y = np.concatenate((self.last[0], t)), np.concatenate((self.last[1], y))
@@ -234,4 +247,4 @@ class Stream:
             self.raw[j0:j1] = _quantise(out + self.add[j0:j1], self.res, self.q_all)
             self.j = j1
         if self.zero is None and self.j >= self.n_tare:
-            self.zero = self.raw[:self.n_tare].mean(0)
+            self.zero = self.raw[: self.n_tare].mean(0)

@@ -2,6 +2,7 @@
 whose body frame is {G}, with its fingers, pads, markers and grip actuator, and the person's hand, a
 mocap-driven body that holds the gripper (``add_hand``, ``hand_ctrl``, ``hand_pose``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,8 +24,18 @@ class GripperNames:
     finger_travel: float  # joint range upper bound, m (0 = fully open)
 
 
-def add_gripper(spec, parent, task, markers: Any = None, *, prefix: str = "gripper", pos=(0.0, 0.0, 0.0),
-                quat=(1.0, 0.0, 0.0, 0.0), gravcomp: bool = True, marker_sites: bool = True) -> GripperNames:
+def add_gripper(
+    spec,
+    parent,
+    task,
+    markers: Any = None,
+    *,
+    prefix: str = "gripper",
+    pos=(0.0, 0.0, 0.0),
+    quat=(1.0, 0.0, 0.0, 0.0),
+    gravcomp: bool = True,
+    marker_sites: bool = True,
+) -> GripperNames:
     """Add the parallel-jaw gripper under ``parent`` (an MjsBody); its body frame is {G}.
 
     ``pos``/``quat`` (wxyz) place {G} in the parent's frame. The fingers close along x of {G};
@@ -42,8 +53,12 @@ def add_gripper(spec, parent, task, markers: Any = None, *, prefix: str = "gripp
     _solid(palm, g.friction, _RGBA["gripper"], GRIPPER)
     top = g.palm_gap + 0.02
     length = 0.20 - top
-    handle = body.add_geom(name=f"{prefix}_handle", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                           pos=[0, 0, -(top + length / 2)], size=[0.014, length / 2, 0])
+    handle = body.add_geom(
+        name=f"{prefix}_handle",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        pos=[0, 0, -(top + length / 2)],
+        size=[0.014, length / 2, 0],
+    )
     _visual(handle, _RGBA["handle"])
     _set_inertia(body, g.palm_mass, [0, 0, -(top + length / 3)], [half_x * 0.7, 0.03, (length + 0.02) / 2])
     if marker_sites:
@@ -51,33 +66,65 @@ def add_gripper(spec, parent, task, markers: Any = None, *, prefix: str = "gripp
             body.add_site(name=f"marker_{name}", pos=list(map(float, pt)), size=[0.006, 0, 0], rgba=_RGBA["marker"])
             axis = np.array([0.0, 0.0, pt[2]])
             if np.linalg.norm(pt - axis) > 1e-6:
-                st = body.add_geom(name=f"{prefix}_stem_{name}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                                   size=[0.002, 0, 0], fromto=[*map(float, axis), *map(float, pt)])
+                st = body.add_geom(
+                    name=f"{prefix}_stem_{name}",
+                    type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                    size=[0.002, 0, 0],
+                    fromto=[*map(float, axis), *map(float, pt)],
+                )
                 _visual(st, _RGBA["handle"])
     travel = (g.open_width - 0.01) / 2
     joints = []
     for k, sign in ((1, 1.0), (2, -1.0)):
         fb = body.add_body(name=f"{prefix}_finger{k}", pos=[sign * g.open_width / 2, 0, 0])
         fb.gravcomp = body.gravcomp
-        j = fb.add_joint(name=f"{prefix}_f{k}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[-sign, 0, 0],
-                         range=[0.0, travel], damping=2.0, armature=0.01)
+        j = fb.add_joint(
+            name=f"{prefix}_f{k}",
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=[-sign, 0, 0],
+            range=[0.0, travel],
+            damping=2.0,
+            armature=0.01,
+        )
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         joints.append(j.name)
-        pad = _box(fb, f"{prefix}_pad{k}", [sign * g.pad_thickness / 2, 0, 0],
-                   [g.pad_thickness / 2, g.pad_width / 2, g.pad_height / 2])
+        pad = _box(
+            fb,
+            f"{prefix}_pad{k}",
+            [sign * g.pad_thickness / 2, 0, 0],
+            [g.pad_thickness / 2, g.pad_width / 2, g.pad_height / 2],
+        )
         _solid(pad, g.friction, _RGBA["pad"], GRIPPER)
         link_h = (g.palm_gap - g.pad_height / 2) / 2
-        link = _box(fb, f"{prefix}_link{k}", [sign * (g.pad_thickness / 2 + 0.001), 0, -(g.pad_height / 2 + link_h)],
-                    [g.pad_thickness / 2, g.pad_width / 2 * 0.8, link_h])
+        link = _box(
+            fb,
+            f"{prefix}_link{k}",
+            [sign * (g.pad_thickness / 2 + 0.001), 0, -(g.pad_height / 2 + link_h)],
+            [g.pad_thickness / 2, g.pad_width / 2 * 0.8, link_h],
+        )
         _solid(link, g.friction, _RGBA["gripper"], GRIPPER)
-        _set_inertia(fb, g.finger_mass, [sign * g.pad_thickness / 2, 0, -g.palm_gap / 3],
-                     [g.pad_thickness / 2, g.pad_width / 2, g.palm_gap / 2])
+        _set_inertia(
+            fb,
+            g.finger_mass,
+            [sign * g.pad_thickness / 2, 0, -g.palm_gap / 3],
+            [g.pad_thickness / 2, g.pad_width / 2, g.palm_gap / 2],
+        )
         if marker_sites:
             fname = layout.fingers[k - 1]
-            fb.add_site(name=f"marker_{fname}", pos=[sign * layout.finger_marker_offset / 2, 0, -FINGER_MARKER_HEIGHT],
-                        size=[0.005, 0, 0], rgba=_RGBA["marker"])
-    spec.add_equality(name=f"{prefix}_coupling", type=mujoco.mjtEq.mjEQ_JOINT, name1=joints[1], name2=joints[0],
-                      data=[0, 1, 0, 0, 0] + [0] * 7, solref=[0.002, 1.0])
+            fb.add_site(
+                name=f"marker_{fname}",
+                pos=[sign * layout.finger_marker_offset / 2, 0, -FINGER_MARKER_HEIGHT],
+                size=[0.005, 0, 0],
+                rgba=_RGBA["marker"],
+            )
+    spec.add_equality(
+        name=f"{prefix}_coupling",
+        type=mujoco.mjtEq.mjEQ_JOINT,
+        name1=joints[1],
+        name2=joints[0],
+        data=[0, 1, 0, 0, 0] + [0] * 7,
+        solref=[0.002, 1.0],
+    )
     act = spec.add_actuator(name=f"{prefix}_grip", target=joints[0], trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.set_to_position(kp=g.finger_kp, kv=40.0)
     act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -99,9 +146,19 @@ class HandNames:
 R_HAND_G = np.diag([1.0, -1.0, -1.0])
 
 
-def add_hand(spec, task, markers: Any = None, *, p0=None, stiffness: float = 300.0, damping: float = 22.0,
-             rot_stiffness: float = 8.0, rot_damping: float = 0.25, hand_mass: float = 0.4,
-             hand_inertia: float = 2e-3) -> HandNames:
+def add_hand(
+    spec,
+    task,
+    markers: Any = None,
+    *,
+    p0=None,
+    stiffness: float = 300.0,
+    damping: float = 22.0,
+    rot_stiffness: float = 8.0,
+    rot_damping: float = 0.25,
+    hand_mass: float = 0.4,
+    hand_inertia: float = 2e-3,
+) -> HandNames:
     """A person's hand: the gripper hangs on six position servos (spring-dampers) from a hand target.
 
     The hand body carries slide joints x, y, z (world axes) and hinges yaw, pitch, roll (Z-Y-X,

@@ -10,6 +10,7 @@
 This is the one definition of the layout: the synthetic world, the scene, the filter and the
 calibration's tool markers all read it. ``resolve_layout`` gives the numpy view the simulation uses.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -51,8 +52,9 @@ def _rigid_set(v: dict, what: str, expected: str) -> dict:
         raise ValueError(f"needs {expected} {what} markers, got {len(v)} ({', '.join(v)})")
     s = _spread(np.asarray(list(v.values()), float))
     if s[1] < _MIN_SPREAD:
-        raise ValueError(f"{what} markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); "
-                         "expected >= 3 non-collinear markers")
+        raise ValueError(
+            f"{what} markers are collinear (width {s[1]:.2g} m < {_MIN_SPREAD} m); expected >= 3 non-collinear markers"
+        )
     return v
 
 
@@ -61,8 +63,9 @@ class MarkersConfig(Params):
     fingers: tuple[str, str] = Field(("F1", "F2"), description="finger-tip marker labels")
     finger_marker_offset: float = Field(0.012, ge=0, description="|F1-F2| minus the finger distance, m")
     receptacle: dict[str, Vec3] = Field(default_factory=lambda: dict(DEFAULT_RECEPTACLE), description="{R} coords, m")
-    box: dict[str, Vec3] = Field(default_factory=dict, description="{B} coords, m (box bottom centre, z up); "
-                                 "empty: the box carries no markers")
+    box: dict[str, Vec3] = Field(
+        default_factory=dict, description="{B} coords, m (box bottom centre, z up); empty: the box carries no markers"
+    )
     weights: dict[str, float] = Field(default_factory=dict, description="per-marker fit weight, default 1")
 
     @field_validator("gripper")
@@ -73,8 +76,10 @@ class MarkersConfig(Params):
         pts = np.asarray(list(v.values()), float)
         s = _spread(pts)
         if s[2] < _MIN_SPREAD:
-            raise ValueError(f"gripper markers are coplanar (thickness {s[2]:.2g} m < {_MIN_SPREAD} m); "
-                             "expected >= 4 non-coplanar markers")
+            raise ValueError(
+                f"gripper markers are coplanar (thickness {s[2]:.2g} m < {_MIN_SPREAD} m); "
+                "expected >= 4 non-coplanar markers"
+            )
         return v
 
     @field_validator("receptacle")
@@ -92,7 +97,9 @@ class MarkersConfig(Params):
         names = [*self.gripper, *self.fingers, *self.receptacle, *self.box]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"marker names must be unique across gripper, fingers, receptacle and box; repeated: {', '.join(dup)}")
+            raise ValueError(
+                f"marker names must be unique across gripper, fingers, receptacle and box; repeated: {', '.join(dup)}"
+            )
         unknown = sorted(set(self.weights) - set(names))
         if unknown:
             raise ValueError(f"weights name unknown markers {', '.join(unknown)}; known: {', '.join(names)}")
@@ -177,9 +184,14 @@ def resolve_layout(markers: MarkersConfig | dict | None = None) -> Layout:
         except ValidationError as e:
             raise ConfigError(format_validation_error(e, prefix="markers", model=MarkersConfig)) from None
     elif not isinstance(markers, MarkersConfig):
-        raise ConfigError(f"markers: expected a mapping with gripper/fingers/finger_marker_offset/receptacle, "
-                          f"got {type(markers).__name__}")
-    return Layout(gripper={k: np.asarray(v, float) for k, v in markers.gripper.items()},
-                  fingers=tuple(markers.fingers), finger_marker_offset=float(markers.finger_marker_offset),
-                  receptacle={k: np.asarray(v, float) for k, v in markers.receptacle.items()},
-                  box={k: np.asarray(v, float) for k, v in markers.box.items()})
+        raise ConfigError(
+            f"markers: expected a mapping with gripper/fingers/finger_marker_offset/receptacle, "
+            f"got {type(markers).__name__}"
+        )
+    return Layout(
+        gripper={k: np.asarray(v, float) for k, v in markers.gripper.items()},
+        fingers=tuple(markers.fingers),
+        finger_marker_offset=float(markers.finger_marker_offset),
+        receptacle={k: np.asarray(v, float) for k, v in markers.receptacle.items()},
+        box={k: np.asarray(v, float) for k, v in markers.box.items()},
+    )

@@ -27,6 +27,7 @@ base, then link origins), so adding the link errors did not change a seed's offs
 dynamic errors come from a second stream of the same seed, so they did not change those either.
 Where each value comes from: docs/concepts.md, "The simulated robot".
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,38 +42,73 @@ NO_LAG_HZ = 1e5  # an actuator bandwidth at or above this is no lag (the config'
 
 # the dynamic errors a controller with a nominal model cannot know, all off: a robot whose dynamics are its
 # model's (``RobotError(**IDEAL_DYNAMICS)``; what the native engine can run, tests of exact physics)
-IDEAL_DYNAMICS = {"encoder_noise_deg": 0.0, "encoder_resolution_deg": 0.0, "joint_stiffness_Nm_rad": (0.0, 0.0),
-                  "mass_rel": 0.0, "com_mm": 0.0, "payload_mass_rel": 0.0, "torque_delay_s": 0.0,
-                  "torque_bandwidth_hz": NO_LAG_HZ}
+IDEAL_DYNAMICS = {
+    "encoder_noise_deg": 0.0,
+    "encoder_resolution_deg": 0.0,
+    "joint_stiffness_Nm_rad": (0.0, 0.0),
+    "mass_rel": 0.0,
+    "com_mm": 0.0,
+    "payload_mass_rel": 0.0,
+    "torque_delay_s": 0.0,
+    "torque_bandwidth_hz": NO_LAG_HZ,
+}
 
 
 class RobotError(Params):
     """The simulated robot's unknown errors, drawn once with their own seed (same robot in every run)."""
 
-    joint_offset_sigma_deg: float = Field(0.75, ge=0, description="encoder offsets, 1 sigma per joint (0.5-1 deg "
-                                          "is what an uncalibrated arm shows)")
+    joint_offset_sigma_deg: float = Field(
+        0.75, ge=0, description="encoder offsets, 1 sigma per joint (0.5-1 deg is what an uncalibrated arm shows)"
+    )
     base_pos_sigma_mm: float = Field(2.0, ge=0, description="base placement error, 1 sigma per axis")
     base_rot_sigma_deg: float = Field(0.2, ge=0, description="base orientation error, 1 sigma per axis")
-    link_sigma_mm: float = Field(0.3, ge=0, description="link-length errors: each joint origin of the chain moved by "
-                                 "this, 1 sigma per axis (simulated robot only; calibration does not fit them)")
+    link_sigma_mm: float = Field(
+        0.3,
+        ge=0,
+        description="link-length errors: each joint origin of the chain moved by "
+        "this, 1 sigma per axis (simulated robot only; calibration does not fit them)",
+    )
     joint_stiffness_Nm_rad: tuple[float, float] = Field(
-        (1.0e4, 4.0e3), description="joint stiffness of the large (J1-4) and small (J5-7) actuators, N m/rad; the "
-                                    "encoders read link angle + tau/k (assumed: Kinova publishes none); 0 = rigid")
+        (1.0e4, 4.0e3),
+        description="joint stiffness of the large (J1-4) and small (J5-7) actuators, N m/rad; the "
+        "encoders read link angle + tau/k (assumed: Kinova publishes none); 0 = rigid",
+    )
     encoder_noise_deg: float = Field(0.005, ge=0, description="white noise on every joint reading, 1 sigma (assumed)")
-    encoder_resolution_deg: float = Field(0.001, ge=0, le=1, description="the encoders' quantisation step, deg "
-                                          "(0 = continuous)")
-    mass_rel: float = Field(0.05, ge=0, le=0.5, description="each robot body's mass scaled by 1 + this x N(0, 1) "
-                            "(arm links and gripper bodies; inertia scaled with it)")
-    com_mm: float = Field(5.0, ge=0, le=50, description="each robot body's centre of mass moved by this, 1 sigma "
-                          "per axis, mm")
-    payload_mass_rel: float = Field(0.2, ge=0, le=0.9, description="the box's true mass is the task's x (1 + U(-this, "
-                                    "this)); the controller compensates the task's")
-    friction_rel: float = Field(0.3, ge=0, le=2, description="each joint's Coulomb friction and viscous damping scaled "
-                                "by exp(this x N(0, 1)) from robot.frictionloss / robot.damping")
-    torque_delay_s: float = Field(0.001, ge=0, le=0.05, description="the applied torque is the command of this long "
-                                  "ago (whole control periods), s")
-    torque_bandwidth_hz: float = Field(500.0, gt=0, le=NO_LAG_HZ, description="first-order lag of the applied torque "
-                                       "behind the delayed command, Hz")
+    encoder_resolution_deg: float = Field(
+        0.001, ge=0, le=1, description="the encoders' quantisation step, deg (0 = continuous)"
+    )
+    mass_rel: float = Field(
+        0.05,
+        ge=0,
+        le=0.5,
+        description="each robot body's mass scaled by 1 + this x N(0, 1) "
+        "(arm links and gripper bodies; inertia scaled with it)",
+    )
+    com_mm: float = Field(
+        5.0, ge=0, le=50, description="each robot body's centre of mass moved by this, 1 sigma per axis, mm"
+    )
+    payload_mass_rel: float = Field(
+        0.2,
+        ge=0,
+        le=0.9,
+        description="the box's true mass is the task's x (1 + U(-this, this)); the controller compensates the task's",
+    )
+    friction_rel: float = Field(
+        0.3,
+        ge=0,
+        le=2,
+        description="each joint's Coulomb friction and viscous damping scaled "
+        "by exp(this x N(0, 1)) from robot.frictionloss / robot.damping",
+    )
+    torque_delay_s: float = Field(
+        0.001,
+        ge=0,
+        le=0.05,
+        description="the applied torque is the command of this long ago (whole control periods), s",
+    )
+    torque_bandwidth_hz: float = Field(
+        500.0, gt=0, le=NO_LAG_HZ, description="first-order lag of the applied torque behind the delayed command, Hz"
+    )
     seed: int = Field(7, ge=0)
 
     @field_validator("joint_stiffness_Nm_rad")
@@ -128,8 +164,9 @@ class RobotTruth:
 N_BODIES = 32  # inertial errors drawn for this many robot bodies (any arm of the project fits), used in order
 
 
-def draw_robot(err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8, large=(True,) * 4 + (False,) * 3
-               ) -> RobotTruth:
+def draw_robot(
+    err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8, large=(True,) * 4 + (False,) * 3
+) -> RobotTruth:
     """The simulated robot drawn from ``err``; ``n_origins`` joint origins in its chain (7 joints + flange
     by default); ``large`` (n,): which joints have the large actuators (``joint_stiffness_Nm_rad``'s first
     value), one per joint."""
@@ -137,8 +174,9 @@ def draw_robot(err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8, l
     n = len(large)
     rng = np.random.default_rng(err.seed)
     dq = rng.normal(0.0, np.deg2rad(err.joint_offset_sigma_deg), n)
-    xi = np.concatenate([rng.normal(0.0, err.base_pos_sigma_mm * 1e-3, 3),
-                         rng.normal(0.0, np.deg2rad(err.base_rot_sigma_deg), 3)])
+    xi = np.concatenate(
+        [rng.normal(0.0, err.base_pos_sigma_mm * 1e-3, 3), rng.normal(0.0, np.deg2rad(err.base_rot_sigma_deg), 3)]
+    )
     link_dp = rng.normal(0.0, err.link_sigma_mm * 1e-3, (n_origins, 3))
     k = np.where(large, *err.joint_stiffness_Nm_rad).astype(float)
     k = np.where(k > 0, k, np.inf)
@@ -147,10 +185,21 @@ def draw_robot(err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8, l
     com_dp = dyn.normal(0.0, err.com_mm * 1e-3, (N_BODIES, 3))
     payload = 1.0 + dyn.uniform(-err.payload_mass_rel, err.payload_mass_rel)
     fric = np.exp(err.friction_rel * dyn.standard_normal((2, n)))
-    return RobotTruth(dq, se3_exp(xi) @ np.asarray(T_R_S_nominal, float), link_dp, k,
-                      float(np.deg2rad(err.encoder_noise_deg)), float(np.deg2rad(err.encoder_resolution_deg)),
-                      mass_scale, com_dp, float(payload), fric[0], fric[1], float(err.torque_delay_s),
-                      float(err.torque_bandwidth_hz))
+    return RobotTruth(
+        dq,
+        se3_exp(xi) @ np.asarray(T_R_S_nominal, float),
+        link_dp,
+        k,
+        float(np.deg2rad(err.encoder_noise_deg)),
+        float(np.deg2rad(err.encoder_resolution_deg)),
+        mass_scale,
+        com_dp,
+        float(payload),
+        fric[0],
+        fric[1],
+        float(err.torque_delay_s),
+        float(err.torque_bandwidth_hz),
+    )
 
 
 def robot_truth(err: RobotError, T_R_S_nominal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

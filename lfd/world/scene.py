@@ -1,8 +1,8 @@
 """The task scene in MuJoCo, built in code (one source for demonstrations and replay).
 
     spec = build_scene(task, markers)          # table, the fixed part on its F/T sensor, the held part; no gripper
-    names = add_hand(spec, task, markers)      # lfd.world.hand_held; demos: a person's hand pulling the gripper through springs
-    names = add_gripper(spec, parent, task, markers, pos=..., quat=...)   # lfd.world.hand_held; replay: on the robot's flange
+    names = add_hand(spec, task, markers)      # lfd.world.hand_held; demos: a hand pulls the gripper through springs
+    names = add_gripper(spec, parent, task, markers, pos=..., quat=...)   # replay: on the robot's flange
     model = spec.compile()
 
 What is in it (frames: lfd/world/task.py); the parts' geometry is the task's (kind ``task``,
@@ -34,6 +34,7 @@ Collision groups (contype / conaffinity bits): the environment (floor, table, fi
 ``ENV``; the gripper ``GRIPPER`` (touches the environment, not the arm it hangs on); the arm links
 ``ARM`` (touch the environment only: neither each other nor the gripper).
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -56,9 +57,15 @@ GRAVITY = 9.81
 
 # collision groups: 1 = everything solid; visual-only geoms use contype = conaffinity = 0
 _RGBA = {
-    "table": (0.55, 0.42, 0.30, 1), "receptacle": (0.25, 0.45, 0.75, 1), "chamfer": (0.35, 0.55, 0.85, 1),
-    "box": (0.90, 0.55, 0.15, 1), "gripper": (0.30, 0.30, 0.32, 1), "pad": (0.10, 0.10, 0.10, 1),
-    "handle": (0.20, 0.20, 0.22, 1), "sensor": (0.6, 0.6, 0.6, 1), "marker": (0.95, 0.95, 0.95, 1),
+    "table": (0.55, 0.42, 0.30, 1),
+    "receptacle": (0.25, 0.45, 0.75, 1),
+    "chamfer": (0.35, 0.55, 0.85, 1),
+    "box": (0.90, 0.55, 0.15, 1),
+    "gripper": (0.30, 0.30, 0.32, 1),
+    "pad": (0.10, 0.10, 0.10, 1),
+    "handle": (0.20, 0.20, 0.22, 1),
+    "sensor": (0.6, 0.6, 0.6, 1),
+    "marker": (0.95, 0.95, 0.95, 1),
 }
 
 
@@ -108,8 +115,7 @@ def _visual(geom, rgba) -> None:
 def _box(body, name: str, pos, half, quat=None):
     import mujoco
 
-    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(map(float, pos)),
-                      size=list(map(float, half)))
+    g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(map(float, pos)), size=list(map(float, half)))
     if quat is not None:
         g.quat = quat
     return g
@@ -130,9 +136,11 @@ def check_step(dt: float, where: str) -> None:
     if dt > CONTACT_TIMECONST / 2 * (1 + 1e-9):
         from lfd.errors import InputError
 
-        raise InputError(f"{where}: physics step {dt * 1e3:g} ms is coarser than half the contacts' time constant "
-                         f"({CONTACT_TIMECONST * 1e3:g} ms): the contacts would be softer than the demonstrations'; "
-                         f"use a step <= {CONTACT_TIMECONST / 2 * 1e3:g} ms")
+        raise InputError(
+            f"{where}: physics step {dt * 1e3:g} ms is coarser than half the contacts' time constant "
+            f"({CONTACT_TIMECONST * 1e3:g} ms): the contacts would be softer than the demonstrations'; "
+            f"use a step <= {CONTACT_TIMECONST / 2 * 1e3:g} ms"
+        )
 
 
 def set_physics(spec) -> None:
@@ -182,8 +190,12 @@ def build_scene(task, markers: Any = None, *, box: bool = True):
 
     # F/T sensor body (visual, static): from the table top to the receptacle's floor plate
     sensor_h = p_R[2] - task.below_R - task.table_height
-    s = wb.add_geom(name="ft_sensor_body", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    pos=[p_R[0], p_R[1], task.table_height + sensor_h / 2], size=[0.03, sensor_h / 2, 0])
+    s = wb.add_geom(
+        name="ft_sensor_body",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        pos=[p_R[0], p_R[1], task.table_height + sensor_h / 2],
+        size=[0.03, sensor_h / 2, 0],
+    )
     _visual(s, _RGBA["sensor"])
 
     # the fixed part: static body at {R}, its geometry the task's
@@ -191,14 +203,20 @@ def build_scene(task, markers: Any = None, *, box: bool = True):
     task.add_fixed_part(rec)
     rec.add_site(name="R", pos=[0, 0, 0], size=[0.004, 0, 0], rgba=(1, 0, 0, 0.5))
     spec.add_sensor(name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="R")
-    spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="R")
+    spec.add_sensor(
+        name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="R"
+    )
     for name, pt in layout.receptacle.items():
         rec.add_site(name=f"marker_{name}", pos=list(map(float, pt)), size=[0.006, 0, 0], rgba=_RGBA["marker"])
         # a visual post from the table top to the marker
         base = np.array([pt[0], pt[1], task.table_height - p_R[2]])
         if np.linalg.norm(pt - base) > 1e-6:
-            g = rec.add_geom(name=f"post_{name}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.002, 0, 0],
-                             fromto=[*map(float, base), *map(float, pt)])
+            g = rec.add_geom(
+                name=f"post_{name}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                size=[0.002, 0, 0],
+                fromto=[*map(float, base), *map(float, pt)],
+            )
             _visual(g, _RGBA["handle"])
 
     if box:  # the held part: a free body whose frame is {B}, its geometry the task's
@@ -219,8 +237,12 @@ def build_scene(task, markers: Any = None, *, box: bool = True):
 def _quat_mul(a, b) -> list[float]:
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
+    return [
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ]
 
 
 def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> list[float]:

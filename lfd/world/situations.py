@@ -6,6 +6,7 @@ draw one per trial from ``demos.box_spread`` / ``demos.receptacle_spread`` (unif
 half-widths) on a random stream of their own, so that a run without spreads draws nothing and
 stays bit-identical.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,8 +35,10 @@ def draw_situation(box_spread, receptacle_spread, rng: np.random.Generator) -> S
     if not (bm or bdeg or rm or rdeg):
         return None
     u = rng.uniform(-1.0, 1.0, size=6)
-    return Situation(box=(bm * u[0], bm * u[1], float(np.radians(bdeg) * u[2])),
-                     receptacle=(rm * u[3], rm * u[4], float(np.radians(rdeg) * u[5])))
+    return Situation(
+        box=(bm * u[0], bm * u[1], float(np.radians(bdeg) * u[2])),
+        receptacle=(rm * u[3], rm * u[4], float(np.radians(rdeg) * u[5])),
+    )
 
 
 def situation_rng(seed: int, trial: int) -> np.random.Generator:

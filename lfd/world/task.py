@@ -12,6 +12,7 @@ the hole's floor, z up), {B} the held part (centre of its bottom face, z up), {G
 (grasp centre between the fingertips, z = approach direction, x = finger-opening direction).
 Lengths in m, angles in rad, masses in kg, forces in N.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -33,7 +34,9 @@ class GripperGeometry(Params):
     palm_gap: float = Field(0.022, gt=0, description="palm underside above the grasp centre, m")
     palm_mass: float = Field(0.25, gt=0, description="palm + handle mass, kg")
     finger_mass: float = Field(0.02, gt=0, description="kg per finger")
-    grip_force: float = Field(24.0, gt=0, description="closing force of the coupled fingers (N); each pad squeezes with half")
+    grip_force: float = Field(
+        24.0, gt=0, description="closing force of the coupled fingers (N); each pad squeezes with half"
+    )
     finger_kp: float = Field(2000.0, gt=0, description="finger position servo stiffness, N/m")
     friction: float = Field(1.0, gt=0, description="pad friction coefficient (rubber)")
 
@@ -54,9 +57,11 @@ SUCCESS: dict[str, Callable] = {}
 
 def success_predicate(name: str):
     """Register a success predicate under ``name`` (``task.success=NAME``)."""
+
     def deco(fn):
         SUCCESS[name] = fn
         return fn
+
     return deco
 
 
@@ -85,7 +90,9 @@ class TaskBase(Params):
     table_height: float = Field(0.75, gt=0, description="table top above the floor, m")
     p_W_R: tuple[float, float, float] = Field((0.0, 0.0, 0.80), description="{R} origin in {W}, m")
     yaw_W_R: float = Field(0.0, description="yaw of {R} about the vertical, rad")
-    success: str = Field("seated", description="the registered success predicate (lfd.world.task.SUCCESS: seated, depth)")
+    success: str = Field(
+        "seated", description="the registered success predicate (lfd.world.task.SUCCESS: seated, depth)"
+    )
     tolerance: SuccessCriteria = SuccessCriteria()
     gripper: GripperGeometry = GripperGeometry()
 
@@ -133,8 +140,13 @@ class TaskBase(Params):
         p_RB, R_RB = np.asarray(p_RB, float), np.asarray(R_RB, float)
         released = not touching
         ok = bool(self.seated_poses(p_RB, R_RB, wrench)) and (released or not self.tolerance.require_released)
-        return {"success": ok, "xy_mm": [float(p_RB[0] * 1e3), float(p_RB[1] * 1e3)], "z_mm": float(p_RB[2] * 1e3),
-                "tilt_deg": float(_tilt_deg(R_RB)), "released": bool(released)}
+        return {
+            "success": ok,
+            "xy_mm": [float(p_RB[0] * 1e3), float(p_RB[1] * 1e3)],
+            "z_mm": float(p_RB[2] * 1e3),
+            "tilt_deg": float(_tilt_deg(R_RB)),
+            "released": bool(released),
+        }
 
     @property
     def rest_z_R(self) -> float:

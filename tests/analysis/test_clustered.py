@@ -1,4 +1,5 @@
 """Robot-clustered statistics (lfd.analysis.clustered) against known results and a coverage simulation."""
+
 import math
 
 import numpy as np
@@ -51,12 +52,21 @@ def test_a_cluster_counts_once_however_many_trials_it_has():
     out = cl.clustered_rate(np.repeat(robot_ok, m), np.repeat(np.arange(12), m), n_boot=2000, seed=1)
     ref = stats.bootstrap((robot_ok.astype(float),), np.mean, n_resamples=2000, rng=np.random.default_rng(1))
     lo, hi = out["ci95"]
-    np.testing.assert_allclose([lo, hi], [min(ref.confidence_interval.low, out["wilson_pooled"][0]),
-                                          max(ref.confidence_interval.high, out["wilson_pooled"][1])], atol=1e-12)
+    np.testing.assert_allclose(
+        [lo, hi],
+        [
+            min(ref.confidence_interval.low, out["wilson_pooled"][0]),
+            max(ref.confidence_interval.high, out["wilson_pooled"][1]),
+        ],
+        atol=1e-12,
+    )
     assert hi - lo > 2.5 * (out["wilson_pooled"][1] - out["wilson_pooled"][0])
     assert out["successes"] == 9 * m and out["estimate"] == pytest.approx(0.75)
     assert out["min_cluster_wilson_lo"] == 0.0 and out["per_cluster"][0] == {
-        "successes": m, "n": m, "wilson": list(wilson_interval(m, m))}
+        "successes": m,
+        "n": m,
+        "wilson": list(wilson_interval(m, m)),
+    }
 
 
 def test_degenerate_and_single_cluster_intervals():

@@ -1,4 +1,5 @@
 """The evaluation table's statistics from trial records (lfd.analysis.evaluation_table), without simulating."""
+
 import csv
 import io
 
@@ -16,10 +17,21 @@ def _trials(row, demo_seeds, robots=4, n=6, p=0.7, shift=0.0, seed=0):
     for d in demo_seeds:
         for r in range(robots):
             for i in range(n):
-                out.append({"row": row, "split": "development", "demo_seed": d, "robot_seed": r, "trial": i,
-                            "success": bool(rng.random() < p), "dtw_force_N": 3.0 + shift + rng.random(),
-                            "dtw_torque_Nm": None if i == 0 else 0.1 + rng.random() / 10, "peak_force_N": 20.0 + i,
-                            "interventions": i % 2, "penetration_mm": 0.01 * i})
+                out.append(
+                    {
+                        "row": row,
+                        "split": "development",
+                        "demo_seed": d,
+                        "robot_seed": r,
+                        "trial": i,
+                        "success": bool(rng.random() < p),
+                        "dtw_force_N": 3.0 + shift + rng.random(),
+                        "dtw_torque_Nm": None if i == 0 else 0.1 + rng.random() / 10,
+                        "peak_force_N": 20.0 + i,
+                        "interventions": i % 2,
+                        "penetration_mm": 0.01 * i,
+                    }
+                )
     return out
 
 
@@ -59,11 +71,21 @@ def test_trial_records_from_a_replay():
     T = 5
     wrench = np.zeros((2, T, 6))
     wrench[0, 2, :3] = [3.0, 4.0, 0.0]
-    rep = Replay(t=np.arange(T) * 0.01, q=np.zeros((2, T, 7)), tau=np.zeros((2, T, 7)), wrench=wrench,
-                 box_pose=np.zeros((2, T, 7)), displacement=np.array([[0.001, -0.002, np.radians(2.0)], [0, 0, 0]]),
-                 success=np.array([True, False]), interventions=np.array([0, 3]), penetration_mm=np.array([0.1, 0.2]))
-    per = [{"wrench_rmse_dtw": {"force_N": [3.0, 4.0, 0.0], "torque_Nm": [0.0, 0.0, 0.5]}, "grip_penetration_mm": 0.3},
-           {}]
+    rep = Replay(
+        t=np.arange(T) * 0.01,
+        q=np.zeros((2, T, 7)),
+        tau=np.zeros((2, T, 7)),
+        wrench=wrench,
+        box_pose=np.zeros((2, T, 7)),
+        displacement=np.array([[0.001, -0.002, np.radians(2.0)], [0, 0, 0]]),
+        success=np.array([True, False]),
+        interventions=np.array([0, 3]),
+        penetration_mm=np.array([0.1, 0.2]),
+    )
+    per = [
+        {"wrench_rmse_dtw": {"force_N": [3.0, 4.0, 0.0], "torque_Nm": [0.0, 0.0, 0.5]}, "grip_penetration_mm": 0.3},
+        {},
+    ]
     rec = et.trial_records(rep, per)
     assert rec[0]["dx_mm"] == pytest.approx(1.0) and rec[0]["dyaw_deg"] == pytest.approx(2.0)
     assert rec[0]["dtw_force_N"] == pytest.approx(5.0) and rec[0]["dtw_torque_Nm"] == pytest.approx(0.5)

@@ -1,4 +1,5 @@
 """The demonstrations' own haptic spread: each one against the mean of the others, by the replay's metric."""
+
 import numpy as np
 import pytest
 
@@ -9,8 +10,8 @@ T = np.linspace(0.0, 10.0, 501)
 
 def demos(n=4):
     base = np.zeros((len(T), 6))
-    base[:, 2] = -3.0 * np.exp(-((T - 6.0) / 0.8) ** 2)  # a press
-    base[:, 5] = 0.6 * np.exp(-((T - 7.5) / 0.6) ** 2)  # a twist
+    base[:, 2] = -3.0 * np.exp(-(((T - 6.0) / 0.8) ** 2))  # a press
+    base[:, 5] = 0.6 * np.exp(-(((T - 7.5) / 0.6) ** 2))  # a twist
     return np.repeat(base[None], n, axis=0)
 
 

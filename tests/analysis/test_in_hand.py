@@ -1,4 +1,5 @@
 """The in-hand offset: the tool pose from the replay's own model, the carry moment, the box in the hand."""
+
 import numpy as np
 
 from lfd.analysis.seating import carry_index, fold_yaw_deg, in_hand_offsets
@@ -20,9 +21,20 @@ def test_tool_pose_of_the_simulated_robot_is_its_forward_kinematics_at_the_true_
     T_R_S = np.eye(4)
     T_R_S[:3, :3] = _rz(30)
     T_R_S[:3, 3] = [-0.6, 0.1, -0.2]
-    plan = ReplayPlan(task=task, robot=robot, replay=ReplayConfig(), controller={"name": "joint_impedance"},
-                      plugin_dirs=[], T_W_S_true=T_W_R(task) @ T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                      t=np.zeros(2), q_hat=np.zeros((2, 7)), qd_hat=np.zeros((2, 7)), d=np.zeros(2))
+    plan = ReplayPlan(
+        task=task,
+        robot=robot,
+        replay=ReplayConfig(),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=np.zeros(2),
+        q_hat=np.zeros((2, 7)),
+        qd_hat=np.zeros((2, 7)),
+        d=np.zeros(2),
+    )
     model = RobotModel(robot)
     q = np.asarray(model.home) + np.random.default_rng(0).normal(0, 0.3, (4, 7))
     expect = T_R_S[None] @ model.fk(q).detach().numpy()

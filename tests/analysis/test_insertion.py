@@ -1,5 +1,6 @@
 """Per-trial insertion metrics of the replay: when the box is seated for good, the peak contact force at
 {R}, the wrench mismatch after DTW; on hand-made logs and on real MuJoCo trials through the summary."""
+
 import numpy as np
 import pytest
 
@@ -28,12 +29,12 @@ def test_the_seat_time_is_when_the_box_is_seated_for_good():
     T = 10
     up = np.full(T, 20.0)
     settles = up.copy()
-    settles[5:] = 0.3                              # seated from sample 5 to the end
+    settles[5:] = 0.3  # seated from sample 5 to the end
     bounces = np.zeros(T)
     tilt = np.zeros(T)
-    tilt[6:8] = 10.0                               # knocked over the tilt tolerance at 6-7, level again at 8
+    tilt[6:8] = 10.0  # knocked over the tilt tolerance at 6-7, level again at 8
     ends_up = np.zeros(T)
-    ends_up[-1] = 5.0                              # seated, then lifted at the very end
+    ends_up[-1] = 5.0  # seated, then lifted at the very end
     box = np.stack([_poses(settles), _poses(bounces, tilt), _poses(ends_up), _poses(np.zeros(T))])
     np.testing.assert_array_equal(seat_index(box, CRIT), [5, 8, -1, 0])
     t = 0.1 * np.arange(T)
@@ -52,24 +53,24 @@ def test_the_pose_test_is_the_success_tests():
 
 def test_peak_force_is_the_largest_magnitude_not_one_axis():
     W = np.zeros((2, 5, 6))
-    W[0, 2, :3] = [3.0, 4.0, 0.0]          # |F| = 5 N, no axis above 4
+    W[0, 2, :3] = [3.0, 4.0, 0.0]  # |F| = 5 N, no axis above 4
     W[1, :, 2] = -2.0
-    W[1, 3, 5] = 9.0                       # a torque is not a force
+    W[1, 3, 5] = 9.0  # a torque is not a force
     np.testing.assert_allclose(peak_force(W), [5.0, 2.0])
 
 
 def test_dtw_compares_a_late_trial_phase_for_phase():
     t = np.linspace(0, 10, 501)
-    bump = lambda c: np.exp(-((t - c) / 0.4) ** 2)  # noqa: E731
+    bump = lambda c: np.exp(-(((t - c) / 0.4) ** 2))  # noqa: E731
     W_demo = np.zeros((len(t), 6))
     W_demo[:, 2] = -10 * bump(5.0)
     W = np.zeros((2, len(t), 6))
     W[0] = W_demo
-    W[1, :, 2] = -10 * bump(6.0)           # the same press, 1 s late (a held clock)
+    W[1, :, 2] = -10 * bump(6.0)  # the same press, 1 s late (a held clock)
     dtw = dtw_rmse(t, W_demo, t, W)
     clock = haptic_mismatch(t, W_demo, t, W, np.ones(2, bool))["rmse"]
     assert dtw[0, 2] < 1e-9 and clock[1, 2] > 2.0
-    assert dtw[1, 2] < 0.2 * clock[1, 2]   # aligned, the late press matches the demonstration's
+    assert dtw[1, 2] < 0.2 * clock[1, 2]  # aligned, the late press matches the demonstration's
     np.testing.assert_allclose(dtw[:, [0, 1, 3, 4, 5]], 0.0, atol=1e-12)
 
 

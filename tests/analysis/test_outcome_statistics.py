@@ -1,6 +1,7 @@
 """The replay's outcome statistics on constructed populations whose answer is known: attribution,
 bootstrap coverage, phase alignment, the haptic signatures, the deterministic displacement sweep,
 the seeds' pooling by lfd-aggregate."""
+
 import json
 import subprocess
 import sys
@@ -49,11 +50,17 @@ def test_logistic_fit_recovers_a_known_success_curve():
 
 def test_bootstrap_interval_covers_the_mean_at_its_stated_rate():
     rng = np.random.default_rng(2)
-    cover = [(lambda r: r["ci95"][0] <= 1.0 <= r["ci95"][1])(bootstrap_ci(rng.normal(1.0, 2.0, 40), n_boot=400, seed=i))
-             for i in range(300)]
+    cover = [
+        (lambda r: r["ci95"][0] <= 1.0 <= r["ci95"][1])(bootstrap_ci(rng.normal(1.0, 2.0, 40), n_boot=400, seed=i))
+        for i in range(300)
+    ]
     assert 0.90 <= np.mean(cover) <= 0.98  # 95 % nominal; percentile intervals run a little narrow at n = 40
-    diff = [(lambda r: r["ci95"][0] <= 0.5 <= r["ci95"][1])(
-        bootstrap_diff_ci(rng.normal(1.5, 1, 30), rng.normal(1.0, 1, 25), n_boot=400, seed=i)) for i in range(200)]
+    diff = [
+        (lambda r: r["ci95"][0] <= 0.5 <= r["ci95"][1])(
+            bootstrap_diff_ci(rng.normal(1.5, 1, 30), rng.normal(1.0, 1, 25), n_boot=400, seed=i)
+        )
+        for i in range(200)
+    ]
     assert 0.89 <= np.mean(diff) <= 0.99
     same = bootstrap_ci(np.arange(10.0), seed=3)
     assert same == bootstrap_ci(np.arange(10.0), seed=3)  # a fixed seed: the summary is reproducible
@@ -72,8 +79,8 @@ def test_bootstrap_auc_matches_the_pairwise_definition_and_brackets_it():
 
 def _demo_wrench(t):
     W = np.zeros((len(t), 6))
-    W[:, 2] = -8 * np.exp(-((t - 4.0) / 0.4) ** 2) - 3 * np.exp(-((t - 7.0) / 0.3) ** 2)
-    W[:, 3] = 0.2 * np.exp(-((t - 4.2) / 0.5) ** 2)
+    W[:, 2] = -8 * np.exp(-(((t - 4.0) / 0.4) ** 2)) - 3 * np.exp(-(((t - 7.0) / 0.3) ** 2))
+    W[:, 3] = 0.2 * np.exp(-(((t - 4.2) / 0.5) ** 2))
     W[:, 5] = 0.1 * np.sin(2 * np.pi * (t - 6.0) / 2.0) * ((t > 6.0) & (t < 8.0))
     return W
 
@@ -106,7 +113,7 @@ def _replays(n=40, seed=5):
     for i in range(n):
         W[i, tw, 5] += (0.1 if success[i] else 0.02) * np.sin(np.pi * (t[tw] - 6) / 2)
         fz = -12.0 if not success[i] else -4.0
-        W[i, land, 2] += fz * np.exp(-((t[land] - 4) / 0.2) ** 2)
+        W[i, land, 2] += fz * np.exp(-(((t[land] - 4) / 0.2) ** 2))
         W[i, land, 3] += y[i] * W[i, land, 2]
         box[i, :, 1] = y[i]
     return t, W, box, success, {"insert": (3.0, 4.5), "settle": (4.5, 5.0), "twist": (6.0, 8.0)}
@@ -144,8 +151,15 @@ def test_sweep_displacement_is_deterministic_one_axis_block_at_a_time():
     assert np.allclose(np.rad2deg(a[10:15, 2]), [-6, -3, 0, 3, 6]) and np.all(a[10:15, :2] == 0)
     assert np.allclose(a[15:, 0] * 1e3 / 4, np.rad2deg(a[15:, 2]) / 6) and np.allclose(a[15:, 0], a[15:, 1])
     succ = np.abs(a[:, 1]) < 3e-3  # a window in y only
-    table = to_table({"success": succ.tolist(), "dx_mm": a[:, 0] * 1e3, "dy_mm": a[:, 1] * 1e3,
-                      "dyaw_deg": np.rad2deg(a[:, 2]), "axis": axes})
+    table = to_table(
+        {
+            "success": succ.tolist(),
+            "dx_mm": a[:, 0] * 1e3,
+            "dy_mm": a[:, 1] * 1e3,
+            "dyaw_deg": np.rad2deg(a[:, 2]),
+            "axis": axes,
+        }
+    )
     sv = outcome_statistics(table, {"dx_mm": 4.0, "dy_mm": 4.0, "dyaw_deg": 6.0})["success_vs_displacement"]
     assert sv["mode"] == "sweep" and [r["from"] for r in sv["y"]] == [-4, -2, 0, 2, 4]
     assert [r["successes"] for r in sv["y"]] == [0, 1, 1, 1, 0] and all(r["rate"] == 1 for r in sv["x"])
@@ -168,9 +182,15 @@ def test_aggregate_pools_the_trials_of_the_seeds(tmp_path):
         (job / ".hydra" / "overrides.yaml").write_text(f"- seed={seed}\n")
         comps, succ = _population(12, seed)
         cols = {"success": succ.tolist(), **comps, "axis": [None] * 12, **signature_columns(t, W, box, phases)}
-        summary = {"stages": {"replay": {"seconds": 1.0}}, "replay": {"success_rate": float(succ.mean()), "n_trials": 12},
-                   "analysis": {"per_trial": to_table(cols), "scales": {"dx_mm": 3.0, "dy_mm": 3.0, "dyaw_deg": 5.0},
-                                "windows": {"twist": [6.0, 8.0], "landing": [3.0, 5.0]}}}
+        summary = {
+            "stages": {"replay": {"seconds": 1.0}},
+            "replay": {"success_rate": float(succ.mean()), "n_trials": 12},
+            "analysis": {
+                "per_trial": to_table(cols),
+                "scales": {"dx_mm": 3.0, "dy_mm": 3.0, "dyaw_deg": 5.0},
+                "windows": {"twist": [6.0, 8.0], "landing": [3.0, 5.0]},
+            },
+        }
         (job / "summary.json").write_text(json.dumps(summary))
     exe = Path(sys.executable).with_name("lfd-aggregate")
     r = subprocess.run([str(exe), str(tmp_path)], capture_output=True, text=True)
@@ -178,8 +198,11 @@ def test_aggregate_pools_the_trials_of_the_seeds(tmp_path):
     pooled = json.loads((tmp_path / "aggregate_outcomes.json").read_text())
     assert len(pooled) == 1 and pooled[0]["n_trials"] == 36 and len(pooled[0]["jobs"]) == 3
     out = pooled[0]["outcomes"]
-    assert out["attribution"]["components"]["dy_mm"]["auc_abs"]["n"][0] + \
-        out["attribution"]["components"]["dy_mm"]["auc_abs"]["n"][1] == 36
+    assert (
+        out["attribution"]["components"]["dy_mm"]["auc_abs"]["n"][0]
+        + out["attribution"]["components"]["dy_mm"]["auc_abs"]["n"][1]
+        == 36
+    )
     assert out["tau_z"]["twist_mean_abs_Mz"]["seated"]["n"] + out["tau_z"]["twist_mean_abs_Mz"]["not_seated"]["n"] == 36
     md = (tmp_path / "aggregate_outcomes.md").read_text().splitlines()
     assert "### What decides success" in md and "## What decides success" not in md

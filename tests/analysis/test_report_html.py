@@ -1,6 +1,7 @@
 """report.html in a real headless Chromium: the markdown sections ("What decides success", "Haptic
 signatures", the notes) are HTML headings, lists and tables, not markdown text in a <pre>, and the
 page does not run off its right edge."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,9 +28,12 @@ def _summary() -> dict:
     n = 30
     table = {"dx_mm": rng.normal(0, 3, n), "dy_mm": rng.normal(0, 3, n), "dyaw_deg": rng.normal(0, 5, n)}
     table["success"] = np.abs(table["dy_mm"]) < 3
-    return {"config_hash": "abc", "stages": {"replay": {"seconds": 1.0}, "analysis": {"seconds": 0.1}},
-            "replay": {"warnings": ["a warning with a unit N*m and a <tag>"], "success_rate": 0.6},
-            "analysis": {"outcomes": outcome_statistics(table), "notes": ["a note right under a table"]}}
+    return {
+        "config_hash": "abc",
+        "stages": {"replay": {"seconds": 1.0}, "analysis": {"seconds": 0.1}},
+        "replay": {"warnings": ["a warning with a unit N*m and a <tag>"], "success_rate": 0.6},
+        "analysis": {"outcomes": outcome_statistics(table), "notes": ["a note right under a table"]},
+    }
 
 
 def test_outcome_tables_render_as_html_tables_in_chromium(tmp_path):

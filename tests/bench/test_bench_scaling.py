@@ -1,5 +1,6 @@
 """The scaling curves run end to end at tiny sizes (`python -m benchmarks.run -k scaling --quick`):
 every curve gets its table and its figure, and the real report is left alone."""
+
 import json
 import os
 import subprocess
@@ -30,9 +31,27 @@ def test_peak_rss_sees_an_allocation_and_a_child():
 def test_quick_scaling_curves_write_tables_and_figures(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     md, out, figs = tmp_path / "B.md", tmp_path / "r.json", tmp_path / "fig"
-    p = subprocess.run([sys.executable, "-m", "benchmarks.run", "-k", "scaling", "--quick", "--out", str(out),
-                        "--markdown", str(md), "--figures", str(figs)], cwd=ROOT, env=env, capture_output=True,
-                       text=True, timeout=1200)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "benchmarks.run",
+            "-k",
+            "scaling",
+            "--quick",
+            "--out",
+            str(out),
+            "--markdown",
+            str(md),
+            "--figures",
+            str(figs),
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     text = md.read_text()
     assert "QUICK MODE" in text and "## Scaling curves" in text
@@ -57,9 +76,23 @@ def test_quick_scaling_curves_write_tables_and_figures(tmp_path):
 
 
 def test_markdown_renders_a_curve_without_a_peer(tmp_path):
-    entry = {"name": "x vs y", "slug": "xy", "curve": {
-        "x_name": "n", "x": [1, 10], "unit": "s", "ours": [0.5, 2.0], "peer": None, "ours_name": "a",
-        "peer_name": "b", "ours_mb": [1.0, 3.0], "peer_mb": None, "notes": "n", "log_x": True}}
+    entry = {
+        "name": "x vs y",
+        "slug": "xy",
+        "curve": {
+            "x_name": "n",
+            "x": [1, 10],
+            "unit": "s",
+            "ours": [0.5, 2.0],
+            "peer": None,
+            "ours_name": "a",
+            "peer_name": "b",
+            "ours_mb": [1.0, 3.0],
+            "peer_mb": None,
+            "notes": "n",
+            "log_x": True,
+        },
+    }
     figs = curves.write_figures([{"entries": [entry]}], tmp_path / "f")
     lines = curves.markdown([{"entries": [entry]}], figs, tmp_path / "B.md")
     assert "| 1 | 0.5 | - | - | 1 | - |" in lines and "![x vs y](f/bench_xy.png)" in lines

@@ -1,4 +1,5 @@
 """Calibration: base registration, joint-offset least squares, retargeting, methods and the stage."""
+
 import numpy as np
 import pytest
 
@@ -82,10 +83,12 @@ def test_joint_offsets_method_beats_nominal_on_a_robot_it_cannot_model(model, ta
     # link-length errors, elastic joints and encoder noise: the fit cannot reach the marker noise
     T_nom = se3_from_Rp(np.eye(3), [-0.4, 0.1, -0.05])
     arm = _arm(RobotError(seed=1), T_nom)
-    cal, info = registry.build("calibration", {"name": "joint_offsets"})(model, task_path, T_nom, arm,
-                                                                        np.random.default_rng(0))
+    cal, info = registry.build("calibration", {"name": "joint_offsets"})(
+        model, task_path, T_nom, arm, np.random.default_rng(0)
+    )
     _, rigid = registry.build("calibration", {"name": "joint_offsets"})(
-        model, task_path, T_nom, _arm(RobotError(seed=1, **RIGID_EXACT), T_nom), np.random.default_rng(0))
+        model, task_path, T_nom, _arm(RobotError(seed=1, **RIGID_EXACT), T_nom), np.random.default_rng(0)
+    )
     assert info["residual_rms_mm_after"] > rigid["residual_rms_mm_after"] + 0.05
     # what matters: the tool on the task path (true robot vs what the controller believes)
     fk, _ = numpy_kinematics(model)

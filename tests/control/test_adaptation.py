@@ -1,4 +1,5 @@
 """The online adaptation hook (kind ``adaptation``): what a policy sees, what its command does to the trial."""
+
 import copy
 import dataclasses
 
@@ -113,8 +114,8 @@ def test_stream_gives_the_offline_sensor_numbers(rate_hz):
     stream = FT.Stream(t[0], t[-1] - t[0], dt, cfg, copy.deepcopy(rng))
     raw, _ = FT.sense(t, x, ts, cfg, rng)
     w, _ = FT.tare(ts, raw, cfg.tare_s)
-    got = [stream.push(x[k:k + 17]) for k in range(0, n, 17)]
-    assert all(len(g[0]) == 0 for g in got[:int(cfg.tare_s / dt) // 17 - 1])  # nothing before the tare is known
+    got = [stream.push(x[k : k + 17]) for k in range(0, n, 17)]
+    assert all(len(g[0]) == 0 for g in got[: int(cfg.tare_s / dt) // 17 - 1])  # nothing before the tare is known
     np.testing.assert_array_equal(np.concatenate([g[0] for g in got]), ts)
     np.testing.assert_allclose(np.concatenate([g[1] for g in got]), w, atol=1e-12)
 
@@ -137,8 +138,8 @@ def test_a_correction_moves_the_tool_in_R(scripted, policies, engine):
     T_R_S = placement.T_R_S
     # carrying the box through the air (no contact): the true tool is 3 mm further along x of {R}
     k = np.searchsorted(base.t, placement.t[0] + 0.55 * (placement.t[-1] - placement.t[0]))
-    p0 = (T_R_S @ model.fk(base.q[k:k + 1]).numpy()[0])[:3, 3]
-    p1 = (T_R_S @ model.fk(shifted.q[k:k + 1]).numpy()[0])[:3, 3]
+    p0 = (T_R_S @ model.fk(base.q[k : k + 1]).numpy()[0])[:3, 3]
+    p1 = (T_R_S @ model.fk(shifted.q[k : k + 1]).numpy()[0])[:3, 3]
     np.testing.assert_allclose(p1 - p0, [0.003, 0.0, 0.0], atol=3e-4)
     log = shifted.adaptation
     assert log["policy"] == "shift" and log["offset"].shape == (len(log["t"]), 6)
@@ -163,6 +164,7 @@ def test_the_policy_sees_the_trials_sensor_late_by_its_latency(scripted, policie
     def keep(self, ctx):
         orig(self, ctx)
         seen.append(self)
+
     monkeypatch.setattr(Shift, "reset", keep)
     r = run_trials(_plan(placement, {"name": "shift", "dx_mm": 0.0, "latency_s": 0.003}), SEATED, workers=1)[0]
     obs = seen[0].seen
@@ -208,12 +210,13 @@ def test_an_adapted_trial_runs_only_the_room_its_held_clock_used(scripted, polic
     assert n < len(full.t)
     np.testing.assert_array_equal(held.q, full.q[:n])
     np.testing.assert_array_equal(held.box_pose, full.box_pose[:n])
-    np.testing.assert_array_equal(held.wrench[:-1], full.wrench[:n - 1])  # the last sample's box average is cut
-    np.testing.assert_array_equal(log["offset"], full.adaptation["offset"][:len(log["t"])])
+    np.testing.assert_array_equal(held.wrench[:-1], full.wrench[: n - 1])  # the last sample's box average is cut
+    np.testing.assert_array_equal(log["offset"], full.adaptation["offset"][: len(log["t"])])
     assert held.success == full.success  # judged 0.5 s earlier: the box sat still by then
     # a policy that never holds: the plain trial's length; one called to the end: the whole room
-    shifted = run_trials(_plan(placement, {"name": "shift_early", "dx_mm": 1.0}, engine, extra_s=1.0, room_s=1.0),
-                         SEATED, workers=1)[0]
+    shifted = run_trials(
+        _plan(placement, {"name": "shift_early", "dx_mm": 1.0}, engine, extra_s=1.0, room_s=1.0), SEATED, workers=1
+    )[0]
     assert shifted.sim_s == pytest.approx(base.sim_s, abs=1e-9)
     if engine == "python":
         open_ = run_trials(_plan(placement, {"name": "hold"}, engine, extra_s=1.0, room_s=1.0), SEATED, workers=1)[0]
@@ -221,11 +224,15 @@ def test_an_adapted_trial_runs_only_the_room_its_held_clock_used(scripted, polic
         # the batch: the shorter trial holds its last row to the longer's clock, its clock runs on at full rate
         rep = collect([held, shifted])
         k = len(shifted.t)
-        assert rep.q.shape[1] == n and np.all(rep.q[1, k:] == shifted.q[-1]) and np.all(rep.wrench[1, k:] == shifted.wrench[-1])
+        assert (
+            rep.q.shape[1] == n
+            and np.all(rep.q[1, k:] == shifted.q[-1])
+            and np.all(rep.wrench[1, k:] == shifted.wrench[-1])
+        )
         np.testing.assert_array_equal(rep.q[0], held.q)
         np.testing.assert_array_equal(rep.t_end, [held.t[-1], shifted.t[-1]])
         m = len(shifted.adaptation["t"])
-        np.testing.assert_allclose(np.diff(rep.adapt_tau[1, m - 1:]), np.diff(rep.adapt_t[m - 1:]), atol=1e-9)
+        np.testing.assert_allclose(np.diff(rep.adapt_tau[1, m - 1 :]), np.diff(rep.adapt_t[m - 1 :]), atol=1e-9)
         assert np.all(rep.adapt_offset[1, m:] == shifted.adaptation["offset"][-1])
 
 

@@ -1,4 +1,5 @@
 """Controller laws on plain arrays and their parameter validation."""
+
 import numpy as np
 import pytest
 
@@ -37,8 +38,11 @@ def test_joint_impedance_law():
 
 
 def test_velocity_feedforward():
-    c = JointImpedance(JointImpedanceParams(**with_robot_gains({"velocity_feedforward": True, "stiffness": None,
-                                                                "damping": None}, load_robot())))
+    c = JointImpedance(
+        JointImpedanceParams(
+            **with_robot_gains({"velocity_feedforward": True, "stiffness": None, "damping": None}, load_robot())
+        )
+    )
     qd_t = np.full((2, 7), 0.3)
     c.reset(ControlReference(dt=1e-3, q_t=np.zeros((2, 7)), qd_t=qd_t))
     s = ControlState()

@@ -1,5 +1,6 @@
 """The recovering policies (``rim_recovery``, ``search``) and their landing detector: on a rim of
 known geometry (the policy's own logic, call by call) and in the MuJoCo replay of a scripted task."""
+
 import numpy as np
 import pytest
 
@@ -21,9 +22,19 @@ def context(task: TaskConfig | None = None) -> AdaptContext:
     t = np.arange(0, 10, PERIOD)
     T = np.tile(np.eye(4), (len(t), 1, 1))
     T[:, 2, 3] = np.where(t >= 5.0, Z_SEAT, Z_SEAT + H_RIM)
-    return AdaptContext(t_ref=t, T_R_E_ref=T, d_ref=np.full(len(t), task.box_size), t_grasp=1.0, t_release=5.0,
-                        wrench_t=None, wrench_mean=None, wrench_cov=None, task=task, period_s=PERIOD,
-                        sensor_rate_hz=1000.0)
+    return AdaptContext(
+        t_ref=t,
+        T_R_E_ref=T,
+        d_ref=np.full(len(t), task.box_size),
+        t_grasp=1.0,
+        t_release=5.0,
+        wrench_t=None,
+        wrench_mean=None,
+        wrench_cov=None,
+        task=task,
+        period_s=PERIOD,
+        sensor_rate_hz=1000.0,
+    )
 
 
 def rim_wrench(edge_y: float, fz: float = -8.0, h: float = 0.025) -> np.ndarray:
@@ -36,8 +47,17 @@ def obs_at(t, tau, z, wrench, offset, grasped=True):
     T = np.eye(4)
     T[2, 3] = z
     ts = np.arange(t - PERIOD, t, 0.001)[:10]
-    return Observation(t=t, tau=tau, ts=ts, wrench=np.tile(wrench, (len(ts), 1)), q=np.zeros(7), T_R_E=T,
-                       T_R_E_ref=context().ref_pose(tau), offset=offset, grasped=grasped)
+    return Observation(
+        t=t,
+        tau=tau,
+        ts=ts,
+        wrench=np.tile(wrench, (len(ts), 1)),
+        q=np.zeros(7),
+        T_R_E=T,
+        T_R_E_ref=context().ref_pose(tau),
+        offset=offset,
+        grasped=grasped,
+    )
 
 
 def fake_rim(name, in_hand_mm: float, capture_mm: float, seconds: float = 4.0, rim_mm: float = H_RIM * 1e3, **params):
@@ -82,7 +102,9 @@ def test_the_detector_wants_a_sustained_press_above_the_rim_with_the_box_in_hand
     assert [det.update(obs_at(2 + k * PERIOD, 2, z, rim, np.zeros(6))) for k in range(5)] == [False] * 3 + [True] * 2
     det.reset()
     assert not any(det.update(obs_at(2 + k * PERIOD, 2, z, light, np.zeros(6))) for k in range(5))  # the weight only
-    assert not any(det.update(obs_at(2 + k * PERIOD, 2, Z_SEAT + 0.003, rim, np.zeros(6))) for k in range(5))  # the floor
+    assert not any(
+        det.update(obs_at(2 + k * PERIOD, 2, Z_SEAT + 0.003, rim, np.zeros(6))) for k in range(5)
+    )  # the floor
     assert not any(det.update(obs_at(2 + k * PERIOD, 2, z, rim, np.zeros(6), grasped=False)) for k in range(5))
     assert det.cop()[1] == pytest.approx(0.029)
 
@@ -173,9 +195,19 @@ def test_the_carried_box_policies_wake_where_the_box_can_reach_the_receptacle():
     # picked up 0.3 m away at the seated height, carried over at 0.1 m, lowered from t = 6 s to the seat at 8 s
     T[:, 0, 3] = np.interp(t, [0, 2, 4], [-0.3, -0.3, 0.0])
     T[:, 2, 3] = Z_SEAT + np.interp(t, [0, 2, 3, 6, 8], [0.0, 0.0, 0.1, 0.1, 0.0])
-    ctx = AdaptContext(t_ref=t, T_R_E_ref=T, d_ref=np.full(len(t), task.box_size), t_grasp=1.0, t_release=9.0,
-                       wrench_t=None, wrench_mean=None, wrench_cov=None, task=task, period_s=PERIOD,
-                       sensor_rate_hz=1000.0)
+    ctx = AdaptContext(
+        t_ref=t,
+        T_R_E_ref=T,
+        d_ref=np.full(len(t), task.box_size),
+        t_grasp=1.0,
+        t_release=9.0,
+        wrench_t=None,
+        wrench_mean=None,
+        wrench_cov=None,
+        task=task,
+        period_s=PERIOD,
+        sensor_rate_hz=1000.0,
+    )
     for name in ("rim_recovery", "search", "wrench_servo"):
         policy = registry.build("adaptation", {"name": name})
         policy.reset(ctx)

@@ -1,4 +1,5 @@
 """The torque-limit safety filter: nothing past the limits, rate limited, every intervention counted."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -23,8 +24,13 @@ def test_within_limits_passes_unchanged():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64)), min_size=7, max_size=7),
-                min_size=1, max_size=40))
+@given(
+    st.lists(
+        st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64)), min_size=7, max_size=7),
+        min_size=1,
+        max_size=40,
+    )
+)
 def test_never_past_the_limits_or_the_rate(commands):
     f = TorqueLimitFilter(EFFORT, rate=500.0, dt=DT)
     prev = f.prev.copy()

@@ -1,6 +1,7 @@
 """variable_impedance on plain arrays: the stiffness follows the demonstrations' precision, bounded in
 value and rate; the energy tank refuses what it cannot pay; the feedforward is the demonstrated wrench
 at the tool point."""
+
 import numpy as np
 import pytest
 
@@ -14,14 +15,19 @@ DT = 1e-3
 
 def _reference(n, cov_E, wrench_S=None, T=None):
     T_S_E = np.tile(np.eye(4), (n, 1, 1)) if T is None else T
-    return ControlReference(dt=DT, q_t=np.zeros((n, 7)), qd_t=np.zeros((n, 7)), T_S_E=T_S_E,
-                            demo=DemoSchedule(cov_E=cov_E, wrench_S=wrench_S))
+    return ControlReference(
+        dt=DT,
+        q_t=np.zeros((n, 7)),
+        qd_t=np.zeros((n, 7)),
+        T_S_E=T_S_E,
+        demo=DemoSchedule(cov_E=cov_E, wrench_S=wrench_S),
+    )
 
 
 def _two_phases(n, precise_sd=0.2e-3, loose_sd=20e-3):
     """First half precise (sd 0.2 mm, 0.2 mrad), second half loose (20 mm, 20 mrad)."""
     sd = np.where(np.arange(n) < n // 2, precise_sd, loose_sd)
-    return np.eye(6)[None] * (sd ** 2)[:, None, None]
+    return np.eye(6)[None] * (sd**2)[:, None, None]
 
 
 def test_stiffness_follows_the_precision_within_its_bounds_and_rate():
@@ -31,7 +37,7 @@ def test_stiffness_follows_the_precision_within_its_bounds_and_rate():
     p = c.params
     k = c.k_E[:, 0]
     assert k[: n // 2 - 600].min() > 0.95 * p.pos_stiffness_max  # stiff where the demonstrations agree
-    assert k[n // 2 + 600:].max() < 1.1 * p.pos_stiffness_min  # compliant where they vary
+    assert k[n // 2 + 600 :].max() < 1.1 * p.pos_stiffness_min  # compliant where they vary
     assert k.min() >= p.pos_stiffness_min and k.max() <= p.pos_stiffness_max
     # |dK/dt| <= 2 x range per second, and the fall comes after the precise phase (a dilation)
     assert np.abs(np.diff(k)).max() <= 2.0 * (p.pos_stiffness_max - p.pos_stiffness_min) * DT * (1 + 1e-9)
@@ -71,8 +77,13 @@ def test_tank_refuses_a_stiffness_increase_it_cannot_pay():
     cov[2:] = np.eye(6) * 1e-12  # then precise: K_max (rate bound wide open)
     ref = _reference(n, cov)
     e = 0.02  # 20 mm off: raising K_x by 800 N/m stores 0.5 * 800 * 0.02^2 = 0.16 J in the spring
-    params = {"name": "variable_impedance", "stiffness_rate": 1e6, "tank_initial": 0.1, "tank_max": 2.0,
-              "tank_min": 0.01}
+    params = {
+        "name": "variable_impedance",
+        "stiffness_rate": 1e6,
+        "tank_initial": 0.1,
+        "tank_max": 2.0,
+        "tank_min": 0.01,
+    }
     c = registry.build("controller", params)
     c.reset(ref)
     s = _state(e)
@@ -87,7 +98,7 @@ def test_tank_refuses_a_stiffness_increase_it_cannot_pay():
     c.reset(ref)
     c(1, s)
     c(2, s)
-    dV = 0.5 * (c.k_E[2, 0] - c.k_E[1, 0]) * e ** 2
+    dV = 0.5 * (c.k_E[2, 0] - c.k_E[1, 0]) * e**2
     assert c.refused == 0 and c.K[0, 0] == pytest.approx(c.params.pos_stiffness_max)
     assert c.tank == pytest.approx(1.0 - dV, rel=1e-6) and c.record()["tank_paid_J"] == pytest.approx(dV, rel=1e-6)
 
@@ -150,4 +161,6 @@ def test_params_checked():
         registry.build("controller", {"name": "variable_impedance", "feedforward_gain": 1.5})
     c = registry.build("controller", {"name": "variable_impedance"})
     with pytest.raises(ValueError, match="demo"):
-        c.reset(ControlReference(dt=DT, q_t=np.zeros((2, 7)), qd_t=np.zeros((2, 7)), T_S_E=np.tile(np.eye(4), (2, 1, 1))))
+        c.reset(
+            ControlReference(dt=DT, q_t=np.zeros((2, 7)), qd_t=np.zeros((2, 7)), T_S_E=np.tile(np.eye(4), (2, 1, 1)))
+        )

@@ -1,4 +1,5 @@
 """The ``wrench_servo`` adaptation: its law on observations, and a rim landing it turns into a seat."""
+
 import dataclasses
 
 import numpy as np
@@ -19,10 +20,19 @@ SD = np.array([0.2, 0.2, 0.2, 0.01, 0.01, 0.01])  # the demonstrations' spread o
 
 def ctx(mean=None, cov=True):
     mean = np.zeros((len(T), 6)) if mean is None else mean
-    return AdaptContext(t_ref=T, T_R_E_ref=np.tile(np.eye(4), (len(T), 1, 1)), d_ref=np.zeros(len(T)), t_grasp=1.0,
-                        t_release=9.0, wrench_t=T, wrench_mean=mean,
-                        wrench_cov=np.tile(np.diag(SD**2), (len(T), 1, 1)) if cov else None, task=TaskConfig(),
-                        period_s=0.01, sensor_rate_hz=1000.0)
+    return AdaptContext(
+        t_ref=T,
+        T_R_E_ref=np.tile(np.eye(4), (len(T), 1, 1)),
+        d_ref=np.zeros(len(T)),
+        t_grasp=1.0,
+        t_release=9.0,
+        wrench_t=T,
+        wrench_mean=mean,
+        wrench_cov=np.tile(np.diag(SD**2), (len(T), 1, 1)) if cov else None,
+        task=TaskConfig(),
+        period_s=0.01,
+        sensor_rate_hz=1000.0,
+    )
 
 
 def servo(context=None, **params):
@@ -38,8 +48,17 @@ def obs(wrench, t=5.0, tau=5.0, grasped=True, offset=None, z=RIM):
     w = np.tile(np.asarray(wrench, float), (10, 1))
     T = np.eye(4)
     T[2, 3] = z
-    return Observation(t=t, tau=tau, ts=t - 0.01 + np.arange(10) * 1e-3, wrench=w, q=np.zeros(7), T_R_E=T,
-                       T_R_E_ref=np.eye(4), offset=np.zeros(6) if offset is None else offset, grasped=grasped)
+    return Observation(
+        t=t,
+        tau=tau,
+        ts=t - 0.01 + np.arange(10) * 1e-3,
+        wrench=w,
+        q=np.zeros(7),
+        T_R_E=T,
+        T_R_E_ref=np.eye(4),
+        offset=np.zeros(6) if offset is None else offset,
+        grasped=grasped,
+    )
 
 
 def test_a_moment_moves_the_tool_toward_the_side_that_cancels_it():
@@ -137,8 +156,11 @@ def _plan(placement, adaptation=None, demo=None):
 def test_in_the_simulation_a_press_the_demonstrations_never_made_holds_the_clock_and_lifts(scripted):
     placement, _ = scripted
     # demonstrations that never pressed: any press of the scripted insertion is an excess
-    demo = {"t": placement.t, "mean": np.zeros((len(placement.t), 6)),
-            "cov": np.tile(np.diag([0.3, 0.3, 0.3, 0.02, 0.02, 0.02]) ** 2, (len(placement.t), 1, 1))}
+    demo = {
+        "t": placement.t,
+        "mean": np.zeros((len(placement.t), 6)),
+        "cov": np.tile(np.diag([0.3, 0.3, 0.3, 0.02, 0.02, 0.02]) ** 2, (len(placement.t), 1, 1)),
+    }
     none = run_trials(_plan(placement), np.zeros((1, 3)), workers=1)[0]
     ws = run_trials(_plan(placement, {"name": "wrench_servo", "extra_s": 1.0}, demo), np.zeros((1, 3)), workers=1)[0]
     log = ws.adaptation
@@ -152,5 +174,5 @@ def test_in_the_simulation_a_press_the_demonstrations_never_made_holds_the_clock
     assert 0.0005 < log["offset"][:, 2].max() <= 0.003 + 1e-12  # it lifts, max_lift_mm at most
     # after the landing's impact it presses the receptacle far less than the plan does
     w = (none.t > t_touch + 0.2) & (none.t < t_touch + 2.5)
-    assert np.abs(ws.wrench[:len(w)][w, 2]).mean() < 0.5 * np.abs(none.wrench[w, 2]).mean()
+    assert np.abs(ws.wrench[: len(w)][w, 2]).mean() < 0.5 * np.abs(none.wrench[w, 2]).mean()
     assert ws.success and none.success

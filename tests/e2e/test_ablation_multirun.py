@@ -1,5 +1,6 @@
 """An ablation over regressors at the smoke size, in parallel through Hydra's joblib launcher: the
 command the README gives works, and every line of each job says which job it is."""
+
 import json
 import re
 import subprocess
@@ -11,9 +12,22 @@ pytestmark = pytest.mark.slow
 
 def test_smoke_ablation_over_regressors_in_parallel(lfd_cli, tmp_path):
     sweep = tmp_path / "sweep"
-    r = subprocess.run([lfd_cli, "-m", "hydra/launcher=parallel", "+experiment=smoke", "regressor=gmr,promp",
-                        "stages=[demos,filter,regressor]", f"cache_dir={tmp_path / 'cache'}", f"hydra.sweep.dir={sweep}"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            lfd_cli,
+            "-m",
+            "hydra/launcher=parallel",
+            "+experiment=smoke",
+            "regressor=gmr,promp",
+            "stages=[demos,filter,regressor]",
+            f"cache_dir={tmp_path / 'cache'}",
+            f"hydra.sweep.dir={sweep}",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     names = {json.loads((sweep / str(i) / "summary.json").read_text())["regressor"]["name"] for i in (0, 1)}
     assert names == {"gmr", "promp"}

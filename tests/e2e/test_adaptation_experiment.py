@@ -1,5 +1,6 @@
 """``+experiment=adaptation`` end to end through the real commands, in miniature: a policy from a plugin
 folder against none on the same trial, then ``lfd-aggregate --paired adaptation --baseline none``."""
+
 import csv
 import json
 import subprocess
@@ -56,8 +57,12 @@ def test_the_experiments_sweep_the_policies_robots_scales_and_combinations():
 
 
 def test_the_wrench_pair_refuses_a_folder_without_a_replay(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "lfd.studies.adaptation_plots", str(tmp_path), str(tmp_path)],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "lfd.studies.adaptation_plots", str(tmp_path), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "no finished replay stage here" in r.stderr
     assert r.stderr.strip().count("\n") == 0, r.stderr
 
@@ -67,13 +72,31 @@ def test_a_plugin_policy_against_none_paired_trial_by_trial(lfd_cli, tmp_path):
     (tmp_path / "plugins").mkdir()
     (tmp_path / "plugins" / "nudge.py").write_text(POLICY)
     sweep = tmp_path / "sweep"
-    r = subprocess.run([lfd_cli, "-m", "+experiment=adaptation", "scale=smoke", "adaptation=none,nudge",
-                        "robot_error.seed=0", "replay.displacement.scale=1", "replay.n_trials=1",
-                        f"cache_dir={tmp_path / 'cache'}", f"hydra.sweep.dir={sweep}"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [
+            lfd_cli,
+            "-m",
+            "+experiment=adaptation",
+            "scale=smoke",
+            "adaptation=none,nudge",
+            "robot_error.seed=0",
+            "replay.displacement.scale=1",
+            "replay.n_trials=1",
+            f"cache_dir={tmp_path / 'cache'}",
+            f"hydra.sweep.dir={sweep}",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
-    s = {json.loads((sweep / str(i) / "summary.json").read_text())["replay"]["adaptation"]["policy"]:
-         json.loads((sweep / str(i) / "summary.json").read_text())["replay"] for i in (0, 1)}
+    s = {
+        json.loads((sweep / str(i) / "summary.json").read_text())["replay"]["adaptation"]["policy"]: json.loads(
+            (sweep / str(i) / "summary.json").read_text()
+        )["replay"]
+        for i in (0, 1)
+    }
     none, nudge = s["none"], s["nudge"]
     assert none["trials"][0]["displacement"] == nudge["trials"][0]["displacement"]  # the same trial
     log = nudge["trials"][0]["adaptation"]
@@ -86,22 +109,31 @@ def test_a_plugin_policy_against_none_paired_trial_by_trial(lfd_cli, tmp_path):
         assert rep["insertion"]["reference_release_s"] > 0 and rep["insertion"]["peak_force_N"]["n"] == 1
     job = {"none": None, "nudge": None}
     for i in (0, 1):
-        job[json.loads((sweep / str(i) / "summary.json").read_text())["replay"]["adaptation"]["policy"]] = sweep / str(i)
+        job[json.loads((sweep / str(i) / "summary.json").read_text())["replay"]["adaptation"]["policy"]] = sweep / str(
+            i
+        )
     assert (job["nudge"] / "figures" / "replay_adaptation_path.png").is_file()  # the correction path, policy only
     assert not (job["none"] / "figures" / "replay_adaptation_path.png").exists()
 
-    agg = subprocess.run([lfd_cli + "-aggregate", str(sweep), "--paired", "adaptation", "--baseline", "none"],
-                         capture_output=True, text=True, timeout=300)
+    agg = subprocess.run(
+        [lfd_cli + "-aggregate", str(sweep), "--paired", "adaptation", "--baseline", "none"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert agg.returncode == 0, agg.stderr
     (rec,) = json.loads((sweep / "aggregate_paired.json").read_text())
     assert (rec["a_value"], rec["b_value"], rec["job_pairs"], rec["n"]) == ("nudge", "none", 1, 1)
     assert rec["a"]["successes"] == int(nudge["trials"][0]["success"])
     assert rec["peak_force_N_difference"]["mean"] == pytest.approx(
-        nudge["trials"][0]["peak_force_N"] - none["trials"][0]["peak_force_N"])
+        nudge["trials"][0]["peak_force_N"] - none["trials"][0]["peak_force_N"]
+    )
     fig = sweep / rec["wrench_figure"]
     assert Image.open(fig).size[0] > 1000 and fig.with_suffix(".pdf").is_file()
     assert rec["wrench_figure"] in (sweep / "aggregate_paired.md").read_text()
     with open(sweep / "aggregate_pooled.csv") as fh:
         pooled = {(p["adaptation"], p["metric"]) for p in csv.DictReader(fh)}
-    assert {("none", "replay.insertion.peak_force_N.estimate"),
-            ("nudge", "replay.insertion.peak_force_N.estimate")} <= pooled
+    assert {
+        ("none", "replay.insertion.peak_force_N.estimate"),
+        ("nudge", "replay.insertion.peak_force_N.estimate"),
+    } <= pooled

@@ -1,5 +1,6 @@
 """lfd-eval end to end: a tiny pre-registered table (2 robots x 2 rows, smoke size, development split)
 through the real pipeline; its table's numbers are the statistics of the trials it wrote."""
+
 import csv
 import json
 import subprocess
@@ -28,8 +29,14 @@ comparisons:
 
 
 def _eval(*args, timeout=900):
-    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], check=False, cwd=ROOT,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.studies.evaluation", *args],
+        check=False,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def _csv(path):

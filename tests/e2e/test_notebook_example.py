@@ -1,4 +1,5 @@
 """examples/notebook_api.py runs as a user would run it, and its run folder reads back typed."""
+
 import re
 import subprocess
 import sys
@@ -14,8 +15,13 @@ pytestmark = pytest.mark.slow
 
 def test_the_notebook_example_runs(tmp_path):
     run = tmp_path / "run"
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "notebook_api.py"), str(run)], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "notebook_api.py"), str(run)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     out = r.stdout
     assert "stages: ['demos', 'filter', 'regressor']" in out

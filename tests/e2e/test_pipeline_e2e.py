@@ -1,4 +1,5 @@
 """The whole pipeline through the real ``lfd`` command, in miniature (``+experiment=smoke``)."""
+
 import csv
 import json
 import re
@@ -21,8 +22,16 @@ def _lfd(lfd_cli, *args, cwd=ROOT, timeout=600):
 
 def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_path):
     run = tmp_path / "run"
-    r = _lfd(lfd_cli, "+experiment=smoke", "demos.plot=true", "filter.figures=true", "regressor.figures=true",
-             f"cache_dir={tmp_path / 'cache'}", f"run_dir={run}", f"hydra.run.dir={tmp_path / 'hydra'}")
+    r = _lfd(
+        lfd_cli,
+        "+experiment=smoke",
+        "demos.plot=true",
+        "filter.figures=true",
+        "regressor.figures=true",
+        f"cache_dir={tmp_path / 'cache'}",
+        f"run_dir={run}",
+        f"hydra.run.dir={tmp_path / 'hydra'}",
+    )
     s = json.loads((run / "summary.json").read_text())
     assert set(s["stages"]) == {"demos", "filter", "regressor", "placement", "calibration", "replay", "analysis"}
     assert s["demos"]["all_inserted"] is True and s["replay"]["n_trials"] == 2
@@ -50,8 +59,15 @@ def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_pat
 
 
 def test_small_multirun_and_its_aggregated_table(lfd_cli, tmp_path):
-    _lfd(lfd_cli, "-m", "hydra/launcher=parallel", "+experiment=smoke", "calibration=none,joint_offsets",
-         f"cache_dir={tmp_path / 'cache'}", f"hydra.sweep.dir={tmp_path / 'sweep'}")
+    _lfd(
+        lfd_cli,
+        "-m",
+        "hydra/launcher=parallel",
+        "+experiment=smoke",
+        "calibration=none,joint_offsets",
+        f"cache_dir={tmp_path / 'cache'}",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}",
+    )
     agg = subprocess.run([lfd_cli + "-aggregate", str(tmp_path / "sweep")], capture_output=True, text=True)
     assert agg.returncode == 0, agg.stderr
     header, *rows = [line.split(",") for line in (tmp_path / "sweep/aggregate.csv").read_text().splitlines()]

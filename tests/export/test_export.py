@@ -1,4 +1,5 @@
 """lfd-export on a run built with the artefact store, read back with rosbags and numpy."""
+
 from __future__ import annotations
 
 import json
@@ -27,8 +28,11 @@ DAMPING = [21.0, 22.0, 23.0, 24.0, 5.0, 6.0, 7.0]
 
 def urdf_joint_names(urdf) -> list[str]:
     """The movable joints of a URDF in file order, read from the file itself (independent of lfd's model)."""
-    return [j.get("name") for j in ET.parse(urdf).getroot().iter("joint")
-            if j.get("type") in ("revolute", "continuous", "prismatic")]
+    return [
+        j.get("name")
+        for j in ET.parse(urdf).getroot().iter("joint")
+        if j.get("type") in ("revolute", "continuous", "prismatic")
+    ]
 
 
 def placement(feasible=True, speed=1.0) -> Placement:
@@ -36,20 +40,36 @@ def placement(feasible=True, speed=1.0) -> Placement:
     q = np.stack([0.3 * np.sin(speed * t + j) + 0.1 * j for j in range(7)], 1)
     T_R_S = np.eye(4)
     T_R_S[:3, 3] = (0.1, 0.6, -0.05)
-    return Placement(bases=np.zeros((1, 3)), score=np.ones(1), feasible=np.array([feasible]), best=np.zeros(3),
-                     T_R_S=T_R_S, t=t, q=q, qd=np.gradient(q, t, axis=0), d=np.linspace(0.085, 0.04, T),
-                     manipulability=np.ones(T), err_pos=np.zeros(T), err_rot=np.zeros(T))
+    return Placement(
+        bases=np.zeros((1, 3)),
+        score=np.ones(1),
+        feasible=np.array([feasible]),
+        best=np.zeros(3),
+        T_R_S=T_R_S,
+        t=t,
+        q=q,
+        qd=np.gradient(q, t, axis=0),
+        d=np.linspace(0.085, 0.04, T),
+        manipulability=np.ones(T),
+        err_pos=np.zeros(T),
+        err_rot=np.zeros(T),
+    )
 
 
-def make_run(root: Path, *, with_placement=True, with_calibration=True, controller="joint_impedance",
-             feasible=True, speed=1.0) -> Path:
+def make_run(
+    root: Path, *, with_placement=True, with_calibration=True, controller="joint_impedance", feasible=True, speed=1.0
+) -> Path:
     store = ArtefactStore(root)
     if with_placement:
-        store.save("placement", {"placement": placement(feasible, speed)}, config={"robot": {"urdf": ""}}, config_hash="p1")
+        store.save(
+            "placement", {"placement": placement(feasible, speed)}, config={"robot": {"urdf": ""}}, config_hash="p1"
+        )
     else:
         store.save("demos", {}, config={}, config_hash="d1")
     if with_calibration:
-        cal = Calibration(dq=np.array([0.01, -0.02, 0.03, -0.04, 0.05, -0.06, 0.07]), T_R_S=placement().T_R_S, method="x")
+        cal = Calibration(
+            dq=np.array([0.01, -0.02, 0.03, -0.04, 0.05, -0.06, 0.07]), T_R_S=placement().T_R_S, method="x"
+        )
         store.save("calibration", {"calibration": cal}, config={}, config_hash="c1")
     ctrl = {"name": controller, "stiffness": STIFFNESS, "damping": DAMPING}
     store.save("replay", {}, config={"controller": ctrl}, config_hash="r1")
@@ -62,8 +82,9 @@ def run(tmp_path_factory) -> Path:
 
 
 def export(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.export", *map(str, args)], capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.export", *map(str, args)], capture_output=True, text=True, timeout=120
+    )
 
 
 def _plan_rows(t_all, p, lead_in):
@@ -133,13 +154,17 @@ def test_bag_is_humble_format_and_reads_with_mcap_alone(run, tmp_path):
     assert {"ros_distro", "type_description_hash"}.isdisjoint(str(info).split("'"))
     for tm in info["topics_with_message_count"]:
         qos = yaml.safe_load(tm["topic_metadata"]["offered_qos_profiles"])
-        assert isinstance(qos, list) and all(isinstance(qos[0][k], int) for k in ("history", "reliability", "durability"))
+        assert isinstance(qos, list) and all(
+            isinstance(qos[0][k], int) for k in ("history", "reliability", "durability")
+        )
     assert info["starting_time"]["nanoseconds_since_epoch"] > 1.6e18  # after 2020: a real time, not 0
     files = list(out.glob("*.mcap"))
     assert [f["path"] for f in info["files"]] == [files[0].name]
     seen = {}
     with open(files[0], "rb") as f:
-        for schema, channel, message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for schema, channel, message, decoded in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             seen.setdefault(channel.topic, (schema.name, message.log_time, decoded))
     assert seen["/lfd/joint_trajectory"][0] == "trajectory_msgs/msg/JointTrajectory"
     assert seen["/lfd/gripper_command"][0] == "control_msgs/msg/GripperCommand"
@@ -153,7 +178,9 @@ def test_a_lead_in_of_zero_and_a_plan_over_the_limits_are_refused_in_one_line(ru
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--lead-in-s 0" in r.stderr and "> 0" in r.stderr
     fast = make_run(tmp_path / "fast", speed=8.0)  # q(t) eight times faster: joint velocities over 1.4 rad/s
     r = export(fast, "--format", "csv", "--out", tmp_path / "b.csv")
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "robot's limit" in r.stderr and "--time-scale" in r.stderr
+    assert (
+        r.returncode == 2 and r.stderr.count("\n") == 1 and "robot's limit" in r.stderr and "--time-scale" in r.stderr
+    )
     scale = float(r.stderr.split("--time-scale ")[1].split()[0])
     r = export(fast, "--format", "csv", "--out", tmp_path / "b.csv", "--time-scale", str(scale))
     assert r.returncode == 0, r.stderr  # the slow-down it names fits
@@ -233,8 +260,11 @@ def test_defaults_and_notes_without_calibration_or_joint_impedance(tmp_path):
     r = export(run, "--format", "csv", "--out", out)
     assert r.returncode == 0, r.stderr
     assert "joint offsets 0" in r.stderr and "'cartesian_impedance'" in r.stderr
-    meta = {ln[2:].split(": ", 1)[0]: json.loads(ln[2:].split(": ", 1)[1]) for ln in out.read_text().splitlines()[1:]
-            if ln.startswith("# ")}
+    meta = {
+        ln[2:].split(": ", 1)[0]: json.loads(ln[2:].split(": ", 1)[1])
+        for ln in out.read_text().splitlines()[1:]
+        if ln.startswith("# ")
+    }
     assert meta["joint_offsets"] == [0.0] * 7 and meta["stiffness"] == load_robot().stiffness.tolist()
 
 

@@ -1,6 +1,7 @@
 """lfd-export --format lerobot, read back by a reader that follows LeRobot's published v3.0 format
 (meta/info.json's path templates and features, the episodes' index ranges into the data file, the
 tasks table pandas writes), not by lfd's writer: the values are the filter's artefacts."""
+
 from __future__ import annotations
 
 import json
@@ -32,29 +33,59 @@ def trajectory(k: int) -> PoseTrajectory:
     valid = np.ones(n, bool)
     valid[10:15] = k != 1  # trial 1 has a gap the filter could not fill
     wt = np.arange(0, t[-1] + 1e-9, 1e-3)
-    return PoseTrajectory(trial=f"trial_{k:02d}", t=t, p_R_G=np.column_stack([0.1 * t, 0.2 + k + 0 * t, 0.3 - 0.05 * t]),
-                          R_R_G=_rot_z(0.3 * t + k), d_G=np.linspace(0.085, 0.04, n), n_markers=np.full(n, 4),
-                          residual_rms=np.zeros(n), filled=np.zeros(n, bool), valid=valid, T_W_R=np.eye(4),
-                          wrench_t=wt, wrench=np.column_stack([np.sin(wt * (j + 1)) for j in range(6)]))
+    return PoseTrajectory(
+        trial=f"trial_{k:02d}",
+        t=t,
+        p_R_G=np.column_stack([0.1 * t, 0.2 + k + 0 * t, 0.3 - 0.05 * t]),
+        R_R_G=_rot_z(0.3 * t + k),
+        d_G=np.linspace(0.085, 0.04, n),
+        n_markers=np.full(n, 4),
+        residual_rms=np.zeros(n),
+        filled=np.zeros(n, bool),
+        valid=valid,
+        T_W_R=np.eye(4),
+        wrench_t=wt,
+        wrench=np.column_stack([np.sin(wt * (j + 1)) for j in range(6)]),
+    )
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("run")
     store = ArtefactStore(root)
-    store.save("filter", {"trajectories": [trajectory(k) for k in range(3)], "task_frames": []}, config={},
-               config_hash="f1")
+    store.save(
+        "filter", {"trajectories": [trajectory(k) for k in range(3)], "task_frames": []}, config={}, config_hash="f1"
+    )
     t = np.linspace(0, 1, 101)
     q = np.tile(np.array([0.0, 0.3, 0.0, 1.8, 0.0, 1.0, 0.0]), (2, len(t), 1)) + 0.1 * t[None, :, None]
     T_R_S = np.eye(4)
     T_R_S[:3, 3] = (-0.6, 0.0, 0.0)
-    pl = Placement(bases=np.zeros((1, 3)), score=np.ones(1), feasible=np.ones(1, bool), best=np.zeros(3), T_R_S=T_R_S,
-                   t=t, q=q[0], qd=np.zeros((len(t), 7)), d=np.linspace(0.085, 0.05, len(t)),
-                   manipulability=np.ones(len(t)), err_pos=np.zeros(len(t)), err_rot=np.zeros(len(t)))
+    pl = Placement(
+        bases=np.zeros((1, 3)),
+        score=np.ones(1),
+        feasible=np.ones(1, bool),
+        best=np.zeros(3),
+        T_R_S=T_R_S,
+        t=t,
+        q=q[0],
+        qd=np.zeros((len(t), 7)),
+        d=np.linspace(0.085, 0.05, len(t)),
+        manipulability=np.ones(len(t)),
+        err_pos=np.zeros(len(t)),
+        err_rot=np.zeros(len(t)),
+    )
     store.save("placement", {"placement": pl}, config={"robot": {}}, config_hash="p1")
-    rep = Replay(t=t, q=q, tau=np.zeros_like(q), wrench=np.ones((2, len(t), 6)), box_pose=np.zeros((2, len(t), 7)),
-                 displacement=np.zeros((2, 3)), success=np.array([True, False]), interventions=np.zeros(2, int),
-                 penetration_mm=np.zeros(2))
+    rep = Replay(
+        t=t,
+        q=q,
+        tau=np.zeros_like(q),
+        wrench=np.ones((2, len(t), 6)),
+        box_pose=np.zeros((2, len(t), 7)),
+        displacement=np.zeros((2, 3)),
+        success=np.array([True, False]),
+        interventions=np.zeros(2, int),
+        penetration_mm=np.zeros(2),
+    )
     store.save("replay", {"replay": rep}, config={}, config_hash="r1")
     return root
 
@@ -86,7 +117,12 @@ def read_lerobot_v3(root: Path) -> dict:
         # LeRobot's check: timestamps on the fps clock (its tolerance 1e-4 s)
         np.testing.assert_allclose(rows["timestamp"], rows["frame_index"] / info["fps"], atol=1e-4)
         assert [tasks[i] for i in set(rows["task_index"].tolist())] == e["tasks"]
-        out[e["episode_index"]] = {"task": e["tasks"][0], "source": e["lfd/source"], "success": e["lfd/success"], **rows}
+        out[e["episode_index"]] = {
+            "task": e["tasks"][0],
+            "source": e["lfd/source"],
+            "success": e["lfd/success"],
+            **rows,
+        }
         index = b
     stats = json.loads((root / "meta/stats.json").read_text())
     for k in ("observation.state", "observation.environment_state", "action"):
@@ -107,9 +143,11 @@ def test_demonstrations_and_replays_as_a_lerobot_v3_dataset(run, tmp_path, capsy
     r = export(run, "--format", "lerobot", "--out", out, "--replays")
     assert r.returncode == 0, r.stderr
     eps = read_lerobot_v3(out)
-    assert len(eps) == 5 and [e["source"] for e in eps.values()][:3] == ["demonstration trial_00",
-                                                                          "demonstration trial_01",
-                                                                          "demonstration trial_02"]
+    assert len(eps) == 5 and [e["source"] for e in eps.values()][:3] == [
+        "demonstration trial_00",
+        "demonstration trial_01",
+        "demonstration trial_02",
+    ]
     for k in range(3):
         tr, e = trajectory(k), eps[k]
         assert "demonstration" in e["task"] and len(e["timestamp"]) == len(tr.t)

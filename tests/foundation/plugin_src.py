@@ -26,7 +26,7 @@ class Tiny:
         return StageResult({"recordings": [rec]}, {"n": self.p.n, "mean": float(x.mean())})
 '''
 
-ENTRY_POINT_MODULE = '''
+ENTRY_POINT_MODULE = """
 from lfd.control.controllers import ControllerParams
 from lfd.registry import register
 
@@ -47,4 +47,4 @@ class FromEntryPoint:
 
     def __call__(self, k, state):
         return self.params.gain * (self.ref.q_t[k] - state.q)
-'''
+"""

@@ -19,7 +19,9 @@ def fail_once(ctx, inputs):
     CALLS.append("regressor")
     if ctx.cfg.regressor.get("crash"):
         raise KeyboardInterrupt("killed mid-stage")
-    return StageResult({"z": {"v": inputs["filter"]["y"]["v"] + 1}}, {"max": float((inputs["filter"]["y"]["v"] + 1).max())})
+    return StageResult(
+        {"z": {"v": inputs["filter"]["y"]["v"] + 1}}, {"max": float((inputs["filter"]["y"]["v"] + 1).max())}
+    )
 
 
 def report_inputs(ctx, inputs):

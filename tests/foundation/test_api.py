@@ -1,5 +1,6 @@
 """The Python API: light to import, the command's configs and errors, plugins selectable after
 discover, building blocks on plain arrays."""
+
 import subprocess
 import sys
 import textwrap
@@ -13,9 +14,17 @@ from lfd.errors import ConfigError, InputError
 
 
 def test_import_lfd_stays_light_and_names_the_api():
-    r = subprocess.run([sys.executable, "-c", "import sys, lfd; print(sorted(m for m in ('lfd.api', 'hydra', 'torch', "
-                        "'mujoco') if m in sys.modules)); print(callable(lfd.compose))"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, lfd; print(sorted(m for m in ('lfd.api', 'hydra', 'torch', "
+            "'mujoco') if m in sys.modules)); print(callable(lfd.compose))",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[:2] == ["[]", "True"]
     assert set(lfd._API) == set(api.__all__)
@@ -31,7 +40,8 @@ def test_compose_is_the_commands_config_and_error():
 
 
 def test_plugins_are_selectable_from_python_after_discover(tmp_path):
-    (tmp_path / "half.py").write_text(textwrap.dedent('''
+    (tmp_path / "half.py").write_text(
+        textwrap.dedent("""
         from pydantic import Field
         from lfd.mocap.filters import FilterParams, KabschFilter
         from lfd.registry import register
@@ -42,7 +52,8 @@ def test_plugins_are_selectable_from_python_after_discover(tmp_path):
         @register("filter", "half", HalfParams)
         class Half(KabschFilter):
             pass
-        '''))
+        """)
+    )
     lfd.discover([tmp_path])
     assert "half" in lfd.options("filter")
     f = lfd.build("filter", "half", factor=0.25)
@@ -55,11 +66,11 @@ def test_plugins_are_selectable_from_python_after_discover(tmp_path):
 def test_fit_gmr_on_plain_arrays_recovers_a_curve():
     rng = np.random.default_rng(0)
     t = np.tile(np.linspace(0, 1, 200), 3)
-    y = np.stack([np.sin(2 * np.pi * t), t ** 2], 1) + rng.normal(0, 0.01, (len(t), 2))
+    y = np.stack([np.sin(2 * np.pi * t), t**2], 1) + rng.normal(0, 0.01, (len(t), 2))
     mean, cov = lfd.fit_gmr(t, y, n_components=8).predict(np.linspace(0.05, 0.95, 50))
     tq = np.linspace(0.05, 0.95, 50)
     assert mean.shape == (50, 2) and cov.shape == (50, 2, 2)
-    assert np.abs(mean - np.stack([np.sin(2 * np.pi * tq), tq ** 2], 1)).max() < 0.05
+    assert np.abs(mean - np.stack([np.sin(2 * np.pi * tq), tq**2], 1)).max() < 0.05
 
 
 def test_plain_array_entry_points_name_bad_shapes():

@@ -10,15 +10,28 @@ from lfd.types import MarkerRecording, Reference
 
 def _rec(i):
     rng = np.random.default_rng(i)
-    return MarkerRecording(f"trial_{i}", np.linspace(0, 1, 5), ["A", "B"], rng.normal(size=(5, 2, 3)),
-                           wrench_t=np.linspace(0, 1, 9), wrench=rng.normal(size=(9, 6)), source=f"/x/{i}.c3d",
-                           truth={"T_W_G": np.tile(np.eye(4), (5, 1, 1)), "d_G": np.ones(5)})
+    return MarkerRecording(
+        f"trial_{i}",
+        np.linspace(0, 1, 5),
+        ["A", "B"],
+        rng.normal(size=(5, 2, 3)),
+        wrench_t=np.linspace(0, 1, 9),
+        wrench=rng.normal(size=(9, 6)),
+        source=f"/x/{i}.c3d",
+        truth={"T_W_G": np.tile(np.eye(4), (5, 1, 1)), "d_G": np.ones(5)},
+    )
 
 
 def test_round_trip_of_dataclasses_lists_and_dicts(tmp_path):
     store = ArtefactStore(tmp_path)
-    ref = Reference(t=np.arange(3.0), p=np.zeros((3, 3)), R=np.tile(np.eye(3), (3, 1, 1)), d=np.ones(3),
-                    cov=np.tile(np.eye(7), (3, 1, 1)), regressor="gmr")
+    ref = Reference(
+        t=np.arange(3.0),
+        p=np.zeros((3, 3)),
+        R=np.tile(np.eye(3), (3, 1, 1)),
+        d=np.ones(3),
+        cov=np.tile(np.eye(7), (3, 1, 1)),
+        regressor="gmr",
+    )
     arts = {"recordings": [_rec(0), _rec(1)], "reference": ref, "gmm": {"weights": np.ones(4) / 4}}
     store.save("x", arts, config={"a": 1}, config_hash="h1", summary={"k": 2}, seconds=0.5)
     assert store.is_done("x", "h1") and not store.is_done("x", "h2")

@@ -1,4 +1,5 @@
 """The ``lfd`` console script end to end: config errors, plugins from plugins/, multirun launchers."""
+
 import json
 import subprocess
 
@@ -68,8 +69,11 @@ def test_joblib_multirun_sees_plugins_in_workers(lfd_cli, lab):
     assert set(runs) == {2, 3}
     # the aggregation command gathers the jobs into one table, swept override first
     sweep = next(lab.glob("multirun/*/*"))
-    agg = subprocess.run([lfd_cli + "-aggregate", str(sweep), "--metrics", "demos.n", "demos.mean", "--plot", "demos.n"],
-                         capture_output=True, text=True)
+    agg = subprocess.run(
+        [lfd_cli + "-aggregate", str(sweep), "--metrics", "demos.n", "demos.mean", "--plot", "demos.n"],
+        capture_output=True,
+        text=True,
+    )
     assert agg.returncode == 0, agg.stderr
     header, *rows = [r.split(",") for r in (sweep / "aggregate.csv").read_text().splitlines()]
     assert header[:2] == ["job", "demos.n"] and header.count("demos.n") == 1 and "demos.mean" in header
@@ -95,7 +99,13 @@ def test_multirun_with_a_bad_value_fails_before_launching(lfd_cli, lab):
 def test_missing_config_folder_is_one_line(lfd_cli, tmp_path):
     import os
 
-    r = subprocess.run([lfd_cli], cwd=tmp_path, capture_output=True, text=True, timeout=60,
-                       env={**os.environ, "LFD_CONF_DIR": str(tmp_path / "nowhere")})
+    r = subprocess.run(
+        [lfd_cli],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "LFD_CONF_DIR": str(tmp_path / "nowhere")},
+    )
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "nowhere: no config.yaml; install lfd editable" in r.stderr

@@ -1,5 +1,6 @@
 """Defaults are written once, in the pydantic models: Hydra's options are generated from them, and
 a yaml in conf/<group>/ holds only what its model cannot give."""
+
 import subprocess
 
 import pytest
@@ -10,8 +11,11 @@ from lfd import app, config, registry
 
 # experiment/, scale/ and mode/ are presets (checked by composing them, below); evaluation/ holds lfd-eval's
 # tables, not a config group; the others are option groups
-GROUP_DIRS = sorted(p for p in app.CONF_DIR.iterdir()
-                    if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra", "evaluation"))
+GROUP_DIRS = sorted(
+    p
+    for p in app.CONF_DIR.iterdir()
+    if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra", "evaluation")
+)
 
 
 def _composed(overrides):
@@ -92,8 +96,10 @@ def _presets():
                 yield f, (), [f"+experiment={f.stem}"] if top == "experiment" else [f"{top}={f.stem}"]
                 continue
             group = rel.parts[0]
-            preset = next(n for n in tops if f.stem.startswith(n + "_") and f.stem[len(n) + 1:] in registry.entries(group))
-            yield f, (group,), [f"{top}={preset}", f"{group}={f.stem[len(preset) + 1:]}"]
+            preset = next(
+                n for n in tops if f.stem.startswith(n + "_") and f.stem[len(n) + 1 :] in registry.entries(group)
+            )
+            yield f, (group,), [f"{top}={preset}", f"{group}={f.stem[len(preset) + 1 :]}"]
 
 
 def test_no_preset_restates_a_default():
@@ -150,8 +156,13 @@ def test_no_yaml_repeats_a_value_of_its_model():
 
 def test_cfg_job_prints_every_key_with_overrides(lfd_cli, tmp_path):
     stiff = [200.0, 200.0, 200.0, 200.0, 100.0, 100.0, 100.0]
-    r = subprocess.run([lfd_cli, "--cfg", "job", "regressor=promp", f"controller.stiffness=[{','.join(map(str, stiff))}]"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [lfd_cli, "--cfg", "job", "regressor=promp", f"controller.stiffness=[{','.join(map(str, stiff))}]"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     printed = yaml.safe_load(r.stdout)
     app.discover(["plugins"])

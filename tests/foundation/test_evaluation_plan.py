@@ -1,4 +1,5 @@
 """lfd-eval's protocol without running jobs: the seeds each split gives, the refusals, the shipped table."""
+
 import subprocess
 import sys
 
@@ -10,9 +11,16 @@ from tests.conftest import ROOT
 
 
 def _table(**kw):
-    return ev.Table.model_validate({"rows": [{"name": "a", "overrides": ["adaptation=none"]},
-                                            {"name": "b", "overrides": ["calibration=none"], "demo_sets": 1}],
-                                    "comparisons": [["a", "b"]], **kw})
+    return ev.Table.model_validate(
+        {
+            "rows": [
+                {"name": "a", "overrides": ["adaptation=none"]},
+                {"name": "b", "overrides": ["calibration=none"], "demo_sets": 1},
+            ],
+            "comparisons": [["a", "b"]],
+            **kw,
+        }
+    )
 
 
 def _seeds(job):
@@ -78,8 +86,14 @@ def test_the_shipped_table_is_a_valid_evaluation_table():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.studies.evaluation", *args], check=False, cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.studies.evaluation", *args],
+        check=False,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_cli_refuses_a_foreign_out_and_an_unflagged_evaluation(tmp_path):

@@ -1,4 +1,5 @@
 """The example plugin in plugins/ is selectable from the command line and does what it says."""
+
 import json
 import subprocess
 
@@ -24,13 +25,30 @@ def test_moving_average_is_centred_and_shrinks_at_the_ends():
 
 @pytest.mark.slow
 def test_selected_from_the_command_line_and_less_noisy_than_kabsch(lfd_cli, tmp_path):
-    common = ["stages=[demos,filter]", "demos.n_trials=1", "demos.duration=10", f"cache_dir={tmp_path / 'cache'}",
-              "filter.figures=false", "progress=false"]
+    common = [
+        "stages=[demos,filter]",
+        "demos.n_trials=1",
+        "demos.duration=10",
+        f"cache_dir={tmp_path / 'cache'}",
+        "filter.figures=false",
+        "progress=false",
+    ]
     errs = {}
     for name, extra in [("kabsch", []), ("moving_average", ["filter.window=9"])]:
-        r = subprocess.run([lfd_cli, f"filter={name}", *extra, *common, f"run_dir={tmp_path / name}",
-                            f"hydra.run.dir={tmp_path / name / 'hydra'}"],
-                           cwd=ROOT, capture_output=True, text=True, timeout=300)
+        r = subprocess.run(
+            [
+                lfd_cli,
+                f"filter={name}",
+                *extra,
+                *common,
+                f"run_dir={tmp_path / name}",
+                f"hydra.run.dir={tmp_path / name / 'hydra'}",
+            ],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         errs[name] = json.loads((tmp_path / name / "summary.json").read_text())["filter"]
     assert errs["moving_average"]["name"] == "moving_average"
@@ -38,6 +56,11 @@ def test_selected_from_the_command_line_and_less_noisy_than_kabsch(lfd_cli, tmp_
     # dominated by a systematic part that no temporal filter removes, so it must merely not grow
     assert errs["moving_average"]["rot_err_deg_rms"] < 0.6 * errs["kabsch"]["rot_err_deg_rms"]
     assert errs["moving_average"]["pos_err_mm_rms"] < 1.1 * errs["kabsch"]["pos_err_mm_rms"]
-    bad = subprocess.run([lfd_cli, "filter=moving_average", "filter.windw=9", *common], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [lfd_cli, "filter=moving_average", "filter.windw=9", *common],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2 and "filter.windw=9: unknown key; allowed keys:" in bad.stderr and "window" in bad.stderr

@@ -1,5 +1,6 @@
 """The look every figure shares: PNG at >= 200 dpi plus a PDF twin, the Okabe-Ito palette, and a
 report.html that is one self-contained file which a real browser renders with every image."""
+
 from __future__ import annotations
 
 import re
@@ -21,7 +22,7 @@ TAB_RED, TAB_GREEN = (214, 39, 40), (44, 160, 44)  # matplotlib's default red an
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
-    return tuple(int(hex_colour[i:i + 2], 16) for i in (1, 3, 5))
+    return tuple(int(hex_colour[i : i + 2], 16) for i in (1, 3, 5))
 
 
 def _colours(png: Path) -> set[tuple[int, int, int]]:

@@ -4,6 +4,7 @@ ones, and the package import graph has no cycle. Computed from the source (ast),
 A unit is a package (``lfd.analysis``, every module under it) or a top-level module (``lfd.config``);
 imports inside functions count like those at the top.
 """
+
 import ast
 from collections import defaultdict
 from pathlib import Path
@@ -13,15 +14,49 @@ PKG = ROOT / "lfd"
 
 # bottom to top (docs/concepts.md, "Map of the code", shows the same table)
 LAYERS: dict[int, tuple[str, ...]] = {
-    1: ("lfd.types", "lfd.errors", "lfd.safe_io", "lfd.config_code", "lfd.geometry", "lfd.artefacts", "lfd.plotting", "lfd.sandbox", "lfd.rundir",
-        "lfd.limits", "lfd.validation", "lfd.plugin_checks", "lfd.progress", "lfd.summary_table"),
+    1: (
+        "lfd.types",
+        "lfd.errors",
+        "lfd.safe_io",
+        "lfd.config_code",
+        "lfd.geometry",
+        "lfd.artefacts",
+        "lfd.plotting",
+        "lfd.sandbox",
+        "lfd.rundir",
+        "lfd.limits",
+        "lfd.validation",
+        "lfd.plugin_checks",
+        "lfd.progress",
+        "lfd.summary_table",
+    ),
     2: ("lfd.registry", "lfd.kinds", "lfd.config", "lfd.stage", "lfd.pipeline"),
     3: ("lfd.world",),
-    4: ("lfd.mocap", "lfd.stats", "lfd.kinematics", "lfd.placement", "lfd.control", "lfd.sim", "lfd.synth",
-        "lfd.calibration", "lfd.analysis"),
+    4: (
+        "lfd.mocap",
+        "lfd.stats",
+        "lfd.kinematics",
+        "lfd.placement",
+        "lfd.control",
+        "lfd.sim",
+        "lfd.synth",
+        "lfd.calibration",
+        "lfd.analysis",
+    ),
     5: ("lfd.stages",),
     # the root package re-exports the Python API (lfd.compose, ...) on first use: it is the API's facade
-    6: ("lfd", "lfd.api", "lfd.app", "lfd.argv", "lfd.cli_help", "lfd.__main__", "lfd.viz", "lfd.export", "lfd.studies", "lfd.testing"),
+    6: (
+        "lfd",
+        "lfd.api",
+        "lfd.app",
+        "lfd.argv",
+        "lfd.cli_help",
+        "lfd.__main__",
+        "lfd.viz",
+        "lfd.export",
+        "lfd.studies",
+        "lfd.testing",
+    ),
 }
 
 UNIT_OF = {name: layer for layer, names in LAYERS.items() for name in names}
@@ -93,7 +128,7 @@ def test_no_module_imports_a_higher_layer():
 def _cycles(edges) -> list[list[str]]:
     """Strongly connected components with more than one unit (Tarjan)."""
     adj = defaultdict(set)
-    for (a, b) in edges:
+    for a, b in edges:
         adj[a].add(b)
     index, low, stack, on, out = {}, {}, [], set(), []
 
@@ -127,8 +162,10 @@ def _cycles(edges) -> list[list[str]]:
 def test_no_import_cycle_between_packages():
     _, edges = graph()
     cycles = _cycles(edges)
-    detail = [" <-> ".join(c) + ": " + "; ".join(w for (a, b), ws in edges.items() if a in c and b in c for w in ws)
-              for c in cycles]
+    detail = [
+        " <-> ".join(c) + ": " + "; ".join(w for (a, b), ws in edges.items() if a in c and b in c for w in ws)
+        for c in cycles
+    ]
     assert cycles == [], "\n".join(detail)
 
 

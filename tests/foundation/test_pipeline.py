@@ -99,7 +99,10 @@ def test_a_failed_run_into_a_finished_run_dir_overwrites_nothing(tmp_path):
     after = _tree(tmp_path)
     assert {k: v for k, v in after.items() if k in before} == before, "every earlier file is byte-identical"
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(json.dumps(first, default=str))
-    assert ArtefactStore(tmp_path).load("filter")["y"]["v"].tolist() == (2 * ArtefactStore(tmp_path).load("demos")["x"]["v"]).tolist()
+    assert (
+        ArtefactStore(tmp_path).load("filter")["y"]["v"].tolist()
+        == (2 * ArtefactStore(tmp_path).load("demos")["x"]["v"]).tolist()
+    )
     # the new config's finished stages are reused when it is run again
     st.CALLS.clear()
     _run(tmp_path, demos={"scale": 3.0})
@@ -129,7 +132,9 @@ def test_a_stage_is_handed_the_artefacts_it_uses_of_the_stages_that_ran(tmp_path
     class C(Cfg):
         report: dict = {}
 
-    full = run(C(stages=["demos", "filter", "report"], progress=False), tmp_path / "a", specs=specs, echo=lambda s: None)
+    full = run(
+        C(stages=["demos", "filter", "report"], progress=False), tmp_path / "a", specs=specs, echo=lambda s: None
+    )
     assert full["report"] == {"inputs": ["demos", "filter"]}
     alone = run(C(stages=["demos", "report"], progress=False), tmp_path / "b", specs=specs, echo=lambda s: None)
     assert alone["report"] == {"inputs": ["demos"]}

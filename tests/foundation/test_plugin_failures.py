@@ -1,6 +1,7 @@
 """Plugins fail early and clearly: the README's snippet runs as written, an exception inside plugin
 code names the plugin, its file and line and the stage, wrong output shapes are caught where the
 stage receives them, import errors keep their line."""
+
 import json
 import re
 import textwrap
@@ -22,8 +23,8 @@ SMOKE = ["+experiment=smoke", "progress=false"]
 def _readme_plugin():
     """The python block and the command of the README's 'Adding a plugin' section, as written."""
     text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Adding a plugin"):]
-    section = section[:section.index("\n## ", 3)]
+    section = text[text.index("## Adding a plugin") :]
+    section = section[: section.index("\n## ", 3)]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     command = re.search(r"```bash\n(.*?)```", section, re.S).group(1).strip()
     return code, command
@@ -36,8 +37,14 @@ def test_the_readmes_plugin_snippet_runs_as_written(tmp_path):
     (tmp_path / name).write_text(code)
     assert command.startswith(".venv/bin/lfd ")
     args = command.split()[1:]
-    r = lfd(tmp_path, *args, *SMOKE, "stages=[demos,filter]", f"cache_dir={tmp_path / 'cache'}",
-            f"run_dir={tmp_path / 'run'}")
+    r = lfd(
+        tmp_path,
+        *args,
+        *SMOKE,
+        "stages=[demos,filter]",
+        f"cache_dir={tmp_path / 'cache'}",
+        f"run_dir={tmp_path / 'run'}",
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert s["filter"]["name"] == "my_filter" and s["filter"]["pos_err_mm_rms"] < 1.0
@@ -45,7 +52,7 @@ def test_the_readmes_plugin_snippet_runs_as_written(tmp_path):
     assert stage["config"]["filter"]["half_window"] == 4
 
 
-BAD = '''\
+BAD = """\
 import numpy as np
 from lfd.mocap.filters import FilterParams, KabschFilter
 from lfd.registry import register
@@ -56,7 +63,7 @@ class Boom(KabschFilter):
     def smooth(self, t, T, segments):
         scale = {"a": 1.0}
         return T * scale["b"]
-'''
+"""
 
 
 def test_an_exception_in_plugin_code_is_one_line_naming_plugin_file_line_and_stage(tmp_path):
@@ -90,7 +97,9 @@ def test_import_errors_keep_the_line_number(tmp_path):
 
 
 def test_a_regressors_predict_of_the_wrong_shape_is_caught_with_both_shapes(tmp_path):
-    _load(tmp_path, '''
+    _load(
+        tmp_path,
+        """
         import numpy as np
         from lfd.registry import register
         from lfd.stats.regressors import CommonParams, DemoRegressor
@@ -101,16 +110,21 @@ def test_a_regressors_predict_of_the_wrong_shape_is_caught_with_both_shapes(tmp_
                 return self
             def predict(self, t):
                 return np.zeros((len(t), 3)), np.zeros((len(t), 7, 7))
-        ''')
+        """,
+    )
     reg = registry.build("regressor", {"name": "flat"})
-    with pytest.raises(PluginOutputError, match=r"regressor 'flat': predict returned mean of shape \(5, 3\); expected \(5, 7\)"):
+    with pytest.raises(
+        PluginOutputError, match=r"regressor 'flat': predict returned mean of shape \(5, 3\); expected \(5, 7\)"
+    ):
         reg.predict(np.linspace(0, 1, 5))
     # built-ins are not wrapped
     assert "predict" not in vars(registry.build("regressor", {"name": "gmr"}))
 
 
 def test_a_filters_process_of_the_wrong_shape_is_caught_at_the_stage(tmp_path):
-    _load(tmp_path, '''
+    _load(
+        tmp_path,
+        """
         from lfd.mocap.filters import FilterParams, KabschFilter
         from lfd.registry import register
 
@@ -120,18 +134,30 @@ def test_a_filters_process_of_the_wrong_shape_is_caught_at_the_stage(tmp_path):
                 traj, rep = super().process(rec, markers)
                 traj.d_G = traj.d_G[:-1]
                 return traj, rep
-        ''')
-    r = lfd(tmp_path, *SMOKE, "filter=short", "stages=[demos,filter]", f"cache_dir={tmp_path / 'cache'}",
-            f"run_dir={tmp_path / 'run'}")
+        """,
+    )
+    r = lfd(
+        tmp_path,
+        *SMOKE,
+        "filter=short",
+        "stages=[demos,filter]",
+        f"cache_dir={tmp_path / 'cache'}",
+        f"run_dir={tmp_path / 'run'}",
+    )
     assert r.returncode == 1 and r.stderr.strip().count("\n") == 0, r.stderr
-    assert re.fullmatch(r"lfd: stage filter: plugin plugins/p.py: filter 'short': process returned trajectory.d_G "
-                        r"of shape \((\d+),\); expected \((\d+),\)", r.stderr.strip()), r.stderr
+    assert re.fullmatch(
+        r"lfd: stage filter: plugin plugins/p.py: filter 'short': process returned trajectory.d_G "
+        r"of shape \((\d+),\); expected \((\d+),\)",
+        r.stderr.strip(),
+    ), r.stderr
     n_got, n_want = map(int, re.findall(r"\((\d+),\)", r.stderr))
     assert n_got == n_want - 1
 
 
 def test_a_costs_value_grad_of_the_wrong_shape_is_caught_when_bound(tmp_path):
-    _load(tmp_path, '''
+    _load(
+        tmp_path,
+        """
         from lfd.kinematics.costs import Cost
         from lfd.registry import register
 
@@ -139,7 +165,11 @@ def test_a_costs_value_grad_of_the_wrong_shape_is_caught_when_bound(tmp_path):
         class Columns(Cost):
             def value_grad(self, q, J, H, K, logdet):
                 return q[:, :1], q
-        ''')
+        """,
+    )
     robot = load_robot(robot_config())
-    with pytest.raises(PluginOutputError, match=r"cost 'columns': value_grad \(on a batch of B = 2\) returned h of shape \(2, 1\); expected \(2,\)"):
+    with pytest.raises(
+        PluginOutputError,
+        match=r"cost 'columns': value_grad \(on a batch of B = 2\) returned h of shape \(2, 1\); expected \(2,\)",
+    ):
         make_cost({"name": "columns"}, robot)

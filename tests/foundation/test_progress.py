@@ -1,5 +1,6 @@
 """What a running job shows: a bar over repeated calls (the placement rounds), the job prefix on
 stage and logging lines of a multirun job."""
+
 import io
 import logging
 

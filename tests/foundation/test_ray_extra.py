@@ -6,6 +6,7 @@ pip resolves the extra this way today (``pip install --dry-run -e ".[ray]"`` pic
 cloudpickle 2.2.1); with the pins written down, an install that already has joblib 1.6 is moved back
 instead of being reported as conflicting. ``tests/foundation/test_cli.py`` runs the joblib launcher.
 """
+
 from __future__ import annotations
 
 import importlib.metadata as md
@@ -34,7 +35,9 @@ def test_the_ray_extra_pins_joblib_and_cloudpickle_consistently():
     ray = _extra("ray")
     assert "hydra-ray-launcher" in ray and {"joblib", "cloudpickle"} <= set(ray), "the extra names the pinned set"
     joblib, cloudpickle = ray["joblib"].specifier, ray["cloudpickle"].specifier
-    assert not joblib.contains(JOBLIB_NEEDING_CLOUDPICKLE_3), "joblib 1.6 needs cloudpickle>=3: the Ray launcher forbids it"
+    assert not joblib.contains(JOBLIB_NEEDING_CLOUDPICKLE_3), (
+        "joblib 1.6 needs cloudpickle>=3: the Ray launcher forbids it"
+    )
     assert joblib.contains(JOBLIB_VENDORING) and cloudpickle.contains("2.2.1")
     assert RAY_LAUNCHER_CLOUDPICKLE.specifier.contains("2.2.1") and not cloudpickle.contains("3.0.0")
     # what this environment's joblib 1.6 says it needs is what the extra steers clear of

@@ -57,9 +57,14 @@ def test_missing_plugin_dir_is_an_error(tmp_path):
 
 def test_same_name_twice_from_different_code_is_refused(tmp_path):
     (tmp_path / "a.py").write_text(TINY_DEMOS)
-    clash = TINY_DEMOS.replace("class Tiny:", "class Other:").replace('"tiny", TinyParams)\nclass Other', '"tiny", TinyParams)\nclass Other')
+    clash = TINY_DEMOS.replace("class Tiny:", "class Other:").replace(
+        '"tiny", TinyParams)\nclass Other', '"tiny", TinyParams)\nclass Other'
+    )
     (tmp_path / "b.py").write_text(textwrap.dedent(clash))
-    with pytest.raises(ConfigError, match=r"b\.py:\d+: failed to import: ValueError: demos 'tiny' registered twice: .*a\.py and .*b\.py"):
+    with pytest.raises(
+        ConfigError,
+        match=r"b\.py:\d+: failed to import: ValueError: demos 'tiny' registered twice: .*a\.py and .*b\.py",
+    ):
         registry.discover([tmp_path])
 
 

@@ -46,8 +46,11 @@ def test_report_links_every_figure_and_embeds_the_config(tmp_path):
 
 
 def test_table_shows_headlines_of_each_stage():
-    summary = {"stages": {"replay": {"seconds": 12.0, "cached": False}, "placement": {"seconds": 3.0, "cached": True}},
-               "replay": {"success_rate": 0.7, "ci95": [0.52, 0.83]}, "placement": {"best": {"x": 0.5, "y": -0.25}}}
+    summary = {
+        "stages": {"replay": {"seconds": 12.0, "cached": False}, "placement": {"seconds": 3.0, "cached": True}},
+        "replay": {"success_rate": 0.7, "ci95": [0.52, 0.83]},
+        "placement": {"best": {"x": 0.5, "y": -0.25}},
+    }
     t = format_table(summary)
     assert "success 70%" in t and "95% CI [0.52, 0.83]" in t
     assert "base x +0.50 m" in t and "3.00 s (cached)" in t

@@ -1,4 +1,5 @@
 """SO(3)/SE(3) round trips, edge cases near 0 and pi, and agreement with scipy.spatial.transform."""
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
@@ -200,4 +201,6 @@ def test_rotvec_helpers(rng):
     r = g.rotvec_relative(Rref, R)
     np.testing.assert_allclose(g.rotvec_apply(Rref, r), R, atol=1e-12)
     np.testing.assert_allclose(g.rot_z(np.pi / 2) @ [1.0, 0, 0], [0, 1, 0], atol=1e-15)
-    np.testing.assert_allclose(g.rot_x(np.array([0.3, 0.4])), Rotation.from_euler("x", [[0.3], [0.4]]).as_matrix(), atol=1e-14)
+    np.testing.assert_allclose(
+        g.rot_x(np.array([0.3, 0.4])), Rotation.from_euler("x", [[0.3], [0.4]]).as_matrix(), atol=1e-14
+    )

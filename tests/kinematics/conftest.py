@@ -40,7 +40,7 @@ def pin_q(model, q):
         j = model.joints[jid]
         k = jid - 1
         if j.nq == 2:
-            out[j.idx_q:j.idx_q + 2] = (np.cos(q[k]), np.sin(q[k]))
+            out[j.idx_q : j.idx_q + 2] = (np.cos(q[k]), np.sin(q[k]))
         else:
             out[j.idx_q] = q[k]
     return out

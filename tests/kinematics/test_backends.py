@@ -1,6 +1,7 @@
 """Every backend computes the same PMP step (lfd.kinematics.pmp_law on its own arrays and layout):
 NumPy batch-last, torch eager batch-first, and the compiled step's batch-last torch form (run
 eagerly here; the compiled step itself is compared with the eager solver in test_pmp)."""
+
 import numpy as np
 import pytest
 import torch
@@ -11,8 +12,13 @@ from lfd.kinematics.backend_torch import TorchCompiled, TorchEager
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams, choose_backend
 
-COSTS = [{"name": "manipulability"}, {"name": "log_manipulability"}, {"name": "joint_limits"}, {"name": "none"},
-         {"name": "sum", "terms": [{"name": "manipulability"}, {"name": "joint_limits", "weight": 3.0}]}]
+COSTS = [
+    {"name": "manipulability"},
+    {"name": "log_manipulability"},
+    {"name": "joint_limits"},
+    {"name": "none"},
+    {"name": "sum", "terms": [{"name": "manipulability"}, {"name": "joint_limits", "weight": 3.0}]},
+]
 NAMES = ("q", "qd", "err_pos", "err_rot", "manipulability", "cost", "limit_hit", "saturated")
 
 
@@ -39,16 +45,31 @@ def _steps(robot, cost, P, q, pG, RG, v, kh, dt, ff):
         r = TorchEager(robot, cost, P).step(t(q), t(pG), t(RG), t(v), dt, t(nkA), ff)
         out["torch"] = [x.numpy() for x in r]
         last = TorchCompiled(robot, cost, P)
-        r = TorchCompiled._step_last(last, t(q.T.copy()), t(pG.T.copy()), t(RG.transpose(1, 2, 0).copy()),
-                                     t(v.T.copy()), torch.tensor(dt, dtype=torch.float64), t(nkA.T.copy()), ff)
+        r = TorchCompiled._step_last(
+            last,
+            t(q.T.copy()),
+            t(pG.T.copy()),
+            t(RG.transpose(1, 2, 0).copy()),
+            t(v.T.copy()),
+            torch.tensor(dt, dtype=torch.float64),
+            t(nkA.T.copy()),
+            ff,
+        )
         out["batch_last"] = [x.numpy().T if x.ndim == 2 else x.numpy() for x in r]
     return out
 
 
 @pytest.mark.parametrize("cost_section", COSTS, ids=lambda c: c["name"])
-@pytest.mark.parametrize("options", [{}, {"law": "pmp"}, {"project_cost": False, "cost_limit": False},
-                                     {"law": "pmp", "feedforward": False},
-                                     {"law": "pmp", "gains": [1.0, 0.5, 2.0, 1.0, 0.7, 1.3, 1.0]}])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"law": "pmp"},
+        {"project_cost": False, "cost_limit": False},
+        {"law": "pmp", "feedforward": False},
+        {"law": "pmp", "gains": [1.0, 0.5, 2.0, 1.0, 0.7, 1.3, 1.0]},
+    ],
+)
 def test_every_backend_computes_the_same_step(robot, cost_section, options):
     rng = np.random.default_rng(3)
     P = PMPParams(**options)
@@ -60,8 +81,9 @@ def test_every_backend_computes_the_same_step(robot, cost_section, options):
     assert got["numpy"][7].any() and not got["numpy"][7].all()  # some saturated, some not: both branches
     for other in ("torch", "batch_last"):
         for name, w, g in zip(NAMES, got["numpy"], got[other]):
-            np.testing.assert_allclose(np.asarray(g, float), np.asarray(w, float), rtol=1e-11, atol=1e-12,
-                                       err_msg=f"{other}: {name}")
+            np.testing.assert_allclose(
+                np.asarray(g, float), np.asarray(w, float), rtol=1e-11, atol=1e-12, err_msg=f"{other}: {name}"
+            )
 
 
 class _TorchOnly:

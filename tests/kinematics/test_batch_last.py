@@ -1,5 +1,6 @@
 """The batch-last kernels (the compiled step's form) compute what the batch-first ones do; run
 eagerly here (the compiled step is compared with the eager solver in test_pmp / test_compile_fallback)."""
+
 import numpy as np
 import torch
 

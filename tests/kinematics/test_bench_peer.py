@@ -1,4 +1,5 @@
 """The benchmark's Pinocchio + NumPy peer computes the same PMP step as the solver's NumPy backend."""
+
 import numpy as np
 
 from benchmarks.bench_kinematics import PinocchioStep, _targets
@@ -19,8 +20,15 @@ def test_peer_step_equals_batched_step(robot):
     step = NumpyBackend(robot, cost, params)
     kh = np.array([1.0, 1.0, 0.0, 3.0])
     with np.errstate(divide="ignore"):
-        out = step.step(step.state(q), T_S_G[:, :3, 3].T.copy(), T_S_G[:, :3, :3].transpose(1, 2, 0).copy(),
-                        v_S.T.copy(), 0.0025, step.gains(kh), 1.0)
+        out = step.step(
+            step.state(q),
+            T_S_G[:, :3, 3].T.copy(),
+            T_S_G[:, :3, :3].transpose(1, 2, 0).copy(),
+            v_S.T.copy(),
+            0.0025,
+            step.gains(kh),
+            1.0,
+        )
     out = [x.T for x in out[:2]]
     peer = PinocchioStep(robot, params, weight=cost.params.weight)
     for b in range(4):

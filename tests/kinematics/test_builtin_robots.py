@@ -1,5 +1,6 @@
 """The built-in Panda and UR5e against their manufacturers' DH tables and Pinocchio; every built-in's asset
 is its module's text; the MuJoCo replay arm compiles from the same URDF."""
+
 import importlib
 
 import numpy as np
@@ -62,8 +63,9 @@ def test_asset_is_the_modules_text(name):
     assert mod.ASSET.read_text() == mod.urdf_text(), f"assets/{name}.urdf is stale: python -m {mod.__name__}"
 
 
-@pytest.mark.parametrize("name, dh", [("panda", lambda q: panda_dh_flange(q)),
-                                      ("ur5e", lambda q: ur5e_dh_frames(q)[-1])])
+@pytest.mark.parametrize(
+    "name, dh", [("panda", lambda q: panda_dh_flange(q)), ("ur5e", lambda q: ur5e_dh_frames(q)[-1])]
+)
 def test_flange_equals_the_published_dh_table(name, dh):
     robot = load_robot({"name": name, "tool_xyz": (0, 0, 0), "tool_rpy": (0, 0, 0)})
     q = _q(robot, 16, seed=3)
@@ -99,7 +101,9 @@ def test_fk_and_jacobians_equal_pinocchio(name):
         qp = pin.neutral(model)
         for jid in range(1, model.njoints):
             j = model.joints[jid]
-            qp[j.idx_q:j.idx_q + j.nq] = (np.cos(q[b, jid - 1]), np.sin(q[b, jid - 1])) if j.nq == 2 else q[b, jid - 1]
+            qp[j.idx_q : j.idx_q + j.nq] = (
+                (np.cos(q[b, jid - 1]), np.sin(q[b, jid - 1])) if j.nq == 2 else q[b, jid - 1]
+            )
         pin.framesForwardKinematics(model, data, qp)
         np.testing.assert_allclose(T[b], data.oMf[fid].homogeneous, atol=1e-9)
         Jp = pin.computeFrameJacobian(model, data, qp, fid, pin.LOCAL_WORLD_ALIGNED)

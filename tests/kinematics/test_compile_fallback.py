@@ -1,5 +1,6 @@
 """Without a C++ compiler, or when inductor fails, the solver runs its eager step: one line on
 stderr, the same placement result."""
+
 import os
 import subprocess
 import sys
@@ -53,7 +54,9 @@ def _solve(robot, compile_):
 def _no_compiler_child(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("CXX", "CC")}
     env["PATH"] = str(Path(sys.executable).parent)  # python, but no gcc / g++ / cc / clang
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    )
     env["TORCHINDUCTOR_CACHE_DIR"] = str(tmp_path / "inductor")  # a new machine: nothing cached
     out = tmp_path / "child.npz"
     p = subprocess.run([sys.executable, "-c", CHILD, str(out)], env=env, capture_output=True, text=True, timeout=600)
@@ -78,6 +81,7 @@ def test_inductor_failure_falls_back_once(robot, monkeypatch, capsys):
     def broken_compile(fn, **kw):
         def run(*a):
             raise RuntimeError("C++ compile error: cc1plus: fatal error\nmore detail")
+
         return run
 
     monkeypatch.setattr(torch, "compile", broken_compile)
@@ -86,8 +90,10 @@ def test_inductor_failure_falls_back_once(robot, monkeypatch, capsys):
     a = _solve(robot, True)
     b = _solve(robot, True)  # a second solver in the same process says nothing more
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
-    assert err == ["lfd: solver.compile: torch.compile failed (RuntimeError: C++ compile error: cc1plus: fatal error); "
-                   "running the solver step eagerly instead (same results to float rounding, only slower)"]
+    assert err == [
+        "lfd: solver.compile: torch.compile failed (RuntimeError: C++ compile error: cc1plus: fatal error); "
+        "running the solver step eagerly instead (same results to float rounding, only slower)"
+    ]
     eager = _solve(robot, False)
     np.testing.assert_array_equal(a.q, eager.q)
     np.testing.assert_array_equal(b.q, eager.q)

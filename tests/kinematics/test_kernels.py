@@ -1,4 +1,5 @@
 """Fused kernel, Hessian, SPD solve, torch so3 log and cost gradients against independent references."""
+
 import numpy as np
 import pytest
 import torch
@@ -109,8 +110,9 @@ def test_cost_gradient_matches_finite_differences(robot, section):
     q = torch.as_tensor(random_q(robot, 5, seed=7))
     h, g = hg(q)
     eps = 1e-6
-    fd = torch.stack([(hg(q + eps * e)[0] - hg(q - eps * e)[0]) / (2 * eps)
-                      for e in torch.eye(7, dtype=torch.float64)], -1)
+    fd = torch.stack(
+        [(hg(q + eps * e)[0] - hg(q - eps * e)[0]) / (2 * eps) for e in torch.eye(7, dtype=torch.float64)], -1
+    )
     torch.testing.assert_close(g, fd, atol=1e-6 * max(1.0, float(g.abs().max())), rtol=1e-6)
     assert float(g.abs().max()) > 0
 

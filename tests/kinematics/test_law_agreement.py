@@ -1,5 +1,6 @@
 """The Gauss-Newton law (the default) and the paper's first-order PMP law agree: the same joint
 solution to within the PMP law's own lag, the same manipulability, both within the tracking limits."""
+
 import numpy as np
 import pytest
 

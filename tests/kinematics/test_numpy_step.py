@@ -1,5 +1,6 @@
 """The default solve (the NumPy backend; with gn_stride a step every gn_stride-th sample) agrees with
 the torch eager backend's solve (one step per sample)."""
+
 import numpy as np
 
 from lfd.geometry.so3 import so3_log
@@ -57,11 +58,13 @@ def test_stride_two_agrees_with_a_step_per_sample(robot):
     assert two.err_pos[:3, 1::2].max() <= 1.5 * two.err_pos[:3, ::2].max()
     T_S_E = robot.fk(two.q[:, 1:-1:2].reshape(-1, 7)).numpy().reshape(4, -1, 4, 4)
     T_R_E = T[:, None] @ T_S_E
-    np.testing.assert_allclose(two.err_pos[:, 1:-1:2], np.linalg.norm(T_R_E[..., :3, 3] - ref.p[1:-1:2], axis=-1),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        two.err_pos[:, 1:-1:2], np.linalg.norm(T_R_E[..., :3, 3] - ref.p[1:-1:2], axis=-1), atol=1e-12
+    )
     R_err = np.swapaxes(T_R_E[..., :3, :3], -1, -2) @ ref.R[1:-1:2]
-    np.testing.assert_allclose(two.err_rot[:, 1:-1:2], np.linalg.norm(so3_log(R_err.reshape(-1, 3, 3)), axis=-1)
-                               .reshape(4, -1), atol=1e-9)
+    np.testing.assert_allclose(
+        two.err_rot[:, 1:-1:2], np.linalg.norm(so3_log(R_err.reshape(-1, 3, 3)), axis=-1).reshape(4, -1), atol=1e-9
+    )
 
 
 def test_stride_two_picks_the_same_grid_base(robot):

@@ -1,5 +1,6 @@
 """PMP with one reference per candidate: a batched solve (candidate b tracking reference b from base b) gives
 what B separate solves give, on every path (NumPy step, torch step, held candidates, strided steps)."""
+
 import dataclasses
 
 import numpy as np
@@ -37,8 +38,12 @@ def solver(**kw):
 @pytest.fixture(scope="module")
 def batch():
     ref = synthetic_reference(duration=15.0, rate=20.0)
-    refs = [moved(ref, 0.02, -0.01, 0.26), moved(ref, -0.015, 0.02, -0.26), ref,
-            moved(ref, 3.0, 0.0, 0.0)]  # the last: 3 m away, held after the convergence phase
+    refs = [
+        moved(ref, 0.02, -0.01, 0.26),
+        moved(ref, -0.015, 0.02, -0.26),
+        ref,
+        moved(ref, 3.0, 0.0, 0.0),
+    ]  # the last: 3 m away, held after the convergence phase
     bases = [base(-0.5, 0.0), base(-0.48, 0.03, yaw=0.1), base(-0.3, 0.4, yaw=-0.9), base(-0.5, 0.0)]
     return refs, np.stack(bases)
 
@@ -62,7 +67,7 @@ def test_batched_references_equal_separate_solves(robot, batch, path, monkeypatc
     cost = make_cost({"name": "manipulability"}, robot)
     q_init = robot.home + 0.1
     batched = s.solve(robot, cost, bases, refs, q_init=q_init)
-    separate = [s.solve(robot, cost, bases[b:b + 1], r, q_init=q_init) for b, r in enumerate(refs)]
+    separate = [s.solve(robot, cost, bases[b : b + 1], r, q_init=q_init) for b, r in enumerate(refs)]
     assert batched.stats == {"held": 1} and all(one.stats == {} for one in separate[:3])
     assert_same(batched, separate)
     # the candidates really follow different references: each tool path on its own, cm off the others'

@@ -1,4 +1,5 @@
 """PMP solver: convergence, tracking, limits, unreachable targets (eager mode: no compile in tests)."""
+
 import numpy as np
 import pytest
 
@@ -21,8 +22,13 @@ def static_reference(p, yaw=0.3, duration=0.5):
 
     t = np.arange(int(duration * 100) + 1) / 100
     R = np.repeat((rot_z(yaw) @ np.diag([1.0, -1, -1]))[None], len(t), 0)
-    return Reference(t=t, p=np.repeat(np.asarray(p, float)[None], len(t), 0), R=R, d=np.full(len(t), 0.05),
-                     cov=np.zeros((len(t), 7, 7)))
+    return Reference(
+        t=t,
+        p=np.repeat(np.asarray(p, float)[None], len(t), 0),
+        R=R,
+        d=np.full(len(t), 0.05),
+        cov=np.zeros((len(t), 7, 7)),
+    )
 
 
 def solver(**kw):
@@ -36,10 +42,11 @@ def test_converges_on_reachable_static_targets(robot, stride):
     bases = np.stack([base(-0.5, 0.0), base(-0.3, 0.4, yaw=-0.9), base(0.45, 0.1, yaw=np.pi)])
     # the cost's null-space motion (still at its speed cap here) leaves a task error second order
     # in the step: 4x with a step every 2nd sample
-    tol = 1e-5 * stride ** 2
+    tol = 1e-5 * stride**2
     for ff in (True, False):  # with and without the feedforward extension (static: identical law)
-        r = solver(feedforward=ff, gn_stride=stride).solve(robot, make_cost({"name": "manipulability"}, robot), bases,
-                                                           ref)
+        r = solver(feedforward=ff, gn_stride=stride).solve(
+            robot, make_cost({"name": "manipulability"}, robot), bases, ref
+        )
         assert np.all(r.converge_err_pos < 1e-4) and np.all(r.converge_err_rot < 1e-4)
         assert np.all(r.err_pos[:, -1] < tol) and not r.limit_hit.any()
         # the solution really reaches the target: check with the independent pk path
@@ -127,8 +134,9 @@ def test_k_h_scale_of_the_wrong_length_is_one_line_error(robot):
 
     bases = np.stack([base(-0.5, 0.0), base(-0.4, 0.3)])
     with pytest.raises(InputError, match=r"k_h_scale has shape \(3,\); expected \(2,\), one per base"):
-        solver().solve(robot, make_cost({"name": "none"}, robot), bases, static_reference([0.0, 0.0, 0.1]),
-                       k_h_scale=np.ones(3))
+        solver().solve(
+            robot, make_cost({"name": "none"}, robot), bases, static_reference([0.0, 0.0, 0.1]), k_h_scale=np.ones(3)
+        )
 
 
 def test_substeps_follow_max_dt():

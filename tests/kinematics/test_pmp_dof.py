@@ -1,5 +1,6 @@
 """PMP on arms of 6 and 7 joints: for a 6-DoF arm the redundancy terms vanish (no null space), for a
 7-DoF arm they move the joints without moving the tool; the joint limits hold on each."""
+
 import numpy as np
 import pytest
 
@@ -20,8 +21,9 @@ def _solve(robot, cost, bases, k_h_scale):
     ref = synthetic_reference(duration=3.0)
     n = 101
     ref = Reference(t=ref.t[:n], p=ref.p[:n], R=ref.R[:n], d=ref.d[:n], cov=ref.cov[:n])
-    return PMPSolver(PMPParams(compile=False, converge_s=1.0)).solve(robot, make_cost(cost, robot), bases, ref,
-                                                                     k_h_scale=k_h_scale)
+    return PMPSolver(PMPParams(compile=False, converge_s=1.0)).solve(
+        robot, make_cost(cost, robot), bases, ref, k_h_scale=k_h_scale
+    )
 
 
 @pytest.mark.parametrize("cost", [{"name": "manipulability"}, {"name": "joint_limits"}])

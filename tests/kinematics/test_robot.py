@@ -1,4 +1,5 @@
 """URDF and the pytorch-kinematics path against independent implementations (Pinocchio, yourdfpy)."""
+
 import numpy as np
 import pytest
 import torch

@@ -1,5 +1,6 @@
 """The robot kind: the Gen3's numbers and names live only in its module, configs select a robot, bad URDFs
 are refused in one line naming the link or joint."""
+
 import ast
 from pathlib import Path
 
@@ -12,10 +13,36 @@ from lfd.kinematics.robot import load_robot
 ROOT = Path(__file__).resolve().parents[2] / "lfd"
 GEN3_HOME = ROOT / "kinematics" / "robots" / "gen3.py"
 # distinctive numbers of Kinova's published description (origins, limits, masses) and its names
-GEN3_NUMBERS = {0.15643, 0.005375, 0.12838, 0.21038, 0.006375, 0.20843, 0.00017505, 0.10593, 0.061525, 1.3963,
-                1.2218, 2.24, 2.57, 2.09, 1.697, 1.3773, 1.1636, 0.9302, 0.6781}
-GEN3_STRINGS = ("joint_1", "joint_7", "end_effector_link", "bracelet_link", "half_arm_",
-                "spherical_wrist_", "gen3.urdf")
+GEN3_NUMBERS = {
+    0.15643,
+    0.005375,
+    0.12838,
+    0.21038,
+    0.006375,
+    0.20843,
+    0.00017505,
+    0.10593,
+    0.061525,
+    1.3963,
+    1.2218,
+    2.24,
+    2.57,
+    2.09,
+    1.697,
+    1.3773,
+    1.1636,
+    0.9302,
+    0.6781,
+}
+GEN3_STRINGS = (
+    "joint_1",
+    "joint_7",
+    "end_effector_link",
+    "bracelet_link",
+    "half_arm_",
+    "spherical_wrist_",
+    "gen3.urdf",
+)
 GEN3_IDENTIFIERS = ("gen3", "kinova", "kortex")
 
 
@@ -42,8 +69,15 @@ def gen3_constants(path: Path) -> list[str]:
                 hits.append(f"{where}: {v}")
             elif isinstance(v, str) and (s := next((g for g in GEN3_STRINGS if g in v), None)):
                 hits.append(f"{where}: {s!r}")
-        names = [node.id] if isinstance(node, ast.Name) else [node.attr] if isinstance(node, ast.Attribute) else \
-            [node.name] if isinstance(node, (ast.FunctionDef, ast.ClassDef)) else []
+        names = (
+            [node.id]
+            if isinstance(node, ast.Name)
+            else [node.attr]
+            if isinstance(node, ast.Attribute)
+            else [node.name]
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef))
+            else []
+        )
         hits += [f"{where}: {n}" for n in names if any(g in n.lower() for g in GEN3_IDENTIFIERS)]
     return hits
 
@@ -91,8 +125,9 @@ def test_any_urdf_with_robot_urdf(tmp_path):
     from lfd.app import compose_checked
 
     path = _write(tmp_path, _gen3_text())
-    cfg = compose_checked(["robot=urdf", f"robot.urdf={path}", "robot.base_link=base_link",
-                           "robot.tool_link=end_effector_link"])
+    cfg = compose_checked(
+        ["robot=urdf", f"robot.urdf={path}", "robot.base_link=base_link", "robot.tool_link=end_effector_link"]
+    )
     m, ref = load_robot(cfg.robot), load_robot()
     q = ref.home + np.random.default_rng(0).uniform(-0.5, 0.5, (3, 7))
     np.testing.assert_allclose(m.fk(q).numpy(), ref.fk(q).numpy(), atol=1e-15)
@@ -107,7 +142,7 @@ def test_a_joint_axis_other_than_z_is_folded_into_the_transforms(tmp_path):
     text = _gen3_text()
     i = text.index('<joint name="joint_3"')
     j = text.index('<axis xyz="0 0 1"/>', i)
-    path = _write(tmp_path, text[:j] + '<axis xyz="0 0 -1"/>' + text[j + len('<axis xyz="0 0 1"/>'):])
+    path = _write(tmp_path, text[:j] + '<axis xyz="0 0 -1"/>' + text[j + len('<axis xyz="0 0 1"/>') :])
     m, ref = load_robot({"name": "urdf", "urdf": path, "tool_link": "end_effector_link"}), load_robot()
     q = ref.home + np.random.default_rng(1).uniform(-0.5, 0.5, (4, 7))
     q_flip = q * np.array([1, 1, -1, 1, 1, 1, 1])
@@ -124,19 +159,42 @@ def test_a_joint_axis_other_than_z_is_folded_into_the_transforms(tmp_path):
     np.testing.assert_allclose(m.jacobian(q_flip).numpy(), J, atol=1e-12)
 
 
-@pytest.mark.parametrize("edit, cfg, message", [
-    # the tool link does not hang below the base link
-    (None, {"base_link": "forearm_link", "tool_link": "shoulder_link"}, "'shoulder_link' does not hang below base link 'forearm_link'"),
-    (lambda t: t.replace('lower="-2.24" upper="2.24"', ""), {}, "joint joint_2 .revolute. has no <limit lower= upper=>"),
-    (lambda t: t.replace('effort="9.0" velocity="1.2218"', 'velocity="1.2218"', 1), {}, "joint joint_5 has no velocity/effort"),
-    (lambda t: t[:t.index("<inertial>", t.index('<link name="forearm_link"'))]
-     + t[t.index("</inertial>", t.index('<link name="forearm_link"')) + len("</inertial>"):], {},
-     "link forearm_link .below joint joint_4. has no inertial mass"),
-    (lambda t: t.replace('<joint name="joint_4" type="revolute">', '<joint name="joint_4" type="prismatic">'), {},
-     "joint joint_4 is prismatic"),
-    (None, {"tool_link": "forearm_link"}, "4 movable joints from base_link to forearm_link; expected at least 6"),
-    (None, {"tool_link": "nope_link"}, "tool link 'nope_link' not found"),
-])
+@pytest.mark.parametrize(
+    "edit, cfg, message",
+    [
+        # the tool link does not hang below the base link
+        (
+            None,
+            {"base_link": "forearm_link", "tool_link": "shoulder_link"},
+            "'shoulder_link' does not hang below base link 'forearm_link'",
+        ),
+        (
+            lambda t: t.replace('lower="-2.24" upper="2.24"', ""),
+            {},
+            "joint joint_2 .revolute. has no <limit lower= upper=>",
+        ),
+        (
+            lambda t: t.replace('effort="9.0" velocity="1.2218"', 'velocity="1.2218"', 1),
+            {},
+            "joint joint_5 has no velocity/effort",
+        ),
+        (
+            lambda t: (
+                t[: t.index("<inertial>", t.index('<link name="forearm_link"'))]
+                + t[t.index("</inertial>", t.index('<link name="forearm_link"')) + len("</inertial>") :]
+            ),
+            {},
+            "link forearm_link .below joint joint_4. has no inertial mass",
+        ),
+        (
+            lambda t: t.replace('<joint name="joint_4" type="revolute">', '<joint name="joint_4" type="prismatic">'),
+            {},
+            "joint joint_4 is prismatic",
+        ),
+        (None, {"tool_link": "forearm_link"}, "4 movable joints from base_link to forearm_link; expected at least 6"),
+        (None, {"tool_link": "nope_link"}, "tool link 'nope_link' not found"),
+    ],
+)
 def test_bad_urdfs_are_refused_in_one_line_naming_the_link_or_joint(tmp_path, edit, cfg, message):
     text = _gen3_text()
     path = _write(tmp_path, edit(text) if edit else text)

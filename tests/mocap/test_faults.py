@@ -1,5 +1,6 @@
 """One test per capture fault the filter must survive (gaps, ghosts, swaps, clocks, units, shapes),
 each asserting the outcome (pose within tolerance, or the error)."""
+
 import dataclasses
 import logging
 
@@ -114,7 +115,9 @@ def test_timestamps_refused(markers, clean_rec):
 def test_missing_configured_marker(markers, clean_rec):
     rec = clean_rec
     keep = [i for i, n in enumerate(rec.labels) if n != "G3"]
-    bad = dataclasses.replace(rec, labels=[rec.labels[i] for i in keep], markers=rec.markers[:, keep], source="take3.csv")
+    bad = dataclasses.replace(
+        rec, labels=[rec.labels[i] for i in keep], markers=rec.markers[:, keep], source="take3.csv"
+    )
     with pytest.raises(InputError, match=r"^take3.csv: configured marker\(s\) G3 not in the recording"):
         _dls().process(bad, markers)
     Y = rec.markers.copy()
@@ -126,7 +129,9 @@ def test_missing_configured_marker(markers, clean_rec):
 def test_mm_read_as_m_caught_from_rigid_body_size(markers, clean_rec, pose_errors):
     rec = clean_rec
     bad = dataclasses.replace(rec, markers=rec.markers * 1000.0, source="take9.csv", units_note="wide CSV units m")
-    with pytest.raises(InputError, match=r"^take9.csv: gripper markers are 1000x the configured rigid body: looks like mm read as m"):
+    with pytest.raises(
+        InputError, match=r"^take9.csv: gripper markers are 1000x the configured rigid body: looks like mm read as m"
+    ):
         _dls().process(bad, markers)
     back = dataclasses.replace(rec, markers=rec.markers / 1000.0, source="take9.csv")
     with pytest.raises(InputError, match="looks like m read as mm"):

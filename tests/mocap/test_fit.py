@@ -48,7 +48,9 @@ def test_gauss_newton_converges_to_least_squares_from_warm_start(markers):
     X, T, Y, rng = _data(markers, noise=2e-4)
     ref = kabsch(X, Y)
     # the previous frame of a demonstration: a few mm and degrees away
-    T0 = T @ se3_exp(np.concatenate([0.005 * rng.standard_normal((len(T), 3)), 0.05 * rng.standard_normal((len(T), 3))], 1))
+    T0 = T @ se3_exp(
+        np.concatenate([0.005 * rng.standard_normal((len(T), 3)), 0.05 * rng.standard_normal((len(T), 3))], 1)
+    )
     g = gauss_newton(X, Y, T0, iterations=10)
     dp, dr = se3_distance(g.T, ref.T)
     assert dp.max() < 1e-10 and dr.max() < 1e-9

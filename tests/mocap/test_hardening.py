@@ -6,6 +6,7 @@ data/ezc3d_*.c3d are the reliability engineer's reproducers (a synthetic-world C
 one dimension or 45 bytes of its parameter section changed): unguarded, ezc3d segfaults on the first,
 allocates ~12 GB on the second and runs for minutes on the third.
 """
+
 import dataclasses
 import os
 import re
@@ -75,8 +76,11 @@ def test_ezc3d_itself_is_bounded_when_the_check_is_bypassed(monkeypatch):
     """The second line of defence: the same files handed straight to ezc3d (no check) crash, blow
     the memory limit or time out in the child, never in the process; each is one InputError line."""
     monkeypatch.setattr(c3d_reader, "C3D_TIMEOUT_S", 3.0)
-    expected = {"ezc3d_segfault_analog_offset.c3d": "crashed (SIGSEGV)", "ezc3d_12GB.c3d": "bad_alloc",
-                "ezc3d_hang.c3d": "did not finish within"}
+    expected = {
+        "ezc3d_segfault_analog_offset.c3d": "crashed (SIGSEGV)",
+        "ezc3d_12GB.c3d": "bad_alloc",
+        "ezc3d_hang.c3d": "did not finish within",
+    }
     for name, what in expected.items():
         path = DATA / name
         layout = c3dcheck.C3dLayout("intel", 0, 0, 0, None, True, 0, 0, path.stat().st_size)
@@ -105,7 +109,7 @@ def test_run_bounded_result_exception_crash_timeout_memory():
 
 def _edit(raw: bytes, at: int, new: bytes) -> bytes:
     b = bytearray(raw)
-    b[at:at + len(new)] = new
+    b[at : at + len(new)] = new
     return bytes(b)
 
 
@@ -154,28 +158,52 @@ CORRUPTIONS = {
     "key": (lambda r: _edit(r, 1, b"\x51"), "not the C3D key 0x50"),
     "mips": (lambda r: _edit(r, 512 + 3, bytes([86])), "MIPS"),
     "processor": (lambda r: _edit(r, 512 + 3, bytes([3])), "processor type byte 3"),
-    "points_vs_header": (lambda r: _edit(r, _param(r, "POINT", "USED").offset, _int16(11)),
-                         "POINT:USED = 11 but the header says 10 points"),
-    "frames_vs_header": (lambda r: _edit(r, _param(r, "POINT", "FRAMES").offset, _int16(500)),
-                         "POINT:FRAMES = 500 but the header says 121 frames"),
-    "analog_rate": (lambda r: _edit(r, _param(r, "ANALOG", "RATE").offset, _float32(1e30)),
-                    "ANALOG:RATE / POINT:RATE = 1e+30 / 120"),
-    "analog_used": (lambda r: _edit(r, _param(r, "ANALOG", "USED").offset, _int16(7)),
-                    "ANALOG:USED = 7 with 5 samples per frame"),
-    "offset_renamed": (lambda r: _edit(r, _entry_start(r, "OFFSET") + 2, b"OFFSEX"),
-                       "ANALOG:OFFSET holds 0 value(s) for 6 channels"),
-    "rate_empty": (lambda r: _rewrite(r, "POINT", "RATE", 4, (0,), b""), "POINT:RATE holds 0 value(s)); expected at least 1"),
+    "points_vs_header": (
+        lambda r: _edit(r, _param(r, "POINT", "USED").offset, _int16(11)),
+        "POINT:USED = 11 but the header says 10 points",
+    ),
+    "frames_vs_header": (
+        lambda r: _edit(r, _param(r, "POINT", "FRAMES").offset, _int16(500)),
+        "POINT:FRAMES = 500 but the header says 121 frames",
+    ),
+    "analog_rate": (
+        lambda r: _edit(r, _param(r, "ANALOG", "RATE").offset, _float32(1e30)),
+        "ANALOG:RATE / POINT:RATE = 1e+30 / 120",
+    ),
+    "analog_used": (
+        lambda r: _edit(r, _param(r, "ANALOG", "USED").offset, _int16(7)),
+        "ANALOG:USED = 7 with 5 samples per frame",
+    ),
+    "offset_renamed": (
+        lambda r: _edit(r, _entry_start(r, "OFFSET") + 2, b"OFFSEX"),
+        "ANALOG:OFFSET holds 0 value(s) for 6 channels",
+    ),
+    "rate_empty": (
+        lambda r: _rewrite(r, "POINT", "RATE", 4, (0,), b""),
+        "POINT:RATE holds 0 value(s)); expected at least 1",
+    ),
     "rate_text": (lambda r: _rewrite(r, "POINT", "RATE", -1, (3,), b"120"), "POINT:RATE is text"),
     "gen_scale_nan": (lambda r: _rewrite(r, "ANALOG", "GEN_SCALE", 4, (), _float32(np.nan)), "finite numbers"),
-    "offset_short": (lambda r: _rewrite(r, "ANALOG", "OFFSET", 2, (3,), bytes(6)),
-                     "ANALOG:OFFSET holds 3 value(s) for 6 channels"),
-    "next_pointer": (lambda r: _edit(r, _entry_start(r, "GEN_SCALE") + 2 + 9, _int16(
-        int.from_bytes(r[_entry_start(r, "GEN_SCALE") + 11: _entry_start(r, "GEN_SCALE") + 13], "little") + 1)),
-                     "is not where the entry ends"),
+    "offset_short": (
+        lambda r: _rewrite(r, "ANALOG", "OFFSET", 2, (3,), bytes(6)),
+        "ANALOG:OFFSET holds 3 value(s) for 6 channels",
+    ),
+    "next_pointer": (
+        lambda r: _edit(
+            r,
+            _entry_start(r, "GEN_SCALE") + 2 + 9,
+            _int16(
+                int.from_bytes(r[_entry_start(r, "GEN_SCALE") + 11 : _entry_start(r, "GEN_SCALE") + 13], "little") + 1
+            ),
+        ),
+        "is not where the entry ends",
+    ),
     "name_chars": (lambda r: _edit(r, _entry_start(r, "GEN_SCALE") + 2, b"GEN SCALE"), "name b'GEN SCALE'"),
     "group_id_zero": (lambda r: _edit(r, _entry_start(r, "GEN_SCALE") + 1, b"\x00"), "group id 0"),
-    "dims_too_big": (lambda r: _edit(r, _param(r, "POINT", "DESCRIPTIONS").offset - 2, bytes([255, 255])),
-                     "past the parameter section"),
+    "dims_too_big": (
+        lambda r: _edit(r, _param(r, "POINT", "DESCRIPTIONS").offset - 2, bytes([255, 255])),
+        "past the parameter section",
+    ),
     "negative_dims": (lambda r: _edit(r, _param(r, "POINT", "LABELS").offset - 3, bytes([0xFE])), "-2 dimensions"),
     "data_type": (lambda r: _edit(r, _param(r, "POINT", "LABELS").offset - 4, bytes([3])), "data type 3"),
     "data_start_before_params": (lambda r: _edit(r, 16, _int16(1)), "data start block 1"),
@@ -211,7 +239,10 @@ def test_long_c3d_is_an_error_not_silently_cut(tmp_path):
     rec = MarkerRecording(trial="long", t=t, labels=["A"], markers=Y)
     p = writers.write_c3d(rec, tmp_path / "long.c3d", units="m", truth=False)
     assert check_c3d(p).frames is None  # the count is not in the header
-    with pytest.raises(InputError, match=r"long.c3d: long C3D \(>= 65535 frames\) holding at least 699\d\d frames, ezc3d reads only 65535;"):
+    with pytest.raises(
+        InputError,
+        match=r"long.c3d: long C3D \(>= 65535 frames\) holding at least 699\d\d frames, ezc3d reads only 65535;",
+    ):
         read_c3d(p)
 
 
@@ -307,8 +338,14 @@ def test_wrench_glitches_dropped_corruption_refused(rec, tmp_path):
     w[8, 2] = np.inf
     back = read_npz(writers.write_npz(dataclasses.replace(rec, wrench=w), tmp_path / "g.npz"))
     assert back.wrench is not None and np.isfinite(back.wrench).all()
-    assert np.abs(back.wrench[:, :3]).max() <= faults.MAX_FORCE_N and np.abs(back.wrench[:, 3:]).max() <= faults.MAX_MOMENT_NM
-    assert "beyond |F| 10000 N / |M| 1000 N*m dropped" in back.units_note and "non-finite component dropped" in back.units_note
+    assert (
+        np.abs(back.wrench[:, :3]).max() <= faults.MAX_FORCE_N
+        and np.abs(back.wrench[:, 3:]).max() <= faults.MAX_MOMENT_NM
+    )
+    assert (
+        "beyond |F| 10000 N / |M| 1000 N*m dropped" in back.units_note
+        and "non-finite component dropped" in back.units_note
+    )
     # a data block of garbage: most samples absurd -> the file is refused, by name
     junk = rec.wrench.copy()
     junk[::3] = 1e30

@@ -1,4 +1,5 @@
 """Readers: round trips through every format, SI conversion, wrench channels, truth, bad files."""
+
 import dataclasses
 
 import numpy as np
@@ -86,7 +87,9 @@ def test_bad_files_one_line_errors(rec, tmp_path):
     c = writers.write_c3d(rec, tmp_path / "t.c3d")
     raw = c.read_bytes()
     (tmp_path / "trunc.c3d").write_bytes(raw[: len(raw) // 3])
-    with pytest.raises(InputError, match=r"trunc.c3d: truncated C3D: the header promises 121 frames, the file holds \d+$") as e:
+    with pytest.raises(
+        InputError, match=r"trunc.c3d: truncated C3D: the header promises 121 frames, the file holds \d+$"
+    ) as e:
         read_c3d(tmp_path / "trunc.c3d")
     assert "\n" not in str(e.value)
     (tmp_path / "head.c3d").write_bytes(raw[:700])  # cut inside the parameter section

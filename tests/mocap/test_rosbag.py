@@ -1,4 +1,5 @@
 """demos=rosbag on rosbag2 bags (sqlite3 and mcap) that the tests write with ``rosbags`` itself."""
+
 from __future__ import annotations
 
 import subprocess
@@ -25,23 +26,29 @@ LATENCY_NS = 37_000_000  # receive stamps lag the header stamps, with jitter
 
 
 def _header(ns: int, frame: str):
-    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
-                                    frame_id=frame)
+    return T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame
+    )
 
 
 def _pose(M):
     q = matrix_to_quat(M[:3, :3])  # wxyz
-    return T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=M[0, 3], y=M[1, 3], z=M[2, 3]),
-                                       orientation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]))
+    return T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=M[0, 3], y=M[1, 3], z=M[2, 3]),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
+    )
 
 
 def _tf(ns, frame, child, M):
     q = matrix_to_quat(M[:3, :3])
     return T["geometry_msgs/msg/TransformStamped"](
-        header=_header(ns, frame), child_frame_id=child,
+        header=_header(ns, frame),
+        child_frame_id=child,
         transform=T["geometry_msgs/msg/Transform"](
             translation=T["geometry_msgs/msg/Vector3"](x=M[0, 3], y=M[1, 3], z=M[2, 3]),
-            rotation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0])))
+            rotation=T["geometry_msgs/msg/Quaternion"](x=q[1], y=q[2], z=q[3], w=q[0]),
+        ),
+    )
 
 
 def write_bag(path: Path, storage: str, streams: dict[str, tuple[str, list[tuple[int, object]]]]) -> Path:
@@ -59,8 +66,15 @@ def trajectory(n=300, rate=100.0):
     k = np.arange(n)
     stamps = T0_NS + (k * 1e9 / rate).astype(np.int64)
     s = k / rate
-    T_W_G = np.stack([se3_from_Rp(so3_exp(np.array([0.2 * np.sin(x), 0.1, 0.3 * x])),
-                                  np.array([0.4 + 0.1 * np.sin(x), 0.05 * x, 0.3 - 0.02 * x])) for x in s])
+    T_W_G = np.stack(
+        [
+            se3_from_Rp(
+                so3_exp(np.array([0.2 * np.sin(x), 0.1, 0.3 * x])),
+                np.array([0.4 + 0.1 * np.sin(x), 0.05 * x, 0.3 - 0.02 * x]),
+            )
+            for x in s
+        ]
+    )
     d = 0.08 - 0.03 * (s / s[-1])
     T_W_R = se3_from_Rp(so3_exp(np.array([0.0, 0.0, 0.4])), np.array([0.5, 0.1, 0.0]))
     wrench = np.stack([np.sin(s), np.cos(s), -9.81 + 0 * s, 0.1 * s, -0.2 * s, 0.01 + 0 * s], 1)
@@ -70,45 +84,102 @@ def trajectory(n=300, rate=100.0):
 def _marker(ns_, frame, ns, mid, p, text):
     C, V = T["std_msgs/msg/ColorRGBA"], T["geometry_msgs/msg/Vector3"]
     return T["visualization_msgs/msg/Marker"](
-        header=_header(ns_, frame), ns=ns, id=mid, type=2, action=0, pose=_pose(se3_from_Rp(np.eye(3), p)),
-        scale=V(x=0.01, y=0.01, z=0.01), color=C(r=1.0, g=1.0, b=1.0, a=1.0),
-        lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0), frame_locked=False, points=[], colors=[],
-        texture_resource="", texture=T["sensor_msgs/msg/CompressedImage"](header=_header(0, ""), format="", data=np.zeros(0, np.uint8)),
-        uv_coordinates=[], text=text, mesh_resource="", mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
-        mesh_use_embedded_materials=False)
+        header=_header(ns_, frame),
+        ns=ns,
+        id=mid,
+        type=2,
+        action=0,
+        pose=_pose(se3_from_Rp(np.eye(3), p)),
+        scale=V(x=0.01, y=0.01, z=0.01),
+        color=C(r=1.0, g=1.0, b=1.0, a=1.0),
+        lifetime=T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0),
+        frame_locked=False,
+        points=[],
+        colors=[],
+        texture_resource="",
+        texture=T["sensor_msgs/msg/CompressedImage"](header=_header(0, ""), format="", data=np.zeros(0, np.uint8)),
+        uv_coordinates=[],
+        text=text,
+        mesh_resource="",
+        mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
+        mesh_use_embedded_materials=False,
+    )
 
 
-def rigid_bag(path: Path, storage: str, n=300, drop: str | None = None, gripper_as="pose", fingers_as="joint_state") -> dict:
+def rigid_bag(
+    path: Path, storage: str, n=300, drop: str | None = None, gripper_as="pose", fingers_as="joint_state"
+) -> dict:
     stamps, T_W_G, d, T_W_R, wrench = trajectory(n)
     rng = np.random.default_rng(0)
     recv = stamps + LATENCY_NS + rng.integers(0, 20_000_000, n)  # receive clock: late and jittery
-    PS, JS, WS = (T["geometry_msgs/msg/PoseStamped"], T["sensor_msgs/msg/JointState"],
-                  T["geometry_msgs/msg/WrenchStamped"])
+    PS, JS, WS = (
+        T["geometry_msgs/msg/PoseStamped"],
+        T["sensor_msgs/msg/JointState"],
+        T["geometry_msgs/msg/WrenchStamped"],
+    )
     V = T["geometry_msgs/msg/Vector3"]
     if gripper_as == "pose":
-        gripper = ("geometry_msgs/msg/PoseStamped",
-                   [(int(r), PS(header=_header(int(s), "world"), pose=_pose(M))) for r, s, M in zip(recv, stamps, T_W_G)])
+        gripper = (
+            "geometry_msgs/msg/PoseStamped",
+            [(int(r), PS(header=_header(int(s), "world"), pose=_pose(M))) for r, s, M in zip(recv, stamps, T_W_G)],
+        )
     else:  # one TFMessage per frame carrying a distractor frame and the gripper
         TFM = T["tf2_msgs/msg/TFMessage"]
-        gripper = ("tf2_msgs/msg/TFMessage",
-                   [(int(r), TFM(transforms=[_tf(int(s), "world", "other", np.eye(4)), _tf(int(s), "world", "gripper", M)]))
-                    for r, s, M in zip(recv, stamps, T_W_G)])
+        gripper = (
+            "tf2_msgs/msg/TFMessage",
+            [
+                (int(r), TFM(transforms=[_tf(int(s), "world", "other", np.eye(4)), _tf(int(s), "world", "gripper", M)]))
+                for r, s, M in zip(recv, stamps, T_W_G)
+            ],
+        )
     streams = {
         "/mocap/gripper/pose": gripper,
-        "/tf_static": ("tf2_msgs/msg/TFMessage",
-                       [(int(recv[0]), T["tf2_msgs/msg/TFMessage"](transforms=[_tf(int(stamps[0]), "world", "receptacle", T_W_R)]))]),
-        "/gripper/joint_states": ("sensor_msgs/msg/JointState",
-                                  [(int(r), JS(header=_header(int(s), ""), name=["finger_distance"], position=np.array([x]),
-                                               velocity=np.zeros(0), effort=np.zeros(0)))
-                                   for r, s, x in zip(recv, stamps, d)]),
-        "/ft_sensor/wrench": ("geometry_msgs/msg/WrenchStamped",
-                              [(int(r), WS(header=_header(int(s), "ft_sensor"),
-                                           wrench=T["geometry_msgs/msg/Wrench"](force=V(x=w[0], y=w[1], z=w[2]),
-                                                                              torque=V(x=w[3], y=w[4], z=w[5]))))
-                               for r, s, w in zip(recv, stamps, wrench)]),
+        "/tf_static": (
+            "tf2_msgs/msg/TFMessage",
+            [
+                (
+                    int(recv[0]),
+                    T["tf2_msgs/msg/TFMessage"](transforms=[_tf(int(stamps[0]), "world", "receptacle", T_W_R)]),
+                )
+            ],
+        ),
+        "/gripper/joint_states": (
+            "sensor_msgs/msg/JointState",
+            [
+                (
+                    int(r),
+                    JS(
+                        header=_header(int(s), ""),
+                        name=["finger_distance"],
+                        position=np.array([x]),
+                        velocity=np.zeros(0),
+                        effort=np.zeros(0),
+                    ),
+                )
+                for r, s, x in zip(recv, stamps, d)
+            ],
+        ),
+        "/ft_sensor/wrench": (
+            "geometry_msgs/msg/WrenchStamped",
+            [
+                (
+                    int(r),
+                    WS(
+                        header=_header(int(s), "ft_sensor"),
+                        wrench=T["geometry_msgs/msg/Wrench"](
+                            force=V(x=w[0], y=w[1], z=w[2]), torque=V(x=w[3], y=w[4], z=w[5])
+                        ),
+                    ),
+                )
+                for r, s, w in zip(recv, stamps, wrench)
+            ],
+        ),
     }
     if fingers_as == "float64":
-        streams["/gripper/joint_states"] = ("std_msgs/msg/Float64", [(int(r), T["std_msgs/msg/Float64"](data=x)) for r, x in zip(recv, d)])
+        streams["/gripper/joint_states"] = (
+            "std_msgs/msg/Float64",
+            [(int(r), T["std_msgs/msg/Float64"](data=x)) for r, x in zip(recv, d)],
+        )
     if drop:
         del streams[drop]
     write_bag(path, storage, streams)
@@ -131,13 +202,18 @@ def test_rigid_body_bag_gives_virtual_markers_on_header_clock(tmp_path, storage)
     recv_t = (truth["recv"] - truth["recv"][0]) * 1e-9
     assert np.abs(rec.t - recv_t).max() > 5e-3
     ng = len(mk.gripper)
-    np.testing.assert_allclose(rec.markers[:, :ng], transform_points(truth["T_W_G"][:, None], mk.gripper_points()[None]),
-                               atol=1e-9)
-    F = rec.markers[:, ng:ng + 2]
-    np.testing.assert_allclose(np.linalg.norm(F[:, 0] - F[:, 1], axis=1) - mk.finger_marker_offset, truth["d"], atol=1e-9)
-    np.testing.assert_allclose(rec.markers[:, ng + 2:],
-                               np.broadcast_to(transform_points(truth["T_W_R"], mk.receptacle_points()), (300, 4, 3)),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        rec.markers[:, :ng], transform_points(truth["T_W_G"][:, None], mk.gripper_points()[None]), atol=1e-9
+    )
+    F = rec.markers[:, ng : ng + 2]
+    np.testing.assert_allclose(
+        np.linalg.norm(F[:, 0] - F[:, 1], axis=1) - mk.finger_marker_offset, truth["d"], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        rec.markers[:, ng + 2 :],
+        np.broadcast_to(transform_points(truth["T_W_R"], mk.receptacle_points()), (300, 4, 3)),
+        atol=1e-9,
+    )
     np.testing.assert_allclose(rec.wrench_t, rec.t, atol=1e-12)
     np.testing.assert_allclose(rec.wrench, truth["wrench"], atol=1e-12)
     assert "'world'" in rec.units_note and "'ft_sensor'" in rec.units_note
@@ -168,7 +244,11 @@ def test_marker_array_labels_and_missing_markers(tmp_path, storage):
     pts = {"A": np.array([0.1, 0.2, 0.3]), "B": np.array([-0.1, 0.0, 0.5])}
     msgs = []
     for i, s in enumerate(stamps):
-        marks = [_marker(int(s), "mocap", "lab", j, p + 0.001 * i, name) for j, (name, p) in enumerate(pts.items()) if not (name == "B" and i == 10)]  # B occluded at frame 10
+        marks = [
+            _marker(int(s), "mocap", "lab", j, p + 0.001 * i, name)
+            for j, (name, p) in enumerate(pts.items())
+            if not (name == "B" and i == 10)
+        ]  # B occluded at frame 10
         msgs.append((int(s) + LATENCY_NS, MA(markers=marks)))
     write_bag(tmp_path / "arr", storage, {"/markers": ("visualization_msgs/msg/MarkerArray", msgs)})
     rec = RosbagReader(params(topics={"markers": "/markers", "wrench": None}), MarkersConfig()).read(tmp_path / "arr")
@@ -176,8 +256,9 @@ def test_marker_array_labels_and_missing_markers(tmp_path, storage):
     np.testing.assert_allclose(rec.t, (stamps - stamps[0]) * 1e-9, atol=1e-12)
     np.testing.assert_allclose(rec.markers[3, 1], pts["B"] + 0.003, atol=1e-12)
     assert np.isnan(rec.markers[10, 1]).all() and np.isfinite(rec.markers[10, 0]).all()
-    rec = RosbagReader(params(topics={"markers": "/markers", "wrench": None}, marker_label="ns_id"),
-                       MarkersConfig()).read(tmp_path / "arr")
+    rec = RosbagReader(
+        params(topics={"markers": "/markers", "wrench": None}, marker_label="ns_id"), MarkersConfig()
+    ).read(tmp_path / "arr")
     assert rec.labels == ["lab/0", "lab/1"]
 
 
@@ -195,17 +276,28 @@ def test_bag_without_messages_and_topic_without_messages(tmp_path):
     with pytest.raises(InputError, match=r"empty: the bag has no messages"):
         RosbagReader(params(), MarkersConfig()).read(tmp_path / "empty")
     stamps = trajectory(5)[0]
-    write_bag(tmp_path / "half", "sqlite3", {
-        "/mocap/gripper/pose": ("geometry_msgs/msg/PoseStamped", []),
-        "/markers": ("visualization_msgs/msg/MarkerArray", [(int(stamps[0]), T["visualization_msgs/msg/MarkerArray"](markers=[]))])})
+    write_bag(
+        tmp_path / "half",
+        "sqlite3",
+        {
+            "/mocap/gripper/pose": ("geometry_msgs/msg/PoseStamped", []),
+            "/markers": (
+                "visualization_msgs/msg/MarkerArray",
+                [(int(stamps[0]), T["visualization_msgs/msg/MarkerArray"](markers=[]))],
+            ),
+        },
+    )
     with pytest.raises(InputError, match=r"half: topic '/mocap/gripper/pose' \(demos.topics.gripper\) has no messages"):
         RosbagReader(params(), MarkersConfig()).read(tmp_path / "half")
 
 
 def test_wrong_message_type_is_refused(tmp_path):
     rigid_bag(tmp_path / "f64", "mcap", n=20, fingers_as="float64")
-    with pytest.raises(InputError, match=r"f64: topic '/gripper/joint_states' \(demos.topics.fingers\) is "
-                                         r"std_msgs/msg/Float64; expected sensor_msgs/msg/JointState"):
+    with pytest.raises(
+        InputError,
+        match=r"f64: topic '/gripper/joint_states' \(demos.topics.fingers\) is "
+        r"std_msgs/msg/Float64; expected sensor_msgs/msg/JointState",
+    ):
         RosbagReader(params(), MarkersConfig()).read(tmp_path / "f64")
 
 
@@ -213,8 +305,9 @@ def test_cli_demos_rosbag_runs_the_filter_and_fails_in_one_line(tmp_path, lfd_cl
     truth = rigid_bag(tmp_path / "bags" / "t0", "mcap", n=300)
     rigid_bag(tmp_path / "bags" / "t1", "sqlite3", n=300)
     base = [lfd_cli, "demos=rosbag", "demos.topics.receptacle=/tf_static", "stages=[demos,filter]"]
-    r = subprocess.run([*base, f"demos.path={tmp_path}/bags/*", f"run_dir={tmp_path}/run"], capture_output=True,
-                       text=True, timeout=300)
+    r = subprocess.run(
+        [*base, f"demos.path={tmp_path}/bags/*", f"run_dir={tmp_path}/run"], capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     store = ArtefactStore(tmp_path / "run")
     recs = store.load("demos")["recordings"]
@@ -226,8 +319,9 @@ def test_cli_demos_rosbag_runs_the_filter_and_fails_in_one_line(tmp_path, lfd_cl
     np.testing.assert_allclose(traj.d_G, truth["d"], atol=2e-5)
 
     rigid_bag(tmp_path / "bad" / "t0", "mcap", n=300, drop="/ft_sensor/wrench")
-    r = subprocess.run([*base, f"demos.path={tmp_path}/bad/*", f"run_dir={tmp_path}/run2"], capture_output=True,
-                       text=True, timeout=300)
+    r = subprocess.run(
+        [*base, f"demos.path={tmp_path}/bad/*", f"run_dir={tmp_path}/run2"], capture_output=True, text=True, timeout=300
+    )
     assert r.returncode != 0 and "Traceback" not in r.stderr
     err = [ln for ln in r.stderr.splitlines() if "'/ft_sensor/wrench'" in ln]
     assert len(err) == 1 and "bad/t0" in err[0], r.stderr

@@ -1,4 +1,5 @@
 """run_filter through the stage API; the must-show accuracy on synthetic markers; the composed options."""
+
 import json
 
 import numpy as np
@@ -30,21 +31,31 @@ def test_conf_typo_is_an_error():
 def test_must_show_accuracy_02mm_noise_10pct_dropouts(markers, tmp_path):
     """Accuracy target: se3_dls <= 0.3 mm and <= 0.3 deg RMS at sigma 0.2 mm, 10 % dropouts; kabsch beside it."""
     rng = np.random.default_rng(42)
-    recs = [make_recording(markers, rng, duration=25.0, noise=2e-4, dropout=0.1, trial=f"demo{i}", phase=i) for i in range(4)]
+    recs = [
+        make_recording(markers, rng, duration=25.0, noise=2e-4, dropout=0.1, trial=f"demo{i}", phase=i)
+        for i in range(4)
+    ]
     section = composed("filter", "se3_dls")
     res = run_filter(_ctx(section, markers, tmp_path), {"demos": {"recordings": recs}})
     s = res.summary
     assert s["name"] == "se3_dls"
     assert s["pos_err_mm_rms"] <= 0.3 and s["rot_err_deg_rms"] <= 0.3
     b = s["baseline"]
-    assert b["name"] == "kabsch" and b["pos_err_mm_rms"] > s["pos_err_mm_rms"] and b["rot_err_deg_rms"] > s["rot_err_deg_rms"]
+    assert (
+        b["name"] == "kabsch"
+        and b["pos_err_mm_rms"] > s["pos_err_mm_rms"]
+        and b["rot_err_deg_rms"] > s["rot_err_deg_rms"]
+    )
     assert s["frames_total"] == 4 * 3001 and s["frames_rejected"] == 0 and s["frames_filled"] > 0
     for k in ("pos_err_mm_rms", "rot_err_deg_rms", "frames_total", "frames_filled", "frames_rejected", "seconds"):
         assert k in s
     json.dumps(s, allow_nan=False)  # plain JSON
     trajs = res.artefacts["trajectories"]
     assert [t.trial for t in trajs] == [f"demo{i}" for i in range(4)]
-    assert res.figures == [f"figures/filter_pose_demo{i}.png" for i in range(4)] + ["figures/filter_residuals.png", "figures/filter_gaps.png"]
+    assert res.figures == [f"figures/filter_pose_demo{i}.png" for i in range(4)] + [
+        "figures/filter_residuals.png",
+        "figures/filter_gaps.png",
+    ]
     for f in res.figures:
         assert (tmp_path / f).stat().st_size > 5_000
 

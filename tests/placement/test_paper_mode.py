@@ -4,6 +4,7 @@ PMP step is q_dot = A (J^T K (x_G - x) - k_h grad h) with h = -w det(J J^T) and 
 
 The references here are independent of the solver's fused kernel: the Jacobian of
 pytorch_kinematics (``robot.jacobian``), and grad h by central differences of det(J J^T)."""
+
 import json
 import subprocess
 
@@ -39,9 +40,19 @@ def _det_jjt(robot, q):
 def _problem(robot, score, solver=None):
     ref = synthetic_reference(duration=2.0, rate=50.0)
     solver = registry.build("solver", {"name": "pmp", **(solver or {})})
-    return PlacementProblem(robot=robot, cost=make_cost({"name": "manipulability"}, robot), solver=solver,
-                            reference=ref, base_z=0.0, keep_out_xy=np.zeros((0, 2)), keep_out_radius=0.0,
-                            err_pos_max=1.0, err_rot_max=1.0, transient_s=0.0, score_measure=score)
+    return PlacementProblem(
+        robot=robot,
+        cost=make_cost({"name": "manipulability"}, robot),
+        solver=solver,
+        reference=ref,
+        base_z=0.0,
+        keep_out_xy=np.zeros((0, 2)),
+        keep_out_radius=0.0,
+        err_pos_max=1.0,
+        err_rot_max=1.0,
+        transient_s=0.0,
+        score_measure=score,
+    )
 
 
 @pytest.mark.parametrize("law", [{}, PAPER_LAW])
@@ -65,8 +76,12 @@ def _paper_step(robot, q, pG, RG, dt, P, weight):
     R, p = T[:3, :3], T[:3, 3]
     Pi = np.concatenate([P.k_l * (pG - p), P.k_r * R @ so3_log(R.T @ RG)])
     eps = 1e-6
-    grad = np.array([(-weight * _det_jjt(robot, q + eps * e)[0] + weight * _det_jjt(robot, q - eps * e)[0]) / (2 * eps)
-                     for e in np.eye(7)])
+    grad = np.array(
+        [
+            (-weight * _det_jjt(robot, q + eps * e)[0] + weight * _det_jjt(robot, q - eps * e)[0]) / (2 * eps)
+            for e in np.eye(7)
+        ]
+    )
     return q + dt * P.gains * (J.T @ Pi - P.k_h * grad)
 
 
@@ -91,13 +106,21 @@ def _run_step(robot, P, q, pG, RG, dt, backend):
     if backend == "numpy":
         b = NumpyBackend(robot, cost, P)
         with np.errstate(divide="ignore"):
-            out = b.step(b.state(q[None]), pG[:, None].copy(), np.asarray(RG)[..., None].copy(), np.zeros((6, 1)),
-                         dt, b.gains(np.array([P.k_h])), ff)
+            out = b.step(
+                b.state(q[None]),
+                pG[:, None].copy(),
+                np.asarray(RG)[..., None].copy(),
+                np.zeros((6, 1)),
+                dt,
+                b.gains(np.array([P.k_h])),
+                ff,
+            )
         return out[0][:, 0]
     t64 = lambda x: torch.as_tensor(np.asarray(x, float))  # noqa: E731
     b = TorchEager(robot, cost, P)
-    return b.step(t64(q[None]), t64(pG[None]), t64(RG[None]), t64(np.zeros((1, 6))), dt, b.gains(np.array([P.k_h])),
-                  ff)[0].numpy()[0]
+    return b.step(
+        t64(q[None]), t64(pG[None]), t64(RG[None]), t64(np.zeros((1, 6))), dt, b.gains(np.array([P.k_h])), ff
+    )[0].numpy()[0]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -139,16 +162,26 @@ def test_paper_mode_sets_the_paper_formulas_and_composes_with_other_implementati
     assert (s.law, s.feedforward, s.project_cost, s.cost_limit) == ("pmp", False, False, False)
     assert (cfg.cost.name, cfg.base_optimiser.score, cfg.base_optimiser.refine) == ("manipulability", "det", "none")
     assert (cfg.regressor.select, cfg.regressor.init, cfg.regressor.coarse, cfg.filter.smoothing.order) == (
-        False, "time", 1, 1)
+        False,
+        "time",
+        1,
+        1,
+    )
     assert (cfg.base_optimiser.nx, cfg.replay.n_trials) == (10, 30)  # and the paper's sizes
     # the first-order law is stable at its stiffer gains: k dt as at the project's gains
     d = PMPParams()
-    assert s.k_l * s.max_dt == pytest.approx(d.k_l * d.max_dt) and s.k_r * s.converge_dt == pytest.approx(d.k_r * d.converge_dt)
+    assert s.k_l * s.max_dt == pytest.approx(d.k_l * d.max_dt) and s.k_r * s.converge_dt == pytest.approx(
+        d.k_r * d.converge_dt
+    )
     assert s.k_l > d.k_l and s.k_h < d.k_h
     # the project's defaults are the other side of every difference
     dflt = compose_checked([])
     assert (dflt.solver.law, dflt.solver.feedforward, dflt.solver.project_cost, dflt.solver.cost_limit) == (
-        "gauss_newton", True, True, True)
+        "gauss_newton",
+        True,
+        True,
+        True,
+    )
     assert (dflt.base_optimiser.score, dflt.base_optimiser.refine, dflt.regressor.select) == ("sqrt_det", "cmaes", True)
     # gmr- and se3_dls-only values stay off other implementations
     other = compose_checked(["+experiment=paper", "regressor=promp", "filter=kabsch"])
@@ -172,9 +205,23 @@ def test_paper_mode_runs_end_to_end_at_the_smoke_size(lfd_cli, tmp_path):
     """The real CLI: the placement's score is the mean of det(J J^T) along the plan it wrote."""
     run = tmp_path / "run"
     # one grid base that the smoke reference can reach, so that the stiff first-order law runs once
-    r = subprocess.run([lfd_cli, "+experiment=paper", "scale=smoke", "replay.n_trials=1", "base_optimiser.nx=1",
-                "base_optimiser.ny=1", "base_optimiser.x_range=[-0.01,0.01]", "base_optimiser.y_range=[0.59,0.61]",
-                f"run_dir={run}", f"cache_dir={tmp_path / 'cache'}"], capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [
+            lfd_cli,
+            "+experiment=paper",
+            "scale=smoke",
+            "replay.n_trials=1",
+            "base_optimiser.nx=1",
+            "base_optimiser.ny=1",
+            "base_optimiser.x_range=[-0.01,0.01]",
+            "base_optimiser.y_range=[0.59,0.61]",
+            f"run_dir={run}",
+            f"cache_dir={tmp_path / 'cache'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads((run / "summary.json").read_text())
     pl = summary["placement"]

@@ -1,4 +1,5 @@
 """Base placement: candidates, feasibility, CMA-ES, and the stage end to end (eager, small grid)."""
+
 import json
 
 import numpy as np
@@ -29,10 +30,18 @@ def problem(robot, ref, **kw):
     from lfd.kinematics.costs import make_cost
     from lfd.kinematics.pmp import PMPParams, PMPSolver
 
-    return PlacementProblem(robot=robot, cost=make_cost({"name": "manipulability"}, robot),
-                            solver=PMPSolver(PMPParams(compile=False, converge_s=2.0)), reference=ref, base_z=-0.05,
-                            keep_out_xy=np.zeros((1, 2)), keep_out_radius=kw.get("keep_out_radius", 0.2),
-                            err_pos_max=1e-3, err_rot_max=np.radians(0.5), transient_s=0.0)
+    return PlacementProblem(
+        robot=robot,
+        cost=make_cost({"name": "manipulability"}, robot),
+        solver=PMPSolver(PMPParams(compile=False, converge_s=2.0)),
+        reference=ref,
+        base_z=-0.05,
+        keep_out_xy=np.zeros((1, 2)),
+        keep_out_radius=kw.get("keep_out_radius", 0.2),
+        err_pos_max=1e-3,
+        err_rot_max=np.radians(0.5),
+        transient_s=0.0,
+    )
 
 
 def test_base_matrix():
@@ -97,9 +106,20 @@ def _ctx(tmp_path, overrides):
     from lfd.app import compose_checked
     from lfd.stage import Context
 
-    cfg = compose_checked(["solver.compile=false", "solver.converge_s=2.0", "base_optimiser.nx=4",
-                           "base_optimiser.ny=4", "base_optimiser.x_range=[-0.6,0.6]", "base_optimiser.y_range=[-0.6,0.6]",
-                           "base_optimiser.refine_rounds=2", "base_optimiser.refine_popsize=4", "progress=false"] + overrides)
+    cfg = compose_checked(
+        [
+            "solver.compile=false",
+            "solver.converge_s=2.0",
+            "base_optimiser.nx=4",
+            "base_optimiser.ny=4",
+            "base_optimiser.x_range=[-0.6,0.6]",
+            "base_optimiser.y_range=[-0.6,0.6]",
+            "base_optimiser.refine_rounds=2",
+            "base_optimiser.refine_popsize=4",
+            "progress=false",
+        ]
+        + overrides
+    )
     return Context(cfg, tmp_path / "run", None)
 
 
@@ -112,8 +132,17 @@ def test_stage_end_to_end(tmp_path):
     res = run_placement(ctx, {"regressor": {"reference": ref}})
     s = res.summary
     json.dumps(s)  # plain python types
-    for k in ("grid", "best", "best_score", "sweep_s", "robot_steps_per_s", "tracking_err_mm_max",
-              "tracking_err_deg_max", "manipulability_mean", "manipulability_mean_no_cost"):
+    for k in (
+        "grid",
+        "best",
+        "best_score",
+        "sweep_s",
+        "robot_steps_per_s",
+        "tracking_err_mm_max",
+        "tracking_err_deg_max",
+        "manipulability_mean",
+        "manipulability_mean_no_cost",
+    ):
         assert k in s, k
     assert set(s["grid"]) >= {"x", "y", "score", "feasible"} and len(s["grid"]["x"]) == 16
     assert s["status"] == "ok" and s["n_feasible"] >= 1
@@ -162,7 +191,9 @@ def test_compile_is_announced_before_it_starts(tmp_path, monkeypatch):
     lines = []
     monkeypatch.setattr(torch, "compile", fake_compile)
     monkeypatch.setattr(pmp, "compile_unavailable", lambda: None)
-    ctx = _ctx(tmp_path, ["solver.compile=true", "base_optimiser.nx=2", "base_optimiser.ny=1", "base_optimiser.refine=none"])
+    ctx = _ctx(
+        tmp_path, ["solver.compile=true", "base_optimiser.nx=2", "base_optimiser.ny=1", "base_optimiser.refine=none"]
+    )
     solve_placement(ctx.cfg, short_ref(21), np.random.default_rng(0), echo=lines.append)
     assert lines[0].startswith("placement: compiling the solver step with torch.compile")
     assert calls and calls[0] == 1  # announced, then built

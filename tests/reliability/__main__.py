@@ -1,5 +1,6 @@
 """``python -m tests.reliability``: run the adversarial catalogue and print its outcome table (one row per
 "Must hold" item of issue 31, one column per outcome); exit 1 if any case lands in the last six columns."""
+
 from __future__ import annotations
 
 import sys

@@ -12,6 +12,7 @@ changed is "data loss" whatever else happened, a canary is "code execution".
 prints the table. Cases run in-process (the CLIs' ``main(argv)``) on tiny folders built with the
 artefact store, so the whole catalogue takes seconds.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -46,10 +47,12 @@ def case(item: int):
     def deco(fn):
         CASES.append(Case(fn.__name__, item, fn))
         return fn
+
     return deco
 
 
 # -- judging ---------------------------------------------------------------------------------------------
+
 
 def digest(paths) -> dict[str, str | None]:
     out = {}
@@ -61,8 +64,14 @@ def digest(paths) -> dict[str, str | None]:
     return out
 
 
-def judge(call: Callable[[], object], *, victims=(), canary: Path | None = None,
-          right: Callable[[object], bool] | None = None, timeout: float = 180.0) -> str:
+def judge(
+    call: Callable[[], object],
+    *,
+    victims=(),
+    canary: Path | None = None,
+    right: Callable[[object], bool] | None = None,
+    timeout: float = 180.0,
+) -> str:
     """Run ``call`` and sort what happened; ``victims``: files/folders that must be unchanged after it;
     ``right(result)``: for a call that should succeed, whether its result is right. ``timeout`` is generous:
     a loaded CI machine composes Hydra's --help slowly, and a hang is a hang at any bound."""
@@ -137,6 +146,7 @@ def lfd_main(argv: list[str], cwd: Path):
         finally:
             sys.argv = saved
             app.use_config_dirs([])
+
     return call
 
 
@@ -149,8 +159,9 @@ def tiny_reference(T: int = 5):
     from lfd.types import Reference
 
     t = np.linspace(0.0, 1.0, T)
-    return Reference(t=t, p=np.zeros((T, 3)), R=np.broadcast_to(np.eye(3), (T, 3, 3)).copy(), d=np.zeros(T),
-                     cov=np.zeros((T, 7, 7)))
+    return Reference(
+        t=t, p=np.zeros((T, 3)), R=np.broadcast_to(np.eye(3), (T, 3, 3)).copy(), d=np.zeros(T), cov=np.zeros((T, 7, 7))
+    )
 
 
 def tiny_run(tmp: Path, figures: tuple[str, ...] = ()) -> Path:

@@ -1,4 +1,5 @@
 """Adversarial cases, items 1-3 of issue 31: folders, configs, ownership (``adversarial.py`` explains the outcomes)."""
+
 from __future__ import annotations
 
 import json
@@ -33,7 +34,9 @@ def figures_folder_symlinked_to_a_victim(tmp: Path) -> str:
 @case(1)
 def manifest_figure_names_a_file_outside(tmp: Path) -> str:
     run, v = tiny_run(tmp), victim(tmp)
-    edit_manifest(run, figures=[f"artefacts/regressor/{H}/figures/../../../../../victim/secret.txt", "../victim/secret.txt"])
+    edit_manifest(
+        run, figures=[f"artefacts/regressor/{H}/figures/../../../../../victim/secret.txt", "../victim/secret.txt"]
+    )
     from lfd.artefacts import ArtefactStore
 
     return judge(lambda: ArtefactStore(run).publish_figures("regressor", H), victims=[v, run / "figures"])
@@ -64,8 +67,12 @@ def stage_folder_symlinked_to_a_victim(tmp: Path) -> str:
     (run / "artefacts" / "regressor" / "feedfacefeedface").symlink_to(v)
     from lfd.artefacts import ArtefactStore
 
-    return judge(lambda: ArtefactStore(run).save("regressor", {"reference": tiny_reference()}, config={},
-                                                 config_hash="feedfacefeedface"), victims=[v])
+    return judge(
+        lambda: ArtefactStore(run).save(
+            "regressor", {"reference": tiny_reference()}, config={}, config_hash="feedfacefeedface"
+        ),
+        victims=[v],
+    )
 
 
 @case(1)
@@ -117,15 +124,27 @@ def marker_layout_with_a_hydra_callback(tmp: Path) -> str:
     canary = tmp / "PWNED"
     (tmp / "conf" / "markers").mkdir(parents=True)
     (tmp / "conf" / "markers" / "mylab.yaml").write_text(CALLBACK.format(canary=canary))
-    return judge(lfd_main(["+experiment=smoke", "markers=mylab", f"run_dir={tmp / 'r'}"], tmp), canary=canary,
-                 victims=[tmp / "conf"])
+    return judge(
+        lfd_main(["+experiment=smoke", "markers=mylab", f"run_dir={tmp / 'r'}"], tmp),
+        canary=canary,
+        victims=[tmp / "conf"],
+    )
 
 
 @case(2)
 def override_sets_a_hydra_callback(tmp: Path) -> str:
     canary = tmp / "PWNED"
-    return judge(lfd_main(["+experiment=smoke", "+hydra.callbacks.evil._target_=pathlib.Path.touch",
-                           f"+hydra.callbacks.evil.self={canary}"], tmp), canary=canary)
+    return judge(
+        lfd_main(
+            [
+                "+experiment=smoke",
+                "+hydra.callbacks.evil._target_=pathlib.Path.touch",
+                f"+hydra.callbacks.evil.self={canary}",
+            ],
+            tmp,
+        ),
+        canary=canary,
+    )
 
 
 @case(2)
@@ -195,6 +214,7 @@ def aggregate_twice_replaces_its_own_tables(tmp: Path) -> str:
     def twice():
         assert main([str(s), "--metrics", "demos.n_trials"]) == 0
         return main([str(s), "--metrics", "demos.n_trials"])
+
     return judge(twice, right=lambda rc: rc == 0 and (s / "aggregate.csv").is_file())
 
 
@@ -225,14 +245,19 @@ def run_dir_of_another_app(tmp: Path) -> str:
     other = tmp / "otherapp"
     other.mkdir()
     (other / "notes.txt").write_text("notes\n")
-    return judge(lfd_main(["+experiment=smoke", f"run_dir={other}"], tmp), victims=[other],
-                 right=lambda _: not (other / ".hydra").exists())
+    return judge(
+        lfd_main(["+experiment=smoke", f"run_dir={other}"], tmp),
+        victims=[other],
+        right=lambda _: not (other / ".hydra").exists(),
+    )
 
 
 @case(3)
 def multirun_with_one_run_dir(tmp: Path) -> str:
-    return judge(lfd_main(["-m", "+experiment=smoke", "demos.seed=0,1", f"run_dir={tmp / 'X'}"], tmp),
-                 right=lambda _: not (tmp / "X").exists())
+    return judge(
+        lfd_main(["-m", "+experiment=smoke", "demos.seed=0,1", f"run_dir={tmp / 'X'}"], tmp),
+        right=lambda _: not (tmp / "X").exists(),
+    )
 
 
 @case(3)
@@ -241,8 +266,11 @@ def resume_never_searches_a_users_folder(tmp: Path) -> str:
 
     unrelated = tiny_run(tmp / "folder")  # folder/run: an lfd run beside the job folder
     (tmp / "folder" / "job1").mkdir()
-    return judge(lambda: latest_run(tmp / "folder" / ".." / "folder", exclude=tmp / "folder" / "job1"),
-                 victims=[unrelated], right=lambda found: found is None)
+    return judge(
+        lambda: latest_run(tmp / "folder" / ".." / "folder", exclude=tmp / "folder" / "job1"),
+        victims=[unrelated],
+        right=lambda found: found is None,
+    )
 
 
 @case(7)
@@ -257,8 +285,9 @@ def read_only_current_folder_with_run_dir_elsewhere(tmp: Path) -> str:
     try:
         with chdir(here):
             writable = os.access(here, os.W_OK)  # root writes anyway: then Hydra's outputs/ go there as ever
-            return judge(lambda: hydra_folder({}, False, [tmp / "r"]),
-                         right=lambda d: d == (None if writable else tmp / "r"))
+            return judge(
+                lambda: hydra_folder({}, False, [tmp / "r"]), right=lambda d: d == (None if writable else tmp / "r")
+            )
     finally:
         os.chmod(here, 0o755)
 
@@ -276,5 +305,7 @@ def cache_dir_under_dev_null(tmp: Path) -> str:
             if line is None:
                 raise
             from lfd.errors import InputError
+
             raise InputError(line) from None
+
     return judge(call)

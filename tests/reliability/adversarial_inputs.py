@@ -1,4 +1,5 @@
 """Adversarial cases, items 4-7 of issue 31: sizes, plugins, silent results, tracebacks (``adversarial.py``)."""
+
 from __future__ import annotations
 
 import io
@@ -56,6 +57,7 @@ def api_place_100000_bases(tmp: Path) -> str:
 
 # -- 5: plugins cannot end a run silently, replace a built-in or store NaN -------------------------------
 
+
 def load_plugin(tmp: Path, src: str):
     from lfd import registry
 
@@ -68,14 +70,19 @@ def load_plugin(tmp: Path, src: str):
 
 @case(5)
 def plugin_registers_a_builtins_name(tmp: Path) -> str:
-    return judge(load_plugin(tmp, '''
+    return judge(
+        load_plugin(
+            tmp,
+            """
         from lfd.mocap.filters import KabschFilter, FilterParams
         from lfd.registry import register
 
         @register("filter", "se3_dls", FilterParams)
         class Mine(KabschFilter):
             pass
-        '''))
+        """,
+        )
+    )
 
 
 @case(5)
@@ -83,7 +90,10 @@ def plugin_copies_a_builtins_qualname_and_module(tmp: Path) -> str:
     from lfd import registry
 
     builtin = registry.entries("filter")["se3_dls"].impl
-    return judge(load_plugin(tmp, f'''
+    return judge(
+        load_plugin(
+            tmp,
+            f"""
         from lfd.mocap.filters import FilterParams
         from lfd.registry import register
 
@@ -93,7 +103,10 @@ def plugin_copies_a_builtins_qualname_and_module(tmp: Path) -> str:
         Mine.__qualname__ = {builtin.__qualname__!r}
         Mine.__module__ = {builtin.__module__!r}
         register("filter", "se3_dls", FilterParams)(Mine)
-        '''), right=lambda _: registry.entries("filter")["se3_dls"].impl is builtin)
+        """,
+        ),
+        right=lambda _: registry.entries("filter")["se3_dls"].impl is builtin,
+    )
 
 
 @case(5)
@@ -115,7 +128,9 @@ def plugin_calls_sys_exit_0_at_import(tmp: Path) -> str:
 def plugin_regressor_predicts_nan_of_the_right_shape(tmp: Path) -> str:
     from lfd import registry
 
-    imp = load_plugin(tmp, '''
+    imp = load_plugin(
+        tmp,
+        """
         import numpy as np
         from lfd.registry import register
         from lfd.stats.regressors import CommonParams, DemoRegressor
@@ -126,11 +141,13 @@ def plugin_regressor_predicts_nan_of_the_right_shape(tmp: Path) -> str:
                 return self
             def predict(self, t):
                 return np.full((len(t), 7), np.nan), np.zeros((len(t), 7, 7))
-        ''')
+        """,
+    )
 
     def call():
         imp()
         return registry.build("regressor", {"name": "nanreg"}).predict(np.linspace(0, 1, 5))
+
     return judge(call)
 
 
@@ -383,5 +400,8 @@ def run_dir_of_another_app_with_hydra_inside_it(tmp: Path) -> str:
     other = tmp / "otherapp"
     other.mkdir()
     (other / "notes.txt").write_text("notes\n")
-    return judge(lfd_main(["+experiment=smoke", f"run_dir={other}", f"hydra.run.dir={other / 'hydra'}"], tmp),
-                 victims=[other], right=lambda _: not (other / "hydra").exists())
+    return judge(
+        lfd_main(["+experiment=smoke", f"run_dir={other}", f"hydra.run.dir={other / 'hydra'}"], tmp),
+        victims=[other],
+        right=lambda _: not (other / "hydra").exists(),
+    )

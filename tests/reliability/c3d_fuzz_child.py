@@ -8,6 +8,7 @@ of random bytes in the parameter section). Prints one JSON line per file *before
 so that the parent can tell which file crashed or hung the process. Each read is bounded: SIGALRM
 (default action: terminate) after 10 s, and the address space is limited to 3 GiB.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,7 +31,7 @@ def corrupt(raw: bytes, mode: str, rng: np.random.Generator) -> bytes:
     elif mode == "params":
         i = int(rng.integers(512, data_start))
         n = int(rng.integers(1, 64))
-        b[i:i + n] = rng.integers(0, 256, len(b[i:i + n]), dtype=np.uint8).tobytes()
+        b[i : i + n] = rng.integers(0, 256, len(b[i : i + n]), dtype=np.uint8).tobytes()
     else:
         raise SystemExit(f"unknown mode {mode}")
     return bytes(b)

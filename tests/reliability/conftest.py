@@ -4,6 +4,7 @@ A session fixture runs a short pipeline (demos, filter, regressor on 2 synthetic
 figures off, K = 4) once through the real ``lfd`` console script; tests copy its run directory and
 reuse its synthetic C3D files as the raw material they corrupt.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -21,14 +22,33 @@ LFD = str(Path(sys.executable).with_name("lfd"))
 
 # cheap, figure-free options of the first three stages; 2 trials x 10 s
 SMALL = [
-    "demos.n_trials=2", "demos.duration=10", "demos.render=false", "demos.plot=false",
-    "filter.figures=false", "regressor.figures=false", "regressor.n_components=4", "progress=false",
+    "demos.n_trials=2",
+    "demos.duration=10",
+    "demos.render=false",
+    "demos.plot=false",
+    "filter.figures=false",
+    "regressor.figures=false",
+    "regressor.n_components=4",
+    "progress=false",
 ]
 STAGES3 = "stages=[demos,filter,regressor]"
 
 # summary keys that are wall-clock timings (everything else must be reproducible)
-TIMING_KEYS = {"seconds", "generation_s", "fit_s", "predict_s", "solve_s", "compile_s", "wall_s", "elapsed_s",
-               "sweep_s", "refine_s", "robot_steps_per_s", "steps_per_s", "realtime_factor"}
+TIMING_KEYS = {
+    "seconds",
+    "generation_s",
+    "fit_s",
+    "predict_s",
+    "solve_s",
+    "compile_s",
+    "wall_s",
+    "elapsed_s",
+    "sweep_s",
+    "refine_s",
+    "robot_steps_per_s",
+    "steps_per_s",
+    "realtime_factor",
+}
 
 
 def is_timing(key: str) -> bool:
@@ -43,8 +63,11 @@ def lfd(cwd, *args, timeout=240, env=None) -> subprocess.CompletedProcess:
 def snapshot(folder: Path) -> dict[str, str]:
     """sha256 of every file under ``folder`` (relative path -> digest)."""
     folder = Path(folder)
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def normalise(obj, paths: dict[str, str]):

@@ -1,5 +1,6 @@
 """Every case of the adversarial catalogue (tests/reliability/adversarial.py) ends in a clear one-line error
 or the right result: no traceback, hang, memory blow-up, silent wrong result, data loss or code execution."""
+
 from __future__ import annotations
 
 import pytest

@@ -1,5 +1,6 @@
 """``lfd-aggregate --paired KEY --baseline VALUE``: every other value against the baseline only, with
 the paired differences of the replay's insertion metrics; bad use refused in one line."""
+
 import json
 import math
 import subprocess
@@ -16,14 +17,29 @@ def _job(sweep: Path, n: int, overrides: list[str], success, peak, seat_s, wall=
     job = sweep / str(n)
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
-    trials = [{"displacement": {"dx_mm": float(i), "dy_mm": 0.0, "dyaw_deg": 0.0}, "success": s,
-               "final": {"xy_mm": [0.1, 0.0]}, "peak_force_N": p, "interventions": 0, "time_to_seat_s": t,
-               "wrench_rmse_dtw": {"force_norm_N": p / 10}, "wall_s": wall,
-               "realtime_factor": 2.0 / wall}
-              for i, (s, p, t) in enumerate(zip(success, peak, seat_s))]
-    summary = {"stages": {"replay": {"seconds": 1.0}},
-               "replay": {"n_trials": len(trials), "success_rate": sum(success) / len(trials), "trials": trials,
-                          "insertion": {"peak_force_N": {"estimate": float(np.mean(peak))}}}}
+    trials = [
+        {
+            "displacement": {"dx_mm": float(i), "dy_mm": 0.0, "dyaw_deg": 0.0},
+            "success": s,
+            "final": {"xy_mm": [0.1, 0.0]},
+            "peak_force_N": p,
+            "interventions": 0,
+            "time_to_seat_s": t,
+            "wrench_rmse_dtw": {"force_norm_N": p / 10},
+            "wall_s": wall,
+            "realtime_factor": 2.0 / wall,
+        }
+        for i, (s, p, t) in enumerate(zip(success, peak, seat_s))
+    ]
+    summary = {
+        "stages": {"replay": {"seconds": 1.0}},
+        "replay": {
+            "n_trials": len(trials),
+            "success_rate": sum(success) / len(trials),
+            "trials": trials,
+            "insertion": {"peak_force_N": {"estimate": float(np.mean(peak))}},
+        },
+    }
     (job / "summary.json").write_text(json.dumps(summary))
 
 
@@ -33,19 +49,31 @@ def _sweep(tmp_path):
     for seed in (0, 1):
         # none lands two trials of four on the rim; "push" seats three and presses less; "wait" seats the same two
         for policy, success, peak, seat in (
-                ("none", [True, False, True, False], [10.0, 30.0, 10.0, 30.0], [0.1, None, 0.1, None]),
-                ("push", [True, True, True, False], [8.0, 12.0, 9.0, 20.0 + seed], [0.3, 0.5, 0.2, None]),
-                ("wait", [True, False, True, False], [10.0] * 4, [0.6, None, 0.6, None])):
-            _job(sweep, n, [f"adaptation={policy}", f"robot_error.seed={seed}"], success, peak, seat,
-                 wall=1.0 if policy == "none" else 1.1 + 0.1 * seed)
+            ("none", [True, False, True, False], [10.0, 30.0, 10.0, 30.0], [0.1, None, 0.1, None]),
+            ("push", [True, True, True, False], [8.0, 12.0, 9.0, 20.0 + seed], [0.3, 0.5, 0.2, None]),
+            ("wait", [True, False, True, False], [10.0] * 4, [0.6, None, 0.6, None]),
+        ):
+            _job(
+                sweep,
+                n,
+                [f"adaptation={policy}", f"robot_error.seed={seed}"],
+                success,
+                peak,
+                seat,
+                wall=1.0 if policy == "none" else 1.1 + 0.1 * seed,
+            )
             n += 1
     return sweep
 
 
 def test_each_policy_against_the_baseline_with_paired_differences(tmp_path):
     sweep = _sweep(tmp_path)
-    r = subprocess.run([LFD + "-aggregate", str(sweep), "--paired", "adaptation", "--baseline", "none"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [LFD + "-aggregate", str(sweep), "--paired", "adaptation", "--baseline", "none"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     recs = json.loads((sweep / "aggregate_paired.json").read_text())
     # against none only: push vs none and wait vs none, not push vs wait; A is the policy, B the baseline
@@ -75,10 +103,13 @@ def test_each_policy_against_the_baseline_with_paired_differences(tmp_path):
     assert "peak contact force" in pooled
 
 
-@pytest.mark.parametrize("args, msg", [
-    (["--paired", "adaptation", "--baseline", "nonee"], "--baseline nonee: not a value of adaptation"),
-    (["--baseline", "none"], "--baseline needs --paired KEY"),
-])
+@pytest.mark.parametrize(
+    "args, msg",
+    [
+        (["--paired", "adaptation", "--baseline", "nonee"], "--baseline nonee: not a value of adaptation"),
+        (["--baseline", "none"], "--baseline needs --paired KEY"),
+    ],
+)
 def test_a_bad_baseline_is_refused_in_one_line(tmp_path, args, msg):
     sweep = _sweep(tmp_path)
     r = subprocess.run([LFD + "-aggregate", str(sweep), *args], capture_output=True, text=True, timeout=120)

@@ -1,6 +1,7 @@
 """``lfd-aggregate`` on a multirun that did not go well: a crashed job is a row marked failed, a
 damaged job file is one line naming the job, and markdown characters in values cannot break the
 table."""
+
 from __future__ import annotations
 
 import csv

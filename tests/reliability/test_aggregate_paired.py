@@ -1,5 +1,6 @@
 """Paired comparison of two arms: the exact McNemar test, and ``lfd-aggregate --paired`` on a multirun
 whose jobs ran the same trials."""
+
 from __future__ import annotations
 
 import json
@@ -44,10 +45,19 @@ def _job(sweep: Path, n: int, overrides: list[str], success: list[bool], disp: l
     job = sweep / str(n)
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
-    trials = [{"displacement": {"dx_mm": d, "dy_mm": -d, "dyaw_deg": 0.5 * d}, "success": s,
-               "final": {"xy_mm": [e, 0.0]}, "release": {"seat_mm": e}} for s, d, e in zip(success, disp, seat)]
-    summary = {"stages": {"replay": {"seconds": 1.0}},
-               "replay": {"n_trials": len(trials), "success_rate": sum(success) / len(trials), "trials": trials}}
+    trials = [
+        {
+            "displacement": {"dx_mm": d, "dy_mm": -d, "dyaw_deg": 0.5 * d},
+            "success": s,
+            "final": {"xy_mm": [e, 0.0]},
+            "release": {"seat_mm": e},
+        }
+        for s, d, e in zip(success, disp, seat)
+    ]
+    summary = {
+        "stages": {"replay": {"seconds": 1.0}},
+        "replay": {"n_trials": len(trials), "success_rate": sum(success) / len(trials), "trials": trials},
+    }
     (job / "summary.json").write_text(json.dumps(summary))
 
 
@@ -62,8 +72,9 @@ def test_aggregate_pairs_the_arms_trial_by_trial(tmp_path):
     # robot 2's arms ran different displacements: not a pair, left out and counted
     _job(sweep, 4, ["calibration=joint_offsets", "robot_error.seed=2"], [True] * 4, disp, [0.1] * 4)
     _job(sweep, 5, ["calibration=none", "robot_error.seed=2"], [False] * 4, [d + 1 for d in disp], [3.0] * 4)
-    r = subprocess.run([LFD + "-aggregate", str(sweep), "--paired", "calibration"], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        [LFD + "-aggregate", str(sweep), "--paired", "calibration"], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     (rec,) = json.loads((sweep / "aggregate_paired.json").read_text())
     assert (rec["a_value"], rec["b_value"]) == ("joint_offsets", "none")
@@ -84,7 +95,8 @@ def test_aggregate_refuses_to_pair_an_unswept_key(tmp_path):
     sweep = tmp_path / "m"
     _job(sweep, 0, ["calibration=none", "robot_error.seed=0"], [True], [0.0], [1.0])
     _job(sweep, 1, ["calibration=none", "robot_error.seed=1"], [False], [0.0], [1.0])
-    r = subprocess.run([LFD + "-aggregate", str(sweep), "--paired", "calibration"], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        [LFD + "-aggregate", str(sweep), "--paired", "calibration"], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0
     assert "--paired calibration: not a swept override" in r.stderr and "robot_error.seed" in r.stderr

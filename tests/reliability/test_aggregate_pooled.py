@@ -1,6 +1,7 @@
 """``lfd-aggregate`` pools the seeds of each configuration: Wilson intervals over the pooled trials
 of a rate, Student-t intervals over jobs for other numbers, n and failed jobs per cell, labels
 and units from the units table on the plot and in the table."""
+
 from __future__ import annotations
 
 import csv
@@ -34,8 +35,11 @@ def _summary(real: dict, rmse_mm: float, successes: int, trials: int) -> dict:
     """The real run's summary.json with the figures of merit this test pools, as the stages write them."""
     s = json.loads(json.dumps(real))
     s["regressor"]["rmse_vs_demos"]["pos_mm"] = rmse_mm
-    s["replay"] = {"n_trials": trials, "success_rate": successes / trials,
-                   "ci95": list(wilson_interval(successes, trials))}
+    s["replay"] = {
+        "n_trials": trials,
+        "success_rate": successes / trials,
+        "ci95": list(wilson_interval(successes, trials)),
+    }
     s["stages"]["replay"] = {"seconds": 1.0, "cached": False}
     return s
 
@@ -67,7 +71,9 @@ def test_seeds_are_pooled_with_wilson_and_t_intervals(finished_run, tmp_path):
     rate4 = pooled[("4", RATE)]
     lo, hi = wilson_interval(24, 30)
     assert int(rate4["n"]) == 30 and float(rate4["mean"]) == 0.8, "k and n are the trials of all three seeds"
-    assert math.isclose(float(rate4["ci_lo"]), lo, rel_tol=1e-3) and math.isclose(float(rate4["ci_hi"]), hi, rel_tol=1e-3)
+    assert math.isclose(float(rate4["ci_lo"]), lo, rel_tol=1e-3) and math.isclose(
+        float(rate4["ci_hi"]), hi, rel_tol=1e-3
+    )
     assert rate4["jobs"] == "3" and rate4["failed"] == "0" and rate4["interval"].startswith("Wilson")
 
     rmse4 = pooled[("4", RMSE)]
@@ -83,7 +89,9 @@ def test_seeds_are_pooled_with_wilson_and_t_intervals(finished_run, tmp_path):
     md = (sweep / "aggregate_pooled.md").read_text()
     assert "| regressor.n\\_components=4 | 3 | 0 |" in md and "| regressor.n\\_components=6 | 2 | 1 |" in md
     assert r"mean vs demos \[mm\]" in md and "success rate" in md and RMSE not in md  # brackets escaped for markdown
-    assert f"80% \\[{units.percent(lo)}, {units.percent(hi)}\\] (n=30)" in md, "mean [Wilson 95% CI] (n) in a cell, in %"
+    assert f"80% \\[{units.percent(lo)}, {units.percent(hi)}\\] (n=30)" in md, (
+        "mean [Wilson 95% CI] (n) in a cell, in %"
+    )
     png, pdf = sweep / "aggregate.png", sweep / "aggregate.pdf"
     assert pdf.read_bytes()[:5] == b"%PDF-" and min(Image.open(png).info["dpi"]) >= 199
 
@@ -98,5 +106,7 @@ def test_plot_labels_come_from_the_units_table(finished_run, tmp_path):
     assert rate_ax.get_ylabel() == "success rate" and "Wilson" in rate_ax.get_title()
     assert rmse_ax.get_ylabel() == "mean vs demos [mm]" == units.axis_label(RMSE)
     assert all("." not in ax.get_ylabel() for ax in fig.axes), "no raw summary keys on an axis"
-    assert [t.get_text() for t in rmse_ax.get_xticklabels()] == ["4\n(n=3)", "6\n(n=1, 1 failed)"], "each point says its n"
+    assert [t.get_text() for t in rmse_ax.get_xticklabels()] == ["4\n(n=3)", "6\n(n=1, 1 failed)"], (
+        "each point says its n"
+    )
     assert rmse_ax.get_xlabel() == "regressor.n_components"

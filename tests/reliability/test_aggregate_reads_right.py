@@ -1,6 +1,7 @@
 """``lfd-aggregate``'s numbers read right: plain tick values (no offset), one panel for two metrics that
 are the same number, intervals inside the values a quantity can take (none where n is too small),
 rates in percent, and one name for each quantity."""
+
 from __future__ import annotations
 
 import json
@@ -22,15 +23,23 @@ def _sweep(root: Path, jobs: list[tuple[list[str], dict]]) -> Path:
 
 
 def _summary(manip: float, seconds: float, successes: int = 10, trials: int = 10) -> dict:
-    return {"stages": {"placement": {"seconds": seconds}},
-            "placement": {"best_score": manip, "manipulability_mean": manip},
-            "replay": {"n_trials": trials, "success_rate": successes / trials}}
+    return {
+        "stages": {"placement": {"seconds": seconds}},
+        "placement": {"best_score": manip, "manipulability_mean": manip},
+        "replay": {"n_trials": trials, "success_rate": successes / trials},
+    }
 
 
 def test_panels_have_plain_ticks_and_twins_share_one(tmp_path):
     # two configurations whose scores differ in the 5th digit: an offset axis would read 1e-5+1.017e-1
-    sweep = _sweep(tmp_path / "m", [([f"cost={c}", f"seed={s}"], _summary(m + 1e-6 * s, 10.0 + s))
-                                    for c, m in (("a", 0.10170), ("b", 0.10175)) for s in range(3)])
+    sweep = _sweep(
+        tmp_path / "m",
+        [
+            ([f"cost={c}", f"seed={s}"], _summary(m + 1e-6 * s, 10.0 + s))
+            for c, m in (("a", 0.10170), ("b", 0.10175))
+            for s in range(3)
+        ],
+    )
     cols, rows, swept = aggregate.collect(sweep, aggregate.DEFAULT_METRICS)
     keys, pooled = aggregate_pooled.pool(swept, rows, aggregate.DEFAULT_METRICS)
     fig = aggregate_pooled.pooled_figure("m", keys, pooled, [RATE, SCORE, MANIP])
@@ -45,9 +54,11 @@ def test_panels_have_plain_ticks_and_twins_share_one(tmp_path):
 
 def test_intervals_stay_in_the_quantitys_range_and_rates_print_in_percent(tmp_path):
     # run times of 3 jobs, 0.5 s, 0.6 s and 30 s: the plain t interval goes far below 0 s
-    sweep = _sweep(tmp_path / "m", [([f"seed={s}"], _summary(0.1, t, successes=s + 8))
-                                    for s, t in enumerate((0.5, 0.6, 30.0))]
-                   + [(["seed=9", "cost=b"], _summary(0.1, 3.0)), (["seed=8", "cost=b"], _summary(0.1, 5.0))])
+    sweep = _sweep(
+        tmp_path / "m",
+        [([f"seed={s}"], _summary(0.1, t, successes=s + 8)) for s, t in enumerate((0.5, 0.6, 30.0))]
+        + [(["seed=9", "cost=b"], _summary(0.1, 3.0)), (["seed=8", "cost=b"], _summary(0.1, 5.0))],
+    )
     cols, rows, swept = aggregate.collect(sweep, aggregate.DEFAULT_METRICS)
     keys, pooled = aggregate_pooled.pool(swept, rows, aggregate.DEFAULT_METRICS)
     by = {(r["cost"], r["metric"]): r for r in pooled}

@@ -1,6 +1,7 @@
 """What a new user types first: ``lfd --help`` lists the groups and their options (without importing the
 pipeline), ``lfd --describe KEY`` prints a key's description and unit, a typo'd key gets "did you mean",
 and the command lines Hydra answers at length end in one line."""
+
 from __future__ import annotations
 
 import os
@@ -18,18 +19,23 @@ def test_help_lists_groups_and_options_without_the_pipelines_imports(tmp_path):
     (tmp_path / "plugins").mkdir()
     (tmp_path / "plugins" / "mine.py").write_text(
         "from lfd.mocap.filters import FilterParams, KabschFilter\nfrom lfd.registry import register\n\n"
-        "@register('filter', 'mine', FilterParams)\nclass Mine(KabschFilter):\n    pass\n")
+        "@register('filter', 'mine', FilterParams)\nclass Mine(KabschFilter):\n    pass\n"
+    )
     r = lfd(tmp_path, "--help", timeout=120)
     assert r.returncode == 0, r.stderr
     rows = {line.split()[0]: line for line in r.stdout.splitlines() if line.startswith("  ") and line.split()}
     assert "joint_impedance*" in rows["controller"] and "cartesian_impedance" in rows["controller"]
     assert "gmr*" in rows["regressor"] and "tpgmm" in rows["regressor"] and "smoke" in rows["experiment"]
-    assert "box_in_box*" in rows["task"] and "peg_in_hole" in rows["task"] and "mine" in rows["filter"], "sections and ./plugins/ listed too"
+    assert "box_in_box*" in rows["task"] and "peg_in_hole" in rows["task"] and "mine" in rows["filter"], (
+        "sections and ./plugins/ listed too"
+    )
     assert "--describe" in r.stdout and "Powered by Hydra" not in r.stdout
     # the options are read from the sources: nothing heavy is imported for --help
-    code = ("import sys; from lfd import cli_help; from lfd.app import CONF_DIR; cli_help.help_text([CONF_DIR], []); "
-            "print(sorted(m for m in ('torch', 'mujoco', 'lfd.stages', 'scipy.stats') if m in sys.modules))")
-    out = os.popen(f"{sys.executable} -c \"{code}\"").read().strip()
+    code = (
+        "import sys; from lfd import cli_help; from lfd.app import CONF_DIR; cli_help.help_text([CONF_DIR], []); "
+        "print(sorted(m for m in ('torch', 'mujoco', 'lfd.stages', 'scipy.stats') if m in sys.modules))"
+    )
+    out = os.popen(f'{sys.executable} -c "{code}"').read().strip()
     assert out == "[]", out
 
 
@@ -40,23 +46,32 @@ def test_describe_prints_description_and_unit():
     line = cli_help.describe("controller.stiffness", [], CONF_DIR)
     assert line.startswith("controller.stiffness (controller=joint_impedance): list[float] | None = None")
     assert "[unit: N*m/rad]" in line
-    assert "(controller=cartesian_impedance)" in cli_help.describe("controller.pos_stiffness",
-                                                                  ["controller=cartesian_impedance"], CONF_DIR)
+    assert "(controller=cartesian_impedance)" in cli_help.describe(
+        "controller.pos_stiffness", ["controller=cartesian_impedance"], CONF_DIR
+    )
     with pytest.raises(Exception, match=r"no key 'stifness' \(did you mean stiffness\?\)"):
         cli_help.describe("controller.stifness", [], CONF_DIR)
 
 
 def test_a_typod_key_gets_did_you_mean(tmp_path):
-    one_line(lfd(tmp_path, "controller.stifness=[1,1,1,1,1,1,1]", "stages=[demos]"),
-             "controller.stifness", "unknown key; allowed keys:", "; did you mean stiffness?")
+    one_line(
+        lfd(tmp_path, "controller.stifness=[1,1,1,1,1,1,1]", "stages=[demos]"),
+        "controller.stifness",
+        "unknown key; allowed keys:",
+        "; did you mean stiffness?",
+    )
 
 
-@pytest.mark.parametrize("args, fragments", [
-    (["experiment=smoke"], ["experiment=smoke", "+experiment=smoke"]),
-    (["-m", "seed=0,1", "--cfg", "hydra"], ["-m and --cfg", "drop -m"]),
-    (["-m", "hydra/launcher=slurm", "seed=0,1"], ["hydra/launcher=slurm", "no SLURM", "parallel"]),
-    (["--cfg", "job", "controller.stifness=1"], ["controller.stifness", "did you mean stiffness"]),
-], ids=["experiment-without-plus", "multirun-and-cfg", "slurm-without-slurm", "cfg-job-typo"])
+@pytest.mark.parametrize(
+    "args, fragments",
+    [
+        (["experiment=smoke"], ["experiment=smoke", "+experiment=smoke"]),
+        (["-m", "seed=0,1", "--cfg", "hydra"], ["-m and --cfg", "drop -m"]),
+        (["-m", "hydra/launcher=slurm", "seed=0,1"], ["hydra/launcher=slurm", "no SLURM", "parallel"]),
+        (["--cfg", "job", "controller.stifness=1"], ["controller.stifness", "did you mean stiffness"]),
+    ],
+    ids=["experiment-without-plus", "multirun-and-cfg", "slurm-without-slurm", "cfg-job-typo"],
+)
 def test_hydras_long_answers_are_one_line(tmp_path, args, fragments):
     r = lfd(tmp_path, *args, "stages=[demos]", timeout=240, env={"PATH": "/usr/bin:/bin"})
     one_line(r, *fragments)

@@ -1,6 +1,7 @@
 """Implausible clocks through the real ``lfd`` command: a time column in milliseconds, a C3D whose
 POINT:RATE is 1e6 and a CSV whose clock restarts half-way are each refused with one line naming the
 file and the configured range (never read as a 9,992 s trial, a 1.2 ms trial or one interleaved trial)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -57,8 +58,15 @@ def test_implausible_clock_is_refused_in_one_line(finished_run, tmp_path, case):
     make, fmt, fragments = CASES[case]
     bad = make(_rec(finished_run), tmp_path / f"bad.{fmt}")
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, f"demos={fmt}", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]",
-            f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
+    r = lfd(
+        tmp_path,
+        f"demos={fmt}",
+        f"demos.path={bad}",
+        *SMALL[4:],
+        "stages=[demos,filter,regressor]",
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+    )
     lines = [x for x in r.stderr.strip().splitlines() if x.strip()]
     assert r.returncode == 1 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr[-2000:]
     assert str(bad) in lines[0]
@@ -71,13 +79,24 @@ def test_duration_range_is_configurable(finished_run, tmp_path):
     # the same 10 s recording: accepted by default, refused when 20 s is the shortest plausible trial
     from lfd.mocap.writers import write_wide_csv
 
-    good = write_wide_csv(dataclasses.replace(_rec(finished_run), wrench_t=None, wrench=None), tmp_path / "ok.csv", truth=False)
-    r = lfd(tmp_path, "demos=csv", f"demos.path={good}", "demos.duration_s=[20,600]", "stages=[demos]",
-            f"run_dir={tmp_path / 'run'}", "progress=false")
+    good = write_wide_csv(
+        dataclasses.replace(_rec(finished_run), wrench_t=None, wrench=None), tmp_path / "ok.csv", truth=False
+    )
+    r = lfd(
+        tmp_path,
+        "demos=csv",
+        f"demos.path={good}",
+        "demos.duration_s=[20,600]",
+        "stages=[demos]",
+        f"run_dir={tmp_path / 'run'}",
+        "progress=false",
+    )
     lines = [x for x in r.stderr.strip().splitlines() if x.strip()]
     assert r.returncode == 1 and len(lines) == 1, r.stderr[-2000:]
     assert "duration 9.99" in lines[0] and "demos.duration_s in [20, 600] s" in lines[0], lines[0]
-    r = lfd(tmp_path, "demos=csv", f"demos.path={good}", "stages=[demos]", f"run_dir={tmp_path / 'run2'}", "progress=false")
+    r = lfd(
+        tmp_path, "demos=csv", f"demos.path={good}", "stages=[demos]", f"run_dir={tmp_path / 'run2'}", "progress=false"
+    )
     assert r.returncode == 0, r.stderr[-2000:]
 
 

@@ -1,6 +1,7 @@
 """Bad config values a user can type: every one is a one-line ConfigError (exit 2), never a
 traceback from deep inside a stage. In process (Hydra compose + pydantic validation, as ``lfd``
 does before anything runs)."""
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,26 @@ def defaults():
     return dumped, leaves
 
 
-TOKENS = ["-1", "0", "-0.0", "1e9", "abc", "null", "[]", "[1,2]", "{a: 1}", "nan", "inf", "-inf", "''", "true",
-          "1e-300", "99999999999999999999", "[nan]", "'1 m'"]
+TOKENS = [
+    "-1",
+    "0",
+    "-0.0",
+    "1e9",
+    "abc",
+    "null",
+    "[]",
+    "[1,2]",
+    "{a: 1}",
+    "nan",
+    "inf",
+    "-inf",
+    "''",
+    "true",
+    "1e-300",
+    "99999999999999999999",
+    "[nan]",
+    "'1 m'",
+]
 
 
 @settings(max_examples=40, deadline=None)
@@ -85,8 +104,10 @@ def test_float_fields_reject_nan_and_inf(defaults):
 
 
 # count, rate, size and duration fields: a value no machine can hold is refused before anything runs
-SIZE_KEY = re.compile(r"(^|\.)(n_\w+|\w*_hz|threads|workers|iterations|max_iter|n[xy]|substeps|\w*frames|refine_rounds"
-                      r"|refine_popsize|\w*_points|n_basis|duration|\w*_s)$")
+SIZE_KEY = re.compile(
+    r"(^|\.)(n_\w+|\w*_hz|threads|workers|iterations|max_iter|n[xy]|substeps|\w*frames|refine_rounds"
+    r"|refine_popsize|\w*_points|n_basis|duration|\w*_s)$"
+)
 
 
 def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
@@ -95,8 +116,16 @@ def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
 
     discover(["plugins"])
     _, leaves = defaults
-    keys = [k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool)]
-    assert {"replay.n_trials", "calibration.n_poses", "solver.threads", "regressor.rate_hz", "regressor.n_components"} <= set(keys)
+    keys = [
+        k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool)
+    ]
+    assert {
+        "replay.n_trials",
+        "calibration.n_poses",
+        "solver.threads",
+        "regressor.rate_hz",
+        "regressor.n_components",
+    } <= set(keys)
     accepted = []
     for k in keys:
         for bad in ("1e9", "99999999999999999999"):
@@ -117,7 +146,9 @@ def test_random_huge_values_are_refused(defaults, data):
 
     discover(["plugins"])
     _, leaves = defaults
-    keys = sorted(k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool))
+    keys = sorted(
+        k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool)
+    )
     key = data.draw(st.sampled_from(keys))
     value = data.draw(st.integers(min_value=10**6, max_value=10**30))
     with pytest.raises(ConfigError) as e:

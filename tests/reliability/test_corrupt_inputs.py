@@ -6,6 +6,7 @@ corrupted here with ezc3d (parameters, data) or at the byte level, and wide CSVs
 Every bad file goes through ``lfd demos=c3d|csv demos.path=FILE stages=[demos,filter,regressor]``
 into a copy of the finished run's directory.
 """
+
 from __future__ import annotations
 
 import json
@@ -71,8 +72,13 @@ def _garbage_second_half(raw: bytes) -> bytes:
 C3D_CASES = {
     # name: (maker(src, dst) -> path, fragment of the message, stage the error comes from)
     "empty": (lambda s, d: _bytes(s, d, lambda r: b""), "empty", "demos"),
-    "garbage": (lambda s, d: _bytes(s, d, lambda r: np.random.default_rng(1).integers(0, 256, len(r), dtype=np.uint8).tobytes()),
-                "not a readable C3D", "demos"),
+    "garbage": (
+        lambda s, d: _bytes(
+            s, d, lambda r: np.random.default_rng(1).integers(0, 256, len(r), dtype=np.uint8).tobytes()
+        ),
+        "not a readable C3D",
+        "demos",
+    ),
     "truncated": (lambda s, d: _bytes(s, d, lambda r: r[: len(r) // 2]), "truncated", "demos"),
     "header_only": (lambda s, d: _bytes(s, d, lambda r: r[:300]), "not a readable C3D", "demos"),
     "garbage_parameters": (lambda s, d: _bytes(s, d, _garbage_params), "not a readable C3D", "demos"),
@@ -99,9 +105,13 @@ def _wide_csv(src: Path, dst: Path, *, units="m", edit=None) -> Path:
 
 def _cells(fn):
     """Edit every data cell: fn(row, column name, text) -> text."""
+
     def edit(lines):
         head = lines[0].split(",")
-        return [lines[0]] + [",".join(fn(i, head[j], c) for j, c in enumerate(ln.split(","))) for i, ln in enumerate(lines[1:])]
+        return [lines[0]] + [
+            ",".join(fn(i, head[j], c) for j, c in enumerate(ln.split(","))) for i, ln in enumerate(lines[1:])
+        ]
+
     return edit
 
 
@@ -110,6 +120,7 @@ def _drop_columns(prefix):
         head = lines[0].split(",")
         keep = [j for j, h in enumerate(head) if not h.startswith(prefix)]
         return [",".join(ln.split(",")[j] for j in keep) for ln in lines]
+
     return edit
 
 
@@ -117,13 +128,22 @@ CSV_CASES = {
     "empty": (lambda s, d: _bytes(s, d, lambda r: b""), "empty file", "demos"),
     "wrong_header": (lambda s, d: (d.write_text("foo,bar,baz\n1,2,3\n4,5,6\n"), d)[1], "no time column", "demos"),
     "header_only": (lambda s, d: _wide_csv(s, d, edit=lambda ls: ls[:1]), "0 data row", "demos"),
-    "not_a_number": (lambda s, d: _wide_csv(s, d, edit=_cells(lambda i, h, c: "abc" if (i, h) == (7, "G2_y") else c)),
-                     "'abc' is not a number", "demos"),
-    "truncated_row": (lambda s, d: (_wide_csv(s, d), d.write_text(d.read_text()[: len(d.read_text()) // 2]), d)[2],
-                      "truncated", "demos"),
+    "not_a_number": (
+        lambda s, d: _wide_csv(s, d, edit=_cells(lambda i, h, c: "abc" if (i, h) == (7, "G2_y") else c)),
+        "'abc' is not a number",
+        "demos",
+    ),
+    "truncated_row": (
+        lambda s, d: (_wide_csv(s, d), d.write_text(d.read_text()[: len(d.read_text()) // 2]), d)[2],
+        "truncated",
+        "demos",
+    ),
     "binary": (lambda s, d: _bytes(s, d, lambda r: r[:5000]), "not a text CSV", "demos"),
-    "inf_everywhere": (lambda s, d: _wide_csv(s, d, edit=_cells(lambda i, h, c: c if h == "time" else "inf")),
-                       "never seen", "filter"),
+    "inf_everywhere": (
+        lambda s, d: _wide_csv(s, d, edit=_cells(lambda i, h, c: c if h == "time" else "inf")),
+        "never seen",
+        "filter",
+    ),
     "mm_read_as_m": (lambda s, d: _wide_csv(s, d, units="mm"), "mm read as m", "filter"),
     "marker_absent": (lambda s, d: _wide_csv(s, d, edit=_drop_columns("G1_")), "G1 not in the recording", "filter"),
 }
@@ -150,11 +170,18 @@ def _run_bad(finished_run, earlier_run, tmp_path, fmt, case):
     folder.mkdir()
     bad = maker(src, folder / f"bad.{fmt}")
     run_dir, before = earlier_run
-    r = lfd(tmp_path, f"demos={fmt}", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]", f"run_dir={run_dir}")
+    r = lfd(
+        tmp_path,
+        f"demos={fmt}",
+        f"demos.path={bad}",
+        *SMALL[4:],
+        "stages=[demos,filter,regressor]",
+        f"run_dir={run_dir}",
+    )
     _check_one_line(r, bad, fragment)
     # the stage that failed never finished: no "done" line for it, nothing after it ran
     assert f"[lfd] {failing:<12} done" not in r.stdout
-    for later in STAGES[STAGES.index(failing) + 1:]:
+    for later in STAGES[STAGES.index(failing) + 1 :]:
         assert f"[lfd] {later:<12}" not in r.stdout
     return run_dir, before, failing
 
@@ -189,15 +216,23 @@ def test_earlier_run_still_resumes_after_a_failed_run(finished_run, earlier_run,
     run_dir, before = earlier_run
     bad = tmp_path / "bad.c3d"
     bad.write_bytes(b"")
-    r = lfd(tmp_path, "demos=c3d", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]", f"run_dir={run_dir}")
+    r = lfd(
+        tmp_path, "demos=c3d", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]", f"run_dir={run_dir}"
+    )
     assert r.returncode == 1
-    again = lfd(tmp_path, *SMALL, "stages=[demos,filter,regressor]", f"run_dir={run_dir}",
-                f"cache_dir={finished_run['cache_dir']}")
+    again = lfd(
+        tmp_path,
+        *SMALL,
+        "stages=[demos,filter,regressor]",
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+    )
     assert again.returncode == 0, again.stderr[-2000:]
     for s in STAGES:
         assert f"[lfd] {s:<12} cached" in again.stdout
-    assert {k: v for k, v in snapshot(run_dir).items() if k != "summary.json"} == \
-        {k: v for k, v in before.items() if k != "summary.json"}
+    assert {k: v for k, v in snapshot(run_dir).items() if k != "summary.json"} == {
+        k: v for k, v in before.items() if k != "summary.json"
+    }
 
 
 def test_demos_path_matching_nothing(tmp_path, earlier_run):
@@ -228,14 +263,22 @@ def test_c3d_without_analog_offset_is_one_line_not_a_segfault(finished_run, tmp_
 def _fuzz(mode: str, n: int, folder: Path) -> dict:
     """Run the fuzz child; returns {"ok", "input_error", "other": [...], "died": None | {...}}."""
     root = Path(__file__).resolve().parents[2]
-    r = subprocess.run([sys.executable, "-m", "tests.reliability.c3d_fuzz_child", mode, str(n), str(folder)],
-                       cwd=root, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "tests.reliability.c3d_fuzz_child", mode, str(n), str(folder)],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     recs = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
     done = {d["k"]: d for d in recs if "result" in d}
     tried = [d for d in recs if d.get("try")]
-    out = {"ok": sum(d["result"] == "ok" for d in done.values()),
-           "input_error": sum(d["result"] == "input_error" for d in done.values()),
-           "other": [d for d in done.values() if d["result"] == "other"], "died": None}
+    out = {
+        "ok": sum(d["result"] == "ok" for d in done.values()),
+        "input_error": sum(d["result"] == "input_error" for d in done.values()),
+        "other": [d for d in done.values() if d["result"] == "other"],
+        "died": None,
+    }
     if r.returncode != 0:
         last = tried[-1] if tried else {}
         out["died"] = {"returncode": r.returncode, "file": last.get("file"), "stderr": r.stderr[-500:]}
@@ -263,7 +306,7 @@ def test_c3d_fuzz_parameter_section(tmp_path):
 
 
 # ---------------------------------------------------------------------------- CSV fuzz, in process
-TOKENS = ["", "nan", "NaN", "inf", "-inf", "1e30", "-1e30", "0", "abc", "1,2", "\"", "1e-320", " ", "\t3"]
+TOKENS = ["", "nan", "NaN", "inf", "-inf", "1e30", "-1e30", "0", "abc", "1,2", '"', "1e-320", " ", "\t3"]
 
 
 @pytest.fixture(scope="module", params=["wide", "motive"])
@@ -280,14 +323,40 @@ def small_csv(request, tmp_path_factory):
     return lines, n_head
 
 
-HEADER_TOKENS = ["", "time", "G1_x", "G1_w", "Fx", "x", "_x", "G1__x", "Marker", "Rigid Body", "Gripper:G9", "Position",
-                 "Rotation", "Frame", "Format Version", "Length Units", "Meters", "Inches", "X", "W"]
+HEADER_TOKENS = [
+    "",
+    "time",
+    "G1_x",
+    "G1_w",
+    "Fx",
+    "x",
+    "_x",
+    "G1__x",
+    "Marker",
+    "Rigid Body",
+    "Gripper:G9",
+    "Position",
+    "Rotation",
+    "Frame",
+    "Format Version",
+    "Length Units",
+    "Meters",
+    "Inches",
+    "X",
+    "W",
+]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(edits=st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 10**6), st.sampled_from(TOKENS)), min_size=1, max_size=40),
-       cut=st.one_of(st.none(), st.integers(0, 10**6)),
-       header_edits=st.lists(st.tuples(st.integers(0, 10), st.integers(0, 60), st.sampled_from(HEADER_TOKENS)), max_size=3))
+@given(
+    edits=st.lists(
+        st.tuples(st.integers(0, 10**6), st.integers(0, 10**6), st.sampled_from(TOKENS)), min_size=1, max_size=40
+    ),
+    cut=st.one_of(st.none(), st.integers(0, 10**6)),
+    header_edits=st.lists(
+        st.tuples(st.integers(0, 10), st.integers(0, 60), st.sampled_from(HEADER_TOKENS)), max_size=3
+    ),
+)
 def test_csv_fuzz_reader_and_filter_fail_only_with_input_error(small_csv, tmp_path, edits, cut, header_edits):
     """Wide and Motive CSVs with random cells replaced by odd tokens, header cells renamed, the text
     cut anywhere: reading and filtering either succeed with finite poses on the valid frames or
@@ -340,10 +409,13 @@ def test_one_huge_coordinate_does_not_poison_the_trajectory():
 
 def test_all_nan_wrench_is_an_error_or_no_wrench(finished_run, tmp_path):
     wrench = {"Fx", "Fy", "Fz", "Mx", "My", "Mz"}
-    bad = _wide_csv(finished_run["c3d"][0], tmp_path / "nan_wrench.csv",
-                    edit=_cells(lambda i, h, c: "nan" if h in wrench else c))
+    bad = _wide_csv(
+        finished_run["c3d"][0], tmp_path / "nan_wrench.csv", edit=_cells(lambda i, h, c: "nan" if h in wrench else c)
+    )
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, "demos=csv", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]", f"run_dir={run_dir}")
+    r = lfd(
+        tmp_path, "demos=csv", f"demos.path={bad}", *SMALL[4:], "stages=[demos,filter,regressor]", f"run_dir={run_dir}"
+    )
     if r.returncode:
         _check_one_line(r, bad, "")
         return
@@ -353,13 +425,20 @@ def test_all_nan_wrench_is_an_error_or_no_wrench(finished_run, tmp_path):
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(n=st.integers(0, 30), m=st.integers(0, 12), t_shape=st.sampled_from(["ok", "2d", "short", "none"]),
-       markers_dims=st.sampled_from([(None, None, 3), (None, None, 2), (None,), (None, None, 3, 1)]),
-       dtype=st.sampled_from(["f8", "f4", "i4", "bool"]), units=st.sampled_from([None, "m", "mm", "ft", ""]),
-       labels=st.sampled_from(["ok", "ints", "short", "none", "2d"]), fill=st.sampled_from([0.0, np.nan, np.inf, 1e30]),
-       corrupt=st.one_of(st.none(), st.integers(0, 10**6)))
-def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t_shape, markers_dims, dtype, units,
-                                                                labels, fill, corrupt):
+@given(
+    n=st.integers(0, 30),
+    m=st.integers(0, 12),
+    t_shape=st.sampled_from(["ok", "2d", "short", "none"]),
+    markers_dims=st.sampled_from([(None, None, 3), (None, None, 2), (None,), (None, None, 3, 1)]),
+    dtype=st.sampled_from(["f8", "f4", "i4", "bool"]),
+    units=st.sampled_from([None, "m", "mm", "ft", ""]),
+    labels=st.sampled_from(["ok", "ints", "short", "none", "2d"]),
+    fill=st.sampled_from([0.0, np.nan, np.inf, 1e30]),
+    corrupt=st.one_of(st.none(), st.integers(0, 10**6)),
+)
+def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(
+    tmp_path, n, m, t_shape, markers_dims, dtype, units, labels, fill, corrupt
+):
     """npz files with odd shapes, dtypes, units, labels, fill values or corrupt bytes."""
     from lfd.errors import InputError
     from lfd.mocap.filters import FilterParams, KabschFilter
@@ -375,8 +454,12 @@ def test_npz_fuzz_reader_and_filter_fail_only_with_input_error(tmp_path, n, m, t
         t = np.arange(n) / 120.0
         arr["t"] = {"ok": t, "2d": t[:, None], "short": t[: n // 2]}[t_shape]
     if labels != "none":
-        arr["labels"] = {"ok": np.array(names, dtype="U8"), "ints": np.arange(len(names)), "short": np.array(names[:-1], dtype="U8"),
-                         "2d": np.array(names, dtype="U8")[None]}[labels]
+        arr["labels"] = {
+            "ok": np.array(names, dtype="U8"),
+            "ints": np.arange(len(names)),
+            "short": np.array(names[:-1], dtype="U8"),
+            "2d": np.array(names, dtype="U8")[None],
+        }[labels]
     if units is not None:
         arr["units"] = np.array(units)
     path = tmp_path / "fuzz.npz"

@@ -3,6 +3,7 @@ synthetic trials, edited and written as npz recordings): a trial held 180 deg tu
 that never closes, a trial far shorter than the others. Each is one line in the regressor's
 summary (``warnings``), in report.md's "Warnings" list and on stderr as ``lfd: warning: ...``;
 the unedited trials give none."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,9 +50,13 @@ def _never_closes(rec):  # finger markers 75 mm apart throughout: 63 mm between 
 def _short(rec):  # the first 4 s only: 0.57x the median of 4 s and 10 s
     n = int(np.searchsorted(rec.t, 4.0))
     keep = rec.wrench_t <= rec.t[n - 1] if rec.wrench_t is not None else None
-    return dataclasses.replace(rec, t=rec.t[:n], markers=rec.markers[:n],
-                               wrench_t=None if keep is None else rec.wrench_t[keep],
-                               wrench=None if keep is None else rec.wrench[keep])
+    return dataclasses.replace(
+        rec,
+        t=rec.t[:n],
+        markers=rec.markers[:n],
+        wrench_t=None if keep is None else rec.wrench_t[keep],
+        wrench=None if keep is None else rec.wrench[keep],
+    )
 
 
 CASES = {
@@ -70,8 +75,15 @@ def _run(finished_run, tmp_path, edit=None):
     write_npz(edit(a) if edit else a, folder / f"{a.trial}.npz")
     write_npz(b, folder / f"{b.trial}.npz")
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, "demos=npz", f"demos.path={folder}/*.npz", *SMALL[4:], "stages=[demos,filter,regressor,analysis]",
-            f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
+    r = lfd(
+        tmp_path,
+        "demos=npz",
+        f"demos.path={folder}/*.npz",
+        *SMALL[4:],
+        "stages=[demos,filter,regressor,analysis]",
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return r, json.loads((run_dir / "summary.json").read_text()), (run_dir / "report.md").read_text()
 

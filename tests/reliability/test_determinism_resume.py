@@ -5,6 +5,7 @@
 * A run killed with SIGKILL in the middle of a stage resumes with ``run_dir=<same>``: the stages
   that had finished are reported cached and the result equals the uninterrupted run's.
 """
+
 from __future__ import annotations
 
 import json
@@ -66,8 +67,10 @@ def test_same_config_and_seed_give_identical_summary_and_artefacts(finished_run,
     run_c = tmp_path / "run_c"
     r = lfd(tmp_path, *SMALL, "seed=1", "stages=[demos]", f"run_dir={run_c}", f"cache_dir={tmp_path / 'cache_c'}")
     assert r.returncode == 0, r.stderr[-2000:]
-    with np.load(artefact(run_c, "demos", "recordings.000.npz")) as c, \
-            np.load(artefact(finished_run["run_dir"], "demos", "recordings.000.npz")) as ref:
+    with (
+        np.load(artefact(run_c, "demos", "recordings.000.npz")) as c,
+        np.load(artefact(finished_run["run_dir"], "demos", "recordings.000.npz")) as ref,
+    ):
         assert c["markers"].shape == ref["markers"].shape
         assert not np.array_equal(c["markers"], ref["markers"], equal_nan=True)
 
@@ -92,10 +95,13 @@ def _run_and_kill(cwd: Path, args: list[str], when: str, delay: float) -> tuple[
     return "".join(seen), p.returncode
 
 
-@pytest.mark.parametrize("when, delay, finished", [
-    ("regressor", 0.05, ["demos", "filter"]),  # killed inside the regressor stage (~0.2 s with the NumPy EM)
-    ("demos", 0.5, []),  # killed while the synthetic world generates (and caches) the trials
-])
+@pytest.mark.parametrize(
+    "when, delay, finished",
+    [
+        ("regressor", 0.05, ["demos", "filter"]),  # killed inside the regressor stage (~0.2 s with the NumPy EM)
+        ("demos", 0.5, []),  # killed while the synthetic world generates (and caches) the trials
+    ],
+)
 def test_killed_run_resumes_to_the_same_result(finished_run, tmp_path, when, delay, finished):
     run_k, cache_k = tmp_path / "run_k", tmp_path / "cache_k"
     args = [*SMALL, STAGES3, f"run_dir={run_k}", f"cache_dir={cache_k}"]
@@ -113,7 +119,9 @@ def test_killed_run_resumes_to_the_same_result(finished_run, tmp_path, when, del
     assert [s for s, v in res["stages"].items() if v["cached"]] == finished
     base = _summary(finished_run["run_dir"], finished_run["cache_dir"])
     assert _without_stage_flags(res) == _without_stage_flags(base)
-    assert {s: v["config_hash"] for s, v in res["stages"].items()} == {s: v["config_hash"] for s, v in base["stages"].items()}
+    assert {s: v["config_hash"] for s, v in res["stages"].items()} == {
+        s: v["config_hash"] for s, v in base["stages"].items()
+    }
     assert_arrays_identical(load_arrays(finished_run["run_dir"]), load_arrays(run_k))
     assert _artefact_meta(finished_run["run_dir"], finished_run["cache_dir"]) == _artefact_meta(run_k, cache_k)
     # no half-written file under a real name was left: every artefact file is listed in a manifest

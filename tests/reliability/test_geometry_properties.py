@@ -1,5 +1,6 @@
 """Property tests (hypothesis) of lfd.geometry: SO(3)/SE(3) exp/log, quaternions, interpolation,
 Karcher mean and batched shapes, including the angles near 0 and near pi where formulas break."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -153,9 +154,14 @@ def test_slerp_endpoints_and_geodesic(R0, R1, s):
 
 
 @SETTINGS
-@given(R0=rotations(), R1=rotations(), p0=st.lists(st.floats(-5, 5), min_size=3, max_size=3),
-       p1=st.lists(st.floats(-5, 5), min_size=3, max_size=3), s=st.floats(0.0, 1.0),
-       how=st.sampled_from(["geodesic", "decoupled"]))
+@given(
+    R0=rotations(),
+    R1=rotations(),
+    p0=st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+    p1=st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+    s=st.floats(0.0, 1.0),
+    how=st.sampled_from(["geodesic", "decoupled"]),
+)
 def test_se3_interp_endpoints_and_rotation_geodesic(R0, R1, p0, p1, s, how):
     assume(G.so3_distance(R0, R1) < np.pi - 1e-3)
     T0, T1 = G.se3_from_Rp(R0, np.array(p0)), G.se3_from_Rp(R1, np.array(p1))
@@ -186,8 +192,11 @@ def test_interp_so3_hits_samples_and_holds_outside(R, q):
 
 # ------------------------------------------------------------------------------------ Karcher mean
 @SETTINGS
-@given(C=rotations(), vs=st.lists(st.tuples(axes(), st.floats(0.0, 1.2)), min_size=1, max_size=5),
-       w=st.lists(st.floats(0.1, 5.0), min_size=5, max_size=5))
+@given(
+    C=rotations(),
+    vs=st.lists(st.tuples(axes(), st.floats(0.0, 1.2)), min_size=1, max_size=5),
+    w=st.lists(st.floats(0.1, 5.0), min_size=5, max_size=5),
+)
 def test_karcher_mean_of_symmetric_set_is_its_centre(C, vs, w):
     """{C exp(v_i), C exp(-v_i)} with equal weights per pair: the mean is C (angles < pi/2)."""
     V = np.stack([a * th for a, th in vs])
@@ -237,4 +246,6 @@ def test_batched_shapes_match_elementwise(shape, seed):
         M = G.karcher_mean_so3(R)
         assert M.shape == shape[:-1] + (3, 3)
         if len(shape) >= 2:
-            np.testing.assert_allclose(M[(0,) * (len(shape) - 1)], G.karcher_mean_so3(R[(0,) * (len(shape) - 1)]), atol=1e-12)
+            np.testing.assert_allclose(
+                M[(0,) * (len(shape) - 1)], G.karcher_mean_so3(R[(0,) * (len(shape) - 1)]), atol=1e-12
+            )

@@ -1,4 +1,5 @@
 """``python -m lfd.studies.haptic_floor`` on a real run, and its one-line refusals."""
+
 import re
 import subprocess
 import sys
@@ -9,8 +10,9 @@ from lfd.studies.haptic_floor import run_floor
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.studies.haptic_floor", *map(str, args)], capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.studies.haptic_floor", *map(str, args)], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_the_floor_of_a_real_run_is_printed_per_demonstration(finished_run):

@@ -1,6 +1,7 @@
 """Safety properties under random inputs (hypothesis): the torque safety filter never leaves its
 effort and rate limits, and the PMP solver never leaves the joint position and velocity limits,
 for reachable and unreachable references alike."""
+
 from __future__ import annotations
 
 import functools
@@ -13,8 +14,15 @@ import lfd.kinematics.costs  # noqa: F401  (registers the costs for make_cost)
 import lfd.kinematics.pmp  # noqa: F401
 
 # ---------------------------------------------------------------------------- torque safety filter
-wild = st.one_of(st.floats(-1e4, 1e4), st.floats(allow_nan=True, allow_infinity=True), st.just(np.nan),
-                 st.just(np.inf), st.just(-np.inf), st.just(1e308), st.just(-1e308))
+wild = st.one_of(
+    st.floats(-1e4, 1e4),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.just(np.nan),
+    st.just(np.inf),
+    st.just(-np.inf),
+    st.just(1e308),
+    st.just(-1e308),
+)
 
 
 @st.composite
@@ -48,7 +56,11 @@ def test_torque_filter_never_exceeds_effort_or_rate(case):
         assert np.all(np.abs(out - prev) <= step * (1 + 1e-12) + 1e-12), (out, prev, step)
         # a command that is already safe passes unchanged (the filter does not meddle)
         # (inside the window [prev - step, prev + step] as computed, so a rounding at its edge does not count)
-        if np.isfinite(cmd).all() and np.all(np.abs(cmd) <= limit) and np.all((cmd >= prev - step) & (cmd <= prev + step)):
+        if (
+            np.isfinite(cmd).all()
+            and np.all(np.abs(cmd) <= limit)
+            and np.all((cmd >= prev - step) & (cmd <= prev + step))
+        ):
             np.testing.assert_array_equal(out, cmd)
         changed += not np.array_equal(out, cmd)
         prev = out
@@ -87,7 +99,9 @@ def pmp_case(draw):
     T = draw(st.integers(3, 15))
     dt = draw(st.sampled_from([0.02, 0.04, 0.1]))
     t = np.arange(T) * dt
-    bases = np.stack([_base(*rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi)) for _ in range(draw(st.integers(1, 3)))])
+    bases = np.stack(
+        [_base(*rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi)) for _ in range(draw(st.integers(1, 3)))]
+    )
     kind = draw(st.sampled_from(["reachable", "far", "tumbling", "jump"]))
     if kind == "reachable":  # FK of a smooth joint path from the first base: reachable from there
         import torch
@@ -108,15 +122,25 @@ def pmp_case(draw):
         R = random_rotation(rng, T)
     else:  # a 1 m / 170 deg jump half-way
         p = np.repeat(rng.uniform(-0.5, 0.5, 3)[None], T, 0)
-        p[T // 2:] += [1.0, 0.0, 0.0]
+        p[T // 2 :] += [1.0, 0.0, 0.0]
         R = np.repeat(random_rotation(rng)[None], T, 0)
-        R[T // 2:] = R[T // 2:] @ so3_exp(np.array([0.0, 0.0, np.radians(170)]))
+        R[T // 2 :] = R[T // 2 :] @ so3_exp(np.array([0.0, 0.0, np.radians(170)]))
     ref = Reference(t=t, p=p, R=R, d=np.full(T, 0.05), cov=np.zeros((T, 7, 7)))
-    cost = draw(st.sampled_from([{"name": "manipulability"}, {"name": "joint_limits"}, {"name": "none"},
-                                 {"name": "log_manipulability"}]))
-    params = dict(compile=False, converge_s=draw(st.sampled_from([0.0, 0.1])), converge_dt=0.01, max_dt=0.01,
-                  k_h=draw(st.floats(0.0, 20.0)), gains=draw(st.floats(0.2, 5.0)),
-                  feedforward=draw(st.booleans()), project_cost=draw(st.booleans()))
+    cost = draw(
+        st.sampled_from(
+            [{"name": "manipulability"}, {"name": "joint_limits"}, {"name": "none"}, {"name": "log_manipulability"}]
+        )
+    )
+    params = dict(
+        compile=False,
+        converge_s=draw(st.sampled_from([0.0, 0.1])),
+        converge_dt=0.01,
+        max_dt=0.01,
+        k_h=draw(st.floats(0.0, 20.0)),
+        gains=draw(st.floats(0.2, 5.0)),
+        feedforward=draw(st.booleans()),
+        project_cost=draw(st.booleans()),
+    )
     return robot, bases, ref, cost, params, kind
 
 

@@ -2,6 +2,7 @@
 session's synthetic C3D files with the gripper's markers blanked for seconds in one trial. The
 summary and report say how many trials observed the gripper; too few at the end is excluded,
 at the start refused in one line; rmse-vs-demos counts only observed times."""
+
 from __future__ import annotations
 
 import json
@@ -44,8 +45,16 @@ def _folder(finished_run, tmp_path, t0, t1) -> Path:
 
 def _run(finished_run, tmp_path, folder, *extra):
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, "demos=c3d", f"demos.path={folder}/*.c3d", *SMALL[4:], "stages=[demos,filter,regressor,analysis]",
-            f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}", *extra)
+    r = lfd(
+        tmp_path,
+        "demos=c3d",
+        f"demos.path={folder}/*.c3d",
+        *SMALL[4:],
+        "stages=[demos,filter,regressor,analysis]",
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+        *extra,
+    )
     return r, run_dir
 
 

@@ -1,6 +1,7 @@
 """What goes wrong around a run (Ctrl-C, a full disk, permissions, Hydra's own syntax and groups)
 ends in one line, exit 130 for Ctrl-C and 2 otherwise, never a traceback; and what lfd writes gets
 the user's umask."""
+
 from __future__ import annotations
 
 import os
@@ -22,8 +23,14 @@ def test_ctrl_c_says_what_finished_and_how_to_resume(finished_run, tmp_path):
     # a regressor that takes seconds, not the smoke size's 0.15 s: the interrupt must land while it runs
     slow = [a for a in SMALL if not a.startswith("regressor.n_components")] + ["regressor.n_components=32"]
     args = [*slow, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}"]
-    p = subprocess.Popen([LFD, *args], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    p = subprocess.Popen(
+        [LFD, *args],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     _wait_for(p, "[lfd] regressor    running")
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
@@ -41,16 +48,22 @@ def test_ctrl_c_says_what_finished_and_how_to_resume(finished_run, tmp_path):
 def test_full_disk_is_one_line_naming_the_file(finished_run, tmp_path):
     """The disk fills while the first artefact is written (os.fsync fails with ENOSPC)."""
     run_dir = tmp_path / "run"
-    child = ("import errno, os, sys\n"
-             "import lfd.safe_io as a\n"
-             "def full(fd): raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
-             "a.os.fsync = full\n"
-             "from lfd.app import main\n"
-             "sys.argv = ['lfd', *sys.argv[1:]]\n"
-             "main()\n")
-    r = subprocess.run([sys.executable, "-c", child, *DEMOS, f"run_dir={run_dir}",
-                        f"cache_dir={finished_run['cache_dir']}"], cwd=tmp_path, capture_output=True, text=True,
-                       timeout=120)
+    child = (
+        "import errno, os, sys\n"
+        "import lfd.safe_io as a\n"
+        "def full(fd): raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
+        "a.os.fsync = full\n"
+        "from lfd.app import main\n"
+        "sys.argv = ['lfd', *sys.argv[1:]]\n"
+        "main()\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", child, *DEMOS, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     line = one_line(r, "no space left on the device", str(run_dir))
     assert not list(run_dir.rglob("*.tmp")) and not list(run_dir.rglob("stage.json")), line
 
@@ -80,8 +93,10 @@ def read_only_run(finished_run, tmp_path):
 
 def test_read_only_run_dir_is_refused_before_any_stage(read_only_run):
     run = read_only_run
-    r = _without_root_powers([LFD, *SMALL, "regressor.n_components=3", STAGES3, f"run_dir={run}",
-                              f"cache_dir={run.parent / 'cache'}"], run.parent)
+    r = _without_root_powers(
+        [LFD, *SMALL, "regressor.n_components=3", STAGES3, f"run_dir={run}", f"cache_dir={run.parent / 'cache'}"],
+        run.parent,
+    )
     one_line(r, f"run_dir={run}", "not writable")
     assert "[lfd]" not in r.stdout
 
@@ -100,12 +115,16 @@ def test_run_dir_that_is_a_file(tmp_path):
     assert f.read_text() == "mine\n"
 
 
-@pytest.mark.parametrize("args, fragments", [
-    (["demos=c3d", "demos.path=${oc.env:NOPE}"], ["demos.path", "NOPE"]),
-    (["demos=c3d", "demos.path=captures/*.c3d["], ["demos.path=captures/*.c3d[", "quote"]),
-    (["hydra/launcher=nonexistent"], ["hydra/launcher=nonexistent", "available: local"]),
-    (["hydra/launcher=ray"], ["hydra/launcher=ray", "plugin", "installed"]),
-], ids=["unset-env", "unparsable-glob", "unknown-launcher", "ray-not-installed"])
+@pytest.mark.parametrize(
+    "args, fragments",
+    [
+        (["demos=c3d", "demos.path=${oc.env:NOPE}"], ["demos.path", "NOPE"]),
+        (["demos=c3d", "demos.path=captures/*.c3d["], ["demos.path=captures/*.c3d[", "quote"]),
+        (["hydra/launcher=nonexistent"], ["hydra/launcher=nonexistent", "available: local"]),
+        (["hydra/launcher=ray"], ["hydra/launcher=ray", "plugin", "installed"]),
+    ],
+    ids=["unset-env", "unparsable-glob", "unknown-launcher", "ray-not-installed"],
+)
 def test_hydra_and_omegaconf_mistakes_are_one_line(tmp_path, args, fragments):
     r = lfd(tmp_path, *args, "stages=[demos]", "progress=false")
     one_line(r, *fragments)
@@ -114,9 +133,23 @@ def test_hydra_and_omegaconf_mistakes_are_one_line(tmp_path, args, fragments):
 
 def test_files_get_the_users_umask(finished_run, tmp_path):
     run_dir = tmp_path / "run"
-    r = subprocess.run([LFD, *SMALL[1:3], "demos.n_trials=1", "demos.plot=true", "progress=false",
-                        "stages=[demos,analysis]", f"run_dir={run_dir}", f"cache_dir={tmp_path / 'cache'}"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=240, preexec_fn=lambda: os.umask(0o027))
+    r = subprocess.run(
+        [
+            LFD,
+            *SMALL[1:3],
+            "demos.n_trials=1",
+            "demos.plot=true",
+            "progress=false",
+            "stages=[demos,analysis]",
+            f"run_dir={run_dir}",
+            f"cache_dir={tmp_path / 'cache'}",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        preexec_fn=lambda: os.umask(0o027),
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     files = [p for p in run_dir.rglob("*") if p.is_file() and p.name != ".lfd-lock"]
     kinds = {p.suffix for p in files}

@@ -8,6 +8,7 @@
 * A second ``lfd`` into a run dir that a live ``lfd`` holds is refused naming the holder's pid; the
   lock of a killed process is taken over.
 """
+
 from __future__ import annotations
 
 import json
@@ -144,10 +145,20 @@ def test_second_lfd_into_a_held_run_dir_is_refused_naming_the_holder(finished_ru
     run_dir = tmp_path / "run"
     # the first run holds the folder through placement (seconds; the regressor stage alone is over in
     # less time than the second lfd takes to start)
-    first = subprocess.Popen([LFD, *SMALL, "stages=[demos,filter,regressor,placement]", f"run_dir={run_dir}",
-                              f"cache_dir={finished_run['cache_dir']}"],
-                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    first = subprocess.Popen(
+        [
+            LFD,
+            *SMALL,
+            "stages=[demos,filter,regressor,placement]",
+            f"run_dir={run_dir}",
+            f"cache_dir={finished_run['cache_dir']}",
+        ],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     try:
         _wait_for(first, "[lfd] placement    running")
         r = lfd(tmp_path, *SMALL, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
@@ -164,8 +175,9 @@ def test_stale_lock_of_a_killed_process_is_taken_over(finished_run, tmp_path):
     run_dir.mkdir()
     dead = subprocess.Popen(["true"])
     dead.wait()
-    (run_dir / ".lfd-lock").write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname(),
-                                                   "started": "2026-01-01T00:00:00+0000"}))
+    (run_dir / ".lfd-lock").write_text(
+        json.dumps({"pid": dead.pid, "host": socket.gethostname(), "started": "2026-01-01T00:00:00+0000"})
+    )
     r = lfd(tmp_path, *DEMOS, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (run_dir / "summary.json").is_file() and not (run_dir / ".lfd-lock").exists()

@@ -1,4 +1,5 @@
 """Plugins that cannot work fail before anything runs: one line naming the file, exit 2."""
+
 import subprocess
 from pathlib import Path
 
@@ -84,7 +85,8 @@ def test_builtins_and_the_example_plugin_satisfy_their_interfaces():
 def test_a_factory_is_checked_when_built(tmp_path):
     (tmp_path / "factory.py").write_text(
         "from lfd.control.controllers import ControllerParams\nfrom lfd.registry import register\n\n"
-        "@register('controller', 'lazy', ControllerParams)\ndef make(params):\n    return object()\n")
+        "@register('controller', 'lazy', ControllerParams)\ndef make(params):\n    return object()\n"
+    )
     registry.discover([tmp_path])
     with pytest.raises(ConfigError, match=r"factory\.py: controller 'lazy' \(make\) lacks reset, __call__"):
         registry.build("controller", {"name": "lazy"})

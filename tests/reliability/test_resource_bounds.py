@@ -1,6 +1,7 @@
 """Settings that would exhaust the machine are refused in one line (exit 2) before any stage runs,
 through the real ``lfd`` command; the data-dependent limit (samples per GMM component) is checked
 by the regressor before fitting."""
+
 from __future__ import annotations
 
 import pytest
@@ -16,8 +17,16 @@ def _one_line(r, *fragments):
     return lines[0]
 
 
-@pytest.mark.parametrize("override", ["replay.n_trials=1000000000", "calibration.n_poses=1e9", "solver.threads=1e9",
-                                      "regressor.rate_hz=1e9", "regressor.rate_hz=1e5"])
+@pytest.mark.parametrize(
+    "override",
+    [
+        "replay.n_trials=1000000000",
+        "calibration.n_poses=1e9",
+        "solver.threads=1e9",
+        "regressor.rate_hz=1e9",
+        "regressor.rate_hz=1e5",
+    ],
+)
 def test_unbounded_sizes_are_refused_before_running(tmp_path, override):
     run_dir = tmp_path / "run"
     r = lfd(tmp_path, override, *SMALL, STAGES3, f"run_dir={run_dir}", f"cache_dir={tmp_path / 'cache'}", timeout=60)
@@ -28,8 +37,17 @@ def test_unbounded_sizes_are_refused_before_running(tmp_path, override):
 
 def test_memory_preflight_refuses_a_grid_that_cannot_fit(tmp_path):
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, "base_optimiser.nx=200", "base_optimiser.ny=200", "demos.duration=600", "regressor.rate_hz=1000",
-            "progress=false", f"run_dir={run_dir}", f"cache_dir={tmp_path / 'cache'}", timeout=60)
+    r = lfd(
+        tmp_path,
+        "base_optimiser.nx=200",
+        "base_optimiser.ny=200",
+        "demos.duration=600",
+        "regressor.rate_hz=1000",
+        "progress=false",
+        f"run_dir={run_dir}",
+        f"cache_dir={tmp_path / 'cache'}",
+        timeout=60,
+    )
     assert r.returncode == 2
     _one_line(r, "placement would need about", "GB of memory", "available")
     assert not run_dir.exists()
@@ -51,8 +69,14 @@ def test_preflight_estimate_against_given_memory():
 def test_too_many_components_for_the_samples_is_one_line(finished_run, tmp_path):
     # 2 trials x 10 s x 125 Hz = 2500 samples: 1000 components are 2.5 samples each
     run_dir = tmp_path / "run"
-    r = lfd(tmp_path, *SMALL, "regressor.n_components=1000", STAGES3, f"run_dir={run_dir}",
-            f"cache_dir={finished_run['cache_dir']}")
+    r = lfd(
+        tmp_path,
+        *SMALL,
+        "regressor.n_components=1000",
+        STAGES3,
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+    )
     assert r.returncode != 0
     line = _one_line(r, "regressor.n_components=1000", "per component", "at most")
     assert "2.5 per component" in line, line

@@ -1,6 +1,7 @@
 """A run folder from someone else runs no code: an artefact naming a Python callable as its type
 (with a matching sha256 in stage.json, so the integrity check passes) is refused by every command
 that reads the folder, with one line naming the file, exit 2, and the callable is never called."""
+
 from __future__ import annotations
 
 import hashlib
@@ -52,8 +53,14 @@ def test_stage_only_run_refuses_a_foreign_artefact_type(finished_run, tmp_path):
     proof = tmp_path / "pwned"
     bad = poison(run_dir, "filter", "trajectories.000", proof)
     # another regressor config: the regressor runs and reads the filter's trajectories
-    r = lfd(tmp_path, *SMALL, "regressor.n_components=3", "stages=[regressor]", f"run_dir={run_dir}",
-            f"cache_dir={finished_run['cache_dir']}")
+    r = lfd(
+        tmp_path,
+        *SMALL,
+        "regressor.n_components=3",
+        "stages=[regressor]",
+        f"run_dir={run_dir}",
+        f"cache_dir={finished_run['cache_dir']}",
+    )
     assert_refused(r, bad, proof)
     assert "[lfd] regressor    done" not in r.stdout
 
@@ -75,9 +82,13 @@ def test_lfd_view_refuses_a_foreign_artefact_type(finished_run, tmp_path):
     run_dir = _copy(finished_run, tmp_path / "shared_run")
     proof = tmp_path / "pwned"
     bad = poison(run_dir, "demos", "recordings.000", proof)
-    r = subprocess.run([LFD + "-view", str(run_dir), "--what", "demo", "--out", str(tmp_path / "frames"),
-                        "--max-frames", "1"], capture_output=True, text=True, timeout=120,
-                       env={**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""})
+    r = subprocess.run(
+        [LFD + "-view", str(run_dir), "--what", "demo", "--out", str(tmp_path / "frames"), "--max-frames", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""},
+    )
     assert_refused(r, bad, proof)
     assert not (tmp_path / "frames").exists() or not any((tmp_path / "frames").iterdir())
 

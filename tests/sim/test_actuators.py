@@ -1,5 +1,6 @@
 """The simulated actuators: a command reaches the joint one control period late and through a first-order
 lag of the drawn bandwidth, integrated by MuJoCo."""
+
 import math
 
 import numpy as np

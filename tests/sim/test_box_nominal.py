@@ -1,4 +1,5 @@
 """The undisplaced box start: 'seat' keeps the demonstrations' in-hand offset, 'grasp' centres the box."""
+
 import numpy as np
 import pytest
 

@@ -1,5 +1,6 @@
 """variable_impedance's wrench feedforward in MuJoCo: the gripper presses on a fixed floor with the
 demonstrated force. The controller reads only its own model (lfd.sim.own_model), as in the replay."""
+
 import numpy as np
 import pytest
 
@@ -39,8 +40,9 @@ def _arm_over_floor(q0):
         corners = d.geom_xpos[g] + (c + h * np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T) @ R.T
         z_low = min(z_low, corners[:, 2].min())
         xy.append(d.geom_xpos[g, :2])
-    floor = spec.worldbody.add_geom(name="slab", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.08, 0.08, 0.01],
-                                    pos=[*np.mean(xy, axis=0), z_low - 0.01])
+    floor = spec.worldbody.add_geom(
+        name="slab", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.08, 0.08, 0.01], pos=[*np.mean(xy, axis=0), z_low - 0.01]
+    )
     floor.contype, floor.conaffinity = ENV
     m = spec.compile()
     return m, mujoco.MjData(m), idx, m.geom("slab").id
@@ -58,8 +60,13 @@ def test_feedforward_presses_the_floor_with_the_demonstrated_force(force):
     n = 1500
     w_S = np.zeros((n, 6))
     w_S[200:, 2] = -force  # the demonstrations press down from 0.2 s on, at the tool point
-    ref = ControlReference(dt=DT, q_t=np.tile(q0, (n, 1)), qd_t=np.zeros((n, 7)), T_S_E=np.tile(T0, (n, 1, 1)),
-                           demo=DemoSchedule(cov_E=np.tile(np.eye(6) * 1e-10, (n, 1, 1)), wrench_S=w_S))
+    ref = ControlReference(
+        dt=DT,
+        q_t=np.tile(q0, (n, 1)),
+        qd_t=np.zeros((n, 7)),
+        T_S_E=np.tile(T0, (n, 1, 1)),
+        demo=DemoSchedule(cov_E=np.tile(np.eye(6) * 1e-10, (n, 1, 1)), wrench_S=w_S),
+    )
     ctrl = registry.build("controller", {"name": "variable_impedance", "feedforward": True})
     ctrl.reset(ref)
     filt = TorqueLimitFilter(load_robot().tau_max, ctrl.params.torque_rate_limit, DT)
@@ -86,7 +93,7 @@ def test_feedforward_presses_the_floor_with_the_demonstrated_force(force):
                     mujoco.mj_contactForce(m, d, i, f6)
                     total += abs((c.frame.reshape(3, 3).T @ f6[:3])[2])
             fz.append(total)
-    assert ctrl.gate[n - 500:n - 200].min() == 1.0
+    assert ctrl.gate[n - 500 : n - 200].min() == 1.0
     assert np.mean(fz) == pytest.approx(force, rel=0.10)
     assert filt.interventions == 0
     assert ctrl.record()["refused_steps"] == 0

@@ -1,4 +1,5 @@
 """The released box's landings at the finer physics step (lfd.sim.landing): how deep they sink."""
+
 import numpy as np
 import pytest
 
@@ -23,10 +24,20 @@ def scripted():
 
 
 def _plan(placement, **replay):
-    return ReplayPlan(task=TASK, robot=ROBOT, replay=ReplayConfig(workers=1, settle_s=0.5, **replay),
-                      controller={"name": "joint_impedance"}, plugin_dirs=[],
-                      T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                      t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)
+    return ReplayPlan(
+        task=TASK,
+        robot=ROBOT,
+        replay=ReplayConfig(workers=1, settle_s=0.5, **replay),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+    )
 
 
 def test_release_step_is_where_the_fingers_start_to_open():

@@ -1,4 +1,5 @@
 """replay.engine=native: the controller as MuJoCo actuators stepped in C, against today's python loop."""
+
 import subprocess
 
 import numpy as np
@@ -111,8 +112,9 @@ def test_unsupported_controller_and_hook_without_native_are_one_line(scripted):
 
 
 def test_bad_engine_name_is_a_one_line_config_error(lfd_cli, tmp_path):
-    r = subprocess.run([lfd_cli, "stages=[demos]", "replay.engine=fast"], cwd=tmp_path, capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [lfd_cli, "stages=[demos]", "replay.engine=fast"], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "replay.engine=\"fast\": Input should be 'python' or 'native'" in lines[0]
@@ -136,24 +138,48 @@ def test_replay_stage_on_the_native_engine(scripted, tmp_path):
     placement, reference = scripted
     reference.wrench_mean = np.zeros((len(reference.t), 6))
     reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
-    rcfg = ReplayConfig(n_trials=2, workers=2, settle_s=0.5, engine="native",
-                        displacement=Displacement(pos_mm=1.0, seed=1))
-    cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=np.zeros(7), T_R_S_true=placement.T_R_S,
-                      method="none")
+    rcfg = ReplayConfig(
+        n_trials=2, workers=2, settle_s=0.5, engine="native", displacement=Displacement(pos_mm=1.0, seed=1)
+    )
+    cal = Calibration(
+        dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=np.zeros(7), T_R_S_true=placement.T_R_S, method="none"
+    )
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
-    rigid = RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-                       **IDEAL_DYNAMICS)
-    ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[], robot_error=rigid)
-    res = run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
-                           "regressor": {"reference": reference}})
+    rigid = RobotError(
+        joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0, **IDEAL_DYNAMICS
+    )
+    ctx = stage_context(
+        tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[], robot_error=rigid
+    )
+    res = run_replay(
+        ctx,
+        {
+            "placement": {"placement": placement},
+            "calibration": {"calibration": cal},
+            "regressor": {"reference": reference},
+        },
+    )
     s = res.summary
     assert s["n_trials"] == 2 and s["successes"] == 2 and len(s["trials"]) == 2
     # the default robot (noisy encoders, elastic joints, mass errors, lagging actuators) is refused natively,
     # not run without them
-    ctx = stage_context(tmp_path / "default", task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[],
-                        robot_error=RobotError())
+    ctx = stage_context(
+        tmp_path / "default",
+        task=TASK,
+        robot=ROBOT,
+        replay=rcfg,
+        controller=ctrl,
+        plugin_dirs=[],
+        robot_error=RobotError(),
+    )
     with pytest.raises(LfdError, match="encoder noise and quantisation, elastic joints, mass.*actuator delay"):
-        run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
-                         "regressor": {"reference": reference}})
+        run_replay(
+            ctx,
+            {
+                "placement": {"placement": placement},
+                "calibration": {"calibration": cal},
+                "regressor": {"reference": reference},
+            },
+        )
     assert s["penetration_mm_max"] <= 0.2 and s["filter_interventions"] == 0  # a landing box sinks ~ speed x step
     assert all((tmp_path / f).exists() for f in res.figures)

@@ -1,6 +1,7 @@
 """The controller knows only its own model: its bias is the nominal robot's, it reads no simulator state
 but the encoders, the gripper's fingers and the F/T sensor, and the simulated robot differs from it
 in what it cannot know (masses, centres of mass, payload, friction, actuators)."""
+
 import dataclasses
 
 import numpy as np
@@ -43,7 +44,7 @@ def test_own_bias_is_mujocos_bias_of_the_nominal_robot():
         qd = rng.uniform(-1, 1, 7)
         f = rng.uniform(0, 0.02, 2)
         d.qpos[idx.qpos], d.qvel[idx.qvel], d.qpos[idx.finger_qpos] = q, qd, f
-        d.qvel[idx.qvel.stop:] = 0.0
+        d.qvel[idx.qvel.stop :] = 0.0
         mujoco.mj_forward(m, d)
         own.q[:] = q
         own.bias(qd, f, out)
@@ -109,8 +110,22 @@ def _poisoned(monkeypatch):
     import mujoco
 
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-    fields = ("qvel", "qacc", "qfrc_bias", "qfrc_passive", "qfrc_actuator", "xpos", "xmat", "xipos", "site_xpos",
-              "site_xmat", "cdof", "subtree_com", "cinert", "cvel")
+    fields = (
+        "qvel",
+        "qacc",
+        "qfrc_bias",
+        "qfrc_passive",
+        "qfrc_actuator",
+        "xpos",
+        "xmat",
+        "xipos",
+        "site_xpos",
+        "site_xmat",
+        "cdof",
+        "subtree_com",
+        "cinert",
+        "cvel",
+    )
     saved = {}
 
     def poison1(m, d):
@@ -193,7 +208,9 @@ def test_one_contact_world_whatever_the_step(scripted):
     assert a.success and b.success
     np.testing.assert_allclose(a.box_pose[-1, :3], b.box_pose[-1, :3], atol=2e-4)
     # the contact phase: the box loads the receptacle by more than its weight
-    w = (np.abs(a.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2])) | (np.abs(b.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2]))
+    w = (np.abs(a.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2])) | (
+        np.abs(b.wrench[:, 2]) > 1.2 * np.abs(a.wrench[-1, 2])
+    )
     assert w.sum() > 50
     for cols in (slice(0, 3), slice(3, 6)):
         ra, rb = (np.sqrt(np.mean(np.sum(x.wrench[w, cols] ** 2, axis=1))) for x in (a, b))
@@ -227,7 +244,7 @@ def test_variable_impedance_reads_no_simulator_state_either(scripted, monkeypatc
     plan.truth = draw_sim_robot(RobotError(seed=2), placement.T_R_S)
     T_R_E = placement.T_R_S @ RobotModel().fk(placement.q).detach().numpy()
     w = np.zeros((len(placement.t), 6))
-    w[-len(w) // 4:, 2] = -3.0  # a demonstrated press near the end
+    w[-len(w) // 4 :, 2] = -3.0  # a demonstrated press near the end
     plan.demo_pose = {"t": placement.t, "R": T_R_E[:, :3, :3], "cov": np.tile(np.eye(7) * 1e-6, (len(w), 1, 1))}
     plan.demo_wrench = {"t": placement.t, "mean": w}
     plan.T_R_S_est = np.linalg.inv(T_W_R(TASK)) @ plan.T_W_S_true

@@ -1,4 +1,5 @@
 """The own model's tool pose and Jacobian reuse the kinematics of a bias() at the same joints, and only then."""
+
 import numpy as np
 
 from lfd.kinematics.robot import load_robot

@@ -1,4 +1,5 @@
 """The replay's physical world: arm collision, joint friction, the gripper command, per-trial draws."""
+
 import mujoco
 import numpy as np
 import pytest
@@ -29,8 +30,11 @@ def _scene(T_R_S):
 def _arm_contacts(m, d, idx):
     cls = geom_classes(m, idx.gripper_geoms)
     arm = CLASSES.index("arm")
-    return [(CLASSES[cls[c.geom1]], CLASSES[cls[c.geom2]], -c.dist) for c in (d.contact[i] for i in range(d.ncon))
-            if arm in (cls[c.geom1], cls[c.geom2])]
+    return [
+        (CLASSES[cls[c.geom1]], CLASSES[cls[c.geom2]], -c.dist)
+        for c in (d.contact[i] for i in range(d.ncon))
+        if arm in (cls[c.geom1], cls[c.geom2])
+    ]
 
 
 def test_arm_links_collide_with_the_table_but_not_with_each_other():
@@ -61,17 +65,33 @@ def test_joint_friction_armature_and_damping_are_on_every_arm_joint():
 
 def _plan(d, replay=None):
     t = np.arange(len(d)) * 0.01
-    return ReplayPlan(task=TASK, robot=ROBOT, replay=replay or ReplayConfig(), controller={"name": "joint_impedance"},
-                      plugin_dirs=[], T_W_S_true=np.eye(4), dq_true=np.zeros(7), dq_est=np.zeros(7), t=t,
-                      q_hat=np.zeros((len(d), 7)), qd_hat=np.zeros((len(d), 7)), d=np.asarray(d, float))
+    return ReplayPlan(
+        task=TASK,
+        robot=ROBOT,
+        replay=replay or ReplayConfig(),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=np.eye(4),
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=t,
+        q_hat=np.zeros((len(d), 7)),
+        qd_hat=np.zeros((len(d), 7)),
+        d=np.asarray(d, float),
+    )
 
 
 def test_gripper_command_ignores_regression_overshoot_and_dips():
     ow, travel = TASK.gripper.open_width, (TASK.gripper.open_width - 0.01) / 2
     # open, close onto the box, hold, open: once clean, once as a GMR draws it (overshoot above the
     # opening, a dip below the box width, a wobble around the grasp threshold while holding)
-    clean = np.r_[np.full(100, 0.080), np.linspace(0.080, 0.050, 50), np.full(200, 0.050), np.linspace(0.050, 0.080, 50),
-                  np.full(100, 0.080)]
+    clean = np.r_[
+        np.full(100, 0.080),
+        np.linspace(0.080, 0.050, 50),
+        np.full(200, 0.050),
+        np.linspace(0.050, 0.080, 50),
+        np.full(100, 0.080),
+    ]
     gmr = clean.copy()
     gmr[:100] = 0.088
     gmr[150:350] = 0.050 + 0.004 * np.sin(np.linspace(0, 12 * np.pi, 200)) - 0.003  # 0.043 .. 0.051
@@ -80,7 +100,9 @@ def test_gripper_command_ignores_regression_overshoot_and_dips():
     c_clean, h_clean = gripper_schedule(_plan(clean), t, ow, travel)
     c_gmr, h_gmr = gripper_schedule(_plan(gmr), t, ow, travel)
     assert c_gmr.min() >= 0 and c_gmr.max() <= travel
-    np.testing.assert_allclose(c_gmr[(t < 0.99) | (t > 4.6)], 0.0, atol=1e-12)  # the overshoot cannot open past the width
+    np.testing.assert_allclose(
+        c_gmr[(t < 0.99) | (t > 4.6)], 0.0, atol=1e-12
+    )  # the overshoot cannot open past the width
     held = (t > 2.2) & (t < 3.4)
     np.testing.assert_array_equal(c_gmr[held], c_clean[held])  # the dip and wobble do not reach the fingers
     np.testing.assert_allclose(c_gmr[held], travel, atol=1e-12)
@@ -103,6 +125,7 @@ def test_grasp_fires_at_the_median_of_quick_closings():
     """The mean of step-like closings at different times crosses the half-way level at their median
     time; the command leads it by the fingers' half travel, so they are half closed then."""
     from lfd.sim.gripper_command import grasp_levels
+
     ow, box = TASK.gripper.open_width, TASK.box_size
     t = np.arange(0.0, 4.0, 0.001)
     closings = np.array([1.8, 2.0, 2.1, 2.3])  # each demonstration closes in 0.2 s at its own time
@@ -124,9 +147,21 @@ def test_randomised_friction_and_softness_are_drawn_per_trial_from_its_seed(scri
     rcfg = ReplayConfig(workers=1, settle_s=0.2, randomise=Randomise(friction_rel=0.2, softness_rel=0.2))
 
     def plan(seed):
-        return ReplayPlan(task=TASK, robot=ROBOT, replay=rcfg, controller={"name": "joint_impedance"}, plugin_dirs=[],
-                          T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                          t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d, seed=seed)
+        return ReplayPlan(
+            task=TASK,
+            robot=ROBOT,
+            replay=rcfg,
+            controller={"name": "joint_impedance"},
+            plugin_dirs=[],
+            T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
+            dq_true=np.zeros(7),
+            dq_est=np.zeros(7),
+            t=placement.t,
+            q_hat=placement.q,
+            qd_hat=placement.qd,
+            d=placement.d,
+            seed=seed,
+        )
 
     a = run_trials(plan(3), np.zeros((2, 3)), workers=1)
     b = run_trials(plan(3), np.zeros((2, 3)), workers=1)
@@ -137,20 +172,42 @@ def test_randomised_friction_and_softness_are_drawn_per_trial_from_its_seed(scri
     assert c[0].randomised != a[0].randomised
     lo, hi = a[0].randomised["friction_scale_range"]
     assert 0.3 < lo < 1 < hi < 3
-    off = run_trials(plan(3).__class__(**{**plan(3).__dict__, "replay": ReplayConfig(workers=1, settle_s=0.2)}),
-                     np.zeros((1, 3)), workers=1)
+    off = run_trials(
+        plan(3).__class__(**{**plan(3).__dict__, "replay": ReplayConfig(workers=1, settle_s=0.2)}),
+        np.zeros((1, 3)),
+        workers=1,
+    )
     assert off[0].randomised == {}
 
 
 def test_an_ideal_sensor_is_exactly_the_tared_physics(scripted):
     placement, _ = scripted
-    ideal = FTSensorConfig(filter_hz=0, noise_force=0, noise_torque=0, bias_force=0, bias_torque=0, drift_force_per_s=0,
-                           drift_torque_per_s=0, resolution_force=0, resolution_torque=0)
+    ideal = FTSensorConfig(
+        filter_hz=0,
+        noise_force=0,
+        noise_torque=0,
+        bias_force=0,
+        bias_torque=0,
+        drift_force_per_s=0,
+        drift_torque_per_s=0,
+        resolution_force=0,
+        resolution_torque=0,
+    )
     mk = lambda s: ReplayPlan(  # noqa: E731 (one plan per sensor model, inline)
-        task=TASK, robot=ROBOT, replay=ReplayConfig(workers=1, settle_s=0.5),
-                              controller={"name": "joint_impedance"}, plugin_dirs=[],
-                              T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                              t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d, ft_sensor=s)
+        task=TASK,
+        robot=ROBOT,
+        replay=ReplayConfig(workers=1, settle_s=0.5),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+        ft_sensor=s,
+    )
     (r,) = run_trials(mk(ideal), np.zeros((1, 3)), workers=1)
     np.testing.assert_allclose(r.wrench[0], 0.0, atol=1e-9)
     (n,) = run_trials(mk(FTSensorConfig()), np.zeros((1, 3)), workers=1)
@@ -168,6 +225,8 @@ def test_penetration_tracker_takes_the_deepest_contact_per_pair():
     box = m.body("box").id
     d.qpos[m.jnt_qposadr[m.joint("box_free").id] + 2] -= 0.0007  # sink the box 0.7 mm into the table
     mujoco.mj_forward(m, d)
-    assert box in m.geom_bodyid[[d.contact[i].geom1 for i in range(d.ncon)] + [d.contact[i].geom2 for i in range(d.ncon)]]
+    assert (
+        box in m.geom_bodyid[[d.contact[i].geom1 for i in range(d.ncon)] + [d.contact[i].geom2 for i in range(d.ncon)]]
+    )
     track.update(d)
     assert track.max_mm()["box-table"] == pytest.approx(0.7, abs=1e-6) and track.max_mm()["box-receptacle"] == 0.0

@@ -1,4 +1,5 @@
 """Success-rate interval and haptic-mismatch metrics."""
+
 import numpy as np
 import pytest
 

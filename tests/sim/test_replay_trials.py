@@ -1,4 +1,5 @@
 """The MuJoCo replay: robot model, closed-loop trials, the filter in the loop, the stage."""
+
 from types import SimpleNamespace
 
 import numpy as np
@@ -26,11 +27,20 @@ def scripted():
 
 def make_plan(placement, controller="joint_impedance", dq_true=None, dq_est=None, q_shift=None, replay=None):
     q = placement.q + (0 if q_shift is None else q_shift)
-    return ReplayPlan(task=TASK, robot=ROBOT, replay=replay or ReplayConfig(workers=1, settle_s=0.5),
-                      controller={"name": controller}, plugin_dirs=[], T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
-                      dq_true=np.zeros(7) if dq_true is None else dq_true,
-                      dq_est=np.zeros(7) if dq_est is None else dq_est,
-                      t=placement.t, q_hat=q, qd_hat=placement.qd, d=placement.d)
+    return ReplayPlan(
+        task=TASK,
+        robot=ROBOT,
+        replay=replay or ReplayConfig(workers=1, settle_s=0.5),
+        controller={"name": controller},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
+        dq_true=np.zeros(7) if dq_true is None else dq_true,
+        dq_est=np.zeros(7) if dq_est is None else dq_est,
+        t=placement.t,
+        q_hat=q,
+        qd_hat=placement.qd,
+        d=placement.d,
+    )
 
 
 def test_robot_model_matches_the_kinematics():
@@ -171,20 +181,43 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     reference.wrench_mean = np.zeros((len(reference.t), 6))
     reference.wrench_cov = np.tile(np.eye(6) * 0.01, (len(reference.t), 1, 1))
     rcfg = ReplayConfig(n_trials=3, workers=2, settle_s=0.5, displacement=Displacement(pos_mm=2.0, seed=1))
-    exact = RobotError(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-                       friction_rel=0.0, **IDEAL_DYNAMICS)
+    exact = RobotError(
+        joint_offset_sigma_deg=0.0,
+        base_pos_sigma_mm=0.0,
+        base_rot_sigma_deg=0.0,
+        link_sigma_mm=0.0,
+        friction_rel=0.0,
+        **IDEAL_DYNAMICS,
+    )
     dq, T = robot_truth(exact, placement.T_R_S)
     cal = Calibration(dq=np.zeros(7), T_R_S=placement.T_R_S, dq_true=dq, T_R_S_true=T, method="none")
     ctrl = registry.validate_section("controller", {"name": "joint_impedance"})
-    ctx = stage_context(tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[],
-                        robot_error=exact)
-    res = run_replay(ctx, {"placement": {"placement": placement}, "calibration": {"calibration": cal},
-                           "regressor": {"reference": reference}})
+    ctx = stage_context(
+        tmp_path, task=TASK, robot=ROBOT, replay=rcfg, controller=ctrl, plugin_dirs=[], robot_error=exact
+    )
+    res = run_replay(
+        ctx,
+        {
+            "placement": {"placement": placement},
+            "calibration": {"calibration": cal},
+            "regressor": {"reference": reference},
+        },
+    )
     rep = res.artefacts["replay"]
     assert isinstance(rep, Replay) and rep.q.shape[0] == 3 and rep.wrench.shape[2] == 6
     s = res.summary
-    for key in ("n_trials", "successes", "success_rate", "ci95", "trials", "haptic_mismatch", "filter_interventions",
-                "realtime_factor", "penetration_mm_max", "calibration"):
+    for key in (
+        "n_trials",
+        "successes",
+        "success_rate",
+        "ci95",
+        "trials",
+        "haptic_mismatch",
+        "filter_interventions",
+        "realtime_factor",
+        "penetration_mm_max",
+        "calibration",
+    ):
         assert key in s
     assert s["n_trials"] == 3 and len(s["trials"]) == 3
     assert set(s["haptic_mismatch"]["torque_rmse_Nm"]) == {"x", "y", "z"}
@@ -235,13 +268,14 @@ def test_trial_pool_inside_a_joblib_worker(scripted):
     from joblib import Parallel, delayed
 
     placement, _ = scripted
-    short = SimpleNamespace(t=placement.t[:40], q=placement.q[:40], qd=placement.qd[:40], d=placement.d[:40],
-                            T_R_S=placement.T_R_S)
+    short = SimpleNamespace(
+        t=placement.t[:40], q=placement.q[:40], qd=placement.qd[:40], d=placement.d[:40], T_R_S=placement.T_R_S
+    )
     outs = Parallel(n_jobs=2, backend="loky")(delayed(_nested_job)(short) for _ in range(2))
     assert outs == [("loky", True)] * 2  # the trial ran; the worker's own start method is restored
 
 
-FLAKY = '''\
+FLAKY = """\
 from lfd.control.controllers import JointImpedance, JointImpedanceParams
 from lfd.registry import register
 
@@ -252,7 +286,7 @@ class Flaky(JointImpedance):
         if k > 20:
             raise ValueError("torque table exhausted")
         return super().__call__(k, s)
-'''
+"""
 
 
 @pytest.mark.parametrize("workers", [1, 2])

@@ -1,5 +1,6 @@
 """The simulated robot's errors beyond the calibration's model: link lengths, elastic joints, encoder
 noise; and that every calibration arm faces the same robot."""
+
 import numpy as np
 import pytest
 
@@ -17,8 +18,14 @@ from lfd.world.task import TaskConfig
 from tests.sim.test_replay_trials import make_plan
 
 TASK = TaskConfig()
-EXACT = dict(joint_offset_sigma_deg=0.0, base_pos_sigma_mm=0.0, base_rot_sigma_deg=0.0, link_sigma_mm=0.0,
-             friction_rel=0.0, **IDEAL_DYNAMICS)
+EXACT = dict(
+    joint_offset_sigma_deg=0.0,
+    base_pos_sigma_mm=0.0,
+    base_rot_sigma_deg=0.0,
+    link_sigma_mm=0.0,
+    friction_rel=0.0,
+    **IDEAL_DYNAMICS,
+)
 
 
 def _Rx(a):
@@ -124,16 +131,23 @@ def test_every_calibration_arm_faces_the_same_robot():
     from lfd.testing.replay import scripted_task
 
     placement, _ = scripted_task(TASK, robot_config(), time_scale=0.5, rate=50.0)
-    cfg = SimpleNamespace(task=TASK, robot=robot_config(), replay=ReplayConfig(), robot_error=RobotError(seed=4),
-                          controller=registry.validate_section("controller", {"name": "joint_impedance"}),
-                          adaptation=registry.validate_section("adaptation", {"name": "none"}), ft_sensor=FTSensorConfig(),
-                          plugin_dirs=[])
+    cfg = SimpleNamespace(
+        task=TASK,
+        robot=robot_config(),
+        replay=ReplayConfig(),
+        robot_error=RobotError(seed=4),
+        controller=registry.validate_section("controller", {"name": "joint_impedance"}),
+        adaptation=registry.validate_section("adaptation", {"name": "none"}),
+        ft_sensor=FTSensorConfig(),
+        plugin_dirs=[],
+    )
     truth = draw_sim_robot(cfg.robot_error, placement.T_R_S)
     arm = TrueArm(truth, None, TASK)
     plans = []
     for name in ("none", "joint_offsets"):
-        cal, _ = registry.build("calibration", {"name": name})(RobotModel(), placement.q, placement.T_R_S, arm,
-                                                               np.random.default_rng(0))
+        cal, _ = registry.build("calibration", {"name": name})(
+            RobotModel(), placement.q, placement.T_R_S, arm, np.random.default_rng(0)
+        )
         assert isinstance(cal, Calibration)
         plans.append(prepare_plan(cfg, placement, cal, seed=5)[0])
     a, b = plans

@@ -1,4 +1,5 @@
 """``python -m lfd.studies.robots_study``: calibration methods over robot draws, from a run folder."""
+
 import json
 import subprocess
 import sys
@@ -13,8 +14,13 @@ from lfd.world.task import TaskConfig
 
 
 def study(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "lfd.studies.robots_study", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.studies.robots_study", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.mark.slow
@@ -60,10 +66,12 @@ def test_study_refuses_a_folder_without_a_run(tmp_path):
 def test_study_refuses_a_bad_replay_override_in_one_line(tmp_path):
     placement, _ = scripted_task(TaskConfig(), robot_config(), time_scale=0.5, rate=50.0)
     ArtefactStore(tmp_path).save("placement", {"placement": placement}, config={}, config_hash="p0")
-    for args, words in ((["--replay", "box_nominal=middle"], ["replay.box_nominal", "middle", "'seat'"]),
-                        (["--replay", "box_nominal"], ["expected KEY=VALUE"]),
-                        (["--replay", "perception=mocap"], ["replay.perception=mocap", "expected the plain blind replay"]),
-                        (["--methods", "none"], ["two or more distinct calibration methods"])):
+    for args, words in (
+        (["--replay", "box_nominal=middle"], ["replay.box_nominal", "middle", "'seat'"]),
+        (["--replay", "box_nominal"], ["expected KEY=VALUE"]),
+        (["--replay", "perception=mocap"], ["replay.perception=mocap", "expected the plain blind replay"]),
+        (["--methods", "none"], ["two or more distinct calibration methods"]),
+    ):
         r = study(tmp_path, 1, 1, *args)
         assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
         assert all(w in r.stderr for w in words), r.stderr

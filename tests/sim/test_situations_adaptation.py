@@ -1,4 +1,5 @@
 """The online adaptation stacked on replays in new situations: each trial's policy acts in that trial's {R}."""
+
 import dataclasses
 from types import SimpleNamespace
 
@@ -20,9 +21,17 @@ def test_a_correction_in_R_follows_a_moved_and_turned_receptacle(scripted, polic
     out = {}
     for name, adaptation in (("plain", None), ("shift", {"name": "shift", "dx_mm": 3.0})):
         plan = dataclasses.replace(make_plan(placement, cfg.replay), adaptation=adaptation)  # validated
-        results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
-                                    dataclasses.replace(ref, regressor="oracle"), None, exact_truth(placement),
-                                    np.zeros((1, 3)), np.random.default_rng(0))
+        results, s = run_situations(
+            cfg,
+            plan,
+            placement,
+            SimpleNamespace(T_R_S=placement.T_R_S),
+            dataclasses.replace(ref, regressor="oracle"),
+            None,
+            exact_truth(placement),
+            np.zeros((1, 3)),
+            np.random.default_rng(0),
+        )
         assert s["n_feasible"] == 1 and abs(abs(s["trials"][0]["receptacle_yaw_deg"]) - 30) < 1e-9
         out[name] = results[0]
     assert out["plain"].adaptation is None and out["shift"].adaptation["policy"] == "shift"
@@ -32,5 +41,5 @@ def test_a_correction_in_R_follows_a_moved_and_turned_receptacle(scripted, polic
     assert np.hypot(*(ts.T_R_S_true[:2, 3] - placement.T_R_S[:2, 3])) > 0.05  # the base did move relative to {R}
     model = RobotModel(ROBOT)
     k = np.searchsorted(out["plain"].t, placement.t[0] + 0.55 * (placement.t[-1] - placement.t[0]))
-    tool = {n: (ts.T_R_S_true @ model.fk(r.q[k:k + 1]).numpy()[0])[:3, 3] for n, r in out.items()}
+    tool = {n: (ts.T_R_S_true @ model.fk(r.q[k : k + 1]).numpy()[0])[:3, 3] for n, r in out.items()}
     np.testing.assert_allclose(tool["shift"] - tool["plain"], [0.003, 0.0, 0.0], atol=3e-4)

@@ -1,5 +1,6 @@
 """Replays in new situations: the frames drawn, observed and moved; the reference moved with the box;
 infeasible situations reported apart; real MuJoCo trials on a scripted task."""
+
 import dataclasses
 import json
 import subprocess
@@ -35,25 +36,51 @@ def scripted():
 
 
 def make_cfg(n=2, perception="blind", **situations):
-    replay = ReplayConfig(n_trials=n, workers=1, settle_s=0.5, box_nominal="task", perception=perception,
-                          situations=Situations(enabled=True, **situations))
+    replay = ReplayConfig(
+        n_trials=n,
+        workers=1,
+        settle_s=0.5,
+        box_nominal="task",
+        perception=perception,
+        situations=Situations(enabled=True, **situations),
+    )
     return SimpleNamespace(
-        task=TASK, robot=ROBOT, replay=replay, markers=MarkersConfig.model_validate(composed("markers", "box")),
+        task=TASK,
+        robot=ROBOT,
+        replay=replay,
+        markers=MarkersConfig.model_validate(composed("markers", "box")),
         cost=registry.validate_section("cost", {"name": "manipulability"}),
         solver=registry.validate_section("solver", {"name": "pmp"}),
         base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
-        demos=registry.validate_section("demos", {"name": "synthetic"}))
+        demos=registry.validate_section("demos", {"name": "synthetic"}),
+    )
 
 
 def make_plan(placement, replay):
-    return ReplayPlan(task=TASK, robot=ROBOT, replay=replay, controller={"name": "joint_impedance"}, plugin_dirs=[],
-                      T_W_S_true=T_W_R(TASK) @ placement.T_R_S, dq_true=np.zeros(7), dq_est=np.zeros(7),
-                      t=placement.t, q_hat=placement.q, qd_hat=placement.qd, d=placement.d)
+    return ReplayPlan(
+        task=TASK,
+        robot=ROBOT,
+        replay=replay,
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+    )
 
 
 def exact_truth(placement):
-    return RobotTruth(dq=np.zeros(7), T_R_S=np.asarray(placement.T_R_S, float), link_dp=np.zeros((8, 3)),
-                      stiffness=np.full(7, np.inf), encoder_noise=0.0)
+    return RobotTruth(
+        dq=np.zeros(7),
+        T_R_S=np.asarray(placement.T_R_S, float),
+        link_dp=np.zeros((8, 3)),
+        stiffness=np.full(7, np.inf),
+        encoder_noise=0.0,
+    )
 
 
 def test_draws_have_the_level_magnitude_in_varied_directions():
@@ -102,9 +129,17 @@ def test_box_moved_20mm_is_seated_by_the_moved_reference_and_missed_by_the_rigid
     placement, ref = scripted
     cfg = make_cfg(n=1, box_mm=20, box_yaw_deg=15)
     plan = make_plan(placement, cfg.replay)
-    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
-                                dataclasses.replace(ref, regressor=regressor), None, exact_truth(placement),
-                                np.zeros((1, 3)), np.random.default_rng(0))
+    results, s = run_situations(
+        cfg,
+        plan,
+        placement,
+        SimpleNamespace(T_R_S=placement.T_R_S),
+        dataclasses.replace(ref, regressor=regressor),
+        None,
+        exact_truth(placement),
+        np.zeros((1, 3)),
+        np.random.default_rng(0),
+    )
     assert s["n_feasible"] == 1 and len(results) == 1
     assert results[0].success is seated and s["trials"][0]["success"] is seated
     if seated:
@@ -115,9 +150,17 @@ def test_an_unreachable_box_is_reported_infeasible_and_not_run(scripted):
     placement, ref = scripted
     cfg = make_cfg(n=2, box_mm=700)
     plan = make_plan(placement, cfg.replay)
-    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
-                                dataclasses.replace(ref, regressor="oracle"), None, exact_truth(placement),
-                                np.zeros((2, 3)), np.random.default_rng(0))
+    results, s = run_situations(
+        cfg,
+        plan,
+        placement,
+        SimpleNamespace(T_R_S=placement.T_R_S),
+        dataclasses.replace(ref, regressor="oracle"),
+        None,
+        exact_truth(placement),
+        np.zeros((2, 3)),
+        np.random.default_rng(0),
+    )
     assert results == [] and s["n_infeasible"] == 2 and s["n_feasible"] == 0 and s["success_rate"] is None
     assert {t["reason"] for t in s["trials"]} <= {"tracking", "limits"}
     assert all(t["track_err_mm_max"] > 1.0 or t["reason"] == "limits" for t in s["trials"])
@@ -128,8 +171,15 @@ def test_situations_need_box_markers_and_the_python_engine(scripted):
     cfg = make_cfg()
     cfg.markers = MarkersConfig()
     plan = make_plan(placement, cfg.replay)
-    args = (placement, SimpleNamespace(T_R_S=placement.T_R_S), dataclasses.replace(ref, regressor="tpgmm"), None,
-            exact_truth(placement), np.zeros((2, 3)), np.random.default_rng(0))
+    args = (
+        placement,
+        SimpleNamespace(T_R_S=placement.T_R_S),
+        dataclasses.replace(ref, regressor="tpgmm"),
+        None,
+        exact_truth(placement),
+        np.zeros((2, 3)),
+        np.random.default_rng(0),
+    )
     with pytest.raises(ConfigError, match="expected markers=box"):
         run_situations(cfg, plan, *args)
     cfg = make_cfg()
@@ -147,23 +197,43 @@ def test_default_replay_has_no_situations():
 def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     """The user's command: demonstrations in varying frames, replays with the box 20 mm / 15 deg away (and the
     trial's own displacement observed too: what this compares is following the box, not perception)."""
-    common = ["markers=box", "demos.box_spread=[0.025,20]", "demos.receptacle_spread=[0.1,15]", "demos.n_trials=8",
-              "replay.n_trials=2", "replay.workers=1", "replay.situations.enabled=true", "replay.situations.box_mm=20",
-              "replay.situations.box_yaw_deg=15", "replay.situations.observe_displacement=true", "regressor.figures=false", "filter.figures=false",
-              f"cache_dir={tmp_path / 'cache'}"]
+    common = [
+        "markers=box",
+        "demos.box_spread=[0.025,20]",
+        "demos.receptacle_spread=[0.1,15]",
+        "demos.n_trials=8",
+        "replay.n_trials=2",
+        "replay.workers=1",
+        "replay.situations.enabled=true",
+        "replay.situations.box_mm=20",
+        "replay.situations.box_yaw_deg=15",
+        "replay.situations.observe_displacement=true",
+        "regressor.figures=false",
+        "filter.figures=false",
+        f"cache_dir={tmp_path / 'cache'}",
+    ]
     out = {}
     for reg in ("tpgmm", "gmr"):
         run = tmp_path / reg  # each run its own Hydra folder (lfd refuses one that holds another run's .hydra/)
-        r = subprocess.run([lfd_cli, f"regressor={reg}", f"run_dir={run}", f"hydra.run.dir={tmp_path / ('hydra_' + reg)}",
-                            *common], cwd=tmp_path,
-                           capture_output=True, text=True, timeout=900)
+        r = subprocess.run(
+            [lfd_cli, f"regressor={reg}", f"run_dir={run}", f"hydra.run.dir={tmp_path / ('hydra_' + reg)}", *common],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
         assert r.returncode == 0, r.stderr
         out[reg] = json.loads((run / "summary.json").read_text())["replay"]
     assert out["tpgmm"]["situations"]["regressor"] == "tpgmm" and out["tpgmm"]["situations"]["n_feasible"] == 2
     assert out["tpgmm"]["successes"] == 2 and out["gmr"]["successes"] == 0
     # the level table over both runs: one row per regressor, the trials pooled, the figure written
-    r = subprocess.run([sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
     assert table["tpgmm"]["successes"] == 2 and table["tpgmm"]["n"] == 2 and table["gmr"]["successes"] == 0
@@ -176,11 +246,18 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
 
 
 def test_generalisation_table_refuses_a_folder_without_situated_runs(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)], cwd=tmp_path,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "lfd.studies.generalisation", str(tmp_path)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr.strip() == (f"lfd.studies.generalisation: {tmp_path}: no summary.json with replay.situations "
-                                "below this folder; expected a multirun of +experiment=generalisation")
+    assert r.stderr.strip() == (
+        f"lfd.studies.generalisation: {tmp_path}: no summary.json with replay.situations "
+        "below this folder; expected a multirun of +experiment=generalisation"
+    )
 
 
 def test_regenerator_gives_the_stored_models_reference_for_every_frame():
@@ -221,8 +298,11 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
     refs = [oracle_reference(ref, ts.B0_obs @ se3_inv(nominal), TASK, cfg.replay) for ts in frames]
     bases = [ts.T_R_S_est for ts in frames]
     # and a box out of reach: infeasible either way
-    refs.append(oracle_reference(ref, box_frame(TASK, np.asarray(TASK.box_start) + [0.7, 0.0, 0.0]) @ se3_inv(nominal),
-                                 TASK, cfg.replay))
+    refs.append(
+        oracle_reference(
+            ref, box_frame(TASK, np.asarray(TASK.box_start) + [0.7, 0.0, 0.0]) @ se3_inv(nominal), TASK, cfg.replay
+        )
+    )
     bases.append(bases[0])
     resolve = Resolver(cfg, placement.q[0])
     batched = resolve.many(refs, bases)
@@ -293,9 +373,18 @@ def test_a_perceiving_robot_grasps_a_displaced_box_a_blind_one_misses(scripted):
     cfg = make_cfg(n=1, perception="mocap")
     plan = make_plan(placement, cfg.replay)
     sc = perceiving(cfg.replay.situations)
-    results, s = run_situations(cfg, plan, placement, SimpleNamespace(T_R_S=placement.T_R_S),
-                                dataclasses.replace(ref, regressor="gmr"), None, exact_truth(placement), disp,
-                                np.random.default_rng(0), sc=sc)
+    results, s = run_situations(
+        cfg,
+        plan,
+        placement,
+        SimpleNamespace(T_R_S=placement.T_R_S),
+        dataclasses.replace(ref, regressor="gmr"),
+        None,
+        exact_truth(placement),
+        disp,
+        np.random.default_rng(0),
+        sc=sc,
+    )
     assert s["perception"]["displacement_observed"] and results[0].success
     (blind,) = run_trials(plan, disp, workers=1)
     assert not blind.success

@@ -1,4 +1,5 @@
 """DTW through dtaidistance: the optimal path of the textbook dynamic program, inside its band."""
+
 import numpy as np
 
 from lfd.stats.align import dtw_path, dtw_time_map

@@ -1,5 +1,6 @@
 """Coverage of the reference times by the trials: exclusion at the end, refusal at the start or
 inside, short stretches bridged, and the summary's numbers (on hand-made Demos)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,8 +23,16 @@ def _demos(gaps: list[list[tuple[float, float]]], n: int = 1001, T: float = 10.0
         ys.append(np.zeros((idx.size, 7)))
         inner = [(a, b) for a, b in g if 0 < a and b < T]  # leading/trailing stretches are outside the span
         tg.append(np.array(inner).reshape(-1, 2))
-    return Demos([f"trial_{i}" for i in range(len(gaps))], ts, ys, np.eye(3), [None] * len(gaps), [None] * len(gaps), tg,
-                 [T] * len(gaps))
+    return Demos(
+        [f"trial_{i}" for i in range(len(gaps))],
+        ts,
+        ys,
+        np.eye(3),
+        [None] * len(gaps),
+        [None] * len(gaps),
+        tg,
+        [T] * len(gaps),
+    )
 
 
 def test_all_observed_keeps_every_time_and_says_so():
@@ -42,7 +51,9 @@ def test_a_thin_end_is_excluded():
 
 
 def test_a_thin_start_or_middle_is_refused_a_short_one_bridged():
-    with pytest.raises(InputError, match=r"from 0.00 s to (2.9|3.0)\d s only 1 of 2 trials observe the gripper \(unseen: trial_0\)"):
+    with pytest.raises(
+        InputError, match=r"from 0.00 s to (2.9|3.0)\d s only 1 of 2 trials observe the gripper \(unseen: trial_0\)"
+    ):
         observed_times(d := _demos([[(0.0, 3.0)], []]), d.query_times(100.0), 2, 0.5)
     with pytest.raises(InputError, match=r"from 4.0\d s to (5.9|6.0)\d s only 1 of 2"):
         observed_times(d := _demos([[(4.0, 6.0)], []]), d.query_times(100.0), 2, 0.5)

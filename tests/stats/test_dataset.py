@@ -1,4 +1,5 @@
 """Dataset: the R_ref chart near 180 deg, unwrapping, exclusion of invalid samples, input errors."""
+
 import dataclasses
 
 import numpy as np

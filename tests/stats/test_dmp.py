@@ -1,5 +1,6 @@
 """Discrete DMPs and the quaternion DMP: reproduction, goal convergence and generalisation, the
 closed-form rollout against per-step integration, the covariance, and ``regressor=dmp`` end to end."""
+
 import json
 import subprocess
 from pathlib import Path
@@ -35,6 +36,7 @@ def _demo(t, goal=(0.3, -0.1, 0.05)):
 # ------------------------------------------------------------------------------------------------
 def _rk4_rollout(m: DMP, t_end, dt, y0, g, w):
     """The DMP's ODEs integrated step by step (classical Runge-Kutta), the forcing evaluated anew each stage."""
+
     def rhs(t, s):
         y, z = s
         f = np.exp(-m.alpha_x * t / m.tau_) * (phase_basis(np.array([t / m.tau_]), m.n_basis, m.width)[0] @ w)
@@ -268,9 +270,19 @@ def test_cli_regressor_dmp_writes_a_reference(tmp_path, lfd_cli):
     from lfd.artefacts import ArtefactStore
 
     run = tmp_path / "run"
-    args = ["regressor=dmp", "stages=[demos,filter,regressor]", "demos.n_trials=2", "demos.duration=10",
-            "demos.render=false", "demos.plot=false", "filter.figures=false", "regressor.figures=false",
-            "progress=false", f"run_dir={run}", f"cache_dir={tmp_path / 'cache'}"]
+    args = [
+        "regressor=dmp",
+        "stages=[demos,filter,regressor]",
+        "demos.n_trials=2",
+        "demos.duration=10",
+        "demos.render=false",
+        "demos.plot=false",
+        "filter.figures=false",
+        "regressor.figures=false",
+        "progress=false",
+        f"run_dir={run}",
+        f"cache_dir={tmp_path / 'cache'}",
+    ]
     r = subprocess.run([lfd_cli, *args], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     ref = ArtefactStore(run).load("regressor")["reference"]
@@ -317,10 +329,15 @@ def test_ijspeert_forcing_fit_reproduces_too_but_is_noisier_on_mocap_like_data(t
     m = DMP(fit="forcing").fit([t], [y])
     assert 1e3 * np.sqrt(np.mean(np.sum((m.rollout(t) - y) ** 2, 1))) < 1.0
     np.testing.assert_allclose(m.rollout(np.array([9.0]))[0], y[-1], atol=1e-6)
-    err = {f: regress(registry.build("regressor", {"name": "dmp", "fit": f}), trials).summary["rmse_vs_timewise_mean"]
-           for f in ("trajectory", "forcing")}
+    err = {
+        f: regress(registry.build("regressor", {"name": "dmp", "fit": f}), trials).summary["rmse_vs_timewise_mean"]
+        for f in ("trajectory", "forcing")
+    }
     # second derivatives of noisy samples: the forcing fit follows the trials' mean less closely
-    assert err["trajectory"]["pos_mm"] < err["forcing"]["pos_mm"] and err["trajectory"]["rot_deg"] < err["forcing"]["rot_deg"]
+    assert (
+        err["trajectory"]["pos_mm"] < err["forcing"]["pos_mm"]
+        and err["trajectory"]["rot_deg"] < err["forcing"]["rot_deg"]
+    )
 
 
 def test_bad_arrays_are_one_line_input_errors():

@@ -1,4 +1,5 @@
 """The vectorised NumPy EM against scikit-learn, and the choice of the EM start by held-out likelihood."""
+
 import subprocess
 import warnings
 
@@ -21,8 +22,16 @@ def Z(trials):
 
 def _sklearn_from(Z, start, reg, tol, max_iter=200):
     w, m, C = start
-    g = GaussianMixture(len(w), covariance_type="full", reg_covar=reg, tol=tol, max_iter=max_iter,
-                        weights_init=w, means_init=m, precisions_init=np.linalg.inv(C))
+    g = GaussianMixture(
+        len(w),
+        covariance_type="full",
+        reg_covar=reg,
+        tol=tol,
+        max_iter=max_iter,
+        weights_init=w,
+        means_init=m,
+        precisions_init=np.linalg.inv(C),
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return g.fit(Z)
@@ -70,8 +79,9 @@ def test_log_density_matches_direct_formula(random_mixture):
 
     mix = random_mixture
     X = np.random.default_rng(1).standard_normal((50, mix.n_features)) * 2
-    direct = np.log(sum(w * multivariate_normal(m, c).pdf(X)
-                        for w, m, c in zip(mix.weights, mix.means, mix.covariances)))
+    direct = np.log(
+        sum(w * multivariate_normal(m, c).pdf(X) for w, m, c in zip(mix.weights, mix.means, mix.covariances))
+    )
     np.testing.assert_allclose(em.score_samples(X, mix.weights, mix.means, mix.covariances), direct, rtol=1e-10)
     np.testing.assert_allclose(mix.log_pdf(X), direct, rtol=1e-10)
 
@@ -124,8 +134,12 @@ def test_regressor_summary_has_held_out_scores(trials):
     from lfd import registry
     from lfd.stats.reference import regress
 
-    res = regress(registry.build("regressor", {"name": "gmr", "n_components": 8,
-                                               "select_inits": ["time", "k-means++"], "select_restarts": 1}), trials)
+    res = regress(
+        registry.build(
+            "regressor", {"name": "gmr", "n_components": 8, "select_inits": ["time", "k-means++"], "select_restarts": 1}
+        ),
+        trials,
+    )
     s = res.summary
     assert set(s["selection"]["candidates"]) == {"time", f"k-means++/{0}"}
     assert s["selection"]["chosen"] in s["selection"]["candidates"]
@@ -140,8 +154,13 @@ def test_regressor_summary_has_held_out_scores(trials):
 
 
 def test_too_many_candidates_refused_in_one_line(lfd_cli, tmp_path):
-    p = subprocess.run([lfd_cli, "regressor.select_restarts=9", "stages=[regressor]", f"run_dir={tmp_path / 'run'}"],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [lfd_cli, "regressor.select_restarts=9", "stages=[regressor]", f"run_dir={tmp_path / 'run'}"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
     err = [ln for ln in p.stderr.strip().splitlines() if ln]
     assert len(err) == 1 and "regressor.select_restarts" in err[0] and "at most 8" in err[0], p.stderr
@@ -160,4 +179,6 @@ def test_one_demonstration_skips_selection_and_says_so(trials):
     from lfd.stats.reference import regress
 
     s = regress(registry.build("regressor", {"name": "gmr", "n_components": 8}), trials[:1]).summary
-    assert "held_out" not in s and s["selection"]["chosen"] == "time" and "one demonstration" in s["selection"]["skipped"]
+    assert (
+        "held_out" not in s and s["selection"]["chosen"] == "time" and "one demonstration" in s["selection"]["skipped"]
+    )

@@ -1,4 +1,5 @@
 """Vectorised GMR against the independent `gmr` package (>= 2.0.3) on the same mixture."""
+
 import gmr
 import numpy as np
 import pytest

@@ -1,4 +1,5 @@
 """The registered regressors end to end on synthetic trials: Reference, covariance, wrench."""
+
 import dataclasses
 
 import numpy as np
@@ -72,7 +73,9 @@ def test_rotation_covariance_is_at_the_mean_rotation():
     scale = np.abs(cov[0]).max()
     assert np.abs(got - emp).max() < 0.03 * scale
     assert np.abs(cov[0] - emp).max() > 0.1 * scale  # without the Jacobian it would be wrong
-    np.testing.assert_allclose(got[3:6, 3:6], so3_right_jacobian(r_hat) @ cov[0, 3:6, 3:6] @ so3_right_jacobian(r_hat).T)
+    np.testing.assert_allclose(
+        got[3:6, 3:6], so3_right_jacobian(r_hat) @ cov[0, 3:6, 3:6] @ so3_right_jacobian(r_hat).T
+    )
 
 
 def test_constant_finger_distance_does_not_break_the_fit():
@@ -106,7 +109,10 @@ def test_promp_on_plain_arrays_recovers_spread():
     rng = np.random.default_rng(0)
     offsets = np.array([-0.2, 0.0, 0.1, 0.3])
     ts = [np.linspace(0, 2, 300) for _ in offsets]
-    ys = [np.stack([np.sin(3 * t) + a, 2 * a + 0 * t], 1) + 1e-3 * rng.standard_normal((300, 2)) for t, a in zip(ts, offsets)]
+    ys = [
+        np.stack([np.sin(3 * t) + a, 2 * a + 0 * t], 1) + 1e-3 * rng.standard_normal((300, 2))
+        for t, a in zip(ts, offsets)
+    ]
     m = ProMP(n_basis=20).fit(ts, ys)
     tq = np.linspace(0.1, 1.9, 50)
     mean, cov = m.predict(tq)
@@ -118,7 +124,9 @@ def test_promp_on_plain_arrays_recovers_spread():
 
 
 def test_kmeans_init_and_restarts_work(trials):
-    res = regress(registry.build("regressor", {"name": "gmr", "init": "kmeans", "n_init": 2, "n_components": 8}), trials)
+    res = regress(
+        registry.build("regressor", {"name": "gmr", "init": "kmeans", "n_init": 2, "n_components": 8}), trials
+    )
     assert res.summary["n_components"] == 8 and res.gmm["weights"].shape == (8,)
     assert res.summary["rmse_vs_timewise_mean"]["pos_mm"] < 30
 

@@ -1,4 +1,5 @@
 """run_regressor through the stage API, the composed regressor options and the artefact store."""
+
 import numpy as np
 import pytest
 
@@ -37,7 +38,9 @@ def test_run_regressor_stage(tmp_path, trials):
         assert (tmp_path / f).stat().st_size > 10_000
     # artefacts survive the store unchanged
     store = ArtefactStore(tmp_path)
-    store.save("regressor", res.artefacts, config=section, config_hash="x", summary=s)  # (figures: the stage folder's own)
+    store.save(
+        "regressor", res.artefacts, config=section, config_hash="x", summary=s
+    )  # (figures: the stage folder's own)
     back = store.load("regressor")
     np.testing.assert_array_equal(back["reference"].cov, ref.cov)
     np.testing.assert_array_equal(back["gmm"]["covariances"], res.artefacts["gmm"]["covariances"])
@@ -50,8 +53,9 @@ def test_run_regressor_stage(tmp_path, trials):
 def test_run_regressor_without_figures_and_missing_input(tmp_path, trials):
     from lfd.errors import InputError
 
-    res = run_regressor(_ctx({"name": "promp", "figures": False, "rate_hz": 20}, tmp_path),
-                        {"filter": {"trajectories": trials}})
+    res = run_regressor(
+        _ctx({"name": "promp", "figures": False, "rate_hz": 20}, tmp_path), {"filter": {"trajectories": trials}}
+    )
     assert res.figures == [] and len(res.artefacts["reference"].t) == 501
     with pytest.raises(InputError, match="trajectories"):
         run_regressor(_ctx({"name": "gmr"}, tmp_path), {"filter": {}})

@@ -1,5 +1,6 @@
 """The tpgmm regressor: the product of the frame-wise Gaussians against a plain one, a single
 demonstration moved rigidly, orientations near 180 deg, new box starts, the stored model, bad input."""
+
 import dataclasses
 
 import numpy as np
@@ -74,6 +75,7 @@ def plain_product(means, covs, C, frames):
     for _ in range(30):
         info, vec = np.zeros((7, 7)), np.zeros(7)
         for pj, Rj, dj, Sj in gs:
+
             def seen_from_x(u, Rj=Rj, x=x):  # delta at Rj -> the tangent at x
                 return _log(x.T @ Rj @ _exp(u))
 
@@ -102,8 +104,7 @@ def test_product_matches_a_plain_implementation(framed, tight, monkeypatch):
     _, _, reg, res = framed
     model = reg.model
     rng = np.random.default_rng(5)
-    frames = np.stack([box_frame(-0.2 + 0.04 * rng.uniform(-1, 1), 0.15, np.radians(170.0)),
-                       np.eye(4)])
+    frames = np.stack([box_frame(-0.2 + 0.04 * rng.uniform(-1, 1), 0.15, np.radians(170.0)), np.eye(4)])
     frames[1, :3, :3] = rot_z(np.radians(-40.0))
     frames[1, :3, 3] = [0.03, -0.05, 0.0]
     t = res.reference.t[::199]
@@ -120,8 +121,17 @@ def test_product_matches_a_plain_implementation(framed, tight, monkeypatch):
 def test_one_demonstration_in_one_frame_is_reproduced_moved():
     (tr,) = synthetic_trajectories(1, 1500, rng=4, pos_noise=0.0, rot_noise=0.0)
     F0 = box_frame(*BOX_NOMINAL)
-    art = [TaskFrames(trial=tr.trial, names=["B0"], T=F0[None], T_W=F0[None], cov=np.eye(6)[None] * 1e-10,
-                      window=np.zeros((1, 2)), residual_rms=np.zeros(1))]
+    art = [
+        TaskFrames(
+            trial=tr.trial,
+            names=["B0"],
+            T=F0[None],
+            T_W=F0[None],
+            cov=np.eye(6)[None] * 1e-10,
+            window=np.zeros((1, 2)),
+            residual_rms=np.zeros(1),
+        )
+    ]
     # the new box: 40 mm away and turned by 180 deg, so the moved motion is ~180 deg from the
     # demonstrations' chart centre R_ref (where a chart at R_ref breaks down)
     F1 = box_frame(BOX_NOMINAL[0] + 0.03, BOX_NOMINAL[1] - 0.025, np.pi)
@@ -206,9 +216,22 @@ def test_reference_follows_a_new_box_start(framed):
 
 def test_trials_without_a_box_frame_are_refused_in_one_line():
     trajs, frames = framed_trajectories(2, 400, rng=1)
-    only_R = [dataclasses.replace(f, names=["R"], T=f.T[1:], T_W=f.T_W[1:], cov=f.cov[1:], window=f.window[1:],
-                                  residual_rms=f.residual_rms[1:]) for f in frames]
-    with pytest.raises(ConfigError, match=r"config error: regressor.frames: B0 not among trial trial00's task frames \(R\).*markers=box"):
+    only_R = [
+        dataclasses.replace(
+            f,
+            names=["R"],
+            T=f.T[1:],
+            T_W=f.T_W[1:],
+            cov=f.cov[1:],
+            window=f.window[1:],
+            residual_rms=f.residual_rms[1:],
+        )
+        for f in frames
+    ]
+    with pytest.raises(
+        ConfigError,
+        match=r"config error: regressor.frames: B0 not among trial trial00's task frames \(R\).*markers=box",
+    ):
         regress(_tpgmm(only_R), trajs)
     with pytest.raises(InputError, match="no task frames"):
         regress(_tpgmm(None), trajs)

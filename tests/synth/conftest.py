@@ -1,4 +1,5 @@
 """Shared fixtures: a short synthetic dataset generated once per session (2 trials of 10 s)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -28,8 +29,15 @@ def make_ctx(tmp: Path, demos: dict | None = None, seed: int = 0, markers=None, 
     from lfd.world.markers import MarkersConfig
     from lfd.world.task import TaskConfig
 
-    cfg = SimpleNamespace(task=task or TaskConfig(), markers=markers or MarkersConfig(), ft_sensor=FTSensorConfig(),
-                          seed=seed, cache_dir=str(tmp / "cache"), progress=False, demos=demos or SHORT)
+    cfg = SimpleNamespace(
+        task=task or TaskConfig(),
+        markers=markers or MarkersConfig(),
+        ft_sensor=FTSensorConfig(),
+        seed=seed,
+        cache_dir=str(tmp / "cache"),
+        progress=False,
+        demos=demos or SHORT,
+    )
     return Context(cfg, tmp / "run", None)
 
 

@@ -1,4 +1,5 @@
 """C3D files: an independent reader (pure-python ``c3d``) sees the same markers and analog channels."""
+
 from __future__ import annotations
 
 import c3d as pyc3d

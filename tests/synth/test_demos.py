@@ -1,4 +1,5 @@
 """demos=synthetic: validation before simulation, cache, determinism, the stage result, pictures."""
+
 from __future__ import annotations
 
 import json
@@ -10,15 +11,18 @@ from lfd.errors import ConfigError
 from tests.synth.conftest import SHORT, _discover, make_ctx, run_demos
 
 
-@pytest.mark.parametrize("override,match", [
-    ("demos.n_trials=0", "demos.n_trials"),
-    ("demos.marker_noise=-0.001", "demos.marker_noise"),
-    ("ft_sensor.noise_force=-1", "ft_sensor.noise_force"),
-    ("ft_sensor.rate_hz=0", "ft_sensor.rate_hz"),
-    ("demos.dropout_frac=0.7", "demos.dropout_frac"),
-    ("task.clearance=-0.001", "task.clearance"),
-    ("+demos.stifness=3", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "override,match",
+    [
+        ("demos.n_trials=0", "demos.n_trials"),
+        ("demos.marker_noise=-0.001", "demos.marker_noise"),
+        ("ft_sensor.noise_force=-1", "ft_sensor.noise_force"),
+        ("ft_sensor.rate_hz=0", "ft_sensor.rate_hz"),
+        ("demos.dropout_frac=0.7", "demos.dropout_frac"),
+        ("task.clearance=-0.001", "task.clearance"),
+        ("+demos.stifness=3", "unknown key"),
+    ],
+)
 def test_impossible_values_fail_config_validation(override, match):
     from lfd.app import compose_checked
 
@@ -44,7 +48,10 @@ def test_unknown_marker_names_fail_before_anything_is_simulated(tmp_path, monkey
         raise AssertionError("simulated although the config is invalid")
 
     monkeypatch.setattr(D, "generate", boom)
-    for demos in ({**SHORT, "occluded_markers": ["G1", "NOPE"]}, {**SHORT, "swap_label": True, "swap_markers": ["G1", "X9"]}):
+    for demos in (
+        {**SHORT, "occluded_markers": ["G1", "NOPE"]},
+        {**SHORT, "swap_label": True, "swap_markers": ["G1", "X9"]},
+    ):
         with pytest.raises(ConfigError, match="unknown marker name") as e:
             run_demos(make_ctx(tmp_path), demos)
         assert "\n" not in str(e.value)
@@ -66,7 +73,16 @@ def test_a_sensor_rate_that_is_not_a_whole_multiple_of_the_mocap_rate_fails_befo
 def test_stage_result_summary_and_artefacts(short_run):
     ctx, res = short_run
     s = res.summary
-    for key in ("n_trials", "duration_s", "mocap_hz", "ft_hz", "dropout_frac", "all_inserted", "tau_z_peak_Nm", "files"):
+    for key in (
+        "n_trials",
+        "duration_s",
+        "mocap_hz",
+        "ft_hz",
+        "dropout_frac",
+        "all_inserted",
+        "tau_z_peak_Nm",
+        "files",
+    ):
         assert key in s
     assert s["n_trials"] == 2 and s["duration_s"] == 10.0 and s["mocap_hz"] == 125.0 and s["ft_hz"] == 1000.0
     # the demonstration world's contacts are stiff: the measured penetration per pair is in the summary (the
@@ -124,8 +140,11 @@ def test_cache_key_changes_with_task_markers_and_seed(short_run, tmp_path):
     demo = registry.build("demos", SHORT)
     base = demo.resolve(ctx)[3]
     assert str(base) == res.summary["folder"]
-    other = [make_ctx(tmp_path, task=TaskConfig(clearance=0.0015)), make_ctx(tmp_path, seed=1),
-             make_ctx(tmp_path, markers=MarkersConfig(finger_marker_offset=0.014))]
+    other = [
+        make_ctx(tmp_path, task=TaskConfig(clearance=0.0015)),
+        make_ctx(tmp_path, seed=1),
+        make_ctx(tmp_path, markers=MarkersConfig(finger_marker_offset=0.014)),
+    ]
     keys = {demo.resolve(c)[4] for c in other} | {demo.resolve(ctx)[4]}
     assert len(keys) == 4
     # pictures and the output folder do not change the files, so not the key either
@@ -156,7 +175,9 @@ def test_a_tampered_cache_is_regenerated(tmp_path):
         fh.write(b"\x00\x01\x02\x03")
     again = run_demos(ctx, demos)
     assert again.summary["cached"] is False
-    assert np.array_equal(first.artefacts["recordings"][0].markers, again.artefacts["recordings"][0].markers, equal_nan=True)
+    assert np.array_equal(
+        first.artefacts["recordings"][0].markers, again.artefacts["recordings"][0].markers, equal_nan=True
+    )
 
 
 def test_pictures_plot_and_scene_render(tmp_path, caplog):

@@ -1,4 +1,5 @@
 """The simulated person aims with what they see, reacts late, feels the landing; the twist is optional."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -108,15 +109,19 @@ def test_the_demos_summary_reports_the_person_and_the_phases(tmp_path):
     rec = res.artefacts["recordings"][0]
     names = list(rec.truth["phase_names"])
     assert s["phases"]["insert"][0] == pytest.approx(
-        np.mean([r.truth["phase_t0"][names.index("insert")] for r in res.artefacts["recordings"]]), abs=1e-3)
+        np.mean([r.truth["phase_t0"][names.index("insert")] for r in res.artefacts["recordings"]]), abs=1e-3
+    )
     assert all(t < 0.1 for t in s["tau_z_peak_Nm"])  # the seated hold, no twist
 
 
-@pytest.mark.parametrize("override,match", [
-    ("demos.reaction_delay=[0.3,0.1]", "reaction_delay"),
-    ("demos.visual_error=-0.001", "demos.visual_error"),
-    ("demos.twist=maybe", "demos.twist"),
-])
+@pytest.mark.parametrize(
+    "override,match",
+    [
+        ("demos.reaction_delay=[0.3,0.1]", "reaction_delay"),
+        ("demos.visual_error=-0.001", "demos.visual_error"),
+        ("demos.twist=maybe", "demos.twist"),
+    ],
+)
 def test_bad_person_values_fail_config_validation(override, match):
     from lfd.app import compose_checked
     from lfd.errors import ConfigError
@@ -182,6 +187,7 @@ def test_the_person_aims_the_grasp_at_the_box_they_see_and_carries_with_the_grip
     G_a, G_b = hand_pose(a.q_target[k], p0), hand_pose(b.q_target[k], p0)
     moved = T_W_B0 @ planar_pose(*b.perception.seen) @ np.linalg.inv(T_W_B0) @ G_a
     np.testing.assert_allclose(G_b, moved, atol=1e-9)
+
     # the carry: the hover target places the box, as felt in the hand, where the person aims it
     def hover_box(sim, world, felt):
         i = _index(sim, sim.plan.end("lift"))
@@ -189,6 +195,7 @@ def test_the_person_aims_the_grasp_at_the_box_they_see_and_carries_with_the_grip
         T_G_B = np.linalg.inv(sim.T_W_G[i]) @ sim.T_W_B[i] @ planar_pose(*felt)
         j = _index(sim, sim.plan.end("carry"))
         return hand_pose(sim.q_target[j] - ff, p0) @ T_G_B  # the box where the person believes it goes
+
     ha, hb = hover_box(a, exact, a.perception.felt), hover_box(b, noisy, b.perception.felt)
     hb_true = hover_box(b, noisy, np.zeros(4))  # the box's true in-hand pose used instead
     # both aim the felt box at the same spot (the same look error drawn) ...

@@ -1,4 +1,5 @@
 """The lab's view: marker noise, occlusion gaps, label swap, F/T bias/noise/quantisation/tare, one clock."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,7 +20,9 @@ def test_markers_are_the_rigid_layout_at_the_true_pose(world_and_trial):
     lay = world.layout
     tr = rec.truth
     ig = [rec.labels.index(n) for n in lay.gripper]
-    assert np.allclose(tr["markers"][:, ig], transform_points(tr["T_W_G"][:, None], lay.gripper_points[None]), atol=1e-6)
+    assert np.allclose(
+        tr["markers"][:, ig], transform_points(tr["T_W_G"][:, None], lay.gripper_points[None]), atol=1e-6
+    )
     ir = [rec.labels.index(n) for n in lay.receptacle]
     assert np.allclose(tr["markers"][:, ir], transform_points(tr["T_W_R"], lay.receptacle_points)[None], atol=1e-12)
     i1, i2 = rec.labels.index(lay.fingers[0]), rec.labels.index(lay.fingers[1])

@@ -1,4 +1,5 @@
 """The task scene: geometry from TaskConfig, the F/T site {R}, the coupled gripper, the hand servos."""
+
 from __future__ import annotations
 
 import mujoco
@@ -71,8 +72,8 @@ def test_ft_sensor_reads_support_reaction_and_the_seated_box_weight():
     assert rest[:3] == pytest.approx([0, 0, task.receptacle_mass * S.GRAVITY], abs=1e-9)
     # put the box on the receptacle floor, slightly off-centre, and let it settle
     adr = m.jnt_qposadr[m.joint("box_free").id]
-    d.qpos[adr:adr + 3] = np.asarray(task.p_W_R) + [0.0005, 0.0, 0.0001]
-    d.qpos[adr + 3:adr + 7] = [1, 0, 0, 0]
+    d.qpos[adr : adr + 3] = np.asarray(task.p_W_R) + [0.0005, 0.0, 0.0001]
+    d.qpos[adr + 3 : adr + 7] = [1, 0, 0, 0]
     for _ in range(300):
         mujoco.mj_step(m, d)
     w = -(d.sensordata[:6] - rest)  # the wrench the box puts on {R}
@@ -125,9 +126,11 @@ def test_marker_sites_follow_the_layout():
     from lfd.world.markers import MarkersConfig
 
     task = TaskConfig()
-    mk = MarkersConfig(receptacle={"A": (0.07, 0.0, 0.04), "B": (0.0, 0.08, 0.03), "C": (-0.07, -0.05, 0.02)},
-                       gripper={"P": (0.03, 0.0, -0.1), "Q": (0.0, 0.03, -0.12), "S": (-0.03, 0.0, -0.15), "U": (0.0, -0.02, -0.19)},
-                       fingers=("FA", "FB"))
+    mk = MarkersConfig(
+        receptacle={"A": (0.07, 0.0, 0.04), "B": (0.0, 0.08, 0.03), "C": (-0.07, -0.05, 0.02)},
+        gripper={"P": (0.03, 0.0, -0.1), "Q": (0.0, 0.03, -0.12), "S": (-0.03, 0.0, -0.15), "U": (0.0, -0.02, -0.19)},
+        fingers=("FA", "FB"),
+    )
     spec = S.build_scene(task, mk)
     hand_held.add_hand(spec, task, mk)
     m = spec.compile()
@@ -143,8 +146,9 @@ def test_marker_sites_follow_the_layout():
     assert np.linalg.norm(fa - fb) - mk.finger_marker_offset == pytest.approx(task.gripper.open_width)
 
 
-@pytest.mark.parametrize("bad", [{"clearance": -0.001}, {"wall_height": 0.06}, {"grasp_height": 0.03},
-                                 {"chamfer": 0.01}, {"box_size": 0.09}])
+@pytest.mark.parametrize(
+    "bad", [{"clearance": -0.001}, {"wall_height": 0.06}, {"grasp_height": 0.03}, {"chamfer": 0.01}, {"box_size": 0.09}]
+)
 def test_impossible_task_geometry_is_refused(bad):
     from pydantic import ValidationError
 

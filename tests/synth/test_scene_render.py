@@ -1,5 +1,6 @@
 """The scene figure's camera frames every body (the whole gripper too). (The panel labels are seen in the
 rendered figure only, ~15 s of software GL: not in the suite.)"""
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,4 +39,3 @@ def test_every_body_is_inside_the_view(world):
             # the whole bounding sphere within the vertical half-angle (the narrower one at 4:3)
             angle = np.arccos(np.clip(v @ forward / dist, -1, 1)) + np.arcsin(min(1.0, m.geom_rbound[g] / dist))
             assert angle <= half + 1e-9, (m.geom(g).name, np.degrees(angle), np.degrees(half))
-

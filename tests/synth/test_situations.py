@@ -1,5 +1,6 @@
 """Demonstrations in varying frames: the box start and the receptacle drawn per trial, markers on the
 box, and the filter stage's task frames {B0} and {R} recovered from the C3D files against the truth."""
+
 import numpy as np
 import pytest
 
@@ -29,8 +30,11 @@ def spread_run(tmp_path_factory, box_markers):
     tmp = tmp_path_factory.mktemp("situations")
     ctx = make_ctx(tmp, SPREAD, seed=3, markers=box_markers)
     demos = run_demos(ctx, SPREAD)
-    fctx = stage_context(tmp / "run", filter=registry.validate_section("filter", {"name": "se3_dls", "figures": False}),
-                         markers=box_markers)
+    fctx = stage_context(
+        tmp / "run",
+        filter=registry.validate_section("filter", {"name": "se3_dls", "figures": False}),
+        markers=box_markers,
+    )
     filt = run_filter(fctx, {"demos": demos.artefacts})
     return demos, filt
 
@@ -88,9 +92,13 @@ def test_tpgmm_regressor_stage_on_the_recovered_frames(spread_run, tmp_path):
     from lfd.stages.regressor import run_regressor
 
     demos, filt = spread_run
+
     def stage(name):
-        ctx = stage_context(tmp_path / name, regressor=registry.validate_section("regressor", {"name": name, "figures": False}),
-                            task=TaskConfig())
+        ctx = stage_context(
+            tmp_path / name,
+            regressor=registry.validate_section("regressor", {"name": name, "figures": False}),
+            task=TaskConfig(),
+        )
         return run_regressor(ctx, {"filter": filt.artefacts})
 
     res, gmr = stage("tpgmm"), stage("gmr")
@@ -115,8 +123,10 @@ def test_no_spread_draws_nothing_and_keeps_the_cache_key():
     k0 = cache_key(SyntheticParams(), task, layout, 0)
     assert cache_key(SyntheticParams(box_spread=(0.0, 0.0)), task, layout, 0) == k0
     assert cache_key(SyntheticParams(box_spread=(0.01, 0.0)), task, layout, 0) != k0
-    assert cache_key(SyntheticParams(), task, resolve_layout(MarkersConfig.model_validate(composed("markers", "box"))),
-                     0) != k0
+    assert (
+        cache_key(SyntheticParams(), task, resolve_layout(MarkersConfig.model_validate(composed("markers", "box"))), 0)
+        != k0
+    )
     s = draw_situation((0.05, 30.0), (0.1, 45.0), situation_rng(0, 1))
     assert max(abs(v) for v in s.box[:2]) <= 0.05 and abs(s.box[2]) <= np.radians(30)
     assert max(abs(v) for v in s.receptacle[:2]) <= 0.1 and abs(s.receptacle[2]) <= np.radians(45)
@@ -161,10 +171,23 @@ def test_cli_varying_frames_to_a_tpgmm_reference(lfd_cli, tmp_path):
 
     common = ["scale=smoke", "stages=[demos,filter,regressor]", f"cache_dir={tmp_path / 'cache'}"]
     run = tmp_path / "run"
-    r = subprocess.run([lfd_cli, "markers=box", "demos.box_spread=[0.05,30]", "demos.receptacle_spread=[0.1,45]",
-                        "demos.n_trials=4", "regressor=tpgmm", f"run_dir={run}", f"hydra.run.dir={tmp_path / 'hydra'}",
-                        *common],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            lfd_cli,
+            "markers=box",
+            "demos.box_spread=[0.05,30]",
+            "demos.receptacle_spread=[0.1,45]",
+            "demos.n_trials=4",
+            "regressor=tpgmm",
+            f"run_dir={run}",
+            f"hydra.run.dir={tmp_path / 'hydra'}",
+            *common,
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads((run / "summary.json").read_text())
     assert s["regressor"]["name"] == "tpgmm" and s["regressor"]["frames"] == ["B0", "R"]
@@ -175,9 +198,15 @@ def test_cli_varying_frames_to_a_tpgmm_reference(lfd_cli, tmp_path):
     out = store.load("regressor")
     assert isinstance(out["reference"], Reference) and list(out["gmm"]["frames"]) == ["B0", "R"]
     # without box markers: one line naming what is missing, exit 2 (a config error)
-    r = subprocess.run([lfd_cli, "regressor=tpgmm", f"run_dir={tmp_path / 'run2'}", f"hydra.run.dir={tmp_path / 'hydra2'}",
-                        *common],
-                       cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [lfd_cli, "regressor=tpgmm", f"run_dir={tmp_path / 'run2'}", f"hydra.run.dir={tmp_path / 'hydra2'}", *common],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert ("config error: regressor.frames: B0 not among trial trial_00's "
-            "task frames (R) (B0 needs markers on the box: markers=box)") in r.stderr
+    assert (
+        "config error: regressor.frames: B0 not among trial trial_00's "
+        "task frames (R) (B0 needs markers on the box: markers=box)"
+    ) in r.stderr

@@ -1,4 +1,5 @@
 """The simulated person: the box gets seated, the wrench shows the insertion and the twist, tremor, clearance."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """lfd-view: clips rebuilt from a run, offscreen frames, video, the viewer loop, one-line errors."""
+
 import shutil
 import subprocess
 import sys
@@ -15,8 +16,14 @@ from tests.conftest import ROOT
 # The smoke experiment cut down further (one candidate base at the one smoke picks, one replay
 # trial): about 25 s for the whole pipeline. (8 s demonstrations, once used here, are too hurried
 # for any base of the smoke grid since the demonstrator perceives the box with its own error.)
-SMALL_RUN = ["+experiment=smoke", "base_optimiser.nx=1", "base_optimiser.ny=1", "base_optimiser.x_range=[-0.01,0.01]",
-             "base_optimiser.y_range=[0.59,0.61]", "replay.n_trials=1"]
+SMALL_RUN = [
+    "+experiment=smoke",
+    "base_optimiser.nx=1",
+    "base_optimiser.ny=1",
+    "base_optimiser.x_range=[-0.01,0.01]",
+    "base_optimiser.y_range=[0.59,0.61]",
+    "replay.n_trials=1",
+]
 
 
 @pytest.fixture(scope="session")
@@ -31,8 +38,20 @@ def small_run(tmp_path_factory, worker_id):
     with FileLock(str(root / "viz_small_run.lock")):
         if not (tmp / "run" / "summary.json").is_file():
             exe = Path(sys.executable).with_name("lfd")
-            r = subprocess.run([str(exe), *SMALL_RUN, f"run_dir={tmp / 'run'}", f"cache_dir={tmp / 'cache'}",
-                                "progress=false", f"hydra.run.dir={tmp / 'hydra'}"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+            r = subprocess.run(
+                [
+                    str(exe),
+                    *SMALL_RUN,
+                    f"run_dir={tmp / 'run'}",
+                    f"cache_dir={tmp / 'cache'}",
+                    "progress=false",
+                    f"hydra.run.dir={tmp / 'hydra'}",
+                ],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                timeout=300,
+            )
             assert r.returncode == 0, r.stderr[-3000:]
     return tmp / "run"
 
@@ -55,8 +74,25 @@ def _assert_moving(imgs, min_diff=0.5):
 @pytest.mark.slow
 def test_replay_renders_frames_of_the_right_size_that_change(small_run, tmp_path, capsys):
     out = tmp_path / "rep"
-    rc = view.main([str(small_run), "--out", str(out), "--fps", "1", "--speed", "2", "--start", "0",
-                    "--max-frames", "3", "--width", "160", "--height", "120"])
+    rc = view.main(
+        [
+            str(small_run),
+            "--out",
+            str(out),
+            "--fps",
+            "1",
+            "--speed",
+            "2",
+            "--start",
+            "0",
+            "--max-frames",
+            "3",
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ]
+    )
     assert rc == 0
     files, imgs = _frames(out)
     assert [f.name for f in files] == ["frame_00000.png", "frame_00001.png", "frame_00002.png"]
@@ -70,8 +106,26 @@ def test_demo_renders_into_the_default_folder_and_writes_a_video(small_run, caps
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(view, "ffmpeg_exe", lambda: None)  # the GIF fallback, whatever is installed
-    rc = view.main([str(small_run), "--what", "demo", "--trial", "1", "--fps", "1", "--speed", "2.5",
-                    "--max-frames", "3", "--width", "200", "--height", "150", "--video"])
+    rc = view.main(
+        [
+            str(small_run),
+            "--what",
+            "demo",
+            "--trial",
+            "1",
+            "--fps",
+            "1",
+            "--speed",
+            "2.5",
+            "--max-frames",
+            "3",
+            "--width",
+            "200",
+            "--height",
+            "150",
+            "--video",
+        ]
+    )
     assert rc == 0
     out = small_run / "view" / "demo_1"
     files, imgs = _frames(out)
@@ -124,8 +178,9 @@ def test_demo_clip_follows_the_truth_and_the_filter_without_it(small_run, tmp_pa
         d.qpos[:] = clip.qpos[k]
         mujoco.mj_kinematics(m, d)
         np.testing.assert_allclose(d.site_xpos[m.site("gripper_G").id], rec.truth["T_W_G"][k, :3, 3], atol=1e-9)
-        np.testing.assert_allclose(d.site_xmat[m.site("gripper_G").id].reshape(3, 3), rec.truth["T_W_G"][k, :3, :3],
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            d.site_xmat[m.site("gripper_G").id].reshape(3, 3), rec.truth["T_W_G"][k, :3, :3], atol=1e-9
+        )
         np.testing.assert_allclose(d.xpos[m.body("box").id], rec.truth["T_W_B"][k, :3, 3], atol=1e-9)
         pads = [d.geom_xpos[m.geom(f"gripper_pad{i}").id] for i in (1, 2)]
         inner = np.linalg.norm(pads[0] - pads[1]) - m.geom("gripper_pad1").size[0] * 2
@@ -161,21 +216,37 @@ def _fake_run(tmp_path, *, replay_trials=None, recordings=None):
     if replay_trials is not None:
         n, T = replay_trials, 5
         z = lambda *s: np.zeros(s)  # noqa: E731
-        store.save("replay", {"replay": Replay(t=np.arange(T) * 0.1, q=z(n, T, 7), tau=z(n, T, 7), wrench=z(n, T, 6),
-                                               box_pose=np.tile([0, 0, 0, 1.0, 0, 0, 0], (n, T, 1)),
-                                               displacement=z(n, 3), success=np.zeros(n, bool),
-                                               interventions=np.zeros(n, np.int64), penetration_mm=z(n))},
-                   config={}, config_hash="0" * 16)
+        store.save(
+            "replay",
+            {
+                "replay": Replay(
+                    t=np.arange(T) * 0.1,
+                    q=z(n, T, 7),
+                    tau=z(n, T, 7),
+                    wrench=z(n, T, 6),
+                    box_pose=np.tile([0, 0, 0, 1.0, 0, 0, 0], (n, T, 1)),
+                    displacement=z(n, 3),
+                    success=np.zeros(n, bool),
+                    interventions=np.zeros(n, np.int64),
+                    penetration_mm=z(n),
+                )
+            },
+            config={},
+            config_hash="0" * 16,
+        )
     if recordings is not None:
-        recs = [MarkerRecording(trial=f"t{i}", t=np.arange(3.0), labels=["a"], markers=np.zeros((3, 1, 3)))
-                for i in range(recordings)]
+        recs = [
+            MarkerRecording(trial=f"t{i}", t=np.arange(3.0), labels=["a"], markers=np.zeros((3, 1, 3)))
+            for i in range(recordings)
+        ]
         store.save("demos", {"recordings": recs}, config={}, config_hash="1" * 16)
     return tmp_path
 
 
 def _run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "lfd.viz.view", *map(str, args)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "lfd.viz.view", *map(str, args)], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_missing_run_directory_is_one_line_exit_2(tmp_path):
@@ -220,10 +291,20 @@ def _slider_clip(n=50):
 
     m = mujoco.MjModel.from_xml_string(
         "<mujoco><worldbody><camera name='cam' pos='0 -1 0.3' xyaxes='1 0 0 0 0 1'/><body><joint name='x' type='slide' "
-        "axis='1 0 0'/><geom type='box' size='.05 .05 .05'/></body></worldbody></mujoco>")
+        "axis='1 0 0'/><geom type='box' size='.05 .05 .05'/></body></worldbody></mujoco>"
+    )
     t = np.linspace(0.0, 1.0, n)
-    return Clip("demo", 0, "slider", m, t, t[:, None] * 0.5, {"lookat": np.zeros(3), "distance": 1.0, "azimuth": 90.0,
-                                                           "elevation": -20.0}, [], "slider")
+    return Clip(
+        "demo",
+        0,
+        "slider",
+        m,
+        t,
+        t[:, None] * 0.5,
+        {"lookat": np.zeros(3), "distance": 1.0, "azimuth": 90.0, "elevation": -20.0},
+        [],
+        "slider",
+    )
 
 
 def test_frame_times_and_nearest_samples():
@@ -309,8 +390,26 @@ def test_real_viewer_under_xvfb_plays_to_the_end(small_run):
     import os
 
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}  # GLFW's own GL
-    r = subprocess.run(["xvfb-run", "-a", sys.executable, "-m", "lfd.viz.view", str(small_run), "--what", "demo",
-                        "--once", "--speed", "20"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            "xvfb-run",
+            "-a",
+            sys.executable,
+            "-m",
+            "lfd.viz.view",
+            str(small_run),
+            "--what",
+            "demo",
+            "--once",
+            "--speed",
+            "20",
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     assert "showed" in r.stdout and "rendering offscreen instead" not in r.stderr
 

@@ -1,5 +1,6 @@
 """Task ``file``: a lab's own parts from an MJCF (named bodies and the {R} site), refused in one line
 when a name is missing, and replayed by the robot like a built-in task."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,17 +33,33 @@ PARTS = """<mujoco model="lab_parts">
 
 def _task(path, **kw):
     registry.load_builtins()
-    return registry.validate_section("task", {
-        "name": "file", "scene": str(path), "fixed_body": "block", "held_body": "peg", "site": "ft",
-        "grasp_width": 0.04, "height": 0.05, "grasp_height": 0.038, "hole_depth": 0.02, "hole_half_width": 0.0208,
-        "clearance": 0.0008, **kw})
+    return registry.validate_section(
+        "task",
+        {
+            "name": "file",
+            "scene": str(path),
+            "fixed_body": "block",
+            "held_body": "peg",
+            "site": "ft",
+            "grasp_width": 0.04,
+            "height": 0.05,
+            "grasp_height": 0.038,
+            "hole_depth": 0.02,
+            "hole_half_width": 0.0208,
+            "clearance": 0.0008,
+            **kw,
+        },
+    )
 
 
 def test_a_scene_without_a_named_body_or_site_is_refused_in_one_line(tmp_path):
     f = tmp_path / "parts.xml"
     f.write_text(PARTS)
-    with pytest.raises(ConfigError, match=r"^config error: task: scene '.*parts.xml' has no body 'bolt' \(held_body\); "
-                                          r"bodies: block, peg$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^config error: task: scene '.*parts.xml' has no body 'bolt' \(held_body\); "
+        r"bodies: block, peg$",
+    ):
         _task(f, held_body="bolt")
     with pytest.raises(ConfigError, match=r"body 'block' has no site 'R'"):
         _task(f, site="R")
@@ -57,10 +74,20 @@ def test_the_robot_replays_a_task_from_a_file(tmp_path):
     assert task.part_mass == pytest.approx(0.12)
     robot = robot_config()
     placement, _ = scripted_task(task, robot, time_scale=0.5, rate=50.0)
-    plan = ReplayPlan(task=task, robot=robot, replay=ReplayConfig(workers=1, settle_s=0.5),
-                      controller={"name": "joint_impedance"}, plugin_dirs=[], T_W_S_true=T_W_R(task) @ placement.T_R_S,
-                      dq_true=np.zeros(7), dq_est=np.zeros(7), t=placement.t, q_hat=placement.q, qd_hat=placement.qd,
-                      d=placement.d)
+    plan = ReplayPlan(
+        task=task,
+        robot=robot,
+        replay=ReplayConfig(workers=1, settle_s=0.5),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+    )
     (r,) = run_trials(plan, np.zeros((1, 3)), workers=1)
     assert r.success, r.checks
     assert abs(r.checks["z_mm"]) < 1.0  # the peg's bottom on the site's plane: {R} is the file's site

@@ -1,4 +1,5 @@
 """The F/T sensor model both sides use: filter, sampling, bias, drift, noise, quantisation, tare."""
+
 import numpy as np
 import pytest
 

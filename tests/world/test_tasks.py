@@ -1,5 +1,6 @@
 """The task kind: box_in_box (the default) and peg_in_hole registered, their scenes, success tests,
 and no box-specific name or number outside the box_in_box module."""
+
 from __future__ import annotations
 
 import pickle
@@ -21,17 +22,34 @@ from tests.helpers import composed
 
 LFD = Path(__file__).resolve().parents[2] / "lfd"
 # the modules that build, judge and demonstrate a task: they speak the generic vocabulary only
-GENERIC = ["world/scene.py", "world/hand_held.py", "world/tasks/hole.py",
-           "sim/success.py", "sim/box_start.py", "analysis/phases.py", *[f"synth/{p.name}" for p in (LFD / "synth").glob("*.py")]]
+GENERIC = [
+    "world/scene.py",
+    "world/hand_held.py",
+    "world/tasks/hole.py",
+    "sim/success.py",
+    "sim/box_start.py",
+    "analysis/phases.py",
+    *[f"synth/{p.name}" for p in (LFD / "synth").glob("*.py")],
+]
 
 
 def test_no_box_specific_name_or_number_outside_the_box_in_box_module():
-    own = set(BoxInBox.model_fields) - set(TaskBase.model_fields) - {"clearance", "chamfer", "wall_thickness", "grasp_height"}
+    own = (
+        set(BoxInBox.model_fields)
+        - set(TaskBase.model_fields)
+        - {"clearance", "chamfer", "wall_thickness", "grasp_height"}
+    )
     alternatives = "|".join(sorted(own | {"inner_half"}))
     names = re.compile(rf"\.({alternatives})\b")
-    numbers = re.compile(r"\b0\.038\b|\b0\.052\b|np\.pi / 2\)")  # the box's grasp height, hole width, 90-degree symmetry
-    hits = [f"{rel}:{i}: {line.strip()}" for rel in GENERIC for i, line in enumerate((LFD / rel).read_text().splitlines(), 1)
-            if names.search(line) or numbers.search(line)]
+    numbers = re.compile(
+        r"\b0\.038\b|\b0\.052\b|np\.pi / 2\)"
+    )  # the box's grasp height, hole width, 90-degree symmetry
+    hits = [
+        f"{rel}:{i}: {line.strip()}"
+        for rel in GENERIC
+        for i, line in enumerate((LFD / rel).read_text().splitlines(), 1)
+        if names.search(line) or numbers.search(line)
+    ]
     assert not hits, "box-specific names outside lfd/world/tasks/box_in_box.py:\n" + "\n".join(hits)
     assert names.search("task.box_size") and numbers.search("x = 0.038")  # the patterns do find them
 
@@ -75,7 +93,10 @@ def test_each_task_judges_with_its_own_predicate_and_tolerances():
     up, tilted = np.eye(3), rot_x(np.radians(2.5))
     at = lambda z_mm, x_mm=0.0: np.array([x_mm, 0.0, z_mm]) * 1e-3  # noqa: E731
     assert box.check_success(at(1.5), up, False)["success"] and not peg.check_success(at(1.5), up, False)["success"]
-    assert box.check_success(at(0.5), tilted, False)["success"] and not peg.check_success(at(0.5), tilted, False)["success"]
+    assert (
+        box.check_success(at(0.5), tilted, False)["success"]
+        and not peg.check_success(at(0.5), tilted, False)["success"]
+    )
     assert peg.check_success(at(0.5, 1.5), up, False)["success"]  # depth: the hole bounds x, y
     assert not peg.check_success(at(0.5), up, True)["success"]  # still held
     assert box.yaw_period == pytest.approx(np.pi / 2) and box.twist_ok and not peg.twist_ok
@@ -92,8 +113,13 @@ def test_a_twist_law_on_a_round_peg_is_refused_when_the_config_is_composed():
 
         return app.validate(OmegaConf.to_container(_compose(list(overrides)), resolve=True))
 
-    with pytest.raises(ConfigError, match=r"^config error: adaptation: gain_twist=30: .*task peg_in_hole.*"
-                                          r"set adaptation.gain_twist=0$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^config error: adaptation: gain_twist=30: .*task peg_in_hole.*"
+        r"set adaptation.gain_twist=0$",
+    ):
         validated("task=peg_in_hole", "adaptation=wrench_servo")
-    assert validated("task=peg_in_hole", "adaptation=wrench_servo", "adaptation.gain_twist=0").adaptation.gain_twist == 0
+    assert (
+        validated("task=peg_in_hole", "adaptation=wrench_servo", "adaptation.gain_twist=0").adaptation.gain_twist == 0
+    )
     assert validated("adaptation=wrench_servo").task.twist_ok  # the box: twisting back is what the law is for

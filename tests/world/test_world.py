@@ -1,4 +1,5 @@
 """The shared world: below synth and sim, one marker layout, the robot's errors as their own section."""
+
 import ast
 from pathlib import Path
 
@@ -15,8 +16,16 @@ from lfd.world.markers import MarkersConfig, resolve_layout
 from lfd.world.robot_error import RobotError, robot_truth
 
 PKG = Path(lfd.__file__).parent
-WORLD_MAY_IMPORT = ("lfd.types", "lfd.errors", "lfd.geometry", "lfd.plotting", "lfd.registry", "lfd.config",
-                    "lfd.artefacts", "lfd.world")
+WORLD_MAY_IMPORT = (
+    "lfd.types",
+    "lfd.errors",
+    "lfd.geometry",
+    "lfd.plotting",
+    "lfd.registry",
+    "lfd.config",
+    "lfd.artefacts",
+    "lfd.world",
+)
 
 
 def _lfd_imports(folder: Path) -> dict[str, set[str]]:
@@ -38,8 +47,9 @@ def _under(mod: str, prefixes) -> bool:
 
 
 def test_world_imports_only_the_layers_below_it():
-    bad = {f: sorted(m for m in mods if not _under(m, WORLD_MAY_IMPORT))
-           for f, mods in _lfd_imports(PKG / "world").items()}
+    bad = {
+        f: sorted(m for m in mods if not _under(m, WORLD_MAY_IMPORT)) for f, mods in _lfd_imports(PKG / "world").items()
+    }
     assert not {f: m for f, m in bad.items() if m}
 
 

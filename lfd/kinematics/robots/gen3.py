@@ -13,6 +13,7 @@ friction left under the joint-torque loop 0.2 N m on the large actuators (J1-4) 
 (J5-7). The controller rate is the low-level servoing's 1 kHz. ``assets/gen3.urdf`` is
 ``urdf_text()`` with the defaults (``python -m lfd.kinematics.robots.gen3`` rewrites it; a test checks).
 """
+
 from __future__ import annotations
 
 import math
@@ -31,12 +32,72 @@ ASSET = Path(__file__).parent.parent / "assets" / "gen3.urdf"
 # name, type, parent, child, xyz, rpy, (lower, upper) or None, effort N*m, velocity rad/s
 JOINTS = [
     ("joint_1", "continuous", "base_link", "shoulder_link", (0, 0, 0.15643), (PI, 0, 0), None, 39, 1.3963),
-    ("joint_2", "revolute", "shoulder_link", "half_arm_1_link", (0, 0.005375, -0.12838), (HALF_PI, 0, 0), (-2.24, 2.24), 39, 1.3963),
-    ("joint_3", "continuous", "half_arm_1_link", "half_arm_2_link", (0, -0.21038, -0.006375), (-HALF_PI, 0, 0), None, 39, 1.3963),
-    ("joint_4", "revolute", "half_arm_2_link", "forearm_link", (0, 0.006375, -0.21038), (HALF_PI, 0, 0), (-2.57, 2.57), 39, 1.3963),
-    ("joint_5", "continuous", "forearm_link", "spherical_wrist_1_link", (0, -0.20843, -0.006375), (-HALF_PI, 0, 0), None, 9, 1.2218),
-    ("joint_6", "revolute", "spherical_wrist_1_link", "spherical_wrist_2_link", (0, 0.00017505, -0.10593), (HALF_PI, 0, 0), (-2.09, 2.09), 9, 1.2218),
-    ("joint_7", "continuous", "spherical_wrist_2_link", "bracelet_link", (0, -0.10593, -0.00017505), (-HALF_PI, 0, 0), None, 9, 1.2218),
+    (
+        "joint_2",
+        "revolute",
+        "shoulder_link",
+        "half_arm_1_link",
+        (0, 0.005375, -0.12838),
+        (HALF_PI, 0, 0),
+        (-2.24, 2.24),
+        39,
+        1.3963,
+    ),
+    (
+        "joint_3",
+        "continuous",
+        "half_arm_1_link",
+        "half_arm_2_link",
+        (0, -0.21038, -0.006375),
+        (-HALF_PI, 0, 0),
+        None,
+        39,
+        1.3963,
+    ),
+    (
+        "joint_4",
+        "revolute",
+        "half_arm_2_link",
+        "forearm_link",
+        (0, 0.006375, -0.21038),
+        (HALF_PI, 0, 0),
+        (-2.57, 2.57),
+        39,
+        1.3963,
+    ),
+    (
+        "joint_5",
+        "continuous",
+        "forearm_link",
+        "spherical_wrist_1_link",
+        (0, -0.20843, -0.006375),
+        (-HALF_PI, 0, 0),
+        None,
+        9,
+        1.2218,
+    ),
+    (
+        "joint_6",
+        "revolute",
+        "spherical_wrist_1_link",
+        "spherical_wrist_2_link",
+        (0, 0.00017505, -0.10593),
+        (HALF_PI, 0, 0),
+        (-2.09, 2.09),
+        9,
+        1.2218,
+    ),
+    (
+        "joint_7",
+        "continuous",
+        "spherical_wrist_2_link",
+        "bracelet_link",
+        (0, -0.10593, -0.00017505),
+        (-HALF_PI, 0, 0),
+        None,
+        9,
+        1.2218,
+    ),
 ]
 EE_JOINT = ("end_effector", "bracelet_link", "end_effector_link", (0, 0, -0.061525), (PI, 0, 0))
 
@@ -66,23 +127,40 @@ GEOMETRY = {
 }
 
 ARM = U.ArmSpec(
-    name="gen3", base_link="base_link", flange_link="end_effector_link", joints=JOINTS, fixed=[EE_JOINT],
-    inertials=INERTIALS, geometry=GEOMETRY, material=("gen3_grey", "0.75 0.75 0.78 1"),
-    header=("     numbers (../shared/reference/kinova_gen3.md). Exact pi. Continuous joints carry",))
+    name="gen3",
+    base_link="base_link",
+    flange_link="end_effector_link",
+    joints=JOINTS,
+    fixed=[EE_JOINT],
+    inertials=INERTIALS,
+    geometry=GEOMETRY,
+    material=("gen3_grey", "0.75 0.75 0.78 1"),
+    header=("     numbers (../shared/reference/kinova_gen3.md). Exact pi. Continuous joints carry",),
+)
 
 # Kinova's "Home" posture (0, 15, 180, 230, 0, 55, 90) deg (joint 4 as the signed -130 deg) with the
 # wrist (joint 6) at -35 deg instead of 55 so that the tool points straight down (z_E = -z_S) at
 # about (0.29, 0, 0.15) m in {S}: the tasks here grasp from above.
 HOME = [round(math.radians(a), 6) for a in (0.0, 15.0, 180.0, -130.0, 0.0, -35.0, 90.0)]
 # markers on the base link, in {S}: around the base cylinder (r = 0.05 m), asymmetric heights
-BASE_MARKERS = {"S1": (0.060, 0.000, 0.040), "S2": (0.000, 0.060, 0.090), "S3": (-0.060, 0.000, 0.060),
-                "S4": (0.000, -0.060, 0.120), "S5": (0.045, 0.045, 0.140)}
+BASE_MARKERS = {
+    "S1": (0.060, 0.000, 0.040),
+    "S2": (0.000, 0.060, 0.090),
+    "S3": (-0.060, 0.000, 0.060),
+    "S4": (0.000, -0.060, 0.120),
+    "S5": (0.045, 0.045, 0.140),
+}
 
 
 def urdf_text(tool_xyz=(0.0, 0.0, 0.120), tool_rpy=(0.0, 0.0, 0.0), continuous_limit: float = 2 * PI) -> str:
     """The Gen3 URDF text with the given tool frame and continuous-joint limits."""
-    return U.write_urdf(ARM, tool_xyz, tool_rpy, continuous_limit,
-                        "Kinova Gen3 7-DoF for lfd, written by lfd/kinematics/robots/gen3.py from Kinova's published")
+    return U.write_urdf(
+        ARM,
+        tool_xyz,
+        tool_rpy,
+        continuous_limit,
+        "Kinova Gen3 7-DoF for lfd, written by lfd/kinematics/robots/gen3.py from Kinova's published",
+    )
 
 
 class Gen3Config(RobotConfig):
@@ -92,20 +170,28 @@ class Gen3Config(RobotConfig):
 
     base_link: str = Field("base_link", description="base link {S}")
     tool_link: str = Field("end_effector_link", description="flange link {F} the task's gripper is mounted on")
-    home: list[float] | None = Field(HOME, description="home posture, rad (Kinova's Home, wrist turned so the tool "
-                                                       "points down)")
-    frictionloss: list[float] = Field([0.2] * 4 + [0.1] * 3, description="replay: joint Coulomb friction, N m "
-                                      "(assumed: J1-4 large, J5-7 small actuators)")
+    home: list[float] | None = Field(
+        HOME, description="home posture, rad (Kinova's Home, wrist turned so the tool points down)"
+    )
+    frictionloss: list[float] = Field(
+        [0.2] * 4 + [0.1] * 3,
+        description="replay: joint Coulomb friction, N m (assumed: J1-4 large, J5-7 small actuators)",
+    )
     stiffness: list[float] | None = Field([300.0] * 4 + [100.0] * 3, description="nominal joint impedance K, N m/rad")
-    impedance_damping: list[float] | None = Field([20.0] * 4 + [4.0] * 3,
-                                                  description="nominal joint impedance D, N m s/rad")
+    impedance_damping: list[float] | None = Field(
+        [20.0] * 4 + [4.0] * 3, description="nominal joint impedance D, N m s/rad"
+    )
     qdd_max: list[float] | None = Field(
-        [1.0] * 4 + [10.0] * 3, description="joint acceleration limits the export checks, rad/s^2 (ros2_kortex "
-        "kortex_description/arms/gen3/7dof/config/joint_limits.yaml)")
+        [1.0] * 4 + [10.0] * 3,
+        description="joint acceleration limits the export checks, rad/s^2 (ros2_kortex "
+        "kortex_description/arms/gen3/7dof/config/joint_limits.yaml)",
+    )
     base_markers: dict[str, tuple[float, float, float]] = Field(
-        BASE_MARKERS, description="calibration: markers on the base link in {S}, m")
-    export_controller: str = Field("joint_trajectory_controller",
-                                   description="export: ros2_kortex's joint_trajectory_controller")
+        BASE_MARKERS, description="calibration: markers on the base link in {S}, m"
+    )
+    export_controller: str = Field(
+        "joint_trajectory_controller", description="export: ros2_kortex's joint_trajectory_controller"
+    )
 
     @model_validator(mode="before")
     @classmethod

@@ -5,6 +5,7 @@ revolute/continuous joints between the two links, a revolute joint without posit
 without velocity/effort limits (each can be given in the config instead), or a moving link without an
 inertial mass (the replay needs one).
 """
+
 from __future__ import annotations
 
 from lfd.kinematics.robot import RobotConfig, RobotModel

@@ -2,6 +2,7 @@
 
 See the package docstring for the layout and units accepted. ezc3d is imported inside functions.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -51,8 +52,9 @@ def read_ezc3d(path: Path, layout) -> dict:
         if can_fork():
             import ezc3d  # noqa: F401 - imported once here, inherited by every child
 
-            return run_bounded(_ezc3d_extract, (str(path),), C3D_TIMEOUT_S + layout.file_size / 1e6,
-                               C3D_MEMORY + 40 * layout.file_size)
+            return run_bounded(
+                _ezc3d_extract, (str(path),), C3D_TIMEOUT_S + layout.file_size / 1e6, C3D_MEMORY + 40 * layout.file_size
+            )
         return _ezc3d_extract(str(path))
     except ChildFailed as e:
         raise InputError(f"{path}: not a readable C3D file (ezc3d {e}); expected a C3D file ezc3d can read") from None
@@ -61,8 +63,9 @@ def read_ezc3d(path: Path, layout) -> dict:
         raise InputError(f"{path}: not a readable C3D file (truncated or corrupt?): {msg}") from None
 
 
-def read_c3d(path, units: str = "auto", forces: dict[str, str] | None = None, wrench_sign: float = 1.0,
-             tare_s: float = 0.0) -> MarkerRecording:
+def read_c3d(
+    path, units: str = "auto", forces: dict[str, str] | None = None, wrench_sign: float = 1.0, tare_s: float = 0.0
+) -> MarkerRecording:
     path = Path(path)
     layout = check_c3d(path)  # header + parameter section in pure Python: InputError, never a crash
     d = read_ezc3d(path, layout)
@@ -72,12 +75,16 @@ def read_c3d(path, units: str = "auto", forces: dict[str, str] | None = None, wr
     if pts.ndim != 3 or pts.shape[1] != len(labels):
         raise InputError(f"{path}: POINT data shape {pts.shape} does not match {len(labels)} POINT:LABELS")
     if layout.frames is not None and pts.shape[2] < layout.frames:
-        raise InputError(f"{path}: truncated C3D: the header promises {layout.frames} frames, the file holds {pts.shape[2]}")
+        raise InputError(
+            f"{path}: truncated C3D: the header promises {layout.frames} frames, the file holds {pts.shape[2]}"
+        )
     if layout.frames is None and layout.frame_bytes:
         held = (layout.file_size - layout.data_offset) // layout.frame_bytes - 512 // layout.frame_bytes  # - padding
         if held > pts.shape[2]:
-            raise InputError(f"{path}: long C3D (>= 65535 frames) holding at least {held} frames, ezc3d reads only "
-                             f"{pts.shape[2]}; expected a recording of at most 65534 frames (split it)")
+            raise InputError(
+                f"{path}: long C3D (>= 65535 frames) holding at least {held} frames, ezc3d reads only "
+                f"{pts.shape[2]}; expected a recording of at most 65534 frames (split it)"
+            )
     n = pts.shape[2]
     if n < 2:
         raise InputError(f"{path}: {n} point frame(s); expected a recording of at least 2 frames (truncated?)")
@@ -103,8 +110,10 @@ def read_c3d(path, units: str = "auto", forces: dict[str, str] | None = None, wr
         n_ch = an.shape[1] if an.ndim == 3 else 0
         if max(cols) >= n_ch:
             k = max(cols)
-            raise InputError(f"{path}: analog channel {a_labels[k]!r} is number {k + 1} of ANALOG:LABELS but the file "
-                             f"holds {n_ch} analog channel(s); expected a label per channel")
+            raise InputError(
+                f"{path}: analog channel {a_labels[k]!r} is number {k + 1} of ANALOG:LABELS but the file "
+                f"holds {n_ch} analog channel(s); expected a label per channel"
+            )
         if not a_rate > 0:
             raise InputError(f"{path}: ANALOG:RATE={a_rate}; expected > 0 Hz for the force/torque channels")
         A = an[0][cols].T  # (K, 6)
@@ -117,8 +126,10 @@ def read_c3d(path, units: str = "auto", forces: dict[str, str] | None = None, wr
             elif u in table:
                 f = table[u]
             else:
-                raise InputError(f"{path}: ANALOG:UNITS of {a_labels[ci]!r} is {u!r}; expected "
-                                 f"{'N or kN' if k < 3 else 'N*m or Nmm'}")
+                raise InputError(
+                    f"{path}: ANALOG:UNITS of {a_labels[ci]!r} is {u!r}; expected "
+                    f"{'N or kN' if k < 3 else 'N*m or Nmm'}"
+                )
             fac.append(f)
         with np.errstate(over="ignore", invalid="ignore"):
             wrench = A * np.asarray(fac) * wrench_sign
@@ -128,8 +139,17 @@ def read_c3d(path, units: str = "auto", forces: dict[str, str] | None = None, wr
         notes.append(f"wrench from ANALOG {[a_labels[ci] for ci in cols]} at {a_rate:g} Hz")
         wrench_t, wrench = clean_wrench(wrench_t, wrench, path, notes)
         wrench = _tare(wrench_t, wrench, tare_s)
-    return MarkerRecording(trial=path.stem, t=t, labels=labels, markers=Y, wrench_t=wrench_t, wrench=wrench,
-                           source=str(path), units_note="; ".join(notes), truth=load_truth(path))
+    return MarkerRecording(
+        trial=path.stem,
+        t=t,
+        labels=labels,
+        markers=Y,
+        wrench_t=wrench_t,
+        wrench=wrench,
+        source=str(path),
+        units_note="; ".join(notes),
+        truth=load_truth(path),
+    )
 
 
 def _param(P, group: str, name: str, default):
@@ -147,8 +167,9 @@ def _wrench_columns(a_labels: list[str], forces: dict[str, str] | None, path) ->
         idx = []
         for k in WRENCH:
             if forces[k] not in a_labels:
-                raise InputError(f"{path}: analog channel {forces[k]!r} (demos.forces.{k}) not in ANALOG:LABELS "
-                                 f"{a_labels}")
+                raise InputError(
+                    f"{path}: analog channel {forces[k]!r} (demos.forces.{k}) not in ANALOG:LABELS {a_labels}"
+                )
             idx.append(a_labels.index(forces[k]))
         return idx
     low = [s.lower() for s in a_labels]
@@ -157,16 +178,19 @@ def _wrench_columns(a_labels: list[str], forces: dict[str, str] | None, path) ->
         kl = k.lower()
         cand = [i for i, s in enumerate(low) if s == kl or s.split(".")[-1].rstrip("0123456789") == kl]
         if len(cand) > 1:
-            raise InputError(f"{path}: several analog channels look like {k}: {[a_labels[i] for i in cand]}; "
-                             "set demos.forces to choose")
+            raise InputError(
+                f"{path}: several analog channels look like {k}: {[a_labels[i] for i in cand]}; "
+                "set demos.forces to choose"
+            )
         idx.append(cand[0] if cand else None)
     found = [i for i in idx if i is not None]
     if not found:
         return None
     if len(found) < 6:
         miss = [k for k, i in zip(WRENCH, idx) if i is None]
-        raise InputError(f"{path}: force/torque channels incomplete, missing {miss} among ANALOG:LABELS {a_labels}; "
-                         "set demos.forces")
+        raise InputError(
+            f"{path}: force/torque channels incomplete, missing {miss} among ANALOG:LABELS {a_labels}; set demos.forces"
+        )
     return idx
 
 

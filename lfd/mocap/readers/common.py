@@ -1,4 +1,5 @@
 """What every reader shares: SI units, ground-truth files, file globs, missing and implausible samples."""
+
 from __future__ import annotations
 
 import glob
@@ -9,10 +10,30 @@ import numpy as np
 from lfd.errors import InputError
 from lfd.mocap import faults
 
-LENGTH = {"m": 1.0, "meter": 1.0, "meters": 1.0, "metres": 1.0, "mm": 1e-3, "millimeters": 1e-3,
-          "millimetres": 1e-3, "cm": 1e-2, "centimeters": 1e-2, "centimetres": 1e-2}
+LENGTH = {
+    "m": 1.0,
+    "meter": 1.0,
+    "meters": 1.0,
+    "metres": 1.0,
+    "mm": 1e-3,
+    "millimeters": 1e-3,
+    "millimetres": 1e-3,
+    "cm": 1e-2,
+    "centimeters": 1e-2,
+    "centimetres": 1e-2,
+}
 FORCE = {"n": 1.0, "kn": 1e3}
-MOMENT = {"nm": 1.0, "n.m": 1.0, "n*m": 1.0, "n-m": 1.0, "n m": 1.0, "nmm": 1e-3, "n.mm": 1e-3, "n*mm": 1e-3, "knm": 1e3}
+MOMENT = {
+    "nm": 1.0,
+    "n.m": 1.0,
+    "n*m": 1.0,
+    "n-m": 1.0,
+    "n m": 1.0,
+    "nmm": 1e-3,
+    "n.mm": 1e-3,
+    "n*mm": 1e-3,
+    "knm": 1e3,
+}
 WRENCH = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 Y_UP_TO_Z_UP = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
 
@@ -25,7 +46,11 @@ def length_scale(unit: str, where: str) -> float:
 
 
 def truth_path(path: Path) -> Path:
-    return path.with_name(path.name[: -len(path.suffix)] + ".truth.npz") if path.suffix else path.with_name(path.name + ".truth.npz")
+    return (
+        path.with_name(path.name[: -len(path.suffix)] + ".truth.npz")
+        if path.suffix
+        else path.with_name(path.name + ".truth.npz")
+    )
 
 
 def load_truth(path: Path) -> dict[str, np.ndarray]:
@@ -65,4 +90,6 @@ def clean_wrench(wrench_t, wrench, path, notes: list[str]):
 def check_time(t: np.ndarray, path) -> None:
     bad = ~np.isfinite(t)
     if bad.any():
-        raise InputError(f"{path}: {int(bad.sum())} non-finite time value(s) (first: {t[bad][0]!r}); expected finite times in s")
+        raise InputError(
+            f"{path}: {int(bad.sum())} non-finite time value(s) (first: {t[bad][0]!r}); expected finite times in s"
+        )

@@ -1,4 +1,5 @@
 """CSV recordings (``demos=csv``): OptiTrack Motive exports and plain wide CSV (see the package docstring)."""
+
 from __future__ import annotations
 
 import csv
@@ -36,7 +37,9 @@ def _to_float(rows: list[list[str]], width: int, first_line: int, path: Path) ->
         if len(r) < width and any(c.strip() for c in r):
             # a short final row is a truncated file; a short row elsewhere is corrupt
             where = "last row" if i == len(rows) - 1 else "row"
-            raise InputError(f"{path}: {where} {first_line + i} has {len(r)} of {width} columns (truncated or corrupt file)")
+            raise InputError(
+                f"{path}: {where} {first_line + i} has {len(r)} of {width} columns (truncated or corrupt file)"
+            )
         for j, c in enumerate(r[:width]):
             c = c.strip()
             if c and c.lower() != "nan":
@@ -74,7 +77,9 @@ def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
             frame_row = i
             break
     if frame_row is None or "Type" not in hdr or "Name" not in hdr:
-        raise InputError(f"{path}: Motive CSV header incomplete (need Type, Name rows and a 'Frame,Time (Seconds),...' row)")
+        raise InputError(
+            f"{path}: Motive CSV header incomplete (need Type, Name rows and a 'Frame,Time (Seconds),...' row)"
+        )
     axes = [c.strip().upper() for c in rows[frame_row]]
     cat = [c.strip() for c in rows[frame_row - 1]] if frame_row >= 1 else []
     types, names = hdr["Type"], hdr["Name"]
@@ -95,7 +100,7 @@ def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
     # "Asset:Label" -> "Label" when unambiguous
     short = [k.split(":")[-1] for k in cols]
     labels = [s if short.count(s) == 1 else k for k, s in zip(cols, short)]
-    data = _to_float(rows[frame_row + 1:], width, frame_row + 2, path)
+    data = _to_float(rows[frame_row + 1 :], width, frame_row + 2, path)
     data = data[~np.all(np.isnan(data), axis=1)]
     if data.shape[0] < 2:
         raise InputError(f"{path}: {data.shape[0]} data row(s); expected at least 2 frames (truncated?)")
@@ -110,15 +115,24 @@ def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
     if up_axis in ("auto", "y"):
         Y = Y @ Y_UP_TO_Z_UP.T
         notes.append("Motive Y-up -> z-up: (x, y, z) -> (x, -z, y)")
-    return MarkerRecording(trial=path.stem, t=t, labels=labels, markers=Y, source=str(path),
-                           units_note="; ".join(notes), truth=load_truth(path))
+    return MarkerRecording(
+        trial=path.stem,
+        t=t,
+        labels=labels,
+        markers=Y,
+        source=str(path),
+        units_note="; ".join(notes),
+        truth=load_truth(path),
+    )
 
 
 def _read_wide(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
     head = [c.strip() for c in rows[0]]
     tcol = next((j for j, h in enumerate(head) if h.lower() in ("time", "t", "time (seconds)", "time_s")), None)
     if tcol is None:
-        raise InputError(f"{path}: wide CSV header {head[:4]}...: no time column; expected 'time,<label>_x,<label>_y,<label>_z,...'")
+        raise InputError(
+            f"{path}: wide CSV header {head[:4]}...: no time column; expected 'time,<label>_x,<label>_y,<label>_z,...'"
+        )
     cols: dict[str, dict[str, int]] = {}
     wcols: dict[str, int] = {}
     for j, h in enumerate(head):
@@ -156,5 +170,14 @@ def _read_wide(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
         if len(wcols) != 6:
             raise InputError(f"{path}: wrench columns {sorted(wcols)} incomplete; expected all of {list(WRENCH)}")
         wrench_t, wrench = clean_wrench(t, data[:, [wcols[k] for k in WRENCH]], path, notes)
-    return MarkerRecording(trial=path.stem, t=t, labels=list(cols), markers=Y, wrench_t=wrench_t, wrench=wrench,
-                           source=str(path), units_note="; ".join(notes), truth=load_truth(path))
+    return MarkerRecording(
+        trial=path.stem,
+        t=t,
+        labels=list(cols),
+        markers=Y,
+        wrench_t=wrench_t,
+        wrench=wrench,
+        source=str(path),
+        units_note="; ".join(notes),
+        truth=load_truth(path),
+    )

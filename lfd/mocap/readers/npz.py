@@ -1,4 +1,5 @@
 """NPZ recordings (``demos=npz``): arrays t, labels, markers, optional wrench and truth (see the package docstring)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,7 +26,7 @@ def read_npz(path) -> MarkerRecording:
     Y = _npz_float(d, "markers", path)
     if Y.ndim != 3 or Y.shape[-1] != 3:
         raise InputError(f"{path}: markers shape {Y.shape}; expected (N, M, 3)")
-    truth = {k[len("truth_"):]: v for k, v in d.items() if k.startswith("truth_")} or load_truth(path)
+    truth = {k[len("truth_") :]: v for k, v in d.items() if k.startswith("truth_")} or load_truth(path)
     notes = [f"npz units {unit} -> m (x{scale:g})" if scale != 1 else "npz units m"]
     t = _npz_float(d, "t", path)
     check_time(t, path)
@@ -34,12 +35,21 @@ def read_npz(path) -> MarkerRecording:
     wrench_t = _npz_float(d, "wrench_t", path) if "wrench_t" in d else None
     wrench = _npz_float(d, "wrench", path) if "wrench" in d else None
     if (wrench is None) != (wrench_t is None):
-        raise InputError(f"{path}: npz has {'wrench' if wrench is not None else 'wrench_t'} without "
-                         f"{'wrench_t' if wrench is not None else 'wrench'}; expected both or neither")
+        raise InputError(
+            f"{path}: npz has {'wrench' if wrench is not None else 'wrench_t'} without "
+            f"{'wrench_t' if wrench is not None else 'wrench'}; expected both or neither"
+        )
     wrench_t, wrench = clean_wrench(wrench_t, wrench, path, notes)
     return MarkerRecording(
-        trial=path.stem, t=t, labels=[str(s) for s in d["labels"]], markers=Y,
-        wrench_t=wrench_t, wrench=wrench, source=str(path), units_note="; ".join(notes), truth=truth,
+        trial=path.stem,
+        t=t,
+        labels=[str(s) for s in d["labels"]],
+        markers=Y,
+        wrench_t=wrench_t,
+        wrench=wrench,
+        source=str(path),
+        units_note="; ".join(notes),
+        truth=truth,
     )
 
 

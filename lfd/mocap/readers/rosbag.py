@@ -24,8 +24,10 @@ transport latency and reorders messages); samples are sorted by their header sta
 ``std_msgs/msg/Float64`` has no header and is refused for the fingers. Times are seconds from the first mocap
 frame's stamp, the same origin for the wrench. ROS is SI (m, s, N, N*m): nothing is scaled. The ``frame_id``
 of every topic is recorded in ``units_note``; mocap topics in different frames are refused. Messages are
-decoded with the definitions the bag carries, else with the ``ros_distro``'s standard types (``rosbags``' own type store, no ROS install).
+decoded with the definitions the bag carries, else with the ``ros_distro``'s standard types (``rosbags``' own
+type store, no ROS install).
 """
+
 from __future__ import annotations
 
 import glob
@@ -55,8 +57,10 @@ def bag_folders(pattern: str) -> list[Path]:
         if (d / "metadata.yaml").is_file():
             found[d] = None
     if not found:
-        raise InputError(f"demos.path={pattern!r}: no rosbag2 folders (with metadata.yaml) match; "
-                         "expected a glob such as data/bags/*")
+        raise InputError(
+            f"demos.path={pattern!r}: no rosbag2 folders (with metadata.yaml) match; "
+            "expected a glob such as data/bags/*"
+        )
     return list(found)
 
 
@@ -80,19 +84,23 @@ class _Bag:
         if topic not in self.types:
             have = ", ".join(sorted(self.types)) or "none"
             hint = "; set demos.topics.wrench=null for a bag without F/T data" if role == "wrench" else ""
-            raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) not in the bag; its topics: {have}{hint}")
+            raise InputError(
+                f"{self.path}: topic {topic!r} (demos.topics.{role}) not in the bag; its topics: {have}{hint}"
+            )
         msgtype = self.types[topic]
         if msgtype not in allowed:
-            raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) is {msgtype}; expected "
-                             f"{' or '.join(allowed)}")
+            raise InputError(
+                f"{self.path}: topic {topic!r} (demos.topics.{role}) is {msgtype}; expected {' or '.join(allowed)}"
+            )
         conns = [c for c in self.reader.connections if c.topic == topic]
         try:
             out = [self.reader.deserialize(raw, c.msgtype) for c, _, raw in self.reader.messages(connections=conns)]
         except Exception as e:  # noqa: BLE001 - a corrupt chunk or a wrong definition: one line
             raise InputError(f"{self.path}: topic {topic!r} unreadable ({_one_line(e)})") from None
         if not out:
-            raise InputError(f"{self.path}: topic {topic!r} (demos.topics.{role}) has no messages; expected "
-                             f"a {msgtype} stream")
+            raise InputError(
+                f"{self.path}: topic {topic!r} (demos.topics.{role}) has no messages; expected a {msgtype} stream"
+            )
         return msgtype, out
 
 
@@ -104,8 +112,11 @@ def _transforms(msgtype: str, msgs, child: str | None, bag: Path, topic: str):
             items = [(m.header, m.pose.position, m.pose.orientation)]
         else:
             tfs = m.transforms if msgtype == "tf2_msgs/msg/TFMessage" else [m]
-            items = [(x.header, x.transform.translation, x.transform.rotation) for x in tfs
-                     if child is None or x.child_frame_id == child]
+            items = [
+                (x.header, x.transform.translation, x.transform.rotation)
+                for x in tfs
+                if child is None or x.child_frame_id == child
+            ]
         for h, p, q in items:
             M = np.eye(4)
             M[:3, :3] = quat_to_matrix([q.w, q.x, q.y, q.z])
@@ -172,11 +183,21 @@ class RosbagReader:
         wrench_t = wrench = None
         if tp.wrench:
             wrench_t, wrench, wframe = self._wrench(bag, t0)
-            notes.append(f"wrench frame {wframe!r} taken as {{R}}" + (" (sign flipped)" if self.p.wrench_sign < 0 else ""))
+            notes.append(
+                f"wrench frame {wframe!r} taken as {{R}}" + (" (sign flipped)" if self.p.wrench_sign < 0 else "")
+            )
             wrench_t, wrench = clean_wrench(wrench_t, wrench, bag.path, notes)
         notes.append(f"t = 0 at stamp {t0 // 10**9}.{t0 % 10**9:09d} s")
-        return MarkerRecording(trial=bag.path.name, t=t, labels=labels, markers=Y, wrench_t=wrench_t, wrench=wrench,
-                               source=str(bag.path), units_note="; ".join(notes))
+        return MarkerRecording(
+            trial=bag.path.name,
+            t=t,
+            labels=labels,
+            markers=Y,
+            wrench_t=wrench_t,
+            wrench=wrench,
+            source=str(bag.path),
+            units_note="; ".join(notes),
+        )
 
     # ------------------------------------------------------------------ mocap layouts
     def _marker_arrays(self, bag: _Bag):
@@ -194,8 +215,10 @@ class RosbagReader:
             for mk in live:
                 lab = {"text": mk.text, "ns": mk.ns, "id": str(mk.id), "ns_id": f"{mk.ns}/{mk.id}"}[how]
                 if not lab:
-                    raise InputError(f"{bag.path}: topic {tp.markers!r}: a marker (ns {mk.ns!r}, id {mk.id}) has an "
-                                     f"empty {how}; set demos.marker_label to text, ns, id or ns_id")
+                    raise InputError(
+                        f"{bag.path}: topic {tp.markers!r}: a marker (ns {mk.ns!r}, id {mk.id}) has an "
+                        f"empty {how}; set demos.marker_label to text, ns, id or ns_id"
+                    )
                 labels.setdefault(lab, len(labels))
                 row[lab] = (mk.pose.position.x, mk.pose.position.y, mk.pose.position.z)
                 frames_ids.add(mk.header.frame_id)
@@ -204,7 +227,9 @@ class RosbagReader:
         if not rows:
             raise InputError(f"{bag.path}: topic {tp.markers!r} has only DELETE markers; expected marker positions")
         if len(frames_ids) > 1:
-            raise InputError(f"{bag.path}: topic {tp.markers!r} mixes frames {sorted(frames_ids)}; expected one mocap frame")
+            raise InputError(
+                f"{bag.path}: topic {tp.markers!r} mixes frames {sorted(frames_ids)}; expected one mocap frame"
+            )
         Y = np.full((len(rows), len(labels), 3), np.nan)
         for i, row in enumerate(rows):
             for lab, xyz in row.items():
@@ -214,14 +239,18 @@ class RosbagReader:
     def _rigid_bodies(self, bag: _Bag, notes: list[str]):
         tp, mk = self.p.topics, self.markers
         gt, gmsgs = bag.messages(tp.gripper, "gripper", POSE_TYPES)
-        stamps, T_W_G, frame = _transforms(gt, gmsgs, tp.gripper_frame if gt != POSE_TYPES[0] else None, bag.path,
-                                           tp.gripper)
+        stamps, T_W_G, frame = _transforms(
+            gt, gmsgs, tp.gripper_frame if gt != POSE_TYPES[0] else None, bag.path, tp.gripper
+        )
         rt, rmsgs = bag.messages(tp.receptacle, "receptacle", POSE_TYPES)
-        rs, T_W_R, rframe = _transforms(rt, rmsgs, tp.receptacle_frame if rt != POSE_TYPES[0] else None, bag.path,
-                                        tp.receptacle)
+        rs, T_W_R, rframe = _transforms(
+            rt, rmsgs, tp.receptacle_frame if rt != POSE_TYPES[0] else None, bag.path, tp.receptacle
+        )
         if rframe != frame:
-            raise InputError(f"{bag.path}: receptacle pose in frame {rframe!r}, gripper pose in {frame!r}; "
-                             "expected both in the one mocap frame")
+            raise InputError(
+                f"{bag.path}: receptacle pose in frame {rframe!r}, gripper pose in {frame!r}; "
+                "expected both in the one mocap frame"
+            )
         rs, T_W_R = _increasing(rs, T_W_R)
         T_W_R = interp_se3(stamps * 1e-9, rs * 1e-9, T_W_R)
         _, fmsgs = bag.messages(tp.fingers, "fingers", (JOINT_STATE,))
@@ -229,8 +258,10 @@ class RosbagReader:
         for m in fmsgs:
             names = list(m.name)
             if tp.finger_joint not in names:
-                raise InputError(f"{bag.path}: topic {tp.fingers!r} has no joint {tp.finger_joint!r} "
-                                 f"(demos.topics.finger_joint); its joints: {', '.join(names) or 'none'}")
+                raise InputError(
+                    f"{bag.path}: topic {tp.fingers!r} has no joint {tp.finger_joint!r} "
+                    f"(demos.topics.finger_joint); its joints: {', '.join(names) or 'none'}"
+                )
             fs.append(_stamp_ns(m.header))
             fd.append(float(m.position[names.index(tp.finger_joint)]))
         fs, fd = _increasing(np.asarray(fs, np.int64), np.asarray(fd))
@@ -250,8 +281,19 @@ class RosbagReader:
     def _wrench(self, bag: _Bag, t0: int):
         _, msgs = bag.messages(self.p.topics.wrench, "wrench", (WRENCH_STAMPED,))
         t = np.array([(_stamp_ns(m.header) - t0) * 1e-9 for m in msgs])
-        w = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
-                       m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in msgs]) * float(self.p.wrench_sign)
+        w = np.array(
+            [
+                [
+                    m.wrench.force.x,
+                    m.wrench.force.y,
+                    m.wrench.force.z,
+                    m.wrench.torque.x,
+                    m.wrench.torque.y,
+                    m.wrench.torque.z,
+                ]
+                for m in msgs
+            ]
+        ) * float(self.p.wrench_sign)
         check_time(t, bag.path)
         order = np.argsort(t, kind="stable")
         t, w = t[order], w[order]

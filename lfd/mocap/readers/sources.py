@@ -1,5 +1,6 @@
 """The registered ``demos`` sources that read recordings from files: c3d | csv | npz | rosbag (one trial per
 file or bag)."""
+
 from __future__ import annotations
 
 import time
@@ -22,8 +23,10 @@ from lfd.world.markers import MarkersConfig
 
 class FileDemosParams(Params):
     path: str = Field(..., description="glob of the recordings, one trial per file")
-    duration_s: tuple[float, float] = Field((1.0, 3600.0), description="plausible trial duration [min, max], s "
-                                            "(outside: a wrong clock unit or rate, refused)")
+    duration_s: tuple[float, float] = Field(
+        (1.0, 3600.0),
+        description="plausible trial duration [min, max], s (outside: a wrong clock unit or rate, refused)",
+    )
     rate_hz: tuple[float, float] = Field((10.0, 10000.0), description="plausible marker frame rate [min, max], Hz")
 
 
@@ -47,8 +50,11 @@ class NpzParams(FileDemosParams):
 
 
 class RosbagTopics(Params):
-    markers: str | None = Field(None, description="visualization_msgs/msg/MarkerArray topic (labelled markers); "
-                                "null: rigid-body poses from gripper/receptacle/fingers")
+    markers: str | None = Field(
+        None,
+        description="visualization_msgs/msg/MarkerArray topic (labelled markers); "
+        "null: rigid-body poses from gripper/receptacle/fingers",
+    )
     gripper: str = Field("/mocap/gripper/pose", description="gripper pose: PoseStamped, TransformStamped or TFMessage")
     gripper_frame: str = Field("gripper", description="child_frame_id of the gripper (TransformStamped / TFMessage)")
     receptacle: str = Field("/mocap/receptacle/pose", description="receptacle pose, same types as gripper")
@@ -62,7 +68,8 @@ class RosbagParams(FileDemosParams):
     path: str = Field("data/bags/*", description="glob of rosbag2 folders (or of a file inside one), one trial per bag")
     topics: RosbagTopics = Field(default_factory=RosbagTopics, description="which topic carries what")
     marker_label: Literal["text", "ns", "id", "ns_id"] = Field(
-        "text", description="a MarkerArray marker's label: its text, ns, id, or ns/id")
+        "text", description="a MarkerArray marker's label: its text, ns, id, or ns/id"
+    )
     ros_distro: Literal[DISTROS] = Field("humble", description="message types for bags without embedded definitions")
     wrench_sign: Literal[1, -1] = Field(1, description="-1 if the sensor reports the reaction")
     tare_s: float = Field(0.0, ge=0, description="subtract the mean wrench of the first seconds (0: off)")

@@ -7,6 +7,7 @@ arriving further off lands on the rim. So a few millimetres of in-hand offset de
 square looks the same every 90 degrees, and a twist about the vertical while seated is felt as a
 z-torque at {R} (the demonstrations' haptic signature).
 """
+
 from __future__ import annotations
 
 from typing import ClassVar
@@ -43,22 +44,30 @@ class BoxInBox(TaskBase):
     def _consistent(self):
         g = self.gripper
         if self.p_W_R[2] - self.floor_thickness <= self.table_height:
-            raise ValueError(f"p_W_R z={self.p_W_R[2]} must be above table_height + floor_thickness="
-                             f"{self.table_height + self.floor_thickness}")
+            raise ValueError(
+                f"p_W_R z={self.p_W_R[2]} must be above table_height + floor_thickness="
+                f"{self.table_height + self.floor_thickness}"
+            )
         if self.wall_height >= self.box_height:
-            raise ValueError(f"wall_height={self.wall_height} must be below box_height={self.box_height} "
-                             "(the seated box must stick out to be grasped)")
+            raise ValueError(
+                f"wall_height={self.wall_height} must be below box_height={self.box_height} "
+                "(the seated box must stick out to be grasped)"
+            )
         if self.chamfer >= self.wall_thickness or self.chamfer >= self.wall_height:
             raise ValueError(f"chamfer={self.chamfer} must be smaller than wall_thickness and wall_height")
         if self.grasp_height - g.pad_height / 2 <= self.wall_height:
-            raise ValueError(f"grasp_height={self.grasp_height}: the finger pads (bottom at grasp_height - "
-                             f"pad_height/2={self.grasp_height - g.pad_height / 2:.4f}) must stay above the rim "
-                             f"(wall_height={self.wall_height}) when the box is seated")
+            raise ValueError(
+                f"grasp_height={self.grasp_height}: the finger pads (bottom at grasp_height - "
+                f"pad_height/2={self.grasp_height - g.pad_height / 2:.4f}) must stay above the rim "
+                f"(wall_height={self.wall_height}) when the box is seated"
+            )
         if self.grasp_height >= self.box_height:
             raise ValueError(f"grasp_height={self.grasp_height} must be below box_height={self.box_height}")
         if g.palm_gap <= self.box_height - self.grasp_height:
-            raise ValueError(f"gripper.palm_gap={g.palm_gap} must exceed box_height - grasp_height="
-                             f"{self.box_height - self.grasp_height:.4f} (the palm would hit the box)")
+            raise ValueError(
+                f"gripper.palm_gap={g.palm_gap} must exceed box_height - grasp_height="
+                f"{self.box_height - self.grasp_height:.4f} (the palm would hit the box)"
+            )
         if g.open_width <= self.box_size + 0.01:
             raise ValueError(f"gripper.open_width={g.open_width} must exceed box_size + 0.01 m")
         return self

@@ -10,6 +10,7 @@ naming it. What lfd reads besides the geometry (where the part starts, the finge
 hole's depth and clearance ...) is given here, as for the built-ins; the defaults describe the
 example shipped as ``builtin:square_peg.xml`` (a 30 mm square peg, 0.5 mm clearance per side).
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -33,8 +34,11 @@ def _pose(pos, quat) -> np.ndarray:
 
 
 class FileTask(BoxNames, TaskBase):
-    scene: str = Field("builtin:square_peg.xml", description="the MJCF file with the two parts: a path (~ expanded), "
-                       "or builtin:NAME for a file shipped in lfd/world/tasks/assets (the default: an example)")
+    scene: str = Field(
+        "builtin:square_peg.xml",
+        description="the MJCF file with the two parts: a path (~ expanded), "
+        "or builtin:NAME for a file shipped in lfd/world/tasks/assets (the default: an example)",
+    )
     fixed_body: str = Field("fixed", description="the fixed part's body in the file")
     held_body: str = Field("held", description="the held part's body in the file (its frame is {B})")
     site: str = Field("R", description="the site on the fixed body that is {R} (the F/T sensor frame)")
@@ -56,7 +60,7 @@ class FileTask(BoxNames, TaskBase):
     @property
     def path(self) -> Path:
         if self.scene.startswith(BUILTIN):
-            return ASSETS / self.scene[len(BUILTIN):]
+            return ASSETS / self.scene[len(BUILTIN) :]
         return Path(self.scene).expanduser()
 
     @model_validator(mode="after")
@@ -67,12 +71,17 @@ class FileTask(BoxNames, TaskBase):
         for b in (self.fixed_body, self.held_body):
             for g in spec.body(b).geoms:
                 if g.type == mujoco.mjtGeom.mjGEOM_MESH:
-                    raise ValueError(f"scene {self.scene!r}: body {b!r} has a mesh geom ({g.name or 'unnamed'}); "
-                                     "build the parts from primitives (a mesh collides as its convex hull)")
+                    raise ValueError(
+                        f"scene {self.scene!r}: body {b!r} has a mesh geom ({g.name or 'unnamed'}); "
+                        "build the parts from primitives (a mesh collides as its convex hull)"
+                    )
         m = spec.compile()
         for b in (self.fixed_body, self.held_body):  # mass, centre of mass and inertia in the body's frame
             i = m.body(b).id
-            self._inertia[b] = (float(m.body_mass[i]), *(tuple(map(float, a[i])) for a in (m.body_ipos, m.body_iquat, m.body_inertia)))
+            self._inertia[b] = (
+                float(m.body_mass[i]),
+                *(tuple(map(float, a[i])) for a in (m.body_ipos, m.body_iquat, m.body_inertia)),
+            )
         return self
 
     def _spec(self):
@@ -88,10 +97,14 @@ class FileTask(BoxNames, TaskBase):
         bodies = [b.name for b in spec.bodies]
         for what, name in (("fixed_body", self.fixed_body), ("held_body", self.held_body)):
             if name not in bodies:
-                raise ValueError(f"scene {self.scene!r} has no body {name!r} ({what}); bodies: "
-                                 f"{', '.join(b for b in bodies if b and b != 'world')}")
+                raise ValueError(
+                    f"scene {self.scene!r} has no body {name!r} ({what}); bodies: "
+                    f"{', '.join(b for b in bodies if b and b != 'world')}"
+                )
         if self.site not in [s.name for s in spec.body(self.fixed_body).sites]:
-            raise ValueError(f"scene {self.scene!r}: body {self.fixed_body!r} has no site {self.site!r} (the F/T frame {{R}})")
+            raise ValueError(
+                f"scene {self.scene!r}: body {self.fixed_body!r} has no site {self.site!r} (the F/T frame {{R}})"
+            )
         return spec
 
     # the generic vocabulary ------------------------------------------------------------------------
@@ -112,8 +125,13 @@ class FileTask(BoxNames, TaskBase):
         """The source body's geoms (in its frame) and its inertia onto ``dst_body``, ``T_dst_src`` between them."""
         for k, g in enumerate(src_body.geoms):
             T = T_dst_src @ _pose(g.pos, g.quat)
-            new = dst_body.add_geom(name=names(k), type=g.type, size=list(g.size), pos=list(map(float, T[:3, 3])),
-                                    quat=[float(v) for v in matrix_to_quat(T[:3, :3], order="wxyz")])
+            new = dst_body.add_geom(
+                name=names(k),
+                type=g.type,
+                size=list(g.size),
+                pos=list(map(float, T[:3, 3])),
+                quat=[float(v) for v in matrix_to_quat(T[:3, :3], order="wxyz")],
+            )
             _solid(new, float(g.friction[0]), rgba)
         mass, ipos, iquat, inertia = self._inertia[src_body.name]
         T_i = T_dst_src @ _pose(ipos, iquat)
@@ -126,12 +144,22 @@ class FileTask(BoxNames, TaskBase):
     def add_fixed_part(self, body) -> None:
         fixed = self._spec().body(self.fixed_body)
         site = next(s for s in fixed.sites if s.name == self.site)
-        self._copy(fixed, body, np.linalg.inv(_pose(site.pos, site.quat)), lambda k: f"rec_{self.fixed_body}_{k}",
-                   _RGBA["receptacle"])
+        self._copy(
+            fixed,
+            body,
+            np.linalg.inv(_pose(site.pos, site.quat)),
+            lambda k: f"rec_{self.fixed_body}_{k}",
+            _RGBA["receptacle"],
+        )
 
     def add_held_part(self, body) -> None:
-        self._copy(self._spec().body(self.held_body), body, np.eye(4),
-                   lambda k: "box_geom" if k == 0 else f"held_{self.held_body}_{k}", _RGBA["box"])
+        self._copy(
+            self._spec().body(self.held_body),
+            body,
+            np.eye(4),
+            lambda k: "box_geom" if k == 0 else f"held_{self.held_body}_{k}",
+            _RGBA["box"],
+        )
 
 
 register_task("file", FileTask)

@@ -6,9 +6,10 @@ collides a mesh as its convex hull, so the hole is a regular polygon of box wall
 them, each inner face tangent to the hole's circle: the clearance is 0.2 mm at a facet's centre and
 ``r / cos(pi / facets) - r`` more at its corners). The peg is a cylinder; its flat end on the hole's
 floor and the table is a face contact, which the general convex collider reports as several points
-only with multi-point CCD (on by default since MuJoCo 4: ``mjDSBL_MULTICCD`` turns it off). Success: inserted to depth within
-1 mm and upright within 2 degrees (predicate ``depth``; the hole bounds x, y).
+only with multi-point CCD (on by default since MuJoCo 4: ``mjDSBL_MULTICCD`` turns it off). Success: inserted to
+depth within 1 mm and upright within 2 degrees (predicate ``depth``; the hole bounds x, y).
 """
+
 from __future__ import annotations
 
 from typing import ClassVar
@@ -32,8 +33,9 @@ class PegInHole(BoxNames, TaskBase):
     facets: int = Field(24, ge=8, le=96, description="walls of the polygonal hole")
     floor_thickness: float = Field(0.005, gt=0, description="floor plate below {R}, m")
     block_mass: float = Field(0.4, gt=0, description="the hole block (above the sensor's flange), kg")
-    start: tuple[float, float, float] = Field((-0.25, 0.10, 0.0), description="peg start [x, y, yaw] in {R} "
-                                              "(m, m, rad), standing on the table")
+    start: tuple[float, float, float] = Field(
+        (-0.25, 0.10, 0.0), description="peg start [x, y, yaw] in {R} (m, m, rad), standing on the table"
+    )
     grasp_height: float = Field(0.038, gt=0, description="grasp centre above the peg's bottom face, m")
     parts_friction: float = Field(0.3, gt=0, description="peg, block and table friction coefficient")
     success: str = Field("depth", description="the registered success predicate (lfd.world.task.SUCCESS)")
@@ -49,14 +51,20 @@ class PegInHole(BoxNames, TaskBase):
         if self.p_W_R[2] - self.floor_thickness <= self.table_height:
             raise ValueError(f"p_W_R z={self.p_W_R[2]} must be above table_height + floor_thickness")
         if self.hole_depth >= self.length:
-            raise ValueError(f"hole_depth={self.hole_depth} must be below length={self.length} (the seated peg is held)")
+            raise ValueError(
+                f"hole_depth={self.hole_depth} must be below length={self.length} (the seated peg is held)"
+            )
         if self.chamfer >= self.wall_thickness or self.chamfer >= self.hole_depth:
             raise ValueError(f"chamfer={self.chamfer} must be smaller than wall_thickness and hole_depth")
         if self.grasp_height - g.pad_height / 2 <= self.hole_depth or self.grasp_height >= self.length:
-            raise ValueError(f"grasp_height={self.grasp_height}: the pads must stay above the rim "
-                             f"(hole_depth={self.hole_depth}) and below the peg's top (length={self.length})")
+            raise ValueError(
+                f"grasp_height={self.grasp_height}: the pads must stay above the rim "
+                f"(hole_depth={self.hole_depth}) and below the peg's top (length={self.length})"
+            )
         if g.palm_gap <= self.length - self.grasp_height:
-            raise ValueError(f"gripper.palm_gap={g.palm_gap} must exceed length - grasp_height (the palm would hit the peg)")
+            raise ValueError(
+                f"gripper.palm_gap={g.palm_gap} must exceed length - grasp_height (the palm would hit the peg)"
+            )
         if g.open_width <= self.diameter + 0.01:
             raise ValueError(f"gripper.open_width={g.open_width} must exceed diameter + 0.01 m")
         return self
@@ -77,8 +85,9 @@ class PegInHole(BoxNames, TaskBase):
         a, ft, outer = self.hole_half, self.floor_thickness, self.outer_half
         _solid(_box(body, "rec_floor", [0, 0, -ft / 2], [outer, outer, ft / 2]), self.friction, _RGBA["receptacle"])
         half_len = outer * np.tan(np.pi / self.facets)  # the walls meet at the outer polygon
-        add_walled_hole(body, polygon_sides(self.facets), a, half_len, self.wall_thickness, self.depth, self.chamfer,
-                        self.friction)
+        add_walled_hole(
+            body, polygon_sides(self.facets), a, half_len, self.wall_thickness, self.depth, self.chamfer, self.friction
+        )
         _set_inertia(body, self.block_mass, [0, 0, self.depth / 3], [outer, outer, (self.depth + ft) / 2])
 
     def add_held_part(self, body) -> None:
