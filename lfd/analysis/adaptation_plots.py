@@ -15,7 +15,6 @@ and one trial's wrench with and without the adaptation.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.lines import Line2D
 
 from lfd.plotting import CYCLE, FAILURE, GREY, SUCCESS, TRUTH, legend_below, pyplot, save_figure
 
@@ -33,6 +32,8 @@ def plot_correction_path(
 ) -> str:
     """adapt_t (M,), adapt_offset (N, M, 6) in {R} (m, rad), success (N,), events_per_trial: N lists of
     the policy's event dicts (``t``, ``event``); see the module doc."""
+    from matplotlib.lines import Line2D
+
     plt = pyplot()
     t = np.asarray(adapt_t, float)
     off = np.asarray(adapt_offset, float) * 1e3
@@ -88,6 +89,8 @@ def plot_wrench_pair(
 ) -> str:
     """The wrench (T, 6) of one trial in two runs (A solid, B dashed) over the demonstrations' band;
     ``events``: run A's policy events (vertical lines at their ``t``)."""
+    from matplotlib.lines import Line2D
+
     plt = pyplot()
     fig, axs = plt.subplots(2, 3, figsize=(13, 6.4), sharex=True, layout="constrained")
     sd = None if W_cov is None else np.sqrt(np.clip(np.diagonal(np.asarray(W_cov, float), axis1=-2, axis2=-1), 0, None))

@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.stats import rankdata
 
 from lfd.analysis.haptics import auc
 
@@ -79,6 +78,8 @@ def bootstrap_diff_ci(a, b, stat: Callable = np.mean, n_boot: int = N_BOOT, leve
 def _rank_auc(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """AUC of each row pair (B, n1) vs (B, n0) from mid-ranks (ties count one half), O(n log n) a row."""
     n1, n0 = P.shape[1], Q.shape[1]
+    from scipy.stats import rankdata  # ~0.6 s to import: not on the path of a command that only composes
+
     r = rankdata(np.concatenate([P, Q], axis=1), axis=1)
     return (r[:, :n1].sum(1) - n1 * (n1 + 1) / 2) / (n1 * n0)
 

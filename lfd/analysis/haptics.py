@@ -12,9 +12,6 @@ replay's filtered signal onto the reference's times.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from scipy import stats
 
 from lfd.plotting import FAILURE, OKABE_ITO, SUCCESS, TRUTH, legend_below, pyplot, save_figure
 
@@ -31,6 +28,8 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float
         return (0.0, 1.0)
     if not 0 <= k <= n:
         raise ValueError(f"wilson_interval: successes k={k} must lie in [0, n={n}]")
+    from scipy import stats  # scipy.stats costs ~0.6 s to import; commands that only compose a config never call this
+
     ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=2 * stats.norm.cdf(z) - 1, method="wilson")
     return (float(ci.low), float(ci.high))
 
@@ -96,6 +95,9 @@ def plot_wrench_band(path, t_demo, W_mean, W_cov, t_rep, W_rep, success, title: 
 def wrench_band_figure(t_demo, W_mean, W_cov, t_rep, W_rep, success, title: str = ""):
     """The figure of ``plot_wrench_band``. The band is drawn over the replays (a light fill with dotted
     edges), so many replay lines cannot hide it; the mean is drawn on top of everything."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     plt = pyplot()
 
     names = ["$F_x$ [N]", "$F_y$ [N]", "$F_z$ [N]", "$M_x$ [N m]", "$M_y$ [N m]", "$M_z$ [N m]"]

@@ -9,8 +9,6 @@ across the candidates (with the batch first it vectorises across 3..7 entries wi
 from __future__ import annotations
 
 import functools
-import os
-import sys
 
 import numpy as np
 import torch
@@ -21,33 +19,6 @@ from lfd.kinematics.pmp_inputs import TargetsInS, first_target
 from lfd.kinematics.pmp_law import LawConstants, joint_velocity, limit_and_step
 
 f64 = torch.float64
-_SAID: set[str] = set()
-
-
-def say_once(line: str) -> None:
-    if line not in _SAID:
-        _SAID.add(line)
-        print(line, file=sys.stderr, flush=True)
-
-
-def first_line(e: BaseException) -> str:
-    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
-    return f"{type(e).__name__}: {lines[0][:160]}" if lines else type(e).__name__
-
-
-def compile_unavailable() -> str | None:
-    """Why torch.compile cannot build the step on this machine, or None when it may."""
-    if os.environ.get("LFD_NO_COMPILE", "").strip() not in ("", "0"):
-        return "LFD_NO_COMPILE is set"
-    try:
-        from torch._inductor.cpp_builder import get_cpp_compiler
-
-        get_cpp_compiler()
-    except ImportError:
-        return None  # another torch layout: let the compile itself decide
-    except Exception as e:  # noqa: BLE001  (inductor raises its own types)
-        return f"no C++ compiler for torch inductor ({first_line(e)})"
-    return None
 
 
 def _t(x):

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from lfd.errors import ConfigError, InputError
-from lfd.kinematics.backend_torch import compile_unavailable, first_line, say_once
+from lfd.kinematics.compile_support import compile_unavailable, first_line, say_once
 from lfd.kinematics.pmp_inputs import SolveInputs, interp_reference
 from lfd.kinematics.pmp_params import PMPParams
 from lfd.kinematics.pmp_result import SolveResult

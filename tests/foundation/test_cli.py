@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+import sys
 
 import pytest
 
@@ -109,3 +110,19 @@ def test_missing_config_folder_is_one_line(lfd_cli, tmp_path):
     )
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "nowhere: no config.yaml; install lfd editable" in r.stderr
+
+
+def test_a_config_error_is_found_without_importing_the_numerics(tmp_path):
+    # A typo is answered from the configs and the models alone: torch and scipy.stats (~2 s of
+    # imports together) are loaded by the stages that compute, not by the pre-flight.
+    code = (
+        "import sys\n"
+        "sys.argv = ['lfd', 'demos.n_trialz=2']\n"
+        "from lfd.app import main\n"
+        "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\n"
+        "heavy = sorted(m for m in ('torch', 'scipy.stats', 'mujoco') if m in sys.modules)\n"
+        "print(code, heavy)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.stdout.strip() == "2 []", (r.stdout, r.stderr)
+    assert "demos.n_trialz=2: unknown key" in r.stderr

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lfd.kinematics import backend_torch, pmp
+from lfd.kinematics import compile_support, pmp
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams, PMPSolver
 from lfd.placement.problem import base_matrix
@@ -86,7 +86,7 @@ def test_inductor_failure_falls_back_once(robot, monkeypatch, capsys):
 
     monkeypatch.setattr(torch, "compile", broken_compile)
     monkeypatch.setattr(pmp, "compile_unavailable", lambda: None)
-    monkeypatch.setattr(backend_torch, "_SAID", set())
+    monkeypatch.setattr(compile_support, "_SAID", set())
     a = _solve(robot, True)
     b = _solve(robot, True)  # a second solver in the same process says nothing more
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
@@ -101,7 +101,7 @@ def test_inductor_failure_falls_back_once(robot, monkeypatch, capsys):
 
 def test_env_var_disables_compile(robot, monkeypatch, capsys):
     monkeypatch.setenv("LFD_NO_COMPILE", "1")
-    monkeypatch.setattr(backend_torch, "_SAID", set())
+    monkeypatch.setattr(compile_support, "_SAID", set())
     a = _solve(robot, True)
     assert "LFD_NO_COMPILE is set" in capsys.readouterr().err
     np.testing.assert_array_equal(a.q, _solve(robot, False).q)
