@@ -344,7 +344,7 @@ def bench_sweep(rounds: int = 3) -> list[dict]:
 def bench_placement_stage() -> list[dict]:
     """The whole placement (grid + refinement + the chosen base's final solve) against the grid alone,
     default configuration, on the synthetic 25 s reference: the refinement's share."""
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
     from lfd.stages.placement import solve_placement
     from lfd.testing.placement import synthetic_reference
 
@@ -378,7 +378,7 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     from types import SimpleNamespace
 
     from lfd import registry
-    from lfd.app import discover
+    from lfd.composition import discover
     from lfd.geometry import se3_inv
     from lfd.kinematics.robot import robot_config
     from lfd.sim.config import ReplayConfig, Situations

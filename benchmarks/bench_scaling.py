@@ -159,7 +159,7 @@ def bench_scaling_replay() -> list[dict]:
     """Wall time of ``run_trials`` (the default engine, displaced trials from a fixed seed) against the
     bare Python mj_step loop on the same model, same trials, same workers (start-up included on both
     sides)."""
-    from lfd.app import discover
+    from lfd.composition import discover
     from lfd.sim.displacement import sample_displacements
     from lfd.sim.pool import run_trials
 

@@ -181,7 +181,7 @@ def bench_replay_engines_30_trials(repeats: int = 3) -> list[dict]:
     """
     from dataclasses import replace
 
-    from lfd.app import discover
+    from lfd.composition import discover
     from lfd.sim import pool as R
     from lfd.sim.displacement import sample_displacements
     from lfd.sim.pool import run_trials

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
-from lfd import app, registry
+from lfd import app, composition, registry
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
 from lfd.errors import ConfigError, InputError
@@ -76,7 +76,7 @@ __all__ = [
 def discover(plugin_dirs: Sequence[str | Path] = (registry.DEFAULT_PLUGIN_DIR,)) -> None:
     """Register the built-ins, installed entry points and the ``*.py`` plugins in ``plugin_dirs``
     (idempotent), so that every one is selectable by ``compose`` and ``build``."""
-    app.discover(list(plugin_dirs))
+    composition.discover(list(plugin_dirs))
 
 
 def compose(overrides: Sequence[str] = (), *, cwd: str | Path | None = None) -> BaseModel:
@@ -86,9 +86,9 @@ def compose(overrides: Sequence[str] = (), *, cwd: str | Path | None = None) -> 
     Plugins named by ``plugin_dirs=[...]`` (default ``plugins/``) are discovered first. A mistake
     raises ConfigError with the same one line the command prints."""
     overrides = [str(o) for o in overrides]
-    app.use_config_dirs(app.project_config_dirs([], Path(cwd) if cwd else None))
-    app.discover(app._plugin_dirs_from_argv(overrides))
-    return app.compose_checked(overrides)
+    composition.use_config_dirs(composition.project_config_dirs([], Path(cwd) if cwd else None))
+    composition.discover(composition.plugin_dirs_of(overrides))
+    return composition.compose_checked(overrides)
 
 
 def run(config: BaseModel | Sequence[str], run_dir: str | Path) -> dict:

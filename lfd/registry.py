@@ -2,7 +2,7 @@
 
 ``@register(kind, name, params=Model)`` records an implementation together with its pydantic
 parameter model; ``register_section(name, Model)`` records a plain section (``robot``, ``replay`` ...).
-The same tables feed Hydra's config groups (``lfd.app``) and the validation of the composed config
+The same tables feed Hydra's config groups (``lfd.composition``) and the validation of the composed config
 (``lfd.config``), so registering is all it takes to make ``filter=NAME`` selectable.
 
 The built-ins are the modules of ``BUILTIN_MODULES`` (the one list; ``load_builtins`` imports them).

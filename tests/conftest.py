@@ -28,7 +28,7 @@ def pytest_configure(config):
 
     # Register the built-ins once: modules register on first import only, so the per-test
     # snapshot below must already contain them.
-    from lfd.app import discover
+    from lfd.composition import discover
 
     discover([])
 

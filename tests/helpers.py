@@ -43,7 +43,7 @@ def composed(group: str, option: str) -> dict:
     the group's yaml), as a plain dict."""
     from omegaconf import OmegaConf
 
-    from lfd import app
+    from lfd import composition
 
-    app.discover(["plugins"])
-    return OmegaConf.to_container(app._compose([f"{group}={option}"]), resolve=True)[group]
+    composition.discover(["plugins"])
+    return OmegaConf.to_container(composition.compose([f"{group}={option}"]), resolve=True)[group]

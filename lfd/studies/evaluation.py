@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 import lfd
 from lfd.analysis import evaluation_table as et
-from lfd.app import CONF_DIR
+from lfd.composition import CONF_DIR
 from lfd.errors import ConfigError, InputError, LfdError
 from lfd.pipeline import stage_hashes
 from lfd.safe_io import atomic_write as _atomic_write

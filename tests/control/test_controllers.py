@@ -90,7 +90,7 @@ def test_cartesian_needs_targets():
 
 def test_one_number_sets_every_joint_from_the_command_line():
     """``lfd controller.stiffness=200`` (the README's example) means 200 on each of the robot's joints."""
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     cfg = compose_checked(["controller.stiffness=200", "controller.damping=[1,1,1,1,2,2,2]"])
     robot = load_robot(cfg.robot)

@@ -9,7 +9,7 @@ import sys
 import pytest
 from PIL import Image
 
-from lfd.app import _compose
+from lfd import composition
 
 POLICY = '''
 from lfd.control.adaptation import Adaptation, AdaptationParams, Command
@@ -45,15 +45,17 @@ class Nudge(Adaptation):
 def test_the_experiments_sweep_the_policies_robots_scales_and_combinations():
     from omegaconf import OmegaConf
 
-    p = OmegaConf.select(_compose(["+experiment=adaptation"], hydra_node=True), "hydra.sweeper.params")
+    p = OmegaConf.select(composition.compose(["+experiment=adaptation"], hydra_node=True), "hydra.sweeper.params")
     assert p["adaptation"].split(",")[0] == "none" and len(p["adaptation"].split(",")) >= 2
     assert len(str(p["robot_error.seed"]).split(",")) >= 3 and str(p["replay.displacement.scale"]) == "1,2"
-    c = OmegaConf.select(_compose(["+experiment=adaptation_combos"], hydra_node=True), "hydra.sweeper.params")
+    c = OmegaConf.select(
+        composition.compose(["+experiment=adaptation_combos"], hydra_node=True), "hydra.sweeper.params"
+    )
     assert c["adaptation"] == p["adaptation"] and c["regressor"] == "gmr,tpgmm"
     assert c["calibration"] == "none,joint_offsets" and len(str(c["robot_error.seed"]).split(",")) >= 3
     # every regressor of the sweep gets what it needs: tpgmm's box frame comes from markers on the box
     for reg in c["regressor"].split(","):
-        assert _compose(["+experiment=adaptation_combos", f"regressor={reg}"]).markers.box, reg
+        assert composition.compose(["+experiment=adaptation_combos", f"regressor={reg}"]).markers.box, reg
 
 
 def test_the_wrench_pair_refuses_a_folder_without_a_replay(tmp_path):

@@ -8,9 +8,10 @@ import subprocess
 import pytest
 import yaml
 
-from lfd import app, registry
-from lfd.app import CONF_DIR, compose_checked, preflight
+from lfd import composition, registry
+from lfd.app import preflight
 from lfd.argv import expand_sweeps
+from lfd.composition import CONF_DIR, compose_checked
 from lfd.errors import ConfigError
 from tests.reliability.conftest import LFD, lfd
 
@@ -37,7 +38,7 @@ def test_a_preset_sets_only_keys_every_implementation_has(path):
     """What an experiment or a size preset sets in a group must exist in every implementation of
     that group (else ``regressor=promp`` with it fails): implementation-only values belong in
     conf/scale/<group>/<preset>_<implementation>.yaml."""
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     raw = _yaml(path)
     sweeps = (raw.pop("hydra", None) or {}).get("sweeper", {}).get("params", {}) or {}
     keys = [(k, sub) for k, v in raw.items() if k in registry.KINDS for sub in (v or {})]
@@ -60,7 +61,7 @@ def test_a_preset_sets_only_keys_every_implementation_has(path):
 
 
 def test_implementation_values_of_a_preset_name_a_real_implementation():
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     files = sorted((CONF_DIR / "scale").glob("*/*.yaml"))
     assert {f.parent.name for f in files} >= {"demos", "base_optimiser", "regressor"}
     for f in files:

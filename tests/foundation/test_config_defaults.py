@@ -7,34 +7,34 @@ import pytest
 import yaml
 from omegaconf import OmegaConf
 
-from lfd import app, config, registry
+from lfd import composition, config, registry
 
 # experiment/, scale/ and mode/ are presets (checked by composing them, below); evaluation/ holds lfd-eval's
 # tables, not a config group; the others are option groups
 GROUP_DIRS = sorted(
     p
-    for p in app.CONF_DIR.iterdir()
+    for p in composition.CONF_DIR.iterdir()
     if p.is_dir() and p.name not in ("experiment", "scale", "mode", "hydra", "evaluation")
 )
 
 
 def _composed(overrides):
-    cfg = OmegaConf.to_container(app._compose(overrides), resolve=True)
+    cfg = OmegaConf.to_container(composition.compose(overrides), resolve=True)
     cfg.pop("hydra", None)
     return cfg
 
 
 def _options():
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     return [(k, n) for k in registry.KINDS for n in registry.entries(k)]
 
 
 def test_default_run_composes_exactly_the_model_defaults():
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     raw = _composed([])
     # every key is in the composed config, with the value the validated model holds
-    assert raw == app.validate(raw).model_dump(mode="json")
-    assert {k: raw[k] for k in config.GlobalConfig.model_fields} == app.global_defaults()
+    assert raw == composition.validate(raw).model_dump(mode="json")
+    assert {k: raw[k] for k in config.GlobalConfig.model_fields} == composition.global_defaults()
     for section, model in registry.sections().items():
         assert raw[section] == model().model_dump(mode="json"), section
 
@@ -54,7 +54,7 @@ def test_every_option_composes_to_its_model(kind, name):
     section = _composed([f"{kind}={name}"])[kind]
     dumped = registry.validate_section(kind, section).model_dump(mode="json")
     assert set(section) == set(dumped) and _within(section, dumped)
-    defaults = app.model_defaults(registry.get(kind, name).params)
+    defaults = composition.model_defaults(registry.get(kind, name).params)
     assert {k: section[k] for k in defaults} == defaults
 
 
@@ -80,7 +80,7 @@ def _restated_in_sections(where: str, kind: str, value) -> list[str]:
         return []
     out = []
     for i, item in enumerate(value):
-        own = app.model_defaults(registry.get(kind, item["name"]).params)
+        own = composition.model_defaults(registry.get(kind, item["name"]).params)
         out += [f"{where}[{i}].{k}={v!r}" for k, v in item.items() if k != "name" and own.get(k) == v]
     return out
 
@@ -89,9 +89,9 @@ def _presets():
     """(file, its package, the overrides that select it) for every yaml under scale/, mode/ and experiment/:
     ``scale/paper.yaml`` is ``scale=paper``, ``scale/regressor/paper_gmr.yaml`` is ``scale=paper regressor=gmr``."""
     for top in ("scale", "mode", "experiment"):
-        tops = sorted((p.stem for p in (app.CONF_DIR / top).glob("*.yaml")), key=len, reverse=True)
-        for f in sorted((app.CONF_DIR / top).rglob("*.yaml")):
-            rel = f.relative_to(app.CONF_DIR / top)
+        tops = sorted((p.stem for p in (composition.CONF_DIR / top).glob("*.yaml")), key=len, reverse=True)
+        for f in sorted((composition.CONF_DIR / top).rglob("*.yaml")):
+            rel = f.relative_to(composition.CONF_DIR / top)
             if len(rel.parts) == 1:
                 yield f, (), [f"+experiment={f.stem}"] if top == "experiment" else [f"{top}={f.stem}"]
                 continue
@@ -105,7 +105,7 @@ def _presets():
 def test_no_preset_restates_a_default():
     """A size preset, a mode or an experiment sets only what differs from the models: each value it writes is
     compared with the default of the implementation it composes to (a restated default would hide a changed model)."""
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     restated, seen = [], 0
     for f, package, overrides in _presets():
         raw = yaml.safe_load(f.read_text()) or {}
@@ -116,17 +116,17 @@ def test_no_preset_restates_a_default():
         for path, value in _leaves(raw, package):
             if not path or path[1:] == ("name",) or (isinstance(value, str) and "${" in value):
                 continue
-            where = f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}"
+            where = f"{f.relative_to(composition.CONF_DIR)}: {'.'.join(path)}"
             section = path[0]
             if len(path) == 1:
-                if section in config.GlobalConfig.model_fields and app.global_defaults()[section] == value:
+                if section in config.GlobalConfig.model_fields and composition.global_defaults()[section] == value:
                     restated.append(f"{where}={value!r}")
                 continue
             if section in registry.KINDS:
                 model = registry.get(section, composed[section]["name"]).params
             else:
                 model = registry.sections()[section]
-            if _at(app.model_defaults(model), path[1:]) == value:
+            if _at(composition.model_defaults(model), path[1:]) == value:
                 restated.append(f"{where}={value!r}")
             restated += _restated_in_sections(where, section, value)
     assert seen > 20 and restated == []
@@ -134,7 +134,7 @@ def test_no_preset_restates_a_default():
 
 def test_no_yaml_repeats_a_value_of_its_model():
     """The drift test: a yaml that restated a default would silently win over a changed model."""
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     repeated = []
     for d in GROUP_DIRS:
         assert d.name in registry.KINDS or d.name in registry.sections(), f"{d}: not a registry kind or a section"
@@ -144,12 +144,14 @@ def test_no_yaml_repeats_a_value_of_its_model():
             # a preset may carry its own name (controller=variable_impedance_ff is a variable_impedance)
             impl = raw.get("name", f.stem)
             model = registry.get(d.name, impl).params if d.name in registry.KINDS else registry.sections()[d.name]
-            defaults = app.model_defaults(model)
+            defaults = composition.model_defaults(model)
             for path, value in _leaves(raw):
                 if path != ("name",) and _at(defaults, path) == value:
-                    repeated.append(f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}={value!r}")
-                repeated += _restated_in_sections(f"{f.relative_to(app.CONF_DIR)}: {'.'.join(path)}", d.name, value)
-    top = yaml.safe_load((app.CONF_DIR / "config.yaml").read_text())
+                    repeated.append(f"{f.relative_to(composition.CONF_DIR)}: {'.'.join(path)}={value!r}")
+                repeated += _restated_in_sections(
+                    f"{f.relative_to(composition.CONF_DIR)}: {'.'.join(path)}", d.name, value
+                )
+    top = yaml.safe_load((composition.CONF_DIR / "config.yaml").read_text())
     repeated += [f"config.yaml: {k}" for k in top if k not in ("defaults", "hydra")]
     assert repeated == []
 
@@ -165,8 +167,8 @@ def test_cfg_job_prints_every_key_with_overrides(lfd_cli, tmp_path):
     )
     assert r.returncode == 0, r.stderr
     printed = yaml.safe_load(r.stdout)
-    app.discover(["plugins"])
-    want = app.validate(printed).model_dump(mode="json")
+    composition.discover(["plugins"])
+    want = composition.validate(printed).model_dump(mode="json")
     assert printed == want
     assert printed["controller"]["stiffness"] == stiff
-    assert printed["regressor"] == app.model_defaults(registry.get("regressor", "promp").params)
+    assert printed["regressor"] == composition.model_defaults(registry.get("regressor", "promp").params)

@@ -2,7 +2,9 @@
 
 import pytest
 
-from lfd.app import CONF_DIR, _compose, preflight
+from lfd import composition
+from lfd.app import preflight
+from lfd.composition import CONF_DIR
 from lfd.errors import ConfigError
 
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
@@ -20,7 +22,7 @@ def test_experiment_and_all_its_jobs_validate(name):
 def test_sweeps_declared_in_experiments_are_checked_before_launch():
     from omegaconf import OmegaConf
 
-    cfg = _compose(["+experiment=calibration"], hydra_node=True)
+    cfg = composition.compose(["+experiment=calibration"], hydra_node=True)
     assert OmegaConf.select(cfg, "hydra.sweeper.params.calibration") == "none,joint_offsets"
     with pytest.raises(ConfigError, match=r"regressor.n_components=0"):
         preflight(["-m", "+experiment=regressors", "regressor.n_components=0"])

@@ -49,6 +49,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd",
         "lfd.api",
         "lfd.app",
+        "lfd.composition",
         "lfd.argv",
         "lfd.cli_help",
         "lfd.__main__",

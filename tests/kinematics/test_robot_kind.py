@@ -90,7 +90,7 @@ def test_no_gen3_constant_outside_its_module():
 
 
 def test_default_robot_is_the_gen3_from_its_config():
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     cfg = compose_checked([])
     assert cfg.robot.name == "gen3" and cfg.robot.tool_link == "end_effector_link"
@@ -122,7 +122,7 @@ def _write(tmp_path, text, name="arm.urdf"):
 
 def test_any_urdf_with_robot_urdf(tmp_path):
     """``robot=urdf robot.urdf=PATH robot.base_link=... robot.tool_link=...`` from the command line."""
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     path = _write(tmp_path, _gen3_text())
     cfg = compose_checked(

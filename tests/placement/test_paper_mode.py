@@ -15,8 +15,8 @@ import torch
 import lfd.kinematics.costs  # noqa: F401  (registers the costs)
 import lfd.kinematics.pmp  # noqa: F401  (registers the solver)
 import lfd.placement.optimisers  # noqa: F401  (registers the grid)
-from lfd import app, registry
-from lfd.app import compose_checked
+from lfd import composition, registry
+from lfd.composition import compose_checked
 from lfd.geometry.so3 import so3_log
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.pmp import PMPParams
@@ -156,7 +156,7 @@ def test_paper_law_at_a_velocity_limit_scales_the_whole_vector(robot):
 
 
 def test_paper_mode_sets_the_paper_formulas_and_composes_with_other_implementations():
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
     cfg = compose_checked(["+experiment=paper"])
     s = cfg.solver
     assert (s.law, s.feedforward, s.project_cost, s.cost_limit) == ("pmp", False, False, False)
@@ -191,8 +191,8 @@ def test_paper_mode_sets_the_paper_formulas_and_composes_with_other_implementati
 
 
 def test_every_mode_composes_and_sets_only_keys_its_implementations_have():
-    app.discover(["plugins"])
-    modes = sorted(p.stem for p in (app.CONF_DIR / "mode").glob("*.yaml"))
+    composition.discover(["plugins"])
+    modes = sorted(p.stem for p in (composition.CONF_DIR / "mode").glob("*.yaml"))
     assert {"project", "paper", "paper_score", "paper_law", "paper_grid", "paper_em", "paper_filter"} <= set(modes)
     for m in modes:
         compose_checked([f"mode={m}"])

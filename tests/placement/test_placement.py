@@ -103,7 +103,7 @@ def test_grid_params_validation():
 
 
 def _ctx(tmp_path, overrides):
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
     from lfd.stage import Context
 
     cfg = compose_checked(

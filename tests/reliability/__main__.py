@@ -12,7 +12,7 @@ from tests.reliability.adversarial import CASES, GOOD, LAST, OUTCOMES
 
 
 def main() -> int:
-    from lfd.app import discover
+    from lfd.composition import discover
 
     discover([])
     counts: dict[int, Counter] = {}

@@ -135,7 +135,7 @@ def chdir(d: Path):
 
 def lfd_main(argv: list[str], cwd: Path):
     """``lfd ARGV`` in this process (what runs before Hydra, where every config refusal happens)."""
-    from lfd import app
+    from lfd import app, composition
 
     def call():
         saved = sys.argv
@@ -145,7 +145,7 @@ def lfd_main(argv: list[str], cwd: Path):
                 app.main()
         finally:
             sys.argv = saved
-            app.use_config_dirs([])
+            composition.use_config_dirs([])
 
     return call
 

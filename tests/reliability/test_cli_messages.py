@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from lfd import cli_help
-from lfd.app import CONF_DIR
+from lfd.composition import CONF_DIR
 from tests.reliability.conftest import lfd
 from tests.reliability.test_ownership import DEMOS, one_line
 
@@ -32,7 +32,8 @@ def test_help_lists_groups_and_options_without_the_pipelines_imports(tmp_path):
     assert "--describe" in r.stdout and "Powered by Hydra" not in r.stdout
     # the options are read from the sources: nothing heavy is imported for --help
     code = (
-        "import sys; from lfd import cli_help; from lfd.app import CONF_DIR; cli_help.help_text([CONF_DIR], []); "
+        "import sys; from lfd import cli_help; from lfd.composition import CONF_DIR; "
+        "cli_help.help_text([CONF_DIR], []); "
         "print(sorted(m for m in ('torch', 'mujoco', 'lfd.stages', 'scipy.stats') if m in sys.modules))"
     )
     out = os.popen(f'{sys.executable} -c "{code}"').read().strip()

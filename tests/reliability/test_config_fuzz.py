@@ -16,7 +16,7 @@ PATH_KEYS = {"run_dir", "cache_dir", "plugin_dirs", "robot.urdf"}
 
 @pytest.fixture(scope="module")
 def defaults():
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
 
     discover(["plugins"])
     dumped = compose_checked([]).model_dump(mode="json")
@@ -58,7 +58,7 @@ TOKENS = [
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_random_overrides_fail_only_with_one_line_config_errors(defaults, data):
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
     from lfd.errors import ConfigError
 
     discover(["plugins"])
@@ -84,7 +84,7 @@ def _set(d: dict, dotted: str, value):
 def test_float_fields_reject_nan_and_inf(defaults):
     import copy
 
-    from lfd.app import validate
+    from lfd.composition import validate
     from lfd.errors import ConfigError
 
     dumped, leaves = defaults
@@ -111,7 +111,7 @@ SIZE_KEY = re.compile(
 
 
 def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
     from lfd.errors import ConfigError
 
     discover(["plugins"])
@@ -141,7 +141,7 @@ def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
 @settings(max_examples=30, deadline=None)
 @given(data=st.data())
 def test_random_huge_values_are_refused(defaults, data):
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
     from lfd.errors import ConfigError
 
     discover(["plugins"])

@@ -54,7 +54,7 @@ def test_memory_preflight_refuses_a_grid_that_cannot_fit(tmp_path):
 
 
 def test_preflight_estimate_against_given_memory():
-    from lfd.app import compose_checked, discover
+    from lfd.composition import compose_checked, discover
     from lfd.errors import ConfigError
     from lfd.limits import preflight
 

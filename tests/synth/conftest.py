@@ -12,7 +12,7 @@ import pytest
 def _discover():
     """Register the built-ins (idempotent). Runs at collection, before the root conftest snapshots the
     registry for each test: registrations made inside a test are rolled back after it."""
-    from lfd.app import discover
+    from lfd.composition import discover
 
     discover(["plugins"])
 

@@ -24,7 +24,7 @@ from tests.synth.conftest import SHORT, _discover, make_ctx, run_demos
     ],
 )
 def test_impossible_values_fail_config_validation(override, match):
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     _discover()
     with pytest.raises(ConfigError, match=match) as e:
@@ -33,7 +33,7 @@ def test_impossible_values_fail_config_validation(override, match):
 
 
 def test_default_config_composes_to_the_paper_setup():
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     _discover()
     cfg = compose_checked(["demos=synthetic"])
@@ -199,7 +199,7 @@ def test_full_default_four_trials(tmp_path):
     """The default run: 4 trials of 25 s, all seated, each with a clear z-torque in the twist."""
     import time
 
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
 
     _discover()
     cfg = compose_checked(["demos=synthetic"])

@@ -123,7 +123,7 @@ def test_the_demos_summary_reports_the_person_and_the_phases(tmp_path):
     ],
 )
 def test_bad_person_values_fail_config_validation(override, match):
-    from lfd.app import compose_checked
+    from lfd.composition import compose_checked
     from lfd.errors import ConfigError
     from tests.synth.conftest import _discover
 

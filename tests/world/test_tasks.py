@@ -103,15 +103,14 @@ def test_each_task_judges_with_its_own_predicate_and_tolerances():
 
 
 def test_a_twist_law_on_a_round_peg_is_refused_when_the_config_is_composed():
-    from lfd import app
-    from lfd.app import _compose
+    from lfd import composition
 
-    app.discover(["plugins"])
+    composition.discover(["plugins"])
 
     def validated(*overrides):
         from omegaconf import OmegaConf
 
-        return app.validate(OmegaConf.to_container(_compose(list(overrides)), resolve=True))
+        return composition.validate(OmegaConf.to_container(composition.compose(list(overrides)), resolve=True))
 
     with pytest.raises(
         ConfigError,

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import lfd
-from lfd.app import compose_checked
 from lfd.calibration.methods import JointOffsetsParams
+from lfd.composition import compose_checked
 from lfd.errors import ConfigError
 from lfd.pipeline import stage_hashes
 from lfd.stages import SPECS
