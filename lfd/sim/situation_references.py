@@ -17,7 +17,7 @@ from lfd.kinematics.robot import load_robot
 from lfd.sim.box_start import grasp_box_start, seat_box_start
 from lfd.sim.gripper_command import grasp_levels, grasp_state
 from lfd.sim.situation_frames import TrialSituation, box_frame
-from lfd.stats.tpgmm import TPGMM
+from lfd.stats.tpgmm_model import TPGMM
 from lfd.types import Reference
 
 

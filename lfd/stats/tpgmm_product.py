@@ -1,5 +1,5 @@
-"""The reproduction half of the TP-GMM (``lfd.stats.tpgmm``): each frame's Gaussian pose moved into {R} by
-its new frame (the rotation block as a right perturbation through J_r), and the product of the
+"""The reproduction half of the TP-GMM (``lfd.stats.tpgmm_model``): each frame's Gaussian pose moved into
+{R} by its new frame (the rotation block as a right perturbation through J_r), and the product of the
 frame-wise Gaussians per time step in the tangent space at the current estimate, with the small
 batched 3x3 / 4x4 inverses and SO(3) helpers it needs.
 """
@@ -22,7 +22,8 @@ PRODUCT_TOL = 1e-5  # rad: the last rotation update (the error left is of its or
 class FrameGaussians:
     """Per frame and query time, a Gaussian pose: mean p (P, T, 3), R (P, T, 3, 3), d (P, T) and the
     covariance (P, T, 7, 7) of [p, delta, d] with R_true = R exp(delta), and its inverse ``prec``.
-    In the frames' local coordinates (:meth:`lfd.stats.tpgmm.TPGMM.local_gmr`) or moved into {R} (:func:`move`)."""
+    In the frames' local coordinates (:meth:`lfd.stats.tpgmm_model.TPGMM.local_gmr`) or moved into {R}
+    (:func:`move`)."""
 
     p: np.ndarray
     R: np.ndarray
