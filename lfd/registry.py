@@ -66,6 +66,7 @@ BUILTIN_MODULES = (
     "lfd.kinematics.pmp",
     "lfd.placement.optimisers",
     "lfd.stats.regressors",
+    "lfd.stats.primitive_regressors",
     "lfd.stats.tpgmm",
     "lfd.stats.oracle",
     "lfd.mocap.filters",

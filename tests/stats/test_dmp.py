@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-import lfd.stats.regressors  # noqa: F401  (registers dmp)
+import lfd.stats.primitive_regressors  # noqa: F401  (registers dmp)
 from lfd import registry
 from lfd.errors import InputError
 from lfd.geometry import is_rotation, rot_x, rot_z, so3_angle, so3_exp, so3_right_jacobian

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-import lfd.stats.regressors  # noqa: F401  (registers gmr, baseline, promp)
+import lfd.stats.primitive_regressors  # noqa: F401  (registers promp)
+import lfd.stats.regressors  # noqa: F401  (registers gmr, baseline)
 from lfd import registry
 from lfd.geometry import is_rotation, so3_angle, so3_exp, so3_log, so3_right_jacobian
 from lfd.stats.promp import ProMP

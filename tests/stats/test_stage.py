@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-import lfd.stats.regressors  # noqa: F401
+import lfd.stats.primitive_regressors  # noqa: F401  (registers promp)
+import lfd.stats.regressors  # noqa: F401  (registers gmr, baseline)
 from lfd import registry
 from lfd.stages.regressor import run_regressor
 from tests.helpers import composed, stage_context
