@@ -4,15 +4,10 @@
              [--out FOLDER] [--video] [--fps 30] [--width 640 --height 480]
              [--start S] [--end S] [--max-frames N] [--camera NAME] [--no-shadows] [--once]
 
-With a display (``DISPLAY`` or ``WAYLAND_DISPLAY`` set) and neither ``--out`` nor ``--video``:
-``mujoco.viewer.launch_passive``, positions set from the artefact at real time x ``--speed``
-(kinematics only: ``mj_forward``), looping (``--once``: to the end); space pauses, Tab and
-Shift+Tab show the viewer's panels. Otherwise the clip is sampled at
-``--fps`` frames per second of video, i.e. every ``speed / fps`` seconds of the artefact's clock,
-and rendered offscreen (EGL, then OSMesa, in a child process: :mod:`lfd.viz.render`) to
-``frame_00000.png`` ... in ``--out`` (default ``RUN_DIR/view/<what>_<trial>/``). ``--video`` also
-writes ``<what>_<trial>.mp4`` there with ffmpeg (on PATH, or the one ``imageio-ffmpeg`` ships),
-else an animated GIF (Pillow).
+With a display (``DISPLAY`` or ``WAYLAND_DISPLAY`` set) and neither ``--out`` nor ``--video``: the
+viewer (:mod:`lfd.viz.player`). Otherwise the clip is rendered offscreen (:mod:`lfd.viz.offscreen`)
+to ``frame_00000.png`` ... in ``--out`` (default ``RUN_DIR/view/<what>_<trial>/``), with ``--video``
+also ``<what>_<trial>.mp4`` (or an animated GIF) there.
 
 What is shown: :mod:`lfd.viz.clips`. Errors (no such run, a missing stage, a trial out of range)
 are one line on stderr, exit code 2.
@@ -22,12 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
-import subprocess
 import sys
-import tempfile
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +26,10 @@ from lfd.errors import LfdError
 from lfd.rundir import os_error_line, probe_write
 from lfd.safe_io import OutFolder
 from lfd.viz.clips import Clip, ViewError, check_camera, demo_clip, replay_clip
-from lfd.viz.render import FRAME_GLOB, RenderError, frame_name, render_job
+from lfd.viz.offscreen import make_video, render_clip
+from lfd.viz.player import play
+from lfd.viz.render import FRAME_GLOB, RenderError, frame_name
+from lfd.viz.timeline import frame_times
 
 
 def has_display() -> bool:
@@ -49,240 +42,6 @@ def load_clip(run_dir: str | Path, what: str = "replay", trial: int = 0) -> Clip
     if what == "demo":
         return demo_clip(run_dir, trial)
     raise ViewError(f"--what {what!r}: expected 'replay' or 'demo'")
-
-
-def nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """Index of the sample of ``t`` (sorted) nearest to each of ``times``."""
-    i = np.clip(np.searchsorted(t, times), 1, len(t) - 1) if len(t) > 1 else np.zeros(len(times), int)
-    if len(t) > 1:
-        i = np.where(np.abs(times - t[i - 1]) <= np.abs(t[i] - times), i - 1, i)
-    return i.astype(int)
-
-
-def _window(t: np.ndarray, start: float | None, end: float | None) -> tuple[float, float]:
-    t0 = float(t[0]) if start is None else max(float(start), float(t[0]))
-    t1 = float(t[-1]) if end is None else min(float(end), float(t[-1]))
-    if t1 < t0:
-        given = " ".join(f"--{k} {v:g}" for k, v in (("start", start), ("end", end)) if v is not None)
-        raise ViewError(f"{given}: nothing to show; the clip runs from {t[0]:.2f} s to {t[-1]:.2f} s")
-    return t0, t1
-
-
-MAX_FRAMES = 100_000  # frames one lfd-view call renders (an hour at 30 fps)
-
-
-def frame_times(
-    t: np.ndarray,
-    fps: float,
-    speed: float,
-    start: float | None = None,
-    end: float | None = None,
-    max_frames: int | None = None,
-) -> np.ndarray:
-    """Artefact times of the video frames: every speed / fps seconds across [start, end]."""
-    t0, t1 = _window(t, start, end)
-    n = float(np.floor((t1 - t0) * fps / speed + 1e-9)) + 1
-    if max_frames is not None:
-        n = min(n, max_frames)
-    if not np.isfinite(n) or n > MAX_FRAMES:  # counted before anything is allocated
-        raise ViewError(
-            f"--fps {fps:g} --speed {speed:g}: {n:.3g} frames for {t1 - t0:.2f} s of the clip, more than "
-            f"{MAX_FRAMES}; lower --fps, raise --speed or pass --max-frames"
-        )
-    return t0 + np.arange(int(n)) * speed / fps
-
-
-# -- offscreen -------------------------------------------------------------------------------------------
-
-
-def render_clip(
-    clip: Clip,
-    out: Path,
-    *,
-    fps: float = 30.0,
-    speed: float = 1.0,
-    width: int = 640,
-    height: int = 480,
-    start: float | None = None,
-    end: float | None = None,
-    max_frames: int | None = None,
-    camera: str | None = None,
-    shadows: bool = True,
-    progress: bool = True,
-    prefer: str | None = None,
-) -> tuple[list[Path], str]:
-    """Render the clip's frames as PNGs into ``out``; (frame paths, GL backend)."""
-    import mujoco
-
-    times = frame_times(clip.t, fps, speed, start, end, max_frames)
-    idx = nearest(clip.t, times)
-    check_camera(clip, camera)
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="lfd_view_") as tmp:
-        job = Path(tmp)
-        mujoco.mj_saveModel(clip.model, str(job / "model.mjb"), None)
-        cam = {"camera": np.array(camera)} if camera else {k: np.asarray(v, float) for k, v in clip.camera.items()}
-        np.savez(
-            job / "job.npz",
-            qpos=clip.qpos[idx],
-            captions=np.array([clip.caption(k) for k in idx]),
-            width=width,
-            height=height,
-            shadows=shadows,
-            **cam,
-        )
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(
-                total=len(idx), desc=f"rendering {clip.what} {clip.trial}", unit="frame", leave=False, disable=None
-            )
-
-        def tick(done: int) -> None:
-            if bar is not None:
-                bar.update(done - bar.n)
-
-        try:
-            backend = render_job(job, out, len(idx), progress=tick, prefer=prefer)
-        finally:
-            if bar is not None:
-                bar.close()
-    return [out / frame_name(i) for i in range(len(idx))], backend
-
-
-def ffmpeg_exe() -> str | None:
-    exe = shutil.which("ffmpeg")
-    if exe:
-        return exe
-    try:
-        import imageio_ffmpeg
-
-        return imageio_ffmpeg.get_ffmpeg_exe()
-    except Exception:  # not installed, or its binary is missing
-        return None
-
-
-def make_video(frames: list[Path], path_stem: Path, fps: float) -> tuple[Path, str]:
-    """MP4 with ffmpeg if there is one, else an animated GIF; (path, a one-line note)."""
-    exe = ffmpeg_exe()
-    if exe:
-        mp4 = path_stem.with_suffix(".mp4")
-        cmd = [
-            exe,
-            "-y",
-            "-loglevel",
-            "error",
-            "-framerate",
-            f"{fps:g}",
-            "-i",
-            str(frames[0].parent / "frame_%05d.png"),
-            "-frames:v",
-            str(len(frames)),
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-            "-vf",
-            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-            str(mp4),
-        ]
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode == 0 and mp4.is_file():
-            return mp4, f"video (ffmpeg {exe}): {mp4}"
-        why = (p.stderr.strip().splitlines() or [f"exit {p.returncode}"])[-1]
-        note = f"ffmpeg failed ({why}); wrote a GIF instead"
-    else:
-        note = "no ffmpeg (not on PATH, imageio-ffmpeg not installed): wrote a GIF instead of an MP4"
-    from PIL import Image
-
-    gif = path_stem.with_suffix(".gif")
-    ims = [Image.open(f).convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT) for f in frames]
-    ims[0].save(gif, save_all=True, append_images=ims[1:], duration=max(20, int(round(1000 / fps))), loop=0)
-    return gif, f"{note}: {gif}"
-
-
-# -- on screen -------------------------------------------------------------------------------------------
-
-
-def play(
-    clip: Clip,
-    *,
-    speed: float = 1.0,
-    start: float | None = None,
-    end: float | None = None,
-    loop: bool = True,
-    camera: str | None = None,
-    refresh_hz: float = 60.0,
-    viewer=None,
-) -> int:
-    """Play the clip in ``mujoco.viewer.launch_passive`` until the window closes; returns frames shown.
-
-    ``viewer``: the module providing ``launch_passive`` (tests pass a stand-in).
-    """
-    import mujoco
-
-    if viewer is None:
-        import mujoco.viewer as viewer
-    t0, t1 = _window(clip.t, start, end)
-    m = clip.model
-    d = mujoco.MjData(m)
-    state = {"paused": False}
-
-    def key(code: int) -> None:
-        if code == 32:  # space
-            state["paused"] = not state["paused"]
-
-    shown = 0
-    before = set(threading.enumerate())
-    # the side panels (Tab / Shift+Tab bring them back) would cover most of a small window
-    v = viewer.launch_passive(m, d, key_callback=key, show_left_ui=False, show_right_ui=False)
-    ui_threads = [th for th in threading.enumerate() if th not in before]
-    with v:
-        with v.lock():
-            if camera is not None:
-                v.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
-                v.cam.fixedcamid = m.camera(camera).id
-            else:
-                v.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-                v.cam.lookat[:] = clip.camera["lookat"]
-                v.cam.distance = clip.camera["distance"]
-                v.cam.azimuth = clip.camera["azimuth"]
-                v.cam.elevation = clip.camera["elevation"]
-        tc, last = t0, time.perf_counter()
-        while v.is_running():
-            now = time.perf_counter()
-            if not state["paused"]:
-                tc += (now - last) * speed
-                if tc > t1:
-                    if not loop:
-                        break
-                    tc = t0
-            last = now
-            k = int(nearest(clip.t, np.array([tc]))[0])
-            with v.lock():
-                d.qpos[:] = clip.qpos[k]
-                mujoco.mj_forward(m, d)
-            if hasattr(v, "set_texts"):  # not under v.lock(): set_texts takes the viewer's lock itself
-                v.set_texts(
-                    (
-                        None,
-                        mujoco.mjtGridPos.mjGRID_BOTTOMLEFT,
-                        clip.caption(k),
-                        "paused (space)" if state["paused"] else f"x{speed:g} (space: pause)",
-                    )
-                )
-            v.sync()
-            shown += 1
-            time.sleep(max(0.0, 1.0 / refresh_hz - (time.perf_counter() - now)))
-    # the viewer runs in a daemon thread: let it tear its window down before the interpreter exits
-    # (closing it under a running render thread crashed in GLX at exit)
-    for th in ui_threads:
-        th.join(timeout=5.0)
-    return shown
-
-
-# -- command line ----------------------------------------------------------------------------------------
 
 
 def _positive(kind):

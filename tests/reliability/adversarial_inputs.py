@@ -36,14 +36,14 @@ def manifest_list_of_10_to_the_12(tmp: Path) -> str:
 
 @case(4)
 def view_fps_1e9(tmp: Path) -> str:
-    from lfd.viz.view import frame_times
+    from lfd.viz.timeline import frame_times
 
     return judge(lambda: frame_times(np.array([0.0, 10.0]), 1e9, 1.0), timeout=20)
 
 
 @case(4)
 def view_speed_1e_12(tmp: Path) -> str:
-    from lfd.viz.view import frame_times
+    from lfd.viz.timeline import frame_times
 
     return judge(lambda: frame_times(np.array([0.0, 10.0]), 30.0, 1e-12), timeout=20)
 

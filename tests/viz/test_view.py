@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lfd.artefacts import ArtefactStore
-from lfd.viz import view
+from lfd.viz import offscreen, player, timeline, view
 from lfd.viz.clips import Clip, ViewError, demo_clip, replay_clip
 from tests.conftest import ROOT
 
@@ -105,7 +105,7 @@ def test_replay_renders_frames_of_the_right_size_that_change(small_run, tmp_path
 def test_demo_renders_into_the_default_folder_and_writes_a_video(small_run, capsys, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(view, "ffmpeg_exe", lambda: None)  # the GIF fallback, whatever is installed
+    monkeypatch.setattr(offscreen, "ffmpeg_exe", lambda: None)  # the GIF fallback, whatever is installed
     rc = view.main(
         [
             str(small_run),
@@ -309,13 +309,13 @@ def _slider_clip(n=50):
 
 def test_frame_times_and_nearest_samples():
     t = np.linspace(-0.3, 10.0, 1031)
-    ft = view.frame_times(t, fps=30, speed=2.0, start=1.0, end=2.0)
+    ft = timeline.frame_times(t, fps=30, speed=2.0, start=1.0, end=2.0)
     np.testing.assert_allclose(ft, 1.0 + np.arange(16) * 2 / 30)
-    assert len(view.frame_times(t, 5, 1.0, max_frames=3)) == 3
-    i = view.nearest(t, np.array([-5.0, 0.004, 0.006, 99.0]))
+    assert len(timeline.frame_times(t, 5, 1.0, max_frames=3)) == 3
+    i = timeline.nearest(t, np.array([-5.0, 0.004, 0.006, 99.0]))
     assert list(i) == [0, 30, 31, 1030]
     with pytest.raises(ViewError, match="--start 20: nothing to show"):
-        view.frame_times(t, 30, 1.0, start=20.0)
+        timeline.frame_times(t, 30, 1.0, start=20.0)
 
 
 def test_viewer_loop_sets_the_recorded_positions_and_stops_with_the_window():
@@ -352,7 +352,7 @@ def test_viewer_loop_sets_the_recorded_positions_and_stops_with_the_window():
             return cls.handle
 
     clip = _slider_clip()
-    shown = view.play(clip, speed=10.0, refresh_hz=200.0, viewer=FakeViewer)
+    shown = player.play(clip, speed=10.0, refresh_hz=200.0, viewer=FakeViewer)
     seen = np.array(FakeViewer.handle.seen)
     assert shown == len(seen) == 39
     assert np.all(np.isin(seen, clip.qpos[:, 0]))  # every frame is a recorded sample
@@ -376,12 +376,14 @@ def test_main_picks_the_viewer_with_a_display_and_files_without(monkeypatch, tmp
 
 def test_offscreen_frames_and_mp4_when_ffmpeg_exists(tmp_path):
     clip = _slider_clip(20)
-    frames, backend = view.render_clip(clip, tmp_path / "f", fps=4, width=96, height=64, camera="cam", progress=False)
+    frames, backend = offscreen.render_clip(
+        clip, tmp_path / "f", fps=4, width=96, height=64, camera="cam", progress=False
+    )
     assert backend in ("egl", "osmesa") and len(frames) == 5 and all(f.is_file() for f in frames)
     _assert_moving(_frames(tmp_path / "f")[1], min_diff=0.05)
-    if view.ffmpeg_exe() is None:
+    if offscreen.ffmpeg_exe() is None:
         pytest.skip("no ffmpeg here: the MP4 path is not exercised (the GIF fallback is)")
-    path, note = view.make_video(frames, tmp_path / "f" / "clip", fps=4)
+    path, note = offscreen.make_video(frames, tmp_path / "f" / "clip", fps=4)
     assert path.suffix == ".mp4" and path.stat().st_size > 0 and "video" in note
 
 
@@ -420,11 +422,13 @@ def test_a_failing_gl_backend_falls_back_and_none_working_is_one_line_exit_1(tmp
     clip = _slider_clip(8)
     # an unusable MUJOCO_GL value makes the child fail at `import mujoco`, as a missing library does
     monkeypatch.setattr(render, "BACKENDS", ("bogus", "egl", "osmesa"))
-    frames, backend = view.render_clip(clip, tmp_path / "a", fps=8, width=64, height=48, progress=False, prefer="bogus")
+    frames, backend = offscreen.render_clip(
+        clip, tmp_path / "a", fps=8, width=64, height=48, progress=False, prefer="bogus"
+    )
     assert backend in ("egl", "osmesa") and len(frames) == 9  # 0 .. 1 s at 8 fps
     monkeypatch.setattr(render, "BACKENDS", ("bogus", "worse"))
     with pytest.raises(render.RenderError, match=r"bogus: .*MUJOCO_GL.*; worse: .*libosmesa6"):
-        view.render_clip(clip, tmp_path / "b", fps=8, width=64, height=48, progress=False)
+        offscreen.render_clip(clip, tmp_path / "b", fps=8, width=64, height=48, progress=False)
     assert not list((tmp_path / "b").glob("frame_*.png"))
     monkeypatch.setattr(view, "load_clip", lambda *a: clip)
     monkeypatch.delenv("DISPLAY", raising=False)
