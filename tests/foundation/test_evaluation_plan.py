@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from lfd.errors import ConfigError
-from lfd.studies import evaluation as ev
+from lfd.studies import evaluation_plan as ev
 from tests.conftest import ROOT
 
 
