@@ -15,15 +15,14 @@ a half-written file under a real name.  A stage counts as done only if its manif
 Results of different configs live side by side, so a run into an existing run directory (which
 may fail halfway) never overwrites what an earlier run finished there.
 
-Reading never runs code named by the files: an artefact's ``type`` is looked up among the classes
-``lfd.types`` allows (``ARTEFACT_TYPES``), anything else is refused.  The sha256 in a manifest only
-detects damage; anyone who writes a run folder can write matching hashes.  Files are written with
-the user's umask (0644 by default), like any other file they create.
+One artefact's npz and JSON are made and read by ``lfd.artefact_codec`` (which never runs code named
+by the files).  The sha256 in a manifest only detects damage; anyone who writes a run folder can
+write matching hashes.  Files are written with the user's umask (0644 by default), like any other
+file they create.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import re
@@ -32,120 +31,16 @@ from typing import Any
 
 import numpy as np
 
+from lfd.artefact_codec import ArtefactError, class_of, decode, encode
 from lfd.errors import LfdError
 from lfd.safe_io import UnsafePathError, atomic_write, inside, read_bytes, sha256, write_bytes
-from lfd.types import ARTEFACT_TYPES
 
 _atomic_write = atomic_write  # the unchecked form, for callers that chose the path themselves
 
 MANIFEST = "stage.json"
 FORMAT_VERSION = 1
 
-# Units and frames of the artefact types, recorded in each artefact's JSON (docs/artefacts.md).
-TYPE_META: dict[str, dict[str, Any]] = {
-    "MarkerRecording": {
-        "units": {"t": "s", "markers": "m", "wrench": "N, N*m"},
-        "frames": {"markers": "W", "wrench": "R"},
-    },
-    "PoseTrajectory": {
-        "units": {"t": "s", "p_R_G": "m", "d_G": "m", "residual_rms": "m"},
-        "frames": {"p_R_G": "R", "R_R_G": "R"},
-    },
-    "Reference": {
-        "units": {"t": "s", "p": "m", "d": "m", "cov": "SI of [p m, r rad, d m]"},
-        "frames": {"p": "R", "R": "R"},
-    },
-    "Placement": {
-        "units": {"bases": "m, m, rad", "q": "rad", "qd": "rad/s", "err_pos": "m", "err_rot": "rad"},
-        "frames": {"bases": "R", "T_R_S": "R"},
-    },
-    "Calibration": {"units": {"dq": "rad", "T_R_S": "m"}, "frames": {"T_R_S": "R"}},
-    "Replay": {
-        "units": {"t": "s", "q": "rad", "tau": "N*m", "wrench": "N, N*m", "box_pose": "m, quat wxyz"},
-        "frames": {"wrench": "R", "box_pose": "R"},
-    },
-}
-
-
-class ArtefactError(LfdError):
-    """A stored artefact that lfd will not read (an unknown type, fields that do not fit)."""
-
-    exit_code = 2
-
-
 _sha = sha256
-
-
-def _is_array(v: Any) -> bool:
-    return isinstance(v, np.ndarray)
-
-
-def _encode(obj: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Split one artefact into npz arrays and JSON metadata."""
-    arrays: dict[str, np.ndarray] = {}
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        cls = type(obj)
-        fields: dict[str, Any] = {}
-        for f in dataclasses.fields(obj):
-            v = getattr(obj, f.name)
-            if _is_array(v):
-                arrays[f.name] = v
-            elif isinstance(v, dict) and v and all(_is_array(x) for x in v.values()):
-                for k, x in v.items():
-                    arrays[f"{f.name}/{k}"] = x
-                fields[f.name] = {"__arrays__": sorted(v)}
-            else:
-                fields[f.name] = v
-        meta = {"type": f"{cls.__module__}.{cls.__qualname__}", "fields": fields, **TYPE_META.get(cls.__name__, {})}
-    elif isinstance(obj, dict):
-        bad = [k for k, v in obj.items() if not _is_array(v)]
-        if bad:
-            raise TypeError(f"artefact dict values must be numpy arrays; {bad} are not")
-        arrays, meta = dict(obj), {"type": "dict"}
-    else:
-        raise TypeError(f"cannot store artefact of type {type(obj).__name__}")
-    return arrays, meta
-
-
-def _class_of(meta: Any, where: Path | str) -> type | None:
-    """The class an artefact's JSON names, only from ``ARTEFACT_TYPES``; None for a dict of arrays."""
-    t = meta.get("type") if isinstance(meta, dict) else None
-    if t == "dict":
-        return None
-    cls = ARTEFACT_TYPES.get(t) if isinstance(t, str) else None
-    if cls is None:
-        raise ArtefactError(
-            f"{where}: artefact type {t!r} is not one of lfd's artefact types "
-            f"({', '.join(sorted(ARTEFACT_TYPES))} or dict); refusing to read it"
-        )
-    return cls
-
-
-def _decode(arrays: dict[str, np.ndarray], meta: dict[str, Any], where: Path | str = "artefact") -> Any:
-    """Rebuild one artefact; its class only from ``ARTEFACT_TYPES`` (nothing is imported)."""
-    cls = _class_of(meta, where)
-    if cls is None:
-        return arrays
-    t = meta["type"]
-    fields = meta.get("fields")
-    allowed = {f.name for f in dataclasses.fields(cls)}
-    names = set(fields if isinstance(fields, dict) else ()) | {a.split("/")[0] for a in arrays}
-    unknown = sorted(n for n in names if n not in allowed)
-    if not isinstance(fields, dict) or unknown:
-        raise ArtefactError(f"{where}: fields {unknown or fields!r} do not fit artefact type {t}")
-    kw: dict[str, Any] = {}
-    for name, v in fields.items():
-        if isinstance(v, dict) and "__arrays__" in v:
-            kw[name] = {k: arrays[f"{name}/{k}"] for k in v["__arrays__"]}
-        else:
-            kw[name] = v
-    for name, v in arrays.items():
-        if "/" not in name:
-            kw[name] = v
-    try:
-        return cls(**kw)
-    except (TypeError, ValueError) as e:
-        raise ArtefactError(f"{where}: cannot rebuild artefact type {t} ({e})") from None
 
 
 # a stage result's folder name: its config hash, one plain name (a summary.json may name no other folder)
@@ -238,7 +133,7 @@ class ArtefactStore:
         files[name] = _sha(data)
 
     def _save_one(self, rel: str, stem: str, obj: Any, files: dict[str, str], extra_meta: dict) -> None:
-        arrays, meta = _encode(obj)
+        arrays, meta = encode(obj)
         buf = io.BytesIO()
         np.savez_compressed(buf, **{k.replace("/", "__"): v for k, v in arrays.items()})
         meta = {**meta, "arrays": {k: [list(v.shape), str(v.dtype)] for k, v in arrays.items()}, **extra_meta}
@@ -366,7 +261,7 @@ class ArtefactStore:
         where = d / f"{stem}.json"
         try:
             meta = json.loads(read_bytes(d, f"{stem}.json", _MAX_JSON))
-            _class_of(meta, where)  # refuse an unknown type before reading further
+            class_of(meta, where)  # refuse an unknown type before reading further
             with np.load(io.BytesIO(read_bytes(d, f"{stem}.npz")), allow_pickle=False) as z:
                 arrays = {k.replace("__", "/"): z[k] for k in z.files}
         except LfdError:
@@ -375,7 +270,7 @@ class ArtefactStore:
             raise ArtefactError(
                 f"{d / stem}.{{json,npz}}: not an artefact lfd wrote ({type(e).__name__}: {e})"
             ) from None
-        return _decode(arrays, meta, where)
+        return decode(arrays, meta, where)
 
     def check_types(self) -> None:
         """Refuse (ArtefactError) a run folder holding an artefact of a type lfd does not read."""
@@ -388,7 +283,7 @@ class ArtefactStore:
                 meta = json.loads(read_bytes(self.run_dir, meta_file.relative_to(self.run_dir).as_posix(), _MAX_JSON))
             except (OSError, ValueError, UnsafePathError):
                 continue  # damaged: the manifest's sha256 check makes the stage redo it
-            _class_of(meta, meta_file)
+            class_of(meta, meta_file)
 
     def publish_figures(self, stage: str, config_hash: str) -> list[str]:
         """Copy a finished stage's figures to <run_dir>/figures/ (atomically); their new paths."""

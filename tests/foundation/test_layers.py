@@ -21,6 +21,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.config_code",
         "lfd.geometry",
         "lfd.artefacts",
+        "lfd.artefact_codec",
         "lfd.plotting",
         "lfd.sandbox",
         "lfd.rundir",
