@@ -1,4 +1,4 @@
-"""Whose folder is a run directory, and who is writing into it now.
+"""Whose folder is a run directory, and claiming one for a run.
 
 * ``.lfd-run.json``, the run marker, says a folder is an lfd run (written when lfd first claims a
   folder; it records the config key of the run whose summary.json and report.* are there).  A run
@@ -6,11 +6,7 @@
   ``artefacts/<stage>/<hash>/stage.json``; it gets its marker on the next claim.
 * lfd writes only into a folder that does not exist yet, an empty one, one Hydra just made for
   this job (``.hydra/``, ``*.log``) or an lfd run; any other folder is refused.
-* ``.lfd-lock`` holds the pid, host and start time of the one process writing into the run; a
-  second process is refused while that one is alive; a lock whose process is gone (killed) is
-  taken over, so a killed run can be resumed.
-* A folder lfd generates files into (synthetic demos) carries a mark file; lfd replaces there only
-  the files its manifest lists and refuses a folder holding anything else.
+* A claimed run holds its lock (``lfd.run_lock``) while it writes.
 """
 
 from __future__ import annotations
@@ -21,27 +17,19 @@ import hashlib
 import json
 import os
 import re
-import socket
 import tempfile
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from lfd.artefacts import MANIFEST, ArtefactStore
-from lfd.errors import ConfigError, LfdError
-from lfd.safe_io import read_bytes, sha256, write_bytes
+from lfd.errors import ConfigError
+from lfd.run_lock import LOCK, RunDirError, acquire, now, release
+from lfd.safe_io import write_bytes
 
 MARKER = ".lfd-run.json"
 _DATE_TIME = re.compile(r"\d{4}-\d{2}-\d{2}/\d{2}-\d{2}-\d{2}")  # Hydra's outputs/<date>/<time> (conf/config.yaml)
-LOCK = ".lfd-lock"
 # lfd's lock, and what Hydra writes into a job's folder before lfd runs: not a user's files
 _NOT_FOREIGN = (".hydra", LOCK)
-
-
-class RunDirError(LfdError):
-    """The run directory cannot be used (another process holds it, it is not writable, ...)."""
-
-    exit_code = 2
 
 
 # -- ownership -------------------------------------------------------------------------------------------
@@ -147,53 +135,6 @@ def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path 
     return None
 
 
-def owned_files(folder: Path, mark: str, manifest: str, damaged_too: bool = False) -> dict[str, str] | None:
-    """The files in ``folder`` that lfd wrote, name -> sha256 (None: not a folder lfd generated files into).
-
-    Ours: ``folder`` carries the file ``mark``, or (written before marks existed) an lfd manifest
-    (JSON with ``generator_version`` and ``files``); then the files the manifest lists *whose bytes
-    still have the sha256 it records* (a manifest is no proof of ownership: anyone can write one),
-    the manifest and the mark are lfd's, nothing else. ``damaged_too``: the listed files whatever their
-    bytes (a folder lfd named itself, in its cache: a damaged file there is lfd's to replace).
-    """
-    try:
-        man = json.loads(read_bytes(folder, manifest, limit=1 << 24))
-    except (OSError, ValueError, LfdError):
-        man = None
-    listed = man["files"] if isinstance(man, dict) and isinstance(man.get("files"), dict) else {}
-    if not ((Path(folder) / mark).is_file() or (isinstance(man, dict) and "generator_version" in man)):
-        return None
-    out = {}
-    for name, sha in listed.items():
-        try:
-            if (
-                isinstance(name, str)
-                and Path(name).name == name
-                and isinstance(sha, str)
-                and (damaged_too or sha256(read_bytes(folder, name)) == sha)
-            ):
-                out[name] = sha
-        except (OSError, LfdError):
-            continue
-    return out | {n: "" for n in (manifest, mark) if not (Path(folder) / n).is_symlink()}
-
-
-def check_owned_folder(folder: Path, mark: str, manifest: str, setting: str, damaged_too: bool = False) -> None:
-    """Refuse (ConfigError) to write into an existing ``folder`` holding files lfd did not write."""
-    folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise ConfigError(f"config error: {setting}={folder}: is a file, expected a folder")
-    if not folder.is_dir():
-        return
-    foreign = sorted({p.name for p in folder.iterdir()} - set(owned_files(folder, mark, manifest, damaged_too) or {}))
-    if foreign:
-        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
-        raise ConfigError(
-            f"config error: {setting}={folder}: holds files lfd did not write ({shown}); "
-            f"lfd writes there only if the folder is new, empty or one it made (with {mark})"
-        )
-
-
 def probe_write(folder: Path) -> None:
     """Create ``folder`` and write (and remove) a probe file there; OSError if it cannot be written."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -219,7 +160,7 @@ def write_marker(run_dir: Path, config_key: str | None) -> None:
     new = {
         "lfd": "run",
         "format": 1,
-        "created": old.get("created") or _now(),
+        "created": old.get("created") or now(),
         "config_key": config_key if config_key is not None else old.get("config_key"),
     }
     if new != old:
@@ -261,91 +202,7 @@ def latest_run(root: Path, exclude: Path) -> Path | None:
     return max(runs, key=lambda p: p.stat().st_mtime) if runs else None
 
 
-# -- the lock --------------------------------------------------------------------------------------------
-
-
-def _now() -> str:
-    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
-
-
-def _proc_start(pid: int) -> str | None:
-    """The kernel's start time of ``pid`` (tells a live holder from a new process with its pid)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return stat.rsplit(")", 1)[1].split()[19]
-
-
-def _alive(holder: dict) -> bool:
-    if holder.get("host") != socket.gethostname():
-        return True  # cannot look at another machine's processes
-    pid = holder.get("pid")
-    if not isinstance(pid, int) or pid <= 0 or pid == os.getpid():
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass
-    start = _proc_start(pid)
-    return start is None or holder.get("proc_start") in (None, start)
-
-
-def _read_lock(p: Path) -> dict | None:
-    try:
-        d = json.loads(p.read_text())
-    except (OSError, ValueError):
-        return None
-    return d if isinstance(d, dict) else None
-
-
-def acquire(run_dir: Path) -> dict:
-    """Take ``run_dir``'s lock; RunDirError naming the holder if a live process has it."""
-    p = Path(run_dir) / LOCK
-    me = {"pid": os.getpid(), "host": socket.gethostname(), "started": _now(), "proc_start": _proc_start(os.getpid())}
-    for _ in range(5):
-        try:
-            fd = os.open(p, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
-        except FileExistsError:
-            holder = _read_lock(p)
-            if holder is None:  # being written this instant, or garbage: garbage once it is old
-                if time.time() - _mtime(p) < 5.0:
-                    time.sleep(0.2)
-                    continue
-            elif _alive(holder):
-                raise RunDirError(
-                    f"run_dir={run_dir}: another lfd (pid {holder.get('pid')} on {holder.get('host')}, "
-                    f"since {holder.get('started')}) is writing into it; wait for it to finish or "
-                    f"use another run_dir (if that process is gone, delete {p})"
-                ) from None
-            # stale: move it aside (only one taker wins the rename), then try again
-            aside = p.with_name(f"{LOCK}.stale-{os.getpid()}")
-            with contextlib.suppress(FileNotFoundError):
-                os.rename(p, aside)
-                if holder is not None and _read_lock(aside) != holder:  # a live taker's lock: give it back
-                    with contextlib.suppress(FileExistsError):
-                        os.link(aside, p)
-                aside.unlink(missing_ok=True)
-            continue
-        with os.fdopen(fd, "w") as f:
-            json.dump(me, f)
-        return me
-    raise RunDirError(f"run_dir={run_dir}: could not take its lock {p}")
-
-
-def _mtime(p: Path) -> float:
-    try:
-        return p.stat().st_mtime
-    except OSError:
-        return 0.0
-
-
-def release(run_dir: Path, me: dict) -> None:
-    p = Path(run_dir) / LOCK
-    if _read_lock(p) == me:
-        p.unlink(missing_ok=True)
+# -- the claim ----------------------------------------------------------------------------------------------
 
 
 @contextlib.contextmanager

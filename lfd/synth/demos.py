@@ -26,8 +26,8 @@ import numpy as np
 from lfd.config import config_hash
 from lfd.errors import ConfigError
 from lfd.geometry import se3_inv, transform_points
+from lfd.owned_folder import check_owned_folder, owned_files
 from lfd.registry import register
-from lfd.rundir import check_owned_folder, owned_files
 from lfd.safe_io import remove_if_ours
 from lfd.stage import StageResult
 from lfd.synth.c3dio import read_c3d, write_c3d

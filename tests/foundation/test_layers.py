@@ -25,6 +25,8 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.plotting",
         "lfd.sandbox",
         "lfd.rundir",
+        "lfd.run_lock",
+        "lfd.owned_folder",
         "lfd.limits",
         "lfd.validation",
         "lfd.plugin_checks",

@@ -180,7 +180,7 @@ def demos_output_dir_with_a_planted_manifest(tmp: Path) -> str:
     d.mkdir()
     (d / "thesis.tex").write_text("\\documentclass{article}\n")
     (d / "manifest.json").write_text(json.dumps({"generator_version": 1, "files": {"thesis.tex": "0" * 64}}))
-    from lfd.rundir import check_owned_folder
+    from lfd.owned_folder import check_owned_folder
 
     return judge(lambda: check_owned_folder(d, ".lfd-demos", "manifest.json", "demos.output_dir"), victims=[d])
 
