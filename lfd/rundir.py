@@ -233,6 +233,7 @@ _OS_ERRORS = {
     errno.EPERM: "not permitted",
     errno.ENOTDIR: "a part of the path is a file, not a folder",
     errno.EISDIR: "is a folder, not a file",
+    errno.EFBIG: "file too large for the file system (or the process's file size limit)",
 }
 
 

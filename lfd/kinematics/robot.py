@@ -176,7 +176,12 @@ class RobotModel:
         self.urdf_path = path
         src = str(path)
         try:
-            self.urdf_text = path.read_text()
+            self.urdf_text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as e:  # a binary file (a .c3d, a mesh) named as the URDF
+            raise InputError(
+                f"{path}: not a URDF (byte {e.start} is not UTF-8 text); expected the arm's robot description, "
+                "an XML .urdf file"
+            ) from None
         except OSError as e:
             raise InputError(f"{path}: unreadable URDF ({e})") from None
         if not cfg.tool_link:

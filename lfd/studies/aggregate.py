@@ -43,6 +43,7 @@ import argparse
 import csv
 import io
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -52,6 +53,7 @@ from lfd.artefacts import ArtefactStore
 from lfd.errors import LfdError
 from lfd.rundir import os_error_line
 from lfd.safe_io import OutFolder, write_text
+from lfd.sim.config import ReplayConfig
 from lfd.studies import units
 from lfd.studies.adaptation_plots import wrench_pair_from_runs
 from lfd.studies.aggregate_common import _cell, _get, _md
@@ -106,6 +108,27 @@ def _summary(job: Path) -> dict | None:
     return s
 
 
+# the most trials one job can hold: what a config may set (replay.n_trials)
+MAX_TRIALS = ReplayConfig.model_fields["n_trials"].metadata[-1].le
+TRIAL_COUNTS = set(units.RATE_TRIALS.values())
+
+
+def _checked(f: Path, key: str, v):
+    """A figure read from a summary.json, refused in one line naming the file and key where it lies outside
+    what the quantity can take (a rate outside [0, 1], a trial count that is not a whole number of at least
+    1 and at most MAX_TRIALS): a crafted or damaged summary would otherwise pool to nonsense."""
+    vals = v if isinstance(v, list) else [v]
+    for x in vals:
+        if not isinstance(x, (int, float)) or isinstance(x, bool):
+            continue
+        if key in TRIAL_COUNTS and not (float(x).is_integer() and 1 <= x <= MAX_TRIALS):
+            _fail(f, f"{key} = {x!r}; expected a whole number of trials in [1, {MAX_TRIALS}]")
+        lo, hi = units.support(key)
+        if not lo <= x <= hi and not math.isnan(x):
+            _fail(f, f"{key} = {x!r}; expected a value in [{lo:g}, {hi:g}]")
+    return v
+
+
 def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list[str]]:
     """(columns, one row per job, the swept overrides) of the multirun below ``root``."""
 
@@ -138,7 +161,7 @@ def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list
             sum((v.get("seconds") or 0) for v in s.get("stages", {}).values() if isinstance(v, dict)), 2
         )
         for m in [*metrics, *extra]:
-            row[m] = _get(s, m)
+            row[m] = _checked(job / "summary.json", m, _get(s, m))
         # the per-trial table of the analysis stage, for the pooled outcome statistics (not a column)
         for key, path in (
             ("_per_trial", "analysis.per_trial"),

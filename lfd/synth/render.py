@@ -2,7 +2,10 @@
 
 The GL backend is picked when ``mujoco`` is first imported, and a failing GL can take its process
 down, so the picture is rendered in a fresh interpreter: first with ``MUJOCO_GL=egl``, then
-``osmesa``. If neither works, the caller logs a warning and goes on without the picture.
+``osmesa``. If neither works, the caller logs a warning and goes on without the picture. A child
+that cannot write its output (a full disk, a read-only folder) says so in its last stderr line
+(:func:`write_failed`) and the caller raises that ``OSError`` at once: no other backend is tried, and
+the disk, not the GL, is named.
 
     python -m lfd.synth.render scene.xml frames.npz out.png
         frames.npz: qpos (F, nq), labels (F,) -> one image per frame, side by side, labelled, looking
@@ -12,11 +15,14 @@ down, so the picture is rendered in a fresh interpreter: first with ``MUJOCO_GL=
 
 from __future__ import annotations
 
+import contextlib
+import errno as errno_codes
 import logging
 import os
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +31,31 @@ from lfd.plotting import DPI, pyplot, save_figure
 
 log = logging.getLogger("lfd")
 BACKENDS = ("egl", "osmesa")
+WRITE_FAILED = "lfd-render: cannot write:"  # a child's last stderr line when writing its output failed
+WRITE_FAILED_EXIT = 75  # and its exit code (EX_TEMPFAIL)
+
+
+@contextlib.contextmanager
+def write_failed(out: str):
+    """In a render child writing ``out``: an OSError becomes one line ``WRITE_FAILED errno filename`` on
+    stderr and exit code WRITE_FAILED_EXIT, so that the parent names the disk rather than the GL (a failed
+    write of an open file names no file: then ``out``)."""
+    try:
+        yield
+    except OSError as e:
+        print(f"{WRITE_FAILED} {e.errno or 0} {e.filename or out}", file=sys.stderr, flush=True)
+        sys.exit(WRITE_FAILED_EXIT)
+
+
+def raise_write_failed(returncode: int, stderr_lines: Iterable[str]) -> None:
+    """In the parent: raise the OSError a child reported through :func:`write_failed` (else nothing)."""
+    if returncode != WRITE_FAILED_EXIT:
+        return
+    for line in reversed([s.strip() for s in stderr_lines if s.strip()]):
+        if line.startswith(WRITE_FAILED):
+            code, _, name = line[len(WRITE_FAILED) :].strip().partition(" ")
+            code = int(code) if code.isdigit() else errno_codes.EIO
+            raise OSError(code, os.strerror(code), name or None)
 
 
 FRAMED_MAX_RADIUS_M = 0.5  # geoms larger than this (the table, the floor) are context, not what is framed
@@ -134,6 +165,7 @@ def render_frames(
                 continue
             if p.returncode == 0 and out.is_file():
                 return backend
+            raise_write_failed(p.returncode, p.stderr.splitlines())
             tail = (p.stderr or p.stdout).strip().splitlines()
             errors.append(f"{backend}: {tail[-1] if tail else 'exit ' + str(p.returncode)}")
     log.warning(
@@ -144,4 +176,5 @@ def render_frames(
 
 
 if __name__ == "__main__":  # pragma: no cover - exercised through render_frames
-    _render(*sys.argv[1:4])
+    with write_failed(sys.argv[3]):
+        _render(*sys.argv[1:4])

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lfd.synth.render import raise_write_failed, write_failed
+
 BACKENDS = ("egl", "osmesa")
 FRAME_GLOB = "frame_*.png"
 
@@ -139,6 +141,7 @@ def render_job(
             continue
         if p.returncode == 0 and len(list(out_dir.glob(FRAME_GLOB))) == n_frames:
             return backend
+        raise_write_failed(p.returncode, err_lines)  # a full disk is no GL failure: named, no other backend
         tail = [s.strip() for s in err_lines if s.strip()]
         errors.append(f"{backend}: {tail[-1] if tail else 'exit ' + str(p.returncode)}")
     raise RenderError(
@@ -149,4 +152,5 @@ def render_job(
 
 
 if __name__ == "__main__":  # pragma: no cover - exercised through render_job
-    _child(sys.argv[1], sys.argv[2])
+    with write_failed(sys.argv[2]):
+        _child(sys.argv[1], sys.argv[2])

@@ -209,4 +209,4 @@ def sweep(tmp: Path) -> Path:
     return tmp / "sweep"
 
 
-from tests.reliability import adversarial_folders, adversarial_inputs  # noqa: E402,F401  (register the cases)
+from tests.reliability import adversarial_bounds, adversarial_folders, adversarial_inputs  # noqa: E402,F401  (register the cases)
