@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
-from lfd.errors import ConfigError
-from lfd.registry import Params, register, validate_section
+from lfd.errors import ConfigError, LfdError
+from lfd.registry import Params, build, register, validate_section
 
 
 class ControllerParams(Params):
@@ -59,6 +59,15 @@ class ControllerParams(Params):
             raise ValueError(f"expected one positive value per joint (N*m), got {v}")
         return v
 
+    def composition_error(self, cfg) -> str | None:
+        """Per-joint gains the configured robot cannot apply (``gain_bound_error``; lfd.config.validate). A
+        robot that does not build is left to the robot's own check, which names its file."""
+        try:
+            robot = build("robot", cfg.robot)
+        except LfdError:
+            return None
+        return gain_bound_error(self.model_dump(), robot)
+
 
 def _seven(name: str):
     """Per-joint values: non-negative (their count is checked against the robot: ``with_robot_gains``)."""
@@ -82,6 +91,41 @@ def _spread(name: str):
 
 PER_JOINT = ("stiffness", "damping", "null_stiffness", "null_damping", "effort_limits")
 ROBOT_GAINS = {"stiffness": "stiffness", "damping": "impedance_damping"}  # null = the robot's nominal gains
+
+
+# a per-joint gain whose torque at this error alone (rad for a stiffness, rad/s for a damping) exceeds the
+# joint's torque limit is refused: the torque filter would clip it at every step, a bang-bang law, not an
+# impedance (the built-in robots' nominal gains reach their limit at about 130 mrad and 2 rad/s)
+SATURATING_ERROR = 1e-3
+BOUNDED_GAINS = {  # key: (the error's unit, the gain's unit)
+    "stiffness": ("rad", "N m/rad"),
+    "damping": ("rad/s", "N m s/rad"),
+    "null_stiffness": ("rad", "N m/rad"),
+    "null_damping": ("rad/s", "N m s/rad"),
+}
+
+
+def gain_bound_error(section: dict, robot) -> str | None:
+    """Why a controller section's per-joint gains (null: the robot's nominal ones) exceed what the robot can
+    apply: K or D above robot.tau_max / SATURATING_ERROR on some joint; None when they do not. Lists of
+    another length than the robot's are left to ``with_robot_gains``, which names the count."""
+    for key, (err_unit, unit) in BOUNDED_GAINS.items():
+        v, where, note = section.get(key), key, ""
+        if v is None and key in ROBOT_GAINS:
+            v, where, note = getattr(robot, ROBOT_GAINS[key]).tolist(), f"robot.{ROBOT_GAINS[key]}", f" ({key}: null)"
+        if not isinstance(v, (list, tuple)) or len(v) not in (1, robot.n):
+            continue
+        gain = np.broadcast_to(np.asarray(v, float), (robot.n,))
+        bound = robot.tau_max / SATURATING_ERROR
+        over = ~(gain <= bound)
+        if over.any():
+            i = int(np.argmax(over))
+            return (
+                f"{where}={gain[i]:g} on joint {robot.joint_names[i]}{note}: expected at most {bound[i]:g} {unit}, "
+                f"the gain that asks for the joint's torque limit (robot.tau_max={robot.tau_max[i]:g} N m) at a "
+                f"{SATURATING_ERROR:g} {err_unit} error: the {robot.cfg.name} cannot apply more"
+            )
+    return None
 
 
 def needs_robot_gains(section) -> bool:
@@ -116,6 +160,8 @@ def with_robot_gains(controller: dict, robot) -> dict:
                 f"({robot.cfg.name}) has {robot.n} joints ({', '.join(robot.joint_names)})"
             )
         out[key] = v
+    if msg := gain_bound_error(out, robot):
+        raise ConfigError(f"config error: controller: {msg}")
     return out
 
 

@@ -102,3 +102,24 @@ def render_onto_a_full_disk_blames_the_disk(tmp: Path) -> str:
         return line or p.stderr[-300:]
 
     return judge(call, right=lambda r: r == "no offscreen GL on this machine")
+
+
+def compose_refused(overrides: list[str]) -> str:
+    import lfd
+
+    return judge(lambda: lfd.compose(overrides), right=lambda _: False)  # a config holding these is wrong
+
+
+@case(6)
+def controller_gains_no_robot_applies(tmp: Path) -> str:
+    return compose_refused(["+experiment=smoke", "controller.stiffness=1e308", "controller.damping=1e300"])
+
+
+@case(6)
+def robot_nominal_stiffness_no_robot_applies(tmp: Path) -> str:
+    return compose_refused(["+experiment=smoke", "robot=panda", "robot.stiffness=1e9"])
+
+
+@case(6)
+def null_space_gain_no_robot_applies(tmp: Path) -> str:
+    return compose_refused(["+experiment=smoke", "controller=cartesian_impedance", "controller.null_damping=1e12"])
