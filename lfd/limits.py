@@ -17,10 +17,11 @@ from typing import Any
 from lfd.errors import ConfigError, InputError
 
 F64 = 8
-# file demonstrations are only read by the demos stage; before that their length is unknown and
-# this typical length stands in (the synthetic source states its own duration)
+# recorded demonstrations state their count and common duration (``recorded_span``: read from the files'
+# headers and last rows); where they cannot, this typical length and count stand in (the synthetic
+# source states its own duration)
 FILE_DEMO_DURATION_S = 60.0
-FILE_DEMO_TRIALS = 4  # and this typical count of trials
+FILE_DEMO_TRIALS = 4
 # a (plugin) regressor without a query rate: a typical one, so that the estimate errs small
 TYPICAL_RATE_HZ = 100.0
 # a run may use at most this fraction of the memory available when it starts
@@ -56,6 +57,9 @@ def estimates(cfg: Any) -> dict[str, tuple[float, str]]:
     stages = set(cfg.stages)
     duration = float(_field(cfg.demos, "duration", FILE_DEMO_DURATION_S))
     n_demos = int(_field(cfg.demos, "n_trials", FILE_DEMO_TRIALS))
+    span = getattr(cfg.demos, "recorded_span", None)  # recordings: their count and common duration
+    if callable(span) and (found := span()) is not None:
+        n_demos, duration = found
     rate = float(_field(cfg.regressor, "rate_hz", TYPICAL_RATE_HZ))
     T = duration * rate + 1  # reference samples
     out: dict[str, tuple[float, str]] = {}
@@ -64,7 +68,10 @@ def estimates(cfg: Any) -> dict[str, tuple[float, str]]:
         # GMR: per query time and component a conditional mean and covariance; the reference's
         # (T, 7, 7) covariance; the resampled trials and their rotations (n, T, 7 + 2 x 9)
         per_t = K * (GMM_DIM * GMM_DIM + GMM_DIM) + 4 * 7 * 7 + n_demos * (7 + 18)
-        out["regressor"] = (T * per_t * F64, f"{T:.3g} reference samples (regressor.rate_hz x duration) x K={K}")
+        out["regressor"] = (
+            T * per_t * F64,
+            f"{T:.3g} reference samples (regressor.rate_hz x the demonstrations' {duration:g} s) x K={K}",
+        )
     if "placement" in stages:
         P = cfg.base_optimiser
         B = int(_field(P, "nx", 1)) * int(_field(P, "ny", 1)) * len(_field(P, "yaw_offsets", [0.0]))
@@ -104,6 +111,14 @@ def preflight(cfg: Any, available: int | None = None) -> dict[str, float]:
                     f"{_gb(avail)} are available: lower these settings"
                 )
     return {k: v[0] for k, v in est.items()}
+
+
+def check_fits(need_bytes: float, what: str) -> None:
+    """Refuse (InputError, one line naming ``what``) an allocation of ``need_bytes`` beyond MEMORY_FRACTION
+    of the memory available now: a reader sizes its arrays from a file before it allocates them."""
+    avail = available_memory_bytes()
+    if avail and not need_bytes <= MEMORY_FRACTION * avail:
+        raise InputError(f"{what} would need about {_gb(need_bytes)} of memory; {_gb(avail)} are available")
 
 
 def check_samples_per_component(

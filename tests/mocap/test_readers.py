@@ -136,3 +136,26 @@ def test_composed_options_validate(conf):
 
     section = composed("demos", conf)
     assert registry.validate_section("demos", section).name == conf
+
+
+@pytest.mark.parametrize("fmt", ["c3d", "wide", "motive", "npz"])
+def test_recorded_span_is_the_duration_the_reader_finds(rec, tmp_path, fmt):
+    """The memory pre-flight's duration of a recording (header, first and last rows only) is the one the
+    reader finds when it reads the whole file; the demonstrations' common one is the shortest trial's."""
+    short = dataclasses.replace(rec, t=rec.t[: len(rec.t) // 2], markers=rec.markers[: len(rec.t) // 2])
+    write = {
+        "c3d": lambda r, p: writers.write_c3d(r, p),
+        "wide": writers.write_wide_csv,
+        "motive": writers.write_motive_csv,
+        "npz": writers.write_npz,
+    }[fmt]
+    ext = {"wide": "csv", "motive": "csv"}.get(fmt, fmt)
+    for name, r in (("long", rec), ("short", short)):
+        write(r, tmp_path / f"{name}.{ext}")
+    source = "csv" if ext == "csv" else ext
+    params = registry.validate_section("demos", {"name": source, "path": str(tmp_path / f"*.{ext}")})
+    read = registry.build("demos", params).read(tmp_path / f"short.{ext}")
+    n, span = params.recorded_span()
+    assert n == 2
+    assert span == pytest.approx(read.t[-1] - read.t[0], abs=1e-6)
+    assert span < rec.t[-1] - rec.t[0] - 0.1

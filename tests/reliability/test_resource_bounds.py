@@ -80,3 +80,28 @@ def test_too_many_components_for_the_samples_is_one_line(finished_run, tmp_path)
     assert r.returncode != 0
     line = _one_line(r, "regressor.n_components=1000", "per component", "at most")
     assert "2.5 per component" in line, line
+
+
+def test_csv_reader_streams_its_rows_into_one_array(tmp_path):
+    """A long wide CSV is converted a chunk of rows at a time into one float64 array: the reader's peak
+    memory stays within a small multiple of that array (holding every cell as a str would be ~15 times it)."""
+    import tracemalloc
+
+    import numpy as np
+
+    from lfd.mocap.readers.csv_export import read_csv
+
+    n, width = 20_000, 13
+    path = tmp_path / "long.csv"
+    with open(path, "w") as f:
+        f.write("time," + ",".join(f"m{k}_{a}" for k in range(4) for a in "xyz") + "\n")
+        t = np.arange(n) / 100.0
+        np.savetxt(f, np.c_[t, np.random.default_rng(0).normal(0, 0.1, (n, width - 1))], delimiter=",", fmt="%.6f")
+    tracemalloc.start()
+    try:
+        rec = read_csv(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert rec.markers.shape == (n, 4, 3)
+    assert peak < 8 * n * width * 8, f"peak {peak / 1e6:.1f} MB for a {n * width * 8 / 1e6:.1f} MB array"

@@ -200,3 +200,16 @@ def _tare(t, w, tare_s: float):
         if m.any():
             w = w - w[m].mean(0)
     return w
+
+
+def c3d_span(path) -> float | None:
+    """The recording's duration, s, from its header and parameters only (frames / POINT:RATE; the memory
+    pre-flight, ``lfd.limits``); None when they do not tell (the reader says what is wrong)."""
+    try:
+        layout = check_c3d(Path(path))
+        frames = layout.frames or (layout.file_size - layout.data_offset) // max(layout.frame_bytes, 1)
+        rate = layout.groups["POINT"]["RATE"].numbers()[0]
+    except (InputError, KeyError, IndexError, TypeError):
+        return None
+    span = (frames - 1) / rate if rate > 0 else 0.0
+    return span if span > 0 and np.isfinite(span) else None

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import csv
-import io
+import itertools
+import os
 from pathlib import Path
 
 import numpy as np
 
 from lfd.errors import InputError
+from lfd.limits import check_fits
 from lfd.mocap.readers.common import (
     WRENCH,
     Y_UP_TO_Z_UP,
@@ -20,25 +22,77 @@ from lfd.mocap.readers.common import (
 )
 from lfd.types import MarkerRecording
 
+# rows converted to floats at a time: the strings of one chunk are held, never those of the whole file
+CHUNK_ROWS = 2048
+HEADER_ROWS = 20  # a Motive export's header rows lie within the first 20
 
-def _read_rows(path: Path) -> list[list[str]]:
+
+def _line_count(path: Path) -> int:
+    """An upper bound on the file's CSV rows (its lines), counted without holding the file."""
+    n = 1
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            n += chunk.count(b"\n")
+    return n
+
+
+def read_csv(path, fmt: str = "auto", units: str = "auto", up_axis: str = "auto") -> MarkerRecording:
+    """The recording in ``path``; its rows are streamed into one float64 array whose size (the file's line
+    count x the header's columns) is checked against the memory available before it is allocated."""
+    path = Path(path)
+    rows = None
     try:
-        text = path.read_text(encoding="utf-8-sig", errors="strict")
-    except UnicodeDecodeError as e:
-        raise InputError(f"{path}: not a text CSV file (byte {e.start} is not UTF-8); corrupt?") from None
+        n_lines = _line_count(path)
+        with open(path, encoding="utf-8-sig", errors="strict", newline="") as f:
+            rows = csv.reader(f)
+            head = list(itertools.islice(rows, HEADER_ROWS))
+            if not any(any(c.strip() for c in r) for r in itertools.chain(head, rows)):
+                raise InputError(f"{path}: empty file; expected a Motive export or a wide CSV with a header")
+            first = head[0][0].strip() if head[0] else ""
+            if fmt == "auto":
+                fmt = "motive" if first.lower().startswith("format version") else "wide"
+            if fmt == "motive":
+                return _read_motive(path, head, rows, n_lines, units, up_axis)
+            return _read_wide(path, head, rows, n_lines, units, up_axis)
+    except UnicodeDecodeError:
+        near = f" near line {rows.line_num + 1}" if rows is not None else ""
+        raise InputError(f"{path}: not a text CSV file (bytes that are not UTF-8{near}); corrupt?") from None
+    except csv.Error as e:
+        raise InputError(f"{path}: not a readable CSV file ({e}); corrupt?") from None
     except OSError as e:
         raise InputError(f"{path}: cannot read ({e.strerror})") from None
-    return list(csv.reader(io.StringIO(text)))
 
 
-def _to_float(rows: list[list[str]], width: int, first_line: int, path: Path) -> np.ndarray:
-    out = np.full((len(rows), width), np.nan)
-    for i, r in enumerate(rows):
+def _to_float(head: list[list[str]], rest, n_lines: int, width: int, first_line: int, path: Path) -> np.ndarray:
+    """The data rows (``head``, then what ``rest`` still yields) as a (rows, width) float array; an empty or
+    ``nan`` cell is NaN. Converted CHUNK_ROWS at a time into an array of at most ``n_lines`` rows, whose
+    size (and that of its copies) is checked against the memory available first."""
+    # the array, its valid rows, the markers and their scaled copy: four arrays of about its size at once
+    check_fits(4 * n_lines * width * 8, f"{path}: {n_lines} lines x {width} columns of float64")
+    out = np.full((n_lines, width), np.nan)
+    rows = itertools.chain(head, rest)
+    n = 0
+    while chunk := list(itertools.islice(rows, CHUNK_ROWS)):
+        try:  # the common case: every row complete, every cell a number
+            block = np.array([r[:width] for r in chunk], dtype=float)
+            if block.shape != (len(chunk), width):
+                raise ValueError("short rows")
+            out[n : n + len(chunk)] = block
+        except ValueError:
+            _cells(chunk, out[n : n + len(chunk)], width, first_line + n, path, rows)
+        n += len(chunk)
+    return out[:n]
+
+
+def _cells(chunk: list[list[str]], out: np.ndarray, width: int, first_line: int, path: Path, rows) -> None:
+    """Cell by cell into ``out``: empty cells and ``nan`` stay NaN; a short or non-numeric row is named."""
+    for i, r in enumerate(chunk):
         if len(r) < width and any(c.strip() for c in r):
             # a short final row is a truncated file; a short row elsewhere is corrupt
-            where = "last row" if i == len(rows) - 1 else "row"
+            last = i == len(chunk) - 1 and next(rows, None) is None
             raise InputError(
-                f"{path}: {where} {first_line + i} has {len(r)} of {width} columns (truncated or corrupt file)"
+                f"{path}: {'last row' if last else 'row'} {first_line + i} has {len(r)} of {width} columns "
+                "(truncated or corrupt file)"
             )
         for j, c in enumerate(r[:width]):
             c = c.strip()
@@ -47,23 +101,9 @@ def _to_float(rows: list[list[str]], width: int, first_line: int, path: Path) ->
                     out[i, j] = float(c)
                 except ValueError:
                     raise InputError(f"{path}: row {first_line + i}, column {j + 1}: {c!r} is not a number") from None
-    return out
 
 
-def read_csv(path, fmt: str = "auto", units: str = "auto", up_axis: str = "auto") -> MarkerRecording:
-    path = Path(path)
-    rows = _read_rows(path)
-    if not rows or not any(any(c.strip() for c in r) for r in rows):
-        raise InputError(f"{path}: empty file; expected a Motive export or a wide CSV with a header")
-    first = rows[0][0].strip() if rows[0] else ""
-    if fmt == "auto":
-        fmt = "motive" if first.lower().startswith("format version") else "wide"
-    if fmt == "motive":
-        return _read_motive(path, rows, units, up_axis)
-    return _read_wide(path, rows, units, up_axis)
-
-
-def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
+def _read_motive(path: Path, rows, rest, n_lines: int, units: str, up_axis: str) -> MarkerRecording:
     meta_row = rows[0]
     meta = {meta_row[i].strip(): meta_row[i + 1].strip() for i in range(0, len(meta_row) - 1, 2)}
     hdr = {}
@@ -100,7 +140,7 @@ def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
     # "Asset:Label" -> "Label" when unambiguous
     short = [k.split(":")[-1] for k in cols]
     labels = [s if short.count(s) == 1 else k for k, s in zip(cols, short)]
-    data = _to_float(rows[frame_row + 1 :], width, frame_row + 2, path)
+    data = _to_float(rows[frame_row + 1 :], rest, n_lines, width, frame_row + 2, path)
     data = data[~np.all(np.isnan(data), axis=1)]
     if data.shape[0] < 2:
         raise InputError(f"{path}: {data.shape[0]} data row(s); expected at least 2 frames (truncated?)")
@@ -126,7 +166,7 @@ def _read_motive(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
     )
 
 
-def _read_wide(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
+def _read_wide(path: Path, rows, rest, n_lines: int, units: str, up_axis: str) -> MarkerRecording:
     head = [c.strip() for c in rows[0]]
     tcol = next((j for j, h in enumerate(head) if h.lower() in ("time", "t", "time (seconds)", "time_s")), None)
     if tcol is None:
@@ -150,7 +190,7 @@ def _read_wide(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
         raise InputError(f"{path}: marker(s) {incomplete} lack one of the _x/_y/_z columns")
     if not cols:
         raise InputError(f"{path}: no marker columns; expected '<label>_x,<label>_y,<label>_z'")
-    data = _to_float(rows[1:], len(head), 2, path)
+    data = _to_float(rows[1:], rest, n_lines, len(head), 2, path)
     data = data[~np.all(np.isnan(data), axis=1)]
     if data.shape[0] < 2:
         raise InputError(f"{path}: {data.shape[0]} data row(s); expected at least 2 frames (truncated?)")
@@ -181,3 +221,35 @@ def _read_wide(path: Path, rows, units: str, up_axis: str) -> MarkerRecording:
         units_note="; ".join(notes),
         truth=load_truth(path),
     )
+
+
+def csv_span(path) -> float | None:
+    """The recording's duration, s, from its first and last data rows' time cells only (the memory
+    pre-flight, ``lfd.limits``); None when those rows do not tell (the reader says what is wrong)."""
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8-sig", errors="strict", newline="") as f:
+            head = list(itertools.islice(csv.reader(f), HEADER_ROWS + 1))
+        with open(path, "rb") as f:  # the last 4 kB hold the last row
+            f.seek(max(0, os.fstat(f.fileno()).st_size - 4096))
+            tail = f.read().decode("utf-8", "replace")
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return None
+    cells = [[c.strip() for c in r] for r in head]
+    frame = next((i for i, r in enumerate(cells) if r and r[0] == "Frame"), None)
+    if frame is not None:  # a Motive export: Frame,Time (Seconds),...
+        tcol, first = 1, frame + 1
+    else:
+        names = [h.lower() for h in cells[0]] if cells else []
+        tcol = next((j for j, h in enumerate(names) if h in ("time", "t", "time (seconds)", "time_s")), None)
+        first = 1
+    last = [ln for ln in tail.splitlines() if ln.strip()][-1:]
+    if tcol is None or first >= len(cells) or not last:
+        return None
+    try:
+        t0 = float(cells[first][tcol])
+        t1 = float(next(csv.reader(last))[tcol])
+    except (ValueError, IndexError, csv.Error):
+        return None
+    span = t1 - t0
+    return span if span > 0 and np.isfinite(span) else None

@@ -58,3 +58,15 @@ def _npz_float(d: dict, key: str, path) -> np.ndarray:
     if a.dtype.kind not in "biuf":  # text, objects, complex: not coordinates
         raise InputError(f"{path}: npz array {key!r} has dtype {a.dtype}; expected numbers (float)")
     return np.asarray(a, float)
+
+
+def npz_span(path) -> float | None:
+    """The recording's duration, s, from its ``t`` array only (the memory pre-flight, ``lfd.limits``); None
+    when it does not tell (the reader says what is wrong)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            t = np.asarray(z["t"], float).ravel()
+    except Exception:  # noqa: BLE001 - an estimate: the reader reports the file
+        return None
+    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    return span if span > 0 and np.isfinite(span) else None

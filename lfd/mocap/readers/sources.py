@@ -9,11 +9,12 @@ from typing import Literal
 
 from pydantic import Field
 
+from lfd.errors import InputError
 from lfd.mocap.clock import check_clock
-from lfd.mocap.readers.c3d import read_c3d
+from lfd.mocap.readers.c3d import c3d_span, read_c3d
 from lfd.mocap.readers.common import files_for
-from lfd.mocap.readers.csv_export import read_csv
-from lfd.mocap.readers.npz import read_npz
+from lfd.mocap.readers.csv_export import csv_span, read_csv
+from lfd.mocap.readers.npz import npz_span, read_npz
 from lfd.mocap.readers.rosbag import DISTROS, RosbagReader, bag_folders
 from lfd.registry import Params, register
 from lfd.stage import StageResult
@@ -29,6 +30,23 @@ class FileDemosParams(Params):
     )
     rate_hz: tuple[float, float] = Field((10.0, 10000.0), description="plausible marker frame rate [min, max], Hz")
 
+    def _span(self, path: Path) -> float | None:
+        """One recording's duration, s, read cheaply (header, first and last rows); None: unknown."""
+        return None
+
+    def recorded_span(self) -> tuple[int, float] | None:
+        """(trials, the shortest trial's duration s: the demonstrations' common one) from the files, before
+        they are read (the memory pre-flight, ``lfd.limits``); None when no file tells."""
+        try:
+            files = self._files()
+        except InputError:
+            return None  # the demos stage names the glob
+        spans = [s for f in files if (s := self._span(f)) is not None]
+        return (len(files), min(spans)) if spans else None
+
+    def _files(self) -> list[Path]:
+        return files_for(self.path, "recording")
+
 
 class C3dParams(FileDemosParams):
     path: str = "data/demos/*.c3d"
@@ -37,6 +55,9 @@ class C3dParams(FileDemosParams):
     wrench_sign: Literal[1, -1] = Field(1, description="-1 if the sensor reports the reaction")
     tare_s: float = Field(0.0, ge=0, description="subtract the mean wrench of the first seconds (0: off)")
 
+    def _span(self, path):
+        return c3d_span(path)
+
 
 class CsvParams(FileDemosParams):
     path: str = "data/demos/*.csv"
@@ -44,9 +65,15 @@ class CsvParams(FileDemosParams):
     units: Literal["auto", "m", "cm", "mm"] = Field("auto", description="auto: Motive's Length Units, wide CSV m")
     up_axis: Literal["auto", "y", "z"] = Field("auto", description="auto: y for Motive, z for wide CSV")
 
+    def _span(self, path):
+        return csv_span(path)
+
 
 class NpzParams(FileDemosParams):
     path: str = "data/demos/*.npz"
+
+    def _span(self, path):
+        return npz_span(path)
 
 
 class RosbagTopics(Params):
@@ -73,6 +100,9 @@ class RosbagParams(FileDemosParams):
     ros_distro: Literal[DISTROS] = Field("humble", description="message types for bags without embedded definitions")
     wrench_sign: Literal[1, -1] = Field(1, description="-1 if the sensor reports the reaction")
     tare_s: float = Field(0.0, ge=0, description="subtract the mean wrench of the first seconds (0: off)")
+
+    def _files(self):
+        return bag_folders(self.path)
 
 
 class _FileDemos:
