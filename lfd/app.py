@@ -25,7 +25,7 @@ from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from lfd import cli_help, composition, config, config_code, limits, registry, rundir
+from lfd import cli_help, composition, config, config_code, limits, multirun_report, registry, rundir
 from lfd.argv import expand_sweeps, overrides_of
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
@@ -92,7 +92,7 @@ def task(cfg: DictConfig) -> float | None:
             summary = run(typed, run_dir, composition.stages().SPECS)
     except LfdError as e:
         print(f"{job_prefix()}lfd: {e}", file=sys.stderr)
-        sys.exit(e.exit_code)
+        return _job_failed(e.exit_code, str(e))
     except KeyboardInterrupt:
         done = rundir.finished_stages(run_dir, _stage_hashes(typed)) if run_dir and typed else []
         print(
@@ -100,12 +100,14 @@ def task(cfg: DictConfig) -> float | None:
             file=sys.stderr,
         )
         sys.exit(130)
-    except OSError as e:
-        line = rundir.os_error_line(e)
-        if line is None:
-            raise
-        print(f"{job_prefix()}lfd: {line}", file=sys.stderr)
-        sys.exit(2)
+    except Exception as e:
+        line = rundir.os_error_line(e) if isinstance(e, OSError) else None
+        if line is not None:  # a full disk, a permission: one line
+            print(f"{job_prefix()}lfd: {line}", file=sys.stderr)
+            return _job_failed(2, line)
+        if multirun_report.record(1, f"{type(e).__name__}: {e}", unexpected=True):  # a bug: its traceback
+            return None  # and a multirun's other jobs still run
+        raise
     rate = summary.get("replay", {}).get("success_rate")
     return rate  # the multirun sweepers' objective
 
@@ -181,9 +183,16 @@ def _before_hydra(argv: list[str], cfgs: list[BaseModel]) -> None:
         sys.argv.insert(sys.argv.index(ov[0]) if ov else len(sys.argv), f"hydra.run.dir='{d}'")
 
 
+def _job_failed(code: int, line: str) -> None:
+    """A multirun job returns (its failure recorded: ``lfd.multirun_report``); a single run exits."""
+    if not multirun_report.record(code, line):
+        sys.exit(code)
+
+
 def main() -> None:
     check_code = not config_code.take_allow_flag(sys.argv)
     argv = sys.argv[1:]
+    reports = None  # a multirun's report folder and job count (lfd.multirun_report)
     if not (composition.CONF_DIR / "config.yaml").is_file():
         print(
             f"lfd: {composition.CONF_DIR}: no config.yaml; install lfd editable from its repository (pip install -e .) "
@@ -213,16 +222,25 @@ def main() -> None:
             _preflight_one_line(argv, check_code)
         else:
             composition.discover(composition.plugin_dirs_of(argv))
-            _before_hydra(argv, _preflight_one_line(argv, check_code))
+            cfgs = _preflight_one_line(argv, check_code)
+            _before_hydra(argv, cfgs)
+            if "-m" in argv or "--multirun" in argv:
+                reports = multirun_report.start(), len(cfgs)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
     try:
         task()
+        code = multirun_report.finish(*reports) if reports else 0
     except SystemExit as e:
         _leave_plugin_threads(e.code if isinstance(e.code, int) else 1)
         raise
-    _leave_plugin_threads(0)
+    finally:
+        if reports:
+            multirun_report.discard(reports[0])
+    _leave_plugin_threads(code)
+    if code:
+        sys.exit(code)
 
 
 def _leave_plugin_threads(code: int) -> None:

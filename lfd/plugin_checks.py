@@ -20,6 +20,7 @@ Built-in implementations are not wrapped (no cost, results unchanged).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
 import os
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from lfd.errors import InputError, LfdError
+from lfd.plugin_deadline import deadline
 from lfd.types import Calibration
 
 CHART_DIM = 7  # [p (3), r (3), d]
@@ -68,7 +70,23 @@ def _finite(entry, method: str, what: str, value) -> None:
         )
 
 
+def _timed(entry, obj, method: str) -> None:
+    """``obj.method`` run under the per-call limit on plugin code (``lfd.plugin_deadline``)."""
+    fn = getattr(obj, method, None)
+    if fn is None:
+        return
+
+    @functools.wraps(fn)
+    def timed(*args, **kwargs):
+        with deadline(entry, method):
+            return fn(*args, **kwargs)
+
+    setattr(obj, method, timed)
+
+
 def _check_regressor(entry, obj) -> None:
+    _timed(entry, obj, "fit")
+    _timed(entry, obj, "predict")
     predict = obj.predict
 
     @functools.wraps(predict)
@@ -90,6 +108,7 @@ def _check_regressor(entry, obj) -> None:
 
 
 def _check_filter(entry, obj) -> None:
+    _timed(entry, obj, "process")
     process = obj.process
 
     @functools.wraps(process)
@@ -143,6 +162,7 @@ def probe_cost(entry, cost, robot) -> None:
 
 
 def _check_cost(entry, obj) -> None:
+    _timed(entry, obj, "bind")
     bind = obj.bind
 
     @functools.wraps(bind)
@@ -161,21 +181,27 @@ def _wrong(entry, method: str, out, expected: str) -> PluginOutputError:
     )
 
 
-def _on_call(obj, check):
+def _on_call(obj, check, timed_as=None):
     """``obj`` whose ``__call__`` results go through ``check(out, args)``: a special method is looked up on
-    the type, so the instance gets a subclass of its own class (same name, same behaviour)."""
+    the type, so the instance gets a subclass of its own class (same name, same behaviour). ``timed_as``:
+    the registry entry whose per-call limit the call runs under (None: per-step methods, no limit)."""
+    limit = (lambda: deadline(timed_as, "__call__")) if timed_as is not None else contextlib.nullcontext
     if inspect.isroutine(obj) or isinstance(obj, functools.partial):
         fn = obj
 
         @functools.wraps(fn)
         def checked_fn(*args, **kwargs):
-            return check(fn(*args, **kwargs), args)
+            with limit():
+                out = fn(*args, **kwargs)
+            return check(out, args)
 
         return checked_fn
     cls = type(obj)
 
     def __call__(self, *args, **kwargs):
-        return check(cls.__call__(self, *args, **kwargs), args)
+        with limit():
+            out = cls.__call__(self, *args, **kwargs)
+        return check(out, args)
 
     obj.__class__ = type(
         cls.__name__, (cls,), {"__call__": __call__, "__module__": cls.__module__, "__qualname__": cls.__qualname__}
@@ -212,10 +238,11 @@ def _check_calibration(entry, obj):
             raise _wrong(entry, "__call__", out, "a tuple (lfd.types.Calibration, info dict)")
         return out
 
-    return _on_call(obj, check)
+    return _on_call(obj, check, timed_as=entry)
 
 
 def _check_base_optimiser(entry, obj):
+    _timed(entry, obj, "optimise")
     optimise = obj.optimise
 
     @functools.wraps(optimise)
