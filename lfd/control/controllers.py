@@ -95,7 +95,7 @@ ROBOT_GAINS = {"stiffness": "stiffness", "damping": "impedance_damping"}  # null
 
 # a per-joint gain whose torque at this error alone (rad for a stiffness, rad/s for a damping) exceeds the
 # joint's torque limit is refused: the torque filter would clip it at every step, a bang-bang law, not an
-# impedance (the built-in robots' nominal gains reach their limit at about 130 mrad and 2 rad/s)
+# impedance (docs/safety.md: the built-in robots' nominal gains reach their limit at 90 to 130 mrad and ~2 rad/s)
 SATURATING_ERROR = 1e-3
 BOUNDED_GAINS = {  # key: (the error's unit, the gain's unit)
     "stiffness": ("rad", "N m/rad"),

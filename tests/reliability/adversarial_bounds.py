@@ -3,10 +3,40 @@ apply, files that are not what a config key expects, recordings too large for th
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from pathlib import Path
 
 from tests.reliability.adversarial import case, judge, lfd_main, sweep
+
+# -- 4: sizes bounded before allocation ------------------------------------------------------------------
+
+
+@case(4)
+def csv_whose_rows_cannot_fit(tmp: Path) -> str:
+    """A header of 10 000 markers and a million lines: the reader's array would not fit; refused before it is
+    allocated (the lines are empty: the file is 1 MB, the array it asks for 240 GB)."""
+    f = tmp / "wide.csv"
+    f.write_text("time," + ",".join(f"m{k}_{a}" for k in range(10_000) for a in "xyz") + "\n" * 1_000_000)
+    from lfd.mocap.readers.csv_export import read_csv
+
+    return judge(lambda: read_csv(f), timeout=60)
+
+
+@case(4)
+def two_hour_long_csvs_at_a_1khz_reference(tmp: Path) -> str:
+    """Two recordings of 3600 s and regressor.rate_hz=1000: the memory pre-flight takes their duration from
+    the files (first and last rows), not a typical 60 s, and refuses before any stage runs."""
+    for k in range(2):
+        (tmp / f"take{k}.csv").write_text("time,a_x,a_y,a_z\n0,0,0,0\n1800,0,0,0\n3600,0,0,0\n")
+    import lfd
+    from lfd import limits
+
+    cfg = lfd.compose(["+experiment=smoke", "demos=csv", f"demos.path={tmp}/*.csv", "regressor.rate_hz=1000"])
+    # refused, or (a machine with over 92 GB free) an estimate for 3.6e6 reference samples, not 6e4
+    return judge(lambda: limits.preflight(cfg), right=lambda est: est["regressor"] > 5e10)
+
 
 # -- 6: silent wrong results refused ---------------------------------------------------------------------
 
@@ -123,3 +153,91 @@ def robot_nominal_stiffness_no_robot_applies(tmp: Path) -> str:
 @case(6)
 def null_space_gain_no_robot_applies(tmp: Path) -> str:
     return compose_refused(["+experiment=smoke", "controller=cartesian_impedance", "controller.null_damping=1e12"])
+
+
+@case(7)
+def multirun_job_that_fails_leaves_its_siblings_complete(tmp: Path) -> str:
+    """``lfd -m`` of two jobs whose first fails at run time (its recordings are missing): the other still
+    runs and finishes with its summary, and the command ends naming job 0 and its folder."""
+    import numpy as np
+
+    from lfd.errors import InputError
+    from lfd.mocap import writers
+    from lfd.testing.mocap import make_recording
+    from lfd.world.markers import MarkersConfig
+
+    rec = make_recording(MarkersConfig(), np.random.default_rng(0), duration=2.0, rate=50.0)
+    good = writers.write_wide_csv(rec, tmp / "take.csv", truth=False)
+    sweep = tmp / "sweep"
+    paths = ",".join(str(p) for p in (tmp / "missing.csv", good))
+    argv = ["-m", "demos=csv", f"demos.path={paths}", "stages=[demos]", "progress=false", f"hydra.sweep.dir={sweep}"]
+    main = lfd_main([*argv, f"cache_dir={tmp / 'cache'}"], tmp)
+
+    def call():
+        err = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(err):
+                main()
+        except SystemExit as e:
+            last = [ln for ln in err.getvalue().splitlines() if ln.strip()][-1:]
+            done = [(sweep / str(j) / "summary.json").is_file() for j in range(2)]
+            if e.code and done == [False, True] and last and f"job 0 ({sweep / '0'})" in last[0]:
+                raise InputError(last[0]) from None
+            return f"exit {e.code}, summaries {done}: {last}"
+        return "exit 0"
+
+    return judge(call, right=lambda _: False)
+
+
+# -- 5: plugins cannot hang a run ------------------------------------------------------------------------
+
+ENDLESS_PLUGIN = """
+import sys, textwrap
+from pathlib import Path
+from lfd import registry
+from lfd.errors import LfdError
+
+f = Path(sys.argv[1])
+f.write_text(textwrap.dedent('''
+    from lfd.mocap.filters import FilterParams, KabschFilter
+    from lfd.registry import register
+
+    @register("filter", "spin", FilterParams)
+    class Spin(KabschFilter):
+        def process(self, rec, markers):
+            while True:
+                pass
+'''))
+registry.load_builtins()
+registry._load_file(f)
+try:
+    registry.build("filter", {"name": "spin"}).process(None, None)
+except LfdError as e:
+    print(e)
+    sys.exit(2)
+"""
+
+
+@case(5)
+def plugin_process_that_never_returns(tmp: Path) -> str:
+    """A plugin filter's ``process`` loops for ever: in the stage's process (its main thread) the per-call
+    limit (``LFD_PLUGIN_TIMEOUT_S``, here 1 s) ends it in one line naming the plugin and the method."""
+    import os
+    import subprocess
+    import sys
+
+    from lfd.errors import InputError
+
+    def call():
+        env = {**os.environ, "LFD_PLUGIN_TIMEOUT_S": "1"}
+        args = [sys.executable, "-c", ENDLESS_PLUGIN, str(tmp / "spin.py")]
+        try:
+            p = subprocess.run(args, capture_output=True, text=True, timeout=60, env=env)
+        except subprocess.TimeoutExpired:
+            return "still running after 60 s"
+        line = p.stdout.strip()
+        if p.returncode == 2 and "'spin': process ran past 1 s" in line:
+            raise InputError(line)
+        return line or p.stderr[-300:]
+
+    return judge(call, right=lambda _: False)
