@@ -18,8 +18,8 @@ from lfd.errors import ConfigError, InputError
 
 F64 = 8
 # recorded demonstrations state their count and common duration (``recorded_span``: read from the files'
-# headers and last rows); where they cannot, this typical length and count stand in (the synthetic
-# source states its own duration)
+# headers, first and last rows, a bag's metadata.yaml); where they cannot, this typical length and count
+# stand in (the synthetic source states its own duration)
 FILE_DEMO_DURATION_S = 60.0
 FILE_DEMO_TRIALS = 4
 # a (plugin) regressor without a query rate: a typical one, so that the estimate errs small

@@ -353,3 +353,15 @@ def test_damaged_bag_is_one_line(tmp_path, damage):
     with pytest.raises(InputError) as e:
         RosbagReader(params(), MarkersConfig()).read(tmp_path / "bad")
     assert str(tmp_path / "bad") in str(e.value) and "\n" not in str(e.value)
+
+
+def test_recorded_span_of_bags_is_the_duration_the_reader_finds(tmp_path):
+    """The memory pre-flight's count and duration of rosbag demonstrations, from metadata.yaml only,
+    are those the reader finds (the receive clock lags the header one by tens of ms)."""
+    for name in ("trial_a", "trial_b"):
+        rigid_bag(tmp_path / name, "sqlite3")
+    p = RosbagParams(path=str(tmp_path / "trial_*"), topics={"receptacle": "/tf_static"})
+    rec = RosbagReader(p, MarkersConfig()).read(tmp_path / "trial_a")
+    n, span = p.recorded_span()
+    assert n == 2
+    assert span == pytest.approx(rec.t[-1] - rec.t[0], abs=0.1)

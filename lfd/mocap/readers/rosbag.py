@@ -49,6 +49,20 @@ DISTROS = ("foxy", "galactic", "humble", "iron", "jazzy", "kilted")
 _DELETE_ACTIONS = (2, 3)  # visualization_msgs/Marker DELETE, DELETEALL
 
 
+def rosbag_span(folder) -> float | None:
+    """The bag's duration, s, from its ``metadata.yaml`` only (the receive clock: the memory pre-flight,
+    ``lfd.limits``); None when it does not tell (the reader says what is wrong)."""
+    import yaml
+
+    try:
+        with open(Path(folder) / "metadata.yaml", "rb") as f:
+            meta = yaml.safe_load(f.read(1 << 20))
+        span = float(meta["rosbag2_bagfile_information"]["duration"]["nanoseconds"]) * 1e-9
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+        return None
+    return span if span > 0 and np.isfinite(span) else None
+
+
 def bag_folders(pattern: str) -> list[Path]:
     """rosbag2 folders (holding metadata.yaml) matched by ``pattern``, directly or through a file inside."""
     found: dict[Path, None] = {}

@@ -15,7 +15,7 @@ from lfd.mocap.readers.c3d import c3d_span, read_c3d
 from lfd.mocap.readers.common import files_for
 from lfd.mocap.readers.csv_export import csv_span, read_csv
 from lfd.mocap.readers.npz import npz_span, read_npz
-from lfd.mocap.readers.rosbag import DISTROS, RosbagReader, bag_folders
+from lfd.mocap.readers.rosbag import DISTROS, RosbagReader, bag_folders, rosbag_span
 from lfd.registry import Params, register
 from lfd.stage import StageResult
 from lfd.types import MarkerRecording
@@ -103,6 +103,9 @@ class RosbagParams(FileDemosParams):
 
     def _files(self):
         return bag_folders(self.path)
+
+    def _span(self, path):
+        return rosbag_span(path)
 
 
 class _FileDemos:
