@@ -78,10 +78,8 @@ def finish(d: Path, n_jobs: int) -> int:
         return 0
     failed.sort(key=lambda r: r["job"])
     jobs = "; ".join(f"job {r['job']} ({r['dir']}): {r['error']}" for r in failed)
-    print(
-        f"lfd: {len(failed)} of {n_jobs} multirun jobs failed, the others' run folders are complete: {jobs}",
-        file=sys.stderr,
-    )
+    which = f"all {n_jobs}" if len(failed) >= n_jobs else f"{len(failed)} of {n_jobs} (the others finished)"
+    print(f"lfd: {which} multirun jobs failed: {jobs}", file=sys.stderr)
     return int(failed[0]["exit_code"]) or 1
 
 
