@@ -196,8 +196,10 @@ def test_default_replay_has_no_situations():
 @pytest.mark.slow
 def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     """The user's command: demonstrations in varying frames, replays with the box 20 mm / 15 deg away (and the
-    trial's own displacement observed too: what this compares is following the box, not perception)."""
+    trial's own displacement observed too: what this compares is following the box, not perception). At the
+    smoke size (10 s demonstrations, a 3 x 3 grid of bases): the outcome is the default size's, in half the time."""
     common = [
+        "scale=smoke",
         "markers=box",
         "demos.box_spread=[0.025,20]",
         "demos.receptacle_spread=[0.1,15]",
@@ -208,8 +210,6 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
         "replay.situations.box_mm=20",
         "replay.situations.box_yaw_deg=15",
         "replay.situations.observe_displacement=true",
-        "regressor.figures=false",
-        "filter.figures=false",
         f"cache_dir={tmp_path / 'cache'}",
     ]
     out = {}
