@@ -29,6 +29,8 @@ def test_selected_from_the_command_line_and_less_noisy_than_kabsch(lfd_cli, tmp_
         "stages=[demos,filter]",
         "demos.n_trials=1",
         "demos.duration=10",
+        "demos.render=false",  # the scene's render and plots cost as much as the rest of the run
+        "demos.plot=false",
         f"cache_dir={tmp_path / 'cache'}",
         "filter.figures=false",
         "progress=false",
