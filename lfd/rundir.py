@@ -18,6 +18,7 @@ import json
 import os
 import re
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -106,11 +107,11 @@ def check_before_hydra(d: Path, setting: str) -> None:
         )
 
 
-def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path | None:
+def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> list[str]:
     """Before Hydra writes anything: one folder per job of a multirun, and the folder Hydra writes
     ``.hydra/`` into is new, empty or an lfd run. ``given``: the ``hydra.run.dir``/``hydra.sweep.dir``
-    of the command line; ``run_dirs``: each job's run_dir. Returns the run_dir Hydra should use as
-    its own folder (when the current folder is read-only), or None."""
+    of the command line; ``run_dirs``: each job's run_dir. Returns the Hydra overrides that put Hydra's
+    own record of this command into ``run_dir`` (``hydra_record``), or none."""
     if multirun:
         dirs = [str(Path(d).expanduser().resolve()) for d in run_dirs if d]
         if len(set(dirs)) < len(dirs) or (dirs and len(dirs) < len(run_dirs)):
@@ -119,7 +120,7 @@ def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path 
                 f"one folder; leave run_dir out (each job gets its own under hydra.sweep.dir) "
                 f"or sweep it too (run_dir=A,B,...)"
             )
-        return None
+        return []
     if "hydra.run.dir" in given:
         check_before_hydra(Path(given["hydra.run.dir"]), "hydra.run.dir")
         if run_dirs[0]:  # Hydra's folder elsewhere (or inside run_dir): run_dir itself is checked now too
@@ -127,12 +128,21 @@ def hydra_folder(given: dict[str, str], multirun: bool, run_dirs: list) -> Path 
     elif run_dirs[0]:
         d = Path(run_dirs[0]).expanduser()
         check_run_dir(d)
-        # Hydra writes outputs/<date>/<time> into the current folder; where it cannot, run_dir is its folder
-        if not os.access(Path.cwd(), os.W_OK) and not set(str(d)) & set("'\"${}\\"):
-            check_before_hydra(d, "run_dir")
+        if not set(str(d)) & set("'\"${}\\"):  # a path an override can quote; else Hydra's outputs/ as ever
             check_writable(d)
-            return d
-    return None
+            return hydra_record(d)
+    return []
+
+
+def hydra_record(run_dir: Path) -> list[str]:
+    """Hydra's folder for a ``run_dir=`` run is the run folder itself: its log appends to ``<run_dir>/app.log``
+    and each command's composed config goes to its own ``.hydra/<date>_<time>/`` (a later command, resumed
+    or refused, never rewrites an earlier one's), and nothing is left in ``outputs/`` of the current folder."""
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    sub, n = stamp, 1
+    while (Path(run_dir) / ".hydra" / sub).exists():
+        sub, n = f"{stamp}_{n}", n + 1
+    return [f"hydra.run.dir='{run_dir}'", f"hydra.output_subdir='.hydra/{sub}'"]
 
 
 def probe_write(folder: Path) -> None:

@@ -54,6 +54,13 @@ def test_a_run_writes_summary_and_artefacts(lfd_cli, lab):
     again = _lfd(lfd_cli, lab, "demos=tiny", "demos.n=4", "stages=[demos]", "run_dir=out")
     assert "demos        cached" in again.stdout
     assert json.loads((lab / "out/summary.json").read_text())["demos"] == s["demos"]
+    # Hydra's record stays in the run folder: no outputs/<date>/<time>/ here, the log of both commands
+    # (stage lines and table) in out/app.log, each command's composed config in its own .hydra/<stamp>/
+    assert not (lab / "outputs").exists()
+    log = (lab / "out/app.log").read_text()
+    assert log.count("run directory:") == 2 and "demos        running" in log and "demos        cached" in log
+    records = sorted((lab / "out/.hydra").iterdir())
+    assert len(records) == 2 and all((d / "overrides.yaml").is_file() for d in records)
 
 
 def _multirun_summaries(lab):

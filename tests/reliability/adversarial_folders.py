@@ -275,7 +275,7 @@ def resume_never_searches_a_users_folder(tmp: Path) -> str:
 
 @case(7)
 def read_only_current_folder_with_run_dir_elsewhere(tmp: Path) -> str:
-    """Hydra would write outputs/ into the current folder: where it cannot, run_dir is Hydra's folder."""
+    """Hydra would write outputs/ into the current folder: run_dir is Hydra's folder (writable or not)."""
     from lfd.rundir import hydra_folder
     from tests.reliability.adversarial import chdir
 
@@ -284,9 +284,8 @@ def read_only_current_folder_with_run_dir_elsewhere(tmp: Path) -> str:
     os.chmod(here, 0o555)
     try:
         with chdir(here):
-            writable = os.access(here, os.W_OK)  # root writes anyway: then Hydra's outputs/ go there as ever
             return judge(
-                lambda: hydra_folder({}, False, [tmp / "r"]), right=lambda d: d == (None if writable else tmp / "r")
+                lambda: hydra_folder({}, False, [tmp / "r"]), right=lambda d: d[0] == f"hydra.run.dir='{tmp / 'r'}'"
             )
     finally:
         os.chmod(here, 0o755)

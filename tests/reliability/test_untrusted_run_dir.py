@@ -99,7 +99,7 @@ def test_lfd_aggregate_refuses_a_job_with_a_foreign_artefact_type(finished_run, 
     bad = None
     for n in (0, 1):
         job = _copy(finished_run, sweep / str(n))
-        (job / ".hydra").mkdir()
+        (job / ".hydra").mkdir(exist_ok=True)  # the copied run has its own commands' records there
         (job / ".hydra" / "overrides.yaml").write_text(f"- regressor.n_components={4 + n}\n")
         if n == 1:
             bad = poison(job, "regressor", "reference", proof)
