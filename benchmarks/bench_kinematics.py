@@ -382,9 +382,9 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     from lfd.geometry import se3_inv
     from lfd.kinematics.robot import robot_config
     from lfd.sim.config import ReplayConfig, Situations
+    from lfd.sim.plan import ReplayPlan
     from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
     from lfd.sim.situation_references import Resolver, oracle_reference
-    from lfd.sim.trial import ReplayPlan
     from lfd.testing.replay import scripted_task
     from lfd.world.markers import MarkersConfig
     from lfd.world.scene import T_W_R

@@ -25,7 +25,7 @@ _BARE: dict = {}  # a bare-loop worker's model and controls (set by _bare_init)
 def _plan(n_trials: int = 1, **replay):
     from lfd.kinematics.robot import robot_config
     from lfd.sim.config import ReplayConfig
-    from lfd.sim.trial import ReplayPlan
+    from lfd.sim.plan import ReplayPlan
     from lfd.testing.replay import scripted_task
     from lfd.world.scene import T_W_R
     from lfd.world.task import TaskConfig
@@ -139,7 +139,7 @@ def _bare_init(plan, tau, grip) -> None:
     import mujoco
 
     from lfd.sim.robot import RobotIndex
-    from lfd.sim.trial import build_model, control_reference
+    from lfd.sim.trial_setup import build_model, control_reference
 
     m = build_model(plan)
     _, ref = control_reference(plan, False)
@@ -151,7 +151,7 @@ def _bare_trial(disp) -> float:
     loop; loop seconds."""
     import mujoco
 
-    from lfd.sim.trial import start_trial
+    from lfd.sim.trial_setup import start_trial
 
     W = _BARE
     m, d, idx, tau, grip = W["m"], W["d"], W["idx"], W["tau"], W["grip"]

@@ -47,8 +47,8 @@ from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.safe_io import read_bytes
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.config import ReplayConfig
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
-from lfd.sim.trial import ReplayPlan
 from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages import SPECS
 from lfd.stages.placement import base_height, keep_out_points

@@ -25,7 +25,8 @@ from lfd.errors import ConfigError
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.gripper_command import grasp_levels, grasp_state
 from lfd.sim.own_model import OwnModel
-from lfd.sim.trial import ReplayPlan, own_model
+from lfd.sim.plan import ReplayPlan
+from lfd.sim.trial_setup import own_model
 from lfd.world import ft_sensor as FT
 
 DLS = 1e-4  # damping of the correction's least squares (m^2): negligible away from singularities

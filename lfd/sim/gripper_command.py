@@ -10,7 +10,7 @@ import numpy as np
 from lfd.sim.config import ReplayConfig
 
 if TYPE_CHECKING:
-    from lfd.sim.trial import ReplayPlan
+    from lfd.sim.plan import ReplayPlan
 
 
 def grasp_state(d: np.ndarray, close_below: float, open_above: float) -> np.ndarray:

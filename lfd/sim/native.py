@@ -59,9 +59,10 @@ from lfd.sim.adapter import Adapter, adaptation_active, plan_context
 from lfd.sim.contacts import LABELS
 from lfd.sim.gripper_command import gripper_schedule
 from lfd.sim.native_model import NativeModel, check_native, native_model
+from lfd.sim.plan import ReplayPlan, TrialResult
 from lfd.sim.sensing import box_pose_R, gripper_touches_box, sensed_wrench
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import ReplayPlan, TrialResult, control_reference, own_model, randomise_physics, start_trial
+from lfd.sim.trial_setup import control_reference, own_model, randomise_physics, start_trial
 from lfd.world import ft_sensor as FT
 from lfd.world.scene import GRAVITY, T_W_R
 

@@ -13,9 +13,10 @@ import numpy as np
 from lfd.errors import LfdError
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.contacts import geom_classes, pair_table
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.robot import GRIPPER_PREFIX, PREFIX, RobotIndex
 from lfd.sim.sensing import ft_columns
-from lfd.sim.trial import ReplayPlan, build_spec, compile_replay
+from lfd.sim.trial_setup import build_spec, compile_replay
 from lfd.world.robot_error import IDEAL_DYNAMICS, NO_LAG_HZ
 
 SUPPORTED = ("joint_impedance",)

@@ -17,8 +17,10 @@ from lfd.sim.adapter import adapter_factory
 from lfd.sim.contacts import geom_classes
 from lfd.sim.gripper_command import gripper_schedule
 from lfd.sim.native import run_trials_native
+from lfd.sim.plan import ReplayPlan, TrialResult
 from lfd.sim.robot import RobotIndex
-from lfd.sim.trial import ReplayPlan, TrialResult, build_model, control_reference, own_model, run_trial
+from lfd.sim.trial import run_trial
+from lfd.sim.trial_setup import build_model, control_reference, own_model
 
 _WORKER: dict = {}  # this process's worker state (set by init_worker)
 

@@ -6,8 +6,9 @@ import numpy as np
 
 from lfd.plotting import pyplot, save_figure
 from lfd.sim import pool
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import init_worker
-from lfd.sim.trial import ReplayPlan, run_trial
+from lfd.sim.trial import run_trial
 
 
 def render_trial(

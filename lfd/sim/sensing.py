@@ -11,7 +11,7 @@ from lfd.geometry import matrix_to_quat
 from lfd.world import ft_sensor as FT
 
 if TYPE_CHECKING:
-    from lfd.sim.trial import ReplayPlan
+    from lfd.sim.plan import ReplayPlan
 
 
 def ft_columns(m) -> np.ndarray:

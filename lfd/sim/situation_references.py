@@ -78,7 +78,7 @@ class Regenerator:
 
 def expected_box(cfg, placement, fallback: np.ndarray) -> np.ndarray:
     """(4, 4) the box the nominal plan grasps: the start its planned grasp and release seat exactly
-    (:func:`lfd.sim.trial.seat_box_start`; the robot's own plan, no truth), else centred under the planned
+    (:func:`lfd.sim.box_start.seat_box_start`; the robot's own plan, no truth), else centred under the planned
     grasp, else ``fallback`` [x, y, yaw] (a plan that never closes)."""
     args = (placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot)
     start = seat_box_start(*args, cfg.replay)

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.robot import RobotIndex
-from lfd.sim.trial import ReplayPlan, build_model
+from lfd.sim.trial_setup import build_model
 from lfd.sim.true_arm import tool_poses_in_R
 from lfd.world.scene import T_W_R
 

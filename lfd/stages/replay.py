@@ -25,11 +25,11 @@ from lfd.sim.accuracy import release_errors
 from lfd.sim.adapter import grasp_window
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sample_displacements
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.plots import plot_displacement
 from lfd.sim.pool import run_trials
 from lfd.sim.render import render_trial
 from lfd.sim.situations import observes, perceiving, run_situations
-from lfd.sim.trial import ReplayPlan
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors

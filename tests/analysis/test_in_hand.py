@@ -5,8 +5,8 @@ import numpy as np
 from lfd.analysis.seating import carry_index, fold_yaw_deg, in_hand_offsets
 from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.config import ReplayConfig
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.tool_pose import tool_poses_R
-from lfd.sim.trial import ReplayPlan
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
 

@@ -221,7 +221,7 @@ def test_a_step_that_would_soften_the_contacts_is_refused(scripted):
     from pydantic import ValidationError
 
     from lfd.sim.config import ReplayConfig
-    from lfd.sim.trial import build_model, contact_geoms
+    from lfd.sim.trial_setup import build_model, contact_geoms
     from lfd.world.scene import SOLREF
 
     with pytest.raises(ValidationError, match="half the contacts' time constant"):

@@ -8,9 +8,9 @@ from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.config import Randomise, ReplayConfig
 from lfd.sim.contacts import CLASSES, PenetrationTracker, geom_classes
 from lfd.sim.gripper_command import grasp_state, gripper_schedule
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import RobotIndex, add_robot
-from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.scene import T_W_R, build_scene

@@ -8,9 +8,9 @@ import pytest
 from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.config import Displacement, ReplayConfig
 from lfd.sim.displacement import sample_displacements
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.sim.success import seated_checks
-from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig

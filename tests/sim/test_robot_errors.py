@@ -8,7 +8,7 @@ from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.own_model import OwnModel
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import chain_links
-from lfd.sim.trial import build_model
+from lfd.sim.trial_setup import build_model
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.types import Calibration
 from lfd.world.ft_sensor import FTSensorConfig

@@ -15,10 +15,10 @@ from lfd.errors import ConfigError
 from lfd.geometry import se3_inv, so3_log
 from lfd.kinematics.robot import robot_config
 from lfd.sim.config import ReplayConfig, Situations
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
 from lfd.sim.situation_references import expected_box, oracle_reference, reference_for
 from lfd.sim.situations import follows_box, observes, perceiving, run_situations
-from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.markers import MarkersConfig
 from lfd.world.robot_error import RobotTruth

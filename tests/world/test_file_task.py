@@ -10,8 +10,8 @@ from lfd import registry
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import robot_config
 from lfd.sim.config import ReplayConfig
+from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
-from lfd.sim.trial import ReplayPlan
 from lfd.testing.replay import scripted_task
 from lfd.world.scene import T_W_R
 
