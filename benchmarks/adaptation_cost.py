@@ -23,7 +23,7 @@ from lfd import api
 from lfd.errors import LfdError
 from lfd.sim import pool
 from lfd.sim.true_arm import draw_sim_robot
-from lfd.stages.replay import prepare_plan
+from lfd.stages.replay_plan import prepare_plan
 
 
 def main(argv=None) -> int:

@@ -1,4 +1,5 @@
-"""The pipeline's stages, one module per stage, named as the user types it in ``stages=[...]``.
+"""The pipeline's stages, one module per stage, named as the user types it in ``stages=[...]``; a stage's
+parts that are concepts of their own sit beside it as ``<stage>_<part>.py`` (``replay_plan``, ``replay_summary``).
 
 Each module exports ``SPEC`` (name, config sections it reads, stages it needs, stages whose artefacts it
 uses when they ran, its function).

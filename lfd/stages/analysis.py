@@ -25,7 +25,7 @@ from lfd.geometry import quat_to_matrix
 from lfd.sim.displacement import demonstrated_spread, displacement_sigma, sweep_axes
 from lfd.sim.tool_pose import tool_poses_R
 from lfd.stage import StageResult, StageSpec
-from lfd.stages.replay import prepare_plan
+from lfd.stages.replay_plan import prepare_plan
 from lfd.summary_table import format_table
 
 

@@ -38,7 +38,7 @@ from lfd.sim.config import ReplayConfig
 from lfd.sim.displacement import sample_displacements
 from lfd.sim.pool import run_trials
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
-from lfd.stages.replay import prepare_plan
+from lfd.stages.replay_plan import prepare_plan
 from lfd.studies.aggregate_common import t_interval
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError

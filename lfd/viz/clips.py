@@ -9,7 +9,7 @@ Replay (artefacts replay/replay, placement/placement, calibration/calibration; t
 ``robot`` and ``replay`` sections from the replay stage's manifest): the scene of
 ``lfd.world.scene.build_scene`` with the arm attached by ``lfd.sim.robot.add_robot`` at the base the
 replay simulated, i.e. the robot's *true* base ``Calibration.T_R_S_true`` (else
-``lfd.world.robot_error.robot_truth`` of the placement's base, as ``lfd.stages.replay.prepare_plan``
+``lfd.world.robot_error.robot_truth`` of the placement's base, as ``lfd.stages.replay_plan.prepare_plan``
 does). ``Replay.q`` holds the true joint angles, so arm, gripper and box agree. The Replay
 artefact does not log the fingers: they follow the placement's finger distance d(t), stopped at
 the box's width wherever the box lies between the pads.

@@ -10,7 +10,7 @@ from lfd.geometry import matrix_to_quat, rot_x
 from lfd.sim.adapter import grasp_window
 from lfd.sim.pool import run_trials
 from lfd.sim.success import seated_checks, seated_poses
-from lfd.stages.replay import collect, summarize
+from lfd.stages.replay_summary import collect, summarize
 from lfd.world.task import TaskConfig
 from tests.sim.test_replay_trials import make_plan
 

@@ -13,7 +13,7 @@ from lfd.kinematics.robot import RobotModel
 from lfd.sim import adapter as adapter_mod
 from lfd.sim.config import ReplayConfig
 from lfd.sim.pool import run_trials
-from lfd.stages.replay import collect
+from lfd.stages.replay_summary import collect
 from lfd.testing.replay import scripted_task
 from lfd.world import ft_sensor as FT
 from tests.sim.test_replay_trials import ROBOT, TASK, make_plan

@@ -127,7 +127,7 @@ def test_every_calibration_arm_faces_the_same_robot():
 
     from lfd import registry
     from lfd.sim.config import ReplayConfig
-    from lfd.stages.replay import prepare_plan
+    from lfd.stages.replay_plan import prepare_plan
     from lfd.testing.replay import scripted_task
 
     placement, _ = scripted_task(TASK, robot_config(), time_scale=0.5, rate=50.0)
