@@ -179,3 +179,11 @@ def test_the_checks_see_a_cycle_and_an_upward_import():
     _, edges = graph()
     assert ("lfd.studies", "lfd.stages") in edges and ("lfd.stages", "lfd.analysis") in edges
     assert _cycles({**edges, ("lfd.analysis", "lfd.studies"): ["made up"]}) != []
+
+
+MAX_MODULE_LINES = 400  # docs/concepts.md, "Map of the code": past this a module is split by concept
+
+
+def test_no_module_is_over_400_lines():
+    long = {m: n for m, p in modules().items() if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert long == {}, f"modules over {MAX_MODULE_LINES} lines (split them by concept): {long}"
