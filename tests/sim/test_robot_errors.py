@@ -8,7 +8,7 @@ from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.own_model import OwnModel
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import chain_links
-from lfd.sim.trial import build_model
+from lfd.sim.trial_setup import build_model
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.types import Calibration
 from lfd.world.ft_sensor import FTSensorConfig
@@ -127,7 +127,7 @@ def test_every_calibration_arm_faces_the_same_robot():
 
     from lfd import registry
     from lfd.sim.config import ReplayConfig
-    from lfd.stages.replay import prepare_plan
+    from lfd.stages.replay_plan import prepare_plan
     from lfd.testing.replay import scripted_task
 
     placement, _ = scripted_task(TASK, robot_config(), time_scale=0.5, rate=50.0)
