@@ -9,17 +9,18 @@
 # The receptacle moved on the table instead (9 jobs):
 #   lfd -m +experiment=generalisation replay.situations.box_mm=0 replay.situations.box_yaw_deg=0 \
 #       replay.situations.receptacle_mm=0,50,100
-# Levels beyond demos.box_spread / receptacle_spread are extrapolation (each trial says which).
+# Levels beyond task.held_spread / fixed_spread are extrapolation (each trial says which).
 # The trial's own displacement (replay.displacement) is unobserved; replay.situations.observe_displacement=true
 # shows it to the mocap too, replay.perception=mocap makes gmr follow the observed box as well (the table's
 # `observes` column says what each regressor saw).
 defaults:
-  - override /demos: synthetic   # the spreads are the synthetic world's
+  - override /demos: synthetic   # the synthetic world draws the task's spreads
   - override /markers: box
 demos:
   n_trials: 8
-  box_spread: [0.025, 20.0]
-  receptacle_spread: [0.1, 15.0]
+task:
+  held_spread: [0.025, 20.0]
+  fixed_spread: [0.1, 15.0]
 replay:
   n_trials: 20
   situations:

@@ -1,4 +1,4 @@
-"""Per-trial displacements of the box's start pose (section ``replay.displacement``)."""
+"""Per-trial displacements of the held part's start pose (section ``replay.displacement``)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from lfd.sim.config import Displacement
 
 
 class DemoSpread(NamedTuple):
-    """How the demonstrations' box starts spread around task.box_start: normal sigmas plus a uniform half-width."""
+    """How the demonstrations' held-part starts spread around task.part_start: normal sigmas plus a uniform
+    half-width."""
 
     sigma_m: float  # x and y, 1 sigma
     sigma_deg: float  # yaw, 1 sigma
@@ -19,9 +20,10 @@ class DemoSpread(NamedTuple):
     spread_deg: float = 0.0  # yaw, uniform +-
 
 
-def demonstrated_spread(demos) -> DemoSpread:
-    """The spread of the synthetic demonstrations' box starts (``demos.box_offset``, ``box_deg``, ``box_spread``;
-    lfd.synth.simulate draws them so). ConfigError for a source that does not say how it spread them."""
+def demonstrated_spread(demos, task) -> DemoSpread:
+    """The spread of the synthetic demonstrations' held-part starts (``demos.box_offset``, ``box_deg``,
+    ``task.held_spread``; lfd.synth.simulate draws them so). ConfigError for a source that does not say
+    how it spread them."""
     if demos.name != "synthetic":
         raise ConfigError(
             f"config error: replay.displacement.distribution=demonstrated with "
@@ -29,7 +31,7 @@ def demonstrated_spread(demos) -> DemoSpread:
             "demonstrations' box starts); for recorded demonstrations give distribution=normal with "
             "pos_mm and yaw_deg"
         )
-    m, deg = demos.box_spread
+    m, deg = task.held_spread
     return DemoSpread(float(demos.box_offset), float(demos.box_deg), float(m), float(deg))
 
 

@@ -148,11 +148,11 @@ def run_plans(plans: list, indices: list[int], disps: np.ndarray, workers: int, 
 
 
 def within_spread(cfg, sit: Situation) -> bool | None:
-    """The situation inside the demonstrations' spread (demos.box_spread / receptacle_spread, per axis);
+    """The situation inside the demonstrations' spread (task.held_spread / fixed_spread, per axis);
     None when the demonstrations say nothing about their spread."""
     if cfg.demos.name != "synthetic":
         return None
-    bs, rs = cfg.demos.box_spread, cfg.demos.receptacle_spread
+    bs, rs = cfg.task.held_spread, cfg.task.fixed_spread
     tol = 1e-9
     b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
     return bool(

@@ -112,7 +112,9 @@ def replay_outcomes(ctx, inputs) -> dict | None:
         cols.update(hand_x_mm=hand["x_mm"], hand_y_mm=hand["y_mm"], hand_yaw_deg=hand["yaw_deg"])
     cols.update(signature_columns(rep.t, rep.wrench, rep.box_pose, phases))
     table = to_table(cols)
-    mm, deg = displacement_sigma(dcfg, demonstrated_spread(cfg.demos) if dcfg.distribution == "demonstrated" else None)
+    mm, deg = displacement_sigma(
+        dcfg, demonstrated_spread(cfg.demos, cfg.task) if dcfg.distribution == "demonstrated" else None
+    )
     scales = {"dx_mm": mm, "dy_mm": mm, "dyaw_deg": deg}
     roles = cfg.task.phases  # the task's analysis windows, as (first, last) demonstration phase
     windows = {

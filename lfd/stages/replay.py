@@ -396,7 +396,7 @@ def run_replay(ctx, inputs) -> StageResult:
     )
     plan, retarget_err = prepare_plan(cfg, placement, cal, seed=world_seed, truth=truth, reference=reference)
     dcfg = cfg.replay.displacement
-    spread = demonstrated_spread(cfg.demos) if dcfg.distribution == "demonstrated" else None
+    spread = demonstrated_spread(cfg.demos, cfg.task) if dcfg.distribution == "demonstrated" else None
     disp = sample_displacements(dcfg, cfg.replay.n_trials, ctx.rng("replay"), spread)
     t0 = time.perf_counter()
     if cfg.replay.situations.enabled or cfg.replay.perception == "mocap":

@@ -40,6 +40,7 @@ from lfd.world.ft_sensor import FTSensorConfig, describe
 from lfd.world.markers import resolve_layout
 from lfd.world.scene import SOLIMP, SOLREF, T_W_R, TIMESTEP
 from lfd.world.situations import draw_situation, situation_rng
+from lfd.world.task import TaskBase
 
 log = logging.getLogger("lfd")
 
@@ -49,7 +50,9 @@ MANIFEST = "manifest.json"
 OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may replace its files
 # fields that change no file (pictures, where the files go)
 _NOT_HASHED = ("render", "plot", "output_dir", "name")
-_SPREADS = ("box_spread", "receptacle_spread")
+# the task's demonstrated spread, hashed where the demos section held it before it moved to the task
+# (under the old name, left out at its default: off), so demonstrations generated before keep their key
+_SPREADS = {"held_spread": "box_spread", "fixed_spread": "receptacle_spread"}
 
 
 def check_names(params: SyntheticParams, layout) -> None:
@@ -75,9 +78,10 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
     }
     if layout.box:
         lay["box"] = {k: v.tolist() for k, v in layout.box.items()}
-    for k in _SPREADS:  # left out at their default (off), so the key of a run without them stays the same
-        if p.get(k) == list(SyntheticParams.model_fields[k].default):
-            p.pop(k)
+    t = task.model_dump(mode="json")
+    for k, old in _SPREADS.items():
+        if (v := t.pop(k)) != list(TaskBase.model_fields[k].default):
+            p[old] = v
     sensor = sensor or FTSensorConfig()
     # the scene's physics is code, not config: hashed too, so a change of the contact world is a new key
     physics = {"timestep": TIMESTEP, "solref": list(SOLREF), "solimp": list(SOLIMP)}
@@ -85,7 +89,7 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
         {
             "version": GENERATOR_VERSION,
             "demos": p,
-            "task": task.model_dump(mode="json"),
+            "task": t,
             "markers": lay,
             "seed": int(seed),
             "ft_sensor": sensor.model_dump(mode="json"),
@@ -136,7 +140,7 @@ def generate(
     inserted, penetration = [], []
     for i in trials:
         rng = np.random.default_rng([int(seed), i])
-        situation = draw_situation(params.box_spread, params.receptacle_spread, situation_rng(seed, i))
+        situation = draw_situation(task.held_spread, task.fixed_spread, situation_rng(seed, i))
         sim = world.simulate(rng, situation)
         rec = record(sim, layout, params, world.T_W_R, task.gripper.open_width, rng, f"trial_{i:02d}", sensor)
         penetration.append(sim.penetration_by_pair_mm)

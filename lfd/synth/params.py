@@ -10,6 +10,9 @@ from pydantic import Field, model_validator
 
 from lfd.registry import Params
 
+# demos keys of earlier releases that are the task's now (lfd.world.task.TaskBase)
+MOVED_TO_TASK = {"box_spread": "held_spread", "receptacle_spread": "fixed_spread"}
+
 
 class SyntheticParams(Params):
     # trials --------------------------------------------------------------------------------------
@@ -101,16 +104,6 @@ class SyntheticParams(Params):
     tremor_band: tuple[float, float] = Field((8.0, 12.0), description="tremor frequency band, Hz")
     box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.part_start, m")
     box_deg: float = Field(5.0, ge=0, le=30, description="box initial yaw around task.part_start, deg")
-    box_spread: tuple[float, float] = Field(
-        (0.0, 0.0),
-        description="[m, deg]: the box start also drawn per trial uniformly within +-m in x and y and "
-        "+-deg in yaw around task.part_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])",
-    )
-    receptacle_spread: tuple[float, float] = Field(
-        (0.0, 0.0),
-        description="[m, deg]: the receptacle's pose drawn per trial uniformly within +-m in x and y "
-        "and +-deg in yaw about its origin, around task.p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])",
-    )
     twist: bool = Field(
         True, description="the task includes a twist about the vertical after seating (false: no phase 'twist' at all)"
     )
@@ -120,6 +113,16 @@ class SyntheticParams(Params):
     # pictures ------------------------------------------------------------------------------------
     render: bool = Field(True, description="offscreen render of the scene (skipped with a warning if no GL works)")
     plot: bool = Field(True, description="plot of one trial's markers, finger distance and wrench")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _moved(cls, data):
+        """The keys that moved to the task (it owns its parts, and so their demonstrated spread): one line
+        naming the new key."""
+        for old, new in MOVED_TO_TASK.items():
+            if isinstance(data, dict) and old in data:
+                raise ValueError(f"{old} moved to the task: give task.{new}=[m, deg] instead (docs/tasks.md)")
+        return data
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -133,10 +136,6 @@ class SyntheticParams(Params):
         lo, hi = self.tremor_band
         if not 0 < lo <= hi:
             raise ValueError(f"tremor_band={[lo, hi]}: expected 0 < low <= high Hz")
-        for name in ("box_spread", "receptacle_spread"):
-            m, deg = getattr(self, name)
-            if not (0 <= m <= 0.3 and 0 <= deg <= 180):
-                raise ValueError(f"{name}={[m, deg]}: expected [0 <= m <= 0.3, 0 <= deg <= 180]")
         if self.swap_markers is not None and self.swap_markers[0] == self.swap_markers[1]:
             raise ValueError(f"swap_markers={list(self.swap_markers)}: expected two different labels")
         return self

@@ -2,7 +2,7 @@
 
 A :class:`Situation` moves the box start around ``task.box_start`` (in the nominal {R}) and the
 receptacle around ``task.p_W_R`` / ``yaw_W_R`` (in {W}, about its own origin). The demonstrations
-draw one per trial from ``demos.box_spread`` / ``demos.receptacle_spread`` (uniform within the
+draw one per trial from ``task.held_spread`` / ``task.fixed_spread`` (uniform within the
 half-widths) on a random stream of their own, so that a run without spreads draws nothing and
 stays bit-identical.
 """

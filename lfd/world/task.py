@@ -95,12 +95,32 @@ class TaskBase(Params):
     )
     tolerance: SuccessCriteria = SuccessCriteria()
     gripper: GripperGeometry = GripperGeometry()
+    # the demonstrated spread of the parts: how the demonstrations' starts vary (the synthetic world
+    # draws them so; distribution=demonstrated replays it, and the situations say what lies within it)
+    held_spread: tuple[float, float] = Field(
+        (0.0, 0.0),
+        description="[m, deg]: the held part's start also drawn per demonstration uniformly within +-m in x "
+        "and y and +-deg in yaw around part_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])",
+    )
+    fixed_spread: tuple[float, float] = Field(
+        (0.0, 0.0),
+        description="[m, deg]: the fixed part's pose drawn per demonstration uniformly within +-m in x and y "
+        "and +-deg in yaw about {R}'s origin, around p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])",
+    )
 
     def __init__(self, params: TaskBase | None = None, /, **data):
         """``Model(**fields)``, or ``Model(validated_section)`` as the registry builds an implementation."""
         if params is not None:
             data = {**params.model_dump(exclude={"name"}), **data}
         super().__init__(**data)
+
+    @field_validator("held_spread", "fixed_spread")
+    @classmethod
+    def _spread(cls, v: tuple[float, float], info) -> tuple[float, float]:
+        m, deg = v
+        if not (0 <= m <= 0.3 and 0 <= deg <= 180):
+            raise ValueError(f"{info.field_name}={[m, deg]}: expected [0 <= m <= 0.3, 0 <= deg <= 180]")
+        return v
 
     @field_validator("success")
     @classmethod

@@ -199,8 +199,8 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     trial's own displacement observed too: what this compares is following the box, not perception)."""
     common = [
         "markers=box",
-        "demos.box_spread=[0.025,20]",
-        "demos.receptacle_spread=[0.1,15]",
+        "task.held_spread=[0.025,20]",
+        "task.fixed_spread=[0.1,15]",
         "demos.n_trials=8",
         "replay.n_trials=2",
         "replay.workers=1",

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from lfd import registry
+from lfd.composition import compose_checked
 from lfd.errors import ConfigError, InputError
 from lfd.geometry import se3_inv, so3_log
 from lfd.stages.filter import run_filter
@@ -17,7 +18,8 @@ from lfd.world.task import TaskConfig
 from tests.helpers import composed, stage_context
 from tests.synth.conftest import SHORT, make_ctx, run_demos
 
-SPREAD = {**SHORT, "n_trials": 4, "box_spread": [0.05, 30.0], "receptacle_spread": [0.1, 45.0]}
+SPREAD = {**SHORT, "n_trials": 4}
+SPREAD_TASK = TaskConfig(held_spread=(0.05, 30.0), fixed_spread=(0.1, 45.0))
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +30,7 @@ def box_markers():
 @pytest.fixture(scope="module")
 def spread_run(tmp_path_factory, box_markers):
     tmp = tmp_path_factory.mktemp("situations")
-    ctx = make_ctx(tmp, SPREAD, seed=3, markers=box_markers)
+    ctx = make_ctx(tmp, SPREAD, seed=3, markers=box_markers, task=SPREAD_TASK)
     demos = run_demos(ctx, SPREAD)
     fctx = stage_context(
         tmp / "run",
@@ -121,8 +123,13 @@ def test_no_spread_draws_nothing_and_keeps_the_cache_key():
     layout = resolve_layout(None)
     task = TaskConfig()
     k0 = cache_key(SyntheticParams(), task, layout, 0)
-    assert cache_key(SyntheticParams(box_spread=(0.0, 0.0)), task, layout, 0) == k0
-    assert cache_key(SyntheticParams(box_spread=(0.01, 0.0)), task, layout, 0) != k0
+    assert cache_key(SyntheticParams(), TaskConfig(held_spread=(0.0, 0.0)), layout, 0) == k0
+    assert cache_key(SyntheticParams(), TaskConfig(held_spread=(0.01, 0.0)), layout, 0) != k0
+    assert cache_key(SyntheticParams(), TaskConfig(fixed_spread=(0.01, 0.0)), layout, 0) != k0
+    # the keys of demonstrations generated before the spreads moved from demos to the task
+    assert k0 == "37081895e35f563d"
+    spread = TaskConfig(held_spread=(0.01, 0.0), fixed_spread=(0.1, 5.0))
+    assert cache_key(SyntheticParams(), spread, layout, 0) == "ddaca48da127bc90"
     assert (
         cache_key(SyntheticParams(), task, resolve_layout(MarkersConfig.model_validate(composed("markers", "box"))), 0)
         != k0
@@ -139,10 +146,15 @@ def test_bad_box_markers_and_spreads_are_one_line_errors():
         MarkersConfig(box={"B1": (0, 0, 0.05), "B2": (0.01, 0, 0.05), "B3": (0.02, 0, 0.05)})
     with pytest.raises(ValueError, match="repeated: R1"):
         MarkersConfig(box={"R1": (0, 0, 0.05), "B2": (0.02, 0, 0.05), "B3": (0, 0.02, 0.05)})
-    with pytest.raises(ValueError, match=r"box_spread=\[0.5, 30.0\]: expected"):
-        SyntheticParams(box_spread=(0.5, 30.0))
-    with pytest.raises(ConfigError, match="receptacle_spread"):
-        registry.validate_section("demos", {**SHORT, "receptacle_spread": [0.1, 200]})
+    with pytest.raises(ValueError, match=r"held_spread=\[0.5, 30.0\]: expected"):
+        TaskConfig(held_spread=(0.5, 30.0))
+    with pytest.raises(ConfigError, match="task.fixed_spread"):
+        registry.validate_section("task", {"name": "peg_in_hole", "fixed_spread": [0.1, 200]})
+    # the demos keys of earlier releases: one line naming the task's key
+    with pytest.raises(ConfigError, match=r"^config error: demos: box_spread moved to the task: give task.held_spread"):
+        registry.validate_section("demos", {**SHORT, "box_spread": [0.05, 30]})
+    with pytest.raises(ConfigError, match="receptacle_spread moved to the task: give task.fixed_spread"):
+        compose_checked(["demos.receptacle_spread=[0.1,45]"])
 
 
 def test_a_box_that_never_rests_is_refused(spread_run, box_markers):
@@ -175,8 +187,8 @@ def test_cli_varying_frames_to_a_tpgmm_reference(lfd_cli, tmp_path):
         [
             lfd_cli,
             "markers=box",
-            "demos.box_spread=[0.05,30]",
-            "demos.receptacle_spread=[0.1,45]",
+            "task.held_spread=[0.05,30]",
+            "task.fixed_spread=[0.1,45]",
             "demos.n_trials=4",
             "regressor=tpgmm",
             f"run_dir={run}",
