@@ -424,7 +424,7 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     frames = [
         frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng) for s in draw_situations(replay.situations, n, rng)
     ]
-    nominal = box_frame(task, task.box_start)
+    nominal = box_frame(task, task.part_start)
     refs = [oracle_reference(ref, ts.B0_obs @ se3_inv(nominal), task, replay) for ts in frames]
     bases = [ts.T_R_S_est for ts in frames]
     resolve = Resolver(cfg, placement.q[0])

@@ -34,20 +34,21 @@ class AnalysisConfig(Params):
 
 register_section("analysis", AnalysisConfig)
 
-# What each figure shows, for its caption and its alt text: (file stem or stem prefix, title, caption).
+# What each figure shows, for its caption and its alt text: (file stem or stem prefix, title, caption);
+# {held} and {fixed} are the task's names of its parts (task.held_name, fixed_name: "box", "receptacle").
 FIGURES: list[tuple[str, str, str]] = [
     (
         "demos_scene",
         "Scene",
-        "Offscreen render of trial 0 of the synthetic demonstrations, (a) carrying the box and "
-        "(b) twisting it in the receptacle (or settling it): receptacle (blue), box (orange), "
+        "Offscreen render of trial 0 of the synthetic demonstrations, (a) carrying the {held} and "
+        "(b) twisting it in the {fixed} (or settling it): {fixed} (blue), {held} (orange), "
         "the whole gripper in view.",
     ),
     (
         "demos_trial_",
         "Synthetic demonstration of trial",
         "Marker heights in {W}, finger distance against the ground truth, and "
-        "the force and torque on the receptacle {R} over one trial; shaded bands mark alternate task phases.",
+        "the force and torque on the {fixed} {R} over one trial; shaded bands mark alternate task phases.",
     ),
     (
         "filter_pose_",
@@ -103,7 +104,7 @@ FIGURES: list[tuple[str, str, str]] = [
     (
         "replay_displacement",
         "Replay displacements",
-        "Start offset of the box in each replay trial, seated (blue circles) or not (vermillion crosses).",
+        "Start offset of the {held} in each replay trial, seated (blue circles) or not (vermillion crosses).",
     ),
     (
         "replay_wrench",
@@ -116,19 +117,21 @@ FIGURES: list[tuple[str, str, str]] = [
         "replay_adaptation_path",
         "Correction path",
         "The online adaptation's correction of the tool in the "
-        "receptacle's plane over each trial, from no correction (+) to its end, by outcome (seated: blue, solid; not "
+        "{fixed}'s plane over each trial, from no correction (+) to its end, by outcome (seated: blue, solid; not "
         "seated: vermillion, dashed), with the policy's events "
         "marked where they happened; dotted: the hole's clearance.",
     ),
 ]
 
 
-def figure_text(path: str) -> tuple[str, str]:
-    """(title, caption) of a figure file, from ``FIGURES``; an unknown figure is named by its file."""
+def figure_text(path: str, parts: tuple[str, str] = ("held part", "fixed part")) -> tuple[str, str]:
+    """(title, caption) of a figure file, from ``FIGURES``, with the task's names of its ``parts`` (held,
+    fixed); an unknown figure is named by its file."""
     stem = Path(path).stem
     for prefix, title, caption in FIGURES:
         if stem == prefix or (prefix.endswith("_") and stem.startswith(prefix)):
             suffix = stem[len(prefix) :].replace("_", " ")
+            caption = caption.replace("{held}", parts[0]).replace("{fixed}", parts[1])
             return (f"{title} {suffix}" if suffix else title), caption
     return stem.replace("_", " "), f"Figure {Path(path).name}."
 
@@ -138,8 +141,8 @@ def _data_uri(path: Path) -> str:
     return f"data:{kind.get(path.suffix.lower(), 'image/png')};base64," + base64.b64encode(path.read_bytes()).decode()
 
 
-def _html_figure(run_dir: Path, f: str, n: int) -> str:
-    title, caption = figure_text(f)
+def _html_figure(run_dir: Path, f: str, n: int, parts: tuple[str, str]) -> str:
+    title, caption = figure_text(f, parts)
     p = inside(run_dir, f, "figure")
     twin = p.with_suffix(".pdf")
     link = f' <a href="{html.escape(twin.relative_to(run_dir).as_posix())}">PDF</a>' if twin.is_file() else ""
@@ -157,7 +160,15 @@ def markdown_html(lines: list[str]) -> str:
     return markdown.markdown(text, extensions=["tables"], output_format="html")
 
 
-def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str], formats=("md", "html")) -> list[Path]:
+def write_report(
+    run_dir: Path,
+    summary: dict,
+    config: dict,
+    figures: list[str],
+    formats=("md", "html"),
+    parts: tuple[str, str] = ("held part", "fixed part"),
+) -> list[Path]:
+    """report.md / report.html; ``parts``: what the figures call the held and the fixed part (the task's names)."""
     run_dir = Path(run_dir)
     table = format_table(summary)
     cfg_yaml = yaml.safe_dump(config, sort_keys=False)
@@ -182,10 +193,10 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
             + section_md(summary.get("analysis") or {})
             + ["## Figures", ""]
         )
-        md += [
-            f"### Figure {n}. {figure_text(f)[0]}\n\n![{figure_text(f)[0]}]({f})\n\n{figure_text(f)[1]}\n"
-            for n, f in enumerate(figures, 1)
-        ] or ["(no figures)"]
+        texts = [(n, f, *figure_text(f, parts)) for n, f in enumerate(figures, 1)]
+        md += [f"### Figure {n}. {title}\n\n![{title}]({f})\n\n{caption}\n" for n, f, title, caption in texts] or [
+            "(no figures)"
+        ]
         md += [
             "",
             "## Config",
@@ -204,7 +215,7 @@ def write_report(run_dir: Path, summary: dict, config: dict, figures: list[str],
         out.append(write_text(run_dir, "report.md", "\n".join(md)))
     if "html" in formats:
         # every image is embedded (a data URI): the page is one file that can be mailed or archived
-        figs = "\n".join(_html_figure(run_dir, f, n) for n, f in enumerate(figures, 1)) or "<p>(no figures)</p>"
+        figs = "\n".join(_html_figure(run_dir, f, n, parts) for n, f in enumerate(figures, 1)) or "<p>(no figures)</p>"
         notes = markdown_html(notes_md(summary) + section_md(summary.get("analysis") or {}))
         page = f"""<!doctype html><html><head><meta charset="utf-8"><title>lfd run report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 12px}}

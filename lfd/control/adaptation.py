@@ -77,7 +77,7 @@ class AdaptContext:
     wrench_t: np.ndarray | None  # (W,) clock of the demonstrations' wrench statistics (None: demos without F/T)
     wrench_mean: np.ndarray | None  # (W, 6) on {R}
     wrench_cov: np.ndarray | None  # (W, 6, 6)
-    task: object  # TaskConfig: box and receptacle geometry (the hole's side is box_size + 2 clearance)
+    task: object  # the task (lfd.world.task.TaskBase): the parts' geometry in its generic vocabulary
     period_s: float  # the call period, s
     sensor_rate_hz: float
 
@@ -142,7 +142,7 @@ class Adaptation:
         return -math.inf, math.inf
 
     def grasp_window(self, after_release_s: float = 0.5) -> tuple[float, float]:
-        """From the grasp to ``after_release_s`` after the release (a policy for the carried box)."""
+        """From the grasp to ``after_release_s`` after the release (a policy for the carried part)."""
         c = self.ctx
         if c.t_grasp is None:
             return -math.inf, math.inf
@@ -168,18 +168,18 @@ def seated_height(ctx: AdaptContext) -> float:
 
 
 def approach_time(ctx: AdaptContext, margin: float) -> float:
-    """The first reference time from the grasp on at which the carried box can touch the receptacle: the
-    reference tool less than the wall's height above its seated height and within the receptacle's outer
-    footprint widened by half the box, both with ``margin`` (m) to spare (at the latest the release); the
+    """The first reference time from the grasp on at which the carried part can touch the fixed part: the
+    reference tool less than the hole's depth above its seated height and within the fixed part's outer
+    footprint widened by half the held part, both with ``margin`` (m) to spare (at the latest the release); the
     grasp's time without a release."""
     if ctx.t_grasp is None or ctx.t_release is None:
         return -math.inf if ctx.t_grasp is None else ctx.t_grasp
     task = ctx.task
     d = ctx.T_R_E_ref[:, :3, 3] - ctx.ref_pose(ctx.t_release)[:3, 3]
-    reach = task.inner_half + task.wall_thickness + 0.5 * task.box_size + margin
+    reach = task.outer_half + 0.5 * task.part_width + margin
     near = (
         (ctx.t_ref >= ctx.t_grasp)
-        & (d[:, 2] < task.wall_height + margin)
+        & (d[:, 2] < task.depth + margin)
         & (np.abs(d[:, 0]) < reach)
         & (np.abs(d[:, 1]) < reach)
     )
@@ -187,8 +187,8 @@ def approach_time(ctx: AdaptContext, margin: float) -> float:
     return float(ctx.t_ref[k[0]]) if k.size else ctx.t_grasp  # none: a release before the grasp
 
 
-class CarriedBoxPolicy(Adaptation):
-    """Base of the policies that act on the carried box where it can touch the receptacle: called from the
+class CarriedPartPolicy(Adaptation):
+    """Base of the policies that act on the carried part where it can touch the fixed part: called from the
     reference's approach (:func:`approach_time`, ``APPROACH_MARGIN`` to spare) to 0.5 s after the release
     (:meth:`Adaptation.grasp_window`). Before the approach nothing touches {R} (the sensor sees its noise),
     so nothing is missed; the first call gets every sample since the tare."""
@@ -196,6 +196,6 @@ class CarriedBoxPolicy(Adaptation):
     APPROACH_MARGIN = 0.02  # m: the in-hand offsets, the tracking lag and the calibration's residual, with room
 
     def window(self) -> tuple[float, float]:
-        """From when the carried box can first touch the receptacle to just after the release."""
+        """From when the carried part can first touch the fixed part to just after the release."""
         lo, hi = self.grasp_window()
         return max(lo, approach_time(self.ctx, self.APPROACH_MARGIN)), hi

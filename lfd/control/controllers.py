@@ -6,7 +6,7 @@ Both compute a desired joint torque from the controller's own view of the robot,
 - ``q``    measured joint angles (encoders: the true angle minus the unknown offset), rad
 - ``qd``   joint velocities estimated from the encoders (``lfd.control.estimation``), rad/s
 - ``bias`` gravity + Coriolis torque of arm and gripper from the controller's own nominal model, N*m
-- ``tau_payload``  J^T m g of the held box, its nominal mass (zero when nothing is held), N*m
+- ``tau_payload``  J^T m g of the held part, its nominal mass (zero when nothing is held), N*m
 - ``tool()``  the controller model's tool pose T_S_E (4,4) and Jacobian (6,7) [linear; angular]
   in {S}, evaluated at ``q + dq_est`` (only for controllers with ``needs_tool = True``)
 
@@ -38,7 +38,7 @@ from lfd.registry import Params, register, validate_section
 class ControllerParams(Params):
     """What every controller shares: the payload compensation and the torque safety filter's limits."""
 
-    payload_compensation: bool = Field(True, description="add J^T m g of the held box")
+    payload_compensation: bool = Field(True, description="add J^T m g of the held part")
     torque_rate_limit: float = Field(2000.0, gt=0, description="safety filter rate limit, N*m/s per joint")
     velocity_filter_hz: float = Field(
         25.0,

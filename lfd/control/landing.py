@@ -14,14 +14,14 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedBoxPolicy, Observation, seated_height
+from lfd.control.adaptation import AdaptationParams, AdaptContext, CarriedPartPolicy, Observation, seated_height
 
 
 class LandingParams(AdaptationParams):
     """The landing detector's thresholds (shared by ``rim_recovery`` and ``search``)."""
 
     land_force_N: float = Field(
-        4.0, gt=0, description="a landing presses {R} down harder than this (the box's weight is ~1 N), N"
+        4.0, gt=0, description="a landing presses {R} down harder than this (the held part's weight is ~1 N), N"
     )
     confirm_s: float = Field(0.02, ge=0, description="for at least this long, s")
     rim_height_mm: float = Field(
@@ -30,7 +30,7 @@ class LandingParams(AdaptationParams):
         description="with the tool at least this much above the reference's seated height (the wall is 25 mm), mm",
     )
     in_height_mm: float = Field(
-        6.0, gt=0, description="the box is in once the tool is less than this above the seated height, mm"
+        6.0, gt=0, description="the held part is in once the tool is less than this above the seated height, mm"
     )
 
 
@@ -43,12 +43,12 @@ def centre_of_pressure(f: np.ndarray, m: np.ndarray, h: float) -> np.ndarray:
 
 
 class LandingDetector:
-    """Watches the sensed wrench and the tool's height; ``update`` says whether the box sits on the rim now."""
+    """Watches the sensed wrench and the tool's height; ``update`` says whether the held part sits on the rim now."""
 
     def __init__(self, params: LandingParams, ctx: AdaptContext):
         self.p = params
         self.z_seat = seated_height(ctx)
-        self.h_rim = float(ctx.task.wall_height)
+        self.h_rim = float(ctx.task.depth)
         self.since: float | None = None  # when the press above the rim began
         self.wrench = np.zeros(6)  # mean wrench of the last call's samples
         self.window: list[np.ndarray] = []  # the samples since the press began (the landing's signature)
@@ -86,7 +86,7 @@ class LandingDetector:
         self.since, self.window = None, []
 
 
-class LandingPolicy(CarriedBoxPolicy):
+class LandingPolicy(CarriedPartPolicy):
     """Base of the policies that act on a landing on the rim (``rim_recovery``, ``search``): the detector,
     the count of landings acted on (``attempts``) and the box going in after one."""
 

@@ -41,9 +41,9 @@ class RimRecoveryParams(LandingParams):
         gt=0,
         lt=1,
         description="a centre of pressure within this fraction of the hole's half-width "
-        "means pressed all round (a yawed box on the chamfer), not on one edge",
+        "means pressed all round (a yawed part on the chamfer), not on one edge",
     )
-    turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a box pressed all round, deg")
+    turn_deg: float = Field(3.0, gt=0, le=10, description="first turn about z of a part pressed all round, deg")
     reach_mm: float = Field(10.0, gt=0, le=50, description="the lateral correction at most, mm")
     max_offset_mm: float = Field(
         15.0,
@@ -71,7 +71,7 @@ class RimRecovery(LandingPolicy):
         cop = det.cop()
         w = np.mean(det.window, axis=0) if det.window else det.wrench
         step, turn = np.zeros(2), 0.0
-        if np.abs(cop).max() < p.jam_frac * self.ctx.task.inner_half:
+        if np.abs(cop).max() < p.jam_frac * self.ctx.task.hole_half:
             # pressed all round: a box yawed in the hand rests its corners on the chamfer; the chamfer's
             # push on them turns {R} the way the box is yawed (m_z), so the tool turns back
             away = -np.sign(w[5]) if w[5] else 1.0

@@ -36,7 +36,7 @@ class SearchParams(LandingParams):
         5.0, gt=0, description="z admittance of the press: mm/s of lift per N of excess press"
     )
     drop_mm: float = Field(
-        3.0, gt=0, description="the box has dropped in once the tool is this much below where it landed, mm"
+        3.0, gt=0, description="the held part has dropped in once the tool is this much below where it landed, mm"
     )
     max_time_s: float = Field(4.5, gt=0, description="longest search, s")
     extra_s: float = Field(
@@ -50,7 +50,7 @@ class SearchParams(LandingParams):
 
 @register("adaptation", "search", params=SearchParams)
 class Search(LandingPolicy):
-    """Hold the clock, spiral in the receptacle plane under a light press until the box drops in."""
+    """Hold the clock, spiral in the fixed part's plane under a light press until the held part drops in."""
 
     def reset(self, ctx):
         super().reset(ctx)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from lfd.control.adaptation import AdaptationParams, CarriedBoxPolicy, Command, nearest_index, seated_height
+from lfd.control.adaptation import AdaptationParams, CarriedPartPolicy, Command, nearest_index, seated_height
 from lfd.registry import register
 
 
@@ -47,12 +47,12 @@ class WrenchServoParams(AdaptationParams):
     gain_wall: float = Field(
         4.0,
         ge=0,
-        description="lateral tool speed per N of lateral force excess once the box is inside the hole, mm/s/N",
+        description="lateral tool speed per N of lateral force excess once the held part is inside the hole, mm/s/N",
     )
     inside_depth_mm: float = Field(
         10.0,
         ge=0,
-        description="the box is inside the hole's walls once the tool is this much "
+        description="the held part is inside the hole's walls once the tool is this much "
         "below the chamfer's foot (the wall's height less the chamfer "
         "above the reference's seated height; at least half way down "
         "from there), mm",
@@ -77,7 +77,7 @@ class WrenchServoParams(AdaptationParams):
     hold_press_N: float = Field(
         2.0,
         gt=0,
-        description="the reference's clock stops once the box presses this much "
+        description="the reference's clock stops once the held part presses this much "
         "harder than the demonstrations (beyond the dead band), N",
     )
     max_offset_mm: float = Field(
@@ -102,7 +102,7 @@ class WrenchServoParams(AdaptationParams):
 
 
 @register("adaptation", "wrench_servo", params=WrenchServoParams)
-class WrenchServo(CarriedBoxPolicy):
+class WrenchServo(CarriedPartPolicy):
     """Admittance toward the demonstrations' phase-aligned wrench statistics (see the module doc)."""
 
     def reset(self, ctx) -> None:
@@ -120,7 +120,7 @@ class WrenchServo(CarriedBoxPolicy):
             self.mean = np.nan_to_num(np.asarray(ctx.wrench_mean, float))
             self.wt = np.asarray(ctx.wrench_t, float)
         self.k = np.array([p.gain_moment, p.gain_force, np.deg2rad(p.gain_twist)])
-        self.h = float(ctx.task.wall_height)
+        self.h = float(ctx.task.depth)
         foot = self.h - float(ctx.task.chamfer)  # the chamfer's foot above the floor
         self.z_inside = seated_height(ctx) + max(foot - 1e-3 * p.inside_depth_mm, 0.5 * foot)
         self.excess_seen = False

@@ -28,8 +28,8 @@ class PlacementCriteria(Params):
     keep_out_radius: float = Field(
         0.20,
         ge=0,
-        description="min horizontal distance of the base centre from the receptacle, the box start "
-        "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried box)",
+        description="min horizontal distance of the base centre from the fixed part, the held part's start "
+        "and the reference path, m (base radius 0.05 + the arm's shoulder + the carried part)",
     )
     err_pos_max_mm: float = Field(1.0, gt=0, description="feasible: tracking error after the transient <= this, mm")
     err_rot_max_deg: float = Field(0.5, gt=0, description="feasible: rotation error after the transient <= this, deg")

@@ -60,19 +60,21 @@ def heatmap_figure(grid, shape, rounds, best, ref_p, task=None, keep_out_radius:
         ax.scatter(R[:, 0], R[:, 1], s=5, color=OKABE_ITO["reddish_purple"], alpha=0.7, label="CMA-ES candidates")
     ax.plot(ref_p[:, 0], ref_p[:, 1], color=OKABE_ITO["sky_blue"], lw=1.5, label="reference path (x, y)")
     if task is not None:
-        outer = task.box_size + 2 * task.clearance + 2 * task.wall_thickness
+        outer = 2 * task.outer_half
         ax.add_patch(
-            Rectangle((-outer / 2, -outer / 2), outer, outer, fill=False, ec="k", lw=1.5, label="receptacle {R}")
+            Rectangle(
+                (-outer / 2, -outer / 2), outer, outer, fill=False, ec="k", lw=1.5, label=f"{task.fixed_name} {{R}}"
+            )
         )
-        bx, by, byaw = task.box_start
+        bx, by, byaw = task.part_start
         rect = Rectangle(
-            (bx - task.box_size / 2, by - task.box_size / 2),
-            task.box_size,
-            task.box_size,
+            (bx - task.part_width / 2, by - task.part_width / 2),
+            task.part_width,
+            task.part_width,
             fill=False,
             ec=OKABE_ITO["orange"],
             lw=1.5,
-            label="box start",
+            label=f"{task.held_name} start",
         )
         rect.set_transform(Affine2D().rotate_around(bx, by, byaw) + ax.transData)
         ax.add_patch(rect)

@@ -5,7 +5,7 @@ stands on the table). Its score is the time average along the solution of the ma
 measure ``score_measure``: ``sqrt_det`` = sqrt(det(J J^T)) (Yoshikawa's w, the default) or ``det`` =
 det(J J^T) (the paper's); it is infeasible (score NaN) when
 - ``keep_out``: the base centre is closer than ``keep_out_radius`` (horizontally) to the task:
-  the receptacle, the box start or any reference sample's (x, y) (the carried box's path);
+  the fixed part, the held part's start or any reference sample's (x, y) (the carried part's path);
 - ``tracking``: the tracking error after the solver's transient exceeds err_pos_max / err_rot_max
   (this also catches unreachable bases);
 - ``limits``: a joint position limit was hit (clamped) while tracking.

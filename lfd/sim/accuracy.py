@@ -23,7 +23,7 @@ def grasp_times(plan) -> tuple[float, float] | None:
     """Reference times of the first and the last closed sample of the grasp (None if it never closes)."""
     task = plan.task
     d = np.clip(np.asarray(plan.d, float), 0.0, task.gripper.open_width)
-    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.box_size, task.gripper.open_width, plan.replay)))
+    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.part_width, task.gripper.open_width, plan.replay)))
     return None if closed.size == 0 else (float(plan.t[closed[0]]), float(plan.t[closed[-1]]))
 
 

@@ -66,7 +66,7 @@ def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
     closed = np.flatnonzero(
         grasp_state(
             np.clip(plan.d, 0.0, task.gripper.open_width),
-            *grasp_levels(task.box_size, task.gripper.open_width, plan.replay),
+            *grasp_levels(task.part_width, task.gripper.open_width, plan.replay),
         )
     )
     return (float(plan.t[closed[0]]), float(plan.t[closed[-1]])) if closed.size else (None, None)

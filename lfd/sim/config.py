@@ -200,7 +200,7 @@ class ReplayConfig(Params):
     )
     box_nominal: Literal["task", "seat", "grasp"] = Field(
         "task",
-        description="undisplaced box start: 'task' = task.box_start, where the lab puts it (the point the "
+        description="undisplaced box start: 'task' = task.part_start, where the lab puts it (the point the "
         "demonstrations' starts are spread around); the plan-defined (privileged) scenarios: "
         "'seat' = where the planned path seats it exactly (the planned grasp times the inverse of "
         "the planned release: the demonstrations' in-hand offset kept), 'grasp' = centred under the "

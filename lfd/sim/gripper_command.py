@@ -64,12 +64,12 @@ def gripper_schedule(plan: ReplayPlan, t_ctrl: np.ndarray, open_width: float, tr
     """
     r, task = plan.replay, plan.task
     d = np.clip(np.interp(t_ctrl, plan.t, plan.d), 0.0, open_width)
-    grasp = grasp_state(d, *grasp_levels(task.box_size, open_width, r))
-    contact = (open_width - task.box_size) / 2
+    grasp = grasp_state(d, *grasp_levels(task.part_width, open_width, r))
+    contact = (open_width - task.part_width) / 2
     lead = min(int(round(contact / 2 / r.finger_speed / r.timestep)), len(grasp) - 1)
     if lead > 0:
         grasp = np.r_[grasp[lead:], np.repeat(grasp[-1:], lead)]
-    d_cmd = np.where(grasp, task.box_size - r.grip_squeeze, d)
+    d_cmd = np.where(grasp, task.part_width - r.grip_squeeze, d)
     target = np.clip((open_width - d_cmd) / 2, 0.0, travel)
     # free motion at most at the gripper's speed (a jump to 'closed' would hit the box at ~0.5 m/s);
     # at the box the grip force builds up over squeeze_s (a force step makes the pads' edges dig in)

@@ -49,7 +49,7 @@ class LandingRefiner:
         if jnt < 0 or m.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError("LandingRefiner: the box body has no free joint")
         self.dof = int(m.jnt_dofadr[jnt])
-        self.radius = float(np.hypot(task.box_size / np.sqrt(2), task.box_height))  # {B} is the bottom face's centre
+        self.radius = float(np.hypot(task.part_width / np.sqrt(2), task.part_height))  # {B} is the bottom face's centre
         self.k_open = int(k_open) if self.factor > 1 else 1 << 62
         self.dt0 = replay.timestep / replay.physics_substeps
         self.fine = 1

@@ -127,7 +127,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     u0 = np.zeros((n, m.nu))
     u0[:, ms] = ref.q_t + plan.dq_true + ff * ref.qd_t
     u0[:, ga] = grip
-    u0[:, nm.payload_act] = np.asarray(held) * (task.box_mass * GRAVITY if p.payload_compensation else 0.0)
+    u0[:, nm.payload_act] = np.asarray(held) * (task.part_mass * GRAVITY if p.payload_compensation else 0.0)
     log_every = max(1, int(round(1.0 / (r.log_rate_hz * r.timestep))))
     n_log = (n + log_every - 1) // log_every
     sensor_cfg = plan.ft_sensor if plan.ft_sensor is not None else FT.FTSensorConfig()
@@ -192,7 +192,7 @@ def _run_group(plan, p, nm: NativeModel, displacements, ids, threads, on_chunk):
     raw_prev = None
     if adapters:
         c = adapters[0].c  # the chunk is the policy's period
-        w_pay = task.box_mass * GRAVITY if p.payload_compensation else 0.0
+        w_pay = task.part_mass * GRAVITY if p.payload_compensation else 0.0
     ends: dict[int, tuple] = {}  # an adapted trial done before the batch: what it had at its end
     for k0 in range(0, n, c):
         if adapters:

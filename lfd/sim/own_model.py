@@ -50,7 +50,7 @@ class OwnModel:
         self.d = mujoco.MjData(self.m)
         self.idx = RobotIndex.of(self.m, task)
         self.site = self.idx.tool_site
-        self.box_weight = float(task.box_mass) * GRAVITY  # what the controller believes the box weighs
+        self.box_weight = float(task.part_mass) * GRAVITY  # what the controller believes the box weighs
         self.q = np.zeros(self.idx.qpos.stop - self.idx.qpos.start)
         self.jac = np.zeros((6, self.m.nv))
         self.T = np.eye(4)

@@ -86,7 +86,7 @@ def frames_for(
     T_WR0 = T_W_R(task)
     T_WR1 = sit.T_W_R(T_WR0)
     M = se3_inv(T_WR0) @ T_WR1  # the receptacle's move, in the nominal {R}
-    nominal = np.asarray(task.box_start if plan.box_start is None else plan.box_start, float)
+    nominal = np.asarray(task.part_start if plan.box_start is None else plan.box_start, float)
     start_R0 = nominal + np.asarray(sit.box, float)
     T_R1_B = se3_inv(M) @ box_frame(task, start_R0)  # the table-fixed box, seen from the moved receptacle
     box_start = planar(T_R1_B)

@@ -32,7 +32,7 @@ def _power(D: np.ndarray, w: np.ndarray) -> np.ndarray:
 def carry_window(reference, task, replay) -> tuple[float, float] | None:
     """(grasp, release) times of the reference's finger distance (the replay's hysteresis levels)."""
     d = np.clip(np.asarray(reference.d, float), 0.0, task.gripper.open_width)
-    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.box_size, task.gripper.open_width, replay)))
+    closed = np.flatnonzero(grasp_state(d, *grasp_levels(task.part_width, task.gripper.open_width, replay)))
     return None if closed.size == 0 else (float(reference.t[closed[0]]), float(reference.t[closed[-1]]))
 
 

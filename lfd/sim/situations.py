@@ -87,7 +87,7 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
     ``sc``: the situations section the replay ran with (None: the plain, blind replay)."""
     if sc is None or not sc.enabled:
         ref = (
-            "regenerated for the task's nominal {B0} (task.box_start), not observed"
+            "regenerated for the task's nominal {B0} (task.part_start), not observed"
             if regressor == "tpgmm"
             else "the plan as fitted, in {R}"
         )
@@ -198,7 +198,7 @@ def run_situations(
     n = len(disp)
     sits = draw_situations(sc, n, rng)
     cal_T = np.asarray(cal.T_R_S, float)
-    nominal = np.asarray(cfg.task.box_start if plan.box_start is None else plan.box_start, float)
+    nominal = np.asarray(cfg.task.part_start if plan.box_start is None else plan.box_start, float)
     expected_B0 = expected_box(cfg, placement, nominal)
     resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
     if reference.regressor == "tpgmm" and gmm is None:

@@ -63,7 +63,7 @@ class ReplayPlan:
     q_hat: np.ndarray  # (T, 7) true-joint targets (retargeted to the estimated base)
     qd_hat: np.ndarray  # (T, 7)
     d: np.ndarray  # (T,) finger distance reference, m
-    box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
+    box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.part_start
     ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
     seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
     truth: Any = None  # RobotTruth: the simulated robot's errors (lfd.world.robot_error); None = the nominal robot
@@ -219,7 +219,7 @@ def start_trial(m, d, plan: ReplayPlan, idx, disp, q0: np.ndarray, grip0: float)
     box_b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "box")
     box_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == box_b}
     bq = m.jnt_qposadr[box_j]
-    bx, by, byaw = task.box_start if plan.box_start is None else plan.box_start
+    bx, by, byaw = task.part_start if plan.box_start is None else plan.box_start
     p_R = np.array([bx + disp[0], by + disp[1], box_rest_z_R(task)])
     yaw = byaw + disp[2]
     d.qpos[bq : bq + 3] = T_WR[:3, :3] @ p_R + T_WR[:3, 3]

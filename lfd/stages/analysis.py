@@ -55,7 +55,8 @@ def in_hand(ctx, inputs, rep, T_G_B_demo) -> dict | None:
     k = carry_index(rep.box_pose[..., 2])
     rows = np.arange(len(k))
     kk = np.maximum(k, 0)
-    off = in_hand_offsets(tool_poses_R(plan, rep.q[rows, kk]), _pose(rep.box_pose[rows, kk]), T_G_B_demo)
+    period = float(np.degrees(ctx.cfg.task.yaw_period))
+    off = in_hand_offsets(tool_poses_R(plan, rep.q[rows, kk]), _pose(rep.box_pose[rows, kk]), T_G_B_demo, period)
     return {key: np.where(k >= 0, v, np.nan) for key, v in off.items()}
 
 
@@ -76,7 +77,7 @@ def replay_outcomes(ctx, inputs) -> dict | None:
         notes.append("the demonstrations have no twist phase: the tau_z window is the seated hold (settle to open)")
     if align == "dtw" and phases is not None:
         notes.append("regressor.align=dtw: the phase windows are the demonstrations' mean boundaries, not warped")
-    bias = seating_bias(recs, ref)
+    bias = seating_bias(recs, ref, float(np.degrees(cfg.task.yaw_period)))
     if bias is None:
         notes.append("no ground truth in the demonstrations: no seating bias")
     n = len(rep.success)
@@ -142,8 +143,9 @@ def run_analysis(ctx, inputs) -> StageResult:
     written = []
     if ctx.cfg.analysis.report:
         cfg = ctx.cfg.model_dump(mode="json")
+        parts = (ctx.cfg.task.held_name, ctx.cfg.task.fixed_name)
         written = write_report(
-            ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures, ctx.cfg.analysis.formats
+            ctx.run_dir, {**ctx.summary, "analysis": section}, cfg, figures, ctx.cfg.analysis.formats, parts
         )
     return StageResult(
         {},

@@ -41,7 +41,7 @@ def keep_out_points(task, ref_p: np.ndarray) -> np.ndarray:
     """(x, y) in {R} the base must keep away from: receptacle, box start, the reference path."""
     pts = [np.zeros((1, 2)), ref_p[:, :2]]
     if task is not None:
-        pts.append(np.asarray(task.box_start[:2], float)[None])
+        pts.append(np.asarray(task.part_start[:2], float)[None])
     return np.concatenate(pts)
 
 

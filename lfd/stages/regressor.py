@@ -2,7 +2,7 @@
 
 Inputs: ``inputs["filter"]["trajectories"]`` (list of PoseTrajectory in {R}); a regressor with
 ``needs_task_frames`` (``tpgmm``) also gets ``inputs["filter"]["task_frames"]`` and the task's own
-frames (the box at ``task.box_start``, {R}) as the frames of the reference.
+frames (the box at ``task.part_start``, {R}) as the frames of the reference.
 
 Artefacts
 ---------
@@ -68,7 +68,7 @@ def run_regressor(ctx, inputs: dict[str, dict[str, Any]]) -> StageResult:
     seed = int(ctx.rng("regressor").integers(2**31 - 1))
     res = regress(regressor, list(trajectories), seed=seed)
     res.summary["warnings"] = report_warnings(
-        "regressor", demo_warnings(trajectories, task.box_size) + coverage_warnings(res.summary["coverage"])
+        "regressor", demo_warnings(trajectories, task.part_width) + coverage_warnings(res.summary["coverage"])
     )
     figures: list[str] = []
     if getattr(regressor.params, "figures", True):

@@ -374,7 +374,7 @@ def displacement_summary(dcfg, spread) -> dict:
 
 def box_nominal_summary(cfg, plan) -> dict:
     """Where the undisplaced box started (replay.box_nominal)."""
-    start = plan.box_start if plan.box_start is not None else cfg.task.box_start
+    start = plan.box_start if plan.box_start is not None else cfg.task.part_start
     return {
         "source": cfg.replay.box_nominal,
         "x_mm": float(start[0] * 1e3),

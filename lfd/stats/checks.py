@@ -2,7 +2,7 @@
 
 * two trials whose mean gripper orientations differ by more than ``MAX_ORIENTATION_DEG``: a
   mislabelled marker set or a different grasp, and the mean of the two is neither;
-* a gripper that never closes on the box (finger distance never below the box width plus
+* a gripper that never closes on the held part (finger distance never below its width plus
   ``GRASP_TOL_M``, the replay's default grasp tolerance): nothing was carried;
 * a trial longer or shorter than ``DURATION_RATIO`` times the median: an aborted or a paused take.
 
@@ -36,11 +36,11 @@ def orientation_warnings(trials: list[str], rotations: list[np.ndarray]) -> list
     return out
 
 
-def grasp_warnings(trials: list[str], finger: list[np.ndarray], box_width: float) -> list[str]:
-    limit = box_width + GRASP_TOL_M
+def grasp_warnings(trials: list[str], finger: list[np.ndarray], part_width: float) -> list[str]:
+    limit = part_width + GRASP_TOL_M
     return [
         f"trial {name}: the gripper never closes (finger distance >= {1e3 * float(np.min(d)):.1f} mm, "
-        f"grasping is below {1e3 * limit:.1f} mm = task.box_size + {1e3 * GRASP_TOL_M:.0f} mm)"
+        f"grasping is below {1e3 * limit:.1f} mm = task.part_width + {1e3 * GRASP_TOL_M:.0f} mm)"
         for name, d in zip(trials, finger)
         if len(d) and float(np.min(d)) >= limit
     ]
@@ -58,7 +58,7 @@ def duration_warnings(trials: list[str], durations: list[float]) -> list[str]:
     ]
 
 
-def demo_warnings(trajectories, box_width: float) -> list[str]:
+def demo_warnings(trajectories, part_width: float) -> list[str]:
     """All the warnings for these PoseTrajectory trials (valid samples only)."""
     names = [tr.trial for tr in trajectories]
     valid = [np.asarray(tr.valid, bool) for tr in trajectories]
@@ -67,7 +67,7 @@ def demo_warnings(trajectories, box_width: float) -> list[str]:
     durations = [float(np.asarray(tr.t)[-1] - np.asarray(tr.t)[0]) for tr in trajectories]
     return (
         orientation_warnings(names, rots)
-        + grasp_warnings(names, fingers, box_width)
+        + grasp_warnings(names, fingers, part_width)
         + duration_warnings(names, durations)
     )
 

@@ -40,12 +40,12 @@ class TPGMMParams(CommonParams):
         ["B0", "R"],
         min_length=1,
         description="task frames the skill is seen from (names of the "
-        "filter's task_frames: B0 = the box at rest before the grasp (needs box markers: "
-        "markers=box), R = the receptacle)",
+        "filter's task_frames: B0 = the held part at rest before the grasp (needs markers on it: "
+        "markers=box), R = the fixed part)",
     )
     query: Literal["task", "mean"] = Field(
         "task",
-        description="frames of the stage's reference: the task's own (the box at task.box_start, {R}) or the "
+        description="frames of the stage's reference: the task's own (the held part at task.part_start, {R}) or the "
         "mean of the demonstrated frames",
     )
     reg_covar: float = Field(FIT.reg_covar, gt=0, description=MixtureFit.model_fields["reg_covar"].description)
@@ -62,8 +62,8 @@ class TPGMMParams(CommonParams):
 
 
 def nominal_frames(task) -> dict[str, np.ndarray]:
-    """The task's own frames in {R}: B0 = the box resting at ``task.box_start``, R = identity."""
-    bx, by, yaw = task.box_start
+    """The task's own frames in {R}: B0 = the held part resting at ``task.part_start``, R = identity."""
+    bx, by, yaw = task.part_start
     B0 = np.eye(4)
     B0[:3, :3] = rot_z(yaw)
     B0[:3, 3] = [bx, by, box_rest_z_R(task)]

@@ -30,11 +30,11 @@ def scripted_task(
     base_z = model.cfg.base_z if model.cfg.base_z is not None else task.table_height - task.p_W_R[2]
     if T_R_S is None:
         T_R_S = se3_from_Rp(rot_z(np.pi / 2), np.array([-0.12, -0.42, base_z]))
-    bx, by, byaw = task.box_start
+    bx, by, byaw = task.part_start
     z_grasp = box_rest_z_R(task) + task.grasp_height
     z_seat = task.grasp_height
     lift = 0.08
-    d_open, d_box = task.gripper.open_width - 0.01, task.box_size
+    d_open, d_box = task.gripper.open_width - 0.01, task.part_width
     tw = np.deg2rad(twist_deg)
     # (duration, x, y, z, yaw, d): keyframes reached at the end of each segment
     keys = [
@@ -42,8 +42,8 @@ def scripted_task(
         (1.3, bx, by, z_grasp, byaw, d_open),  # descend
         (0.8, bx, by, z_grasp, byaw, d_box),  # close
         (1.5, bx, by, z_grasp + lift, byaw, d_box),  # lift
-        (4.0, 0.0, 0.0, z_seat + task.wall_height + 0.02, 0.0, d_box),  # carry
-        (1.2, 0.0, 0.0, z_seat + task.wall_height + 0.006, 0.0, d_box),  # align
+        (4.0, 0.0, 0.0, z_seat + task.depth + 0.02, 0.0, d_box),  # carry
+        (1.2, 0.0, 0.0, z_seat + task.depth + 0.006, 0.0, d_box),  # align
         (3.0, 0.0, 0.0, z_seat - press, 0.0, d_box),  # insert
         (0.5, 0.0, 0.0, z_seat - press, 0.0, d_box),  # settle
         (1.2, 0.0, 0.0, z_seat - press, tw, d_box),  # twist

@@ -198,8 +198,8 @@ def _contact_width(T_W_G: np.ndarray, T_W_B: np.ndarray, task) -> float | None:
     """Finger distance at which the closing pads touch the box, or None if it is not between them."""
     T_G_B = np.linalg.inv(T_W_G) @ T_W_B
     R = T_G_B[:3, :3]
-    half = np.array([task.box_size / 2, task.box_size / 2, task.box_height / 2])
-    c = T_G_B[:3, 3] + R @ np.array([0.0, 0.0, task.box_height / 2])  # box centre in {G}
+    half = np.array([task.part_width / 2, task.part_width / 2, task.part_height / 2])
+    c = T_G_B[:3, 3] + R @ np.array([0.0, 0.0, task.part_height / 2])  # box centre in {G}
     ext = np.abs(R) @ half  # half extents of the box along the axes of {G}
     g = task.gripper
     if abs(c[1]) > ext[1] + g.pad_width / 2 or abs(c[2]) > ext[2] + g.pad_height / 2:
@@ -317,8 +317,8 @@ def _filtered_pose(run: Run, rec, trial: int, T_WR: np.ndarray) -> tuple[np.ndar
 def _box_from_grasp(T_W_G: np.ndarray, d_G: np.ndarray, task, T_WR: np.ndarray) -> np.ndarray:
     """Box poses (K, 4, 4) when no truth exists: rigid in the closed gripper, resting otherwise."""
     T_G_B = _pose([0.0, 0.0, task.grasp_height], np.diag([1.0, -1.0, -1.0]))
-    held = d_G < task.box_size + 0.004
-    bx, by, byaw = task.box_start
+    held = d_G < task.part_width + 0.004
+    bx, by, byaw = task.part_start
     T = np.tile(T_WR @ _pose([bx, by, box_rest_z_R(task)], rot_z(byaw)), (len(d_G), 1, 1))
     if not held.any():
         return T

@@ -1,6 +1,6 @@
 """Per-trial task situations: where the box starts and where the receptacle stands.
 
-A :class:`Situation` moves the box start around ``task.box_start`` (in the nominal {R}) and the
+A :class:`Situation` moves the box start around ``task.part_start`` (in the nominal {R}) and the
 receptacle around ``task.p_W_R`` / ``yaw_W_R`` (in {W}, about its own origin). The demonstrations
 draw one per trial from ``task.held_spread`` / ``task.fixed_spread`` (uniform within the
 half-widths) on a random stream of their own, so that a run without spreads draws nothing and

@@ -134,9 +134,13 @@ class TaskBase(Params):
     # grasp_height (grasp centre above {B}), clearance (radial / per side), depth (hole floor to rim),
     # hole_half (hole half-width / radius), outer_half (fixed part's outer half-width), friction,
     # below_R (the fixed part's extent below {R}), yaw_period (the part looks the same every this, rad),
-    # twist_ok (a twist about the vertical means something), phases (the analysis windows).
+    # twist_ok (a twist about the vertical means something), phases (the analysis windows), held_name and
+    # fixed_name (what figures and reports call the parts).
     yaw_period: ClassVar[float] = float(2 * np.pi)
     twist_ok: ClassVar[bool] = True
+    # what figures and reports call the parts (a task says its own: "box", "receptacle")
+    held_name: ClassVar[str] = "held part"
+    fixed_name: ClassVar[str] = "fixed part"
     # analysis windows as (first, last) phase of the demonstrations: the landing, and the hold while seated
     phases: ClassVar[dict[str, tuple[str, str]]] = {"landing": ("insert", "settle"), "seated_hold": ("settle", "open")}
 
@@ -172,21 +176,6 @@ class TaskBase(Params):
     def rest_z_R(self) -> float:
         """z of {B} in {R} when the held part stands on the table."""
         return self.table_height - self.p_W_R[2]
-
-
-class BoxNames:
-    """The box-in-box vocabulary that modules not yet task-generic read (control, placement plots, ...),
-    mapped onto the generic one, so another task runs through them unchanged. A task's own fields
-    ``clearance``, ``chamfer``, ``wall_thickness`` and ``grasp_height`` keep those names (they mean
-    the same for every walled hole)."""
-
-    box_size = property(lambda s: s.part_width)
-    box_height = property(lambda s: s.part_height)
-    box_mass = property(lambda s: s.part_mass)
-    box_start = property(lambda s: s.part_start)
-    wall_height = property(lambda s: s.depth)
-    inner_half = property(lambda s: s.hole_half)
-    friction_box = property(lambda s: s.friction)
 
 
 def register_task(name: str, model: type[TaskBase]) -> type[TaskBase]:

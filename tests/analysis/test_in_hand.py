@@ -50,10 +50,12 @@ def test_in_hand_offset_is_the_box_against_where_the_demonstrations_held_it():
     B = T_R_E @ H[None]
     B[1, :3, 3] += [0.0, 0.002, 0.0]  # trial 1: the box sits 2 mm off in y of {R}
     B[1, :3, :3] = B[1, :3, :3] @ _rz(3.0)
-    off = in_hand_offsets(T_R_E, B, H)
+    off = in_hand_offsets(T_R_E, B, H, 90.0)
     np.testing.assert_allclose(off["x_mm"], [0, 0], atol=1e-9)
     np.testing.assert_allclose(off["y_mm"], [0, 2.0], atol=1e-9)
     np.testing.assert_allclose(off["yaw_deg"], [0, 3.0], atol=1e-9)
-    assert np.allclose(fold_yaw_deg(_rz(93.0)[None]), 3.0)  # the square box looks the same every 90 deg
+    assert np.allclose(fold_yaw_deg(_rz(93.0)[None], 90.0), 3.0)  # the square box looks the same every 90 deg
+    assert np.allclose(fold_yaw_deg(_rz(93.0)[None], 360.0), 93.0)  # a part with no symmetry: its own yaw
+    assert np.allclose(fold_yaw_deg(_rz(-170.0)[None], 360.0), -170.0)
     z = np.array([[0.0, 0.05, 0.10, 0.02], [0.0, 0.001, 0.002, 0.0]])
     assert carry_index(z).tolist() == [2, -1]  # the second box never left the table

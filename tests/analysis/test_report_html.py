@@ -93,3 +93,16 @@ def test_heatmap_legend_names_the_heading_arrow():
     fig = heatmap_figure(grid, (1, 3, 3), [], np.array([0.0, 0.5, np.pi / 2]), np.zeros((5, 3)))
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any("heading" in s and "+90°" in s for s in labels), labels
+
+
+def test_figure_captions_name_the_tasks_parts(tmp_path):
+    from lfd.analysis.report import figure_text
+
+    _, box = figure_text("figures/replay_displacement.png", ("box", "receptacle"))
+    _, peg = figure_text("figures/demos_scene.png", ("peg", "hole block"))
+    assert box.startswith("Start offset of the box in each replay trial")
+    assert "carrying the peg" in peg and "hole block (blue), peg (orange)" in peg and "{" not in peg
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "replay_displacement.png").write_bytes(b"")
+    write_report(tmp_path, _summary(), {"seed": 0}, ["figures/replay_displacement.png"], ("md",), ("peg", "hole"))
+    assert "Start offset of the peg in each replay trial" in (tmp_path / "report.md").read_text()

@@ -220,18 +220,18 @@ def test_the_carried_box_policies_wake_where_the_box_can_reach_the_receptacle():
 
 
 def test_a_late_window_gives_the_same_trial_as_one_from_the_grasp(scripted, monkeypatch):
-    from lfd.control.adaptation import Adaptation, CarriedBoxPolicy
+    from lfd.control.adaptation import Adaptation, CarriedPartPolicy
 
     placement, _ = scripted
     r = _trial(placement, {"name": "rim_recovery"}, 6.0)
     seen = {}
-    orig = CarriedBoxPolicy.window
+    orig = CarriedPartPolicy.window
 
     def grasp_only(self):
         seen["late"], seen["grasp"] = orig(self)[0], Adaptation.grasp_window(self)[0]
         return Adaptation.grasp_window(self)
 
-    monkeypatch.setattr(CarriedBoxPolicy, "window", grasp_only)
+    monkeypatch.setattr(CarriedPartPolicy, "window", grasp_only)
     g = _trial(placement, {"name": "rim_recovery"}, 6.0)
     assert seen["late"] > seen["grasp"] + 1.0  # the approach comes well after the grasp here
     assert r.adaptation["events"] == g.adaptation["events"] and r.success and g.success

@@ -28,8 +28,7 @@ GENERIC = [
     "world/tasks/hole.py",
     "sim/success.py",
     "sim/box_start.py",
-    "analysis/phases.py",
-    *[f"synth/{p.name}" for p in (LFD / "synth").glob("*.py")],
+    *[f"{d}/{p.name}" for d in ("synth", "control", "placement", "stats", "analysis") for p in (LFD / d).glob("*.py")],
 ]
 
 
@@ -52,6 +51,17 @@ def test_no_box_specific_name_or_number_outside_the_box_in_box_module():
     ]
     assert not hits, "box-specific names outside lfd/world/tasks/box_in_box.py:\n" + "\n".join(hits)
     assert names.search("task.box_size") and numbers.search("x = 0.038")  # the patterns do find them
+    # and no module reads the box's own names off a task (every task answers the generic ones only)
+    on_task = re.compile(rf"\btask\.({alternatives})\b", re.I)
+    hits = [
+        f"{p.relative_to(LFD)}:{i}: {line.strip()}"
+        for p in sorted(LFD.rglob("*.py"))
+        if p.relative_to(LFD).as_posix() != "world/tasks/box_in_box.py"
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if on_task.search(line)
+    ]
+    assert not hits, "the box's names read off a task:\n" + "\n".join(hits)
+    assert not hasattr(PegInHole(), "box_size")  # no aliases: a name a task does not define is an error
 
 
 def test_tasks_are_a_registered_kind_selected_by_name():

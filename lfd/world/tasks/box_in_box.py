@@ -38,6 +38,8 @@ class BoxInBox(TaskBase):
 
     yaw_period: ClassVar[float] = float(np.pi / 2)  # the square box looks the same every 90 deg
     twist_ok: ClassVar[bool] = True
+    held_name: ClassVar[str] = "box"
+    fixed_name: ClassVar[str] = "receptacle"
     phases: ClassVar[dict[str, tuple[str, str]]] = {"landing": ("insert", "settle"), "seated_hold": ("twist", "twist")}
 
     @model_validator(mode="after")

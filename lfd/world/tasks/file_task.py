@@ -20,7 +20,7 @@ from pydantic import Field, PrivateAttr, model_validator
 
 from lfd.geometry import matrix_to_quat, quat_to_matrix
 from lfd.world.scene import _RGBA, _solid
-from lfd.world.task import BoxNames, TaskBase, register_task
+from lfd.world.task import TaskBase, register_task
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 BUILTIN = "builtin:"
@@ -33,7 +33,7 @@ def _pose(pos, quat) -> np.ndarray:
     return T
 
 
-class FileTask(BoxNames, TaskBase):
+class FileTask(TaskBase):
     scene: str = Field(
         "builtin:square_peg.xml",
         description="the MJCF file with the two parts: a path (~ expanded), "
@@ -119,6 +119,8 @@ class FileTask(BoxNames, TaskBase):
     outer_half = property(lambda s: s.hole_half_width + s.wall_thickness)
     yaw_period = property(lambda s: float(2 * np.pi) if s.round_part else float(np.pi / 2))
     twist_ok = property(lambda s: not s.round_part)
+    held_name = property(lambda s: s.held_body)
+    fixed_name = property(lambda s: s.fixed_body)
 
     # the parts --------------------------------------------------------------------------------------
     def _copy(self, src_body, dst_body, T_dst_src: np.ndarray, names, rgba) -> None:

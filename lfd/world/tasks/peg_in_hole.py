@@ -18,11 +18,11 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from lfd.world.scene import _RGBA, _box, _set_inertia, _solid
-from lfd.world.task import BoxNames, SuccessCriteria, TaskBase, register_task
+from lfd.world.task import SuccessCriteria, TaskBase, register_task
 from lfd.world.tasks.hole import add_walled_hole, polygon_sides
 
 
-class PegInHole(BoxNames, TaskBase):
+class PegInHole(TaskBase):
     diameter: float = Field(0.02, gt=0.003, description="peg diameter, m")
     length: float = Field(0.05, gt=0.005, description="peg length, m")
     mass: float = Field(0.05, gt=0, description="peg mass, kg")
@@ -43,6 +43,8 @@ class PegInHole(BoxNames, TaskBase):
 
     yaw_period: ClassVar[float] = float(2 * np.pi)  # round: any yaw is the same peg (folded to (-pi, pi])
     twist_ok: ClassVar[bool] = False  # a twist of a round peg is felt as nothing but friction
+    held_name: ClassVar[str] = "peg"
+    fixed_name: ClassVar[str] = "hole block"
     phases: ClassVar[dict[str, tuple[str, str]]] = {"landing": ("insert", "settle"), "seated_hold": ("settle", "open")}
 
     @model_validator(mode="after")
