@@ -22,7 +22,7 @@ class Displacement(Params):
         "trial i displaces one axis block (x, y, yaw, then all three together) at one of `levels` evenly spaced "
         "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it); "
         "demonstrated: drawn as the synthetic demonstrations draw their held-part starts around task.part_start "
-        "(normal with demos.box_offset, demos.box_deg, plus uniform within task.held_spread; pos_mm and yaw_deg "
+        "(normal with task.held_sigma, plus uniform within task.held_spread; pos_mm and yaw_deg "
         "unused, scale applies; needs demos=synthetic)",
     )
     levels: int = Field(5, ge=2, le=101, description="sweep: values per axis block")

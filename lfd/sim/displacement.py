@@ -21,8 +21,8 @@ class DemoSpread(NamedTuple):
 
 
 def demonstrated_spread(demos, task) -> DemoSpread:
-    """The spread of the synthetic demonstrations' held-part starts (``demos.box_offset``, ``box_deg``,
-    ``task.held_spread``; lfd.synth.simulate draws them so). ConfigError for a source that does not say
+    """The spread of the synthetic demonstrations' held-part starts (``task.held_sigma``, ``held_spread``;
+    lfd.synth.simulate draws them so). ConfigError for a source that does not say
     how it spread them."""
     if demos.name != "synthetic":
         raise ConfigError(
@@ -32,7 +32,8 @@ def demonstrated_spread(demos, task) -> DemoSpread:
             "pos_mm and yaw_deg"
         )
     m, deg = task.held_spread
-    return DemoSpread(float(demos.box_offset), float(demos.box_deg), float(m), float(deg))
+    sm, sdeg = task.held_sigma
+    return DemoSpread(float(sm), float(sdeg), float(m), float(deg))
 
 
 def displacement_sigma(cfg: Displacement, demonstrated: DemoSpread | None = None) -> tuple[float, float]:

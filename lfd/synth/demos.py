@@ -51,7 +51,8 @@ OWNER_MARK = ".lfd-demos"  # in a folder lfd generated demos into: lfd may repla
 # fields that change no file (pictures, where the files go)
 _NOT_HASHED = ("render", "plot", "output_dir", "name")
 # the task's demonstrated spread, hashed where the demos section held it before it moved to the task
-# (under the old name, left out at its default: off), so demonstrations generated before keep their key
+# (under the old names; the uniform spreads left out at their default, off, as they were), so
+# demonstrations generated before keep their key
 _SPREADS = {"held_spread": "box_spread", "fixed_spread": "receptacle_spread"}
 
 
@@ -79,6 +80,7 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
     if layout.box:
         lay["box"] = {k: v.tolist() for k, v in layout.box.items()}
     t = task.model_dump(mode="json")
+    p["box_offset"], p["box_deg"] = t.pop("held_sigma")
     for k, old in _SPREADS.items():
         if (v := t.pop(k)) != list(TaskBase.model_fields[k].default):
             p[old] = v

@@ -11,7 +11,12 @@ from pydantic import Field, model_validator
 from lfd.registry import Params
 
 # demos keys of earlier releases that are the task's now (lfd.world.task.TaskBase)
-MOVED_TO_TASK = {"box_spread": "held_spread", "receptacle_spread": "fixed_spread"}
+MOVED_TO_TASK = {
+    "box_offset": "held_sigma",
+    "box_deg": "held_sigma",
+    "box_spread": "held_spread",
+    "receptacle_spread": "fixed_spread",
+}
 
 
 class SyntheticParams(Params):
@@ -102,8 +107,6 @@ class SyntheticParams(Params):
     aim_bias_deg: float = Field(0.0, ge=-10, le=10, description="systematic yaw aiming error, deg (0: none)")
     tremor: float = Field(0.0001, ge=0, le=0.001, description="tremor RMS per axis at the gripper, m")
     tremor_band: tuple[float, float] = Field((8.0, 12.0), description="tremor frequency band, Hz")
-    box_offset: float = Field(0.015, ge=0, le=0.1, description="box initial placement around task.part_start, m")
-    box_deg: float = Field(5.0, ge=0, le=30, description="box initial yaw around task.part_start, deg")
     twist: bool = Field(
         True, description="the task includes a twist about the vertical after seating (false: no phase 'twist' at all)"
     )

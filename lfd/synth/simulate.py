@@ -110,9 +110,9 @@ class SynthWorld(HapticInsertion, DemoScene):
         bx, by, byaw = task.part_start
         box_R = np.array(
             [
-                bx + p.box_offset * rng.standard_normal(),
-                by + p.box_offset * rng.standard_normal(),
-                byaw + np.radians(p.box_deg) * rng.standard_normal(),
+                bx + task.held_sigma[0] * rng.standard_normal(),
+                by + task.held_sigma[0] * rng.standard_normal(),
+                byaw + np.radians(task.held_sigma[1]) * rng.standard_normal(),
             ]
         )
         if situation is not None:

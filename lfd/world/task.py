@@ -97,6 +97,11 @@ class TaskBase(Params):
     gripper: GripperGeometry = GripperGeometry()
     # the demonstrated spread of the parts: how the demonstrations' starts vary (the synthetic world
     # draws them so; distribution=demonstrated replays it, and the situations say what lies within it)
+    held_sigma: tuple[float, float] = Field(
+        (0.015, 5.0),
+        description="[m, deg]: 1 sigma of where the held part is put down for a demonstration, normal around "
+        "part_start in x and y and in yaw",
+    )
     held_spread: tuple[float, float] = Field(
         (0.0, 0.0),
         description="[m, deg]: the held part's start also drawn per demonstration uniformly within +-m in x "
@@ -114,12 +119,13 @@ class TaskBase(Params):
             data = {**params.model_dump(exclude={"name"}), **data}
         super().__init__(**data)
 
-    @field_validator("held_spread", "fixed_spread")
+    @field_validator("held_sigma", "held_spread", "fixed_spread")
     @classmethod
     def _spread(cls, v: tuple[float, float], info) -> tuple[float, float]:
         m, deg = v
-        if not (0 <= m <= 0.3 and 0 <= deg <= 180):
-            raise ValueError(f"{info.field_name}={[m, deg]}: expected [0 <= m <= 0.3, 0 <= deg <= 180]")
+        top_m, top_deg = (0.1, 30) if info.field_name == "held_sigma" else (0.3, 180)
+        if not (0 <= m <= top_m and 0 <= deg <= top_deg):
+            raise ValueError(f"{info.field_name}={[m, deg]}: expected [0 <= m <= {top_m}, 0 <= deg <= {top_deg}]")
         return v
 
     @field_validator("success")

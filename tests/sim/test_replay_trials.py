@@ -135,8 +135,8 @@ def test_displacements_seeded():
 
 
 def test_demonstrated_displacements_have_the_spread_of_the_demonstrations_box_starts():
-    """distribution=demonstrated draws as the synthetic demonstrations draw their box starts (normal box_offset /
-    box_deg around task.part_start, plus uniform task.held_spread), pos_mm / yaw_deg unused; scale applies."""
+    """distribution=demonstrated draws as the synthetic demonstrations draw their box starts (normal
+    task.held_sigma around task.part_start, plus uniform task.held_spread), pos_mm / yaw_deg unused; scale applies."""
     from types import SimpleNamespace
 
     from lfd import registry
@@ -146,18 +146,19 @@ def test_demonstrated_displacements_have_the_spread_of_the_demonstrations_box_st
     registry.load_builtins()
     demos = registry.validate_section("demos", {"name": "synthetic"})  # the config's demos section
     spread = demonstrated_spread(demos, TASK)
-    assert spread.sigma_m == demos.box_offset and spread.sigma_deg == demos.box_deg
+    sigma_m, sigma_deg = TASK.held_sigma
+    assert (spread.sigma_m, spread.sigma_deg) == (sigma_m, sigma_deg) == (0.015, 5.0)
     cfg = Displacement(distribution="demonstrated", pos_mm=0.0, yaw_deg=0.0)
     d = sample_displacements(cfg, 4000, np.random.default_rng(0), spread)
-    assert np.std(d[:, :2]) == pytest.approx(demos.box_offset, rel=0.05)
-    assert np.degrees(np.std(d[:, 2])) == pytest.approx(demos.box_deg, rel=0.05)
+    assert np.std(d[:, :2]) == pytest.approx(sigma_m, rel=0.05)
+    assert np.degrees(np.std(d[:, 2])) == pytest.approx(sigma_deg, rel=0.05)
     half = sample_displacements(cfg.model_copy(update={"scale": 0.5}), 4000, np.random.default_rng(0), spread)
     np.testing.assert_allclose(half, 0.5 * d, atol=1e-15)
-    assert displacement_sigma(cfg, spread) == pytest.approx((1e3 * demos.box_offset, demos.box_deg))
+    assert displacement_sigma(cfg, spread) == pytest.approx((1e3 * sigma_m, sigma_deg))
     # with a uniform spread of the starts too: its variance adds
     wide = demonstrated_spread(demos, TASK.model_copy(update={"held_spread": (0.03, 0.0)}))
     w = sample_displacements(cfg, 4000, np.random.default_rng(0), wide)
-    assert np.std(w[:, :2]) == pytest.approx(np.hypot(demos.box_offset, 0.03 / np.sqrt(3)), rel=0.05)
+    assert np.std(w[:, :2]) == pytest.approx(np.hypot(sigma_m, 0.03 / np.sqrt(3)), rel=0.05)
     with pytest.raises(ConfigError, match="expected demos=synthetic"):
         demonstrated_spread(SimpleNamespace(name="c3d"), TASK)
     with pytest.raises(ConfigError, match="distribution=demonstrated"):

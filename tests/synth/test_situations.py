@@ -153,6 +153,8 @@ def test_bad_box_markers_and_spreads_are_one_line_errors():
     # the demos keys of earlier releases: one line naming the task's key
     with pytest.raises(ConfigError, match=r"^config error: demos: box_spread moved to the task: give task.held_spread"):
         registry.validate_section("demos", {**SHORT, "box_spread": [0.05, 30]})
+    with pytest.raises(ConfigError, match="box_offset moved to the task: give task.held_sigma"):
+        registry.validate_section("demos", {**SHORT, "box_offset": 0.01})
     with pytest.raises(ConfigError, match="receptacle_spread moved to the task: give task.fixed_spread"):
         compose_checked(["demos.receptacle_spread=[0.1,45]"])
 
