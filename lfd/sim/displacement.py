@@ -22,8 +22,7 @@ class DemoSpread(NamedTuple):
 
 def demonstrated_spread(demos, task) -> DemoSpread:
     """The spread of the synthetic demonstrations' held-part starts (``task.held_sigma``, ``held_spread``;
-    lfd.synth.simulate draws them so). ConfigError for a source that does not say
-    how it spread them."""
+    lfd.synth.simulate draws them so). ConfigError for a source that does not say how it spread them."""
     if demos.name != "synthetic":
         raise ConfigError(
             f"config error: replay.displacement.distribution=demonstrated with "
