@@ -21,9 +21,9 @@ class Displacement(Params):
         description="normal: sigma = the values below; uniform: +- the values below; sweep: deterministic, "
         "trial i displaces one axis block (x, y, yaw, then all three together) at one of `levels` evenly spaced "
         "values in [-1, 1] x the values below (4 x levels trials cover every block once; more repeat it); "
-        "demonstrated: drawn as the synthetic demonstrations draw their box starts around task.box_start (normal with "
-        "demos.box_offset, demos.box_deg, plus uniform within demos.box_spread; pos_mm and yaw_deg unused, scale "
-        "applies; needs demos=synthetic)",
+        "demonstrated: drawn as the synthetic demonstrations draw their held-part starts around task.part_start "
+        "(normal with task.held_sigma, plus uniform within task.held_spread; pos_mm and yaw_deg "
+        "unused, scale applies; needs demos=synthetic)",
     )
     levels: int = Field(5, ge=2, le=101, description="sweep: values per axis block")
     pos_mm: float = Field(3.0, ge=0, description="x and y displacement scale, mm")
@@ -200,7 +200,7 @@ class ReplayConfig(Params):
     )
     box_nominal: Literal["task", "seat", "grasp"] = Field(
         "task",
-        description="undisplaced box start: 'task' = task.box_start, where the lab puts it (the point the "
+        description="undisplaced box start: 'task' = task.part_start, where the lab puts it (the point the "
         "demonstrations' starts are spread around); the plan-defined (privileged) scenarios: "
         "'seat' = where the planned path seats it exactly (the planned grasp times the inverse of "
         "the planned release: the demonstrations' in-hand offset kept), 'grasp' = centred under the "

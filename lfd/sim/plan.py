@@ -32,7 +32,7 @@ class ReplayPlan:
     q_hat: np.ndarray  # (T, 7) true-joint targets (retargeted to the estimated base)
     qd_hat: np.ndarray  # (T, 7)
     d: np.ndarray  # (T,) finger distance reference, m
-    box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.box_start
+    box_start: np.ndarray | None = None  # (3,) nominal box start [x, y, yaw] in {R}; None = task.part_start
     ft_sensor: Any = None  # FTSensorConfig (None = the section's defaults)
     seed: int = 0  # trial i draws sensor noise and physics randomisation from default_rng([seed, i])
     truth: Any = None  # RobotTruth: the simulated robot's errors (lfd.world.robot_error); None = the nominal robot

@@ -87,7 +87,7 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
     ``sc``: the situations section the replay ran with (None: the plain, blind replay)."""
     if sc is None or not sc.enabled:
         ref = (
-            "regenerated for the task's nominal {B0} (task.box_start), not observed"
+            "regenerated for the task's nominal {B0} (task.part_start), not observed"
             if regressor == "tpgmm"
             else "the plan as fitted, in {R}"
         )
@@ -148,11 +148,11 @@ def run_plans(plans: list, indices: list[int], disps: np.ndarray, workers: int, 
 
 
 def within_spread(cfg, sit: Situation) -> bool | None:
-    """The situation inside the demonstrations' spread (demos.box_spread / receptacle_spread, per axis);
+    """The situation inside the demonstrations' spread (task.held_spread / fixed_spread, per axis);
     None when the demonstrations say nothing about their spread."""
     if cfg.demos.name != "synthetic":
         return None
-    bs, rs = cfg.demos.box_spread, cfg.demos.receptacle_spread
+    bs, rs = cfg.task.held_spread, cfg.task.fixed_spread
     tol = 1e-9
     b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
     return bool(
@@ -198,7 +198,7 @@ def run_situations(
     n = len(disp)
     sits = draw_situations(sc, n, rng)
     cal_T = np.asarray(cal.T_R_S, float)
-    nominal = np.asarray(cfg.task.box_start if plan.box_start is None else plan.box_start, float)
+    nominal = np.asarray(cfg.task.part_start if plan.box_start is None else plan.box_start, float)
     expected_B0 = expected_box(cfg, placement, nominal)
     resolve = Resolver(cfg, np.asarray(placement.q, float)[0])
     if reference.regressor == "tpgmm" and gmm is None:

@@ -95,12 +95,38 @@ class TaskBase(Params):
     )
     tolerance: SuccessCriteria = SuccessCriteria()
     gripper: GripperGeometry = GripperGeometry()
+    # the demonstrated spread of the parts: how the demonstrations' starts vary (the synthetic world
+    # draws them so; distribution=demonstrated replays it, and the situations say what lies within it)
+    held_sigma: tuple[float, float] = Field(
+        (0.015, 5.0),
+        description="[m, deg]: 1 sigma of where the held part is put down for a demonstration, normal around "
+        "part_start in x and y and in yaw",
+    )
+    held_spread: tuple[float, float] = Field(
+        (0.0, 0.0),
+        description="[m, deg]: the held part's start also drawn per demonstration uniformly within +-m in x "
+        "and y and +-deg in yaw around part_start (the task frame {B0} varies; 0: off, e.g. [0.05, 30])",
+    )
+    fixed_spread: tuple[float, float] = Field(
+        (0.0, 0.0),
+        description="[m, deg]: the fixed part's pose drawn per demonstration uniformly within +-m in x and y "
+        "and +-deg in yaw about {R}'s origin, around p_W_R / yaw_W_R ({R} varies in {W}; 0: off, e.g. [0.1, 45])",
+    )
 
     def __init__(self, params: TaskBase | None = None, /, **data):
         """``Model(**fields)``, or ``Model(validated_section)`` as the registry builds an implementation."""
         if params is not None:
             data = {**params.model_dump(exclude={"name"}), **data}
         super().__init__(**data)
+
+    @field_validator("held_sigma", "held_spread", "fixed_spread")
+    @classmethod
+    def _spread(cls, v: tuple[float, float], info) -> tuple[float, float]:
+        m, deg = v
+        top_m, top_deg = (0.1, 30) if info.field_name == "held_sigma" else (0.3, 180)
+        if not (0 <= m <= top_m and 0 <= deg <= top_deg):
+            raise ValueError(f"{info.field_name}={[m, deg]}: expected [0 <= m <= {top_m}, 0 <= deg <= {top_deg}]")
+        return v
 
     @field_validator("success")
     @classmethod
@@ -114,9 +140,13 @@ class TaskBase(Params):
     # grasp_height (grasp centre above {B}), clearance (radial / per side), depth (hole floor to rim),
     # hole_half (hole half-width / radius), outer_half (fixed part's outer half-width), friction,
     # below_R (the fixed part's extent below {R}), yaw_period (the part looks the same every this, rad),
-    # twist_ok (a twist about the vertical means something), phases (the analysis windows).
+    # twist_ok (a twist about the vertical means something), phases (the analysis windows), held_name and
+    # fixed_name (what figures and reports call the parts).
     yaw_period: ClassVar[float] = float(2 * np.pi)
     twist_ok: ClassVar[bool] = True
+    # what figures and reports call the parts (a task says its own: "box", "receptacle")
+    held_name: ClassVar[str] = "held part"
+    fixed_name: ClassVar[str] = "fixed part"
     # analysis windows as (first, last) phase of the demonstrations: the landing, and the hold while seated
     phases: ClassVar[dict[str, tuple[str, str]]] = {"landing": ("insert", "settle"), "seated_hold": ("settle", "open")}
 
@@ -152,21 +182,6 @@ class TaskBase(Params):
     def rest_z_R(self) -> float:
         """z of {B} in {R} when the held part stands on the table."""
         return self.table_height - self.p_W_R[2]
-
-
-class BoxNames:
-    """The box-in-box vocabulary that modules not yet task-generic read (control, placement plots, ...),
-    mapped onto the generic one, so another task runs through them unchanged. A task's own fields
-    ``clearance``, ``chamfer``, ``wall_thickness`` and ``grasp_height`` keep those names (they mean
-    the same for every walled hole)."""
-
-    box_size = property(lambda s: s.part_width)
-    box_height = property(lambda s: s.part_height)
-    box_mass = property(lambda s: s.part_mass)
-    box_start = property(lambda s: s.part_start)
-    wall_height = property(lambda s: s.depth)
-    inner_half = property(lambda s: s.hole_half)
-    friction_box = property(lambda s: s.friction)
 
 
 def register_task(name: str, model: type[TaskBase]) -> type[TaskBase]:
