@@ -175,7 +175,10 @@ def _help_or_describe(argv: list[str]) -> bool:
 def _before_hydra(argv: list[str], cfgs: list[BaseModel]) -> None:
     """Check the folders before Hydra writes (``rundir.hydra_folder``); ``run_dir=`` is Hydra's folder too."""
     given = dict(a.split("=", 1) for a in argv if a.startswith(("hydra.run.dir=", "hydra.sweep.dir=")))
-    extra = rundir.hydra_folder(given, "-m" in argv or "--multirun" in argv, [c.run_dir for c in cfgs])
+    multirun = "-m" in argv or "--multirun" in argv
+    if not multirun:  # the job runs here: a run that cannot fit is refused before any folder is made
+        limits.preflight(cfgs[0])
+    extra = rundir.hydra_folder(given, multirun, [c.run_dir for c in cfgs])
     if extra:  # beside the other overrides (argparse wants them together)
         ov = overrides_of(sys.argv[1:])
         at = sys.argv.index(ov[0]) if ov else len(sys.argv)

@@ -70,6 +70,12 @@ def snapshot(folder: Path) -> dict[str, str]:
     }
 
 
+def run_results(run_dir: Path) -> dict[str, str]:
+    """``snapshot`` of a run folder without what records each command that ran there (Hydra's
+    ``.hydra/<stamp>/`` and the log the command appends to): what a failed command must leave as it was."""
+    return {k: v for k, v in snapshot(run_dir).items() if not k.startswith(".hydra/") and k != "app.log"}
+
+
 def normalise(obj, paths: dict[str, str]):
     """Drop timing keys, replace run-specific path prefixes by placeholders (recursively)."""
     if isinstance(obj, dict):
@@ -127,4 +133,4 @@ def earlier_run(finished_run, tmp_path):
     """A private copy of the finished run (a run_dir that already holds results) + its snapshot."""
     dst = tmp_path / "earlier"
     shutil.copytree(finished_run["run_dir"], dst)
-    return dst, snapshot(dst)
+    return dst, run_results(dst)

@@ -83,7 +83,7 @@ def test_the_runs_log_keeps_the_stage_lines_and_the_table(tmp_path):
     run = tmp_path / "run"
     r = lfd(tmp_path, *DEMOS, f"run_dir={run}", "progress=false")
     assert r.returncode == 0, r.stderr[-2000:]
-    logs = list((tmp_path / "outputs").glob("*/*/*.log"))
-    assert len(logs) == 1, logs
-    log = logs[0].read_text()
+    # a run_dir= run is Hydra's folder too: its log is <run_dir>/app.log, nothing under ./outputs
+    assert not (tmp_path / "outputs").exists()
+    log = (run / "app.log").read_text()
     assert "[lfd] demos" in log and "done in" in log and f"run directory: {run}" in log, log[-2000:]

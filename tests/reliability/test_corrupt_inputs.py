@@ -19,7 +19,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from tests.reliability.conftest import SMALL, artefact, lfd, snapshot
+from tests.reliability.conftest import SMALL, artefact, lfd, run_results
 
 
 # ---------------------------------------------------------------------------- file makers
@@ -203,7 +203,7 @@ def _check_kept(run_dir: Path, before: dict, failing: str) -> None:
     also when the failing stage comes after stages that finished for the new config: those may only
     ADD their results, in folders of their own (artefacts/<stage>/<hash>/)."""
     assert "summary.json" in before
-    after = snapshot(run_dir)
+    after = run_results(run_dir)
     assert {k: after.get(k) for k in before} == before
     old_dirs = {str(Path(k).parent) for k in before}
     for new in set(after) - set(before):
@@ -230,7 +230,7 @@ def test_earlier_run_still_resumes_after_a_failed_run(finished_run, earlier_run,
     assert again.returncode == 0, again.stderr[-2000:]
     for s in STAGES:
         assert f"[lfd] {s:<12} cached" in again.stdout
-    assert {k: v for k, v in snapshot(run_dir).items() if k != "summary.json"} == {
+    assert {k: v for k, v in run_results(run_dir).items() if k != "summary.json"} == {
         k: v for k, v in before.items() if k != "summary.json"
     }
 
@@ -241,7 +241,7 @@ def test_demos_path_matching_nothing(tmp_path, earlier_run):
     assert r.returncode == 1
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "demos.path=" in lines[0] and "no c3d files match" in lines[0]
-    assert snapshot(run_dir) == before
+    assert run_results(run_dir) == before
 
 
 # ---------------------------------------------------------------------------- known crash of ezc3d
