@@ -17,14 +17,27 @@ import pytest
 from tests.reliability.conftest import LFD, SMALL, STAGES3, lfd
 from tests.reliability.test_ownership import DEMOS, _wait_for, one_line
 
+SLEEPY = """
+import time
+from lfd.registry import register
+from lfd.stats.regressors import GMRParams, GMRRegressor
+
+
+@register("regressor", "sleepy", GMRParams)
+class Sleepy(GMRRegressor):
+    def fit(self, demos, seed=0):
+        time.sleep(300)  # the interrupt lands while this runs, however fast or loaded the machine
+        return super().fit(demos, seed)
+"""
+
 
 def test_ctrl_c_says_what_finished_and_how_to_resume(finished_run, tmp_path):
     run_dir = tmp_path / "run"
-    # a regressor that takes seconds, not the smoke size's 0.15 s: the interrupt must land while it runs
-    slow = [a for a in SMALL if not a.startswith("regressor.n_components")] + ["regressor.n_components=32"]
-    args = [*slow, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}"]
+    (tmp_path / "plugins").mkdir()
+    (tmp_path / "plugins" / "sleepy.py").write_text(SLEEPY)
+    args = [*SMALL, STAGES3, f"run_dir={run_dir}", f"cache_dir={finished_run['cache_dir']}"]
     p = subprocess.Popen(
-        [LFD, *args],
+        [LFD, *args, "regressor=sleepy"],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -41,7 +54,7 @@ def test_ctrl_c_says_what_finished_and_how_to_resume(finished_run, tmp_path):
     assert not list(run_dir.rglob("*.tmp")) and not (run_dir / "summary.json").exists()
     assert not list((run_dir / "artefacts" / "regressor").glob("*/stage.json"))
     assert not (run_dir / ".lfd-lock").exists()
-    again = lfd(tmp_path, *args)
+    again = lfd(tmp_path, *args)  # resumed with the built-in regressor: the finished stages are kept
     assert again.returncode == 0 and "[lfd] filter       cached" in again.stdout, again.stderr[-2000:]
 
 
