@@ -80,6 +80,8 @@ def test_published_limits():
     np.testing.assert_allclose(p.q_upper, [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
     np.testing.assert_allclose(p.tau_max, [87] * 4 + [12] * 3)
     np.testing.assert_allclose(p.qd_max, [2.175] * 4 + [2.61] * 3)
+    np.testing.assert_allclose(p.qdd_max, [15, 7.5, 10, 12.5, 15, 20, 20])  # Franka's datasheet
+    assert u.qdd_max is None  # UR publishes none: the export checks velocities only
     np.testing.assert_allclose(u.tau_max, [150] * 3 + [28] * 3)
     np.testing.assert_allclose(u.qd_max, np.pi)
     assert u.n == 6 and u.export_joint_names[0] == "shoulder_pan_joint" and p.export_joint_names[6] == "panda_joint7"

@@ -3,13 +3,13 @@
 Sources (docs/robots.md): the kinematics are Franka's published modified (Craig) DH table (FCI
 documentation, "Robot and interface specifications"), written as ``franka_description`` writes them
 (``panda_joint1..7``, ``panda_link0..8``, the flange ``panda_link8`` 0.107 m along z of link 7); the
-joint position, velocity and torque limits are Franka's datasheet values; the inertials are those
-``franka_description`` ships (``robots/fer/inertials.yaml``: the identification of Gaz et al. 2019,
-not official Franka values). Collision geometry: one cylinder per link from its joint to the next
-(links whose next joint sits at their origin have none). The tool frame {E} is turned -pi/4 about
-z_F as Franka mounts its hand. Assumed: armature, damping and friction as the Gen3's defaults; the
-nominal gains come from the torque limits (``RobotConfig``). ``assets/panda.urdf`` is ``urdf_text()``
-with the defaults (``python -m lfd.kinematics.robots.panda`` rewrites it; a test checks).
+joint position, velocity, acceleration and torque limits are Franka's datasheet values; the inertials
+are those ``franka_description`` ships (``robots/fer/inertials.yaml``: the identification of Gaz et
+al. 2019, not official Franka values). Collision geometry: one cylinder per link from its joint to
+the next (links whose next joint sits at their origin have none). The tool frame {E} is turned -pi/4
+about z_F as Franka mounts its hand. Assumed: armature, damping and friction as the Gen3's defaults;
+the nominal gains from the link inertias (``lfd.kinematics.gains``). ``assets/panda.urdf`` is
+``urdf_text()`` with the defaults (``python -m lfd.kinematics.robots.panda`` rewrites it; a test checks).
 """
 
 from __future__ import annotations
@@ -49,6 +49,7 @@ Q_LIMITS = [
 ]
 EFFORT = [87.0] * 4 + [12.0] * 3  # N m
 VELOCITY = [2.175] * 4 + [2.61] * 3  # rad/s
+ACCELERATION = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]  # rad/s^2 (Franka's datasheet; not in a URDF)
 
 
 def _origin(a, d, alpha):
@@ -157,6 +158,11 @@ class PandaConfig(RobotConfig):
         (0.0, 0.0, -PI / 4), description="{E} orientation in {F}, rad (as Franka mounts its hand)"
     )
     home: list[float] | None = Field(HOME, description="home posture, rad (Franka's ready pose)")
+    qdd_max: list[float] | None = Field(
+        ACCELERATION,
+        description="joint acceleration limits the export checks, rad/s^2 (Franka's datasheet, FCI "
+        "'Robot and interface specifications')",
+    )
     base_markers: dict[str, tuple[float, float, float]] = Field(
         {
             "S1": (0.12, 0.0, 0.04),
