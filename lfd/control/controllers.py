@@ -81,7 +81,8 @@ def _spread(name: str):
 
 
 PER_JOINT = ("stiffness", "damping", "null_stiffness", "null_damping", "effort_limits")
-ROBOT_GAINS = {"stiffness": "stiffness", "damping": "impedance_damping"}  # null = the robot's nominal gains
+# null = the robot's nominal gains (``lfd.kinematics.robot.RobotModel``)
+ROBOT_GAINS = {"stiffness": "stiffness", "damping": "impedance_damping", "null_damping": "null_damping"}
 
 
 def needs_robot_gains(section) -> bool:
@@ -193,7 +194,9 @@ class CartesianImpedanceParams(ControllerParams):
     null_stiffness: list[float] = Field(
         [10.0], description="null-space pull to q_hat, N*m/rad (one value: every joint)"
     )
-    null_damping: list[float] = Field([2.0, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5], description="N*m*s/rad")
+    null_damping: list[float] | None = Field(
+        None, description="null-space damping, N*m*s/rad (null = the robot's nominal, robot.null_damping)"
+    )
     _k = _seven("null_stiffness")
     _d = _seven("null_damping")
     _k1 = _spread("null_stiffness")
@@ -240,6 +243,11 @@ class NullSpace:
     tau_n - J^T (J J^T)^-1 J tau_n, (J J^T)^-1 refreshed every ``every`` steps (J changes little in 10 ms)."""
 
     def __init__(self, stiffness, damping, every: int = 10):
+        if damping is None:
+            raise ConfigError(
+                "config error: controller.null_damping=null: expected one value per joint, N*m*s/rad "
+                "(with_robot_gains fills the robot's nominal robot.null_damping)"
+            )
         self.Kn = np.asarray(stiffness, float)
         self.Dn = np.asarray(damping, float)
         self.every = every

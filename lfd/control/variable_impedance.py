@@ -67,8 +67,12 @@ class VariableImpedanceParams(ControllerParams):
     damping_ratio: float = Field(0.7, gt=0, description="zeta of D = 2 zeta sqrt(K m)")
     apparent_mass: float = Field(1.0, gt=0, description="m of the damping law at the tool point, kg")
     apparent_inertia: float = Field(0.03, gt=0, description="m of the damping law in rotation, kg*m^2")
-    null_stiffness: list[float] = Field([10.0] * 7, description="null-space pull to q_hat, N*m/rad")
-    null_damping: list[float] = Field([2.0, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5], description="N*m*s/rad")
+    null_stiffness: list[float] = Field(
+        [10.0], description="null-space pull to q_hat, N*m/rad (one value: every joint)"
+    )
+    null_damping: list[float] | None = Field(
+        None, description="null-space damping, N*m*s/rad (null = the robot's nominal, robot.null_damping)"
+    )
     tank_initial: float = Field(0.5, ge=0, description="energy in the tank at the start of a trial, J")
     tank_max: float = Field(2.0, gt=0, description="the tank's capacity (what it can ever pay at once), J")
     tank_min: float = Field(0.01, ge=0, description="the tank never pays below this, J")

@@ -29,6 +29,7 @@ from pydantic import Field, field_validator
 
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics import urdf as U
+from lfd.kinematics.joint_gains import joint_inertia, nominal_gains
 from lfd.registry import Params
 
 MIN_DOF = 6
@@ -75,11 +76,15 @@ class RobotConfig(Params):
     frictionloss: list[float] = Field([0.1], description="replay: joint Coulomb friction, N m")
     stiffness: list[float] | None = Field(
         None,
-        description="nominal joint impedance K, N m/rad (the controllers' default); "
-        "null = 7.69 x the torque limit per rad (a Gen3-like ratio)",
+        description="nominal joint impedance K, N m/rad (the controllers' default); null = M_ii omega^2, M_ii "
+        "the joint's inertia at home, omega 30 rad/s (lfd.kinematics.joint_gains)",
     )
     impedance_damping: list[float] | None = Field(
-        None, description="nominal joint impedance D, N m s/rad; null = 2 sqrt(K x 0.33 kg m^2)"
+        None, description="nominal joint impedance D, N m s/rad; null = 2 zeta sqrt(K M_ii), zeta 0.8"
+    )
+    null_damping: list[float] | None = Field(
+        None,
+        description="nominal null-space damping of the Cartesian controllers, N m s/rad; null = impedance_damping / 10",
     )
     control_rate_hz: float = Field(1000.0, gt=0, le=10000, description="the controller's rate on the real arm, Hz")
     base_markers: dict[str, tuple[float, float, float]] = Field(
@@ -100,7 +105,7 @@ class RobotConfig(Params):
     )
     export_controller: str = Field("joint_trajectory_controller", description="export: the real arm's controller")
 
-    _fl = field_validator("frictionloss", "stiffness", "impedance_damping", mode="before")(
+    _fl = field_validator("frictionloss", "stiffness", "impedance_damping", "null_damping", mode="before")(
         classmethod(lambda cls, v: _spread(v))
     )
 
@@ -249,21 +254,25 @@ class RobotModel:
         self.tau_max = _per_joint(cfg, "tau_max", n, [j.effort for j in movable])
         self.qdd_max = None if cfg.qdd_max is None else _per_joint(cfg, "qdd_max", n, None)
         self.frictionloss = _per_joint(cfg, "frictionloss", n, None)
-        self.stiffness = _per_joint(cfg, "stiffness", n, self.tau_max * (300.0 / 39.0))
-        self.impedance_damping = _per_joint(cfg, "impedance_damping", n, 2 * np.sqrt(self.stiffness * 0.33))
+        self.home = _per_joint(cfg, "home", n, np.where(self.continuous, 0.0, (self.q_lower + self.q_upper) / 2))
+        if np.any(self.home < self.q_lower) or np.any(self.home > self.q_upper):
+            raise ConfigError(
+                f"config error: robot.home={self.home.tolist()}: outside the joint limits "
+                f"[{self.q_lower.round(3).tolist()}, {self.q_upper.round(3).tolist()}]"
+            )
+        if cfg.stiffness is None or cfg.impedance_damping is None:
+            inertia = joint_inertia(chain, U.link_inertials(self.urdf_text, src), self.home, cfg.armature)
+            K, D = nominal_gains(inertia)
+        self.stiffness = _per_joint(cfg, "stiffness", n, K if cfg.stiffness is None else None)
+        zeta_D = None if cfg.impedance_damping is not None else D * np.sqrt(self.stiffness / K)
+        self.impedance_damping = _per_joint(cfg, "impedance_damping", n, zeta_D)
+        self.null_damping = _per_joint(cfg, "null_damping", n, self.impedance_damping / 10.0)
         self.calibrate_joints = _per_joint(cfg, "calibrate_joints", n, np.ones(n)).astype(bool)
         self.export_joint_names = list(cfg.export_joint_names or self.joint_names)
         if len(self.export_joint_names) != n:
             raise ConfigError(
                 f"config error: robot.export_joint_names: {len(self.export_joint_names)} names; "
                 f"expected {n} ({', '.join(self.joint_names)})"
-            )
-        mid = np.where(self.continuous, 0.0, (self.q_lower + self.q_upper) / 2)
-        self.home = _per_joint(cfg, "home", n, mid)
-        if np.any(self.home < self.q_lower) or np.any(self.home > self.q_upper):
-            raise ConfigError(
-                f"config error: robot.home={self.home.tolist()}: outside the joint limits "
-                f"[{self.q_lower.round(3).tolist()}, {self.q_upper.round(3).tolist()}]"
             )
 
     def urdf_with_tool(self) -> str:

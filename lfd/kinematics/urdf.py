@@ -267,3 +267,24 @@ def link_masses(urdf_text: str, source: str = "<urdf>") -> dict[str, float | Non
             None if m is None else _floats(m.get("value"), 1, (0,), f"{source}: link {ln.get('name')} mass")[0]
         )
     return out
+
+
+def link_inertials(urdf_text: str, source: str = "<urdf>") -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
+    """Every link with an ``<inertial>``: (mass kg, T_L_C (4, 4) its CoM frame in the link frame, the
+    inertia tensor about the CoM in that frame (3, 3) kg m^2)."""
+    out = {}
+    for ln in _root(urdf_text, source).findall("link"):
+        el = ln.find("inertial")
+        if el is None:
+            continue
+        where = f"{source}: link {ln.get('name')} inertial"
+        o, m, i = el.find("origin"), el.find("mass"), el.find("inertia")
+        xyz = _floats(o.get("xyz") if o is not None else None, 3, (0, 0, 0), where + " origin xyz")
+        rpy = _floats(o.get("rpy") if o is not None else None, 3, (0, 0, 0), where + " origin rpy")
+        mass = _floats(m.get("value") if m is not None else None, 1, (0,), where + " mass")[0]
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        xx, xy, xz, yy, yz, zz = (
+            _floats(i.get(k) if i is not None else None, 1, (0,), f"{where} {k}")[0] for k in keys
+        )
+        out[ln.get("name")] = (mass, origin_matrix(xyz, rpy), np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+    return out

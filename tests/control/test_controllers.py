@@ -5,8 +5,6 @@ import pytest
 
 from lfd import registry
 from lfd.control.controllers import (
-    CartesianImpedance,
-    CartesianImpedanceParams,
     ControlReference,
     ControlState,
     JointImpedance,
@@ -70,7 +68,9 @@ def test_cartesian_impedance_pulls_towards_the_target_and_keeps_the_null_space_o
     T = np.eye(4)
     T_t = np.eye(4)
     T_t[:3, 3] = [0.01, 0.0, 0.0]
-    c = CartesianImpedance(CartesianImpedanceParams(rot_stiffness=0.0))
+    c = registry.build(
+        "controller", with_robot_gains({"name": "cartesian_impedance", "rot_stiffness": 0.0}, load_robot())
+    )
     c.reset(ControlReference(dt=1e-3, q_t=np.ones((1, 7)), qd_t=np.zeros((1, 7)), T_S_E=T_t[None]))
     s = ControlState(tool=lambda: (T, J))
     tau = c(0, s)
@@ -83,7 +83,7 @@ def test_cartesian_impedance_pulls_towards_the_target_and_keeps_the_null_space_o
 
 
 def test_cartesian_needs_targets():
-    c = CartesianImpedance(CartesianImpedanceParams())
+    c = registry.build("controller", with_robot_gains({"name": "cartesian_impedance"}, load_robot()))
     with pytest.raises(ValueError, match="T_S_E"):
         c.reset(ControlReference(dt=1e-3, q_t=np.zeros((1, 7)), qd_t=np.zeros((1, 7))))
 
@@ -99,3 +99,24 @@ def test_one_number_sets_every_joint_from_the_command_line():
     assert g["damping"] == [1.0] * 4 + [2.0] * 3
     cfg = compose_checked(["controller=cartesian_impedance", "controller.null_stiffness=5"])
     assert with_robot_gains(cfg.controller.model_dump(), robot)["null_stiffness"] == [5.0] * 7
+
+
+@pytest.mark.parametrize("name", ["cartesian_impedance", "variable_impedance"])
+def test_a_six_joint_arm_takes_the_cartesian_controllers_as_they_come(name):
+    """``lfd robot=ur5e controller=cartesian_impedance``: the null-space gains are the robot's (6 values, no
+    override), and on a square Jacobian the null-space posture term vanishes."""
+    from lfd.composition import compose_checked
+
+    cfg = compose_checked(["robot=ur5e", f"controller={name}"])
+    robot = load_robot(cfg.robot)
+    g = with_robot_gains(cfg.controller.model_dump(), robot)
+    assert g["null_damping"] == (robot.impedance_damping / 10).tolist() and len(g["null_stiffness"]) == 6
+    c = registry.build("controller", g)
+    J = np.random.default_rng(1).normal(size=(6, 6))
+    s = ControlState(6)
+    s.q[:] = 0.3
+    s.qd[:] = -0.2
+    tau_n = c.null.Kn * (0 - s.q) - c.null.Dn * s.qd  # the posture torque before the projection
+    assert np.abs(c.null(0, J, np.zeros(6), s)).max() < 1e-3 * np.abs(tau_n).max()  # left: the 1e-6 damping
+    with pytest.raises(ConfigError, match="controller.null_damping=null"):
+        registry.build("controller", {"name": name})  # no robot filled it in

@@ -6,11 +6,17 @@ import numpy as np
 import pytest
 
 from lfd import registry
-from lfd.control.controllers import ControlReference, ControlState
+from lfd.control.controllers import ControlReference, ControlState, with_robot_gains
 from lfd.control.schedule import DemoSchedule, demo_schedule, dilate, erode
 from lfd.errors import ConfigError
+from lfd.kinematics.robot import load_robot
 
 DT = 1e-3
+
+
+def _build(section: dict):
+    """The controller with the default robot's nominal gains where the section leaves them null."""
+    return registry.build("controller", with_robot_gains(section, load_robot()))
 
 
 def _reference(n, cov_E, wrench_S=None, T=None):
@@ -32,7 +38,7 @@ def _two_phases(n, precise_sd=0.2e-3, loose_sd=20e-3):
 
 def test_stiffness_follows_the_precision_within_its_bounds_and_rate():
     n = 2000
-    c = registry.build("controller", {"name": "variable_impedance", "stiffness_rate": 2.0})
+    c = _build({"name": "variable_impedance", "stiffness_rate": 2.0})
     c.reset(_reference(n, _two_phases(n)))
     p = c.params
     k = c.k_E[:, 0]
@@ -56,7 +62,7 @@ def test_tool_frame_axes_get_their_own_stiffness():
     cov = np.tile(np.diag([1e-3, 1e-8, 1e-8, 1e-8, 1e-8, 1e-8]), (n, 1, 1))
     T = np.tile(np.eye(4), (n, 1, 1))
     T[:, :3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
-    c = registry.build("controller", {"name": "variable_impedance"})
+    c = _build({"name": "variable_impedance"})
     c.reset(_reference(n, cov, T=T))
     K = c.K_S[0, :3, :3]
     assert K[1, 1] < 1.2 * c.params.pos_stiffness_min and K[2, 2] > 0.9 * c.params.pos_stiffness_max
@@ -84,7 +90,7 @@ def test_tank_refuses_a_stiffness_increase_it_cannot_pay():
         "tank_max": 2.0,
         "tank_min": 0.01,
     }
-    c = registry.build("controller", params)
+    c = _build(params)
     c.reset(ref)
     s = _state(e)
     c(1, s)
@@ -94,7 +100,7 @@ def test_tank_refuses_a_stiffness_increase_it_cannot_pay():
     assert c.tank >= c.params.tank_min and c.tank_low >= c.params.tank_min
     np.testing.assert_allclose(tau[0], c.params.pos_stiffness_min * e, rtol=1e-3)
     # a tank that can pay lets it through, and is charged what the spring gained
-    c = registry.build("controller", {**params, "tank_initial": 1.0})
+    c = _build({**params, "tank_initial": 1.0})
     c.reset(ref)
     c(1, s)
     c(2, s)
@@ -105,7 +111,7 @@ def test_tank_refuses_a_stiffness_increase_it_cannot_pay():
 
 def test_damping_refills_the_tank_up_to_its_capacity():
     n = 3
-    c = registry.build("controller", {"name": "variable_impedance", "tank_initial": 0.5, "tank_max": 0.6})
+    c = _build({"name": "variable_impedance", "tank_initial": 0.5, "tank_max": 0.6})
     c.reset(_reference(n, np.tile(np.eye(6) * 1e-12, (n, 1, 1))))
     s = _state(0.0)
     s.qd[:6] = [0.5, 0, 0, 0, 0, 0]  # the tool moving at 0.5 m/s: the damper dissipates D v^2
@@ -133,7 +139,7 @@ def test_feedforward_is_the_demonstrated_wrench_at_the_tool_point_in_its_window(
     demo = demo_schedule(t, pose, {"t": w_t, "mean": mean}, T_S_E, np.eye(4))
     np.testing.assert_allclose(demo.wrench_S[1500], [0, 0, -3.0, 0, 0, 0], atol=1e-12)  # no moment at the tool
     ref = ControlReference(dt=DT, q_t=np.zeros((len(t), 7)), qd_t=np.zeros((len(t), 7)), T_S_E=T_S_E, demo=demo)
-    c = registry.build("controller", {"name": "variable_impedance", "feedforward": True, "feedforward_gain": 0.5})
+    c = _build({"name": "variable_impedance", "feedforward": True, "feedforward_gain": 0.5})
     c.reset(ref)
     assert c.gate[500] == 0 and c.gate[1500] == 1 and c.gate[2500] == 0
     assert 0 < c.gate[1050] < 1  # ramped in after the contact begins
@@ -141,7 +147,7 @@ def test_feedforward_is_the_demonstrated_wrench_at_the_tool_point_in_its_window(
     # along the pressing direction the stiffness eases to K_min, across it stays
     np.testing.assert_allclose(c.K_S[1500, 2, 2], c.params.pos_stiffness_min, rtol=1e-9)
     assert c.K_S[1500, 0, 0] > 0.9 * c.params.pos_stiffness_max
-    off = registry.build("controller", {"name": "variable_impedance"})
+    off = _build({"name": "variable_impedance"})
     off.reset(ref)
     assert not off.w_ff.any()
 
@@ -154,12 +160,12 @@ def test_rate_bounds():
 
 def test_params_checked():
     with pytest.raises(ConfigError, match="pos_stiffness_min"):
-        registry.build("controller", {"name": "variable_impedance", "pos_stiffness_min": 5000.0})
+        _build({"name": "variable_impedance", "pos_stiffness_min": 5000.0})
     with pytest.raises(ConfigError, match="tank_initial"):
-        registry.build("controller", {"name": "variable_impedance", "tank_initial": 5.0})
+        _build({"name": "variable_impedance", "tank_initial": 5.0})
     with pytest.raises(ConfigError, match="feedforward_gain"):
-        registry.build("controller", {"name": "variable_impedance", "feedforward_gain": 1.5})
-    c = registry.build("controller", {"name": "variable_impedance"})
+        _build({"name": "variable_impedance", "feedforward_gain": 1.5})
+    c = _build({"name": "variable_impedance"})
     with pytest.raises(ValueError, match="demo"):
         c.reset(
             ControlReference(dt=DT, q_t=np.zeros((2, 7)), qd_t=np.zeros((2, 7)), T_S_E=np.tile(np.eye(4), (2, 1, 1)))

@@ -140,3 +140,20 @@ def test_the_replay_arm_compiles_from_the_same_urdf(name):
     np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], robot.tau_max)
     np.testing.assert_allclose(m.dof_frictionloss, robot.frictionloss)
     assert m.body_mass.sum() > 5.0
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_joint_inertias_equal_pinocchios_mass_matrix(name):
+    """The nominal gains' joint inertias (lfd.kinematics.joint_gains) are the diagonal of Pinocchio's CRBA."""
+    pin = pytest.importorskip("pinocchio")
+    from lfd.kinematics import urdf as U
+    from lfd.kinematics.joint_gains import joint_inertia
+
+    robot = load_robot({"name": name})
+    model = pin.buildModelFromUrdf(str(robot.urdf_path))
+    data = model.createData()
+    inertials = U.link_inertials(robot.urdf_text)
+    for q in _q(robot, 3, seed=11):
+        qp = np.concatenate([[np.cos(v), np.sin(v)] if c else [v] for v, c in zip(q, robot.continuous, strict=True)])
+        M = np.diag(pin.crba(model, data, qp))
+        np.testing.assert_allclose(joint_inertia(robot.chain_joints, inertials, q, armature=0.1), M + 0.1, atol=1e-12)

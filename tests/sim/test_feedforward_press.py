@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from lfd import registry
-from lfd.control.controllers import ControlReference, ControlState
+from lfd.control.controllers import ControlReference, ControlState, with_robot_gains
 from lfd.control.safety import TorqueLimitFilter
 from lfd.control.schedule import DemoSchedule
 from lfd.kinematics.robot import load_robot, robot_config
@@ -67,7 +67,9 @@ def test_feedforward_presses_the_floor_with_the_demonstrated_force(force):
         T_S_E=np.tile(T0, (n, 1, 1)),
         demo=DemoSchedule(cov_E=np.tile(np.eye(6) * 1e-10, (n, 1, 1)), wrench_S=w_S),
     )
-    ctrl = registry.build("controller", {"name": "variable_impedance", "feedforward": True})
+    ctrl = registry.build(
+        "controller", with_robot_gains({"name": "variable_impedance", "feedforward": True}, load_robot())
+    )
     ctrl.reset(ref)
     filt = TorqueLimitFilter(load_robot().tau_max, ctrl.params.torque_rate_limit, DT)
     d.qpos[idx.qpos] = q0

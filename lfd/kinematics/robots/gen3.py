@@ -181,6 +181,9 @@ class Gen3Config(RobotConfig):
     impedance_damping: list[float] | None = Field(
         [20.0] * 4 + [4.0] * 3, description="nominal joint impedance D, N m s/rad"
     )
+    null_damping: list[float] | None = Field(
+        [2.0] * 4 + [0.5] * 3, description="nominal null-space damping of the Cartesian controllers, N m s/rad"
+    )
     qdd_max: list[float] | None = Field(
         [1.0] * 4 + [10.0] * 3,
         description="joint acceleration limits the export checks, rad/s^2 (ros2_kortex "

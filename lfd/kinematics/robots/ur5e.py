@@ -12,7 +12,7 @@ F6, so ``tool0`` is DH frame 6 (z out of the flange) and ``base_link`` DH frame 
 frame; ur_description's ``base_link`` is turned pi about z from it). Link i's inertial sits at F_i
 applied to UR's CoM (its frame turned by alpha_i). Collision: cylinders along the links, the upper
 arm and forearm offset along the joint axes as UR's model (0.138 / 0.007 m). Assumed: armature,
-damping and friction as the Gen3's defaults; nominal gains from the torque limits (``RobotConfig``).
+damping and friction as the Gen3's defaults; nominal gains from the link inertias (``joint_gains``).
 ``assets/ur5e.urdf`` is ``urdf_text()`` with the defaults (``python -m lfd.kinematics.robots.ur5e``).
 """
 
