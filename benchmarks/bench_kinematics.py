@@ -270,6 +270,57 @@ def bench_robot_steps() -> list[dict]:
     return rows
 
 
+def bench_robot_steps_per_robot(rounds: int = 5) -> list[dict]:
+    """One robot-step of the 7-DoF Panda and the 6-DoF UR5e beside the Gen3's at the same batch (B = 100: the
+    NumPy backend the default solve picks; B = 1000: eager torch), each from its home towards the same
+    targets, the robots interleaved in each of ``rounds`` rounds, medians; issue 28's target: within 1.2x
+    of the Gen3's rate."""
+    import torch
+
+    from lfd.kinematics.costs import make_cost
+    from lfd.kinematics.pmp import PMPParams, PMPSolver, choose_backend
+    from lfd.kinematics.robot import load_robot
+    from lfd.testing.placement import synthetic_reference
+
+    torch.set_num_threads(1)
+    params = PMPParams(law="pmp")
+    ref = synthetic_reference()
+    grid = _grid_bases(ref)
+    solver = PMPSolver(params)
+    robots = {name: load_robot({"name": name}) for name in ("gen3", "panda", "ur5e")}
+    rows = []
+    for B in (100, 1000):
+        bases = np.resize(grid, (B, 3))
+        n = {100: 300, 1000: 40}[B]
+        steps, rates = {}, {k: ([], []) for k in robots}
+        for name, robot in robots.items():
+            cost = make_cost({"name": "manipulability"}, robot)
+            backend = solver.backend(robot, cost, choose_backend(cost, params, B, False))
+            q, args, _, _ = _step_args(backend, robot, bases, ref, params)
+            steps[name] = (backend, q, args)
+        for _ in range(rounds):
+            for name, (backend, q, args) in steps.items():
+                wall, cpu = _rates(backend.step, q, args, B, n, reps=1)
+                rates[name][0].append(wall)
+                rates[name][1].append(cpu)
+        med = {k: (float(np.median(w)), float(np.median(c))) for k, (w, c) in rates.items()}
+        for name in ("panda", "ur5e"):
+            rows.append(
+                {
+                    "name": f"PMP robot-steps/s, B={B}, robot={name} ({robots[name].n}-DoF) vs the Gen3 (7-DoF)",
+                    "ours": med[name][0],
+                    "peer": med["gen3"][0],
+                    "peer_name": "robot=gen3, same batch and backend",
+                    "unit": "robot-steps/s",
+                    "higher_is_better": True,
+                    "notes": f"backend {steps[name][0].name}; float64, 1 thread, the robots interleaved in {rounds} "
+                    f"rounds of {n} steps, medians; per CPU second of the thread: {name} {med[name][1]:.0f}, gen3 "
+                    f"{med['gen3'][1]:.0f} ({med[name][1] / med['gen3'][1]:.2f}x); target: >= 1/1.2 = 0.83x",
+                }
+            )
+    return rows
+
+
 def bench_sweep(rounds: int = 3) -> list[dict]:
     """The paper's sweep: 100 bases x a 25 s reference at 100 Hz. Ours: the default solver
     (gauss_newton, a step per sample, the NumPy backend); peer: the first-order PMP law on the torch

@@ -2,13 +2,14 @@
 bandwidth and damping ratio about the inertia it moves at the home posture.
 
     M_ii(q) = armature + sum over the links below joint i of m |z_i x (c - p_i)|^2 + z_i^T I_c z_i
-    K_i = M_ii omega^2,   D_i = 2 zeta omega M_ii
+    K_i = M_ii omega^2,   D_i = min(2 zeta omega M_ii, D_MAX)
 
 (z_i, p_i the joint's axis and a point on it, c and I_c a link's centre of mass and inertia about it,
 all in {S}: the diagonal of the joint-space mass matrix, as a rigid-body library's CRBA gives it; a test
 compares it with Pinocchio's.) The task's gripper is not counted (its weight is small beside the links';
 the bias term carries it). OMEGA and ZETA are the ones the Gen3's tuned gains give its joints at home
-(docs/robots.md).
+(docs/robots.md). D_MAX keeps the damping of the velocity estimate's noise inside the torque filter's
+default rate limit (a heavier damping rate-limits most control steps of a heavy joint: docs/robots.md).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from lfd.kinematics import urdf as U
 
 OMEGA = 30.0  # rad/s: the Gen3's tuned gains put its joints at 23-38 rad/s (median 31) at home
 ZETA = 0.8  # the Gen3's: 0.6-1.25 (median 0.77)
+D_MAX = 30.0  # N m s/rad (chosen on development draws: docs/robots.md)
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -54,7 +56,9 @@ def joint_inertia(chain, inertials: dict, q, armature: float = 0.0) -> np.ndarra
     return M
 
 
-def nominal_gains(inertia: np.ndarray, omega: float = OMEGA, zeta: float = ZETA) -> tuple[np.ndarray, np.ndarray]:
+def nominal_gains(
+    inertia: np.ndarray, omega: float = OMEGA, zeta: float = ZETA, d_max: float = D_MAX
+) -> tuple[np.ndarray, np.ndarray]:
     """(K N m/rad, D N m s/rad) per joint for the joint inertias ``inertia`` (kg m^2)."""
     inertia = np.asarray(inertia, float)
-    return inertia * omega**2, 2.0 * zeta * omega * inertia
+    return inertia * omega**2, np.minimum(2.0 * zeta * omega * inertia, d_max)

@@ -262,9 +262,10 @@ class RobotModel:
             )
         if cfg.stiffness is None or cfg.impedance_damping is None:
             inertia = joint_inertia(chain, U.link_inertials(self.urdf_text, src), self.home, cfg.armature)
-            K, D = nominal_gains(inertia)
+            K = nominal_gains(inertia)[0]
         self.stiffness = _per_joint(cfg, "stiffness", n, K if cfg.stiffness is None else None)
-        zeta_D = None if cfg.impedance_damping is not None else D * np.sqrt(self.stiffness / K)
+        # a stiffness of the config's own with a null damping: 2 zeta sqrt(K M) = the rule's D on M sqrt(K / K_rule)
+        zeta_D = None if cfg.impedance_damping is not None else nominal_gains(inertia * np.sqrt(self.stiffness / K))[1]
         self.impedance_damping = _per_joint(cfg, "impedance_damping", n, zeta_D)
         self.null_damping = _per_joint(cfg, "null_damping", n, self.impedance_damping / 10.0)
         self.calibrate_joints = _per_joint(cfg, "calibrate_joints", n, np.ones(n)).astype(bool)
