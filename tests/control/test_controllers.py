@@ -98,7 +98,8 @@ def test_one_number_sets_every_joint_from_the_command_line():
     assert g["stiffness"] == [200.0] * 7
     assert g["damping"] == [1.0] * 4 + [2.0] * 3
     cfg = compose_checked(["controller=cartesian_impedance", "controller.null_stiffness=5"])
-    assert with_robot_gains(cfg.controller.model_dump(), robot)["null_stiffness"] == [5.0] * 7
+    g = with_robot_gains(cfg.controller.model_dump(), robot)
+    assert g["null_stiffness"] == [5.0] * 7 and g["null_damping"] == [2.0] * 4 + [0.5] * 3  # the Gen3's own
 
 
 @pytest.mark.parametrize("name", ["cartesian_impedance", "variable_impedance"])

@@ -303,3 +303,23 @@ def test_resampled_to_1khz_for_low_level_servoing(run, tmp_path):
         np.testing.assert_allclose(data[inside, 1 + j], np.interp(data[inside, 0], t, p.q[:, j] - dq[j]), atol=1e-12)
     np.testing.assert_allclose(data[2000:5901:100, 1:8], p.q - dq, atol=1e-12)  # the plan's own samples are kept
     assert export(run, "--format", "csv", "--out", tmp_path / "q.csv", "--rate", "0").returncode == 2
+
+
+def test_the_pandas_acceleration_limits_refuse_a_faster_motion():
+    """robot=panda: |qdd| over Franka's 7.5 rad/s^2 on joint 2 is refused, naming panda_joint2 (the UR5e has none)."""
+    from lfd.errors import InputError
+    from lfd.export.motion import at_rest_motion, check_limits
+
+    robot = load_robot({"name": "panda"})
+    t = np.linspace(0.0, 2.0, 401)
+    q = np.tile(robot.home, (len(t), 1))
+    q[:, 1] += 0.1 * np.sin(2 * np.pi * t)  # peak qdd 0.1 (2 pi)^2 = 3.9 rad/s^2: inside
+    qd = np.gradient(q, t, axis=0)
+    tt, _, vv, aa, seg = at_rest_motion(t, q, qd, q[0], 5.0, 2.0)
+    check_limits(tt, vv, aa, seg, robot.qd_max, robot.qdd_max, robot.export_joint_names, 5.0, 2.0, 1.0)
+    q[:, 1] = robot.home[1] + 0.1 * np.sin(3 * np.pi * t)  # peak 8.9 rad/s^2 > 7.5
+    qd = np.gradient(q, t, axis=0)
+    tt, _, vv, aa, seg = at_rest_motion(t, q, qd, q[0], 5.0, 2.0)
+    with pytest.raises(InputError, match="acceleration over the robot's limit: panda_joint2"):
+        check_limits(tt, vv, aa, seg, robot.qd_max, robot.qdd_max, robot.export_joint_names, 5.0, 2.0, 1.0)
+    assert load_robot({"name": "ur5e"}).qdd_max is None
