@@ -157,3 +157,19 @@ def test_joint_inertias_equal_pinocchios_mass_matrix(name):
         qp = np.concatenate([[np.cos(v), np.sin(v)] if c else [v] for v, c in zip(q, robot.continuous, strict=True)])
         M = np.diag(pin.crba(model, data, qp))
         np.testing.assert_allclose(joint_inertia(robot.chain_joints, inertials, q, armature=0.1), M + 0.1, atol=1e-12)
+
+
+def test_nominal_gains_come_from_the_joint_inertia_at_home():
+    """robot=ur5e: K = M_ii omega^2, D = 2 zeta omega M_ii capped (the shoulder is), a stiffness of one's own
+    gets the same damping ratio on it; the Cartesian null-space damping is a tenth of D."""
+    from lfd.kinematics import joint_gains as G
+    from lfd.kinematics import urdf as U
+
+    r = load_robot({"name": "ur5e"})
+    M = G.joint_inertia(r.chain_joints, U.link_inertials(r.urdf_text), r.home, armature=r.cfg.armature)
+    np.testing.assert_allclose(r.stiffness, M * G.OMEGA**2)
+    np.testing.assert_allclose(r.impedance_damping, np.minimum(2 * G.ZETA * G.OMEGA * M, G.D_MAX))
+    assert r.impedance_damping[1] == G.D_MAX and r.impedance_damping[5] < G.D_MAX
+    np.testing.assert_allclose(r.null_damping, r.impedance_damping / 10)
+    own = load_robot({"name": "ur5e", "stiffness": 100.0})
+    np.testing.assert_allclose(own.impedance_damping, np.minimum(2 * G.ZETA * np.sqrt(100.0 * M), G.D_MAX))
