@@ -7,9 +7,11 @@ bandwidth and damping ratio about the inertia it moves at the home posture.
 (z_i, p_i the joint's axis and a point on it, c and I_c a link's centre of mass and inertia about it,
 all in {S}: the diagonal of the joint-space mass matrix, as a rigid-body library's CRBA gives it; a test
 compares it with Pinocchio's.) The task's gripper is not counted (its weight is small beside the links';
-the bias term carries it). OMEGA and ZETA are the ones the Gen3's tuned gains give its joints at home
-(docs/robots.md). D_MAX keeps the damping of the velocity estimate's noise inside the torque filter's
-default rate limit (a heavier damping rate-limits most control steps of a heavy joint: docs/robots.md).
+the bias term carries it). OMEGA is the bandwidth the Gen3's tuned gains give its joints at home
+(docs/robots.md), the damping ratio lower than its (the law damps towards zero velocity, so D / K =
+2 zeta / omega is a lag behind a moving target). D_MAX keeps the damping of the velocity estimate's
+noise inside the torque filter's default rate limit (a heavier damping rate-limits most control steps
+of a heavy joint: docs/robots.md).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 from lfd.kinematics import urdf as U
 
 OMEGA = 30.0  # rad/s: the Gen3's tuned gains put its joints at 23-38 rad/s (median 31) at home
-ZETA = 0.8  # the Gen3's: 0.6-1.25 (median 0.77)
+ZETA = 0.4  # chosen on development draws (the Gen3's: 0.6-1.25; docs/robots.md)
 D_MAX = 30.0  # N m s/rad (chosen on development draws: docs/robots.md)
 
 

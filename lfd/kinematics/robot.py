@@ -80,7 +80,7 @@ class RobotConfig(Params):
         "the joint's inertia at home, omega 30 rad/s (lfd.kinematics.joint_gains)",
     )
     impedance_damping: list[float] | None = Field(
-        None, description="nominal joint impedance D, N m s/rad; null = 2 zeta sqrt(K M_ii), zeta 0.8"
+        None, description="nominal joint impedance D, N m s/rad; null = 2 zeta sqrt(K M_ii), zeta 0.4, at most 30"
     )
     null_damping: list[float] | None = Field(
         None,
