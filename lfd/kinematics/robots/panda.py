@@ -8,7 +8,7 @@ are those ``franka_description`` ships (``robots/fer/inertials.yaml``: the ident
 al. 2019, not official Franka values). Collision geometry: one cylinder per link from its joint to
 the next (links whose next joint sits at their origin have none). The tool frame {E} is turned -pi/4
 about z_F as Franka mounts its hand. Assumed: armature, damping and friction as the Gen3's defaults;
-the nominal gains from the link inertias (``lfd.kinematics.gains``). ``assets/panda.urdf`` is
+the nominal gains from the link inertias (``lfd.kinematics.joint_gains``). ``assets/panda.urdf`` is
 ``urdf_text()`` with the defaults (``python -m lfd.kinematics.robots.panda`` rewrites it; a test checks).
 """
 
