@@ -80,6 +80,8 @@ def test_published_limits():
     np.testing.assert_allclose(p.q_upper, [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
     np.testing.assert_allclose(p.tau_max, [87] * 4 + [12] * 3)
     np.testing.assert_allclose(p.qd_max, [2.175] * 4 + [2.61] * 3)
+    np.testing.assert_allclose(p.qdd_max, [15, 7.5, 10, 12.5, 15, 20, 20])  # Franka's datasheet
+    assert u.qdd_max is None  # UR publishes none: the export checks velocities only
     np.testing.assert_allclose(u.tau_max, [150] * 3 + [28] * 3)
     np.testing.assert_allclose(u.qd_max, np.pi)
     assert u.n == 6 and u.export_joint_names[0] == "shoulder_pan_joint" and p.export_joint_names[6] == "panda_joint7"
@@ -138,3 +140,36 @@ def test_the_replay_arm_compiles_from_the_same_urdf(name):
     np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], robot.tau_max)
     np.testing.assert_allclose(m.dof_frictionloss, robot.frictionloss)
     assert m.body_mass.sum() > 5.0
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_joint_inertias_equal_pinocchios_mass_matrix(name):
+    """The nominal gains' joint inertias (lfd.kinematics.joint_gains) are the diagonal of Pinocchio's CRBA."""
+    pin = pytest.importorskip("pinocchio")
+    from lfd.kinematics import urdf as U
+    from lfd.kinematics.joint_gains import joint_inertia
+
+    robot = load_robot({"name": name})
+    model = pin.buildModelFromUrdf(str(robot.urdf_path))
+    data = model.createData()
+    inertials = U.link_inertials(robot.urdf_text)
+    for q in _q(robot, 3, seed=11):
+        qp = np.concatenate([[np.cos(v), np.sin(v)] if c else [v] for v, c in zip(q, robot.continuous, strict=True)])
+        M = np.diag(pin.crba(model, data, qp))
+        np.testing.assert_allclose(joint_inertia(robot.chain_joints, inertials, q, armature=0.1), M + 0.1, atol=1e-12)
+
+
+def test_nominal_gains_come_from_the_joint_inertia_at_home():
+    """robot=ur5e: K = M_ii omega^2, D = 2 zeta omega M_ii capped (the shoulder is), a stiffness of one's own
+    gets the same damping ratio on it; the Cartesian null-space damping is a tenth of D."""
+    from lfd.kinematics import joint_gains as G
+    from lfd.kinematics import urdf as U
+
+    r = load_robot({"name": "ur5e"})
+    M = G.joint_inertia(r.chain_joints, U.link_inertials(r.urdf_text), r.home, armature=r.cfg.armature)
+    np.testing.assert_allclose(r.stiffness, M * G.OMEGA**2)
+    np.testing.assert_allclose(r.impedance_damping, np.minimum(2 * G.ZETA * G.OMEGA * M, G.D_MAX))
+    assert r.impedance_damping[1] == G.D_MAX and r.impedance_damping[5] < G.D_MAX
+    np.testing.assert_allclose(r.null_damping, r.impedance_damping / 10)
+    own = load_robot({"name": "ur5e", "stiffness": 100.0})
+    np.testing.assert_allclose(own.impedance_damping, np.minimum(2 * G.ZETA * np.sqrt(100.0 * M), G.D_MAX))
