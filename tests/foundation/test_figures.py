@@ -9,14 +9,13 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from lfd.analysis.report import AnalysisConfig
 from lfd.pipeline import run
 from lfd.plotting import CYCLE, DPI, FAILURE, OKABE_ITO, SUCCESS, pyplot, save_figure
 from lfd.sim.plots import plot_displacement
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis
 from tests.foundation.browser import images_in_browser, keep, screenshot
-from tests.foundation.test_pipeline import Cfg
+from tests.foundation.test_report import CfgA
 
 TAB_RED, TAB_GREEN = (214, 39, 40), (44, 160, 44)  # matplotlib's default red and green
 
@@ -67,10 +66,6 @@ def test_replay_outcomes_are_blue_and_vermillion_not_red_and_green(tmp_path):
     assert _rgb(SUCCESS) in seen and _rgb(FAILURE) in seen
     assert TAB_RED not in seen and TAB_GREEN not in seen
     assert p.with_suffix(".pdf").is_file()
-
-
-class CfgA(Cfg):
-    analysis: AnalysisConfig = AnalysisConfig()
 
 
 def _two_figures(ctx, inputs):

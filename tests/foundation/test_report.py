@@ -6,11 +6,15 @@ from lfd.plotting import pyplot, save_figure
 from lfd.stage import StageResult, StageSpec
 from lfd.stages import analysis
 from lfd.summary_table import format_table
+from lfd.world.tasks.box_in_box import BoxInBox
 from tests.foundation.test_pipeline import SPECS, Cfg
 
 
 class CfgA(Cfg):
+    """The runner's test config with what the analysis stage reads (its own section, the task)."""
+
     analysis: AnalysisConfig = AnalysisConfig()
+    task: BoxInBox = BoxInBox()  # its parts' names label the report's figures
 
 
 def _fig_stage(ctx, inputs):
