@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests.reliability.conftest import LFD, SMALL, STAGES3, lfd
-from tests.reliability.test_ownership import DEMOS, _wait_for, one_line
+from tests.reliability.test_ownership import DEMOS, _wait_for, interruptible, one_line
 
 SLEEPY = """
 import time
@@ -43,6 +43,7 @@ def test_ctrl_c_says_what_finished_and_how_to_resume(finished_run, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=interruptible,
     )
     _wait_for(p, "[lfd] regressor    running")
     p.send_signal(signal.SIGINT)

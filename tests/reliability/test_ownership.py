@@ -129,6 +129,13 @@ def test_resume_never_rewrites_a_finished_run_of_another_config(finished_run, tm
     assert {k: after[k] for k in kept} == {k: before[k] for k in kept}
 
 
+def interruptible() -> None:
+    """In the child before it starts lfd: SIGINT as a terminal's Ctrl-C finds it. An ignored SIGINT is
+    inherited, and a suite started as a background job of a non-interactive shell has it ignored (POSIX):
+    the interrupt then never landed and the test failed however fast the stage."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _wait_for(proc: subprocess.Popen, text: str, timeout: float = 120) -> str:
     out = ""
     t0 = time.time()
@@ -158,6 +165,7 @@ def test_second_lfd_into_a_held_run_dir_is_refused_naming_the_holder(finished_ru
         stderr=subprocess.STDOUT,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=interruptible,
     )
     try:
         _wait_for(first, "[lfd] placement    running")
