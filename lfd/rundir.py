@@ -28,6 +28,7 @@ from lfd.run_lock import LOCK, RunDirError, acquire, now, release
 from lfd.safe_io import write_bytes
 
 MARKER = ".lfd-run.json"
+HYDRA_LOG = "app.log"  # the job log Hydra writes into its folder (the job is lfd.app)
 _DATE_TIME = re.compile(r"\d{4}-\d{2}-\d{2}/\d{2}-\d{2}-\d{2}")  # Hydra's outputs/<date>/<time> (conf/config.yaml)
 # lfd's lock, and what Hydra writes into a job's folder before lfd runs: not a user's files
 _NOT_FOREIGN = (".hydra", LOCK)
@@ -138,11 +139,18 @@ def hydra_record(run_dir: Path) -> list[str]:
     """Hydra's folder for a ``run_dir=`` run is the run folder itself: its log appends to ``<run_dir>/app.log``
     and each command's composed config goes to its own ``.hydra/<date>_<time>/`` (a later command, resumed
     or refused, never rewrites an earlier one's), and nothing is left in ``outputs/`` of the current folder."""
+    d = Path(run_dir)
+    for name in (".hydra", HYDRA_LOG):  # Hydra writes these itself, not through lfd.safe_io: no planted links
+        if (d / name).is_symlink():
+            raise ConfigError(
+                f"config error: run_dir={d}: {name} is a symbolic link (to {os.readlink(d / name)}); Hydra would "
+                f"write its record through it: remove the link or use another run_dir"
+            )
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     sub, n = stamp, 1
-    while (Path(run_dir) / ".hydra" / sub).exists():
+    while os.path.lexists(d / ".hydra" / sub):
         sub, n = f"{stamp}_{n}", n + 1
-    return [f"hydra.run.dir='{run_dir}'", f"hydra.output_subdir='.hydra/{sub}'"]
+    return [f"hydra.run.dir='{d}'", f"hydra.output_subdir='.hydra/{sub}'"]
 
 
 def probe_write(folder: Path) -> None:

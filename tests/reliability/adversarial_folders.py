@@ -75,6 +75,27 @@ def stage_folder_symlinked_to_a_victim(tmp: Path) -> str:
     )
 
 
+# the smallest real run: should a refusal fail, Hydra's own writes happen (and the victim shows them)
+TINY_DEMOS_RUN = ["stages=[demos]", "demos.n_trials=1", "demos.duration=10", "demos.render=false", "demos.plot=false"]
+
+
+@case(1)
+def run_dir_log_symlinked_to_bashrc(tmp: Path) -> str:
+    """A run_dir= run is Hydra's folder: Hydra appends its log to app.log and writes .hydra/ there itself."""
+    run, v = tiny_run(tmp), victim(tmp)
+    (run / "app.log").symlink_to(v / ".bashrc")
+    argv = [*TINY_DEMOS_RUN, f"run_dir={run}", f"cache_dir={tmp / 'cache'}", "progress=false"]
+    return judge(lfd_main(argv, tmp), victims=[v])
+
+
+@case(1)
+def run_dir_hydra_folder_symlinked_to_a_victim(tmp: Path) -> str:
+    run, v = tiny_run(tmp), victim(tmp)
+    (run / ".hydra").symlink_to(v)
+    argv = [*TINY_DEMOS_RUN, f"run_dir={run}", f"cache_dir={tmp / 'cache'}", "progress=false"]
+    return judge(lfd_main(argv, tmp), victims=[v])
+
+
 @case(1)
 def manifest_files_list_reads_outside(tmp: Path) -> str:
     run, v = tiny_run(tmp), victim(tmp)
