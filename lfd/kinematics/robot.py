@@ -20,6 +20,7 @@ uses the hand-fused kernel in :mod:`lfd.kinematics.chain_kernel`, built from the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import cached_property
 from pathlib import Path
 from typing import ClassVar
@@ -46,6 +47,8 @@ class RobotConfig(Params):
     value per movable joint from the base to the tool link (a single number: the same on every joint)."""
 
     ASSET: ClassVar[Path | None] = None  # a built-in's packaged URDF (written by its module)
+    # a built-in's URDF writer, (tool_xyz, tool_rpy, continuous_limit) -> text: its tool frame regenerated
+    URDF_TEXT: ClassVar[Callable[..., str] | None] = None
 
     urdf: str = Field("", description="URDF path; '' = the built-in robot's packaged URDF")
     base_link: str = Field("", description="base link {S}; '' = the URDF tree's root above tool_link")
@@ -126,7 +129,9 @@ class RobotConfig(Params):
     def urdf_text_with_tool(self, text: str) -> str:
         """URDF text whose ``tool_frame`` is this config's {E} (a built-in regenerates its own; a user's
         URDF is returned unchanged)."""
-        return text
+        if self.urdf or self.URDF_TEXT is None:
+            return text
+        return self.URDF_TEXT(self.tool_xyz, self.tool_rpy, self.continuous_limit)
 
 
 def _per_joint(cfg: RobotConfig, key: str, n: int, default):

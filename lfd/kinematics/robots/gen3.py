@@ -167,6 +167,7 @@ class Gen3Config(RobotConfig):
     """``robot=gen3``: the Kinova Gen3 7-DoF from Kinova's published numbers (docs/robots.md)."""
 
     ASSET: ClassVar[Path] = ASSET
+    URDF_TEXT: ClassVar = staticmethod(urdf_text)
 
     base_link: str = Field("base_link", description="base link {S}")
     tool_link: str = Field("end_effector_link", description="flange link {F} the task's gripper is mounted on")
@@ -208,9 +209,6 @@ class Gen3Config(RobotConfig):
             if isinstance(v, (list, tuple)) and len(v) == 2:
                 raw["frictionloss"] = [v[0]] * 4 + [v[1]] * 3
         return raw
-
-    def urdf_text_with_tool(self, text: str) -> str:
-        return text if self.urdf else urdf_text(self.tool_xyz, self.tool_rpy, self.continuous_limit)
 
 
 register("robot", "gen3", params=Gen3Config)(RobotModel)

@@ -151,6 +151,7 @@ class PandaConfig(RobotConfig):
     """``robot=panda``: the Franka Emika Panda from Franka's published numbers (docs/robots.md)."""
 
     ASSET: ClassVar[Path] = ASSET
+    URDF_TEXT: ClassVar = staticmethod(urdf_text)
 
     base_link: str = Field(LINKS[0], description="base link {S}")
     tool_link: str = Field(LINKS[8], description="flange link {F} the task's gripper is mounted on")
@@ -174,9 +175,6 @@ class PandaConfig(RobotConfig):
         description="calibration: markers on the base link in {S}, m",
     )
     export_controller: str = Field("joint_trajectory_controller", description="export: a franka_ros2 controller")
-
-    def urdf_text_with_tool(self, text: str) -> str:
-        return text if self.urdf else urdf_text(self.tool_xyz, self.tool_rpy, self.continuous_limit)
 
 
 register("robot", "panda", params=PandaConfig)(RobotModel)

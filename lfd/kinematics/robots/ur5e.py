@@ -158,6 +158,7 @@ class UR5eConfig(RobotConfig):
     """``robot=ur5e``: the Universal Robots UR5e 6-DoF from UR's published numbers (docs/robots.md)."""
 
     ASSET: ClassVar[Path] = ASSET
+    URDF_TEXT: ClassVar = staticmethod(urdf_text)
 
     base_link: str = Field(LINKS[0], description="base link {S} (DH frame 0)")
     tool_link: str = Field(LINKS[7], description="flange link {F} (tool0) the task's gripper is mounted on")
@@ -175,9 +176,6 @@ class UR5eConfig(RobotConfig):
     export_controller: str = Field(
         "scaled_joint_trajectory_controller", description="export: ur_robot_driver's trajectory controller"
     )
-
-    def urdf_text_with_tool(self, text: str) -> str:
-        return text if self.urdf else urdf_text(self.tool_xyz, self.tool_rpy, self.continuous_limit)
 
 
 register("robot", "ur5e", params=UR5eConfig)(RobotModel)
