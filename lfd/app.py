@@ -26,7 +26,7 @@ from pydantic import BaseModel
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from lfd import cli_help, composition, config, config_code, limits, multirun_report, registry, rundir
-from lfd.argv import expand_sweeps, overrides_of
+from lfd.argv import expand_sweeps, is_multirun, overrides_of
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
 from lfd.progress import job_prefix, set_job_prefix
@@ -45,7 +45,7 @@ def preflight(argv: list[str], check_code: bool = True) -> list[BaseModel]:
     first = composition.compose(expand_sweeps(args, limit=1)[0] + hydra_args, hydra_node=True)
     if check_code:  # what Hydra would instantiate (callbacks, launcher), whichever file set it
         config_code.check_composed(OmegaConf.to_container(first, resolve=False))
-    if "-m" in argv or "--multirun" in argv:
+    if is_multirun(argv):
         params = OmegaConf.select(first, "hydra.sweeper.params") or {}
         given = {a.lstrip("+~").split("=")[0] for a in args}
         args += [f"{k}={v}" for k, v in params.items() if k not in given]
@@ -177,7 +177,7 @@ def _help_or_describe(argv: list[str]) -> bool:
 def _before_hydra(argv: list[str], cfgs: list[BaseModel]) -> None:
     """Check the folders before Hydra writes (``rundir.hydra_folder``); ``run_dir=`` is Hydra's folder too."""
     given = dict(a.split("=", 1) for a in argv if a.startswith(("hydra.run.dir=", "hydra.sweep.dir=")))
-    multirun = "-m" in argv or "--multirun" in argv
+    multirun = is_multirun(argv)
     if not multirun:  # the job runs here: a run that cannot fit is refused before any folder is made
         limits.preflight(cfgs[0])
     extra = rundir.hydra_folder(given, multirun, [c.run_dir for c in cfgs])
@@ -228,7 +228,7 @@ def main() -> None:
             composition.discover(composition.plugin_dirs_of(argv))
             cfgs = _preflight_one_line(argv, check_code)
             _before_hydra(argv, cfgs)
-            if "-m" in argv or "--multirun" in argv:
+            if is_multirun(argv):
                 reports = multirun_report.start(), len(cfgs)
     except LfdError as e:
         print(f"lfd: {e}", file=sys.stderr)

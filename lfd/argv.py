@@ -28,6 +28,11 @@ def overrides_of(argv: list[str]) -> list[str]:
     return out
 
 
+def is_multirun(argv: list[str]) -> bool:
+    """Whether the command line asks Hydra for a multirun (``-m`` / ``--multirun``)."""
+    return "-m" in argv or "--multirun" in argv
+
+
 def flag_value(argv: list[str], *names: str) -> str | None:
     for i, a in enumerate(argv):
         for n in names:

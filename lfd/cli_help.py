@@ -20,6 +20,7 @@ import yaml
 from pydantic import BaseModel
 
 from lfd import config, registry
+from lfd.argv import is_multirun
 from lfd.errors import ConfigError
 
 _PKG = Path(__file__).resolve().parent
@@ -185,7 +186,7 @@ def describe(key: str, overrides: list[str], conf_dir: Path) -> str:
 def command_line_mistakes(argv: list[str], overrides: list[str]) -> None:
     """Raise a one-line ConfigError for a command line Hydra would refuse at length (``overrides``: its
     ``key=value`` arguments)."""
-    multirun = "-m" in argv or "--multirun" in argv
+    multirun = is_multirun(argv)
     shown = [a for a in argv if a in ("--cfg", "-c", "--info", "-i") or a.startswith("--info=")]
     if multirun and shown:
         raise ConfigError(
