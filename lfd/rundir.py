@@ -25,7 +25,7 @@ from pathlib import Path
 from lfd.artefacts import MANIFEST, ArtefactStore
 from lfd.errors import ConfigError
 from lfd.run_lock import LOCK, RunDirError, acquire, now, release
-from lfd.safe_io import write_bytes
+from lfd.safe_io import inside, write_bytes
 
 MARKER = ".lfd-run.json"
 HYDRA_LOG = "app.log"  # the job log Hydra writes into its folder (the job is lfd.app)
@@ -141,11 +141,7 @@ def hydra_record(run_dir: Path) -> list[str]:
     or refused, never rewrites an earlier one's), and nothing is left in ``outputs/`` of the current folder."""
     d = Path(run_dir)
     for name in (".hydra", HYDRA_LOG):  # Hydra writes these itself, not through lfd.safe_io: no planted links
-        if (d / name).is_symlink():
-            raise ConfigError(
-                f"config error: run_dir={d}: {name} is a symbolic link (to {os.readlink(d / name)}); Hydra would "
-                f"write its record through it: remove the link or use another run_dir"
-            )
+        inside(d, name, "Hydra's record")
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     sub, n = stamp, 1
     while os.path.lexists(d / ".hydra" / sub):
