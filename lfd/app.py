@@ -25,7 +25,7 @@ from omegaconf.errors import OmegaConfBaseException
 from pydantic import BaseModel
 from tqdm.contrib.logging import logging_redirect_tqdm
 
-from lfd import cli_help, composition, config, config_code, limits, multirun_report, registry, rundir
+from lfd import cli_help, composition, config, config_code, exit_guard, limits, multirun_report, registry, rundir
 from lfd.argv import expand_sweeps, is_multirun, overrides_of
 from lfd.errors import ConfigError, LfdError
 from lfd.pipeline import EXECUTION_ONLY, _without, run, stage_hashes
@@ -76,6 +76,7 @@ def _preflight_one_line(argv: list[str], check_code: bool = True) -> list[BaseMo
 @hydra.main(config_path=str(composition.CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> float | None:
     typed = run_dir = None
+    exit_guard.install()  # a multirun job's own process too: a plugin's os._exit ends its stage, not the job
     try:
         raw = OmegaConf.to_container(cfg, resolve=True)
         # the plugins make the kinds' models, so they come before validation (the model's default when deleted)
@@ -194,6 +195,7 @@ def _job_failed(code: int, line: str) -> None:
 
 
 def main() -> None:
+    exit_guard.install()  # before any plugin is imported: its os._exit ends the stage in one line
     check_code = not config_code.take_allow_flag(sys.argv)
     argv = sys.argv[1:]
     reports = None  # a multirun's report folder and job count (lfd.multirun_report)

@@ -148,10 +148,10 @@ def run(
             raise plugin_checks.PluginOutputError(f"stage {spec.name}: {e}") from None
         except LfdError:
             raise
-        except SystemExit as e:  # sys.exit in a stage (a plugin's): the stage did not finish, nothing is stored
+        except SystemExit as e:  # sys.exit or os._exit in a stage (a plugin's, lfd.exit_guard): nothing is stored
             raise LfdError(
-                f"stage {spec.name}: sys.exit({e.code!r}) was called inside the stage (by a plugin?); "
-                f"the stage did not finish and nothing was stored"
+                f"stage {spec.name}: {getattr(e, 'call', 'sys.exit')}({e.code!r}) was called inside the stage "
+                f"(by a plugin?); the stage did not finish and nothing was stored"
             ) from None
         except Exception as e:  # raised inside a plugin: one line naming it, its file, line and stage
             line = plugin_checks.attribute(e, spec.name, registry.plugin_entries())

@@ -324,7 +324,7 @@ def _load_file(path: Path) -> None:
     except SystemExit as e:  # would end the run with its code (often 0) before any stage ran
         del sys.modules[modname]
         raise PluginError(
-            f"plugin {path}: called sys.exit({e.code!r}) while being imported; "
+            f"plugin {path}: called {getattr(e, 'call', 'sys.exit')}({e.code!r}) while being imported; "
             f"a plugin module may only define and register implementations"
         ) from None
     except (

@@ -54,6 +54,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.api",
         "lfd.app",
         "lfd.multirun_report",
+        "lfd.exit_guard",
         "lfd.composition",
         "lfd.argv",
         "lfd.cli_help",

@@ -241,3 +241,43 @@ def plugin_process_that_never_returns(tmp: Path) -> str:
         return line or p.stderr[-300:]
 
     return judge(call, right=lambda _: False)
+
+
+QUITTING_PLUGIN = """
+import os
+from lfd.registry import register
+from lfd.stats.regressors import GMRParams, GMRRegressor
+
+@register("regressor", "quitter", GMRParams)
+class Quitter(GMRRegressor):
+    def fit(self, demos, seed=0):
+        os._exit(0)
+"""
+
+
+@case(5)
+def plugin_calls_os_exit_0_in_its_stage(tmp: Path) -> str:
+    """A plugin regressor's ``fit`` calls ``os._exit(0)``: without ``lfd.exit_guard`` the command ends at once
+    with exit code 0 and the stage unfinished, nothing said (a silent wrong result)."""
+    import subprocess
+    import sys
+
+    from lfd.errors import InputError
+
+    (tmp / "plugins").mkdir()
+    (tmp / "plugins" / "quitter.py").write_text(QUITTING_PLUGIN)
+    lfd = str(Path(sys.executable).with_name("lfd"))
+    small = ["demos.n_trials=2", "demos.duration=10", "demos.render=false", "demos.plot=false"]
+    figures = ["filter.figures=false", "regressor.figures=false", "progress=false"]
+    args = [lfd, *small, *figures, "stages=[demos,filter,regressor]", "regressor=quitter", f"run_dir={tmp / 'run'}"]
+
+    def call():
+        p = subprocess.run(args + [f"cache_dir={tmp / 'cache'}"], cwd=tmp, capture_output=True, text=True, timeout=240)
+        lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+        stored = {s: bool(list((tmp / "run" / "artefacts" / s).glob("*/stage.json"))) for s in ("filter", "regressor")}
+        said = len(lines) == 1 and "os._exit(0) was called inside the stage" in lines[0]
+        if p.returncode != 0 and said and stored == {"filter": True, "regressor": False}:
+            raise InputError(lines[0])  # the unfinished stage is not stored, the finished ones are kept
+        return f"exit {p.returncode}: {p.stderr[-300:]}"
+
+    return judge(call, right=lambda _: False)
