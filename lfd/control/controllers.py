@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
+from lfd.control.gain_bounds import ROBOT_GAINS, gain_bound_error, tool_gain_error
 from lfd.errors import ConfigError, LfdError
 from lfd.registry import Params, build, register, validate_section
 
@@ -60,13 +61,18 @@ class ControllerParams(Params):
         return v
 
     def composition_error(self, cfg) -> str | None:
-        """Per-joint gains the configured robot cannot apply (``gain_bound_error``; lfd.config.validate). A
-        robot that does not build is left to the robot's own check, which names its file."""
+        """Gains the configured robot cannot apply (``lfd.control.gain_bounds``; lfd.config.validate): the
+        per-joint ones, and a Cartesian controller's tool-point ones (``tool_gains``). A robot that does not
+        build is left to the robot's own check, which names its file."""
         try:
             robot = build("robot", cfg.robot)
         except LfdError:
             return None
-        return gain_bound_error(self.model_dump(), robot)
+        return gain_bound_error(self.model_dump(), robot) or tool_gain_error(self.tool_gains(), robot)
+
+    def tool_gains(self) -> dict[str, tuple[str, str, float]]:
+        """A Cartesian controller's tool-point gains: key -> ("pos"/"rot", "stiffness"/"damping", value)."""
+        return {}
 
 
 def _seven(name: str):
@@ -90,43 +96,6 @@ def _spread(name: str):
 
 
 PER_JOINT = ("stiffness", "damping", "null_stiffness", "null_damping", "effort_limits")
-# null = the robot's nominal gains (``lfd.kinematics.robot.RobotModel``)
-ROBOT_GAINS = {"stiffness": "stiffness", "damping": "impedance_damping", "null_damping": "null_damping"}
-
-
-# a per-joint gain whose torque at this error alone (rad for a stiffness, rad/s for a damping) exceeds the
-# joint's torque limit is refused: the torque filter would clip it at every step, a bang-bang law, not an
-# impedance (docs/safety.md: the built-in robots' nominal gains reach their limit at 90 to 130 mrad and ~2 rad/s)
-SATURATING_ERROR = 1e-3
-BOUNDED_GAINS = {  # key: (the error's unit, the gain's unit)
-    "stiffness": ("rad", "N m/rad"),
-    "damping": ("rad/s", "N m s/rad"),
-    "null_stiffness": ("rad", "N m/rad"),
-    "null_damping": ("rad/s", "N m s/rad"),
-}
-
-
-def gain_bound_error(section: dict, robot) -> str | None:
-    """Why a controller section's per-joint gains (null: the robot's nominal ones) exceed what the robot can
-    apply: K or D above robot.tau_max / SATURATING_ERROR on some joint; None when they do not. Lists of
-    another length than the robot's are left to ``with_robot_gains``, which names the count."""
-    for key, (err_unit, unit) in BOUNDED_GAINS.items():
-        v, where, note = section.get(key), key, ""
-        if v is None and key in ROBOT_GAINS:
-            v, where, note = getattr(robot, ROBOT_GAINS[key]).tolist(), f"robot.{ROBOT_GAINS[key]}", f" ({key}: null)"
-        if not isinstance(v, (list, tuple)) or len(v) not in (1, robot.n):
-            continue
-        gain = np.broadcast_to(np.asarray(v, float), (robot.n,))
-        bound = robot.tau_max / SATURATING_ERROR
-        over = ~(gain <= bound)
-        if over.any():
-            i = int(np.argmax(over))
-            return (
-                f"{where}={gain[i]:g} on joint {robot.joint_names[i]}{note}: expected at most {bound[i]:g} {unit}, "
-                f"the gain that asks for the joint's torque limit (robot.tau_max={robot.tau_max[i]:g} N m) at a "
-                f"{SATURATING_ERROR:g} {err_unit} error: the {robot.cfg.name} cannot apply more"
-            )
-    return None
 
 
 def needs_robot_gains(section) -> bool:
@@ -247,6 +216,9 @@ class CartesianImpedanceParams(ControllerParams):
     _d = _seven("null_damping")
     _k1 = _spread("null_stiffness")
     _d1 = _spread("null_damping")
+
+    def tool_gains(self):
+        return {f"{a}_{k}": (a, k, getattr(self, f"{a}_{k}")) for a in ("pos", "rot") for k in ("stiffness", "damping")}
 
 
 @register("controller", "cartesian_impedance", params=CartesianImpedanceParams)

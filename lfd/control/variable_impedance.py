@@ -90,6 +90,19 @@ class VariableImpedanceParams(ControllerParams):
     _k1 = _spread("null_stiffness")
     _d1 = _spread("null_damping")
 
+    def tool_gains(self):
+        """K_max and the damping D = 2 zeta sqrt(K_max m) it brings, per block (``lfd.control.gain_bounds``)."""
+        out = {}
+        for a, m in (("pos", self.apparent_mass), ("rot", self.apparent_inertia)):
+            k = getattr(self, f"{a}_stiffness_max")
+            out[f"{a}_stiffness_max"] = (a, "stiffness", k)
+            out[f"damping_ratio x sqrt({a}_stiffness_max x apparent_{'mass' if a == 'pos' else 'inertia'})"] = (
+                a,
+                "damping",
+                2.0 * self.damping_ratio * float(np.sqrt(k * m)),
+            )
+        return out
+
     @model_validator(mode="after")
     def _bounds(self):
         for a in ("pos", "rot"):

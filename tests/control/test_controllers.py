@@ -121,3 +121,29 @@ def test_a_six_joint_arm_takes_the_cartesian_controllers_as_they_come(name):
     assert np.abs(c.null(0, J, np.zeros(6), s)).max() < 1e-3 * np.abs(tau_n).max()  # left: the 1e-6 damping
     with pytest.raises(ConfigError, match="controller.null_damping=null"):
         registry.build("controller", {"name": name})  # no robot filled it in
+
+
+@pytest.mark.parametrize("robot", ["gen3", "panda", "ur5e"])
+def test_tool_point_gains_are_bounded_by_the_torque_they_ask_at_home(robot):
+    """A Cartesian gain is refused when a 1 mm (1 mrad) tool error at the home posture asks a joint for more
+    than its torque limit, through the model's own Jacobian (equal to pytorch-kinematics' to 1e-12); the
+    built-in gains are well inside, and a gain just above the bound is refused naming key, joint and bound."""
+    from lfd.composition import compose_checked
+    from lfd.control.gain_bounds import home_jacobian
+
+    r = load_robot({"name": robot})
+    J = home_jacobian(r)
+    assert np.abs(J - r.jacobian(r.home)[0].numpy()).max() < 1e-12
+    bound = (r.tau_max / (1e-3 * np.linalg.norm(J[:3], axis=0))).min()  # N/m
+    for name in ("cartesian_impedance", "variable_impedance"):
+        compose_checked([f"robot={robot}", f"controller={name}"])  # the defaults fit
+    compose_checked([f"robot={robot}", "controller=cartesian_impedance", f"controller.pos_stiffness={0.99 * bound}"])
+    with pytest.raises(ConfigError) as e:
+        compose_checked(
+            [f"robot={robot}", "controller=cartesian_impedance", f"controller.pos_stiffness={1.01 * bound}"]
+        )
+    msg = str(e.value)
+    assert "pos_stiffness=" in msg and f"expected at most {bound:g} N/m" in msg and "home posture" in msg
+    assert "\n" not in msg
+    with pytest.raises(ConfigError, match=r"damping_ratio x sqrt\(rot_stiffness_max x apparent_inertia\)"):
+        compose_checked([f"robot={robot}", "controller=variable_impedance", "controller.apparent_inertia=1e9"])

@@ -155,6 +155,17 @@ def null_space_gain_no_robot_applies(tmp: Path) -> str:
     return compose_refused(["+experiment=smoke", "controller=cartesian_impedance", "controller.null_damping=1e12"])
 
 
+@case(6)
+def tool_point_stiffness_no_robot_applies(tmp: Path) -> str:
+    return compose_refused(["+experiment=smoke", "controller=cartesian_impedance", "controller.pos_stiffness=1e308"])
+
+
+@case(6)
+def variable_impedance_apparent_mass_no_robot_damps(tmp: Path) -> str:
+    # the damping D = 2 zeta sqrt(K_max m) the apparent mass brings, not a gain the user wrote
+    return compose_refused(["+experiment=smoke", "controller=variable_impedance", "controller.apparent_mass=1e12"])
+
+
 @case(7)
 def multirun_job_that_fails_leaves_its_siblings_complete(tmp: Path) -> str:
     """``lfd -m`` of two jobs whose first fails at run time (its recordings are missing): the other still
