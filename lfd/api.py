@@ -251,7 +251,7 @@ def solve_pmp(
     task: dict | BaseModel | None = None,
 ):
     """The PMP solution tracking ``reference`` from one base [x, y, yaw] in {R} (``base_z`` default:
-    on the table): a ``SolveResult`` with q (1, T, 7), errors and manipulability over time."""
+    on the table): a ``SolveResult`` with q (1, T, n) (n: the robot's joints), errors and manipulability over time."""
     _is_reference(reference, "solve_pmp")
     b = _bases(base)
     robot_cfg, task_cfg = _robot_and_task(robot, task)
@@ -325,15 +325,19 @@ def replay_trial(
     robot: dict | BaseModel | None = None,
     task: dict | BaseModel | None = None,
 ):
-    """One MuJoCo replay trial of a joint trajectory q (T, 7) rad at times t (T,) s with finger
+    """One MuJoCo replay trial of a joint trajectory q (T, n) rad (n: the robot's joints) at times t (T,) s with finger
     distance d (T,) m, the robot standing at ``base`` [x, y, yaw] in {R} (exactly: no base or
     encoder error), the box nominally at task.part_start (``replay.box_nominal``) and displaced
     from there by ``displacement`` [dx m, dy m, dyaw rad]: a ``TrialResult``
     (success, checks, q, tau, wrench, box_pose over time)."""
     robot_cfg, task_cfg = _robot_and_task(robot, task)
+    n = load_robot(robot_cfg).n
     t, q, d = np.asarray(t, float), np.asarray(q, float), np.asarray(d, float)
-    if t.ndim != 1 or q.shape != (len(t), 7) or d.shape != (len(t),):
-        raise InputError(f"replay_trial: t {t.shape}, q {q.shape}, d {d.shape}; expected (T,), (T, 7), (T,)")
+    if t.ndim != 1 or q.shape != (len(t), n) or d.shape != (len(t),):
+        raise InputError(
+            f"replay_trial: t {t.shape}, q {q.shape}, d {d.shape}; expected (T,), (T, {n}), (T,) "
+            f"(the {robot_cfg.name} has {n} joints)"
+        )
     if not (np.isfinite(t).all() and np.isfinite(q).all() and np.isfinite(d).all()):
         raise InputError("replay_trial: t, q or d holds NaN or inf; expected finite numbers")
     z = _default_z(robot_cfg, task_cfg) if base_z is None else float(base_z)
@@ -349,8 +353,8 @@ def replay_trial(
         controller=ctrl,
         plugin_dirs=[],
         T_W_S_true=T_W_R(task_cfg) @ T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
+        dq_true=np.zeros(n),
+        dq_est=np.zeros(n),
         t=t,
         q_hat=q,
         qd_hat=np.gradient(q, t, axis=0) if len(t) > 1 else np.zeros_like(q),

@@ -79,7 +79,20 @@ def test_plain_array_entry_points_name_bad_shapes():
     ref = lfd.reference(np.arange(4.0), np.zeros((4, 3)), np.tile(np.eye(3), (4, 1, 1)))
     with pytest.raises(InputError, match=r"bases: shape \(2,\); expected \(3,\) or \(N, 3\)"):
         lfd.place(ref, [0.1, 0.2])
-    with pytest.raises(InputError, match=r"replay_trial: t \(4,\), q \(4, 6\)"):
+    with pytest.raises(InputError, match=r"replay_trial: t \(4,\), q \(4, 6\).*\(T, 7\).*the gen3 has 7 joints"):
         lfd.replay_trial(np.arange(4.0), np.zeros((4, 6)), np.zeros(4), [0, 0, 0])
     with pytest.raises(InputError, match="not an lfd run directory"):
         lfd.load_run("/nonexistent/run")
+
+
+def test_replay_trial_takes_any_arms_joints():
+    """A 6-joint arm's trajectory replays through the API (the shape is the robot's, not the Gen3's): the UR5e
+    holds its home posture for half a second within a milliradian."""
+    from lfd.kinematics.robot import load_robot
+
+    ur5e = load_robot({"name": "ur5e"})
+    t = np.linspace(0.0, 0.5, 6)
+    res = lfd.replay_trial(t, np.tile(ur5e.home, (6, 1)), np.full(6, 0.06), [0.5, 0.0, 0.0], robot={"name": "ur5e"})
+    assert res.q.shape[1] == 6 and np.abs(res.q - ur5e.home).max() < 2e-3
+    with pytest.raises(InputError, match=r"expected \(T,\), \(T, 6\).*the ur5e has 6 joints"):
+        lfd.replay_trial(t, np.zeros((6, 7)), np.zeros(6), [0.5, 0, 0], robot={"name": "ur5e"})
