@@ -103,3 +103,23 @@ def test_cli_refuses_a_foreign_out_and_an_unflagged_evaluation(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
     r = _cli("--split", "evaluation", "--robots", "2", "--out", str(tmp_path / "e"))
     assert r.returncode == 2 and "as registered" in r.stderr and not (tmp_path / "e").exists()
+
+
+def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
+    """Each conf/evaluation/*.yaml passes the evaluation split's checks, and one job of each row composes and
+    validates with the protocol's seeds (a row naming a robot, a controller or a key that does not exist
+    would fail here, not hours into a run)."""
+    import lfd
+    from lfd.composition import CONF_DIR
+
+    names = sorted(p.stem for p in (CONF_DIR / "evaluation").glob("*.yaml"))
+    assert {"default", "headline", "impedance", "robots"} <= set(names)
+    for name in names:
+        t, _ = ev.load_table(name)
+        ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
+        jobs = ev.plan_jobs(t, "evaluation", "full", t.robots, t.demo_sets, t.trials, [], 1)
+        assert len(jobs) == len(t.rows) * t.robots * t.demo_sets
+        for row in t.rows:
+            job = next(j for j in jobs if j.row == row.name)
+            cfg = lfd.compose(list(job.overrides))
+            assert cfg.robot_error.seed == job.robot_seed >= 1000 and cfg.replay.n_trials == t.trials
