@@ -89,6 +89,12 @@ def _call(fn, *args):
         return None, f"{type(e).__name__}: {e}".splitlines()[0]
 
 
+def progress_line(label: str, i: int, n: int, elapsed: float, err: str | None = None) -> str:
+    """``[lfd-eval] robot 4/22 (941 s, ~4235 s left)``: the time left at the mean pace so far."""
+    left = f", ~{elapsed / i * (n - i):.0f} s left" if 0 < i < n else ""
+    return f"[lfd-eval] {label} {i}/{n} ({elapsed:.0f} s{left}){' failed: ' + err if err else ''}"
+
+
 def _map(fn, tasks: list[tuple], jobs: int, label: str) -> None:
     """Run ``fn(*task)`` for every task (in ``jobs`` spawned processes when > 1), one line as each ends."""
     errors, t0 = [], time.perf_counter()
@@ -100,11 +106,7 @@ def _map(fn, tasks: list[tuple], jobs: int, label: str) -> None:
             results = (f.result() for f in [pool.submit(_call, fn, *t) for t in tasks])
         for i, (_, err) in enumerate(results, 1):
             errors += [err] if err else []
-            print(
-                f"[lfd-eval] {label} {i}/{len(tasks)} ({time.perf_counter() - t0:.0f} s)"
-                f"{' failed: ' + err if err else ''}",
-                flush=True,
-            )
+            print(progress_line(label, i, len(tasks), time.perf_counter() - t0, err), flush=True)
     if errors:
         raise LfdError(
             f"{len(errors)} of {len(tasks)} {label} tasks failed (first: {errors[0]}); fix it and rerun with --resume"

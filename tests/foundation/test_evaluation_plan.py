@@ -123,3 +123,11 @@ def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
             job = next(j for j in jobs if j.row == row.name)
             cfg = lfd.compose(list(job.overrides))
             assert cfg.robot_error.seed == job.robot_seed >= 1000 and cfg.replay.n_trials == t.trials
+
+
+def test_progress_lines_say_how_long_is_left_at_the_pace_so_far():
+    from lfd.studies.evaluation_runs import progress_line
+
+    assert progress_line("robot", 4, 22, 941.0) == "[lfd-eval] robot 4/22 (941 s, ~4235 s left)"
+    assert progress_line("robot", 22, 22, 5000.0) == "[lfd-eval] robot 22/22 (5000 s)"  # nothing left to say
+    assert progress_line("upstream", 1, 3, 39.0, "InputError: x").endswith("(39 s, ~78 s left) failed: InputError: x")
