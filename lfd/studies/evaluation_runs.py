@@ -90,7 +90,7 @@ def _call(fn, *args):
 
 
 def progress_line(label: str, i: int, n: int, elapsed: float, err: str | None = None) -> str:
-    """``[lfd-eval] robot 4/22 (941 s, ~4235 s left)``: the time left at the mean pace so far."""
+    """``[lfd-eval] robot 4/22 (940 s, ~4230 s left)``: the time left at the mean pace so far."""
     left = f", ~{elapsed / i * (n - i):.0f} s left" if 0 < i < n else ""
     return f"[lfd-eval] {label} {i}/{n} ({elapsed:.0f} s{left}){' failed: ' + err if err else ''}"
 

@@ -128,6 +128,6 @@ def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
 def test_progress_lines_say_how_long_is_left_at_the_pace_so_far():
     from lfd.studies.evaluation_runs import progress_line
 
-    assert progress_line("robot", 4, 22, 941.0) == "[lfd-eval] robot 4/22 (941 s, ~4235 s left)"
+    assert progress_line("robot", 4, 22, 940.0) == "[lfd-eval] robot 4/22 (940 s, ~4230 s left)"
     assert progress_line("robot", 22, 22, 5000.0) == "[lfd-eval] robot 22/22 (5000 s)"  # nothing left to say
     assert progress_line("upstream", 1, 3, 39.0, "InputError: x").endswith("(39 s, ~78 s left) failed: InputError: x")
