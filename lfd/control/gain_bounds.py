@@ -9,7 +9,7 @@ would clip such a law at every step: a bang-bang law, not an impedance (docs/saf
   SATURATING_ERROR (1 mm, 1 mrad, per second for a damping) in its worst direction (||J_j||: joint j's
   column of the linear or the angular block). The bound is the home posture's: elsewhere the levers differ
   by a factor of order one, so it refuses gains that are wrong by orders of magnitude (the built-in
-  controllers' are 10 to 1000x inside it), not a posture the task may reach.
+  controllers' are 10x or more inside it: docs/safety.md), not a posture the task may reach.
 """
 
 from __future__ import annotations
