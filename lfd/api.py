@@ -53,6 +53,7 @@ from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages import SPECS
 from lfd.stages.placement import base_height, keep_out_points
 from lfd.stats.gmr import FIT, GaussianMixtureRegression, MixtureFit
+from lfd.summary_keys import upgrade
 from lfd.types import Reference
 from lfd.world.scene import T_W_R
 from lfd.world.task import task_config
@@ -135,7 +136,7 @@ def load_run(run_dir: str | Path) -> RunResult:
         raise InputError(f"{d / 'summary.json'}: expected a JSON object, got {type(summary).__name__}")
     store = ArtefactStore(d)
     store.check_types()
-    out = RunResult(run_dir=d, summary=summary)
+    out = RunResult(run_dir=d, summary=upgrade(summary))  # a summary from before a key was renamed: today's keys
     for stage in STAGE_NAMES:
         h = store.current_hash(stage)
         if h is None:

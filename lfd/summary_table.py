@@ -42,7 +42,7 @@ HEADLINES: dict[str, list[tuple[str, str, str]]] = {
     ],
     "analysis": [
         ("decisive", "outcomes.attribution.decisive", "{}"),
-        ("box bias at seating y", "seating_bias.box_bias.y_mm.estimate", "{:+.2f} mm"),
+        ("held bias at seating y", "seating_bias.held_bias.y_mm.estimate", "{:+.2f} mm"),
     ],
 }
 

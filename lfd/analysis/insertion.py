@@ -100,7 +100,7 @@ def insertion_metrics(
         "interventions": bootstrap_ci(np.asarray(interventions, float)),
         "wrench_rmse_dtw_force_N": None if rmse is None else bootstrap_ci(np.linalg.norm(rmse[:, :3], axis=1)),
         "wrench_rmse_dtw_torque_Nm": None if rmse is None else bootstrap_ci(np.linalg.norm(rmse[:, 3:], axis=1)),
-        "criteria": "time to seat: box pose within the success test's position, height and tilt tolerances "
+        "criteria": "time to seat: the held part's pose within the success test's position, height and tilt tolerances "
         "from then to the end, after the reference's release; peak force: max |F| at {R}; "
         "wrench RMSE: per trial after DTW onto the demonstrations' mean, norm over the axes; "
         "intervals: bootstrap 95% over trials",

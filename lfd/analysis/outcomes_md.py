@@ -3,6 +3,9 @@ success" and "Haptic signatures" sections, and the pooled file of ``lfd-aggregat
 
 from __future__ import annotations
 
+# what the lines call the parts where no task names them (a pool of jobs may hold several tasks)
+PARTS = ("held part", "fixed part")
+
 
 def _num(v, fmt: str = "{:.3g}") -> str:
     return "-" if v is None else fmt.format(v)
@@ -30,10 +33,12 @@ def _levels_md(title: str, rows: list[dict]) -> list[str]:
     return [f"- {title}: " + "; ".join(cells)]
 
 
-def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
+def outcomes_md(out: dict, extra: dict | None = None, parts: tuple[str, str] = PARTS) -> list[str]:
     """Markdown lines of one outcome record (``outcome_statistics``); ``extra``: the analysis section
-    (seating bias, phase-aligned comparison, notes) when this is one run's report."""
+    (seating bias, phase-aligned comparison, notes) when this is one run's report; ``parts``: what the
+    task calls its held and its fixed part (``task.held_name``, ``fixed_name``)."""
     extra = extra or {}
+    held, fixed = parts
     md = [
         "## What decides success",
         "",
@@ -66,7 +71,7 @@ def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
     if fp:
         md += [
             "",
-            "Final box position in {R} (mean, bootstrap 95% CI): "
+            f"Final {held} position in {{R}} (mean, bootstrap 95% CI): "
             + "; ".join(f"{k}: all {ci_text(v['all'])}, seated {ci_text(v['seated'])}" for k, v in fp.items()),
         ]
     sb = extra.get("seating_bias")
@@ -78,11 +83,11 @@ def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
         md += [
             "",
             f"Reference at the seating moment (t = {sb['t_seat_s']:.2f} s, {sb['n_demos']} demonstrations) "
-            "against the true receptacle:",
+            f"against the true {fixed}:",
             "",
             f"- gripper bias (reference - true demonstrated gripper): {pose(sb['gripper_bias'])}",
-            f"- box bias (box in the reference's grasp - receptacle centre): {pose(sb['box_bias'])}",
-            f"- the demonstrations' own box: {pose(sb['demos_box'])}",
+            f"- {held} bias ({held} in the reference's grasp - {fixed} centre): {pose(sb['held_bias'])}",
+            f"- the demonstrations' own {held}: {pose(sb['demos_held'])}",
         ]
     md += [
         "",
@@ -114,9 +119,9 @@ def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
         md += [
             "",
             f"Landing ({where}): share of failures with "
-            f"F_z <= -10 N {ci_text(land['failures_at_or_below_-10N'], '{:.2f}')}; sign(M_x) = -sign(box y) in "
+            f"F_z <= -10 N {ci_text(land['failures_at_or_below_-10N'], '{:.2f}')}; sign(M_x) = -sign({held} y) in "
             f"{ci_text(land['mx_gives_side_y']['all'], '{:.2f}')} of trials in contact "
-            f"(failures {ci_text(land['mx_gives_side_y']['failures'], '{:.2f}')}); sign(M_y) = sign(box x) in "
+            f"(failures {ci_text(land['mx_gives_side_y']['failures'], '{:.2f}')}); sign(M_y) = sign({held} x) in "
             f"{ci_text(land['my_gives_side_x']['all'], '{:.2f}')}.",
         ]
     pa = extra.get("phase_aligned")
@@ -139,8 +144,8 @@ def outcomes_md(out: dict, extra: dict | None = None) -> list[str]:
     return md + [""]
 
 
-def section_md(section: dict) -> list[str]:
+def section_md(section: dict, parts: tuple[str, str] = PARTS) -> list[str]:
     """The report's lines for the analysis section of one run (empty without a replay)."""
     if not section or not section.get("outcomes"):
         return []
-    return outcomes_md(section["outcomes"], section)
+    return outcomes_md(section["outcomes"], section, parts)

@@ -190,7 +190,7 @@ def write_report(
                 "",
             ]
             + notes_md(summary)
-            + section_md(summary.get("analysis") or {})
+            + section_md(summary.get("analysis") or {}, parts)
             + ["## Figures", ""]
         )
         texts = [(n, f, *figure_text(f, parts)) for n, f in enumerate(figures, 1)]
@@ -216,7 +216,7 @@ def write_report(
     if "html" in formats:
         # every image is embedded (a data URI): the page is one file that can be mailed or archived
         figs = "\n".join(_html_figure(run_dir, f, n, parts) for n, f in enumerate(figures, 1)) or "<p>(no figures)</p>"
-        notes = markdown_html(notes_md(summary) + section_md(summary.get("analysis") or {}))
+        notes = markdown_html(notes_md(summary) + section_md(summary.get("analysis") or {}, parts))
         page = f"""<!doctype html><html><head><meta charset="utf-8"><title>lfd run report</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:0 12px}}
 pre{{background:#f4f4f4;padding:8px;overflow:auto}}

@@ -6,10 +6,10 @@ the reference clock, the mean over the demonstrations (``lfd.analysis.phases``).
 
 * ``gripper_bias``: the reference's gripper pose minus the demonstrations' true gripper pose
   (ground truth, in the true {R}): what filtering, the frame estimate and the regression add;
-* ``box_bias``: the held part where the reference's gripper would hold it, the reference pose
+* ``held_bias``: the held part where the reference's gripper would hold it, the reference pose
   composed with each demonstration's true in-hand transform T_G_B, against the hole's centre (the
   origin of the true {R}); this is what the robot is asked to do;
-* ``demos_box``: the demonstrations' own held part at that moment (how well the person seated it).
+* ``demos_held``: the demonstrations' own held part at that moment (how well the person seated it).
 
 Positions in mm (x, y, z of {R}), yaw in deg folded into (-P/2, P/2] with P the task's
 ``yaw_period`` (the part looks the same every P: 90 deg for the square box); each a mean over the
@@ -84,8 +84,8 @@ def seating_bias(recordings, reference, period_deg: float) -> dict | None:
         "t_seat_demos_s": ts.tolist(),
         "n_demos": len(recs),
         "gripper_bias": _pose_stats(T_ref[None, :3, 3] - G[:, :3, 3], dG_yaw),
-        "box_bias": _pose_stats(pred[:, :3, 3], fold_yaw_deg(pred[:, :3, :3], period_deg)),
-        "demos_box": _pose_stats(B[:, :3, 3], fold_yaw_deg(B[:, :3, :3], period_deg)),
+        "held_bias": _pose_stats(pred[:, :3, 3], fold_yaw_deg(pred[:, :3, :3], period_deg)),
+        "demos_held": _pose_stats(B[:, :3, 3], fold_yaw_deg(B[:, :3, :3], period_deg)),
         "in_hand_T_G_B": H.mean(0).tolist(),
     }
 

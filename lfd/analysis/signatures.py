@@ -2,7 +2,7 @@
 bootstrap 95% CI (``lfd.analysis.bootstrap``). Wrench on {R}, in {R} (N, N*m); windows from the
 task's phases on the reference clock (``lfd.analysis.phases``).
 
-* ``tau_z``: does a seated box twist {R} harder? Per trial, in the demonstrations' twist window (a
+* ``tau_z``: does a seated part twist {R} harder? Per trial, in the demonstrations' twist window (a
   task without a twist: the same moments, from the settle to the end of the opening):
   the mean |M_z| (``twist_mean_abs_Mz``) and the peak |M_z| (``twist_peak_abs_Mz``); and without the
   twist: the peak |M_z| over the whole trial (``trial_peak_abs_Mz``, the whole-trial claim) and
@@ -12,10 +12,10 @@ task's phases on the reference clock (``lfd.analysis.phases``).
 * ``landing``: the most negative F_z from the start of the insertion to the end of its settle
   (``landing_min_Fz``, pressing down on {R} is negative), the mean of failures and successes, and
   the share of failures at or below -10 N; at that sample, does the moment tell the side of the
-  box's offset? A box pressing down with F_z < 0 at (x, y) in {R} makes M_x = y F_z and
+  held part's offset? A part pressing down with F_z < 0 at (x, y) in {R} makes M_x = y F_z and
   M_y = -x F_z, so sign(M_x) = -sign(y) and sign(M_y) = sign(x): ``mx_gives_side_y`` and
   ``my_gives_side_x`` are the share of trials in contact (F_z below -``CONTACT_N``) where the sign
-  agrees, with the box's y (x) in {R} at that sample.
+  agrees, with the held part's y (x) in {R} at that sample (``landing_held_x_mm``, ``_y_mm``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from lfd.analysis.bootstrap import bootstrap_auc, bootstrap_ci, bootstrap_diff_ci
 from lfd.analysis.phases import span, window_mask
 
-CONTACT_N = 2.0  # |F_z| above this at the landing sample: the box presses on {R}
+CONTACT_N = 2.0  # |F_z| above this at the landing sample: the held part presses on {R}
 JAM_N = 10.0  # the claimed landing signature of a failure: F_z at or below -10 N
 
 
@@ -51,7 +51,7 @@ def group_statistic(values, success, seed: int = 0) -> dict:
 
 def twist_window(phases) -> tuple[float, float] | None:
     """The twist phase, or for a task without a twist the same moments (settle to the end of opening:
-    the box seated in the hand), so the statistic is defined with and without the twist."""
+    the part seated in the hand), so the statistic is defined with and without the twist."""
     return span(phases, "twist") or span(phases, "settle", "open")
 
 
@@ -70,7 +70,7 @@ def signature_columns(t, W, box_pose, phases) -> dict[str, np.ndarray | None]:
     }
     lw = span(phases, "insert", "settle" if phases and "settle" in phases else "insert")
     lm = window_mask(t, lw)
-    for k in ("landing_Fz", "landing_Mx", "landing_My", "landing_box_x_mm", "landing_box_y_mm"):
+    for k in ("landing_Fz", "landing_Mx", "landing_My", "landing_held_x_mm", "landing_held_y_mm"):
         cols[k] = None
     if lm.any():
         idx = np.flatnonzero(lm)
@@ -82,8 +82,8 @@ def signature_columns(t, W, box_pose, phases) -> dict[str, np.ndarray | None]:
             landing_Fz=W[rows, k, 2],
             landing_Mx=W[rows, k, 3],
             landing_My=W[rows, k, 4],
-            landing_box_x_mm=bp[rows, k, 0] * 1e3,
-            landing_box_y_mm=bp[rows, k, 1] * 1e3,
+            landing_held_x_mm=bp[rows, k, 0] * 1e3,
+            landing_held_y_mm=bp[rows, k, 1] * 1e3,
         )
     return cols
 
@@ -112,7 +112,7 @@ def landing_statistics(cols: dict, success, landing_window=None) -> dict | None:
     s = np.asarray(success, bool)
     fz = np.asarray(cols["landing_Fz"], float)
     mx, my = np.asarray(cols["landing_Mx"], float), np.asarray(cols["landing_My"], float)
-    bx, by = np.asarray(cols["landing_box_x_mm"], float), np.asarray(cols["landing_box_y_mm"], float)
+    bx, by = np.asarray(cols["landing_held_x_mm"], float), np.asarray(cols["landing_held_y_mm"], float)
     contact = fz < -CONTACT_N
     jam = (fz[~s] <= -JAM_N).astype(float)
     return {

@@ -17,6 +17,7 @@ import numpy as np
 from lfd.analysis.adaptation_plots import plot_wrench_pair
 from lfd.artefacts import ArtefactStore
 from lfd.errors import InputError, LfdError
+from lfd.summary_keys import upgrade
 
 
 def _load_run(run: Path):
@@ -33,7 +34,7 @@ def _load_run(run: Path):
     except (FileNotFoundError, OSError, KeyError):
         ref = None
     try:
-        s = json.loads((run / "summary.json").read_text())
+        s = upgrade(json.loads((run / "summary.json").read_text()))
     except (OSError, ValueError):
         s = {}
     return rep, ref, s

@@ -60,6 +60,7 @@ from lfd.studies.aggregate_common import _cell, _get, _md
 from lfd.studies.aggregate_paired import _trials, paired, paired_md
 from lfd.studies.aggregate_pooled import plot_pooled, pool, pooled_md
 from lfd.studies.pooled_outcomes import write_pooled_outcomes
+from lfd.summary_keys import current_key, upgrade
 
 DEFAULT_METRICS = [
     "replay.success_rate",
@@ -105,7 +106,7 @@ def _summary(job: Path) -> dict | None:
         _fail(f, f"not valid JSON ({e})")
     if not isinstance(s, dict) or not isinstance(s.get("stages", {}), dict):
         _fail(f, "expected a JSON object with a 'stages' object, as lfd writes it")
-    return s
+    return upgrade(s)  # a summary written before a key was renamed: read under today's keys
 
 
 # the most trials one job can hold: what a config may set (replay.n_trials)
@@ -131,6 +132,7 @@ def _checked(f: Path, key: str, v):
 
 def collect(root: Path, metrics: list[str]) -> tuple[list[str], list[dict], list[str]]:
     """(columns, one row per job, the swept overrides) of the multirun below ``root``."""
+    metrics = list(dict.fromkeys(current_key(m) for m in metrics))  # a key renamed since: its new name
 
     def natural(p: Path):  # job folders 0, 1, 2, ..., 10 in numeric order
         return [int(x) if x.isdigit() else x for x in p.relative_to(root).parts]
@@ -274,6 +276,9 @@ def main(argv: list[str] | None = None) -> int:
         help="with --paired: compare each other value against this one only (say 'none'), with a wrench figure each",
     )
     a = ap.parse_args(argv)
+    # a key renamed since (lfd.summary_keys): asked for by its old name, read and shown under its new one
+    a.metrics = list(dict.fromkeys(current_key(m) for m in a.metrics))
+    a.plot = None if a.plot is None else [current_key(m) for m in a.plot]
     if not a.dir.is_dir():
         print(f"lfd-aggregate: {a.dir}: not a folder", file=sys.stderr)
         return 2

@@ -19,6 +19,7 @@ import json
 import sys
 from pathlib import Path
 
+from lfd.summary_keys import upgrade
 from lfd.summary_table import HEADLINES, format_table
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     path = a.run_dir / "summary.json"
     try:
-        summary = json.loads(path.read_text())
+        summary = upgrade(json.loads(path.read_text()))  # an older run's keys under today's names
     except (OSError, ValueError) as e:
         print(f"readme_table: {path}: {e}; expected the summary.json of a finished run", file=sys.stderr)
         return 2

@@ -43,8 +43,12 @@ METRICS: dict[str, Metric] = {
     "analysis.outcomes.attribution.components.hand_y_mm.auc_abs.estimate": _M(
         "AUC of |in-hand y| for failure", "", "value", UNIT
     ),
-    "analysis.seating_bias.box_bias.x_mm.estimate": _M("box bias of the reference at seating, x", "mm", "value", REAL),
-    "analysis.seating_bias.box_bias.y_mm.estimate": _M("box bias of the reference at seating, y", "mm", "value", REAL),
+    "analysis.seating_bias.held_bias.x_mm.estimate": _M(
+        "held part's bias of the reference at seating, x", "mm", "value", REAL
+    ),
+    "analysis.seating_bias.held_bias.y_mm.estimate": _M(
+        "held part's bias of the reference at seating, y", "mm", "value", REAL
+    ),
     "analysis.outcomes.tau_z.twist_mean_abs_Mz.auc_seated.estimate": _M(
         "AUC of twist-window mean |M_z| (seated)", "", "value", UNIT
     ),

@@ -33,6 +33,7 @@ LAYERS: dict[int, tuple[str, ...]] = {
         "lfd.plugin_deadline",
         "lfd.progress",
         "lfd.summary_table",
+        "lfd.summary_keys",
     ),
     2: ("lfd.registry", "lfd.kinds", "lfd.config", "lfd.stage", "lfd.pipeline"),
     3: ("lfd.world",),

@@ -1,0 +1,95 @@
+"""The analysis keys renamed from the box's names to the generic ones (issue 29): today's runs write the new
+keys, and every reader of finished runs reads a summary.json written before the rename under them."""
+
+from __future__ import annotations
+
+import ast
+import csv
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+import lfd
+from lfd.analysis.outcomes_md import outcomes_md
+from lfd.studies import aggregate, readme_table
+from lfd.summary_keys import RENAMED, current_key, upgrade
+
+OLD = Path(__file__).with_name("data") / "summary_before_rename.json"  # an excerpt of a real run, as written
+LFD = Path(lfd.__file__).parent
+
+
+def test_a_summary_written_before_the_rename_is_read_under_the_new_keys(tmp_path, capsys):
+    old = json.loads(OLD.read_text())
+    was = old["analysis"]["seating_bias"]["box_bias"]
+    assert "landing_box_x_mm" in old["analysis"]["per_trial"] and "held_bias" not in old["analysis"]["seating_bias"]
+    job = tmp_path / "sweep" / "0"
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "overrides.yaml").write_text("- seed=0\n")
+    (job / "summary.json").write_text(OLD.read_text())
+
+    # lfd.load_run
+    s = lfd.load_run(job).summary
+    assert s["analysis"]["seating_bias"]["held_bias"] == was and "box_bias" not in s["analysis"]["seating_bias"]
+    assert s["analysis"]["per_trial"]["landing_held_y_mm"] == old["analysis"]["per_trial"]["landing_box_y_mm"]
+
+    # lfd-aggregate: a metric asked for by its old name or its new one, the pooled landing signature
+    old_key, new_key = "analysis.seating_bias.box_bias.y_mm.estimate", "analysis.seating_bias.held_bias.x_mm.estimate"
+    assert aggregate.main([str(tmp_path / "sweep"), "--metrics", "replay.success_rate", old_key, new_key]) == 0
+    with open(tmp_path / "sweep" / "aggregate.csv") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert float(row["analysis.seating_bias.held_bias.y_mm.estimate"]) == pytest.approx(
+        was["y_mm"]["estimate"], rel=1e-3
+    )
+    assert float(row[new_key]) == pytest.approx(was["x_mm"]["estimate"], rel=1e-3)
+    (pooled,) = json.loads((tmp_path / "sweep" / "aggregate_outcomes.json").read_text())
+    land = pooled["outcomes"]["landing"]["mx_gives_side_y"]["all"]  # reads landing_held_y_mm of the old table
+    assert land["n"] > 0 and land["estimate"] is not None
+
+    # the README's stage table generator
+    capsys.readouterr()
+    assert readme_table.main([str(job)]) == 0
+    assert f"held bias at seating y {was['y_mm']['estimate']:+.2f} mm" in capsys.readouterr().out
+
+
+def test_the_upgrade_moves_old_keys_only_and_keeps_a_new_one():
+    assert current_key("analysis.seating_bias.demos_box.z_mm") == "analysis.seating_bias.demos_held.z_mm"
+    assert current_key("analysis.seating_bias.box_biased") == "analysis.seating_bias.box_biased"  # a whole name only
+    new = {"analysis": {"seating_bias": {"held_bias": 1}}}
+    assert upgrade(new) is new  # nothing old: the summary itself
+    both = {"analysis": {"seating_bias": {"held_bias": 1, "box_bias": 2}}, "replay": {}}
+    assert upgrade(both) == {"analysis": {"seating_bias": {"held_bias": 1}}, "replay": {}}
+    assert both["analysis"]["seating_bias"]["box_bias"] == 2  # the caller's dict is left as it was
+
+
+def test_the_analysis_writes_and_says_no_box_name():
+    """No string of the analysis stage's modules (its summary keys, the report's wording; docstrings and
+    comments aside) names the box: the keys are generic and the prose uses the task's names."""
+    files = [*sorted((LFD / "analysis").glob("*.py")), LFD / "stages" / "analysis.py", LFD / "summary_table.py"]
+    files.append(LFD / "studies" / "units.py")
+    hits = []
+    for f in files:
+        tree = ast.parse(f.read_text())
+        docs = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Expr)}
+        hits += [
+            f"{f.relative_to(LFD)}:{n.lineno}: {n.value[:60]!r}"
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs
+            if re.search("box", n.value, re.I)
+        ]
+    assert not hits, "box names in the analysis' keys or wording:\n" + "\n".join(hits)
+    assert all("box" in old and "box" not in new for old, new in RENAMED.items())
+    # and the report's paragraphs name the task's parts
+    old = upgrade(json.loads(OLD.read_text()))["analysis"]
+    extra = {"seating_bias": {**old["seating_bias"], "t_seat_s": 1.0, "n_demos": 4}}
+    out = {
+        "successes": 1,
+        "n_trials": 2,
+        "success_vs_displacement": {"mode": "random"},
+        "attribution": {"components": {}},
+        "final_position": {"final_x_mm": {"all": None, "seated": None}},
+    }
+    md = "\n".join(outcomes_md(out, extra, ("peg", "hole block")))
+    assert "peg bias (peg in the reference's grasp - hole block centre)" in md and "Final peg position" in md
+    assert "box" not in md and "receptacle" not in md
