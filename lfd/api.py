@@ -45,6 +45,7 @@ from lfd.pipeline import run as _run_pipeline
 from lfd.placement.optimisers import CRITERIA, PlacementCriteria
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.safe_io import read_bytes
+from lfd.sim.adapter import release_room_s
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.config import ReplayConfig
 from lfd.sim.plan import ReplayPlan
@@ -343,10 +344,12 @@ def replay_trial(
     ctrl = controller if isinstance(controller, dict) else {"name": controller}
     ctrl = registry.validate_section("controller", ctrl)
     box_start = nominal_box_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
+    room = release_room_s(task_cfg)  # a felt release's held clock (the replay stage's room)
     plan = ReplayPlan(
         task=task_cfg,
         robot=robot_cfg,
-        replay=rep,
+        replay=rep.model_copy(update={"settle_s": rep.settle_s + room}) if room else rep,
+        adapt_room_s=room,
         controller=ctrl,
         plugin_dirs=[],
         T_W_S_true=T_W_R(task_cfg) @ T_R_S,

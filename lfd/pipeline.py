@@ -33,6 +33,9 @@ from lfd.summary_table import format_table
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
 # e.g. ``replay.workers=1`` reuses a result computed with 2 workers (checked bit-identical).
 EXECUTION_ONLY = ("replay.workers",)
+# Options added after results were cached, each with the setting that does what lfd did before it: there
+# the option is left out of the stage hashes, so every earlier run's results and caches stay valid.
+NEUTRAL_WHERE = {"task.release": {"mode": "planned"}}
 
 
 def _without(dumped: dict, dotted: Iterable[str]) -> dict:
@@ -47,9 +50,22 @@ def _without(dumped: dict, dotted: Iterable[str]) -> dict:
     return out
 
 
+def _holds(dumped: dict, dotted: str, at: dict) -> bool:
+    node = dumped
+    for h in dotted.split("."):
+        node = node.get(h) if isinstance(node, dict) else None
+    return isinstance(node, dict) and all(node.get(k) == v for k, v in at.items())
+
+
+def _neutral(dumped: dict) -> list[str]:
+    """The added options of ``dumped`` (a config's JSON dump) that are at their earlier behaviour."""
+    return [k for k, at in NEUTRAL_WHERE.items() if _holds(dumped, k, at)]
+
+
 def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
     """Each stage's config hash: the sections it reads, the seed and the hashes of the stages it needs."""
-    dumped = _without(cfg.model_dump(mode="json"), EXECUTION_ONLY)
+    dumped = cfg.model_dump(mode="json")
+    dumped = _without(dumped, (*EXECUTION_ONLY, *_neutral(dumped)))
     hashes: dict[str, str] = {}
     for s in specs:
         own = {k: dumped.get(k) for k in s.reads}
@@ -84,7 +100,12 @@ def run(
     wanted = [s for s in specs if s.name in cfg.stages]
     by_name = {s.name: s for s in specs}
     hashes = stage_hashes(cfg, specs)
-    summary: dict[str, Any] = {"config_hash": config_hash(cfg), "run_dir": str(run_dir), "stages": {}}
+    dumped = cfg.model_dump(mode="json")
+    summary: dict[str, Any] = {
+        "config_hash": config_hash(_without(dumped, _neutral(dumped))),
+        "run_dir": str(run_dir),
+        "stages": {},
+    }
     ctx = Context(cfg, run_dir, store, summary)
     dumped = cfg.model_dump(mode="json")
     loaded: dict[str, dict[str, Any]] = {}

@@ -21,6 +21,7 @@ import numpy as np
 
 from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
+from lfd.control.felt_release import ReleaseGate, opening_sample
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.gripper_command import grasp_levels, grasp_state
@@ -58,7 +59,20 @@ def _rotvec_small(M: np.ndarray) -> np.ndarray:
 
 
 def adaptation_active(plan: ReplayPlan) -> bool:
-    return plan.adaptation is not None and plan.adaptation.name != "none"
+    """A runner is installed: a policy, or a release that waits to be felt (``task.release.mode=felt``)."""
+    return (plan.adaptation is not None and plan.adaptation.name != "none") or plan.task.release.mode == "felt"
+
+
+def release_room_s(task) -> float:
+    """The room a felt release needs for its held clock (its longest wait, with a period to spare), s."""
+    return float(task.release.wait_s) + 0.1 if task.release.mode == "felt" else 0.0
+
+
+def release_gate(plan: ReplayPlan, grip: np.ndarray, t_ctrl: np.ndarray, period_s: float) -> ReleaseGate | None:
+    """The trial's felt release (None: the planned one, or a finger command that never opens)."""
+    if plan.task.release.mode != "felt" or (k := opening_sample(grip)) is None:
+        return None
+    return ReleaseGate(plan.task.release, k, float(t_ctrl[k]), period_s)
 
 
 def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
@@ -96,6 +110,11 @@ def adapt_context(plan: ReplayPlan, period_s: float) -> AdaptContext:
     )
 
 
+def _section(plan: ReplayPlan):
+    """The plan's adaptation section (``none`` where a plan has none: a felt release's runner alone)."""
+    return plan.adaptation if plan.adaptation is not None else registry.validate_section("adaptation", {"name": "none"})
+
+
 def period_steps(plan: ReplayPlan, params) -> int:
     return max(1, int(round(params.period_s / plan.replay.timestep)))
 
@@ -115,7 +134,7 @@ class Adapter:
         sensor_rng,
         shadow: OwnModel | None = None,
     ):
-        self.policy = registry.build("adaptation", plan.adaptation)
+        self.policy = registry.build("adaptation", _section(plan))
         p = self.p = self.policy.params
         self.policy.reset(ctx)
         self.ctx, self.plan, self.t_ctrl = ctx, plan, t_ctrl
@@ -133,7 +152,13 @@ class Adapter:
         self.stream = FT.Stream(t_ctrl[0], t_ctrl[-1] - t_ctrl[0], self.dt / sub, sensor, copy.deepcopy(sensor_rng))
         self.released = 0  # sensor samples handed to the policy so far
         self.unfed: list[np.ndarray] = []  # physics rows not fed to the sensor yet (outside the window)
-        self.lo, self.hi = self.policy.window()
+        self.p_lo, self.p_hi = self.policy.window()
+        self.gate = release_gate(plan, base["grip"], t_ctrl, self.c * self.dt)
+        self.gate_off = np.zeros(6)  # the gate's descent, part of the offset in force
+        self.lo, self.hi = (self.p_lo, self.p_hi) if self.policy.active else (math.inf, -math.inf)
+        if self.gate is not None:  # the runner looks where the policy or the gate does
+            g_lo, g_hi = self.gate.window()
+            self.lo, self.hi = min(self.lo, g_lo), max(self.hi, g_hi)
         self.shadow = shadow or own_model(plan)
         T = plan.T_R_S_est if plan.T_R_S_est is not None else np.eye(4)
         self.R_S_R = T[:3, :3].T
@@ -252,10 +277,15 @@ class Adapter:
             q=q,
             T_R_E=self.T_R_S @ T_S_E,
             T_R_E_ref=self.ctx.ref_pose(tau),
-            offset=self.offset.copy(),
+            offset=self.offset - self.gate_off,  # the policy's own correction
             grasped=grasped,
         )
-        self.offset, rate = self._bound(self.policy(obs))
+        cmd = self.policy(obs) if self.policy.active and self.p_lo <= tau <= self.p_hi else Command(obs.offset)
+        if self.gate is not None:
+            cmd.rate = min(float(cmd.rate), self.gate(obs, self.s, k1 - k0, self.policy.events))
+            self.gate_off[2] = self.gate.dz
+            cmd.offset = np.asarray(cmd.offset, float) + self.gate_off
+        self.offset, rate = self._bound(cmd)
         return self._advance(k0, k1, t_now, tau, rate, out)
 
     def _advance(self, k0: int, k1: int, t_now: float, tau: float, rate: float, out: dict) -> bool:
@@ -319,7 +349,7 @@ class Adapter:
         policy's events."""
         off = np.array(self.log_off).reshape(-1, 6)
         return {
-            "policy": self.plan.adaptation.name,
+            "policy": _section(self.plan).name,
             "t": np.array(self.log_t),
             "tau": np.array(self.log_tau),
             "offset": off,
@@ -331,7 +361,7 @@ class Adapter:
 
 def plan_context(plan: ReplayPlan) -> AdaptContext:
     """The context of the plan's adaptation (its call period rounded to whole control periods)."""
-    params = registry.build("adaptation", plan.adaptation).params
+    params = registry.build("adaptation", _section(plan)).params
     if not isinstance(params, AdaptationParams):
         raise ConfigError(
             f"adaptation {plan.adaptation.name!r}: its params model must extend "

@@ -12,6 +12,7 @@ import numpy as np
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
 from lfd.kinematics.robot import RobotModel
+from lfd.sim.adapter import release_room_s
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.true_arm import draw_sim_robot
@@ -43,8 +44,10 @@ def prepare_plan(cfg, placement, cal, seed: int = 0, truth=None, reference=None)
     replay = cfg.replay
     adaptation = cfg.adaptation
     room = 0.0
-    if adaptation.name != "none":  # room for a policy that holds the clock
-        room = float(adaptation.extra_s)
+    if (
+        adaptation.name != "none" or cfg.task.release.mode == "felt"
+    ):  # room for a held clock: a policy's, a felt release's
+        room = (float(adaptation.extra_s) if adaptation.name != "none" else 0.0) + release_room_s(cfg.task)
         replay = replay.model_copy(update={"settle_s": replay.settle_s + room})
     w = None
     if reference is not None and reference.wrench_mean is not None:

@@ -80,6 +80,7 @@ def cache_key(params: SyntheticParams, task, layout, seed: int, sensor: FTSensor
     if layout.box:
         lay["box"] = {k: v.tolist() for k, v in layout.box.items()}
     t = task.model_dump(mode="json")
+    t.pop("release", None)  # the robot's release rule (the replay's): the person lets go by feel
     p["box_offset"], p["box_deg"] = t.pop("held_sigma")
     for k, old in _SPREADS.items():
         if (v := t.pop(k)) != list(TaskBase.model_fields[k].default):

@@ -16,7 +16,7 @@ Lengths in m, angles in rad, masses in kg, forces in N.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -48,6 +48,26 @@ class SuccessCriteria(Params):
     height_tol_mm: float = Field(2.0, gt=0, description="|z| of {B} in {R} (the depth error)")
     tilt_tol_deg: float = Field(3.0, gt=0, description="angle between z_B and z_R")
     require_released: bool = Field(True, description="no gripper-part contact at the end")
+
+
+class ReleaseRule(Params):
+    """When the robot's fingers open at the end of the carry (the replay; the synthetic person lets go by feel)."""
+
+    mode: Literal["planned", "felt"] = Field(
+        "planned",
+        description="planned: where the reference opens them; felt: the reference's clock is held where they "
+        "would start to open, the tool going on down, until the F/T sensor at {R} (as the robot reads it: "
+        "tared, filtered, late) feels the held part press on the fixed part, at most wait_s",
+    )
+    press_N: float = Field(
+        1.0, gt=0, le=50, description="felt: F_z on {R} pressing down harder than this, mean of one policy period, N"
+    )
+    wait_s: float = Field(
+        0.5, gt=0, le=5, description="felt: the longest hold; then the fingers open as planned (not felt), s"
+    )
+    descent_mm_s: float = Field(
+        5.0, ge=0, le=20, description="felt: the tool goes on down this fast while it waits (0: it holds still), mm/s"
+    )
 
 
 # Success predicates: name -> f(p_RB (..., 3), R_RB (..., 3, 3), wrench (..., 6) or None, crit) -> (...,) bool,
@@ -94,6 +114,7 @@ class TaskBase(Params):
         "seated", description="the registered success predicate (lfd.world.task.SUCCESS: seated, depth)"
     )
     tolerance: SuccessCriteria = SuccessCriteria()
+    release: ReleaseRule = ReleaseRule()
     gripper: GripperGeometry = GripperGeometry()
     # the demonstrated spread of the parts: how the demonstrations' starts vary (the synthetic world
     # draws them so; distribution=demonstrated replays it, and the situations say what lies within it)

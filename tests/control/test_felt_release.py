@@ -1,0 +1,87 @@
+"""The felt release (``task.release.mode=felt``): the fingers open once the F/T sensor at {R} feels the held
+part press on the fixed part, at most ``wait_s`` later than planned."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import lfd
+from lfd.control.adaptation import Observation
+from lfd.control.felt_release import ReleaseGate, opening_sample
+from lfd.kinematics.robot import robot_config
+from lfd.pipeline import stage_hashes
+from lfd.sim.adapter import release_room_s
+from lfd.sim.config import ReplayConfig
+from lfd.sim.plan import ReplayPlan
+from lfd.sim.pool import run_trials
+from lfd.stages import SPECS
+from lfd.testing.replay import scripted_task
+from lfd.world.scene import T_W_R
+from lfd.world.task import ReleaseRule
+from lfd.world.tasks.peg_in_hole import PegInHole
+
+
+def _obs(t: float, fz: float | None) -> Observation:
+    w = np.zeros((0, 6)) if fz is None else np.tile([0, 0, fz, 0, 0, 0], (10, 1)).astype(float)
+    return Observation(t, t, np.zeros(len(w)), w, np.zeros(7), np.eye(4), np.eye(4), np.zeros(6), True)
+
+
+def test_the_gate_holds_at_the_opening_descends_and_lets_go_when_felt_or_after_its_wait():
+    grip = np.r_[np.linspace(0, 1, 5), np.ones(5), [0.75, 0.5, 0.25, 0.0]]
+    assert opening_sample(grip) == 9 and opening_sample(np.zeros(4)) is None  # the last closed sample
+    rule = ReleaseRule(mode="felt", press_N=1.0, wait_s=0.05, descent_mm_s=5.0)
+    g, ev = ReleaseGate(rule, 9, 0.09, 0.01), []
+    assert g(_obs(0.0, None), 0.0, 4, ev) == 1.0  # far from the opening: the clock runs
+    assert g(_obs(0.08, None), 8.0, 4, ev) == pytest.approx(0.25)  # runs up to sample 9 and stops there
+    assert g(_obs(0.09, -0.5), 9.0, 4, ev) == 0.0 and g.dz == pytest.approx(-5e-5)  # the part's weight: not felt
+    assert g(_obs(0.10, -3.0), 9.0, 4, ev) == 1.0 and ev[-1]["event"] == "release felt"
+    assert ev[-1]["waited_s"] == pytest.approx(0.02) and ev[-1]["Fz_N"] == -3.0
+    g, ev = ReleaseGate(rule, 9, 0.09, 0.01), []
+    g(_obs(0.08, None), 8.0, 4, ev)
+    rates = [g(_obs(0.09 + 0.01 * i, 0.0), 9.0, 4, ev) for i in range(8)]
+    assert rates[:4] == [0.0] * 4 and rates[4:] == [1.0] * 4 and ev[-1]["event"] == "release not felt"  # its wait
+    assert len(ev) == 1 and ev[-1]["descent_mm"] == pytest.approx(0.2)
+
+
+def _peg_trial(task, press: float):
+    robot = robot_config()
+    placement, _ = scripted_task(task, robot, time_scale=0.5, rate=50.0, press=press)
+    room = release_room_s(task)
+    plan = ReplayPlan(
+        task=task,
+        robot=robot,
+        replay=ReplayConfig(workers=1, settle_s=0.5 + room),
+        controller={"name": "joint_impedance"},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ placement.T_R_S,
+        dq_true=np.zeros(7),
+        dq_est=np.zeros(7),
+        t=placement.t,
+        q_hat=placement.q,
+        qd_hat=placement.qd,
+        d=placement.d,
+        adapt_room_s=room,
+    )
+    return run_trials(plan, np.zeros((1, 3)), workers=1)[0]
+
+
+def test_a_peg_planned_to_be_let_go_above_the_floor_is_set_down_on_it_when_the_release_is_felt():
+    """The scripted path opens the fingers 1 mm above the hole's floor: as planned the peg drops onto it;
+    felt, the tool takes it down until {R} feels it and the peg sinks less into the floor."""
+    planned = _peg_trial(PegInHole(release={"mode": "planned"}), press=-0.001)
+    felt = _peg_trial(PegInHole(release={"mode": "felt"}), press=-0.001)
+    assert planned.success and felt.success
+    (ev,) = felt.adaptation["events"]
+    assert ev["event"] == "release felt" and 0.05 < ev["waited_s"] < 0.5 and ev["descent_mm"] > 0.5
+    assert felt.penetration_mm < 0.5 * planned.penetration_mm, (felt.penetration_mm, planned.penetration_mm)
+    assert planned.adaptation is None  # the planned release installs no runner
+
+
+def test_the_planned_release_leaves_every_stage_hash_as_before_the_option():
+    """``task.release`` at the planned mode is left out of the stage hashes (earlier runs and caches stay
+    valid: the README's run, tests/e2e/test_readme_table.py, checks the default's); felt is a new result."""
+    box = stage_hashes(lfd.compose([]), SPECS)
+    assert stage_hashes(lfd.compose(["task.release.press_N=3"]), SPECS) == box
+    felt = stage_hashes(lfd.compose(["task.release.mode=felt"]), SPECS)
+    assert felt["replay"] != box["replay"] and felt["demos"] != box["demos"]
