@@ -36,6 +36,9 @@ EXECUTION_ONLY = ("replay.workers",)
 # Options added after results were cached, each with the setting that does what lfd did before it: there
 # the option is left out of the stage hashes, so every earlier run's results and caches stay valid.
 NEUTRAL_WHERE = {"task.release": {"mode": "planned"}}
+# Keys of a section that only some of the stages reading the section use: the others' hashes leave them out
+# (the robot's release rule changes the replay, not the demonstrations, the filter or the placement).
+ONLY_FOR = {"task.release": ("replay", "analysis")}
 
 
 def _without(dumped: dict, dotted: Iterable[str]) -> dict:
@@ -68,7 +71,7 @@ def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
     dumped = _without(dumped, (*EXECUTION_ONLY, *_neutral(dumped)))
     hashes: dict[str, str] = {}
     for s in specs:
-        own = {k: dumped.get(k) for k in s.reads}
+        own = _without({k: dumped.get(k) for k in s.reads}, [k for k, users in ONLY_FOR.items() if s.name not in users])
         hashes[s.name] = config_hash(
             {
                 "stage": s.name,

@@ -80,8 +80,9 @@ def test_a_peg_planned_to_be_let_go_above_the_floor_is_set_down_on_it_when_the_r
 
 def test_the_planned_release_leaves_every_stage_hash_as_before_the_option():
     """``task.release`` at the planned mode is left out of the stage hashes (earlier runs and caches stay
-    valid: the README's run, tests/e2e/test_readme_table.py, checks the default's); felt is a new result."""
+    valid: the README's run, tests/e2e/test_readme_table.py, checks the default's); felt is a new replay."""
     box = stage_hashes(lfd.compose([]), SPECS)
     assert stage_hashes(lfd.compose(["task.release.press_N=3"]), SPECS) == box
     felt = stage_hashes(lfd.compose(["task.release.mode=felt"]), SPECS)
-    assert felt["replay"] != box["replay"] and felt["demos"] != box["demos"]
+    assert felt["replay"] != box["replay"] and felt["analysis"] != box["analysis"]
+    assert all(felt[s] == box[s] for s in ("demos", "filter", "regressor", "placement", "calibration"))  # not theirs
