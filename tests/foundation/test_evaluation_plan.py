@@ -103,3 +103,20 @@ def test_cli_refuses_a_foreign_out_and_an_unflagged_evaluation(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
     r = _cli("--split", "evaluation", "--robots", "2", "--out", str(tmp_path / "e"))
     assert r.returncode == 2 and "as registered" in r.stderr and not (tmp_path / "e").exists()
+
+
+def test_the_tasks_table_composes_both_tasks_under_the_best_policy():
+    """conf/evaluation/tasks.yaml (docs/tasks.md): valid for the evaluation split as registered, and each row's
+    smoke-size job composes into its task with the wrench servo, the perceived start and the issue's displacement."""
+    import lfd
+
+    t, path = ev.load_table("tasks")
+    ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
+    assert len(ev.plan_jobs(t, "evaluation", "full", t.robots, t.demo_sets, t.trials, [], 1)) == 2 * 10 * 3
+    jobs = ev.plan_jobs(t, "development", "smoke", 1, 1, 2, [], 1)
+    assert [j.row for j in jobs] == ["box_in_box", "peg_in_hole"]
+    for j in jobs:
+        cfg = lfd.compose(list(j.overrides))
+        assert cfg.task.name == j.row and cfg.adaptation.name == "wrench_servo" and cfg.adaptation.gain_twist == 0
+        assert cfg.replay.perception == "mocap" and cfg.replay.n_trials == 2 and cfg.robot_error.seed == 0
+        assert (cfg.replay.displacement.pos_mm, cfg.replay.displacement.yaw_deg) == (1.0, 2.0)
