@@ -17,7 +17,8 @@ in charge with the torque-limit filter after it: the offset is clipped to ``max_
 ``max_offset_deg`` and the rate to [0, 1] whatever a policy returns, and the offset's change per call
 to ``max_step_mm`` / ``max_step_deg``. A trial with an adaptation has room for ``extra_s`` more than
 without (for a held clock) and ends once its clock has run through the plain trial past the policy's
-window; ``adaptation=none`` installs nothing (the replay is the same to the bit).
+window; ``adaptation=none`` installs nothing (the replay is the same to the bit) unless the task's release
+is felt (``task.release.mode=felt``, :mod:`lfd.control.felt_release`: the runner then holds the clock for it).
 
 A policy that only acts in part of the trial says so with :meth:`Adaptation.window` (the span of the
 reference clock it is called in); outside it the runner costs almost nothing.

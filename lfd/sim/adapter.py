@@ -21,7 +21,7 @@ import numpy as np
 
 from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
-from lfd.control.felt_release import ReleaseGate, opening_sample
+from lfd.control.felt_release import ReleaseGate, clear_sample, opening_sample
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.gripper_command import grasp_levels, grasp_state
@@ -68,11 +68,22 @@ def release_room_s(task) -> float:
     return float(task.release.wait_s) + 0.1 if task.release.mode == "felt" else 0.0
 
 
-def release_gate(plan: ReplayPlan, grip: np.ndarray, t_ctrl: np.ndarray, period_s: float) -> ReleaseGate | None:
+# a felt release keeps the tool at its height until each finger is this far (m) off the part, and this long
+# after the command gets there (the fingers' servo follows the command)
+CLEAR_M, CLEAR_LAG_S = 0.001, 0.05
+
+
+def release_gate(
+    plan: ReplayPlan, grip: np.ndarray, t_ctrl: np.ndarray, period_s: float, ref_pose
+) -> ReleaseGate | None:
     """The trial's felt release (None: the planned one, or a finger command that never opens)."""
-    if plan.task.release.mode != "felt" or (k := opening_sample(grip)) is None:
+    task = plan.task
+    if task.release.mode != "felt" or (k := opening_sample(grip)) is None:
         return None
-    return ReleaseGate(plan.task.release, k, float(t_ctrl[k]), period_s)
+    dt = plan.replay.timestep
+    contact = (task.gripper.open_width - task.part_width) / 2  # finger travel where the pads meet the part
+    clear = clear_sample(grip, k, contact, CLEAR_M, int(round(CLEAR_LAG_S / dt)))
+    return ReleaseGate(task.release, k, float(t_ctrl[k]), period_s, clear, lambda tau: float(ref_pose(tau)[2, 3]), dt)
 
 
 def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
@@ -153,7 +164,7 @@ class Adapter:
         self.released = 0  # sensor samples handed to the policy so far
         self.unfed: list[np.ndarray] = []  # physics rows not fed to the sensor yet (outside the window)
         self.p_lo, self.p_hi = self.policy.window()
-        self.gate = release_gate(plan, base["grip"], t_ctrl, self.c * self.dt)
+        self.gate = release_gate(plan, base["grip"], t_ctrl, self.c * self.dt, ctx.ref_pose)
         self.gate_off = np.zeros(6)  # the gate's descent, part of the offset in force
         self.lo, self.hi = (self.p_lo, self.p_hi) if self.policy.active else (math.inf, -math.inf)
         if self.gate is not None:  # the runner looks where the policy or the gate does
@@ -280,10 +291,12 @@ class Adapter:
             offset=self.offset - self.gate_off,  # the policy's own correction
             grasped=grasped,
         )
-        cmd = self.policy(obs) if self.policy.active and self.p_lo <= tau <= self.p_hi else Command(obs.offset)
+        # while the gate holds, the policy's correction is kept as it was (a force servo would undo the descent)
+        asked = self.policy.active and self.p_lo <= tau <= self.p_hi and not (self.gate and self.gate.state == "hold")
+        cmd = self.policy(obs) if asked else Command(obs.offset)
         if self.gate is not None:
             cmd.rate = min(float(cmd.rate), self.gate(obs, self.s, k1 - k0, self.policy.events))
-            self.gate_off[2] = self.gate.dz
+            self.gate_off[2] = self.gate.z_offset
             cmd.offset = np.asarray(cmd.offset, float) + self.gate_off
         self.offset, rate = self._bound(cmd)
         return self._advance(k0, k1, t_now, tau, rate, out)

@@ -120,3 +120,4 @@ def test_the_tasks_table_composes_both_tasks_under_the_best_policy():
         assert cfg.task.name == j.row and cfg.adaptation.name == "wrench_servo" and cfg.adaptation.gain_twist == 0
         assert cfg.replay.perception == "mocap" and cfg.replay.n_trials == 2 and cfg.robot_error.seed == 0
         assert (cfg.replay.displacement.pos_mm, cfg.replay.displacement.yaw_deg) == (1.0, 2.0)
+        assert cfg.task.release.mode == ("felt" if j.row == "peg_in_hole" else "planned")  # each task's own release

@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from lfd.world.scene import _RGBA, _box, _set_inertia, _solid
-from lfd.world.task import SuccessCriteria, TaskBase, register_task
+from lfd.world.task import ReleaseRule, SuccessCriteria, TaskBase, register_task
 from lfd.world.tasks.hole import add_walled_hole, polygon_sides
 
 
@@ -40,6 +40,8 @@ class PegInHole(TaskBase):
     parts_friction: float = Field(0.3, gt=0, description="peg, block and table friction coefficient")
     success: str = Field("depth", description="the registered success predicate (lfd.world.task.SUCCESS)")
     tolerance: SuccessCriteria = SuccessCriteria(pos_tol_mm=1.0, height_tol_mm=1.0, tilt_tol_deg=2.0)
+    # let go on the floor, not above it: a peg dropped from the plan's release height sinks into it (docs/tasks.md)
+    release: ReleaseRule = ReleaseRule(mode="felt")
 
     yaw_period: ClassVar[float] = float(2 * np.pi)  # round: any yaw is the same peg (folded to (-pi, pi])
     twist_ok: ClassVar[bool] = False  # a twist of a round peg is felt as nothing but friction
