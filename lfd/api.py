@@ -38,6 +38,7 @@ from pydantic import BaseModel, ValidationError
 from lfd import app, composition, registry
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
+from lfd.control.felt_release import release_room_s
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import load_robot, robot_config
@@ -45,7 +46,6 @@ from lfd.pipeline import run as _run_pipeline
 from lfd.placement.optimisers import CRITERIA, PlacementCriteria
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.safe_io import read_bytes
-from lfd.sim.adapter import release_room_s
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.config import ReplayConfig
 from lfd.sim.plan import ReplayPlan

@@ -24,6 +24,26 @@ import numpy as np
 
 from lfd.control.adaptation import Observation
 
+# the tool keeps its height until each finger is this far (m) off the part, and this long (s) after the
+# command gets there (the fingers' servo follows the command)
+CLEAR_M, CLEAR_LAG_S = 0.001, 0.05
+
+
+def release_room_s(task) -> float:
+    """The room a felt release needs for its held clock (its longest wait, with a period to spare), s."""
+    return float(task.release.wait_s) + 0.1 if task.release.mode == "felt" else 0.0
+
+
+def gate_for(task, grip: np.ndarray, t_ctrl: np.ndarray, period_s: float, ref_pose, dt: float):
+    """The trial's :class:`ReleaseGate` (None: the planned release, or a finger command that never opens);
+    ``grip`` the finger command on the control clock ``t_ctrl`` (step ``dt``), ``ref_pose(tau)`` the reference
+    tool pose in {R}."""
+    if task.release.mode != "felt" or (k := opening_sample(grip)) is None:
+        return None
+    contact = (task.gripper.open_width - task.part_width) / 2  # finger travel where the pads meet the part
+    clear = clear_sample(grip, k, contact, CLEAR_M, int(round(CLEAR_LAG_S / dt)))
+    return ReleaseGate(task.release, k, float(t_ctrl[k]), period_s, clear, lambda tau: float(ref_pose(tau)[2, 3]), dt)
+
 
 def opening_sample(grip: np.ndarray) -> int | None:
     """The last control sample before the finger command starts to open from its closed value (None: it

@@ -21,7 +21,7 @@ import numpy as np
 
 from lfd import registry
 from lfd.control.adaptation import AdaptationParams, AdaptContext, Command, Observation
-from lfd.control.felt_release import ReleaseGate, clear_sample, opening_sample
+from lfd.control.felt_release import gate_for
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.gripper_command import grasp_levels, grasp_state
@@ -61,29 +61,6 @@ def _rotvec_small(M: np.ndarray) -> np.ndarray:
 def adaptation_active(plan: ReplayPlan) -> bool:
     """A runner is installed: a policy, or a release that waits to be felt (``task.release.mode=felt``)."""
     return (plan.adaptation is not None and plan.adaptation.name != "none") or plan.task.release.mode == "felt"
-
-
-def release_room_s(task) -> float:
-    """The room a felt release needs for its held clock (its longest wait, with a period to spare), s."""
-    return float(task.release.wait_s) + 0.1 if task.release.mode == "felt" else 0.0
-
-
-# a felt release keeps the tool at its height until each finger is this far (m) off the part, and this long
-# after the command gets there (the fingers' servo follows the command)
-CLEAR_M, CLEAR_LAG_S = 0.001, 0.05
-
-
-def release_gate(
-    plan: ReplayPlan, grip: np.ndarray, t_ctrl: np.ndarray, period_s: float, ref_pose
-) -> ReleaseGate | None:
-    """The trial's felt release (None: the planned one, or a finger command that never opens)."""
-    task = plan.task
-    if task.release.mode != "felt" or (k := opening_sample(grip)) is None:
-        return None
-    dt = plan.replay.timestep
-    contact = (task.gripper.open_width - task.part_width) / 2  # finger travel where the pads meet the part
-    clear = clear_sample(grip, k, contact, CLEAR_M, int(round(CLEAR_LAG_S / dt)))
-    return ReleaseGate(task.release, k, float(t_ctrl[k]), period_s, clear, lambda tau: float(ref_pose(tau)[2, 3]), dt)
 
 
 def grasp_window(plan: ReplayPlan) -> tuple[float | None, float | None]:
@@ -164,7 +141,7 @@ class Adapter:
         self.released = 0  # sensor samples handed to the policy so far
         self.unfed: list[np.ndarray] = []  # physics rows not fed to the sensor yet (outside the window)
         self.p_lo, self.p_hi = self.policy.window()
-        self.gate = release_gate(plan, base["grip"], t_ctrl, self.c * self.dt, ctx.ref_pose)
+        self.gate = gate_for(plan.task, base["grip"], t_ctrl, self.c * self.dt, ctx.ref_pose, self.dt)
         self.gate_off = np.zeros(6)  # the gate's descent, part of the offset in force
         self.lo, self.hi = (self.p_lo, self.p_hi) if self.policy.active else (math.inf, -math.inf)
         if self.gate is not None:  # the runner looks where the policy or the gate does

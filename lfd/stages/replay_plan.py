@@ -11,8 +11,8 @@ import numpy as np
 
 from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
+from lfd.control.felt_release import release_room_s
 from lfd.kinematics.robot import RobotModel
-from lfd.sim.adapter import release_room_s
 from lfd.sim.box_start import nominal_box_start
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.true_arm import draw_sim_robot

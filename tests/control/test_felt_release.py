@@ -8,10 +8,9 @@ import pytest
 
 import lfd
 from lfd.control.adaptation import Observation
-from lfd.control.felt_release import ReleaseGate, clear_sample, opening_sample
+from lfd.control.felt_release import ReleaseGate, clear_sample, opening_sample, release_room_s
 from lfd.kinematics.robot import robot_config
 from lfd.pipeline import stage_hashes
-from lfd.sim.adapter import release_room_s
 from lfd.sim.config import ReplayConfig
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
