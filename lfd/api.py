@@ -38,6 +38,7 @@ from pydantic import BaseModel, ValidationError
 from lfd import app, composition, registry
 from lfd.artefacts import ArtefactStore
 from lfd.config import format_validation_error
+from lfd.control.felt_release import release_room_s
 from lfd.errors import ConfigError, InputError
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import load_robot, robot_config
@@ -53,6 +54,7 @@ from lfd.stages import NAMES as STAGE_NAMES
 from lfd.stages import SPECS
 from lfd.stages.placement import base_height, keep_out_points
 from lfd.stats.gmr import FIT, GaussianMixtureRegression, MixtureFit
+from lfd.summary_keys import upgrade
 from lfd.types import Reference
 from lfd.world.scene import T_W_R
 from lfd.world.task import task_config
@@ -135,7 +137,7 @@ def load_run(run_dir: str | Path) -> RunResult:
         raise InputError(f"{d / 'summary.json'}: expected a JSON object, got {type(summary).__name__}")
     store = ArtefactStore(d)
     store.check_types()
-    out = RunResult(run_dir=d, summary=summary)
+    out = RunResult(run_dir=d, summary=upgrade(summary))  # a summary from before a key was renamed: today's keys
     for stage in STAGE_NAMES:
         h = store.current_hash(stage)
         if h is None:
@@ -346,10 +348,12 @@ def replay_trial(
     ctrl = controller if isinstance(controller, dict) else {"name": controller}
     ctrl = registry.validate_section("controller", ctrl)
     box_start = nominal_box_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
+    room = release_room_s(task_cfg)  # a felt release's held clock (the replay stage's room)
     plan = ReplayPlan(
         task=task_cfg,
         robot=robot_cfg,
-        replay=rep,
+        replay=rep.model_copy(update={"settle_s": rep.settle_s + room}) if room else rep,
+        adapt_room_s=room,
         controller=ctrl,
         plugin_dirs=[],
         T_W_S_true=T_W_R(task_cfg) @ T_R_S,

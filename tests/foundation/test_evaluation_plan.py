@@ -113,7 +113,7 @@ def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
     from lfd.composition import CONF_DIR
 
     names = sorted(p.stem for p in (CONF_DIR / "evaluation").glob("*.yaml"))
-    assert {"default", "headline", "impedance", "robots"} <= set(names)
+    assert {"default", "headline", "impedance", "robots", "tasks"} <= set(names)
     for name in names:
         t, _ = ev.load_table(name)
         ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
@@ -131,3 +131,21 @@ def test_progress_lines_say_how_long_is_left_at_the_pace_so_far():
     assert progress_line("robot", 4, 22, 940.0) == "[lfd-eval] robot 4/22 (940 s, ~4230 s left)"
     assert progress_line("robot", 22, 22, 5000.0) == "[lfd-eval] robot 22/22 (5000 s)"  # nothing left to say
     assert progress_line("upstream", 1, 3, 39.0, "InputError: x").endswith("(39 s, ~78 s left) failed: InputError: x")
+
+
+def test_the_tasks_table_composes_both_tasks_under_the_best_policy():
+    """conf/evaluation/tasks.yaml (docs/tasks.md): valid for the evaluation split as registered, and each row's
+    smoke-size job composes into its task with the wrench servo, the perceived start and the issue's displacement."""
+    import lfd
+
+    t, path = ev.load_table("tasks")
+    ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
+    assert len(ev.plan_jobs(t, "evaluation", "full", t.robots, t.demo_sets, t.trials, [], 1)) == 2 * 10 * 3
+    jobs = ev.plan_jobs(t, "development", "smoke", 1, 1, 2, [], 1)
+    assert [j.row for j in jobs] == ["box_in_box", "peg_in_hole"]
+    for j in jobs:
+        cfg = lfd.compose(list(j.overrides))
+        assert cfg.task.name == j.row and cfg.adaptation.name == "wrench_servo" and cfg.adaptation.gain_twist == 0
+        assert cfg.replay.perception == "mocap" and cfg.replay.n_trials == 2 and cfg.robot_error.seed == 0
+        assert (cfg.replay.displacement.pos_mm, cfg.replay.displacement.yaw_deg) == (1.0, 2.0)
+        assert cfg.task.release.mode == ("felt" if j.row == "peg_in_hole" else "planned")  # each task's own release
