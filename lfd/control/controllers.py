@@ -270,22 +270,36 @@ class NullSpace:
         self.Dn = np.asarray(damping, float)
         self.every = every
         self._JJt_inv = None
+        self._reg = 1e-6 * np.eye(6)
+        self._tau = self._damp = None  # buffers of the joints' size (this runs at 1 kHz: no per-step allocation)
 
     def reset(self) -> None:
         self._JJt_inv = None
 
     def __call__(self, k: int, J: np.ndarray, q_t: np.ndarray, s: ControlState) -> np.ndarray:
+        """The null-space torque (7,), N m: a buffer of this object, overwritten at the next call (this runs at
+        1 kHz: no per-step allocation; ``y.dot(J)`` is ``J.T @ y`` to the bit at a third of its call cost)."""
         if k % self.every == 0 or self._JJt_inv is None:
-            self._JJt_inv = np.linalg.inv(J @ J.T + 1e-6 * np.eye(6))
-        tau = self.Kn * (q_t - s.q) - self.Dn * s.qd
-        return tau - J.T @ (self._JJt_inv @ (J @ tau))
+            self._JJt_inv = np.linalg.inv(J @ J.T + self._reg)
+            if self._tau is None or self._tau.shape != s.q.shape:
+                self._tau, self._damp = np.empty_like(s.q), np.empty_like(s.q)
+        tau = np.subtract(q_t, s.q, out=self._tau)
+        tau *= self.Kn
+        tau -= np.multiply(self.Dn, s.qd, out=self._damp)
+        tau -= self._JJt_inv.dot(J.dot(tau)).dot(J)
+        return tau
+
+
+def rotation_log_scale(trace: float) -> float:
+    """theta / (2 sin theta) of a rotation R with that trace, away from pi (0.5 near the identity):
+    log(R) = it x vee(R - R^T)."""
+    a = math.acos(max(-1.0, min(1.0, (trace - 1.0) / 2.0)))
+    return 0.5 if a < 1e-6 else a / (2.0 * math.sin(a))
 
 
 def _rotvec(R: np.ndarray) -> np.ndarray:
-    """log of a rotation matrix away from pi (pose errors), as a rotation vector."""
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    c = max(-1.0, min(1.0, (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0))
-    a = math.acos(c)
-    if a < 1e-6:
-        return 0.5 * w
-    return (a / (2.0 * math.sin(a))) * w
+    """log of a rotation matrix away from pi (pose errors), as a rotation vector (on plain floats: numpy
+    scalars cost more than the arithmetic)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
+    f = rotation_log_scale(r00 + r11 + r22)
+    return np.array([f * (r21 - r12), f * (r02 - r20), f * (r10 - r01)])

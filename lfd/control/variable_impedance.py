@@ -37,7 +37,7 @@ from lfd.control.controllers import (
     ControlReference,
     ControlState,
     NullSpace,
-    _rotvec,
+    rotation_log_scale,
     _seven,
     _spread,
 )
@@ -177,36 +177,74 @@ class VariableImpedance:
             A = np.eye(3) - self.gate[:, None, None] * (u[:, :, None] * u[:, None, :])
             Kp = A @ self.K_S[:, :3, :3] @ A
             self.K_S[:, :3, :3] = Kp + (self.gate * p.pos_stiffness_min)[:, None, None] * u[:, :, None] * u[:, None, :]
-        self.K = self.K_S[0].copy()  # the stiffness in force (what the tank let through)
+        # per step, precomputed: the change of K from the step before and where it changes at all (most
+        # steps it does not: then the tank has nothing to pay), and where the feedforward acts
+        self.dK_S = np.diff(self.K_S, axis=0, prepend=self.K_S[:1])
+        self._moves = np.any(self.dK_S != 0.0, axis=(1, 2)).tolist()
+        self._ff = (self.gate > 0.0).tolist()
+        self._j = 0  # the step of the schedule whose stiffness is in force (what the tank let through)
+        self.K = self.K_S[0]
         self.tank = float(p.tank_initial)
         self.tank_low = self.tank
         self.refused = 0
         self.paid = 0.0
         self.null.reset()
         self._e = np.empty(6)
+        self._J = np.empty((6, len(ref.q_t[0])))  # the Jacobian, contiguous (its products cost half)
+        # views of the targets made once (an online policy rewrites ref.T_S_E in place: they see it)
+        self._R_t = list(ref.T_S_E[:, :3, :3])
+        self._p_t = list(ref.T_S_E[:, :3, 3])
+        self._T = None  # the tool pose array s.tool() returns, and views of it (_bind)
+        self._tank_max, self._dt = float(p.tank_max), float(ref.dt)
 
-    def __call__(self, k: int, s: ControlState) -> np.ndarray:
-        """Joint torques (7,) N m at control step k."""
-        p, ref = self.params, self.ref
-        T, J = s.tool()
-        T_t = ref.T_S_E[k]
-        e = self._e
-        e[:3] = T_t[:3, 3] - T[:3, 3]
-        e[3:] = _rotvec(T_t[:3, :3] @ T[:3, :3].T)
-        K_t = self.K_S[k]
-        dV = 0.5 * float(e @ ((K_t - self.K) @ e))  # energy the change would put into the spring, J
+    def _bind(self, T: np.ndarray) -> None:
+        self._T, self._R_T, self._p = T, T[:3, :3].T, T[:3, 3]
+
+    def _change(self, k: int, e: np.ndarray) -> None:
+        """Let the schedule's stiffness at step k into force if the tank can pay what it stores in the spring."""
+        j, p = self._j, self.params
+        if j == k - 1 and not self._moves[k]:  # the same stiffness: nothing to pay
+            self._j, self.K = k, self.K_S[k]
+            return
+        dK = self.dK_S[k] if j == k - 1 else self.K_S[k] - self.K
+        dV = 0.5 * float(e.dot(dK.dot(e)))  # energy the change would put into the spring, J
         if dV <= 0.0 or self.tank - dV >= p.tank_min:
-            self.K = K_t
+            self._j, self.K = k, self.K_S[k]
             self.tank = min(p.tank_max, self.tank - dV)
             self.paid += max(dV, 0.0)
         else:
             self.refused += 1
-        v = J @ s.qd
-        Dv = self.D_S[k] @ v
-        self.tank = min(p.tank_max, self.tank + ref.dt * float(v @ Dv))  # what the damper dissipated
-        self.tank_low = min(self.tank_low, self.tank)
-        F = self.K @ e - Dv + self.w_ff[k]
-        return J.T @ F + self.null(k, J, ref.q_t[k], s) + s.bias + s.tau_payload
+
+    def __call__(self, k: int, s: ControlState) -> np.ndarray:
+        """Joint torques (7,) N m at control step k."""
+        # 1 kHz in Python: each numpy call costs more than its math, so the law is written in as few as give
+        # the same bits (ndarray.dot for @, y.dot(J) for J.T @ y, plain floats for the rotation's log)
+        T, J_view = s.tool()
+        J = self._J
+        J[:] = J_view
+        if T is not self._T:
+            self._bind(T)
+        e = self._e
+        np.subtract(self._p_t[k], self._p, out=e[:3])  # the targets are read at every step: a policy rewrites them
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._R_t[k].dot(self._R_T).ravel().tolist()  # R_t R^T
+        f = rotation_log_scale(r00 + r11 + r22)
+        e[3:] = (f * (r21 - r12), f * (r02 - r20), f * (r10 - r01))
+        if self._j != k:
+            self._change(k, e)
+        v = J.dot(s.qd)
+        Dv = self.D_S[k].dot(v)
+        self.tank = min(self._tank_max, self.tank + self._dt * float(v.dot(Dv)))  # what the damper dissipated
+        if self.tank < self.tank_low:
+            self.tank_low = self.tank
+        F = self.K.dot(e)
+        F -= Dv
+        if self._ff[k]:
+            F += self.w_ff[k]
+        tau = F.dot(J)
+        tau += self.null(k, J, self.ref.q_t[k], s)
+        tau += s.bias
+        tau += s.tau_payload
+        return tau
 
     def record(self) -> dict:
         """The trial's tank: final and lowest energy (J), what it paid (J), the refused stiffness changes."""

@@ -63,8 +63,11 @@ class OwnModel:
         contiguous = len(f) == 2 and f[1] == f[0] + 1
         self._fingers = d.qpos[int(f[0]) : int(f[0]) + 2] if contiguous else None
         self._jacp, self._jacp_arm = self.jac[:3], self.jac[:3, ix.qvel]
+        self._jacr, self._jac_arm = self.jac[3:], self.jac[:, ix.qvel]
+        self._site_R, self._site_p = d.site_xmat[self.site].reshape(3, 3), d.site_xpos[self.site]
+        self._T_R, self._T_p = self.T[:3, :3], self.T[:3, 3]
         self._tmp = np.zeros(len(self.q))
-        self._com_q = np.full(len(self.q), np.nan)  # q of the last mj_comPos (NaN: none yet)
+        self._com_q = None  # q.tobytes() of the last mj_comPos (None: none yet; bytes compare in 0.1 us)
 
     def _kinematics(self) -> None:
         self._qpos[:] = self.q
@@ -72,26 +75,25 @@ class OwnModel:
 
     def __call__(self):
         """(tool pose (4, 4), Jacobian (6, 7)) in {S} at ``q``."""
-        if np.array_equal(self._com_q, self.q):  # the last bias() ran at this q: its kinematics serve
+        if self._com_q == self.q.tobytes():  # the last bias() ran at this q: its kinematics serve
             self._read_pose()
         else:
             self.pose()
             self.mj.mj_comPos(self.m, self.d)  # (the Jacobian's terms; the pose does not depend on them)
-            self._com_q[:] = self.q
-        self.mj.mj_jacSite(self.m, self.d, self.jac[:3], self.jac[3:], self.site)
-        return self.T, self.jac[:, self.idx.qvel]
+            self._com_q = self.q.tobytes()
+        self.mj.mj_jacSite(self.m, self.d, self._jacp, self._jacr, self.site)
+        return self.T, self._jac_arm
 
     def pose(self):
         """The tool pose alone (4, 4) in {S} at ``q`` (the Jacobian's terms skipped)."""
-        if not np.array_equal(self._com_q, self.q):  # the kinematics move to another q: comPos is stale
-            self._com_q[:] = np.nan
+        if self._com_q != self.q.tobytes():  # the kinematics move to another q: comPos is stale
+            self._com_q = None
         self._kinematics()
         return self._read_pose()
 
     def _read_pose(self):
-        d = self.d
-        self.T[:3, :3] = d.site_xmat[self.site].reshape(3, 3)
-        self.T[:3, 3] = d.site_xpos[self.site]
+        self._T_R[:] = self._site_R
+        self._T_p[:] = self._site_p
         return self.T
 
     def bias(self, qd: np.ndarray, fingers: np.ndarray | None, out: np.ndarray) -> np.ndarray:
@@ -107,7 +109,7 @@ class OwnModel:
         self._qvel[:] = qd
         self._kinematics()
         mj.mj_comPos(m, d)
-        self._com_q[:] = self.q
+        self._com_q = self.q.tobytes()
         mj.mj_comVel(m, d)
         mj.mj_rne(m, d, 0, self._rne)
         out[:] = self._rne_arm

@@ -78,6 +78,7 @@ class TrialResult:
     grip_penetration_mm: float  # deepest pad-box contact (the squeeze)
     wall_s: float
     sim_s: float
+    cpu_s: float = 0.0  # this process's CPU time of the control loop (wall_s less what other processes took)
     tau_abs_max: np.ndarray = field(default_factory=lambda: np.zeros(7))  # over every control step
     penetration_by_pair_mm: dict = field(default_factory=dict)  # deepest penetration per pair type (lfd.sim.contacts)
     randomised: dict = field(default_factory=dict)  # the trial's physics draws (scale factors)

@@ -162,7 +162,7 @@ def run_trial(
     u = d.actuator_force[ms]  # the torque the joints apply (a view: the last physics step's)
     refine = LandingRefiner(m, r, box_b, task, release_step(grip))
     stop = n  # the adapter ends an adapted trial early once it has used what it needs of the room
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     for k in range(n):
         if k == stop:
             break
@@ -217,7 +217,7 @@ def run_trial(
             np.maximum(tau_abs_max, np.abs(tau), out=tau_abs_max)
             if on_frame is not None and k % frame_every == 0:
                 on_frame(d, k)
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     refine.restore()
     if stop < n:  # the periods run
         n, n_log = stop, (stop + log_every - 1) // log_every
@@ -249,6 +249,7 @@ def run_trial(
         penetration_mm=pen_pairs["box-receptacle"],
         grip_penetration_mm=pen_pairs["pad-box"],
         wall_s=wall,
+        cpu_s=cpu,
         sim_s=n * r.timestep,
         tau_abs_max=tau_abs_max,
         penetration_by_pair_mm=pen_pairs,
