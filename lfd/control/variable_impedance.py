@@ -190,10 +190,14 @@ class VariableImpedance:
         self.paid = 0.0
         self.null.reset()
         self._e = np.empty(6)
+        self._e_p = self._e[:3]
         self._J = np.empty((6, len(ref.q_t[0])))  # the Jacobian, contiguous (its products cost half)
-        # views of the targets made once (an online policy rewrites ref.T_S_E in place: they see it)
+        # per-step views made once (a list item costs a fifth of an array index); an online policy rewrites
+        # the targets in place: their views see it
         self._R_t = list(ref.T_S_E[:, :3, :3])
         self._p_t = list(ref.T_S_E[:, :3, 3])
+        self._q_t = list(ref.q_t)
+        self._D = list(self.D_S)
         self._T = None  # the tool pose array s.tool() returns, and views of it (_bind)
         self._tank_max, self._dt = float(p.tank_max), float(ref.dt)
 
@@ -225,14 +229,14 @@ class VariableImpedance:
         if T is not self._T:
             self._bind(T)
         e = self._e
-        np.subtract(self._p_t[k], self._p, out=e[:3])  # the targets are read at every step: a policy rewrites them
+        np.subtract(self._p_t[k], self._p, out=self._e_p)  # the targets are read at every step: a policy rewrites them
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._R_t[k].dot(self._R_T).ravel().tolist()  # R_t R^T
         f = rotation_log_scale(r00 + r11 + r22)
         e[3:] = (f * (r21 - r12), f * (r02 - r20), f * (r10 - r01))
         if self._j != k:
             self._change(k, e)
         v = J.dot(s.qd)
-        Dv = self.D_S[k].dot(v)
+        Dv = self._D[k].dot(v)
         self.tank = min(self._tank_max, self.tank + self._dt * float(v.dot(Dv)))  # what the damper dissipated
         if self.tank < self.tank_low:
             self.tank_low = self.tank
@@ -241,7 +245,7 @@ class VariableImpedance:
         if self._ff[k]:
             F += self.w_ff[k]
         tau = F.dot(J)
-        tau += self.null(k, J, self.ref.q_t[k], s)
+        tau += self.null(k, J, self._q_t[k], s)
         tau += s.bias
         tau += s.tau_payload
         return tau
