@@ -6,10 +6,10 @@
 The trial of ``bench_sim`` (the scripted box-in-box path, the default drawn robot, the controller with its
 own model, 100 Hz logging), once per controller, alternating, 5 times each; the cost is the control loop's
 process CPU time (``TrialResult.cpu_s``: on a shared machine the wall time also counts the other processes)
-per simulated second, the controller's per-trial set-up (its schedules: ``reset``) in the notes. variable_impedance runs with the
-feedforward on a demonstrated press of 3 N over the last third of the path and a covariance that is loose in
-the middle third (so its schedule, tank and feedforward all act). Target: <= 1.1x joint impedance's
-CPU per simulated second.
+per simulated second, the controller's per-trial set-up (its schedules: ``reset``) in the notes.
+variable_impedance runs with the feedforward on a demonstrated press of 3 N over the last
+third of the path and a covariance that is loose in the middle third (so its schedule, tank and
+feedforward all act). Target: <= 1.1x joint impedance's CPU per simulated second.
 """
 
 from __future__ import annotations

@@ -37,9 +37,9 @@ from lfd.control.controllers import (
     ControlReference,
     ControlState,
     NullSpace,
-    rotation_log_scale,
     _seven,
     _spread,
+    rotation_log_scale,
 )
 from lfd.control.schedule import dilate, erode
 from lfd.registry import register

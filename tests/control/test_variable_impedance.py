@@ -170,3 +170,56 @@ def test_params_checked():
         c.reset(
             ControlReference(dt=DT, q_t=np.zeros((2, 7)), qd_t=np.zeros((2, 7)), T_S_E=np.tile(np.eye(4), (2, 1, 1)))
         )
+
+
+def test_the_1khz_path_is_the_documented_law_to_the_bit():
+    # the step is written in few numpy calls (ndarray.dot, y.dot(J), plain floats): it must give the bits of
+    # tau = J^T (K e - D J qd + w_ff) + (I - J^T (J J^T + eps)^-1 J) tau_n + bias + payload written with @
+    import math
+
+    rng = np.random.default_rng(3)
+    n = 40
+    T_S_E = np.tile(np.eye(4), (n, 1, 1))
+    for k in range(n):
+        w = rng.normal(0, 0.3, 3)
+        th = np.linalg.norm(w)
+        W = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]) / th
+        T_S_E[k, :3, :3] = np.eye(3) + math.sin(th) * W + (1 - math.cos(th)) * W @ W
+        T_S_E[k, :3, 3] = rng.normal(0, 0.3, 3)
+    sd = np.linspace(0.1e-3, 20e-3, n)
+    cov = np.eye(6)[None] * (sd**2)[:, None, None]
+    wrench = np.zeros((n, 6))
+    wrench[:, 2] = np.where(np.arange(n) > n // 3, -3.0, 0.0)
+    ref = _reference(n, cov, wrench_S=wrench, T=T_S_E)
+    ref.q_t[:] = rng.normal(0, 0.5, (n, 7))
+    c = _build(
+        {"name": "variable_impedance", "feedforward": True, "feedforward_ramp_s": 0.005}
+        | {"tank_initial": 50.0, "tank_max": 100.0}  # a tank that pays every change: the schedule is in force
+    )
+    c.reset(ref)
+    jac, T = np.zeros((6, 9)), np.eye(4)
+    s = ControlState(7, tool=lambda: (T, jac[:, :7]))
+    null, Y = c.null, None
+    for k in range(n):
+        jac[:] = rng.normal(0, 0.5, (6, 9))
+        T[:3, :3], T[:3, 3] = T_S_E[k, :3, :3] @ _small_rotation(rng), T_S_E[k, :3, 3] + rng.normal(0, 0.01, 3)
+        s.q[:], s.qd[:], s.bias[:], s.tau_payload[:] = rng.normal(0, 0.5, (4, 7))
+        tau = c(k, s).copy()
+        J = jac[:, :7]
+        M = T_S_E[k, :3, :3] @ T[:3, :3].T
+        vee = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+        a = math.acos(max(-1.0, min(1.0, (M[0, 0] + M[1, 1] + M[2, 2] - 1.0) / 2.0)))
+        e = np.concatenate([T_S_E[k, :3, 3] - T[:3, 3], (0.5 if a < 1e-6 else a / (2.0 * math.sin(a))) * vee])
+        F = c.K_S[k] @ e - c.D_S[k] @ (J @ s.qd) + c.w_ff[k]
+        tau_n = null.Kn * (ref.q_t[k] - s.q) - null.Dn * s.qd
+        if k % null.every == 0:  # (J J^T)^-1 refreshed every `every` steps
+            Y = np.linalg.inv(J @ J.T + 1e-6 * np.eye(6))
+        want = J.T @ F + (tau_n - J.T @ (Y @ (J @ tau_n))) + s.bias + s.tau_payload
+        assert np.array_equal(tau, want), (k, np.abs(tau - want).max())
+    assert c.refused == 0 and c.gate.max() == 1.0  # every step's schedule in force, the feedforward acting
+
+
+def _small_rotation(rng):
+    w = rng.normal(0, 0.02, 3)
+    W = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    return np.eye(3) + W + 0.5 * W @ W  # near a rotation: the log's formula only needs R_t R^T's entries
