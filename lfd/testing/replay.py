@@ -6,9 +6,11 @@ import numpy as np
 
 from lfd.geometry import rot_z, se3_from_Rp, se3_inv, so3_log
 from lfd.kinematics.robot import RobotModel
+from lfd.sim.config import ReplayConfig
 from lfd.sim.own_model import OwnModel
+from lfd.sim.plan import ReplayPlan
 from lfd.types import Placement, Reference
-from lfd.world.scene import box_rest_z_R
+from lfd.world.scene import T_W_R, box_rest_z_R
 
 
 def scripted_task(
@@ -125,3 +127,24 @@ def ik_path(
                 break
         out[i] = q
     return out
+
+
+def scripted_plan(placement: Placement, task, robot, replay=None, controller: str = "joint_impedance", **plan):
+    """The ``ReplayPlan`` of a scripted placement (``scripted_task``) on an exact robot (no joint offsets):
+    ``replay`` a ``ReplayConfig`` (default: 1 worker, 0.5 s settle), ``plan`` further ``ReplayPlan`` fields."""
+    n = placement.q.shape[1]
+    return ReplayPlan(
+        task=task,
+        robot=robot,
+        replay=replay if replay is not None else ReplayConfig(workers=1, settle_s=0.5),
+        controller={"name": controller},
+        plugin_dirs=[],
+        T_W_S_true=T_W_R(task) @ placement.T_R_S,
+        dq_true=plan.pop("dq_true", np.zeros(n)),
+        dq_est=plan.pop("dq_est", np.zeros(n)),
+        t=placement.t,
+        q_hat=plan.pop("q_hat", placement.q),
+        qd_hat=placement.qd,
+        d=placement.d,
+        **plan,
+    )

@@ -12,11 +12,9 @@ from lfd.control.felt_release import ReleaseGate, clear_sample, opening_sample, 
 from lfd.kinematics.robot import robot_config
 from lfd.pipeline import stage_hashes
 from lfd.sim.config import ReplayConfig
-from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.stages import SPECS
-from lfd.testing.replay import scripted_task
-from lfd.world.scene import T_W_R
+from lfd.testing.replay import scripted_plan, scripted_task
 from lfd.world.task import ReleaseRule
 from lfd.world.tasks.peg_in_hole import PegInHole
 
@@ -63,21 +61,8 @@ def _peg_trial(task, press: float):
     robot = robot_config()
     placement, _ = scripted_task(task, robot, time_scale=0.5, rate=50.0, press=press)
     room = release_room_s(task)
-    plan = ReplayPlan(
-        task=task,
-        robot=robot,
-        replay=ReplayConfig(workers=1, settle_s=0.5 + room),
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(task) @ placement.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=placement.t,
-        q_hat=placement.q,
-        qd_hat=placement.qd,
-        d=placement.d,
-        adapt_room_s=room,
-    )
+    replay = ReplayConfig(workers=1, settle_s=0.5 + room)
+    plan = scripted_plan(placement, task, robot, replay, adapt_room_s=room)
     return run_trials(plan, np.zeros((1, 3)), workers=1)[0]
 
 

@@ -6,10 +6,8 @@ import pytest
 from lfd.kinematics.robot import robot_config
 from lfd.sim.config import ReplayConfig
 from lfd.sim.landing import release_step
-from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
-from lfd.testing.replay import scripted_task
-from lfd.world.scene import T_W_R
+from lfd.testing.replay import scripted_plan, scripted_task
 from lfd.world.task import TaskConfig
 
 TASK = TaskConfig()
@@ -24,20 +22,7 @@ def scripted():
 
 
 def _plan(placement, **replay):
-    return ReplayPlan(
-        task=TASK,
-        robot=ROBOT,
-        replay=ReplayConfig(workers=1, settle_s=0.5, **replay),
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=placement.t,
-        q_hat=placement.q,
-        qd_hat=placement.qd,
-        d=placement.d,
-    )
+    return scripted_plan(placement, TASK, ROBOT, ReplayConfig(workers=1, settle_s=0.5, **replay))
 
 
 def test_release_step_is_where_the_fingers_start_to_open():

@@ -11,7 +11,7 @@ from lfd.sim.gripper_command import grasp_state, gripper_schedule
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.sim.robot import RobotIndex, add_robot
-from lfd.testing.replay import scripted_task
+from lfd.testing.replay import scripted_plan, scripted_task
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.scene import T_W_R, build_scene
 from lfd.world.task import TaskConfig
@@ -147,21 +147,7 @@ def test_randomised_friction_and_softness_are_drawn_per_trial_from_its_seed(scri
     rcfg = ReplayConfig(workers=1, settle_s=0.2, randomise=Randomise(friction_rel=0.2, softness_rel=0.2))
 
     def plan(seed):
-        return ReplayPlan(
-            task=TASK,
-            robot=ROBOT,
-            replay=rcfg,
-            controller={"name": "joint_impedance"},
-            plugin_dirs=[],
-            T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
-            dq_true=np.zeros(7),
-            dq_est=np.zeros(7),
-            t=placement.t,
-            q_hat=placement.q,
-            qd_hat=placement.qd,
-            d=placement.d,
-            seed=seed,
-        )
+        return scripted_plan(placement, TASK, ROBOT, rcfg, seed=seed)
 
     a = run_trials(plan(3), np.zeros((2, 3)), workers=1)
     b = run_trials(plan(3), np.zeros((2, 3)), workers=1)

@@ -8,10 +8,9 @@ import pytest
 from lfd.kinematics.robot import RobotModel, robot_config
 from lfd.sim.config import Displacement, ReplayConfig
 from lfd.sim.displacement import sample_displacements
-from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.sim.success import seated_checks
-from lfd.testing.replay import scripted_task
+from lfd.testing.replay import scripted_plan, scripted_task
 from lfd.world.scene import T_W_R
 from lfd.world.task import TaskConfig
 from tests.helpers import stage_context
@@ -27,20 +26,8 @@ def scripted():
 
 def make_plan(placement, controller="joint_impedance", dq_true=None, dq_est=None, q_shift=None, replay=None):
     q = placement.q + (0 if q_shift is None else q_shift)
-    return ReplayPlan(
-        task=TASK,
-        robot=ROBOT,
-        replay=replay or ReplayConfig(workers=1, settle_s=0.5),
-        controller={"name": controller},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
-        dq_true=np.zeros(7) if dq_true is None else dq_true,
-        dq_est=np.zeros(7) if dq_est is None else dq_est,
-        t=placement.t,
-        q_hat=q,
-        qd_hat=placement.qd,
-        d=placement.d,
-    )
+    extra = {k: v for k, v in (("dq_true", dq_true), ("dq_est", dq_est)) if v is not None}
+    return scripted_plan(placement, TASK, ROBOT, replay, controller, q_hat=q, **extra)
 
 
 def test_robot_model_matches_the_kinematics():

@@ -15,11 +15,10 @@ from lfd.errors import ConfigError
 from lfd.geometry import se3_inv, so3_log
 from lfd.kinematics.robot import robot_config
 from lfd.sim.config import ReplayConfig, Situations
-from lfd.sim.plan import ReplayPlan
 from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
 from lfd.sim.situation_references import expected_box, oracle_reference, reference_for
 from lfd.sim.situations import follows_box, observes, perceiving, run_situations
-from lfd.testing.replay import scripted_task
+from lfd.testing.replay import scripted_plan, scripted_task
 from lfd.world.markers import MarkersConfig
 from lfd.world.robot_error import RobotTruth
 from lfd.world.scene import T_W_R
@@ -57,20 +56,7 @@ def make_cfg(n=2, perception="blind", **situations):
 
 
 def make_plan(placement, replay):
-    return ReplayPlan(
-        task=TASK,
-        robot=ROBOT,
-        replay=replay,
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(TASK) @ placement.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=placement.t,
-        q_hat=placement.q,
-        qd_hat=placement.qd,
-        d=placement.d,
-    )
+    return scripted_plan(placement, TASK, ROBOT, replay)
 
 
 def exact_truth(placement):

@@ -9,11 +9,8 @@ import pytest
 from lfd import registry
 from lfd.errors import ConfigError
 from lfd.kinematics.robot import robot_config
-from lfd.sim.config import ReplayConfig
-from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
-from lfd.testing.replay import scripted_task
-from lfd.world.scene import T_W_R
+from lfd.testing.replay import scripted_plan, scripted_task
 
 # a 40 mm square peg and a block with a 41.6 mm hole, 20 mm deep, {R} 5 mm above the block's body frame
 PARTS = """<mujoco model="lab_parts">
@@ -74,20 +71,7 @@ def test_the_robot_replays_a_task_from_a_file(tmp_path):
     assert task.part_mass == pytest.approx(0.12)
     robot = robot_config()
     placement, _ = scripted_task(task, robot, time_scale=0.5, rate=50.0)
-    plan = ReplayPlan(
-        task=task,
-        robot=robot,
-        replay=ReplayConfig(workers=1, settle_s=0.5),
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(task) @ placement.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=placement.t,
-        q_hat=placement.q,
-        qd_hat=placement.qd,
-        d=placement.d,
-    )
+    plan = scripted_plan(placement, task, robot)
     (r,) = run_trials(plan, np.zeros((1, 3)), workers=1)
     assert r.success, r.checks
     assert abs(r.checks["z_mm"]) < 1.0  # the peg's bottom on the site's plane: {R} is the file's site
