@@ -110,7 +110,6 @@ def run(
         "stages": {},
     }
     ctx = Context(cfg, run_dir, store, summary)
-    dumped = cfg.model_dump(mode="json")
     loaded: dict[str, dict[str, Any]] = {}
 
     def artefacts_of(name: str) -> dict[str, Any]:
