@@ -433,12 +433,10 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     from lfd.geometry import se3_inv
     from lfd.kinematics.robot import robot_config
     from lfd.sim.config import ReplayConfig, Situations
-    from lfd.sim.plan import ReplayPlan
     from lfd.sim.situation_frames import box_frame, draw_situations, frames_for
     from lfd.sim.situation_references import Resolver, oracle_reference
     from lfd.testing.replay import scripted_task
     from lfd.world.markers import MarkersConfig
-    from lfd.world.scene import T_W_R
     from lfd.world.task import TaskConfig
 
     discover([])
@@ -457,20 +455,9 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
         base_optimiser=registry.validate_section("base_optimiser", {"name": "grid"}),
         demos=registry.validate_section("demos", {"name": "synthetic"}),
     )
-    plan = ReplayPlan(
-        task=task,
-        robot=robot_cfg,
-        replay=replay,
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(task) @ placement.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=placement.t,
-        q_hat=placement.q,
-        qd_hat=placement.qd,
-        d=placement.d,
-    )
+    from lfd.testing.replay import scripted_plan
+
+    plan = scripted_plan(placement, task, robot_cfg, replay)
     rng = np.random.default_rng(0)
     frames = [
         frames_for(cfg, plan, placement.T_R_S, s, np.zeros(3), rng) for s in draw_situations(replay.situations, n, rng)

@@ -25,28 +25,12 @@ _BARE: dict = {}  # a bare-loop worker's model and controls (set by _bare_init)
 def _plan(n_trials: int = 1, **replay):
     from lfd.kinematics.robot import robot_config
     from lfd.sim.config import ReplayConfig
-    from lfd.sim.plan import ReplayPlan
-    from lfd.testing.replay import scripted_task
-    from lfd.world.scene import T_W_R
+    from lfd.testing.replay import scripted_plan, scripted_task
     from lfd.world.task import TaskConfig
 
     task, robot = TaskConfig(), robot_config()
     pl, _ = scripted_task(task, robot)
-    rcfg = ReplayConfig(n_trials=n_trials, **replay)
-    return ReplayPlan(
-        task=task,
-        robot=robot,
-        replay=rcfg,
-        controller={"name": "joint_impedance"},
-        plugin_dirs=[],
-        T_W_S_true=T_W_R(task) @ pl.T_R_S,
-        dq_true=np.zeros(7),
-        dq_est=np.zeros(7),
-        t=pl.t,
-        q_hat=pl.q,
-        qd_hat=pl.qd,
-        d=pl.d,
-    )
+    return scripted_plan(pl, task, robot, ReplayConfig(n_trials=n_trials, **replay))
 
 
 def bench_replay_trial_realtime() -> list[dict]:
