@@ -113,12 +113,12 @@ def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
     from lfd.composition import CONF_DIR
 
     names = sorted(p.stem for p in (CONF_DIR / "evaluation").glob("*.yaml"))
-    assert {"default", "headline", "impedance", "robots", "tasks"} <= set(names)
+    assert {"calibration", "default", "headline", "impedance", "robots", "tasks"} <= set(names)
     for name in names:
         t, _ = ev.load_table(name)
         ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
         jobs = ev.plan_jobs(t, "evaluation", "full", t.robots, t.demo_sets, t.trials, [], 1)
-        assert len(jobs) == len(t.rows) * t.robots * t.demo_sets
+        assert len(jobs) == sum(r.demo_sets or t.demo_sets for r in t.rows) * t.robots
         for row in t.rows:
             job = next(j for j in jobs if j.row == row.name)
             cfg = lfd.compose(list(job.overrides))
