@@ -33,6 +33,7 @@ class PlacementCriteria(Params):
     )
     err_pos_max_mm: float = Field(1.0, gt=0, description="feasible: tracking error after the transient <= this, mm")
     err_rot_max_deg: float = Field(0.5, gt=0, description="feasible: rotation error after the transient <= this, deg")
+    figures: bool = Field(True, description="write the placement figures (heatmap, q(t), manipulability, tracking)")
     score: Literal["sqrt_det", "det"] = Field(
         "sqrt_det",
         description="the score averaged over the task: sqrt_det = sqrt(det(J J^T)) (Yoshikawa's "

@@ -267,7 +267,7 @@ def run_placement(ctx, inputs) -> StageResult:
     placement, summary, extras = solve_placement(
         ctx.cfg, reference, ctx.rng("placement"), echo=log.info, progress=ctx.progress
     )
-    figures = make_figures(ctx, placement, extras, reference)
+    figures = make_figures(ctx, placement, extras, reference) if getattr(extras["P"], "figures", True) else []
     return StageResult(artefacts={"placement": placement}, summary=summary, figures=figures)
 
 

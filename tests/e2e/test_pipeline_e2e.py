@@ -28,6 +28,7 @@ def test_one_run_writes_every_stage_the_report_and_every_figure(lfd_cli, tmp_pat
         "demos.plot=true",
         "filter.figures=true",
         "regressor.figures=true",
+        "base_optimiser.figures=true",
         f"cache_dir={tmp_path / 'cache'}",
         f"run_dir={run}",
         f"hydra.run.dir={tmp_path / 'hydra'}",
