@@ -210,6 +210,7 @@ def test_paper_mode_runs_end_to_end_at_the_smoke_size(lfd_cli, tmp_path):
             lfd_cli,
             "+experiment=paper",
             "scale=smoke",
+            "demos.duration=8",  # the shortest trial: the stiff law takes 6000 steps a second of it
             "replay.n_trials=1",
             "base_optimiser.nx=1",
             "base_optimiser.ny=1",
