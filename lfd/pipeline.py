@@ -35,7 +35,8 @@ from lfd.summary_table import format_table
 EXECUTION_ONLY = ("replay.workers",)
 # Options added after results were cached, each with the setting that does what lfd did before it: there
 # the option is left out of the stage hashes, so every earlier run's results and caches stay valid.
-NEUTRAL_WHERE = {"task.release": {"mode": "planned"}}
+# A dict gives the items a section holds then, a value the option's own (figures on: the placement wrote them).
+NEUTRAL_WHERE = {"task.release": {"mode": "planned"}, "base_optimiser.figures": True}
 # Keys of a section that only some of the stages reading the section use: the others' hashes leave them out
 # (the robot's release rule changes the replay, not the demonstrations, the filter or the placement).
 ONLY_FOR = {"task.release": ("replay", "analysis")}
@@ -53,10 +54,12 @@ def _without(dumped: dict, dotted: Iterable[str]) -> dict:
     return out
 
 
-def _holds(dumped: dict, dotted: str, at: dict) -> bool:
+def _holds(dumped: dict, dotted: str, at) -> bool:
     node = dumped
     for h in dotted.split("."):
         node = node.get(h) if isinstance(node, dict) else None
+    if not isinstance(at, dict):
+        return node == at
     return isinstance(node, dict) and all(node.get(k) == v for k, v in at.items())
 
 

@@ -124,6 +124,19 @@ def test_execution_only_settings_do_not_change_the_hashes():
     assert a["demos"] == stage_hashes(C(replay={"workers": 5, "n_trials": 1}), SPECS)["demos"]
 
 
+def test_an_option_at_its_earlier_behaviour_leaves_the_hashes_as_they_were():
+    """``NEUTRAL_WHERE``: the placement's figures switch (added later) hashes like a config without it when on
+    (tests/e2e/test_readme_table.py pins the default's hashes to a run made before it existed), and off it is
+    another result (a cached placement without figures is not one with them)."""
+    import lfd
+    from lfd.pipeline import stage_hashes
+    from lfd.stages import SPECS as REAL
+
+    on = stage_hashes(lfd.compose([]), REAL)
+    off = stage_hashes(lfd.compose(["base_optimiser.figures=false"]), REAL)
+    assert on["regressor"] == off["regressor"] and on["placement"] != off["placement"]
+
+
 def test_a_stage_is_handed_the_artefacts_it_uses_of_the_stages_that_ran(tmp_path):
     """``uses``: the artefacts of whatever ran before (or was reused), none required; a stage reads its inputs,
     never the store by name."""
