@@ -45,7 +45,12 @@ TRIAL_FIELDS = [
     "interventions",
     "penetration_mm",
     "grip_penetration_mm",
+    "floor_force_N",
+    "floor_torque_Nm",
 ]
+# each DTW mismatch and the demonstrations' own (``lfd.studies.haptic_floor``: each demonstration against the
+# mean of the others), the same for every trial of a demonstration set: the row's mismatch over the floor
+FLOORS = {"dtw_force_N": "floor_force_N", "dtw_torque_Nm": "floor_torque_Nm"}
 PAIR_KEY = ("demo_seed", "robot_seed", "trial")
 
 
@@ -103,6 +108,12 @@ def row_statistics(trials: list[dict], seed: int = 0) -> dict:
     for key in METRICS:
         m = cl.clustered_mean(_col(trials, key), robots, seed=seed)
         out[key] = {"mean": m["estimate"], "ci95": m["ci95"], "n": m["n"]}
+    for key, floor in FLOORS.items():  # over all trials, and over the seated ones (issue 27's target)
+        a, b = _col(trials, key), _col(trials, floor)
+        for suffix, m in (("", np.ones(len(a), bool)), ("_seated", success)):
+            r = cl.paired_ratio_of_means(a[m], b[m], robots[m], seed=seed)
+            out[f"{key}_over_floor{suffix}"] = {"estimate": r["estimate"], "ci95": r["ci95"], "n": r["n"]}
+        out[floor] = float(np.nanmean(b)) if np.isfinite(b).any() else float("nan")
     out["peak_force_N_max"] = float(np.nanmax(_col(trials, "peak_force_N"))) if trials else float("nan")
     out["penetration_mm_max"] = float(np.nanmax(_col(trials, "penetration_mm"))) if trials else float("nan")
     out["interventions_mean"] = float(np.nanmean(_col(trials, "interventions"))) if trials else float("nan")
@@ -186,6 +197,8 @@ def rows_csv(result: dict, split: str, overrides: dict[str, list[str]]) -> str:
     for key in METRICS:
         head += [key, f"{key}_ci_lo", f"{key}_ci_hi"]
     head += ["peak_force_N_max", "penetration_mm_max", "interventions_mean"]
+    for key, floor in FLOORS.items():
+        head += [floor] + [f"{key}_over_floor{s}{c}" for s in ("", "_seated") for c in ("", "_ci_lo", "_ci_hi")]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(head)
@@ -206,7 +219,12 @@ def rows_csv(result: dict, split: str, overrides: dict[str, list[str]]) -> str:
         ]
         for key in METRICS:
             line += [r[key]["mean"], *r[key]["ci95"]]
-        w.writerow(line + [r["peak_force_N_max"], r["penetration_mm_max"], r["interventions_mean"]])
+        line += [r["peak_force_N_max"], r["penetration_mm_max"], r["interventions_mean"]]
+        for key, floor in FLOORS.items():
+            line.append(r[floor])
+            for s in ("", "_seated"):
+                line += [r[f"{key}_over_floor{s}"]["estimate"], *r[f"{key}_over_floor{s}"]["ci95"]]
+        w.writerow(line)
     return buf.getvalue()
 
 
@@ -278,6 +296,13 @@ def _ci(ci, fmt=".3g") -> str:
     return "[-]" if not any(np.isfinite(ci)) else f"[{_f(ci[0], fmt)}, {_f(ci[1], fmt)}]"
 
 
+def _over_floor(r: dict, key: str) -> str:
+    a, s = r[f"{key}_over_floor"], r[f"{key}_over_floor_seated"]
+    if not np.isfinite(a["estimate"]):
+        return "-"
+    return f"{_f(a['estimate'])} {_ci(a['ci95'])} ({_f(s['estimate'])} {_ci(s['ci95'])})"
+
+
 def markdown(result: dict, header: list[str]) -> str:
     """evaluation.md: the header lines (table, split, seeds, command), the rows and the comparisons."""
     lines = [
@@ -286,9 +311,10 @@ def markdown(result: dict, header: list[str]) -> str:
         (
             "| row | rate | robot-clustered 95 % CI | min per-robot Wilson lo | rate per demo set, "
             "min-max | robots x demo sets, trials | DTW force N [CI] | DTW torque N m [CI] | "
-            "peak abs F N, mean [CI] (max) | penetration max mm |"
+            "peak abs F N, mean [CI] (max) | penetration max mm | DTW force / demos' floor [CI] (seated) | "
+            "DTW torque / demos' floor [CI] (seated) |"
         ),
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in result["rows"].items():
         per_demo = r["rate_per_demo_set"].values()
@@ -300,7 +326,7 @@ def markdown(result: dict, header: list[str]) -> str:
             f"{_f(r['dtw_torque_Nm']['mean'])} {_ci(r['dtw_torque_Nm']['ci95'])} | "
             f"{_f(r['peak_force_N']['mean'])} {_ci(r['peak_force_N']['ci95'])} "
             f"({_f(r['peak_force_N_max'])}) | "
-            f"{_f(r['penetration_mm_max'])} |"
+            f"{_f(r['penetration_mm_max'])} | {_over_floor(r, 'dtw_force_N')} | {_over_floor(r, 'dtw_torque_Nm')} |"
         )
     if result["comparisons"]:
         lines += [

@@ -21,7 +21,7 @@ from lfd.analysis import evaluation_table as et
 from lfd.errors import ConfigError, InputError, LfdError
 from lfd.safe_io import atomic_write as _atomic_write
 from lfd.studies.evaluation_plan import SIZES, SPLITS, Job, Table, check_split, load_table, plan_jobs
-from lfd.studies.evaluation_runs import run_jobs
+from lfd.studies.evaluation_runs import demo_floor, run_jobs
 
 MARK = ".lfd-eval.json"
 
@@ -50,10 +50,16 @@ def claim_out(out: Path, key: dict, resume: bool) -> None:
 
 
 def collect(all_jobs: list[Job], out: Path, split: str) -> list[dict]:
-    trials = []
+    trials, floors = [], {}
     for j in all_jobs:
         rec = json.loads((out / "records" / f"{j.id}.json").read_text())
         s = SPLITS[split]
+        if "demo_floor" not in rec:  # a record of an lfd-eval before the floor: from its run, if still there
+            run = rec.get("run_dir")
+            if run not in floors:
+                floors[run] = demo_floor(Path(run)) if run else None
+            rec["demo_floor"] = floors[run]
+        floor = rec["demo_floor"] or {}
         for t in rec["trials"]:
             trials.append(
                 {
@@ -63,6 +69,8 @@ def collect(all_jobs: list[Job], out: Path, split: str) -> list[dict]:
                     "robot_seed": j.robot_seed,
                     "displacement_seed": s.displacement_offset + j.robot_seed,
                     **t,
+                    "floor_force_N": floor.get("force_N"),
+                    "floor_torque_Nm": floor.get("torque_Nm"),
                 }
             )
     return trials

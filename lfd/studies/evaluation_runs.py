@@ -23,6 +23,7 @@ from lfd.pipeline import stage_hashes
 from lfd.safe_io import atomic_write as _atomic_write
 from lfd.stages import SPECS
 from lfd.studies.evaluation_plan import Job
+from lfd.studies.haptic_floor import floor_means
 
 UPSTREAM = ["demos", "filter", "regressor", "placement"]
 STAGES = [*UPSTREAM, "calibration", "replay"]
@@ -60,6 +61,7 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
     """One robot's jobs of one upstream, in order, in one run folder; each job's trials to records/."""
     if not (cell / "artefacts").is_dir():
         _link_copy(base / "artefacts", cell / "artefacts")
+    floor = None
     for job in jobs:
         summary = _quiet_run(lfd.compose([*job.overrides, f"stages=[{','.join(STAGES)}]"]), cell)
         rec = {
@@ -68,9 +70,19 @@ def run_cell(jobs: list[Job], base: Path, cell: Path, records: Path) -> list[str
             "run_dir": str(cell),
             "replay_config_hash": summary["stages"]["replay"]["config_hash"],
             "trials": trial_records(cell, summary),
+            "demo_floor": (floor := floor or demo_floor(cell)),
         }
         _atomic_write(records / f"{job.id}.json", json.dumps(rec, indent=1).encode())
     return [j.id for j in jobs]
+
+
+def demo_floor(run_dir: Path) -> dict | None:
+    """The demonstrations' own DTW mismatch (``lfd.studies.haptic_floor``), None where it cannot be had (fewer
+    than 2 demonstrations with a wrench; the run's folder gone): the table's floor columns are then empty."""
+    try:
+        return floor_means(str(run_dir)) if (run_dir / "artefacts").is_dir() else None
+    except (LfdError, ValueError):
+        return None
 
 
 def trial_records(run_dir: Path, summary: dict) -> list[dict]:

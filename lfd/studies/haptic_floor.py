@@ -57,6 +57,18 @@ def run_floor(run_dir: str) -> tuple[np.ndarray, list[str]]:
     return leave_one_out_rmse(t, W), [str(getattr(trajectories[k], "trial", k)) for k in has]
 
 
+def norms(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each demonstration's force and torque mismatch (the norm over the axes, as a replay trial's is)."""
+    return np.linalg.norm(R[:, :3], axis=1), np.linalg.norm(R[:, 3:], axis=1)
+
+
+def floor_means(run_dir: str) -> dict:
+    """The demonstrations' floor as one replay trial is scored: ``{"force_N", "torque_Nm"}``, the means over the
+    demonstrations of :func:`norms` (``lfd-eval`` puts it beside every trial of the set)."""
+    F, M = norms(run_floor(run_dir)[0])
+    return {"force_N": float(np.nanmean(F)), "torque_Nm": float(np.nanmean(M))}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m lfd.studies.haptic_floor", description=__doc__.split("\n")[0])
     ap.add_argument("run_dir")
@@ -66,7 +78,7 @@ def main(argv=None) -> int:
     except LfdError as e:
         print(e, file=sys.stderr)
         return 2
-    F, M = np.linalg.norm(R[:, :3], axis=1), np.linalg.norm(R[:, 3:], axis=1)
+    F, M = norms(R)
     for k, r, f, m in zip(trials, R, F, M):
         print(
             f"demonstration {k}: force {' / '.join(f'{v:.3f}' for v in r[:3])} N (norm {f:.3f}), "

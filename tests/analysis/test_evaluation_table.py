@@ -67,6 +67,37 @@ def test_rows_and_comparisons_are_the_statistics_of_their_paired_trials():
     assert md.count("\n| a vs ") == 2 and "| b |" in md
 
 
+def test_a_rows_mismatch_over_the_demonstrations_floor_on_all_and_on_seated_trials():
+    trials = _trials("a", [0, 1], seed=4)
+    for t in trials:  # each demonstration set its own floor, as lfd-eval puts it beside every trial of the set
+        t["floor_force_N"], t["floor_torque_Nm"] = (0.5, 0.05) if t["demo_seed"] == 0 else (1.0, 0.04)
+    row = et.table(trials, ["a"], [])["rows"]["a"]
+    seated = [t for t in trials if t["success"]]
+    F = lambda ts, k: sum(t[k] for t in ts)  # noqa: E731
+    assert row["dtw_force_N_over_floor"]["estimate"] == pytest.approx(
+        F(trials, "dtw_force_N") / F(trials, "floor_force_N")
+    )
+    assert row["dtw_force_N_over_floor_seated"]["estimate"] == pytest.approx(
+        F(seated, "dtw_force_N") / F(seated, "floor_force_N")
+    )
+    with_torque = [t for t in trials if t["dtw_torque_Nm"] is not None]  # a trial without a value pairs no floor
+    assert row["dtw_torque_Nm_over_floor"]["n"] == len(with_torque) == 40
+    assert row["dtw_torque_Nm_over_floor"]["estimate"] == pytest.approx(
+        sum(t["dtw_torque_Nm"] for t in with_torque) / sum(t["floor_torque_Nm"] for t in with_torque)
+    )
+    lo, hi = row["dtw_force_N_over_floor"]["ci95"]
+    assert lo < row["dtw_force_N_over_floor"]["estimate"] < hi and row["floor_force_N"] == pytest.approx(0.75)
+    assert et.markdown({"rows": {"a": row}, "comparisons": []}, ["# t"]).count(" [") >= 8
+    line = next(csv.DictReader(io.StringIO(et.rows_csv({"rows": {"a": row}}, "development", {}))))
+    assert float(line["dtw_torque_Nm_over_floor_seated"]) == pytest.approx(
+        row["dtw_torque_Nm_over_floor_seated"]["estimate"]
+    )
+    # without a floor (a record of an older lfd-eval whose run is gone) the columns are empty, not zero
+    bare = et.table(_trials("b", [0], seed=5), ["b"], [])
+    assert np.isnan(bare["rows"]["b"]["dtw_force_N_over_floor"]["estimate"])
+    assert "| - | - |" in et.markdown(bare, ["# t"])
+
+
 def test_trial_records_from_a_replay():
     T = 5
     wrench = np.zeros((2, T, 6))

@@ -11,6 +11,7 @@ import pytest
 
 import lfd
 from lfd.analysis import clustered as cl
+from lfd.studies import haptic_floor
 from tests.conftest import ROOT
 
 TINY = """\
@@ -78,6 +79,11 @@ def test_tiny_table_end_to_end(tmp_path):
         assert float(row["dtw_force_N"]) == pytest.approx(dtw.mean())
         assert float(row["peak_force_N_max"]) == pytest.approx(max(float(t["peak_force_N"]) for t in mine))
 
+        # beside it the demonstrations' own mismatch (each against the others), one value per demonstration set
+        floors = np.array([float(t["floor_force_N"]) for t in mine])
+        assert np.all(floors > 0) and np.ptp(floors) == 0
+        assert float(row["dtw_force_N_over_floor"]) == pytest.approx(dtw.sum() / floors.sum())
+
     (comp,) = _csv(out / "comparisons.csv")
     a = np.array([t["success"] == "True" for t in trials if t["row"] == "cal"])
     b = np.array([t["success"] == "True" for t in trials if t["row"] == "nocal"])
@@ -108,6 +114,13 @@ def test_tiny_table_end_to_end(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in records} == before
     assert {r["row"]: r for r in _csv(out / "evaluation.csv")} == rows
 
+    floor = haptic_floor.floor_means(str(fit / "robot-0"))
+    assert float(trials[0]["floor_force_N"]) == pytest.approx(floor["force_N"])
+    assert float(trials[0]["floor_torque_Nm"]) == pytest.approx(floor["torque_Nm"])
+    # a record of an lfd-eval before the floor: the table takes it from the job's run folder
+    rec = json.loads(records[1].read_text())
+    records[1].write_text(json.dumps({k: v for k, v in rec.items() if k != "demo_floor"}))
+
     # --interim reports the finished jobs only, runs nothing, and says so in its title
     records[0].unlink()
     r = _eval(*args, "--interim")
@@ -115,4 +128,5 @@ def test_tiny_table_end_to_end(tmp_path):
     assert not records[0].exists()
     interim = _csv(out / "interim" / "trials.csv")
     assert len(interim) == len(trials) - 2  # one job (2 trials) missing
+    assert {t["floor_force_N"] for t in interim} == {trials[0]["floor_force_N"]}
     assert "interim, 3 of 4 jobs finished" in (out / "interim" / "evaluation.md").read_text()
