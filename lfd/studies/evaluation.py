@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from lfd.analysis import evaluation_table as et
+from lfd.analysis import evaluation_files as ef
 from lfd.errors import ConfigError, InputError, LfdError
 from lfd.safe_io import atomic_write as _atomic_write
 from lfd.studies.evaluation_plan import SIZES, SPLITS, Job, Table, check_split, load_table, plan_jobs
@@ -95,7 +95,7 @@ def write_outputs(out: Path, table: Table, path: Path, trials: list[dict], key: 
             "seed": "= demos.seed",
         },
     }
-    et.write(out, trials, {r.name: r.overrides for r in table.rows}, list(table.comparisons), protocol)
+    ef.write(out, trials, {r.name: r.overrides for r in table.rows}, list(table.comparisons), protocol)
 
 
 def parser() -> argparse.ArgumentParser:

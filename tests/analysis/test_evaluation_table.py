@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from lfd.analysis import clustered as cl
+from lfd.analysis import evaluation_files as ef
 from lfd.analysis import evaluation_table as et
 from lfd.types import Replay
 
@@ -58,12 +59,12 @@ def test_rows_and_comparisons_are_the_statistics_of_their_paired_trials():
     assert lo <= fa / fb <= hi
     np.testing.assert_allclose([c["p_holm"] for c in res["comparisons"]], cl.holm([c["p"] for c in res["comparisons"]]))
 
-    rows = list(csv.DictReader(io.StringIO(et.rows_csv(res, "development", {"a": ["adaptation=none"]}))))
+    rows = list(csv.DictReader(io.StringIO(ef.rows_csv(res, "development", {"a": ["adaptation=none"]}))))
     assert [r["row"] for r in rows] == ["a", "b", "c"] and rows[0]["overrides"] == "adaptation=none"
     assert float(rows[0]["rate"]) == pytest.approx(ra["rate"]) and {r["split"] for r in rows} == {"development"}
-    comps = list(csv.DictReader(io.StringIO(et.comparisons_csv(res, "development"))))
+    comps = list(csv.DictReader(io.StringIO(ef.comparisons_csv(res, "development"))))
     assert float(comps[0]["p_holm"]) == pytest.approx(res["comparisons"][0]["p_holm"])
-    md = et.markdown(res, ["# t"])
+    md = ef.markdown(res, ["# t"])
     assert md.count("\n| a vs ") == 2 and "| b |" in md
 
 
@@ -87,15 +88,15 @@ def test_a_rows_mismatch_over_the_demonstrations_floor_on_all_and_on_seated_tria
     )
     lo, hi = row["dtw_force_N_over_floor"]["ci95"]
     assert lo < row["dtw_force_N_over_floor"]["estimate"] < hi and row["floor_force_N"] == pytest.approx(0.75)
-    assert et.markdown({"rows": {"a": row}, "comparisons": []}, ["# t"]).count(" [") >= 8
-    line = next(csv.DictReader(io.StringIO(et.rows_csv({"rows": {"a": row}}, "development", {}))))
+    assert ef.markdown({"rows": {"a": row}, "comparisons": []}, ["# t"]).count(" [") >= 8
+    line = next(csv.DictReader(io.StringIO(ef.rows_csv({"rows": {"a": row}}, "development", {}))))
     assert float(line["dtw_torque_Nm_over_floor_seated"]) == pytest.approx(
         row["dtw_torque_Nm_over_floor_seated"]["estimate"]
     )
     # without a floor (a record of an older lfd-eval whose run is gone) the columns are empty, not zero
     bare = et.table(_trials("b", [0], seed=5), ["b"], [])
     assert np.isnan(bare["rows"]["b"]["dtw_force_N_over_floor"]["estimate"])
-    assert "| - | - |" in et.markdown(bare, ["# t"])
+    assert "| - | - |" in ef.markdown(bare, ["# t"])
 
 
 def test_trial_records_from_a_replay():
