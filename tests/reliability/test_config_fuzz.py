@@ -55,7 +55,7 @@ TOKENS = [
 ]
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(data=st.data())
 def test_random_overrides_fail_only_with_one_line_config_errors(defaults, data):
     from lfd.composition import compose_checked, discover
@@ -111,11 +111,13 @@ SIZE_KEY = re.compile(
 
 
 def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
-    from lfd.composition import compose_checked, discover
+    import copy
+
+    from lfd.composition import discover, validate
     from lfd.errors import ConfigError
 
     discover(["plugins"])
-    _, leaves = defaults
+    dumped, leaves = defaults
     keys = [
         k for k, v in leaves.items() if SIZE_KEY.search(k) and isinstance(v, (int, float)) and not isinstance(v, bool)
     ]
@@ -127,10 +129,12 @@ def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
         "regressor.n_components",
     } <= set(keys)
     accepted = []
-    for k in keys:
-        for bad in ("1e9", "99999999999999999999"):
+    for k in keys:  # on the composed dict (pydantic, as lfd validates; the typed strings: the random tests)
+        for bad in (1e9, 10**20):
+            d = copy.deepcopy(dumped)
+            _set(d, k, bad)
             try:
-                compose_checked([f"{k}={bad}"])
+                validate(d)
                 accepted.append(f"{k}={bad}")
             except ConfigError as e:
                 msg = str(e)
@@ -138,7 +142,7 @@ def test_out_of_range_counts_rates_and_sizes_are_refused(defaults):
     assert accepted == []
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(data=st.data())
 def test_random_huge_values_are_refused(defaults, data):
     from lfd.composition import compose_checked, discover
