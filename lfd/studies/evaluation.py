@@ -49,17 +49,26 @@ def claim_out(out: Path, key: dict, resume: bool) -> None:
     _atomic_write(mark, json.dumps({"lfd": "evaluation", "key": key}, indent=1).encode())
 
 
+def _fit(rec: dict) -> str:
+    """The upstream (demonstrations .. placement) a record's job ran on: its run folder's parent, runs/<hash>."""
+    return Path(rec.get("run_dir") or "").parent.name
+
+
 def collect(all_jobs: list[Job], out: Path, split: str) -> list[dict]:
-    trials, floors = [], {}
+    paths = {j.id: out / "records" / f"{j.id}.json" for j in all_jobs}
+    records = {i: json.loads(p.read_text()) for i, p in paths.items()}
+    floors = {_fit(r): r["demo_floor"] for r in records.values() if r.get("demo_floor")}
+    trials, s = [], SPLITS[split]
     for j in all_jobs:
-        rec = json.loads((out / "records" / f"{j.id}.json").read_text())
-        s = SPLITS[split]
-        if "demo_floor" not in rec:  # a record of an lfd-eval before the floor: from its run, if still there
-            run = rec.get("run_dir")
-            if run not in floors:
-                floors[run] = demo_floor(Path(run)) if run else None
-            rec["demo_floor"] = floors[run]
-        floor = rec["demo_floor"] or {}
+        rec = records[j.id]
+        if "demo_floor" not in rec:  # a record of an lfd-eval before the floor: from a record of the same fit,
+            fit = _fit(rec)  # else from the fit's folder or the job's own, if still there
+            if fit and fit not in floors:
+                floors[fit] = demo_floor(out / "runs" / fit / "upstream") or demo_floor(Path(rec["run_dir"]))
+            if floors.get(fit):  # kept in the record: a table resumed where the run folders are gone has it
+                rec["demo_floor"] = floors[fit]
+                _atomic_write(paths[j.id], json.dumps(rec, indent=1).encode())
+        floor = rec.get("demo_floor") or {}
         for t in rec["trials"]:
             trials.append(
                 {

@@ -129,4 +129,5 @@ def test_tiny_table_end_to_end(tmp_path):
     interim = _csv(out / "interim" / "trials.csv")
     assert len(interim) == len(trials) - 2  # one job (2 trials) missing
     assert {t["floor_force_N"] for t in interim} == {trials[0]["floor_force_N"]}
+    assert json.loads(records[1].read_text())["demo_floor"] == floor  # kept for a resume without the runs
     assert "interim, 3 of 4 jobs finished" in (out / "interim" / "evaluation.md").read_text()
