@@ -113,7 +113,7 @@ def test_every_shipped_table_runs_as_registered_and_its_rows_compose():
     from lfd.composition import CONF_DIR
 
     names = sorted(p.stem for p in (CONF_DIR / "evaluation").glob("*.yaml"))
-    assert {"calibration", "default", "headline", "impedance", "robots", "tasks"} <= set(names)
+    assert {"calibration", "default", "headline", "impedance", "robots", "step_invariance", "tasks"} <= set(names)
     for name in names:
         t, _ = ev.load_table(name)
         ev.check_split(t, "evaluation", t.robots, t.demo_sets, t.trials, "full", True)
