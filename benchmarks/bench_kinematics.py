@@ -443,7 +443,7 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     task, robot_cfg = TaskConfig(), robot_config()
     placement, ref = scripted_task(task, robot_cfg)
     replay = ReplayConfig(
-        situations=Situations(enabled=True, box_mm=20, box_yaw_deg=15, receptacle_mm=100, observe=False)
+        situations=Situations(enabled=True, held_mm=20, held_yaw_deg=15, receptacle_mm=100, observe=False)
     )
     cfg = SimpleNamespace(
         task=task,

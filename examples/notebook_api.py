@@ -59,7 +59,7 @@ sol = lfd.solve_pmp(ref, best)
 print("PMP max tracking error [mm]:", round(float(sol.err_pos[0].max() * 1e3), 3))
 # (the box put centred under the planned grasp: a scenario defined by the plan, docs/concepts.md; at
 # task.part_start a blind robot following two smoke demonstrations may miss it)
-trial = lfd.replay_trial(sol.t, sol.q[0], ref.d, best, replay={"box_nominal": "grasp"})
+trial = lfd.replay_trial(sol.t, sol.q[0], ref.d, best, replay={"held_nominal": "grasp"})
 print("replay trial: success", trial.success, "| steps logged", len(trial.t))
 
 # 7. plugins are selectable from Python after discover (the example plugin of plugins/)

@@ -329,7 +329,7 @@ def replay_trial(
 ):
     """One MuJoCo replay trial of a joint trajectory q (T, n) rad (n: the robot's joints) at times t (T,) s with finger
     distance d (T,) m, the robot standing at ``base`` [x, y, yaw] in {R} (exactly: no base or
-    encoder error), the box nominally at task.part_start (``replay.box_nominal``) and displaced
+    encoder error), the box nominally at task.part_start (``replay.held_nominal``) and displaced
     from there by ``displacement`` [dx m, dy m, dyaw rad]: a ``TrialResult``
     (success, checks, q, tau, wrench, box_pose over time)."""
     robot_cfg, task_cfg = _robot_and_task(robot, task)

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from lfd import registry
 from lfd.errors import ConfigError
+from lfd.summary_keys import renamed_config_key
 from lfd.validation import format_validation_error as _format
 
 
@@ -80,6 +81,8 @@ def validate(raw: dict, stages: Sequence[str]) -> BaseModel:
     """Validate a composed config dict (``OmegaConf.to_container(cfg, resolve=True)``) for a
     pipeline of the stages named ``stages``."""
     raw = {k: v for k, v in raw.items() if k != "hydra"}
+    if msg := renamed_config_key(raw):  # before pydantic: its line would name the section, not the key
+        raise ConfigError(f"config error: {msg}")
     Model = root_model(stages)
     try:
         cfg = Model.model_validate(raw)

@@ -1,48 +1,109 @@
-"""The summary.json keys that were renamed, and the upgrade of a summary written before: every reader of
-finished runs (``lfd-aggregate``, ``lfd.studies.*``) reads an old file under today's names.
+"""The summary.json and config keys that were renamed, and the upgrade of a summary (or a run's saved
+config) written before: every reader of finished runs (``lfd-aggregate``, ``lfd.studies.*``) reads an old
+file under today's names, while a user's old config key is refused in one line naming the new one.
 
-The analysis once called the held part "box" in its keys (issue 29: a task's parts have the task's
-names, the keys the generic ones). A rename is one more entry of ``RENAMED``: old dotted key -> new.
+lfd once called the held part "box" and the fixed part "receptacle" in its keys and contact labels
+(issue 29: a task's parts have the task's names, the keys the generic ones). A rename is one more entry
+of ``RENAMED`` (summary keys) or ``CONFIG_RENAMED`` (config keys): old dotted key -> new, the two
+differing in their last name only; ``*`` in a key stands for each element of a list.
 """
 
 from __future__ import annotations
 
 import copy
 
+# the contact pair labels of lfd.sim.contacts (keys of every ``penetration_by_pair_mm``)
+CONTACT_LABELS: dict[str, str] = {
+    "box-receptacle": "held-fixed",
+    "box-table": "held-table",
+    "pad-box": "pad-held",
+    "gripper-box": "gripper-held",
+    "gripper-receptacle": "gripper-fixed",
+}
+
+CONFIG_RENAMED: dict[str, str] = {
+    "replay.box_nominal": "replay.held_nominal",
+    "replay.situations.box_mm": "replay.situations.held_mm",
+    "replay.situations.box_yaw_deg": "replay.situations.held_yaw_deg",
+}
+
 RENAMED: dict[str, str] = {
     "analysis.seating_bias.box_bias": "analysis.seating_bias.held_bias",
     "analysis.seating_bias.demos_box": "analysis.seating_bias.demos_held",
     "analysis.per_trial.landing_box_x_mm": "analysis.per_trial.landing_held_x_mm",
     "analysis.per_trial.landing_box_y_mm": "analysis.per_trial.landing_held_y_mm",
+    **CONFIG_RENAMED,  # replay.box_nominal (where the part started) and the situations' config copy
+    "replay.situations.trials.*.box_mm": "replay.situations.trials.*.held_mm",
+    "replay.situations.trials.*.box_yaw_deg": "replay.situations.trials.*.held_yaw_deg",
+    "replay.perception.box": "replay.perception.held",
+    "replay.situations.perception.box": "replay.situations.perception.held",
+    **{
+        f"{where}.{old}": f"{where}.{new}"
+        for where in (
+            "replay.penetration_by_pair_mm",
+            "replay.trials.*.penetration_by_pair_mm",
+            "demos.penetration_by_pair_mm",
+        )
+        for old, new in CONTACT_LABELS.items()
+    },
 }
 
 
-def current_key(dotted: str) -> str:
+def _match(parts: list[str], old: list[str]) -> bool:
+    return len(parts) >= len(old) and all(o in ("*", p) for o, p in zip(old, parts))
+
+
+def current_key(dotted: str, renamed: dict[str, str] = RENAMED) -> str:
     """Today's name of a dotted key (one below a renamed key too: ``...box_bias.y_mm`` -> ``...held_bias.y_mm``)."""
-    for old, new in RENAMED.items():
-        if dotted == old or dotted.startswith(old + "."):
-            return new + dotted[len(old) :]
+    parts = dotted.split(".")
+    for old, new in renamed.items():
+        o = old.split(".")
+        if _match(parts, o):
+            return ".".join([*parts[: len(o) - 1], new.split(".")[-1], *parts[len(o) :]])
     return dotted
 
 
-def _parent(d: dict, dotted: str) -> tuple[dict | None, str]:
-    *where, key = dotted.split(".")
-    for part in where:
-        d = d.get(part) if isinstance(d, dict) else None
-    return (d if isinstance(d, dict) else None), key
+def _places(d, parts: list[str]):
+    """(parent dict, key) of each place in ``d`` the dotted path ``parts`` names (``*``: each list element)."""
+    head, *rest = parts
+    if not rest:
+        if isinstance(d, dict) and head in d:
+            yield d, head
+        return
+    if head == "*":
+        kids = d if isinstance(d, list) else []
+    else:
+        kids = [d[head]] if isinstance(d, dict) and head in d else []
+    for kid in kids:
+        yield from _places(kid, rest)
 
 
-def upgrade(summary: dict) -> dict:
+def upgrade(summary: dict, renamed: dict[str, str] = RENAMED) -> dict:
     """``summary`` under today's keys: a copy with each old key moved to its new name (where both are
-    there, the new one stays); the summary itself when it has no old key."""
-    if not any(key in (p or {}) for p, key in (_parent(summary, old) for old in RENAMED)):
+    there, the new one stays); the summary itself when it has no old key. ``renamed=CONFIG_RENAMED``
+    upgrades a run's saved config (a stage manifest's ``config``)."""
+    if not any(next(_places(summary, old.split(".")), None) for old in renamed):
         return summary
     out = copy.deepcopy(summary)
-    for old, new in RENAMED.items():
-        parent, key = _parent(out, old)
-        if parent is not None and key in parent:
-            value = parent.pop(key)
-            into, new_key = _parent(out, new)
-            if into is not None:
-                into.setdefault(new_key, value)
+    for old, new in renamed.items():
+        new_key = new.split(".")[-1]
+        for parent, key in list(_places(out, old.split("."))):
+            if new_key in parent:
+                del parent[key]
+            else:  # renamed in its place: a table's columns keep their order
+                items = list(parent.items())
+                parent.clear()
+                parent.update((new_key if k == key else k, v) for k, v in items)
     return out
+
+
+def renamed_config_key(raw: dict, prefix: str = "") -> str | None:
+    """The line refusing the first renamed config key given in ``raw`` (a composed config, or the section
+    ``prefix`` names, e.g. "replay"); None when it has none. A user's old key is refused rather than mapped:
+    a config means one thing under one name."""
+    for old, new in CONFIG_RENAMED.items():
+        if prefix and not old.startswith(prefix + "."):
+            continue
+        if next(_places(raw, old.split(".")[len(prefix.split(".")) if prefix else 0 :]), None):
+            return f"{old} was renamed {new} (issue 29)"
+    return None

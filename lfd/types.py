@@ -136,7 +136,7 @@ class Replay:
     displacement: np.ndarray  # (N, 3) [dx m, dy m, dyaw rad] of the box's initial pose
     success: np.ndarray  # (N,) bool
     interventions: np.ndarray  # (N,) int, torque-filter interventions per trial
-    penetration_mm: np.ndarray  # (N,) deepest box-receptacle contact penetration, mm
+    penetration_mm: np.ndarray  # (N,) deepest held-fixed contact penetration, mm
     adapt_t: np.ndarray | None = None  # (M,) control clock of the online adaptation's calls (None: adaptation=none)
     adapt_tau: np.ndarray | None = None  # (N, M) where each trial's reference clock was then, s
     adapt_offset: np.ndarray | None = None  # (N, M, 6) the correction in {R} in force then: m, rad

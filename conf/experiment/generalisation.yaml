@@ -1,13 +1,13 @@
 # @package _global_
 # Generalisation to new situations: demonstrations whose box start and receptacle vary (8 trials,
 # markers on the box), then replays where every trial draws its own situation at one level -- the
-# box start moved by box_mm in a random direction and turned by +-box_yaw_deg -- observed by the
+# held part's start moved by held_mm in a random direction and turned by +-held_yaw_deg -- observed by the
 # mocap, the reference regenerated (tpgmm) or kept (gmr) or moved with the box (oracle), PMP
 # re-solved at the fixed base (lfd.sim.situations). 45 jobs (5 x 3 levels x 3 regressors):
 #   lfd -m hydra/launcher=parallel +experiment=generalisation
 #   python -m lfd.studies.generalisation multirun/<date>/<time>     (table and figure per level)
 # The receptacle moved on the table instead (9 jobs):
-#   lfd -m +experiment=generalisation replay.situations.box_mm=0 replay.situations.box_yaw_deg=0 \
+#   lfd -m +experiment=generalisation replay.situations.held_mm=0 replay.situations.held_yaw_deg=0 \
 #       replay.situations.receptacle_mm=0,50,100
 # Levels beyond task.held_spread / fixed_spread are extrapolation (each trial says which).
 # The trial's own displacement (replay.displacement) is unobserved; replay.situations.observe_displacement=true
@@ -29,5 +29,5 @@ hydra:
   sweeper:
     params:
       regressor: gmr,tpgmm,oracle
-      replay.situations.box_mm: 0,5,10,20,40
-      replay.situations.box_yaw_deg: 0,10,30
+      replay.situations.held_mm: 0,5,10,20,40
+      replay.situations.held_yaw_deg: 0,10,30

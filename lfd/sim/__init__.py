@@ -7,7 +7,7 @@
     plan.py          ReplayPlan (what a trial needs, picklable) and TrialResult
     trial_setup.py   before the loop: the compiled model, the controller's own model and targets, physics draws
     trial.py         one trial: the 1 kHz control loop around mj_step1/mj_step2
-    contacts.py      the deepest contact penetration per pair type (box-receptacle, pad-box, arm, ...)
+    contacts.py      the deepest contact penetration per pair type (held-fixed, pad-held, arm, ...)
     success.py       the box-seated test on a trial's final state
     displacement.py  the per-trial box start displacements
     pool.py          many trials across processes

@@ -1,4 +1,4 @@
-"""Where the undisplaced box starts (``replay.box_nominal``): the task's start, or a start computed from the
+"""Where the undisplaced box starts (``replay.held_nominal``): the task's start, or a start computed from the
 plan (under its grasp, or where it seats the box exactly: privileged scenarios, defined by the plan)."""
 
 from __future__ import annotations
@@ -55,9 +55,9 @@ def seat_box_start(
 
 
 def nominal_box_start(replay, t, q_hat, d, T_R_S, task, robot_cfg=None) -> np.ndarray | None:
-    """The undisplaced box start of ``replay.box_nominal`` ('seat', 'grasp'; None = 'task': task.part_start)."""
-    if replay.box_nominal == "seat":
+    """The undisplaced box start of ``replay.held_nominal`` ('seat', 'grasp'; None = 'task': task.part_start)."""
+    if replay.held_nominal == "seat":
         return seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
-    if replay.box_nominal == "grasp":
+    if replay.held_nominal == "grasp":
         return grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
     return None

@@ -10,6 +10,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from lfd.registry import Params, register_section
+from lfd.summary_keys import renamed_config_key
 from lfd.world.scene import CONTACT_TIMECONST
 
 
@@ -52,13 +53,16 @@ class Situations(Params):
     frames and PMP re-solved at the robot's fixed base (``lfd.sim.situations``)."""
 
     enabled: bool = Field(False, description="draw a situation per trial (false: every trial in the nominal one)")
-    box_mm: float = Field(
+    held_mm: float = Field(
         0.0,
         ge=0,
         le=1000,
-        description="box start moved this far (x, y) from its nominal start, in a direction drawn per trial, mm",
+        description="held part's start moved this far (x, y) from its nominal start, in a direction drawn per "
+        "trial, mm",
     )
-    box_yaw_deg: float = Field(0.0, ge=0, le=180, description="box start turned by this, sign drawn per trial, deg")
+    held_yaw_deg: float = Field(
+        0.0, ge=0, le=180, description="held part's start turned by this, sign drawn per trial, deg"
+    )
     receptacle_mm: float = Field(
         0.0,
         ge=0,
@@ -198,9 +202,9 @@ class ReplayConfig(Params):
         le=64,
         description="offscreen frames of trial 0 in one contact sheet (0 = off; needs EGL or OSMesa: MUJOCO_GL=egl)",
     )
-    box_nominal: Literal["task", "seat", "grasp"] = Field(
+    held_nominal: Literal["task", "seat", "grasp"] = Field(
         "task",
-        description="undisplaced box start: 'task' = task.part_start, where the lab puts it (the point the "
+        description="undisplaced held-part start: 'task' = task.part_start, where the lab puts it (the point the "
         "demonstrations' starts are spread around); the plan-defined (privileged) scenarios: "
         "'seat' = where the planned path seats it exactly (the planned grasp times the inverse of "
         "the planned release: the demonstrations' in-hand offset kept), 'grasp' = centred under the "
@@ -216,6 +220,14 @@ class ReplayConfig(Params):
         "per trial). In replay.situations, 'mocap' makes every regressor follow the observed box "
         "(blind: tpgmm and oracle only)",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        """A key renamed in issue 29 (lfd.summary_keys.CONFIG_RENAMED): one line naming the new key."""
+        if isinstance(data, dict) and (msg := renamed_config_key(data, "replay")):
+            raise ValueError(msg)
+        return data
 
     @model_validator(mode="after")
     def _hysteresis(self):

@@ -7,32 +7,34 @@ task, so the deepest penetration of every kind of pair is measured and reported.
     cls = geom_classes(m, gripper_geoms)         # class of every geom
     track = PenetrationTracker(cls)
     track.update(d)                               # after a step: deepest penetration so far, per pair
-    track.max_mm()                                # {"box-receptacle": 0.07, "pad-box": 0.31, ...}
-    track.touch_steps()                           # {"gripper-receptacle": 0, ...}: steps with such a contact
+    track.max_mm()                                # {"held-fixed": 0.07, "pad-held": 0.31, ...}
+    track.touch_steps()                           # {"gripper-fixed": 0, ...}: steps with such a contact
 
-The F/T sensor under the receptacle reads everything that touches it: a finger on the receptacle's
-rim adds its push to the box's. ``gripper-receptacle`` contacts are counted per trial so that a
-trial whose wrench is not the box's alone is reported as such.
+The F/T sensor under the fixed part reads everything that touches it: a finger on its rim adds its
+push to the held part's. ``gripper-fixed`` contacts are counted per trial so that a trial whose
+wrench is not the held part's alone is reported as such.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-CLASSES = ("table", "receptacle", "box", "pad", "gripper", "arm")
+# classes by the scene's body names (lfd.world.scene: "box" and "receptacle" for every task's held and
+# fixed part); the labels are generic pair types whatever a task calls its parts
+CLASSES = ("table", "fixed", "held", "pad", "gripper", "arm")
 # pair types reported (unordered class pairs -> label); pairs not listed count as "other"
 PAIRS = {
-    ("box", "receptacle"): "box-receptacle",
-    ("box", "table"): "box-table",
-    ("box", "pad"): "pad-box",
-    ("box", "gripper"): "gripper-box",
-    ("pad", "receptacle"): "gripper-receptacle",
-    ("gripper", "receptacle"): "gripper-receptacle",
+    ("held", "fixed"): "held-fixed",
+    ("held", "table"): "held-table",
+    ("held", "pad"): "pad-held",
+    ("held", "gripper"): "gripper-held",
+    ("pad", "fixed"): "gripper-fixed",
+    ("gripper", "fixed"): "gripper-fixed",
     ("pad", "table"): "gripper-table",
     ("gripper", "table"): "gripper-table",
     ("arm", "table"): "arm-environment",
-    ("arm", "receptacle"): "arm-environment",
-    ("arm", "box"): "arm-environment",
+    ("arm", "fixed"): "arm-environment",
+    ("arm", "held"): "arm-environment",
 }
 LABELS = tuple(dict.fromkeys(PAIRS.values())) + ("other",)
 
@@ -49,9 +51,9 @@ def geom_classes(m, gripper_geoms, arm_prefix: str = "robot/") -> np.ndarray:
         if g in grip:
             c = "pad" if "_pad" in name else "gripper"
         elif body == "box":
-            c = "box"
+            c = "held"
         elif body == "receptacle":
-            c = "receptacle"
+            c = "fixed"
         elif body.startswith(arm_prefix):
             c = "arm"
         else:

@@ -74,8 +74,8 @@ class TrialResult:
     checks: dict
     interventions: int
     filter: dict
-    penetration_mm: float  # deepest box-receptacle contact
-    grip_penetration_mm: float  # deepest pad-box contact (the squeeze)
+    penetration_mm: float  # deepest held-fixed contact
+    grip_penetration_mm: float  # deepest pad-held contact (the squeeze)
     wall_s: float
     sim_s: float
     cpu_s: float = 0.0  # this process's CPU time of the control loop (wall_s less what other processes took)

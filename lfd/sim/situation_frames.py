@@ -22,12 +22,12 @@ def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[S
     u = rng.uniform(0.0, 1.0, (n, 4))
     out = []
     for a, sa, b, sb in u:
-        yb = np.radians(cfg.box_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
+        yb = np.radians(cfg.held_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
         yr = np.radians(cfg.receptacle_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
         ang_b, ang_r = 2 * np.pi * a, 2 * np.pi * b
         out.append(
             Situation(
-                box=(cfg.box_mm * 1e-3 * np.cos(ang_b), cfg.box_mm * 1e-3 * np.sin(ang_b), float(yb)),
+                held=(cfg.held_mm * 1e-3 * np.cos(ang_b), cfg.held_mm * 1e-3 * np.sin(ang_b), float(yb)),
                 receptacle=(
                     cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
                     cfg.receptacle_mm * 1e-3 * np.sin(ang_r),
@@ -87,7 +87,7 @@ def frames_for(
     T_WR1 = sit.T_W_R(T_WR0)
     M = se3_inv(T_WR0) @ T_WR1  # the receptacle's move, in the nominal {R}
     nominal = np.asarray(task.part_start if plan.box_start is None else plan.box_start, float)
-    start_R0 = nominal + np.asarray(sit.box, float)
+    start_R0 = nominal + np.asarray(sit.held, float)
     T_R1_B = se3_inv(M) @ box_frame(task, start_R0)  # the table-fixed box, seen from the moved receptacle
     box_start = planar(T_R1_B)
     B0_true = box_frame(task, box_start + np.asarray(disp, float))

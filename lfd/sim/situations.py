@@ -1,7 +1,7 @@
 """Replay trials in new situations (section ``replay.situations``): the box elsewhere, the receptacle moved.
 
-Per trial a :class:`lfd.world.situations.Situation` is drawn: the box start moved by ``box_mm`` in a
-random direction and turned by +-``box_yaw_deg`` from its nominal start (in the nominal {R}), the
+Per trial a :class:`lfd.world.situations.Situation` is drawn: the held part's start moved by ``held_mm`` in a
+random direction and turned by +-``held_yaw_deg`` from its nominal start (in the nominal {R}), the
 receptacle moved by ``receptacle_mm`` on the table and turned by +-``receptacle_yaw_deg`` (in {W}).
 Everything in lfd is expressed in {R}, and the scene's receptacle stays where the task has it: a moved
 receptacle is the robot base and the table-fixed box moved rigidly by the inverse move relative to
@@ -65,8 +65,8 @@ def perceiving(sc: Situations) -> Situations:
     return sc.model_copy(
         update={
             "enabled": True,
-            "box_mm": 0.0,
-            "box_yaw_deg": 0.0,
+            "held_mm": 0.0,
+            "held_yaw_deg": 0.0,
             "receptacle_mm": 0.0,
             "receptacle_yaw_deg": 0.0,
             "observe_displacement": True,
@@ -94,7 +94,7 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
         return {
             "mode": perception,
             "situated": False,
-            "box": "not observed",
+            "held": "not observed",
             "displacement_observed": False,
             "receptacle": "not observed (the calibrated base)",
             "reference": ref,
@@ -107,12 +107,12 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
         "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
         None: "fixed in {R} (does not use the box); re-solved at the observed base",
     }[f]
-    moved = bool(sc.box_mm or sc.box_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
+    moved = bool(sc.held_mm or sc.held_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
     seen = "box + displacement" if sc.observe_displacement else "box, not the displacement"
     return {
         "mode": perception,
         "situated": moved,
-        "box": how,
+        "held": how,
         "displacement_observed": bool(sc.observe_displacement),
         "receptacle": how,
         "reference": ref,
@@ -154,7 +154,7 @@ def within_spread(cfg, sit: Situation) -> bool | None:
         return None
     bs, rs = cfg.task.held_spread, cfg.task.fixed_spread
     tol = 1e-9
-    b, r = np.asarray(sit.box), np.asarray(sit.receptacle)
+    b, r = np.asarray(sit.held), np.asarray(sit.receptacle)
     return bool(
         np.all(np.abs(b[:2]) <= bs[0] + tol)
         and abs(np.degrees(b[2])) <= bs[1] + tol
@@ -222,8 +222,8 @@ def run_situations(
         e_obs = se3_inv(ts.B0_true) @ ts.B0_obs  # the mocap's error, plus the displacement when it is unobserved
         rec = {
             "trial": i,
-            "box_mm": [float(1e3 * v) for v in sit.box[:2]],
-            "box_yaw_deg": float(np.degrees(sit.box[2])),
+            "held_mm": [float(1e3 * v) for v in sit.held[:2]],
+            "held_yaw_deg": float(np.degrees(sit.held[2])),
             "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
             "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])),
             "within_demonstrated": within_spread(cfg, sit),

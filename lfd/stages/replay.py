@@ -29,10 +29,10 @@ from lfd.stage import StageResult, StageSpec
 from lfd.stages.calibration import calibration_errors
 from lfd.stages.replay_plan import prepare_plan
 from lfd.stages.replay_summary import (
-    box_nominal_summary,
     collect,
     displacement_summary,
     ft_sensor_sides,
+    held_nominal_summary,
     physics_summary,
     summarize,
 )
@@ -70,7 +70,7 @@ def run_replay(ctx, inputs) -> StageResult:
             "params": adaptation.model_dump(),
             "trials_with_events": int(sum(bool(r.adaptation and r.adaptation["events"]) for r in results)),
         },
-        "box_nominal": box_nominal_summary(cfg, plan),
+        "held_nominal": held_nominal_summary(cfg, plan),
         "perception": observes(
             (reference.regressor if reference is not None else "") or cfg.regressor.name, "blind", None
         ),
@@ -168,7 +168,7 @@ def run_replay_situations(
         "physics": physics_summary(plan),
         "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor),
         "perception": sit["perception"],
-        "box_nominal": box_nominal_summary(cfg, plan),
+        "held_nominal": held_nominal_summary(cfg, plan),
         "displacement": displacement_summary(cfg.replay.displacement, spread),
     }
     # each situation re-plans its reference, so there is no one release time: seat times on the trial's clock only

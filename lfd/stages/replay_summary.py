@@ -161,7 +161,7 @@ def summarize(
             "penetration_by_pair_mm": r.penetration_by_pair_mm,
             "landing_refined_s": float(r.landing_refined_s),
             # a finger on the receptacle: the F/T sensor then reads its push too, not only the box's
-            "gripper_touched_receptacle": bool(r.contact_steps.get("gripper-receptacle", 0) > 0),
+            "gripper_touched_receptacle": bool(r.contact_steps.get("gripper-fixed", 0) > 0),
             **ins_trials[i],
         }
         if r.randomised:
@@ -283,11 +283,11 @@ def displacement_summary(dcfg, spread) -> dict:
     return out
 
 
-def box_nominal_summary(cfg, plan) -> dict:
-    """Where the undisplaced box started (replay.box_nominal)."""
+def held_nominal_summary(cfg, plan) -> dict:
+    """Where the undisplaced held part started (replay.held_nominal)."""
     start = plan.box_start if plan.box_start is not None else cfg.task.part_start
     return {
-        "source": cfg.replay.box_nominal,
+        "source": cfg.replay.held_nominal,
         "x_mm": float(start[0] * 1e3),
         "y_mm": float(start[1] * 1e3),
         "yaw_deg": float(np.rad2deg(start[2])),

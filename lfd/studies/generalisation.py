@@ -1,13 +1,13 @@
 """``python -m lfd.studies.generalisation DIR``: success per situation level and regressor, from a multirun.
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
-``+experiment=generalisation``) and pools the trials per (regressor, box_mm, box_yaw_deg,
+``+experiment=generalisation``) and pools the trials per (regressor, held_mm, held_yaw_deg,
 receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and
 beyond it (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
 the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean
 over the jobs).
-Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the box
+Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the held part's
 displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
 """
 
@@ -23,8 +23,9 @@ import numpy as np
 from lfd.analysis.haptics import wilson_interval
 from lfd.errors import LfdError
 from lfd.plotting import legend_below, pyplot, save_figure
+from lfd.summary_keys import upgrade
 
-LEVEL = ("box_mm", "box_yaw_deg", "receptacle_mm", "receptacle_yaw_deg")
+LEVEL = ("held_mm", "held_yaw_deg", "receptacle_mm", "receptacle_yaw_deg")
 
 
 def rows(root: Path) -> list[dict]:
@@ -33,7 +34,7 @@ def rows(root: Path) -> list[dict]:
     found = 0
     for f in sorted(Path(root).rglob("summary.json")):
         try:
-            rep = json.loads(f.read_text()).get("replay") or {}
+            rep = upgrade(json.loads(f.read_text())).get("replay") or {}  # older keys: today's names
         except (OSError, ValueError) as e:
             raise LfdError(f"{f}: not readable ({e}); expected a run's summary.json") from None
         sit = rep.get("situations")
@@ -102,13 +103,13 @@ def markdown(table: list[dict]) -> str:
         lines += [
             f"### {title}",
             "",
-            "| regressor | box mm | box yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
+            "| regressor | held mm | held yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
             "95% CI | infeasible | in-hand mm (seated) | tau_z RMSE N m |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in sel:
             lines.append(
-                f"| {r['regressor']} | {r['box_mm']:g} | {r['box_yaw_deg']:g} | {r['receptacle_mm']:g} | "
+                f"| {r['regressor']} | {r['held_mm']:g} | {r['held_yaw_deg']:g} | {r['receptacle_mm']:g} | "
                 f"{r['receptacle_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | "
                 f"{f(r['success_rate'], '.0%')} | "
                 f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
@@ -119,10 +120,10 @@ def markdown(table: list[dict]) -> str:
 
 
 def figure(table: list[dict], path: Path) -> Path:
-    """Success vs box displacement per regressor (and what it observed, where the runs differ in it); one panel
-    per (box yaw, receptacle move)."""
+    """Success vs the held part's displacement per regressor (and what it observed, where the runs differ in
+    it); one panel per (held yaw, receptacle move)."""
     plt = pyplot()
-    panels = sorted({(r["box_yaw_deg"], r["receptacle_mm"]) for r in table})
+    panels = sorted({(r["held_yaw_deg"], r["receptacle_mm"]) for r in table})
     fig, axes = plt.subplots(
         1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True, layout="constrained"
     )
@@ -138,9 +139,9 @@ def figure(table: list[dict], path: Path) -> Path:
         for reg in regs:
             pts: dict = defaultdict(lambda: [0, 0])
             for r in table:
-                if line(r) == reg and r["box_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
-                    pts[r["box_mm"]][0] += r["successes"]
-                    pts[r["box_mm"]][1] += r["n"]
+                if line(r) == reg and r["held_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
+                    pts[r["held_mm"]][0] += r["successes"]
+                    pts[r["held_mm"]][1] += r["n"]
             if not pts:
                 continue
             x = np.array(sorted(pts))
@@ -151,8 +152,8 @@ def figure(table: list[dict], path: Path) -> Path:
             (h,) = ax.plot(x + dx, k / n, marker=mk, ls="-", color=c, label=reg)
             ax.errorbar(x + dx, k / n, yerr=[k / n - ci[:, 0], ci[:, 1] - k / n], fmt="none", ecolor=c, capsize=3)
             handles[reg] = h
-        ax.set_title(f"box yaw {yaw:g} deg, receptacle {rec:g} mm", fontsize=9)
-        ax.set_xlabel("box start moved, mm")
+        ax.set_title(f"held yaw {yaw:g} deg, receptacle {rec:g} mm", fontsize=9)
+        ax.set_xlabel("held part's start moved, mm")
         ax.set_ylim(-0.03, 1.03)
     axes[0, 0].set_ylabel("seated (feasible trials)")
     legend_below(fig, [handles[r] for r in regs if r in handles], ncol=len(handles))

@@ -40,6 +40,7 @@ from lfd.sim.pool import run_trials
 from lfd.sim.true_arm import TrueArm, draw_sim_robot
 from lfd.stages.replay_plan import prepare_plan
 from lfd.studies.aggregate_common import t_interval
+from lfd.summary_keys import CONFIG_RENAMED, upgrade
 from lfd.world.ft_sensor import FTSensorConfig
 from lfd.world.robot_error import RobotError
 from lfd.world.task import task_config
@@ -51,7 +52,7 @@ def _nested(items: list[str]) -> dict:
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise LfdError(f"--replay {item!r}: expected KEY=VALUE, e.g. box_nominal=grasp")
+            raise LfdError(f"--replay {item!r}: expected KEY=VALUE, e.g. held_nominal=grasp")
         d = out
         *head, last = key.split(".")
         for k in head:
@@ -86,6 +87,7 @@ def study(
     store = ArtefactStore(run_dir)
     pl = store.load("placement")["placement"]
     cfg_json = (store.manifest("replay") or store.manifest("calibration") or {}).get("config") or {}
+    cfg_json = upgrade(cfg_json, CONFIG_RENAMED)  # a run made before a config key was renamed: today's keys
     task = task_config(cfg_json.get("task") or {})
     robot = robot_config(cfg_json.get("robot") or {})
     try:
@@ -199,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=[],
         metavar="KEY=VALUE",
-        help="override the run's replay section, e.g. box_nominal=grasp displacement.scale=0.5",
+        help="override the run's replay section, e.g. held_nominal=grasp displacement.scale=0.5",
     )
     a = ap.parse_args(argv)
     if not a.run_dir.is_dir():

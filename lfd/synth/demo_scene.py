@@ -59,10 +59,10 @@ class DemoScene:
         # signed distances of the pairs whose penetration is reported (negative = penetrating)
         B, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
         for name, (t1, o1), (t2, o2) in (
-            ("box-receptacle", (B, "box"), (B, "receptacle")),
-            ("box-table", (G, "box_geom"), (G, "table")),
-            ("pad-box", (G, f"{g.body}_pad1"), (G, "box_geom")),
-            ("pad-box", (G, f"{g.body}_pad2"), (G, "box_geom")),
+            ("held-fixed", (B, "box"), (B, "receptacle")),  # the scene's body names for every task
+            ("held-table", (G, "box_geom"), (G, "table")),
+            ("pad-held", (G, f"{g.body}_pad1"), (G, "box_geom")),
+            ("pad-held", (G, f"{g.body}_pad2"), (G, "box_geom")),
         ):
             spec.add_sensor(
                 name=f"dist_{name}_{o1}",
@@ -73,7 +73,7 @@ class DemoScene:
                 refname=o2,
                 cutoff=0.001,
             )
-        self.penetration_pairs = ("box-receptacle", "box-table", "pad-box", "pad-box")
+        self.penetration_pairs = ("held-fixed", "held-table", "pad-held", "pad-held")
         self.spec = spec
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)

@@ -30,6 +30,7 @@ from lfd.owned_folder import check_owned_folder, owned_files
 from lfd.registry import register
 from lfd.safe_io import remove_if_ours
 from lfd.stage import StageResult
+from lfd.summary_keys import CONTACT_LABELS
 from lfd.synth.c3dio import read_c3d, write_c3d
 from lfd.synth.params import SyntheticParams
 from lfd.synth.plots import plot_trial
@@ -267,7 +268,7 @@ def phase_means(recs) -> dict[str, list[float]]:
 
 
 def landing_offset_mm(rec) -> float:
-    """|x, y| of the box centre from the hole's centre at the first box-receptacle contact, mm (NaN: none)."""
+    """|x, y| of the box centre from the hole's centre at the first held-fixed contact, mm (NaN: none)."""
     if not np.isfinite(float(rec.truth["landing_t"])):
         return float("nan")
     return float(np.hypot(*rec.truth["align_R"][:2]) * 1e3)
@@ -340,9 +341,13 @@ class SyntheticDemos:
             "ft_hz": float(sensor.rate_hz),
             "ft_sensor": describe(sensor),
             # deepest contact of each kind of pair over the trials, mm (the demonstration world's physics)
+            # (a cache made before issue 29 has the box's labels: read under today's)
             "penetration_by_pair_mm": {
-                lab: max(pp.get(lab, 0.0) for pp in man.get("penetration_by_pair_mm") or [{}])
-                for lab in ("box-receptacle", "box-table", "pad-box")
+                lab: max(
+                    {CONTACT_LABELS.get(k, k): v for k, v in pp.items()}.get(lab, 0.0)
+                    for pp in man.get("penetration_by_pair_mm") or [{}]
+                )
+                for lab in ("held-fixed", "held-table", "pad-held")
             },
             "dropout_frac": float(np.mean([np.isnan(r.markers).any(-1).mean() for r in recs])),
             "all_inserted": bool(all(inserted)),

@@ -54,7 +54,7 @@ class HapticInsertion:
             run(i, j)
             sens = sens_parts[-1]
             ft, _, Tb, _ = self._unpack(sens)
-            touch = sens[:, 22] < 1e-4  # box-receptacle signed distance
+            touch = sens[:, 22] < 1e-4  # held-fixed signed distance
             if np.isnan(landing) and touch.any():
                 k = int(np.argmax(touch))
                 landing = float((k + i + 1) * self.dt)

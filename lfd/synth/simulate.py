@@ -46,7 +46,7 @@ class TrialSim:
     aim_R: np.ndarray  # (3,) [x, y, yaw] in {R} the person aimed the box at (their visual error; m, m, rad)
     perception: Perception  # what the person saw of the box at rest and felt of it in the hand (their errors)
     align_R: np.ndarray  # (3,) [x, y, yaw] of the box in {R} at the landing (first contact), after the correction
-    landing_t: float  # s, first box-receptacle contact (NaN: none)
+    landing_t: float  # s, first held-fixed contact (NaN: none)
     haptic_retries: int  # felt landings on the rim the person corrected (lift, move aside, press again)
 
 
@@ -116,7 +116,7 @@ class SynthWorld(HapticInsertion, DemoScene):
             ]
         )
         if situation is not None:
-            box_R = box_R + np.asarray(situation.box)
+            box_R = box_R + np.asarray(situation.held)
         T_W_B0 = self.T_W_R0 @ _pose([box_R[0], box_R[1], S.box_rest_z_R(task)], rot_z(box_R[2]))
         if situation is not None:  # the start as seen from this trial's receptacle
             T_R_B0 = se3_inv(self.T_W_R) @ T_W_B0

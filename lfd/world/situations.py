@@ -18,7 +18,7 @@ from lfd.geometry import rot_z
 
 @dataclass(frozen=True)
 class Situation:
-    box: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [dx m, dy m, dyaw rad] of the box start, nominal {R}
+    held: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [dx m, dy m, dyaw rad] of the held part's start, nominal {R}
     receptacle: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [dx m, dy m, dyaw rad] of {R} in {W}
 
     def T_W_R(self, T_W_R_nominal: np.ndarray) -> np.ndarray:
@@ -36,7 +36,7 @@ def draw_situation(box_spread, receptacle_spread, rng: np.random.Generator) -> S
         return None
     u = rng.uniform(-1.0, 1.0, size=6)
     return Situation(
-        box=(bm * u[0], bm * u[1], float(np.radians(bdeg) * u[2])),
+        held=(bm * u[0], bm * u[1], float(np.radians(bdeg) * u[2])),
         receptacle=(rm * u[3], rm * u[4], float(np.radians(rdeg) * u[5])),
     )
 

@@ -13,8 +13,8 @@ import pytest
 
 import lfd
 from lfd.analysis.outcomes_md import outcomes_md
-from lfd.studies import aggregate, readme_table
-from lfd.summary_keys import RENAMED, current_key, upgrade
+from lfd.studies import aggregate, generalisation, readme_table
+from lfd.summary_keys import CONFIG_RENAMED, RENAMED, current_key, upgrade
 
 OLD = Path(__file__).with_name("data") / "summary_before_rename.json"  # an excerpt of a real run, as written
 LFD = Path(lfd.__file__).parent
@@ -53,6 +53,70 @@ def test_a_summary_written_before_the_rename_is_read_under_the_new_keys(tmp_path
     assert f"held bias at seating y {was['y_mm']['estimate']:+.2f} mm" in capsys.readouterr().out
 
 
+LABELS = Path(__file__).with_name("data") / "summary_before_issue29_labels.json"  # a smoke run's, as written
+# the situations summary in the shape lfd wrote it before issue 29 (lfd/sim/situations.py at 441e888)
+OLD_SITUATIONS = {
+    "box_mm": 20.0,
+    "box_yaw_deg": 15.0,
+    "receptacle_mm": 0.0,
+    "receptacle_yaw_deg": 0.0,
+    "regressor": "tpgmm",
+    "perception": {"mode": "blind", "box": "the true frame (observe=false)", "label": "box, not the displacement"},
+    "trials": [
+        {"trial": 0, "box_mm": [12.0, -16.0], "box_yaw_deg": 15.0, "within_demonstrated": True, "feasible": True}
+        | {"success": True, "in_hand_mm": 0.4},
+        {"trial": 1, "box_mm": [-20.0, 0.0], "box_yaw_deg": -15.0, "within_demonstrated": True, "feasible": False},
+    ],
+}
+
+
+def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_the_new_ones(tmp_path):
+    old = json.loads(LABELS.read_text())
+    old["replay"]["situations"] = OLD_SITUATIONS
+    job = tmp_path / "sweep" / "0"
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "overrides.yaml").write_text("- regressor=tpgmm\n")
+    (job / "summary.json").write_text(json.dumps(old))
+    s = lfd.load_run(job).summary
+    rep, was = s["replay"], old["replay"]
+    assert rep["held_nominal"] == was["box_nominal"] and "box_nominal" not in rep
+    assert rep["perception"]["held"] == "not observed" and "box" not in rep["perception"]
+    pairs = {"held-fixed", "held-table", "pad-held", "gripper-held", "gripper-fixed", "gripper-table"}
+    assert pairs <= set(rep["penetration_by_pair_mm"]) and not any("box" in k for k in rep["penetration_by_pair_mm"])
+    assert list(rep["penetration_by_pair_mm"].values()) == list(was["penetration_by_pair_mm"].values())  # in place
+    assert (
+        rep["trials"][1]["penetration_by_pair_mm"]["pad-held"] == was["trials"][1]["penetration_by_pair_mm"]["pad-box"]
+    )
+    assert (
+        s["demos"]["penetration_by_pair_mm"]["held-fixed"] == old["demos"]["penetration_by_pair_mm"]["box-receptacle"]
+    )
+    sit = rep["situations"]
+    assert (sit["held_mm"], sit["held_yaw_deg"], sit["perception"]["held"]) == (
+        20.0,
+        15.0,
+        "the true frame (observe=false)",
+    )
+    assert sit["trials"][0]["held_mm"] == [12.0, -16.0] and sit["trials"][1]["held_yaw_deg"] == -15.0
+    # lfd-aggregate: a per-pair metric asked for by its old label
+    old_key = "replay.penetration_by_pair_mm.box-table"
+    assert aggregate.main([str(tmp_path / "sweep"), "--metrics", old_key]) == 0
+    with open(tmp_path / "sweep" / "aggregate.csv") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert float(row["replay.penetration_by_pair_mm.held-table"]) == pytest.approx(
+        was["penetration_by_pair_mm"]["box-table"], rel=1e-3
+    )
+    # the generalisation study's level table
+    (table,) = [r for r in generalisation.rows(tmp_path / "sweep") if r["where"] == "inside"]
+    assert (table["held_mm"], table["held_yaw_deg"], table["successes"], table["n"], table["infeasible"]) == (
+        20.0,
+        15.0,
+        1,
+        1,
+        1,
+    )
+    assert "| held mm | held yaw deg |" in generalisation.markdown([table])
+
+
 def test_the_upgrade_moves_old_keys_only_and_keeps_a_new_one():
     assert current_key("analysis.seating_bias.demos_box.z_mm") == "analysis.seating_bias.demos_held.z_mm"
     assert current_key("analysis.seating_bias.box_biased") == "analysis.seating_bias.box_biased"  # a whole name only
@@ -61,6 +125,16 @@ def test_the_upgrade_moves_old_keys_only_and_keeps_a_new_one():
     both = {"analysis": {"seating_bias": {"held_bias": 1, "box_bias": 2}}, "replay": {}}
     assert upgrade(both) == {"analysis": {"seating_bias": {"held_bias": 1}}, "replay": {}}
     assert both["analysis"]["seating_bias"]["box_bias"] == 2  # the caller's dict is left as it was
+    # ``*``: each element of a list; a renamed key's name only changes, in its place
+    assert (
+        current_key("replay.trials.3.penetration_by_pair_mm.pad-box")
+        == "replay.trials.3.penetration_by_pair_mm.pad-held"
+    )
+    assert current_key("replay.box_nominal.x_mm") == "replay.held_nominal.x_mm"
+    trials = {"replay": {"trials": [{"penetration_by_pair_mm": {"a": 0, "box-receptacle": 1, "z": 2}}, {}]}}
+    assert list(upgrade(trials)["replay"]["trials"][0]["penetration_by_pair_mm"]) == ["a", "held-fixed", "z"]
+    assert all(old.rsplit(".", 1)[0] == new.rsplit(".", 1)[0] for old, new in {**RENAMED, **CONFIG_RENAMED}.items())
+    assert set(CONFIG_RENAMED.items()) <= set(RENAMED.items())  # the replay's config keys are its summary's too
 
 
 def test_the_analysis_writes_and_says_no_box_name():
@@ -79,7 +153,9 @@ def test_the_analysis_writes_and_says_no_box_name():
             if re.search("box", n.value, re.I)
         ]
     assert not hits, "box names in the analysis' keys or wording:\n" + "\n".join(hits)
-    assert all("box" in old and "box" not in new for old, new in RENAMED.items())
+    assert all(
+        re.search("box|receptacle", old) and not re.search("box|receptacle", new) for old, new in RENAMED.items()
+    )
     # and the report's paragraphs name the task's parts
     old = upgrade(json.loads(OLD.read_text()))["analysis"]
     extra = {"seating_bias": {**old["seating_bias"], "t_seat_s": 1.0, "n_demos": 4}}

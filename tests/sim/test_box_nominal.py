@@ -42,9 +42,9 @@ def test_seat_start_is_where_the_planned_release_seats_the_box():
     np.testing.assert_allclose(seated[:2, 3], [0.0, 0.0], atol=2e-5)
     assert np.linalg.norm(g2[:2] - grasp[:2]) > 0.9e-3  # 'grasp' follows the shifted plan
     # the dispatcher: 'task' (the default) leaves the start to task.box_start; 'seat' and 'grasp' are the plan's
-    assert nominal_box_start(ReplayConfig(box_nominal="task"), t, q, d, T, TASK) is None
-    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(box_nominal="seat"), t, q, d, T, TASK), seat)
-    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(box_nominal="grasp"), t, q, d, T, TASK), grasp)
+    assert nominal_box_start(ReplayConfig(held_nominal="task"), t, q, d, T, TASK) is None
+    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(held_nominal="seat"), t, q, d, T, TASK), seat)
+    np.testing.assert_array_equal(nominal_box_start(ReplayConfig(held_nominal="grasp"), t, q, d, T, TASK), grasp)
 
 
 def test_by_default_the_box_starts_where_the_lab_puts_it_whatever_the_plan():
@@ -56,7 +56,7 @@ def test_by_default_the_box_starts_where_the_lab_puts_it_whatever_the_plan():
     t, q, d, T = placement.t, placement.q, placement.d, placement.T_R_S
     off = np.eye(4)
     off[:3, 3] = [2e-3, -1e-3, 0.0]
-    assert ReplayConfig().box_nominal == "task"
+    assert ReplayConfig().held_nominal == "task"
     assert nominal_box_start(ReplayConfig(), t, q, d, off @ T, TASK) is None
     assert np.linalg.norm(grasp_box_start(t, q, d, off @ T, TASK)[:2] - np.asarray(TASK.box_start[:2])) > 1.5e-3
     disp = np.array([1e-3, -2e-3, np.radians(2.0)])

@@ -41,9 +41,9 @@ def test_a_box_tumbling_off_the_rim_lands_shallower_at_the_finer_step(scripted):
     assert jam.checks["tilt_deg"] > 20 and plain.checks["tilt_deg"] > 20
     # the same contact material at both steps (one contact world): the finer step only shortens the
     # detection lag, so the corner lands shallower, but not within 0.1 mm (~0.12 mm; docs/concepts.md)
-    assert jam.penetration_by_pair_mm["box-receptacle"] < plain.penetration_by_pair_mm["box-receptacle"]
-    assert jam.penetration_by_pair_mm["box-receptacle"] <= 0.15
-    assert jam.penetration_by_pair_mm["pad-box"] <= 0.5
+    assert jam.penetration_by_pair_mm["held-fixed"] < plain.penetration_by_pair_mm["held-fixed"]
+    assert jam.penetration_by_pair_mm["held-fixed"] <= 0.15
+    assert jam.penetration_by_pair_mm["pad-held"] <= 0.5
     # only the landing runs at the finer step (the trial is 10.5 s, the box tumbles for < 1 s)
     assert 0.1 < jam.landing_refined_s < 1.5 and plain.landing_refined_s == 0.0
     assert seat.success and seat.landing_refined_s < 0.05

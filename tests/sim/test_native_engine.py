@@ -59,7 +59,7 @@ def test_native_agrees_with_python_on_paired_trials(paired):
     for a, b in zip(py[:2], nat[:2]):
         np.testing.assert_allclose(b.box_pose[-1, :3], a.box_pose[-1, :3], atol=1e-4)  # seated within 0.1 mm
         # penetration from MuJoCo contact sensors, every step: as stiff as the python engine's
-        assert b.penetration_by_pair_mm["box-receptacle"] <= 0.1 and b.penetration_by_pair_mm["pad-box"] <= 0.5
+        assert b.penetration_by_pair_mm["held-fixed"] <= 0.1 and b.penetration_by_pair_mm["pad-held"] <= 0.5
         assert abs(b.grip_penetration_mm - a.grip_penetration_mm) <= 0.15
         # the F/T sensor model on the per-step support reaction: tared, then the seated box's weight
         np.testing.assert_allclose(b.wrench[0, :3], 0.0, atol=0.06)

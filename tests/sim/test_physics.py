@@ -206,7 +206,14 @@ def test_an_ideal_sensor_is_exactly_the_tared_physics(scripted):
 def test_penetration_tracker_takes_the_deepest_contact_per_pair():
     m, d, idx = _scene(np.eye(4))
     cls = geom_classes(m, idx.gripper_geoms)
-    assert {CLASSES[c] for c in cls} >= {"table", "receptacle", "box", "pad", "gripper", "arm"}
+    assert {CLASSES[c] for c in cls} >= {
+        "table",
+        "fixed",
+        "held",
+        "pad",
+        "gripper",
+        "arm",
+    }  # bodies "receptacle", "box"
     track = PenetrationTracker(cls)
     box = m.body("box").id
     d.qpos[m.jnt_qposadr[m.joint("box_free").id] + 2] -= 0.0007  # sink the box 0.7 mm into the table
@@ -215,4 +222,4 @@ def test_penetration_tracker_takes_the_deepest_contact_per_pair():
         box in m.geom_bodyid[[d.contact[i].geom1 for i in range(d.ncon)] + [d.contact[i].geom2 for i in range(d.ncon)]]
     )
     track.update(d)
-    assert track.max_mm()["box-table"] == pytest.approx(0.7, abs=1e-6) and track.max_mm()["box-receptacle"] == 0.0
+    assert track.max_mm()["held-table"] == pytest.approx(0.7, abs=1e-6) and track.max_mm()["held-fixed"] == 0.0

@@ -72,8 +72,8 @@ def test_nominal_trial_seats_the_box(scripted):
     assert r.checks["released"]
     assert r.interventions == 0
     # stiff contacts: the box sinks <= 0.1 mm into the receptacle, the pads <= 0.5 mm into the box
-    assert r.penetration_by_pair_mm["box-receptacle"] <= 0.1 and r.penetration_by_pair_mm["pad-box"] <= 0.5
-    assert r.penetration_mm == r.penetration_by_pair_mm["box-receptacle"]
+    assert r.penetration_by_pair_mm["held-fixed"] <= 0.1 and r.penetration_by_pair_mm["pad-held"] <= 0.5
+    assert r.penetration_mm == r.penetration_by_pair_mm["held-fixed"]
     assert r.penetration_by_pair_mm["arm-environment"] == 0.0  # the nominal path touches nothing with the arm
     # the F/T sensor model: tared at rest, so the first samples are noise only (box mean of 10 samples)
     np.testing.assert_allclose(r.wrench[0, :3], 0.0, atol=0.06)
@@ -214,8 +214,8 @@ def test_stage_with_worker_pool(scripted, tmp_path):
     # a robot without errors puts the tool where the plan says at the grasp (tracking lag only)
     assert s["release"]["tool_grasp_mm_mean"] < 1.0 and s["trials"][0]["release"]["seat_mm"] >= 0
     # the summary says what the robot perceived: the default replay is blind, its box at task.box_start
-    assert s["perception"]["mode"] == "blind" and s["perception"]["box"] == "not observed"
-    assert s["box_nominal"]["source"] == "task" and s["box_nominal"]["x_mm"] == pytest.approx(1e3 * TASK.box_start[0])
+    assert s["perception"]["mode"] == "blind" and s["perception"]["held"] == "not observed"
+    assert s["held_nominal"]["source"] == "task" and s["held_nominal"]["x_mm"] == pytest.approx(1e3 * TASK.box_start[0])
     assert s["displacement"]["distribution"] == "normal" and s["displacement"]["pos_mm"] == 2.0
 
 

@@ -67,8 +67,9 @@ def test_study_refuses_a_bad_replay_override_in_one_line(tmp_path):
     placement, _ = scripted_task(TaskConfig(), robot_config(), time_scale=0.5, rate=50.0)
     ArtefactStore(tmp_path).save("placement", {"placement": placement}, config={}, config_hash="p0")
     for args, words in (
-        (["--replay", "box_nominal=middle"], ["replay.box_nominal", "middle", "'seat'"]),
-        (["--replay", "box_nominal"], ["expected KEY=VALUE"]),
+        (["--replay", "held_nominal=middle"], ["replay.held_nominal", "middle", "'seat'"]),
+        (["--replay", "held_nominal"], ["expected KEY=VALUE"]),
+        (["--replay", "box_nominal=grasp"], ["replay.box_nominal was renamed replay.held_nominal (issue 29)"]),
         (["--replay", "perception=mocap"], ["replay.perception=mocap", "expected the plain blind replay"]),
         (["--methods", "none"], ["two or more distinct calibration methods"]),
     ):

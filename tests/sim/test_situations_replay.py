@@ -39,7 +39,7 @@ def make_cfg(n=2, perception="blind", **situations):
         n_trials=n,
         workers=1,
         settle_s=0.5,
-        box_nominal="task",
+        held_nominal="task",
         perception=perception,
         situations=Situations(enabled=True, **situations),
     )
@@ -70,8 +70,8 @@ def exact_truth(placement):
 
 
 def test_draws_have_the_level_magnitude_in_varied_directions():
-    sits = draw_situations(Situations(box_mm=20, box_yaw_deg=15, receptacle_mm=50), 40, np.random.default_rng(0))
-    b = np.array([s.box for s in sits])
+    sits = draw_situations(Situations(held_mm=20, held_yaw_deg=15, receptacle_mm=50), 40, np.random.default_rng(0))
+    b = np.array([s.held for s in sits])
     r = np.array([s.receptacle for s in sits])
     np.testing.assert_allclose(np.hypot(b[:, 0], b[:, 1]), 0.02)
     np.testing.assert_allclose(np.abs(np.degrees(b[:, 2])), 15.0)
@@ -92,7 +92,7 @@ def test_a_moved_receptacle_moves_the_base_and_the_table_box_relative_to_R(scrip
     np.testing.assert_allclose(ts.T_R_S_est, ts.T_R_S_true, atol=1e-12)  # exact calibration, exact observation
     assert np.hypot(*(ts.T_R_S_true[:2, 3] - placement.T_R_S[:2, 3])) > 0.05
     # observed by the mocap: near the truth (marker noise), not equal to it
-    cfg = make_cfg(receptacle_mm=100, box_mm=20)
+    cfg = make_cfg(receptacle_mm=100, held_mm=20)
     ts = frames_for(cfg, plan, placement.T_R_S, sit, np.zeros(3), np.random.default_rng(0))
     e = se3_inv(ts.B0_true) @ ts.B0_obs
     assert 1e-6 < np.linalg.norm(e[:3, 3]) < 5e-4 and np.linalg.norm(so3_log(e[:3, :3])) < np.radians(0.5)
@@ -113,7 +113,7 @@ def test_box_moved_20mm_is_seated_by_the_moved_reference_and_missed_by_the_rigid
     """Real MuJoCo trials: the box 20 mm / 15 deg away; the reference that follows the observed box seats it, the
     reference kept in {R} misses it."""
     placement, ref = scripted
-    cfg = make_cfg(n=1, box_mm=20, box_yaw_deg=15)
+    cfg = make_cfg(n=1, held_mm=20, held_yaw_deg=15)
     plan = make_plan(placement, cfg.replay)
     results, s = run_situations(
         cfg,
@@ -134,7 +134,7 @@ def test_box_moved_20mm_is_seated_by_the_moved_reference_and_missed_by_the_rigid
 
 def test_an_unreachable_box_is_reported_infeasible_and_not_run(scripted):
     placement, ref = scripted
-    cfg = make_cfg(n=2, box_mm=700)
+    cfg = make_cfg(n=2, held_mm=700)
     plan = make_plan(placement, cfg.replay)
     results, s = run_situations(
         cfg,
@@ -193,8 +193,8 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
         "replay.n_trials=2",
         "replay.workers=1",
         "replay.situations.enabled=true",
-        "replay.situations.box_mm=20",
-        "replay.situations.box_yaw_deg=15",
+        "replay.situations.held_mm=20",
+        "replay.situations.held_yaw_deg=15",
         "replay.situations.observe_displacement=true",
         f"cache_dir={tmp_path / 'cache'}",
     ]
@@ -223,7 +223,7 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     assert r.returncode == 0, r.stderr
     table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
     assert table["tpgmm"]["successes"] == 2 and table["tpgmm"]["n"] == 2 and table["gmr"]["successes"] == 0
-    assert table["tpgmm"]["box_mm"] == 20 and table["tpgmm"]["where"] == "inside"
+    assert table["tpgmm"]["held_mm"] == 20 and table["tpgmm"]["where"] == "inside"
     # what each regressor observed, in the table: the box (and here the displacement); gmr does not use it
     assert table["tpgmm"]["observes"] == "box + displacement; uses it"
     assert table["gmr"]["observes"] == "box + displacement; does not use the box"
@@ -275,7 +275,7 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
     from lfd.sim.situation_references import Resolver
 
     placement, ref = scripted
-    cfg = make_cfg(n=4, box_mm=20, box_yaw_deg=15, receptacle_mm=50)
+    cfg = make_cfg(n=4, held_mm=20, held_yaw_deg=15, receptacle_mm=50)
     plan = make_plan(placement, cfg.replay)
     rng = np.random.default_rng(3)
     sits = draw_situations(cfg.replay.situations, 3, rng)
@@ -311,7 +311,7 @@ def test_the_trials_displacement_is_unobserved_unless_asked(scripted, observe):
     tol = 5e-4 if observe else 1e-12  # the mocap's noise, or the exact frame
     seen = {}
     for flag in (False, True):
-        cfg = make_cfg(box_mm=20, observe=observe, observe_displacement=flag)
+        cfg = make_cfg(held_mm=20, observe=observe, observe_displacement=flag)
         plan = make_plan(placement, cfg.replay)
         sit = draw_situations(cfg.replay.situations, 1, np.random.default_rng(1))[0]
         ts = frames_for(cfg, plan, placement.T_R_S, sit, disp, np.random.default_rng(0))
@@ -331,7 +331,7 @@ def test_perceiving_and_blind_select_different_references(scripted):
     assert follows_box("tpgmm", "blind") == "regenerated" and follows_box("oracle", "blind") == "moved"
     cfg = make_cfg(perception="mocap")
     sc = perceiving(cfg.replay.situations)
-    assert sc.enabled and sc.observe_displacement and not (sc.box_mm or sc.receptacle_mm)
+    assert sc.enabled and sc.observe_displacement and not (sc.held_mm or sc.receptacle_mm)
     plan = make_plan(placement, cfg.replay)
     disp = np.array([0.008, 0.003, np.radians(3.0)])
     sit = draw_situations(sc, 1, np.random.default_rng(0))[0]
@@ -345,7 +345,7 @@ def test_perceiving_and_blind_select_different_references(scripted):
     np.testing.assert_allclose(seen.p[0], D[:3, :3] @ ref.p[0] + D[:3, 3], atol=1e-12)
     assert np.linalg.norm(seen.p[0] - ref.p[0]) > 7e-3  # the displacement, seen
     # the summary says which ran
-    assert observes("gmr", "blind", None)["box"] == "not observed"
+    assert observes("gmr", "blind", None)["held"] == "not observed"
     o = observes("gmr", "mocap", sc)
     assert o["mode"] == "mocap" and o["displacement_observed"] and "moved" in o["reference"] and not o["situated"]
 

@@ -88,7 +88,7 @@ def test_stage_result_summary_and_artefacts(short_run):
     # the demonstration world's contacts are stiff: the measured penetration per pair is in the summary (the
     # pads' deepest on a box grasped turned by the person's perception error, a corner pressed into a pad)
     pen = s["penetration_by_pair_mm"]
-    assert pen["box-receptacle"] <= 0.1 and pen["pad-box"] <= 0.6 and pen["box-table"] > 0
+    assert pen["held-fixed"] <= 0.1 and pen["pad-held"] <= 0.6 and pen["held-table"] > 0
     assert "1000 Hz" in s["ft_sensor"]["model"]
     assert s["all_inserted"] is True and len(s["tau_z_peak_Nm"]) == 2 and min(s["tau_z_peak_Nm"]) > 0.15
     assert 0.02 <= s["dropout_frac"] < 0.04

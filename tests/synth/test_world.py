@@ -41,7 +41,7 @@ def test_box_ends_seated_and_wrench_shows_insertion_and_twist(world_and_trial):
     theta = np.abs(np.arctan2(T_G_B[:, 1, 0], T_G_B[:, 0, 0]))
     theta = np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2))
     across = task.box_size * (np.cos(theta) + np.sin(theta))
-    sink = 2e-3 * sim.penetration_by_pair_mm["pad-box"]
+    sink = 2e-3 * sim.penetration_by_pair_mm["pad-held"]
     # (between the box's width and its turned width: how far a corner reaches across a pad varies with theta
     # and the pad's size, so the lower bound is the width itself)
     assert np.all(sim.d_G[carry] <= across + 0.1e-3) and np.all(sim.d_G[carry] >= task.box_size - sink - 0.1e-3)

@@ -62,6 +62,29 @@ def test_no_box_specific_name_or_number_outside_the_box_in_box_module():
     ]
     assert not hits, "the box's names read off a task:\n" + "\n".join(hits)
     assert not hasattr(PegInHole(), "box_size")  # no aliases: a name a task does not define is an error
+    # nor the box's names in config keys and contact labels that hold for any task (issue 29): only the
+    # table of renamed keys names them (lfd/summary_keys.py, so that old ones are refused or upgraded)
+    old = re.compile(
+        r"\bbox_nominal\b|\bbox_mm\b|\bbox_yaw_deg\b|\bbox-(receptacle|table)\b|\b(pad|gripper)-box\b|gripper-receptacle"
+    )
+    hits = [
+        f"{p.relative_to(LFD.parent)}:{i}: {line.strip()}"
+        for p in sorted([*LFD.rglob("*.py"), *(LFD.parent / "conf").rglob("*.yaml")])
+        if p.relative_to(LFD.parent).as_posix() not in ("lfd/world/tasks/box_in_box.py", "lfd/summary_keys.py")
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if old.search(line)
+    ]
+    assert not hits, "the box's names in generic config keys or contact labels:\n" + "\n".join(hits)
+    found = (
+        "replay.box_nominal=seat",
+        "situations.box_mm: 5",
+        "box_yaw_deg",
+        '"box-receptacle"',
+        "pad-box",
+        "box-table",
+    )
+    assert all(old.search(s) for s in (*found, "gripper-box", "gripper-receptacle"))  # the pattern finds them
+    assert not old.search("held_nominal held_mm pad-held held-fixed box_size box_geom receptacle_mm box-in-box")
 
 
 def test_tasks_are_a_registered_kind_selected_by_name():

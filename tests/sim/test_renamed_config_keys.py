@@ -1,0 +1,47 @@
+"""The replay's config keys renamed from the box's names to the generic ones (issue 29): a user's old key is
+refused in one line naming the new one (command line, config file, Python), a finished run's saved config
+is read under today's names."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+from pydantic import ValidationError
+
+from lfd.composition import compose_checked
+from lfd.sim.config import ReplayConfig
+from lfd.summary_keys import CONFIG_RENAMED, upgrade
+
+
+def _lfd(lfd_cli, cwd, *args):
+    return subprocess.run([lfd_cli, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def test_the_command_refuses_an_old_key_in_one_line_naming_the_new_one(lfd_cli, tmp_path):
+    conf = tmp_path / "conf" / "replay"
+    conf.mkdir(parents=True)
+    (conf / "old.yaml").write_text("box_nominal: seat\n")  # a project's config file written before the rename
+    for args, old, new in (
+        (["replay.box_nominal=seat"], "replay.box_nominal", "replay.held_nominal"),
+        (["-m", "replay.situations.box_mm=0,5"], "replay.situations.box_mm", "replay.situations.held_mm"),
+        (["replay.situations.box_yaw_deg=10"], "replay.situations.box_yaw_deg", "replay.situations.held_yaw_deg"),
+        (["replay=old"], "replay.box_nominal", "replay.held_nominal"),
+    ):
+        r = _lfd(lfd_cli, tmp_path, *args, f"run_dir={tmp_path / 'run'}")
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.strip() == f"lfd: config error: {old} was renamed {new} (issue 29)", r.stderr
+    assert not (tmp_path / "run").exists()  # refused before any work
+
+
+def test_the_new_keys_are_read_and_an_old_runs_saved_config_upgrades():
+    cfg = compose_checked(
+        ["replay.held_nominal=seat", "replay.situations.held_mm=5", "replay.situations.held_yaw_deg=10"]
+    )
+    assert cfg.replay.held_nominal == "seat" and cfg.replay.situations.held_mm == 5
+    with pytest.raises(ValidationError, match=r"replay.box_nominal was renamed replay.held_nominal \(issue 29\)"):
+        ReplayConfig(box_nominal="grasp")  # the Python API (lfd.replay_trial(replay={...})) says the same
+    saved = {"replay": {"box_nominal": "grasp", "situations": {"box_mm": 20.0, "box_yaw_deg": 15.0}}}
+    rep = ReplayConfig(**upgrade(saved, CONFIG_RENAMED)["replay"])  # a stage manifest's config (lfd.studies.robots)
+    assert (rep.held_nominal, rep.situations.held_mm, rep.situations.held_yaw_deg) == ("grasp", 20.0, 15.0)
+    assert saved["replay"]["box_nominal"] == "grasp"  # the caller's dict as it was
