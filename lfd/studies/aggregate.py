@@ -60,7 +60,7 @@ from lfd.studies.aggregate_common import _cell, _get, _md
 from lfd.studies.aggregate_paired import _trials, paired, paired_md
 from lfd.studies.aggregate_pooled import plot_pooled, pool, pooled_md
 from lfd.studies.pooled_outcomes import write_pooled_outcomes
-from lfd.summary_keys import current_key, upgrade
+from lfd.summary_keys import CONFIG_RENAMED, current_key, upgrade
 
 DEFAULT_METRICS = [
     "replay.success_rate",
@@ -93,7 +93,9 @@ def _overrides(job: Path) -> dict[str, str]:
         return {}
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
         _fail(f, "expected a list of override strings like 'key=value'")
-    return dict(o.split("=", 1) for o in overrides if "=" in o and not o.startswith("hydra"))
+    # a sweep made before a config key was renamed: its column under today's name, beside today's sweeps
+    pairs = (o.split("=", 1) for o in overrides if "=" in o and not o.startswith("hydra"))
+    return {current_key(k, CONFIG_RENAMED): v for k, v in pairs}
 
 
 def _summary(job: Path) -> dict | None:

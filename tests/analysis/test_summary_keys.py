@@ -75,7 +75,7 @@ def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_th
     old["replay"]["situations"] = OLD_SITUATIONS
     job = tmp_path / "sweep" / "0"
     (job / ".hydra").mkdir(parents=True)
-    (job / ".hydra" / "overrides.yaml").write_text("- regressor=tpgmm\n")
+    (job / ".hydra" / "overrides.yaml").write_text("- regressor=tpgmm\n- replay.situations.box_mm=20\n")
     (job / "summary.json").write_text(json.dumps(old))
     s = lfd.load_run(job).summary
     rep, was = s["replay"], old["replay"]
@@ -102,6 +102,7 @@ def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_th
     assert aggregate.main([str(tmp_path / "sweep"), "--metrics", old_key]) == 0
     with open(tmp_path / "sweep" / "aggregate.csv") as fh:
         (row,) = list(csv.DictReader(fh))
+    assert aggregate._overrides(job) == {"regressor": "tpgmm", "replay.situations.held_mm": "20"}  # a sweep's column
     assert float(row["replay.penetration_by_pair_mm.held-table"]) == pytest.approx(
         was["penetration_by_pair_mm"]["box-table"], rel=1e-3
     )
