@@ -442,9 +442,7 @@ def bench_situations_resolve(n: int = 30, n_alone: int = 8, rounds: int = 2) -> 
     discover([])
     task, robot_cfg = TaskConfig(), robot_config()
     placement, ref = scripted_task(task, robot_cfg)
-    replay = ReplayConfig(
-        situations=Situations(enabled=True, held_mm=20, held_yaw_deg=15, receptacle_mm=100, observe=False)
-    )
+    replay = ReplayConfig(situations=Situations(enabled=True, held_mm=20, held_yaw_deg=15, fixed_mm=100, observe=False))
     cfg = SimpleNamespace(
         task=task,
         robot=robot_cfg,

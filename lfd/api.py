@@ -46,8 +46,8 @@ from lfd.pipeline import run as _run_pipeline
 from lfd.placement.optimisers import CRITERIA, PlacementCriteria
 from lfd.placement.problem import PlacementProblem, base_matrix
 from lfd.safe_io import read_bytes
-from lfd.sim.box_start import nominal_box_start
 from lfd.sim.config import ReplayConfig
+from lfd.sim.held_start import nominal_held_start
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.pool import run_trials
 from lfd.stages import NAMES as STAGE_NAMES
@@ -347,7 +347,7 @@ def replay_trial(
     rep = replay if isinstance(replay, BaseModel) else ReplayConfig(**(replay or {}))
     ctrl = controller if isinstance(controller, dict) else {"name": controller}
     ctrl = registry.validate_section("controller", ctrl)
-    box_start = nominal_box_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
+    box_start = nominal_held_start(rep, t, q, d, T_R_S, task_cfg, robot_cfg)  # as the replay stage
     room = release_room_s(task_cfg)  # a felt release's held clock (the replay stage's room)
     plan = ReplayPlan(
         task=task_cfg,

@@ -5,7 +5,9 @@ file under today's names, while a user's old config key is refused in one line n
 lfd once called the held part "box" and the fixed part "receptacle" in its keys and contact labels
 (issue 29: a task's parts have the task's names, the keys the generic ones). A rename is one more entry
 of ``RENAMED`` (summary keys) or ``CONFIG_RENAMED`` (config keys): old dotted key -> new, the two
-differing in their last name only; ``*`` in a key stands for each element of a list.
+differing in their last name only; ``*`` in a key stands for each element of a list. A value that was
+renamed (the perception labels, a grouping key of lfd.studies.generalisation) is one entry of
+``VALUES_RENAMED``: dotted key (today's name) -> {old value: new value}.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ CONFIG_RENAMED: dict[str, str] = {
     "replay.box_nominal": "replay.held_nominal",
     "replay.situations.box_mm": "replay.situations.held_mm",
     "replay.situations.box_yaw_deg": "replay.situations.held_yaw_deg",
+    "replay.situations.receptacle_mm": "replay.situations.fixed_mm",
+    "replay.situations.receptacle_yaw_deg": "replay.situations.fixed_yaw_deg",
 }
 
 RENAMED: dict[str, str] = {
@@ -35,8 +39,22 @@ RENAMED: dict[str, str] = {
     **CONFIG_RENAMED,  # replay.box_nominal (where the part started) and the situations' config copy
     "replay.situations.trials.*.box_mm": "replay.situations.trials.*.held_mm",
     "replay.situations.trials.*.box_yaw_deg": "replay.situations.trials.*.held_yaw_deg",
-    "replay.perception.box": "replay.perception.held",
-    "replay.situations.perception.box": "replay.situations.perception.held",
+    "replay.situations.trials.*.receptacle_mm": "replay.situations.trials.*.fixed_mm",
+    "replay.situations.trials.*.receptacle_yaw_deg": "replay.situations.trials.*.fixed_yaw_deg",
+    "replay.situations.trials.*.box_obs_err_mm": "replay.situations.trials.*.held_obs_err_mm",
+    "replay.situations.trials.*.box_obs_err_deg": "replay.situations.trials.*.held_obs_err_deg",
+    "replay.situations.box_obs_err_mm_mean": "replay.situations.held_obs_err_mm_mean",
+    "replay.trials.*.gripper_touched_receptacle": "replay.trials.*.gripper_touched_fixed",
+    "replay.gripper_touched_receptacle_trials": "replay.gripper_touched_fixed_trials",
+    **{
+        f"replay.displacement.demonstrated.box_{k}": f"replay.displacement.demonstrated.held_{k}"
+        for k in ("offset_mm", "deg", "spread_mm", "spread_deg")
+    },
+    **{
+        f"{where}.perception.{old}": f"{where}.perception.{new}"
+        for where in ("replay", "replay.situations")
+        for old, new in (("box", "held"), ("receptacle", "fixed"))
+    },
     **{
         f"{where}.{old}": f"{where}.{new}"
         for where in (
@@ -46,6 +64,29 @@ RENAMED: dict[str, str] = {
         )
         for old, new in CONTACT_LABELS.items()
     },
+}
+
+
+# what the robot saw and did with it (lfd.sim.situations.observes: "label", a table's cell and the
+# generalisation study's grouping key; "reference"), in the words of the held part
+_SEEN = {
+    "box + displacement": "held part + displacement",
+    "box, not the displacement": "held part, not the displacement",
+}
+_USES = {"uses it": "uses it", "does not use the box": "does not use the held part"}
+_LABELS = {f"{a}; {b}": f"{c}; {d}" for a, c in _SEEN.items() for b, d in _USES.items()}
+_REFERENCES = {
+    "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp": (
+        "moved rigidly by the observed held part's offset from where the plan grasps it, until the grasp"
+    ),
+    "fixed in {R} (does not use the box); re-solved at the observed base": (
+        "fixed in {R} (does not use the held part); re-solved at the observed base"
+    ),
+}
+VALUES_RENAMED: dict[str, dict[str, str]] = {
+    f"{where}.perception.{key}": values
+    for where in ("replay", "replay.situations")
+    for key, values in (("label", _LABELS), ("reference", _REFERENCES))
 }
 
 
@@ -78,11 +119,24 @@ def _places(d, parts: list[str]):
         yield from _places(kid, rest)
 
 
+def _old_values(d, values: dict[str, dict[str, str]]):
+    """(parent dict, key, new value) of each renamed value in ``d`` (keys as today's)."""
+    for dotted, table in values.items():
+        for parent, key in _places(d, dotted.split(".")):
+            v = parent[key]
+            if isinstance(v, str) and v in table:
+                yield parent, key, table[v]
+
+
 def upgrade(summary: dict, renamed: dict[str, str] = RENAMED) -> dict:
     """``summary`` under today's keys: a copy with each old key moved to its new name (where both are
-    there, the new one stays); the summary itself when it has no old key. ``renamed=CONFIG_RENAMED``
-    upgrades a run's saved config (a stage manifest's ``config``)."""
-    if not any(next(_places(summary, old.split(".")), None) for old in renamed):
+    there, the new one stays), and each renamed value (``VALUES_RENAMED``) given today's words; the summary
+    itself when it has neither. ``renamed=CONFIG_RENAMED`` upgrades a run's saved config (a stage manifest's
+    ``config``: its values stay)."""
+    values = VALUES_RENAMED if renamed is RENAMED else {}
+    if not any(next(_places(summary, old.split(".")), None) for old in renamed) and not next(
+        _old_values(summary, values), None
+    ):
         return summary
     out = copy.deepcopy(summary)
     for old, new in renamed.items():
@@ -94,6 +148,8 @@ def upgrade(summary: dict, renamed: dict[str, str] = RENAMED) -> dict:
                 items = list(parent.items())
                 parent.clear()
                 parent.update((new_key if k == key else k, v) for k, v in items)
+    for parent, key, new in list(_old_values(out, values)):
+        parent[key] = new
     return out
 
 

@@ -48,8 +48,8 @@ class Randomise(Params):
 
 
 class Situations(Params):
-    """New task situations per trial (off by default): the box start moved from its nominal start and the
-    receptacle moved on the table, observed by the mocap, the reference regenerated for the observed
+    """New task situations per trial (off by default): the held part's start moved from its nominal start and
+    the fixed part moved on the table, observed by the mocap, the reference regenerated for the observed
     frames and PMP re-solved at the robot's fixed base (``lfd.sim.situations``)."""
 
     enabled: bool = Field(False, description="draw a situation per trial (false: every trial in the nominal one)")
@@ -63,19 +63,19 @@ class Situations(Params):
     held_yaw_deg: float = Field(
         0.0, ge=0, le=180, description="held part's start turned by this, sign drawn per trial, deg"
     )
-    receptacle_mm: float = Field(
+    fixed_mm: float = Field(
         0.0,
         ge=0,
         le=1000,
-        description="receptacle moved this far on the table (x, y in {W}), in a direction drawn per trial, mm",
+        description="fixed part moved this far on the table (x, y in {W}), in a direction drawn per trial, mm",
     )
-    receptacle_yaw_deg: float = Field(
-        0.0, ge=0, le=180, description="receptacle turned about its vertical by this, sign drawn per trial, deg"
+    fixed_yaw_deg: float = Field(
+        0.0, ge=0, le=180, description="fixed part turned about its vertical by this, sign drawn per trial, deg"
     )
     observe: bool = Field(
         True,
         description="the frames the reference and the base are computed for are the mocap's "
-        "estimates (box and receptacle markers at rest with noise, one rigid fit each); false = the "
+        "estimates (held and fixed parts' markers at rest with noise, one rigid fit each); false = the "
         "true frames",
     )
     observe_displacement: bool = Field(
@@ -99,6 +99,14 @@ class Situations(Params):
         description="mocap rate, Hz (null: demos.mocap_hz of the synthetic demonstrations; recorded ones: its default)",
     )
     seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay-situations'))")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        """A key renamed in issue 29 given to the section itself (``Situations(**old)``): one line naming the new key."""
+        if isinstance(data, dict) and (msg := renamed_config_key(data, "replay.situations")):
+            raise ValueError(msg)
+        return data
 
 
 class ReplayConfig(Params):

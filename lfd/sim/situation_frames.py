@@ -1,5 +1,5 @@
-"""The situations of a situated replay, drawn and seen (``lfd.sim.situations`` runs them): the box and
-receptacle moves drawn per trial, the box at rest as a frame in {R}, and each trial's true and
+"""The situations of a situated replay, drawn and seen (``lfd.sim.situations`` runs them): the held and
+fixed parts' moves drawn per trial, the box at rest as a frame in {R}, and each trial's true and
 mocap-observed frames (markers with noise, one rigid fit) in the trial's {R}.
 """
 
@@ -23,14 +23,14 @@ def draw_situations(cfg: Situations, n: int, rng: np.random.Generator) -> list[S
     out = []
     for a, sa, b, sb in u:
         yb = np.radians(cfg.held_yaw_deg) * (1.0 if sa < 0.5 else -1.0)
-        yr = np.radians(cfg.receptacle_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
+        yr = np.radians(cfg.fixed_yaw_deg) * (1.0 if sb < 0.5 else -1.0)
         ang_b, ang_r = 2 * np.pi * a, 2 * np.pi * b
         out.append(
             Situation(
                 held=(cfg.held_mm * 1e-3 * np.cos(ang_b), cfg.held_mm * 1e-3 * np.sin(ang_b), float(yb)),
-                receptacle=(
-                    cfg.receptacle_mm * 1e-3 * np.cos(ang_r),
-                    cfg.receptacle_mm * 1e-3 * np.sin(ang_r),
+                fixed=(
+                    cfg.fixed_mm * 1e-3 * np.cos(ang_r),
+                    cfg.fixed_mm * 1e-3 * np.sin(ang_r),
                     float(yr),
                 ),
             )

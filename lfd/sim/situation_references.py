@@ -14,8 +14,8 @@ from lfd.errors import InputError
 from lfd.geometry import se3_inv, so3_exp, so3_log
 from lfd.kinematics.costs import make_cost
 from lfd.kinematics.robot import load_robot
-from lfd.sim.box_start import grasp_box_start, seat_box_start
 from lfd.sim.gripper_command import grasp_levels, grasp_state
+from lfd.sim.held_start import grasp_held_start, seat_held_start
 from lfd.sim.situation_frames import TrialSituation, box_frame
 from lfd.stats.tpgmm_model import TPGMM
 from lfd.types import Reference
@@ -78,12 +78,12 @@ class Regenerator:
 
 def expected_box(cfg, placement, fallback: np.ndarray) -> np.ndarray:
     """(4, 4) the box the nominal plan grasps: the start its planned grasp and release seat exactly
-    (:func:`lfd.sim.box_start.seat_box_start`; the robot's own plan, no truth), else centred under the planned
+    (:func:`lfd.sim.held_start.seat_held_start`; the robot's own plan, no truth), else centred under the planned
     grasp, else ``fallback`` [x, y, yaw] (a plan that never closes)."""
     args = (placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot)
-    start = seat_box_start(*args, cfg.replay)
+    start = seat_held_start(*args, cfg.replay)
     if start is None:
-        start = grasp_box_start(*args, cfg.replay)
+        start = grasp_held_start(*args, cfg.replay)
     return box_frame(cfg.task, fallback if start is None else start)
 
 

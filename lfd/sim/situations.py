@@ -1,8 +1,8 @@
-"""Replay trials in new situations (section ``replay.situations``): the box elsewhere, the receptacle moved.
+"""Replay trials in new situations (section ``replay.situations``): the held part elsewhere, the fixed part moved.
 
 Per trial a :class:`lfd.world.situations.Situation` is drawn: the held part's start moved by ``held_mm`` in a
 random direction and turned by +-``held_yaw_deg`` from its nominal start (in the nominal {R}), the
-receptacle moved by ``receptacle_mm`` on the table and turned by +-``receptacle_yaw_deg`` (in {W}).
+fixed part (the receptacle) moved by ``fixed_mm`` on the table and turned by +-``fixed_yaw_deg`` (in {W}).
 Everything in lfd is expressed in {R}, and the scene's receptacle stays where the task has it: a moved
 receptacle is the robot base and the table-fixed box moved rigidly by the inverse move relative to
 {R} (the same physics; the simulated robot stands at T_R_S_true' = M^-1 T_R_S_true, M = the move).
@@ -19,7 +19,7 @@ calibrated base moved by the observed receptacle move). For those frames:
   (gmr's fit), and with ``replay.perception=mocap`` every other regressor, moves the reference rigidly by
   the observed box's offset from the box the nominal plan grasps (:func:`expected_box`) until the grasp
   and blends back into {R} over the first half of the carry (:func:`oracle_reference`); without
-  perception any other regressor keeps its one reference in {R} (it does not use the box);
+  perception any other regressor keeps its one reference in {R} (it does not use the held part);
 - PMP re-solves at the (fixed, estimated) base, warm-started from the nominal solution's first
   posture, all trials in one batched solve (candidate i: trial i's base and reference); a solution
   off the reference (the placement's ``err_pos_max_mm`` / ``err_rot_max_deg`` after the
@@ -67,8 +67,8 @@ def perceiving(sc: Situations) -> Situations:
             "enabled": True,
             "held_mm": 0.0,
             "held_yaw_deg": 0.0,
-            "receptacle_mm": 0.0,
-            "receptacle_yaw_deg": 0.0,
+            "fixed_mm": 0.0,
+            "fixed_yaw_deg": 0.0,
             "observe_displacement": True,
         }
     )
@@ -76,7 +76,7 @@ def perceiving(sc: Situations) -> Situations:
 
 def follows_box(regressor: str, perception: str) -> str | None:
     """How a regressor's reference uses the observed box: 'regenerated' (tpgmm), 'moved' (oracle; any with
-    perception=mocap), None (it does not use the box)."""
+    perception=mocap), None (it does not use the held part)."""
     if regressor == "tpgmm":
         return "regenerated"
     return "moved" if regressor == "oracle" or perception == "mocap" else None
@@ -96,7 +96,7 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
             "situated": False,
             "held": "not observed",
             "displacement_observed": False,
-            "receptacle": "not observed (the calibrated base)",
+            "fixed": "not observed (the calibrated base)",
             "reference": ref,
             "label": "blind",
         }
@@ -104,19 +104,19 @@ def observes(regressor: str, perception: str, sc: Situations | None) -> dict:
     f = follows_box(regressor, perception)
     ref = {
         "regenerated": "tpgmm regenerated for the observed {B0} and {R}",
-        "moved": "moved rigidly by the observed box's offset from the box the plan grasps, until the grasp",
-        None: "fixed in {R} (does not use the box); re-solved at the observed base",
+        "moved": "moved rigidly by the observed held part's offset from where the plan grasps it, until the grasp",
+        None: "fixed in {R} (does not use the held part); re-solved at the observed base",
     }[f]
-    moved = bool(sc.held_mm or sc.held_yaw_deg or sc.receptacle_mm or sc.receptacle_yaw_deg)
-    seen = "box + displacement" if sc.observe_displacement else "box, not the displacement"
+    moved = bool(sc.held_mm or sc.held_yaw_deg or sc.fixed_mm or sc.fixed_yaw_deg)
+    seen = "held part + displacement" if sc.observe_displacement else "held part, not the displacement"
     return {
         "mode": perception,
         "situated": moved,
         "held": how,
         "displacement_observed": bool(sc.observe_displacement),
-        "receptacle": how,
+        "fixed": how,
         "reference": ref,
-        "label": f"{seen}; {'uses it' if f else 'does not use the box'}",
+        "label": f"{seen}; {'uses it' if f else 'does not use the held part'}",
     }  # a table's cell
 
 
@@ -154,7 +154,7 @@ def within_spread(cfg, sit: Situation) -> bool | None:
         return None
     bs, rs = cfg.task.held_spread, cfg.task.fixed_spread
     tol = 1e-9
-    b, r = np.asarray(sit.held), np.asarray(sit.receptacle)
+    b, r = np.asarray(sit.held), np.asarray(sit.fixed)
     return bool(
         np.all(np.abs(b[:2]) <= bs[0] + tol)
         and abs(np.degrees(b[2])) <= bs[1] + tol
@@ -224,11 +224,11 @@ def run_situations(
             "trial": i,
             "held_mm": [float(1e3 * v) for v in sit.held[:2]],
             "held_yaw_deg": float(np.degrees(sit.held[2])),
-            "receptacle_mm": [float(1e3 * v) for v in sit.receptacle[:2]],
-            "receptacle_yaw_deg": float(np.degrees(sit.receptacle[2])),
+            "fixed_mm": [float(1e3 * v) for v in sit.fixed[:2]],
+            "fixed_yaw_deg": float(np.degrees(sit.fixed[2])),
             "within_demonstrated": within_spread(cfg, sit),
-            "box_obs_err_mm": float(1e3 * np.linalg.norm(e_obs[:3, 3])),
-            "box_obs_err_deg": float(np.degrees(np.linalg.norm(so3_log(e_obs[:3, :3])))),
+            "held_obs_err_mm": float(1e3 * np.linalg.norm(e_obs[:3, 3])),
+            "held_obs_err_deg": float(np.degrees(np.linalg.norm(so3_log(e_obs[:3, :3])))),
             "feasible": reason == "ok",
             "reason": reason,
             **err,
@@ -277,7 +277,7 @@ def run_situations(
         "success_rate": (k / len(feas)) if feas else None,
         "within_demonstrated": inside[0] if inside and all(v == inside[0] for v in inside) else None,
         "in_hand_mm_mean_seated": float(np.mean(hands)) if hands else None,
-        "box_obs_err_mm_mean": float(np.mean([p["box_obs_err_mm"] for p in per])) if per else None,
+        "held_obs_err_mm_mean": float(np.mean([p["held_obs_err_mm"] for p in per])) if per else None,
         "resolve_s": round(resolve_s, 3),
         "resolve_s_per_trial": round(resolve_s / n, 4) if n else None,
         "trials": per,

@@ -93,7 +93,7 @@ def replay_outcomes(ctx, inputs) -> dict | None:
         "final_y_mm": rep.box_pose[:, -1, 1] * 1e3,
     }
     sit = cfg.replay.situations
-    moved = sit.enabled and (sit.receptacle_mm > 0 or sit.receptacle_yaw_deg > 0)
+    moved = sit.enabled and (sit.fixed_mm > 0 or sit.fixed_yaw_deg > 0)
     perceived = cfg.replay.perception == "mocap"  # each trial re-planned for the box it saw
     hand = (
         None
@@ -101,7 +101,7 @@ def replay_outcomes(ctx, inputs) -> dict | None:
         else in_hand(ctx, inputs, rep, None if bias is None else np.asarray(bias["in_hand_T_G_B"]))
     )
     if moved:  # each trial's base moved relative to {R}: replay.situations has each trial's own in-hand offset
-        notes.append("replay.situations moved the receptacle: no in-hand offsets here (replay.situations.trials)")
+        notes.append("replay.situations moved the fixed part: no in-hand offsets here (replay.situations.trials)")
     elif perceived:
         notes.append(
             "replay.perception=mocap re-plans each trial: no in-hand offsets against the nominal plan here "

@@ -13,7 +13,7 @@ from lfd.calibration.core import retarget
 from lfd.calibration.methods import numpy_kinematics
 from lfd.control.felt_release import release_room_s
 from lfd.kinematics.robot import RobotModel
-from lfd.sim.box_start import nominal_box_start
+from lfd.sim.held_start import nominal_held_start
 from lfd.sim.plan import ReplayPlan
 from lfd.sim.true_arm import draw_sim_robot
 from lfd.world.scene import T_W_R
@@ -38,7 +38,7 @@ def prepare_plan(cfg, placement, cal, seed: int = 0, truth=None, reference=None)
         q_hat, err = retarget(fk, jac, q_hat, placement.T_R_S, cal.T_R_S)
         retarget_err = float(err.max())
     qd_hat = np.gradient(q_hat, placement.t, axis=0) if len(placement.t) > 1 else np.zeros_like(q_hat)
-    box_start = nominal_box_start(
+    box_start = nominal_held_start(
         cfg.replay, placement.t, placement.q, placement.d, placement.T_R_S, cfg.task, cfg.robot
     )
     replay = cfg.replay

@@ -160,8 +160,8 @@ def summarize(
             "sim_s": float(r.sim_s),
             "penetration_by_pair_mm": r.penetration_by_pair_mm,
             "landing_refined_s": float(r.landing_refined_s),
-            # a finger on the receptacle: the F/T sensor then reads its push too, not only the box's
-            "gripper_touched_receptacle": bool(r.contact_steps.get("gripper-fixed", 0) > 0),
+            # a finger on the fixed part: the F/T sensor then reads its push too, not only the held part's
+            "gripper_touched_fixed": bool(r.contact_steps.get("gripper-fixed", 0) > 0),
             **ins_trials[i],
         }
         if r.randomised:
@@ -208,7 +208,7 @@ def summarize(
             lab: float(max(r.penetration_by_pair_mm.get(lab, 0.0) for r in results))
             for lab in results[0].penetration_by_pair_mm
         },
-        "gripper_touched_receptacle_trials": int(sum(t["gripper_touched_receptacle"] for t in trials)),
+        "gripper_touched_fixed_trials": int(sum(t["gripper_touched_fixed"] for t in trials)),
         "calibration": cal_summary,
         **extra,
     }
@@ -275,10 +275,10 @@ def displacement_summary(dcfg, spread) -> dict:
     }
     if spread is not None:
         out["demonstrated"] = {
-            "box_offset_mm": 1e3 * spread.sigma_m,
-            "box_deg": spread.sigma_deg,
-            "box_spread_mm": 1e3 * spread.spread_m,
-            "box_spread_deg": spread.spread_deg,
+            "held_offset_mm": 1e3 * spread.sigma_m,
+            "held_deg": spread.sigma_deg,
+            "held_spread_mm": 1e3 * spread.spread_m,
+            "held_spread_deg": spread.spread_deg,
         }
     return out
 

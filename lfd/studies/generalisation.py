@@ -2,13 +2,13 @@
 
 Reads every ``summary.json`` below DIR whose replay ran in drawn situations (``replay.situations``;
 ``+experiment=generalisation``) and pools the trials per (regressor, held_mm, held_yaw_deg,
-receptacle_mm, receptacle_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and
+fixed_mm, fixed_yaw_deg, what the robot observed), split into trials inside the demonstrations' spread and
 beyond it (extrapolation; each trial's ``within_demonstrated``). Per row: seated k of the feasible n with a
 Wilson 95% interval, the infeasible situations (not counted as failures), the mean in-hand offset at
 the release over the seated trials, the haptic mismatch (tau_z RMSE against the demonstrations' mean, mean
 over the jobs).
 Writes ``generalisation.md``, ``generalisation.json`` and ``generalisation.png`` (success vs the held part's
-displacement with Wilson intervals, one line per regressor, one panel per yaw and receptacle level) into DIR.
+displacement with Wilson intervals, one line per regressor, one panel per yaw and fixed-part level) into DIR.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from lfd.errors import LfdError
 from lfd.plotting import legend_below, pyplot, save_figure
 from lfd.summary_keys import upgrade
 
-LEVEL = ("held_mm", "held_yaw_deg", "receptacle_mm", "receptacle_yaw_deg")
+LEVEL = ("held_mm", "held_yaw_deg", "fixed_mm", "fixed_yaw_deg")
 
 
 def rows(root: Path) -> list[dict]:
@@ -34,7 +34,7 @@ def rows(root: Path) -> list[dict]:
     found = 0
     for f in sorted(Path(root).rglob("summary.json")):
         try:
-            rep = upgrade(json.loads(f.read_text())).get("replay") or {}  # older keys: today's names
+            rep = upgrade(json.loads(f.read_text())).get("replay") or {}  # older keys and labels: today's names
         except (OSError, ValueError) as e:
             raise LfdError(f"{f}: not readable ({e}); expected a run's summary.json") from None
         sit = rep.get("situations")
@@ -46,7 +46,7 @@ def rows(root: Path) -> list[dict]:
         for t in sit["trials"]:
             where = {True: "inside", False: "beyond", None: "unknown"}[t.get("within_demonstrated")]
             # summaries before replay.situations.observe_displacement: the mocap saw the displacement too
-            observed = (sit.get("perception") or {}).get("label", "box + displacement; uses it (older summary)")
+            observed = (sit.get("perception") or {}).get("label", "held part + displacement; uses it (older summary)")
             key = (sit["regressor"], *(float(sit[k]) for k in LEVEL), where, observed)
             r = pooled[key]
             if key not in seen:
@@ -103,14 +103,14 @@ def markdown(table: list[dict]) -> str:
         lines += [
             f"### {title}",
             "",
-            "| regressor | held mm | held yaw deg | receptacle mm | receptacle yaw deg | observes | seated | rate | "
+            "| regressor | held mm | held yaw deg | fixed mm | fixed yaw deg | observes | seated | rate | "
             "95% CI | infeasible | in-hand mm (seated) | tau_z RMSE N m |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in sel:
             lines.append(
-                f"| {r['regressor']} | {r['held_mm']:g} | {r['held_yaw_deg']:g} | {r['receptacle_mm']:g} | "
-                f"{r['receptacle_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | "
+                f"| {r['regressor']} | {r['held_mm']:g} | {r['held_yaw_deg']:g} | {r['fixed_mm']:g} | "
+                f"{r['fixed_yaw_deg']:g} | {r['observes']} | {r['successes']}/{r['n']} | "
                 f"{f(r['success_rate'], '.0%')} | "
                 f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | {r['infeasible']} | "
                 f"{f(r['in_hand_mm_seated'], '.2f')} | {f(r['torque_rmse_z_Nm'], '.3f')} |"
@@ -121,9 +121,9 @@ def markdown(table: list[dict]) -> str:
 
 def figure(table: list[dict], path: Path) -> Path:
     """Success vs the held part's displacement per regressor (and what it observed, where the runs differ in
-    it); one panel per (held yaw, receptacle move)."""
+    it); one panel per (held yaw, fixed part's move)."""
     plt = pyplot()
-    panels = sorted({(r["held_yaw_deg"], r["receptacle_mm"]) for r in table})
+    panels = sorted({(r["held_yaw_deg"], r["fixed_mm"]) for r in table})
     fig, axes = plt.subplots(
         1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False, sharey=True, layout="constrained"
     )
@@ -139,7 +139,7 @@ def figure(table: list[dict], path: Path) -> Path:
         for reg in regs:
             pts: dict = defaultdict(lambda: [0, 0])
             for r in table:
-                if line(r) == reg and r["held_yaw_deg"] == yaw and r["receptacle_mm"] == rec and r["n"]:
+                if line(r) == reg and r["held_yaw_deg"] == yaw and r["fixed_mm"] == rec and r["n"]:
                     pts[r["held_mm"]][0] += r["successes"]
                     pts[r["held_mm"]][1] += r["n"]
             if not pts:
@@ -152,7 +152,7 @@ def figure(table: list[dict], path: Path) -> Path:
             (h,) = ax.plot(x + dx, k / n, marker=mk, ls="-", color=c, label=reg)
             ax.errorbar(x + dx, k / n, yerr=[k / n - ci[:, 0], ci[:, 1] - k / n], fmt="none", ecolor=c, capsize=3)
             handles[reg] = h
-        ax.set_title(f"held yaw {yaw:g} deg, receptacle {rec:g} mm", fontsize=9)
+        ax.set_title(f"held yaw {yaw:g} deg, fixed part moved {rec:g} mm", fontsize=9)
         ax.set_xlabel("held part's start moved, mm")
         ax.set_ylim(-0.03, 1.03)
     axes[0, 0].set_ylabel("seated (feasible trials)")

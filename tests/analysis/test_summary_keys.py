@@ -61,18 +61,35 @@ OLD_SITUATIONS = {
     "receptacle_mm": 0.0,
     "receptacle_yaw_deg": 0.0,
     "regressor": "tpgmm",
-    "perception": {"mode": "blind", "box": "the true frame (observe=false)", "label": "box, not the displacement"},
+    "perception": {
+        "mode": "blind",
+        "box": "the true frame (observe=false)",
+        "receptacle": "the true frame (observe=false)",
+        "reference": "fixed in {R} (does not use the box); re-solved at the observed base",
+        "label": "box, not the displacement; does not use the box",
+    },
+    "box_obs_err_mm_mean": 1.5,
     "trials": [
-        {"trial": 0, "box_mm": [12.0, -16.0], "box_yaw_deg": 15.0, "within_demonstrated": True, "feasible": True}
-        | {"success": True, "in_hand_mm": 0.4},
-        {"trial": 1, "box_mm": [-20.0, 0.0], "box_yaw_deg": -15.0, "within_demonstrated": True, "feasible": False},
+        {"trial": 0, "box_mm": [12.0, -16.0], "box_yaw_deg": 15.0, "receptacle_mm": [0.0, 0.0]}
+        | {"receptacle_yaw_deg": 0.0, "within_demonstrated": True, "box_obs_err_mm": 1.0, "box_obs_err_deg": 0.5}
+        | {"feasible": True, "success": True, "in_hand_mm": 0.4},
+        {"trial": 1, "box_mm": [-20.0, 0.0], "box_yaw_deg": -15.0, "receptacle_mm": [0.0, 0.0]}
+        | {"receptacle_yaw_deg": 0.0, "within_demonstrated": True, "box_obs_err_mm": 2.0, "box_obs_err_deg": 0.7}
+        | {"feasible": False},
     ],
 }
+# the demonstrated displacement's block (replay.displacement with distribution=demonstrated) as it was written
+OLD_DEMONSTRATED = {"box_offset_mm": 3.0, "box_deg": 5.0, "box_spread_mm": 25.0, "box_spread_deg": 20.0}
 
 
 def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_the_new_ones(tmp_path):
     old = json.loads(LABELS.read_text())
+    assert (
+        old["replay"]["trials"][0]["gripper_touched_receptacle"] is False
+        and "receptacle" in old["replay"]["perception"]
+    )
     old["replay"]["situations"] = OLD_SITUATIONS
+    old["replay"]["displacement"] = {"distribution": "demonstrated", "demonstrated": OLD_DEMONSTRATED}
     job = tmp_path / "sweep" / "0"
     (job / ".hydra").mkdir(parents=True)
     (job / ".hydra" / "overrides.yaml").write_text("- regressor=tpgmm\n- replay.situations.box_mm=20\n")
@@ -97,6 +114,26 @@ def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_th
         "the true frame (observe=false)",
     )
     assert sit["trials"][0]["held_mm"] == [12.0, -16.0] and sit["trials"][1]["held_yaw_deg"] == -15.0
+    # the names the first pass left (the fixed part's move, the mocap's error, the finger on the fixed part ...)
+    assert (sit["trials"][0]["fixed_mm"], sit["trials"][0]["fixed_yaw_deg"]) == ([0.0, 0.0], 0.0)
+    assert (sit["trials"][1]["held_obs_err_mm"], sit["trials"][1]["held_obs_err_deg"]) == (2.0, 0.7)
+    assert sit["held_obs_err_mm_mean"] == 1.5 and not any("box" in k or "receptacle" in k for k in sit["trials"][0])
+    assert rep["gripper_touched_fixed_trials"] == was["gripper_touched_receptacle_trials"]
+    assert [t["gripper_touched_fixed"] for t in rep["trials"]] == [
+        t["gripper_touched_receptacle"] for t in was["trials"]
+    ]
+    assert rep["perception"]["fixed"] == was["perception"]["receptacle"] and "receptacle" not in rep["perception"]
+    assert rep["displacement"]["demonstrated"] == {
+        "held_offset_mm": 3.0,
+        "held_deg": 5.0,
+        "held_spread_mm": 25.0,
+        "held_spread_deg": 20.0,
+    }
+    # the perception's words: the held part (the label, a grouping key of the generalisation study)
+    assert sit["perception"]["fixed"] == "the true frame (observe=false)"
+    assert sit["perception"]["label"] == "held part, not the displacement; does not use the held part"
+    assert sit["perception"]["reference"] == "fixed in {R} (does not use the held part); re-solved at the observed base"
+    assert rep["perception"]["label"] == "blind"
     # lfd-aggregate: a per-pair metric asked for by its old label
     old_key = "replay.penetration_by_pair_mm.box-table"
     assert aggregate.main([str(tmp_path / "sweep"), "--metrics", old_key]) == 0
@@ -115,7 +152,16 @@ def test_a_summary_with_the_replays_old_keys_and_contact_labels_is_read_under_th
         1,
         1,
     )
-    assert "| held mm | held yaw deg |" in generalisation.markdown([table])
+    assert "| held mm | held yaw deg | fixed mm | fixed yaw deg |" in generalisation.markdown([table])
+    assert (table["fixed_mm"], table["fixed_yaw_deg"]) == (0.0, 0.0)
+    # an old run's label groups with today's: one row for both
+    new = tmp_path / "sweep" / "1"
+    (new / ".hydra").mkdir(parents=True)
+    (new / ".hydra" / "overrides.yaml").write_text("- regressor=tpgmm\n- replay.situations.held_mm=20\n")
+    (new / "summary.json").write_text(json.dumps(s))  # the same run under today's keys and labels
+    (both,) = [r for r in generalisation.rows(tmp_path / "sweep") if r["where"] == "inside"]
+    assert both["observes"] == "held part, not the displacement; does not use the held part"
+    assert (both["jobs"], both["n"], both["infeasible"]) == (2, 2, 2)
 
 
 def test_the_upgrade_moves_old_keys_only_and_keeps_a_new_one():
@@ -136,6 +182,14 @@ def test_the_upgrade_moves_old_keys_only_and_keeps_a_new_one():
     assert list(upgrade(trials)["replay"]["trials"][0]["penetration_by_pair_mm"]) == ["a", "held-fixed", "z"]
     assert all(old.rsplit(".", 1)[0] == new.rsplit(".", 1)[0] for old, new in {**RENAMED, **CONFIG_RENAMED}.items())
     assert set(CONFIG_RENAMED.items()) <= set(RENAMED.items())  # the replay's config keys are its summary's too
+    # a renamed value: today's words at today's key; any other value and a config's values stay
+    sit = {"replay": {"situations": {"perception": {"label": "box + displacement; uses it"}, "fixed_mm": 0.0}}}
+    assert upgrade(sit)["replay"]["situations"]["perception"]["label"] == "held part + displacement; uses it"
+    assert upgrade(sit, CONFIG_RENAMED) is sit and sit["replay"]["situations"]["perception"]["label"].startswith("box")
+    today = {"replay": {"perception": {"label": "held part + displacement; uses it", "fixed": "x"}}}
+    assert upgrade(today) is today
+    assert current_key("replay.situations.receptacle_yaw_deg") == "replay.situations.fixed_yaw_deg"
+    assert current_key("replay.trials.0.gripper_touched_receptacle") == "replay.trials.0.gripper_touched_fixed"
 
 
 def test_the_analysis_writes_and_says_no_box_name():

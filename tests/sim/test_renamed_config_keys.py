@@ -10,7 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from lfd.composition import compose_checked
-from lfd.sim.config import ReplayConfig
+from lfd.sim.config import ReplayConfig, Situations
 from lfd.summary_keys import CONFIG_RENAMED, upgrade
 
 
@@ -27,6 +27,16 @@ def test_the_command_refuses_an_old_key_in_one_line_naming_the_new_one(lfd_cli, 
         (["-m", "replay.situations.box_mm=0,5"], "replay.situations.box_mm", "replay.situations.held_mm"),
         (["replay.situations.box_yaw_deg=10"], "replay.situations.box_yaw_deg", "replay.situations.held_yaw_deg"),
         (["replay=old"], "replay.box_nominal", "replay.held_nominal"),
+        (
+            ["-m", "replay.situations.receptacle_mm=0,50"],
+            "replay.situations.receptacle_mm",
+            "replay.situations.fixed_mm",
+        ),
+        (
+            ["replay.situations.receptacle_yaw_deg=10"],
+            "replay.situations.receptacle_yaw_deg",
+            "replay.situations.fixed_yaw_deg",
+        ),
     ):
         r = _lfd(lfd_cli, tmp_path, *args, f"run_dir={tmp_path / 'run'}")
         assert r.returncode == 2, r.stderr
@@ -37,11 +47,20 @@ def test_the_command_refuses_an_old_key_in_one_line_naming_the_new_one(lfd_cli, 
 def test_the_new_keys_are_read_and_an_old_runs_saved_config_upgrades():
     cfg = compose_checked(
         ["replay.held_nominal=seat", "replay.situations.held_mm=5", "replay.situations.held_yaw_deg=10"]
+        + ["replay.situations.fixed_mm=50", "replay.situations.fixed_yaw_deg=15"]
     )
     assert cfg.replay.held_nominal == "seat" and cfg.replay.situations.held_mm == 5
+    assert (cfg.replay.situations.fixed_mm, cfg.replay.situations.fixed_yaw_deg) == (50, 15)
     with pytest.raises(ValidationError, match=r"replay.box_nominal was renamed replay.held_nominal \(issue 29\)"):
         ReplayConfig(box_nominal="grasp")  # the Python API (lfd.replay_trial(replay={...})) says the same
+    fixed = r"replay.situations.receptacle_mm was renamed replay.situations.fixed_mm \(issue 29\)"
+    with pytest.raises(ValidationError, match=fixed):
+        ReplayConfig(situations={"receptacle_mm": 50})
+    with pytest.raises(ValidationError, match=fixed):
+        Situations(receptacle_mm=50)  # the section on its own too
     saved = {"replay": {"box_nominal": "grasp", "situations": {"box_mm": 20.0, "box_yaw_deg": 15.0}}}
+    saved["replay"]["situations"] |= {"receptacle_mm": 50.0, "receptacle_yaw_deg": 10.0}
     rep = ReplayConfig(**upgrade(saved, CONFIG_RENAMED)["replay"])  # a stage manifest's config (lfd.studies.robots)
     assert (rep.held_nominal, rep.situations.held_mm, rep.situations.held_yaw_deg) == ("grasp", 20.0, 15.0)
+    assert (rep.situations.fixed_mm, rep.situations.fixed_yaw_deg) == (50.0, 10.0)
     assert saved["replay"]["box_nominal"] == "grasp"  # the caller's dict as it was

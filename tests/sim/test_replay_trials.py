@@ -220,12 +220,12 @@ def test_stage_with_worker_pool(scripted, tmp_path):
 
 
 def test_grasp_box_start_is_under_the_planned_grasp(scripted):
-    from lfd.sim.box_start import grasp_box_start
+    from lfd.sim.held_start import grasp_held_start
 
     placement, _ = scripted
-    b = grasp_box_start(placement.t, placement.q, placement.d, placement.T_R_S, TASK, ROBOT)
+    b = grasp_held_start(placement.t, placement.q, placement.d, placement.T_R_S, TASK, ROBOT)
     np.testing.assert_allclose(b, TASK.box_start, atol=1e-5)  # the scripted path grasps the box there
-    assert grasp_box_start(placement.t, placement.q, np.full(len(placement.t), 0.085), placement.T_R_S, TASK) is None
+    assert grasp_held_start(placement.t, placement.q, np.full(len(placement.t), 0.085), placement.T_R_S, TASK) is None
 
 
 def test_render_contact_sheet(scripted, tmp_path):

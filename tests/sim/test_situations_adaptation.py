@@ -17,7 +17,7 @@ def test_a_correction_in_R_follows_a_moved_and_turned_receptacle(scripted, polic
     3 mm correction along x of {R} moves the tool 3 mm along x of that {R} (a policy handed the nominal base
     would move it 1.5 mm along y of it as well)."""
     placement, ref = scripted
-    cfg = make_cfg(n=1, receptacle_mm=100, receptacle_yaw_deg=30, observe=False)
+    cfg = make_cfg(n=1, fixed_mm=100, fixed_yaw_deg=30, observe=False)
     out = {}
     for name, adaptation in (("plain", None), ("shift", {"name": "shift", "dx_mm": 3.0})):
         plan = dataclasses.replace(make_plan(placement, cfg.replay), adaptation=adaptation)  # validated
@@ -32,7 +32,7 @@ def test_a_correction_in_R_follows_a_moved_and_turned_receptacle(scripted, polic
             np.zeros((1, 3)),
             np.random.default_rng(0),
         )
-        assert s["n_feasible"] == 1 and abs(abs(s["trials"][0]["receptacle_yaw_deg"]) - 30) < 1e-9
+        assert s["n_feasible"] == 1 and abs(abs(s["trials"][0]["fixed_yaw_deg"]) - 30) < 1e-9
         out[name] = results[0]
     assert out["plain"].adaptation is None and out["shift"].adaptation["policy"] == "shift"
     # the trial's true base in {R}: the same draws run_situations made (situation, then frames)

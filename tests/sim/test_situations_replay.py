@@ -70,9 +70,9 @@ def exact_truth(placement):
 
 
 def test_draws_have_the_level_magnitude_in_varied_directions():
-    sits = draw_situations(Situations(held_mm=20, held_yaw_deg=15, receptacle_mm=50), 40, np.random.default_rng(0))
+    sits = draw_situations(Situations(held_mm=20, held_yaw_deg=15, fixed_mm=50), 40, np.random.default_rng(0))
     b = np.array([s.held for s in sits])
-    r = np.array([s.receptacle for s in sits])
+    r = np.array([s.fixed for s in sits])
     np.testing.assert_allclose(np.hypot(b[:, 0], b[:, 1]), 0.02)
     np.testing.assert_allclose(np.abs(np.degrees(b[:, 2])), 15.0)
     np.testing.assert_allclose(np.hypot(r[:, 0], r[:, 1]), 0.05)
@@ -81,7 +81,7 @@ def test_draws_have_the_level_magnitude_in_varied_directions():
 
 def test_a_moved_receptacle_moves_the_base_and_the_table_box_relative_to_R(scripted):
     placement, _ = scripted
-    cfg = make_cfg(receptacle_mm=100, receptacle_yaw_deg=10, observe=False)
+    cfg = make_cfg(fixed_mm=100, fixed_yaw_deg=10, observe=False)
     plan = make_plan(placement, cfg.replay)
     sit = draw_situations(cfg.replay.situations, 1, np.random.default_rng(1))[0]
     ts = frames_for(cfg, plan, placement.T_R_S, sit, np.zeros(3), np.random.default_rng(0))
@@ -92,7 +92,7 @@ def test_a_moved_receptacle_moves_the_base_and_the_table_box_relative_to_R(scrip
     np.testing.assert_allclose(ts.T_R_S_est, ts.T_R_S_true, atol=1e-12)  # exact calibration, exact observation
     assert np.hypot(*(ts.T_R_S_true[:2, 3] - placement.T_R_S[:2, 3])) > 0.05
     # observed by the mocap: near the truth (marker noise), not equal to it
-    cfg = make_cfg(receptacle_mm=100, held_mm=20)
+    cfg = make_cfg(fixed_mm=100, held_mm=20)
     ts = frames_for(cfg, plan, placement.T_R_S, sit, np.zeros(3), np.random.default_rng(0))
     e = se3_inv(ts.B0_true) @ ts.B0_obs
     assert 1e-6 < np.linalg.norm(e[:3, 3]) < 5e-4 and np.linalg.norm(so3_log(e[:3, :3])) < np.radians(0.5)
@@ -224,9 +224,9 @@ def test_cli_tpgmm_follows_a_moved_box_where_gmr_misses(lfd_cli, tmp_path):
     table = {row["regressor"]: row for row in json.loads((tmp_path / "generalisation.json").read_text())}
     assert table["tpgmm"]["successes"] == 2 and table["tpgmm"]["n"] == 2 and table["gmr"]["successes"] == 0
     assert table["tpgmm"]["held_mm"] == 20 and table["tpgmm"]["where"] == "inside"
-    # what each regressor observed, in the table: the box (and here the displacement); gmr does not use it
-    assert table["tpgmm"]["observes"] == "box + displacement; uses it"
-    assert table["gmr"]["observes"] == "box + displacement; does not use the box"
+    # what each regressor observed, in the table: the held part (and here the displacement); gmr does not use it
+    assert table["tpgmm"]["observes"] == "held part + displacement; uses it"
+    assert table["gmr"]["observes"] == "held part + displacement; does not use the held part"
     assert out["gmr"]["perception"]["mode"] == "blind" and out["gmr"]["perception"]["displacement_observed"]
     assert (tmp_path / "generalisation.png").stat().st_size > 0 and "| tpgmm | 20 | 15 |" in r.stdout
 
@@ -275,7 +275,7 @@ def test_one_batched_resolve_gives_every_trials_own_solution_and_verdict(scripte
     from lfd.sim.situation_references import Resolver
 
     placement, ref = scripted
-    cfg = make_cfg(n=4, held_mm=20, held_yaw_deg=15, receptacle_mm=50)
+    cfg = make_cfg(n=4, held_mm=20, held_yaw_deg=15, fixed_mm=50)
     plan = make_plan(placement, cfg.replay)
     rng = np.random.default_rng(3)
     sits = draw_situations(cfg.replay.situations, 3, rng)
@@ -331,7 +331,7 @@ def test_perceiving_and_blind_select_different_references(scripted):
     assert follows_box("tpgmm", "blind") == "regenerated" and follows_box("oracle", "blind") == "moved"
     cfg = make_cfg(perception="mocap")
     sc = perceiving(cfg.replay.situations)
-    assert sc.enabled and sc.observe_displacement and not (sc.held_mm or sc.receptacle_mm)
+    assert sc.enabled and sc.observe_displacement and not (sc.held_mm or sc.fixed_mm)
     plan = make_plan(placement, cfg.replay)
     disp = np.array([0.008, 0.003, np.radians(3.0)])
     sit = draw_situations(sc, 1, np.random.default_rng(0))[0]

@@ -136,7 +136,7 @@ def test_no_spread_draws_nothing_and_keeps_the_cache_key():
     )
     s = draw_situation((0.05, 30.0), (0.1, 45.0), situation_rng(0, 1))
     assert max(abs(v) for v in s.held[:2]) <= 0.05 and abs(s.held[2]) <= np.radians(30)
-    assert max(abs(v) for v in s.receptacle[:2]) <= 0.1 and abs(s.receptacle[2]) <= np.radians(45)
+    assert max(abs(v) for v in s.fixed[:2]) <= 0.1 and abs(s.fixed[2]) <= np.radians(45)
 
 
 def test_bad_box_markers_and_spreads_are_one_line_errors():

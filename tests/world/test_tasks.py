@@ -27,7 +27,7 @@ GENERIC = [
     "world/hand_held.py",
     "world/tasks/hole.py",
     "sim/success.py",
-    "sim/box_start.py",
+    "sim/held_start.py",
     *[f"{d}/{p.name}" for d in ("synth", "control", "placement", "stats", "analysis") for p in (LFD / d).glob("*.py")],
 ]
 
@@ -66,6 +66,9 @@ def test_no_box_specific_name_or_number_outside_the_box_in_box_module():
     # table of renamed keys names them (lfd/summary_keys.py, so that old ones are refused or upgraded)
     old = re.compile(
         r"\bbox_nominal\b|\bbox_mm\b|\bbox_yaw_deg\b|\bbox-(receptacle|table)\b|\b(pad|gripper)-box\b|gripper-receptacle"
+        r"|\breceptacle_(mm|yaw_deg)\b|\bbox_obs_err|gripper_touched_receptacle|\bbox_(offset|spread)_(mm|deg)\b"
+        r"|\b(nominal|grasp|seat)_box_start\b|\bsim[./]box_start\b"
+        r"|does not use the box|\bbox \+ displacement|\bbox, not the displacement"
     )
     hits = [
         f"{p.relative_to(LFD.parent)}:{i}: {line.strip()}"
@@ -83,8 +86,27 @@ def test_no_box_specific_name_or_number_outside_the_box_in_box_module():
         "pad-box",
         "box-table",
     )
+    found += (
+        "replay.situations.receptacle_mm=50",
+        "receptacle_yaw_deg",
+        '"box_obs_err_mm"',
+        "box_obs_err_mm_mean",
+        "gripper_touched_receptacle_trials",
+        '"box_offset_mm"',
+        "box_spread_mm",
+        "box_spread_deg",
+        "from lfd.sim.box_start import nominal_box_start",
+        "grasp_box_start(",
+        "seat_box_start",
+        '"box + displacement; does not use the box"',
+        "box, not the displacement",
+    )
     assert all(old.search(s) for s in (*found, "gripper-box", "gripper-receptacle"))  # the pattern finds them
-    assert not old.search("held_nominal held_mm pad-held held-fixed box_size box_geom receptacle_mm box-in-box")
+    assert not old.search(
+        "held_nominal held_mm pad-held held-fixed box_size box_geom fixed_mm fixed_yaw_deg box-in-box held_obs_err_mm "
+        "gripper_touched_fixed held_offset_mm held_spread_deg task.box_start box_start_R nominal_held_start "
+        "held part + displacement; does not use the held part"
+    )
 
 
 def test_tasks_are_a_registered_kind_selected_by_name():

@@ -1,5 +1,5 @@
-"""Where the undisplaced box starts (``replay.held_nominal``): the task's start, or a start computed from the
-plan (under its grasp, or where it seats the box exactly: privileged scenarios, defined by the plan)."""
+"""Where the undisplaced held part starts (``replay.held_nominal``): the task's start, or a start computed from
+the plan (under its grasp, or where it seats the part exactly: privileged scenarios, defined by the plan)."""
 
 from __future__ import annotations
 
@@ -15,10 +15,10 @@ def _fold(yaw: float, period: float) -> float:
     return float((yaw + period / 2) % period - period / 2)
 
 
-def grasp_box_start(
+def grasp_held_start(
     t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None
 ) -> np.ndarray | None:
-    """[x, y, yaw] in {R} of a box under the planned grasp: the tool pose T_R_S FK(q_hat) when d(t)
+    """[x, y, yaw] in {R} of a held part under the planned grasp: the tool pose T_R_S FK(q_hat) when d(t)
     first falls below the grasp level (:func:`grasp_levels`; None if the path never closes). yaw
     folded by the part's symmetry (``task.yaw_period``)."""
     close_below, _ = grasp_levels(task.part_width, task.gripper.open_width, replay_cfg or ReplayConfig())
@@ -31,16 +31,16 @@ def grasp_box_start(
     return np.array([T[0, 3], T[1, 3], yaw])
 
 
-def seat_box_start(
+def seat_held_start(
     t, q_hat, d, T_R_S, task, robot_cfg=None, replay_cfg: ReplayConfig | None = None
 ) -> np.ndarray | None:
-    """[x, y, yaw] in {R} of a box the planned path seats exactly: the planned grasp pose times the
-    inverse of the planned release pose (the last closed sample), the box frame at {R} when seated.
+    """[x, y, yaw] in {R} of a held part the planned path seats exactly: the planned grasp pose times the
+    inverse of the planned release pose (the last closed sample), the part's frame at {R} when seated.
 
-    The demonstrator does not grasp the box centred: the reference's release pose carries the
-    demonstrations' mean in-hand offset (their boxes sat in the receptacle, the hand around them
-    off centre). A box centred under the planned grasp (:func:`grasp_box_start`) is seated off by
-    that offset; this start is where the demonstrations' boxes were, as the reference implies it.
+    The demonstrator does not grasp the part centred: the reference's release pose carries the
+    demonstrations' mean in-hand offset (their parts sat in the fixed part, the hand around them
+    off centre). A part centred under the planned grasp (:func:`grasp_held_start`) is seated off by
+    that offset; this start is where the demonstrations' parts were, as the reference implies it.
     The grasp and the release: the first and last closed samples of the grasp levels
     (:func:`grasp_levels`). None if the path never closes."""
     levels = grasp_levels(task.part_width, task.gripper.open_width, replay_cfg or ReplayConfig())
@@ -54,10 +54,10 @@ def seat_box_start(
     return np.array([T[0, 3], T[1, 3], yaw])
 
 
-def nominal_box_start(replay, t, q_hat, d, T_R_S, task, robot_cfg=None) -> np.ndarray | None:
-    """The undisplaced box start of ``replay.held_nominal`` ('seat', 'grasp'; None = 'task': task.part_start)."""
+def nominal_held_start(replay, t, q_hat, d, T_R_S, task, robot_cfg=None) -> np.ndarray | None:
+    """The undisplaced held part's start of ``replay.held_nominal`` ('seat', 'grasp'; None = 'task': part_start)."""
     if replay.held_nominal == "seat":
-        return seat_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
+        return seat_held_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
     if replay.held_nominal == "grasp":
-        return grasp_box_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
+        return grasp_held_start(t, q_hat, d, T_R_S, task, robot_cfg, replay)
     return None
