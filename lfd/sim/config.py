@@ -103,7 +103,7 @@ class Situations(Params):
     @model_validator(mode="before")
     @classmethod
     def _renamed(cls, data):
-        """A key renamed in issue 29 given to the section itself (``Situations(**old)``): one line naming the new key."""
+        """A key renamed in issue 29 given to the section itself (``Situations(**old)``): one line, the new key."""
         if isinstance(data, dict) and (msg := renamed_config_key(data, "replay.situations")):
             raise ValueError(msg)
         return data
