@@ -28,6 +28,7 @@ from lfd.errors import LfdError
 from lfd.progress import job_prefix, to_log_files
 from lfd.safe_io import write_bytes
 from lfd.stage import Context, StageResult, StageSpec
+from lfd.summary_keys import CONFIG_RENAMED
 from lfd.summary_table import format_table
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
@@ -40,6 +41,20 @@ NEUTRAL_WHERE = {"task.release": {"mode": "planned"}, "base_optimiser.figures": 
 # Keys of a section that only some of the stages reading the section use: the others' hashes leave them out
 # (the robot's release rule changes the replay, not the demonstrations, the filter or the placement).
 ONLY_FOR = {"task.release": ("replay", "analysis")}
+
+
+def _as_first_named(dumped: dict) -> dict:
+    """``dumped`` with each renamed key (``CONFIG_RENAMED``, old -> new) back under its first name: a rename
+    changes no result, so it leaves every stage's hash, and the caches and runs made before it, as they were."""
+    out = copy.deepcopy(dumped)
+    for old, new in CONFIG_RENAMED.items():
+        *head, last = new.split(".")
+        node = out
+        for h in head:
+            node = node.get(h) if isinstance(node, dict) else None
+        if isinstance(node, dict) and last in node:
+            node[old.rsplit(".", 1)[1]] = node.pop(last)
+    return out
 
 
 def _without(dumped: dict, dotted: Iterable[str]) -> dict:
@@ -70,7 +85,7 @@ def _neutral(dumped: dict) -> list[str]:
 
 def stage_hashes(cfg: BaseModel, specs: Iterable[StageSpec]) -> dict[str, str]:
     """Each stage's config hash: the sections it reads, the seed and the hashes of the stages it needs."""
-    dumped = cfg.model_dump(mode="json")
+    dumped = _as_first_named(cfg.model_dump(mode="json"))
     dumped = _without(dumped, (*EXECUTION_ONLY, *_neutral(dumped)))
     hashes: dict[str, str] = {}
     for s in specs:

@@ -151,3 +151,17 @@ def test_a_stage_is_handed_the_artefacts_it_uses_of_the_stages_that_ran(tmp_path
     assert full["report"] == {"inputs": ["demos", "filter"]}
     alone = run(C(stages=["demos", "report"], progress=False), tmp_path / "b", specs=specs, echo=lambda s: None)
     assert alone["report"] == {"inputs": ["demos"]}
+
+
+def test_a_renamed_key_is_hashed_under_its_first_name_and_its_value_still_counts():
+    """``CONFIG_RENAMED`` (issue 29): ``replay.held_nominal`` is hashed as ``replay.box_nominal`` was, so runs
+    made before the rename stay valid (tests/e2e/test_readme_table.py: the README's run is of then)."""
+    import lfd
+    from lfd.pipeline import _as_first_named, stage_hashes
+    from lfd.stages import SPECS as REAL
+
+    dumped = _as_first_named(lfd.compose([]).model_dump(mode="json"))
+    assert "box_nominal" in dumped["replay"] and "held_nominal" not in dumped["replay"]
+    assert dumped["replay"]["situations"]["box_mm"] == 0 and "held_mm" not in dumped["replay"]["situations"]
+    seat = stage_hashes(lfd.compose(["replay.held_nominal=seat"]), REAL)
+    assert seat["replay"] != stage_hashes(lfd.compose([]), REAL)["replay"]
