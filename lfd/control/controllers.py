@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, field_validator
 
+from lfd.control import velocity_loop
 from lfd.control.gain_bounds import ROBOT_GAINS, gain_bound_error, tool_gain_error
 from lfd.errors import ConfigError, LfdError
 from lfd.registry import Params, build, register, validate_section
@@ -68,7 +69,11 @@ class ControllerParams(Params):
             robot = build("robot", cfg.robot)
         except LfdError:
             return None
-        return gain_bound_error(self.model_dump(), robot) or tool_gain_error(self.tool_gains(), robot)
+        return (
+            gain_bound_error(self.model_dump(), robot)
+            or tool_gain_error(self.tool_gains(), robot)
+            or velocity_loop.loop_error(cfg, robot)
+        )
 
     def tool_gains(self) -> dict[str, tuple[str, str, float]]:
         """A Cartesian controller's tool-point gains: key -> ("pos"/"rot", "stiffness"/"damping", value)."""
@@ -204,7 +209,12 @@ class CartesianImpedanceParams(ControllerParams):
 
     pos_stiffness: float = Field(3000.0, ge=0, description="N/m at the tool point")
     rot_stiffness: float = Field(60.0, ge=0, description="N*m/rad")
-    pos_damping: float = Field(80.0, ge=0, description="N*s/m")
+    pos_damping: float = Field(
+        40.0,
+        ge=0,
+        description="N*s/m (at most what the encoders' velocity estimate carries: lfd.control.velocity_loop; "
+        "80 chattered on every arm)",
+    )
     rot_damping: float = Field(2.0, ge=0, description="N*m*s/rad")
     null_stiffness: list[float] = Field(
         [10.0], description="null-space pull to q_hat, N*m/rad (one value: every joint)"

@@ -57,20 +57,25 @@ def gain_bound_error(section: dict, robot) -> str | None:
     return None
 
 
-def home_jacobian(robot) -> np.ndarray:
-    """(6, n) geometric Jacobian of the tool point {E} in {S} at ``robot.home``, rows [v; w] (NumPy, from the
-    model's joint frames: no torch at validation)."""
+def tool_jacobian(robot, q) -> np.ndarray:
+    """(6, n) geometric Jacobian of the tool point {E} in {S} at joint angles ``q``, rows [v; w] (NumPy, from
+    the model's joint frames: no torch at validation)."""
     T = np.eye(4)
     z, o = [], []
-    for T_origin, q in zip(robot.joint_origins, robot.home):
+    for T_origin, qi in zip(robot.joint_origins, q):
         T = T @ T_origin  # the joint's frame, its axis on z
         z.append(T[:3, 2].copy())
         o.append(T[:3, 3].copy())
-        c, s = np.cos(q), np.sin(q)
+        c, s = np.cos(qi), np.sin(qi)
         T = T @ np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
     p_E = (T @ robot.T_last_F @ robot.T_F_E)[:3, 3]
     z, o = np.array(z), np.array(o)
     return np.vstack([np.cross(z, p_E - o).T, z.T])
+
+
+def home_jacobian(robot) -> np.ndarray:
+    """:func:`tool_jacobian` at ``robot.home``."""
+    return tool_jacobian(robot, robot.home)
 
 
 def tool_gain_error(gains: dict[str, tuple[str, str, float]], robot) -> str | None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from lfd.kinematics.robot import RobotModel
 from lfd.sim.robot import RobotIndex, add_robot, chain_links
-from lfd.world.robot_error import RobotError, RobotTruth, draw_robot
+from lfd.world.robot_error import RobotError, RobotTruth, draw_robot, large_actuators
 from lfd.world.scene import T_W_R, build_scene
 
 
@@ -32,8 +32,7 @@ def tool_poses_in_R(m, d, idx: RobotIndex, T_W_R_: np.ndarray, q: np.ndarray) ->
 def draw_sim_robot(err: RobotError, T_R_S_nominal: np.ndarray, robot_cfg=None) -> RobotTruth:
     """:func:`lfd.world.robot_error.draw_robot` with one link error per joint origin of this robot's chain."""
     model = RobotModel(robot_cfg)
-    # the large actuators: torque limits of at least half the largest
-    return draw_robot(err, T_R_S_nominal, len(chain_links(model)), model.tau_max >= 0.5 * model.tau_max.max())
+    return draw_robot(err, T_R_S_nominal, len(chain_links(model)), large_actuators(model.tau_max))
 
 
 class TrueArm:

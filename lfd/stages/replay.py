@@ -9,6 +9,7 @@ made of the trials: ``lfd.stages.replay_summary``.
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -35,7 +36,10 @@ from lfd.stages.replay_summary import (
     held_nominal_summary,
     physics_summary,
     summarize,
+    velocity_loop_summary,
 )
+
+log = logging.getLogger("lfd.replay")
 
 
 def run_replay(ctx, inputs) -> StageResult:
@@ -50,12 +54,19 @@ def run_replay(ctx, inputs) -> StageResult:
         np.random.default_rng([int(ctx.rng("replay-world").integers(2**31)), int(cfg.robot_error.seed)]).integers(2**31)
     )
     plan, retarget_err = prepare_plan(cfg, placement, cal, seed=world_seed, truth=truth, reference=reference)
+    loop = velocity_loop_summary(cfg, placement)
+    if loop["loop_gain_max"] > loop["rule_max"]:  # a law that composes but will chatter: say so before it runs
+        log.warning(
+            f"replay: the controller's damping on the encoders' velocity estimate has a loop gain of "
+            f"{loop['loop_gain_max']:.2f} on joint {loop['joint']} at t = {loop['at_t_s']:.1f} s (rule: <= "
+            f"{loop['rule_max']:g}; docs/robots.md): expect the torque-rate limit to act on many steps"
+        )
     dcfg = cfg.replay.displacement
     spread = demonstrated_spread(cfg.demos, cfg.task) if dcfg.distribution == "demonstrated" else None
     disp = sample_displacements(dcfg, cfg.replay.n_trials, ctx.rng("replay"), spread)
     t0 = time.perf_counter()
     if cfg.replay.situations.enabled or cfg.replay.perception == "mocap":
-        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread)
+        return run_replay_situations(ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread, loop)
     results = run_trials(plan, disp, progress=lambda it, total: ctx.progress(it, desc="replay", total=total))
     wall = time.perf_counter() - t0
     rep = collect(results)
@@ -78,6 +89,7 @@ def run_replay(ctx, inputs) -> StageResult:
     }
     extra["ft_sensor"] = ft_sensor_sides(cfg, plan.ft_sensor)
     extra["physics"] = physics_summary(plan)
+    extra["velocity_loop"] = loop
     summary, _ = summarize(
         results,
         rep,
@@ -137,7 +149,7 @@ def run_replay(ctx, inputs) -> StageResult:
 
 
 def run_replay_situations(
-    ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread=None
+    ctx, cfg, plan, placement, cal, reference, inputs, truth, disp, t0, spread=None, loop=None
 ) -> StageResult:
     """Every trial in its own drawn situation (``replay.situations``, lfd.sim.situations), or, with
     ``replay.perception=mocap`` and no situations, every trial with the box seen where it lies."""
@@ -166,6 +178,7 @@ def run_replay_situations(
         "controller": cfg.controller.name,
         "situations": sit,
         "physics": physics_summary(plan),
+        "velocity_loop": loop,
         "ft_sensor": ft_sensor_sides(cfg, plan.ft_sensor),
         "perception": sit["perception"],
         "held_nominal": held_nominal_summary(cfg, plan),

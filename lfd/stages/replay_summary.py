@@ -238,6 +238,24 @@ def ft_sensor_sides(cfg, sensor) -> dict:
     return {"demos": dem, "replay": rep, "same_model": name == "synthetic"}
 
 
+def velocity_loop_summary(cfg, placement) -> dict:
+    """The controller's damping on the encoders' velocity estimate along the plan (``lfd.control.velocity_loop``):
+    its largest loop gain, where, and the rule (above it the torque-rate limit acts on many steps)."""
+    from lfd.control import velocity_loop as vl
+    from lfd.registry import build
+
+    robot = build("robot", cfg.robot)
+    q = np.asarray(placement.q, float)
+    g, i, j = vl.loop_gain_along(cfg, robot, q, every=max(1, len(q) // 100))
+    return {
+        "loop_gain_max": g,
+        "at_t_s": float(placement.t[i]) if i >= 0 else None,
+        "joint": robot.joint_names[j] if j >= 0 else None,
+        "bound_s": vl.settings(cfg, robot)[1],
+        "rule_max": 1.0 / vl.GAIN_MARGIN,
+    }
+
+
 def physics_summary(plan) -> dict:
     """The contact and joint model the trials ran with."""
     r, rb = plan.replay, plan.robot

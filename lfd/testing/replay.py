@@ -129,15 +129,16 @@ def ik_path(
     return out
 
 
-def scripted_plan(placement: Placement, task, robot, replay=None, controller: str = "joint_impedance", **plan):
+def scripted_plan(placement: Placement, task, robot, replay=None, controller: str | dict = "joint_impedance", **plan):
     """The ``ReplayPlan`` of a scripted placement (``scripted_task``) on an exact robot (no joint offsets):
-    ``replay`` a ``ReplayConfig`` (default: 1 worker, 0.5 s settle), ``plan`` further ``ReplayPlan`` fields."""
+    ``replay`` a ``ReplayConfig`` (default: 1 worker, 0.5 s settle), ``controller`` a name or a section,
+    ``plan`` further ``ReplayPlan`` fields."""
     n = placement.q.shape[1]
     return ReplayPlan(
         task=task,
         robot=robot,
         replay=replay if replay is not None else ReplayConfig(workers=1, settle_s=0.5),
-        controller={"name": controller},
+        controller={"name": controller} if isinstance(controller, str) else controller,
         plugin_dirs=[],
         T_W_S_true=T_W_R(task) @ placement.T_R_S,
         dq_true=plan.pop("dq_true", np.zeros(n)),

@@ -164,6 +164,19 @@ class RobotTruth:
 N_BODIES = 32  # inertial errors drawn for this many robot bodies (any arm of the project fits), used in order
 
 
+def large_actuators(tau_max) -> np.ndarray:
+    """Which joints have the large actuators: torque limit at least half the arm's largest (the Gen3's J1-4)."""
+    tau_max = np.asarray(tau_max, float)
+    return tau_max >= 0.5 * tau_max.max()
+
+
+def joint_stiffness(err: RobotError, large) -> np.ndarray:
+    """(n,) joint stiffness, N m/rad: ``joint_stiffness_Nm_rad``'s first value on the large actuators, its
+    second on the others; inf where 0 (a rigid joint)."""
+    k = np.where(np.asarray(large, bool), *err.joint_stiffness_Nm_rad).astype(float)
+    return np.where(k > 0, k, np.inf)
+
+
 def draw_robot(
     err: RobotError, T_R_S_nominal: np.ndarray, n_origins: int = 8, large=(True,) * 4 + (False,) * 3
 ) -> RobotTruth:
@@ -178,8 +191,7 @@ def draw_robot(
         [rng.normal(0.0, err.base_pos_sigma_mm * 1e-3, 3), rng.normal(0.0, np.deg2rad(err.base_rot_sigma_deg), 3)]
     )
     link_dp = rng.normal(0.0, err.link_sigma_mm * 1e-3, (n_origins, 3))
-    k = np.where(large, *err.joint_stiffness_Nm_rad).astype(float)
-    k = np.where(k > 0, k, np.inf)
+    k = joint_stiffness(err, large)
     dyn = np.random.default_rng([err.seed, 1])  # a second stream: the kinematic draws above stay as they were
     mass_scale = np.clip(1.0 + err.mass_rel * dyn.standard_normal(N_BODIES), 0.5, 1.5)
     com_dp = dyn.normal(0.0, err.com_mm * 1e-3, (N_BODIES, 3))

@@ -24,9 +24,11 @@ def scripted():
     return scripted_task(TASK, ROBOT, time_scale=0.5, rate=50.0)
 
 
-def make_plan(placement, controller="joint_impedance", dq_true=None, dq_est=None, q_shift=None, replay=None):
+def make_plan(
+    placement, controller="joint_impedance", dq_true=None, dq_est=None, q_shift=None, replay=None, truth=None
+):
     q = placement.q + (0 if q_shift is None else q_shift)
-    extra = {k: v for k, v in (("dq_true", dq_true), ("dq_est", dq_est)) if v is not None}
+    extra = {k: v for k, v in (("dq_true", dq_true), ("dq_est", dq_est), ("truth", truth)) if v is not None}
     return scripted_plan(placement, TASK, ROBOT, replay, controller, q_hat=q, **extra)
 
 
@@ -295,3 +297,21 @@ def test_plugin_controller_error_names_the_plugin_from_a_worker(scripted, tmp_pa
     assert "\n" not in msg
     assert "plugin controller 'flaky' raised ValueError: torque table exhausted" in msg
     assert f"{tmp_path / 'flaky.py'}:9" in msg and "stage replay" in msg
+
+
+def test_the_velocity_loops_gain_orders_the_cartesian_chatter(scripted):
+    """On elastic joints (the default robot_error's, no kinematic errors) the tool damping that the velocity
+    loop's rule admits (lfd.control.velocity_loop) rarely meets the torque-rate limit; twice the rule's damping
+    meets it on many steps: the loop, not the arm, decides the chatter."""
+    from lfd.sim.true_arm import draw_sim_robot
+    from lfd.world.robot_error import RobotError
+
+    placement, _ = scripted
+    exact = {"joint_offset_sigma_deg": 0, "base_pos_sigma_mm": 0, "base_rot_sigma_deg": 0, "link_sigma_mm": 0}
+    truth = draw_sim_robot(RobotError(**exact), placement.T_R_S, ROBOT)
+    counts = {}
+    for d in (40.0, 100.0):  # loop gain 0.50 and 1.11 on this plan's postures (8 and 4462 steps when written)
+        ctrl = {"name": "cartesian_impedance", "pos_damping": d}
+        (r,) = run_trials(make_plan(placement, controller=ctrl, truth=truth), np.zeros((1, 3)), workers=1)
+        counts[d] = r.interventions
+    assert counts[100.0] > 10 * max(counts[40.0], 10), counts
