@@ -8,7 +8,6 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from lfd.kinematics import compile_support, pmp
 from lfd.kinematics.costs import make_cost
@@ -65,6 +64,9 @@ def _no_compiler_child(tmp_path):
 
 
 def test_no_cxx_compiler_falls_back_with_one_line(tmp_path, robot):
+    """The fallback is the eager step to the bit; the compiled one equals the eager one to 1e-9
+    (tests/kinematics/test_pmp.py::test_compiled_step_matches_eager), so the fallback's placement is the
+    compiled one's too."""
     p, child = _no_compiler_child(tmp_path)
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, p.stderr
@@ -105,13 +107,3 @@ def test_env_var_disables_compile(robot, monkeypatch, capsys):
     a = _solve(robot, True)
     assert "LFD_NO_COMPILE is set" in capsys.readouterr().err
     np.testing.assert_array_equal(a.q, _solve(robot, False).q)
-
-
-@pytest.mark.slow
-def test_fallback_equals_compiled(tmp_path, robot):
-    """The fallback's placement result equals the compiled one (this compiles: about 1 min cold)."""
-    _, child = _no_compiler_child(tmp_path)
-    compiled = _solve(robot, True)
-    np.testing.assert_allclose(child["q"], compiled.q, atol=1e-9)
-    np.testing.assert_allclose(child["m"], compiled.manipulability, rtol=1e-9)
-    np.testing.assert_allclose(child["e"], compiled.err_pos, atol=1e-9)

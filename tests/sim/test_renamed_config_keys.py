@@ -10,6 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from lfd.composition import compose_checked
+from lfd.errors import ConfigError
 from lfd.sim.config import ReplayConfig, Situations
 from lfd.summary_keys import CONFIG_RENAMED, upgrade
 
@@ -22,25 +23,22 @@ def test_the_command_refuses_an_old_key_in_one_line_naming_the_new_one(lfd_cli, 
     conf = tmp_path / "conf" / "replay"
     conf.mkdir(parents=True)
     (conf / "old.yaml").write_text("box_nominal: seat\n")  # a project's config file written before the rename
-    for args, old, new in (
+    for args, old, new in (  # each way a key reaches the command: an override, a sweep, a config file
         (["replay.box_nominal=seat"], "replay.box_nominal", "replay.held_nominal"),
-        (["-m", "replay.situations.box_mm=0,5"], "replay.situations.box_mm", "replay.situations.held_mm"),
-        (["replay.situations.box_yaw_deg=10"], "replay.situations.box_yaw_deg", "replay.situations.held_yaw_deg"),
-        (["replay=old"], "replay.box_nominal", "replay.held_nominal"),
         (
             ["-m", "replay.situations.receptacle_mm=0,50"],
             "replay.situations.receptacle_mm",
             "replay.situations.fixed_mm",
         ),
-        (
-            ["replay.situations.receptacle_yaw_deg=10"],
-            "replay.situations.receptacle_yaw_deg",
-            "replay.situations.fixed_yaw_deg",
-        ),
+        (["replay=old"], "replay.box_nominal", "replay.held_nominal"),
     ):
         r = _lfd(lfd_cli, tmp_path, *args, f"run_dir={tmp_path / 'run'}")
         assert r.returncode == 2, r.stderr
         assert r.stderr.strip() == f"lfd: config error: {old} was renamed {new} (issue 29)", r.stderr
+    for old, new in CONFIG_RENAMED.items():  # every old key, through the same validation in process
+        with pytest.raises(ConfigError) as e:
+            compose_checked([f"{old}=10"])
+        assert str(e.value) == f"config error: {old} was renamed {new} (issue 29)"
     assert not (tmp_path / "run").exists()  # refused before any work
 
 
