@@ -210,7 +210,7 @@ class CartesianImpedanceParams(ControllerParams):
     pos_stiffness: float = Field(3000.0, ge=0, description="N/m at the tool point")
     rot_stiffness: float = Field(60.0, ge=0, description="N*m/rad")
     pos_damping: float = Field(
-        40.0,
+        35.0,
         ge=0,
         description="N*s/m (at most what the encoders' velocity estimate carries: lfd.control.velocity_loop; "
         "80 chattered on every arm)",

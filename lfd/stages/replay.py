@@ -59,7 +59,8 @@ def run_replay(ctx, inputs) -> StageResult:
         log.warning(
             f"replay: the controller's damping on the encoders' velocity estimate has a loop gain of "
             f"{loop['loop_gain_max']:.2f} on joint {loop['joint']} at t = {loop['at_t_s']:.1f} s (rule: <= "
-            f"{loop['rule_max']:g}; docs/robots.md): expect the torque-rate limit to act on many steps"
+            f"{loop['rule_max']:g}; docs/robots.md): the torque-rate limit acts on tens (near 0.5) to thousands "
+            "(near 1) of steps a trial"
         )
     dcfg = cfg.replay.displacement
     spread = demonstrated_spread(cfg.demos, cfg.task) if dcfg.distribution == "demonstrated" else None
