@@ -47,6 +47,18 @@ class Randomise(Params):
     )
 
 
+def _refuse_renamed(section: str):
+    """A before-validator: a key of ``section`` renamed in issue 29 (lfd.summary_keys.CONFIG_RENAMED) is one line
+    naming the new key (the Python API's sections; the command checks the whole config in lfd.config)."""
+
+    def check(cls, data):
+        if isinstance(data, dict) and (msg := renamed_config_key(data, section)):
+            raise ValueError(msg)
+        return data
+
+    return model_validator(mode="before")(classmethod(check))
+
+
 class Situations(Params):
     """New task situations per trial (off by default): the held part's start moved from its nominal start and
     the fixed part moved on the table, observed by the mocap, the reference regenerated for the observed
@@ -100,13 +112,7 @@ class Situations(Params):
     )
     seed: int | None = Field(None, description="null = the run's seed (ctx.rng('replay-situations'))")
 
-    @model_validator(mode="before")
-    @classmethod
-    def _renamed(cls, data):
-        """A key renamed in issue 29 given to the section itself (``Situations(**old)``): one line, the new key."""
-        if isinstance(data, dict) and (msg := renamed_config_key(data, "replay.situations")):
-            raise ValueError(msg)
-        return data
+    _renamed = _refuse_renamed("replay.situations")  # Situations(**old) too
 
 
 class ReplayConfig(Params):
@@ -229,13 +235,7 @@ class ReplayConfig(Params):
         "(blind: tpgmm and oracle only)",
     )
 
-    @model_validator(mode="before")
-    @classmethod
-    def _renamed(cls, data):
-        """A key renamed in issue 29 (lfd.summary_keys.CONFIG_RENAMED): one line naming the new key."""
-        if isinstance(data, dict) and (msg := renamed_config_key(data, "replay")):
-            raise ValueError(msg)
-        return data
+    _renamed = _refuse_renamed("replay")
 
     @model_validator(mode="after")
     def _hysteresis(self):
