@@ -16,8 +16,9 @@ K^-1/2 D_q K^-1/2, so the *loop gain* is their largest over the bound.
 
 The rule (docs/robots.md, "Tool damping and the velocity estimate"): keep the loop gain <= 1 / GAIN_MARGIN
 (a 6 dB gain margin). Near the bound the encoders' noise is amplified and the torque-rate limit acts on
-thousands of steps (measured: loop gain 0.30 -> 2 rate-limited steps a trial, 0.49 -> 30, 0.70 -> 620,
-0.91 -> 2,900, 1.12 -> 5,900); above 1 the law is refused at composition (it cannot be an impedance).
+thousands of steps (measured, smoke plan, Gen3: loop gain 0.44 -> 12 rate-limited steps a trial, 0.49 -> 30,
+0.70 -> 620, 0.91 -> 2,900, 1.12 -> 5,900); above 1 the law is refused at composition (it cannot be an
+impedance).
 """
 
 from __future__ import annotations
