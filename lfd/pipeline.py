@@ -28,7 +28,7 @@ from lfd.errors import LfdError
 from lfd.progress import job_prefix, to_log_files
 from lfd.safe_io import write_bytes
 from lfd.stage import Context, StageResult, StageSpec
-from lfd.summary_keys import CONFIG_RENAMED
+from lfd.summary_keys import CONFIG_RENAMED, upgrade
 from lfd.summary_table import format_table
 
 # Settings that change how a stage runs, not what it produces: left out of the config hashes, so
@@ -41,20 +41,14 @@ NEUTRAL_WHERE = {"task.release": {"mode": "planned"}, "base_optimiser.figures": 
 # Keys of a section that only some of the stages reading the section use: the others' hashes leave them out
 # (the robot's release rule changes the replay, not the demonstrations, the filter or the placement).
 ONLY_FOR = {"task.release": ("replay", "analysis")}
+FIRST_NAMES = {new: old for old, new in CONFIG_RENAMED.items()}  # today's config key -> the name it was hashed under
 
 
 def _as_first_named(dumped: dict) -> dict:
-    """``dumped`` with each renamed key (``CONFIG_RENAMED``, old -> new) back under its first name: a rename
-    changes no result, so it leaves every stage's hash, and the caches and runs made before it, as they were."""
-    out = copy.deepcopy(dumped)
-    for old, new in CONFIG_RENAMED.items():
-        *head, last = new.split(".")
-        node = out
-        for h in head:
-            node = node.get(h) if isinstance(node, dict) else None
-        if isinstance(node, dict) and last in node:
-            node[old.rsplit(".", 1)[1]] = node.pop(last)
-    return out
+    """``dumped`` with each renamed key (``CONFIG_RENAMED``) back under its first name (``upgrade`` the other
+    way): a rename changes no result, so it leaves every stage's hash, and the caches and runs made before
+    it, as they were."""
+    return upgrade(dumped, FIRST_NAMES)
 
 
 def _without(dumped: dict, dotted: Iterable[str]) -> dict:
